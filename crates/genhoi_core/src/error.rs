@@ -1,0 +1,59 @@
+//! The one error type of the core. The binding maps every variant to a Python
+//! exception (no wildcard arm), so adding a variant forces a decision there.
+
+use thiserror::Error;
+
+/// Every failure the core can report. `input` names the offending argument.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum Error {
+    /// An array or slice has the wrong length or shape.
+    #[error("{input}: expected {expected}, got {actual}")]
+    Shape {
+        input: String,
+        expected: String,
+        actual: String,
+    },
+    /// An input holds NaN or infinity.
+    #[error("{input}: contains a non-finite value at index {index}")]
+    NonFinite { input: String, index: usize },
+    /// An input is well-shaped and finite but not acceptable.
+    #[error("{input}: {reason}")]
+    InvalidValue { input: String, reason: String },
+    /// The robot description could not be read or is not a usable tree.
+    #[error("URDF: {reason}")]
+    Urdf { reason: String },
+    /// A link, joint or frame name that the model does not have.
+    #[error("{kind} '{name}' not found in the model")]
+    UnknownName { kind: &'static str, name: String },
+}
+
+/// Result alias of the core.
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    pub(crate) fn shape(input: &str, expected: impl Into<String>, actual: impl Into<String>) -> Self {
+        Error::Shape {
+            input: input.to_owned(),
+            expected: expected.into(),
+            actual: actual.into(),
+        }
+    }
+
+    pub(crate) fn invalid(input: &str, reason: impl Into<String>) -> Self {
+        Error::InvalidValue {
+            input: input.to_owned(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Fails with [`Error::NonFinite`] on the first NaN or infinity of `values`.
+pub fn check_finite(input: &str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(Error::NonFinite {
+            input: input.to_owned(),
+            index,
+        }),
+        None => Ok(()),
+    }
+}

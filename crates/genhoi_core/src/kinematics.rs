@@ -1,0 +1,511 @@
+//! Floating-base kinematics of a URDF tree: forward kinematics of every link, poses of
+//! frames fixed to links, and their world-frame Jacobians with respect to any subset of
+//! degrees of freedom.
+//!
+//! `qpos` layout (MuJoCo's): `[x, y, z, qw, qx, qy, qz, q_1 … q_n]` with the joints in the
+//! order given at construction. The root link's frame is the floating base.
+//! Jacobian rows are `[v; ω]` in the world frame: the linear velocity of the frame origin
+//! and the angular velocity, as MuJoCo's `mj_jac` reports them.
+
+use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
+use rayon::prelude::*;
+
+use crate::error::{check_finite, Error, Result};
+
+/// Number of root coordinates in `qpos` (position 3 + quaternion 4).
+pub const ROOT_COORDINATES: usize = 7;
+
+/// How a link moves relative to its parent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Motion {
+    /// Rigidly attached (URDF `fixed`, or a movable joint not in the model's joint list).
+    Fixed,
+    /// Rotation about a unit axis in the joint frame; `index` into the joint vector.
+    Revolute { axis: Unit<Vector3<f64>>, index: usize },
+    /// Translation along a unit axis in the joint frame.
+    Prismatic { axis: Unit<Vector3<f64>>, index: usize },
+}
+
+/// One link in topological order (a parent always precedes its children).
+#[derive(Debug, Clone)]
+struct Link {
+    name: String,
+    parent: Option<usize>,
+    /// Joint origin: parent link frame → joint frame at zero joint value.
+    origin: Isometry3<f64>,
+    motion: Motion,
+}
+
+/// A degree of freedom a Jacobian column can be taken with respect to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dof {
+    /// Root translation along world x.
+    RootX,
+    /// Root translation along world y.
+    RootY,
+    /// Root translation along world z.
+    RootZ,
+    /// ZYX-Euler roll of the root (rotation about the root's yawed-and-pitched x axis).
+    RootRoll,
+    /// ZYX-Euler pitch of the root (rotation about the yawed y axis).
+    RootPitch,
+    /// ZYX-Euler yaw of the root (rotation about world z).
+    RootYaw,
+    /// A joint, by its index in the model's joint order.
+    Joint(usize),
+}
+
+/// A frame rigidly attached to a link: `world_from_frame = world_from_link * link_from_frame`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    /// Link index (see [`Kinematics::link_index`]).
+    pub link: usize,
+    /// Fixed offset from the link frame.
+    pub link_from_frame: Isometry3<f64>,
+}
+
+/// Kinematic model of a floating-base tree read from a URDF.
+#[derive(Debug, Clone)]
+pub struct Kinematics {
+    links: Vec<Link>,
+    joint_names: Vec<String>,
+    /// `(lower, upper)` per joint, rad or m; infinite for continuous joints.
+    joint_limits: Vec<(f64, f64)>,
+    /// For each joint, the index of the link it moves.
+    joint_links: Vec<usize>,
+}
+
+fn isometry_from_pose(pose: &urdf_rs::Pose) -> Isometry3<f64> {
+    let rotation = UnitQuaternion::from_euler_angles(pose.rpy[0], pose.rpy[1], pose.rpy[2]);
+    Isometry3::from_parts(Translation3::new(pose.xyz[0], pose.xyz[1], pose.xyz[2]), rotation)
+}
+
+impl Kinematics {
+    /// Reads a URDF document. `joint_names` fixes the joint order of `qpos`; movable URDF
+    /// joints not listed are held at zero. Every listed joint must be revolute, continuous
+    /// or prismatic.
+    pub fn from_urdf_str(urdf: &str, joint_names: &[String]) -> Result<Self> {
+        let robot = urdf_rs::read_from_string(urdf).map_err(|error| Error::Urdf {
+            reason: error.to_string(),
+        })?;
+        Self::from_urdf_robot(&robot, joint_names)
+    }
+
+    fn from_urdf_robot(robot: &urdf_rs::Robot, joint_names: &[String]) -> Result<Self> {
+        if robot.links.is_empty() {
+            return Err(Error::Urdf {
+                reason: "the robot has no links".into(),
+            });
+        }
+        let mut parent_joint: std::collections::HashMap<&str, &urdf_rs::Joint> =
+            std::collections::HashMap::new();
+        for joint in &robot.joints {
+            if parent_joint.insert(joint.child.link.as_str(), joint).is_some() {
+                return Err(Error::Urdf {
+                    reason: format!("link '{}' has two parent joints", joint.child.link),
+                });
+            }
+        }
+        let link_names: std::collections::HashSet<&str> =
+            robot.links.iter().map(|l| l.name.as_str()).collect();
+        for joint in &robot.joints {
+            for end in [&joint.parent.link, &joint.child.link] {
+                if !link_names.contains(end.as_str()) {
+                    return Err(Error::Urdf {
+                        reason: format!("joint '{}' names unknown link '{}'", joint.name, end),
+                    });
+                }
+            }
+        }
+        let roots: Vec<&str> = robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|n| !parent_joint.contains_key(n))
+            .collect();
+        if roots.len() != 1 {
+            return Err(Error::Urdf {
+                reason: format!("expected one root link, found {}: {:?}", roots.len(), roots),
+            });
+        }
+        let joint_index = |name: &str| joint_names.iter().position(|n| n == name);
+        for (i, name) in joint_names.iter().enumerate() {
+            if joint_names[..i].contains(name) {
+                return Err(Error::invalid("joint_names", format!("'{name}' is listed twice")));
+            }
+            if !robot.joints.iter().any(|j| &j.name == name) {
+                return Err(Error::UnknownName {
+                    kind: "joint",
+                    name: name.clone(),
+                });
+            }
+        }
+
+        // Breadth-first from the root: parents precede children.
+        let mut links: Vec<Link> = vec![Link {
+            name: roots[0].to_owned(),
+            parent: None,
+            origin: Isometry3::identity(),
+            motion: Motion::Fixed,
+        }];
+        let mut joint_links = vec![usize::MAX; joint_names.len()];
+        let mut joint_limits = vec![(f64::NEG_INFINITY, f64::INFINITY); joint_names.len()];
+        let mut cursor = 0;
+        while cursor < links.len() {
+            let parent_name = links[cursor].name.clone();
+            for joint in robot.joints.iter().filter(|j| j.parent.link == parent_name) {
+                let axis = Vector3::new(joint.axis.xyz[0], joint.axis.xyz[1], joint.axis.xyz[2]);
+                let motion = match (joint_index(&joint.name), &joint.joint_type) {
+                    (None, _) | (_, urdf_rs::JointType::Fixed) => Motion::Fixed,
+                    (Some(index), kind) => {
+                        let axis = Unit::try_new(axis, 1e-12).ok_or_else(|| Error::Urdf {
+                            reason: format!("joint '{}' has a zero axis", joint.name),
+                        })?;
+                        joint_links[index] = links.len();
+                        match kind {
+                            urdf_rs::JointType::Revolute => {
+                                joint_limits[index] = (joint.limit.lower, joint.limit.upper);
+                                Motion::Revolute { axis, index }
+                            }
+                            urdf_rs::JointType::Continuous => Motion::Revolute { axis, index },
+                            urdf_rs::JointType::Prismatic => {
+                                joint_limits[index] = (joint.limit.lower, joint.limit.upper);
+                                Motion::Prismatic { axis, index }
+                            }
+                            other => {
+                                return Err(Error::Urdf {
+                                    reason: format!(
+                                        "joint '{}' is {:?}; only revolute, continuous and prismatic joints can be driven",
+                                        joint.name, other
+                                    ),
+                                })
+                            }
+                        }
+                    }
+                };
+                links.push(Link {
+                    name: joint.child.link.clone(),
+                    parent: Some(cursor),
+                    origin: isometry_from_pose(&joint.origin),
+                    motion,
+                });
+            }
+            cursor += 1;
+        }
+        if links.len() != robot.links.len() {
+            return Err(Error::Urdf {
+                reason: format!(
+                    "{} of {} links are not reachable from the root (a cycle?)",
+                    robot.links.len() - links.len(),
+                    robot.links.len()
+                ),
+            });
+        }
+        Ok(Self {
+            links,
+            joint_names: joint_names.to_vec(),
+            joint_limits,
+            joint_links,
+        })
+    }
+
+    /// Number of driven joints.
+    pub fn joint_count(&self) -> usize {
+        self.joint_names.len()
+    }
+
+    /// Length of a full configuration vector (7 + joints).
+    pub fn qpos_len(&self) -> usize {
+        ROOT_COORDINATES + self.joint_names.len()
+    }
+
+    /// Joint names in `qpos` order.
+    pub fn joint_names(&self) -> &[String] {
+        &self.joint_names
+    }
+
+    /// `(lower, upper)` per joint.
+    pub fn joint_limits(&self) -> &[(f64, f64)] {
+        &self.joint_limits
+    }
+
+    /// Link names in the model's topological order (root first).
+    pub fn link_names(&self) -> impl Iterator<Item = &str> {
+        self.links.iter().map(|l| l.name.as_str())
+    }
+
+    /// Number of links.
+    pub fn link_count(&self) -> usize {
+        self.links.len()
+    }
+
+    /// Index of a link by name.
+    pub fn link_index(&self, name: &str) -> Result<usize> {
+        self.links
+            .iter()
+            .position(|l| l.name == name)
+            .ok_or_else(|| Error::UnknownName {
+                kind: "link",
+                name: name.to_owned(),
+            })
+    }
+
+    /// Index of a joint by name.
+    pub fn joint_index(&self, name: &str) -> Result<usize> {
+        self.joint_names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| Error::UnknownName {
+                kind: "joint",
+                name: name.to_owned(),
+            })
+    }
+
+    /// Checks the length and finiteness of `qpos` and that its quaternion is a unit one
+    /// (to 1e-6; the quaternion is normalised before use).
+    pub fn check_qpos(&self, input: &str, qpos: &[f64]) -> Result<()> {
+        if qpos.len() != self.qpos_len() {
+            return Err(Error::shape(
+                input,
+                format!("{} values (7 root + {} joints)", self.qpos_len(), self.joint_count()),
+                format!("{}", qpos.len()),
+            ));
+        }
+        check_finite(input, qpos)?;
+        let norm = qpos[3..7].iter().map(|v| v * v).sum::<f64>().sqrt();
+        if (norm - 1.0).abs() > 1e-6 {
+            return Err(Error::invalid(
+                input,
+                format!("root quaternion (wxyz) has norm {norm:.9}, expected 1"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// World pose of the root from `qpos` (quaternion renormalised).
+    pub fn root_pose(qpos: &[f64]) -> Isometry3<f64> {
+        let rotation = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            qpos[3], qpos[4], qpos[5], qpos[6],
+        ));
+        Isometry3::from_parts(Translation3::new(qpos[0], qpos[1], qpos[2]), rotation)
+    }
+
+    #[inline]
+    fn local(&self, link: &Link, joints: &[f64]) -> Isometry3<f64> {
+        match link.motion {
+            Motion::Fixed => link.origin,
+            Motion::Revolute { axis, index } => {
+                link.origin * UnitQuaternion::from_axis_angle(&axis, joints[index])
+            }
+            Motion::Prismatic { axis, index } => {
+                link.origin * Translation3::from(axis.into_inner() * joints[index])
+            }
+        }
+    }
+
+    /// World poses of every link into `out` (length [`Self::link_count`]). `qpos` is not
+    /// validated: call [`Self::check_qpos`] first on untrusted input.
+    pub fn forward_kinematics_into(&self, qpos: &[f64], out: &mut [Isometry3<f64>]) {
+        let joints = &qpos[ROOT_COORDINATES..];
+        for (i, link) in self.links.iter().enumerate() {
+            out[i] = match link.parent {
+                None => Self::root_pose(qpos),
+                Some(parent) => out[parent] * self.local(link, joints),
+            };
+        }
+    }
+
+    /// World poses of every link, validated.
+    pub fn forward_kinematics(&self, qpos: &[f64]) -> Result<Vec<Isometry3<f64>>> {
+        self.check_qpos("qpos", qpos)?;
+        let mut out = vec![Isometry3::identity(); self.links.len()];
+        self.forward_kinematics_into(qpos, &mut out);
+        Ok(out)
+    }
+
+    /// Forward kinematics of a whole trajectory, `qpos` flattened `(T, qpos_len)`; returns
+    /// `(T, links)` poses flattened. Frames are computed in parallel for long trajectories.
+    pub fn forward_kinematics_batch(&self, qpos: &[f64]) -> Result<Vec<Isometry3<f64>>> {
+        let width = self.qpos_len();
+        if qpos.len() % width != 0 {
+            return Err(Error::shape(
+                "qpos",
+                format!("(T, {width})"),
+                format!("{} values", qpos.len()),
+            ));
+        }
+        for (t, row) in qpos.chunks_exact(width).enumerate() {
+            self.check_qpos(&format!("qpos[{t}]"), row)?;
+        }
+        let n = self.links.len();
+        let mut out = vec![Isometry3::identity(); qpos.len() / width * n];
+        let work = |(row, poses): (&[f64], &mut [Isometry3<f64>])| self.forward_kinematics_into(row, poses);
+        if qpos.len() / width >= PARALLEL_MIN_FRAMES {
+            qpos.par_chunks_exact(width).zip(out.par_chunks_exact_mut(n)).for_each(work);
+        } else {
+            qpos.chunks_exact(width).zip(out.chunks_exact_mut(n)).for_each(work);
+        }
+        Ok(out)
+    }
+
+    /// Indices of the links from the root to `link`, root first.
+    pub fn chain(&self, link: usize) -> Vec<usize> {
+        let mut chain = vec![link];
+        let mut cursor = link;
+        while let Some(parent) = self.links[cursor].parent {
+            chain.push(parent);
+            cursor = parent;
+        }
+        chain.reverse();
+        chain
+    }
+
+    /// World poses of the links of `chain` (as given by [`Self::chain`]) into `poses`
+    /// (indexed like the chain). Unvalidated.
+    pub fn chain_poses_into(&self, qpos: &[f64], chain: &[usize], poses: &mut [Isometry3<f64>]) {
+        let joints = &qpos[ROOT_COORDINATES..];
+        for (k, &link) in chain.iter().enumerate() {
+            poses[k] = if k == 0 {
+                Self::root_pose(qpos)
+            } else {
+                poses[k - 1] * self.local(&self.links[link], joints)
+            };
+        }
+    }
+
+    /// World pose of `frame`. Unvalidated.
+    pub fn frame_pose_unchecked(&self, qpos: &[f64], frame: &Frame) -> Isometry3<f64> {
+        let joints = &qpos[ROOT_COORDINATES..];
+        let mut pose = frame.link_from_frame;
+        let mut cursor = frame.link;
+        loop {
+            let link = &self.links[cursor];
+            match link.parent {
+                Some(parent) => {
+                    pose = self.local(link, joints) * pose;
+                    cursor = parent;
+                }
+                None => return Self::root_pose(qpos) * pose,
+            }
+        }
+    }
+
+    /// World pose of `frame`, validated.
+    pub fn frame_pose(&self, qpos: &[f64], frame: &Frame) -> Result<Isometry3<f64>> {
+        self.check_qpos("qpos", qpos)?;
+        self.check_frame(frame)?;
+        Ok(self.frame_pose_unchecked(qpos, frame))
+    }
+
+    /// Fails if the frame's link index is out of range.
+    pub fn check_frame(&self, frame: &Frame) -> Result<()> {
+        if frame.link >= self.links.len() {
+            return Err(Error::invalid(
+                "frame",
+                format!("link index {} out of range ({} links)", frame.link, self.links.len()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Fails if a [`Dof::Joint`] index is out of range.
+    pub fn check_dofs(&self, dofs: &[Dof]) -> Result<()> {
+        for dof in dofs {
+            if let Dof::Joint(index) = dof {
+                if *index >= self.joint_count() {
+                    return Err(Error::invalid(
+                        "dofs",
+                        format!("joint index {index} out of range ({} joints)", self.joint_count()),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// World pose of `frame` and its Jacobian `(6, dofs.len())`, column-major into
+    /// `jacobian` (rows `[v; ω]`, world frame). Unvalidated; `chain` is
+    /// `self.chain(frame.link)` and `scratch` has its length.
+    ///
+    /// Root rotation DoFs follow the ZYX-Euler parametrisation `R = Rz(yaw) Ry(pitch) Rx(roll)`:
+    /// yaw turns about world z, pitch about `Rz(yaw) ŷ`, roll about `Rz(yaw) Ry(pitch) x̂`.
+    pub fn frame_jacobian_unchecked(
+        &self,
+        qpos: &[f64],
+        frame: &Frame,
+        chain: &[usize],
+        scratch: &mut [Isometry3<f64>],
+        dofs: &[Dof],
+        jacobian: &mut [f64],
+    ) -> Isometry3<f64> {
+        self.chain_poses_into(qpos, chain, scratch);
+        let pose = scratch[chain.len() - 1] * frame.link_from_frame;
+        let p = pose.translation.vector;
+        let root = &scratch[0];
+        let root_p = root.translation.vector;
+        let (yaw_axis, pitch_axis, roll_axis) = Self::euler_axes(root);
+        for (column, dof) in dofs.iter().enumerate() {
+            let out = &mut jacobian[6 * column..6 * column + 6];
+            let (linear, angular) = match *dof {
+                Dof::RootX => (Vector3::x(), Vector3::zeros()),
+                Dof::RootY => (Vector3::y(), Vector3::zeros()),
+                Dof::RootZ => (Vector3::z(), Vector3::zeros()),
+                Dof::RootYaw => (yaw_axis.cross(&(p - root_p)), yaw_axis),
+                Dof::RootPitch => (pitch_axis.cross(&(p - root_p)), pitch_axis),
+                Dof::RootRoll => (roll_axis.cross(&(p - root_p)), roll_axis),
+                Dof::Joint(index) => {
+                    let link = self.joint_links[index];
+                    match chain.iter().position(|&l| l == link) {
+                        None => (Vector3::zeros(), Vector3::zeros()),
+                        Some(k) => {
+                            let joint_frame = &scratch[k];
+                            match self.links[link].motion {
+                                Motion::Revolute { axis, .. } => {
+                                    let a = joint_frame.rotation * axis.into_inner();
+                                    (a.cross(&(p - joint_frame.translation.vector)), a)
+                                }
+                                Motion::Prismatic { axis, .. } => {
+                                    (joint_frame.rotation * axis.into_inner(), Vector3::zeros())
+                                }
+                                Motion::Fixed => (Vector3::zeros(), Vector3::zeros()),
+                            }
+                        }
+                    }
+                }
+            };
+            out[..3].copy_from_slice(linear.as_slice());
+            out[3..].copy_from_slice(angular.as_slice());
+        }
+        pose
+    }
+
+    /// World axes of the ZYX-Euler root rotation: (yaw, pitch, roll) axes.
+    fn euler_axes(root: &Isometry3<f64>) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let (_, _, yaw) = root.rotation.euler_angles();
+        let rz = Matrix3::new(yaw.cos(), -yaw.sin(), 0.0, yaw.sin(), yaw.cos(), 0.0, 0.0, 0.0, 1.0);
+        let pitch_axis = rz * Vector3::y();
+        // Rx(roll) leaves x̂ fixed, so the roll axis is the root's own x axis.
+        let roll_axis = root.rotation * Vector3::x();
+        (Vector3::z(), pitch_axis, roll_axis)
+    }
+
+    /// World pose of `frame` and its Jacobian `(6, dofs.len())` column-major, validated.
+    pub fn frame_jacobian(
+        &self,
+        qpos: &[f64],
+        frame: &Frame,
+        dofs: &[Dof],
+    ) -> Result<(Isometry3<f64>, Vec<f64>)> {
+        self.check_qpos("qpos", qpos)?;
+        self.check_frame(frame)?;
+        self.check_dofs(dofs)?;
+        let chain = self.chain(frame.link);
+        let mut scratch = vec![Isometry3::identity(); chain.len()];
+        let mut jacobian = vec![0.0; 6 * dofs.len()];
+        let pose = self.frame_jacobian_unchecked(qpos, frame, &chain, &mut scratch, dofs, &mut jacobian);
+        Ok((pose, jacobian))
+    }
+}
+
+/// Trajectories at least this long are processed on the rayon pool.
+pub const PARALLEL_MIN_FRAMES: usize = 64;

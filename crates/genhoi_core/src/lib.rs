@@ -1,0 +1,16 @@
+//! genhoi core: everything numeric of the GenHOI pipeline, with no Python in it.
+//!
+//! - [`kinematics`]: URDF tree, forward kinematics, frame Jacobians of a floating-base humanoid.
+//! - [`reduced`]: the paper's reduced terminal state `[x, y, z, yaw, waist_pitch, q_L, q_R]`
+//!   and the two-hand [`Humanoid`] model built on it.
+//!
+//! Conventions: SI units; `qpos` is MuJoCo's layout (root position, root quaternion wxyz,
+//! joints in model order); Jacobians are world-frame, rows `[linear; angular]`.
+
+pub mod error;
+pub mod kinematics;
+pub mod reduced;
+
+pub use error::{Error, Result};
+pub use kinematics::{Dof, Frame, Kinematics};
+pub use reduced::{Hand, HandJacobians, Humanoid, ReducedState};

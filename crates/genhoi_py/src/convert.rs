@@ -1,0 +1,68 @@
+//! Conversions between numpy arrays and core types; the only place that knows both.
+
+use nalgebra::{Isometry3, Matrix4};
+use numpy::ndarray::{ArrayView2, ArrayViewMut2};
+use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::errors::ShapeError;
+
+/// Writes an isometry as a row-major 4×4 homogeneous matrix.
+pub fn write_matrix(pose: &Isometry3<f64>, mut out: ArrayViewMut2<'_, f64>) {
+    let m: Matrix4<f64> = pose.to_homogeneous();
+    for r in 0..4 {
+        for c in 0..4 {
+            out[[r, c]] = m[(r, c)];
+        }
+    }
+}
+
+/// Reads a 4×4 homogeneous matrix (rotation re-orthonormalised through a quaternion).
+pub fn read_matrix(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
+    if m.shape() != [4, 4] {
+        return Err(ShapeError::new_err(format!("{name}: expected (4, 4), got {:?}", m.shape())));
+    }
+    let mut matrix = Matrix4::<f64>::zeros();
+    for r in 0..4 {
+        for c in 0..4 {
+            matrix[(r, c)] = m[[r, c]];
+        }
+    }
+    let rotation = nalgebra::Rotation3::from_matrix_unchecked(matrix.fixed_view::<3, 3>(0, 0).into_owned());
+    Ok(Isometry3::from_parts(
+        nalgebra::Translation3::new(matrix[(0, 3)], matrix[(1, 3)], matrix[(2, 3)]),
+        nalgebra::UnitQuaternion::from_rotation_matrix(&rotation),
+    ))
+}
+
+/// A contiguous f64 copy of an array of any shape, with its shape.
+pub fn to_vec(array: &PyReadonlyArrayDyn<'_, f64>) -> (Vec<f64>, Vec<usize>) {
+    let shape = array.shape().to_vec();
+    let data = match array.as_slice() {
+        Ok(slice) => slice.to_vec(),
+        Err(_) => array.as_array().iter().copied().collect(),
+    };
+    (data, shape)
+}
+
+/// Borrow-or-copy helper that keeps the fast path allocation-free for contiguous arrays.
+pub fn with_slice<R>(array: &PyReadonlyArrayDyn<'_, f64>, f: impl FnOnce(&[f64]) -> R) -> R {
+    match array.as_slice() {
+        Ok(slice) => f(slice),
+        Err(_) => {
+            let data: Vec<f64> = array.as_array().iter().copied().collect();
+            f(&data)
+        }
+    }
+}
+
+/// Shape check with a typed error naming the input.
+pub fn expect_last_dim(name: &str, shape: &[usize], width: usize) -> PyResult<()> {
+    if shape.is_empty() || shape[shape.len() - 1] != width || shape.len() > 2 {
+        return Err(ShapeError::new_err(format!(
+            "{name}: expected ({width},) or (T, {width}), got {shape:?}"
+        )));
+    }
+    Ok(())
+}
+

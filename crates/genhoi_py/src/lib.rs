@@ -1,0 +1,15 @@
+//! `genhoi._core`: the pyo3 binding of `genhoi_core`. Each submodule only converts
+//! arguments, calls the core (releasing the GIL around long calls) and converts back.
+
+use pyo3::prelude::*;
+
+mod convert;
+mod errors;
+mod robot;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<robot::Humanoid>()?;
+    Ok(())
+}

@@ -1,0 +1,39 @@
+"""genhoi: a Unitree G1 humanoid imitates one generated video to grasp, carry and lift
+objects, with no task-specific training (the GenHOI method).
+
+The numeric core (kinematics, mesh queries, the bounded Levenberg–Marquardt solver and
+trajectory smoothing) is Rust (`genhoi._core`); this package orchestrates the pipeline.
+"""
+
+from __future__ import annotations
+
+from . import _core
+from .errors import (
+    FileFormatError,
+    GenhoiError,
+    InvalidInputError,
+    NonFiniteError,
+    ShapeError,
+    UnknownNameError,
+    UrdfError,
+)
+from .robot import ContactFrame, Robot, RobotSpec, g1_spec
+from .trajectory import Trajectory
+
+__version__ = _core.__version__
+
+__all__ = [
+    "__version__",
+    "GenhoiError",
+    "InvalidInputError",
+    "ShapeError",
+    "NonFiniteError",
+    "UrdfError",
+    "UnknownNameError",
+    "FileFormatError",
+    "ContactFrame",
+    "Robot",
+    "RobotSpec",
+    "g1_spec",
+    "Trajectory",
+]

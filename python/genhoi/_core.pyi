@@ -1,0 +1,39 @@
+"""Type stubs of the Rust extension `genhoi._core` (see the Python wrappers for docs)."""
+
+import numpy as np
+from numpy.typing import NDArray
+
+__version__: str
+
+class Humanoid:
+    """Floating-base kinematics with two hand contact frames and the reduced state."""
+
+    def __init__(
+        self,
+        urdf: str,
+        joint_names: list[str],
+        left_hand_link: str,
+        left_link_from_frame: NDArray[np.float64],
+        right_hand_link: str,
+        right_link_from_frame: NDArray[np.float64],
+        waist_pitch_joint: str,
+        left_arm_joints: list[str],
+        right_arm_joints: list[str],
+    ) -> None: ...
+    @property
+    def joint_names(self) -> list[str]: ...
+    @property
+    def link_names(self) -> list[str]: ...
+    @property
+    def joint_limits(self) -> NDArray[np.float64]: ...
+    @property
+    def state_len(self) -> int: ...
+    @property
+    def qpos_len(self) -> int: ...
+    @property
+    def reduced_joints(self) -> tuple[int, list[int], list[int]]: ...
+    def forward_kinematics(self, qpos: NDArray[np.float64], links: list[int] | None = None) -> NDArray[np.float64]: ...
+    def hand_poses(self, qpos: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def hand_jacobian(self, qpos: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def state_from_qpos(self, qpos: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def qpos_from_state(self, qpos_ref: NDArray[np.float64], state: NDArray[np.float64]) -> NDArray[np.float64]: ...

@@ -1,0 +1,51 @@
+"""The exception hierarchy of genhoi.
+
+Every error genhoi raises derives from :class:`GenhoiError`. Errors about bad arguments
+derive from :class:`InvalidInputError`, which is also a :class:`ValueError`, and name the
+offending input in their message. The Rust core's error enum maps onto these classes one
+variant to one class (``crates/genhoi_py/src/errors.rs``).
+"""
+
+from __future__ import annotations
+
+
+class GenhoiError(Exception):
+    """Base of every genhoi error."""
+
+
+class InvalidInputError(GenhoiError, ValueError):
+    """An argument is unacceptable; the message names it."""
+
+
+class ShapeError(InvalidInputError):
+    """An array has the wrong shape or length."""
+
+
+class NonFiniteError(InvalidInputError):
+    """An array holds NaN or infinity."""
+
+
+class UrdfError(GenhoiError, ValueError):
+    """A robot description could not be read or is not a usable kinematic tree."""
+
+
+class UnknownNameError(GenhoiError, KeyError):
+    """A link, joint or frame name that the model does not have."""
+
+    def __str__(self) -> str:  # KeyError quotes its message; keep it readable
+        return str(self.args[0]) if self.args else ""
+
+
+class FileFormatError(InvalidInputError):
+    """A file could not be parsed in the expected format."""
+
+
+__all__ = [
+    "GenhoiError",
+    "InvalidInputError",
+    "ShapeError",
+    "NonFiniteError",
+    "UrdfError",
+    "UnknownNameError",
+    "FileFormatError",
+]
