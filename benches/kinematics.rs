@@ -9,24 +9,59 @@ const URDF: &str = include_str!("../python/genhoi/assets/unitree_g1/g1_29dof.urd
 
 fn g1() -> Humanoid {
     let names: Vec<String> = [
-        "left_hip_pitch", "left_hip_roll", "left_hip_yaw", "left_knee", "left_ankle_pitch", "left_ankle_roll",
-        "right_hip_pitch", "right_hip_roll", "right_hip_yaw", "right_knee", "right_ankle_pitch", "right_ankle_roll",
-        "waist_yaw", "waist_roll", "waist_pitch",
-        "left_shoulder_pitch", "left_shoulder_roll", "left_shoulder_yaw", "left_elbow",
-        "left_wrist_roll", "left_wrist_pitch", "left_wrist_yaw",
-        "right_shoulder_pitch", "right_shoulder_roll", "right_shoulder_yaw", "right_elbow",
-        "right_wrist_roll", "right_wrist_pitch", "right_wrist_yaw",
+        "left_hip_pitch",
+        "left_hip_roll",
+        "left_hip_yaw",
+        "left_knee",
+        "left_ankle_pitch",
+        "left_ankle_roll",
+        "right_hip_pitch",
+        "right_hip_roll",
+        "right_hip_yaw",
+        "right_knee",
+        "right_ankle_pitch",
+        "right_ankle_roll",
+        "waist_yaw",
+        "waist_roll",
+        "waist_pitch",
+        "left_shoulder_pitch",
+        "left_shoulder_roll",
+        "left_shoulder_yaw",
+        "left_elbow",
+        "left_wrist_roll",
+        "left_wrist_pitch",
+        "left_wrist_yaw",
+        "right_shoulder_pitch",
+        "right_shoulder_roll",
+        "right_shoulder_yaw",
+        "right_elbow",
+        "right_wrist_roll",
+        "right_wrist_pitch",
+        "right_wrist_yaw",
     ]
     .iter()
     .map(|n| format!("{n}_joint"))
     .collect();
     let kinematics = Kinematics::from_urdf_str(URDF, &names).expect("vendored URDF parses");
-    let offset = Isometry3::from_parts(Translation3::new(0.08, 0.0, 0.0), UnitQuaternion::identity());
+    let offset = Isometry3::from_parts(
+        Translation3::new(0.08, 0.0, 0.0),
+        UnitQuaternion::identity(),
+    );
     let hands = [
-        Frame { link: kinematics.link_index("left_wrist_yaw_link").expect("link"), link_from_frame: offset },
-        Frame { link: kinematics.link_index("right_wrist_yaw_link").expect("link"), link_from_frame: offset },
+        Frame {
+            link: kinematics.link_index("left_wrist_yaw_link").expect("link"),
+            link_from_frame: offset,
+        },
+        Frame {
+            link: kinematics.link_index("right_wrist_yaw_link").expect("link"),
+            link_from_frame: offset,
+        },
     ];
-    let reduced = ReducedState { waist_pitch: 14, left_arm: (15..22).collect(), right_arm: (22..29).collect() };
+    let reduced = ReducedState {
+        waist_pitch: 14,
+        left_arm: (15..22).collect(),
+        right_arm: (22..29).collect(),
+    };
     Humanoid::new(kinematics, hands, reduced).expect("G1 humanoid")
 }
 
@@ -40,14 +75,22 @@ fn bench(c: &mut Criterion) {
     }
     let mut all = vec![Isometry3::identity(); robot.kinematics.link_count()];
     c.bench_function("fk_all_links", |b| {
-        b.iter(|| robot.kinematics.forward_kinematics_into(black_box(&qpos), &mut all))
+        b.iter(|| {
+            robot
+                .kinematics
+                .forward_kinematics_into(black_box(&qpos), &mut all)
+        })
     });
-    c.bench_function("hand_poses", |b| b.iter(|| robot.hand_poses_unchecked(black_box(&qpos))));
+    c.bench_function("hand_poses", |b| {
+        b.iter(|| robot.hand_poses_unchecked(black_box(&qpos)))
+    });
     let mut scratch = vec![Isometry3::identity(); robot.scratch_len()];
     let mut left = vec![0.0; 6 * robot.state_len()];
     let mut right = vec![0.0; 6 * robot.state_len()];
     c.bench_function("hand_poses_and_jacobians", |b| {
-        b.iter(|| robot.hand_jacobians_into(black_box(&qpos), &mut scratch, [&mut left, &mut right]))
+        b.iter(|| {
+            robot.hand_jacobians_into(black_box(&qpos), &mut scratch, [&mut left, &mut right])
+        })
     });
     let batch: Vec<f64> = (0..150).flat_map(|_| qpos.clone()).collect();
     c.bench_function("fk_batch_150_frames", |b| {

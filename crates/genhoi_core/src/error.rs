@@ -31,7 +31,11 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
-    pub(crate) fn shape(input: &str, expected: impl Into<String>, actual: impl Into<String>) -> Self {
+    pub(crate) fn shape(
+        input: &str,
+        expected: impl Into<String>,
+        actual: impl Into<String>,
+    ) -> Self {
         Error::Shape {
             input: input.to_owned(),
             expected: expected.into(),

@@ -21,9 +21,15 @@ enum Motion {
     /// Rigidly attached (URDF `fixed`, or a movable joint not in the model's joint list).
     Fixed,
     /// Rotation about a unit axis in the joint frame; `index` into the joint vector.
-    Revolute { axis: Unit<Vector3<f64>>, index: usize },
+    Revolute {
+        axis: Unit<Vector3<f64>>,
+        index: usize,
+    },
     /// Translation along a unit axis in the joint frame.
-    Prismatic { axis: Unit<Vector3<f64>>, index: usize },
+    Prismatic {
+        axis: Unit<Vector3<f64>>,
+        index: usize,
+    },
 }
 
 /// One link in topological order (a parent always precedes its children).
@@ -77,7 +83,10 @@ pub struct Kinematics {
 
 fn isometry_from_pose(pose: &urdf_rs::Pose) -> Isometry3<f64> {
     let rotation = UnitQuaternion::from_euler_angles(pose.rpy[0], pose.rpy[1], pose.rpy[2]);
-    Isometry3::from_parts(Translation3::new(pose.xyz[0], pose.xyz[1], pose.xyz[2]), rotation)
+    Isometry3::from_parts(
+        Translation3::new(pose.xyz[0], pose.xyz[1], pose.xyz[2]),
+        rotation,
+    )
 }
 
 impl Kinematics {
@@ -100,7 +109,10 @@ impl Kinematics {
         let mut parent_joint: std::collections::HashMap<&str, &urdf_rs::Joint> =
             std::collections::HashMap::new();
         for joint in &robot.joints {
-            if parent_joint.insert(joint.child.link.as_str(), joint).is_some() {
+            if parent_joint
+                .insert(joint.child.link.as_str(), joint)
+                .is_some()
+            {
                 return Err(Error::Urdf {
                     reason: format!("link '{}' has two parent joints", joint.child.link),
                 });
@@ -131,7 +143,10 @@ impl Kinematics {
         let joint_index = |name: &str| joint_names.iter().position(|n| n == name);
         for (i, name) in joint_names.iter().enumerate() {
             if joint_names[..i].contains(name) {
-                return Err(Error::invalid("joint_names", format!("'{name}' is listed twice")));
+                return Err(Error::invalid(
+                    "joint_names",
+                    format!("'{name}' is listed twice"),
+                ));
             }
             if !robot.joints.iter().any(|j| &j.name == name) {
                 return Err(Error::UnknownName {
@@ -267,7 +282,11 @@ impl Kinematics {
         if qpos.len() != self.qpos_len() {
             return Err(Error::shape(
                 input,
-                format!("{} values (7 root + {} joints)", self.qpos_len(), self.joint_count()),
+                format!(
+                    "{} values (7 root + {} joints)",
+                    self.qpos_len(),
+                    self.joint_count()
+                ),
                 format!("{}", qpos.len()),
             ));
         }
@@ -280,6 +299,28 @@ impl Kinematics {
             ));
         }
         Ok(())
+    }
+
+    /// [`Self::check_qpos`] for frame `t` of a trajectory; the error names `qpos[t]`.
+    pub fn check_qpos_row(&self, t: usize, row: &[f64]) -> Result<()> {
+        self.check_qpos("qpos", row).map_err(|error| match error {
+            Error::Shape {
+                expected, actual, ..
+            } => Error::Shape {
+                input: format!("qpos[{t}]"),
+                expected,
+                actual,
+            },
+            Error::NonFinite { index, .. } => Error::NonFinite {
+                input: format!("qpos[{t}]"),
+                index,
+            },
+            Error::InvalidValue { reason, .. } => Error::InvalidValue {
+                input: format!("qpos[{t}]"),
+                reason,
+            },
+            other => other,
+        })
     }
 
     /// World pose of the root from `qpos` (quaternion renormalised).
@@ -335,15 +376,21 @@ impl Kinematics {
             ));
         }
         for (t, row) in qpos.chunks_exact(width).enumerate() {
-            self.check_qpos(&format!("qpos[{t}]"), row)?;
+            self.check_qpos_row(t, row)?;
         }
         let n = self.links.len();
         let mut out = vec![Isometry3::identity(); qpos.len() / width * n];
-        let work = |(row, poses): (&[f64], &mut [Isometry3<f64>])| self.forward_kinematics_into(row, poses);
+        let work = |(row, poses): (&[f64], &mut [Isometry3<f64>])| {
+            self.forward_kinematics_into(row, poses)
+        };
         if qpos.len() / width >= PARALLEL_MIN_FRAMES {
-            qpos.par_chunks_exact(width).zip(out.par_chunks_exact_mut(n)).for_each(work);
+            qpos.par_chunks_exact(width)
+                .zip(out.par_chunks_exact_mut(n))
+                .for_each(work);
         } else {
-            qpos.chunks_exact(width).zip(out.chunks_exact_mut(n)).for_each(work);
+            qpos.chunks_exact(width)
+                .zip(out.chunks_exact_mut(n))
+                .for_each(work);
         }
         Ok(out)
     }
@@ -402,7 +449,11 @@ impl Kinematics {
         if frame.link >= self.links.len() {
             return Err(Error::invalid(
                 "frame",
-                format!("link index {} out of range ({} links)", frame.link, self.links.len()),
+                format!(
+                    "link index {} out of range ({} links)",
+                    frame.link,
+                    self.links.len()
+                ),
             ));
         }
         Ok(())
@@ -415,7 +466,10 @@ impl Kinematics {
                 if *index >= self.joint_count() {
                     return Err(Error::invalid(
                         "dofs",
-                        format!("joint index {index} out of range ({} joints)", self.joint_count()),
+                        format!(
+                            "joint index {index} out of range ({} joints)",
+                            self.joint_count()
+                        ),
                     ));
                 }
             }
@@ -482,7 +536,17 @@ impl Kinematics {
     /// World axes of the ZYX-Euler root rotation: (yaw, pitch, roll) axes.
     fn euler_axes(root: &Isometry3<f64>) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
         let (_, _, yaw) = root.rotation.euler_angles();
-        let rz = Matrix3::new(yaw.cos(), -yaw.sin(), 0.0, yaw.sin(), yaw.cos(), 0.0, 0.0, 0.0, 1.0);
+        let rz = Matrix3::new(
+            yaw.cos(),
+            -yaw.sin(),
+            0.0,
+            yaw.sin(),
+            yaw.cos(),
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        );
         let pitch_axis = rz * Vector3::y();
         // Rx(roll) leaves x̂ fixed, so the roll axis is the root's own x axis.
         let roll_axis = root.rotation * Vector3::x();
@@ -502,10 +566,142 @@ impl Kinematics {
         let chain = self.chain(frame.link);
         let mut scratch = vec![Isometry3::identity(); chain.len()];
         let mut jacobian = vec![0.0; 6 * dofs.len()];
-        let pose = self.frame_jacobian_unchecked(qpos, frame, &chain, &mut scratch, dofs, &mut jacobian);
+        let pose =
+            self.frame_jacobian_unchecked(qpos, frame, &chain, &mut scratch, dofs, &mut jacobian);
         Ok((pose, jacobian))
     }
 }
 
 /// Trajectories at least this long are processed on the rayon pool.
 pub const PARALLEL_MIN_FRAMES: usize = 64;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TOY: &str = r#"<robot name="toy">
+      <link name="base"/><link name="a"/><link name="b"/><link name="c"/>
+      <joint name="j1" type="revolute"><parent link="base"/><child link="a"/>
+        <origin xyz="0 0 0.5" rpy="0.1 0.2 0.3"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="j2" type="prismatic"><parent link="a"/><child link="b"/>
+        <origin xyz="0.3 0 0"/><axis xyz="1 0 0"/><limit lower="0" upper="0.2" effort="1" velocity="1"/></joint>
+      <joint name="j3" type="continuous"><parent link="b"/><child link="c"/>
+        <origin xyz="0 0.1 0" rpy="0 0 1.0"/><axis xyz="0 0 1"/></joint>
+    </robot>"#;
+
+    fn toy() -> Kinematics {
+        let names: Vec<String> = ["j1", "j2", "j3"].iter().map(|s| s.to_string()).collect();
+        Kinematics::from_urdf_str(TOY, &names).expect("toy parses")
+    }
+
+    fn qpos_from_euler(
+        position: [f64; 3],
+        roll: f64,
+        pitch: f64,
+        yaw: f64,
+        joints: &[f64],
+    ) -> Vec<f64> {
+        let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+        let mut qpos = vec![position[0], position[1], position[2], q.w, q.i, q.j, q.k];
+        qpos.extend_from_slice(joints);
+        qpos
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences_for_every_dof() {
+        let model = toy();
+        let frame = Frame {
+            link: model.link_index("c").unwrap(),
+            link_from_frame: Isometry3::translation(0.05, -0.02, 0.1),
+        };
+        let dofs = [
+            Dof::RootX,
+            Dof::RootY,
+            Dof::RootZ,
+            Dof::RootRoll,
+            Dof::RootPitch,
+            Dof::RootYaw,
+            Dof::Joint(0),
+            Dof::Joint(1),
+            Dof::Joint(2),
+        ];
+        let coordinates = [0.1, -0.2, 0.3, 0.2, -0.3, 0.4, 0.5, 0.1, -0.7];
+        let make = |c: &[f64]| qpos_from_euler([c[0], c[1], c[2]], c[3], c[4], c[5], &c[6..]);
+        let (_, jacobian) = model
+            .frame_jacobian(&make(&coordinates), &frame, &dofs)
+            .unwrap();
+        let step = 1e-6;
+        for (column, _) in dofs.iter().enumerate() {
+            let mut plus = coordinates;
+            let mut minus = coordinates;
+            plus[column] += step;
+            minus[column] -= step;
+            let p = model.frame_pose(&make(&plus), &frame).unwrap();
+            let m = model.frame_pose(&make(&minus), &frame).unwrap();
+            let linear = (p.translation.vector - m.translation.vector) / (2.0 * step);
+            let angular = (p.rotation * m.rotation.inverse()).scaled_axis() / (2.0 * step);
+            for row in 0..3 {
+                assert!(
+                    (jacobian[6 * column + row] - linear[row]).abs() < 1e-7,
+                    "linear {column} {row}"
+                );
+                assert!(
+                    (jacobian[6 * column + 3 + row] - angular[row]).abs() < 1e-7,
+                    "angular {column} {row}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn forward_kinematics_closed_form() {
+        let model = toy();
+        let qpos = qpos_from_euler([0.0; 3], 0.0, 0.0, 0.0, &[0.0, 0.15, 0.0]);
+        let poses = model.forward_kinematics(&qpos).unwrap();
+        let a = UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3);
+        let expected_b = Vector3::new(0.0, 0.0, 0.5) + a * Vector3::new(0.45, 0.0, 0.0);
+        assert!(
+            (poses[model.link_index("b").unwrap()].translation.vector - expected_b).norm() < 1e-14
+        );
+    }
+
+    #[test]
+    fn bad_inputs_are_errors_not_panics() {
+        let model = toy();
+        assert!(matches!(
+            model.forward_kinematics(&[0.0; 5]),
+            Err(Error::Shape { .. })
+        ));
+        let mut qpos = qpos_from_euler([0.0; 3], 0.0, 0.0, 0.0, &[0.0; 3]);
+        qpos[8] = f64::NAN;
+        assert!(matches!(
+            model.forward_kinematics(&qpos),
+            Err(Error::NonFinite { index: 8, .. })
+        ));
+        assert!(matches!(
+            Kinematics::from_urdf_str("<robot", &[]),
+            Err(Error::Urdf { .. })
+        ));
+        let names = vec!["nope".to_string()];
+        assert!(matches!(
+            Kinematics::from_urdf_str(TOY, &names),
+            Err(Error::UnknownName { .. })
+        ));
+        let frame = Frame {
+            link: 99,
+            link_from_frame: Isometry3::identity(),
+        };
+        let qpos = qpos_from_euler([0.0; 3], 0.0, 0.0, 0.0, &[0.0; 3]);
+        assert!(model.frame_pose(&qpos, &frame).is_err());
+        assert!(model
+            .frame_jacobian(
+                &qpos,
+                &Frame {
+                    link: 0,
+                    link_from_frame: Isometry3::identity()
+                },
+                &[Dof::Joint(7)]
+            )
+            .is_err());
+    }
+}

@@ -20,7 +20,10 @@ pub fn write_matrix(pose: &Isometry3<f64>, mut out: ArrayViewMut2<'_, f64>) {
 /// Reads a 4×4 homogeneous matrix (rotation re-orthonormalised through a quaternion).
 pub fn read_matrix(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
     if m.shape() != [4, 4] {
-        return Err(ShapeError::new_err(format!("{name}: expected (4, 4), got {:?}", m.shape())));
+        return Err(ShapeError::new_err(format!(
+            "{name}: expected (4, 4), got {:?}",
+            m.shape()
+        )));
     }
     let mut matrix = Matrix4::<f64>::zeros();
     for r in 0..4 {
@@ -28,7 +31,8 @@ pub fn read_matrix(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64
             matrix[(r, c)] = m[[r, c]];
         }
     }
-    let rotation = nalgebra::Rotation3::from_matrix_unchecked(matrix.fixed_view::<3, 3>(0, 0).into_owned());
+    let rotation =
+        nalgebra::Rotation3::from_matrix_unchecked(matrix.fixed_view::<3, 3>(0, 0).into_owned());
     Ok(Isometry3::from_parts(
         nalgebra::Translation3::new(matrix[(0, 3)], matrix[(1, 3)], matrix[(2, 3)]),
         nalgebra::UnitQuaternion::from_rotation_matrix(&rotation),
@@ -65,4 +69,3 @@ pub fn expect_last_dim(name: &str, shape: &[usize], width: usize) -> PyResult<()
     }
     Ok(())
 }
-

@@ -20,7 +20,10 @@ pub struct Humanoid {
 }
 
 fn joint_indices(kinematics: &Kinematics, names: &[String]) -> PyResult<Vec<usize>> {
-    names.iter().map(|n| kinematics.joint_index(n).py()).collect()
+    names
+        .iter()
+        .map(|n| kinematics.joint_index(n).py())
+        .collect()
 }
 
 #[pymethods]
@@ -44,11 +47,17 @@ impl Humanoid {
         let hands = [
             Frame {
                 link: kinematics.link_index(left_hand_link).py()?,
-                link_from_frame: read_matrix("left_link_from_frame", left_link_from_frame.as_array())?,
+                link_from_frame: read_matrix(
+                    "left_link_from_frame",
+                    left_link_from_frame.as_array(),
+                )?,
             },
             Frame {
                 link: kinematics.link_index(right_hand_link).py()?,
-                link_from_frame: read_matrix("right_link_from_frame", right_link_from_frame.as_array())?,
+                link_from_frame: read_matrix(
+                    "right_link_from_frame",
+                    right_link_from_frame.as_array(),
+                )?,
             },
         ];
         let reduced = ReducedState {
@@ -70,7 +79,11 @@ impl Humanoid {
     /// Link names, root first (topological order).
     #[getter]
     fn link_names(&self) -> Vec<String> {
-        self.inner.kinematics.link_names().map(str::to_owned).collect()
+        self.inner
+            .kinematics
+            .link_names()
+            .map(str::to_owned)
+            .collect()
     }
 
     /// `(n_joints, 2)` lower/upper limits (rad or m; ±inf for continuous joints).
@@ -118,22 +131,37 @@ impl Humanoid {
         let count = kinematics.link_count();
         let selection: Vec<usize> = links.unwrap_or_else(|| (0..count).collect());
         if let Some(bad) = selection.iter().find(|&&l| l >= count) {
-            return Err(ShapeError::new_err(format!("links: index {bad} out of range ({count} links)")));
+            return Err(ShapeError::new_err(format!(
+                "links: index {bad} out of range ({count} links)"
+            )));
         }
-        let poses = py.detach(|| kinematics.forward_kinematics_batch(&data)).py()?;
+        let poses = py
+            .detach(|| kinematics.forward_kinematics_batch(&data))
+            .py()?;
         let frames = data.len() / kinematics.qpos_len();
         let mut out = Array4::<f64>::zeros((frames, selection.len(), 4, 4));
         for t in 0..frames {
             for (k, &link) in selection.iter().enumerate() {
-                write_matrix(&poses[t * count + link], out.index_axis_mut(Axis(0), t).index_axis_mut(Axis(0), k));
+                write_matrix(
+                    &poses[t * count + link],
+                    out.index_axis_mut(Axis(0), t).index_axis_mut(Axis(0), k),
+                );
             }
         }
-        let out = if shape.len() == 1 { out.index_axis_move(Axis(0), 0).into_dyn() } else { out.into_dyn() };
+        let out = if shape.len() == 1 {
+            out.index_axis_move(Axis(0), 0).into_dyn()
+        } else {
+            out.into_dyn()
+        };
         Ok(out.into_pyarray(py))
     }
 
     /// World poses of both hand contact frames: `(36,)` → `(2, 4, 4)`; `(T, 36)` → `(T, 2, 4, 4)`.
-    fn hand_poses<'py>(&self, py: Python<'py>, qpos: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn hand_poses<'py>(
+        &self,
+        py: Python<'py>,
+        qpos: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let width = self.inner.kinematics.qpos_len();
         let shape = qpos.shape().to_vec();
         expect_last_dim("qpos", &shape, width)?;
@@ -153,7 +181,7 @@ impl Humanoid {
                 data.chunks_exact(width)
                     .enumerate()
                     .map(|(t, row)| {
-                        inner.kinematics.check_qpos(&format!("qpos[{t}]"), row)?;
+                        inner.kinematics.check_qpos_row(t, row)?;
                         Ok(inner.hand_poses_unchecked(row))
                     })
                     .collect()
@@ -162,7 +190,10 @@ impl Humanoid {
         let mut out = Array4::<f64>::zeros((frames, 2, 4, 4));
         for (t, pair) in poses.iter().enumerate() {
             for (k, pose) in pair.iter().enumerate() {
-                write_matrix(pose, out.index_axis_mut(Axis(0), t).index_axis_mut(Axis(0), k));
+                write_matrix(
+                    pose,
+                    out.index_axis_mut(Axis(0), t).index_axis_mut(Axis(0), k),
+                );
             }
         }
         Ok(out.into_dyn().into_pyarray(py))
@@ -170,7 +201,11 @@ impl Humanoid {
 
     /// Jacobians of both hand frames w.r.t. the reduced state: `(2, 6, n)`, rows `[v; ω]`
     /// in the world frame (n = 19 for the G1).
-    fn hand_jacobian<'py>(&self, py: Python<'py>, qpos: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    fn hand_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        qpos: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let shape = qpos.shape().to_vec();
         if shape.len() != 1 {
             return Err(ShapeError::new_err(format!(
@@ -192,7 +227,11 @@ impl Humanoid {
     }
 
     /// Reduced state `(n,)` of a configuration `(36,)`.
-    fn state_from_qpos<'py>(&self, py: Python<'py>, qpos: PyReadonlyArrayDyn<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn state_from_qpos<'py>(
+        &self,
+        py: Python<'py>,
+        qpos: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let state = with_slice(&qpos, |q| self.inner.state_from_qpos(q)).py()?;
         Ok(Array1::from(state).into_pyarray(py))
     }
@@ -210,4 +249,3 @@ impl Humanoid {
         Ok(Array1::from(qpos).into_pyarray(py))
     }
 }
-

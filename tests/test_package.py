@@ -1,0 +1,42 @@
+"""Package surface and the vendored assets."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+import genhoi
+
+
+def test_every_exported_name_exists():
+    for name in genhoi.__all__:
+        assert hasattr(genhoi, name), name
+
+
+def test_errors_are_value_errors_where_they_should_be():
+    assert issubclass(genhoi.ShapeError, ValueError) and issubclass(genhoi.ShapeError, genhoi.GenhoiError)
+    assert issubclass(genhoi.UrdfError, genhoi.GenhoiError)
+    assert issubclass(genhoi.UnknownNameError, KeyError)
+
+
+def test_assets_ship_in_the_package():
+    robot = genhoi.Robot.g1()
+    assert robot.urdf_path.is_file() and robot.mjcf_path.is_file()
+    folder = robot.mjcf_path.parent
+    assert (folder / "LICENSE").is_file() and (folder / "README.md").is_file()
+    size = sum(p.stat().st_size for p in folder.parent.rglob("*") if p.is_file())
+    assert size < 20 * 1024 * 1024
+
+
+def test_mjcf_compiles_and_steps_one_second_without_warnings(g1_mujoco):
+    model = g1_mujoco
+    data = mujoco.MjData(model)
+    mujoco.mj_resetData(model, data)
+    # hold a standing posture with PD through the motors so the second is meaningful
+    target = np.zeros(model.nu)
+    for _ in range(int(1.0 / model.opt.timestep)):
+        data.ctrl[:] = np.clip(100.0 * (target - data.qpos[7:]) - 2.0 * data.qvel[6:], *model.actuator_ctrlrange.T)
+        mujoco.mj_step(model, data)
+    assert all(data.warning[i].number == 0 for i in range(len(data.warning)))
+    assert np.isfinite(data.qpos).all()
+    assert model.nq == 36 and model.nu == 29
