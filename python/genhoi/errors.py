@@ -40,6 +40,22 @@ class FileFormatError(InvalidInputError):
     """A file could not be parsed in the expected format."""
 
 
+class ExtractionError(GenhoiError):
+    """Constraint extraction (key frame, depth, hands, contacts) could not produce a trustworthy answer."""
+
+
+class KeyframeSelectionError(ExtractionError):
+    """No key frame could be chosen (e.g. a VLM kept answering with no usable frame index)."""
+
+
+class DepthFitError(ExtractionError):
+    """The metric scale of a relative depth map could not be recovered (e.g. too few object pixels)."""
+
+
+class HandDetectionError(ExtractionError):
+    """The hands could not be located in a frame (e.g. an empty hand mask, no hand keypoints)."""
+
+
 __all__ = [
     "GenhoiError",
     "InvalidInputError",
@@ -48,4 +64,8 @@ __all__ = [
     "UrdfError",
     "UnknownNameError",
     "FileFormatError",
+    "ExtractionError",
+    "KeyframeSelectionError",
+    "DepthFitError",
+    "HandDetectionError",
 ]

@@ -1,0 +1,252 @@
+"""Key-frame selection: sampling, the labelled composite, the VLM client (against a loopback server),
+answer parsing and the offline selector on synthetic hand tracks."""
+
+from __future__ import annotations
+
+import base64
+import json
+import threading
+from dataclasses import dataclass
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+import cv2
+import numpy as np
+import pytest
+
+from genhoi.errors import InvalidInputError, KeyframeSelectionError, UnknownNameError
+from genhoi.hands import HandDetections, HandDetector, HandKeypoint
+from genhoi.keyframe import (
+    KeyframeChoice,
+    KeyframeSampling,
+    OfflineKeyframeSelector,
+    VlmKeyframeSelector,
+    get_keyframe_selector,
+    make_composite,
+    parse_tile_index,
+)
+
+
+@dataclass
+class FakeVideo:
+    frames: np.ndarray
+    fps: float
+
+
+def numbered_video(count=150, fps=30.0, height=48, width=64):
+    """Each frame's pixel values encode its index (R = index % 256, G = index // 256)."""
+    frames = np.zeros((count, height, width, 3), dtype=np.uint8)
+    frames[..., 0] = (np.arange(count) % 256)[:, None, None]
+    frames[..., 1] = (np.arange(count) // 256)[:, None, None]
+    frames[..., 2] = 128
+    return FakeVideo(frames, fps)
+
+
+def test_sampling_last_three_seconds_every_half_second():
+    indices = KeyframeSampling().frame_indices(150, 30.0)
+    np.testing.assert_array_equal(indices, [60, 75, 90, 105, 120, 135])
+    indices = KeyframeSampling(window_s=2.0, interval_s=0.25).frame_indices(120, 24.0)
+    np.testing.assert_array_equal(indices, np.rint(np.arange(3.0, 5.0 - 1e-9, 0.25) * 24).astype(int))
+    # shorter than the window: starts at the first frame
+    np.testing.assert_array_equal(KeyframeSampling().frame_indices(30, 30.0), [0, 15])
+    with pytest.raises(InvalidInputError, match="window_s"):
+        KeyframeSampling(window_s=0)
+    with pytest.raises(InvalidInputError, match="video"):
+        KeyframeSampling().frame_indices(0, 30.0)
+
+
+def test_composite_tiles_in_temporal_order_with_labels():
+    video = numbered_video()
+    indices = KeyframeSampling().frame_indices(150, 30.0)
+    composite = make_composite(video.frames, indices, 30.0, tile_width=None)
+    assert composite.image.shape == (2 * 48, 3 * 64, 3)
+    for tile, box in enumerate(composite.tile_boxes):
+        x0, y0, x1, y1 = box
+        patch = composite.image[y0:y1, x0:x1]
+        # bottom-right corner is untouched by the label and holds the frame's own value
+        assert patch[-1, -1, 0] == indices[tile] % 256
+        # the label area is drawn (black box with white text)
+        label = patch[:14, :14]
+        assert label.max() == 255 and label.min() == 0
+    # different labels are drawn differently
+    first = composite.image[:14, :14]
+    second = composite.image[:14, 64:78]
+    assert not np.array_equal(first, second)
+    marked = composite.marked(4)
+    x0, y0, x1, y1 = composite.tile_boxes[4]
+    assert not np.array_equal(marked[y0:y1, x0:x1], composite.image[y0:y1, x0:x1])
+    np.testing.assert_array_equal(marked[: composite.tile_boxes[0][3]], composite.image[: composite.tile_boxes[0][3]])
+    # PNG round trip
+    decoded = cv2.imdecode(np.frombuffer(base64.b64decode(composite.png_base64()), np.uint8), cv2.IMREAD_COLOR)
+    np.testing.assert_array_equal(decoded[..., ::-1], composite.image)
+
+
+def test_choice_maps_tile_to_video_and_trajectory_frames():
+    video = numbered_video(count=120, fps=24.0)
+    indices = KeyframeSampling().frame_indices(120, 24.0)
+    composite = make_composite(video.frames, indices, 24.0, tile_width=32)
+    choice = KeyframeChoice.from_tile(2, composite)
+    assert choice.video_frame == indices[2] == 72
+    assert choice.time_s == pytest.approx(3.0)
+    assert choice.trajectory_frame == 90  # 3.0 s at 30 fps
+    assert KeyframeChoice.from_tile(5, composite, trajectory_length=100).trajectory_frame == min(99, round(
+        indices[5] / 24 * 30))
+    with pytest.raises(InvalidInputError, match="tile_index"):
+        KeyframeChoice.from_tile(6, composite)
+
+
+@pytest.mark.parametrize(
+    "answer, expected",
+    [
+        ("3", 3), (" 3\n", 3), ("Frame 3.", 3), ("The answer is **2**", 2), ("index: 4 (0-based)", 4),
+        ("<think>maybe 1 or 5</think>5", 5), ("three", 3), ("Frame three", 3),
+        ("7", None), ("-1", None), ("I cannot tell.", None), ("", None), ("between 2 and 4", None),
+        ("2.5", None), ("frame 9", None),
+    ],
+)
+def test_parse_tile_index(answer, expected):
+    assert parse_tile_index(answer, 6) == expected
+
+
+class _ChatServer:
+    """A loopback server answering ``POST /chat/completions`` with scripted answers."""
+
+    def __init__(self, answers):
+        self.answers = list(answers)
+        self.requests = []
+        outer = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def do_POST(self):  # noqa: N802 - http.server API
+                body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+                outer.requests.append({"path": self.path, "body": body,
+                                       "authorization": self.headers.get("Authorization")})
+                answer = outer.answers.pop(0) if outer.answers else "no idea"
+                if answer is None:
+                    payload, status = {"error": {"message": "boom", "type": "server_error"}}, 400
+                else:
+                    payload, status = {
+                        "id": "chatcmpl-test", "object": "chat.completion", "created": 0, "model": body["model"],
+                        "choices": [{"index": 0, "finish_reason": "stop",
+                                     "message": {"role": "assistant", "content": answer}}],
+                        "usage": {"prompt_tokens": 1, "completion_tokens": 1, "total_tokens": 2},
+                    }, 200
+                data = json.dumps(payload).encode()
+                self.send_response(status)
+                self.send_header("Content-Type", "application/json")
+                self.send_header("Content-Length", str(len(data)))
+                self.end_headers()
+                self.wfile.write(data)
+
+            def log_message(self, *args):
+                pass
+
+        self.server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
+
+    @property
+    def url(self):
+        return f"http://127.0.0.1:{self.server.server_address[1]}/api/v3"
+
+    def __enter__(self):
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def test_vlm_selector_against_loopback_server():
+    video = numbered_video()
+    with _ChatServer(["Frame 2."]) as server:
+        selector = VlmKeyframeSelector(model="doubao-seed-test", base_url=server.url, api_key="secret-key",
+                                       tile_width=64)
+        choice = selector.select(video)
+    assert choice.tile_index == 2 and choice.video_frame == 90 and choice.trajectory_frame == 90
+    assert choice.time_s == pytest.approx(3.0)
+    (request,) = server.requests
+    assert request["path"] == "/api/v3/chat/completions"
+    assert request["authorization"] == "Bearer secret-key"
+    body = request["body"]
+    assert body["model"] == "doubao-seed-test"
+    text, image = body["messages"][0]["content"]
+    assert "earliest frame in which both hands" in text["text"] and "only the index" in text["text"]
+    assert "0 to 5" in text["text"]
+    url = image["image_url"]["url"]
+    assert url.startswith("data:image/png;base64,")
+    decoded = cv2.imdecode(np.frombuffer(base64.b64decode(url.split(",", 1)[1]), np.uint8), cv2.IMREAD_COLOR)
+    np.testing.assert_array_equal(decoded[..., ::-1], selector.last_composite.image)
+
+
+def test_vlm_selector_retries_then_raises(monkeypatch):
+    video = numbered_video()
+    with _ChatServer(["I think it is frame 12", "4"]) as server:
+        selector = VlmKeyframeSelector(model="m", base_url=server.url, api_key="k", attempts=3, tile_width=64)
+        assert selector.select(video).tile_index == 4
+    assert len(server.requests) == 2 and selector.answers == ["I think it is frame 12", "4"]
+    with _ChatServer(["none of them", "between 1 and 3", "99"]) as server:
+        selector = VlmKeyframeSelector(model="m", base_url=server.url, api_key="k", attempts=3, tile_width=64)
+        with pytest.raises(KeyframeSelectionError, match="after 3 attempts"):
+            selector.select(video)
+    assert len(server.requests) == 3
+    with _ChatServer([None]) as server:
+        selector = VlmKeyframeSelector(model="m", base_url=server.url, api_key="k", sdk_retries=0, tile_width=64)
+        with pytest.raises(KeyframeSelectionError, match="request"):
+            selector.select(video)
+
+
+def test_vlm_configuration_from_environment(monkeypatch):
+    monkeypatch.delenv("GENHOI_VLM_MODEL", raising=False)
+    monkeypatch.delenv("GENHOI_VLM_API_KEY", raising=False)
+    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
+    with pytest.raises(InvalidInputError, match="GENHOI_VLM_MODEL"):
+        VlmKeyframeSelector(api_key="k")
+    monkeypatch.setenv("GENHOI_VLM_MODEL", "gpt-test")
+    with pytest.raises(InvalidInputError, match="GENHOI_VLM_API_KEY"):
+        VlmKeyframeSelector()
+    monkeypatch.setenv("OPENAI_API_KEY", "from-env")
+    monkeypatch.setenv("GENHOI_VLM_BASE_URL", "http://127.0.0.1:1/v1")
+    selector = get_keyframe_selector("vlm")
+    assert selector.model == "gpt-test" and selector.base_url == "http://127.0.0.1:1/v1"
+    with pytest.raises(UnknownNameError):
+        get_keyframe_selector("oracle")
+
+
+class ScriptedHands(HandDetector):
+    """Hand points from a script ``{frame_index: (left (2,), right (2,))}``."""
+
+    def __init__(self, tracks, shape):
+        self.tracks, self.shape = tracks, shape
+
+    def detect(self, image, *, frame_index=None, person_box=None):
+        left, right = self.tracks(frame_index)
+        empty = np.zeros(self.shape, bool)
+        return HandDetections(HandKeypoint(left, 1.0, empty), HandKeypoint(right, 1.0, empty))
+
+
+def test_offline_selector_picks_first_tile_with_both_hands_at_the_object_and_still():
+    height, width = 120, 160
+    video = numbered_video(height=height, width=width)
+    mask = np.zeros((height, width), bool)
+    mask[50:90, 70:100] = True  # the object's silhouette, columns 70..99
+
+    def tracks(frame):  # hands approach from both sides, touch at frame 95, hold, then lift slowly
+        t = min(frame, 95)
+        left = np.array([20 + (68 - 20) * t / 95, 70.0])
+        right = np.array([150 - (150 - 101) * t / 95, 70.0])
+        lift = max(0, frame - 110) * 0.1
+        return left - [0, lift], right - [0, lift]
+
+    selector = OfflineKeyframeSelector(mask, ScriptedHands(tracks, (height, width)), tile_width=64)
+    choice = selector.select(video)
+    # tiles at 60, 75, 90, 105, ...: frame 90 is 2 px short of the silhouette and still moving; 105 holds
+    assert choice.video_frame == 105
+    assert selector.hand_distances.shape == (6, 2)
+
+    def never(frame):
+        return np.array([5.0, 5.0]), np.array([150.0, 5.0])
+
+    with pytest.raises(KeyframeSelectionError, match="both hands"):
+        OfflineKeyframeSelector(mask, ScriptedHands(never, (height, width))).select(video)
+    with pytest.raises(KeyframeSelectionError, match="empty"):
+        OfflineKeyframeSelector(np.zeros_like(mask), ScriptedHands(never, (height, width)))
