@@ -54,14 +54,14 @@ def _check_image(image: np.ndarray) -> np.ndarray:
 
 
 def network_input_size(height: int, width: int, target: int = 518, multiple: int = PATCH_SIZE) -> tuple[int, int]:
-    """Depth Anything's resize rule ("lower bound", keep aspect): scale so the shorter side is ``target``,
-    then round each side to the nearest multiple of ``multiple`` (at least ``target`` rounded up).
-    Returns ``(height, width)``."""
+    """Depth Anything's resize rule (``keep_aspect_ratio``, ``lower_bound``, ``ensure_multiple_of=14``): scale
+    so the shorter side is ``target``, then round each side to the nearest multiple of ``multiple``, rounding
+    up instead when that would fall below ``target``. Returns ``(height, width)``; 480×640 → 518×686."""
     scale = target / min(height, width)
 
     def fit(side: float) -> int:
         value = int(round(side / multiple)) * multiple
-        if value < side:
+        if value < target:
             value = int(np.ceil(side / multiple)) * multiple
         return max(multiple, value)
 
@@ -182,7 +182,10 @@ class FitMethod(enum.Enum):
     """Robust estimator of the scale/shift fit."""
 
     RANSAC = "ransac"  #: 2-point RANSAC, then least squares on the inliers
-    HUBER = "huber"  #: iteratively reweighted least squares with Huber weights (k = 1.345 · MAD scale)
+    #: iteratively reweighted least squares with Huber weights (k = 1.345 · MAD scale) over the RANSAC
+    #: inlier band, started from the RANSAC fit (an M-estimator alone is not robust to the high-leverage
+    #: pixels of a near occluder: they have far larger inverse depth than the object)
+    HUBER = "huber"
 
 
 @dataclass(frozen=True)
@@ -285,7 +288,10 @@ def fit_depth_scale(
     if method is FitMethod.RANSAC:
         scale, shift, inliers = _ransac(x, y, inlier_threshold * float(np.median(y)), iterations, seed)
     elif method is FitMethod.HUBER:
-        scale, shift, inliers = _huber(x, y)
+        threshold = inlier_threshold * float(np.median(y))
+        start_scale, start_shift, band = _ransac(x, y, threshold, iterations, seed)
+        scale, shift, _ = _huber(x[band], y[band], (start_scale, start_shift))
+        inliers = np.abs(y - (scale * x + shift)) <= threshold
     else:  # pragma: no cover - exhaustive over the enum
         raise InvalidInputError(f"method: unknown fit method {method}")
     if not scale > 0:
@@ -336,14 +342,13 @@ def _ransac(x: np.ndarray, y: np.ndarray, threshold: float, iterations: int, see
     return scale, shift, inliers
 
 
-def _huber(x: np.ndarray, y: np.ndarray, k: float = 1.345, iterations: int = 30):
-    scale, shift = _least_squares(x, y)
+def _huber(x: np.ndarray, y: np.ndarray, start: tuple[float, float], k: float = 1.345, iterations: int = 30):
+    scale, shift = start
     weights = np.ones_like(x)
+    floor = 1e-6 * float(np.median(np.abs(y)))  # residuals below this are rounding, not outliers
     for _ in range(iterations):
         residual = y - (scale * x + shift)
-        sigma = 1.4826 * float(np.median(np.abs(residual - np.median(residual))))
-        if sigma <= 1e-15:
-            break
+        sigma = max(1.4826 * float(np.median(np.abs(residual - np.median(residual)))), floor)
         magnitude = np.abs(residual) / (k * sigma)
         weights = np.where(magnitude <= 1.0, 1.0, 1.0 / np.maximum(magnitude, 1e-300))
         new_scale, new_shift = _least_squares(x, y, weights)
