@@ -24,12 +24,47 @@ def _fk(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scene(args: argparse.Namespace) -> int:
+    from .objects import ObjectModel, get_object
+    from .scene import MeshAssets, Scene, export_scene
+
+    if args.object_mesh:
+        model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
+    else:
+        model = get_object(args.object)
+    pose = model.default_pose(args.distance)
+    if args.object_position is not None:
+        pose[:3, 3] = args.object_position
+    from .camera import CameraSpec
+
+    camera = CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation, distance=args.camera_distance)
+    exported = export_scene(Scene(model, pose, camera), args.out, MeshAssets(args.mesh_assets))
+    for path in (exported.first_frame, exported.camera_json, exported.scene_xml):
+        print(path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="genhoi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     fk = sub.add_parser("fk", help="forward kinematics of the G1 hands at a random configuration")
     fk.add_argument("--seed", type=int, default=0)
     fk.set_defaults(handler=_fk)
+    scene = sub.add_parser("scene", help="build the real-to-sim scene: first_frame.png, camera.json, scene.xml")
+    which = scene.add_mutually_exclusive_group(required=True)
+    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), help="a library object")
+    which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
+    scene.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+                       help="world position of the object centroid (m); default: the paper placement")
+    scene.add_argument("--mass", type=float, default=2.0, help="mass of a --object-mesh object (kg)")
+    scene.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
+    scene.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg; 0 = facing the robot)")
+    scene.add_argument("--elevation", type=float, default=20.0, help="camera elevation (deg)")
+    scene.add_argument("--camera-distance", type=float, default=3.5, help="camera distance to the look-at point (m)")
+    scene.add_argument("--mesh-assets", choices=("reference", "copy"), default="reference",
+                       help="scene.xml finds the robot meshes in the installed package, or in a copy in --out")
+    scene.add_argument("--out", required=True, help="output folder")
+    scene.set_defaults(handler=_scene)
     return parser
 
 

@@ -1,0 +1,1 @@
+"""Perception from images: object pose (AprilTag, external estimators)."""

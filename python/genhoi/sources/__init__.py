@@ -1,0 +1,10 @@
+"""Pipeline sources: video sources (``VideoSource``: ``seedance``, ``sim``) and motion sources.
+
+Backends are chosen by name with :func:`get_video_source`.
+"""
+
+from __future__ import annotations
+
+from .video_source import VideoSource, get_video_source, register_video_source, video_source_names
+
+__all__ = ["VideoSource", "get_video_source", "register_video_source", "video_source_names"]
