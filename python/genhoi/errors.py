@@ -40,6 +40,11 @@ class FileFormatError(InvalidInputError):
     """A file could not be parsed in the expected format."""
 
 
+class MeshError(InvalidInputError):
+    """A triangle mesh is unusable (empty, an index out of range, only degenerate faces) or lacks a
+    property a query needs (``contains`` / ``signed_distance`` need a closed mesh)."""
+
+
 __all__ = [
     "GenhoiError",
     "InvalidInputError",
@@ -48,4 +53,5 @@ __all__ = [
     "UrdfError",
     "UnknownNameError",
     "FileFormatError",
+    "MeshError",
 ]

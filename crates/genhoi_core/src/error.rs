@@ -25,17 +25,32 @@ pub enum Error {
     /// A link, joint or frame name that the model does not have.
     #[error("{kind} '{name}' not found in the model")]
     UnknownName { kind: &'static str, name: String },
+    /// A triangle mesh is unusable (empty, a face index out of range, only degenerate faces)
+    /// or lacks a property a query needs (containment needs a closed mesh).
+    #[error("{input}: {reason}")]
+    Mesh { input: String, reason: String },
 }
 
 /// Result alias of the core.
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
-    pub(crate) fn shape(input: &str, expected: impl Into<String>, actual: impl Into<String>) -> Self {
+    pub(crate) fn shape(
+        input: &str,
+        expected: impl Into<String>,
+        actual: impl Into<String>,
+    ) -> Self {
         Error::Shape {
             input: input.to_owned(),
             expected: expected.into(),
             actual: actual.into(),
+        }
+    }
+
+    pub(crate) fn mesh(input: &str, reason: impl Into<String>) -> Self {
+        Error::Mesh {
+            input: input.to_owned(),
+            reason: reason.into(),
         }
     }
 

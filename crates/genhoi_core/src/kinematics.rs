@@ -21,9 +21,15 @@ enum Motion {
     /// Rigidly attached (URDF `fixed`, or a movable joint not in the model's joint list).
     Fixed,
     /// Rotation about a unit axis in the joint frame; `index` into the joint vector.
-    Revolute { axis: Unit<Vector3<f64>>, index: usize },
+    Revolute {
+        axis: Unit<Vector3<f64>>,
+        index: usize,
+    },
     /// Translation along a unit axis in the joint frame.
-    Prismatic { axis: Unit<Vector3<f64>>, index: usize },
+    Prismatic {
+        axis: Unit<Vector3<f64>>,
+        index: usize,
+    },
 }
 
 /// One link in topological order (a parent always precedes its children).
@@ -77,7 +83,10 @@ pub struct Kinematics {
 
 fn isometry_from_pose(pose: &urdf_rs::Pose) -> Isometry3<f64> {
     let rotation = UnitQuaternion::from_euler_angles(pose.rpy[0], pose.rpy[1], pose.rpy[2]);
-    Isometry3::from_parts(Translation3::new(pose.xyz[0], pose.xyz[1], pose.xyz[2]), rotation)
+    Isometry3::from_parts(
+        Translation3::new(pose.xyz[0], pose.xyz[1], pose.xyz[2]),
+        rotation,
+    )
 }
 
 impl Kinematics {
@@ -100,7 +109,10 @@ impl Kinematics {
         let mut parent_joint: std::collections::HashMap<&str, &urdf_rs::Joint> =
             std::collections::HashMap::new();
         for joint in &robot.joints {
-            if parent_joint.insert(joint.child.link.as_str(), joint).is_some() {
+            if parent_joint
+                .insert(joint.child.link.as_str(), joint)
+                .is_some()
+            {
                 return Err(Error::Urdf {
                     reason: format!("link '{}' has two parent joints", joint.child.link),
                 });
@@ -131,7 +143,10 @@ impl Kinematics {
         let joint_index = |name: &str| joint_names.iter().position(|n| n == name);
         for (i, name) in joint_names.iter().enumerate() {
             if joint_names[..i].contains(name) {
-                return Err(Error::invalid("joint_names", format!("'{name}' is listed twice")));
+                return Err(Error::invalid(
+                    "joint_names",
+                    format!("'{name}' is listed twice"),
+                ));
             }
             if !robot.joints.iter().any(|j| &j.name == name) {
                 return Err(Error::UnknownName {
@@ -267,7 +282,11 @@ impl Kinematics {
         if qpos.len() != self.qpos_len() {
             return Err(Error::shape(
                 input,
-                format!("{} values (7 root + {} joints)", self.qpos_len(), self.joint_count()),
+                format!(
+                    "{} values (7 root + {} joints)",
+                    self.qpos_len(),
+                    self.joint_count()
+                ),
                 format!("{}", qpos.len()),
             ));
         }
@@ -339,11 +358,17 @@ impl Kinematics {
         }
         let n = self.links.len();
         let mut out = vec![Isometry3::identity(); qpos.len() / width * n];
-        let work = |(row, poses): (&[f64], &mut [Isometry3<f64>])| self.forward_kinematics_into(row, poses);
+        let work = |(row, poses): (&[f64], &mut [Isometry3<f64>])| {
+            self.forward_kinematics_into(row, poses)
+        };
         if qpos.len() / width >= PARALLEL_MIN_FRAMES {
-            qpos.par_chunks_exact(width).zip(out.par_chunks_exact_mut(n)).for_each(work);
+            qpos.par_chunks_exact(width)
+                .zip(out.par_chunks_exact_mut(n))
+                .for_each(work);
         } else {
-            qpos.chunks_exact(width).zip(out.chunks_exact_mut(n)).for_each(work);
+            qpos.chunks_exact(width)
+                .zip(out.chunks_exact_mut(n))
+                .for_each(work);
         }
         Ok(out)
     }
@@ -402,7 +427,11 @@ impl Kinematics {
         if frame.link >= self.links.len() {
             return Err(Error::invalid(
                 "frame",
-                format!("link index {} out of range ({} links)", frame.link, self.links.len()),
+                format!(
+                    "link index {} out of range ({} links)",
+                    frame.link,
+                    self.links.len()
+                ),
             ));
         }
         Ok(())
@@ -415,7 +444,10 @@ impl Kinematics {
                 if *index >= self.joint_count() {
                     return Err(Error::invalid(
                         "dofs",
-                        format!("joint index {index} out of range ({} joints)", self.joint_count()),
+                        format!(
+                            "joint index {index} out of range ({} joints)",
+                            self.joint_count()
+                        ),
                     ));
                 }
             }
@@ -482,7 +514,17 @@ impl Kinematics {
     /// World axes of the ZYX-Euler root rotation: (yaw, pitch, roll) axes.
     fn euler_axes(root: &Isometry3<f64>) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
         let (_, _, yaw) = root.rotation.euler_angles();
-        let rz = Matrix3::new(yaw.cos(), -yaw.sin(), 0.0, yaw.sin(), yaw.cos(), 0.0, 0.0, 0.0, 1.0);
+        let rz = Matrix3::new(
+            yaw.cos(),
+            -yaw.sin(),
+            0.0,
+            yaw.sin(),
+            yaw.cos(),
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        );
         let pitch_axis = rz * Vector3::y();
         // Rx(roll) leaves x̂ fixed, so the roll axis is the root's own x axis.
         let roll_axis = root.rotation * Vector3::x();
@@ -502,7 +544,8 @@ impl Kinematics {
         let chain = self.chain(frame.link);
         let mut scratch = vec![Isometry3::identity(); chain.len()];
         let mut jacobian = vec![0.0; 6 * dofs.len()];
-        let pose = self.frame_jacobian_unchecked(qpos, frame, &chain, &mut scratch, dofs, &mut jacobian);
+        let pose =
+            self.frame_jacobian_unchecked(qpos, frame, &chain, &mut scratch, dofs, &mut jacobian);
         Ok((pose, jacobian))
     }
 }

@@ -3,14 +3,18 @@
 //! - [`kinematics`]: URDF tree, forward kinematics, frame Jacobians of a floating-base humanoid.
 //! - [`reduced`]: the paper's reduced terminal state `[x, y, z, yaw, waist_pitch, q_L, q_R]`
 //!   and the two-hand [`Humanoid`] model built on it.
+//! - [`mesh`]: triangle-mesh queries on parry (closest point, first/last/all ray hits,
+//!   containment, signed distance), single and batched, mesh or world frame.
 //!
 //! Conventions: SI units; `qpos` is MuJoCo's layout (root position, root quaternion wxyz,
 //! joints in model order); Jacobians are world-frame, rows `[linear; angular]`.
 
 pub mod error;
 pub mod kinematics;
+pub mod mesh;
 pub mod reduced;
 
 pub use error::{Error, Result};
 pub use kinematics::{Dof, Frame, Kinematics};
+pub use mesh::{ClosestPoint, Mesh, MeshInWorld, RayHit, Topology, Winding};
 pub use reduced::{Hand, HandJacobians, Humanoid, ReducedState};

@@ -40,7 +40,13 @@ impl ReducedState {
 
     /// The degrees of freedom in state order.
     pub fn dofs(&self) -> Vec<Dof> {
-        let mut dofs = vec![Dof::RootX, Dof::RootY, Dof::RootZ, Dof::RootYaw, Dof::Joint(self.waist_pitch)];
+        let mut dofs = vec![
+            Dof::RootX,
+            Dof::RootY,
+            Dof::RootZ,
+            Dof::RootYaw,
+            Dof::Joint(self.waist_pitch),
+        ];
         dofs.extend(self.left_arm.iter().map(|&j| Dof::Joint(j)));
         dofs.extend(self.right_arm.iter().map(|&j| Dof::Joint(j)));
         dofs
@@ -64,7 +70,10 @@ impl ReducedState {
                 ));
             }
             if joints[..k].contains(&j) {
-                return Err(Error::invalid("reduced_state", format!("joint index {j} appears twice")));
+                return Err(Error::invalid(
+                    "reduced_state",
+                    format!("joint index {j} appears twice"),
+                ));
             }
         }
         Ok(())
@@ -131,7 +140,10 @@ impl Humanoid {
             kinematics.check_frame(frame)?;
         }
         reduced.check(kinematics.joint_count())?;
-        let chains = [kinematics.chain(hands[0].link), kinematics.chain(hands[1].link)];
+        let chains = [
+            kinematics.chain(hands[0].link),
+            kinematics.chain(hands[1].link),
+        ];
         let dofs = reduced.dofs();
         Ok(Self {
             kinematics,
@@ -171,10 +183,22 @@ impl Humanoid {
     ) -> [Isometry3<f64>; 2] {
         let [left, right] = jacobians;
         [
-            self.kinematics
-                .frame_jacobian_unchecked(qpos, &self.hands[0], &self.chains[0], scratch, &self.dofs, left),
-            self.kinematics
-                .frame_jacobian_unchecked(qpos, &self.hands[1], &self.chains[1], scratch, &self.dofs, right),
+            self.kinematics.frame_jacobian_unchecked(
+                qpos,
+                &self.hands[0],
+                &self.chains[0],
+                scratch,
+                &self.dofs,
+                left,
+            ),
+            self.kinematics.frame_jacobian_unchecked(
+                qpos,
+                &self.hands[1],
+                &self.chains[1],
+                scratch,
+                &self.dofs,
+                right,
+            ),
         ]
     }
 

@@ -11,6 +11,7 @@ import_exception!(genhoi.errors, NonFiniteError);
 import_exception!(genhoi.errors, InvalidInputError);
 import_exception!(genhoi.errors, UrdfError);
 import_exception!(genhoi.errors, UnknownNameError);
+import_exception!(genhoi.errors, MeshError);
 
 /// Converts a core error into the matching Python exception. No wildcard arm: a new
 /// variant must be mapped here.
@@ -22,6 +23,7 @@ pub fn to_py(error: Error) -> PyErr {
         Error::InvalidValue { .. } => InvalidInputError::new_err(message),
         Error::Urdf { .. } => UrdfError::new_err(message),
         Error::UnknownName { .. } => UnknownNameError::new_err(message),
+        Error::Mesh { .. } => MeshError::new_err(message),
     }
 }
 

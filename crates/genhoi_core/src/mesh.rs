@@ -1,0 +1,1227 @@
+//! Triangle-mesh queries for contact geometry: closest point, first / last / all ray hits,
+//! containment and signed distance, single and batched (rayon), in the mesh frame or in the
+//! world frame through the object pose.
+//!
+//! # Backend: parry3d-f64 0.25.3, deliberately
+//!
+//! The queries run on [parry](https://parry.rs)'s `TriMesh` and its BVH. parry moved its math
+//! types from nalgebra to glam at 0.26; 0.25.3 is its last nalgebra-based release and it uses
+//! nalgebra 0.34, the same version as the rest of this crate, so parry's `Point<f64>`,
+//! `Vector<f64>` and `Isometry<f64>` *are* our `nalgebra::Point3<f64>`, `Vector3<f64>`,
+//! `Isometry3<f64>` and no conversion boundary is needed. Moving to parry ≥ 0.26 would need a
+//! glam ↔ nalgebra conversion module placed here, at the only place parry is used.
+//!
+//! # Validation and degenerate faces
+//!
+//! [`Mesh::new`] rejects empty inputs, non-finite coordinates ([`Error::NonFinite`]) and face
+//! indices out of range ([`Error::Mesh`]). A face is *degenerate* when two of its indices are
+//! equal or its area is numerically zero (`|(b − a) × (c − a)| ≤ ε · longest_edge²`, ε the f64
+//! machine epsilon). Degenerate faces are kept in [`Mesh::faces`] (so face indices stay the
+//! caller's), reported by [`Mesh::degenerate_faces`], and left out of every query: they have no
+//! area, so on a closed mesh they carry no surface point that their neighbours do not, and they
+//! have no normal to decide inside/outside with. A mesh whose faces are all degenerate is an
+//! [`Error::Mesh`].
+//!
+//! # Closed meshes and how "inside" is decided
+//!
+//! Vertices with bit-identical coordinates are merged (as STL files duplicate them). The mesh is
+//! [`Topology::Closed`] when, over its non-degenerate faces, every undirected edge is used by
+//! exactly two faces that traverse it in opposite directions (watertight and consistently
+//! wound); otherwise it is [`Topology::Open`]. A closed mesh with negative signed volume
+//! (inward-facing winding) is re-wound internally ([`Winding::Inward`]) so its normals point out.
+//!
+//! Inside/outside is decided with angle-weighted **pseudo-normals** (Bærentzen & Aanæs, 2005):
+//! the mesh is handed to parry with `TriMeshFlags::ORIENTED`, and a query point `p` with closest
+//! surface point `c` is inside iff `(p − c) · n ≤ 0`, `n` being the face normal, the edge
+//! pseudo-normal or the vertex pseudo-normal depending on which feature `c` lies on. This is
+//! exact for closed, consistently oriented, non-self-intersecting meshes and costs nothing over
+//! the closest-point query. Points on the surface count as inside. For open meshes
+//! [`ClosestPoint::inside`] is always `false` and [`Mesh::contains`] /
+//! [`Mesh::signed_distance`] fail with [`Error::Mesh`].
+//!
+//! # Conventions
+//!
+//! Metres; ray directions need not be unit length (they are normalised) and ray distances are
+//! metric along the ray; `max_distance` may be `f64::INFINITY`. Signed distance is negative
+//! inside. World-frame queries take `world_from_mesh` (the object pose) through
+//! [`Mesh::in_world`]; their inputs and outputs are world-frame, distances are frame-free.
+//! Batched forms take flat `[x0, y0, z0, x1, …]` slices and run in parallel with rayon once
+//! there are at least [`PARALLEL_MIN_QUERIES`] queries.
+
+use std::collections::HashMap;
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use parry3d_f64::bounding_volume::BoundingVolume;
+use parry3d_f64::partitioning::BvhNode;
+use parry3d_f64::query::{PointQueryWithLocation, Ray, RayCast};
+use parry3d_f64::shape::{CompositeShapeRef, TriMesh, TriMeshFlags};
+use rayon::prelude::*;
+
+use crate::error::{check_finite, Error, Result};
+
+/// Batches smaller than this run on the calling thread (rayon's fork/join costs more).
+pub const PARALLEL_MIN_QUERIES: usize = 64;
+
+/// Whether the mesh bounds a volume.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Topology {
+    /// Watertight and consistently wound: containment and signed distance are defined.
+    Closed,
+    /// Has boundary edges, non-manifold edges or inconsistent winding.
+    Open,
+}
+
+/// The winding of the faces as given, for a closed mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Winding {
+    /// Counter-clockwise seen from outside (positive signed volume): used as given.
+    Outward,
+    /// Clockwise seen from outside (negative volume): re-wound internally for the queries.
+    Inward,
+    /// Not defined: the mesh is open.
+    Undefined,
+}
+
+/// The closest surface point to a query point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClosestPoint {
+    /// The surface point (same frame as the query).
+    pub point: Point3<f64>,
+    /// Unsigned distance from the query point to `point` (m).
+    pub distance: f64,
+    /// Index of the face (into [`Mesh::faces`]) that holds `point`.
+    pub triangle: u32,
+    /// The query point is inside the closed mesh (or on its surface); always `false` when open.
+    pub inside: bool,
+}
+
+impl ClosestPoint {
+    /// Distance signed negative inside.
+    pub fn signed_distance(&self) -> f64 {
+        if self.inside {
+            -self.distance
+        } else {
+            self.distance
+        }
+    }
+}
+
+/// An intersection of a ray with the mesh surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayHit {
+    /// The intersection point (same frame as the ray).
+    pub point: Point3<f64>,
+    /// Metric distance from the ray origin along the (normalised) direction (m).
+    pub distance: f64,
+    /// Index of the face (into [`Mesh::faces`]) that was hit.
+    pub triangle: u32,
+}
+
+/// A validated triangle mesh with its BVH (see the module docs).
+#[derive(Clone)]
+pub struct Mesh {
+    vertices: Vec<Point3<f64>>,
+    faces: Vec<[u32; 3]>,
+    degenerate_faces: Vec<u32>,
+    face_of_triangle: Vec<u32>,
+    topology: Topology,
+    winding: Winding,
+    trimesh: TriMesh,
+}
+
+impl std::fmt::Debug for Mesh {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Mesh")
+            .field("vertices", &self.vertices.len())
+            .field("faces", &self.faces.len())
+            .field("degenerate_faces", &self.degenerate_faces.len())
+            .field("topology", &self.topology)
+            .field("winding", &self.winding)
+            .finish()
+    }
+}
+
+fn is_degenerate(a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>) -> bool {
+    let longest = (b - a)
+        .norm_squared()
+        .max((c - b).norm_squared())
+        .max((a - c).norm_squared());
+    let doubled_area = (b - a).cross(&(c - a)).norm();
+    doubled_area <= f64::EPSILON * longest
+}
+
+fn position_key(p: &Point3<f64>) -> [u64; 3] {
+    // `+ 0.0` folds −0.0 into +0.0 so both merge.
+    [
+        (p.x + 0.0).to_bits(),
+        (p.y + 0.0).to_bits(),
+        (p.z + 0.0).to_bits(),
+    ]
+}
+
+fn check_ray_inputs(
+    origin: &Point3<f64>,
+    direction: &Vector3<f64>,
+    max_distance: f64,
+) -> Result<Vector3<f64>> {
+    check_finite("origin", origin.coords.as_slice())?;
+    check_finite("direction", direction.as_slice())?;
+    check_max_distance(max_distance)?;
+    unit_direction("direction", direction)
+}
+
+fn check_max_distance(max_distance: f64) -> Result<()> {
+    if max_distance.is_nan() || max_distance < 0.0 {
+        return Err(Error::invalid(
+            "max_distance",
+            format!("must be ≥ 0 (may be inf), got {max_distance}"),
+        ));
+    }
+    Ok(())
+}
+
+fn unit_direction(input: &str, direction: &Vector3<f64>) -> Result<Vector3<f64>> {
+    let norm = direction.norm();
+    if norm <= f64::MIN_POSITIVE || !norm.is_finite() {
+        return Err(Error::invalid(input, "a ray direction has zero length"));
+    }
+    Ok(direction / norm)
+}
+
+fn point_at(values: &[f64], index: usize) -> Point3<f64> {
+    Point3::new(
+        values[3 * index],
+        values[3 * index + 1],
+        values[3 * index + 2],
+    )
+}
+
+fn check_points(input: &str, values: &[f64]) -> Result<usize> {
+    if values.len() % 3 != 0 {
+        return Err(Error::shape(
+            input,
+            "(N, 3) values (a multiple of 3)",
+            values.len().to_string(),
+        ));
+    }
+    check_finite(input, values)?;
+    Ok(values.len() / 3)
+}
+
+/// Maps `f` over `0..count`, in parallel when the batch is large enough.
+fn map_indices<T: Send>(count: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    if count >= PARALLEL_MIN_QUERIES {
+        (0..count).into_par_iter().map(f).collect()
+    } else {
+        (0..count).map(f).collect()
+    }
+}
+
+impl Mesh {
+    /// Builds and validates a mesh from vertices and faces (indices into `vertices`, wound
+    /// counter-clockwise seen from outside for a closed mesh; the reverse is detected).
+    pub fn new(vertices: &[Point3<f64>], faces: &[[u32; 3]]) -> Result<Self> {
+        if vertices.is_empty() {
+            return Err(Error::mesh("vertices", "the mesh has no vertices"));
+        }
+        if faces.is_empty() {
+            return Err(Error::mesh("faces", "the mesh has no faces"));
+        }
+        for (k, v) in vertices.iter().enumerate() {
+            if let Some(axis) = v.coords.iter().position(|c| !c.is_finite()) {
+                return Err(Error::NonFinite {
+                    input: "vertices".to_owned(),
+                    index: 3 * k + axis,
+                });
+            }
+        }
+        let count = vertices.len();
+        for (f, face) in faces.iter().enumerate() {
+            if let Some(&bad) = face.iter().find(|&&i| i as usize >= count) {
+                return Err(Error::mesh(
+                    "faces",
+                    format!("face {f} refers to vertex {bad}, but there are only {count} vertices"),
+                ));
+            }
+        }
+
+        // Merge bit-identical vertices so that shared edges are recognised.
+        let mut unique: Vec<Point3<f64>> = Vec::with_capacity(count);
+        let mut merged_index = Vec::with_capacity(count);
+        let mut seen: HashMap<[u64; 3], u32> = HashMap::with_capacity(count);
+        for v in vertices {
+            let next = unique.len() as u32;
+            let index = *seen.entry(position_key(v)).or_insert(next);
+            if index == next {
+                unique.push(*v);
+            }
+            merged_index.push(index);
+        }
+
+        let mut degenerate_faces = Vec::new();
+        let mut face_of_triangle = Vec::with_capacity(faces.len());
+        let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(faces.len());
+        for (f, face) in faces.iter().enumerate() {
+            let [a, b, c] = face.map(|i| merged_index[i as usize]);
+            if a == b
+                || b == c
+                || a == c
+                || is_degenerate(
+                    &unique[a as usize],
+                    &unique[b as usize],
+                    &unique[c as usize],
+                )
+            {
+                degenerate_faces.push(f as u32);
+            } else {
+                face_of_triangle.push(f as u32);
+                triangles.push([a, b, c]);
+            }
+        }
+        if triangles.is_empty() {
+            return Err(Error::mesh(
+                "faces",
+                format!("all {} faces are degenerate (zero area)", faces.len()),
+            ));
+        }
+
+        let topology = Self::classify(&triangles);
+        let winding = match topology {
+            Topology::Open => Winding::Undefined,
+            Topology::Closed => {
+                let volume: f64 = triangles
+                    .iter()
+                    .map(|t| {
+                        let [a, b, c] = t.map(|i| unique[i as usize].coords);
+                        a.dot(&b.cross(&c))
+                    })
+                    .sum();
+                if volume < 0.0 {
+                    for t in &mut triangles {
+                        t.swap(1, 2);
+                    }
+                    Winding::Inward
+                } else {
+                    Winding::Outward
+                }
+            }
+        };
+        let flags = match topology {
+            Topology::Closed => TriMeshFlags::ORIENTED,
+            Topology::Open => TriMeshFlags::empty(),
+        };
+        let trimesh = TriMesh::with_flags(unique, triangles, flags)
+            .map_err(|e| Error::mesh("faces", format!("parry rejected the mesh: {e}")))?;
+        Ok(Self {
+            vertices: vertices.to_vec(),
+            faces: faces.to_vec(),
+            degenerate_faces,
+            face_of_triangle,
+            topology,
+            winding,
+            trimesh,
+        })
+    }
+
+    /// [`Mesh::new`] from flat arrays: `vertices` `(n, 3)` row-major, `faces` `(m, 3)` row-major
+    /// signed indices (as numpy hands them over); lengths and index ranges are checked.
+    pub fn from_flat(vertices: &[f64], faces: &[i64]) -> Result<Self> {
+        if vertices.len() % 3 != 0 {
+            return Err(Error::shape(
+                "vertices",
+                "(n, 3) values",
+                vertices.len().to_string(),
+            ));
+        }
+        if faces.len() % 3 != 0 {
+            return Err(Error::shape(
+                "faces",
+                "(m, 3) indices",
+                faces.len().to_string(),
+            ));
+        }
+        let points: Vec<Point3<f64>> = vertices
+            .chunks_exact(3)
+            .map(|v| Point3::new(v[0], v[1], v[2]))
+            .collect();
+        let count = points.len();
+        let mut triangles = Vec::with_capacity(faces.len() / 3);
+        for (f, face) in faces.chunks_exact(3).enumerate() {
+            let mut triangle = [0u32; 3];
+            for (slot, &index) in triangle.iter_mut().zip(face) {
+                if index < 0 || index as u64 >= count as u64 {
+                    return Err(Error::mesh(
+                        "faces",
+                        format!("face {f} refers to vertex {index}, but there are only {count} vertices"),
+                    ));
+                }
+                *slot = index as u32;
+            }
+            triangles.push(triangle);
+        }
+        Self::new(&points, &triangles)
+    }
+
+    fn classify(triangles: &[[u32; 3]]) -> Topology {
+        // Per undirected edge: (uses, sum of directions); closed iff every edge is (2, 0).
+        let mut edges: HashMap<(u32, u32), (u32, i32)> =
+            HashMap::with_capacity(triangles.len() * 3 / 2);
+        for t in triangles {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                let (key, direction) = if a < b { ((a, b), 1) } else { ((b, a), -1) };
+                let entry = edges.entry(key).or_insert((0, 0));
+                entry.0 += 1;
+                entry.1 += direction;
+            }
+        }
+        if edges
+            .values()
+            .all(|&(uses, direction)| uses == 2 && direction == 0)
+        {
+            Topology::Closed
+        } else {
+            Topology::Open
+        }
+    }
+
+    /// The vertices as given.
+    pub fn vertices(&self) -> &[Point3<f64>] {
+        &self.vertices
+    }
+
+    /// The faces as given (face indices of query results refer to this list).
+    pub fn faces(&self) -> &[[u32; 3]] {
+        &self.faces
+    }
+
+    /// Indices of the faces left out of the queries because they have no area.
+    pub fn degenerate_faces(&self) -> &[u32] {
+        &self.degenerate_faces
+    }
+
+    /// Closed or open (see the module docs).
+    pub fn topology(&self) -> Topology {
+        self.topology
+    }
+
+    /// `topology() == Topology::Closed`.
+    pub fn is_closed(&self) -> bool {
+        self.topology == Topology::Closed
+    }
+
+    /// Winding of the faces as given.
+    pub fn winding(&self) -> Winding {
+        self.winding
+    }
+
+    /// Axis-aligned bounds `(min, max)` of the queried triangles, mesh frame.
+    pub fn bounds(&self) -> (Point3<f64>, Point3<f64>) {
+        let aabb = self.trimesh.local_aabb();
+        (aabb.mins, aabb.maxs)
+    }
+
+    /// The parry mesh the queries run on (merged vertices, degenerate faces removed, outward
+    /// winding); its triangle `i` is face [`Mesh::face_of_triangle`]`(i)`.
+    pub fn trimesh(&self) -> &TriMesh {
+        &self.trimesh
+    }
+
+    /// The face index of parry triangle `triangle`.
+    pub fn face_of_triangle(&self, triangle: u32) -> u32 {
+        self.face_of_triangle[triangle as usize]
+    }
+
+    /// A view that takes and returns world-frame points, with `world_from_mesh` the object pose.
+    pub fn in_world<'a>(&'a self, world_from_mesh: &'a Isometry3<f64>) -> MeshInWorld<'a> {
+        MeshInWorld {
+            mesh: self,
+            world_from_mesh,
+        }
+    }
+
+    // ---- mesh-frame kernels (inputs already validated) -------------------------------------
+
+    fn closest_local(&self, point: &Point3<f64>) -> ClosestPoint {
+        let found = self
+            .trimesh
+            .project_local_point_and_get_location_with_max_dist(point, false, f64::MAX);
+        match found {
+            Some((projection, (triangle, _location))) => ClosestPoint {
+                point: projection.point,
+                distance: nalgebra::distance(&projection.point, point),
+                triangle: self.face_of_triangle[triangle as usize],
+                inside: self.is_closed() && projection.is_inside,
+            },
+            // Unreachable for finite inputs (the BVH is non-empty); stay total regardless.
+            None => ClosestPoint {
+                point: Point3::new(f64::NAN, f64::NAN, f64::NAN),
+                distance: f64::INFINITY,
+                triangle: u32::MAX,
+                inside: false,
+            },
+        }
+    }
+
+    fn hit(&self, ray: &Ray, distance: f64, triangle: u32) -> RayHit {
+        RayHit {
+            point: ray.point_at(distance),
+            distance,
+            triangle: self.face_of_triangle[triangle as usize],
+        }
+    }
+
+    /// `direction` unit length.
+    fn first_hit_local(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Option<RayHit> {
+        let ray = Ray::new(*origin, *direction);
+        let limit = max_distance.min(f64::MAX);
+        CompositeShapeRef(&self.trimesh)
+            .cast_local_ray(&ray, limit, false)
+            .filter(|&(_, t)| t <= max_distance)
+            .map(|(triangle, t)| self.hit(&ray, t, triangle))
+    }
+
+    /// The farthest hit within `max_distance`: the first hit of the reversed ray cast from the
+    /// far end of the ray's span inside the (slightly loosened) bounding box.
+    fn last_hit_local(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Option<RayHit> {
+        let ray = Ray::new(*origin, *direction);
+        let aabb = self.trimesh.local_aabb();
+        let margin = 1e-9 * (aabb.maxs - aabb.mins).norm() + 1e-12;
+        let (_, exit) = aabb.loosened(margin).clip_ray_parameters(&ray)?;
+        let far = exit.min(max_distance);
+        if far < 0.0 {
+            return None;
+        }
+        let reversed = Ray::new(ray.point_at(far), -direction);
+        let (triangle, back) =
+            CompositeShapeRef(&self.trimesh).cast_local_ray(&reversed, far, false)?;
+        let t = far - back;
+        (t >= 0.0).then(|| RayHit {
+            point: reversed.point_at(back),
+            distance: t,
+            triangle: self.face_of_triangle[triangle as usize],
+        })
+    }
+
+    fn all_hits_local(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Vec<RayHit> {
+        let ray = Ray::new(*origin, *direction);
+        let limit = max_distance.min(f64::MAX);
+        let mut hits: Vec<RayHit> = self
+            .trimesh
+            .bvh()
+            .leaves(|node: &BvhNode| node.cast_ray(&ray, limit) < f64::MAX)
+            .filter_map(|triangle| {
+                self.trimesh
+                    .triangle(triangle)
+                    .cast_local_ray(&ray, limit, false)
+                    .filter(|&t| t <= max_distance)
+                    .map(|t| self.hit(&ray, t, triangle))
+            })
+            .collect();
+        hits.sort_by(|a, b| {
+            a.distance
+                .total_cmp(&b.distance)
+                .then(a.triangle.cmp(&b.triangle))
+        });
+        hits
+    }
+
+    fn require_closed(&self, query: &str) -> Result<()> {
+        match self.topology {
+            Topology::Closed => Ok(()),
+            Topology::Open => Err(Error::mesh(
+                "mesh",
+                format!("{query} needs a closed (watertight, consistently wound) mesh; this one is open"),
+            )),
+        }
+    }
+
+    // ---- framed implementations shared by the mesh-frame and world-frame APIs ---------------
+
+    fn closest_framed(&self, frame: Option<&Isometry3<f64>>, point: &Point3<f64>) -> ClosestPoint {
+        match frame {
+            None => self.closest_local(point),
+            Some(pose) => {
+                let mut result = self.closest_local(&pose.inverse_transform_point(point));
+                result.point = pose.transform_point(&result.point);
+                result
+            }
+        }
+    }
+
+    fn ray_framed(
+        &self,
+        frame: Option<&Isometry3<f64>>,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        kernel: impl Fn(&Self, &Point3<f64>, &Vector3<f64>) -> Option<RayHit>,
+    ) -> Option<RayHit> {
+        match frame {
+            None => kernel(self, origin, direction),
+            Some(pose) => kernel(
+                self,
+                &pose.inverse_transform_point(origin),
+                &pose.inverse_transform_vector(direction),
+            )
+            .map(|mut hit| {
+                hit.point = pose.transform_point(&hit.point);
+                hit
+            }),
+        }
+    }
+
+    fn closest_point_framed(
+        &self,
+        frame: Option<&Isometry3<f64>>,
+        point: &Point3<f64>,
+    ) -> Result<ClosestPoint> {
+        check_finite("point", point.coords.as_slice())?;
+        Ok(self.closest_framed(frame, point))
+    }
+
+    fn closest_points_framed(
+        &self,
+        frame: Option<&Isometry3<f64>>,
+        points: &[f64],
+    ) -> Result<Vec<ClosestPoint>> {
+        let count = check_points("points", points)?;
+        Ok(map_indices(count, |k| {
+            self.closest_framed(frame, &point_at(points, k))
+        }))
+    }
+
+    fn single_ray_framed(
+        &self,
+        frame: Option<&Isometry3<f64>>,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+        last: bool,
+    ) -> Result<Option<RayHit>> {
+        let unit = check_ray_inputs(origin, direction, max_distance)?;
+        Ok(self.ray_framed(frame, origin, &unit, |mesh, o, d| {
+            if last {
+                mesh.last_hit_local(o, d, max_distance)
+            } else {
+                mesh.first_hit_local(o, d, max_distance)
+            }
+        }))
+    }
+
+    fn batch_rays_framed(
+        &self,
+        frame: Option<&Isometry3<f64>>,
+        origins: &[f64],
+        directions: &[f64],
+        max_distance: f64,
+        last: bool,
+    ) -> Result<Vec<Option<RayHit>>> {
+        let count = check_points("origins", origins)?;
+        let directions_count = check_points("directions", directions)?;
+        if directions_count != count {
+            return Err(Error::shape(
+                "directions",
+                format!("({count}, 3) like origins"),
+                format!("({directions_count}, 3)"),
+            ));
+        }
+        check_max_distance(max_distance)?;
+        let units: Vec<Vector3<f64>> = (0..count)
+            .map(|k| unit_direction(&format!("directions[{k}]"), &point_at(directions, k).coords))
+            .collect::<Result<_>>()?;
+        Ok(map_indices(count, |k| {
+            self.ray_framed(frame, &point_at(origins, k), &units[k], |mesh, o, d| {
+                if last {
+                    mesh.last_hit_local(o, d, max_distance)
+                } else {
+                    mesh.first_hit_local(o, d, max_distance)
+                }
+            })
+        }))
+    }
+
+    fn all_hits_framed(
+        &self,
+        frame: Option<&Isometry3<f64>>,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Result<Vec<RayHit>> {
+        let unit = check_ray_inputs(origin, direction, max_distance)?;
+        Ok(match frame {
+            None => self.all_hits_local(origin, &unit, max_distance),
+            Some(pose) => {
+                let mut hits = self.all_hits_local(
+                    &pose.inverse_transform_point(origin),
+                    &pose.inverse_transform_vector(&unit),
+                    max_distance,
+                );
+                for hit in &mut hits {
+                    hit.point = pose.transform_point(&hit.point);
+                }
+                hits
+            }
+        })
+    }
+
+    fn signed_distances_framed(
+        &self,
+        frame: Option<&Isometry3<f64>>,
+        points: &[f64],
+    ) -> Result<Vec<f64>> {
+        self.require_closed("signed_distance")?;
+        let count = check_points("points", points)?;
+        Ok(map_indices(count, |k| {
+            self.closest_framed(frame, &point_at(points, k))
+                .signed_distance()
+        }))
+    }
+
+    fn contains_framed(&self, frame: Option<&Isometry3<f64>>, points: &[f64]) -> Result<Vec<bool>> {
+        self.require_closed("contains")?;
+        let count = check_points("points", points)?;
+        Ok(map_indices(count, |k| {
+            self.closest_framed(frame, &point_at(points, k)).inside
+        }))
+    }
+
+    // ---- public mesh-frame API ---------------------------------------------------------------
+
+    /// Closest surface point to `point` (mesh frame).
+    pub fn closest_point(&self, point: &Point3<f64>) -> Result<ClosestPoint> {
+        self.closest_point_framed(None, point)
+    }
+
+    /// [`Mesh::closest_point`] for flat `(N, 3)` points, in parallel.
+    pub fn closest_points(&self, points: &[f64]) -> Result<Vec<ClosestPoint>> {
+        self.closest_points_framed(None, points)
+    }
+
+    /// Nearest intersection of the ray `origin + t · direction / |direction|`, `0 ≤ t ≤ max_distance`.
+    pub fn first_ray_hit(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Result<Option<RayHit>> {
+        self.single_ray_framed(None, origin, direction, max_distance, false)
+    }
+
+    /// Farthest intersection of the ray within `max_distance`.
+    pub fn last_ray_hit(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Result<Option<RayHit>> {
+        self.single_ray_framed(None, origin, direction, max_distance, true)
+    }
+
+    /// [`Mesh::first_ray_hit`] for flat `(N, 3)` origins and directions, in parallel.
+    pub fn first_ray_hits(
+        &self,
+        origins: &[f64],
+        directions: &[f64],
+        max_distance: f64,
+    ) -> Result<Vec<Option<RayHit>>> {
+        self.batch_rays_framed(None, origins, directions, max_distance, false)
+    }
+
+    /// [`Mesh::last_ray_hit`] for flat `(N, 3)` origins and directions, in parallel.
+    pub fn last_ray_hits(
+        &self,
+        origins: &[f64],
+        directions: &[f64],
+        max_distance: f64,
+    ) -> Result<Vec<Option<RayHit>>> {
+        self.batch_rays_framed(None, origins, directions, max_distance, true)
+    }
+
+    /// Every intersection of the ray within `max_distance`, nearest first. A ray through an
+    /// edge or vertex reports one hit per face it touches there.
+    pub fn ray_hits(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Result<Vec<RayHit>> {
+        self.all_hits_framed(None, origin, direction, max_distance)
+    }
+
+    /// Whether `point` is inside the closed mesh (surface points count as inside).
+    pub fn contains(&self, point: &Point3<f64>) -> Result<bool> {
+        Ok(self.contains_framed(None, point.coords.as_slice())?[0])
+    }
+
+    /// [`Mesh::contains`] for flat `(N, 3)` points, in parallel.
+    pub fn contains_points(&self, points: &[f64]) -> Result<Vec<bool>> {
+        self.contains_framed(None, points)
+    }
+
+    /// Distance to the surface of the closed mesh, negative inside (m).
+    pub fn signed_distance(&self, point: &Point3<f64>) -> Result<f64> {
+        Ok(self.signed_distances_framed(None, point.coords.as_slice())?[0])
+    }
+
+    /// [`Mesh::signed_distance`] for flat `(N, 3)` points, in parallel.
+    pub fn signed_distances(&self, points: &[f64]) -> Result<Vec<f64>> {
+        self.signed_distances_framed(None, points)
+    }
+}
+
+/// A [`Mesh`] placed in the world by `world_from_mesh`: the same queries with world-frame
+/// inputs and outputs (see [`Mesh::in_world`]).
+#[derive(Debug, Clone, Copy)]
+pub struct MeshInWorld<'a> {
+    pub mesh: &'a Mesh,
+    pub world_from_mesh: &'a Isometry3<f64>,
+}
+
+impl MeshInWorld<'_> {
+    /// World-frame [`Mesh::closest_point`].
+    pub fn closest_point(&self, point: &Point3<f64>) -> Result<ClosestPoint> {
+        self.mesh
+            .closest_point_framed(Some(self.world_from_mesh), point)
+    }
+
+    /// World-frame [`Mesh::closest_points`].
+    pub fn closest_points(&self, points: &[f64]) -> Result<Vec<ClosestPoint>> {
+        self.mesh
+            .closest_points_framed(Some(self.world_from_mesh), points)
+    }
+
+    /// World-frame [`Mesh::first_ray_hit`].
+    pub fn first_ray_hit(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Result<Option<RayHit>> {
+        self.mesh.single_ray_framed(
+            Some(self.world_from_mesh),
+            origin,
+            direction,
+            max_distance,
+            false,
+        )
+    }
+
+    /// World-frame [`Mesh::last_ray_hit`].
+    pub fn last_ray_hit(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Result<Option<RayHit>> {
+        self.mesh.single_ray_framed(
+            Some(self.world_from_mesh),
+            origin,
+            direction,
+            max_distance,
+            true,
+        )
+    }
+
+    /// World-frame [`Mesh::first_ray_hits`].
+    pub fn first_ray_hits(
+        &self,
+        origins: &[f64],
+        directions: &[f64],
+        max_distance: f64,
+    ) -> Result<Vec<Option<RayHit>>> {
+        self.mesh.batch_rays_framed(
+            Some(self.world_from_mesh),
+            origins,
+            directions,
+            max_distance,
+            false,
+        )
+    }
+
+    /// World-frame [`Mesh::last_ray_hits`].
+    pub fn last_ray_hits(
+        &self,
+        origins: &[f64],
+        directions: &[f64],
+        max_distance: f64,
+    ) -> Result<Vec<Option<RayHit>>> {
+        self.mesh.batch_rays_framed(
+            Some(self.world_from_mesh),
+            origins,
+            directions,
+            max_distance,
+            true,
+        )
+    }
+
+    /// World-frame [`Mesh::ray_hits`].
+    pub fn ray_hits(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Result<Vec<RayHit>> {
+        self.mesh
+            .all_hits_framed(Some(self.world_from_mesh), origin, direction, max_distance)
+    }
+
+    /// World-frame [`Mesh::contains`].
+    pub fn contains(&self, point: &Point3<f64>) -> Result<bool> {
+        Ok(self
+            .mesh
+            .contains_framed(Some(self.world_from_mesh), point.coords.as_slice())?[0])
+    }
+
+    /// World-frame [`Mesh::contains_points`].
+    pub fn contains_points(&self, points: &[f64]) -> Result<Vec<bool>> {
+        self.mesh
+            .contains_framed(Some(self.world_from_mesh), points)
+    }
+
+    /// World-frame [`Mesh::signed_distance`].
+    pub fn signed_distance(&self, point: &Point3<f64>) -> Result<f64> {
+        Ok(self
+            .mesh
+            .signed_distances_framed(Some(self.world_from_mesh), point.coords.as_slice())?[0])
+    }
+
+    /// World-frame [`Mesh::signed_distances`].
+    pub fn signed_distances(&self, points: &[f64]) -> Result<Vec<f64>> {
+        self.mesh
+            .signed_distances_framed(Some(self.world_from_mesh), points)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    /// Axis-aligned box `[-h, h]`, 12 outward-wound triangles.
+    fn cuboid(h: [f64; 3]) -> Mesh {
+        let mut vertices = Vec::new();
+        for i in 0..8 {
+            vertices.push(Point3::new(
+                if i & 1 == 0 { -h[0] } else { h[0] },
+                if i & 2 == 0 { -h[1] } else { h[1] },
+                if i & 4 == 0 { -h[2] } else { h[2] },
+            ));
+        }
+        let faces = [
+            [0, 2, 1],
+            [1, 2, 3], // z−
+            [4, 5, 6],
+            [5, 7, 6], // z+
+            [0, 1, 4],
+            [1, 5, 4], // y−
+            [2, 6, 3],
+            [3, 6, 7], // y+
+            [0, 4, 2],
+            [2, 4, 6], // x−
+            [1, 3, 5],
+            [3, 7, 5], // x+
+        ];
+        Mesh::new(&vertices, &faces).unwrap()
+    }
+
+    /// Closed-form distance from `p` to the surface of the box `[-h, h]`, signed negative inside.
+    fn box_signed_distance(h: [f64; 3], p: &Point3<f64>) -> f64 {
+        let q = Vector3::new(p.x.abs() - h[0], p.y.abs() - h[1], p.z.abs() - h[2]);
+        let outside = Vector3::new(q.x.max(0.0), q.y.max(0.0), q.z.max(0.0)).norm();
+        outside + q.x.max(q.y).max(q.z).min(0.0)
+    }
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64) / ((1u64 << 53) as f64)
+    }
+
+    #[test]
+    fn box_is_closed_and_outward() {
+        let mesh = cuboid([0.1, 0.2, 0.3]);
+        assert_eq!(mesh.topology(), Topology::Closed);
+        assert_eq!(mesh.winding(), Winding::Outward);
+        assert!(mesh.degenerate_faces().is_empty());
+    }
+
+    #[test]
+    fn closest_point_and_signed_distance_match_closed_form() {
+        let h = [0.1, 0.2, 0.3];
+        let mesh = cuboid(h);
+        let mut state = 7u64;
+        for _ in 0..500 {
+            let p = Point3::new(
+                lcg(&mut state) - 0.5,
+                lcg(&mut state) - 0.5,
+                lcg(&mut state) - 0.5,
+            );
+            let expected = box_signed_distance(h, &p);
+            let found = mesh.closest_point(&p).unwrap();
+            assert!(
+                (found.signed_distance() - expected).abs() < 1e-12,
+                "{p:?}: {found:?} vs {expected}"
+            );
+            assert!((nalgebra::distance(&found.point, &p) - found.distance).abs() < 1e-12);
+            assert_eq!(mesh.contains(&p).unwrap(), expected <= 0.0);
+        }
+    }
+
+    #[test]
+    fn inward_winding_is_detected_and_corrected() {
+        let reference = cuboid([0.1, 0.2, 0.3]);
+        let flipped: Vec<[u32; 3]> = reference
+            .faces()
+            .iter()
+            .map(|f| [f[0], f[2], f[1]])
+            .collect();
+        let mesh = Mesh::new(reference.vertices(), &flipped).unwrap();
+        assert_eq!(mesh.winding(), Winding::Inward);
+        assert!(mesh.contains(&Point3::origin()).unwrap());
+        assert!(!mesh.contains(&Point3::new(0.0, 0.0, 0.5)).unwrap());
+    }
+
+    #[test]
+    fn first_last_and_all_ray_hits_on_a_box() {
+        let mesh = cuboid([0.1, 0.2, 0.3]);
+        let origin = Point3::new(-1.0, 0.05, 0.02);
+        let direction = Vector3::new(2.0, 0.0, 0.0); // not unit: distances are still metric
+        let first = mesh
+            .first_ray_hit(&origin, &direction, f64::INFINITY)
+            .unwrap()
+            .unwrap();
+        let last = mesh
+            .last_ray_hit(&origin, &direction, f64::INFINITY)
+            .unwrap()
+            .unwrap();
+        assert!((first.distance - 0.9).abs() < 1e-12 && (first.point.x + 0.1).abs() < 1e-12);
+        assert!((last.distance - 1.1).abs() < 1e-12 && (last.point.x - 0.1).abs() < 1e-12);
+        let all = mesh.ray_hits(&origin, &direction, f64::INFINITY).unwrap();
+        assert_eq!(all.len(), 2);
+        assert!((all[0].distance - 0.9).abs() < 1e-12 && (all[1].distance - 1.1).abs() < 1e-12);
+        // Within max_distance only the entry is reached.
+        let short = mesh
+            .last_ray_hit(&origin, &direction, 1.0)
+            .unwrap()
+            .unwrap();
+        assert!((short.distance - 0.9).abs() < 1e-12);
+        assert!(mesh
+            .first_ray_hit(&origin, &direction, 0.5)
+            .unwrap()
+            .is_none());
+        // Pointing away: no hit.
+        assert!(mesh
+            .last_ray_hit(&origin, &(-direction), f64::INFINITY)
+            .unwrap()
+            .is_none());
+        // From inside: first and last hit coincide at the exit.
+        let inside = mesh
+            .first_ray_hit(&Point3::origin(), &Vector3::z(), f64::INFINITY)
+            .unwrap()
+            .unwrap();
+        assert!((inside.distance - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn world_frame_queries_apply_the_pose() {
+        let h = [0.1, 0.2, 0.3];
+        let mesh = cuboid(h);
+        let pose = Isometry3::from_parts(
+            Translation3::new(1.5, -0.2, 0.9),
+            UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1),
+        );
+        let world = mesh.in_world(&pose);
+        let mut state = 11u64;
+        for _ in 0..100 {
+            let p = Point3::new(
+                lcg(&mut state),
+                lcg(&mut state) - 0.7,
+                lcg(&mut state) + 0.4,
+            );
+            let local = pose.inverse_transform_point(&p);
+            let found = world.closest_point(&p).unwrap();
+            assert!((found.signed_distance() - box_signed_distance(h, &local)).abs() < 1e-12);
+            let expected_point = pose.transform_point(&mesh.closest_point(&local).unwrap().point);
+            assert!((found.point - expected_point).norm() < 1e-12);
+        }
+        let origin = pose.transform_point(&Point3::new(0.0, 0.0, -2.0));
+        let direction = pose.transform_vector(&Vector3::z());
+        let last = world
+            .last_ray_hit(&origin, &direction, f64::INFINITY)
+            .unwrap()
+            .unwrap();
+        assert!((last.distance - 2.3).abs() < 1e-12);
+        assert!(
+            (pose.inverse_transform_point(&last.point) - Point3::new(0.0, 0.0, 0.3)).norm() < 1e-12
+        );
+    }
+
+    #[test]
+    fn batched_equals_single() {
+        let mesh = cuboid([0.1, 0.2, 0.3]);
+        let mut state = 3u64;
+        let points: Vec<f64> = (0..3 * 300).map(|_| lcg(&mut state) - 0.5).collect();
+        let directions: Vec<f64> = (0..3 * 300).map(|_| lcg(&mut state) - 0.5).collect();
+        let closest = mesh.closest_points(&points).unwrap();
+        let last = mesh
+            .last_ray_hits(&points, &directions, f64::INFINITY)
+            .unwrap();
+        for k in 0..300 {
+            let p = point_at(&points, k);
+            let d = point_at(&directions, k).coords;
+            assert_eq!(closest[k], mesh.closest_point(&p).unwrap());
+            assert_eq!(last[k], mesh.last_ray_hit(&p, &d, f64::INFINITY).unwrap());
+        }
+    }
+
+    #[test]
+    fn last_hit_is_the_farthest_of_all_hits() {
+        // Two disjoint boxes along x: the last hit is on the far box.
+        let near = cuboid([0.1, 0.1, 0.1]);
+        let mut vertices = near.vertices().to_vec();
+        let mut faces = near.faces().to_vec();
+        vertices.extend(
+            near.vertices()
+                .iter()
+                .map(|v| v + Vector3::new(0.5, 0.0, 0.0)),
+        );
+        faces.extend(near.faces().iter().map(|f| f.map(|i| i + 8)));
+        let mesh = Mesh::new(&vertices, &faces).unwrap();
+        assert!(mesh.is_closed());
+        let mut state = 5u64;
+        for _ in 0..200 {
+            let origin = Point3::new(
+                -1.0,
+                0.2 * lcg(&mut state) - 0.1,
+                0.2 * lcg(&mut state) - 0.1,
+            );
+            let target = Point3::new(
+                0.5,
+                0.2 * lcg(&mut state) - 0.1,
+                0.2 * lcg(&mut state) - 0.1,
+            );
+            let direction = target - origin;
+            let all = mesh.ray_hits(&origin, &direction, f64::INFINITY).unwrap();
+            let last = mesh
+                .last_ray_hit(&origin, &direction, f64::INFINITY)
+                .unwrap();
+            let first = mesh
+                .first_ray_hit(&origin, &direction, f64::INFINITY)
+                .unwrap();
+            match (all.first(), all.last(), first, last) {
+                (Some(a), Some(z), Some(f), Some(l)) => {
+                    assert!((a.distance - f.distance).abs() < 1e-12);
+                    assert!((z.distance - l.distance).abs() < 1e-12);
+                }
+                (None, None, None, None) => {}
+                other => panic!("inconsistent: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn bad_meshes_are_typed_errors() {
+        let good = cuboid([0.1, 0.1, 0.1]);
+        assert!(matches!(
+            Mesh::new(&[], &[[0, 1, 2]]),
+            Err(Error::Mesh { .. })
+        ));
+        assert!(matches!(
+            Mesh::new(good.vertices(), &[]),
+            Err(Error::Mesh { .. })
+        ));
+        let mut nan = good.vertices().to_vec();
+        nan[3].y = f64::NAN;
+        assert!(matches!(
+            Mesh::new(&nan, good.faces()),
+            Err(Error::NonFinite { index: 10, .. })
+        ));
+        assert!(matches!(
+            Mesh::new(good.vertices(), &[[0, 1, 8]]),
+            Err(Error::Mesh { .. })
+        ));
+        assert!(matches!(
+            Mesh::from_flat(&[0.0; 9], &[0, 1, -1]),
+            Err(Error::Mesh { .. })
+        ));
+        assert!(matches!(
+            Mesh::from_flat(&[0.0; 8], &[0, 1, 2]),
+            Err(Error::Shape { .. })
+        ));
+        // Only degenerate faces.
+        let line = [
+            Point3::origin(),
+            Point3::new(1.0, 0.0, 0.0),
+            Point3::new(2.0, 0.0, 0.0),
+        ];
+        assert!(matches!(
+            Mesh::new(&line, &[[0, 1, 2]]),
+            Err(Error::Mesh { .. })
+        ));
+        // Bad query inputs.
+        assert!(matches!(
+            good.closest_point(&Point3::new(f64::NAN, 0.0, 0.0)),
+            Err(Error::NonFinite { .. })
+        ));
+        assert!(matches!(
+            good.first_ray_hit(&Point3::origin(), &Vector3::zeros(), 1.0),
+            Err(Error::InvalidValue { .. })
+        ));
+        assert!(matches!(
+            good.closest_points(&[0.0; 4]),
+            Err(Error::Shape { .. })
+        ));
+    }
+
+    #[test]
+    fn degenerate_faces_are_reported_and_skipped() {
+        let good = cuboid([0.1, 0.1, 0.1]);
+        let mut faces = good.faces().to_vec();
+        faces.push([0, 0, 3]);
+        faces.push([0, 7, 0]);
+        let mesh = Mesh::new(good.vertices(), &faces).unwrap();
+        assert_eq!(mesh.degenerate_faces(), &[12, 13]);
+        assert!(mesh.is_closed());
+        let found = mesh.closest_point(&Point3::new(0.5, 0.5, 0.5)).unwrap();
+        assert!(found.triangle < 12);
+    }
+
+    #[test]
+    fn open_meshes_refuse_containment() {
+        let good = cuboid([0.1, 0.1, 0.1]);
+        let mesh = Mesh::new(good.vertices(), &good.faces()[..10]).unwrap();
+        assert_eq!(mesh.topology(), Topology::Open);
+        assert!(matches!(
+            mesh.contains(&Point3::origin()),
+            Err(Error::Mesh { .. })
+        ));
+        assert!(matches!(
+            mesh.signed_distance(&Point3::origin()),
+            Err(Error::Mesh { .. })
+        ));
+        assert!(!mesh.closest_point(&Point3::origin()).unwrap().inside);
+        // Duplicated vertices (as in STL) are merged: still closed.
+        let soup: Vec<Point3<f64>> = good
+            .faces()
+            .iter()
+            .flat_map(|f| f.map(|i| good.vertices()[i as usize]))
+            .collect();
+        let faces: Vec<[u32; 3]> = (0..12).map(|k| [3 * k, 3 * k + 1, 3 * k + 2]).collect();
+        assert!(Mesh::new(&soup, &faces).unwrap().is_closed());
+    }
+}
