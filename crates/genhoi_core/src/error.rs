@@ -25,6 +25,10 @@ pub enum Error {
     /// A link, joint or frame name that the model does not have.
     #[error("{kind} '{name}' not found in the model")]
     UnknownName { kind: &'static str, name: String },
+    /// A triangle mesh is unusable (empty, a face index out of range, only degenerate faces)
+    /// or lacks a property a query needs (containment needs a closed mesh).
+    #[error("{input}: {reason}")]
+    Mesh { input: String, reason: String },
 }
 
 /// Result alias of the core.
@@ -40,6 +44,13 @@ impl Error {
             input: input.to_owned(),
             expected: expected.into(),
             actual: actual.into(),
+        }
+    }
+
+    pub(crate) fn mesh(input: &str, reason: impl Into<String>) -> Self {
+        Error::Mesh {
+            input: input.to_owned(),
+            reason: reason.into(),
         }
     }
 
