@@ -17,8 +17,12 @@ from .errors import (
     UnknownNameError,
     UrdfError,
 )
+from .errors import MeshError
+from .mesh import ClosestPoints, Mesh, RayHits, RayIntersections, RaySelection
+from .contacts import ContactRefinement, RefinementRule, refine_contact
 from .robot import ContactFrame, Robot, RobotSpec, g1_spec
 from .trajectory import Trajectory
+from .visibility import G1_HAND_RGB, ColourThresholds, Visibility, VisibilityThresholds, hand_visibility
 
 __version__ = _core.__version__
 
@@ -36,4 +40,18 @@ __all__ = [
     "RobotSpec",
     "g1_spec",
     "Trajectory",
+    "MeshError",
+    "Mesh",
+    "ClosestPoints",
+    "RayHits",
+    "RayIntersections",
+    "RaySelection",
+    "G1_HAND_RGB",
+    "ColourThresholds",
+    "Visibility",
+    "VisibilityThresholds",
+    "hand_visibility",
+    "ContactRefinement",
+    "RefinementRule",
+    "refine_contact",
 ]

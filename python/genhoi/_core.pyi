@@ -37,3 +37,68 @@ class Humanoid:
     def hand_jacobian(self, qpos: NDArray[np.float64]) -> NDArray[np.float64]: ...
     def state_from_qpos(self, qpos: NDArray[np.float64]) -> NDArray[np.float64]: ...
     def qpos_from_state(self, qpos_ref: NDArray[np.float64], state: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+class Mesh:
+    """Validated triangle mesh with its BVH (parry); see `genhoi.Mesh` for the conventions.
+
+    Point arguments are `(3,)` (scalar results) or `(N, 3)` (array results); `pose` is an
+    optional 4×4 `world_from_mesh`; `max_distance` in m (inf allowed).
+    """
+
+    def __new__(cls, vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> Mesh: ...
+    @property
+    def vertices(self) -> NDArray[np.float64]: ...
+    @property
+    def faces(self) -> NDArray[np.int64]: ...
+    @property
+    def degenerate_faces(self) -> NDArray[np.int64]: ...
+    @property
+    def topology(self) -> str: ...
+    @property
+    def winding(self) -> str: ...
+    @property
+    def is_closed(self) -> bool: ...
+    @property
+    def bounds(self) -> NDArray[np.float64]: ...
+    def closest_points(
+        self, points: NDArray[np.float64], pose: NDArray[np.float64] | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | float]: ...
+    def closest_details(
+        self, points: NDArray[np.float64], pose: NDArray[np.float64] | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | float, NDArray[np.int64] | int, NDArray[np.bool_] | bool]: ...
+    def ray_first_hits(
+        self,
+        origins: NDArray[np.float64],
+        directions: NDArray[np.float64],
+        max_distance: float = ...,
+        pose: NDArray[np.float64] | None = None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_] | bool]: ...
+    def ray_last_hits(
+        self,
+        origins: NDArray[np.float64],
+        directions: NDArray[np.float64],
+        max_distance: float = ...,
+        pose: NDArray[np.float64] | None = None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_] | bool]: ...
+    def cast_rays(
+        self,
+        origins: NDArray[np.float64],
+        directions: NDArray[np.float64],
+        max_distance: float = ...,
+        pose: NDArray[np.float64] | None = None,
+        selection: str = "first",
+        detailed: bool = True,
+    ) -> tuple[NDArray[np.float64], ...]: ...
+    def ray_all_hits(
+        self,
+        origin: NDArray[np.float64],
+        direction: NDArray[np.float64],
+        max_distance: float = ...,
+        pose: NDArray[np.float64] | None = None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]: ...
+    def contains(
+        self, points: NDArray[np.float64], pose: NDArray[np.float64] | None = None
+    ) -> NDArray[np.bool_] | bool: ...
+    def signed_distance(
+        self, points: NDArray[np.float64], pose: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float64] | float: ...

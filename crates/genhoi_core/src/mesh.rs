@@ -345,6 +345,9 @@ impl Mesh {
             .map(|v| Point3::new(v[0], v[1], v[2]))
             .collect();
         let count = points.len();
+        if count == 0 {
+            return Err(Error::mesh("vertices", "the mesh has no vertices"));
+        }
         let mut triangles = Vec::with_capacity(faces.len() / 3);
         for (f, face) in faces.chunks_exact(3).enumerate() {
             let mut triangle = [0u32; 3];

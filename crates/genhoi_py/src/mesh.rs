@@ -1,0 +1,542 @@
+//! Binding of the core's `Mesh` (see `genhoi.Mesh`, which subclasses this class).
+//!
+//! Every query takes one point `(3,)` (answering with scalars and `(3,)` arrays, on the calling
+//! thread, for low overhead) or a batch `(N, 3)` (answering with arrays; the GIL is released
+//! and the core runs the batch in parallel). `pose` is an optional 4×4 `world_from_mesh`.
+
+use genhoi_core::mesh::{ClosestPoint, MeshInWorld, RayHit, Topology, Winding};
+use nalgebra::{Isometry3, Point3, Vector3};
+use numpy::ndarray::{Array1, Array2, Ix2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+use pyo3::IntoPyObjectExt;
+
+use crate::convert::read_matrix;
+use crate::errors::{IntoPyResult, NonFiniteError, ShapeError};
+
+/// A validated triangle mesh with its BVH, queried through parry (see `genhoi.Mesh`).
+#[pyclass(module = "genhoi._core", name = "Mesh", subclass, frozen)]
+pub struct Mesh {
+    pub inner: genhoi_core::Mesh,
+}
+
+/// Borrows `obj` as a float64 array, converting (numpy.asarray) anything else.
+fn float_array<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
+    if let Ok(array) = obj.cast::<PyArrayDyn<f64>>() {
+        return Ok(array.readonly());
+    }
+    let numpy = obj.py().import("numpy")?;
+    let converted = numpy.call_method1("ascontiguousarray", (obj, "float64"))?;
+    Ok(converted.cast_into::<PyArrayDyn<f64>>()?.readonly())
+}
+
+fn index_array<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArrayDyn<'py, i64>> {
+    if let Ok(array) = obj.cast::<PyArrayDyn<i64>>() {
+        return Ok(array.readonly());
+    }
+    let numpy = obj.py().import("numpy")?;
+    let converted = numpy.call_method1("ascontiguousarray", (obj, "int64"))?;
+    Ok(converted.cast_into::<PyArrayDyn<i64>>()?.readonly())
+}
+
+/// The elements in row-major (C) order. (`as_slice` alone would also accept Fortran-ordered
+/// arrays and hand their memory over in column-major order.)
+fn contiguous<T: Copy + numpy::Element>(array: &PyReadonlyArrayDyn<'_, T>) -> Vec<T> {
+    match c_slice(array) {
+        Some(slice) => slice.to_vec(),
+        None => array.as_array().iter().copied().collect(),
+    }
+}
+
+fn c_slice<'a, T: numpy::Element>(array: &'a PyReadonlyArrayDyn<'_, T>) -> Option<&'a [T]> {
+    if array.is_c_contiguous() {
+        array.as_slice().ok()
+    } else {
+        None
+    }
+}
+
+/// One `(3,)` point, or a batch `(N, 3)` as a flat vector.
+enum Points {
+    Single(Point3<f64>),
+    Batch(Vec<f64>),
+}
+
+impl Points {
+    fn read(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let array = float_array(obj)?;
+        let shape = array.shape();
+        match shape {
+            [3] => {
+                let point = match c_slice(&array) {
+                    Some(s) => Point3::new(s[0], s[1], s[2]),
+                    None => {
+                        let v = array.as_array();
+                        Point3::new(v[0], v[1], v[2])
+                    }
+                };
+                Ok(Points::Single(point))
+            }
+            [_, 3] => Ok(Points::Batch(contiguous(&array))),
+            _ => Err(ShapeError::new_err(format!("{name}: expected (3,) or (N, 3), got {shape:?}"))),
+        }
+    }
+
+    fn flat(&self) -> &[f64] {
+        match self {
+            Points::Single(p) => p.coords.as_slice(),
+            Points::Batch(v) => v,
+        }
+    }
+}
+
+fn read_pose(pose: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Isometry3<f64>>> {
+    let Some(pose) = pose else { return Ok(None) };
+    if pose.is_none() {
+        return Ok(None);
+    }
+    let array = float_array(pose)?;
+    let view = array
+        .as_array()
+        .into_dimensionality::<Ix2>()
+        .map_err(|_| ShapeError::new_err(format!("pose: expected (4, 4), got {:?}", array.shape())))?;
+    if let Some(index) = view.iter().position(|v| !v.is_finite()) {
+        return Err(NonFiniteError::new_err(format!("pose: contains a non-finite value at index {index}")));
+    }
+    Ok(Some(read_matrix("pose", view)?))
+}
+
+fn nan_point() -> Point3<f64> {
+    Point3::new(f64::NAN, f64::NAN, f64::NAN)
+}
+
+fn point_array<'py>(py: Python<'py>, point: &Point3<f64>) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, point.coords.as_slice())
+}
+
+fn points_array<'py>(py: Python<'py>, points: impl ExactSizeIterator<Item = Point3<f64>>) -> Bound<'py, PyArray2<f64>> {
+    let count = points.len();
+    let mut flat = Vec::with_capacity(3 * count);
+    for p in points {
+        flat.extend_from_slice(p.coords.as_slice());
+    }
+    Array2::from_shape_vec((count, 3), flat)
+        .unwrap_or_else(|_| Array2::zeros((count, 3)))
+        .into_pyarray(py)
+}
+
+fn topology_name(topology: Topology) -> &'static str {
+    match topology {
+        Topology::Closed => "closed",
+        Topology::Open => "open",
+    }
+}
+
+fn winding_name(winding: Winding) -> &'static str {
+    match winding {
+        Winding::Outward => "outward",
+        Winding::Inward => "inward",
+        Winding::Undefined => "undefined",
+    }
+}
+
+/// Which ray intersection a batched cast keeps.
+#[derive(Clone, Copy)]
+enum Selection {
+    First,
+    Last,
+}
+
+impl Selection {
+    fn parse(name: &str) -> PyResult<Self> {
+        match name {
+            "first" => Ok(Selection::First),
+            "last" => Ok(Selection::Last),
+            other => Err(crate::errors::InvalidInputError::new_err(format!(
+                "selection: expected 'first' or 'last', got {other:?}"
+            ))),
+        }
+    }
+}
+
+impl Mesh {
+    fn closest_any(&self, py: Python<'_>, points: &Points, pose: Option<&Isometry3<f64>>) -> PyResult<Vec<ClosestPoint>> {
+        let inner = &self.inner;
+        match points {
+            Points::Single(p) => Ok(vec![match pose {
+                None => inner.closest_point(p),
+                Some(pose) => inner.in_world(pose).closest_point(p),
+            }
+            .py()?]),
+            Points::Batch(flat) => py
+                .detach(|| match pose {
+                    None => inner.closest_points(flat),
+                    Some(pose) => inner.in_world(pose).closest_points(flat),
+                })
+                .py(),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn cast_any(
+        &self,
+        py: Python<'_>,
+        origins: &Points,
+        directions: &Points,
+        max_distance: f64,
+        pose: Option<&Isometry3<f64>>,
+        selection: Selection,
+    ) -> PyResult<Vec<Option<RayHit>>> {
+        let inner = &self.inner;
+        match (origins, directions) {
+            (Points::Single(o), Points::Single(d)) => {
+                let d = Vector3::from(d.coords);
+                let hit = match (pose, selection) {
+                    (None, Selection::First) => inner.first_ray_hit(o, &d, max_distance),
+                    (None, Selection::Last) => inner.last_ray_hit(o, &d, max_distance),
+                    (Some(p), Selection::First) => inner.in_world(p).first_ray_hit(o, &d, max_distance),
+                    (Some(p), Selection::Last) => inner.in_world(p).last_ray_hit(o, &d, max_distance),
+                };
+                Ok(vec![hit.py()?])
+            }
+            _ => {
+                let (o, d) = (origins.flat(), directions.flat());
+                py.detach(|| {
+                    let world = pose.map(|p| inner.in_world(p));
+                    match (world, selection) {
+                        (None, Selection::First) => inner.first_ray_hits(o, d, max_distance),
+                        (None, Selection::Last) => inner.last_ray_hits(o, d, max_distance),
+                        (Some(w), Selection::First) => w.first_ray_hits(o, d, max_distance),
+                        (Some(w), Selection::Last) => w.last_ray_hits(o, d, max_distance),
+                    }
+                })
+                .py()
+            }
+        }
+    }
+
+    fn world<'a>(&'a self, pose: &'a Isometry3<f64>) -> MeshInWorld<'a> {
+        self.inner.in_world(pose)
+    }
+}
+
+fn hits_tuple<'py>(py: Python<'py>, hits: &[Option<RayHit>], single: bool, detailed: bool) -> PyResult<Bound<'py, PyTuple>> {
+    if single {
+        let hit = hits[0];
+        let point = point_array(py, &hit.map_or_else(nan_point, |h| h.point));
+        return if detailed {
+            PyTuple::new(
+                py,
+                [
+                    point.into_any(),
+                    hit.map_or(f64::NAN, |h| h.distance).into_bound_py_any(py)?,
+                    hit.map_or(-1i64, |h| h.triangle as i64).into_bound_py_any(py)?,
+                    hit.is_some().into_bound_py_any(py)?,
+                ],
+            )
+        } else {
+            PyTuple::new(py, [point.into_any(), hit.is_some().into_bound_py_any(py)?])
+        };
+    }
+    let points = points_array(py, hits.iter().map(|h| h.map_or_else(nan_point, |h| h.point)));
+    let hit: Vec<bool> = hits.iter().map(Option::is_some).collect();
+    let hit = Array1::from(hit).into_pyarray(py).into_any();
+    if detailed {
+        let distances: Vec<f64> = hits.iter().map(|h| h.map_or(f64::NAN, |h| h.distance)).collect();
+        let triangles: Vec<i64> = hits.iter().map(|h| h.map_or(-1, |h| h.triangle as i64)).collect();
+        PyTuple::new(
+            py,
+            [
+                points.into_any(),
+                Array1::from(distances).into_pyarray(py).into_any(),
+                Array1::from(triangles).into_pyarray(py).into_any(),
+                hit,
+            ],
+        )
+    } else {
+        PyTuple::new(py, [points.into_any(), hit])
+    }
+}
+
+#[pymethods]
+impl Mesh {
+    /// Builds and validates a mesh: `vertices (n, 3)` float (m), `faces (m, 3)` int indices.
+    #[new]
+    fn new(py: Python<'_>, vertices: &Bound<'_, PyAny>, faces: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let vertex_array = float_array(vertices)?;
+        let face_array = index_array(faces)?;
+        if vertex_array.ndim() != 2 || vertex_array.shape()[1] != 3 {
+            return Err(ShapeError::new_err(format!("vertices: expected (n, 3), got {:?}", vertex_array.shape())));
+        }
+        if face_array.ndim() != 2 || face_array.shape()[1] != 3 {
+            return Err(ShapeError::new_err(format!("faces: expected (m, 3), got {:?}", face_array.shape())));
+        }
+        let vertex_data = contiguous(&vertex_array);
+        let face_data = contiguous(&face_array);
+        let inner = py.detach(|| genhoi_core::Mesh::from_flat(&vertex_data, &face_data)).py()?;
+        Ok(Self { inner })
+    }
+
+    /// `(n, 3)` vertices as given (m, mesh frame).
+    #[getter]
+    fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        points_array(py, self.inner.vertices().iter().copied())
+    }
+
+    /// `(m, 3)` faces as given (int64).
+    #[getter]
+    fn faces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
+        let faces = self.inner.faces();
+        let flat: Vec<i64> = faces.iter().flat_map(|f| f.map(i64::from)).collect();
+        Array2::from_shape_vec((faces.len(), 3), flat)
+            .unwrap_or_else(|_| Array2::zeros((faces.len(), 3)))
+            .into_pyarray(py)
+    }
+
+    /// Indices of the zero-area faces, left out of the queries.
+    #[getter]
+    fn degenerate_faces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        let faces: Vec<i64> = self.inner.degenerate_faces().iter().map(|&f| i64::from(f)).collect();
+        Array1::from(faces).into_pyarray(py)
+    }
+
+    /// "closed" or "open".
+    #[getter]
+    fn topology(&self) -> &'static str {
+        topology_name(self.inner.topology())
+    }
+
+    /// "outward", "inward" (re-wound internally) or "undefined" (open mesh).
+    #[getter]
+    fn winding(&self) -> &'static str {
+        winding_name(self.inner.winding())
+    }
+
+    /// Whether the mesh is closed (containment and signed distance are defined).
+    #[getter]
+    fn is_closed(&self) -> bool {
+        self.inner.is_closed()
+    }
+
+    /// `(2, 3)` axis-aligned bounds `[min, max]` (m, mesh frame).
+    #[getter]
+    fn bounds<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let (lower, upper) = self.inner.bounds();
+        points_array(py, [lower, upper].into_iter())
+    }
+
+    /// Closest surface points: `(3,)` → `(point (3,), distance)`; `(N, 3)` → `((N, 3), (N,))`.
+    #[pyo3(signature = (points, pose=None))]
+    fn closest_points<'py>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        pose: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let points = Points::read("points", points)?;
+        let pose = read_pose(pose)?;
+        let found = self.closest_any(py, &points, pose.as_ref())?;
+        if let Points::Single(_) = points {
+            let c = found[0];
+            return PyTuple::new(py, [point_array(py, &c.point).into_any(), c.distance.into_bound_py_any(py)?]);
+        }
+        let distances: Vec<f64> = found.iter().map(|c| c.distance).collect();
+        PyTuple::new(
+            py,
+            [
+                points_array(py, found.iter().map(|c| c.point)).into_any(),
+                Array1::from(distances).into_pyarray(py).into_any(),
+            ],
+        )
+    }
+
+    /// Closest points with their face and inside flag: `(points, distances, triangles, inside)`.
+    #[pyo3(signature = (points, pose=None))]
+    fn closest_details<'py>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        pose: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let points = Points::read("points", points)?;
+        let pose = read_pose(pose)?;
+        let found = self.closest_any(py, &points, pose.as_ref())?;
+        if let Points::Single(_) = points {
+            let c = found[0];
+            return PyTuple::new(
+                py,
+                [
+                    point_array(py, &c.point).into_any(),
+                    c.distance.into_bound_py_any(py)?,
+                    i64::from(c.triangle).into_bound_py_any(py)?,
+                    c.inside.into_bound_py_any(py)?,
+                ],
+            );
+        }
+        let distances: Vec<f64> = found.iter().map(|c| c.distance).collect();
+        let triangles: Vec<i64> = found.iter().map(|c| i64::from(c.triangle)).collect();
+        let inside: Vec<bool> = found.iter().map(|c| c.inside).collect();
+        PyTuple::new(
+            py,
+            [
+                points_array(py, found.iter().map(|c| c.point)).into_any(),
+                Array1::from(distances).into_pyarray(py).into_any(),
+                Array1::from(triangles).into_pyarray(py).into_any(),
+                Array1::from(inside).into_pyarray(py).into_any(),
+            ],
+        )
+    }
+
+    /// Nearest ray hits: `(points, hit)`; misses give NaN points.
+    #[pyo3(signature = (origins, directions, max_distance=f64::INFINITY, pose=None))]
+    fn ray_first_hits<'py>(
+        &self,
+        py: Python<'py>,
+        origins: &Bound<'py, PyAny>,
+        directions: &Bound<'py, PyAny>,
+        max_distance: f64,
+        pose: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        self.cast_rays(py, origins, directions, max_distance, pose, "first", false)
+    }
+
+    /// Farthest ray hits within `max_distance`: `(points, hit)`; misses give NaN points.
+    #[pyo3(signature = (origins, directions, max_distance=f64::INFINITY, pose=None))]
+    fn ray_last_hits<'py>(
+        &self,
+        py: Python<'py>,
+        origins: &Bound<'py, PyAny>,
+        directions: &Bound<'py, PyAny>,
+        max_distance: f64,
+        pose: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        self.cast_rays(py, origins, directions, max_distance, pose, "last", false)
+    }
+
+    /// Ray casts with details: `(points, distances, triangles, hit)`; `selection` is
+    /// "first" or "last"; misses give NaN points/distances and triangle −1.
+    #[pyo3(signature = (origins, directions, max_distance=f64::INFINITY, pose=None, selection="first", detailed=true))]
+    #[allow(clippy::too_many_arguments)]
+    fn cast_rays<'py>(
+        &self,
+        py: Python<'py>,
+        origins: &Bound<'py, PyAny>,
+        directions: &Bound<'py, PyAny>,
+        max_distance: f64,
+        pose: Option<&Bound<'py, PyAny>>,
+        selection: &str,
+        detailed: bool,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let selection = Selection::parse(selection)?;
+        let origins = Points::read("origins", origins)?;
+        let directions = Points::read("directions", directions)?;
+        let single = matches!((&origins, &directions), (Points::Single(_), Points::Single(_)));
+        let (origins, directions) = match (origins, directions) {
+            (Points::Single(o), Points::Batch(d)) => {
+                let count = d.len() / 3;
+                (Points::Batch(o.coords.as_slice().repeat(count)), Points::Batch(d))
+            }
+            (Points::Batch(o), Points::Single(d)) => {
+                let count = o.len() / 3;
+                (Points::Batch(o), Points::Batch(d.coords.as_slice().repeat(count)))
+            }
+            pair => pair,
+        };
+        let pose = read_pose(pose)?;
+        let hits = self.cast_any(py, &origins, &directions, max_distance, pose.as_ref(), selection)?;
+        hits_tuple(py, &hits, single, detailed)
+    }
+
+    /// Every hit along one ray, nearest first: `(points (K, 3), distances (K,), triangles (K,))`.
+    #[pyo3(signature = (origin, direction, max_distance=f64::INFINITY, pose=None))]
+    fn ray_all_hits<'py>(
+        &self,
+        py: Python<'py>,
+        origin: &Bound<'py, PyAny>,
+        direction: &Bound<'py, PyAny>,
+        max_distance: f64,
+        pose: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let (Points::Single(origin), Points::Single(direction)) =
+            (Points::read("origin", origin)?, Points::read("direction", direction)?)
+        else {
+            return Err(ShapeError::new_err("origin, direction: expected one ray, (3,) each"));
+        };
+        let direction = Vector3::from(direction.coords);
+        let pose = read_pose(pose)?;
+        let hits = match pose.as_ref() {
+            None => self.inner.ray_hits(&origin, &direction, max_distance),
+            Some(p) => self.world(p).ray_hits(&origin, &direction, max_distance),
+        }
+        .py()?;
+        let distances: Vec<f64> = hits.iter().map(|h| h.distance).collect();
+        let triangles: Vec<i64> = hits.iter().map(|h| i64::from(h.triangle)).collect();
+        PyTuple::new(
+            py,
+            [
+                points_array(py, hits.iter().map(|h| h.point)).into_any(),
+                Array1::from(distances).into_pyarray(py).into_any(),
+                Array1::from(triangles).into_pyarray(py).into_any(),
+            ],
+        )
+    }
+
+    /// Inside test of a closed mesh: `(3,)` → bool, `(N, 3)` → `(N,)` bool.
+    #[pyo3(signature = (points, pose=None))]
+    fn contains<'py>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        pose: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let points = Points::read("points", points)?;
+        let pose = read_pose(pose)?;
+        let inner = &self.inner;
+        let flat = points.flat();
+        let inside = py
+            .detach(|| match pose.as_ref() {
+                None => inner.contains_points(flat),
+                Some(p) => inner.in_world(p).contains_points(flat),
+            })
+            .py()?;
+        match points {
+            Points::Single(_) => inside[0].into_bound_py_any(py),
+            Points::Batch(_) => Ok(Array1::from(inside).into_pyarray(py).into_any()),
+        }
+    }
+
+    /// Signed distance to a closed mesh, negative inside (m): `(3,)` → float, `(N, 3)` → `(N,)`.
+    #[pyo3(signature = (points, pose=None))]
+    fn signed_distance<'py>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        pose: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let points = Points::read("points", points)?;
+        let pose = read_pose(pose)?;
+        let inner = &self.inner;
+        let flat = points.flat();
+        let distances = py
+            .detach(|| match pose.as_ref() {
+                None => inner.signed_distances(flat),
+                Some(p) => inner.in_world(p).signed_distances(flat),
+            })
+            .py()?;
+        match points {
+            Points::Single(_) => distances[0].into_bound_py_any(py),
+            Points::Batch(_) => Ok(Array1::from(distances).into_pyarray(py).into_any()),
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Mesh({} vertices, {} faces, {} degenerate, {})",
+            self.inner.vertices().len(),
+            self.inner.faces().len(),
+            self.inner.degenerate_faces().len(),
+            topology_name(self.inner.topology())
+        )
+    }
+}
