@@ -142,14 +142,16 @@ def make_composite(
     """Tiles ``frames[video_frames]`` row-major into one grid, each tile labelled with its 0-based index.
 
     Args:
-        frames: ``(N, H, W, 3)`` uint8 RGB video frames.
+        frames: ``(N, H, W, 3)`` uint8 RGB video frames (an array, or anything with ``shape`` and integer
+            indexing, e.g. :class:`genhoi.sim_truth.RenderedFrames`).
         video_frames: ascending indices into ``frames``.
         fps: the video's frame rate (kept in the record).
         columns: tiles per row (default ``ceil(sqrt(n))``); missing tiles in the last row stay black.
         tile_width: each tile is resized to this width (px) keeping the aspect ratio; ``None`` keeps the size.
     """
-    frames = np.asarray(frames)
-    if frames.ndim != 4 or frames.shape[-1] != 3:
+    if not hasattr(frames, "shape"):
+        frames = np.asarray(frames)
+    if len(frames.shape) != 4 or frames.shape[-1] != 3:
         raise ShapeError(f"frames: expected (N, H, W, 3) RGB, got {frames.shape}")
     video_frames = np.asarray(video_frames, dtype=np.int64)
     if video_frames.ndim != 1 or len(video_frames) == 0:
@@ -250,7 +252,7 @@ class KeyframeSelector(ABC):
 
     def composite(self, video: VideoLike) -> Composite:
         """The labelled grid of the candidate frames of ``video``."""
-        frames = np.asarray(video.frames)
+        frames = video.frames
         indices = self.sampling.frame_indices(len(frames), float(video.fps))
         return make_composite(frames, indices, float(video.fps), tile_width=self.tile_width)
 
@@ -409,17 +411,21 @@ class OfflineKeyframeSelector(KeyframeSelector):
     object". For each sampled tile it runs ``hand_detector`` and measures, for each hand, the pixel
     distance from the detected hand point to the object's silhouette (``object_mask``: the object rendered
     alone at its known pose through the known camera; valid until contact since the object has not moved).
-    A hand *reaches* the object when that distance ≤ ``reach_px``. The hands *have stopped* at tile k when
-    each hand moves less than ``still_fraction`` of its mean approach speed (pixels per tile over the tiles
-    before k) between tile k and tile k+1 — the pause of a grasp — or k is the last tile. The chosen tile is
+    Each tile's hand points are the mean of the detections on the tile's frame and its ``tile_neighbours``
+    neighbours on each side (averaging detector jitter). A hand *reaches* the object when that distance ≤
+    ``reach_px``. The hands *have stopped* at tile k when each hand moves, between tile k and tile k+1, at most
+    ``max(still_fraction × its largest step between tiles, still_px)`` — the pause of a grasp after the
+    approach, with a floor for the remaining jitter — or k is the last tile. The chosen tile is
     the earliest one where both hands reach and have stopped; if none has stopped, the earliest where both
     reach; if no tile has both hands at the object, :class:`~genhoi.errors.KeyframeSelectionError`.
 
     Args:
         object_mask: ``(H, W)`` bool silhouette of the object at the video's resolution.
         hand_detector: any :class:`~genhoi.hands.HandDetector` (``sim`` emulator or ``onnx`` ViTPose).
-        reach_px: reach distance (px); default 2 % of the image diagonal.
-        still_fraction: see above.
+        reach_px: reach distance (px); default 1 % of the image diagonal, at least 4 px (8 px at 640×480).
+        still_fraction, still_px: see above; ``still_px`` defaults to 1.25 % of the image diagonal (10 px at
+            640×480).
+        tile_neighbours: detections averaged per tile on each side (1: three frames per tile).
     """
 
     def __init__(
@@ -429,6 +435,8 @@ class OfflineKeyframeSelector(KeyframeSelector):
         *,
         reach_px: float | None = None,
         still_fraction: float = 0.35,
+        still_px: float | None = None,
+        tile_neighbours: int = 1,
         sampling: KeyframeSampling | None = None,
         tile_width: int | None = 480,
         trajectory_fps: float = TRAJECTORY_FPS,
@@ -442,8 +450,12 @@ class OfflineKeyframeSelector(KeyframeSelector):
         self.object_mask = mask
         self.hand_detector = hand_detector
         diagonal = float(np.hypot(*mask.shape))
-        self.reach_px = 0.02 * diagonal if reach_px is None else float(reach_px)
+        self.reach_px = max(4.0, 0.01 * diagonal) if reach_px is None else float(reach_px)
         self.still_fraction = float(still_fraction)
+        self.still_px = 0.0125 * diagonal if still_px is None else float(still_px)
+        if tile_neighbours < 0:
+            raise InvalidInputError(f"tile_neighbours: must be ≥ 0, got {tile_neighbours}")
+        self.tile_neighbours = int(tile_neighbours)
         # distance (px) from every pixel to the silhouette (0 inside it)
         self._distance = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 5)
         self.hand_points: np.ndarray | None = None  # (n, 2, 2) detected [left, right] points per tile
@@ -460,18 +472,22 @@ class OfflineKeyframeSelector(KeyframeSelector):
         return float(self._distance[row, column]) + float(outside)
 
     def choose_tile(self, composite: Composite, video: VideoLike) -> int:
-        frames = np.asarray(video.frames)
-        if frames.shape[1:3] != self.object_mask.shape:
+        frames = video.frames
+        if tuple(frames.shape[1:3]) != self.object_mask.shape:
             raise ShapeError(f"object_mask: shape {self.object_mask.shape} does not match the video frames "
                              f"{frames.shape[1:3]}")
         count = composite.tile_count
         points = np.zeros((count, 2, 2))
         distances = np.zeros((count, 2))
         for tile, frame_index in enumerate(composite.video_frames):
-            detections = self.hand_detector.detect(frames[frame_index], frame_index=int(frame_index))
-            for hand_index, hand in enumerate((detections.left, detections.right)):
-                points[tile, hand_index] = hand.point
-                distances[tile, hand_index] = self._distance_at(hand.point)
+            around = [f for f in range(frame_index - self.tile_neighbours, frame_index + self.tile_neighbours + 1)
+                      if 0 <= f < len(frames)]
+            for neighbour in around:
+                detections = self.hand_detector.detect(frames[neighbour], frame_index=int(neighbour))
+                points[tile, 0] += detections.left.point / len(around)
+                points[tile, 1] += detections.right.point / len(around)
+            for hand_index in range(2):
+                distances[tile, hand_index] = self._distance_at(points[tile, hand_index])
         self.hand_points, self.hand_distances = points, distances
         reached = np.all(distances <= self.reach_px, axis=1)
         if not reached.any():
@@ -480,11 +496,11 @@ class OfflineKeyframeSelector(KeyframeSelector):
                 f"(closest per tile: {np.round(distances.max(axis=1), 1).tolist()} px)"
             )
         steps = np.linalg.norm(np.diff(points, axis=0), axis=2)  # (n-1, 2) px per tile
+        largest = steps.max(axis=0) if len(steps) else np.zeros(2)
         for tile in np.flatnonzero(reached):
             if tile == count - 1:
                 return int(tile)
-            approach = steps[:tile].mean(axis=0) if tile > 0 else np.full(2, np.inf)
-            if np.all(steps[tile] <= self.still_fraction * approach):
+            if np.all(steps[tile] <= np.maximum(self.still_fraction * largest, self.still_px)):
                 return int(tile)
         return int(np.flatnonzero(reached)[0])
 

@@ -11,6 +11,7 @@ camera on demand and caches the frames; :class:`StaticTruth` serves precomputed 
 
 from __future__ import annotations
 
+import enum
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -67,6 +68,102 @@ class StaticTruth(FrameTruthSource):
                                     f"(have {sorted(self.frames)})") from None
 
 
+class RenderQuality(enum.Enum):
+    """How :class:`RenderedTruth` renders."""
+
+    FULL = "full"  #: the scene model as built (shadows, multisampling): the demonstrator's look
+    FAST = "fast"  #: no shadows and no multisampling (about 10× faster on a CPU renderer; same depth/labels)
+
+
+class RenderedTruth(FrameTruthSource):
+    """Truth of a simulated demonstrator video, re-rendered on demand through the scene camera.
+
+    Args:
+        scene: the :class:`genhoi.scene.Scene` the video was rendered from.
+        qpos: ``(T, 36)`` true robot configuration per video frame (root quaternion wxyz).
+        object_poses: ``(T, 4, 4)`` true object pose per video frame (default: the scene's pose throughout).
+        robot: the :class:`genhoi.robot.Robot` (palm sites = its hand contact frames); default the G1.
+        quality: :class:`RenderQuality`.
+
+    Frames are rendered once (RGB, depth, segmentation) and cached; :meth:`rgb` gives the colour image,
+    which equals the demonstrator's frame before video compression.
+    """
+
+    def __init__(self, scene, qpos: np.ndarray, object_poses: np.ndarray | None = None, robot=None,
+                 quality: RenderQuality = RenderQuality.FULL) -> None:
+        from .robot import Robot
+        from .scene import SceneRenderer, build_model
+
+        self.qpos = np.asarray(qpos, dtype=float)
+        if self.qpos.ndim != 2:
+            raise ShapeError(f"qpos: expected (T, 36), got {self.qpos.shape}")
+        count = len(self.qpos)
+        if object_poses is None:
+            object_poses = np.repeat(np.asarray(scene.object_pose, dtype=float)[None], count, axis=0)
+        self.object_poses = np.asarray(object_poses, dtype=float)
+        if self.object_poses.shape != (count, 4, 4):
+            raise ShapeError(f"object_poses: expected ({count}, 4, 4), got {self.object_poses.shape}")
+        self.robot = robot or Robot.g1()
+        self.scene = scene
+        model = build_model(scene)
+        if quality is RenderQuality.FAST:
+            model.light_castshadow[:] = 0
+            model.vis.quality.offsamples = 0
+        self.renderer = SceneRenderer(model, scene.camera.width, scene.camera.height, scene.camera.name, scene.robot)
+        self.camera = self.renderer.camera()
+        self._frames: dict[int, tuple[np.ndarray, FrameTruth]] = {}
+
+    @classmethod
+    def from_ground_truth(cls, scene, ground_truth, robot=None,
+                          quality: RenderQuality = RenderQuality.FULL) -> RenderedTruth:
+        """From a :class:`genhoi.sources.ground_truth.GroundTruth` (trajectory at the video's fps)."""
+        return cls(scene, ground_truth.trajectory.qpos, ground_truth.object_poses, robot, quality)
+
+    def __len__(self) -> int:
+        return len(self.qpos)
+
+    def _render(self, frame_index: int) -> tuple[np.ndarray, FrameTruth]:
+        index = int(frame_index)
+        if not 0 <= index < len(self.qpos):
+            raise InvalidInputError(f"frame_index: must lie in [0, {len(self.qpos) - 1}], got {frame_index}")
+        if index not in self._frames:
+            data = self.renderer.set_state(self.qpos[index], self.object_poses[index])
+            rendered = self.renderer.render(data)
+            palms = np.asarray(self.robot.hand_poses(self.qpos[index]))[:, :3, 3]
+            self._frames[index] = (rendered.rgb, FrameTruth(rendered.depth, rendered.segmentation, palms))
+        return self._frames[index]
+
+    def frame(self, frame_index: int) -> FrameTruth:
+        return self._render(frame_index)[1]
+
+    def rgb(self, frame_index: int) -> np.ndarray:
+        """``(H, W, 3)`` uint8 render of frame ``frame_index``."""
+        return self._render(frame_index)[0]
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+class RenderedFrames:
+    """A lazily rendered stand-in for ``Video.frames`` (``len``, ``shape``, integer indexing): frame ``i`` is
+    :meth:`RenderedTruth.rgb` of ``i``. Lets short tests and benches touch only the frames a stage reads."""
+
+    def __init__(self, truth: RenderedTruth) -> None:
+        self.truth = truth
+        self.shape = (len(truth), truth.camera.height, truth.camera.width, 3)
+        self.ndim = 4
+        self.dtype = np.dtype(np.uint8)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, index):
+        if isinstance(index, (int, np.integer)):
+            index = int(index)
+            return self.truth.rgb(index + len(self) if index < 0 else index)
+        raise TypeError("RenderedFrames: only integer indexing is supported")
+
+
 def require_frame_index(frame_index: int | None, backend: str) -> int:
     """Emulators need to know which frame an image is; real backends ignore the index."""
     if frame_index is None:
@@ -75,4 +172,4 @@ def require_frame_index(frame_index: int | None, backend: str) -> int:
     return int(frame_index)
 
 
-__all__ = ["FrameTruth", "FrameTruthSource", "StaticTruth", "require_frame_index"]
+__all__ = ["FrameTruth", "FrameTruthSource", "StaticTruth", "RenderQuality", "RenderedTruth", "RenderedFrames", "require_frame_index"]

@@ -1,0 +1,122 @@
+"""A small simulated demonstrator for the extraction tests and benches.
+
+The G1 stands in front of an object of the library; both palms approach the object's contact regions,
+touch them at ``CONTACT_FRAME``, hold, and lift the object. Poses come from a reduced-state IK (scipy
+``least_squares`` with the robot's analytic hand Jacobian). Frames are rendered lazily through the scene
+camera (:class:`genhoi.sim_truth.RenderedFrames`), so a test touches only the frames it reads.
+
+Ground truth: the true contact points (the contact regions' surface points, world), the contact frame, the
+true trajectory (video-rate ``qpos``), and whether each hand shows in the contact frame's segmentation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from genhoi.objects import Hand
+from genhoi.robot import Robot
+from genhoi.scene import Scene, SegmentLabel
+from genhoi.sim_truth import RenderedFrames, RenderedTruth, RenderQuality
+
+FPS = 30.0
+FRAME_COUNT = 60  # 2 s
+CONTACT_FRAME = 30
+LIFT_START = 45
+LIFT_HEIGHT = 0.08
+PALM_STANDOFF = 0.03  # palm site this far outside the surface (the hand's half thickness)
+
+
+@dataclass
+class FakeVideo:
+    frames: object
+    fps: float
+
+
+@dataclass
+class Scenario:
+    scene: Scene
+    truth: RenderedTruth
+    video: FakeVideo
+    qpos: np.ndarray  # (T, 36) true motion at video rate
+    contact_points: np.ndarray  # (2, 3) world, [left, right]
+    contact_frame: int
+    hand_pixels: tuple[int, int]  # hand label pixels in the contact frame's segmentation
+
+    @property
+    def hand_visible(self) -> tuple[bool, bool]:
+        return tuple(bool(p >= 30) for p in self.hand_pixels)
+
+
+def _ik(robot: Robot, qpos_ref: np.ndarray, state0: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    limits = robot.joint_limits
+    lower = np.full(19, -np.inf)
+    upper = np.full(19, np.inf)
+    lower[2], upper[2] = 0.45, 0.80
+    lower[4], upper[4] = 0.0, 0.58
+    lower[5:12], upper[5:12] = limits[15:22, 0], limits[15:22, 1]
+    lower[12:19], upper[12:19] = limits[22:29, 0], limits[22:29, 1]
+    regularisation = 0.03
+
+    def residual(state):
+        qpos = robot.qpos_from_state(qpos_ref, state)
+        palms = robot.hand_poses(qpos)[:, :3, 3]
+        return np.concatenate([(palms - targets).ravel(), regularisation * (state - state0)])
+
+    def jacobian(state):
+        qpos = robot.qpos_from_state(qpos_ref, state)
+        jac = robot.hand_jacobian(qpos)[:, :3, :].reshape(6, 19)
+        return np.vstack([jac, regularisation * np.eye(19)])
+
+    start = np.clip(state0, lower + 1e-9, upper - 1e-9)
+    result = least_squares(residual, start, jac=jacobian, bounds=(lower, upper), xtol=1e-12, ftol=1e-12,
+                           gtol=1e-12, max_nfev=400)
+    return result.x
+
+
+def build_scenario(object_name: str, azimuth_deg: float, *, width: int = 640, height: int = 480,
+                   distance: float | None = None) -> Scenario:
+    robot = Robot.g1()
+    scene = Scene.default(object_name, distance=distance, azimuth_deg=azimuth_deg, width=width, height=height)
+    model = scene.object
+    pose = scene.object_pose
+    regions = [model.contact_region(Hand.LEFT), model.contact_region(Hand.RIGHT)]
+    contact_points = np.array([pose[:3, :3] @ r.point + pose[:3, 3] for r in regions])
+    normals = np.array([pose[:3, :3] @ r.normal for r in regions])
+    palm_targets = contact_points + PALM_STANDOFF * normals
+
+    qpos_ref = scene.robot_qpos.copy()
+    state0 = robot.state_from_qpos(qpos_ref)
+    state0[0] = pose[0, 3] - 0.45 - 0.5 * float(model.extents[0])
+    state0[4] = 0.2
+    contact_state = _ik(robot, qpos_ref, state0, palm_targets)
+    approach = palm_targets + 0.15 * normals + np.array([-0.35, 0.0, 0.05])  # from the robot's side
+    pre_state = _ik(robot, qpos_ref, contact_state, approach)
+    lifted_state = _ik(robot, qpos_ref, contact_state, palm_targets + [0.0, 0.0, LIFT_HEIGHT])
+
+    states, object_poses = [], []
+    for frame in range(FRAME_COUNT):
+        if frame <= CONTACT_FRAME:
+            s = frame / CONTACT_FRAME
+            blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+            state = pre_state + blend * (contact_state - pre_state)
+            lift = 0.0
+        elif frame < LIFT_START:
+            state, lift = contact_state, 0.0
+        else:
+            s = (frame - LIFT_START) / (FRAME_COUNT - 1 - LIFT_START)
+            blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+            state = contact_state + blend * (lifted_state - contact_state)
+            lift = blend * LIFT_HEIGHT
+        states.append(robot.qpos_from_state(qpos_ref, state))
+        object_pose = pose.copy()
+        object_pose[2, 3] += lift
+        object_poses.append(object_pose)
+    qpos = np.array(states)
+    truth = RenderedTruth(scene, qpos, np.array(object_poses), robot, RenderQuality.FAST)
+    segmentation = truth.frame(CONTACT_FRAME).segmentation
+    pixels = (int(np.count_nonzero(segmentation == SegmentLabel.LEFT_HAND)),
+              int(np.count_nonzero(segmentation == SegmentLabel.RIGHT_HAND)))
+    return Scenario(scene, truth, FakeVideo(RenderedFrames(truth), FPS), qpos, contact_points, CONTACT_FRAME, pixels)
