@@ -622,9 +622,37 @@ def export_scene(scene: Scene, out_dir: str | Path, mesh_assets: MeshAssets = Me
             if mesh.file:
                 shutil.copy2(source / mesh.file, target / mesh.file)
         spec.meshdir = "meshes"
-    xml = spec.to_xml()
+    xml = _full_precision_xml(spec)
     scene_xml = atomic_write(out_dir / "scene.xml", lambda tmp: Path(tmp).write_text(xml))
     return ExportedScene(first_frame, camera_json, scene_xml, camera)
+
+
+def _numbers(values) -> str:
+    return " ".join(repr(float(value)) for value in values)
+
+
+def _full_precision_xml(spec: mujoco.MjSpec) -> str:
+    """``spec.to_xml()`` with body/camera poses and keyframes at full double precision (MuJoCo's
+    writer rounds to 6 significant digits, ~1e-6 rad on the robot's joint origins)."""
+    import xml.etree.ElementTree as ElementTree
+
+    root = ElementTree.fromstring(spec.to_xml())
+    orientation_attributes = ("axisangle", "euler", "xyaxes", "zaxis")
+    for tag, lookup in (("body", spec.body), ("camera", spec.camera)):
+        for element in root.iter(tag):
+            name = element.get("name")
+            item = lookup(name) if name else None
+            if item is None:
+                continue
+            element.set("pos", _numbers(item.pos))
+            if not any(attribute in element.attrib for attribute in orientation_attributes):
+                element.set("quat", _numbers(item.quat))
+    for element in root.iter("key"):
+        key = spec.key(element.get("name")) if element.get("name") else None
+        if key is not None:
+            element.set("qpos", _numbers(key.qpos))
+    ElementTree.indent(root)
+    return ElementTree.tostring(root, encoding="unicode") + "\n"
 
 
 __all__ = [
