@@ -1,0 +1,84 @@
+"""The tracking stage's interface: a :class:`Controller` runs a reference trajectory in a
+MuJoCo scene and returns a :class:`~genhoi.tracking.rollout.Rollout`. Backends are chosen by
+name with :func:`get_controller`."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+import mujoco
+
+from ..errors import InvalidInputError
+from ..robot import RobotSpec
+from ..trajectory import Trajectory
+from .rollout import Rollout
+
+
+class Controller(ABC):
+    """Tracks a reference robot trajectory in a MuJoCo scene.
+
+    Implementations take a compiled ``mujoco.MjModel`` holding the robot (and optionally a free
+    body named ``object``), never modify it (they simulate a copy), and are deterministic for a
+    given ``seed``.
+    """
+
+    #: registry name
+    name: str = ""
+
+    @abstractmethod
+    def run(
+        self,
+        model: mujoco.MjModel,
+        trajectory: Trajectory,
+        object_support_height: float,
+        *,
+        seed: int = 0,
+        duration_s: float | None = None,
+        spec: RobotSpec | None = None,
+    ) -> Rollout:
+        """Simulates the closed loop.
+
+        Args:
+            model: the scene; the object starts at its pose in ``model.qpos0``.
+            trajectory: the reference, ``qpos (T, 36)`` at ``trajectory.fps``; the robot starts at
+                its first frame (the controller may adapt joints it controls itself).
+            object_support_height: height of the surface the object rests on (m, world).
+            seed: seed of every random draw of the controller.
+            duration_s: simulated time; default: the trajectory's duration plus the controller's
+                hold time (the last frame is held after the end).
+            spec: robot facts (default: the G1).
+
+        Returns:
+            the recorded :class:`Rollout`.
+        """
+
+
+_REGISTRY: dict[str, Callable[..., Controller]] = {}
+
+
+def register_controller(name: str, factory: Callable[..., Controller]) -> None:
+    """Makes ``factory(**config)`` available as ``get_controller(name, **config)``."""
+    _REGISTRY[name] = factory
+
+
+def get_controller(name: str, **config) -> Controller:
+    """The controller registered as ``name`` (``assisted`` or ``policy``), built with ``config``
+    (keyword arguments of its constructor)."""
+    from . import assisted  # noqa: F401  (registration side effects)
+
+    try:
+        factory = _REGISTRY[name]
+    except KeyError:
+        raise InvalidInputError(f"controller: unknown name '{name}', expected one of {sorted(_REGISTRY)}") from None
+    return factory(**config)
+
+
+def controller_names() -> list[str]:
+    """Registered controller names."""
+    from . import assisted  # noqa: F401
+
+    return sorted(_REGISTRY)
+
+
+__all__ = ["Controller", "get_controller", "register_controller", "controller_names"]

@@ -1,0 +1,245 @@
+"""The closed loop shared by the controllers: model preparation, the physics loop, recording
+and the fall rule. Controllers subclass :class:`SimulatedController` and implement
+:meth:`~SimulatedController.start` and :meth:`~SimulatedController.control`."""
+
+from __future__ import annotations
+
+import copy
+import time
+from abc import abstractmethod
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..errors import InvalidInputError
+from ..robot import RobotSpec, g1_spec
+from ..trajectory import Trajectory
+from .bindings import SceneBindings, lowest_point_height
+from .controller import Controller
+from .reference import SampledReference, quat_to_matrix
+from .rollout import Rollout
+
+#: Hand–object contact tuning applied to the hand geoms of the simulated copy: elliptic
+#: friction cones with torsional friction (``condim`` 4) and at least these friction
+#: coefficients [sliding, torsional (m), rolling (m)]; MuJoCo combines a pair by taking the
+#: larger condim and the larger friction of the two geoms.
+HAND_CONDIM = 4
+HAND_FRICTION = np.array([1.0, 0.05, 0.0001])
+#: Solver settings of the simulated copy: elliptic friction cones and a high frictional-to-normal
+#: impedance ratio, MuJoCo's recommended setting against slip in sustained friction grasps.
+FRICTION_CONE = mujoco.mjtCone.mjCONE_ELLIPTIC
+IMPEDANCE_RATIO = 10.0
+
+#: Fall rule: the robot fell when its pelvis z-axis is tilted more than this from the
+#: reference pelvis z-axis (rad) ...
+FALL_TILT_RAD = 1.0
+#: ... or its pelvis is this much lower than the reference pelvis (m).
+FALL_DROP_M = 0.35
+
+
+def hand_object_collision_enabled(model: mujoco.MjModel, bindings: SceneBindings) -> bool:
+    """Whether MuJoCo's contype/conaffinity filter lets both hands' geoms collide with at
+    least one object geom."""
+    if not bindings.has_object:
+        return False
+    for body in bindings.hand_bodies:
+        hand_geoms = np.flatnonzero(model.geom_bodyid == body)
+        if not any(
+            (model.geom_contype[h] & model.geom_conaffinity[o]) or (model.geom_contype[o] & model.geom_conaffinity[h])
+            for h in hand_geoms
+            for o in bindings.object_geoms
+        ):
+            return False
+    return True
+
+
+def prepare_model(model: mujoco.MjModel, spec: RobotSpec, timestep: float | None = None) -> mujoco.MjModel:
+    """A copy of ``model`` for simulation: ``timestep`` (s) if given, elliptic cones with
+    :data:`IMPEDANCE_RATIO`, and the hand–object contact tuning (:data:`HAND_CONDIM`,
+    :data:`HAND_FRICTION`) on the colliding geoms of the hand bodies."""
+    sim = copy.copy(model)
+    if timestep is not None:
+        if not timestep > 0:
+            raise InvalidInputError(f"timestep: must be positive, got {timestep}")
+        sim.opt.timestep = timestep
+    sim.opt.cone = FRICTION_CONE
+    sim.opt.impratio = max(float(sim.opt.impratio), IMPEDANCE_RATIO)
+    bindings = SceneBindings.of(sim, spec)
+    for body in bindings.hand_bodies:
+        for geom in np.flatnonzero(sim.geom_bodyid == body):
+            if sim.geom_contype[geom] or sim.geom_conaffinity[geom]:
+                sim.geom_condim[geom] = max(int(sim.geom_condim[geom]), HAND_CONDIM)
+                sim.geom_friction[geom] = np.maximum(sim.geom_friction[geom], HAND_FRICTION)
+    return sim
+
+
+@dataclass
+class LoopContext:
+    """What a controller sees of the running simulation."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    bindings: SceneBindings
+    reference: SampledReference
+    rng: np.random.Generator
+    spec: RobotSpec
+
+
+class SimulatedController(Controller):
+    """Base of the MuJoCo controllers: runs ``control`` before every physics step, records at
+    ``record_hz``, and applies the fall rule (:data:`FALL_TILT_RAD`, :data:`FALL_DROP_M`)."""
+
+    #: physics timestep (s); ``None`` keeps the model's
+    timestep: float | None = None
+    #: rate of the controller's decisions (Hz), reported in the rollout
+    control_hz: float = 500.0
+
+    def __init__(self, *, hold_s: float = 1.5, record_hz: float = 100.0, stop_on_fall: bool = True):
+        if hold_s < 0 or record_hz <= 0:
+            raise InvalidInputError(f"hold_s, record_hz: need hold_s >= 0 and record_hz > 0, got {hold_s}, {record_hz}")
+        self.hold_s = float(hold_s)
+        self.record_hz = float(record_hz)
+        self.stop_on_fall = bool(stop_on_fall)
+
+    # -- hooks -----------------------------------------------------------------------------
+    @abstractmethod
+    def start(self, context: LoopContext) -> None:
+        """Sets the initial ``data.qpos``/``qvel`` of the robot and any controller state."""
+
+    @abstractmethod
+    def control(self, context: LoopContext, step: int) -> None:
+        """Sets ``data.ctrl`` (and ``data.qfrc_applied`` if used) before physics step ``step``."""
+
+    def config(self) -> dict:
+        """Plain-value configuration for reports."""
+        return {"hold_s": self.hold_s, "record_hz": self.record_hz, "stop_on_fall": self.stop_on_fall}
+
+    # -- the loop --------------------------------------------------------------------------
+    def run(
+        self,
+        model: mujoco.MjModel,
+        trajectory: Trajectory,
+        object_support_height: float,
+        *,
+        seed: int = 0,
+        duration_s: float | None = None,
+        spec: RobotSpec | None = None,
+    ) -> Rollout:
+        spec = spec or g1_spec()
+        if tuple(trajectory.joint_names) != tuple(spec.joint_names):
+            raise InvalidInputError("trajectory: joint_names differ from the robot's joint order")
+        if not np.isfinite(object_support_height):
+            raise InvalidInputError(f"object_support_height: must be finite, got {object_support_height}")
+        sim = prepare_model(model, spec, self.timestep)
+        bindings = SceneBindings.of(sim, spec)
+        data = mujoco.MjData(sim)
+        dt = float(sim.opt.timestep)
+        duration = trajectory.duration + self.hold_s if duration_s is None else float(duration_s)
+        if not duration > 0:
+            raise InvalidInputError(f"duration_s: must be positive, got {duration}")
+        steps = int(round(duration / dt))
+        record_every = max(1, int(round(1.0 / (self.record_hz * dt))))
+        reference = SampledReference.of(trajectory, dt, steps + 1)
+        context = LoopContext(sim, data, bindings, reference, np.random.default_rng(seed), spec)
+        mujoco.mj_resetData(sim, data)
+        self.start(context)
+        mujoco.mj_forward(sim, data)
+
+        records = _Recorder(sim, bindings, object_support_height)
+        fell, fall_time = False, None
+        wall_start = time.perf_counter()
+        for step in range(steps + 1):
+            if step % record_every == 0:
+                records.add(data, reference.qpos[step])
+                if not fell and _fallen(data, bindings, reference.qpos[step]):
+                    fell, fall_time = True, float(data.time)
+                    if self.stop_on_fall:
+                        break
+            if step == steps:
+                break
+            self.control(context, step)
+            mujoco.mj_step(sim, data)
+        wall = time.perf_counter() - wall_start
+        return records.rollout(
+            fell=fell,
+            fall_time=fall_time,
+            controller=self.name,
+            seed=seed,
+            timestep=dt,
+            control_hz=self.control_hz,
+            wall_time_s=wall,
+            config=self.config(),
+        )
+
+
+def _fallen(data: mujoco.MjData, bindings: SceneBindings, reference_qpos: np.ndarray) -> bool:
+    pelvis_up = data.xmat[bindings.root_body].reshape(3, 3)[:, 2]
+    reference_up = quat_to_matrix(reference_qpos[3:7])[:, 2]
+    tilt = np.arccos(np.clip(pelvis_up @ reference_up, -1.0, 1.0))
+    drop = reference_qpos[2] - data.qpos[bindings.root_qpos[2]]
+    return bool(tilt > FALL_TILT_RAD or drop > FALL_DROP_M)
+
+
+class _Recorder:
+    def __init__(self, model: mujoco.MjModel, bindings: SceneBindings, support_height: float):
+        self.model, self.bindings, self.support_height = model, bindings, float(support_height)
+        self.rows: dict[str, list] = {k: [] for k in ("t", "q", "r", "o", "low", "hand", "touch", "force")}
+        self._force = np.zeros(6)
+
+    def add(self, data: mujoco.MjData, reference_qpos: np.ndarray) -> None:
+        b, rows = self.bindings, self.rows
+        rows["t"].append(data.time)
+        rows["q"].append(data.qpos[b.robot_qpos].copy())
+        rows["r"].append(reference_qpos.copy())
+        rows["hand"].append(data.site_xpos[b.hand_sites].copy())
+        touch = np.zeros(2, dtype=bool)
+        force = np.zeros(2)
+        if b.has_object:
+            rows["o"].append(data.qpos[b.object_qpos].copy())
+            rows["low"].append(lowest_point_height(self.model, data, b.object_geoms))
+            if data.ncon:
+                geoms = data.contact.geom[: data.ncon]
+                bodies = self.model.geom_bodyid[geoms]
+                for side, hand in enumerate(b.hand_bodies):
+                    hits = np.flatnonzero(
+                        ((bodies[:, 0] == hand) & (bodies[:, 1] == b.object_body))
+                        | ((bodies[:, 1] == hand) & (bodies[:, 0] == b.object_body))
+                    )
+                    for contact in hits:
+                        mujoco.mj_contactForce(self.model, data, int(contact), self._force)
+                        force[side] += abs(self._force[0])
+                    touch[side] = len(hits) > 0
+        else:
+            rows["o"].append(np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
+            rows["low"].append(self.support_height)
+        rows["touch"].append(touch)
+        rows["force"].append(force)
+
+    def rollout(self, **scalars) -> Rollout:
+        rows = self.rows
+        times = np.asarray(rows["t"], dtype=float)
+        return Rollout(
+            times=times - times[0],
+            qpos=np.asarray(rows["q"]),
+            reference_qpos=np.asarray(rows["r"]),
+            object_pose=np.asarray(rows["o"]),
+            object_lowest_height=np.asarray(rows["low"], dtype=float),
+            hand_positions=np.asarray(rows["hand"]),
+            hand_object_contact=np.asarray(rows["touch"], dtype=bool),
+            hand_object_force=np.asarray(rows["force"]),
+            object_support_height=self.support_height,
+            **scalars,
+        )
+
+
+__all__ = [
+    "SimulatedController",
+    "LoopContext",
+    "prepare_model",
+    "hand_object_collision_enabled",
+    "HAND_CONDIM",
+    "HAND_FRICTION",
+    "FALL_TILT_RAD",
+    "FALL_DROP_M",
+]

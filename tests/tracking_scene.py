@@ -1,0 +1,99 @@
+"""A minimal tracking test scene (until the scene module provides one): the vendored G1 MJCF,
+a floor plane named ``floor``, a static box ``support`` and a free box body ``object``."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+import genhoi
+
+BOX_HALF_SIZE = np.array([0.13, 0.115, 0.21])  # 0.26 × 0.23 × 0.42 m
+BOX_MASS = 2.0
+SQUEEZE = 0.025  # hand targets this far inside the side faces (m)
+GRIP_ABOVE_CENTER = 0.06  # grip above the centre of mass: the box hangs stably (m)
+SUPPORT_TOP = 0.678
+BOX_CENTER = np.array([0.40, 0.0, SUPPORT_TOP + BOX_HALF_SIZE[2]])
+
+
+def build_scene(with_object: bool = True, object_friction: float = 1.0) -> mujoco.MjModel:
+    spec = mujoco.MjSpec.from_file(str(genhoi.Robot.g1().mjcf_path))
+    world = spec.worldbody
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1])
+    if with_object:
+        support = world.add_body(name="support_body", pos=[BOX_CENTER[0] + 0.05, 0.0, SUPPORT_TOP / 2])
+        support.add_geom(name="support", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.15, 0.15, SUPPORT_TOP / 2])
+        body = world.add_body(name="object", pos=BOX_CENTER.tolist())
+        body.add_freejoint(name="object_free")
+        body.add_geom(
+            name="object_geom",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=BOX_HALF_SIZE.tolist(),
+            mass=BOX_MASS,
+            friction=[object_friction, 0.02, 0.0001],
+        )
+    return spec.compile()
+
+
+def solve_hands(robot: genhoi.Robot, qpos_seed: np.ndarray, targets: np.ndarray, iterations: int = 60) -> np.ndarray:
+    """Damped-least-squares IK of both hand frames on the 14 arm joints of the reduced state:
+    position ``targets (2, 3)`` (m, world) and the orientation of the all-zero arm pose."""
+    rotation_target = robot.hand_poses(robot.default_qpos())[:, :3, :3]
+    qpos = qpos_seed.copy()
+    columns = np.arange(5, 19)  # arm joints in the reduced state
+    for _ in range(iterations):
+        poses = robot.hand_poses(qpos)
+        jacobian = robot.hand_jacobian(qpos)
+        errors, rows = [], []
+        for side in range(2):
+            errors.append(targets[side] - poses[side, :3, 3])
+            delta = rotation_target[side] @ poses[side, :3, :3].T
+            angle_axis = 0.5 * np.array([delta[2, 1] - delta[1, 2], delta[0, 2] - delta[2, 0], delta[1, 0] - delta[0, 1]])
+            errors.append(0.3 * angle_axis)
+            rows.append(jacobian[side, :3][:, columns])
+            rows.append(0.3 * jacobian[side, 3:][:, columns])
+        error = np.concatenate(errors)
+        matrix = np.vstack(rows)
+        step = matrix.T @ np.linalg.solve(matrix @ matrix.T + 1e-3 * np.eye(len(error)), error)
+        state = robot.state_from_qpos(qpos)
+        state[columns] += step
+        qpos = robot.qpos_from_state(qpos, state)
+        limits = robot.joint_limits
+        qpos[7:] = np.clip(qpos[7:], limits[:, 0], limits[:, 1])
+    return qpos
+
+
+def grasp_trajectory(robot: genhoi.Robot, release_at_s: float | None = None, fps: float = 30.0):
+    """A scripted squeeze-and-lift of the test box: hands beside the box (0–0.5 s), squeeze to
+    SQUEEZE inside its side faces (0.5–1.5 s), lift 10 cm (1.5–2.5 s), hold to 4 s. With
+    ``release_at_s`` the hands open back out over 0.3 s from that time (a drop)."""
+    contact_y = BOX_HALF_SIZE[1] + 0.05  # palm site to capsule surface is the 5 cm capsule radius
+    x, z0 = BOX_CENTER[0], BOX_CENTER[2] + GRIP_ABOVE_CENTER
+    keys = {
+        "open": (0.24, z0),
+        "squeeze": (contact_y - SQUEEZE, z0),
+        "lifted": (contact_y - SQUEEZE, z0 + 0.10),
+        "open_lifted": (0.24, z0 + 0.10),
+    }
+    seed = robot.default_qpos()
+    poses = {}
+    for name, (y, z) in keys.items():
+        targets = np.array([[x, y, z], [x, -y, z]])
+        poses[name] = solve_hands(robot, seed, targets)
+
+    def smooth(a, b, s):
+        s = np.clip(s, 0.0, 1.0)
+        s = s * s * (3 - 2 * s)
+        return a + (b - a) * s
+
+    times = np.arange(int(4.0 * fps) + 1) / fps
+    frames = []
+    for t in times:
+        if t < 1.5:
+            q = smooth(poses["open"], poses["squeeze"], (t - 0.5) / 1.0)
+        else:
+            q = smooth(poses["squeeze"], poses["lifted"], (t - 1.5) / 1.0)
+        if release_at_s is not None and t >= release_at_s:
+            q = smooth(q, poses["open_lifted"], (t - release_at_s) / 0.3)
+        frames.append(q)
+    return genhoi.Trajectory(np.array(frames), fps=fps), poses
