@@ -65,7 +65,7 @@ def register_controller(name: str, factory: Callable[..., Controller]) -> None:
 def get_controller(name: str, **config) -> Controller:
     """The controller registered as ``name`` (``assisted`` or ``policy``), built with ``config``
     (keyword arguments of its constructor)."""
-    from . import assisted  # noqa: F401  (registration side effects)
+    from . import assisted, policy  # noqa: F401  (registration side effects)
 
     try:
         factory = _REGISTRY[name]
@@ -76,7 +76,7 @@ def get_controller(name: str, **config) -> Controller:
 
 def controller_names() -> list[str]:
     """Registered controller names."""
-    from . import assisted  # noqa: F401
+    from . import assisted, policy  # noqa: F401
 
     return sorted(_REGISTRY)
 
