@@ -13,7 +13,9 @@ from __future__ import annotations
 from .assisted import AssistedController, RootSpringGains
 from .bindings import OBJECT_BODY, SceneBindings
 from .controller import Controller, controller_names, get_controller, register_controller
+from .policy import PolicyController, RootTrackingLaw
 from .reference import RootNoise, SampledReference
+from .render import render_rollout
 from .rollout import Rollout
 from .simulation import hand_object_collision_enabled, prepare_model
 
@@ -34,4 +36,7 @@ __all__ = [
     "prepare_model",
     "hand_object_collision_enabled",
     "DEFAULT_CONTROLLER",
+    "render_rollout",
+    "PolicyController",
+    "RootTrackingLaw",
 ]

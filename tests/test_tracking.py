@@ -1,0 +1,164 @@
+"""Closed-loop tracking in MuJoCo: short rollouts of both controllers on a minimal scene
+(tests/tracking_scene.py: G1 + floor + a 2 kg box on a support)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import genhoi
+from genhoi import metrics
+from genhoi.errors import InvalidInputError
+from genhoi.tracking import (
+    Rollout,
+    RootNoise,
+    SampledReference,
+    SceneBindings,
+    get_controller,
+    hand_object_collision_enabled,
+    prepare_model,
+)
+from genhoi.tracking.policy import G1_POLICY_DEFAULT_ANGLES, PolicyModel
+from genhoi.tracking.reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_quat
+
+from tracking_scene import SUPPORT_TOP, build_scene, grasp_trajectory
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return genhoi.Robot.g1()
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return build_scene()
+
+
+@pytest.fixture(scope="module")
+def empty_scene():
+    return build_scene(with_object=False)
+
+
+def standing(robot, seconds=1.0, fps=30.0, joints=None):
+    q = robot.default_qpos()
+    if joints is not None:
+        q[7:] = joints
+    return genhoi.Trajectory(np.tile(q, (int(seconds * fps) + 1, 1)), fps=fps)
+
+
+def test_scene_hands_collide_with_object(robot, scene):
+    bindings = SceneBindings.of(scene, robot.spec)
+    assert bindings.has_object and len(bindings.object_geoms) == 1
+    assert hand_object_collision_enabled(scene, bindings)
+    sim = prepare_model(scene, robot.spec, 0.005)
+    assert sim.opt.timestep == 0.005 and scene.opt.timestep == 0.002  # the input is not modified
+    hand_geoms = np.flatnonzero(np.isin(sim.geom_bodyid, bindings.hand_bodies) & (sim.geom_contype > 0))
+    assert len(hand_geoms) == 2 and np.all(sim.geom_condim[hand_geoms] >= 4)
+
+
+def test_sampled_reference_velocities_match_closed_form():
+    fps, speed, yaw_rate = 30.0, 0.4, 0.5
+    times = np.arange(31) / fps
+    q = np.zeros((31, 36))
+    q[:, 0] = speed * times
+    q[:, 3:7] = yaw_quat(yaw_rate * times)
+    reference = SampledReference.of(genhoi.Trajectory(q, fps=fps), 0.002, 400)
+    np.testing.assert_allclose(reference.root_velocity[1:-1, 0], speed, atol=1e-9)
+    np.testing.assert_allclose(reference.root_angular_velocity[:-1, 2], yaw_rate, atol=1e-6)
+    np.testing.assert_allclose(reference.qpos[250, 0], speed * 0.5, atol=1e-12)
+    rotation = quat_to_rotvec(quat_multiply(reference.qpos[250, 3:7], quat_conjugate(yaw_quat(yaw_rate * 0.5))))
+    assert np.linalg.norm(rotation) < 1e-9
+
+
+def test_root_noise_is_seeded_with_the_stationary_spread():
+    noise = RootNoise(position_std_m=0.05, yaw_std_rad=0.1, correlation_time_s=0.2)
+    a = noise.sample(np.random.default_rng(3), 0.01, 20000)
+    b = noise.sample(np.random.default_rng(3), 0.01, 20000)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_allclose(a.std(axis=0), [0.05, 0.05, 0.1], rtol=0.15)
+    assert np.all(RootNoise().sample(np.random.default_rng(0), 0.01, 10) == 0.0)
+
+
+def test_assisted_stands_still_and_follows_a_shifted_root(robot, empty_scene):
+    controller = get_controller("assisted")
+    rollout = controller.run(empty_scene, standing(robot), 0.0, duration_s=1.0)
+    assert not rollout.fell
+    assert np.linalg.norm(rollout.root_error, axis=1).max() < 0.02
+    trajectory = standing(robot, seconds=1.0)
+    trajectory.qpos[:, 1] = np.linspace(0.0, 0.3, len(trajectory))  # 0.3 m sideways in 1 s
+    rollout = controller.run(empty_scene, trajectory, 0.0, duration_s=1.5)
+    assert not rollout.fell
+    assert abs(rollout.qpos[-1, 1] - 0.3) < 0.02
+    assert np.linalg.norm(rollout.root_error, axis=1).max() < 0.03
+    assert np.abs(rollout.qpos[:, 7:] - rollout.reference_qpos[:, 7:]).max() < 0.05
+
+
+@pytest.fixture(scope="module")
+def lift_rollouts(robot, scene):
+    controller = get_controller("assisted")
+    lift, _ = grasp_trajectory(robot)
+    drop, _ = grasp_trajectory(robot, release_at_s=2.2)
+    return controller.run(scene, lift, SUPPORT_TOP), controller.run(scene, drop, SUPPORT_TOP)
+
+
+def test_scripted_squeeze_lifts_the_box(lift_rollouts):
+    rollout, _ = lift_rollouts
+    evaluation = metrics.evaluate(rollout)
+    assert not rollout.fell
+    assert rollout.hand_object_contact[-1].all() and rollout.hand_object_force[-1].min() > 5.0
+    assert evaluation.success and evaluation.lift_duration_s > 2.0
+    assert evaluation.max_lift_height_m > 0.03 and evaluation.object_drops == 0
+
+
+def test_scripted_release_drops_the_box(lift_rollouts):
+    _, rollout = lift_rollouts
+    evaluation = metrics.evaluate(rollout)
+    assert not evaluation.success and evaluation.lift_duration_s < 1.0
+    assert not rollout.hand_object_contact[-1].any()
+    assert rollout.object_lift_height[-1] < 0.03
+
+
+def test_same_seed_same_rollout(robot, empty_scene):
+    controller = get_controller("assisted", root_noise={"position_std_m": 0.03, "yaw_std_rad": 0.05})
+    trajectory = standing(robot, seconds=0.5)
+    a = controller.run(empty_scene, trajectory, 0.0, seed=7, duration_s=0.5)
+    b = controller.run(empty_scene, trajectory, 0.0, seed=7, duration_s=0.5)
+    c = controller.run(empty_scene, trajectory, 0.0, seed=8, duration_s=0.5)
+    np.testing.assert_array_equal(a.qpos, b.qpos)
+    np.testing.assert_array_equal(a.hand_positions, b.hand_positions)
+    assert not np.array_equal(a.qpos, c.qpos)
+
+
+def test_rollout_round_trips_through_npz(lift_rollouts, tmp_path):
+    rollout, _ = lift_rollouts
+    loaded = Rollout.load(rollout.save(tmp_path / "rollout.npz"))
+    np.testing.assert_array_equal(loaded.qpos, rollout.qpos)
+    np.testing.assert_array_equal(loaded.hand_object_contact, rollout.hand_object_contact)
+    assert loaded.controller == "assisted" and loaded.fell == rollout.fell
+
+
+def test_policy_metadata_and_standing(robot, empty_scene):
+    policy = PolicyModel.load()
+    assert policy.joint_names == robot.joint_names and policy.kp.shape == (29,)
+    assert policy.command_ranges["lin_vel_x"] == [-1.0, 1.0]
+    controller = get_controller("policy")
+    trajectory = standing(robot, seconds=1.0, joints=G1_POLICY_DEFAULT_ANGLES)
+    rollout = controller.run(empty_scene, trajectory, 0.0, seed=0, duration_s=2.0)
+    assert rollout.timestep == 0.005 and not rollout.fell
+    assert np.linalg.norm(rollout.root_error[:, :2], axis=1).max() < 0.1
+    again = controller.run(empty_scene, trajectory, 0.0, seed=0, duration_s=2.0)
+    np.testing.assert_array_equal(rollout.qpos, again.qpos)
+
+
+def test_policy_walks_toward_a_moved_root(robot, empty_scene):
+    trajectory = standing(robot, seconds=3.0, joints=G1_POLICY_DEFAULT_ANGLES)
+    trajectory.qpos[:, 0] = np.clip(np.linspace(-0.5, 1.0, len(trajectory)), 0.0, None)  # 0.5 m at 0.5 m/s
+    rollout = get_controller("policy").run(empty_scene, trajectory, 0.0, seed=1, duration_s=4.0)
+    assert not rollout.fell
+    assert rollout.qpos[-1, 0] > 0.3  # it walked forward
+    assert np.linalg.norm(rollout.root_error[-1, :2]) < 0.2
+
+
+def test_unknown_controller_is_rejected():
+    with pytest.raises(InvalidInputError, match="controller"):
+        get_controller("teleport")
