@@ -162,3 +162,37 @@ def test_policy_walks_toward_a_moved_root(robot, empty_scene):
 def test_unknown_controller_is_rejected():
     with pytest.raises(InvalidInputError, match="controller"):
         get_controller("teleport")
+
+
+def test_lowest_point_of_tilted_primitives_and_meshes():
+    import mujoco
+
+    from genhoi.tracking.bindings import lowest_point_height
+
+    angle = 0.4
+    quat = [np.cos(angle / 2), 0.0, np.sin(angle / 2), 0.0]  # pitch about y
+    xml = f"""<mujoco><asset><mesh name="tet" vertex="0 0 0  0.1 0 0  0 0.1 0  0 0 0.3"/></asset><worldbody>
+      <geom name="box" type="box" size="0.1 0.2 0.3" pos="0 0 1" quat="{' '.join(map(str, quat))}"/>
+      <geom name="cyl" type="cylinder" size="0.1 0.3" pos="2 0 1" quat="{' '.join(map(str, quat))}"/>
+      <geom name="mesh" type="mesh" mesh="tet" pos="4 0 1"/></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    expected_box = 1.0 - (0.3 * np.cos(angle) + 0.1 * np.sin(angle))
+    expected_cylinder = 1.0 - (0.3 * np.cos(angle) + 0.1 * np.sin(angle))
+    assert lowest_point_height(model, data, np.array([0])) == pytest.approx(expected_box)
+    assert lowest_point_height(model, data, np.array([1])) == pytest.approx(expected_cylinder)
+    assert lowest_point_height(model, data, np.array([2])) == pytest.approx(1.0)  # tetrahedron base at its origin
+
+
+def test_render_rollout_writes_a_video(robot, empty_scene, tmp_path):
+    import cv2
+
+    from genhoi.tracking import render_rollout
+
+    rollout = get_controller("assisted").run(empty_scene, standing(robot, seconds=0.2), 0.0, duration_s=0.2)
+    path = render_rollout(empty_scene, rollout, None, tmp_path / "rollout.mp4", fps=10, width=96, height=64)
+    capture = cv2.VideoCapture(str(path))
+    frames = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    ok, frame = capture.read()
+    assert ok and frame.shape == (64, 96, 3) and frames == 3 and frame.std() > 1.0
