@@ -196,3 +196,21 @@ def test_render_rollout_writes_a_video(robot, empty_scene, tmp_path):
     frames = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
     ok, frame = capture.read()
     assert ok and frame.shape == (64, 96, 3) and frames == 3 and frame.std() > 1.0
+
+
+def test_root_tracking_law_works_in_the_pelvis_yaw_frame():
+    from genhoi.tracking.policy import RootTrackingLaw
+
+    law = RootTrackingLaw(position_gain=2.0, feedforward=1.0, max_speed=1.0, deadband_m=0.03)
+    ranges = {"lin_vel_x": [-1.0, 1.0], "lin_vel_y": [-1.0, 1.0], "ang_vel_yaw": [-1.0, 1.0]}
+    zero = np.zeros(3)
+    # facing +y (yaw 90°), target 0.1 m ahead in world +x → to the robot's right (−y body)
+    linear, angular = law.command(zero, np.pi / 2, np.array([0.1, 0.0, 0.0]), np.pi / 2, zero, 0.0, ranges, np.zeros(3), 0.02)
+    np.testing.assert_allclose(linear, [0.0, -0.2], atol=1e-12)
+    assert angular == 0.0
+    # inside the dead band with the reference at rest: stand
+    linear, angular = law.command(zero, 0.0, np.array([0.02, 0.0, 0.0]), 0.0, zero, 0.0, ranges, np.zeros(3), 0.02)
+    assert np.all(linear == 0.0) and angular == 0.0
+    # far away: clipped to max_speed along the error direction
+    linear, _ = law.command(zero, 0.0, np.array([3.0, 4.0, 0.0]), 0.0, zero, 0.0, ranges, np.zeros(3), 0.02)
+    np.testing.assert_allclose(linear, [0.6, 0.8], atol=1e-12)

@@ -130,22 +130,22 @@ class RootTrackingLaw:
     integral terms (each clamped to ±``integral_limit``; off by default: on the 2 m path with the
     arms raised they wound up and raised the mean error from 0.11 to 0.16 m) target the steady
     velocity bias the policy shows with the upper body away from its default. Gains 1/s and 1/s², speeds m/s and rad/s; the
-    limits are also clipped to the policy's command ranges. ``command`` is stateful (the
-    integrals); :meth:`reset` clears it.
+    limits are also clipped to the policy's command ranges. The feed-forward gain above 1
+    compensates the policy walking slower than commanded with the arms raised (about 0.3 m/s
+    at a 0.5 m/s command); with gains (2, 1) instead of (3, 1.5) the mean error on the 2 m path
+    was 0.11 m instead of 0.08 m. The integrals live in the
+    caller's ``integral`` array ``[∫e_x, ∫e_y, ∫e_ψ]``, updated in place.
     """
 
-    position_gain: float = 2.0
+    position_gain: float = 3.0
     yaw_gain: float = 1.5
-    feedforward: float = 1.0
+    feedforward: float = 1.5
     max_speed: float = 1.0
     max_yaw_rate: float = 0.8
     deadband_m: float = 0.03
     yaw_deadband_rad: float = 0.05
     integral_gain: float = 0.0
     integral_limit: float = 0.3
-
-    def reset(self) -> None:
-        object.__setattr__(self, "_integral", np.zeros(3))
 
     def command(
         self,
@@ -156,13 +156,11 @@ class RootTrackingLaw:
         reference_velocity: np.ndarray,
         reference_yaw_rate: float,
         ranges: dict,
+        integral: np.ndarray,
         dt: float,
     ) -> tuple[np.ndarray, float]:
         """``(command_lin_vel (2,), command_ang_vel)`` in the pelvis yaw frame; ``dt`` (s) since
         the previous call (for the integrals)."""
-        if not hasattr(self, "_integral"):
-            self.reset()
-        integral = self._integral
         cos, sin = np.cos(yaw), np.sin(yaw)
         to_body = np.array([[cos, sin], [-sin, cos]])
         error = to_body @ (reference_position[:2] - position[:2])
@@ -276,11 +274,12 @@ class PolicyController(SimulatedController):
         self._standing = False
         self._command = (np.zeros(2), 0.0)
         self._phase_step = 2.0 * np.pi / (POLICY_HZ * GAIT_PERIOD_S)
+        #: the last run's velocity commands, one ``(v_x, v_y, ω_z)`` per policy step
         self.commands: list[tuple[float, float, float]] = []
-        self.tracking.reset()
+        self._integral = np.zeros(3)
 
     def control(self, context: LoopContext, step: int) -> None:
-        data, b, reference = context.data, context.bindings, context.reference
+        data, b = context.data, context.bindings
         if step % self._decimation == 0:
             self._policy_step(context, step)
         q = data.qpos[b.joint_qpos]
@@ -289,7 +288,6 @@ class PolicyController(SimulatedController):
         if self.upper_body_gravity:
             torque[REFERENCE_JOINTS] += data.qfrc_bias[b.joint_dof[REFERENCE_JOINTS]]
         data.ctrl[b.actuator] = np.clip(torque, b.ctrl_low, b.ctrl_high)
-        del reference
 
     def _policy_step(self, context: LoopContext, step: int) -> None:
         data, b, reference = context.data, context.bindings, context.reference
@@ -306,6 +304,7 @@ class PolicyController(SimulatedController):
             reference.root_velocity[step],
             float(reference.root_angular_velocity[step, 2]),
             self.policy.command_ranges,
+            self._integral,
             1.0 / POLICY_HZ,
         )
         self._command = (linear, angular)
