@@ -74,7 +74,8 @@ def main() -> int:
         rates.append(rollout.real_time_factor)
         print(
             f"  seed {seed}: fell={rollout.fell}  horizontal root error mean {error.horizontal_mean_m:.3f} m, "
-            f"max {error.horizontal_max_m:.3f} m, final {error.final_horizontal_m:.3f} m  (x={rollout.qpos[-1, 0]:.2f} m)"
+            f"max {error.horizontal_max_m:.3f} m, final {error.final_horizontal_m:.3f} m "
+            f"(x={rollout.qpos[-1, 0]:.2f} m)"
         )
     standing = sum(not fell for _, fell, _ in rows)
     print(

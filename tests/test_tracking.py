@@ -170,10 +170,10 @@ def test_lowest_point_of_tilted_primitives_and_meshes():
     from genhoi.tracking.bindings import lowest_point_height
 
     angle = 0.4
-    quat = [np.cos(angle / 2), 0.0, np.sin(angle / 2), 0.0]  # pitch about y
+    quat = " ".join(map(str, [np.cos(angle / 2), 0.0, np.sin(angle / 2), 0.0]))  # pitch about y
     xml = f"""<mujoco><asset><mesh name="tet" vertex="0 0 0  0.1 0 0  0 0.1 0  0 0 0.3"/></asset><worldbody>
-      <geom name="box" type="box" size="0.1 0.2 0.3" pos="0 0 1" quat="{' '.join(map(str, quat))}"/>
-      <geom name="cyl" type="cylinder" size="0.1 0.3" pos="2 0 1" quat="{' '.join(map(str, quat))}"/>
+      <geom name="box" type="box" size="0.1 0.2 0.3" pos="0 0 1" quat="{quat}"/>
+      <geom name="cyl" type="cylinder" size="0.1 0.3" pos="2 0 1" quat="{quat}"/>
       <geom name="mesh" type="mesh" mesh="tet" pos="4 0 1"/></worldbody></mujoco>"""
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
@@ -205,7 +205,8 @@ def test_root_tracking_law_works_in_the_pelvis_yaw_frame():
     ranges = {"lin_vel_x": [-1.0, 1.0], "lin_vel_y": [-1.0, 1.0], "ang_vel_yaw": [-1.0, 1.0]}
     zero = np.zeros(3)
     # facing +y (yaw 90°), target 0.1 m ahead in world +x → to the robot's right (−y body)
-    linear, angular = law.command(zero, np.pi / 2, np.array([0.1, 0.0, 0.0]), np.pi / 2, zero, 0.0, ranges, np.zeros(3), 0.02)
+    ahead = np.array([0.1, 0.0, 0.0])
+    linear, angular = law.command(zero, np.pi / 2, ahead, np.pi / 2, zero, 0.0, ranges, np.zeros(3), 0.02)
     np.testing.assert_allclose(linear, [0.0, -0.2], atol=1e-12)
     assert angular == 0.0
     # inside the dead band with the reference at rest: stand

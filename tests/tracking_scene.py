@@ -48,7 +48,9 @@ def solve_hands(robot: genhoi.Robot, qpos_seed: np.ndarray, targets: np.ndarray,
         for side in range(2):
             errors.append(targets[side] - poses[side, :3, 3])
             delta = rotation_target[side] @ poses[side, :3, :3].T
-            angle_axis = 0.5 * np.array([delta[2, 1] - delta[1, 2], delta[0, 2] - delta[2, 0], delta[1, 0] - delta[0, 1]])
+            angle_axis = 0.5 * np.array(
+                [delta[2, 1] - delta[1, 2], delta[0, 2] - delta[2, 0], delta[1, 0] - delta[0, 1]]
+            )
             errors.append(0.3 * angle_axis)
             rows.append(jacobian[side, :3][:, columns])
             rows.append(0.3 * jacobian[side, 3:][:, columns])

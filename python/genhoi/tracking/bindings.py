@@ -168,7 +168,8 @@ def lowest_point_height(model: mujoco.MjModel, data: mujoco.MjData, geoms: np.nd
             depth = float(-(vertices @ up).min())
         else:
             aabb = model.geom_aabb[geom]
-            corners = aabb[:3] + aabb[3:] * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+            signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+            corners = aabb[:3] + aabb[3:] * signs
             depth = float(-(corners @ up).min())
         lowest = min(lowest, float(center[2]) - depth)
     return lowest

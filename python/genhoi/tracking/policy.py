@@ -126,15 +126,16 @@ class RootTrackingLaw:
     ω_cmd = clip(yaw_gain · e_ψ + integral_gain · ∫e_ψ dt + feedforward · ω_ref,z, ±max_yaw_rate)
 
     and both zero while the horizontal error is below ``deadband_m``, the yaw error below
-    ``yaw_deadband_rad`` and the reference is at rest (the policy then stands). The optional
-    integral terms (each clamped to ±``integral_limit``; off by default: on the 2 m path with the
-    arms raised they wound up and raised the mean error from 0.11 to 0.16 m) target the steady
-    velocity bias the policy shows with the upper body away from its default. Gains 1/s and 1/s², speeds m/s and rad/s; the
-    limits are also clipped to the policy's command ranges. The feed-forward gain above 1
-    compensates the policy walking slower than commanded with the arms raised (about 0.3 m/s
-    at a 0.5 m/s command); with gains (2, 1) instead of (3, 1.5) the mean error on the 2 m path
-    was 0.11 m instead of 0.08 m. The integrals live in the
-    caller's ``integral`` array ``[∫e_x, ∫e_y, ∫e_ψ]``, updated in place.
+    ``yaw_deadband_rad`` and the reference is at rest (the policy then stands). Gains 1/s and
+    1/s², speeds m/s and rad/s; the limits are also clipped to the policy's command ranges.
+
+    The feed-forward gain above 1 compensates the policy walking slower than commanded with
+    the arms raised (about 0.3 m/s at a 0.5 m/s command); with gains (2, 1) instead of
+    (3, 1.5) the mean error on the 2 m path was 0.11 m instead of 0.08 m. The optional integral
+    terms (each clamped to ±``integral_limit``) target the steady velocity bias the policy shows
+    with the upper body away from its default; they are off by default (on the 2 m path they
+    wound up and raised the mean error from 0.11 to 0.16 m). The integrals live in the caller's
+    ``integral`` array ``[∫e_x, ∫e_y, ∫e_ψ]``, updated in place.
     """
 
     position_gain: float = 3.0
