@@ -49,6 +49,10 @@ GAIT_PERIOD_S = 1.0
 STAND_COMMAND_THRESHOLD = 0.01
 #: joint indices (G1 order) whose targets come from the reference: waist pitch + both arms
 REFERENCE_JOINTS = np.array([14, *range(15, 29)])
+#: the reference-driven joints whose gains ``upper_body_gain_scale`` multiplies: waist pitch,
+#: shoulders and elbows (the wrists keep the metadata gains: stiffer, their explicit PD at 200 Hz
+#: oscillates)
+STIFFENED_JOINTS = np.array([14, 15, 16, 17, 18, 22, 23, 24, 25])
 
 
 def default_policy_path() -> Path:
@@ -202,7 +206,8 @@ class PolicyController(SimulatedController):
         tracking: the root tracking law.
         root_noise: root-tracking noise added to the reference the law tracks (default none).
         initial_joint_noise_rad: uniform perturbation of the initial joints (rad).
-        upper_body_gain_scale: multiplies kp/kd of the reference-driven joints.
+        upper_body_gain_scale: multiplies kp/kd of waist pitch, shoulders and elbows
+            (:data:`STIFFENED_JOINTS`).
         upper_body_gravity: add the gravity/bias feed-forward on the reference-driven joints.
     """
 
@@ -210,7 +215,7 @@ class PolicyController(SimulatedController):
     tracking: RootTrackingLaw = field(default_factory=RootTrackingLaw)
     root_noise: RootNoise = field(default_factory=RootNoise)
     initial_joint_noise_rad: float = 0.02
-    upper_body_gain_scale: float = 1.0
+    upper_body_gain_scale: float = 2.0
     upper_body_gravity: bool = True
     upper_body_observation: UpperBodyObservation = UpperBodyObservation.REAL
     hold_s: float = 1.5
@@ -267,8 +272,8 @@ class PolicyController(SimulatedController):
         self._offsets = self.root_noise.sample(context.rng, float(model.opt.timestep), count)
         self._kp = self.policy.kp.copy()
         self._kd = self.policy.kd.copy()
-        self._kp[REFERENCE_JOINTS] *= self.upper_body_gain_scale
-        self._kd[REFERENCE_JOINTS] *= self.upper_body_gain_scale
+        self._kp[STIFFENED_JOINTS] *= self.upper_body_gain_scale
+        self._kd[STIFFENED_JOINTS] *= self.upper_body_gain_scale
         self._target = joints.copy()
         self._last_action = np.zeros(len(joints))
         self._phase = np.array([0.0, np.pi])
