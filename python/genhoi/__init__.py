@@ -19,6 +19,14 @@ from .errors import (
 )
 from .robot import ContactFrame, Robot, RobotSpec, g1_spec
 from .trajectory import Trajectory
+from .optimize import (
+    ActiveBound,
+    IKResult,
+    IKTarget,
+    SolverOptions,
+    SolveStatus,
+    solve_ik,
+)
 
 __version__ = _core.__version__
 
@@ -36,4 +44,10 @@ __all__ = [
     "RobotSpec",
     "g1_spec",
     "Trajectory",
+    "ActiveBound",
+    "IKResult",
+    "IKTarget",
+    "SolverOptions",
+    "SolveStatus",
+    "solve_ik",
 ]

@@ -37,3 +37,28 @@ class Humanoid:
     def hand_jacobian(self, qpos: NDArray[np.float64]) -> NDArray[np.float64]: ...
     def state_from_qpos(self, qpos: NDArray[np.float64]) -> NDArray[np.float64]: ...
     def qpos_from_state(self, qpos_ref: NDArray[np.float64], state: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+# -- optimize (bounded LM, IK, terminal problem, smoothing, re-targeting) -------------------
+
+def solve_ik(
+    robot: Humanoid,
+    qpos_init: NDArray[np.float64],
+    links: list[int],
+    link_from_frames: NDArray[np.float64],
+    positions: NDArray[np.float64],
+    has_position: list[bool],
+    rotations: NDArray[np.float64],
+    has_rotation: list[bool],
+    weights: NDArray[np.float64],
+    dofs: list[str],
+    bounds: NDArray[np.float64] | None,
+    regularization: float,
+    reference: NDArray[np.float64] | None,
+    max_iterations: int,
+    gradient_tolerance: float,
+    step_tolerance: float,
+    cost_tolerance: float,
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], float, float, str, int, int, float,
+    NDArray[np.float64], NDArray[np.float64], list[tuple[int, str]],
+]: ...

@@ -3,14 +3,23 @@
 //! - [`kinematics`]: URDF tree, forward kinematics, frame Jacobians of a floating-base humanoid.
 //! - [`reduced`]: the paper's reduced terminal state `[x, y, z, yaw, waist_pitch, q_L, q_R]`
 //!   and the two-hand [`Humanoid`] model built on it.
+//! - [`so3`], [`lm`], [`ik`]: SO(3) log map, the bounded Levenberg–Marquardt solver and
+//!   multi-frame IK on it.
 //!
 //! Conventions: SI units; `qpos` is MuJoCo's layout (root position, root quaternion wxyz,
 //! joints in model order); Jacobians are world-frame, rows `[linear; angular]`.
 
 pub mod error;
+pub mod ik;
 pub mod kinematics;
+pub mod lm;
 pub mod reduced;
+pub mod so3;
+#[cfg(test)]
+mod test_support;
 
 pub use error::{Error, Result};
+pub use ik::{IkSettings, IkSolution, IkTarget};
 pub use kinematics::{Dof, Frame, Kinematics};
+pub use lm::{ConvergenceReason, LmOptions, Status};
 pub use reduced::{Hand, HandJacobians, Humanoid, ReducedState};

@@ -5,11 +5,13 @@ use pyo3::prelude::*;
 
 mod convert;
 mod errors;
+mod optimize;
 mod robot;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<robot::Humanoid>()?;
+    optimize::register(m)?;
     Ok(())
 }

@@ -1,0 +1,149 @@
+//! The SO(3) logarithm and the inverse of its right Jacobian: what the pose error of the
+//! terminal problem (paper eq. 4, `Log(R*ᵀ R)`) and its derivative need.
+//!
+//! Conventions: rotation vectors `φ = θ a` (unit axis `a`, angle `θ ∈ [0, π]`, radians);
+//! `Exp(φ)` is the rotation by `θ` about `a`. The right Jacobian `J_r(φ)` is defined by
+//! `Exp(φ + δ) ≈ Exp(φ) Exp(J_r(φ) δ)`, so `Log(Exp(φ) Exp(ε)) ≈ φ + J_r⁻¹(φ) ε`.
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+/// Below this `‖v‖` (half-angle sine) the logarithm uses its Taylor expansion.
+const SMALL_SINE: f64 = 1e-8;
+/// Below this angle (rad) `J_r⁻¹` uses its Taylor expansion.
+const SMALL_ANGLE: f64 = 1e-5;
+
+/// The skew-symmetric matrix `[φ]×` with `[φ]× v = φ × v`.
+pub fn hat(phi: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -phi.z, phi.y, phi.z, 0.0, -phi.x, -phi.y, phi.x, 0.0)
+}
+
+/// `Log`: the rotation vector (rad) of a unit quaternion, with angle in `[0, π]`. Uses
+/// `2 atan2(‖v‖, |w|)`, accurate at every angle (no `acos`); at exactly π the axis sign is
+/// the one of the quaternion's vector part.
+pub fn log(rotation: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let q = rotation.quaternion();
+    let (w, v) = if q.w < 0.0 {
+        (-q.w, -q.imag())
+    } else {
+        (q.w, q.imag())
+    };
+    let sine = v.norm();
+    if sine < SMALL_SINE {
+        // atan2(s, w) / s = (1/w)(1 − s²/(3w²) + …); w ≈ 1 here.
+        return v * (2.0 / w * (1.0 - sine * sine / (3.0 * w * w)));
+    }
+    v * (2.0 * sine.atan2(w) / sine)
+}
+
+/// `Exp`: the unit quaternion of a rotation vector (rad).
+pub fn exp(phi: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_scaled_axis(*phi)
+}
+
+/// `J_r⁻¹(φ) = I + ½[φ]× + (1/θ² − cot(θ/2)/(2θ)) [φ]×²`, stable for `θ ∈ [0, π]`
+/// (the cotangent form has no `sin θ` in a denominator, so it is finite at π).
+pub fn right_jacobian_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let theta_squared = phi.norm_squared();
+    let theta = theta_squared.sqrt();
+    let coefficient = if theta < SMALL_ANGLE {
+        1.0 / 12.0 + theta_squared / 720.0
+    } else {
+        let half = 0.5 * theta;
+        1.0 / theta_squared - half.cos() / (half.sin() * 2.0 * theta)
+    };
+    let skew = hat(phi);
+    Matrix3::identity() + 0.5 * skew + coefficient * skew * skew
+}
+
+/// `J_r(φ) = I − (1 − cos θ)/θ² [φ]× + (θ − sin θ)/θ³ [φ]×²` (for tests and callers that need it).
+pub fn right_jacobian(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let theta_squared = phi.norm_squared();
+    let theta = theta_squared.sqrt();
+    let (a, b) = if theta < SMALL_ANGLE {
+        (
+            0.5 - theta_squared / 24.0,
+            1.0 / 6.0 - theta_squared / 120.0,
+        )
+    } else {
+        (
+            (1.0 - theta.cos()) / theta_squared,
+            (theta - theta.sin()) / (theta_squared * theta),
+        )
+    };
+    let skew = hat(phi);
+    Matrix3::identity() - a * skew + b * skew * skew
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pseudo_random(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    #[test]
+    fn log_inverts_exp_at_all_angles() {
+        let mut seed = 7;
+        for k in 0..500 {
+            let axis = Vector3::new(
+                pseudo_random(&mut seed),
+                pseudo_random(&mut seed),
+                pseudo_random(&mut seed),
+            )
+            .normalize();
+            let angle = match k {
+                0 => 0.0,
+                1 => 1e-12,
+                2 => std::f64::consts::PI - 1e-9,
+                _ => (pseudo_random(&mut seed) * 0.5 + 0.5) * std::f64::consts::PI,
+            };
+            let phi = axis * angle;
+            let back = log(&exp(&phi));
+            assert!(
+                (back - phi).norm() < 1e-9 * (1.0 + angle),
+                "angle {angle}: {back} vs {phi}"
+            );
+        }
+    }
+
+    #[test]
+    fn right_jacobian_inverse_matches_finite_differences() {
+        let mut seed = 11;
+        for k in 0..200 {
+            let scale = if k < 5 { 1e-7 } else { 3.0 };
+            let phi = Vector3::new(
+                pseudo_random(&mut seed),
+                pseudo_random(&mut seed),
+                pseudo_random(&mut seed),
+            ) * scale
+                / 3f64.sqrt();
+            let analytic = right_jacobian_inverse(&phi);
+            let base = exp(&phi);
+            let step = 1e-6;
+            let mut numeric = Matrix3::zeros();
+            for c in 0..3 {
+                let mut e = Vector3::zeros();
+                e[c] = step;
+                let plus = log(&(base * exp(&e)));
+                let minus = log(&(base * exp(&-e)));
+                numeric.set_column(c, &((plus - minus) / (2.0 * step)));
+            }
+            assert!(
+                (analytic - numeric).amax() < 1e-7,
+                "phi {phi}: {analytic} vs {numeric}"
+            );
+            assert!((analytic * right_jacobian(&phi) - Matrix3::identity()).amax() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn right_jacobian_inverse_is_finite_at_pi() {
+        let phi = Vector3::new(0.0, 0.0, std::f64::consts::PI);
+        let inverse = right_jacobian_inverse(&phi);
+        assert!(inverse.iter().all(|v| v.is_finite()));
+    }
+}
