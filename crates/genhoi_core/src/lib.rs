@@ -5,6 +5,8 @@
 //!   and the two-hand [`Humanoid`] model built on it.
 //! - [`so3`], [`lm`], [`ik`]: SO(3) log map, the bounded Levenberg–Marquardt solver and
 //!   multi-frame IK on it.
+//! - [`mesh`]: triangle-mesh queries on parry (closest point, first/last/all ray hits,
+//!   containment, signed distance), single and batched, mesh or world frame.
 //!
 //! Conventions: SI units; `qpos` is MuJoCo's layout (root position, root quaternion wxyz,
 //! joints in model order); Jacobians are world-frame, rows `[linear; angular]`.
@@ -13,6 +15,7 @@ pub mod error;
 pub mod ik;
 pub mod kinematics;
 pub mod lm;
+pub mod mesh;
 pub mod reduced;
 pub mod so3;
 #[cfg(test)]
@@ -22,4 +25,5 @@ pub use error::{Error, Result};
 pub use ik::{IkSettings, IkSolution, IkTarget};
 pub use kinematics::{Dof, Frame, Kinematics};
 pub use lm::{ConvergenceReason, LmOptions, Status};
+pub use mesh::{ClosestPoint, Mesh, MeshInWorld, RayHit, Topology, Winding};
 pub use reduced::{Hand, HandJacobians, Humanoid, ReducedState};
