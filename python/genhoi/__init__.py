@@ -23,6 +23,14 @@ from .contacts import ContactRefinement, RefinementRule, refine_contact
 from .robot import ContactFrame, Robot, RobotSpec, g1_spec
 from .trajectory import Trajectory
 from .visibility import G1_HAND_RGB, ColourThresholds, Visibility, VisibilityThresholds, hand_visibility
+from .optimize import (
+    ActiveBound,
+    IKResult,
+    IKTarget,
+    SolverOptions,
+    SolveStatus,
+    solve_ik,
+)
 
 __version__ = _core.__version__
 
@@ -54,4 +62,10 @@ __all__ = [
     "ContactRefinement",
     "RefinementRule",
     "refine_contact",
+    "ActiveBound",
+    "IKResult",
+    "IKTarget",
+    "SolverOptions",
+    "SolveStatus",
+    "solve_ik",
 ]

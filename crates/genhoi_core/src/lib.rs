@@ -3,6 +3,8 @@
 //! - [`kinematics`]: URDF tree, forward kinematics, frame Jacobians of a floating-base humanoid.
 //! - [`reduced`]: the paper's reduced terminal state `[x, y, z, yaw, waist_pitch, q_L, q_R]`
 //!   and the two-hand [`Humanoid`] model built on it.
+//! - [`so3`], [`lm`], [`ik`]: SO(3) log map, the bounded Levenberg–Marquardt solver and
+//!   multi-frame IK on it.
 //! - [`mesh`]: triangle-mesh queries on parry (closest point, first/last/all ray hits,
 //!   containment, signed distance), single and batched, mesh or world frame.
 //!
@@ -10,11 +12,18 @@
 //! joints in model order); Jacobians are world-frame, rows `[linear; angular]`.
 
 pub mod error;
+pub mod ik;
 pub mod kinematics;
+pub mod lm;
 pub mod mesh;
 pub mod reduced;
+pub mod so3;
+#[cfg(test)]
+mod test_support;
 
 pub use error::{Error, Result};
+pub use ik::{IkSettings, IkSolution, IkTarget};
 pub use kinematics::{Dof, Frame, Kinematics};
+pub use lm::{ConvergenceReason, LmOptions, Status};
 pub use mesh::{ClosestPoint, Mesh, MeshInWorld, RayHit, Topology, Winding};
 pub use reduced::{Hand, HandJacobians, Humanoid, ReducedState};
