@@ -156,6 +156,12 @@ class Constraints:
         """``(2, 4, 4)`` world target poses for the object placed at ``object_pose`` (re-targeting)."""
         return np.asarray(object_pose, dtype=float)[None] @ self.target_poses_in_object()
 
+    def to_terminal_constraints(self):
+        """The optimizer's :class:`genhoi.optimize.TerminalConstraints` (object-frame hand poses + key frame)."""
+        from .optimize import TerminalConstraints
+
+        return TerminalConstraints(self.target_poses_in_object(), self.key_frame)
+
     def to_json(self) -> dict:
         return {
             "format_version": FORMAT_VERSION,

@@ -1,0 +1,261 @@
+"""Constraint extraction: lifting, the digital twin's object depth, the constraints record, and the whole
+stage on simulated demonstrations of the four objects with the offline backends."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from extract_scenarios import CONTACT_FRAME, build_scenario
+
+from genhoi.camera import Camera
+from genhoi.depth import FitMethod, SimDepthEstimator
+from genhoi.errors import DepthFitError, FileFormatError, HandDetectionError
+from genhoi.extract import (
+    ConstraintExtractor,
+    Constraints,
+    DigitalTwin,
+    EmptyMaskPolicy,
+    ExtractionConfig,
+    fit_keypoint_track,
+    lift_keypoint,
+    render_object_depth,
+    write_outputs,
+)
+from genhoi.hands import HandDetections, HandDetector, HandKeypoint, SimHandDetector
+from genhoi.keyframe import OfflineKeyframeSelector
+from genhoi.mesh import Mesh
+from genhoi.robot import Robot
+from genhoi.scene import Scene, SceneRenderer, build_model, export_scene
+from genhoi.trajectory import Trajectory
+
+TILE_FRAMES = 15  # 0.5 s at 30 fps
+
+
+def _camera(width=64, height=48):
+    K = np.array([[50.0, 0, (width - 1) / 2], [0, 50.0, (height - 1) / 2], [0, 0, 1]])
+    world_from_camera = np.eye(4)
+    world_from_camera[:3, 3] = [0.1, -0.2, -2.0]
+    return Camera("test", width, height, K, world_from_camera)
+
+
+def test_lift_keypoint_uses_a_robust_median_and_prefers_the_hand_mask():
+    camera = _camera()
+    depth = np.full((48, 64), 2.5)
+    depth[20:30, 30:40] = 1.8  # the hand
+    depth[24, 34] = 50.0  # an outlier pixel
+    mask = np.zeros((48, 64), bool)
+    mask[20:30, 30:40] = True
+    point, used = lift_keypoint(camera, depth, np.array([34.2, 24.6]), window_px=3, mask=mask)
+    assert used == pytest.approx(1.8)
+    expected = camera.unproject(np.array([[34.2, 24.6]]), np.array([1.8]))[0]
+    np.testing.assert_allclose(point, expected)
+    assert camera.depth(point[None])[0] == pytest.approx(1.8)
+    np.testing.assert_allclose(camera.project(point[None])[0], [34.2, 24.6], atol=1e-9)
+    # the keypoint just beside the mask: the mask's own depth is found by widening the window
+    _, used = lift_keypoint(camera, depth, np.array([42.0, 24.0]), window_px=3, mask=mask)
+    assert used == pytest.approx(1.8)
+    _, used = lift_keypoint(camera, depth, np.array([42.0, 24.0]), window_px=1)
+    assert used == pytest.approx(2.5)
+    background = np.full((48, 64), np.inf)
+    with pytest.raises(HandDetectionError, match="no finite depth"):
+        lift_keypoint(camera, background, np.array([10.0, 10.0]))
+    with pytest.raises(HandDetectionError, match="outside"):
+        lift_keypoint(camera, depth, np.array([70.0, 10.0]))
+
+
+def test_keypoint_track_fit_averages_noise_without_lag():
+    rng = np.random.default_rng(0)
+    frames = np.arange(20, 27)
+    truth = np.array([100.0, 50.0]) + np.outer(frames - 23, [2.0, -1.0])
+    noisy = truth + rng.normal(0, 4.0, truth.shape)
+    estimates = []
+    for trial in range(300):
+        noisy = truth + rng.normal(0, 4.0, truth.shape)
+        estimates.append(fit_keypoint_track(frames, noisy, np.ones(7), 23))
+    estimates = np.array(estimates)
+    np.testing.assert_allclose(estimates.mean(axis=0), truth[3], atol=0.5)  # unbiased on a moving hand
+    assert estimates.std(axis=0).max() < 4.0 / np.sqrt(7) * 1.2
+    np.testing.assert_allclose(fit_keypoint_track(frames[:1], truth[:1], np.ones(1), 23), truth[0])
+
+
+def test_object_depth_matches_mujocos_object_only_render():
+    scene = Scene.default("chair", azimuth_deg=60.0, width=320, height=240)
+    with SceneRenderer(build_model(scene), 320, 240) as renderer:
+        rendered = renderer.render_object_only()
+        camera = renderer.camera()
+    depth = render_object_depth(camera, Mesh.from_trimesh(scene.object.mesh), scene.object_pose)
+    ours, theirs = np.isfinite(depth), np.isfinite(rendered.depth)
+    assert ours.sum() > 500
+    assert (ours & theirs).sum() / (ours | theirs).sum() > 0.93  # silhouettes agree up to edge pixels
+    both = ours & theirs
+    assert np.median(np.abs(depth[both] - rendered.depth[both])) < 2e-3
+
+
+def _constraints() -> Constraints:
+    from genhoi.depth import DepthFit
+    from genhoi.extract import HandConstraint
+
+    rng = np.random.default_rng(2)
+    hands = []
+    for _ in range(2):
+        rotation, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        rotation *= np.sign(np.linalg.det(rotation))
+        hands.append(HandConstraint(rng.normal(size=3), True, 0.8, rng.normal(size=3), rng.normal(size=3), rotation,
+                                    rng.normal(size=2), "nearest_surface"))
+    pose = np.eye(4)
+    pose[:3, 3] = [1.8, 0.1, 0.3]
+    fit = DepthFit(0.5, 0.1, 1e-3, 2e-2, 0.9, 1234, FitMethod.RANSAC)
+    return Constraints(42, 1.4, 42, hands[0], hands[1], pose, fit)
+
+
+def test_constraints_round_trip_and_object_frame(tmp_path):
+    constraints = _constraints()
+    path = constraints.save(tmp_path)
+    assert path.name == "constraints.json"
+    record = json.loads(path.read_text())
+    for key in ("key_frame", "key_time_s", "object_pose", "depth_fit_residual"):
+        assert key in record
+    for key in ("coarse", "visible", "visibility_confidence", "target", "target_in_object", "rotation"):
+        assert key in record["hands"]["left"] and key in record["hands"]["right"]
+    loaded = Constraints.load(tmp_path)
+    np.testing.assert_array_equal(loaded.target_poses(), constraints.target_poses())
+    assert loaded.depth_fit == constraints.depth_fit and loaded.key_frame == 42
+    in_object = constraints.target_poses_in_object()
+    np.testing.assert_allclose(constraints.object_pose[None] @ in_object, constraints.target_poses(), atol=1e-12)
+    moved = np.eye(4)
+    moved[:3, 3] = [2.5, -0.3, 0.3]
+    moved[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    targets = constraints.target_poses_for(moved)
+    original = constraints.target_poses()
+    # re-targeting keeps the hands' pose relative to the object
+    np.testing.assert_allclose(np.linalg.inv(moved) @ targets, np.linalg.inv(constraints.object_pose) @ original,
+                               atol=1e-12)
+    terminal = constraints.to_terminal_constraints()
+    assert terminal.key_frame == 42
+    np.testing.assert_allclose(terminal.world_targets(constraints.object_pose), original, atol=1e-12)
+    (tmp_path / "bad.json").write_text("{}")
+    with pytest.raises(FileFormatError):
+        Constraints.load(tmp_path / "bad.json")
+
+
+def _extractor(scenario, config=None, seed=1):
+    twin = DigitalTwin.from_scene(scenario.scene, camera=scenario.truth.camera)
+    hands = SimHandDetector(scenario.truth, twin.camera, seed=seed)
+    selector = OfflineKeyframeSelector(twin.object_mask, hands)
+    depth = SimDepthEstimator(scenario.truth, seed=seed + 1)
+    return ConstraintExtractor(twin, Robot.g1(), selector, depth, hands, config)
+
+
+@pytest.fixture(scope="module")
+def scenarios():
+    cache = {}
+
+    def get(name, azimuth):
+        if (name, azimuth) not in cache:
+            cache[(name, azimuth)] = build_scenario(name, azimuth)
+        return cache[(name, azimuth)]
+
+    yield get
+    for scenario in cache.values():
+        scenario.truth.close()
+
+
+ACCEPTANCE = [("box", 30.0), ("chair", 30.0), ("cylinder", 30.0), ("table", 30.0), ("cylinder", 90.0),
+              ("table", 150.0)]
+
+
+@pytest.mark.parametrize("name, azimuth", ACCEPTANCE)
+def test_extraction_meets_the_acceptance_tolerances(scenarios, name, azimuth):
+    scenario = scenarios(name, azimuth)
+    extraction = _extractor(scenario).extract(scenario.video, Trajectory(scenario.qpos, 30.0))
+    constraints = extraction.constraints
+    assert abs(constraints.video_frame - scenario.contact_frame) <= TILE_FRAMES
+    assert constraints.key_frame == constraints.video_frame  # 30 fps video and motion
+    assert constraints.depth_fit.inlier_fraction > 0.7
+    for index, hand in enumerate(constraints.hands):
+        true_visible = scenario.hand_visible[index]
+        error = np.linalg.norm(hand.target - scenario.contact_points[index])
+        if scenario.hand_pixels[index] >= 60 or scenario.hand_pixels[index] <= 5:  # clear cases only
+            assert hand.visible == true_visible, (index, hand.visibility_confidence, scenario.hand_pixels)
+        assert error < (0.03 if hand.visible else 0.05), (index, hand.rule, error)
+        np.testing.assert_allclose(hand.target_in_object,
+                                   np.linalg.inv(constraints.object_pose)[:3] @ np.append(hand.target, 1))
+        truth_rotation = Robot.g1().hand_poses(scenario.qpos[constraints.key_frame])[index, :3, :3]
+        np.testing.assert_allclose(hand.rotation, truth_rotation)
+    assert extraction.timings_s["total_excluding_neural"] < extraction.timings_s["total"]
+
+
+def test_without_contact_detection_the_coarse_points_are_the_targets(scenarios, tmp_path):
+    scenario = scenarios("box", 30.0)
+    extractor = _extractor(scenario)
+    trajectory = Trajectory(scenario.qpos, 30.0)
+    full = extractor.extract(scenario.video, trajectory)
+    ablation = extractor.extract(scenario.video, trajectory, contact_detection=False)
+    assert not ablation.constraints.contact_detection
+    full_error = ablation_error = 0.0
+    for index, (hand, refined) in enumerate(zip(ablation.constraints.hands, full.constraints.hands)):
+        np.testing.assert_allclose(hand.target, hand.coarse)
+        assert hand.rule == "coarse"
+        np.testing.assert_allclose(hand.coarse, refined.coarse)
+        full_error += np.linalg.norm(refined.target - scenario.contact_points[index])
+        ablation_error += np.linalg.norm(hand.target - scenario.contact_points[index])
+    assert ablation_error > full_error + 0.05  # the occluded hand's coarse point is on the near face
+    paths = write_outputs(full, extractor.twin.camera, tmp_path)
+    assert set(paths) == {"constraints", "keyframe_composite", "contacts"}
+    import cv2
+
+    composite = cv2.imread(str(paths["keyframe_composite"]))
+    contacts = cv2.imread(str(paths["contacts"]))
+    assert composite.shape[:2] == full.composite.image.shape[:2]
+    assert contacts.shape[:2] == (480, 640)
+    assert not np.array_equal(contacts[..., ::-1], full.key_image)
+    assert Constraints.load(tmp_path).video_frame == full.constraints.video_frame
+
+
+class _EmptyHands(HandDetector):
+    def __init__(self, inner):
+        self.inner = inner
+
+    def detect(self, image, *, frame_index=None, person_box=None):
+        found = self.inner.detect(image, frame_index=frame_index)
+        empty = np.zeros(image.shape[:2], bool)
+        return HandDetections(HandKeypoint(found.left.point, 1.0, empty), HandKeypoint(found.right.point, 1.0, empty))
+
+
+def test_clear_errors_for_empty_masks_and_missing_object_pixels(scenarios):
+    scenario = scenarios("box", 30.0)
+    extractor = _extractor(scenario, ExtractionConfig(empty_mask=EmptyMaskPolicy.ERROR))
+    extractor.hand_detector = _EmptyHands(extractor.hand_detector)
+    with pytest.raises(HandDetectionError, match="left hand mask: 0 pixels"):
+        extractor.extract(scenario.video, Trajectory(scenario.qpos, 30.0))
+    # the twin says the object is behind the camera: no object pixels to fit the depth scale on
+    twin = extractor.twin
+    away = twin.object_pose.copy()
+    away[:3, 3] = twin.camera.center - 2.0 * twin.camera.world_from_camera[:3, 2]
+    hidden = DigitalTwin(twin.camera, twin.object_mesh, away, twin.object_rgb)
+    assert not hidden.object_mask.any()
+    extractor = _extractor(scenario)
+    extractor.twin = hidden
+    with pytest.raises(DepthFitError, match="only 0 object pixels"):
+        extractor.extract(scenario.video, Trajectory(scenario.qpos, 30.0))
+
+
+def test_digital_twin_from_an_exported_scene_folder(tmp_path):
+    scene = Scene.default("cylinder", azimuth_deg=45.0, width=160, height=120)
+    export_scene(scene, tmp_path)
+    twin = DigitalTwin.from_scene_dir(tmp_path)
+    direct = DigitalTwin.from_scene(scene)
+    np.testing.assert_allclose(twin.object_pose, direct.object_pose, atol=1e-9)
+    np.testing.assert_allclose(twin.object_rgb, direct.object_rgb, atol=1e-6)
+    np.testing.assert_allclose(twin.camera.K, direct.camera.K, atol=1e-9)
+    points = np.random.default_rng(0).normal(0, 0.5, (50, 3)) + scene.object_pose[:3, 3]
+    np.testing.assert_allclose(twin.object_mesh.signed_distance(points, twin.object_pose),
+                               direct.object_mesh.signed_distance(points, direct.object_pose), atol=1e-6)
+    with pytest.raises(FileFormatError):
+        DigitalTwin.from_scene_dir(tmp_path / "missing")
+
+
+def test_contact_frame_constant():
+    assert CONTACT_FRAME % TILE_FRAMES == 0
