@@ -5,6 +5,8 @@
 //!   and the two-hand [`Humanoid`] model built on it.
 //! - [`so3`], [`lm`], [`ik`]: SO(3) log map, the bounded Levenberg–Marquardt solver and
 //!   multi-frame IK on it.
+//! - [`terminal`], [`smoothing`], [`retarget`]: the paper's terminal problem (Sec. III-C),
+//!   quintic tail smoothing (Appendix C) and object-frame re-targeting.
 //! - [`mesh`]: triangle-mesh queries on parry (closest point, first/last/all ray hits,
 //!   containment, signed distance), single and batched, mesh or world frame.
 //!
@@ -18,6 +20,9 @@ pub mod lm;
 pub mod mesh;
 pub mod reduced;
 pub mod so3;
+pub mod terminal;
+pub mod smoothing;
+pub mod retarget;
 #[cfg(test)]
 mod test_support;
 
@@ -27,3 +32,5 @@ pub use kinematics::{Dof, Frame, Kinematics};
 pub use lm::{ConvergenceReason, LmOptions, Status};
 pub use mesh::{ClosestPoint, Mesh, MeshInWorld, RayHit, Topology, Winding};
 pub use reduced::{Hand, HandJacobians, Humanoid, ReducedState};
+pub use terminal::{Reach, TerminalParams, TerminalResult};
+pub use retarget::{Retargeted, TerminalConstraints};

@@ -1,0 +1,217 @@
+//! Steerable re-targeting (paper Sec. IV-D, Table IV): contact constraints stored in the
+//! **object frame** re-optimise one recovered trajectory for a new object pose — terminal
+//! solve ([`crate::terminal`]) at the key frame, then tail smoothing ([`crate::smoothing`]).
+//! The batch form solves many object poses in parallel (rayon).
+
+use nalgebra::Isometry3;
+use rayon::prelude::*;
+
+use crate::error::{check_finite, Error, Result};
+use crate::lm::Workspace;
+use crate::reduced::Humanoid;
+use crate::smoothing::smooth_tail_unchecked;
+use crate::terminal::{
+    biased_targets, solve_terminal_unchecked, terminal_bounds, TerminalParams, TerminalResult,
+};
+
+/// Hand contact poses in the object frame and the key frame they apply to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TerminalConstraints {
+    /// `object_from_hand` for [left, right]: the contact poses `T*_e` expressed in the object frame.
+    pub object_from_hands: [Isometry3<f64>; 2],
+    /// Index of the key (terminal interaction) frame in the trajectory.
+    pub key_frame: usize,
+}
+
+/// A re-targeted trajectory and its terminal solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Retargeted {
+    /// `T × qpos_len`, row-major.
+    pub qpos: Vec<f64>,
+    pub terminal: TerminalResult,
+}
+
+fn check_inputs(
+    humanoid: &Humanoid,
+    qpos_traj: &[f64],
+    constraints: &TerminalConstraints,
+) -> Result<usize> {
+    let width = humanoid.kinematics.qpos_len();
+    if qpos_traj.is_empty() || qpos_traj.len() % width != 0 {
+        return Err(Error::shape(
+            "qpos_traj",
+            format!("(T, {width}) with T >= 1"),
+            format!("{} values", qpos_traj.len()),
+        ));
+    }
+    let frames = qpos_traj.len() / width;
+    if constraints.key_frame >= frames {
+        return Err(Error::invalid(
+            "key_frame",
+            format!(
+                "{} is not a frame of a {frames}-frame trajectory",
+                constraints.key_frame
+            ),
+        ));
+    }
+    for (t, row) in qpos_traj.chunks_exact(width).enumerate() {
+        humanoid
+            .kinematics
+            .check_qpos(&format!("qpos_traj[{t}]"), row)?;
+    }
+    Ok(frames)
+}
+
+fn check_pose(name: &str, pose: &Isometry3<f64>) -> Result<()> {
+    check_finite(name, pose.translation.vector.as_slice())?;
+    check_finite(name, pose.rotation.coords.as_slice())
+}
+
+fn retarget_one(
+    humanoid: &Humanoid,
+    qpos_traj: &[f64],
+    constraints: &TerminalConstraints,
+    world_from_object: &Isometry3<f64>,
+    params: &TerminalParams,
+    window: usize,
+    bounds: &[(f64, f64)],
+    workspace: &mut Workspace,
+) -> Result<Retargeted> {
+    let width = humanoid.kinematics.qpos_len();
+    let targets = constraints
+        .object_from_hands
+        .map(|object_from_hand| world_from_object * object_from_hand);
+    let biased = biased_targets(&targets, params.inward_bias)?;
+    let key = constraints.key_frame;
+    let qpos_ref = &qpos_traj[key * width..(key + 1) * width];
+    let terminal = solve_terminal_unchecked(humanoid, qpos_ref, &biased, bounds, params, workspace);
+    let qpos = smooth_tail_unchecked(humanoid, qpos_traj, key, &terminal.state, window, bounds);
+    Ok(Retargeted { qpos, terminal })
+}
+
+/// Re-targets `qpos_traj` (`T × qpos_len`) to an object at `world_from_object`.
+pub fn retarget(
+    humanoid: &Humanoid,
+    qpos_traj: &[f64],
+    constraints: &TerminalConstraints,
+    world_from_object: &Isometry3<f64>,
+    params: &TerminalParams,
+    window: usize,
+) -> Result<Retargeted> {
+    check_inputs(humanoid, qpos_traj, constraints)?;
+    if window == 0 {
+        return Err(Error::invalid("window", "must be at least 1"));
+    }
+    check_pose("world_from_object", world_from_object)?;
+    for (k, pose) in constraints.object_from_hands.iter().enumerate() {
+        check_pose(&format!("object_from_hands[{k}]"), pose)?;
+    }
+    let bounds = terminal_bounds(humanoid, params)?;
+    retarget_one(
+        humanoid,
+        qpos_traj,
+        constraints,
+        world_from_object,
+        params,
+        window,
+        &bounds,
+        &mut Workspace::default(),
+    )
+}
+
+/// [`retarget`] for many object poses, in parallel; results in the order of `world_from_objects`.
+pub fn retarget_batch(
+    humanoid: &Humanoid,
+    qpos_traj: &[f64],
+    constraints: &TerminalConstraints,
+    world_from_objects: &[Isometry3<f64>],
+    params: &TerminalParams,
+    window: usize,
+) -> Result<Vec<Retargeted>> {
+    check_inputs(humanoid, qpos_traj, constraints)?;
+    if window == 0 {
+        return Err(Error::invalid("window", "must be at least 1"));
+    }
+    for (k, pose) in world_from_objects.iter().enumerate() {
+        check_pose(&format!("world_from_objects[{k}]"), pose)?;
+    }
+    for (k, pose) in constraints.object_from_hands.iter().enumerate() {
+        check_pose(&format!("object_from_hands[{k}]"), pose)?;
+    }
+    let bounds = terminal_bounds(humanoid, params)?;
+    world_from_objects
+        .par_iter()
+        .map_init(Workspace::default, |workspace, pose| {
+            retarget_one(
+                humanoid,
+                qpos_traj,
+                constraints,
+                pose,
+                params,
+                window,
+                &bounds,
+                workspace,
+            )
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::{g1, random_qpos, Lcg};
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    #[test]
+    fn moved_object_moves_the_hands_with_it() {
+        let robot = g1();
+        let mut rng = Lcg(8);
+        let width = 36;
+        let base = random_qpos(&robot, &mut rng, 0.0);
+        let mut traj = Vec::new();
+        for t in 0..150 {
+            let mut q = base.clone();
+            q[0] = 0.002 * t as f64;
+            q[7 + 14] = 0.2;
+            q[7 + 15] = -0.3; // shoulders forward a little
+            q[7 + 22] = -0.3;
+            traj.extend(q);
+        }
+        let key = 120;
+        let hands = robot.hand_poses_unchecked(&traj[key * width..(key + 1) * width]);
+        let world_from_object =
+            Isometry3::from_parts(Translation3::new(0.5, 0.0, 0.8), UnitQuaternion::identity());
+        let constraints = TerminalConstraints {
+            object_from_hands: hands.map(|h| world_from_object.inverse() * h),
+            key_frame: key,
+        };
+        let params = TerminalParams {
+            inward_bias: 0.0,
+            ..TerminalParams::default()
+        };
+        let shift = Vector3::new(0.05, 0.04, -0.03);
+        let moved = Isometry3::from_parts(
+            Translation3::from(world_from_object.translation.vector + shift),
+            UnitQuaternion::identity(),
+        );
+        let result = retarget(&robot, &traj, &constraints, &moved, &params, 90).unwrap();
+        let new_hands = robot.hand_poses_unchecked(&result.qpos[key * width..(key + 1) * width]);
+        for (new, old) in new_hands.iter().zip(&hands) {
+            let moved_by = new.translation.vector - old.translation.vector;
+            assert!((moved_by - shift).norm() < 0.01, "{moved_by} vs {shift}");
+        }
+        let batch = retarget_batch(
+            &robot,
+            &traj,
+            &constraints,
+            &[world_from_object, moved],
+            &params,
+            90,
+        )
+        .unwrap();
+        assert_eq!(batch[1], result);
+        // The original pose keeps the key frame (up to the regulariser's zero pull).
+        let same = robot.hand_poses_unchecked(&batch[0].qpos[key * width..(key + 1) * width]);
+        assert!((same[0].translation.vector - hands[0].translation.vector).norm() < 1e-9);
+    }
+}

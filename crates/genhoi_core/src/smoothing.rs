@@ -1,0 +1,214 @@
+//! Quintic tail smoothing (paper Appendix C): propagate the terminal correction
+//! `Δh = h_opt − h_N` smoothly over the last `K` frames before the key frame `N`.
+//!
+//! For the 0-based frames `i = N−K+1 … N`: `s_i = (i − (N−K+1))/(K−1)`,
+//! `α_i = 10 s_i³ − 15 s_i⁴ + 6 s_i⁵`, `h̃_i = h_i + α_i Δh`, each projected onto the box of
+//! the terminal problem (eq. 10). The blend has zero velocity and acceleration at both ends
+//! of the window (`α' = α'' = 0` at `s = 0` and `s = 1`), so it joins the untouched frames
+//! before the window C².
+//!
+//! Choices beyond the appendix (documented here on purpose):
+//! - **Frames after `N`** (the lift that follows contact) get the full correction, `α = 1`,
+//!   so the post-contact motion keeps the hands where the contact put them.
+//! - **Yaw**: the yaw component of `Δh` is wrapped to `[−π, π)`, and each corrected yaw is
+//!   wrapped back into `[−π, π)` rather than clipped (it is an angle: its box in eq. 10 is its
+//!   principal range).
+//! - **Short trajectories** (`N < K−1`): the window is the frames available, `0 … N`, with
+//!   `K_eff = N + 1` in the formula for `s_i` (so the blend still starts at `α = 0` on frame 0);
+//!   `N = 0` gives `α = 1`.
+//! - The full `qpos` of a corrected frame is rebuilt from `h̃_i` with that frame's own root
+//!   roll/pitch and non-reduced joints; frames before the window are copied unchanged.
+//! - As the appendix prescribes, corrected frames are projected onto the box; a raw frame that
+//!   already violates the box is therefore clipped too.
+
+use crate::error::{Error, Result};
+use crate::reduced::{wrap_angle, Humanoid, YAW};
+
+/// The quintic smoothstep `α(s) = 10s³ − 15s⁴ + 6s⁵`.
+pub fn smoothstep(s: f64) -> f64 {
+    s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+}
+
+/// Blend weight of frame `frame` for key frame `key_frame` and window `window` (`K`),
+/// including the extensions in the module docs.
+pub fn blend_weight(frame: usize, key_frame: usize, window: usize) -> f64 {
+    if frame >= key_frame {
+        return 1.0;
+    }
+    let start = (key_frame + 1).saturating_sub(window);
+    if frame < start {
+        return 0.0;
+    }
+    let span = key_frame - start; // K_eff − 1 ≥ 1 here
+    smoothstep((frame - start) as f64 / span as f64)
+}
+
+/// Projects a reduced state onto the box: yaw wrapped, every other coordinate clipped.
+pub fn project_state(state: &mut [f64], bounds: &[(f64, f64)]) {
+    for (k, (value, (lower, upper))) in state.iter_mut().zip(bounds).enumerate() {
+        *value = if k == YAW {
+            wrap_angle(*value)
+        } else {
+            value.max(*lower).min(*upper)
+        };
+    }
+}
+
+/// Smooths the tail of `qpos_traj` (`T × qpos_len`, row-major) toward `state_opt` (the
+/// optimised reduced state of frame `key_frame`) over `window` frames; returns the new
+/// trajectory. `bounds` is the reduced-state box (see [`crate::terminal::terminal_bounds`]).
+pub fn smooth_tail(
+    humanoid: &Humanoid,
+    qpos_traj: &[f64],
+    key_frame: usize,
+    state_opt: &[f64],
+    window: usize,
+    bounds: &[(f64, f64)],
+) -> Result<Vec<f64>> {
+    let width = humanoid.kinematics.qpos_len();
+    let n = humanoid.state_len();
+    if qpos_traj.is_empty() || qpos_traj.len() % width != 0 {
+        return Err(Error::shape(
+            "qpos_traj",
+            format!("(T, {width}) with T >= 1"),
+            format!("{} values", qpos_traj.len()),
+        ));
+    }
+    let frames = qpos_traj.len() / width;
+    if key_frame >= frames {
+        return Err(Error::invalid(
+            "key_frame",
+            format!("{key_frame} is not a frame of a {frames}-frame trajectory"),
+        ));
+    }
+    if window == 0 {
+        return Err(Error::invalid("window", "must be at least 1"));
+    }
+    if state_opt.len() != n {
+        return Err(Error::shape(
+            "state_opt",
+            format!("{n} values"),
+            format!("{}", state_opt.len()),
+        ));
+    }
+    crate::error::check_finite("state_opt", state_opt)?;
+    if bounds.len() != n {
+        return Err(Error::shape(
+            "bounds",
+            format!("{n} pairs"),
+            format!("{}", bounds.len()),
+        ));
+    }
+    let start = (key_frame + 1).saturating_sub(window);
+    for t in start..frames {
+        humanoid.kinematics.check_qpos(
+            &format!("qpos_traj[{t}]"),
+            &qpos_traj[t * width..(t + 1) * width],
+        )?;
+    }
+    Ok(smooth_tail_unchecked(
+        humanoid, qpos_traj, key_frame, state_opt, window, bounds,
+    ))
+}
+
+/// [`smooth_tail`] without validation.
+pub fn smooth_tail_unchecked(
+    humanoid: &Humanoid,
+    qpos_traj: &[f64],
+    key_frame: usize,
+    state_opt: &[f64],
+    window: usize,
+    bounds: &[(f64, f64)],
+) -> Vec<f64> {
+    let width = humanoid.kinematics.qpos_len();
+    let n = humanoid.state_len();
+    let frames = qpos_traj.len() / width;
+    let mut out = qpos_traj.to_vec();
+    let mut state = vec![0.0; n];
+    humanoid.reduced.from_qpos(
+        &qpos_traj[key_frame * width..(key_frame + 1) * width],
+        &mut state,
+    );
+    let mut delta: Vec<f64> = state_opt.iter().zip(&state).map(|(a, b)| a - b).collect();
+    delta[YAW] = wrap_angle(delta[YAW]);
+    let start = (key_frame + 1).saturating_sub(window);
+    for t in start..frames {
+        let alpha = blend_weight(t, key_frame, window);
+        let row = &qpos_traj[t * width..(t + 1) * width];
+        humanoid.reduced.from_qpos(row, &mut state);
+        for (value, d) in state.iter_mut().zip(&delta) {
+            *value += alpha * d;
+        }
+        project_state(&mut state, bounds);
+        humanoid
+            .reduced
+            .to_qpos(row, &state, &mut out[t * width..(t + 1) * width]);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terminal::{terminal_bounds, TerminalParams};
+    use crate::test_support::{g1, random_qpos, Lcg};
+
+    #[test]
+    fn smoothstep_is_c2_at_both_ends() {
+        let h = 1e-4;
+        for s in [0.0, 1.0] {
+            let first = (smoothstep(s + h) - smoothstep(s - h)) / (2.0 * h);
+            let second = (smoothstep(s + h) - 2.0 * smoothstep(s) + smoothstep(s - h)) / (h * h);
+            assert!(
+                first.abs() < 1e-6 && second.abs() < 1e-2,
+                "{s}: {first} {second}"
+            );
+        }
+        assert_eq!(smoothstep(0.0), 0.0);
+        assert_eq!(smoothstep(1.0), 1.0);
+    }
+
+    #[test]
+    fn weights_follow_the_appendix_window() {
+        // N = 100, K = 90: window 11 … 100.
+        assert_eq!(blend_weight(10, 100, 90), 0.0);
+        assert_eq!(blend_weight(11, 100, 90), 0.0);
+        assert!((blend_weight(12, 100, 90) - smoothstep(1.0 / 89.0)).abs() < 1e-15);
+        assert_eq!(blend_weight(100, 100, 90), 1.0);
+        assert_eq!(blend_weight(130, 100, 90), 1.0);
+        // Short: N = 5, K = 90 → window 0 … 5.
+        assert_eq!(blend_weight(0, 5, 90), 0.0);
+        assert!((blend_weight(1, 5, 90) - smoothstep(0.2)).abs() < 1e-15);
+        assert_eq!(blend_weight(0, 0, 90), 1.0);
+    }
+
+    #[test]
+    fn key_frame_gets_the_optimum_and_early_frames_are_untouched() {
+        let robot = g1();
+        let mut rng = Lcg(4);
+        let width = 36;
+        let frames = 150;
+        let mut traj = Vec::new();
+        for _ in 0..frames {
+            let mut q = random_qpos(&robot, &mut rng, 0.2);
+            q[7 + 14] = 0.2;
+            traj.extend(q);
+        }
+        let bounds = terminal_bounds(&robot, &TerminalParams::default()).unwrap();
+        let key = 120;
+        let mut opt = robot
+            .state_from_qpos(&traj[key * width..(key + 1) * width])
+            .unwrap();
+        for v in opt.iter_mut().skip(4) {
+            *v += 0.05;
+        }
+        let out = smooth_tail(&robot, &traj, key, &opt, 90, &bounds).unwrap();
+        assert_eq!(&out[..31 * width], &traj[..31 * width]);
+        let state = robot
+            .state_from_qpos(&out[key * width..(key + 1) * width])
+            .unwrap();
+        for (a, b) in state.iter().zip(&opt) {
+            assert!((a - b).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,428 @@
+//! The paper's terminal problem (Sec. III-C, eq. 2–10): align both hands with the
+//! contact-aware targets by adjusting the reduced terminal state
+//! `h = [x, y, z, yaw, waist_pitch, q_L (7), q_R (7)]`, regularised toward the reference
+//! terminal frame of the recovered trajectory.
+//!
+//! - `h_ref` is the reduced state of `qpos_ref`; root roll/pitch (ZYX Euler), legs, waist yaw
+//!   and roll stay at `qpos_ref`.
+//! - Inward bias (eq. 6–7): `d = (p*_R − p*_L)/‖p*_R − p*_L‖`, `p̄*_L = p*_L + δ d`,
+//!   `p̄*_R = p*_R − δ d`; target orientations are kept (eq. 8).
+//! - Residual (eq. 9): `[W_L^½ e(T_L, T̄*_L); W_R^½ e(T_R, T̄*_R); √w_reg (h − h_ref)]` with
+//!   `e = [p − p*; Log(R*ᵀ R)]`, `W_e = diag(w_p,e I₃, w_R,e I₃)`.
+//! - Bounds (eq. 10): `z ∈ [z_min, z_max]`, `yaw ∈ [−π, π]`,
+//!   `waist_pitch ∈ [φ_min, φ_max] ∩ URDF`, arm joints in their URDF limits; x, y free.
+//!
+//! It is an instance of [`crate::ik`] (two hand frames, the reduced DoFs, regularisation
+//! toward `qpos_ref`), solved by the bounded LM of [`crate::lm`].
+//!
+//! Degenerate input: non-finite values → [`Error::NonFinite`]; hand targets closer than
+//! `2δ` (coincident targets leave `d` undefined; closer than `2δ` the bias would cross the
+//! hands over) → [`Error::InvalidValue`]; targets the hands cannot reach → a result whose
+//! [`Reach`] is [`Reach::OutOfReach`] (errors above the params' tolerances), never a silent
+//! success.
+
+use nalgebra::{Isometry3, Translation3};
+
+use crate::error::{check_finite, Error, Result};
+use crate::ik::{self, ActiveBound, IkSettings, IkTarget};
+use crate::lm::{LmOptions, Status, Workspace};
+use crate::reduced::{Humanoid, WAIST_PITCH, YAW};
+
+/// Parameters of the terminal problem; [`Default`] = the paper's values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TerminalParams {
+    /// `w_p` per hand [left, right] (per m²). Paper: 20.
+    pub position_weights: [f64; 2],
+    /// `w_R` per hand [left, right] (per rad²). Paper: 5.
+    pub rotation_weights: [f64; 2],
+    /// `w_reg` of `h − h_ref`. Paper: 0.25.
+    pub regularization: f64,
+    /// Inward bias `δ` (m). Paper: 0.06.
+    pub inward_bias: f64,
+    /// `[z_min, z_max]` of the root height (m). Paper: [0.3, 0.8].
+    pub z_bounds: (f64, f64),
+    /// Bounds of the root yaw (rad). Paper: [−π, π].
+    pub yaw_bounds: (f64, f64),
+    /// `[φ_min, φ_max]` of the waist pitch (rad), intersected with the URDF limits. Paper: [0, 0.58].
+    pub waist_pitch_bounds: (f64, f64),
+    /// A hand position error above this (m) flags the result [`Reach::OutOfReach`].
+    pub position_tolerance: f64,
+    /// A hand rotation error above this (rad) flags the result [`Reach::OutOfReach`].
+    pub rotation_tolerance: f64,
+    pub options: LmOptions,
+}
+
+impl Default for TerminalParams {
+    fn default() -> Self {
+        Self {
+            position_weights: [20.0, 20.0],
+            rotation_weights: [5.0, 5.0],
+            regularization: 0.25,
+            inward_bias: 0.06,
+            z_bounds: (0.3, 0.8),
+            yaw_bounds: (-std::f64::consts::PI, std::f64::consts::PI),
+            waist_pitch_bounds: (0.0, 0.58),
+            position_tolerance: 0.05,
+            rotation_tolerance: 0.35,
+            options: LmOptions::default(),
+        }
+    }
+}
+
+/// Whether both hands ended within the params' tolerances of their (biased) targets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reach {
+    Reached,
+    /// At least one hand is farther than `position_tolerance` / `rotation_tolerance`.
+    OutOfReach,
+}
+
+/// Result of [`solve_terminal`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TerminalResult {
+    /// Optimised full configuration (MuJoCo layout).
+    pub qpos: Vec<f64>,
+    /// `h_opt` (19 for the G1).
+    pub state: Vec<f64>,
+    /// `½‖r‖²` at `h_ref` projected on the box.
+    pub initial_cost: f64,
+    /// `½‖r‖²` at `h_opt`.
+    pub cost: f64,
+    pub status: Status,
+    pub iterations: usize,
+    pub evaluations: usize,
+    /// `‖h − P(h − ∇F)‖∞` at the solution.
+    pub projected_gradient: f64,
+    /// `‖p − p̄*‖` per hand [left, right] (m), to the biased targets.
+    pub position_errors: [f64; 2],
+    /// `‖Log(R*ᵀ R)‖` per hand (rad).
+    pub rotation_errors: [f64; 2],
+    /// Reduced-state coordinates on a bound.
+    pub active_bounds: Vec<ActiveBound>,
+    pub reach: Reach,
+    /// The biased targets `T̄*_L, T̄*_R` that were solved for.
+    pub targets: [Isometry3<f64>; 2],
+}
+
+/// Validates the params (finite, non-negative weights, ordered bounds).
+pub fn check_params(params: &TerminalParams) -> Result<()> {
+    let weights = [
+        ("position_weights[0]", params.position_weights[0]),
+        ("position_weights[1]", params.position_weights[1]),
+        ("rotation_weights[0]", params.rotation_weights[0]),
+        ("rotation_weights[1]", params.rotation_weights[1]),
+        ("regularization", params.regularization),
+        ("inward_bias", params.inward_bias),
+        ("position_tolerance", params.position_tolerance),
+        ("rotation_tolerance", params.rotation_tolerance),
+    ];
+    for (name, value) in weights {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(Error::invalid(
+                name,
+                format!("must be finite and >= 0, got {value}"),
+            ));
+        }
+    }
+    for (name, (lower, upper)) in [
+        ("z_bounds", params.z_bounds),
+        ("yaw_bounds", params.yaw_bounds),
+        ("waist_pitch_bounds", params.waist_pitch_bounds),
+    ] {
+        if lower.is_nan() || upper.is_nan() || lower > upper {
+            return Err(Error::invalid(
+                name,
+                format!("need lower <= upper, got [{lower}, {upper}]"),
+            ));
+        }
+    }
+    if params.options.max_iterations == 0 {
+        return Err(Error::invalid("max_iterations", "must be at least 1"));
+    }
+    Ok(())
+}
+
+/// The box of eq. 10 over the reduced state: x, y free; z, yaw and waist pitch from the
+/// params (waist pitch intersected with its URDF limits); arm joints at their URDF limits.
+pub fn terminal_bounds(humanoid: &Humanoid, params: &TerminalParams) -> Result<Vec<(f64, f64)>> {
+    check_params(params)?;
+    let limits = humanoid.kinematics.joint_limits();
+    let mut bounds = Vec::with_capacity(humanoid.state_len());
+    bounds.push((f64::NEG_INFINITY, f64::INFINITY));
+    bounds.push((f64::NEG_INFINITY, f64::INFINITY));
+    bounds.push(params.z_bounds);
+    bounds.push(params.yaw_bounds);
+    let urdf = limits[humanoid.reduced.waist_pitch];
+    let waist = (
+        params.waist_pitch_bounds.0.max(urdf.0),
+        params.waist_pitch_bounds.1.min(urdf.1),
+    );
+    if waist.0 > waist.1 {
+        return Err(Error::invalid(
+            "waist_pitch_bounds",
+            format!(
+                "[{}, {}] does not intersect the URDF limits [{}, {}]",
+                params.waist_pitch_bounds.0, params.waist_pitch_bounds.1, urdf.0, urdf.1
+            ),
+        ));
+    }
+    bounds.push(waist);
+    for joint in humanoid
+        .reduced
+        .left_arm
+        .iter()
+        .chain(&humanoid.reduced.right_arm)
+    {
+        bounds.push(limits[*joint]);
+    }
+    debug_assert_eq!(bounds.len(), humanoid.state_len());
+    debug_assert_eq!(bounds[YAW], params.yaw_bounds);
+    debug_assert_eq!(bounds[WAIST_PITCH], waist);
+    Ok(bounds)
+}
+
+/// The biased targets of eq. 6–8 (`targets` = `[T*_L, T*_R]`, world). Fails when the targets
+/// are non-finite or closer than `max(2δ, 1e-6 m)`.
+pub fn biased_targets(
+    targets: &[Isometry3<f64>; 2],
+    inward_bias: f64,
+) -> Result<[Isometry3<f64>; 2]> {
+    for (k, target) in targets.iter().enumerate() {
+        let name = format!("targets[{k}]");
+        check_finite(&name, target.translation.vector.as_slice())?;
+        check_finite(&name, target.rotation.coords.as_slice())?;
+    }
+    let difference = targets[1].translation.vector - targets[0].translation.vector;
+    let distance = difference.norm();
+    if distance <= (2.0 * inward_bias).max(1e-6) {
+        return Err(Error::invalid(
+            "targets",
+            format!(
+                "the hand targets are {distance:.3e} m apart: the inter-hand direction d is undefined or the inward \
+                 bias 2δ = {:.3} m would cross the hands",
+                2.0 * inward_bias
+            ),
+        ));
+    }
+    let d = difference / distance;
+    Ok([
+        Isometry3::from_parts(
+            Translation3::from(targets[0].translation.vector + inward_bias * d),
+            targets[0].rotation,
+        ),
+        Isometry3::from_parts(
+            Translation3::from(targets[1].translation.vector - inward_bias * d),
+            targets[1].rotation,
+        ),
+    ])
+}
+
+/// Solves the terminal problem for `qpos_ref` (the reference terminal frame) and world hand
+/// targets `[T*_L, T*_R]`.
+pub fn solve_terminal(
+    humanoid: &Humanoid,
+    qpos_ref: &[f64],
+    targets: &[Isometry3<f64>; 2],
+    params: &TerminalParams,
+) -> Result<TerminalResult> {
+    humanoid.kinematics.check_qpos("qpos_ref", qpos_ref)?;
+    let bounds = terminal_bounds(humanoid, params)?;
+    let biased = biased_targets(targets, params.inward_bias)?;
+    Ok(solve_terminal_unchecked(
+        humanoid,
+        qpos_ref,
+        &biased,
+        &bounds,
+        params,
+        &mut Workspace::default(),
+    ))
+}
+
+/// [`solve_terminal`] on already biased targets and computed bounds, without validation.
+pub fn solve_terminal_unchecked(
+    humanoid: &Humanoid,
+    qpos_ref: &[f64],
+    biased: &[Isometry3<f64>; 2],
+    bounds: &[(f64, f64)],
+    params: &TerminalParams,
+    workspace: &mut Workspace,
+) -> TerminalResult {
+    let ik_targets = [0, 1].map(|hand| IkTarget {
+        frame: humanoid.hands[hand],
+        position: Some(biased[hand].translation.vector),
+        rotation: Some(biased[hand].rotation),
+        position_weight: params.position_weights[hand],
+        rotation_weight: params.rotation_weights[hand],
+    });
+    let dofs = humanoid.reduced.dofs();
+    let settings = IkSettings {
+        regularization: params.regularization,
+        options: params.options,
+    };
+    let solution = ik::solve_ik_unchecked(
+        &humanoid.kinematics,
+        qpos_ref,
+        &ik_targets,
+        &dofs,
+        bounds,
+        None,
+        &settings,
+        workspace,
+    );
+    let position_errors = [solution.position_errors[0], solution.position_errors[1]];
+    let rotation_errors = [solution.rotation_errors[0], solution.rotation_errors[1]];
+    let reach = if position_errors
+        .iter()
+        .all(|e| *e <= params.position_tolerance)
+        && rotation_errors
+            .iter()
+            .all(|e| *e <= params.rotation_tolerance)
+    {
+        Reach::Reached
+    } else {
+        Reach::OutOfReach
+    };
+    TerminalResult {
+        qpos: solution.qpos,
+        state: solution.state,
+        initial_cost: solution.summary.initial_cost,
+        cost: solution.summary.cost,
+        status: solution.summary.status,
+        iterations: solution.summary.iterations,
+        evaluations: solution.summary.evaluations,
+        projected_gradient: solution.summary.projected_gradient,
+        position_errors,
+        rotation_errors,
+        active_bounds: solution.active_bounds,
+        reach,
+        targets: *biased,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::{g1, random_qpos, Lcg};
+    use nalgebra::UnitQuaternion;
+
+    fn reference_and_targets(rng: &mut Lcg) -> (Vec<f64>, [Isometry3<f64>; 2]) {
+        let robot = g1();
+        let mut qpos_ref = random_qpos(&robot, rng, 0.3);
+        qpos_ref[7 + 14] = rng.range(0.0, 0.5);
+        let mut goal = qpos_ref.clone();
+        let limits = robot.kinematics.joint_limits();
+        for j in 14..29 {
+            goal[7 + j] = (goal[7 + j] + rng.range(-0.3, 0.3)).clamp(limits[j].0, limits[j].1);
+        }
+        goal[7 + 14] = goal[7 + 14].clamp(0.0, 0.58);
+        goal[0] += rng.range(-0.1, 0.1);
+        let targets = robot.hand_poses_unchecked(&goal);
+        if (targets[0].translation.vector - targets[1].translation.vector).norm() < 0.2 {
+            // Hands too close for the inward bias: draw again.
+            return reference_and_targets(rng);
+        }
+        (qpos_ref, targets)
+    }
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let p = TerminalParams::default();
+        assert_eq!(p.position_weights, [20.0, 20.0]);
+        assert_eq!(p.rotation_weights, [5.0, 5.0]);
+        assert_eq!(p.regularization, 0.25);
+        assert_eq!(p.inward_bias, 0.06);
+        assert_eq!(p.z_bounds, (0.3, 0.8));
+        assert_eq!(p.waist_pitch_bounds, (0.0, 0.58));
+    }
+
+    #[test]
+    fn solution_is_feasible_and_first_order_optimal() {
+        let robot = g1();
+        let mut rng = Lcg(21);
+        let params = TerminalParams::default();
+        let bounds = terminal_bounds(&robot, &params).unwrap();
+        for _ in 0..20 {
+            let (qpos_ref, targets) = reference_and_targets(&mut rng);
+            let result = solve_terminal(&robot, &qpos_ref, &targets, &params).unwrap();
+            assert!(result.status.is_converged(), "{:?}", result.status);
+            assert!(result.projected_gradient < 1e-6);
+            assert!(result.cost <= result.initial_cost);
+            for (value, (lower, upper)) in result.state.iter().zip(&bounds) {
+                assert!(value >= lower && value <= upper);
+            }
+            // The state and qpos agree.
+            let state = robot.state_from_qpos(&result.qpos).unwrap();
+            for (a, b) in state.iter().zip(&result.state) {
+                assert!((a - b).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn reachable_targets_are_met_without_regularization() {
+        let robot = g1();
+        let mut rng = Lcg(33);
+        let params = TerminalParams {
+            regularization: 1e-12,
+            inward_bias: 0.0,
+            ..TerminalParams::default()
+        };
+        for _ in 0..10 {
+            let (qpos_ref, targets) = reference_and_targets(&mut rng);
+            let result = solve_terminal(&robot, &qpos_ref, &targets, &params).unwrap();
+            assert_eq!(result.reach, Reach::Reached);
+            assert!(
+                result.position_errors.iter().all(|e| *e < 1e-3),
+                "{:?}",
+                result.position_errors
+            );
+            assert!(
+                result.rotation_errors.iter().all(|e| *e < 1e-3),
+                "{:?}",
+                result.rotation_errors
+            );
+        }
+    }
+
+    #[test]
+    fn degenerate_targets_are_rejected_or_flagged() {
+        let robot = g1();
+        let mut rng = Lcg(2);
+        let (qpos_ref, targets) = reference_and_targets(&mut rng);
+        let params = TerminalParams::default();
+        let coincident = [targets[0], targets[0]];
+        assert!(matches!(
+            solve_terminal(&robot, &qpos_ref, &coincident, &params),
+            Err(Error::InvalidValue { .. })
+        ));
+        let mut nan = targets;
+        nan[1].translation.vector.x = f64::NAN;
+        assert!(matches!(
+            solve_terminal(&robot, &qpos_ref, &nan, &params),
+            Err(Error::NonFinite { .. })
+        ));
+        let far = [
+            Isometry3::from_parts(Translation3::new(5.0, 0.3, 1.0), UnitQuaternion::identity()),
+            Isometry3::from_parts(
+                Translation3::new(5.0, -0.3, 1.0),
+                UnitQuaternion::identity(),
+            ),
+        ];
+        let result = solve_terminal(&robot, &qpos_ref, &far, &params).unwrap();
+        assert_eq!(result.reach, Reach::OutOfReach);
+    }
+
+    #[test]
+    fn inward_bias_moves_targets_toward_each_other() {
+        let targets = [
+            Isometry3::from_parts(Translation3::new(0.4, 0.2, 1.0), UnitQuaternion::identity()),
+            Isometry3::from_parts(
+                Translation3::new(0.4, -0.2, 1.0),
+                UnitQuaternion::identity(),
+            ),
+        ];
+        let biased = biased_targets(&targets, 0.06).unwrap();
+        assert!((biased[0].translation.vector.y - 0.14).abs() < 1e-15);
+        assert!((biased[1].translation.vector.y + 0.14).abs() < 1e-15);
+    }
+}
