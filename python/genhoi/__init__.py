@@ -26,6 +26,16 @@ from .optimize import (
     SolverOptions,
     SolveStatus,
     solve_ik,
+    Reach,
+    Retargeted,
+    TerminalConstraints,
+    TerminalParams,
+    TerminalResult,
+    retarget,
+    retarget_batch,
+    retarget_with_result,
+    smooth_tail,
+    solve_terminal,
 )
 
 __version__ = _core.__version__
@@ -50,4 +60,14 @@ __all__ = [
     "SolverOptions",
     "SolveStatus",
     "solve_ik",
+    "Reach",
+    "Retargeted",
+    "TerminalConstraints",
+    "TerminalParams",
+    "TerminalResult",
+    "retarget",
+    "retarget_batch",
+    "retarget_with_result",
+    "smooth_tail",
+    "solve_terminal",
 ]

@@ -62,3 +62,33 @@ def solve_ik(
     NDArray[np.float64], NDArray[np.float64], float, float, str, int, int, float,
     NDArray[np.float64], NDArray[np.float64], list[tuple[int, str]],
 ]: ...
+
+_TerminalOutput = tuple[
+    tuple[NDArray[np.float64], NDArray[np.float64]],
+    tuple[float, float, str, int, int, float],
+    tuple[list[float], list[float]],
+    list[tuple[int, str]],
+    str,
+    NDArray[np.float64],
+]
+
+def solve_terminal(
+    robot: Humanoid, qpos_ref: NDArray[np.float64], targets: NDArray[np.float64], params: list[float]
+) -> _TerminalOutput: ...
+def smooth_tail(
+    robot: Humanoid,
+    qpos_traj: NDArray[np.float64],
+    key_frame: int,
+    qpos_opt: NDArray[np.float64],
+    window: int,
+    params: list[float],
+) -> NDArray[np.float64]: ...
+def retarget(
+    robot: Humanoid,
+    qpos_traj: NDArray[np.float64],
+    key_frame: int,
+    object_from_hands: NDArray[np.float64],
+    world_from_objects: NDArray[np.float64],
+    params: list[float],
+    window: int,
+) -> tuple[NDArray[np.float64], list[_TerminalOutput]]: ...

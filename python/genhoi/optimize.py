@@ -3,6 +3,13 @@
 - :func:`solve_ik`: general multi-frame inverse kinematics (any frames, position and/or
   rotation targets, any subset of DoFs, box bounds, optional regularisation), solved by the
   core's bounded Levenberg–Marquardt.
+- :func:`solve_terminal`: the paper's terminal problem (eq. 2–10) with :class:`TerminalParams`
+  (the paper's defaults).
+- :func:`smooth_tail`: the quintic tail smoothing of Appendix C (with the documented
+  extensions: frames after the key frame get the full correction, yaw wrapped, short
+  trajectories use the frames available).
+- :func:`retarget` / :func:`retarget_batch`: re-optimise a trajectory for new object poses from
+  object-frame :class:`TerminalConstraints` (paper Sec. IV-D).
 
 Conventions: SI units; ``qpos`` is MuJoCo's layout ``(36,)`` (root position, root quaternion
 **wxyz**, 29 joints); poses are 4×4 world-frame matrices; rotation errors are
@@ -12,7 +19,10 @@ Conventions: SI units; ``qpos`` is MuJoCo's layout ``(36,)`` (root position, roo
 
 from __future__ import annotations
 
+import dataclasses
 import enum
+import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -21,6 +31,7 @@ import numpy as np
 from . import _core
 from .errors import InvalidInputError, ShapeError
 from .robot import Robot
+from .trajectory import Trajectory
 
 #: Names of the root DoFs accepted in ``dofs`` lists.
 ROOT_DOF_NAMES: tuple[str, ...] = ("root_x", "root_y", "root_z", "root_roll", "root_pitch", "root_yaw")
@@ -242,6 +253,325 @@ def solve_ik(
     )
 
 
+# -- the terminal problem ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TerminalParams:
+    """Parameters of the terminal problem (paper Sec. III-C); defaults are the paper's.
+
+    Attributes:
+        left_position_weight, right_position_weight: ``w_p`` per hand (per m²). Paper: 20.
+        left_rotation_weight, right_rotation_weight: ``w_R`` per hand (per rad²). Paper: 5.
+        regularization: ``w_reg`` of ``h − h_ref``. Paper: 0.25.
+        inward_bias: ``δ`` (m), hands' targets moved toward each other. Paper: 0.06.
+        z_min, z_max: root height bounds (m). Paper: 0.3, 0.8.
+        yaw_min, yaw_max: root yaw bounds (rad). Paper: ±π.
+        waist_pitch_min, waist_pitch_max: ``[φ_min, φ_max]`` (rad), intersected with the URDF
+            limits. Paper: 0, 0.58.
+        position_tolerance, rotation_tolerance: hand errors (m, rad) above which the result is
+            flagged :attr:`Reach.OUT_OF_REACH` (not in the paper).
+        max_iterations, gradient_tolerance, step_tolerance, cost_tolerance: LM stopping rules.
+    """
+
+    left_position_weight: float = 20.0
+    left_rotation_weight: float = 5.0
+    right_position_weight: float = 20.0
+    right_rotation_weight: float = 5.0
+    regularization: float = 0.25
+    inward_bias: float = 0.06
+    z_min: float = 0.3
+    z_max: float = 0.8
+    yaw_min: float = -math.pi
+    yaw_max: float = math.pi
+    waist_pitch_min: float = 0.0
+    waist_pitch_max: float = 0.58
+    position_tolerance: float = 0.05
+    rotation_tolerance: float = 0.35
+    max_iterations: int = 100
+    gradient_tolerance: float = 1e-10
+    step_tolerance: float = 1e-12
+    cost_tolerance: float = 1e-14
+
+    def replace(self, **changes) -> TerminalParams:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+    def as_core(self) -> list[float]:
+        """The flat vector the Rust binding reads (field order)."""
+        return [float(getattr(self, f.name)) for f in dataclasses.fields(self)]
+
+
+_DEFAULT_PARAMS = TerminalParams()
+_DEFAULT_PARAMS_CORE = _DEFAULT_PARAMS.as_core()
+
+
+def _params_core(params: TerminalParams | None) -> list[float]:
+    return _DEFAULT_PARAMS_CORE if params is None or params is _DEFAULT_PARAMS else params.as_core()
+
+
+class Reach(str, enum.Enum):
+    """Whether both hands ended within the tolerances of :class:`TerminalParams`."""
+
+    REACHED = "reached"
+    OUT_OF_REACH = "out_of_reach"
+
+
+@dataclass
+class TerminalResult:
+    """Solution of :func:`solve_terminal`.
+
+    Attributes:
+        qpos: ``(36,)`` optimised terminal configuration.
+        state: ``(19,)`` ``h_opt = [x, y, z, yaw, waist_pitch, q_L (7), q_R (7)]``.
+        initial_cost, cost: ``½‖r‖²`` at ``h_ref`` (projected on the box) and at ``h_opt``.
+        status, iterations, evaluations, projected_gradient: solver report.
+        position_errors: ``(2,)`` [left, right] ``‖p − p̄*‖`` (m) to the biased targets.
+        rotation_errors: ``(2,)`` rotation error angles (rad).
+        active_bounds: reduced-state coordinates on a bound (names as in
+            :attr:`RobotSpec.reduced_state_names`).
+        reach: :attr:`Reach.OUT_OF_REACH` when a hand misses its target by more than the
+            tolerances — the solve is then the closest feasible posture, not a contact.
+        targets: ``(2, 4, 4)`` biased world targets ``T̄*_L, T̄*_R`` actually solved for.
+    """
+
+    qpos: np.ndarray
+    state: np.ndarray
+    initial_cost: float
+    cost: float
+    status: SolveStatus
+    iterations: int
+    evaluations: int
+    projected_gradient: float
+    position_errors: np.ndarray
+    rotation_errors: np.ndarray
+    active_bounds: tuple[ActiveBound, ...]
+    reach: Reach
+    targets: np.ndarray
+
+    @property
+    def reached(self) -> bool:
+        return self.reach is Reach.REACHED
+
+
+def _terminal_result(robot: Robot, output) -> TerminalResult:
+    (qpos, state), (initial, cost, status, iterations, evaluations, gradient), errors, active, reach, targets = output
+    names = robot.spec.reduced_state_names
+    return TerminalResult(
+        qpos=qpos,
+        state=state,
+        initial_cost=initial,
+        cost=cost,
+        status=SolveStatus(status),
+        iterations=iterations,
+        evaluations=evaluations,
+        projected_gradient=gradient,
+        position_errors=np.array(errors[0]),
+        rotation_errors=np.array(errors[1]),
+        active_bounds=tuple(ActiveBound(names[index], side) for index, side in active),
+        reach=Reach(reach),
+        targets=targets,
+    )
+
+
+def solve_terminal(
+    robot: Robot, qpos_ref: np.ndarray, targets: np.ndarray, params: TerminalParams | None = None
+) -> TerminalResult:
+    """The terminal problem of paper eq. 10.
+
+    Args:
+        robot: the model (its reduced state defines ``h``).
+        qpos_ref: ``(36,)`` reference terminal frame ``h_N`` of the recovered trajectory (root
+            roll/pitch, legs, waist yaw/roll are held at it).
+        targets: ``(2, 4, 4)`` world contact poses ``[T*_L, T*_R]``.
+        params: :class:`TerminalParams` (default: the paper's).
+
+    Raises:
+        NonFiniteError: NaN/inf in the inputs.
+        InvalidInputError: hand targets closer than ``2δ`` (coincident targets leave the
+            inter-hand direction undefined), rotations that are not orthonormal, bad params.
+        ShapeError: wrong shapes.
+
+    Targets out of reach do not raise: the result is flagged ``reach = OUT_OF_REACH``.
+    """
+    output = _core.solve_terminal(
+        robot._core,
+        np.ascontiguousarray(qpos_ref, dtype=np.float64),
+        np.ascontiguousarray(targets, dtype=np.float64),
+        _params_core(params),
+    )
+    return _terminal_result(robot, output)
+
+
+@functools.lru_cache(maxsize=1)
+def _default_robot() -> Robot:
+    return Robot.g1()
+
+
+def smooth_tail(
+    qpos_traj: np.ndarray,
+    key_frame: int,
+    qpos_opt: np.ndarray,
+    window: int = 90,
+    *,
+    robot: Robot | None = None,
+    params: TerminalParams | None = None,
+) -> np.ndarray:
+    """Quintic tail smoothing (paper Appendix C).
+
+    With ``h`` the reduced states of the frames, ``Δh = h_opt − h_N`` (yaw wrapped) and, for
+    the frames ``i = N−K+1 … N`` (0-based, ``K = window``), ``s_i = (i − (N−K+1))/(K−1)``,
+    ``α_i = 10s³ − 15s⁴ + 6s⁵``: ``h̃_i = h_i + α_i Δh``, projected on the box of
+    :class:`TerminalParams` (yaw wrapped to ``[−π, π)``, the rest clipped). Frames after ``N``
+    get ``α = 1`` (the lift after contact keeps the correction); frames before the window are
+    unchanged; if ``N < K−1`` the window is frames ``0 … N``. Each corrected ``qpos`` keeps
+    its own root roll/pitch and non-reduced joints.
+
+    Args:
+        qpos_traj: ``(T, 36)``.
+        key_frame: ``N`` (0-based).
+        qpos_opt: ``(36,)`` optimised terminal configuration (e.g. ``TerminalResult.qpos``).
+        window: ``K`` (90 = 3 s at 30 fps).
+        robot: the model (default: the G1).
+        params: the box (default: the paper's).
+
+    Returns:
+        ``(T, 36)`` smoothed trajectory.
+    """
+    robot = robot or _default_robot()
+    if int(window) < 1:
+        raise InvalidInputError(f"window: must be at least 1, got {window}")
+    if int(key_frame) < 0:
+        raise InvalidInputError(f"key_frame: must be >= 0, got {key_frame}")
+    return _core.smooth_tail(
+        robot._core,
+        np.ascontiguousarray(qpos_traj, dtype=np.float64),
+        int(key_frame),
+        np.ascontiguousarray(qpos_opt, dtype=np.float64),
+        int(window),
+        _params_core(params),
+    )
+
+
+# -- re-targeting -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TerminalConstraints:
+    """Contact constraints in the **object frame**, so one trajectory can be re-targeted to a
+    new object pose (paper Sec. IV-D).
+
+    Attributes:
+        object_from_hands: ``(2, 4, 4)`` [left, right] hand contact poses in the object frame.
+        key_frame: index of the terminal interaction frame.
+    """
+
+    object_from_hands: np.ndarray
+    key_frame: int
+
+    def __post_init__(self) -> None:
+        array = np.array(self.object_from_hands, dtype=np.float64)
+        if array.shape != (2, 4, 4):
+            raise ShapeError(f"object_from_hands: expected (2, 4, 4), got {array.shape}")
+        if int(self.key_frame) < 0:
+            raise InvalidInputError(f"key_frame: must be >= 0, got {self.key_frame}")
+        object.__setattr__(self, "object_from_hands", array)
+        object.__setattr__(self, "key_frame", int(self.key_frame))
+
+    @classmethod
+    def from_world(cls, world_targets: np.ndarray, world_from_object: np.ndarray, key_frame: int) -> TerminalConstraints:
+        """Constraints from world hand targets ``(2, 4, 4)`` and the object pose ``(4, 4)``."""
+        world_from_object = _vector(world_from_object, "world_from_object", (4, 4))
+        object_from_world = np.linalg.inv(world_from_object)
+        return cls(object_from_world @ _vector(world_targets, "world_targets", (2, 4, 4)), key_frame)
+
+    def world_targets(self, world_from_object: np.ndarray) -> np.ndarray:
+        """``(2, 4, 4)`` world hand targets for an object at ``world_from_object``."""
+        return _vector(world_from_object, "world_from_object", (4, 4)) @ self.object_from_hands
+
+
+@dataclass
+class Retargeted:
+    """A re-targeted trajectory and the terminal solve behind it."""
+
+    trajectory: Trajectory
+    terminal: TerminalResult
+
+
+def _retarget(robot, trajectory, key_frame, constraints, object_poses, params, window):
+    if key_frame is None:
+        key_frame = constraints.key_frame
+    if int(key_frame) < 0:
+        raise InvalidInputError(f"key_frame: must be >= 0, got {key_frame}")
+    if int(window) < 1:
+        raise InvalidInputError(f"window: must be at least 1, got {window}")
+    qpos, outputs = _core.retarget(
+        robot._core,
+        np.ascontiguousarray(trajectory.qpos, dtype=np.float64),
+        int(key_frame),
+        constraints.object_from_hands,
+        object_poses,
+        _params_core(params),
+        int(window),
+    )
+    return [
+        Retargeted(Trajectory(q, trajectory.fps, trajectory.joint_names), _terminal_result(robot, output))
+        for q, output in zip(qpos, outputs)
+    ]
+
+
+def retarget(
+    trajectory: Trajectory,
+    key_frame: int | None,
+    constraints: TerminalConstraints,
+    object_pose: np.ndarray,
+    *,
+    robot: Robot | None = None,
+    params: TerminalParams | None = None,
+    window: int = 90,
+) -> Trajectory:
+    """Re-optimises ``trajectory`` for an object at ``object_pose`` (``world_from_object``,
+    4×4): world targets = ``object_pose @ constraints.object_from_hands``, then
+    :func:`solve_terminal` at the key frame (``None`` = ``constraints.key_frame``) and
+    :func:`smooth_tail`. See :func:`retarget_with_result` for the solver report."""
+    return retarget_with_result(
+        trajectory, key_frame, constraints, object_pose, robot=robot, params=params, window=window
+    ).trajectory
+
+
+def retarget_with_result(
+    trajectory: Trajectory,
+    key_frame: int | None,
+    constraints: TerminalConstraints,
+    object_pose: np.ndarray,
+    *,
+    robot: Robot | None = None,
+    params: TerminalParams | None = None,
+    window: int = 90,
+) -> Retargeted:
+    """:func:`retarget`, also returning the :class:`TerminalResult`."""
+    pose = _vector(object_pose, "object_pose", (4, 4))[None]
+    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, pose, params, window)[0]
+
+
+def retarget_batch(
+    trajectory: Trajectory,
+    key_frame: int | None,
+    constraints: TerminalConstraints,
+    object_poses: np.ndarray,
+    *,
+    robot: Robot | None = None,
+    params: TerminalParams | None = None,
+    window: int = 90,
+) -> list[Retargeted]:
+    """:func:`retarget_with_result` for ``(P, 4, 4)`` object poses, solved in parallel in the
+    core (GIL released); results in input order."""
+    poses = np.ascontiguousarray(object_poses, dtype=np.float64)
+    if poses.ndim != 3 or poses.shape[1:] != (4, 4):
+        raise ShapeError(f"object_poses: expected (P, 4, 4), got {poses.shape}")
+    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, poses, params, window)
+
+
 __all__ = [
     "ROOT_DOF_NAMES",
     "SolveStatus",
@@ -251,4 +581,14 @@ __all__ = [
     "IKResult",
     "resolve_dofs",
     "solve_ik",
+    "TerminalParams",
+    "TerminalResult",
+    "Reach",
+    "solve_terminal",
+    "smooth_tail",
+    "TerminalConstraints",
+    "Retargeted",
+    "retarget",
+    "retarget_with_result",
+    "retarget_batch",
 ]

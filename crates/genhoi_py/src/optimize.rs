@@ -5,13 +5,18 @@
 use genhoi_core::ik::{self, ActiveBound, BoundSide, IkSettings, IkTarget};
 use genhoi_core::kinematics::{Dof, Frame, Kinematics};
 use genhoi_core::lm::{ConvergenceReason, LmOptions, Status};
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
-use numpy::ndarray::{Array1, ArrayView2};
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
+use genhoi_core::retarget::{self as retargeting, TerminalConstraints};
+use genhoi_core::smoothing;
+use genhoi_core::terminal::{self, check_params, Reach, TerminalParams, TerminalResult};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use numpy::ndarray::{Array1, Array2, Array3, ArrayView2, Axis};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+};
 use pyo3::prelude::*;
 
-use crate::convert::read_matrix;
-use crate::errors::{IntoPyResult, InvalidInputError, ShapeError};
+use crate::convert::{read_matrix, write_matrix};
+use crate::errors::{to_py, IntoPyResult, InvalidInputError, ShapeError};
 use crate::robot::Humanoid;
 
 /// Name of a solver status as the Python `SolveStatus` enum spells it.
@@ -280,8 +285,281 @@ pub fn solve_ik<'py>(
     ))
 }
 
+/// Number of floats in the flat terminal-params vector (order: see [`terminal_params`]).
+pub const TERMINAL_PARAM_COUNT: usize = 18;
+
+/// Terminal params from the flat vector the Python `TerminalParams` sends:
+/// `[w_p,L, w_R,L, w_p,R, w_R,R, w_reg, δ, z_min, z_max, yaw_min, yaw_max, φ_min, φ_max,
+/// position_tolerance, rotation_tolerance, max_iterations, gradient_tolerance, step_tolerance,
+/// cost_tolerance]`.
+pub fn terminal_params(v: &[f64]) -> PyResult<TerminalParams> {
+    if v.len() != TERMINAL_PARAM_COUNT {
+        return Err(ShapeError::new_err(format!(
+            "params: expected {TERMINAL_PARAM_COUNT} values, got {}",
+            v.len()
+        )));
+    }
+    if !(v[14].is_finite() && v[14] >= 1.0 && v[14] <= 1e9) {
+        return Err(InvalidInputError::new_err(format!(
+            "max_iterations: must be >= 1, got {}",
+            v[14]
+        )));
+    }
+    let params = TerminalParams {
+        position_weights: [v[0], v[2]],
+        rotation_weights: [v[1], v[3]],
+        regularization: v[4],
+        inward_bias: v[5],
+        z_bounds: (v[6], v[7]),
+        yaw_bounds: (v[8], v[9]),
+        waist_pitch_bounds: (v[10], v[11]),
+        position_tolerance: v[12],
+        rotation_tolerance: v[13],
+        options: lm_options(v[14] as usize, v[15], v[16], v[17])?,
+    };
+    check_params(&params).py()?;
+    Ok(params)
+}
+
+/// Reads `(2, 4, 4)` hand poses with validated rotations.
+fn read_pair(name: &str, poses: &PyReadonlyArray3<'_, f64>) -> PyResult<[Isometry3<f64>; 2]> {
+    let array = poses.as_array();
+    if array.shape() != [2, 4, 4] {
+        return Err(ShapeError::new_err(format!(
+            "{name}: expected (2, 4, 4), got {:?}",
+            array.shape()
+        )));
+    }
+    let mut out = [Isometry3::identity(); 2];
+    for (k, slot) in out.iter_mut().enumerate() {
+        *slot = read_pose(&format!("{name}[{k}]"), array.index_axis(Axis(0), k))?;
+    }
+    Ok(out)
+}
+
+/// Reads a 4×4 pose, rejecting non-finite values and non-rotation blocks.
+fn read_pose(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
+    if m.shape() != [4, 4] {
+        return Err(ShapeError::new_err(format!(
+            "{name}: expected (4, 4), got {:?}",
+            m.shape()
+        )));
+    }
+    if m.iter().any(|v| !v.is_finite()) {
+        return Err(crate::errors::NonFiniteError::new_err(format!(
+            "{name}: contains a non-finite value"
+        )));
+    }
+    let rotation = read_rotation(
+        &format!("{name}[:3, :3]"),
+        m.slice(numpy::ndarray::s![..3, ..3]),
+    )?;
+    Ok(Isometry3::from_parts(
+        Translation3::new(m[[0, 3]], m[[1, 3]], m[[2, 3]]),
+        rotation,
+    ))
+}
+
+fn write_pair<'py>(py: Python<'py>, poses: &[Isometry3<f64>; 2]) -> Bound<'py, PyArray3<f64>> {
+    let mut out = Array3::<f64>::zeros((2, 4, 4));
+    for (k, pose) in poses.iter().enumerate() {
+        write_matrix(pose, out.index_axis_mut(Axis(0), k));
+    }
+    out.into_pyarray(py)
+}
+
+type TerminalOutput<'py> = (
+    (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>),
+    (f64, f64, &'static str, usize, usize, f64),
+    ([f64; 2], [f64; 2]),
+    Vec<(usize, &'static str)>,
+    &'static str,
+    Bound<'py, PyArray3<f64>>,
+);
+
+fn terminal_output<'py>(py: Python<'py>, result: TerminalResult) -> TerminalOutput<'py> {
+    (
+        (
+            Array1::from(result.qpos).into_pyarray(py),
+            Array1::from(result.state).into_pyarray(py),
+        ),
+        (
+            result.initial_cost,
+            result.cost,
+            status_name(result.status),
+            result.iterations,
+            result.evaluations,
+            result.projected_gradient,
+        ),
+        (result.position_errors, result.rotation_errors),
+        bound_pairs(&result.active_bounds),
+        match result.reach {
+            Reach::Reached => "reached",
+            Reach::OutOfReach => "out_of_reach",
+        },
+        write_pair(py, &result.targets),
+    )
+}
+
+/// The terminal problem: `qpos_ref (36,)`, world hand targets `(2, 4, 4)`, flat params.
+/// Returns `((qpos, state), (initial_cost, cost, status, iterations, evaluations,
+/// projected_gradient), (position_errors, rotation_errors), active_bounds, reach, targets)`.
+#[pyfunction]
+pub fn solve_terminal<'py>(
+    py: Python<'py>,
+    robot: &Humanoid,
+    qpos_ref: PyReadonlyArray1<'py, f64>,
+    targets: PyReadonlyArray3<'py, f64>,
+    params: Vec<f64>,
+) -> PyResult<TerminalOutput<'py>> {
+    let params = terminal_params(&params)?;
+    let targets = read_pair("targets", &targets)?;
+    let humanoid = &robot.inner;
+    let result = match qpos_ref.as_slice() {
+        Ok(slice) => terminal::solve_terminal(humanoid, slice, &targets, &params),
+        Err(_) => {
+            let data: Vec<f64> = qpos_ref.as_array().iter().copied().collect();
+            terminal::solve_terminal(humanoid, &data, &targets, &params)
+        }
+    }
+    .py()?;
+    Ok(terminal_output(py, result))
+}
+
+fn trajectory_data(
+    name: &str,
+    qpos: &PyReadonlyArray2<'_, f64>,
+    width: usize,
+) -> PyResult<Vec<f64>> {
+    let array = qpos.as_array();
+    if array.ndim() != 2 || array.shape()[1] != width || array.shape()[0] == 0 {
+        return Err(ShapeError::new_err(format!(
+            "{name}: expected (T, {width}) with T >= 1, got {:?}",
+            array.shape()
+        )));
+    }
+    Ok(match qpos.as_slice() {
+        Ok(slice) => slice.to_vec(),
+        Err(_) => array.iter().copied().collect(),
+    })
+}
+
+/// Tail smoothing of `qpos_traj (T, 36)` toward `qpos_opt (36,)` at `key_frame`.
+#[pyfunction]
+pub fn smooth_tail<'py>(
+    py: Python<'py>,
+    robot: &Humanoid,
+    qpos_traj: PyReadonlyArray2<'py, f64>,
+    key_frame: usize,
+    qpos_opt: PyReadonlyArray1<'py, f64>,
+    window: usize,
+    params: Vec<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let humanoid = &robot.inner;
+    let width = humanoid.kinematics.qpos_len();
+    let params = terminal_params(&params)?;
+    let data = trajectory_data("qpos_traj", &qpos_traj, width)?;
+    let opt: Vec<f64> = qpos_opt.as_array().iter().copied().collect();
+    let state_opt = humanoid
+        .state_from_qpos(&opt)
+        .map_err(|e| to_py(rename(e, "qpos_opt")))?;
+    let bounds = terminal::terminal_bounds(humanoid, &params).py()?;
+    let frames = data.len() / width;
+    let out = py
+        .detach(|| smoothing::smooth_tail(humanoid, &data, key_frame, &state_opt, window, &bounds))
+        .py()?;
+    Ok(Array2::from_shape_vec((frames, width), out)
+        .map_err(|e| ShapeError::new_err(e.to_string()))?
+        .into_pyarray(py))
+}
+
+fn rename(error: genhoi_core::Error, input: &str) -> genhoi_core::Error {
+    use genhoi_core::Error;
+    match error {
+        Error::Shape {
+            expected, actual, ..
+        } => Error::Shape {
+            input: input.to_owned(),
+            expected,
+            actual,
+        },
+        Error::NonFinite { index, .. } => Error::NonFinite {
+            input: input.to_owned(),
+            index,
+        },
+        Error::InvalidValue { reason, .. } => Error::InvalidValue {
+            input: input.to_owned(),
+            reason,
+        },
+        other => other,
+    }
+}
+
+/// Re-targeting for `P` object poses `(P, 4, 4)` (parallel when `P > 1`, GIL released).
+/// Returns `(qpos (P, T, 36), [terminal outputs])`.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+pub fn retarget<'py>(
+    py: Python<'py>,
+    robot: &Humanoid,
+    qpos_traj: PyReadonlyArray2<'py, f64>,
+    key_frame: usize,
+    object_from_hands: PyReadonlyArray3<'py, f64>,
+    world_from_objects: PyReadonlyArray3<'py, f64>,
+    params: Vec<f64>,
+    window: usize,
+) -> PyResult<(Bound<'py, PyArray3<f64>>, Vec<TerminalOutput<'py>>)> {
+    let humanoid = &robot.inner;
+    let width = humanoid.kinematics.qpos_len();
+    let params = terminal_params(&params)?;
+    let data = trajectory_data("qpos_traj", &qpos_traj, width)?;
+    let constraints = TerminalConstraints {
+        object_from_hands: read_pair("object_from_hands", &object_from_hands)?,
+        key_frame,
+    };
+    let poses_array = world_from_objects.as_array();
+    if poses_array.ndim() != 3 || poses_array.shape()[1..] != [4, 4] {
+        return Err(ShapeError::new_err(format!(
+            "object_poses: expected (P, 4, 4), got {:?}",
+            poses_array.shape()
+        )));
+    }
+    let poses: Vec<Isometry3<f64>> = (0..poses_array.shape()[0])
+        .map(|k| {
+            read_pose(
+                &format!("object_poses[{k}]"),
+                poses_array.index_axis(Axis(0), k),
+            )
+        })
+        .collect::<PyResult<_>>()?;
+    let results = if poses.len() == 1 {
+        vec![
+            retargeting::retarget(humanoid, &data, &constraints, &poses[0], &params, window)
+                .py()?,
+        ]
+    } else {
+        py.detach(|| {
+            retargeting::retarget_batch(humanoid, &data, &constraints, &poses, &params, window)
+        })
+        .py()?
+    };
+    let frames = data.len() / width;
+    let mut qpos = Array3::<f64>::zeros((results.len(), frames, width));
+    let mut outputs = Vec::with_capacity(results.len());
+    for (k, result) in results.into_iter().enumerate() {
+        for (slot, value) in qpos.index_axis_mut(Axis(0), k).iter_mut().zip(&result.qpos) {
+            *slot = *value;
+        }
+        outputs.push(terminal_output(py, result.terminal));
+    }
+    Ok((qpos.into_pyarray(py), outputs))
+}
+
 /// Registers the functions of this module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_ik, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_terminal, m)?)?;
+    m.add_function(wrap_pyfunction!(smooth_tail, m)?)?;
+    m.add_function(wrap_pyfunction!(retarget, m)?)?;
     Ok(())
 }
