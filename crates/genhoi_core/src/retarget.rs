@@ -67,6 +67,7 @@ fn check_pose(name: &str, pose: &Isometry3<f64>) -> Result<()> {
     check_finite(name, pose.rotation.coords.as_slice())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn retarget_one(
     humanoid: &Humanoid,
     qpos_traj: &[f64],
