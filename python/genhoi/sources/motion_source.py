@@ -1,0 +1,59 @@
+"""Motion recovery stage: a video in, a raw robot :class:`~genhoi.trajectory.Trajectory` out.
+
+Backends share the one-method ABC :class:`MotionSource` and are chosen by name with
+:func:`get_motion_source`:
+
+- ``gmr`` (:mod:`genhoi.sources.motion_gmr`): imports the output of GVHMR + GMR (a pickle or
+  CSV written by those tools) for the video, resamples it to 30 fps and aligns it to the robot's
+  start pose in the digital twin.
+- ``sim`` (:mod:`genhoi.sources.motion_sim`): the offline emulator. It reads the simulated
+  demonstrator's true trajectory and corrupts it with a seeded monocular recovery error model.
+
+Every backend returns the motion at :data:`MOTION_FPS` frames per second in the digital twin's
+world frame (robot starting at the origin facing +x unless told otherwise).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+from ..errors import UnknownNameError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..trajectory import Trajectory
+    from ..video import Video
+
+#: Frame rate of every recovered motion (GVHMR works at 30 fps).
+MOTION_FPS = 30.0
+
+
+class MotionSource(ABC):
+    """Recovers the demonstrated robot motion from a video."""
+
+    @abstractmethod
+    def recover(self, video: Video) -> Trajectory:
+        """The robot motion shown in ``video``: a :class:`Trajectory` at 30 fps, ``qpos (T, 36)``
+        (root position m, root quaternion wxyz, joints rad) in the digital twin's world frame."""
+
+
+#: name → "module:class" of the backends (imported on first use).
+MOTION_SOURCES: dict[str, str] = {
+    "gmr": "genhoi.sources.motion_gmr:GmrMotionSource",
+    "sim": "genhoi.sources.motion_sim:SimMotionSource",
+}
+
+
+def get_motion_source(name: str, **config) -> MotionSource:
+    """The motion source backend called ``name`` (one of :data:`MOTION_SOURCES`), constructed
+    with ``config`` as keyword arguments."""
+    try:
+        target = MOTION_SOURCES[name]
+    except KeyError:
+        raise UnknownNameError(f"name: unknown motion source '{name}' (known: {sorted(MOTION_SOURCES)})") from None
+    module_name, class_name = target.split(":")
+    return getattr(import_module(module_name), class_name)(**config)
+
+
+__all__ = ["MotionSource", "MOTION_SOURCES", "MOTION_FPS", "get_motion_source"]
