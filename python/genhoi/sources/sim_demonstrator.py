@@ -1,0 +1,465 @@
+"""``sim`` video source: an offline **demonstrator** that synthesizes what a good generated
+video shows, and renders it from the scene camera.
+
+What it emulates: an image-to-video model (Seedance) asked, with the object's prompt, to show the
+robot of the first frame walking to the object and lifting it. Instead of generating pixels, it
+builds the motion kinematically on the digital twin and renders it, so the video is always a
+*successful* demonstration with a known truth:
+
+1. **walk** (from 0.35 s): a root path from the start pose to a stance in front of the object,
+   facing it (:mod:`genhoi.sources.gait`): cosine speed ramps, footholds that stay planted while
+   the root moves, swing feet on smooth arcs, slight sway toward the stance foot, arm swing. The
+   number of steps adapts to the distance (0.5–3 m: from no step at all to ~8 steps).
+2. **squat / bend and reach**: root height, pelvis pitch and waist pitch/roll go down to a grasp
+   posture solved once by multi-frame IK (palms on the contact regions, soles on the final
+   footholds, the robot's collision capsules kept out of the object and its stand); the palms
+   travel to a pre-grasp 8 cm off the surface and then straight onto the contact points.
+3. **contact** at ``contact_time`` (≈3.2 s of 5 s, randomised ±0.15 s by the seed: inside the
+   last 3 s, where the key-frame selector samples every 0.5 s), held still for 0.35 s.
+4. **lift**: the palms rise by ``lift_height`` (0.15–0.20 m, seeded) over 1 s while the robot
+   straightens its legs; the object follows the hands rigidly. The rest of the video holds it.
+
+Every frame's legs and arms come from the multi-frame IK (frames = soles, palms), warm-started
+from the previous frame. The synthesis without rendering is :func:`demonstrate`;
+:class:`SimDemonstratorSource` renders it at 30 fps to an MP4 and writes ``ground_truth.json``
+(:class:`~genhoi.sources.ground_truth.GroundTruth`) beside it: that file is for emulators and
+evaluation only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ..errors import InvalidInputError
+from ..objects import Hand
+from ..robot import Robot
+from ..trajectory import Trajectory
+try:  # the Rust core's multi-frame IK
+    from ..optimize import IKTarget, solve_ik
+except ImportError:  # pragma: no cover - until genhoi.optimize lands
+    from ._frame_ik import IKTarget, solve_ik
+from ._planar import yaw_of_quat
+from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
+from .grasp_plan import GraspPlan, plan_grasp
+
+SOLE_LINKS = ("left_foot_contact_point", "right_foot_contact_point")
+LEG_JOINTS = tuple(
+    f"{side}_{joint}_joint"
+    for side in ("left", "right")
+    for joint in ("hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch", "ankle_roll")
+)
+ARM_JOINTS = tuple(
+    f"{side}_{joint}_joint"
+    for side in ("left", "right")
+    for joint in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll", "wrist_pitch", "wrist_yaw")
+)
+WAIST_JOINTS = ("waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint")
+BODY_JOINTS = ARM_JOINTS + LEG_JOINTS
+#: robot bodies allowed to touch the object (the hands and forearms)
+TOUCHING_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link", "left_elbow_link", "right_elbow_link")
+POSITION_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class DemonstrationTiming:
+    """When things happen (s). ``contact_time`` is the first instant both palms touch."""
+
+    walk_start: float
+    walk_end: float
+    reach_start: float
+    squat_start: float
+    pregrasp_time: float
+    contact_time: float
+    lift_start: float
+    lift_end: float
+
+    @staticmethod
+    def for_duration(duration_s: float, rng: np.random.Generator) -> DemonstrationTiming:
+        """The schedule of a ``duration_s`` video: contact ≈ 1.8 s before the end (±0.15 s),
+        compressed proportionally for videos shorter than 5 s."""
+        if not duration_s >= 2.0:
+            raise InvalidInputError(f"duration_s: need at least 2 s of video, got {duration_s}")
+        squeeze = min(1.0, duration_s / 5.0)
+        contact = duration_s - (1.8 + rng.uniform(-0.15, 0.15)) * squeeze
+        return DemonstrationTiming(
+            walk_start=0.35 * squeeze,
+            walk_end=contact - 0.6 * squeeze,
+            reach_start=contact - 0.9 * squeeze,
+            squat_start=contact - 0.75 * squeeze,
+            pregrasp_time=contact - 0.25 * squeeze,
+            contact_time=contact,
+            lift_start=contact + 0.35 * squeeze,
+            lift_end=contact + 1.35 * squeeze,
+        )
+
+
+@dataclass
+class Demonstration:
+    """The synthesized demonstration (no pixels).
+
+    Attributes:
+        trajectory: robot motion ``qpos (T, 36)`` at ``fps`` (root quaternion wxyz).
+        object_poses: ``(T, 4, 4)`` world pose of the object per frame.
+        contact_frame: first frame with both palms on the contact points.
+        contact_points: ``(2, 3)`` [left, right] contact points, world (m).
+        grasp: the :class:`GraspPlan` (regions, normals, palm orientations, heading).
+        gait: the :class:`GaitPlan` (footsteps).
+        planted: ``(T, 2)`` whether each [left, right] foot is planted.
+        timing: the schedule.
+        lift_height: how far the object is raised (m).
+        seed: the seed.
+    """
+
+    trajectory: Trajectory
+    object_poses: np.ndarray
+    contact_frame: int
+    contact_points: np.ndarray
+    grasp: GraspPlan
+    gait: GaitPlan
+    planted: np.ndarray
+    timing: DemonstrationTiming
+    lift_height: float
+    seed: int
+    hand_errors: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    @property
+    def fps(self) -> float:
+        return self.trajectory.fps
+
+    @property
+    def contact_time(self) -> float:
+        return self.contact_frame / self.fps
+
+    @property
+    def contact_points_object(self) -> np.ndarray:
+        return np.array([h.point_object for h in self.grasp.hands])
+
+    @property
+    def contact_normals_object(self) -> np.ndarray:
+        return np.array([h.normal_object for h in self.grasp.hands])
+
+
+# -- postures --------------------------------------------------------------------------------
+
+
+def _joint_vector(robot: Robot, values: dict[str, float]) -> np.ndarray:
+    joints = np.zeros(len(robot.joint_names))
+    for name, value in values.items():
+        joints[robot.joint_names.index(name)] = value
+    return joints
+
+
+def _walking_arms(robot: Robot, swing: float) -> np.ndarray:
+    """Arm joints of a relaxed walk; ``swing`` in [-1, 1] (+ = right foot ahead, left arm forward)."""
+    amplitude = 0.22
+    return _joint_vector(
+        robot,
+        {
+            "left_shoulder_pitch_joint": 0.2 - amplitude * swing,
+            "right_shoulder_pitch_joint": 0.2 + amplitude * swing,
+            "left_shoulder_roll_joint": 0.15,
+            "right_shoulder_roll_joint": -0.15,
+            "left_elbow_joint": 0.95,
+            "right_elbow_joint": 0.95,
+        },
+    )
+
+
+def _root_quat(yaw: float, pitch: float) -> np.ndarray:
+    """wxyz quaternion of ``Rz(yaw) Ry(pitch)``."""
+    return np.array([
+        np.cos(yaw / 2) * np.cos(pitch / 2),
+        -np.sin(yaw / 2) * np.sin(pitch / 2),
+        np.cos(yaw / 2) * np.sin(pitch / 2),
+        np.sin(yaw / 2) * np.cos(pitch / 2),
+    ])  # fmt: skip
+
+
+def _sole_target(link: str, planar: np.ndarray, height: float, floor: float) -> IKTarget:
+    """Sole frame at planar pose ``(x, y, yaw)`` lifted ``height`` m above the ``floor`` level."""
+    c, s = np.cos(planar[2]), np.sin(planar[2])
+    rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return IKTarget(link, np.eye(4), np.array([planar[0], planar[1], floor + height]), rotation, 1.0, 0.25)
+
+
+def _palm_target(robot: Robot, hand: int, position: np.ndarray, rotation: np.ndarray) -> IKTarget:
+    """Palm contact frame (``robot.hand_poses``) of ``hand`` (0 left, 1 right) at a world pose."""
+    frame = robot.spec.left_hand if hand == 0 else robot.spec.right_hand
+    return IKTarget(frame.link, np.asarray(frame.link_from_frame), position, rotation, 1.0, 0.1)
+
+
+class _CollisionChecker:
+    """Penetration of the robot's collision capsules (all but hands and forearms) into the
+    object and its stand, measured with MuJoCo on the scene model."""
+
+    def __init__(self, scene, robot: Robot):
+        from ..scene import OBJECT_BODY, SUPPORT_BODY, build_model, set_object_pose, set_robot_qpos
+
+        self._set_robot, self._set_object = set_robot_qpos, set_object_pose
+        self.model = build_model(scene)
+        self.data = mujoco.MjData(self.model)
+        self.robot = robot
+        model = self.model
+        body = lambda name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
+        root = body(robot.spec.root_link)
+        touching = {body(name) for name in TOUCHING_BODIES}
+        targets = {body(OBJECT_BODY), body(SUPPORT_BODY)} - {-1}
+        robot_geoms, object_geoms = [], []
+        for geom in range(model.ngeom):
+            owner = int(model.geom_bodyid[geom])
+            if model.geom_contype[geom] == 0 and model.geom_conaffinity[geom] == 0:
+                continue
+            if int(model.body_rootid[owner]) == root and owner not in touching:
+                robot_geoms.append(geom)
+            elif owner in targets:
+                object_geoms.append(geom)
+        self.pairs = [(a, b) for a in robot_geoms for b in object_geoms]
+
+    def penetration(self, qpos: np.ndarray, object_pose: np.ndarray, margin: float = 0.01) -> float:
+        """Sum over geom pairs of how much closer than ``margin`` (m) they are (0 = clear)."""
+        self._set_robot(self.model, self.data, qpos, self.robot.spec)
+        self._set_object(self.model, self.data, object_pose)
+        mujoco.mj_kinematics(self.model, self.data)
+        total = 0.0
+        for a, b in self.pairs:
+            distance = mujoco.mj_geomDistance(self.model, self.data, a, b, margin, None)
+            if distance < margin:
+                total += margin - distance
+        return total
+
+
+def _grasp_posture(
+    robot: Robot,
+    grasp: GraspPlan,
+    feet: np.ndarray,
+    floor: float,
+    start_qpos: np.ndarray,
+    checker: _CollisionChecker | None,
+    object_pose: np.ndarray,
+) -> tuple[np.ndarray, float, float]:
+    """Solves the contact posture: palms on the contacts, soles on ``feet`` (planar, [left,
+    right]); returns ``(qpos, hand error m, penetration m)``."""
+    height = float(np.mean([h.point[2] for h in grasp.hands]))
+    low = float(np.clip((0.75 - height) / 0.45, 0.0, 1.0))  # 0 for high contacts, 1 for ground level
+    centre = 0.5 * (feet[0, :2] + feet[1, :2])
+    qpos = start_qpos.copy()
+    qpos[:2] = centre - 0.04 * low * grasp.forward[:2]
+    qpos[2] = 0.70 - 0.22 * low
+    qpos[3:7] = _root_quat(grasp.heading, 0.35 * low)
+    joints = _walking_arms(robot, 0.0) + _joint_vector(
+        robot,
+        {
+            "left_hip_pitch_joint": -0.5 - 0.8 * low, "right_hip_pitch_joint": -0.5 - 0.8 * low,
+            "left_knee_joint": 0.8 + 0.9 * low, "right_knee_joint": 0.8 + 0.9 * low,
+            "left_ankle_pitch_joint": -0.3 - 0.3 * low, "right_ankle_pitch_joint": -0.3 - 0.3 * low,
+            "waist_pitch_joint": 0.25 * low,
+            "left_shoulder_pitch_joint": -0.6, "right_shoulder_pitch_joint": -0.6,
+        },
+    )  # fmt: skip
+    qpos[7:] = joints
+    dofs = ["root_x", "root_y", "root_z", "root_roll", "root_pitch", "root_yaw", *WAIST_JOINTS, *ARM_JOINTS, *LEG_JOINTS]
+    bounds = np.array(
+        [[-np.inf, np.inf], [-np.inf, np.inf], [0.36, 0.76], [-0.2, 0.2], [-0.05, 0.7]]
+        + [[grasp.heading - 0.4, grasp.heading + 0.4], [-0.6, 0.6]]
+        + [list(robot.joint_limits[robot.joint_names.index(j)]) for j in dofs[7:]]
+    )
+    targets = [
+        _palm_target(robot, 0, grasp.hands[0].point, grasp.hands[0].rotation),
+        _palm_target(robot, 1, grasp.hands[1].point, grasp.hands[1].rotation),
+        _sole_target(SOLE_LINKS[0], feet[0], 0.0, floor),
+        _sole_target(SOLE_LINKS[1], feet[1], 0.0, floor),
+    ]
+    first = solve_ik(robot, qpos, targets, dofs, bounds, regularization=2e-3, reference=qpos, max_iterations=80)
+    solution = solve_ik(
+        robot, first.qpos, targets, dofs, bounds, regularization=1e-6, reference=qpos, max_iterations=60
+    ).qpos
+    palms = robot.hand_poses(solution)
+    error = max(float(np.linalg.norm(palms[i, :3, 3] - grasp.hands[i].point)) for i in range(2))
+    penetration = checker.penetration(solution, object_pose) if checker is not None else 0.0
+    return solution, error, penetration
+
+
+def _stance_for(
+    grasp: GraspPlan, standoff: float, half_width: float, shift: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Planar root pose of the final stance ``standoff`` m behind the contacts' midpoint and
+    ``shift`` m to its left, and its ``(2, 3)`` planar sole poses."""
+    from .gait import stance_feet
+
+    left = np.array([-grasp.forward[1], grasp.forward[0]])
+    centre = grasp.midpoint[:2] - standoff * grasp.forward[:2] + shift * left
+    pose = np.array([centre[0], centre[1], grasp.heading])
+    return pose, stance_feet(pose, half_width)
+
+
+def _lerp_rotation(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
+    from scipy.spatial.transform import Rotation, Slerp
+
+    return Slerp([0.0, 1.0], Rotation.from_matrix([a, b]))([w]).as_matrix()[0]
+
+
+def demonstrate(
+    scene,
+    duration_s: float = 5.0,
+    fps: float = 30.0,
+    seed: int = 0,
+    robot: Robot | None = None,
+    gait_parameters: GaitParameters = GaitParameters(),
+    check_collisions: bool = True,
+) -> Demonstration:
+    """Synthesizes the demonstration for ``scene`` (a :class:`genhoi.scene.Scene`) without
+    rendering: see the module docstring. ``duration_s`` ≥ 2 s; ``fps`` frames per second."""
+    if not (np.isfinite(fps) and fps > 0):
+        raise InvalidInputError(f"fps: must be positive, got {fps}")
+    rng = np.random.default_rng(seed)
+    robot = robot or Robot(scene.robot)
+    timing = DemonstrationTiming.for_duration(float(duration_s), rng)
+    lift_height = float(rng.uniform(0.15, 0.20))
+    count = int(round(duration_s * fps))
+    times = np.arange(count) / fps
+    start_qpos = np.asarray(scene.robot_qpos, dtype=float).copy()
+    start_yaw = float(yaw_of_quat(start_qpos[3:7]))
+    soles0 = robot.forward_kinematics(start_qpos, list(SOLE_LINKS))
+    floor = float(np.mean(soles0[:, 2, 3]))
+    initial_feet = np.array([[s[0, 3], s[1, 3], np.arctan2(s[1, 0], s[0, 0])] for s in soles0])
+    half_width = float(np.linalg.norm(soles0[0, :2, 3] - soles0[1, :2, 3]) / 2)
+    gait_parameters = GaitParameters(**{**gait_parameters.__dict__, "foot_half_width": half_width})
+
+    object_pose = np.asarray(scene.object_pose, dtype=float)
+    grasp = plan_grasp(scene.object, object_pose, start_qpos[:2])
+    checker = _CollisionChecker(scene, robot) if check_collisions else None
+
+    # -- the grasp posture: nearest collision-free stance that reaches -----------------------
+    best = None
+    start_planar = np.array([start_qpos[0], start_qpos[1], start_yaw])
+    drop = grasp.hands[0].point[2] - grasp.hands[1].point[2]  # > 0: the right contact is lower
+    shifts = (0.0, -0.06 * np.sign(drop)) if abs(drop) > 0.1 else (0.0,)
+    for clearance in (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40):
+        for shift in shifts:
+            goal, feet = _stance_for(grasp, grasp.near_extent + clearance, half_width, shift)
+            if np.linalg.norm(goal[:2] - start_planar[:2]) < gait_parameters.still_distance and abs(
+                goal[2] - start_planar[2]
+            ) < gait_parameters.still_turn:
+                goal, feet = start_planar.copy(), initial_feet.copy()
+            qpos, error, clearance_violation = _grasp_posture(
+                robot, grasp, feet, floor, start_qpos, checker, object_pose
+            )
+            score = error * 100 + clearance_violation
+            if best is None or score < best[0]:
+                best = (score, goal, feet, qpos)
+            if error < POSITION_TOLERANCE and clearance_violation == 0.0:
+                break
+        if best[0] < POSITION_TOLERANCE * 100:
+            break
+    _, goal, feet, grasp_qpos = best
+    gait = plan_gait(start_planar, goal, timing.walk_start, timing.walk_end, gait_parameters, initial_feet)
+
+    # -- per-frame synthesis -----------------------------------------------------------------
+    contact_frame = int(np.ceil(timing.contact_time * fps - 1e-9))
+    timing = DemonstrationTiming(**{**timing.__dict__, "contact_time": contact_frame / fps})
+    walk_height = 0.70
+    grasp_height, grasp_pitch = grasp_qpos[2], _pitch_of(grasp_qpos[3:7])
+    grasp_waist = grasp_qpos[7 + np.array([robot.joint_names.index(j) for j in WAIST_JOINTS])]
+    stand_height = robot.spec.standing_height
+    rise = float(np.clip((min(walk_height, stand_height - 0.03) - grasp_height) / lift_height, 0.0, 1.0))
+    contact_poses = [grasp.hands[i].pose() for i in range(2)]
+    qpos_all = np.zeros((count, len(start_qpos)))
+    object_poses = np.repeat(object_pose[None], count, axis=0)
+    planted = np.ones((count, 2), dtype=bool)
+    previous = start_qpos.copy()
+    reach_origin = None
+    waist_columns = [7 + robot.joint_names.index(j) for j in WAIST_JOINTS]
+    arm_columns = [7 + robot.joint_names.index(j) for j in ARM_JOINTS]
+    for frame, t in enumerate(times):
+        if frame >= contact_frame and t < timing.lift_start:
+            qpos_all[frame] = grasp_qpos
+            previous = grasp_qpos.copy()
+            continue
+        settle = float(blend(t, 0.0, timing.walk_start + 0.3))
+        squat = float(blend(t, timing.squat_start, timing.contact_time - 0.1))
+        lift = lift_height * float(blend(t, timing.lift_start, timing.lift_end))
+        planar = gait.root_planar(t)
+        sway = gait.support_shift(t)
+        xy = planar[:2] + sway * np.array([-np.sin(planar[2]), np.cos(planar[2])])
+        xy = (1 - squat) * xy + squat * grasp_qpos[:2]
+        height = start_qpos[2] + settle * (walk_height - start_qpos[2])
+        height = (1 - squat) * height + squat * grasp_height + rise * lift
+        pitch = (1 - squat) * 0.04 * settle + squat * grasp_pitch
+        qpos = previous.copy()
+        qpos[:3] = [xy[0], xy[1], height]
+        qpos[3:7] = _root_quat(planar[2] if squat < 1 else grasp.heading, pitch)
+        qpos[waist_columns] = squat * grasp_waist
+        targets = []
+        for foot in range(2):
+            pose, lift_foot, down = gait.foot_pose(foot, t)
+            planted[frame, foot] = down
+            targets.append(_sole_target(SOLE_LINKS[foot], pose, lift_foot, floor))
+        if t < timing.reach_start:
+            swing = _arm_swing(gait, t)
+            qpos[arm_columns] = settle * _walking_arms(robot, swing)[np.array(arm_columns) - 7]
+            if frame == 0:
+                qpos[7:] = start_qpos[7:]
+                qpos_all[frame] = qpos
+                continue
+            qpos = solve_ik(robot, qpos, targets, LEG_JOINTS, max_iterations=20).qpos
+        else:
+            if reach_origin is None:
+                reach_origin = robot.hand_poses(previous)
+            for hand in range(2):
+                target = contact_poses[hand]
+                if t >= timing.contact_time:  # lifting
+                    position = target[:3, 3] + np.array([0.0, 0.0, lift])
+                    rotation = target[:3, :3]
+                else:
+                    pregrasp = target[:3, 3] + 0.08 * grasp.hands[hand].normal - 0.06 * grasp.forward
+                    if t < timing.pregrasp_time:
+                        w = float(blend(t, timing.reach_start, timing.pregrasp_time))
+                        position = (1 - w) * reach_origin[hand, :3, 3] + w * pregrasp
+                        rotation = _lerp_rotation(reach_origin[hand, :3, :3], target[:3, :3], w)
+                    else:
+                        w = float(blend(t, timing.pregrasp_time, timing.contact_time))
+                        position = (1 - w) * pregrasp + w * target[:3, 3]
+                        rotation = target[:3, :3]
+                targets.append(_palm_target(robot, hand, position, rotation))
+            qpos = solve_ik(robot, qpos, targets, BODY_JOINTS, max_iterations=25).qpos
+        if t >= timing.lift_start:
+            object_poses[frame, 2, 3] = object_pose[2, 3] + lift
+        qpos_all[frame] = qpos
+        previous = qpos
+    trajectory = Trajectory(qpos_all, fps, robot.joint_names)
+    palms = robot.hand_poses(qpos_all[contact_frame])
+    hand_errors = np.linalg.norm(palms[:, :3, 3] - grasp.points(), axis=1)
+    return Demonstration(
+        trajectory=trajectory,
+        object_poses=object_poses,
+        contact_frame=contact_frame,
+        contact_points=grasp.points(),
+        grasp=grasp,
+        gait=gait,
+        planted=planted,
+        timing=timing,
+        lift_height=lift_height,
+        seed=int(seed),
+        hand_errors=hand_errors,
+    )
+
+
+def _pitch_of(quat: np.ndarray) -> float:
+    w, x, y, z = quat
+    return float(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))
+
+
+def _arm_swing(gait: GaitPlan, t: float) -> float:
+    """+1 when the right foot is a full step ahead of the left (root frame), −1 the reverse."""
+    left, _, _ = gait.foot_pose(LEFT, t)
+    right, _, _ = gait.foot_pose(1 - LEFT, t)
+    yaw = gait.root_planar(t)[2]
+    ahead = (right[:2] - left[:2]) @ np.array([np.cos(yaw), np.sin(yaw)])
+    return float(np.clip(ahead / max(gait.parameters.step_length_max, 1e-6), -1.0, 1.0))
+
+
+__all__ = ["Demonstration", "DemonstrationTiming", "demonstrate", "Hand"]
