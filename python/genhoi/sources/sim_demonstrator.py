@@ -35,13 +35,12 @@ import mujoco
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..objects import Hand
+from ..optimize import IKTarget, solve_ik
 from ..robot import Robot
 from ..trajectory import Trajectory
-try:  # the Rust core's multi-frame IK
-    from ..optimize import IKTarget, solve_ik
-except ImportError:  # pragma: no cover - until genhoi.optimize lands
-    from ._frame_ik import IKTarget, solve_ik
+from ..video import Video, write_video
+from .ground_truth import GroundTruth
+from .video_source import VideoSource, register_video_source
 from ._planar import yaw_of_quat
 from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
 from .grasp_plan import GraspPlan, plan_grasp
@@ -59,9 +58,11 @@ ARM_JOINTS = tuple(
 )
 WAIST_JOINTS = ("waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint")
 BODY_JOINTS = ARM_JOINTS + LEG_JOINTS
+LIFT_DOFS = ("root_z", "root_pitch", *WAIST_JOINTS, *ARM_JOINTS, *LEG_JOINTS)
 #: robot bodies allowed to touch the object (the hands and forearms)
 TOUCHING_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link", "left_elbow_link", "right_elbow_link")
 POSITION_TOLERANCE = 1e-3
+VIDEO_FILE = "video.mp4"
 
 
 @dataclass(frozen=True)
@@ -196,11 +197,11 @@ class _CollisionChecker:
     """Penetration of the robot's collision capsules (all but hands and forearms) into the
     object and its stand, measured with MuJoCo on the scene model."""
 
-    def __init__(self, scene, robot: Robot):
+    def __init__(self, scene, robot: Robot, model: mujoco.MjModel | None = None):
         from ..scene import OBJECT_BODY, SUPPORT_BODY, build_model, set_object_pose, set_robot_qpos
 
         self._set_robot, self._set_object = set_robot_qpos, set_object_pose
-        self.model = build_model(scene)
+        self.model = model if model is not None else build_model(scene)
         self.data = mujoco.MjData(self.model)
         self.robot = robot
         model = self.model
@@ -310,9 +311,22 @@ def demonstrate(
     robot: Robot | None = None,
     gait_parameters: GaitParameters = GaitParameters(),
     check_collisions: bool = True,
+    model: mujoco.MjModel | None = None,
 ) -> Demonstration:
     """Synthesizes the demonstration for ``scene`` (a :class:`genhoi.scene.Scene`) without
-    rendering: see the module docstring. ``duration_s`` ≥ 2 s; ``fps`` frames per second."""
+    rendering: see the module docstring.
+
+    Args:
+        scene: the digital twin (robot start pose, object and its pose).
+        duration_s: video length (s), at least 2.
+        fps: frames per second; the trajectory has ``round(duration_s * fps)`` frames.
+        seed: seeds the contact time (±0.15 s) and the lift height (0.15–0.20 m).
+        robot: kinematics (default: built from ``scene.robot``).
+        gait_parameters: shape of the walk.
+        check_collisions: keep the grasp posture's collision capsules (all but the hands and
+            forearms) ≥ 1 cm from the object and its stand, checked with MuJoCo.
+        model: the compiled scene model (``build_model(scene)``), to avoid compiling it again.
+    """
     if not (np.isfinite(fps) and fps > 0):
         raise InvalidInputError(f"fps: must be positive, got {fps}")
     rng = np.random.default_rng(seed)
@@ -331,7 +345,7 @@ def demonstrate(
 
     object_pose = np.asarray(scene.object_pose, dtype=float)
     grasp = plan_grasp(scene.object, object_pose, start_qpos[:2])
-    checker = _CollisionChecker(scene, robot) if check_collisions else None
+    checker = _CollisionChecker(scene, robot, model) if check_collisions else None
 
     # -- the grasp posture: nearest collision-free stance that reaches -----------------------
     best = None
@@ -365,7 +379,10 @@ def demonstrate(
     grasp_height, grasp_pitch = grasp_qpos[2], _pitch_of(grasp_qpos[3:7])
     grasp_waist = grasp_qpos[7 + np.array([robot.joint_names.index(j) for j in WAIST_JOINTS])]
     stand_height = robot.spec.standing_height
-    rise = float(np.clip((min(walk_height, stand_height - 0.03) - grasp_height) / lift_height, 0.0, 1.0))
+    lift_bounds = np.array(
+        [[0.36, stand_height - 0.01], [-0.05, 0.7]] + [list(robot.joint_limits[robot.joint_names.index(j)]) for j in LIFT_DOFS[2:]]
+    )
+    rise = float(np.clip((stand_height - 0.035 - grasp_height) / lift_height, 0.0, 1.0))
     contact_poses = [grasp.hands[i].pose() for i in range(2)]
     qpos_all = np.zeros((count, len(start_qpos)))
     object_poses = np.repeat(object_pose[None], count, axis=0)
@@ -374,6 +391,7 @@ def demonstrate(
     reach_origin = None
     waist_columns = [7 + robot.joint_names.index(j) for j in WAIST_JOINTS]
     arm_columns = [7 + robot.joint_names.index(j) for j in ARM_JOINTS]
+    knee_columns = [7 + robot.joint_names.index(f"{side}_knee_joint") for side in ("left", "right")]
     for frame, t in enumerate(times):
         if frame >= contact_frame and t < timing.lift_start:
             qpos_all[frame] = grasp_qpos
@@ -393,6 +411,7 @@ def demonstrate(
         qpos[:3] = [xy[0], xy[1], height]
         qpos[3:7] = _root_quat(planar[2] if squat < 1 else grasp.heading, pitch)
         qpos[waist_columns] = squat * grasp_waist
+        _unlock_knees(qpos, knee_columns)
         targets = []
         for foot in range(2):
             pose, lift_foot, down = gait.foot_pose(foot, t)
@@ -425,7 +444,12 @@ def demonstrate(
                         position = (1 - w) * pregrasp + w * target[:3, 3]
                         rotation = target[:3, :3]
                 targets.append(_palm_target(robot, hand, position, rotation))
-            qpos = solve_ik(robot, qpos, targets, BODY_JOINTS, max_iterations=25).qpos
+            if t >= timing.lift_start:  # the torso may give a little to keep the palms on the object
+                qpos = solve_ik(
+                    robot, qpos, targets, LIFT_DOFS, lift_bounds, regularization=1e-3, reference=qpos, max_iterations=25
+                ).qpos
+            else:
+                qpos = solve_ik(robot, qpos, targets, BODY_JOINTS, max_iterations=25).qpos
         if t >= timing.lift_start:
             object_poses[frame, 2, 3] = object_pose[2, 3] + lift
         qpos_all[frame] = qpos
@@ -448,6 +472,18 @@ def demonstrate(
     )
 
 
+def _unlock_knees(qpos: np.ndarray, knee_columns: list[int], minimum: float = 0.15) -> None:
+    """Bends straight knees of an IK start guess (a straight leg is singular for the foot
+    height): the knee to ``minimum`` rad, the hip and ankle pitch (the joints 3 before and 1
+    after it) by half of that each, so the foot stays about where it was."""
+    for column in knee_columns:
+        missing = minimum - qpos[column]
+        if missing > 0:
+            qpos[column] += missing
+            qpos[column - 3] -= missing / 2
+            qpos[column + 1] -= missing / 2
+
+
 def _pitch_of(quat: np.ndarray) -> float:
     w, x, y, z = quat
     return float(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))
@@ -462,4 +498,111 @@ def _arm_swing(gait: GaitPlan, t: float) -> float:
     return float(np.clip(ahead / max(gait.parameters.step_length_max, 1e-6), -1.0, 1.0))
 
 
-__all__ = ["Demonstration", "DemonstrationTiming", "demonstrate", "Hand"]
+# -- the video source -------------------------------------------------------------------------
+
+
+def hand_pixel_counts(segmentation: np.ndarray) -> tuple[int, int]:
+    """Pixels labelled left hand and right hand in a :class:`~genhoi.scene.SegmentLabel` image."""
+    from ..scene import SegmentLabel
+
+    return int(np.sum(segmentation == SegmentLabel.LEFT_HAND)), int(np.sum(segmentation == SegmentLabel.RIGHT_HAND))
+
+
+def visibility_threshold(width: int, height: int) -> int:
+    """Fewest hand pixels that count as visible: 30 at 640×480, scaled with the image area."""
+    return max(4, int(round(30 * width * height / (640 * 480))))
+
+
+class SimDemonstratorSource(VideoSource):
+    """The offline ``sim`` video source (module docstring: what it emulates).
+
+    ``generate`` ignores the pixels of ``first_frame`` except for its size (the video has the
+    same width and height, like an image-to-video model) and records ``prompt`` in the ground
+    truth; the motion comes from :func:`demonstrate` on the scene this source was built with.
+
+    Args:
+        scene: the digital twin (:class:`genhoi.scene.Scene`).
+        seed: seed of :func:`demonstrate`.
+        out_dir: if given, each ``generate`` writes ``out_dir/video.mp4`` and
+            ``out_dir/ground_truth.json`` (+ ``ground_truth_motion.npz``).
+        fps: frame rate (30).
+        robot: kinematics (default: from ``scene.robot``).
+    """
+
+    name = "sim"
+
+    def __init__(self, scene, seed: int = 0, out_dir: str | Path | None = None, fps: float = 30.0,
+                 robot: Robot | None = None):
+        from ..scene import build_model
+
+        self.scene = scene
+        self.seed = int(seed)
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        self.fps = float(fps)
+        self.robot = robot or Robot(scene.robot)
+        self.model = build_model(scene)
+        #: the last generated demonstration and its ground truth
+        self.last_demonstration: Demonstration | None = None
+        self.last_ground_truth: GroundTruth | None = None
+
+    def generate(self, first_frame: np.ndarray, prompt: str, duration_s: float = 5.0) -> Video:
+        """Synthesizes and renders the demonstration (30 fps, ``first_frame``'s size)."""
+        frame = self.check_inputs(first_frame, prompt, duration_s)
+        height, width = frame.shape[:2]
+        demonstration = demonstrate(self.scene, duration_s, self.fps, self.seed, self.robot, model=self.model)
+        video, pixels = render_demonstration(self.model, self.scene, demonstration, width, height)
+        threshold = visibility_threshold(width, height)
+        truth = GroundTruth(
+            trajectory=demonstration.trajectory,
+            object_poses=demonstration.object_poses,
+            fps=self.fps,
+            seed=self.seed,
+            contact_frame=demonstration.contact_frame,
+            contact_time=demonstration.contact_time,
+            contact_points_world=demonstration.contact_points,
+            contact_points_object=demonstration.contact_points_object,
+            contact_normals_object=demonstration.contact_normals_object,
+            hand_visible=(pixels[0] >= threshold, pixels[1] >= threshold),
+            hand_pixels=pixels,
+            object_name=self.scene.object.name,
+            prompt=prompt,
+            lift_height=demonstration.lift_height,
+            video_file=VIDEO_FILE if self.out_dir is not None else "",
+        )
+        if self.out_dir is not None:
+            write_video(self.out_dir / VIDEO_FILE, video)
+            truth.save(self.out_dir)
+        self.last_demonstration, self.last_ground_truth = demonstration, truth
+        return video
+
+
+def render_demonstration(
+    model: mujoco.MjModel, scene, demonstration: Demonstration, width: int, height: int
+) -> tuple[Video, tuple[int, int]]:
+    """Renders every frame from the scene camera; returns the video and the hands' pixel
+    counts in the contact frame's segmentation."""
+    from ..scene import SceneRenderer
+
+    frames = np.empty((len(demonstration.trajectory), height, width, 3), dtype=np.uint8)
+    with SceneRenderer(model, width, height, scene.camera.name, scene.robot) as renderer:
+        for index, (qpos, pose) in enumerate(zip(demonstration.trajectory.qpos, demonstration.object_poses)):
+            renderer.set_state(qpos, pose)
+            frames[index] = renderer.render_rgb()
+        contact = demonstration.contact_frame
+        renderer.set_state(demonstration.trajectory.qpos[contact], demonstration.object_poses[contact])
+        pixels = hand_pixel_counts(renderer.render_segmentation())
+    return Video(frames, demonstration.fps), pixels
+
+
+register_video_source("sim", SimDemonstratorSource)
+
+__all__ = [
+    "Demonstration",
+    "DemonstrationTiming",
+    "SimDemonstratorSource",
+    "demonstrate",
+    "render_demonstration",
+    "hand_pixel_counts",
+    "visibility_threshold",
+    "VIDEO_FILE",
+]

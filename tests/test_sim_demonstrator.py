@@ -1,0 +1,173 @@
+"""The offline ``sim`` video source: the demonstrator's kinematics (hands on the contact regions,
+planted feet, rigid lift, timing) for the four library objects, a user mesh and the distance
+range, plus one short low-resolution rendered video with its ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from genhoi import Robot
+from genhoi.objects import Hand, ObjectModel
+from genhoi.scene import Scene
+from genhoi.sources.gait import LEFT, GaitParameters, plan_gait
+from genhoi.sources.ground_truth import GroundTruth
+from genhoi.sources.sim_demonstrator import SOLE_LINKS, demonstrate
+
+ROBOT = Robot.g1()
+OBJECTS = ("box", "chair", "table", "cylinder")
+DURATION = 5.0
+
+
+@pytest.fixture(scope="module")
+def demonstrations():
+    return {name: demonstrate(Scene.default(name), DURATION, 30.0, seed=index) for index, name in enumerate(OBJECTS)}
+
+
+def expected_contacts(scene: Scene) -> np.ndarray:
+    """[left, right] contact points from the object's regions, independently of the planner."""
+    pose = scene.object_pose
+    return np.array([pose[:3, :3] @ scene.object.contact_region(hand).point + pose[:3, 3] for hand in Hand])
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_palms_touch_the_contact_regions(demonstrations, name):
+    scene = Scene.default(name)
+    demo = demonstrations[name]
+    palms = ROBOT.hand_poses(demo.trajectory.qpos[demo.contact_frame])
+    contacts = expected_contacts(scene)
+    np.testing.assert_allclose(demo.contact_points, contacts, atol=1e-9)
+    assert np.all(np.linalg.norm(palms[:, :3, 3] - contacts, axis=1) < 0.01)
+    for index, hand in enumerate(Hand):
+        normal = scene.object_pose[:3, :3] @ scene.object.contact_region(hand).normal
+        # the palm faces −y of the left wrist frame and +y of the right one: it must face into the surface
+        palm_direction = -palms[index, :3, 1] if hand is Hand.LEFT else palms[index, :3, 1]
+        assert palm_direction @ -normal > 0.95
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_timing_hold_and_rigid_lift(demonstrations, name):
+    demo = demonstrations[name]
+    count = len(demo.trajectory)
+    assert count == int(round(DURATION * 30))
+    assert DURATION - 3.0 <= demo.contact_time <= DURATION - 1.0
+    assert demo.contact_time == pytest.approx(demo.contact_frame / 30.0)
+    palms = ROBOT.hand_poses(demo.trajectory.qpos)
+    contact = demo.contact_frame
+    # still for a few frames at contact
+    hold = palms[contact : contact + 6, :, :3, 3] - palms[contact, :, :3, 3]
+    assert np.max(np.linalg.norm(hold, axis=-1)) < 1e-3
+    # before contact the palms are off the contact points
+    assert np.min(np.linalg.norm(palms[contact - 6, :, :3, 3] - demo.contact_points, axis=-1)) > 0.01
+    # after contact the object follows the hands rigidly
+    for frame in range(contact, count):
+        for hand in range(2):
+            relative = np.linalg.inv(demo.object_poses[frame]) @ palms[frame, hand]
+            initial = np.linalg.inv(demo.object_poses[contact]) @ palms[contact, hand]
+            assert np.linalg.norm(relative[:3, 3] - initial[:3, 3]) < 0.01
+    lifted = demo.object_poses[-1, 2, 3] - demo.object_poses[0, 2, 3]
+    assert 0.15 - 1e-9 <= lifted <= 0.20 + 1e-9
+    np.testing.assert_allclose(demo.object_poses[: contact + 1], demo.object_poses[0][None].repeat(contact + 1, 0))
+
+
+def planted_slides(demo) -> list[float]:
+    """Largest horizontal drift (m) of each planted interval of each sole, and the largest height above
+    the floor level while planted."""
+    soles = ROBOT.forward_kinematics(demo.trajectory.qpos, list(SOLE_LINKS))[:, :, :3, 3]
+    floor = soles[0, :, 2].mean()
+    drifts = []
+    for foot in range(2):
+        planted = demo.planted[:, foot]
+        start = None
+        for frame in range(len(planted) + 1):
+            down = frame < len(planted) and planted[frame]
+            if down and start is None:
+                start = frame
+            elif not down and start is not None:
+                segment = soles[start:frame, foot]
+                drifts.append(float(np.max(np.linalg.norm(segment[:, :2] - segment[0, :2], axis=1))))
+                drifts.append(float(np.max(np.abs(segment[:, 2] - floor))))
+                start = None
+    return drifts
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_feet_stay_planted(demonstrations, name):
+    demo = demonstrations[name]
+    assert len(demo.gait.steps) >= 2  # it walks
+    assert max(planted_slides(demo)) < 0.02
+    assert demo.planted[:, 0].any() and (~demo.planted[:, 0]).any()
+
+
+def test_first_frame_is_the_scene_start_pose(demonstrations):
+    demo = demonstrations["box"]
+    np.testing.assert_allclose(demo.trajectory.qpos[0], Scene.default("box").robot_qpos, atol=1e-12)
+
+
+@pytest.mark.parametrize("distance", [0.5, 3.0])
+def test_distance_range(distance):
+    scene = Scene.default("box", distance=distance)
+    demo = demonstrate(scene, DURATION, 30.0, seed=3)
+    palms = ROBOT.hand_poses(demo.trajectory.qpos[demo.contact_frame])
+    assert np.all(np.linalg.norm(palms[:, :3, 3] - expected_contacts(scene), axis=1) < 0.01)
+    assert max(planted_slides(demo)) < 0.02
+    if distance == 3.0:
+        assert len(demo.gait.steps) >= 6
+    else:
+        assert len(demo.gait.steps) <= 3
+
+
+def test_user_mesh_gets_a_side_grasp(tmp_path):
+    path = tmp_path / "crate.stl"
+    trimesh.creation.box(extents=(0.25, 0.3, 0.3)).export(path)
+    model = ObjectModel.from_mesh_file(path, position=(1.4, 0.2, 0.45))
+    scene = Scene(model, model.default_pose())
+    demo = demonstrate(scene, DURATION, 30.0, seed=0)
+    palms = ROBOT.hand_poses(demo.trajectory.qpos[demo.contact_frame])
+    # the side grasp: the mesh's ±y faces at the centroid's height
+    np.testing.assert_allclose(demo.contact_points, [[1.4, 0.35, 0.45], [1.4, 0.05, 0.45]], atol=1e-6)
+    assert np.all(np.linalg.norm(palms[:, :3, 3] - demo.contact_points, axis=1) < 0.01)
+
+
+def test_gait_steps_adapt_and_alternate():
+    parameters = GaitParameters()
+    short = plan_gait(np.zeros(3), np.array([0.3, 0.0, 0.0]), 0.3, 2.5, parameters)
+    long = plan_gait(np.zeros(3), np.array([2.6, 0.3, 0.2]), 0.3, 2.5, parameters)
+    still = plan_gait(np.zeros(3), np.array([0.01, 0.0, 0.0]), 0.3, 2.5, parameters)
+    assert len(still.steps) == 0 and len(short.steps) == 2 and len(long.steps) >= 7
+    feet = [step.foot for step in long.steps]
+    assert all(a != b for a, b in zip(feet, feet[1:]))
+    lengths = [np.linalg.norm(s.end[:2] - s.start[:2]) for s in long.steps]
+    assert max(lengths) <= 2 * parameters.step_length_max + 1e-9
+    np.testing.assert_allclose(long.final_feet[:, :2].mean(axis=0), [2.6, 0.3], atol=1e-9)
+    assert long.foot_pose(LEFT, 10.0)[2]  # planted at the end
+    np.testing.assert_allclose(long.root_planar(2.5), [2.6, 0.3, 0.2], atol=1e-12)
+
+
+def test_rendered_video_and_ground_truth(tmp_path):
+    from genhoi.scene import render_scene
+    from genhoi.sources import get_video_source
+    from genhoi.sources.motion_sim import SimMotionSource
+    from genhoi.video import read_video
+
+    scene = Scene.default("box", width=160, height=120)
+    first, _ = render_scene(scene)
+    source = get_video_source("sim", scene=scene, seed=2, out_dir=tmp_path)
+    video = source.generate(first.rgb, scene.object.prompt, duration_s=3.0)
+    assert video.frames.shape == (90, 120, 160, 3)
+    decoded = read_video(tmp_path / "video.mp4")
+    assert decoded.num_frames == 90 and decoded.fps == pytest.approx(30.0)
+    assert np.abs(decoded.frames[0].astype(int) - video.frames[0].astype(int)).mean() < 8
+    truth = GroundTruth.load(tmp_path / "ground_truth.json")
+    demo = source.last_demonstration
+    assert truth.contact_frame == demo.contact_frame and truth.frame_count == 90
+    assert 0.0 <= truth.contact_time <= 3.0
+    np.testing.assert_allclose(truth.trajectory.qpos, demo.trajectory.qpos)
+    np.testing.assert_allclose(truth.object_poses, demo.object_poses)
+    np.testing.assert_allclose(truth.contact_points_world, demo.contact_points)
+    assert truth.prompt == scene.object.prompt and truth.seed == 2
+    assert all(pixels >= 0 for pixels in truth.hand_pixels)
+    assert truth.hand_visible == tuple(p >= 4 for p in truth.hand_pixels)
+    recovered = SimMotionSource(tmp_path).recover(decoded)
+    assert len(recovered) == 90
