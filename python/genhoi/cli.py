@@ -44,6 +44,35 @@ def _scene(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .camera import CameraSpec
+    from .objects import ObjectModel, get_object
+    from .scene import Scene, render_scene, write_png
+    from .sources.prompts import task_prompt
+    from .sources.sim_demonstrator import SimDemonstratorSource
+
+    if args.object_mesh:
+        model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
+    else:
+        model = get_object(args.object)
+    pose = model.default_pose(args.distance)
+    if args.object_position is not None:
+        pose[:3, 3] = args.object_position
+    scene = Scene(model, pose, CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation))
+    first, _ = render_scene(scene)
+    out = Path(args.out)
+    print(write_png(out / "first_frame.png", first.rgb))
+    source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out)
+    source.generate(first.rgb, task_prompt(model, args.prompt), args.duration)
+    truth = source.last_ground_truth
+    print(out / "video.mp4")
+    print(out / "ground_truth.json")
+    print(f"contact at frame {truth.contact_frame} ({truth.contact_time:.2f} s); hands visible {truth.hand_visible}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="genhoi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -65,6 +94,21 @@ def build_parser() -> argparse.ArgumentParser:
                        help="scene.xml finds the robot meshes in the installed package, or in a copy in --out")
     scene.add_argument("--out", required=True, help="output folder")
     scene.set_defaults(handler=_scene)
+    demo = sub.add_parser("demo", help="offline demonstrator video: video.mp4 + ground_truth.json + first_frame.png")
+    which = demo.add_mutually_exclusive_group(required=True)
+    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), help="a library object")
+    which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
+    demo.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+                      help="world position of the object centroid (m); default: the paper placement")
+    demo.add_argument("--mass", type=float, default=2.0, help="mass of a --object-mesh object (kg)")
+    demo.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
+    demo.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg; 0 = facing the robot)")
+    demo.add_argument("--elevation", type=float, default=20.0, help="camera elevation (deg)")
+    demo.add_argument("--duration", type=float, default=5.0, help="video length (s)")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--prompt", default=None, help="override the object's default prompt")
+    demo.add_argument("--out", required=True, help="output folder")
+    demo.set_defaults(handler=_demo)
     return parser
 
 
