@@ -38,7 +38,9 @@ fn uniform(count: usize, seed: u64) -> Vec<f64> {
     let mut state = seed;
     (0..count)
         .map(|_| {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 11) as f64) / ((1u64 << 53) as f64)
         })
         .collect()
@@ -47,9 +49,14 @@ fn uniform(count: usize, seed: u64) -> Vec<f64> {
 fn bench_mesh(c: &mut Criterion) {
     let mesh = cylinder(0.2, 0.7, 256);
     assert!(mesh.is_closed() && mesh.faces().len() == 1024);
-    let points: Vec<f64> = uniform(3 * 1000, 1).iter().map(|u| (u - 0.5) * 1.2).collect();
+    let points: Vec<f64> = uniform(3 * 1000, 1)
+        .iter()
+        .map(|u| (u - 0.5) * 1.2)
+        .collect();
     let directions: Vec<f64> = uniform(3 * 1000, 2).iter().map(|u| u - 0.5).collect();
-    let origins: Vec<f64> = (0..1000).flat_map(|k| [-1.0, points[3 * k + 1] * 0.3, points[3 * k + 2] * 0.5]).collect();
+    let origins: Vec<f64> = (0..1000)
+        .flat_map(|k| [-1.0, points[3 * k + 1] * 0.3, points[3 * k + 2] * 0.5])
+        .collect();
     let towards: Vec<f64> = (0..1000).flat_map(|_| [1.0, 0.0, 0.0]).collect();
     let query = Point3::new(0.31, -0.12, 0.2);
     let origin = Point3::new(-1.0, 0.05, 0.1);
@@ -67,7 +74,9 @@ fn bench_mesh(c: &mut Criterion) {
     c.bench_function("ray_hits (all)", |b| {
         b.iter(|| mesh.ray_hits(black_box(&origin), black_box(&direction), f64::INFINITY))
     });
-    c.bench_function("signed_distance", |b| b.iter(|| mesh.signed_distance(black_box(&query))));
+    c.bench_function("signed_distance", |b| {
+        b.iter(|| mesh.signed_distance(black_box(&query)))
+    });
     c.bench_function("closest_points x1000 (batched)", |b| {
         b.iter(|| mesh.closest_points(black_box(&points)))
     });

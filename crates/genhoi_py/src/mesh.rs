@@ -7,7 +7,10 @@
 use genhoi_core::mesh::{ClosestPoint, MeshInWorld, RayHit, Topology, Winding};
 use nalgebra::{Isometry3, Point3, Vector3};
 use numpy::ndarray::{Array1, Array2, Ix2};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn,
+    PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use pyo3::IntoPyObjectExt;
@@ -79,7 +82,9 @@ impl Points {
                 Ok(Points::Single(point))
             }
             [_, 3] => Ok(Points::Batch(contiguous(&array))),
-            _ => Err(ShapeError::new_err(format!("{name}: expected (3,) or (N, 3), got {shape:?}"))),
+            _ => Err(ShapeError::new_err(format!(
+                "{name}: expected (3,) or (N, 3), got {shape:?}"
+            ))),
         }
     }
 
@@ -97,12 +102,13 @@ fn read_pose(pose: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Isometry3<f64>>
         return Ok(None);
     }
     let array = float_array(pose)?;
-    let view = array
-        .as_array()
-        .into_dimensionality::<Ix2>()
-        .map_err(|_| ShapeError::new_err(format!("pose: expected (4, 4), got {:?}", array.shape())))?;
+    let view = array.as_array().into_dimensionality::<Ix2>().map_err(|_| {
+        ShapeError::new_err(format!("pose: expected (4, 4), got {:?}", array.shape()))
+    })?;
     if let Some(index) = view.iter().position(|v| !v.is_finite()) {
-        return Err(NonFiniteError::new_err(format!("pose: contains a non-finite value at index {index}")));
+        return Err(NonFiniteError::new_err(format!(
+            "pose: contains a non-finite value at index {index}"
+        )));
     }
     Ok(Some(read_matrix("pose", view)?))
 }
@@ -115,7 +121,10 @@ fn point_array<'py>(py: Python<'py>, point: &Point3<f64>) -> Bound<'py, PyArray1
     PyArray1::from_slice(py, point.coords.as_slice())
 }
 
-fn points_array<'py>(py: Python<'py>, points: impl ExactSizeIterator<Item = Point3<f64>>) -> Bound<'py, PyArray2<f64>> {
+fn points_array<'py>(
+    py: Python<'py>,
+    points: impl ExactSizeIterator<Item = Point3<f64>>,
+) -> Bound<'py, PyArray2<f64>> {
     let count = points.len();
     let mut flat = Vec::with_capacity(3 * count);
     for p in points {
@@ -161,7 +170,12 @@ impl Selection {
 }
 
 impl Mesh {
-    fn closest_any(&self, py: Python<'_>, points: &Points, pose: Option<&Isometry3<f64>>) -> PyResult<Vec<ClosestPoint>> {
+    fn closest_any(
+        &self,
+        py: Python<'_>,
+        points: &Points,
+        pose: Option<&Isometry3<f64>>,
+    ) -> PyResult<Vec<ClosestPoint>> {
         let inner = &self.inner;
         match points {
             Points::Single(p) => Ok(vec![match pose {
@@ -195,8 +209,12 @@ impl Mesh {
                 let hit = match (pose, selection) {
                     (None, Selection::First) => inner.first_ray_hit(o, &d, max_distance),
                     (None, Selection::Last) => inner.last_ray_hit(o, &d, max_distance),
-                    (Some(p), Selection::First) => inner.in_world(p).first_ray_hit(o, &d, max_distance),
-                    (Some(p), Selection::Last) => inner.in_world(p).last_ray_hit(o, &d, max_distance),
+                    (Some(p), Selection::First) => {
+                        inner.in_world(p).first_ray_hit(o, &d, max_distance)
+                    }
+                    (Some(p), Selection::Last) => {
+                        inner.in_world(p).last_ray_hit(o, &d, max_distance)
+                    }
                 };
                 Ok(vec![hit.py()?])
             }
@@ -221,7 +239,12 @@ impl Mesh {
     }
 }
 
-fn hits_tuple<'py>(py: Python<'py>, hits: &[Option<RayHit>], single: bool, detailed: bool) -> PyResult<Bound<'py, PyTuple>> {
+fn hits_tuple<'py>(
+    py: Python<'py>,
+    hits: &[Option<RayHit>],
+    single: bool,
+    detailed: bool,
+) -> PyResult<Bound<'py, PyTuple>> {
     if single {
         let hit = hits[0];
         let point = point_array(py, &hit.map_or_else(nan_point, |h| h.point));
@@ -231,7 +254,8 @@ fn hits_tuple<'py>(py: Python<'py>, hits: &[Option<RayHit>], single: bool, detai
                 [
                     point.into_any(),
                     hit.map_or(f64::NAN, |h| h.distance).into_bound_py_any(py)?,
-                    hit.map_or(-1i64, |h| h.triangle as i64).into_bound_py_any(py)?,
+                    hit.map_or(-1i64, |h| h.triangle as i64)
+                        .into_bound_py_any(py)?,
                     hit.is_some().into_bound_py_any(py)?,
                 ],
             )
@@ -239,12 +263,21 @@ fn hits_tuple<'py>(py: Python<'py>, hits: &[Option<RayHit>], single: bool, detai
             PyTuple::new(py, [point.into_any(), hit.is_some().into_bound_py_any(py)?])
         };
     }
-    let points = points_array(py, hits.iter().map(|h| h.map_or_else(nan_point, |h| h.point)));
+    let points = points_array(
+        py,
+        hits.iter().map(|h| h.map_or_else(nan_point, |h| h.point)),
+    );
     let hit: Vec<bool> = hits.iter().map(Option::is_some).collect();
     let hit = Array1::from(hit).into_pyarray(py).into_any();
     if detailed {
-        let distances: Vec<f64> = hits.iter().map(|h| h.map_or(f64::NAN, |h| h.distance)).collect();
-        let triangles: Vec<i64> = hits.iter().map(|h| h.map_or(-1, |h| h.triangle as i64)).collect();
+        let distances: Vec<f64> = hits
+            .iter()
+            .map(|h| h.map_or(f64::NAN, |h| h.distance))
+            .collect();
+        let triangles: Vec<i64> = hits
+            .iter()
+            .map(|h| h.map_or(-1, |h| h.triangle as i64))
+            .collect();
         PyTuple::new(
             py,
             [
@@ -263,18 +296,30 @@ fn hits_tuple<'py>(py: Python<'py>, hits: &[Option<RayHit>], single: bool, detai
 impl Mesh {
     /// Builds and validates a mesh: `vertices (n, 3)` float (m), `faces (m, 3)` int indices.
     #[new]
-    fn new(py: Python<'_>, vertices: &Bound<'_, PyAny>, faces: &Bound<'_, PyAny>) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        vertices: &Bound<'_, PyAny>,
+        faces: &Bound<'_, PyAny>,
+    ) -> PyResult<Self> {
         let vertex_array = float_array(vertices)?;
         let face_array = index_array(faces)?;
         if vertex_array.ndim() != 2 || vertex_array.shape()[1] != 3 {
-            return Err(ShapeError::new_err(format!("vertices: expected (n, 3), got {:?}", vertex_array.shape())));
+            return Err(ShapeError::new_err(format!(
+                "vertices: expected (n, 3), got {:?}",
+                vertex_array.shape()
+            )));
         }
         if face_array.ndim() != 2 || face_array.shape()[1] != 3 {
-            return Err(ShapeError::new_err(format!("faces: expected (m, 3), got {:?}", face_array.shape())));
+            return Err(ShapeError::new_err(format!(
+                "faces: expected (m, 3), got {:?}",
+                face_array.shape()
+            )));
         }
         let vertex_data = contiguous(&vertex_array);
         let face_data = contiguous(&face_array);
-        let inner = py.detach(|| genhoi_core::Mesh::from_flat(&vertex_data, &face_data)).py()?;
+        let inner = py
+            .detach(|| genhoi_core::Mesh::from_flat(&vertex_data, &face_data))
+            .py()?;
         Ok(Self { inner })
     }
 
@@ -297,7 +342,12 @@ impl Mesh {
     /// Indices of the zero-area faces, left out of the queries.
     #[getter]
     fn degenerate_faces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        let faces: Vec<i64> = self.inner.degenerate_faces().iter().map(|&f| i64::from(f)).collect();
+        let faces: Vec<i64> = self
+            .inner
+            .degenerate_faces()
+            .iter()
+            .map(|&f| i64::from(f))
+            .collect();
         Array1::from(faces).into_pyarray(py)
     }
 
@@ -339,7 +389,13 @@ impl Mesh {
         let found = self.closest_any(py, &points, pose.as_ref())?;
         if let Points::Single(_) = points {
             let c = found[0];
-            return PyTuple::new(py, [point_array(py, &c.point).into_any(), c.distance.into_bound_py_any(py)?]);
+            return PyTuple::new(
+                py,
+                [
+                    point_array(py, &c.point).into_any(),
+                    c.distance.into_bound_py_any(py)?,
+                ],
+            );
         }
         let distances: Vec<f64> = found.iter().map(|c| c.distance).collect();
         PyTuple::new(
@@ -431,20 +487,36 @@ impl Mesh {
         let selection = Selection::parse(selection)?;
         let origins = Points::read("origins", origins)?;
         let directions = Points::read("directions", directions)?;
-        let single = matches!((&origins, &directions), (Points::Single(_), Points::Single(_)));
+        let single = matches!(
+            (&origins, &directions),
+            (Points::Single(_), Points::Single(_))
+        );
         let (origins, directions) = match (origins, directions) {
             (Points::Single(o), Points::Batch(d)) => {
                 let count = d.len() / 3;
-                (Points::Batch(o.coords.as_slice().repeat(count)), Points::Batch(d))
+                (
+                    Points::Batch(o.coords.as_slice().repeat(count)),
+                    Points::Batch(d),
+                )
             }
             (Points::Batch(o), Points::Single(d)) => {
                 let count = o.len() / 3;
-                (Points::Batch(o), Points::Batch(d.coords.as_slice().repeat(count)))
+                (
+                    Points::Batch(o),
+                    Points::Batch(d.coords.as_slice().repeat(count)),
+                )
             }
             pair => pair,
         };
         let pose = read_pose(pose)?;
-        let hits = self.cast_any(py, &origins, &directions, max_distance, pose.as_ref(), selection)?;
+        let hits = self.cast_any(
+            py,
+            &origins,
+            &directions,
+            max_distance,
+            pose.as_ref(),
+            selection,
+        )?;
         hits_tuple(py, &hits, single, detailed)
     }
 
@@ -458,10 +530,13 @@ impl Mesh {
         max_distance: f64,
         pose: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let (Points::Single(origin), Points::Single(direction)) =
-            (Points::read("origin", origin)?, Points::read("direction", direction)?)
-        else {
-            return Err(ShapeError::new_err("origin, direction: expected one ray, (3,) each"));
+        let (Points::Single(origin), Points::Single(direction)) = (
+            Points::read("origin", origin)?,
+            Points::read("direction", direction)?,
+        ) else {
+            return Err(ShapeError::new_err(
+                "origin, direction: expected one ray, (3,) each",
+            ));
         };
         let direction = Vector3::from(direction.coords);
         let pose = read_pose(pose)?;
