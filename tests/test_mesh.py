@@ -340,3 +340,15 @@ def test_degenerate_faces_are_reported_and_open_meshes_refuse_containment():
     inward = Mesh(box.vertices, box.faces[:, ::-1])
     assert inward.winding == "inward" and inward.contains([0.0, 0.0, 0.0])
     assert "12 faces" in repr(Mesh.from_trimesh(box))
+
+
+@pytest.mark.parametrize("name", ["box", "chair", "table", "cylinder"])
+def test_object_library_meshes_are_closed_for_genhoi(name):
+    from genhoi.objects import get_object
+
+    tm = get_object(name).mesh
+    mesh = Mesh.from_trimesh(tm)
+    assert mesh.is_closed and mesh.winding == "outward", mesh
+    points = sample_box(tm, 100, seed=11, margin=0.05)
+    clear = exact_distances(tm, points) > 1e-6
+    np.testing.assert_array_equal(mesh.contains(points)[clear], tm.contains(points)[clear])

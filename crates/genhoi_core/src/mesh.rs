@@ -644,7 +644,14 @@ impl Mesh {
         }
         check_max_distance(max_distance)?;
         let units: Vec<Vector3<f64>> = (0..count)
-            .map(|k| unit_direction(&format!("directions[{k}]"), &point_at(directions, k).coords))
+            .map(|k| {
+                unit_direction("directions", &point_at(directions, k).coords).map_err(|_| {
+                    Error::invalid(
+                        &format!("directions[{k}]"),
+                        "a ray direction has zero length",
+                    )
+                })
+            })
             .collect::<Result<_>>()?;
         Ok(map_indices(count, |k| {
             self.ray_framed(frame, &point_at(origins, k), &units[k], |mesh, o, d| {
