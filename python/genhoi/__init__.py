@@ -30,6 +30,16 @@ from .optimize import (
     SolverOptions,
     SolveStatus,
     solve_ik,
+    Reach,
+    Retargeted,
+    TerminalConstraints,
+    TerminalParams,
+    TerminalResult,
+    retarget,
+    retarget_batch,
+    retarget_with_result,
+    smooth_tail,
+    solve_terminal,
 )
 
 __version__ = _core.__version__
@@ -68,4 +78,14 @@ __all__ = [
     "SolverOptions",
     "SolveStatus",
     "solve_ik",
+    "Reach",
+    "Retargeted",
+    "TerminalConstraints",
+    "TerminalParams",
+    "TerminalResult",
+    "retarget",
+    "retarget_batch",
+    "retarget_with_result",
+    "smooth_tail",
+    "solve_terminal",
 ]
