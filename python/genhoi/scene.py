@@ -22,11 +22,14 @@ pose, :class:`~genhoi.camera.CameraSpec`); :func:`build_spec` turns it into an `
 
 Rendering (:class:`SceneRenderer`) gives RGB ``(H, W, 3) uint8``, metric depth ``(H, W) float32``
 (m along the optical axis; ``np.inf`` where no geometry is hit, i.e. the sky — the floor has a
-depth) and a segmentation ``(H, W) uint8`` of :class:`SegmentLabel` values.
+depth) and a segmentation ``(H, W) uint8`` of :class:`SegmentLabel` values. Colour comes in two
+qualities (:class:`RenderQuality`): FAST (no shadows, no multisampling, ~0.1 s per 640×480 frame
+with the software renderer: videos) and FINE (shadows, 4× multisampling, ~1 s: the first frame).
 """
 
 from __future__ import annotations
 
+import copy
 import enum
 import shutil
 from dataclasses import dataclass, field
@@ -439,11 +442,23 @@ def segmentation_lut(model: mujoco.MjModel, robot: RobotSpec | None = None) -> n
     return labels
 
 
+class RenderQuality(enum.Enum):
+    """Colour rendering quality (depth and segmentation are always rendered without shadows or
+    multisampling, so that every pixel holds exactly one geom's id and depth).
+
+    Measured with Mesa's software renderer (EGL) on this project's 2-core machines, 640×480, box
+    scene: FAST ≈ 0.1 s per frame, FINE ≈ 1 s per frame (shadows re-render the meshes).
+    """
+
+    FAST = "fast"  #: no shadows, no multisampling: for videos
+    FINE = "fine"  #: the model's shadows and 4× multisampling: for the first frame given to a video model
+
+
 class SceneRenderer:
-    """Headless renderer of a scene model (set ``MUJOCO_GL=egl``).
+    """Headless renderer of a scene model (set ``MUJOCO_GL=egl`` before importing mujoco).
 
     Holds its own ``MjData`` (start state = keyframe ``initial`` if present). Renders a given
-    ``data``, or its own after :meth:`set_state`.
+    ``data``, or its own after :meth:`set_state`. ``quality`` is the default colour quality.
     """
 
     def __init__(
@@ -453,6 +468,7 @@ class SceneRenderer:
         height: int = 480,
         camera: str = "third_person",
         robot: RobotSpec | None = None,
+        quality: RenderQuality = RenderQuality.FAST,
     ):
         if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
             raise InvalidInputError(
@@ -464,17 +480,31 @@ class SceneRenderer:
         self.camera_name = camera
         _id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         self.robot = robot or g1_spec()
+        self.quality = RenderQuality(quality)
         self.data = mujoco.MjData(model)
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, INITIAL_KEYFRAME)
         if key >= 0:
             mujoco.mj_resetDataKeyframe(model, self.data, key)
         mujoco.mj_forward(model, self.data)
-        self._renderer = mujoco.Renderer(model, self.height, self.width)
+        self._renderers: dict[RenderQuality, mujoco.Renderer] = {}
         self._labels = segmentation_lut(model, self.robot)
         self._options = {Visibility.ALL: mujoco.MjvOption(), Visibility.OBJECT_ONLY: mujoco.MjvOption()}
         only = self._options[Visibility.OBJECT_ONLY]
         only.geomgroup[:] = 0
         only.geomgroup[GROUP_OBJECT] = 1
+
+    def _renderer(self, quality: RenderQuality) -> mujoco.Renderer:
+        renderer = self._renderers.get(quality)
+        if renderer is None:
+            if quality is RenderQuality.FAST:
+                model = copy.copy(self.model)  # a deep copy (mj_copyModel); the caller's model is untouched
+                model.vis.quality.offsamples = 0
+                model.light_castshadow[:] = 0
+            else:
+                model = self.model
+            renderer = mujoco.Renderer(model, self.height, self.width)
+            self._renderers[quality] = renderer
+        return renderer
 
     # -- state -------------------------------------------------------------------------
     def set_state(self, robot_qpos: np.ndarray | None = None, object_pose: np.ndarray | None = None) -> mujoco.MjData:
@@ -492,69 +522,79 @@ class SceneRenderer:
         return camera_from_model(self.model, self.camera_name, self.width, self.height, data or self.data)
 
     # -- renders ----------------------------------------------------------------------
-    def _update(self, data, visibility: Visibility) -> None:
-        self._renderer.update_scene(data or self.data, camera=self.camera_name, scene_option=self._options[visibility])
+    def _update(self, data, visibility: Visibility, quality: RenderQuality) -> mujoco.Renderer:
+        renderer = self._renderer(quality)
+        renderer.update_scene(data or self.data, camera=self.camera_name, scene_option=self._options[visibility])
+        return renderer
 
-    def render_rgb(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> np.ndarray:
-        """``(H, W, 3) uint8`` colour image."""
-        self._update(data, visibility)
-        return self._renderer.render().copy()
+    def render_rgb(
+        self,
+        data: mujoco.MjData | None = None,
+        visibility: Visibility = Visibility.ALL,
+        quality: RenderQuality | None = None,
+    ) -> np.ndarray:
+        """``(H, W, 3) uint8`` colour image (``quality`` default: the renderer's)."""
+        renderer = self._update(data, visibility, quality or self.quality)
+        return renderer.render().copy()
 
-    def render_depth(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> np.ndarray:
-        """``(H, W) float32`` metric depth along the optical axis, ``np.inf`` where nothing is hit."""
-        self._update(data, visibility)
-        self._renderer.enable_depth_rendering()
+    def _raw_depth(self, data, visibility: Visibility) -> np.ndarray:
+        renderer = self._update(data, visibility, RenderQuality.FAST)
+        renderer.enable_depth_rendering()
         try:
-            depth = self._renderer.render().astype(np.float32)
+            return renderer.render().astype(np.float32)
         finally:
-            self._renderer.disable_depth_rendering()
-        segmentation = self._raw_segmentation(data, visibility)
-        depth[segmentation < 0] = np.inf
-        return depth
+            renderer.disable_depth_rendering()
 
     def _raw_segmentation(self, data, visibility: Visibility) -> np.ndarray:
-        self._update(data, visibility)
-        self._renderer.enable_segmentation_rendering()
+        renderer = self._update(data, visibility, RenderQuality.FAST)
+        renderer.enable_segmentation_rendering()
         try:
-            raw = self._renderer.render()
+            raw = renderer.render()
         finally:
-            self._renderer.disable_segmentation_rendering()
+            renderer.disable_segmentation_rendering()
         ids = raw[:, :, 0].astype(np.int64)
         ids[raw[:, :, 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
         return ids
 
-    def render_segmentation(
-        self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL
-    ) -> np.ndarray:
-        """``(H, W) uint8`` :class:`SegmentLabel` image."""
-        ids = self._raw_segmentation(data, visibility)
+    def _labels_of(self, ids: np.ndarray) -> np.ndarray:
         labels = np.zeros(ids.shape, dtype=np.uint8)
         hit = ids >= 0
         labels[hit] = self._labels[ids[hit]]
         return labels
 
-    def render(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> RenderedFrame:
+    def render_depth(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> np.ndarray:
+        """``(H, W) float32`` metric depth along the optical axis, ``np.inf`` where nothing is hit."""
+        depth = self._raw_depth(data, visibility)
+        depth[self._raw_segmentation(data, visibility) < 0] = np.inf
+        return depth
+
+    def render_segmentation(
+        self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL
+    ) -> np.ndarray:
+        """``(H, W) uint8`` :class:`SegmentLabel` image."""
+        return self._labels_of(self._raw_segmentation(data, visibility))
+
+    def render(
+        self,
+        data: mujoco.MjData | None = None,
+        visibility: Visibility = Visibility.ALL,
+        quality: RenderQuality | None = None,
+    ) -> RenderedFrame:
         """RGB, depth and segmentation of one state."""
-        rgb = self.render_rgb(data, visibility)
-        self._update(data, visibility)
-        self._renderer.enable_depth_rendering()
-        try:
-            depth = self._renderer.render().astype(np.float32)
-        finally:
-            self._renderer.disable_depth_rendering()
+        rgb = self.render_rgb(data, visibility, quality)
+        depth = self._raw_depth(data, visibility)
         ids = self._raw_segmentation(data, visibility)
         depth[ids < 0] = np.inf
-        labels = np.zeros(ids.shape, dtype=np.uint8)
-        hit = ids >= 0
-        labels[hit] = self._labels[ids[hit]]
-        return RenderedFrame(rgb, depth, labels)
+        return RenderedFrame(rgb, depth, self._labels_of(ids))
 
     def render_object_only(self, data: mujoco.MjData | None = None) -> RenderedFrame:
         """The object alone (no robot, floor or stand) through the same camera."""
         return self.render(data, Visibility.OBJECT_ONLY)
 
     def close(self) -> None:
-        self._renderer.close()
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
 
     def __enter__(self) -> SceneRenderer:
         return self
@@ -563,10 +603,13 @@ class SceneRenderer:
         self.close()
 
 
-def render_scene(scene: Scene, visibility: Visibility = Visibility.ALL) -> tuple[RenderedFrame, Camera]:
+def render_scene(
+    scene: Scene, visibility: Visibility = Visibility.ALL, quality: RenderQuality = RenderQuality.FINE
+) -> tuple[RenderedFrame, Camera]:
     """Builds the scene and renders its first frame; returns it with the calibrated camera."""
     model = build_model(scene)
-    with SceneRenderer(model, scene.camera.width, scene.camera.height, scene.camera.name, scene.robot) as renderer:
+    camera = scene.camera
+    with SceneRenderer(model, camera.width, camera.height, camera.name, scene.robot, quality) as renderer:
         return renderer.render(visibility=visibility), renderer.camera()
 
 
@@ -598,7 +641,12 @@ def write_png(path: str | Path, rgb: np.ndarray) -> Path:
     return atomic_write(path, write)
 
 
-def export_scene(scene: Scene, out_dir: str | Path, mesh_assets: MeshAssets = MeshAssets.REFERENCE) -> ExportedScene:
+def export_scene(
+    scene: Scene,
+    out_dir: str | Path,
+    mesh_assets: MeshAssets = MeshAssets.REFERENCE,
+    quality: RenderQuality = RenderQuality.FINE,
+) -> ExportedScene:
     """Writes ``first_frame.png``, ``camera.json`` and ``scene.xml`` into ``out_dir``.
 
     ``scene.xml`` loads with plain ``mujoco.MjModel.from_xml_path``; the object mesh is inline,
@@ -609,7 +657,8 @@ def export_scene(scene: Scene, out_dir: str | Path, mesh_assets: MeshAssets = Me
     out_dir.mkdir(parents=True, exist_ok=True)
     spec = build_spec(scene)
     model = spec.compile()
-    with SceneRenderer(model, scene.camera.width, scene.camera.height, scene.camera.name, scene.robot) as renderer:
+    camera_spec = scene.camera
+    with SceneRenderer(model, camera_spec.width, camera_spec.height, camera_spec.name, scene.robot, quality) as renderer:
         rgb = renderer.render_rgb()
         camera = renderer.camera()
     first_frame = write_png(out_dir / "first_frame.png", rgb)
@@ -660,6 +709,7 @@ __all__ = [
     "SegmentLabel",
     "Visibility",
     "MeshAssets",
+    "RenderQuality",
     "RenderedFrame",
     "ExportedScene",
     "SceneRenderer",

@@ -7,8 +7,8 @@ right and +y up as the tag is printed, +z out of the tag's face (towards a camer
 ``size`` is the edge of the tag's outer black square (m); the printed tag also has a one-cell
 white quiet zone around it (total edge ``size · 10 / 8``), which detection needs.
 
-Detection uses OpenCV's aruco module (``DICT_APRILTAG_36h11``, sub-pixel corner refinement;
-corners in the pixel-centre convention of :mod:`genhoi.camera`);
+Detection uses OpenCV's aruco module (``DICT_APRILTAG_36h11``, AprilTag corner refinement,
+corners shifted to the pixel-centre convention of :mod:`genhoi.camera`);
 a tag's pose is ``solvePnPGeneric(..., SOLVEPNP_IPPE_SQUARE)`` (the lower-reprojection-error
 solution of IPPE's two). Several tags on one object are fused by one iterative PnP over all
 their corners (object frame), seeded with the best single-tag pose. The object pose in the
@@ -26,6 +26,13 @@ import numpy as np
 
 from ..camera import Camera
 from ..errors import FileFormatError, InvalidInputError, ShapeError
+
+#: OpenCV's AprilTag corner refinement reports corners in the pixel-*corner* convention (a black
+#: square covering pixels 60..139 comes out at 60 and 140, its edges being at 59.5 and 139.5 in the
+#: pixel-centre convention of :mod:`genhoi.camera`): this shift puts them back. It beats
+#: CORNER_REFINE_SUBPIX on rendered tags (max corner error 0.15–0.36 px vs 0.3–1.3 px), which is
+#: biased inwards (~0.1 px) and costs ~1 cm of depth on a 40-px tag.
+APRILTAG_CORNER_SHIFT = -0.5
 
 #: cells across the tag's black square (6 data + 2 border) and with the quiet zone
 TAG_CELLS, TAG_CELLS_WITH_MARGIN = 8, 10
@@ -156,16 +163,14 @@ def detect_tags(
     size (m; one for all, or per id) also gives each tag's ``camera_from_tag``."""
     cv2 = _cv2()
     parameters = cv2.aruco.DetectorParameters()
-    # sub-pixel corner refinement; CORNER_REFINE_APRILTAG reports corners half a pixel off the
-    # pixel-centre convention (measured on a synthetic marker)
-    parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_APRILTAG
     detector = cv2.aruco.ArucoDetector(_dictionary(), parameters)
     corners, ids, _ = detector.detectMarkers(_grey(image))
     detections = []
     if ids is None:
         return detections
     for tag_corners, tag_id in zip(corners, ids.reshape(-1)):
-        pixels = np.asarray(tag_corners, dtype=float).reshape(4, 2)
+        pixels = np.asarray(tag_corners, dtype=float).reshape(4, 2) + APRILTAG_CORNER_SHIFT
         size = tag_size.get(int(tag_id)) if isinstance(tag_size, dict) else tag_size
         if K is None or size is None:
             detections.append(TagDetection(int(tag_id), pixels))
