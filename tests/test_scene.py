@@ -21,9 +21,11 @@ from genhoi.objects import OBJECT_NAMES, ObjectModel, SupportKind, get_object  #
 from genhoi.scene import (  # noqa: E402
     FLOOR_GEOM,
     MeshAssets,
+    RenderQuality,
     Scene,
     SceneRenderer,
     SegmentLabel,
+    VisualDetail,
     build_model,
     camera_from_model,
     export_scene,
@@ -92,6 +94,8 @@ def test_render_sizes_dtypes_and_labels(box_render):
     sky = np.isinf(frame.depth)
     assert sky.any() and np.all(frame.segmentation[sky] == SegmentLabel.BACKGROUND)
     assert np.all(frame.depth[~sky] > 0)
+    fine = renderer.render_rgb(quality=RenderQuality.FINE)  # shadows + multisampling
+    assert fine.shape == frame.rgb.shape and np.abs(fine.astype(int) - frame.rgb.astype(int)).mean() > 0.5
 
 
 def test_camera_agrees_with_mujoco_rendering(box_render, tmp_path):
@@ -194,14 +198,16 @@ def test_export_scene_and_reload(tmp_path, user_mesh):
 
 
 def test_cli_scene(tmp_path, user_mesh):
-    assert main(["scene", "--object", "table", "--distance", "1.2", "--azimuth", "45", "--out", str(tmp_path / "t")]) == 0
+    args = ["scene", "--object", "table", "--distance", "1.2", "--azimuth", "45", "--out", str(tmp_path / "t")]
+    assert main(args) == 0
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "t" / "scene.xml"))
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     assert get_object_pose(model, data)[0, 3] == pytest.approx(1.2)
     mesh_path = tmp_path / "cube.stl"
     trimesh.creation.box(extents=(0.2, 0.25, 0.3)).export(mesh_path)
-    args = ["scene", "--object-mesh", str(mesh_path), "--object-position", "1.3", "0.1", "0.5", "--out", str(tmp_path / "m")]
+    args = ["scene", "--object-mesh", str(mesh_path), "--object-position", "1.3", "0.1", "0.5"]
+    args += ["--out", str(tmp_path / "m")]
     assert main(args) == 0
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "m" / "scene.xml"))
     data = mujoco.MjData(model)
@@ -217,3 +223,21 @@ def test_scene_validation():
         Scene(box, np.eye(3))
     with pytest.raises(Exception, match="robot_qpos"):
         Scene(box, box.default_pose(), robot_qpos=np.zeros(5))
+
+
+def test_reduced_visual_detail_renders_the_same_picture(box_render):
+    scene, model, renderer, frame = box_render
+    reduced = build_model(scene, VisualDetail.REDUCED)
+    assert reduced.nq == model.nq and reduced.nmeshface < 0.3 * model.nmeshface
+    assert reduced.ngeom < model.ngeom  # the MJCF's duplicated visual geoms are gone
+    with SceneRenderer(model, WIDTH, HEIGHT, colour_model=reduced) as fast:
+        qpos = scene.robot_qpos.copy()
+        qpos[7 + 15] = -0.8  # raise the left arm: the colour model follows the state
+        data = fast.set_state(robot_qpos=qpos)
+        reduced_rgb = fast.render_rgb(data)
+        with SceneRenderer(model, WIDTH, HEIGHT) as exact:
+            exact_rgb = exact.render_rgb(data)
+        assert np.abs(reduced_rgb.astype(int) - exact_rgb.astype(int)).mean() < 1.0
+        assert np.abs(reduced_rgb.astype(int) - frame.rgb.astype(int)).mean() > 0.1  # the arm moved
+    with pytest.raises(Exception, match="nq"):
+        SceneRenderer(model, WIDTH, HEIGHT, colour_model=mujoco.MjModel.from_xml_string("<mujoco/>"))

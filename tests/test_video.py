@@ -29,7 +29,8 @@ def test_round_trip(tmp_path):
     assert error.mean() < 3.0  # mp4v is lossy, but close
     # colours stay RGB (not swapped to BGR): the square's centre is orange
     np.testing.assert_allclose(video.frames[10, 45, 65], (220, 120, 30), atol=25)
-    assert np.array_equal(video.frame_at(0.5), video.frames[15]) and np.array_equal(video.frame_at(99.0), video.frames[-1])
+    assert np.array_equal(video.frame_at(0.5), video.frames[15])
+    assert np.array_equal(video.frame_at(99.0), video.frames[-1])
 
 
 def test_other_frame_rate(tmp_path):

@@ -440,7 +440,9 @@ def _chair() -> ObjectModel:
     back_height = height - seat_top
     # backrest along the +y edge (robot's left), overlapping the seat so the union is one solid
     parts.append(
-        CollisionShape.box((0.0, half - back_thickness / 2, seat_top + back_height / 2), (size, back_thickness, back_height))
+        CollisionShape.box(
+            (0.0, half - back_thickness / 2, seat_top + back_height / 2), (size, back_thickness, back_height)
+        )
     )
     return _from_parts(
         "chair",

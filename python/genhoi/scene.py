@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import copy
 import enum
+import functools
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,7 +39,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .camera import MUJOCO_FROM_OPENCV, Camera, CameraSpec
+from .camera import MUJOCO_FROM_OPENCV, Camera, CameraSpec, intrinsics_from_fovy
 from .errors import InvalidInputError, ShapeError, UnknownNameError
 from .objects import ObjectModel, ShapeKind, SupportKind, get_object
 from .robot import RobotSpec, g1_spec
@@ -217,7 +218,9 @@ def get_object_pose(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return free_joint_to_pose(data.qpos[address : address + 7])
 
 
-def set_robot_qpos(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, robot: RobotSpec | None = None) -> None:
+def set_robot_qpos(
+    model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, robot: RobotSpec | None = None
+) -> None:
     """Writes a robot configuration ``(36,)`` (MuJoCo layout) into ``data.qpos[0:36]``."""
     robot = robot or g1_spec()
     qpos = np.asarray(qpos, dtype=float).reshape(-1)
@@ -229,7 +232,22 @@ def set_robot_qpos(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray,
 # -- the MuJoCo model ------------------------------------------------------------------------
 
 
-def build_spec(scene: Scene) -> mujoco.MjSpec:
+class VisualDetail(enum.Enum):
+    """Detail of the robot's visual meshes in a built model."""
+
+    FULL = "full"  #: the vendored meshes (≈290 k triangles)
+    #: robot visual meshes decimated to 25 % of their triangles (fast-simplification, cached per
+    #: process) and the MJCF's duplicated visual geoms dropped: about half the per-frame cost with
+    #: the software renderer, no visible difference at 640×480. Kinematics, collision geoms, the
+    #: object and the qpos layout are unchanged. Used for the colour renders of videos.
+    REDUCED = "reduced"
+
+
+#: fraction of the triangles removed from every robot mesh in ``VisualDetail.REDUCED``
+REDUCED_MESH_REDUCTION = 0.75
+
+
+def build_spec(scene: Scene, visual_detail: VisualDetail = VisualDetail.FULL) -> mujoco.MjSpec:
     """The scene as an ``MjSpec`` (see the module docstring for what it contains)."""
     robot = scene.robot
     spec = mujoco.MjSpec.from_file(str(robot.mjcf_path))
@@ -247,12 +265,46 @@ def build_spec(scene: Scene) -> mujoco.MjSpec:
     _add_camera(spec, scene)
     qpos = scene.qpos
     spec.add_key(name=INITIAL_KEYFRAME, qpos=qpos.tolist(), qvel=[0.0] * (len(qpos) - 2))
+    if visual_detail is VisualDetail.REDUCED:
+        _reduce_robot_meshes(spec)
     return spec
 
 
-def build_model(scene: Scene) -> mujoco.MjModel:
+def build_model(scene: Scene, visual_detail: VisualDetail = VisualDetail.FULL) -> mujoco.MjModel:
     """Compiles :func:`build_spec`; ``data.qpos`` of a fresh ``MjData`` is the scene's start state."""
-    return build_spec(scene).compile()
+    return build_spec(scene, visual_detail).compile()
+
+
+@functools.lru_cache(maxsize=256)
+def _decimated(path: str, reduction: float) -> tuple[tuple[float, ...], tuple[int, ...]]:
+    import fast_simplification
+    import trimesh
+
+    mesh = trimesh.load(path, force="mesh")
+    vertices, faces = fast_simplification.simplify(
+        np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.int32), target_reduction=reduction
+    )
+    return tuple(np.asarray(vertices, dtype=float).reshape(-1)), tuple(np.asarray(faces, dtype=int).reshape(-1))
+
+
+def _reduce_robot_meshes(spec: mujoco.MjSpec) -> None:
+    for mesh in spec.meshes:
+        if not mesh.file:
+            continue
+        vertices, faces = _decimated(str(Path(spec.meshdir) / mesh.file), REDUCED_MESH_REDUCTION)
+        mesh.file = ""
+        mesh.content_type = ""
+        mesh.uservert = list(vertices)
+        mesh.userface = list(faces)
+    for body in spec.bodies:
+        seen = set()
+        for geom in list(body.geoms):
+            if geom.type != mujoco.mjtGeom.mjGEOM_MESH or geom.contype or geom.conaffinity:
+                continue
+            signature = (geom.meshname, tuple(geom.pos), tuple(geom.quat), geom.material)
+            if signature in seen:
+                spec.delete(geom)
+            seen.add(signature)
 
 
 def _add_environment(spec: mujoco.MjSpec, robot: RobotSpec, camera: CameraSpec, look_at: np.ndarray) -> None:
@@ -394,8 +446,6 @@ def camera_from_model(
     pose = np.eye(4)
     pose[:3, :3] = data.cam_xmat[camera_id].reshape(3, 3) @ MUJOCO_FROM_OPENCV
     pose[:3, 3] = data.cam_xpos[camera_id]
-    from .camera import intrinsics_from_fovy
-
     K = intrinsics_from_fovy(float(model.cam_fovy[camera_id]), width, height)
     return Camera(name, int(width), int(height), K, pose)
 
@@ -459,6 +509,9 @@ class SceneRenderer:
 
     Holds its own ``MjData`` (start state = keyframe ``initial`` if present). Renders a given
     ``data``, or its own after :meth:`set_state`. ``quality`` is the default colour quality.
+    ``colour_model`` (optional) is a model with the same ``qpos`` layout, typically
+    ``build_model(scene, VisualDetail.REDUCED)``, used for FAST colour renders; depth,
+    segmentation and FINE colour always come from ``model``. :meth:`for_scene` sets both up.
     """
 
     def __init__(
@@ -469,6 +522,7 @@ class SceneRenderer:
         camera: str = "third_person",
         robot: RobotSpec | None = None,
         quality: RenderQuality = RenderQuality.FAST,
+        colour_model: mujoco.MjModel | None = None,
     ):
         if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
             raise InvalidInputError(
@@ -486,24 +540,51 @@ class SceneRenderer:
         if key >= 0:
             mujoco.mj_resetDataKeyframe(model, self.data, key)
         mujoco.mj_forward(model, self.data)
-        self._renderers: dict[RenderQuality, mujoco.Renderer] = {}
+        if colour_model is not None and colour_model.nq != model.nq:
+            raise InvalidInputError(f"colour_model: nq {colour_model.nq} differs from the model's {model.nq}")
+        self._colour_model = colour_model
+        self._colour_data = mujoco.MjData(colour_model) if colour_model is not None else None
+        self._renderers: dict[str, mujoco.Renderer] = {}
         self._labels = segmentation_lut(model, self.robot)
         self._options = {Visibility.ALL: mujoco.MjvOption(), Visibility.OBJECT_ONLY: mujoco.MjvOption()}
         only = self._options[Visibility.OBJECT_ONLY]
         only.geomgroup[:] = 0
         only.geomgroup[GROUP_OBJECT] = 1
 
-    def _renderer(self, quality: RenderQuality) -> mujoco.Renderer:
-        renderer = self._renderers.get(quality)
+    @classmethod
+    def for_scene(
+        cls,
+        scene: Scene,
+        quality: RenderQuality = RenderQuality.FAST,
+        visual_detail: VisualDetail = VisualDetail.REDUCED,
+    ) -> SceneRenderer:
+        """A renderer of ``scene`` at its camera's size; FAST colour frames use robot meshes of
+        ``visual_detail`` (REDUCED: about twice as fast)."""
+        model = build_model(scene)
+        colour_model = build_model(scene, visual_detail) if visual_detail is not VisualDetail.FULL else None
+        camera = scene.camera
+        return cls(model, camera.width, camera.height, camera.name, scene.robot, quality, colour_model)
+
+    @staticmethod
+    def _flat(model: mujoco.MjModel) -> mujoco.MjModel:
+        flat = copy.copy(model)  # a deep copy (mj_copyModel); the caller's model is untouched
+        flat.vis.quality.offsamples = 0
+        flat.light_castshadow[:] = 0
+        return flat
+
+    def _renderer(self, kind: str) -> mujoco.Renderer:
+        """``exact_flat`` (depth, segmentation, FAST colour without a colour model),
+        ``colour_flat`` (FAST colour of the colour model), ``fine`` (FINE colour)."""
+        renderer = self._renderers.get(kind)
         if renderer is None:
-            if quality is RenderQuality.FAST:
-                model = copy.copy(self.model)  # a deep copy (mj_copyModel); the caller's model is untouched
-                model.vis.quality.offsamples = 0
-                model.light_castshadow[:] = 0
+            if kind == "exact_flat":
+                model = self._flat(self.model)
+            elif kind == "colour_flat":
+                model = self._flat(self._colour_model)
             else:
                 model = self.model
             renderer = mujoco.Renderer(model, self.height, self.width)
-            self._renderers[quality] = renderer
+            self._renderers[kind] = renderer
         return renderer
 
     # -- state -------------------------------------------------------------------------
@@ -522,9 +603,15 @@ class SceneRenderer:
         return camera_from_model(self.model, self.camera_name, self.width, self.height, data or self.data)
 
     # -- renders ----------------------------------------------------------------------
-    def _update(self, data, visibility: Visibility, quality: RenderQuality) -> mujoco.Renderer:
-        renderer = self._renderer(quality)
-        renderer.update_scene(data or self.data, camera=self.camera_name, scene_option=self._options[visibility])
+    def _update(self, data, visibility: Visibility, kind: str) -> mujoco.Renderer:
+        renderer = self._renderer(kind)
+        data = data or self.data
+        if kind == "colour_flat":  # same state, the colour model's own kinematics
+            self._colour_data.qpos[:] = data.qpos
+            mujoco.mj_kinematics(self._colour_model, self._colour_data)
+            mujoco.mj_camlight(self._colour_model, self._colour_data)
+            data = self._colour_data
+        renderer.update_scene(data, camera=self.camera_name, scene_option=self._options[visibility])
         return renderer
 
     def render_rgb(
@@ -534,11 +621,15 @@ class SceneRenderer:
         quality: RenderQuality | None = None,
     ) -> np.ndarray:
         """``(H, W, 3) uint8`` colour image (``quality`` default: the renderer's)."""
-        renderer = self._update(data, visibility, quality or self.quality)
-        return renderer.render().copy()
+        quality = quality or self.quality
+        if quality is RenderQuality.FINE:
+            kind = "fine"
+        else:
+            kind = "colour_flat" if self._colour_model is not None else "exact_flat"
+        return self._update(data, visibility, kind).render().copy()
 
     def _raw_depth(self, data, visibility: Visibility) -> np.ndarray:
-        renderer = self._update(data, visibility, RenderQuality.FAST)
+        renderer = self._update(data, visibility, "exact_flat")
         renderer.enable_depth_rendering()
         try:
             return renderer.render().astype(np.float32)
@@ -546,7 +637,7 @@ class SceneRenderer:
             renderer.disable_depth_rendering()
 
     def _raw_segmentation(self, data, visibility: Visibility) -> np.ndarray:
-        renderer = self._update(data, visibility, RenderQuality.FAST)
+        renderer = self._update(data, visibility, "exact_flat")
         renderer.enable_segmentation_rendering()
         try:
             raw = renderer.render()
@@ -658,7 +749,8 @@ def export_scene(
     spec = build_spec(scene)
     model = spec.compile()
     camera_spec = scene.camera
-    with SceneRenderer(model, camera_spec.width, camera_spec.height, camera_spec.name, scene.robot, quality) as renderer:
+    size = (camera_spec.width, camera_spec.height)
+    with SceneRenderer(model, *size, camera_spec.name, scene.robot, quality) as renderer:
         rgb = renderer.render_rgb()
         camera = renderer.camera()
     first_frame = write_png(out_dir / "first_frame.png", rgb)
@@ -710,6 +802,7 @@ __all__ = [
     "Visibility",
     "MeshAssets",
     "RenderQuality",
+    "VisualDetail",
     "RenderedFrame",
     "ExportedScene",
     "SceneRenderer",

@@ -256,7 +256,8 @@ class SeedanceVideoSource(VideoSource):
                         f"{what}: failed after {attempt + 1} attempts ({type(error).__name__}: {error})", status
                     ) from error
                 delay = min(self.config.backoff_s * 2.0**attempt, self.config.max_backoff_s)
-                log.warning("%s failed (%s); retry %d/%d in %.2f s", what, error, attempt + 1, self.config.max_retries, delay)
+                retries = self.config.max_retries
+                log.warning("%s failed (%s); retry %d/%d in %.2f s", what, error, attempt + 1, retries, delay)
                 self._sleep(delay)
                 attempt += 1
 
