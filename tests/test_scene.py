@@ -62,6 +62,7 @@ def test_scene_compiles_and_steps_one_second_without_warnings(name, user_mesh):
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM) >= 0
     has_support = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "support") >= 0
     assert has_support == (scene.object.support.kind is SupportKind.STAND)
+    assert scene.support == scene.object.support  # the paper placement rests on the object's own support
     assert model.body("object").mass[0] == pytest.approx(scene.object.mass)
     start = get_object_pose(model, data)
     steps = int(round(1.0 / model.opt.timestep))
@@ -215,6 +216,21 @@ def test_cli_scene(tmp_path, user_mesh):
     np.testing.assert_allclose(get_object_pose(model, data)[:3, 3], (1.3, 0.1, 0.5), atol=1e-9)
     assert model.geom("support").size[2] == pytest.approx((0.5 - 0.15) / 2)
     assert main(["scene", "--object-mesh", str(tmp_path / "missing.stl"), "--out", str(tmp_path / "x")]) == 2
+
+
+def test_support_follows_the_object_height():
+    chair = get_object("chair")
+    pose = chair.default_pose()
+    pose[2, 3] += 0.3  # a chair placed on a 0.3 m platform gets a stand of that height
+    support = Scene(chair, pose).support
+    assert support.kind is SupportKind.STAND and support.height == pytest.approx(0.3)
+    box = get_object("box")
+    pose = box.default_pose()
+    pose[2, 3] = box.bottom_offset  # the box put down on the floor
+    assert Scene(box, pose).support.kind is SupportKind.GROUND
+    pose[2, 3] = 0.1
+    with pytest.raises(Exception, match="below the floor"):
+        Scene(box, pose)
 
 
 def test_scene_validation():

@@ -12,7 +12,8 @@ pose, :class:`~genhoi.camera.CameraSpec`); :func:`build_spec` turns it into an `
 - ``object``: a free body (free joint ``object_joint``) with the object's mass and inertia at
   its centroid, primitive collision geoms ``object_collision_<i>`` (group 3, hidden in renders)
   and the visual mesh ``object_visual`` (group 2);
-- ``support``: a static body + box geom (the stand, group 0) when the object stands on one;
+- ``support``: a static body + box geom (the stand, group 0) when the object is above the floor
+  (:attr:`Scene.support`: the stand reaches up to the object's lowest point);
 - a fixed camera named ``CameraSpec.name`` looking at the robot–object midpoint;
 - keyframe ``initial`` = the scene's start state.
 
@@ -41,7 +42,7 @@ import numpy as np
 
 from .camera import MUJOCO_FROM_OPENCV, Camera, CameraSpec, intrinsics_from_fovy
 from .errors import InvalidInputError, ShapeError, UnknownNameError
-from .objects import ObjectModel, ShapeKind, SupportKind, get_object
+from .objects import ObjectModel, ShapeKind, Support, SupportKind, get_object
 from .robot import RobotSpec, g1_spec
 from .trajectory import atomic_write
 
@@ -52,6 +53,8 @@ OBJECT_VISUAL_GEOM = "object_visual"
 SUPPORT_BODY = "support"
 FLOOR_GEOM = "floor"
 INITIAL_KEYFRAME = "initial"
+#: an object whose lowest point is within this height of the floor rests on the ground (m)
+SUPPORT_TOLERANCE = 0.01
 
 #: geom groups: 0 floor/support, 1 robot visuals (MJCF), 2 object visuals, 3 collision shapes
 GROUP_ENVIRONMENT, GROUP_ROBOT, GROUP_OBJECT, GROUP_COLLISION = 0, 1, 2, 3
@@ -136,6 +139,7 @@ class Scene:
         qpos = qpos.copy()
         qpos[3:7] /= np.linalg.norm(qpos[3:7])
         self.robot_qpos = qpos
+        self.support  # validates the height: raises if the object would sink into the floor
 
     @classmethod
     def default(
@@ -156,6 +160,23 @@ class Scene:
     ) -> Scene:
         """Like :meth:`default` for any object model."""
         return cls(model, model.default_pose(distance), CameraSpec(azimuth_deg=azimuth_deg, **camera_fields))
+
+    @property
+    def support(self) -> Support:
+        """What the object rests on at :attr:`object_pose`: the ground when its lowest point is
+        within 1 cm of it, otherwise a box stand reaching up to that point (the object's own
+        stand size, or 80 % of its footprint). Raises if the object would sink into the floor."""
+        vertices = np.asarray(self.object.mesh.vertices) @ self.object_pose[:3, :3].T + self.object_pose[:3, 3]
+        lowest = float(vertices[:, 2].min())
+        if lowest < -SUPPORT_TOLERANCE:
+            raise InvalidInputError(f"object_pose: the object's lowest point is {-lowest:.3f} m below the floor")
+        if lowest <= SUPPORT_TOLERANCE:
+            return Support.ground()
+        size = self.object.support.size
+        if self.object.support.kind is not SupportKind.STAND:
+            footprint = self.object.mesh.extents[:2] * 0.8
+            size = (float(footprint[0]), float(footprint[1]))
+        return Support.stand(lowest, size)
 
     @property
     def look_at_point(self) -> np.ndarray:
@@ -334,7 +355,7 @@ def _add_environment(spec: mujoco.MjSpec, robot: RobotSpec, camera: CameraSpec, 
     target = look_at
     spec.worldbody.add_light(
         name="sun", type=mujoco.mjtLightType.mjLIGHT_SPOT, pos=[target[0] + 1.2, target[1] - 1.0, 6.0],
-        dir=[-1.2, 1.0, -(6.0 - target[2])], cutoff=65.0, exponent=1.0,
+        dir=[-1.2, 1.0, -(6.0 - target[2])], cutoff=80.0, exponent=1.0,
         diffuse=[0.7, 0.7, 0.7], specular=[0.15, 0.15, 0.15], castshadow=True,
     )  # fmt: skip
     spec.worldbody.add_light(
@@ -362,7 +383,7 @@ def _quat(rotation: np.ndarray) -> list[float]:
 
 
 def _add_support(spec: mujoco.MjSpec, scene: Scene) -> None:
-    support = scene.object.support
+    support = scene.support
     if support.kind is not SupportKind.STAND:
         return
     center = scene.object_pose[:3, 3]
