@@ -242,6 +242,7 @@ def test_client_errors_are_not_retried(server):
     "create_body, get_body",
     [
         (b'{"no_id": true}', None),  # create answer without a task id
+        (b"<html>gateway says hello</html>", None),  # not JSON at all
         (None, b'{"id": "cgt-2026-abc"}'),  # task record without a status
         (None, b'{"id": "cgt-2026-abc", "status": "succeeded", "content": {}}'),  # success without a URL
         (None, b'{"id": "cgt-2026-abc", "status": "exploded"}'),  # unknown status
