@@ -218,6 +218,24 @@ def test_cli_scene(tmp_path, user_mesh):
     assert main(["scene", "--object-mesh", str(tmp_path / "missing.stl"), "--out", str(tmp_path / "x")]) == 2
 
 
+def test_feet_touch_the_floor_through_the_mjcf_pairs_once():
+    scene = Scene.default("box")
+    model = build_model(scene)
+    data = mujoco.MjData(model)
+    data.qpos[2] -= 0.003  # press the feet 3 mm into the floor
+    mujoco.mj_forward(model, data)
+    floor = model.geom(FLOOR_GEOM).id
+    counts: dict[int, int] = {}
+    for contact in data.contact[: data.ncon]:
+        other = contact.geom2 if contact.geom1 == floor else contact.geom1
+        assert floor in (contact.geom1, contact.geom2)
+        counts[other] = counts.get(other, 0) + 1
+    names = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in counts}
+    assert names and all("foot" in name for name in names)
+    assert max(counts.values()) <= 2  # a capsule on a plane: 2 points, not duplicated by default contacts
+    assert model.npair == 14
+
+
 def test_support_follows_the_object_height():
     chair = get_object("chair")
     pose = chair.default_pose()

@@ -5,9 +5,9 @@ pose, :class:`~genhoi.camera.CameraSpec`); :func:`build_spec` turns it into an `
 
 - the G1 from the vendored MJCF (its spec is the base of the scene, so every robot name —
   bodies, joints, ``left_palm``/``right_palm`` sites, actuators — is kept unprefixed);
-- ``floor``: an infinite plane (the G1's foot–floor contact pairs reference it; the feet's
-  *default* contacts with the world are excluded so each foot point touches the floor once,
-  through its tuned pair — the rest of the robot, e.g. a kneeling knee, collides normally);
+- ``floor``: an infinite plane (the G1's explicit foot–floor contact pairs reference it; MuJoCo
+  then generates those geom pairs once, through the tuned pairs — measured: 24 foot contacts
+  either way — and the rest of the robot, e.g. a kneeling knee, collides with it normally);
 - lights and a sky;
 - ``object``: a free body (free joint ``object_joint``) with the object's mass and inertia at
   its centroid, primitive collision geoms ``object_collision_<i>`` (group 3, hidden in renders)
@@ -61,10 +61,6 @@ GROUP_ENVIRONMENT, GROUP_ROBOT, GROUP_OBJECT, GROUP_COLLISION = 0, 1, 2, 3
 
 #: the robot's hand bodies (their geoms are the rubber hand + wrist yaw link)
 HAND_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link")
-
-#: robot bodies whose default contacts with the world (floor) are excluded: the MJCF's explicit
-#: foot–floor pairs handle them.
-FOOT_BODIES = ("left_ankle_roll_link", "right_ankle_roll_link")
 
 
 class SegmentLabel(enum.IntEnum):
@@ -362,9 +358,6 @@ def _add_environment(spec: mujoco.MjSpec, robot: RobotSpec, camera: CameraSpec, 
         name="fill", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[0.0, 0.0, 5.0], dir=[-0.4, -0.3, -1.0],
         diffuse=[0.3, 0.3, 0.3], specular=[0.0, 0.0, 0.0], castshadow=False,
     )  # fmt: skip
-    for body in FOOT_BODIES:
-        if spec.body(body) is not None:
-            spec.add_exclude(bodyname1="world", bodyname2=body)
 
 
 def _yaw_matrix(pose: np.ndarray) -> np.ndarray:
