@@ -206,8 +206,9 @@ def test_cli_scene(tmp_path, user_mesh):
     mujoco.mj_forward(model, data)
     assert get_object_pose(model, data)[0, 3] == pytest.approx(1.2)
     mesh_path = tmp_path / "cube.stl"
-    trimesh.creation.box(extents=(0.2, 0.25, 0.3)).export(mesh_path)
-    args = ["scene", "--object-mesh", str(mesh_path), "--object-position", "1.3", "0.1", "0.5"]
+    trimesh.creation.box(extents=(200.0, 250.0, 300.0)).export(mesh_path)  # millimetres
+    args = ["scene", "--object-mesh", str(mesh_path), "--mesh-scale", "0.001"]
+    args += ["--object-position", "1.3", "0.1", "0.5"]
     args += ["--out", str(tmp_path / "m")]
     assert main(args) == 0
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "m" / "scene.xml"))

@@ -29,7 +29,9 @@ def _scene(args: argparse.Namespace) -> int:
     from .scene import MeshAssets, Scene, export_scene
 
     if args.object_mesh:
-        model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
+        model = ObjectModel.from_mesh_file(
+            args.object_mesh, position=args.object_position, mass=args.mass, scale=args.mesh_scale
+        )
     else:
         model = get_object(args.object)
     pose = model.default_pose(args.distance)
@@ -57,8 +59,10 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
                        help="world position of the object centroid (m); default: the paper placement")
     scene.add_argument("--mass", type=float, default=2.0, help="mass of a --object-mesh object (kg)")
+    scene.add_argument("--mesh-scale", type=float, default=1.0, help="scale of --object-mesh to metres (mm: 0.001)")
     scene.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
-    scene.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg; 0 = facing the robot)")
+    scene.add_argument("--azimuth", type=float, default=30.0,
+                       help="camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, 180 = behind")
     scene.add_argument("--elevation", type=float, default=20.0, help="camera elevation (deg)")
     scene.add_argument("--camera-distance", type=float, default=3.5, help="camera distance to the look-at point (m)")
     scene.add_argument("--mesh-assets", choices=("reference", "copy"), default="reference",
