@@ -62,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--mesh-scale", type=float, default=1.0, help="scale of --object-mesh to metres (mm: 0.001)")
     scene.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
     scene.add_argument("--azimuth", type=float, default=30.0,
-                       help="camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, 180 = behind")
+                       help="camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, "
+                       "180 = behind it")
     scene.add_argument("--elevation", type=float, default=20.0, help="camera elevation (deg)")
     scene.add_argument("--camera-distance", type=float, default=3.5, help="camera distance to the look-at point (m)")
     scene.add_argument("--mesh-assets", choices=("reference", "copy"), default="reference",
