@@ -135,6 +135,7 @@ def test_rollout_round_trips_through_npz(lift_rollouts, tmp_path):
     np.testing.assert_array_equal(loaded.qpos, rollout.qpos)
     np.testing.assert_array_equal(loaded.hand_object_contact, rollout.hand_object_contact)
     assert loaded.controller == "assisted" and loaded.fell == rollout.fell
+    assert loaded.config == rollout.config and "joint_kp" in loaded.config
 
 
 def test_policy_metadata_and_standing(robot, empty_scene):
@@ -215,3 +216,19 @@ def test_root_tracking_law_works_in_the_pelvis_yaw_frame():
     # far away: clipped to max_speed along the error direction
     linear, _ = law.command(zero, 0.0, np.array([3.0, 4.0, 0.0]), 0.0, zero, 0.0, ranges, np.zeros(3), 0.02)
     np.testing.assert_allclose(linear, [0.6, 0.8], atol=1e-12)
+
+
+@pytest.mark.parametrize("object_name", ["box", "cylinder"])
+def test_controllers_run_on_the_scene_module_models(robot, object_name):
+    from genhoi.objects import get_object
+    from genhoi.scene import Scene, build_model
+
+    scene = Scene.default(object_name)
+    model = build_model(scene)
+    bindings = SceneBindings.of(model, robot.spec)
+    assert hand_object_collision_enabled(model, bindings)
+    support = get_object(object_name).support.height
+    rollout = get_controller("assisted").run(model, standing(robot, seconds=0.5), support, duration_s=0.5)
+    assert not rollout.fell
+    assert np.abs(rollout.object_lift_height).max() < 0.005  # resting on its support
+    np.testing.assert_allclose(rollout.object_pose[-1, :3], scene.object_pose[:3, 3], atol=0.005)

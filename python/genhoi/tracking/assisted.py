@@ -25,12 +25,14 @@ GRAVITY = 9.81
 
 def _g1_joint_gains() -> tuple[np.ndarray, np.ndarray]:
     """Default PD gains for the 29 G1 joints (N·m/rad, N·m·s/rad), by group:
-    legs hip/knee 300/10, ankles 120/4, waist 300/10, shoulders/elbows 150/5, wrist roll 40/1,
-    wrist pitch/yaw 20/0.5 (their motors saturate at 5 N·m)."""
+    legs hip/knee 300/10, ankles 120/4, waist 300/10, shoulders/elbows 300/10, wrist roll 80/2,
+    wrist pitch/yaw 40/1 (their motors saturate at 5 N·m). Stiff arms keep the hands within a
+    few centimetres of their targets while they squeeze and lift a 2–4 kg object; the motors'
+    ``ctrlrange`` (25 N·m at the shoulders) is the real limit."""
     leg = [300, 300, 300, 300, 120, 120]
-    arm = [150, 150, 150, 150, 40, 20, 20]
+    arm = [300, 300, 300, 300, 80, 40, 40]
     kp = np.array(leg + leg + [300, 300, 300] + arm + arm, dtype=float)
-    kd = np.array([10, 10, 10, 10, 4, 4] * 2 + [10, 10, 10] + [5, 5, 5, 5, 1, 0.5, 0.5] * 2, dtype=float)
+    kd = np.array([10, 10, 10, 10, 4, 4] * 2 + [10, 10, 10] + [10, 10, 10, 10, 2, 1, 1] * 2, dtype=float)
     return kp, kd
 
 

@@ -20,7 +20,8 @@ class Controller(ABC):
 
     Implementations take a compiled ``mujoco.MjModel`` holding the robot (and optionally a free
     body named ``object``), never modify it (they simulate a copy), and are deterministic for a
-    given ``seed``.
+    given ``seed``. An instance runs one rollout at a time (it keeps the run's state); use one
+    instance per thread or process.
     """
 
     #: registry name

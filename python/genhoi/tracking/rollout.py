@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -120,6 +121,7 @@ class Rollout:
             "timestep": self.timestep,
             "control_hz": self.control_hz,
             "wall_time_s": self.wall_time_s,
+            "config_json": json.dumps(self.config),
         }
 
         def write(tmp: Path) -> None:
@@ -145,6 +147,7 @@ class Rollout:
                     timestep=float(data["timestep"]),
                     control_hz=float(data["control_hz"]),
                     wall_time_s=float(data["wall_time_s"]),
+                    config=json.loads(str(data["config_json"])),
                 )
         except (OSError, KeyError, ValueError) as error:
             raise FileFormatError(f"path: {path} is not a genhoi rollout ({error})") from error
