@@ -13,6 +13,14 @@ is held at [π, π] while the command is below 0.01 (restarting from [0, π] whe
 Joint targets are ``q_default + 0.25 · action`` (action clipped to ±100), tracked at the physics
 rate by ``τ = kp (q_target − q) − kd q̇`` (kp, kd from the ONNX metadata) through the model's
 motors, clipped to their ``ctrlrange``. The policy runs at 50 Hz, physics at 200 Hz.
+
+Measured on the vendored G1 (``benches/bench_tracking.py``): with the arms raised forward
+(hands ahead of the chest) and the waist pitched 0.2 rad it follows a 2 m straight root path and
+stops without falling in 10/10 seeded trials, mean horizontal root error about 0.09 m (0.27 m
+at most while walking, 0.03 m after stopping). Its limits: the policy was trained with the arms
+at their defaults, so side-stepping degrades with the arms forward, and it falls within ~2 s
+when the arms are stretched far forward (elbows straight, hands ~0.45 m ahead) or when squeezing
+an object in front of it; use the ``assisted`` controller for those motions.
 """
 
 from __future__ import annotations
