@@ -19,8 +19,9 @@ Measured on the vendored G1 (``benches/bench_tracking.py``): with the arms raise
 stops without falling in 10/10 seeded trials, mean horizontal root error about 0.09 m (0.27 m
 at most while walking, 0.03 m after stopping). Its limits: the policy was trained with the arms
 at their defaults, so side-stepping degrades with the arms forward, and it falls within ~2 s
-when the arms are stretched far forward (elbows straight, hands ~0.45 m ahead) or when squeezing
-an object in front of it; use the ``assisted`` controller for those motions.
+when the arms are stretched far forward (elbows straight, hands ~0.45 m ahead), and within
+3–4 s in the tests' scripted squeeze-and-lift arm motion (with or without the box); use the
+``assisted`` controller for those motions.
 """
 
 from __future__ import annotations
