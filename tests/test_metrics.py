@@ -110,3 +110,14 @@ def test_evaluate_collects_everything():
     assert evaluation.max_lift_height_m == pytest.approx(0.06)
     assert not evaluation.fell and evaluation.object_drops == 0
     assert evaluation.to_dict()["root"]["max_m"] == 0.0
+
+
+def test_centroid_measure_counts_an_object_tipped_up_on_one_side():
+    # the lowest point stays on the support (a table tipped up by its near edge) while the
+    # centroid rises 5 cm for 1.5 s
+    rollout = synthetic(np.zeros(300))
+    rollout.object_pose[100:251, 2] += 0.05
+    assert not metrics.is_success(rollout)
+    assert metrics.is_success(rollout, measure=metrics.LiftMeasure.CENTROID)
+    evaluation = metrics.evaluate(rollout, measure=metrics.LiftMeasure.CENTROID)
+    assert evaluation.lift_duration_s == pytest.approx(1.5) and evaluation.max_lift_height_m == pytest.approx(0.05)

@@ -1,7 +1,10 @@
 """Evaluation of a :class:`~genhoi.tracking.rollout.Rollout` (paper Sec. IV-A).
 
 - **success**: the object's lowest point stays at least ``lift_threshold_m`` (3 cm) above its
-  support for at least ``min_lift_duration_s`` (1 s) *continuously*, as in the paper.
+  support for at least ``min_lift_duration_s`` (1 s) *continuously*, as in the paper ("lifted
+  above the supporting surface for at least 1 s"). :class:`LiftMeasure` ``CENTROID`` measures
+  instead how far the object's centroid rose above its start (for objects lifted by one side
+  that keep touching the ground, e.g. a table tipped up by its near edge).
 - **lift duration**: the longest such continuous interval (s).
 - **hand–contact point error**: the sum over both hands of the distance from the hand contact
   frame to its true contact point at the contact time (m).
@@ -27,6 +30,22 @@ LIFT_THRESHOLD_M = 0.03
 MIN_LIFT_DURATION_S = 1.0
 
 
+class LiftMeasure(enum.Enum):
+    """What "lifted" measures."""
+
+    #: the object's lowest point above its support surface (default; the paper's criterion)
+    LOWEST_POINT = "lowest_point"
+    #: the object's centroid above its starting height
+    CENTROID = "centroid"
+
+
+def lift_heights(rollout: Rollout, measure: LiftMeasure = LiftMeasure.LOWEST_POINT) -> np.ndarray:
+    """``(T,)`` lift of the object (m) by ``measure``."""
+    if measure is LiftMeasure.CENTROID:
+        return rollout.object_centroid_rise
+    return rollout.object_lift_height
+
+
 class PointFrame(enum.Enum):
     """Frame in which contact points are given."""
 
@@ -49,10 +68,14 @@ class Interval:
         return self.end_s - self.start_s
 
 
-def lifted_intervals(rollout: Rollout, lift_threshold_m: float = LIFT_THRESHOLD_M) -> list[Interval]:
-    """Maximal runs of records with the object lifted ≥ ``lift_threshold_m`` above its support.
+def lifted_intervals(
+    rollout: Rollout,
+    lift_threshold_m: float = LIFT_THRESHOLD_M,
+    measure: LiftMeasure = LiftMeasure.LOWEST_POINT,
+) -> list[Interval]:
+    """Maximal runs of records with the object lifted ≥ ``lift_threshold_m`` (by ``measure``).
     A run of records ``i..j`` lasts ``times[j] − times[i]`` (a single record lasts 0 s)."""
-    lifted = rollout.object_lift_height >= lift_threshold_m
+    lifted = lift_heights(rollout, measure) >= lift_threshold_m
     intervals = []
     index = 0
     count = len(lifted)
@@ -68,24 +91,34 @@ def lifted_intervals(rollout: Rollout, lift_threshold_m: float = LIFT_THRESHOLD_
     return intervals
 
 
-def lift_duration(rollout: Rollout, lift_threshold_m: float = LIFT_THRESHOLD_M) -> float:
+def lift_duration(
+    rollout: Rollout,
+    lift_threshold_m: float = LIFT_THRESHOLD_M,
+    measure: LiftMeasure = LiftMeasure.LOWEST_POINT,
+) -> float:
     """Longest continuous time the object stays lifted ≥ ``lift_threshold_m`` (s)."""
-    return max((interval.duration_s for interval in lifted_intervals(rollout, lift_threshold_m)), default=0.0)
+    intervals = lifted_intervals(rollout, lift_threshold_m, measure)
+    return max((interval.duration_s for interval in intervals), default=0.0)
 
 
 def is_success(
     rollout: Rollout,
     lift_threshold_m: float = LIFT_THRESHOLD_M,
     min_lift_duration_s: float = MIN_LIFT_DURATION_S,
+    measure: LiftMeasure = LiftMeasure.LOWEST_POINT,
 ) -> bool:
     """The paper's success: lifted ≥ 3 cm above the support for ≥ 1 s continuously."""
-    return lift_duration(rollout, lift_threshold_m) >= min_lift_duration_s - 1e-9
+    return lift_duration(rollout, lift_threshold_m, measure) >= min_lift_duration_s - 1e-9
 
 
-def object_drops(rollout: Rollout, lift_threshold_m: float = LIFT_THRESHOLD_M) -> int:
+def object_drops(
+    rollout: Rollout,
+    lift_threshold_m: float = LIFT_THRESHOLD_M,
+    measure: LiftMeasure = LiftMeasure.LOWEST_POINT,
+) -> int:
     """Lifted intervals ending before the rollout ends with neither hand on the object."""
     drops = 0
-    for interval in lifted_intervals(rollout, lift_threshold_m):
+    for interval in lifted_intervals(rollout, lift_threshold_m, measure):
         if interval.end_index == len(rollout.times) - 1:
             continue
         if not rollout.hand_object_contact[interval.end_index].any():
@@ -161,7 +194,7 @@ class Evaluation:
     Attributes:
         success: the paper's success criterion.
         lift_duration_s: longest continuous lift (s).
-        max_lift_height_m: highest lift of the object's lowest point above its support (m).
+        max_lift_height_m: highest lift of the object (by the measure used) (m).
         hand_contact_error_m: hand–contact point error (m), or ``None`` without true contacts.
         contact_time_s: the time at which it was measured (s), or ``None``.
         root: root tracking error statistics.
@@ -189,6 +222,7 @@ def evaluate(
     frame: PointFrame = PointFrame.WORLD,
     lift_threshold_m: float = LIFT_THRESHOLD_M,
     min_lift_duration_s: float = MIN_LIFT_DURATION_S,
+    measure: LiftMeasure = LiftMeasure.LOWEST_POINT,
 ) -> Evaluation:
     """All metrics. Without ``contact_time_s`` the contact error is measured at the first time
     both hands touch the object (or at the end of the rollout if they never do)."""
@@ -199,22 +233,24 @@ def evaluate(
             if contact_time_s is None:
                 contact_time_s = rollout.duration
         error = hand_contact_error(rollout, contact_points, contact_time_s, frame)
-    duration = lift_duration(rollout, lift_threshold_m)
+    duration = lift_duration(rollout, lift_threshold_m, measure)
     return Evaluation(
         success=duration >= min_lift_duration_s - 1e-9,
         lift_duration_s=duration,
-        max_lift_height_m=float(rollout.object_lift_height.max()),
+        max_lift_height_m=float(lift_heights(rollout, measure).max()),
         hand_contact_error_m=error,
         contact_time_s=None if contact_time_s is None else float(contact_time_s),
         root=root_tracking_error(rollout),
         fell=rollout.fell,
-        object_drops=object_drops(rollout, lift_threshold_m),
+        object_drops=object_drops(rollout, lift_threshold_m, measure),
     )
 
 
 __all__ = [
     "LIFT_THRESHOLD_M",
     "MIN_LIFT_DURATION_S",
+    "LiftMeasure",
+    "lift_heights",
     "PointFrame",
     "Interval",
     "lifted_intervals",

@@ -105,6 +105,12 @@ class Rollout:
         return self.object_lowest_height - self.object_support_height
 
     @property
+    def object_centroid_rise(self) -> np.ndarray:
+        """``(T,)`` height of the object's body origin (its centroid, for scene-module objects)
+        above where it started (m)."""
+        return self.object_pose[:, 2] - self.object_pose[0, 2]
+
+    @property
     def real_time_factor(self) -> float:
         """Simulated seconds per wall-clock second."""
         return self.duration / self.wall_time_s if self.wall_time_s > 0 else float("inf")
