@@ -21,7 +21,7 @@ from genhoi.tracking import (
 from genhoi.tracking.policy import G1_POLICY_DEFAULT_ANGLES, PolicyModel
 from genhoi.tracking.reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_quat
 
-from tracking_scene import SUPPORT_TOP, build_scene, grasp_trajectory
+from tracking_scene import SUPPORT_TOP, build_scene, grasp_trajectory, squat_trajectory
 
 
 @pytest.fixture(scope="module")
@@ -91,6 +91,15 @@ def test_assisted_stands_still_and_follows_a_shifted_root(robot, empty_scene):
     assert abs(rollout.qpos[-1, 1] - 0.3) < 0.02
     assert np.linalg.norm(rollout.root_error, axis=1).max() < 0.03
     assert np.abs(rollout.qpos[:, 7:] - rollout.reference_qpos[:, 7:]).max() < 0.05
+
+
+def test_assisted_follows_a_squat(robot, empty_scene):
+    trajectory = squat_trajectory(robot, drop=0.2, seconds=1.0)
+    rollout = get_controller("assisted").run(empty_scene, trajectory, 0.0, duration_s=1.5)
+    assert not rollout.fell
+    assert np.linalg.norm(rollout.root_error, axis=1).max() < 0.015
+    assert abs(rollout.qpos[-1, 2] - (robot.spec.standing_height - 0.2)) < 0.01
+    assert np.abs(rollout.qpos[:, 7:] - rollout.reference_qpos[:, 7:]).max() < 0.03
 
 
 @pytest.fixture(scope="module")

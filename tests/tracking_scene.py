@@ -99,3 +99,31 @@ def grasp_trajectory(robot: genhoi.Robot, release_at_s: float | None = None, fps
             q = smooth(q, poses["open_lifted"], (t - release_at_s) / 0.3)
         frames.append(q)
     return genhoi.Trajectory(np.array(frames), fps=fps), poses
+
+
+def squat_trajectory(robot: genhoi.Robot, drop: float = 0.2, seconds: float = 1.5, fps: float = 30.0):
+    """Standing → squatting with the pelvis ``drop`` m lower, feet flat and fixed on the floor:
+    each frame bends hip pitch −a, knee 2a, ankle pitch −a with ``a`` solved (bisection) so the
+    ankle stays at its standing height, and shifts the root so it stays above the same spot."""
+    from scipy.optimize import brentq
+
+    base = robot.default_qpos()
+    ankle = ["left_ankle_roll_link"]
+    foot = robot.forward_kinematics(base, ankle)[0, :3, 3]
+
+    def pose(depth: float, bend: float) -> np.ndarray:
+        q = base.copy()
+        q[2] -= depth
+        for offset in (0, 6):
+            q[7 + offset + 0], q[7 + offset + 3], q[7 + offset + 4] = -bend, 2 * bend, -bend
+        return q
+
+    frames = []
+    for t in np.arange(int(seconds * fps) + 1) / fps:
+        s = min(t / seconds, 1.0)
+        depth = drop * s * s * (3 - 2 * s)
+        bend = brentq(lambda a, d=depth: robot.forward_kinematics(pose(d, a), ankle)[0, 2, 3] - foot[2], 0.0, 1.5)
+        q = pose(depth, bend)
+        q[0] -= robot.forward_kinematics(q, ankle)[0, 0, 3] - foot[0]
+        frames.append(q)
+    return genhoi.Trajectory(np.array(frames), fps=fps)
