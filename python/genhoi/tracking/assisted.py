@@ -25,14 +25,18 @@ GRAVITY = 9.81
 
 def _g1_joint_gains() -> tuple[np.ndarray, np.ndarray]:
     """Default PD gains for the 29 G1 joints (N·m/rad, N·m·s/rad), by group:
-    legs hip/knee 300/10, ankles 120/4, waist 300/10, shoulders/elbows 300/10, wrist roll 80/2,
-    wrist pitch/yaw 40/1 (their motors saturate at 5 N·m). Stiff arms keep the hands within a
-    few centimetres of their targets while they squeeze and lift a 2–4 kg object; the motors'
-    ``ctrlrange`` (25 N·m at the shoulders) is the real limit."""
+    legs hip/knee 300/10, ankles 120/4, waist 300/10, shoulders/elbows 250/5, wrist roll 80/2,
+    wrist pitch/yaw 40/1 (their motors saturate at 5 N·m); the motors' ``ctrlrange`` (25 N·m at
+    the shoulders) is the real limit.
+
+    The arm damping is deliberately low: the damping is explicit, and against a squeezed object
+    the hand's effective inertia is small, so shoulder/elbow damping of 10 made the hand–object
+    normal force chatter between 0 and 80 N and the scripted box squeeze-and-lift (tests) failed
+    in 5 of 6 grip variants; 250/5 lifted in 5 of 6 (the sixth lifted 2.4 cm)."""
     leg = [300, 300, 300, 300, 120, 120]
-    arm = [300, 300, 300, 300, 80, 40, 40]
+    arm = [250, 250, 250, 250, 80, 40, 40]
     kp = np.array(leg + leg + [300, 300, 300] + arm + arm, dtype=float)
-    kd = np.array([10, 10, 10, 10, 4, 4] * 2 + [10, 10, 10] + [10, 10, 10, 10, 2, 1, 1] * 2, dtype=float)
+    kd = np.array([10, 10, 10, 10, 4, 4] * 2 + [10, 10, 10] + [5, 5, 5, 5, 2, 1, 1] * 2, dtype=float)
     return kp, kd
 
 
