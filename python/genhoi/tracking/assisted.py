@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from .controller import register_controller
-from .reference import RootNoise, quat_conjugate, quat_multiply, quat_to_rotvec, yaw_quat
+from .reference import RootNoise, quat_multiply, yaw_quat
 from .simulation import LoopContext, SimulatedController
 
 GRAVITY = 9.81
@@ -137,10 +137,9 @@ class AssistedController(SimulatedController):
         target_position[:, :2] += offsets[:, :2]
         target_quat = quat_multiply(yaw_quat(offsets[:, 2]), reference.qpos[:, 3:7])
         self._target_position = target_position
-        self._target_quat = target_quat
+        self._target_quat = np.ascontiguousarray(target_quat)
         self._weight = np.array([0.0, 0.0, self.root_gains.weight_support * context.bindings.robot_mass * GRAVITY])
-        self._force = np.zeros(3)
-        self._torque = np.zeros(3)
+        self._error = np.zeros(3)
 
     def control(self, context: LoopContext, step: int) -> None:
         model, data, b, reference = context.model, context.data, context.bindings, context.reference
@@ -165,7 +164,8 @@ class AssistedController(SimulatedController):
             + gains.position_damping * (reference.root_velocity[step] - velocity)
             + self._weight
         )
-        error = quat_to_rotvec(quat_multiply(self._target_quat[step], quat_conjugate(quat)))
+        mujoco.mju_subQuat(self._error, self._target_quat[step], quat)  # current · exp(error) = target
+        error = rotation @ self._error  # body → world frame
         torque = gains.orientation_stiffness * error + gains.orientation_damping * (
             reference.root_angular_velocity[step] - angular
         )
