@@ -92,7 +92,7 @@ class AssistedController(SimulatedController):
     joint_kd: np.ndarray | None = None
     root_gains: RootSpringGains = field(default_factory=RootSpringGains)
     root_noise: RootNoise = field(default_factory=RootNoise)
-    hold_s: float = 1.5
+    hold_s: float = 2.0
     record_hz: float = 100.0
     stop_on_fall: bool = True
 

@@ -227,7 +227,7 @@ class PolicyController(SimulatedController):
     upper_body_gain_scale: float = 2.0
     upper_body_gravity: bool = True
     upper_body_observation: UpperBodyObservation = UpperBodyObservation.REAL
-    hold_s: float = 1.5
+    hold_s: float = 2.0
     record_hz: float = 100.0
     stop_on_fall: bool = True
 

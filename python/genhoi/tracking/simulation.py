@@ -95,7 +95,7 @@ class SimulatedController(Controller):
     #: rate of the controller's decisions (Hz), reported in the rollout
     control_hz: float = 500.0
 
-    def __init__(self, *, hold_s: float = 1.5, record_hz: float = 100.0, stop_on_fall: bool = True):
+    def __init__(self, *, hold_s: float = 2.0, record_hz: float = 100.0, stop_on_fall: bool = True):
         if hold_s < 0 or record_hz <= 0:
             raise InvalidInputError(f"hold_s, record_hz: need hold_s >= 0 and record_hz > 0, got {hold_s}, {record_hz}")
         self.hold_s = float(hold_s)
