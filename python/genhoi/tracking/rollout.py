@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -104,6 +105,12 @@ class Rollout:
         return self.object_lowest_height - self.object_support_height
 
     @property
+    def object_centroid_rise(self) -> np.ndarray:
+        """``(T,)`` height of the object's body origin (its centroid, for scene-module objects)
+        above where it started (m)."""
+        return self.object_pose[:, 2] - self.object_pose[0, 2]
+
+    @property
     def real_time_factor(self) -> float:
         """Simulated seconds per wall-clock second."""
         return self.duration / self.wall_time_s if self.wall_time_s > 0 else float("inf")
@@ -120,6 +127,7 @@ class Rollout:
             "timestep": self.timestep,
             "control_hz": self.control_hz,
             "wall_time_s": self.wall_time_s,
+            "config_json": json.dumps(self.config),
         }
 
         def write(tmp: Path) -> None:
@@ -145,6 +153,7 @@ class Rollout:
                     timestep=float(data["timestep"]),
                     control_hz=float(data["control_hz"]),
                     wall_time_s=float(data["wall_time_s"]),
+                    config=json.loads(str(data["config_json"])),
                 )
         except (OSError, KeyError, ValueError) as error:
             raise FileFormatError(f"path: {path} is not a genhoi rollout ({error})") from error
