@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from .controller import register_controller
-from .reference import RootNoise, quat_conjugate, quat_multiply, quat_to_rotvec, yaw_quat
+from .reference import RootNoise, quat_multiply, yaw_quat
 from .simulation import LoopContext, SimulatedController
 
 GRAVITY = 9.81
@@ -25,12 +25,18 @@ GRAVITY = 9.81
 
 def _g1_joint_gains() -> tuple[np.ndarray, np.ndarray]:
     """Default PD gains for the 29 G1 joints (N·m/rad, N·m·s/rad), by group:
-    legs hip/knee 300/10, ankles 120/4, waist 300/10, shoulders/elbows 150/5, wrist roll 40/1,
-    wrist pitch/yaw 20/0.5 (their motors saturate at 5 N·m)."""
+    legs hip/knee 300/10, ankles 120/4, waist 300/10, shoulders/elbows 250/5, wrist roll 80/2,
+    wrist pitch/yaw 40/1 (their motors saturate at 5 N·m); the motors' ``ctrlrange`` (25 N·m at
+    the shoulders) is the real limit.
+
+    The arm damping is deliberately low: the damping is explicit, and against a squeezed object
+    the hand's effective inertia is small, so shoulder/elbow damping of 10 made the hand–object
+    normal force chatter between 0 and 80 N and the scripted box squeeze-and-lift (tests) failed
+    in 5 of 6 grip variants; 250/5 lifted in 5 of 6 (the sixth lifted 2.4 cm)."""
     leg = [300, 300, 300, 300, 120, 120]
-    arm = [150, 150, 150, 150, 40, 20, 20]
+    arm = [250, 250, 250, 250, 80, 40, 40]
     kp = np.array(leg + leg + [300, 300, 300] + arm + arm, dtype=float)
-    kd = np.array([10, 10, 10, 10, 4, 4] * 2 + [10, 10, 10] + [5, 5, 5, 5, 1, 0.5, 0.5] * 2, dtype=float)
+    kd = np.array([10, 10, 10, 10, 4, 4] * 2 + [10, 10, 10] + [5, 5, 5, 5, 2, 1, 1] * 2, dtype=float)
     return kp, kd
 
 
@@ -86,7 +92,7 @@ class AssistedController(SimulatedController):
     joint_kd: np.ndarray | None = None
     root_gains: RootSpringGains = field(default_factory=RootSpringGains)
     root_noise: RootNoise = field(default_factory=RootNoise)
-    hold_s: float = 1.5
+    hold_s: float = 2.0
     record_hz: float = 100.0
     stop_on_fall: bool = True
 
@@ -131,10 +137,9 @@ class AssistedController(SimulatedController):
         target_position[:, :2] += offsets[:, :2]
         target_quat = quat_multiply(yaw_quat(offsets[:, 2]), reference.qpos[:, 3:7])
         self._target_position = target_position
-        self._target_quat = target_quat
+        self._target_quat = np.ascontiguousarray(target_quat)
         self._weight = np.array([0.0, 0.0, self.root_gains.weight_support * context.bindings.robot_mass * GRAVITY])
-        self._force = np.zeros(3)
-        self._torque = np.zeros(3)
+        self._error = np.zeros(3)
 
     def control(self, context: LoopContext, step: int) -> None:
         model, data, b, reference = context.model, context.data, context.bindings, context.reference
@@ -159,7 +164,8 @@ class AssistedController(SimulatedController):
             + gains.position_damping * (reference.root_velocity[step] - velocity)
             + self._weight
         )
-        error = quat_to_rotvec(quat_multiply(self._target_quat[step], quat_conjugate(quat)))
+        mujoco.mju_subQuat(self._error, self._target_quat[step], quat)  # current · exp(error) = target
+        error = rotation @ self._error  # body → world frame
         torque = gains.orientation_stiffness * error + gains.orientation_damping * (
             reference.root_angular_velocity[step] - angular
         )
