@@ -75,6 +75,85 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _extract(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .errors import InvalidInputError
+    from .extract import ConstraintExtractor, DigitalTwin, ExtractionConfig, write_outputs
+    from .robot import Robot
+    from .trajectory import Trajectory
+    from .video import read_video
+
+    twin = DigitalTwin.from_scene_dir(args.scene)
+    video = read_video(args.video)
+    motion = Path(args.motion)
+    if motion.suffix == ".pkl":
+        trajectory = Trajectory.from_gmr_pickle(motion)
+    elif motion.suffix == ".csv":
+        trajectory = Trajectory.from_csv(motion)
+    else:
+        trajectory = Trajectory.load(motion)
+    if abs(trajectory.fps - 30.0) > 1e-6:
+        trajectory = trajectory.resample(30.0)
+    truth = None
+    if "sim" in (args.depth, args.hands):
+        import mujoco
+
+        from .sim_truth import RenderedTruth
+        from .sources.ground_truth import GroundTruth
+
+        truth_path = Path(args.ground_truth) if args.ground_truth else Path(args.video).parent / "ground_truth.json"
+        if not truth_path.exists():
+            raise InvalidInputError(f"--ground-truth: the sim emulators need the demonstrator's ground truth "
+                                    f"({truth_path} not found)")
+        ground_truth = GroundTruth.load(truth_path)
+        model = mujoco.MjModel.from_xml_path(str(Path(args.scene) / "scene.xml"))
+        truth = RenderedTruth.from_model(model, twin.camera.name, twin.camera.width, twin.camera.height,
+                                         ground_truth.trajectory.qpos, ground_truth.object_poses)
+    if args.hands == "sim":
+        from .hands import SimHandDetector
+
+        hands = SimHandDetector(truth, twin.camera, pixel_noise_px=args.hand_noise_px, seed=args.seed)
+    else:
+        from .hands import OnnxHandDetector
+
+        if not args.hands_model:
+            raise InvalidInputError("--hands-model: the onnx hand detector needs a ViTPose COCO-WholeBody ONNX file")
+        hands = OnnxHandDetector(args.hands_model)
+    if args.depth == "sim":
+        from .depth import SimDepthEstimator
+
+        depth = SimDepthEstimator(truth, seed=args.seed + 1)
+    else:
+        from .depth import OnnxDepthEstimator
+
+        if not args.depth_model:
+            raise InvalidInputError("--depth-model: the onnx depth backend needs a Depth Anything ONNX file")
+        depth = OnnxDepthEstimator(args.depth_model)
+    if args.keyframe == "vlm":
+        from .keyframe import VlmKeyframeSelector
+
+        selector = VlmKeyframeSelector(model=args.vlm_model, base_url=args.vlm_base_url)
+    else:
+        from .keyframe import OfflineKeyframeSelector
+
+        selector = OfflineKeyframeSelector(twin.object_mask, hands)
+    extractor = ConstraintExtractor(twin, Robot.g1(), selector, depth, hands, ExtractionConfig())
+    extraction = extractor.extract(video, trajectory, contact_detection=not args.no_contact_detection)
+    paths = write_outputs(extraction, twin.camera, args.out)
+    constraints = extraction.constraints
+    for path in paths.values():
+        print(path)
+    print(f"key frame {constraints.key_frame} ({constraints.key_time_s:.2f} s), depth fit median error "
+          f"{constraints.depth_fit.residual_depth_median_m * 100:.1f} cm")
+    for name, hand in zip(("left", "right"), constraints.hands):
+        print(f"{name}: {'visible' if hand.visible else 'occluded'} ({hand.visibility_confidence:.2f}) "
+              f"target {np.array2string(hand.target, precision=3)} m ({hand.rule})")
+    if truth is not None:
+        truth.close()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="genhoi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -114,6 +193,25 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--prompt", default=None, help="override the object's default prompt")
     demo.add_argument("--out", required=True, help="output folder")
     demo.set_defaults(handler=_demo)
+    extract = sub.add_parser("extract", help="contact-aware constraints from a video: constraints.json + diagnostics")
+    extract.add_argument("--scene", required=True, help="scene folder (camera.json + scene.xml of `genhoi scene`)")
+    extract.add_argument("--video", required=True, help="the generated video")
+    extract.add_argument("--motion", required=True, help="motion recovered from it (genhoi .npz, GMR .pkl or .csv)")
+    extract.add_argument("--out", required=True, help="output folder")
+    extract.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame backend")
+    extract.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth backend")
+    extract.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand-keypoint backend")
+    extract.add_argument("--depth-model", default=None, help="Depth Anything (V2) ONNX file (--depth onnx)")
+    extract.add_argument("--hands-model", default=None, help="ViTPose COCO-WholeBody ONNX file (--hands onnx)")
+    extract.add_argument("--vlm-model", default=None, help="VLM model id (default env GENHOI_VLM_MODEL)")
+    extract.add_argument("--vlm-base-url", default=None, help="chat-completions base URL (env GENHOI_VLM_BASE_URL)")
+    extract.add_argument("--ground-truth", default=None,
+                         help="demonstrator ground_truth.json for the sim emulators (default: beside the video)")
+    extract.add_argument("--hand-noise-px", type=float, default=4.0, help="sim hand-keypoint noise σ (px)")
+    extract.add_argument("--no-contact-detection", action="store_true",
+                         help="use the coarse points as targets (the paper's W/o Cont. Det. ablation)")
+    extract.add_argument("--seed", type=int, default=0)
+    extract.set_defaults(handler=_extract)
     return parser
 
 

@@ -91,25 +91,37 @@ class RenderedTruth(FrameTruthSource):
 
     def __init__(self, scene, qpos: np.ndarray, object_poses: np.ndarray | None = None, robot=None,
                  quality: RenderQuality = RenderQuality.FULL) -> None:
+        from .scene import build_model
+
+        if object_poses is None:
+            object_poses = np.repeat(np.asarray(scene.object_pose, dtype=float)[None], len(np.atleast_2d(qpos)), axis=0)
+        self._setup(build_model(scene), scene.camera.name, scene.camera.width, scene.camera.height, qpos,
+                    object_poses, robot, quality)
+
+    @classmethod
+    def from_model(cls, model, camera_name: str, width: int, height: int, qpos: np.ndarray,
+                   object_poses: np.ndarray, robot=None, quality: RenderQuality = RenderQuality.FULL) -> RenderedTruth:
+        """From a compiled scene model (e.g. an exported ``scene.xml``) and its camera name and image size."""
+        truth = cls.__new__(cls)
+        truth._setup(model, camera_name, width, height, qpos, object_poses, robot, quality)
+        return truth
+
+    def _setup(self, model, camera_name, width, height, qpos, object_poses, robot, quality) -> None:
         from .robot import Robot
-        from .scene import SceneRenderer, build_model
+        from .scene import SceneRenderer
 
         self.qpos = np.asarray(qpos, dtype=float)
         if self.qpos.ndim != 2:
             raise ShapeError(f"qpos: expected (T, 36), got {self.qpos.shape}")
         count = len(self.qpos)
-        if object_poses is None:
-            object_poses = np.repeat(np.asarray(scene.object_pose, dtype=float)[None], count, axis=0)
         self.object_poses = np.asarray(object_poses, dtype=float)
         if self.object_poses.shape != (count, 4, 4):
             raise ShapeError(f"object_poses: expected ({count}, 4, 4), got {self.object_poses.shape}")
         self.robot = robot or Robot.g1()
-        self.scene = scene
-        model = build_model(scene)
         if quality is RenderQuality.FAST:
             model.light_castshadow[:] = 0
             model.vis.quality.offsamples = 0
-        self.renderer = SceneRenderer(model, scene.camera.width, scene.camera.height, scene.camera.name, scene.robot)
+        self.renderer = SceneRenderer(model, int(width), int(height), camera_name, self.robot.spec)
         self.camera = self.renderer.camera()
         self._frames: dict[int, tuple[np.ndarray, FrameTruth]] = {}
 
