@@ -303,7 +303,8 @@ class DigitalTwin:
 
 def render_object_depth(camera: Camera, mesh: Mesh, pose: np.ndarray) -> np.ndarray:
     """``(H, W)`` float64 depth of ``mesh`` at ``pose`` seen by ``camera`` (ray cast per pixel centre; ``inf``
-    where the ray misses). Only pixels inside the projection of the mesh's bounding box are cast."""
+    where the ray misses). Only pixels inside the convex hull of the projected vertices are cast (every pixel
+    when the mesh straddles the camera plane)."""
     height, width = int(camera.height), int(camera.width)
     depth = np.full((height, width), np.inf)
     vertices = np.asarray(mesh.vertices, dtype=float)
@@ -314,22 +315,24 @@ def render_object_depth(camera: Camera, mesh: Mesh, pose: np.ndarray) -> np.ndar
     if np.all(in_front <= 0):
         return depth
     if np.any(in_front <= 1e-6):  # the box straddles the camera plane: cast every pixel
-        u0, v0, u1, v1 = 0, 0, width - 1, height - 1
-    else:
-        pixels = camera.project(corners_world)
-        u0, v0 = np.floor(pixels.min(axis=0)).astype(int)
-        u1, v1 = np.ceil(pixels.max(axis=0)).astype(int)
-        u0, v0, u1, v1 = max(u0, 0), max(v0, 0), min(u1, width - 1), min(v1, height - 1)
-        if u1 < u0 or v1 < v0:
-            return depth
-    rows, columns = np.mgrid[v0:v1 + 1, u0:u1 + 1]
-    pixels = np.column_stack([columns.ravel(), rows.ravel()]).astype(float)
+        candidates = np.ones((height, width), dtype=bool)
+    else:  # only pixels inside the convex hull of the projected vertices (dilated by a pixel) can see the mesh
+        vertices_world = vertices @ pose[:3, :3].T + pose[:3, 3]
+        projected = camera.project(vertices_world)
+        hull = cv2.convexHull(np.round(projected).astype(np.int32))
+        canvas = np.zeros((height, width), dtype=np.uint8)
+        cv2.fillConvexPoly(canvas, hull, 1)
+        candidates = cv2.dilate(canvas, np.ones((3, 3), np.uint8)).astype(bool)
+    rows, columns = np.nonzero(candidates)
+    if len(rows) == 0:
+        return depth
+    pixels = np.column_stack([columns, rows]).astype(float)
     directions = camera.ray(pixels)
     hits = mesh.cast(camera.center, directions, np.inf, pose, RaySelection.FIRST)
     hit = np.asarray(hits.hit, dtype=bool)
     values = np.full(len(pixels), np.inf)
     values[hit] = camera.depth(np.asarray(hits.points)[hit])
-    depth[v0:v1 + 1, u0:u1 + 1] = values.reshape(rows.shape)
+    depth[rows, columns] = values
     return depth
 
 
