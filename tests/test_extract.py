@@ -263,3 +263,37 @@ def test_digital_twin_from_an_exported_scene_folder(tmp_path):
 
 def test_contact_frame_constant():
     assert CONTACT_FRAME % TILE_FRAMES == 0
+
+
+def test_cli_extract_on_a_small_demonstration(tmp_path):
+    from genhoi.cli import main
+    from genhoi.sources.ground_truth import GroundTruth
+    from genhoi.video import Video, write_video
+
+    scenario = build_scenario("box", 30.0, width=320, height=240)
+    export_scene(scenario.scene, tmp_path / "scene")
+    frames = np.stack([scenario.truth.rgb(i) for i in range(len(scenario.qpos))])
+    write_video(tmp_path / "video.mp4", Video(frames, 30.0))
+    trajectory = Trajectory(scenario.qpos, 30.0)
+    trajectory.save(tmp_path / "motion.npz")
+    pose = scenario.scene.object_pose
+    in_object = (np.linalg.inv(pose)[:3, :3] @ scenario.contact_points.T).T + np.linalg.inv(pose)[:3, 3]
+    GroundTruth(trajectory=trajectory, object_poses=scenario.truth.object_poses, fps=30.0, seed=0,
+                contact_frame=CONTACT_FRAME, contact_time=CONTACT_FRAME / 30.0,
+                contact_points_world=scenario.contact_points, contact_points_object=in_object,
+                contact_normals_object=np.zeros((2, 3)), video_file="video.mp4").save(tmp_path)
+    scenario.truth.close()
+    code = main(["extract", "--scene", str(tmp_path / "scene"), "--video", str(tmp_path / "video.mp4"),
+                 "--motion", str(tmp_path / "motion.npz"), "--out", str(tmp_path / "out"), "--truth-quality", "fast",
+                 "--hand-noise-px", "2"])
+    assert code == 0
+    for name in ("constraints.json", "keyframe_composite.png", "contacts.png"):
+        assert (tmp_path / "out" / name).is_file()
+    constraints = Constraints.load(tmp_path / "out")
+    assert abs(constraints.key_frame - CONTACT_FRAME) <= TILE_FRAMES
+    twin = DigitalTwin.from_scene_dir(tmp_path / "scene")
+    targets = np.stack([hand.target for hand in constraints.hands])
+    np.testing.assert_allclose(twin.object_mesh.closest(targets, twin.object_pose).distances, 0.0, atol=1e-6)
+    assert np.linalg.norm(targets[1] - scenario.contact_points[1]) < 0.08  # 320×240: 2 cm per pixel
+    assert main(["extract", "--scene", str(tmp_path / "scene"), "--video", str(tmp_path / "video.mp4"),
+                 "--motion", str(tmp_path / "motion.npz"), "--out", str(tmp_path / "out2"), "--hands", "onnx"]) == 2

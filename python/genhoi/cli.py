@@ -99,7 +99,7 @@ def _extract(args: argparse.Namespace) -> int:
     if "sim" in (args.depth, args.hands):
         import mujoco
 
-        from .sim_truth import RenderedTruth
+        from .sim_truth import RenderedTruth, RenderQuality
         from .sources.ground_truth import GroundTruth
 
         truth_path = Path(args.ground_truth) if args.ground_truth else Path(args.video).parent / "ground_truth.json"
@@ -109,7 +109,8 @@ def _extract(args: argparse.Namespace) -> int:
         ground_truth = GroundTruth.load(truth_path)
         model = mujoco.MjModel.from_xml_path(str(Path(args.scene) / "scene.xml"))
         truth = RenderedTruth.from_model(model, twin.camera.name, twin.camera.width, twin.camera.height,
-                                         ground_truth.trajectory.qpos, ground_truth.object_poses)
+                                         ground_truth.trajectory.qpos, ground_truth.object_poses,
+                                         quality=RenderQuality(args.truth_quality))
     if args.hands == "sim":
         from .hands import SimHandDetector
 
@@ -208,6 +209,8 @@ def build_parser() -> argparse.ArgumentParser:
     extract.add_argument("--ground-truth", default=None,
                          help="demonstrator ground_truth.json for the sim emulators (default: beside the video)")
     extract.add_argument("--hand-noise-px", type=float, default=4.0, help="sim hand-keypoint noise σ (px)")
+    extract.add_argument("--truth-quality", choices=("full", "fast"), default="full",
+                         help="how the sim emulators re-render the truth (fast: no shadows/multisampling)")
     extract.add_argument("--no-contact-detection", action="store_true",
                          help="use the coarse points as targets (the paper's W/o Cont. Det. ablation)")
     extract.add_argument("--seed", type=int, default=0)
