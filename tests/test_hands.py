@@ -13,7 +13,6 @@ from genhoi.errors import HandDetectionError, InvalidInputError, UnknownNameErro
 from genhoi.hands import (
     HAND_OFFSET,
     LEFT_HAND_LABEL,
-    RIGHT_HAND_LABEL,
     OnnxHandDetector,
     SimHandDetector,
     dark_refine,

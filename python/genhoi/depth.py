@@ -352,7 +352,8 @@ def _huber(x: np.ndarray, y: np.ndarray, start: tuple[float, float], k: float = 
         magnitude = np.abs(residual) / (k * sigma)
         weights = np.where(magnitude <= 1.0, 1.0, 1.0 / np.maximum(magnitude, 1e-300))
         new_scale, new_shift = _least_squares(x, y, weights)
-        converged = abs(new_scale - scale) <= 1e-12 * abs(scale) and abs(new_shift - shift) <= 1e-12 * max(1, abs(shift))
+        converged = (abs(new_scale - scale) <= 1e-12 * abs(scale)
+                     and abs(new_shift - shift) <= 1e-12 * max(1, abs(shift)))
         scale, shift = new_scale, new_shift
         if converged:
             break

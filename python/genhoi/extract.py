@@ -346,13 +346,23 @@ class EmptyMaskPolicy(enum.Enum):
     ERROR = "error"  #: raise :class:`~genhoi.errors.HandDetectionError`
 
 
+class OccludedHit(enum.Enum):
+    """Which intersection of the camera ray an occluded hand's contact is."""
+
+    LAST_HIT = "last_hit"  #: the paper's rule: where the ray finally leaves the object
+    FIRST_EXIT = "first_exit"  #: where it leaves the first solid part it enters (the same for convex objects;
+    #: for a chair or table, the back of the part that hides the hand rather than a leg farther on)
+
+
 @dataclass(frozen=True)
 class ExtractionConfig:
     """Parameters of the lift-and-refine stage.
 
     Attributes:
         depth_window_px: half size ``r`` of the depth median window (px): ``(2r+1)²`` pixels.
-        min_mask_window_pixels: hand-mask pixels needed in the window to take the median over them only.
+        min_mask_window_pixels: hand-mask pixels needed in the window to take the depth over them only.
+        mask_depth_percentile: percentile of the hand-mask pixels' depths taken as the hand's depth: below the
+            median because a thin hand region seen past the object is smeared toward the farther background.
         keypoint_frames: neighbours on each side of the key frame whose detections are fitted (0: key only).
         min_mask_pixels: a hand mask with fewer pixels counts as empty (see ``empty_mask``).
         empty_mask: :class:`EmptyMaskPolicy`.
@@ -364,9 +374,12 @@ class ExtractionConfig:
             front of it: this much is added to the measured depth of a visible hand (m).
         snap_radius_px: an occluded hand whose camera ray misses the object (it sits just beyond the
             silhouette's edge) is ray-cast through the nearest silhouette pixel if it lies within this radius.
-        max_contact_gap_m: a hand judged visible whose coarse point is farther than this from the object is
-            not what the depth map sees at the keypoint (something in front of it, e.g. the robot's own body
-            at azimuths near 180°); its contact is then the object point closest to the keypoint's camera ray.
+        max_contact_gap_m: a hand judged visible whose coarse point is farther than this from the object has
+            a wrong depth (a thin hand region smeared with what lies beside it, or something in front of it,
+            e.g. the robot's own body at azimuths near 180°); its contact is then the object point closest to
+            the keypoint's camera ray within ±``ray_search_m`` of the measured distance, each metre away from
+            that distance costing ``ray_depth_weight`` metres of gap.
+        occluded_hit: :class:`OccludedHit`.
         fit_method: scale/shift estimator of the depth fit.
         min_object_pixels: fewer visible object pixels → :class:`~genhoi.errors.DepthFitError`.
     """
@@ -380,7 +393,11 @@ class ExtractionConfig:
     visibility_radius_px: float = 8.0
     hand_depth_offset_m: float = 0.03
     snap_radius_px: float = 20.0
-    max_contact_gap_m: float = 0.10
+    mask_depth_percentile: float = 25.0
+    occluded_hit: OccludedHit = OccludedHit.LAST_HIT
+    max_contact_gap_m: float = 0.06
+    ray_search_m: float = 0.4
+    ray_depth_weight: float = 0.1
     fit_method: FitMethod = FitMethod.RANSAC
     min_object_pixels: int = 100
 
@@ -393,11 +410,13 @@ class ExtractionConfig:
 
 
 def lift_keypoint(camera: Camera, metric_depth: np.ndarray, point: np.ndarray, *, window_px: int = 3,
-                  mask: np.ndarray | None = None, min_mask_pixels: int = 8) -> tuple[np.ndarray, float]:
+                  mask: np.ndarray | None = None, min_mask_pixels: int = 8,
+                  mask_percentile: float = 50.0) -> tuple[np.ndarray, float]:
     """Back-projects a pixel with a robust depth: the median of the finite metric depths in a
     ``(2·window_px+1)²`` window around ``point``. With a ``mask`` (eroded by 2 px when enough survives), the
-    median is over mask pixels only, the window doubling up to 3 times until ``min_mask_pixels`` of them are
-    in it; without one (or with none near), over every finite pixel, the window doubling until it has one.
+    ``mask_percentile`` percentile (default the median) is over mask pixels only, the window doubling up to 3
+    times until ``min_mask_pixels`` of them are in it; without one (or with none near), the median over every
+    finite pixel, the window doubling until it has one.
 
     Returns ``((3,) world point, depth used (m))``; :class:`~genhoi.errors.HandDetectionError` if no depth.
     """
@@ -424,7 +443,7 @@ def lift_keypoint(camera: Camera, metric_depth: np.ndarray, point: np.ndarray, *
         for radius in (base, 2 * base, 4 * base, 8 * base):
             values = window(radius, mask)
             if len(values) >= min_mask_pixels:
-                depth = float(np.median(values))
+                depth = float(np.percentile(values, mask_percentile))
                 return camera.unproject(np.array([[u, v]]), np.array([depth]))[0], depth
     for radius in (base, 2 * base, 4 * base, 8 * base):
         values = window(radius, None)
@@ -589,7 +608,8 @@ class ConstraintExtractor:
         visibility = hand_visibility(image, region, hand_rgb=twin.hand_rgb, object_rgb=twin.object_rgb)
         coarse, depth = lift_keypoint(camera, metric_depth, keypoint, window_px=config.depth_window_px,
                                       mask=hand.mask if has_mask else None,
-                                      min_mask_pixels=config.min_mask_window_pixels)
+                                      min_mask_pixels=config.min_mask_window_pixels,
+                                      mask_percentile=config.mask_depth_percentile)
         if visibility.visible:
             coarse = camera.unproject(keypoint[None], np.array([depth + config.hand_depth_offset_m]))[0]
         refined, refined_rule = self._refine(keypoint, coarse, visibility.visible)
@@ -611,7 +631,11 @@ class ConstraintExtractor:
             if gap <= config.max_contact_gap_m:
                 refinement = refine_contact(coarse, camera.center, mesh, pose, True)
                 return np.asarray(refinement.point, float), refinement.rule.value
-            return self._closest_to_ray(keypoint), "nearest_to_ray"
+            return self._closest_to_ray(keypoint, float(np.linalg.norm(coarse - camera.center))), "nearest_to_ray"
+        if config.occluded_hit is OccludedHit.FIRST_EXIT:
+            exit_point = self._first_exit(camera.ray(keypoint[None])[0])
+            if exit_point is not None:
+                return exit_point, "first_exit"
         refinement = refine_contact(coarse, camera.center, mesh, pose, False)
         if refinement.rule is RefinementRule.NEAREST_FALLBACK_RAY_MISSED:
             snapped = self._snap_to_silhouette(keypoint)
@@ -622,6 +646,17 @@ class ConstraintExtractor:
                     return np.asarray(hit.points, float).reshape(3), "last_ray_hit_snapped"
             return self._closest_to_ray(keypoint), "nearest_to_ray"
         return np.asarray(refinement.point, float), refinement.rule.value
+
+    def _first_exit(self, direction: np.ndarray) -> np.ndarray | None:
+        """Where the camera ray along ``direction`` leaves the first solid part it enters (None: a miss)."""
+        twin = self.twin
+        hits = twin.object_mesh.ray_all_hits(twin.camera.center, direction, np.inf, twin.object_pose)
+        distances = np.asarray(hits.distances)
+        if len(distances) == 0:
+            return None
+        keep = np.concatenate([[True], np.diff(distances) > 1e-7])  # one hit per crossing (edges list two faces)
+        points = np.asarray(hits.points)[keep]
+        return points[1] if len(points) >= 2 else points[0]
 
     def _snap_to_silhouette(self, keypoint: np.ndarray) -> np.ndarray | None:
         mask = self.twin.object_mask
@@ -637,17 +672,23 @@ class ConstraintExtractor:
         best = int(np.argmin(distances))
         return pixels[best] if distances[best] <= self.config.snap_radius_px else None
 
-    def _closest_to_ray(self, keypoint: np.ndarray, samples: int = 256) -> np.ndarray:
-        """The object surface point closest to the camera ray through ``keypoint`` (sampled along the ray
-        over the object's depth range)."""
-        twin, camera = self.twin, self.twin.camera
-        vertices = np.asarray(twin.object_mesh.vertices) @ twin.object_pose[:3, :3].T + twin.object_pose[:3, 3]
-        distances = np.linalg.norm(vertices - camera.center, axis=1)
+    def _closest_to_ray(self, keypoint: np.ndarray, around_m: float | None = None, samples: int = 256) -> np.ndarray:
+        """The object surface point closest to the camera ray through ``keypoint``: the ray is sampled over the
+        object's distance range, or within ±``ray_search_m`` of ``around_m`` (the measured distance, m) with a
+        cost ``distance to the object + ray_depth_weight × |t − around_m|`` that prefers the measured depth."""
+        config, twin, camera = self.config, self.twin, self.twin.camera
         direction = camera.ray(keypoint[None])[0]
-        steps = np.linspace(max(1e-3, distances.min() - 0.2), distances.max() + 0.2, samples)
+        if around_m is None:
+            vertices = np.asarray(twin.object_mesh.vertices) @ twin.object_pose[:3, :3].T + twin.object_pose[:3, 3]
+            distances = np.linalg.norm(vertices - camera.center, axis=1)
+            steps = np.linspace(max(1e-3, distances.min() - 0.2), distances.max() + 0.2, samples)
+            penalty = np.zeros(samples)
+        else:
+            steps = np.linspace(max(1e-3, around_m - config.ray_search_m), around_m + config.ray_search_m, samples)
+            penalty = config.ray_depth_weight * np.abs(steps - around_m)
         points = camera.center + steps[:, None] * direction
         closest = twin.object_mesh.closest(points, twin.object_pose)
-        return np.asarray(closest.points)[int(np.argmin(closest.distances))]
+        return np.asarray(closest.points)[int(np.argmin(np.asarray(closest.distances) + penalty))]
 
 
 class _NeuralClock:
@@ -726,6 +767,7 @@ __all__ = [
     "render_object_depth",
     "EmptyMaskPolicy",
     "ExtractionConfig",
+    "OccludedHit",
     "lift_keypoint",
     "fit_keypoint_track",
     "Extraction",

@@ -184,4 +184,7 @@ def require_frame_index(frame_index: int | None, backend: str) -> int:
     return int(frame_index)
 
 
-__all__ = ["FrameTruth", "FrameTruthSource", "StaticTruth", "RenderQuality", "RenderedTruth", "RenderedFrames", "require_frame_index"]
+__all__ = [
+    "FrameTruth", "FrameTruthSource", "StaticTruth", "RenderQuality", "RenderedTruth", "RenderedFrames",
+    "require_frame_index",
+]
