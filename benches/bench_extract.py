@@ -109,8 +109,8 @@ def main() -> int:
     trimesh_time = median_time(lambda: tm.ray.intersects_first(origins, directions), max(1, args.repeats // 2))
     print(f"object depth of the twin ({len(pixels)} pixels around the silhouette for trimesh):")
     print(f"  genhoi parry ray cast  median {genhoi_time * 1e3:8.2f} ms")
-    print(f"  MuJoCo object render   median {mujoco_time * 1e3:8.2f} ms  (genhoi {mujoco_time / genhoi_time:.1f}× faster)")
-    print(f"  trimesh ray casting    median {trimesh_time * 1e3:8.2f} ms  (genhoi {trimesh_time / genhoi_time:.1f}× faster)")
+    print(f"  MuJoCo object render   median {mujoco_time * 1e3:8.2f} ms  (ratio {mujoco_time / genhoi_time:.2f})")
+    print(f"  trimesh ray casting    median {trimesh_time * 1e3:8.2f} ms  (ratio {trimesh_time / genhoi_time:.2f})")
     truth.close()
     return 0
 

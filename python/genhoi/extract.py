@@ -386,7 +386,7 @@ class ExtractionConfig:
 
     depth_window_px: int = 3
     min_mask_window_pixels: int = 8
-    keypoint_frames: int = 3
+    keypoint_frames: int = 5
     min_mask_pixels: int = 15
     empty_mask: EmptyMaskPolicy = EmptyMaskPolicy.KEYPOINT_DISC
     disc_radius_px: float = 6.0
