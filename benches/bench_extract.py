@@ -77,7 +77,7 @@ def main() -> int:
                                      ground_truth.trajectory.qpos, ground_truth.object_poses)
     trajectory = Trajectory(ground_truth.trajectory.qpos, 30.0)
     hands = SimHandDetector(truth, twin.camera)
-    extractor = ConstraintExtractor(twin, Robot.g1(), OfflineKeyframeSelector(twin.object_mask, hands),
+    extractor = ConstraintExtractor(twin, Robot.g1(), OfflineKeyframeSelector.from_twin(twin, hands),
                                     SimDepthEstimator(truth, seed=1), hands)
     print(f"video: {len(video.frames)} frames at {video.fps:g} fps, {video.width}×{video.height}")
     first = extractor.extract(video, trajectory)

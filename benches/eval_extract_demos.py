@@ -39,7 +39,7 @@ def main(folders: list[str]) -> int:
         truth = RenderedTruth.from_model(model, twin.camera.name, twin.camera.width, twin.camera.height,
                                          ground_truth.trajectory.qpos, ground_truth.object_poses)
         hands = SimHandDetector(truth, twin.camera, seed=1)
-        extractor = ConstraintExtractor(twin, robot, OfflineKeyframeSelector(twin.object_mask, hands),
+        extractor = ConstraintExtractor(twin, robot, OfflineKeyframeSelector.from_twin(twin, hands),
                                         SimDepthEstimator(truth, seed=2), hands)
         video = read_video(folder / "video.mp4")
         constraints = extractor.extract(video, ground_truth.trajectory).constraints

@@ -143,7 +143,7 @@ def test_constraints_round_trip_and_object_frame(tmp_path):
 def _extractor(scenario, config=None, seed=1):
     twin = DigitalTwin.from_scene(scenario.scene, camera=scenario.truth.camera)
     hands = SimHandDetector(scenario.truth, twin.camera, seed=seed)
-    selector = OfflineKeyframeSelector(twin.object_mask, hands)
+    selector = OfflineKeyframeSelector.from_twin(twin, hands)
     depth = SimDepthEstimator(scenario.truth, seed=seed + 1)
     return ConstraintExtractor(twin, Robot.g1(), selector, depth, hands, config)
 

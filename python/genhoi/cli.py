@@ -138,7 +138,7 @@ def _extract(args: argparse.Namespace) -> int:
     else:
         from .keyframe import OfflineKeyframeSelector
 
-        selector = OfflineKeyframeSelector(twin.object_mask, hands)
+        selector = OfflineKeyframeSelector.from_twin(twin, hands)
     extractor = ConstraintExtractor(twin, Robot.g1(), selector, depth, hands, ExtractionConfig())
     extraction = extractor.extract(video, trajectory, contact_detection=not args.no_contact_detection)
     paths = write_outputs(extraction, twin.camera, args.out)

@@ -42,7 +42,7 @@ from .hands import HandDetections, HandDetector, HandKeypoint, disc_mask
 from .keyframe import Composite, KeyframeChoice, KeyframeSelector
 from .mesh import Mesh, RaySelection
 from .trajectory import Trajectory, atomic_write
-from .visibility import G1_HAND_RGB, hand_visibility
+from .visibility import G1_HAND_RGB, Visibility, VisibilityThresholds, colour_matches
 
 CONSTRAINTS_FILE = "constraints.json"
 FORMAT_VERSION = 1
@@ -223,14 +223,16 @@ class DigitalTwin:
         object_mesh: the object's mesh, object frame (m).
         object_pose: 4×4 ``world_from_object`` before contact.
         object_rgb: ``(3,)`` object colour in ``[0, 1]`` (for the visibility test).
-        hand_rgb: ``(3,)`` robot hand colour in ``[0, 1]`` (default the G1's rubber hands).
+        hand_rgb: ``(k, 3)`` the colours of the robot's hand in ``[0, 1]``: default the G1's rubber hand
+            (0.12 grey) and its silver wrist link (0.7 grey, MJCF material ``silver``); a pixel matching any of
+            them counts as hand.
     """
 
     camera: Camera
     object_mesh: Mesh
     object_pose: np.ndarray
     object_rgb: np.ndarray
-    hand_rgb: np.ndarray = field(default_factory=lambda: np.asarray(G1_HAND_RGB, dtype=float))
+    hand_rgb: np.ndarray = field(default_factory=lambda: np.array([G1_HAND_RGB, G1_WRIST_RGB], dtype=float))
     _object_depth: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -238,7 +240,7 @@ class DigitalTwin:
         if self.object_pose.shape != (4, 4):
             raise ShapeError(f"object_pose: expected (4, 4), got {self.object_pose.shape}")
         self.object_rgb = np.asarray(self.object_rgb, dtype=float).reshape(-1)[:3]
-        self.hand_rgb = np.asarray(self.hand_rgb, dtype=float).reshape(-1)[:3]
+        self.hand_rgb = np.atleast_2d(np.asarray(self.hand_rgb, dtype=float))[:, :3]
 
     @classmethod
     def from_scene(cls, scene, camera: Camera | None = None) -> DigitalTwin:
@@ -407,6 +409,28 @@ class ExtractionConfig:
 
 
 # -------------------------------------------------------------------------------------------- lift
+
+
+#: The G1's wrist links (MJCF material ``silver``), part of the hand's segment.
+G1_WRIST_RGB = (0.7, 0.7, 0.7)
+
+
+def hand_colour_visibility(image: np.ndarray, region: np.ndarray, hand_rgb: np.ndarray, object_rgb: np.ndarray,
+                           thresholds: VisibilityThresholds = VisibilityThresholds()) -> Visibility:
+    """:func:`genhoi.visibility.hand_visibility` for a hand of several colours: the hand fraction counts the
+    region's pixels matching any of ``hand_rgb (k, 3)``; visible iff that fraction ≥
+    ``thresholds.min_hand_fraction`` and ≥ the object-colour fraction."""
+    pixels = np.asarray(image)[region]
+    if len(pixels) == 0:
+        return Visibility(visible=False, confidence=0.0, object_fraction=0.0, pixel_count=0)
+    matches = np.zeros(len(pixels), dtype=bool)
+    for colour in np.atleast_2d(hand_rgb):
+        matches |= colour_matches(pixels, colour, thresholds.colour)
+    hand_fraction = float(matches.mean())
+    object_fraction = float(colour_matches(pixels, object_rgb, thresholds.colour).mean())
+    visible = hand_fraction >= thresholds.min_hand_fraction and hand_fraction >= object_fraction
+    return Visibility(visible=visible, confidence=hand_fraction, object_fraction=object_fraction,
+                      pixel_count=len(pixels))
 
 
 def lift_keypoint(camera: Camera, metric_depth: np.ndarray, point: np.ndarray, *, window_px: int = 3,
@@ -605,7 +629,7 @@ class ConstraintExtractor:
             if not region.any():
                 raise HandDetectionError(f"{name} hand: keypoint {keypoint.round(1).tolist()} is off the image and "
                                          "its mask is empty")
-        visibility = hand_visibility(image, region, hand_rgb=twin.hand_rgb, object_rgb=twin.object_rgb)
+        visibility = hand_colour_visibility(image, region, twin.hand_rgb, twin.object_rgb)
         coarse, depth = lift_keypoint(camera, metric_depth, keypoint, window_px=config.depth_window_px,
                                       mask=hand.mask if has_mask else None,
                                       min_mask_pixels=config.min_mask_window_pixels,

@@ -415,9 +415,16 @@ class OfflineKeyframeSelector(KeyframeSelector):
     neighbours on each side (averaging detector jitter). A hand *reaches* the object when that distance ≤
     ``reach_px``. The hands *have stopped* at tile k when each hand moves, between tile k and tile k+1, at most
     ``max(still_fraction × its largest step between tiles, still_px)`` — the pause of a grasp after the
-    approach, with a floor for the remaining jitter — or k is the last tile. The chosen tile is
-    the earliest one where both hands reach and have stopped; if none has stopped, the earliest where both
-    reach; if no tile has both hands at the object, :class:`~genhoi.errors.KeyframeSelectionError`.
+    approach, with a floor for the remaining jitter — or k is the last tile. The candidate is the earliest tile
+    where both hands reach and have stopped; if none has stopped, the earliest where both reach; if no tile has
+    both hands at the object, :class:`~genhoi.errors.KeyframeSelectionError`.
+
+    With ``object_rgb`` (the twin's object colour) the selector also watches the object: a tile shows it
+    *moved* when more than ``motion_pixels`` object-coloured pixels (beyond those of the first video frame)
+    lie outside the silhouette dilated by ``motion_margin_px`` — a lifted object; the robot occluding it only
+    removes object pixels inside the silhouette. The hands hold the object just before it moves, so when a
+    tile shows it moved, the chosen tile is the last one before the first such tile where both hands reach
+    (the 2D reach-and-stop test alone is fooled when the robot approaches along the camera axis).
 
     Args:
         object_mask: ``(H, W)`` bool silhouette of the object at the video's resolution.
@@ -426,6 +433,8 @@ class OfflineKeyframeSelector(KeyframeSelector):
         still_fraction, still_px: see above; ``still_px`` defaults to 1.25 % of the image diagonal (10 px at
             640×480).
         tile_neighbours: detections averaged per tile on each side (1: three frames per tile).
+        object_rgb: the object's colour (RGB in [0, 1]) to detect when it moves; None: hands only.
+        motion_pixels: default 5 % of the silhouette's area, at least 30 pixels.
     """
 
     def __init__(
@@ -437,6 +446,9 @@ class OfflineKeyframeSelector(KeyframeSelector):
         still_fraction: float = 0.35,
         still_px: float | None = None,
         tile_neighbours: int = 1,
+        object_rgb: tuple[float, float, float] | np.ndarray | None = None,
+        motion_margin_px: int = 5,
+        motion_pixels: int | None = None,
         sampling: KeyframeSampling | None = None,
         tile_width: int | None = 480,
         trajectory_fps: float = TRAJECTORY_FPS,
@@ -456,10 +468,20 @@ class OfflineKeyframeSelector(KeyframeSelector):
         if tile_neighbours < 0:
             raise InvalidInputError(f"tile_neighbours: must be ≥ 0, got {tile_neighbours}")
         self.tile_neighbours = int(tile_neighbours)
+        self.object_rgb = None if object_rgb is None else np.asarray(object_rgb, dtype=float).reshape(-1)[:3]
+        margin = 2 * int(motion_margin_px) + 1
+        self._outside = ~cv2.dilate(mask.astype(np.uint8), np.ones((margin, margin), np.uint8)).astype(bool)
+        self.motion_pixels = max(30, int(0.05 * mask.sum())) if motion_pixels is None else int(motion_pixels)
+        self.moved: np.ndarray | None = None  # (n,) whether each tile shows the object moved
         # distance (px) from every pixel to the silhouette (0 inside it)
         self._distance = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 5)
         self.hand_points: np.ndarray | None = None  # (n, 2, 2) detected [left, right] points per tile
         self.hand_distances: np.ndarray | None = None  # (n, 2) px
+
+    @classmethod
+    def from_twin(cls, twin, hand_detector: HandDetector, **config) -> OfflineKeyframeSelector:
+        """With the silhouette and colour of a :class:`genhoi.extract.DigitalTwin`'s object."""
+        return cls(twin.object_mask, hand_detector, object_rgb=twin.object_rgb, **config)
 
     def _distance_at(self, point: np.ndarray) -> float:
         height, width = self._distance.shape
@@ -497,12 +519,26 @@ class OfflineKeyframeSelector(KeyframeSelector):
             )
         steps = np.linalg.norm(np.diff(points, axis=0), axis=2)  # (n-1, 2) px per tile
         largest = steps.max(axis=0) if len(steps) else np.zeros(2)
+        candidate = int(np.flatnonzero(reached)[0])
         for tile in np.flatnonzero(reached):
-            if tile == count - 1:
-                return int(tile)
-            if np.all(steps[tile] <= np.maximum(self.still_fraction * largest, self.still_px)):
-                return int(tile)
-        return int(np.flatnonzero(reached)[0])
+            if tile == count - 1 or np.all(steps[tile] <= np.maximum(self.still_fraction * largest, self.still_px)):
+                candidate = int(tile)
+                break
+        if self.object_rgb is None:
+            return candidate
+        baseline = self._outside_object_pixels(frames[0])
+        self.moved = np.array([self._outside_object_pixels(frames[f]) - baseline > self.motion_pixels
+                               for f in composite.video_frames])
+        if not self.moved.any():
+            return candidate
+        before = np.flatnonzero(reached[: int(np.argmax(self.moved))])
+        return int(before[-1]) if len(before) else candidate
+
+    def _outside_object_pixels(self, frame: np.ndarray) -> int:
+        from .visibility import colour_matches
+
+        pixels = np.asarray(frame)[self._outside]
+        return int(np.count_nonzero(colour_matches(pixels, self.object_rgb)))
 
 
 #: name → "module:class" of the backends.
