@@ -371,7 +371,9 @@ class ExtractionConfig:
         disc_radius_px: radius of the keypoint disc for the visibility test of an empty mask (px).
         visibility_radius_px: the colour test looks at the hand mask within this radius of the keypoint (the
             palm itself, not a finger or wrist that peeks out beside an occluder); if fewer than
-            ``min_mask_window_pixels`` mask pixels lie there, at the disc of ``disc_radius_px`` instead.
+            ``min_mask_window_pixels`` mask pixels lie there, at the disc of ``disc_radius_px`` instead, where
+            only the first (the hand's own) colour of ``DigitalTwin.hand_rgb`` counts — the others (the wrist's
+            silver) are also the robot body's, which often hides a hand at azimuths near 180°.
         hand_depth_offset_m: the keypoint marks the palm centre, the depth map sees the hand's surface in
             front of it: this much is added to the measured depth of a visible hand (m).
         snap_radius_px: an occluded hand whose camera ray misses the object (it sits just beyond the
@@ -624,12 +626,14 @@ class ConstraintExtractor:
             raise HandDetectionError(f"{name} hand mask: {hand.mask_pixels} pixels (need ≥ {config.min_mask_pixels})")
         near = disc_mask(image.shape[:2], keypoint, config.visibility_radius_px)
         region = hand.mask & near
+        hand_colours = twin.hand_rgb
         if np.count_nonzero(region) < config.min_mask_window_pixels:
             region = disc_mask(image.shape[:2], keypoint, config.disc_radius_px)
+            hand_colours = twin.hand_rgb[:1]  # a guessed region: only the hand's own colour, not the robot's
             if not region.any():
                 raise HandDetectionError(f"{name} hand: keypoint {keypoint.round(1).tolist()} is off the image and "
                                          "its mask is empty")
-        visibility = hand_colour_visibility(image, region, twin.hand_rgb, twin.object_rgb)
+        visibility = hand_colour_visibility(image, region, hand_colours, twin.object_rgb)
         coarse, depth = lift_keypoint(camera, metric_depth, keypoint, window_px=config.depth_window_px,
                                       mask=hand.mask if has_mask else None,
                                       min_mask_pixels=config.min_mask_window_pixels,
