@@ -250,3 +250,26 @@ def test_offline_selector_picks_first_tile_with_both_hands_at_the_object_and_sti
         OfflineKeyframeSelector(mask, ScriptedHands(never, (height, width))).select(video)
     with pytest.raises(KeyframeSelectionError, match="empty"):
         OfflineKeyframeSelector(np.zeros_like(mask), ScriptedHands(never, (height, width)))
+
+
+def test_offline_selector_uses_the_object_starting_to_move():
+    height, width = 120, 160
+    colour = np.array([200, 120, 40], np.uint8)  # an orange object on a grey floor
+    frames = np.full((150, height, width, 3), 110, np.uint8)
+    mask = np.zeros((height, width), bool)
+    mask[50:90, 70:100] = True
+    for frame in range(150):
+        lift = 0 if frame < 110 else min(15, (frame - 110) // 2)  # the object rises from frame 110
+        frames[frame, 50 - lift:90 - lift, 70:100] = colour
+    video = FakeVideo(frames, 30.0)
+
+    def tracks(frame):  # both hands at the object from frame 70 on (the 2D test alone would stop at 75)
+        t = min(frame, 70)
+        return np.array([20 + 48 * t / 70, 70.0]), np.array([150 - 49 * t / 70, 70.0])
+
+    hands = ScriptedHands(tracks, (height, width))
+    assert OfflineKeyframeSelector(mask, hands, tile_width=64).select(video).video_frame == 75
+    selector = OfflineKeyframeSelector(mask, hands, object_rgb=colour / 255.0, tile_width=64)
+    choice = selector.select(video)
+    assert choice.video_frame == 105  # the last tile before the object moves (frame 120 shows it lifted)
+    np.testing.assert_array_equal(selector.moved, [False, False, False, False, True, True])

@@ -434,7 +434,8 @@ class OfflineKeyframeSelector(KeyframeSelector):
             640×480).
         tile_neighbours: detections averaged per tile on each side (1: three frames per tile).
         object_rgb: the object's colour (RGB in [0, 1]) to detect when it moves; None: hands only.
-        motion_pixels: default 5 % of the silhouette's area, at least 30 pixels.
+        motion_pixels: default 1 % of the silhouette's area, at least 20 pixels (on the demonstrator's videos:
+            0–1 such pixels before the lift, 40–450 once the object is 8 cm up).
     """
 
     def __init__(
@@ -447,7 +448,7 @@ class OfflineKeyframeSelector(KeyframeSelector):
         still_px: float | None = None,
         tile_neighbours: int = 1,
         object_rgb: tuple[float, float, float] | np.ndarray | None = None,
-        motion_margin_px: int = 5,
+        motion_margin_px: int = 3,
         motion_pixels: int | None = None,
         sampling: KeyframeSampling | None = None,
         tile_width: int | None = 480,
@@ -471,7 +472,7 @@ class OfflineKeyframeSelector(KeyframeSelector):
         self.object_rgb = None if object_rgb is None else np.asarray(object_rgb, dtype=float).reshape(-1)[:3]
         margin = 2 * int(motion_margin_px) + 1
         self._outside = ~cv2.dilate(mask.astype(np.uint8), np.ones((margin, margin), np.uint8)).astype(bool)
-        self.motion_pixels = max(30, int(0.05 * mask.sum())) if motion_pixels is None else int(motion_pixels)
+        self.motion_pixels = max(20, int(0.01 * mask.sum())) if motion_pixels is None else int(motion_pixels)
         self.moved: np.ndarray | None = None  # (n,) whether each tile shows the object moved
         # distance (px) from every pixel to the silhouette (0 inside it)
         self._distance = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 5)
