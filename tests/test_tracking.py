@@ -21,7 +21,7 @@ from genhoi.tracking import (
 from genhoi.tracking.policy import G1_POLICY_DEFAULT_ANGLES, PolicyModel
 from genhoi.tracking.reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_quat
 
-from tracking_scene import SUPPORT_TOP, build_scene, grasp_trajectory, squat_trajectory
+from tracking_scene import SUPPORT_TOP, build_scene, grasp_trajectory, squat_trajectory, squeeze_lift_trajectory
 
 
 @pytest.fixture(scope="module")
@@ -241,3 +241,23 @@ def test_controllers_run_on_the_scene_module_models(robot, object_name):
     assert not rollout.fell
     assert np.abs(rollout.object_lift_height).max() < 0.005  # resting on its support
     np.testing.assert_allclose(rollout.object_pose[-1, :3], scene.object_pose[:3, 3], atol=0.005)
+
+
+def test_assisted_lifts_the_scene_cylinder_at_its_contact_regions(robot):
+    """The object library's cylinder (2.5 kg, Ø 0.4 m, on its stand) within arm's reach, hugged at
+    its envelope contact regions and lifted 10 cm: the paper's success."""
+    from genhoi.objects import Hand, get_object
+    from genhoi.scene import Scene, build_model
+
+    cylinder = get_object("cylinder")
+    pose = cylinder.default_pose(0.34)
+    regions = [cylinder.contact_region(hand) for hand in (Hand.LEFT, Hand.RIGHT)]
+    points = np.array([pose[:3, :3] @ region.point + pose[:3, 3] for region in regions])
+    normals = np.array([pose[:3, :3] @ region.normal for region in regions])
+    trajectory, _ = squeeze_lift_trajectory(robot, points, normals, squeeze=0.03)
+    model = build_model(Scene(cylinder, pose))
+    rollout = get_controller("assisted").run(model, trajectory, cylinder.support.height)
+    evaluation = metrics.evaluate(rollout, contact_points=points, contact_time_s=1.5)
+    assert evaluation.success and not evaluation.fell and evaluation.object_drops == 0
+    # the palm sites stop one hand radius (5 cm) out of the surface points
+    assert 0.08 < evaluation.hand_contact_error_m < 0.13

@@ -65,23 +65,34 @@ def solve_hands(robot: genhoi.Robot, qpos_seed: np.ndarray, targets: np.ndarray,
     return qpos
 
 
-def grasp_trajectory(robot: genhoi.Robot, release_at_s: float | None = None, fps: float = 30.0):
-    """A scripted squeeze-and-lift of the test box: hands beside the box (0–0.5 s), squeeze to
-    SQUEEZE inside its side faces (0.5–1.5 s), lift 10 cm (1.5–2.5 s), hold to 4 s. With
+HAND_RADIUS = 0.05  # the MJCF hand collision capsule: palm site to hand surface (m)
+
+
+def squeeze_lift_trajectory(
+    robot: genhoi.Robot,
+    contact_points: np.ndarray,
+    normals: np.ndarray,
+    squeeze: float = SQUEEZE,
+    lift: float = 0.10,
+    release_at_s: float | None = None,
+    fps: float = 30.0,
+):
+    """A scripted bimanual squeeze-and-lift at world ``contact_points (2, 3)`` [left, right] with
+    outward surface ``normals (2, 3)``: palm sites 2 × hand radius out (0–0.5 s), move in to
+    ``squeeze`` m inside the surface (0.5–1.5 s: the palm site sits one hand radius out of its
+    contact point, minus the squeeze), lift by ``lift`` m (1.5–2.5 s), hold to 4 s. With
     ``release_at_s`` the hands open back out over 0.3 s from that time (a drop)."""
-    contact_y = BOX_HALF_SIZE[1] + 0.05  # palm site to capsule surface is the 5 cm capsule radius
-    x, z0 = BOX_CENTER[0], BOX_CENTER[2] + GRIP_ABOVE_CENTER
+    normals = np.asarray(normals, dtype=float)
+    normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    up = np.array([0.0, 0.0, lift])
     keys = {
-        "open": (0.24, z0),
-        "squeeze": (contact_y - SQUEEZE, z0),
-        "lifted": (contact_y - SQUEEZE, z0 + 0.10),
-        "open_lifted": (0.24, z0 + 0.10),
+        "open": contact_points + 2 * HAND_RADIUS * normals,
+        "squeeze": contact_points + (HAND_RADIUS - squeeze) * normals,
+        "lifted": contact_points + (HAND_RADIUS - squeeze) * normals + up,
+        "open_lifted": contact_points + 2 * HAND_RADIUS * normals + up,
     }
     seed = robot.default_qpos()
-    poses = {}
-    for name, (y, z) in keys.items():
-        targets = np.array([[x, y, z], [x, -y, z]])
-        poses[name] = solve_hands(robot, seed, targets)
+    poses = {name: solve_hands(robot, seed, targets) for name, targets in keys.items()}
 
     def smooth(a, b, s):
         s = np.clip(s, 0.0, 1.0)
@@ -99,6 +110,15 @@ def grasp_trajectory(robot: genhoi.Robot, release_at_s: float | None = None, fps
             q = smooth(q, poses["open_lifted"], (t - release_at_s) / 0.3)
         frames.append(q)
     return genhoi.Trajectory(np.array(frames), fps=fps), poses
+
+
+def grasp_trajectory(robot: genhoi.Robot, release_at_s: float | None = None, fps: float = 30.0):
+    """:func:`squeeze_lift_trajectory` on the side faces of the test box, GRIP_ABOVE_CENTER above
+    its centre."""
+    height = BOX_CENTER[2] + GRIP_ABOVE_CENTER
+    points = np.array([[BOX_CENTER[0], BOX_HALF_SIZE[1], height], [BOX_CENTER[0], -BOX_HALF_SIZE[1], height]])
+    normals = np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]])
+    return squeeze_lift_trajectory(robot, points, normals, release_at_s=release_at_s, fps=fps)
 
 
 def squat_trajectory(robot: genhoi.Robot, drop: float = 0.2, seconds: float = 1.5, fps: float = 30.0):
