@@ -1,7 +1,8 @@
 """Closed-loop tracking: the policy controller's 2 m root-path demonstration (10 seeded trials,
 arms raised forward, waist pitched 0.2 rad, then stopping) with its root tracking error, the
 assisted controller's scripted box lift, and the simulation speed of both against bare MuJoCo
-stepping of the same model (the reference: ``mj_step`` with zero controls, no Python control).
+stepping of the same model (the reference: ``mj_step`` with no Python control, robot standing
+still with gravity off).
 
 Run: ``python benches/bench_tracking.py [--trials 10]``.
 """
@@ -9,6 +10,7 @@ Run: ``python benches/bench_tracking.py [--trials 10]``.
 from __future__ import annotations
 
 import argparse
+import copy
 import statistics
 import sys
 import time
@@ -43,7 +45,11 @@ def path_trajectory(robot, distance=2.0, move_s=6.0, total_s=9.0, waist_pitch=0.
 
 
 def bare_mujoco_rtf(model, seconds=3.0, repeats=3):
-    """Real-time factor of plain ``mj_step`` on the robot standing (zero torques)."""
+    """Real-time factor of plain ``mj_step`` (no Python control) on the same simulated model with
+    the robot standing still: zero torques and gravity off, so it keeps its standing contacts
+    instead of collapsing into a pile of them."""
+    model = copy.copy(model)
+    model.opt.gravity[:] = 0.0
     rates = []
     for _ in range(repeats):
         data = mujoco.MjData(model)
