@@ -17,8 +17,30 @@ from .errors import (
     UnknownNameError,
     UrdfError,
 )
+from .errors import MeshError
+from .mesh import ClosestPoints, Mesh, RayHits, RayIntersections, RaySelection
+from .contacts import ContactRefinement, RefinementRule, refine_contact
 from .robot import ContactFrame, Robot, RobotSpec, g1_spec
 from .trajectory import Trajectory
+from .visibility import G1_HAND_RGB, ColourThresholds, Visibility, VisibilityThresholds, hand_visibility
+from .optimize import (
+    ActiveBound,
+    IKResult,
+    IKTarget,
+    SolverOptions,
+    SolveStatus,
+    solve_ik,
+    Reach,
+    Retargeted,
+    TerminalConstraints,
+    TerminalParams,
+    TerminalResult,
+    retarget,
+    retarget_batch,
+    retarget_with_result,
+    smooth_tail,
+    solve_terminal,
+)
 
 __version__ = _core.__version__
 
@@ -36,4 +58,34 @@ __all__ = [
     "RobotSpec",
     "g1_spec",
     "Trajectory",
+    "MeshError",
+    "Mesh",
+    "ClosestPoints",
+    "RayHits",
+    "RayIntersections",
+    "RaySelection",
+    "G1_HAND_RGB",
+    "ColourThresholds",
+    "Visibility",
+    "VisibilityThresholds",
+    "hand_visibility",
+    "ContactRefinement",
+    "RefinementRule",
+    "refine_contact",
+    "ActiveBound",
+    "IKResult",
+    "IKTarget",
+    "SolverOptions",
+    "SolveStatus",
+    "solve_ik",
+    "Reach",
+    "Retargeted",
+    "TerminalConstraints",
+    "TerminalParams",
+    "TerminalResult",
+    "retarget",
+    "retarget_batch",
+    "retarget_with_result",
+    "smooth_tail",
+    "solve_terminal",
 ]

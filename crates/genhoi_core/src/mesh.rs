@@ -345,6 +345,9 @@ impl Mesh {
             .map(|v| Point3::new(v[0], v[1], v[2]))
             .collect();
         let count = points.len();
+        if count == 0 {
+            return Err(Error::mesh("vertices", "the mesh has no vertices"));
+        }
         let mut triangles = Vec::with_capacity(faces.len() / 3);
         for (f, face) in faces.chunks_exact(3).enumerate() {
             let mut triangle = [0u32; 3];
@@ -641,7 +644,14 @@ impl Mesh {
         }
         check_max_distance(max_distance)?;
         let units: Vec<Vector3<f64>> = (0..count)
-            .map(|k| unit_direction(&format!("directions[{k}]"), &point_at(directions, k).coords))
+            .map(|k| {
+                unit_direction("directions", &point_at(directions, k).coords).map_err(|_| {
+                    Error::invalid(
+                        &format!("directions[{k}]"),
+                        "a ray direction has zero length",
+                    )
+                })
+            })
             .collect::<Result<_>>()?;
         Ok(map_indices(count, |k| {
             self.ray_framed(frame, &point_at(origins, k), &units[k], |mesh, o, d| {
