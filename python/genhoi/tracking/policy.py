@@ -32,6 +32,7 @@ from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from ..errors import FileFormatError, InvalidInputError
@@ -272,8 +273,6 @@ class PolicyController(SimulatedController):
         data.qpos[b.robot_qpos] = start
         data.qvel[:] = 0.0
         # lower the robot onto the floor: its lowest colliding geom touches z = 0
-        import mujoco
-
         mujoco.mj_kinematics(model, data)
         robot_geoms = _robot_collision_geoms(model, b.root_body)
         data.qpos[b.root_qpos[2]] -= lowest_point_height(model, data, robot_geoms) - 0.0005
