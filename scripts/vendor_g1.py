@@ -11,7 +11,10 @@ Steps (also listed in the asset README):
 4. MJCF: body ``pos``/``quat`` are rewritten at full precision from the URDF joint origins
    (the source MJCF rounds quaternions to 6 digits, 1.5e-6 rad off the URDF), so the two
    files are kinematically identical to rounding;
-5. MJCF: the rubber hands get their own material ``rubber_hand`` (dark grey, as on the
+5. MJCF: sites ``left_palm_contact``/``right_palm_contact`` on the palm surface: the palm site
+   moved 0.05 m along the palm normal (−y on the left hand, +y on the right), onto the
+   surface of the hand's collision capsule — genhoi's hand contact frames;
+6. MJCF: the rubber hands get their own material ``rubber_hand`` (dark grey, as on the
    real robot) so hand visibility can be decided from colour.
 """
 
@@ -63,6 +66,13 @@ def main(wheel: str) -> None:
             r'\1 material="rubber_hand" \2',
             xml,
         )
+        for side, sign in (("left", "-"), ("right", "")):
+            xml = xml.replace(
+                f'<site name="{side}_palm" pos="0.08 0 0" size="0.01"/>',
+                f'<site name="{side}_palm" pos="0.08 0 0" size="0.01"/>\n'
+                f'                                                    <site name="{side}_palm_contact" '
+                f'pos="0.08 {sign}0.05 0" size="0.01"/>',
+            )
         xml = _bodies_from_urdf(xml, (src / "g1_29dof.urdf").read_text())
         (DEST / "g1_29dof.xml").write_text(xml)
         print(f"vendored {len(files)} meshes into {DEST}")

@@ -44,9 +44,11 @@ def test_forward_kinematics_matches_mujoco(g1, g1_mujoco):
             np.testing.assert_allclose(poses[index, :3, :3], data.xmat[body].reshape(3, 3), atol=1e-6)
 
 
-def test_hand_poses_are_the_palm_sites(g1, g1_mujoco):
+def test_hand_poses_are_the_palm_contact_sites(g1, g1_mujoco):
     rng = np.random.default_rng(3)
-    sites = [mujoco.mj_name2id(g1_mujoco, mujoco.mjtObj.mjOBJ_SITE, n) for n in ("left_palm", "right_palm")]
+    names = (g1.spec.left_hand.mjcf_site, g1.spec.right_hand.mjcf_site)
+    assert names == ("left_palm_contact", "right_palm_contact")
+    sites = [mujoco.mj_name2id(g1_mujoco, mujoco.mjtObj.mjOBJ_SITE, n) for n in names]
     for _ in range(50):
         qpos = random_qpos(g1, rng)
         data = _mujoco_poses(g1_mujoco, qpos)

@@ -46,6 +46,38 @@ def _scene(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), default="box",
+                       help="a library object (default: box)")
+    which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
+    parser.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+                        help="world position of the object centroid (m); default: the paper placement")
+    parser.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
+    parser.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg)")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .pipeline import RunConfig, run, summary
+
+    config = RunConfig(
+        object_name=args.object, object_mesh=args.object_mesh, object_position=args.object_position,
+        distance=args.distance, azimuth_deg=args.azimuth, seed=args.seed, video=args.video, motion=args.motion,
+        keyframe=args.keyframe, depth=args.depth, hands=args.hands, motion_file=args.motion_file,
+        depth_model=args.depth_model, hands_model=args.hands_model, controller=args.controller,
+        method=args.method, duration_s=args.duration, width=args.width, height=args.height,
+        root_noise_m=args.root_noise, render_rollout=not args.no_rollout_video, prompt=args.prompt,
+    )  # fmt: skip
+
+    def progress(message: str) -> None:
+        print(f"[genhoi] {message}", file=sys.stderr, flush=True)
+
+    result = run(config, args.out, progress=progress)
+    print(summary(result.report))
+    print(f"  run folder         {result.out_dir}")
+    return 0 if result.report["success"] or not args.fail_on_miss else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="genhoi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -70,6 +102,31 @@ def build_parser() -> argparse.ArgumentParser:
                        help="scene.xml finds the robot meshes in the installed package, or in a copy in --out")
     scene.add_argument("--out", required=True, help="output folder")
     scene.set_defaults(handler=_scene)
+
+    from .pipeline import Method
+
+    run = sub.add_parser("run", help="the whole pipeline on one scene (default: box at 1.8 m, offline backends)")
+    _add_scene_arguments(run)
+    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
+    run.add_argument("--motion", choices=("sim", "gmr"), default="sim", help="motion source")
+    run.add_argument("--motion-file", help="GVHMR+GMR output (pickle or CSV) for --motion gmr")
+    run.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame selector")
+    run.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth estimator")
+    run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
+    run.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand keypoint detector")
+    run.add_argument("--hands-model", help="ViTPose whole-body ONNX file for --hands onnx")
+    run.add_argument("--controller", choices=("assisted", "policy"), default="assisted")
+    run.add_argument("--method", choices=[m.value for m in Method], default="full")
+    run.add_argument("--duration", type=float, default=5.0, help="video length (s)")
+    run.add_argument("--width", type=int, default=640)
+    run.add_argument("--height", type=int, default=480)
+    run.add_argument("--root-noise", type=float, default=0.0, help="root-tracking noise σ of the assisted controller (m)")
+    run.add_argument("--prompt", help="override the object's default video prompt")
+    run.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
+    run.add_argument("--fail-on-miss", action="store_true", help="exit 1 when the lift fails")
+    run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
+    run.set_defaults(handler=_run)
     return parser
 
 

@@ -42,6 +42,10 @@ G1_JOINT_NAMES: tuple[str, ...] = tuple(
 )  # fmt: skip
 
 
+#: Distance from the G1 palm site (hand capsule axis) to the palm surface (the capsule radius), m.
+PALM_HALF_THICKNESS = 0.05
+
+
 @dataclass(frozen=True)
 class ContactFrame:
     """A hand contact frame: a link plus a fixed offset at the palm surface.
@@ -110,7 +114,13 @@ class RobotSpec:
 
 
 def g1_spec() -> RobotSpec:
-    """The vendored 29-DoF Unitree G1 (holosoma 0.0.3), hands at the MJCF palm sites."""
+    """The vendored 29-DoF Unitree G1 (holosoma 0.0.3).
+
+    Hand contact frames are on the palm surface: the MJCF ``*_palm`` site (on the wrist yaw
+    link's x axis, 0.08 m out) moved 0.05 m along the palm normal (−y on the left hand, +y on
+    the right; the palms face each other in the zero pose) onto the surface of the hand's
+    collision capsule — the MJCF sites ``*_palm_contact``. Orientation: the wrist yaw link's
+    (x along the fingers)."""
     root = Path(str(resources.files("genhoi").joinpath(G1_ASSETS)))
     arm = ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll", "wrist_pitch", "wrist_yaw")
     return RobotSpec(
@@ -118,8 +128,8 @@ def g1_spec() -> RobotSpec:
         urdf_path=root / "g1_29dof.urdf",
         mjcf_path=root / "g1_29dof.xml",
         joint_names=G1_JOINT_NAMES,
-        left_hand=ContactFrame.at("left_wrist_yaw_link", (0.08, 0.0, 0.0), "left_palm"),
-        right_hand=ContactFrame.at("right_wrist_yaw_link", (0.08, 0.0, 0.0), "right_palm"),
+        left_hand=ContactFrame.at("left_wrist_yaw_link", (0.08, -PALM_HALF_THICKNESS, 0.0), "left_palm_contact"),
+        right_hand=ContactFrame.at("right_wrist_yaw_link", (0.08, PALM_HALF_THICKNESS, 0.0), "right_palm_contact"),
         waist_pitch_joint="waist_pitch_joint",
         left_arm_joints=tuple(f"left_{j}_joint" for j in arm),
         right_arm_joints=tuple(f"right_{j}_joint" for j in arm),

@@ -5,6 +5,14 @@ Backends are chosen by name with :func:`get_video_source`.
 
 from __future__ import annotations
 
+from .motion_source import MotionSource, get_motion_source
 from .video_source import VideoSource, get_video_source, register_video_source, video_source_names
 
-__all__ = ["VideoSource", "get_video_source", "register_video_source", "video_source_names"]
+__all__ = [
+    "VideoSource",
+    "get_video_source",
+    "register_video_source",
+    "video_source_names",
+    "MotionSource",
+    "get_motion_source",
+]

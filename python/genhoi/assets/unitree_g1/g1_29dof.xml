@@ -321,6 +321,7 @@ Changed group of some visual geoms to support ray-tracing that passes through ro
                                                     <geom class="visual" mesh="left_wrist_yaw_link"/>
                                                     <geom pos="0.0415 0.003 0" quat="1 0 0 0" class="visual" material="rubber_hand" mesh="left_rubber_hand"/>
                                                     <site name="left_palm" pos="0.08 0 0" size="0.01"/>
+                                                    <site name="left_palm_contact" pos="0.08 -0.05 0" size="0.01"/>
                                                     <geom name="left_hand_collision" class="collision" type="capsule" size="0.05" fromto="0.05 0 0 0.1 0 0"/>
                                                 </body>
                                             </body>
@@ -370,6 +371,7 @@ Changed group of some visual geoms to support ray-tracing that passes through ro
                                                     <geom class="visual" mesh="right_wrist_yaw_link"/>
                                                     <geom pos="0.0415 -0.003 0" quat="1 0 0 0" class="visual" material="rubber_hand" mesh="right_rubber_hand"/>
                                                     <site name="right_palm" pos="0.08 0 0" size="0.01"/>
+                                                    <site name="right_palm_contact" pos="0.08 0.05 0" size="0.01"/>
                                                     <geom name="right_hand_collision" class="collision" type="capsule" size="0.05" fromto="0.05 0 0 0.1 0 0"/>
                                                 </body>
                                             </body>

@@ -1,0 +1,392 @@
+"""The end-to-end GenHOI pipeline (``genhoi run``): scene → video → motion → constraints →
+optimization → tracking → report, one typed record handed from stage to stage.
+
+Every stage is chosen by name (``RunConfig``); the defaults are the offline backends, which
+emulate the real ones inside MuJoCo (each documents its error model):
+
+=============  =====================  =====================================
+stage          offline (default)      real
+=============  =====================  =====================================
+video          ``sim`` demonstrator   ``seedance`` (Volcengine Ark)
+motion         ``sim`` (error model)  ``gmr`` (GVHMR + GMR output file)
+key frame      ``offline``            ``vlm`` (OpenAI-compatible chat API)
+depth          ``sim``                ``onnx`` (Depth Anything V2 export)
+hands          ``sim``                ``onnx`` (ViTPose whole-body export)
+controller     ``assisted``           ``policy`` (pretrained G1 locomotion)
+=============  =====================  =====================================
+
+``Method`` selects the paper's comparison rows: ``raw`` tracks the recovered motion as is
+(ExoActor-style), the ablations drop one ingredient each, ``full`` is GenHOI.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import time
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InvalidInputError
+from .robot import Robot
+from .trajectory import Trajectory, atomic_write
+
+#: The recovered motion's frame rate (GVHMR/GMR output, 30 fps).
+MOTION_FPS = 30.0
+
+
+class Method(str, enum.Enum):
+    """What is tracked (paper Table II rows)."""
+
+    RAW = "raw"  #: the recovered trajectory itself (ExoActor-style baseline)
+    NO_SMOOTHING = "no-smoothing"  #: terminal correction applied as a step at the key frame
+    NO_CONTACT_DETECTION = "no-contact-detection"  #: coarse lifted hand points as targets
+    NO_INWARD_BIAS = "no-inward-bias"  #: δ = 0
+    FULL = "full"  #: GenHOI
+
+
+@dataclass
+class RunConfig:
+    """Everything that defines one run (stored in ``report.json``).
+
+    Attributes:
+        object_name: library object (``box``, ``chair``, ``table``, ``cylinder``).
+        object_mesh: a user mesh file instead (OBJ/STL/PLY); then ``object_position`` is its centroid.
+        object_position: world position of the object centroid (m); default the paper placement.
+        distance: object distance along +x (m); overrides the default placement's.
+        azimuth_deg: camera azimuth (deg; see :class:`genhoi.camera.CameraSpec`).
+        seed: seed of every random draw of the run.
+        video, motion, keyframe, depth, hands: backend names per stage.
+        motion_file: the GVHMR+GMR output for ``motion="gmr"``.
+        depth_model, hands_model: ONNX files for the ``onnx`` backends.
+        controller: ``assisted`` or ``policy``.
+        method: :class:`Method`.
+        duration_s: video length (s).
+        width, height: video size (px).
+        root_noise_m: σ of the assisted controller's root-tracking noise (m), 0 = exact.
+        render_rollout: also write ``rollout.mp4``.
+        prompt: override of the object's default video prompt.
+    """
+
+    object_name: str = "box"
+    object_mesh: str | None = None
+    object_position: tuple[float, float, float] | None = None
+    distance: float | None = None
+    azimuth_deg: float = 30.0
+    seed: int = 0
+    video: str = "sim"
+    motion: str = "sim"
+    keyframe: str = "offline"
+    depth: str = "sim"
+    hands: str = "sim"
+    motion_file: str | None = None
+    depth_model: str | None = None
+    hands_model: str | None = None
+    controller: str = "assisted"
+    method: Method = Method.FULL
+    duration_s: float = 5.0
+    width: int = 640
+    height: int = 480
+    root_noise_m: float = 0.0
+    render_rollout: bool = True
+    prompt: str | None = None
+
+    def __post_init__(self) -> None:
+        self.method = Method(self.method)
+        if self.object_position is not None:
+            self.object_position = tuple(float(v) for v in self.object_position)
+            if len(self.object_position) != 3:
+                raise InvalidInputError(f"object_position: expected X Y Z, got {self.object_position}")
+        simulated = self.video == "sim"
+        for stage in ("depth", "hands"):
+            if getattr(self, stage) == "sim" and not simulated:
+                raise InvalidInputError(
+                    f"{stage}: the 'sim' emulator reads the simulated demonstrator's frames; with video="
+                    f"'{self.video}' use '{stage}=onnx' and give --{stage}-model"
+                )
+        if self.motion == "sim" and not simulated:
+            raise InvalidInputError("motion: the 'sim' emulator needs the 'sim' video source; use 'gmr' with --motion-file")
+        if self.motion == "gmr" and not self.motion_file:
+            raise InvalidInputError("motion_file: required for motion='gmr'")
+        if self.duration_s <= 0 or self.width < 16 or self.height < 16:
+            raise InvalidInputError("duration_s/width/height: must be positive (width, height ≥ 16)")
+
+    def to_dict(self) -> dict:
+        record = asdict(self)
+        record["method"] = self.method.value
+        return record
+
+
+@dataclass
+class StageTimer:
+    """Wall-clock seconds per stage."""
+
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    @contextmanager
+    def stage(self, name: str, progress=None):
+        if progress is not None:
+            progress(f"{name} …")
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - start
+
+
+# -- stages -----------------------------------------------------------------------------------
+
+
+def build_scene(config: RunConfig):
+    """Stage 1 (real-to-sim): the digital twin of the robot and the object."""
+    from .camera import CameraSpec
+    from .objects import ObjectModel, get_object
+    from .scene import Scene
+
+    camera = CameraSpec(azimuth_deg=config.azimuth_deg, width=config.width, height=config.height)
+    if config.object_mesh:
+        model = ObjectModel.from_mesh_file(config.object_mesh, position=config.object_position)
+    else:
+        model = get_object(config.object_name)
+    pose = model.default_pose(config.distance)
+    if config.object_position is not None:
+        pose = pose.copy()
+        pose[:3, 3] = config.object_position
+    return Scene(model, pose, camera)
+
+
+def generate_video(scene, config: RunConfig, out_dir: Path | None, first_frame: np.ndarray):
+    """Stage 2: the video (and, for the ``sim`` demonstrator, its ground truth)."""
+    from .sources import get_video_source
+
+    prompt = config.prompt or scene.object.prompt
+    if config.video == "sim":
+        source = get_video_source("sim", scene=scene, seed=config.seed, out_dir=out_dir)
+        video = source.generate(first_frame, prompt, config.duration_s)
+        return video, source.last_ground_truth
+    source = get_video_source(config.video)
+    video = source.generate(first_frame, prompt, config.duration_s)
+    if out_dir is not None:
+        from .video import write_video
+
+        write_video(out_dir / "video.mp4", video)
+    return video, None
+
+
+def recover_motion(config: RunConfig, video, ground_truth) -> Trajectory:
+    """Stage 3: the raw robot trajectory at 30 fps."""
+    from .sources import get_motion_source
+
+    if config.motion == "sim":
+        source = get_motion_source("sim", ground_truth=ground_truth, seed=config.seed)
+    else:
+        source = get_motion_source(config.motion, path=config.motion_file)
+    return source.recover(video)
+
+
+def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video):
+    """The stage-4 extractor with the configured backends (offline emulators read the
+    demonstrator's rendered truth; the real ones only the video)."""
+    from .depth import get_depth_estimator
+    from .extract import ConstraintExtractor, DigitalTwin
+    from .hands import get_hand_detector
+    from .keyframe import get_keyframe_selector
+
+    twin = DigitalTwin.from_scene(scene)
+    truth = None
+    if "sim" in (config.depth, config.hands):
+        from .sim_truth import RenderedTruth
+
+        truth = RenderedTruth.from_ground_truth(scene, ground_truth, robot)
+    if config.hands == "sim":
+        hands = get_hand_detector("sim", truth=truth, camera=twin.camera, seed=config.seed)
+    else:
+        hands = get_hand_detector(config.hands, model_path=config.hands_model)
+    if config.depth == "sim":
+        depth = get_depth_estimator("sim", truth=truth, seed=config.seed)
+    else:
+        depth = get_depth_estimator(config.depth, model_path=config.depth_model)
+    if config.keyframe == "offline":
+        selector = get_keyframe_selector("offline", object_mask=twin.object_mask, hand_detector=hands)
+    else:
+        selector = get_keyframe_selector(config.keyframe)
+    return ConstraintExtractor(twin, robot, selector, depth, hands), truth
+
+
+def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Method):
+    """Stage 5: the terminal solve + tail smoothing, per method. Returns the trajectory and the
+    solver result (``None`` for ``raw``)."""
+    from .optimize import TerminalParams, smooth_tail, solve_terminal
+
+    if method is Method.RAW:
+        return motion.copy(), None
+    key = int(constraints.key_frame)
+    if not 0 <= key < len(motion):
+        raise InvalidInputError(f"constraints.key_frame: {key} outside the motion's {len(motion)} frames")
+    params = TerminalParams()
+    if method is Method.NO_INWARD_BIAS:
+        params = params.replace(inward_bias=0.0)
+    targets = coarse_poses(constraints) if method is Method.NO_CONTACT_DETECTION else constraints.target_poses()
+    result = solve_terminal(robot, motion.qpos[key], targets, params)
+    window = 1 if method is Method.NO_SMOOTHING else 90
+    qpos = smooth_tail(motion.qpos, key, result.qpos, window=window, robot=robot, params=params)
+    return Trajectory(qpos, motion.fps, motion.joint_names), result
+
+
+def coarse_poses(constraints) -> np.ndarray:
+    """``(2, 4, 4)`` hand targets at the coarse (unrefined) lifted points, orientations ``R*``:
+    the paper's "W/o Cont. Det." targets."""
+    poses = np.tile(np.eye(4), (2, 1, 1))
+    for pose, hand in zip(poses, constraints.hands):
+        pose[:3, :3], pose[:3, 3] = hand.rotation, hand.coarse
+    return poses
+
+
+def track(scene, trajectory: Trajectory, config: RunConfig, model=None):
+    """Stage 6: closed-loop execution in MuJoCo."""
+    from .scene import build_model
+    from .tracking import get_controller
+
+    model = model if model is not None else build_model(scene)
+    options = {}
+    if config.controller == "assisted" and config.root_noise_m > 0:
+        from .tracking.reference import RootNoise
+
+        options["root_noise"] = RootNoise(position_std_m=config.root_noise_m)
+    controller = get_controller(config.controller, **options)
+    return controller.run(model, trajectory, scene.object.support.height, seed=config.seed, spec=scene.robot), model
+
+
+# -- the run -----------------------------------------------------------------------------------
+
+
+@dataclass
+class RunResult:
+    """What :func:`run` returns (and summarises in ``report.json``)."""
+
+    report: dict
+    out_dir: Path | None
+
+
+def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResult:
+    """Runs the whole pipeline; with ``out_dir`` writes the run folder (see the README)."""
+    from .metrics import evaluate
+    from .plots import trajectory_comparison, write_png
+    from .scene import SceneRenderer, build_model, export_scene
+
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    timer = StageTimer()
+    robot = Robot.g1()
+
+    with timer.stage("scene", progress):
+        scene = build_scene(config)
+        model = build_model(scene)
+        if out is not None:
+            export_scene(scene, out / "scene")
+        with SceneRenderer(model, config.width, config.height, scene.camera.name, scene.robot) as renderer:
+            first_frame = renderer.render_rgb()
+    with timer.stage("video", progress):
+        video, truth = generate_video(scene, config, out, first_frame)
+    with timer.stage("motion", progress):
+        motion = recover_motion(config, video, truth)
+        if out is not None:
+            motion.save(out / "motion_raw.npz")
+    with timer.stage("constraints", progress):
+        extractor, rendered_truth = extractor_for(scene, config, robot, truth, video)
+        extraction = extractor.extract(video, motion, contact_detection=config.method is not Method.NO_CONTACT_DETECTION)
+        constraints = extraction.constraints
+        if out is not None:
+            from .extract import write_outputs
+
+            write_outputs(extraction, extractor.twin.camera, out)
+        if rendered_truth is not None:
+            rendered_truth.close()
+    with timer.stage("optimization", progress):
+        optimized, result = optimize_motion(robot, motion, constraints, config.method)
+        if out is not None:
+            optimized.save(out / "motion_optimized.npz")
+            raw_hands = robot.hand_poses(motion.qpos)[:, :, :3, 3]
+            opt_hands = robot.hand_poses(optimized.qpos)[:, :, :3, 3]
+            vertices = scene.object.mesh.vertices @ scene.object_pose[:3, :3].T + scene.object_pose[:3, 3]
+            image = trajectory_comparison(
+                motion.root_pos, raw_hands, optimized.root_pos, opt_hands, vertices,
+                contacts=constraints.target_poses()[:, :3, 3], title=f"{scene.object.name}: raw vs {config.method.value}",
+            )  # fmt: skip
+            write_png(out / "trajectory.png", image)
+    with timer.stage("tracking", progress):
+        rollout, model = track(scene, optimized, config, model)
+        if out is not None:
+            rollout.save(out / "rollout.npz")
+    contact_points = truth.contact_points_world if truth is not None else None
+    contact_time = truth.contact_time if truth is not None else None
+    evaluation = evaluate(rollout, contact_points, contact_time)
+    if out is not None and config.render_rollout:
+        with timer.stage("render rollout", progress):
+            from .tracking.render import render_rollout
+
+            render_rollout(model, rollout, scene.camera.name, out / "rollout.mp4", width=config.width,
+                           height=config.height, spec=scene.robot)  # fmt: skip
+    report = {
+        "success": bool(evaluation.success),
+        "lift_duration_s": float(evaluation.lift_duration_s),
+        "hand_contact_error_m": evaluation.hand_contact_error_m,
+        "evaluation": _jsonable(evaluation.to_dict()),
+        "key_frame": int(constraints.key_frame),
+        "true_contact_frame": int(truth.contact_frame) if truth is not None else None,
+        "solver": None if result is None else {
+            "status": str(result.status.value),
+            "iterations": int(result.iterations),
+            "initial_cost": float(result.initial_cost),
+            "final_cost": float(result.cost),
+            "reach": str(result.reach.value),
+        },
+        "timings_s": {k: round(v, 4) for k, v in timer.seconds.items()},
+        "config": config.to_dict(),
+        "seed": config.seed,
+    }  # fmt: skip
+    if out is not None:
+        atomic_write(out / "report.json", lambda tmp: tmp.write_text(json.dumps(report, indent=2)))
+    return RunResult(report, out)
+
+
+def summary(report: dict) -> str:
+    """A one-screen summary of a run report."""
+    config = report["config"]
+    lines = [
+        f"genhoi run — {config['object_mesh'] or config['object_name']}, method {config['method']}, "
+        f"controller {config['controller']}, seed {config['seed']}",
+        f"  success            {'YES' if report['success'] else 'no'} (object lifted {report['lift_duration_s']:.2f} s;"
+        f" needs ≥ 1 s)",
+    ]
+    if report["hand_contact_error_m"] is not None:
+        lines.append(f"  hand-contact error {report['hand_contact_error_m']:.3f} m (sum over both hands)")
+    frame = report.get("true_contact_frame")
+    lines.append(f"  key frame          {report['key_frame']}" + (f" (true contact frame {frame})" if frame is not None else ""))
+    if report["solver"]:
+        s = report["solver"]
+        lines.append(f"  terminal solve     {s['status']}, {s['iterations']} iterations, cost {s['initial_cost']:.4g} → "
+                     f"{s['final_cost']:.4g}")  # fmt: skip
+    lines.append("  timings            " + ", ".join(f"{k} {v:.2f} s" for k, v in report["timings_s"].items()))
+    return "\n".join(lines)
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, enum.Enum):
+        return value.value
+    return value
+
+
+__all__ = ["Method", "RunConfig", "RunResult", "run", "summary", "build_scene", "optimize_motion", "MOTION_FPS"]
