@@ -4,6 +4,7 @@ only parses arguments and dispatches."""
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import sys
 
 import numpy as np
@@ -78,6 +79,28 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if result.report["success"] or not args.fail_on_miss else 1
 
 
+def _floats(text: str) -> tuple[float, ...]:
+    return tuple(float(v) for v in text.split(",") if v.strip())
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from .bench import BenchConfig, run_bench
+
+    config = BenchConfig(
+        objects=tuple(o for o in args.objects.split(",") if o), distances=_floats(args.distances), trials=args.trials,
+        methods=tuple(m for m in args.methods.split(",") if m), table4=not args.no_table4,
+        table4_distances=_floats(args.table4_distances), table4_trials=args.table4_trials,
+        azimuths=_floats(args.azimuths) if args.azimuths else (), seed=args.seed, workers=args.workers,
+        executor=args.executor, width=args.width, height=args.height,
+    )  # fmt: skip
+    tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
+    print((Path(args.out) / "table2.md").read_text())
+    if config.table4:
+        print((Path(args.out) / "table4.md").read_text())
+    print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="genhoi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -127,6 +150,25 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--fail-on-miss", action="store_true", help="exit 1 when the lift fails")
     run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
     run.set_defaults(handler=_run)
+
+    from .bench import METHODS, OBJECTS, TABLE2_DISTANCES, TABLE4_DISTANCES
+
+    bench = sub.add_parser("bench", help="the paper's evaluation: Table II (+ Table IV, azimuth sweep)")
+    bench.add_argument("--objects", default=",".join(OBJECTS), help="comma-separated objects")
+    bench.add_argument("--distances", default=",".join(f"{d:g}" for d in TABLE2_DISTANCES), help="Table II distances (m)")
+    bench.add_argument("--trials", type=int, default=3, help="executions per video and method")
+    bench.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
+    bench.add_argument("--no-table4", action="store_true", help="skip Table IV (steerable re-targeting)")
+    bench.add_argument("--table4-distances", default=",".join(f"{d:g}" for d in TABLE4_DISTANCES))
+    bench.add_argument("--table4-trials", type=int, default=10)
+    bench.add_argument("--azimuths", default="", help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)")
+    bench.add_argument("--seed", type=int, default=0)
+    bench.add_argument("--workers", type=int, default=2, help="local worker processes")
+    bench.add_argument("--executor", choices=("local", "ray"), default="local")
+    bench.add_argument("--width", type=int, default=640)
+    bench.add_argument("--height", type=int, default=480)
+    bench.add_argument("--out", default="runs/bench", help="output folder (finished jobs are cached there)")
+    bench.set_defaults(handler=_bench)
     return parser
 
 

@@ -176,31 +176,33 @@ def generate_video(scene, config: RunConfig, out_dir: Path | None, first_frame: 
     return video, None
 
 
-def recover_motion(config: RunConfig, video, ground_truth) -> Trajectory:
-    """Stage 3: the raw robot trajectory at 30 fps."""
+def recover_motion(config: RunConfig, video, true_trajectory: Trajectory | None) -> Trajectory:
+    """Stage 3: the raw robot trajectory at 30 fps (the ``sim`` emulator corrupts the
+    demonstrator's ``true_trajectory``; the real backends only read their file)."""
     from .sources import get_motion_source
 
     if config.motion == "sim":
-        source = get_motion_source("sim", ground_truth=ground_truth, seed=config.seed)
+        source = get_motion_source("sim", trajectory=true_trajectory, seed=config.seed)
     else:
         source = get_motion_source(config.motion, path=config.motion_file)
     return source.recover(video)
 
 
-def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video):
+def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video, truth=None):
     """The stage-4 extractor with the configured backends (offline emulators read the
-    demonstrator's rendered truth; the real ones only the video)."""
+    demonstrator's rendered truth — ``truth``, or rendered from ``ground_truth`` — the real
+    ones only the video). Returns ``(extractor, the truth source it opened or None)``."""
     from .depth import get_depth_estimator
     from .extract import ConstraintExtractor, DigitalTwin
     from .hands import get_hand_detector
     from .keyframe import get_keyframe_selector
 
     twin = DigitalTwin.from_scene(scene)
-    truth = None
-    if "sim" in (config.depth, config.hands):
+    opened = None
+    if truth is None and "sim" in (config.depth, config.hands):
         from .sim_truth import RenderedTruth
 
-        truth = RenderedTruth.from_ground_truth(scene, ground_truth, robot)
+        truth = opened = RenderedTruth.from_ground_truth(scene, ground_truth, robot)
     if config.hands == "sim":
         hands = get_hand_detector("sim", truth=truth, camera=twin.camera, seed=config.seed)
     else:
@@ -213,7 +215,7 @@ def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video):
         selector = get_keyframe_selector("offline", object_mask=twin.object_mask, hand_detector=hands)
     else:
         selector = get_keyframe_selector(config.keyframe)
-    return ConstraintExtractor(twin, robot, selector, depth, hands), truth
+    return ConstraintExtractor(twin, robot, selector, depth, hands), opened
 
 
 def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Method):
@@ -293,7 +295,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
     with timer.stage("video", progress):
         video, truth = generate_video(scene, config, out, first_frame)
     with timer.stage("motion", progress):
-        motion = recover_motion(config, video, truth)
+        motion = recover_motion(config, video, truth.trajectory if truth is not None else None)
         if out is not None:
             motion.save(out / "motion_raw.npz")
     with timer.stage("constraints", progress):

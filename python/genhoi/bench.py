@@ -1,0 +1,393 @@
+"""The paper's evaluation in one command (``genhoi bench``).
+
+- **Table II**: objects × distances (1.0 … 2.0 m, step 0.25) × trials for the methods ``raw``
+  (track the recovered motion, ExoActor-style), ``no-smoothing``, ``no-contact-detection``,
+  ``no-inward-bias`` and ``full``. As in the paper, one video is generated per object and
+  distance and each method is executed ``trials`` times on it; trials differ by the seed of the
+  controller's root-tracking noise (the paper attributes most failures to root tracking).
+- **Table IV**: one reference video per object at 1.5 m, evaluated at new distances (0.5, 1.0,
+  2.0, 2.5, 3.0 m) by steerable re-targeting (the constraints are object-frame, so the same
+  recovered motion is re-optimized for the moved object) versus raw tracking.
+
+Everything runs on the offline backends. To keep the protocol fast the demonstrator's video is
+rendered lazily: the offline key-frame selector, depth emulator and hand emulator read only the
+frames they need (the sampled tiles and the key frame's neighbours), rendered exactly as
+``genhoi run`` renders them. Each job (one video) is cached as ``cache/<job>.json``: a rerun
+skips finished jobs (resumable). Jobs run on local processes (``--workers``) or on Ray
+(``--executor ray``, optional extra ``ray``), with the same job function.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InvalidInputError
+from .pipeline import Method, RunConfig
+from .trajectory import atomic_write
+
+TABLE2_DISTANCES = (1.0, 1.25, 1.5, 1.75, 2.0)
+TABLE4_REFERENCE_DISTANCE = 1.5
+TABLE4_DISTANCES = (0.5, 1.0, 2.0, 2.5, 3.0)
+OBJECTS = ("box", "chair", "table", "cylinder")
+METHODS = tuple(m.value for m in Method)
+#: σ of the root-tracking noise of the assisted controller in the bench trials (m, rad).
+ROOT_NOISE_M = 0.02
+ROOT_NOISE_YAW = 0.02
+
+PAPER_TABLE2 = {
+    "raw": ((2, 0, 1, 4), (0.54, 0.79, 1.12, 0.53)),
+    "no-smoothing": ((7, 2, 2, 6), (0.32, 0.27, 0.48, 0.41)),
+    "no-contact-detection": ((5, 4, 9, 7), (0.22, 0.20, 0.45, 0.22)),
+    "no-inward-bias": ((4, 2, 10, 10), (0.19, 0.15, 0.41, 0.18)),
+    "full": ((11, 10, 13, 12), (0.12, 0.15, 0.40, 0.20)),
+}
+PAPER_TABLE4_FULL = (8, 10, 8, 7, 8)  # box, offsets -1.0 … +1.5 m from 1.5 m
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """What ``genhoi bench`` evaluates."""
+
+    objects: tuple[str, ...] = OBJECTS
+    distances: tuple[float, ...] = TABLE2_DISTANCES
+    trials: int = 3
+    methods: tuple[str, ...] = METHODS
+    table4: bool = True
+    table4_distances: tuple[float, ...] = TABLE4_DISTANCES
+    table4_trials: int = 10
+    azimuths: tuple[float, ...] = ()
+    azimuth: float = 30.0
+    seed: int = 0
+    workers: int = 2
+    executor: str = "local"
+    width: int = 640
+    height: int = 480
+
+    def __post_init__(self) -> None:
+        for method in self.methods:
+            Method(method)
+        if self.trials < 1 or self.table4_trials < 1 or self.workers < 1:
+            raise InvalidInputError("trials/table4_trials/workers: must be ≥ 1")
+        if self.executor not in ("local", "ray"):
+            raise InvalidInputError(f"executor: 'local' or 'ray', got '{self.executor}'")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One video and every trial evaluated on it."""
+
+    table: str  # "table2", "table4" or "azimuth"
+    object_name: str
+    distance: float
+    azimuth: float
+    seed: int
+    methods: tuple[str, ...]
+    trials: int
+    eval_distances: tuple[float, ...] = ()
+    width: int = 640
+    height: int = 480
+
+    @property
+    def key(self) -> str:
+        extra = f"_az{self.azimuth:g}" if self.table == "azimuth" else ""
+        return f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}"
+
+
+def plan(config: BenchConfig) -> list[Job]:
+    """The jobs of the protocol, in a deterministic order."""
+    jobs = []
+    for object_index, name in enumerate(config.objects):
+        for distance_index, distance in enumerate(config.distances):
+            seed = config.seed + 1000 * object_index + distance_index
+            jobs.append(Job("table2", name, distance, config.azimuth, seed, config.methods, config.trials,
+                            width=config.width, height=config.height))  # fmt: skip
+        if config.table4:
+            jobs.append(Job("table4", name, TABLE4_REFERENCE_DISTANCE, config.azimuth, config.seed + 1000 * object_index
+                            + 500, ("raw", "full"), config.table4_trials, tuple(config.table4_distances),
+                            config.width, config.height))  # fmt: skip
+        for azimuth in config.azimuths:
+            jobs.append(Job("azimuth", name, TABLE4_REFERENCE_DISTANCE, azimuth, config.seed + 1000 * object_index + 700,
+                            ("full",), config.trials, width=config.width, height=config.height))  # fmt: skip
+    return jobs
+
+
+@dataclass
+class TrialRecord:
+    """One execution (one row of ``results.json``)."""
+
+    table: str
+    object: str
+    distance: float
+    method: str
+    trial: int
+    seed: int
+    success: bool
+    lift_duration_s: float
+    hand_contact_error_m: float | None
+    fell: bool
+    root_error_mean_m: float
+    azimuth: float
+    video_distance: float
+    timings_s: dict = field(default_factory=dict)
+
+
+def run_job(job: Job) -> list[dict]:
+    """Runs one job (picklable: what the local and Ray executors call)."""
+    from .metrics import evaluate
+    from .optimize import TerminalConstraints, retarget
+    from .pipeline import build_scene, extractor_for, optimize_motion, recover_motion, track
+    from .robot import Robot
+    from .scene import build_model
+    from .sim_truth import RenderedFrames, RenderedTruth
+    from .sources.sim_demonstrator import demonstrate
+
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+    robot = Robot.g1()
+    base = RunConfig(object_name=job.object_name, distance=job.distance, azimuth_deg=job.azimuth, seed=job.seed,
+                     width=job.width, height=job.height, render_rollout=False)  # fmt: skip
+    scene = build_scene(base)
+    model = build_model(scene)
+    demonstration = demonstrate(scene, base.duration_s, 30.0, job.seed, robot, model=model)
+    truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
+    video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
+    timings["video"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    motion = recover_motion(base, video, demonstration.trajectory)
+    timings["motion"] = time.perf_counter() - clock
+    clock = time.perf_counter()
+    extractor, _ = extractor_for(scene, base, robot, None, video, truth=truth)
+    extraction = extractor.extract(video, motion)
+    constraints = extraction.constraints
+    truth.close()
+    timings["constraints"] = time.perf_counter() - clock
+
+    records = []
+    contact_object = demonstration.contact_points_object
+    if job.table in ("table2", "azimuth"):
+        poses = [(job.distance, scene, model)]
+    else:
+        poses = []
+        for distance in job.eval_distances:
+            moved = build_scene(RunConfig(object_name=job.object_name, distance=distance, azimuth_deg=job.azimuth,
+                                          render_rollout=False))  # fmt: skip
+            poses.append((distance, moved, build_model(moved)))
+    for distance, eval_scene, eval_model in poses:
+        pose = eval_scene.object_pose
+        contacts = contact_object @ pose[:3, :3].T + pose[:3, 3]
+        for method in job.methods:
+            clock = time.perf_counter()
+            if job.table == "table4" and method == "full":
+                terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
+                                                          constraints.key_frame)  # fmt: skip
+                trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot)
+            else:
+                trajectory, _ = optimize_motion(robot, motion, constraints, Method(method))
+            solve_time = time.perf_counter() - clock
+            for trial in range(job.trials):
+                clock = time.perf_counter()
+                trial_seed = job.seed * 100 + trial
+                config = RunConfig(object_name=job.object_name, seed=trial_seed, render_rollout=False,
+                                   root_noise_m=ROOT_NOISE_M)  # fmt: skip
+                rollout, _ = track(eval_scene, trajectory, config, eval_model)
+                evaluation = evaluate(rollout, contacts, demonstration.contact_time)
+                records.append(asdict(TrialRecord(
+                    job.table, job.object_name, float(distance), method, trial, trial_seed, bool(evaluation.success),
+                    float(evaluation.lift_duration_s), evaluation.hand_contact_error_m, bool(evaluation.fell),
+                    float(evaluation.root.horizontal_mean_m), job.azimuth, job.distance,
+                    {**{k: round(v, 4) for k, v in timings.items()}, "solve": round(solve_time, 5),
+                     "tracking": round(time.perf_counter() - clock, 3)},
+                )))  # fmt: skip
+    return records
+
+
+class _LazyVideo:
+    """``frames`` rendered on access, ``fps``: what the offline extraction backends read."""
+
+    def __init__(self, frames, fps: float):
+        self.frames, self.fps = frames, fps
+
+
+# -- running ----------------------------------------------------------------------------------
+
+
+def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str], None] | None = None) -> dict:
+    """Runs (or resumes) the protocol and writes ``results.json``, the tables and plots."""
+    out = Path(out_dir)
+    cache = out / "cache"
+    cache.mkdir(parents=True, exist_ok=True)
+    jobs = plan(config)
+    results: dict[str, list[dict]] = {}
+    pending = []
+    for job in jobs:
+        path = cache / f"{job.key}.json"
+        if path.is_file():
+            results[job.key] = json.loads(path.read_text())
+        else:
+            pending.append(job)
+    say = progress or (lambda message: None)
+    say(f"{len(jobs)} jobs ({len(jobs) - len(pending)} cached), {config.workers} workers, executor {config.executor}")
+    start = time.perf_counter()
+
+    def finished(job: Job, records: list[dict]) -> None:
+        results[job.key] = records
+        atomic_write(cache / f"{job.key}.json", lambda tmp: tmp.write_text(json.dumps(records)))
+        done = len(results)
+        successes = sum(r["success"] for r in records)
+        say(f"[{done}/{len(jobs)}] {job.key}: {successes}/{len(records)} lifted ({time.perf_counter() - start:.0f} s)")
+
+    if pending:
+        if config.executor == "ray":
+            _run_ray(pending, finished)
+        elif config.workers == 1:
+            for job in pending:
+                finished(job, run_job(job))
+        else:
+            os.environ.setdefault("MUJOCO_GL", "egl")
+            with ProcessPoolExecutor(max_workers=config.workers) as pool:
+                futures = {pool.submit(run_job, job): job for job in pending}
+                for future in as_completed(futures):
+                    finished(futures[future], future.result())
+    records = [record for job in jobs for record in results[job.key]]
+    atomic_write(out / "results.json", lambda tmp: tmp.write_text(json.dumps(records, indent=1)))
+    tables = write_tables(records, config, out)
+    tables["wall_time_s"] = time.perf_counter() - start
+    return tables
+
+
+def _run_ray(jobs: list[Job], finished) -> None:
+    try:
+        import ray
+    except ImportError as error:
+        raise InvalidInputError("executor: 'ray' needs the optional extra: pip install 'genhoi[ray]'") from error
+    ray.init(ignore_reinit_error=True)
+    remote = ray.remote(run_job)
+    handles = {remote.remote(job): job for job in jobs}
+    while handles:
+        ready, _ = ray.wait(list(handles), num_returns=1)
+        for handle in ready:
+            finished(handles.pop(handle), ray.get(handle))
+
+
+# -- tables -----------------------------------------------------------------------------------
+
+
+def table2(records: list[dict], objects, methods) -> list[dict]:
+    """Rows of Table II: per method, success ``k/n`` and mean contact error per object, and averages."""
+    rows = []
+    for method in methods:
+        row = {"method": method}
+        rates, errors = [], []
+        for name in objects:
+            trials = [r for r in records if r["table"] == "table2" and r["method"] == method and r["object"] == name]
+            wins = sum(r["success"] for r in trials)
+            error = [r["hand_contact_error_m"] for r in trials if r["hand_contact_error_m"] is not None]
+            row[f"{name}_success"] = f"{wins}/{len(trials)}"
+            row[f"{name}_error_m"] = float(np.mean(error)) if error else float("nan")
+            rates.append(wins / max(len(trials), 1))
+            errors.append(row[f"{name}_error_m"])
+        row["average_success"] = float(np.mean(rates))
+        row["average_error_m"] = float(np.nanmean(errors)) if errors else float("nan")
+        rows.append(row)
+    return rows
+
+
+def table4(records: list[dict], objects, distances) -> list[dict]:
+    """Rows of Table IV: per object and method, successes per evaluation distance."""
+    rows = []
+    for name in objects:
+        for method in ("raw", "full"):
+            row = {"object": name, "method": "retarget" if method == "full" else "raw"}
+            for distance in distances:
+                trials = [r for r in records if r["table"] == "table4" and r["object"] == name and r["method"] == method
+                          and abs(r["distance"] - distance) < 1e-9]  # fmt: skip
+                row[f"{distance:g}m"] = f"{sum(r['success'] for r in trials)}/{len(trials)}"
+            rows.append(row)
+    return rows
+
+
+def _markdown(rows: list[dict], title: str) -> str:
+    if not rows:
+        return f"## {title}\n\n(no rows)\n"
+    keys = list(rows[0])
+    lines = [f"## {title}", "", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    for row in rows:
+        lines.append("| " + " | ".join(_cell(row[k]) for k in keys) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _cell(value) -> str:
+    if isinstance(value, float):
+        return "—" if not np.isfinite(value) else f"{value:.3f}"
+    return str(value)
+
+
+def _csv(rows: list[dict]) -> str:
+    buffer = io.StringIO()
+    if rows:
+        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
+    """Writes ``table2.md/.csv``, ``table4.md/.csv`` and plots; returns the rows."""
+    from .plots import bar_chart, write_png
+
+    rows2 = table2(records, config.objects, config.methods)
+    for row in rows2:
+        row_error = {k: v for k, v in row.items() if k.endswith("_error_m")}
+        for key, value in row_error.items():
+            row[key] = round(value, 3) if np.isfinite(value) else value
+    paper = ["", "Paper (Table II, real G1 in MuJoCo, 15 trials per object):", "",
+             "| method | box | chair | table | cylinder | avg success | avg error [m] |", "|---|---|---|---|---|---|---|"]
+    for method, (wins, errors) in PAPER_TABLE2.items():
+        paper.append(f"| {method} | " + " | ".join(f"{w}/15, {e:.2f}" for w, e in zip(wins, errors))
+                     + f" | {100 * sum(wins) / 60:.1f}% | {np.mean(errors):.2f} |")  # fmt: skip
+    shown = [{**row, "average_success": f"{100 * row['average_success']:.1f}%"} for row in rows2]
+    text2 = _markdown(shown, "Table II — success rate and hand–contact point error (error in m)") + "\n".join(paper) + "\n"
+    atomic_write(out / "table2.md", lambda tmp: tmp.write_text(text2))
+    atomic_write(out / "table2.csv", lambda tmp: tmp.write_text(_csv(rows2)))
+    if rows2:
+        series = {r["method"]: [int(r[f"{o}_success"].split("/")[0]) / max(int(r[f"{o}_success"].split("/")[1]), 1)
+                                for o in config.objects] + [r["average_success"]] for r in rows2}  # fmt: skip
+        write_png(out / "table2_success.png", bar_chart([*config.objects, "average"], series, "Table II: success rate",
+                                                        "rate", ymax=1.0))  # fmt: skip
+        errors = {r["method"]: [r[f"{o}_error_m"] for o in config.objects] + [r["average_error_m"]] for r in rows2}
+        write_png(out / "table2_error.png", bar_chart([*config.objects, "average"], errors,
+                                                      "Table II: hand-contact point error", "m"))  # fmt: skip
+    result = {"table2": rows2}
+    if config.table4:
+        rows4 = table4(records, config.objects, config.table4_distances)
+        note = (f"\nPaper (Table IV, box, reference at 1.5 m): ours {'/10, '.join(map(str, PAPER_TABLE4_FULL))}/10 at "
+                + ", ".join(f"{d:g} m" for d in TABLE4_DISTANCES) + "; ExoActor 0/10 everywhere.\n")  # fmt: skip
+        text4 = _markdown(rows4, "Table IV — steerable re-targeting to new object distances (successes)") + note
+        atomic_write(out / "table4.md", lambda tmp: tmp.write_text(text4))
+        atomic_write(out / "table4.csv", lambda tmp: tmp.write_text(_csv(rows4)))
+        result["table4"] = rows4
+    if config.azimuths:
+        rows = []
+        for name in config.objects:
+            row = {"object": name}
+            for azimuth in config.azimuths:
+                trials = [r for r in records if r["table"] == "azimuth" and r["object"] == name and r["azimuth"] == azimuth]
+                row[f"{azimuth:g}°"] = f"{sum(r['success'] for r in trials)}/{len(trials)}"
+            rows.append(row)
+        atomic_write(out / "azimuth.md", lambda tmp: tmp.write_text(_markdown(rows, "Camera azimuth sweep (full)")))
+        result["azimuth"] = rows
+    return result
+
+
+__all__ = ["BenchConfig", "Job", "plan", "run_job", "run_bench", "table2", "table4", "write_tables"]
