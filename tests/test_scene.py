@@ -265,14 +265,17 @@ def test_reduced_visual_detail_renders_the_same_picture(box_render):
     reduced = build_model(scene, VisualDetail.REDUCED)
     assert reduced.nq == model.nq and reduced.nmeshface < 0.3 * model.nmeshface
     assert reduced.ngeom < model.ngeom  # the MJCF's duplicated visual geoms are gone
-    with SceneRenderer(model, WIDTH, HEIGHT, colour_model=reduced) as fast:
-        qpos = scene.robot_qpos.copy()
-        qpos[7 + 15] = -0.8  # raise the left arm: the colour model follows the state
-        data = fast.set_state(robot_qpos=qpos)
-        reduced_rgb = fast.render_rgb(data)
-        with SceneRenderer(model, WIDTH, HEIGHT) as exact:
-            exact_rgb = exact.render_rgb(data)
-        assert np.abs(reduced_rgb.astype(int) - exact_rgb.astype(int)).mean() < 1.0
-        assert np.abs(reduced_rgb.astype(int) - frame.rgb.astype(int)).mean() > 0.1  # the arm moved
+    qpos = scene.robot_qpos.copy()
+    qpos[7 + 15] = -0.8  # raise the left arm: the colour model follows the state
+    with SceneRenderer(model, WIDTH, HEIGHT, colour_detail=VisualDetail.FULL) as exact:
+        data = exact.set_state(robot_qpos=qpos)
+        exact_rgb = exact.render_rgb(data)
+        assert "colour_flat" not in exact._renderers
+    for fast in (SceneRenderer(model, WIDTH, HEIGHT, colour_model=reduced), SceneRenderer(model, WIDTH, HEIGHT)):
+        with fast:
+            reduced_rgb = fast.render_rgb(data)
+            assert fast._colour_model is not None and fast._colour_model.nmeshface == reduced.nmeshface
+            assert np.abs(reduced_rgb.astype(int) - exact_rgb.astype(int)).mean() < 1.0
+            assert np.abs(reduced_rgb.astype(int) - frame.rgb.astype(int)).mean() > 0.1  # the arm moved
     with pytest.raises(Exception, match="nq"):
         SceneRenderer(model, WIDTH, HEIGHT, colour_model=mujoco.MjModel.from_xml_string("<mujoco/>"))

@@ -34,6 +34,7 @@ import copy
 import enum
 import functools
 import shutil
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -287,9 +288,17 @@ def build_spec(scene: Scene, visual_detail: VisualDetail = VisualDetail.FULL) ->
     return spec
 
 
+#: the scene each full-detail model of :func:`build_model` was built from (weak keys), so that a
+#: :class:`SceneRenderer` can build the REDUCED colour model of a model it is given
+_SCENE_OF_MODEL: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def build_model(scene: Scene, visual_detail: VisualDetail = VisualDetail.FULL) -> mujoco.MjModel:
     """Compiles :func:`build_spec`; ``data.qpos`` of a fresh ``MjData`` is the scene's start state."""
-    return build_spec(scene, visual_detail).compile()
+    model = build_spec(scene, visual_detail).compile()
+    if visual_detail is VisualDetail.FULL:
+        _SCENE_OF_MODEL[model] = copy.deepcopy(scene)
+    return model
 
 
 @functools.lru_cache(maxsize=256)
@@ -523,9 +532,13 @@ class SceneRenderer:
 
     Holds its own ``MjData`` (start state = keyframe ``initial`` if present). Renders a given
     ``data``, or its own after :meth:`set_state`. ``quality`` is the default colour quality.
-    ``colour_model`` (optional) is a model with the same ``qpos`` layout, typically
-    ``build_model(scene, VisualDetail.REDUCED)``, used for FAST colour renders; depth,
-    segmentation and FINE colour always come from ``model``. :meth:`for_scene` sets both up.
+    FAST colour frames come from a model of ``colour_detail``: with REDUCED (the default) the
+    renderer builds, on the first FAST colour render, ``build_model(scene, VisualDetail.REDUCED)``
+    of the scene ``model`` was built from by :func:`build_model` (about twice as fast per frame;
+    edits made to ``model`` afterwards do not show in FAST colour frames — use FULL to render
+    ``model`` itself; models not from :func:`build_model` are always rendered themselves).
+    ``colour_model`` gives that model explicitly (same ``qpos`` layout). Depth, segmentation and
+    FINE colour always come from ``model``.
     """
 
     def __init__(
@@ -537,6 +550,7 @@ class SceneRenderer:
         robot: RobotSpec | None = None,
         quality: RenderQuality = RenderQuality.FAST,
         colour_model: mujoco.MjModel | None = None,
+        colour_detail: VisualDetail = VisualDetail.REDUCED,
     ):
         if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
             raise InvalidInputError(
@@ -558,6 +572,8 @@ class SceneRenderer:
             raise InvalidInputError(f"colour_model: nq {colour_model.nq} differs from the model's {model.nq}")
         self._colour_model = colour_model
         self._colour_data = mujoco.MjData(colour_model) if colour_model is not None else None
+        scene = _SCENE_OF_MODEL.get(model)
+        self._colour_scene = scene if colour_model is None and colour_detail is VisualDetail.REDUCED else None
         self._renderers: dict[str, mujoco.Renderer] = {}
         self._labels = segmentation_lut(model, self.robot)
         self._options = {Visibility.ALL: mujoco.MjvOption(), Visibility.OBJECT_ONLY: mujoco.MjvOption()}
@@ -574,10 +590,19 @@ class SceneRenderer:
     ) -> SceneRenderer:
         """A renderer of ``scene`` at its camera's size; FAST colour frames use robot meshes of
         ``visual_detail`` (REDUCED: about twice as fast)."""
-        model = build_model(scene)
-        colour_model = build_model(scene, visual_detail) if visual_detail is not VisualDetail.FULL else None
         camera = scene.camera
-        return cls(model, camera.width, camera.height, camera.name, scene.robot, quality, colour_model)
+        return cls(
+            build_model(scene), camera.width, camera.height, camera.name, scene.robot, quality,
+            colour_detail=visual_detail,
+        )  # fmt: skip
+
+    def _ensure_colour_model(self) -> bool:
+        """Builds the REDUCED colour model if this renderer derives one; True if there is one."""
+        if self._colour_model is None and self._colour_scene is not None:
+            self._colour_model = build_model(self._colour_scene, VisualDetail.REDUCED)
+            self._colour_data = mujoco.MjData(self._colour_model)
+            self._colour_scene = None
+        return self._colour_model is not None
 
     @staticmethod
     def _flat(model: mujoco.MjModel) -> mujoco.MjModel:
@@ -639,7 +664,7 @@ class SceneRenderer:
         if quality is RenderQuality.FINE:
             kind = "fine"
         else:
-            kind = "colour_flat" if self._colour_model is not None else "exact_flat"
+            kind = "colour_flat" if self._ensure_colour_model() else "exact_flat"
         return self._update(data, visibility, kind).render().copy()
 
     def _raw_depth(self, data, visibility: Visibility) -> np.ndarray:
