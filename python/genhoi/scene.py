@@ -346,7 +346,7 @@ def _add_environment(spec: mujoco.MjSpec, robot: RobotSpec, camera: CameraSpec, 
     )  # fmt: skip
     spec.add_texture(
         name="floor_texture", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-        rgb1=[0.60, 0.60, 0.58], rgb2=[0.54, 0.54, 0.52], width=512, height=512,
+        rgb1=[0.74, 0.74, 0.72], rgb2=[0.66, 0.66, 0.64], width=512, height=512,
     )  # fmt: skip
     floor_material = spec.add_material(name="floor_material", texrepeat=[2.0, 2.0], texuniform=True, reflectance=0.0)
     floor_material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor_texture"
@@ -361,7 +361,7 @@ def _add_environment(spec: mujoco.MjSpec, robot: RobotSpec, camera: CameraSpec, 
     spec.worldbody.add_light(
         name="sun", type=mujoco.mjtLightType.mjLIGHT_SPOT, pos=[target[0] + 1.2, target[1] - 1.0, 6.0],
         dir=[-1.2, 1.0, -(6.0 - target[2])], cutoff=80.0, exponent=1.0,
-        diffuse=[0.7, 0.7, 0.7], specular=[0.15, 0.15, 0.15], castshadow=True,
+        diffuse=[0.5, 0.5, 0.5], specular=[0.15, 0.15, 0.15], castshadow=True,
     )  # fmt: skip
     spec.worldbody.add_light(
         name="fill", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[0.0, 0.0, 5.0], dir=[-0.4, -0.3, -1.0],
