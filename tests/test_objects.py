@@ -12,6 +12,7 @@ from genhoi.errors import FileFormatError, InvalidInputError, UnknownNameError
 from genhoi.objects import (
     OBJECT_NAMES,
     Hand,
+    MeshRepair,
     ObjectModel,
     ShapeKind,
     SupportKind,
@@ -146,6 +147,15 @@ def test_user_mesh_errors(tmp_path):
     open_mesh.export(path)
     repaired = ObjectModel.from_mesh_file(path)  # a simple hole is filled
     assert repaired.mesh.is_watertight
+    torn = trimesh.creation.icosphere(subdivisions=2, radius=0.1)
+    torn.update_faces(torn.triangles_center[:, 2] < 0.07)  # an open bowl: a big round hole, not fillable
+    torn_path = tmp_path / "torn.ply"
+    torn.export(torn_path)
+    with pytest.raises(InvalidInputError, match="watertight"):
+        ObjectModel.from_mesh_file(torn_path)
+    hull = ObjectModel.from_mesh_file(torn_path, repair=MeshRepair.CONVEX_HULL)
+    assert hull.mesh.is_watertight
+    np.testing.assert_allclose(hull.extents, torn.extents, atol=1e-9)  # the bowl's hull: same bounding box
     bad = tmp_path / "bad.stl"
     bad.write_text("not a mesh at all")
     with pytest.raises(FileFormatError):

@@ -116,6 +116,13 @@ class ContactRegion:
         object.__setattr__(self, "normal", normal / norm)
 
 
+class MeshRepair(enum.Enum):
+    """What :meth:`ObjectModel.from_mesh_file` does with a mesh that is not watertight."""
+
+    FILL_HOLES = "fill_holes"  #: fill simple holes; still open → error
+    CONVEX_HULL = "convex_hull"  #: fill simple holes; still open → use the convex hull (e.g. open scans)
+
+
 class ShapeKind(enum.Enum):
     """MuJoCo collision shape kinds used for objects."""
 
@@ -261,12 +268,14 @@ class ObjectModel:
         friction: float = 1.0,
         rgba: tuple[float, float, float, float] = (0.75, 0.55, 0.35, 1.0),
         prompt: str | None = None,
+        repair: MeshRepair = MeshRepair.FILL_HOLES,
     ) -> ObjectModel:
         """An object from a mesh file (any format trimesh reads: STL, OBJ, PLY, GLB...).
 
         The mesh is scaled by ``scale``, re-centred at its volume centroid and must be
-        watertight (small holes are filled). Collision is its convex hull. Contact regions are
-        a generic side grasp: the mesh's ±y surface points at the centroid's height and depth.
+        watertight (small holes are filled; ``repair`` says what happens otherwise). Collision is
+        its convex hull. Contact regions are a generic side grasp: the mesh's ±y surface points
+        at the centroid's height and depth.
 
         Args:
             position: ``(3,)`` world centroid (m). Default: 1.5 m in front, resting on the ground.
@@ -287,8 +296,13 @@ class ObjectModel:
         mesh.merge_vertices()
         if not mesh.is_watertight:
             trimesh.repair.fill_holes(mesh)
+        if not mesh.is_watertight and repair is MeshRepair.CONVEX_HULL:
+            mesh = mesh.convex_hull
         if not mesh.is_watertight:
-            raise InvalidInputError(f"object mesh {path}: not watertight (and holes could not be filled)")
+            raise InvalidInputError(
+                f"object mesh {path}: not watertight (and holes could not be filled; repair=MeshRepair.CONVEX_HULL "
+                "uses its convex hull)"
+            )
         trimesh.repair.fix_normals(mesh)
         mesh.apply_translation(-mesh.center_mass)
         name = name or path.stem
@@ -541,6 +555,7 @@ __all__ = [
     "Hand",
     "Approach",
     "ContactRegion",
+    "MeshRepair",
     "ShapeKind",
     "CollisionShape",
     "ObjectModel",
