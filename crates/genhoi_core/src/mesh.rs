@@ -53,7 +53,7 @@ use std::collections::HashMap;
 use nalgebra::{Isometry3, Point3, Vector3};
 use parry3d_f64::bounding_volume::BoundingVolume;
 use parry3d_f64::partitioning::BvhNode;
-use parry3d_f64::query::{PointQueryWithLocation, Ray, RayCast};
+use parry3d_f64::query::{Ray, RayCast};
 use parry3d_f64::shape::{CompositeShapeRef, TriMesh, TriMeshFlags};
 use rayon::prelude::*;
 
@@ -127,6 +127,8 @@ pub struct Mesh {
     topology: Topology,
     winding: Winding,
     trimesh: TriMesh,
+    /// Corner positions of parry's triangles (outward winding), for the closest-point kernel.
+    corners: Vec<[Point3<f64>; 3]>,
 }
 
 impl std::fmt::Debug for Mesh {
@@ -215,6 +217,74 @@ fn map_indices<T: Send>(count: usize, f: impl Fn(usize) -> T + Sync + Send) -> V
     } else {
         (0..count).map(f).collect()
     }
+}
+
+/// Which feature of a triangle holds a closest point: a corner (0–2), an edge (0 = ab,
+/// 1 = bc, 2 = ca, parry's pseudo-normal order) or the face interior.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Feature {
+    Vertex(u8),
+    Edge(u8),
+    Face,
+}
+
+/// Closest point of triangle `abc` to `p` (Ericson, Real-Time Collision Detection §5.1.5).
+fn closest_on_triangle(
+    p: &Point3<f64>,
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+    c: &Point3<f64>,
+) -> (Point3<f64>, Feature) {
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(&ap);
+    let d2 = ac.dot(&ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (*a, Feature::Vertex(0));
+    }
+    let bp = p - b;
+    let d3 = ab.dot(&bp);
+    let d4 = ac.dot(&bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return (*b, Feature::Vertex(1));
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (a + ab * v, Feature::Edge(0));
+    }
+    let cp = p - c;
+    let d5 = ab.dot(&cp);
+    let d6 = ac.dot(&cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return (*c, Feature::Vertex(2));
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (a + ac * w, Feature::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + (c - b) * w, Feature::Edge(1));
+    }
+    let denominator = 1.0 / (va + vb + vc);
+    let v = vb * denominator;
+    let w = vc * denominator;
+    (a + ab * v + ac * w, Feature::Face)
+}
+
+/// Squared distance from `p` to the box `[mins, maxs]` (0 inside).
+#[inline]
+fn squared_distance_to_box(p: &Point3<f64>, mins: &Point3<f64>, maxs: &Point3<f64>) -> f64 {
+    let mut sum = 0.0;
+    for axis in 0..3 {
+        let excess = (mins[axis] - p[axis]).max(p[axis] - maxs[axis]).max(0.0);
+        sum += excess * excess;
+    }
+    sum
 }
 
 impl Mesh {
@@ -310,6 +380,10 @@ impl Mesh {
             Topology::Closed => TriMeshFlags::ORIENTED,
             Topology::Open => TriMeshFlags::empty(),
         };
+        let corners: Vec<[Point3<f64>; 3]> = triangles
+            .iter()
+            .map(|t| t.map(|i| unique[i as usize]))
+            .collect();
         let trimesh = TriMesh::with_flags(unique, triangles, flags)
             .map_err(|e| Error::mesh("faces", format!("parry rejected the mesh: {e}")))?;
         Ok(Self {
@@ -319,6 +393,7 @@ impl Mesh {
             face_of_triangle,
             topology,
             winding,
+            corners,
             trimesh,
         })
     }
@@ -444,16 +519,25 @@ impl Mesh {
 
     // ---- mesh-frame kernels (inputs already validated) -------------------------------------
 
+    /// Best-first search of parry's BVH on squared distances (no square roots in the loop),
+    /// with Ericson's point–triangle routine on the leaves; the side is decided once, at the
+    /// winner, from the normal / pseudo-normal of the feature the closest point lies on.
     fn closest_local(&self, point: &Point3<f64>) -> ClosestPoint {
-        let found = self
-            .trimesh
-            .project_local_point_and_get_location_with_max_dist(point, false, f64::MAX);
+        let found = self.trimesh.bvh().find_best(
+            f64::MAX,
+            |node: &BvhNode, _best| squared_distance_to_box(point, &node.mins(), &node.maxs()),
+            |triangle, _best| {
+                let [a, b, c] = &self.corners[triangle as usize];
+                let (closest, feature) = closest_on_triangle(point, a, b, c);
+                Some(((closest - point).norm_squared(), (closest, feature)))
+            },
+        );
         match found {
-            Some((projection, (triangle, _location))) => ClosestPoint {
-                point: projection.point,
-                distance: nalgebra::distance(&projection.point, point),
+            Some((triangle, (_, (closest, feature)))) => ClosestPoint {
+                point: closest,
+                distance: nalgebra::distance(&closest, point),
                 triangle: self.face_of_triangle[triangle as usize],
-                inside: self.is_closed() && projection.is_inside,
+                inside: self.is_inside(point, &closest, triangle, feature),
             },
             // Unreachable for finite inputs (the BVH is non-empty); stay total regardless.
             None => ClosestPoint {
@@ -463,6 +547,45 @@ impl Mesh {
                 inside: false,
             },
         }
+    }
+
+    /// `(point − closest) · n ≤ 0` with `n` the pseudo-normal of `feature` (closed meshes only).
+    fn is_inside(
+        &self,
+        point: &Point3<f64>,
+        closest: &Point3<f64>,
+        triangle: u32,
+        feature: Feature,
+    ) -> bool {
+        let Some(pseudo_normals) = self.trimesh.pseudo_normals_if_oriented() else {
+            return false;
+        };
+        if !self.is_closed() {
+            return false;
+        }
+        let normal = match feature {
+            Feature::Face => {
+                let [a, b, c] = &self.corners[triangle as usize];
+                (b - a).cross(&(c - a))
+            }
+            Feature::Edge(edge) => {
+                pseudo_normals.edges_pseudo_normal[triangle as usize][edge as usize]
+            }
+            Feature::Vertex(corner) => {
+                let vertex = self.trimesh.indices()[triangle as usize][corner as usize];
+                pseudo_normals.vertices_pseudo_normal[vertex as usize]
+            }
+        };
+        (point - closest).dot(&normal) <= 0.0
+    }
+
+    /// parry's own closest-point query, kept as the oracle of the unit tests.
+    #[cfg(test)]
+    fn closest_local_parry(&self, point: &Point3<f64>) -> Option<(Point3<f64>, bool)> {
+        use parry3d_f64::query::PointQueryWithLocation;
+        self.trimesh
+            .project_local_point_and_get_location_with_max_dist(point, false, f64::MAX)
+            .map(|(projection, _)| (projection.point, self.is_closed() && projection.is_inside))
     }
 
     fn hit(&self, ray: &Ray, distance: f64, triangle: u32) -> RayHit {
@@ -960,6 +1083,39 @@ mod tests {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         ((*state >> 11) as f64) / ((1u64 << 53) as f64)
+    }
+
+    #[test]
+    fn closest_point_kernel_agrees_with_parry() {
+        // A closed, non-convex mesh: two boxes of different sizes, one rotated, side by side.
+        let small = cuboid([0.1, 0.05, 0.2]);
+        let large = cuboid([0.15, 0.2, 0.1]);
+        let pose = Isometry3::from_parts(
+            Translation3::new(0.4, 0.05, 0.0),
+            UnitQuaternion::from_euler_angles(0.4, 0.2, -0.7),
+        );
+        let mut vertices = small.vertices().to_vec();
+        vertices.extend(large.vertices().iter().map(|v| pose.transform_point(v)));
+        let mut faces = small.faces().to_vec();
+        faces.extend(large.faces().iter().map(|f| f.map(|i| i + 8)));
+        let mesh = Mesh::new(&vertices, &faces).unwrap();
+        let mut state = 13u64;
+        for _ in 0..2000 {
+            let p = Point3::new(
+                lcg(&mut state) - 0.4,
+                lcg(&mut state) - 0.5,
+                lcg(&mut state) - 0.5,
+            );
+            let ours = mesh.closest_point(&p).unwrap();
+            let (point, inside) = mesh.closest_local_parry(&p).unwrap();
+            assert!(
+                (ours.distance - nalgebra::distance(&point, &p)).abs() < 1e-12,
+                "{p:?}"
+            );
+            if ours.distance > 1e-9 {
+                assert_eq!(ours.inside, inside, "{p:?}");
+            }
+        }
     }
 
     #[test]
