@@ -11,6 +11,12 @@
 //! `Isometry3<f64>` and no conversion boundary is needed. Moving to parry ≥ 0.26 would need a
 //! glam ↔ nalgebra conversion module placed here, at the only place parry is used.
 //!
+//! parry provides the mesh, its BVH (built once), the best-first traversal (`Bvh::find_best`,
+//! `Bvh::leaves`) and the pseudo-normals. The per-node and per-triangle kernels are ours, for
+//! speed: squared point–box distances and Ericson's point–triangle routine for closest points,
+//! a precomputed-inverse slab test and two-sided Möller–Trumbore for rays. The unit tests check
+//! both against parry's own `project_local_point` / `cast_local_ray`.
+//!
 //! # Validation and degenerate faces
 //!
 //! [`Mesh::new`] rejects empty inputs, non-finite coordinates ([`Error::NonFinite`]) and face
@@ -53,8 +59,8 @@ use std::collections::HashMap;
 use nalgebra::{Isometry3, Point3, Vector3};
 use parry3d_f64::bounding_volume::BoundingVolume;
 use parry3d_f64::partitioning::BvhNode;
-use parry3d_f64::query::{Ray, RayCast};
-use parry3d_f64::shape::{CompositeShapeRef, TriMesh, TriMeshFlags};
+use parry3d_f64::query::Ray;
+use parry3d_f64::shape::{TriMesh, TriMeshFlags};
 use rayon::prelude::*;
 
 use crate::error::{check_finite, Error, Result};
@@ -274,6 +280,68 @@ fn closest_on_triangle(
     let v = vb * denominator;
     let w = vc * denominator;
     (a + ab * v + ac * w, Feature::Face)
+}
+
+/// A ray with its precomputed inverse direction, for the slab and triangle tests.
+struct RayData {
+    origin: Point3<f64>,
+    direction: Vector3<f64>,
+    inverse: Vector3<f64>,
+}
+
+impl RayData {
+    fn new(origin: &Point3<f64>, direction: &Vector3<f64>) -> Self {
+        Self {
+            origin: *origin,
+            direction: *direction,
+            inverse: direction.map(|d| 1.0 / d),
+        }
+    }
+
+    /// Entry parameter (clamped at 0) of the ray into the box `[mins, maxs]` if it enters it
+    /// before `limit`, else `f64::MAX`. (`f64::min`/`max` drop the NaN of 0 · ∞ on a slab
+    /// boundary, which then does not restrict the interval.)
+    #[inline]
+    fn box_entry(&self, mins: &Point3<f64>, maxs: &Point3<f64>, limit: f64) -> f64 {
+        let mut enter = 0.0f64;
+        let mut exit = limit;
+        for axis in 0..3 {
+            let t1 = (mins[axis] - self.origin[axis]) * self.inverse[axis];
+            let t2 = (maxs[axis] - self.origin[axis]) * self.inverse[axis];
+            enter = enter.max(t1.min(t2));
+            exit = exit.min(t1.max(t2));
+        }
+        if enter <= exit {
+            enter
+        } else {
+            f64::MAX
+        }
+    }
+
+    /// Möller–Trumbore, both faces: the parameter `t ≥ 0` where the ray crosses triangle `abc`.
+    #[inline]
+    fn triangle_hit(&self, a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>) -> Option<f64> {
+        let edge1 = b - a;
+        let edge2 = c - a;
+        let p = self.direction.cross(&edge2);
+        let determinant = edge1.dot(&p);
+        if determinant == 0.0 || !determinant.is_finite() {
+            return None;
+        }
+        let inverse = 1.0 / determinant;
+        let offset = self.origin - a;
+        let u = offset.dot(&p) * inverse;
+        if !(0.0..=1.0).contains(&u) {
+            return None;
+        }
+        let q = offset.cross(&edge1);
+        let v = self.direction.dot(&q) * inverse;
+        if v < 0.0 || u + v > 1.0 {
+            return None;
+        }
+        let t = edge2.dot(&q) * inverse;
+        (t >= 0.0).then_some(t)
+    }
 }
 
 /// Squared distance from `p` to the box `[mins, maxs]` (0 inside).
@@ -596,6 +664,19 @@ impl Mesh {
         }
     }
 
+    /// Nearest triangle hit `(triangle, t)` with `0 ≤ t ≤ limit`: best-first search of parry's
+    /// BVH with a precomputed-inverse slab test and Möller–Trumbore (both faces) on the leaves.
+    fn cast_first(&self, ray: &RayData, limit: f64) -> Option<(u32, f64)> {
+        self.trimesh.bvh().find_best(
+            limit,
+            |node: &BvhNode, best| ray.box_entry(&node.mins(), &node.maxs(), best),
+            |triangle, best| {
+                let [a, b, c] = &self.corners[triangle as usize];
+                ray.triangle_hit(a, b, c).filter(|&t| t <= best)
+            },
+        )
+    }
+
     /// `direction` unit length.
     fn first_hit_local(
         &self,
@@ -603,12 +684,20 @@ impl Mesh {
         direction: &Vector3<f64>,
         max_distance: f64,
     ) -> Option<RayHit> {
-        let ray = Ray::new(*origin, *direction);
+        let ray = RayData::new(origin, direction);
         let limit = max_distance.min(f64::MAX);
-        CompositeShapeRef(&self.trimesh)
-            .cast_local_ray(&ray, limit, false)
+        self.cast_first(&ray, limit)
             .filter(|&(_, t)| t <= max_distance)
-            .map(|(triangle, t)| self.hit(&ray, t, triangle))
+            .map(|(triangle, t)| self.hit(&Ray::new(*origin, *direction), t, triangle))
+    }
+
+    /// parry's own ray cast, kept as the oracle of the unit tests.
+    #[cfg(test)]
+    fn first_hit_parry(&self, origin: &Point3<f64>, direction: &Vector3<f64>) -> Option<f64> {
+        use parry3d_f64::shape::CompositeShapeRef;
+        CompositeShapeRef(&self.trimesh)
+            .cast_local_ray(&Ray::new(*origin, *direction), f64::MAX, false)
+            .map(|(_, t)| t)
     }
 
     /// The farthest hit within `max_distance`: the first hit of the reversed ray cast from the
@@ -629,7 +718,7 @@ impl Mesh {
         }
         let reversed = Ray::new(ray.point_at(far), -direction);
         let (triangle, back) =
-            CompositeShapeRef(&self.trimesh).cast_local_ray(&reversed, far, false)?;
+            self.cast_first(&RayData::new(&reversed.origin, &reversed.dir), far)?;
         let t = far - back;
         (t >= 0.0).then(|| RayHit {
             point: reversed.point_at(back),
@@ -645,15 +734,15 @@ impl Mesh {
         max_distance: f64,
     ) -> Vec<RayHit> {
         let ray = Ray::new(*origin, *direction);
+        let data = RayData::new(origin, direction);
         let limit = max_distance.min(f64::MAX);
         let mut hits: Vec<RayHit> = self
             .trimesh
             .bvh()
-            .leaves(|node: &BvhNode| node.cast_ray(&ray, limit) < f64::MAX)
+            .leaves(|node: &BvhNode| data.box_entry(&node.mins(), &node.maxs(), limit) < f64::MAX)
             .filter_map(|triangle| {
-                self.trimesh
-                    .triangle(triangle)
-                    .cast_local_ray(&ray, limit, false)
+                let [a, b, c] = &self.corners[triangle as usize];
+                data.triangle_hit(a, b, c)
                     .filter(|&t| t <= max_distance)
                     .map(|t| self.hit(&ray, t, triangle))
             })
@@ -1114,6 +1203,34 @@ mod tests {
             );
             if ours.distance > 1e-9 {
                 assert_eq!(ours.inside, inside, "{p:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn ray_kernel_agrees_with_parry() {
+        let mesh = cuboid([0.1, 0.2, 0.3]);
+        let mut state = 17u64;
+        for _ in 0..2000 {
+            let origin = Point3::new(
+                2.0 * lcg(&mut state) - 1.0,
+                2.0 * lcg(&mut state) - 1.0,
+                2.0 * lcg(&mut state) - 1.0,
+            );
+            let target = Point3::new(
+                0.3 * lcg(&mut state) - 0.15,
+                0.5 * lcg(&mut state) - 0.25,
+                0.7 * lcg(&mut state) - 0.35,
+            );
+            let direction = (target - origin).normalize();
+            let ours = mesh
+                .first_ray_hit(&origin, &direction, f64::INFINITY)
+                .unwrap()
+                .map(|h| h.distance);
+            match (ours, mesh.first_hit_parry(&origin, &direction)) {
+                (Some(a), Some(b)) => assert!((a - b).abs() < 1e-12, "{origin:?} {direction:?}"),
+                (None, None) => {}
+                other => panic!("{origin:?} {direction:?}: {other:?}"),
             }
         }
     }
