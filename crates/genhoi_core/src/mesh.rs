@@ -299,13 +299,19 @@ impl RayData {
     }
 
     /// Entry parameter (clamped at 0) of the ray into the box `[mins, maxs]` if it enters it
-    /// before `limit`, else `f64::MAX`. (`f64::min`/`max` drop the NaN of 0 · ∞ on a slab
-    /// boundary, which then does not restrict the interval.)
+    /// before `limit`, else `f64::MAX`. An axis the ray is parallel to restricts nothing if
+    /// the origin lies within that slab (boundary included) and rejects the box otherwise.
     #[inline]
     fn box_entry(&self, mins: &Point3<f64>, maxs: &Point3<f64>, limit: f64) -> f64 {
         let mut enter = 0.0f64;
         let mut exit = limit;
         for axis in 0..3 {
+            if self.direction[axis] == 0.0 {
+                if self.origin[axis] < mins[axis] || self.origin[axis] > maxs[axis] {
+                    return f64::MAX;
+                }
+                continue;
+            }
             let t1 = (mins[axis] - self.origin[axis]) * self.inverse[axis];
             let t2 = (maxs[axis] - self.origin[axis]) * self.inverse[axis];
             enter = enter.max(t1.min(t2));
@@ -1204,6 +1210,32 @@ mod tests {
             if ours.distance > 1e-9 {
                 assert_eq!(ours.inside, inside, "{p:?}");
             }
+        }
+    }
+
+    #[test]
+    fn axis_aligned_rays_through_vertices_and_edges_hit() {
+        let mesh = cuboid([0.1, 0.2, 0.3]);
+        for (origin, direction, distance) in [
+            (Point3::new(0.1, 0.2, 1.0), -Vector3::z(), 0.7), // through a corner
+            (Point3::new(0.0, 0.0, 1.0), -Vector3::z(), 0.7), // through the diagonal edge of a face
+            (Point3::new(0.1, 0.0, 1.0), -Vector3::z(), 0.7), // along a side face's plane
+            (Point3::new(-1.0, 0.2, 0.0), Vector3::x(), 0.9), // along an edge's line
+        ] {
+            let first = mesh
+                .first_ray_hit(&origin, &direction, f64::INFINITY)
+                .unwrap();
+            assert!(
+                (first.unwrap().distance - distance).abs() < 1e-12,
+                "{origin:?} {direction:?}"
+            );
+            let last = mesh
+                .last_ray_hit(&origin, &direction, f64::INFINITY)
+                .unwrap();
+            assert!(
+                last.unwrap().distance > distance,
+                "{origin:?} {direction:?}"
+            );
         }
     }
 
