@@ -21,9 +21,11 @@ from genhoi.objects import OBJECT_NAMES, ObjectModel, SupportKind, get_object  #
 from genhoi.scene import (  # noqa: E402
     FLOOR_GEOM,
     MeshAssets,
+    RenderQuality,
     Scene,
     SceneRenderer,
     SegmentLabel,
+    VisualDetail,
     build_model,
     camera_from_model,
     export_scene,
@@ -60,6 +62,7 @@ def test_scene_compiles_and_steps_one_second_without_warnings(name, user_mesh):
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM) >= 0
     has_support = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "support") >= 0
     assert has_support == (scene.object.support.kind is SupportKind.STAND)
+    assert scene.support == scene.object.support  # the paper placement rests on the object's own support
     assert model.body("object").mass[0] == pytest.approx(scene.object.mass)
     start = get_object_pose(model, data)
     steps = int(round(1.0 / model.opt.timestep))
@@ -92,6 +95,8 @@ def test_render_sizes_dtypes_and_labels(box_render):
     sky = np.isinf(frame.depth)
     assert sky.any() and np.all(frame.segmentation[sky] == SegmentLabel.BACKGROUND)
     assert np.all(frame.depth[~sky] > 0)
+    fine = renderer.render_rgb(quality=RenderQuality.FINE)  # shadows + multisampling
+    assert fine.shape == frame.rgb.shape and np.abs(fine.astype(int) - frame.rgb.astype(int)).mean() > 0.5
 
 
 def test_camera_agrees_with_mujoco_rendering(box_render, tmp_path):
@@ -194,14 +199,17 @@ def test_export_scene_and_reload(tmp_path, user_mesh):
 
 
 def test_cli_scene(tmp_path, user_mesh):
-    assert main(["scene", "--object", "table", "--distance", "1.2", "--azimuth", "45", "--out", str(tmp_path / "t")]) == 0
+    args = ["scene", "--object", "table", "--distance", "1.2", "--azimuth", "45", "--out", str(tmp_path / "t")]
+    assert main(args) == 0
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "t" / "scene.xml"))
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     assert get_object_pose(model, data)[0, 3] == pytest.approx(1.2)
     mesh_path = tmp_path / "cube.stl"
-    trimesh.creation.box(extents=(0.2, 0.25, 0.3)).export(mesh_path)
-    args = ["scene", "--object-mesh", str(mesh_path), "--object-position", "1.3", "0.1", "0.5", "--out", str(tmp_path / "m")]
+    trimesh.creation.box(extents=(200.0, 250.0, 300.0)).export(mesh_path)  # millimetres
+    args = ["scene", "--object-mesh", str(mesh_path), "--mesh-scale", "0.001"]
+    args += ["--object-position", "1.3", "0.1", "0.5"]
+    args += ["--out", str(tmp_path / "m")]
     assert main(args) == 0
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "m" / "scene.xml"))
     data = mujoco.MjData(model)
@@ -211,9 +219,60 @@ def test_cli_scene(tmp_path, user_mesh):
     assert main(["scene", "--object-mesh", str(tmp_path / "missing.stl"), "--out", str(tmp_path / "x")]) == 2
 
 
+def test_feet_touch_the_floor_through_the_mjcf_pairs_once():
+    scene = Scene.default("box")
+    model = build_model(scene)
+    data = mujoco.MjData(model)
+    data.qpos[2] -= 0.003  # press the feet 3 mm into the floor
+    mujoco.mj_forward(model, data)
+    floor = model.geom(FLOOR_GEOM).id
+    counts: dict[int, int] = {}
+    for contact in data.contact[: data.ncon]:
+        other = contact.geom2 if contact.geom1 == floor else contact.geom1
+        assert floor in (contact.geom1, contact.geom2)
+        counts[other] = counts.get(other, 0) + 1
+    names = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in counts}
+    assert names and all("foot" in name for name in names)
+    assert max(counts.values()) <= 2  # a capsule on a plane: 2 points, not duplicated by default contacts
+    assert model.npair == 14
+
+
+def test_support_follows_the_object_height():
+    chair = get_object("chair")
+    pose = chair.default_pose()
+    pose[2, 3] += 0.3  # a chair placed on a 0.3 m platform gets a stand of that height
+    support = Scene(chair, pose).support
+    assert support.kind is SupportKind.STAND and support.height == pytest.approx(0.3)
+    box = get_object("box")
+    pose = box.default_pose()
+    pose[2, 3] = box.bottom_offset  # the box put down on the floor
+    assert Scene(box, pose).support.kind is SupportKind.GROUND
+    pose[2, 3] = 0.1
+    with pytest.raises(Exception, match="below the floor"):
+        Scene(box, pose)
+
+
 def test_scene_validation():
     box = get_object("box")
     with pytest.raises(Exception, match="object_pose"):
         Scene(box, np.eye(3))
     with pytest.raises(Exception, match="robot_qpos"):
         Scene(box, box.default_pose(), robot_qpos=np.zeros(5))
+
+
+def test_reduced_visual_detail_renders_the_same_picture(box_render):
+    scene, model, renderer, frame = box_render
+    reduced = build_model(scene, VisualDetail.REDUCED)
+    assert reduced.nq == model.nq and reduced.nmeshface < 0.3 * model.nmeshface
+    assert reduced.ngeom < model.ngeom  # the MJCF's duplicated visual geoms are gone
+    with SceneRenderer(model, WIDTH, HEIGHT, colour_model=reduced) as fast:
+        qpos = scene.robot_qpos.copy()
+        qpos[7 + 15] = -0.8  # raise the left arm: the colour model follows the state
+        data = fast.set_state(robot_qpos=qpos)
+        reduced_rgb = fast.render_rgb(data)
+        with SceneRenderer(model, WIDTH, HEIGHT) as exact:
+            exact_rgb = exact.render_rgb(data)
+        assert np.abs(reduced_rgb.astype(int) - exact_rgb.astype(int)).mean() < 1.0
+        assert np.abs(reduced_rgb.astype(int) - frame.rgb.astype(int)).mean() > 0.1  # the arm moved
+    with pytest.raises(Exception, match="nq"):
+        SceneRenderer(model, WIDTH, HEIGHT, colour_model=mujoco.MjModel.from_xml_string("<mujoco/>"))

@@ -21,7 +21,7 @@ from genhoi.tracking import (
 from genhoi.tracking.policy import G1_POLICY_DEFAULT_ANGLES, PolicyModel
 from genhoi.tracking.reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_quat
 
-from tracking_scene import SUPPORT_TOP, build_scene, grasp_trajectory
+from tracking_scene import SUPPORT_TOP, build_scene, grasp_trajectory, squat_trajectory, squeeze_lift_trajectory
 
 
 @pytest.fixture(scope="module")
@@ -93,6 +93,15 @@ def test_assisted_stands_still_and_follows_a_shifted_root(robot, empty_scene):
     assert np.abs(rollout.qpos[:, 7:] - rollout.reference_qpos[:, 7:]).max() < 0.05
 
 
+def test_assisted_follows_a_squat(robot, empty_scene):
+    trajectory = squat_trajectory(robot, drop=0.2, seconds=1.0)
+    rollout = get_controller("assisted").run(empty_scene, trajectory, 0.0, duration_s=1.5)
+    assert not rollout.fell
+    assert np.linalg.norm(rollout.root_error, axis=1).max() < 0.015
+    assert abs(rollout.qpos[-1, 2] - (robot.spec.standing_height - 0.2)) < 0.01
+    assert np.abs(rollout.qpos[:, 7:] - rollout.reference_qpos[:, 7:]).max() < 0.03
+
+
 @pytest.fixture(scope="module")
 def lift_rollouts(robot, scene):
     controller = get_controller("assisted")
@@ -135,6 +144,7 @@ def test_rollout_round_trips_through_npz(lift_rollouts, tmp_path):
     np.testing.assert_array_equal(loaded.qpos, rollout.qpos)
     np.testing.assert_array_equal(loaded.hand_object_contact, rollout.hand_object_contact)
     assert loaded.controller == "assisted" and loaded.fell == rollout.fell
+    assert loaded.config == rollout.config and "joint_kp" in loaded.config
 
 
 def test_policy_metadata_and_standing(robot, empty_scene):
@@ -215,3 +225,39 @@ def test_root_tracking_law_works_in_the_pelvis_yaw_frame():
     # far away: clipped to max_speed along the error direction
     linear, _ = law.command(zero, 0.0, np.array([3.0, 4.0, 0.0]), 0.0, zero, 0.0, ranges, np.zeros(3), 0.02)
     np.testing.assert_allclose(linear, [0.6, 0.8], atol=1e-12)
+
+
+@pytest.mark.parametrize("object_name", ["box", "cylinder"])
+def test_controllers_run_on_the_scene_module_models(robot, object_name):
+    from genhoi.objects import get_object
+    from genhoi.scene import Scene, build_model
+
+    scene = Scene.default(object_name)
+    model = build_model(scene)
+    bindings = SceneBindings.of(model, robot.spec)
+    assert hand_object_collision_enabled(model, bindings)
+    support = get_object(object_name).support.height
+    rollout = get_controller("assisted").run(model, standing(robot, seconds=0.5), support, duration_s=0.5)
+    assert not rollout.fell
+    assert np.abs(rollout.object_lift_height).max() < 0.005  # resting on its support
+    np.testing.assert_allclose(rollout.object_pose[-1, :3], scene.object_pose[:3, 3], atol=0.005)
+
+
+def test_assisted_lifts_the_scene_cylinder_at_its_contact_regions(robot):
+    """The object library's cylinder (2.5 kg, Ø 0.4 m, on its stand) within arm's reach, hugged at
+    its envelope contact regions and lifted 10 cm: the paper's success."""
+    from genhoi.objects import Hand, get_object
+    from genhoi.scene import Scene, build_model
+
+    cylinder = get_object("cylinder")
+    pose = cylinder.default_pose(0.34)
+    regions = [cylinder.contact_region(hand) for hand in (Hand.LEFT, Hand.RIGHT)]
+    points = np.array([pose[:3, :3] @ region.point + pose[:3, 3] for region in regions])
+    normals = np.array([pose[:3, :3] @ region.normal for region in regions])
+    trajectory, _ = squeeze_lift_trajectory(robot, points, normals, squeeze=0.03)
+    model = build_model(Scene(cylinder, pose))
+    rollout = get_controller("assisted").run(model, trajectory, cylinder.support.height)
+    evaluation = metrics.evaluate(rollout, contact_points=points, contact_time_s=1.5)
+    assert evaluation.success and not evaluation.fell and evaluation.object_drops == 0
+    # the palm sites stop one hand radius (5 cm) out of the surface points
+    assert 0.08 < evaluation.hand_contact_error_m < 0.13
