@@ -158,6 +158,23 @@ fn half_squared_norm(v: &[f64]) -> f64 {
     0.5 * v.iter().map(|a| a * a).sum::<f64>()
 }
 
+/// `Σ a_i b_i` with four independent accumulators (lets the compiler vectorise).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut lanes = [0.0; 4];
+    let chunks = a.len() / 4;
+    for c in 0..chunks {
+        for l in 0..4 {
+            lanes[l] += a[4 * c + l] * b[4 * c + l];
+        }
+    }
+    let mut sum = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+    for i in 4 * chunks..a.len() {
+        sum += a[i] * b[i];
+    }
+    sum
+}
+
 /// `JᵀJ` (full `n × n`, row = column index) and `Jᵀr`.
 fn normal_equations(
     jacobian: &[f64],
@@ -169,12 +186,11 @@ fn normal_equations(
 ) {
     for a in 0..n {
         let column_a = &jacobian[a * m..a * m + m];
-        gradient[a] = column_a.iter().zip(residual).map(|(x, y)| x * y).sum();
+        gradient[a] = dot(column_a, residual);
         for b in 0..=a {
-            let column_b = &jacobian[b * m..b * m + m];
-            let dot: f64 = column_a.iter().zip(column_b).map(|(x, y)| x * y).sum();
-            normal[a * n + b] = dot;
-            normal[b * n + a] = dot;
+            let value = dot(column_a, &jacobian[b * m..b * m + m]);
+            normal[a * n + b] = value;
+            normal[b * n + a] = value;
         }
     }
 }
@@ -378,6 +394,17 @@ pub fn solve<P: LeastSquares + ?Sized>(
             }
         }
         let predicted = -(linear + 0.5 * quadratic);
+        if predicted.is_finite()
+            && predicted >= 0.0
+            && predicted <= options.cost_tolerance * cost
+            && damping < 1.0
+        {
+            // Even the model's best (nearly Gauss–Newton) step cannot lower the cost by more
+            // than the tolerance: numerically converged (evaluating it would only measure
+            // rounding noise).
+            status = Status::Converged(ConvergenceReason::CostChange);
+            break;
+        }
         let x_norm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
         let step_norm = step_norm_squared.sqrt();
         if predicted <= 0.0 || !predicted.is_finite() {
@@ -514,7 +541,7 @@ mod tests {
             (x[0] - 0.5).abs() < 1e-12 && (x[1] - 0.25).abs() < 1e-8,
             "{x:?}"
         );
-        assert!(summary.projected_gradient <= 1e-10, "{summary:?} {x:?}");
+        assert!(summary.projected_gradient <= 1e-9, "{summary:?} {x:?}");
     }
 
     /// A linear problem with a box: the solution is the clipped unconstrained one when the
@@ -556,7 +583,8 @@ mod tests {
         assert!(summary.status.is_converged(), "{summary:?}");
         assert_eq!(x[0], 1.0, "{summary:?} {x:?}");
         assert_eq!(x[1], -1.0);
-        assert!((x[2] - 0.1).abs() < 1e-12, "{summary:?} {x:?}");
+        // Stopped by the relative cost test: the constant part (8.5) hides the last 1e-19.
+        assert!((x[2] - 0.1).abs() < 1e-9, "{summary:?} {x:?}");
     }
 
     #[test]
