@@ -1,8 +1,9 @@
 """The ``sim`` video source: time to make a 5 s, 30 fps, 640×480 demonstrator video (the issue's
 budget: ≤ 20 s on this machine's CPU renderer), split into the kinematic synthesis
 (:func:`demonstrate`), the rendering and the MP4 encoding, against the reference: plain MuJoCo
-(``mujoco.Renderer`` on the same scene model and camera, the same 150 states, nothing else) in
-the same run. Prints medians over ``--repeats`` and the ratio genhoi / reference.
+(``mujoco.Renderer`` on the same colour model — decimated robot meshes, shadows and multisampling
+off, as genhoi's FAST quality — the same camera and the same 150 states, nothing else) in the
+same run. Prints medians over ``--repeats`` and the ratio genhoi / reference.
 
 Run: ``MUJOCO_GL=egl python benches/bench_demonstrator.py [--object box] [--repeats 3]``
 (build the extension with ``maturin develop --release`` first).
@@ -21,7 +22,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 
-from genhoi.scene import Scene, build_model, render_scene, set_object_pose, set_robot_qpos  # noqa: E402
+from genhoi.scene import (  # noqa: E402
+    Scene,
+    VisualDetail,
+    build_model,
+    render_scene,
+    set_object_pose,
+    set_robot_qpos,
+)
 from genhoi.sources.sim_demonstrator import SimDemonstratorSource, demonstrate, render_demonstration  # noqa: E402
 from genhoi.video import write_video  # noqa: E402
 
@@ -65,19 +73,22 @@ def main() -> int:
             demonstration = demonstrate(scene, args.duration, 30.0, repeat, model=model)
             rows["synthesis"].append(time.perf_counter() - start)
             start = time.perf_counter()
-            render_demonstration(model, scene, demonstration, width, height)
+            render_demonstration(model, scene, demonstration, width, height, source.colour_model)
             rows["render"].append(time.perf_counter() - start)
             start = time.perf_counter()
             write_video(Path(folder) / "again.mp4", video)
             rows["encode"].append(time.perf_counter() - start)
-            reference_model = build_model(scene)
-            rows["reference_render"].append(reference_render(reference_model, scene.camera.name, demonstration,
-                                                             width, height))
+            reference_model = build_model(scene, VisualDetail.REDUCED)
+            reference_model.vis.quality.offsamples = 0
+            reference_model.light_castshadow[:] = 0
+            reference = reference_render(reference_model, scene.camera.name, demonstration, width, height)
+            rows["reference_render"].append(reference)
     frames = video.num_frames
     median = {key: statistics.median(values) for key, values in rows.items()}
     print(f"sim demonstrator, {args.object}, {frames} frames {width}x{height}, {args.repeats} repeats (medians)")
     print(f"  synthesis (demonstrate)      {median['synthesis']:7.2f} s")
-    print(f"  rendering (genhoi)           {median['render']:7.2f} s  ({1000 * median['render'] / frames:.0f} ms/frame)")
+    per_frame = 1000 * median["render"] / frames
+    print(f"  rendering (genhoi)           {median['render']:7.2f} s  ({per_frame:.0f} ms/frame)")
     print(f"  rendering (bare MuJoCo ref.) {median['reference_render']:7.2f} s  "
           f"({1000 * median['reference_render'] / frames:.0f} ms/frame)")
     print(f"  ratio genhoi / reference     {median['render'] / median['reference_render']:7.2f}")

@@ -4,8 +4,6 @@ the ``sim`` emulator's monocular error model (statistics over many seeds)."""
 from __future__ import annotations
 
 import warnings
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
@@ -15,6 +13,7 @@ from genhoi.sources._planar import quat_from_yaw, rotate_xy, wrap_angle, yaw_of_
 from genhoi.sources.motion_gmr import GmrMotionSource, GvhmrFrameRateWarning, HeightAlignment
 from genhoi.sources.motion_sim import MonocularErrorModel, SimMotionSource, emulate_recovery
 from genhoi.sources.motion_source import MotionSource, get_motion_source
+from genhoi.video import Video
 
 ROBOT = Robot.g1()
 
@@ -82,10 +81,10 @@ def test_gmr_alignment_to_a_given_start_pose_and_floor(tmp_path):
 def test_gmr_warns_about_non_30fps_video(tmp_path):
     path = Trajectory(canonical_motion(np.arange(30) / 30.0), 30.0).to_gmr_pickle(tmp_path / "m.pkl")
     source = GmrMotionSource(path)
-    video_24 = SimpleNamespace(frames=np.zeros((24, 2, 2, 3), np.uint8), fps=24.0)
+    video_24 = Video(np.zeros((24, 2, 2, 3), np.uint8), fps=24.0)
     with pytest.warns(GvhmrFrameRateWarning, match="30 fps"):
         source.recover(video_24)
-    video_30 = SimpleNamespace(frames=np.zeros((30, 2, 2, 3), np.uint8), fps=30.0)
+    video_30 = Video(np.zeros((30, 2, 2, 3), np.uint8), fps=30.0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         source.recover(video_30)

@@ -146,19 +146,19 @@ def test_gait_steps_adapt_and_alternate():
 
 
 def test_rendered_video_and_ground_truth(tmp_path):
-    from genhoi.scene import render_scene
     from genhoi.sources import get_video_source
     from genhoi.sources.motion_sim import SimMotionSource
     from genhoi.video import read_video
 
     scene = Scene.default("box", width=160, height=120)
-    first, _ = render_scene(scene)
+    first_frame = np.zeros((120, 160, 3), np.uint8)  # the sim source only uses its size
     source = get_video_source("sim", scene=scene, seed=2, out_dir=tmp_path)
-    video = source.generate(first.rgb, scene.object.prompt, duration_s=3.0)
+    video = source.generate(first_frame, scene.object.prompt, duration_s=3.0)
     assert video.frames.shape == (90, 120, 160, 3)
     decoded = read_video(tmp_path / "video.mp4")
     assert decoded.num_frames == 90 and decoded.fps == pytest.approx(30.0)
     assert np.abs(decoded.frames[0].astype(int) - video.frames[0].astype(int)).mean() < 8
+    assert np.abs(video.frames[-1].astype(int) - video.frames[0].astype(int)).mean() > 1  # something moved
     truth = GroundTruth.load(tmp_path / "ground_truth.json")
     demo = source.last_demonstration
     assert truth.contact_frame == demo.contact_frame and truth.frame_count == 90

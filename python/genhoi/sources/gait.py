@@ -221,4 +221,14 @@ def plan_gait(
     return GaitPlan(start, goal, walk_start, walk_end, tuple(steps), feet0, feet, parameters, plan.path_curve)
 
 
-__all__ = ["GaitParameters", "Footstep", "GaitPlan", "plan_gait", "stance_feet", "minimum_jerk", "blend", "LEFT", "RIGHT"]
+__all__ = [
+    "GaitParameters",
+    "Footstep",
+    "GaitPlan",
+    "plan_gait",
+    "stance_feet",
+    "minimum_jerk",
+    "blend",
+    "LEFT",
+    "RIGHT",
+]

@@ -41,7 +41,7 @@ from ..trajectory import Trajectory
 from ..video import Video, write_video
 from .ground_truth import GroundTruth
 from .video_source import VideoSource, register_video_source
-from ._planar import yaw_of_quat
+from ._planar import wrap_angle, yaw_of_quat
 from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
 from .grasp_plan import GraspPlan, plan_grasp
 
@@ -170,14 +170,26 @@ def _walking_arms(robot: Robot, swing: float) -> np.ndarray:
     )
 
 
-def _root_quat(yaw: float, pitch: float) -> np.ndarray:
-    """wxyz quaternion of ``Rz(yaw) Ry(pitch)``."""
+def _root_quat(yaw: float, pitch: float, roll: float = 0.0) -> np.ndarray:
+    """wxyz quaternion of ``Rz(yaw) Ry(pitch) Rx(roll)`` (rad)."""
+    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
+    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
+    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
     return np.array([
-        np.cos(yaw / 2) * np.cos(pitch / 2),
-        -np.sin(yaw / 2) * np.sin(pitch / 2),
-        np.cos(yaw / 2) * np.sin(pitch / 2),
-        np.sin(yaw / 2) * np.cos(pitch / 2),
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
     ])  # fmt: skip
+
+
+def _root_euler(quat: np.ndarray) -> tuple[float, float, float]:
+    """``(yaw, pitch, roll)`` ZYX Euler angles (rad) of a wxyz quaternion."""
+    w, x, y, z = quat
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    return float(yaw), float(pitch), float(roll)
 
 
 def _sole_target(link: str, planar: np.ndarray, height: float, floor: float) -> IKTarget:
@@ -262,7 +274,7 @@ def _grasp_posture(
         },
     )  # fmt: skip
     qpos[7:] = joints
-    dofs = ["root_x", "root_y", "root_z", "root_roll", "root_pitch", "root_yaw", *WAIST_JOINTS, *ARM_JOINTS, *LEG_JOINTS]
+    dofs = ["root_x", "root_y", "root_z", "root_roll", "root_pitch", "root_yaw", *WAIST_JOINTS, *BODY_JOINTS]
     bounds = np.array(
         [[-np.inf, np.inf], [-np.inf, np.inf], [0.36, 0.76], [-0.2, 0.2], [-0.05, 0.7]]
         + [[grasp.heading - 0.4, grasp.heading + 0.4], [-0.6, 0.6]]
@@ -376,11 +388,13 @@ def demonstrate(
     contact_frame = int(np.ceil(timing.contact_time * fps - 1e-9))
     timing = DemonstrationTiming(**{**timing.__dict__, "contact_time": contact_frame / fps})
     walk_height = 0.70
-    grasp_height, grasp_pitch = grasp_qpos[2], _pitch_of(grasp_qpos[3:7])
+    grasp_height = grasp_qpos[2]
+    grasp_yaw, grasp_pitch, grasp_roll = _root_euler(grasp_qpos[3:7])
     grasp_waist = grasp_qpos[7 + np.array([robot.joint_names.index(j) for j in WAIST_JOINTS])]
     stand_height = robot.spec.standing_height
     lift_bounds = np.array(
-        [[0.36, stand_height - 0.01], [-0.05, 0.7]] + [list(robot.joint_limits[robot.joint_names.index(j)]) for j in LIFT_DOFS[2:]]
+        [[0.36, stand_height - 0.01], [-0.05, 0.7]]
+        + [list(robot.joint_limits[robot.joint_names.index(j)]) for j in LIFT_DOFS[2:]]
     )
     rise = float(np.clip((stand_height - 0.035 - grasp_height) / lift_height, 0.0, 1.0))
     contact_poses = [grasp.hands[i].pose() for i in range(2)]
@@ -409,7 +423,8 @@ def demonstrate(
         pitch = (1 - squat) * 0.04 * settle + squat * grasp_pitch
         qpos = previous.copy()
         qpos[:3] = [xy[0], xy[1], height]
-        qpos[3:7] = _root_quat(planar[2] if squat < 1 else grasp.heading, pitch)
+        yaw = planar[2] + squat * float(wrap_angle(grasp_yaw - planar[2]))
+        qpos[3:7] = _root_quat(yaw, pitch, squat * grasp_roll)
         qpos[waist_columns] = squat * grasp_waist
         _unlock_knees(qpos, knee_columns)
         targets = []
@@ -484,11 +499,6 @@ def _unlock_knees(qpos: np.ndarray, knee_columns: list[int], minimum: float = 0.
             qpos[column + 1] -= missing / 2
 
 
-def _pitch_of(quat: np.ndarray) -> float:
-    w, x, y, z = quat
-    return float(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))
-
-
 def _arm_swing(gait: GaitPlan, t: float) -> float:
     """+1 when the right foot is a full step ahead of the left (root frame), −1 the reverse."""
     left, _, _ = gait.foot_pose(LEFT, t)
@@ -533,7 +543,7 @@ class SimDemonstratorSource(VideoSource):
 
     def __init__(self, scene, seed: int = 0, out_dir: str | Path | None = None, fps: float = 30.0,
                  robot: Robot | None = None):
-        from ..scene import build_model
+        from ..scene import VisualDetail, build_model
 
         self.scene = scene
         self.seed = int(seed)
@@ -541,6 +551,8 @@ class SimDemonstratorSource(VideoSource):
         self.fps = float(fps)
         self.robot = robot or Robot(scene.robot)
         self.model = build_model(scene)
+        #: the same scene with decimated robot meshes, for the colour frames (about 2× faster)
+        self.colour_model = build_model(scene, VisualDetail.REDUCED)
         #: the last generated demonstration and its ground truth
         self.last_demonstration: Demonstration | None = None
         self.last_ground_truth: GroundTruth | None = None
@@ -550,7 +562,7 @@ class SimDemonstratorSource(VideoSource):
         frame = self.check_inputs(first_frame, prompt, duration_s)
         height, width = frame.shape[:2]
         demonstration = demonstrate(self.scene, duration_s, self.fps, self.seed, self.robot, model=self.model)
-        video, pixels = render_demonstration(self.model, self.scene, demonstration, width, height)
+        video, pixels = render_demonstration(self.model, self.scene, demonstration, width, height, self.colour_model)
         threshold = visibility_threshold(width, height)
         truth = GroundTruth(
             trajectory=demonstration.trajectory,
@@ -577,14 +589,22 @@ class SimDemonstratorSource(VideoSource):
 
 
 def render_demonstration(
-    model: mujoco.MjModel, scene, demonstration: Demonstration, width: int, height: int
+    model: mujoco.MjModel,
+    scene,
+    demonstration: Demonstration,
+    width: int,
+    height: int,
+    colour_model: mujoco.MjModel | None = None,
 ) -> tuple[Video, tuple[int, int]]:
-    """Renders every frame from the scene camera; returns the video and the hands' pixel
-    counts in the contact frame's segmentation."""
-    from ..scene import SceneRenderer
+    """Renders every frame from the scene camera (``RenderQuality.FAST`` colour, from
+    ``colour_model`` if given, e.g. ``build_model(scene, VisualDetail.REDUCED)``); returns the
+    video and the hands' pixel counts in the contact frame's segmentation (from ``model``)."""
+    from ..scene import RenderQuality, SceneRenderer
 
     frames = np.empty((len(demonstration.trajectory), height, width, 3), dtype=np.uint8)
-    with SceneRenderer(model, width, height, scene.camera.name, scene.robot) as renderer:
+    with SceneRenderer(
+        model, width, height, scene.camera.name, scene.robot, RenderQuality.FAST, colour_model
+    ) as renderer:
         for index, (qpos, pose) in enumerate(zip(demonstration.trajectory.qpos, demonstration.object_poses)):
             renderer.set_state(qpos, pose)
             frames[index] = renderer.render_rgb()
