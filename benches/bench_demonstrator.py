@@ -44,6 +44,7 @@ def reference_render(model: mujoco.MjModel, camera: str, demonstration, width: i
             set_robot_qpos(model, data, qpos)
             set_object_pose(model, data, pose)
             mujoco.mj_kinematics(model, data)
+            mujoco.mj_camlight(model, data)  # camera and light poses
             renderer.update_scene(data, camera=camera)
             renderer.render()
         return time.perf_counter() - start

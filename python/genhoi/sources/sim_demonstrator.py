@@ -443,6 +443,7 @@ def demonstrate(
         else:
             if reach_origin is None:
                 reach_origin = robot.hand_poses(previous)
+                reach_arms = previous[arm_columns].copy()
             for hand in range(2):
                 target = contact_poses[hand]
                 if t >= timing.contact_time:  # lifting
@@ -463,8 +464,13 @@ def demonstrate(
                 qpos = solve_ik(
                     robot, qpos, targets, LIFT_DOFS, lift_bounds, regularization=1e-3, reference=qpos, max_iterations=25
                 ).qpos
-            else:
-                qpos = solve_ik(robot, qpos, targets, BODY_JOINTS, max_iterations=25).qpos
+            else:  # reaching: the arms' redundancy follows a joint-space blend into the grasp posture
+                reference = qpos.copy()
+                w = float(blend(t, timing.reach_start, timing.contact_time))
+                reference[arm_columns] = (1 - w) * reach_arms + w * grasp_qpos[arm_columns]
+                qpos = solve_ik(
+                    robot, qpos, targets, BODY_JOINTS, regularization=3e-3, reference=reference, max_iterations=25
+                ).qpos
         if t >= timing.lift_start:
             object_poses[frame, 2, 3] = object_pose[2, 3] + lift
         qpos_all[frame] = qpos
