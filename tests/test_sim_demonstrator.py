@@ -171,3 +171,14 @@ def test_rendered_video_and_ground_truth(tmp_path):
     assert truth.hand_visible == tuple(p >= 4 for p in truth.hand_pixels)
     recovered = SimMotionSource(tmp_path).recover(decoded)
     assert len(recovered) == 90
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_motion_is_continuous(demonstrations, name):
+    qpos = demonstrations[name].trajectory.qpos
+    contact = demonstrations[name].contact_frame
+    joint_steps = np.abs(np.diff(qpos[:, 7:], axis=0)).max(axis=1)
+    root_steps = np.linalg.norm(np.diff(qpos[:, :3], axis=0), axis=1)
+    assert joint_steps.max() < 0.6  # rad per frame (18 rad/s at 30 fps)
+    assert root_steps.max() < 0.06  # m per frame (1.8 m/s)
+    assert joint_steps[contact - 4 : contact + 4].max() < 0.1  # the palms settle onto the object

@@ -7,4 +7,8 @@ from __future__ import annotations
 
 from .video_source import VideoSource, get_video_source, register_video_source, video_source_names
 
+from .motion_source import MOTION_SOURCES, MotionSource, get_motion_source
+from .prompts import task_prompt
+
 __all__ = ["VideoSource", "get_video_source", "register_video_source", "video_source_names"]
+__all__ += ["MotionSource", "MOTION_SOURCES", "get_motion_source", "task_prompt"]

@@ -19,8 +19,17 @@ builds the motion kinematically on the digital twin and renders it, so the video
 4. **lift**: the palms rise by ``lift_height`` (0.15–0.20 m, seeded) over 1 s while the robot
    straightens its legs; the object follows the hands rigidly. The rest of the video holds it.
 
-Every frame's legs and arms come from the multi-frame IK (frames = soles, palms), warm-started
-from the previous frame. The synthesis without rendering is :func:`demonstrate`;
+Every frame's legs and arms come from the core's multi-frame IK (:func:`genhoi.optimize.solve_ik`;
+frames = the two soles and, from the reach on, the two palm contact frames = ``robot.hand_poses``),
+warm-started from the previous frame; while reaching, the arms' redundancy is regularised toward
+a joint-space blend into the grasp posture so that the motion has no IK branch jumps. Palms
+touch their contact points to ≲ 1 mm at the contact frame; planted soles stay put to ≲ 1 mm.
+
+Grasps (from :attr:`ObjectModel.contact_regions`, :mod:`genhoi.sources.grasp_plan`): side squeeze
+of the box, the asymmetric chair grasp (backrest + seat edge, with torso roll), palms up under the
+near edge of the table top, arms enveloping the cylinder; a user mesh without regions gets the
+generic side grasp. The palm site is on the contact point, so the G1's curled rubber fingers
+(up to ≈ 5 cm on the palm side) visibly dip into the surface. The synthesis without rendering is :func:`demonstrate`;
 :class:`SimDemonstratorSource` renders it at 30 fps to an MP4 and writes ``ground_truth.json``
 (:class:`~genhoi.sources.ground_truth.GroundTruth`) beside it: that file is for emulators and
 evaluation only.
