@@ -146,19 +146,19 @@ def test_gait_steps_adapt_and_alternate():
 
 
 def test_rendered_video_and_ground_truth(tmp_path):
-    from genhoi.scene import render_scene
     from genhoi.sources import get_video_source
     from genhoi.sources.motion_sim import SimMotionSource
     from genhoi.video import read_video
 
     scene = Scene.default("box", width=160, height=120)
-    first, _ = render_scene(scene)
+    first_frame = np.zeros((120, 160, 3), np.uint8)  # the sim source only uses its size
     source = get_video_source("sim", scene=scene, seed=2, out_dir=tmp_path)
-    video = source.generate(first.rgb, scene.object.prompt, duration_s=3.0)
+    video = source.generate(first_frame, scene.object.prompt, duration_s=3.0)
     assert video.frames.shape == (90, 120, 160, 3)
     decoded = read_video(tmp_path / "video.mp4")
     assert decoded.num_frames == 90 and decoded.fps == pytest.approx(30.0)
     assert np.abs(decoded.frames[0].astype(int) - video.frames[0].astype(int)).mean() < 8
+    assert np.abs(video.frames[-1].astype(int) - video.frames[0].astype(int)).mean() > 1  # something moved
     truth = GroundTruth.load(tmp_path / "ground_truth.json")
     demo = source.last_demonstration
     assert truth.contact_frame == demo.contact_frame and truth.frame_count == 90
@@ -171,3 +171,14 @@ def test_rendered_video_and_ground_truth(tmp_path):
     assert truth.hand_visible == tuple(p >= 4 for p in truth.hand_pixels)
     recovered = SimMotionSource(tmp_path).recover(decoded)
     assert len(recovered) == 90
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_motion_is_continuous(demonstrations, name):
+    qpos = demonstrations[name].trajectory.qpos
+    contact = demonstrations[name].contact_frame
+    joint_steps = np.abs(np.diff(qpos[:, 7:], axis=0)).max(axis=1)
+    root_steps = np.linalg.norm(np.diff(qpos[:, :3], axis=0), axis=1)
+    assert joint_steps.max() < 0.6  # rad per frame (18 rad/s at 30 fps)
+    assert root_steps.max() < 0.06  # m per frame (1.8 m/s)
+    assert joint_steps[contact - 4 : contact + 4].max() < 0.1  # the palms settle onto the object

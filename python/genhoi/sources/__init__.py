@@ -16,3 +16,8 @@ __all__ = [
     "MotionSource",
     "get_motion_source",
 ]
+from .motion_source import MOTION_SOURCES, MotionSource, get_motion_source
+from .prompts import task_prompt
+
+__all__ = ["VideoSource", "get_video_source", "register_video_source", "video_source_names"]
+__all__ += ["MotionSource", "MOTION_SOURCES", "get_motion_source", "task_prompt"]
