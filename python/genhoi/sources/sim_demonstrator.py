@@ -72,6 +72,9 @@ LIFT_DOFS = ("root_z", "root_pitch", *WAIST_JOINTS, *ARM_JOINTS, *LEG_JOINTS)
 TOUCHING_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link", "left_elbow_link", "right_elbow_link")
 POSITION_TOLERANCE = 1e-3
 VIDEO_FILE = "video.mp4"
+#: How far outside the contact surface (m, along its normal) the palms pause before closing in. Wider than
+#: the optimizer's inward bias (0.06 m), so that biased hands still approach from outside the object.
+PREGRASP_CLEARANCE = 0.15
 
 
 @dataclass(frozen=True)
@@ -459,7 +462,7 @@ def demonstrate(
                     position = target[:3, 3] + np.array([0.0, 0.0, lift])
                     rotation = target[:3, :3]
                 else:
-                    pregrasp = target[:3, 3] + 0.08 * grasp.hands[hand].normal - 0.06 * grasp.forward
+                    pregrasp = target[:3, 3] + PREGRASP_CLEARANCE * grasp.hands[hand].normal - 0.06 * grasp.forward
                     if t < timing.pregrasp_time:
                         w = float(blend(t, timing.reach_start, timing.pregrasp_time))
                         position = (1 - w) * reach_origin[hand, :3, 3] + w * pregrasp
