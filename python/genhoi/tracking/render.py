@@ -29,6 +29,8 @@ def render_rollout(
     (``None``: MuJoCo's free camera looking at the robot), at ``fps`` frames per second,
     ``width × height`` pixels. Needs an OpenGL backend (headless: ``MUJOCO_GL=egl``).
     The file is written atomically."""
+    import copy
+
     import cv2
 
     if fps <= 0 or width <= 0 or height <= 0:
@@ -43,6 +45,10 @@ def render_rollout(
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name) < 0:
             raise InvalidInputError(f"camera_name: the model has no camera '{camera_name}'")
         camera = camera_name
+    # Shadows and multisampling cost ~10x on a CPU renderer and add nothing to a rollout review.
+    model = copy.copy(model)
+    model.light_castshadow[:] = 0
+    model.vis.quality.offsamples = 0
     data = mujoco.MjData(model)
     frame_times = np.arange(0.0, rollout.duration + 1e-9, 1.0 / fps)
     indices = np.searchsorted(rollout.times, frame_times).clip(0, len(rollout.times) - 1)
