@@ -223,3 +223,13 @@ def test_other_humanoid_urdf_closed_form(tmp_path):
     np.testing.assert_allclose(left[:3, 3], expected, atol=1e-12)
     # right link yawed by 90°: its x axis is world +y
     np.testing.assert_allclose(right[:3, 3], [0.1, -0.2 - 0.2 + 0.1, 0.5], atol=1e-12)
+
+
+def test_fortran_ordered_and_strided_qpos_read_correctly(g1):
+    rng = np.random.default_rng(9)
+    batch = np.stack([random_qpos(g1, rng) for _ in range(5)])
+    expected = g1.hand_poses(batch)
+    np.testing.assert_array_equal(g1._core.hand_poses(np.asfortranarray(batch)), expected)
+    wide = np.zeros((5, 72))
+    wide[:, ::2] = batch
+    np.testing.assert_array_equal(g1._core.hand_poses(wide[:, ::2]), expected)

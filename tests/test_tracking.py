@@ -259,5 +259,5 @@ def test_assisted_lifts_the_scene_cylinder_at_its_contact_regions(robot):
     rollout = get_controller("assisted").run(model, trajectory, cylinder.support.height)
     evaluation = metrics.evaluate(rollout, contact_points=points, contact_time_s=1.5)
     assert evaluation.success and not evaluation.fell and evaluation.object_drops == 0
-    # the palm sites stop one hand radius (5 cm) out of the surface points
-    assert 0.08 < evaluation.hand_contact_error_m < 0.13
+    # the palm-surface contact frames sit on the surface points, less the 3 cm squeeze per hand
+    assert evaluation.hand_contact_error_m < 0.08

@@ -68,6 +68,16 @@ def solve_hands(robot: genhoi.Robot, qpos_seed: np.ndarray, targets: np.ndarray,
 HAND_RADIUS = 0.05  # the MJCF hand collision capsule: palm site to hand surface (m)
 
 
+def axis_robot(robot: genhoi.Robot) -> genhoi.Robot:
+    """``robot`` with its hand frames on the hand capsules' axes (the MJCF ``*_palm`` sites), where
+    this script's ``HAND_RADIUS`` arithmetic places them (the G1's own contact frames are on the
+    palm surface, one radius further along the palm normal)."""
+    spec = robot.spec
+    left = genhoi.ContactFrame.at(spec.left_hand.link, (0.08, 0.0, 0.0), "left_palm")
+    right = genhoi.ContactFrame.at(spec.right_hand.link, (0.08, 0.0, 0.0), "right_palm")
+    return genhoi.Robot(spec.replace(left_hand=left, right_hand=right))
+
+
 def squeeze_lift_trajectory(
     robot: genhoi.Robot,
     contact_points: np.ndarray,
@@ -92,7 +102,8 @@ def squeeze_lift_trajectory(
         "open_lifted": contact_points + 2 * HAND_RADIUS * normals + up,
     }
     seed = robot.default_qpos()
-    poses = {name: solve_hands(robot, seed, targets) for name, targets in keys.items()}
+    axis = axis_robot(robot)
+    poses = {name: solve_hands(axis, seed, targets) for name, targets in keys.items()}
 
     def smooth(a, b, s):
         s = np.clip(s, 0.0, 1.0)

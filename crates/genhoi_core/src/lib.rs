@@ -19,10 +19,10 @@ pub mod kinematics;
 pub mod lm;
 pub mod mesh;
 pub mod reduced;
+pub mod retarget;
+pub mod smoothing;
 pub mod so3;
 pub mod terminal;
-pub mod smoothing;
-pub mod retarget;
 #[cfg(test)]
 mod test_support;
 
@@ -32,5 +32,5 @@ pub use kinematics::{Dof, Frame, Kinematics};
 pub use lm::{ConvergenceReason, LmOptions, Status};
 pub use mesh::{ClosestPoint, Mesh, MeshInWorld, RayHit, Topology, Winding};
 pub use reduced::{Hand, HandJacobians, Humanoid, ReducedState};
-pub use terminal::{Reach, TerminalParams, TerminalResult};
 pub use retarget::{Retargeted, TerminalConstraints};
+pub use terminal::{Reach, TerminalParams, TerminalResult};

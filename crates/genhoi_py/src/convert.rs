@@ -42,9 +42,10 @@ pub fn read_matrix(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64
 /// A contiguous f64 copy of an array of any shape, with its shape.
 pub fn to_vec(array: &PyReadonlyArrayDyn<'_, f64>) -> (Vec<f64>, Vec<usize>) {
     let shape = array.shape().to_vec();
+    // `as_slice` also accepts Fortran-ordered arrays: only a C-ordered one is row-major.
     let data = match array.as_slice() {
-        Ok(slice) => slice.to_vec(),
-        Err(_) => array.as_array().iter().copied().collect(),
+        Ok(slice) if array.is_c_contiguous() => slice.to_vec(),
+        _ => array.as_array().iter().copied().collect(),
     };
     (data, shape)
 }
@@ -52,8 +53,8 @@ pub fn to_vec(array: &PyReadonlyArrayDyn<'_, f64>) -> (Vec<f64>, Vec<usize>) {
 /// Borrow-or-copy helper that keeps the fast path allocation-free for contiguous arrays.
 pub fn with_slice<R>(array: &PyReadonlyArrayDyn<'_, f64>, f: impl FnOnce(&[f64]) -> R) -> R {
     match array.as_slice() {
-        Ok(slice) => f(slice),
-        Err(_) => {
+        Ok(slice) if array.is_c_contiguous() => f(slice),
+        _ => {
             let data: Vec<f64> = array.as_array().iter().copied().collect();
             f(&data)
         }

@@ -74,7 +74,7 @@ POSITION_TOLERANCE = 1e-3
 VIDEO_FILE = "video.mp4"
 #: How far outside the contact surface (m, along its normal) the palms pause before closing in. Wider than
 #: the optimizer's inward bias (0.06 m), so that biased hands still approach from outside the object.
-PREGRASP_CLEARANCE = 0.15
+PREGRASP_CLEARANCE = 0.12
 
 
 @dataclass(frozen=True)
