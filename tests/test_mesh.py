@@ -290,6 +290,17 @@ def test_files_round_trip(tmp_path):
         Mesh.from_file(tmp_path / "broken.ply")
 
 
+def test_pickle_and_trimesh_round_trip():
+    import pickle
+
+    mesh = CHAIR
+    copy = pickle.loads(pickle.dumps(mesh))
+    assert type(copy) is Mesh and copy.is_closed
+    points = sample_box(MESHES["chair"], 20, seed=12)
+    np.testing.assert_array_equal(copy.closest_points(points)[1], mesh.closest_points(points)[1])
+    np.testing.assert_array_equal(mesh.to_trimesh().faces, mesh.faces)
+
+
 def test_bad_meshes_raise_typed_errors():
     box = MESHES["box"]
     with pytest.raises(MeshError, match="no vertices"):

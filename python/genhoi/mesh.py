@@ -165,6 +165,10 @@ class Mesh(_core.Mesh):
             raise FileFormatError(f"{path}: no triangles found")
         return cls.from_trimesh(loaded)
 
+    def __reduce__(self):
+        """Pickles as its vertices and faces (the BVH is rebuilt on load)."""
+        return (type(self), (self.vertices, self.faces))
+
     def to_trimesh(self) -> trimesh.Trimesh:
         """The mesh as a ``trimesh.Trimesh`` (vertices and faces as given, unprocessed)."""
         import trimesh
