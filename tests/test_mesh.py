@@ -22,7 +22,8 @@ def chair_trimesh() -> trimesh.Trimesh:
     parts = [trimesh.creation.box((0.37, 0.37, 0.05), trimesh.transformations.translation_matrix((0, 0, 0.45)))]
     for x in (-0.165, 0.165):
         for y in (-0.165, 0.165):
-            parts.append(trimesh.creation.box((0.04, 0.04, 0.45), trimesh.transformations.translation_matrix((x, y, 0.225))))
+            leg = trimesh.transformations.translation_matrix((x, y, 0.225))
+            parts.append(trimesh.creation.box((0.04, 0.04, 0.45), leg))
     parts.append(trimesh.creation.box((0.37, 0.04, 0.40), trimesh.transformations.translation_matrix((0, 0.165, 0.65))))
     try:
         chair = trimesh.boolean.union(parts, engine="manifold")
@@ -192,7 +193,8 @@ def test_world_frame_queries_apply_the_pose(pair):
     found, distances = mesh.closest_points(points, pose=pose)
     np.testing.assert_allclose(distances, exact_distances(moved, points), atol=TOLERANCE)
     np.testing.assert_allclose(np.linalg.norm(found - points, axis=1), distances, atol=1e-9)
-    np.testing.assert_array_equal(mesh.contains(points, pose=pose), mesh.contains(trimesh.transform_points(points, np.linalg.inv(pose))))
+    local = trimesh.transform_points(points, np.linalg.inv(pose))
+    np.testing.assert_array_equal(mesh.contains(points, pose=pose), mesh.contains(local))
     origins, directions = random_rays(moved, 100, seed=7)
     last = mesh.cast(origins, directions, pose=pose, selection="last")
     expected = trimesh_hits(moved, origins, directions)

@@ -144,3 +144,51 @@ def test_mujoco_render_in_front_and_behind():
     hidden = hand_visibility(behind, keypoint=keypoint, radius=radius, object_rgb=BOX_RGB)
     assert seen.visible and seen.confidence > 0.8, seen
     assert not hidden.visible and hidden.confidence < 0.1 and hidden.object_fraction > 0.8, hidden
+
+
+def render_g1(box_positions) -> list[tuple[np.ndarray, tuple[float, float], float]]:
+    """The G1 in its default pose, seen from the front, with a cardboard box at each of
+    `box_positions` in turn; per position (frame, left palm keypoint px, 2.5 cm radius in px)."""
+    mujoco = pytest.importorskip("mujoco")
+    from genhoi import Robot
+
+    robot = Robot.g1()
+    spec = mujoco.MjSpec.from_file(str(robot.mjcf_path))
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
+    box = spec.worldbody.add_body(name="box", mocap=True)
+    box.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.06, 0.08, 0.1], rgba=[*BOX_RGB, 1.0], contype=0, conaffinity=0)
+    spec.worldbody.add_light(pos=[1, 0, 3], dir=[-0.3, 0, -1], diffuse=[0.6, 0.6, 0.6])
+    spec.worldbody.add_camera(name="front", pos=[1.6, 0.0, 1.0], xyaxes=[0, 1, 0, -0.2, 0, 1])
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    data.qpos[:] = robot.default_qpos()
+    height, width = 240, 320
+    camera = model.camera("front").id
+    focal = 0.5 * height / np.tan(np.radians(model.cam_fovy[camera]) / 2)
+    renders = []
+    try:
+        with mujoco.Renderer(model, height, width) as renderer:
+            for position in box_positions:
+                data.mocap_pos[0] = position
+                mujoco.mj_forward(model, data)
+                renderer.update_scene(data, camera="front")
+                frame = renderer.render()
+                rotation = data.cam_xmat[camera].reshape(3, 3)
+                local = rotation.T @ (data.site("left_palm").xpos - data.cam_xpos[camera])
+                keypoint = (width / 2 + focal * local[0] / -local[2], height / 2 - focal * local[1] / -local[2])
+                renders.append((frame, keypoint, focal * 0.025 / -local[2]))
+    except Exception as error:  # no GL context on this machine
+        pytest.skip(f"MuJoCo rendering unavailable: {error}")
+    return renders
+
+
+def test_mujoco_render_of_the_g1_hand_in_front_and_behind_a_box():
+    # The camera looks at the robot from 1.6 m in front; the box sits off to the side, or on the
+    # line of sight between the camera and the left palm.
+    (frame, keypoint, radius), (occluded, occluded_keypoint, occluded_radius) = render_g1(
+        [[0.55, -0.9, 0.75], [0.55, 0.12, 0.91]]
+    )
+    seen = hand_visibility(frame, keypoint=keypoint, radius=radius, object_rgb=BOX_RGB)
+    hidden = hand_visibility(occluded, keypoint=occluded_keypoint, radius=occluded_radius, object_rgb=BOX_RGB)
+    assert seen.visible and seen.confidence > 0.5 and seen.object_fraction < 0.05, seen
+    assert not hidden.visible and hidden.confidence < 0.1 and hidden.object_fraction > 0.8, hidden

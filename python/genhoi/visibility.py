@@ -111,7 +111,9 @@ def _hsv(rgb_unit: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(pixels, cv2.COLOR_RGB2HSV).reshape(-1, 3).astype(np.float64)
 
 
-def colour_matches(pixels_rgb: np.ndarray, reference_rgb, thresholds: ColourThresholds = ColourThresholds()) -> np.ndarray:
+def colour_matches(
+    pixels_rgb: np.ndarray, reference_rgb, thresholds: ColourThresholds = ColourThresholds()
+) -> np.ndarray:
     """Which of `(K, 3)` RGB pixels (uint8, or floats in [0, 1]) match `reference_rgb` (in [0, 1]
     or 0–255): a `(K,)` bool array (see the module docstring for the rule)."""
     pixels = np.asarray(pixels_rgb)
