@@ -182,3 +182,25 @@ def test_motion_is_continuous(demonstrations, name):
     assert joint_steps.max() < 0.6  # rad per frame (18 rad/s at 30 fps)
     assert root_steps.max() < 0.06  # m per frame (1.8 m/s)
     assert joint_steps[contact - 4 : contact + 4].max() < 0.1  # the palms settle onto the object
+
+
+def test_walk_to_the_side_turns_first():
+    plan = plan_gait(np.zeros(3), np.array([0.0, 1.5, 1.2]), 0.3, 2.5)
+    assert plan.travel_heading == pytest.approx(np.pi / 2)
+    middle = 0.5 * (plan.walk_start + plan.walk_end)
+    assert plan.root_planar(middle)[2] == pytest.approx(np.pi / 2, abs=1e-6)
+    np.testing.assert_allclose(plan.root_planar(2.5), [0.0, 1.5, 1.2], atol=1e-12)
+
+
+def test_object_to_the_side_and_turned():
+    model = Scene.default("chair").object
+    pose = model.default_pose()
+    yaw = 1.2
+    pose[:3, :3] = [[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]]
+    pose[:2, 3] = (0.3, 1.5)
+    scene = Scene(model, pose)
+    demo = demonstrate(scene, DURATION, 30.0, seed=1)
+    palms = ROBOT.hand_poses(demo.trajectory.qpos[demo.contact_frame])
+    assert np.all(np.linalg.norm(palms[:, :3, 3] - expected_contacts(scene), axis=1) < 0.01)
+    assert max(planted_slides(demo)) < 0.02
+    assert demo.grasp.heading == pytest.approx(yaw)

@@ -80,6 +80,9 @@ class GaitPlan:
         initial_feet: ``(2, 3)`` planar sole poses [left, right] before the first step.
         final_feet: ``(2, 3)`` planar sole poses after the last step.
         path_curve: Hermite tangent scale (0 = straight line).
+        travel_heading: for a walk that does not start roughly toward the goal, the yaw (rad)
+            the robot turns to for the middle 40 % of the path (it walks forward, not sideways,
+            then turns to the goal heading); ``None`` otherwise.
     """
 
     start: np.ndarray
@@ -91,6 +94,7 @@ class GaitPlan:
     final_feet: np.ndarray
     parameters: GaitParameters
     path_curve: float
+    travel_heading: float | None = None
 
     # -- root -----------------------------------------------------------------------------
     def progress(self, t) -> np.ndarray:
@@ -131,8 +135,12 @@ class GaitPlan:
             xy = h00[..., None] * p0 + h10[..., None] * m0 + h01[..., None] * p1 + h11[..., None] * m1
         else:
             xy = p0 + u[..., None] * (p1 - p0)
-        turn = wrap_angle(self.goal[2] - self.start[2])
-        yaw = self.start[2] + turn * minimum_jerk(u)
+        if self.travel_heading is None:
+            yaw = self.start[2] + wrap_angle(self.goal[2] - self.start[2]) * minimum_jerk(u)
+        else:
+            first = wrap_angle(self.travel_heading - self.start[2])
+            second = wrap_angle(self.goal[2] - self.travel_heading)
+            yaw = self.start[2] + first * minimum_jerk(u / 0.3) + second * minimum_jerk((u - 0.7) / 0.3)
         return np.concatenate([xy, yaw[..., None]], axis=-1)
 
     # -- feet -----------------------------------------------------------------------------
@@ -197,7 +205,12 @@ def plan_gait(
         return GaitPlan(still, still, walk_start, walk_end, (), feet0, feet0, parameters, 0.0)
     heading = np.array([np.cos(start[2]), np.sin(start[2])])
     ahead = distance > 0.3 and float(offset @ heading) > 0.5 * distance
-    plan = GaitPlan(start, goal, walk_start, walk_end, (), feet0, feet0, parameters, distance if ahead else 0.0)
+    travel = float(np.arctan2(offset[1], offset[0])) if distance > 0.3 and not ahead else None
+    if travel is not None:
+        turn = abs(float(wrap_angle(travel - start[2]))) + abs(float(wrap_angle(goal[2] - travel)))
+    plan = GaitPlan(
+        start, goal, walk_start, walk_end, (), feet0, feet0, parameters, distance if ahead else 0.0, travel
+    )
     intervals = max(
         int(np.ceil(distance / parameters.step_length_max)), int(np.ceil(abs(turn) / parameters.turn_per_step_max)), 1
     )
@@ -218,7 +231,7 @@ def plan_gait(
         target = stance_feet(root, parameters.foot_half_width)[foot]
         steps.append(Footstep(foot, feet[foot].copy(), target, lift, land))
         feet[foot] = target
-    return GaitPlan(start, goal, walk_start, walk_end, tuple(steps), feet0, feet, parameters, plan.path_curve)
+    return GaitPlan(start, goal, walk_start, walk_end, tuple(steps), feet0, feet, parameters, plan.path_curve, travel)
 
 
 __all__ = [
