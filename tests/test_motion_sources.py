@@ -218,3 +218,29 @@ def test_error_model_validates():
         MonocularErrorModel(joint_jitter_std=-1.0)
     with pytest.raises(InvalidInputError):
         SimMotionSource()
+
+
+def test_gmr_for_scene_uses_the_scene_start_pose(tmp_path):
+    from genhoi.scene import Scene
+
+    scene = Scene.default("box")
+    start = ROBOT.default_qpos()
+    start[:2] = (0.4, -0.3)
+    start[3:7] = quat_from_yaw(0.5)
+    scene = Scene(scene.object, scene.object_pose, robot_qpos=start)
+    motion = Trajectory(transformed(canonical_motion(np.arange(31) / 30.0), (5.0, 5.0), 2.0), 30.0)
+    path = motion.to_csv(tmp_path / "m.csv")
+    recovered = GmrMotionSource.for_scene(path, scene).recover()
+    np.testing.assert_allclose(recovered.qpos[0, :2], [0.4, -0.3], atol=1e-9)
+    assert yaw_of_quat(recovered.qpos[0, 3:7]) == pytest.approx(0.5, abs=1e-9)
+
+
+def test_task_prompt_defaults_and_override():
+    from genhoi.objects import get_object
+    from genhoi.sources import task_prompt
+
+    chair = get_object("chair")
+    assert task_prompt(chair) == chair.prompt and "backrest" in task_prompt(chair)
+    assert task_prompt(chair, "  lift the chair  ") == "lift the chair"
+    with pytest.raises(InvalidInputError, match="override"):
+        task_prompt(chair, "   ")

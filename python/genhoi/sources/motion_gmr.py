@@ -85,6 +85,13 @@ class GmrMotionSource(MotionSource):
         self.robot = robot
         self.joint_names = tuple(joint_names)
 
+    @classmethod
+    def for_scene(cls, path: str | Path, scene, **config) -> GmrMotionSource:
+        """A source aligned to the start pose of ``scene`` (a :class:`genhoi.scene.Scene`:
+        ``robot_qpos`` gives the start position and yaw)."""
+        start = np.asarray(scene.robot_qpos, dtype=float)
+        return cls(path, start_xy=(start[0], start[1]), start_yaw=float(yaw_of_quat(start[3:7])), **config)
+
     def load(self) -> Trajectory:
         """The file's motion as written (no resampling or alignment)."""
         suffix = self.path.suffix.lower()
