@@ -26,7 +26,7 @@ FRAME_COUNT = 60  # 2 s
 CONTACT_FRAME = 30
 LIFT_START = 45
 LIFT_HEIGHT = 0.08
-PALM_STANDOFF = 0.03  # palm site (the hand centre) this far outside the surface (about the hand half thickness)
+PALM_STANDOFF = 0.0  # the hand contact frames are on the palm surface: touching means on the surface
 
 
 @dataclass
