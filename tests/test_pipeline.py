@@ -1,0 +1,106 @@
+"""`genhoi run` and `genhoi bench` end to end on small settings."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import genhoi
+from genhoi import bench
+from genhoi.pipeline import Method, RunConfig, coarse_poses, optimize_motion, run
+
+SMALL = dict(width=320, height=240, render_rollout=False)  # the emulators add 4 px noise: not much smaller
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    first = run(RunConfig(seed=3, **SMALL), tmp_path_factory.mktemp("a"))
+    second = run(RunConfig(seed=3, **SMALL), tmp_path_factory.mktemp("b"))
+    return first, second
+
+
+def test_run_writes_the_run_folder(two_runs):
+    result, _ = two_runs
+    names = {p.name for p in result.out_dir.iterdir()}
+    for name in ("scene", "video.mp4", "ground_truth.json", "motion_raw.npz", "keyframe_composite.png",
+                 "constraints.json", "contacts.png", "motion_optimized.npz", "trajectory.png", "report.json"):  # fmt: skip
+        assert name in names, name
+    report = json.loads((result.out_dir / "report.json").read_text())
+    assert set(report["timings_s"]) >= {"scene", "video", "motion", "constraints", "optimization", "tracking"}
+    assert report["config"]["seed"] == 3 and report["config"]["method"] == "full"
+    assert isinstance(report["success"], bool) and report["hand_contact_error_m"] >= 0.0
+    # the key frame is within one sampled tile (15 frames) of the true contact
+    assert abs(report["key_frame"] - report["true_contact_frame"]) <= 15
+    optimized = genhoi.Trajectory.load(result.out_dir / "motion_optimized.npz")
+    raw = genhoi.Trajectory.load(result.out_dir / "motion_raw.npz")
+    assert optimized.qpos.shape == raw.qpos.shape
+    # frames before the smoothing window are untouched
+    key = report["key_frame"]
+    np.testing.assert_array_equal(optimized.qpos[: max(key - 89, 0)], raw.qpos[: max(key - 89, 0)])
+
+
+def test_same_seed_gives_the_same_report(two_runs):
+    first, second = two_runs
+    strip = lambda r: {k: v for k, v in r.items() if k != "timings_s"}  # noqa: E731
+    assert strip(first.report) == strip(second.report)
+    a = genhoi.Trajectory.load(first.out_dir / "motion_optimized.npz").qpos
+    b = genhoi.Trajectory.load(second.out_dir / "motion_optimized.npz").qpos
+    np.testing.assert_array_equal(a, b)
+
+
+def test_methods_differ_as_the_paper_defines_them(two_runs):
+    from genhoi.extract import Constraints
+
+    result, _ = two_runs
+    robot = genhoi.Robot.g1()
+    motion = genhoi.Trajectory.load(result.out_dir / "motion_raw.npz")
+    constraints = Constraints.load(result.out_dir / "constraints.json")
+    raw, none = optimize_motion(robot, motion, constraints, Method.RAW)
+    assert none is None and np.array_equal(raw.qpos, motion.qpos)
+    full, result_full = optimize_motion(robot, motion, constraints, Method.FULL)
+    step, _ = optimize_motion(robot, motion, constraints, Method.NO_SMOOTHING)
+    key = constraints.key_frame
+    # both reach the same terminal configuration; without smoothing the frame before jumps
+    np.testing.assert_allclose(step.qpos[key], full.qpos[key], atol=1e-9)
+    np.testing.assert_array_equal(step.qpos[key - 1], motion.qpos[key - 1])
+    assert np.abs(full.qpos[key - 1] - motion.qpos[key - 1]).max() > 0
+    unbiased, result_unbiased = optimize_motion(robot, motion, constraints, Method.NO_INWARD_BIAS)
+    # the inward bias pulls the solved hands 2δ closer together (to the solver's tolerance)
+    hands = lambda q: robot.hand_poses(q)[:, :3, 3]  # noqa: E731
+    gap_full = np.linalg.norm(np.subtract(*hands(full.qpos[key])))
+    gap_unbiased = np.linalg.norm(np.subtract(*hands(unbiased.qpos[key])))
+    assert gap_full < gap_unbiased
+    coarse = coarse_poses(constraints)
+    np.testing.assert_array_equal(coarse[:, :3, 3], [constraints.left.coarse, constraints.right.coarse])
+
+
+def test_bad_configs_are_rejected():
+    with pytest.raises(genhoi.InvalidInputError, match="depth"):
+        RunConfig(video="seedance")
+    with pytest.raises(genhoi.InvalidInputError, match="motion_file"):
+        RunConfig(motion="gmr")
+    with pytest.raises(ValueError):
+        RunConfig(method="nonsense")
+    with pytest.raises(genhoi.InvalidInputError, match="object_position"):
+        RunConfig(object_position=(1.0, 2.0))
+
+
+def test_bench_on_a_tiny_grid_writes_well_formed_tables(tmp_path, monkeypatch):
+    config = bench.BenchConfig(objects=("cylinder",), distances=(1.5,), trials=1, methods=("raw", "full"),
+                               table4_distances=(2.0,), table4_trials=1, workers=1, width=320, height=240)  # fmt: skip
+    tables = bench.run_bench(config, tmp_path)
+    records = json.loads((tmp_path / "results.json").read_text())
+    assert len(records) == 2 + 2  # Table II: 2 methods × 1 trial; Table IV: 2 methods × 1 distance × 1 trial
+    assert {r["method"] for r in records} == {"raw", "full"}
+    table2 = (tmp_path / "table2.md").read_text()
+    assert "| raw |" in table2 and "| full |" in table2 and "cylinder_success" in table2
+    rows = (tmp_path / "table2.csv").read_text().strip().splitlines()
+    assert rows[0].startswith("method,cylinder_success") and len(rows) == 3
+    assert [row["method"] for row in tables["table4"]] == ["raw", "retarget"]
+    assert (tmp_path / "table2_success.png").stat().st_size > 0
+    # resumable: a second run reads every job from the cache
+    monkeypatch.setattr(bench, "run_job", lambda job: pytest.fail("a cached job ran again"))
+    again = bench.run_bench(config, tmp_path)
+    assert again["table2"] == tables["table2"]
