@@ -46,7 +46,7 @@ class GaitParameters:
         still_turn: see ``still_distance``.
     """
 
-    step_length_max: float = 0.42
+    step_length_max: float = 0.38
     turn_per_step_max: float = 0.45
     foot_half_width: float = 0.1185
     swing_height: float = 0.07
@@ -187,11 +187,14 @@ def plan_gait(
     walk_end: float,
     parameters: GaitParameters = GaitParameters(),
     initial_feet: np.ndarray | None = None,
+    final_feet: np.ndarray | None = None,
 ) -> GaitPlan:
     """Footsteps from the ``start`` stance to the ``goal`` stance (planar root poses ``(3,)``)
     between ``walk_start`` and ``walk_end`` (s). The number of steps adapts to the distance and
     the turn (each at most ``step_length_max`` / ``turn_per_step_max``); a goal within
-    ``still_distance``/``still_turn`` of the start gives no steps at all."""
+    ``still_distance``/``still_turn`` of the start gives no steps at all. ``initial_feet`` and
+    ``final_feet`` (``(2, 3)`` planar sole poses) default to square stances at ``start``/``goal``;
+    the last two steps land on ``final_feet``."""
     start = np.asarray(start, dtype=float).reshape(3)
     goal = np.asarray(goal, dtype=float).reshape(3)
     if not walk_end > walk_start:
@@ -200,7 +203,8 @@ def plan_gait(
     offset = goal[:2] - start[:2]
     distance = float(np.linalg.norm(offset))
     turn = float(wrap_angle(goal[2] - start[2]))
-    if distance < parameters.still_distance and abs(turn) < parameters.still_turn:
+    feet_stay = final_feet is None or float(np.max(np.abs(np.asarray(final_feet) - feet0))) < 1e-3
+    if distance < parameters.still_distance and abs(turn) < parameters.still_turn and feet_stay:
         still = np.array([*start[:2], start[2]])
         return GaitPlan(still, still, walk_start, walk_end, (), feet0, feet0, parameters, 0.0)
     heading = np.array([np.cos(start[2]), np.sin(start[2])])
@@ -211,8 +215,16 @@ def plan_gait(
     plan = GaitPlan(
         start, goal, walk_start, walk_end, (), feet0, feet0, parameters, distance if ahead else 0.0, travel
     )
+    # footholds follow the root path shifted progressively onto the final feet's centre (the root
+    # may end behind its feet, e.g. stooping)
+    centre_offset = np.zeros(2) if final_feet is None else np.asarray(final_feet)[:, :2].mean(axis=0) - goal[:2]
+    feet_distance = float(np.linalg.norm(goal[:2] + centre_offset - feet0[:, :2].mean(axis=0)))
+    duration = walk_end - walk_start
+    cruise = duration / (duration - min(parameters.ramp_time, duration / 3))  # cruise speed / mean speed
     intervals = max(
-        int(np.ceil(distance / parameters.step_length_max)), int(np.ceil(abs(turn) / parameters.turn_per_step_max)), 1
+        int(np.ceil(cruise * max(distance, feet_distance) / parameters.step_length_max)),
+        int(np.ceil(abs(turn) / parameters.turn_per_step_max)),
+        1,
     )
     swings = intervals + 1
     period = (walk_end - walk_start) / swings
@@ -225,10 +237,12 @@ def plan_gait(
         lift = walk_start + j * period
         land = lift + (1.0 - parameters.double_support) * period
         if j >= swings - 2:
-            root = goal
+            target = stance_feet(goal, parameters.foot_half_width)[foot] if final_feet is None else final_feet[foot]
         else:
-            root = plan.root_planar(land + 0.5 * (1.0 + parameters.double_support) * period)
-        target = stance_feet(root, parameters.foot_half_width)[foot]
+            anchor_time = land + 0.5 * (1.0 + parameters.double_support) * period
+            anchor = plan.root_planar(anchor_time)
+            anchor[:2] += float(plan.progress(anchor_time)) * centre_offset
+            target = stance_feet(anchor, parameters.foot_half_width)[foot]
         steps.append(Footstep(foot, feet[foot].copy(), target, lift, land))
         feet[foot] = target
     return GaitPlan(start, goal, walk_start, walk_end, tuple(steps), feet0, feet, parameters, plan.path_curve, travel)

@@ -32,6 +32,7 @@ The first frame's horizontal position is kept (the start pose is known in the di
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -46,6 +47,13 @@ from .motion_source import MOTION_FPS, MotionSource
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..video import Video
+
+
+class JointLimitHandling(Enum):
+    """What :class:`SimMotionSource` does with joints pushed past the robot's limits by the noise."""
+
+    CLIP = "clip"  #: clip to the limits (GMR respects them)
+    KEEP = "keep"  #: leave them (e.g. to measure the raw noise)
 
 
 @dataclass(frozen=True)
@@ -165,8 +173,8 @@ class SimMotionSource(MotionSource):
         errors: the :class:`MonocularErrorModel` (default parameters as documented).
         seed: seed of the error draws; every :meth:`recover` call with the same seed returns the
             same motion.
-        robot: whose joint limits clip the result (default: the G1); ``clip_to_limits=False``
-            disables the clipping.
+        robot: whose joint limits clip the result (default: the G1).
+        limits: :class:`JointLimitHandling` (``CLIP`` by default).
     """
 
     def __init__(
@@ -177,7 +185,7 @@ class SimMotionSource(MotionSource):
         errors: MonocularErrorModel | None = None,
         seed: int = 0,
         robot: Robot | None = None,
-        clip_to_limits: bool = True,
+        limits: JointLimitHandling = JointLimitHandling.CLIP,
     ):
         if (ground_truth is None) == (trajectory is None):
             raise InvalidInputError("ground_truth/trajectory: give exactly one of them")
@@ -187,7 +195,8 @@ class SimMotionSource(MotionSource):
         self.trajectory = trajectory
         self.errors = errors or MonocularErrorModel()
         self.seed = int(seed)
-        self.joint_limits = (robot or Robot.g1()).joint_limits if clip_to_limits else None
+        clip = JointLimitHandling(limits) is JointLimitHandling.CLIP
+        self.joint_limits = (robot or Robot.g1()).joint_limits if clip else None
         #: the error values drawn by the last :meth:`recover` call
         self.last_errors: SampledErrors | None = None
 
@@ -208,4 +217,4 @@ def _quat_from_rotation_vector(vector: np.ndarray) -> np.ndarray:
     return np.concatenate([np.cos(half)[:, None], vector * factor[:, None]], axis=1)
 
 
-__all__ = ["MonocularErrorModel", "SampledErrors", "SimMotionSource", "emulate_recovery"]
+__all__ = ["JointLimitHandling", "MonocularErrorModel", "SampledErrors", "SimMotionSource", "emulate_recovery"]

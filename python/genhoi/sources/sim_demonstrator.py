@@ -37,7 +37,9 @@ evaluation only.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
+from enum import Enum
 from pathlib import Path
 
 import mujoco
@@ -71,7 +73,32 @@ LIFT_DOFS = ("root_z", "root_pitch", *WAIST_JOINTS, *ARM_JOINTS, *LEG_JOINTS)
 #: robot bodies allowed to touch the object (the hands and forearms)
 TOUCHING_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link", "left_elbow_link", "right_elbow_link")
 POSITION_TOLERANCE = 1e-3
+#: root height and pitch (rad) range of the grasp and lift postures
+ROOT_HEIGHT_BOUNDS = (0.36, 0.76)
+ROOT_PITCH_BOUNDS = (-0.05, 0.95)
+#: fraction of the way from the final feet's centre to the grasp posture's pelvis where the walk ends
+PELVIS_LEAD = 0.5
 VIDEO_FILE = "video.mp4"
+
+
+class CollisionCheck(Enum):
+    """Whether the grasp posture search keeps the robot's body out of the object."""
+
+    #: collision capsules other than the hands and forearms stay ≥ 1 cm from the object and stand
+    AVOID = "avoid"
+    IGNORE = "ignore"
+
+
+class PostureStyle(Enum):
+    """The start guess (and regularisation reference) of the grasp posture solve: how a person
+    gets the hands down to a low object."""
+
+    SQUAT = "squat"  #: knees bent deep, pelvis low, a little lean
+    STOOP = "stoop"  #: hinge at the hips, legs straighter, pelvis high and pitched forward
+
+
+#: stance half-widths tried for the final footholds (m): the walking width, then knees outside the object
+STANCE_HALF_WIDTHS = (None, 0.2)
 
 
 @dataclass(frozen=True)
@@ -122,6 +149,7 @@ class Demonstration:
         timing: the schedule.
         lift_height: how far the object is raised (m).
         seed: the seed.
+        hand_errors: ``(2,)`` distance (m) of each palm from its contact point at the contact frame.
     """
 
     trajectory: Trajectory
@@ -262,30 +290,38 @@ def _grasp_posture(
     start_qpos: np.ndarray,
     checker: _CollisionChecker | None,
     object_pose: np.ndarray,
+    style: PostureStyle = PostureStyle.SQUAT,
 ) -> tuple[np.ndarray, float, float]:
     """Solves the contact posture: palms on the contacts, soles on ``feet`` (planar, [left,
-    right]); returns ``(qpos, hand error m, penetration m)``."""
+    right]), starting from (and regularised toward) a ``style`` posture; returns ``(qpos, hand
+    error m, collision-clearance violation m)``."""
     height = float(np.mean([h.point[2] for h in grasp.hands]))
     low = float(np.clip((0.75 - height) / 0.45, 0.0, 1.0))  # 0 for high contacts, 1 for ground level
     centre = 0.5 * (feet[0, :2] + feet[1, :2])
     qpos = start_qpos.copy()
+    if style is PostureStyle.SQUAT:
+        root_height, root_pitch, hip, knee, ankle, waist = 0.70 - 0.22 * low, 0.35 * low, -0.5 - 0.8 * low, \
+            0.8 + 0.9 * low, -0.3 - 0.3 * low, 0.25 * low
+    else:
+        root_height, root_pitch, hip, knee, ankle, waist = 0.72 - 0.08 * low, 0.8 * low, -0.35 - 0.9 * low, \
+            0.35 + 0.3 * low, -0.1 - 0.2 * low, 0.4 * low
     qpos[:2] = centre - 0.04 * low * grasp.forward[:2]
-    qpos[2] = 0.70 - 0.22 * low
-    qpos[3:7] = _root_quat(grasp.heading, 0.35 * low)
+    qpos[2] = root_height
+    qpos[3:7] = _root_quat(grasp.heading, root_pitch)
     joints = _walking_arms(robot, 0.0) + _joint_vector(
         robot,
         {
-            "left_hip_pitch_joint": -0.5 - 0.8 * low, "right_hip_pitch_joint": -0.5 - 0.8 * low,
-            "left_knee_joint": 0.8 + 0.9 * low, "right_knee_joint": 0.8 + 0.9 * low,
-            "left_ankle_pitch_joint": -0.3 - 0.3 * low, "right_ankle_pitch_joint": -0.3 - 0.3 * low,
-            "waist_pitch_joint": 0.25 * low,
+            "left_hip_pitch_joint": hip, "right_hip_pitch_joint": hip,
+            "left_knee_joint": knee, "right_knee_joint": knee,
+            "left_ankle_pitch_joint": ankle, "right_ankle_pitch_joint": ankle,
+            "waist_pitch_joint": waist,
             "left_shoulder_pitch_joint": -0.6, "right_shoulder_pitch_joint": -0.6,
         },
     )  # fmt: skip
     qpos[7:] = joints
     dofs = ["root_x", "root_y", "root_z", "root_roll", "root_pitch", "root_yaw", *WAIST_JOINTS, *BODY_JOINTS]
     bounds = np.array(
-        [[-np.inf, np.inf], [-np.inf, np.inf], [0.36, 0.76], [-0.2, 0.2], [-0.05, 0.7]]
+        [[-np.inf, np.inf], [-np.inf, np.inf], [ROOT_HEIGHT_BOUNDS[0], 0.76], [-0.2, 0.2], list(ROOT_PITCH_BOUNDS)]
         + [[grasp.heading - 0.4, grasp.heading + 0.4], [-0.6, 0.6]]
         + [list(robot.joint_limits[robot.joint_names.index(j)]) for j in dofs[7:]]
     )
@@ -331,7 +367,7 @@ def demonstrate(
     seed: int = 0,
     robot: Robot | None = None,
     gait_parameters: GaitParameters = GaitParameters(),
-    check_collisions: bool = True,
+    collisions: CollisionCheck = CollisionCheck.AVOID,
     model: mujoco.MjModel | None = None,
 ) -> Demonstration:
     """Synthesizes the demonstration for ``scene`` (a :class:`genhoi.scene.Scene`) without
@@ -344,8 +380,9 @@ def demonstrate(
         seed: seeds the contact time (±0.15 s) and the lift height (0.15–0.20 m).
         robot: kinematics (default: built from ``scene.robot``).
         gait_parameters: shape of the walk.
-        check_collisions: keep the grasp posture's collision capsules (all but the hands and
-            forearms) ≥ 1 cm from the object and its stand, checked with MuJoCo.
+        collisions: :attr:`CollisionCheck.AVOID` keeps the grasp posture's collision capsules
+            (all but the hands and forearms) ≥ 1 cm from the object and its stand (MuJoCo's
+            ``mj_geomDistance`` on the scene model).
         model: the compiled scene model (``build_model(scene)``), to avoid compiling it again.
     """
     if not (np.isfinite(fps) and fps > 0):
@@ -366,32 +403,40 @@ def demonstrate(
 
     object_pose = np.asarray(scene.object_pose, dtype=float)
     grasp = plan_grasp(scene.object, object_pose, start_qpos[:2])
-    checker = _CollisionChecker(scene, robot, model) if check_collisions else None
+    checker = _CollisionChecker(scene, robot, model) if CollisionCheck(collisions) is CollisionCheck.AVOID else None
 
     # -- the grasp posture: nearest collision-free stance that reaches -----------------------
-    best = None
     start_planar = np.array([start_qpos[0], start_qpos[1], start_yaw])
     drop = grasp.hands[0].point[2] - grasp.hands[1].point[2]  # > 0: the right contact is lower
     shifts = (0.0, -0.06 * np.sign(drop)) if abs(drop) > 0.1 else (0.0,)
-    for clearance in (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40):
-        for shift in shifts:
-            goal, feet = _stance_for(grasp, grasp.near_extent + clearance, half_width, shift)
+    candidates = []  # (violation, error, clearance index, goal, feet, qpos)
+    for index, clearance in enumerate((0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40)):
+        for width, style, shift in itertools.product(STANCE_HALF_WIDTHS, PostureStyle, shifts):
+            stance_width = half_width if width is None else width
+            goal, feet = _stance_for(grasp, grasp.near_extent + clearance, stance_width, shift)
             if np.linalg.norm(goal[:2] - start_planar[:2]) < gait_parameters.still_distance and abs(
                 goal[2] - start_planar[2]
-            ) < gait_parameters.still_turn:
+            ) < gait_parameters.still_turn and width is None:
                 goal, feet = start_planar.copy(), initial_feet.copy()
-            qpos, error, clearance_violation = _grasp_posture(
-                robot, grasp, feet, floor, start_qpos, checker, object_pose
+            qpos, error, violation = _grasp_posture(
+                robot, grasp, feet, floor, start_qpos, checker, object_pose, style
             )
-            score = error * 100 + clearance_violation
-            if best is None or score < best[0]:
-                best = (score, goal, feet, qpos)
-            if error < POSITION_TOLERANCE and clearance_violation == 0.0:
+            candidates.append((violation, error, index, goal, feet, qpos))
+            if error < POSITION_TOLERANCE and violation == 0.0:
                 break
-        if best[0] < POSITION_TOLERANCE * 100:
+        if candidates[-1][0] == 0.0 and candidates[-1][1] < POSITION_TOLERANCE:
             break
-    _, goal, feet, grasp_qpos = best
-    gait = plan_gait(start_planar, goal, timing.walk_start, timing.walk_end, gait_parameters, initial_feet)
+    reaching = [c for c in candidates if c[1] < POSITION_TOLERANCE] or [min(candidates, key=lambda c: c[1])]
+    best = min(reaching, key=lambda c: (c[0], c[2]))
+    goal, feet, grasp_qpos = best[3], best[4], best[5]
+    # the walk ends with the pelvis part of the way from over the feet to where the grasp posture
+    # has it (behind the feet when stooping), so the thighs do not sweep through the object
+    if not np.array_equal(goal, start_planar):
+        goal = goal.copy()
+        goal[:2] += PELVIS_LEAD * (grasp_qpos[:2] - goal[:2])
+    gait = plan_gait(
+        start_planar, goal, timing.walk_start, timing.walk_end, gait_parameters, initial_feet, final_feet=feet
+    )
 
     # -- per-frame synthesis -----------------------------------------------------------------
     contact_frame = int(np.ceil(timing.contact_time * fps - 1e-9))
@@ -402,7 +447,7 @@ def demonstrate(
     grasp_waist = grasp_qpos[7 + np.array([robot.joint_names.index(j) for j in WAIST_JOINTS])]
     stand_height = robot.spec.standing_height
     lift_bounds = np.array(
-        [[0.36, stand_height - 0.01], [-0.05, 0.7]]
+        [[ROOT_HEIGHT_BOUNDS[0], stand_height - 0.01], list(ROOT_PITCH_BOUNDS)]
         + [list(robot.joint_limits[robot.joint_names.index(j)]) for j in LIFT_DOFS[2:]]
     )
     rise = float(np.clip((stand_height - 0.035 - grasp_height) / lift_height, 0.0, 1.0))
@@ -632,6 +677,8 @@ def render_demonstration(
 register_video_source("sim", SimDemonstratorSource)
 
 __all__ = [
+    "CollisionCheck",
+    "PostureStyle",
     "Demonstration",
     "DemonstrationTiming",
     "SimDemonstratorSource",
