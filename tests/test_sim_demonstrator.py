@@ -204,3 +204,29 @@ def test_object_to_the_side_and_turned():
     assert np.all(np.linalg.norm(palms[:, :3, 3] - expected_contacts(scene), axis=1) < 0.01)
     assert max(planted_slides(demo)) < 0.02
     assert demo.grasp.heading == pytest.approx(yaw)
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_body_stays_out_of_the_object_at_contact(demonstrations, name):
+    """MuJoCo's geom distances on the scene model: only the hands and forearms may touch."""
+    import mujoco
+
+    from genhoi.scene import build_model, set_object_pose, set_robot_qpos
+
+    scene = Scene.default(name)
+    demo = demonstrations[name]
+    model = build_model(scene)
+    data = mujoco.MjData(model)
+    frame = demo.contact_frame
+    set_robot_qpos(model, data, demo.trajectory.qpos[frame])
+    set_object_pose(model, data, demo.object_poses[frame])
+    mujoco.mj_kinematics(model, data)
+    body_name = lambda geom: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[geom])  # noqa: E731
+    allowed = {"left_wrist_yaw_link", "right_wrist_yaw_link", "left_elbow_link", "right_elbow_link"}
+    pelvis = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
+    robot_geoms = [g for g in range(model.ngeom) if model.body_rootid[model.geom_bodyid[g]] == pelvis
+                   and model.geom_contype[g] and body_name(g) not in allowed]
+    object_geoms = [g for g in range(model.ngeom) if body_name(g) in ("object", "support") and model.geom_contype[g]]
+    assert robot_geoms and object_geoms
+    distances = [mujoco.mj_geomDistance(model, data, a, b, 0.1, None) for a in robot_geoms for b in object_geoms]
+    assert min(distances) > -1e-3

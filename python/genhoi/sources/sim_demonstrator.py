@@ -409,22 +409,20 @@ def demonstrate(
     start_planar = np.array([start_qpos[0], start_qpos[1], start_yaw])
     drop = grasp.hands[0].point[2] - grasp.hands[1].point[2]  # > 0: the right contact is lower
     shifts = (0.0, -0.06 * np.sign(drop)) if abs(drop) > 0.1 else (0.0,)
-    candidates = []  # (violation, error, clearance index, goal, feet, qpos)
-    for index, clearance in enumerate((0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40)):
-        for width, style, shift in itertools.product(STANCE_HALF_WIDTHS, PostureStyle, shifts):
-            stance_width = half_width if width is None else width
-            goal, feet = _stance_for(grasp, grasp.near_extent + clearance, stance_width, shift)
-            if np.linalg.norm(goal[:2] - start_planar[:2]) < gait_parameters.still_distance and abs(
-                goal[2] - start_planar[2]
-            ) < gait_parameters.still_turn and width is None:
-                goal, feet = start_planar.copy(), initial_feet.copy()
-            qpos, error, violation = _grasp_posture(
-                robot, grasp, feet, floor, start_qpos, checker, object_pose, style
-            )
-            candidates.append((violation, error, index, goal, feet, qpos))
-            if error < POSITION_TOLERANCE and violation == 0.0:
-                break
-        if candidates[-1][0] == 0.0 and candidates[-1][1] < POSITION_TOLERANCE:
+    # preference order: squat before stoop, then the nearest stance, then the walking width
+    candidates = []  # (violation, error, order, goal, feet, qpos)
+    clearances = (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40)
+    for order, (style, clearance, width, shift) in enumerate(
+        itertools.product(PostureStyle, clearances, STANCE_HALF_WIDTHS, shifts)
+    ):
+        stance_width = half_width if width is None else width
+        goal, feet = _stance_for(grasp, grasp.near_extent + clearance, stance_width, shift)
+        near_start = np.linalg.norm(goal[:2] - start_planar[:2]) < gait_parameters.still_distance
+        if near_start and abs(goal[2] - start_planar[2]) < gait_parameters.still_turn and width is None:
+            goal, feet = start_planar.copy(), initial_feet.copy()
+        qpos, error, violation = _grasp_posture(robot, grasp, feet, floor, start_qpos, checker, object_pose, style)
+        candidates.append((violation, error, order, goal, feet, qpos))
+        if error < POSITION_TOLERANCE and violation == 0.0:
             break
     reaching = [c for c in candidates if c[1] < POSITION_TOLERANCE] or [min(candidates, key=lambda c: c[1])]
     best = min(reaching, key=lambda c: (c[0], c[2]))
