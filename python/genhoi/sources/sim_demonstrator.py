@@ -79,6 +79,9 @@ ROOT_PITCH_BOUNDS = (-0.05, 0.95)
 #: fraction of the way from the final feet's centre to the grasp posture's pelvis where the walk ends
 PELVIS_LEAD = 0.5
 VIDEO_FILE = "video.mp4"
+#: How far outside the contact surface (m, along its normal) the palms pause before closing in. Wider than
+#: the optimizer's inward bias (0.06 m), so that biased hands still approach from outside the object.
+PREGRASP_CLEARANCE = 0.12
 
 
 class CollisionCheck(Enum):
@@ -502,7 +505,7 @@ def demonstrate(
                     position = target[:3, 3] + np.array([0.0, 0.0, lift])
                     rotation = target[:3, :3]
                 else:
-                    pregrasp = target[:3, 3] + 0.08 * grasp.hands[hand].normal - 0.06 * grasp.forward
+                    pregrasp = target[:3, 3] + PREGRASP_CLEARANCE * grasp.hands[hand].normal - 0.06 * grasp.forward
                     if t < timing.pregrasp_time:
                         w = float(blend(t, timing.reach_start, timing.pregrasp_time))
                         position = (1 - w) * reach_origin[hand, :3, 3] + w * pregrasp
