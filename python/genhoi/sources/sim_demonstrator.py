@@ -13,7 +13,7 @@ builds the motion kinematically on the digital twin and renders it, so the video
 2. **squat / bend and reach**: root height, pelvis pitch and waist pitch/roll go down to a grasp
    posture solved once by multi-frame IK (palms on the contact regions, soles on the final
    footholds, the robot's collision capsules kept out of the object and its stand); the palms
-   travel to a pre-grasp 8 cm off the surface and then straight onto the contact points.
+   travel to a pre-grasp 12 cm off the surface and then straight onto the contact points.
 3. **contact** at ``contact_time`` (≈3.2 s of 5 s, randomised ±0.15 s by the seed: inside the
    last 3 s, where the key-frame selector samples every 0.5 s), held still for 0.35 s.
 4. **lift**: the palms rise by ``lift_height`` (0.15–0.20 m, seeded) over 1 s while the robot
