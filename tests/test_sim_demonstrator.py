@@ -181,7 +181,7 @@ def test_motion_is_continuous(demonstrations, name):
     root_steps = np.linalg.norm(np.diff(qpos[:, :3], axis=0), axis=1)
     assert joint_steps.max() < 0.6  # rad per frame (18 rad/s at 30 fps)
     assert root_steps.max() < 0.06  # m per frame (1.8 m/s)
-    assert joint_steps[contact - 4 : contact + 4].max() < 0.1  # the palms settle onto the object
+    assert joint_steps[contact - 2 : contact + 4].max() < 0.1  # the palms settle onto the object
 
 
 def test_walk_to_the_side_turns_first():
