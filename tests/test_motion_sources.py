@@ -4,8 +4,6 @@ the ``sim`` emulator's monocular error model (statistics over many seeds)."""
 from __future__ import annotations
 
 import warnings
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
@@ -15,6 +13,7 @@ from genhoi.sources._planar import quat_from_yaw, rotate_xy, wrap_angle, yaw_of_
 from genhoi.sources.motion_gmr import GmrMotionSource, GvhmrFrameRateWarning, HeightAlignment
 from genhoi.sources.motion_sim import MonocularErrorModel, SimMotionSource, emulate_recovery
 from genhoi.sources.motion_source import MotionSource, get_motion_source
+from genhoi.video import Video
 
 ROBOT = Robot.g1()
 
@@ -82,10 +81,10 @@ def test_gmr_alignment_to_a_given_start_pose_and_floor(tmp_path):
 def test_gmr_warns_about_non_30fps_video(tmp_path):
     path = Trajectory(canonical_motion(np.arange(30) / 30.0), 30.0).to_gmr_pickle(tmp_path / "m.pkl")
     source = GmrMotionSource(path)
-    video_24 = SimpleNamespace(frames=np.zeros((24, 2, 2, 3), np.uint8), fps=24.0)
+    video_24 = Video(np.zeros((24, 2, 2, 3), np.uint8), fps=24.0)
     with pytest.warns(GvhmrFrameRateWarning, match="30 fps"):
         source.recover(video_24)
-    video_30 = SimpleNamespace(frames=np.zeros((30, 2, 2, 3), np.uint8), fps=30.0)
+    video_30 = Video(np.zeros((30, 2, 2, 3), np.uint8), fps=30.0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         source.recover(video_30)
@@ -219,3 +218,29 @@ def test_error_model_validates():
         MonocularErrorModel(joint_jitter_std=-1.0)
     with pytest.raises(InvalidInputError):
         SimMotionSource()
+
+
+def test_gmr_for_scene_uses_the_scene_start_pose(tmp_path):
+    from genhoi.scene import Scene
+
+    scene = Scene.default("box")
+    start = ROBOT.default_qpos()
+    start[:2] = (0.4, -0.3)
+    start[3:7] = quat_from_yaw(0.5)
+    scene = Scene(scene.object, scene.object_pose, robot_qpos=start)
+    motion = Trajectory(transformed(canonical_motion(np.arange(31) / 30.0), (5.0, 5.0), 2.0), 30.0)
+    path = motion.to_csv(tmp_path / "m.csv")
+    recovered = GmrMotionSource.for_scene(path, scene).recover()
+    np.testing.assert_allclose(recovered.qpos[0, :2], [0.4, -0.3], atol=1e-9)
+    assert yaw_of_quat(recovered.qpos[0, 3:7]) == pytest.approx(0.5, abs=1e-9)
+
+
+def test_task_prompt_defaults_and_override():
+    from genhoi.objects import get_object
+    from genhoi.sources import task_prompt
+
+    chair = get_object("chair")
+    assert task_prompt(chair) == chair.prompt and "backrest" in task_prompt(chair)
+    assert task_prompt(chair, "  lift the chair  ") == "lift the chair"
+    with pytest.raises(InvalidInputError, match="override"):
+        task_prompt(chair, "   ")

@@ -146,19 +146,19 @@ def test_gait_steps_adapt_and_alternate():
 
 
 def test_rendered_video_and_ground_truth(tmp_path):
-    from genhoi.scene import render_scene
     from genhoi.sources import get_video_source
     from genhoi.sources.motion_sim import SimMotionSource
     from genhoi.video import read_video
 
     scene = Scene.default("box", width=160, height=120)
-    first, _ = render_scene(scene)
+    first_frame = np.zeros((120, 160, 3), np.uint8)  # the sim source only uses its size
     source = get_video_source("sim", scene=scene, seed=2, out_dir=tmp_path)
-    video = source.generate(first.rgb, scene.object.prompt, duration_s=3.0)
+    video = source.generate(first_frame, scene.object.prompt, duration_s=3.0)
     assert video.frames.shape == (90, 120, 160, 3)
     decoded = read_video(tmp_path / "video.mp4")
     assert decoded.num_frames == 90 and decoded.fps == pytest.approx(30.0)
     assert np.abs(decoded.frames[0].astype(int) - video.frames[0].astype(int)).mean() < 8
+    assert np.abs(video.frames[-1].astype(int) - video.frames[0].astype(int)).mean() > 1  # something moved
     truth = GroundTruth.load(tmp_path / "ground_truth.json")
     demo = source.last_demonstration
     assert truth.contact_frame == demo.contact_frame and truth.frame_count == 90
@@ -171,3 +171,62 @@ def test_rendered_video_and_ground_truth(tmp_path):
     assert truth.hand_visible == tuple(p >= 4 for p in truth.hand_pixels)
     recovered = SimMotionSource(tmp_path).recover(decoded)
     assert len(recovered) == 90
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_motion_is_continuous(demonstrations, name):
+    qpos = demonstrations[name].trajectory.qpos
+    contact = demonstrations[name].contact_frame
+    joint_steps = np.abs(np.diff(qpos[:, 7:], axis=0)).max(axis=1)
+    root_steps = np.linalg.norm(np.diff(qpos[:, :3], axis=0), axis=1)
+    assert joint_steps.max() < 0.6  # rad per frame (18 rad/s at 30 fps)
+    assert root_steps.max() < 0.06  # m per frame (1.8 m/s)
+    assert joint_steps[contact - 2 : contact + 4].max() < 0.1  # the palms settle onto the object
+
+
+def test_walk_to_the_side_turns_first():
+    plan = plan_gait(np.zeros(3), np.array([0.0, 1.5, 1.2]), 0.3, 2.5)
+    assert plan.travel_heading == pytest.approx(np.pi / 2)
+    middle = 0.5 * (plan.walk_start + plan.walk_end)
+    assert plan.root_planar(middle)[2] == pytest.approx(np.pi / 2, abs=1e-6)
+    np.testing.assert_allclose(plan.root_planar(2.5), [0.0, 1.5, 1.2], atol=1e-12)
+
+
+def test_object_to_the_side_and_turned():
+    model = Scene.default("chair").object
+    pose = model.default_pose()
+    yaw = 1.2
+    pose[:3, :3] = [[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]]
+    pose[:2, 3] = (0.3, 1.5)
+    scene = Scene(model, pose)
+    demo = demonstrate(scene, DURATION, 30.0, seed=1)
+    palms = ROBOT.hand_poses(demo.trajectory.qpos[demo.contact_frame])
+    assert np.all(np.linalg.norm(palms[:, :3, 3] - expected_contacts(scene), axis=1) < 0.01)
+    assert max(planted_slides(demo)) < 0.02
+    assert demo.grasp.heading == pytest.approx(yaw)
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_body_stays_out_of_the_object_at_contact(demonstrations, name):
+    """MuJoCo's geom distances on the scene model: only the hands and forearms may touch."""
+    import mujoco
+
+    from genhoi.scene import build_model, set_object_pose, set_robot_qpos
+
+    scene = Scene.default(name)
+    demo = demonstrations[name]
+    model = build_model(scene)
+    data = mujoco.MjData(model)
+    frame = demo.contact_frame
+    set_robot_qpos(model, data, demo.trajectory.qpos[frame])
+    set_object_pose(model, data, demo.object_poses[frame])
+    mujoco.mj_kinematics(model, data)
+    body_name = lambda geom: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[geom])  # noqa: E731
+    allowed = {"left_wrist_yaw_link", "right_wrist_yaw_link", "left_elbow_link", "right_elbow_link"}
+    pelvis = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
+    robot_geoms = [g for g in range(model.ngeom) if model.body_rootid[model.geom_bodyid[g]] == pelvis
+                   and model.geom_contype[g] and body_name(g) not in allowed]
+    object_geoms = [g for g in range(model.ngeom) if body_name(g) in ("object", "support") and model.geom_contype[g]]
+    assert robot_geoms and object_geoms
+    distances = [mujoco.mj_geomDistance(model, data, a, b, 0.1, None) for a in robot_geoms for b in object_geoms]
+    assert min(distances) > -1e-3

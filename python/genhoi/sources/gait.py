@@ -46,7 +46,7 @@ class GaitParameters:
         still_turn: see ``still_distance``.
     """
 
-    step_length_max: float = 0.42
+    step_length_max: float = 0.38
     turn_per_step_max: float = 0.45
     foot_half_width: float = 0.1185
     swing_height: float = 0.07
@@ -80,6 +80,9 @@ class GaitPlan:
         initial_feet: ``(2, 3)`` planar sole poses [left, right] before the first step.
         final_feet: ``(2, 3)`` planar sole poses after the last step.
         path_curve: Hermite tangent scale (0 = straight line).
+        travel_heading: for a walk that does not start roughly toward the goal, the yaw (rad)
+            the robot turns to for the middle 40 % of the path (it walks forward, not sideways,
+            then turns to the goal heading); ``None`` otherwise.
     """
 
     start: np.ndarray
@@ -91,6 +94,7 @@ class GaitPlan:
     final_feet: np.ndarray
     parameters: GaitParameters
     path_curve: float
+    travel_heading: float | None = None
 
     # -- root -----------------------------------------------------------------------------
     def progress(self, t) -> np.ndarray:
@@ -131,8 +135,12 @@ class GaitPlan:
             xy = h00[..., None] * p0 + h10[..., None] * m0 + h01[..., None] * p1 + h11[..., None] * m1
         else:
             xy = p0 + u[..., None] * (p1 - p0)
-        turn = wrap_angle(self.goal[2] - self.start[2])
-        yaw = self.start[2] + turn * minimum_jerk(u)
+        if self.travel_heading is None:
+            yaw = self.start[2] + wrap_angle(self.goal[2] - self.start[2]) * minimum_jerk(u)
+        else:
+            first = wrap_angle(self.travel_heading - self.start[2])
+            second = wrap_angle(self.goal[2] - self.travel_heading)
+            yaw = self.start[2] + first * minimum_jerk(u / 0.3) + second * minimum_jerk((u - 0.7) / 0.3)
         return np.concatenate([xy, yaw[..., None]], axis=-1)
 
     # -- feet -----------------------------------------------------------------------------
@@ -179,11 +187,14 @@ def plan_gait(
     walk_end: float,
     parameters: GaitParameters = GaitParameters(),
     initial_feet: np.ndarray | None = None,
+    final_feet: np.ndarray | None = None,
 ) -> GaitPlan:
     """Footsteps from the ``start`` stance to the ``goal`` stance (planar root poses ``(3,)``)
     between ``walk_start`` and ``walk_end`` (s). The number of steps adapts to the distance and
     the turn (each at most ``step_length_max`` / ``turn_per_step_max``); a goal within
-    ``still_distance``/``still_turn`` of the start gives no steps at all."""
+    ``still_distance``/``still_turn`` of the start gives no steps at all. ``initial_feet`` and
+    ``final_feet`` (``(2, 3)`` planar sole poses) default to square stances at ``start``/``goal``;
+    the last two steps land on ``final_feet``."""
     start = np.asarray(start, dtype=float).reshape(3)
     goal = np.asarray(goal, dtype=float).reshape(3)
     if not walk_end > walk_start:
@@ -192,14 +203,28 @@ def plan_gait(
     offset = goal[:2] - start[:2]
     distance = float(np.linalg.norm(offset))
     turn = float(wrap_angle(goal[2] - start[2]))
-    if distance < parameters.still_distance and abs(turn) < parameters.still_turn:
+    feet_stay = final_feet is None or float(np.max(np.abs(np.asarray(final_feet) - feet0))) < 1e-3
+    if distance < parameters.still_distance and abs(turn) < parameters.still_turn and feet_stay:
         still = np.array([*start[:2], start[2]])
         return GaitPlan(still, still, walk_start, walk_end, (), feet0, feet0, parameters, 0.0)
     heading = np.array([np.cos(start[2]), np.sin(start[2])])
     ahead = distance > 0.3 and float(offset @ heading) > 0.5 * distance
-    plan = GaitPlan(start, goal, walk_start, walk_end, (), feet0, feet0, parameters, distance if ahead else 0.0)
+    travel = float(np.arctan2(offset[1], offset[0])) if distance > 0.3 and not ahead else None
+    if travel is not None:
+        turn = abs(float(wrap_angle(travel - start[2]))) + abs(float(wrap_angle(goal[2] - travel)))
+    plan = GaitPlan(
+        start, goal, walk_start, walk_end, (), feet0, feet0, parameters, distance if ahead else 0.0, travel
+    )
+    # footholds follow the root path shifted progressively onto the final feet's centre (the root
+    # may end behind its feet, e.g. stooping)
+    centre_offset = np.zeros(2) if final_feet is None else np.asarray(final_feet)[:, :2].mean(axis=0) - goal[:2]
+    feet_distance = float(np.linalg.norm(goal[:2] + centre_offset - feet0[:, :2].mean(axis=0)))
+    duration = walk_end - walk_start
+    cruise = duration / (duration - min(parameters.ramp_time, duration / 3))  # cruise speed / mean speed
     intervals = max(
-        int(np.ceil(distance / parameters.step_length_max)), int(np.ceil(abs(turn) / parameters.turn_per_step_max)), 1
+        int(np.ceil(cruise * max(distance, feet_distance) / parameters.step_length_max)),
+        int(np.ceil(abs(turn) / parameters.turn_per_step_max)),
+        1,
     )
     swings = intervals + 1
     period = (walk_end - walk_start) / swings
@@ -212,13 +237,25 @@ def plan_gait(
         lift = walk_start + j * period
         land = lift + (1.0 - parameters.double_support) * period
         if j >= swings - 2:
-            root = goal
+            target = stance_feet(goal, parameters.foot_half_width)[foot] if final_feet is None else final_feet[foot]
         else:
-            root = plan.root_planar(land + 0.5 * (1.0 + parameters.double_support) * period)
-        target = stance_feet(root, parameters.foot_half_width)[foot]
+            anchor_time = land + 0.5 * (1.0 + parameters.double_support) * period
+            anchor = plan.root_planar(anchor_time)
+            anchor[:2] += float(plan.progress(anchor_time)) * centre_offset
+            target = stance_feet(anchor, parameters.foot_half_width)[foot]
         steps.append(Footstep(foot, feet[foot].copy(), target, lift, land))
         feet[foot] = target
-    return GaitPlan(start, goal, walk_start, walk_end, tuple(steps), feet0, feet, parameters, plan.path_curve)
+    return GaitPlan(start, goal, walk_start, walk_end, tuple(steps), feet0, feet, parameters, plan.path_curve, travel)
 
 
-__all__ = ["GaitParameters", "Footstep", "GaitPlan", "plan_gait", "stance_feet", "minimum_jerk", "blend", "LEFT", "RIGHT"]
+__all__ = [
+    "GaitParameters",
+    "Footstep",
+    "GaitPlan",
+    "plan_gait",
+    "stance_feet",
+    "minimum_jerk",
+    "blend",
+    "LEFT",
+    "RIGHT",
+]

@@ -13,14 +13,23 @@ builds the motion kinematically on the digital twin and renders it, so the video
 2. **squat / bend and reach**: root height, pelvis pitch and waist pitch/roll go down to a grasp
    posture solved once by multi-frame IK (palms on the contact regions, soles on the final
    footholds, the robot's collision capsules kept out of the object and its stand); the palms
-   travel to a pre-grasp 8 cm off the surface and then straight onto the contact points.
+   travel to a pre-grasp 12 cm off the surface and then straight onto the contact points.
 3. **contact** at ``contact_time`` (≈3.2 s of 5 s, randomised ±0.15 s by the seed: inside the
    last 3 s, where the key-frame selector samples every 0.5 s), held still for 0.35 s.
 4. **lift**: the palms rise by ``lift_height`` (0.15–0.20 m, seeded) over 1 s while the robot
    straightens its legs; the object follows the hands rigidly. The rest of the video holds it.
 
-Every frame's legs and arms come from the multi-frame IK (frames = soles, palms), warm-started
-from the previous frame. The synthesis without rendering is :func:`demonstrate`;
+Every frame's legs and arms come from the core's multi-frame IK (:func:`genhoi.optimize.solve_ik`;
+frames = the two soles and, from the reach on, the two palm contact frames = ``robot.hand_poses``),
+warm-started from the previous frame; while reaching, the arms' redundancy is regularised toward
+a joint-space blend into the grasp posture so that the motion has no IK branch jumps. Palms
+touch their contact points to ≲ 1 mm at the contact frame; planted soles stay put to ≲ 1 mm.
+
+Grasps (from :attr:`ObjectModel.contact_regions`, :mod:`genhoi.sources.grasp_plan`): side squeeze
+of the box, the asymmetric chair grasp (backrest + seat edge, with torso roll), palms up under the
+near edge of the table top, arms enveloping the cylinder; a user mesh without regions gets the
+generic side grasp. The palm site is on the contact point, so the G1's curled rubber fingers
+(up to ≈ 5 cm on the palm side) visibly dip into the surface. The synthesis without rendering is :func:`demonstrate`;
 :class:`SimDemonstratorSource` renders it at 30 fps to an MP4 and writes ``ground_truth.json``
 (:class:`~genhoi.sources.ground_truth.GroundTruth`) beside it: that file is for emulators and
 evaluation only.
@@ -28,7 +37,9 @@ evaluation only.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
+from enum import Enum
 from pathlib import Path
 
 import mujoco
@@ -41,7 +52,7 @@ from ..trajectory import Trajectory
 from ..video import Video, write_video
 from .ground_truth import GroundTruth
 from .video_source import VideoSource, register_video_source
-from ._planar import yaw_of_quat
+from ._planar import wrap_angle, yaw_of_quat
 from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
 from .grasp_plan import GraspPlan, plan_grasp
 
@@ -62,7 +73,35 @@ LIFT_DOFS = ("root_z", "root_pitch", *WAIST_JOINTS, *ARM_JOINTS, *LEG_JOINTS)
 #: robot bodies allowed to touch the object (the hands and forearms)
 TOUCHING_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link", "left_elbow_link", "right_elbow_link")
 POSITION_TOLERANCE = 1e-3
+#: root height and pitch (rad) range of the grasp and lift postures
+ROOT_HEIGHT_BOUNDS = (0.36, 0.76)
+ROOT_PITCH_BOUNDS = (-0.05, 0.95)
+#: fraction of the way from the final feet's centre to the grasp posture's pelvis where the walk ends
+PELVIS_LEAD = 0.5
 VIDEO_FILE = "video.mp4"
+#: How far outside the contact surface (m, along its normal) the palms pause before closing in. Wider than
+#: the optimizer's inward bias (0.06 m), so that biased hands still approach from outside the object.
+PREGRASP_CLEARANCE = 0.12
+
+
+class CollisionCheck(Enum):
+    """Whether the grasp posture search keeps the robot's body out of the object."""
+
+    #: collision capsules other than the hands and forearms stay ≥ 1 cm from the object and stand
+    AVOID = "avoid"
+    IGNORE = "ignore"
+
+
+class PostureStyle(Enum):
+    """The start guess (and regularisation reference) of the grasp posture solve: how a person
+    gets the hands down to a low object."""
+
+    SQUAT = "squat"  #: knees bent deep, pelvis low, a little lean
+    STOOP = "stoop"  #: hinge at the hips, legs straighter, pelvis high and pitched forward
+
+
+#: stance half-widths tried for the final footholds (m): the walking width, then knees outside the object
+STANCE_HALF_WIDTHS = (None, 0.2)
 
 
 @dataclass(frozen=True)
@@ -113,6 +152,7 @@ class Demonstration:
         timing: the schedule.
         lift_height: how far the object is raised (m).
         seed: the seed.
+        hand_errors: ``(2,)`` distance (m) of each palm from its contact point at the contact frame.
     """
 
     trajectory: Trajectory
@@ -170,14 +210,26 @@ def _walking_arms(robot: Robot, swing: float) -> np.ndarray:
     )
 
 
-def _root_quat(yaw: float, pitch: float) -> np.ndarray:
-    """wxyz quaternion of ``Rz(yaw) Ry(pitch)``."""
+def _root_quat(yaw: float, pitch: float, roll: float = 0.0) -> np.ndarray:
+    """wxyz quaternion of ``Rz(yaw) Ry(pitch) Rx(roll)`` (rad)."""
+    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
+    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
+    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
     return np.array([
-        np.cos(yaw / 2) * np.cos(pitch / 2),
-        -np.sin(yaw / 2) * np.sin(pitch / 2),
-        np.cos(yaw / 2) * np.sin(pitch / 2),
-        np.sin(yaw / 2) * np.cos(pitch / 2),
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
     ])  # fmt: skip
+
+
+def _root_euler(quat: np.ndarray) -> tuple[float, float, float]:
+    """``(yaw, pitch, roll)`` ZYX Euler angles (rad) of a wxyz quaternion."""
+    w, x, y, z = quat
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    return float(yaw), float(pitch), float(roll)
 
 
 def _sole_target(link: str, planar: np.ndarray, height: float, floor: float) -> IKTarget:
@@ -241,30 +293,38 @@ def _grasp_posture(
     start_qpos: np.ndarray,
     checker: _CollisionChecker | None,
     object_pose: np.ndarray,
+    style: PostureStyle = PostureStyle.SQUAT,
 ) -> tuple[np.ndarray, float, float]:
     """Solves the contact posture: palms on the contacts, soles on ``feet`` (planar, [left,
-    right]); returns ``(qpos, hand error m, penetration m)``."""
+    right]), starting from (and regularised toward) a ``style`` posture; returns ``(qpos, hand
+    error m, collision-clearance violation m)``."""
     height = float(np.mean([h.point[2] for h in grasp.hands]))
     low = float(np.clip((0.75 - height) / 0.45, 0.0, 1.0))  # 0 for high contacts, 1 for ground level
     centre = 0.5 * (feet[0, :2] + feet[1, :2])
     qpos = start_qpos.copy()
+    if style is PostureStyle.SQUAT:
+        root_height, root_pitch, hip, knee, ankle, waist = 0.70 - 0.22 * low, 0.35 * low, -0.5 - 0.8 * low, \
+            0.8 + 0.9 * low, -0.3 - 0.3 * low, 0.25 * low
+    else:
+        root_height, root_pitch, hip, knee, ankle, waist = 0.72 - 0.08 * low, 0.8 * low, -0.35 - 0.9 * low, \
+            0.35 + 0.3 * low, -0.1 - 0.2 * low, 0.4 * low
     qpos[:2] = centre - 0.04 * low * grasp.forward[:2]
-    qpos[2] = 0.70 - 0.22 * low
-    qpos[3:7] = _root_quat(grasp.heading, 0.35 * low)
+    qpos[2] = root_height
+    qpos[3:7] = _root_quat(grasp.heading, root_pitch)
     joints = _walking_arms(robot, 0.0) + _joint_vector(
         robot,
         {
-            "left_hip_pitch_joint": -0.5 - 0.8 * low, "right_hip_pitch_joint": -0.5 - 0.8 * low,
-            "left_knee_joint": 0.8 + 0.9 * low, "right_knee_joint": 0.8 + 0.9 * low,
-            "left_ankle_pitch_joint": -0.3 - 0.3 * low, "right_ankle_pitch_joint": -0.3 - 0.3 * low,
-            "waist_pitch_joint": 0.25 * low,
+            "left_hip_pitch_joint": hip, "right_hip_pitch_joint": hip,
+            "left_knee_joint": knee, "right_knee_joint": knee,
+            "left_ankle_pitch_joint": ankle, "right_ankle_pitch_joint": ankle,
+            "waist_pitch_joint": waist,
             "left_shoulder_pitch_joint": -0.6, "right_shoulder_pitch_joint": -0.6,
         },
     )  # fmt: skip
     qpos[7:] = joints
-    dofs = ["root_x", "root_y", "root_z", "root_roll", "root_pitch", "root_yaw", *WAIST_JOINTS, *ARM_JOINTS, *LEG_JOINTS]
+    dofs = ["root_x", "root_y", "root_z", "root_roll", "root_pitch", "root_yaw", *WAIST_JOINTS, *BODY_JOINTS]
     bounds = np.array(
-        [[-np.inf, np.inf], [-np.inf, np.inf], [0.36, 0.76], [-0.2, 0.2], [-0.05, 0.7]]
+        [[-np.inf, np.inf], [-np.inf, np.inf], [ROOT_HEIGHT_BOUNDS[0], 0.76], [-0.2, 0.2], list(ROOT_PITCH_BOUNDS)]
         + [[grasp.heading - 0.4, grasp.heading + 0.4], [-0.6, 0.6]]
         + [list(robot.joint_limits[robot.joint_names.index(j)]) for j in dofs[7:]]
     )
@@ -310,7 +370,7 @@ def demonstrate(
     seed: int = 0,
     robot: Robot | None = None,
     gait_parameters: GaitParameters = GaitParameters(),
-    check_collisions: bool = True,
+    collisions: CollisionCheck = CollisionCheck.AVOID,
     model: mujoco.MjModel | None = None,
 ) -> Demonstration:
     """Synthesizes the demonstration for ``scene`` (a :class:`genhoi.scene.Scene`) without
@@ -323,8 +383,9 @@ def demonstrate(
         seed: seeds the contact time (±0.15 s) and the lift height (0.15–0.20 m).
         robot: kinematics (default: built from ``scene.robot``).
         gait_parameters: shape of the walk.
-        check_collisions: keep the grasp posture's collision capsules (all but the hands and
-            forearms) ≥ 1 cm from the object and its stand, checked with MuJoCo.
+        collisions: :attr:`CollisionCheck.AVOID` keeps the grasp posture's collision capsules
+            (all but the hands and forearms) ≥ 1 cm from the object and its stand (MuJoCo's
+            ``mj_geomDistance`` on the scene model).
         model: the compiled scene model (``build_model(scene)``), to avoid compiling it again.
     """
     if not (np.isfinite(fps) and fps > 0):
@@ -345,42 +406,50 @@ def demonstrate(
 
     object_pose = np.asarray(scene.object_pose, dtype=float)
     grasp = plan_grasp(scene.object, object_pose, start_qpos[:2])
-    checker = _CollisionChecker(scene, robot, model) if check_collisions else None
+    checker = _CollisionChecker(scene, robot, model) if CollisionCheck(collisions) is CollisionCheck.AVOID else None
 
     # -- the grasp posture: nearest collision-free stance that reaches -----------------------
-    best = None
     start_planar = np.array([start_qpos[0], start_qpos[1], start_yaw])
     drop = grasp.hands[0].point[2] - grasp.hands[1].point[2]  # > 0: the right contact is lower
     shifts = (0.0, -0.06 * np.sign(drop)) if abs(drop) > 0.1 else (0.0,)
-    for clearance in (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40):
-        for shift in shifts:
-            goal, feet = _stance_for(grasp, grasp.near_extent + clearance, half_width, shift)
-            if np.linalg.norm(goal[:2] - start_planar[:2]) < gait_parameters.still_distance and abs(
-                goal[2] - start_planar[2]
-            ) < gait_parameters.still_turn:
-                goal, feet = start_planar.copy(), initial_feet.copy()
-            qpos, error, clearance_violation = _grasp_posture(
-                robot, grasp, feet, floor, start_qpos, checker, object_pose
-            )
-            score = error * 100 + clearance_violation
-            if best is None or score < best[0]:
-                best = (score, goal, feet, qpos)
-            if error < POSITION_TOLERANCE and clearance_violation == 0.0:
-                break
-        if best[0] < POSITION_TOLERANCE * 100:
+    # preference order: squat before stoop, then the nearest stance, then the walking width
+    candidates = []  # (violation, error, order, goal, feet, qpos)
+    clearances = (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40)
+    for order, (style, clearance, width, shift) in enumerate(
+        itertools.product(PostureStyle, clearances, STANCE_HALF_WIDTHS, shifts)
+    ):
+        stance_width = half_width if width is None else width
+        goal, feet = _stance_for(grasp, grasp.near_extent + clearance, stance_width, shift)
+        near_start = np.linalg.norm(goal[:2] - start_planar[:2]) < gait_parameters.still_distance
+        if near_start and abs(goal[2] - start_planar[2]) < gait_parameters.still_turn and width is None:
+            goal, feet = start_planar.copy(), initial_feet.copy()
+        qpos, error, violation = _grasp_posture(robot, grasp, feet, floor, start_qpos, checker, object_pose, style)
+        candidates.append((violation, error, order, goal, feet, qpos))
+        if error < POSITION_TOLERANCE and violation == 0.0:
             break
-    _, goal, feet, grasp_qpos = best
-    gait = plan_gait(start_planar, goal, timing.walk_start, timing.walk_end, gait_parameters, initial_feet)
+    reaching = [c for c in candidates if c[1] < POSITION_TOLERANCE] or [min(candidates, key=lambda c: c[1])]
+    best = min(reaching, key=lambda c: (c[0], c[2]))
+    goal, feet, grasp_qpos = best[3], best[4], best[5]
+    # the walk ends with the pelvis part of the way from over the feet to where the grasp posture
+    # has it (behind the feet when stooping), so the thighs do not sweep through the object
+    if not np.array_equal(goal, start_planar):
+        goal = goal.copy()
+        goal[:2] += PELVIS_LEAD * (grasp_qpos[:2] - goal[:2])
+    gait = plan_gait(
+        start_planar, goal, timing.walk_start, timing.walk_end, gait_parameters, initial_feet, final_feet=feet
+    )
 
     # -- per-frame synthesis -----------------------------------------------------------------
     contact_frame = int(np.ceil(timing.contact_time * fps - 1e-9))
     timing = DemonstrationTiming(**{**timing.__dict__, "contact_time": contact_frame / fps})
     walk_height = 0.70
-    grasp_height, grasp_pitch = grasp_qpos[2], _pitch_of(grasp_qpos[3:7])
+    grasp_height = grasp_qpos[2]
+    grasp_yaw, grasp_pitch, grasp_roll = _root_euler(grasp_qpos[3:7])
     grasp_waist = grasp_qpos[7 + np.array([robot.joint_names.index(j) for j in WAIST_JOINTS])]
     stand_height = robot.spec.standing_height
     lift_bounds = np.array(
-        [[0.36, stand_height - 0.01], [-0.05, 0.7]] + [list(robot.joint_limits[robot.joint_names.index(j)]) for j in LIFT_DOFS[2:]]
+        [[ROOT_HEIGHT_BOUNDS[0], stand_height - 0.01], list(ROOT_PITCH_BOUNDS)]
+        + [list(robot.joint_limits[robot.joint_names.index(j)]) for j in LIFT_DOFS[2:]]
     )
     rise = float(np.clip((stand_height - 0.035 - grasp_height) / lift_height, 0.0, 1.0))
     contact_poses = [grasp.hands[i].pose() for i in range(2)]
@@ -409,7 +478,8 @@ def demonstrate(
         pitch = (1 - squat) * 0.04 * settle + squat * grasp_pitch
         qpos = previous.copy()
         qpos[:3] = [xy[0], xy[1], height]
-        qpos[3:7] = _root_quat(planar[2] if squat < 1 else grasp.heading, pitch)
+        yaw = planar[2] + squat * float(wrap_angle(grasp_yaw - planar[2]))
+        qpos[3:7] = _root_quat(yaw, pitch, squat * grasp_roll)
         qpos[waist_columns] = squat * grasp_waist
         _unlock_knees(qpos, knee_columns)
         targets = []
@@ -428,13 +498,14 @@ def demonstrate(
         else:
             if reach_origin is None:
                 reach_origin = robot.hand_poses(previous)
+                reach_arms = previous[arm_columns].copy()
             for hand in range(2):
                 target = contact_poses[hand]
                 if t >= timing.contact_time:  # lifting
                     position = target[:3, 3] + np.array([0.0, 0.0, lift])
                     rotation = target[:3, :3]
                 else:
-                    pregrasp = target[:3, 3] + 0.08 * grasp.hands[hand].normal - 0.06 * grasp.forward
+                    pregrasp = target[:3, 3] + PREGRASP_CLEARANCE * grasp.hands[hand].normal - 0.06 * grasp.forward
                     if t < timing.pregrasp_time:
                         w = float(blend(t, timing.reach_start, timing.pregrasp_time))
                         position = (1 - w) * reach_origin[hand, :3, 3] + w * pregrasp
@@ -448,8 +519,13 @@ def demonstrate(
                 qpos = solve_ik(
                     robot, qpos, targets, LIFT_DOFS, lift_bounds, regularization=1e-3, reference=qpos, max_iterations=25
                 ).qpos
-            else:
-                qpos = solve_ik(robot, qpos, targets, BODY_JOINTS, max_iterations=25).qpos
+            else:  # reaching: the arms' redundancy follows a joint-space blend into the grasp posture
+                reference = qpos.copy()
+                w = float(blend(t, timing.reach_start, timing.contact_time))
+                reference[arm_columns] = (1 - w) * reach_arms + w * grasp_qpos[arm_columns]
+                qpos = solve_ik(
+                    robot, qpos, targets, BODY_JOINTS, regularization=3e-3, reference=reference, max_iterations=25
+                ).qpos
         if t >= timing.lift_start:
             object_poses[frame, 2, 3] = object_pose[2, 3] + lift
         qpos_all[frame] = qpos
@@ -482,11 +558,6 @@ def _unlock_knees(qpos: np.ndarray, knee_columns: list[int], minimum: float = 0.
             qpos[column] += missing
             qpos[column - 3] -= missing / 2
             qpos[column + 1] -= missing / 2
-
-
-def _pitch_of(quat: np.ndarray) -> float:
-    w, x, y, z = quat
-    return float(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))
 
 
 def _arm_swing(gait: GaitPlan, t: float) -> float:
@@ -533,7 +604,7 @@ class SimDemonstratorSource(VideoSource):
 
     def __init__(self, scene, seed: int = 0, out_dir: str | Path | None = None, fps: float = 30.0,
                  robot: Robot | None = None):
-        from ..scene import build_model
+        from ..scene import VisualDetail, build_model
 
         self.scene = scene
         self.seed = int(seed)
@@ -541,6 +612,8 @@ class SimDemonstratorSource(VideoSource):
         self.fps = float(fps)
         self.robot = robot or Robot(scene.robot)
         self.model = build_model(scene)
+        #: the same scene with decimated robot meshes, for the colour frames (about 2× faster)
+        self.colour_model = build_model(scene, VisualDetail.REDUCED)
         #: the last generated demonstration and its ground truth
         self.last_demonstration: Demonstration | None = None
         self.last_ground_truth: GroundTruth | None = None
@@ -550,7 +623,7 @@ class SimDemonstratorSource(VideoSource):
         frame = self.check_inputs(first_frame, prompt, duration_s)
         height, width = frame.shape[:2]
         demonstration = demonstrate(self.scene, duration_s, self.fps, self.seed, self.robot, model=self.model)
-        video, pixels = render_demonstration(self.model, self.scene, demonstration, width, height)
+        video, pixels = render_demonstration(self.model, self.scene, demonstration, width, height, self.colour_model)
         threshold = visibility_threshold(width, height)
         truth = GroundTruth(
             trajectory=demonstration.trajectory,
@@ -577,14 +650,22 @@ class SimDemonstratorSource(VideoSource):
 
 
 def render_demonstration(
-    model: mujoco.MjModel, scene, demonstration: Demonstration, width: int, height: int
+    model: mujoco.MjModel,
+    scene,
+    demonstration: Demonstration,
+    width: int,
+    height: int,
+    colour_model: mujoco.MjModel | None = None,
 ) -> tuple[Video, tuple[int, int]]:
-    """Renders every frame from the scene camera; returns the video and the hands' pixel
-    counts in the contact frame's segmentation."""
-    from ..scene import SceneRenderer
+    """Renders every frame from the scene camera (``RenderQuality.FAST`` colour, from
+    ``colour_model`` if given, e.g. ``build_model(scene, VisualDetail.REDUCED)``); returns the
+    video and the hands' pixel counts in the contact frame's segmentation (from ``model``)."""
+    from ..scene import RenderQuality, SceneRenderer
 
     frames = np.empty((len(demonstration.trajectory), height, width, 3), dtype=np.uint8)
-    with SceneRenderer(model, width, height, scene.camera.name, scene.robot) as renderer:
+    with SceneRenderer(
+        model, width, height, scene.camera.name, scene.robot, RenderQuality.FAST, colour_model
+    ) as renderer:
         for index, (qpos, pose) in enumerate(zip(demonstration.trajectory.qpos, demonstration.object_poses)):
             renderer.set_state(qpos, pose)
             frames[index] = renderer.render_rgb()
@@ -597,6 +678,8 @@ def render_demonstration(
 register_video_source("sim", SimDemonstratorSource)
 
 __all__ = [
+    "CollisionCheck",
+    "PostureStyle",
     "Demonstration",
     "DemonstrationTiming",
     "SimDemonstratorSource",
