@@ -87,7 +87,7 @@ def main() -> int:
     for _ in range(args.repeats):
         twin._object_depth = None  # re-render the twin's object depth every run (it is part of extraction)
         runs.append(extractor.extract(video, trajectory).timings_s)
-    keys = ["total_excluding_neural", "twin_render", "depth_fit", "lift_refine", "neural", "total"]
+    keys = ["total_excluding_neural", "twin_render", "keyframe", "depth_fit", "hands", "lift_refine", "neural", "total"]
     for key in keys:
         print(f"  {key:24s} median {statistics.median(r[key] for r in runs) * 1e3:8.2f} ms")
     excluding = statistics.median(r["total_excluding_neural"] for r in runs)

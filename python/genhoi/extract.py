@@ -507,7 +507,8 @@ class Extraction:
         keypoints: ``(2, 2)`` [left, right] fitted hand points at the key frame (px).
         metric_depth: ``(H, W)`` the key frame's metric depth (m).
         refined: ``(2, 3)`` refined contacts (world) whether or not they were used as targets.
-        timings_s: seconds per step; ``"neural"`` sums the backends' (networks' or emulators') time.
+        timings_s: seconds per step; ``"neural"`` sums the backends' (networks', emulators' or the VLM's)
+            time, ``"total_excluding_neural"`` is the rest.
     """
 
     constraints: Constraints
@@ -558,10 +559,11 @@ class ConstraintExtractor:
         timings["twin_render"] = time.perf_counter() - start
 
         start = time.perf_counter()
-        with neural:  # the offline selector runs the hand detector on every tile
-            choice = self.keyframe_selector.select(video)
+        choice = self.keyframe_selector.select(video)
         composite = self.keyframe_selector.last_composite
         timings["keyframe"] = time.perf_counter() - start
+        # backend time inside the selection: its hand detector's (offline), or all of it (a VLM request)
+        timings["neural"] += getattr(self.keyframe_selector, "detector_time_s", timings["keyframe"])
         key = choice.video_frame
         key_image = frames[key]
         trajectory_frame = min(choice.trajectory_frame, len(trajectory.qpos) - 1)

@@ -23,6 +23,7 @@ from __future__ import annotations
 import base64
 import os
 import re
+import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from importlib import import_module
@@ -421,7 +422,8 @@ class OfflineKeyframeSelector(KeyframeSelector):
 
     With ``object_rgb`` (the twin's object colour) the selector also watches the object: a tile shows it
     *moved* when more than ``motion_pixels`` object-coloured pixels (beyond those of the first video frame)
-    lie outside the silhouette dilated by ``motion_margin_px`` — a lifted object; the robot occluding it only
+    lie outside the silhouette dilated by ``motion_margin_px`` (and within ``motion_band_px`` of it) — a lifted
+    object; the robot occluding it only
     removes object pixels inside the silhouette. The hands hold the object just before it moves, so when a
     tile shows it moved, the chosen tile is the last one before the first such tile where both hands reach
     (the 2D reach-and-stop test alone is fooled when the robot approaches along the camera axis).
@@ -449,6 +451,7 @@ class OfflineKeyframeSelector(KeyframeSelector):
         tile_neighbours: int = 1,
         object_rgb: tuple[float, float, float] | np.ndarray | None = None,
         motion_margin_px: int = 3,
+        motion_band_px: int = 40,
         motion_pixels: int | None = None,
         sampling: KeyframeSampling | None = None,
         tile_width: int | None = 480,
@@ -471,11 +474,14 @@ class OfflineKeyframeSelector(KeyframeSelector):
         self.tile_neighbours = int(tile_neighbours)
         self.object_rgb = None if object_rgb is None else np.asarray(object_rgb, dtype=float).reshape(-1)[:3]
         margin = 2 * int(motion_margin_px) + 1
-        self._outside = ~cv2.dilate(mask.astype(np.uint8), np.ones((margin, margin), np.uint8)).astype(bool)
+        band = 2 * int(motion_band_px) + 1
+        near = cv2.dilate(mask.astype(np.uint8), np.ones((band, band), np.uint8)).astype(bool)
+        self._outside = near & ~cv2.dilate(mask.astype(np.uint8), np.ones((margin, margin), np.uint8)).astype(bool)
         self.motion_pixels = max(20, int(0.01 * mask.sum())) if motion_pixels is None else int(motion_pixels)
         self.moved: np.ndarray | None = None  # (n,) whether each tile shows the object moved
         # distance (px) from every pixel to the silhouette (0 inside it)
         self._distance = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 5)
+        self.detector_time_s = 0.0  # seconds spent in hand_detector.detect during the last selection
         self.hand_points: np.ndarray | None = None  # (n, 2, 2) detected [left, right] points per tile
         self.hand_distances: np.ndarray | None = None  # (n, 2) px
 
@@ -500,13 +506,16 @@ class OfflineKeyframeSelector(KeyframeSelector):
             raise ShapeError(f"object_mask: shape {self.object_mask.shape} does not match the video frames "
                              f"{frames.shape[1:3]}")
         count = composite.tile_count
+        self.detector_time_s = 0.0
         points = np.zeros((count, 2, 2))
         distances = np.zeros((count, 2))
         for tile, frame_index in enumerate(composite.video_frames):
             around = [f for f in range(frame_index - self.tile_neighbours, frame_index + self.tile_neighbours + 1)
                       if 0 <= f < len(frames)]
             for neighbour in around:
+                start = time.perf_counter()
                 detections = self.hand_detector.detect(frames[neighbour], frame_index=int(neighbour))
+                self.detector_time_s += time.perf_counter() - start
                 points[tile, 0] += detections.left.point / len(around)
                 points[tile, 1] += detections.right.point / len(around)
             for hand_index in range(2):
