@@ -627,7 +627,9 @@ class ConstraintExtractor:
         if not has_mask and config.empty_mask is EmptyMaskPolicy.ERROR:
             raise HandDetectionError(f"{name} hand mask: {hand.mask_pixels} pixels (need ≥ {config.min_mask_pixels})")
         near = disc_mask(image.shape[:2], keypoint, config.visibility_radius_px)
-        region = hand.mask & near
+        inner = cv2.erode(hand.mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & near
+        # the mask's inner pixels: video codecs bleed a saturated neighbour's chroma into a thin hand's border
+        region = inner if np.count_nonzero(inner) >= config.min_mask_window_pixels else hand.mask & near
         hand_colours = twin.hand_rgb
         if np.count_nonzero(region) < config.min_mask_window_pixels:
             region = disc_mask(image.shape[:2], keypoint, config.disc_radius_px)
