@@ -329,3 +329,31 @@ def test_cli_extract_on_a_small_demonstration(tmp_path):
     assert np.linalg.norm(targets[1] - scenario.contact_points[1]) < 0.08  # 320×240: 2 cm per pixel
     assert main(["extract", "--scene", str(tmp_path / "scene"), "--video", str(tmp_path / "video.mp4"),
                  "--motion", str(tmp_path / "motion.npz"), "--out", str(tmp_path / "out2"), "--hands", "onnx"]) == 2
+
+
+@pytest.mark.parametrize(
+    "name, azimuth", [("box", 30.0), ("box", 150.0), ("chair", 30.0), ("chair", 150.0), ("table", 30.0)]
+)
+def test_extraction_on_the_offline_demonstrator(tmp_path, name, azimuth):
+    """The whole stage on the ``sim`` video source's 5 s demonstration (the robot walks up, grasps, lifts)."""
+    from genhoi.sim_truth import RenderedTruth, RenderQuality
+    from genhoi.sources.sim_demonstrator import SimDemonstratorSource
+    from genhoi.video import read_video
+
+    scene = Scene.default(name, azimuth_deg=azimuth)
+    source = SimDemonstratorSource(scene, seed=0, out_dir=tmp_path)
+    source.generate(np.zeros((scene.camera.height, scene.camera.width, 3), np.uint8), "grasp and lift", 5.0)
+    ground_truth = source.last_ground_truth
+    video = read_video(tmp_path / "video.mp4")  # decoded, as the pipeline sees it
+    truth = RenderedTruth.from_ground_truth(scene, ground_truth, quality=RenderQuality.FAST)
+    twin = DigitalTwin.from_scene(scene)
+    hands = SimHandDetector(truth, twin.camera, seed=1)
+    extractor = ConstraintExtractor(twin, Robot.g1(), OfflineKeyframeSelector.from_twin(twin, hands),
+                                    SimDepthEstimator(truth, seed=2), hands)
+    constraints = extractor.extract(video, ground_truth.trajectory).constraints
+    truth.close()
+    assert abs(constraints.video_frame - ground_truth.contact_frame) <= TILE_FRAMES
+    for index, hand in enumerate(constraints.hands):
+        assert hand.visible == ground_truth.hand_visible[index]
+        error = np.linalg.norm(hand.target - ground_truth.contact_points_world[index])
+        assert error < (0.03 if hand.visible else 0.05), (index, hand.rule, error)
