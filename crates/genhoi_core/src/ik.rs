@@ -9,6 +9,8 @@
 //! - per target with a rotation: `√w_R Log(R*ᵀ R)` (rad; paper eq. 4);
 //! - if `regularization > 0`: `√w_reg (x − x_ref)` with `x_ref` the chosen DoFs of the
 //!   reference configuration (by default `qpos_init`): keeps under-determined IK well posed.
+//!   This block is handed to the solver as its analytic Tikhonov term
+//!   ([`LeastSquares::regularization`]) rather than as residual rows.
 //!
 //! Jacobian: position rows `√w_p J_v`, rotation rows `√w_R J_r⁻¹(φ) Rᵀ J_ω` (world-frame
 //! angular Jacobian rotated into the frame, times the inverse right Jacobian of `Log`).
@@ -118,7 +120,7 @@ pub struct IkProblem<'a> {
     /// ZYX-Euler angles of the base root rotation.
     base_euler: [f64; 3],
     rotates_root: bool,
-    regularization_sqrt: f64,
+    regularization: f64,
     reference: Vec<f64>,
     chains: Vec<Vec<usize>>,
     scratch: Vec<Isometry3<f64>>,
@@ -148,7 +150,6 @@ impl<'a> IkProblem<'a> {
             .iter()
             .map(|t| 3 * usize::from(t.position.is_some()) + 3 * usize::from(t.rotation.is_some()))
             .sum();
-        let regularized = regularization > 0.0;
         Self {
             kinematics,
             targets,
@@ -158,13 +159,13 @@ impl<'a> IkProblem<'a> {
             rotates_root: dofs
                 .iter()
                 .any(|d| matches!(d, Dof::RootRoll | Dof::RootPitch | Dof::RootYaw)),
-            regularization_sqrt: regularization.max(0.0).sqrt(),
+            regularization: regularization.max(0.0),
             reference,
             chains,
             scratch: vec![Isometry3::identity(); longest],
             frame_jacobian: vec![0.0; 6 * dofs.len()],
             qpos: qpos_init.to_vec(),
-            residual_count: rows + if regularized { dofs.len() } else { 0 },
+            residual_count: rows,
         }
     }
 
@@ -224,6 +225,10 @@ impl LeastSquares for IkProblem<'_> {
         self.residual_count
     }
 
+    fn regularization(&self) -> Option<(f64, &[f64])> {
+        (self.regularization > 0.0).then_some((self.regularization, self.reference.as_slice()))
+    }
+
     fn evaluate(&mut self, x: &[f64], residual: &mut [f64], mut jacobian: Option<&mut [f64]>) {
         let n = self.dofs.len();
         let m = self.residual_count;
@@ -281,19 +286,6 @@ impl LeastSquares for IkProblem<'_> {
                     }
                 }
                 row += 3;
-            }
-        }
-        if self.regularization_sqrt > 0.0 {
-            let w = self.regularization_sqrt;
-            for k in 0..n {
-                residual[row + k] = w * (x[k] - self.reference[k]);
-            }
-            if let Some(jac) = jacobian {
-                for column in 0..n {
-                    for k in 0..n {
-                        jac[column * m + row + k] = if k == column { w } else { 0.0 };
-                    }
-                }
             }
         }
         self.qpos = qpos;

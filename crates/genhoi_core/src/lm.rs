@@ -25,6 +25,12 @@ pub trait LeastSquares {
     /// Residual `r(x)` into `residual` (length `m`) and, when asked, the Jacobian `∂r/∂x`
     /// into `jacobian`, column-major `m × n` (`jacobian[column * m + row]`).
     fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>);
+
+    /// An optional Tikhonov term `½ w ‖x − x_ref‖²` that the solver adds analytically
+    /// (cheaper than `n` extra residual rows): `Some((w, x_ref))`.
+    fn regularization(&self) -> Option<(f64, &[f64])> {
+        None
+    }
 }
 
 /// Which stopping test was met.
@@ -118,6 +124,7 @@ pub struct Workspace {
     free: Vec<usize>,
     delta: Vec<f64>,
     trial: Vec<f64>,
+    reference: Vec<f64>,
 }
 
 impl Workspace {
@@ -191,6 +198,33 @@ fn normal_equations(
             let value = dot(column_a, &jacobian[b * m..b * m + m]);
             normal[a * n + b] = value;
             normal[b * n + a] = value;
+        }
+    }
+}
+
+/// `½ w ‖x − x_ref‖²`, or 0.
+fn regularization_cost(regularization: Option<(f64, &[f64])>, x: &[f64]) -> f64 {
+    regularization.map_or(0.0, |(w, reference)| {
+        0.5 * w
+            * x.iter()
+                .zip(reference)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+    })
+}
+
+/// Adds the Tikhonov term to `JᵀJ` (`+ w I`) and `Jᵀr` (`+ w (x − x_ref)`).
+fn add_regularization(
+    regularization: Option<(f64, &[f64])>,
+    x: &[f64],
+    n: usize,
+    normal: &mut [f64],
+    gradient: &mut [f64],
+) {
+    if let Some((w, reference)) = regularization {
+        for i in 0..n {
+            normal[i * n + i] += w;
+            gradient[i] += w * (x[i] - reference[i]);
         }
     }
 }
@@ -270,6 +304,15 @@ pub fn solve<P: LeastSquares + ?Sized>(
     let n = problem.parameter_count();
     let m = problem.residual_count();
     workspace.resize(m, n);
+    // Copy the Tikhonov reference: `problem` is borrowed mutably by every evaluation.
+    let weight = match problem.regularization() {
+        Some((w, reference)) if w > 0.0 => {
+            workspace.reference.clear();
+            workspace.reference.extend_from_slice(reference);
+            w
+        }
+        _ => 0.0,
+    };
     let Workspace {
         residual,
         jacobian,
@@ -282,14 +325,17 @@ pub fn solve<P: LeastSquares + ?Sized>(
         free,
         delta,
         trial,
+        reference,
     } = workspace;
+    let regularization = (weight > 0.0).then_some((weight, reference.as_slice()));
 
     project(x, lower, upper);
     problem.evaluate(x, residual, Some(jacobian));
     let mut evaluations = 1;
-    let mut cost = half_squared_norm(residual);
+    let mut cost = half_squared_norm(residual) + regularization_cost(regularization, x);
     let initial_cost = cost;
     normal_equations(jacobian, residual, m, n, normal, gradient);
+    add_regularization(regularization, x, n, normal, gradient);
     for i in 0..n {
         diagonal[i] = diagonal[i]
             .max(normal[i * n + i])
@@ -423,7 +469,8 @@ pub fn solve<P: LeastSquares + ?Sized>(
         }
         problem.evaluate(trial, trial_residual, Some(trial_jacobian));
         evaluations += 1;
-        let trial_cost = half_squared_norm(trial_residual);
+        let trial_cost =
+            half_squared_norm(trial_residual) + regularization_cost(regularization, trial);
         // ½(‖r‖² − ‖r′‖²) = ½ Σ (r − r′)(r + r′): exact differences keep the ratio test
         // meaningful when the reduction is far below the cost's rounding error.
         let actual: f64 = 0.5
@@ -432,6 +479,16 @@ pub fn solve<P: LeastSquares + ?Sized>(
                 .zip(trial_residual.iter())
                 .map(|(a, b)| (a - b) * (a + b))
                 .sum::<f64>();
+        let actual = actual
+            + regularization.map_or(0.0, |(w, reference)| {
+                // ½w Σ ((x − x₀)² − (x′ − x₀)²) = ½w Σ (x − x′)(x + x′ − 2x₀)
+                0.5 * w
+                    * x.iter()
+                        .zip(trial.iter())
+                        .zip(reference)
+                        .map(|((a, b), c)| (a - b) * (a + b - 2.0 * c))
+                        .sum::<f64>()
+            });
         let ratio = actual / predicted;
         if trial_cost.is_finite() && ratio > ACCEPT_RATIO {
             x.copy_from_slice(trial);
@@ -440,6 +497,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
             let previous_cost = cost;
             cost = trial_cost;
             normal_equations(jacobian, residual, m, n, normal, gradient);
+            add_regularization(regularization, x, n, normal, gradient);
             for i in 0..n {
                 diagonal[i] = diagonal[i]
                     .max(normal[i * n + i])
@@ -585,6 +643,91 @@ mod tests {
         assert_eq!(x[1], -1.0);
         // Stopped by the relative cost test: the constant part (8.5) hides the last 1e-19.
         assert!((x[2] - 0.1).abs() < 1e-9, "{summary:?} {x:?}");
+    }
+
+    /// Rosenbrock plus a Tikhonov term, either analytic or as explicit rows.
+    struct Regularized {
+        explicit: bool,
+        reference: [f64; 2],
+    }
+
+    impl LeastSquares for Regularized {
+        fn parameter_count(&self) -> usize {
+            2
+        }
+        fn residual_count(&self) -> usize {
+            if self.explicit {
+                4
+            } else {
+                2
+            }
+        }
+        fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>) {
+            let m = self.residual_count();
+            residual[0] = 10.0 * (x[1] - x[0] * x[0]);
+            residual[1] = 1.0 - x[0];
+            if self.explicit {
+                residual[2] = 0.5 * (x[0] - self.reference[0]);
+                residual[3] = 0.5 * (x[1] - self.reference[1]);
+            }
+            if let Some(j) = jacobian {
+                j.fill(0.0);
+                j[0] = -20.0 * x[0];
+                j[1] = -1.0;
+                j[m] = 10.0;
+                if self.explicit {
+                    j[2] = 0.5;
+                    j[m + 3] = 0.5;
+                }
+            }
+        }
+        fn regularization(&self) -> Option<(f64, &[f64])> {
+            if self.explicit {
+                None
+            } else {
+                Some((0.25, &self.reference))
+            }
+        }
+    }
+
+    #[test]
+    fn analytic_regularization_equals_explicit_rows() {
+        let inf = f64::INFINITY;
+        let (lower, upper) = ([-inf, -inf], [0.8, inf]);
+        let mut results = Vec::new();
+        for explicit in [false, true] {
+            let mut problem = Regularized {
+                explicit,
+                reference: [-0.5, 0.3],
+            };
+            let mut x = [-1.2, 1.0];
+            let summary = solve(
+                &mut problem,
+                &mut x,
+                &lower,
+                &upper,
+                &LmOptions::default(),
+                &mut Workspace::default(),
+            );
+            assert!(summary.status.is_converged(), "{summary:?}");
+            results.push((x, summary.cost, summary.initial_cost));
+        }
+        assert!(
+            (results[0].0[0] - results[1].0[0]).abs() < 1e-8,
+            "{results:?}"
+        );
+        assert!(
+            (results[0].0[1] - results[1].0[1]).abs() < 1e-8,
+            "{results:?}"
+        );
+        assert!(
+            (results[0].1 - results[1].1).abs() < 1e-12 * results[1].1,
+            "{results:?}"
+        );
+        assert!(
+            (results[0].2 - results[1].2).abs() < 1e-12 * results[1].2,
+            "{results:?}"
+        );
     }
 
     #[test]
