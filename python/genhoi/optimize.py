@@ -243,7 +243,7 @@ def solve_ik(
         dofs=names,
         initial_cost=initial_cost,
         cost=cost,
-        status=SolveStatus(status),
+        status=_STATUS[status],
         iterations=iterations,
         evaluations=evaluations,
         projected_gradient=gradient,
@@ -291,7 +291,7 @@ class TerminalParams:
     max_iterations: int = 100
     gradient_tolerance: float = 1e-10
     step_tolerance: float = 1e-12
-    cost_tolerance: float = 1e-14
+    cost_tolerance: float = 1e-12
 
     def replace(self, **changes) -> TerminalParams:
         """A copy with some fields changed."""
@@ -354,22 +354,30 @@ class TerminalResult:
         return self.reach is Reach.REACHED
 
 
+_STATUS = {status.value: status for status in SolveStatus}
+_REACH = {reach.value: reach for reach in Reach}
+
+
 def _terminal_result(robot: Robot, output) -> TerminalResult:
     (qpos, state), (initial, cost, status, iterations, evaluations, gradient), errors, active, reach, targets = output
-    names = robot.spec.reduced_state_names
+    if active:
+        names = robot.spec.reduced_state_names
+        active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
+    else:
+        active_bounds = ()
     return TerminalResult(
         qpos=qpos,
         state=state,
         initial_cost=initial,
         cost=cost,
-        status=SolveStatus(status),
+        status=_STATUS[status],
         iterations=iterations,
         evaluations=evaluations,
         projected_gradient=gradient,
         position_errors=np.array(errors[0]),
         rotation_errors=np.array(errors[1]),
-        active_bounds=tuple(ActiveBound(names[index], side) for index, side in active),
-        reach=Reach(reach),
+        active_bounds=active_bounds,
+        reach=_REACH[reach],
         targets=targets,
     )
 

@@ -233,29 +233,23 @@ fn add_regularization(
 /// `a x = b` into `b`. False if `a` is not numerically positive definite.
 fn cholesky_solve(a: &mut [f64], b: &mut [f64], k: usize) -> bool {
     for j in 0..k {
-        let mut d = a[j * k + j];
-        for p in 0..j {
-            d -= a[j * k + p] * a[j * k + p];
-        }
+        let row_j = &mut a[j * k..j * k + k];
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         if d <= 0.0 || !d.is_finite() {
             return false;
         }
         let d = d.sqrt();
-        a[j * k + j] = d;
+        row_j[j] = d;
         for i in j + 1..k {
-            let mut s = a[i * k + j];
-            for p in 0..j {
-                s -= a[i * k + p] * a[j * k + p];
-            }
-            a[i * k + j] = s / d;
+            let (upper, lower) = a.split_at_mut(i * k);
+            let row_j = &upper[j * k..j * k + j];
+            let row_i = &mut lower[..k];
+            row_i[j] = (row_i[j] - dot(&row_i[..j], row_j)) / d;
         }
     }
     for i in 0..k {
-        let mut s = b[i];
-        for p in 0..i {
-            s -= a[i * k + p] * b[p];
-        }
-        b[i] = s / a[i * k + i];
+        let row = &a[i * k..i * k + k];
+        b[i] = (b[i] - dot(&row[..i], &b[..i])) / row[i];
     }
     for i in (0..k).rev() {
         let mut s = b[i];

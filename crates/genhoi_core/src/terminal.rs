@@ -64,7 +64,12 @@ impl Default for TerminalParams {
             waist_pitch_bounds: (0.0, 0.58),
             position_tolerance: 0.05,
             rotation_tolerance: 0.35,
-            options: LmOptions::default(),
+            // 1e-12 relative (not the LM's 1e-14): the last LM step of this problem changes the
+            // cost by ~1e-14 relative, below any use, and costs a full iteration.
+            options: LmOptions {
+                cost_tolerance: 1e-12,
+                ..LmOptions::default()
+            },
         }
     }
 }
