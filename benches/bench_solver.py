@@ -23,14 +23,22 @@ import genhoi
 PARAMS = genhoi.TerminalParams()
 
 
-def median_seconds(function, repeat: int, rounds: int = 7) -> float:
+CPU_TIMES: dict[str, float] = {}
+
+
+def median_seconds(function, repeat: int, rounds: int = 7, label: str | None = None) -> float:
+    """Median wall time per call over ``rounds`` rounds of ``repeat`` calls; the median CPU
+    time of this thread is kept in ``CPU_TIMES[label]`` (robust to a loaded machine)."""
     function()
-    samples = []
+    samples, cpu = [], []
     for _ in range(rounds):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         for _ in range(repeat):
             function()
         samples.append((time.perf_counter() - start) / repeat)
+        cpu.append((time.thread_time() - start_cpu) / repeat)
+    if label:
+        CPU_TIMES[label] = statistics.median(cpu)
     return statistics.median(samples)
 
 
@@ -114,8 +122,10 @@ def main() -> None:
     print(f"cost: genhoi {ours.cost:.12g} ({ours.iterations} iterations, {ours.status.value}), "
           f"scipy {reference.cost:.12g} ({reference.nfev} evaluations)")
 
-    genhoi_solve = median_seconds(lambda: genhoi.solve_terminal(robot, qpos_ref, targets), 2000)
-    scipy_solve = median_seconds(lambda: scipy_terminal(robot, hand_fk, qpos_ref, targets), 3, rounds=5)
+    genhoi_solve = median_seconds(lambda: genhoi.solve_terminal(robot, qpos_ref, targets), 2000, label="genhoi")
+    scipy_solve = median_seconds(
+        lambda: scipy_terminal(robot, hand_fk, qpos_ref, targets), 3, rounds=5, label="scipy"
+    )
 
     frames, key = 150, 120
     trajectory_qpos = np.repeat(qpos_ref[None], frames, axis=0)
@@ -127,7 +137,7 @@ def main() -> None:
     moved = world_from_object.copy()
     moved[:3, 3] += [0.05, 0.05, -0.03]
     moved[:3, :3] = Rotation.from_euler("z", 0.2).as_matrix()
-    retarget = median_seconds(lambda: genhoi.retarget(trajectory, key, constraints, moved), 500)
+    retarget = median_seconds(lambda: genhoi.retarget(trajectory, key, constraints, moved), 500, label="retarget")
     smooth = median_seconds(lambda: genhoi.smooth_tail(trajectory_qpos, key, ours.qpos), 1000)
     poses = np.repeat(moved[None], 64, axis=0)
     poses[:, 0, 3] += np.linspace(-0.1, 0.1, 64)
@@ -145,6 +155,11 @@ def main() -> None:
     print(f"{'retarget 150 frames (solve + smoothing)':42s} {retarget * 1e6:10.1f}µs "
           f"{scipy_retarget_time * 1e3:24.2f}ms {scipy_retarget_time / retarget:8.0f}×  (scipy: solve only)")
     print(f"{'smooth_tail 150 frames':42s} {smooth * 1e6:10.1f}µs")
+    print(
+        f"CPU time of this thread (medians): solve_terminal {CPU_TIMES['genhoi'] * 1e6:.1f}µs, scipy "
+        f"{CPU_TIMES['scipy'] * 1e3:.2f}ms (ratio {CPU_TIMES['scipy'] / CPU_TIMES['genhoi']:.0f}×), retarget "
+        f"{CPU_TIMES['retarget'] * 1e6:.1f}µs"
+    )
     print(f"{'retarget_batch 64 poses × 150 frames':42s} {batch * 1e3:10.2f}ms  ({batch / 64 * 1e6:.1f}µs per pose)")
 
 
