@@ -234,9 +234,8 @@ def solve_ik(
         float(options.step_tolerance),
         float(options.cost_tolerance),
     )
-    qpos, state, initial_cost, cost, status, iterations, evaluations, gradient, position_errors, rotation_errors, active = (
-        output
-    )
+    (qpos, state, initial_cost, cost, status, iterations, evaluations, gradient) = output[:8]
+    position_errors, rotation_errors, active = output[8:]
     return IKResult(
         qpos=qpos,
         state=state,
@@ -487,7 +486,9 @@ class TerminalConstraints:
         object.__setattr__(self, "key_frame", int(self.key_frame))
 
     @classmethod
-    def from_world(cls, world_targets: np.ndarray, world_from_object: np.ndarray, key_frame: int) -> TerminalConstraints:
+    def from_world(
+        cls, world_targets: np.ndarray, world_from_object: np.ndarray, key_frame: int
+    ) -> TerminalConstraints:
         """Constraints from world hand targets ``(2, 4, 4)`` and the object pose ``(4, 4)``."""
         world_from_object = _vector(world_from_object, "world_from_object", (4, 4))
         object_from_world = np.linalg.inv(world_from_object)

@@ -21,7 +21,10 @@
 //! - As the appendix prescribes, corrected frames are projected onto the box; a raw frame that
 //!   already violates the box is therefore clipped too.
 
+use nalgebra::UnitQuaternion;
+
 use crate::error::{Error, Result};
+use crate::kinematics::Kinematics;
 use crate::reduced::{wrap_angle, Humanoid, YAW};
 
 /// The quintic smoothstep `α(s) = 10s³ − 15s⁴ + 6s⁵`.
@@ -132,17 +135,32 @@ pub fn smooth_tail_unchecked(
     let mut delta: Vec<f64> = state_opt.iter().zip(&state).map(|(a, b)| a - b).collect();
     delta[YAW] = wrap_angle(delta[YAW]);
     let start = (key_frame + 1).saturating_sub(window);
+    let reduced = &humanoid.reduced;
     for t in start..frames {
         let alpha = blend_weight(t, key_frame, window);
         let row = &qpos_traj[t * width..(t + 1) * width];
-        humanoid.reduced.from_qpos(row, &mut state);
+        // One Euler decomposition per frame serves both the reduced state (yaw) and the
+        // rebuilt root rotation (the frame's own roll and pitch), as in `ReducedState`.
+        let (roll, pitch, yaw) = Kinematics::root_pose(row).rotation.euler_angles();
+        state[..3].copy_from_slice(&row[..3]);
+        state[YAW] = yaw;
+        for (slot, joint) in state[YAW + 1..].iter_mut().zip(reduced.joints()) {
+            *slot = row[7 + joint];
+        }
         for (value, d) in state.iter_mut().zip(&delta) {
             *value += alpha * d;
         }
         project_state(&mut state, bounds);
-        humanoid
-            .reduced
-            .to_qpos(row, &state, &mut out[t * width..(t + 1) * width]);
+        let target = &mut out[t * width..(t + 1) * width];
+        target[..3].copy_from_slice(&state[..3]);
+        let q = UnitQuaternion::from_euler_angles(roll, pitch, state[YAW]);
+        target[3] = q.w;
+        target[4] = q.i;
+        target[5] = q.j;
+        target[6] = q.k;
+        for (value, joint) in state[YAW + 1..].iter().zip(reduced.joints()) {
+            target[7 + joint] = *value;
+        }
     }
     out
 }
