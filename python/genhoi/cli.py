@@ -4,6 +4,7 @@ only parses arguments and dispatches."""
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import sys
 
 import numpy as np
@@ -29,7 +30,9 @@ def _scene(args: argparse.Namespace) -> int:
     from .scene import MeshAssets, Scene, export_scene
 
     if args.object_mesh:
-        model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
+        model = ObjectModel.from_mesh_file(
+            args.object_mesh, position=args.object_position, mass=args.mass, scale=args.mesh_scale
+        )
     else:
         model = get_object(args.object)
     pose = model.default_pose(args.distance)
@@ -41,6 +44,166 @@ def _scene(args: argparse.Namespace) -> int:
     exported = export_scene(Scene(model, pose, camera), args.out, MeshAssets(args.mesh_assets))
     for path in (exported.first_frame, exported.camera_json, exported.scene_xml):
         print(path)
+    return 0
+
+
+def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), default="box",
+                       help="a library object (default: box)")
+    which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
+    parser.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+                        help="world position of the object centroid (m); default: the paper placement")
+    parser.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
+    parser.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg)")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .pipeline import RunConfig, run, summary
+
+    config = RunConfig(
+        object_name=args.object, object_mesh=args.object_mesh, object_position=args.object_position,
+        distance=args.distance, azimuth_deg=args.azimuth, seed=args.seed, video=args.video, motion=args.motion,
+        keyframe=args.keyframe, depth=args.depth, hands=args.hands, motion_file=args.motion_file,
+        depth_model=args.depth_model, hands_model=args.hands_model, controller=args.controller,
+        method=args.method, duration_s=args.duration, width=args.width, height=args.height,
+        root_noise_m=args.root_noise, render_rollout=not args.no_rollout_video, prompt=args.prompt,
+    )  # fmt: skip
+
+    def progress(message: str) -> None:
+        print(f"[genhoi] {message}", file=sys.stderr, flush=True)
+
+    result = run(config, args.out, progress=progress)
+    print(summary(result.report))
+    print(f"  run folder         {result.out_dir}")
+    return 0 if result.report["success"] or not args.fail_on_miss else 1
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    return tuple(float(v) for v in text.split(",") if v.strip())
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from .bench import BenchConfig, run_bench
+
+    config = BenchConfig(
+        objects=tuple(o for o in args.objects.split(",") if o), distances=_floats(args.distances), trials=args.trials,
+        methods=tuple(m for m in args.methods.split(",") if m), table4=not args.no_table4,
+        table4_distances=_floats(args.table4_distances), table4_trials=args.table4_trials,
+        azimuths=_floats(args.azimuths) if args.azimuths else (), seed=args.seed, workers=args.workers,
+        executor=args.executor, width=args.width, height=args.height,
+    )  # fmt: skip
+    tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
+    print((Path(args.out) / "table2.md").read_text())
+    if config.table4:
+        print((Path(args.out) / "table4.md").read_text())
+    print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
+def _demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .camera import CameraSpec
+    from .objects import ObjectModel, get_object
+    from .scene import Scene, render_scene, write_png
+    from .sources.prompts import task_prompt
+    from .sources.sim_demonstrator import SimDemonstratorSource
+
+    if args.object_mesh:
+        model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
+    else:
+        model = get_object(args.object)
+    pose = model.default_pose(args.distance)
+    if args.object_position is not None:
+        pose[:3, 3] = args.object_position
+    scene = Scene(model, pose, CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation))
+    first, _ = render_scene(scene)
+    out = Path(args.out)
+    print(write_png(out / "first_frame.png", first.rgb))
+    source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out)
+    source.generate(first.rgb, task_prompt(model, args.prompt), args.duration)
+    truth = source.last_ground_truth
+    print(out / "video.mp4")
+    print(out / "ground_truth.json")
+    print(f"contact at frame {truth.contact_frame} ({truth.contact_time:.2f} s); hands visible {truth.hand_visible}")
+    return 0
+
+
+def _extract(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .errors import InvalidInputError
+    from .extract import ConstraintExtractor, DigitalTwin, ExtractionConfig, write_outputs
+    from .robot import Robot
+    from .trajectory import Trajectory
+    from .video import read_video
+
+    twin = DigitalTwin.from_scene_dir(args.scene)
+    video = read_video(args.video)
+    motion = Path(args.motion)
+    if motion.suffix == ".pkl":
+        trajectory = Trajectory.from_gmr_pickle(motion)
+    elif motion.suffix == ".csv":
+        trajectory = Trajectory.from_csv(motion)
+    else:
+        trajectory = Trajectory.load(motion)
+    if abs(trajectory.fps - 30.0) > 1e-6:
+        trajectory = trajectory.resample(30.0)
+    truth = None
+    if "sim" in (args.depth, args.hands):
+        import mujoco
+
+        from .sim_truth import RenderedTruth, RenderQuality
+        from .sources.ground_truth import GroundTruth
+
+        truth_path = Path(args.ground_truth) if args.ground_truth else Path(args.video).parent / "ground_truth.json"
+        if not truth_path.exists():
+            raise InvalidInputError(f"--ground-truth: the sim emulators need the demonstrator's ground truth "
+                                    f"({truth_path} not found)")
+        ground_truth = GroundTruth.load(truth_path)
+        model = mujoco.MjModel.from_xml_path(str(Path(args.scene) / "scene.xml"))
+        truth = RenderedTruth.from_model(model, twin.camera.name, twin.camera.width, twin.camera.height,
+                                         ground_truth.trajectory.qpos, ground_truth.object_poses,
+                                         quality=RenderQuality(args.truth_quality))
+    if args.hands == "sim":
+        from .hands import SimHandDetector
+
+        hands = SimHandDetector(truth, twin.camera, pixel_noise_px=args.hand_noise_px, seed=args.seed)
+    else:
+        from .hands import OnnxHandDetector
+
+        if not args.hands_model:
+            raise InvalidInputError("--hands-model: the onnx hand detector needs a ViTPose COCO-WholeBody ONNX file")
+        hands = OnnxHandDetector(args.hands_model)
+    if args.depth == "sim":
+        from .depth import SimDepthEstimator
+
+        depth = SimDepthEstimator(truth, seed=args.seed + 1)
+    else:
+        from .depth import OnnxDepthEstimator
+
+        if not args.depth_model:
+            raise InvalidInputError("--depth-model: the onnx depth backend needs a Depth Anything ONNX file")
+        depth = OnnxDepthEstimator(args.depth_model)
+    if args.keyframe == "vlm":
+        from .keyframe import VlmKeyframeSelector
+
+        selector = VlmKeyframeSelector(model=args.vlm_model, base_url=args.vlm_base_url)
+    else:
+        from .keyframe import OfflineKeyframeSelector
+
+        selector = OfflineKeyframeSelector(twin.object_mask, hands)
+    extractor = ConstraintExtractor(twin, Robot.g1(), selector, depth, hands, ExtractionConfig())
+    extraction = extractor.extract(video, trajectory, contact_detection=not args.no_contact_detection)
+    paths = write_outputs(extraction, twin.camera, args.out)
+    constraints = extraction.constraints
+    for path in paths.values():
+        print(path)
+    print(f"key frame {constraints.key_frame} ({constraints.key_time_s:.2f} s), depth fit median error "
+          f"{constraints.depth_fit.residual_depth_median_m * 100:.1f} cm")
+    for name, hand in zip(("left", "right"), constraints.hands):
+        print(f"{name}: {'visible' if hand.visible else 'occluded'} ({hand.visibility_confidence:.2f}) "
+              f"target {np.array2string(hand.target, precision=3)} m ({hand.rule})")
+    if truth is not None:
+        truth.close()
     return 0
 
 
@@ -57,14 +220,97 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
                        help="world position of the object centroid (m); default: the paper placement")
     scene.add_argument("--mass", type=float, default=2.0, help="mass of a --object-mesh object (kg)")
+    scene.add_argument("--mesh-scale", type=float, default=1.0, help="scale of --object-mesh to metres (mm: 0.001)")
     scene.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
-    scene.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg; 0 = facing the robot)")
+    scene.add_argument("--azimuth", type=float, default=30.0,
+                       help="camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, "
+                       "180 = behind it")
     scene.add_argument("--elevation", type=float, default=20.0, help="camera elevation (deg)")
     scene.add_argument("--camera-distance", type=float, default=3.5, help="camera distance to the look-at point (m)")
     scene.add_argument("--mesh-assets", choices=("reference", "copy"), default="reference",
                        help="scene.xml finds the robot meshes in the installed package, or in a copy in --out")
     scene.add_argument("--out", required=True, help="output folder")
     scene.set_defaults(handler=_scene)
+
+    from .pipeline import Method
+
+    run = sub.add_parser("run", help="the whole pipeline on one scene (default: box at 1.8 m, offline backends)")
+    _add_scene_arguments(run)
+    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
+    run.add_argument("--motion", choices=("sim", "gmr"), default="sim", help="motion source")
+    run.add_argument("--motion-file", help="GVHMR+GMR output (pickle or CSV) for --motion gmr")
+    run.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame selector")
+    run.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth estimator")
+    run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
+    run.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand keypoint detector")
+    run.add_argument("--hands-model", help="ViTPose whole-body ONNX file for --hands onnx")
+    run.add_argument("--controller", choices=("assisted", "policy"), default="assisted")
+    run.add_argument("--method", choices=[m.value for m in Method], default="full")
+    run.add_argument("--duration", type=float, default=5.0, help="video length (s)")
+    run.add_argument("--width", type=int, default=640)
+    run.add_argument("--height", type=int, default=480)
+    run.add_argument("--root-noise", type=float, default=0.0, help="root-tracking noise σ of the assisted controller (m)")
+    run.add_argument("--prompt", help="override the object's default video prompt")
+    run.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
+    run.add_argument("--fail-on-miss", action="store_true", help="exit 1 when the lift fails")
+    run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
+    run.set_defaults(handler=_run)
+
+    from .bench import METHODS, OBJECTS, TABLE2_DISTANCES, TABLE4_DISTANCES
+
+    bench = sub.add_parser("bench", help="the paper's evaluation: Table II (+ Table IV, azimuth sweep)")
+    bench.add_argument("--objects", default=",".join(OBJECTS), help="comma-separated objects")
+    bench.add_argument("--distances", default=",".join(f"{d:g}" for d in TABLE2_DISTANCES), help="Table II distances (m)")
+    bench.add_argument("--trials", type=int, default=3, help="executions per video and method")
+    bench.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
+    bench.add_argument("--no-table4", action="store_true", help="skip Table IV (steerable re-targeting)")
+    bench.add_argument("--table4-distances", default=",".join(f"{d:g}" for d in TABLE4_DISTANCES))
+    bench.add_argument("--table4-trials", type=int, default=10)
+    bench.add_argument("--azimuths", default="", help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)")
+    bench.add_argument("--seed", type=int, default=0)
+    bench.add_argument("--workers", type=int, default=2, help="local worker processes")
+    bench.add_argument("--executor", choices=("local", "ray"), default="local")
+    bench.add_argument("--width", type=int, default=640)
+    bench.add_argument("--height", type=int, default=480)
+    bench.add_argument("--out", default="runs/bench", help="output folder (finished jobs are cached there)")
+    bench.set_defaults(handler=_bench)
+    demo = sub.add_parser("demo", help="offline demonstrator video: video.mp4 + ground_truth.json + first_frame.png")
+    which = demo.add_mutually_exclusive_group(required=True)
+    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), help="a library object")
+    which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
+    demo.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+                      help="world position of the object centroid (m); default: the paper placement")
+    demo.add_argument("--mass", type=float, default=2.0, help="mass of a --object-mesh object (kg)")
+    demo.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
+    demo.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg; 0 = facing the robot)")
+    demo.add_argument("--elevation", type=float, default=20.0, help="camera elevation (deg)")
+    demo.add_argument("--duration", type=float, default=5.0, help="video length (s)")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--prompt", default=None, help="override the object's default prompt")
+    demo.add_argument("--out", required=True, help="output folder")
+    demo.set_defaults(handler=_demo)
+    extract = sub.add_parser("extract", help="contact-aware constraints from a video: constraints.json + diagnostics")
+    extract.add_argument("--scene", required=True, help="scene folder (camera.json + scene.xml of `genhoi scene`)")
+    extract.add_argument("--video", required=True, help="the generated video")
+    extract.add_argument("--motion", required=True, help="motion recovered from it (genhoi .npz, GMR .pkl or .csv)")
+    extract.add_argument("--out", required=True, help="output folder")
+    extract.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame backend")
+    extract.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth backend")
+    extract.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand-keypoint backend")
+    extract.add_argument("--depth-model", default=None, help="Depth Anything (V2) ONNX file (--depth onnx)")
+    extract.add_argument("--hands-model", default=None, help="ViTPose COCO-WholeBody ONNX file (--hands onnx)")
+    extract.add_argument("--vlm-model", default=None, help="VLM model id (default env GENHOI_VLM_MODEL)")
+    extract.add_argument("--vlm-base-url", default=None, help="chat-completions base URL (env GENHOI_VLM_BASE_URL)")
+    extract.add_argument("--ground-truth", default=None,
+                         help="demonstrator ground_truth.json for the sim emulators (default: beside the video)")
+    extract.add_argument("--hand-noise-px", type=float, default=4.0, help="sim hand-keypoint noise σ (px)")
+    extract.add_argument("--truth-quality", choices=("full", "fast"), default="full",
+                         help="how the sim emulators re-render the truth (fast: no shadows/multisampling)")
+    extract.add_argument("--no-contact-detection", action="store_true",
+                         help="use the coarse points as targets (the paper's W/o Cont. Det. ablation)")
+    extract.add_argument("--seed", type=int, default=0)
+    extract.set_defaults(handler=_extract)
     return parser
 
 

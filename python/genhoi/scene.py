@@ -5,14 +5,15 @@ pose, :class:`~genhoi.camera.CameraSpec`); :func:`build_spec` turns it into an `
 
 - the G1 from the vendored MJCF (its spec is the base of the scene, so every robot name —
   bodies, joints, ``left_palm``/``right_palm`` sites, actuators — is kept unprefixed);
-- ``floor``: an infinite plane (the G1's foot–floor contact pairs reference it; the feet's
-  *default* contacts with the world are excluded so each foot point touches the floor once,
-  through its tuned pair — the rest of the robot, e.g. a kneeling knee, collides normally);
+- ``floor``: an infinite plane (the G1's explicit foot–floor contact pairs reference it; MuJoCo
+  then generates those geom pairs once, through the tuned pairs — measured: 24 foot contacts
+  either way — and the rest of the robot, e.g. a kneeling knee, collides with it normally);
 - lights and a sky;
 - ``object``: a free body (free joint ``object_joint``) with the object's mass and inertia at
   its centroid, primitive collision geoms ``object_collision_<i>`` (group 3, hidden in renders)
   and the visual mesh ``object_visual`` (group 2);
-- ``support``: a static body + box geom (the stand, group 0) when the object stands on one;
+- ``support``: a static body + box geom (the stand, group 0) when the object is above the floor
+  (:attr:`Scene.support`: the stand reaches up to the object's lowest point);
 - a fixed camera named ``CameraSpec.name`` looking at the robot–object midpoint;
 - keyframe ``initial`` = the scene's start state.
 
@@ -22,22 +23,27 @@ pose, :class:`~genhoi.camera.CameraSpec`); :func:`build_spec` turns it into an `
 
 Rendering (:class:`SceneRenderer`) gives RGB ``(H, W, 3) uint8``, metric depth ``(H, W) float32``
 (m along the optical axis; ``np.inf`` where no geometry is hit, i.e. the sky — the floor has a
-depth) and a segmentation ``(H, W) uint8`` of :class:`SegmentLabel` values.
+depth) and a segmentation ``(H, W) uint8`` of :class:`SegmentLabel` values. Colour comes in two
+qualities (:class:`RenderQuality`): FAST (no shadows, no multisampling, ~0.1 s per 640×480 frame
+with the software renderer: videos) and FINE (shadows, 4× multisampling, ~1 s: the first frame).
 """
 
 from __future__ import annotations
 
+import copy
 import enum
+import functools
 import shutil
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from .camera import MUJOCO_FROM_OPENCV, Camera, CameraSpec
+from .camera import MUJOCO_FROM_OPENCV, Camera, CameraSpec, intrinsics_from_fovy
 from .errors import InvalidInputError, ShapeError, UnknownNameError
-from .objects import ObjectModel, ShapeKind, SupportKind, get_object
+from .objects import ObjectModel, ShapeKind, Support, SupportKind, get_object
 from .robot import RobotSpec, g1_spec
 from .trajectory import atomic_write
 
@@ -48,16 +54,14 @@ OBJECT_VISUAL_GEOM = "object_visual"
 SUPPORT_BODY = "support"
 FLOOR_GEOM = "floor"
 INITIAL_KEYFRAME = "initial"
+#: an object whose lowest point is within this height of the floor rests on the ground (m)
+SUPPORT_TOLERANCE = 0.01
 
 #: geom groups: 0 floor/support, 1 robot visuals (MJCF), 2 object visuals, 3 collision shapes
 GROUP_ENVIRONMENT, GROUP_ROBOT, GROUP_OBJECT, GROUP_COLLISION = 0, 1, 2, 3
 
 #: the robot's hand bodies (their geoms are the rubber hand + wrist yaw link)
 HAND_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link")
-
-#: robot bodies whose default contacts with the world (floor) are excluded: the MJCF's explicit
-#: foot–floor pairs handle them.
-FOOT_BODIES = ("left_ankle_roll_link", "right_ankle_roll_link")
 
 
 class SegmentLabel(enum.IntEnum):
@@ -132,6 +136,7 @@ class Scene:
         qpos = qpos.copy()
         qpos[3:7] /= np.linalg.norm(qpos[3:7])
         self.robot_qpos = qpos
+        self.support  # validates the height: raises if the object would sink into the floor
 
     @classmethod
     def default(
@@ -152,6 +157,23 @@ class Scene:
     ) -> Scene:
         """Like :meth:`default` for any object model."""
         return cls(model, model.default_pose(distance), CameraSpec(azimuth_deg=azimuth_deg, **camera_fields))
+
+    @property
+    def support(self) -> Support:
+        """What the object rests on at :attr:`object_pose`: the ground when its lowest point is
+        within 1 cm of it, otherwise a box stand reaching up to that point (the object's own
+        stand size, or 80 % of its footprint). Raises if the object would sink into the floor."""
+        vertices = np.asarray(self.object.mesh.vertices) @ self.object_pose[:3, :3].T + self.object_pose[:3, 3]
+        lowest = float(vertices[:, 2].min())
+        if lowest < -SUPPORT_TOLERANCE:
+            raise InvalidInputError(f"object_pose: the object's lowest point is {-lowest:.3f} m below the floor")
+        if lowest <= SUPPORT_TOLERANCE:
+            return Support.ground()
+        size = self.object.support.size
+        if self.object.support.kind is not SupportKind.STAND:
+            footprint = self.object.mesh.extents[:2] * 0.8
+            size = (float(footprint[0]), float(footprint[1]))
+        return Support.stand(lowest, size)
 
     @property
     def look_at_point(self) -> np.ndarray:
@@ -214,7 +236,9 @@ def get_object_pose(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return free_joint_to_pose(data.qpos[address : address + 7])
 
 
-def set_robot_qpos(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, robot: RobotSpec | None = None) -> None:
+def set_robot_qpos(
+    model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, robot: RobotSpec | None = None
+) -> None:
     """Writes a robot configuration ``(36,)`` (MuJoCo layout) into ``data.qpos[0:36]``."""
     robot = robot or g1_spec()
     qpos = np.asarray(qpos, dtype=float).reshape(-1)
@@ -226,7 +250,22 @@ def set_robot_qpos(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray,
 # -- the MuJoCo model ------------------------------------------------------------------------
 
 
-def build_spec(scene: Scene) -> mujoco.MjSpec:
+class VisualDetail(enum.Enum):
+    """Detail of the robot's visual meshes in a built model."""
+
+    FULL = "full"  #: the vendored meshes (≈290 k triangles)
+    #: robot visual meshes decimated to 25 % of their triangles (fast-simplification, cached per
+    #: process) and the MJCF's duplicated visual geoms dropped: about half the per-frame cost with
+    #: the software renderer, no visible difference at 640×480. Kinematics, collision geoms, the
+    #: object and the qpos layout are unchanged. Used for the colour renders of videos.
+    REDUCED = "reduced"
+
+
+#: fraction of the triangles removed from every robot mesh in ``VisualDetail.REDUCED``
+REDUCED_MESH_REDUCTION = 0.75
+
+
+def build_spec(scene: Scene, visual_detail: VisualDetail = VisualDetail.FULL) -> mujoco.MjSpec:
     """The scene as an ``MjSpec`` (see the module docstring for what it contains)."""
     robot = scene.robot
     spec = mujoco.MjSpec.from_file(str(robot.mjcf_path))
@@ -244,12 +283,54 @@ def build_spec(scene: Scene) -> mujoco.MjSpec:
     _add_camera(spec, scene)
     qpos = scene.qpos
     spec.add_key(name=INITIAL_KEYFRAME, qpos=qpos.tolist(), qvel=[0.0] * (len(qpos) - 2))
+    if visual_detail is VisualDetail.REDUCED:
+        _reduce_robot_meshes(spec)
     return spec
 
 
-def build_model(scene: Scene) -> mujoco.MjModel:
+#: the scene each full-detail model of :func:`build_model` was built from (weak keys), so that a
+#: :class:`SceneRenderer` can build the REDUCED colour model of a model it is given
+_SCENE_OF_MODEL: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def build_model(scene: Scene, visual_detail: VisualDetail = VisualDetail.FULL) -> mujoco.MjModel:
     """Compiles :func:`build_spec`; ``data.qpos`` of a fresh ``MjData`` is the scene's start state."""
-    return build_spec(scene).compile()
+    model = build_spec(scene, visual_detail).compile()
+    if visual_detail is VisualDetail.FULL:
+        _SCENE_OF_MODEL[model] = copy.deepcopy(scene)
+    return model
+
+
+@functools.lru_cache(maxsize=256)
+def _decimated(path: str, reduction: float) -> tuple[tuple[float, ...], tuple[int, ...]]:
+    import fast_simplification
+    import trimesh
+
+    mesh = trimesh.load(path, force="mesh")
+    vertices, faces = fast_simplification.simplify(
+        np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.int32), target_reduction=reduction
+    )
+    return tuple(np.asarray(vertices, dtype=float).reshape(-1)), tuple(np.asarray(faces, dtype=int).reshape(-1))
+
+
+def _reduce_robot_meshes(spec: mujoco.MjSpec) -> None:
+    for mesh in spec.meshes:
+        if not mesh.file:
+            continue
+        vertices, faces = _decimated(str(Path(spec.meshdir) / mesh.file), REDUCED_MESH_REDUCTION)
+        mesh.file = ""
+        mesh.content_type = ""
+        mesh.uservert = list(vertices)
+        mesh.userface = list(faces)
+    for body in spec.bodies:
+        seen = set()
+        for geom in list(body.geoms):
+            if geom.type != mujoco.mjtGeom.mjGEOM_MESH or geom.contype or geom.conaffinity:
+                continue
+            signature = (geom.meshname, tuple(geom.pos), tuple(geom.quat), geom.material)
+            if signature in seen:
+                spec.delete(geom)
+            seen.add(signature)
 
 
 def _add_environment(spec: mujoco.MjSpec, robot: RobotSpec, camera: CameraSpec, look_at: np.ndarray) -> None:
@@ -265,7 +346,7 @@ def _add_environment(spec: mujoco.MjSpec, robot: RobotSpec, camera: CameraSpec, 
     )  # fmt: skip
     spec.add_texture(
         name="floor_texture", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-        rgb1=[0.60, 0.60, 0.58], rgb2=[0.54, 0.54, 0.52], width=512, height=512,
+        rgb1=[0.74, 0.74, 0.72], rgb2=[0.66, 0.66, 0.64], width=512, height=512,
     )  # fmt: skip
     floor_material = spec.add_material(name="floor_material", texrepeat=[2.0, 2.0], texuniform=True, reflectance=0.0)
     floor_material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor_texture"
@@ -279,16 +360,13 @@ def _add_environment(spec: mujoco.MjSpec, robot: RobotSpec, camera: CameraSpec, 
     target = look_at
     spec.worldbody.add_light(
         name="sun", type=mujoco.mjtLightType.mjLIGHT_SPOT, pos=[target[0] + 1.2, target[1] - 1.0, 6.0],
-        dir=[-1.2, 1.0, -(6.0 - target[2])], cutoff=65.0, exponent=1.0,
-        diffuse=[0.7, 0.7, 0.7], specular=[0.15, 0.15, 0.15], castshadow=True,
+        dir=[-1.2, 1.0, -(6.0 - target[2])], cutoff=80.0, exponent=1.0,
+        diffuse=[0.5, 0.5, 0.5], specular=[0.15, 0.15, 0.15], castshadow=True,
     )  # fmt: skip
     spec.worldbody.add_light(
         name="fill", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[0.0, 0.0, 5.0], dir=[-0.4, -0.3, -1.0],
         diffuse=[0.3, 0.3, 0.3], specular=[0.0, 0.0, 0.0], castshadow=False,
     )  # fmt: skip
-    for body in FOOT_BODIES:
-        if spec.body(body) is not None:
-            spec.add_exclude(bodyname1="world", bodyname2=body)
 
 
 def _yaw_matrix(pose: np.ndarray) -> np.ndarray:
@@ -307,7 +385,7 @@ def _quat(rotation: np.ndarray) -> list[float]:
 
 
 def _add_support(spec: mujoco.MjSpec, scene: Scene) -> None:
-    support = scene.object.support
+    support = scene.support
     if support.kind is not SupportKind.STAND:
         return
     center = scene.object_pose[:3, 3]
@@ -391,8 +469,6 @@ def camera_from_model(
     pose = np.eye(4)
     pose[:3, :3] = data.cam_xmat[camera_id].reshape(3, 3) @ MUJOCO_FROM_OPENCV
     pose[:3, 3] = data.cam_xpos[camera_id]
-    from .camera import intrinsics_from_fovy
-
     K = intrinsics_from_fovy(float(model.cam_fovy[camera_id]), width, height)
     return Camera(name, int(width), int(height), K, pose)
 
@@ -439,11 +515,30 @@ def segmentation_lut(model: mujoco.MjModel, robot: RobotSpec | None = None) -> n
     return labels
 
 
+class RenderQuality(enum.Enum):
+    """Colour rendering quality (depth and segmentation are always rendered without shadows or
+    multisampling, so that every pixel holds exactly one geom's id and depth).
+
+    Measured with Mesa's software renderer (EGL) on this project's 2-core machines, 640×480, box
+    scene: FAST ≈ 0.1 s per frame, FINE ≈ 1 s per frame (shadows re-render the meshes).
+    """
+
+    FAST = "fast"  #: no shadows, no multisampling: for videos
+    FINE = "fine"  #: the model's shadows and 4× multisampling: for the first frame given to a video model
+
+
 class SceneRenderer:
-    """Headless renderer of a scene model (set ``MUJOCO_GL=egl``).
+    """Headless renderer of a scene model (set ``MUJOCO_GL=egl`` before importing mujoco).
 
     Holds its own ``MjData`` (start state = keyframe ``initial`` if present). Renders a given
-    ``data``, or its own after :meth:`set_state`.
+    ``data``, or its own after :meth:`set_state`. ``quality`` is the default colour quality.
+    FAST colour frames come from a model of ``colour_detail``: with REDUCED (the default) the
+    renderer builds, on the first FAST colour render, ``build_model(scene, VisualDetail.REDUCED)``
+    of the scene ``model`` was built from by :func:`build_model` (about twice as fast per frame;
+    edits made to ``model`` afterwards do not show in FAST colour frames — use FULL to render
+    ``model`` itself; models not from :func:`build_model` are always rendered themselves).
+    ``colour_model`` gives that model explicitly (same ``qpos`` layout). Depth, segmentation and
+    FINE colour always come from ``model``.
     """
 
     def __init__(
@@ -453,6 +548,9 @@ class SceneRenderer:
         height: int = 480,
         camera: str = "third_person",
         robot: RobotSpec | None = None,
+        quality: RenderQuality = RenderQuality.FAST,
+        colour_model: mujoco.MjModel | None = None,
+        colour_detail: VisualDetail = VisualDetail.REDUCED,
     ):
         if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
             raise InvalidInputError(
@@ -464,17 +562,69 @@ class SceneRenderer:
         self.camera_name = camera
         _id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         self.robot = robot or g1_spec()
+        self.quality = RenderQuality(quality)
         self.data = mujoco.MjData(model)
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, INITIAL_KEYFRAME)
         if key >= 0:
             mujoco.mj_resetDataKeyframe(model, self.data, key)
         mujoco.mj_forward(model, self.data)
-        self._renderer = mujoco.Renderer(model, self.height, self.width)
+        if colour_model is not None and colour_model.nq != model.nq:
+            raise InvalidInputError(f"colour_model: nq {colour_model.nq} differs from the model's {model.nq}")
+        self._colour_model = colour_model
+        self._colour_data = mujoco.MjData(colour_model) if colour_model is not None else None
+        scene = _SCENE_OF_MODEL.get(model)
+        self._colour_scene = scene if colour_model is None and colour_detail is VisualDetail.REDUCED else None
+        self._renderers: dict[str, mujoco.Renderer] = {}
         self._labels = segmentation_lut(model, self.robot)
         self._options = {Visibility.ALL: mujoco.MjvOption(), Visibility.OBJECT_ONLY: mujoco.MjvOption()}
         only = self._options[Visibility.OBJECT_ONLY]
         only.geomgroup[:] = 0
         only.geomgroup[GROUP_OBJECT] = 1
+
+    @classmethod
+    def for_scene(
+        cls,
+        scene: Scene,
+        quality: RenderQuality = RenderQuality.FAST,
+        visual_detail: VisualDetail = VisualDetail.REDUCED,
+    ) -> SceneRenderer:
+        """A renderer of ``scene`` at its camera's size; FAST colour frames use robot meshes of
+        ``visual_detail`` (REDUCED: about twice as fast)."""
+        camera = scene.camera
+        return cls(
+            build_model(scene), camera.width, camera.height, camera.name, scene.robot, quality,
+            colour_detail=visual_detail,
+        )  # fmt: skip
+
+    def _ensure_colour_model(self) -> bool:
+        """Builds the REDUCED colour model if this renderer derives one; True if there is one."""
+        if self._colour_model is None and self._colour_scene is not None:
+            self._colour_model = build_model(self._colour_scene, VisualDetail.REDUCED)
+            self._colour_data = mujoco.MjData(self._colour_model)
+            self._colour_scene = None
+        return self._colour_model is not None
+
+    @staticmethod
+    def _flat(model: mujoco.MjModel) -> mujoco.MjModel:
+        flat = copy.copy(model)  # a deep copy (mj_copyModel); the caller's model is untouched
+        flat.vis.quality.offsamples = 0
+        flat.light_castshadow[:] = 0
+        return flat
+
+    def _renderer(self, kind: str) -> mujoco.Renderer:
+        """``exact_flat`` (depth, segmentation, FAST colour without a colour model),
+        ``colour_flat`` (FAST colour of the colour model), ``fine`` (FINE colour)."""
+        renderer = self._renderers.get(kind)
+        if renderer is None:
+            if kind == "exact_flat":
+                model = self._flat(self.model)
+            elif kind == "colour_flat":
+                model = self._flat(self._colour_model)
+            else:
+                model = self.model
+            renderer = mujoco.Renderer(model, self.height, self.width)
+            self._renderers[kind] = renderer
+        return renderer
 
     # -- state -------------------------------------------------------------------------
     def set_state(self, robot_qpos: np.ndarray | None = None, object_pose: np.ndarray | None = None) -> mujoco.MjData:
@@ -492,69 +642,89 @@ class SceneRenderer:
         return camera_from_model(self.model, self.camera_name, self.width, self.height, data or self.data)
 
     # -- renders ----------------------------------------------------------------------
-    def _update(self, data, visibility: Visibility) -> None:
-        self._renderer.update_scene(data or self.data, camera=self.camera_name, scene_option=self._options[visibility])
+    def _update(self, data, visibility: Visibility, kind: str) -> mujoco.Renderer:
+        renderer = self._renderer(kind)
+        data = data or self.data
+        if kind == "colour_flat":  # same state, the colour model's own kinematics
+            self._colour_data.qpos[:] = data.qpos
+            mujoco.mj_kinematics(self._colour_model, self._colour_data)
+            mujoco.mj_camlight(self._colour_model, self._colour_data)
+            data = self._colour_data
+        renderer.update_scene(data, camera=self.camera_name, scene_option=self._options[visibility])
+        return renderer
 
-    def render_rgb(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> np.ndarray:
-        """``(H, W, 3) uint8`` colour image."""
-        self._update(data, visibility)
-        return self._renderer.render().copy()
+    def render_rgb(
+        self,
+        data: mujoco.MjData | None = None,
+        visibility: Visibility = Visibility.ALL,
+        quality: RenderQuality | None = None,
+    ) -> np.ndarray:
+        """``(H, W, 3) uint8`` colour image (``quality`` default: the renderer's)."""
+        quality = quality or self.quality
+        if quality is RenderQuality.FINE:
+            kind = "fine"
+        else:
+            kind = "colour_flat" if self._ensure_colour_model() else "exact_flat"
+        return self._update(data, visibility, kind).render().copy()
 
-    def render_depth(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> np.ndarray:
-        """``(H, W) float32`` metric depth along the optical axis, ``np.inf`` where nothing is hit."""
-        self._update(data, visibility)
-        self._renderer.enable_depth_rendering()
+    def _raw_depth(self, data, visibility: Visibility) -> np.ndarray:
+        renderer = self._update(data, visibility, "exact_flat")
+        renderer.enable_depth_rendering()
         try:
-            depth = self._renderer.render().astype(np.float32)
+            return renderer.render().astype(np.float32)
         finally:
-            self._renderer.disable_depth_rendering()
-        segmentation = self._raw_segmentation(data, visibility)
-        depth[segmentation < 0] = np.inf
-        return depth
+            renderer.disable_depth_rendering()
 
     def _raw_segmentation(self, data, visibility: Visibility) -> np.ndarray:
-        self._update(data, visibility)
-        self._renderer.enable_segmentation_rendering()
+        renderer = self._update(data, visibility, "exact_flat")
+        renderer.enable_segmentation_rendering()
         try:
-            raw = self._renderer.render()
+            raw = renderer.render()
         finally:
-            self._renderer.disable_segmentation_rendering()
+            renderer.disable_segmentation_rendering()
         ids = raw[:, :, 0].astype(np.int64)
         ids[raw[:, :, 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
         return ids
 
-    def render_segmentation(
-        self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL
-    ) -> np.ndarray:
-        """``(H, W) uint8`` :class:`SegmentLabel` image."""
-        ids = self._raw_segmentation(data, visibility)
+    def _labels_of(self, ids: np.ndarray) -> np.ndarray:
         labels = np.zeros(ids.shape, dtype=np.uint8)
         hit = ids >= 0
         labels[hit] = self._labels[ids[hit]]
         return labels
 
-    def render(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> RenderedFrame:
+    def render_depth(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> np.ndarray:
+        """``(H, W) float32`` metric depth along the optical axis, ``np.inf`` where nothing is hit."""
+        depth = self._raw_depth(data, visibility)
+        depth[self._raw_segmentation(data, visibility) < 0] = np.inf
+        return depth
+
+    def render_segmentation(
+        self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL
+    ) -> np.ndarray:
+        """``(H, W) uint8`` :class:`SegmentLabel` image."""
+        return self._labels_of(self._raw_segmentation(data, visibility))
+
+    def render(
+        self,
+        data: mujoco.MjData | None = None,
+        visibility: Visibility = Visibility.ALL,
+        quality: RenderQuality | None = None,
+    ) -> RenderedFrame:
         """RGB, depth and segmentation of one state."""
-        rgb = self.render_rgb(data, visibility)
-        self._update(data, visibility)
-        self._renderer.enable_depth_rendering()
-        try:
-            depth = self._renderer.render().astype(np.float32)
-        finally:
-            self._renderer.disable_depth_rendering()
+        rgb = self.render_rgb(data, visibility, quality)
+        depth = self._raw_depth(data, visibility)
         ids = self._raw_segmentation(data, visibility)
         depth[ids < 0] = np.inf
-        labels = np.zeros(ids.shape, dtype=np.uint8)
-        hit = ids >= 0
-        labels[hit] = self._labels[ids[hit]]
-        return RenderedFrame(rgb, depth, labels)
+        return RenderedFrame(rgb, depth, self._labels_of(ids))
 
     def render_object_only(self, data: mujoco.MjData | None = None) -> RenderedFrame:
         """The object alone (no robot, floor or stand) through the same camera."""
         return self.render(data, Visibility.OBJECT_ONLY)
 
     def close(self) -> None:
-        self._renderer.close()
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
 
     def __enter__(self) -> SceneRenderer:
         return self
@@ -563,10 +733,13 @@ class SceneRenderer:
         self.close()
 
 
-def render_scene(scene: Scene, visibility: Visibility = Visibility.ALL) -> tuple[RenderedFrame, Camera]:
+def render_scene(
+    scene: Scene, visibility: Visibility = Visibility.ALL, quality: RenderQuality = RenderQuality.FINE
+) -> tuple[RenderedFrame, Camera]:
     """Builds the scene and renders its first frame; returns it with the calibrated camera."""
     model = build_model(scene)
-    with SceneRenderer(model, scene.camera.width, scene.camera.height, scene.camera.name, scene.robot) as renderer:
+    camera = scene.camera
+    with SceneRenderer(model, camera.width, camera.height, camera.name, scene.robot, quality) as renderer:
         return renderer.render(visibility=visibility), renderer.camera()
 
 
@@ -598,7 +771,12 @@ def write_png(path: str | Path, rgb: np.ndarray) -> Path:
     return atomic_write(path, write)
 
 
-def export_scene(scene: Scene, out_dir: str | Path, mesh_assets: MeshAssets = MeshAssets.REFERENCE) -> ExportedScene:
+def export_scene(
+    scene: Scene,
+    out_dir: str | Path,
+    mesh_assets: MeshAssets = MeshAssets.REFERENCE,
+    quality: RenderQuality = RenderQuality.FINE,
+) -> ExportedScene:
     """Writes ``first_frame.png``, ``camera.json`` and ``scene.xml`` into ``out_dir``.
 
     ``scene.xml`` loads with plain ``mujoco.MjModel.from_xml_path``; the object mesh is inline,
@@ -609,7 +787,9 @@ def export_scene(scene: Scene, out_dir: str | Path, mesh_assets: MeshAssets = Me
     out_dir.mkdir(parents=True, exist_ok=True)
     spec = build_spec(scene)
     model = spec.compile()
-    with SceneRenderer(model, scene.camera.width, scene.camera.height, scene.camera.name, scene.robot) as renderer:
+    camera_spec = scene.camera
+    size = (camera_spec.width, camera_spec.height)
+    with SceneRenderer(model, *size, camera_spec.name, scene.robot, quality) as renderer:
         rgb = renderer.render_rgb()
         camera = renderer.camera()
     first_frame = write_png(out_dir / "first_frame.png", rgb)
@@ -660,6 +840,8 @@ __all__ = [
     "SegmentLabel",
     "Visibility",
     "MeshAssets",
+    "RenderQuality",
+    "VisualDetail",
     "RenderedFrame",
     "ExportedScene",
     "SceneRenderer",

@@ -13,6 +13,15 @@ is held at [π, π] while the command is below 0.01 (restarting from [0, π] whe
 Joint targets are ``q_default + 0.25 · action`` (action clipped to ±100), tracked at the physics
 rate by ``τ = kp (q_target − q) − kd q̇`` (kp, kd from the ONNX metadata) through the model's
 motors, clipped to their ``ctrlrange``. The policy runs at 50 Hz, physics at 200 Hz.
+
+Measured on the vendored G1 (``benches/bench_tracking.py``): with the arms raised forward
+(hands ahead of the chest) and the waist pitched 0.2 rad it follows a 2 m straight root path and
+stops without falling in 10/10 seeded trials, mean horizontal root error about 0.09 m (0.27 m
+at most while walking, 0.03 m after stopping). Its limits: the policy was trained with the arms
+at their defaults, so side-stepping degrades with the arms forward, and it falls within ~2 s
+when the arms are stretched far forward (elbows straight, hands ~0.45 m ahead), and within
+3–4 s in the tests' scripted squeeze-and-lift arm motion (with or without the box); use the
+``assisted`` controller for those motions.
 """
 
 from __future__ import annotations
@@ -23,6 +32,7 @@ from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from ..errors import FileFormatError, InvalidInputError
@@ -218,7 +228,7 @@ class PolicyController(SimulatedController):
     upper_body_gain_scale: float = 2.0
     upper_body_gravity: bool = True
     upper_body_observation: UpperBodyObservation = UpperBodyObservation.REAL
-    hold_s: float = 1.5
+    hold_s: float = 2.0
     record_hz: float = 100.0
     stop_on_fall: bool = True
 
@@ -263,8 +273,6 @@ class PolicyController(SimulatedController):
         data.qpos[b.robot_qpos] = start
         data.qvel[:] = 0.0
         # lower the robot onto the floor: its lowest colliding geom touches z = 0
-        import mujoco
-
         mujoco.mj_kinematics(model, data)
         robot_geoms = _robot_collision_geoms(model, b.root_body)
         data.qpos[b.root_qpos[2]] -= lowest_point_height(model, data, robot_geoms) - 0.0005
