@@ -7,13 +7,16 @@
 //!    `ε = min(ε₀, ‖x − P(x − g)‖∞)` of a bound and the gradient pushes it outward;
 //! 2. the damped Gauss–Newton system `(JᵀJ + μ D) δ = −g` is solved over the free coordinates
 //!    (Cholesky; `D` = Marquardt's diagonal of `JᵀJ`, running maximum, clamped to `[1e-6, 1e32]`
-//!    as in Ceres), active coordinates do not move;
+//!    as in Ceres), active coordinates do not move. An optional Tikhonov term
+//!    ([`LeastSquares::regularization`]) enters `JᵀJ`, `g` and the cost analytically. Free coordinates sitting on a bound whose step would point outward are pinned and the
+//!    system re-solved, so the projection does not spoil the step;
 //! 3. the trial point is the projection `P(x + δ)` onto the box; it is accepted when the
 //!    actual cost reduction is a positive fraction of the reduction the linear model predicts
 //!    for the *projected* step, and `μ` is updated with Nielsen's rule.
 //!
-//! Stops on a small projected gradient, a small accepted step or a small relative cost
-//! change (all reported in [`Status`]), the iteration cap, or when the damping runs away
+//! Stops on a small projected gradient, a small accepted step, a small relative cost change
+//! (or a model-predicted reduction below it, so that rounding noise is never chased; all
+//! reported in [`Status`]), the iteration cap, or when the damping runs away
 //! (no descent possible: [`Status::Stalled`]). The iterates never leave the box.
 
 /// A least-squares problem: residual and Jacobian written into caller buffers.
@@ -420,8 +423,9 @@ pub fn solve<P: LeastSquares + ?Sized>(
         trial.copy_from_slice(x);
         for (a, &i) in free.iter().enumerate() {
             trial[i] = (x[i] + delta[a]).max(lower[i]).min(upper[i]);
-        } // Predicted reduction of the linear model for the projected step s = trial − x:
-          // F − ½‖r + J s‖² = −(gᵀs + ½ sᵀ JᵀJ s).
+        }
+        // Predicted reduction of the linear model for the projected step s = trial − x:
+        // F − ½‖r + J s‖² = −(gᵀs + ½ sᵀ JᵀJ s).
         let mut linear = 0.0;
         let mut quadratic = 0.0;
         let mut step_norm_squared = 0.0;
