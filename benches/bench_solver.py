@@ -43,7 +43,7 @@ def median_seconds(function, repeat: int, rounds: int = 7, label: str | None = N
 
 
 def problem(robot: genhoi.Robot):
-    """Reference terminal frame (standing, arms forward) and targets 6 cm forward, 3 cm down,
+    """Reference terminal frame (standing, arms forward and apart) and targets 6 cm forward, 3 cm down,
     turned 0.1 rad about y."""
     qpos = robot.default_qpos()
     qpos[2] = 0.75
@@ -51,6 +51,7 @@ def problem(robot: genhoi.Robot):
     for shoulder, elbow in ((15, 18), (22, 25)):
         qpos[7 + shoulder] = -0.5
         qpos[7 + elbow] = 0.6
+    qpos[7 + 16], qpos[7 + 23] = 0.3, -0.3  # shoulders rolled out: palms ~0.32 m apart
     targets = robot.hand_poses(qpos)
     turn = Rotation.from_euler("y", 0.1).as_matrix()
     for k in range(2):

@@ -52,18 +52,17 @@ fn g1() -> Humanoid {
     .map(|n| format!("{n}_joint"))
     .collect();
     let kinematics = Kinematics::from_urdf_str(URDF, &names).expect("vendored URDF parses");
-    let offset = Isometry3::from_parts(
-        Translation3::new(0.08, 0.0, 0.0),
-        UnitQuaternion::identity(),
-    );
+    // The palm contact frames of `genhoi.robot.g1_spec` (the MJCF *_palm_contact sites).
+    let offset =
+        |y: f64| Isometry3::from_parts(Translation3::new(0.08, y, 0.0), UnitQuaternion::identity());
     let hands = [
         Frame {
             link: kinematics.link_index("left_wrist_yaw_link").expect("link"),
-            link_from_frame: offset,
+            link_from_frame: offset(-0.05),
         },
         Frame {
             link: kinematics.link_index("right_wrist_yaw_link").expect("link"),
-            link_from_frame: offset,
+            link_from_frame: offset(0.05),
         },
     ];
     let reduced = ReducedState {
@@ -84,6 +83,9 @@ fn reference() -> Vec<f64> {
         qpos[7 + shoulder] = -0.5;
         qpos[7 + elbow] = 0.6;
     }
+    // Shoulders rolled out: palms about 0.32 m apart.
+    qpos[7 + 16] = 0.3;
+    qpos[7 + 23] = -0.3;
     qpos
 }
 
