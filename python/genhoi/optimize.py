@@ -44,7 +44,8 @@ class SolveStatus(str, enum.Enum):
     CONVERGED_GRADIENT = "converged_gradient"
     #: an accepted step shorter than ``step_tolerance`` (relative)
     CONVERGED_STEP = "converged_step"
-    #: an accepted step that lowered the cost by less than ``cost_tolerance`` (relative)
+    #: an accepted step lowered the cost by less than ``cost_tolerance`` (relative), or the
+    #: linear model predicts less than that for the next (nearly Gauss–Newton) step
     CONVERGED_COST_CHANGE = "converged_cost_change"
     MAX_ITERATIONS = "max_iterations"
     #: the damping ran away without a descent step
