@@ -10,67 +10,12 @@ use genhoi_core::smoothing::smooth_tail;
 use genhoi_core::terminal::{
     biased_targets, solve_terminal, solve_terminal_unchecked, terminal_bounds, TerminalParams,
 };
-use genhoi_core::{Humanoid, Kinematics, ReducedState};
+use genhoi_core::Humanoid;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::hint::black_box;
 
-const URDF: &str = include_str!("../python/genhoi/assets/unitree_g1/g1_29dof.urdf");
-
 fn g1() -> Humanoid {
-    let names: Vec<String> = [
-        "left_hip_pitch",
-        "left_hip_roll",
-        "left_hip_yaw",
-        "left_knee",
-        "left_ankle_pitch",
-        "left_ankle_roll",
-        "right_hip_pitch",
-        "right_hip_roll",
-        "right_hip_yaw",
-        "right_knee",
-        "right_ankle_pitch",
-        "right_ankle_roll",
-        "waist_yaw",
-        "waist_roll",
-        "waist_pitch",
-        "left_shoulder_pitch",
-        "left_shoulder_roll",
-        "left_shoulder_yaw",
-        "left_elbow",
-        "left_wrist_roll",
-        "left_wrist_pitch",
-        "left_wrist_yaw",
-        "right_shoulder_pitch",
-        "right_shoulder_roll",
-        "right_shoulder_yaw",
-        "right_elbow",
-        "right_wrist_roll",
-        "right_wrist_pitch",
-        "right_wrist_yaw",
-    ]
-    .iter()
-    .map(|n| format!("{n}_joint"))
-    .collect();
-    let kinematics = Kinematics::from_urdf_str(URDF, &names).expect("vendored URDF parses");
-    // The palm contact frames of `genhoi.robot.g1_spec` (the MJCF *_palm_contact sites).
-    let offset =
-        |y: f64| Isometry3::from_parts(Translation3::new(0.08, y, 0.0), UnitQuaternion::identity());
-    let hands = [
-        Frame {
-            link: kinematics.link_index("left_wrist_yaw_link").expect("link"),
-            link_from_frame: offset(-0.05),
-        },
-        Frame {
-            link: kinematics.link_index("right_wrist_yaw_link").expect("link"),
-            link_from_frame: offset(0.05),
-        },
-    ];
-    let reduced = ReducedState {
-        waist_pitch: 14,
-        left_arm: (15..22).collect(),
-        right_arm: (22..29).collect(),
-    };
-    Humanoid::new(kinematics, hands, reduced).expect("G1 humanoid")
+    genhoi_core::g1::humanoid().expect("vendored G1")
 }
 
 /// The reference terminal frame: standing, waist pitched, arms forward and bent.

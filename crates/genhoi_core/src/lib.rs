@@ -14,6 +14,7 @@
 //! joints in model order); Jacobians are world-frame, rows `[linear; angular]`.
 
 pub mod error;
+pub mod g1;
 pub mod ik;
 pub mod kinematics;
 pub mod lm;
