@@ -44,7 +44,8 @@ class SolveStatus(str, enum.Enum):
     CONVERGED_GRADIENT = "converged_gradient"
     #: an accepted step shorter than ``step_tolerance`` (relative)
     CONVERGED_STEP = "converged_step"
-    #: an accepted step that lowered the cost by less than ``cost_tolerance`` (relative)
+    #: an accepted step lowered the cost by less than ``cost_tolerance`` (relative), or the
+    #: linear model predicts less than that for the next (nearly Gauss–Newton) step
     CONVERGED_COST_CHANGE = "converged_cost_change"
     MAX_ITERATIONS = "max_iterations"
     #: the damping ran away without a descent step
@@ -234,16 +235,15 @@ def solve_ik(
         float(options.step_tolerance),
         float(options.cost_tolerance),
     )
-    qpos, state, initial_cost, cost, status, iterations, evaluations, gradient, position_errors, rotation_errors, active = (
-        output
-    )
+    (qpos, state, initial_cost, cost, status, iterations, evaluations, gradient) = output[:8]
+    position_errors, rotation_errors, active = output[8:]
     return IKResult(
         qpos=qpos,
         state=state,
         dofs=names,
         initial_cost=initial_cost,
         cost=cost,
-        status=SolveStatus(status),
+        status=_STATUS[status],
         iterations=iterations,
         evaluations=evaluations,
         projected_gradient=gradient,
@@ -291,7 +291,7 @@ class TerminalParams:
     max_iterations: int = 100
     gradient_tolerance: float = 1e-10
     step_tolerance: float = 1e-12
-    cost_tolerance: float = 1e-14
+    cost_tolerance: float = 1e-12
 
     def replace(self, **changes) -> TerminalParams:
         """A copy with some fields changed."""
@@ -354,22 +354,30 @@ class TerminalResult:
         return self.reach is Reach.REACHED
 
 
+_STATUS = {status.value: status for status in SolveStatus}
+_REACH = {reach.value: reach for reach in Reach}
+
+
 def _terminal_result(robot: Robot, output) -> TerminalResult:
     (qpos, state), (initial, cost, status, iterations, evaluations, gradient), errors, active, reach, targets = output
-    names = robot.spec.reduced_state_names
+    if active:
+        names = robot.spec.reduced_state_names
+        active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
+    else:
+        active_bounds = ()
     return TerminalResult(
         qpos=qpos,
         state=state,
         initial_cost=initial,
         cost=cost,
-        status=SolveStatus(status),
+        status=_STATUS[status],
         iterations=iterations,
         evaluations=evaluations,
         projected_gradient=gradient,
         position_errors=np.array(errors[0]),
         rotation_errors=np.array(errors[1]),
-        active_bounds=tuple(ActiveBound(names[index], side) for index, side in active),
-        reach=Reach(reach),
+        active_bounds=active_bounds,
+        reach=_REACH[reach],
         targets=targets,
     )
 
@@ -479,7 +487,9 @@ class TerminalConstraints:
         object.__setattr__(self, "key_frame", int(self.key_frame))
 
     @classmethod
-    def from_world(cls, world_targets: np.ndarray, world_from_object: np.ndarray, key_frame: int) -> TerminalConstraints:
+    def from_world(
+        cls, world_targets: np.ndarray, world_from_object: np.ndarray, key_frame: int
+    ) -> TerminalConstraints:
         """Constraints from world hand targets ``(2, 4, 4)`` and the object pose ``(4, 4)``."""
         world_from_object = _vector(world_from_object, "world_from_object", (4, 4))
         object_from_world = np.linalg.inv(world_from_object)

@@ -7,13 +7,16 @@
 //!    `ε = min(ε₀, ‖x − P(x − g)‖∞)` of a bound and the gradient pushes it outward;
 //! 2. the damped Gauss–Newton system `(JᵀJ + μ D) δ = −g` is solved over the free coordinates
 //!    (Cholesky; `D` = Marquardt's diagonal of `JᵀJ`, running maximum, clamped to `[1e-6, 1e32]`
-//!    as in Ceres), active coordinates do not move;
+//!    as in Ceres), active coordinates do not move. An optional Tikhonov term
+//!    ([`LeastSquares::regularization`]) enters `JᵀJ`, `g` and the cost analytically. Free coordinates sitting on a bound whose step would point outward are pinned and the
+//!    system re-solved, so the projection does not spoil the step;
 //! 3. the trial point is the projection `P(x + δ)` onto the box; it is accepted when the
 //!    actual cost reduction is a positive fraction of the reduction the linear model predicts
 //!    for the *projected* step, and `μ` is updated with Nielsen's rule.
 //!
-//! Stops on a small projected gradient, a small accepted step or a small relative cost
-//! change (all reported in [`Status`]), the iteration cap, or when the damping runs away
+//! Stops on a small projected gradient, a small accepted step, a small relative cost change
+//! (or a model-predicted reduction below it, so that rounding noise is never chased; all
+//! reported in [`Status`]), the iteration cap, or when the damping runs away
 //! (no descent possible: [`Status::Stalled`]). The iterates never leave the box.
 
 /// A least-squares problem: residual and Jacobian written into caller buffers.
@@ -25,6 +28,12 @@ pub trait LeastSquares {
     /// Residual `r(x)` into `residual` (length `m`) and, when asked, the Jacobian `∂r/∂x`
     /// into `jacobian`, column-major `m × n` (`jacobian[column * m + row]`).
     fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>);
+
+    /// An optional Tikhonov term `½ w ‖x − x_ref‖²` that the solver adds analytically
+    /// (cheaper than `n` extra residual rows): `Some((w, x_ref))`.
+    fn regularization(&self) -> Option<(f64, &[f64])> {
+        None
+    }
 }
 
 /// Which stopping test was met.
@@ -118,6 +127,7 @@ pub struct Workspace {
     free: Vec<usize>,
     delta: Vec<f64>,
     trial: Vec<f64>,
+    reference: Vec<f64>,
 }
 
 impl Workspace {
@@ -195,33 +205,54 @@ fn normal_equations(
     }
 }
 
+/// `½ w ‖x − x_ref‖²`, or 0.
+fn regularization_cost(regularization: Option<(f64, &[f64])>, x: &[f64]) -> f64 {
+    regularization.map_or(0.0, |(w, reference)| {
+        0.5 * w
+            * x.iter()
+                .zip(reference)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+    })
+}
+
+/// Adds the Tikhonov term to `JᵀJ` (`+ w I`) and `Jᵀr` (`+ w (x − x_ref)`).
+fn add_regularization(
+    regularization: Option<(f64, &[f64])>,
+    x: &[f64],
+    n: usize,
+    normal: &mut [f64],
+    gradient: &mut [f64],
+) {
+    if let Some((w, reference)) = regularization {
+        for i in 0..n {
+            normal[i * n + i] += w;
+            gradient[i] += w * (x[i] - reference[i]);
+        }
+    }
+}
+
 /// In-place Cholesky of the `k × k` matrix `a` (row-major, lower triangle used) and solve of
 /// `a x = b` into `b`. False if `a` is not numerically positive definite.
 fn cholesky_solve(a: &mut [f64], b: &mut [f64], k: usize) -> bool {
     for j in 0..k {
-        let mut d = a[j * k + j];
-        for p in 0..j {
-            d -= a[j * k + p] * a[j * k + p];
-        }
+        let row_j = &mut a[j * k..j * k + k];
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         if d <= 0.0 || !d.is_finite() {
             return false;
         }
         let d = d.sqrt();
-        a[j * k + j] = d;
+        row_j[j] = d;
         for i in j + 1..k {
-            let mut s = a[i * k + j];
-            for p in 0..j {
-                s -= a[i * k + p] * a[j * k + p];
-            }
-            a[i * k + j] = s / d;
+            let (upper, lower) = a.split_at_mut(i * k);
+            let row_j = &upper[j * k..j * k + j];
+            let row_i = &mut lower[..k];
+            row_i[j] = (row_i[j] - dot(&row_i[..j], row_j)) / d;
         }
     }
     for i in 0..k {
-        let mut s = b[i];
-        for p in 0..i {
-            s -= a[i * k + p] * b[p];
-        }
-        b[i] = s / a[i * k + i];
+        let row = &a[i * k..i * k + k];
+        b[i] = (b[i] - dot(&row[..i], &b[..i])) / row[i];
     }
     for i in (0..k).rev() {
         let mut s = b[i];
@@ -270,6 +301,15 @@ pub fn solve<P: LeastSquares + ?Sized>(
     let n = problem.parameter_count();
     let m = problem.residual_count();
     workspace.resize(m, n);
+    // Copy the Tikhonov reference: `problem` is borrowed mutably by every evaluation.
+    let weight = match problem.regularization() {
+        Some((w, reference)) if w > 0.0 => {
+            workspace.reference.clear();
+            workspace.reference.extend_from_slice(reference);
+            w
+        }
+        _ => 0.0,
+    };
     let Workspace {
         residual,
         jacobian,
@@ -282,14 +322,17 @@ pub fn solve<P: LeastSquares + ?Sized>(
         free,
         delta,
         trial,
+        reference,
     } = workspace;
+    let regularization = (weight > 0.0).then_some((weight, reference.as_slice()));
 
     project(x, lower, upper);
     problem.evaluate(x, residual, Some(jacobian));
     let mut evaluations = 1;
-    let mut cost = half_squared_norm(residual);
+    let mut cost = half_squared_norm(residual) + regularization_cost(regularization, x);
     let initial_cost = cost;
     normal_equations(jacobian, residual, m, n, normal, gradient);
+    add_regularization(regularization, x, n, normal, gradient);
     for i in 0..n {
         diagonal[i] = diagonal[i]
             .max(normal[i * n + i])
@@ -380,8 +423,9 @@ pub fn solve<P: LeastSquares + ?Sized>(
         trial.copy_from_slice(x);
         for (a, &i) in free.iter().enumerate() {
             trial[i] = (x[i] + delta[a]).max(lower[i]).min(upper[i]);
-        } // Predicted reduction of the linear model for the projected step s = trial − x:
-          // F − ½‖r + J s‖² = −(gᵀs + ½ sᵀ JᵀJ s).
+        }
+        // Predicted reduction of the linear model for the projected step s = trial − x:
+        // F − ½‖r + J s‖² = −(gᵀs + ½ sᵀ JᵀJ s).
         let mut linear = 0.0;
         let mut quadratic = 0.0;
         let mut step_norm_squared = 0.0;
@@ -423,7 +467,8 @@ pub fn solve<P: LeastSquares + ?Sized>(
         }
         problem.evaluate(trial, trial_residual, Some(trial_jacobian));
         evaluations += 1;
-        let trial_cost = half_squared_norm(trial_residual);
+        let trial_cost =
+            half_squared_norm(trial_residual) + regularization_cost(regularization, trial);
         // ½(‖r‖² − ‖r′‖²) = ½ Σ (r − r′)(r + r′): exact differences keep the ratio test
         // meaningful when the reduction is far below the cost's rounding error.
         let actual: f64 = 0.5
@@ -432,6 +477,16 @@ pub fn solve<P: LeastSquares + ?Sized>(
                 .zip(trial_residual.iter())
                 .map(|(a, b)| (a - b) * (a + b))
                 .sum::<f64>();
+        let actual = actual
+            + regularization.map_or(0.0, |(w, reference)| {
+                // ½w Σ ((x − x₀)² − (x′ − x₀)²) = ½w Σ (x − x′)(x + x′ − 2x₀)
+                0.5 * w
+                    * x.iter()
+                        .zip(trial.iter())
+                        .zip(reference)
+                        .map(|((a, b), c)| (a - b) * (a + b - 2.0 * c))
+                        .sum::<f64>()
+            });
         let ratio = actual / predicted;
         if trial_cost.is_finite() && ratio > ACCEPT_RATIO {
             x.copy_from_slice(trial);
@@ -440,6 +495,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
             let previous_cost = cost;
             cost = trial_cost;
             normal_equations(jacobian, residual, m, n, normal, gradient);
+            add_regularization(regularization, x, n, normal, gradient);
             for i in 0..n {
                 diagonal[i] = diagonal[i]
                     .max(normal[i * n + i])
@@ -585,6 +641,91 @@ mod tests {
         assert_eq!(x[1], -1.0);
         // Stopped by the relative cost test: the constant part (8.5) hides the last 1e-19.
         assert!((x[2] - 0.1).abs() < 1e-9, "{summary:?} {x:?}");
+    }
+
+    /// Rosenbrock plus a Tikhonov term, either analytic or as explicit rows.
+    struct Regularized {
+        explicit: bool,
+        reference: [f64; 2],
+    }
+
+    impl LeastSquares for Regularized {
+        fn parameter_count(&self) -> usize {
+            2
+        }
+        fn residual_count(&self) -> usize {
+            if self.explicit {
+                4
+            } else {
+                2
+            }
+        }
+        fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>) {
+            let m = self.residual_count();
+            residual[0] = 10.0 * (x[1] - x[0] * x[0]);
+            residual[1] = 1.0 - x[0];
+            if self.explicit {
+                residual[2] = 0.5 * (x[0] - self.reference[0]);
+                residual[3] = 0.5 * (x[1] - self.reference[1]);
+            }
+            if let Some(j) = jacobian {
+                j.fill(0.0);
+                j[0] = -20.0 * x[0];
+                j[1] = -1.0;
+                j[m] = 10.0;
+                if self.explicit {
+                    j[2] = 0.5;
+                    j[m + 3] = 0.5;
+                }
+            }
+        }
+        fn regularization(&self) -> Option<(f64, &[f64])> {
+            if self.explicit {
+                None
+            } else {
+                Some((0.25, &self.reference))
+            }
+        }
+    }
+
+    #[test]
+    fn analytic_regularization_equals_explicit_rows() {
+        let inf = f64::INFINITY;
+        let (lower, upper) = ([-inf, -inf], [0.8, inf]);
+        let mut results = Vec::new();
+        for explicit in [false, true] {
+            let mut problem = Regularized {
+                explicit,
+                reference: [-0.5, 0.3],
+            };
+            let mut x = [-1.2, 1.0];
+            let summary = solve(
+                &mut problem,
+                &mut x,
+                &lower,
+                &upper,
+                &LmOptions::default(),
+                &mut Workspace::default(),
+            );
+            assert!(summary.status.is_converged(), "{summary:?}");
+            results.push((x, summary.cost, summary.initial_cost));
+        }
+        assert!(
+            (results[0].0[0] - results[1].0[0]).abs() < 1e-8,
+            "{results:?}"
+        );
+        assert!(
+            (results[0].0[1] - results[1].0[1]).abs() < 1e-8,
+            "{results:?}"
+        );
+        assert!(
+            (results[0].1 - results[1].1).abs() < 1e-12 * results[1].1,
+            "{results:?}"
+        );
+        assert!(
+            (results[0].2 - results[1].2).abs() < 1e-12 * results[1].2,
+            "{results:?}"
+        );
     }
 
     #[test]
