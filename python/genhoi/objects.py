@@ -17,8 +17,9 @@ Orientation choices (what the G1 can physically do):
   backrest's outer face, the right hand the seat's -y edge (the asymmetric grasp of the paper).
   3.0 kg.
 - **table** 0.80 × 0.36 × 0.60 m, its long side across the robot (0.80 m along y, 0.36 m deep), on
-  the ground 1.5 m in front; both hands go **under** the near edge of the top, palms up, 0.30 m
-  apart. 4.0 kg.
+  the ground 1.5 m in front; both hands reach **under** the top from its near edge, palms up, 0.32 m
+  apart and just past its centroid (0.245 m in), forearms horizontal under it: the whole table rests
+  on the palms and forearms and comes up level. 4.0 kg.
 - **cylinder** Ø 0.40 × 0.70 m, axis vertical, centroid 0.9 m above the ground on a 0.55 m stand,
   1.5 m in front; the arms **envelope** it, palms on its sides slightly behind its vertical
   midplane. 2.5 kg.
@@ -488,7 +489,10 @@ def _table() -> ObjectModel:
             center = (sx * (depth / 2 - leg / 2), sy * (width / 2 - leg / 2), leg_height / 2)
             parts.append(CollisionShape.box(center, (leg, leg, leg_height)))
     under = height - top_thickness
-    reach_in = 0.06  # palms 6 cm in from the near edge
+    # palms 0.245 m in from the near edge, i.e. 0.065 m *past* the centroid (the top is 0.36 deep): the table
+    # then rests on the palms and, nearer the robot, on the forearms under it, so it does not tip either
+    # way (palms nearer than the centroid only raise the near edge: the far legs stay on the ground)
+    reach_in = 0.245
     return _from_parts(
         "table",
         parts,
@@ -500,11 +504,11 @@ def _table() -> ObjectModel:
         centroid_height=None,
         prompt=_prompt(
             "the small wooden table",
-            "puts both hands under the near edge of the table top, palms up",
+            "reaches with both forearms under the table top, palms up under its middle",
         ),
         regions=[
-            ("left_under_edge", Hand.LEFT, (-depth / 2 + reach_in, 0.15, under), (0, 0, -1), Approach.BELOW),
-            ("right_under_edge", Hand.RIGHT, (-depth / 2 + reach_in, -0.15, under), (0, 0, -1), Approach.BELOW),
+            ("left_under_edge", Hand.LEFT, (-depth / 2 + reach_in, 0.16, under), (0, 0, -1), Approach.BELOW),
+            ("right_under_edge", Hand.RIGHT, (-depth / 2 + reach_in, -0.16, under), (0, 0, -1), Approach.BELOW),
         ],
     )
 

@@ -52,7 +52,8 @@ from .ground_truth import GroundTruth
 from .video_source import VideoSource, register_video_source
 from ._planar import wrap_angle, yaw_of_quat
 from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
-from .grasp_plan import GraspPlan, plan_grasp
+from ..objects import Approach
+from .grasp_plan import GraspPlan, HandTarget, plan_grasp
 
 SOLE_LINKS = ("left_foot_contact_point", "right_foot_contact_point")
 LEG_JOINTS = tuple(
@@ -75,6 +76,20 @@ VIDEO_FILE = "video.mp4"
 #: How far outside the contact surface (m, along its normal) the palms pause before closing in. Wider than
 #: the optimizer's inward bias (0.06 m), so that biased hands still approach from outside the object.
 PREGRASP_CLEARANCE = 0.15
+#: Palms going **under** a surface (``Approach.BELOW``, the table): the pre-grasp is this far behind the contact
+#: (m, along the heading) and ``UNDER_PREGRASP_DROP`` below it, so the palm slides in under the edge from the front
+#: instead of rising through it (the hand's collision capsule has a 0.05 m radius around the palm site) ...
+UNDER_PREGRASP_BACK = 0.10
+UNDER_PREGRASP_DROP = 0.07
+#: ... the forearm is kept horizontal under the surface: the elbow ``UNDER_ELBOW_BACK`` behind the palm and
+#: ``UNDER_ELBOW_DROP`` below the surface (the forearm capsule has a 0.035 m radius; a soft IK target) ...
+UNDER_ELBOW_BACK = 0.25
+UNDER_ELBOW_DROP = 0.06
+#: ... and the robot stops at least this far (m) behind the object's near extent: its walking hands swing at
+#: table-top height, about 0.15 m ahead of the pelvis, and must not hit the edge they then reach under.
+UNDER_MIN_CLEARANCE = 0.27
+#: Stance clearances tried, nearest first (m behind the object's near extent).
+STANCE_CLEARANCES = (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40)
 
 
 @dataclass(frozen=True)
@@ -298,14 +313,50 @@ def _grasp_posture(
         _sole_target(SOLE_LINKS[0], feet[0], 0.0, floor),
         _sole_target(SOLE_LINKS[1], feet[1], 0.0, floor),
     ]
-    first = solve_ik(robot, qpos, targets, dofs, bounds, regularization=2e-3, reference=qpos, max_iterations=80)
+    first = solve_ik(
+        robot, qpos, targets + _under_elbow_targets(grasp, 0.3), dofs, bounds, regularization=2e-3, reference=qpos,
+        max_iterations=80,
+    )  # fmt: skip
     solution = solve_ik(
-        robot, first.qpos, targets, dofs, bounds, regularization=1e-6, reference=qpos, max_iterations=60
-    ).qpos
+        robot, first.qpos, targets + _under_elbow_targets(grasp, 0.02), dofs, bounds, regularization=1e-6,
+        reference=qpos, max_iterations=60,
+    ).qpos  # fmt: skip
     palms = robot.hand_poses(solution)
     error = max(float(np.linalg.norm(palms[i, :3, 3] - grasp.hands[i].point)) for i in range(2))
     penetration = checker.penetration(solution, object_pose) if checker is not None else 0.0
     return solution, error, penetration
+
+
+def _under_elbow_targets(grasp: GraspPlan, weight: float) -> list[IKTarget]:
+    """Soft elbow targets (position ``weight`` per m²) for the palms going **under** a surface
+    (``Approach.BELOW``): the forearm horizontal below it (``UNDER_ELBOW_BACK``/``UNDER_ELBOW_DROP``),
+    so that it does not pass through the top the palm lifts (the collision check skips the forearms)."""
+    targets = []
+    for link, hand in zip(("left_elbow_link", "right_elbow_link"), grasp.hands):
+        if hand.approach is Approach.BELOW:
+            position = hand.point - UNDER_ELBOW_BACK * grasp.forward + UNDER_ELBOW_DROP * hand.normal
+            targets.append(IKTarget(link, np.eye(4), position, None, weight, 0.0))
+    return targets
+
+
+def _pregrasp(hand: HandTarget, forward: np.ndarray) -> np.ndarray:
+    """Where a palm pauses before closing in on its contact (world, m): ``PREGRASP_CLEARANCE`` out along
+    the surface normal and 0.06 m back, or, under a surface, ``UNDER_PREGRASP_BACK`` back and
+    ``UNDER_PREGRASP_DROP`` below (it then slides in under the edge)."""
+    if hand.approach is Approach.BELOW:
+        return hand.point - UNDER_PREGRASP_BACK * forward + UNDER_PREGRASP_DROP * hand.normal
+    return hand.point + PREGRASP_CLEARANCE * hand.normal - 0.06 * forward
+
+
+def _reach_point(hand: HandTarget, origin: np.ndarray, pregrasp: np.ndarray, w: float) -> np.ndarray:
+    """The palm on its way from ``origin`` to the pre-grasp (``w`` from 0 to 1): a straight line, or, for a
+    palm going under a surface, down first (all of the drop by ``w = 0.5``) and forward later (``w²``), so
+    that it passes below the edge."""
+    if hand.approach is not Approach.BELOW:
+        return (1 - w) * origin + w * pregrasp
+    point = origin + w * w * (pregrasp - origin)
+    point[2] = origin[2] + min(1.0, 2.0 * w) * (pregrasp[2] - origin[2])
+    return point
 
 
 def _stance_for(
@@ -376,7 +427,8 @@ def demonstrate(
     start_planar = np.array([start_qpos[0], start_qpos[1], start_yaw])
     drop = grasp.hands[0].point[2] - grasp.hands[1].point[2]  # > 0: the right contact is lower
     shifts = (0.0, -0.06 * np.sign(drop)) if abs(drop) > 0.1 else (0.0,)
-    for clearance in (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40):
+    under = any(hand.approach is Approach.BELOW for hand in grasp.hands)
+    for clearance in [c for c in STANCE_CLEARANCES if not under or c >= UNDER_MIN_CLEARANCE]:
         for shift in shifts:
             goal, feet = _stance_for(grasp, grasp.near_extent + clearance, half_width, shift)
             if np.linalg.norm(goal[:2] - start_planar[:2]) < gait_parameters.still_distance and abs(
@@ -462,10 +514,10 @@ def demonstrate(
                     position = target[:3, 3] + np.array([0.0, 0.0, lift])
                     rotation = target[:3, :3]
                 else:
-                    pregrasp = target[:3, 3] + PREGRASP_CLEARANCE * grasp.hands[hand].normal - 0.06 * grasp.forward
+                    pregrasp = _pregrasp(grasp.hands[hand], grasp.forward)
                     if t < timing.pregrasp_time:
                         w = float(blend(t, timing.reach_start, timing.pregrasp_time))
-                        position = (1 - w) * reach_origin[hand, :3, 3] + w * pregrasp
+                        position = _reach_point(grasp.hands[hand], reach_origin[hand, :3, 3], pregrasp, w)
                         rotation = _lerp_rotation(reach_origin[hand, :3, :3], target[:3, :3], w)
                     else:
                         w = float(blend(t, timing.pregrasp_time, timing.contact_time))
