@@ -11,6 +11,7 @@ import trimesh
 from genhoi.errors import FileFormatError, InvalidInputError, UnknownNameError
 from genhoi.objects import (
     OBJECT_NAMES,
+    Approach,
     Hand,
     MeshRepair,
     ObjectModel,
@@ -64,8 +65,13 @@ def test_contact_regions_lie_on_the_surface_with_outward_normals(model):
     closest, distance, faces = trimesh.proximity.closest_point(model.mesh, points)
     np.testing.assert_array_less(distance, 2e-3)  # 64-gon cylinder vs the true circle: < 0.1 mm
     for region, face in zip(model.contact_regions, faces):
-        assert np.dot(region.normal, model.mesh.face_normals[face]) > 0.97
         assert np.linalg.norm(region.normal) == pytest.approx(1.0)
+        if region.approach is Approach.HOOK:  # on an edge: the normal bisects the faces meeting there
+            assert np.dot(region.normal, model.mesh.face_normals[face]) > 0.7
+            assert not model.mesh.contains([region.point + 0.01 * region.normal])[0]  # outward ...
+            assert model.mesh.contains([region.point - 0.01 * region.normal])[0]  # ... from the solid
+        else:
+            assert np.dot(region.normal, model.mesh.face_normals[face]) > 0.97
     left, right = model.contact_region(Hand.LEFT), model.contact_region(Hand.RIGHT)
     assert left.point[1] > right.point[1]  # the left hand is on the robot's left (+y)
     # reachable: the hands are 0.2–0.5 m apart and between knee and chest height

@@ -13,9 +13,11 @@ Orientation choices (what the G1 can physically do):
   above the ground (the paper's "single-knee" grasp height) on a 0.09 m stand, 1.8 m in front.
   2.0 kg.
 - **chair** 0.37 × 0.37 × 0.85 m (seat 0.45 m high, four legs, backrest) sits on the ground 1.6 m in
-  front, turned so that its backrest is on the robot's **left** (+y): the left hand holds the
-  backrest's outer face, the right hand the seat's -y edge (the asymmetric grasp of the paper).
-  3.0 kg.
+  front, turned so that its backrest is on the robot's **left** (+y): the left hand presses the
+  backrest's outer face high up, the right hand hooks under the seat's lower -y edge (contact normal
+  diagonal, down and out), the asymmetric grasp of the paper: the squeeze between them runs up and
+  in, so it presses the right palm into the edge's underside instead of rolling it over the thin
+  (3 cm) seat. 3.0 kg.
 - **table** 0.80 × 0.36 × 0.60 m, its long side across the robot (0.80 m along y, 0.36 m deep), on
   the ground 1.5 m in front; both hands reach **under** the top from its near edge, palms up, 0.32 m
   apart and just past its centroid (0.245 m in), forearms horizontal under it: the whole table rests
@@ -87,6 +89,7 @@ class Approach(enum.Enum):
     BELOW = "below"  #: palm up under a surface, lifting
     ENVELOPE = "envelope"  #: arm wrapped around, palm on the far side of a round body
     TOP = "top"  #: palm on an upper edge (e.g. a backrest), steadying
+    HOOK = "hook"  #: palm under a lower edge (normal diagonal, down and out), pressed up and in by the squeeze
 
 
 @dataclass(frozen=True)
@@ -195,6 +198,10 @@ class ObjectModel:
         prompt: default text prompt for video generation (paper-appendix style).
         contact_regions: where the two hands go.
         collision: MuJoCo collision shapes, object frame.
+        min_stance_clearance: how far (m) the robot's final stance stays at least behind the object's near
+            extent (0: no limit; the demonstrator tries nearer stances first). Objects on legs set it: in
+            simulation the tracked feet overshoot the last step and the walking hands swing ~0.15 m ahead of
+            the pelvis at table-top height, so a closer stance kicks a leg or hits the top's edge.
     """
 
     name: str
@@ -207,8 +214,11 @@ class ObjectModel:
     prompt: str
     contact_regions: list[ContactRegion]
     collision: list[CollisionShape]
+    min_stance_clearance: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.min_stance_clearance) and self.min_stance_clearance >= 0):
+            raise InvalidInputError(f"min_stance_clearance: must be ≥ 0, got {self.min_stance_clearance}")
         self.default_position = np.asarray(self.default_position, dtype=float).reshape(3)
         if not (np.isfinite(self.mass) and self.mass > 0):
             raise InvalidInputError(f"mass: must be positive, got {self.mass}")
@@ -384,6 +394,7 @@ def _from_parts(
     stand_size: tuple[float, float] = (0.0, 0.0),
     prompt: str,
     regions,
+    min_stance_clearance: float = 0.0,
 ) -> ObjectModel:
     """Builds an object from collision primitives given in a frame with z = 0 at the object's
     bottom: the visual mesh is their union, everything is re-centred at its volume centroid."""
@@ -415,6 +426,7 @@ def _from_parts(
         prompt=prompt,
         contact_regions=contact_regions,
         collision=shapes,
+        min_stance_clearance=min_stance_clearance,
     )
 
 
@@ -470,12 +482,15 @@ def _chair() -> ObjectModel:
         centroid_height=None,
         prompt=_prompt(
             "the wooden chair whose backrest is on its left",
-            "holds the top of the backrest with its left hand and the edge of the seat with its right hand",
+            "presses its left hand on the side of the backrest and hooks its right hand under the edge of the seat",
         ),
         regions=[
-            ("backrest", Hand.LEFT, (0.0, half, seat_top + 0.75 * back_height), (0, 1, 0), Approach.TOP),
-            ("seat_edge", Hand.RIGHT, (0.0, -half, seat_top - seat_thickness / 2), (0, -1, 0), Approach.SIDE),
+            ("backrest", Hand.LEFT, (0.0, half, seat_top + 0.75 * back_height), (0, 1, 0), Approach.SIDE),
+            # the seat's lower -y edge, normal diagonal: the squeeze (towards the higher left hand) pushes the palm
+            # up and in under the edge, a hook that cannot roll over the 3 cm seat edge as a flat press does
+            ("seat_edge", Hand.RIGHT, (0.0, -half, seat_top - seat_thickness), (0, -1, -1), Approach.HOOK),
         ],
+        min_stance_clearance=0.27,
     )
 
 
@@ -510,6 +525,7 @@ def _table() -> ObjectModel:
             ("left_under_edge", Hand.LEFT, (-depth / 2 + reach_in, 0.16, under), (0, 0, -1), Approach.BELOW),
             ("right_under_edge", Hand.RIGHT, (-depth / 2 + reach_in, -0.16, under), (0, 0, -1), Approach.BELOW),
         ],
+        min_stance_clearance=0.27,
     )
 
 

@@ -27,7 +27,7 @@ touch their contact points to ≲ 1 mm at the contact frame; planted soles stay 
 
 Grasps (from :attr:`ObjectModel.contact_regions`, :mod:`genhoi.sources.grasp_plan`): side squeeze
 of the box, the asymmetric chair grasp (backrest + seat edge, with torso roll), palms up under the
-near edge of the table top, arms enveloping the cylinder; a user mesh without regions gets the
+table top past its centroid (forearms horizontal under it, reached from below the edge), arms enveloping the cylinder; a user mesh without regions gets the
 generic side grasp. The palm site is on the contact point, so the G1's curled rubber fingers
 (up to ≈ 5 cm on the palm side) visibly dip into the surface. The synthesis without rendering is :func:`demonstrate`;
 :class:`SimDemonstratorSource` renders it at 30 fps to an MP4 and writes ``ground_truth.json``
@@ -77,18 +77,17 @@ VIDEO_FILE = "video.mp4"
 #: the optimizer's inward bias (0.06 m), so that biased hands still approach from outside the object.
 PREGRASP_CLEARANCE = 0.15
 #: Palms going **under** a surface (``Approach.BELOW``, the table): the pre-grasp is this far behind the contact
-#: (m, along the heading) and ``UNDER_PREGRASP_DROP`` below it, so the palm slides in under the edge from the front
-#: instead of rising through it (the hand's collision capsule has a 0.05 m radius around the palm site) ...
+#: (m, along the heading) and ``UNDER_PREGRASP_DROP`` below it, reached by going down first (:func:`_reach_point`),
+#: so the palm slides in under the edge instead of hitting it (the hand's collision capsule has a 0.05 m radius
+#: around the palm site) ...
 UNDER_PREGRASP_BACK = 0.10
 UNDER_PREGRASP_DROP = 0.07
-#: ... the forearm is kept horizontal under the surface: the elbow ``UNDER_ELBOW_BACK`` behind the palm and
-#: ``UNDER_ELBOW_DROP`` below the surface (the forearm capsule has a 0.035 m radius; a soft IK target) ...
+#: ... and the forearm is kept horizontal under the surface: the elbow ``UNDER_ELBOW_BACK`` behind the palm and
+#: ``UNDER_ELBOW_DROP`` below the surface (the forearm capsule has a 0.035 m radius; a soft IK target).
 UNDER_ELBOW_BACK = 0.25
 UNDER_ELBOW_DROP = 0.06
-#: ... and the robot stops at least this far (m) behind the object's near extent: its walking hands swing at
-#: table-top height, about 0.15 m ahead of the pelvis, and must not hit the edge they then reach under.
-UNDER_MIN_CLEARANCE = 0.27
-#: Stance clearances tried, nearest first (m behind the object's near extent).
+#: Stance clearances tried, nearest first (m behind the object's near extent; those below the object's
+#: ``ObjectModel.min_stance_clearance`` are skipped).
 STANCE_CLEARANCES = (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40)
 
 
@@ -427,8 +426,7 @@ def demonstrate(
     start_planar = np.array([start_qpos[0], start_qpos[1], start_yaw])
     drop = grasp.hands[0].point[2] - grasp.hands[1].point[2]  # > 0: the right contact is lower
     shifts = (0.0, -0.06 * np.sign(drop)) if abs(drop) > 0.1 else (0.0,)
-    under = any(hand.approach is Approach.BELOW for hand in grasp.hands)
-    for clearance in [c for c in STANCE_CLEARANCES if not under or c >= UNDER_MIN_CLEARANCE]:
+    for clearance in [c for c in STANCE_CLEARANCES if c >= scene.object.min_stance_clearance - 1e-9]:
         for shift in shifts:
             goal, feet = _stance_for(grasp, grasp.near_extent + clearance, half_width, shift)
             if np.linalg.norm(goal[:2] - start_planar[:2]) < gait_parameters.still_distance and abs(
