@@ -182,3 +182,13 @@ def test_motion_is_continuous(demonstrations, name):
     assert joint_steps.max() < 0.6  # rad per frame (18 rad/s at 30 fps)
     assert root_steps.max() < 0.06  # m per frame (1.8 m/s)
     assert joint_steps[contact - 4 : contact + 4].max() < 0.1  # the palms settle onto the object
+
+
+@pytest.mark.parametrize("name", ("chair", "table"))
+def test_stance_keeps_the_objects_min_stance_clearance(demonstrations, name):
+    demo = demonstrations[name]
+    clearance = Scene.default(name).object.min_stance_clearance
+    assert clearance > 0  # objects on legs keep the robot back (feet and swinging hands clear of legs and edges)
+    stance = demo.gait.root_planar(demo.timing.walk_end)
+    behind = (demo.grasp.midpoint[:2] - stance[:2]) @ demo.grasp.forward[:2]
+    assert behind >= demo.grasp.near_extent + clearance - 1e-6

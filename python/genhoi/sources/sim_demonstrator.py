@@ -26,9 +26,10 @@ a joint-space blend into the grasp posture so that the motion has no IK branch j
 touch their contact points to ≲ 1 mm at the contact frame; planted soles stay put to ≲ 1 mm.
 
 Grasps (from :attr:`ObjectModel.contact_regions`, :mod:`genhoi.sources.grasp_plan`): side squeeze
-of the box, the asymmetric chair grasp (backrest + seat edge, with torso roll), palms up under the
-table top past its centroid (forearms horizontal under it, reached from below the edge), arms enveloping the cylinder; a user mesh without regions gets the
-generic side grasp. The palm site is on the contact point, so the G1's curled rubber fingers
+of the box, the asymmetric chair grasp (backrest face + a hook under the seat edge, with torso roll),
+palms up under the table top past its centroid (forearms horizontal under it, reached from below the
+edge), arms enveloping the cylinder; a user mesh without regions gets the generic side grasp. Objects on
+legs keep the stance back (:attr:`ObjectModel.min_stance_clearance`). The palm site is on the contact point, so the G1's curled rubber fingers
 (up to ≈ 5 cm on the palm side) visibly dip into the surface. The synthesis without rendering is :func:`demonstrate`;
 :class:`SimDemonstratorSource` renders it at 30 fps to an MP4 and writes ``ground_truth.json``
 (:class:`~genhoi.sources.ground_truth.GroundTruth`) beside it: that file is for emulators and
