@@ -230,3 +230,13 @@ def test_body_stays_out_of_the_object_at_contact(demonstrations, name):
     assert robot_geoms and object_geoms
     distances = [mujoco.mj_geomDistance(model, data, a, b, 0.1, None) for a in robot_geoms for b in object_geoms]
     assert min(distances) > -1e-3
+
+
+@pytest.mark.parametrize("name", ("chair", "table"))
+def test_stance_keeps_the_objects_min_stance_clearance(demonstrations, name):
+    demo = demonstrations[name]
+    clearance = Scene.default(name).object.min_stance_clearance
+    assert clearance > 0  # objects on legs keep the robot back (feet and swinging hands clear of legs and edges)
+    stance = demo.gait.root_planar(demo.timing.walk_end)
+    behind = (demo.grasp.midpoint[:2] - stance[:2]) @ demo.grasp.forward[:2]
+    assert behind >= demo.grasp.near_extent + clearance - 1e-6
