@@ -26,9 +26,10 @@ a joint-space blend into the grasp posture so that the motion has no IK branch j
 touch their contact points to ≲ 1 mm at the contact frame; planted soles stay put to ≲ 1 mm.
 
 Grasps (from :attr:`ObjectModel.contact_regions`, :mod:`genhoi.sources.grasp_plan`): side squeeze
-of the box, the asymmetric chair grasp (backrest + seat edge, with torso roll), palms up under the
-near edge of the table top, arms enveloping the cylinder; a user mesh without regions gets the
-generic side grasp. The palm site is on the contact point, so the G1's curled rubber fingers
+of the box, the asymmetric chair grasp (backrest face + a hook under the seat edge, with torso roll),
+palms up under the table top past its centroid (forearms horizontal under it, reached from below the
+edge), arms enveloping the cylinder; a user mesh without regions gets the generic side grasp. Objects on
+legs keep the stance back (:attr:`ObjectModel.min_stance_clearance`). The palm site is on the contact point, so the G1's curled rubber fingers
 (up to ≈ 5 cm on the palm side) visibly dip into the surface. The synthesis without rendering is :func:`demonstrate`;
 :class:`SimDemonstratorSource` renders it at 30 fps to an MP4 and writes ``ground_truth.json``
 (:class:`~genhoi.sources.ground_truth.GroundTruth`) beside it: that file is for emulators and
@@ -54,7 +55,8 @@ from .ground_truth import GroundTruth
 from .video_source import VideoSource, register_video_source
 from ._planar import wrap_angle, yaw_of_quat
 from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
-from .grasp_plan import GraspPlan, plan_grasp
+from ..objects import Approach
+from .grasp_plan import GraspPlan, HandTarget, plan_grasp
 
 SOLE_LINKS = ("left_foot_contact_point", "right_foot_contact_point")
 LEG_JOINTS = tuple(
@@ -102,6 +104,19 @@ class PostureStyle(Enum):
 
 #: stance half-widths tried for the final footholds (m): the walking width, then knees outside the object
 STANCE_HALF_WIDTHS = (None, 0.2)
+#: Palms going **under** a surface (``Approach.BELOW``, the table): the pre-grasp is this far behind the contact
+#: (m, along the heading) and ``UNDER_PREGRASP_DROP`` below it, reached by going down first (:func:`_reach_point`),
+#: so the palm slides in under the edge instead of hitting it (the hand's collision capsule has a 0.05 m radius
+#: around the palm site) ...
+UNDER_PREGRASP_BACK = 0.10
+UNDER_PREGRASP_DROP = 0.07
+#: ... and the forearm is kept horizontal under the surface: the elbow ``UNDER_ELBOW_BACK`` behind the palm and
+#: ``UNDER_ELBOW_DROP`` below the surface (the forearm capsule has a 0.035 m radius; a soft IK target).
+UNDER_ELBOW_BACK = 0.25
+UNDER_ELBOW_DROP = 0.06
+#: Stance clearances tried, nearest first (m behind the object's near extent; those below the object's
+#: ``ObjectModel.min_stance_clearance`` are skipped).
+STANCE_CLEARANCES = (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40)
 
 
 @dataclass(frozen=True)
@@ -334,14 +349,50 @@ def _grasp_posture(
         _sole_target(SOLE_LINKS[0], feet[0], 0.0, floor),
         _sole_target(SOLE_LINKS[1], feet[1], 0.0, floor),
     ]
-    first = solve_ik(robot, qpos, targets, dofs, bounds, regularization=2e-3, reference=qpos, max_iterations=80)
+    first = solve_ik(
+        robot, qpos, targets + _under_elbow_targets(grasp, 0.3), dofs, bounds, regularization=2e-3, reference=qpos,
+        max_iterations=80,
+    )  # fmt: skip
     solution = solve_ik(
-        robot, first.qpos, targets, dofs, bounds, regularization=1e-6, reference=qpos, max_iterations=60
-    ).qpos
+        robot, first.qpos, targets + _under_elbow_targets(grasp, 0.02), dofs, bounds, regularization=1e-6,
+        reference=qpos, max_iterations=60,
+    ).qpos  # fmt: skip
     palms = robot.hand_poses(solution)
     error = max(float(np.linalg.norm(palms[i, :3, 3] - grasp.hands[i].point)) for i in range(2))
     penetration = checker.penetration(solution, object_pose) if checker is not None else 0.0
     return solution, error, penetration
+
+
+def _under_elbow_targets(grasp: GraspPlan, weight: float) -> list[IKTarget]:
+    """Soft elbow targets (position ``weight`` per m²) for the palms going **under** a surface
+    (``Approach.BELOW``): the forearm horizontal below it (``UNDER_ELBOW_BACK``/``UNDER_ELBOW_DROP``),
+    so that it does not pass through the top the palm lifts (the collision check skips the forearms)."""
+    targets = []
+    for link, hand in zip(("left_elbow_link", "right_elbow_link"), grasp.hands):
+        if hand.approach is Approach.BELOW:
+            position = hand.point - UNDER_ELBOW_BACK * grasp.forward + UNDER_ELBOW_DROP * hand.normal
+            targets.append(IKTarget(link, np.eye(4), position, None, weight, 0.0))
+    return targets
+
+
+def _pregrasp(hand: HandTarget, forward: np.ndarray) -> np.ndarray:
+    """Where a palm pauses before closing in on its contact (world, m): ``PREGRASP_CLEARANCE`` out along
+    the surface normal and 0.06 m back, or, under a surface, ``UNDER_PREGRASP_BACK`` back and
+    ``UNDER_PREGRASP_DROP`` below (it then slides in under the edge)."""
+    if hand.approach is Approach.BELOW:
+        return hand.point - UNDER_PREGRASP_BACK * forward + UNDER_PREGRASP_DROP * hand.normal
+    return hand.point + PREGRASP_CLEARANCE * hand.normal - 0.06 * forward
+
+
+def _reach_point(hand: HandTarget, origin: np.ndarray, pregrasp: np.ndarray, w: float) -> np.ndarray:
+    """The palm on its way from ``origin`` to the pre-grasp (``w`` from 0 to 1): a straight line, or, for a
+    palm going under a surface, down first (all of the drop by ``w = 0.5``) and forward later (``w²``), so
+    that it passes below the edge."""
+    if hand.approach is not Approach.BELOW:
+        return (1 - w) * origin + w * pregrasp
+    point = origin + w * w * (pregrasp - origin)
+    point[2] = origin[2] + min(1.0, 2.0 * w) * (pregrasp[2] - origin[2])
+    return point
 
 
 def _stance_for(
@@ -414,7 +465,7 @@ def demonstrate(
     shifts = (0.0, -0.06 * np.sign(drop)) if abs(drop) > 0.1 else (0.0,)
     # preference order: squat before stoop, then the nearest stance, then the walking width
     candidates = []  # (violation, error, order, goal, feet, qpos)
-    clearances = (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40)
+    clearances = [c for c in STANCE_CLEARANCES if c >= scene.object.min_stance_clearance - 1e-9]
     for order, (style, clearance, width, shift) in enumerate(
         itertools.product(PostureStyle, clearances, STANCE_HALF_WIDTHS, shifts)
     ):
@@ -505,10 +556,10 @@ def demonstrate(
                     position = target[:3, 3] + np.array([0.0, 0.0, lift])
                     rotation = target[:3, :3]
                 else:
-                    pregrasp = target[:3, 3] + PREGRASP_CLEARANCE * grasp.hands[hand].normal - 0.06 * grasp.forward
+                    pregrasp = _pregrasp(grasp.hands[hand], grasp.forward)
                     if t < timing.pregrasp_time:
                         w = float(blend(t, timing.reach_start, timing.pregrasp_time))
-                        position = (1 - w) * reach_origin[hand, :3, 3] + w * pregrasp
+                        position = _reach_point(grasp.hands[hand], reach_origin[hand, :3, 3], pregrasp, w)
                         rotation = _lerp_rotation(reach_origin[hand, :3, :3], target[:3, :3], w)
                     else:
                         w = float(blend(t, timing.pregrasp_time, timing.contact_time))
