@@ -15,7 +15,9 @@ Stages, each a pluggable backend:
 5. **visibility** from the colour inside the hand mask (:func:`genhoi.visibility.hand_visibility`; an empty
    mask is replaced by a disc of ``disc_radius_px`` around the keypoint, see :class:`EmptyMaskPolicy`);
 6. **refine** on the object mesh (:func:`genhoi.contacts.refine_contact`): nearest surface point if the hand
-   is visible, last hit of the camera ray through the coarse point if it is occluded;
+   is visible; if it is occluded, where the camera ray through the keypoint leaves the object — the paper's
+   last hit, or (default, identical on convex objects) the exit of the first solid part it crosses
+   (:class:`OccludedHit`);
 7. **orientation** ``R*`` from the recovered trajectory at the key frame (``robot.hand_poses``), as the paper
    keeps it.
 
@@ -383,7 +385,9 @@ class ExtractionConfig:
             e.g. the robot's own body at azimuths near 180°); its contact is then the object point closest to
             the keypoint's camera ray within ±``ray_search_m`` of the measured distance, each metre away from
             that distance costing ``ray_depth_weight`` metres of gap.
-        occluded_hit: :class:`OccludedHit`.
+        occluded_hit: :class:`OccludedHit`. Default ``FIRST_EXIT``: the same point as the paper's last hit on
+            convex objects (box, cylinder); on the demonstrator's table (hands under the top) the last hit lands
+            on a leg or the far edge (35 cm off) while the first exit is the top's underside (4 cm).
         fit_method: scale/shift estimator of the depth fit.
         min_object_pixels: fewer visible object pixels → :class:`~genhoi.errors.DepthFitError`.
     """
@@ -398,7 +402,7 @@ class ExtractionConfig:
     hand_depth_offset_m: float = 0.03
     snap_radius_px: float = 20.0
     mask_depth_percentile: float = 25.0
-    occluded_hit: OccludedHit = OccludedHit.LAST_HIT
+    occluded_hit: OccludedHit = OccludedHit.FIRST_EXIT
     max_contact_gap_m: float = 0.06
     ray_search_m: float = 0.4
     ray_depth_weight: float = 0.1
