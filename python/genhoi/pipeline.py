@@ -212,7 +212,9 @@ def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video, t
     else:
         depth = get_depth_estimator(config.depth, model_path=config.depth_model)
     if config.keyframe == "offline":
-        selector = get_keyframe_selector("offline", object_mask=twin.object_mask, hand_detector=hands)
+        from .keyframe import OfflineKeyframeSelector
+
+        selector = OfflineKeyframeSelector.from_twin(twin, hands)
     else:
         selector = get_keyframe_selector(config.keyframe)
     return ConstraintExtractor(twin, robot, selector, depth, hands), opened
