@@ -24,7 +24,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .errors import DepthFitError, InvalidInputError, ShapeError, UnknownNameError
+from .backends import build_backend
+from .errors import DepthFitError, InvalidInputError, ShapeError
 from .sim_truth import FrameTruthSource, require_frame_index
 
 IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
@@ -369,12 +370,7 @@ DEPTH_ESTIMATORS: dict[str, str] = {
 
 def get_depth_estimator(name: str, **config) -> DepthEstimator:
     """The depth backend called ``name`` (one of :data:`DEPTH_ESTIMATORS`) built with ``config``."""
-    try:
-        target = DEPTH_ESTIMATORS[name]
-    except KeyError:
-        raise UnknownNameError(f"name: unknown depth estimator '{name}' (known: {sorted(DEPTH_ESTIMATORS)})") from None
-    module_name, class_name = target.split(":")
-    return getattr(import_module(module_name), class_name)(**config)
+    return build_backend(DEPTH_ESTIMATORS, name, "depth estimator", **config)
 
 
 __all__ = [

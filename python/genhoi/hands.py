@@ -22,7 +22,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .errors import HandDetectionError, InvalidInputError, ShapeError, UnknownNameError
+from .backends import build_backend
+from .errors import HandDetectionError, InvalidInputError, ShapeError
 from .sim_truth import FrameTruthSource, require_frame_index
 
 #: Segmentation labels of the hands (genhoi.scene.SegmentLabel LEFT_HAND / RIGHT_HAND).
@@ -315,12 +316,7 @@ HAND_DETECTORS: dict[str, str] = {
 
 def get_hand_detector(name: str, **config) -> HandDetector:
     """The hand-detector backend called ``name`` (one of :data:`HAND_DETECTORS`) built with ``config``."""
-    try:
-        target = HAND_DETECTORS[name]
-    except KeyError:
-        raise UnknownNameError(f"name: unknown hand detector '{name}' (known: {sorted(HAND_DETECTORS)})") from None
-    module_name, class_name = target.split(":")
-    return getattr(import_module(module_name), class_name)(**config)
+    return build_backend(HAND_DETECTORS, name, "hand detector", **config)
 
 
 __all__ = [

@@ -32,7 +32,8 @@ from typing import TYPE_CHECKING, Protocol
 import cv2
 import numpy as np
 
-from .errors import InvalidInputError, KeyframeSelectionError, ShapeError, UnknownNameError
+from .backends import build_backend
+from .errors import InvalidInputError, KeyframeSelectionError, ShapeError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .hands import HandDetector
@@ -560,13 +561,7 @@ KEYFRAME_SELECTORS: dict[str, str] = {
 
 def get_keyframe_selector(name: str, **config) -> KeyframeSelector:
     """The key-frame backend called ``name`` (one of :data:`KEYFRAME_SELECTORS`) built with ``config``."""
-    try:
-        target = KEYFRAME_SELECTORS[name]
-    except KeyError:
-        raise UnknownNameError(f"name: unknown key-frame selector '{name}' (known: {sorted(KEYFRAME_SELECTORS)})") \
-            from None
-    module_name, class_name = target.split(":")
-    return getattr(import_module(module_name), class_name)(**config)
+    return build_backend(KEYFRAME_SELECTORS, name, "key-frame selector", **config)
 
 
 __all__ = [

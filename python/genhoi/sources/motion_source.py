@@ -16,10 +16,9 @@ world frame (robot starting at the origin facing +x unless told otherwise).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from importlib import import_module
 from typing import TYPE_CHECKING
 
-from ..errors import UnknownNameError
+from ..backends import build_backend
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..trajectory import Trajectory
@@ -48,12 +47,7 @@ MOTION_SOURCES: dict[str, str] = {
 def get_motion_source(name: str, **config) -> MotionSource:
     """The motion source backend called ``name`` (one of :data:`MOTION_SOURCES`), constructed
     with ``config`` as keyword arguments."""
-    try:
-        target = MOTION_SOURCES[name]
-    except KeyError:
-        raise UnknownNameError(f"name: unknown motion source '{name}' (known: {sorted(MOTION_SOURCES)})") from None
-    module_name, class_name = target.split(":")
-    return getattr(import_module(module_name), class_name)(**config)
+    return build_backend(MOTION_SOURCES, name, "motion source", **config)
 
 
 __all__ = ["MotionSource", "MOTION_SOURCES", "MOTION_FPS", "get_motion_source"]
