@@ -6,7 +6,7 @@ use genhoi_core::ik::{self, IkSettings, IkTarget};
 use genhoi_core::kinematics::{Dof, Frame};
 use genhoi_core::lm::{LeastSquares, Workspace};
 use genhoi_core::retarget::{retarget, retarget_batch, TerminalConstraints};
-use genhoi_core::smoothing::smooth_tail;
+use genhoi_core::smoothing::{smooth_tail, RootPath};
 use genhoi_core::terminal::{
     biased_targets, solve_terminal, solve_terminal_unchecked, terminal_bounds, TerminalParams,
 };
@@ -123,6 +123,7 @@ fn bench(c: &mut Criterion) {
                 &solution.state,
                 90,
                 &bounds,
+                RootPath::Similarity,
             )
             .expect("smooths")
         })
@@ -148,6 +149,7 @@ fn bench(c: &mut Criterion) {
                 &moved,
                 &params,
                 90,
+                RootPath::Similarity,
             )
             .expect("retargets")
         })
@@ -170,6 +172,7 @@ fn bench(c: &mut Criterion) {
                 &poses,
                 &params,
                 90,
+                RootPath::Similarity,
             )
             .expect("batch")
         })

@@ -302,6 +302,40 @@ def test_smoothing_is_c2_at_the_window_start(robot):
     assert np.max(np.abs(acceleration[start - 1 : start + 1])) <= scale
 
 
+def test_similarity_root_path_rescales_the_walk(robot):
+    """RootPath.SIMILARITY against its closed form: a walk ``p₀ + c_t u`` (monotone progress
+    ``c_t`` that arrives before the key frame) corrected to end at ``p₀ + v`` becomes ``p₀ + c_t v``
+    on every frame; the rest of the state is the appendix blend; the offset blend overshoots."""
+    from genhoi.optimize import RootPath
+
+    rng = np.random.default_rng(13)
+    qpos = raw_trajectory(robot, rng)
+    frames, key = len(qpos), 120
+    progress = np.minimum(np.arange(frames) / 80.0, 1.0) ** 2
+    start, walk = np.array([0.1, 0.2]), np.array([1.9, -0.4])
+    qpos[:, :2] = start + progress[:, None] * walk
+    state = robot.state_from_qpos(qpos[key])
+    corrected = np.array([1.5, -0.1])  # 20 % shorter and turned: the monocular scale error undone
+    state[:2] = start + corrected
+    state[5:] += 0.05
+    optimum = robot.qpos_from_state(qpos[key], state)
+    out = smooth_tail(qpos, key, optimum, 90, root_path=RootPath.SIMILARITY)
+    np.testing.assert_allclose(out[:, :2], start + progress[:, None] * corrected, atol=1e-12)
+    appendix = appendix_formula(robot, qpos, key, optimum, 90)
+    np.testing.assert_allclose(out[:, 2:], appendix[:, 2:], atol=1e-12)
+    along = (out[:, :2] - start) @ corrected / np.linalg.norm(corrected)
+    assert along.max() <= np.linalg.norm(corrected) + 1e-12  # never past the optimum
+    offset = smooth_tail(qpos, key, optimum, 90, root_path=RootPath.OFFSET)
+    assert ((offset[:, :2] - start) @ corrected / np.linalg.norm(corrected)).max() > np.linalg.norm(corrected) + 0.05
+    # a robot that does not walk: the similarity is undefined, the offset blend is used
+    standing = qpos.copy()
+    standing[:, :2] = start
+    np.testing.assert_array_equal(smooth_tail(standing, key, optimum, 90, root_path=RootPath.SIMILARITY),
+                                  smooth_tail(standing, key, optimum, 90, root_path=RootPath.OFFSET))
+    with pytest.raises(ValueError):
+        smooth_tail(qpos, key, optimum, 90, root_path="sideways")
+
+
 def test_smoothing_rejects_bad_input(robot):
     qpos = raw_trajectory(robot, np.random.default_rng(1), frames=20)
     with pytest.raises(genhoi.InvalidInputError):

@@ -146,6 +146,7 @@ def smooth_tail(
     qpos_opt: NDArray[np.float64],
     window: int,
     params: list[float],
+    root_path: str,
 ) -> NDArray[np.float64]: ...
 def retarget(
     robot: Humanoid,
@@ -155,4 +156,5 @@ def retarget(
     world_from_objects: NDArray[np.float64],
     params: list[float],
     window: int,
+    root_path: str,
 ) -> tuple[NDArray[np.float64], list[_TerminalOutput]]: ...

@@ -72,8 +72,11 @@ class BenchConfig:
     executor: str = "local"
     width: int = 640
     height: int = 480
+    root_path: str = "similarity"
 
     def __post_init__(self) -> None:
+        if self.root_path not in ("offset", "similarity"):
+            raise InvalidInputError(f"root_path: 'offset' or 'similarity', got '{self.root_path}'")
         for method in self.methods:
             Method(method)
         if self.trials < 1 or self.table4_trials < 1 or self.workers < 1:
@@ -96,11 +99,12 @@ class Job:
     eval_distances: tuple[float, ...] = ()
     width: int = 640
     height: int = 480
+    root_path: str = "similarity"
 
     @property
     def key(self) -> str:
         extra = f"_az{self.azimuth:g}" if self.table == "azimuth" else ""
-        return f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}"
+        return f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{self.root_path}"
 
 
 def plan(config: BenchConfig) -> list[Job]:
@@ -110,14 +114,15 @@ def plan(config: BenchConfig) -> list[Job]:
         for distance_index, distance in enumerate(config.distances):
             seed = config.seed + 1000 * object_index + distance_index
             jobs.append(Job("table2", name, distance, config.azimuth, seed, config.methods, config.trials,
-                            width=config.width, height=config.height))  # fmt: skip
+                            width=config.width, height=config.height, root_path=config.root_path))  # fmt: skip
         if config.table4:
             jobs.append(Job("table4", name, TABLE4_REFERENCE_DISTANCE, config.azimuth, config.seed + 1000 * object_index
                             + 500, ("raw", "full"), config.table4_trials, tuple(config.table4_distances),
-                            config.width, config.height))  # fmt: skip
+                            config.width, config.height, config.root_path))  # fmt: skip
         for azimuth in config.azimuths:
             jobs.append(Job("azimuth", name, TABLE4_REFERENCE_DISTANCE, azimuth, config.seed + 1000 * object_index + 700,
-                            ("full",), config.trials, width=config.width, height=config.height))  # fmt: skip
+                            ("full",), config.trials, width=config.width, height=config.height,
+                            root_path=config.root_path))  # fmt: skip
     return jobs
 
 
@@ -144,7 +149,7 @@ class TrialRecord:
 def run_job(job: Job) -> list[dict]:
     """Runs one job (picklable: what the local and Ray executors call)."""
     from .metrics import evaluate
-    from .optimize import TerminalConstraints, retarget
+    from .optimize import RootPath, TerminalConstraints, retarget
     from .pipeline import build_scene, extractor_for, optimize_motion, recover_motion, track
     from .robot import Robot
     from .scene import build_model
@@ -191,9 +196,10 @@ def run_job(job: Job) -> list[dict]:
             if job.table == "table4" and method == "full":
                 terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
                                                           constraints.key_frame)  # fmt: skip
-                trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot)
+                trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot,
+                                      root_path=RootPath(job.root_path))  # fmt: skip
             else:
-                trajectory, _ = optimize_motion(robot, motion, constraints, Method(method))
+                trajectory, _ = optimize_motion(robot, motion, constraints, Method(method), RootPath(job.root_path))
             solve_time = time.perf_counter() - clock
             for trial in range(job.trials):
                 clock = time.perf_counter()

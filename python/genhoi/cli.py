@@ -68,6 +68,7 @@ def _run(args: argparse.Namespace) -> int:
         depth_model=args.depth_model, hands_model=args.hands_model, controller=args.controller,
         method=args.method, duration_s=args.duration, width=args.width, height=args.height,
         root_noise_m=args.root_noise, render_rollout=not args.no_rollout_video, prompt=args.prompt,
+        root_path=args.root_path,
     )  # fmt: skip
 
     def progress(message: str) -> None:
@@ -91,7 +92,7 @@ def _bench(args: argparse.Namespace) -> int:
         methods=tuple(m for m in args.methods.split(",") if m), table4=not args.no_table4,
         table4_distances=_floats(args.table4_distances), table4_trials=args.table4_trials,
         azimuths=_floats(args.azimuths) if args.azimuths else (), seed=args.seed, workers=args.workers,
-        executor=args.executor, width=args.width, height=args.height,
+        executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
     )  # fmt: skip
     tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
     print((Path(args.out) / "table2.md").read_text())
@@ -252,6 +253,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--height", type=int, default=480)
     run.add_argument("--root-noise", type=float, default=0.0, help="root-tracking noise σ of the assisted controller (m)")
     run.add_argument("--prompt", help="override the object's default video prompt")
+    run.add_argument("--root-path", choices=("similarity", "offset"), default="similarity",
+                     help="root correction of the tail smoothing: re-scale the walk (default) or the paper's offset blend")
     run.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
     run.add_argument("--fail-on-miss", action="store_true", help="exit 1 when the lift fails")
     run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
@@ -273,6 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--executor", choices=("local", "ray"), default="local")
     bench.add_argument("--width", type=int, default=640)
     bench.add_argument("--height", type=int, default=480)
+    bench.add_argument("--root-path", choices=("similarity", "offset"), default="similarity",
+                       help="root correction of the tail smoothing (offset = the paper's blend)")
     bench.add_argument("--out", default="runs/bench", help="output folder (finished jobs are cached there)")
     bench.set_defaults(handler=_bench)
     demo = sub.add_parser("demo", help="offline demonstrator video: video.mp4 + ground_truth.json + first_frame.png")

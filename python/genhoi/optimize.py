@@ -306,6 +306,22 @@ _DEFAULT_PARAMS = TerminalParams()
 _DEFAULT_PARAMS_CORE = _DEFAULT_PARAMS.as_core()
 
 
+class RootPath(str, enum.Enum):
+    """How the root's horizontal position takes the terminal correction in :func:`smooth_tail`.
+
+    ``OFFSET`` (the paper, Appendix C): the quintic blend ``α_i Δh`` like every other coordinate,
+    over the window only. ``SIMILARITY`` (genhoi's extension for the monocular scale error): the
+    whole raw horizontal path, from frame 0 on, mapped through the 2-D similarity (scale ``k`` and
+    turn ``θ`` about the first frame's position) that takes the raw key-frame position to the
+    optimised one — the walk is re-scaled rather than shifted late, so a reconstruction that
+    overshoots the object no longer walks the robot into it. Height, yaw, waist pitch and arms
+    keep the quintic blend. Falls back to ``OFFSET`` when the raw root moves less than 0.1 m.
+    """
+
+    OFFSET = "offset"
+    SIMILARITY = "similarity"
+
+
 def _params_core(params: TerminalParams | None) -> list[float]:
     return _DEFAULT_PARAMS_CORE if params is None or params is _DEFAULT_PARAMS else params.as_core()
 
@@ -424,6 +440,7 @@ def smooth_tail(
     *,
     robot: Robot | None = None,
     params: TerminalParams | None = None,
+    root_path: RootPath = RootPath.OFFSET,
 ) -> np.ndarray:
     """Quintic tail smoothing (paper Appendix C).
 
@@ -442,6 +459,7 @@ def smooth_tail(
         window: ``K`` (90 = 3 s at 30 fps).
         robot: the model (default: the G1).
         params: the box (default: the paper's).
+        root_path: :class:`RootPath` (default: the paper's offset blend).
 
     Returns:
         ``(T, 36)`` smoothed trajectory.
@@ -458,6 +476,7 @@ def smooth_tail(
         np.ascontiguousarray(qpos_opt, dtype=np.float64),
         int(window),
         _params_core(params),
+        RootPath(root_path).value,
     )
 
 
@@ -508,7 +527,7 @@ class Retargeted:
     terminal: TerminalResult
 
 
-def _retarget(robot, trajectory, key_frame, constraints, object_poses, params, window):
+def _retarget(robot, trajectory, key_frame, constraints, object_poses, params, window, root_path):
     if key_frame is None:
         key_frame = constraints.key_frame
     if int(key_frame) < 0:
@@ -523,6 +542,7 @@ def _retarget(robot, trajectory, key_frame, constraints, object_poses, params, w
         object_poses,
         _params_core(params),
         int(window),
+        RootPath(root_path).value,
     )
     return [
         Retargeted(Trajectory(q, trajectory.fps, trajectory.joint_names), _terminal_result(robot, output))
@@ -539,13 +559,15 @@ def retarget(
     robot: Robot | None = None,
     params: TerminalParams | None = None,
     window: int = 90,
+    root_path: RootPath = RootPath.OFFSET,
 ) -> Trajectory:
     """Re-optimises ``trajectory`` for an object at ``object_pose`` (``world_from_object``,
     4×4): world targets = ``object_pose @ constraints.object_from_hands``, then
     :func:`solve_terminal` at the key frame (``None`` = ``constraints.key_frame``) and
-    :func:`smooth_tail`. See :func:`retarget_with_result` for the solver report."""
+    :func:`smooth_tail` (with ``root_path``). See :func:`retarget_with_result` for the solver report."""
     return retarget_with_result(
-        trajectory, key_frame, constraints, object_pose, robot=robot, params=params, window=window
+        trajectory, key_frame, constraints, object_pose, robot=robot, params=params, window=window,
+        root_path=root_path,
     ).trajectory
 
 
@@ -558,10 +580,12 @@ def retarget_with_result(
     robot: Robot | None = None,
     params: TerminalParams | None = None,
     window: int = 90,
+    root_path: RootPath = RootPath.OFFSET,
 ) -> Retargeted:
     """:func:`retarget`, also returning the :class:`TerminalResult`."""
     pose = _vector(object_pose, "object_pose", (4, 4))[None]
-    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, pose, params, window)[0]
+    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, pose, params, window,
+                     root_path)[0]
 
 
 def retarget_batch(
@@ -573,13 +597,14 @@ def retarget_batch(
     robot: Robot | None = None,
     params: TerminalParams | None = None,
     window: int = 90,
+    root_path: RootPath = RootPath.OFFSET,
 ) -> list[Retargeted]:
     """:func:`retarget_with_result` for ``(P, 4, 4)`` object poses, solved in parallel in the
     core (GIL released); results in input order."""
     poses = np.ascontiguousarray(object_poses, dtype=np.float64)
     if poses.ndim != 3 or poses.shape[1:] != (4, 4):
         raise ShapeError(f"object_poses: expected (P, 4, 4), got {poses.shape}")
-    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, poses, params, window)
+    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, poses, params, window, root_path)
 
 
 __all__ = [
@@ -593,6 +618,7 @@ __all__ = [
     "solve_ik",
     "TerminalParams",
     "TerminalResult",
+    "RootPath",
     "Reach",
     "solve_terminal",
     "smooth_tail",

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InvalidInputError
+from .optimize import RootPath
 from .robot import Robot
 from .trajectory import Trajectory, atomic_write
 
@@ -64,6 +65,8 @@ class RunConfig:
         depth_model, hands_model: ONNX files for the ``onnx`` backends.
         controller: ``assisted`` or ``policy``.
         method: :class:`Method`.
+        root_path: :class:`genhoi.optimize.RootPath` of the tail smoothing — ``similarity``
+            (default: the raw walk re-scaled to end at the optimum) or ``offset`` (the paper's blend).
         duration_s: video length (s).
         width, height: video size (px).
         root_noise_m: σ of the assisted controller's root-tracking noise (m), 0 = exact.
@@ -87,6 +90,7 @@ class RunConfig:
     hands_model: str | None = None
     controller: str = "assisted"
     method: Method = Method.FULL
+    root_path: RootPath = RootPath.SIMILARITY
     duration_s: float = 5.0
     width: int = 640
     height: int = 480
@@ -96,6 +100,10 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         self.method = Method(self.method)
+        try:
+            self.root_path = RootPath(self.root_path)
+        except ValueError:
+            raise InvalidInputError(f"root_path: 'offset' or 'similarity', got '{self.root_path}'") from None
         if self.object_position is not None:
             self.object_position = tuple(float(v) for v in self.object_position)
             if len(self.object_position) != 3:
@@ -117,6 +125,7 @@ class RunConfig:
     def to_dict(self) -> dict:
         record = asdict(self)
         record["method"] = self.method.value
+        record["root_path"] = self.root_path.value
         return record
 
 
@@ -220,9 +229,11 @@ def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video, t
     return ConstraintExtractor(twin, robot, selector, depth, hands), opened
 
 
-def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Method):
-    """Stage 5: the terminal solve + tail smoothing, per method. Returns the trajectory and the
-    solver result (``None`` for ``raw``)."""
+def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Method,
+                    root_path: RootPath = RootPath.SIMILARITY):
+    """Stage 5: the terminal solve + tail smoothing, per method, with ``root_path`` for the root's
+    horizontal correction (``no-smoothing`` always uses the paper's step at the key frame).
+    Returns the trajectory and the solver result (``None`` for ``raw``)."""
     from .optimize import TerminalParams, smooth_tail, solve_terminal
 
     if method is Method.RAW:
@@ -236,7 +247,9 @@ def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Metho
     targets = coarse_poses(constraints) if method is Method.NO_CONTACT_DETECTION else constraints.target_poses()
     result = solve_terminal(robot, motion.qpos[key], targets, params)
     window = 1 if method is Method.NO_SMOOTHING else 90
-    qpos = smooth_tail(motion.qpos, key, result.qpos, window=window, robot=robot, params=params)
+    if method is Method.NO_SMOOTHING:
+        root_path = RootPath.OFFSET
+    qpos = smooth_tail(motion.qpos, key, result.qpos, window=window, robot=robot, params=params, root_path=root_path)
     return Trajectory(qpos, motion.fps, motion.joint_names), result
 
 
@@ -311,7 +324,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         if rendered_truth is not None:
             rendered_truth.close()
     with timer.stage("optimization", progress):
-        optimized, result = optimize_motion(robot, motion, constraints, config.method)
+        optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path)
         if out is not None:
             optimized.save(out / "motion_optimized.npz")
             raw_hands = robot.hand_poses(motion.qpos)[:, :, :3, 3]

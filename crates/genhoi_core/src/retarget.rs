@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use crate::error::{check_finite, Error, Result};
 use crate::lm::Workspace;
 use crate::reduced::Humanoid;
-use crate::smoothing::smooth_tail_unchecked;
+use crate::smoothing::{smooth_tail_unchecked, RootPath};
 use crate::terminal::{
     biased_targets, solve_terminal_unchecked, terminal_bounds, TerminalParams, TerminalResult,
 };
@@ -75,6 +75,7 @@ fn retarget_one(
     world_from_object: &Isometry3<f64>,
     params: &TerminalParams,
     window: usize,
+    root_path: RootPath,
     bounds: &[(f64, f64)],
     workspace: &mut Workspace,
 ) -> Result<Retargeted> {
@@ -86,7 +87,15 @@ fn retarget_one(
     let key = constraints.key_frame;
     let qpos_ref = &qpos_traj[key * width..(key + 1) * width];
     let terminal = solve_terminal_unchecked(humanoid, qpos_ref, &biased, bounds, params, workspace);
-    let qpos = smooth_tail_unchecked(humanoid, qpos_traj, key, &terminal.state, window, bounds);
+    let qpos = smooth_tail_unchecked(
+        humanoid,
+        qpos_traj,
+        key,
+        &terminal.state,
+        window,
+        bounds,
+        root_path,
+    );
     Ok(Retargeted { qpos, terminal })
 }
 
@@ -98,6 +107,7 @@ pub fn retarget(
     world_from_object: &Isometry3<f64>,
     params: &TerminalParams,
     window: usize,
+    root_path: RootPath,
 ) -> Result<Retargeted> {
     check_inputs(humanoid, qpos_traj, constraints)?;
     if window == 0 {
@@ -115,6 +125,7 @@ pub fn retarget(
         world_from_object,
         params,
         window,
+        root_path,
         &bounds,
         &mut Workspace::default(),
     )
@@ -128,6 +139,7 @@ pub fn retarget_batch(
     world_from_objects: &[Isometry3<f64>],
     params: &TerminalParams,
     window: usize,
+    root_path: RootPath,
 ) -> Result<Vec<Retargeted>> {
     check_inputs(humanoid, qpos_traj, constraints)?;
     if window == 0 {
@@ -150,6 +162,7 @@ pub fn retarget_batch(
                 pose,
                 params,
                 window,
+                root_path,
                 &bounds,
                 workspace,
             )
@@ -195,7 +208,16 @@ mod tests {
             Translation3::from(world_from_object.translation.vector + shift),
             UnitQuaternion::identity(),
         );
-        let result = retarget(&robot, &traj, &constraints, &moved, &params, 90).unwrap();
+        let result = retarget(
+            &robot,
+            &traj,
+            &constraints,
+            &moved,
+            &params,
+            90,
+            RootPath::Offset,
+        )
+        .unwrap();
         let new_hands = robot.hand_poses_unchecked(&result.qpos[key * width..(key + 1) * width]);
         for (new, old) in new_hands.iter().zip(&hands) {
             let moved_by = new.translation.vector - old.translation.vector;
@@ -208,6 +230,7 @@ mod tests {
             &[world_from_object, moved],
             &params,
             90,
+            RootPath::Offset,
         )
         .unwrap();
         assert_eq!(batch[1], result);

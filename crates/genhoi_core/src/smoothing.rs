@@ -20,12 +20,71 @@
 //!   roll/pitch and non-reduced joints; frames before the window are copied unchanged.
 //! - As the appendix prescribes, corrected frames are projected onto the box; a raw frame that
 //!   already violates the box is therefore clipped too.
+//!
+//! **Root path** ([`RootPath`]): the appendix adds `α_i Δh` to every coordinate, the root's
+//! horizontal position included ([`RootPath::Offset`], the paper). A monocular reconstruction
+//! gets the walk's *scale* wrong (the error GVHMR leaves and the emulator reproduces), so the
+//! raw walk typically ends its approach well before the key frame at the wrong distance; the
+//! offset blend then carries part of the error into the frames where the robot already stands
+//! at the object, and a walk that overshoots walks the robot into it. [`RootPath::Similarity`]
+//! (genhoi's extension) instead maps the whole horizontal root path through the 2-D similarity
+//! about the first frame's position `p₀` that takes the raw key-frame position to the optimised
+//! one: `p̃_t = p₀ + S (p_t − p₀)`, `S = k R(θ)` with `S (p_N − p₀) = p̃_N − p₀`. The corrected
+//! path is the raw one re-scaled and turned: it starts where the robot stands, keeps the raw
+//! timing, never passes the raw path's own end, and is as smooth as the raw path (it is a linear
+//! map of it). Height, yaw, waist pitch and arms keep the quintic blend. When the raw path moves
+//! less than [`MIN_SIMILARITY_DISPLACEMENT`] the similarity is ill-conditioned and the offset
+//! blend is used.
 
 use nalgebra::UnitQuaternion;
 
 use crate::error::{Error, Result};
 use crate::kinematics::Kinematics;
 use crate::reduced::{wrap_angle, Humanoid, YAW};
+
+/// How the horizontal root position takes the terminal correction (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RootPath {
+    /// The paper's quintic offset blend over the window, like every other coordinate.
+    #[default]
+    Offset,
+    /// The whole raw path mapped through the similarity about frame 0 that ends at the optimum.
+    Similarity,
+}
+
+impl RootPath {
+    /// Parses `"offset"` or `"similarity"`.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "offset" => Ok(RootPath::Offset),
+            "similarity" => Ok(RootPath::Similarity),
+            other => Err(Error::invalid(
+                "root_path",
+                format!("'offset' or 'similarity', got '{other}'"),
+            )),
+        }
+    }
+}
+
+/// Raw horizontal root displacement (m, frame 0 → key frame) below which
+/// [`RootPath::Similarity`] falls back to the offset blend.
+pub const MIN_SIMILARITY_DISPLACEMENT: f64 = 0.1;
+
+/// The 2-D similarity `[[a, −b], [b, a]]` (`a = k cos θ`, `b = k sin θ`) about `origin` that maps
+/// `from` to `to`, or `None` when `from` is within [`MIN_SIMILARITY_DISPLACEMENT`] of `origin`.
+pub fn root_similarity(origin: [f64; 2], from: [f64; 2], to: [f64; 2]) -> Option<(f64, f64)> {
+    let u = [from[0] - origin[0], from[1] - origin[1]];
+    let v = [to[0] - origin[0], to[1] - origin[1]];
+    let norm2 = u[0] * u[0] + u[1] * u[1];
+    if norm2.sqrt() < MIN_SIMILARITY_DISPLACEMENT {
+        return None;
+    }
+    // (a + ib) u = v in complex numbers.
+    Some((
+        (v[0] * u[0] + v[1] * u[1]) / norm2,
+        (v[1] * u[0] - v[0] * u[1]) / norm2,
+    ))
+}
 
 /// The quintic smoothstep `α(s) = 10s³ − 15s⁴ + 6s⁵`.
 pub fn smoothstep(s: f64) -> f64 {
@@ -67,6 +126,7 @@ pub fn smooth_tail(
     state_opt: &[f64],
     window: usize,
     bounds: &[(f64, f64)],
+    root_path: RootPath,
 ) -> Result<Vec<f64>> {
     let width = humanoid.kinematics.qpos_len();
     let n = humanoid.state_len();
@@ -102,7 +162,10 @@ pub fn smooth_tail(
             format!("{}", bounds.len()),
         ));
     }
-    let start = (key_frame + 1).saturating_sub(window);
+    let start = match root_path {
+        RootPath::Offset => (key_frame + 1).saturating_sub(window),
+        RootPath::Similarity => 0,
+    };
     for t in start..frames {
         humanoid.kinematics.check_qpos(
             &format!("qpos_traj[{t}]"),
@@ -110,7 +173,7 @@ pub fn smooth_tail(
         )?;
     }
     Ok(smooth_tail_unchecked(
-        humanoid, qpos_traj, key_frame, state_opt, window, bounds,
+        humanoid, qpos_traj, key_frame, state_opt, window, bounds, root_path,
     ))
 }
 
@@ -122,6 +185,7 @@ pub fn smooth_tail_unchecked(
     state_opt: &[f64],
     window: usize,
     bounds: &[(f64, f64)],
+    root_path: RootPath,
 ) -> Vec<f64> {
     let width = humanoid.kinematics.qpos_len();
     let n = humanoid.state_len();
@@ -135,6 +199,24 @@ pub fn smooth_tail_unchecked(
     let mut delta: Vec<f64> = state_opt.iter().zip(&state).map(|(a, b)| a - b).collect();
     delta[YAW] = wrap_angle(delta[YAW]);
     let start = (key_frame + 1).saturating_sub(window);
+    let key_row = &qpos_traj[key_frame * width..(key_frame + 1) * width];
+    let similarity = match root_path {
+        RootPath::Offset => None,
+        RootPath::Similarity => root_similarity(
+            [qpos_traj[0], qpos_traj[1]],
+            [key_row[0], key_row[1]],
+            [key_row[0] + delta[0], key_row[1] + delta[1]],
+        ),
+    };
+    if let Some((a, b)) = similarity {
+        // The horizontal root path of every frame (the window's frames are rebuilt below).
+        let (x0, y0) = (qpos_traj[0], qpos_traj[1]);
+        for t in 0..start {
+            let (dx, dy) = (qpos_traj[t * width] - x0, qpos_traj[t * width + 1] - y0);
+            out[t * width] = (x0 + a * dx - b * dy).max(bounds[0].0).min(bounds[0].1);
+            out[t * width + 1] = (y0 + b * dx + a * dy).max(bounds[1].0).min(bounds[1].1);
+        }
+    }
     let reduced = &humanoid.reduced;
     for t in start..frames {
         let alpha = blend_weight(t, key_frame, window);
@@ -149,6 +231,11 @@ pub fn smooth_tail_unchecked(
         }
         for (value, d) in state.iter_mut().zip(&delta) {
             *value += alpha * d;
+        }
+        if let Some((a, b)) = similarity {
+            let (dx, dy) = (row[0] - qpos_traj[0], row[1] - qpos_traj[1]);
+            state[0] = qpos_traj[0] + a * dx - b * dy;
+            state[1] = qpos_traj[1] + b * dx + a * dy;
         }
         project_state(&mut state, bounds);
         let target = &mut out[t * width..(t + 1) * width];
@@ -220,7 +307,7 @@ mod tests {
         for v in opt.iter_mut().skip(4) {
             *v += 0.05;
         }
-        let out = smooth_tail(&robot, &traj, key, &opt, 90, &bounds).unwrap();
+        let out = smooth_tail(&robot, &traj, key, &opt, 90, &bounds, RootPath::Offset).unwrap();
         assert_eq!(&out[..31 * width], &traj[..31 * width]);
         let state = robot
             .state_from_qpos(&out[key * width..(key + 1) * width])
@@ -228,5 +315,66 @@ mod tests {
         for (a, b) in state.iter().zip(&opt) {
             assert!((a - b).abs() < 1e-12);
         }
+    }
+
+    /// A straight walk `p_t = p₀ + c_t u` (any monotone progress `c_t`) corrected to end at
+    /// `p₀ + v` must become exactly `p₀ + c_t v` (closed form), on every frame, the walk's
+    /// start included; the other coordinates keep the quintic blend.
+    #[test]
+    fn similarity_rescales_and_turns_a_straight_walk() {
+        let robot = g1();
+        let mut rng = Lcg(9);
+        let width = 36;
+        let frames = 150;
+        let key = 120;
+        let p0 = [0.3, -0.2];
+        let u = [1.9, 0.3];
+        let v = [1.45, 0.05];
+        let progress = |t: usize| -> f64 { (t as f64 / 80.0).min(1.0).powi(2) };
+        let mut traj = Vec::new();
+        for t in 0..frames {
+            let mut q = random_qpos(&robot, &mut rng, 0.2);
+            q[0] = p0[0] + progress(t) * u[0];
+            q[1] = p0[1] + progress(t) * u[1];
+            q[2] = 0.7;
+            q[7 + 14] = 0.2;
+            traj.extend(q);
+        }
+        let bounds = terminal_bounds(&robot, &TerminalParams::default()).unwrap();
+        let mut opt = robot
+            .state_from_qpos(&traj[key * width..(key + 1) * width])
+            .unwrap();
+        opt[0] = p0[0] + v[0];
+        opt[1] = p0[1] + v[1];
+        opt[2] = 0.65;
+        let out = smooth_tail(&robot, &traj, key, &opt, 90, &bounds, RootPath::Similarity).unwrap();
+        for t in 0..frames {
+            let expected = [p0[0] + progress(t) * v[0], p0[1] + progress(t) * v[1]];
+            assert!((out[t * width] - expected[0]).abs() < 1e-12, "x at {t}");
+            assert!((out[t * width + 1] - expected[1]).abs() < 1e-12, "y at {t}");
+            let alpha = blend_weight(t, key, 90);
+            assert!(
+                (out[t * width + 2] - (0.7 - 0.05 * alpha)).abs() < 1e-12,
+                "z at {t}"
+            );
+        }
+        let offset = smooth_tail(&robot, &traj, key, &opt, 90, &bounds, RootPath::Offset).unwrap();
+        // The offset blend leaves frames before the window alone and overshoots the optimum
+        // where the raw walk has already arrived (progress 1 from frame 80 on).
+        assert_eq!(offset[0], traj[0]);
+        assert!(offset[90 * width] > opt[0] + 0.05);
+        assert!(out[90 * width] <= opt[0] + 1e-12);
+    }
+
+    #[test]
+    fn similarity_falls_back_to_the_offset_for_a_standing_robot() {
+        assert_eq!(root_similarity([0.0, 0.0], [0.05, 0.0], [1.0, 0.0]), None);
+        let (a, b) = root_similarity([1.0, 1.0], [2.0, 1.0], [1.0, 3.0]).unwrap();
+        assert!((a - 0.0).abs() < 1e-15 && (b - 2.0).abs() < 1e-15); // k = 2, θ = 90°
+        assert!(RootPath::from_name("sideways").is_err());
+        assert_eq!(
+            RootPath::from_name("similarity").unwrap(),
+            RootPath::Similarity
+        );
     }
 }

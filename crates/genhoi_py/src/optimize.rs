@@ -6,7 +6,7 @@ use genhoi_core::ik::{self, ActiveBound, BoundSide, IkSettings, IkTarget};
 use genhoi_core::kinematics::{Dof, Frame, Kinematics};
 use genhoi_core::lm::{ConvergenceReason, LmOptions, Status};
 use genhoi_core::retarget::{self as retargeting, TerminalConstraints};
-use genhoi_core::smoothing;
+use genhoi_core::smoothing::{self, RootPath};
 use genhoi_core::terminal::{self, check_params, Reach, TerminalParams, TerminalResult};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use numpy::ndarray::{Array1, Array2, Array3, ArrayView2, Axis};
@@ -446,6 +446,7 @@ fn trajectory_data(
 
 /// Tail smoothing of `qpos_traj (T, 36)` toward `qpos_opt (36,)` at `key_frame`.
 #[pyfunction]
+#[allow(clippy::too_many_arguments)]
 pub fn smooth_tail<'py>(
     py: Python<'py>,
     robot: &Humanoid,
@@ -454,8 +455,10 @@ pub fn smooth_tail<'py>(
     qpos_opt: PyReadonlyArray1<'py, f64>,
     window: usize,
     params: Vec<f64>,
+    root_path: &str,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let humanoid = &robot.inner;
+    let root_path = RootPath::from_name(root_path).py()?;
     let width = humanoid.kinematics.qpos_len();
     let params = terminal_params(&params)?;
     let data = trajectory_data("qpos_traj", &qpos_traj, width)?;
@@ -466,7 +469,11 @@ pub fn smooth_tail<'py>(
     let bounds = terminal::terminal_bounds(humanoid, &params).py()?;
     let frames = data.len() / width;
     let out = py
-        .detach(|| smoothing::smooth_tail(humanoid, &data, key_frame, &state_opt, window, &bounds))
+        .detach(|| {
+            smoothing::smooth_tail(
+                humanoid, &data, key_frame, &state_opt, window, &bounds, root_path,
+            )
+        })
         .py()?;
     Ok(Array2::from_shape_vec((frames, width), out)
         .map_err(|e| ShapeError::new_err(e.to_string()))?
@@ -508,8 +515,10 @@ pub fn retarget<'py>(
     world_from_objects: PyReadonlyArray3<'py, f64>,
     params: Vec<f64>,
     window: usize,
+    root_path: &str,
 ) -> PyResult<(Bound<'py, PyArray3<f64>>, Vec<TerminalOutput<'py>>)> {
     let humanoid = &robot.inner;
+    let root_path = RootPath::from_name(root_path).py()?;
     let width = humanoid.kinematics.qpos_len();
     let params = terminal_params(&params)?;
     let data = trajectory_data("qpos_traj", &qpos_traj, width)?;
@@ -533,13 +542,27 @@ pub fn retarget<'py>(
         })
         .collect::<PyResult<_>>()?;
     let results = if poses.len() == 1 {
-        vec![
-            retargeting::retarget(humanoid, &data, &constraints, &poses[0], &params, window)
-                .py()?,
-        ]
+        vec![retargeting::retarget(
+            humanoid,
+            &data,
+            &constraints,
+            &poses[0],
+            &params,
+            window,
+            root_path,
+        )
+        .py()?]
     } else {
         py.detach(|| {
-            retargeting::retarget_batch(humanoid, &data, &constraints, &poses, &params, window)
+            retargeting::retarget_batch(
+                humanoid,
+                &data,
+                &constraints,
+                &poses,
+                &params,
+                window,
+                root_path,
+            )
         })
         .py()?
     };
