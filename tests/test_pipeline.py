@@ -37,9 +37,16 @@ def test_run_writes_the_run_folder(two_runs):
     optimized = genhoi.Trajectory.load(result.out_dir / "motion_optimized.npz")
     raw = genhoi.Trajectory.load(result.out_dir / "motion_raw.npz")
     assert optimized.qpos.shape == raw.qpos.shape
-    # frames before the smoothing window are untouched
+    # frames before the smoothing window are untouched but for the re-scaled walk (RootPath.SIMILARITY, the
+    # default): the horizontal root path is the raw one through the complex ratio (end − start)/(raw end − start)
     key = report["key_frame"]
-    np.testing.assert_array_equal(optimized.qpos[: max(key - 89, 0)], raw.qpos[: max(key - 89, 0)])
+    early = slice(0, max(key - 89, 0))
+    np.testing.assert_array_equal(optimized.qpos[early, 2:], raw.qpos[early, 2:])
+    plane = lambda q: q[..., 0] + 1j * q[..., 1]  # noqa: E731
+    ratio = (plane(optimized.qpos[key]) - plane(raw.qpos[0])) / (plane(raw.qpos[key]) - plane(raw.qpos[0]))
+    expected = plane(raw.qpos[0]) + ratio * (plane(raw.qpos[early]) - plane(raw.qpos[0]))
+    np.testing.assert_allclose(plane(optimized.qpos[early]), expected, atol=1e-9)
+    assert report["config"]["root_path"] == "similarity"
 
 
 def test_same_seed_gives_the_same_report(two_runs):
