@@ -12,8 +12,10 @@ builds the motion kinematically on the digital twin and renders it, so the video
    number of steps adapts to the distance (0.5–3 m: from no step at all to ~8 steps).
 2. **squat / bend and reach**: root height, pelvis pitch and waist pitch/roll go down to a grasp
    posture solved once by multi-frame IK (palms on the contact regions, soles on the final
-   footholds, the robot's collision capsules kept out of the object and its stand); the palms
-   travel to a pre-grasp 12 cm off the surface and then straight onto the contact points.
+   footholds, the robot's collision capsules kept out of the object and its stand: only the palms
+   touch it, and the forearms of palms going under a surface; a forearm that would touch gets its
+   elbow pulled out of the way, as a person reaching around a backrest or under a seat edge does);
+   the palms travel to a pre-grasp 12 cm off the surface and then straight onto the contact points.
 3. **contact** at ``contact_time`` (≈3.2 s of 5 s, randomised ±0.15 s by the seed: inside the
    last 3 s, where the key-frame selector samples every 0.5 s), held still for 0.35 s.
 4. **lift**: the palms rise by ``lift_height`` (0.15–0.20 m, seeded) over 1 s while the robot
@@ -72,8 +74,19 @@ ARM_JOINTS = tuple(
 WAIST_JOINTS = ("waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint")
 BODY_JOINTS = ARM_JOINTS + LEG_JOINTS
 LIFT_DOFS = ("root_z", "root_pitch", *WAIST_JOINTS, *ARM_JOINTS, *LEG_JOINTS)
-#: robot bodies allowed to touch the object (the hands and forearms)
-TOUCHING_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link", "left_elbow_link", "right_elbow_link")
+#: the hands' and the forearms' bodies, [left, right] (the G1's ``elbow_link`` carries the forearm capsule)
+HAND_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link")
+FOREARM_BODIES = ("left_elbow_link", "right_elbow_link")
+#: robot bodies left out of the posture's body collision check (the hands, and the forearms, checked separately)
+TOUCHING_BODIES = HAND_BODIES + FOREARM_BODIES
+#: How close (m) a forearm may come to the object and its stand. Only the palm touches, except for a palm
+#: going under a surface (``Approach.BELOW``, the table): there the forearm is meant to carry it too.
+FOREARM_MARGIN = 0.01
+#: A forearm closer than ``FOREARM_MARGIN`` gets its elbow pulled out of the way (a soft IK target, like a person
+#: who keeps the elbow out to reach around a backrest or under a seat edge): ``CLEAR_ELBOW_BACK`` behind the palm
+#: (along the heading) and ``CLEAR_ELBOW_OUT`` out along the contact normal.
+CLEAR_ELBOW_BACK = 0.22
+CLEAR_ELBOW_OUT = 0.10
 POSITION_TOLERANCE = 1e-3
 #: root height and pitch (rad) range of the grasp and lift postures
 ROOT_HEIGHT_BOUNDS = (0.36, 0.76)
@@ -89,7 +102,8 @@ PREGRASP_CLEARANCE = 0.12
 class CollisionCheck(Enum):
     """Whether the grasp posture search keeps the robot's body out of the object."""
 
-    #: collision capsules other than the hands and forearms stay ≥ 1 cm from the object and stand
+    #: collision capsules other than the hands stay ≥ 1 cm from the object and stand (the forearms too, unless
+    #: their palm goes under a surface)
     AVOID = "avoid"
     IGNORE = "ignore"
 
@@ -261,10 +275,17 @@ def _palm_target(robot: Robot, hand: int, position: np.ndarray, rotation: np.nda
 
 
 class _CollisionChecker:
-    """Penetration of the robot's collision capsules (all but hands and forearms) into the
-    object and its stand, measured with MuJoCo on the scene model."""
+    """Penetration of the robot's collision capsules into the object and its stand, measured with
+    MuJoCo on the scene model: the body's capsules (all but hands and forearms) and, separately, the
+    forearms of the hands in ``checked_forearms`` ([left, right])."""
 
-    def __init__(self, scene, robot: Robot, model: mujoco.MjModel | None = None):
+    def __init__(
+        self,
+        scene,
+        robot: Robot,
+        model: mujoco.MjModel | None = None,
+        checked_forearms: tuple[bool, bool] = (True, True),
+    ):
         from ..scene import OBJECT_BODY, SUPPORT_BODY, build_model, set_object_pose, set_robot_qpos
 
         self._set_robot, self._set_object = set_robot_qpos, set_object_pose
@@ -276,28 +297,44 @@ class _CollisionChecker:
         root = body(robot.spec.root_link)
         touching = {body(name) for name in TOUCHING_BODIES}
         targets = {body(OBJECT_BODY), body(SUPPORT_BODY)} - {-1}
-        robot_geoms, object_geoms = [], []
+        forearms = [body(name) for name, checked in zip(FOREARM_BODIES, checked_forearms) if checked]
+        robot_geoms, forearm_geoms, object_geoms = [], [], []
         for geom in range(model.ngeom):
             owner = int(model.geom_bodyid[geom])
             if model.geom_contype[geom] == 0 and model.geom_conaffinity[geom] == 0:
                 continue
             if int(model.body_rootid[owner]) == root and owner not in touching:
                 robot_geoms.append(geom)
+            elif owner in forearms:
+                forearm_geoms.append(geom)
             elif owner in targets:
                 object_geoms.append(geom)
         self.pairs = [(a, b) for a in robot_geoms for b in object_geoms]
+        self.forearm_pairs = [(a, b) for a in forearm_geoms for b in object_geoms]
 
-    def penetration(self, qpos: np.ndarray, object_pose: np.ndarray, margin: float = 0.01) -> float:
-        """Sum over geom pairs of how much closer than ``margin`` (m) they are (0 = clear)."""
+    def _pose(self, qpos: np.ndarray, object_pose: np.ndarray) -> None:
         self._set_robot(self.model, self.data, qpos, self.robot.spec)
         self._set_object(self.model, self.data, object_pose)
         mujoco.mj_kinematics(self.model, self.data)
+
+    def _sum(self, pairs: list[tuple[int, int]], margin: float) -> float:
         total = 0.0
-        for a, b in self.pairs:
+        for a, b in pairs:
             distance = mujoco.mj_geomDistance(self.model, self.data, a, b, margin, None)
             if distance < margin:
                 total += margin - distance
         return total
+
+    def penetration(self, qpos: np.ndarray, object_pose: np.ndarray, margin: float = 0.01) -> float:
+        """Sum over the body's and the checked forearms' geom pairs of how much closer than ``margin``
+        (m; ``FOREARM_MARGIN`` for the forearms) they are (0 = clear)."""
+        self._pose(qpos, object_pose)
+        return self._sum(self.pairs, margin) + self._sum(self.forearm_pairs, FOREARM_MARGIN)
+
+    def forearm_penetration(self, qpos: np.ndarray, object_pose: np.ndarray) -> float:
+        """The checked forearms' part of :meth:`penetration` (m)."""
+        self._pose(qpos, object_pose)
+        return self._sum(self.forearm_pairs, FOREARM_MARGIN)
 
 
 def _grasp_posture(
@@ -349,14 +386,25 @@ def _grasp_posture(
         _sole_target(SOLE_LINKS[0], feet[0], 0.0, floor),
         _sole_target(SOLE_LINKS[1], feet[1], 0.0, floor),
     ]
-    first = solve_ik(
-        robot, qpos, targets + _under_elbow_targets(grasp, 0.3), dofs, bounds, regularization=2e-3, reference=qpos,
-        max_iterations=80,
-    )  # fmt: skip
-    solution = solve_ik(
-        robot, first.qpos, targets + _under_elbow_targets(grasp, 0.02), dofs, bounds, regularization=1e-6,
-        reference=qpos, max_iterations=60,
-    ).qpos  # fmt: skip
+    def solve(elbow_targets) -> np.ndarray:
+        first = solve_ik(
+            robot, qpos, targets + elbow_targets(grasp, 0.3), dofs, bounds, regularization=2e-3, reference=qpos,
+            max_iterations=80,
+        )  # fmt: skip
+        return solve_ik(
+            robot, first.qpos, targets + elbow_targets(grasp, 0.02), dofs, bounds, regularization=1e-6,
+            reference=qpos, max_iterations=60,
+        ).qpos  # fmt: skip
+
+    solution = solve(_under_elbow_targets)
+    if checker is not None and checker.forearm_penetration(solution, object_pose) > 0.0:
+        # a forearm touches the object (e.g. reaching around a backrest): the elbows go out of the way, then the
+        # palms settle exactly onto their contacts next to that posture
+        solution = solve(lambda plan, weight: _under_elbow_targets(plan, weight) + _clear_elbow_targets(plan, weight))
+        solution = solve_ik(
+            robot, solution, targets + _under_elbow_targets(grasp, 0.02), dofs, bounds, regularization=1e-4,
+            reference=solution, max_iterations=30,
+        ).qpos  # fmt: skip
     palms = robot.hand_poses(solution)
     error = max(float(np.linalg.norm(palms[i, :3, 3] - grasp.hands[i].point)) for i in range(2))
     penetration = checker.penetration(solution, object_pose) if checker is not None else 0.0
@@ -371,6 +419,18 @@ def _under_elbow_targets(grasp: GraspPlan, weight: float) -> list[IKTarget]:
     for link, hand in zip(("left_elbow_link", "right_elbow_link"), grasp.hands):
         if hand.approach is Approach.BELOW:
             position = hand.point - UNDER_ELBOW_BACK * grasp.forward + UNDER_ELBOW_DROP * hand.normal
+            targets.append(IKTarget(link, np.eye(4), position, None, weight, 0.0))
+    return targets
+
+
+def _clear_elbow_targets(grasp: GraspPlan, weight: float) -> list[IKTarget]:
+    """Soft elbow targets (position ``weight`` per m²) that keep the forearms of the palms *not* going under a
+    surface off the object: the elbow ``CLEAR_ELBOW_BACK`` behind the palm and ``CLEAR_ELBOW_OUT`` out along the
+    contact normal, so that the forearm leaves the surface at an angle instead of lying along (or through) it."""
+    targets = []
+    for link, hand in zip(FOREARM_BODIES, grasp.hands):
+        if hand.approach is not Approach.BELOW:
+            position = hand.point - CLEAR_ELBOW_BACK * grasp.forward + CLEAR_ELBOW_OUT * hand.normal
             targets.append(IKTarget(link, np.eye(4), position, None, weight, 0.0))
     return targets
 
@@ -435,8 +495,9 @@ def demonstrate(
         robot: kinematics (default: built from ``scene.robot``).
         gait_parameters: shape of the walk.
         collisions: :attr:`CollisionCheck.AVOID` keeps the grasp posture's collision capsules
-            (all but the hands and forearms) ≥ 1 cm from the object and its stand (MuJoCo's
-            ``mj_geomDistance`` on the scene model).
+            (all but the hands, and the forearms of palms going under a surface) ≥ 1 cm from the
+            object and its stand (MuJoCo's ``mj_geomDistance`` on the scene model), pulling the
+            elbows out of the way when a forearm would touch.
         model: the compiled scene model (``build_model(scene)``), to avoid compiling it again.
     """
     if not (np.isfinite(fps) and fps > 0):
@@ -457,7 +518,12 @@ def demonstrate(
 
     object_pose = np.asarray(scene.object_pose, dtype=float)
     grasp = plan_grasp(scene.object, object_pose, start_qpos[:2])
-    checker = _CollisionChecker(scene, robot, model) if CollisionCheck(collisions) is CollisionCheck.AVOID else None
+    checked_forearms = (grasp.hands[0].approach is not Approach.BELOW, grasp.hands[1].approach is not Approach.BELOW)
+    checker = (
+        _CollisionChecker(scene, robot, model, checked_forearms)
+        if CollisionCheck(collisions) is CollisionCheck.AVOID
+        else None
+    )
 
     # -- the grasp posture: nearest collision-free stance that reaches -----------------------
     start_planar = np.array([start_qpos[0], start_qpos[1], start_yaw])
