@@ -240,3 +240,31 @@ def test_stance_keeps_the_objects_min_stance_clearance(demonstrations, name):
     stance = demo.gait.root_planar(demo.timing.walk_end)
     behind = (demo.grasp.midpoint[:2] - stance[:2]) @ demo.grasp.forward[:2]
     assert behind >= demo.grasp.near_extent + clearance - 1e-6
+
+
+@pytest.mark.parametrize("distance", (1.0, 1.5, 2.0))
+def test_chair_forearms_stay_clear_of_the_chair(distance):
+    """The chair is held by the palms only (one hooked under the seat, one on the backrest): MuJoCo's distances
+    from the forearm capsules (the MJCF geoms ``*_elbow_yaw_collision``) to the chair's collision geoms stay
+    ≥ 5 mm in every frame of the walk and reach and at contact — no forearm over the backrest or into the seat."""
+    import mujoco
+
+    from genhoi.scene import build_model, set_object_pose, set_robot_qpos
+
+    model_object = Scene.default("chair").object
+    scene = Scene(model_object, model_object.default_pose(distance))
+    demo = demonstrate(scene, DURATION, 30.0, seed=1000 + int(round((distance - 1.0) / 0.25)))
+    model = build_model(scene)
+    data = mujoco.MjData(model)
+    geom = lambda name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)  # noqa: E731
+    forearms = [geom("left_elbow_yaw_collision"), geom("right_elbow_yaw_collision")]
+    chair_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    chair = [g for g in range(model.ngeom) if model.geom_bodyid[g] == chair_body and model.geom_contype[g]]
+    assert min(forearms) >= 0 and len(chair) >= 6  # seat, four legs, backrest
+    closest = np.inf
+    for frame in range(demo.contact_frame + 1):
+        set_robot_qpos(model, data, demo.trajectory.qpos[frame])
+        set_object_pose(model, data, demo.object_poses[frame])
+        mujoco.mj_kinematics(model, data)
+        closest = min(closest, *(mujoco.mj_geomDistance(model, data, a, b, 0.1, None) for a in forearms for b in chair))
+    assert closest >= 0.005
