@@ -9,11 +9,11 @@ import pytest
 import trimesh
 
 from genhoi import Robot
-from genhoi.objects import Hand, ObjectModel
+from genhoi.objects import Approach, Hand, ObjectModel
 from genhoi.scene import Scene
 from genhoi.sources.gait import LEFT, GaitParameters, plan_gait
 from genhoi.sources.ground_truth import GroundTruth
-from genhoi.sources.sim_demonstrator import SOLE_LINKS, demonstrate
+from genhoi.sources.sim_demonstrator import HOOK_PRESS, HOOK_PRESS_TIME, SOLE_LINKS, demonstrate
 
 ROBOT = Robot.g1()
 OBJECTS = ("box", "chair", "table", "cylinder")
@@ -55,17 +55,31 @@ def test_timing_hold_and_rigid_lift(demonstrations, name):
     assert demo.contact_time == pytest.approx(demo.contact_frame / 30.0)
     palms = ROBOT.hand_poses(demo.trajectory.qpos)
     contact = demo.contact_frame
-    # still for a few frames at contact
+    normals = demo.contact_normals_object  # (2, 3) outward, object frame (= world before the lift)
+    hooked = [hand.approach is Approach.HOOK for hand in demo.grasp.hands]
+    pressed = contact + int(np.ceil(HOOK_PRESS_TIME * 30.0))  # the hooked palm is fully pressed in from here on
+    # still for a few frames at contact (a palm hooked under an edge only pulls up into it, along the normal)
     hold = palms[contact : contact + 6, :, :3, 3] - palms[contact, :, :3, 3]
+    for hand in range(2):
+        depth = hold[:, hand] @ -normals[hand]
+        if hooked[hand]:
+            assert np.all(depth > -1e-3) and np.all(depth < HOOK_PRESS + 1e-3)
+            hold[:, hand] -= depth[:, None] * -normals[hand]
     assert np.max(np.linalg.norm(hold, axis=-1)) < 1e-3
     # before contact the palms are off the contact points
     assert np.min(np.linalg.norm(palms[contact - 6, :, :3, 3] - demo.contact_points, axis=-1)) > 0.01
-    # after contact the object follows the hands rigidly
+    # after contact the object follows the hands rigidly (but for the hooked palm's press)
     for frame in range(contact, count):
         for hand in range(2):
             relative = np.linalg.inv(demo.object_poses[frame]) @ palms[frame, hand]
             initial = np.linalg.inv(demo.object_poses[contact]) @ palms[contact, hand]
-            assert np.linalg.norm(relative[:3, 3] - initial[:3, 3]) < 0.01
+            offset = relative[:3, 3] - initial[:3, 3]
+            if hooked[hand]:
+                depth = offset @ -normals[hand]
+                if frame >= pressed:
+                    assert depth == pytest.approx(HOOK_PRESS, abs=2e-3)
+                offset = offset - depth * -normals[hand]
+            assert np.linalg.norm(offset) < 0.01
     lifted = demo.object_poses[-1, 2, 3] - demo.object_poses[0, 2, 3]
     assert 0.15 - 1e-9 <= lifted <= 0.20 + 1e-9
     np.testing.assert_allclose(demo.object_poses[: contact + 1], demo.object_poses[0][None].repeat(contact + 1, 0))

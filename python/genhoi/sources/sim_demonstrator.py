@@ -17,7 +17,8 @@ builds the motion kinematically on the digital twin and renders it, so the video
    elbow pulled out of the way, as a person reaching around a backrest or under a seat edge does);
    the palms travel to a pre-grasp 12 cm off the surface and then straight onto the contact points.
 3. **contact** at ``contact_time`` (≈3.2 s of 5 s, randomised ±0.15 s by the seed: inside the
-   last 3 s, where the key-frame selector samples every 0.5 s), held still for 0.35 s.
+   last 3 s, where the key-frame selector samples every 0.5 s), held still for 0.35 s (a palm
+   hooked under an edge pulls up against it meanwhile: ``HOOK_PRESS``).
 4. **lift**: the palms rise by ``lift_height`` (0.15–0.20 m, seeded) over 1 s while the robot
    straightens its legs; the object follows the hands rigidly. The rest of the video holds it.
 
@@ -128,6 +129,13 @@ UNDER_PREGRASP_DROP = 0.07
 #: ``UNDER_ELBOW_DROP`` below the surface (the forearm capsule has a 0.035 m radius; a soft IK target).
 UNDER_ELBOW_BACK = 0.25
 UNDER_ELBOW_DROP = 0.06
+#: A palm hooked under an edge (``Approach.HOOK``, the chair's seat) presses up and in once it touches: its target
+#: goes ``HOOK_PRESS`` m into the edge along the contact normal within ``HOOK_PRESS_TIME`` s and stays there through
+#: the lift. A person pulls the hand up against the edge; the sim's position-controlled hand grips by the same small
+#: interpenetration (cf. the optimizer's inward bias of 0.06 m), so that a couple of centimetres of root drift
+#: outward do not slip it off the edge. The contact frame itself has the palm on the surface.
+HOOK_PRESS = 0.02
+HOOK_PRESS_TIME = 0.25
 #: Stance clearances tried, nearest first (m behind the object's near extent; those below the object's
 #: ``ObjectModel.min_stance_clearance`` are skipped).
 STANCE_CLEARANCES = (0.10, 0.14, 0.18, 0.22, 0.27, 0.33, 0.40)
@@ -578,8 +586,9 @@ def demonstrate(
     waist_columns = [7 + robot.joint_names.index(j) for j in WAIST_JOINTS]
     arm_columns = [7 + robot.joint_names.index(j) for j in ARM_JOINTS]
     knee_columns = [7 + robot.joint_names.index(f"{side}_knee_joint") for side in ("left", "right")]
+    pressing = any(_press_depth(hand, np.inf, 0.0) > 0.0 for hand in grasp.hands)
     for frame, t in enumerate(times):
-        if frame >= contact_frame and t < timing.lift_start:
+        if frame >= contact_frame and t < timing.lift_start and not pressing:
             qpos_all[frame] = grasp_qpos
             previous = grasp_qpos.copy()
             continue
@@ -618,8 +627,9 @@ def demonstrate(
                 reach_arms = previous[arm_columns].copy()
             for hand in range(2):
                 target = contact_poses[hand]
-                if t >= timing.contact_time:  # lifting
-                    position = target[:3, 3] + np.array([0.0, 0.0, lift])
+                if t >= timing.contact_time:  # holding (a hooked palm presses into its edge) and lifting
+                    press = _press_depth(grasp.hands[hand], t, timing.contact_time)
+                    position = target[:3, 3] - press * grasp.hands[hand].normal + np.array([0.0, 0.0, lift])
                     rotation = target[:3, :3]
                 else:
                     pregrasp = _pregrasp(grasp.hands[hand], grasp.forward)
@@ -632,7 +642,7 @@ def demonstrate(
                         position = (1 - w) * pregrasp + w * target[:3, 3]
                         rotation = target[:3, :3]
                 targets.append(_palm_target(robot, hand, position, rotation))
-            if t >= timing.lift_start:  # the torso may give a little to keep the palms on the object
+            if t >= timing.contact_time:  # the torso may give a little to keep the palms on the object
                 qpos = solve_ik(
                     robot, qpos, targets, LIFT_DOFS, lift_bounds, regularization=1e-3, reference=qpos, max_iterations=25
                 ).qpos
@@ -663,6 +673,14 @@ def demonstrate(
         seed=int(seed),
         hand_errors=hand_errors,
     )
+
+
+def _press_depth(hand: HandTarget, t: float, contact_time: float) -> float:
+    """How far (m) a palm's target is inside its contact surface at time ``t`` (s): 0 until ``contact_time``,
+    then, for a palm hooked under an edge (``Approach.HOOK``), ``HOOK_PRESS`` within ``HOOK_PRESS_TIME``."""
+    if hand.approach is not Approach.HOOK:
+        return 0.0
+    return HOOK_PRESS * float(blend(t, contact_time, contact_time + HOOK_PRESS_TIME))
 
 
 def _unlock_knees(qpos: np.ndarray, knee_columns: list[int], minimum: float = 0.15) -> None:
