@@ -260,7 +260,9 @@ def test_stance_keeps_the_objects_min_stance_clearance(demonstrations, name):
 def test_chair_forearms_stay_clear_of_the_chair(distance):
     """The chair is held by the palms only (one hooked under the seat, one on the backrest): MuJoCo's distances
     from the forearm capsules (the MJCF geoms ``*_elbow_yaw_collision``) to the chair's collision geoms stay
-    ≥ 5 mm in every frame of the walk and reach and at contact — no forearm over the backrest or into the seat."""
+    ≥ 5 mm in every frame of the walk and reach and at contact — no forearm over the backrest or into the seat —
+    and no vertex of the wrist links' visual meshes (the forearm beyond the capsule, which has no collision geom)
+    is inside one of the chair's boxes."""
     import mujoco
 
     from genhoi.scene import build_model, set_object_pose, set_robot_qpos
@@ -275,10 +277,26 @@ def test_chair_forearms_stay_clear_of_the_chair(distance):
     chair_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
     chair = [g for g in range(model.ngeom) if model.geom_bodyid[g] == chair_body and model.geom_contype[g]]
     assert min(forearms) >= 0 and len(chair) >= 6  # seat, four legs, backrest
-    closest = np.inf
+    assert all(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX for g in chair)
+    wrist_bodies = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{side}_wrist_{part}_link")
+                    for side in ("left", "right") for part in ("roll", "pitch")}  # fmt: skip
+    is_mesh = model.geom_type == mujoco.mjtGeom.mjGEOM_MESH
+    wrist_meshes = [g for g in range(model.ngeom) if model.geom_bodyid[g] in wrist_bodies and is_mesh[g]]
+    assert len(wrist_meshes) >= 4
+    closest, deepest = np.inf, -np.inf
     for frame in range(demo.contact_frame + 1):
         set_robot_qpos(model, data, demo.trajectory.qpos[frame])
         set_object_pose(model, data, demo.object_poses[frame])
         mujoco.mj_kinematics(model, data)
         closest = min(closest, *(mujoco.mj_geomDistance(model, data, a, b, 0.1, None) for a in forearms for b in chair))
+        for mesh_geom in wrist_meshes:
+            mesh = model.geom_dataid[mesh_geom]
+            start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+            world = model.mesh_vert[start : start + count] @ data.geom_xmat[mesh_geom].reshape(3, 3).T
+            world += data.geom_xpos[mesh_geom]
+            for box in chair:
+                local = (world - data.geom_xpos[box]) @ data.geom_xmat[box].reshape(3, 3)
+                # > 0 for a vertex inside the box: how far inside its nearest face
+                deepest = max(deepest, float(np.max(np.min(model.geom_size[box] - np.abs(local), axis=1))))
     assert closest >= 0.005
+    assert deepest < 0.0
