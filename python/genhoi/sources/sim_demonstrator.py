@@ -394,6 +394,7 @@ def _grasp_posture(
         _sole_target(SOLE_LINKS[0], feet[0], 0.0, floor),
         _sole_target(SOLE_LINKS[1], feet[1], 0.0, floor),
     ]
+
     def solve(elbow_targets) -> np.ndarray:
         first = solve_ik(
             robot, qpos, targets + elbow_targets(grasp, 0.3), dofs, bounds, regularization=2e-3, reference=qpos,
@@ -586,7 +587,7 @@ def demonstrate(
     waist_columns = [7 + robot.joint_names.index(j) for j in WAIST_JOINTS]
     arm_columns = [7 + robot.joint_names.index(j) for j in ARM_JOINTS]
     knee_columns = [7 + robot.joint_names.index(f"{side}_knee_joint") for side in ("left", "right")]
-    pressing = any(_press_depth(hand, np.inf, 0.0) > 0.0 for hand in grasp.hands)
+    pressing = any(hand.approach is Approach.HOOK for hand in grasp.hands)  # then the hold is solved per frame
     for frame, t in enumerate(times):
         if frame >= contact_frame and t < timing.lift_start and not pressing:
             qpos_all[frame] = grasp_qpos
