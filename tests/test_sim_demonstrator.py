@@ -9,11 +9,11 @@ import pytest
 import trimesh
 
 from genhoi import Robot
-from genhoi.objects import Hand, ObjectModel
+from genhoi.objects import Approach, Hand, ObjectModel
 from genhoi.scene import Scene
 from genhoi.sources.gait import LEFT, GaitParameters, plan_gait
 from genhoi.sources.ground_truth import GroundTruth
-from genhoi.sources.sim_demonstrator import SOLE_LINKS, demonstrate
+from genhoi.sources.sim_demonstrator import HOOK_PRESS, HOOK_PRESS_TIME, SOLE_LINKS, demonstrate
 
 ROBOT = Robot.g1()
 OBJECTS = ("box", "chair", "table", "cylinder")
@@ -55,17 +55,31 @@ def test_timing_hold_and_rigid_lift(demonstrations, name):
     assert demo.contact_time == pytest.approx(demo.contact_frame / 30.0)
     palms = ROBOT.hand_poses(demo.trajectory.qpos)
     contact = demo.contact_frame
-    # still for a few frames at contact
+    normals = demo.contact_normals_object  # (2, 3) outward, object frame (= world before the lift)
+    hooked = [hand.approach is Approach.HOOK for hand in demo.grasp.hands]
+    pressed = contact + int(np.ceil(HOOK_PRESS_TIME * 30.0))  # the hooked palm is fully pressed in from here on
+    # still for a few frames at contact (a palm hooked under an edge only pulls up into it, along the normal)
     hold = palms[contact : contact + 6, :, :3, 3] - palms[contact, :, :3, 3]
+    for hand in range(2):
+        depth = hold[:, hand] @ -normals[hand]
+        if hooked[hand]:
+            assert np.all(depth > -1e-3) and np.all(depth < HOOK_PRESS + 1e-3)
+            hold[:, hand] -= depth[:, None] * -normals[hand]
     assert np.max(np.linalg.norm(hold, axis=-1)) < 1e-3
     # before contact the palms are off the contact points
     assert np.min(np.linalg.norm(palms[contact - 6, :, :3, 3] - demo.contact_points, axis=-1)) > 0.01
-    # after contact the object follows the hands rigidly
+    # after contact the object follows the hands rigidly (but for the hooked palm's press)
     for frame in range(contact, count):
         for hand in range(2):
             relative = np.linalg.inv(demo.object_poses[frame]) @ palms[frame, hand]
             initial = np.linalg.inv(demo.object_poses[contact]) @ palms[contact, hand]
-            assert np.linalg.norm(relative[:3, 3] - initial[:3, 3]) < 0.01
+            offset = relative[:3, 3] - initial[:3, 3]
+            if hooked[hand]:
+                depth = offset @ -normals[hand]
+                if frame >= pressed:
+                    assert depth == pytest.approx(HOOK_PRESS, abs=2e-3)
+                offset = offset - depth * -normals[hand]
+            assert np.linalg.norm(offset) < 0.01
     lifted = demo.object_poses[-1, 2, 3] - demo.object_poses[0, 2, 3]
     assert 0.15 - 1e-9 <= lifted <= 0.20 + 1e-9
     np.testing.assert_allclose(demo.object_poses[: contact + 1], demo.object_poses[0][None].repeat(contact + 1, 0))
@@ -240,3 +254,49 @@ def test_stance_keeps_the_objects_min_stance_clearance(demonstrations, name):
     stance = demo.gait.root_planar(demo.timing.walk_end)
     behind = (demo.grasp.midpoint[:2] - stance[:2]) @ demo.grasp.forward[:2]
     assert behind >= demo.grasp.near_extent + clearance - 1e-6
+
+
+@pytest.mark.parametrize("distance", (1.0, 1.5, 2.0))
+def test_chair_forearms_stay_clear_of_the_chair(distance):
+    """The chair is held by the palms only (one hooked under the seat, one on the backrest): MuJoCo's distances
+    from the forearm capsules (the MJCF geoms ``*_elbow_yaw_collision``) to the chair's collision geoms stay
+    ≥ 5 mm in every frame of the walk and reach and at contact — no forearm over the backrest or into the seat —
+    and no vertex of the wrist links' visual meshes (the forearm beyond the capsule, which has no collision geom)
+    is inside one of the chair's boxes."""
+    import mujoco
+
+    from genhoi.scene import build_model, set_object_pose, set_robot_qpos
+
+    model_object = Scene.default("chair").object
+    scene = Scene(model_object, model_object.default_pose(distance))
+    demo = demonstrate(scene, DURATION, 30.0, seed=1000 + int(round((distance - 1.0) / 0.25)))
+    model = build_model(scene)
+    data = mujoco.MjData(model)
+    geom = lambda name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)  # noqa: E731
+    forearms = [geom("left_elbow_yaw_collision"), geom("right_elbow_yaw_collision")]
+    chair_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    chair = [g for g in range(model.ngeom) if model.geom_bodyid[g] == chair_body and model.geom_contype[g]]
+    assert min(forearms) >= 0 and len(chair) >= 6  # seat, four legs, backrest
+    assert all(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX for g in chair)
+    wrist_bodies = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{side}_wrist_{part}_link")
+                    for side in ("left", "right") for part in ("roll", "pitch")}  # fmt: skip
+    is_mesh = model.geom_type == mujoco.mjtGeom.mjGEOM_MESH
+    wrist_meshes = [g for g in range(model.ngeom) if model.geom_bodyid[g] in wrist_bodies and is_mesh[g]]
+    assert len(wrist_meshes) >= 4
+    closest, deepest = np.inf, -np.inf
+    for frame in range(demo.contact_frame + 1):
+        set_robot_qpos(model, data, demo.trajectory.qpos[frame])
+        set_object_pose(model, data, demo.object_poses[frame])
+        mujoco.mj_kinematics(model, data)
+        closest = min(closest, *(mujoco.mj_geomDistance(model, data, a, b, 0.1, None) for a in forearms for b in chair))
+        for mesh_geom in wrist_meshes:
+            mesh = model.geom_dataid[mesh_geom]
+            start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+            world = model.mesh_vert[start : start + count] @ data.geom_xmat[mesh_geom].reshape(3, 3).T
+            world += data.geom_xpos[mesh_geom]
+            for box in chair:
+                local = (world - data.geom_xpos[box]) @ data.geom_xmat[box].reshape(3, 3)
+                # > 0 for a vertex inside the box: how far inside its nearest face
+                deepest = max(deepest, float(np.max(np.min(model.geom_size[box] - np.abs(local), axis=1))))
+    assert closest >= 0.005
+    assert deepest < 0.0
