@@ -1,7 +1,8 @@
 """A small simulated demonstrator for the extraction tests and benches.
 
 The G1 stands in front of an object of the library; both palms approach the object's contact regions,
-touch them at ``CONTACT_FRAME``, hold, and lift the object. Poses come from a reduced-state IK (scipy
+touch them at ``CONTACT_FRAME`` (pressed onto them: facing against the regions' normals, as far as the IK
+reaches), hold, and lift the object. Poses come from a reduced-state IK (scipy
 ``least_squares`` with the robot's analytic hand Jacobian). Frames are rendered lazily through the scene
 camera (:class:`genhoi.sim_truth.RenderedFrames`), so a test touches only the frames it reads.
 
@@ -50,7 +51,15 @@ class Scenario:
         return tuple(bool(p >= 30) for p in self.hand_pixels)
 
 
-def _ik(robot: Robot, qpos_ref: np.ndarray, state0: np.ndarray, targets: np.ndarray) -> np.ndarray:
+#: palm facing direction in each hand's contact frame (the G1's palms face −y on the left, +y on the right)
+PALM_AXES = (np.array([0.0, -1.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+PALM_WEIGHT = 0.1  # m per unit of palm-direction error: palms pressed onto the contact surfaces
+
+
+def _ik(robot: Robot, qpos_ref: np.ndarray, state0: np.ndarray, targets: np.ndarray,
+        facing: np.ndarray | None = None) -> np.ndarray:
+    """Reduced state placing the palms at ``targets (2, 3)`` (and, given ``facing (2, 3)``, the palms facing
+    those directions, weighted by :data:`PALM_WEIGHT`)."""
     limits = robot.joint_limits
     lower = np.full(19, -np.inf)
     upper = np.full(19, np.inf)
@@ -62,13 +71,25 @@ def _ik(robot: Robot, qpos_ref: np.ndarray, state0: np.ndarray, targets: np.ndar
 
     def residual(state):
         qpos = robot.qpos_from_state(qpos_ref, state)
-        palms = robot.hand_poses(qpos)[:, :3, 3]
-        return np.concatenate([(palms - targets).ravel(), regularisation * (state - state0)])
+        poses = robot.hand_poses(qpos)
+        parts = [(poses[:, :3, 3] - targets).ravel()]
+        if facing is not None:
+            directions = np.stack([poses[h, :3, :3] @ PALM_AXES[h] for h in range(2)])
+            parts.append(PALM_WEIGHT * (directions - facing).ravel())
+        return np.concatenate([*parts, regularisation * (state - state0)])
 
     def jacobian(state):
         qpos = robot.qpos_from_state(qpos_ref, state)
-        jac = robot.hand_jacobian(qpos)[:, :3, :].reshape(6, 19)
-        return np.vstack([jac, regularisation * np.eye(19)])
+        full = robot.hand_jacobian(qpos)
+        rows = [full[:, :3, :].reshape(6, 19)]
+        if facing is not None:
+            poses = robot.hand_poses(qpos)
+            for h in range(2):
+                direction = poses[h, :3, :3] @ PALM_AXES[h]
+                skew = np.array([[0, -direction[2], direction[1]], [direction[2], 0, -direction[0]],
+                                 [-direction[1], direction[0], 0]])
+                rows.append(PALM_WEIGHT * (-skew @ full[h, 3:6, :]))  # d(R a)/dq = ω × (R a)
+        return np.vstack([*rows, regularisation * np.eye(19)])
 
     start = np.clip(state0, lower + 1e-9, upper - 1e-9)
     result = least_squares(residual, start, jac=jacobian, bounds=(lower, upper), xtol=1e-12, ftol=1e-12,
@@ -91,10 +112,10 @@ def build_scenario(object_name: str, azimuth_deg: float, *, width: int = 640, he
     state0 = robot.state_from_qpos(qpos_ref)
     state0[0] = pose[0, 3] - 0.45 - 0.5 * float(model.extents[0])
     state0[4] = 0.2
-    contact_state = _ik(robot, qpos_ref, state0, palm_targets)
+    contact_state = _ik(robot, qpos_ref, state0, palm_targets, -normals)
     approach = palm_targets + 0.15 * normals + np.array([-0.35, 0.0, 0.05])  # from the robot's side
     pre_state = _ik(robot, qpos_ref, contact_state, approach)
-    lifted_state = _ik(robot, qpos_ref, contact_state, palm_targets + [0.0, 0.0, LIFT_HEIGHT])
+    lifted_state = _ik(robot, qpos_ref, contact_state, palm_targets + [0.0, 0.0, LIFT_HEIGHT], -normals)
 
     states, object_poses = [], []
     for frame in range(FRAME_COUNT):

@@ -30,7 +30,7 @@ from __future__ import annotations
 import enum
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -236,6 +236,7 @@ class DigitalTwin:
     object_rgb: np.ndarray
     hand_rgb: np.ndarray = field(default_factory=lambda: np.array([G1_HAND_RGB, G1_WRIST_RGB], dtype=float))
     _object_depth: np.ndarray | None = field(default=None, repr=False)
+    _face_normals: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self.object_pose = np.asarray(self.object_pose, dtype=float)
@@ -304,6 +305,18 @@ class DigitalTwin:
         """``(H, W)`` bool silhouette of the object."""
         return np.isfinite(self.object_depth)
 
+    @property
+    def face_normals(self) -> np.ndarray:
+        """``(m, 3)`` outward unit normals of the mesh faces at the object's pose (world; computed once)."""
+        if self._face_normals is None:
+            vertices = np.asarray(self.object_mesh.vertices, dtype=float)
+            faces = np.asarray(self.object_mesh.faces, dtype=np.int64)
+            a, b, c = vertices[faces[:, 0]], vertices[faces[:, 1]], vertices[faces[:, 2]]
+            normals = np.cross(b - a, c - a)
+            normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+            self._face_normals = normals @ self.object_pose[:3, :3].T
+        return self._face_normals
+
 
 def render_object_depth(camera: Camera, mesh: Mesh, pose: np.ndarray) -> np.ndarray:
     """``(H, W)`` float64 depth of ``mesh`` at ``pose`` seen by ``camera`` (ray cast per pixel centre; ``inf``
@@ -346,7 +359,12 @@ def render_object_depth(camera: Camera, mesh: Mesh, pose: np.ndarray) -> np.ndar
 class EmptyMaskPolicy(enum.Enum):
     """What to do when a detected hand mask has too few pixels (the hand is hidden)."""
 
-    KEYPOINT_DISC = "keypoint_disc"  #: judge visibility on a disc around the keypoint (paper: colour region)
+    #: the hand is hidden: the detector segments the hand's visible pixels (e.g. the ``sim`` emulator, or a
+    #: segmenter prompted with the keypoint) and found (almost) none
+    OCCLUDED = "occluded"
+    #: judge visibility on a disc around the keypoint (paper: colour region), for detectors whose masks are
+    #: unreliable; only the hand's own colour counts there (the robot body shares the wrist's)
+    KEYPOINT_DISC = "keypoint_disc"
     ERROR = "error"  #: raise :class:`~genhoi.errors.HandDetectionError`
 
 
@@ -356,6 +374,25 @@ class OccludedHit(enum.Enum):
     LAST_HIT = "last_hit"  #: the paper's rule: where the ray finally leaves the object
     FIRST_EXIT = "first_exit"  #: where it leaves the first solid part it enters (the same for convex objects;
     #: for a chair or table, the back of the part that hides the hand rather than a leg farther on)
+
+
+class RefinementMode(enum.Enum):
+    """How a hand's 2D keypoint (and depth) becomes a contact point on the object mesh."""
+
+    #: the paper's rules: nearest surface point to the coarse point if visible, the camera ray's last hit (or
+    #: first exit, :class:`OccludedHit`) if occluded, with the safeguards of :class:`ExtractionConfig`
+    PAPER = "paper"
+    #: the most probable surface point near the keypoint's camera ray (:meth:`ConstraintExtractor.surface_search`):
+    #: every crossing of the rays through the pixels within ``search_radius_px`` of the keypoint with the mesh is
+    #: scored by its reprojection error, by how well its outward normal opposes the palm's facing direction
+    #: (``R*`` from the recovered trajectory) and by its depth against the hand's measured depth (visible) or the
+    #: occluder's (the hand lies behind what hides it)
+    SURFACE_SEARCH = "surface_search"
+
+
+#: Palm facing direction of the G1's hand contact frames, in the frame (left, right): the palms face −y on the
+#: left hand and +y on the right (:mod:`genhoi.sources.grasp_plan`); a palm on a surface faces along −normal.
+G1_PALM_AXES = ((0.0, -1.0, 0.0), (0.0, 1.0, 0.0))
 
 
 @dataclass(frozen=True)
@@ -390,13 +427,40 @@ class ExtractionConfig:
             on a leg or the far edge (35 cm off) while the first exit is the top's underside (4 cm).
         fit_method: scale/shift estimator of the depth fit.
         min_object_pixels: fewer visible object pixels → :class:`~genhoi.errors.DepthFitError`.
+        contact_band_m: depth test of the visibility decision (None: colour only): at the key frame the hand
+            touches the object, so a pixel counts as the hand only if its metric depth is at most this much in
+            front of the nearest object depth of the twin within ``object_radius_px`` of the keypoint (the
+            robot's own body, which often hides a hand at azimuths near 180° and shares its dark grey, lies
+            20–30 cm in front of the object; the hand's back at most its thickness).
+        object_radius_px: see ``contact_band_m``.
+        min_visible_fraction: a hand mask is judged visible only if it covers at least this fraction of the
+            hand's expected image area ``hand_area_m2 · fx · fy / z²`` (``z``: the object's twin depth near the
+            keypoint): a sliver of a hidden hand has a depth smeared with its occluder's (0 disables the test;
+            not applied to the guessed disc of an empty mask).
+        hand_area_m2: the hand's projected area (m²; the G1 rubber hand is about 13 × 6.5 cm).
+        refinement: :class:`RefinementMode`; default ``SURFACE_SEARCH``, ``PAPER`` gives the paper's rules.
+        keypoint_sigma_px: the fitted keypoint's standard error (px) in the surface search (the emulated
+            detector's 4 px per frame over the ``2·keypoint_frames + 1`` fitted frames: about 1.6 px RMS).
+        search_radius_px: rays are cast through every pixel within this radius of the keypoint.
+        palm_weight: cost of a surface point whose normal points along the palm instead of against it (the
+            cost is ``palm_weight · (1 + f·n) / 2``; reprojection costs ``(e / keypoint_sigma_px)²``).
+        palm_axes: palm facing direction in each hand's contact frame (left, right); default the G1's.
+        visible_depth_offset_m: how far behind the hand mask's depth (its ``mask_depth_percentile``) the contact
+            lies: the camera sees the hand's back or side, in front of the palm (the G1 rubber hand is 6.7 cm
+            thick). Measured on 20 visible hands of the demonstrator videos with the ``sim`` depth emulator:
+            mean 5.0 cm, standard deviation 2.1 cm, no clear dependence on the viewing direction.
+        depth_sigma_m: standard deviation of the depth term (that scatter, plus the depth fit's).
+        occluder_tolerance_m: an occluded hand's surface may lie this much in front of its occluder's depth.
+        bare_surface_weight: cost of a hidden hand's candidate on object surface the image shows bare.
+        span_sigma_m: the two contacts are chosen together, their offset expected to match the palms' offset in
+            the recovered trajectory within this standard deviation (m; None: each hand alone).
     """
 
     depth_window_px: int = 3
     min_mask_window_pixels: int = 8
     keypoint_frames: int = 5
     min_mask_pixels: int = 15
-    empty_mask: EmptyMaskPolicy = EmptyMaskPolicy.KEYPOINT_DISC
+    empty_mask: EmptyMaskPolicy = EmptyMaskPolicy.OCCLUDED
     disc_radius_px: float = 6.0
     visibility_radius_px: float = 8.0
     hand_depth_offset_m: float = 0.03
@@ -408,10 +472,27 @@ class ExtractionConfig:
     ray_depth_weight: float = 0.1
     fit_method: FitMethod = FitMethod.RANSAC
     min_object_pixels: int = 100
+    contact_band_m: float | None = 0.12
+    object_radius_px: float = 12.0
+    min_visible_fraction: float = 0.25
+    hand_area_m2: float = 0.008
+    refinement: RefinementMode = RefinementMode.SURFACE_SEARCH
+    keypoint_sigma_px: float = 2.0
+    search_radius_px: float = 6.0
+    palm_weight: float = 8.0
+    palm_axes: tuple[tuple[float, float, float], tuple[float, float, float]] = G1_PALM_AXES
+    visible_depth_offset_m: float = 0.05
+    depth_sigma_m: float = 0.025
+    occluder_tolerance_m: float = 0.02
+    span_sigma_m: float | None = 0.05
+    bare_surface_weight: float = 8.0
 
     def __post_init__(self) -> None:
         if self.depth_window_px < 0 or self.keypoint_frames < 0 or self.disc_radius_px <= 0:
             raise InvalidInputError("depth_window_px / keypoint_frames: must be ≥ 0; disc_radius_px: > 0")
+        if self.keypoint_sigma_px <= 0 or self.search_radius_px < 0 or self.depth_sigma_m <= 0:
+            raise InvalidInputError("keypoint_sigma_px, depth_sigma_m: must be > 0; search_radius_px: ≥ 0")
+        object.__setattr__(self, "refinement", RefinementMode(self.refinement))
 
 
 # -------------------------------------------------------------------------------------------- lift
@@ -422,16 +503,20 @@ G1_WRIST_RGB = (0.7, 0.7, 0.7)
 
 
 def hand_colour_visibility(image: np.ndarray, region: np.ndarray, hand_rgb: np.ndarray, object_rgb: np.ndarray,
-                           thresholds: VisibilityThresholds = VisibilityThresholds()) -> Visibility:
+                           thresholds: VisibilityThresholds = VisibilityThresholds(),
+                           depth_ok: np.ndarray | None = None) -> Visibility:
     """:func:`genhoi.visibility.hand_visibility` for a hand of several colours: the hand fraction counts the
-    region's pixels matching any of ``hand_rgb (k, 3)``; visible iff that fraction ≥
-    ``thresholds.min_hand_fraction`` and ≥ the object-colour fraction."""
+    region's pixels matching any of ``hand_rgb (k, 3)`` (and, given ``depth_ok (H, W)`` bool, whose depth is
+    consistent with a hand touching the object); visible iff that fraction ≥ ``thresholds.min_hand_fraction``
+    and ≥ the object-colour fraction."""
     pixels = np.asarray(image)[region]
     if len(pixels) == 0:
         return Visibility(visible=False, confidence=0.0, object_fraction=0.0, pixel_count=0)
     matches = np.zeros(len(pixels), dtype=bool)
     for colour in np.atleast_2d(hand_rgb):
         matches |= colour_matches(pixels, colour, thresholds.colour)
+    if depth_ok is not None:
+        matches &= np.asarray(depth_ok, dtype=bool)[region]
     hand_fraction = float(matches.mean())
     object_fraction = float(colour_matches(pixels, object_rgb, thresholds.colour).mean())
     visible = hand_fraction >= thresholds.min_hand_fraction and hand_fraction >= object_fraction
@@ -526,6 +611,18 @@ class Extraction:
     timings_s: dict[str, float]
 
 
+@dataclass
+class _HandLift:
+    """One hand after lifting: its keypoint (px), coarse point (world), visibility, the depth of its mask (m;
+    the window's when it has none) and the depth seen at the keypoint (m)."""
+
+    keypoint: np.ndarray
+    coarse: np.ndarray
+    visibility: Visibility
+    hand_depth: float
+    seen_depth: float
+
+
 class ConstraintExtractor:
     """Runs the extraction for one video (see the module docstring).
 
@@ -600,14 +697,25 @@ class ConstraintExtractor:
         timings["hands"] = time.perf_counter() - start
 
         start = time.perf_counter()
-        hand_rotations = np.asarray(self.robot.hand_poses(trajectory.qpos[trajectory_frame]))[:, :3, :3]
+        hand_poses = np.asarray(self.robot.hand_poses(trajectory.qpos[trajectory_frame]))
+        hand_rotations = hand_poses[:, :3, :3]
         object_from_world = np.linalg.inv(twin.object_pose)
+        lifts = [self._lift(HANDS[hand_index], hand, keypoints[hand_index], key_image, metric_depth)
+                 for hand_index, hand in enumerate(detections)]
+        if config.refinement is RefinementMode.PAPER:
+            refinements = [self._refine(lift.keypoint, lift.coarse, lift.visibility.visible) for lift in lifts]
+        else:
+            palms = [hand_rotations[index] @ np.asarray(config.palm_axes[index], dtype=float) for index in range(2)]
+            refinements = self._search_pair(lifts, palms, hand_poses[1, :3, 3] - hand_poses[0, :3, 3], metric_depth)
         hands, refined_points = [], np.zeros((2, 3))
-        for hand_index, hand in enumerate(detections):
-            hand_constraint, refined = self._lift_and_refine(
-                HANDS[hand_index], hand, keypoints[hand_index], key_image, metric_depth, hand_rotations[hand_index],
-                object_from_world, contact_detection)
-            hands.append(hand_constraint)
+        for hand_index, (lift, (refined, refined_rule)) in enumerate(zip(lifts, refinements)):
+            target = refined if contact_detection else lift.coarse
+            target_in_object = object_from_world[:3, :3] @ target + object_from_world[:3, 3]
+            hands.append(HandConstraint(
+                coarse=lift.coarse, visible=lift.visibility.visible,
+                visibility_confidence=lift.visibility.confidence, target=target, target_in_object=target_in_object,
+                rotation=hand_rotations[hand_index], keypoint=lift.keypoint,
+                rule=refined_rule if contact_detection else "coarse"))
             refined_points[hand_index] = refined
         timings["lift_refine"] = time.perf_counter() - start
 
@@ -621,9 +729,9 @@ class ConstraintExtractor:
         return Extraction(constraints, choice, composite, key_image, detections, keypoints, metric_depth,
                           refined_points, timings)
 
-    def _lift_and_refine(self, name: str, hand: HandKeypoint, keypoint: np.ndarray, image: np.ndarray,
-                         metric_depth: np.ndarray, rotation: np.ndarray, object_from_world: np.ndarray,
-                         contact_detection: bool) -> tuple[HandConstraint, np.ndarray]:
+    def _lift(self, name: str, hand: HandKeypoint, keypoint: np.ndarray, image: np.ndarray,
+              metric_depth: np.ndarray) -> _HandLift:
+        """Steps 4–5 for one hand: visibility, coarse point, the depths the refinement uses."""
         config, twin, camera = self.config, self.twin, self.twin.camera
         if hand.mask.shape != image.shape[:2]:
             raise ShapeError(f"{name} hand mask: shape {hand.mask.shape} differs from the frame's {image.shape[:2]}")
@@ -635,26 +743,147 @@ class ConstraintExtractor:
         # the mask's inner pixels: video codecs bleed a saturated neighbour's chroma into a thin hand's border
         region = inner if np.count_nonzero(inner) >= config.min_mask_window_pixels else hand.mask & near
         hand_colours = twin.hand_rgb
+        guessed = False
         if np.count_nonzero(region) < config.min_mask_window_pixels:
             region = disc_mask(image.shape[:2], keypoint, config.disc_radius_px)
             hand_colours = twin.hand_rgb[:1]  # a guessed region: only the hand's own colour, not the robot's
+            guessed = True
             if not region.any():
                 raise HandDetectionError(f"{name} hand: keypoint {keypoint.round(1).tolist()} is off the image and "
                                          "its mask is empty")
-        visibility = hand_colour_visibility(image, region, hand_colours, twin.object_rgb)
+        object_depth = self._object_depth_near(keypoint)
+        depth_ok = None
+        if config.contact_band_m is not None and object_depth is not None:
+            with np.errstate(invalid="ignore"):
+                depth_ok = metric_depth >= object_depth - config.contact_band_m
+        visibility = hand_colour_visibility(image, region, hand_colours, twin.object_rgb, depth_ok=depth_ok)
+        if not has_mask and config.empty_mask is EmptyMaskPolicy.OCCLUDED:
+            visibility = Visibility(visible=False, confidence=0.0, object_fraction=visibility.object_fraction,
+                                    pixel_count=hand.mask_pixels)
+        if visibility.visible and not guessed and config.min_visible_fraction > 0 and object_depth is not None:
+            expected = config.hand_area_m2 * camera.K[0, 0] * camera.K[1, 1] / object_depth**2
+            if hand.mask_pixels < config.min_visible_fraction * expected:  # a sliver of a hidden hand
+                visibility = replace(visibility, visible=False)
         coarse, depth = lift_keypoint(camera, metric_depth, keypoint, window_px=config.depth_window_px,
                                       mask=hand.mask if has_mask else None,
                                       min_mask_pixels=config.min_mask_window_pixels,
                                       mask_percentile=config.mask_depth_percentile)
         if visibility.visible:
             coarse = camera.unproject(keypoint[None], np.array([depth + config.hand_depth_offset_m]))[0]
-        refined, refined_rule = self._refine(keypoint, coarse, visibility.visible)
-        target = refined if contact_detection else coarse
-        rule = refined_rule if contact_detection else "coarse"
-        target_in_object = object_from_world[:3, :3] @ target + object_from_world[:3, 3]
-        return HandConstraint(coarse=coarse, visible=visibility.visible, visibility_confidence=visibility.confidence,
-                              target=target, target_in_object=target_in_object, rotation=rotation, keypoint=keypoint,
-                              rule=rule), refined
+        _, seen_depth = lift_keypoint(camera, metric_depth, keypoint, window_px=config.depth_window_px)
+        return _HandLift(keypoint=keypoint, coarse=coarse, visibility=visibility, hand_depth=depth,
+                         seen_depth=seen_depth)
+
+    def _object_depth_near(self, keypoint: np.ndarray) -> float | None:
+        """The nearest twin object depth within ``object_radius_px`` of ``keypoint`` (m), None if none."""
+        depth = self.twin.object_depth
+        radius = int(np.ceil(self.config.object_radius_px))
+        column, row = int(round(keypoint[0])), int(round(keypoint[1]))
+        r0, r1 = max(row - radius, 0), min(row + radius + 1, depth.shape[0])
+        c0, c1 = max(column - radius, 0), min(column + radius + 1, depth.shape[1])
+        if r0 >= r1 or c0 >= c1:
+            return None
+        window = depth[r0:r1, c0:c1]
+        finite = window[np.isfinite(window)]
+        return float(finite.min()) if len(finite) else None
+
+    def surface_candidates(self, keypoint: np.ndarray, palm: np.ndarray, visible: bool, measured_depth: float,
+                           metric_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate contacts of one hand on the object surface and their costs
+        (:attr:`RefinementMode.SURFACE_SEARCH`; the pair is chosen by :meth:`_search_pair`).
+
+        Candidates: every crossing (entry or exit) with the mesh of the camera rays through the pixels within
+        ``search_radius_px`` of ``keypoint``. A crossing ``p`` on a face of outward normal ``n``, cast through a
+        pixel ``e`` px from the keypoint, costs
+
+        - ``(e / keypoint_sigma_px)²`` (the keypoint's error);
+        - ``palm_weight · (1 + f·n) / 2`` with ``f`` = ``palm`` (the palm's facing direction from ``R*``): a palm
+          pressed on a surface faces along −n, so this picks the right side of a part the ray crosses;
+        - visible hand: ``((z(p) − o − measured_depth) / depth_sigma_m)²``, ``measured_depth`` the hand mask's
+          depth and ``o`` = ``visible_depth_offset_m`` how far in front of the contact the seen hand surface lies;
+        - occluded hand: ``(max(0, measured_depth − occluder_tolerance_m − (z(p) − o)) / depth_sigma_m)²``,
+          ``measured_depth`` the depth seen at the keypoint: the hidden hand lies behind what hides it; and
+          ``bare_surface_weight`` if ``p`` is the first crossing of its ray and ``metric_depth`` there shows
+          nothing in front of it (within ``occluder_tolerance_m``): a hand pressed there would be seen.
+
+        Returns ``(points (n, 3) world, costs (n,))``, empty when no ray hits the object.
+        """
+        config, twin, camera = self.config, self.twin, self.twin.camera
+        radius = int(np.floor(config.search_radius_px))
+        grid = np.arange(-radius, radius + 1, dtype=float)
+        offsets = np.stack(np.meshgrid(grid, grid), axis=-1).reshape(-1, 2)
+        offsets = offsets[np.einsum("ij,ij->i", offsets, offsets) <= config.search_radius_px**2 + 1e-9]
+        directions = camera.ray(keypoint[None] + offsets)
+        center = camera.center
+        height, width = twin.object_depth.shape
+        points, triangles, offset_sq, first, seen = [], [], [], [], []
+        for direction, offset in zip(directions, offsets):
+            hits = twin.object_mesh.ray_all_hits(center, direction, np.inf, twin.object_pose)
+            if len(hits) == 0:
+                continue
+            distances = np.asarray(hits.distances)
+            keep = np.concatenate([[True], np.diff(distances) > 1e-7])  # one hit per crossing
+            count = int(keep.sum())
+            points.append(np.asarray(hits.points)[keep])
+            triangles.append(np.asarray(hits.triangles)[keep])
+            offset_sq.append(np.full(count, float(offset @ offset)))
+            first.append(np.arange(count) == 0)
+            column, row = int(round(keypoint[0] + offset[0])), int(round(keypoint[1] + offset[1]))
+            inside = 0 <= row < height and 0 <= column < width
+            seen.append(np.full(count, float(metric_depth[row, column]) if inside else np.nan))
+        if not points:
+            return np.zeros((0, 3)), np.zeros(0)
+        points, triangles, offset_sq = np.concatenate(points), np.concatenate(triangles), np.concatenate(offset_sq)
+        first, seen = np.concatenate(first), np.concatenate(seen)
+        normals = twin.face_normals[triangles]
+        palm = np.asarray(palm, dtype=float)
+        palm = palm / max(np.linalg.norm(palm), 1e-12)
+        cost = offset_sq / config.keypoint_sigma_px**2 + config.palm_weight * (1.0 + normals @ palm) / 2.0
+        surface_depth = camera.depth(points) - config.visible_depth_offset_m  # where the hand's surface would be
+        if visible:
+            cost += ((surface_depth - measured_depth) / config.depth_sigma_m) ** 2
+        else:
+            cost += (np.maximum(0.0, measured_depth - config.occluder_tolerance_m - surface_depth)
+                     / config.depth_sigma_m) ** 2
+            # a hidden hand is not pressed on object surface that the image shows bare (nothing in front of it)
+            with np.errstate(invalid="ignore"):
+                bare = first & (seen >= camera.depth(points) - config.occluder_tolerance_m)
+            cost += config.bare_surface_weight * bare
+        return points, cost
+
+    def _search_pair(self, lifts: list[_HandLift], palms: list[np.ndarray], span: np.ndarray,
+                     metric_depth: np.ndarray) -> list[tuple[np.ndarray, str]]:
+        """Both hands' contacts from their :meth:`surface_candidates`, chosen jointly: the pair minimising the
+        sum of their costs plus ``(|p_right − p_left − span| / span_sigma_m)²``, ``span`` the right palm's offset
+        from the left in the recovered trajectory at the key frame (world). The body-relative pose of a
+        monocular recovery is reliable even when its root path is not (scale, drift), so this settles a hidden
+        hand whose ray crosses two parts alike (a chair's leg and its seat) from the other hand."""
+        config = self.config
+        candidates = [self.surface_candidates(lift.keypoint, palm, lift.visibility.visible,
+                                              lift.hand_depth if lift.visibility.visible else lift.seen_depth,
+                                              metric_depth)
+                      for lift, palm in zip(lifts, palms)]
+        result: list[tuple[np.ndarray, str] | None] = [None, None]
+        for index, (points, _) in enumerate(candidates):
+            if len(points) == 0:  # no ray hits the object: the object point closest to the keypoint's ray
+                result[index] = (self._closest_to_ray(lifts[index].keypoint), "nearest_to_ray")
+        if result[0] is None and result[1] is None:
+            (left, left_cost), (right, right_cost) = candidates
+            total = left_cost[:, None] + right_cost[None, :]
+            if config.span_sigma_m is not None:
+                gap = right[None, :, :] - left[:, None, :] - np.asarray(span, dtype=float)
+                total = total + np.einsum("ijk,ijk->ij", gap, gap) / config.span_sigma_m**2
+            i, j = np.unravel_index(int(np.argmin(total)), total.shape)
+            return [(left[i], "surface_search"), (right[j], "surface_search")]
+        for index in range(2):
+            if result[index] is None:
+                points, cost = candidates[index]
+                other = result[1 - index][0]
+                if config.span_sigma_m is not None:
+                    expected = other + (span if index == 1 else -span)
+                    cost = cost + np.sum((points - expected) ** 2, axis=1) / config.span_sigma_m**2
+                result[index] = (points[int(np.argmin(cost))], "surface_search")
+        return result  # type: ignore[return-value]
 
 
     def _refine(self, keypoint: np.ndarray, coarse: np.ndarray, visible: bool) -> tuple[np.ndarray, str]:
@@ -804,6 +1033,8 @@ __all__ = [
     "EmptyMaskPolicy",
     "ExtractionConfig",
     "OccludedHit",
+    "RefinementMode",
+    "G1_PALM_AXES",
     "lift_keypoint",
     "fit_keypoint_track",
     "Extraction",

@@ -426,8 +426,11 @@ class OfflineKeyframeSelector(KeyframeSelector):
     lie outside the silhouette dilated by ``motion_margin_px`` (and within ``motion_band_px`` of it) — a lifted
     object; the robot occluding it only
     removes object pixels inside the silhouette. The hands hold the object just before it moves, so when a
-    tile shows it moved, the chosen tile is the last one before the first such tile where both hands reach
-    (the 2D reach-and-stop test alone is fooled when the robot approaches along the camera axis).
+    tile shows it moved, the chosen tile is the last one where both hands reach before the motion began
+    (the 2D reach-and-stop test alone is fooled when the robot approaches along the camera axis). The motion's
+    onset is found frame by frame back from the first tile that shows it: the frame after the last one with at
+    most ``motion_floor_pixels`` such pixels (a tile sampled just after the lift began, before the motion
+    shows ``motion_pixels``, is not the key frame).
 
     Args:
         object_mask: ``(H, W)`` bool silhouette of the object at the video's resolution.
@@ -439,6 +442,8 @@ class OfflineKeyframeSelector(KeyframeSelector):
         object_rgb: the object's colour (RGB in [0, 1]) to detect when it moves; None: hands only.
         motion_pixels: default 1 % of the silhouette's area, at least 20 pixels (on the demonstrator's videos:
             0–1 such pixels before the lift, 40–450 once the object is 8 cm up).
+        motion_floor_pixels: default 0.1 % of the silhouette's area, at least 3 pixels (on the demonstrator's
+            videos: at most 6 such pixels before the lift, 0.1 % of that silhouette being 6.5).
     """
 
     def __init__(
@@ -454,6 +459,7 @@ class OfflineKeyframeSelector(KeyframeSelector):
         motion_margin_px: int = 3,
         motion_band_px: int = 40,
         motion_pixels: int | None = None,
+        motion_floor_pixels: int | None = None,
         sampling: KeyframeSampling | None = None,
         tile_width: int | None = 480,
         trajectory_fps: float = TRAJECTORY_FPS,
@@ -479,7 +485,10 @@ class OfflineKeyframeSelector(KeyframeSelector):
         near = cv2.dilate(mask.astype(np.uint8), np.ones((band, band), np.uint8)).astype(bool)
         self._outside = near & ~cv2.dilate(mask.astype(np.uint8), np.ones((margin, margin), np.uint8)).astype(bool)
         self.motion_pixels = max(20, int(0.01 * mask.sum())) if motion_pixels is None else int(motion_pixels)
+        self.motion_floor_pixels = (max(3, int(0.001 * mask.sum())) if motion_floor_pixels is None
+                                    else int(motion_floor_pixels))
         self.moved: np.ndarray | None = None  # (n,) whether each tile shows the object moved
+        self.motion_onset: int | None = None  # video frame where the detected motion began
         # distance (px) from every pixel to the silhouette (0 inside it)
         self._distance = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 5)
         self.detector_time_s = 0.0  # seconds spent in hand_detector.detect during the last selection
@@ -542,8 +551,22 @@ class OfflineKeyframeSelector(KeyframeSelector):
                                for f in composite.video_frames])
         if not self.moved.any():
             return candidate
-        before = np.flatnonzero(reached[: int(np.argmax(self.moved))])
+        first_moved = int(np.argmax(self.moved))
+        self.motion_onset = self._motion_onset(frames, int(composite.video_frames[first_moved]), baseline,
+                                               int(composite.video_frames[0]))
+        before = np.flatnonzero(reached[:first_moved] & (composite.video_frames[:first_moved] < self.motion_onset))
         return int(before[-1]) if len(before) else candidate
+
+    def _motion_onset(self, frames, moved_frame: int, baseline: int, earliest: int) -> int:
+        """The first frame of the object's motion that shows at ``moved_frame``: scanning back frame by frame,
+        the frame after the last one with at most ``motion_floor_pixels`` object pixels outside the silhouette
+        (a tile can fall after the lift began but before the motion shows ``motion_pixels``)."""
+        onset = moved_frame
+        for frame in range(moved_frame - 1, max(earliest, 0) - 1, -1):
+            if self._outside_object_pixels(frames[frame]) - baseline <= self.motion_floor_pixels:
+                break
+            onset = frame
+        return onset
 
     def _outside_object_pixels(self, frame: np.ndarray) -> int:
         from .visibility import colour_matches
