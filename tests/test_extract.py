@@ -163,20 +163,27 @@ def scenarios():
 
 
 ACCEPTANCE = [
-    ("box", 30.0), ("cylinder", 30.0), ("cylinder", 90.0), ("box", 90.0),
-    pytest.param("table", 150.0, marks=pytest.mark.xfail(
-        reason="known limit: the robot hides both hands; the visible sliver of the left hand (18 px) has a "
-               "smeared depth, ~4 cm error (3 cm tolerance)", strict=False)),
-    pytest.param("table", 30.0, marks=pytest.mark.xfail(
-        reason="known limit: both hands hidden under the table top; the camera ray grazes the top at 20° "
-               "elevation, so the last hit lands ~6 cm from the palm (5 cm tolerance)", strict=False)),
+    ("box", 30.0), ("cylinder", 30.0), ("cylinder", 90.0), ("box", 90.0), ("table", 150.0), ("table", 30.0),
+    ("chair", 30.0), ("chair", 90.0), ("chair", 150.0), ("cylinder", 150.0), ("table", 90.0),
+    pytest.param("box", 150.0, marks=pytest.mark.xfail(
+        reason="known limit: the visible left hand is on a side face seen at a grazing angle from behind; a 2 px "
+               "keypoint error moves the contact along the face, 3.2 cm (3 cm tolerance)", strict=False)),
 ]
+
+
+def _recovered(qpos):
+    """The motion as the offline GVHMR + GMR emulator recovers it (root scale and drift, joint bias): ``R*`` and
+    the palms' span come from it, not from the truth."""
+    from genhoi.sources.motion_sim import SimMotionSource
+
+    return SimMotionSource(trajectory=Trajectory(qpos, 30.0), seed=0).recover()
 
 
 @pytest.mark.parametrize("name, azimuth", ACCEPTANCE)
 def test_extraction_meets_the_acceptance_tolerances(scenarios, name, azimuth):
     scenario = scenarios(name, azimuth)
-    extraction = _extractor(scenario).extract(scenario.video, Trajectory(scenario.qpos, 30.0))
+    trajectory = _recovered(scenario.qpos)
+    extraction = _extractor(scenario).extract(scenario.video, trajectory)
     constraints = extraction.constraints
     assert abs(constraints.video_frame - scenario.contact_frame) <= TILE_FRAMES
     assert constraints.key_frame == constraints.video_frame  # 30 fps video and motion
@@ -189,15 +196,30 @@ def test_extraction_meets_the_acceptance_tolerances(scenarios, name, azimuth):
         assert error < (0.03 if hand.visible else 0.05), (index, hand.rule, error)
         np.testing.assert_allclose(hand.target_in_object,
                                    np.linalg.inv(constraints.object_pose)[:3] @ np.append(hand.target, 1))
-        truth_rotation = Robot.g1().hand_poses(scenario.qpos[constraints.key_frame])[index, :3, :3]
-        np.testing.assert_allclose(hand.rotation, truth_rotation)
+        rotation = Robot.g1().hand_poses(trajectory.qpos[constraints.key_frame])[index, :3, :3]
+        np.testing.assert_allclose(hand.rotation, rotation)
     assert extraction.timings_s["total_excluding_neural"] < extraction.timings_s["total"]
+
+
+def test_the_papers_rules_stay_available(scenarios):
+    """``RefinementMode.PAPER``: nearest surface point of the coarse point (visible), the ray's first exit
+    (occluded); on the box at 30° both rules agree with the default to a few cm."""
+    from genhoi.extract import RefinementMode
+
+    scenario = scenarios("box", 30.0)
+    trajectory = _recovered(scenario.qpos)
+    paper = _extractor(scenario, ExtractionConfig(refinement=RefinementMode.PAPER)).extract(scenario.video,
+                                                                                          trajectory)
+    rules = [hand.rule for hand in paper.constraints.hands]
+    assert rules == ["nearest_surface", "first_exit"]
+    for index, hand in enumerate(paper.constraints.hands):
+        assert np.linalg.norm(hand.target - scenario.contact_points[index]) < (0.03 if hand.visible else 0.05)
 
 
 def test_without_contact_detection_the_coarse_points_are_the_targets(scenarios, tmp_path):
     scenario = scenarios("box", 30.0)
     extractor = _extractor(scenario)
-    trajectory = Trajectory(scenario.qpos, 30.0)
+    trajectory = _recovered(scenario.qpos)
     full = extractor.extract(scenario.video, trajectory)
     ablation = extractor.extract(scenario.video, trajectory, contact_detection=False)
     assert not ablation.constraints.contact_detection
@@ -293,6 +315,96 @@ def test_occluded_hit_rules_on_a_two_part_object():
     assert abs(point[2] + 0.1) < 1e-9 or np.max(np.abs(point[:2])) == pytest.approx(0.1)
 
 
+def _two_box_twin():
+    """Two 20 cm cubes on the optical axis (near one centred at z = 0, far one at z = 0.6) seen from z = −2."""
+    import trimesh
+
+    near = trimesh.creation.box((0.2, 0.2, 0.2))
+    far = trimesh.creation.box((0.2, 0.2, 0.2))
+    far.apply_translation([0.0, 0.0, 0.6])
+    mesh = Mesh.from_trimesh(trimesh.util.concatenate([near, far]))
+    K = np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]])
+    world_from_camera = np.eye(4)
+    world_from_camera[:3, 3] = [0.0, 0.0, -2.0]
+    return DigitalTwin(Camera("c", 640, 480, K, world_from_camera), mesh, np.eye(4), (0.8, 0.5, 0.3))
+
+
+def test_surface_search_takes_the_palm_facing_crossing_and_the_hand_span():
+    from genhoi.extract import _HandLift
+    from genhoi.visibility import Visibility
+
+    twin = _two_box_twin()
+    camera = twin.camera
+    extractor = ConstraintExtractor(twin, Robot.g1(), None, None, None, ExtractionConfig())
+    metric_depth = np.where(np.isfinite(twin.object_depth), twin.object_depth, 50.0)  # the object seen bare
+    left_contact = np.array([-0.05, 0.0, -0.1])  # on the near cube's front face (normal −z), visible
+    right_contact = np.array([0.05, 0.0, 0.1])  # on its back face (normal +z), hidden
+    left_pixel, right_pixel = camera.project(np.stack([left_contact, right_contact]))
+    offset = extractor.config.visible_depth_offset_m
+    left = _HandLift(left_pixel, left_contact, Visibility(True, 1.0, 0.0, 100), 1.9 - offset, 1.9 - offset)
+    right = _HandLift(right_pixel, right_contact, Visibility(False, 0.0, 1.0, 0), 1.9, 1.9)
+    palms = [np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])]  # each pressed against its face's normal
+    # the right hand's ray leaves the near cube at z = 0.1 and the far cube at z = 0.7, both facing +z: the
+    # span of the palms in the recovered motion settles which
+    for span, expected_z in (([0.1, 0.0, 0.2], 0.1), ([0.1, 0.0, 0.8], 0.7)):
+        (left_point, left_rule), (right_point, _) = extractor._search_pair([left, right], palms, np.array(span),
+                                                                           metric_depth)
+        np.testing.assert_allclose(left_point, left_contact, atol=0.005)
+        assert left_rule == "surface_search"
+        assert right_point[2] == pytest.approx(expected_z, abs=1e-6)
+        assert np.linalg.norm(camera.project(right_point[None])[0] - right_pixel) < 1.5
+    # one hand alone: the entries (normal −z) cost the palm term, the bare front face also the bare-surface term
+    points, costs = extractor.surface_candidates(right_pixel, palms[1], False, 1.9, metric_depth)
+    best = points[np.argmin(costs)]
+    assert best[2] in (pytest.approx(0.1, abs=1e-6), pytest.approx(0.7, abs=1e-6))
+    entries = np.isclose(points[:, 2], -0.1) | np.isclose(points[:, 2], 0.5)
+    assert costs[entries].min() > costs.min() + extractor.config.palm_weight * 0.9
+    # the ray misses: the object point closest to it
+    (_, rule), _ = extractor._search_pair([_HandLift(np.array([10.0, 10.0]), left_contact, left.visibility, 1.9,
+                                                     1.9), right], palms, np.array([0.1, 0.0, 0.2]), metric_depth)
+    assert rule == "nearest_to_ray"
+
+
+def test_visibility_uses_the_mask_the_depth_and_the_palm_fraction():
+    from genhoi.visibility import G1_HAND_RGB
+
+    twin = _two_box_twin()
+    camera = twin.camera
+    image = np.full((480, 640, 3), 160, np.uint8)
+    image[np.isfinite(twin.object_depth)] = (204, 128, 77)  # the object's colour
+    hand_colour = np.array(G1_HAND_RGB) * 255
+    keypoint = camera.project(np.array([[0.0, 0.0, -0.1]]))[0]
+    column, row = (int(round(c)) for c in keypoint)
+    image[row - 10:row + 11, column - 10:column + 11] = hand_colour  # a hand-coloured patch on the front face
+    depth = np.where(np.isfinite(twin.object_depth), twin.object_depth, 50.0)
+    patch = np.zeros((480, 640), bool)
+    patch[row - 10:row + 11, column - 10:column + 11] = True
+    extractor = ConstraintExtractor(twin, Robot.g1(), None, None, None, ExtractionConfig())
+    touching = depth.copy()
+    touching[patch] = 1.9 - 0.05  # the back of a hand pressed on the face
+    lift = extractor._lift("left", HandKeypoint(keypoint, 1.0, patch), keypoint, image, touching)
+    assert lift.visibility.visible and lift.visibility.confidence > 0.9
+    # the same colour 30 cm in front of the object: the robot's body, not a hand touching it
+    body = depth.copy()
+    body[patch] = 1.6
+    lift = extractor._lift("left", HandKeypoint(keypoint, 1.0, patch), keypoint, image, body)
+    assert not lift.visibility.visible
+    # a 3×4 px sliver of the hand: far below a quarter of the palm's expected area (0.008 m² at 1.9 m)
+    sliver = np.zeros((480, 640), bool)
+    sliver[row:row + 3, column:column + 4] = True
+    config = ExtractionConfig(min_mask_pixels=5, min_mask_window_pixels=5)
+    lift = ConstraintExtractor(twin, Robot.g1(), None, None, None, config)._lift(
+        "left", HandKeypoint(keypoint, 1.0, sliver), keypoint, image, touching)
+    assert lift.visibility.pixel_count == 12 and not lift.visibility.visible
+    # an empty mask: hidden by default; judged on the keypoint disc on request
+    empty = np.zeros((480, 640), bool)
+    lift = extractor._lift("left", HandKeypoint(keypoint, 0.3, empty), keypoint, image, touching)
+    assert not lift.visibility.visible and lift.visibility.confidence == 0.0
+    disc = ConstraintExtractor(twin, Robot.g1(), None, None, None,
+                               ExtractionConfig(empty_mask=EmptyMaskPolicy.KEYPOINT_DISC))
+    assert disc._lift("left", HandKeypoint(keypoint, 0.3, empty), keypoint, image, touching).visibility.visible
+
+
 def test_contact_frame_constant():
     assert CONTACT_FRAME % TILE_FRAMES == 0
 
@@ -332,11 +444,14 @@ def test_cli_extract_on_a_small_demonstration(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "name, azimuth", [("box", 30.0), ("box", 150.0), ("chair", 30.0), ("chair", 150.0), ("table", 30.0)]
+    "name, azimuth", [("box", 30.0), ("box", 90.0), ("box", 150.0), ("chair", 30.0), ("chair", 90.0), ("chair", 150.0),
+                      ("cylinder", 30.0), ("cylinder", 150.0), ("table", 30.0), ("table", 150.0)]
 )
 def test_extraction_on_the_offline_demonstrator(tmp_path, name, azimuth):
-    """The whole stage on the ``sim`` video source's 5 s demonstration (the robot walks up, grasps, lifts)."""
+    """The whole stage on the ``sim`` video source's 5 s demonstration (the robot walks up, grasps, lifts), with
+    the motion recovered by the offline GVHMR + GMR emulator."""
     from genhoi.sim_truth import RenderedTruth, RenderQuality
+    from genhoi.sources.motion_sim import SimMotionSource
     from genhoi.sources.sim_demonstrator import SimDemonstratorSource
     from genhoi.video import read_video
 
@@ -350,7 +465,8 @@ def test_extraction_on_the_offline_demonstrator(tmp_path, name, azimuth):
     hands = SimHandDetector(truth, twin.camera, seed=1)
     extractor = ConstraintExtractor(twin, Robot.g1(), OfflineKeyframeSelector.from_twin(twin, hands),
                                     SimDepthEstimator(truth, seed=2), hands)
-    constraints = extractor.extract(video, ground_truth.trajectory).constraints
+    motion = SimMotionSource(ground_truth, seed=0).recover()
+    constraints = extractor.extract(video, motion).constraints
     truth.close()
     assert abs(constraints.video_frame - ground_truth.contact_frame) <= TILE_FRAMES
     for index, hand in enumerate(constraints.hands):

@@ -273,3 +273,29 @@ def test_offline_selector_uses_the_object_starting_to_move():
     choice = selector.select(video)
     assert choice.video_frame == 105  # the last tile before the object moves (frame 120 shows it lifted)
     np.testing.assert_array_equal(selector.moved, [False, False, False, False, True, True])
+
+
+def test_offline_selector_finds_the_motion_onset_between_tiles():
+    """A tile sampled just after the lift began shows less motion than ``motion_pixels``: the onset is found
+    frame by frame back from the first tile that shows it, and that tile is not the key frame."""
+    height, width = 120, 160
+    colour = np.array([200, 120, 40], np.uint8)
+    frames = np.full((150, height, width, 3), 110, np.uint8)
+    mask = np.zeros((height, width), bool)
+    mask[50:90, 70:100] = True
+    for frame in range(150):
+        lift = 0 if frame < 100 else min(15, frame - 100)  # 1 px per frame from frame 100
+        frames[frame, 50 - lift:90 - lift, 70:100] = colour
+    video = FakeVideo(frames, 30.0)
+
+    def tracks(frame):
+        t = min(frame, 70)
+        return np.array([20 + 48 * t / 70, 70.0]), np.array([150 - 49 * t / 70, 70.0])
+
+    hands = ScriptedHands(tracks, (height, width))
+    # a 3 px margin: the rise shows outside it from 4 px up, one 30 px row per pixel of rise
+    selector = OfflineKeyframeSelector(mask, hands, object_rgb=colour / 255.0, tile_width=64, motion_pixels=100)
+    choice = selector.select(video)
+    np.testing.assert_array_equal(selector.moved, [False, False, False, False, True, True])  # 105: 60 px only
+    assert selector.motion_onset == 104  # frame 103 (3 px up) shows nothing outside the margin
+    assert choice.video_frame == 90

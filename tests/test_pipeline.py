@@ -31,9 +31,8 @@ def test_run_writes_the_run_folder(two_runs):
     assert set(report["timings_s"]) >= {"scene", "video", "motion", "constraints", "optimization", "tracking"}
     assert report["config"]["seed"] == 3 and report["config"]["method"] == "full"
     assert isinstance(report["success"], bool) and report["hand_contact_error_m"] >= 0.0
-    # the key frame is a sampled tile near the true contact: the one-tile acceptance of the selector is held by
-    # tests/test_extract.py; on this seed the offline selector picks the tile after the contact's (20 frames late)
-    assert abs(report["key_frame"] - report["true_contact_frame"]) <= 30 and report["key_frame"] % 15 == 0
+    # the key frame is a sampled tile within one tile (15 frames) of the true contact
+    assert abs(report["key_frame"] - report["true_contact_frame"]) <= 15 and report["key_frame"] % 15 == 0
     optimized = genhoi.Trajectory.load(result.out_dir / "motion_optimized.npz")
     raw = genhoi.Trajectory.load(result.out_dir / "motion_raw.npz")
     assert optimized.qpos.shape == raw.qpos.shape
