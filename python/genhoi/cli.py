@@ -191,7 +191,8 @@ def _extract(args: argparse.Namespace) -> int:
         from .keyframe import OfflineKeyframeSelector
 
         selector = OfflineKeyframeSelector.from_twin(twin, hands)
-    extractor = ConstraintExtractor(twin, Robot.g1(), selector, depth, hands, ExtractionConfig())
+    config = ExtractionConfig(refinement=getattr(args, "refinement", "surface_search"))
+    extractor = ConstraintExtractor(twin, Robot.g1(), selector, depth, hands, config)
     extraction = extractor.extract(video, trajectory, contact_detection=not args.no_contact_detection)
     paths = write_outputs(extraction, twin.camera, args.out)
     constraints = extraction.constraints
@@ -310,6 +311,8 @@ def build_parser() -> argparse.ArgumentParser:
     extract.add_argument("--no-contact-detection", action="store_true",
                          help="use the coarse points as targets (the paper's W/o Cont. Det. ablation)")
     extract.add_argument("--seed", type=int, default=0)
+    extract.add_argument("--refinement", choices=("surface_search", "paper"), default="surface_search",
+                         help="contact refinement: the surface search (default) or the paper's rules")
     extract.set_defaults(handler=_extract)
     return parser
 

@@ -12,12 +12,21 @@ Stages, each a pluggable backend:
 4. **lift**: the keypoint's metric depth is the median over a ``(2r+1)²`` window (over the hand-mask pixels
    in the window when there are enough of them, so background and object pixels at the hand's border do not
    leak in), back-projected along the camera ray → the **coarse** contact (world);
-5. **visibility** from the colour inside the hand mask (:func:`genhoi.visibility.hand_visibility`; an empty
-   mask is replaced by a disc of ``disc_radius_px`` around the keypoint, see :class:`EmptyMaskPolicy`);
-6. **refine** on the object mesh (:func:`genhoi.contacts.refine_contact`): nearest surface point if the hand
-   is visible; if it is occluded, where the camera ray through the keypoint leaves the object — the paper's
-   last hit, or (default, identical on convex objects) the exit of the first solid part it crosses
-   (:class:`OccludedHit`);
+5. **visibility** from the colour inside the hand mask (:func:`genhoi.visibility.hand_visibility`), made robust
+   with what the twin knows: a pixel counts as the hand only if its metric depth is consistent with a hand
+   touching the object (the robot's own body shares the hand's grey and hides it at azimuths near 180°), and a
+   mask covering less than a quarter of the palm's expected image area is a hidden hand's sliver. An empty mask
+   means the hand is hidden (:class:`EmptyMaskPolicy`; or a disc of ``disc_radius_px`` around the keypoint is
+   judged by colour);
+6. **refine** on the object mesh (:class:`RefinementMode`). Default ``SURFACE_SEARCH``
+   (:meth:`ConstraintExtractor.surface_candidates`): every crossing with the mesh of the camera rays near the
+   keypoint is scored by its reprojection error, by how well its normal opposes the palm's facing direction
+   (from ``R*``), by its depth against the hand's (visible) or the occluder's (hidden: behind it, and not on
+   surface the image shows bare), and both hands are chosen together so that their offset matches the palms'
+   in the recovered motion. ``PAPER``: the paper's rules (:func:`genhoi.contacts.refine_contact`): nearest
+   surface point if the hand is visible; if it is occluded, where the camera ray through the keypoint leaves
+   the object — the paper's last hit, or (identical on convex objects) the exit of the first solid part it
+   crosses (:class:`OccludedHit`);
 7. **orientation** ``R*`` from the recovered trajectory at the key frame (``robot.hand_poses``), as the paper
    keeps it.
 
