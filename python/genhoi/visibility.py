@@ -11,11 +11,14 @@ Colour matching (:class:`ColourThresholds`, HSV with H in degrees, S and V in [0
 with OpenCV from RGB):
 
 - **achromatic** reference (S < ``achromatic_saturation``, e.g. the dark-grey hand): a pixel
-  matches if its saturation is also below ``achromatic_saturation`` and its value lies within
-  ``value_ratio`` times the reference value (shading scales brightness; hue is meaningless);
-- **chromatic** reference (e.g. a cardboard-brown box): a pixel matches if its hue is within
-  ``hue_tolerance`` degrees (circularly), its saturation within ``saturation_tolerance`` of the
-  reference's and at least ``achromatic_saturation``, and its value within ``value_ratio``.
+  matches if it is grey too — its saturation below ``achromatic_saturation`` or its chroma
+  ``max(R, G, B) − min(R, G, B)`` below ``achromatic_chroma`` (the saturation of a dark pixel is a
+  ratio of small numbers: a few levels of codec noise on a 0.12-grey hand give S > 0.25) — and its
+  value lies within ``value_ratio`` times the reference value (shading scales brightness; hue is
+  meaningless);
+- **chromatic** reference (e.g. a cardboard-brown box): a pixel matches if it is not grey, its hue
+  is within ``hue_tolerance`` degrees (circularly), its saturation within ``saturation_tolerance``
+  of the reference's, and its value within ``value_ratio``.
 
 Decision (:class:`VisibilityThresholds`): ``confidence`` = fraction of mask pixels matching the
 hand colour; the hand is visible iff ``confidence ≥ min_hand_fraction`` and, when an object
@@ -53,6 +56,8 @@ class ColourThresholds:
         hue_tolerance: max circular hue difference for chromatic colours (degrees).
         saturation_tolerance: max saturation difference for chromatic colours.
         achromatic_saturation: saturation below which a colour counts as grey (no hue).
+        achromatic_chroma: chroma (``max − min`` of R, G, B in [0, 1]) below which a pixel counts as grey
+            whatever its saturation (dark pixels).
         value_ratio: (min, max) of pixel value / reference value accepted (shading, lighting).
     """
 
@@ -60,6 +65,7 @@ class ColourThresholds:
     saturation_tolerance: float = 0.35
     achromatic_saturation: float = 0.25
     value_ratio: tuple[float, float] = (0.3, 2.5)
+    achromatic_chroma: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -126,12 +132,13 @@ def colour_matches(
     ref_value = max(ref_value, 1.0 / 255.0)
     value_ok = (value >= low * ref_value) & (value <= high * ref_value)
     grey = thresholds.achromatic_saturation
+    is_grey = (saturation < grey) | (np.ptp(unit, axis=1) < thresholds.achromatic_chroma)
     if ref_saturation < grey:
-        return value_ok & (saturation < grey)
+        return value_ok & is_grey
     hue_difference = np.abs((hue - ref_hue + 180.0) % 360.0 - 180.0)
     return (
         value_ok
-        & (saturation >= grey)
+        & ~is_grey
         & (np.abs(saturation - ref_saturation) <= thresholds.saturation_tolerance)
         & (hue_difference <= thresholds.hue_tolerance)
     )
