@@ -192,3 +192,19 @@ def test_mujoco_render_of_the_g1_hand_in_front_and_behind_a_box():
     hidden = hand_visibility(occluded, keypoint=occluded_keypoint, radius=occluded_radius, object_rgb=BOX_RGB)
     assert seen.visible and seen.confidence > 0.5 and seen.object_fraction < 0.05, seen
     assert not hidden.visible and hidden.confidence < 0.1 and hidden.object_fraction > 0.8, hidden
+
+
+def test_dark_grey_with_codec_noise_still_matches_the_hand():
+    """The saturation of a dark pixel is a ratio of small numbers: ±5 levels of chroma noise on the shaded
+    0.12-grey hand (values 9–30, as in the demonstrator's decoded videos: median chroma 8) give S up to ~0.6;
+    the chroma rule (max − min < 0.05) keeps such pixels grey, and a dark blue stays blue."""
+    rng = np.random.default_rng(4)
+    base = np.array(G1_HAND_RGB) * 255 * rng.uniform(0.3, 1.0, (500, 1))
+    noisy = np.clip(base + rng.integers(-5, 6, (500, 3)), 0, 255).astype(np.uint8)
+    saturation = (noisy.max(1) - noisy.min(1)) / np.maximum(noisy.max(1), 1)
+    assert (saturation >= 0.25).mean() > 0.2  # the saturation test alone would reject these
+    assert colour_matches(noisy, G1_HAND_RGB).mean() > 0.95
+    assert not colour_matches(noisy, G1_HAND_RGB, ColourThresholds(achromatic_chroma=0.0)).mean() > 0.95
+    dark_blue = np.array([[20, 45, 100], [14, 30, 70]], np.uint8)  # the cylinder's blue in shade
+    assert not colour_matches(dark_blue, G1_HAND_RGB).any()
+    assert colour_matches(dark_blue, (0.22, 0.42, 0.78)).all()
