@@ -391,11 +391,12 @@ class RefinementMode(enum.Enum):
     #: the paper's rules: nearest surface point to the coarse point if visible, the camera ray's last hit (or
     #: first exit, :class:`OccludedHit`) if occluded, with the safeguards of :class:`ExtractionConfig`
     PAPER = "paper"
-    #: the most probable surface point near the keypoint's camera ray (:meth:`ConstraintExtractor.surface_search`):
-    #: every crossing of the rays through the pixels within ``search_radius_px`` of the keypoint with the mesh is
-    #: scored by its reprojection error, by how well its outward normal opposes the palm's facing direction
-    #: (``R*`` from the recovered trajectory) and by its depth against the hand's measured depth (visible) or the
-    #: occluder's (the hand lies behind what hides it)
+    #: the most probable surface points near the keypoints' camera rays
+    #: (:meth:`ConstraintExtractor.surface_candidates`): every crossing of the rays through the pixels within
+    #: ``search_radius_px`` of the keypoint with the mesh is scored by its reprojection error, by how well its
+    #: outward normal opposes the palm's facing direction (``R*`` from the recovered trajectory) and by its depth
+    #: against the hand's measured depth (visible) or the occluder's (the hand lies behind what hides it); the
+    #: two hands are chosen together, their offset matching the palms' in the recovered trajectory
     SURFACE_SEARCH = "surface_search"
 
 
