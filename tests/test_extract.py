@@ -359,6 +359,10 @@ def test_surface_search_takes_the_palm_facing_crossing_and_the_hand_span():
     assert best[2] in (pytest.approx(0.1, abs=1e-6), pytest.approx(0.7, abs=1e-6))
     entries = np.isclose(points[:, 2], -0.1) | np.isclose(points[:, 2], 0.5)
     assert costs[entries].min() > costs.min() + extractor.config.palm_weight * 0.9
+    # nothing in front of the cubes there (the image shows the far background): no hidden hand can be there
+    background = np.full_like(metric_depth, 50.0)
+    _, far_costs = extractor.surface_candidates(right_pixel, palms[1], False, 1.9, background)
+    assert far_costs.min() > ((50.0 - 2.7 - 0.02) / extractor.config.depth_sigma_m) ** 2
     # the ray misses: the object point closest to it
     (_, rule), _ = extractor._search_pair([_HandLift(np.array([10.0, 10.0]), left_contact, left.visibility, 1.9,
                                                      1.9), right], palms, np.array([0.1, 0.0, 0.2]), metric_depth)

@@ -811,10 +811,11 @@ class ConstraintExtractor:
           pressed on a surface faces along −n, so this picks the right side of a part the ray crosses;
         - visible hand: ``((z(p) − o − measured_depth) / depth_sigma_m)²``, ``measured_depth`` the hand mask's
           depth and ``o`` = ``visible_depth_offset_m`` how far in front of the contact the seen hand surface lies;
-        - occluded hand: ``(max(0, measured_depth − occluder_tolerance_m − (z(p) − o)) / depth_sigma_m)²``,
-          ``measured_depth`` the depth seen at the keypoint: the hidden hand lies behind what hides it; and
-          ``bare_surface_weight`` if ``p`` is the first crossing of its ray and ``metric_depth`` there shows
-          nothing in front of it (within ``occluder_tolerance_m``): a hand pressed there would be seen.
+        - occluded hand: ``(max(0, d − occluder_tolerance_m − (z(p) − o)) / depth_sigma_m)²``, ``d`` the depth
+          the image shows at the ray's pixel (``metric_depth``, 3×3 median): the hidden hand lies behind what
+          hides it; and ``bare_surface_weight`` if ``p`` is the first crossing of its ray and ``d`` shows nothing
+          in front of it (within ``occluder_tolerance_m``): a hand pressed there would be seen.
+          ``measured_depth`` is not used for a hidden hand.
 
         Returns ``(points (n, 3) world, costs (n,))``, empty when no ray hits the object.
         """
@@ -826,6 +827,16 @@ class ConstraintExtractor:
         directions = camera.ray(keypoint[None] + offsets)
         center = camera.center
         height, width = twin.object_depth.shape
+        # what the image shows at each ray's pixel: the metric depth, 3×3-median filtered (per-pixel noise)
+        margin = radius + 2
+        column0, row0 = int(round(keypoint[0])) - margin, int(round(keypoint[1])) - margin
+        crop = np.full((2 * margin + 1, 2 * margin + 1), 1e3, dtype=np.float32)
+        r0, r1 = max(row0, 0), min(row0 + 2 * margin + 1, height)
+        c0, c1 = max(column0, 0), min(column0 + 2 * margin + 1, width)
+        if r0 < r1 and c0 < c1:
+            crop[r0 - row0:r1 - row0, c0 - column0:c1 - column0] = metric_depth[r0:r1, c0:c1]
+        crop[~np.isfinite(crop)] = 1e3
+        crop = cv2.medianBlur(crop, 3)
         points, triangles, offset_sq, first, seen = [], [], [], [], []
         for direction, offset in zip(directions, offsets):
             hits = twin.object_mesh.ray_all_hits(center, direction, np.inf, twin.object_pose)
@@ -840,7 +851,7 @@ class ConstraintExtractor:
             first.append(np.arange(count) == 0)
             column, row = int(round(keypoint[0] + offset[0])), int(round(keypoint[1] + offset[1]))
             inside = 0 <= row < height and 0 <= column < width
-            seen.append(np.full(count, float(metric_depth[row, column]) if inside else np.nan))
+            seen.append(np.full(count, float(crop[row - row0, column - column0]) if inside else np.nan))
         if not points:
             return np.zeros((0, 3)), np.zeros(0)
         points, triangles, offset_sq = np.concatenate(points), np.concatenate(triangles), np.concatenate(offset_sq)
@@ -852,9 +863,10 @@ class ConstraintExtractor:
         surface_depth = camera.depth(points) - config.visible_depth_offset_m  # where the hand's surface would be
         if visible:
             cost += ((surface_depth - measured_depth) / config.depth_sigma_m) ** 2
-        else:
-            cost += (np.maximum(0.0, measured_depth - config.occluder_tolerance_m - surface_depth)
-                     / config.depth_sigma_m) ** 2
+        else:  # a hidden hand's pixel shows something in front of it (NaN: off the image, no constraint)
+            with np.errstate(invalid="ignore"):
+                behind = np.nan_to_num(np.maximum(0.0, seen - config.occluder_tolerance_m - surface_depth))
+            cost += (behind / config.depth_sigma_m) ** 2
             # a hidden hand is not pressed on object surface that the image shows bare (nothing in front of it)
             with np.errstate(invalid="ignore"):
                 bare = first & (seen >= camera.depth(points) - config.occluder_tolerance_m)
