@@ -140,6 +140,9 @@ def main() -> None:
     moved[:3, :3] = Rotation.from_euler("z", 0.2).as_matrix()
     retarget = median_seconds(lambda: genhoi.retarget(trajectory, key, constraints, moved), 500, label="retarget")
     smooth = median_seconds(lambda: genhoi.smooth_tail(trajectory_qpos, key, ours.qpos), 1000)
+    similarity = median_seconds(
+        lambda: genhoi.smooth_tail(trajectory_qpos, key, ours.qpos, root_path=genhoi.RootPath.SIMILARITY), 1000
+    )
     poses = np.repeat(moved[None], 64, axis=0)
     poses[:, 0, 3] += np.linspace(-0.1, 0.1, 64)
     batch = median_seconds(lambda: genhoi.retarget_batch(trajectory, key, constraints, poses), 20)
@@ -156,6 +159,7 @@ def main() -> None:
     print(f"{'retarget 150 frames (solve + smoothing)':42s} {retarget * 1e6:10.1f}µs "
           f"{scipy_retarget_time * 1e3:24.2f}ms {scipy_retarget_time / retarget:8.0f}×  (scipy: solve only)")
     print(f"{'smooth_tail 150 frames':42s} {smooth * 1e6:10.1f}µs")
+    print(f"{'smooth_tail 150 frames, RootPath.SIMILARITY':42s} {similarity * 1e6:10.1f}µs")
     print(
         f"CPU time of this thread (medians): solve_terminal {CPU_TIMES['genhoi'] * 1e6:.1f}µs, scipy "
         f"{CPU_TIMES['scipy'] * 1e3:.2f}ms (ratio {CPU_TIMES['scipy'] / CPU_TIMES['genhoi']:.0f}×), retarget "
