@@ -111,3 +111,22 @@ def test_bench_on_a_tiny_grid_writes_well_formed_tables(tmp_path, monkeypatch):
     monkeypatch.setattr(bench, "run_job", lambda job: pytest.fail("a cached job ran again"))
     again = bench.run_bench(config, tmp_path)
     assert again["table2"] == tables["table2"]
+
+
+def test_bench_records_an_extraction_failure_and_still_runs_raw(monkeypatch):
+    """A set-up whose constraints cannot be extracted (e.g. the object hidden from the camera) fails its
+    constraint-based trials with the reason, while ``raw`` (which needs no constraints) is still executed."""
+    from genhoi.errors import DepthFitError
+    from genhoi.extract import ConstraintExtractor
+
+    def unobservable(self, video, trajectory, **_):
+        raise DepthFitError("object depth: 12 object pixels visible (need ≥ 200)")
+
+    monkeypatch.setattr(ConstraintExtractor, "extract", unobservable)
+    job = bench.Job("table2", "cylinder", 1.5, 30.0, 7, ("raw", "full"), 1, width=160, height=120)
+    records = bench.run_job(job)
+    by_method = {r["method"]: r for r in records}
+    assert by_method["full"]["success"] is False and by_method["full"]["hand_contact_error_m"] is None
+    assert by_method["full"]["error"].startswith("DepthFitError: object depth")
+    assert by_method["raw"]["error"] is None and by_method["raw"]["hand_contact_error_m"] > 0
+    assert "tracking" in by_method["raw"]["timings_s"] and "tracking" not in by_method["full"]["timings_s"]

@@ -140,14 +140,16 @@ class TrialRecord:
     lift_duration_s: float
     hand_contact_error_m: float | None
     fell: bool
-    root_error_mean_m: float
+    root_error_mean_m: float | None
     azimuth: float
     video_distance: float
     timings_s: dict = field(default_factory=dict)
+    error: str | None = None  #: why the pipeline stopped before tracking (then ``success`` is False)
 
 
 def run_job(job: Job) -> list[dict]:
     """Runs one job (picklable: what the local and Ray executors call)."""
+    from .errors import ExtractionError, GenhoiError
     from .metrics import evaluate
     from .optimize import RootPath, TerminalConstraints, retarget
     from .pipeline import build_scene, extractor_for, optimize_motion, recover_motion, track
@@ -172,10 +174,14 @@ def run_job(job: Job) -> list[dict]:
     motion = recover_motion(base, video, demonstration.trajectory)
     timings["motion"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    extractor, _ = extractor_for(scene, base, robot, None, video, truth=truth)
-    extraction = extractor.extract(video, motion)
-    constraints = extraction.constraints
-    truth.close()
+    constraints, failure = None, None
+    try:
+        extractor, _ = extractor_for(scene, base, robot, None, video, truth=truth)
+        constraints = extractor.extract(video, motion).constraints
+    except ExtractionError as error:  # recorded per trial: one unobservable set-up must not stop the bench
+        failure = f"{type(error).__name__}: {error}"
+    finally:
+        truth.close()
     timings["constraints"] = time.perf_counter() - clock
 
     records = []
@@ -193,23 +199,35 @@ def run_job(job: Job) -> list[dict]:
         contacts = contact_object @ pose[:3, :3].T + pose[:3, 3]
         for method in job.methods:
             clock = time.perf_counter()
-            if job.table == "table4" and method == "full":
-                terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
-                                                          constraints.key_frame)  # fmt: skip
-                trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot,
-                                      root_path=RootPath(job.root_path))  # fmt: skip
-            else:
-                trajectory, _ = optimize_motion(robot, motion, constraints, Method(method), RootPath(job.root_path))
+            trajectory, method_failure = None, None if Method(method) is Method.RAW else failure
+            if method_failure is None:
+                try:
+                    if job.table == "table4" and method == "full":
+                        terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
+                                                                  constraints.key_frame)  # fmt: skip
+                        trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot,
+                                              root_path=RootPath(job.root_path))  # fmt: skip
+                    else:
+                        trajectory, _ = optimize_motion(robot, motion, constraints, Method(method),
+                                                        RootPath(job.root_path))  # fmt: skip
+                except GenhoiError as error:
+                    method_failure = f"{type(error).__name__}: {error}"
             solve_time = time.perf_counter() - clock
             for trial in range(job.trials):
                 clock = time.perf_counter()
                 trial_seed = job.seed * 100 + trial
+                common = (job.table, job.object_name, float(distance), method, trial, trial_seed)
+                if method_failure is not None:
+                    records.append(asdict(TrialRecord(*common, False, 0.0, None, False, None, job.azimuth,
+                                                      job.distance, {k: round(v, 4) for k, v in timings.items()},
+                                                      method_failure)))  # fmt: skip
+                    continue
                 config = RunConfig(object_name=job.object_name, seed=trial_seed, render_rollout=False,
                                    root_noise_m=ROOT_NOISE_M)  # fmt: skip
                 rollout, _ = track(eval_scene, trajectory, config, eval_model)
                 evaluation = evaluate(rollout, contacts, demonstration.contact_time)
                 records.append(asdict(TrialRecord(
-                    job.table, job.object_name, float(distance), method, trial, trial_seed, bool(evaluation.success),
+                    *common, bool(evaluation.success),
                     float(evaluation.lift_duration_s), evaluation.hand_contact_error_m, bool(evaluation.fell),
                     float(evaluation.root.horizontal_mean_m), job.azimuth, job.distance,
                     {**{k: round(v, 4) for k, v in timings.items()}, "solve": round(solve_time, 5),
@@ -251,7 +269,10 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
         atomic_write(cache / f"{job.key}.json", lambda tmp: tmp.write_text(json.dumps(records)))
         done = len(results)
         successes = sum(r["success"] for r in records)
-        say(f"[{done}/{len(jobs)}] {job.key}: {successes}/{len(records)} lifted ({time.perf_counter() - start:.0f} s)")
+        errors = sorted({r["error"] for r in records if r.get("error")})
+        note = f"; not run: {'; '.join(errors)}" if errors else ""
+        say(f"[{done}/{len(jobs)}] {job.key}: {successes}/{len(records)} lifted ({time.perf_counter() - start:.0f} s)"
+            f"{note}")
 
     if pending:
         if config.executor == "ray":
