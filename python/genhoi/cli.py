@@ -255,7 +255,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--root-noise", type=float, default=0.0, help="root-tracking noise σ of the assisted controller (m)")
     run.add_argument("--prompt", help="override the object's default video prompt")
     run.add_argument("--root-path", choices=("similarity", "offset"), default="similarity",
-                     help="root correction of the tail smoothing: re-scale the walk (default) or the paper's offset blend")
+                     help="root correction of the tail smoothing: re-scale the walk (default) or the paper's "
+                          "offset blend")
     run.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
     run.add_argument("--fail-on-miss", action="store_true", help="exit 1 when the lift fails")
     run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
