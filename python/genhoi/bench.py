@@ -75,8 +75,10 @@ class BenchConfig:
     root_path: str = "similarity"
 
     def __post_init__(self) -> None:
-        if self.root_path not in ("offset", "similarity"):
-            raise InvalidInputError(f"root_path: 'offset' or 'similarity', got '{self.root_path}'")
+        from .optimize import RootPath
+
+        if self.root_path not in {path.value for path in RootPath}:
+            raise InvalidInputError(f"root_path: one of {[p.value for p in RootPath]}, got '{self.root_path}'")
         for method in self.methods:
             Method(method)
         if self.trials < 1 or self.table4_trials < 1 or self.workers < 1:
@@ -199,7 +201,8 @@ def run_job(job: Job) -> list[dict]:
         contacts = contact_object @ pose[:3, :3].T + pose[:3, 3]
         for method in job.methods:
             clock = time.perf_counter()
-            trajectory, method_failure = None, None if Method(method) is Method.RAW else failure
+            trajectory = None
+            method_failure = None if Method(method) is Method.RAW else failure  # raw needs no constraints
             if method_failure is None:
                 try:
                     if job.table == "table4" and method == "full":

@@ -70,20 +70,41 @@ impl RootPath {
 /// [`RootPath::Similarity`] falls back to the offset blend.
 pub const MIN_SIMILARITY_DISPLACEMENT: f64 = 0.1;
 
-/// The 2-D similarity `[[a, −b], [b, a]]` (`a = k cos θ`, `b = k sin θ`) about `origin` that maps
-/// `from` to `to`, or `None` when `from` is within [`MIN_SIMILARITY_DISPLACEMENT`] of `origin`.
-pub fn root_similarity(origin: [f64; 2], from: [f64; 2], to: [f64; 2]) -> Option<(f64, f64)> {
-    let u = [from[0] - origin[0], from[1] - origin[1]];
-    let v = [to[0] - origin[0], to[1] - origin[1]];
-    let norm2 = u[0] * u[0] + u[1] * u[1];
-    if norm2.sqrt() < MIN_SIMILARITY_DISPLACEMENT {
-        return None;
+/// A 2-D similarity about `origin`: `p ↦ origin + [[a, −b], [b, a]] (p − origin)`, i.e. a scale
+/// `k = |a + ib|` and a turn `θ = arg(a + ib)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RootSimilarity {
+    pub origin: [f64; 2],
+    pub a: f64,
+    pub b: f64,
+}
+
+impl RootSimilarity {
+    /// The similarity about `origin` that maps `from` to `to`, or `None` when `from` is within
+    /// [`MIN_SIMILARITY_DISPLACEMENT`] of `origin`.
+    pub fn mapping(origin: [f64; 2], from: [f64; 2], to: [f64; 2]) -> Option<Self> {
+        let u = [from[0] - origin[0], from[1] - origin[1]];
+        let v = [to[0] - origin[0], to[1] - origin[1]];
+        let norm2 = u[0] * u[0] + u[1] * u[1];
+        if norm2.sqrt() < MIN_SIMILARITY_DISPLACEMENT {
+            return None;
+        }
+        // (a + ib) u = v in complex numbers.
+        Some(RootSimilarity {
+            origin,
+            a: (v[0] * u[0] + v[1] * u[1]) / norm2,
+            b: (v[1] * u[0] - v[0] * u[1]) / norm2,
+        })
     }
-    // (a + ib) u = v in complex numbers.
-    Some((
-        (v[0] * u[0] + v[1] * u[1]) / norm2,
-        (v[1] * u[0] - v[0] * u[1]) / norm2,
-    ))
+
+    /// The image of the point `(x, y)`.
+    pub fn apply(&self, x: f64, y: f64) -> (f64, f64) {
+        let (dx, dy) = (x - self.origin[0], y - self.origin[1]);
+        (
+            self.origin[0] + self.a * dx - self.b * dy,
+            self.origin[1] + self.b * dx + self.a * dy,
+        )
+    }
 }
 
 /// The quintic smoothstep `α(s) = 10s³ − 15s⁴ + 6s⁵`.
@@ -199,22 +220,20 @@ pub fn smooth_tail_unchecked(
     let mut delta: Vec<f64> = state_opt.iter().zip(&state).map(|(a, b)| a - b).collect();
     delta[YAW] = wrap_angle(delta[YAW]);
     let start = (key_frame + 1).saturating_sub(window);
-    let key_row = &qpos_traj[key_frame * width..(key_frame + 1) * width];
     let similarity = match root_path {
         RootPath::Offset => None,
-        RootPath::Similarity => root_similarity(
+        RootPath::Similarity => RootSimilarity::mapping(
             [qpos_traj[0], qpos_traj[1]],
-            [key_row[0], key_row[1]],
-            [key_row[0] + delta[0], key_row[1] + delta[1]],
+            [state[0], state[1]],
+            [state_opt[0], state_opt[1]],
         ),
     };
-    if let Some((a, b)) = similarity {
+    if let Some(similarity) = similarity {
         // The horizontal root path of every frame (the window's frames are rebuilt below).
-        let (x0, y0) = (qpos_traj[0], qpos_traj[1]);
         for t in 0..start {
-            let (dx, dy) = (qpos_traj[t * width] - x0, qpos_traj[t * width + 1] - y0);
-            out[t * width] = (x0 + a * dx - b * dy).max(bounds[0].0).min(bounds[0].1);
-            out[t * width + 1] = (y0 + b * dx + a * dy).max(bounds[1].0).min(bounds[1].1);
+            let (x, y) = similarity.apply(qpos_traj[t * width], qpos_traj[t * width + 1]);
+            out[t * width] = x.max(bounds[0].0).min(bounds[0].1);
+            out[t * width + 1] = y.max(bounds[1].0).min(bounds[1].1);
         }
     }
     let reduced = &humanoid.reduced;
@@ -232,10 +251,8 @@ pub fn smooth_tail_unchecked(
         for (value, d) in state.iter_mut().zip(&delta) {
             *value += alpha * d;
         }
-        if let Some((a, b)) = similarity {
-            let (dx, dy) = (row[0] - qpos_traj[0], row[1] - qpos_traj[1]);
-            state[0] = qpos_traj[0] + a * dx - b * dy;
-            state[1] = qpos_traj[1] + b * dx + a * dy;
+        if let Some(similarity) = similarity {
+            (state[0], state[1]) = similarity.apply(row[0], row[1]);
         }
         project_state(&mut state, bounds);
         let target = &mut out[t * width..(t + 1) * width];
@@ -368,9 +385,13 @@ mod tests {
 
     #[test]
     fn similarity_falls_back_to_the_offset_for_a_standing_robot() {
-        assert_eq!(root_similarity([0.0, 0.0], [0.05, 0.0], [1.0, 0.0]), None);
-        let (a, b) = root_similarity([1.0, 1.0], [2.0, 1.0], [1.0, 3.0]).unwrap();
-        assert!((a - 0.0).abs() < 1e-15 && (b - 2.0).abs() < 1e-15); // k = 2, θ = 90°
+        assert_eq!(
+            RootSimilarity::mapping([0.0, 0.0], [0.05, 0.0], [1.0, 0.0]),
+            None
+        );
+        let map = RootSimilarity::mapping([1.0, 1.0], [2.0, 1.0], [1.0, 3.0]).unwrap();
+        assert!((map.a - 0.0).abs() < 1e-15 && (map.b - 2.0).abs() < 1e-15); // k = 2, θ = 90°
+        assert_eq!(map.apply(2.0, 1.0), (1.0, 3.0));
         assert!(RootPath::from_name("sideways").is_err());
         assert_eq!(
             RootPath::from_name("similarity").unwrap(),
