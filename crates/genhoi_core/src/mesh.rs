@@ -225,6 +225,13 @@ fn map_indices<T: Send>(count: usize, f: impl Fn(usize) -> T + Sync + Send) -> V
     }
 }
 
+/// Which intersection of a ray a query keeps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum RayEnd {
+    First,
+    Last,
+}
+
 /// Which feature of a triangle holds a closest point: a corner (0–2), an edge (0 = ab,
 /// 1 = bc, 2 = ca, parry's pseudo-normal order) or the face interior.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -825,21 +832,31 @@ impl Mesh {
         }))
     }
 
+    /// The first or last hit of a ray in the mesh frame.
+    fn end_hit_local(
+        &self,
+        end: RayEnd,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Option<RayHit> {
+        match end {
+            RayEnd::First => self.first_hit_local(origin, direction, max_distance),
+            RayEnd::Last => self.last_hit_local(origin, direction, max_distance),
+        }
+    }
+
     fn single_ray_framed(
         &self,
         frame: Option<&Isometry3<f64>>,
         origin: &Point3<f64>,
         direction: &Vector3<f64>,
         max_distance: f64,
-        last: bool,
+        end: RayEnd,
     ) -> Result<Option<RayHit>> {
         let unit = check_ray_inputs(origin, direction, max_distance)?;
         Ok(self.ray_framed(frame, origin, &unit, |mesh, o, d| {
-            if last {
-                mesh.last_hit_local(o, d, max_distance)
-            } else {
-                mesh.first_hit_local(o, d, max_distance)
-            }
+            mesh.end_hit_local(end, o, d, max_distance)
         }))
     }
 
@@ -849,7 +866,7 @@ impl Mesh {
         origins: &[f64],
         directions: &[f64],
         max_distance: f64,
-        last: bool,
+        end: RayEnd,
     ) -> Result<Vec<Option<RayHit>>> {
         let count = check_points("origins", origins)?;
         let directions_count = check_points("directions", directions)?;
@@ -873,11 +890,7 @@ impl Mesh {
             .collect::<Result<_>>()?;
         Ok(map_indices(count, |k| {
             self.ray_framed(frame, &point_at(origins, k), &units[k], |mesh, o, d| {
-                if last {
-                    mesh.last_hit_local(o, d, max_distance)
-                } else {
-                    mesh.first_hit_local(o, d, max_distance)
-                }
+                mesh.end_hit_local(end, o, d, max_distance)
             })
         }))
     }
@@ -946,7 +959,7 @@ impl Mesh {
         direction: &Vector3<f64>,
         max_distance: f64,
     ) -> Result<Option<RayHit>> {
-        self.single_ray_framed(None, origin, direction, max_distance, false)
+        self.single_ray_framed(None, origin, direction, max_distance, RayEnd::First)
     }
 
     /// Farthest intersection of the ray within `max_distance`.
@@ -956,7 +969,7 @@ impl Mesh {
         direction: &Vector3<f64>,
         max_distance: f64,
     ) -> Result<Option<RayHit>> {
-        self.single_ray_framed(None, origin, direction, max_distance, true)
+        self.single_ray_framed(None, origin, direction, max_distance, RayEnd::Last)
     }
 
     /// [`Mesh::first_ray_hit`] for flat `(N, 3)` origins and directions, in parallel.
@@ -966,7 +979,7 @@ impl Mesh {
         directions: &[f64],
         max_distance: f64,
     ) -> Result<Vec<Option<RayHit>>> {
-        self.batch_rays_framed(None, origins, directions, max_distance, false)
+        self.batch_rays_framed(None, origins, directions, max_distance, RayEnd::First)
     }
 
     /// [`Mesh::last_ray_hit`] for flat `(N, 3)` origins and directions, in parallel.
@@ -976,7 +989,7 @@ impl Mesh {
         directions: &[f64],
         max_distance: f64,
     ) -> Result<Vec<Option<RayHit>>> {
-        self.batch_rays_framed(None, origins, directions, max_distance, true)
+        self.batch_rays_framed(None, origins, directions, max_distance, RayEnd::Last)
     }
 
     /// Every intersection of the ray within `max_distance`, nearest first. A ray through an
@@ -1044,7 +1057,7 @@ impl MeshInWorld<'_> {
             origin,
             direction,
             max_distance,
-            false,
+            RayEnd::First,
         )
     }
 
@@ -1060,7 +1073,7 @@ impl MeshInWorld<'_> {
             origin,
             direction,
             max_distance,
-            true,
+            RayEnd::Last,
         )
     }
 
@@ -1076,7 +1089,7 @@ impl MeshInWorld<'_> {
             origins,
             directions,
             max_distance,
-            false,
+            RayEnd::First,
         )
     }
 
@@ -1092,7 +1105,7 @@ impl MeshInWorld<'_> {
             origins,
             directions,
             max_distance,
-            true,
+            RayEnd::Last,
         )
     }
 
