@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import FileFormatError, InvalidInputError
 from ..robot import G1_JOINT_NAMES, Robot
 from ..trajectory import Trajectory
-from ._planar import quat_from_yaw, quat_multiply, rotate_xy, yaw_of_quat
+from .._planar import quat_from_yaw, quat_multiply, rotate_xy, yaw_of_quat
 from .motion_source import MOTION_FPS, MotionSource
 
 if TYPE_CHECKING:  # pragma: no cover

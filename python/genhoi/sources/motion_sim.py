@@ -41,7 +41,7 @@ import numpy as np
 from ..errors import InvalidInputError
 from ..robot import Robot
 from ..trajectory import Trajectory
-from ._planar import path_length, quat_from_yaw, quat_multiply, rotate_xy, yaw_of_quat
+from .._planar import path_length, quat_from_yaw, quat_multiply, rotate_xy, yaw_of_quat
 from .ground_truth import GroundTruth
 from .motion_source import MOTION_FPS, MotionSource
 

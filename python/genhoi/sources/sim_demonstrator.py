@@ -56,7 +56,7 @@ from ..trajectory import Trajectory
 from ..video import Video, write_video
 from .ground_truth import GroundTruth
 from .video_source import VideoSource, register_video_source
-from ._planar import wrap_angle, yaw_of_quat
+from .._planar import wrap_angle, yaw_of_quat
 from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
 from ..objects import Approach
 from .grasp_plan import GraspPlan, HandTarget, plan_grasp

@@ -7,23 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._planar import quat_from_yaw as yaw_quat
+from .._planar import quat_multiply
+from .._planar import yaw_of_quat as yaw_of
 from ..errors import InvalidInputError
 from ..trajectory import Trajectory
-
-
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of wxyz quaternions, broadcasting over leading axes."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
 
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
@@ -50,18 +38,6 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
             [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
         ]
     )
-
-
-def yaw_of(q: np.ndarray) -> np.ndarray:
-    """ZYX-Euler yaw (rad) of wxyz quaternions ``(..., 4)``."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def yaw_quat(yaw: np.ndarray) -> np.ndarray:
-    """wxyz quaternions of rotations about world z by ``yaw`` (rad)."""
-    yaw = np.asarray(yaw, dtype=float)
-    return np.stack([np.cos(yaw / 2), np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2)], axis=-1)
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
