@@ -246,9 +246,9 @@ def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Metho
         params = params.replace(inward_bias=0.0)
     targets = coarse_poses(constraints) if method is Method.NO_CONTACT_DETECTION else constraints.target_poses()
     result = solve_terminal(robot, motion.qpos[key], targets, params)
-    window = 1 if method is Method.NO_SMOOTHING else 90
-    if method is Method.NO_SMOOTHING:
-        root_path = RootPath.OFFSET
+    window = 90
+    if method is Method.NO_SMOOTHING:  # the paper's ablation: the whole correction steps in at the key frame
+        window, root_path = 1, RootPath.OFFSET
     qpos = smooth_tail(motion.qpos, key, result.qpos, window=window, robot=robot, params=params, root_path=root_path)
     return Trajectory(qpos, motion.fps, motion.joint_names), result
 
