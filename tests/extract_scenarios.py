@@ -4,7 +4,7 @@ The G1 stands in front of an object of the library; both palms approach the obje
 touch them at ``CONTACT_FRAME`` (pressed onto them: facing against the regions' normals, as far as the IK
 reaches), hold, and lift the object. Poses come from a reduced-state IK (scipy
 ``least_squares`` with the robot's analytic hand Jacobian). Frames are rendered lazily through the scene
-camera (:class:`genhoi.sim_truth.RenderedFrames`), so a test touches only the frames it reads.
+camera (:class:`genhoi.sim.truth.RenderedFrames`), so a test touches only the frames it reads.
 
 Ground truth: the true contact points (the contact regions' surface points, world), the contact frame, the
 true trajectory (video-rate ``qpos``), and whether each hand shows in the contact frame's segmentation.
@@ -20,7 +20,7 @@ from scipy.optimize import least_squares
 from genhoi.objects import Hand
 from genhoi.robot import Robot
 from genhoi.scene import Scene, SegmentLabel
-from genhoi.sim_truth import RenderedFrames, RenderedTruth, RenderQuality
+from genhoi.sim.truth import RenderedFrames, RenderedTruth, RenderQuality
 
 FPS = 30.0
 FRAME_COUNT = 60  # 2 s

@@ -7,16 +7,16 @@ import onnx
 import pytest
 from onnx import TensorProto, helper
 
-from genhoi.depth import (
+from genhoi.perception.depth import (
     FitMethod,
     OnnxDepthEstimator,
-    SimDepthEstimator,
     fit_depth_scale,
     get_depth_estimator,
     network_input_size,
 )
 from genhoi.errors import DepthFitError, InvalidInputError, UnknownNameError
-from genhoi.sim_truth import FrameTruth, StaticTruth
+from genhoi.sim.depth import SimDepthEstimator
+from genhoi.sim.truth import FrameTruth, StaticTruth
 
 WEIGHTS = np.array([0.5, -0.25, 1.0], dtype=np.float32)
 

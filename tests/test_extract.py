@@ -10,9 +10,10 @@ import pytest
 from extract_scenarios import CONTACT_FRAME, build_scenario
 
 from genhoi.camera import Camera
-from genhoi.depth import FitMethod, SimDepthEstimator
+from genhoi.perception.depth import FitMethod
+from genhoi.sim.depth import SimDepthEstimator
 from genhoi.errors import DepthFitError, FileFormatError, HandDetectionError
-from genhoi.extract import (
+from genhoi.extraction import (
     ConstraintExtractor,
     Constraints,
     DigitalTwin,
@@ -23,8 +24,9 @@ from genhoi.extract import (
     render_object_depth,
     write_outputs,
 )
-from genhoi.hands import HandDetections, HandDetector, HandKeypoint, SimHandDetector
-from genhoi.keyframe import OfflineKeyframeSelector
+from genhoi.perception.hands import HandDetections, HandDetector, HandKeypoint
+from genhoi.sim.hands import SimHandDetector
+from genhoi.perception.keyframe_offline import OfflineKeyframeSelector
 from genhoi.mesh import Mesh
 from genhoi.robot import Robot
 from genhoi.scene import Scene, SceneRenderer, build_model, export_scene
@@ -94,8 +96,8 @@ def test_object_depth_matches_mujocos_object_only_render():
 
 
 def _constraints() -> Constraints:
-    from genhoi.depth import DepthFit
-    from genhoi.extract import HandConstraint
+    from genhoi.perception.depth import DepthFit
+    from genhoi.extraction import HandConstraint
 
     rng = np.random.default_rng(2)
     hands = []
@@ -174,7 +176,7 @@ ACCEPTANCE = [
 def _recovered(qpos):
     """The motion as the offline GVHMR + GMR emulator recovers it (root scale and drift, joint bias): ``R*`` and
     the palms' span come from it, not from the truth."""
-    from genhoi.sources.motion_sim import SimMotionSource
+    from genhoi.sim.motion import SimMotionSource
 
     return SimMotionSource(trajectory=Trajectory(qpos, 30.0), seed=0).recover()
 
@@ -204,7 +206,7 @@ def test_extraction_meets_the_acceptance_tolerances(scenarios, name, azimuth):
 def test_the_papers_rules_stay_available(scenarios):
     """``RefinementMode.PAPER``: nearest surface point of the coarse point (visible), the ray's first exit
     (occluded); on the box at 30° both rules agree with the default to a few cm."""
-    from genhoi.extract import RefinementMode
+    from genhoi.extraction import RefinementMode
 
     scenario = scenarios("box", 30.0)
     trajectory = _recovered(scenario.qpos)
@@ -289,7 +291,7 @@ def test_digital_twin_from_an_exported_scene_folder(tmp_path):
 def test_occluded_hit_rules_on_a_two_part_object():
     import trimesh
 
-    from genhoi.extract import OccludedHit
+    from genhoi.extraction import OccludedHit
 
     near = trimesh.creation.box((0.2, 0.2, 0.2))
     far = trimesh.creation.box((0.2, 0.2, 0.2))
@@ -302,15 +304,15 @@ def test_occluded_hit_rules_on_a_two_part_object():
     centre = camera.project(np.zeros((1, 3)))[0]
     for rule, expected_z in ((OccludedHit.LAST_HIT, 0.7), (OccludedHit.FIRST_EXIT, 0.1)):
         extractor = ConstraintExtractor(twin, Robot.g1(), None, None, None, ExtractionConfig(occluded_hit=rule))
-        point, name = extractor._refine(centre, np.array([0.0, 0.0, -0.1]), visible=False)
+        point, name = extractor.refiner.paper(centre, np.array([0.0, 0.0, -0.1]), visible=False)
         np.testing.assert_allclose(point, [0.0, 0.0, expected_z], atol=1e-9)
         assert name == ("last_ray_hit" if rule is OccludedHit.LAST_HIT else "first_exit")
     extractor = ConstraintExtractor(twin, Robot.g1(), None, None, None, ExtractionConfig())
-    point, name = extractor._refine(centre, np.array([0.02, 0.01, -0.15]), visible=True)
+    point, name = extractor.refiner.paper(centre, np.array([0.02, 0.01, -0.15]), visible=True)
     np.testing.assert_allclose(point, [0.02, 0.01, -0.1], atol=1e-9)
     assert name == "nearest_surface"
     # visible, but the depth put the coarse point far in front: the ray's closest approach near that depth
-    point, name = extractor._refine(centre + [3.0, 0.0], np.array([0.0, 0.0, -0.5]), visible=True)
+    point, name = extractor.refiner.paper(centre + [3.0, 0.0], np.array([0.0, 0.0, -0.5]), visible=True)
     assert name == "nearest_to_ray"
     assert abs(point[2] + 0.1) < 1e-9 or np.max(np.abs(point[:2])) == pytest.approx(0.1)
 
@@ -330,8 +332,8 @@ def _two_box_twin():
 
 
 def test_surface_search_takes_the_palm_facing_crossing_and_the_hand_span():
-    from genhoi.extract import _HandLift
-    from genhoi.visibility import Visibility
+    from genhoi.extraction import HandLift as _HandLift
+    from genhoi.perception.visibility import Visibility
 
     twin = _two_box_twin()
     camera = twin.camera
@@ -347,7 +349,7 @@ def test_surface_search_takes_the_palm_facing_crossing_and_the_hand_span():
     # the right hand's ray leaves the near cube at z = 0.1 and the far cube at z = 0.7, both facing +z: the
     # span of the palms in the recovered motion settles which
     for span, expected_z in (([0.1, 0.0, 0.2], 0.1), ([0.1, 0.0, 0.8], 0.7)):
-        (left_point, left_rule), (right_point, _) = extractor._search_pair([left, right], palms, np.array(span),
+        (left_point, left_rule), (right_point, _) = extractor.refiner.search_pair([left, right], palms, np.array(span),
                                                                            metric_depth)
         np.testing.assert_allclose(left_point, left_contact, atol=0.005)
         assert left_rule == "surface_search"
@@ -364,13 +366,13 @@ def test_surface_search_takes_the_palm_facing_crossing_and_the_hand_span():
     _, far_costs = extractor.surface_candidates(right_pixel, palms[1], False, 1.9, background)
     assert far_costs.min() > ((50.0 - 2.7 - 0.02) / extractor.config.depth_sigma_m) ** 2
     # the ray misses: the object point closest to it
-    (_, rule), _ = extractor._search_pair([_HandLift(np.array([10.0, 10.0]), left_contact, left.visibility, 1.9,
+    (_, rule), _ = extractor.refiner.search_pair([_HandLift(np.array([10.0, 10.0]), left_contact, left.visibility, 1.9,
                                                      1.9), right], palms, np.array([0.1, 0.0, 0.2]), metric_depth)
     assert rule == "nearest_to_ray"
 
 
 def test_visibility_uses_the_mask_the_depth_and_the_palm_fraction():
-    from genhoi.visibility import G1_HAND_RGB
+    from genhoi.perception.visibility import G1_HAND_RGB
 
     twin = _two_box_twin()
     camera = twin.camera
@@ -415,7 +417,7 @@ def test_contact_frame_constant():
 
 def test_cli_extract_on_a_small_demonstration(tmp_path):
     from genhoi.cli import main
-    from genhoi.sources.ground_truth import GroundTruth
+    from genhoi.sim.ground_truth import GroundTruth
     from genhoi.video import Video, write_video
 
     scenario = build_scenario("box", 30.0, width=320, height=240)
@@ -454,9 +456,9 @@ def test_cli_extract_on_a_small_demonstration(tmp_path):
 def test_extraction_on_the_offline_demonstrator(tmp_path, name, azimuth):
     """The whole stage on the ``sim`` video source's 5 s demonstration (the robot walks up, grasps, lifts), with
     the motion recovered by the offline GVHMR + GMR emulator."""
-    from genhoi.sim_truth import RenderedTruth, RenderQuality
-    from genhoi.sources.motion_sim import SimMotionSource
-    from genhoi.sources.sim_demonstrator import SimDemonstratorSource
+    from genhoi.sim.truth import RenderedTruth, RenderQuality
+    from genhoi.sim.motion import SimMotionSource
+    from genhoi.sim.demonstrator import SimDemonstratorSource
     from genhoi.video import read_video
 
     scene = Scene.default(name, azimuth_deg=azimuth)

@@ -10,16 +10,15 @@ import pytest
 from onnx import TensorProto, helper
 
 from genhoi.errors import HandDetectionError, InvalidInputError, UnknownNameError
-from genhoi.hands import (
+from genhoi.perception.hands import (
     HAND_OFFSET,
     LEFT_HAND_LABEL,
     OnnxHandDetector,
-    SimHandDetector,
     dark_refine,
     get_hand_detector,
-    project_points,
 )
-from genhoi.sim_truth import FrameTruth, StaticTruth
+from genhoi.sim.hands import SimHandDetector, project_points
+from genhoi.sim.truth import FrameTruth, StaticTruth
 
 
 def tiny_vitpose(path):

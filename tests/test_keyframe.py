@@ -14,16 +14,16 @@ import numpy as np
 import pytest
 
 from genhoi.errors import InvalidInputError, KeyframeSelectionError, UnknownNameError
-from genhoi.hands import HandDetections, HandDetector, HandKeypoint
-from genhoi.keyframe import (
+from genhoi.perception.hands import HandDetections, HandDetector, HandKeypoint
+from genhoi.perception.keyframe import (
     KeyframeChoice,
     KeyframeSampling,
-    OfflineKeyframeSelector,
     VlmKeyframeSelector,
     get_keyframe_selector,
     make_composite,
     parse_tile_index,
 )
+from genhoi.perception.keyframe_offline import OfflineKeyframeSelector
 
 
 @dataclass

@@ -40,3 +40,30 @@ def test_mjcf_compiles_and_steps_one_second_without_warnings(g1_mujoco):
     assert all(data.warning[i].number == 0 for i in range(len(data.warning)))
     assert np.isfinite(data.qpos).all()
     assert model.nq == 36 and model.nu == 29
+
+
+def test_old_module_paths_warn_and_serve_the_moved_names():
+    import importlib
+    import sys
+    import warnings
+
+    from genhoi._moved import MOVED_MODULES
+
+    for old, new in MOVED_MODULES.items():
+        sys.modules.pop(old, None)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            module = importlib.import_module(old)
+        assert any(issubclass(w.category, DeprecationWarning) and new[0] in str(w.message) for w in caught), old
+        for target_name in new:
+            target = importlib.import_module(target_name)
+            for name in target.__all__:
+                assert getattr(module, name) is getattr(target, name), (old, name)
+    from genhoi.extraction import ConstraintExtractor
+    from genhoi.sim.depth import SimDepthEstimator
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        from genhoi.depth import SimDepthEstimator as old_sim_depth
+        from genhoi.extract import ConstraintExtractor as old_extractor
+    assert old_sim_depth is SimDepthEstimator and old_extractor is ConstraintExtractor

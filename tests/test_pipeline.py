@@ -58,7 +58,7 @@ def test_same_seed_gives_the_same_report(two_runs):
 
 
 def test_methods_differ_as_the_paper_defines_them(two_runs):
-    from genhoi.extract import Constraints
+    from genhoi.extraction import Constraints
 
     result, _ = two_runs
     robot = genhoi.Robot.g1()
@@ -117,7 +117,7 @@ def test_bench_records_an_extraction_failure_and_still_runs_raw(monkeypatch):
     """A set-up whose constraints cannot be extracted (e.g. the object hidden from the camera) fails its
     constraint-based trials with the reason, while ``raw`` (which needs no constraints) is still executed."""
     from genhoi.errors import DepthFitError
-    from genhoi.extract import ConstraintExtractor
+    from genhoi.extraction import ConstraintExtractor
 
     def unobservable(self, video, trajectory, **_):
         raise DepthFitError("object depth: 12 object pixels visible (need ≥ 200)")

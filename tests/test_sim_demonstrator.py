@@ -11,9 +11,10 @@ import trimesh
 from genhoi import Robot
 from genhoi.objects import Approach, Hand, ObjectModel
 from genhoi.scene import Scene
-from genhoi.sources.gait import LEFT, GaitParameters, plan_gait
-from genhoi.sources.ground_truth import GroundTruth
-from genhoi.sources.sim_demonstrator import HOOK_PRESS, HOOK_PRESS_TIME, SOLE_LINKS, demonstrate
+from genhoi.sim.gait import LEFT, GaitParameters, plan_gait
+from genhoi.sim.ground_truth import GroundTruth
+from genhoi.sim.demonstration import demonstrate
+from genhoi.sim.posture import HOOK_PRESS, HOOK_PRESS_TIME, SOLE_LINKS
 
 ROBOT = Robot.g1()
 OBJECTS = ("box", "chair", "table", "cylinder")
@@ -161,7 +162,7 @@ def test_gait_steps_adapt_and_alternate():
 
 def test_rendered_video_and_ground_truth(tmp_path):
     from genhoi.sources import get_video_source
-    from genhoi.sources.motion_sim import SimMotionSource
+    from genhoi.sim.motion import SimMotionSource
     from genhoi.video import read_video
 
     scene = Scene.default("box", width=160, height=120)

@@ -11,7 +11,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering (before mujoco i
 
 from genhoi import G1_HAND_RGB, Visibility, VisibilityThresholds, hand_visibility
 from genhoi.errors import InvalidInputError, ShapeError
-from genhoi.visibility import ColourThresholds, colour_matches, disk_mask
+from genhoi.perception.visibility import ColourThresholds, colour_matches, disk_mask
 
 BOX_RGB = (0.62, 0.45, 0.28)  # cardboard brown
 FLOOR_RGB = (0.85, 0.85, 0.85)

@@ -7,7 +7,7 @@ trajectory smoothing) is Rust (`genhoi._core`); this package orchestrates the pi
 
 from __future__ import annotations
 
-from . import _core
+from . import _core, _moved
 from .errors import (
     FileFormatError,
     GenhoiError,
@@ -19,10 +19,10 @@ from .errors import (
 )
 from .errors import MeshError
 from .mesh import ClosestPoints, Mesh, RayHits, RayIntersections, RaySelection
-from .contacts import ContactRefinement, RefinementRule, refine_contact
+from .perception.contacts import ContactRefinement, RefinementRule, refine_contact
 from .robot import ContactFrame, Robot, RobotSpec, g1_spec
 from .trajectory import Trajectory
-from .visibility import G1_HAND_RGB, ColourThresholds, Visibility, VisibilityThresholds, hand_visibility
+from .perception.visibility import G1_HAND_RGB, ColourThresholds, Visibility, VisibilityThresholds, hand_visibility
 from .optimize import (
     ActiveBound,
     IKResult,
@@ -44,6 +44,7 @@ from .optimize import (
 )
 
 __version__ = _core.__version__
+_moved.install()
 
 __all__ = [
     "__version__",

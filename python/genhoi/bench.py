@@ -157,8 +157,8 @@ def run_job(job: Job) -> list[dict]:
     from .pipeline import build_scene, extractor_for, optimize_motion, recover_motion, track
     from .robot import Robot
     from .scene import build_model
-    from .sim_truth import RenderedFrames, RenderedTruth
-    from .sources.sim_demonstrator import demonstrate
+    from .sim.truth import RenderedFrames, RenderedTruth
+    from .sim.demonstrator import demonstrate
 
     timings: dict[str, float] = {}
     clock = time.perf_counter()

@@ -106,7 +106,7 @@ def _demo(args: argparse.Namespace) -> int:
     from .objects import ObjectModel, get_object
     from .scene import Scene, render_scene, write_png
     from .sources.prompts import task_prompt
-    from .sources.sim_demonstrator import SimDemonstratorSource
+    from .sim.demonstrator import SimDemonstratorSource
 
     if args.object_mesh:
         model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
@@ -132,7 +132,7 @@ def _extract(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .errors import InvalidInputError
-    from .extract import ConstraintExtractor, DigitalTwin, ExtractionConfig, write_outputs
+    from .extraction import ConstraintExtractor, DigitalTwin, ExtractionConfig, write_outputs
     from .robot import Robot
     from .trajectory import Trajectory
     from .video import read_video
@@ -152,8 +152,8 @@ def _extract(args: argparse.Namespace) -> int:
     if "sim" in (args.depth, args.hands):
         import mujoco
 
-        from .sim_truth import RenderedTruth, RenderQuality
-        from .sources.ground_truth import GroundTruth
+        from .sim.truth import RenderedTruth, RenderQuality
+        from .sim.ground_truth import GroundTruth
 
         truth_path = Path(args.ground_truth) if args.ground_truth else Path(args.video).parent / "ground_truth.json"
         if not truth_path.exists():
@@ -165,31 +165,31 @@ def _extract(args: argparse.Namespace) -> int:
                                          ground_truth.trajectory.qpos, ground_truth.object_poses,
                                          quality=RenderQuality(args.truth_quality))
     if args.hands == "sim":
-        from .hands import SimHandDetector
+        from .sim.hands import SimHandDetector
 
         hands = SimHandDetector(truth, twin.camera, pixel_noise_px=args.hand_noise_px, seed=args.seed)
     else:
-        from .hands import OnnxHandDetector
+        from .perception.hands import OnnxHandDetector
 
         if not args.hands_model:
             raise InvalidInputError("--hands-model: the onnx hand detector needs a ViTPose COCO-WholeBody ONNX file")
         hands = OnnxHandDetector(args.hands_model)
     if args.depth == "sim":
-        from .depth import SimDepthEstimator
+        from .sim.depth import SimDepthEstimator
 
         depth = SimDepthEstimator(truth, seed=args.seed + 1)
     else:
-        from .depth import OnnxDepthEstimator
+        from .perception.depth import OnnxDepthEstimator
 
         if not args.depth_model:
             raise InvalidInputError("--depth-model: the onnx depth backend needs a Depth Anything ONNX file")
         depth = OnnxDepthEstimator(args.depth_model)
     if args.keyframe == "vlm":
-        from .keyframe import VlmKeyframeSelector
+        from .perception.keyframe import VlmKeyframeSelector
 
         selector = VlmKeyframeSelector(model=args.vlm_model, base_url=args.vlm_base_url)
     else:
-        from .keyframe import OfflineKeyframeSelector
+        from .perception.keyframe_offline import OfflineKeyframeSelector
 
         selector = OfflineKeyframeSelector.from_twin(twin, hands)
     config = ExtractionConfig(refinement=getattr(args, "refinement", "surface_search"))

@@ -201,15 +201,15 @@ def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video, t
     """The stage-4 extractor with the configured backends (offline emulators read the
     demonstrator's rendered truth — ``truth``, or rendered from ``ground_truth`` — the real
     ones only the video). Returns ``(extractor, the truth source it opened or None)``."""
-    from .depth import get_depth_estimator
-    from .extract import ConstraintExtractor, DigitalTwin
-    from .hands import get_hand_detector
-    from .keyframe import get_keyframe_selector
+    from .perception.depth import get_depth_estimator
+    from .extraction import ConstraintExtractor, DigitalTwin
+    from .perception.hands import get_hand_detector
+    from .perception.keyframe import get_keyframe_selector
 
     twin = DigitalTwin.from_scene(scene)
     opened = None
     if truth is None and "sim" in (config.depth, config.hands):
-        from .sim_truth import RenderedTruth
+        from .sim.truth import RenderedTruth
 
         truth = opened = RenderedTruth.from_ground_truth(scene, ground_truth, robot)
     if config.hands == "sim":
@@ -221,7 +221,7 @@ def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video, t
     else:
         depth = get_depth_estimator(config.depth, model_path=config.depth_model)
     if config.keyframe == "offline":
-        from .keyframe import OfflineKeyframeSelector
+        from .perception.keyframe_offline import OfflineKeyframeSelector
 
         selector = OfflineKeyframeSelector.from_twin(twin, hands)
     else:
@@ -318,7 +318,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         extraction = extractor.extract(video, motion, contact_detection=config.method is not Method.NO_CONTACT_DETECTION)
         constraints = extraction.constraints
         if out is not None:
-            from .extract import write_outputs
+            from .extraction import write_outputs
 
             write_outputs(extraction, extractor.twin.camera, out)
         if rendered_truth is not None:

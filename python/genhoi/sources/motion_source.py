@@ -6,7 +6,7 @@ Backends share the one-method ABC :class:`MotionSource` and are chosen by name w
 - ``gmr`` (:mod:`genhoi.sources.motion_gmr`): imports the output of GVHMR + GMR (a pickle or
   CSV written by those tools) for the video, resamples it to 30 fps and aligns it to the robot's
   start pose in the digital twin.
-- ``sim`` (:mod:`genhoi.sources.motion_sim`): the offline emulator. It reads the simulated
+- ``sim`` (:mod:`genhoi.sim.motion`): the offline emulator. It reads the simulated
   demonstrator's true trajectory and corrupts it with a seeded monocular recovery error model.
 
 Every backend returns the motion at :data:`MOTION_FPS` frames per second in the digital twin's
@@ -40,7 +40,7 @@ class MotionSource(ABC):
 #: name → "module:class" of the backends (imported on first use).
 MOTION_SOURCES: dict[str, str] = {
     "gmr": "genhoi.sources.motion_gmr:GmrMotionSource",
-    "sim": "genhoi.sources.motion_sim:SimMotionSource",
+    "sim": "genhoi.sim.motion:SimMotionSource",
 }
 
 

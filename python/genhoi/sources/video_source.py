@@ -19,7 +19,7 @@ from ..video import Video
 #: built-in backend name → module that registers it on import
 BUILTIN_VIDEO_SOURCES: dict[str, str] = {
     "seedance": "genhoi.sources.seedance",
-    "sim": "genhoi.sources.sim_demonstrator",
+    "sim": "genhoi.sim.demonstrator",
 }
 
 _REGISTRY: dict[str, Callable[..., VideoSource]] = {}

@@ -43,7 +43,7 @@ from ..robot import Robot
 from ..trajectory import Trajectory
 from .._planar import path_length, quat_from_yaw, quat_multiply, rotate_xy, yaw_of_quat
 from .ground_truth import GroundTruth
-from .motion_source import MOTION_FPS, MotionSource
+from ..sources.motion_source import MOTION_FPS, MotionSource
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..video import Video

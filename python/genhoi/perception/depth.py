@@ -24,9 +24,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .backends import build_backend
-from .errors import DepthFitError, InvalidInputError, ShapeError
-from .sim_truth import FrameTruthSource, require_frame_index
+from ..backends import build_backend
+from ..errors import DepthFitError, InvalidInputError, ShapeError
+from .image import check_rgb_image
 
 IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
 IMAGENET_STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
@@ -43,12 +43,6 @@ class DepthEstimator(ABC):
         ``a · (1 / depth) + b`` with ``a > 0``. ``frame_index`` (which video frame ``image`` is) is used only
         by emulators."""
 
-
-def _check_image(image: np.ndarray) -> np.ndarray:
-    image = np.asarray(image)
-    if image.ndim != 3 or image.shape[2] != 3:
-        raise ShapeError(f"image: expected (H, W, 3) RGB, got {image.shape}")
-    return image
 
 
 # -------------------------------------------------------------------------------------------- onnx
@@ -98,7 +92,7 @@ class OnnxDepthEstimator(DepthEstimator):
 
     def preprocess(self, image: np.ndarray) -> np.ndarray:
         """The network input ``(1, 3, h, w)`` float32 for ``image``."""
-        image = _check_image(image)
+        image = check_rgb_image(image)
         height, width = image.shape[:2]
         size = self.fixed_size or network_input_size(height, width, self.input_size)
         resized = cv2.resize(image.astype(np.float32) / 255.0, (int(size[1]), int(size[0])),
@@ -107,73 +101,12 @@ class OnnxDepthEstimator(DepthEstimator):
         return np.ascontiguousarray(normalised.transpose(2, 0, 1)[None], dtype=np.float32)
 
     def predict(self, image: np.ndarray, *, frame_index: int | None = None) -> np.ndarray:
-        image = _check_image(image)
+        image = check_rgb_image(image)
         output = np.asarray(self.session.run(None, {self.input_name: self.preprocess(image)})[0], dtype=np.float32)
         output = np.squeeze(output)
         if output.ndim != 2:
             raise InvalidInputError(f"model_path: expected a (1, h, w) depth output, got {output.shape}")
         return cv2.resize(output, (image.shape[1], image.shape[0]), interpolation=cv2.INTER_LINEAR)
-
-
-# --------------------------------------------------------------------------------------------- sim
-
-
-class SimDepthEstimator(DepthEstimator):
-    """Offline emulator of a relative monocular depth network on simulated frames.
-
-    Error model, from the frame's rendered metric depth ``D`` (``inf`` on background):
-
-    1. true inverse depth ``I = 1 / D`` (0 on background);
-    2. edge blur: ``I`` convolved with a Gaussian of σ = ``edge_blur_px`` (networks smear depth
-       discontinuities; on smooth surfaces a Gaussian barely changes it);
-    3. multiplicative noise: ``I · exp(ε)``, ``ε ~ N(0, noise²)`` i.i.d. per pixel;
-    4. affine ambiguity: ``a · I + b`` with ``a`` log-uniform in ``scale_range`` and ``b`` uniform in
-       ``shift_range``.
-
-    Randomness is drawn from a generator seeded by ``(seed, frame_index)``. With ``noise = 0`` and
-    ``edge_blur_px = 0`` the output is exactly affine in true inverse depth.
-    """
-
-    def __init__(self, truth: FrameTruthSource, *, noise: float = 0.01, edge_blur_px: float = 1.0,
-                 scale_range: tuple[float, float] = (0.5, 20.0), shift_range: tuple[float, float] = (-0.2, 0.5),
-                 seed: int = 0) -> None:
-        if noise < 0 or edge_blur_px < 0:
-            raise InvalidInputError(f"noise/edge_blur_px: must be ≥ 0, got {noise}, {edge_blur_px}")
-        if not 0 < scale_range[0] <= scale_range[1]:
-            raise InvalidInputError(f"scale_range: expected 0 < low ≤ high, got {scale_range}")
-        self.truth = truth
-        self.noise = float(noise)
-        self.edge_blur_px = float(edge_blur_px)
-        self.scale_range = (float(scale_range[0]), float(scale_range[1]))
-        self.shift_range = (float(shift_range[0]), float(shift_range[1]))
-        self.seed = int(seed)
-        self.last_scale_shift: tuple[float, float] | None = None
-
-    def predict(self, image: np.ndarray, *, frame_index: int | None = None) -> np.ndarray:
-        image = _check_image(image)
-        index = require_frame_index(frame_index, "sim depth")
-        depth = self.truth.frame(index).depth
-        if depth.shape != image.shape[:2]:
-            raise ShapeError(f"image: shape {image.shape[:2]} differs from the truth's depth {depth.shape}")
-        return self.from_metric_depth(depth, index)
-
-    def from_metric_depth(self, depth: np.ndarray, frame_index: int = 0) -> np.ndarray:
-        """The emulated prediction for a metric depth map (see the class docstring)."""
-        depth = np.asarray(depth, dtype=np.float64)
-        rng = np.random.default_rng([self.seed, int(frame_index)])
-        inverse = np.zeros_like(depth)
-        finite = np.isfinite(depth) & (depth > 0)
-        inverse[finite] = 1.0 / depth[finite]
-        if self.edge_blur_px > 0:
-            inverse = cv2.GaussianBlur(inverse, (0, 0), self.edge_blur_px)
-        if self.noise > 0:
-            inverse = inverse * np.exp(rng.normal(0.0, self.noise, size=inverse.shape))
-        else:
-            rng.normal(size=1)  # keep the draws below identical whatever the noise
-        scale = float(np.exp(rng.uniform(np.log(self.scale_range[0]), np.log(self.scale_range[1]))))
-        shift = float(rng.uniform(*self.shift_range))
-        self.last_scale_shift = (scale, shift)
-        return (scale * inverse + shift).astype(np.float32)
 
 
 # ---------------------------------------------------------------------------------------- scale fit
@@ -363,8 +296,8 @@ def _huber(x: np.ndarray, y: np.ndarray, start: tuple[float, float], k: float = 
 
 #: name → "module:class" of the backends.
 DEPTH_ESTIMATORS: dict[str, str] = {
-    "onnx": "genhoi.depth:OnnxDepthEstimator",
-    "sim": "genhoi.depth:SimDepthEstimator",
+    "onnx": "genhoi.perception.depth:OnnxDepthEstimator",
+    "sim": "genhoi.sim.depth:SimDepthEstimator",
 }
 
 
@@ -377,7 +310,6 @@ __all__ = [
     "PATCH_SIZE",
     "DepthEstimator",
     "OnnxDepthEstimator",
-    "SimDepthEstimator",
     "network_input_size",
     "FitMethod",
     "DepthFit",

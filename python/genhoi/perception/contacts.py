@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidInputError, ShapeError
-from .mesh import Mesh, RaySelection
+from ..errors import InvalidInputError, ShapeError
+from ..mesh import Mesh, RaySelection
 from .visibility import Visibility
 
 __all__ = ["RefinementRule", "ContactRefinement", "refine_contact"]
@@ -80,7 +80,7 @@ def refine_contact(
         camera_center: `(3,)` camera centre (m, world).
         mesh: the object mesh, in its own frame.
         object_pose: 4×4 `world_from_object` (None: the mesh is already in the world frame).
-        visible: the hand's visibility (a bool or a :class:`~genhoi.visibility.Visibility`).
+        visible: the hand's visibility (a bool or a :class:`~genhoi.perception.visibility.Visibility`).
 
     Returns:
         :class:`ContactRefinement` with the point and the rule used.

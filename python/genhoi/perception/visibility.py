@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .errors import InvalidInputError, ShapeError
+from ..errors import InvalidInputError, ShapeError
+from .image import disc_mask
 
 __all__ = [
     "G1_HAND_RGB",
@@ -42,6 +43,7 @@ __all__ = [
     "hand_visibility",
     "colour_matches",
     "disk_mask",
+    "disc_mask",
 ]
 
 #: Colour of the G1's rubber hands (MJCF material ``rubber_hand``), RGB in [0, 1].
@@ -144,15 +146,6 @@ def colour_matches(
     )
 
 
-def disk_mask(shape: tuple[int, int], keypoint, radius: float) -> np.ndarray:
-    """A `(H, W)` bool mask of the pixels within `radius` px of `keypoint` = (u, v) = (column, row)."""
-    if radius <= 0:
-        raise InvalidInputError(f"radius: must be > 0 pixels, got {radius}")
-    u, v = (float(c) for c in np.asarray(keypoint, dtype=np.float64).reshape(2))
-    rows, columns = np.ogrid[: shape[0], : shape[1]]
-    return (columns - u) ** 2 + (rows - v) ** 2 <= radius**2
-
-
 def hand_visibility(
     frame: np.ndarray,
     mask: np.ndarray | None = None,
@@ -181,7 +174,7 @@ def hand_visibility(
     if mask is None:
         if keypoint is None or radius is None:
             raise InvalidInputError("mask: give a (H, W) bool mask, or keypoint and radius")
-        mask = disk_mask(image.shape[:2], keypoint, radius)
+        mask = disc_mask(image.shape[:2], keypoint, radius)
     mask = np.asarray(mask, dtype=bool)
     if mask.shape != image.shape[:2]:
         raise ShapeError(f"mask: expected {image.shape[:2]}, got {mask.shape}")
@@ -195,3 +188,6 @@ def hand_visibility(
         object_fraction = float(colour_matches(pixels, object_rgb, thresholds.colour).mean())
     visible = hand_fraction >= thresholds.min_hand_fraction and hand_fraction >= object_fraction
     return Visibility(visible=visible, confidence=hand_fraction, object_fraction=object_fraction, pixel_count=count)
+
+#: Former name of :func:`genhoi.perception.image.disc_mask`.
+disk_mask = disc_mask

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidInputError, ShapeError
+from ..errors import InvalidInputError, ShapeError
 
 
 @dataclass
@@ -91,7 +91,7 @@ class RenderedTruth(FrameTruthSource):
 
     def __init__(self, scene, qpos: np.ndarray, object_poses: np.ndarray | None = None, robot=None,
                  quality: RenderQuality = RenderQuality.FULL) -> None:
-        from .scene import build_model
+        from ..scene import build_model
 
         if object_poses is None:
             object_poses = np.repeat(np.asarray(scene.object_pose, dtype=float)[None], len(np.atleast_2d(qpos)), axis=0)
@@ -107,8 +107,8 @@ class RenderedTruth(FrameTruthSource):
         return truth
 
     def _setup(self, model, camera_name, width, height, qpos, object_poses, robot, quality) -> None:
-        from .robot import Robot
-        from .scene import SceneRenderer
+        from ..robot import Robot
+        from ..scene import SceneRenderer
 
         self.qpos = np.asarray(qpos, dtype=float)
         if self.qpos.ndim != 2:
@@ -128,7 +128,7 @@ class RenderedTruth(FrameTruthSource):
     @classmethod
     def from_ground_truth(cls, scene, ground_truth, robot=None,
                           quality: RenderQuality = RenderQuality.FULL) -> RenderedTruth:
-        """From a :class:`genhoi.sources.ground_truth.GroundTruth` (trajectory at the video's fps)."""
+        """From a :class:`genhoi.sim.ground_truth.GroundTruth` (trajectory at the video's fps)."""
         return cls(scene, ground_truth.trajectory.qpos, ground_truth.object_poses, robot, quality)
 
     def __len__(self) -> int:

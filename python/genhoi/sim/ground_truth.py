@@ -1,6 +1,6 @@
 """``ground_truth.json``: what the simulated demonstrator really did.
 
-Written beside a ``sim`` video by :class:`~genhoi.sources.sim_demonstrator.SimDemonstratorSource`.
+Written beside a ``sim`` video by :class:`~genhoi.sim.demonstrator.SimDemonstratorSource`.
 **Only emulators** (the ``sim`` motion source, hand-detector or key-frame emulators) **and the
 evaluation may read it**; the pipeline's real stages never do.
 

@@ -1,0 +1,109 @@
+"""Lifting a hand keypoint to 3D: robust depth around the keypoint, keypoint track fit, visibility by colour."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..camera import Camera
+from ..errors import HandDetectionError
+from ..perception.visibility import Visibility, VisibilityThresholds, colour_matches
+
+#: The G1's wrist links (MJCF material ``silver``), part of the hand's segment.
+G1_WRIST_RGB = (0.7, 0.7, 0.7)
+
+
+def hand_colour_visibility(image: np.ndarray, region: np.ndarray, hand_rgb: np.ndarray, object_rgb: np.ndarray,
+                           thresholds: VisibilityThresholds = VisibilityThresholds(),
+                           depth_ok: np.ndarray | None = None) -> Visibility:
+    """:func:`genhoi.perception.visibility.hand_visibility` for a hand of several colours: the hand fraction counts the
+    region's pixels matching any of ``hand_rgb (k, 3)`` (and, given ``depth_ok (H, W)`` bool, whose depth is
+    consistent with a hand touching the object); visible iff that fraction ≥ ``thresholds.min_hand_fraction``
+    and ≥ the object-colour fraction."""
+    pixels = np.asarray(image)[region]
+    if len(pixels) == 0:
+        return Visibility(visible=False, confidence=0.0, object_fraction=0.0, pixel_count=0)
+    matches = np.zeros(len(pixels), dtype=bool)
+    for colour in np.atleast_2d(hand_rgb):
+        matches |= colour_matches(pixels, colour, thresholds.colour)
+    if depth_ok is not None:
+        matches &= np.asarray(depth_ok, dtype=bool)[region]
+    hand_fraction = float(matches.mean())
+    object_fraction = float(colour_matches(pixels, object_rgb, thresholds.colour).mean())
+    visible = hand_fraction >= thresholds.min_hand_fraction and hand_fraction >= object_fraction
+    return Visibility(visible=visible, confidence=hand_fraction, object_fraction=object_fraction,
+                      pixel_count=len(pixels))
+
+
+def lift_keypoint(camera: Camera, metric_depth: np.ndarray, point: np.ndarray, *, window_px: int = 3,
+                  mask: np.ndarray | None = None, min_mask_pixels: int = 8,
+                  mask_percentile: float = 50.0) -> tuple[np.ndarray, float]:
+    """Back-projects a pixel with a robust depth: the median of the finite metric depths in a
+    ``(2·window_px+1)²`` window around ``point``. With a ``mask`` (eroded by 2 px when enough survives), the
+    ``mask_percentile`` percentile (default the median) is over mask pixels only, the window doubling up to 3
+    times until ``min_mask_pixels`` of them are in it; without one (or with none near), the median over every
+    finite pixel, the window doubling until it has one.
+
+    Returns ``((3,) world point, depth used (m))``; :class:`~genhoi.errors.HandDetectionError` if no depth.
+    """
+    height, width = metric_depth.shape
+    if mask is not None:  # drop the mask's border: depth there is smeared with what lies beside the hand
+        eroded = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+        mask = eroded if np.count_nonzero(eroded) >= min_mask_pixels else mask
+    u, v = float(point[0]), float(point[1])
+    if not (np.isfinite(u) and np.isfinite(v)) or not (-0.5 <= u < width - 0.5 and -0.5 <= v < height - 0.5):
+        raise HandDetectionError(f"point: hand keypoint ({u:.1f}, {v:.1f}) lies outside the {width}×{height} image")
+    column, row = int(round(u)), int(round(v))
+
+    def window(radius: int, within: np.ndarray | None) -> np.ndarray:
+        r0, r1 = max(row - radius, 0), min(row + radius + 1, height)
+        c0, c1 = max(column - radius, 0), min(column + radius + 1, width)
+        values = metric_depth[r0:r1, c0:c1]
+        keep = np.isfinite(values) & (values > 0)
+        if within is not None:
+            keep &= within[r0:r1, c0:c1]
+        return values[keep]
+
+    base = max(1, int(window_px))
+    if mask is not None:  # the hand's own pixels, searched up to 8× the window (a keypoint just off the mask)
+        for radius in (base, 2 * base, 4 * base, 8 * base):
+            values = window(radius, mask)
+            if len(values) >= min_mask_pixels:
+                depth = float(np.percentile(values, mask_percentile))
+                return camera.unproject(np.array([[u, v]]), np.array([depth]))[0], depth
+    for radius in (base, 2 * base, 4 * base, 8 * base):
+        values = window(radius, None)
+        if len(values):
+            depth = float(np.median(values))
+            return camera.unproject(np.array([[u, v]]), np.array([depth]))[0], depth
+    raise HandDetectionError(f"metric depth: no finite depth around the hand keypoint ({u:.1f}, {v:.1f})")
+
+
+def fit_keypoint_track(frames: np.ndarray, points: np.ndarray, confidences: np.ndarray, key_frame: int) -> np.ndarray:
+    """Confidence-weighted least-squares line through ``points (n, 2)`` over ``frames (n,)``, evaluated at
+    ``key_frame`` (with one frame, that frame's point)."""
+    frames = np.asarray(frames, dtype=float)
+    weights = np.maximum(np.asarray(confidences, dtype=float), 1e-6)
+    if len(frames) < 3 or np.ptp(frames) == 0:
+        return (points * weights[:, None]).sum(0) / weights.sum()
+    design = np.column_stack([np.ones_like(frames), frames - key_frame])
+    sqrt_w = np.sqrt(weights)[:, None]
+    coefficients, *_ = np.linalg.lstsq(design * sqrt_w, points * sqrt_w, rcond=None)
+    return coefficients[0]
+
+
+@dataclass
+class HandLift:
+    """One hand after lifting: its keypoint (px), coarse point (world), visibility, the depth of its mask (m;
+    the window's when it has none) and the depth seen at the keypoint (m)."""
+
+    keypoint: np.ndarray
+    coarse: np.ndarray
+    visibility: Visibility
+    hand_depth: float
+    seen_depth: float
+
+
+__all__ = ["HandLift", "G1_WRIST_RGB", "hand_colour_visibility", "lift_keypoint", "fit_keypoint_track"]

@@ -1,0 +1,28 @@
+"""Small image helpers shared by the perception backends and their emulators."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InvalidInputError, ShapeError
+
+
+def check_rgb_image(image: np.ndarray) -> np.ndarray:
+    """``image`` as an array, checked to be ``(H, W, 3)`` RGB (:class:`~genhoi.errors.ShapeError` otherwise)."""
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ShapeError(f"image: expected (H, W, 3) RGB, got {image.shape}")
+    return image
+
+
+def disc_mask(shape: tuple[int, int], center, radius: float) -> np.ndarray:
+    """``(H, W)`` bool mask of the pixels within ``radius`` px (> 0) of ``center = (u, v)`` = (column, row),
+    clipped to the image."""
+    if radius <= 0:
+        raise InvalidInputError(f"radius: must be > 0 pixels, got {radius}")
+    u, v = (float(c) for c in np.asarray(center, dtype=np.float64).reshape(2))
+    rows, columns = np.ogrid[: shape[0], : shape[1]]
+    return (columns - u) ** 2 + (rows - v) ** 2 <= radius**2
+
+
+__all__ = ["check_rgb_image", "disc_mask"]
