@@ -9,7 +9,7 @@ import pytest
 
 from genhoi import Robot, Trajectory
 from genhoi.errors import FileFormatError, InvalidInputError, UnknownNameError
-from genhoi._planar import quat_from_yaw, rotate_xy, wrap_angle, yaw_of_quat
+from genhoi.rotations import quat_from_yaw, rotate_xy, wrap_angle, yaw_of_quat
 from genhoi.sources.motion_gmr import GmrMotionSource, GvhmrFrameRateWarning, HeightAlignment
 from genhoi.sim.motion import MonocularErrorModel, SimMotionSource, emulate_recovery
 from genhoi.sources.motion_source import MotionSource, get_motion_source

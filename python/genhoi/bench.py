@@ -33,16 +33,16 @@ import numpy as np
 
 from .errors import InvalidInputError
 from .pipeline import Method, RunConfig
-from .trajectory import atomic_write
+from .trajectory import MOTION_FPS
+from .io import atomic_write, write_json
 
 TABLE2_DISTANCES = (1.0, 1.25, 1.5, 1.75, 2.0)
 TABLE4_REFERENCE_DISTANCE = 1.5
 TABLE4_DISTANCES = (0.5, 1.0, 2.0, 2.5, 3.0)
 OBJECTS = ("box", "chair", "table", "cylinder")
 METHODS = tuple(m.value for m in Method)
-#: σ of the root-tracking noise of the assisted controller in the bench trials (m, rad).
+#: σ of the root-tracking noise of the assisted controller in the bench trials (m).
 ROOT_NOISE_M = 0.02
-ROOT_NOISE_YAW = 0.02
 
 PAPER_TABLE2 = {
     "raw": ((2, 0, 1, 4), (0.54, 0.79, 1.12, 0.53)),
@@ -167,7 +167,7 @@ def run_job(job: Job) -> list[dict]:
                      width=job.width, height=job.height, render_rollout=False)  # fmt: skip
     scene = build_scene(base)
     model = build_model(scene)
-    demonstration = demonstrate(scene, base.duration_s, 30.0, job.seed, robot, model=model)
+    demonstration = demonstrate(scene, base.duration_s, MOTION_FPS, job.seed, robot, model=model)
     truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
     video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
     timings["video"] = time.perf_counter() - clock
@@ -269,7 +269,7 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
 
     def finished(job: Job, records: list[dict]) -> None:
         results[job.key] = records
-        atomic_write(cache / f"{job.key}.json", lambda tmp: tmp.write_text(json.dumps(records)))
+        write_json(cache / f"{job.key}.json", records, indent=None)
         done = len(results)
         successes = sum(r["success"] for r in records)
         errors = sorted({r["error"] for r in records if r.get("error")})
@@ -290,7 +290,7 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
                 for future in as_completed(futures):
                     finished(futures[future], future.result())
     records = [record for job in jobs for record in results[job.key]]
-    atomic_write(out / "results.json", lambda tmp: tmp.write_text(json.dumps(records, indent=1)))
+    write_json(out / "results.json", records, indent=1)
     tables = write_tables(records, config, out)
     tables["wall_time_s"] = time.perf_counter() - start
     return tables
@@ -374,7 +374,8 @@ def _csv(rows: list[dict]) -> str:
 
 def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
     """Writes ``table2.md/.csv``, ``table4.md/.csv`` and plots; returns the rows."""
-    from .plots import bar_chart, write_png
+    from .io import write_png
+    from .plots import bar_chart
 
     rows2 = table2(records, config.objects, config.methods)
     for row in rows2:

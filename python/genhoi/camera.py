@@ -23,14 +23,13 @@ pixels, vertical field of view like MuJoCo) and ``(cx, cy) = ((width - 1) / 2, (
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import FileFormatError, InvalidInputError, ShapeError
-from .trajectory import atomic_write
+from .io import read_json, write_json
 
 #: MuJoCo cameras look along their local -z with +y up; OpenCV cameras along +z with +y down.
 MUJOCO_FROM_OPENCV = np.diag([1.0, -1.0, -1.0])
@@ -235,17 +234,11 @@ class Camera:
 
     def to_json(self, path: str | Path) -> Path:
         """Writes ``camera.json`` atomically."""
-        text = json.dumps(self.to_dict(), indent=2)
-        return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+        return write_json(path, self.to_dict())
 
     @classmethod
     def from_json(cls, path: str | Path) -> Camera:
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as error:
-            raise FileFormatError(f"camera file {path}: cannot read ({error})") from error
-        return cls.from_dict(data)
+        return cls.from_dict(read_json(path, "camera file"))
 
 
 def _points(points, name: str) -> np.ndarray:

@@ -104,7 +104,8 @@ def _demo(args: argparse.Namespace) -> int:
 
     from .camera import CameraSpec
     from .objects import ObjectModel, get_object
-    from .scene import Scene, render_scene, write_png
+    from .io import write_png
+    from .scene import Scene, render_scene
     from .sources.prompts import task_prompt
     from .sim.demonstrator import SimDemonstratorSource
 
@@ -134,7 +135,7 @@ def _extract(args: argparse.Namespace) -> int:
     from .errors import InvalidInputError
     from .extraction import ConstraintExtractor, DigitalTwin, ExtractionConfig, write_outputs
     from .robot import Robot
-    from .trajectory import Trajectory
+    from .trajectory import MOTION_FPS, Trajectory
     from .video import read_video
 
     twin = DigitalTwin.from_scene_dir(args.scene)
@@ -146,8 +147,8 @@ def _extract(args: argparse.Namespace) -> int:
         trajectory = Trajectory.from_csv(motion)
     else:
         trajectory = Trajectory.load(motion)
-    if abs(trajectory.fps - 30.0) > 1e-6:
-        trajectory = trajectory.resample(30.0)
+    if abs(trajectory.fps - MOTION_FPS) > 1e-6:
+        trajectory = trajectory.resample(MOTION_FPS)
     truth = None
     if "sim" in (args.depth, args.hands):
         import mujoco

@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .errors import InvalidInputError, ShapeError
-from .tracking.reference import quat_to_matrix
+from .rotations import quat_to_matrix
 from .tracking.rollout import Rollout
 
 LIFT_THRESHOLD_M = 0.03

@@ -22,7 +22,6 @@ controller     ``assisted``           ``policy`` (pretrained G1 locomotion)
 from __future__ import annotations
 
 import enum
-import json
 import time
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -33,10 +32,9 @@ import numpy as np
 from .errors import InvalidInputError
 from .optimize import RootPath
 from .robot import Robot
-from .trajectory import Trajectory, atomic_write
+from .io import to_jsonable, write_json, write_png
+from .trajectory import MOTION_FPS, TAIL_WINDOW_FRAMES, Trajectory
 
-#: The recovered motion's frame rate (GVHMR/GMR output, 30 fps).
-MOTION_FPS = 30.0
 
 
 class Method(str, enum.Enum):
@@ -246,7 +244,7 @@ def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Metho
         params = params.replace(inward_bias=0.0)
     targets = coarse_poses(constraints) if method is Method.NO_CONTACT_DETECTION else constraints.target_poses()
     result = solve_terminal(robot, motion.qpos[key], targets, params)
-    window = 90
+    window = TAIL_WINDOW_FRAMES
     if method is Method.NO_SMOOTHING:  # the paper's ablation: the whole correction steps in at the key frame
         window, root_path = 1, RootPath.OFFSET
     qpos = smooth_tail(motion.qpos, key, result.qpos, window=window, robot=robot, params=params, root_path=root_path)
@@ -291,7 +289,7 @@ class RunResult:
 def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResult:
     """Runs the whole pipeline; with ``out_dir`` writes the run folder (see the README)."""
     from .metrics import evaluate
-    from .plots import trajectory_comparison, write_png
+    from .plots import trajectory_comparison
     from .scene import SceneRenderer, build_model, export_scene
 
     out = Path(out_dir) if out_dir is not None else None
@@ -352,7 +350,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         "success": bool(evaluation.success),
         "lift_duration_s": float(evaluation.lift_duration_s),
         "hand_contact_error_m": evaluation.hand_contact_error_m,
-        "evaluation": _jsonable(evaluation.to_dict()),
+        "evaluation": to_jsonable(evaluation.to_dict()),
         "key_frame": int(constraints.key_frame),
         "true_contact_frame": int(truth.contact_frame) if truth is not None else None,
         "solver": None if result is None else {
@@ -367,7 +365,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         "seed": config.seed,
     }  # fmt: skip
     if out is not None:
-        atomic_write(out / "report.json", lambda tmp: tmp.write_text(json.dumps(report, indent=2)))
+        write_json(out / "report.json", report)
     return RunResult(report, out)
 
 
@@ -390,20 +388,6 @@ def summary(report: dict) -> str:
                      f"{s['final_cost']:.4g}")  # fmt: skip
     lines.append("  timings            " + ", ".join(f"{k} {v:.2f} s" for k, v in report["timings_s"].items()))
     return "\n".join(lines)
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, enum.Enum):
-        return value.value
-    return value
 
 
 __all__ = ["Method", "RunConfig", "RunResult", "run", "summary", "build_scene", "optimize_motion", "MOTION_FPS"]

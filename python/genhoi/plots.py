@@ -7,14 +7,11 @@ All functions return an RGB ``uint8`` image ``(H, W, 3)`` and can write it to a 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import cv2
 import numpy as np
 
-from .trajectory import atomic_write
 
-WHITE = (255, 255, 255)
 GREY = (200, 200, 200)
 DARK = (40, 40, 40)
 
@@ -161,16 +158,6 @@ def bar_chart(groups: list[str], series: dict[str, list[float]], title: str, yla
     cv2.putText(image, title, (left, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.7, DARK, 2, cv2.LINE_AA)
     cv2.putText(image, ylabel, (8, top - 10), cv2.FONT_HERSHEY_PLAIN, 1.0, DARK, 1)
     return image
-
-
-def write_png(path: str | Path, image: np.ndarray) -> Path:
-    """Writes an RGB image atomically."""
-
-    def write(tmp: Path) -> None:
-        if not cv2.imwrite(str(tmp), np.ascontiguousarray(image[..., ::-1])):
-            raise OSError(f"cannot write {path}")
-
-    return atomic_write(path, write)
 
 
 def _outline(points: np.ndarray) -> np.ndarray:

@@ -44,6 +44,16 @@ G1_JOINT_NAMES: tuple[str, ...] = tuple(
 
 #: Distance from the G1 palm site (hand capsule axis) to the palm surface (the capsule radius), m.
 PALM_HALF_THICKNESS = 0.05
+#: The G1's hand links [left, right]: the wrist yaw links, which carry the rubber hands (their bodies are the
+#: hands' segment in renders) and the hand contact frames.
+G1_HAND_LINKS = ("left_wrist_yaw_link", "right_wrist_yaw_link")
+#: Colour of the G1's rubber hands (MJCF material ``rubber_hand``), RGB in [0, 1].
+G1_HAND_RGB: tuple[float, float, float] = (0.12, 0.12, 0.12)
+#: Colour of the G1's wrist links (MJCF material ``silver``), part of the hand's segment, RGB in [0, 1].
+G1_WRIST_RGB: tuple[float, float, float] = (0.7, 0.7, 0.7)
+#: Palm facing direction in the G1's hand contact frames [left, right]: the palms face −y on the left hand and
+#: +y on the right (they face each other in the zero pose); a palm on a surface faces along −normal.
+G1_PALM_AXES: tuple[tuple[float, float, float], tuple[float, float, float]] = ((0.0, -1.0, 0.0), (0.0, 1.0, 0.0))
 
 
 @dataclass(frozen=True)
@@ -51,19 +61,22 @@ class ContactFrame:
     """A hand contact frame: a link plus a fixed offset at the palm surface.
 
     ``link_from_frame`` is a 4×4 homogeneous transform (m). ``mjcf_site`` names the MuJoCo
-    site at the same place, if the MJCF has one.
+    site at the same place, if the MJCF has one. ``palm_axis`` is the unit direction the palm faces in
+    this frame (None: unknown).
     """
 
     link: str
     link_from_frame: np.ndarray
     mjcf_site: str | None = None
+    palm_axis: tuple[float, float, float] | None = None
 
     @staticmethod
-    def at(link: str, offset: tuple[float, float, float], mjcf_site: str | None = None) -> ContactFrame:
+    def at(link: str, offset: tuple[float, float, float], mjcf_site: str | None = None,
+           palm_axis: tuple[float, float, float] | None = None) -> ContactFrame:
         """A frame translated by ``offset`` (m, link frame) with the link's orientation."""
         matrix = np.eye(4)
         matrix[:3, 3] = offset
-        return ContactFrame(link, matrix, mjcf_site)
+        return ContactFrame(link, matrix, mjcf_site, palm_axis)
 
 
 @dataclass(frozen=True)
@@ -82,6 +95,8 @@ class RobotSpec:
         root_link: floating-base link (the URDF root).
         standing_height: nominal root height when standing (m).
         floor_geom: name of the floor geom the MJCF's contact pairs expect.
+        hand_rgb: colours of the hands' segment in renders, RGB in [0, 1], the hand's own colour first (the
+            others, e.g. a wrist's metal, may be shared with the rest of the body).
     """
 
     name: str
@@ -96,6 +111,7 @@ class RobotSpec:
     root_link: str = "pelvis"
     standing_height: float = 0.793
     floor_geom: str = "floor"
+    hand_rgb: tuple[tuple[float, float, float], ...] = ()
     extra: dict = field(default_factory=dict)
 
     @property
@@ -107,6 +123,17 @@ class RobotSpec:
     def reduced_state_names(self) -> tuple[str, ...]:
         """Names of the reduced-state coordinates, in order."""
         return ("x", "y", "z", "yaw", self.waist_pitch_joint, *self.left_arm_joints, *self.right_arm_joints)
+
+    @property
+    def hand_links(self) -> tuple[str, str]:
+        """The [left, right] hand contact frames' links (the hands' bodies)."""
+        return self.left_hand.link, self.right_hand.link
+
+    @property
+    def palm_axes(self) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
+        """The [left, right] palm facing directions in the contact frames (None if a hand has none)."""
+        left, right = self.left_hand.palm_axis, self.right_hand.palm_axis
+        return None if left is None or right is None else (left, right)
 
     def replace(self, **changes) -> RobotSpec:
         """A copy with some fields changed."""
@@ -128,11 +155,14 @@ def g1_spec() -> RobotSpec:
         urdf_path=root / "g1_29dof.urdf",
         mjcf_path=root / "g1_29dof.xml",
         joint_names=G1_JOINT_NAMES,
-        left_hand=ContactFrame.at("left_wrist_yaw_link", (0.08, -PALM_HALF_THICKNESS, 0.0), "left_palm_contact"),
-        right_hand=ContactFrame.at("right_wrist_yaw_link", (0.08, PALM_HALF_THICKNESS, 0.0), "right_palm_contact"),
+        left_hand=ContactFrame.at(G1_HAND_LINKS[0], (0.08, -PALM_HALF_THICKNESS, 0.0), "left_palm_contact",
+                                  G1_PALM_AXES[0]),
+        right_hand=ContactFrame.at(G1_HAND_LINKS[1], (0.08, PALM_HALF_THICKNESS, 0.0), "right_palm_contact",
+                                   G1_PALM_AXES[1]),
         waist_pitch_joint="waist_pitch_joint",
         left_arm_joints=tuple(f"left_{j}_joint" for j in arm),
         right_arm_joints=tuple(f"right_{j}_joint" for j in arm),
+        hand_rgb=(G1_HAND_RGB, G1_WRIST_RGB),
     )
 
 

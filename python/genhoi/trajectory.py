@@ -12,34 +12,24 @@ store xyzw quaternions are converted here, at the file boundary, and nowhere els
 
 from __future__ import annotations
 
-import os
 import pickle
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import FileFormatError, InvalidInputError, NonFiniteError, ShapeError
+from .io import atomic_write
 from .robot import G1_JOINT_NAMES
 
 QUATERNION_TOLERANCE = 1e-3
 
 
-def atomic_write(path: str | Path, write) -> Path:
-    """Writes through a temporary file in the same folder, then renames it into place, so
-    a crash never leaves a half-written ``path``. ``write(tmp_path)`` does the writing."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+#: Frame rate of every recovered motion and trajectory (GVHMR/GMR output; the paper's 30 fps).
+MOTION_FPS = 30.0
+#: Frames over which the terminal correction is blended into the motion before the key frame (paper
+#: Sec. III-C: ``K`` = 90, 3 s at :data:`MOTION_FPS`).
+TAIL_WINDOW_FRAMES = 90
 
 
 @dataclass
@@ -53,7 +43,7 @@ class Trajectory:
     """
 
     qpos: np.ndarray
-    fps: float = 30.0
+    fps: float = MOTION_FPS
     joint_names: tuple[str, ...] = G1_JOINT_NAMES
 
     def __post_init__(self) -> None:
@@ -202,7 +192,7 @@ class Trajectory:
 
     # -- LAFAN1 / GMR CSV ----------------------------------------------------------------
     @classmethod
-    def from_csv(cls, path: str | Path, fps: float = 30.0, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
+    def from_csv(cls, path: str | Path, fps: float = MOTION_FPS, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
         """Reads a headerless CSV, rows ``x, y, z, qx, qy, qz, qw, joints…`` (xyzw)."""
         path = Path(path)
         try:
@@ -281,4 +271,4 @@ def _array(value, name: str, width: int) -> np.ndarray:
     return array
 
 
-__all__ = ["Trajectory", "xyzw_to_wxyz", "wxyz_to_xyzw", "atomic_write"]
+__all__ = ["Trajectory", "MOTION_FPS", "TAIL_WINDOW_FRAMES", "xyzw_to_wxyz", "wxyz_to_xyzw", "atomic_write"]

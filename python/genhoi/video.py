@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FileFormatError, InvalidInputError, ShapeError
-from .trajectory import atomic_write
+from .io import atomic_write
 
 
 @dataclass

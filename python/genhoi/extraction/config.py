@@ -6,6 +6,7 @@ import enum
 from dataclasses import dataclass
 
 from ..errors import InvalidInputError
+from ..robot import G1_PALM_AXES
 from ..perception.depth import FitMethod
 
 class EmptyMaskPolicy(enum.Enum):
@@ -43,9 +44,6 @@ class RefinementMode(enum.Enum):
     SURFACE_SEARCH = "surface_search"
 
 
-#: Palm facing direction of the G1's hand contact frames, in the frame (left, right): the palms face −y on the
-#: left hand and +y on the right (:mod:`genhoi.sim.grasp_plan`); a palm on a surface faces along −normal.
-G1_PALM_AXES = ((0.0, -1.0, 0.0), (0.0, 1.0, 0.0))
 
 
 @dataclass(frozen=True)

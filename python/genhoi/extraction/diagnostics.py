@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 
 from ..camera import Camera
+from ..io import write_png
 from .extractor import Extraction
 from .records import CONSTRAINTS_FILE, HANDS
 
@@ -50,8 +51,6 @@ def contacts_image(extraction: Extraction, camera: Camera) -> np.ndarray:
 def write_outputs(extraction: Extraction, camera: Camera, out_dir: str | Path) -> dict[str, Path]:
     """Writes ``constraints.json``, ``keyframe_composite.png`` (chosen tile marked) and ``contacts.png`` into
     ``out_dir`` (atomically); returns their paths."""
-    from ..scene import write_png
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     return {

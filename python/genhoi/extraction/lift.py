@@ -9,10 +9,9 @@ import numpy as np
 
 from ..camera import Camera
 from ..errors import HandDetectionError
+from ..robot import G1_WRIST_RGB
 from ..perception.visibility import Visibility, VisibilityThresholds, colour_matches
 
-#: The G1's wrist links (MJCF material ``silver``), part of the hand's segment.
-G1_WRIST_RGB = (0.7, 0.7, 0.7)
 
 
 def hand_colour_visibility(image: np.ndarray, region: np.ndarray, hand_rgb: np.ndarray, object_rgb: np.ndarray,

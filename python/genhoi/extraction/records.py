@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -10,7 +9,7 @@ import numpy as np
 
 from ..errors import FileFormatError, ShapeError
 from ..perception.depth import DepthFit
-from ..trajectory import atomic_write
+from ..io import read_json, write_json
 
 CONSTRAINTS_FILE = "constraints.json"
 FORMAT_VERSION = 1
@@ -164,19 +163,14 @@ class Constraints:
         path = Path(path)
         if path.is_dir() or not path.suffix:
             path = path / CONSTRAINTS_FILE
-        text = json.dumps(self.to_json(), indent=2)
-        return atomic_write(path, lambda tmp: tmp.write_text(text))
+        return write_json(path, self.to_json())
 
     @classmethod
     def load(cls, path: str | Path) -> Constraints:
         path = Path(path)
         if path.is_dir():
             path = path / CONSTRAINTS_FILE
-        try:
-            record = json.loads(path.read_text())
-        except (OSError, ValueError) as error:
-            raise FileFormatError(f"path: cannot read {path} as JSON ({error})") from error
-        return cls.from_json(record)
+        return cls.from_json(read_json(path, "path"))
 
 
 __all__ = ["CONSTRAINTS_FILE", "FORMAT_VERSION", "HANDS", "HandConstraint", "Constraints"]

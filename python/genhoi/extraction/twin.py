@@ -12,8 +12,7 @@ import numpy as np
 from ..camera import Camera
 from ..errors import FileFormatError, ShapeError
 from ..mesh import Mesh, RaySelection
-from ..perception.visibility import G1_HAND_RGB
-from .lift import G1_WRIST_RGB
+from ..robot import G1_HAND_RGB, G1_WRIST_RGB
 
 @dataclass
 class DigitalTwin:
@@ -52,6 +51,7 @@ class DigitalTwin:
             object_mesh=Mesh.from_trimesh(scene.object.mesh),
             object_pose=scene.object_pose,
             object_rgb=np.asarray(scene.object.rgba[:3], dtype=float),
+            hand_rgb=np.array(scene.robot.hand_rgb or (G1_HAND_RGB, G1_WRIST_RGB), dtype=float),
         )
 
     @classmethod

@@ -33,12 +33,13 @@ import numpy as np
 
 from ..backends import build_backend
 from ..errors import InvalidInputError, KeyframeSelectionError, ShapeError
+from ..trajectory import MOTION_FPS
 
 if TYPE_CHECKING:  # pragma: no cover
     pass
 
-#: Frame rate of recovered trajectories (GVHMR/GMR work at 30 fps).
-TRAJECTORY_FPS = 30.0
+#: Frame rate of recovered trajectories (:data:`genhoi.trajectory.MOTION_FPS`).
+TRAJECTORY_FPS = MOTION_FPS
 
 #: The paper's instruction (App. B, Fig. AP2) with the tile labelling spelled out.
 VLM_INSTRUCTION = (

@@ -33,6 +33,7 @@ import cv2
 import numpy as np
 
 from ..errors import InvalidInputError, ShapeError
+from ..robot import G1_HAND_RGB
 from .image import disc_mask
 
 __all__ = [
@@ -46,8 +47,6 @@ __all__ = [
     "disc_mask",
 ]
 
-#: Colour of the G1's rubber hands (MJCF material ``rubber_hand``), RGB in [0, 1].
-G1_HAND_RGB: tuple[float, float, float] = (0.12, 0.12, 0.12)
 
 
 @dataclass(frozen=True)

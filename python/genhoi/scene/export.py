@@ -7,11 +7,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
-import numpy as np
 
 from ..camera import Camera
-from ..errors import ShapeError
-from ..trajectory import atomic_write
+from ..io import atomic_write, write_png
 from .render import RenderQuality, SceneRenderer
 from .spec import MeshAssets, Scene, build_spec
 
@@ -24,21 +22,6 @@ class ExportedScene:
     camera_json: Path
     scene_xml: Path
     camera: Camera
-
-
-def write_png(path: str | Path, rgb: np.ndarray) -> Path:
-    """Writes an ``(H, W, 3) uint8`` RGB image as PNG, atomically."""
-    import cv2
-
-    rgb = np.asarray(rgb)
-    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
-        raise ShapeError(f"rgb: expected (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
-
-    def write(tmp: Path) -> None:
-        if not cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
-            raise OSError(f"cannot write {tmp}")
-
-    return atomic_write(path, write)
 
 
 def export_scene(

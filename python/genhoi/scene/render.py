@@ -14,7 +14,6 @@ from ..errors import InvalidInputError
 from ..robot import RobotSpec, g1_spec
 from .spec import (
     GROUP_OBJECT,
-    HAND_BODIES,
     INITIAL_KEYFRAME,
     OBJECT_BODY,
     SUPPORT_BODY,
@@ -61,8 +60,8 @@ def segmentation_lut(model: mujoco.MjModel, robot: RobotSpec | None = None) -> n
     object_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
     support_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, SUPPORT_BODY)
     hands = {
-        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, HAND_BODIES[0]): SegmentLabel.LEFT_HAND,
-        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, HAND_BODIES[1]): SegmentLabel.RIGHT_HAND,
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot.hand_links[0]): SegmentLabel.LEFT_HAND,
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot.hand_links[1]): SegmentLabel.RIGHT_HAND,
     }
     for geom in range(model.ngeom):
         body = int(model.geom_bodyid[geom])

@@ -31,8 +31,6 @@ SUPPORT_TOLERANCE = 0.01
 #: geom groups: 0 floor/support, 1 robot visuals (MJCF), 2 object visuals, 3 collision shapes
 GROUP_ENVIRONMENT, GROUP_ROBOT, GROUP_OBJECT, GROUP_COLLISION = 0, 1, 2, 3
 
-#: the robot's hand bodies (their geoms are the rubber hand + wrist yaw link)
-HAND_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link")
 
 
 class SegmentLabel(enum.IntEnum):

@@ -51,7 +51,7 @@ from ..errors import InvalidInputError
 from ..optimize import solve_ik
 from ..robot import Robot
 from ..trajectory import Trajectory
-from .._planar import wrap_angle, yaw_of_quat
+from ..rotations import euler_zyx_of_quat, quat_from_euler_zyx, wrap_angle, yaw_of_quat
 from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
 from ..objects import Approach
 from .grasp_plan import GraspPlan, HandTarget, plan_grasp
@@ -78,8 +78,6 @@ from .posture import (
     palm_target,
     pregrasp_point,
     reach_point,
-    root_euler,
-    root_quat,
     sole_target,
     stance_for,
     walking_arms,
@@ -258,7 +256,7 @@ def demonstrate(
     timing = DemonstrationTiming(**{**timing.__dict__, "contact_time": contact_frame / fps})
     walk_height = 0.70
     grasp_height = grasp_qpos[2]
-    grasp_yaw, grasp_pitch, grasp_roll = root_euler(grasp_qpos[3:7])
+    grasp_yaw, grasp_pitch, grasp_roll = euler_zyx_of_quat(grasp_qpos[3:7])
     grasp_waist = grasp_qpos[7 + np.array([robot.joint_names.index(j) for j in WAIST_JOINTS])]
     stand_height = robot.spec.standing_height
     lift_bounds = np.array(
@@ -294,7 +292,7 @@ def demonstrate(
         qpos = previous.copy()
         qpos[:3] = [xy[0], xy[1], height]
         yaw = planar[2] + squat * float(wrap_angle(grasp_yaw - planar[2]))
-        qpos[3:7] = root_quat(yaw, pitch, squat * grasp_roll)
+        qpos[3:7] = quat_from_euler_zyx(yaw, pitch, squat * grasp_roll)
         qpos[waist_columns] = squat * grasp_waist
         _unlock_knees(qpos, knee_columns)
         targets = []

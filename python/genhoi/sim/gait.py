@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
-from .._planar import rotate_xy, wrap_angle
+from ..rotations import rotate_xy, wrap_angle
 
 LEFT, RIGHT = 0, 1
 

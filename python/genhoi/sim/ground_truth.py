@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FileFormatError
-from ..trajectory import Trajectory, atomic_write
+from ..io import atomic_write, write_json
+from ..trajectory import Trajectory
 
 GROUND_TRUTH_FILE = "ground_truth.json"
 MOTION_FILE = "ground_truth_motion.npz"
@@ -107,8 +108,7 @@ class GroundTruth:
             "prompt": self.prompt,
             "lift_height": self.lift_height,
         }
-        text = json.dumps(record, indent=2)
-        return atomic_write(folder / GROUND_TRUTH_FILE, lambda tmp: tmp.write_text(text))
+        return write_json(folder / GROUND_TRUTH_FILE, record)
 
     @classmethod
     def load(cls, path: str | Path) -> GroundTruth:

@@ -41,9 +41,10 @@ import numpy as np
 from ..errors import InvalidInputError
 from ..robot import Robot
 from ..trajectory import Trajectory
-from .._planar import path_length, quat_from_yaw, quat_multiply, rotate_xy, yaw_of_quat
+from ..rotations import path_length, quat_from_rotvec, quat_from_yaw, quat_multiply, rotate_xy, yaw_of_quat
 from .ground_truth import GroundTruth
-from ..sources.motion_source import MOTION_FPS, MotionSource
+from ..sources.motion_source import MotionSource
+from ..trajectory import MOTION_FPS
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..video import Video
@@ -152,7 +153,7 @@ def emulate_recovery(
     out[:, 2] += height_bias
     out[:, :3] += root_jitter
     quat = quat_multiply(quat_from_yaw(yaw_error), qpos[:, 3:7])
-    out[:, 3:7] = quat_multiply(quat, _quat_from_rotation_vector(rotation_jitter))
+    out[:, 3:7] = quat_multiply(quat, quat_from_rotvec(rotation_jitter))
     out[:, 7:] += joint_bias + joint_jitter
     if joint_limits is not None:
         limits = np.asarray(joint_limits, dtype=float)
@@ -207,14 +208,6 @@ class SimMotionSource(MotionSource):
             truth = truth.resample(MOTION_FPS)
         recovered, self.last_errors = emulate_recovery(truth, self.errors, self.seed, self.joint_limits)
         return recovered
-
-
-def _quat_from_rotation_vector(vector: np.ndarray) -> np.ndarray:
-    """Quaternions ``(T, 4)`` wxyz of rotation vectors ``(T, 3)`` (rad)."""
-    angle = np.linalg.norm(vector, axis=1)
-    half = angle / 2
-    factor = np.where(angle > 1e-12, np.sin(half) / np.where(angle > 1e-12, angle, 1.0), 0.5)
-    return np.concatenate([np.cos(half)[:, None], vector * factor[:, None]], axis=1)
 
 
 __all__ = ["JointLimitHandling", "MonocularErrorModel", "SampledErrors", "SimMotionSource", "emulate_recovery"]

@@ -11,7 +11,8 @@ import numpy as np
 
 from ..objects import Approach
 from ..optimize import IKTarget, solve_ik
-from ..robot import Robot
+from ..robot import G1_HAND_LINKS, Robot
+from ..rotations import quat_from_euler_zyx
 from .grasp_plan import GraspPlan, HandTarget
 
 SOLE_LINKS = ("left_foot_contact_point", "right_foot_contact_point")
@@ -29,7 +30,7 @@ WAIST_JOINTS = ("waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint")
 BODY_JOINTS = ARM_JOINTS + LEG_JOINTS
 LIFT_DOFS = ("root_z", "root_pitch", *WAIST_JOINTS, *ARM_JOINTS, *LEG_JOINTS)
 #: the hands' and the forearms' bodies, [left, right] (the G1's ``elbow_link`` carries the forearm capsule)
-HAND_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link")
+HAND_BODIES = G1_HAND_LINKS
 FOREARM_BODIES = ("left_elbow_link", "right_elbow_link")
 #: robot bodies left out of the posture's body collision check (the hands, and the forearms, checked separately)
 TOUCHING_BODIES = HAND_BODIES + FOREARM_BODIES
@@ -114,28 +115,6 @@ def walking_arms(robot: Robot, swing: float) -> np.ndarray:
             "right_elbow_joint": 0.95,
         },
     )
-
-
-def root_quat(yaw: float, pitch: float, roll: float = 0.0) -> np.ndarray:
-    """wxyz quaternion of ``Rz(yaw) Ry(pitch) Rx(roll)`` (rad)."""
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    return np.array([
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ])  # fmt: skip
-
-
-def root_euler(quat: np.ndarray) -> tuple[float, float, float]:
-    """``(yaw, pitch, roll)`` ZYX Euler angles (rad) of a wxyz quaternion."""
-    w, x, y, z = quat
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    return float(yaw), float(pitch), float(roll)
 
 
 def sole_target(link: str, planar: np.ndarray, height: float, floor: float) -> IKTarget:
@@ -239,7 +218,7 @@ def grasp_posture(
             0.35 + 0.3 * low, -0.1 - 0.2 * low, 0.4 * low
     qpos[:2] = centre - 0.04 * low * grasp.forward[:2]
     qpos[2] = root_height
-    qpos[3:7] = root_quat(grasp.heading, root_pitch)
+    qpos[3:7] = quat_from_euler_zyx(grasp.heading, root_pitch)
     joints = walking_arms(robot, 0.0) + joint_vector(
         robot,
         {

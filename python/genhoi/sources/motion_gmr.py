@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import FileFormatError, InvalidInputError
 from ..robot import G1_JOINT_NAMES, Robot
 from ..trajectory import Trajectory
-from .._planar import quat_from_yaw, quat_multiply, rotate_xy, yaw_of_quat
+from ..rotations import quat_from_yaw, quat_multiply, rotate_xy, yaw_of_quat
 from .motion_source import MOTION_FPS, MotionSource
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -70,7 +70,7 @@ class GmrMotionSource(MotionSource):
         self,
         path: str | Path,
         *,
-        csv_fps: float = 30.0,
+        csv_fps: float = MOTION_FPS,
         start_xy: tuple[float, float] = (0.0, 0.0),
         start_yaw: float = 0.0,
         height: HeightAlignment | str = HeightAlignment.KEEP,

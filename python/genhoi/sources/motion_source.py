@@ -19,13 +19,12 @@ from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING
 
 from ..backends import build_backend
+from ..trajectory import MOTION_FPS
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..trajectory import Trajectory
     from ..video import Video
 
-#: Frame rate of every recovered motion (GVHMR works at 30 fps).
-MOTION_FPS = 30.0
 
 
 class MotionSource(ABC):

@@ -331,7 +331,7 @@ class SeedanceVideoSource(VideoSource):
         if self.config.download_dir is not None:
             target = Path(self.config.download_dir) / f"{task_id}.mp4"
             target.parent.mkdir(parents=True, exist_ok=True)
-            from ..trajectory import atomic_write
+            from ..io import atomic_write
 
             atomic_write(target, lambda tmp: Path(tmp).write_bytes(data))
         with tempfile.TemporaryDirectory(prefix="genhoi_seedance_") as folder:

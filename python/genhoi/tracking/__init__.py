@@ -19,8 +19,6 @@ from .render import render_rollout
 from .rollout import Rollout
 from .simulation import hand_object_collision_enabled, prepare_model
 
-DEFAULT_CONTROLLER = "assisted"
-
 __all__ = [
     "Controller",
     "get_controller",
@@ -35,7 +33,6 @@ __all__ = [
     "OBJECT_BODY",
     "prepare_model",
     "hand_object_collision_enabled",
-    "DEFAULT_CONTROLLER",
     "render_rollout",
     "PolicyController",
     "RootTrackingLaw",

@@ -7,42 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._planar import quat_from_yaw as yaw_quat
-from .._planar import quat_multiply
-from .._planar import yaw_of_quat as yaw_of
+from ..rotations import quat_conjugate, quat_multiply, quat_to_matrix, quat_to_rotvec, wrap_angle
+from ..rotations import quat_from_yaw as yaw_quat
+from ..rotations import yaw_of_quat as yaw_of
 from ..errors import InvalidInputError
 from ..trajectory import Trajectory
-
-
-def quat_conjugate(q: np.ndarray) -> np.ndarray:
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis × angle, rad) of wxyz quaternions ``(..., 4)``, angle in [0, π]."""
-    q = np.where(q[..., :1] < 0, -q, q)
-    vector = q[..., 1:]
-    sin_half = np.linalg.norm(vector, axis=-1, keepdims=True)
-    angle = 2.0 * np.arctan2(sin_half, q[..., :1])
-    scale = np.where(sin_half > 1e-12, angle / np.maximum(sin_half, 1e-12), 2.0)
-    return vector * scale
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """3×3 rotation matrix of one wxyz quaternion."""
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Wraps to [−π, π)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 @dataclass(frozen=True)
