@@ -20,7 +20,7 @@ from scipy.optimize import least_squares
 from genhoi.objects import Hand
 from genhoi.robot import Robot
 from genhoi.scene import Scene, SegmentLabel
-from genhoi.sim.truth import RenderedFrames, RenderedTruth, RenderQuality
+from genhoi.sim.truth import RenderedFrames, RenderedTruth, TruthQuality
 
 FPS = 30.0
 FRAME_COUNT = 60  # 2 s
@@ -136,7 +136,7 @@ def build_scenario(object_name: str, azimuth_deg: float, *, width: int = 640, he
         object_pose[2, 3] += lift
         object_poses.append(object_pose)
     qpos = np.array(states)
-    truth = RenderedTruth(scene, qpos, np.array(object_poses), robot, RenderQuality.FAST)
+    truth = RenderedTruth(scene, qpos, np.array(object_poses), robot, TruthQuality.FAST)
     segmentation = truth.frame(CONTACT_FRAME).segmentation
     pixels = (int(np.count_nonzero(segmentation == SegmentLabel.LEFT_HAND)),
               int(np.count_nonzero(segmentation == SegmentLabel.RIGHT_HAND)))

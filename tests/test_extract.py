@@ -456,7 +456,7 @@ def test_cli_extract_on_a_small_demonstration(tmp_path):
 def test_extraction_on_the_offline_demonstrator(tmp_path, name, azimuth):
     """The whole stage on the ``sim`` video source's 5 s demonstration (the robot walks up, grasps, lifts), with
     the motion recovered by the offline GVHMR + GMR emulator."""
-    from genhoi.sim.truth import RenderedTruth, RenderQuality
+    from genhoi.sim.truth import RenderedTruth, TruthQuality
     from genhoi.sim.motion import SimMotionSource
     from genhoi.sim.demonstrator import SimDemonstratorSource
     from genhoi.video import read_video
@@ -466,7 +466,7 @@ def test_extraction_on_the_offline_demonstrator(tmp_path, name, azimuth):
     source.generate(np.zeros((scene.camera.height, scene.camera.width, 3), np.uint8), "grasp and lift", 5.0)
     ground_truth = source.last_ground_truth
     video = read_video(tmp_path / "video.mp4")  # decoded, as the pipeline sees it
-    truth = RenderedTruth.from_ground_truth(scene, ground_truth, quality=RenderQuality.FAST)
+    truth = RenderedTruth.from_ground_truth(scene, ground_truth, quality=TruthQuality.FAST)
     twin = DigitalTwin.from_scene(scene)
     hands = SimHandDetector(truth, twin.camera, seed=1)
     extractor = ConstraintExtractor(twin, Robot.g1(), OfflineKeyframeSelector.from_twin(twin, hands),

@@ -9,6 +9,7 @@ import pytest
 
 import genhoi
 from genhoi import bench
+from genhoi.config import MotionConfig, SceneConfig, VideoConfig
 from genhoi.pipeline import Method, RunConfig, coarse_poses, optimize_motion, run
 
 SMALL = dict(render_rollout=False)  # default 640×480: the emulators add 4 px noise, the selector needs the pixels
@@ -48,6 +49,11 @@ def test_run_writes_the_run_folder(two_runs):
     assert report["config"]["root_path"] == "similarity"
 
 
+def test_the_report_holds_the_whole_config(two_runs):
+    result, _ = two_runs
+    assert RunConfig.load(result.out_dir / "report.json") == RunConfig(seed=3, **SMALL)
+
+
 def test_same_seed_gives_the_same_report(two_runs):
     first, second = two_runs
     strip = lambda r: {k: v for k, v in r.items() if k != "timings_s"}  # noqa: E731
@@ -85,13 +91,13 @@ def test_methods_differ_as_the_paper_defines_them(two_runs):
 
 def test_bad_configs_are_rejected():
     with pytest.raises(genhoi.InvalidInputError, match="depth"):
-        RunConfig(video="seedance")
+        RunConfig(video=VideoConfig(backend="seedance"))
     with pytest.raises(genhoi.InvalidInputError, match="motion_file"):
-        RunConfig(motion="gmr")
+        MotionConfig(backend="gmr")
     with pytest.raises(ValueError):
         RunConfig(method="nonsense")
     with pytest.raises(genhoi.InvalidInputError, match="object_position"):
-        RunConfig(object_position=(1.0, 2.0))
+        SceneConfig(object_position=(1.0, 2.0))
 
 
 def test_bench_on_a_tiny_grid_writes_well_formed_tables(tmp_path, monkeypatch):

@@ -32,14 +32,16 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InvalidInputError
-from .pipeline import Method, RunConfig
+from .config import Method, RunConfig, SceneConfig, TrackingConfig
+from .optimize import RootPath
 from .trajectory import MOTION_FPS
 from .io import atomic_write, write_json
+from .objects import OBJECT_NAMES
 
 TABLE2_DISTANCES = (1.0, 1.25, 1.5, 1.75, 2.0)
 TABLE4_REFERENCE_DISTANCE = 1.5
 TABLE4_DISTANCES = (0.5, 1.0, 2.0, 2.5, 3.0)
-OBJECTS = ("box", "chair", "table", "cylinder")
+OBJECTS = OBJECT_NAMES
 METHODS = tuple(m.value for m in Method)
 #: σ of the root-tracking noise of the assisted controller in the bench trials (m).
 ROOT_NOISE_M = 0.02
@@ -72,13 +74,12 @@ class BenchConfig:
     executor: str = "local"
     width: int = 640
     height: int = 480
-    root_path: str = "similarity"
+    root_path: RootPath = RootPath.SIMILARITY
 
     def __post_init__(self) -> None:
-        from .optimize import RootPath
-
         if self.root_path not in {path.value for path in RootPath}:
             raise InvalidInputError(f"root_path: one of {[p.value for p in RootPath]}, got '{self.root_path}'")
+        object.__setattr__(self, "root_path", RootPath(self.root_path))
         for method in self.methods:
             Method(method)
         if self.trials < 1 or self.table4_trials < 1 or self.workers < 1:
@@ -101,12 +102,22 @@ class Job:
     eval_distances: tuple[float, ...] = ()
     width: int = 640
     height: int = 480
-    root_path: str = "similarity"
+    root_path: RootPath = RootPath.SIMILARITY
 
     @property
     def key(self) -> str:
         extra = f"_az{self.azimuth:g}" if self.table == "azimuth" else ""
-        return f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{self.root_path}"
+        return f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{RootPath(self.root_path).value}"
+
+    def run_config(self, distance: float | None = None, seed: int | None = None) -> RunConfig:
+        """The run configuration of this job's video (or of an evaluation placement at ``distance``, a trial's
+        ``seed``): the offline backends, no rollout video, the bench's root noise for the assisted controller."""
+        return RunConfig(
+            scene=SceneConfig(object_name=self.object_name, distance=self.distance if distance is None else distance,
+                              azimuth_deg=self.azimuth, width=self.width, height=self.height),
+            tracking=TrackingConfig(root_noise_m=ROOT_NOISE_M),
+            root_path=RootPath(self.root_path), seed=self.seed if seed is None else seed, render_rollout=False,
+        )
 
 
 def plan(config: BenchConfig) -> list[Job]:
@@ -153,7 +164,7 @@ def run_job(job: Job) -> list[dict]:
     """Runs one job (picklable: what the local and Ray executors call)."""
     from .errors import ExtractionError, GenhoiError
     from .metrics import evaluate
-    from .optimize import RootPath, TerminalConstraints, retarget
+    from .optimize import TerminalConstraints, retarget
     from .pipeline import build_scene, extractor_for, optimize_motion, recover_motion, track
     from .robot import Robot
     from .scene import build_model
@@ -163,11 +174,10 @@ def run_job(job: Job) -> list[dict]:
     timings: dict[str, float] = {}
     clock = time.perf_counter()
     robot = Robot.g1()
-    base = RunConfig(object_name=job.object_name, distance=job.distance, azimuth_deg=job.azimuth, seed=job.seed,
-                     width=job.width, height=job.height, render_rollout=False)  # fmt: skip
+    base = job.run_config()
     scene = build_scene(base)
     model = build_model(scene)
-    demonstration = demonstrate(scene, base.duration_s, MOTION_FPS, job.seed, robot, model=model)
+    demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model)
     truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
     video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
     timings["video"] = time.perf_counter() - clock
@@ -193,8 +203,7 @@ def run_job(job: Job) -> list[dict]:
     else:
         poses = []
         for distance in job.eval_distances:
-            moved = build_scene(RunConfig(object_name=job.object_name, distance=distance, azimuth_deg=job.azimuth,
-                                          render_rollout=False))  # fmt: skip
+            moved = build_scene(job.run_config(distance=distance))
             poses.append((distance, moved, build_model(moved)))
     for distance, eval_scene, eval_model in poses:
         pose = eval_scene.object_pose
@@ -225,9 +234,7 @@ def run_job(job: Job) -> list[dict]:
                                                       job.distance, {k: round(v, 4) for k, v in timings.items()},
                                                       method_failure)))  # fmt: skip
                     continue
-                config = RunConfig(object_name=job.object_name, seed=trial_seed, render_rollout=False,
-                                   root_noise_m=ROOT_NOISE_M)  # fmt: skip
-                rollout, _ = track(eval_scene, trajectory, config, eval_model)
+                rollout, _ = track(eval_scene, trajectory, job.run_config(seed=trial_seed), eval_model)
                 evaluation = evaluate(rollout, contacts, demonstration.contact_time)
                 records.append(asdict(TrialRecord(
                     *common, bool(evaluation.success),

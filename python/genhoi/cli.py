@@ -4,10 +4,13 @@ only parses arguments and dispatches."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 import sys
 
 import numpy as np
+
+from .objects import OBJECT_NAMES
 
 
 def _fk(args: argparse.Namespace) -> int:
@@ -49,7 +52,7 @@ def _scene(args: argparse.Namespace) -> int:
 
 def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     which = parser.add_mutually_exclusive_group()
-    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), default="box",
+    which.add_argument("--object", choices=OBJECT_NAMES, default="box",
                        help="a library object (default: box)")
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
     parser.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
@@ -58,18 +61,36 @@ def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg)")
 
 
-def _run(args: argparse.Namespace) -> int:
-    from .pipeline import RunConfig, run, summary
+def _run_config(args: argparse.Namespace):
+    """The :class:`~genhoi.config.RunConfig` of ``genhoi run``'s arguments: ``--config`` (a config or a run's
+    ``report.json``) as it is, else ``--preset`` with the stage options applied."""
+    from .config import MotionConfig, PerceptionConfig, RunConfig, SceneConfig, TrackingConfig, VideoConfig
+    from .extraction.config import RefinementMode
+    from .presets import get_preset
 
-    config = RunConfig(
-        object_name=args.object, object_mesh=args.object_mesh, object_position=args.object_position,
-        distance=args.distance, azimuth_deg=args.azimuth, seed=args.seed, video=args.video, motion=args.motion,
-        keyframe=args.keyframe, depth=args.depth, hands=args.hands, motion_file=args.motion_file,
-        depth_model=args.depth_model, hands_model=args.hands_model, controller=args.controller,
-        method=args.method, duration_s=args.duration, width=args.width, height=args.height,
-        root_noise_m=args.root_noise, render_rollout=not args.no_rollout_video, prompt=args.prompt,
-        root_path=args.root_path,
-    )  # fmt: skip
+    if args.config:
+        return RunConfig.load(args.config)
+    base = get_preset(args.preset)
+    return base.replace(
+        scene=SceneConfig(object_name=args.object, object_mesh=args.object_mesh, object_position=args.object_position,
+                          distance=args.distance, azimuth_deg=args.azimuth, width=args.width, height=args.height),
+        video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
+        motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
+        perception=PerceptionConfig(keyframe=args.keyframe, depth=args.depth, hands=args.hands,
+                                    depth_model=args.depth_model, hands_model=args.hands_model,
+                                    hand_noise_px=base.perception.hand_noise_px,
+                                    truth_quality=base.perception.truth_quality),
+        extraction=(base.extraction if args.refinement is None
+                    else dataclasses.replace(base.extraction, refinement=RefinementMode(args.refinement))),
+        tracking=TrackingConfig(controller=args.controller, resolve=base.tracking.resolve, root_noise_m=args.root_noise),
+        method=args.method, root_path=args.root_path, seed=args.seed, render_rollout=not args.no_rollout_video,
+    )
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .pipeline import run, summary
+
+    config = _run_config(args)
 
     def progress(message: str) -> None:
         print(f"[genhoi] {message}", file=sys.stderr, flush=True)
@@ -132,8 +153,10 @@ def _demo(args: argparse.Namespace) -> int:
 def _extract(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from .config import PerceptionConfig
     from .errors import InvalidInputError
-    from .extraction import ConstraintExtractor, DigitalTwin, ExtractionConfig, write_outputs
+    from .extraction import DigitalTwin, ExtractionConfig, write_outputs
+    from .factory import build_extractor
     from .robot import Robot
     from .trajectory import MOTION_FPS, Trajectory
     from .video import read_video
@@ -149,11 +172,15 @@ def _extract(args: argparse.Namespace) -> int:
         trajectory = Trajectory.load(motion)
     if abs(trajectory.fps - MOTION_FPS) > 1e-6:
         trajectory = trajectory.resample(MOTION_FPS)
+    perception = PerceptionConfig(keyframe=args.keyframe, depth=args.depth, hands=args.hands,
+                                  depth_model=args.depth_model, hands_model=args.hands_model,
+                                  vlm_model=args.vlm_model, vlm_base_url=args.vlm_base_url,
+                                  hand_noise_px=args.hand_noise_px, truth_quality=args.truth_quality)
     truth = None
-    if "sim" in (args.depth, args.hands):
+    if perception.emulated:
         import mujoco
 
-        from .sim.truth import RenderedTruth, RenderQuality
+        from .sim.truth import RenderedTruth
         from .sim.ground_truth import GroundTruth
 
         truth_path = Path(args.ground_truth) if args.ground_truth else Path(args.video).parent / "ground_truth.json"
@@ -164,37 +191,9 @@ def _extract(args: argparse.Namespace) -> int:
         model = mujoco.MjModel.from_xml_path(str(Path(args.scene) / "scene.xml"))
         truth = RenderedTruth.from_model(model, twin.camera.name, twin.camera.width, twin.camera.height,
                                          ground_truth.trajectory.qpos, ground_truth.object_poses,
-                                         quality=RenderQuality(args.truth_quality))
-    if args.hands == "sim":
-        from .sim.hands import SimHandDetector
-
-        hands = SimHandDetector(truth, twin.camera, pixel_noise_px=args.hand_noise_px, seed=args.seed)
-    else:
-        from .perception.hands import OnnxHandDetector
-
-        if not args.hands_model:
-            raise InvalidInputError("--hands-model: the onnx hand detector needs a ViTPose COCO-WholeBody ONNX file")
-        hands = OnnxHandDetector(args.hands_model)
-    if args.depth == "sim":
-        from .sim.depth import SimDepthEstimator
-
-        depth = SimDepthEstimator(truth, seed=args.seed + 1)
-    else:
-        from .perception.depth import OnnxDepthEstimator
-
-        if not args.depth_model:
-            raise InvalidInputError("--depth-model: the onnx depth backend needs a Depth Anything ONNX file")
-        depth = OnnxDepthEstimator(args.depth_model)
-    if args.keyframe == "vlm":
-        from .perception.keyframe import VlmKeyframeSelector
-
-        selector = VlmKeyframeSelector(model=args.vlm_model, base_url=args.vlm_base_url)
-    else:
-        from .perception.keyframe_offline import OfflineKeyframeSelector
-
-        selector = OfflineKeyframeSelector.from_twin(twin, hands)
-    config = ExtractionConfig(refinement=getattr(args, "refinement", "surface_search"))
-    extractor = ConstraintExtractor(twin, Robot.g1(), selector, depth, hands, config)
+                                         quality=perception.truth_quality)
+    config = ExtractionConfig(refinement=args.refinement)
+    extractor = build_extractor(twin, Robot.g1(), perception, config, args.seed, truth)
     extraction = extractor.extract(video, trajectory, contact_detection=not args.no_contact_detection)
     paths = write_outputs(extraction, twin.camera, args.out)
     constraints = extraction.constraints
@@ -218,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     fk.set_defaults(handler=_fk)
     scene = sub.add_parser("scene", help="build the real-to-sim scene: first_frame.png, camera.json, scene.xml")
     which = scene.add_mutually_exclusive_group(required=True)
-    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), help="a library object")
+    which.add_argument("--object", choices=OBJECT_NAMES, help="a library object")
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
     scene.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
                        help="world position of the object centroid (m); default: the paper placement")
@@ -235,9 +234,14 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--out", required=True, help="output folder")
     scene.set_defaults(handler=_scene)
 
-    from .pipeline import Method
+    from .config import ControllerName, Method
+    from .presets import PRESETS
 
     run = sub.add_parser("run", help="the whole pipeline on one scene (default: box at 1.8 m, offline backends)")
+    run.add_argument("--config", metavar="JSON", help="run exactly this config (a config file or a run's "
+                     "report.json; every other run option but --out and --fail-on-miss is ignored)")
+    run.add_argument("--preset", choices=PRESETS.names(), default="offline",
+                     help="named values the options below start from (default: offline)")
     _add_scene_arguments(run)
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
@@ -248,7 +252,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
     run.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand keypoint detector")
     run.add_argument("--hands-model", help="ViTPose whole-body ONNX file for --hands onnx")
-    run.add_argument("--controller", choices=("assisted", "policy"), default="assisted")
+    run.add_argument("--controller", choices=[c.value for c in ControllerName], default="assisted")
     run.add_argument("--method", choices=[m.value for m in Method], default="full")
     run.add_argument("--duration", type=float, default=5.0, help="video length (s)")
     run.add_argument("--width", type=int, default=640)
@@ -258,6 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--root-path", choices=("similarity", "offset"), default="similarity",
                      help="root correction of the tail smoothing: re-scale the walk (default) or the paper's "
                           "offset blend")
+    run.add_argument("--refinement", choices=("surface_search", "paper"), default=None,
+                     help="contact refinement: the surface search (the preset's) or the paper's rules")
     run.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
     run.add_argument("--fail-on-miss", action="store_true", help="exit 1 when the lift fails")
     run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
@@ -285,7 +291,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(handler=_bench)
     demo = sub.add_parser("demo", help="offline demonstrator video: video.mp4 + ground_truth.json + first_frame.png")
     which = demo.add_mutually_exclusive_group(required=True)
-    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), help="a library object")
+    which.add_argument("--object", choices=OBJECT_NAMES, help="a library object")
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
     demo.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
                       help="world position of the object centroid (m); default: the paper placement")

@@ -29,7 +29,7 @@ class UrdfError(GenhoiError, ValueError):
     """A robot description could not be read or is not a usable kinematic tree."""
 
 
-class UnknownNameError(GenhoiError, KeyError):
+class UnknownNameError(InvalidInputError, KeyError):
     """A link, joint or frame name that the model does not have."""
 
     def __str__(self) -> str:  # KeyError quotes its message; keep it readable

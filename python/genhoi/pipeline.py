@@ -1,8 +1,8 @@
 """The end-to-end GenHOI pipeline (``genhoi run``): scene → video → motion → constraints →
 optimization → tracking → report, one typed record handed from stage to stage.
 
-Every stage is chosen by name (``RunConfig``); the defaults are the offline backends, which
-emulate the real ones inside MuJoCo (each documents its error model):
+Every stage is chosen by an enum of :class:`~genhoi.config.RunConfig`; the defaults are the offline
+backends, which emulate the real ones inside MuJoCo (each documents its error model):
 
 =============  =====================  =====================================
 stage          offline (default)      real
@@ -21,110 +21,20 @@ controller     ``assisted``           ``policy`` (pretrained G1 locomotion)
 
 from __future__ import annotations
 
-import enum
 import time
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .config import ControllerName, Method, MotionBackend, RunConfig, VideoBackend
 from .errors import InvalidInputError
-from .optimize import RootPath
+from .optimize import RootPath, TerminalParams
 from .robot import Robot
 from .io import to_jsonable, write_json, write_png
 from .trajectory import MOTION_FPS, TAIL_WINDOW_FRAMES, Trajectory
 
-
-
-class Method(str, enum.Enum):
-    """What is tracked (paper Table II rows)."""
-
-    RAW = "raw"  #: the recovered trajectory itself (ExoActor-style baseline)
-    NO_SMOOTHING = "no-smoothing"  #: terminal correction applied as a step at the key frame
-    NO_CONTACT_DETECTION = "no-contact-detection"  #: coarse lifted hand points as targets
-    NO_INWARD_BIAS = "no-inward-bias"  #: δ = 0
-    FULL = "full"  #: GenHOI
-
-
-@dataclass
-class RunConfig:
-    """Everything that defines one run (stored in ``report.json``).
-
-    Attributes:
-        object_name: library object (``box``, ``chair``, ``table``, ``cylinder``).
-        object_mesh: a user mesh file instead (OBJ/STL/PLY); then ``object_position`` is its centroid.
-        object_position: world position of the object centroid (m); default the paper placement.
-        distance: object distance along +x (m); overrides the default placement's.
-        azimuth_deg: camera azimuth (deg; see :class:`genhoi.camera.CameraSpec`).
-        seed: seed of every random draw of the run.
-        video, motion, keyframe, depth, hands: backend names per stage.
-        motion_file: the GVHMR+GMR output for ``motion="gmr"``.
-        depth_model, hands_model: ONNX files for the ``onnx`` backends.
-        controller: ``assisted`` or ``policy``.
-        method: :class:`Method`.
-        root_path: :class:`genhoi.optimize.RootPath` of the tail smoothing — ``similarity``
-            (default: the raw walk re-scaled to end at the optimum) or ``offset`` (the paper's blend).
-        duration_s: video length (s).
-        width, height: video size (px).
-        root_noise_m: σ of the assisted controller's root-tracking noise (m), 0 = exact.
-        render_rollout: also write ``rollout.mp4``.
-        prompt: override of the object's default video prompt.
-    """
-
-    object_name: str = "box"
-    object_mesh: str | None = None
-    object_position: tuple[float, float, float] | None = None
-    distance: float | None = None
-    azimuth_deg: float = 30.0
-    seed: int = 0
-    video: str = "sim"
-    motion: str = "sim"
-    keyframe: str = "offline"
-    depth: str = "sim"
-    hands: str = "sim"
-    motion_file: str | None = None
-    depth_model: str | None = None
-    hands_model: str | None = None
-    controller: str = "assisted"
-    method: Method = Method.FULL
-    root_path: RootPath = RootPath.SIMILARITY
-    duration_s: float = 5.0
-    width: int = 640
-    height: int = 480
-    root_noise_m: float = 0.0
-    render_rollout: bool = True
-    prompt: str | None = None
-
-    def __post_init__(self) -> None:
-        self.method = Method(self.method)
-        try:
-            self.root_path = RootPath(self.root_path)
-        except ValueError:
-            raise InvalidInputError(f"root_path: 'offset' or 'similarity', got '{self.root_path}'") from None
-        if self.object_position is not None:
-            self.object_position = tuple(float(v) for v in self.object_position)
-            if len(self.object_position) != 3:
-                raise InvalidInputError(f"object_position: expected X Y Z, got {self.object_position}")
-        simulated = self.video == "sim"
-        for stage in ("depth", "hands"):
-            if getattr(self, stage) == "sim" and not simulated:
-                raise InvalidInputError(
-                    f"{stage}: the 'sim' emulator reads the simulated demonstrator's frames; with video="
-                    f"'{self.video}' use '{stage}=onnx' and give --{stage}-model"
-                )
-        if self.motion == "sim" and not simulated:
-            raise InvalidInputError("motion: the 'sim' emulator needs the 'sim' video source; use 'gmr' with --motion-file")
-        if self.motion == "gmr" and not self.motion_file:
-            raise InvalidInputError("motion_file: required for motion='gmr'")
-        if self.duration_s <= 0 or self.width < 16 or self.height < 16:
-            raise InvalidInputError("duration_s/width/height: must be positive (width, height ≥ 16)")
-
-    def to_dict(self) -> dict:
-        record = asdict(self)
-        record["method"] = self.method.value
-        record["root_path"] = self.root_path.value
-        return record
 
 
 @dataclass
@@ -153,15 +63,16 @@ def build_scene(config: RunConfig):
     from .objects import ObjectModel, get_object
     from .scene import Scene
 
-    camera = CameraSpec(azimuth_deg=config.azimuth_deg, width=config.width, height=config.height)
-    if config.object_mesh:
-        model = ObjectModel.from_mesh_file(config.object_mesh, position=config.object_position)
+    section = config.scene
+    camera = CameraSpec(azimuth_deg=section.azimuth_deg, width=section.width, height=section.height)
+    if section.object_mesh:
+        model = ObjectModel.from_mesh_file(section.object_mesh, position=section.object_position)
     else:
-        model = get_object(config.object_name)
-    pose = model.default_pose(config.distance)
-    if config.object_position is not None:
+        model = get_object(section.object_name)
+    pose = model.default_pose(section.distance)
+    if section.object_position is not None:
         pose = pose.copy()
-        pose[:3, 3] = config.object_position
+        pose[:3, 3] = section.object_position
     return Scene(model, pose, camera)
 
 
@@ -169,13 +80,13 @@ def generate_video(scene, config: RunConfig, out_dir: Path | None, first_frame: 
     """Stage 2: the video (and, for the ``sim`` demonstrator, its ground truth)."""
     from .sources import get_video_source
 
-    prompt = config.prompt or scene.object.prompt
-    if config.video == "sim":
+    prompt = config.video.prompt or scene.object.prompt
+    if config.video.backend is VideoBackend.SIM:
         source = get_video_source("sim", scene=scene, seed=config.seed, out_dir=out_dir)
-        video = source.generate(first_frame, prompt, config.duration_s)
+        video = source.generate(first_frame, prompt, config.video.duration_s)
         return video, source.last_ground_truth
-    source = get_video_source(config.video)
-    video = source.generate(first_frame, prompt, config.duration_s)
+    source = get_video_source(config.video.backend.value)
+    video = source.generate(first_frame, prompt, config.video.duration_s)
     if out_dir is not None:
         from .video import write_video
 
@@ -188,58 +99,43 @@ def recover_motion(config: RunConfig, video, true_trajectory: Trajectory | None)
     demonstrator's ``true_trajectory``; the real backends only read their file)."""
     from .sources import get_motion_source
 
-    if config.motion == "sim":
+    if config.motion.backend is MotionBackend.SIM:
         source = get_motion_source("sim", trajectory=true_trajectory, seed=config.seed)
     else:
-        source = get_motion_source(config.motion, path=config.motion_file)
+        source = get_motion_source(config.motion.backend.value, path=config.motion.motion_file)
     return source.recover(video)
 
 
 def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video, truth=None):
-    """The stage-4 extractor with the configured backends (offline emulators read the
-    demonstrator's rendered truth — ``truth``, or rendered from ``ground_truth`` — the real
+    """The stage-4 extractor with the configured backends (:func:`genhoi.factory.build_extractor`; the offline
+    emulators read the demonstrator's rendered truth — ``truth``, or rendered from ``ground_truth`` — the real
     ones only the video). Returns ``(extractor, the truth source it opened or None)``."""
-    from .perception.depth import get_depth_estimator
-    from .extraction import ConstraintExtractor, DigitalTwin
-    from .perception.hands import get_hand_detector
-    from .perception.keyframe import get_keyframe_selector
+    from .extraction import DigitalTwin
+    from .factory import build_extractor
 
     twin = DigitalTwin.from_scene(scene)
     opened = None
-    if truth is None and "sim" in (config.depth, config.hands):
+    if truth is None and config.perception.emulated:
         from .sim.truth import RenderedTruth
 
-        truth = opened = RenderedTruth.from_ground_truth(scene, ground_truth, robot)
-    if config.hands == "sim":
-        hands = get_hand_detector("sim", truth=truth, camera=twin.camera, seed=config.seed)
-    else:
-        hands = get_hand_detector(config.hands, model_path=config.hands_model)
-    if config.depth == "sim":
-        depth = get_depth_estimator("sim", truth=truth, seed=config.seed)
-    else:
-        depth = get_depth_estimator(config.depth, model_path=config.depth_model)
-    if config.keyframe == "offline":
-        from .perception.keyframe_offline import OfflineKeyframeSelector
-
-        selector = OfflineKeyframeSelector.from_twin(twin, hands)
-    else:
-        selector = get_keyframe_selector(config.keyframe)
-    return ConstraintExtractor(twin, robot, selector, depth, hands), opened
+        truth = opened = RenderedTruth.from_ground_truth(scene, ground_truth, robot,
+                                                         quality=config.perception.truth_quality)
+    return build_extractor(twin, robot, config.perception, config.extraction, config.seed, truth), opened
 
 
 def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Method,
-                    root_path: RootPath = RootPath.SIMILARITY):
-    """Stage 5: the terminal solve + tail smoothing, per method, with ``root_path`` for the root's
-    horizontal correction (``no-smoothing`` always uses the paper's step at the key frame).
-    Returns the trajectory and the solver result (``None`` for ``raw``)."""
-    from .optimize import TerminalParams, smooth_tail, solve_terminal
+                    root_path: RootPath = RootPath.SIMILARITY, params: TerminalParams | None = None):
+    """Stage 5: the terminal solve (``params``, default the paper's) + tail smoothing, per method, with
+    ``root_path`` for the root's horizontal correction (``no-smoothing`` always uses the paper's step at the key
+    frame). Returns the trajectory and the solver result (``None`` for ``raw``)."""
+    from .optimize import smooth_tail, solve_terminal
 
     if method is Method.RAW:
         return motion.copy(), None
     key = int(constraints.key_frame)
     if not 0 <= key < len(motion):
         raise InvalidInputError(f"constraints.key_frame: {key} outside the motion's {len(motion)} frames")
-    params = TerminalParams()
+    params = params if params is not None else TerminalParams()
     if method is Method.NO_INWARD_BIAS:
         params = params.replace(inward_bias=0.0)
     targets = coarse_poses(constraints) if method is Method.NO_CONTACT_DETECTION else constraints.target_poses()
@@ -267,11 +163,11 @@ def track(scene, trajectory: Trajectory, config: RunConfig, model=None):
 
     model = model if model is not None else build_model(scene)
     options = {}
-    if config.controller == "assisted" and config.root_noise_m > 0:
+    if config.tracking.controller is ControllerName.ASSISTED and config.tracking.root_noise_m > 0:
         from .tracking.reference import RootNoise
 
-        options["root_noise"] = RootNoise(position_std_m=config.root_noise_m)
-    controller = get_controller(config.controller, **options)
+        options["root_noise"] = RootNoise(position_std_m=config.tracking.root_noise_m)
+    controller = get_controller(config.tracking.controller.value, **options)
     return controller.run(model, trajectory, scene.object.support.height, seed=config.seed, spec=scene.robot), model
 
 
@@ -303,7 +199,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         model = build_model(scene)
         if out is not None:
             export_scene(scene, out / "scene")
-        with SceneRenderer(model, config.width, config.height, scene.camera.name, scene.robot) as renderer:
+        with SceneRenderer(model, scene.camera.width, scene.camera.height, scene.camera.name, scene.robot) as renderer:
             first_frame = renderer.render_rgb()
     with timer.stage("video", progress):
         video, truth = generate_video(scene, config, out, first_frame)
@@ -322,7 +218,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         if rendered_truth is not None:
             rendered_truth.close()
     with timer.stage("optimization", progress):
-        optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path)
+        optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path,
+                                            config.optimization)
         if out is not None:
             optimized.save(out / "motion_optimized.npz")
             raw_hands = robot.hand_poses(motion.qpos)[:, :, :3, 3]
@@ -344,8 +241,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         with timer.stage("render rollout", progress):
             from .tracking.render import render_rollout
 
-            render_rollout(model, rollout, scene.camera.name, out / "rollout.mp4", width=config.width,
-                           height=config.height, spec=scene.robot)  # fmt: skip
+            render_rollout(model, rollout, scene.camera.name, out / "rollout.mp4", width=scene.camera.width,
+                           height=scene.camera.height, spec=scene.robot)  # fmt: skip
     report = {
         "success": bool(evaluation.success),
         "lift_duration_s": float(evaluation.lift_duration_s),
@@ -372,9 +269,10 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
 def summary(report: dict) -> str:
     """A one-screen summary of a run report."""
     config = report["config"]
+    scene = config["scene"]
     lines = [
-        f"genhoi run — {config['object_mesh'] or config['object_name']}, method {config['method']}, "
-        f"controller {config['controller']}, seed {config['seed']}",
+        f"genhoi run — {scene['object_mesh'] or scene['object_name']}, method {config['method']}, "
+        f"controller {config['tracking']['controller']}, seed {config['seed']}",
         f"  success            {'YES' if report['success'] else 'no'} (object lifted {report['lift_duration_s']:.2f} s;"
         f" needs ≥ 1 s)",
     ]

@@ -24,8 +24,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..backends import build_backend
 from ..errors import DepthFitError, InvalidInputError, ShapeError
+from ..registry import Registry
 from .image import check_rgb_image
 
 IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
@@ -294,16 +294,16 @@ def _huber(x: np.ndarray, y: np.ndarray, start: tuple[float, float], k: float = 
     return scale, shift, weights >= 1.0
 
 
-#: name → "module:class" of the backends.
-DEPTH_ESTIMATORS: dict[str, str] = {
+#: the depth estimator backends by name (built-ins imported on first use)
+DEPTH_ESTIMATORS: Registry[DepthEstimator] = Registry("depth estimator", {
     "onnx": "genhoi.perception.depth:OnnxDepthEstimator",
     "sim": "genhoi.sim.depth:SimDepthEstimator",
-}
+})
 
 
 def get_depth_estimator(name: str, **config) -> DepthEstimator:
     """The depth backend called ``name`` (one of :data:`DEPTH_ESTIMATORS`) built with ``config``."""
-    return build_backend(DEPTH_ESTIMATORS, name, "depth estimator", **config)
+    return DEPTH_ESTIMATORS.create(name, **config)
 
 
 __all__ = [

@@ -22,8 +22,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..backends import build_backend
 from ..errors import HandDetectionError, InvalidInputError, ShapeError
+from ..registry import Registry
 from .image import check_rgb_image, disc_mask
 
 #: Segmentation labels of the hands (genhoi.scene.SegmentLabel LEFT_HAND / RIGHT_HAND).
@@ -236,16 +236,16 @@ class OnnxHandDetector(HandDetector):
         return HandDetections(*hands)
 
 
-#: name → "module:class" of the backends.
-HAND_DETECTORS: dict[str, str] = {
+#: the hand detector backends by name (built-ins imported on first use)
+HAND_DETECTORS: Registry[HandDetector] = Registry("hand detector", {
     "onnx": "genhoi.perception.hands:OnnxHandDetector",
     "sim": "genhoi.sim.hands:SimHandDetector",
-}
+})
 
 
 def get_hand_detector(name: str, **config) -> HandDetector:
     """The hand-detector backend called ``name`` (one of :data:`HAND_DETECTORS`) built with ``config``."""
-    return build_backend(HAND_DETECTORS, name, "hand detector", **config)
+    return HAND_DETECTORS.create(name, **config)
 
 
 __all__ = [

@@ -31,8 +31,8 @@ from typing import TYPE_CHECKING, Protocol
 import cv2
 import numpy as np
 
-from ..backends import build_backend
 from ..errors import InvalidInputError, KeyframeSelectionError, ShapeError
+from ..registry import Registry
 from ..trajectory import MOTION_FPS
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -403,16 +403,16 @@ class VlmKeyframeSelector(KeyframeSelector):
         )
 
 
-#: name → "module:class" of the backends.
-KEYFRAME_SELECTORS: dict[str, str] = {
+#: the key-frame selector backends by name (built-ins imported on first use)
+KEYFRAME_SELECTORS: Registry[KeyframeSelector] = Registry("key-frame selector", {
     "vlm": "genhoi.perception.keyframe:VlmKeyframeSelector",
-    "offline": "genhoi.perception.keyframe_offline:OfflineKeyframeSelector",
-}
+    "offline": "genhoi.perception.keyframe_offline:OfflineKeyframeSelector.from_twin",
+})
 
 
 def get_keyframe_selector(name: str, **config) -> KeyframeSelector:
     """The key-frame backend called ``name`` (one of :data:`KEYFRAME_SELECTORS`) built with ``config``."""
-    return build_backend(KEYFRAME_SELECTORS, name, "key-frame selector", **config)
+    return KEYFRAME_SELECTORS.create(name, **config)
 
 
 __all__ = [

@@ -29,7 +29,7 @@ with the software renderer: videos) and FINE (shadows, 4× multisampling, ~1 s: 
 """
 
 from .export import ExportedScene, export_scene, write_png
-from .render import RenderedFrame, RenderQuality, SceneRenderer, Visibility, render_scene, segmentation_lut
+from .render import RenderedFrame, RenderQuality, RenderLayers, SceneRenderer, render_scene, segmentation_lut
 from .spec import (
     FLOOR_GEOM,
     GROUP_COLLISION,
@@ -62,7 +62,7 @@ from .spec import (
 __all__ = [
     "Scene",
     "SegmentLabel",
-    "Visibility",
+    "RenderLayers",
     "MeshAssets",
     "RenderQuality",
     "VisualDetail",

@@ -28,7 +28,7 @@ from .spec import (
     set_robot_qpos,
 )
 
-class Visibility(enum.Enum):
+class RenderLayers(enum.Enum):
     """What a render shows."""
 
     ALL = "all"
@@ -137,8 +137,8 @@ class SceneRenderer:
         self._colour_scene = scene if colour_model is None and colour_detail is VisualDetail.REDUCED else None
         self._renderers: dict[str, mujoco.Renderer] = {}
         self._labels = segmentation_lut(model, self.robot)
-        self._options = {Visibility.ALL: mujoco.MjvOption(), Visibility.OBJECT_ONLY: mujoco.MjvOption()}
-        only = self._options[Visibility.OBJECT_ONLY]
+        self._options = {RenderLayers.ALL: mujoco.MjvOption(), RenderLayers.OBJECT_ONLY: mujoco.MjvOption()}
+        only = self._options[RenderLayers.OBJECT_ONLY]
         only.geomgroup[:] = 0
         only.geomgroup[GROUP_OBJECT] = 1
 
@@ -203,7 +203,7 @@ class SceneRenderer:
         return camera_from_model(self.model, self.camera_name, self.width, self.height, data or self.data)
 
     # -- renders ----------------------------------------------------------------------
-    def _update(self, data, visibility: Visibility, kind: str) -> mujoco.Renderer:
+    def _update(self, data, visibility: RenderLayers, kind: str) -> mujoco.Renderer:
         renderer = self._renderer(kind)
         data = data or self.data
         if kind == "colour_flat":  # same state, the colour model's own kinematics
@@ -217,7 +217,7 @@ class SceneRenderer:
     def render_rgb(
         self,
         data: mujoco.MjData | None = None,
-        visibility: Visibility = Visibility.ALL,
+        visibility: RenderLayers = RenderLayers.ALL,
         quality: RenderQuality | None = None,
     ) -> np.ndarray:
         """``(H, W, 3) uint8`` colour image (``quality`` default: the renderer's)."""
@@ -228,7 +228,7 @@ class SceneRenderer:
             kind = "colour_flat" if self._ensure_colour_model() else "exact_flat"
         return self._update(data, visibility, kind).render().copy()
 
-    def _raw_depth(self, data, visibility: Visibility) -> np.ndarray:
+    def _raw_depth(self, data, visibility: RenderLayers) -> np.ndarray:
         renderer = self._update(data, visibility, "exact_flat")
         renderer.enable_depth_rendering()
         try:
@@ -236,7 +236,7 @@ class SceneRenderer:
         finally:
             renderer.disable_depth_rendering()
 
-    def _raw_segmentation(self, data, visibility: Visibility) -> np.ndarray:
+    def _raw_segmentation(self, data, visibility: RenderLayers) -> np.ndarray:
         renderer = self._update(data, visibility, "exact_flat")
         renderer.enable_segmentation_rendering()
         try:
@@ -253,14 +253,14 @@ class SceneRenderer:
         labels[hit] = self._labels[ids[hit]]
         return labels
 
-    def render_depth(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> np.ndarray:
+    def render_depth(self, data: mujoco.MjData | None = None, visibility: RenderLayers = RenderLayers.ALL) -> np.ndarray:
         """``(H, W) float32`` metric depth along the optical axis, ``np.inf`` where nothing is hit."""
         depth = self._raw_depth(data, visibility)
         depth[self._raw_segmentation(data, visibility) < 0] = np.inf
         return depth
 
     def render_segmentation(
-        self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL
+        self, data: mujoco.MjData | None = None, visibility: RenderLayers = RenderLayers.ALL
     ) -> np.ndarray:
         """``(H, W) uint8`` :class:`SegmentLabel` image."""
         return self._labels_of(self._raw_segmentation(data, visibility))
@@ -268,7 +268,7 @@ class SceneRenderer:
     def render(
         self,
         data: mujoco.MjData | None = None,
-        visibility: Visibility = Visibility.ALL,
+        visibility: RenderLayers = RenderLayers.ALL,
         quality: RenderQuality | None = None,
     ) -> RenderedFrame:
         """RGB, depth and segmentation of one state."""
@@ -280,7 +280,7 @@ class SceneRenderer:
 
     def render_object_only(self, data: mujoco.MjData | None = None) -> RenderedFrame:
         """The object alone (no robot, floor or stand) through the same camera."""
-        return self.render(data, Visibility.OBJECT_ONLY)
+        return self.render(data, RenderLayers.OBJECT_ONLY)
 
     def close(self) -> None:
         for renderer in self._renderers.values():
@@ -295,7 +295,7 @@ class SceneRenderer:
 
 
 def render_scene(
-    scene: Scene, visibility: Visibility = Visibility.ALL, quality: RenderQuality = RenderQuality.FINE
+    scene: Scene, visibility: RenderLayers = RenderLayers.ALL, quality: RenderQuality = RenderQuality.FINE
 ) -> tuple[RenderedFrame, Camera]:
     """Builds the scene and renders its first frame; returns it with the calibrated camera."""
     model = build_model(scene)

@@ -68,7 +68,7 @@ class StaticTruth(FrameTruthSource):
                                     f"(have {sorted(self.frames)})") from None
 
 
-class RenderQuality(enum.Enum):
+class TruthQuality(str, enum.Enum):
     """How :class:`RenderedTruth` renders."""
 
     FULL = "full"  #: the scene model as built (shadows, multisampling): the demonstrator's look
@@ -83,14 +83,14 @@ class RenderedTruth(FrameTruthSource):
         qpos: ``(T, 36)`` true robot configuration per video frame (root quaternion wxyz).
         object_poses: ``(T, 4, 4)`` true object pose per video frame (default: the scene's pose throughout).
         robot: the :class:`genhoi.robot.Robot` (palm sites = its hand contact frames); default the G1.
-        quality: :class:`RenderQuality`.
+        quality: :class:`TruthQuality`.
 
     Frames are rendered once (RGB, depth, segmentation) and cached; :meth:`rgb` gives the colour image,
     which equals the demonstrator's frame before video compression.
     """
 
     def __init__(self, scene, qpos: np.ndarray, object_poses: np.ndarray | None = None, robot=None,
-                 quality: RenderQuality = RenderQuality.FULL) -> None:
+                 quality: TruthQuality = TruthQuality.FULL) -> None:
         from ..scene import build_model
 
         if object_poses is None:
@@ -100,7 +100,7 @@ class RenderedTruth(FrameTruthSource):
 
     @classmethod
     def from_model(cls, model, camera_name: str, width: int, height: int, qpos: np.ndarray,
-                   object_poses: np.ndarray, robot=None, quality: RenderQuality = RenderQuality.FULL) -> RenderedTruth:
+                   object_poses: np.ndarray, robot=None, quality: TruthQuality = TruthQuality.FULL) -> RenderedTruth:
         """From a compiled scene model (e.g. an exported ``scene.xml``) and its camera name and image size."""
         truth = cls.__new__(cls)
         truth._setup(model, camera_name, width, height, qpos, object_poses, robot, quality)
@@ -118,7 +118,7 @@ class RenderedTruth(FrameTruthSource):
         if self.object_poses.shape != (count, 4, 4):
             raise ShapeError(f"object_poses: expected ({count}, 4, 4), got {self.object_poses.shape}")
         self.robot = robot or Robot.g1()
-        if quality is RenderQuality.FAST:
+        if quality is TruthQuality.FAST:
             model.light_castshadow[:] = 0
             model.vis.quality.offsamples = 0
         self.renderer = SceneRenderer(model, int(width), int(height), camera_name, self.robot.spec)
@@ -127,7 +127,7 @@ class RenderedTruth(FrameTruthSource):
 
     @classmethod
     def from_ground_truth(cls, scene, ground_truth, robot=None,
-                          quality: RenderQuality = RenderQuality.FULL) -> RenderedTruth:
+                          quality: TruthQuality = TruthQuality.FULL) -> RenderedTruth:
         """From a :class:`genhoi.sim.ground_truth.GroundTruth` (trajectory at the video's fps)."""
         return cls(scene, ground_truth.trajectory.qpos, ground_truth.object_poses, robot, quality)
 
@@ -185,6 +185,6 @@ def require_frame_index(frame_index: int | None, backend: str) -> int:
 
 
 __all__ = [
-    "FrameTruth", "FrameTruthSource", "StaticTruth", "RenderQuality", "RenderedTruth", "RenderedFrames",
+    "FrameTruth", "FrameTruthSource", "StaticTruth", "TruthQuality", "RenderedTruth", "RenderedFrames",
     "require_frame_index",
 ]

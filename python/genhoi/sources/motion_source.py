@@ -18,7 +18,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING
 
-from ..backends import build_backend
+from ..registry import Registry
 from ..trajectory import MOTION_FPS
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -36,17 +36,17 @@ class MotionSource(ABC):
         (root position m, root quaternion wxyz, joints rad) in the digital twin's world frame."""
 
 
-#: name → "module:class" of the backends (imported on first use).
-MOTION_SOURCES: dict[str, str] = {
+#: the motion source backends by name (built-ins imported on first use)
+MOTION_SOURCES: Registry[MotionSource] = Registry("motion source", {
     "gmr": "genhoi.sources.motion_gmr:GmrMotionSource",
     "sim": "genhoi.sim.motion:SimMotionSource",
-}
+})
 
 
 def get_motion_source(name: str, **config) -> MotionSource:
     """The motion source backend called ``name`` (one of :data:`MOTION_SOURCES`), constructed
     with ``config`` as keyword arguments."""
-    return build_backend(MOTION_SOURCES, name, "motion source", **config)
+    return MOTION_SOURCES.create(name, **config)
 
 
 __all__ = ["MotionSource", "MOTION_SOURCES", "MOTION_FPS", "get_motion_source"]

@@ -1,28 +1,26 @@
 """The video-source stage: first frame + prompt → :class:`~genhoi.video.Video`.
 
-Backends register themselves by name with :func:`register_video_source` when their module is
-imported; :func:`get_video_source` imports the built-in backends' modules on demand (so an
-optional dependency such as the Seedance SDK is only needed when that backend is used).
+Backends are chosen by name from :data:`VIDEO_SOURCES` (a :class:`~genhoi.registry.Registry`); the built-in
+ones are imported on demand (so an optional dependency such as the Seedance SDK is only needed when that
+backend is used) and :func:`register_video_source` adds others.
 """
 
 from __future__ import annotations
 
-import importlib
 from abc import ABC, abstractmethod
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import InvalidInputError, ShapeError, UnknownNameError
+from ..errors import InvalidInputError, ShapeError
+from ..registry import Registry
 from ..video import Video
 
-#: built-in backend name → module that registers it on import
+#: built-in backend name → ``"module:class"`` (imported on first use)
 BUILTIN_VIDEO_SOURCES: dict[str, str] = {
-    "seedance": "genhoi.sources.seedance",
-    "sim": "genhoi.sim.demonstrator",
+    "seedance": "genhoi.sources.seedance:SeedanceVideoSource",
+    "sim": "genhoi.sim.demonstrator:SimDemonstratorSource",
 }
-
-_REGISTRY: dict[str, Callable[..., VideoSource]] = {}
 
 
 class VideoSource(ABC):
@@ -49,25 +47,23 @@ class VideoSource(ABC):
         return frame
 
 
+#: the video sources by name
+VIDEO_SOURCES: Registry[VideoSource] = Registry("video source", BUILTIN_VIDEO_SOURCES)
+
+
 def register_video_source(name: str, factory: Callable[..., VideoSource]) -> None:
     """Makes ``factory(**config)`` available as :func:`get_video_source(name, **config)`."""
-    _REGISTRY[name] = factory
+    VIDEO_SOURCES.register(name, factory)
 
 
 def video_source_names() -> tuple[str, ...]:
     """Registered and built-in backend names."""
-    return tuple(sorted(set(_REGISTRY) | set(BUILTIN_VIDEO_SOURCES)))
+    return VIDEO_SOURCES.names()
 
 
 def get_video_source(name: str, **config) -> VideoSource:
     """The video source backend ``name`` built with ``config``."""
-    if name not in _REGISTRY and name in BUILTIN_VIDEO_SOURCES:
-        importlib.import_module(BUILTIN_VIDEO_SOURCES[name])
-    try:
-        factory = _REGISTRY[name]
-    except KeyError:
-        raise UnknownNameError(f"video source '{name}': unknown (known: {', '.join(video_source_names())})") from None
-    return factory(**config)
+    return VIDEO_SOURCES.create(name, **config)
 
 
 __all__ = [
@@ -76,4 +72,5 @@ __all__ = [
     "get_video_source",
     "video_source_names",
     "BUILTIN_VIDEO_SOURCES",
+    "VIDEO_SOURCES",
 ]

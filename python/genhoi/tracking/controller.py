@@ -9,7 +9,7 @@ from collections.abc import Callable
 
 import mujoco
 
-from ..errors import InvalidInputError
+from ..registry import Registry
 from ..robot import RobotSpec
 from ..trajectory import Trajectory
 from .rollout import Rollout
@@ -55,12 +55,13 @@ class Controller(ABC):
         """
 
 
-_REGISTRY: dict[str, Callable[..., Controller]] = {}
+#: the controllers by name (each module registers its own with :func:`register_controller`)
+CONTROLLERS: Registry[Controller] = Registry("controller")
 
 
 def register_controller(name: str, factory: Callable[..., Controller]) -> None:
     """Makes ``factory(**config)`` available as ``get_controller(name, **config)``."""
-    _REGISTRY[name] = factory
+    CONTROLLERS.register(name, factory)
 
 
 def get_controller(name: str, **config) -> Controller:
@@ -68,18 +69,14 @@ def get_controller(name: str, **config) -> Controller:
     (keyword arguments of its constructor)."""
     from . import assisted, policy  # noqa: F401  (registration side effects)
 
-    try:
-        factory = _REGISTRY[name]
-    except KeyError:
-        raise InvalidInputError(f"controller: unknown name '{name}', expected one of {sorted(_REGISTRY)}") from None
-    return factory(**config)
+    return CONTROLLERS.create(name, **config)
 
 
 def controller_names() -> list[str]:
     """Registered controller names."""
     from . import assisted, policy  # noqa: F401
 
-    return sorted(_REGISTRY)
+    return list(CONTROLLERS.names())
 
 
 __all__ = ["Controller", "get_controller", "register_controller", "controller_names"]
