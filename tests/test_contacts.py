@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from genhoi import ContactRefinement, Mesh, RefinementRule, Visibility, refine_contact
+from genhoi import Mesh
+from genhoi.perception.contacts import ContactRefinement, RefinementRule, refine_contact
+from genhoi.perception.visibility import Visibility
 from genhoi.errors import InvalidInputError, ShapeError
 
 HALF = np.array([0.115, 0.13, 0.21])  # the paper's 0.23 × 0.26 × 0.42 m box

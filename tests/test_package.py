@@ -67,3 +67,34 @@ def test_old_module_paths_warn_and_serve_the_moved_names():
         from genhoi.depth import SimDepthEstimator as old_sim_depth
         from genhoi.extract import ConstraintExtractor as old_extractor
     assert old_sim_depth is SimDepthEstimator and old_extractor is ConstraintExtractor
+
+
+def test_no_two_public_names_clash():
+    """A name in the ``__all__`` of two genhoi modules is the same object (a re-export) or an equal constant."""
+    import importlib
+    import pkgutil
+    import warnings
+
+    seen: dict[str, tuple[str, object]] = {}
+    clashes = []
+    for info in pkgutil.walk_packages(genhoi.__path__, "genhoi."):
+        if info.name.rsplit(".", 1)[-1].startswith("_"):
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            module = importlib.import_module(info.name)
+        for name in getattr(module, "__all__", []):
+            value = getattr(module, name)
+            first = seen.setdefault(name, (info.name, value))
+            same = first[1] is value or (isinstance(value, (int, float, str, tuple)) and first[1] == value)
+            if not same:
+                clashes.append((name, first[0], info.name))
+    assert clashes == []
+
+
+def test_the_package_exports_what_a_user_calls():
+    for name in ("Robot", "Mesh", "Trajectory", "solve_terminal", "smooth_tail", "retarget", "run", "RunConfig",
+                 "Constraints", "GenhoiError", "ExtractionError", "DepthFitError"):
+        assert name in genhoi.__all__, name
+    for internal in ("Visibility", "hand_visibility", "refine_contact", "G1_HAND_RGB"):
+        assert internal not in genhoi.__all__, internal

@@ -9,7 +9,7 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering (before mujoco is imported)
 
-from genhoi import G1_HAND_RGB, Visibility, VisibilityThresholds, hand_visibility
+from genhoi.perception.visibility import G1_HAND_RGB, Visibility, VisibilityThresholds, hand_visibility
 from genhoi.errors import InvalidInputError, ShapeError
 from genhoi.perception.visibility import ColourThresholds, colour_matches, disk_mask
 
