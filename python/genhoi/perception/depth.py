@@ -18,7 +18,6 @@ from __future__ import annotations
 import enum
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from importlib import import_module
 from pathlib import Path
 
 import cv2
@@ -27,6 +26,20 @@ import numpy as np
 from ..errors import DepthFitError, InvalidInputError, ShapeError
 from ..registry import Registry
 from .image import check_rgb_image
+from .onnx import open_image_network
+
+
+__all__ = [
+    "PATCH_SIZE",
+    "DepthEstimator",
+    "OnnxDepthEstimator",
+    "network_input_size",
+    "FitMethod",
+    "DepthFit",
+    "fit_depth_scale",
+    "DEPTH_ESTIMATORS",
+    "get_depth_estimator",
+]
 
 IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
 IMAGENET_STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
@@ -74,19 +87,11 @@ class OnnxDepthEstimator(DepthEstimator):
     """
 
     def __init__(self, model_path: str | Path, *, input_size: int = 518, providers: list[str] | None = None) -> None:
-        path = Path(model_path)
-        if not path.is_file():
-            raise InvalidInputError(f"model_path: no Depth Anything ONNX file at {path}")
+        if not Path(model_path).is_file():
+            raise InvalidInputError(f"model_path: no Depth Anything ONNX file at {model_path}")
         if input_size < PATCH_SIZE or input_size % PATCH_SIZE:
             raise InvalidInputError(f"input_size: must be a positive multiple of {PATCH_SIZE}, got {input_size}")
-        onnxruntime = import_module("onnxruntime")
-        self.session = onnxruntime.InferenceSession(str(path), providers=providers or ["CPUExecutionProvider"])
-        inputs = self.session.get_inputs()
-        if len(inputs) != 1 or len(inputs[0].shape) != 4:
-            raise InvalidInputError(f"model_path: expected one (1, 3, H, W) input, got "
-                                    f"{[(i.name, i.shape) for i in inputs]}")
-        self.input_name = inputs[0].name
-        shape = inputs[0].shape
+        self.session, self.input_name, shape = open_image_network(model_path, "Depth Anything", providers)
         self.fixed_size = (shape[2], shape[3]) if isinstance(shape[2], int) and isinstance(shape[3], int) else None
         self.input_size = int(input_size)
 
@@ -294,26 +299,9 @@ def _huber(x: np.ndarray, y: np.ndarray, start: tuple[float, float], k: float = 
     return scale, shift, weights >= 1.0
 
 
-#: the depth estimator backends by name (built-ins imported on first use)
+#: the depth estimators by name; ``get_depth_estimator(name, **config)`` builds one
 DEPTH_ESTIMATORS: Registry[DepthEstimator] = Registry("depth estimator", {
     "onnx": "genhoi.perception.depth:OnnxDepthEstimator",
     "sim": "genhoi.sim.depth:SimDepthEstimator",
 })
-
-
-def get_depth_estimator(name: str, **config) -> DepthEstimator:
-    """The depth backend called ``name`` (one of :data:`DEPTH_ESTIMATORS`) built with ``config``."""
-    return DEPTH_ESTIMATORS.create(name, **config)
-
-
-__all__ = [
-    "PATCH_SIZE",
-    "DepthEstimator",
-    "OnnxDepthEstimator",
-    "network_input_size",
-    "FitMethod",
-    "DepthFit",
-    "fit_depth_scale",
-    "DEPTH_ESTIMATORS",
-    "get_depth_estimator",
-]
+get_depth_estimator = DEPTH_ESTIMATORS.create

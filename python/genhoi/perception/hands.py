@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from importlib import import_module
 from pathlib import Path
 
 import cv2
@@ -25,6 +24,22 @@ import numpy as np
 from ..errors import HandDetectionError, InvalidInputError, ShapeError
 from ..registry import Registry
 from .image import check_rgb_image, disc_mask
+from .onnx import open_image_network
+
+
+__all__ = [
+    "LEFT_HAND_LABEL",
+    "RIGHT_HAND_LABEL",
+    "PALM_KEYPOINTS",
+    "HandKeypoint",
+    "HandDetections",
+    "HandDetector",
+    "OnnxHandDetector",
+    "dark_refine",
+    "disc_mask",
+    "HAND_DETECTORS",
+    "get_hand_detector",
+]
 
 #: Segmentation labels of the hands (genhoi.scene.SegmentLabel LEFT_HAND / RIGHT_HAND).
 LEFT_HAND_LABEL = 2
@@ -144,17 +159,7 @@ class OnnxHandDetector(HandDetector):
 
     def __init__(self, model_path: str | Path, *, padding: float = 1.25, keypoint_threshold: float = 0.3,
                  min_mask_radius_px: float = 6.0, providers: list[str] | None = None) -> None:
-        path = Path(model_path)
-        if not path.is_file():
-            raise InvalidInputError(f"model_path: no ViTPose ONNX file at {path}")
-        onnxruntime = import_module("onnxruntime")
-        self.session = onnxruntime.InferenceSession(str(path), providers=providers or ["CPUExecutionProvider"])
-        inputs = self.session.get_inputs()
-        if len(inputs) != 1 or len(inputs[0].shape) != 4:
-            raise InvalidInputError(f"model_path: expected one (1, 3, H, W) input, got "
-                                    f"{[(i.name, i.shape) for i in inputs]}")
-        self.input_name = inputs[0].name
-        shape = inputs[0].shape
+        self.session, self.input_name, shape = open_image_network(model_path, "ViTPose", providers)
         self.input_height = int(shape[2]) if isinstance(shape[2], int) else 256
         self.input_width = int(shape[3]) if isinstance(shape[3], int) else 192
         self.padding = float(padding)
@@ -236,28 +241,9 @@ class OnnxHandDetector(HandDetector):
         return HandDetections(*hands)
 
 
-#: the hand detector backends by name (built-ins imported on first use)
+#: the hand detectors by name; ``get_hand_detector(name, **config)`` builds one
 HAND_DETECTORS: Registry[HandDetector] = Registry("hand detector", {
     "onnx": "genhoi.perception.hands:OnnxHandDetector",
     "sim": "genhoi.sim.hands:SimHandDetector",
 })
-
-
-def get_hand_detector(name: str, **config) -> HandDetector:
-    """The hand-detector backend called ``name`` (one of :data:`HAND_DETECTORS`) built with ``config``."""
-    return HAND_DETECTORS.create(name, **config)
-
-
-__all__ = [
-    "LEFT_HAND_LABEL",
-    "RIGHT_HAND_LABEL",
-    "PALM_KEYPOINTS",
-    "HandKeypoint",
-    "HandDetections",
-    "HandDetector",
-    "OnnxHandDetector",
-    "dark_refine",
-    "disc_mask",
-    "HAND_DETECTORS",
-    "get_hand_detector",
-]
+get_hand_detector = HAND_DETECTORS.create

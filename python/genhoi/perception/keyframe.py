@@ -403,16 +403,12 @@ class VlmKeyframeSelector(KeyframeSelector):
         )
 
 
-#: the key-frame selector backends by name (built-ins imported on first use)
+#: the key-frame selectors by name; ``get_keyframe_selector(name, **config)`` builds one
 KEYFRAME_SELECTORS: Registry[KeyframeSelector] = Registry("key-frame selector", {
     "vlm": "genhoi.perception.keyframe:VlmKeyframeSelector",
     "offline": "genhoi.perception.keyframe_offline:OfflineKeyframeSelector.from_twin",
 })
-
-
-def get_keyframe_selector(name: str, **config) -> KeyframeSelector:
-    """The key-frame backend called ``name`` (one of :data:`KEYFRAME_SELECTORS`) built with ``config``."""
-    return KEYFRAME_SELECTORS.create(name, **config)
+get_keyframe_selector = KEYFRAME_SELECTORS.create
 
 
 __all__ = [

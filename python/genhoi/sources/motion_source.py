@@ -36,17 +36,12 @@ class MotionSource(ABC):
         (root position m, root quaternion wxyz, joints rad) in the digital twin's world frame."""
 
 
-#: the motion source backends by name (built-ins imported on first use)
+#: the motion sources by name; ``get_motion_source(name, **config)`` builds one
 MOTION_SOURCES: Registry[MotionSource] = Registry("motion source", {
     "gmr": "genhoi.sources.motion_gmr:GmrMotionSource",
     "sim": "genhoi.sim.motion:SimMotionSource",
 })
-
-
-def get_motion_source(name: str, **config) -> MotionSource:
-    """The motion source backend called ``name`` (one of :data:`MOTION_SOURCES`), constructed
-    with ``config`` as keyword arguments."""
-    return MOTION_SOURCES.create(name, **config)
+get_motion_source = MOTION_SOURCES.create
 
 
 __all__ = ["MotionSource", "MOTION_SOURCES", "MOTION_FPS", "get_motion_source"]

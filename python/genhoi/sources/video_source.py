@@ -8,7 +8,6 @@ backend is used) and :func:`register_video_source` adds others.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 
 import numpy as np
 
@@ -51,19 +50,12 @@ class VideoSource(ABC):
 VIDEO_SOURCES: Registry[VideoSource] = Registry("video source", BUILTIN_VIDEO_SOURCES)
 
 
-def register_video_source(name: str, factory: Callable[..., VideoSource]) -> None:
-    """Makes ``factory(**config)`` available as :func:`get_video_source(name, **config)`."""
-    VIDEO_SOURCES.register(name, factory)
-
-
-def video_source_names() -> tuple[str, ...]:
-    """Registered and built-in backend names."""
-    return VIDEO_SOURCES.names()
-
-
-def get_video_source(name: str, **config) -> VideoSource:
-    """The video source backend ``name`` built with ``config``."""
-    return VIDEO_SOURCES.create(name, **config)
+#: ``register_video_source(name, factory)``: makes ``factory(**config)`` the video source ``name``
+register_video_source = VIDEO_SOURCES.register
+#: ``video_source_names()``: the registered and built-in backend names
+video_source_names = VIDEO_SOURCES.names
+#: ``get_video_source(name, **config)``: the backend called ``name`` (one of :data:`VIDEO_SOURCES`) built with ``config``
+get_video_source = VIDEO_SOURCES.create
 
 
 __all__ = [
