@@ -30,7 +30,8 @@ from genhoi.scene import (  # noqa: E402
     set_object_pose,
     set_robot_qpos,
 )
-from genhoi.sources.sim_demonstrator import SimDemonstratorSource, demonstrate, render_demonstration  # noqa: E402
+from genhoi.sim.demonstration import demonstrate  # noqa: E402
+from genhoi.sim.demonstrator import SimDemonstratorSource, render_demonstration  # noqa: E402
 from genhoi.video import write_video  # noqa: E402
 
 

@@ -57,14 +57,14 @@ def main() -> int:
     import mujoco
     import trimesh
 
-    from genhoi.depth import SimDepthEstimator
-    from genhoi.extract import ConstraintExtractor, DigitalTwin, render_object_depth
-    from genhoi.hands import SimHandDetector
-    from genhoi.keyframe import OfflineKeyframeSelector
+    from genhoi.sim.depth import SimDepthEstimator
+    from genhoi.extraction import ConstraintExtractor, DigitalTwin, render_object_depth
+    from genhoi.sim.hands import SimHandDetector
+    from genhoi.perception.keyframe_offline import OfflineKeyframeSelector
     from genhoi.robot import Robot
     from genhoi.scene import SceneRenderer
-    from genhoi.sim_truth import RenderedTruth
-    from genhoi.sources.ground_truth import GroundTruth
+    from genhoi.sim.truth import RenderedTruth
+    from genhoi.sim.ground_truth import GroundTruth
     from genhoi.trajectory import Trajectory
     from genhoi.video import read_video
 

@@ -21,13 +21,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 def main(folders: list[str]) -> int:
     import mujoco
 
-    from genhoi.depth import SimDepthEstimator
-    from genhoi.extract import ConstraintExtractor, DigitalTwin
-    from genhoi.hands import SimHandDetector
-    from genhoi.keyframe import OfflineKeyframeSelector
+    from genhoi.sim.depth import SimDepthEstimator
+    from genhoi.extraction import ConstraintExtractor, DigitalTwin
+    from genhoi.sim.hands import SimHandDetector
+    from genhoi.perception.keyframe_offline import OfflineKeyframeSelector
     from genhoi.robot import Robot
-    from genhoi.sim_truth import RenderedTruth
-    from genhoi.sources.ground_truth import GroundTruth
+    from genhoi.sim.truth import RenderedTruth
+    from genhoi.sim.ground_truth import GroundTruth
     from genhoi.video import read_video
 
     robot = Robot.g1()

@@ -26,7 +26,8 @@ def test_run_writes_the_run_folder(two_runs):
     result, _ = two_runs
     names = {p.name for p in result.out_dir.iterdir()}
     for name in ("scene", "video.mp4", "ground_truth.json", "motion_raw.npz", "keyframe_composite.png",
-                 "constraints.json", "contacts.png", "motion_optimized.npz", "trajectory.png", "report.json"):  # fmt: skip
+                 "constraints.json", "contacts.png", "motion_optimized.npz", "trajectory.png",
+                 "report.json"):  # fmt: skip
         assert name in names, name
     report = json.loads((result.out_dir / "report.json").read_text())
     assert set(report["timings_s"]) >= {"scene", "video", "motion", "constraints", "optimization", "tracking"}

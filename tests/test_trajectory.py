@@ -74,7 +74,8 @@ def test_resample_against_scipy():
     assert len(resampled) == int(np.floor(trajectory.duration * 30 + 1e-9)) + 1
     times = resampled.times
     for column in (0, 1, 2, 10, 35):
-        np.testing.assert_allclose(resampled.qpos[:, column], np.interp(times, trajectory.times, trajectory.qpos[:, column]))
+        expected = np.interp(times, trajectory.times, trajectory.qpos[:, column])
+        np.testing.assert_allclose(resampled.qpos[:, column], expected)
     slerp = Slerp(trajectory.times, Rotation.from_quat(trajectory.root_quat_wxyz, scalar_first=True))
     np.testing.assert_allclose(
         Rotation.from_quat(resampled.root_quat_wxyz, scalar_first=True).as_matrix(), slerp(times).as_matrix(), atol=1e-9

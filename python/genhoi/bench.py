@@ -133,7 +133,8 @@ def plan(config: BenchConfig) -> list[Job]:
                             + 500, ("raw", "full"), config.table4_trials, tuple(config.table4_distances),
                             config.width, config.height, config.root_path))  # fmt: skip
         for azimuth in config.azimuths:
-            jobs.append(Job("azimuth", name, TABLE4_REFERENCE_DISTANCE, azimuth, config.seed + 1000 * object_index + 700,
+            seed = config.seed + 1000 * object_index + 700
+            jobs.append(Job("azimuth", name, TABLE4_REFERENCE_DISTANCE, azimuth, seed,
                             ("full",), config.trials, width=config.width, height=config.height,
                             root_path=config.root_path))  # fmt: skip
     return jobs
@@ -214,6 +215,7 @@ def run_job(job: Job) -> list[dict]:
             method_failure = None if Method(method) is Method.RAW else failure  # raw needs no constraints
             if method_failure is None:
                 try:
+                    assert constraints is not None  # no extraction failure
                     if job.table == "table4" and method == "full":
                         terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
                                                                   constraints.key_frame)  # fmt: skip
@@ -234,6 +236,7 @@ def run_job(job: Job) -> list[dict]:
                                                       job.distance, {k: round(v, 4) for k, v in timings.items()},
                                                       method_failure)))  # fmt: skip
                     continue
+                assert trajectory is not None  # no failure
                 rollout, _ = track(eval_scene, trajectory, job.run_config(seed=trial_seed), eval_model)
                 evaluation = evaluate(rollout, contacts, demonstration.contact_time)
                 records.append(asdict(TrialRecord(
@@ -390,21 +393,24 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
         for key, value in row_error.items():
             row[key] = round(value, 3) if np.isfinite(value) else value
     paper = ["", "Paper (Table II, real G1 in MuJoCo, 15 trials per object):", "",
-             "| method | box | chair | table | cylinder | avg success | avg error [m] |", "|---|---|---|---|---|---|---|"]
+             "| method | box | chair | table | cylinder | avg success | avg error [m] |",
+             "|---|---|---|---|---|---|---|"]
     for method, (wins, errors) in PAPER_TABLE2.items():
         paper.append(f"| {method} | " + " | ".join(f"{w}/15, {e:.2f}" for w, e in zip(wins, errors))
                      + f" | {100 * sum(wins) / 60:.1f}% | {np.mean(errors):.2f} |")  # fmt: skip
     shown = [{**row, "average_success": f"{100 * row['average_success']:.1f}%"} for row in rows2]
-    text2 = _markdown(shown, "Table II — success rate and hand–contact point error (error in m)") + "\n".join(paper) + "\n"
+    title = "Table II — success rate and hand–contact point error (error in m)"
+    text2 = _markdown(shown, title) + "\n".join(paper) + "\n"
     atomic_write(out / "table2.md", lambda tmp: tmp.write_text(text2))
     atomic_write(out / "table2.csv", lambda tmp: tmp.write_text(_csv(rows2)))
     if rows2:
-        series = {r["method"]: [int(r[f"{o}_success"].split("/")[0]) / max(int(r[f"{o}_success"].split("/")[1]), 1)
+        rates = {r["method"]: [int(r[f"{o}_success"].split("/")[0]) / max(int(r[f"{o}_success"].split("/")[1]), 1)
                                 for o in config.objects] + [r["average_success"]] for r in rows2}  # fmt: skip
-        write_png(out / "table2_success.png", bar_chart([*config.objects, "average"], series, "Table II: success rate",
+        write_png(out / "table2_success.png", bar_chart([*config.objects, "average"], rates, "Table II: success rate",
                                                         "rate", ymax=1.0))  # fmt: skip
-        errors = {r["method"]: [r[f"{o}_error_m"] for o in config.objects] + [r["average_error_m"]] for r in rows2}
-        write_png(out / "table2_error.png", bar_chart([*config.objects, "average"], errors,
+        error_means = {r["method"]: [r[f"{o}_error_m"] for o in config.objects] + [r["average_error_m"]]
+                       for r in rows2}
+        write_png(out / "table2_error.png", bar_chart([*config.objects, "average"], error_means,
                                                       "Table II: hand-contact point error", "m"))  # fmt: skip
     result = {"table2": rows2}
     if config.table4:
@@ -420,7 +426,8 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
         for name in config.objects:
             row = {"object": name}
             for azimuth in config.azimuths:
-                trials = [r for r in records if r["table"] == "azimuth" and r["object"] == name and r["azimuth"] == azimuth]
+                trials = [r for r in records
+                          if r["table"] == "azimuth" and r["object"] == name and r["azimuth"] == azimuth]
                 row[f"{azimuth:g}°"] = f"{sum(r['success'] for r in trials)}/{len(trials)}"
             rows.append(row)
         atomic_write(out / "azimuth.md", lambda tmp: tmp.write_text(_markdown(rows, "Camera azimuth sweep (full)")))

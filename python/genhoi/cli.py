@@ -82,7 +82,8 @@ def _run_config(args: argparse.Namespace):
                                     truth_quality=base.perception.truth_quality),
         extraction=(base.extraction if args.refinement is None
                     else dataclasses.replace(base.extraction, refinement=RefinementMode(args.refinement))),
-        tracking=TrackingConfig(controller=args.controller, resolve=base.tracking.resolve, root_noise_m=args.root_noise),
+        tracking=TrackingConfig(controller=args.controller, resolve=base.tracking.resolve,
+                                root_noise_m=args.root_noise),
         method=args.method, root_path=args.root_path, seed=args.seed, render_rollout=not args.no_rollout_video,
     )
 
@@ -120,6 +121,7 @@ def _bench(args: argparse.Namespace) -> int:
     if config.table4:
         print((Path(args.out) / "table4.md").read_text())
     print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
+    return 0
 def _demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -144,6 +146,7 @@ def _demo(args: argparse.Namespace) -> int:
     source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out)
     source.generate(first.rgb, task_prompt(model, args.prompt), args.duration)
     truth = source.last_ground_truth
+    assert truth is not None  # generate() sets it
     print(out / "video.mp4")
     print(out / "ground_truth.json")
     print(f"contact at frame {truth.contact_frame} ({truth.contact_time:.2f} s); hands visible {truth.hand_visible}")
@@ -257,7 +260,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, default=5.0, help="video length (s)")
     run.add_argument("--width", type=int, default=640)
     run.add_argument("--height", type=int, default=480)
-    run.add_argument("--root-noise", type=float, default=0.0, help="root-tracking noise σ of the assisted controller (m)")
+    run.add_argument("--root-noise", type=float, default=0.0,
+                     help="root-tracking noise σ of the assisted controller (m)")
     run.add_argument("--prompt", help="override the object's default video prompt")
     run.add_argument("--root-path", choices=("similarity", "offset"), default="similarity",
                      help="root correction of the tail smoothing: re-scale the walk (default) or the paper's "
@@ -273,7 +277,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="the paper's evaluation: Table II (+ Table IV, azimuth sweep)")
     bench.add_argument("--objects", default=",".join(OBJECTS), help="comma-separated objects")
-    bench.add_argument("--distances", default=",".join(f"{d:g}" for d in TABLE2_DISTANCES), help="Table II distances (m)")
+    bench.add_argument("--distances", default=",".join(f"{d:g}" for d in TABLE2_DISTANCES),
+                       help="Table II distances (m)")
     bench.add_argument("--trials", type=int, default=3, help="executions per video and method")
     bench.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
     bench.add_argument("--no-table4", action="store_true", help="skip Table IV (steerable re-targeting)")

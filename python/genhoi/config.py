@@ -267,7 +267,8 @@ class RunConfig:
                     f"'{self.video.backend.value}' use '{stage}=onnx' and give --{stage}-model"
                 )
         if self.motion.backend is MotionBackend.SIM and not simulated:
-            raise InvalidInputError("motion: the 'sim' emulator needs the 'sim' video source; use 'gmr' with --motion-file")
+            raise InvalidInputError("motion: the 'sim' emulator needs the 'sim' video source; use 'gmr' with "
+                                    "--motion-file")
 
     def replace(self, **changes: Any) -> RunConfig:
         """A copy with some fields (whole sections) changed."""

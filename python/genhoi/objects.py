@@ -165,7 +165,7 @@ class CollisionShape:
     @staticmethod
     def cylinder(center, radius: float, height: float) -> CollisionShape:
         """A vertical cylinder (axis z)."""
-        return CollisionShape(ShapeKind.CYLINDER, (radius, height / 2.0, 0.0), center)
+        return CollisionShape(ShapeKind.CYLINDER, np.array([radius, height / 2.0, 0.0]), center)
 
     def to_mesh(self, object_mesh: trimesh.Trimesh | None = None) -> trimesh.Trimesh:
         """This shape as a closed triangle mesh in the object frame."""
@@ -339,7 +339,7 @@ class ObjectModel:
             default_position=position,
             prompt=prompt or _prompt(f"the {name.replace('_', ' ')}", "grasps it firmly with both hands on its sides"),
             contact_regions=side_grasp_regions(mesh),
-            collision=[CollisionShape(ShapeKind.CONVEX_HULL, (0.0, 0.0, 0.0))],
+            collision=[CollisionShape(ShapeKind.CONVEX_HULL, np.zeros(3))],
         )
 
 

@@ -25,6 +25,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -82,9 +83,12 @@ def generate_video(scene, config: RunConfig, out_dir: Path | None, first_frame: 
 
     prompt = config.video.prompt or scene.object.prompt
     if config.video.backend is VideoBackend.SIM:
-        source = get_video_source("sim", scene=scene, seed=config.seed, out_dir=out_dir)
-        video = source.generate(first_frame, prompt, config.video.duration_s)
-        return video, source.last_ground_truth
+        from .sim.demonstrator import SimDemonstratorSource
+
+        demonstrator = cast(SimDemonstratorSource, get_video_source("sim", scene=scene, seed=config.seed,
+                                                                    out_dir=out_dir))
+        video = demonstrator.generate(first_frame, prompt, config.video.duration_s)
+        return video, demonstrator.last_ground_truth
     source = get_video_source(config.video.backend.value)
     video = source.generate(first_frame, prompt, config.video.duration_s)
     if out_dir is not None:
@@ -209,7 +213,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
             motion.save(out / "motion_raw.npz")
     with timer.stage("constraints", progress):
         extractor, rendered_truth = extractor_for(scene, config, robot, truth, video)
-        extraction = extractor.extract(video, motion, contact_detection=config.method is not Method.NO_CONTACT_DETECTION)
+        contact_detection = config.method is not Method.NO_CONTACT_DETECTION
+        extraction = extractor.extract(video, motion, contact_detection=contact_detection)
         constraints = extraction.constraints
         if out is not None:
             from .extraction import write_outputs
@@ -227,7 +232,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
             vertices = scene.object.mesh.vertices @ scene.object_pose[:3, :3].T + scene.object_pose[:3, 3]
             image = trajectory_comparison(
                 motion.root_pos, raw_hands, optimized.root_pos, opt_hands, vertices,
-                contacts=constraints.target_poses()[:, :3, 3], title=f"{scene.object.name}: raw vs {config.method.value}",
+                contacts=constraints.target_poses()[:, :3, 3],
+                title=f"{scene.object.name}: raw vs {config.method.value}",
             )  # fmt: skip
             write_png(out / "trajectory.png", image)
     with timer.stage("tracking", progress):
@@ -279,10 +285,12 @@ def summary(report: dict) -> str:
     if report["hand_contact_error_m"] is not None:
         lines.append(f"  hand-contact error {report['hand_contact_error_m']:.3f} m (sum over both hands)")
     frame = report.get("true_contact_frame")
-    lines.append(f"  key frame          {report['key_frame']}" + (f" (true contact frame {frame})" if frame is not None else ""))
+    truth = f" (true contact frame {frame})" if frame is not None else ""
+    lines.append(f"  key frame          {report['key_frame']}" + truth)
     if report["solver"]:
         s = report["solver"]
-        lines.append(f"  terminal solve     {s['status']}, {s['iterations']} iterations, cost {s['initial_cost']:.4g} → "
+        lines.append(f"  terminal solve     {s['status']}, {s['iterations']} iterations, "
+                     f"cost {s['initial_cost']:.4g} → "
                      f"{s['final_cost']:.4g}")  # fmt: skip
     lines.append("  timings            " + ", ".join(f"{k} {v:.2f} s" for k, v in report["timings_s"].items()))
     return "\n".join(lines)

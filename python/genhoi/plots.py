@@ -104,7 +104,8 @@ def trajectory_comparison(
         for tag, root, hands in (("raw", raw_root, raw_hands), ("opt", optimized_root, optimized_hands)):
             series.append(Series(root[:, [a, b]], colors[tag], f"{tag} root", 2))
             for side in range(2):
-                shade = tuple(int(c * (0.6 + 0.4 * side)) for c in colors[tag])
+                red, green, blue = (int(c * (0.6 + 0.4 * side)) for c in colors[tag])
+                shade = (red, green, blue)
                 series.append(Series(hands[:, side, [a, b]], shade, f"{tag} hand", 1))
         outline = _outline(object_vertices[:, [a, b]])
         everything = np.concatenate([s.points for s in series] + [outline], axis=0)

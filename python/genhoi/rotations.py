@@ -36,14 +36,14 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
-def rotate_xy(xy: np.ndarray, angle: np.ndarray) -> np.ndarray:
+def rotate_xy(xy: np.ndarray, angle: np.ndarray | float) -> np.ndarray:
     """Rotates 2D vectors ``(..., 2)`` by ``angle`` (rad, broadcast over the leading axes)."""
     xy = np.asarray(xy, dtype=float)
     c, s = np.cos(angle), np.sin(angle)
     return np.stack([c * xy[..., 0] - s * xy[..., 1], s * xy[..., 0] + c * xy[..., 1]], axis=-1)
 
 
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
     """Angles wrapped to ``(-π, π]``."""
     return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2 * np.pi)
 

@@ -192,7 +192,8 @@ class Trajectory:
 
     # -- LAFAN1 / GMR CSV ----------------------------------------------------------------
     @classmethod
-    def from_csv(cls, path: str | Path, fps: float = MOTION_FPS, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
+    def from_csv(cls, path: str | Path, fps: float = MOTION_FPS,
+                 joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
         """Reads a headerless CSV, rows ``x, y, z, qx, qy, qz, qw, joints…`` (xyzw)."""
         path = Path(path)
         try:
@@ -201,7 +202,8 @@ class Trajectory:
             raise FileFormatError(f"path: cannot read {path} as a numeric CSV: {error}") from error
         width = 7 + len(joint_names)
         if data.shape[1] != width:
-            raise ShapeError(f"path: {path} has {data.shape[1]} columns, expected {width} (7 root + {len(joint_names)} joints)")
+            raise ShapeError(f"path: {path} has {data.shape[1]} columns, expected {width} "
+                             f"(7 root + {len(joint_names)} joints)")
         qpos = data.copy()
         qpos[:, 3:7] = xyzw_to_wxyz(data[:, 3:7])
         return cls(qpos, fps, joint_names)
@@ -232,7 +234,8 @@ class Trajectory:
         body_pos = np.asarray(data["body_pos_w"], dtype=float)
         body_quat = np.asarray(data["body_quat_w"], dtype=float)
         if body_pos.ndim != 3 or body_quat.ndim != 3 or body_pos.shape[0] != len(joint_pos):
-            raise ShapeError(f"body_pos_w/body_quat_w: expected (T, B, 3)/(T, B, 4), got {body_pos.shape}/{body_quat.shape}")
+            raise ShapeError(f"body_pos_w/body_quat_w: expected (T, B, 3)/(T, B, 4), "
+                             f"got {body_pos.shape}/{body_quat.shape}")
         fps = float(data["fps"]) if "fps" in data else 50.0
         qpos = np.concatenate([body_pos[:, 0], body_quat[:, 0], joint_pos], axis=1)
         return cls(qpos, fps, joint_names)

@@ -97,7 +97,7 @@ def write_video(path: str | Path, video: Video) -> Path:
         raise InvalidInputError(f"video: expected a Video, got {type(video).__name__}")
 
     def write(tmp: Path) -> None:
-        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), video.fps, (video.width, video.height))
+        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter.fourcc(*"mp4v"), video.fps, (video.width, video.height))
         if not writer.isOpened():
             raise OSError(f"cannot open a video writer for {tmp}")
         try:

@@ -3,8 +3,8 @@
 Stages, each a pluggable backend:
 
 1. **key frame** (:mod:`genhoi.perception.keyframe`): the earliest sampled frame where both hands hold the object;
-2. **metric depth** (:mod:`genhoi.perception.depth`): relative inverse depth of the key frame, its scale and shift fitted
-   on the object's pixels, whose true depth comes from the digital twin (:class:`DigitalTwin`: the object
+2. **metric depth** (:mod:`genhoi.perception.depth`): relative inverse depth of the key frame, its scale and shift
+   fitted on the object's pixels, whose true depth comes from the digital twin (:class:`DigitalTwin`: the object
    mesh ray-cast at its known pose through the known camera);
 3. **hand keypoints** (:mod:`genhoi.perception.hands`) on the key frame and its ``±keypoint_frames`` neighbours; each
    hand's point at the key frame is a confidence-weighted local linear fit over those frames (the hands
@@ -12,8 +12,8 @@ Stages, each a pluggable backend:
 4. **lift**: the keypoint's metric depth is the median over a ``(2r+1)²`` window (over the hand-mask pixels
    in the window when there are enough of them, so background and object pixels at the hand's border do not
    leak in), back-projected along the camera ray → the **coarse** contact (world);
-5. **visibility** from the colour inside the hand mask (:func:`genhoi.perception.visibility.hand_visibility`), made robust
-   with what the twin knows: a pixel counts as the hand only if its metric depth is consistent with a hand
+5. **visibility** from the colour inside the hand mask (:func:`genhoi.perception.visibility.hand_visibility`), made
+   robust with what the twin knows: a pixel counts as the hand only if its metric depth is consistent with a hand
    touching the object (the robot's own body shares the hand's grey and hides it at azimuths near 180°), and a
    mask covering less than a quarter of the palm's expected image area is a hidden hand's sliver. An empty mask
    means the hand is hidden (:class:`EmptyMaskPolicy`; or a disc of ``disc_radius_px`` around the keypoint is

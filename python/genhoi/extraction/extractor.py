@@ -99,6 +99,7 @@ class ConstraintExtractor:
         start = time.perf_counter()
         choice = self.keyframe_selector.select(video)
         composite = self.keyframe_selector.last_composite
+        assert composite is not None  # select() sets it
         timings["keyframe"] = time.perf_counter() - start
         # backend time inside the selection: its hand detector's (offline), or all of it (a VLM request)
         timings["neural"] += getattr(self.keyframe_selector, "detector_time_s", timings["keyframe"])
@@ -143,7 +144,8 @@ class ConstraintExtractor:
             refinements = [self.refiner.paper(lift.keypoint, lift.coarse, lift.visibility.visible) for lift in lifts]
         else:
             palms = [hand_rotations[index] @ np.asarray(config.palm_axes[index], dtype=float) for index in range(2)]
-            refinements = self.refiner.search_pair(lifts, palms, hand_poses[1, :3, 3] - hand_poses[0, :3, 3], metric_depth)
+            span = hand_poses[1, :3, 3] - hand_poses[0, :3, 3]
+            refinements = self.refiner.search_pair(lifts, palms, span, metric_depth)
         hands, refined_points = [], np.zeros((2, 3))
         for hand_index, (lift, (refined, refined_rule)) in enumerate(zip(lifts, refinements)):
             target = refined if contact_detection else lift.coarse

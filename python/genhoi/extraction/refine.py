@@ -59,14 +59,15 @@ class ContactRefiner:
         # what the image shows at each ray's pixel: the metric depth, 3×3-median filtered (per-pixel noise)
         margin = radius + 2
         column0, row0 = int(round(keypoint[0])) - margin, int(round(keypoint[1])) - margin
-        crop = np.full((2 * margin + 1, 2 * margin + 1), 1e3, dtype=np.float32)
+        crop: np.ndarray = np.full((2 * margin + 1, 2 * margin + 1), 1e3, dtype=np.float32)
         r0, r1 = max(row0, 0), min(row0 + 2 * margin + 1, height)
         c0, c1 = max(column0, 0), min(column0 + 2 * margin + 1, width)
         if r0 < r1 and c0 < c1:
             crop[r0 - row0:r1 - row0, c0 - column0:c1 - column0] = metric_depth[r0:r1, c0:c1]
         crop[~np.isfinite(crop)] = 1e3
         crop = cv2.medianBlur(crop, 3)
-        points, triangles, offset_sq, first, seen = [], [], [], [], []
+        per_ray: tuple[list[np.ndarray], ...] = ([], [], [], [], [])
+        points, triangles, offset_sq, first, seen = per_ray
         for direction, offset in zip(directions, offsets):
             hits = twin.object_mesh.ray_all_hits(center, direction, np.inf, twin.object_pose)
             if len(hits) == 0:
@@ -83,24 +84,25 @@ class ContactRefiner:
             seen.append(np.full(count, float(crop[row - row0, column - column0]) if inside else np.nan))
         if not points:
             return np.zeros((0, 3)), np.zeros(0)
-        points, triangles, offset_sq = np.concatenate(points), np.concatenate(triangles), np.concatenate(offset_sq)
-        first, seen = np.concatenate(first), np.concatenate(seen)
-        normals = twin.face_normals[triangles]
+        hit_points, hit_triangles, hit_offset_sq = (np.concatenate(points), np.concatenate(triangles),
+                                                    np.concatenate(offset_sq))
+        is_first, seen_depth = np.concatenate(first), np.concatenate(seen)
+        normals = twin.face_normals[hit_triangles]
         palm = np.asarray(palm, dtype=float)
         palm = palm / max(np.linalg.norm(palm), 1e-12)
-        cost = offset_sq / config.keypoint_sigma_px**2 + config.palm_weight * (1.0 + normals @ palm) / 2.0
-        surface_depth = camera.depth(points) - config.visible_depth_offset_m  # where the hand's surface would be
+        cost = hit_offset_sq / config.keypoint_sigma_px**2 + config.palm_weight * (1.0 + normals @ palm) / 2.0
+        surface_depth = camera.depth(hit_points) - config.visible_depth_offset_m  # where the hand's surface would be
         if visible:
             cost += ((surface_depth - measured_depth) / config.depth_sigma_m) ** 2
         else:  # a hidden hand's pixel shows something in front of it (NaN: off the image, no constraint)
             with np.errstate(invalid="ignore"):
-                behind = np.nan_to_num(np.maximum(0.0, seen - config.occluder_tolerance_m - surface_depth))
+                behind = np.nan_to_num(np.maximum(0.0, seen_depth - config.occluder_tolerance_m - surface_depth))
             cost += (behind / config.depth_sigma_m) ** 2
             # a hidden hand is not pressed on object surface that the image shows bare (nothing in front of it)
             with np.errstate(invalid="ignore"):
-                bare = first & (seen >= camera.depth(points) - config.occluder_tolerance_m)
+                bare = is_first & (seen_depth >= camera.depth(hit_points) - config.occluder_tolerance_m)
             cost += config.bare_surface_weight * bare
-        return points, cost
+        return hit_points, cost
 
     def search_pair(self, lifts: list[HandLift], palms: list[np.ndarray], span: np.ndarray,
                      metric_depth: np.ndarray) -> list[tuple[np.ndarray, str]]:
@@ -129,7 +131,9 @@ class ContactRefiner:
         for index in range(2):
             if result[index] is None:
                 points, cost = candidates[index]
-                other = result[1 - index][0]
+                found = result[1 - index]
+                assert found is not None  # the other hand was settled above
+                other = found[0]
                 if config.span_sigma_m is not None:
                     expected = other + (span if index == 1 else -span)
                     cost = cost + np.sum((points - expected) ** 2, axis=1) / config.span_sigma_m**2

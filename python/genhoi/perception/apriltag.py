@@ -166,7 +166,7 @@ def detect_tags(
     parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_APRILTAG
     detector = cv2.aruco.ArucoDetector(_dictionary(), parameters)
     corners, ids, _ = detector.detectMarkers(_grey(image))
-    detections = []
+    detections: list[TagDetection] = []
     if ids is None:
         return detections
     for tag_corners, tag_id in zip(corners, ids.reshape(-1)):
@@ -211,12 +211,13 @@ def estimate_object_pose(
     if not detections:
         raise InvalidInputError(f"object pose: none of the tags {sorted(by_id)} is visible")
     K = camera.K
-    best = None
+    best: tuple[np.ndarray, float] | None = None
     for detection in detections:
         placement = by_id[detection.tag_id]
         camera_from_tag, error = _solve_square(placement.corners_in_tag(), detection.corners, K, distortion)
         if best is None or error < best[1]:
             best = (camera_from_tag @ _invert(placement.object_from_tag), error)
+    assert best is not None  # detections is not empty
     camera_from_object, error = best
     if len(detections) > 1:
         points = np.concatenate([by_id[d.tag_id].corners_in_object() for d in detections])
@@ -361,7 +362,9 @@ def _textured_slab(half: float, thickness: float) -> tuple[np.ndarray, np.ndarra
     for i in range(4):
         j = (i + 1) % 4
         sides.append((np.array([front[i], back[i], back[j], front[j]]), white, [0, 3, 2, 1]))
-    vertices, texcoords, faces = [], [], []
+    vertices: list[np.ndarray] = []
+    texcoords: list[np.ndarray] = []
+    faces: list[list[int]] = []
     for points, uv, order in quads + sides:
         base = len(vertices)
         vertices.extend(points)

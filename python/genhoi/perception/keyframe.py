@@ -176,7 +176,7 @@ def make_composite(
     scale = max(0.6, tile_w / 320)
     thickness = max(2, int(round(scale * 2)))
     for tile, frame_index in enumerate(video_frames):
-        frame = np.ascontiguousarray(frames[frame_index], dtype=np.uint8)
+        frame: np.ndarray = np.ascontiguousarray(frames[frame_index], dtype=np.uint8)
         if (tile_height, tile_w) != (height, width):
             frame = cv2.resize(frame, (tile_w, tile_height), interpolation=cv2.INTER_AREA)
         else:

@@ -148,7 +148,7 @@ class OfflineKeyframeSelector(KeyframeSelector):
         steps = np.linalg.norm(np.diff(points, axis=0), axis=2)  # (n-1, 2) px per tile
         largest = steps.max(axis=0) if len(steps) else np.zeros(2)
         candidate = int(np.flatnonzero(reached)[0])
-        for tile in np.flatnonzero(reached):
+        for tile in (int(t) for t in np.flatnonzero(reached)):
             if tile == count - 1 or np.all(steps[tile] <= np.maximum(self.still_fraction * largest, self.still_px)):
                 candidate = int(tile)
                 break

@@ -207,6 +207,7 @@ class SceneRenderer:
         renderer = self._renderer(kind)
         data = data or self.data
         if kind == "colour_flat":  # same state, the colour model's own kinematics
+            assert self._colour_data is not None  # a colour model was given
             self._colour_data.qpos[:] = data.qpos
             mujoco.mj_kinematics(self._colour_model, self._colour_data)
             mujoco.mj_camlight(self._colour_model, self._colour_data)
@@ -253,7 +254,8 @@ class SceneRenderer:
         labels[hit] = self._labels[ids[hit]]
         return labels
 
-    def render_depth(self, data: mujoco.MjData | None = None, visibility: RenderLayers = RenderLayers.ALL) -> np.ndarray:
+    def render_depth(self, data: mujoco.MjData | None = None,
+                     visibility: RenderLayers = RenderLayers.ALL) -> np.ndarray:
         """``(H, W) float32`` metric depth along the optical axis, ``np.inf`` where nothing is hit."""
         depth = self._raw_depth(data, visibility)
         depth[self._raw_segmentation(data, visibility) < 0] = np.inf

@@ -9,6 +9,7 @@ import functools
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -140,7 +141,7 @@ class Scene:
     @property
     def look_at_point(self) -> np.ndarray:
         """(3,) midpoint between the robot root and the object centroid (m, world)."""
-        return 0.5 * (self.robot_qpos[:3] + self.object_pose[:3, 3])
+        return 0.5 * (np.asarray(self.robot_qpos)[:3] + self.object_pose[:3, 3])
 
     def camera_model(self) -> Camera:
         """The calibrated camera this scene's spec places (identical to :func:`camera_from_model`)."""
@@ -232,12 +233,13 @@ def build_spec(scene: Scene, visual_detail: VisualDetail = VisualDetail.FULL) ->
     robot = scene.robot
     spec = mujoco.MjSpec.from_file(str(robot.mjcf_path))
     spec.modelname = f"genhoi_{scene.object.name}"
-    spec.meshdir = str((Path(robot.mjcf_path).parent / spec.meshdir).resolve())
+    spec.meshdir = str((Path(str(robot.mjcf_path)).parent / spec.meshdir).resolve())
     root = spec.body(robot.root_link)
     if root is None:
         raise UnknownNameError(f"robot root body '{robot.root_link}' not in {robot.mjcf_path}")
-    root.pos = scene.robot_qpos[:3]
-    root.quat = scene.robot_qpos[3:7]
+    start = np.asarray(scene.robot_qpos)
+    root.pos = start[:3]
+    root.quat = start[3:7]
 
     _add_environment(spec, robot, scene.camera, scene.look_at_point)
     _add_support(spec, scene)
@@ -273,7 +275,7 @@ def _decimated(path: str, reduction: float) -> tuple[tuple[float, ...], tuple[in
     import fast_simplification
     import trimesh
 
-    mesh = trimesh.load(path, force="mesh")
+    mesh = cast(trimesh.Trimesh, trimesh.load(path, force="mesh"))
     vertices, faces = fast_simplification.simplify(
         np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.int32), target_reduction=reduction
     )

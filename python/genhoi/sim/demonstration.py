@@ -1,5 +1,6 @@
-"""``sim`` video source: an offline **demonstrator** that synthesizes what a good generated
-video shows, and renders it from the scene camera.
+"""The offline **demonstrator**: synthesizes the motion a good generated video shows (:func:`demonstrate`);
+the ``sim`` video source (:class:`genhoi.sim.demonstrator.SimDemonstratorSource`) renders it from the scene
+camera.
 
 What it emulates: an image-to-video model (Seedance) asked, with the object's prompt, to show the
 robot of the first frame walking to the object and lifting it. Instead of generating pixels, it
@@ -32,7 +33,8 @@ Grasps (from :attr:`ObjectModel.contact_regions`, :mod:`genhoi.sim.grasp_plan`):
 of the box, the asymmetric chair grasp (backrest face + a hook under the seat edge, with torso roll),
 palms up under the table top past its centroid (forearms horizontal under it, reached from below the
 edge), arms enveloping the cylinder; a user mesh without regions gets the generic side grasp. Objects on
-legs keep the stance back (:attr:`ObjectModel.min_stance_clearance`). The palm site is on the contact point, so the G1's curled rubber fingers
+legs keep the stance back (:attr:`ObjectModel.min_stance_clearance`). The palm site is on the contact point, so the
+G1's curled rubber fingers
 (up to ≈ 5 cm on the palm side) visibly dip into the surface. The synthesis without rendering is :func:`demonstrate`;
 :class:`SimDemonstratorSource` renders it at 30 fps to an MP4 and writes ``ground_truth.json``
 (:class:`~genhoi.sim.ground_truth.GroundTruth`) beside it: that file is for emulators and

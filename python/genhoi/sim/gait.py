@@ -19,8 +19,8 @@ LEFT, RIGHT = 0, 1
 
 def minimum_jerk(u: np.ndarray | float) -> np.ndarray:
     """The minimum-jerk blend ``10u³ − 15u⁴ + 6u⁵`` of ``u`` clipped to [0, 1]."""
-    u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
-    return u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+    clipped = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
+    return clipped**3 * (10.0 - 15.0 * clipped + 6.0 * clipped * clipped)
 
 
 def blend(t, start: float, end: float) -> np.ndarray:

@@ -191,6 +191,7 @@ class SimMotionSource(MotionSource):
         if (ground_truth is None) == (trajectory is None):
             raise InvalidInputError("ground_truth/trajectory: give exactly one of them")
         if trajectory is None:
+            assert ground_truth is not None  # exactly one of them was given
             truth = ground_truth if isinstance(ground_truth, GroundTruth) else GroundTruth.load(ground_truth)
             trajectory = truth.trajectory
         self.trajectory = trajectory

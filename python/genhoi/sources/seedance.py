@@ -32,7 +32,8 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, TypeVar
+from collections.abc import Callable
+from typing import TypeVar
 
 import numpy as np
 
@@ -288,7 +289,7 @@ class SeedanceVideoSource(VideoSource):
     def wait(self, task_id: str) -> str:
         """Polls the task until it succeeds; returns the video URL."""
         start = self._clock()
-        status = "unknown"
+        status: str | None = "unknown"
         while True:
             task = self._with_retries(
                 f"get task {task_id}", lambda: self._client.content_generation.tasks.get(task_id=task_id)

@@ -54,7 +54,7 @@ VIDEO_SOURCES: Registry[VideoSource] = Registry("video source", BUILTIN_VIDEO_SO
 register_video_source = VIDEO_SOURCES.register
 #: ``video_source_names()``: the registered and built-in backend names
 video_source_names = VIDEO_SOURCES.names
-#: ``get_video_source(name, **config)``: the backend called ``name`` (one of :data:`VIDEO_SOURCES`) built with ``config``
+#: ``get_video_source(name, **config)``: the video source called ``name`` built with ``config``
 get_video_source = VIDEO_SOURCES.create
 
 
