@@ -50,14 +50,20 @@ def _scene(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
-    which = parser.add_mutually_exclusive_group()
-    which.add_argument("--object", choices=OBJECT_NAMES, default="box",
-                       help="a library object (default: box)")
+def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str | None) -> None:
+    """``--object`` | ``--object-mesh`` (one required when ``default_object`` is None), ``--object-position``,
+    ``--distance``."""
+    which = parser.add_mutually_exclusive_group(required=default_object is None)
+    which.add_argument("--object", choices=OBJECT_NAMES, default=default_object,
+                       help="a library object" + (f" (default: {default_object})" if default_object else ""))
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
     parser.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
                         help="world position of the object centroid (m); default: the paper placement")
     parser.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
+
+
+def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
+    _add_object_arguments(parser, "box")
     parser.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg)")
 
 
@@ -219,14 +225,9 @@ def build_parser() -> argparse.ArgumentParser:
     fk.add_argument("--seed", type=int, default=0)
     fk.set_defaults(handler=_fk)
     scene = sub.add_parser("scene", help="build the real-to-sim scene: first_frame.png, camera.json, scene.xml")
-    which = scene.add_mutually_exclusive_group(required=True)
-    which.add_argument("--object", choices=OBJECT_NAMES, help="a library object")
-    which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
-    scene.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
-                       help="world position of the object centroid (m); default: the paper placement")
+    _add_object_arguments(scene, None)
     scene.add_argument("--mass", type=float, default=2.0, help="mass of a --object-mesh object (kg)")
     scene.add_argument("--mesh-scale", type=float, default=1.0, help="scale of --object-mesh to metres (mm: 0.001)")
-    scene.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
     scene.add_argument("--azimuth", type=float, default=30.0,
                        help="camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, "
                        "180 = behind it")
@@ -295,13 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", default="runs/bench", help="output folder (finished jobs are cached there)")
     bench.set_defaults(handler=_bench)
     demo = sub.add_parser("demo", help="offline demonstrator video: video.mp4 + ground_truth.json + first_frame.png")
-    which = demo.add_mutually_exclusive_group(required=True)
-    which.add_argument("--object", choices=OBJECT_NAMES, help="a library object")
-    which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
-    demo.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
-                      help="world position of the object centroid (m); default: the paper placement")
+    _add_object_arguments(demo, None)
     demo.add_argument("--mass", type=float, default=2.0, help="mass of a --object-mesh object (kg)")
-    demo.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
     demo.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg; 0 = facing the robot)")
     demo.add_argument("--elevation", type=float, default=20.0, help="camera elevation (deg)")
     demo.add_argument("--duration", type=float, default=5.0, help="video length (s)")

@@ -529,12 +529,12 @@ def _cylinder() -> ObjectModel:
     return _from_parts(
         "cylinder",
         [CollisionShape.cylinder((0.0, 0.0, height / 2), radius, height)],
+        support_kind=SupportKind.STAND,
+        stand_size=(0.32, 0.32),
+        centroid_height=0.9,
+        position_xy=(1.5, 0.0),
         mass=2.5,
         rgba=(0.22, 0.42, 0.78, 1.0),
-        support_kind=SupportKind.STAND,
-        position_xy=(1.5, 0.0),
-        centroid_height=0.9,
-        stand_size=(0.32, 0.32),
         prompt=_prompt(
             "the blue cylinder standing on the stand",
             "wraps both arms around the cylinder, hugging it with its hands on the far sides",
