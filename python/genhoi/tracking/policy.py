@@ -36,7 +36,7 @@ import mujoco
 import numpy as np
 
 from ..errors import FileFormatError, InvalidInputError
-from .bindings import lowest_point_height
+from .bindings import SceneBindings, lowest_point_height
 from .controller import register_controller
 from .reference import RootNoise, quat_to_matrix, wrap_angle, yaw_of
 from .simulation import LoopContext, SimulatedController
@@ -262,32 +262,16 @@ class PolicyController(SimulatedController):
         model, data, b, reference = context.model, context.data, context.bindings, context.reference
         if tuple(context.spec.joint_names) != self.policy.joint_names:
             raise InvalidInputError("spec: the robot's joints differ from the policy's dof_names")
-        self._decimation = max(1, int(round(1.0 / (POLICY_HZ * model.opt.timestep))))
-        start = reference.qpos[0].copy()
+        self._decimation = max(1, round(1.0 / (POLICY_HZ * model.opt.timestep)))
         joints = G1_POLICY_DEFAULT_ANGLES.copy()
-        joints[REFERENCE_JOINTS] = start[7:][REFERENCE_JOINTS]
+        joints[REFERENCE_JOINTS] = reference.qpos[0, 7:][REFERENCE_JOINTS]
         joints += context.rng.uniform(-1.0, 1.0, len(joints)) * self.initial_joint_noise_rad
-        yaw = float(yaw_of(start[3:7]))
-        start[3:7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
-        start[7:] = joints
-        data.qpos[b.robot_qpos] = start
-        data.qvel[:] = 0.0
-        # lower the robot onto the floor: its lowest colliding geom touches z = 0
-        mujoco.mj_kinematics(model, data)
-        robot_geoms = _robot_collision_geoms(model, b.root_body)
-        data.qpos[b.root_qpos[2]] -= lowest_point_height(model, data, robot_geoms) - 0.0005
+        place_standing(model, data, b, reference.qpos[0], joints)
         count = len(reference.times)
         self._offsets = self.root_noise.sample(context.rng, float(model.opt.timestep), count)
-        self._kp = self.policy.kp.copy()
-        self._kd = self.policy.kd.copy()
-        self._kp[STIFFENED_JOINTS] *= self.upper_body_gain_scale
-        self._kd[STIFFENED_JOINTS] *= self.upper_body_gain_scale
-        self._target = joints.copy()
-        self._last_action = np.zeros(len(joints))
-        self._phase = np.array([0.0, np.pi])
-        self._standing = False
+        self.core = LocomotionCore(self.policy, self.upper_body_gain_scale, self.upper_body_observation)
+        self.core.reset(joints)
         self._command = (np.zeros(2), 0.0)
-        self._phase_step = 2.0 * np.pi / (POLICY_HZ * GAIT_PERIOD_S)
         #: the last run's velocity commands, one ``(v_x, v_y, ω_z)`` per policy step
         self.commands: list[tuple[float, float, float]] = []
         self._integral = np.zeros(3)
@@ -296,11 +280,7 @@ class PolicyController(SimulatedController):
         data, b = context.data, context.bindings
         if step % self._decimation == 0:
             self._policy_step(context, step)
-        q = data.qpos[b.joint_qpos]
-        qd = data.qvel[b.joint_dof]
-        torque = self._kp * (self._target - q) - self._kd * qd
-        if self.upper_body_gravity:
-            torque[REFERENCE_JOINTS] += data.qfrc_bias[b.joint_dof[REFERENCE_JOINTS]]
+        torque = self.core.torques(data, b, self.upper_body_gravity)
         data.ctrl[b.actuator] = np.clip(torque, b.ctrl_low, b.ctrl_high)
 
     def _policy_step(self, context: LoopContext, step: int) -> None:
@@ -323,7 +303,60 @@ class PolicyController(SimulatedController):
         )
         self._command = (linear, angular)
         self.commands.append((float(linear[0]), float(linear[1]), angular))
+        self.core.step(data, b, linear, angular, reference.qpos[step, 7:][REFERENCE_JOINTS])
+
+
+class LocomotionCore:
+    """The walking core of the holosoma policy, shared by the ``policy`` and ``whole_body``
+    controllers: gait phase, the 100-value observation, the ONNX action and the joint PD torques
+    (see the module docstring for the conventions).
+
+    The policy commands the legs and the waist yaw/roll; the waist pitch and the arms
+    (:data:`REFERENCE_JOINTS`) get targets from the caller, with the metadata gains times
+    ``upper_body_gain_scale`` on :data:`STIFFENED_JOINTS`.
+
+    Attributes:
+        target: ``(29,)`` current joint targets (rad, G1 order).
+        phase: ``(2,)`` gait phase (rad).
+        standing: whether the phase is held (command below the stand threshold).
+    """
+
+    def __init__(
+        self,
+        policy: PolicyModel,
+        upper_body_gain_scale: float = 2.0,
+        upper_body_observation: UpperBodyObservation = UpperBodyObservation.REAL,
+    ):
+        self.policy = policy
+        self.upper_body_observation = upper_body_observation
+        self.kp = policy.kp.copy()
+        self.kd = policy.kd.copy()
+        self.kp[STIFFENED_JOINTS] *= upper_body_gain_scale
+        self.kd[STIFFENED_JOINTS] *= upper_body_gain_scale
+        self.phase_step = 2.0 * np.pi / (POLICY_HZ * GAIT_PERIOD_S)
+        self.reset(G1_POLICY_DEFAULT_ANGLES)
+
+    def reset(self, joints: np.ndarray) -> None:
+        """Starts a walk from standing with joint targets ``joints (29,)`` (rad)."""
+        self.target = np.array(joints, dtype=float)
+        self.last_action = np.zeros(len(self.target))
+        self.phase = np.array([0.0, np.pi])
+        self.standing = False
+
+    def step(
+        self,
+        data: mujoco.MjData,
+        bindings: SceneBindings,
+        linear: np.ndarray,
+        angular: float,
+        upper_body_targets: np.ndarray,
+    ) -> None:
+        """One policy step (at :data:`POLICY_HZ`): advances the phase for the command
+        ``(linear (2,) m/s, angular rad/s)`` (pelvis yaw frame), runs the policy and sets
+        :attr:`target`, with ``upper_body_targets (15,)`` (rad) on :data:`REFERENCE_JOINTS`."""
+        b = bindings
         self._advance_phase(linear, angular)
+        quat = data.qpos[b.root_qpos[3:]]
         rotation = quat_to_matrix(quat)
         q = data.qpos[b.joint_qpos].copy()
         qd = data.qvel[b.joint_dof].copy()
@@ -332,32 +365,62 @@ class PolicyController(SimulatedController):
             qd[REFERENCE_JOINTS] = 0.0
         observation = np.concatenate(
             [
-                self._last_action,  # actions
+                self.last_action,  # actions
                 data.qvel[b.root_dof[3:]] * 0.25,  # base_ang_vel (pelvis frame)
                 [angular],  # command_ang_vel
                 linear,  # command_lin_vel
-                np.cos(self._phase),  # cos_phase
+                np.cos(self.phase),  # cos_phase
                 q - G1_POLICY_DEFAULT_ANGLES,  # dof_pos
                 qd * 0.05,  # dof_vel
                 rotation.T @ np.array([0.0, 0.0, -1.0]),  # projected_gravity
-                np.sin(self._phase),  # sin_phase
+                np.sin(self.phase),  # sin_phase
             ]
         )
         action = np.clip(self.policy.act(observation), -100.0, 100.0)
-        self._last_action = action
+        self.last_action = action
         target = G1_POLICY_DEFAULT_ANGLES + ACTION_SCALE * action
-        target[REFERENCE_JOINTS] = reference.qpos[step, 7:][REFERENCE_JOINTS]
-        self._target = target
+        target[REFERENCE_JOINTS] = upper_body_targets
+        self.target = target
+
+    def torques(self, data: mujoco.MjData, bindings: SceneBindings, upper_body_gravity: bool = True) -> np.ndarray:
+        """``(29,)`` PD torques toward :attr:`target` (N·m, G1 order, not clipped), plus MuJoCo's
+        bias torque (``qfrc_bias``) on :data:`REFERENCE_JOINTS` if ``upper_body_gravity``."""
+        b = bindings
+        q = data.qpos[b.joint_qpos]
+        qd = data.qvel[b.joint_dof]
+        torque = self.kp * (self.target - q) - self.kd * qd
+        if upper_body_gravity:
+            torque[REFERENCE_JOINTS] += data.qfrc_bias[b.joint_dof[REFERENCE_JOINTS]]
+        return torque
 
     def _advance_phase(self, linear: np.ndarray, angular: float) -> None:
-        phase = self._phase + self._phase_step
-        self._phase = np.fmod(phase + np.pi, 2.0 * np.pi) - np.pi
+        phase = self.phase + self.phase_step
+        self.phase = np.fmod(phase + np.pi, 2.0 * np.pi) - np.pi
         if np.linalg.norm(linear) < STAND_COMMAND_THRESHOLD and abs(angular) < STAND_COMMAND_THRESHOLD:
-            self._phase = np.array([np.pi, np.pi])
-            self._standing = True
-        elif self._standing:
-            self._phase = np.array([0.0, np.pi])
-            self._standing = False
+            self.phase = np.array([np.pi, np.pi])
+            self.standing = True
+        elif self.standing:
+            self.phase = np.array([0.0, np.pi])
+            self.standing = False
+
+
+def place_standing(
+    model: mujoco.MjModel, data: mujoco.MjData, bindings: SceneBindings, root_qpos: np.ndarray, joints: np.ndarray
+) -> None:
+    """Sets the robot's start state: root at ``root_qpos[:3]`` with only its yaw kept
+    (``root_qpos[3:7]`` wxyz), joints ``(29,)`` (rad), zero velocity, lowered so that its lowest
+    colliding geom is 0.5 mm above the floor (z = 0)."""
+    b = bindings
+    start = np.array(root_qpos, dtype=float)[: 7 + len(joints)].copy()
+    yaw = float(yaw_of(start[3:7]))
+    start[3:7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+    start[7:] = joints
+    data.qpos[b.robot_qpos] = start
+    data.qvel[:] = 0.0
+    # lower the robot onto the floor: its lowest colliding geom touches z = 0
+    mujoco.mj_kinematics(model, data)
+    robot_geoms = _robot_collision_geoms(model, b.root_body)
+    data.qpos[b.root_qpos[2]] -= lowest_point_height(model, data, robot_geoms) - 0.0005
 
 
 def _robot_collision_geoms(model, root_body: int) -> np.ndarray:
@@ -376,4 +439,12 @@ def _descends_from(model, body: int, ancestor: int) -> bool:
 
 register_controller("policy", PolicyController)
 
-__all__ = ["PolicyController", "PolicyModel", "RootTrackingLaw", "G1_POLICY_DEFAULT_ANGLES", "default_policy_path"]
+__all__ = [
+    "G1_POLICY_DEFAULT_ANGLES",
+    "LocomotionCore",
+    "PolicyController",
+    "PolicyModel",
+    "RootTrackingLaw",
+    "default_policy_path",
+    "place_standing",
+]
