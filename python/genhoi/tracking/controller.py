@@ -13,6 +13,7 @@ from ..errors import InvalidInputError
 from ..robot import RobotSpec
 from ..trajectory import Trajectory
 from .rollout import Rollout
+from .task import TrackingTask
 
 
 class Controller(ABC):
@@ -37,6 +38,7 @@ class Controller(ABC):
         seed: int = 0,
         duration_s: float | None = None,
         spec: RobotSpec | None = None,
+        task: TrackingTask | None = None,
     ) -> Rollout:
         """Simulates the closed loop.
 
@@ -49,6 +51,8 @@ class Controller(ABC):
             duration_s: simulated time; default: the trajectory's duration plus the controller's
                 hold time (the last frame is held after the end).
             spec: robot facts (default: the G1).
+            task: the task facts (contacts, object mass and friction, re-solve request); used by
+                ``whole_body``, ignored by ``assisted`` and ``policy``.
 
         Returns:
             the recorded :class:`Rollout`.
@@ -64,9 +68,9 @@ def register_controller(name: str, factory: Callable[..., Controller]) -> None:
 
 
 def get_controller(name: str, **config) -> Controller:
-    """The controller registered as ``name`` (``assisted`` or ``policy``), built with ``config``
-    (keyword arguments of its constructor)."""
-    from . import assisted, policy  # noqa: F401  (registration side effects)
+    """The controller registered as ``name`` (``whole_body``, ``policy`` or ``assisted``), built
+    with ``config`` (keyword arguments of its constructor)."""
+    from . import assisted, policy, whole_body  # noqa: F401  (registration side effects)
 
     try:
         factory = _REGISTRY[name]
@@ -77,7 +81,7 @@ def get_controller(name: str, **config) -> Controller:
 
 def controller_names() -> list[str]:
     """Registered controller names."""
-    from . import assisted, policy  # noqa: F401
+    from . import assisted, policy, whole_body  # noqa: F401
 
     return sorted(_REGISTRY)
 

@@ -20,6 +20,7 @@ _ARRAY_FIELDS = (
     "hand_positions",
     "hand_object_contact",
     "hand_object_force",
+    "reference_times",
 )
 
 
@@ -46,6 +47,17 @@ class Rollout:
         control_hz: control rate (Hz).
         wall_time_s: wall-clock time of the simulation (s), for real-time-factor reports.
         config: the controller's configuration (plain values), for reports.
+        reference_times: ``(T,)`` the reference time each record's ``reference_qpos`` belongs to
+            (s); equals ``times`` unless the controller time-scales the reference (``whole_body``
+            runs it on a progress clock). Default: ``times``.
+        handover_time: time of the walk → stance handover (s; ``whole_body``), or ``None``.
+        arrival_root_error_m: horizontal distance between the pelvis and the reference's stopped
+            root at the handover (m), or ``None``.
+        resolve_ran: whether the online terminal re-solve ran at the handover.
+        root_correction: ``[dx (m), dy (m), dyaw (rad)]`` the re-solve moved the terminal root by,
+            or ``None``.
+        torque_saturation: fraction of control steps in which at least one motor's commanded
+            torque was clipped to its ``ctrlrange`` (-).
     """
 
     times: np.ndarray
@@ -65,9 +77,17 @@ class Rollout:
     control_hz: float = 500.0
     wall_time_s: float = 0.0
     config: dict = field(default_factory=dict)
+    reference_times: np.ndarray | None = None
+    handover_time: float | None = None
+    arrival_root_error_m: float | None = None
+    resolve_ran: bool = False
+    root_correction: list[float] | None = None
+    torque_saturation: float = 0.0
 
     def __post_init__(self) -> None:
         count = len(self.times)
+        if self.reference_times is None:
+            self.reference_times = np.asarray(self.times, dtype=float).copy()
         width = np.asarray(self.qpos).shape[1] if np.ndim(self.qpos) == 2 else -1
         expected = {
             "qpos": (count, width),
@@ -77,6 +97,7 @@ class Rollout:
             "hand_positions": (count, 2, 3),
             "hand_object_contact": (count, 2),
             "hand_object_force": (count, 2),
+            "reference_times": (count,),
         }
         for name, shape in expected.items():
             value = np.asarray(getattr(self, name))
@@ -93,6 +114,12 @@ class Rollout:
     def record_hz(self) -> float:
         """Recording rate (Hz)."""
         return 1.0 / float(self.times[1] - self.times[0]) if len(self.times) > 1 else 0.0
+
+    def time_at_reference(self, reference_time_s: float) -> float:
+        """The rollout time (s) at which the tracked reference reached ``reference_time_s``
+        (the first record at or past it; the last record if never)."""
+        reached = np.flatnonzero(np.asarray(self.reference_times) >= reference_time_s - 1e-9)
+        return float(self.times[reached[0]] if len(reached) else self.times[-1])
 
     @property
     def root_error(self) -> np.ndarray:
@@ -128,6 +155,11 @@ class Rollout:
             "control_hz": self.control_hz,
             "wall_time_s": self.wall_time_s,
             "config_json": json.dumps(self.config),
+            "handover_time": np.nan if self.handover_time is None else self.handover_time,
+            "arrival_root_error_m": np.nan if self.arrival_root_error_m is None else self.arrival_root_error_m,
+            "resolve_ran": self.resolve_ran,
+            "root_correction": np.full(3, np.nan) if self.root_correction is None else np.asarray(self.root_correction),
+            "torque_saturation": self.torque_saturation,
         }
 
         def write(tmp: Path) -> None:
@@ -141,8 +173,19 @@ class Rollout:
         """Reads a file written by :meth:`save`."""
         try:
             with np.load(path, allow_pickle=False) as data:
-                arrays = {name: data[name] for name in _ARRAY_FIELDS}
+                arrays = {name: data[name] for name in _ARRAY_FIELDS if name in data}
                 fall_time = float(data["fall_time"])
+                extras = {}
+                if "handover_time" in data:
+                    handover, arrival = float(data["handover_time"]), float(data["arrival_root_error_m"])
+                    correction = np.asarray(data["root_correction"], dtype=float)
+                    extras = {
+                        "handover_time": None if np.isnan(handover) else handover,
+                        "arrival_root_error_m": None if np.isnan(arrival) else arrival,
+                        "resolve_ran": bool(data["resolve_ran"]),
+                        "root_correction": None if np.isnan(correction).any() else correction.tolist(),
+                        "torque_saturation": float(data["torque_saturation"]),
+                    }
                 return cls(
                     **arrays,
                     object_support_height=float(data["object_support_height"]),
@@ -154,6 +197,7 @@ class Rollout:
                     control_hz=float(data["control_hz"]),
                     wall_time_s=float(data["wall_time_s"]),
                     config=json.loads(str(data["config_json"])),
+                    **extras,
                 )
         except (OSError, KeyError, ValueError) as error:
             raise FileFormatError(f"path: {path} is not a genhoi rollout ({error})") from error

@@ -19,6 +19,7 @@ from .bindings import SceneBindings, lowest_point_height
 from .controller import Controller
 from .reference import SampledReference, quat_to_matrix
 from .rollout import Rollout
+from .task import TrackingTask
 
 #: Hand–object contact tuning applied to the hand geoms of the simulated copy: elliptic
 #: friction cones with torsional friction (``condim`` 4) and at least these friction
@@ -111,6 +112,27 @@ class SimulatedController(Controller):
     def control(self, context: LoopContext, step: int) -> None:
         """Sets ``data.ctrl`` (and ``data.qfrc_applied`` if used) before physics step ``step``."""
 
+    def default_duration(self, trajectory: Trajectory) -> float:
+        """Simulated time (s) when ``run`` gets no ``duration_s``: the trajectory plus ``hold_s``."""
+        return trajectory.duration + self.hold_s
+
+    def current_reference(self, context: LoopContext, step: int) -> np.ndarray:
+        """``(36,)`` the reference configuration the controller tracks at ``step`` (recorded, and
+        the fall rule's reference); default: the trajectory at the step's time."""
+        return context.reference.qpos[step]
+
+    def reference_time(self, context: LoopContext, step: int) -> float:
+        """Reference time (s) the controller tracks at ``step``; default: the step's time."""
+        return float(context.reference.times[step])
+
+    def finished(self, context: LoopContext, step: int) -> bool:
+        """Whether the rollout is complete before its duration (default: never)."""
+        return False
+
+    def rollout_fields(self) -> dict:
+        """Extra :class:`Rollout` fields of the controller (e.g. phase times), after the loop."""
+        return {}
+
     def config(self) -> dict:
         """Plain-value configuration for reports."""
         return {"hold_s": self.hold_s, "record_hz": self.record_hz, "stop_on_fall": self.stop_on_fall}
@@ -125,6 +147,7 @@ class SimulatedController(Controller):
         seed: int = 0,
         duration_s: float | None = None,
         spec: RobotSpec | None = None,
+        task: TrackingTask | None = None,
     ) -> Rollout:
         spec = spec or g1_spec()
         if tuple(trajectory.joint_names) != tuple(spec.joint_names):
@@ -135,7 +158,7 @@ class SimulatedController(Controller):
         bindings = SceneBindings.of(sim, spec)
         data = mujoco.MjData(sim)
         dt = float(sim.opt.timestep)
-        duration = trajectory.duration + self.hold_s if duration_s is None else float(duration_s)
+        duration = self.default_duration(trajectory) if duration_s is None else float(duration_s)
         if not duration > 0:
             raise InvalidInputError(f"duration_s: must be positive, got {duration}")
         steps = int(round(duration / dt))
@@ -150,13 +173,15 @@ class SimulatedController(Controller):
         fell, fall_time = False, None
         wall_start = time.perf_counter()
         for step in range(steps + 1):
-            if step % record_every == 0:
-                records.add(data, reference.qpos[step])
-                if not fell and _fallen(data, bindings, reference.qpos[step]):
+            done = step == steps or self.finished(context, step)
+            if step % record_every == 0 or done:
+                current = self.current_reference(context, step)
+                records.add(data, current, self.reference_time(context, step))
+                if not fell and _fallen(data, bindings, current):
                     fell, fall_time = True, float(data.time)
                     if self.stop_on_fall:
                         break
-            if step == steps:
+            if done:
                 break
             self.control(context, step)
             mujoco.mj_step(sim, data)
@@ -170,6 +195,7 @@ class SimulatedController(Controller):
             control_hz=self.control_hz,
             wall_time_s=wall,
             config=self.config(),
+            **self.rollout_fields(),
         )
 
 
@@ -184,12 +210,13 @@ def _fallen(data: mujoco.MjData, bindings: SceneBindings, reference_qpos: np.nda
 class _Recorder:
     def __init__(self, model: mujoco.MjModel, bindings: SceneBindings, support_height: float):
         self.model, self.bindings, self.support_height = model, bindings, float(support_height)
-        self.rows: dict[str, list] = {k: [] for k in ("t", "q", "r", "o", "low", "hand", "touch", "force")}
+        self.rows: dict[str, list] = {k: [] for k in ("t", "q", "r", "s", "o", "low", "hand", "touch", "force")}
         self._force = np.zeros(6)
 
-    def add(self, data: mujoco.MjData, reference_qpos: np.ndarray) -> None:
+    def add(self, data: mujoco.MjData, reference_qpos: np.ndarray, reference_time: float) -> None:
         b, rows = self.bindings, self.rows
         rows["t"].append(data.time)
+        rows["s"].append(reference_time)
         rows["q"].append(data.qpos[b.robot_qpos].copy())
         rows["r"].append(reference_qpos.copy())
         rows["hand"].append(data.site_xpos[b.hand_sites].copy())
@@ -223,6 +250,7 @@ class _Recorder:
             times=times - times[0],
             qpos=np.asarray(rows["q"]),
             reference_qpos=np.asarray(rows["r"]),
+            reference_times=np.asarray(rows["s"], dtype=float),
             object_pose=np.asarray(rows["o"]),
             object_lowest_height=np.asarray(rows["low"], dtype=float),
             hand_positions=np.asarray(rows["hand"]),

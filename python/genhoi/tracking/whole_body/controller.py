@@ -1,0 +1,360 @@
+"""The ``whole_body`` controller (issue 11): walk, stop, squat, squeeze, lift and hold with the
+robot's joint torques only (``data.ctrl`` inside ``ctrlrange``; nothing in ``qfrc_applied`` /
+``xfrc_applied``, no constraint, no change of the model, no write to ``qpos``/``qvel`` after the
+start).
+
+Phases:
+
+1. **walk** (:mod:`.walk`): the holosoma locomotion policy follows the reference root path on a
+   progress clock ``s(t)`` (the reference waits for the robot), arms and waist at the policy's
+   training pose; the clock stops at the reference's stop time until the handover.
+2. **handover** (:mod:`.handover`): once the walk has arrived, zero velocity command until both
+   feet carry load and the pelvis is still; then :meth:`StanceController.reset` freezes the feet,
+   the online terminal re-solve runs (:func:`genhoi.optimize.resolve_from_state`, if the task has
+   a :class:`~genhoi.tracking.task.ResolveRequest` and ``resolve`` is ``ON``), and the torques ramp
+   from the policy's PD to the stance controller's over ``handover.ramp_s``.
+3. **stance** (:mod:`.stance`): every physics step a :class:`StanceTarget` from the (re-solved)
+   reference at ``s`` — ``qpos``/``qvel``, the palms' contact-frame poses (forward kinematics of
+   the reference), and, once a hand touches the object, a :class:`GraspState` with the object's
+   mass and friction from the :class:`~genhoi.tracking.task.TrackingTask`. Without a re-solve the
+   stance reference is the original one with the offset to the measured state at the handover
+   faded out by a quintic over ``blend_s``, so that the targets start where the robot is.
+
+Without a task, the stance tracks the posture only (no hand poses, no grasp force).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ...errors import InvalidInputError
+from ...robot import RobotSpec
+from ...trajectory import Trajectory
+from ..controller import register_controller
+from ..policy import G1_POLICY_DEFAULT_ANGLES, PHYSICS_TIMESTEP, PolicyModel, place_standing
+from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec
+from ..rollout import Rollout
+from ..simulation import LoopContext, SimulatedController
+from ..task import ResolvePolicy, TrackingTask
+from .grasp import GraspState, read_hand_contacts
+from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
+from .stance import StanceController, StanceGains, StanceTarget, foot_geometry
+from .walk import ReferenceClock, WalkGains, WalkPhase
+
+
+class Phase(enum.Enum):
+    """The controller's phase."""
+
+    WALK = "walk"
+    RAMP = "ramp"
+    STANCE = "stance"
+
+
+@dataclass
+class WholeBodyController(SimulatedController):
+    """Torque-only walk + stance whole-body control (see the module docstring).
+
+    Attributes:
+        policy_path: ONNX locomotion policy (default: the vendored holosoma FastSAC policy).
+        walk: the walk gains.
+        handover: the handover gains.
+        stance: the stance controller's gains.
+        resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
+        blend_s: fade-out of the measured-state offset without a re-solve (s).
+        max_walk_s: longest the walk may take beyond the reference's own stop time (s); the
+            default duration of a rollout is the trajectory + ``hold_s`` + this.
+        initial_joint_noise_rad: seeded uniform perturbation of the initial joints (rad).
+        hold_s: hold time after the reference's end (s).
+    """
+
+    policy_path: str | Path | None = None
+    walk: WalkGains = field(default_factory=WalkGains)
+    handover: HandoverGains = field(default_factory=HandoverGains)
+    stance: StanceGains = field(default_factory=StanceGains)
+    resolve: ResolvePolicy = ResolvePolicy.ON
+    blend_s: float = 0.8
+    max_walk_s: float = 6.0
+    initial_joint_noise_rad: float = 0.02
+    hold_s: float = 2.0
+    record_hz: float = 100.0
+    stop_on_fall: bool = True
+
+    name = "whole_body"
+    timestep = PHYSICS_TIMESTEP
+    control_hz = 1.0 / PHYSICS_TIMESTEP
+
+    def __post_init__(self) -> None:
+        SimulatedController.__init__(self, hold_s=self.hold_s, record_hz=self.record_hz, stop_on_fall=self.stop_on_fall)
+        for name, kind in (("walk", WalkGains), ("handover", HandoverGains), ("stance", StanceGains)):
+            if isinstance(getattr(self, name), dict):
+                setattr(self, name, kind(**getattr(self, name)))
+        self.resolve = ResolvePolicy(self.resolve)
+        if not (self.blend_s > 0 and self.max_walk_s >= 0 and self.initial_joint_noise_rad >= 0):
+            raise InvalidInputError("blend_s, max_walk_s, initial_joint_noise_rad: need > 0, >= 0, >= 0")
+        self.policy = PolicyModel.load(self.policy_path)
+        self._task: TrackingTask | None = None
+        self._trajectory: Trajectory | None = None
+
+    def config(self) -> dict:
+        return {
+            **super().config(),
+            "policy_path": str(self.policy.path),
+            "walk": asdict(self.walk),
+            "handover": asdict(self.handover),
+            "resolve": self.resolve.value,
+            "blend_s": self.blend_s,
+            "max_walk_s": self.max_walk_s,
+            "initial_joint_noise_rad": self.initial_joint_noise_rad,
+        }
+
+    # -- the loop ------------------------------------------------------------------------------
+    def run(
+        self,
+        model: mujoco.MjModel,
+        trajectory: Trajectory,
+        object_support_height: float,
+        *,
+        seed: int = 0,
+        duration_s: float | None = None,
+        spec: RobotSpec | None = None,
+        task: TrackingTask | None = None,
+    ) -> Rollout:
+        """As :meth:`Controller.run`; ``task`` gives the grasp facts and the re-solve request."""
+        if task is not None and not isinstance(task, TrackingTask):
+            raise InvalidInputError(f"task: expected a TrackingTask, got {type(task).__name__}")
+        self._task, self._trajectory = task, trajectory
+        try:
+            return super().run(model, trajectory, object_support_height, seed=seed, duration_s=duration_s, spec=spec)
+        finally:
+            self._task = None
+
+    def default_duration(self, trajectory: Trajectory) -> float:
+        return trajectory.duration + self.hold_s + self.max_walk_s
+
+    def start(self, context: LoopContext) -> None:
+        model, data, b = context.model, context.data, context.bindings
+        if tuple(context.spec.joint_names) != self.policy.joint_names:
+            raise InvalidInputError("spec: the robot's joints differ from the policy's dof_names")
+        trajectory = self._trajectory
+        assert trajectory is not None
+        joints = G1_POLICY_DEFAULT_ANGLES + context.rng.uniform(-1.0, 1.0, 29) * self.initial_joint_noise_rad
+        place_standing(model, data, b, trajectory.qpos[0], joints)
+        self.clock = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk)
+        self.walker = WalkPhase(self.policy, self.clock, self.walk, float(model.opt.timestep))
+        self.walker.reset(joints)
+        self.stance_controller = StanceController(model, b, context.spec, self.stance)
+        self.feet = foot_geometry(model, context.spec).bodies
+        self.floor_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, context.spec.floor_geom)
+        self.detector = HandoverDetector(self.handover, b.robot_mass)
+        self.phase = Phase.WALK
+        self.ramp: TorqueRamp | None = None
+        self.end_s = trajectory.duration + self.hold_s
+        self._stance_qpos: np.ndarray | None = None
+        self._stance_fps = 1.0 / float(model.opt.timestep)
+        self._handover_step = 0
+        self._saturated_steps = 0
+        self._control_steps = 0
+        self.handover_time: float | None = None
+        self.arrival_root_error: float | None = None
+        self.resolve_ran = False
+        self.resolve_error: str | None = None
+        self.root_correction: list[float] | None = None
+        self.handover_timed_out = False
+        self._hand_sides = np.arange(2)
+
+    def control(self, context: LoopContext, step: int) -> None:
+        data, b = context.data, context.bindings
+        if self.phase is Phase.WALK:
+            torque = self.walker.torques(data, b, step)
+            loads = foot_loads(context.model, data, self.feet, self.floor_geom)
+            if self.detector.update(float(data.time), self.walker.arrived, loads, data.qvel[b.root_dof[:3]]):
+                self._hand_over(context, step)
+        if self.phase is not Phase.WALK:
+            self.clock.advance(float(context.model.opt.timestep))
+            stance_torque = self.stance_controller.torques(data, self._stance_target(context, step))
+            if self.phase is Phase.RAMP:
+                walk_torque = self.walker.torques(data, b, step)
+                torque = self.ramp.blend(float(data.time), walk_torque, stance_torque)
+                if self.ramp.weight(float(data.time)) >= 1.0:
+                    self.phase = Phase.STANCE
+            else:
+                torque = stance_torque
+        clipped = np.clip(torque, b.ctrl_low, b.ctrl_high)
+        self._control_steps += 1
+        self._saturated_steps += int(np.any(clipped != torque))
+        data.ctrl[b.actuator] = clipped
+
+    def finished(self, context: LoopContext, step: int) -> bool:
+        return self.phase is not Phase.WALK and self.clock.s >= self.end_s - 1e-9
+
+    def reference_time(self, context: LoopContext, step: int) -> float:
+        return float(self.clock.s)
+
+    def current_reference(self, context: LoopContext, step: int) -> np.ndarray:
+        if self._stance_qpos is not None:
+            return self._stance_qpos[self._stance_index(step)]
+        return _sample(self.clock.qpos, self.clock.fps, self.clock.s)
+
+    def rollout_fields(self) -> dict:
+        return {
+            "handover_time": self.handover_time,
+            "arrival_root_error_m": self.arrival_root_error,
+            "resolve_ran": self.resolve_ran,
+            "root_correction": self.root_correction,
+            "torque_saturation": self._saturated_steps / max(1, self._control_steps),
+        }
+
+    # -- handover and stance -------------------------------------------------------------------
+    def _hand_over(self, context: LoopContext, step: int) -> None:
+        data, b, model = context.data, context.bindings, context.model
+        self.walker.hold()
+        self.handover_time = float(data.time)
+        self.handover_timed_out = self.detector.timed_out
+        stop_root, _ = self.clock.root(self.clock.stop_time)
+        self.arrival_root_error = float(np.linalg.norm(stop_root[:2] - data.qpos[b.root_qpos[:2]]))
+        self.stance_controller.reset(data)
+        measured = data.qpos[b.robot_qpos].copy()
+        s_now = self.clock.s
+        reference = self._resolved_reference(context, measured, s_now)
+        dt = float(model.opt.timestep)
+        times = s_now + dt * np.arange(int(np.ceil((self.end_s - s_now) / dt)) + 3)
+        qpos = np.array([_sample(reference, self.clock.fps, s) for s in times])
+        if not self.resolve_ran:
+            qpos = _fade_offset(qpos, measured, times - s_now, self.blend_s)
+        self._stance_qpos = qpos
+        self._stance_qvel = _velocities(qpos, dt)
+        self._stance_hands = None
+        if self._task is not None:
+            self._stance_hands = _hand_poses(context.spec, qpos)
+        self._handover_step = step
+        self.ramp = TorqueRamp(float(data.time), self.handover.ramp_s)
+        self.phase = Phase.RAMP
+
+    def _resolved_reference(self, context: LoopContext, measured: np.ndarray, s_now: float) -> np.ndarray:
+        task, reference = self._task, self.clock.qpos
+        if task is None or task.resolve is None or self.resolve is ResolvePolicy.OFF:
+            return reference
+        from ... import optimize
+
+        request = task.resolve
+        try:
+            result = optimize.resolve_from_state(
+                request.robot,
+                reference,
+                self.clock.fps,
+                task.key_frame,
+                s_now * self.clock.fps,
+                measured,
+                request.targets,
+                request.params,
+                blend_s=request.blend_s,
+            )
+        except AttributeError as error:  # a core without the re-solve
+            self.resolve_error = str(error)
+            return reference
+        self.resolve_ran = True
+        correction = getattr(result, "root_correction", None)
+        self.root_correction = None if correction is None else [float(v) for v in np.ravel(correction)]
+        return np.asarray(result.qpos, dtype=float)
+
+    def _stance_index(self, step: int) -> int:
+        assert self._stance_qpos is not None
+        return int(min(step - self._handover_step, len(self._stance_qpos) - 1))
+
+    def _stance_target(self, context: LoopContext, step: int) -> StanceTarget:
+        index = self._stance_index(step)
+        hands = None if self._stance_hands is None else self._stance_hands[index]
+        return StanceTarget(
+            qpos=self._stance_qpos[index],
+            qvel=self._stance_qvel[index],
+            hand_poses=hands,
+            grasp=self._grasp(context, hands),
+        )
+
+    def _grasp(self, context: LoopContext, hands: np.ndarray | None) -> GraspState | None:
+        task, b = self._task, context.bindings
+        if task is None or not b.has_object:
+            return None
+        reading = read_hand_contacts(context.model, context.data, b.hand_bodies, b.object_body)
+        if not reading.touching.any():
+            return None
+        contacts = task.contact_targets[:, :3, 3]
+        normals = np.stack([contacts[1] - contacts[0], contacts[0] - contacts[1]])
+        normals[:, 2] = 0.0
+        if np.any(np.linalg.norm(normals, axis=1) < 1e-6):
+            normals = np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
+        return GraspState(
+            object_body=b.object_body,
+            mass_kg=task.object_mass_kg,
+            friction=task.object_friction,
+            inward_normals=normals,
+            touching=reading.touching,
+        )
+
+
+def _sample(qpos: np.ndarray, fps: float, s: float) -> np.ndarray:
+    """The reference ``(T, 36)`` at time ``s`` (s): linear in position/joints, slerp on the root."""
+    source = float(np.clip(s * fps, 0.0, len(qpos) - 1))
+    low = int(np.floor(source))
+    high = min(low + 1, len(qpos) - 1)
+    f = source - low
+    out = qpos[low] * (1 - f) + qpos[high] * f
+    q0, q1 = qpos[low, 3:7], qpos[high, 3:7]
+    if q0 @ q1 < 0:
+        q1 = -q1
+    quat = q0 * (1 - f) + q1 * f
+    out[3:7] = quat / np.linalg.norm(quat)
+    return out
+
+
+def _rotvec_to_quat(vector: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(vector))
+    if angle < 1e-12:
+        return np.array([1.0, *(0.5 * vector)])
+    axis = vector / angle
+    return np.array([np.cos(angle / 2), *(np.sin(angle / 2) * axis)])
+
+
+def _fade_offset(qpos: np.ndarray, measured: np.ndarray, elapsed: np.ndarray, blend_s: float) -> np.ndarray:
+    """``qpos (N, 36)`` plus the offset ``measured − qpos[0]`` faded out by a quintic over
+    ``blend_s``: starts at ``measured``, equals ``qpos`` from ``blend_s`` on."""
+    x = np.clip(elapsed / blend_s, 0.0, 1.0)
+    keep = 1.0 - x**3 * (10 - 15 * x + 6 * x * x)
+    out = qpos.copy()
+    out[:, :3] += keep[:, None] * (measured[:3] - qpos[0, :3])
+    out[:, 7:] += keep[:, None] * (measured[7:] - qpos[0, 7:])
+    delta = quat_to_rotvec(quat_multiply(measured[3:7], quat_conjugate(qpos[0, 3:7])))
+    for i in np.flatnonzero(keep > 0):
+        out[i, 3:7] = quat_multiply(_rotvec_to_quat(keep[i] * delta), qpos[i, 3:7])
+    return out
+
+
+def _velocities(qpos: np.ndarray, dt: float) -> np.ndarray:
+    """``(N, 35)`` generalized velocities of a sampled ``(N, 36)`` reference (world linear root
+    velocity, body-frame angular velocity as MuJoCo's free joint, joint rates)."""
+    velocity = np.zeros((len(qpos), qpos.shape[1] - 1))
+    if len(qpos) < 2:
+        return velocity
+    velocity[:, :3] = np.gradient(qpos[:, :3], dt, axis=0)
+    velocity[:, 6:] = np.gradient(qpos[:, 7:], dt, axis=0)
+    delta = quat_multiply(quat_conjugate(qpos[:-1, 3:7]), qpos[1:, 3:7])
+    omega = quat_to_rotvec(delta) / dt
+    velocity[:, 3:6] = np.vstack([omega, omega[-1:]])
+    return velocity
+
+
+def _hand_poses(spec: RobotSpec, qpos: np.ndarray) -> np.ndarray:
+    """``(N, 2, 4, 4)`` world poses of the palm contact frames of ``qpos (N, 36)``."""
+    from ...robot import Robot
+
+    return Robot(spec).hand_poses(qpos)
+
+
+register_controller("whole_body", WholeBodyController)
+
+__all__ = ["Phase", "WholeBodyController"]

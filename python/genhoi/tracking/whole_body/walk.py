@@ -1,0 +1,264 @@
+"""The walking phase of ``whole_body``: the holosoma G1 locomotion policy
+(:class:`~genhoi.tracking.policy.LocomotionCore`) follows the reference root path on a
+progress clock, with the arms and waist held at the policy's training pose.
+
+**Progress clock** (time-scaling of the reference: arrive, then reach). The reference is read at
+``s(t)`` instead of ``t``: ``ds/dt = r(e) ∈ [0, 1]`` with ``e`` the horizontal distance between
+the pelvis and the reference root at ``s``; ``r = 1`` for ``e ≤ full_rate_error_m``, falling
+linearly to 0 at ``stop_error_m``. The clock never passes the reference's **stop time** (the
+first time after which the reference root stays within ``stop_radius_m`` of where it is, see
+:func:`reference_stop_time`) during the walk: the stance part of the reference (bend, reach)
+starts only at the handover, once the root has arrived.
+
+**Root law** (velocity commands, pelvis yaw frame): ``v = feedforward · r · v_ref(s) +
+position_gain · e_vec`` (world, m/s), its magnitude capped by the remaining path
+``D = L(s → stop) + |e|`` as ``min(max_speed, sqrt(2 · braking_m_s2 · D))`` and raised to
+``min_speed`` while ``D > arrival_radius_m`` (the policy barely steps under tiny commands);
+``ω = yaw_gain · wrap(ψ_ref(s) − ψ) + ω_ref(s)``. Once ``s`` is at the stop time and the pelvis
+within ``arrival_radius_m`` (and ``arrival_yaw_rad``) of the stop pose, the command is zero and
+stays zero (the walk has arrived; the policy stands).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ...errors import InvalidInputError
+from ..bindings import SceneBindings
+from ..policy import (
+    G1_POLICY_DEFAULT_ANGLES,
+    POLICY_HZ,
+    REFERENCE_JOINTS,
+    LocomotionCore,
+    PolicyModel,
+)
+from ..reference import wrap_angle, yaw_of
+
+
+@dataclass(frozen=True)
+class WalkGains:
+    """Gains of the walking phase (see the module docstring).
+
+    Attributes:
+        full_rate_error_m: root error (m) up to which the clock runs at rate 1.
+        stop_error_m: root error (m) at which the clock stops.
+        position_gain: root position gain (1/s).
+        feedforward: gain on the clock-scaled reference root velocity (-).
+        yaw_gain: yaw gain (1/s).
+        max_speed: command speed limit (m/s).
+        min_speed: least command speed while the remaining path exceeds ``arrival_radius_m`` (m/s).
+        braking_m_s2: deceleration of the remaining-path speed cap (m/s²).
+        max_yaw_rate: yaw-rate command limit (rad/s).
+        arrival_radius_m: horizontal distance to the stop pose at which the walk has arrived (m).
+        arrival_yaw_rad: yaw error at which the walk has arrived (rad).
+        stop_radius_m: the reference root has stopped once it stays within this radius (m).
+        upper_body_gain_scale: multiplies the policy's kp/kd of waist pitch, shoulders, elbows.
+        path_smoothing_s: σ (s) of the Gaussian smoothing of the reference root path and yaw the
+            walk follows (removes the demonstrator's gait sway).
+    """
+
+    full_rate_error_m: float = 0.06
+    stop_error_m: float = 0.20
+    position_gain: float = 2.0
+    feedforward: float = 1.2
+    yaw_gain: float = 1.5
+    max_speed: float = 0.6
+    min_speed: float = 0.12
+    braking_m_s2: float = 0.2
+    max_yaw_rate: float = 0.6
+    arrival_radius_m: float = 0.04
+    arrival_yaw_rad: float = 0.08
+    stop_radius_m: float = 0.03
+    upper_body_gain_scale: float = 2.0
+    path_smoothing_s: float = 0.25
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.full_rate_error_m < self.stop_error_m:
+            raise InvalidInputError("full_rate_error_m, stop_error_m: need 0 <= full_rate_error_m < stop_error_m")
+        for name in ("position_gain", "max_speed", "braking_m_s2", "max_yaw_rate", "arrival_radius_m", "stop_radius_m"):
+            if not getattr(self, name) > 0:
+                raise InvalidInputError(f"{name}: must be positive, got {getattr(self, name)}")
+
+
+def reference_stop_time(root_positions: np.ndarray, fps: float, stop_radius_m: float) -> float:
+    """The first time (s) after which the reference root's horizontal position ``root_positions
+    (T, 2|3)`` (m, world, at ``fps``) stays within ``stop_radius_m`` of its position at that time."""
+    points = np.asarray(root_positions, dtype=float)[:, :2]
+    if len(points) == 0 or fps <= 0:
+        raise InvalidInputError("root_positions, fps: need at least one frame and fps > 0")
+    stop = len(points) - 1
+    for frame in range(len(points) - 1, -1, -1):
+        if np.max(np.linalg.norm(points[frame:] - points[frame], axis=1)) > stop_radius_m:
+            break
+        stop = frame
+    return stop / fps
+
+
+def _smooth(signal: np.ndarray, sigma_frames: float) -> np.ndarray:
+    """Gaussian smoothing along axis 0 (edges padded with the end values), ``sigma_frames`` frames."""
+    signal = np.asarray(signal, dtype=float)
+    if sigma_frames <= 0 or len(signal) < 2:
+        return signal.copy()
+    radius = int(np.ceil(3 * sigma_frames))
+    kernel = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma_frames) ** 2)
+    kernel /= kernel.sum()
+    padded = np.concatenate([np.repeat(signal[:1], radius, axis=0), signal, np.repeat(signal[-1:], radius, axis=0)])
+    if signal.ndim == 1:
+        return np.convolve(padded, kernel, mode="valid")
+    return np.stack([np.convolve(padded[:, k], kernel, mode="valid") for k in range(signal.shape[1])], axis=1)
+
+
+class ReferenceClock:
+    """The progress clock ``s(t)`` (s of reference time) and the reference read at it.
+
+    Args:
+        qpos: ``(T, 36)`` reference (MuJoCo layout, wxyz) at ``fps``.
+        fps: frame rate (Hz).
+        gains: the walk gains (rate law, stop radius).
+    """
+
+    def __init__(self, qpos: np.ndarray, fps: float, gains: WalkGains):
+        self.qpos = np.asarray(qpos, dtype=float)
+        self.fps = float(fps)
+        self.gains = gains
+        self.duration = (len(self.qpos) - 1) / self.fps
+        self.stop_time = reference_stop_time(self.qpos[:, :3], self.fps, gains.stop_radius_m)
+        sigma = gains.path_smoothing_s * self.fps
+        #: ``(T, 2)`` the root path the walk follows: the reference's, smoothed (m, world)
+        self.path = _smooth(self.qpos[:, :2], sigma)
+        #: ``(T,)`` the smoothed reference yaw (rad, unwrapped)
+        self.yaw = _smooth(np.unwrap(np.array([yaw_of(q) for q in self.qpos[:, 3:7]])), sigma)
+        steps = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
+        #: cumulative horizontal path length per frame (m)
+        self.arc = np.concatenate([[0.0], np.cumsum(steps)])
+        self.s = 0.0
+        self.rate = 1.0
+
+    def _frame(self, s: float) -> tuple[int, int, float]:
+        source = float(np.clip(s * self.fps, 0.0, len(self.qpos) - 1))
+        low = int(np.floor(source))
+        high = min(low + 1, len(self.qpos) - 1)
+        return low, high, source - low
+
+    def root(self, s: float) -> tuple[np.ndarray, float]:
+        """Reference root position ``(3,)`` (m) and yaw (rad) at reference time ``s``."""
+        low, high, f = self._frame(s)
+        position = self.qpos[low, :3] * (1 - f) + self.qpos[high, :3] * f
+        position[:2] = self.path[low] * (1 - f) + self.path[high] * f
+        return position, float(self.yaw[low] * (1 - f) + self.yaw[high] * f)
+
+    def root_velocity(self, s: float) -> tuple[np.ndarray, float]:
+        """Reference root velocity ``(2,)`` (m/s, world) and yaw rate (rad/s) at ``s``."""
+        low, high, _ = self._frame(s)
+        if high == low:
+            return np.zeros(2), 0.0
+        return (self.path[high] - self.path[low]) * self.fps, float(self.yaw[high] - self.yaw[low]) * self.fps
+
+    def remaining_path(self, s: float) -> float:
+        """Horizontal path length (m) of the reference root from ``s`` to the stop time."""
+        low, high, f = self._frame(s)
+        here = self.arc[low] * (1 - f) + self.arc[high] * f
+        stop = self.arc[min(int(round(self.stop_time * self.fps)), len(self.arc) - 1)]
+        return max(0.0, float(stop - here))
+
+    def advance_walk(self, position: np.ndarray, dt: float) -> float:
+        """Advances ``s`` by ``rate · dt`` (rate from the root error at ``position``), never past
+        the stop time; returns the rate."""
+        target, _ = self.root(self.s)
+        error = float(np.linalg.norm(target[:2] - np.asarray(position)[:2]))
+        g = self.gains
+        self.rate = float(np.clip((g.stop_error_m - error) / (g.stop_error_m - g.full_rate_error_m), 0.0, 1.0))
+        self.s = min(self.s + self.rate * dt, self.stop_time)
+        return self.rate
+
+    def advance(self, dt: float) -> None:
+        """Advances ``s`` at rate 1 (the stance part)."""
+        self.rate = 1.0
+        self.s = self.s + dt
+
+
+class WalkPhase:
+    """The walk: root law → velocity commands → :class:`LocomotionCore`, upper body at the
+    policy's training pose (:data:`G1_POLICY_DEFAULT_ANGLES` on waist pitch and arms).
+
+    Args:
+        policy: the loaded ONNX policy.
+        clock: the progress clock of the reference.
+        gains: walk gains.
+        timestep: physics timestep (s); the policy runs every ``round(1 / (50 Hz · timestep))`` steps.
+    """
+
+    def __init__(self, policy: PolicyModel, clock: ReferenceClock, gains: WalkGains, timestep: float):
+        self.policy, self.clock, self.gains = policy, clock, gains
+        self.core = LocomotionCore(policy, gains.upper_body_gain_scale)
+        self.decimation = max(1, round(1.0 / (POLICY_HZ * timestep)))
+        self.policy_dt = self.decimation * timestep
+        self.arrived = False
+        self.holding = False
+        self.upper_body_targets = G1_POLICY_DEFAULT_ANGLES[REFERENCE_JOINTS].copy()
+        #: one ``(time s, s, v_x, v_y, ω_z, root error m)`` per policy step
+        self.log: list[tuple[float, float, float, float, float, float]] = []
+
+    def reset(self, joints: np.ndarray) -> None:
+        self.core.reset(joints)
+        self.arrived = False
+        self.holding = False
+
+    def hold(self) -> None:
+        """From now on command zero velocity (the policy stands), whatever the root error."""
+        self.holding = True
+
+    def command(self, data: mujoco.MjData, bindings: SceneBindings) -> tuple[np.ndarray, float, float]:
+        """``(v (2,) m/s, ω rad/s)`` in the pelvis yaw frame for the current state and the root
+        error (m) at the clock's ``s``."""
+        b, g, clock = bindings, self.gains, self.clock
+        position = data.qpos[b.root_qpos[:3]]
+        yaw = float(yaw_of(data.qpos[b.root_qpos[3:7]]))
+        target, target_yaw = clock.root(clock.s)
+        error = target[:2] - position[:2]
+        distance = float(np.linalg.norm(error))
+        yaw_error = float(wrap_angle(target_yaw - yaw))
+        at_stop = clock.s >= clock.stop_time - 1e-9
+        if at_stop and distance < g.arrival_radius_m and abs(yaw_error) < g.arrival_yaw_rad:
+            self.arrived = True
+        if self.arrived or self.holding:
+            return np.zeros(2), 0.0, distance
+        velocity, yaw_rate = clock.root_velocity(clock.s)
+        world = g.feedforward * clock.rate * velocity + g.position_gain * error
+        remaining = clock.remaining_path(clock.s) + distance
+        cap = min(g.max_speed, float(np.sqrt(2.0 * g.braking_m_s2 * remaining)))
+        speed = float(np.linalg.norm(world))
+        if speed > cap:
+            world *= cap / speed
+        elif speed < g.min_speed and remaining > g.arrival_radius_m and speed > 1e-9:
+            world *= g.min_speed / speed
+        cos, sin = np.cos(yaw), np.sin(yaw)
+        linear = np.array([[cos, sin], [-sin, cos]]) @ world
+        ranges = self.policy.command_ranges
+        linear[0] = np.clip(linear[0], *ranges.get("lin_vel_x", (-1.0, 1.0)))
+        linear[1] = np.clip(linear[1], *ranges.get("lin_vel_y", (-1.0, 1.0)))
+        angular = g.yaw_gain * yaw_error + clock.rate * yaw_rate
+        angular = float(np.clip(angular, -g.max_yaw_rate, g.max_yaw_rate))
+        angular = float(np.clip(angular, *ranges.get("ang_vel_yaw", (-1.0, 1.0))))
+        return linear, angular, distance
+
+    def policy_step(self, data: mujoco.MjData, bindings: SceneBindings) -> None:
+        """Advances the clock by one policy period and runs one policy step."""
+        if not self.holding:
+            self.clock.advance_walk(data.qpos[bindings.root_qpos[:3]], self.policy_dt)
+        linear, angular, distance = self.command(data, bindings)
+        self.log.append((float(data.time), self.clock.s, float(linear[0]), float(linear[1]), angular, distance))
+        self.core.step(data, bindings, linear, angular, self.upper_body_targets)
+
+    def torques(self, data: mujoco.MjData, bindings: SceneBindings, step: int) -> np.ndarray:
+        """``(29,)`` torques (N·m, unclipped) for physics step ``step``; runs the policy on its
+        decimated steps."""
+        if step % self.decimation == 0:
+            self.policy_step(data, bindings)
+        return self.core.torques(data, bindings, upper_body_gravity=True)
+
+
+__all__ = ["WalkGains", "WalkPhase", "ReferenceClock", "reference_stop_time"]
