@@ -1,0 +1,223 @@
+"""Grasp normal-force regulation and the hand–object contact-force read-back (issue 11 item 4).
+
+Once a hand touches the held object, the stance QP (:mod:`.stance`) no longer servos that palm's
+position along the contact's inward normal; instead the robot must *produce* a hand force: the
+object's expected reaction on the hand enters the QP's dynamics as a fixed external wrench
+``J_handᵀ f_hand``. This module sizes that force:
+
+- **normal (squeeze)**: each hand presses along its inward unit normal ``n`` (world, pointing from
+  the palm into the object) with ``N_des = safety · m g / (2 μ)`` (both hands share the weight
+  through friction), at least ``min_normal_n``, corrected by an integral of the error between
+  ``N_des`` and the normal force read back from MuJoCo (what a wrist force sensor would see), and
+  clipped to ``[min_normal_n, max_normal_n]`` so the object is never crushed;
+- **tangential (weight share)**: with :attr:`GraspState.weight_share` given (the fraction of the
+  object's weight the hands carry, e.g. 1 once it is lifted), each hand carries
+  ``weight_share · m g / 2`` (the object pulls the hand down); without it, the tangential part of
+  the measured contact force on the hand (low-pass filtered, capped at the object's weight):
+  while the object rests on its support this is ~0, once lifted it converges to the hand's
+  share of ``m g``. The model-based share acts at once (no sag while the measured load builds up).
+  Either is capped at what friction can carry at the commanded squeeze, ``μ N / safety``.
+
+Forces are newtons, world frame; the force *on the hand* (by the object) is what enters the
+dynamics: ``f_hand = −N n + f_tangential``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from ...errors import InvalidInputError, ShapeError
+
+GRAVITY = 9.81
+
+
+@dataclass
+class GraspState:
+    """What the stance controller knows of the held object once the hands reach it.
+
+    Attributes:
+        object_body: MuJoCo body id of the object.
+        mass_kg: object mass (kg), known from the task (the object's digital twin).
+        friction: hand–object friction coefficient assumed for sizing the squeeze (-).
+        inward_normals: ``(2, 3)`` world unit vectors, [left, right], from each palm into the object.
+        touching: ``(2,)`` bool, whether each hand touches the object (e.g. from
+            :func:`read_hand_contacts`).
+        weight_share: fraction in [0, 1] of the object's weight the hands carry (split equally),
+            or ``None`` to estimate it from the measured contact forces.
+    """
+
+    object_body: int
+    mass_kg: float
+    friction: float
+    inward_normals: np.ndarray
+    touching: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
+    weight_share: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.weight_share is not None and not 0.0 <= self.weight_share <= 1.0:
+            raise InvalidInputError(f"weight_share: must be in [0, 1] or None, got {self.weight_share}")
+        if not (np.isfinite(self.mass_kg) and self.mass_kg >= 0):
+            raise InvalidInputError(f"mass_kg: must be finite and >= 0, got {self.mass_kg}")
+        if not (np.isfinite(self.friction) and self.friction > 0):
+            raise InvalidInputError(f"friction: must be finite and > 0, got {self.friction}")
+        normals = np.asarray(self.inward_normals, dtype=float)
+        if normals.shape != (2, 3):
+            raise ShapeError(f"inward_normals: expected shape (2, 3), got {normals.shape}")
+        norms = np.linalg.norm(normals, axis=1)
+        if not np.all(np.isfinite(norms)) or np.any(norms < 1e-9):
+            raise InvalidInputError("inward_normals: must be finite non-zero vectors")
+        self.inward_normals = normals / norms[:, None]
+        touching = np.asarray(self.touching, dtype=bool)
+        if touching.shape != (2,):
+            raise ShapeError(f"touching: expected shape (2,), got {touching.shape}")
+        self.touching = touching
+
+
+@dataclass(frozen=True)
+class GraspForceGains:
+    """Normal-force regulation.
+
+    Attributes:
+        safety_factor: multiplies the friction-limited minimum ``m g / (2 μ)`` (-).
+        min_normal_n: lower bound of the commanded normal force per hand (N).
+        max_normal_n: upper bound (crush limit) of the commanded normal force per hand (N).
+        integral_gain: integral gain on the normal-force error (1/s: N of correction per N·s of error).
+        integral_limit_n: bound of the integral correction (N).
+        onset_s: ramp of the commanded force after a hand first touches (s).
+        tangential_filter_s: time constant of the low-pass filter on the measured tangential force (s).
+    """
+
+    safety_factor: float = 1.5
+    min_normal_n: float = 8.0
+    max_normal_n: float = 120.0
+    integral_gain: float = 2.0
+    integral_limit_n: float = 20.0
+    onset_s: float = 0.03
+    tangential_filter_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        values = (self.safety_factor, self.min_normal_n, self.max_normal_n, self.integral_gain)
+        if not all(np.isfinite(v) and v >= 0 for v in values) or self.max_normal_n < self.min_normal_n:
+            raise InvalidInputError("GraspForceGains: gains must be finite, >= 0 and max_normal_n >= min_normal_n")
+        if not (self.onset_s >= 0 and self.tangential_filter_s >= 0 and self.integral_limit_n >= 0):
+            raise InvalidInputError("GraspForceGains: onset_s, tangential_filter_s, integral_limit_n must be >= 0")
+
+
+@dataclass(frozen=True)
+class HandContactReading:
+    """Hand–object contact forces read back from MuJoCo (``mj_contactForce``).
+
+    Attributes:
+        touching: ``(2,)`` bool, [left, right] hand has at least one contact with the object.
+        force_on_hand: ``(2, 3)`` total force the object exerts on each hand (N, world).
+        count: ``(2,)`` number of contacts per hand.
+    """
+
+    touching: np.ndarray
+    force_on_hand: np.ndarray
+    count: np.ndarray
+
+
+def read_hand_contacts(
+    model: mujoco.MjModel, data: mujoco.MjData, hand_bodies: np.ndarray, object_body: int
+) -> HandContactReading:
+    """Sums, per hand body, the contact forces between that body and ``object_body`` in the
+    current ``data`` (after ``mj_forward``/``mj_step``): what a wrist force sensor would measure."""
+    touching = np.zeros(2, dtype=bool)
+    force = np.zeros((2, 3))
+    count = np.zeros(2, dtype=int)
+    if data.ncon == 0 or object_body < 0:
+        return HandContactReading(touching, force, count)
+    geoms = data.contact.geom[: data.ncon]
+    bodies = model.geom_bodyid[geoms]
+    local = np.zeros(6)
+    for side, hand in enumerate(hand_bodies):
+        hand_first = (bodies[:, 0] == hand) & (bodies[:, 1] == object_body)
+        hand_second = (bodies[:, 1] == hand) & (bodies[:, 0] == object_body)
+        for contact in np.flatnonzero(hand_first | hand_second):
+            mujoco.mj_contactForce(model, data, int(contact), local)
+            frame = data.contact.frame[contact].reshape(3, 3)  # rows: normal (geom1 → geom2), tangents
+            on_second = frame.T @ local[:3]  # force of geom1 on geom2, world
+            force[side] += -on_second if hand_first[contact] else on_second
+            count[side] += 1
+        touching[side] = count[side] > 0
+    return HandContactReading(touching, force, count)
+
+
+class GraspForceRegulator:
+    """Per-hand commanded hand force (see the module docstring); state: the integral of the
+    normal-force error, the filtered tangential force and the time since touch."""
+
+    def __init__(self, gains: GraspForceGains = GraspForceGains()):
+        self.gains = gains
+        self.reset()
+
+    def reset(self) -> None:
+        self._integral = np.zeros(2)
+        self._tangential = np.zeros((2, 3))
+        self._touch_time = np.zeros(2)
+        #: last commanded normal force per hand (N)
+        self.normal_command = np.zeros(2)
+        #: last measured normal force per hand along the inward normal (N)
+        self.normal_measured = np.zeros(2)
+
+    def desired_normal(self, grasp: GraspState) -> float:
+        """``max(min_normal_n, safety · m g / (2 μ))`` clipped to ``max_normal_n`` (N)."""
+        gains = self.gains
+        needed = gains.safety_factor * grasp.mass_kg * GRAVITY / (2.0 * grasp.friction)
+        return float(np.clip(needed, gains.min_normal_n, gains.max_normal_n))
+
+    def update(self, grasp: GraspState | None, reading: HandContactReading, dt: float) -> np.ndarray:
+        """``(2, 3)`` expected force of the object on each hand (N, world) for this step:
+        zero for a hand that does not touch (or without a grasp)."""
+        gains = self.gains
+        result = np.zeros((2, 3))
+        if grasp is None:
+            self.reset()
+            return result
+        desired = self.desired_normal(grasp)
+        blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)
+        for side in range(2):
+            normal = grasp.inward_normals[side]
+            measured = reading.force_on_hand[side]
+            # the object pushes the hand back along −n: the squeeze is −f·n
+            self.normal_measured[side] = max(0.0, -float(measured @ normal))
+            if not grasp.touching[side]:
+                self._integral[side] = 0.0
+                self._tangential[side] = 0.0
+                self._touch_time[side] = 0.0
+                self.normal_command[side] = 0.0
+                continue
+            self._touch_time[side] += dt
+            onset = 1.0 if gains.onset_s <= 0 else min(1.0, self._touch_time[side] / gains.onset_s)
+            error = desired - self.normal_measured[side]
+            limit = gains.integral_limit_n
+            self._integral[side] = np.clip(self._integral[side] + gains.integral_gain * error * dt, -limit, limit)
+            command = np.clip(desired + self._integral[side], gains.min_normal_n, gains.max_normal_n) * onset
+            self.normal_command[side] = command
+            weight = grasp.mass_kg * GRAVITY
+            if grasp.weight_share is not None:
+                self._tangential[side] = np.array([0.0, 0.0, -0.5 * grasp.weight_share * weight])
+            else:
+                tangential = measured - (measured @ normal) * normal
+                self._tangential[side] += blend * (tangential - self._tangential[side])
+            # never more tangential load than friction can carry at the commanded squeeze
+            limit = min(weight, grasp.friction * command / max(gains.safety_factor, 1.0))
+            magnitude = np.linalg.norm(self._tangential[side])
+            if magnitude > limit:
+                self._tangential[side] *= limit / magnitude
+            result[side] = -command * normal + self._tangential[side]
+        return result
+
+
+__all__ = [
+    "GRAVITY",
+    "GraspForceGains",
+    "GraspForceRegulator",
+    "GraspState",
+    "HandContactReading",
+    "read_hand_contacts",
+]

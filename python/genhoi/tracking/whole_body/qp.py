@@ -1,0 +1,362 @@
+"""Task-space inverse-dynamics QP of a floating-base robot standing on point contacts.
+
+Variables ``x = [q̈ (nv), f (3 n_c), s (n_a)]``: generalized accelerations of the robot block
+(floating base first, ``n_a = nv − 6`` actuated joints after), one world-frame force per contact
+point (N) and one torque slack per actuated joint (N·m). With ``τ(x) = M_a q̈ + b_a − J_{c,a}ᵀ f``
+(the actuated rows of the equations of motion ``M q̈ + b = Sᵀ τ + J_cᵀ f``, ``b`` = bias forces
+minus every known external generalized force):
+
+- equalities: the 6 floating-base rows ``M_u q̈ − J_{c,u}ᵀ f = −b_u`` and the contact-frame
+  acceleration rows ``E q̈ = e`` (zero foot acceleration with Baumgarte correction);
+- inequalities: a friction pyramid per point on a horizontal floor,
+  ``|f_x|, |f_y| ≤ μ f_z``, ``f_z ≥ f_min``; torque limits with slack, ``lo ≤ τ(x) − s ≤ hi``;
+- cost: ``Σ_k w_k (A_k q̈ − a_k)²`` (task rows) ``+ Σ_i d_i (q̈_i − t_i)²`` (diagonal rows:
+  posture and regularisation) ``+ w_f ‖f‖² + w_s ‖s‖²``.
+
+The torque of the solution is computed from these same equations (so it is exact for the QP's
+``q̈`` and ``f``, whatever the slack); the caller clips it to the actuator range.
+
+Backends (:class:`QpBackend`): :class:`ProxsuiteBackend` (dense proxsuite, the QP object reused
+and warm-started across steps: the structure never changes) and :class:`QpsolversBackend`
+(any qpsolvers solver, for comparison).
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import InvalidInputError, ShapeError
+
+#: the floating base's dofs in front of the actuated ones
+FLOATING_DOFS = 6
+#: stands for an absent bound
+INFINITY = 1e20
+
+
+class QpStatus(enum.Enum):
+    """Outcome of one solve."""
+
+    SOLVED = "solved"
+    #: the solver stopped early (iteration limit); its iterate is used
+    INACCURATE = "inaccurate"
+    #: no usable solution; the caller falls back
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class QpWeights:
+    """Weights of the QP's own cost terms (the task weights come with each problem).
+
+    Attributes:
+        force_regularization: on every contact-force component (1/N²).
+        slack: on every torque slack (1/(N·m)²): large, the torque limits are nearly hard.
+    """
+
+    force_regularization: float = 1e-5
+    slack: float = 1e3
+
+    def __post_init__(self) -> None:
+        if not (self.force_regularization > 0 and self.slack > 0):
+            raise InvalidInputError("QpWeights: force_regularization and slack must be > 0")
+
+
+@dataclass
+class QpProblem:
+    """One step's data (robot block, floating base first).
+
+    Attributes:
+        mass: ``(nv, nv)`` joint-space inertia (kg·m², with armature).
+        bias: ``(nv,)`` bias forces minus known external generalized forces (N, N·m).
+        contact_jacobian: ``(3 n_c, nv)`` world-frame point Jacobians of the contact points.
+        constraint_matrix, constraint_target: ``(n_e, nv)``, ``(n_e,)``: ``E q̈ = e``.
+        task_matrix, task_target, task_weight: ``(k, nv)``, ``(k,)``, ``(k,)`` weighted rows.
+        diagonal_weight, diagonal_target: ``(nv,)`` each: ``Σ d_i (q̈_i − t_i)²``.
+        torque_low, torque_high: ``(n_a,)`` actuator limits (N·m).
+    """
+
+    mass: np.ndarray
+    bias: np.ndarray
+    contact_jacobian: np.ndarray
+    constraint_matrix: np.ndarray
+    constraint_target: np.ndarray
+    task_matrix: np.ndarray
+    task_target: np.ndarray
+    task_weight: np.ndarray
+    diagonal_weight: np.ndarray
+    diagonal_target: np.ndarray
+    torque_low: np.ndarray
+    torque_high: np.ndarray
+
+
+@dataclass(frozen=True)
+class QpSolution:
+    """Result of :meth:`InverseDynamicsQp.solve`.
+
+    Attributes:
+        acceleration: ``(nv,)`` generalized accelerations.
+        contact_forces: ``(n_c, 3)`` world-frame contact forces (N).
+        torque: ``(n_a,)`` joint torques implied by ``acceleration`` and ``contact_forces`` (N·m),
+            not clipped.
+        slack: ``(n_a,)`` torque-limit slack (N·m).
+        status: the solver's outcome.
+        iterations: solver iterations (0 if the backend does not say).
+        build_time_s, solve_time_s: wall time of the matrix build and of the solver (s).
+    """
+
+    acceleration: np.ndarray
+    contact_forces: np.ndarray
+    torque: np.ndarray
+    slack: np.ndarray
+    status: QpStatus
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+
+
+@dataclass
+class QpMatrices:
+    """``min ½ xᵀHx + gᵀx  s.t.  A x = b,  l ≤ C x ≤ u`` (dense)."""
+
+    H: np.ndarray
+    g: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    l: np.ndarray
+    u: np.ndarray
+
+
+class QpBackend(ABC):
+    """A dense QP solver."""
+
+    name: str = "backend"
+
+    @abstractmethod
+    def solve(self, matrices: QpMatrices) -> tuple[np.ndarray | None, QpStatus, int]:
+        """``(x or None, status, iterations)``."""
+
+
+class ProxsuiteBackend(QpBackend):
+    """proxsuite's dense ProxQP; one QP object per problem size, warm-started from the previous
+    step's primal/dual solution. The Ruiz preconditioner is computed at the first solve and kept
+    (recomputing it every step cost 0.6 ms of the 0.9 ms solve; the matrices change slowly)."""
+
+    name = "proxsuite"
+
+    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 200):
+        self.eps_abs = float(eps_abs)
+        self.max_iter = int(max_iter)
+        self._qp = None
+        self._shape: tuple[int, int, int] | None = None
+
+    def solve(self, matrices: QpMatrices) -> tuple[np.ndarray | None, QpStatus, int]:
+        from proxsuite import proxqp
+
+        shape = (matrices.H.shape[0], matrices.A.shape[0], matrices.C.shape[0])
+        m = matrices
+        if self._qp is None or self._shape != shape:
+            qp = proxqp.dense.QP(*shape)
+            qp.settings.eps_abs = self.eps_abs
+            qp.settings.eps_rel = 0.0
+            qp.settings.max_iter = self.max_iter
+            qp.settings.verbose = False
+            qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp.init(m.H, m.g, m.A, m.b, m.C, m.l, m.u)
+            self._qp, self._shape = qp, shape
+        else:
+            self._qp.update(m.H, m.g, m.A, m.b, m.C, m.l, m.u, update_preconditioner=False)
+        self._qp.solve()
+        info = self._qp.results.info
+        status = info.status
+        if status == proxqp.PROXQP_SOLVED:
+            outcome = QpStatus.SOLVED
+        elif status in (proxqp.PROXQP_MAX_ITER_REACHED, proxqp.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE):
+            outcome = QpStatus.INACCURATE
+        else:
+            return None, QpStatus.FAILED, int(info.iter)
+        x = np.array(self._qp.results.x)
+        if not np.all(np.isfinite(x)):
+            return None, QpStatus.FAILED, int(info.iter)
+        return x, outcome, int(info.iter)
+
+
+class QpsolversBackend(QpBackend):
+    """Any solver of the ``qpsolvers`` package (``daqp``, ``quadprog``, ``osqp``, …), cold-started."""
+
+    def __init__(self, solver: str = "daqp"):
+        self.solver = solver
+        self.name = f"qpsolvers:{solver}"
+
+    def solve(self, matrices: QpMatrices) -> tuple[np.ndarray | None, QpStatus, int]:
+        import qpsolvers
+
+        m = matrices
+        upper = m.u < INFINITY / 2
+        lower = m.l > -INFINITY / 2
+        G = np.vstack([m.C[upper], -m.C[lower]])
+        h = np.concatenate([m.u[upper], -m.l[lower]])
+        x = qpsolvers.solve_qp(m.H, m.g, G, h, m.A, m.b, solver=self.solver)
+        if x is None or not np.all(np.isfinite(x)):
+            return None, QpStatus.FAILED, 0
+        return np.asarray(x, dtype=float), QpStatus.SOLVED, 0
+
+
+class InverseDynamicsQp:
+    """Builds and solves the QP of the module docstring for fixed sizes.
+
+    Args:
+        nv: robot dofs (floating base first).
+        contact_points: number of point contacts ``n_c``.
+        friction: pyramid coefficient ``μ`` (already reduced by any margin).
+        min_normal_force: ``f_min`` (N).
+        constraint_rows: number of acceleration-constraint rows ``n_e``.
+        weights: the QP's own weights.
+        backend: the solver (default :class:`ProxsuiteBackend`).
+    """
+
+    def __init__(
+        self,
+        nv: int,
+        contact_points: int,
+        friction: float,
+        min_normal_force: float,
+        constraint_rows: int,
+        weights: QpWeights = QpWeights(),
+        backend: QpBackend | None = None,
+    ):
+        if nv <= FLOATING_DOFS or contact_points < 0 or constraint_rows < 0:
+            raise InvalidInputError(
+                f"nv, contact_points, constraint_rows: got {nv}, {contact_points}, {constraint_rows}"
+            )
+        if not (friction > 0 and min_normal_force >= 0):
+            raise InvalidInputError(
+                f"friction, min_normal_force: need > 0 and >= 0, got {friction}, {min_normal_force}"
+            )
+        self.nv, self.nc, self.ne = int(nv), int(contact_points), int(constraint_rows)
+        self.na = self.nv - FLOATING_DOFS
+        self.nf = 3 * self.nc
+        self.n = self.nv + self.nf + self.na
+        self.friction = float(friction)
+        self.min_normal_force = float(min_normal_force)
+        self.weights = weights
+        self.backend = backend or ProxsuiteBackend()
+        n, nv, nf, na, nc = self.n, self.nv, self.nf, self.na, self.nc
+        self._force = slice(nv, nv + nf)
+        self._slack = slice(nv + nf, n)
+        # constant parts
+        self._H = np.zeros((n, n))
+        self._g = np.zeros(n)
+        self._A = np.zeros((FLOATING_DOFS + self.ne, n))
+        self._b = np.zeros(FLOATING_DOFS + self.ne)
+        friction_rows = 5 * nc
+        self._C = np.zeros((friction_rows + na, n))
+        self._l = np.full(friction_rows + na, -INFINITY)
+        self._u = np.zeros(friction_rows + na)
+        mu = self.friction
+        for point in range(nc):
+            fx, fy, fz = nv + 3 * point + np.arange(3)
+            rows = 5 * point + np.arange(5)
+            self._C[rows[0], [fx, fz]] = (1.0, -mu)
+            self._C[rows[1], [fx, fz]] = (-1.0, -mu)
+            self._C[rows[2], [fy, fz]] = (1.0, -mu)
+            self._C[rows[3], [fy, fz]] = (-1.0, -mu)
+            self._C[rows[4], fz] = 1.0
+            self._l[rows[4]] = self.min_normal_force
+            self._u[rows[4]] = INFINITY
+        self._torque_rows = slice(friction_rows, friction_rows + na)
+        self._C[self._torque_rows, self._slack] = -np.eye(na)
+
+    def matrices(self, problem: QpProblem) -> QpMatrices:
+        """The dense QP matrices of ``problem`` (views of internal buffers, overwritten by the
+        next call)."""
+        self._check(problem)
+        nv, u_rows = self.nv, FLOATING_DOFS
+        H, g = self._H, self._g
+        weighted = problem.task_matrix * problem.task_weight[:, None]
+        H[:nv, :nv] = problem.task_matrix.T @ weighted
+        H[np.arange(nv), np.arange(nv)] += problem.diagonal_weight
+        g[:nv] = -(weighted.T @ problem.task_target) - problem.diagonal_weight * problem.diagonal_target
+        force_diagonal = np.arange(self._force.start, self._force.stop)
+        H[force_diagonal, force_diagonal] = self.weights.force_regularization
+        slack_diagonal = np.arange(self._slack.start, self._slack.stop)
+        H[slack_diagonal, slack_diagonal] = self.weights.slack
+        jacobian_t = problem.contact_jacobian.T  # (nv, 3 n_c)
+        A, b = self._A, self._b
+        A[:u_rows, :nv] = problem.mass[:u_rows]
+        A[:u_rows, self._force] = -jacobian_t[:u_rows]
+        b[:u_rows] = -problem.bias[:u_rows]
+        A[u_rows:, :nv] = problem.constraint_matrix
+        b[u_rows:] = problem.constraint_target
+        C = self._C
+        rows = self._torque_rows
+        C[rows, :nv] = problem.mass[u_rows:]
+        C[rows, self._force] = -jacobian_t[u_rows:]
+        self._l[rows] = problem.torque_low - problem.bias[u_rows:]
+        self._u[rows] = problem.torque_high - problem.bias[u_rows:]
+        return QpMatrices(H, g, A, b, C, self._l, self._u)
+
+    def solve(self, problem: QpProblem) -> QpSolution:
+        """Builds and solves; on failure returns the zero-acceleration, zero-force answer with
+        :attr:`QpStatus.FAILED` (its torque is the bias compensation only)."""
+        start = time.perf_counter()
+        matrices = self.matrices(problem)
+        built = time.perf_counter()
+        x, status, iterations = self.backend.solve(matrices)
+        solved = time.perf_counter()
+        if x is None:
+            x = np.zeros(self.n)
+        acceleration = x[: self.nv].copy()
+        forces = x[self._force].copy()
+        torque = (
+            problem.mass[FLOATING_DOFS:] @ acceleration
+            + problem.bias[FLOATING_DOFS:]
+            - problem.contact_jacobian[:, FLOATING_DOFS:].T @ forces
+        )
+        return QpSolution(
+            acceleration=acceleration,
+            contact_forces=forces.reshape(self.nc, 3),
+            torque=torque,
+            slack=x[self._slack].copy(),
+            status=status,
+            iterations=iterations,
+            build_time_s=built - start,
+            solve_time_s=solved - built,
+        )
+
+    def _check(self, p: QpProblem) -> None:
+        nv, k = self.nv, len(p.task_target)
+        shapes = {
+            "mass": (p.mass.shape, (nv, nv)),
+            "bias": (p.bias.shape, (nv,)),
+            "contact_jacobian": (p.contact_jacobian.shape, (self.nf, nv)),
+            "constraint_matrix": (p.constraint_matrix.shape, (self.ne, nv)),
+            "constraint_target": (p.constraint_target.shape, (self.ne,)),
+            "task_matrix": (p.task_matrix.shape, (k, nv)),
+            "task_weight": (p.task_weight.shape, (k,)),
+            "diagonal_weight": (p.diagonal_weight.shape, (nv,)),
+            "diagonal_target": (p.diagonal_target.shape, (nv,)),
+            "torque_low": (p.torque_low.shape, (self.na,)),
+            "torque_high": (p.torque_high.shape, (self.na,)),
+        }
+        for name, (got, want) in shapes.items():
+            if got != want:
+                raise ShapeError(f"{name}: expected shape {want}, got {got}")
+
+
+__all__ = [
+    "FLOATING_DOFS",
+    "InverseDynamicsQp",
+    "ProxsuiteBackend",
+    "QpBackend",
+    "QpMatrices",
+    "QpProblem",
+    "QpSolution",
+    "QpStatus",
+    "QpWeights",
+    "QpsolversBackend",
+]

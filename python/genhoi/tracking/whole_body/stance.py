@@ -1,0 +1,517 @@
+"""The stance whole-body controller: squat, reach, squeeze, lift and hold on fixed feet with
+joint torques only (issue 11 item 3).
+
+Every physics step :meth:`StanceController.torques` runs ``mj_forward`` on the current state
+(it only recomputes derived quantities; the state is untouched), reads MuJoCo's own dynamics —
+``mj_fullM`` (MuJoCo 4 signature ``mj_fullM(m, d, dst)``), ``qfrc_bias − qfrc_passive``, body,
+site and subtree-CoM Jacobians and their time derivatives (``mj_jacBody``, ``mj_jacSite``,
+``mj_jacSubtreeCom``, ``mj_jacDot``) — and solves the task-space inverse-dynamics QP of
+:mod:`.qp` on the robot block (floating base + 29 joints = 35 dofs; a free object's dofs are
+left out):
+
+- contacts: 4 corner points per foot (the extreme points of the foot's collision capsules in
+  the four diagonal directions, at the capsules' bottom), one 3D force each, friction pyramid
+  with the feet–floor friction of the model's contact pairs reduced by
+  :attr:`StanceGains.friction_margin`, ``f_z ≥`` :attr:`StanceGains.min_normal_force`;
+- equalities: floating-base rows of the dynamics; zero foot acceleration with Baumgarte
+  correction toward the foot poses frozen at :meth:`StanceController.reset`;
+- torque limits from the actuators' ``ctrlrange`` with heavily penalised slack;
+- cost rows (PD in task space, targets from the :class:`StanceTarget`):
+  horizontal CoM of robot (+ the held object's supported weight) over the centre of the
+  frozen feet; pelvis orientation (the target's roll/pitch at the current yaw); both palms'
+  contact frames (sites ``left/right_palm_contact``) toward ``target.hand_poses``; joint
+  posture toward ``target.qpos``; small regularisation;
+- hand forces: with a :class:`~.grasp.GraspState`, each touching hand's expected reaction
+  (squeeze along the inward normal + the measured tangential load, :mod:`.grasp`) is a known
+  external force in the dynamics, and that palm's position servo along the normal is dropped.
+
+The output ``τ`` (29, actuator order = :attr:`RobotSpec.joint_names` order) is clipped to
+``ctrlrange``; the caller writes it to ``data.ctrl``.
+
+Physics timestep: the stance controller is meant for the same 0.005 s step as the walking policy
+(the whole-body rollout hands over from one to the other without changing the model); with a
+~0.5 ms QP step per 5 ms of simulated time the rollout stays several times faster than real
+time on one core. It also runs at 0.002 s.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from ...errors import InvalidInputError, ShapeError
+from ...robot import RobotSpec
+from ..bindings import SceneBindings
+from .grasp import GRAVITY, GraspForceGains, GraspForceRegulator, GraspState, HandContactReading, read_hand_contacts
+from .qp import FLOATING_DOFS, InverseDynamicsQp, QpBackend, QpProblem, QpStatus, QpWeights
+
+#: foot rows of the acceleration constraint: 6 per foot
+FOOT_ROWS = 6
+CORNERS_PER_FOOT = 4
+
+
+@dataclass(frozen=True)
+class StanceGains:
+    """Gains and weights of the stance QP. Task PD gains act on accelerations:
+    ``a_des = kp · error + kd · (v_ref − v)`` (kp 1/s², kd 1/s; errors m or rad). Weights
+    multiply squared acceleration residuals ((m/s²)⁻² or (rad/s²)⁻²).
+
+    Attributes:
+        com_kp, com_kd, com_weight: horizontal CoM over the support centre.
+        pelvis_kp, pelvis_kd, pelvis_weight: pelvis orientation (3 rows).
+        hand_kp, hand_kd, hand_weight: palm contact-frame position (3 rows per hand).
+        hand_orientation_kp, hand_orientation_kd, hand_orientation_weight: palm orientation.
+        posture_kp, posture_kd: joint posture toward the target.
+        leg_posture_weight, waist_posture_weight, arm_posture_weight: posture weights by group
+            (arm weight used without hand targets).
+        arm_posture_weight_with_hands: arm posture weight while hand targets are given.
+        base_regularization: weight on the floating-base accelerations.
+        foot_kp, foot_kd: Baumgarte correction of the frozen feet (1/s², 1/s).
+        friction_margin: fraction of the model's feet–floor friction used (before the
+            inscribed-pyramid factor 1/√2).
+        min_normal_force: lower bound of every corner's normal force (N).
+        force_regularization: QP weight on contact forces (1/N²).
+        torque_slack_weight: QP weight on torque-limit slack (1/(N·m)²).
+        grasp: the grasp normal-force regulation.
+    """
+
+    com_kp: float = 40.0
+    com_kd: float = 12.0
+    com_weight: float = 100.0
+    pelvis_kp: float = 100.0
+    pelvis_kd: float = 20.0
+    pelvis_weight: float = 20.0
+    hand_kp: float = 100.0
+    hand_kd: float = 20.0
+    hand_weight: float = 20.0
+    hand_orientation_kp: float = 60.0
+    hand_orientation_kd: float = 15.0
+    hand_orientation_weight: float = 3.0
+    posture_kp: float = 100.0
+    posture_kd: float = 20.0
+    leg_posture_weight: float = 0.1
+    waist_posture_weight: float = 3.0
+    arm_posture_weight: float = 3.0
+    arm_posture_weight_with_hands: float = 0.1
+    base_regularization: float = 1e-4
+    foot_kp: float = 100.0
+    foot_kd: float = 20.0
+    friction_margin: float = 0.8
+    min_normal_force: float = 1.0
+    force_regularization: float = 1e-5
+    torque_slack_weight: float = 1e3
+    grasp: GraspForceGains = field(default_factory=GraspForceGains)
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if name == "grasp":
+                continue
+            if not (np.isfinite(value) and value >= 0):
+                raise InvalidInputError(f"StanceGains.{name}: must be finite and >= 0, got {value}")
+        if not 0 < self.friction_margin <= 1:
+            raise InvalidInputError(f"StanceGains.friction_margin: must be in (0, 1], got {self.friction_margin}")
+
+
+@dataclass
+class StanceTarget:
+    """What the stance controller tracks this step.
+
+    Attributes:
+        qpos: ``(36,)`` reference configuration (MuJoCo layout: root position, quaternion wxyz,
+            29 joints in G1 order).
+        qvel: ``(35,)`` reference velocity (root linear world, root angular body, joints), may be zeros.
+        hand_poses: ``(2, 4, 4)`` world poses of the [left, right] palm contact frames, or ``None``
+            for posture only.
+        grasp: the held object once the hands reach it, else ``None``.
+    """
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    hand_poses: np.ndarray | None = None
+    grasp: GraspState | None = None
+
+
+@dataclass(frozen=True)
+class StanceSolveInfo:
+    """Diagnostics of the last :meth:`StanceController.torques` call.
+
+    Attributes:
+        status: the QP's outcome.
+        acceleration: ``(35,)`` the QP's generalized accelerations of the robot block.
+        iterations: QP solver iterations.
+        build_time_s, solve_time_s: QP build and solve wall time (s).
+        step_time_s: the whole :meth:`~StanceController.torques` call (s).
+        com_error_m: ``(2,)`` CoM target − CoM, horizontal (m).
+        saturated: ``(29,)`` bool, the unclipped torque is at/over its ctrlrange.
+        torque: ``(29,)`` unclipped QP torque (N·m).
+        contact_forces: ``(8, 3)`` QP foot corner forces, world (N), [left ×4, right ×4].
+        hand_forces: ``(2, 3)`` expected force of the object on each hand put into the dynamics (N).
+        hand_reading: the hand–object contact forces read back from MuJoCo.
+        normal_command: ``(2,)`` commanded squeeze per hand (N).
+    """
+
+    status: QpStatus
+    acceleration: np.ndarray
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+    step_time_s: float
+    com_error_m: np.ndarray
+    saturated: np.ndarray
+    torque: np.ndarray
+    contact_forces: np.ndarray
+    hand_forces: np.ndarray
+    hand_reading: HandContactReading
+    normal_command: np.ndarray
+
+
+@dataclass(frozen=True)
+class FootGeometry:
+    """The support feet.
+
+    Attributes:
+        bodies: ``(2,)`` body ids of the [left, right] feet (their geoms touch the floor).
+        corners: ``(2, 4, 3)`` contact points in each foot body's frame (m).
+        friction: the smallest feet–floor sliding friction of the model's contact pairs.
+    """
+
+    bodies: np.ndarray
+    corners: np.ndarray
+    friction: float
+
+
+def foot_geometry(model: mujoco.MjModel, spec: RobotSpec) -> FootGeometry:
+    """Finds the feet (bodies whose geoms have explicit contact pairs with ``spec.floor_geom``,
+    or, without pairs, the bodies named ``left/right_ankle_roll_link``) and their corner points:
+    per foot the extreme capsule end points in the four diagonal directions ``(±x, ±y)`` of the
+    foot frame, at the capsules' bottom."""
+    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, spec.floor_geom)
+    bodies: list[int] = []
+    frictions: list[float] = []
+    if floor >= 0 and model.npair:
+        for pair in range(model.npair):
+            g1, g2 = int(model.pair_geom1[pair]), int(model.pair_geom2[pair])
+            if floor not in (g1, g2):
+                continue
+            other = g2 if g1 == floor else g1
+            body = int(model.geom_bodyid[other])
+            if body not in bodies:
+                bodies.append(body)
+            frictions.append(float(model.pair_friction[pair, 0]))
+    if not bodies:
+        for name in ("left_ankle_roll_link", "right_ankle_roll_link"):
+            body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+            if body >= 0:
+                bodies.append(body)
+        frictions = [float(model.geom_friction[floor, 0])] if floor >= 0 else [1.0]
+    if len(bodies) != 2:
+        raise InvalidInputError(f"model: expected 2 feet in contact with '{spec.floor_geom}', found {len(bodies)}")
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in bodies]
+    if "right" in names[0] and "left" in names[1]:
+        bodies.reverse()
+    corners = np.zeros((2, CORNERS_PER_FOOT, 3))
+    directions = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]])
+    for side, body in enumerate(bodies):
+        points, bottoms = [], []
+        for geom in np.flatnonzero(model.geom_bodyid == body):
+            if not (model.geom_contype[geom] or model.geom_conaffinity[geom]):
+                continue
+            rotation = np.zeros(9)
+            mujoco.mju_quat2Mat(rotation, model.geom_quat[geom])
+            axis = rotation.reshape(3, 3)[:, 2]
+            center = model.geom_pos[geom]
+            kind = model.geom_type[geom]
+            if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                half = model.geom_size[geom, 1]
+                ends = [center + half * axis, center - half * axis]
+                radius = model.geom_size[geom, 0]
+            else:  # any other geom: its centre and bounding radius
+                ends, radius = [center], model.geom_rbound[geom]
+            points.extend(ends)
+            bottoms.extend(e[2] - radius for e in ends)
+        if not points:
+            raise InvalidInputError(f"model: foot body {body} has no colliding geoms")
+        points = np.array(points)
+        bottom = min(bottoms)
+        for k, direction in enumerate(directions):
+            best = points[np.argmax(points[:, :2] @ (direction * (1.0, 1.0 + 1e-6)))]  # ties: the wider point
+            corners[side, k] = (best[0], best[1], bottom)
+    return FootGeometry(np.array(bodies), corners, min(frictions))
+
+
+def _skew(vectors: np.ndarray) -> np.ndarray:
+    """``(k, 3)`` → ``(k, 3, 3)`` cross-product matrices."""
+    x, y, z = vectors[:, 0], vectors[:, 1], vectors[:, 2]
+    zero = np.zeros_like(x)
+    return np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
+
+
+def _rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """World-frame rotation vector ``log(target · currentᵀ)`` (rad)."""
+    delta = target @ current.T
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, delta.reshape(-1))
+    error = np.zeros(3)
+    mujoco.mju_quat2Vel(error, quat, 1.0)
+    return error
+
+
+def _yaw_rotation(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _yaw_of_matrix(rotation: np.ndarray) -> float:
+    return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+
+
+class StanceController:
+    """Torque-only whole-body control on two fixed feet (see the module docstring).
+
+    Args:
+        model: the simulated model (its timestep is the control period).
+        bindings: names → indices of the scene (:class:`SceneBindings`).
+        spec: the robot.
+        gains: gains and weights.
+        backend: QP solver (default proxsuite dense, warm-started).
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        bindings: SceneBindings,
+        spec: RobotSpec,
+        gains: StanceGains = StanceGains(),
+        backend: QpBackend | None = None,
+    ):
+        self.model, self.bindings, self.spec, self.gains = model, bindings, spec, gains
+        b = bindings
+        self.dofs = np.concatenate([b.root_dof, b.joint_dof]).astype(int)
+        self.nv = len(self.dofs)
+        first = int(self.dofs[0])
+        self._dof_slice = (
+            slice(first, first + self.nv) if np.array_equal(self.dofs, first + np.arange(self.nv)) else None
+        )
+        self.feet = foot_geometry(model, spec)
+        pyramid = gains.friction_margin * self.feet.friction / np.sqrt(2.0)
+        self.qp = InverseDynamicsQp(
+            self.nv,
+            2 * CORNERS_PER_FOOT,
+            pyramid,
+            gains.min_normal_force,
+            2 * FOOT_ROWS,
+            QpWeights(force_regularization=gains.force_regularization, slack=gains.torque_slack_weight),
+            backend,
+        )
+        self.regulator = GraspForceRegulator(gains.grasp)
+        nt = model.nv
+        self._full_mass = np.zeros((nt, nt))
+        self._jac = np.zeros((6, nt))
+        self._jac_dot = np.zeros((6, nt))
+        self._com_jac = np.zeros((3, nt))
+        # posture weights per joint group (G1 order: 12 legs, 3 waist, 14 arms)
+        joints = len(b.joint_dof)
+        group = np.full(joints, gains.arm_posture_weight)
+        group[: min(12, joints)] = gains.leg_posture_weight
+        group[12 : min(15, joints)] = gains.waist_posture_weight
+        self._posture_weight = group
+        self._arms = np.arange(15, joints) if joints > 15 else np.zeros(0, dtype=int)
+        self.support_center: np.ndarray | None = None
+        self._foot_position: np.ndarray | None = None
+        self._foot_rotation: np.ndarray | None = None
+        self.last_solve: StanceSolveInfo | None = None
+
+    # -- public ------------------------------------------------------------------------------
+    def reset(self, data: mujoco.MjData) -> None:
+        """Freezes both feet where they stand as the support (call at handover)."""
+        mujoco.mj_forward(self.model, data)
+        bodies = self.feet.bodies
+        self._foot_position = data.xpos[bodies].copy()
+        self._foot_rotation = data.xmat[bodies].reshape(2, 3, 3).copy()
+        corners = np.einsum("fij,fkj->fki", self._foot_rotation, self.feet.corners) + self._foot_position[:, None]
+        self.support_center = corners.reshape(-1, 3).mean(axis=0)
+        self.regulator.reset()
+        self._last_torque = np.zeros(len(self.bindings.joint_dof))
+
+    def torques(self, data: mujoco.MjData, target: StanceTarget) -> np.ndarray:
+        """``(29,)`` joint torques in actuator/G1 joint order, inside ctrlrange, for this physics
+        step. Calls :meth:`reset` first if it was never called."""
+        wall = time.perf_counter()
+        if self._foot_position is None:
+            self.reset(data)
+        self._check_target(target)
+        model, b, gains = self.model, self.bindings, self.gains
+        mujoco.mj_forward(model, data)
+        dofs, nv = self.dofs, self.nv
+        qvel = data.qvel[dofs]
+
+        # dynamics
+        mujoco.mj_fullM(model, data, self._full_mass)
+        if self._dof_slice is not None:
+            mass = self._full_mass[self._dof_slice, self._dof_slice]
+        else:
+            mass = self._full_mass[np.ix_(dofs, dofs)]
+        bias = data.qfrc_bias[dofs] - data.qfrc_passive[dofs]
+
+        # feet: contact Jacobians and the acceleration constraint
+        contact_jacobian = np.zeros((3 * 2 * CORNERS_PER_FOOT, nv))
+        constraint = np.zeros((2 * FOOT_ROWS, nv))
+        constraint_target = np.zeros(2 * FOOT_ROWS)
+        jac, jac_dot = self._jac, self._jac_dot
+        for side, body in enumerate(self.feet.bodies):
+            mujoco.mj_jacBody(model, data, jac[:3], jac[3:], int(body))
+            mujoco.mj_jacDot(model, data, jac_dot[:3], jac_dot[3:], data.xpos[body], int(body))
+            linear, angular = jac[:3, dofs], jac[3:, dofs]
+            rotation = data.xmat[body].reshape(3, 3)
+            offsets = self.feet.corners[side] @ rotation.T  # (4, 3) world
+            point_jac = linear[None] - _skew(offsets) @ angular[None]
+            rows = slice(3 * CORNERS_PER_FOOT * side, 3 * CORNERS_PER_FOOT * (side + 1))
+            contact_jacobian[rows] = point_jac.reshape(-1, nv)
+            velocity = jac[:, dofs] @ qvel
+            error = np.concatenate(
+                [
+                    self._foot_position[side] - data.xpos[body],
+                    _rotation_error(self._foot_rotation[side], rotation),
+                ]
+            )
+            frow = slice(FOOT_ROWS * side, FOOT_ROWS * (side + 1))
+            constraint[frow] = jac[:, dofs]
+            constraint_target[frow] = gains.foot_kp * error - gains.foot_kd * velocity - jac_dot[:, dofs] @ qvel
+
+        # hands and the grasp
+        reading = read_hand_contacts(model, data, b.hand_bodies, target.grasp.object_body if target.grasp else -1)
+        hand_forces = self.regulator.update(target.grasp, reading, float(model.opt.timestep))
+        hand_jacobians = np.zeros((2, 6, nv))
+        hand_dot_qvel = np.zeros((2, 6))
+        for side, site in enumerate(b.hand_sites):
+            mujoco.mj_jacSite(model, data, jac[:3], jac[3:], int(site))
+            hand_jacobians[side] = jac[:, dofs]
+            if target.hand_poses is not None:
+                body = int(model.site_bodyid[site])
+                mujoco.mj_jacDot(model, data, jac_dot[:3], jac_dot[3:], data.site_xpos[site], body)
+                hand_dot_qvel[side] = jac_dot[:, dofs] @ qvel
+            if np.any(hand_forces[side]):
+                bias -= hand_jacobians[side, :3].T @ hand_forces[side]
+
+        # CoM of robot (+ supported object weight) over the support centre
+        mujoco.mj_jacSubtreeCom(model, data, self._com_jac, b.root_body)
+        com_jac = self._com_jac[:2, dofs]
+        com = data.subtree_com[b.root_body, :2]
+        com_velocity = com_jac @ qvel
+        com_target = self.support_center[:2].copy()
+        if target.grasp is not None and target.grasp.mass_kg > 0:
+            carried = float(np.clip(-hand_forces[:, 2].sum() / GRAVITY, 0.0, target.grasp.mass_kg))
+            if carried > 0:
+                object_xy = data.site_xpos[b.hand_sites, :2].mean(axis=0)
+                robot_mass = b.robot_mass
+                com_target = ((robot_mass + carried) * com_target - carried * object_xy) / robot_mass
+        com_error = com_target - com
+        rows_matrix = [com_jac]
+        rows_target = [gains.com_kp * com_error - gains.com_kd * com_velocity]
+        rows_weight = [np.full(2, gains.com_weight)]
+
+        # pelvis orientation: the target's roll/pitch at the current yaw
+        mujoco.mj_jacBody(model, data, jac[:3], jac[3:], b.root_body)
+        pelvis_jac = jac[3:, dofs]
+        pelvis_rotation = data.xmat[b.root_body].reshape(3, 3)
+        reference_rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(reference_rotation, target.qpos[3:7])
+        reference_rotation = reference_rotation.reshape(3, 3)
+        desired = (
+            _yaw_rotation(_yaw_of_matrix(pelvis_rotation) - _yaw_of_matrix(reference_rotation)) @ reference_rotation
+        )
+        pelvis_error = _rotation_error(desired, pelvis_rotation)
+        rows_matrix.append(pelvis_jac)
+        rows_target.append(gains.pelvis_kp * pelvis_error - gains.pelvis_kd * (pelvis_jac @ qvel))
+        rows_weight.append(np.full(3, gains.pelvis_weight))
+
+        # palms
+        if target.hand_poses is not None:
+            for side, site in enumerate(b.hand_sites):
+                pose = target.hand_poses[side]
+                velocity = hand_jacobians[side] @ qvel
+                position_error = pose[:3, 3] - data.site_xpos[site]
+                if target.grasp is not None and target.grasp.touching[side]:
+                    normal = target.grasp.inward_normals[side]
+                    position_error = position_error - (position_error @ normal) * normal
+                rotation = data.site_xmat[site].reshape(3, 3)
+                rotation_error = _rotation_error(pose[:3, :3], rotation)
+                rows_matrix.append(hand_jacobians[side])
+                rows_target.append(
+                    np.concatenate(
+                        [
+                            gains.hand_kp * position_error - gains.hand_kd * velocity[:3],
+                            gains.hand_orientation_kp * rotation_error - gains.hand_orientation_kd * velocity[3:],
+                        ]
+                    )
+                    - hand_dot_qvel[side]
+                )
+                rows_weight.append(
+                    np.concatenate([np.full(3, gains.hand_weight), np.full(3, gains.hand_orientation_weight)])
+                )
+
+        # posture and regularisation (diagonal rows)
+        joints = FLOATING_DOFS + np.arange(len(b.joint_dof))
+        diagonal_weight = np.full(nv, gains.base_regularization)
+        posture_weight = self._posture_weight.copy()
+        if target.hand_poses is not None:
+            posture_weight[self._arms] = gains.arm_posture_weight_with_hands
+        diagonal_weight[joints] = posture_weight
+        diagonal_target = np.zeros(nv)
+        q = data.qpos[b.joint_qpos]
+        diagonal_target[joints] = gains.posture_kp * (target.qpos[7:] - q) + gains.posture_kd * (
+            target.qvel[6:] - qvel[FLOATING_DOFS:]
+        )
+
+        problem = QpProblem(
+            mass,
+            bias,
+            contact_jacobian,
+            constraint,
+            constraint_target,
+            np.vstack(rows_matrix),
+            np.concatenate(rows_target),
+            np.concatenate(rows_weight),
+            diagonal_weight,
+            diagonal_target,
+            b.ctrl_low,
+            b.ctrl_high,
+        )
+        solution = self.qp.solve(problem)
+        if solution.status is QpStatus.FAILED:
+            torque = self._last_torque.copy()
+        else:
+            torque = solution.torque
+        clipped = np.clip(torque, b.ctrl_low, b.ctrl_high)
+        self._last_torque = clipped
+        self.last_solve = StanceSolveInfo(
+            status=solution.status,
+            acceleration=solution.acceleration,
+            iterations=solution.iterations,
+            build_time_s=solution.build_time_s,
+            solve_time_s=solution.solve_time_s,
+            step_time_s=time.perf_counter() - wall,
+            com_error_m=com_error,
+            saturated=(torque >= b.ctrl_high - 1e-9) | (torque <= b.ctrl_low + 1e-9),
+            torque=torque,
+            contact_forces=solution.contact_forces,
+            hand_forces=hand_forces,
+            hand_reading=reading,
+            normal_command=self.regulator.normal_command.copy(),
+        )
+        return clipped
+
+    def _check_target(self, target: StanceTarget) -> None:
+        n = len(self.bindings.joint_dof)
+        if np.shape(target.qpos) != (7 + n,):
+            raise ShapeError(f"target.qpos: expected shape ({7 + n},), got {np.shape(target.qpos)}")
+        if np.shape(target.qvel) != (6 + n,):
+            raise ShapeError(f"target.qvel: expected shape ({6 + n},), got {np.shape(target.qvel)}")
+        if target.hand_poses is not None and np.shape(target.hand_poses) != (2, 4, 4):
+            raise ShapeError(f"target.hand_poses: expected shape (2, 4, 4), got {np.shape(target.hand_poses)}")
+
+
+__all__ = ["FootGeometry", "StanceController", "StanceGains", "StanceSolveInfo", "StanceTarget", "foot_geometry"]

@@ -1,0 +1,246 @@
+"""The stance whole-body controller (issue 11 items 3, 4a): its QP dynamics against MuJoCo's
+``mj_inverse``, and short torque-only rollouts on the vendored G1 (standing with a 5 kg box
+squeezed between the palms; a squat with a reach), each watched by a per-step honesty hook."""
+
+from __future__ import annotations
+
+import genhoi
+import mujoco
+import numpy as np
+import pytest
+from genhoi.errors import ShapeError
+from genhoi.tracking import SceneBindings, prepare_model
+from genhoi.tracking.bindings import lowest_point_height
+from genhoi.tracking.policy import G1_POLICY_DEFAULT_ANGLES, _robot_collision_geoms
+from genhoi.tracking.whole_body import (
+    GraspState,
+    QpsolversBackend,
+    StanceController,
+    StanceTarget,
+    read_hand_contacts,
+)
+from genhoi.tracking.whole_body.qp import QpStatus
+from tracking_scene import solve_hands
+
+TIMESTEP = 0.005
+BOX_HALF = np.array([0.10, 0.12, 0.10])  # m; the palms squeeze the ±y faces
+BOX_MASS = 5.0  # kg
+BOX_FRICTION = 1.0
+PALM_DEPTH = 0.003  # the palms start this far inside the box faces (m): touching from the start
+HOLD_AHEAD, HOLD_HEIGHT = 0.33, 0.95  # box centre (m, world, before the robot is lowered onto the floor)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return genhoi.Robot.g1()
+
+
+def _scene(spec, box_mass: float | None, box_center=(0.0, 0.0, 0.0)) -> mujoco.MjModel:
+    model_spec = mujoco.MjSpec.from_file(str(spec.mjcf_path))
+    world = model_spec.worldbody
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1])
+    if box_mass is not None:
+        body = world.add_body(name="object", pos=list(box_center))
+        body.add_freejoint(name="object_free")
+        body.add_geom(
+            name="object_geom",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=BOX_HALF.tolist(),
+            mass=box_mass,
+            friction=[BOX_FRICTION, 0.02, 0.0001],
+        )
+    return prepare_model(model_spec.compile(), spec, TIMESTEP)
+
+
+def _standing_qpos(robot, hand_targets=None) -> np.ndarray:
+    """Legs at the walking policy's default (its standing pose at the handover), arms from IK
+    when palm-contact ``hand_targets (2, 3)`` are given (world, before lowering onto the floor:
+    pelvis at the origin's standing height)."""
+    qpos = robot.default_qpos()
+    qpos[7:] = G1_POLICY_DEFAULT_ANGLES
+    if hand_targets is not None:
+        qpos = solve_hands(robot, qpos, np.asarray(hand_targets), iterations=100)
+    return qpos
+
+
+def _place(model, bindings, qpos, object_qpos=None) -> mujoco.MjData:
+    """``data`` with the robot at ``qpos`` lowered onto the floor (and the object lowered with it)."""
+    data = mujoco.MjData(model)
+    data.qpos[bindings.robot_qpos] = qpos
+    if object_qpos is not None:
+        data.qpos[bindings.object_qpos] = object_qpos
+    mujoco.mj_kinematics(model, data)
+    drop = lowest_point_height(model, data, _robot_collision_geoms(model, bindings.root_body)) - 0.0005
+    data.qpos[bindings.root_qpos[2]] -= drop
+    if object_qpos is not None:
+        data.qpos[bindings.object_qpos[2]] -= drop
+    mujoco.mj_forward(model, data)
+    return data
+
+
+class HonestyHook:
+    """Per physics step: the controller leaves qpos/qvel untouched, nothing is applied through
+    ``qfrc_applied``/``xfrc_applied``, ``ctrl`` is inside ``ctrlrange``; between steps qpos changes
+    only by ``mj_step`` (checked by re-integrating a copy of the state with MuJoCo itself)."""
+
+    def __init__(self, model):
+        self.model = model
+        self.shadow = mujoco.MjData(model)
+        self.steps = 0
+
+    def before_control(self, data):
+        self._qpos, self._qvel = data.qpos.copy(), data.qvel.copy()
+
+    def after_control(self, data):
+        np.testing.assert_array_equal(data.qpos, self._qpos)
+        np.testing.assert_array_equal(data.qvel, self._qvel)
+        assert not np.any(data.qfrc_applied) and not np.any(data.xfrc_applied)
+        low, high = self.model.actuator_ctrlrange.T
+        assert np.all(data.ctrl >= low) and np.all(data.ctrl <= high)
+        # integrate a copy of this exact state with MuJoCo: the real step must land on the same qpos
+        mujoco.mj_copyData(self.shadow, self.model, data)
+        mujoco.mj_step(self.model, self.shadow)
+
+    def after_step(self, data):
+        np.testing.assert_array_equal(data.qpos, self.shadow.qpos)
+        self.steps += 1
+
+
+def _rollout(model, bindings, data, controller, target_at, seconds, hook, on_step=None):
+    """Runs ``seconds`` of physics; ``target_at(t, data)`` gives the :class:`StanceTarget`."""
+    saturated_steps = 0
+    failed = 0
+    for step in range(round(seconds / model.opt.timestep)):
+        hook.before_control(data)
+        torque = controller.torques(data, target_at(step * model.opt.timestep, data))
+        data.ctrl[bindings.actuator] = torque
+        hook.after_control(data)
+        mujoco.mj_step(model, data)
+        hook.after_step(data)
+        info = controller.last_solve
+        saturated_steps += bool(info.saturated.any())
+        failed += info.status is QpStatus.FAILED
+        if on_step is not None:
+            on_step(data, info)
+    return saturated_steps, failed
+
+
+def _upright(data, bindings) -> float:
+    """Pelvis z-axis · world z."""
+    return float(data.xmat[bindings.root_body].reshape(3, 3)[2, 2])
+
+
+def test_qp_dynamics_match_mj_inverse(robot):
+    """For the q̈ and foot forces the QP returns (a perturbed, moving robot), MuJoCo's inverse
+    dynamics without constraints gives ``qfrc_inverse = M q̈ + bias``; minus the foot forces mapped
+    by MuJoCo (``mj_applyFT`` at each corner) it must be zero on the floating base and the QP's
+    torque on the joints. The free object's dofs sit after the robot's and are left out."""
+    spec = robot.spec
+    model = _scene(spec, box_mass=2.0, box_center=(1.0, 1.0, 0.5))
+    bindings = SceneBindings.of(model, spec)
+    rng = np.random.default_rng(7)
+    qpos = _standing_qpos(robot)
+    qpos[7:] += rng.uniform(-0.05, 0.05, 29)
+    data = _place(model, bindings, qpos, np.array([1.0, 1.0, 0.5, 1.0, 0.0, 0.0, 0.0]))
+    controller = StanceController(model, bindings, spec, backend=QpsolversBackend("daqp"))
+    controller.reset(data)
+    data.qvel[bindings.joint_dof] = rng.normal(0.0, 0.3, 29)
+    data.qvel[bindings.root_dof] = rng.normal(0.0, 0.05, 6)
+    hands = np.tile(np.eye(4), (2, 1, 1))
+    hands[:, :3, 3] = data.site_xpos[bindings.hand_sites] + [0.05, 0.0, 0.03]
+    target = StanceTarget(qpos + rng.normal(0, 0.02, 36) * np.r_[np.zeros(7), np.ones(29)], np.zeros(35), hands)
+    target.qpos[3:7] = qpos[3:7]
+    torque = controller.torques(data, target)
+    info = controller.last_solve
+    assert info.status is QpStatus.SOLVED
+    assert np.abs(info.contact_forces[:, 2]).sum() > 0.5 * bindings.robot_mass * 9.81
+
+    free = model.opt.disableflags | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    inverse_model = _scene(spec, box_mass=2.0, box_center=(1.0, 1.0, 0.5))
+    inverse_model.opt.disableflags = free
+    inverse = mujoco.MjData(inverse_model)
+    inverse.qpos[:] = data.qpos
+    inverse.qvel[:] = data.qvel
+    dofs = np.concatenate([bindings.root_dof, bindings.joint_dof])
+    inverse.qacc[:] = 0.0
+    inverse.qacc[dofs] = info.acceleration
+    mujoco.mj_inverse(inverse_model, inverse)
+
+    contact = np.zeros(model.nv)
+    for side, body in enumerate(controller.feet.bodies):
+        rotation = data.xmat[body].reshape(3, 3)
+        for corner, force in zip(controller.feet.corners[side], info.contact_forces[4 * side : 4 * side + 4]):
+            point = data.xpos[body] + rotation @ corner
+            mujoco.mj_applyFT(model, data, force, np.zeros(3), point, int(body), contact)
+    residual = inverse.qfrc_inverse[dofs] - contact[dofs]
+    scale = np.abs(inverse.qfrc_inverse[dofs]).max()
+    assert scale > 10.0
+    np.testing.assert_allclose(residual[:6], 0.0, atol=1e-8)
+    np.testing.assert_allclose(residual[6:], info.torque, atol=1e-8)
+    np.testing.assert_array_equal(torque, np.clip(info.torque, bindings.ctrl_low, bindings.ctrl_high))
+
+
+def test_stance_target_shapes_are_checked(robot):
+    spec = robot.spec
+    model = _scene(spec, box_mass=None)
+    bindings = SceneBindings.of(model, spec)
+    data = _place(model, bindings, _standing_qpos(robot))
+    controller = StanceController(model, bindings, spec)
+    with pytest.raises(ShapeError, match="target.qpos"):
+        controller.torques(data, StanceTarget(np.zeros(30), np.zeros(35)))
+    with pytest.raises(ShapeError, match="hand_poses"):
+        controller.torques(data, StanceTarget(np.zeros(36), np.zeros(35), np.zeros((2, 3))))
+
+
+def test_stands_10_s_holding_a_5_kg_box_between_the_palms(robot):
+    """Arms raised forward, a free 5 kg box (no weld, no support) started between the palms: the
+    controller squeezes it (normal force from mass and friction, corrected by the contact force
+    read back) and the robot stands for 10 s without falling or dropping it."""
+    spec = robot.spec
+    palms = np.array(
+        [[HOLD_AHEAD, BOX_HALF[1] - PALM_DEPTH, HOLD_HEIGHT], [HOLD_AHEAD, -BOX_HALF[1] + PALM_DEPTH, HOLD_HEIGHT]]
+    )
+    qpos = _standing_qpos(robot, palms)
+    box = np.array([HOLD_AHEAD, 0.0, HOLD_HEIGHT, 1.0, 0.0, 0.0, 0.0])
+    model = _scene(spec, box_mass=BOX_MASS)
+    bindings = SceneBindings.of(model, spec)
+    data = _place(model, bindings, qpos, box)
+    box_start = data.qpos[bindings.object_qpos[:3]].copy()
+    controller = StanceController(model, bindings, spec)
+    controller.reset(data)
+    hands = np.tile(np.eye(4), (2, 1, 1))
+    hands[:, :3, :3] = data.site_xmat[bindings.hand_sites].reshape(2, 3, 3)
+    hands[:, :3, 3] = data.site_xpos[bindings.hand_sites]
+    reference = data.qpos[bindings.robot_qpos].copy()
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    hook = HonestyHook(model)
+    lowest = {"box": 0.0, "upright": 1.0, "normal": []}
+
+    def target_at(time, data):
+        reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
+        grasp = GraspState(bindings.object_body, BOX_MASS, BOX_FRICTION, inward, reading.touching, weight_share=1.0)
+        return StanceTarget(reference, np.zeros(35), hands, grasp)
+
+    def on_step(data, info):
+        lowest["box"] = min(lowest["box"], data.qpos[bindings.object_qpos[2]] - box_start[2])
+        lowest["upright"] = min(lowest["upright"], _upright(data, bindings))
+        lowest["normal"].append(info.hand_reading.force_on_hand.copy())
+
+    saturated, failed = _rollout(model, bindings, data, controller, target_at, 10.0, hook, on_step)
+    print(
+        f"box hold: saturated steps {saturated}/{hook.steps}, QP failures {failed}, box lowest {lowest['box']:+.3f} m"
+    )
+    assert hook.steps == 2000 and failed == 0
+    assert lowest["upright"] > 0.95  # never tilted by more than ~18°
+    assert data.qpos[bindings.root_qpos[2]] > reference[2] - 0.05
+    # the box is still between the palms, held: both hands touch it and it hangs at most 8 cm lower
+    reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
+    assert reading.touching.all()
+    assert lowest["box"] > -0.08
+    assert abs(data.qpos[bindings.object_qpos[2]] - box_start[2]) < 0.05
+    # the squeeze read back over the last second matches the friction-limited need with margin:
+    # the measured normal force (MuJoCo's contact force) is above m g / (2 μ) and not crushing
+    last = np.array(lowest["normal"][-200:])
+    normal = np.einsum("tsi,si->ts", last, -inward)
+    need = BOX_MASS * 9.81 / (2 * BOX_FRICTION)
+    assert np.all(normal > need) and np.all(normal < 4 * need)
