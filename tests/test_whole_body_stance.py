@@ -244,3 +244,61 @@ def test_stands_10_s_holding_a_5_kg_box_between_the_palms(robot):
     normal = np.einsum("tsi,si->ts", last, -inward)
     need = BOX_MASS * 9.81 / (2 * BOX_FRICTION)
     assert np.all(normal > need) and np.all(normal < 4 * need)
+
+
+SQUAT_BEND = 0.35  # rad: hip pitch −a, knee +2a, ankle pitch −a (feet stay flat)
+REACH_AHEAD = 0.35  # m: palm targets this far ahead of the feet centre (~0.39 m ahead of the pelvis)
+REACH_DROP = 0.10  # m: and this much lower than at the start
+
+
+def test_squat_and_reach_without_a_fall(robot):
+    """Over 2 s the posture reference squats (knees bent by 0.7 rad) while the palm targets move
+    0.2 m forward to 0.35 m ahead of the feet centre and 0.1 m down; held for 1 s more. The pelvis
+    drops more than 10 cm, the palms reach their targets within 5 cm, the robot stays upright."""
+    spec = robot.spec
+    model = _scene(spec, box_mass=None)
+    bindings = SceneBindings.of(model, spec)
+    data = _place(model, bindings, _standing_qpos(robot))
+    controller = StanceController(model, bindings, spec)
+    controller.reset(data)
+    start = data.qpos[bindings.robot_qpos].copy()
+    palms = data.site_xpos[bindings.hand_sites].copy()
+    goal = palms.copy()
+    goal[:, 0] = controller.support_center[0] + REACH_AHEAD
+    goal[:, 2] -= REACH_DROP
+    rotations = data.site_xmat[bindings.hand_sites].reshape(2, 3, 3).copy()
+
+    def target_at(time, data):
+        s = np.clip(time / 2.0, 0.0, 1.0)
+        s = s * s * (3 - 2 * s)
+        qpos = start.copy()
+        for hip in (7, 13):  # left, right hip pitch in qpos
+            qpos[hip] -= SQUAT_BEND * s
+            qpos[hip + 3] += 2 * SQUAT_BEND * s
+            qpos[hip + 4] -= SQUAT_BEND * s
+        hands = np.tile(np.eye(4), (2, 1, 1))
+        hands[:, :3, :3] = rotations
+        hands[:, :3, 3] = palms + s * (goal - palms)
+        return StanceTarget(qpos, np.zeros(35), hands)
+
+    hook = HonestyHook(model)
+    worst = {"upright": 1.0}
+
+    def on_step(data, info):
+        worst["upright"] = min(worst["upright"], _upright(data, bindings))
+
+    saturated, failed = _rollout(model, bindings, data, controller, target_at, 3.0, hook, on_step)
+    drop = start[2] - data.qpos[bindings.root_qpos[2]]
+    error = np.linalg.norm(goal - data.site_xpos[bindings.hand_sites], axis=1)
+    print(f"squat+reach: saturated steps {saturated}/{hook.steps}, pelvis drop {drop:.3f} m, palm errors {error}")
+    assert failed == 0
+    assert worst["upright"] > 0.95
+    assert drop > 0.10
+    assert np.all(error < 0.05)
+    # standing still at the end: the centre of mass is over the support, between the feet
+    com = data.subtree_com[bindings.root_body]
+    corners = np.einsum("fij,fkj->fki", data.xmat[controller.feet.bodies].reshape(2, 3, 3), controller.feet.corners)
+    corners = corners + data.xpos[controller.feet.bodies][:, None]
+    low, high = corners.reshape(-1, 3)[:, :2].min(axis=0), corners.reshape(-1, 3)[:, :2].max(axis=0)
+    assert np.all(com[:2] > low) and np.all(com[:2] < high)
+    assert np.linalg.norm(data.qvel[bindings.root_dof[:3]]) < 0.05

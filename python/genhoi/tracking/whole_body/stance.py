@@ -86,7 +86,7 @@ class StanceGains:
     pelvis_weight: float = 20.0
     hand_kp: float = 100.0
     hand_kd: float = 20.0
-    hand_weight: float = 20.0
+    hand_weight: float = 30.0
     hand_orientation_kp: float = 60.0
     hand_orientation_kd: float = 15.0
     hand_orientation_weight: float = 3.0
@@ -95,7 +95,7 @@ class StanceGains:
     leg_posture_weight: float = 0.1
     waist_posture_weight: float = 3.0
     arm_posture_weight: float = 3.0
-    arm_posture_weight_with_hands: float = 0.1
+    arm_posture_weight_with_hands: float = 0.02
     base_regularization: float = 1e-4
     foot_kp: float = 100.0
     foot_kd: float = 20.0
