@@ -79,4 +79,4 @@ class TrackingTask:
         object.__setattr__(self, "contact_targets", targets)
 
 
-__all__ = ["TrackingTask", "ResolveRequest", "ResolvePolicy"]
+__all__ = ["ResolvePolicy", "ResolveRequest", "TrackingTask"]

@@ -18,7 +18,9 @@ Phases:
    the reference), and, once a hand touches the object, a :class:`GraspState` with the object's
    mass and friction from the :class:`~genhoi.tracking.task.TrackingTask`. Without a re-solve the
    stance reference is the original one with the offset to the measured state at the handover
-   faded out by a quintic over ``blend_s``, so that the targets start where the robot is.
+   faded out by a quintic over ``blend_s``, so that the targets start where the robot is; the
+   clock waits during that fade (the reference's bend and reach start from the robot's state).
+   The re-solved reference starts at the measured state itself (its own blend, in reference time).
 
 Without a task, the stance tracks the posture only (no hand poses, no grasp force).
 """
@@ -37,7 +39,7 @@ from ...robot import RobotSpec
 from ...trajectory import Trajectory
 from ..controller import register_controller
 from ..policy import G1_POLICY_DEFAULT_ANGLES, PHYSICS_TIMESTEP, PolicyModel, place_standing
-from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec
+from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_of
 from ..rollout import Rollout
 from ..simulation import LoopContext, SimulatedController
 from ..task import ResolvePolicy, TrackingTask
@@ -77,7 +79,7 @@ class WholeBodyController(SimulatedController):
     handover: HandoverGains = field(default_factory=HandoverGains)
     stance: StanceGains = field(default_factory=StanceGains)
     resolve: ResolvePolicy = ResolvePolicy.ON
-    blend_s: float = 0.8
+    blend_s: float = 0.5
     max_walk_s: float = 6.0
     initial_joint_noise_rad: float = 0.02
     hold_s: float = 2.0
@@ -144,11 +146,12 @@ class WholeBodyController(SimulatedController):
         assert trajectory is not None
         joints = G1_POLICY_DEFAULT_ANGLES + context.rng.uniform(-1.0, 1.0, 29) * self.initial_joint_noise_rad
         place_standing(model, data, b, trajectory.qpos[0], joints)
-        self.clock = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk)
+        self.feet = foot_geometry(model, context.spec).bodies
+        offset = self._goal_offset(model, b, trajectory, joints)
+        self.clock = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, offset)
         self.walker = WalkPhase(self.policy, self.clock, self.walk, float(model.opt.timestep))
         self.walker.reset(joints)
         self.stance_controller = StanceController(model, b, context.spec, self.stance)
-        self.feet = foot_geometry(model, context.spec).bodies
         self.floor_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, context.spec.floor_geom)
         self.detector = HandoverDetector(self.handover, b.robot_mass)
         self.phase = Phase.WALK
@@ -167,6 +170,26 @@ class WholeBodyController(SimulatedController):
         self.handover_timed_out = False
         self._hand_sides = np.arange(2)
 
+    def _goal_offset(self, model: mujoco.MjModel, b, trajectory: Trajectory, joints: np.ndarray) -> np.ndarray:
+        """The walk's goal shift (m, world xy): the reference's feet midpoint at the key frame (or
+        the last frame without a task), minus the feet midpoint of the robot standing there at the
+        policy's pose — so that the robot stops with its feet where the reference squats."""
+        scratch = mujoco.MjData(model)
+        frame = len(trajectory) - 1 if self._task is None else min(self._task.key_frame, len(trajectory) - 1)
+        scratch.qpos[b.robot_qpos] = trajectory.qpos[frame]
+        mujoco.mj_kinematics(model, scratch)
+        reference_feet = scratch.xpos[self.feet].mean(axis=0)
+        standing = trajectory.qpos[frame].copy()
+        yaw = float(yaw_of(standing[3:7]))
+        standing[3:7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        standing[7:] = joints
+        scratch.qpos[b.robot_qpos] = standing
+        mujoco.mj_kinematics(model, scratch)
+        standing_feet = scratch.xpos[self.feet].mean(axis=0)
+        offset = (reference_feet - standing_feet)[:2]
+        self.goal_offset = offset
+        return offset
+
     def control(self, context: LoopContext, step: int) -> None:
         data, b = context.data, context.bindings
         if self.phase is Phase.WALK:
@@ -175,7 +198,7 @@ class WholeBodyController(SimulatedController):
             if self.detector.update(float(data.time), self.walker.arrived, loads, data.qvel[b.root_dof[:3]]):
                 self._hand_over(context, step)
         if self.phase is not Phase.WALK:
-            self.clock.advance(float(context.model.opt.timestep))
+            self.clock.s = float(self._stance_s[self._stance_index(step)])
             stance_torque = self.stance_controller.torques(data, self._stance_target(context, step))
             if self.phase is Phase.RAMP:
                 walk_torque = self.walker.torques(data, b, step)
@@ -215,17 +238,20 @@ class WholeBodyController(SimulatedController):
         self.walker.hold()
         self.handover_time = float(data.time)
         self.handover_timed_out = self.detector.timed_out
-        stop_root, _ = self.clock.root(self.clock.stop_time)
+        stop_root, _ = self.clock.root(self.clock.stop_time)  # the walk's goal
         self.arrival_root_error = float(np.linalg.norm(stop_root[:2] - data.qpos[b.root_qpos[:2]]))
         self.stance_controller.reset(data)
         measured = data.qpos[b.robot_qpos].copy()
         s_now = self.clock.s
         reference = self._resolved_reference(context, measured, s_now)
         dt = float(model.opt.timestep)
-        times = s_now + dt * np.arange(int(np.ceil((self.end_s - s_now) / dt)) + 3)
-        qpos = np.array([_sample(reference, self.clock.fps, s) for s in times])
+        # without a re-solve the clock waits blend_s while the offset to the measured state fades
+        pause = 0.0 if self.resolve_ran else self.blend_s
+        elapsed = dt * np.arange(int(np.ceil((self.end_s - s_now + pause) / dt)) + 3)
+        self._stance_s = s_now + np.maximum(0.0, elapsed - pause)
+        qpos = np.array([_sample(reference, self.clock.fps, s) for s in self._stance_s])
         if not self.resolve_ran:
-            qpos = _fade_offset(qpos, measured, times - s_now, self.blend_s)
+            qpos = _fade_offset(qpos, measured, elapsed, self.blend_s)
         self._stance_qpos = qpos
         self._stance_qvel = _velocities(qpos, dt)
         self._stance_hands = None

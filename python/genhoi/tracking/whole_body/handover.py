@@ -114,4 +114,4 @@ class TorqueRamp:
         return (1.0 - w) * walk_torque + w * stance_torque
 
 
-__all__ = ["HandoverGains", "HandoverDetector", "TorqueRamp", "foot_loads"]
+__all__ = ["HandoverDetector", "HandoverGains", "TorqueRamp", "foot_loads"]

@@ -58,6 +58,8 @@ class WalkGains:
         upper_body_gain_scale: multiplies the policy's kp/kd of waist pitch, shoulders, elbows.
         path_smoothing_s: σ (s) of the Gaussian smoothing of the reference root path and yaw the
             walk follows (removes the demonstrator's gait sway).
+        goal_blend_s: the walk's goal offset (:class:`ReferenceClock`) fades in over this time
+            before the stop (s).
     """
 
     full_rate_error_m: float = 0.06
@@ -74,6 +76,7 @@ class WalkGains:
     stop_radius_m: float = 0.03
     upper_body_gain_scale: float = 2.0
     path_smoothing_s: float = 0.25
+    goal_blend_s: float = 1.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.full_rate_error_m < self.stop_error_m:
@@ -118,9 +121,12 @@ class ReferenceClock:
         qpos: ``(T, 36)`` reference (MuJoCo layout, wxyz) at ``fps``.
         fps: frame rate (Hz).
         gains: the walk gains (rate law, stop radius).
+        goal_offset: ``(2,)`` horizontal shift (m, world) of the walk's goal from the reference
+            root at the stop time (``whole_body`` uses it to stand with its feet where the
+            reference's feet are during the stance part); ``None`` = no shift.
     """
 
-    def __init__(self, qpos: np.ndarray, fps: float, gains: WalkGains):
+    def __init__(self, qpos: np.ndarray, fps: float, gains: WalkGains, goal_offset: np.ndarray | None = None):
         self.qpos = np.asarray(qpos, dtype=float)
         self.fps = float(fps)
         self.gains = gains
@@ -131,6 +137,11 @@ class ReferenceClock:
         self.path = _smooth(self.qpos[:, :2], sigma)
         #: ``(T,)`` the smoothed reference yaw (rad, unwrapped)
         self.yaw = _smooth(np.unwrap(np.array([yaw_of(q) for q in self.qpos[:, 3:7]])), sigma)
+        if goal_offset is not None:
+            # shift the path's end by goal_offset, faded in over the last goal_blend_s before the stop
+            times = np.arange(len(self.qpos)) / self.fps
+            x = np.clip(1.0 - (self.stop_time - times) / gains.goal_blend_s, 0.0, 1.0)
+            self.path = self.path + (x * x * (3 - 2 * x))[:, None] * np.asarray(goal_offset, dtype=float)[:2]
         steps = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
         #: cumulative horizontal path length per frame (m)
         self.arc = np.concatenate([[0.0], np.cumsum(steps)])
@@ -161,7 +172,7 @@ class ReferenceClock:
         """Horizontal path length (m) of the reference root from ``s`` to the stop time."""
         low, high, f = self._frame(s)
         here = self.arc[low] * (1 - f) + self.arc[high] * f
-        stop = self.arc[min(int(round(self.stop_time * self.fps)), len(self.arc) - 1)]
+        stop = self.arc[min(round(self.stop_time * self.fps), len(self.arc) - 1)]
         return max(0.0, float(stop - here))
 
     def advance_walk(self, position: np.ndarray, dt: float) -> float:
@@ -173,11 +184,6 @@ class ReferenceClock:
         self.rate = float(np.clip((g.stop_error_m - error) / (g.stop_error_m - g.full_rate_error_m), 0.0, 1.0))
         self.s = min(self.s + self.rate * dt, self.stop_time)
         return self.rate
-
-    def advance(self, dt: float) -> None:
-        """Advances ``s`` at rate 1 (the stance part)."""
-        self.rate = 1.0
-        self.s = self.s + dt
 
 
 class WalkPhase:
@@ -195,7 +201,7 @@ class WalkPhase:
         self.policy, self.clock, self.gains = policy, clock, gains
         self.core = LocomotionCore(policy, gains.upper_body_gain_scale)
         self.decimation = max(1, round(1.0 / (POLICY_HZ * timestep)))
-        self.policy_dt = self.decimation * timestep
+        self.timestep = float(timestep)
         self.arrived = False
         self.holding = False
         self.upper_body_targets = G1_POLICY_DEFAULT_ANGLES[REFERENCE_JOINTS].copy()
@@ -246,19 +252,19 @@ class WalkPhase:
         return linear, angular, distance
 
     def policy_step(self, data: mujoco.MjData, bindings: SceneBindings) -> None:
-        """Advances the clock by one policy period and runs one policy step."""
-        if not self.holding:
-            self.clock.advance_walk(data.qpos[bindings.root_qpos[:3]], self.policy_dt)
+        """Runs one policy step on the current command."""
         linear, angular, distance = self.command(data, bindings)
         self.log.append((float(data.time), self.clock.s, float(linear[0]), float(linear[1]), angular, distance))
         self.core.step(data, bindings, linear, angular, self.upper_body_targets)
 
     def torques(self, data: mujoco.MjData, bindings: SceneBindings, step: int) -> np.ndarray:
-        """``(29,)`` torques (N·m, unclipped) for physics step ``step``; runs the policy on its
-        decimated steps."""
+        """``(29,)`` torques (N·m, unclipped) for physics step ``step``; advances the clock by one
+        physics step and runs the policy on its decimated steps."""
+        if not self.holding:
+            self.clock.advance_walk(data.qpos[bindings.root_qpos[:3]], self.timestep)
         if step % self.decimation == 0:
             self.policy_step(data, bindings)
         return self.core.torques(data, bindings, upper_body_gravity=True)
 
 
-__all__ = ["WalkGains", "WalkPhase", "ReferenceClock", "reference_stop_time"]
+__all__ = ["ReferenceClock", "WalkGains", "WalkPhase", "reference_stop_time"]
