@@ -16,7 +16,11 @@ Phases:
 3. **stance** (:mod:`.stance`): every physics step a :class:`StanceTarget` from the (re-solved)
    reference at ``s`` — ``qpos``/``qvel``, the palms' contact-frame poses (forward kinematics of
    the reference), and, once a hand touches the object, a :class:`GraspState` with the object's
-   mass and friction from the :class:`~genhoi.tracking.task.TrackingTask`. Without a re-solve the
+   mass and friction from the :class:`~genhoi.tracking.task.TrackingTask` and each hand's inward
+   normal from its contact target's palm frame (−y of the left, +y of the right palm contact
+   frame, as the G1's ``*_palm_contact`` sites are placed on the palm surfaces) — only for
+   opposing palms (a squeeze); palms that do not oppose (both under a table top) carry the
+   object by their position servo alone. Without a re-solve the
    stance reference is the original one with the offset to the measured state at the handover
    faded out by a quintic over ``blend_s``, so that the targets start where the robot is; the
    clock waits during that fade (the reference's bend and reach start from the robot's state).
@@ -47,6 +51,11 @@ from .grasp import GraspState, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
 from .stance import StanceController, StanceGains, StanceTarget, foot_geometry
 from .walk import ReferenceClock, WalkGains, WalkPhase
+
+
+#: the palms squeeze (a :class:`GraspState` is given) only when their inward normals oppose:
+#: cos(angle between n_left and −n_right) above this
+OPPOSING_NORMALS_COS = 0.5
 
 
 class Phase(enum.Enum):
@@ -309,11 +318,10 @@ class WholeBodyController(SimulatedController):
         reading = read_hand_contacts(context.model, context.data, b.hand_bodies, b.object_body)
         if not reading.touching.any():
             return None
-        contacts = task.contact_targets[:, :3, 3]
-        normals = np.stack([contacts[1] - contacts[0], contacts[0] - contacts[1]])
-        normals[:, 2] = 0.0
-        if np.any(np.linalg.norm(normals, axis=1) < 1e-6):
-            normals = np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
+        # the palm contact frames face the object along -y (left) / +y (right) of the frame
+        normals = np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
+        if normals[0] @ normals[1] > -OPPOSING_NORMALS_COS:
+            return None  # not a squeeze (e.g. both palms under a table top): the palms' position servo carries it
         return GraspState(
             object_body=b.object_body,
             mass_kg=task.object_mass_kg,
