@@ -120,6 +120,28 @@ def test_params_defaults_are_the_papers():
     assert (p.yaw_min, p.yaw_max) == (-np.pi, np.pi)
 
 
+def test_params_cross_by_field_name_with_the_cores_defaults(robot):
+    """One source of defaults: the dataclass's are the core's; every field crosses by name."""
+    import dataclasses
+
+    from genhoi import _core
+
+    core = _core.TerminalParams().fields()
+    assert [f.name for f in dataclasses.fields(TerminalParams)] == list(core)
+    assert dataclasses.asdict(TerminalParams()) == core
+    changed = TerminalParams().replace(inward_bias=0.02, max_iterations=7, z_max=0.7)
+    assert changed.as_core().fields() == {**core, "inward_bias": 0.02, "max_iterations": 7, "z_max": 0.7}
+    with pytest.raises(genhoi.InvalidInputError):
+        _core.TerminalParams(no_such_field=1.0)
+    rng = np.random.default_rng(0)
+    qpos_ref, targets = random_problem(robot, rng)
+    for bad in ({"max_iterations": 0}, {"regularization": -1.0}, {"cost_tolerance": np.nan}, {"z_min": 0.9}):
+        with pytest.raises(genhoi.InvalidInputError):
+            solve_terminal(robot, qpos_ref, targets, TerminalParams(**bad))
+    capped = solve_terminal(robot, qpos_ref, targets, TerminalParams(max_iterations=1))
+    assert capped.iterations == 1
+
+
 @pytest.mark.parametrize("seed", range(12))
 def test_cost_not_above_scipy_trf_and_feasible(robot, seed):
     rng = np.random.default_rng(seed)

@@ -136,8 +136,14 @@ _TerminalOutput = tuple[
     NDArray[np.float64],
 ]
 
+class TerminalParams:
+    """The core's terminal params; fields by name (see ``genhoi.TerminalParams``), defaults the core's."""
+
+    def __init__(self, **fields: float | int) -> None: ...
+    def fields(self) -> dict[str, float | int]: ...
+
 def solve_terminal(
-    robot: Humanoid, qpos_ref: NDArray[np.float64], targets: NDArray[np.float64], params: list[float]
+    robot: Humanoid, qpos_ref: NDArray[np.float64], targets: NDArray[np.float64], params: TerminalParams
 ) -> _TerminalOutput: ...
 def smooth_tail(
     robot: Humanoid,
@@ -145,7 +151,7 @@ def smooth_tail(
     key_frame: int,
     qpos_opt: NDArray[np.float64],
     window: int,
-    params: list[float],
+    params: TerminalParams,
     root_path: str,
 ) -> NDArray[np.float64]: ...
 def retarget(
@@ -154,7 +160,32 @@ def retarget(
     key_frame: int,
     object_from_hands: NDArray[np.float64],
     world_from_objects: NDArray[np.float64],
-    params: list[float],
+    params: TerminalParams,
     window: int,
     root_path: str,
 ) -> tuple[NDArray[np.float64], list[_TerminalOutput]]: ...
+def resolve_from_state(
+    robot: Humanoid,
+    reference_qpos: NDArray[np.float64],
+    key_frame: int,
+    now_frame: float,
+    measured_qpos: NDArray[np.float64],
+    targets: NDArray[np.float64],
+    params: TerminalParams,
+    fps: float,
+    blend_s: float,
+    post_contact: str,
+) -> tuple[NDArray[np.float64], int, int, _TerminalOutput, tuple[float, float, float]]: ...
+def contact_locked_reference(
+    robot: Humanoid,
+    qpos: NDArray[np.float64],
+    key_frame: int,
+    targets: NDArray[np.float64],
+    object_path: NDArray[np.float64] | None,
+    params: TerminalParams,
+    position_weight: float,
+    rotation_weight: float,
+    regularization: float,
+    max_iterations: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
+def contact_lock_defaults() -> dict[str, float | int]: ...

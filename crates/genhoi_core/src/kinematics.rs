@@ -40,6 +40,9 @@ struct Link {
     /// Joint origin: parent link frame → joint frame at zero joint value.
     origin: Isometry3<f64>,
     motion: Motion,
+    /// URDF `<inertial>`: mass (kg) and centre of mass in the link frame (m); zero without one.
+    mass: f64,
+    center_of_mass: Vector3<f64>,
 }
 
 /// A degree of freedom a Jacobian column can be taken with respect to.
@@ -156,12 +159,42 @@ impl Kinematics {
             }
         }
 
+        let inertials: std::collections::HashMap<&str, (f64, Vector3<f64>)> = robot
+            .links
+            .iter()
+            .map(|l| {
+                let origin = &l.inertial.origin.xyz;
+                (
+                    l.name.as_str(),
+                    (
+                        l.inertial.mass.value,
+                        Vector3::new(origin[0], origin[1], origin[2]),
+                    ),
+                )
+            })
+            .collect();
+        for (name, (mass, center)) in &inertials {
+            if !(mass.is_finite() && *mass >= 0.0 && center.iter().all(|v| v.is_finite())) {
+                return Err(Error::Urdf {
+                    reason: format!("link '{name}' has an invalid inertial (mass {mass})"),
+                });
+            }
+        }
+        let inertial = |name: &str| {
+            inertials
+                .get(name)
+                .copied()
+                .unwrap_or((0.0, Vector3::zeros()))
+        };
         // Breadth-first from the root: parents precede children.
+        let (root_mass, root_center) = inertial(roots[0]);
         let mut links: Vec<Link> = vec![Link {
             name: roots[0].to_owned(),
             parent: None,
             origin: Isometry3::identity(),
             motion: Motion::Fixed,
+            mass: root_mass,
+            center_of_mass: root_center,
         }];
         let mut joint_links = vec![usize::MAX; joint_names.len()];
         let mut joint_limits = vec![(f64::NEG_INFINITY, f64::INFINITY); joint_names.len()];
@@ -198,11 +231,14 @@ impl Kinematics {
                         }
                     }
                 };
+                let (mass, center_of_mass) = inertial(&joint.child.link);
                 links.push(Link {
                     name: joint.child.link.clone(),
                     parent: Some(cursor),
                     origin: isometry_from_pose(&joint.origin),
                     motion,
+                    mass,
+                    center_of_mass,
                 });
             }
             cursor += 1;
@@ -252,6 +288,31 @@ impl Kinematics {
     /// Number of links.
     pub fn link_count(&self) -> usize {
         self.links.len()
+    }
+
+    /// Mass of a link (kg, URDF `<inertial>`; 0 without one). Panics on an index out of range.
+    pub fn link_mass(&self, link: usize) -> f64 {
+        self.links[link].mass
+    }
+
+    /// Centre of mass of a link in its own frame (m, URDF `<inertial><origin>`).
+    pub fn link_center_of_mass(&self, link: usize) -> Vector3<f64> {
+        self.links[link].center_of_mass
+    }
+
+    /// Parent link index (`None` for the root). Parents precede children in index order.
+    pub fn link_parent(&self, link: usize) -> Option<usize> {
+        self.links[link].parent
+    }
+
+    /// Total mass of the model (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.links.iter().map(|l| l.mass).sum()
+    }
+
+    /// The link a joint moves (its child link).
+    pub fn joint_link(&self, joint: usize) -> usize {
+        self.joint_links[joint]
     }
 
     /// Index of a link by name.

@@ -7,12 +7,15 @@
 //!   multi-frame IK on it.
 //! - [`terminal`], [`smoothing`], [`retarget`]: the paper's terminal problem (Sec. III-C),
 //!   quintic tail smoothing (Appendix C) and object-frame re-targeting.
+//! - [`resolve`], [`contact_lock`]: the online terminal re-solve at the walk → stance handover
+//!   and the contact-locked reference after the key frame (issue 11).
 //! - [`mesh`]: triangle-mesh queries on parry (closest point, first/last/all ray hits,
 //!   containment, signed distance), single and batched, mesh or world frame.
 //!
 //! Conventions: SI units; `qpos` is MuJoCo's layout (root position, root quaternion wxyz,
 //! joints in model order); Jacobians are world-frame, rows `[linear; angular]`.
 
+pub mod contact_lock;
 pub mod error;
 pub mod g1;
 pub mod ik;
@@ -20,6 +23,7 @@ pub mod kinematics;
 pub mod lm;
 pub mod mesh;
 pub mod reduced;
+pub mod resolve;
 pub mod retarget;
 pub mod smoothing;
 pub mod so3;

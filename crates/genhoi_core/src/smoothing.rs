@@ -269,6 +269,221 @@ pub fn smooth_tail_unchecked(
     out
 }
 
+/// Length of the generalised coordinates of a configuration: `[x, y, z, roll, pitch, yaw,
+/// joints…]` (root rotation as ZYX-Euler angles).
+fn coordinate_count(humanoid: &Humanoid) -> usize {
+    6 + humanoid.kinematics.joint_count()
+}
+
+/// Indices of the angles among the generalised coordinates (differences are wrapped).
+const ROOT_ANGLES: std::ops::Range<usize> = 3..6;
+
+/// Generalised coordinates `[x, y, z, roll, pitch, yaw, joints…]` of `qpos`.
+fn coordinates(qpos: &[f64], out: &mut [f64]) {
+    let (roll, pitch, yaw) = Kinematics::root_pose(qpos).rotation.euler_angles();
+    out[..3].copy_from_slice(&qpos[..3]);
+    out[3] = roll;
+    out[4] = pitch;
+    out[5] = yaw;
+    out[6..].copy_from_slice(&qpos[7..]);
+}
+
+/// `a − b` on generalised coordinates, root angle differences wrapped to `[−π, π)`.
+fn difference(a: &[f64], b: &[f64]) -> Vec<f64> {
+    a.iter()
+        .zip(b)
+        .enumerate()
+        .map(|(k, (x, y))| {
+            if ROOT_ANGLES.contains(&k) {
+                wrap_angle(x - y)
+            } else {
+                x - y
+            }
+        })
+        .collect()
+}
+
+/// The trajectory's generalised coordinates at a fractional frame `tau` (linear between frames,
+/// angle differences wrapped; clamped to the last frame).
+fn coordinates_at(humanoid: &Humanoid, qpos_traj: &[f64], tau: f64, out: &mut [f64]) {
+    let width = humanoid.kinematics.qpos_len();
+    let frames = qpos_traj.len() / width;
+    let tau = tau.max(0.0);
+    let lower = (tau.floor() as usize).min(frames - 1);
+    coordinates(&qpos_traj[lower * width..(lower + 1) * width], out);
+    let fraction = tau - lower as f64;
+    if lower + 1 < frames && fraction > 0.0 {
+        let mut upper = vec![0.0; out.len()];
+        coordinates(
+            &qpos_traj[(lower + 1) * width..(lower + 2) * width],
+            &mut upper,
+        );
+        let step = difference(&upper, out);
+        for (value, d) in out.iter_mut().zip(step) {
+            *value += fraction * d;
+        }
+    }
+}
+
+/// Writes the `qpos` of generalised coordinates: root yaw wrapped, joints clipped to their limits.
+fn qpos_from_coordinates(humanoid: &Humanoid, coordinates: &[f64], out: &mut [f64]) {
+    out[..3].copy_from_slice(&coordinates[..3]);
+    let q = UnitQuaternion::from_euler_angles(
+        coordinates[3],
+        coordinates[4],
+        wrap_angle(coordinates[5]),
+    );
+    out[3] = q.w;
+    out[4] = q.i;
+    out[5] = q.j;
+    out[6] = q.k;
+    for ((slot, value), (lower, upper)) in out[7..]
+        .iter_mut()
+        .zip(&coordinates[6..])
+        .zip(humanoid.kinematics.joint_limits())
+    {
+        *slot = value.max(*lower).min(*upper);
+    }
+}
+
+/// A reference re-blended from the current state to a new terminal optimum
+/// ([`resolve_blend`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResolveBlend {
+    /// `T' × qpos_len`, row-major, `T' = T + inserted_frames`.
+    pub qpos: Vec<f64>,
+    /// The frame of the new trajectory that holds the optimum (`key_frame + inserted_frames`).
+    pub key_frame: usize,
+    /// Frames inserted so that the blend lasts at least the requested time.
+    pub inserted_frames: usize,
+}
+
+/// Re-blends a reference from the current (measured) state to a new terminal optimum — the
+/// online re-solve at the walk → stance handover (issue 11 item 5).
+///
+/// With `g` the generalised coordinates `[x, y, z, roll, pitch, yaw, joints]` (ZYX Euler),
+/// `n` = `now_frame` (fractional frames), `N` = `key_frame` and the new key frame
+/// `N' = max(N, ⌈n + blend_s·fps⌉)` (at least `⌊n⌋ + 1`), so the blend lasts `D = (N' − n)/fps ≥
+/// blend_s`:
+/// - frames `i < n` are copied unchanged (the past);
+/// - frames `n ≤ i ≤ N'`: `s = (i − n)/(N' − n)`, `α = 10s³ − 15s⁴ + 6s⁵`, the reference time
+///   `τ = τ₀ + s (N − τ₀)` with `τ₀ = min(n, N)` (the remaining approach is stretched over the
+///   blend; a handover after `N` holds the key frame), and
+///   `g_i = g_ref(τ) + (1 − α) E + α Δ` with the current error `E = g_measured − g_ref(τ₀)` and
+///   the new correction `Δ = g_optimum − g_ref(N)`;
+/// - frames `i > N'` replay the reference after the key frame: `g_i = g_ref(i − S) + Δ`,
+///   `S = N' − N` the inserted frames.
+///
+/// So the blend starts at the measured state (`s = 0`), reaches the optimum at `N'` (`s = 1`),
+/// and, as `α` has zero first and second derivatives at both ends, joins the past and the
+/// post-contact replay C². `g_ref` interpolates linearly between frames (angle differences
+/// wrapped); rebuilt frames have the root yaw wrapped and the joints clipped to their URDF limits.
+#[allow(clippy::too_many_arguments)]
+pub fn resolve_blend(
+    humanoid: &Humanoid,
+    qpos_traj: &[f64],
+    key_frame: usize,
+    now_frame: f64,
+    measured: &[f64],
+    optimum: &[f64],
+    fps: f64,
+    blend_s: f64,
+) -> Result<ResolveBlend> {
+    let width = humanoid.kinematics.qpos_len();
+    if qpos_traj.is_empty() || qpos_traj.len() % width != 0 {
+        return Err(Error::shape(
+            "reference_qpos",
+            format!("(T, {width}) with T >= 1"),
+            format!("{} values", qpos_traj.len()),
+        ));
+    }
+    let frames = qpos_traj.len() / width;
+    if key_frame >= frames {
+        return Err(Error::invalid(
+            "key_frame",
+            format!("{key_frame} is not a frame of a {frames}-frame trajectory"),
+        ));
+    }
+    if !(now_frame.is_finite() && now_frame >= 0.0 && now_frame <= (frames - 1) as f64) {
+        return Err(Error::invalid(
+            "now_frame",
+            format!("must lie in [0, {}], got {now_frame}", frames - 1),
+        ));
+    }
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(Error::invalid("fps", format!("must be > 0, got {fps}")));
+    }
+    if !(blend_s.is_finite() && blend_s > 0.0) {
+        return Err(Error::invalid(
+            "blend_s",
+            format!("must be > 0, got {blend_s}"),
+        ));
+    }
+    for (t, row) in qpos_traj.chunks_exact(width).enumerate() {
+        humanoid
+            .kinematics
+            .check_qpos(&format!("reference_qpos[{t}]"), row)?;
+    }
+    humanoid.kinematics.check_qpos("measured_qpos", measured)?;
+    humanoid.kinematics.check_qpos("optimum", optimum)?;
+    // The blend ends on a frame at least blend_s after now (1e-9: a product that should be an
+    // integer must not round up a frame).
+    let end = (now_frame + blend_s * fps - 1e-9).ceil().max(0.0) as usize;
+    let new_key = key_frame.max(end).max(now_frame.floor() as usize + 1);
+    let inserted = new_key - key_frame;
+    let total = frames + inserted;
+    let count = coordinate_count(humanoid);
+    let start = now_frame.min(key_frame as f64);
+    let mut g = vec![0.0; count];
+    coordinates_at(humanoid, qpos_traj, start, &mut g);
+    let mut measured_g = vec![0.0; count];
+    coordinates(measured, &mut measured_g);
+    let error = difference(&measured_g, &g);
+    coordinates(
+        &qpos_traj[key_frame * width..(key_frame + 1) * width],
+        &mut g,
+    );
+    let mut optimum_g = vec![0.0; count];
+    coordinates(optimum, &mut optimum_g);
+    let correction = difference(&optimum_g, &g);
+    let mut out = vec![0.0; total * width];
+    let span = new_key as f64 - now_frame;
+    for i in 0..total {
+        let row = &mut out[i * width..(i + 1) * width];
+        if (i as f64) < now_frame {
+            row.copy_from_slice(&qpos_traj[i * width..(i + 1) * width]);
+            continue;
+        }
+        if i <= new_key {
+            let s = ((i as f64 - now_frame) / span).clamp(0.0, 1.0);
+            let alpha = smoothstep(s);
+            coordinates_at(
+                humanoid,
+                qpos_traj,
+                start + s * (key_frame as f64 - start),
+                &mut g,
+            );
+            for ((value, e), d) in g.iter_mut().zip(&error).zip(&correction) {
+                *value += (1.0 - alpha) * e + alpha * d;
+            }
+        } else {
+            coordinates(
+                &qpos_traj[(i - inserted) * width..(i - inserted + 1) * width],
+                &mut g,
+            );
+            for (value, d) in g.iter_mut().zip(&correction) {
+                *value += d;
+            }
+        }
+        qpos_from_coordinates(humanoid, &g, row);
+    }
+    Ok(ResolveBlend {
+        qpos: out,
+        key_frame: new_key,
+        inserted_frames: inserted,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -381,6 +596,48 @@ mod tests {
         assert_eq!(offset[0], traj[0]);
         assert!(offset[90 * width] > opt[0] + 0.05);
         assert!(out[90 * width] <= opt[0] + 1e-12);
+    }
+
+    #[test]
+    fn resolve_blend_starts_at_the_measurement_and_ends_at_the_optimum() {
+        let robot = g1();
+        let mut rng = Lcg(17);
+        let width = 36;
+        let frames = 120;
+        let key = 80;
+        let mut traj = Vec::new();
+        for t in 0..frames {
+            let mut q = random_qpos(&robot, &mut rng, 0.0);
+            q[0] = 0.01 * (t.min(60) as f64);
+            q[7 + 15] = -0.3 - 0.005 * t as f64;
+            traj.extend(q);
+        }
+        let mut measured = traj[40 * width..41 * width].to_vec();
+        measured[0] += 0.07;
+        measured[7 + 3] += 0.1;
+        let mut optimum = traj[key * width..(key + 1) * width].to_vec();
+        optimum[0] += 0.07;
+        optimum[7 + 16] += 0.2;
+        let blend =
+            resolve_blend(&robot, &traj, key, 40.0, &measured, &optimum, 30.0, 0.5).unwrap();
+        assert_eq!(blend.key_frame, key);
+        assert_eq!(blend.inserted_frames, 0);
+        assert_eq!(&blend.qpos[..40 * width], &traj[..40 * width]);
+        for (a, b) in blend.qpos[40 * width..41 * width].iter().zip(&measured) {
+            assert!((a - b).abs() < 1e-12);
+        }
+        for (a, b) in blend.qpos[key * width..(key + 1) * width]
+            .iter()
+            .zip(&optimum)
+        {
+            assert!((a - b).abs() < 1e-12);
+        }
+        // A late handover: 0.5 s from frame 75 ends at frame 90, 10 frames inserted.
+        let late = resolve_blend(&robot, &traj, key, 75.0, &measured, &optimum, 30.0, 0.5).unwrap();
+        assert_eq!((late.key_frame, late.inserted_frames), (90, 10));
+        assert_eq!(late.qpos.len(), (frames + 10) * width);
+        assert!(resolve_blend(&robot, &traj, key, 200.0, &measured, &optimum, 30.0, 0.5).is_err());
+        assert!(resolve_blend(&robot, &traj, key, 40.0, &measured, &optimum, 30.0, 0.0).is_err());
     }
 
     #[test]

@@ -243,6 +243,74 @@ pub fn solve_terminal(
     ))
 }
 
+/// Root coordinates held fixed in a terminal solve: their bounds collapse to these values
+/// (the online re-solve at the walk → stance handover pins the measured pelvis).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RootPin {
+    /// World root position x, y (m).
+    pub x: f64,
+    pub y: f64,
+    /// ZYX-Euler yaw of the root (rad), wrapped to `[−π, π)` before use.
+    pub yaw: f64,
+}
+
+impl RootPin {
+    /// The root x, y and ZYX-Euler yaw of a configuration.
+    pub fn of_qpos(qpos: &[f64]) -> Self {
+        let (_, _, yaw) = crate::kinematics::Kinematics::root_pose(qpos)
+            .rotation
+            .euler_angles();
+        Self {
+            x: qpos[0],
+            y: qpos[1],
+            yaw,
+        }
+    }
+}
+
+/// [`solve_terminal`] with root x, y and yaw pinned: `qpos_ref`'s root x, y and yaw are replaced by
+/// the pin (its roll, pitch, height, legs and other joints kept) and their bounds collapse to the
+/// pinned values, so the solution has exactly those coordinates; z, waist pitch and arms are
+/// solved as usual. Fails when the pinned yaw lies outside the params' yaw bounds.
+pub fn solve_terminal_pinned(
+    humanoid: &Humanoid,
+    qpos_ref: &[f64],
+    targets: &[Isometry3<f64>; 2],
+    params: &TerminalParams,
+    pin: &RootPin,
+) -> Result<TerminalResult> {
+    humanoid.kinematics.check_qpos("qpos_ref", qpos_ref)?;
+    check_finite("pin", &[pin.x, pin.y, pin.yaw])?;
+    let mut bounds = terminal_bounds(humanoid, params)?;
+    let yaw = crate::reduced::wrap_angle(pin.yaw);
+    if yaw < bounds[YAW].0 || yaw > bounds[YAW].1 {
+        return Err(Error::invalid(
+            "pin",
+            format!(
+                "yaw {yaw} is outside the yaw bounds [{}, {}]",
+                bounds[YAW].0, bounds[YAW].1
+            ),
+        ));
+    }
+    bounds[0] = (pin.x, pin.x);
+    bounds[1] = (pin.y, pin.y);
+    bounds[YAW] = (yaw, yaw);
+    let biased = biased_targets(targets, params.inward_bias)?;
+    let mut state = humanoid.state_from_qpos(qpos_ref)?;
+    state[0] = pin.x;
+    state[1] = pin.y;
+    state[YAW] = yaw;
+    let pinned_ref = humanoid.qpos_from_state(qpos_ref, &state)?;
+    Ok(solve_terminal_unchecked(
+        humanoid,
+        &pinned_ref,
+        &biased,
+        &bounds,
+        params,
+        &mut Workspace::default(),
+    ))
+}
+
 /// [`solve_terminal`] on already biased targets and computed bounds, without validation.
 pub fn solve_terminal_unchecked(
     humanoid: &Humanoid,
@@ -415,6 +483,43 @@ mod tests {
         ];
         let result = solve_terminal(&robot, &qpos_ref, &far, &params).unwrap();
         assert_eq!(result.reach, Reach::OutOfReach);
+    }
+
+    #[test]
+    fn pinned_solve_holds_x_y_yaw_exactly() {
+        let robot = g1();
+        let mut rng = Lcg(5);
+        let params = TerminalParams::default();
+        for _ in 0..5 {
+            let (qpos_ref, targets) = reference_and_targets(&mut rng);
+            let pin = RootPin {
+                x: qpos_ref[0] + rng.range(-0.08, 0.08),
+                y: qpos_ref[1] + rng.range(-0.08, 0.08),
+                yaw: RootPin::of_qpos(&qpos_ref).yaw + rng.range(-0.1, 0.1),
+            };
+            let result = solve_terminal_pinned(&robot, &qpos_ref, &targets, &params, &pin).unwrap();
+            assert_eq!(result.state[0], pin.x);
+            assert_eq!(result.state[1], pin.y);
+            assert!((result.state[YAW] - pin.yaw).abs() < 1e-15);
+            let solved = RootPin::of_qpos(&result.qpos);
+            assert_eq!((solved.x, solved.y), (pin.x, pin.y));
+            assert!((solved.yaw - pin.yaw).abs() < 1e-12);
+            assert!(result.status.is_converged(), "{:?}", result.status);
+        }
+        let (qpos_ref, targets) = reference_and_targets(&mut rng);
+        let narrow = TerminalParams {
+            yaw_bounds: (0.0, 0.1),
+            ..params
+        };
+        let pin = RootPin {
+            x: 0.0,
+            y: 0.0,
+            yaw: -1.0,
+        };
+        assert!(matches!(
+            solve_terminal_pinned(&robot, &qpos_ref, &targets, &narrow, &pin),
+            Err(Error::InvalidValue { .. })
+        ));
     }
 
     #[test]

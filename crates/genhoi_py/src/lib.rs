@@ -8,6 +8,7 @@ mod errors;
 mod mesh;
 mod optimize;
 mod robot;
+mod terminal_params;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -2,22 +2,26 @@
 //! smoothing and re-targeting. Converts arrays, calls the core, converts back; the Python
 //! wrappers in `genhoi/optimize.py` build the typed records.
 
+use genhoi_core::contact_lock::{self, ContactLockSettings};
 use genhoi_core::ik::{self, ActiveBound, BoundSide, IkSettings, IkTarget};
 use genhoi_core::kinematics::{Dof, Frame, Kinematics};
 use genhoi_core::lm::{ConvergenceReason, LmOptions, Status};
+use genhoi_core::resolve::{self as resolving, PostContact};
 use genhoi_core::retarget::{self as retargeting, TerminalConstraints};
 use genhoi_core::smoothing::{self, RootPath};
-use genhoi_core::terminal::{self, check_params, Reach, TerminalParams, TerminalResult};
+use genhoi_core::terminal::{self, Reach, TerminalResult};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use numpy::ndarray::{Array1, Array2, Array3, ArrayView2, Axis};
+use numpy::ndarray::{Array1, Array2, Array3, Array4, ArrayView2, Axis};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyReadonlyArray1, PyReadonlyArray2,
+    PyReadonlyArray3,
 };
 use pyo3::prelude::*;
 
 use crate::convert::{read_matrix, write_matrix};
 use crate::errors::{to_py, IntoPyResult, InvalidInputError, ShapeError};
 use crate::robot::Humanoid;
+use crate::terminal_params::PyTerminalParams;
 
 /// Name of a solver status as the Python `SolveStatus` enum spells it.
 pub fn status_name(status: Status) -> &'static str {
@@ -285,42 +289,6 @@ pub fn solve_ik<'py>(
     ))
 }
 
-/// Number of floats in the flat terminal-params vector (order: see [`terminal_params`]).
-pub const TERMINAL_PARAM_COUNT: usize = 18;
-
-/// Terminal params from the flat vector the Python `TerminalParams` sends:
-/// `[w_p,L, w_R,L, w_p,R, w_R,R, w_reg, δ, z_min, z_max, yaw_min, yaw_max, φ_min, φ_max,
-/// position_tolerance, rotation_tolerance, max_iterations, gradient_tolerance, step_tolerance,
-/// cost_tolerance]`.
-pub fn terminal_params(v: &[f64]) -> PyResult<TerminalParams> {
-    if v.len() != TERMINAL_PARAM_COUNT {
-        return Err(ShapeError::new_err(format!(
-            "params: expected {TERMINAL_PARAM_COUNT} values, got {}",
-            v.len()
-        )));
-    }
-    if !(v[14].is_finite() && v[14] >= 1.0 && v[14] <= 1e9) {
-        return Err(InvalidInputError::new_err(format!(
-            "max_iterations: must be >= 1, got {}",
-            v[14]
-        )));
-    }
-    let params = TerminalParams {
-        position_weights: [v[0], v[2]],
-        rotation_weights: [v[1], v[3]],
-        regularization: v[4],
-        inward_bias: v[5],
-        z_bounds: (v[6], v[7]),
-        yaw_bounds: (v[8], v[9]),
-        waist_pitch_bounds: (v[10], v[11]),
-        position_tolerance: v[12],
-        rotation_tolerance: v[13],
-        options: lm_options(v[14] as usize, v[15], v[16], v[17])?,
-    };
-    check_params(&params).py()?;
-    Ok(params)
-}
-
 /// Reads `(2, 4, 4)` hand poses with validated rotations.
 fn read_pair(name: &str, poses: &PyReadonlyArray3<'_, f64>) -> PyResult<[Isometry3<f64>; 2]> {
     let array = poses.as_array();
@@ -410,16 +378,16 @@ pub fn solve_terminal<'py>(
     robot: &Humanoid,
     qpos_ref: PyReadonlyArray1<'py, f64>,
     targets: PyReadonlyArray3<'py, f64>,
-    params: Vec<f64>,
+    params: &PyTerminalParams,
 ) -> PyResult<TerminalOutput<'py>> {
-    let params = terminal_params(&params)?;
+    let params = &params.inner;
     let targets = read_pair("targets", &targets)?;
     let humanoid = &robot.inner;
     let result = match qpos_ref.as_slice() {
-        Ok(slice) => terminal::solve_terminal(humanoid, slice, &targets, &params),
+        Ok(slice) => terminal::solve_terminal(humanoid, slice, &targets, params),
         Err(_) => {
             let data: Vec<f64> = qpos_ref.as_array().iter().copied().collect();
-            terminal::solve_terminal(humanoid, &data, &targets, &params)
+            terminal::solve_terminal(humanoid, &data, &targets, params)
         }
     }
     .py()?;
@@ -454,19 +422,19 @@ pub fn smooth_tail<'py>(
     key_frame: usize,
     qpos_opt: PyReadonlyArray1<'py, f64>,
     window: usize,
-    params: Vec<f64>,
+    params: &PyTerminalParams,
     root_path: &str,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let humanoid = &robot.inner;
     let root_path = RootPath::from_name(root_path).py()?;
     let width = humanoid.kinematics.qpos_len();
-    let params = terminal_params(&params)?;
+    let params = &params.inner;
     let data = trajectory_data("qpos_traj", &qpos_traj, width)?;
     let opt: Vec<f64> = qpos_opt.as_array().iter().copied().collect();
     let state_opt = humanoid
         .state_from_qpos(&opt)
         .map_err(|e| to_py(rename(e, "qpos_opt")))?;
-    let bounds = terminal::terminal_bounds(humanoid, &params).py()?;
+    let bounds = terminal::terminal_bounds(humanoid, params).py()?;
     let frames = data.len() / width;
     let out = py
         .detach(|| {
@@ -513,14 +481,14 @@ pub fn retarget<'py>(
     key_frame: usize,
     object_from_hands: PyReadonlyArray3<'py, f64>,
     world_from_objects: PyReadonlyArray3<'py, f64>,
-    params: Vec<f64>,
+    params: &PyTerminalParams,
     window: usize,
     root_path: &str,
 ) -> PyResult<(Bound<'py, PyArray3<f64>>, Vec<TerminalOutput<'py>>)> {
     let humanoid = &robot.inner;
     let root_path = RootPath::from_name(root_path).py()?;
     let width = humanoid.kinematics.qpos_len();
-    let params = terminal_params(&params)?;
+    let params = &params.inner;
     let data = trajectory_data("qpos_traj", &qpos_traj, width)?;
     let constraints = TerminalConstraints {
         object_from_hands: read_pair("object_from_hands", &object_from_hands)?,
@@ -547,7 +515,7 @@ pub fn retarget<'py>(
             &data,
             &constraints,
             &poses[0],
-            &params,
+            params,
             window,
             root_path,
         )
@@ -559,7 +527,7 @@ pub fn retarget<'py>(
                 &data,
                 &constraints,
                 &poses,
-                &params,
+                params,
                 window,
                 root_path,
             )
@@ -578,11 +546,188 @@ pub fn retarget<'py>(
     Ok((qpos.into_pyarray(py), outputs))
 }
 
+type ResolveOutput<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    usize,
+    usize,
+    TerminalOutput<'py>,
+    [f64; 3],
+);
+
+/// The online terminal re-solve at the handover: `reference_qpos (T, 36)`, `key_frame`,
+/// `now_frame` (fractional), `measured_qpos (36,)`, un-biased world contacts `(2, 4, 4)`,
+/// params, `fps`, `blend_s`, `post_contact` (`"offset"` | `"contact_locked"`). Returns
+/// `(qpos (T', 36), new key frame, inserted frames, terminal output, [dx, dy, dyaw])`.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+pub fn resolve_from_state<'py>(
+    py: Python<'py>,
+    robot: &Humanoid,
+    reference_qpos: PyReadonlyArray2<'py, f64>,
+    key_frame: usize,
+    now_frame: f64,
+    measured_qpos: PyReadonlyArray1<'py, f64>,
+    targets: PyReadonlyArray3<'py, f64>,
+    params: &PyTerminalParams,
+    fps: f64,
+    blend_s: f64,
+    post_contact: &str,
+) -> PyResult<ResolveOutput<'py>> {
+    let humanoid = &robot.inner;
+    let width = humanoid.kinematics.qpos_len();
+    let post_contact = PostContact::from_name(post_contact).py()?;
+    let data = trajectory_data("reference_qpos", &reference_qpos, width)?;
+    let measured: Vec<f64> = measured_qpos.as_array().iter().copied().collect();
+    let targets = read_pair("targets", &targets)?;
+    let params = &params.inner;
+    let resolved = py
+        .detach(|| {
+            resolving::resolve_from_state(
+                humanoid,
+                &data,
+                key_frame,
+                now_frame,
+                &measured,
+                &targets,
+                params,
+                fps,
+                blend_s,
+                post_contact,
+            )
+        })
+        .py()?;
+    let frames = resolved.blend.qpos.len() / width;
+    let qpos = Array2::from_shape_vec((frames, width), resolved.blend.qpos)
+        .map_err(|e| ShapeError::new_err(e.to_string()))?
+        .into_pyarray(py);
+    Ok((
+        qpos,
+        resolved.blend.key_frame,
+        resolved.blend.inserted_frames,
+        terminal_output(py, resolved.terminal),
+        resolved.root_correction,
+    ))
+}
+
+type LockOutput<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray4<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+);
+
+/// Contact-locked reference: `qpos (T, 36)`, `key_frame`, un-biased world contacts
+/// `(2, 4, 4)`, `object_path (T, 4, 4)` or None, params (inward bias, waist box), IK weights.
+/// Returns `(qpos (T, 36), targets (T − N, 2, 4, 4), position_errors (T − N, 2),
+/// rotation_errors (T − N, 2))`.
+#[pyfunction]
+#[pyo3(signature = (robot, qpos, key_frame, targets, object_path, params, position_weight, rotation_weight, regularization, max_iterations))]
+#[allow(clippy::too_many_arguments)]
+pub fn contact_locked_reference<'py>(
+    py: Python<'py>,
+    robot: &Humanoid,
+    qpos: PyReadonlyArray2<'py, f64>,
+    key_frame: usize,
+    targets: PyReadonlyArray3<'py, f64>,
+    object_path: Option<PyReadonlyArray3<'py, f64>>,
+    params: &PyTerminalParams,
+    position_weight: f64,
+    rotation_weight: f64,
+    regularization: f64,
+    max_iterations: usize,
+) -> PyResult<LockOutput<'py>> {
+    let humanoid = &robot.inner;
+    let width = humanoid.kinematics.qpos_len();
+    let data = trajectory_data("qpos", &qpos, width)?;
+    let targets = read_pair("targets", &targets)?;
+    let path: Option<Vec<Isometry3<f64>>> = match object_path {
+        None => None,
+        Some(array) => {
+            let array = array.as_array();
+            if array.ndim() != 3 || array.shape()[1..] != [4, 4] {
+                return Err(ShapeError::new_err(format!(
+                    "object_path: expected (T, 4, 4), got {:?}",
+                    array.shape()
+                )));
+            }
+            Some(
+                (0..array.shape()[0])
+                    .map(|k| read_pose(&format!("object_path[{k}]"), array.index_axis(Axis(0), k)))
+                    .collect::<PyResult<_>>()?,
+            )
+        }
+    };
+    let settings = ContactLockSettings {
+        position_weight,
+        rotation_weight,
+        regularization,
+        options: genhoi_core::lm::LmOptions {
+            max_iterations,
+            ..ContactLockSettings::default().options
+        },
+    };
+    let params = &params.inner;
+    let locked = py
+        .detach(|| {
+            contact_lock::contact_locked_reference(
+                humanoid,
+                &data,
+                key_frame,
+                &targets,
+                path.as_deref(),
+                params,
+                &settings,
+            )
+        })
+        .py()?;
+    let frames = data.len() / width;
+    let count = locked.targets.len();
+    let mut poses = Array4::<f64>::zeros((count, 2, 4, 4));
+    let mut position_errors = Array2::<f64>::zeros((count, 2));
+    let mut rotation_errors = Array2::<f64>::zeros((count, 2));
+    for (k, pair) in locked.targets.iter().enumerate() {
+        for (hand, pose) in pair.iter().enumerate() {
+            write_matrix(
+                pose,
+                poses
+                    .index_axis_mut(Axis(0), k)
+                    .index_axis_mut(Axis(0), hand),
+            );
+            position_errors[[k, hand]] = locked.position_errors[k][hand];
+            rotation_errors[[k, hand]] = locked.rotation_errors[k][hand];
+        }
+    }
+    Ok((
+        Array2::from_shape_vec((frames, width), locked.qpos)
+            .map_err(|e| ShapeError::new_err(e.to_string()))?
+            .into_pyarray(py),
+        poses.into_pyarray(py),
+        position_errors.into_pyarray(py),
+        rotation_errors.into_pyarray(py),
+    ))
+}
+
+/// The core's defaults of the contact-lock IK weights, by field name.
+#[pyfunction]
+pub fn contact_lock_defaults(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
+    let defaults = ContactLockSettings::default();
+    let out = pyo3::types::PyDict::new(py);
+    out.set_item("position_weight", defaults.position_weight)?;
+    out.set_item("rotation_weight", defaults.rotation_weight)?;
+    out.set_item("regularization", defaults.regularization)?;
+    out.set_item("max_iterations", defaults.options.max_iterations)?;
+    Ok(out)
+}
+
 /// Registers the functions of this module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_ik, m)?)?;
     m.add_function(wrap_pyfunction!(solve_terminal, m)?)?;
     m.add_function(wrap_pyfunction!(smooth_tail, m)?)?;
     m.add_function(wrap_pyfunction!(retarget, m)?)?;
+    m.add_function(wrap_pyfunction!(resolve_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(contact_locked_reference, m)?)?;
+    m.add_function(wrap_pyfunction!(contact_lock_defaults, m)?)?;
+    m.add_class::<PyTerminalParams>()?;
     Ok(())
 }
