@@ -20,11 +20,16 @@ Phases:
    normal from its contact target's palm frame (−y of the left, +y of the right palm contact
    frame, as the G1's ``*_palm_contact`` sites are placed on the palm surfaces) — only for
    opposing palms (a squeeze); palms that do not oppose (both under a table top) carry the
-   object by their position servo alone. Without a re-solve the
-   stance reference is the original one with the offset to the measured state at the handover
-   faded out by a quintic over ``blend_s``, so that the targets start where the robot is; the
-   clock waits during that fade (the reference's bend and reach start from the robot's state).
-   The re-solved reference starts at the measured state itself (its own blend, in reference time).
+   object by their position servo alone.
+
+   The stance reference starts where the robot is: the offset between the measured state at the
+   handover and the reference there is faded out by a quintic over ``blend_s`` while the clock
+   waits (the reference's bend and reach then start from the robot's state). With the re-solve,
+   the reference is first re-solved with the measured pelvis x, y, yaw pinned and re-blended from
+   the reference's own posture at the handover (placed at the measured pelvis) to the new
+   optimum; until the key frame the palms' targets keep the original reference's world path (the
+   approach that clears the object — the pinned root would shift it by the root correction),
+   from the key frame on they follow the re-solved, contact-locked reference.
 
 Without a task, the stance tracks the posture only (no hand poses, no grasp force).
 """
@@ -174,7 +179,6 @@ class WholeBodyController(SimulatedController):
         self.handover_time: float | None = None
         self.arrival_root_error: float | None = None
         self.resolve_ran = False
-        self.resolve_error: str | None = None
         self.root_correction: list[float] | None = None
         self.handover_timed_out = False
         self._hand_sides = np.arange(2)
@@ -254,18 +258,26 @@ class WholeBodyController(SimulatedController):
         s_now = self.clock.s
         reference = self._resolved_reference(context, measured, s_now)
         dt = float(model.opt.timestep)
-        # without a re-solve the clock waits blend_s while the offset to the measured state fades
-        pause = 0.0 if self.resolve_ran else self.blend_s
+        # the clock waits blend_s while the offset to the measured state fades
+        pause = self.blend_s
         elapsed = dt * np.arange(int(np.ceil((self.end_s - s_now + pause) / dt)) + 3)
         self._stance_s = s_now + np.maximum(0.0, elapsed - pause)
         qpos = np.array([_sample(reference, self.clock.fps, s) for s in self._stance_s])
-        if not self.resolve_ran:
-            qpos = _fade_offset(qpos, measured, elapsed, self.blend_s)
+        qpos = _fade_offset(qpos, measured, elapsed, self.blend_s)
         self._stance_qpos = qpos
         self._stance_qvel = _velocities(qpos, dt)
         self._stance_hands = None
         if self._task is not None:
             self._stance_hands = _hand_poses(context.spec, qpos)
+            if self.resolve_ran:
+                # before the key frame the palms keep the original reference's world path (its
+                # approach clears the object; the pinned root would shift it), from the key frame
+                # on they follow the re-solved, contact-locked reference
+                approach = self._stance_s < self._task.key_frame / self.clock.fps
+                if approach.any():
+                    original = np.array([_sample(self.clock.qpos, self.clock.fps, t) for t in self._stance_s[approach]])
+                    original = _fade_offset(original, measured, elapsed[approach], self.blend_s)
+                    self._stance_hands[approach] = _hand_poses(context.spec, original)
         self._handover_step = step
         self.ramp = TorqueRamp(float(data.time), self.handover.ramp_s)
         self.phase = Phase.RAMP
@@ -277,25 +289,30 @@ class WholeBodyController(SimulatedController):
         from ... import optimize
 
         request = task.resolve
-        try:
-            result = optimize.resolve_from_state(
-                request.robot,
-                reference,
-                self.clock.fps,
-                task.key_frame,
-                s_now * self.clock.fps,
-                measured,
-                request.targets,
-                request.params,
-                blend_s=request.blend_s,
-            )
-        except AttributeError as error:  # a core without the re-solve
-            self.resolve_error = str(error)
-            return reference
-        self.resolve_ran = True
-        correction = getattr(result, "root_correction", None)
-        self.root_correction = None if correction is None else [float(v) for v in np.ravel(correction)]
-        return np.asarray(result.qpos, dtype=float)
+        # the re-solve pins the measured pelvis x, y, yaw; its re-blend starts from the reference's
+        # posture at the handover placed there (the joints' own offset is faded by the caller, so
+        # that the reach keeps the reference's approach instead of a straight joint-space path)
+        start = _sample(reference, self.clock.fps, s_now)
+        start[:2] = measured[:2]
+        turn = float(yaw_of(measured[3:7]) - yaw_of(start[3:7]))
+        start[3:7] = quat_multiply(np.array([np.cos(turn / 2), 0.0, 0.0, np.sin(turn / 2)]), start[3:7])
+        result = optimize.resolve_from_state(
+            request.robot,
+            reference,
+            self.clock.fps,
+            task.key_frame,
+            s_now * self.clock.fps,
+            start,
+            request.targets,
+            request.params,
+            blend_s=request.blend_s,
+        )
+        self.resolve_ran = bool(result.ran)
+        self.root_correction = [float(v) for v in np.ravel(result.root_correction)]
+        qpos = np.asarray(result.qpos, dtype=float)
+        # frames the re-solve inserted (to give its blend blend_s) lengthen the reference
+        self.end_s = (len(qpos) - 1) / self.clock.fps + self.hold_s
+        return qpos
 
     def _stance_index(self, step: int) -> int:
         assert self._stance_qpos is not None
