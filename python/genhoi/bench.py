@@ -3,8 +3,10 @@
 - **Table II**: objects × distances (1.0 … 2.0 m, step 0.25) × trials for the methods ``raw``
   (track the recovered motion, ExoActor-style), ``no-smoothing``, ``no-contact-detection``,
   ``no-inward-bias`` and ``full``. As in the paper, one video is generated per object and
-  distance and each method is executed ``trials`` times on it; trials differ by the seed of the
-  controller's root-tracking noise (the paper attributes most failures to root tracking).
+  distance and each method is executed ``trials`` times on it; trials differ by the controller's
+  seed. With ``whole_body`` (default) the seed perturbs the initial joints and the real walk is
+  the root-tracking error (the paper's main failure cause); with the ``assisted`` evaluation aid
+  the seed draws an artificial root-tracking noise (``ROOT_NOISE_M``) instead.
 - **Table IV**: one reference video per object at 1.5 m, evaluated at new distances (0.5, 1.0,
   2.0, 2.5, 3.0 m) by steerable re-targeting (the constraints are object-frame, so the same
   recovered motion is re-optimized for the moved object) versus raw tracking.
@@ -40,7 +42,8 @@ TABLE4_REFERENCE_DISTANCE = 1.5
 TABLE4_DISTANCES = (0.5, 1.0, 2.0, 2.5, 3.0)
 OBJECTS = ("box", "chair", "table", "cylinder")
 METHODS = tuple(m.value for m in Method)
-#: σ of the root-tracking noise of the assisted controller in the bench trials (m, rad).
+#: σ of the root-tracking noise of the assisted controller in the bench trials (m); whole_body
+#: and policy walk for real and get none.
 ROOT_NOISE_M = 0.02
 ROOT_NOISE_YAW = 0.02
 
@@ -73,9 +76,17 @@ class BenchConfig:
     width: int = 640
     height: int = 480
     root_path: str = "similarity"
+    controller: str = "whole_body"
+    resolve: str = "on"
 
     def __post_init__(self) -> None:
         from .optimize import RootPath
+        from .tracking import controller_names
+
+        if self.controller not in controller_names():
+            raise InvalidInputError(f"controller: one of {controller_names()}, got '{self.controller}'")
+        if self.resolve not in ("on", "off"):
+            raise InvalidInputError(f"resolve: 'on' or 'off', got '{self.resolve}'")
 
         if self.root_path not in {path.value for path in RootPath}:
             raise InvalidInputError(f"root_path: one of {[p.value for p in RootPath]}, got '{self.root_path}'")
@@ -102,11 +113,15 @@ class Job:
     width: int = 640
     height: int = 480
     root_path: str = "similarity"
+    controller: str = "whole_body"
+    resolve: str = "on"
 
     @property
     def key(self) -> str:
         extra = f"_az{self.azimuth:g}" if self.table == "azimuth" else ""
-        return f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{self.root_path}"
+        unresolved = self.controller == "whole_body" and self.resolve == "off"
+        execution = self.controller + ("_noresolve" if unresolved else "")
+        return f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{self.root_path}_{execution}"
 
 
 def plan(config: BenchConfig) -> list[Job]:
@@ -116,15 +131,18 @@ def plan(config: BenchConfig) -> list[Job]:
         for distance_index, distance in enumerate(config.distances):
             seed = config.seed + 1000 * object_index + distance_index
             jobs.append(Job("table2", name, distance, config.azimuth, seed, config.methods, config.trials,
-                            width=config.width, height=config.height, root_path=config.root_path))  # fmt: skip
+                            width=config.width, height=config.height, root_path=config.root_path,
+                            controller=config.controller, resolve=config.resolve))  # fmt: skip
         if config.table4:
             jobs.append(Job("table4", name, TABLE4_REFERENCE_DISTANCE, config.azimuth, config.seed + 1000 * object_index
                             + 500, ("raw", "full"), config.table4_trials, tuple(config.table4_distances),
-                            config.width, config.height, config.root_path))  # fmt: skip
+                            config.width, config.height, config.root_path, config.controller,
+                            config.resolve))  # fmt: skip
         for azimuth in config.azimuths:
             jobs.append(Job("azimuth", name, TABLE4_REFERENCE_DISTANCE, azimuth, config.seed + 1000 * object_index + 700,
                             ("full",), config.trials, width=config.width, height=config.height,
-                            root_path=config.root_path))  # fmt: skip
+                            root_path=config.root_path, controller=config.controller,
+                            resolve=config.resolve))  # fmt: skip
     return jobs
 
 
@@ -147,6 +165,15 @@ class TrialRecord:
     video_distance: float
     timings_s: dict = field(default_factory=dict)
     error: str | None = None  #: why the pipeline stopped before tracking (then ``success`` is False)
+    controller: str = ""
+    fall_time_s: float | None = None
+    resolve_ran: bool = False
+    root_correction: list[float] | None = None
+    #: horizontal pelvis distance from the walk's goal at the handover (m; ``whole_body``)
+    arrival_root_error_m: float | None = None
+    handover_time_s: float | None = None
+    torque_saturation: float = 0.0
+    real_time_factor: float | None = None
 
 
 def run_job(job: Job) -> list[dict]:
@@ -154,7 +181,15 @@ def run_job(job: Job) -> list[dict]:
     from .errors import ExtractionError, GenhoiError
     from .metrics import evaluate
     from .optimize import RootPath, TerminalConstraints, retarget
-    from .pipeline import build_scene, extractor_for, optimize_motion, recover_motion, track
+    from .pipeline import (
+        build_scene,
+        execution_record,
+        extractor_for,
+        optimize_motion,
+        recover_motion,
+        track,
+        tracking_task,
+    )
     from .robot import Robot
     from .scene import build_model
     from .sim.truth import RenderedFrames, RenderedTruth
@@ -223,18 +258,28 @@ def run_job(job: Job) -> list[dict]:
                 if method_failure is not None:
                     records.append(asdict(TrialRecord(*common, False, 0.0, None, False, None, job.azimuth,
                                                       job.distance, {k: round(v, 4) for k, v in timings.items()},
-                                                      method_failure)))  # fmt: skip
+                                                      method_failure, job.controller)))  # fmt: skip
                     continue
+                noise = ROOT_NOISE_M if job.controller == "assisted" else 0.0  # whole_body's walk is the real noise
                 config = RunConfig(object_name=job.object_name, seed=trial_seed, render_rollout=False,
-                                   root_noise_m=ROOT_NOISE_M)  # fmt: skip
-                rollout, _ = track(eval_scene, trajectory, config, eval_model)
-                evaluation = evaluate(rollout, contacts, demonstration.contact_time)
+                                   root_noise_m=noise, controller=job.controller, resolve=job.resolve)  # fmt: skip
+                task = None
+                if constraints is not None:
+                    moved = eval_scene.object_pose if job.table == "table4" else None  # re-targeted contacts
+                    task = tracking_task(eval_scene, constraints, Method(method), robot, object_pose=moved)
+                rollout, _ = track(eval_scene, trajectory, config, eval_model, task)
+                # the demonstration's contact time, mapped through the controller's reference clock
+                evaluation = evaluate(rollout, contacts, rollout.time_at_reference(demonstration.contact_time))
+                execution = execution_record(rollout)
                 records.append(asdict(TrialRecord(
                     *common, bool(evaluation.success),
                     float(evaluation.lift_duration_s), evaluation.hand_contact_error_m, bool(evaluation.fell),
                     float(evaluation.root.horizontal_mean_m), job.azimuth, job.distance,
                     {**{k: round(v, 4) for k, v in timings.items()}, "solve": round(solve_time, 5),
-                     "tracking": round(time.perf_counter() - clock, 3)},
+                     "tracking": round(time.perf_counter() - clock, 3)}, None, job.controller,
+                    execution["fall_time_s"], execution["resolve_ran"], execution["root_correction"],
+                    execution["arrival_root_error_m"], execution["handover_time_s"], execution["torque_saturation"],
+                    execution["real_time_factor"],
                 )))  # fmt: skip
     return records
 
@@ -329,6 +374,8 @@ def table2(records: list[dict], objects, methods) -> list[dict]:
             errors.append(row[f"{name}_error_m"])
         row["average_success"] = float(np.mean(rates))
         row["average_error_m"] = float(np.nanmean(errors)) if errors else float("nan")
+        executed = [r for r in records if r["table"] == "table2" and r["method"] == method and r["object"] in objects]
+        row["falls"] = f"{sum(bool(r['fell']) for r in executed)}/{len(executed)}"
         rows.append(row)
     return rows
 
@@ -343,6 +390,8 @@ def table4(records: list[dict], objects, distances) -> list[dict]:
                 trials = [r for r in records if r["table"] == "table4" and r["object"] == name and r["method"] == method
                           and abs(r["distance"] - distance) < 1e-9]  # fmt: skip
                 row[f"{distance:g}m"] = f"{sum(r['success'] for r in trials)}/{len(trials)}"
+            executed = [r for r in records if r["table"] == "table4" and r["object"] == name and r["method"] == method]
+            row["falls"] = f"{sum(bool(r['fell']) for r in executed)}/{len(executed)}"
             rows.append(row)
     return rows
 
@@ -376,6 +425,7 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
     """Writes ``table2.md/.csv``, ``table4.md/.csv`` and plots; returns the rows."""
     from .plots import bar_chart, write_png
 
+    executed_by = f"controller {config.controller}" + (", no re-solve" if config.resolve == "off" else "")
     rows2 = table2(records, config.objects, config.methods)
     for row in rows2:
         row_error = {k: v for k, v in row.items() if k.endswith("_error_m")}
@@ -387,23 +437,27 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
         paper.append(f"| {method} | " + " | ".join(f"{w}/15, {e:.2f}" for w, e in zip(wins, errors))
                      + f" | {100 * sum(wins) / 60:.1f}% | {np.mean(errors):.2f} |")  # fmt: skip
     shown = [{**row, "average_success": f"{100 * row['average_success']:.1f}%"} for row in rows2]
-    text2 = _markdown(shown, "Table II — success rate and hand–contact point error (error in m)") + "\n".join(paper) + "\n"
+    title2 = f"Table II — success rate and hand–contact point error (error in m; {executed_by})"
+    text2 = _markdown(shown, title2) + "\n".join(paper) + "\n"
     atomic_write(out / "table2.md", lambda tmp: tmp.write_text(text2))
     atomic_write(out / "table2.csv", lambda tmp: tmp.write_text(_csv(rows2)))
     if rows2:
         series = {r["method"]: [int(r[f"{o}_success"].split("/")[0]) / max(int(r[f"{o}_success"].split("/")[1]), 1)
                                 for o in config.objects] + [r["average_success"]] for r in rows2}  # fmt: skip
-        write_png(out / "table2_success.png", bar_chart([*config.objects, "average"], series, "Table II: success rate",
-                                                        "rate", ymax=1.0))  # fmt: skip
+        write_png(out / "table2_success.png", bar_chart([*config.objects, "average"], series,
+                                                        f"Table II: success rate ({executed_by})", "rate",
+                                                        ymax=1.0))  # fmt: skip
         errors = {r["method"]: [r[f"{o}_error_m"] for o in config.objects] + [r["average_error_m"]] for r in rows2}
         write_png(out / "table2_error.png", bar_chart([*config.objects, "average"], errors,
-                                                      "Table II: hand-contact point error", "m"))  # fmt: skip
-    result = {"table2": rows2}
+                                                      f"Table II: hand-contact point error ({executed_by})",
+                                                      "m"))  # fmt: skip
+    result = {"table2": rows2, "controller": config.controller, "resolve": config.resolve}
     if config.table4:
         rows4 = table4(records, config.objects, config.table4_distances)
         note = (f"\nPaper (Table IV, box, reference at 1.5 m): ours {'/10, '.join(map(str, PAPER_TABLE4_FULL))}/10 at "
                 + ", ".join(f"{d:g} m" for d in TABLE4_DISTANCES) + "; ExoActor 0/10 everywhere.\n")  # fmt: skip
-        text4 = _markdown(rows4, "Table IV — steerable re-targeting to new object distances (successes)") + note
+        title4 = f"Table IV — steerable re-targeting to new object distances (successes; {executed_by})"
+        text4 = _markdown(rows4, title4) + note
         atomic_write(out / "table4.md", lambda tmp: tmp.write_text(text4))
         atomic_write(out / "table4.csv", lambda tmp: tmp.write_text(_csv(rows4)))
         result["table4"] = rows4
@@ -415,7 +469,8 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
                 trials = [r for r in records if r["table"] == "azimuth" and r["object"] == name and r["azimuth"] == azimuth]
                 row[f"{azimuth:g}°"] = f"{sum(r['success'] for r in trials)}/{len(trials)}"
             rows.append(row)
-        atomic_write(out / "azimuth.md", lambda tmp: tmp.write_text(_markdown(rows, "Camera azimuth sweep (full)")))
+        title = f"Camera azimuth sweep (full; {executed_by})"
+        atomic_write(out / "azimuth.md", lambda tmp: tmp.write_text(_markdown(rows, title)))
         result["azimuth"] = rows
     return result
 

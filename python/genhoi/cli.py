@@ -9,6 +9,9 @@ import sys
 
 import numpy as np
 
+#: the tracking controllers ``genhoi run`` / ``genhoi bench`` offer (``whole_body`` is the default)
+CONTROLLERS = ("whole_body", "policy", "assisted")
+
 
 def _fk(args: argparse.Namespace) -> int:
     from .robot import Robot
@@ -68,7 +71,7 @@ def _run(args: argparse.Namespace) -> int:
         depth_model=args.depth_model, hands_model=args.hands_model, controller=args.controller,
         method=args.method, duration_s=args.duration, width=args.width, height=args.height,
         root_noise_m=args.root_noise, render_rollout=not args.no_rollout_video, prompt=args.prompt,
-        root_path=args.root_path,
+        root_path=args.root_path, resolve="off" if args.no_resolve else "on",
     )  # fmt: skip
 
     def progress(message: str) -> None:
@@ -93,12 +96,16 @@ def _bench(args: argparse.Namespace) -> int:
         table4_distances=_floats(args.table4_distances), table4_trials=args.table4_trials,
         azimuths=_floats(args.azimuths) if args.azimuths else (), seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
+        controller=args.controller, resolve="off" if args.no_resolve else "on",
     )  # fmt: skip
     tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
     print((Path(args.out) / "table2.md").read_text())
     if config.table4:
         print((Path(args.out) / "table4.md").read_text())
     print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
+    return 0
+
+
 def _demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -247,7 +254,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
     run.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand keypoint detector")
     run.add_argument("--hands-model", help="ViTPose whole-body ONNX file for --hands onnx")
-    run.add_argument("--controller", choices=("assisted", "policy"), default="assisted")
+    run.add_argument("--controller", choices=CONTROLLERS, default="whole_body",
+                     help="whole_body (torque-only walk + stance, default), policy (walk only), assisted (evaluation "
+                     "aid: a pelvis spring carries the robot)")  # fmt: skip
+    run.add_argument("--no-resolve", action="store_true",
+                     help="whole_body: no terminal re-solve at the walk → stance handover")  # fmt: skip
     run.add_argument("--method", choices=[m.value for m in Method], default="full")
     run.add_argument("--duration", type=float, default=5.0, help="video length (s)")
     run.add_argument("--width", type=int, default=640)
@@ -273,6 +284,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--table4-distances", default=",".join(f"{d:g}" for d in TABLE4_DISTANCES))
     bench.add_argument("--table4-trials", type=int, default=10)
     bench.add_argument("--azimuths", default="", help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)")
+    bench.add_argument("--controller", choices=CONTROLLERS, default="whole_body",
+                       help="controller of every execution (default whole_body; assisted adds root noise)")
+    bench.add_argument("--no-resolve", action="store_true", help="whole_body: no terminal re-solve at the handover")
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--workers", type=int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")

@@ -12,7 +12,8 @@ motion         ``sim`` (error model)  ``gmr`` (GVHMR + GMR output file)
 key frame      ``offline``            ``vlm`` (OpenAI-compatible chat API)
 depth          ``sim``                ``onnx`` (Depth Anything V2 export)
 hands          ``sim``                ``onnx`` (ViTPose whole-body export)
-controller     ``assisted``           ``policy`` (pretrained G1 locomotion)
+controller     ``whole_body``         (torque-only walk + stance; ``policy``: walk only;
+                                      ``assisted``: evaluation aid with a pelvis spring)
 =============  =====================  =====================================
 
 ``Method`` selects the paper's comparison rows: ``raw`` tracks the recovered motion as is
@@ -33,6 +34,7 @@ import numpy as np
 from .errors import InvalidInputError
 from .optimize import RootPath
 from .robot import Robot
+from .tracking.task import ResolvePolicy, ResolveRequest, TrackingTask
 from .trajectory import Trajectory, atomic_write
 
 #: The recovered motion's frame rate (GVHMR/GMR output, 30 fps).
@@ -63,7 +65,11 @@ class RunConfig:
         video, motion, keyframe, depth, hands: backend names per stage.
         motion_file: the GVHMR+GMR output for ``motion="gmr"``.
         depth_model, hands_model: ONNX files for the ``onnx`` backends.
-        controller: ``assisted`` or ``policy``.
+        controller: ``whole_body`` (default: torque-only walk, handover, stance QP), ``policy``
+            (the locomotion policy alone) or ``assisted`` (evaluation aid: a pelvis spring carries
+            the robot; never physically honest).
+        resolve: :class:`genhoi.tracking.task.ResolvePolicy` — ``whole_body`` re-solves the terminal
+            state at the handover with the measured pelvis pinned (``on``, default) or not.
         method: :class:`Method`.
         root_path: :class:`genhoi.optimize.RootPath` of the tail smoothing — ``similarity``
             (default: the raw walk re-scaled to end at the optimum) or ``offset`` (the paper's blend).
@@ -88,7 +94,8 @@ class RunConfig:
     motion_file: str | None = None
     depth_model: str | None = None
     hands_model: str | None = None
-    controller: str = "assisted"
+    controller: str = "whole_body"
+    resolve: ResolvePolicy = ResolvePolicy.ON
     method: Method = Method.FULL
     root_path: RootPath = RootPath.SIMILARITY
     duration_s: float = 5.0
@@ -100,6 +107,10 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         self.method = Method(self.method)
+        try:
+            self.resolve = ResolvePolicy(self.resolve)
+        except ValueError:
+            raise InvalidInputError(f"resolve: 'on' or 'off', got '{self.resolve}'") from None
         try:
             self.root_path = RootPath(self.root_path)
         except ValueError:
@@ -126,6 +137,7 @@ class RunConfig:
         record = asdict(self)
         record["method"] = self.method.value
         record["root_path"] = self.root_path.value
+        record["resolve"] = self.resolve.value
         return record
 
 
@@ -262,19 +274,70 @@ def coarse_poses(constraints) -> np.ndarray:
     return poses
 
 
-def track(scene, trajectory: Trajectory, config: RunConfig, model=None):
-    """Stage 6: closed-loop execution in MuJoCo."""
-    from .scene import build_model
-    from .tracking import get_controller
+def tracking_task(scene, constraints, method: Method, robot: Robot, object_pose: np.ndarray | None = None):
+    """What the controller may know of the task (``whole_body`` uses it; the others ignore it):
+    the key frame, the palm-contact targets of the terminal solve (the coarse lifted points for
+    ``no-contact-detection``; with ``object_pose (4, 4)`` — re-targeting to a moved object — the
+    object-frame contacts carried to that pose), the object's mass and friction from its digital
+    twin, and — for every method with a terminal solve — the re-solve request with that method's
+    parameters. Returns a :class:`TrackingTask`, or ``None`` without constraints."""
+    if constraints is None:
+        return None
+    from .optimize import TerminalParams
 
-    model = model if model is not None else build_model(scene)
-    options = {}
+    if method is Method.NO_CONTACT_DETECTION:
+        targets = coarse_poses(constraints)
+    elif object_pose is not None:
+        targets = constraints.target_poses_for(object_pose)
+    else:
+        targets = constraints.target_poses()
+    resolve = None
+    if method is not Method.RAW:
+        params = TerminalParams()
+        if method is Method.NO_INWARD_BIAS:
+            params = params.replace(inward_bias=0.0)
+        resolve = ResolveRequest(robot, targets, params)
+    return TrackingTask(int(constraints.key_frame), targets, float(scene.object.mass), float(scene.object.friction),
+                        resolve)  # fmt: skip
+
+
+def controller_options(config: RunConfig) -> dict:
+    """Constructor options of the configured controller."""
+    options: dict = {}
     if config.controller == "assisted" and config.root_noise_m > 0:
         from .tracking.reference import RootNoise
 
         options["root_noise"] = RootNoise(position_std_m=config.root_noise_m)
-    controller = get_controller(config.controller, **options)
-    return controller.run(model, trajectory, scene.object.support.height, seed=config.seed, spec=scene.robot), model
+    if config.controller == "whole_body":
+        options["resolve"] = config.resolve
+    return options
+
+
+def track(scene, trajectory: Trajectory, config: RunConfig, model=None, task: TrackingTask | None = None):
+    """Stage 6: closed-loop execution in MuJoCo (``task``: see :func:`tracking_task`)."""
+    from .scene import build_model
+    from .tracking import get_controller
+
+    model = model if model is not None else build_model(scene)
+    controller = get_controller(config.controller, **controller_options(config))
+    rollout = controller.run(model, trajectory, scene.object.support.height, seed=config.seed, spec=scene.robot,
+                             task=task)  # fmt: skip
+    return rollout, model
+
+
+def execution_record(rollout) -> dict:
+    """The controller's execution facts of a rollout (``report.json``, ``results.json``)."""
+    return {
+        "controller": rollout.controller,
+        "fell": bool(rollout.fell),
+        "fall_time_s": None if rollout.fall_time is None else float(rollout.fall_time),
+        "handover_time_s": rollout.handover_time,
+        "arrival_root_error_m": rollout.arrival_root_error_m,
+        "resolve_ran": bool(rollout.resolve_ran),
+        "root_correction": rollout.root_correction,
+        "torque_saturation": float(rollout.torque_saturation),
+        "real_time_factor": float(rollout.real_time_factor),
+    }
 
 
 # -- the run -----------------------------------------------------------------------------------
@@ -336,11 +399,13 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
             )  # fmt: skip
             write_png(out / "trajectory.png", image)
     with timer.stage("tracking", progress):
-        rollout, model = track(scene, optimized, config, model)
+        task = tracking_task(scene, constraints, config.method, robot)
+        rollout, model = track(scene, optimized, config, model, task)
         if out is not None:
             rollout.save(out / "rollout.npz")
     contact_points = truth.contact_points_world if truth is not None else None
-    contact_time = truth.contact_time if truth is not None else None
+    # the contact time of the demonstration, mapped through the controller's reference clock
+    contact_time = rollout.time_at_reference(truth.contact_time) if truth is not None else None
     evaluation = evaluate(rollout, contact_points, contact_time)
     if out is not None and config.render_rollout:
         with timer.stage("render rollout", progress):
@@ -352,6 +417,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         "success": bool(evaluation.success),
         "lift_duration_s": float(evaluation.lift_duration_s),
         "hand_contact_error_m": evaluation.hand_contact_error_m,
+        "controller": config.controller,
+        "execution": _jsonable(execution_record(rollout)),
         "evaluation": _jsonable(evaluation.to_dict()),
         "key_frame": int(constraints.key_frame),
         "true_contact_frame": int(truth.contact_frame) if truth is not None else None,
@@ -380,6 +447,15 @@ def summary(report: dict) -> str:
         f"  success            {'YES' if report['success'] else 'no'} (object lifted {report['lift_duration_s']:.2f} s;"
         f" needs ≥ 1 s)",
     ]
+    execution = report.get("execution") or {}
+    if execution:
+        fell = f"FELL at {execution['fall_time_s']:.2f} s" if execution["fell"] else "no fall"
+        line = f"  execution          {execution['controller']}: {fell}"
+        if execution.get("handover_time_s") is not None:
+            line += (f", handover at {execution['handover_time_s']:.2f} s (root "
+                     f"{execution['arrival_root_error_m']:.3f} m from the walk's goal), re-solve "
+                     f"{'ran' if execution['resolve_ran'] else 'off'}")  # fmt: skip
+        lines.append(line)
     if report["hand_contact_error_m"] is not None:
         lines.append(f"  hand-contact error {report['hand_contact_error_m']:.3f} m (sum over both hands)")
     frame = report.get("true_contact_frame")
@@ -406,4 +482,16 @@ def _jsonable(value):
     return value
 
 
-__all__ = ["Method", "RunConfig", "RunResult", "run", "summary", "build_scene", "optimize_motion", "MOTION_FPS"]
+__all__ = [
+    "Method",
+    "RunConfig",
+    "RunResult",
+    "run",
+    "summary",
+    "build_scene",
+    "optimize_motion",
+    "tracking_task",
+    "track",
+    "execution_record",
+    "MOTION_FPS",
+]
