@@ -1,8 +1,10 @@
 """The stance whole-body controller: squat, reach, squeeze, lift and hold on fixed feet with
 joint torques only (issue 11 item 3).
 
-Every physics step :meth:`StanceController.torques` runs ``mj_forward`` on the current state
-(it only recomputes derived quantities; the state is untouched), reads MuJoCo's own dynamics —
+Every physics step :meth:`StanceController.torques` recomputes MuJoCo's position- and
+velocity-dependent quantities of the current state (kinematics, inertia, bias forces; the
+state is untouched, the last step's contacts and their forces are kept for the read-back), reads
+MuJoCo's own dynamics —
 ``mj_fullM`` (MuJoCo 4 signature ``mj_fullM(m, d, dst)``), ``qfrc_bias − qfrc_passive``, body,
 site and subtree-CoM Jacobians and their time derivatives (``mj_jacBody``, ``mj_jacSite``,
 ``mj_jacSubtreeCom``, ``mj_jacDot``) — and solves the task-space inverse-dynamics QP of
@@ -242,13 +244,6 @@ def foot_geometry(model: mujoco.MjModel, spec: RobotSpec) -> FootGeometry:
     return FootGeometry(np.array(bodies), corners, min(frictions))
 
 
-def _skew(vectors: np.ndarray) -> np.ndarray:
-    """``(k, 3)`` → ``(k, 3, 3)`` cross-product matrices."""
-    x, y, z = vectors[:, 0], vectors[:, 1], vectors[:, 2]
-    zero = np.zeros_like(x)
-    return np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
-
-
 def _rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
     """World-frame rotation vector ``log(target · currentᵀ)`` (rad)."""
     delta = target @ current.T
@@ -292,9 +287,9 @@ class StanceController:
         self.dofs = np.concatenate([b.root_dof, b.joint_dof]).astype(int)
         self.nv = len(self.dofs)
         first = int(self.dofs[0])
-        self._dof_slice = (
-            slice(first, first + self.nv) if np.array_equal(self.dofs, first + np.arange(self.nv)) else None
-        )
+        contiguous = np.array_equal(self.dofs, first + np.arange(self.nv))
+        #: the robot block's columns: a slice when contiguous (views, no copies), else the indices
+        self._cols = slice(first, first + self.nv) if contiguous else self.dofs
         self.feet = foot_geometry(model, spec)
         pyramid = gains.friction_margin * self.feet.friction / np.sqrt(2.0)
         self.qp = InverseDynamicsQp(
@@ -310,15 +305,25 @@ class StanceController:
         nt = model.nv
         self._full_mass = np.zeros((nt, nt))
         self._jac = np.zeros((6, nt))
-        self._jac_dot = np.zeros((6, nt))
+        self._bias = np.zeros(nt)
+        self._foot_jac = np.zeros((2, 6, nt))
+        self._foot_dot = np.zeros((2, 6, nt))
+        self._corner_jac = np.zeros((2, CORNERS_PER_FOOT, 3, nt))
+        self._hand_jac = np.zeros((2, 6, nt))
+        self._hand_dot = np.zeros((2, 6, nt))
         self._com_jac = np.zeros((3, nt))
-        # posture weights per joint group (G1 order: 12 legs, 3 waist, 14 arms)
+        # posture weights per joint group (G1 order: 12 legs, 3 waist, 14 arms) and regularisation
         joints = len(b.joint_dof)
-        group = np.full(joints, gains.arm_posture_weight)
-        group[: min(12, joints)] = gains.leg_posture_weight
-        group[12 : min(15, joints)] = gains.waist_posture_weight
-        self._posture_weight = group
-        self._arms = np.arange(15, joints) if joints > 15 else np.zeros(0, dtype=int)
+        posture = np.full(joints, gains.arm_posture_weight)
+        posture[: min(12, joints)] = gains.leg_posture_weight
+        posture[12 : min(15, joints)] = gains.waist_posture_weight
+        self._diagonal_weight = np.concatenate([np.full(FLOATING_DOFS, gains.base_regularization), posture])
+        self._diagonal_weight_hands = self._diagonal_weight.copy()
+        self._diagonal_weight_hands[FLOATING_DOFS + 15 :] = gains.arm_posture_weight_with_hands
+        # palm rows per hand: [position (3); orientation (3)]
+        self._hand_kp = np.repeat([gains.hand_kp, gains.hand_orientation_kp], 3)
+        self._hand_kd = np.repeat([gains.hand_kd, gains.hand_orientation_kd], 3)
+        self._hand_weight = np.tile(np.repeat([gains.hand_weight, gains.hand_orientation_weight], 3), 2)
         self.support_center: np.ndarray | None = None
         self._foot_position: np.ndarray | None = None
         self._foot_rotation: np.ndarray | None = None
@@ -344,61 +349,58 @@ class StanceController:
             self.reset(data)
         self._check_target(target)
         model, b, gains = self.model, self.bindings, self.gains
-        mujoco.mj_forward(model, data)
-        dofs, nv = self.dofs, self.nv
-        qvel = data.qvel[dofs]
+        # the hand-object contact forces of the last physics step (what a wrist sensor reports),
+        # read before anything below touches data's derived quantities
+        reading = read_hand_contacts(model, data, b.hand_bodies, target.grasp.object_body if target.grasp else -1)
+        self._update_dynamics(data)
+        cols, nv = self._cols, self.nv
+        qvel = data.qvel[cols]
 
         # dynamics
         mujoco.mj_fullM(model, data, self._full_mass)
-        if self._dof_slice is not None:
-            mass = self._full_mass[self._dof_slice, self._dof_slice]
-        else:
-            mass = self._full_mass[np.ix_(dofs, dofs)]
-        bias = data.qfrc_bias[dofs] - data.qfrc_passive[dofs]
+        mass = self._full_mass[cols][:, cols]
+        bias = self._bias[cols] - data.qfrc_passive[cols]
 
-        # feet: contact Jacobians and the acceleration constraint
-        contact_jacobian = np.zeros((3 * 2 * CORNERS_PER_FOOT, nv))
-        constraint = np.zeros((2 * FOOT_ROWS, nv))
-        constraint_target = np.zeros(2 * FOOT_ROWS)
-        jac, jac_dot = self._jac, self._jac_dot
-        for side, body in enumerate(self.feet.bodies):
-            mujoco.mj_jacBody(model, data, jac[:3], jac[3:], int(body))
-            mujoco.mj_jacDot(model, data, jac_dot[:3], jac_dot[3:], data.xpos[body], int(body))
-            linear, angular = jac[:3, dofs], jac[3:, dofs]
-            rotation = data.xmat[body].reshape(3, 3)
-            offsets = self.feet.corners[side] @ rotation.T  # (4, 3) world
-            point_jac = linear[None] - _skew(offsets) @ angular[None]
-            rows = slice(3 * CORNERS_PER_FOOT * side, 3 * CORNERS_PER_FOOT * (side + 1))
-            contact_jacobian[rows] = point_jac.reshape(-1, nv)
-            velocity = jac[:, dofs] @ qvel
-            error = np.concatenate(
-                [
-                    self._foot_position[side] - data.xpos[body],
-                    _rotation_error(self._foot_rotation[side], rotation),
-                ]
-            )
-            frow = slice(FOOT_ROWS * side, FOOT_ROWS * (side + 1))
-            constraint[frow] = jac[:, dofs]
-            constraint_target[frow] = gains.foot_kp * error - gains.foot_kd * velocity - jac_dot[:, dofs] @ qvel
+        # feet: corner-point Jacobians and the acceleration constraint (frozen feet, Baumgarte)
+        feet = self.feet.bodies
+        foot_jac, foot_dot, corner_jac = self._foot_jac, self._foot_dot, self._corner_jac
+        rotations = data.xmat[feet].reshape(2, 3, 3)
+        corners = np.einsum("fij,fkj->fki", rotations, self.feet.corners) + data.xpos[feet][:, None]
+        for side, body in enumerate(feet):
+            body = int(body)
+            mujoco.mj_jacBody(model, data, foot_jac[side, :3], foot_jac[side, 3:], body)
+            mujoco.mj_jacDot(model, data, foot_dot[side, :3], foot_dot[side, 3:], data.xpos[body], body)
+            for k in range(CORNERS_PER_FOOT):
+                mujoco.mj_jac(model, data, corner_jac[side, k], None, corners[side, k], body)
+        contact_jacobian = corner_jac[..., cols].reshape(-1, nv)
+        constraint = foot_jac[..., cols].reshape(-1, nv)
+        foot_velocity = constraint @ qvel
+        foot_error = np.empty((2, FOOT_ROWS))
+        foot_error[:, :3] = self._foot_position - data.xpos[feet]
+        for side in range(2):
+            foot_error[side, 3:] = _rotation_error(self._foot_rotation[side], rotations[side])
+        constraint_target = (
+            gains.foot_kp * foot_error.reshape(-1)
+            - gains.foot_kd * foot_velocity
+            - foot_dot[..., cols].reshape(-1, nv) @ qvel
+        )
 
         # hands and the grasp
-        reading = read_hand_contacts(model, data, b.hand_bodies, target.grasp.object_body if target.grasp else -1)
         hand_forces = self.regulator.update(target.grasp, reading, float(model.opt.timestep))
-        hand_jacobians = np.zeros((2, 6, nv))
-        hand_dot_qvel = np.zeros((2, 6))
+        hand_jac, hand_dot = self._hand_jac, self._hand_dot
         for side, site in enumerate(b.hand_sites):
-            mujoco.mj_jacSite(model, data, jac[:3], jac[3:], int(site))
-            hand_jacobians[side] = jac[:, dofs]
+            mujoco.mj_jacSite(model, data, hand_jac[side, :3], hand_jac[side, 3:], int(site))
             if target.hand_poses is not None:
                 body = int(model.site_bodyid[site])
-                mujoco.mj_jacDot(model, data, jac_dot[:3], jac_dot[3:], data.site_xpos[site], body)
-                hand_dot_qvel[side] = jac_dot[:, dofs] @ qvel
-            if np.any(hand_forces[side]):
-                bias -= hand_jacobians[side, :3].T @ hand_forces[side]
+                mujoco.mj_jacDot(model, data, hand_dot[side, :3], hand_dot[side, 3:], data.site_xpos[site], body)
+        hand_jacobians = hand_jac[..., cols]
+        hand_dot_qvel = hand_dot[..., cols] @ qvel
+        if hand_forces.any():
+            bias -= np.einsum("sin,si->n", hand_jacobians[:, :3], hand_forces)
 
         # CoM of robot (+ supported object weight) over the support centre
         mujoco.mj_jacSubtreeCom(model, data, self._com_jac, b.root_body)
-        com_jac = self._com_jac[:2, dofs]
+        com_jac = self._com_jac[:2, cols]
         com = data.subtree_com[b.root_body, :2]
         com_velocity = com_jac @ qvel
         com_target = self.support_center[:2].copy()
@@ -414,8 +416,9 @@ class StanceController:
         rows_weight = [np.full(2, gains.com_weight)]
 
         # pelvis orientation: the target's roll/pitch at the current yaw
+        jac = self._jac
         mujoco.mj_jacBody(model, data, jac[:3], jac[3:], b.root_body)
-        pelvis_jac = jac[3:, dofs]
+        pelvis_jac = jac[3:, cols]
         pelvis_rotation = data.xmat[b.root_body].reshape(3, 3)
         reference_rotation = np.zeros(9)
         mujoco.mju_quat2Mat(reference_rotation, target.qpos[3:7])
@@ -430,39 +433,25 @@ class StanceController:
 
         # palms
         if target.hand_poses is not None:
-            for side, site in enumerate(b.hand_sites):
-                pose = target.hand_poses[side]
-                velocity = hand_jacobians[side] @ qvel
-                position_error = pose[:3, 3] - data.site_xpos[site]
+            poses = np.asarray(target.hand_poses)
+            velocity = hand_jacobians @ qvel  # (2, 6)
+            hand_error = np.empty((2, 6))
+            hand_error[:, :3] = poses[:, :3, 3] - data.site_xpos[b.hand_sites]
+            site_rotations = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
+            for side in range(2):
+                hand_error[side, 3:] = _rotation_error(poses[side, :3, :3], site_rotations[side])
                 if target.grasp is not None and target.grasp.touching[side]:
-                    normal = target.grasp.inward_normals[side]
-                    position_error = position_error - (position_error @ normal) * normal
-                rotation = data.site_xmat[site].reshape(3, 3)
-                rotation_error = _rotation_error(pose[:3, :3], rotation)
-                rows_matrix.append(hand_jacobians[side])
-                rows_target.append(
-                    np.concatenate(
-                        [
-                            gains.hand_kp * position_error - gains.hand_kd * velocity[:3],
-                            gains.hand_orientation_kp * rotation_error - gains.hand_orientation_kd * velocity[3:],
-                        ]
-                    )
-                    - hand_dot_qvel[side]
-                )
-                rows_weight.append(
-                    np.concatenate([np.full(3, gains.hand_weight), np.full(3, gains.hand_orientation_weight)])
-                )
+                    normal = target.grasp.inward_normals[side]  # the squeeze, not a position, sets this axis
+                    hand_error[side, :3] -= (hand_error[side, :3] @ normal) * normal
+            rows_matrix.append(hand_jacobians.reshape(-1, nv))
+            rows_target.append((self._hand_kp * hand_error - self._hand_kd * velocity - hand_dot_qvel).reshape(-1))
+            rows_weight.append(self._hand_weight)
 
         # posture and regularisation (diagonal rows)
-        joints = FLOATING_DOFS + np.arange(len(b.joint_dof))
-        diagonal_weight = np.full(nv, gains.base_regularization)
-        posture_weight = self._posture_weight.copy()
-        if target.hand_poses is not None:
-            posture_weight[self._arms] = gains.arm_posture_weight_with_hands
-        diagonal_weight[joints] = posture_weight
+        diagonal_weight = self._diagonal_weight_hands if target.hand_poses is not None else self._diagonal_weight
         diagonal_target = np.zeros(nv)
         q = data.qpos[b.joint_qpos]
-        diagonal_target[joints] = gains.posture_kp * (target.qpos[7:] - q) + gains.posture_kd * (
+        diagonal_target[FLOATING_DOFS:] = gains.posture_kp * (target.qpos[7:] - q) + gains.posture_kd * (
             target.qvel[6:] - qvel[FLOATING_DOFS:]
         )
 
@@ -503,6 +492,22 @@ class StanceController:
             normal_command=self.regulator.normal_command.copy(),
         )
         return clipped
+
+    def _update_dynamics(self, data: mujoco.MjData) -> None:
+        """The position- and velocity-dependent quantities of the current state that the QP reads
+        (what ``mj_forward`` would compute up to, but without, collision detection and the
+        constraint solve, which the QP does not use): kinematics, CoM frames, the inertia matrix
+        (with armature), CoM velocities (for ``mj_jacDot``), the bias forces (``mj_rne`` without
+        the acceleration term) and the passive forces. The state (qpos, qvel, ctrl, …) is not
+        touched, and ``data.contact``/``efc_*`` keep the last physics step's values."""
+        model = self.model
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_tendon(model, data)
+        mujoco.mj_makeM(model, data)
+        mujoco.mj_comVel(model, data)
+        mujoco.mj_passive(model, data)
+        mujoco.mj_rne(model, data, 0, self._bias)
 
     def _check_target(self, target: StanceTarget) -> None:
         n = len(self.bindings.joint_dof)
