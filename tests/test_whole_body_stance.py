@@ -302,3 +302,60 @@ def test_squat_and_reach_without_a_fall(robot):
     low, high = corners.reshape(-1, 3)[:, :2].min(axis=0), corners.reshape(-1, 3)[:, :2].max(axis=0)
     assert np.all(com[:2] > low) and np.all(com[:2] < high)
     assert np.linalg.norm(data.qvel[bindings.root_dof[:3]]) < 0.05
+
+
+LIFT_MASS = 5.0  # kg
+
+
+def test_squeezes_lifts_and_holds_a_box_from_its_support(robot):
+    """The scripted squeeze-and-lift of ``tracking_scene`` (box 0.26 × 0.23 × 0.42 m on a support
+    0.4 m ahead, made 5 kg; palms approach 0–1.5 s, lift 0.10 m 1.5–2.5 s, hold to 4 s) on the
+    stance controller, the weight share estimated from the contact forces read back (the box
+    starts on its support): it is lifted more than 6 cm and still held at the end."""
+    import tracking_scene
+    from genhoi.tracking.reference import SampledReference
+
+    spec = robot.spec
+    scene = tracking_scene.build_scene()
+    box = mujoco.mj_name2id(scene, mujoco.mjtObj.mjOBJ_BODY, "object")
+    scale = LIFT_MASS / scene.body_mass[box]
+    scene.body_mass[box] *= scale
+    scene.body_inertia[box] *= scale
+    model = prepare_model(scene, spec, TIMESTEP)
+    bindings = SceneBindings.of(model, spec)
+    trajectory, _ = tracking_scene.grasp_trajectory(robot)
+    seconds = trajectory.duration + 1.0
+    reference = SampledReference.of(trajectory, TIMESTEP, round(seconds / TIMESTEP) + 2)
+    qpos = _standing_qpos(robot)
+    qpos[7 + 12 :] = reference.qpos[0, 7 + 12 :]  # waist and arms from the reference
+    data = _place(model, bindings, qpos, np.r_[tracking_scene.BOX_CENTER, 1.0, 0.0, 0.0, 0.0])
+    controller = StanceController(model, bindings, spec)
+    controller.reset(data)
+    legs = data.qpos[bindings.joint_qpos[:12]].copy()
+    hand_poses = robot.hand_poses(reference.qpos)
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    box_start = data.qpos[bindings.object_qpos[2]]
+
+    def target_at(time, data):
+        step = round(time / TIMESTEP)
+        target = reference.qpos[step].copy()
+        target[7:19] = legs
+        reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
+        grasp = GraspState(bindings.object_body, LIFT_MASS, 1.0, inward, reading.touching)
+        return StanceTarget(target, np.zeros(35), hand_poses[step], grasp)
+
+    hook = HonestyHook(model)
+    worst = {"upright": 1.0}
+
+    def on_step(data, info):
+        worst["upright"] = min(worst["upright"], _upright(data, bindings))
+
+    saturated, failed = _rollout(model, bindings, data, controller, target_at, seconds, hook, on_step)
+    lifted = data.qpos[bindings.object_qpos[2]] - box_start
+    reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
+    print(f"lift {LIFT_MASS:.0f} kg: saturated steps {saturated}/{hook.steps}, lifted {lifted:.3f} m")
+    assert failed == 0
+    assert worst["upright"] > 0.95
+    assert lifted > 0.06
+    assert reading.touching.all()
+    assert not np.any(data.contact.geom[: data.ncon] == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "support"))

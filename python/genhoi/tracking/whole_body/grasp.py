@@ -19,7 +19,11 @@ object's expected reaction on the hand enters the QP's dynamics as a fixed exter
   Either is capped at what friction can carry at the commanded squeeze, ``μ N / safety``.
 
 Forces are newtons, world frame; the force *on the hand* (by the object) is what enters the
-dynamics: ``f_hand = −N n + f_tangential``.
+dynamics: ``f_hand = −N n + f_tangential``. The tangential part is fixed; the squeeze ``N`` is a
+QP variable (:class:`HandForcePlan`) pulled to its target and bounded below by what friction
+needs to carry the tangential load, so that where the 5 N·m wrists or 25 N·m shoulders cannot
+give the full squeeze the QP lowers it (inside the no-slip bound) instead of exceeding a torque
+limit.
 """
 
 from __future__ import annotations
@@ -88,6 +92,8 @@ class GraspForceGains:
         integral_limit_n: bound of the integral correction (N).
         onset_s: ramp of the commanded force after a hand first touches (s).
         tangential_filter_s: time constant of the low-pass filter on the measured tangential force (s).
+        normal_weight: QP weight pulling each squeeze to its target (1/N²); the torque slack's
+            weight is much larger, so a torque limit lowers the squeeze first.
     """
 
     safety_factor: float = 1.5
@@ -97,6 +103,7 @@ class GraspForceGains:
     integral_limit_n: float = 20.0
     onset_s: float = 0.03
     tangential_filter_s: float = 0.05
+    normal_weight: float = 10.0
 
     def __post_init__(self) -> None:
         values = (self.safety_factor, self.min_normal_n, self.max_normal_n, self.integral_gain)
@@ -147,9 +154,33 @@ def read_hand_contacts(
     return HandContactReading(touching, force, count)
 
 
+@dataclass(frozen=True)
+class HandForcePlan:
+    """This step's hand forces for the QP (N, world; index 0 = left hand).
+
+    Attributes:
+        tangential: ``(2, 3)`` fixed tangential force of the object on each hand (the weight share).
+        normal_target: ``(2,)`` squeeze each hand should produce along its inward normal.
+        normal_low, normal_high: ``(2,)`` the squeeze's bounds: the QP may lower it toward
+            ``normal_low`` (what friction needs to carry ``tangential``, no margin) only where the
+            torque limits require; both 0 for a hand that does not touch.
+    """
+
+    tangential: np.ndarray
+    normal_target: np.ndarray
+    normal_low: np.ndarray
+    normal_high: np.ndarray
+
+    @staticmethod
+    def none() -> HandForcePlan:
+        zero = np.zeros(2)
+        return HandForcePlan(np.zeros((2, 3)), zero, zero, zero)
+
+
 class GraspForceRegulator:
-    """Per-hand commanded hand force (see the module docstring); state: the integral of the
-    normal-force error, the filtered tangential force and the time since touch."""
+    """Per-hand squeeze and weight share (see the module docstring); state: the integral of the
+    normal-force error (desired − measured squeeze), the filtered tangential force, the time since
+    touch and the squeeze the QP applied last (:meth:`applied`, for diagnostics)."""
 
     def __init__(self, gains: GraspForceGains = GraspForceGains()):
         self.gains = gains
@@ -159,7 +190,8 @@ class GraspForceRegulator:
         self._integral = np.zeros(2)
         self._tangential = np.zeros((2, 3))
         self._touch_time = np.zeros(2)
-        #: last commanded normal force per hand (N)
+        self._applied = np.zeros(2)
+        #: last squeeze target per hand (N)
         self.normal_command = np.zeros(2)
         #: last measured normal force per hand along the inward normal (N)
         self.normal_measured = np.zeros(2)
@@ -170,16 +202,21 @@ class GraspForceRegulator:
         needed = gains.safety_factor * grasp.mass_kg * GRAVITY / (2.0 * grasp.friction)
         return float(np.clip(needed, gains.min_normal_n, gains.max_normal_n))
 
-    def update(self, grasp: GraspState | None, reading: HandContactReading, dt: float) -> np.ndarray:
-        """``(2, 3)`` expected force of the object on each hand (N, world) for this step:
-        zero for a hand that does not touch (or without a grasp)."""
+    def applied(self, normal: np.ndarray) -> None:
+        """Reports the squeeze ``(2,)`` (N) the QP chose this step."""
+        self._applied = np.asarray(normal, dtype=float).copy()
+
+    def update(self, grasp: GraspState | None, reading: HandContactReading, dt: float) -> HandForcePlan:
+        """The hand forces of this step: nothing for a hand that does not touch (or without a grasp)."""
         gains = self.gains
-        result = np.zeros((2, 3))
         if grasp is None:
             self.reset()
-            return result
+            return HandForcePlan.none()
         desired = self.desired_normal(grasp)
         blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)
+        weight = grasp.mass_kg * GRAVITY
+        target, low, high = np.zeros(2), np.zeros(2), np.zeros(2)
+        tangential_out = np.zeros((2, 3))
         for side in range(2):
             normal = grasp.inward_normals[side]
             measured = reading.force_on_hand[side]
@@ -189,28 +226,33 @@ class GraspForceRegulator:
                 self._integral[side] = 0.0
                 self._tangential[side] = 0.0
                 self._touch_time[side] = 0.0
+                self._applied[side] = 0.0
                 self.normal_command[side] = 0.0
                 continue
             self._touch_time[side] += dt
             onset = 1.0 if gains.onset_s <= 0 else min(1.0, self._touch_time[side] / gains.onset_s)
-            error = desired - self.normal_measured[side]
-            limit = gains.integral_limit_n
-            self._integral[side] = np.clip(self._integral[side] + gains.integral_gain * error * dt, -limit, limit)
-            command = np.clip(desired + self._integral[side], gains.min_normal_n, gains.max_normal_n) * onset
+            if self._touch_time[side] > gains.onset_s:
+                error = desired - self.normal_measured[side]
+                bound = gains.integral_limit_n
+                self._integral[side] = np.clip(self._integral[side] + gains.integral_gain * error * dt, -bound, bound)
+            command = float(np.clip(desired + self._integral[side], gains.min_normal_n, gains.max_normal_n)) * onset
             self.normal_command[side] = command
-            weight = grasp.mass_kg * GRAVITY
             if grasp.weight_share is not None:
                 self._tangential[side] = np.array([0.0, 0.0, -0.5 * grasp.weight_share * weight])
             else:
                 tangential = measured - (measured @ normal) * normal
                 self._tangential[side] += blend * (tangential - self._tangential[side])
             # never more tangential load than friction can carry at the commanded squeeze
-            limit = min(weight, grasp.friction * command / max(gains.safety_factor, 1.0))
+            cap = min(weight, grasp.friction * command / max(gains.safety_factor, 1.0))
             magnitude = np.linalg.norm(self._tangential[side])
-            if magnitude > limit:
-                self._tangential[side] *= limit / magnitude
-            result[side] = -command * normal + self._tangential[side]
-        return result
+            if magnitude > cap:
+                self._tangential[side] *= cap / magnitude
+                magnitude = cap
+            tangential_out[side] = self._tangential[side]
+            target[side] = command
+            high[side] = max(command, gains.max_normal_n * onset)
+            low[side] = min(command, max(gains.min_normal_n * onset, magnitude / grasp.friction))
+        return HandForcePlan(tangential_out, target, low, high)
 
 
 __all__ = [
@@ -219,5 +261,6 @@ __all__ = [
     "GraspForceRegulator",
     "GraspState",
     "HandContactReading",
+    "HandForcePlan",
     "read_hand_contacts",
 ]

@@ -1,17 +1,21 @@
 """Task-space inverse-dynamics QP of a floating-base robot standing on point contacts.
 
-Variables ``x = [q̈ (nv), f (3 n_c), s (n_a)]``: generalized accelerations of the robot block
-(floating base first, ``n_a = nv − 6`` actuated joints after), one world-frame force per contact
-point (N) and one torque slack per actuated joint (N·m). With ``τ(x) = M_a q̈ + b_a − J_{c,a}ᵀ f``
-(the actuated rows of the equations of motion ``M q̈ + b = Sᵀ τ + J_cᵀ f``, ``b`` = bias forces
-minus every known external generalized force):
+Variables ``x = [q̈ (nv), f (3 n_c), λ (n_d), s (n_a)]``: generalized accelerations of the robot
+block (floating base first, ``n_a = nv − 6`` actuated joints after), one world-frame force per
+contact point (N), the magnitudes of ``n_d`` *directed* external forces (N: a hand's squeeze,
+whose generalized force per newton is a row ``d_i`` of ``D``) and one torque slack per actuated
+joint (N·m). With ``τ(x) = M_a q̈ + b_a − J_{c,a}ᵀ f − D_aᵀ λ`` (the actuated rows of the
+equations of motion ``M q̈ + b = Sᵀ τ + J_cᵀ f + Dᵀ λ``, ``b`` = bias forces minus every known
+external generalized force):
 
 - equalities: the 6 floating-base rows ``M_u q̈ − J_{c,u}ᵀ f = −b_u`` and the contact-frame
   acceleration rows ``E q̈ = e`` (zero foot acceleration with Baumgarte correction);
 - inequalities: a friction pyramid per point on a horizontal floor,
-  ``|f_x|, |f_y| ≤ μ f_z``, ``f_z ≥ f_min``; torque limits with slack, ``lo ≤ τ(x) − s ≤ hi``;
+  ``|f_x|, |f_y| ≤ μ f_z``, ``f_z ≥ f_min``; bounds ``λ_lo ≤ λ ≤ λ_hi``; torque limits with
+  slack, ``lo ≤ τ(x) − s ≤ hi``;
 - cost: ``Σ_k w_k (A_k q̈ − a_k)²`` (task rows) ``+ Σ_i d_i (q̈_i − t_i)²`` (diagonal rows:
-  posture and regularisation) ``+ w_f ‖f‖² + w_s ‖s‖²``.
+  posture and regularisation) ``+ w_f ‖f‖² + Σ_i w_{λ,i} (λ_i − λ*_i)² + w_s ‖s‖²``: the
+  directed forces stay at their targets unless the torque limits need less.
 
 The torque of the solution is computed from these same equations (so it is exact for the QP's
 ``q̈`` and ``f``, whatever the slack); the caller clips it to the actuator range.
@@ -77,6 +81,9 @@ class QpProblem:
         task_matrix, task_target, task_weight: ``(k, nv)``, ``(k,)``, ``(k,)`` weighted rows.
         diagonal_weight, diagonal_target: ``(nv,)`` each: ``Σ d_i (q̈_i − t_i)²``.
         torque_low, torque_high: ``(n_a,)`` actuator limits (N·m).
+        directed_jacobian: ``(n_d, nv)`` generalized force per newton of each directed force.
+        directed_target, directed_weight, directed_low, directed_high: ``(n_d,)`` each: target
+            (N), weight (1/N²) and bounds (N) of the directed forces.
     """
 
     mass: np.ndarray
@@ -91,6 +98,11 @@ class QpProblem:
     diagonal_target: np.ndarray
     torque_low: np.ndarray
     torque_high: np.ndarray
+    directed_jacobian: np.ndarray | None = None
+    directed_target: np.ndarray | None = None
+    directed_weight: np.ndarray | None = None
+    directed_low: np.ndarray | None = None
+    directed_high: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -103,6 +115,7 @@ class QpSolution:
         torque: ``(n_a,)`` joint torques implied by ``acceleration`` and ``contact_forces`` (N·m),
             not clipped.
         slack: ``(n_a,)`` torque-limit slack (N·m).
+        directed_forces: ``(n_d,)`` magnitudes of the directed forces (N).
         status: the solver's outcome.
         iterations: solver iterations (0 if the backend does not say).
         build_time_s, solve_time_s: wall time of the matrix build and of the solver (s).
@@ -112,6 +125,7 @@ class QpSolution:
     contact_forces: np.ndarray
     torque: np.ndarray
     slack: np.ndarray
+    directed_forces: np.ndarray
     status: QpStatus
     iterations: int
     build_time_s: float
@@ -155,34 +169,50 @@ class ProxsuiteBackend(QpBackend):
         self._shape: tuple[int, int, int] | None = None
 
     def solve(self, matrices: QpMatrices) -> tuple[np.ndarray | None, QpStatus, int]:
-        from proxsuite import proxqp
 
         shape = (matrices.H.shape[0], matrices.A.shape[0], matrices.C.shape[0])
         m = matrices
         if self._qp is None or self._shape != shape:
-            qp = proxqp.dense.QP(*shape)
-            qp.settings.eps_abs = self.eps_abs
-            qp.settings.eps_rel = 0.0
-            qp.settings.max_iter = self.max_iter
-            qp.settings.verbose = False
-            qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            qp.init(m.H, m.g, m.A, m.b, m.C, m.l, m.u)
-            self._qp, self._shape = qp, shape
+            self._initialise(m, shape)
         else:
             self._qp.update(m.H, m.g, m.A, m.b, m.C, m.l, m.u, update_preconditioner=False)
         self._qp.solve()
-        info = self._qp.results.info
-        status = info.status
-        if status == proxqp.PROXQP_SOLVED:
-            outcome = QpStatus.SOLVED
-        elif status in (proxqp.PROXQP_MAX_ITER_REACHED, proxqp.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE):
-            outcome = QpStatus.INACCURATE
-        else:
-            return None, QpStatus.FAILED, int(info.iter)
+        outcome, iterations = self._outcome()
+        if outcome is QpStatus.FAILED:
+            # the kept preconditioner may no longer suit the problem (e.g. a squeeze appeared):
+            # start over from a fresh, cold-started QP with its own preconditioner
+            self._initialise(m, shape)
+            self._qp.solve()
+            outcome, more = self._outcome()
+            iterations += more
+        if outcome is QpStatus.FAILED:
+            return None, outcome, iterations
         x = np.array(self._qp.results.x)
         if not np.all(np.isfinite(x)):
-            return None, QpStatus.FAILED, int(info.iter)
-        return x, outcome, int(info.iter)
+            return None, QpStatus.FAILED, iterations
+        return x, outcome, iterations
+
+    def _initialise(self, m: QpMatrices, shape: tuple[int, int, int]) -> None:
+        from proxsuite import proxqp
+
+        qp = proxqp.dense.QP(*shape)
+        qp.settings.eps_abs = self.eps_abs
+        qp.settings.eps_rel = 0.0
+        qp.settings.max_iter = self.max_iter
+        qp.settings.verbose = False
+        qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        qp.init(m.H, m.g, m.A, m.b, m.C, m.l, m.u)
+        self._qp, self._shape = qp, shape
+
+    def _outcome(self) -> tuple[QpStatus, int]:
+        from proxsuite import proxqp
+
+        info = self._qp.results.info
+        if info.status == proxqp.PROXQP_SOLVED:
+            return QpStatus.SOLVED, int(info.iter)
+        if info.status in (proxqp.PROXQP_MAX_ITER_REACHED, proxqp.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE):
+            return QpStatus.INACCURATE, int(info.iter)
+        return QpStatus.FAILED, int(info.iter)
 
 
 class QpsolversBackend(QpBackend):
@@ -215,6 +245,7 @@ class InverseDynamicsQp:
         friction: pyramid coefficient ``μ`` (already reduced by any margin).
         min_normal_force: ``f_min`` (N).
         constraint_rows: number of acceleration-constraint rows ``n_e``.
+        directed_forces: number of directed force magnitudes ``n_d``.
         weights: the QP's own weights.
         backend: the solver (default :class:`ProxsuiteBackend`).
     """
@@ -228,6 +259,7 @@ class InverseDynamicsQp:
         constraint_rows: int,
         weights: QpWeights = QpWeights(),
         backend: QpBackend | None = None,
+        directed_forces: int = 0,
     ):
         if nv <= FLOATING_DOFS or contact_points < 0 or constraint_rows < 0:
             raise InvalidInputError(
@@ -239,7 +271,8 @@ class InverseDynamicsQp:
             )
         self.nv, self.nc, self.ne = int(nv), int(contact_points), int(constraint_rows)
         self.na = self.nv - FLOATING_DOFS
-        self.nf = 3 * self.nc
+        self.nd = int(directed_forces)
+        self.nf = 3 * self.nc + self.nd  # contact forces, then the directed magnitudes
         self.n = self.nv + self.nf + self.na
         self.friction = float(friction)
         self.min_normal_force = float(min_normal_force)
@@ -254,9 +287,13 @@ class InverseDynamicsQp:
         self._A = np.zeros((FLOATING_DOFS + self.ne, n))
         self._b = np.zeros(FLOATING_DOFS + self.ne)
         friction_rows = 5 * nc
-        self._C = np.zeros((friction_rows + na, n))
-        self._l = np.full(friction_rows + na, -INFINITY)
-        self._u = np.zeros(friction_rows + na)
+        self._directed_rows = slice(friction_rows, friction_rows + self.nd)
+        head = friction_rows + self.nd
+        self._C = np.zeros((head + na, n))
+        self._l = np.full(head + na, -INFINITY)
+        self._u = np.zeros(head + na)
+        self._directed = slice(nv + 3 * nc, nv + nf)
+        self._C[self._directed_rows, self._directed] = np.eye(self.nd)
         mu = self.friction
         for point in range(nc):
             fx, fy, fz = nv + 3 * point + np.arange(3)
@@ -268,7 +305,7 @@ class InverseDynamicsQp:
             self._C[rows[4], fz] = 1.0
             self._l[rows[4]] = self.min_normal_force
             self._u[rows[4]] = INFINITY
-        self._torque_rows = slice(friction_rows, friction_rows + na)
+        self._torque_rows = slice(head, head + na)
         self._C[self._torque_rows, self._slack] = -np.eye(na)
 
     def matrices(self, problem: QpProblem) -> QpMatrices:
@@ -283,9 +320,15 @@ class InverseDynamicsQp:
         g[:nv] = -(weighted.T @ problem.task_target) - problem.diagonal_weight * problem.diagonal_target
         force_diagonal = np.arange(self._force.start, self._force.stop)
         H[force_diagonal, force_diagonal] = self.weights.force_regularization
+        if self.nd:
+            directed = np.arange(self._directed.start, self._directed.stop)
+            H[directed, directed] = problem.directed_weight
+            g[directed] = -problem.directed_weight * problem.directed_target
+            self._l[self._directed_rows] = problem.directed_low
+            self._u[self._directed_rows] = problem.directed_high
         slack_diagonal = np.arange(self._slack.start, self._slack.stop)
         H[slack_diagonal, slack_diagonal] = self.weights.slack
-        jacobian_t = problem.contact_jacobian.T  # (nv, 3 n_c)
+        jacobian_t = self._force_jacobian(problem).T  # (nv, 3 n_c + n_d)
         A, b = self._A, self._b
         A[:u_rows, :nv] = problem.mass[:u_rows]
         A[:u_rows, self._force] = -jacobian_t[:u_rows]
@@ -315,11 +358,12 @@ class InverseDynamicsQp:
         torque = (
             problem.mass[FLOATING_DOFS:] @ acceleration
             + problem.bias[FLOATING_DOFS:]
-            - problem.contact_jacobian[:, FLOATING_DOFS:].T @ forces
+            - self._force_jacobian(problem)[:, FLOATING_DOFS:].T @ forces
         )
         return QpSolution(
             acceleration=acceleration,
-            contact_forces=forces.reshape(self.nc, 3),
+            contact_forces=forces[: 3 * self.nc].reshape(self.nc, 3),
+            directed_forces=forces[3 * self.nc :],
             torque=torque,
             slack=x[self._slack].copy(),
             status=status,
@@ -328,12 +372,24 @@ class InverseDynamicsQp:
             solve_time_s=solved - built,
         )
 
+    def _force_jacobian(self, problem: QpProblem) -> np.ndarray:
+        if not self.nd:
+            return problem.contact_jacobian
+        return np.vstack([problem.contact_jacobian, problem.directed_jacobian])
+
     def _check(self, p: QpProblem) -> None:
         nv, k = self.nv, len(p.task_target)
+        if self.nd:
+            for name in ("directed_target", "directed_weight", "directed_low", "directed_high"):
+                value = getattr(p, name)
+                if value is None or np.shape(value) != (self.nd,):
+                    raise ShapeError(f"{name}: expected shape ({self.nd},), got {np.shape(value)}")
+            if p.directed_jacobian is None or p.directed_jacobian.shape != (self.nd, nv):
+                raise ShapeError(f"directed_jacobian: expected shape ({self.nd}, {nv})")
         shapes = {
             "mass": (p.mass.shape, (nv, nv)),
             "bias": (p.bias.shape, (nv,)),
-            "contact_jacobian": (p.contact_jacobian.shape, (self.nf, nv)),
+            "contact_jacobian": (p.contact_jacobian.shape, (3 * self.nc, nv)),
             "constraint_matrix": (p.constraint_matrix.shape, (self.ne, nv)),
             "constraint_target": (p.constraint_target.shape, (self.ne,)),
             "task_matrix": (p.task_matrix.shape, (k, nv)),

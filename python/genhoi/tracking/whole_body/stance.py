@@ -152,7 +152,7 @@ class StanceSolveInfo:
         contact_forces: ``(8, 3)`` QP foot corner forces, world (N), [left ×4, right ×4].
         hand_forces: ``(2, 3)`` expected force of the object on each hand put into the dynamics (N).
         hand_reading: the hand–object contact forces read back from MuJoCo.
-        normal_command: ``(2,)`` commanded squeeze per hand (N).
+        normal_command: ``(2,)`` squeeze per hand the QP chose (N).
     """
 
     status: QpStatus
@@ -300,7 +300,9 @@ class StanceController:
             2 * FOOT_ROWS,
             QpWeights(force_regularization=gains.force_regularization, slack=gains.torque_slack_weight),
             backend,
+            directed_forces=1,
         )
+        self._squeeze_weight = np.full(1, gains.grasp.normal_weight)
         self.regulator = GraspForceRegulator(gains.grasp)
         nt = model.nv
         self._full_mass = np.zeros((nt, nt))
@@ -386,7 +388,7 @@ class StanceController:
         )
 
         # hands and the grasp
-        hand_forces = self.regulator.update(target.grasp, reading, float(model.opt.timestep))
+        plan = self.regulator.update(target.grasp, reading, float(model.opt.timestep))
         hand_jac, hand_dot = self._hand_jac, self._hand_dot
         for side, site in enumerate(b.hand_sites):
             mujoco.mj_jacSite(model, data, hand_jac[side, :3], hand_jac[side, 3:], int(site))
@@ -395,8 +397,22 @@ class StanceController:
                 mujoco.mj_jacDot(model, data, hand_dot[side, :3], hand_dot[side, 3:], data.site_xpos[site], body)
         hand_jacobians = hand_jac[..., cols]
         hand_dot_qvel = hand_dot[..., cols] @ qvel
-        if hand_forces.any():
-            bias -= np.einsum("sin,si->n", hand_jacobians[:, :3], hand_forces)
+        if plan.tangential.any():
+            bias -= np.einsum("sin,si->n", hand_jacobians[:, :3], plan.tangential)
+        # the squeeze, one magnitude shared by the touching hands (the object's internal force:
+        # opposing palms press equally): per newton the object pushes each hand back along −n
+        normals = target.grasp.inward_normals if target.grasp is not None else np.zeros((2, 3))
+        pressing = plan.normal_high > 0
+        squeeze_jacobian = -np.einsum("sin,si->n", hand_jacobians[pressing, :3], normals[pressing])[None]
+        if pressing.any():
+            squeeze_bounds = (
+                np.array([plan.normal_low[pressing].max()]),
+                np.array([max(plan.normal_low[pressing].max(), plan.normal_high[pressing].min())]),
+            )
+            squeeze_target = np.clip([plan.normal_target[pressing].mean()], *squeeze_bounds)
+        else:
+            squeeze_bounds = (np.zeros(1), np.zeros(1))
+            squeeze_target = np.zeros(1)
 
         # CoM of robot (+ supported object weight) over the support centre
         mujoco.mj_jacSubtreeCom(model, data, self._com_jac, b.root_body)
@@ -405,7 +421,7 @@ class StanceController:
         com_velocity = com_jac @ qvel
         com_target = self.support_center[:2].copy()
         if target.grasp is not None and target.grasp.mass_kg > 0:
-            carried = float(np.clip(-hand_forces[:, 2].sum() / GRAVITY, 0.0, target.grasp.mass_kg))
+            carried = float(np.clip(-plan.tangential[:, 2].sum() / GRAVITY, 0.0, target.grasp.mass_kg))
             if carried > 0:
                 object_xy = data.site_xpos[b.hand_sites, :2].mean(axis=0)
                 robot_mass = b.robot_mass
@@ -468,8 +484,15 @@ class StanceController:
             diagonal_target,
             b.ctrl_low,
             b.ctrl_high,
+            squeeze_jacobian,
+            squeeze_target,
+            self._squeeze_weight,
+            *squeeze_bounds,
         )
         solution = self.qp.solve(problem)
+        squeeze = np.where(pressing, np.clip(solution.directed_forces[0], *squeeze_bounds), 0.0)
+        self.regulator.applied(squeeze)
+        hand_forces = plan.tangential - squeeze[:, None] * normals
         if solution.status is QpStatus.FAILED:
             torque = self._last_torque.copy()
         else:
@@ -489,7 +512,7 @@ class StanceController:
             contact_forces=solution.contact_forces,
             hand_forces=hand_forces,
             hand_reading=reading,
-            normal_command=self.regulator.normal_command.copy(),
+            normal_command=squeeze,
         )
         return clipped
 
