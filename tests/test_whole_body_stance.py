@@ -244,6 +244,8 @@ def test_stands_10_s_holding_a_5_kg_box_between_the_palms(robot):
     normal = np.einsum("tsi,si->ts", last, -inward)
     need = BOX_MASS * 9.81 / (2 * BOX_FRICTION)
     assert np.all(normal > need) and np.all(normal < 4 * need)
+    # and the box hangs in the palms: the hands' contact forces carry its whole weight
+    np.testing.assert_allclose(last[:, :, 2].sum(axis=1).mean(), -BOX_MASS * 9.81, rtol=0.03)
 
 
 SQUAT_BEND = 0.35  # rad: hip pitch −a, knee +2a, ankle pitch −a (feet stay flat)
