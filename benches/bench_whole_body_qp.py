@@ -146,6 +146,7 @@ def main() -> None:
     )
     print(f"  QP step (build + solve)                   median {np.median(step_time) * ms:.3f} ms")
     print(f"  rollout real-time factor {args.seconds / wall:.2f}x (controller + mj_step, one core)")
+    print(f"  warm solves that failed and were rebuilt: {recorder.reinitialisations}/{steps}")
     print(f"  saturated steps {saturated}/{steps}, box moved {data.qpos[bindings.object_qpos[2]] - box_start:+.3f} m")
     problems = recorder.stored
     reference_time, reference_x = time_backend(ProxsuiteBackend(), problems)

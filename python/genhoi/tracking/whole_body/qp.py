@@ -158,15 +158,22 @@ class QpBackend(ABC):
 class ProxsuiteBackend(QpBackend):
     """proxsuite's dense ProxQP; one QP object per problem size, warm-started from the previous
     step's primal/dual solution. The Ruiz preconditioner is computed at the first solve and kept
-    (recomputing it every step cost 0.6 ms of the 0.9 ms solve; the matrices change slowly)."""
+    (recomputing it every step cost 0.6 ms of the 0.9 ms solve; the matrices change slowly); if a
+    warm solve fails the QP is built afresh (:attr:`reinitialisations`). The infeasibility checks
+    are made nearly inert (``infeasibility_tolerance``): this QP is always feasible (the torque
+    limits have slack), and with the kept preconditioner the default 1e-4 checks reported false
+    primal infeasibility on ~1 step in 7 of a box hold."""
 
     name = "proxsuite"
 
-    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 200):
+    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 200, infeasibility_tolerance: float = 1e-12):
         self.eps_abs = float(eps_abs)
         self.max_iter = int(max_iter)
+        self.infeasibility_tolerance = float(infeasibility_tolerance)
         self._qp = None
         self._shape: tuple[int, int, int] | None = None
+        #: how often a warm solve failed and the QP was built afresh
+        self.reinitialisations = 0
 
     def solve(self, matrices: QpMatrices) -> tuple[np.ndarray | None, QpStatus, int]:
 
@@ -181,6 +188,7 @@ class ProxsuiteBackend(QpBackend):
         if outcome is QpStatus.FAILED:
             # the kept preconditioner may no longer suit the problem (e.g. a squeeze appeared):
             # start over from a fresh, cold-started QP with its own preconditioner
+            self.reinitialisations += 1
             self._initialise(m, shape)
             self._qp.solve()
             outcome, more = self._outcome()
@@ -200,6 +208,8 @@ class ProxsuiteBackend(QpBackend):
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.max_iter
         qp.settings.verbose = False
+        qp.settings.eps_primal_inf = self.infeasibility_tolerance
+        qp.settings.eps_dual_inf = self.infeasibility_tolerance
         qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         qp.init(m.H, m.g, m.A, m.b, m.C, m.l, m.u)
         self._qp, self._shape = qp, shape
