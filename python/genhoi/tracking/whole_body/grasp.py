@@ -28,6 +28,7 @@ limit.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -136,21 +137,27 @@ def read_hand_contacts(
     touching = np.zeros(2, dtype=bool)
     force = np.zeros((2, 3))
     count = np.zeros(2, dtype=int)
-    if data.ncon == 0 or object_body < 0:
+    ncon = data.ncon
+    if ncon == 0 or object_body < 0:
         return HandContactReading(touching, force, count)
-    geoms = data.contact.geom[: data.ncon]
-    bodies = model.geom_bodyid[geoms]
+    contacts = data.contact
+    bodies = model.geom_bodyid[contacts.geom[:ncon]]
+    object_first = bodies[:, 0] == object_body
+    other = np.where(object_first, bodies[:, 1], bodies[:, 0])
+    involved = object_first | (bodies[:, 1] == object_body)
+    hits = np.flatnonzero(involved & ((other == hand_bodies[0]) | (other == hand_bodies[1])))
+    if len(hits) == 0:
+        return HandContactReading(touching, force, count)
+    frames = contacts.frame[hits].reshape(-1, 3, 3)  # rows: normal (geom1 → geom2), tangents
     local = np.zeros(6)
-    for side, hand in enumerate(hand_bodies):
-        hand_first = (bodies[:, 0] == hand) & (bodies[:, 1] == object_body)
-        hand_second = (bodies[:, 1] == hand) & (bodies[:, 0] == object_body)
-        for contact in np.flatnonzero(hand_first | hand_second):
-            mujoco.mj_contactForce(model, data, int(contact), local)
-            frame = data.contact.frame[contact].reshape(3, 3)  # rows: normal (geom1 → geom2), tangents
-            on_second = frame.T @ local[:3]  # force of geom1 on geom2, world
-            force[side] += -on_second if hand_first[contact] else on_second
-            count[side] += 1
-        touching[side] = count[side] > 0
+    for row, contact in enumerate(hits):
+        mujoco.mj_contactForce(model, data, int(contact), local)
+        on_second = local[:3] @ frames[row]  # force of geom1 on geom2, world
+        side = 0 if other[contact] == hand_bodies[0] else 1
+        # the hand is geom2 when the object is geom1
+        force[side] += on_second if object_first[contact] else -on_second
+        count[side] += 1
+    touching = count > 0
     return HandContactReading(touching, force, count)
 
 
@@ -200,7 +207,7 @@ class GraspForceRegulator:
         """``max(min_normal_n, safety · m g / (2 μ))`` clipped to ``max_normal_n`` (N)."""
         gains = self.gains
         needed = gains.safety_factor * grasp.mass_kg * GRAVITY / (2.0 * grasp.friction)
-        return float(np.clip(needed, gains.min_normal_n, gains.max_normal_n))
+        return min(max(needed, gains.min_normal_n), gains.max_normal_n)
 
     def applied(self, normal: np.ndarray) -> None:
         """Reports the squeeze ``(2,)`` (N) the QP chose this step."""
@@ -234,17 +241,18 @@ class GraspForceRegulator:
             if self._touch_time[side] > gains.onset_s:
                 error = desired - self.normal_measured[side]
                 bound = gains.integral_limit_n
-                self._integral[side] = np.clip(self._integral[side] + gains.integral_gain * error * dt, -bound, bound)
-            command = float(np.clip(desired + self._integral[side], gains.min_normal_n, gains.max_normal_n)) * onset
+                value = self._integral[side] + gains.integral_gain * error * dt
+                self._integral[side] = min(max(value, -bound), bound)
+            command = min(max(desired + self._integral[side], gains.min_normal_n), gains.max_normal_n) * onset
             self.normal_command[side] = command
             if grasp.weight_share is not None:
-                self._tangential[side] = np.array([0.0, 0.0, -0.5 * grasp.weight_share * weight])
+                self._tangential[side] = (0.0, 0.0, -0.5 * grasp.weight_share * weight)
             else:
                 tangential = measured - (measured @ normal) * normal
                 self._tangential[side] += blend * (tangential - self._tangential[side])
             # never more tangential load than friction can carry at the commanded squeeze
             cap = min(weight, grasp.friction * command / max(gains.safety_factor, 1.0))
-            magnitude = np.linalg.norm(self._tangential[side])
+            magnitude = math.sqrt(float(self._tangential[side] @ self._tangential[side]))
             if magnitude > cap:
                 self._tangential[side] *= cap / magnitude
                 magnitude = cap

@@ -398,21 +398,21 @@ class StanceController:
         hand_jacobians = hand_jac[..., cols]
         hand_dot_qvel = hand_dot[..., cols] @ qvel
         if plan.tangential.any():
-            bias -= np.einsum("sin,si->n", hand_jacobians[:, :3], plan.tangential)
+            bias -= plan.tangential[0] @ hand_jacobians[0, :3] + plan.tangential[1] @ hand_jacobians[1, :3]
         # the squeeze, one magnitude shared by the touching hands (the object's internal force:
         # opposing palms press equally): per newton the object pushes each hand back along −n
         normals = target.grasp.inward_normals if target.grasp is not None else np.zeros((2, 3))
         pressing = plan.normal_high > 0
-        squeeze_jacobian = -np.einsum("sin,si->n", hand_jacobians[pressing, :3], normals[pressing])[None]
+        squeeze_jacobian = np.zeros((1, nv))
+        squeeze_bounds = (np.zeros(1), np.zeros(1))
+        squeeze_target = np.zeros(1)
         if pressing.any():
-            squeeze_bounds = (
-                np.array([plan.normal_low[pressing].max()]),
-                np.array([max(plan.normal_low[pressing].max(), plan.normal_high[pressing].min())]),
-            )
-            squeeze_target = np.clip([plan.normal_target[pressing].mean()], *squeeze_bounds)
-        else:
-            squeeze_bounds = (np.zeros(1), np.zeros(1))
-            squeeze_target = np.zeros(1)
+            for side in np.flatnonzero(pressing):
+                squeeze_jacobian[0] -= normals[side] @ hand_jacobians[side, :3]
+            low = float(plan.normal_low[pressing].max())
+            high = max(low, float(plan.normal_high[pressing].min()))
+            squeeze_bounds = (np.array([low]), np.array([high]))
+            squeeze_target[0] = min(max(float(plan.normal_target[pressing].mean()), low), high)
 
         # CoM of robot (+ supported object weight) over the support centre
         mujoco.mj_jacSubtreeCom(model, data, self._com_jac, b.root_body)
