@@ -361,3 +361,34 @@ def test_squeezes_lifts_and_holds_a_box_from_its_support(robot):
     assert lifted > 0.06
     assert reading.touching.all()
     assert not np.any(data.contact.geom[: data.ncon] == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "support"))
+
+
+def test_grasp_regulator_sizes_the_squeeze_and_holds_through_a_contact_flicker():
+    from genhoi.tracking.whole_body import GraspForceGains, GraspForceRegulator, HandContactReading
+
+    gains = GraspForceGains(safety_factor=1.5, min_normal_n=8.0, max_normal_n=120.0, onset_s=0.0, contact_hold_s=0.1)
+    regulator = GraspForceRegulator(gains)
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    grasp = GraspState(3, 4.0, 0.8, inward * 2.0, np.array([True, True]))  # normals are normalised
+    np.testing.assert_allclose(grasp.inward_normals, inward)
+    # N = 1.5 · m g / (2 μ), clipped to [min, max]
+    assert regulator.desired_normal(grasp) == pytest.approx(1.5 * 4.0 * 9.81 / 1.6)
+    assert regulator.desired_normal(GraspState(3, 0.1, 0.8, inward, np.ones(2, bool))) == 8.0
+    assert regulator.desired_normal(GraspState(3, 100.0, 0.8, inward, np.ones(2, bool))) == 120.0
+    # the measured squeeze (object pushing the palm outward, −n) at its target: no correction
+    desired = regulator.desired_normal(grasp)
+    reading = HandContactReading(np.ones(2, bool), -desired * inward, np.ones(2, int))
+    plan = regulator.update(regulator.hold(grasp, 0.005), reading, 0.005)
+    np.testing.assert_allclose(plan.normal_target, desired)
+    np.testing.assert_allclose(regulator.normal_measured, desired)
+    # contacts gone for 0.05 s: still squeezing; after 0.1 s: released
+    lost = HandContactReading(np.zeros(2, bool), np.zeros((2, 3)), np.zeros(2, int))
+    for _ in range(10):
+        held = regulator.hold(None, 0.005)
+        plan = regulator.update(held, lost, 0.005)
+    assert held is not None and held.touching.all() and np.all(plan.normal_target > desired)
+    for _ in range(11):
+        held = regulator.hold(None, 0.005)
+    assert held is None
+    with pytest.raises(ShapeError, match="inward_normals"):
+        GraspState(3, 1.0, 1.0, np.zeros(3), np.ones(2, bool))

@@ -95,6 +95,9 @@ class GraspForceGains:
         tangential_filter_s: time constant of the low-pass filter on the measured tangential force (s).
         normal_weight: QP weight pulling each squeeze to its target (1/N²); the torque slack's
             weight is much larger, so a torque limit lowers the squeeze first.
+        contact_hold_s: a hand that stops touching (or a grasp that disappears) keeps squeezing
+            for this long (s): a contact flickering open for a step or two during a lift does not
+            drop the squeeze and restart its onset ramp.
     """
 
     safety_factor: float = 1.5
@@ -105,6 +108,7 @@ class GraspForceGains:
     onset_s: float = 0.03
     tangential_filter_s: float = 0.05
     normal_weight: float = 10.0
+    contact_hold_s: float = 0.1
 
     def __post_init__(self) -> None:
         values = (self.safety_factor, self.min_normal_n, self.max_normal_n, self.integral_gain)
@@ -194,6 +198,8 @@ class GraspForceRegulator:
         self.reset()
 
     def reset(self) -> None:
+        self._held: GraspState | None = None
+        self._since_touch = np.full(2, np.inf)
         self._integral = np.zeros(2)
         self._tangential = np.zeros((2, 3))
         self._touch_time = np.zeros(2)
@@ -209,6 +215,29 @@ class GraspForceRegulator:
         needed = gains.safety_factor * grasp.mass_kg * GRAVITY / (2.0 * grasp.friction)
         return min(max(needed, gains.min_normal_n), gains.max_normal_n)
 
+    def hold(self, grasp: GraspState | None, dt: float) -> GraspState | None:
+        """The grasp to act on this step: ``grasp`` with each hand's ``touching`` kept true for
+        :attr:`GraspForceGains.contact_hold_s` after its last reported touch; the last grasp while
+        ``grasp`` is ``None`` within that time; ``None`` after it."""
+        hold = self.gains.contact_hold_s
+        if grasp is not None:
+            self._since_touch = np.where(grasp.touching, 0.0, self._since_touch + dt)
+            self._held = grasp
+        else:
+            self._since_touch = self._since_touch + dt
+        if self._held is None:
+            return None
+        touching = self._since_touch <= hold
+        if grasp is None and not touching.any():
+            self._held = None
+            return None
+        base = grasp if grasp is not None else self._held
+        if np.array_equal(touching, base.touching):
+            return base
+        return GraspState(
+            base.object_body, base.mass_kg, base.friction, base.inward_normals, touching, base.weight_share
+        )
+
     def applied(self, normal: np.ndarray) -> None:
         """Reports the squeeze ``(2,)`` (N) the QP chose this step."""
         self._applied = np.asarray(normal, dtype=float).copy()
@@ -217,7 +246,9 @@ class GraspForceRegulator:
         """The hand forces of this step: nothing for a hand that does not touch (or without a grasp)."""
         gains = self.gains
         if grasp is None:
+            held, since = self._held, self._since_touch
             self.reset()
+            self._held, self._since_touch = held, since
             return HandForcePlan.none()
         desired = self.desired_normal(grasp)
         blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)

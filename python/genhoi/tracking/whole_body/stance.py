@@ -388,7 +388,8 @@ class StanceController:
         )
 
         # hands and the grasp
-        plan = self.regulator.update(target.grasp, reading, float(model.opt.timestep))
+        grasp = self.regulator.hold(target.grasp, float(model.opt.timestep))
+        plan = self.regulator.update(grasp, reading, float(model.opt.timestep))
         hand_jac, hand_dot = self._hand_jac, self._hand_dot
         for side, site in enumerate(b.hand_sites):
             mujoco.mj_jacSite(model, data, hand_jac[side, :3], hand_jac[side, 3:], int(site))
@@ -401,7 +402,7 @@ class StanceController:
             bias -= plan.tangential[0] @ hand_jacobians[0, :3] + plan.tangential[1] @ hand_jacobians[1, :3]
         # the squeeze, one magnitude shared by the touching hands (the object's internal force:
         # opposing palms press equally): per newton the object pushes each hand back along −n
-        normals = target.grasp.inward_normals if target.grasp is not None else np.zeros((2, 3))
+        normals = grasp.inward_normals if grasp is not None else np.zeros((2, 3))
         pressing = plan.normal_high > 0
         squeeze_jacobian = np.zeros((1, nv))
         squeeze_bounds = (np.zeros(1), np.zeros(1))
@@ -420,8 +421,8 @@ class StanceController:
         com = data.subtree_com[b.root_body, :2]
         com_velocity = com_jac @ qvel
         com_target = self.support_center[:2].copy()
-        if target.grasp is not None and target.grasp.mass_kg > 0:
-            carried = float(np.clip(-plan.tangential[:, 2].sum() / GRAVITY, 0.0, target.grasp.mass_kg))
+        if grasp is not None and grasp.mass_kg > 0:
+            carried = float(np.clip(-plan.tangential[:, 2].sum() / GRAVITY, 0.0, grasp.mass_kg))
             if carried > 0:
                 object_xy = data.site_xpos[b.hand_sites, :2].mean(axis=0)
                 robot_mass = b.robot_mass
@@ -456,8 +457,8 @@ class StanceController:
             site_rotations = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
             for side in range(2):
                 hand_error[side, 3:] = _rotation_error(poses[side, :3, :3], site_rotations[side])
-                if target.grasp is not None and target.grasp.touching[side]:
-                    normal = target.grasp.inward_normals[side]  # the squeeze, not a position, sets this axis
+                if grasp is not None and grasp.touching[side]:
+                    normal = grasp.inward_normals[side]  # the squeeze, not a position, sets this axis
                     hand_error[side, :3] -= (hand_error[side, :3] @ normal) * normal
             rows_matrix.append(hand_jacobians.reshape(-1, nv))
             rows_target.append((self._hand_kp * hand_error - self._hand_kd * velocity - hand_dot_qvel).reshape(-1))
