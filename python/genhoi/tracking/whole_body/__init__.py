@@ -3,14 +3,7 @@ regulation (walking and handover join in :mod:`.walk`, :mod:`.handover`, :mod:`.
 
 from __future__ import annotations
 
-from .grasp import (
-    GraspForceGains,
-    GraspForceRegulator,
-    GraspState,
-    HandContactReading,
-    HandForcePlan,
-    read_hand_contacts,
-)
+from .grasp import GraspForceGains, GraspForceRegulator, GraspState, HandContactReading, read_hand_contacts
 from .qp import InverseDynamicsQp, ProxsuiteBackend, QpProblem, QpSolution, QpsolversBackend, QpStatus, QpWeights
 from .stance import FootGeometry, StanceController, StanceGains, StanceSolveInfo, StanceTarget, foot_geometry
 
@@ -20,7 +13,6 @@ __all__ = [
     "GraspForceRegulator",
     "GraspState",
     "HandContactReading",
-    "HandForcePlan",
     "InverseDynamicsQp",
     "ProxsuiteBackend",
     "QpProblem",
