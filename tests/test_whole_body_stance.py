@@ -244,6 +244,8 @@ def test_stands_10_s_holding_a_5_kg_box_between_the_palms(robot):
     normal = np.einsum("tsi,si->ts", last, -inward)
     need = BOX_MASS * 9.81 / (2 * BOX_FRICTION)
     assert np.all(normal > need) and np.all(normal < 4 * need)
+    # and the box hangs in the palms: the hands' contact forces carry its whole weight
+    np.testing.assert_allclose(last[:, :, 2].sum(axis=1).mean(), -BOX_MASS * 9.81, rtol=0.03)
 
 
 SQUAT_BEND = 0.35  # rad: hip pitch −a, knee +2a, ankle pitch −a (feet stay flat)
@@ -302,3 +304,91 @@ def test_squat_and_reach_without_a_fall(robot):
     low, high = corners.reshape(-1, 3)[:, :2].min(axis=0), corners.reshape(-1, 3)[:, :2].max(axis=0)
     assert np.all(com[:2] > low) and np.all(com[:2] < high)
     assert np.linalg.norm(data.qvel[bindings.root_dof[:3]]) < 0.05
+
+
+LIFT_MASS = 5.0  # kg
+
+
+def test_squeezes_lifts_and_holds_a_box_from_its_support(robot):
+    """The scripted squeeze-and-lift of ``tracking_scene`` (box 0.26 × 0.23 × 0.42 m on a support
+    0.4 m ahead, made 5 kg; palms approach 0–1.5 s, lift 0.10 m 1.5–2.5 s, hold to 4 s) on the
+    stance controller, the weight share estimated from the contact forces read back (the box
+    starts on its support): it is lifted more than 6 cm and still held at the end."""
+    import tracking_scene
+    from genhoi.tracking.reference import SampledReference
+
+    spec = robot.spec
+    scene = tracking_scene.build_scene()
+    box = mujoco.mj_name2id(scene, mujoco.mjtObj.mjOBJ_BODY, "object")
+    scale = LIFT_MASS / scene.body_mass[box]
+    scene.body_mass[box] *= scale
+    scene.body_inertia[box] *= scale
+    model = prepare_model(scene, spec, TIMESTEP)
+    bindings = SceneBindings.of(model, spec)
+    trajectory, _ = tracking_scene.grasp_trajectory(robot)
+    seconds = trajectory.duration + 1.0
+    reference = SampledReference.of(trajectory, TIMESTEP, round(seconds / TIMESTEP) + 2)
+    qpos = _standing_qpos(robot)
+    qpos[7 + 12 :] = reference.qpos[0, 7 + 12 :]  # waist and arms from the reference
+    data = _place(model, bindings, qpos, np.r_[tracking_scene.BOX_CENTER, 1.0, 0.0, 0.0, 0.0])
+    controller = StanceController(model, bindings, spec)
+    controller.reset(data)
+    legs = data.qpos[bindings.joint_qpos[:12]].copy()
+    hand_poses = robot.hand_poses(reference.qpos)
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    box_start = data.qpos[bindings.object_qpos[2]]
+
+    def target_at(time, data):
+        step = round(time / TIMESTEP)
+        target = reference.qpos[step].copy()
+        target[7:19] = legs
+        reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
+        grasp = GraspState(bindings.object_body, LIFT_MASS, 1.0, inward, reading.touching)
+        return StanceTarget(target, np.zeros(35), hand_poses[step], grasp)
+
+    hook = HonestyHook(model)
+    worst = {"upright": 1.0}
+
+    def on_step(data, info):
+        worst["upright"] = min(worst["upright"], _upright(data, bindings))
+
+    saturated, failed = _rollout(model, bindings, data, controller, target_at, seconds, hook, on_step)
+    lifted = data.qpos[bindings.object_qpos[2]] - box_start
+    reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
+    print(f"lift {LIFT_MASS:.0f} kg: saturated steps {saturated}/{hook.steps}, lifted {lifted:.3f} m")
+    assert failed == 0
+    assert worst["upright"] > 0.95
+    assert lifted > 0.06
+    assert reading.touching.all()
+    assert not np.any(data.contact.geom[: data.ncon] == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "support"))
+
+
+def test_grasp_regulator_sizes_the_squeeze_and_holds_through_a_contact_flicker():
+    from genhoi.tracking.whole_body import GraspForceGains, GraspForceRegulator, HandContactReading
+
+    gains = GraspForceGains(safety_factor=1.5, min_normal_n=8.0, max_normal_n=120.0, onset_s=0.0, contact_hold_s=0.1)
+    regulator = GraspForceRegulator(gains)
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    grasp = GraspState(3, 4.0, 0.8, inward * 2.0, np.array([True, True]))  # normals are normalised
+    np.testing.assert_allclose(grasp.inward_normals, inward)
+    # N = 1.5 · m g / (2 μ), clipped to [min, max]
+    assert regulator.desired_normal(grasp) == pytest.approx(1.5 * 4.0 * 9.81 / 1.6)
+    assert regulator.desired_normal(GraspState(3, 0.1, 0.8, inward, np.ones(2, bool))) == 8.0
+    assert regulator.desired_normal(GraspState(3, 100.0, 0.8, inward, np.ones(2, bool))) == 120.0
+    # the measured squeeze (object pushing the palm outward, −n) at its target: no correction
+    desired = regulator.desired_normal(grasp)
+    reading = HandContactReading(np.ones(2, bool), -desired * inward, np.ones(2, int))
+    plan = regulator.update(regulator.hold(grasp, 0.005), reading, 0.005)
+    np.testing.assert_allclose(plan.normal_target, desired)
+    np.testing.assert_allclose(regulator.normal_measured, desired)
+    # contacts gone for 0.05 s: still squeezing; after 0.1 s: released
+    lost = HandContactReading(np.zeros(2, bool), np.zeros((2, 3)), np.zeros(2, int))
+    for _ in range(10):
+        held = regulator.hold(None, 0.005)
+        plan = regulator.update(held, lost, 0.005)
+    assert held is not None and held.touching.all() and np.all(plan.normal_target > desired)
+    for _ in range(11):
+        held = regulator.hold(None, 0.005)
+    assert held is None
+    with pytest.raises(ShapeError, match="inward_normals"):
+        GraspState(3, 1.0, 1.0, np.zeros(3), np.ones(2, bool))
