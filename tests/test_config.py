@@ -14,7 +14,6 @@ from genhoi.config import (
     HandsBackend,
     KeyframeBackend,
     PerceptionConfig,
-    Resolve,
     RunConfig,
     SceneConfig,
     TrackingConfig,
@@ -25,6 +24,7 @@ from genhoi.extraction.config import ExtractionConfig, RefinementMode
 from genhoi.optimize import RootPath, TerminalParams
 from genhoi.presets import PAPER_EXTRACTION, PRESETS, get_preset
 from genhoi.registry import Registry
+from genhoi.tracking.task import ResolvePolicy
 
 
 def test_every_field_survives_the_json_round_trip():
@@ -35,12 +35,12 @@ def test_every_field_survives_the_json_round_trip():
         extraction=ExtractionConfig(refinement=RefinementMode.PAPER, span_sigma_m=None, palm_axes=((0, 0, 1.0),
                                                                                                  (0, 0, -1.0))),
         optimization=TerminalParams(inward_bias=0.03, max_iterations=7),
-        tracking=TrackingConfig(controller=ControllerName.POLICY, resolve=Resolve.HANDOVER, root_noise_m=0.01),
+        tracking=TrackingConfig(controller=ControllerName.POLICY, resolve=ResolvePolicy.OFF, root_noise_m=0.01),
         method="no-smoothing", root_path="offset", seed=11, render_rollout=False,
     )
     record = json.loads(json.dumps(config.to_dict()))  # what report.json holds
     assert record["extraction"]["refinement"] == "paper" and record["optimization"]["inward_bias"] == 0.03
-    assert record["tracking"]["controller"] == "policy" and record["tracking"]["resolve"] == "handover"
+    assert record["tracking"]["controller"] == "policy" and record["tracking"]["resolve"] == "off"
     again = RunConfig.from_dict(record)
     assert again == config
     assert again.extraction.palm_axes == ((0, 0, 1.0), (0, 0, -1.0)) and again.root_path is RootPath.OFFSET
@@ -51,7 +51,7 @@ def test_defaults_and_the_offline_preset_agree():
     assert config == get_preset("offline")
     assert config.video.backend is VideoBackend.SIM and config.perception.keyframe is KeyframeBackend.OFFLINE
     assert config.perception.depth is DepthBackend.SIM and config.perception.hands is HandsBackend.SIM
-    assert config.tracking.controller is ControllerName.ASSISTED and config.tracking.resolve is Resolve.OFF
+    assert config.tracking.controller is ControllerName.WHOLE_BODY and config.tracking.resolve is ResolvePolicy.ON
     assert config.optimization == TerminalParams() and config.extraction == ExtractionConfig()
     assert {c.value for c in ControllerName} == {"whole_body", "policy", "assisted"}
     paper = get_preset("paper")

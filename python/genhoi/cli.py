@@ -73,6 +73,7 @@ def _run_config(args: argparse.Namespace):
     from .config import MotionConfig, PerceptionConfig, RunConfig, SceneConfig, TrackingConfig, VideoConfig
     from .extraction.config import RefinementMode
     from .presets import get_preset
+    from .tracking.task import ResolvePolicy
 
     if args.config:
         return RunConfig.load(args.config)
@@ -88,7 +89,8 @@ def _run_config(args: argparse.Namespace):
                                     truth_quality=base.perception.truth_quality),
         extraction=(base.extraction if args.refinement is None
                     else dataclasses.replace(base.extraction, refinement=RefinementMode(args.refinement))),
-        tracking=TrackingConfig(controller=args.controller, resolve=base.tracking.resolve,
+        tracking=TrackingConfig(controller=args.controller,
+                                resolve=ResolvePolicy.OFF if args.no_resolve else base.tracking.resolve,
                                 root_noise_m=args.root_noise),
         method=args.method, root_path=args.root_path, seed=args.seed, render_rollout=not args.no_rollout_video,
     )
@@ -114,6 +116,7 @@ def _floats(text: str) -> tuple[float, ...]:
 
 def _bench(args: argparse.Namespace) -> int:
     from .bench import BenchConfig, run_bench
+    from .tracking.task import ResolvePolicy
 
     config = BenchConfig(
         objects=tuple(o for o in args.objects.split(",") if o), distances=_floats(args.distances), trials=args.trials,
@@ -121,6 +124,7 @@ def _bench(args: argparse.Namespace) -> int:
         table4_distances=_floats(args.table4_distances), table4_trials=args.table4_trials,
         azimuths=_floats(args.azimuths) if args.azimuths else (), seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
+        controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
     )  # fmt: skip
     tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
     print((Path(args.out) / "table2.md").read_text())
@@ -128,6 +132,8 @@ def _bench(args: argparse.Namespace) -> int:
         print((Path(args.out) / "table4.md").read_text())
     print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
     return 0
+
+
 def _demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -256,7 +262,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
     run.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand keypoint detector")
     run.add_argument("--hands-model", help="ViTPose whole-body ONNX file for --hands onnx")
-    run.add_argument("--controller", choices=[c.value for c in ControllerName], default="assisted")
+    run.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
+                     help="whole_body (torque-only walk + stance, default), policy (walk only), assisted (evaluation "
+                     "aid: a pelvis spring carries the robot)")  # fmt: skip
+    run.add_argument("--no-resolve", action="store_true",
+                     help="whole_body: no terminal re-solve at the walk → stance handover")  # fmt: skip
     run.add_argument("--method", choices=[m.value for m in Method], default="full")
     run.add_argument("--duration", type=float, default=5.0, help="video length (s)")
     run.add_argument("--width", type=int, default=640)
@@ -286,6 +296,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--table4-distances", default=",".join(f"{d:g}" for d in TABLE4_DISTANCES))
     bench.add_argument("--table4-trials", type=int, default=10)
     bench.add_argument("--azimuths", default="", help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)")
+    bench.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
+                       help="controller of every execution (default whole_body; assisted adds root noise)")
+    bench.add_argument("--no-resolve", action="store_true", help="whole_body: no terminal re-solve at the handover")
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--workers", type=int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")

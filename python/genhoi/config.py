@@ -34,6 +34,7 @@ from .errors import FileFormatError, InvalidInputError
 from .extraction.config import ExtractionConfig
 from .optimize import RootPath, TerminalParams
 from .sim.truth import TruthQuality
+from .tracking.task import ResolvePolicy
 
 #: ``report.json``'s config layout (1: the nested sections of this module)
 CONFIG_FORMAT_VERSION = 1
@@ -92,13 +93,6 @@ class ControllerName(str, enum.Enum):
     ASSISTED = "assisted"  #: evaluation aid: a pelvis spring carries the robot (not physically honest)
 
 
-class Resolve(str, enum.Enum):
-    """Whether the controller re-solves the terminal problem online at the walk-to-grasp handover."""
-
-    OFF = "off"  #: track the optimized trajectory as planned
-    HANDOVER = "handover"  #: re-solve with the measured root pinned, then re-blend (controllers that support it)
-
-
 @dataclass(frozen=True)
 class SceneConfig:
     """The digital twin (paper Sec. III-A).
@@ -145,7 +139,7 @@ class VideoConfig:
     prompt: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "backend", _member(VideoBackend, self.backend, "video.backend"))
+        object.__setattr__(self, "backend", as_member(VideoBackend, self.backend, "video.backend"))
         if not self.duration_s > 0:
             raise InvalidInputError(f"duration_s: must be positive, got {self.duration_s}")
 
@@ -163,7 +157,7 @@ class MotionConfig:
     motion_file: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "backend", _member(MotionBackend, self.backend, "motion.backend"))
+        object.__setattr__(self, "backend", as_member(MotionBackend, self.backend, "motion.backend"))
         if self.backend is MotionBackend.GMR and not self.motion_file:
             raise InvalidInputError("motion_file: required for motion='gmr'")
 
@@ -194,7 +188,7 @@ class PerceptionConfig:
     def __post_init__(self) -> None:
         for name, kind in (("keyframe", KeyframeBackend), ("depth", DepthBackend), ("hands", HandsBackend),
                            ("truth_quality", TruthQuality)):
-            object.__setattr__(self, name, _member(kind, getattr(self, name), f"perception.{name}"))
+            object.__setattr__(self, name, as_member(kind, getattr(self, name), f"perception.{name}"))
         if self.depth is DepthBackend.ONNX and not self.depth_model:
             raise InvalidInputError("depth_model: the onnx depth backend needs a Depth Anything ONNX file")
         if self.hands is HandsBackend.ONNX and not self.hands_model:
@@ -213,20 +207,21 @@ class TrackingConfig:
     """Closed-loop execution (paper Sec. III-D).
 
     Attributes:
-        controller: :class:`ControllerName` (default ``assisted``, the evaluation aid, until the torque-only
-            ``whole_body`` controller lands).
-        resolve: :class:`Resolve`, the online terminal re-solve at the handover (read by controllers that
-            support it).
+        controller: :class:`ControllerName` — ``whole_body`` (default: torque-only walk, handover, stance QP),
+            ``policy`` (the locomotion policy alone) or ``assisted`` (evaluation aid: a pelvis spring carries the
+            robot; never physically honest).
+        resolve: :class:`genhoi.tracking.task.ResolvePolicy` — ``whole_body`` re-solves the terminal state at the
+            handover with the measured pelvis pinned (``on``, default) or not.
         root_noise_m: σ of the ``assisted`` controller's root-tracking noise (m), 0 = exact.
     """
 
-    controller: ControllerName = ControllerName.ASSISTED
-    resolve: Resolve = Resolve.OFF
+    controller: ControllerName = ControllerName.WHOLE_BODY
+    resolve: ResolvePolicy = ResolvePolicy.ON
     root_noise_m: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "controller", _member(ControllerName, self.controller, "tracking.controller"))
-        object.__setattr__(self, "resolve", _member(Resolve, self.resolve, "tracking.resolve"))
+        object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "tracking.controller"))
+        object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "tracking.resolve"))
         if not self.root_noise_m >= 0:
             raise InvalidInputError(f"root_noise_m: must be ≥ 0, got {self.root_noise_m}")
 
@@ -258,7 +253,7 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", Method(self.method))
-        object.__setattr__(self, "root_path", _member(RootPath, self.root_path, "root_path"))
+        object.__setattr__(self, "root_path", as_member(RootPath, self.root_path, "root_path"))
         simulated = self.video.backend is VideoBackend.SIM
         for stage in ("depth", "hands"):
             if getattr(self.perception, stage).value == "sim" and not simulated:
@@ -307,7 +302,7 @@ class RunConfig:
         return cls.from_dict(record)
 
 
-def _member(kind: type[enum.Enum], value: Any, name: str) -> Any:
+def as_member(kind: type[enum.Enum], value: Any, name: str) -> Any:
     """``kind(value)``, or :class:`InvalidInputError` naming ``name`` and the allowed values."""
     try:
         return kind(value)
@@ -356,6 +351,7 @@ def _coerce(hint: Any, value: Any) -> Any:
 
 __all__ = [
     "CONFIG_FORMAT_VERSION",
+    "as_member",
     "Method",
     "VideoBackend",
     "MotionBackend",
@@ -363,7 +359,7 @@ __all__ = [
     "DepthBackend",
     "HandsBackend",
     "ControllerName",
-    "Resolve",
+    "ResolvePolicy",
     "TruthQuality",
     "SceneConfig",
     "VideoConfig",

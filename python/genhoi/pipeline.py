@@ -12,7 +12,8 @@ motion         ``sim`` (error model)  ``gmr`` (GVHMR + GMR output file)
 key frame      ``offline``            ``vlm`` (OpenAI-compatible chat API)
 depth          ``sim``                ``onnx`` (Depth Anything V2 export)
 hands          ``sim``                ``onnx`` (ViTPose whole-body export)
-controller     ``assisted``           ``policy`` (pretrained G1 locomotion)
+controller     ``whole_body``         (torque-only walk + stance; ``policy``: walk only;
+                                      ``assisted``: evaluation aid with a pelvis spring)
 =============  =====================  =====================================
 
 ``Method`` selects the paper's comparison rows: ``raw`` tracks the recovered motion as is
@@ -34,6 +35,7 @@ from .errors import InvalidInputError
 from .optimize import RootPath, TerminalParams
 from .robot import Robot
 from .io import to_jsonable, write_json, write_png
+from .tracking.task import ResolveRequest, TrackingTask
 from .trajectory import MOTION_FPS, TAIL_WINDOW_FRAMES, Trajectory
 
 
@@ -160,19 +162,72 @@ def coarse_poses(constraints) -> np.ndarray:
     return poses
 
 
-def track(scene, trajectory: Trajectory, config: RunConfig, model=None):
-    """Stage 6: closed-loop execution in MuJoCo."""
+def tracking_task(scene, constraints, method: Method, robot: Robot, object_pose: np.ndarray | None = None,
+                  params: TerminalParams | None = None):
+    """What the controller may know of the task (``whole_body`` uses it; the others ignore it):
+    the key frame, the palm-contact targets of the terminal solve (the coarse lifted points for
+    ``no-contact-detection``; with ``object_pose (4, 4)`` — re-targeting to a moved object — the
+    object-frame contacts carried to that pose), the object's mass and friction from its digital
+    twin, and — for every method with a terminal solve — the re-solve request with that method's
+    parameters (``params``, default the paper's). Returns a :class:`TrackingTask`, or ``None`` without
+    constraints."""
+    if constraints is None:
+        return None
+
+    if method is Method.NO_CONTACT_DETECTION:
+        targets = coarse_poses(constraints)
+    elif object_pose is not None:
+        targets = constraints.target_poses_for(object_pose)
+    else:
+        targets = constraints.target_poses()
+    resolve = None
+    if method is not Method.RAW:
+        params = params if params is not None else TerminalParams()
+        if method is Method.NO_INWARD_BIAS:
+            params = params.replace(inward_bias=0.0)
+        resolve = ResolveRequest(robot, targets, params)
+    return TrackingTask(int(constraints.key_frame), targets, float(scene.object.mass), float(scene.object.friction),
+                        resolve)  # fmt: skip
+
+
+def controller_options(config: RunConfig) -> dict:
+    """Constructor options of the configured controller."""
+    options: dict = {}
+    section = config.tracking
+    if section.controller is ControllerName.ASSISTED and section.root_noise_m > 0:
+        from .tracking.reference import RootNoise
+
+        options["root_noise"] = RootNoise(position_std_m=section.root_noise_m)
+    if section.controller is ControllerName.WHOLE_BODY:
+        options["resolve"] = section.resolve
+    return options
+
+
+def track(scene, trajectory: Trajectory, config: RunConfig, model=None, task: TrackingTask | None = None):
+    """Stage 6: closed-loop execution in MuJoCo (``task``: see :func:`tracking_task`)."""
     from .scene import build_model
     from .tracking import get_controller
 
     model = model if model is not None else build_model(scene)
-    options = {}
-    if config.tracking.controller is ControllerName.ASSISTED and config.tracking.root_noise_m > 0:
-        from .tracking.reference import RootNoise
+    controller = get_controller(config.tracking.controller.value, **controller_options(config))
+    rollout = controller.run(model, trajectory, scene.object.support.height, seed=config.seed, spec=scene.robot,
+                             task=task)  # fmt: skip
+    return rollout, model
 
-        options["root_noise"] = RootNoise(position_std_m=config.tracking.root_noise_m)
-    controller = get_controller(config.tracking.controller.value, **options)
-    return controller.run(model, trajectory, scene.object.support.height, seed=config.seed, spec=scene.robot), model
+
+def execution_record(rollout) -> dict:
+    """The controller's execution facts of a rollout (``report.json``, ``results.json``)."""
+    return {
+        "controller": rollout.controller,
+        "fell": bool(rollout.fell),
+        "fall_time_s": None if rollout.fall_time is None else float(rollout.fall_time),
+        "handover_time_s": rollout.handover_time,
+        "arrival_root_error_m": rollout.arrival_root_error_m,
+        "resolve_ran": bool(rollout.resolve_ran),
+        "root_correction": rollout.root_correction,
+        "torque_saturation": float(rollout.torque_saturation),
+        "real_time_factor": float(rollout.real_time_factor),
+    }
 
 
 # -- the run -----------------------------------------------------------------------------------
@@ -237,11 +292,13 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
             )  # fmt: skip
             write_png(out / "trajectory.png", image)
     with timer.stage("tracking", progress):
-        rollout, model = track(scene, optimized, config, model)
+        task = tracking_task(scene, constraints, config.method, robot, params=config.optimization)
+        rollout, model = track(scene, optimized, config, model, task)
         if out is not None:
             rollout.save(out / "rollout.npz")
     contact_points = truth.contact_points_world if truth is not None else None
-    contact_time = truth.contact_time if truth is not None else None
+    # the contact time of the demonstration, mapped through the controller's reference clock
+    contact_time = rollout.time_at_reference(truth.contact_time) if truth is not None else None
     evaluation = evaluate(rollout, contact_points, contact_time)
     if out is not None and config.render_rollout:
         with timer.stage("render rollout", progress):
@@ -253,6 +310,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         "success": bool(evaluation.success),
         "lift_duration_s": float(evaluation.lift_duration_s),
         "hand_contact_error_m": evaluation.hand_contact_error_m,
+        "controller": config.tracking.controller.value,
+        "execution": to_jsonable(execution_record(rollout)),
         "evaluation": to_jsonable(evaluation.to_dict()),
         "key_frame": int(constraints.key_frame),
         "true_contact_frame": int(truth.contact_frame) if truth is not None else None,
@@ -282,6 +341,15 @@ def summary(report: dict) -> str:
         f"  success            {'YES' if report['success'] else 'no'} (object lifted {report['lift_duration_s']:.2f} s;"
         f" needs ≥ 1 s)",
     ]
+    execution = report.get("execution") or {}
+    if execution:
+        fell = f"FELL at {execution['fall_time_s']:.2f} s" if execution["fell"] else "no fall"
+        line = f"  execution          {execution['controller']}: {fell}"
+        if execution.get("handover_time_s") is not None:
+            line += (f", handover at {execution['handover_time_s']:.2f} s (root "
+                     f"{execution['arrival_root_error_m']:.3f} m from the walk's goal), re-solve "
+                     f"{'ran' if execution['resolve_ran'] else 'off'}")  # fmt: skip
+        lines.append(line)
     if report["hand_contact_error_m"] is not None:
         lines.append(f"  hand-contact error {report['hand_contact_error_m']:.3f} m (sum over both hands)")
     frame = report.get("true_contact_frame")
@@ -296,4 +364,16 @@ def summary(report: dict) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["Method", "RunConfig", "RunResult", "run", "summary", "build_scene", "optimize_motion", "MOTION_FPS"]
+__all__ = [
+    "Method",
+    "RunConfig",
+    "RunResult",
+    "run",
+    "summary",
+    "build_scene",
+    "optimize_motion",
+    "tracking_task",
+    "track",
+    "execution_record",
+    "MOTION_FPS",
+]
