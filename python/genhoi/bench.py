@@ -279,7 +279,7 @@ def run_job(job: Job) -> list[dict]:
                      "tracking": round(time.perf_counter() - clock, 3)}, None, job.controller,
                     execution["fall_time_s"], execution["resolve_ran"], execution["root_correction"],
                     execution["arrival_root_error_m"], execution["handover_time_s"], execution["torque_saturation"],
-                    execution["real_time_factor"],
+                    float(rollout.real_time_factor),
                 )))  # fmt: skip
     return records
 

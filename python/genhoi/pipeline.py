@@ -336,7 +336,6 @@ def execution_record(rollout) -> dict:
         "resolve_ran": bool(rollout.resolve_ran),
         "root_correction": rollout.root_correction,
         "torque_saturation": float(rollout.torque_saturation),
-        "real_time_factor": float(rollout.real_time_factor),
     }
 
 
