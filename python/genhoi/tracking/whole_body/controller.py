@@ -46,6 +46,7 @@ import numpy as np
 from ...errors import InvalidInputError
 from ...robot import RobotSpec
 from ...trajectory import Trajectory
+from ..bindings import SceneBindings
 from ..controller import register_controller
 from ..policy import G1_POLICY_DEFAULT_ANGLES, PHYSICS_TIMESTEP, PolicyModel, place_standing
 from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_of
@@ -56,7 +57,6 @@ from .grasp import GraspState, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
 from .stance import StanceController, StanceGains, StanceTarget, foot_geometry
 from .walk import ReferenceClock, WalkGains, WalkPhase
-
 
 #: the palms squeeze (a :class:`GraspState` is given) only when their inward normals oppose:
 #: cos(angle between n_left and −n_right) above this
@@ -81,7 +81,8 @@ class WholeBodyController(SimulatedController):
         handover: the handover gains.
         stance: the stance controller's gains.
         resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
-        blend_s: fade-out of the measured-state offset without a re-solve (s).
+        blend_s: fade-out of the offset between the measured state and the reference at the
+            handover (s); the reference clock waits meanwhile.
         max_walk_s: longest the walk may take beyond the reference's own stop time (s); the
             default duration of a rollout is the trajectory + ``hold_s`` + this.
         initial_joint_noise_rad: seeded uniform perturbation of the initial joints (rad).
@@ -172,7 +173,6 @@ class WholeBodyController(SimulatedController):
         self.ramp: TorqueRamp | None = None
         self.end_s = trajectory.duration + self.hold_s
         self._stance_qpos: np.ndarray | None = None
-        self._stance_fps = 1.0 / float(model.opt.timestep)
         self._handover_step = 0
         self._saturated_steps = 0
         self._control_steps = 0
@@ -181,9 +181,10 @@ class WholeBodyController(SimulatedController):
         self.resolve_ran = False
         self.root_correction: list[float] | None = None
         self.handover_timed_out = False
-        self._hand_sides = np.arange(2)
 
-    def _goal_offset(self, model: mujoco.MjModel, b, trajectory: Trajectory, joints: np.ndarray) -> np.ndarray:
+    def _goal_offset(
+        self, model: mujoco.MjModel, b: SceneBindings, trajectory: Trajectory, joints: np.ndarray
+    ) -> np.ndarray:
         """The walk's goal shift (m, world xy): the reference's feet midpoint at the key frame (or
         the last frame without a task), minus the feet midpoint of the robot standing there at the
         policy's pose — so that the robot stops with its feet where the reference squats."""
