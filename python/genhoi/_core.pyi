@@ -19,6 +19,8 @@ class Humanoid:
         waist_pitch_joint: str,
         left_arm_joints: list[str],
         right_arm_joints: list[str],
+        support_links: list[str] | None = None,
+        support_offsets: NDArray[np.float64] | None = None,
     ) -> None: ...
     @property
     def joint_names(self) -> list[str]: ...
@@ -134,13 +136,14 @@ _TerminalOutput = tuple[
     list[tuple[int, str]],
     str,
     NDArray[np.float64],
+    tuple[tuple[float, float, float], float | None],
 ]
 
 class TerminalParams:
     """The core's terminal params; fields by name (see ``genhoi.TerminalParams``), defaults the core's."""
 
-    def __init__(self, **fields: float | int) -> None: ...
-    def fields(self) -> dict[str, float | int]: ...
+    def __init__(self, **fields: float | int | str) -> None: ...
+    def fields(self) -> dict[str, float | int | str]: ...
 
 def solve_terminal(
     robot: Humanoid, qpos_ref: NDArray[np.float64], targets: NDArray[np.float64], params: TerminalParams
@@ -189,3 +192,11 @@ def contact_locked_reference(
     max_iterations: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
 def contact_lock_defaults() -> dict[str, float | int]: ...
+
+# -- balance (centre of mass, support polygon) ------------------------------------------------
+
+def center_of_mass(
+    robot: Humanoid, qpos: NDArray[np.float64], object_mass: float, dofs: list[str] | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def support_polygon(robot: Humanoid, qpos: NDArray[np.float64]) -> NDArray[np.float64]: ...
+def support_distance(robot: Humanoid, qpos: NDArray[np.float64], object_mass: float) -> float: ...

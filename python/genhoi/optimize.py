@@ -49,6 +49,23 @@ from .trajectory import Trajectory
 _CORE_DEFAULTS: dict = _core.TerminalParams().fields()
 
 
+class Balance(str, enum.Enum):
+    """The static-balance term of the terminal problem (not in the paper; issue 11 item 6).
+
+    ``OFF``: none (the paper). ``INSIDE``: a hinge ``√w_balance · max(0, d + margin)`` on the
+    signed distance ``d`` (m, negative inside) of the ground projection of the CoM of robot +
+    held object to the feet's support polygon — zero while the CoM is at least ``margin`` inside.
+    ``CENTRE``: ``√w_balance`` times the CoM projection's offset from the centre of the sole points.
+    """
+
+    OFF = "off"
+    INSIDE = "inside"
+    CENTRE = "centre"
+
+
+_DEFAULT_BALANCE = Balance(_CORE_DEFAULTS["balance"])
+
+
 @dataclass(frozen=True)
 class TerminalParams:
     """Parameters of the terminal problem (paper Sec. III-C); defaults are the paper's, read from
@@ -66,6 +83,11 @@ class TerminalParams:
         position_tolerance, rotation_tolerance: hand errors (m, rad) above which the result is
             flagged :attr:`Reach.OUT_OF_REACH` (not in the paper).
         max_iterations, gradient_tolerance, step_tolerance, cost_tolerance: LM stopping rules.
+        balance: :class:`Balance` term (default ``OFF``, the paper's problem).
+        balance_weight: ``w_balance`` (per m²).
+        balance_margin: margin (m) inside the support polygon for :attr:`Balance.INSIDE`.
+        object_mass: mass (kg) of the held object, a point at the hands' midpoint, in the CoM
+            (the balance term and :attr:`TerminalResult.center_of_mass`).
 
     The params cross into Rust by field name (:meth:`as_core`); invalid values raise
     :class:`~genhoi.errors.InvalidInputError` when a solve first uses them.
@@ -89,6 +111,13 @@ class TerminalParams:
     gradient_tolerance: float = _CORE_DEFAULTS["gradient_tolerance"]
     step_tolerance: float = _CORE_DEFAULTS["step_tolerance"]
     cost_tolerance: float = _CORE_DEFAULTS["cost_tolerance"]
+    balance: Balance = _DEFAULT_BALANCE
+    balance_weight: float = _CORE_DEFAULTS["balance_weight"]
+    balance_margin: float = _CORE_DEFAULTS["balance_margin"]
+    object_mass: float = _CORE_DEFAULTS["object_mass"]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "balance", Balance(self.balance))
 
     def replace(self, **changes) -> TerminalParams:
         """A copy with some fields changed."""
@@ -155,6 +184,10 @@ class TerminalResult:
         reach: :attr:`Reach.OUT_OF_REACH` when a hand misses its target by more than the
             tolerances — the solve is then the closest feasible posture, not a contact.
         targets: ``(2, 4, 4)`` biased world targets ``T̄*_L, T̄*_R`` actually solved for.
+        center_of_mass: ``(3,)`` world CoM (m) of robot + ``params.object_mass`` at the hands'
+            midpoint, at :attr:`qpos`.
+        support_distance: signed distance (m, negative inside) of its ground projection to the
+            feet's support polygon; ``None`` for a robot without sole points.
     """
 
     qpos: np.ndarray
@@ -170,6 +203,8 @@ class TerminalResult:
     active_bounds: tuple[ActiveBound, ...]
     reach: Reach
     targets: np.ndarray
+    center_of_mass: np.ndarray
+    support_distance: float | None
 
     @property
     def reached(self) -> bool:
@@ -180,7 +215,7 @@ _REACH = {reach.value: reach for reach in Reach}
 
 
 def _terminal_result(robot: Robot, output) -> TerminalResult:
-    (qpos, state), (initial, cost, status, iterations, evaluations, gradient), errors, active, reach, targets = output
+    (qpos, state), (initial, cost, status, iterations, evaluations, gradient), errors, active, reach, targets, com = output
     if active:
         names = robot.spec.reduced_state_names
         active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
@@ -200,6 +235,8 @@ def _terminal_result(robot: Robot, output) -> TerminalResult:
         active_bounds=active_bounds,
         reach=_REACH[reach],
         targets=targets,
+        center_of_mass=np.array(com[0]),
+        support_distance=com[1],
     )
 
 
@@ -427,6 +464,7 @@ from .resolve import (
 __all__ = [
     "ROOT_DOF_NAMES",
     "ActiveBound",
+    "Balance",
     "ContactLockSettings",
     "ContactLocked",
     "IKResult",

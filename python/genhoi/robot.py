@@ -45,6 +45,14 @@ G1_JOINT_NAMES: tuple[str, ...] = tuple(
 #: Distance from the G1 palm site (hand capsule axis) to the palm surface (the capsule radius), m.
 PALM_HALF_THICKNESS = 0.05
 
+#: Half of each G1 sole (y ≤ 0, mirrored in y for the other half) in the ankle-roll link frame (m):
+#: the hull of the MJCF's seven foot collision capsules' axis end points, at their bottom z.
+G1_SOLE_HALF: tuple[tuple[float, float], ...] = (
+    (-0.054, 0.0), (-0.052, -0.01), (-0.044, -0.018), (0.05, -0.026),
+    (0.1, -0.026), (0.123, -0.018), (0.13, -0.01), (0.132, 0.0),
+)  # fmt: skip
+G1_SOLE_HEIGHT = -0.035
+
 
 @dataclass(frozen=True)
 class ContactFrame:
@@ -82,6 +90,8 @@ class RobotSpec:
         root_link: floating-base link (the URDF root).
         standing_height: nominal root height when standing (m).
         floor_geom: name of the floor geom the MJCF's contact pairs expect.
+        sole_points: points of both soles (frames on the foot links) whose ground-plane convex
+            hull is the support polygon with both feet down; empty = no balance model.
     """
 
     name: str
@@ -97,6 +107,7 @@ class RobotSpec:
     standing_height: float = 0.793
     floor_geom: str = "floor"
     extra: dict = field(default_factory=dict)
+    sole_points: tuple[ContactFrame, ...] = ()
 
     @property
     def qpos_len(self) -> int:
@@ -133,6 +144,12 @@ def g1_spec() -> RobotSpec:
         waist_pitch_joint="waist_pitch_joint",
         left_arm_joints=tuple(f"left_{j}_joint" for j in arm),
         right_arm_joints=tuple(f"right_{j}_joint" for j in arm),
+        sole_points=tuple(
+            ContactFrame.at(f"{side}_ankle_roll_link", (x, sign * y, G1_SOLE_HEIGHT))
+            for side in ("left", "right")
+            for x, y in G1_SOLE_HALF
+            for sign in (1.0, -1.0)
+        ),
     )
 
 
@@ -155,6 +172,8 @@ class Robot:
             spec.waist_pitch_joint,
             list(spec.left_arm_joints),
             list(spec.right_arm_joints),
+            [p.link for p in spec.sole_points] if spec.sole_points else None,
+            np.array([p.link_from_frame for p in spec.sole_points], dtype=float) if spec.sole_points else None,
         )
         self.link_names: list[str] = self._core.link_names
         self.joint_limits: np.ndarray = self._core.joint_limits

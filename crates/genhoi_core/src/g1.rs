@@ -46,6 +46,23 @@ const JOINTS: [&str; 29] = [
 /// Distance from the palm site (hand capsule axis) to the palm surface (m).
 pub const PALM_HALF_THICKNESS: f64 = 0.05;
 
+/// The sole of each G1 foot in its ankle-roll link frame (m), half of it (y ≤ 0; mirrored in y for
+/// the other half): the hull of the MJCF's seven foot collision capsules' axis end points, at the
+/// capsules' bottom (z = −0.035).
+pub const SOLE: [(f64, f64); 8] = [
+    (-0.054, 0.0),
+    (-0.052, -0.01),
+    (-0.044, -0.018),
+    (0.05, -0.026),
+    (0.1, -0.026),
+    (0.123, -0.018),
+    (0.13, -0.01),
+    (0.132, 0.0),
+];
+
+/// Height of the sole points in the ankle-roll link frame (m).
+pub const SOLE_HEIGHT: f64 = -0.035;
+
 /// The 29 joint names in `qpos` order.
 pub fn joint_names() -> Vec<String> {
     JOINTS.iter().map(|n| format!("{n}_joint")).collect()
@@ -72,5 +89,17 @@ pub fn humanoid() -> Result<Humanoid> {
         left_arm: (15..22).collect(),
         right_arm: (22..29).collect(),
     };
-    Humanoid::new(kinematics, hands, reduced)
+    let mut support = Vec::new();
+    for foot in ["left_ankle_roll_link", "right_ankle_roll_link"] {
+        let link = kinematics.link_index(foot)?;
+        for &(x, y) in &SOLE {
+            for side in [1.0, -1.0] {
+                support.push(Frame {
+                    link,
+                    link_from_frame: Isometry3::translation(x, side * y, SOLE_HEIGHT),
+                });
+            }
+        }
+    }
+    Humanoid::new(kinematics, hands, reduced)?.with_support(support)
 }

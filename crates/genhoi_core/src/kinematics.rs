@@ -310,6 +310,40 @@ impl Kinematics {
         self.links.iter().map(|l| l.mass).sum()
     }
 
+    /// World linear-velocity Jacobian column of `dof` for a world point `p` moved by it (root
+    /// DoFs move every link; a joint moves its subtree: the caller decides that `p` is in it),
+    /// from the link poses of [`Self::forward_kinematics_into`]. Root rotations are ZYX Euler,
+    /// as in [`Self::frame_jacobian_unchecked`].
+    pub(crate) fn point_column(
+        &self,
+        poses: &[Isometry3<f64>],
+        dof: Dof,
+        p: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let root = &poses[0];
+        let root_p = root.translation.vector;
+        let (yaw_axis, pitch_axis, roll_axis) = Self::euler_axes(root);
+        match dof {
+            Dof::RootX => Vector3::x(),
+            Dof::RootY => Vector3::y(),
+            Dof::RootZ => Vector3::z(),
+            Dof::RootYaw => yaw_axis.cross(&(p - root_p)),
+            Dof::RootPitch => pitch_axis.cross(&(p - root_p)),
+            Dof::RootRoll => roll_axis.cross(&(p - root_p)),
+            Dof::Joint(index) => {
+                let link = self.joint_links[index];
+                let frame = &poses[link];
+                match self.links[link].motion {
+                    Motion::Revolute { axis, .. } => {
+                        (frame.rotation * axis.into_inner()).cross(&(p - frame.translation.vector))
+                    }
+                    Motion::Prismatic { axis, .. } => frame.rotation * axis.into_inner(),
+                    Motion::Fixed => Vector3::zeros(),
+                }
+            }
+        }
+    }
+
     /// The link a joint moves (its child link).
     pub fn joint_link(&self, joint: usize) -> usize {
         self.joint_links[joint]

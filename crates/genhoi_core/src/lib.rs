@@ -9,12 +9,14 @@
 //!   quintic tail smoothing (Appendix C) and object-frame re-targeting.
 //! - [`resolve`], [`contact_lock`]: the online terminal re-solve at the walk → stance handover
 //!   and the contact-locked reference after the key frame (issue 11).
+//! - [`com`]: centre of mass (+ a held point mass), its Jacobian and the static-balance residual.
 //! - [`mesh`]: triangle-mesh queries on parry (closest point, first/last/all ray hits,
 //!   containment, signed distance), single and batched, mesh or world frame.
 //!
 //! Conventions: SI units; `qpos` is MuJoCo's layout (root position, root quaternion wxyz,
 //! joints in model order); Jacobians are world-frame, rows `[linear; angular]`.
 
+pub mod com;
 pub mod contact_lock;
 pub mod error;
 pub mod g1;

@@ -122,6 +122,9 @@ pub struct Humanoid {
     pub reduced: ReducedState,
     chains: [Vec<usize>; 2],
     dofs: Vec<Dof>,
+    /// Sole points of both feet (their ground-plane hull is the support polygon); may be empty.
+    support: Vec<Frame>,
+    support_chains: Vec<Vec<usize>>,
 }
 
 /// Poses of both hands and their Jacobians with respect to the reduced state.
@@ -151,7 +154,32 @@ impl Humanoid {
             reduced,
             chains,
             dofs,
+            support: Vec::new(),
+            support_chains: Vec::new(),
         })
+    }
+
+    /// The same humanoid with a support model: sole points of both feet (frames fixed to the
+    /// foot links) whose ground-plane convex hull is the support polygon when both feet are
+    /// down (needed by the balance term of [`crate::com`]). At least three points.
+    pub fn with_support(mut self, support: Vec<Frame>) -> Result<Self> {
+        crate::com::check_support(&self.kinematics, &support)?;
+        self.support_chains = support
+            .iter()
+            .map(|frame| self.kinematics.chain(frame.link))
+            .collect();
+        self.support = support;
+        Ok(self)
+    }
+
+    /// The sole points (empty without a support model).
+    pub fn support(&self) -> &[Frame] {
+        &self.support
+    }
+
+    /// Kinematic chains of the sole points' links (as [`Kinematics::chain`]).
+    pub fn support_chains(&self) -> &[Vec<usize>] {
+        &self.support_chains
     }
 
     /// Length of the reduced state.

@@ -12,8 +12,15 @@
 //! - Bounds (eq. 10): `z ∈ [z_min, z_max]`, `yaw ∈ [−π, π]`,
 //!   `waist_pitch ∈ [φ_min, φ_max] ∩ URDF`, arm joints in their URDF limits; x, y free.
 //!
+//! - Static balance (not in the paper; issue 11 item 6; off by default): with
+//!   [`TerminalParams::balance`] on, the residual gains the rows of [`crate::com::balance_rows`]:
+//!   the CoM of robot + held object (`object_mass` at the hands' midpoint) over the support
+//!   polygon of the feet (a hinge `√w max(0, d + margin)` on its signed distance `d`, or a pull
+//!   to the polygon's centre), with its exact Jacobian. Every result reports that CoM and `d`.
+//!
 //! It is an instance of [`crate::ik`] (two hand frames, the reduced DoFs, regularisation
-//! toward `qpos_ref`), solved by the bounded LM of [`crate::lm`].
+//! toward `qpos_ref`), solved by the bounded LM of [`crate::lm`]; with the balance term on, the
+//! IK's residual is extended by the balance rows.
 //!
 //! Degenerate input: non-finite values → [`Error::NonFinite`]; hand targets closer than
 //! `2δ` (coincident targets leave `d` undefined; closer than `2δ` the bias would cross the
@@ -21,11 +28,13 @@
 //! [`Reach`] is [`Reach::OutOfReach`] (errors above the params' tolerances), never a silent
 //! success.
 
-use nalgebra::{Isometry3, Translation3};
+use nalgebra::{Isometry3, Translation3, Vector3};
 
+use crate::com::{self, Balance, BalanceTerm, ComWorkspace};
 use crate::error::{check_finite, Error, Result};
-use crate::ik::{self, ActiveBound, IkSettings, IkTarget};
-use crate::lm::{LmOptions, Status, Workspace};
+use crate::ik::{self, ActiveBound, IkProblem, IkSettings, IkSolution, IkTarget};
+use crate::kinematics::Dof;
+use crate::lm::{self, LeastSquares, LmOptions, Status, Workspace};
 use crate::reduced::{Humanoid, WAIST_PITCH, YAW};
 
 /// Parameters of the terminal problem; [`Default`] = the paper's values.
@@ -50,6 +59,8 @@ pub struct TerminalParams {
     /// A hand rotation error above this (rad) flags the result [`Reach::OutOfReach`].
     pub rotation_tolerance: f64,
     pub options: LmOptions,
+    /// The static-balance residual ([`crate::com`]; not in the paper). Default: off.
+    pub balance: BalanceTerm,
 }
 
 impl Default for TerminalParams {
@@ -69,6 +80,12 @@ impl Default for TerminalParams {
             options: LmOptions {
                 cost_tolerance: 1e-12,
                 ..LmOptions::default()
+            },
+            balance: BalanceTerm {
+                mode: Balance::Off,
+                weight: 1.0e4,
+                margin: 0.02,
+                object_mass: 0.0,
             },
         }
     }
@@ -107,6 +124,11 @@ pub struct TerminalResult {
     pub reach: Reach,
     /// The biased targets `T̄*_L, T̄*_R` that were solved for.
     pub targets: [Isometry3<f64>; 2],
+    /// World CoM of robot + `balance.object_mass` at the hands' midpoint (m).
+    pub center_of_mass: Vector3<f64>,
+    /// Signed distance (m, negative inside) of the CoM's ground projection to the support
+    /// polygon; `None` without a support model.
+    pub support_distance: Option<f64>,
 }
 
 /// Validates the params (finite, non-negative weights, ordered bounds).
@@ -120,6 +142,9 @@ pub fn check_params(params: &TerminalParams) -> Result<()> {
         ("inward_bias", params.inward_bias),
         ("position_tolerance", params.position_tolerance),
         ("rotation_tolerance", params.rotation_tolerance),
+        ("balance_weight", params.balance.weight),
+        ("balance_margin", params.balance.margin),
+        ("object_mass", params.balance.object_mass),
     ];
     for (name, value) in weights {
         if !(value.is_finite() && value >= 0.0) {
@@ -222,6 +247,17 @@ pub fn biased_targets(
     ])
 }
 
+/// Fails when the balance term is on but the humanoid has no support model.
+pub fn check_balance(humanoid: &Humanoid, params: &TerminalParams) -> Result<()> {
+    if params.balance.mode != Balance::Off && humanoid.support().is_empty() {
+        return Err(Error::invalid(
+            "balance",
+            "the balance term needs the robot's sole points (RobotSpec.sole_points)",
+        ));
+    }
+    Ok(())
+}
+
 /// Solves the terminal problem for `qpos_ref` (the reference terminal frame) and world hand
 /// targets `[T*_L, T*_R]`.
 pub fn solve_terminal(
@@ -232,6 +268,7 @@ pub fn solve_terminal(
 ) -> Result<TerminalResult> {
     humanoid.kinematics.check_qpos("qpos_ref", qpos_ref)?;
     let bounds = terminal_bounds(humanoid, params)?;
+    check_balance(humanoid, params)?;
     let biased = biased_targets(targets, params.inward_bias)?;
     Ok(solve_terminal_unchecked(
         humanoid,
@@ -282,6 +319,7 @@ pub fn solve_terminal_pinned(
     humanoid.kinematics.check_qpos("qpos_ref", qpos_ref)?;
     check_finite("pin", &[pin.x, pin.y, pin.yaw])?;
     let mut bounds = terminal_bounds(humanoid, params)?;
+    check_balance(humanoid, params)?;
     let yaw = crate::reduced::wrap_angle(pin.yaw);
     if yaw < bounds[YAW].0 || yaw > bounds[YAW].1 {
         return Err(Error::invalid(
@@ -332,16 +370,43 @@ pub fn solve_terminal_unchecked(
         regularization: params.regularization,
         options: params.options,
     };
-    let solution = ik::solve_ik_unchecked(
-        &humanoid.kinematics,
-        qpos_ref,
-        &ik_targets,
-        &dofs,
-        bounds,
-        None,
-        &settings,
-        workspace,
-    );
+    let solution = if params.balance.mode == Balance::Off {
+        ik::solve_ik_unchecked(
+            &humanoid.kinematics,
+            qpos_ref,
+            &ik_targets,
+            &dofs,
+            bounds,
+            None,
+            &settings,
+            workspace,
+        )
+    } else {
+        solve_balanced(
+            humanoid,
+            qpos_ref,
+            &ik_targets,
+            &dofs,
+            bounds,
+            params,
+            workspace,
+        )
+    };
+    let support = com::support_distance(humanoid, &solution.qpos, params.balance.object_mass);
+    let center = match support {
+        Some(_) => Vector3::zeros(),
+        None => {
+            let mut com_workspace = ComWorkspace::default();
+            let mut jacobian = vec![0.0; 3 * humanoid.state_len()];
+            com::system_com_jacobian_into(
+                humanoid,
+                &solution.qpos,
+                params.balance.object_mass,
+                &mut com_workspace,
+                &mut jacobian,
+            )
+        }
+    };
     let position_errors = [solution.position_errors[0], solution.position_errors[1]];
     let rotation_errors = [solution.rotation_errors[0], solution.rotation_errors[1]];
     let reach = if position_errors
@@ -369,6 +434,134 @@ pub fn solve_terminal_unchecked(
         active_bounds: solution.active_bounds,
         reach,
         targets: *biased,
+        center_of_mass: support.map_or(center, |(_, c)| c),
+        support_distance: support.map(|(d, _)| d),
+    }
+}
+
+/// The terminal problem with the balance rows appended to the IK's hand rows.
+struct BalancedProblem<'a> {
+    ik: IkProblem<'a>,
+    humanoid: &'a Humanoid,
+    term: BalanceTerm,
+    hand_rows: usize,
+    hand_residual: Vec<f64>,
+    hand_jacobian: Vec<f64>,
+    com_jacobian: Vec<f64>,
+    qpos: Vec<f64>,
+    workspace: ComWorkspace,
+}
+
+impl LeastSquares for BalancedProblem<'_> {
+    fn parameter_count(&self) -> usize {
+        self.ik.parameter_count()
+    }
+
+    fn residual_count(&self) -> usize {
+        self.hand_rows + self.term.mode.rows()
+    }
+
+    fn regularization(&self) -> Option<(f64, &[f64])> {
+        self.ik.regularization()
+    }
+
+    fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>) {
+        let (n, hand, m) = (x.len(), self.hand_rows, self.residual_count());
+        let wants = jacobian.is_some();
+        self.ik.evaluate(
+            x,
+            &mut self.hand_residual,
+            wants.then_some(self.hand_jacobian.as_mut_slice()),
+        );
+        residual[..hand].copy_from_slice(&self.hand_residual);
+        self.ik.qpos_into(x, &mut self.qpos);
+        match jacobian {
+            Some(jacobian) => {
+                for column in 0..n {
+                    jacobian[column * m..column * m + hand]
+                        .copy_from_slice(&self.hand_jacobian[column * hand..(column + 1) * hand]);
+                }
+                com::balance_rows(
+                    self.humanoid,
+                    &self.qpos,
+                    &self.term,
+                    &mut self.workspace,
+                    &mut self.com_jacobian,
+                    residual,
+                    Some(jacobian),
+                    m,
+                    hand,
+                );
+            }
+            None => com::balance_rows(
+                self.humanoid,
+                &self.qpos,
+                &self.term,
+                &mut self.workspace,
+                &mut self.com_jacobian,
+                residual,
+                None,
+                m,
+                hand,
+            ),
+        }
+    }
+}
+
+/// The bounded LM on [`BalancedProblem`], reported like [`ik::solve_ik_unchecked`].
+fn solve_balanced(
+    humanoid: &Humanoid,
+    qpos_ref: &[f64],
+    targets: &[IkTarget],
+    dofs: &[Dof],
+    bounds: &[(f64, f64)],
+    params: &TerminalParams,
+    workspace: &mut Workspace,
+) -> IkSolution {
+    let n = dofs.len();
+    let mut x = vec![0.0; n];
+    ik::state_from_qpos(qpos_ref, dofs, &mut x);
+    let reference = x.clone();
+    let ik = IkProblem::new(
+        &humanoid.kinematics,
+        qpos_ref,
+        targets,
+        dofs,
+        params.regularization,
+        reference,
+    );
+    let hand_rows = ik.residual_count();
+    let mut problem = BalancedProblem {
+        ik,
+        humanoid,
+        term: params.balance,
+        hand_rows,
+        hand_residual: vec![0.0; hand_rows],
+        hand_jacobian: vec![0.0; hand_rows * n],
+        com_jacobian: vec![0.0; 3 * n],
+        qpos: qpos_ref.to_vec(),
+        workspace: ComWorkspace::default(),
+    };
+    let lower: Vec<f64> = bounds.iter().map(|b| b.0).collect();
+    let upper: Vec<f64> = bounds.iter().map(|b| b.1).collect();
+    let summary = lm::solve(
+        &mut problem,
+        &mut x,
+        &lower,
+        &upper,
+        &params.options,
+        workspace,
+    );
+    let mut qpos = vec![0.0; qpos_ref.len()];
+    problem.ik.qpos_into(&x, &mut qpos);
+    let errors = problem.ik.errors(&x);
+    IkSolution {
+        qpos,
+        active_bounds: ik::active_bounds(&x, &lower, &upper),
+        state: x,
+        summary,
+        position_errors: errors.iter().map(|e| e.0).collect(),
+        rotation_errors: errors.iter().map(|e| e.1).collect(),
     }
 }
 
@@ -518,6 +711,71 @@ mod tests {
         };
         assert!(matches!(
             solve_terminal_pinned(&robot, &qpos_ref, &targets, &narrow, &pin),
+            Err(Error::InvalidValue { .. })
+        ));
+    }
+
+    /// Hands reaching low in front with a heavy object held: the paper's solve (free root, and
+    /// pinned as at the handover) leans the CoM of robot + object past the toes; with the balance
+    /// hinge it stays at least the margin inside the support polygon.
+    #[test]
+    fn balance_keeps_the_com_over_the_feet() {
+        let robot = g1();
+        let mut qpos_ref = vec![0.0; 36];
+        qpos_ref[2] = 0.75;
+        qpos_ref[3] = 1.0;
+        qpos_ref[7 + 14] = 0.4;
+        let pin = RootPin {
+            x: 0.0,
+            y: 0.0,
+            yaw: 0.0,
+        };
+        for (x, z, mass, pinned) in [(0.45, 0.3, 15.0, false), (0.5, 0.35, 10.0, true)] {
+            let targets = [0.17, -0.17].map(|y| {
+                Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::identity())
+            });
+            let off = TerminalParams {
+                balance: BalanceTerm {
+                    object_mass: mass,
+                    ..TerminalParams::default().balance
+                },
+                ..TerminalParams::default()
+            };
+            let solve = |params: &TerminalParams| match pinned {
+                true => solve_terminal_pinned(&robot, &qpos_ref, &targets, params, &pin).unwrap(),
+                false => solve_terminal(&robot, &qpos_ref, &targets, params).unwrap(),
+            };
+            let without = solve(&off);
+            assert!(without.support_distance.unwrap() > 0.005, "{without:?}");
+            for mode in [Balance::Inside, Balance::Centre] {
+                let on = TerminalParams {
+                    balance: BalanceTerm {
+                        mode,
+                        ..off.balance
+                    },
+                    ..off
+                };
+                let with = solve(&on);
+                assert!(with.status.is_converged(), "{:?}", with.status);
+                let distance = with.support_distance.unwrap();
+                match mode {
+                    Balance::Inside => assert!(distance < -on.balance.margin + 2e-3, "{distance}"),
+                    _ => assert!(distance < -0.02, "{distance}"),
+                }
+            }
+        }
+        let mut bare = g1();
+        bare = Humanoid::new(bare.kinematics, bare.hands, bare.reduced).unwrap();
+        let on = TerminalParams {
+            balance: BalanceTerm {
+                mode: Balance::Inside,
+                ..TerminalParams::default().balance
+            },
+            ..TerminalParams::default()
+        };
+        let targets = robot.hand_poses_unchecked(&qpos_ref);
+        assert!(matches!(
+            solve_terminal(&bare, &qpos_ref, &targets, &on),
             Err(Error::InvalidValue { .. })
         ));
     }

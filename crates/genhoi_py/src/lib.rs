@@ -3,6 +3,7 @@
 
 use pyo3::prelude::*;
 
+mod balance;
 mod convert;
 mod errors;
 mod mesh;
@@ -16,5 +17,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::Humanoid>()?;
     m.add_class::<mesh::Mesh>()?;
     optimize::register(m)?;
+    balance::register(m)?;
     Ok(())
 }

@@ -343,6 +343,7 @@ type TerminalOutput<'py> = (
     Vec<(usize, &'static str)>,
     &'static str,
     Bound<'py, PyArray3<f64>>,
+    ([f64; 3], Option<f64>),
 );
 
 fn terminal_output<'py>(py: Python<'py>, result: TerminalResult) -> TerminalOutput<'py> {
@@ -366,12 +367,21 @@ fn terminal_output<'py>(py: Python<'py>, result: TerminalResult) -> TerminalOutp
             Reach::OutOfReach => "out_of_reach",
         },
         write_pair(py, &result.targets),
+        (
+            [
+                result.center_of_mass.x,
+                result.center_of_mass.y,
+                result.center_of_mass.z,
+            ],
+            result.support_distance,
+        ),
     )
 }
 
 /// The terminal problem: `qpos_ref (36,)`, world hand targets `(2, 4, 4)`, flat params.
 /// Returns `((qpos, state), (initial_cost, cost, status, iterations, evaluations,
-/// projected_gradient), (position_errors, rotation_errors), active_bounds, reach, targets)`.
+/// projected_gradient), (position_errors, rotation_errors), active_bounds, reach, targets,
+/// (center_of_mass, support_distance))`.
 #[pyfunction]
 pub fn solve_terminal<'py>(
     py: Python<'py>,

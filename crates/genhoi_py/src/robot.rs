@@ -5,8 +5,8 @@ use genhoi_core::{Kinematics, ReducedState};
 use nalgebra::Isometry3;
 use numpy::ndarray::{Array1, Array2, Array3, Array4, Axis};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn,
-    PyUntypedArrayMethods,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyReadonlyArray2, PyReadonlyArray3,
+    PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 
@@ -30,7 +30,7 @@ fn joint_indices(kinematics: &Kinematics, names: &[String]) -> PyResult<Vec<usiz
 impl Humanoid {
     /// Builds the model from URDF text. Offsets are 4×4 `link_from_frame` matrices.
     #[new]
-    #[pyo3(signature = (urdf, joint_names, left_hand_link, left_link_from_frame, right_hand_link, right_link_from_frame, waist_pitch_joint, left_arm_joints, right_arm_joints))]
+    #[pyo3(signature = (urdf, joint_names, left_hand_link, left_link_from_frame, right_hand_link, right_link_from_frame, waist_pitch_joint, left_arm_joints, right_arm_joints, support_links=None, support_offsets=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         urdf: &str,
@@ -42,6 +42,8 @@ impl Humanoid {
         waist_pitch_joint: &str,
         left_arm_joints: Vec<String>,
         right_arm_joints: Vec<String>,
+        support_links: Option<Vec<String>>,
+        support_offsets: Option<PyReadonlyArray3<'_, f64>>,
     ) -> PyResult<Self> {
         let kinematics = Kinematics::from_urdf_str(urdf, &joint_names).py()?;
         let hands = [
@@ -65,9 +67,44 @@ impl Humanoid {
             left_arm: joint_indices(&kinematics, &left_arm_joints)?,
             right_arm: joint_indices(&kinematics, &right_arm_joints)?,
         };
-        Ok(Self {
-            inner: genhoi_core::Humanoid::new(kinematics, hands, reduced).py()?,
-        })
+        let support = match (support_links, support_offsets) {
+            (None, None) => Vec::new(),
+            (Some(links), Some(offsets)) => {
+                let offsets = offsets.as_array();
+                if offsets.shape() != [links.len(), 4, 4] {
+                    return Err(ShapeError::new_err(format!(
+                        "support_offsets: expected ({}, 4, 4), got {:?}",
+                        links.len(),
+                        offsets.shape()
+                    )));
+                }
+                links
+                    .iter()
+                    .enumerate()
+                    .map(|(k, link)| {
+                        Ok(Frame {
+                            link: kinematics.link_index(link).py()?,
+                            link_from_frame: read_matrix(
+                                &format!("support_offsets[{k}]"),
+                                offsets.index_axis(Axis(0), k),
+                            )?,
+                        })
+                    })
+                    .collect::<PyResult<Vec<Frame>>>()?
+            }
+            _ => {
+                return Err(crate::errors::InvalidInputError::new_err(
+                    "support_links and support_offsets: give both or neither",
+                ))
+            }
+        };
+        let humanoid = genhoi_core::Humanoid::new(kinematics, hands, reduced).py()?;
+        let humanoid = if support.is_empty() {
+            humanoid
+        } else {
+            humanoid.with_support(support).py()?
+        };
+        Ok(Self { inner: humanoid })
     }
 
     /// Joint names in `qpos` order.

@@ -3,6 +3,7 @@
 //! whose defaults are read from [`TerminalParams::default`] through [`PyTerminalParams::fields`]
 //! (one source of defaults: the core).
 
+use genhoi_core::com::Balance;
 use genhoi_core::terminal::{check_params, TerminalParams};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -19,10 +20,11 @@ pub struct PyTerminalParams {
 enum Value {
     Float(f64),
     Count(usize),
+    Name(&'static str),
 }
 
 /// The flat field names, in the order of the Python dataclass.
-pub const FIELDS: [&str; 18] = [
+pub const FIELDS: [&str; 22] = [
     "left_position_weight",
     "left_rotation_weight",
     "right_position_weight",
@@ -41,6 +43,10 @@ pub const FIELDS: [&str; 18] = [
     "gradient_tolerance",
     "step_tolerance",
     "cost_tolerance",
+    "balance",
+    "balance_weight",
+    "balance_margin",
+    "object_mass",
 ];
 
 fn get(params: &TerminalParams, name: &str) -> Value {
@@ -64,6 +70,10 @@ fn get(params: &TerminalParams, name: &str) -> Value {
         "gradient_tolerance" => Float(params.options.gradient_tolerance),
         "step_tolerance" => Float(params.options.step_tolerance),
         "cost_tolerance" => Float(params.options.cost_tolerance),
+        "balance" => Value::Name(params.balance.mode.name()),
+        "balance_weight" => Float(params.balance.weight),
+        "balance_margin" => Float(params.balance.margin),
+        "object_mass" => Float(params.balance.object_mass),
         other => unreachable!("field table and getter disagree on '{other}'"),
     }
 }
@@ -85,6 +95,13 @@ fn set(params: &mut TerminalParams, name: &str, value: &Bound<'_, PyAny>) -> PyR
         params.options.max_iterations = count as usize;
         return Ok(());
     }
+    if name == "balance" {
+        let mode: String = value.extract().map_err(|_| {
+            InvalidInputError::new_err(format!("balance: expected a name, got {value:?}"))
+        })?;
+        params.balance.mode = Balance::from_name(&mode).py()?;
+        return Ok(());
+    }
     let x = read_float(name, value)?;
     let slot = match name {
         "left_position_weight" => &mut params.position_weights[0],
@@ -104,6 +121,9 @@ fn set(params: &mut TerminalParams, name: &str, value: &Bound<'_, PyAny>) -> PyR
         "gradient_tolerance" => &mut params.options.gradient_tolerance,
         "step_tolerance" => &mut params.options.step_tolerance,
         "cost_tolerance" => &mut params.options.cost_tolerance,
+        "balance_weight" => &mut params.balance.weight,
+        "balance_margin" => &mut params.balance.margin,
+        "object_mass" => &mut params.balance.object_mass,
         other => {
             return Err(InvalidInputError::new_err(format!(
                 "params: unknown field '{other}' (known: {})",
@@ -148,13 +168,14 @@ impl PyTerminalParams {
         Ok(Self { inner: params })
     }
 
-    /// Every field by name (`max_iterations` an int, the rest floats).
+    /// Every field by name (`max_iterations` an int, `balance` a name, the rest floats).
     fn fields<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let out = PyDict::new(py);
         for name in FIELDS {
             match get(&self.inner, name) {
                 Value::Float(x) => out.set_item(name, x)?,
                 Value::Count(n) => out.set_item(name, n)?,
+                Value::Name(text) => out.set_item(name, text)?,
             }
         }
         Ok(out)
