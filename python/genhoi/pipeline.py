@@ -242,10 +242,11 @@ def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video, t
 
 
 def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Method,
-                    root_path: RootPath = RootPath.SIMILARITY):
+                    root_path: RootPath = RootPath.SIMILARITY, post_contact=None):
     """Stage 5: the terminal solve + tail smoothing, per method, with ``root_path`` for the root's
-    horizontal correction (``no-smoothing`` always uses the paper's step at the key frame).
-    Returns the trajectory and the solver result (``None`` for ``raw``)."""
+    horizontal correction (``no-smoothing`` always uses the paper's step at the key frame) and
+    ``post_contact`` (:class:`genhoi.resolve.PostContact`; ``None`` = ``OFFSET``) for the frames
+    after the key frame. Returns the trajectory and the solver result (``None`` for ``raw``)."""
     from .optimize import TerminalParams, smooth_tail, solve_terminal
 
     if method is Method.RAW:
@@ -262,6 +263,14 @@ def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Metho
     if method is Method.NO_SMOOTHING:  # the paper's ablation: the whole correction steps in at the key frame
         window, root_path = 1, RootPath.OFFSET
     qpos = smooth_tail(motion.qpos, key, result.qpos, window=window, robot=robot, params=params, root_path=root_path)
+    # -- hook (issue 11 item 4b): post_contact=PostContact.CONTACT_LOCKED regenerates waist + arms
+    # after the key frame so the palms stay on the contacts carried with the object (default: the
+    # paper's constant offset, unchanged behaviour)
+    from .resolve import PostContact, contact_locked_reference
+
+    if post_contact is not None and PostContact(post_contact) is PostContact.CONTACT_LOCKED:
+        qpos = contact_locked_reference(robot, qpos, motion.fps, key, targets, params=params)
+    # -- end of hook
     return Trajectory(qpos, motion.fps, motion.joint_names), result
 
 
