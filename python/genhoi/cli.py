@@ -137,15 +137,9 @@ def _extract(args: argparse.Namespace) -> int:
     from .trajectory import Trajectory
     from .video import read_video
 
+    trajectory = Trajectory.from_file(args.motion)  # first: cheap, and a hostile file is refused before any work
     twin = DigitalTwin.from_scene_dir(args.scene)
     video = read_video(args.video)
-    motion = Path(args.motion)
-    if motion.suffix == ".pkl":
-        trajectory = Trajectory.from_gmr_pickle(motion)
-    elif motion.suffix == ".csv":
-        trajectory = Trajectory.from_csv(motion)
-    else:
-        trajectory = Trajectory.load(motion)
     if abs(trajectory.fps - 30.0) > 1e-6:
         trajectory = trajectory.resample(30.0)
     truth = None
@@ -241,7 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
     run.add_argument("--motion", choices=("sim", "gmr"), default="sim", help="motion source")
-    run.add_argument("--motion-file", help="GVHMR+GMR output (pickle or CSV) for --motion gmr")
+    run.add_argument("--motion-file", help="GVHMR+GMR output (pickle or CSV) for --motion gmr; pickles are read with "
+                     "a restricted unpickler (numpy arrays and plain values only: no code runs)")
     run.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame selector")
     run.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth estimator")
     run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
@@ -300,7 +295,9 @@ def build_parser() -> argparse.ArgumentParser:
     extract = sub.add_parser("extract", help="contact-aware constraints from a video: constraints.json + diagnostics")
     extract.add_argument("--scene", required=True, help="scene folder (camera.json + scene.xml of `genhoi scene`)")
     extract.add_argument("--video", required=True, help="the generated video")
-    extract.add_argument("--motion", required=True, help="motion recovered from it (genhoi .npz, GMR .pkl or .csv)")
+    extract.add_argument("--motion", required=True, help="motion recovered from it (genhoi .npz, GMR .pkl/.pickle or "
+                         ".csv); pickles are read with a restricted unpickler (numpy arrays and plain values only: "
+                         "no code runs)")
     extract.add_argument("--out", required=True, help="output folder")
     extract.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame backend")
     extract.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth backend")

@@ -40,6 +40,11 @@ class FileFormatError(InvalidInputError):
     """A file could not be parsed in the expected format."""
 
 
+class UnsafePickleError(FileFormatError):
+    """A pickle names a global outside what GMR motion files hold (numpy arrays and plain values):
+    it is refused unread, since loading it could run arbitrary code."""
+
+
 class MeshError(InvalidInputError):
     """A triangle mesh is unusable (empty, an index out of range, only degenerate faces) or lacks a
     property a query needs (``contains`` / ``signed_distance`` need a closed mesh)."""
@@ -69,6 +74,7 @@ __all__ = [
     "UrdfError",
     "UnknownNameError",
     "FileFormatError",
+    "UnsafePickleError",
     "MeshError",
     "ExtractionError",
     "KeyframeSelectionError",

@@ -294,9 +294,10 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
     from .plots import trajectory_comparison, write_png
     from .scene import SceneRenderer, build_model, export_scene
 
+    from .preflight import check_run
+
     out = Path(out_dir) if out_dir is not None else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
+    check_run(config, out)  # before any expensive stage
     timer = StageTimer()
     robot = Robot.g1()
 

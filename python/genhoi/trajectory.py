@@ -20,10 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import FileFormatError, InvalidInputError, NonFiniteError, ShapeError
+from .errors import FileFormatError, InvalidInputError, NonFiniteError, ShapeError, UnsafePickleError
 from .robot import G1_JOINT_NAMES
+from .safe_pickle import load_restricted
 
 QUATERNION_TOLERANCE = 1e-3
+#: File suffixes read as GMR motion pickles (by :meth:`Trajectory.from_file` and the ``gmr`` source).
+GMR_PICKLE_SUFFIXES = (".pkl", ".pickle")
 
 
 def atomic_write(path: str | Path, write) -> Path:
@@ -58,7 +61,11 @@ class Trajectory:
 
     def __post_init__(self) -> None:
         self.joint_names = tuple(self.joint_names)
-        self.qpos = np.array(self.qpos, dtype=np.float64, copy=True)
+        self.fps = _fps_value(self.fps)
+        try:
+            self.qpos = np.array(self.qpos, dtype=np.float64, copy=True)
+        except (TypeError, ValueError) as error:
+            raise InvalidInputError(f"qpos: expected a numeric (T, {7 + len(self.joint_names)}) array ({error})") from None
         self.validate()
 
     # -- checks --------------------------------------------------------------------------
@@ -147,29 +154,59 @@ class Trajectory:
     def load(cls, path: str | Path) -> Trajectory:
         """Reads a file written by :meth:`save`; also accepts HDMI ``motion.npz``."""
         path = Path(path)
-        try:
-            data = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as error:
-            raise FileFormatError(f"path: cannot read {path} as npz: {error}") from error
-        with data:
-            if "qpos" in data:
-                names = tuple(str(n) for n in data["joint_names"]) if "joint_names" in data else G1_JOINT_NAMES
-                fps = float(data["fps"]) if "fps" in data else 30.0
-                return cls(data["qpos"], fps, names)
-            if "joint_pos" in data and "body_pos_w" in data:
-                return cls._from_hdmi(dict(data), path)
+        data = _read_npz(path)
+        if "qpos" in data:
+            names = tuple(str(n) for n in np.ravel(data["joint_names"])) if "joint_names" in data else G1_JOINT_NAMES
+            fps = _fps_value(data["fps"], f"fps (in {path})") if "fps" in data else 30.0
+            return cls(data["qpos"], fps, names)
+        if "joint_pos" in data and "body_pos_w" in data:
+            return cls._from_hdmi(data, path)
         raise FileFormatError(f"path: {path} has neither 'qpos' (genhoi) nor 'joint_pos'/'body_pos_w' (HDMI)")
+
+    # -- any supported file ----------------------------------------------------------------
+    @classmethod
+    def from_file(cls, path: str | Path, csv_fps: float = 30.0) -> Trajectory:
+        """Reads a motion file by its suffix: GMR pickle (``.pkl``/``.pickle``, restricted
+        unpickler), LAFAN1/GMR CSV (``.csv``, ``csv_fps``), genhoi or HDMI ``.npz``.
+
+        Raises:
+            FileFormatError: a missing file, another suffix, or content unreadable as its format.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise FileFormatError(f"path: motion file {path} not found")
+        suffix = path.suffix.lower()
+        if suffix in GMR_PICKLE_SUFFIXES:
+            return cls.from_gmr_pickle(path)
+        if suffix == ".csv":
+            return cls.from_csv(path, csv_fps)
+        if suffix == ".npz":
+            return cls.load(path)
+        raise FileFormatError(
+            f"path: {path}: unknown motion format '{suffix}' (GMR .pkl/.pickle, GMR/LAFAN1 .csv, genhoi/HDMI .npz)"
+        )
 
     # -- GMR pickle ----------------------------------------------------------------------
     @classmethod
     def from_gmr_pickle(cls, path: str | Path, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
-        """Reads GMR's pickle (``root_rot`` is **xyzw**). Only load pickles you trust."""
+        """Reads GMR's pickle (``root_rot`` is **xyzw**) with a restricted unpickler
+        (:mod:`genhoi.safe_pickle`): only numpy arrays, dtypes and plain Python values are
+        admitted, so a hostile file cannot run code.
+
+        Raises:
+            UnsafePickleError: the pickle names anything else (refused before it is called).
+            FileFormatError: not a readable GMR motion pickle (the message names the field).
+        """
         path = Path(path)
         try:
             with open(path, "rb") as handle:
-                data = pickle.load(handle)
-        except (OSError, pickle.UnpicklingError, EOFError) as error:
-            raise FileFormatError(f"path: cannot read {path} as a pickle: {error}") from error
+                data = load_restricted(handle)
+        except UnsafePickleError as error:
+            raise UnsafePickleError(f"path: {path}: {error}") from None
+        except OSError as error:
+            raise FileFormatError(f"path: cannot read {path}: {error}") from error
+        except Exception as error:  # a malformed stream raises many types (struct, Unicode, Type, Index, ...)
+            raise FileFormatError(f"path: cannot read {path} as a pickle: {type(error).__name__}: {error}") from None
         missing = [k for k in ("fps", "root_pos", "root_rot", "dof_pos") if not isinstance(data, dict) or k not in data]
         if missing:
             raise FileFormatError(f"path: {path} is not a GMR motion pickle (missing {missing})")
@@ -181,7 +218,7 @@ class Trajectory:
                 f"root_pos/root_rot/dof_pos: frame counts differ ({len(root_pos)}, {len(root_rot)}, {len(dof_pos)})"
             )
         qpos = np.concatenate([root_pos, xyzw_to_wxyz(root_rot), dof_pos], axis=1)
-        return cls(qpos, float(data["fps"]), joint_names)
+        return cls(qpos, _fps_value(data["fps"], f"fps (in {path})"), joint_names)
 
     def to_gmr_pickle(self, path: str | Path) -> Path:
         """Writes GMR's pickle layout (``root_rot`` **xyzw**)."""
@@ -227,11 +264,7 @@ class Trajectory:
     def from_hdmi_npz(cls, path: str | Path, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
         """Reads HDMI's ``motion.npz`` (body 0 is the root; quaternions wxyz; 50 fps default)."""
         path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                return cls._from_hdmi(dict(data), path, joint_names)
-        except (OSError, ValueError) as error:
-            raise FileFormatError(f"path: cannot read {path} as npz: {error}") from error
+        return cls._from_hdmi(_read_npz(path), path, joint_names)
 
     @classmethod
     def _from_hdmi(cls, data: dict, path: Path, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
@@ -239,11 +272,11 @@ class Trajectory:
             if key not in data:
                 raise FileFormatError(f"path: {path} is not an HDMI motion (missing '{key}')")
         joint_pos = _array(data["joint_pos"], "joint_pos", len(joint_names))
-        body_pos = np.asarray(data["body_pos_w"], dtype=float)
-        body_quat = np.asarray(data["body_quat_w"], dtype=float)
+        body_pos = _numeric(data["body_pos_w"], "body_pos_w")
+        body_quat = _numeric(data["body_quat_w"], "body_quat_w")
         if body_pos.ndim != 3 or body_quat.ndim != 3 or body_pos.shape[0] != len(joint_pos):
             raise ShapeError(f"body_pos_w/body_quat_w: expected (T, B, 3)/(T, B, 4), got {body_pos.shape}/{body_quat.shape}")
-        fps = float(data["fps"]) if "fps" in data else 50.0
+        fps = _fps_value(data["fps"], f"fps (in {path})") if "fps" in data else 50.0
         qpos = np.concatenate([body_pos[:, 0], body_quat[:, 0], joint_pos], axis=1)
         return cls(qpos, fps, joint_names)
 
@@ -274,8 +307,57 @@ def _slerp(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
     return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` archive, read without pickle (object arrays are refused with
+    genhoi's own message, never numpy's advice to load them unsafely)."""
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except OSError as error:
+        raise FileFormatError(f"path: cannot read {path}: {error.strerror or error}") from None
+    except Exception:  # numpy's ValueError for text / pickled content, zipfile errors, ...
+        raise FileFormatError(f"path: {path} is not an .npz archive of numeric arrays") from None
+    if not isinstance(archive, np.lib.npyio.NpzFile):
+        raise FileFormatError(f"path: {path} holds a single array (.npy), not an .npz archive of named arrays")
+    with archive:
+        arrays = {}
+        for name in archive.files:
+            try:
+                arrays[name] = archive[name]
+            except ValueError:
+                raise FileFormatError(f"{name} (in {path}): holds Python objects; only numeric and string arrays "
+                                      "are read") from None  # fmt: skip
+            except Exception as error:
+                raise FileFormatError(f"{name} (in {path}): unreadable ({type(error).__name__})") from None
+    return arrays
+
+
+def _numeric(value, name: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise FileFormatError(f"{name}: expected a numeric array, got dtype {np.asarray(value).dtype}") from None
+
+
+def _fps_value(value, name: str = "fps") -> float:
+    """``value`` as a positive finite frame rate, or a typed error naming ``name`` (a bool or a
+    string is not a frame rate)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        if isinstance(value, np.ndarray) and value.shape == () and value.dtype.kind in "iuf":
+            value = value.item()
+        else:
+            shown = repr(value)[:80]
+            raise InvalidInputError(f"{name}: must be a real number of frames per second, got {type(value).__name__} {shown}")
+    fps = float(value)
+    if not np.isfinite(fps) or fps <= 0:
+        raise InvalidInputError(f"{name}: must be positive and finite, got {fps}")
+    return fps
+
+
 def _array(value, name: str, width: int) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise FileFormatError(f"{name}: expected a numeric (T, {width}) array, got {type(value).__name__}") from error
     if array.ndim != 2 or array.shape[1] != width:
         raise ShapeError(f"{name}: expected (T, {width}), got {array.shape}")
     return array
