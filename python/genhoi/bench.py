@@ -12,8 +12,10 @@
 Everything runs on the offline backends. To keep the protocol fast the demonstrator's video is
 rendered lazily: the offline key-frame selector, depth emulator and hand emulator read only the
 frames they need (the sampled tiles and the key frame's neighbours), rendered exactly as
-``genhoi run`` renders them. Each job (one video) is cached as ``cache/<job>.json``: a rerun
-skips finished jobs (resumable). Jobs run on local processes (``--workers``) or on Ray
+``genhoi run`` renders them. Each job (one video) is cached as ``cache/<job>-<fingerprint>.json``
+(:mod:`genhoi.bench_cache`: keyed by every setting of the job and the genhoi version, validated on
+read): a rerun skips finished jobs (resumable) and recomputes any whose entry is missing, of other
+settings or corrupt. Jobs run on local processes (``--workers``) or on Ray
 (``--executor ray``, optional extra ``ray``), with the same job function.
 """
 
@@ -31,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import bench_cache
 from .errors import InvalidInputError
 from .pipeline import Method, RunConfig
 from .trajectory import atomic_write
@@ -239,6 +242,12 @@ def run_job(job: Job) -> list[dict]:
     return records
 
 
+def _job_settings() -> dict:
+    """The bench's fixed settings that shape every job's records (part of the cache key)."""
+    return {"controller": "assisted", "root_noise_m": ROOT_NOISE_M, "duration_s": RunConfig().duration_s,
+            "motion_fps": 30.0}  # fmt: skip
+
+
 class _LazyVideo:
     """``frames`` rendered on access, ``fps``: what the offline extraction backends read."""
 
@@ -257,19 +266,23 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
     jobs = plan(config)
     results: dict[str, list[dict]] = {}
     pending = []
-    for job in jobs:
-        path = cache / f"{job.key}.json"
-        if path.is_file():
-            results[job.key] = json.loads(path.read_text())
-        else:
-            pending.append(job)
     say = progress or (lambda message: None)
+    identities = {job.key: bench_cache.job_identity(job, _job_settings()) for job in jobs}
+    for job in jobs:
+        cached = bench_cache.read_entry(bench_cache.cache_path(cache, job, identities[job.key]), job,
+                                        identities[job.key])  # fmt: skip
+        if isinstance(cached, list):
+            results[job.key] = cached
+        else:
+            if cached is not None:
+                say(str(cached))
+            pending.append(job)
     say(f"{len(jobs)} jobs ({len(jobs) - len(pending)} cached), {config.workers} workers, executor {config.executor}")
     start = time.perf_counter()
 
     def finished(job: Job, records: list[dict]) -> None:
         results[job.key] = records
-        atomic_write(cache / f"{job.key}.json", lambda tmp: tmp.write_text(json.dumps(records)))
+        bench_cache.write_entry(bench_cache.cache_path(cache, job, identities[job.key]), identities[job.key], records)
         done = len(results)
         successes = sum(r["success"] for r in records)
         errors = sorted({r["error"] for r in records if r.get("error")})
