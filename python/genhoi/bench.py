@@ -27,7 +27,6 @@ import json
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -37,6 +36,7 @@ from . import bench_cache
 from .errors import InvalidInputError
 from .pipeline import Method, RunConfig
 from .trajectory import atomic_write
+from .worker_pool import run_in_pool, signals_raise
 
 TABLE2_DISTANCES = (1.0, 1.25, 1.5, 1.75, 2.0)
 TABLE4_REFERENCE_DISTANCE = 1.5
@@ -294,14 +294,12 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
         if config.executor == "ray":
             _run_ray(pending, finished)
         elif config.workers == 1:
-            for job in pending:
-                finished(job, run_job(job))
+            with signals_raise():
+                for job in pending:
+                    finished(job, run_job(job))
         else:
             os.environ.setdefault("MUJOCO_GL", "egl")
-            with ProcessPoolExecutor(max_workers=config.workers) as pool:
-                futures = {pool.submit(run_job, job): job for job in pending}
-                for future in as_completed(futures):
-                    finished(futures[future], future.result())
+            run_in_pool(run_job, pending, config.workers, finished)  # workers end with the bench (SIGTERM/SIGINT)
     records = [record for job in jobs for record in results[job.key]]
     atomic_write(out / "results.json", lambda tmp: tmp.write_text(json.dumps(records, indent=1)))
     tables = write_tables(records, config, out)

@@ -143,5 +143,14 @@ def _plain(value: Any) -> Any:
     return json.loads(json.dumps(value))
 
 
-__all__ = ["CACHE_SCHEMA", "CacheProblem", "job_identity", "fingerprint", "cache_path", "read_entry", "write_entry",
-           "expected_record_count", "record_problem"]  # fmt: skip
+__all__ = [
+    "CACHE_SCHEMA",
+    "CacheProblem",
+    "cache_path",
+    "expected_record_count",
+    "fingerprint",
+    "job_identity",
+    "read_entry",
+    "record_problem",
+    "write_entry",
+]  # fmt: skip

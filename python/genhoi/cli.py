@@ -323,10 +323,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from .errors import GenhoiError
+    from .errors import GenhoiError, Interrupted
 
     try:
         return args.handler(args)
+    except Interrupted as error:
+        print(f"genhoi: {error}; finished work is kept", file=sys.stderr)
+        return 128 + error.signal_number
     except GenhoiError as error:
         print(f"genhoi: error: {error}", file=sys.stderr)
         return 2

@@ -66,6 +66,17 @@ class HandDetectionError(ExtractionError):
     """The hands could not be located in a frame (e.g. an empty hand mask, no hand keypoints)."""
 
 
+class Interrupted(GenhoiError):
+    """A long command (``genhoi bench``) was stopped by SIGTERM or SIGINT; work finished before the
+    signal is kept (the bench's cache)."""
+
+    def __init__(self, signal_number: int):
+        import signal
+
+        self.signal_number = int(signal_number)
+        super().__init__(f"interrupted by {signal.Signals(self.signal_number).name}")
+
+
 __all__ = [
     "GenhoiError",
     "InvalidInputError",
@@ -80,4 +91,5 @@ __all__ = [
     "KeyframeSelectionError",
     "DepthFitError",
     "HandDetectionError",
+    "Interrupted",
 ]

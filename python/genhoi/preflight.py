@@ -57,4 +57,4 @@ def check_run(config, out: str | os.PathLike[str] | None) -> None:
         get_motion_source("gmr", path=config.motion_file).load()
 
 
-__all__ = ["writable_folder", "existing_file", "check_run"]
+__all__ = ["check_run", "existing_file", "writable_folder"]
