@@ -82,10 +82,24 @@ class BenchConfig:
 
         if self.root_path not in {path.value for path in RootPath}:
             raise InvalidInputError(f"root_path: one of {[p.value for p in RootPath]}, got '{self.root_path}'")
-        for method in self.methods:
-            Method(method)
-        if self.trials < 1 or self.table4_trials < 1 or self.workers < 1:
-            raise InvalidInputError("trials/table4_trials/workers: must be ≥ 1")
+        unknown = [m for m in self.methods if m not in METHODS]
+        if unknown or not self.methods:
+            raise InvalidInputError(f"methods: one or more of {list(METHODS)}, got {list(self.methods)}")
+        unknown = [o for o in self.objects if o not in OBJECTS]
+        if unknown or not self.objects:
+            raise InvalidInputError(f"objects: one or more of {list(OBJECTS)}, got {list(self.objects)}")
+        for name in ("distances", "table4_distances"):
+            values = getattr(self, name)
+            if not values or not all(isinstance(v, (int, float)) and np.isfinite(v) and v > 0 for v in values):
+                raise InvalidInputError(f"{name}: one or more positive finite distances (m), got {list(values)}")
+        if not all(isinstance(v, (int, float)) and np.isfinite(v) for v in (*self.azimuths, self.azimuth)):
+            raise InvalidInputError(f"azimuths: finite angles (deg), got {list(self.azimuths)}")
+        for name in ("trials", "table4_trials", "workers", "width", "height"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InvalidInputError(f"{name}: must be an integer ≥ 1, got {value!r}")
+        if self.width < 16 or self.height < 16:
+            raise InvalidInputError(f"width/height: must be ≥ 16 px, got {self.width}×{self.height}")
         if self.executor not in ("local", "ray"):
             raise InvalidInputError(f"executor: 'local' or 'ray', got '{self.executor}'")
 

@@ -27,7 +27,10 @@ def _fk(args: argparse.Namespace) -> int:
 
 def _scene(args: argparse.Namespace) -> int:
     from .objects import ObjectModel, get_object
+    from .preflight import writable_folder
     from .scene import MeshAssets, Scene, export_scene
+
+    writable_folder(args.out, "--out")
 
     if args.object_mesh:
         model = ObjectModel.from_mesh_file(
@@ -52,10 +55,11 @@ def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), default="box",
                        help="a library object (default: box)")
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
-    parser.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+    parser.add_argument("--object-position", type=_finite_float, nargs=3, metavar=("X", "Y", "Z"), default=None,
                         help="world position of the object centroid (m); default: the paper placement")
-    parser.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
-    parser.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg)")
+    parser.add_argument("--distance", type=_positive_float, default=None,
+                        help="object distance in front of the robot (m)")
+    parser.add_argument("--azimuth", type=_finite_float, default=30.0, help="camera azimuth (deg)")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -80,33 +84,111 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if result.report["success"] or not args.fail_on_miss else 1
 
 
-def _floats(text: str) -> tuple[float, ...]:
-    return tuple(float(v) for v in text.split(",") if v.strip())
+# -- argparse types: every flag is parsed and validated before any work --------------------
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _image_size(text: str) -> int:
+    value = _positive_int(text)
+    if not 16 <= value <= 8192:
+        raise argparse.ArgumentTypeError(f"expected an image size of 16 to 8192 px, got {value}")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not np.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = _finite_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    value = _finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a number ≥ 0, got {text!r}")
+    return value
+
+
+def _distance_list(text: str) -> tuple[float, ...]:
+    """Comma-separated positive distances (m), at least one."""
+    values = tuple(_positive_float(part.strip()) for part in text.split(",") if part.strip())
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one distance, e.g. 1.0,1.5")
+    return values
+
+
+def _angle_list(text: str) -> tuple[float, ...]:
+    """Comma-separated finite angles (deg); may be empty."""
+    return tuple(_finite_float(part.strip()) for part in text.split(",") if part.strip())
+
+
+def _name_list(choices: tuple[str, ...]):
+    """An argparse type: comma-separated names, each one of ``choices``, at least one, no repeats."""
+
+    def parse(text: str) -> tuple[str, ...]:
+        names = tuple(part.strip() for part in text.split(",") if part.strip())
+        unknown = [name for name in names if name not in choices]
+        if unknown:
+            raise argparse.ArgumentTypeError(f"unknown {unknown}; choose from {', '.join(choices)}")
+        if not names:
+            raise argparse.ArgumentTypeError(f"expected at least one of {', '.join(choices)}")
+        if len(set(names)) != len(names):
+            raise argparse.ArgumentTypeError(f"repeated names in {text!r}")
+        return names
+
+    return parse
 
 
 def _bench(args: argparse.Namespace) -> int:
     from .bench import BenchConfig, run_bench
+    from .preflight import writable_folder
 
     config = BenchConfig(
-        objects=tuple(o for o in args.objects.split(",") if o), distances=_floats(args.distances), trials=args.trials,
-        methods=tuple(m for m in args.methods.split(",") if m), table4=not args.no_table4,
-        table4_distances=_floats(args.table4_distances), table4_trials=args.table4_trials,
-        azimuths=_floats(args.azimuths) if args.azimuths else (), seed=args.seed, workers=args.workers,
+        objects=args.objects, distances=args.distances, trials=args.trials,
+        methods=args.methods, table4=not args.no_table4,
+        table4_distances=args.table4_distances, table4_trials=args.table4_trials,
+        azimuths=args.azimuths, seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
     )  # fmt: skip
+    writable_folder(args.out, "--out")
     tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
     print((Path(args.out) / "table2.md").read_text())
     if config.table4:
         print((Path(args.out) / "table4.md").read_text())
     print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
+    return 0
+
+
 def _demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .camera import CameraSpec
     from .objects import ObjectModel, get_object
+    from .preflight import writable_folder
     from .scene import Scene, render_scene, write_png
     from .sources.prompts import task_prompt
     from .sources.sim_demonstrator import SimDemonstratorSource
+
+    writable_folder(args.out, "--out")
 
     if args.object_mesh:
         model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
@@ -137,7 +219,15 @@ def _extract(args: argparse.Namespace) -> int:
     from .trajectory import Trajectory
     from .video import read_video
 
+    from .preflight import existing_file, writable_folder
+
     trajectory = Trajectory.from_file(args.motion)  # first: cheap, and a hostile file is refused before any work
+    writable_folder(args.out, "--out")
+    existing_file(args.video, "--video")
+    for flag, path in (("--depth-model", args.depth_model if args.depth == "onnx" else None),
+                       ("--hands-model", args.hands_model if args.hands == "onnx" else None)):  # fmt: skip
+        if path is not None:
+            existing_file(path, flag)
     twin = DigitalTwin.from_scene_dir(args.scene)
     video = read_video(args.video)
     if abs(trajectory.fps - 30.0) > 1e-6:
@@ -158,6 +248,9 @@ def _extract(args: argparse.Namespace) -> int:
         truth = RenderedTruth.from_model(model, twin.camera.name, twin.camera.width, twin.camera.height,
                                          ground_truth.trajectory.qpos, ground_truth.object_poses,
                                          quality=RenderQuality(args.truth_quality))
+        from .preflight import check_video_matches_truth
+
+        check_video_matches_truth(video.frames, truth)
     if args.hands == "sim":
         from .hands import SimHandDetector
 
@@ -213,16 +306,19 @@ def build_parser() -> argparse.ArgumentParser:
     which = scene.add_mutually_exclusive_group(required=True)
     which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), help="a library object")
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
-    scene.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+    scene.add_argument("--object-position", type=_finite_float, nargs=3, metavar=("X", "Y", "Z"), default=None,
                        help="world position of the object centroid (m); default: the paper placement")
-    scene.add_argument("--mass", type=float, default=2.0, help="mass of a --object-mesh object (kg)")
-    scene.add_argument("--mesh-scale", type=float, default=1.0, help="scale of --object-mesh to metres (mm: 0.001)")
-    scene.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
-    scene.add_argument("--azimuth", type=float, default=30.0,
+    scene.add_argument("--mass", type=_positive_float, default=2.0, help="mass of a --object-mesh object (kg)")
+    scene.add_argument("--mesh-scale", type=_positive_float, default=1.0,
+                       help="scale of --object-mesh to metres (mm: 0.001); the scaled object must measure 2 cm to 3 m")
+    scene.add_argument("--distance", type=_positive_float, default=None,
+                       help="object distance in front of the robot (m)")
+    scene.add_argument("--azimuth", type=_finite_float, default=30.0,
                        help="camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, "
                        "180 = behind it")
-    scene.add_argument("--elevation", type=float, default=20.0, help="camera elevation (deg)")
-    scene.add_argument("--camera-distance", type=float, default=3.5, help="camera distance to the look-at point (m)")
+    scene.add_argument("--elevation", type=_finite_float, default=20.0, help="camera elevation (deg)")
+    scene.add_argument("--camera-distance", type=_positive_float, default=3.5,
+                       help="camera distance to the look-at point (m)")
     scene.add_argument("--mesh-assets", choices=("reference", "copy"), default="reference",
                        help="scene.xml finds the robot meshes in the installed package, or in a copy in --out")
     scene.add_argument("--out", required=True, help="output folder")
@@ -244,10 +340,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--hands-model", help="ViTPose whole-body ONNX file for --hands onnx")
     run.add_argument("--controller", choices=("assisted", "policy"), default="assisted")
     run.add_argument("--method", choices=[m.value for m in Method], default="full")
-    run.add_argument("--duration", type=float, default=5.0, help="video length (s)")
-    run.add_argument("--width", type=int, default=640)
-    run.add_argument("--height", type=int, default=480)
-    run.add_argument("--root-noise", type=float, default=0.0, help="root-tracking noise σ of the assisted controller (m)")
+    run.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
+    run.add_argument("--width", type=_image_size, default=640)
+    run.add_argument("--height", type=_image_size, default=480)
+    run.add_argument("--root-noise", type=_non_negative_float, default=0.0, help="root-tracking noise σ of the assisted controller (m)")
     run.add_argument("--prompt", help="override the object's default video prompt")
     run.add_argument("--root-path", choices=("similarity", "offset"), default="similarity",
                      help="root correction of the tail smoothing: re-scale the walk (default) or the paper's "
@@ -260,19 +356,25 @@ def build_parser() -> argparse.ArgumentParser:
     from .bench import METHODS, OBJECTS, TABLE2_DISTANCES, TABLE4_DISTANCES
 
     bench = sub.add_parser("bench", help="the paper's evaluation: Table II (+ Table IV, azimuth sweep)")
-    bench.add_argument("--objects", default=",".join(OBJECTS), help="comma-separated objects")
-    bench.add_argument("--distances", default=",".join(f"{d:g}" for d in TABLE2_DISTANCES), help="Table II distances (m)")
-    bench.add_argument("--trials", type=int, default=3, help="executions per video and method")
-    bench.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
+    bench.add_argument("--objects", type=_name_list(OBJECTS), default=OBJECTS,
+                       help=f"comma-separated objects (of {','.join(OBJECTS)})")
+    bench.add_argument("--distances", type=_distance_list, default=TABLE2_DISTANCES,
+                       help="Table II distances (m), comma-separated (default: " + ",".join(f"{d:g}" for d in
+                                                                                       TABLE2_DISTANCES) + ")")
+    bench.add_argument("--trials", type=_positive_int, default=3, help="executions per video and method")
+    bench.add_argument("--methods", type=_name_list(METHODS), default=METHODS,
+                       help=f"comma-separated methods (of {','.join(METHODS)})")
     bench.add_argument("--no-table4", action="store_true", help="skip Table IV (steerable re-targeting)")
-    bench.add_argument("--table4-distances", default=",".join(f"{d:g}" for d in TABLE4_DISTANCES))
-    bench.add_argument("--table4-trials", type=int, default=10)
-    bench.add_argument("--azimuths", default="", help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)")
+    bench.add_argument("--table4-distances", type=_distance_list, default=TABLE4_DISTANCES,
+                       help="Table IV evaluation distances (m), comma-separated")
+    bench.add_argument("--table4-trials", type=_positive_int, default=10)
+    bench.add_argument("--azimuths", type=_angle_list, default=(),
+                       help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)")
     bench.add_argument("--seed", type=int, default=0)
-    bench.add_argument("--workers", type=int, default=2, help="local worker processes")
+    bench.add_argument("--workers", type=_positive_int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")
-    bench.add_argument("--width", type=int, default=640)
-    bench.add_argument("--height", type=int, default=480)
+    bench.add_argument("--width", type=_image_size, default=640)
+    bench.add_argument("--height", type=_image_size, default=480)
     bench.add_argument("--root-path", choices=("similarity", "offset"), default="similarity",
                        help="root correction of the tail smoothing (offset = the paper's blend)")
     bench.add_argument("--out", default="runs/bench", help="output folder (finished jobs are cached there)")
@@ -281,13 +383,14 @@ def build_parser() -> argparse.ArgumentParser:
     which = demo.add_mutually_exclusive_group(required=True)
     which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), help="a library object")
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
-    demo.add_argument("--object-position", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+    demo.add_argument("--object-position", type=_finite_float, nargs=3, metavar=("X", "Y", "Z"), default=None,
                       help="world position of the object centroid (m); default: the paper placement")
-    demo.add_argument("--mass", type=float, default=2.0, help="mass of a --object-mesh object (kg)")
-    demo.add_argument("--distance", type=float, default=None, help="object distance in front of the robot (m)")
-    demo.add_argument("--azimuth", type=float, default=30.0, help="camera azimuth (deg; 0 = facing the robot)")
-    demo.add_argument("--elevation", type=float, default=20.0, help="camera elevation (deg)")
-    demo.add_argument("--duration", type=float, default=5.0, help="video length (s)")
+    demo.add_argument("--mass", type=_positive_float, default=2.0, help="mass of a --object-mesh object (kg)")
+    demo.add_argument("--distance", type=_positive_float, default=None,
+                      help="object distance in front of the robot (m)")
+    demo.add_argument("--azimuth", type=_finite_float, default=30.0, help="camera azimuth (deg; 0 = facing the robot)")
+    demo.add_argument("--elevation", type=_finite_float, default=20.0, help="camera elevation (deg)")
+    demo.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--prompt", default=None, help="override the object's default prompt")
     demo.add_argument("--out", required=True, help="output folder")
@@ -308,7 +411,7 @@ def build_parser() -> argparse.ArgumentParser:
     extract.add_argument("--vlm-base-url", default=None, help="chat-completions base URL (env GENHOI_VLM_BASE_URL)")
     extract.add_argument("--ground-truth", default=None,
                          help="demonstrator ground_truth.json for the sim emulators (default: beside the video)")
-    extract.add_argument("--hand-noise-px", type=float, default=4.0, help="sim hand-keypoint noise σ (px)")
+    extract.add_argument("--hand-noise-px", type=_non_negative_float, default=4.0, help="sim hand-keypoint noise σ (px)")
     extract.add_argument("--truth-quality", choices=("full", "fast"), default="full",
                          help="how the sim emulators re-render the truth (fast: no shadows/multisampling)")
     extract.add_argument("--no-contact-detection", action="store_true",
@@ -332,6 +435,9 @@ def main(argv: list[str] | None = None) -> int:
         return 128 + error.signal_number
     except GenhoiError as error:
         print(f"genhoi: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # a file system failure after the up-front checks (disk full, a vanished folder)
+        print(f"genhoi: error: {type(error).__name__}: {error}", file=sys.stderr)
         return 2
 
 

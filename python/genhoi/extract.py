@@ -52,6 +52,7 @@ from .errors import FileFormatError, HandDetectionError, InvalidInputError, Shap
 from .hands import HandDetections, HandDetector, HandKeypoint, disc_mask
 from .keyframe import Composite, KeyframeChoice, KeyframeSelector
 from .mesh import Mesh, RaySelection
+from .preflight import check_video_and_motion
 from .trajectory import Trajectory, atomic_write
 from .visibility import G1_HAND_RGB, Visibility, VisibilityThresholds, colour_matches
 
@@ -662,6 +663,7 @@ class ConstraintExtractor:
         frames = video.frames  # an array, or lazily decoded/rendered frames with shape and integer indexing
         if len(frames.shape) != 4 or tuple(frames.shape[1:3]) != (camera.height, camera.width):
             raise ShapeError(f"video: frames {frames.shape} do not match the camera's {camera.height}×{camera.width}")
+        check_video_and_motion(len(frames), video.fps, trajectory)  # the motion must cover the video
         timings: dict[str, float] = {"neural": 0.0}
         neural = _NeuralClock(timings)
 

@@ -157,8 +157,8 @@ class Mesh(_core.Mesh):
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"mesh file not found: {path}")
-        try:
-            loaded = trimesh.load(path, force="mesh", process=True)
+        try:  # unprocessed: trimesh's processing would silently drop non-finite vertices (the core refuses them)
+            loaded = trimesh.load(path, force="mesh", process=False)
         except Exception as error:  # trimesh raises many unrelated types
             raise FileFormatError(f"{path}: cannot read a triangle mesh ({error})") from error
         if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from .errors import FileFormatError, InvalidInputError, UnknownNameError
+from .errors import FileFormatError, InvalidInputError, NonFiniteError, UnknownNameError
 
 
 class SupportKind(enum.Enum):
@@ -183,6 +183,30 @@ class CollisionShape:
         return object_mesh.convex_hull
 
 
+#: Accepted size of a graspable object (m): its largest extent within [2 cm, 3 m] and its
+#: smallest at least 2 mm (thinner meshes have no usable volume for MuJoCo's inertia).
+OBJECT_SIZE_RANGE_M = (0.02, 3.0)
+MIN_OBJECT_THICKNESS_M = 0.002
+
+
+def check_object_size(extents: np.ndarray, name: str) -> None:
+    """Raises :class:`InvalidInputError` naming ``name`` unless the ``(3,)`` axis-aligned
+    ``extents`` (m) fit :data:`OBJECT_SIZE_RANGE_M` and :data:`MIN_OBJECT_THICKNESS_M` (a mesh in
+    millimetres read as metres, or the reverse, is refused here rather than simulated)."""
+    low, high = OBJECT_SIZE_RANGE_M
+    if not np.all(np.isfinite(extents)):
+        raise InvalidInputError(f"{name}: non-finite size {extents}")
+    largest, smallest = float(np.max(extents)), float(np.min(extents))
+    if not low <= largest <= high:
+        raise InvalidInputError(
+            f"{name}: largest extent {largest:.4g} m is outside the supported object size {low:g}–{high:g} m "
+            "(wrong unit? use the mesh scale: mm → 0.001)"
+        )
+    if smallest < MIN_OBJECT_THICKNESS_M:
+        raise InvalidInputError(f"{name}: smallest extent {smallest:.3g} m is under {MIN_OBJECT_THICKNESS_M:g} m "
+                                "(a flat mesh has no volume)")  # fmt: skip
+
+
 @dataclass
 class ObjectModel:
     """A graspable rigid object.
@@ -226,6 +250,7 @@ class ObjectModel:
             raise InvalidInputError(f"friction: must be positive, got {self.friction}")
         if not self.mesh.is_watertight:
             raise InvalidInputError(f"mesh of '{self.name}': must be watertight")
+        check_object_size(np.asarray(self.mesh.extents, dtype=float), f"mesh of '{self.name}'")
 
     # -- geometry facts ------------------------------------------------------------------
     @property
@@ -294,16 +319,24 @@ class ObjectModel:
                 of that height under it.
         """
         path = Path(path)
-        try:
-            loaded = trimesh.load(str(path), force="mesh")
+        if not (isinstance(scale, (int, float, np.integer, np.floating)) and not isinstance(scale, bool)
+                and np.isfinite(scale) and scale > 0):  # fmt: skip
+            raise InvalidInputError(f"scale: must be a positive number, got {scale!r}")
+        if not path.is_file():
+            raise FileFormatError(f"object mesh {path}: not found")
+        try:  # unprocessed: trimesh's processing would silently drop non-finite vertices
+            loaded = trimesh.load(str(path), force="mesh", process=False)
         except Exception as error:  # trimesh raises many kinds
             raise FileFormatError(f"object mesh {path}: cannot read ({error})") from error
         if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
             raise FileFormatError(f"object mesh {path}: no triangles")
-        mesh = loaded.copy()
-        if not (np.isfinite(scale) and scale > 0):
-            raise InvalidInputError(f"scale: must be positive, got {scale}")
+        vertices = np.asarray(loaded.vertices, dtype=float)
+        if not np.all(np.isfinite(vertices)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(vertices), axis=1))[0])
+            raise NonFiniteError(f"object mesh {path}: vertex {bad} is not finite ({vertices[bad]})")
+        mesh = trimesh.Trimesh(vertices, np.asarray(loaded.faces), process=True)
         mesh.apply_scale(scale)
+        check_object_size(np.asarray(mesh.extents, dtype=float), f"object mesh {path} (scale {scale:g})")
         mesh.merge_vertices()
         if not mesh.is_watertight:
             trimesh.repair.fill_holes(mesh)

@@ -432,6 +432,29 @@ def _default_robot() -> Robot:
     return Robot.g1()
 
 
+def _integer(value, name: str) -> int:
+    """``value`` as an int: an integer, or a float with an integral value; anything else (2.9, NaN,
+    a bool, a string) is an :class:`InvalidInputError` naming ``name``."""
+    if isinstance(value, (bool, np.bool_)):
+        raise InvalidInputError(f"{name}: must be an integer, got {value!r}")
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)) and np.isfinite(value) and float(value).is_integer():
+        return int(value)
+    raise InvalidInputError(f"{name}: must be an integer, got {type(value).__name__} {value!r}")
+
+
+def _float_array(value, name: str, ndim: int) -> np.ndarray:
+    """A C-contiguous float64 copy of ``value`` with ``ndim`` dimensions, else a typed error naming ``name``."""
+    try:
+        array = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name}: expected a numeric array, got {type(value).__name__}") from None
+    if array.ndim != ndim:
+        raise ShapeError(f"{name}: expected {ndim} dimension(s), got shape {array.shape}")
+    return array
+
+
 def smooth_tail(
     qpos_traj: np.ndarray,
     key_frame: int,
@@ -465,16 +488,19 @@ def smooth_tail(
         ``(T, 36)`` smoothed trajectory.
     """
     robot = robot or _default_robot()
-    if int(window) < 1:
+    window, key_frame = _integer(window, "window"), _integer(key_frame, "key_frame")
+    if window < 1:
         raise InvalidInputError(f"window: must be at least 1, got {window}")
-    if int(key_frame) < 0:
+    if key_frame < 0:
         raise InvalidInputError(f"key_frame: must be >= 0, got {key_frame}")
+    trajectory = _float_array(qpos_traj, "qpos_traj", 2)
+    optimum = _float_array(qpos_opt, "qpos_opt", 1)
     return _core.smooth_tail(
         robot._core,
-        np.ascontiguousarray(qpos_traj, dtype=np.float64),
-        int(key_frame),
-        np.ascontiguousarray(qpos_opt, dtype=np.float64),
-        int(window),
+        trajectory,
+        key_frame,
+        optimum,
+        window,
         _params_core(params),
         RootPath(root_path).value,
     )

@@ -39,6 +39,71 @@ def existing_file(path: str | os.PathLike[str] | None, name: str) -> Path:
     return file
 
 
+#: Shortest video the extraction accepts (s): the key-frame search samples frames across the
+#: approach, and a lift is judged over one second.
+MIN_VIDEO_DURATION_S = 1.0
+
+
+def check_video_and_motion(frame_count: int, video_fps: float, motion) -> None:
+    """Refuses a video shorter than :data:`MIN_VIDEO_DURATION_S` and a motion (a
+    :class:`~genhoi.trajectory.Trajectory`) that does not cover the video: its last frame must
+    come no earlier than one frame period before the video's last frame (frame rates may differ).
+
+    Raises:
+        InvalidInputError: naming ``video`` or ``trajectory`` with both durations.
+    """
+    video_fps = float(video_fps)
+    if not (video_fps > 0 and video_fps < float("inf")):
+        raise InvalidInputError(f"video: frame rate must be positive and finite, got {video_fps}")
+    video_duration = (frame_count - 1) / video_fps if frame_count > 0 else 0.0
+    if frame_count < 2 or video_duration < MIN_VIDEO_DURATION_S - 1e-9:
+        raise InvalidInputError(
+            f"video: too short ({frame_count} frames at {video_fps:g} fps = {max(video_duration, 0.0):.2f} s; "
+            f"need at least {MIN_VIDEO_DURATION_S:g} s)"
+        )
+    tolerance = 1.0 / min(video_fps, motion.fps)
+    if motion.duration < video_duration - tolerance:
+        raise InvalidInputError(
+            f"trajectory: the motion does not cover the video ({len(motion)} frames at {motion.fps:g} fps = "
+            f"{motion.duration:.2f} s, the video {frame_count} frames at {video_fps:g} fps = {video_duration:.2f} s); "
+            "was it recovered from another video?"
+        )
+
+
+#: Largest mean absolute difference (grey levels of 255, on 32×24 block means) between a video
+#: frame and the emulators' re-rendered truth of it; compression and render quality stay far below.
+MAX_TRUTH_DIFFERENCE = 30.0
+
+
+def check_video_matches_truth(frames, truth) -> None:
+    """The ``sim`` emulators read the rendered truth, not the pixels: refuse a video that is not the
+    one the truth describes. Checks the frame count and size, and the coarse image difference of the
+    first, middle and last frames (``truth``: ``len`` and ``rgb(index)``, a
+    :class:`~genhoi.sim_truth.RenderedTruth`).
+
+    Raises:
+        InvalidInputError: naming ``video`` and what differs.
+    """
+    import cv2
+    import numpy as np
+
+    count = len(frames)
+    if count != len(truth):
+        raise InvalidInputError(f"video: {count} frames, but the demonstrator's ground truth has {len(truth)}: "
+                                "the sim emulators need the video they describe")  # fmt: skip
+    for index in sorted({0, count // 2, count - 1}):
+        frame, rendered = np.asarray(frames[index]), np.asarray(truth.rgb(index))
+        if frame.shape != rendered.shape:
+            raise InvalidInputError(f"video: frame size {frame.shape} differs from the scene camera's {rendered.shape}")
+        small = [cv2.resize(image, (32, 24), interpolation=cv2.INTER_AREA).astype(float) for image in (frame, rendered)]
+        difference = float(np.mean(np.abs(small[0] - small[1])))
+        if difference > MAX_TRUTH_DIFFERENCE:
+            raise InvalidInputError(
+                f"video: frame {index} differs from the demonstrator's rendered truth by {difference:.0f} grey levels "
+                f"(> {MAX_TRUTH_DIFFERENCE:g}): the sim emulators would report the truth of another video"
+            )
+
+
 def check_run(config, out: str | os.PathLike[str] | None) -> None:
     """What :func:`genhoi.pipeline.run` checks before its scene stage: the run folder is
     writable, the object mesh and ONNX model files exist, and a ``gmr`` motion file exists and
@@ -57,4 +122,5 @@ def check_run(config, out: str | os.PathLike[str] | None) -> None:
         get_motion_source("gmr", path=config.motion_file).load()
 
 
-__all__ = ["check_run", "existing_file", "writable_folder"]
+__all__ = ["MIN_VIDEO_DURATION_S", "check_run", "check_video_and_motion",
+           "check_video_matches_truth", "existing_file", "writable_folder"]

@@ -137,6 +137,22 @@ class Scene:
         qpos[3:7] /= np.linalg.norm(qpos[3:7])
         self.robot_qpos = qpos
         self.support  # validates the height: raises if the object would sink into the floor
+        self._check_in_view()
+
+    def _check_in_view(self) -> None:
+        """Raises :class:`InvalidInputError` unless the object's centroid is in front of the camera
+        and projects inside its image (else the first frame cannot show the object)."""
+        camera = self.camera_model()
+        centre = self.object_pose[:3, 3][None]
+        depth = float(camera.depth(centre)[0])
+        if not depth > 0:
+            raise InvalidInputError(f"object_pose: the object's centroid {self.object_pose[:3, 3]} is behind the camera")
+        u, v = camera.project(centre)[0]
+        if not (0 <= u < camera.width and 0 <= v < camera.height):
+            raise InvalidInputError(
+                f"object_pose: the object's centroid {self.object_pose[:3, 3]} is outside the camera's view "
+                f"(pixel {u:.0f}, {v:.0f} of {camera.width}×{camera.height})"
+            )
 
     @classmethod
     def default(
