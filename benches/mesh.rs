@@ -5,7 +5,7 @@ use std::f64::consts::TAU;
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use genhoi_core::Mesh;
+use genhoi_core::{Mesh, RayEnd};
 use nalgebra::{Point3, Vector3};
 
 /// Closed cylinder about z with `segments` sides: 4·segments faces (2 per side + 2 caps).
@@ -63,28 +63,67 @@ fn bench_mesh(c: &mut Criterion) {
     let direction = Vector3::new(1.0, 0.02, -0.01);
 
     c.bench_function("closest_point (1024-face cylinder)", |b| {
-        b.iter(|| mesh.closest_point(black_box(&query)))
+        b.iter(|| mesh.closest_point(black_box(&query), None))
     });
     c.bench_function("first_ray_hit", |b| {
-        b.iter(|| mesh.first_ray_hit(black_box(&origin), black_box(&direction), f64::INFINITY))
+        b.iter(|| {
+            mesh.cast_ray(
+                black_box(&origin),
+                black_box(&direction),
+                f64::INFINITY,
+                RayEnd::First,
+                None,
+            )
+        })
     });
     c.bench_function("last_ray_hit", |b| {
-        b.iter(|| mesh.last_ray_hit(black_box(&origin), black_box(&direction), f64::INFINITY))
+        b.iter(|| {
+            mesh.cast_ray(
+                black_box(&origin),
+                black_box(&direction),
+                f64::INFINITY,
+                RayEnd::Last,
+                None,
+            )
+        })
     });
     c.bench_function("ray_hits (all)", |b| {
-        b.iter(|| mesh.ray_hits(black_box(&origin), black_box(&direction), f64::INFINITY))
+        b.iter(|| {
+            mesh.ray_hits(
+                black_box(&origin),
+                black_box(&direction),
+                f64::INFINITY,
+                None,
+            )
+        })
     });
     c.bench_function("signed_distance", |b| {
-        b.iter(|| mesh.signed_distance(black_box(&query)))
+        b.iter(|| mesh.signed_distance(black_box(&query), None))
     });
     c.bench_function("closest_points x1000 (batched)", |b| {
-        b.iter(|| mesh.closest_points(black_box(&points)))
+        b.iter(|| mesh.closest_points(black_box(&points), None))
     });
     c.bench_function("last_ray_hits x1000 (batched)", |b| {
-        b.iter(|| mesh.last_ray_hits(black_box(&origins), black_box(&towards), f64::INFINITY))
+        b.iter(|| {
+            mesh.cast_rays(
+                black_box(&origins),
+                black_box(&towards),
+                f64::INFINITY,
+                RayEnd::Last,
+                None,
+            )
+        })
     });
     c.bench_function("first_ray_hits x1000 random (batched)", |b| {
-        b.iter(|| mesh.first_ray_hits(black_box(&points), black_box(&directions), f64::INFINITY))
+        b.iter(|| {
+            mesh.cast_rays(
+                black_box(&points),
+                black_box(&directions),
+                f64::INFINITY,
+                RayEnd::First,
+                None,
+            )
+        })
     });
 }
 

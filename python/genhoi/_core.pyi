@@ -60,35 +60,17 @@ class Mesh:
     def is_closed(self) -> bool: ...
     @property
     def bounds(self) -> NDArray[np.float64]: ...
-    def closest_points(
-        self, points: NDArray[np.float64], pose: NDArray[np.float64] | None = None
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | float]: ...
-    def closest_details(
+    def closest(
         self, points: NDArray[np.float64], pose: NDArray[np.float64] | None = None
     ) -> tuple[NDArray[np.float64], NDArray[np.float64] | float, NDArray[np.int64] | int, NDArray[np.bool_] | bool]: ...
-    def ray_first_hits(
-        self,
-        origins: NDArray[np.float64],
-        directions: NDArray[np.float64],
-        max_distance: float = ...,
-        pose: NDArray[np.float64] | None = None,
-    ) -> tuple[NDArray[np.float64], NDArray[np.bool_] | bool]: ...
-    def ray_last_hits(
-        self,
-        origins: NDArray[np.float64],
-        directions: NDArray[np.float64],
-        max_distance: float = ...,
-        pose: NDArray[np.float64] | None = None,
-    ) -> tuple[NDArray[np.float64], NDArray[np.bool_] | bool]: ...
-    def cast_rays(
+    def cast(
         self,
         origins: NDArray[np.float64],
         directions: NDArray[np.float64],
         max_distance: float = ...,
         pose: NDArray[np.float64] | None = None,
         selection: str = "first",
-        detailed: bool = True,
-    ) -> tuple[NDArray[np.float64], ...]: ...
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | float, NDArray[np.int64] | int, NDArray[np.bool_] | bool]: ...
     def ray_all_hits(
         self,
         origin: NDArray[np.float64],

@@ -19,10 +19,12 @@ Queries (all in metres):
   faces of opposite winding (after merging bit-identical vertices); inward winding is detected
   and corrected.
 
-Every query accepts one point ``(3,)`` — answering with scalars and ``(3,)`` arrays, with low
-overhead (these methods are the Rust ones, no Python wrapper in between) — or a batch
+Every query accepts one point ``(3,)`` — answering with scalars and ``(3,)`` arrays — or a batch
 ``(N, 3)``, answered with arrays and computed in parallel with the GIL released. ``pose`` is an
-optional 4×4 ``world_from_mesh`` (the object pose): with it, inputs and outputs are world-frame.
+optional 4×4 rigid ``world_from_mesh`` (the object pose): with it, inputs and outputs are
+world-frame; a scale, shear, reflection or non-``[0, 0, 0, 1]`` last row is refused
+(:class:`~genhoi.errors.InvalidInputError`). Each query is one core call with that optional pose
+(``genhoi._core.Mesh``, which this class wraps).
 Ray directions need not be unit length; distances along rays are metric. Rays that miss give NaN
 points (and distances), ``hit = False`` and face ``-1``.
 """
@@ -119,26 +121,32 @@ class RayIntersections:
         return len(self.distances)
 
 
-class Mesh(_core.Mesh):
+class Mesh:
     """A validated triangle mesh with its BVH (see the module docstring for the conventions).
+
+    Wraps the Rust core's mesh (``genhoi._core.Mesh``, one query per method with an optional
+    ``pose``); this class gives the query results their names.
 
     Args:
         vertices: ``(n, 3)`` vertex positions (m, mesh frame).
         faces: ``(m, 3)`` vertex indices per face, counter-clockwise seen from outside for a
-            closed mesh (the reverse is detected).
+            closed mesh (the reverse is detected). Float arrays are accepted only with integral
+            values.
 
     Raises:
         MeshError: no vertices or faces, an index out of range, or only zero-area faces.
         NonFiniteError: a vertex coordinate is NaN or infinite.
         ShapeError: an array is not ``(·, 3)``.
-
-    The query methods inherited from the core are documented in ``_core.pyi``:
-    ``closest_points(points, pose=None) -> (points, distances)``,
-    ``ray_first_hits(origins, directions, max_distance=inf, pose=None) -> (points, hit)``,
-    ``ray_last_hits(...)`` (same), ``contains(points, pose=None)``,
-    ``signed_distance(points, pose=None)``.
+        InvalidInputError: a non-integral face index; a ``pose`` that is not rigid (scale, shear,
+            reflection or a last row other than ``[0, 0, 0, 1]``).
     """
 
+    __slots__ = ("_core",)
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+        self._core = _core.Mesh(vertices, faces)
+
+    # -- construction and export ---------------------------------------------------------------
     @classmethod
     def from_trimesh(cls, mesh: trimesh.Trimesh) -> Mesh:
         """A mesh with the vertices and faces of a ``trimesh.Trimesh``."""
@@ -151,6 +159,7 @@ class Mesh(_core.Mesh):
         Raises:
             FileNotFoundError: the file does not exist.
             FileFormatError: trimesh cannot read it as a triangle mesh.
+            NonFiniteError: a vertex is NaN or infinite (refused, never dropped).
         """
         import trimesh
 
@@ -175,9 +184,55 @@ class Mesh(_core.Mesh):
 
         return trimesh.Trimesh(self.vertices, self.faces, process=False)
 
+    def __repr__(self) -> str:
+        return repr(self._core)
+
+    # -- properties ----------------------------------------------------------------------------
+    @property
+    def vertices(self) -> np.ndarray:
+        """``(n, 3)`` vertices as given (m, mesh frame)."""
+        return self._core.vertices
+
+    @property
+    def faces(self) -> np.ndarray:
+        """``(m, 3)`` int64 faces as given."""
+        return self._core.faces
+
+    @property
+    def degenerate_faces(self) -> np.ndarray:
+        """Indices of the zero-area faces, left out of the queries."""
+        return self._core.degenerate_faces
+
+    @property
+    def topology(self) -> str:
+        """``"closed"`` or ``"open"``."""
+        return self._core.topology
+
+    @property
+    def winding(self) -> str:
+        """``"outward"``, ``"inward"`` (re-wound internally) or ``"undefined"`` (open mesh)."""
+        return self._core.winding
+
+    @property
+    def is_closed(self) -> bool:
+        """Whether containment and signed distance are defined."""
+        return self._core.is_closed
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """``(2, 3)`` axis-aligned bounds ``[min, max]`` (m, mesh frame)."""
+        return self._core.bounds
+
+    # -- queries -------------------------------------------------------------------------------
     def closest(self, points: np.ndarray, pose: np.ndarray | None = None) -> ClosestPoints:
         """Closest surface points with their faces and inside flags (see :class:`ClosestPoints`)."""
-        return ClosestPoints(*self.closest_details(points, pose))
+        return ClosestPoints(*self._core.closest(points, pose))
+
+    def closest_points(self, points: np.ndarray, pose: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | float]:
+        """Closest surface points and their distances: ``(3,)`` → ``((3,), float)``, ``(N, 3)`` →
+        ``((N, 3), (N,))`` (m)."""
+        found = self._core.closest(points, pose)
+        return found[0], found[1]
 
     def cast(
         self,
@@ -189,9 +244,25 @@ class Mesh(_core.Mesh):
     ) -> RayHits:
         """Casts rays ``(N, 3)`` / ``(3,)`` (an origin or a direction may be shared by all rays)
         and keeps the first or last intersection of each (see :class:`RayHits`)."""
-        return RayHits(*self.cast_rays(origins, directions, max_distance, pose, RaySelection(selection).value))
+        return RayHits(*self._core.cast(origins, directions, max_distance, pose, RaySelection(selection).value))
 
-    def ray_all_hits(  # type: ignore[override]
+    def ray_first_hits(
+        self, origins: np.ndarray, directions: np.ndarray, max_distance: float = math.inf,
+        pose: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
+        """Nearest hit of each ray: ``(points, hit)``; misses give NaN points."""
+        found = self._core.cast(origins, directions, max_distance, pose, RaySelection.FIRST.value)
+        return found[0], found[3]
+
+    def ray_last_hits(
+        self, origins: np.ndarray, directions: np.ndarray, max_distance: float = math.inf,
+        pose: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
+        """Farthest hit of each ray within ``max_distance``: ``(points, hit)``; misses give NaN points."""
+        found = self._core.cast(origins, directions, max_distance, pose, RaySelection.LAST.value)
+        return found[0], found[3]
+
+    def ray_all_hits(
         self,
         origin: np.ndarray,
         direction: np.ndarray,
@@ -199,4 +270,14 @@ class Mesh(_core.Mesh):
         pose: np.ndarray | None = None,
     ) -> RayIntersections:
         """Every intersection of one ray within ``max_distance``, nearest first."""
-        return RayIntersections(*super().ray_all_hits(origin, direction, max_distance, pose))
+        return RayIntersections(*self._core.ray_all_hits(origin, direction, max_distance, pose))
+
+    def contains(self, points: np.ndarray, pose: np.ndarray | None = None) -> np.ndarray | bool:
+        """Inside test of a closed mesh (surface points count as inside): ``(3,)`` → bool,
+        ``(N, 3)`` → ``(N,)`` bool. Raises :class:`~genhoi.errors.MeshError` for an open mesh."""
+        return self._core.contains(points, pose)
+
+    def signed_distance(self, points: np.ndarray, pose: np.ndarray | None = None) -> np.ndarray | float:
+        """Distance to a closed mesh, negative inside (m): ``(3,)`` → float, ``(N, 3)`` → ``(N,)``.
+        Raises :class:`~genhoi.errors.MeshError` for an open mesh."""
+        return self._core.signed_distance(points, pose)

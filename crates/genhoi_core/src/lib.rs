@@ -31,7 +31,7 @@ pub use error::{Error, Result};
 pub use ik::{IkSettings, IkSolution, IkTarget};
 pub use kinematics::{Dof, Frame, Kinematics};
 pub use lm::{ConvergenceReason, LmOptions, Status};
-pub use mesh::{ClosestPoint, Mesh, MeshInWorld, RayHit, Topology, Winding};
+pub use mesh::{ClosestPoint, Mesh, RayEnd, RayHit, Topology, Winding};
 pub use reduced::{Hand, HandJacobians, Humanoid, ReducedState};
 pub use retarget::{Retargeted, TerminalConstraints};
 pub use terminal::{Reach, TerminalParams, TerminalResult};

@@ -49,8 +49,8 @@
 //!
 //! Metres; ray directions need not be unit length (they are normalised) and ray distances are
 //! metric along the ray; `max_distance` may be `f64::INFINITY`. Signed distance is negative
-//! inside. World-frame queries take `world_from_mesh` (the object pose) through
-//! [`Mesh::in_world`]; their inputs and outputs are world-frame, distances are frame-free.
+//! inside. Every query takes an optional `pose`: `None` for mesh-frame inputs and outputs,
+//! `Some(world_from_mesh)` (the object pose) for world-frame ones; distances are frame-free.
 //! Batched forms take flat `[x0, y0, z0, x1, …]` slices and run in parallel with rayon once
 //! there are at least [`PARALLEL_MIN_QUERIES`] queries.
 
@@ -225,10 +225,12 @@ fn map_indices<T: Send>(count: usize, f: impl Fn(usize) -> T + Sync + Send) -> V
     }
 }
 
-/// Which intersection of a ray a query keeps.
+/// Which intersection of a ray [`Mesh::cast_ray`] / [`Mesh::cast_rays`] keep.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum RayEnd {
+pub enum RayEnd {
+    /// The nearest intersection.
     First,
+    /// The farthest intersection within `max_distance` (where the ray leaves the object).
     Last,
 }
 
@@ -590,14 +592,6 @@ impl Mesh {
         self.face_of_triangle[triangle as usize]
     }
 
-    /// A view that takes and returns world-frame points, with `world_from_mesh` the object pose.
-    pub fn in_world<'a>(&'a self, world_from_mesh: &'a Isometry3<f64>) -> MeshInWorld<'a> {
-        MeshInWorld {
-            mesh: self,
-            world_from_mesh,
-        }
-    }
-
     // ---- mesh-frame kernels (inputs already validated) -------------------------------------
 
     /// Best-first search of parry's BVH on squared distances (no square roots in the loop),
@@ -940,56 +934,53 @@ impl Mesh {
         }))
     }
 
-    // ---- public mesh-frame API ---------------------------------------------------------------
+    // ---- public API: one form per query, `pose` = `Some(world_from_mesh)` for world-frame -------
+    //
+    // As parry's `*_local_*` / world-frame pairs, but one method: with `pose = None` inputs and
+    // outputs are in the mesh frame; with `Some(world_from_mesh)` (the object pose) they are in the
+    // world frame. Distances are frame-free.
 
-    /// Closest surface point to `point` (mesh frame).
-    pub fn closest_point(&self, point: &Point3<f64>) -> Result<ClosestPoint> {
-        self.closest_point_framed(None, point)
+    /// Closest surface point to `point`.
+    pub fn closest_point(
+        &self,
+        point: &Point3<f64>,
+        pose: Option<&Isometry3<f64>>,
+    ) -> Result<ClosestPoint> {
+        self.closest_point_framed(pose, point)
     }
 
     /// [`Mesh::closest_point`] for flat `(N, 3)` points, in parallel.
-    pub fn closest_points(&self, points: &[f64]) -> Result<Vec<ClosestPoint>> {
-        self.closest_points_framed(None, points)
+    pub fn closest_points(
+        &self,
+        points: &[f64],
+        pose: Option<&Isometry3<f64>>,
+    ) -> Result<Vec<ClosestPoint>> {
+        self.closest_points_framed(pose, points)
     }
 
-    /// Nearest intersection of the ray `origin + t · direction / |direction|`, `0 ≤ t ≤ max_distance`.
-    pub fn first_ray_hit(
+    /// The `end` intersection (first or last) of the ray `origin + t · direction / |direction|`,
+    /// `0 ≤ t ≤ max_distance`.
+    pub fn cast_ray(
         &self,
         origin: &Point3<f64>,
         direction: &Vector3<f64>,
         max_distance: f64,
+        end: RayEnd,
+        pose: Option<&Isometry3<f64>>,
     ) -> Result<Option<RayHit>> {
-        self.single_ray_framed(None, origin, direction, max_distance, RayEnd::First)
+        self.single_ray_framed(pose, origin, direction, max_distance, end)
     }
 
-    /// Farthest intersection of the ray within `max_distance`.
-    pub fn last_ray_hit(
-        &self,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Result<Option<RayHit>> {
-        self.single_ray_framed(None, origin, direction, max_distance, RayEnd::Last)
-    }
-
-    /// [`Mesh::first_ray_hit`] for flat `(N, 3)` origins and directions, in parallel.
-    pub fn first_ray_hits(
+    /// [`Mesh::cast_ray`] for flat `(N, 3)` origins and directions, in parallel.
+    pub fn cast_rays(
         &self,
         origins: &[f64],
         directions: &[f64],
         max_distance: f64,
+        end: RayEnd,
+        pose: Option<&Isometry3<f64>>,
     ) -> Result<Vec<Option<RayHit>>> {
-        self.batch_rays_framed(None, origins, directions, max_distance, RayEnd::First)
-    }
-
-    /// [`Mesh::last_ray_hit`] for flat `(N, 3)` origins and directions, in parallel.
-    pub fn last_ray_hits(
-        &self,
-        origins: &[f64],
-        directions: &[f64],
-        max_distance: f64,
-    ) -> Result<Vec<Option<RayHit>>> {
-        self.batch_rays_framed(None, origins, directions, max_distance, RayEnd::Last)
+        self.batch_rays_framed(pose, origins, directions, max_distance, end)
     }
 
     /// Every intersection of the ray within `max_distance`, nearest first. A ray through an
@@ -999,151 +990,41 @@ impl Mesh {
         origin: &Point3<f64>,
         direction: &Vector3<f64>,
         max_distance: f64,
+        pose: Option<&Isometry3<f64>>,
     ) -> Result<Vec<RayHit>> {
-        self.all_hits_framed(None, origin, direction, max_distance)
+        self.all_hits_framed(pose, origin, direction, max_distance)
     }
 
     /// Whether `point` is inside the closed mesh (surface points count as inside).
-    pub fn contains(&self, point: &Point3<f64>) -> Result<bool> {
-        Ok(self.contains_framed(None, point.coords.as_slice())?[0])
+    pub fn contains(&self, point: &Point3<f64>, pose: Option<&Isometry3<f64>>) -> Result<bool> {
+        Ok(self.contains_framed(pose, point.coords.as_slice())?[0])
     }
 
     /// [`Mesh::contains`] for flat `(N, 3)` points, in parallel.
-    pub fn contains_points(&self, points: &[f64]) -> Result<Vec<bool>> {
-        self.contains_framed(None, points)
+    pub fn contains_points(
+        &self,
+        points: &[f64],
+        pose: Option<&Isometry3<f64>>,
+    ) -> Result<Vec<bool>> {
+        self.contains_framed(pose, points)
     }
 
     /// Distance to the surface of the closed mesh, negative inside (m).
-    pub fn signed_distance(&self, point: &Point3<f64>) -> Result<f64> {
-        Ok(self.signed_distances_framed(None, point.coords.as_slice())?[0])
+    pub fn signed_distance(
+        &self,
+        point: &Point3<f64>,
+        pose: Option<&Isometry3<f64>>,
+    ) -> Result<f64> {
+        Ok(self.signed_distances_framed(pose, point.coords.as_slice())?[0])
     }
 
     /// [`Mesh::signed_distance`] for flat `(N, 3)` points, in parallel.
-    pub fn signed_distances(&self, points: &[f64]) -> Result<Vec<f64>> {
-        self.signed_distances_framed(None, points)
-    }
-}
-
-/// A [`Mesh`] placed in the world by `world_from_mesh`: the same queries with world-frame
-/// inputs and outputs (see [`Mesh::in_world`]).
-#[derive(Debug, Clone, Copy)]
-pub struct MeshInWorld<'a> {
-    pub mesh: &'a Mesh,
-    pub world_from_mesh: &'a Isometry3<f64>,
-}
-
-impl MeshInWorld<'_> {
-    /// World-frame [`Mesh::closest_point`].
-    pub fn closest_point(&self, point: &Point3<f64>) -> Result<ClosestPoint> {
-        self.mesh
-            .closest_point_framed(Some(self.world_from_mesh), point)
-    }
-
-    /// World-frame [`Mesh::closest_points`].
-    pub fn closest_points(&self, points: &[f64]) -> Result<Vec<ClosestPoint>> {
-        self.mesh
-            .closest_points_framed(Some(self.world_from_mesh), points)
-    }
-
-    /// World-frame [`Mesh::first_ray_hit`].
-    pub fn first_ray_hit(
+    pub fn signed_distances(
         &self,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Result<Option<RayHit>> {
-        self.mesh.single_ray_framed(
-            Some(self.world_from_mesh),
-            origin,
-            direction,
-            max_distance,
-            RayEnd::First,
-        )
-    }
-
-    /// World-frame [`Mesh::last_ray_hit`].
-    pub fn last_ray_hit(
-        &self,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Result<Option<RayHit>> {
-        self.mesh.single_ray_framed(
-            Some(self.world_from_mesh),
-            origin,
-            direction,
-            max_distance,
-            RayEnd::Last,
-        )
-    }
-
-    /// World-frame [`Mesh::first_ray_hits`].
-    pub fn first_ray_hits(
-        &self,
-        origins: &[f64],
-        directions: &[f64],
-        max_distance: f64,
-    ) -> Result<Vec<Option<RayHit>>> {
-        self.mesh.batch_rays_framed(
-            Some(self.world_from_mesh),
-            origins,
-            directions,
-            max_distance,
-            RayEnd::First,
-        )
-    }
-
-    /// World-frame [`Mesh::last_ray_hits`].
-    pub fn last_ray_hits(
-        &self,
-        origins: &[f64],
-        directions: &[f64],
-        max_distance: f64,
-    ) -> Result<Vec<Option<RayHit>>> {
-        self.mesh.batch_rays_framed(
-            Some(self.world_from_mesh),
-            origins,
-            directions,
-            max_distance,
-            RayEnd::Last,
-        )
-    }
-
-    /// World-frame [`Mesh::ray_hits`].
-    pub fn ray_hits(
-        &self,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Result<Vec<RayHit>> {
-        self.mesh
-            .all_hits_framed(Some(self.world_from_mesh), origin, direction, max_distance)
-    }
-
-    /// World-frame [`Mesh::contains`].
-    pub fn contains(&self, point: &Point3<f64>) -> Result<bool> {
-        Ok(self
-            .mesh
-            .contains_framed(Some(self.world_from_mesh), point.coords.as_slice())?[0])
-    }
-
-    /// World-frame [`Mesh::contains_points`].
-    pub fn contains_points(&self, points: &[f64]) -> Result<Vec<bool>> {
-        self.mesh
-            .contains_framed(Some(self.world_from_mesh), points)
-    }
-
-    /// World-frame [`Mesh::signed_distance`].
-    pub fn signed_distance(&self, point: &Point3<f64>) -> Result<f64> {
-        Ok(self
-            .mesh
-            .signed_distances_framed(Some(self.world_from_mesh), point.coords.as_slice())?[0])
-    }
-
-    /// World-frame [`Mesh::signed_distances`].
-    pub fn signed_distances(&self, points: &[f64]) -> Result<Vec<f64>> {
-        self.mesh
-            .signed_distances_framed(Some(self.world_from_mesh), points)
+        points: &[f64],
+        pose: Option<&Isometry3<f64>>,
+    ) -> Result<Vec<f64>> {
+        self.signed_distances_framed(pose, points)
     }
 }
 
@@ -1214,7 +1095,7 @@ mod tests {
                 lcg(&mut state) - 0.5,
                 lcg(&mut state) - 0.5,
             );
-            let ours = mesh.closest_point(&p).unwrap();
+            let ours = mesh.closest_point(&p, None).unwrap();
             let (point, inside) = mesh.closest_local_parry(&p).unwrap();
             assert!(
                 (ours.distance - nalgebra::distance(&point, &p)).abs() < 1e-12,
@@ -1236,14 +1117,14 @@ mod tests {
             (Point3::new(-1.0, 0.2, 0.0), Vector3::x(), 0.9), // along an edge's line
         ] {
             let first = mesh
-                .first_ray_hit(&origin, &direction, f64::INFINITY)
+                .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::First, None)
                 .unwrap();
             assert!(
                 (first.unwrap().distance - distance).abs() < 1e-12,
                 "{origin:?} {direction:?}"
             );
             let last = mesh
-                .last_ray_hit(&origin, &direction, f64::INFINITY)
+                .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::Last, None)
                 .unwrap();
             assert!(
                 last.unwrap().distance > distance,
@@ -1269,7 +1150,7 @@ mod tests {
             );
             let direction = (target - origin).normalize();
             let ours = mesh
-                .first_ray_hit(&origin, &direction, f64::INFINITY)
+                .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::First, None)
                 .unwrap()
                 .map(|h| h.distance);
             match (ours, mesh.first_hit_parry(&origin, &direction)) {
@@ -1300,13 +1181,13 @@ mod tests {
                 lcg(&mut state) - 0.5,
             );
             let expected = box_signed_distance(h, &p);
-            let found = mesh.closest_point(&p).unwrap();
+            let found = mesh.closest_point(&p, None).unwrap();
             assert!(
                 (found.signed_distance() - expected).abs() < 1e-12,
                 "{p:?}: {found:?} vs {expected}"
             );
             assert!((nalgebra::distance(&found.point, &p) - found.distance).abs() < 1e-12);
-            assert_eq!(mesh.contains(&p).unwrap(), expected <= 0.0);
+            assert_eq!(mesh.contains(&p, None).unwrap(), expected <= 0.0);
         }
     }
 
@@ -1320,8 +1201,8 @@ mod tests {
             .collect();
         let mesh = Mesh::new(reference.vertices(), &flipped).unwrap();
         assert_eq!(mesh.winding(), Winding::Inward);
-        assert!(mesh.contains(&Point3::origin()).unwrap());
-        assert!(!mesh.contains(&Point3::new(0.0, 0.0, 0.5)).unwrap());
+        assert!(mesh.contains(&Point3::origin(), None).unwrap());
+        assert!(!mesh.contains(&Point3::new(0.0, 0.0, 0.5), None).unwrap());
     }
 
     #[test]
@@ -1330,36 +1211,44 @@ mod tests {
         let origin = Point3::new(-1.0, 0.05, 0.02);
         let direction = Vector3::new(2.0, 0.0, 0.0); // not unit: distances are still metric
         let first = mesh
-            .first_ray_hit(&origin, &direction, f64::INFINITY)
+            .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::First, None)
             .unwrap()
             .unwrap();
         let last = mesh
-            .last_ray_hit(&origin, &direction, f64::INFINITY)
+            .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::Last, None)
             .unwrap()
             .unwrap();
         assert!((first.distance - 0.9).abs() < 1e-12 && (first.point.x + 0.1).abs() < 1e-12);
         assert!((last.distance - 1.1).abs() < 1e-12 && (last.point.x - 0.1).abs() < 1e-12);
-        let all = mesh.ray_hits(&origin, &direction, f64::INFINITY).unwrap();
+        let all = mesh
+            .ray_hits(&origin, &direction, f64::INFINITY, None)
+            .unwrap();
         assert_eq!(all.len(), 2);
         assert!((all[0].distance - 0.9).abs() < 1e-12 && (all[1].distance - 1.1).abs() < 1e-12);
         // Within max_distance only the entry is reached.
         let short = mesh
-            .last_ray_hit(&origin, &direction, 1.0)
+            .cast_ray(&origin, &direction, 1.0, RayEnd::Last, None)
             .unwrap()
             .unwrap();
         assert!((short.distance - 0.9).abs() < 1e-12);
         assert!(mesh
-            .first_ray_hit(&origin, &direction, 0.5)
+            .cast_ray(&origin, &direction, 0.5, RayEnd::First, None)
             .unwrap()
             .is_none());
         // Pointing away: no hit.
         assert!(mesh
-            .last_ray_hit(&origin, &(-direction), f64::INFINITY)
+            .cast_ray(&origin, &(-direction), f64::INFINITY, RayEnd::Last, None)
             .unwrap()
             .is_none());
         // From inside: first and last hit coincide at the exit.
         let inside = mesh
-            .first_ray_hit(&Point3::origin(), &Vector3::z(), f64::INFINITY)
+            .cast_ray(
+                &Point3::origin(),
+                &Vector3::z(),
+                f64::INFINITY,
+                RayEnd::First,
+                None,
+            )
             .unwrap()
             .unwrap();
         assert!((inside.distance - 0.3).abs() < 1e-12);
@@ -1373,7 +1262,6 @@ mod tests {
             Translation3::new(1.5, -0.2, 0.9),
             UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1),
         );
-        let world = mesh.in_world(&pose);
         let mut state = 11u64;
         for _ in 0..100 {
             let p = Point3::new(
@@ -1382,15 +1270,22 @@ mod tests {
                 lcg(&mut state) + 0.4,
             );
             let local = pose.inverse_transform_point(&p);
-            let found = world.closest_point(&p).unwrap();
+            let found = mesh.closest_point(&p, Some(&pose)).unwrap();
             assert!((found.signed_distance() - box_signed_distance(h, &local)).abs() < 1e-12);
-            let expected_point = pose.transform_point(&mesh.closest_point(&local).unwrap().point);
+            let expected_point =
+                pose.transform_point(&mesh.closest_point(&local, None).unwrap().point);
             assert!((found.point - expected_point).norm() < 1e-12);
         }
         let origin = pose.transform_point(&Point3::new(0.0, 0.0, -2.0));
         let direction = pose.transform_vector(&Vector3::z());
-        let last = world
-            .last_ray_hit(&origin, &direction, f64::INFINITY)
+        let last = mesh
+            .cast_ray(
+                &origin,
+                &direction,
+                f64::INFINITY,
+                RayEnd::Last,
+                Some(&pose),
+            )
             .unwrap()
             .unwrap();
         assert!((last.distance - 2.3).abs() < 1e-12);
@@ -1405,15 +1300,19 @@ mod tests {
         let mut state = 3u64;
         let points: Vec<f64> = (0..3 * 300).map(|_| lcg(&mut state) - 0.5).collect();
         let directions: Vec<f64> = (0..3 * 300).map(|_| lcg(&mut state) - 0.5).collect();
-        let closest = mesh.closest_points(&points).unwrap();
+        let closest = mesh.closest_points(&points, None).unwrap();
         let last = mesh
-            .last_ray_hits(&points, &directions, f64::INFINITY)
+            .cast_rays(&points, &directions, f64::INFINITY, RayEnd::Last, None)
             .unwrap();
         for k in 0..300 {
             let p = point_at(&points, k);
             let d = point_at(&directions, k).coords;
-            assert_eq!(closest[k], mesh.closest_point(&p).unwrap());
-            assert_eq!(last[k], mesh.last_ray_hit(&p, &d, f64::INFINITY).unwrap());
+            assert_eq!(closest[k], mesh.closest_point(&p, None).unwrap());
+            assert_eq!(
+                last[k],
+                mesh.cast_ray(&p, &d, f64::INFINITY, RayEnd::Last, None)
+                    .unwrap()
+            );
         }
     }
 
@@ -1444,12 +1343,14 @@ mod tests {
                 0.2 * lcg(&mut state) - 0.1,
             );
             let direction = target - origin;
-            let all = mesh.ray_hits(&origin, &direction, f64::INFINITY).unwrap();
+            let all = mesh
+                .ray_hits(&origin, &direction, f64::INFINITY, None)
+                .unwrap();
             let last = mesh
-                .last_ray_hit(&origin, &direction, f64::INFINITY)
+                .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::Last, None)
                 .unwrap();
             let first = mesh
-                .first_ray_hit(&origin, &direction, f64::INFINITY)
+                .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::First, None)
                 .unwrap();
             match (all.first(), all.last(), first, last) {
                 (Some(a), Some(z), Some(f), Some(l)) => {
@@ -1459,6 +1360,39 @@ mod tests {
                 (None, None, None, None) => {}
                 other => panic!("inconsistent: {other:?}"),
             }
+            // Closed form: |y|, |z| ≤ 0.1 at both ends, so the ray enters the near box through
+            // its face x = −0.1 and leaves the far box [0.4, 0.6] × [−0.1, 0.1]² where the
+            // first of its three slabs ends (slab method on the unit-speed ray).
+            let length = direction.norm();
+            let unit = direction / length;
+            let entry = (-0.1 - origin.x) / unit.x;
+            let slab_exit = |o: f64, d: f64, low: f64, high: f64| {
+                if d > 0.0 {
+                    (high - o) / d
+                } else if d < 0.0 {
+                    (low - o) / d
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let exit = slab_exit(origin.x, unit.x, 0.4, 0.6)
+                .min(slab_exit(origin.y, unit.y, -0.1, 0.1))
+                .min(slab_exit(origin.z, unit.z, -0.1, 0.1));
+            let (first, last) = (
+                first.expect("hits the near box"),
+                last.expect("hits the far box"),
+            );
+            assert!(
+                (first.distance - entry).abs() < 1e-12,
+                "{} vs {entry}",
+                first.distance
+            );
+            assert!(
+                (last.distance - exit).abs() < 1e-12,
+                "{} vs {exit}",
+                last.distance
+            );
+            assert!((last.point - (origin + exit * unit)).norm() < 1e-12);
         }
     }
 
@@ -1503,15 +1437,21 @@ mod tests {
         ));
         // Bad query inputs.
         assert!(matches!(
-            good.closest_point(&Point3::new(f64::NAN, 0.0, 0.0)),
+            good.closest_point(&Point3::new(f64::NAN, 0.0, 0.0), None),
             Err(Error::NonFinite { .. })
         ));
         assert!(matches!(
-            good.first_ray_hit(&Point3::origin(), &Vector3::zeros(), 1.0),
+            good.cast_ray(
+                &Point3::origin(),
+                &Vector3::zeros(),
+                1.0,
+                RayEnd::First,
+                None
+            ),
             Err(Error::InvalidValue { .. })
         ));
         assert!(matches!(
-            good.closest_points(&[0.0; 4]),
+            good.closest_points(&[0.0; 4], None),
             Err(Error::Shape { .. })
         ));
     }
@@ -1525,7 +1465,9 @@ mod tests {
         let mesh = Mesh::new(good.vertices(), &faces).unwrap();
         assert_eq!(mesh.degenerate_faces(), &[12, 13]);
         assert!(mesh.is_closed());
-        let found = mesh.closest_point(&Point3::new(0.5, 0.5, 0.5)).unwrap();
+        let found = mesh
+            .closest_point(&Point3::new(0.5, 0.5, 0.5), None)
+            .unwrap();
         assert!(found.triangle < 12);
     }
 
@@ -1535,14 +1477,14 @@ mod tests {
         let mesh = Mesh::new(good.vertices(), &good.faces()[..10]).unwrap();
         assert_eq!(mesh.topology(), Topology::Open);
         assert!(matches!(
-            mesh.contains(&Point3::origin()),
+            mesh.contains(&Point3::origin(), None),
             Err(Error::Mesh { .. })
         ));
         assert!(matches!(
-            mesh.signed_distance(&Point3::origin()),
+            mesh.signed_distance(&Point3::origin(), None),
             Err(Error::Mesh { .. })
         ));
-        assert!(!mesh.closest_point(&Point3::origin()).unwrap().inside);
+        assert!(!mesh.closest_point(&Point3::origin(), None).unwrap().inside);
         // Duplicated vertices (as in STL) are merged: still closed.
         let soup: Vec<Point3<f64>> = good
             .faces()

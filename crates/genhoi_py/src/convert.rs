@@ -5,7 +5,7 @@ use numpy::ndarray::{ArrayView2, ArrayViewMut2};
 use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-use crate::errors::ShapeError;
+use crate::errors::{InvalidInputError, ShapeError};
 
 /// Writes an isometry as a row-major 4×4 homogeneous matrix.
 pub fn write_matrix(pose: &Isometry3<f64>, mut out: ArrayViewMut2<'_, f64>) {
@@ -37,6 +37,40 @@ pub fn read_matrix(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64
         nalgebra::Translation3::new(matrix[(0, 3)], matrix[(1, 3)], matrix[(2, 3)]),
         nalgebra::UnitQuaternion::from_rotation_matrix(&rotation),
     ))
+}
+
+/// Largest deviation from orthonormality (`|RᵀR − I|`, elementwise) accepted in a rigid pose.
+pub const RIGID_TOLERANCE: f64 = 1e-6;
+
+/// Reads a 4×4 homogeneous matrix that must be a rigid transform: rotation block orthonormal
+/// within [`RIGID_TOLERANCE`] with determinant +1 and last row `[0, 0, 0, 1]`. A scale, a
+/// shear, a reflection or a projective last row is an `InvalidInputError` naming `name` (never
+/// silently re-orthonormalised).
+pub fn read_rigid_matrix(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
+    if m.shape() != [4, 4] {
+        return Err(ShapeError::new_err(format!(
+            "{name}: expected (4, 4), got {:?}",
+            m.shape()
+        )));
+    }
+    let last_row = [m[[3, 0]], m[[3, 1]], m[[3, 2]], m[[3, 3]]];
+    if last_row != [0.0, 0.0, 0.0, 1.0] {
+        return Err(InvalidInputError::new_err(format!(
+            "{name}: not a rigid transform (last row {last_row:?}, expected [0, 0, 0, 1])"
+        )));
+    }
+    let rotation = nalgebra::Matrix3::from_fn(|r, c| m[[r, c]]);
+    let deviation = (rotation.transpose() * rotation - nalgebra::Matrix3::identity())
+        .abs()
+        .max();
+    if deviation > RIGID_TOLERANCE || rotation.determinant() <= 0.0 {
+        return Err(InvalidInputError::new_err(format!(
+            "{name}: not a rigid transform (rotation block deviates from orthonormal by {deviation:.3e}, \
+             determinant {:.6}; scale and shear are not supported)",
+            rotation.determinant()
+        )));
+    }
+    read_matrix(name, m)
 }
 
 /// A contiguous f64 copy of an array of any shape, with its shape.

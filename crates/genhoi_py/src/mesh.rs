@@ -1,10 +1,12 @@
-//! Binding of the core's `Mesh` (see `genhoi.Mesh`, which subclasses this class).
+//! Binding of the core's `Mesh` (wrapped, not subclassed, by the Python `genhoi.Mesh`).
 //!
-//! Every query takes one point `(3,)` (answering with scalars and `(3,)` arrays, on the calling
-//! thread, for low overhead) or a batch `(N, 3)` (answering with arrays; the GIL is released
-//! and the core runs the batch in parallel). `pose` is an optional 4×4 `world_from_mesh`.
+//! One method per query, each taking an optional 4×4 rigid `pose` (`world_from_mesh`) as the
+//! core does: `closest`, `cast` (first or last hit), `ray_all_hits`, `contains`,
+//! `signed_distance`. Each takes one point `(3,)` (answering with scalars and `(3,)` arrays, on
+//! the calling thread, for low overhead) or a batch `(N, 3)` (answering with arrays; the GIL is
+//! released and the core runs the batch in parallel).
 
-use genhoi_core::mesh::{ClosestPoint, MeshInWorld, RayHit, Topology, Winding};
+use genhoi_core::mesh::{ClosestPoint, RayEnd, RayHit, Topology, Winding};
 use nalgebra::{Isometry3, Point3, Vector3};
 use numpy::ndarray::{Array1, Array2, Ix2};
 use numpy::{
@@ -15,11 +17,11 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use pyo3::IntoPyObjectExt;
 
-use crate::convert::read_matrix;
-use crate::errors::{IntoPyResult, NonFiniteError, ShapeError};
+use crate::convert::read_rigid_matrix;
+use crate::errors::{IntoPyResult, InvalidInputError, NonFiniteError, ShapeError};
 
 /// A validated triangle mesh with its BVH, queried through parry (see `genhoi.Mesh`).
-#[pyclass(module = "genhoi._core", name = "Mesh", subclass, frozen)]
+#[pyclass(module = "genhoi._core", name = "Mesh", frozen)]
 pub struct Mesh {
     pub inner: genhoi_core::Mesh,
 }
@@ -34,12 +36,39 @@ fn float_array<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArrayDyn<'py,
     Ok(converted.cast_into::<PyArrayDyn<f64>>()?.readonly())
 }
 
-fn index_array<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArrayDyn<'py, i64>> {
+/// Borrows `obj` as an int64 array. Anything else is converted only when every value is an
+/// integer (a float index such as 2.5 is refused, never truncated).
+fn index_array<'py>(name: &str, obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArrayDyn<'py, i64>> {
     if let Ok(array) = obj.cast::<PyArrayDyn<i64>>() {
         return Ok(array.readonly());
     }
     let numpy = obj.py().import("numpy")?;
-    let converted = numpy.call_method1("ascontiguousarray", (obj, "int64"))?;
+    let as_array = numpy
+        .call_method1("asarray", (obj,))
+        .map_err(|_| InvalidInputError::new_err(format!("{name}: expected an integer array")))?;
+    let kind: String = as_array.getattr("dtype")?.getattr("kind")?.extract()?;
+    let integral = match kind.as_str() {
+        "i" | "u" | "b" => true,
+        "f" => {
+            let finite: bool = numpy
+                .call_method1("all", (numpy.call_method1("isfinite", (&as_array,))?,))?
+                .extract()?;
+            finite
+                && numpy
+                    .call_method1(
+                        "array_equal",
+                        (&as_array, numpy.call_method1("round", (&as_array,))?),
+                    )?
+                    .extract::<bool>()?
+        }
+        _ => false,
+    };
+    if !integral || kind == "b" {
+        return Err(InvalidInputError::new_err(format!(
+            "{name}: expected integer vertex indices, got dtype kind '{kind}' with non-integer values"
+        )));
+    }
+    let converted = numpy.call_method1("ascontiguousarray", (&as_array, "int64"))?;
     Ok(converted.cast_into::<PyArrayDyn<i64>>()?.readonly())
 }
 
@@ -110,7 +139,7 @@ fn read_pose(pose: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Isometry3<f64>>
             "pose: contains a non-finite value at index {index}"
         )));
     }
-    Ok(Some(read_matrix("pose", view)?))
+    Ok(Some(read_rigid_matrix("pose", view)?))
 }
 
 fn nan_point() -> Point3<f64> {
@@ -150,145 +179,22 @@ fn winding_name(winding: Winding) -> &'static str {
     }
 }
 
-/// Which ray intersection a batched cast keeps.
-#[derive(Clone, Copy)]
-enum Selection {
-    First,
-    Last,
-}
-
-impl Selection {
-    fn parse(name: &str) -> PyResult<Self> {
-        match name {
-            "first" => Ok(Selection::First),
-            "last" => Ok(Selection::Last),
-            other => Err(crate::errors::InvalidInputError::new_err(format!(
-                "selection: expected 'first' or 'last', got {other:?}"
-            ))),
-        }
+/// `"first"` / `"last"` → the core's [`RayEnd`].
+fn ray_end(name: &str) -> PyResult<RayEnd> {
+    match name {
+        "first" => Ok(RayEnd::First),
+        "last" => Ok(RayEnd::Last),
+        other => Err(InvalidInputError::new_err(format!(
+            "selection: expected 'first' or 'last', got {other:?}"
+        ))),
     }
 }
 
-impl Mesh {
-    fn closest_any(
-        &self,
-        py: Python<'_>,
-        points: &Points,
-        pose: Option<&Isometry3<f64>>,
-    ) -> PyResult<Vec<ClosestPoint>> {
-        let inner = &self.inner;
-        match points {
-            Points::Single(p) => Ok(vec![match pose {
-                None => inner.closest_point(p),
-                Some(pose) => inner.in_world(pose).closest_point(p),
-            }
-            .py()?]),
-            Points::Batch(flat) => py
-                .detach(|| match pose {
-                    None => inner.closest_points(flat),
-                    Some(pose) => inner.in_world(pose).closest_points(flat),
-                })
-                .py(),
-        }
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn cast_any(
-        &self,
-        py: Python<'_>,
-        origins: &Points,
-        directions: &Points,
-        max_distance: f64,
-        pose: Option<&Isometry3<f64>>,
-        selection: Selection,
-    ) -> PyResult<Vec<Option<RayHit>>> {
-        let inner = &self.inner;
-        match (origins, directions) {
-            (Points::Single(o), Points::Single(d)) => {
-                let d = Vector3::from(d.coords);
-                let hit = match (pose, selection) {
-                    (None, Selection::First) => inner.first_ray_hit(o, &d, max_distance),
-                    (None, Selection::Last) => inner.last_ray_hit(o, &d, max_distance),
-                    (Some(p), Selection::First) => {
-                        inner.in_world(p).first_ray_hit(o, &d, max_distance)
-                    }
-                    (Some(p), Selection::Last) => {
-                        inner.in_world(p).last_ray_hit(o, &d, max_distance)
-                    }
-                };
-                Ok(vec![hit.py()?])
-            }
-            _ => {
-                let (o, d) = (origins.flat(), directions.flat());
-                py.detach(|| {
-                    let world = pose.map(|p| inner.in_world(p));
-                    match (world, selection) {
-                        (None, Selection::First) => inner.first_ray_hits(o, d, max_distance),
-                        (None, Selection::Last) => inner.last_ray_hits(o, d, max_distance),
-                        (Some(w), Selection::First) => w.first_ray_hits(o, d, max_distance),
-                        (Some(w), Selection::Last) => w.last_ray_hits(o, d, max_distance),
-                    }
-                })
-                .py()
-            }
-        }
-    }
-
-    fn world<'a>(&'a self, pose: &'a Isometry3<f64>) -> MeshInWorld<'a> {
-        self.inner.in_world(pose)
-    }
-}
-
-fn hits_tuple<'py>(
-    py: Python<'py>,
-    hits: &[Option<RayHit>],
-    single: bool,
-    detailed: bool,
-) -> PyResult<Bound<'py, PyTuple>> {
-    if single {
-        let hit = hits[0];
-        let point = point_array(py, &hit.map_or_else(nan_point, |h| h.point));
-        return if detailed {
-            PyTuple::new(
-                py,
-                [
-                    point.into_any(),
-                    hit.map_or(f64::NAN, |h| h.distance).into_bound_py_any(py)?,
-                    hit.map_or(-1i64, |h| h.triangle as i64)
-                        .into_bound_py_any(py)?,
-                    hit.is_some().into_bound_py_any(py)?,
-                ],
-            )
-        } else {
-            PyTuple::new(py, [point.into_any(), hit.is_some().into_bound_py_any(py)?])
-        };
-    }
-    let points = points_array(
-        py,
-        hits.iter().map(|h| h.map_or_else(nan_point, |h| h.point)),
-    );
-    let hit: Vec<bool> = hits.iter().map(Option::is_some).collect();
-    let hit = Array1::from(hit).into_pyarray(py).into_any();
-    if detailed {
-        let distances: Vec<f64> = hits
-            .iter()
-            .map(|h| h.map_or(f64::NAN, |h| h.distance))
-            .collect();
-        let triangles: Vec<i64> = hits
-            .iter()
-            .map(|h| h.map_or(-1, |h| h.triangle as i64))
-            .collect();
-        PyTuple::new(
-            py,
-            [
-                points.into_any(),
-                Array1::from(distances).into_pyarray(py).into_any(),
-                Array1::from(triangles).into_pyarray(py).into_any(),
-                hit,
-            ],
-        )
-    } else {
-        PyTuple::new(py, [points.into_any(), hit])
+/// `(point, distance, triangle, hit)` of a ray hit; a miss gives NaN, NaN, −1, false.
+fn hit_fields(hit: Option<RayHit>) -> (Point3<f64>, f64, i64, bool) {
+    match hit {
+        Some(h) => (h.point, h.distance, i64::from(h.triangle), true),
+        None => (nan_point(), f64::NAN, -1, false),
     }
 }
 
@@ -302,7 +208,7 @@ impl Mesh {
         faces: &Bound<'_, PyAny>,
     ) -> PyResult<Self> {
         let vertex_array = float_array(vertices)?;
-        let face_array = index_array(faces)?;
+        let face_array = index_array("faces", faces)?;
         if vertex_array.ndim() != 2 || vertex_array.shape()[1] != 3 {
             return Err(ShapeError::new_err(format!(
                 "vertices: expected (n, 3), got {:?}",
@@ -376,9 +282,10 @@ impl Mesh {
         points_array(py, [lower, upper].into_iter())
     }
 
-    /// Closest surface points: `(3,)` → `(point (3,), distance)`; `(N, 3)` → `((N, 3), (N,))`.
+    /// Closest points with their face and inside flag, `(points, distances, triangles, inside)`:
+    /// `(3,)` → `((3,), float, int, bool)`, `(N, 3)` → `((N, 3), (N,), (N,) int64, (N,) bool)`.
     #[pyo3(signature = (points, pose=None))]
-    fn closest_points<'py>(
+    fn closest<'py>(
         &self,
         py: Python<'py>,
         points: &Bound<'py, PyAny>,
@@ -386,38 +293,13 @@ impl Mesh {
     ) -> PyResult<Bound<'py, PyTuple>> {
         let points = Points::read("points", points)?;
         let pose = read_pose(pose)?;
-        let found = self.closest_any(py, &points, pose.as_ref())?;
-        if let Points::Single(_) = points {
-            let c = found[0];
-            return PyTuple::new(
-                py,
-                [
-                    point_array(py, &c.point).into_any(),
-                    c.distance.into_bound_py_any(py)?,
-                ],
-            );
-        }
-        let distances: Vec<f64> = found.iter().map(|c| c.distance).collect();
-        PyTuple::new(
-            py,
-            [
-                points_array(py, found.iter().map(|c| c.point)).into_any(),
-                Array1::from(distances).into_pyarray(py).into_any(),
-            ],
-        )
-    }
-
-    /// Closest points with their face and inside flag: `(points, distances, triangles, inside)`.
-    #[pyo3(signature = (points, pose=None))]
-    fn closest_details<'py>(
-        &self,
-        py: Python<'py>,
-        points: &Bound<'py, PyAny>,
-        pose: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let points = Points::read("points", points)?;
-        let pose = read_pose(pose)?;
-        let found = self.closest_any(py, &points, pose.as_ref())?;
+        let inner = &self.inner;
+        let found: Vec<ClosestPoint> = match &points {
+            Points::Single(p) => vec![inner.closest_point(p, pose.as_ref()).py()?],
+            Points::Batch(flat) => py
+                .detach(|| inner.closest_points(flat, pose.as_ref()))
+                .py()?,
+        };
         if let Points::Single(_) = points {
             let c = found[0];
             return PyTuple::new(
@@ -444,37 +326,11 @@ impl Mesh {
         )
     }
 
-    /// Nearest ray hits: `(points, hit)`; misses give NaN points.
-    #[pyo3(signature = (origins, directions, max_distance=f64::INFINITY, pose=None))]
-    fn ray_first_hits<'py>(
-        &self,
-        py: Python<'py>,
-        origins: &Bound<'py, PyAny>,
-        directions: &Bound<'py, PyAny>,
-        max_distance: f64,
-        pose: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        self.cast_rays(py, origins, directions, max_distance, pose, "first", false)
-    }
-
-    /// Farthest ray hits within `max_distance`: `(points, hit)`; misses give NaN points.
-    #[pyo3(signature = (origins, directions, max_distance=f64::INFINITY, pose=None))]
-    fn ray_last_hits<'py>(
-        &self,
-        py: Python<'py>,
-        origins: &Bound<'py, PyAny>,
-        directions: &Bound<'py, PyAny>,
-        max_distance: f64,
-        pose: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        self.cast_rays(py, origins, directions, max_distance, pose, "last", false)
-    }
-
-    /// Ray casts with details: `(points, distances, triangles, hit)`; `selection` is
-    /// "first" or "last"; misses give NaN points/distances and triangle −1.
-    #[pyo3(signature = (origins, directions, max_distance=f64::INFINITY, pose=None, selection="first", detailed=true))]
-    #[allow(clippy::too_many_arguments)]
-    fn cast_rays<'py>(
+    /// Ray casts keeping the `selection` ("first" or "last") hit of each ray:
+    /// `(points, distances, triangles, hit)`; misses give NaN points/distances and triangle −1.
+    /// An origin or a direction `(3,)` is shared by a batch of the other.
+    #[pyo3(signature = (origins, directions, max_distance=f64::INFINITY, pose=None, selection="first"))]
+    fn cast<'py>(
         &self,
         py: Python<'py>,
         origins: &Bound<'py, PyAny>,
@@ -482,42 +338,65 @@ impl Mesh {
         max_distance: f64,
         pose: Option<&Bound<'py, PyAny>>,
         selection: &str,
-        detailed: bool,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let selection = Selection::parse(selection)?;
+        let end = ray_end(selection)?;
         let origins = Points::read("origins", origins)?;
         let directions = Points::read("directions", directions)?;
-        let single = matches!(
-            (&origins, &directions),
-            (Points::Single(_), Points::Single(_))
-        );
-        let (origins, directions) = match (origins, directions) {
-            (Points::Single(o), Points::Batch(d)) => {
-                let count = d.len() / 3;
-                (
-                    Points::Batch(o.coords.as_slice().repeat(count)),
-                    Points::Batch(d),
-                )
-            }
-            (Points::Batch(o), Points::Single(d)) => {
-                let count = o.len() / 3;
-                (
-                    Points::Batch(o),
-                    Points::Batch(d.coords.as_slice().repeat(count)),
-                )
-            }
-            pair => pair,
-        };
         let pose = read_pose(pose)?;
-        let hits = self.cast_any(
+        let inner = &self.inner;
+        let hits: Vec<Option<RayHit>> = match (origins, directions) {
+            (Points::Single(o), Points::Single(d)) => {
+                let hit = inner
+                    .cast_ray(
+                        &o,
+                        &Vector3::from(d.coords),
+                        max_distance,
+                        end,
+                        pose.as_ref(),
+                    )
+                    .py()?;
+                let (point, distance, triangle, hit) = hit_fields(hit);
+                return PyTuple::new(
+                    py,
+                    [
+                        point_array(py, &point).into_any(),
+                        distance.into_bound_py_any(py)?,
+                        triangle.into_bound_py_any(py)?,
+                        hit.into_bound_py_any(py)?,
+                    ],
+                );
+            }
+            (o, d) => {
+                let (o, d) = match (o, d) {
+                    (Points::Single(o), Points::Batch(d)) => {
+                        (o.coords.as_slice().repeat(d.len() / 3), d)
+                    }
+                    (Points::Batch(o), Points::Single(d)) => {
+                        let count = o.len() / 3;
+                        (o, d.coords.as_slice().repeat(count))
+                    }
+                    (Points::Batch(o), Points::Batch(d)) => (o, d),
+                    (Points::Single(o), Points::Single(d)) => {
+                        (o.coords.as_slice().to_vec(), d.coords.as_slice().to_vec())
+                    }
+                };
+                py.detach(|| inner.cast_rays(&o, &d, max_distance, end, pose.as_ref()))
+                    .py()?
+            }
+        };
+        let fields: Vec<_> = hits.into_iter().map(hit_fields).collect();
+        let distances: Vec<f64> = fields.iter().map(|f| f.1).collect();
+        let triangles: Vec<i64> = fields.iter().map(|f| f.2).collect();
+        let hit: Vec<bool> = fields.iter().map(|f| f.3).collect();
+        PyTuple::new(
             py,
-            &origins,
-            &directions,
-            max_distance,
-            pose.as_ref(),
-            selection,
-        )?;
-        hits_tuple(py, &hits, single, detailed)
+            [
+                points_array(py, fields.iter().map(|f| f.0)).into_any(),
+                Array1::from(distances).into_pyarray(py).into_any(),
+                Array1::from(triangles).into_pyarray(py).into_any(),
+                Array1::from(hit).into_pyarray(py).into_any(),
+            ],
+        )
     }
 
     /// Every hit along one ray, nearest first: `(points (K, 3), distances (K,), triangles (K,))`.
@@ -540,11 +419,10 @@ impl Mesh {
         };
         let direction = Vector3::from(direction.coords);
         let pose = read_pose(pose)?;
-        let hits = match pose.as_ref() {
-            None => self.inner.ray_hits(&origin, &direction, max_distance),
-            Some(p) => self.world(p).ray_hits(&origin, &direction, max_distance),
-        }
-        .py()?;
+        let hits = self
+            .inner
+            .ray_hits(&origin, &direction, max_distance, pose.as_ref())
+            .py()?;
         let distances: Vec<f64> = hits.iter().map(|h| h.distance).collect();
         let triangles: Vec<i64> = hits.iter().map(|h| i64::from(h.triangle)).collect();
         PyTuple::new(
@@ -570,10 +448,7 @@ impl Mesh {
         let inner = &self.inner;
         let flat = points.flat();
         let inside = py
-            .detach(|| match pose.as_ref() {
-                None => inner.contains_points(flat),
-                Some(p) => inner.in_world(p).contains_points(flat),
-            })
+            .detach(|| inner.contains_points(flat, pose.as_ref()))
             .py()?;
         match points {
             Points::Single(_) => inside[0].into_bound_py_any(py),
@@ -594,10 +469,7 @@ impl Mesh {
         let inner = &self.inner;
         let flat = points.flat();
         let distances = py
-            .detach(|| match pose.as_ref() {
-                None => inner.signed_distances(flat),
-                Some(p) => inner.in_world(p).signed_distances(flat),
-            })
+            .detach(|| inner.signed_distances(flat, pose.as_ref()))
             .py()?;
         match points {
             Points::Single(_) => distances[0].into_bound_py_any(py),
