@@ -56,7 +56,7 @@ class _Untouchable:
 
 @pytest.fixture(scope="module")
 def extractor():
-    from genhoi.extract import ConstraintExtractor, DigitalTwin
+    from genhoi.extraction import ConstraintExtractor, DigitalTwin
     from genhoi.scene import Scene
 
     twin = DigitalTwin.from_scene(Scene.default())

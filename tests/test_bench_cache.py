@@ -23,7 +23,7 @@ def _records(job: bench.Job) -> list[dict]:
                 records.append(asdict(bench.TrialRecord(
                     job.table, job.object_name, float(distance), method, trial, job.seed * 100 + trial,
                     method == "full", 1.5 if method == "full" else 0.0, 0.05, False, 0.01, job.azimuth,
-                    job.distance, {"video": 0.1})))  # fmt: skip
+                    job.distance, {"video": 0.1}, None, job.controller)))  # fmt: skip
     return records
 
 
@@ -68,8 +68,8 @@ def test_a_job_with_other_settings_is_recomputed(tmp_path, ran):
 @pytest.mark.parametrize(
     "changes",
     [dict(seed=1), dict(width=200), dict(height=100), dict(root_path="offset"), dict(azimuth=45.0),
-     dict(distances=(1.25,)), dict(objects=("box",))],
-    ids=["seed", "width", "height", "root_path", "azimuth", "distance", "object"],
+     dict(distances=(1.25,)), dict(objects=("box",)), dict(controller="assisted"), dict(resolve="off")],
+    ids=["seed", "width", "height", "root_path", "azimuth", "distance", "object", "controller", "resolve"],
 )
 def test_every_setting_is_part_of_the_key(tmp_path, ran, changes):
     bench.run_bench(_config(), tmp_path)

@@ -2,7 +2,8 @@
 
 A cache entry is keyed by everything that defines its job — the :class:`~genhoi.bench.Job`
 fields (table, object, distance, evaluation distances, azimuth, seed, trials, methods, image
-size, root path), the bench's fixed settings (controller, root-tracking noise) and the genhoi
+size, root path, controller, re-solve), the bench's fixed settings (root-tracking noise of the
+assisted controller, video duration, motion rate) and the genhoi
 version — hashed into a fingerprint that is part of the file name *and* stored inside it. On
 resume an entry is used only if it parses, has this schema version and fingerprint, and holds
 exactly the records the job produces (one per method × evaluation distance × trial, each with
@@ -123,6 +124,7 @@ def record_problem(record: Any, job) -> str | None:
         "root_error_mean_m": lambda v: v is None or (_is_finite(v) and v >= 0),
         "timings_s": lambda v: isinstance(v, dict),
         "error": lambda v: v is None or isinstance(v, str),
+        "controller": lambda v: v == job.controller,
     }
     for name, check in checks.items():
         if not check(record[name]):

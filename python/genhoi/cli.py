@@ -9,6 +9,9 @@ import sys
 
 import numpy as np
 
+#: the tracking controllers ``genhoi run`` / ``genhoi bench`` offer (``whole_body`` is the default)
+CONTROLLERS = ("whole_body", "policy", "assisted")
+
 
 def _fk(args: argparse.Namespace) -> int:
     from .robot import Robot
@@ -72,7 +75,7 @@ def _run(args: argparse.Namespace) -> int:
         depth_model=args.depth_model, hands_model=args.hands_model, controller=args.controller,
         method=args.method, duration_s=args.duration, width=args.width, height=args.height,
         root_noise_m=args.root_noise, render_rollout=not args.no_rollout_video, prompt=args.prompt,
-        root_path=args.root_path,
+        root_path=args.root_path, resolve="off" if args.no_resolve else "on",
     )  # fmt: skip
 
     def progress(message: str) -> None:
@@ -168,6 +171,7 @@ def _bench(args: argparse.Namespace) -> int:
         table4_distances=args.table4_distances, table4_trials=args.table4_trials,
         azimuths=args.azimuths, seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
+        controller=args.controller, resolve="off" if args.no_resolve else "on",
     )  # fmt: skip
     writable_folder(args.out, "--out")
     tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
@@ -186,7 +190,7 @@ def _demo(args: argparse.Namespace) -> int:
     from .preflight import writable_folder
     from .scene import Scene, render_scene, write_png
     from .sources.prompts import task_prompt
-    from .sources.sim_demonstrator import SimDemonstratorSource
+    from .sim.demonstrator import SimDemonstratorSource
 
     writable_folder(args.out, "--out")
 
@@ -214,7 +218,7 @@ def _extract(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .errors import InvalidInputError
-    from .extract import ConstraintExtractor, DigitalTwin, ExtractionConfig, write_outputs
+    from .extraction import ConstraintExtractor, DigitalTwin, ExtractionConfig, write_outputs
     from .robot import Robot
     from .trajectory import Trajectory
     from .video import read_video
@@ -236,8 +240,8 @@ def _extract(args: argparse.Namespace) -> int:
     if "sim" in (args.depth, args.hands):
         import mujoco
 
-        from .sim_truth import RenderedTruth, RenderQuality
-        from .sources.ground_truth import GroundTruth
+        from .sim.truth import RenderedTruth, RenderQuality
+        from .sim.ground_truth import GroundTruth
 
         truth_path = Path(args.ground_truth) if args.ground_truth else Path(args.video).parent / "ground_truth.json"
         if not truth_path.exists():
@@ -252,31 +256,31 @@ def _extract(args: argparse.Namespace) -> int:
 
         check_video_matches_truth(video.frames, truth)
     if args.hands == "sim":
-        from .hands import SimHandDetector
+        from .sim.hands import SimHandDetector
 
         hands = SimHandDetector(truth, twin.camera, pixel_noise_px=args.hand_noise_px, seed=args.seed)
     else:
-        from .hands import OnnxHandDetector
+        from .perception.hands import OnnxHandDetector
 
         if not args.hands_model:
             raise InvalidInputError("--hands-model: the onnx hand detector needs a ViTPose COCO-WholeBody ONNX file")
         hands = OnnxHandDetector(args.hands_model)
     if args.depth == "sim":
-        from .depth import SimDepthEstimator
+        from .sim.depth import SimDepthEstimator
 
         depth = SimDepthEstimator(truth, seed=args.seed + 1)
     else:
-        from .depth import OnnxDepthEstimator
+        from .perception.depth import OnnxDepthEstimator
 
         if not args.depth_model:
             raise InvalidInputError("--depth-model: the onnx depth backend needs a Depth Anything ONNX file")
         depth = OnnxDepthEstimator(args.depth_model)
     if args.keyframe == "vlm":
-        from .keyframe import VlmKeyframeSelector
+        from .perception.keyframe import VlmKeyframeSelector
 
         selector = VlmKeyframeSelector(model=args.vlm_model, base_url=args.vlm_base_url)
     else:
-        from .keyframe import OfflineKeyframeSelector
+        from .perception.keyframe_offline import OfflineKeyframeSelector
 
         selector = OfflineKeyframeSelector.from_twin(twin, hands)
     config = ExtractionConfig(refinement=getattr(args, "refinement", "surface_search"))
@@ -338,7 +342,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
     run.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand keypoint detector")
     run.add_argument("--hands-model", help="ViTPose whole-body ONNX file for --hands onnx")
-    run.add_argument("--controller", choices=("assisted", "policy"), default="assisted")
+    run.add_argument("--controller", choices=CONTROLLERS, default="whole_body",
+                     help="whole_body (torque-only walk + stance, default), policy (walk only), assisted (evaluation "
+                     "aid: a pelvis spring carries the robot)")  # fmt: skip
+    run.add_argument("--no-resolve", action="store_true",
+                     help="whole_body: no terminal re-solve at the walk → stance handover")  # fmt: skip
     run.add_argument("--method", choices=[m.value for m in Method], default="full")
     run.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
     run.add_argument("--width", type=_image_size, default=640)
@@ -370,6 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--table4-trials", type=_positive_int, default=10)
     bench.add_argument("--azimuths", type=_angle_list, default=(),
                        help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)")
+    bench.add_argument("--controller", choices=CONTROLLERS, default="whole_body",
+                       help="controller of every execution (default whole_body; assisted adds root noise)")
+    bench.add_argument("--no-resolve", action="store_true", help="whole_body: no terminal re-solve at the handover")
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--workers", type=_positive_int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")

@@ -79,7 +79,7 @@ def check_video_matches_truth(frames, truth) -> None:
     """The ``sim`` emulators read the rendered truth, not the pixels: refuse a video that is not the
     one the truth describes. Checks the frame count and size, and the coarse image difference of the
     first, middle and last frames (``truth``: ``len`` and ``rgb(index)``, a
-    :class:`~genhoi.sim_truth.RenderedTruth`).
+    :class:`~genhoi.sim.truth.RenderedTruth`).
 
     Raises:
         InvalidInputError: naming ``video`` and what differs.

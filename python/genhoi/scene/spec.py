@@ -1,39 +1,11 @@
-"""The digital twin: robot + object + support + camera as a MuJoCo model (paper Sec. III-A).
-
-:class:`Scene` is the record (robot start pose, :class:`~genhoi.objects.ObjectModel` and its world
-pose, :class:`~genhoi.camera.CameraSpec`); :func:`build_spec` turns it into an ``mujoco.MjSpec``:
-
-- the G1 from the vendored MJCF (its spec is the base of the scene, so every robot name —
-  bodies, joints, ``left_palm``/``right_palm`` sites, actuators — is kept unprefixed);
-- ``floor``: an infinite plane (the G1's explicit foot–floor contact pairs reference it; MuJoCo
-  then generates those geom pairs once, through the tuned pairs — measured: 24 foot contacts
-  either way — and the rest of the robot, e.g. a kneeling knee, collides with it normally);
-- lights and a sky;
-- ``object``: a free body (free joint ``object_joint``) with the object's mass and inertia at
-  its centroid, primitive collision geoms ``object_collision_<i>`` (group 3, hidden in renders)
-  and the visual mesh ``object_visual`` (group 2);
-- ``support``: a static body + box geom (the stand, group 0) when the object is above the floor
-  (:attr:`Scene.support`: the stand reaches up to the object's lowest point);
-- a fixed camera named ``CameraSpec.name`` looking at the robot–object midpoint;
-- keyframe ``initial`` = the scene's start state.
-
-``qpos`` layout of the scene model: ``[0:36]`` the robot (root position, root quaternion
-**wxyz**, 29 joints), ``[36:43]`` the object's free joint (position of its centroid, quaternion
-**wxyz**), world frame.
-
-Rendering (:class:`SceneRenderer`) gives RGB ``(H, W, 3) uint8``, metric depth ``(H, W) float32``
-(m along the optical axis; ``np.inf`` where no geometry is hit, i.e. the sky — the floor has a
-depth) and a segmentation ``(H, W) uint8`` of :class:`SegmentLabel` values. Colour comes in two
-qualities (:class:`RenderQuality`): FAST (no shadows, no multisampling, ~0.1 s per 640×480 frame
-with the software renderer: videos) and FINE (shadows, 4× multisampling, ~1 s: the first frame).
-"""
+"""The scene record and its MuJoCo model: :class:`Scene` → ``mujoco.MjSpec`` / ``MjModel`` (paper Sec. III-A;
+see :mod:`genhoi.scene`)."""
 
 from __future__ import annotations
 
 import copy
 import enum
 import functools
-import shutil
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,11 +13,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .camera import MUJOCO_FROM_OPENCV, Camera, CameraSpec, intrinsics_from_fovy
-from .errors import InvalidInputError, ShapeError, UnknownNameError
-from .objects import ObjectModel, ShapeKind, Support, SupportKind, get_object
-from .robot import RobotSpec, g1_spec
-from .trajectory import atomic_write
+from ..camera import MUJOCO_FROM_OPENCV, Camera, CameraSpec, intrinsics_from_fovy
+from ..errors import InvalidInputError, ShapeError, UnknownNameError
+from ..objects import ObjectModel, ShapeKind, Support, SupportKind, get_object
+from ..robot import RobotSpec, g1_spec
 
 OBJECT_BODY = "object"
 OBJECT_JOINT = "object_joint"
@@ -73,13 +44,6 @@ class SegmentLabel(enum.IntEnum):
     RIGHT_HAND = 3
     OBJECT = 4
     SUPPORT = 5
-
-
-class Visibility(enum.Enum):
-    """What a render shows."""
-
-    ALL = "all"
-    OBJECT_ONLY = "object_only"  #: only the object's visual geoms (no robot, floor, stand)
 
 
 class MeshAssets(enum.Enum):
@@ -230,12 +194,12 @@ def free_joint_to_pose(qpos7) -> np.ndarray:
 
 def object_qpos_address(model: mujoco.MjModel) -> int:
     """Index in ``qpos`` of the object's free joint (7 entries)."""
-    return int(model.jnt_qposadr[_id(model, mujoco.mjtObj.mjOBJ_JOINT, OBJECT_JOINT)])
+    return int(model.jnt_qposadr[name_to_id(model, mujoco.mjtObj.mjOBJ_JOINT, OBJECT_JOINT)])
 
 
 def object_dof_address(model: mujoco.MjModel) -> int:
     """Index in ``qvel`` of the object's free joint (6 entries: linear, angular)."""
-    return int(model.jnt_dofadr[_id(model, mujoco.mjtObj.mjOBJ_JOINT, OBJECT_JOINT)])
+    return int(model.jnt_dofadr[name_to_id(model, mujoco.mjtObj.mjOBJ_JOINT, OBJECT_JOINT)])
 
 
 def set_object_pose(model: mujoco.MjModel, data: mujoco.MjData, pose: np.ndarray) -> None:
@@ -315,6 +279,11 @@ def build_model(scene: Scene, visual_detail: VisualDetail = VisualDetail.FULL) -
     if visual_detail is VisualDetail.FULL:
         _SCENE_OF_MODEL[model] = copy.deepcopy(scene)
     return model
+
+
+def scene_of_model(model: mujoco.MjModel) -> Scene | None:
+    """The scene a full-detail model of :func:`build_model` was built from (None for any other model)."""
+    return _SCENE_OF_MODEL.get(model)
 
 
 @functools.lru_cache(maxsize=256)
@@ -458,7 +427,9 @@ def _add_camera(spec: mujoco.MjSpec, scene: Scene) -> None:
     )
 
 
-def _id(model: mujoco.MjModel, kind, name: str) -> int:
+def name_to_id(model: mujoco.MjModel, kind, name: str) -> int:
+    """Id of the element ``name`` of type ``kind`` (``mujoco.mjtObj``); :class:`~genhoi.errors.UnknownNameError`
+    if the model has none."""
     index = mujoco.mj_name2id(model, kind, name)
     if index < 0:
         raise UnknownNameError(f"{kind.name[6:].lower()} '{name}' not in the model")
@@ -478,7 +449,7 @@ def camera_from_model(
     """The calibrated :class:`Camera` of MuJoCo camera ``name`` rendered at ``width``×``height``:
     ``K`` from its vertical ``fovy`` (square pixels, principal point at the image centre, as
     MuJoCo's OpenGL projection), pose from ``data`` (default: a forward pass at ``qpos0``)."""
-    camera_id = _id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
+    camera_id = name_to_id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
     if data is None:
         data = mujoco.MjData(model)
         mujoco.mj_forward(model, data)
@@ -487,397 +458,3 @@ def camera_from_model(
     pose[:3, 3] = data.cam_xpos[camera_id]
     K = intrinsics_from_fovy(float(model.cam_fovy[camera_id]), width, height)
     return Camera(name, int(width), int(height), K, pose)
-
-
-# -- rendering -------------------------------------------------------------------------------
-
-
-@dataclass
-class RenderedFrame:
-    """One render.
-
-    Attributes:
-        rgb: ``(H, W, 3) uint8``.
-        depth: ``(H, W) float32`` metres along the optical axis; ``np.inf`` where nothing is hit.
-        segmentation: ``(H, W) uint8`` :class:`SegmentLabel` values.
-    """
-
-    rgb: np.ndarray
-    depth: np.ndarray
-    segmentation: np.ndarray
-
-
-def segmentation_lut(model: mujoco.MjModel, robot: RobotSpec | None = None) -> np.ndarray:
-    """``(ngeom,) uint8`` :class:`SegmentLabel` of every geom of a scene model."""
-    robot = robot or g1_spec()
-    labels = np.full(model.ngeom, SegmentLabel.BACKGROUND, dtype=np.uint8)
-    root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot.root_link)
-    object_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
-    support_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, SUPPORT_BODY)
-    hands = {
-        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, HAND_BODIES[0]): SegmentLabel.LEFT_HAND,
-        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, HAND_BODIES[1]): SegmentLabel.RIGHT_HAND,
-    }
-    for geom in range(model.ngeom):
-        body = int(model.geom_bodyid[geom])
-        if body in hands and body >= 0:
-            labels[geom] = hands[body]
-        elif root >= 0 and int(model.body_rootid[body]) == root:
-            labels[geom] = SegmentLabel.ROBOT
-        elif object_body >= 0 and body == object_body:
-            labels[geom] = SegmentLabel.OBJECT
-        elif support_body >= 0 and body == support_body:
-            labels[geom] = SegmentLabel.SUPPORT
-    return labels
-
-
-class RenderQuality(enum.Enum):
-    """Colour rendering quality (depth and segmentation are always rendered without shadows or
-    multisampling, so that every pixel holds exactly one geom's id and depth).
-
-    Measured with Mesa's software renderer (EGL) on this project's 2-core machines, 640×480, box
-    scene: FAST ≈ 0.1 s per frame, FINE ≈ 1 s per frame (shadows re-render the meshes).
-    """
-
-    FAST = "fast"  #: no shadows, no multisampling: for videos
-    FINE = "fine"  #: the model's shadows and 4× multisampling: for the first frame given to a video model
-
-
-class SceneRenderer:
-    """Headless renderer of a scene model (set ``MUJOCO_GL=egl`` before importing mujoco).
-
-    Holds its own ``MjData`` (start state = keyframe ``initial`` if present). Renders a given
-    ``data``, or its own after :meth:`set_state`. ``quality`` is the default colour quality.
-    FAST colour frames come from a model of ``colour_detail``: with REDUCED (the default) the
-    renderer builds, on the first FAST colour render, ``build_model(scene, VisualDetail.REDUCED)``
-    of the scene ``model`` was built from by :func:`build_model` (about twice as fast per frame;
-    edits made to ``model`` afterwards do not show in FAST colour frames — use FULL to render
-    ``model`` itself; models not from :func:`build_model` are always rendered themselves).
-    ``colour_model`` gives that model explicitly (same ``qpos`` layout). Depth, segmentation and
-    FINE colour always come from ``model``.
-    """
-
-    def __init__(
-        self,
-        model: mujoco.MjModel,
-        width: int = 640,
-        height: int = 480,
-        camera: str = "third_person",
-        robot: RobotSpec | None = None,
-        quality: RenderQuality = RenderQuality.FAST,
-        colour_model: mujoco.MjModel | None = None,
-        colour_detail: VisualDetail = VisualDetail.REDUCED,
-    ):
-        if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
-            raise InvalidInputError(
-                f"render size {width}x{height} exceeds the model's offscreen buffer "
-                f"{model.vis.global_.offwidth}x{model.vis.global_.offheight} (set CameraSpec width/height)"
-            )
-        self.model = model
-        self.width, self.height = int(width), int(height)
-        self.camera_name = camera
-        _id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
-        self.robot = robot or g1_spec()
-        self.quality = RenderQuality(quality)
-        self.data = mujoco.MjData(model)
-        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, INITIAL_KEYFRAME)
-        if key >= 0:
-            mujoco.mj_resetDataKeyframe(model, self.data, key)
-        mujoco.mj_forward(model, self.data)
-        if colour_model is not None and colour_model.nq != model.nq:
-            raise InvalidInputError(f"colour_model: nq {colour_model.nq} differs from the model's {model.nq}")
-        self._colour_model = colour_model
-        self._colour_data = mujoco.MjData(colour_model) if colour_model is not None else None
-        scene = _SCENE_OF_MODEL.get(model)
-        self._colour_scene = scene if colour_model is None and colour_detail is VisualDetail.REDUCED else None
-        self._renderers: dict[str, mujoco.Renderer] = {}
-        self._labels = segmentation_lut(model, self.robot)
-        self._options = {Visibility.ALL: mujoco.MjvOption(), Visibility.OBJECT_ONLY: mujoco.MjvOption()}
-        only = self._options[Visibility.OBJECT_ONLY]
-        only.geomgroup[:] = 0
-        only.geomgroup[GROUP_OBJECT] = 1
-
-    @classmethod
-    def for_scene(
-        cls,
-        scene: Scene,
-        quality: RenderQuality = RenderQuality.FAST,
-        visual_detail: VisualDetail = VisualDetail.REDUCED,
-    ) -> SceneRenderer:
-        """A renderer of ``scene`` at its camera's size; FAST colour frames use robot meshes of
-        ``visual_detail`` (REDUCED: about twice as fast)."""
-        camera = scene.camera
-        return cls(
-            build_model(scene), camera.width, camera.height, camera.name, scene.robot, quality,
-            colour_detail=visual_detail,
-        )  # fmt: skip
-
-    def _ensure_colour_model(self) -> bool:
-        """Builds the REDUCED colour model if this renderer derives one; True if there is one."""
-        if self._colour_model is None and self._colour_scene is not None:
-            self._colour_model = build_model(self._colour_scene, VisualDetail.REDUCED)
-            self._colour_data = mujoco.MjData(self._colour_model)
-            self._colour_scene = None
-        return self._colour_model is not None
-
-    @staticmethod
-    def _flat(model: mujoco.MjModel) -> mujoco.MjModel:
-        flat = copy.copy(model)  # a deep copy (mj_copyModel); the caller's model is untouched
-        flat.vis.quality.offsamples = 0
-        flat.light_castshadow[:] = 0
-        return flat
-
-    def _renderer(self, kind: str) -> mujoco.Renderer:
-        """``exact_flat`` (depth, segmentation, FAST colour without a colour model),
-        ``colour_flat`` (FAST colour of the colour model), ``fine`` (FINE colour)."""
-        renderer = self._renderers.get(kind)
-        if renderer is None:
-            if kind == "exact_flat":
-                model = self._flat(self.model)
-            elif kind == "colour_flat":
-                model = self._flat(self._colour_model)
-            else:
-                model = self.model
-            renderer = mujoco.Renderer(model, self.height, self.width)
-            self._renderers[kind] = renderer
-        return renderer
-
-    # -- state -------------------------------------------------------------------------
-    def set_state(self, robot_qpos: np.ndarray | None = None, object_pose: np.ndarray | None = None) -> mujoco.MjData:
-        """Puts the robot (``(36,)`` qpos) and/or the object (4×4 world pose) of the renderer's own
-        data in place and runs forward kinematics; returns that data."""
-        if robot_qpos is not None:
-            set_robot_qpos(self.model, self.data, robot_qpos, self.robot)
-        if object_pose is not None:
-            set_object_pose(self.model, self.data, object_pose)
-        mujoco.mj_forward(self.model, self.data)
-        return self.data
-
-    def camera(self, data: mujoco.MjData | None = None) -> Camera:
-        """The calibrated camera of this renderer."""
-        return camera_from_model(self.model, self.camera_name, self.width, self.height, data or self.data)
-
-    # -- renders ----------------------------------------------------------------------
-    def _update(self, data, visibility: Visibility, kind: str) -> mujoco.Renderer:
-        renderer = self._renderer(kind)
-        data = data or self.data
-        if kind == "colour_flat":  # same state, the colour model's own kinematics
-            self._colour_data.qpos[:] = data.qpos
-            mujoco.mj_kinematics(self._colour_model, self._colour_data)
-            mujoco.mj_camlight(self._colour_model, self._colour_data)
-            data = self._colour_data
-        renderer.update_scene(data, camera=self.camera_name, scene_option=self._options[visibility])
-        return renderer
-
-    def render_rgb(
-        self,
-        data: mujoco.MjData | None = None,
-        visibility: Visibility = Visibility.ALL,
-        quality: RenderQuality | None = None,
-    ) -> np.ndarray:
-        """``(H, W, 3) uint8`` colour image (``quality`` default: the renderer's)."""
-        quality = quality or self.quality
-        if quality is RenderQuality.FINE:
-            kind = "fine"
-        else:
-            kind = "colour_flat" if self._ensure_colour_model() else "exact_flat"
-        return self._update(data, visibility, kind).render().copy()
-
-    def _raw_depth(self, data, visibility: Visibility) -> np.ndarray:
-        renderer = self._update(data, visibility, "exact_flat")
-        renderer.enable_depth_rendering()
-        try:
-            return renderer.render().astype(np.float32)
-        finally:
-            renderer.disable_depth_rendering()
-
-    def _raw_segmentation(self, data, visibility: Visibility) -> np.ndarray:
-        renderer = self._update(data, visibility, "exact_flat")
-        renderer.enable_segmentation_rendering()
-        try:
-            raw = renderer.render()
-        finally:
-            renderer.disable_segmentation_rendering()
-        ids = raw[:, :, 0].astype(np.int64)
-        ids[raw[:, :, 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
-        return ids
-
-    def _labels_of(self, ids: np.ndarray) -> np.ndarray:
-        labels = np.zeros(ids.shape, dtype=np.uint8)
-        hit = ids >= 0
-        labels[hit] = self._labels[ids[hit]]
-        return labels
-
-    def render_depth(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> np.ndarray:
-        """``(H, W) float32`` metric depth along the optical axis, ``np.inf`` where nothing is hit."""
-        depth = self._raw_depth(data, visibility)
-        depth[self._raw_segmentation(data, visibility) < 0] = np.inf
-        return depth
-
-    def render_segmentation(
-        self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL
-    ) -> np.ndarray:
-        """``(H, W) uint8`` :class:`SegmentLabel` image."""
-        return self._labels_of(self._raw_segmentation(data, visibility))
-
-    def render(
-        self,
-        data: mujoco.MjData | None = None,
-        visibility: Visibility = Visibility.ALL,
-        quality: RenderQuality | None = None,
-    ) -> RenderedFrame:
-        """RGB, depth and segmentation of one state."""
-        rgb = self.render_rgb(data, visibility, quality)
-        depth = self._raw_depth(data, visibility)
-        ids = self._raw_segmentation(data, visibility)
-        depth[ids < 0] = np.inf
-        return RenderedFrame(rgb, depth, self._labels_of(ids))
-
-    def render_object_only(self, data: mujoco.MjData | None = None) -> RenderedFrame:
-        """The object alone (no robot, floor or stand) through the same camera."""
-        return self.render(data, Visibility.OBJECT_ONLY)
-
-    def close(self) -> None:
-        for renderer in self._renderers.values():
-            renderer.close()
-        self._renderers.clear()
-
-    def __enter__(self) -> SceneRenderer:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-def render_scene(
-    scene: Scene, visibility: Visibility = Visibility.ALL, quality: RenderQuality = RenderQuality.FINE
-) -> tuple[RenderedFrame, Camera]:
-    """Builds the scene and renders its first frame; returns it with the calibrated camera."""
-    model = build_model(scene)
-    camera = scene.camera
-    with SceneRenderer(model, camera.width, camera.height, camera.name, scene.robot, quality) as renderer:
-        return renderer.render(visibility=visibility), renderer.camera()
-
-
-# -- export ----------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class ExportedScene:
-    """Paths written by :func:`export_scene` and the calibrated camera."""
-
-    first_frame: Path
-    camera_json: Path
-    scene_xml: Path
-    camera: Camera
-
-
-def write_png(path: str | Path, rgb: np.ndarray) -> Path:
-    """Writes an ``(H, W, 3) uint8`` RGB image as PNG, atomically."""
-    import cv2
-
-    rgb = np.asarray(rgb)
-    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
-        raise ShapeError(f"rgb: expected (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
-
-    def write(tmp: Path) -> None:
-        if not cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
-            raise OSError(f"cannot write {tmp}")
-
-    return atomic_write(path, write)
-
-
-def export_scene(
-    scene: Scene,
-    out_dir: str | Path,
-    mesh_assets: MeshAssets = MeshAssets.REFERENCE,
-    quality: RenderQuality = RenderQuality.FINE,
-) -> ExportedScene:
-    """Writes ``first_frame.png``, ``camera.json`` and ``scene.xml`` into ``out_dir``.
-
-    ``scene.xml`` loads with plain ``mujoco.MjModel.from_xml_path``; the object mesh is inline,
-    the robot meshes are found through an absolute ``meshdir`` (``MeshAssets.REFERENCE``) or
-    copied to ``out_dir/meshes`` (``MeshAssets.COPY``).
-    """
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    spec = build_spec(scene)
-    model = spec.compile()
-    camera_spec = scene.camera
-    size = (camera_spec.width, camera_spec.height)
-    with SceneRenderer(model, *size, camera_spec.name, scene.robot, quality) as renderer:
-        rgb = renderer.render_rgb()
-        camera = renderer.camera()
-    first_frame = write_png(out_dir / "first_frame.png", rgb)
-    camera_json = camera.to_json(out_dir / "camera.json")
-    if mesh_assets is MeshAssets.COPY:
-        source = Path(spec.meshdir)
-        target = out_dir / "meshes"
-        target.mkdir(exist_ok=True)
-        for mesh in spec.meshes:
-            if mesh.file:
-                shutil.copy2(source / mesh.file, target / mesh.file)
-        spec.meshdir = "meshes"
-    xml = _full_precision_xml(spec)
-    scene_xml = atomic_write(out_dir / "scene.xml", lambda tmp: Path(tmp).write_text(xml))
-    return ExportedScene(first_frame, camera_json, scene_xml, camera)
-
-
-def _numbers(values) -> str:
-    return " ".join(repr(float(value)) for value in values)
-
-
-def _full_precision_xml(spec: mujoco.MjSpec) -> str:
-    """``spec.to_xml()`` with body/camera poses and keyframes at full double precision (MuJoCo's
-    writer rounds to 6 significant digits, ~1e-6 rad on the robot's joint origins)."""
-    import xml.etree.ElementTree as ElementTree
-
-    root = ElementTree.fromstring(spec.to_xml())
-    orientation_attributes = ("axisangle", "euler", "xyaxes", "zaxis")
-    for tag, lookup in (("body", spec.body), ("camera", spec.camera)):
-        for element in root.iter(tag):
-            name = element.get("name")
-            item = lookup(name) if name else None
-            if item is None:
-                continue
-            element.set("pos", _numbers(item.pos))
-            if not any(attribute in element.attrib for attribute in orientation_attributes):
-                element.set("quat", _numbers(item.quat))
-    for element in root.iter("key"):
-        key = spec.key(element.get("name")) if element.get("name") else None
-        if key is not None:
-            element.set("qpos", _numbers(key.qpos))
-    ElementTree.indent(root)
-    return ElementTree.tostring(root, encoding="unicode") + "\n"
-
-
-__all__ = [
-    "Scene",
-    "SegmentLabel",
-    "Visibility",
-    "MeshAssets",
-    "RenderQuality",
-    "VisualDetail",
-    "RenderedFrame",
-    "ExportedScene",
-    "SceneRenderer",
-    "build_spec",
-    "build_model",
-    "camera_from_model",
-    "segmentation_lut",
-    "render_scene",
-    "export_scene",
-    "write_png",
-    "pose_to_free_joint",
-    "free_joint_to_pose",
-    "object_qpos_address",
-    "object_dof_address",
-    "set_object_pose",
-    "get_object_pose",
-    "set_robot_qpos",
-    "OBJECT_BODY",
-    "OBJECT_JOINT",
-    "SUPPORT_BODY",
-    "FLOOR_GEOM",
-    "INITIAL_KEYFRAME",
-]
