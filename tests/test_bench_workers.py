@@ -65,13 +65,16 @@ def _start_bench(out: Path, distances: str) -> subprocess.Popen:
     env = {**os.environ, "MUJOCO_GL": "egl"}
     command = [sys.executable, "-m", "genhoi.cli", "bench", "--objects", "cylinder", "--distances", distances,
                "--trials", "1", "--methods", "raw", "--no-table4", "--workers", "2", "--width", "160",
-               "--height", "120", "--out", str(out)]  # fmt: skip
+               "--height", "120", "--controller", "assisted", "--out", str(out)]  # fmt: skip
     return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def _workers(process: subprocess.Popen) -> set[int]:
-    return _wait(lambda: (lambda found: found if len(found) >= 2 else None)(_descendants(process.pid)),
-                 "two worker processes")  # fmt: skip
+    def two_or_more() -> set[int] | None:
+        found = _descendants(process.pid)
+        return found if len(found) >= 2 else None
+
+    return _wait(two_or_more, "two worker processes")
 
 
 def _cache_entries(out: Path) -> list[Path]:
@@ -95,7 +98,7 @@ def test_a_signalled_bench_ends_its_workers_and_keeps_finished_jobs(tmp_path, si
         from genhoi import bench, bench_cache
 
         config = bench.BenchConfig(objects=("cylinder",), distances=(1.25, 1.5, 1.75), trials=1, methods=("raw",),
-                                   table4=False, workers=2, width=160, height=120)  # fmt: skip
+                                   table4=False, workers=2, width=160, height=120, controller="assisted")  # fmt: skip
         reusable = []
         for job in bench.plan(config):
             identity = bench_cache.job_identity(job, bench._job_settings())

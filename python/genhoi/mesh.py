@@ -10,7 +10,7 @@ Queries (all in metres):
 - :meth:`Mesh.closest_points` — closest surface points and distances; :meth:`Mesh.closest` adds
   the face index and the inside flag (:class:`ClosestPoints`).
 - :meth:`Mesh.ray_first_hits` / :meth:`Mesh.ray_last_hits` — the nearest / farthest intersection
-  of each ray within ``max_distance``; :meth:`Mesh.cast_rays` adds distances and faces
+  of each ray within ``max_distance``; :meth:`Mesh.cast` adds distances and faces
   (:class:`RayHits`); :meth:`Mesh.ray_all_hits` lists every intersection of one ray (:class:`RayIntersections`).
 - :meth:`Mesh.contains` / :meth:`Mesh.signed_distance` — for closed meshes only; the signed
   distance is **negative inside**. Inside is decided with angle-weighted pseudo-normals at the
@@ -50,7 +50,7 @@ __all__ = ["Mesh", "ClosestPoints", "RayHits", "RayIntersections", "RaySelection
 
 
 class RaySelection(enum.Enum):
-    """Which intersection of a ray :meth:`Mesh.cast_rays` keeps."""
+    """Which intersection of a ray :meth:`Mesh.cast` keeps."""
 
     FIRST = "first"
     """The nearest intersection."""
