@@ -14,6 +14,7 @@ from ..perception.depth import DepthEstimator, fit_depth_scale
 from ..perception.hands import HandDetections, HandDetector, HandKeypoint, disc_mask
 from ..perception.keyframe import Composite, KeyframeChoice, KeyframeSelector
 from ..perception.visibility import Visibility
+from ..preflight import check_video_and_motion
 from ..trajectory import Trajectory
 from .config import EmptyMaskPolicy, ExtractionConfig, RefinementMode
 from .lift import HandLift, hand_colour_visibility, lift_keypoint, fit_keypoint_track
@@ -89,6 +90,7 @@ class ConstraintExtractor:
         frames = video.frames  # an array, or lazily decoded/rendered frames with shape and integer indexing
         if len(frames.shape) != 4 or tuple(frames.shape[1:3]) != (camera.height, camera.width):
             raise ShapeError(f"video: frames {frames.shape} do not match the camera's {camera.height}×{camera.width}")
+        check_video_and_motion(len(frames), video.fps, trajectory)  # the motion must cover the video
         timings: dict[str, float] = {"neural": 0.0}
         neural = _NeuralClock(timings)
 
