@@ -126,6 +126,7 @@ def main() -> None:
     steps = round(args.seconds / TIMESTEP)
     build, solve, step_time, saturated, iterations = [], [], [], 0, []
     wall = time.perf_counter()
+    cpu = time.process_time()
     for _ in range(steps):
         reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
         grasp = GraspState(bindings.object_body, BOX_MASS, BOX_FRICTION, inward, reading.touching, weight_share=1.0)
@@ -138,14 +139,20 @@ def main() -> None:
         iterations.append(info.iterations)
         saturated += bool(info.saturated.any())
     wall = time.perf_counter() - wall
+    cpu = time.process_time() - cpu
     ms = 1e3
+
+    def stats(values) -> str:
+        values = np.asarray(values) * ms
+        return f"median {np.median(values):.3f} ms (10th percentile {np.percentile(values, 10):.3f} ms)"
+
     print(f"stance QP, box hold {BOX_MASS:.0f} kg, {args.seconds:.1f} s at {TIMESTEP} s ({steps} steps)")
-    print(f"  build (MuJoCo terms + tasks + matrices) median {np.median(build) * ms:.3f} ms")
+    print(f"  build (MuJoCo terms + tasks + matrices) {stats(build)}")
+    print(f"  solve (proxsuite dense, warm)            {stats(solve)}, {np.median(iterations):.0f} it")
+    print(f"  QP step (build + solve)                   {stats(step_time)}")
     print(
-        f"  solve (proxsuite dense, warm)            median {np.median(solve) * ms:.3f} ms, {np.median(iterations):.0f} it"
+        f"  rollout real-time factor {args.seconds / wall:.2f}x wall, {args.seconds / cpu:.2f}x CPU time (controller + mj_step, one core)"
     )
-    print(f"  QP step (build + solve)                   median {np.median(step_time) * ms:.3f} ms")
-    print(f"  rollout real-time factor {args.seconds / wall:.2f}x (controller + mj_step, one core)")
     print(f"  warm solves that failed and were rebuilt: {recorder.reinitialisations}/{steps}")
     print(f"  saturated steps {saturated}/{steps}, box moved {data.qpos[bindings.object_qpos[2]] - box_start:+.3f} m")
     problems = recorder.stored

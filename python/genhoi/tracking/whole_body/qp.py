@@ -316,6 +316,12 @@ class InverseDynamicsQp:
             self._l[rows[4]] = self.min_normal_force
             self._u[rows[4]] = INFINITY
         self._torque_rows = slice(head, head + na)
+        # constant diagonal weights of the contact forces and the slack
+        force_diagonal = np.arange(self._force.start, self._force.stop)
+        self._H[force_diagonal, force_diagonal] = self.weights.force_regularization
+        slack_diagonal = np.arange(self._slack.start, self._slack.stop)
+        self._H[slack_diagonal, slack_diagonal] = self.weights.slack
+        self._directed_index = np.arange(self._directed.start, self._directed.stop)
         self._C[self._torque_rows, self._slack] = -np.eye(na)
 
     def matrices(self, problem: QpProblem) -> QpMatrices:
@@ -325,20 +331,18 @@ class InverseDynamicsQp:
         nv, u_rows = self.nv, FLOATING_DOFS
         H, g = self._H, self._g
         weighted = problem.task_matrix * problem.task_weight[:, None]
-        H[:nv, :nv] = problem.task_matrix.T @ weighted
-        H[np.arange(nv), np.arange(nv)] += problem.diagonal_weight
+        block = problem.task_matrix.T @ weighted
+        block.flat[:: nv + 1] += problem.diagonal_weight
+        H[:nv, :nv] = block
         g[:nv] = -(weighted.T @ problem.task_target) - problem.diagonal_weight * problem.diagonal_target
-        force_diagonal = np.arange(self._force.start, self._force.stop)
-        H[force_diagonal, force_diagonal] = self.weights.force_regularization
         if self.nd:
-            directed = np.arange(self._directed.start, self._directed.stop)
+            directed = self._directed_index
             H[directed, directed] = problem.directed_weight
             g[directed] = -problem.directed_weight * problem.directed_target
             self._l[self._directed_rows] = problem.directed_low
             self._u[self._directed_rows] = problem.directed_high
-        slack_diagonal = np.arange(self._slack.start, self._slack.stop)
-        H[slack_diagonal, slack_diagonal] = self.weights.slack
-        jacobian_t = self._force_jacobian(problem).T  # (nv, 3 n_c + n_d)
+        self._jacobian = self._force_jacobian(problem)
+        jacobian_t = self._jacobian.T  # (nv, 3 n_c + n_d)
         A, b = self._A, self._b
         A[:u_rows, :nv] = problem.mass[:u_rows]
         A[:u_rows, self._force] = -jacobian_t[:u_rows]
@@ -368,7 +372,7 @@ class InverseDynamicsQp:
         torque = (
             problem.mass[FLOATING_DOFS:] @ acceleration
             + problem.bias[FLOATING_DOFS:]
-            - self._force_jacobian(problem)[:, FLOATING_DOFS:].T @ forces
+            - self._jacobian[:, FLOATING_DOFS:].T @ forces
         )
         return QpSolution(
             acceleration=acceleration,

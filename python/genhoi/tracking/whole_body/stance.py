@@ -325,7 +325,11 @@ class StanceController:
         # palm rows per hand: [position (3); orientation (3)]
         self._hand_kp = np.repeat([gains.hand_kp, gains.hand_orientation_kp], 3)
         self._hand_kd = np.repeat([gains.hand_kd, gains.hand_orientation_kd], 3)
-        self._hand_weight = np.tile(np.repeat([gains.hand_weight, gains.hand_orientation_weight], 3), 2)
+        hand_weight = np.tile(np.repeat([gains.hand_weight, gains.hand_orientation_weight], 3), 2)
+        self._task_weight = np.concatenate([np.full(2, gains.com_weight), np.full(3, gains.pelvis_weight), hand_weight])
+        self._task_rows = np.zeros((len(self._task_weight), self.nv))
+        self._task_target = np.zeros(len(self._task_weight))
+        self._reference_rotation = np.zeros(9)
         self.support_center: np.ndarray | None = None
         self._foot_position: np.ndarray | None = None
         self._foot_rotation: np.ndarray | None = None
@@ -415,38 +419,38 @@ class StanceController:
             squeeze_bounds = (np.array([low]), np.array([high]))
             squeeze_target[0] = min(max(float(plan.normal_target[pressing].mean()), low), high)
 
+        # task rows (preallocated): CoM (2), pelvis orientation (3), palms (2 × 6)
+        rows, row_target = self._task_rows, self._task_target
         # CoM of robot (+ supported object weight) over the support centre
         mujoco.mj_jacSubtreeCom(model, data, self._com_jac, b.root_body)
         com_jac = self._com_jac[:2, cols]
+        rows[:2] = com_jac
         com = data.subtree_com[b.root_body, :2]
-        com_velocity = com_jac @ qvel
-        com_target = self.support_center[:2].copy()
+        com_target = self.support_center[:2]
         if grasp is not None and grasp.mass_kg > 0:
-            carried = float(np.clip(-plan.tangential[:, 2].sum() / GRAVITY, 0.0, grasp.mass_kg))
+            carried = min(max(-float(plan.tangential[:, 2].sum()) / GRAVITY, 0.0), grasp.mass_kg)
             if carried > 0:
                 object_xy = data.site_xpos[b.hand_sites, :2].mean(axis=0)
                 robot_mass = b.robot_mass
                 com_target = ((robot_mass + carried) * com_target - carried * object_xy) / robot_mass
         com_error = com_target - com
-        rows_matrix = [com_jac]
-        rows_target = [gains.com_kp * com_error - gains.com_kd * com_velocity]
-        rows_weight = [np.full(2, gains.com_weight)]
+        row_target[:2] = gains.com_kp * com_error - gains.com_kd * (com_jac @ qvel)
 
         # pelvis orientation: the target's roll/pitch at the current yaw
         jac = self._jac
-        mujoco.mj_jacBody(model, data, jac[:3], jac[3:], b.root_body)
+        mujoco.mj_jacBody(model, data, None, jac[3:], b.root_body)
         pelvis_jac = jac[3:, cols]
+        rows[2:5] = pelvis_jac
         pelvis_rotation = data.xmat[b.root_body].reshape(3, 3)
-        reference_rotation = np.zeros(9)
+        reference_rotation = self._reference_rotation
         mujoco.mju_quat2Mat(reference_rotation, target.qpos[3:7])
         reference_rotation = reference_rotation.reshape(3, 3)
         desired = (
             _yaw_rotation(_yaw_of_matrix(pelvis_rotation) - _yaw_of_matrix(reference_rotation)) @ reference_rotation
         )
         pelvis_error = _rotation_error(desired, pelvis_rotation)
-        rows_matrix.append(pelvis_jac)
-        rows_target.append(gains.pelvis_kp * pelvis_error - gains.pelvis_kd * (pelvis_jac @ qvel))
-        rows_weight.append(np.full(3, gains.pelvis_weight))
+        row_target[2:5] = gains.pelvis_kp * pelvis_error - gains.pelvis_kd * (pelvis_jac @ qvel)
+        task_rows = 5
 
         # palms
         if target.hand_poses is not None:
@@ -460,9 +464,9 @@ class StanceController:
                 if grasp is not None and grasp.touching[side]:
                     normal = grasp.inward_normals[side]  # the squeeze, not a position, sets this axis
                     hand_error[side, :3] -= (hand_error[side, :3] @ normal) * normal
-            rows_matrix.append(hand_jacobians.reshape(-1, nv))
-            rows_target.append((self._hand_kp * hand_error - self._hand_kd * velocity - hand_dot_qvel).reshape(-1))
-            rows_weight.append(self._hand_weight)
+            rows[5:17] = hand_jacobians.reshape(-1, nv)
+            row_target[5:17] = (self._hand_kp * hand_error - self._hand_kd * velocity - hand_dot_qvel).reshape(-1)
+            task_rows = 17
 
         # posture and regularisation (diagonal rows)
         diagonal_weight = self._diagonal_weight_hands if target.hand_poses is not None else self._diagonal_weight
@@ -478,9 +482,9 @@ class StanceController:
             contact_jacobian,
             constraint,
             constraint_target,
-            np.vstack(rows_matrix),
-            np.concatenate(rows_target),
-            np.concatenate(rows_weight),
+            rows[:task_rows],
+            row_target[:task_rows],
+            self._task_weight[:task_rows],
             diagonal_weight,
             diagonal_target,
             b.ctrl_low,
