@@ -23,17 +23,31 @@ left out):
   frozen feet; pelvis orientation (the target's roll/pitch at the current yaw); both palms'
   contact frames (sites ``left/right_palm_contact``) toward ``target.hand_poses``; joint
   posture toward ``target.qpos``; small regularisation;
-- hand forces: with a :class:`~.grasp.GraspState`, each touching hand's expected reaction
-  (squeeze along the inward normal + the measured tangential load, :mod:`.grasp`) is a known
-  external force in the dynamics, and that palm's position servo along the normal is dropped.
+- hand forces: with a :class:`~.grasp.GraspState`, each touching hand's expected reaction enters
+  the dynamics as a known external force (the tangential weight share, :mod:`.grasp`) plus one
+  QP variable, the squeeze along the palms' inward normals (shared by the touching palms: the
+  object's internal force), pulled to the regulator's target and bounded below by the no-slip
+  force; that palm's position servo along the normal is dropped. A hand that stops touching keeps
+  squeezing for :attr:`~.grasp.GraspForceGains.contact_hold_s`.
 
 The output ``τ`` (29, actuator order = :attr:`RobotSpec.joint_names` order) is clipped to
 ``ctrlrange``; the caller writes it to ``data.ctrl``.
 
-Physics timestep: the stance controller is meant for the same 0.005 s step as the walking policy
-(the whole-body rollout hands over from one to the other without changing the model); with a
-~0.5 ms QP step per 5 ms of simulated time the rollout stays several times faster than real
-time on one core. It also runs at 0.002 s.
+Physics timestep: 0.005 s, the walking policy's (the whole-body rollout hands over from the walk
+to the stance without changing the model). The QP every physics step then costs ~0.5–0.7 ms per
+5 ms of simulated time, and the stance rollout runs ~2.5–5× faster than real time on one core
+(``benches/bench_whole_body_qp.py``; the spread is the shared machine's load). It also runs at
+0.002 s (5 kg box held the same way), but then only ~1–2× real time.
+
+Measured (``tests/test_whole_body_stance.py``, vendored G1, 0.005 s): standing 10 s with the arms
+forward holding a free 5 kg box squeezed between the palms (no weld): no torque saturation, the
+box sinks ≤ 1.3 cm, squeeze ~37 N per palm (need 24.5 N at μ = 1); a 0.7 rad knee squat
+(pelvis −0.20 m with the reach) while the palms reach 0.35 m ahead of the feet centre: palms
+within 3 cm, no saturation; a 5 kg box squeezed and lifted 0.10 m from its support: lifted 12 cm,
+no saturation. Limits (scripts, not tests): 8 kg held between the palms at chest height with the
+wrist yaw/pitch motors (5 N·m) saturated on ~70 % of the steps; 10 kg slips — the squeeze a
+5 N·m wrist can give at the palm's 0.08 m lever, ~60 N, is the no-slip minimum of 10 kg at μ = 1;
+10 kg lifted from the support 0.4 m ahead saturates the waist pitch (50 N·m) and tips the robot.
 """
 
 from __future__ import annotations
