@@ -80,6 +80,8 @@ class StanceGains:
         pelvis_kp, pelvis_kd, pelvis_weight: pelvis orientation (3 rows).
         hand_kp, hand_kd, hand_weight: palm contact-frame position (3 rows per hand).
         hand_orientation_kp, hand_orientation_kd, hand_orientation_weight: palm orientation.
+        hand_velocity_limit: cap of the palm targets' finite-difference velocity fed forward to
+            the damping term (m/s; 4× this in rad/s): a jump of the targets is not a velocity.
         posture_kp, posture_kd: joint posture toward the target.
         leg_posture_weight, waist_posture_weight, arm_posture_weight: posture weights by group
             (arm weight used without hand targets).
@@ -106,6 +108,7 @@ class StanceGains:
     hand_orientation_kp: float = 60.0
     hand_orientation_kd: float = 15.0
     hand_orientation_weight: float = 3.0
+    hand_velocity_limit: float = 0.5
     posture_kp: float = 100.0
     posture_kd: float = 20.0
     leg_posture_weight: float = 0.1
@@ -360,6 +363,7 @@ class StanceController:
         self.support_center = corners.reshape(-1, 3).mean(axis=0)
         self.regulator.reset()
         self._last_torque = np.zeros(len(self.bindings.joint_dof))
+        self._previous_hands = None
 
     def torques(self, data: mujoco.MjData, target: StanceTarget) -> np.ndarray:
         """``(29,)`` joint torques in actuator/G1 joint order, inside ctrlrange, for this physics
@@ -469,7 +473,7 @@ class StanceController:
         # palms
         if target.hand_poses is not None:
             poses = np.asarray(target.hand_poses)
-            velocity = hand_jacobians @ qvel  # (2, 6)
+            velocity = hand_jacobians @ qvel - self._hand_target_velocity(poses)  # (2, 6), relative
             hand_error = np.empty((2, 6))
             hand_error[:, :3] = poses[:, :3, 3] - data.site_xpos[b.hand_sites]
             site_rotations = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
@@ -516,6 +520,8 @@ class StanceController:
             torque = self._last_torque.copy()
         else:
             torque = solution.torque
+        if target.hand_poses is None:
+            self._previous_hands = None
         clipped = np.clip(torque, b.ctrl_low, b.ctrl_high)
         self._last_torque = clipped
         self.last_solve = StanceSolveInfo(
@@ -534,6 +540,24 @@ class StanceController:
             normal_command=squeeze,
         )
         return clipped
+
+    def _hand_target_velocity(self, poses: np.ndarray) -> np.ndarray:
+        """``(2, 6)`` feed-forward velocity of the palm targets: their finite difference over one
+        physics step (linear, then angular, world), each part capped at
+        :attr:`StanceGains.hand_velocity_limit` / ``… × 4`` rad/s; zero on the first step."""
+        result = np.zeros((2, 6))
+        previous, self._previous_hands = self._previous_hands, poses.copy()
+        if previous is None:
+            return result
+        dt = float(self.model.opt.timestep)
+        limit = self.gains.hand_velocity_limit
+        for side in range(2):
+            linear = (poses[side, :3, 3] - previous[side, :3, 3]) / dt
+            angular = _rotation_error(poses[side, :3, :3], previous[side, :3, :3]) / dt
+            for part, cap, out in ((linear, limit, slice(0, 3)), (angular, 4.0 * limit, slice(3, 6))):
+                speed = float(np.sqrt(part @ part))
+                result[side, out] = part if speed <= cap else part * (cap / speed)
+        return result
 
     def _update_dynamics(self, data: mujoco.MjData) -> None:
         """The position- and velocity-dependent quantities of the current state that the QP reads
