@@ -80,8 +80,9 @@ def _place(model, bindings, qpos, object_qpos=None) -> mujoco.MjData:
 
 class HonestyHook:
     """Per physics step: the controller leaves qpos/qvel untouched, nothing is applied through
-    ``qfrc_applied``/``xfrc_applied``, ``ctrl`` is inside ``ctrlrange``; between steps qpos changes
-    only by ``mj_step`` (checked by re-integrating a copy of the state with MuJoCo itself)."""
+    ``qfrc_applied``/``xfrc_applied``, ``ctrl`` is inside ``ctrlrange``, and the controller acts on
+    the physics only through ``ctrl``: a copy of the state taken *before* the controller ran,
+    given the same ``ctrl`` and stepped by MuJoCo, lands on exactly the same qpos and qvel."""
 
     def __init__(self, model):
         self.model = model
@@ -90,6 +91,7 @@ class HonestyHook:
 
     def before_control(self, data):
         self._qpos, self._qvel = data.qpos.copy(), data.qvel.copy()
+        mujoco.mj_copyData(self.shadow, self.model, data)
 
     def after_control(self, data):
         np.testing.assert_array_equal(data.qpos, self._qpos)
@@ -97,12 +99,12 @@ class HonestyHook:
         assert not np.any(data.qfrc_applied) and not np.any(data.xfrc_applied)
         low, high = self.model.actuator_ctrlrange.T
         assert np.all(data.ctrl >= low) and np.all(data.ctrl <= high)
-        # integrate a copy of this exact state with MuJoCo: the real step must land on the same qpos
-        mujoco.mj_copyData(self.shadow, self.model, data)
+        self.shadow.ctrl[:] = data.ctrl
         mujoco.mj_step(self.model, self.shadow)
 
     def after_step(self, data):
         np.testing.assert_array_equal(data.qpos, self.shadow.qpos)
+        np.testing.assert_array_equal(data.qvel, self.shadow.qvel)
         self.steps += 1
 
 
