@@ -355,7 +355,7 @@ class StanceController:
     # -- public ------------------------------------------------------------------------------
     def reset(self, data: mujoco.MjData) -> None:
         """Freezes both feet where they stand as the support (call at handover)."""
-        mujoco.mj_forward(self.model, data)
+        self._update_dynamics(data)  # the current kinematics; contacts and their forces untouched
         bodies = self.feet.bodies
         self._foot_position = data.xpos[bodies].copy()
         self._foot_rotation = data.xmat[bodies].reshape(2, 3, 3).copy()
