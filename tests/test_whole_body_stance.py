@@ -182,6 +182,20 @@ def test_qp_dynamics_match_mj_inverse(robot):
     np.testing.assert_array_equal(torque, np.clip(info.torque, bindings.ctrl_low, bindings.ctrl_high))
 
 
+def test_gains_round_trip_as_plain_values_and_reject_bad_values():
+    from dataclasses import asdict
+
+    from genhoi.errors import InvalidInputError
+    from genhoi.tracking.whole_body import StanceGains
+
+    gains = StanceGains(com_kp=30.0)
+    assert StanceGains(**asdict(gains)) == gains
+    with pytest.raises(InvalidInputError, match="com_kd"):
+        StanceGains(com_kd=-1.0)
+    with pytest.raises(InvalidInputError, match="friction_margin"):
+        StanceGains(friction_margin=1.5)
+
+
 def test_stance_target_shapes_are_checked(robot):
     spec = robot.spec
     model = _scene(spec, box_mass=None)

@@ -125,6 +125,8 @@ class StanceGains:
     grasp: GraspForceGains = field(default_factory=GraspForceGains)
 
     def __post_init__(self) -> None:
+        if isinstance(self.grasp, dict):  # from a plain-value configuration (dataclasses.asdict)
+            object.__setattr__(self, "grasp", GraspForceGains(**self.grasp))
         for name, value in self.__dict__.items():
             if name == "grasp":
                 continue
