@@ -424,20 +424,20 @@ class StanceController:
         hand_dot_qvel = hand_dot[..., cols] @ qvel
         if plan.tangential.any():
             bias -= plan.tangential[0] @ hand_jacobians[0, :3] + plan.tangential[1] @ hand_jacobians[1, :3]
-        # the squeeze, one magnitude shared by the touching hands (the object's internal force:
-        # opposing palms press equally): per newton the object pushes each hand back along −n
+        # the squeeze, one magnitude for both palms once both touch (the object's internal force:
+        # opposing palms press equally; one palm alone would only push the object away): per
+        # newton the object pushes each hand back along −n
         normals = grasp.inward_normals if grasp is not None else np.zeros((2, 3))
-        pressing = plan.normal_high > 0
+        squeezing = bool(np.all(plan.normal_high > 0))
         squeeze_jacobian = np.zeros((1, nv))
         squeeze_bounds = (np.zeros(1), np.zeros(1))
         squeeze_target = np.zeros(1)
-        if pressing.any():
-            for side in np.flatnonzero(pressing):
-                squeeze_jacobian[0] -= normals[side] @ hand_jacobians[side, :3]
-            low = float(plan.normal_low[pressing].max())
-            high = max(low, float(plan.normal_high[pressing].min()))
+        if squeezing:
+            squeeze_jacobian[0] = -(normals[0] @ hand_jacobians[0, :3] + normals[1] @ hand_jacobians[1, :3])
+            low = float(plan.normal_low.max())
+            high = max(low, float(plan.normal_high.min()))
             squeeze_bounds = (np.array([low]), np.array([high]))
-            squeeze_target[0] = min(max(float(plan.normal_target[pressing].mean()), low), high)
+            squeeze_target[0] = min(max(float(plan.normal_target.mean()), low), high)
 
         # task rows (preallocated): CoM (2), pelvis orientation (3), palms (2 × 6)
         rows, row_target = self._task_rows, self._task_target
@@ -481,7 +481,7 @@ class StanceController:
             site_rotations = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
             for side in range(2):
                 hand_error[side, 3:] = _rotation_error(poses[side, :3, :3], site_rotations[side])
-                if grasp is not None and grasp.touching[side]:
+                if squeezing:
                     normal = grasp.inward_normals[side]  # the squeeze, not a position, sets this axis
                     hand_error[side, :3] -= (hand_error[side, :3] @ normal) * normal
             rows[5:17] = hand_jacobians.reshape(-1, nv)
@@ -515,7 +515,12 @@ class StanceController:
             *squeeze_bounds,
         )
         solution = self.qp.solve(problem)
-        squeeze = np.where(pressing, np.clip(solution.directed_forces[0], *squeeze_bounds), 0.0)
+        squeeze = np.full(
+            2,
+            min(max(float(solution.directed_forces[0]), squeeze_bounds[0][0]), squeeze_bounds[1][0])
+            if squeezing
+            else 0.0,
+        )
         self.regulator.applied(squeeze)
         hand_forces = plan.tangential - squeeze[:, None] * normals
         if solution.status is QpStatus.FAILED:
