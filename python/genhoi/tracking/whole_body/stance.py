@@ -34,10 +34,11 @@ The output ``τ`` (29, actuator order = :attr:`RobotSpec.joint_names` order) is 
 ``ctrlrange``; the caller writes it to ``data.ctrl``.
 
 Physics timestep: 0.005 s, the walking policy's (the whole-body rollout hands over from the walk
-to the stance without changing the model). The QP every physics step then costs ~0.5–0.7 ms per
-5 ms of simulated time, and the stance rollout runs ~2.5–5× faster than real time on one core
-(``benches/bench_whole_body_qp.py``; the spread is the shared machine's load). It also runs at
-0.002 s (5 kg box held the same way), but then only ~1–2× real time.
+to the stance without changing the model). Measured with ``benches/bench_whole_body_qp.py`` on
+the shared 2-core machine (load average ~6): QP step (build + solve) median 0.72–0.81 ms, 10th
+percentile 0.56–0.60 ms (solve alone: proxsuite median 0.27–0.29 ms); the stance rollout runs
+4.5–5.2× faster than real time in CPU time (1.5–3× in wall time under that load). It also runs
+at 0.002 s (5 kg box held the same way), but at 2.5× the steps per simulated second.
 
 Measured (``tests/test_whole_body_stance.py``, vendored G1, 0.005 s): standing 10 s with the arms
 forward holding a free 5 kg box squeezed between the palms (no weld): no torque saturation, the
