@@ -333,6 +333,32 @@ class StanceController:
         self._corner_jac = np.zeros((2, CORNERS_PER_FOOT, 3, nt))
         self._hand_jac = np.zeros((2, 6, nt))
         self._hand_dot = np.zeros((2, 6, nt))
+        # views of those buffers for the per-step MuJoCo calls, made once
+        self._corners_t = np.ascontiguousarray(self.feet.corners.transpose(0, 2, 1))
+        self._corner_points = np.zeros((2, CORNERS_PER_FOOT, 3))
+        self._foot_views = [
+            (
+                int(body),
+                self._foot_jac[side, :3],
+                self._foot_jac[side, 3:],
+                self._foot_dot[side, :3],
+                self._foot_dot[side, 3:],
+                [self._corner_jac[side, k] for k in range(CORNERS_PER_FOOT)],
+                [self._corner_points[side, k] for k in range(CORNERS_PER_FOOT)],
+            )
+            for side, body in enumerate(self.feet.bodies)
+        ]
+        self._hand_views = [
+            (
+                int(site),
+                int(model.site_bodyid[site]),
+                self._hand_jac[side, :3],
+                self._hand_jac[side, 3:],
+                self._hand_dot[side, :3],
+                self._hand_dot[side, 3:],
+            )
+            for side, site in enumerate(b.hand_sites)
+        ]
         self._com_jac = np.zeros((3, nt))
         # posture weights per joint group (G1 order: 12 legs, 3 waist, 14 arms) and regularisation
         joints = len(b.joint_dof)
@@ -392,13 +418,13 @@ class StanceController:
         feet = self.feet.bodies
         foot_jac, foot_dot, corner_jac = self._foot_jac, self._foot_dot, self._corner_jac
         rotations = data.xmat[feet].reshape(2, 3, 3)
-        corners = np.einsum("fij,fkj->fki", rotations, self.feet.corners) + data.xpos[feet][:, None]
-        for side, body in enumerate(feet):
-            body = int(body)
-            mujoco.mj_jacBody(model, data, foot_jac[side, :3], foot_jac[side, 3:], body)
-            mujoco.mj_jacDot(model, data, foot_dot[side, :3], foot_dot[side, 3:], data.xpos[body], body)
-            for k in range(CORNERS_PER_FOOT):
-                mujoco.mj_jac(model, data, corner_jac[side, k], None, corners[side, k], body)
+        # world corner points into a buffer whose rows the Jacobian calls read (views made once)
+        np.add((rotations @ self._corners_t).transpose(0, 2, 1), data.xpos[feet][:, None], out=self._corner_points)
+        for body, jac_p, jac_r, dot_p, dot_r, corner_jacs, corner_points in self._foot_views:
+            mujoco.mj_jacBody(model, data, jac_p, jac_r, body)
+            mujoco.mj_jacDot(model, data, dot_p, dot_r, data.xpos[body], body)
+            for jacobian, point in zip(corner_jacs, corner_points):
+                mujoco.mj_jac(model, data, jacobian, None, point, body)
         contact_jacobian = corner_jac[..., cols].reshape(-1, nv)
         constraint = foot_jac[..., cols].reshape(-1, nv)
         foot_velocity = constraint @ qvel
@@ -416,11 +442,10 @@ class StanceController:
         grasp = self.regulator.hold(target.grasp, float(model.opt.timestep))
         plan = self.regulator.update(grasp, reading, float(model.opt.timestep))
         hand_jac, hand_dot = self._hand_jac, self._hand_dot
-        for side, site in enumerate(b.hand_sites):
-            mujoco.mj_jacSite(model, data, hand_jac[side, :3], hand_jac[side, 3:], int(site))
+        for site, body, jac_p, jac_r, dot_p, dot_r in self._hand_views:
+            mujoco.mj_jacSite(model, data, jac_p, jac_r, site)
             if target.hand_poses is not None:
-                body = int(model.site_bodyid[site])
-                mujoco.mj_jacDot(model, data, hand_dot[side, :3], hand_dot[side, 3:], data.site_xpos[site], body)
+                mujoco.mj_jacDot(model, data, dot_p, dot_r, data.site_xpos[site], body)
         hand_jacobians = hand_jac[..., cols]
         hand_dot_qvel = hand_dot[..., cols] @ qvel
         if plan.tangential.any():
