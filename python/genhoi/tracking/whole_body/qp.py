@@ -31,6 +31,7 @@ import enum
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -170,7 +171,7 @@ class ProxsuiteBackend(QpBackend):
         self.eps_abs = float(eps_abs)
         self.max_iter = int(max_iter)
         self.infeasibility_tolerance = float(infeasibility_tolerance)
-        self._qp = None
+        self._qp: Any = None
         self._shape: tuple[int, int, int] | None = None
         #: how often a warm solve failed and the QP was built afresh
         self.reinitialisations = 0
@@ -338,7 +339,7 @@ class InverseDynamicsQp:
         if self.nd:
             directed = self._directed_index
             H[directed, directed] = problem.directed_weight
-            g[directed] = -problem.directed_weight * problem.directed_target
+            g[directed] = -np.asarray(problem.directed_weight) * np.asarray(problem.directed_target)
             self._l[self._directed_rows] = problem.directed_low
             self._u[self._directed_rows] = problem.directed_high
         self._jacobian = self._force_jacobian(problem)
@@ -389,7 +390,7 @@ class InverseDynamicsQp:
     def _force_jacobian(self, problem: QpProblem) -> np.ndarray:
         if not self.nd:
             return problem.contact_jacobian
-        return np.vstack([problem.contact_jacobian, problem.directed_jacobian])
+        return np.vstack([problem.contact_jacobian, np.asarray(problem.directed_jacobian)])
 
     def _check(self, p: QpProblem) -> None:
         nv, k = self.nv, len(p.task_target)

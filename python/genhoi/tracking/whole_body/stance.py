@@ -237,7 +237,8 @@ def foot_geometry(model: mujoco.MjModel, spec: RobotSpec) -> FootGeometry:
     corners = np.zeros((2, CORNERS_PER_FOOT, 3))
     directions = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]])
     for side, body in enumerate(bodies):
-        points, bottoms = [], []
+        points: list[np.ndarray] = []
+        bottoms: list[float] = []
         for geom in np.flatnonzero(model.geom_bodyid == body):
             if not (model.geom_contype[geom] or model.geom_conaffinity[geom]):
                 continue
@@ -256,10 +257,10 @@ def foot_geometry(model: mujoco.MjModel, spec: RobotSpec) -> FootGeometry:
             bottoms.extend(e[2] - radius for e in ends)
         if not points:
             raise InvalidInputError(f"model: foot body {body} has no colliding geoms")
-        points = np.array(points)
+        ends_all = np.array(points)
         bottom = min(bottoms)
         for k, direction in enumerate(directions):
-            best = points[np.argmax(points[:, :2] @ (direction * (1.0, 1.0 + 1e-6)))]  # ties: the wider point
+            best = ends_all[np.argmax(ends_all[:, :2] @ (direction * (1.0, 1.0 + 1e-6)))]  # ties: the wider point
             corners[side, k] = (best[0], best[1], bottom)
     return FootGeometry(np.array(bodies), corners, min(frictions))
 
@@ -376,9 +377,10 @@ class StanceController:
         self._task_rows = np.zeros((len(self._task_weight), self.nv))
         self._task_target = np.zeros(len(self._task_weight))
         self._reference_rotation = np.zeros(9)
-        self.support_center: np.ndarray | None = None
+        self.support_center: np.ndarray = np.zeros(3)
         self._foot_position: np.ndarray | None = None
-        self._foot_rotation: np.ndarray | None = None
+        self._foot_rotation: np.ndarray = np.tile(np.eye(3), (2, 1, 1))
+        self._previous_hands: np.ndarray | None = None
         self.last_solve: StanceSolveInfo | None = None
 
     # -- public ------------------------------------------------------------------------------
@@ -490,10 +492,8 @@ class StanceController:
         pelvis_rotation = data.xmat[b.root_body].reshape(3, 3)
         reference_rotation = self._reference_rotation
         mujoco.mju_quat2Mat(reference_rotation, target.qpos[3:7])
-        reference_rotation = reference_rotation.reshape(3, 3)
-        desired = (
-            _yaw_rotation(_yaw_of_matrix(pelvis_rotation) - _yaw_of_matrix(reference_rotation)) @ reference_rotation
-        )
+        reference = reference_rotation.reshape(3, 3)
+        desired = _yaw_rotation(_yaw_of_matrix(pelvis_rotation) - _yaw_of_matrix(reference)) @ reference
         pelvis_error = _rotation_error(desired, pelvis_rotation)
         row_target[2:5] = gains.pelvis_kp * pelvis_error - gains.pelvis_kd * (pelvis_jac @ qvel)
         task_rows = 5
@@ -508,7 +508,7 @@ class StanceController:
             for side in range(2):
                 hand_error[side, 3:] = _rotation_error(poses[side, :3, :3], site_rotations[side])
                 if squeezing:
-                    normal = grasp.inward_normals[side]  # the squeeze, not a position, sets this axis
+                    normal = normals[side]  # the squeeze, not a position, sets this axis
                     hand_error[side, :3] -= (hand_error[side, :3] @ normal) * normal
             rows[5:17] = hand_jacobians.reshape(-1, nv)
             row_target[5:17] = (self._hand_kp * hand_error - self._hand_kd * velocity - hand_dot_qvel).reshape(-1)
