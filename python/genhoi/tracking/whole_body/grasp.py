@@ -1,9 +1,9 @@
 """Grasp normal-force regulation and the hand–object contact-force read-back (issue 11 item 4).
 
-Once a hand touches the held object, the stance QP (:mod:`.stance`) no longer servos that palm's
-position along the contact's inward normal; instead the robot must *produce* a hand force: the
-object's expected reaction on the hand enters the QP's dynamics as a fixed external wrench
-``J_handᵀ f_hand``. This module sizes that force:
+Once both palms touch the held object, the stance QP (:mod:`.stance`) no longer servos their
+positions along the contacts' inward normals; instead the robot must *produce* hand forces: the
+object's expected reaction on each hand enters the QP's dynamics as an external wrench
+``J_handᵀ f_hand``. This module sizes those forces:
 
 - **normal (squeeze)**: each hand presses along its inward unit normal ``n`` (world, pointing from
   the palm into the object) with ``N_des = safety · m g / (2 μ)`` (both hands share the weight
@@ -20,10 +20,11 @@ object's expected reaction on the hand enters the QP's dynamics as a fixed exter
 
 Forces are newtons, world frame; the force *on the hand* (by the object) is what enters the
 dynamics: ``f_hand = −N n + f_tangential``. The tangential part is fixed; the squeeze ``N`` is a
-QP variable (:class:`HandForcePlan`) pulled to its target and bounded below by what friction
-needs to carry the tangential load, so that where the 5 N·m wrists or 25 N·m shoulders cannot
-give the full squeeze the QP lowers it (inside the no-slip bound) instead of exceeding a torque
-limit.
+QP variable (:class:`HandForcePlan`; one magnitude for both palms, the object's internal force)
+pulled to its target and bounded below by what friction needs to carry the tangential load, so
+that where the 5 N·m wrists or 25 N·m shoulders cannot give the full squeeze the QP lowers it
+(down to the no-slip bound) instead of exceeding a torque limit. A contact that flickers open
+keeps its squeeze for :attr:`GraspForceGains.contact_hold_s` (:meth:`GraspForceRegulator.hold`).
 """
 
 from __future__ import annotations
