@@ -23,17 +23,32 @@ left out):
   frozen feet; pelvis orientation (the target's roll/pitch at the current yaw); both palms'
   contact frames (sites ``left/right_palm_contact``) toward ``target.hand_poses``; joint
   posture toward ``target.qpos``; small regularisation;
-- hand forces: with a :class:`~.grasp.GraspState`, each touching hand's expected reaction
-  (squeeze along the inward normal + the measured tangential load, :mod:`.grasp`) is a known
-  external force in the dynamics, and that palm's position servo along the normal is dropped.
+- hand forces: with a :class:`~.grasp.GraspState`, each touching hand's expected reaction enters
+  the dynamics as a known external force (the tangential weight share, :mod:`.grasp`) plus one
+  QP variable, the squeeze along the palms' inward normals (shared by the touching palms: the
+  object's internal force), pulled to the regulator's target and bounded below by the no-slip
+  force; that palm's position servo along the normal is dropped. A hand that stops touching keeps
+  squeezing for :attr:`~.grasp.GraspForceGains.contact_hold_s`.
 
 The output ``τ`` (29, actuator order = :attr:`RobotSpec.joint_names` order) is clipped to
 ``ctrlrange``; the caller writes it to ``data.ctrl``.
 
-Physics timestep: the stance controller is meant for the same 0.005 s step as the walking policy
-(the whole-body rollout hands over from one to the other without changing the model); with a
-~0.5 ms QP step per 5 ms of simulated time the rollout stays several times faster than real
-time on one core. It also runs at 0.002 s.
+Physics timestep: 0.005 s, the walking policy's (the whole-body rollout hands over from the walk
+to the stance without changing the model). Measured with ``benches/bench_whole_body_qp.py`` on
+the shared 2-core machine (load average ~6): QP step (build + solve) median 0.72–0.81 ms, 10th
+percentile 0.56–0.60 ms (solve alone: proxsuite median 0.27–0.29 ms); the stance rollout runs
+4.5–5.2× faster than real time in CPU time (1.5–3× in wall time under that load). It also runs
+at 0.002 s (5 kg box held the same way), but at 2.5× the steps per simulated second.
+
+Measured (``tests/test_whole_body_stance.py``, vendored G1, 0.005 s): standing 10 s with the arms
+forward holding a free 5 kg box squeezed between the palms (no weld): no torque saturation, the
+box sinks ≤ 1.3 cm, squeeze ~37 N per palm (need 24.5 N at μ = 1); a 0.7 rad knee squat
+(pelvis −0.20 m with the reach) while the palms reach 0.35 m ahead of the feet centre: palms
+within 3 cm, no saturation; a 5 kg box squeezed and lifted 0.10 m from its support: lifted 12 cm,
+no saturation. Limits (scripts, not tests): 8 kg held between the palms at chest height with the
+wrist yaw/pitch motors (5 N·m) saturated on ~70 % of the steps; 10 kg slips — the squeeze a
+5 N·m wrist can give at the palm's 0.08 m lever, ~60 N, is the no-slip minimum of 10 kg at μ = 1;
+10 kg lifted from the support 0.4 m ahead saturates the waist pitch (50 N·m) and tips the robot.
 """
 
 from __future__ import annotations
@@ -66,6 +81,8 @@ class StanceGains:
         pelvis_kp, pelvis_kd, pelvis_weight: pelvis orientation (3 rows).
         hand_kp, hand_kd, hand_weight: palm contact-frame position (3 rows per hand).
         hand_orientation_kp, hand_orientation_kd, hand_orientation_weight: palm orientation.
+        hand_velocity_limit: cap of the palm targets' finite-difference velocity fed forward to
+            the damping term (m/s; 4× this in rad/s): a jump of the targets is not a velocity.
         posture_kp, posture_kd: joint posture toward the target.
         leg_posture_weight, waist_posture_weight, arm_posture_weight: posture weights by group
             (arm weight used without hand targets).
@@ -92,6 +109,7 @@ class StanceGains:
     hand_orientation_kp: float = 60.0
     hand_orientation_kd: float = 15.0
     hand_orientation_weight: float = 3.0
+    hand_velocity_limit: float = 0.5
     posture_kp: float = 100.0
     posture_kd: float = 20.0
     leg_posture_weight: float = 0.1
@@ -108,6 +126,8 @@ class StanceGains:
     grasp: GraspForceGains = field(default_factory=GraspForceGains)
 
     def __post_init__(self) -> None:
+        if isinstance(self.grasp, dict):  # from a plain-value configuration (dataclasses.asdict)
+            object.__setattr__(self, "grasp", GraspForceGains(**self.grasp))
         for name, value in self.__dict__.items():
             if name == "grasp":
                 continue
@@ -217,7 +237,8 @@ def foot_geometry(model: mujoco.MjModel, spec: RobotSpec) -> FootGeometry:
     corners = np.zeros((2, CORNERS_PER_FOOT, 3))
     directions = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]])
     for side, body in enumerate(bodies):
-        points, bottoms = [], []
+        points: list[np.ndarray] = []
+        bottoms: list[float] = []
         for geom in np.flatnonzero(model.geom_bodyid == body):
             if not (model.geom_contype[geom] or model.geom_conaffinity[geom]):
                 continue
@@ -236,10 +257,10 @@ def foot_geometry(model: mujoco.MjModel, spec: RobotSpec) -> FootGeometry:
             bottoms.extend(e[2] - radius for e in ends)
         if not points:
             raise InvalidInputError(f"model: foot body {body} has no colliding geoms")
-        points = np.array(points)
+        ends_all = np.array(points)
         bottom = min(bottoms)
         for k, direction in enumerate(directions):
-            best = points[np.argmax(points[:, :2] @ (direction * (1.0, 1.0 + 1e-6)))]  # ties: the wider point
+            best = ends_all[np.argmax(ends_all[:, :2] @ (direction * (1.0, 1.0 + 1e-6)))]  # ties: the wider point
             corners[side, k] = (best[0], best[1], bottom)
     return FootGeometry(np.array(bodies), corners, min(frictions))
 
@@ -313,6 +334,32 @@ class StanceController:
         self._corner_jac = np.zeros((2, CORNERS_PER_FOOT, 3, nt))
         self._hand_jac = np.zeros((2, 6, nt))
         self._hand_dot = np.zeros((2, 6, nt))
+        # views of those buffers for the per-step MuJoCo calls, made once
+        self._corners_t = np.ascontiguousarray(self.feet.corners.transpose(0, 2, 1))
+        self._corner_points = np.zeros((2, CORNERS_PER_FOOT, 3))
+        self._foot_views = [
+            (
+                int(body),
+                self._foot_jac[side, :3],
+                self._foot_jac[side, 3:],
+                self._foot_dot[side, :3],
+                self._foot_dot[side, 3:],
+                [self._corner_jac[side, k] for k in range(CORNERS_PER_FOOT)],
+                [self._corner_points[side, k] for k in range(CORNERS_PER_FOOT)],
+            )
+            for side, body in enumerate(self.feet.bodies)
+        ]
+        self._hand_views = [
+            (
+                int(site),
+                int(model.site_bodyid[site]),
+                self._hand_jac[side, :3],
+                self._hand_jac[side, 3:],
+                self._hand_dot[side, :3],
+                self._hand_dot[side, 3:],
+            )
+            for side, site in enumerate(b.hand_sites)
+        ]
         self._com_jac = np.zeros((3, nt))
         # posture weights per joint group (G1 order: 12 legs, 3 waist, 14 arms) and regularisation
         joints = len(b.joint_dof)
@@ -325,16 +372,21 @@ class StanceController:
         # palm rows per hand: [position (3); orientation (3)]
         self._hand_kp = np.repeat([gains.hand_kp, gains.hand_orientation_kp], 3)
         self._hand_kd = np.repeat([gains.hand_kd, gains.hand_orientation_kd], 3)
-        self._hand_weight = np.tile(np.repeat([gains.hand_weight, gains.hand_orientation_weight], 3), 2)
-        self.support_center: np.ndarray | None = None
+        hand_weight = np.tile(np.repeat([gains.hand_weight, gains.hand_orientation_weight], 3), 2)
+        self._task_weight = np.concatenate([np.full(2, gains.com_weight), np.full(3, gains.pelvis_weight), hand_weight])
+        self._task_rows = np.zeros((len(self._task_weight), self.nv))
+        self._task_target = np.zeros(len(self._task_weight))
+        self._reference_rotation = np.zeros(9)
+        self.support_center: np.ndarray = np.zeros(3)
         self._foot_position: np.ndarray | None = None
-        self._foot_rotation: np.ndarray | None = None
+        self._foot_rotation: np.ndarray = np.tile(np.eye(3), (2, 1, 1))
+        self._previous_hands: np.ndarray | None = None
         self.last_solve: StanceSolveInfo | None = None
 
     # -- public ------------------------------------------------------------------------------
     def reset(self, data: mujoco.MjData) -> None:
         """Freezes both feet where they stand as the support (call at handover)."""
-        mujoco.mj_forward(self.model, data)
+        self._update_dynamics(data)  # the current kinematics; contacts and their forces untouched
         bodies = self.feet.bodies
         self._foot_position = data.xpos[bodies].copy()
         self._foot_rotation = data.xmat[bodies].reshape(2, 3, 3).copy()
@@ -342,6 +394,7 @@ class StanceController:
         self.support_center = corners.reshape(-1, 3).mean(axis=0)
         self.regulator.reset()
         self._last_torque = np.zeros(len(self.bindings.joint_dof))
+        self._previous_hands = None
 
     def torques(self, data: mujoco.MjData, target: StanceTarget) -> np.ndarray:
         """``(29,)`` joint torques in actuator/G1 joint order, inside ctrlrange, for this physics
@@ -367,13 +420,13 @@ class StanceController:
         feet = self.feet.bodies
         foot_jac, foot_dot, corner_jac = self._foot_jac, self._foot_dot, self._corner_jac
         rotations = data.xmat[feet].reshape(2, 3, 3)
-        corners = np.einsum("fij,fkj->fki", rotations, self.feet.corners) + data.xpos[feet][:, None]
-        for side, body in enumerate(feet):
-            body = int(body)
-            mujoco.mj_jacBody(model, data, foot_jac[side, :3], foot_jac[side, 3:], body)
-            mujoco.mj_jacDot(model, data, foot_dot[side, :3], foot_dot[side, 3:], data.xpos[body], body)
-            for k in range(CORNERS_PER_FOOT):
-                mujoco.mj_jac(model, data, corner_jac[side, k], None, corners[side, k], body)
+        # world corner points into a buffer whose rows the Jacobian calls read (views made once)
+        np.add((rotations @ self._corners_t).transpose(0, 2, 1), data.xpos[feet][:, None], out=self._corner_points)
+        for body, jac_p, jac_r, dot_p, dot_r, corner_jacs, corner_points in self._foot_views:
+            mujoco.mj_jacBody(model, data, jac_p, jac_r, body)
+            mujoco.mj_jacDot(model, data, dot_p, dot_r, data.xpos[body], body)
+            for jacobian, point in zip(corner_jacs, corner_points):
+                mujoco.mj_jac(model, data, jacobian, None, point, body)
         contact_jacobian = corner_jac[..., cols].reshape(-1, nv)
         constraint = foot_jac[..., cols].reshape(-1, nv)
         foot_velocity = constraint @ qvel
@@ -391,78 +444,75 @@ class StanceController:
         grasp = self.regulator.hold(target.grasp, float(model.opt.timestep))
         plan = self.regulator.update(grasp, reading, float(model.opt.timestep))
         hand_jac, hand_dot = self._hand_jac, self._hand_dot
-        for side, site in enumerate(b.hand_sites):
-            mujoco.mj_jacSite(model, data, hand_jac[side, :3], hand_jac[side, 3:], int(site))
+        for site, body, jac_p, jac_r, dot_p, dot_r in self._hand_views:
+            mujoco.mj_jacSite(model, data, jac_p, jac_r, site)
             if target.hand_poses is not None:
-                body = int(model.site_bodyid[site])
-                mujoco.mj_jacDot(model, data, hand_dot[side, :3], hand_dot[side, 3:], data.site_xpos[site], body)
+                mujoco.mj_jacDot(model, data, dot_p, dot_r, data.site_xpos[site], body)
         hand_jacobians = hand_jac[..., cols]
         hand_dot_qvel = hand_dot[..., cols] @ qvel
         if plan.tangential.any():
             bias -= plan.tangential[0] @ hand_jacobians[0, :3] + plan.tangential[1] @ hand_jacobians[1, :3]
-        # the squeeze, one magnitude shared by the touching hands (the object's internal force:
-        # opposing palms press equally): per newton the object pushes each hand back along −n
+        # the squeeze, one magnitude for both palms once both touch (the object's internal force:
+        # opposing palms press equally; one palm alone would only push the object away): per
+        # newton the object pushes each hand back along −n
         normals = grasp.inward_normals if grasp is not None else np.zeros((2, 3))
-        pressing = plan.normal_high > 0
+        squeezing = bool(np.all(plan.normal_high > 0))
         squeeze_jacobian = np.zeros((1, nv))
         squeeze_bounds = (np.zeros(1), np.zeros(1))
         squeeze_target = np.zeros(1)
-        if pressing.any():
-            for side in np.flatnonzero(pressing):
-                squeeze_jacobian[0] -= normals[side] @ hand_jacobians[side, :3]
-            low = float(plan.normal_low[pressing].max())
-            high = max(low, float(plan.normal_high[pressing].min()))
+        if squeezing:
+            squeeze_jacobian[0] = -(normals[0] @ hand_jacobians[0, :3] + normals[1] @ hand_jacobians[1, :3])
+            low = float(plan.normal_low.max())
+            high = max(low, float(plan.normal_high.min()))
             squeeze_bounds = (np.array([low]), np.array([high]))
-            squeeze_target[0] = min(max(float(plan.normal_target[pressing].mean()), low), high)
+            squeeze_target[0] = min(max(float(plan.normal_target.mean()), low), high)
 
+        # task rows (preallocated): CoM (2), pelvis orientation (3), palms (2 × 6)
+        rows, row_target = self._task_rows, self._task_target
         # CoM of robot (+ supported object weight) over the support centre
         mujoco.mj_jacSubtreeCom(model, data, self._com_jac, b.root_body)
         com_jac = self._com_jac[:2, cols]
+        rows[:2] = com_jac
         com = data.subtree_com[b.root_body, :2]
-        com_velocity = com_jac @ qvel
-        com_target = self.support_center[:2].copy()
+        com_target = self.support_center[:2]
         if grasp is not None and grasp.mass_kg > 0:
-            carried = float(np.clip(-plan.tangential[:, 2].sum() / GRAVITY, 0.0, grasp.mass_kg))
+            carried = min(max(-float(plan.tangential[:, 2].sum()) / GRAVITY, 0.0), grasp.mass_kg)
             if carried > 0:
                 object_xy = data.site_xpos[b.hand_sites, :2].mean(axis=0)
                 robot_mass = b.robot_mass
                 com_target = ((robot_mass + carried) * com_target - carried * object_xy) / robot_mass
         com_error = com_target - com
-        rows_matrix = [com_jac]
-        rows_target = [gains.com_kp * com_error - gains.com_kd * com_velocity]
-        rows_weight = [np.full(2, gains.com_weight)]
+        row_target[:2] = gains.com_kp * com_error - gains.com_kd * (com_jac @ qvel)
 
         # pelvis orientation: the target's roll/pitch at the current yaw
         jac = self._jac
-        mujoco.mj_jacBody(model, data, jac[:3], jac[3:], b.root_body)
+        mujoco.mj_jacBody(model, data, None, jac[3:], b.root_body)
         pelvis_jac = jac[3:, cols]
+        rows[2:5] = pelvis_jac
         pelvis_rotation = data.xmat[b.root_body].reshape(3, 3)
-        reference_rotation = np.zeros(9)
+        reference_rotation = self._reference_rotation
         mujoco.mju_quat2Mat(reference_rotation, target.qpos[3:7])
-        reference_rotation = reference_rotation.reshape(3, 3)
-        desired = (
-            _yaw_rotation(_yaw_of_matrix(pelvis_rotation) - _yaw_of_matrix(reference_rotation)) @ reference_rotation
-        )
+        reference = reference_rotation.reshape(3, 3)
+        desired = _yaw_rotation(_yaw_of_matrix(pelvis_rotation) - _yaw_of_matrix(reference)) @ reference
         pelvis_error = _rotation_error(desired, pelvis_rotation)
-        rows_matrix.append(pelvis_jac)
-        rows_target.append(gains.pelvis_kp * pelvis_error - gains.pelvis_kd * (pelvis_jac @ qvel))
-        rows_weight.append(np.full(3, gains.pelvis_weight))
+        row_target[2:5] = gains.pelvis_kp * pelvis_error - gains.pelvis_kd * (pelvis_jac @ qvel)
+        task_rows = 5
 
         # palms
         if target.hand_poses is not None:
             poses = np.asarray(target.hand_poses)
-            velocity = hand_jacobians @ qvel  # (2, 6)
+            velocity = hand_jacobians @ qvel - self._hand_target_velocity(poses)  # (2, 6), relative
             hand_error = np.empty((2, 6))
             hand_error[:, :3] = poses[:, :3, 3] - data.site_xpos[b.hand_sites]
             site_rotations = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
             for side in range(2):
                 hand_error[side, 3:] = _rotation_error(poses[side, :3, :3], site_rotations[side])
-                if grasp is not None and grasp.touching[side]:
-                    normal = grasp.inward_normals[side]  # the squeeze, not a position, sets this axis
+                if squeezing:
+                    normal = normals[side]  # the squeeze, not a position, sets this axis
                     hand_error[side, :3] -= (hand_error[side, :3] @ normal) * normal
-            rows_matrix.append(hand_jacobians.reshape(-1, nv))
-            rows_target.append((self._hand_kp * hand_error - self._hand_kd * velocity - hand_dot_qvel).reshape(-1))
-            rows_weight.append(self._hand_weight)
+            rows[5:17] = hand_jacobians.reshape(-1, nv)
+            row_target[5:17] = (self._hand_kp * hand_error - self._hand_kd * velocity - hand_dot_qvel).reshape(-1)
+            task_rows = 17
 
         # posture and regularisation (diagonal rows)
         diagonal_weight = self._diagonal_weight_hands if target.hand_poses is not None else self._diagonal_weight
@@ -478,9 +528,9 @@ class StanceController:
             contact_jacobian,
             constraint,
             constraint_target,
-            np.vstack(rows_matrix),
-            np.concatenate(rows_target),
-            np.concatenate(rows_weight),
+            rows[:task_rows],
+            row_target[:task_rows],
+            self._task_weight[:task_rows],
             diagonal_weight,
             diagonal_target,
             b.ctrl_low,
@@ -491,13 +541,20 @@ class StanceController:
             *squeeze_bounds,
         )
         solution = self.qp.solve(problem)
-        squeeze = np.where(pressing, np.clip(solution.directed_forces[0], *squeeze_bounds), 0.0)
+        squeeze = np.full(
+            2,
+            min(max(float(solution.directed_forces[0]), squeeze_bounds[0][0]), squeeze_bounds[1][0])
+            if squeezing
+            else 0.0,
+        )
         self.regulator.applied(squeeze)
         hand_forces = plan.tangential - squeeze[:, None] * normals
         if solution.status is QpStatus.FAILED:
             torque = self._last_torque.copy()
         else:
             torque = solution.torque
+        if target.hand_poses is None:
+            self._previous_hands = None
         clipped = np.clip(torque, b.ctrl_low, b.ctrl_high)
         self._last_torque = clipped
         self.last_solve = StanceSolveInfo(
@@ -516,6 +573,24 @@ class StanceController:
             normal_command=squeeze,
         )
         return clipped
+
+    def _hand_target_velocity(self, poses: np.ndarray) -> np.ndarray:
+        """``(2, 6)`` feed-forward velocity of the palm targets: their finite difference over one
+        physics step (linear, then angular, world), each part capped at
+        :attr:`StanceGains.hand_velocity_limit` / ``… × 4`` rad/s; zero on the first step."""
+        result = np.zeros((2, 6))
+        previous, self._previous_hands = self._previous_hands, poses.copy()
+        if previous is None:
+            return result
+        dt = float(self.model.opt.timestep)
+        limit = self.gains.hand_velocity_limit
+        for side in range(2):
+            linear = (poses[side, :3, 3] - previous[side, :3, 3]) / dt
+            angular = _rotation_error(poses[side, :3, :3], previous[side, :3, :3]) / dt
+            for part, cap, out in ((linear, limit, slice(0, 3)), (angular, 4.0 * limit, slice(3, 6))):
+                speed = float(np.sqrt(part @ part))
+                result[side, out] = part if speed <= cap else part * (cap / speed)
+        return result
 
     def _update_dynamics(self, data: mujoco.MjData) -> None:
         """The position- and velocity-dependent quantities of the current state that the QP reads
