@@ -40,6 +40,11 @@ class FileFormatError(InvalidInputError):
     """A file could not be parsed in the expected format."""
 
 
+class UnsafePickleError(FileFormatError):
+    """A pickle names a global outside what GMR motion files hold (numpy arrays and plain values):
+    it is refused unread, since loading it could run arbitrary code."""
+
+
 class MeshError(InvalidInputError):
     """A triangle mesh is unusable (empty, an index out of range, only degenerate faces) or lacks a
     property a query needs (``contains`` / ``signed_distance`` need a closed mesh)."""
@@ -61,6 +66,17 @@ class HandDetectionError(ExtractionError):
     """The hands could not be located in a frame (e.g. an empty hand mask, no hand keypoints)."""
 
 
+class Interrupted(GenhoiError):
+    """A long command (``genhoi bench``) was stopped by SIGTERM or SIGINT; work finished before the
+    signal is kept (the bench's cache)."""
+
+    def __init__(self, signal_number: int):
+        import signal
+
+        self.signal_number = int(signal_number)
+        super().__init__(f"interrupted by {signal.Signals(self.signal_number).name}")
+
+
 __all__ = [
     "GenhoiError",
     "InvalidInputError",
@@ -69,9 +85,11 @@ __all__ = [
     "UrdfError",
     "UnknownNameError",
     "FileFormatError",
+    "UnsafePickleError",
     "MeshError",
     "ExtractionError",
     "KeyframeSelectionError",
     "DepthFitError",
     "HandDetectionError",
+    "Interrupted",
 ]

@@ -49,6 +49,23 @@ from .trajectory import Trajectory
 _CORE_DEFAULTS: dict = _core.TerminalParams().fields()
 
 
+class Balance(str, enum.Enum):
+    """The static-balance term of the terminal problem (not in the paper; issue 11 item 6).
+
+    ``OFF``: none (the paper). ``INSIDE``: a hinge ``√w_balance · max(0, d + margin)`` on the
+    signed distance ``d`` (m, negative inside) of the ground projection of the CoM of robot +
+    held object to the feet's support polygon — zero while the CoM is at least ``margin`` inside.
+    ``CENTRE``: ``√w_balance`` times the CoM projection's offset from the centre of the sole points.
+    """
+
+    OFF = "off"
+    INSIDE = "inside"
+    CENTRE = "centre"
+
+
+_DEFAULT_BALANCE = Balance(_CORE_DEFAULTS["balance"])
+
+
 @dataclass(frozen=True)
 class TerminalParams:
     """Parameters of the terminal problem (paper Sec. III-C); defaults are the paper's, read from
@@ -66,6 +83,11 @@ class TerminalParams:
         position_tolerance, rotation_tolerance: hand errors (m, rad) above which the result is
             flagged :attr:`Reach.OUT_OF_REACH` (not in the paper).
         max_iterations, gradient_tolerance, step_tolerance, cost_tolerance: LM stopping rules.
+        balance: :class:`Balance` term (default ``OFF``, the paper's problem).
+        balance_weight: ``w_balance`` (per m²).
+        balance_margin: margin (m) inside the support polygon for :attr:`Balance.INSIDE`.
+        object_mass: mass (kg) of the held object, a point at the hands' midpoint, in the CoM
+            (the balance term and :attr:`TerminalResult.center_of_mass`).
 
     The params cross into Rust by field name (:meth:`as_core`); invalid values raise
     :class:`~genhoi.errors.InvalidInputError` when a solve first uses them.
@@ -89,6 +111,13 @@ class TerminalParams:
     gradient_tolerance: float = _CORE_DEFAULTS["gradient_tolerance"]
     step_tolerance: float = _CORE_DEFAULTS["step_tolerance"]
     cost_tolerance: float = _CORE_DEFAULTS["cost_tolerance"]
+    balance: Balance = _DEFAULT_BALANCE
+    balance_weight: float = _CORE_DEFAULTS["balance_weight"]
+    balance_margin: float = _CORE_DEFAULTS["balance_margin"]
+    object_mass: float = _CORE_DEFAULTS["object_mass"]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "balance", Balance(self.balance))
 
     def replace(self, **changes) -> TerminalParams:
         """A copy with some fields changed."""
@@ -155,6 +184,10 @@ class TerminalResult:
         reach: :attr:`Reach.OUT_OF_REACH` when a hand misses its target by more than the
             tolerances — the solve is then the closest feasible posture, not a contact.
         targets: ``(2, 4, 4)`` biased world targets ``T̄*_L, T̄*_R`` actually solved for.
+        center_of_mass: ``(3,)`` world CoM (m) of robot + ``params.object_mass`` at the hands'
+            midpoint, at :attr:`qpos`.
+        support_distance: signed distance (m, negative inside) of its ground projection to the
+            feet's support polygon; ``None`` for a robot without sole points.
     """
 
     qpos: np.ndarray
@@ -170,6 +203,8 @@ class TerminalResult:
     active_bounds: tuple[ActiveBound, ...]
     reach: Reach
     targets: np.ndarray
+    center_of_mass: np.ndarray
+    support_distance: float | None
 
     @property
     def reached(self) -> bool:
@@ -180,7 +215,8 @@ _REACH = {reach.value: reach for reach in Reach}
 
 
 def _terminal_result(robot: Robot, output) -> TerminalResult:
-    (qpos, state), (initial, cost, status, iterations, evaluations, gradient), errors, active, reach, targets = output
+    (qpos, state), summary, errors, active, reach, targets, com = output
+    initial, cost, status, iterations, evaluations, gradient = summary
     if active:
         names = robot.spec.reduced_state_names
         active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
@@ -200,6 +236,8 @@ def _terminal_result(robot: Robot, output) -> TerminalResult:
         active_bounds=active_bounds,
         reach=_REACH[reach],
         targets=targets,
+        center_of_mass=np.array(com[0]),
+        support_distance=com[1],
     )
 
 
@@ -237,6 +275,29 @@ def _default_robot() -> Robot:
     return Robot.g1()
 
 
+def _integer(value, name: str) -> int:
+    """``value`` as an int: an integer, or a float with an integral value; anything else (2.9, NaN,
+    a bool, a string) is an :class:`InvalidInputError` naming ``name``."""
+    if isinstance(value, (bool, np.bool_)):
+        raise InvalidInputError(f"{name}: must be an integer, got {value!r}")
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)) and np.isfinite(value) and float(value).is_integer():
+        return int(value)
+    raise InvalidInputError(f"{name}: must be an integer, got {type(value).__name__} {value!r}")
+
+
+def _float_array(value, name: str, ndim: int) -> np.ndarray:
+    """A C-contiguous float64 copy of ``value`` with ``ndim`` dimensions, else a typed error naming ``name``."""
+    try:
+        array = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name}: expected a numeric array, got {type(value).__name__}") from None
+    if array.ndim != ndim:
+        raise ShapeError(f"{name}: expected {ndim} dimension(s), got shape {array.shape}")
+    return array
+
+
 def smooth_tail(
     qpos_traj: np.ndarray,
     key_frame: int,
@@ -270,16 +331,19 @@ def smooth_tail(
         ``(T, 36)`` smoothed trajectory.
     """
     robot = robot or _default_robot()
-    if int(window) < 1:
+    window, key_frame = _integer(window, "window"), _integer(key_frame, "key_frame")
+    if window < 1:
         raise InvalidInputError(f"window: must be at least 1, got {window}")
-    if int(key_frame) < 0:
+    if key_frame < 0:
         raise InvalidInputError(f"key_frame: must be >= 0, got {key_frame}")
+    trajectory = _float_array(qpos_traj, "qpos_traj", 2)
+    optimum = _float_array(qpos_opt, "qpos_opt", 1)
     return _core.smooth_tail(
         robot._core,
-        np.ascontiguousarray(qpos_traj, dtype=np.float64),
-        int(key_frame),
-        np.ascontiguousarray(qpos_opt, dtype=np.float64),
-        int(window),
+        trajectory,
+        key_frame,
+        optimum,
+        window,
         _params_core(params),
         RootPath(root_path).value,
     )
@@ -427,6 +491,7 @@ from .resolve import (
 __all__ = [
     "ROOT_DOF_NAMES",
     "ActiveBound",
+    "Balance",
     "ContactLockSettings",
     "ContactLocked",
     "IKResult",

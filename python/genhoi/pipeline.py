@@ -130,10 +130,12 @@ def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video, t
 
 
 def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Method,
-                    root_path: RootPath = RootPath.SIMILARITY, params: TerminalParams | None = None):
+                    root_path: RootPath = RootPath.SIMILARITY, post_contact=None,
+                    params: TerminalParams | None = None):
     """Stage 5: the terminal solve (``params``, default the paper's) + tail smoothing, per method, with
     ``root_path`` for the root's horizontal correction (``no-smoothing`` always uses the paper's step at the key
-    frame). Returns the trajectory and the solver result (``None`` for ``raw``)."""
+    frame) and ``post_contact`` (:class:`genhoi.resolve.PostContact`; ``None`` = ``OFFSET``) for the frames
+    after the key frame. Returns the trajectory and the solver result (``None`` for ``raw``)."""
     from .optimize import smooth_tail, solve_terminal
 
     if method is Method.RAW:
@@ -150,6 +152,14 @@ def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Metho
     if method is Method.NO_SMOOTHING:  # the paper's ablation: the whole correction steps in at the key frame
         window, root_path = 1, RootPath.OFFSET
     qpos = smooth_tail(motion.qpos, key, result.qpos, window=window, robot=robot, params=params, root_path=root_path)
+    # -- hook (issue 11 item 4b): post_contact=PostContact.CONTACT_LOCKED regenerates waist + arms
+    # after the key frame so the palms stay on the contacts carried with the object (default: the
+    # paper's constant offset, unchanged behaviour)
+    from .resolve import PostContact, contact_locked_reference
+
+    if post_contact is not None and PostContact(post_contact) is PostContact.CONTACT_LOCKED:
+        qpos = contact_locked_reference(robot, qpos, motion.fps, key, targets, params=params)
+    # -- end of hook
     return Trajectory(qpos, motion.fps, motion.joint_names), result
 
 
@@ -226,7 +236,6 @@ def execution_record(rollout) -> dict:
         "resolve_ran": bool(rollout.resolve_ran),
         "root_correction": rollout.root_correction,
         "torque_saturation": float(rollout.torque_saturation),
-        "real_time_factor": float(rollout.real_time_factor),
     }
 
 
@@ -247,9 +256,10 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
     from .plots import trajectory_comparison
     from .scene import SceneRenderer, build_model, export_scene
 
+    from .preflight import check_run
+
     out = Path(out_dir) if out_dir is not None else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
+    check_run(config, out)  # before any expensive stage
     timer = StageTimer()
     robot = Robot.g1()
 
@@ -279,7 +289,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
             rendered_truth.close()
     with timer.stage("optimization", progress):
         optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path,
-                                            config.optimization)
+                                            params=config.optimization)
         if out is not None:
             optimized.save(out / "motion_optimized.npz")
             raw_hands = robot.hand_poses(motion.qpos)[:, :, :3, 3]

@@ -55,6 +55,14 @@ G1_WRIST_RGB: tuple[float, float, float] = (0.7, 0.7, 0.7)
 #: +y on the right (they face each other in the zero pose); a palm on a surface faces along −normal.
 G1_PALM_AXES: tuple[tuple[float, float, float], tuple[float, float, float]] = ((0.0, -1.0, 0.0), (0.0, 1.0, 0.0))
 
+#: Half of each G1 sole (y ≤ 0, mirrored in y for the other half) in the ankle-roll link frame (m):
+#: the hull of the MJCF's seven foot collision capsules' axis end points, at their bottom z.
+G1_SOLE_HALF: tuple[tuple[float, float], ...] = (
+    (-0.054, 0.0), (-0.052, -0.01), (-0.044, -0.018), (0.05, -0.026),
+    (0.1, -0.026), (0.123, -0.018), (0.13, -0.01), (0.132, 0.0),
+)  # fmt: skip
+G1_SOLE_HEIGHT = -0.035
+
 
 @dataclass(frozen=True)
 class ContactFrame:
@@ -97,6 +105,8 @@ class RobotSpec:
         floor_geom: name of the floor geom the MJCF's contact pairs expect.
         hand_rgb: colours of the hands' segment in renders, RGB in [0, 1], the hand's own colour first (the
             others, e.g. a wrist's metal, may be shared with the rest of the body).
+        sole_points: points of both soles (frames on the foot links) whose ground-plane convex
+            hull is the support polygon with both feet down; empty = no balance model.
     """
 
     name: str
@@ -113,6 +123,7 @@ class RobotSpec:
     floor_geom: str = "floor"
     hand_rgb: tuple[tuple[float, float, float], ...] = ()
     extra: dict = field(default_factory=dict)
+    sole_points: tuple[ContactFrame, ...] = ()
 
     @property
     def qpos_len(self) -> int:
@@ -163,6 +174,12 @@ def g1_spec() -> RobotSpec:
         left_arm_joints=tuple(f"left_{j}_joint" for j in arm),
         right_arm_joints=tuple(f"right_{j}_joint" for j in arm),
         hand_rgb=(G1_HAND_RGB, G1_WRIST_RGB),
+        sole_points=tuple(
+            ContactFrame.at(f"{side}_ankle_roll_link", (x, sign * y, G1_SOLE_HEIGHT))
+            for side in ("left", "right")
+            for x, y in G1_SOLE_HALF
+            for sign in (1.0, -1.0)
+        ),
     )
 
 
@@ -185,6 +202,8 @@ class Robot:
             spec.waist_pitch_joint,
             list(spec.left_arm_joints),
             list(spec.right_arm_joints),
+            [p.link for p in spec.sole_points] if spec.sole_points else None,
+            np.array([p.link_from_frame for p in spec.sole_points], dtype=float) if spec.sole_points else None,
         )
         self.link_names: list[str] = self._core.link_names
         self.joint_limits: np.ndarray = self._core.joint_limits

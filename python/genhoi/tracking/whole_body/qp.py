@@ -31,6 +31,7 @@ import enum
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -170,7 +171,7 @@ class ProxsuiteBackend(QpBackend):
         self.eps_abs = float(eps_abs)
         self.max_iter = int(max_iter)
         self.infeasibility_tolerance = float(infeasibility_tolerance)
-        self._qp = None
+        self._qp: Any = None
         self._shape: tuple[int, int, int] | None = None
         #: how often a warm solve failed and the QP was built afresh
         self.reinitialisations = 0
@@ -316,6 +317,12 @@ class InverseDynamicsQp:
             self._l[rows[4]] = self.min_normal_force
             self._u[rows[4]] = INFINITY
         self._torque_rows = slice(head, head + na)
+        # constant diagonal weights of the contact forces and the slack
+        force_diagonal = np.arange(self._force.start, self._force.stop)
+        self._H[force_diagonal, force_diagonal] = self.weights.force_regularization
+        slack_diagonal = np.arange(self._slack.start, self._slack.stop)
+        self._H[slack_diagonal, slack_diagonal] = self.weights.slack
+        self._directed_index = np.arange(self._directed.start, self._directed.stop)
         self._C[self._torque_rows, self._slack] = -np.eye(na)
 
     def matrices(self, problem: QpProblem) -> QpMatrices:
@@ -325,20 +332,18 @@ class InverseDynamicsQp:
         nv, u_rows = self.nv, FLOATING_DOFS
         H, g = self._H, self._g
         weighted = problem.task_matrix * problem.task_weight[:, None]
-        H[:nv, :nv] = problem.task_matrix.T @ weighted
-        H[np.arange(nv), np.arange(nv)] += problem.diagonal_weight
+        block = problem.task_matrix.T @ weighted
+        block.flat[:: nv + 1] += problem.diagonal_weight
+        H[:nv, :nv] = block
         g[:nv] = -(weighted.T @ problem.task_target) - problem.diagonal_weight * problem.diagonal_target
-        force_diagonal = np.arange(self._force.start, self._force.stop)
-        H[force_diagonal, force_diagonal] = self.weights.force_regularization
         if self.nd:
-            directed = np.arange(self._directed.start, self._directed.stop)
+            directed = self._directed_index
             H[directed, directed] = problem.directed_weight
-            g[directed] = -problem.directed_weight * problem.directed_target
+            g[directed] = -np.asarray(problem.directed_weight) * np.asarray(problem.directed_target)
             self._l[self._directed_rows] = problem.directed_low
             self._u[self._directed_rows] = problem.directed_high
-        slack_diagonal = np.arange(self._slack.start, self._slack.stop)
-        H[slack_diagonal, slack_diagonal] = self.weights.slack
-        jacobian_t = self._force_jacobian(problem).T  # (nv, 3 n_c + n_d)
+        self._jacobian = self._force_jacobian(problem)
+        jacobian_t = self._jacobian.T  # (nv, 3 n_c + n_d)
         A, b = self._A, self._b
         A[:u_rows, :nv] = problem.mass[:u_rows]
         A[:u_rows, self._force] = -jacobian_t[:u_rows]
@@ -368,7 +373,7 @@ class InverseDynamicsQp:
         torque = (
             problem.mass[FLOATING_DOFS:] @ acceleration
             + problem.bias[FLOATING_DOFS:]
-            - self._force_jacobian(problem)[:, FLOATING_DOFS:].T @ forces
+            - self._jacobian[:, FLOATING_DOFS:].T @ forces
         )
         return QpSolution(
             acceleration=acceleration,
@@ -385,7 +390,7 @@ class InverseDynamicsQp:
     def _force_jacobian(self, problem: QpProblem) -> np.ndarray:
         if not self.nd:
             return problem.contact_jacobian
-        return np.vstack([problem.contact_jacobian, problem.directed_jacobian])
+        return np.vstack([problem.contact_jacobian, np.asarray(problem.directed_jacobian)])
 
     def _check(self, p: QpProblem) -> None:
         nv, k = self.nv, len(p.task_target)
