@@ -96,6 +96,8 @@ class GraspForceGains:
         tangential_filter_s: time constant of the low-pass filter on the measured tangential force (s).
         normal_weight: QP weight pulling each squeeze to its target (1/N²); the torque slack's
             weight is much larger, so a torque limit lowers the squeeze first.
+        slip_margin: the squeeze's lower bound is this multiple of the no-slip force
+            ``|f_tangential| / μ`` (-): how far the QP may lower it for the torque limits.
         contact_hold_s: a hand that stops touching (or a grasp that disappears) keeps squeezing
             for this long (s): a contact flickering open for a step or two during a lift does not
             drop the squeeze and restart its onset ramp.
@@ -110,6 +112,7 @@ class GraspForceGains:
     tangential_filter_s: float = 0.05
     normal_weight: float = 10.0
     contact_hold_s: float = 0.1
+    slip_margin: float = 1.2
 
     def __post_init__(self) -> None:
         values = (self.safety_factor, self.min_normal_n, self.max_normal_n, self.integral_gain)
@@ -291,7 +294,7 @@ class GraspForceRegulator:
             tangential_out[side] = self._tangential[side]
             target[side] = command
             high[side] = max(command, gains.max_normal_n * onset)
-            low[side] = min(command, max(gains.min_normal_n * onset, magnitude / grasp.friction))
+            low[side] = min(command, max(gains.min_normal_n * onset, gains.slip_margin * magnitude / grasp.friction))
         return HandForcePlan(tangential_out, target, low, high)
 
 

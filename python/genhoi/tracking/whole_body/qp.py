@@ -163,11 +163,12 @@ class ProxsuiteBackend(QpBackend):
     warm solve fails the QP is built afresh (:attr:`reinitialisations`). The infeasibility checks
     are made nearly inert (``infeasibility_tolerance``): this QP is always feasible (the torque
     limits have slack), and with the kept preconditioner the default 1e-4 checks reported false
-    primal infeasibility on ~1 step in 7 of a box hold."""
+    primal infeasibility on ~1 step in 7 of a box hold. ``max_iter`` is small: a normal step takes
+    1–3 iterations, while a robot that is already falling made 200-iteration solves cost ~0.1 s."""
 
     name = "proxsuite"
 
-    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 200, infeasibility_tolerance: float = 1e-12):
+    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 30, infeasibility_tolerance: float = 1e-12):
         self.eps_abs = float(eps_abs)
         self.max_iter = int(max_iter)
         self.infeasibility_tolerance = float(infeasibility_tolerance)
