@@ -45,12 +45,13 @@ forward holding a free 5 kg box squeezed between the palms (no weld): no torque 
 box sinks ≤ 1.3 cm, squeeze ~37 N per palm (need 24.5 N at μ = 1); a 0.7 rad knee squat
 (pelvis −0.20 m with the reach) while the palms reach 0.35 m ahead of the feet centre: palms
 within 3 cm, no saturation; a 5 kg box squeezed and lifted 0.10 m from its support: lifted 12 cm,
-no saturation. Limits (scripts, not tests): 8 kg and 10 kg held 10 s between the palms at chest
-height with the wrist yaw/pitch motors (5 N·m) saturated on ~60 % / all steps (10 kg sinks ~5 cm
-over the 10 s: the squeeze a 5 N·m wrist gives at the palm's 0.08 m lever, ~60 N, is only 1.2×
-the no-slip force of 10 kg at μ = 1); 12 kg falls (the CoM target moves 10 cm behind the feet
-centre, to the heel edge); 10 kg lifted from the support 0.4 m ahead saturates the waist pitch
-(50 N·m) and tips the robot.
+no saturation. Limits (scripts, not tests): above ~5 kg the hold between the palms is bounded by
+the wrist yaw/pitch motors (5 N·m): the squeeze they give at the palm's 0.08 m lever, ~60 N, is
+only ~1.2× the no-slip force of 10 kg at μ = 1. At chest height 10 kg was held 10 s (wrists
+saturated on every step, the box sinking 5 cm) but 8 kg slipped out after 3.5 s (shoulders and
+wrists saturated, the palms pushed up by the modelled weight share while the box slid): not
+reliable; 12 kg falls (the CoM target moves 10 cm behind the feet centre, to the heel edge);
+10 kg lifted from the support 0.4 m ahead saturates the waist pitch (50 N·m) and tips the robot.
 """
 
 from __future__ import annotations
