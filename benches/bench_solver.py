@@ -1,6 +1,9 @@
 """Times genhoi's terminal solve (paper eq. 10, bounded LM in Rust) against
 ``scipy.optimize.least_squares(method="trf")`` on the same problem in the same run, and the
 re-targeting of a 150-frame trajectory (solve + tail smoothing); prints medians and ratios.
+Issue 11: the terminal solve with the static-balance term on and off, the online re-solve
+(``resolve_from_state``) and the contact-locked reference (``contact_locked_reference``, against
+the same per-frame IK written for scipy's trf).
 
 The scipy reference uses Pinocchio's FK inside its residual when ``import pinocchio`` works
 (the fast Python reference a user would write), else genhoi's FK; its Jacobian is scipy's
@@ -166,6 +169,117 @@ def main() -> None:
         f"{CPU_TIMES['retarget'] * 1e6:.1f}µs"
     )
     print(f"{'retarget_batch 64 poses × 150 frames':42s} {batch * 1e3:10.2f}ms  ({batch / 64 * 1e6:.1f}µs per pose)")
+    issue_11(robot, hand_fk, qpos_ref, targets, genhoi_solve)
+
+
+def scipy_locked(robot, hand_fk, qpos, key, locked_targets):
+    """The contact lock's per-frame IK (waist pitch + arms, both palms, warm start and
+    regularisation toward the previous frame) written for scipy's trf."""
+    from genhoi.resolve import ContactLockSettings
+
+    settings = ContactLockSettings()
+    joints = 7 + robot.reduced_joint_indices
+    limits = robot.joint_limits[robot.reduced_joint_indices]
+    lower, upper = limits[:, 0].copy(), limits[:, 1].copy()
+    lower[0], upper[0] = max(lower[0], 0.0), min(upper[0], 0.58)
+    w_p, w_r, w_reg = np.sqrt(settings.position_weight), np.sqrt(settings.rotation_weight), np.sqrt(
+        settings.regularization
+    )
+    out = qpos.copy()
+    previous = qpos[key, joints]
+    for k, t in enumerate(range(key, len(qpos))):
+        frame = qpos[t].copy()
+        goal = locked_targets[k]
+
+        def residual(x, frame=frame, goal=goal, previous=previous):
+            frame[joints] = x
+            poses = hand_fk(frame)
+            parts = []
+            for pose, target in zip(poses, goal):
+                parts.append(w_p * (pose[:3, 3] - target[:3, 3]))
+                parts.append(w_r * Rotation.from_matrix(target[:3, :3].T @ pose[:3, :3]).as_rotvec())
+            parts.append(w_reg * (x - previous))
+            return np.concatenate(parts)
+
+        start = np.clip(previous if t > key else frame[joints], lower, upper)
+        previous = least_squares(residual, start, bounds=(lower, upper), method="trf").x
+        out[t, joints] = previous
+    return out
+
+
+def issue_11(robot, hand_fk, qpos_ref, targets, paper_solve):
+    """Balance on/off, the re-solve and the contact-locked reference."""
+    from genhoi.optimize import Balance, PostContact, contact_locked_reference_with_result, resolve_from_state
+
+    low_ref = robot.default_qpos()
+    low_ref[2], low_ref[7:] = 0.75, 0.0
+    low_ref[7 + 14] = 0.4
+    low = np.tile(np.eye(4), (2, 1, 1))
+    low[:, :3, 3] = [[0.45, 0.17, 0.3], [0.45, -0.17, 0.3]]  # low in front: leans past the toes with 15 kg
+    rows = []
+    for name, reference_qpos, goal, mass in (("bench problem", qpos_ref, targets, 5.0), ("low reach", low_ref, low, 15.0)):
+        results = {}
+        off = genhoi.TerminalParams(object_mass=mass)
+        for label, params in (("off", off), ("inside", off.replace(balance=Balance.INSIDE))):
+            solved = genhoi.solve_terminal(robot, reference_qpos, goal, params)
+            tag = f"{name} {label}"
+            seconds = median_seconds(
+                lambda params=params, q=reference_qpos, g=goal: genhoi.solve_terminal(robot, q, g, params), 500,
+                label=tag,
+            )
+            results[label] = (seconds, solved, CPU_TIMES[tag])
+        rows.append((f"{name} {mass:.0f} kg", results))
+    frames, key = 150, 120
+    trajectory_qpos = np.repeat(qpos_ref[None], frames, axis=0)
+    trajectory_qpos[:, 0] += 0.01 * np.minimum(np.arange(frames) - key, 0)
+    lift = np.clip((np.arange(frames) - key) / (frames - 1 - key), 0.0, 1.0)
+    trajectory_qpos[:, 2] += 0.05 * lift
+    trajectory_qpos[:, 7 + 15] -= 0.3 * lift
+    trajectory_qpos[:, 7 + 22] -= 0.3 * lift
+    trajectory_qpos[:, 7 + 16] += 0.15 * np.sin(3 * np.pi * lift)  # the recovered arms open and close
+    trajectory_qpos[:, 7 + 23] -= 0.15 * np.sin(3 * np.pi * lift)
+    contacts = genhoi.solve_terminal(robot, trajectory_qpos[key], targets).targets  # reachable, biased
+    d = contacts[1, :3, 3] - contacts[0, :3, 3]
+    d /= np.linalg.norm(d)
+    contacts[0, :3, 3] -= 0.06 * d
+    contacts[1, :3, 3] += 0.06 * d  # un-biased again
+    measured = trajectory_qpos[100].copy()
+    measured[:2] += [0.07, -0.05]
+    resolve_offset = median_seconds(
+        lambda: resolve_from_state(robot, trajectory_qpos, 30.0, key, 100.0, measured, contacts,
+                                   post_contact=PostContact.OFFSET), 200, label="resolve offset"
+    )  # fmt: skip
+    resolve_locked = median_seconds(
+        lambda: resolve_from_state(robot, trajectory_qpos, 30.0, key, 100.0, measured, contacts), 50,
+        label="resolve locked",
+    )
+    locked = contact_locked_reference_with_result(robot, trajectory_qpos, 30.0, key, contacts)
+    lock = median_seconds(
+        lambda: contact_locked_reference_with_result(robot, trajectory_qpos, 30.0, key, contacts), 50, label="lock"
+    )
+    reference = scipy_locked(robot, hand_fk, trajectory_qpos, key, locked.targets)
+    scipy_lock = median_seconds(
+        lambda: scipy_locked(robot, hand_fk, trajectory_qpos, key, locked.targets), 1, rounds=3, label="scipy lock"
+    )
+    reached = np.linalg.norm(
+        np.array([robot.hand_poses(q)[:, :3, 3] for q in reference[key:]]) - locked.targets[:, :, :3, 3], axis=2
+    )
+    print()
+    print("issue 11 (balance, re-solve, contact lock):")
+    for name, results in rows:
+        for label, (seconds, solved, cpu) in results.items():
+            print(f"  solve_terminal {name:19s} balance {label:6s} {seconds * 1e6:7.1f}µs (CPU {cpu * 1e6:6.1f}µs, "
+                  f"{cpu / CPU_TIMES['genhoi']:4.1f}× the paper's solve)  CoM to support edge "
+                  f"{solved.support_distance * 100:+5.1f} cm, hand errors {np.round(solved.position_errors * 100, 1)} cm, "
+                  f"{solved.iterations} iterations")  # fmt: skip
+    print(f"  {'resolve_from_state 150 frames, offset':46s} {resolve_offset * 1e6:9.1f}µs "
+          f"(CPU {CPU_TIMES['resolve offset'] * 1e6:.1f}µs)")
+    print(f"  {'resolve_from_state 150 frames, contact-locked':46s} {resolve_locked * 1e3:9.2f}ms "
+          f"(CPU {CPU_TIMES['resolve locked'] * 1e3:.2f}ms)")
+    print(f"  {'contact_locked_reference 30 frames':46s} {lock * 1e3:9.2f}ms (CPU {CPU_TIMES['lock'] * 1e3:.2f}ms)  "
+          f"scipy trf per frame "
+          f"{scipy_lock * 1e3:8.1f}ms  ratio {scipy_lock / lock:5.0f}×  (CPU {CPU_TIMES['scipy lock'] / CPU_TIMES['lock']:.0f}×)")  # fmt: skip
+    print(f"  palm errors: genhoi max {locked.position_errors.max() * 1e3:.2f} mm, scipy max {reached.max() * 1e3:.2f} mm")
 
 
 if __name__ == "__main__":

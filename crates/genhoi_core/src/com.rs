@@ -236,6 +236,38 @@ pub fn system_com_jacobian_dofs_into(
     (1.0 - share) * com + share * object
 }
 
+/// CoM of robot + `object_mass` at the hands' midpoint, without the Jacobian (unvalidated).
+pub fn system_com(
+    humanoid: &Humanoid,
+    qpos: &[f64],
+    object_mass: f64,
+    workspace: &mut ComWorkspace,
+) -> Vector3<f64> {
+    workspace.subtrees(&humanoid.kinematics, qpos);
+    let total = workspace.masses[0];
+    let com = workspace.weighted[0] / total;
+    if object_mass <= 0.0 {
+        return com;
+    }
+    let hands = humanoid.hand_poses_unchecked(qpos);
+    let object = 0.5 * (hands[0].translation.vector + hands[1].translation.vector);
+    let share = object_mass / (total + object_mass);
+    (1.0 - share) * com + share * object
+}
+
+/// Ground-plane positions of the sole points (unvalidated).
+fn sole_points(humanoid: &Humanoid, qpos: &[f64], out: &mut Vec<Vector2<f64>>) {
+    out.clear();
+    out.extend(humanoid.support().iter().map(|frame| {
+        humanoid
+            .kinematics
+            .frame_pose_unchecked(qpos, frame)
+            .translation
+            .vector
+            .xy()
+    }));
+}
+
 /// Convex hull of 2-D points (Andrew's monotone chain): indices counter-clockwise, collinear
 /// points dropped. Fewer than three distinct points give what is left (a segment or a point).
 pub fn convex_hull(points: &[Vector2<f64>]) -> Vec<usize> {
@@ -335,18 +367,8 @@ pub fn signed_distance(
 /// The support polygon at `qpos`: the counter-clockwise ground-plane (x, y) hull of the sole
 /// points; empty without a support model. Unvalidated.
 pub fn support_polygon(humanoid: &Humanoid, qpos: &[f64]) -> Vec<Vector2<f64>> {
-    let corners: Vec<Vector2<f64>> = humanoid
-        .support()
-        .iter()
-        .map(|frame| {
-            humanoid
-                .kinematics
-                .frame_pose_unchecked(qpos, frame)
-                .translation
-                .vector
-                .xy()
-        })
-        .collect();
+    let mut corners = Vec::new();
+    sole_points(humanoid, qpos, &mut corners);
     convex_hull(&corners)
         .into_iter()
         .map(|k| corners[k])
@@ -364,20 +386,9 @@ pub fn support_distance(
         return None;
     }
     let mut workspace = ComWorkspace::default();
-    let mut jacobian = vec![0.0; 3 * humanoid.state_len()];
-    let com = system_com_jacobian_into(humanoid, qpos, object_mass, &mut workspace, &mut jacobian);
-    let corners: Vec<Vector2<f64>> = humanoid
-        .support()
-        .iter()
-        .map(|frame| {
-            humanoid
-                .kinematics
-                .frame_pose_unchecked(qpos, frame)
-                .translation
-                .vector
-                .xy()
-        })
-        .collect();
+    let com = system_com(humanoid, qpos, object_mass, &mut workspace);
+    let mut corners = Vec::new();
+    sole_points(humanoid, qpos, &mut corners);
     let hull = convex_hull(&corners);
     Some((signed_distance(&corners, &hull, &com.xy()).0, com))
 }
@@ -402,37 +413,69 @@ pub fn balance_rows(
     }
     let dofs = humanoid.reduced.dofs();
     let n = dofs.len();
+    if term.mode == Balance::Inside {
+        // The hinge is inactive while the CoM is the margin inside: skip the Jacobians then.
+        let com = system_com(humanoid, qpos, term.object_mass, workspace);
+        // `system_com` left every link's world pose in the workspace.
+        workspace.corners.clear();
+        for frame in humanoid.support() {
+            let pose = workspace.poses[frame.link] * frame.link_from_frame;
+            workspace.corners.push(pose.translation.vector.xy());
+        }
+        let hull = convex_hull(&workspace.corners);
+        let (distance, _, _) = signed_distance(&workspace.corners, &hull, &com.xy());
+        if distance + term.margin <= 0.0 {
+            residual[row] = 0.0;
+            if let Some(jacobian) = jacobian {
+                for column in 0..n {
+                    jacobian[column * stride + row] = 0.0;
+                }
+            }
+            return;
+        }
+    }
     let com = system_com_jacobian_into(humanoid, qpos, term.object_mass, workspace, com_jacobian);
     let support = humanoid.support();
     let want_jacobian = jacobian.is_some();
     workspace.corners.clear();
     workspace.corner_columns.resize(2 * n * support.len(), 0.0);
     workspace.corner_jacobian.resize(6 * n, 0.0);
+    // Sole points share few links: one link Jacobian per link, then v_p = v + ω × (p − o).
+    let mut current: Option<(usize, Vector3<f64>)> = None;
     for (k, (frame, chain)) in support.iter().zip(humanoid.support_chains()).enumerate() {
-        let pose = if want_jacobian {
+        let link_pose = workspace.poses[frame.link];
+        let p = (link_pose * frame.link_from_frame).translation.vector;
+        workspace.corners.push(p.xy());
+        if !want_jacobian {
+            continue;
+        }
+        if current.map(|(link, _)| link) != Some(frame.link) {
             workspace.scratch.resize(
                 chain.len().max(workspace.scratch.len()),
                 Isometry3::identity(),
             );
-            let pose = humanoid.kinematics.frame_jacobian_unchecked(
+            let origin = humanoid.kinematics.frame_jacobian_unchecked(
                 qpos,
-                frame,
+                &Frame {
+                    link: frame.link,
+                    link_from_frame: Isometry3::identity(),
+                },
                 chain,
                 &mut workspace.scratch[..chain.len()],
                 &dofs,
                 &mut workspace.corner_jacobian,
             );
-            for column in 0..n {
-                workspace.corner_columns[2 * (k * n + column)] =
-                    workspace.corner_jacobian[6 * column];
-                workspace.corner_columns[2 * (k * n + column) + 1] =
-                    workspace.corner_jacobian[6 * column + 1];
-            }
-            pose
-        } else {
-            humanoid.kinematics.frame_pose_unchecked(qpos, frame)
-        };
-        workspace.corners.push(pose.translation.vector.xy());
+            current = Some((frame.link, origin.translation.vector));
+        }
+        let origin = current.map(|(_, o)| o).unwrap_or_default();
+        let lever = p - origin;
+        for column in 0..n {
+            let j = &workspace.corner_jacobian[6 * column..6 * column + 6];
+            let velocity =
+                Vector3::new(j[0], j[1], j[2]) + Vector3::new(j[3], j[4], j[5]).cross(&lever);
+            workspace.corner_columns[2 * (k * n + column)] = velocity.x;
+            workspace.corner_columns[2 * (k * n + column) + 1] = velocity.y;
+        }
     }
     let w = term.weight.sqrt();
     let corners = &workspace.corners;

@@ -394,18 +394,13 @@ pub fn solve_terminal_unchecked(
     };
     let support = com::support_distance(humanoid, &solution.qpos, params.balance.object_mass);
     let center = match support {
-        Some(_) => Vector3::zeros(),
-        None => {
-            let mut com_workspace = ComWorkspace::default();
-            let mut jacobian = vec![0.0; 3 * humanoid.state_len()];
-            com::system_com_jacobian_into(
-                humanoid,
-                &solution.qpos,
-                params.balance.object_mass,
-                &mut com_workspace,
-                &mut jacobian,
-            )
-        }
+        Some((_, c)) => c,
+        None => com::system_com(
+            humanoid,
+            &solution.qpos,
+            params.balance.object_mass,
+            &mut ComWorkspace::default(),
+        ),
     };
     let position_errors = [solution.position_errors[0], solution.position_errors[1]];
     let rotation_errors = [solution.rotation_errors[0], solution.rotation_errors[1]];
@@ -434,7 +429,7 @@ pub fn solve_terminal_unchecked(
         active_bounds: solution.active_bounds,
         reach,
         targets: *biased,
-        center_of_mass: support.map_or(center, |(_, c)| c),
+        center_of_mass: center,
         support_distance: support.map(|(d, _)| d),
     }
 }
