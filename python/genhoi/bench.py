@@ -14,8 +14,10 @@
 Everything runs on the offline backends. To keep the protocol fast the demonstrator's video is
 rendered lazily: the offline key-frame selector, depth emulator and hand emulator read only the
 frames they need (the sampled tiles and the key frame's neighbours), rendered exactly as
-``genhoi run`` renders them. Each job (one video) is cached as ``cache/<job>.json``: a rerun
-skips finished jobs (resumable). Jobs run on local processes (``--workers``) or on Ray
+``genhoi run`` renders them. Each job (one video) is cached as ``cache/<job>-<fingerprint>.json``
+(:mod:`genhoi.bench_cache`: keyed by every setting of the job and the genhoi version, validated on
+read): a rerun skips finished jobs (resumable) and recomputes any whose entry is missing, of other
+settings or corrupt. Jobs run on local processes (``--workers``) or on Ray
 (``--executor ray``, optional extra ``ray``), with the same job function.
 """
 
@@ -27,15 +29,16 @@ import json
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from . import bench_cache
 from .errors import InvalidInputError
 from .pipeline import Method, RunConfig
 from .trajectory import atomic_write
+from .worker_pool import run_in_pool, signals_raise
 
 TABLE2_DISTANCES = (1.0, 1.25, 1.5, 1.75, 2.0)
 TABLE4_REFERENCE_DISTANCE = 1.5
@@ -90,10 +93,24 @@ class BenchConfig:
 
         if self.root_path not in {path.value for path in RootPath}:
             raise InvalidInputError(f"root_path: one of {[p.value for p in RootPath]}, got '{self.root_path}'")
-        for method in self.methods:
-            Method(method)
-        if self.trials < 1 or self.table4_trials < 1 or self.workers < 1:
-            raise InvalidInputError("trials/table4_trials/workers: must be ≥ 1")
+        unknown = [m for m in self.methods if m not in METHODS]
+        if unknown or not self.methods:
+            raise InvalidInputError(f"methods: one or more of {list(METHODS)}, got {list(self.methods)}")
+        unknown = [o for o in self.objects if o not in OBJECTS]
+        if unknown or not self.objects:
+            raise InvalidInputError(f"objects: one or more of {list(OBJECTS)}, got {list(self.objects)}")
+        for name in ("distances", "table4_distances"):
+            values = getattr(self, name)
+            if not values or not all(isinstance(v, (int, float)) and np.isfinite(v) and v > 0 for v in values):
+                raise InvalidInputError(f"{name}: one or more positive finite distances (m), got {list(values)}")
+        if not all(isinstance(v, (int, float)) and np.isfinite(v) for v in (*self.azimuths, self.azimuth)):
+            raise InvalidInputError(f"azimuths: finite angles (deg), got {list(self.azimuths)}")
+        for name in ("trials", "table4_trials", "workers", "width", "height"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InvalidInputError(f"{name}: must be an integer ≥ 1, got {value!r}")
+        if self.width < 16 or self.height < 16:
+            raise InvalidInputError(f"width/height: must be ≥ 16 px, got {self.width}×{self.height}")
         if self.executor not in ("local", "ray"):
             raise InvalidInputError(f"executor: 'local' or 'ray', got '{self.executor}'")
 
@@ -279,9 +296,14 @@ def run_job(job: Job) -> list[dict]:
                      "tracking": round(time.perf_counter() - clock, 3)}, None, job.controller,
                     execution["fall_time_s"], execution["resolve_ran"], execution["root_correction"],
                     execution["arrival_root_error_m"], execution["handover_time_s"], execution["torque_saturation"],
-                    execution["real_time_factor"],
+                    float(rollout.real_time_factor),
                 )))  # fmt: skip
     return records
+
+
+def _job_settings() -> dict:
+    """The bench's fixed settings that shape every job's records (part of the cache key)."""
+    return {"root_noise_m": ROOT_NOISE_M, "duration_s": RunConfig().duration_s, "motion_fps": 30.0}
 
 
 class _LazyVideo:
@@ -302,19 +324,23 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
     jobs = plan(config)
     results: dict[str, list[dict]] = {}
     pending = []
-    for job in jobs:
-        path = cache / f"{job.key}.json"
-        if path.is_file():
-            results[job.key] = json.loads(path.read_text())
-        else:
-            pending.append(job)
     say = progress or (lambda message: None)
+    identities = {job.key: bench_cache.job_identity(job, _job_settings()) for job in jobs}
+    for job in jobs:
+        cached = bench_cache.read_entry(bench_cache.cache_path(cache, job, identities[job.key]), job,
+                                        identities[job.key])  # fmt: skip
+        if isinstance(cached, list):
+            results[job.key] = cached
+        else:
+            if cached is not None:
+                say(str(cached))
+            pending.append(job)
     say(f"{len(jobs)} jobs ({len(jobs) - len(pending)} cached), {config.workers} workers, executor {config.executor}")
     start = time.perf_counter()
 
     def finished(job: Job, records: list[dict]) -> None:
         results[job.key] = records
-        atomic_write(cache / f"{job.key}.json", lambda tmp: tmp.write_text(json.dumps(records)))
+        bench_cache.write_entry(bench_cache.cache_path(cache, job, identities[job.key]), identities[job.key], records)
         done = len(results)
         successes = sum(r["success"] for r in records)
         errors = sorted({r["error"] for r in records if r.get("error")})
@@ -326,14 +352,12 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
         if config.executor == "ray":
             _run_ray(pending, finished)
         elif config.workers == 1:
-            for job in pending:
-                finished(job, run_job(job))
+            with signals_raise():
+                for job in pending:
+                    finished(job, run_job(job))
         else:
             os.environ.setdefault("MUJOCO_GL", "egl")
-            with ProcessPoolExecutor(max_workers=config.workers) as pool:
-                futures = {pool.submit(run_job, job): job for job in pending}
-                for future in as_completed(futures):
-                    finished(futures[future], future.result())
+            run_in_pool(run_job, pending, config.workers, finished)  # workers end with the bench (SIGTERM/SIGINT)
     records = [record for job in jobs for record in results[job.key]]
     atomic_write(out / "results.json", lambda tmp: tmp.write_text(json.dumps(records, indent=1)))
     tables = write_tables(records, config, out)
