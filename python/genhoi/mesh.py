@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import _core
-from .errors import FileFormatError
+from .errors import FileFormatError, InvalidInputError
 
 if TYPE_CHECKING:
     import trimesh
@@ -244,14 +244,14 @@ class Mesh:
     ) -> RayHits:
         """Casts rays ``(N, 3)`` / ``(3,)`` (an origin or a direction may be shared by all rays)
         and keeps the first or last intersection of each (see :class:`RayHits`)."""
-        return RayHits(*self._core.cast(origins, directions, max_distance, pose, RaySelection(selection).value))
+        return RayHits(*self._core.cast(origins, directions, _distance(max_distance), pose, _selection(selection)))
 
     def ray_first_hits(
         self, origins: np.ndarray, directions: np.ndarray, max_distance: float = math.inf,
         pose: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
         """Nearest hit of each ray: ``(points, hit)``; misses give NaN points."""
-        found = self._core.cast(origins, directions, max_distance, pose, RaySelection.FIRST.value)
+        found = self._core.cast(origins, directions, _distance(max_distance), pose, RaySelection.FIRST.value)
         return found[0], found[3]
 
     def ray_last_hits(
@@ -259,7 +259,7 @@ class Mesh:
         pose: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
         """Farthest hit of each ray within ``max_distance``: ``(points, hit)``; misses give NaN points."""
-        found = self._core.cast(origins, directions, max_distance, pose, RaySelection.LAST.value)
+        found = self._core.cast(origins, directions, _distance(max_distance), pose, RaySelection.LAST.value)
         return found[0], found[3]
 
     def ray_all_hits(
@@ -270,7 +270,7 @@ class Mesh:
         pose: np.ndarray | None = None,
     ) -> RayIntersections:
         """Every intersection of one ray within ``max_distance``, nearest first."""
-        return RayIntersections(*self._core.ray_all_hits(origin, direction, max_distance, pose))
+        return RayIntersections(*self._core.ray_all_hits(origin, direction, _distance(max_distance), pose))
 
     def contains(self, points: np.ndarray, pose: np.ndarray | None = None) -> np.ndarray | bool:
         """Inside test of a closed mesh (surface points count as inside): ``(3,)`` → bool,
@@ -281,3 +281,16 @@ class Mesh:
         """Distance to a closed mesh, negative inside (m): ``(3,)`` → float, ``(N, 3)`` → ``(N,)``.
         Raises :class:`~genhoi.errors.MeshError` for an open mesh."""
         return self._core.signed_distance(points, pose)
+
+
+def _selection(selection: RaySelection | str) -> str:
+    try:
+        return RaySelection(selection).value
+    except ValueError:
+        raise InvalidInputError(f"selection: 'first' or 'last', got {selection!r}") from None
+
+
+def _distance(max_distance: float) -> float:
+    if isinstance(max_distance, (bool, np.bool_)) or not isinstance(max_distance, (int, float, np.integer, np.floating)):
+        raise InvalidInputError(f"max_distance: expected a number (m), got {type(max_distance).__name__}")
+    return float(max_distance)

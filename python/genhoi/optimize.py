@@ -225,8 +225,8 @@ def solve_terminal(
     """
     output = _core.solve_terminal(
         robot._core,
-        np.ascontiguousarray(qpos_ref, dtype=np.float64),
-        np.ascontiguousarray(targets, dtype=np.float64),
+        _float_array(qpos_ref, "qpos_ref", 1),
+        _float_array(targets, "targets", 3),
         _params_core(params),
     )
     return _terminal_result(robot, output)
@@ -249,13 +249,17 @@ def _integer(value, name: str) -> int:
     raise InvalidInputError(f"{name}: must be an integer, got {type(value).__name__} {value!r}")
 
 
-def _float_array(value, name: str, ndim: int) -> np.ndarray:
-    """A C-contiguous float64 copy of ``value`` with ``ndim`` dimensions, else a typed error naming ``name``."""
+def _float_array(value, name: str, ndim: int | None = None) -> np.ndarray:
+    """A C-contiguous float64 copy of ``value`` (with ``ndim`` dimensions when given), else a typed
+    error naming ``name``; strings, objects and complex numbers are refused."""
     try:
-        array = np.ascontiguousarray(value, dtype=np.float64)
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "biuf":
+            raise TypeError
+        array = np.ascontiguousarray(raw, dtype=np.float64)
     except (TypeError, ValueError):
-        raise InvalidInputError(f"{name}: expected a numeric array, got {type(value).__name__}") from None
-    if array.ndim != ndim:
+        raise InvalidInputError(f"{name}: expected a real numeric array, got {type(value).__name__}") from None
+    if ndim is not None and array.ndim != ndim:
         raise ShapeError(f"{name}: expected {ndim} dimension(s), got shape {array.shape}")
     return array
 

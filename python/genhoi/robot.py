@@ -280,6 +280,8 @@ class Robot:
 
 def _as_f64(array, name: str) -> np.ndarray:
     try:
+        if np.asarray(array).dtype.kind not in "biuf":  # strings, objects, complex: refused, never cast
+            raise TypeError(f"dtype {np.asarray(array).dtype}")
         out = np.ascontiguousarray(array, dtype=np.float64)
     except (TypeError, ValueError) as error:
         raise ShapeError(f"{name}: not a numeric array ({error})") from error

@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import pickle
 import tempfile
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -257,7 +258,9 @@ class Trajectory:
         """Reads a headerless CSV, rows ``x, y, z, qx, qy, qz, qw, joints…`` (xyzw)."""
         path = Path(path)
         try:
-            data = np.loadtxt(path, delimiter=",", ndmin=2)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # an empty file: refused below, by its shape
+                data = np.loadtxt(path, delimiter=",", ndmin=2)
         except (OSError, ValueError) as error:
             raise FileFormatError(f"path: cannot read {path} as a numeric CSV: {error}") from error
         width = 7 + len(joint_names)

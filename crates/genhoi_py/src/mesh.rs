@@ -26,13 +26,26 @@ pub struct Mesh {
     pub inner: genhoi_core::Mesh,
 }
 
-/// Borrows `obj` as a float64 array, converting (numpy.asarray) anything else.
-fn float_array<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
+/// Borrows `obj` as a float64 array, converting anything numpy reads as a real (bool, integer
+/// or float) array; strings, objects and complex numbers are an `InvalidInputError` naming `name`.
+fn float_array<'py>(name: &str, obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
     if let Ok(array) = obj.cast::<PyArrayDyn<f64>>() {
         return Ok(array.readonly());
     }
     let numpy = obj.py().import("numpy")?;
-    let converted = numpy.call_method1("ascontiguousarray", (obj, "float64"))?;
+    let refused = || InvalidInputError::new_err(format!("{name}: expected a real numeric array"));
+    let as_array = numpy
+        .call_method1("asarray", (obj,))
+        .map_err(|_| refused())?;
+    let kind: String = as_array.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "b" | "i" | "u" | "f") {
+        return Err(InvalidInputError::new_err(format!(
+            "{name}: expected a real numeric array, got dtype kind '{kind}'"
+        )));
+    }
+    let converted = numpy
+        .call_method1("ascontiguousarray", (&as_array, "float64"))
+        .map_err(|_| refused())?;
     Ok(converted.cast_into::<PyArrayDyn<f64>>()?.readonly())
 }
 
@@ -97,7 +110,7 @@ enum Points {
 
 impl Points {
     fn read(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let array = float_array(obj)?;
+        let array = float_array(name, obj)?;
         let shape = array.shape();
         match shape {
             [3] => {
@@ -130,7 +143,7 @@ fn read_pose(pose: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Isometry3<f64>>
     if pose.is_none() {
         return Ok(None);
     }
-    let array = float_array(pose)?;
+    let array = float_array("pose", pose)?;
     let view = array.as_array().into_dimensionality::<Ix2>().map_err(|_| {
         ShapeError::new_err(format!("pose: expected (4, 4), got {:?}", array.shape()))
     })?;
@@ -207,7 +220,7 @@ impl Mesh {
         vertices: &Bound<'_, PyAny>,
         faces: &Bound<'_, PyAny>,
     ) -> PyResult<Self> {
-        let vertex_array = float_array(vertices)?;
+        let vertex_array = float_array("vertices", vertices)?;
         let face_array = index_array("faces", faces)?;
         if vertex_array.ndim() != 2 || vertex_array.shape()[1] != 3 {
             return Err(ShapeError::new_err(format!(
