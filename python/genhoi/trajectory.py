@@ -13,6 +13,7 @@ store xyzw quaternions are converted here, at the file boundary, and nowhere els
 from __future__ import annotations
 
 import pickle
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -235,7 +236,9 @@ class Trajectory:
         """Reads a headerless CSV, rows ``x, y, z, qx, qy, qz, qw, joints…`` (xyzw)."""
         path = Path(path)
         try:
-            data = np.loadtxt(path, delimiter=",", ndmin=2)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # an empty file: refused below, by its shape
+                data = np.loadtxt(path, delimiter=",", ndmin=2)
         except (OSError, ValueError) as error:
             raise FileFormatError(f"path: cannot read {path} as a numeric CSV: {error}") from error
         width = 7 + len(joint_names)
