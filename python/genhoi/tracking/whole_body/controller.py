@@ -163,7 +163,8 @@ class WholeBodyController(SimulatedController):
         place_standing(model, data, b, trajectory.qpos[0], joints)
         self.feet = foot_geometry(model, context.spec).bodies
         offset = self._goal_offset(model, b, trajectory, joints)
-        self.clock = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, offset)
+        key_frame = None if self._task is None else self._task.key_frame
+        self.clock = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, offset, key_frame)
         self.walker = WalkPhase(self.policy, self.clock, self.walk, float(model.opt.timestep))
         self.walker.reset(joints)
         self.stance_controller = StanceController(model, b, context.spec, self.stance)

@@ -86,12 +86,18 @@ class WalkGains:
                 raise InvalidInputError(f"{name}: must be positive, got {getattr(self, name)}")
 
 
-def reference_stop_time(root_positions: np.ndarray, fps: float, stop_radius_m: float) -> float:
+def reference_stop_time(
+    root_positions: np.ndarray, fps: float, stop_radius_m: float, last_frame: int | None = None
+) -> float:
     """The first time (s) after which the reference root's horizontal position ``root_positions
-    (T, 2|3)`` (m, world, at ``fps``) stays within ``stop_radius_m`` of its position at that time."""
+    (T, 2|3)`` (m, world, at ``fps``) stays within ``stop_radius_m`` of its position at that time,
+    up to ``last_frame`` (default: the last frame; ``whole_body`` passes the key frame, so that the
+    root's sway during the squat and lift does not count as walking)."""
     points = np.asarray(root_positions, dtype=float)[:, :2]
     if len(points) == 0 or fps <= 0:
         raise InvalidInputError("root_positions, fps: need at least one frame and fps > 0")
+    if last_frame is not None:
+        points = points[: int(np.clip(last_frame, 0, len(points) - 1)) + 1]
     stop = len(points) - 1
     for frame in range(len(points) - 1, -1, -1):
         if np.max(np.linalg.norm(points[frame:] - points[frame], axis=1)) > stop_radius_m:
@@ -124,14 +130,23 @@ class ReferenceClock:
         goal_offset: ``(2,)`` horizontal shift (m, world) of the walk's goal from the reference
             root at the stop time (``whole_body`` uses it to stand with its feet where the
             reference's feet are during the stance part); ``None`` = no shift.
+        key_frame: the frame of the first hand–object contact, if known: the stop time is sought
+            before it (:func:`reference_stop_time`).
     """
 
-    def __init__(self, qpos: np.ndarray, fps: float, gains: WalkGains, goal_offset: np.ndarray | None = None):
+    def __init__(
+        self,
+        qpos: np.ndarray,
+        fps: float,
+        gains: WalkGains,
+        goal_offset: np.ndarray | None = None,
+        key_frame: int | None = None,
+    ):
         self.qpos = np.asarray(qpos, dtype=float)
         self.fps = float(fps)
         self.gains = gains
         self.duration = (len(self.qpos) - 1) / self.fps
-        self.stop_time = reference_stop_time(self.qpos[:, :3], self.fps, gains.stop_radius_m)
+        self.stop_time = reference_stop_time(self.qpos[:, :3], self.fps, gains.stop_radius_m, key_frame)
         sigma = gains.path_smoothing_s * self.fps
         #: ``(T, 2)`` the root path the walk follows: the reference's, smoothed (m, world)
         self.path = _smooth(self.qpos[:, :2], sigma)
