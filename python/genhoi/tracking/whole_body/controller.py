@@ -29,7 +29,8 @@ Phases:
    the reference's own posture at the handover (placed at the measured pelvis) to the new
    optimum; until the key frame the palms' targets keep the original reference's world path (the
    approach that clears the object — the pinned root would shift it by the root correction),
-   from the key frame on they follow the re-solved, contact-locked reference.
+   from the key frame on they follow the re-solved, contact-locked reference. Until the key frame
+   the clock is also paced by the palms' error (:class:`ReachPacing`): reach, then squeeze and lift.
 
 Without a task, the stance tracks the posture only (no hand poses, no grasp force).
 """
@@ -63,6 +64,32 @@ from .walk import ReferenceClock, WalkGains, WalkPhase
 OPPOSING_NORMALS_COS = 0.5
 
 
+@dataclass(frozen=True)
+class ReachPacing:
+    """The reference clock during the stance part before the key frame (the reach): it advances
+    at ``rate = clip((stop_error_m − e) / (stop_error_m − full_rate_error_m), min_rate, 1)``, ``e``
+    the larger palm position error (m) from its target — so that the squeeze and lift start only
+    once the palms are at the contacts (reach, then lift). After the key frame the rate is 1.
+
+    Attributes:
+        full_rate_error_m: palm error up to which the clock runs at rate 1 (m).
+        stop_error_m: palm error at which the rate reaches ``min_rate`` (m).
+        min_rate: the least rate (-), > 0 so that an unreachable target does not stop the clock.
+    """
+
+    full_rate_error_m: float = 0.04
+    stop_error_m: float = 0.15
+    min_rate: float = 0.2
+
+    def __post_init__(self) -> None:
+        if not (0 <= self.full_rate_error_m < self.stop_error_m and 0 < self.min_rate <= 1):
+            raise InvalidInputError("full_rate_error_m, stop_error_m, min_rate: need 0 <= full < stop, 0 < min_rate <= 1")
+
+    def rate(self, error_m: float) -> float:
+        span = self.stop_error_m - self.full_rate_error_m
+        return float(np.clip((self.stop_error_m - error_m) / span, self.min_rate, 1.0))
+
+
 class Phase(enum.Enum):
     """The controller's phase."""
 
@@ -80,6 +107,7 @@ class WholeBodyController(SimulatedController):
         walk: the walk gains.
         handover: the handover gains.
         stance: the stance controller's gains.
+        reach: the reference clock's pacing by the palms' error during the reach.
         resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
         blend_s: fade-out of the offset between the measured state and the reference at the
             handover (s); the reference clock waits meanwhile.
@@ -93,6 +121,7 @@ class WholeBodyController(SimulatedController):
     walk: WalkGains = field(default_factory=WalkGains)
     handover: HandoverGains = field(default_factory=HandoverGains)
     stance: StanceGains = field(default_factory=StanceGains)
+    reach: ReachPacing = field(default_factory=ReachPacing)
     resolve: ResolvePolicy = ResolvePolicy.ON
     blend_s: float = 0.5
     max_walk_s: float = 6.0
@@ -107,7 +136,8 @@ class WholeBodyController(SimulatedController):
 
     def __post_init__(self) -> None:
         SimulatedController.__init__(self, hold_s=self.hold_s, record_hz=self.record_hz, stop_on_fall=self.stop_on_fall)
-        for name, kind in (("walk", WalkGains), ("handover", HandoverGains), ("stance", StanceGains)):
+        for name, kind in (("walk", WalkGains), ("handover", HandoverGains), ("stance", StanceGains),
+                           ("reach", ReachPacing)):  # fmt: skip
             if isinstance(getattr(self, name), dict):
                 setattr(self, name, kind(**getattr(self, name)))
         self.resolve = ResolvePolicy(self.resolve)
@@ -123,6 +153,7 @@ class WholeBodyController(SimulatedController):
             "policy_path": str(self.policy.path),
             "walk": asdict(self.walk),
             "handover": asdict(self.handover),
+            "reach": asdict(self.reach),
             "resolve": self.resolve.value,
             "blend_s": self.blend_s,
             "max_walk_s": self.max_walk_s,
@@ -174,7 +205,8 @@ class WholeBodyController(SimulatedController):
         self.ramp: TorqueRamp | None = None
         self.end_s = trajectory.duration + self.hold_s
         self._stance_qpos: np.ndarray | None = None
-        self._handover_step = 0
+        self._progress = 0.0
+        self._stance_dt = float(model.opt.timestep)
         self._saturated_steps = 0
         self._control_steps = 0
         self.handover_time: float | None = None
@@ -213,8 +245,11 @@ class WholeBodyController(SimulatedController):
             if self.detector.update(float(data.time), self.walker.arrived, loads, data.qvel[b.root_dof[:3]]):
                 self._hand_over(context, step)
         if self.phase is not Phase.WALK:
-            self.clock.s = float(self._stance_s[self._stance_index(step)])
-            stance_torque = self.stance_controller.torques(data, self._stance_target(context, step))
+            index = self._stance_index(step)
+            self.clock.s = float(self._stance_s[index])
+            rate = self._reach_rate(data, b, index)
+            stance_torque = self.stance_controller.torques(data, self._stance_target(context, index, rate))
+            self._progress += rate * float(context.model.opt.timestep)
             if self.phase is Phase.RAMP:
                 walk_torque = self.walker.torques(data, b, step)
                 torque = self.ramp.blend(float(data.time), walk_torque, stance_torque)
@@ -280,7 +315,8 @@ class WholeBodyController(SimulatedController):
                     original = np.array([_sample(self.clock.qpos, self.clock.fps, t) for t in self._stance_s[approach]])
                     original = _fade_offset(original, measured, elapsed[approach], self.blend_s)
                     self._stance_hands[approach] = _hand_poses(context.spec, original)
-        self._handover_step = step
+        self._progress = 0.0
+        self._stance_dt = dt
         self.ramp = TorqueRamp(float(data.time), self.handover.ramp_s)
         self.phase = Phase.RAMP
 
@@ -317,15 +353,25 @@ class WholeBodyController(SimulatedController):
         return qpos
 
     def _stance_index(self, step: int) -> int:
+        """Index into the stance reference (sampled every physics step of progress)."""
         assert self._stance_qpos is not None
-        return int(min(step - self._handover_step, len(self._stance_qpos) - 1))
+        return int(min(round(self._progress / self._stance_dt), len(self._stance_qpos) - 1))
 
-    def _stance_target(self, context: LoopContext, step: int) -> StanceTarget:
-        index = self._stance_index(step)
+    def _reach_rate(self, data: mujoco.MjData, b: SceneBindings, index: int) -> float:
+        """Progress rate of the stance clock (:class:`ReachPacing`); 1 during the fade, after the
+        key frame and without hand targets."""
+        if self._stance_hands is None or self._task is None or self._progress < self.blend_s:
+            return 1.0
+        if self._stance_s[index] >= self._task.key_frame / self.clock.fps:
+            return 1.0
+        error = np.linalg.norm(data.site_xpos[b.hand_sites] - self._stance_hands[index, :, :3, 3], axis=1).max()
+        return self.reach.rate(float(error))
+
+    def _stance_target(self, context: LoopContext, index: int, rate: float) -> StanceTarget:
         hands = None if self._stance_hands is None else self._stance_hands[index]
         return StanceTarget(
             qpos=self._stance_qpos[index],
-            qvel=self._stance_qvel[index],
+            qvel=self._stance_qvel[index] * rate,
             hand_poses=hands,
             grasp=self._grasp(context, hands),
         )
