@@ -105,6 +105,12 @@ class ExtractionConfig:
         bare_surface_weight: cost of a hidden hand's candidate on object surface the image shows bare.
         span_sigma_m: the two contacts are chosen together, their offset expected to match the palms' offset in
             the recovered trajectory within this standard deviation (m; None: each hand alone).
+        robot_margin_px: the robot's silhouette, rendered in the twin at the recovered key-frame pose and dilated
+            by this many pixels (the recovered root's error), is left out of the depth scale fit (None: the
+            whole object silhouette is fitted, occluders left to RANSAC).
+        floor_ring_px: when the robot hides more than half of the object's pixels, or the object-only fit is
+            refused, the floor plane ``z = 0`` seen within this many pixels of the object's silhouette (minus the
+            robot's) is fitted with the object (``constraints.json`` says so; None: never, the refusal raises).
     """
 
     depth_window_px: int = 3
@@ -137,12 +143,16 @@ class ExtractionConfig:
     occluder_tolerance_m: float = 0.02
     span_sigma_m: float | None = 0.05
     bare_surface_weight: float = 8.0
+    robot_margin_px: int | None = 3
+    floor_ring_px: int | None = 40
 
     def __post_init__(self) -> None:
         if self.depth_window_px < 0 or self.keypoint_frames < 0 or self.disc_radius_px <= 0:
             raise InvalidInputError("depth_window_px / keypoint_frames: must be ≥ 0; disc_radius_px: > 0")
         if self.keypoint_sigma_px <= 0 or self.search_radius_px < 0 or self.depth_sigma_m <= 0:
             raise InvalidInputError("keypoint_sigma_px, depth_sigma_m: must be > 0; search_radius_px: ≥ 0")
+        if self.robot_margin_px is not None and self.robot_margin_px < 0:
+            raise InvalidInputError(f"robot_margin_px: must be ≥ 0 or None, got {self.robot_margin_px}")
         object.__setattr__(self, "refinement", RefinementMode(self.refinement))
 
 

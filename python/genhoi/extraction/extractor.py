@@ -9,7 +9,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from ..errors import HandDetectionError, ShapeError
+from ..errors import DepthFitError, HandDetectionError, ShapeError
 from ..perception.depth import DepthEstimator, fit_depth_scale
 from ..perception.hands import HandDetections, HandDetector, HandKeypoint, disc_mask
 from ..perception.keyframe import Composite, KeyframeChoice, KeyframeSelector
@@ -113,8 +113,8 @@ class ConstraintExtractor:
         with neural:
             prediction = self.depth_estimator.predict(key_image, frame_index=key)
         fit_start = time.perf_counter()
-        depth_fit = fit_depth_scale(prediction, object_depth, np.isfinite(object_depth), method=config.fit_method,
-                                    min_pixels=config.min_object_pixels)
+        notes: list[str] = []
+        depth_fit = self._fit_depth(prediction, trajectory.qpos[trajectory_frame], notes)
         metric_depth = depth_fit.metric_depth(prediction)
         timings["depth_fit"] = time.perf_counter() - fit_start
         timings["depth"] = time.perf_counter() - start
@@ -163,12 +163,64 @@ class ConstraintExtractor:
         constraints = Constraints(
             key_frame=trajectory_frame, key_time_s=choice.time_s, video_frame=key, left=hands[0], right=hands[1],
             object_pose=twin.object_pose, depth_fit=depth_fit, contact_detection=contact_detection,
+            notes=tuple(notes),
         )
         timings["total"] = sum(v for k, v in timings.items() if k in ("twin_render", "keyframe", "depth", "hands",
                                                                       "lift_refine"))
         timings["total_excluding_neural"] = timings["total"] - timings["neural"]
         return Extraction(constraints, choice, composite, key_image, detections, keypoints, metric_depth,
                           refined_points, timings)
+
+    def _fit_depth(self, prediction: np.ndarray, robot_qpos: np.ndarray, notes: list[str]):
+        """Step 2's scale fit on the object pixels the robot does not hide (:meth:`_depth_fit_mask`). When the
+        robot hides most of the object or the fit is refused (too few pixels, or a non-positive scale: a thin
+        object over a short depth range), the floor plane (``z = 0``, known to the twin) seen in a ring of
+        ``floor_ring_px`` around the object, minus the robot, is fitted with it (noted in ``notes``)."""
+        config, twin = self.config, self.twin
+        object_depth = twin.object_depth
+        fit_mask, robot = self._depth_fit_mask(robot_qpos, notes)
+        object_pixels = int(np.count_nonzero(np.isfinite(object_depth)))
+        hidden = object_pixels - int(np.count_nonzero(fit_mask))
+        reason = None
+        if config.floor_ring_px is not None and hidden > 0.5 * object_pixels:
+            reason = f"the robot hides {hidden} of the object's {object_pixels} pixels"
+        else:
+            try:
+                return fit_depth_scale(prediction, object_depth, fit_mask, method=config.fit_method,
+                                       min_pixels=config.min_object_pixels)
+            except DepthFitError as error:
+                if config.floor_ring_px is None:
+                    raise
+                reason = f"the object-only fit was refused ({error})"
+        size = 2 * int(config.floor_ring_px) + 1
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+        object_mask = np.isfinite(object_depth)
+        ring = cv2.dilate(object_mask.astype(np.uint8), kernel).astype(bool)
+        border = cv2.dilate(object_mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)  # blurred edges
+        floor = ring & ~border & np.isfinite(twin.floor_depth)
+        if robot is not None:
+            floor &= ~robot
+        combined = np.where(fit_mask, object_depth, np.where(floor, twin.floor_depth, np.inf))
+        notes.append(f"depth fit: {reason}; fitted on the {int(np.count_nonzero(fit_mask))} object and "
+                     f"{int(np.count_nonzero(floor))} floor pixels within {config.floor_ring_px} px of the object")
+        return fit_depth_scale(prediction, combined, fit_mask | floor, method=config.fit_method,
+                               min_pixels=config.min_object_pixels)
+
+    def _depth_fit_mask(self, robot_qpos: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray | None]:
+        """The object pixels the depth scale is fitted on: ``(H, W)`` bool, the twin's object silhouette minus the
+        robot's (rendered at the recovered key-frame pose ``robot_qpos``, dilated by ``robot_margin_px``), and
+        that robot mask (None when it is not rendered)."""
+        config, twin = self.config, self.twin
+        object_mask = np.isfinite(twin.object_depth)
+        if config.robot_margin_px is None or twin.robot_silhouette is None:
+            return object_mask, None
+        robot = twin.robot_silhouette.mask(robot_qpos, config.robot_margin_px)
+        kept = object_mask & ~robot
+        excluded = int(np.count_nonzero(object_mask & robot))
+        if excluded:
+            notes.append(f"depth fit: {excluded} object pixels under the robot's silhouette (+{config.robot_margin_px} "
+                         "px, recovered pose) left out")
+        return kept, robot
 
     def _lift(self, name: str, hand: HandKeypoint, keypoint: np.ndarray, image: np.ndarray,
               metric_depth: np.ndarray) -> HandLift:

@@ -90,6 +90,8 @@ class Constraints:
         object_pose: 4×4 ``world_from_object`` at the key frame (the digital twin's pose).
         depth_fit: the metric-depth fit (its residuals are the ``depth_fit_residual`` of the file).
         contact_detection: whether targets were refined on the mesh (False: the coarse points).
+        notes: what the extraction fell back on, in words (e.g. the robot's silhouette excluded from the depth
+            fit, both hands hidden); empty when nothing was unusual.
     """
 
     key_frame: int
@@ -100,6 +102,7 @@ class Constraints:
     object_pose: np.ndarray
     depth_fit: DepthFit
     contact_detection: bool = True
+    notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         self.object_pose = np.asarray(self.object_pose, dtype=float)
@@ -141,6 +144,7 @@ class Constraints:
                                    "depth_median_m": self.depth_fit.residual_depth_median_m},
             "depth_fit": self.depth_fit.to_json(),
             "contact_detection": bool(self.contact_detection),
+            "notes": list(self.notes),
         }
 
     @classmethod
@@ -154,6 +158,7 @@ class Constraints:
                 object_pose=np.array(record["object_pose"], dtype=float),
                 depth_fit=DepthFit.from_json(record["depth_fit"]),
                 contact_detection=bool(record.get("contact_detection", True)),
+                notes=tuple(str(note) for note in record.get("notes", ())),
             )
         except (KeyError, TypeError, ValueError) as error:
             raise FileFormatError(f"constraints: not a genhoi constraints record ({error!r})") from error

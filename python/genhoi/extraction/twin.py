@@ -13,6 +13,8 @@ from ..camera import Camera
 from ..errors import FileFormatError, ShapeError
 from ..mesh import Mesh, RaySelection
 from ..robot import G1_HAND_RGB, G1_WRIST_RGB
+from .silhouette import RobotSilhouette
+
 
 @dataclass
 class DigitalTwin:
@@ -26,6 +28,9 @@ class DigitalTwin:
         hand_rgb: ``(k, 3)`` the colours of the robot's hand in ``[0, 1]``: default the G1's rubber hand
             (0.12 grey) and its silver wrist link (0.7 grey, MJCF material ``silver``); a pixel matching any of
             them counts as hand.
+        robot_silhouette: renders the robot at a recovered pose through the camera
+            (:class:`~genhoi.extraction.silhouette.RobotSilhouette`; None: the robot's model is unknown, its
+            pixels are not excluded from the depth fit). :meth:`from_scene` sets it.
     """
 
     camera: Camera
@@ -33,8 +38,10 @@ class DigitalTwin:
     object_pose: np.ndarray
     object_rgb: np.ndarray
     hand_rgb: np.ndarray = field(default_factory=lambda: np.array([G1_HAND_RGB, G1_WRIST_RGB], dtype=float))
+    robot_silhouette: RobotSilhouette | None = field(default=None, repr=False)
     _object_depth: np.ndarray | None = field(default=None, repr=False)
     _face_normals: np.ndarray | None = field(default=None, repr=False)
+    _floor_depth: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self.object_pose = np.asarray(self.object_pose, dtype=float)
@@ -52,6 +59,7 @@ class DigitalTwin:
             object_pose=scene.object_pose,
             object_rgb=np.asarray(scene.object.rgba[:3], dtype=float),
             hand_rgb=np.array(scene.robot.hand_rgb or (G1_HAND_RGB, G1_WRIST_RGB), dtype=float),
+            robot_silhouette=RobotSilhouette(scene, *((camera.width, camera.height) if camera is not None else ())),
         )
 
     @classmethod
@@ -98,6 +106,24 @@ class DigitalTwin:
         if self._object_depth is None:
             self._object_depth = render_object_depth(self.camera, self.object_mesh, self.object_pose)
         return self._object_depth
+
+    @property
+    def floor_depth(self) -> np.ndarray:
+        """``(H, W)`` metric depth (m, along the optical axis) of the floor plane ``z = 0`` (world) through the
+        camera, ``inf`` where the pixel's ray does not reach it (at or above the horizon; computed once)."""
+        if self._floor_depth is None:
+            height, width = int(self.camera.height), int(self.camera.width)
+            rows, columns = np.mgrid[0:height, 0:width]
+            pixels = np.column_stack([columns.ravel(), rows.ravel()]).astype(float)
+            directions = self.camera.ray(pixels)
+            center = np.asarray(self.camera.center, dtype=float)
+            depth = np.full(len(pixels), np.inf)
+            down = directions[:, 2] < -1e-9
+            if center[2] > 0:
+                distance = -center[2] / directions[down, 2]
+                depth[down] = self.camera.depth(center + distance[:, None] * directions[down])
+            self._floor_depth = depth.reshape(height, width)
+        return self._floor_depth
 
     @property
     def object_mask(self) -> np.ndarray:

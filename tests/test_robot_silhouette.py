@@ -1,0 +1,103 @@
+"""The robot hiding the object in the key frame (issue 15, item 2): the robot's silhouette rendered in the
+twin from a pose, the floor plane's depth, and the depth fit that leaves the robot out and falls back on the
+floor when the robot hides most of the object."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from genhoi.errors import DepthFitError
+from genhoi.extraction import ConstraintExtractor, DigitalTwin, ExtractionConfig
+from genhoi.perception.depth import DepthEstimator
+from genhoi.robot import Robot
+from genhoi.scene import Scene, SceneRenderer, SegmentLabel, build_model
+
+WIDTH, HEIGHT = 320, 240
+
+
+@pytest.fixture(scope="module")
+def behind():
+    """The box seen from behind the robot (azimuth 180°), and MuJoCo's own render of that scene."""
+    scene = Scene.default("box", azimuth_deg=180.0, width=WIDTH, height=HEIGHT)
+    with SceneRenderer(build_model(scene), WIDTH, HEIGHT, scene.camera.name, scene.robot) as renderer:
+        data = renderer.set_state(robot_qpos=scene.robot_qpos)
+        rendered = renderer.render(data)
+        camera = renderer.camera(data)
+    yield scene, rendered, camera
+
+
+def test_silhouette_is_mujocos_robot_segmentation(behind):
+    scene, rendered, camera = behind
+    twin = DigitalTwin.from_scene(scene, camera=camera)
+    robot = np.isin(rendered.segmentation, (SegmentLabel.ROBOT, SegmentLabel.LEFT_HAND, SegmentLabel.RIGHT_HAND))
+    mask = twin.robot_silhouette.mask(scene.robot_qpos)
+    assert robot.sum() > 300
+    # the scene render shows the robot where the object does not hide it: all of it lies in the silhouette
+    assert (robot & ~mask).sum() <= 0.01 * robot.sum()
+    assert (mask & ~robot).sum() <= 0.05 * mask.sum()
+    # the pelvis projects inside; a margin grows the mask by about the perimeter times the margin
+    model = build_model(scene)
+    data = mujoco.MjData(model)
+    data.qpos[:len(scene.robot_qpos)] = scene.robot_qpos
+    mujoco.mj_kinematics(model, data)
+    pelvis = data.xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, scene.robot.root_link)]
+    column, row = np.round(camera.project(pelvis[None])[0]).astype(int)
+    assert mask[row, column]
+    grown = twin.robot_silhouette.mask(scene.robot_qpos, 3)
+    assert grown[mask].all() and grown.sum() > mask.sum() + 2 * np.sqrt(mask.sum())
+    twin.robot_silhouette.close()
+
+
+def test_floor_depth_is_mujocos_floor_depth(behind):
+    scene, rendered, camera = behind
+    twin = DigitalTwin(camera, DigitalTwin.from_scene(scene, camera=camera).object_mesh, scene.object_pose,
+                       np.array([1.0, 0.0, 0.0]))
+    floor = (rendered.segmentation == SegmentLabel.BACKGROUND) & np.isfinite(rendered.depth)
+    assert floor.sum() > 1000
+    np.testing.assert_allclose(twin.floor_depth[floor], rendered.depth[floor], rtol=2e-3, atol=2e-3)
+    assert np.isinf(twin.floor_depth[0]).all()  # the top row looks above the horizon
+
+
+class _RenderedDepth(DepthEstimator):
+    """An affine transform of the rendered inverse depth, with a fixed seed's multiplicative noise."""
+
+    def __init__(self, depth: np.ndarray, scale: float, shift: float, noise: float = 0.01) -> None:
+        inverse = np.where(np.isfinite(depth), 1.0 / np.maximum(depth, 1e-9), 0.0)
+        rng = np.random.default_rng(3)
+        self.prediction = scale * inverse * np.exp(rng.normal(0.0, noise, depth.shape)) + shift
+        self.noiseless = scale * inverse + shift
+
+    def predict(self, image, *, frame_index=None):
+        return self.prediction
+
+
+def test_the_depth_fit_leaves_the_robot_out_and_falls_back_on_the_floor(behind):
+    """With the robot in front of the object, the object-only fit on the full silhouette is pulled by the
+    robot's pixels; leaving out the robot's silhouette (and, when it hides most of the object, adding the
+    floor) recovers the true metric depth of the object's visible pixels."""
+    scene, rendered, camera = behind
+    twin = DigitalTwin.from_scene(scene, camera=camera)
+    estimator = _RenderedDepth(rendered.depth, 4.0, 0.2)
+    prediction = estimator.prediction
+    visible = rendered.segmentation == SegmentLabel.OBJECT
+    hidden = np.isfinite(twin.object_depth) & ~visible
+    assert hidden.sum() > 0.3 * np.isfinite(twin.object_depth).sum()  # the robot hides the object
+
+    def error(config: ExtractionConfig) -> tuple[float, tuple[str, ...]]:
+        extractor = ConstraintExtractor(twin, Robot.g1(), None, estimator, None, config)
+        notes: list[str] = []
+        fit = extractor._fit_depth(prediction, scene.robot_qpos, notes)
+        metric = fit.metric_depth(estimator.noiseless)  # the fit's error, not the per-pixel noise
+        return float(np.median(np.abs(metric[visible] - rendered.depth[visible]))), tuple(notes)
+
+    ours, notes = error(ExtractionConfig())
+    assert ours < 0.01, notes
+    assert any("robot's silhouette" in note for note in notes) and any("floor" in note for note in notes)
+    try:  # the fit of the whole object silhouette, robot pixels and all, as before
+        before, _ = error(ExtractionConfig(robot_margin_px=None, floor_ring_px=None))
+    except DepthFitError:
+        before = np.inf
+    assert before > 3 * ours
+    twin.robot_silhouette.close()
