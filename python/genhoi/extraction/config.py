@@ -108,9 +108,12 @@ class ExtractionConfig:
         robot_margin_px: the robot's silhouette, rendered in the twin at the recovered key-frame pose and dilated
             by this many pixels (the recovered root's error), is left out of the depth scale fit (None: the
             whole object silhouette is fitted, occluders left to RANSAC).
-        floor_ring_px: when the robot hides more than half of the object's pixels, or the object-only fit is
-            refused, the floor plane ``z = 0`` seen within this many pixels of the object's silhouette (minus the
+        floor_ring_px: when the object-only fit is refused (the robot hides too much of the object, or the
+            visible part spans too short a depth range), the floor plane ``z = 0`` seen within this many pixels of the object's silhouette (minus the
             robot's) is fitted with the object (``constraints.json`` says so; None: never, the refusal raises).
+        hidden_anchor_sigma_m: both hands hidden: each candidate's depth along the optical axis is expected at
+            the recovered palm's, corrected by the recovered robot's measured depth error, within this standard
+            deviation (m; None: no such term).
     """
 
     depth_window_px: int = 3
@@ -145,6 +148,7 @@ class ExtractionConfig:
     bare_surface_weight: float = 8.0
     robot_margin_px: int | None = 3
     floor_ring_px: int | None = 40
+    hidden_anchor_sigma_m: float | None = 0.04
 
     def __post_init__(self) -> None:
         if self.depth_window_px < 0 or self.keypoint_frames < 0 or self.disc_radius_px <= 0:

@@ -95,7 +95,7 @@ class ConstraintExtractor:
         neural = _NeuralClock(timings)
 
         start = time.perf_counter()
-        object_depth = twin.object_depth
+        _ = twin.object_depth  # rendered once here (timed)
         timings["twin_render"] = time.perf_counter() - start
 
         start = time.perf_counter()
@@ -147,7 +147,11 @@ class ConstraintExtractor:
         else:
             palms = [hand_rotations[index] @ np.asarray(config.palm_axes[index], dtype=float) for index in range(2)]
             span = hand_poses[1, :3, 3] - hand_poses[0, :3, 3]
-            refinements = self.refiner.search_pair(lifts, palms, span, metric_depth)
+            anchors = None
+            if not any(lift.visibility.visible for lift in lifts):
+                anchors = self._hidden_hand_anchors(trajectory.qpos[trajectory_frame], hand_poses[:, :3, 3],
+                                                    metric_depth, notes)
+            refinements = self.refiner.search_pair(lifts, palms, span, metric_depth, anchors)
         hands, refined_points = [], np.zeros((2, 3))
         for hand_index, (lift, (refined, refined_rule)) in enumerate(zip(lifts, refinements)):
             target = refined if contact_detection else lift.coarse
@@ -173,25 +177,19 @@ class ConstraintExtractor:
 
     def _fit_depth(self, prediction: np.ndarray, robot_qpos: np.ndarray, notes: list[str]):
         """Step 2's scale fit on the object pixels the robot does not hide (:meth:`_depth_fit_mask`). When the
-        robot hides most of the object or the fit is refused (too few pixels, or a non-positive scale: a thin
-        object over a short depth range), the floor plane (``z = 0``, known to the twin) seen in a ring of
+        fit is refused (too few pixels left, or a non-positive scale: a thin object over a short depth range),
+        the floor plane (``z = 0``, known to the twin) seen in a ring of
         ``floor_ring_px`` around the object, minus the robot, is fitted with it (noted in ``notes``)."""
         config, twin = self.config, self.twin
         object_depth = twin.object_depth
         fit_mask, robot = self._depth_fit_mask(robot_qpos, notes)
-        object_pixels = int(np.count_nonzero(np.isfinite(object_depth)))
-        hidden = object_pixels - int(np.count_nonzero(fit_mask))
-        reason = None
-        if config.floor_ring_px is not None and hidden > 0.5 * object_pixels:
-            reason = f"the robot hides {hidden} of the object's {object_pixels} pixels"
-        else:
-            try:
-                return fit_depth_scale(prediction, object_depth, fit_mask, method=config.fit_method,
-                                       min_pixels=config.min_object_pixels)
-            except DepthFitError as error:
-                if config.floor_ring_px is None:
-                    raise
-                reason = f"the object-only fit was refused ({error})"
+        try:
+            return fit_depth_scale(prediction, object_depth, fit_mask, method=config.fit_method,
+                                   min_pixels=config.min_object_pixels)
+        except DepthFitError as error:
+            if config.floor_ring_px is None:
+                raise
+            reason = f"the object-only fit was refused ({error})"
         size = 2 * int(config.floor_ring_px) + 1
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
         object_mask = np.isfinite(object_depth)
@@ -205,6 +203,29 @@ class ConstraintExtractor:
                      f"{int(np.count_nonzero(floor))} floor pixels within {config.floor_ring_px} px of the object")
         return fit_depth_scale(prediction, combined, fit_mask | floor, method=config.fit_method,
                                min_pixels=config.min_object_pixels)
+
+    def _hidden_hand_anchors(self, robot_qpos: np.ndarray, hands: np.ndarray, metric_depth: np.ndarray,
+                             notes: list[str]) -> np.ndarray | None:
+        """Both hands hidden: ``(2, 3)`` where the recovered motion puts the palms (``hands``, world), moved along
+        the optical axis by the recovered robot's depth error — the median of the key frame's metric depth minus
+        the robot's rendered depth (recovered pose) over the robot's silhouette — so the surface search can
+        settle the contacts' depth along faces seen edge-on (None without a robot silhouette or a sigma)."""
+        config, twin = self.config, self.twin
+        if config.hidden_anchor_sigma_m is None or twin.robot_silhouette is None:
+            return None
+        rendered = twin.robot_silhouette.depth(robot_qpos)
+        core = cv2.erode(np.isfinite(rendered).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+        core &= np.isfinite(metric_depth)
+        if np.count_nonzero(core) < config.min_object_pixels:
+            return None
+        offsets = metric_depth[core] - rendered[core]
+        # the robot hides the hands: only its pixels that the image shows at the robot's depth (± 0.3 m)
+        offsets = offsets[np.abs(offsets - np.median(offsets)) < 0.3]
+        shift = float(np.median(offsets))
+        axis = twin.camera.world_from_camera[:3, 2]
+        notes.append(f"both hands hidden: surface search with the palms' facing and the recovered hands' positions, "
+                     f"moved {shift:+.3f} m along the optical axis (the recovered robot's depth error)")
+        return np.asarray(hands, dtype=float) + shift * axis
 
     def _depth_fit_mask(self, robot_qpos: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray | None]:
         """The object pixels the depth scale is fitted on: ``(H, W)`` bool, the twin's object silhouette minus the

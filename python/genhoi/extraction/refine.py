@@ -27,7 +27,7 @@ class ContactRefiner:
         self.config = config
 
     def surface_candidates(self, keypoint: np.ndarray, palm: np.ndarray, visible: bool, measured_depth: float,
-                           metric_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                           metric_depth: np.ndarray, anchor: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Candidate contacts of one hand on the object surface and their costs
         (:attr:`~genhoi.extraction.config.RefinementMode.SURFACE_SEARCH`; the pair is chosen by :meth:`search_pair`).
 
@@ -44,7 +44,9 @@ class ContactRefiner:
           the image shows at the ray's pixel (``metric_depth``, 3×3 median): the hidden hand lies behind what
           hides it; and ``bare_surface_weight`` if ``p`` is the first crossing of its ray and ``d`` shows nothing
           in front of it (within ``occluder_tolerance_m``): a hand pressed there would be seen.
-          ``measured_depth`` is not used for a hidden hand.
+          ``measured_depth`` is not used for a hidden hand;
+        - ``anchor`` (both hands hidden, ``(3,)`` world): ``((z(p) − z(anchor)) / hidden_anchor_sigma_m)²``, the
+          depth the recovered motion (its robot depth corrected) gives the palm.
 
         Returns ``(points (n, 3) world, costs (n,))``, empty when no ray hits the object.
         """
@@ -102,20 +104,24 @@ class ContactRefiner:
             with np.errstate(invalid="ignore"):
                 bare = is_first & (seen_depth >= camera.depth(hit_points) - config.occluder_tolerance_m)
             cost += config.bare_surface_weight * bare
+        if anchor is not None and config.hidden_anchor_sigma_m is not None:
+            anchor_depth = float(camera.depth(np.asarray(anchor, dtype=float)[None])[0])
+            cost += ((camera.depth(hit_points) - anchor_depth) / config.hidden_anchor_sigma_m) ** 2
         return hit_points, cost
 
     def search_pair(self, lifts: list[HandLift], palms: list[np.ndarray], span: np.ndarray,
-                     metric_depth: np.ndarray) -> list[tuple[np.ndarray, str]]:
+                    metric_depth: np.ndarray, anchors: np.ndarray | None = None) -> list[tuple[np.ndarray, str]]:
         """Both hands' contacts from their :meth:`surface_candidates`, chosen jointly: the pair minimising the
         sum of their costs plus ``(|p_right − p_left − span| / span_sigma_m)²``, ``span`` the right palm's offset
         from the left in the recovered trajectory at the key frame (world). The body-relative pose of a
         monocular recovery is reliable even when its root path is not (scale, drift), so this settles a hidden
-        hand whose ray crosses two parts alike (a chair's leg and its seat) from the other hand."""
+        hand whose ray crosses two parts alike (a chair's leg and its seat) from the other hand. ``anchors``
+        (``(2, 3)``, both hands hidden): the palms' expected positions (see :meth:`surface_candidates`)."""
         config = self.config
         candidates = [self.surface_candidates(lift.keypoint, palm, lift.visibility.visible,
                                               lift.hand_depth if lift.visibility.visible else lift.seen_depth,
-                                              metric_depth)
-                      for lift, palm in zip(lifts, palms)]
+                                              metric_depth, None if anchors is None else anchors[index])
+                      for index, (lift, palm) in enumerate(zip(lifts, palms))]
         result: list[tuple[np.ndarray, str] | None] = [None, None]
         for index, (points, _) in enumerate(candidates):
             if len(points) == 0:  # no ray hits the object: the object point closest to the keypoint's ray

@@ -49,6 +49,17 @@ class RobotSilhouette:
             covered = cv2.dilate(covered.astype(np.uint8), kernel).astype(bool)
         return covered
 
+    def depth(self, robot_qpos: np.ndarray) -> np.ndarray:
+        """``(H, W)`` metric depth (m, optical axis) of the robot alone at ``robot_qpos``, ``inf`` off it."""
+        robot_qpos = np.asarray(robot_qpos, dtype=float).reshape(-1)
+        if robot_qpos.shape != (self.scene.robot.qpos_len,):
+            raise ShapeError(f"robot_qpos: expected ({self.scene.robot.qpos_len},), got {robot_qpos.shape}")
+        renderer = self._ensure_renderer()
+        data = renderer.set_state(robot_qpos=robot_qpos)
+        depth = np.asarray(renderer.render_depth(data), dtype=float)
+        depth[~np.isin(renderer.render_segmentation(data), _ROBOT_LABELS)] = np.inf
+        return depth
+
     def _ensure_renderer(self):
         if self._renderer is None:
             from ..scene import build_model
