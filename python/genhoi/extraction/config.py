@@ -109,8 +109,9 @@ class ExtractionConfig:
             by this many pixels (the recovered root's error), is left out of the depth scale fit (None: the
             whole object silhouette is fitted, occluders left to RANSAC).
         floor_ring_px: when the object-only fit is refused (the robot hides too much of the object, or the
-            visible part spans too short a depth range), the floor plane ``z = 0`` seen within this many pixels of the object's silhouette (minus the
-            robot's) is fitted with the object (``constraints.json`` says so; None: never, the refusal raises).
+            visible part spans too short a depth range), the floor plane ``z = 0`` seen within this many pixels
+            of the object's silhouette (minus the robot's) is fitted with the object (``constraints.json`` says
+            so; None: never, the refusal raises).
         hidden_anchor_sigma_m: both hands hidden: each candidate's depth along the optical axis is expected at
             the recovered palm's, corrected by the recovered robot's measured depth error, within this standard
             deviation (m; None: no such term).
