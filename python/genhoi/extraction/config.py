@@ -112,6 +112,10 @@ class ExtractionConfig:
             visible part spans too short a depth range), the floor plane ``z = 0`` seen within this many pixels
             of the object's silhouette (minus the robot's) is fitted with the object (``constraints.json`` says
             so; None: never, the refusal raises).
+        surface_spacing_m: besides the crossings of the pixel rays, the surface search takes points spread over
+            the mesh this far apart that project within ``search_radius_px`` of the keypoint: a face seen
+            edge-on spans a pixel or two, which the rays sample at one or two points along it, so its position
+            along the face comes from the depth and palm terms, not the keypoint's (None: rays only).
         hidden_anchor_sigma_m: both hands hidden: each candidate's depth along the optical axis is expected at
             the recovered palm's, corrected by the recovered robot's measured depth error, within this standard
             deviation (m; None: no such term).
@@ -150,6 +154,7 @@ class ExtractionConfig:
     robot_margin_px: int | None = 3
     floor_ring_px: int | None = 40
     hidden_anchor_sigma_m: float | None = 0.04
+    surface_spacing_m: float | None = 0.005
 
     def __post_init__(self) -> None:
         if self.depth_window_px < 0 or self.keypoint_frames < 0 or self.disc_radius_px <= 0:

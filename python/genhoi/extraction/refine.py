@@ -68,7 +68,7 @@ class ContactRefiner:
             crop[r0 - row0:r1 - row0, c0 - column0:c1 - column0] = metric_depth[r0:r1, c0:c1]
         crop[~np.isfinite(crop)] = 1e3
         crop = cv2.medianBlur(crop, 3)
-        per_ray: tuple[list[np.ndarray], ...] = ([], [], [], [], [])
+        per_ray: tuple[list[np.ndarray], ...] = ([], [], [], [], [])  # ray crossings, then surface samples
         points, triangles, offset_sq, first, seen = per_ray
         for direction, offset in zip(directions, offsets):
             hits = twin.object_mesh.ray_all_hits(center, direction, np.inf, twin.object_pose)
@@ -84,12 +84,35 @@ class ContactRefiner:
             column, row = int(round(keypoint[0] + offset[0])), int(round(keypoint[1] + offset[1]))
             inside = 0 <= row < height and 0 <= column < width
             seen.append(np.full(count, float(crop[row - row0, column - column0]) if inside else np.nan))
+        normal_list = [twin.face_normals[t] for t in triangles]
+        if config.surface_spacing_m is not None:  # surface seen edge-on: the pixel grid samples it too sparsely
+            samples, sample_normals = twin.surface_samples(config.surface_spacing_m)
+            pixels = camera.project(samples)
+            offset = pixels - keypoint
+            with np.errstate(invalid="ignore"):
+                near = np.einsum("ij,ij->i", offset, offset) <= config.search_radius_px**2
+            if near.any():
+                near_points, near_offset = samples[near], offset[near]
+                rays = near_points - center
+                distance = np.linalg.norm(rays, axis=1)
+                hits = twin.object_mesh.cast(center, rays / distance[:, None], np.inf, twin.object_pose,
+                                             RaySelection.FIRST)
+                first_distance = np.nan_to_num(np.asarray(hits.distances, dtype=float), nan=np.inf)
+                points.append(near_points)
+                normal_list.append(sample_normals[near])
+                offset_sq.append(np.einsum("ij,ij->i", near_offset, near_offset))
+                first.append(first_distance >= distance - 2e-3)
+                columns = np.round(keypoint[0] + near_offset[:, 0]).astype(int)
+                rows = np.round(keypoint[1] + near_offset[:, 1]).astype(int)
+                inside = (rows >= 0) & (rows < height) & (columns >= 0) & (columns < width)
+                values = np.full(len(near_points), np.nan)
+                values[inside] = crop[rows[inside] - row0, columns[inside] - column0]
+                seen.append(values)
         if not points:
             return np.zeros((0, 3)), np.zeros(0)
-        hit_points, hit_triangles, hit_offset_sq = (np.concatenate(points), np.concatenate(triangles),
-                                                    np.concatenate(offset_sq))
+        hit_points, hit_offset_sq = np.concatenate(points), np.concatenate(offset_sq)
         is_first, seen_depth = np.concatenate(first), np.concatenate(seen)
-        normals = twin.face_normals[hit_triangles]
+        normals = np.concatenate(normal_list)
         palm = np.asarray(palm, dtype=float)
         palm = palm / max(np.linalg.norm(palm), 1e-12)
         cost = hit_offset_sq / config.keypoint_sigma_px**2 + config.palm_weight * (1.0 + normals @ palm) / 2.0

@@ -42,6 +42,7 @@ class DigitalTwin:
     _object_depth: np.ndarray | None = field(default=None, repr=False)
     _face_normals: np.ndarray | None = field(default=None, repr=False)
     _floor_depth: np.ndarray | None = field(default=None, repr=False)
+    _surface_samples: tuple | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self.object_pose = np.asarray(self.object_pose, dtype=float)
@@ -124,6 +125,26 @@ class DigitalTwin:
                 depth[down] = self.camera.depth(center + distance[:, None] * directions[down])
             self._floor_depth = depth.reshape(height, width)
         return self._floor_depth
+
+    def surface_samples(self, spacing_m: float = 0.005, max_samples: int = 200_000) -> tuple[np.ndarray, np.ndarray]:
+        """Points spread over the object's surface about ``spacing_m`` apart (area-weighted, seeded) and their
+        faces' outward normals: ``((n, 3), (n, 3))`` world at the object's pose (computed once per spacing)."""
+        key = (float(spacing_m), int(max_samples))
+        if self._surface_samples is None or self._surface_samples[0] != key:
+            vertices = np.asarray(self.object_mesh.vertices, dtype=float)
+            faces = np.asarray(self.object_mesh.faces, dtype=np.int64)
+            a, b, c = vertices[faces[:, 0]], vertices[faces[:, 1]], vertices[faces[:, 2]]
+            areas = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+            count = int(min(max_samples, max(1, np.ceil(areas.sum() / spacing_m**2))))
+            rng = np.random.default_rng(0)
+            chosen = rng.choice(len(faces), size=count, p=areas / areas.sum())
+            u, v = rng.random(count), rng.random(count)
+            flip = u + v > 1.0
+            u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
+            points = a[chosen] + u[:, None] * (b - a)[chosen] + v[:, None] * (c - a)[chosen]
+            points = points @ self.object_pose[:3, :3].T + self.object_pose[:3, 3]
+            self._surface_samples = (key, points, self.face_normals[chosen])
+        return self._surface_samples[1], self._surface_samples[2]
 
     @property
     def object_mask(self) -> np.ndarray:
