@@ -167,9 +167,7 @@ def scenarios():
 ACCEPTANCE = [
     ("box", 30.0), ("cylinder", 30.0), ("cylinder", 90.0), ("box", 90.0), ("table", 150.0), ("table", 30.0),
     ("chair", 30.0), ("chair", 90.0), ("chair", 150.0), ("cylinder", 150.0), ("table", 90.0),
-    pytest.param("box", 150.0, marks=pytest.mark.xfail(
-        reason="known limit: the visible left hand is on a side face seen at a grazing angle from behind; a 2 px "
-               "keypoint error moves the contact along the face, 3.2 cm (3 cm tolerance)", strict=False)),
+    ("box", 150.0),  # the visible left hand on a side face seen at a grazing angle (issue 15 item 3)
 ]
 
 

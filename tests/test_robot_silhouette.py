@@ -101,3 +101,43 @@ def test_the_depth_fit_leaves_the_robot_out_and_falls_back_on_the_floor(behind):
         before = np.inf
     assert before > 3 * ours
     twin.robot_silhouette.close()
+
+
+@pytest.mark.parametrize("keypoint_error_px", [(-1.6, 0.3), (2.3, -0.4), (0.5, 1.7)])
+def test_a_face_seen_edge_on_is_settled_by_depth_not_by_the_keypoint(keypoint_error_px):
+    """A visible hand on a box's side face seen 2° from grazing (the 30 cm face spans 1.5 px): the pixel rays
+    cross it at one or two points, so a 2 px keypoint error moves the contact centimetres along it; with the
+    surface samples the hand's measured depth places it along the face within 1 cm of the truth (the true
+    point; across the face, in the image plane, the keypoint's error stays: 2 px ≈ 1.4 cm here)."""
+    import trimesh
+
+    from genhoi.camera import Camera, look_at
+    from genhoi.mesh import Mesh
+
+    size = np.array([0.3, 0.4, 0.3])
+    mesh = Mesh.from_trimesh(trimesh.creation.box(extents=size))
+    pose = np.eye(4)
+    pose[:3, 3] = [3.0, 0.0, 0.4]
+    contact = np.array([3.05, 0.2, 0.45])  # on the +y face (normal +y)
+    grazing = np.deg2rad(2.0)  # the camera looks along the face, 2° off it
+    eye = contact + 3.5 * np.array([-np.cos(grazing), np.sin(grazing), 0.0])
+    K = np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]])
+    camera = Camera("grazing", 640, 480, K, look_at(eye, contact))
+    twin = DigitalTwin(camera, mesh, pose, np.array([0.8, 0.2, 0.1]))
+    config = ExtractionConfig()
+    keypoint = camera.project(contact[None])[0] + np.asarray(keypoint_error_px)
+    measured = float(camera.depth(contact[None])[0]) - config.visible_depth_offset_m  # what the mask shows
+    palm = np.array([0.0, -1.0, 0.0])  # pressed onto the +y face
+    metric_depth = np.full((480, 640), np.inf)
+
+    def chosen(configuration: ExtractionConfig) -> np.ndarray:
+        from genhoi.extraction import ContactRefiner
+
+        points, cost = ContactRefiner(twin, configuration).surface_candidates(keypoint, palm, True, measured,
+                                                                              metric_depth)
+        return points[int(np.argmin(cost))]
+
+    ours = chosen(config)
+    assert abs(ours[0] - contact[0]) < 0.01 and np.linalg.norm(ours - contact) < 0.02, ours
+    rays_only = chosen(ExtractionConfig(surface_spacing_m=None))
+    assert abs(rays_only[0] - contact[0]) > 0.02, rays_only  # the crossings are where the rays put them
