@@ -40,6 +40,10 @@ class FileFormatError(InvalidInputError):
     """A file could not be parsed in the expected format."""
 
 
+class UnknownJointNameError(FileFormatError, UnknownNameError):
+    """A motion file names a joint the robot does not have (its columns cannot be put in the robot's order)."""
+
+
 class UnsafePickleError(FileFormatError):
     """A pickle names a global outside what GMR motion files hold (numpy arrays and plain values):
     it is refused unread, since loading it could run arbitrary code."""
@@ -86,6 +90,7 @@ __all__ = [
     "UnknownNameError",
     "FileFormatError",
     "UnsafePickleError",
+    "UnknownJointNameError",
     "MeshError",
     "ExtractionError",
     "KeyframeSelectionError",

@@ -1,28 +1,23 @@
-"""Robot trajectories: ``qpos (T, 36)`` at a frame rate, with the ecosystem's file formats.
+"""Robot trajectories: ``qpos (T, 36)`` at a frame rate.
 
-Internal layout is MuJoCo's (root position, root quaternion **wxyz**, joints). Formats that
-store xyzw quaternions are converted here, at the file boundary, and nowhere else:
-
-- GMR pickle: dict with ``fps``, ``root_pos (T, 3)``, ``root_rot (T, 4)`` **xyzw**, ``dof_pos (T, n)``.
-- LAFAN1/GMR CSV: headerless, one row per frame, ``x, y, z, qx, qy, qz, qw`` + n joints, 30 fps.
-- HDMI ``motion.npz`` (read only): ``joint_pos (T, n)``, ``body_pos_w (T, B, 3)``,
-  ``body_quat_w (T, B, 4)`` wxyz (body 0 = root), 50 fps unless the file says otherwise.
-- genhoi npz: ``qpos``, ``fps``, ``joint_names``.
+Internal layout is MuJoCo's (root position, root quaternion **wxyz**, joints). The file formats
+(genhoi ``.npz``, whole-body-tracking ``.npz``, GMR pickle, LAFAN1/GMR CSV) live in
+:mod:`genhoi.sources.formats`, which converts xyzw quaternions and joint orders at the file
+boundary and nowhere else; :meth:`Trajectory.load` reads any of them (detected by content) and
+the ``from_*`` / ``to_*`` methods delegate there.
 """
 
 from __future__ import annotations
 
 import os
-import pickle
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import FileFormatError, InvalidInputError, NonFiniteError, ShapeError, UnsafePickleError
+from .errors import InvalidInputError, NonFiniteError, ShapeError
 from .robot import G1_JOINT_NAMES
-from .safe_pickle import load_restricted
 
 QUATERNION_TOLERANCE = 1e-3
 #: File suffixes read as GMR motion pickles (by :meth:`Trajectory.from_file` and the ``gmr`` source).
@@ -154,51 +149,32 @@ class Trajectory:
         out[:, 3:7] = _slerp(a[:, 3:7], b[:, 3:7], w[:, 0])
         return Trajectory(out, fps, self.joint_names)
 
-    # -- genhoi npz ----------------------------------------------------------------------
+    # -- files (the formats live in genhoi.sources.formats; these delegate) ------------------
     def save(self, path: str | Path) -> Path:
-        """Writes ``qpos``, ``fps`` and ``joint_names`` to an ``.npz`` (atomically)."""
+        """Writes genhoi's ``.npz``: ``qpos``, ``fps`` and ``joint_names`` (atomically)."""
+        from .sources.formats import write_genhoi_npz
 
-        def write(tmp: Path) -> None:
-            with open(tmp, "wb") as handle:
-                np.savez(handle, qpos=self.qpos, fps=np.float64(self.fps), joint_names=np.array(self.joint_names))
-
-        return atomic_write(path, write)
+        return write_genhoi_npz(self, path)
 
     @classmethod
-    def load(cls, path: str | Path) -> Trajectory:
-        """Reads a file written by :meth:`save`; also accepts HDMI ``motion.npz``."""
-        path = Path(path)
-        data = _read_npz(path)
-        if "qpos" in data:
-            names = tuple(str(n) for n in np.ravel(data["joint_names"])) if "joint_names" in data else G1_JOINT_NAMES
-            fps = _fps_value(data["fps"], f"fps (in {path})") if "fps" in data else 30.0
-            return cls(data["qpos"], fps, names)
-        if "joint_pos" in data and "body_pos_w" in data:
-            return cls._from_hdmi(data, path)
-        raise FileFormatError(f"path: {path} has neither 'qpos' (genhoi) nor 'joint_pos'/'body_pos_w' (HDMI)")
-
-    # -- any supported file ----------------------------------------------------------------
-    @classmethod
-    def from_file(cls, path: str | Path, csv_fps: float = 30.0) -> Trajectory:
-        """Reads a motion file by its suffix: GMR pickle (``.pkl``/``.pickle``, restricted
-        unpickler), LAFAN1/GMR CSV (``.csv``, ``csv_fps``), genhoi or HDMI ``.npz``.
+    def load(cls, path: str | Path, csv_fps: float = 30.0) -> Trajectory:
+        """Reads a motion file in any supported format, detected by its content
+        (:func:`genhoi.sources.formats.detect_format`): genhoi ``.npz``, whole-body-tracking ``.npz``
+        (``joint_pos (T, 29)`` or ``(T, 36)``), GMR pickle (restricted unpickler) or LAFAN1/GMR CSV
+        (``csv_fps``, which the file lacks). The file's frame rate is kept. For the object's recorded
+        trajectory too, see :func:`genhoi.sources.formats.read_motion_record`.
 
         Raises:
-            FileFormatError: a missing file, another suffix, or content unreadable as its format.
+            FileFormatError: a missing file, or content unreadable as any of the formats.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise FileFormatError(f"path: motion file {path} not found")
-        suffix = path.suffix.lower()
-        if suffix in GMR_PICKLE_SUFFIXES:
-            return cls.from_gmr_pickle(path)
-        if suffix == ".csv":
-            return cls.from_csv(path, csv_fps)
-        if suffix == ".npz":
-            return cls.load(path)
-        raise FileFormatError(
-            f"path: {path}: unknown motion format '{suffix}' (GMR .pkl/.pickle, GMR/LAFAN1 .csv, genhoi/HDMI .npz)"
-        )
+        from .sources.formats import read_motion
+
+        return read_motion(path, csv_fps=csv_fps)
+
+    @classmethod
+    def from_file(cls, path: str | Path, csv_fps: float = 30.0) -> Trajectory:
+        """:meth:`load` (kept for callers of the suffix-based reader it replaced)."""
+        return cls.load(path, csv_fps)
 
     # -- GMR pickle ----------------------------------------------------------------------
     @classmethod
@@ -211,88 +187,48 @@ class Trajectory:
             UnsafePickleError: the pickle names anything else (refused before it is called).
             FileFormatError: not a readable GMR motion pickle (the message names the field).
         """
-        path = Path(path)
-        try:
-            with open(path, "rb") as handle:
-                data = load_restricted(handle)
-        except UnsafePickleError as error:
-            raise UnsafePickleError(f"path: {path}: {error}") from None
-        except OSError as error:
-            raise FileFormatError(f"path: cannot read {path}: {error}") from error
-        except Exception as error:  # a malformed stream raises many types (struct, Unicode, Type, Index, ...)
-            raise FileFormatError(f"path: cannot read {path} as a pickle: {type(error).__name__}: {error}") from None
-        missing = [k for k in ("fps", "root_pos", "root_rot", "dof_pos") if not isinstance(data, dict) or k not in data]
-        if missing:
-            raise FileFormatError(f"path: {path} is not a GMR motion pickle (missing {missing})")
-        root_pos = _array(data["root_pos"], "root_pos", 3)
-        root_rot = _array(data["root_rot"], "root_rot", 4)
-        dof_pos = _array(data["dof_pos"], "dof_pos", len(joint_names))
-        if not (len(root_pos) == len(root_rot) == len(dof_pos)):
-            raise ShapeError(
-                f"root_pos/root_rot/dof_pos: frame counts differ ({len(root_pos)}, {len(root_rot)}, {len(dof_pos)})"
-            )
-        qpos = np.concatenate([root_pos, xyzw_to_wxyz(root_rot), dof_pos], axis=1)
-        return cls(qpos, _fps_value(data["fps"], f"fps (in {path})"), joint_names)
+        from .sources.formats import read_gmr_pickle
+
+        return read_gmr_pickle(path, joint_names).trajectory
 
     def to_gmr_pickle(self, path: str | Path) -> Path:
         """Writes GMR's pickle layout (``root_rot`` **xyzw**)."""
-        data = {
-            "fps": self.fps,
-            "root_pos": self.root_pos.copy(),
-            "root_rot": wxyz_to_xyzw(self.root_quat_wxyz),
-            "dof_pos": self.joints.copy(),
-            "local_body_pos": None,
-            "link_body_list": None,
-        }
+        from .sources.formats import write_gmr_pickle
 
-        def write(tmp: Path) -> None:
-            with open(tmp, "wb") as handle:
-                pickle.dump(data, handle)
-
-        return atomic_write(path, write)
+        return write_gmr_pickle(self, path)
 
     # -- LAFAN1 / GMR CSV ----------------------------------------------------------------
     @classmethod
     def from_csv(cls, path: str | Path, fps: float = 30.0, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
         """Reads a headerless CSV, rows ``x, y, z, qx, qy, qz, qw, joints…`` (xyzw)."""
-        path = Path(path)
-        try:
-            data = np.loadtxt(path, delimiter=",", ndmin=2)
-        except (OSError, ValueError) as error:
-            raise FileFormatError(f"path: cannot read {path} as a numeric CSV: {error}") from error
-        width = 7 + len(joint_names)
-        if data.shape[1] != width:
-            raise ShapeError(f"path: {path} has {data.shape[1]} columns, expected {width} (7 root + {len(joint_names)} joints)")
-        qpos = data.copy()
-        qpos[:, 3:7] = xyzw_to_wxyz(data[:, 3:7])
-        return cls(qpos, fps, joint_names)
+        from .sources.formats import read_gmr_csv
+
+        return read_gmr_csv(path, fps, joint_names).trajectory
 
     def to_csv(self, path: str | Path) -> Path:
         """Writes the headerless LAFAN1/GMR CSV (quaternion xyzw), full float precision."""
-        data = self.qpos.copy()
-        data[:, 3:7] = wxyz_to_xyzw(self.root_quat_wxyz)
-        return atomic_write(path, lambda tmp: np.savetxt(tmp, data, delimiter=",", fmt="%.17g"))
+        from .sources.formats import write_gmr_csv
 
-    # -- HDMI ----------------------------------------------------------------------------
+        return write_gmr_csv(self, path)
+
+    # -- whole-body tracking (BeyondMimic-style, HDMI) -------------------------------------
     @classmethod
     def from_hdmi_npz(cls, path: str | Path, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
-        """Reads HDMI's ``motion.npz`` (body 0 is the root; quaternions wxyz; 50 fps default)."""
-        path = Path(path)
-        return cls._from_hdmi(_read_npz(path), path, joint_names)
+        """Reads a whole-body-tracking ``.npz`` (HDMI's ``motion.npz``, BeyondMimic's layout): ``joint_pos``
+        ``(T, 29)`` with the root from body 0 / the ``pelvis`` body, or ``(T, 36)`` with the root first;
+        joints put in ``joint_names`` order by the file's ``joint_names``; wxyz; 50 fps unless the file says
+        otherwise. See :mod:`genhoi.sources.formats.whole_body_npz`."""
+        from .sources.formats import read_whole_body_npz
 
-    @classmethod
-    def _from_hdmi(cls, data: dict, path: Path, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
-        for key in ("joint_pos", "body_pos_w", "body_quat_w"):
-            if key not in data:
-                raise FileFormatError(f"path: {path} is not an HDMI motion (missing '{key}')")
-        joint_pos = _array(data["joint_pos"], "joint_pos", len(joint_names))
-        body_pos = _numeric(data["body_pos_w"], "body_pos_w")
-        body_quat = _numeric(data["body_quat_w"], "body_quat_w")
-        if body_pos.ndim != 3 or body_quat.ndim != 3 or body_pos.shape[0] != len(joint_pos):
-            raise ShapeError(f"body_pos_w/body_quat_w: expected (T, B, 3)/(T, B, 4), got {body_pos.shape}/{body_quat.shape}")
-        fps = _fps_value(data["fps"], f"fps (in {path})") if "fps" in data else 50.0
-        qpos = np.concatenate([body_pos[:, 0], body_quat[:, 0], joint_pos], axis=1)
-        return cls(qpos, fps, joint_names)
+        return read_whole_body_npz(path, joint_names=joint_names).trajectory
+
+    def to_whole_body_npz(self, path: str | Path, layout="joints", object_trajectory=None, robot=None) -> Path:
+        """Writes the whole-body-tracking ``.npz`` (``layout``: ``"joints"`` = ``joint_pos (T, 29)``,
+        ``"root_and_joints"`` = ``(T, 36)``; bodies by forward kinematics of ``robot``, default the G1;
+        ``object_trajectory``: a :class:`genhoi.sources.formats.ObjectTrajectory` of the same frames)."""
+        from .sources.formats import write_whole_body_npz
+
+        return write_whole_body_npz(self, path, layout=layout, object_trajectory=object_trajectory, robot=robot)
 
 
 def xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
@@ -321,37 +257,6 @@ def _slerp(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
     return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
-def _read_npz(path: Path) -> dict[str, np.ndarray]:
-    """Every array of an ``.npz`` archive, read without pickle (object arrays are refused with
-    genhoi's own message, never numpy's advice to load them unsafely)."""
-    try:
-        archive = np.load(path, allow_pickle=False)
-    except OSError as error:
-        raise FileFormatError(f"path: cannot read {path}: {error.strerror or error}") from None
-    except Exception:  # numpy's ValueError for text / pickled content, zipfile errors, ...
-        raise FileFormatError(f"path: {path} is not an .npz archive of numeric arrays") from None
-    if not isinstance(archive, np.lib.npyio.NpzFile):
-        raise FileFormatError(f"path: {path} holds a single array (.npy), not an .npz archive of named arrays")
-    with archive:
-        arrays = {}
-        for name in archive.files:
-            try:
-                arrays[name] = archive[name]
-            except ValueError:
-                raise FileFormatError(f"{name} (in {path}): holds Python objects; only numeric and string arrays "
-                                      "are read") from None  # fmt: skip
-            except Exception as error:
-                raise FileFormatError(f"{name} (in {path}): unreadable ({type(error).__name__})") from None
-    return arrays
-
-
-def _numeric(value, name: str) -> np.ndarray:
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise FileFormatError(f"{name}: expected a numeric array, got dtype {np.asarray(value).dtype}") from None
-
-
 def _fps_value(value, name: str = "fps") -> float:
     """``value`` as a positive finite frame rate, or a typed error naming ``name`` (a bool or a
     string is not a frame rate)."""
@@ -365,16 +270,6 @@ def _fps_value(value, name: str = "fps") -> float:
     if not np.isfinite(fps) or fps <= 0:
         raise InvalidInputError(f"{name}: must be positive and finite, got {fps}")
     return fps
-
-
-def _array(value, name: str, width: int) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise FileFormatError(f"{name}: expected a numeric (T, {width}) array, got {type(value).__name__}") from error
-    if array.ndim != 2 or array.shape[1] != width:
-        raise ShapeError(f"{name}: expected (T, {width}), got {array.shape}")
-    return array
 
 
 __all__ = ["Trajectory", "xyzw_to_wxyz", "wxyz_to_xyzw", "atomic_write"]
