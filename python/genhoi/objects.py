@@ -165,7 +165,7 @@ class CollisionShape:
     @staticmethod
     def cylinder(center, radius: float, height: float) -> CollisionShape:
         """A vertical cylinder (axis z)."""
-        return CollisionShape(ShapeKind.CYLINDER, (radius, height / 2.0, 0.0), center)
+        return CollisionShape(ShapeKind.CYLINDER, np.array([radius, height / 2.0, 0.0]), center)
 
     def to_mesh(self, object_mesh: trimesh.Trimesh | None = None) -> trimesh.Trimesh:
         """This shape as a closed triangle mesh in the object frame."""
@@ -372,7 +372,7 @@ class ObjectModel:
             default_position=position,
             prompt=prompt or _prompt(f"the {name.replace('_', ' ')}", "grasps it firmly with both hands on its sides"),
             contact_regions=side_grasp_regions(mesh),
-            collision=[CollisionShape(ShapeKind.CONVEX_HULL, (0.0, 0.0, 0.0))],
+            collision=[CollisionShape(ShapeKind.CONVEX_HULL, np.zeros(3))],
         )
 
 
@@ -419,11 +419,11 @@ def _from_parts(
     parts: list[CollisionShape],
     *,
     mass: float,
-    friction: float,
     rgba,
-    support_kind: SupportKind,
     position_xy: tuple[float, float],
-    centroid_height: float | None,
+    friction: float = 1.0,
+    support_kind: SupportKind = SupportKind.GROUND,
+    centroid_height: float | None = None,
     stand_size: tuple[float, float] = (0.0, 0.0),
     prompt: str,
     regions,
@@ -469,7 +469,6 @@ def _box() -> ObjectModel:
         "box",
         [CollisionShape.box((0.0, 0.0, height / 2), (depth, width, height))],
         mass=2.0,
-        friction=1.0,
         rgba=(0.72, 0.52, 0.32, 1.0),
         support_kind=SupportKind.STAND,
         position_xy=(1.8, 0.0),
@@ -508,11 +507,8 @@ def _chair() -> ObjectModel:
         "chair",
         parts,
         mass=3.0,
-        friction=1.0,
         rgba=(0.55, 0.33, 0.18, 1.0),
-        support_kind=SupportKind.GROUND,
         position_xy=(1.6, 0.0),
-        centroid_height=None,
         prompt=_prompt(
             "the wooden chair whose backrest is on its left",
             "presses its left hand on the side of the backrest and hooks its right hand under the edge of the seat",
@@ -545,11 +541,8 @@ def _table() -> ObjectModel:
         "table",
         parts,
         mass=4.0,
-        friction=1.0,
         rgba=(0.80, 0.66, 0.46, 1.0),
-        support_kind=SupportKind.GROUND,
         position_xy=(1.5, 0.0),
-        centroid_height=None,
         prompt=_prompt(
             "the small wooden table",
             "reaches with both forearms under the table top, palms up under its middle",
@@ -569,13 +562,12 @@ def _cylinder() -> ObjectModel:
     return _from_parts(
         "cylinder",
         [CollisionShape.cylinder((0.0, 0.0, height / 2), radius, height)],
-        mass=2.5,
-        friction=1.0,
-        rgba=(0.22, 0.42, 0.78, 1.0),
         support_kind=SupportKind.STAND,
-        position_xy=(1.5, 0.0),
-        centroid_height=0.9,
         stand_size=(0.32, 0.32),
+        centroid_height=0.9,
+        position_xy=(1.5, 0.0),
+        mass=2.5,
+        rgba=(0.22, 0.42, 0.78, 1.0),
         prompt=_prompt(
             "the blue cylinder standing on the stand",
             "wraps both arms around the cylinder, hugging it with its hands on the far sides",

@@ -9,14 +9,13 @@ the ``from_*`` / ``to_*`` methods delegate there.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InvalidInputError, NonFiniteError, ShapeError
+from .io import atomic_write
 from .robot import G1_JOINT_NAMES
 
 QUATERNION_TOLERANCE = 1e-3
@@ -24,34 +23,11 @@ QUATERNION_TOLERANCE = 1e-3
 GMR_PICKLE_SUFFIXES = (".pkl", ".pickle")
 
 
-def atomic_write(path: str | Path, write) -> Path:
-    """Writes through a temporary file in the same folder, then renames it into place, so
-    a crash never leaves a half-written ``path``. ``write(tmp_path)`` does the writing."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600: give the mode any new file gets
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def _umask() -> int:
-    """The process umask (read from /proc on Linux; elsewhere set and restored)."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("Umask:"):
-                return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
+#: Frame rate of every recovered motion and trajectory (GVHMR/GMR output; the paper's 30 fps).
+MOTION_FPS = 30.0
+#: Frames over which the terminal correction is blended into the motion before the key frame (paper
+#: Sec. III-C: ``K`` = 90, 3 s at :data:`MOTION_FPS`).
+TAIL_WINDOW_FRAMES = 90
 
 
 @dataclass
@@ -65,7 +41,7 @@ class Trajectory:
     """
 
     qpos: np.ndarray
-    fps: float = 30.0
+    fps: float = MOTION_FPS
     joint_names: tuple[str, ...] = G1_JOINT_NAMES
 
     def __post_init__(self) -> None:
@@ -74,7 +50,8 @@ class Trajectory:
         try:
             self.qpos = np.array(self.qpos, dtype=np.float64, copy=True)
         except (TypeError, ValueError) as error:
-            raise InvalidInputError(f"qpos: expected a numeric (T, {7 + len(self.joint_names)}) array ({error})") from None
+            raise InvalidInputError(f"qpos: expected a numeric (T, {7 + len(self.joint_names)}) array "
+                                    f"({error})") from None
         self.validate()
 
     # -- checks --------------------------------------------------------------------------
@@ -157,7 +134,7 @@ class Trajectory:
         return write_genhoi_npz(self, path)
 
     @classmethod
-    def load(cls, path: str | Path, csv_fps: float = 30.0) -> Trajectory:
+    def load(cls, path: str | Path, csv_fps: float = MOTION_FPS) -> Trajectory:
         """Reads a motion file in any supported format, detected by its content
         (:func:`genhoi.sources.formats.detect_format`): genhoi ``.npz``, whole-body-tracking ``.npz``
         (``joint_pos (T, 29)`` or ``(T, 36)``), GMR pickle (restricted unpickler) or LAFAN1/GMR CSV
@@ -172,7 +149,7 @@ class Trajectory:
         return read_motion(path, csv_fps=csv_fps)
 
     @classmethod
-    def from_file(cls, path: str | Path, csv_fps: float = 30.0) -> Trajectory:
+    def from_file(cls, path: str | Path, csv_fps: float = MOTION_FPS) -> Trajectory:
         """:meth:`load` (kept for callers of the suffix-based reader it replaced)."""
         return cls.load(path, csv_fps)
 
@@ -199,7 +176,8 @@ class Trajectory:
 
     # -- LAFAN1 / GMR CSV ----------------------------------------------------------------
     @classmethod
-    def from_csv(cls, path: str | Path, fps: float = 30.0, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
+    def from_csv(cls, path: str | Path, fps: float = MOTION_FPS,
+                 joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
         """Reads a headerless CSV, rows ``x, y, z, qx, qy, qz, qw, joints…`` (xyzw)."""
         from .sources.formats import read_gmr_csv
 
@@ -265,11 +243,12 @@ def _fps_value(value, name: str = "fps") -> float:
             value = value.item()
         else:
             shown = repr(value)[:80]
-            raise InvalidInputError(f"{name}: must be a real number of frames per second, got {type(value).__name__} {shown}")
+            raise InvalidInputError(f"{name}: must be a real number of frames per second, got "
+                                    f"{type(value).__name__} {shown}")
     fps = float(value)
     if not np.isfinite(fps) or fps <= 0:
         raise InvalidInputError(f"{name}: must be positive and finite, got {fps}")
     return fps
 
 
-__all__ = ["Trajectory", "xyzw_to_wxyz", "wxyz_to_xyzw", "atomic_write"]
+__all__ = ["Trajectory", "MOTION_FPS", "TAIL_WINDOW_FRAMES", "xyzw_to_wxyz", "wxyz_to_xyzw", "atomic_write"]

@@ -31,14 +31,15 @@ from typing import TYPE_CHECKING, Protocol
 import cv2
 import numpy as np
 
-from ..backends import build_backend
 from ..errors import InvalidInputError, KeyframeSelectionError, ShapeError
+from ..registry import Registry
+from ..trajectory import MOTION_FPS
 
 if TYPE_CHECKING:  # pragma: no cover
     pass
 
-#: Frame rate of recovered trajectories (GVHMR/GMR work at 30 fps).
-TRAJECTORY_FPS = 30.0
+#: Frame rate of recovered trajectories (:data:`genhoi.trajectory.MOTION_FPS`).
+TRAJECTORY_FPS = MOTION_FPS
 
 #: The paper's instruction (App. B, Fig. AP2) with the tile labelling spelled out.
 VLM_INSTRUCTION = (
@@ -175,7 +176,7 @@ def make_composite(
     scale = max(0.6, tile_w / 320)
     thickness = max(2, int(round(scale * 2)))
     for tile, frame_index in enumerate(video_frames):
-        frame = np.ascontiguousarray(frames[frame_index], dtype=np.uint8)
+        frame: np.ndarray = np.ascontiguousarray(frames[frame_index], dtype=np.uint8)
         if (tile_height, tile_w) != (height, width):
             frame = cv2.resize(frame, (tile_w, tile_height), interpolation=cv2.INTER_AREA)
         else:
@@ -402,16 +403,12 @@ class VlmKeyframeSelector(KeyframeSelector):
         )
 
 
-#: name → "module:class" of the backends.
-KEYFRAME_SELECTORS: dict[str, str] = {
+#: the key-frame selectors by name; ``get_keyframe_selector(name, **config)`` builds one
+KEYFRAME_SELECTORS: Registry[KeyframeSelector] = Registry("key-frame selector", {
     "vlm": "genhoi.perception.keyframe:VlmKeyframeSelector",
-    "offline": "genhoi.perception.keyframe_offline:OfflineKeyframeSelector",
-}
-
-
-def get_keyframe_selector(name: str, **config) -> KeyframeSelector:
-    """The key-frame backend called ``name`` (one of :data:`KEYFRAME_SELECTORS`) built with ``config``."""
-    return build_backend(KEYFRAME_SELECTORS, name, "key-frame selector", **config)
+    "offline": "genhoi.perception.keyframe_offline:OfflineKeyframeSelector.from_twin",
+})
+get_keyframe_selector = KEYFRAME_SELECTORS.create
 
 
 __all__ = [

@@ -9,6 +9,7 @@ import functools
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -31,8 +32,6 @@ SUPPORT_TOLERANCE = 0.01
 #: geom groups: 0 floor/support, 1 robot visuals (MJCF), 2 object visuals, 3 collision shapes
 GROUP_ENVIRONMENT, GROUP_ROBOT, GROUP_OBJECT, GROUP_COLLISION = 0, 1, 2, 3
 
-#: the robot's hand bodies (their geoms are the rubber hand + wrist yaw link)
-HAND_BODIES = ("left_wrist_yaw_link", "right_wrist_yaw_link")
 
 
 class SegmentLabel(enum.IntEnum):
@@ -110,7 +109,8 @@ class Scene:
         centre = self.object_pose[:3, 3][None]
         depth = float(camera.depth(centre)[0])
         if not depth > 0:
-            raise InvalidInputError(f"object_pose: the object's centroid {self.object_pose[:3, 3]} is behind the camera")
+            raise InvalidInputError(f"object_pose: the object's centroid {self.object_pose[:3, 3]} is behind the "
+                                    "camera")
         u, v = camera.project(centre)[0]
         if not (0 <= u < camera.width and 0 <= v < camera.height):
             raise InvalidInputError(
@@ -158,7 +158,7 @@ class Scene:
     @property
     def look_at_point(self) -> np.ndarray:
         """(3,) midpoint between the robot root and the object centroid (m, world)."""
-        return 0.5 * (self.robot_qpos[:3] + self.object_pose[:3, 3])
+        return 0.5 * (np.asarray(self.robot_qpos)[:3] + self.object_pose[:3, 3])
 
     def camera_model(self) -> Camera:
         """The calibrated camera this scene's spec places (identical to :func:`camera_from_model`)."""
@@ -250,12 +250,13 @@ def build_spec(scene: Scene, visual_detail: VisualDetail = VisualDetail.FULL) ->
     robot = scene.robot
     spec = mujoco.MjSpec.from_file(str(robot.mjcf_path))
     spec.modelname = f"genhoi_{scene.object.name}"
-    spec.meshdir = str((Path(robot.mjcf_path).parent / spec.meshdir).resolve())
+    spec.meshdir = str((Path(str(robot.mjcf_path)).parent / spec.meshdir).resolve())
     root = spec.body(robot.root_link)
     if root is None:
         raise UnknownNameError(f"robot root body '{robot.root_link}' not in {robot.mjcf_path}")
-    root.pos = scene.robot_qpos[:3]
-    root.quat = scene.robot_qpos[3:7]
+    start = np.asarray(scene.robot_qpos)
+    root.pos = start[:3]
+    root.quat = start[3:7]
 
     _add_environment(spec, robot, scene.camera, scene.look_at_point)
     _add_support(spec, scene)
@@ -291,7 +292,7 @@ def _decimated(path: str, reduction: float) -> tuple[tuple[float, ...], tuple[in
     import fast_simplification
     import trimesh
 
-    mesh = trimesh.load(path, force="mesh")
+    mesh = cast(trimesh.Trimesh, trimesh.load(path, force="mesh"))
     vertices, faces = fast_simplification.simplify(
         np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.int32), target_reduction=reduction
     )

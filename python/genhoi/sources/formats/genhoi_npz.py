@@ -10,7 +10,8 @@ import numpy as np
 
 from ...errors import FileFormatError
 from ...robot import G1_JOINT_NAMES
-from ...trajectory import Trajectory, atomic_write
+from ...io import atomic_write
+from ...trajectory import MOTION_FPS, Trajectory
 from .arrays import frame_rate, names, read_npz
 from .records import MotionFormat, MotionRecord
 
@@ -32,7 +33,7 @@ def read_genhoi_npz(path: str | Path, arrays: dict[str, np.ndarray] | None = Non
     joint_names = G1_JOINT_NAMES
     if "joint_names" in arrays:
         joint_names = names(arrays["joint_names"], f"joint_names (in {path})")
-    fps = frame_rate(arrays["fps"], f"fps (in {path})") if "fps" in arrays else 30.0
+    fps = frame_rate(arrays["fps"], f"fps (in {path})") if "fps" in arrays else MOTION_FPS
     return MotionRecord(Trajectory(arrays["qpos"], fps, joint_names), MotionFormat.GENHOI_NPZ)
 
 

@@ -4,24 +4,28 @@ root quaternion **xyzw**) then the ``n`` joints (rad) in the robot's order. The 
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ...errors import FileFormatError, ShapeError
 from ...robot import G1_JOINT_NAMES
-from ...trajectory import Trajectory, atomic_write, wxyz_to_xyzw, xyzw_to_wxyz
+from ...io import atomic_write
+from ...trajectory import MOTION_FPS, Trajectory, wxyz_to_xyzw, xyzw_to_wxyz
 from .records import MotionFormat, MotionRecord
 
 #: frame rate of a CSV motion unless told otherwise
-CSV_FPS = 30.0
+CSV_FPS = MOTION_FPS
 
 
 def read_gmr_csv(path: str | Path, fps: float = CSV_FPS, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> MotionRecord:
     """Reads the CSV at ``fps`` frames per second (``joint_names``: its joint columns)."""
     path = Path(path)
     try:
-        data = np.loadtxt(path, delimiter=",", ndmin=2, dtype=np.float64)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # an empty file: refused below, by its shape
+            data = np.loadtxt(path, delimiter=",", ndmin=2, dtype=np.float64)
     except (OSError, ValueError, UnicodeDecodeError) as error:
         raise FileFormatError(f"path: cannot read {path} as a numeric CSV: {error}") from None
     width = 7 + len(joint_names)

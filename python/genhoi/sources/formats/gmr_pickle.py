@@ -14,7 +14,8 @@ import numpy as np
 from ...errors import FileFormatError, ShapeError, UnsafePickleError
 from ...robot import G1_JOINT_NAMES
 from ...safe_pickle import load_restricted
-from ...trajectory import Trajectory, atomic_write, wxyz_to_xyzw, xyzw_to_wxyz
+from ...io import atomic_write
+from ...trajectory import Trajectory, wxyz_to_xyzw, xyzw_to_wxyz
 from .arrays import frame_rate, table
 from .records import MotionFormat, MotionRecord
 

@@ -26,7 +26,8 @@ import numpy as np
 
 from ...errors import FileFormatError, InvalidInputError, ShapeError
 from ...robot import G1_JOINT_NAMES, Robot
-from ...trajectory import Trajectory, atomic_write
+from ...io import atomic_write
+from ...trajectory import Trajectory
 from .arrays import frame_rate, names, numeric, read_npz, table
 from .joint_order import joint_columns
 from .records import MotionFormat, MotionRecord, ObjectTrajectory, WholeBodyLayout
