@@ -112,7 +112,7 @@ class GraspForceGains:
     tangential_filter_s: float = 0.05
     normal_weight: float = 10.0
     contact_hold_s: float = 0.1
-    slip_margin: float = 1.2
+    slip_margin: float = 1.5
 
     def __post_init__(self) -> None:
         values = (self.safety_factor, self.min_normal_n, self.max_normal_n, self.integral_gain)

@@ -47,11 +47,12 @@ box sinks ≤ 1.3 cm, squeeze ~37 N per palm (need 24.5 N at μ = 1); a 0.7 rad 
 within 3 cm, no saturation; a 5 kg box squeezed and lifted 0.10 m from its support: lifted 12 cm,
 no saturation. Limits (scripts, not tests): above ~5 kg the hold between the palms is bounded by
 the wrist yaw/pitch motors (5 N·m): the squeeze they give at the palm's 0.08 m lever, ~60 N, is
-only ~1.2× the no-slip force of 10 kg at μ = 1. At chest height 10 kg was held 10 s (wrists
-saturated on every step, the box sinking 5 cm) but 8 kg slipped out after 3.5 s (shoulders and
-wrists saturated, the palms pushed up by the modelled weight share while the box slid): not
-reliable; 12 kg falls (the CoM target moves 10 cm behind the feet centre, to the heel edge);
-10 kg lifted from the support 0.4 m ahead saturates the waist pitch (50 N·m) and tips the robot.
+only ~1.2× the no-slip force of 10 kg at μ = 1. At chest height 8 kg and 10 kg were held 10 s
+with the wrists saturated (on ~all steps), the box sinking 5 cm and 11 cm, the pelvis 2–9 cm
+lower; with a 1.2 instead of 1.5 slip margin on the squeeze's lower bound 8 kg slipped out after
+3.5 s — not a reliable payload; 12 kg falls (the CoM target moves 10 cm behind the feet centre,
+to the heel edge); 10 kg lifted from the support 0.4 m ahead saturates the waist pitch (50 N·m)
+and tips the robot.
 """
 
 from __future__ import annotations
