@@ -19,6 +19,8 @@ class Humanoid:
         waist_pitch_joint: str,
         left_arm_joints: list[str],
         right_arm_joints: list[str],
+        support_links: list[str] | None = None,
+        support_offsets: NDArray[np.float64] | None = None,
     ) -> None: ...
     @property
     def joint_names(self) -> list[str]: ...
@@ -60,35 +62,17 @@ class Mesh:
     def is_closed(self) -> bool: ...
     @property
     def bounds(self) -> NDArray[np.float64]: ...
-    def closest_points(
-        self, points: NDArray[np.float64], pose: NDArray[np.float64] | None = None
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | float]: ...
-    def closest_details(
+    def closest(
         self, points: NDArray[np.float64], pose: NDArray[np.float64] | None = None
     ) -> tuple[NDArray[np.float64], NDArray[np.float64] | float, NDArray[np.int64] | int, NDArray[np.bool_] | bool]: ...
-    def ray_first_hits(
-        self,
-        origins: NDArray[np.float64],
-        directions: NDArray[np.float64],
-        max_distance: float = ...,
-        pose: NDArray[np.float64] | None = None,
-    ) -> tuple[NDArray[np.float64], NDArray[np.bool_] | bool]: ...
-    def ray_last_hits(
-        self,
-        origins: NDArray[np.float64],
-        directions: NDArray[np.float64],
-        max_distance: float = ...,
-        pose: NDArray[np.float64] | None = None,
-    ) -> tuple[NDArray[np.float64], NDArray[np.bool_] | bool]: ...
-    def cast_rays(
+    def cast(
         self,
         origins: NDArray[np.float64],
         directions: NDArray[np.float64],
         max_distance: float = ...,
         pose: NDArray[np.float64] | None = None,
         selection: str = "first",
-        detailed: bool = True,
-    ) -> tuple[NDArray[np.float64], ...]: ...
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | float, NDArray[np.int64] | int, NDArray[np.bool_] | bool]: ...
     def ray_all_hits(
         self,
         origin: NDArray[np.float64],
@@ -134,10 +118,17 @@ _TerminalOutput = tuple[
     list[tuple[int, str]],
     str,
     NDArray[np.float64],
+    tuple[tuple[float, float, float], float | None],
 ]
 
+class TerminalParams:
+    """The core's terminal params; fields by name (see ``genhoi.TerminalParams``), defaults the core's."""
+
+    def __init__(self, **fields: float | int | str) -> None: ...
+    def fields(self) -> dict[str, float | int | str]: ...
+
 def solve_terminal(
-    robot: Humanoid, qpos_ref: NDArray[np.float64], targets: NDArray[np.float64], params: list[float]
+    robot: Humanoid, qpos_ref: NDArray[np.float64], targets: NDArray[np.float64], params: TerminalParams
 ) -> _TerminalOutput: ...
 def smooth_tail(
     robot: Humanoid,
@@ -145,7 +136,7 @@ def smooth_tail(
     key_frame: int,
     qpos_opt: NDArray[np.float64],
     window: int,
-    params: list[float],
+    params: TerminalParams,
     root_path: str,
 ) -> NDArray[np.float64]: ...
 def retarget(
@@ -154,7 +145,40 @@ def retarget(
     key_frame: int,
     object_from_hands: NDArray[np.float64],
     world_from_objects: NDArray[np.float64],
-    params: list[float],
+    params: TerminalParams,
     window: int,
     root_path: str,
 ) -> tuple[NDArray[np.float64], list[_TerminalOutput]]: ...
+def resolve_from_state(
+    robot: Humanoid,
+    reference_qpos: NDArray[np.float64],
+    key_frame: int,
+    now_frame: float,
+    measured_qpos: NDArray[np.float64],
+    targets: NDArray[np.float64],
+    params: TerminalParams,
+    fps: float,
+    blend_s: float,
+    post_contact: str,
+) -> tuple[NDArray[np.float64], int, int, _TerminalOutput, tuple[float, float, float]]: ...
+def contact_locked_reference(
+    robot: Humanoid,
+    qpos: NDArray[np.float64],
+    key_frame: int,
+    targets: NDArray[np.float64],
+    object_path: NDArray[np.float64] | None,
+    params: TerminalParams,
+    position_weight: float,
+    rotation_weight: float,
+    regularization: float,
+    max_iterations: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
+def contact_lock_defaults() -> dict[str, float | int]: ...
+
+# -- balance (centre of mass, support polygon) ------------------------------------------------
+
+def center_of_mass(
+    robot: Humanoid, qpos: NDArray[np.float64], object_mass: float, dofs: list[str] | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def support_polygon(robot: Humanoid, qpos: NDArray[np.float64]) -> NDArray[np.float64]: ...
+def support_distance(robot: Humanoid, qpos: NDArray[np.float64], object_mass: float) -> float: ...

@@ -3,8 +3,10 @@
 - **Table II**: objects × distances (1.0 … 2.0 m, step 0.25) × trials for the methods ``raw``
   (track the recovered motion, ExoActor-style), ``no-smoothing``, ``no-contact-detection``,
   ``no-inward-bias`` and ``full``. As in the paper, one video is generated per object and
-  distance and each method is executed ``trials`` times on it; trials differ by the seed of the
-  controller's root-tracking noise (the paper attributes most failures to root tracking).
+  distance and each method is executed ``trials`` times on it; trials differ by the controller's
+  seed. With ``whole_body`` (default) the seed perturbs the initial joints and the real walk is
+  the root-tracking error (the paper's main failure cause); with the ``assisted`` evaluation aid
+  the seed draws an artificial root-tracking noise (``ROOT_NOISE_M``) instead.
 - **Table IV**: one reference video per object at 1.5 m, evaluated at new distances (0.5, 1.0,
   2.0, 2.5, 3.0 m) by steerable re-targeting (the constraints are object-frame, so the same
   recovered motion is re-optimized for the moved object) versus raw tracking.
@@ -12,8 +14,10 @@
 Everything runs on the offline backends. To keep the protocol fast the demonstrator's video is
 rendered lazily: the offline key-frame selector, depth emulator and hand emulator read only the
 frames they need (the sampled tiles and the key frame's neighbours), rendered exactly as
-``genhoi run`` renders them. Each job (one video) is cached as ``cache/<job>.json``: a rerun
-skips finished jobs (resumable). Jobs run on local processes (``--workers``) or on Ray
+``genhoi run`` renders them. Each job (one video) is cached as ``cache/<job>-<fingerprint>.json``
+(:mod:`genhoi.bench_cache`: keyed by every setting of the job and the genhoi version, validated on
+read): a rerun skips finished jobs (resumable) and recomputes any whose entry is missing, of other
+settings or corrupt. Jobs run on local processes (``--workers``) or on Ray
 (``--executor ray``, optional extra ``ray``), with the same job function.
 """
 
@@ -21,28 +25,32 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from . import bench_cache
 from .errors import InvalidInputError
-from .pipeline import Method, RunConfig
-from .trajectory import atomic_write
+from .config import ControllerName, Method, RunConfig, SceneConfig, TrackingConfig, as_member
+from .tracking.task import ResolvePolicy
+from .optimize import RootPath
+from .trajectory import MOTION_FPS
+from .io import atomic_write, write_json
+from .objects import OBJECT_NAMES
+from .worker_pool import run_in_pool, signals_raise
 
 TABLE2_DISTANCES = (1.0, 1.25, 1.5, 1.75, 2.0)
 TABLE4_REFERENCE_DISTANCE = 1.5
 TABLE4_DISTANCES = (0.5, 1.0, 2.0, 2.5, 3.0)
-OBJECTS = ("box", "chair", "table", "cylinder")
+OBJECTS = OBJECT_NAMES
 METHODS = tuple(m.value for m in Method)
-#: σ of the root-tracking noise of the assisted controller in the bench trials (m, rad).
+#: σ of the root-tracking noise of the assisted controller in the bench trials (m); whole_body
+#: and policy walk for real and get none.
 ROOT_NOISE_M = 0.02
-ROOT_NOISE_YAW = 0.02
 
 PAPER_TABLE2 = {
     "raw": ((2, 0, 1, 4), (0.54, 0.79, 1.12, 0.53)),
@@ -72,17 +80,38 @@ class BenchConfig:
     executor: str = "local"
     width: int = 640
     height: int = 480
-    root_path: str = "similarity"
+    root_path: RootPath = RootPath.SIMILARITY
+    controller: ControllerName = ControllerName.WHOLE_BODY
+    resolve: ResolvePolicy = ResolvePolicy.ON
 
     def __post_init__(self) -> None:
-        from .optimize import RootPath
+        from .tracking import controller_names
 
+        object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "controller"))
+        if self.controller.value not in controller_names():
+            raise InvalidInputError(f"controller: one of {controller_names()}, got '{self.controller.value}'")
+        object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "resolve"))
         if self.root_path not in {path.value for path in RootPath}:
             raise InvalidInputError(f"root_path: one of {[p.value for p in RootPath]}, got '{self.root_path}'")
-        for method in self.methods:
-            Method(method)
-        if self.trials < 1 or self.table4_trials < 1 or self.workers < 1:
-            raise InvalidInputError("trials/table4_trials/workers: must be ≥ 1")
+        object.__setattr__(self, "root_path", RootPath(self.root_path))
+        unknown = [m for m in self.methods if m not in METHODS]
+        if unknown or not self.methods:
+            raise InvalidInputError(f"methods: one or more of {list(METHODS)}, got {list(self.methods)}")
+        unknown = [o for o in self.objects if o not in OBJECTS]
+        if unknown or not self.objects:
+            raise InvalidInputError(f"objects: one or more of {list(OBJECTS)}, got {list(self.objects)}")
+        for name in ("distances", "table4_distances"):
+            values = getattr(self, name)
+            if not values or not all(isinstance(v, (int, float)) and np.isfinite(v) and v > 0 for v in values):
+                raise InvalidInputError(f"{name}: one or more positive finite distances (m), got {list(values)}")
+        if not all(isinstance(v, (int, float)) and np.isfinite(v) for v in (*self.azimuths, self.azimuth)):
+            raise InvalidInputError(f"azimuths: finite angles (deg), got {list(self.azimuths)}")
+        for name in ("trials", "table4_trials", "workers", "width", "height"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InvalidInputError(f"{name}: must be an integer ≥ 1, got {value!r}")
+        if self.width < 16 or self.height < 16:
+            raise InvalidInputError(f"width/height: must be ≥ 16 px, got {self.width}×{self.height}")
         if self.executor not in ("local", "ray"):
             raise InvalidInputError(f"executor: 'local' or 'ray', got '{self.executor}'")
 
@@ -101,12 +130,34 @@ class Job:
     eval_distances: tuple[float, ...] = ()
     width: int = 640
     height: int = 480
-    root_path: str = "similarity"
+    root_path: RootPath = RootPath.SIMILARITY
+    controller: ControllerName = ControllerName.WHOLE_BODY
+    resolve: ResolvePolicy = ResolvePolicy.ON
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "root_path", as_member(RootPath, self.root_path, "root_path"))
+        object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "controller"))
+        object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "resolve"))
 
     @property
     def key(self) -> str:
         extra = f"_az{self.azimuth:g}" if self.table == "azimuth" else ""
-        return f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{self.root_path}"
+        unresolved = self.controller is ControllerName.WHOLE_BODY and self.resolve is ResolvePolicy.OFF
+        execution = self.controller.value + ("_noresolve" if unresolved else "")
+        return (f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{self.root_path.value}"
+                f"_{execution}")
+
+    def run_config(self, distance: float | None = None, seed: int | None = None) -> RunConfig:
+        """The run configuration of this job's video (or of an evaluation placement at ``distance``, a trial's
+        ``seed``): the offline backends, no rollout video, the job's controller (the ``assisted`` evaluation aid
+        with the bench's root noise: ``whole_body`` and ``policy`` walk for real)."""
+        noise = ROOT_NOISE_M if self.controller is ControllerName.ASSISTED else 0.0
+        return RunConfig(
+            scene=SceneConfig(object_name=self.object_name, distance=self.distance if distance is None else distance,
+                              azimuth_deg=self.azimuth, width=self.width, height=self.height),
+            tracking=TrackingConfig(controller=self.controller, resolve=self.resolve, root_noise_m=noise),
+            root_path=self.root_path, seed=self.seed if seed is None else seed, render_rollout=False,
+        )
 
 
 def plan(config: BenchConfig) -> list[Job]:
@@ -116,15 +167,19 @@ def plan(config: BenchConfig) -> list[Job]:
         for distance_index, distance in enumerate(config.distances):
             seed = config.seed + 1000 * object_index + distance_index
             jobs.append(Job("table2", name, distance, config.azimuth, seed, config.methods, config.trials,
-                            width=config.width, height=config.height, root_path=config.root_path))  # fmt: skip
+                            width=config.width, height=config.height, root_path=config.root_path,
+                            controller=config.controller, resolve=config.resolve))  # fmt: skip
         if config.table4:
             jobs.append(Job("table4", name, TABLE4_REFERENCE_DISTANCE, config.azimuth, config.seed + 1000 * object_index
                             + 500, ("raw", "full"), config.table4_trials, tuple(config.table4_distances),
-                            config.width, config.height, config.root_path))  # fmt: skip
+                            config.width, config.height, config.root_path, config.controller,
+                            config.resolve))  # fmt: skip
         for azimuth in config.azimuths:
-            jobs.append(Job("azimuth", name, TABLE4_REFERENCE_DISTANCE, azimuth, config.seed + 1000 * object_index + 700,
+            seed = config.seed + 1000 * object_index + 700
+            jobs.append(Job("azimuth", name, TABLE4_REFERENCE_DISTANCE, azimuth, seed,
                             ("full",), config.trials, width=config.width, height=config.height,
-                            root_path=config.root_path))  # fmt: skip
+                            root_path=config.root_path, controller=config.controller,
+                            resolve=config.resolve))  # fmt: skip
     return jobs
 
 
@@ -147,27 +202,43 @@ class TrialRecord:
     video_distance: float
     timings_s: dict = field(default_factory=dict)
     error: str | None = None  #: why the pipeline stopped before tracking (then ``success`` is False)
+    controller: str = ""
+    fall_time_s: float | None = None
+    resolve_ran: bool = False
+    root_correction: list[float] | None = None
+    #: horizontal pelvis distance from the walk's goal at the handover (m; ``whole_body``)
+    arrival_root_error_m: float | None = None
+    handover_time_s: float | None = None
+    torque_saturation: float = 0.0
+    real_time_factor: float | None = None
 
 
 def run_job(job: Job) -> list[dict]:
     """Runs one job (picklable: what the local and Ray executors call)."""
     from .errors import ExtractionError, GenhoiError
     from .metrics import evaluate
-    from .optimize import RootPath, TerminalConstraints, retarget
-    from .pipeline import build_scene, extractor_for, optimize_motion, recover_motion, track
+    from .optimize import TerminalConstraints, retarget
+    from .pipeline import (
+        build_scene,
+        execution_record,
+        extractor_for,
+        optimize_motion,
+        recover_motion,
+        track,
+        tracking_task,
+    )
     from .robot import Robot
     from .scene import build_model
-    from .sim_truth import RenderedFrames, RenderedTruth
-    from .sources.sim_demonstrator import demonstrate
+    from .sim.truth import RenderedFrames, RenderedTruth
+    from .sim.demonstrator import demonstrate
 
     timings: dict[str, float] = {}
     clock = time.perf_counter()
     robot = Robot.g1()
-    base = RunConfig(object_name=job.object_name, distance=job.distance, azimuth_deg=job.azimuth, seed=job.seed,
-                     width=job.width, height=job.height, render_rollout=False)  # fmt: skip
+    base = job.run_config()
     scene = build_scene(base)
     model = build_model(scene)
-    demonstration = demonstrate(scene, base.duration_s, 30.0, job.seed, robot, model=model)
+    demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model)
     truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
     video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
     timings["video"] = time.perf_counter() - clock
@@ -193,8 +264,7 @@ def run_job(job: Job) -> list[dict]:
     else:
         poses = []
         for distance in job.eval_distances:
-            moved = build_scene(RunConfig(object_name=job.object_name, distance=distance, azimuth_deg=job.azimuth,
-                                          render_rollout=False))  # fmt: skip
+            moved = build_scene(job.run_config(distance=distance))
             poses.append((distance, moved, build_model(moved)))
     for distance, eval_scene, eval_model in poses:
         pose = eval_scene.object_pose
@@ -205,14 +275,15 @@ def run_job(job: Job) -> list[dict]:
             method_failure = None if Method(method) is Method.RAW else failure  # raw needs no constraints
             if method_failure is None:
                 try:
+                    assert constraints is not None  # no extraction failure
                     if job.table == "table4" and method == "full":
                         terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
                                                                   constraints.key_frame)  # fmt: skip
                         trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot,
-                                              root_path=RootPath(job.root_path))  # fmt: skip
+                                              root_path=job.root_path)  # fmt: skip
                     else:
                         trajectory, _ = optimize_motion(robot, motion, constraints, Method(method),
-                                                        RootPath(job.root_path))  # fmt: skip
+                                                        job.root_path)  # fmt: skip
                 except GenhoiError as error:
                     method_failure = f"{type(error).__name__}: {error}"
             solve_time = time.perf_counter() - clock
@@ -223,20 +294,34 @@ def run_job(job: Job) -> list[dict]:
                 if method_failure is not None:
                     records.append(asdict(TrialRecord(*common, False, 0.0, None, False, None, job.azimuth,
                                                       job.distance, {k: round(v, 4) for k, v in timings.items()},
-                                                      method_failure)))  # fmt: skip
+                                                      method_failure, job.controller.value)))  # fmt: skip
                     continue
-                config = RunConfig(object_name=job.object_name, seed=trial_seed, render_rollout=False,
-                                   root_noise_m=ROOT_NOISE_M)  # fmt: skip
-                rollout, _ = track(eval_scene, trajectory, config, eval_model)
-                evaluation = evaluate(rollout, contacts, demonstration.contact_time)
+                assert trajectory is not None  # no failure
+                config = job.run_config(seed=trial_seed)
+                task = None
+                if constraints is not None:
+                    moved = eval_scene.object_pose if job.table == "table4" else None  # re-targeted contacts
+                    task = tracking_task(eval_scene, constraints, Method(method), robot, object_pose=moved)
+                rollout, _ = track(eval_scene, trajectory, config, eval_model, task)
+                # the demonstration's contact time, mapped through the controller's reference clock
+                evaluation = evaluate(rollout, contacts, rollout.time_at_reference(demonstration.contact_time))
+                execution = execution_record(rollout)
                 records.append(asdict(TrialRecord(
                     *common, bool(evaluation.success),
                     float(evaluation.lift_duration_s), evaluation.hand_contact_error_m, bool(evaluation.fell),
                     float(evaluation.root.horizontal_mean_m), job.azimuth, job.distance,
                     {**{k: round(v, 4) for k, v in timings.items()}, "solve": round(solve_time, 5),
-                     "tracking": round(time.perf_counter() - clock, 3)},
+                     "tracking": round(time.perf_counter() - clock, 3)}, None, job.controller.value,
+                    execution["fall_time_s"], execution["resolve_ran"], execution["root_correction"],
+                    execution["arrival_root_error_m"], execution["handover_time_s"], execution["torque_saturation"],
+                    float(rollout.real_time_factor),
                 )))  # fmt: skip
     return records
+
+
+def _job_settings() -> dict:
+    """The bench's fixed settings that shape every job's records (part of the cache key)."""
+    return {"root_noise_m": ROOT_NOISE_M, "duration_s": RunConfig().video.duration_s, "motion_fps": MOTION_FPS}
 
 
 class _LazyVideo:
@@ -257,19 +342,23 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
     jobs = plan(config)
     results: dict[str, list[dict]] = {}
     pending = []
-    for job in jobs:
-        path = cache / f"{job.key}.json"
-        if path.is_file():
-            results[job.key] = json.loads(path.read_text())
-        else:
-            pending.append(job)
     say = progress or (lambda message: None)
+    identities = {job.key: bench_cache.job_identity(job, _job_settings()) for job in jobs}
+    for job in jobs:
+        cached = bench_cache.read_entry(bench_cache.cache_path(cache, job, identities[job.key]), job,
+                                        identities[job.key])  # fmt: skip
+        if isinstance(cached, list):
+            results[job.key] = cached
+        else:
+            if cached is not None:
+                say(str(cached))
+            pending.append(job)
     say(f"{len(jobs)} jobs ({len(jobs) - len(pending)} cached), {config.workers} workers, executor {config.executor}")
     start = time.perf_counter()
 
     def finished(job: Job, records: list[dict]) -> None:
         results[job.key] = records
-        atomic_write(cache / f"{job.key}.json", lambda tmp: tmp.write_text(json.dumps(records)))
+        bench_cache.write_entry(bench_cache.cache_path(cache, job, identities[job.key]), identities[job.key], records)
         done = len(results)
         successes = sum(r["success"] for r in records)
         errors = sorted({r["error"] for r in records if r.get("error")})
@@ -281,16 +370,14 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
         if config.executor == "ray":
             _run_ray(pending, finished)
         elif config.workers == 1:
-            for job in pending:
-                finished(job, run_job(job))
+            with signals_raise():
+                for job in pending:
+                    finished(job, run_job(job))
         else:
             os.environ.setdefault("MUJOCO_GL", "egl")
-            with ProcessPoolExecutor(max_workers=config.workers) as pool:
-                futures = {pool.submit(run_job, job): job for job in pending}
-                for future in as_completed(futures):
-                    finished(futures[future], future.result())
+            run_in_pool(run_job, pending, config.workers, finished)  # workers end with the bench (SIGTERM/SIGINT)
     records = [record for job in jobs for record in results[job.key]]
-    atomic_write(out / "results.json", lambda tmp: tmp.write_text(json.dumps(records, indent=1)))
+    write_json(out / "results.json", records, indent=1)
     tables = write_tables(records, config, out)
     tables["wall_time_s"] = time.perf_counter() - start
     return tables
@@ -329,6 +416,8 @@ def table2(records: list[dict], objects, methods) -> list[dict]:
             errors.append(row[f"{name}_error_m"])
         row["average_success"] = float(np.mean(rates))
         row["average_error_m"] = float(np.nanmean(errors)) if errors else float("nan")
+        executed = [r for r in records if r["table"] == "table2" and r["method"] == method and r["object"] in objects]
+        row["falls"] = f"{sum(bool(r['fell']) for r in executed)}/{len(executed)}"
         rows.append(row)
     return rows
 
@@ -343,6 +432,8 @@ def table4(records: list[dict], objects, distances) -> list[dict]:
                 trials = [r for r in records if r["table"] == "table4" and r["object"] == name and r["method"] == method
                           and abs(r["distance"] - distance) < 1e-9]  # fmt: skip
                 row[f"{distance:g}m"] = f"{sum(r['success'] for r in trials)}/{len(trials)}"
+            executed = [r for r in records if r["table"] == "table4" and r["object"] == name and r["method"] == method]
+            row["falls"] = f"{sum(bool(r['fell']) for r in executed)}/{len(executed)}"
             rows.append(row)
     return rows
 
@@ -374,36 +465,45 @@ def _csv(rows: list[dict]) -> str:
 
 def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
     """Writes ``table2.md/.csv``, ``table4.md/.csv`` and plots; returns the rows."""
-    from .plots import bar_chart, write_png
+    from .io import write_png
+    from .plots import bar_chart
 
+    executed_by = (f"controller {config.controller.value}"
+                   + (", no re-solve" if config.resolve is ResolvePolicy.OFF else ""))
     rows2 = table2(records, config.objects, config.methods)
     for row in rows2:
         row_error = {k: v for k, v in row.items() if k.endswith("_error_m")}
         for key, value in row_error.items():
             row[key] = round(value, 3) if np.isfinite(value) else value
     paper = ["", "Paper (Table II, real G1 in MuJoCo, 15 trials per object):", "",
-             "| method | box | chair | table | cylinder | avg success | avg error [m] |", "|---|---|---|---|---|---|---|"]
+             "| method | box | chair | table | cylinder | avg success | avg error [m] |",
+             "|---|---|---|---|---|---|---|"]
     for method, (wins, errors) in PAPER_TABLE2.items():
         paper.append(f"| {method} | " + " | ".join(f"{w}/15, {e:.2f}" for w, e in zip(wins, errors))
                      + f" | {100 * sum(wins) / 60:.1f}% | {np.mean(errors):.2f} |")  # fmt: skip
     shown = [{**row, "average_success": f"{100 * row['average_success']:.1f}%"} for row in rows2]
-    text2 = _markdown(shown, "Table II — success rate and hand–contact point error (error in m)") + "\n".join(paper) + "\n"
+    title2 = f"Table II — success rate and hand–contact point error (error in m; {executed_by})"
+    text2 = _markdown(shown, title2) + "\n".join(paper) + "\n"
     atomic_write(out / "table2.md", lambda tmp: tmp.write_text(text2))
     atomic_write(out / "table2.csv", lambda tmp: tmp.write_text(_csv(rows2)))
     if rows2:
-        series = {r["method"]: [int(r[f"{o}_success"].split("/")[0]) / max(int(r[f"{o}_success"].split("/")[1]), 1)
+        rates = {r["method"]: [int(r[f"{o}_success"].split("/")[0]) / max(int(r[f"{o}_success"].split("/")[1]), 1)
                                 for o in config.objects] + [r["average_success"]] for r in rows2}  # fmt: skip
-        write_png(out / "table2_success.png", bar_chart([*config.objects, "average"], series, "Table II: success rate",
-                                                        "rate", ymax=1.0))  # fmt: skip
-        errors = {r["method"]: [r[f"{o}_error_m"] for o in config.objects] + [r["average_error_m"]] for r in rows2}
-        write_png(out / "table2_error.png", bar_chart([*config.objects, "average"], errors,
-                                                      "Table II: hand-contact point error", "m"))  # fmt: skip
-    result = {"table2": rows2}
+        write_png(out / "table2_success.png", bar_chart([*config.objects, "average"], rates,
+                                                        f"Table II: success rate ({executed_by})", "rate",
+                                                        ymax=1.0))  # fmt: skip
+        error_means = {r["method"]: [r[f"{o}_error_m"] for o in config.objects] + [r["average_error_m"]]
+                       for r in rows2}
+        write_png(out / "table2_error.png", bar_chart([*config.objects, "average"], error_means,
+                                                      f"Table II: hand-contact point error ({executed_by})",
+                                                      "m"))  # fmt: skip
+    result = {"table2": rows2, "controller": config.controller.value, "resolve": config.resolve.value}
     if config.table4:
         rows4 = table4(records, config.objects, config.table4_distances)
         note = (f"\nPaper (Table IV, box, reference at 1.5 m): ours {'/10, '.join(map(str, PAPER_TABLE4_FULL))}/10 at "
                 + ", ".join(f"{d:g} m" for d in TABLE4_DISTANCES) + "; ExoActor 0/10 everywhere.\n")  # fmt: skip
-        text4 = _markdown(rows4, "Table IV — steerable re-targeting to new object distances (successes)") + note
+        title4 = f"Table IV — steerable re-targeting to new object distances (successes; {executed_by})"
+        text4 = _markdown(rows4, title4) + note
         atomic_write(out / "table4.md", lambda tmp: tmp.write_text(text4))
         atomic_write(out / "table4.csv", lambda tmp: tmp.write_text(_csv(rows4)))
         result["table4"] = rows4
@@ -412,10 +512,12 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
         for name in config.objects:
             row = {"object": name}
             for azimuth in config.azimuths:
-                trials = [r for r in records if r["table"] == "azimuth" and r["object"] == name and r["azimuth"] == azimuth]
+                trials = [r for r in records
+                          if r["table"] == "azimuth" and r["object"] == name and r["azimuth"] == azimuth]
                 row[f"{azimuth:g}°"] = f"{sum(r['success'] for r in trials)}/{len(trials)}"
             rows.append(row)
-        atomic_write(out / "azimuth.md", lambda tmp: tmp.write_text(_markdown(rows, "Camera azimuth sweep (full)")))
+        title = f"Camera azimuth sweep (full; {executed_by})"
+        atomic_write(out / "azimuth.md", lambda tmp: tmp.write_text(_markdown(rows, title)))
         result["azimuth"] = rows
     return result
 

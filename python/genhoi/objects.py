@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from .errors import FileFormatError, InvalidInputError, UnknownNameError
+from .errors import FileFormatError, InvalidInputError, NonFiniteError, UnknownNameError
 
 
 class SupportKind(enum.Enum):
@@ -165,7 +165,7 @@ class CollisionShape:
     @staticmethod
     def cylinder(center, radius: float, height: float) -> CollisionShape:
         """A vertical cylinder (axis z)."""
-        return CollisionShape(ShapeKind.CYLINDER, (radius, height / 2.0, 0.0), center)
+        return CollisionShape(ShapeKind.CYLINDER, np.array([radius, height / 2.0, 0.0]), center)
 
     def to_mesh(self, object_mesh: trimesh.Trimesh | None = None) -> trimesh.Trimesh:
         """This shape as a closed triangle mesh in the object frame."""
@@ -181,6 +181,30 @@ class CollisionShape:
         if object_mesh is None:
             raise InvalidInputError("convex hull shape: the object mesh is required")
         return object_mesh.convex_hull
+
+
+#: Accepted size of a graspable object (m): its largest extent within [2 cm, 3 m] and its
+#: smallest at least 2 mm (thinner meshes have no usable volume for MuJoCo's inertia).
+OBJECT_SIZE_RANGE_M = (0.02, 3.0)
+MIN_OBJECT_THICKNESS_M = 0.002
+
+
+def check_object_size(extents: np.ndarray, name: str) -> None:
+    """Raises :class:`InvalidInputError` naming ``name`` unless the ``(3,)`` axis-aligned
+    ``extents`` (m) fit :data:`OBJECT_SIZE_RANGE_M` and :data:`MIN_OBJECT_THICKNESS_M` (a mesh in
+    millimetres read as metres, or the reverse, is refused here rather than simulated)."""
+    low, high = OBJECT_SIZE_RANGE_M
+    if not np.all(np.isfinite(extents)):
+        raise InvalidInputError(f"{name}: non-finite size {extents}")
+    largest, smallest = float(np.max(extents)), float(np.min(extents))
+    if not low <= largest <= high:
+        raise InvalidInputError(
+            f"{name}: largest extent {largest:.4g} m is outside the supported object size {low:g}–{high:g} m "
+            "(wrong unit? use the mesh scale: mm → 0.001)"
+        )
+    if smallest < MIN_OBJECT_THICKNESS_M:
+        raise InvalidInputError(f"{name}: smallest extent {smallest:.3g} m is under {MIN_OBJECT_THICKNESS_M:g} m "
+                                "(a flat mesh has no volume)")  # fmt: skip
 
 
 @dataclass
@@ -226,6 +250,7 @@ class ObjectModel:
             raise InvalidInputError(f"friction: must be positive, got {self.friction}")
         if not self.mesh.is_watertight:
             raise InvalidInputError(f"mesh of '{self.name}': must be watertight")
+        check_object_size(np.asarray(self.mesh.extents, dtype=float), f"mesh of '{self.name}'")
 
     # -- geometry facts ------------------------------------------------------------------
     @property
@@ -294,16 +319,24 @@ class ObjectModel:
                 of that height under it.
         """
         path = Path(path)
-        try:
-            loaded = trimesh.load(str(path), force="mesh")
+        if not (isinstance(scale, (int, float, np.integer, np.floating)) and not isinstance(scale, bool)
+                and np.isfinite(scale) and scale > 0):  # fmt: skip
+            raise InvalidInputError(f"scale: must be a positive number, got {scale!r}")
+        if not path.is_file():
+            raise FileFormatError(f"object mesh {path}: not found")
+        try:  # unprocessed: trimesh's processing would silently drop non-finite vertices
+            loaded = trimesh.load(str(path), force="mesh", process=False)
         except Exception as error:  # trimesh raises many kinds
             raise FileFormatError(f"object mesh {path}: cannot read ({error})") from error
         if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
             raise FileFormatError(f"object mesh {path}: no triangles")
-        mesh = loaded.copy()
-        if not (np.isfinite(scale) and scale > 0):
-            raise InvalidInputError(f"scale: must be positive, got {scale}")
+        vertices = np.asarray(loaded.vertices, dtype=float)
+        if not np.all(np.isfinite(vertices)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(vertices), axis=1))[0])
+            raise NonFiniteError(f"object mesh {path}: vertex {bad} is not finite ({vertices[bad]})")
+        mesh = trimesh.Trimesh(vertices, np.asarray(loaded.faces), process=True)
         mesh.apply_scale(scale)
+        check_object_size(np.asarray(mesh.extents, dtype=float), f"object mesh {path} (scale {scale:g})")
         mesh.merge_vertices()
         if not mesh.is_watertight:
             trimesh.repair.fill_holes(mesh)
@@ -339,7 +372,7 @@ class ObjectModel:
             default_position=position,
             prompt=prompt or _prompt(f"the {name.replace('_', ' ')}", "grasps it firmly with both hands on its sides"),
             contact_regions=side_grasp_regions(mesh),
-            collision=[CollisionShape(ShapeKind.CONVEX_HULL, (0.0, 0.0, 0.0))],
+            collision=[CollisionShape(ShapeKind.CONVEX_HULL, np.zeros(3))],
         )
 
 
@@ -386,11 +419,11 @@ def _from_parts(
     parts: list[CollisionShape],
     *,
     mass: float,
-    friction: float,
     rgba,
-    support_kind: SupportKind,
     position_xy: tuple[float, float],
-    centroid_height: float | None,
+    friction: float = 1.0,
+    support_kind: SupportKind = SupportKind.GROUND,
+    centroid_height: float | None = None,
     stand_size: tuple[float, float] = (0.0, 0.0),
     prompt: str,
     regions,
@@ -436,7 +469,6 @@ def _box() -> ObjectModel:
         "box",
         [CollisionShape.box((0.0, 0.0, height / 2), (depth, width, height))],
         mass=2.0,
-        friction=1.0,
         rgba=(0.72, 0.52, 0.32, 1.0),
         support_kind=SupportKind.STAND,
         position_xy=(1.8, 0.0),
@@ -475,11 +507,8 @@ def _chair() -> ObjectModel:
         "chair",
         parts,
         mass=3.0,
-        friction=1.0,
         rgba=(0.55, 0.33, 0.18, 1.0),
-        support_kind=SupportKind.GROUND,
         position_xy=(1.6, 0.0),
-        centroid_height=None,
         prompt=_prompt(
             "the wooden chair whose backrest is on its left",
             "presses its left hand on the side of the backrest and hooks its right hand under the edge of the seat",
@@ -512,11 +541,8 @@ def _table() -> ObjectModel:
         "table",
         parts,
         mass=4.0,
-        friction=1.0,
         rgba=(0.80, 0.66, 0.46, 1.0),
-        support_kind=SupportKind.GROUND,
         position_xy=(1.5, 0.0),
-        centroid_height=None,
         prompt=_prompt(
             "the small wooden table",
             "reaches with both forearms under the table top, palms up under its middle",
@@ -536,13 +562,12 @@ def _cylinder() -> ObjectModel:
     return _from_parts(
         "cylinder",
         [CollisionShape.cylinder((0.0, 0.0, height / 2), radius, height)],
-        mass=2.5,
-        friction=1.0,
-        rgba=(0.22, 0.42, 0.78, 1.0),
         support_kind=SupportKind.STAND,
-        position_xy=(1.5, 0.0),
-        centroid_height=0.9,
         stand_size=(0.32, 0.32),
+        centroid_height=0.9,
+        position_xy=(1.5, 0.0),
+        mass=2.5,
+        rgba=(0.22, 0.42, 0.78, 1.0),
         prompt=_prompt(
             "the blue cylinder standing on the stand",
             "wraps both arms around the cylinder, hugging it with its hands on the far sides",

@@ -3,11 +3,13 @@
 
 use pyo3::prelude::*;
 
+mod balance;
 mod convert;
 mod errors;
 mod mesh;
 mod optimize;
 mod robot;
+mod terminal_params;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -15,5 +17,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::Humanoid>()?;
     m.add_class::<mesh::Mesh>()?;
     optimize::register(m)?;
+    balance::register(m)?;
     Ok(())
 }

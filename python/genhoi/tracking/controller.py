@@ -9,10 +9,11 @@ from collections.abc import Callable
 
 import mujoco
 
-from ..errors import InvalidInputError
+from ..registry import Registry
 from ..robot import RobotSpec
 from ..trajectory import Trajectory
 from .rollout import Rollout
+from .task import TrackingTask
 
 
 class Controller(ABC):
@@ -37,6 +38,7 @@ class Controller(ABC):
         seed: int = 0,
         duration_s: float | None = None,
         spec: RobotSpec | None = None,
+        task: TrackingTask | None = None,
     ) -> Rollout:
         """Simulates the closed loop.
 
@@ -49,37 +51,36 @@ class Controller(ABC):
             duration_s: simulated time; default: the trajectory's duration plus the controller's
                 hold time (the last frame is held after the end).
             spec: robot facts (default: the G1).
+            task: the task facts (contacts, object mass and friction, re-solve request); used by
+                ``whole_body``, ignored by ``assisted`` and ``policy``.
 
         Returns:
             the recorded :class:`Rollout`.
         """
 
 
-_REGISTRY: dict[str, Callable[..., Controller]] = {}
+#: the controllers by name (each module registers its own with :func:`register_controller`)
+CONTROLLERS: Registry[Controller] = Registry("controller")
 
 
 def register_controller(name: str, factory: Callable[..., Controller]) -> None:
     """Makes ``factory(**config)`` available as ``get_controller(name, **config)``."""
-    _REGISTRY[name] = factory
+    CONTROLLERS.register(name, factory)
 
 
 def get_controller(name: str, **config) -> Controller:
-    """The controller registered as ``name`` (``assisted`` or ``policy``), built with ``config``
-    (keyword arguments of its constructor)."""
-    from . import assisted, policy  # noqa: F401  (registration side effects)
+    """The controller registered as ``name`` (``whole_body``, ``policy`` or ``assisted``), built
+    with ``config`` (keyword arguments of its constructor)."""
+    from . import assisted, policy, whole_body  # noqa: F401  (registration side effects)
 
-    try:
-        factory = _REGISTRY[name]
-    except KeyError:
-        raise InvalidInputError(f"controller: unknown name '{name}', expected one of {sorted(_REGISTRY)}") from None
-    return factory(**config)
+    return CONTROLLERS.create(name, **config)
 
 
 def controller_names() -> list[str]:
     """Registered controller names."""
-    from . import assisted, policy  # noqa: F401
+    from . import assisted, policy, whole_body  # noqa: F401
 
-    return sorted(_REGISTRY)
+    return list(CONTROLLERS.names())
 
 
 __all__ = ["Controller", "get_controller", "register_controller", "controller_names"]
