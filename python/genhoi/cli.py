@@ -114,6 +114,40 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if result.report["success"] or not args.fail_on_miss else 1
 
 
+def _retarget(args: argparse.Namespace) -> int:
+    from .motion_retarget import Execution, PlanarPose, RetargetConfig, retarget_motion, summary
+
+    key_frame = None if args.key_frame == "auto" else int(args.key_frame)
+    config = RetargetConfig(
+        motion_file=args.motion, to_pose=PlanarPose(*args.to_pose),
+        object_pose=PlanarPose(*args.object_pose) if args.object_pose is not None else None,
+        object_name=args.object or "box", object_mesh=args.object_mesh, mass_kg=args.mass, mesh_scale=args.mesh_scale,
+        key_frame=key_frame, method=args.method, execution=Execution.TRACK if args.track else Execution.NONE,
+        controller=args.controller, resolve="off" if args.no_resolve else "on", csv_fps=args.csv_fps,
+        seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
+    )  # fmt: skip
+
+    def progress(message: str) -> None:
+        print(f"[genhoi] {message}", file=sys.stderr, flush=True)
+
+    result = retarget_motion(config, args.out, progress=progress)
+    print(summary(result.report))
+    return 0 if result.report.get("lifted", True) or not args.fail_on_miss else 1
+
+
+def _key_frame(text: str) -> str:
+    """``auto`` or a frame index ≥ 0."""
+    if text == "auto":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a frame index or 'auto', got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a frame index ≥ 0, got {value}")
+    return str(value)
+
+
 # -- argparse types: every flag is parsed and validated before any work --------------------
 
 
@@ -400,6 +434,36 @@ def build_parser() -> argparse.ArgumentParser:
                        help="root correction of the tail smoothing (offset = the paper's blend)")
     bench.add_argument("--out", default="runs/bench", help="output folder (finished jobs are cached there)")
     bench.set_defaults(handler=_bench)
+    retarget = sub.add_parser("retarget", help="re-target your own motion file to a moved object (no video)")
+    retarget.add_argument("--motion", required=True,
+                          help="motion file: genhoi or whole-body-tracking .npz, GMR .pkl/.pickle (restricted "
+                          "unpickler: no code runs) or LAFAN1/GMR .csv; detected by content")
+    which = retarget.add_mutually_exclusive_group(required=True)
+    which.add_argument("--object", choices=OBJECT_NAMES, help="a library object")
+    which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
+    retarget.add_argument("--mass", type=_positive_float, default=None, help="mass of a --object-mesh object (kg; "
+                          "default 2)")
+    retarget.add_argument("--mesh-scale", type=_positive_float, default=1.0, help="scale of --object-mesh to metres")
+    retarget.add_argument("--object-pose", type=_finite_float, nargs=4, metavar=("X", "Y", "Z", "YAW"), default=None,
+                          help="the object's pose in the recorded motion: centroid (m) and heading (deg); default: "
+                          "the file's object trajectory at its first frame")
+    retarget.add_argument("--to-pose", type=_finite_float, nargs=4, metavar=("X", "Y", "Z", "YAW"), required=True,
+                          help="the new object pose: centroid (m) and heading (deg)")
+    retarget.add_argument("--key-frame", type=_key_frame, default="auto",
+                          help="key frame (first contact; a frame of the file) or auto (default)")
+    retarget.add_argument("--method", choices=("full", "raw"), default="full",
+                          help="full: re-target (default); raw: the input motion unchanged (baseline)")
+    retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
+    retarget.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body", help="controller of --track")
+    retarget.add_argument("--no-resolve", action="store_true", help="whole_body: no re-solve at the handover")
+    retarget.add_argument("--csv-fps", type=_positive_float, default=30.0, help="frame rate of a CSV motion")
+    retarget.add_argument("--seed", type=int, default=0)
+    retarget.add_argument("--width", type=_image_size, default=640)
+    retarget.add_argument("--height", type=_image_size, default=480)
+    retarget.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
+    retarget.add_argument("--fail-on-miss", action="store_true", help="exit 1 when --track does not lift")
+    retarget.add_argument("--out", required=True, help="output folder")
+    retarget.set_defaults(handler=_retarget)
     demo = sub.add_parser("demo", help="offline demonstrator video: video.mp4 + ground_truth.json + first_frame.png")
     _add_object_arguments(demo, None)
     demo.add_argument("--mass", type=_positive_float, default=2.0, help="mass of a --object-mesh object (kg)")

@@ -60,18 +60,27 @@ class StageTimer:
 # -- stages -----------------------------------------------------------------------------------
 
 
+def object_model(section, mass: float | None = None, mesh_scale: float = 1.0):
+    """The :class:`~genhoi.objects.ObjectModel` a :class:`~genhoi.config.SceneConfig` names: its
+    ``object_mesh`` (centroid at ``object_position``; ``mass`` kg, default 2 kg; ``mesh_scale`` to metres)
+    or the library object ``object_name``."""
+    from .objects import ObjectModel, get_object
+
+    if section.object_mesh:
+        options = {} if mass is None else {"mass": mass}
+        return ObjectModel.from_mesh_file(section.object_mesh, position=section.object_position, scale=mesh_scale,
+                                          **options)  # fmt: skip
+    return get_object(section.object_name)
+
+
 def build_scene(config: RunConfig):
     """Stage 1 (real-to-sim): the digital twin of the robot and the object."""
     from .camera import CameraSpec
-    from .objects import ObjectModel, get_object
     from .scene import Scene
 
     section = config.scene
     camera = CameraSpec(azimuth_deg=section.azimuth_deg, width=section.width, height=section.height)
-    if section.object_mesh:
-        model = ObjectModel.from_mesh_file(section.object_mesh, position=section.object_position)
-    else:
-        model = get_object(section.object_name)
+    model = object_model(section)
     pose = model.default_pose(section.distance)
     if section.object_position is not None:
         pose = pose.copy()
@@ -190,13 +199,21 @@ def tracking_task(scene, constraints, method: Method, robot: Robot, object_pose:
         targets = constraints.target_poses_for(object_pose)
     else:
         targets = constraints.target_poses()
+    return task_for_targets(scene, int(constraints.key_frame), targets, method, robot, params)
+
+
+def task_for_targets(scene, key_frame: int, targets: np.ndarray, method: Method, robot: Robot,
+                     params: TerminalParams | None = None) -> TrackingTask:
+    """The :class:`TrackingTask` of palm-contact ``targets (2, 4, 4)`` (world) at ``key_frame``: the object's
+    mass and friction from ``scene``'s twin and, for every method but ``raw``, the re-solve request with that
+    method's parameters (``params``, default the paper's)."""
     resolve = None
     if method is not Method.RAW:
         params = params if params is not None else TerminalParams()
         if method is Method.NO_INWARD_BIAS:
             params = params.replace(inward_bias=0.0)
         resolve = ResolveRequest(robot, targets, params)
-    return TrackingTask(int(constraints.key_frame), targets, float(scene.object.mass), float(scene.object.friction),
+    return TrackingTask(int(key_frame), targets, float(scene.object.mass), float(scene.object.friction),
                         resolve)  # fmt: skip
 
 
@@ -383,6 +400,8 @@ __all__ = [
     "build_scene",
     "optimize_motion",
     "tracking_task",
+    "task_for_targets",
+    "object_model",
     "track",
     "execution_record",
     "MOTION_FPS",
