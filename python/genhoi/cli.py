@@ -454,7 +454,8 @@ def build_parser() -> argparse.ArgumentParser:
     retarget.add_argument("--method", choices=("full", "raw"), default="full",
                           help="full: re-target (default); raw: the input motion unchanged (baseline)")
     retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
-    retarget.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body", help="controller of --track")
+    retarget.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
+                          help="controller of --track")
     retarget.add_argument("--no-resolve", action="store_true", help="whole_body: no re-solve at the handover")
     retarget.add_argument("--csv-fps", type=_positive_float, default=30.0, help="frame rate of a CSV motion")
     retarget.add_argument("--seed", type=int, default=0)

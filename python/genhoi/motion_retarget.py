@@ -33,7 +33,7 @@ from .errors import InvalidInputError
 from .io import write_json, write_png
 from .optimize import RootPath, TerminalConstraints, TerminalParams, retarget_with_result
 from .robot import Robot
-from .sources.formats import MotionFormat, MotionRecord, ObjectTrajectory, read_motion_record, write_motion
+from .sources.formats import MotionFormat, ObjectTrajectory, read_motion_record, write_motion
 from .tracking.task import ResolvePolicy
 from .trajectory import MOTION_FPS, TAIL_WINDOW_FRAMES, Trajectory
 
@@ -82,7 +82,8 @@ class PlanarPose:
     def from_matrix(cls, pose: np.ndarray) -> PlanarPose:
         """The position and heading of a ``(4, 4)`` pose (its roll and pitch are dropped)."""
         pose = np.asarray(pose, dtype=float)
-        return cls(*map(float, pose[:3, 3]), float(np.rad2deg(np.arctan2(pose[1, 0], pose[0, 0]))))
+        x, y, z = (float(value) for value in pose[:3, 3])
+        return cls(x, y, z, float(np.rad2deg(np.arctan2(pose[1, 0], pose[0, 0]))))
 
 
 @dataclass(frozen=True)
@@ -181,8 +182,8 @@ def choose_key_frame(
 ) -> KeyFrameChoice:
     """The first hand–object contact of a motion.
 
-    With ``object_trajectory``: the last frame before the object first moves (:meth:`ObjectTrajectory.first_motion_frame`),
-    then back to the first frame from which both palms stay within ``tolerance_m`` of their distance to the
+    With ``object_trajectory``: the last frame before the object first moves
+    (:meth:`ObjectTrajectory.first_motion_frame`), then back to the first frame from which both palms stay within ``tolerance_m`` of their distance to the
     surface at that frame — the grasp closes before the object moves. Without it (or if the object never moves):
     the hands' closest approach — ``d(t)``, the farther palm's distance to the surface at ``object_pose``, is
     minimal over the motion; the key frame is the first frame with ``d(t) ≤ min d + tolerance_m`` (where the
