@@ -123,13 +123,13 @@ def main() -> None:
 
     ours = genhoi.solve_terminal(robot, qpos_ref, targets)
     reference = scipy_terminal(robot, hand_fk, qpos_ref, targets)
-    print(f"cost: genhoi {ours.cost:.12g} ({ours.iterations} iterations, {ours.status.value}), "
-          f"scipy {reference.cost:.12g} ({reference.nfev} evaluations)")
+    print(
+        f"cost: genhoi {ours.cost:.12g} ({ours.iterations} iterations, {ours.status.value}), "
+        f"scipy {reference.cost:.12g} ({reference.nfev} evaluations)"
+    )
 
     genhoi_solve = median_seconds(lambda: genhoi.solve_terminal(robot, qpos_ref, targets), 2000, label="genhoi")
-    scipy_solve = median_seconds(
-        lambda: scipy_terminal(robot, hand_fk, qpos_ref, targets), 3, rounds=5, label="scipy"
-    )
+    scipy_solve = median_seconds(lambda: scipy_terminal(robot, hand_fk, qpos_ref, targets), 3, rounds=5, label="scipy")
 
     frames, key = 150, 120
     trajectory_qpos = np.repeat(qpos_ref[None], frames, axis=0)
@@ -157,10 +157,14 @@ def main() -> None:
     scipy_retarget_time = median_seconds(scipy_retarget, 3, rounds=5)
 
     print(f"{'operation':42s} {'genhoi':>12s} {'scipy trf + ' + fk_name:>26s} {'ratio':>9s}")
-    print(f"{'solve_terminal (median)':42s} {genhoi_solve * 1e6:10.1f}µs {scipy_solve * 1e3:24.2f}ms "
-          f"{scipy_solve / genhoi_solve:8.0f}×")
-    print(f"{'retarget 150 frames (solve + smoothing)':42s} {retarget * 1e6:10.1f}µs "
-          f"{scipy_retarget_time * 1e3:24.2f}ms {scipy_retarget_time / retarget:8.0f}×  (scipy: solve only)")
+    print(
+        f"{'solve_terminal (median)':42s} {genhoi_solve * 1e6:10.1f}µs {scipy_solve * 1e3:24.2f}ms "
+        f"{scipy_solve / genhoi_solve:8.0f}×"
+    )
+    print(
+        f"{'retarget 150 frames (solve + smoothing)':42s} {retarget * 1e6:10.1f}µs "
+        f"{scipy_retarget_time * 1e3:24.2f}ms {scipy_retarget_time / retarget:8.0f}×  (scipy: solve only)"
+    )
     print(f"{'smooth_tail 150 frames':42s} {smooth * 1e6:10.1f}µs")
     print(f"{'smooth_tail 150 frames, RootPath.SIMILARITY':42s} {similarity * 1e6:10.1f}µs")
     print(
@@ -182,8 +186,10 @@ def scipy_locked(robot, hand_fk, qpos, key, locked_targets):
     limits = robot.joint_limits[robot.reduced_joint_indices]
     lower, upper = limits[:, 0].copy(), limits[:, 1].copy()
     lower[0], upper[0] = max(lower[0], 0.0), min(upper[0], 0.58)
-    w_p, w_r, w_reg = np.sqrt(settings.position_weight), np.sqrt(settings.rotation_weight), np.sqrt(
-        settings.regularization
+    w_p, w_r, w_reg = (
+        np.sqrt(settings.position_weight),
+        np.sqrt(settings.rotation_weight),
+        np.sqrt(settings.regularization),
     )
     out = qpos.copy()
     previous = qpos[key, joints]
@@ -217,14 +223,18 @@ def issue_11(robot, hand_fk, qpos_ref, targets, paper_solve):
     low = np.tile(np.eye(4), (2, 1, 1))
     low[:, :3, 3] = [[0.45, 0.17, 0.3], [0.45, -0.17, 0.3]]  # low in front: leans past the toes with 15 kg
     rows = []
-    for name, reference_qpos, goal, mass in (("bench problem", qpos_ref, targets, 5.0), ("low reach", low_ref, low, 15.0)):
+    for name, reference_qpos, goal, mass in (
+        ("bench problem", qpos_ref, targets, 5.0),
+        ("low reach", low_ref, low, 15.0),
+    ):
         results = {}
         off = genhoi.TerminalParams(object_mass=mass)
         for label, params in (("off", off), ("inside", off.replace(balance=Balance.INSIDE))):
             solved = genhoi.solve_terminal(robot, reference_qpos, goal, params)
             tag = f"{name} {label}"
             seconds = median_seconds(
-                lambda params=params, q=reference_qpos, g=goal: genhoi.solve_terminal(robot, q, g, params), 500,
+                lambda params=params, q=reference_qpos, g=goal: genhoi.solve_terminal(robot, q, g, params),
+                500,
                 label=tag,
             )
             results[label] = (seconds, solved, CPU_TIMES[tag])
@@ -250,7 +260,8 @@ def issue_11(robot, hand_fk, qpos_ref, targets, paper_solve):
                                    post_contact=PostContact.OFFSET), 200, label="resolve offset"
     )  # fmt: skip
     resolve_locked = median_seconds(
-        lambda: resolve_from_state(robot, trajectory_qpos, 30.0, key, 100.0, measured, contacts), 50,
+        lambda: resolve_from_state(robot, trajectory_qpos, 30.0, key, 100.0, measured, contacts),
+        50,
         label="resolve locked",
     )
     locked = contact_locked_reference_with_result(robot, trajectory_qpos, 30.0, key, contacts)
@@ -268,18 +279,28 @@ def issue_11(robot, hand_fk, qpos_ref, targets, paper_solve):
     print("issue 11 (balance, re-solve, contact lock):")
     for name, results in rows:
         for label, (seconds, solved, cpu) in results.items():
-            print(f"  solve_terminal {name:19s} balance {label:6s} {seconds * 1e6:7.1f}µs (CPU {cpu * 1e6:6.1f}µs, "
-                  f"{cpu / CPU_TIMES['genhoi']:4.1f}× the paper's solve)  CoM to support edge "
-                  f"{solved.support_distance * 100:+5.1f} cm, hand errors {np.round(solved.position_errors * 100, 1)} cm, "
-                  f"{solved.iterations} iterations")  # fmt: skip
-    print(f"  {'resolve_from_state 150 frames, offset':46s} {resolve_offset * 1e6:9.1f}µs "
-          f"(CPU {CPU_TIMES['resolve offset'] * 1e6:.1f}µs)")
-    print(f"  {'resolve_from_state 150 frames, contact-locked':46s} {resolve_locked * 1e3:9.2f}ms "
-          f"(CPU {CPU_TIMES['resolve locked'] * 1e3:.2f}ms)")
-    print(f"  {'contact_locked_reference 30 frames':46s} {lock * 1e3:9.2f}ms (CPU {CPU_TIMES['lock'] * 1e3:.2f}ms)  "
-          f"scipy trf per frame "
-          f"{scipy_lock * 1e3:8.1f}ms  ratio {scipy_lock / lock:5.0f}×  (CPU {CPU_TIMES['scipy lock'] / CPU_TIMES['lock']:.0f}×)")  # fmt: skip
-    print(f"  palm errors: genhoi max {locked.position_errors.max() * 1e3:.2f} mm, scipy max {reached.max() * 1e3:.2f} mm")
+            errors = np.round(solved.position_errors * 100, 1)
+            print(
+                f"  solve_terminal {name:19s} balance {label:6s} {seconds * 1e6:7.1f}µs (CPU {cpu * 1e6:6.1f}µs, "
+                f"{cpu / CPU_TIMES['genhoi']:4.1f}× the paper's solve)  CoM to support edge "
+                f"{solved.support_distance * 100:+5.1f} cm, hand errors {errors} cm, {solved.iterations} iterations"
+            )
+    print(
+        f"  {'resolve_from_state 150 frames, offset':46s} {resolve_offset * 1e6:9.1f}µs "
+        f"(CPU {CPU_TIMES['resolve offset'] * 1e6:.1f}µs)"
+    )
+    print(
+        f"  {'resolve_from_state 150 frames, contact-locked':46s} {resolve_locked * 1e3:9.2f}ms "
+        f"(CPU {CPU_TIMES['resolve locked'] * 1e3:.2f}ms)"
+    )
+    cpu_ratio = CPU_TIMES["scipy lock"] / CPU_TIMES["lock"]
+    print(
+        f"  {'contact_locked_reference 30 frames':46s} {lock * 1e3:9.2f}ms (CPU {CPU_TIMES['lock'] * 1e3:.2f}ms)  "
+        f"scipy trf per frame {scipy_lock * 1e3:8.1f}ms  ratio {scipy_lock / lock:5.0f}×  (CPU {cpu_ratio:.0f}×)"
+    )
+    print(
+        f"  palm errors: genhoi max {locked.position_errors.max() * 1e3:.2f} mm, scipy max {reached.max() * 1e3:.2f} mm"
+    )
 
 
 if __name__ == "__main__":

@@ -352,8 +352,10 @@ def test_similarity_root_path_rescales_the_walk(robot):
     # a robot that does not walk: the similarity is undefined, the offset blend is used
     standing = qpos.copy()
     standing[:, :2] = start
-    np.testing.assert_array_equal(smooth_tail(standing, key, optimum, 90, root_path=RootPath.SIMILARITY),
-                                  smooth_tail(standing, key, optimum, 90, root_path=RootPath.OFFSET))
+    np.testing.assert_array_equal(
+        smooth_tail(standing, key, optimum, 90, root_path=RootPath.SIMILARITY),
+        smooth_tail(standing, key, optimum, 90, root_path=RootPath.OFFSET),
+    )
     with pytest.raises(ValueError):
         smooth_tail(qpos, key, optimum, 90, root_path="sideways")
 

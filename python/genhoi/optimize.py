@@ -215,7 +215,8 @@ _REACH = {reach.value: reach for reach in Reach}
 
 
 def _terminal_result(robot: Robot, output) -> TerminalResult:
-    (qpos, state), (initial, cost, status, iterations, evaluations, gradient), errors, active, reach, targets, com = output
+    (qpos, state), summary, errors, active, reach, targets, com = output
+    initial, cost, status, iterations, evaluations, gradient = summary
     if active:
         names = robot.spec.reduced_state_names
         active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
@@ -434,7 +435,13 @@ def retarget(
     :func:`solve_terminal` at the key frame (``None`` = ``constraints.key_frame``) and
     :func:`smooth_tail` (with ``root_path``). See :func:`retarget_with_result` for the solver report."""
     return retarget_with_result(
-        trajectory, key_frame, constraints, object_pose, robot=robot, params=params, window=window,
+        trajectory,
+        key_frame,
+        constraints,
+        object_pose,
+        robot=robot,
+        params=params,
+        window=window,
         root_path=root_path,
     ).trajectory
 
@@ -452,8 +459,7 @@ def retarget_with_result(
 ) -> Retargeted:
     """:func:`retarget`, also returning the :class:`TerminalResult`."""
     pose = _vector(object_pose, "object_pose", (4, 4))[None]
-    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, pose, params, window,
-                     root_path)[0]
+    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, pose, params, window, root_path)[0]
 
 
 def retarget_batch(
