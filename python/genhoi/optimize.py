@@ -439,7 +439,13 @@ def retarget(
     :func:`solve_terminal` at the key frame (``None`` = ``constraints.key_frame``) and
     :func:`smooth_tail` (with ``root_path``). See :func:`retarget_with_result` for the solver report."""
     return retarget_with_result(
-        trajectory, key_frame, constraints, object_pose, robot=robot, params=params, window=window,
+        trajectory,
+        key_frame,
+        constraints,
+        object_pose,
+        robot=robot,
+        params=params,
+        window=window,
         root_path=root_path,
     ).trajectory
 
@@ -457,8 +463,7 @@ def retarget_with_result(
 ) -> Retargeted:
     """:func:`retarget`, also returning the :class:`TerminalResult`."""
     pose = _vector(object_pose, "object_pose", (4, 4))[None]
-    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, pose, params, window,
-                     root_path)[0]
+    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, pose, params, window, root_path)[0]
 
 
 def retarget_batch(
