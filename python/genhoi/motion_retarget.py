@@ -184,8 +184,8 @@ def choose_key_frame(
 
     With ``object_trajectory``: the last frame before the object first moves
     (:meth:`ObjectTrajectory.first_motion_frame`), then back to the first frame from which both palms stay
-    within ``tolerance_m`` of their distance to the surface at that frame — the grasp closes before the object moves. Without it (or if the object never moves):
-    the hands' closest approach — ``d(t)``, the farther palm's distance to the surface at ``object_pose``, is
+    within ``tolerance_m`` of their distance to the surface at that frame — the grasp closes before the object
+    moves. Without it (or if the object never moves): the hands' closest approach — ``d(t)``, the farther palm's distance to the surface at ``object_pose``, is
     minimal over the motion; the key frame is the first frame with ``d(t) ≤ min d + tolerance_m`` (where the
     hands arrive and stop, before the lift carries them away from the recorded pose).
     """

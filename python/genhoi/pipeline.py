@@ -62,8 +62,8 @@ class StageTimer:
 
 def object_model(section, mass: float | None = None, mesh_scale: float = 1.0):
     """The :class:`~genhoi.objects.ObjectModel` a :class:`~genhoi.config.SceneConfig` names: its
-    ``object_mesh`` (centroid at ``object_position``; ``mass`` kg, default 2 kg as ``ObjectModel.from_mesh_file``; ``mesh_scale`` to metres)
-    or the library object ``object_name``."""
+    ``object_mesh`` (centroid at ``object_position``; ``mass`` kg, default 2 kg; ``mesh_scale`` to metres) or the
+    library object ``object_name``."""
     from .objects import ObjectModel, get_object
 
     if section.object_mesh:
