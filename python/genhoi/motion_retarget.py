@@ -183,11 +183,12 @@ def choose_key_frame(
     """The first hand–object contact of a motion.
 
     With ``object_trajectory``: the last frame before the object first moves
-    (:meth:`ObjectTrajectory.first_motion_frame`), then back to the first frame from which both palms stay
-    within ``tolerance_m`` of their distance to the surface at that frame — the grasp closes before the object
-    moves. Without it (or if the object never moves): the hands' closest approach — ``d(t)``, the farther palm's distance to the surface at ``object_pose``, is
-    minimal over the motion; the key frame is the first frame with ``d(t) ≤ min d + tolerance_m`` (where the
-    hands arrive and stop, before the lift carries them away from the recorded pose).
+    (:meth:`ObjectTrajectory.first_motion_frame`), then back to the first frame from which both palms stay within
+    ``tolerance_m`` of their distance to the surface at that frame — the grasp closes before the object moves.
+    Without it (or if the object never moves): the hands' closest approach — ``d(t)``, the farther palm's distance
+    to the surface at ``object_pose``, is minimal over the motion; the key frame is the first frame with ``d(t) ≤
+    min d + tolerance_m`` (where the hands arrive and stop, before the lift carries them away from the recorded
+    pose).
     """
     distances = np.abs(hand_surface_distances(robot, trajectory, mesh, object_pose)).max(axis=1)
     if object_trajectory is not None:
