@@ -16,7 +16,10 @@ import pytest
 from genhoi.errors import InvalidInputError, KeyframeSelectionError, UnknownNameError
 from genhoi.perception.hands import HandDetections, HandDetector, HandKeypoint
 from genhoi.perception.keyframe import (
+    Composite,
+    EarlyContact,
     KeyframeChoice,
+    KeyframeSelector,
     KeyframeSampling,
     VlmKeyframeSelector,
     get_keyframe_selector,
@@ -299,3 +302,58 @@ def test_offline_selector_finds_the_motion_onset_between_tiles():
     np.testing.assert_array_equal(selector.moved, [False, False, False, False, True, True])  # 105: 60 px only
     assert selector.motion_onset == 104  # frame 103 (3 px up) shows nothing outside the margin
     assert choice.video_frame == 90
+
+
+# -- contact early in the video (issue 14 item 2) ------------------------------------------------------------
+
+
+def test_windows_ending_at_a_frame():
+    sampling = KeyframeSampling()
+    np.testing.assert_array_equal(sampling.frame_indices_ending_at(60, 150, 30.0), [0, 15, 30, 45, 60])
+    np.testing.assert_array_equal(sampling.frame_indices_ending_at(120, 150, 30.0), [30, 45, 60, 75, 90, 105, 120])
+    np.testing.assert_array_equal(sampling.frame_indices_ending_at(20, 150, 30.0), [0, 5, 20])  # reaches frame 0
+    with pytest.raises(InvalidInputError, match="end_frame"):
+        sampling.frame_indices_ending_at(150, 150, 30.0)
+    with pytest.raises(InvalidInputError, match="early_contact"):
+        KeyframeSampling(early_contact="sometimes")
+
+
+class FirstTileAtContact(KeyframeSelector):
+    """An oracle backend: the earliest tile at or after the true contact frame (as a perfect VLM would)."""
+
+    def __init__(self, contact_frame: int, sampling: KeyframeSampling):
+        super().__init__(sampling, tile_width=32)
+        self.contact_frame = contact_frame
+        self.windows: list[tuple[int, ...]] = []
+
+    def choose_tile(self, composite: Composite, video) -> int:
+        self.windows.append(tuple(int(f) for f in composite.video_frames))
+        return int(np.flatnonzero(composite.video_frames >= self.contact_frame)[0])
+
+
+@pytest.mark.parametrize("contact, expected", [(28, 30), (3, 15), (0, 0), (100, 105)])
+def test_contact_before_the_last_window_is_found_in_earlier_windows(contact, expected):
+    video = numbered_video()  # 5 s at 30 fps: the last 3 s window starts at frame 60
+    selector = FirstTileAtContact(contact, KeyframeSampling())
+    choice = selector.select(video)
+    assert choice.video_frame == expected and choice.trajectory_frame == expected
+    assert selector.last_composite is not None and expected in selector.last_composite.video_frames
+    paper = FirstTileAtContact(contact, KeyframeSampling(early_contact=EarlyContact.LAST_WINDOW)).select(video)
+    assert paper.video_frame == max(expected, 60)  # the paper's single window can only answer its first tile
+
+
+def test_offline_selector_with_contact_after_one_second():
+    """A floor pick-up: both hands reach the object at frame 25 (0.83 s) of a 5 s video and hold."""
+    height, width = 120, 160
+    video = numbered_video(height=height, width=width)
+    mask = np.zeros((height, width), bool)
+    mask[50:90, 70:100] = True
+
+    def tracks(frame):
+        t = min(frame, 25)
+        return np.array([20 + 48 * t / 25, 70.0]), np.array([150 - 49 * t / 25, 70.0])
+
+    hands = ScriptedHands(tracks, (height, width))
+    assert OfflineKeyframeSelector(mask, hands, tile_width=64).select(video).video_frame == 30
+    paper = KeyframeSampling(early_contact=EarlyContact.LAST_WINDOW)
+    assert OfflineKeyframeSelector(mask, hands, sampling=paper, tile_width=64).select(video).video_frame == 60

@@ -410,3 +410,24 @@ def test_constraints_validate_shapes():
         TerminalConstraints(np.zeros((1, 4, 4)), 3)
     with pytest.raises(genhoi.InvalidInputError):
         TerminalConstraints(np.tile(np.eye(4), (2, 1, 1)), -1)
+
+
+@pytest.mark.parametrize("key", [20, 1])
+def test_retarget_with_the_key_frame_before_the_window_length(robot, key):
+    """Contact 0.67 s (or one frame) into the motion, shorter than the 3 s window: re-targeting blends over the
+    frames 0 … key only (the appendix formula with the clamped window), the first frame stays as recorded."""
+    rng = np.random.default_rng(13)
+    qpos = raw_trajectory(robot, rng)
+    motion = Trajectory(qpos, 30.0)
+    world_from_object = np.eye(4)
+    world_from_object[:3, 3] = qpos[key, :3] + [0.4, 0.0, 0.0]
+    constraints = TerminalConstraints.from_world(robot.hand_poses(qpos[key]), world_from_object, key)
+    moved = world_from_object.copy()
+    moved[:3, 3] += [0.05, 0.08, 0.0]
+    result = genhoi.retarget_with_result(motion, key, constraints, moved, robot=robot, window=90)
+    expected = appendix_formula(robot, qpos, key, result.terminal.qpos, 90)
+    assert np.max(np.abs(result.trajectory.qpos - expected)) < 1e-12
+    np.testing.assert_array_equal(result.trajectory.qpos[0], qpos[0])
+    difference = robot.state_from_qpos(result.trajectory.qpos[key]) - result.terminal.state
+    difference[3] = (difference[3] + np.pi) % (2 * np.pi) - np.pi  # yaw near ±π
+    assert np.max(np.abs(difference)) < 1e-12

@@ -5,6 +5,13 @@ in temporal order, into one labelled composite image (:func:`make_composite`). A
 :class:`KeyframeSelector` backend picks one tile; :class:`KeyframeChoice` maps it back to the video frame
 and to the recovered trajectory's frame (30 fps).
 
+Contact early in the video (the paper's window assumes ≥ 3 s before contact; a floor pick-up may touch the
+object after 1 s): when the backend picks the *first* tile of a window that does not start the video, the
+contact may lie before the window, so (with :attr:`EarlyContact.SEARCH_EARLIER`, the default) the selector
+looks at the window of the same length that *ends* at that tile, and again, until the chosen tile is not
+the first or the window reaches the video's first frame. :attr:`EarlyContact.LAST_WINDOW` is the paper's
+single composite.
+
 Backends (chosen by name with :func:`get_keyframe_selector`):
 
 - ``vlm`` (:class:`VlmKeyframeSelector`): sends the composite to a vision-language model over the
@@ -21,6 +28,7 @@ Tile indices are 0-based, in temporal order, and drawn in each tile's top-left c
 from __future__ import annotations
 
 import base64
+import enum
 import os
 import re
 from abc import ABC, abstractmethod
@@ -57,6 +65,13 @@ class VideoLike(Protocol):
     fps: float
 
 
+class EarlyContact(str, enum.Enum):
+    """What the selector does when the chosen tile is the first of its window (module docstring)."""
+
+    SEARCH_EARLIER = "search_earlier"  #: look at the window ending at that tile, and so on back to frame 0
+    LAST_WINDOW = "last_window"  #: the paper: one composite of the last ``window_s``
+
+
 @dataclass(frozen=True)
 class KeyframeSampling:
     """Which frames are candidates.
@@ -64,16 +79,23 @@ class KeyframeSampling:
     Attributes:
         window_s: length of the search window at the end of the video (s); the paper's N = 3.
         interval_s: sampling interval (s); the paper's 0.5.
+        early_contact: :class:`EarlyContact` — search earlier windows when the contact precedes the last one.
     """
 
     window_s: float = 3.0
     interval_s: float = 0.5
+    early_contact: EarlyContact = EarlyContact.SEARCH_EARLIER
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.window_s) and self.window_s > 0):
             raise InvalidInputError(f"window_s: must be a positive number of seconds, got {self.window_s}")
         if not (np.isfinite(self.interval_s) and self.interval_s > 0):
             raise InvalidInputError(f"interval_s: must be a positive number of seconds, got {self.interval_s}")
+        try:
+            object.__setattr__(self, "early_contact", EarlyContact(self.early_contact))
+        except ValueError:
+            raise InvalidInputError(f"early_contact: one of {[e.value for e in EarlyContact]}, got "
+                                    f"{self.early_contact!r}") from None  # fmt: skip
 
     def frame_indices(self, frame_count: int, fps: float) -> np.ndarray:
         """Video frame indices of the tiles, ascending.
@@ -90,6 +112,23 @@ class KeyframeSampling:
         start = max(0.0, duration - self.window_s)
         count = int(np.floor((duration - start) / self.interval_s - 1e-9)) + 1
         times = start + self.interval_s * np.arange(count)
+        frames = np.clip(np.rint(times * fps).astype(np.int64), 0, frame_count - 1)
+        return np.unique(frames)
+
+    def frame_indices_ending_at(self, end_frame: int, frame_count: int, fps: float) -> np.ndarray:
+        """Video frame indices of the window of ``window_s`` that **ends** at ``end_frame`` (included): times
+        ``t_e − k · interval_s ≥ max(0, t_e − window_s)`` with ``t_e = end_frame / fps`` (plus frame 0 when the
+        window reaches the start), ascending, duplicates dropped (the earlier windows of
+        :attr:`EarlyContact.SEARCH_EARLIER`)."""
+        self.frame_indices(frame_count, fps)  # the same argument checks
+        if not 0 <= int(end_frame) < frame_count:
+            raise InvalidInputError(f"end_frame: must lie in [0, {frame_count - 1}], got {end_frame}")
+        end = int(end_frame) / fps
+        start = max(0.0, end - self.window_s)
+        count = int(np.floor((end - start) / self.interval_s + 1e-9)) + 1
+        times = end - self.interval_s * np.arange(count)[::-1]
+        if start == 0.0 and times[0] > 0.0:
+            times = np.concatenate([[0.0], times])  # a window reaching the video's start also shows its first frame
         frames = np.clip(np.rint(times * fps).astype(np.int64), 0, frame_count - 1)
         return np.unique(frames)
 
@@ -259,11 +298,21 @@ class KeyframeSelector(ABC):
         return make_composite(frames, indices, float(video.fps), tile_width=self.tile_width)
 
     def select(self, video: VideoLike) -> KeyframeChoice:
-        """The key frame of ``video`` (frames ``(N, H, W, 3)`` uint8 RGB, ``fps``). The composite used
-        stays in :attr:`last_composite` for diagnostics."""
+        """The key frame of ``video`` (frames ``(N, H, W, 3)`` uint8 RGB, ``fps``); with
+        :attr:`EarlyContact.SEARCH_EARLIER`, earlier windows while the first tile is chosen (module docstring).
+        The composite of the final choice stays in :attr:`last_composite` for diagnostics."""
         composite = self.composite(video)
         self.last_composite = composite
         tile = self.choose_tile(composite, video)
+        if self.sampling.early_contact is EarlyContact.SEARCH_EARLIER:
+            frame_count, fps = len(video.frames), float(video.fps)
+            while tile == 0 and int(composite.video_frames[0]) > 0:  # the contact may precede this window
+                indices = self.sampling.frame_indices_ending_at(int(composite.video_frames[0]), frame_count, fps)
+                if len(indices) < 2:
+                    break
+                composite = make_composite(video.frames, indices, fps, tile_width=self.tile_width)
+                self.last_composite = composite
+                tile = self.choose_tile(composite, video)
         return KeyframeChoice.from_tile(tile, composite, self.trajectory_fps)
 
     @abstractmethod
@@ -415,6 +464,7 @@ __all__ = [
     "TRAJECTORY_FPS",
     "VLM_INSTRUCTION",
     "KeyframeSampling",
+    "EarlyContact",
     "Composite",
     "make_composite",
     "KeyframeChoice",
