@@ -115,7 +115,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _retarget(args: argparse.Namespace) -> int:
-    from .motion_retarget import Execution, PlanarPose, RetargetConfig, retarget_motion, summary
+    from .motion_retarget import Execution, PlanarPose, RetargetConfig, retarget_motion, retarget_summary
 
     key_frame = None if args.key_frame == "auto" else int(args.key_frame)
     config = RetargetConfig(
@@ -131,7 +131,7 @@ def _retarget(args: argparse.Namespace) -> int:
         print(f"[genhoi] {message}", file=sys.stderr, flush=True)
 
     result = retarget_motion(config, args.out, progress=progress)
-    print(summary(result.report))
+    print(retarget_summary(result.report))
     return 0 if result.report.get("lifted", True) or not args.fail_on_miss else 1
 
 

@@ -350,7 +350,7 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
     return RetargetResult(report, trajectory, out)
 
 
-def summary(report: dict) -> str:
+def retarget_summary(report: dict) -> str:
     """A short summary of a ``genhoi retarget`` report."""
     key = report["key_frame"]
     lines = [
@@ -406,6 +406,6 @@ __all__ = [
     "hand_surface_distances",
     "moved_object_trajectory",
     "retarget_motion",
-    "summary",
+    "retarget_summary",
     "tail_window",
 ]
