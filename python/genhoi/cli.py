@@ -12,6 +12,9 @@ import numpy as np
 
 from .objects import OBJECT_NAMES
 
+#: the tasks of ``genhoi run`` / ``genhoi demo`` (:class:`genhoi.config.TaskName`)
+TASKS = ("lift", "floor-pickup")
+
 
 def _fk(args: argparse.Namespace) -> int:
     from .robot import Robot
@@ -84,7 +87,8 @@ def _run_config(args: argparse.Namespace):
     base = get_preset(args.preset)
     return base.replace(
         scene=SceneConfig(object_name=args.object, object_mesh=args.object_mesh, object_position=args.object_position,
-                          distance=args.distance, azimuth_deg=args.azimuth, width=args.width, height=args.height),
+                          distance=args.distance, azimuth_deg=args.azimuth, width=args.width, height=args.height,
+                          task=args.task),
         video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
         motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
         perception=PerceptionConfig(keyframe=args.keyframe, depth=args.depth, hands=args.hands,
@@ -248,6 +252,7 @@ def _demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .camera import CameraSpec
+    from .config import TaskName
     from .objects import ObjectModel, get_object
     from .io import write_png
     from .preflight import writable_folder
@@ -261,6 +266,8 @@ def _demo(args: argparse.Namespace) -> int:
         model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
     else:
         model = get_object(args.object)
+    if args.task == TaskName.FLOOR_PICKUP.value:
+        model = model.on_the_ground()
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
@@ -374,6 +381,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="named values the options below start from (default: offline)")
     _add_scene_arguments(run)
     run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--task", choices=TASKS, default="lift",
+                     help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)")
     run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
     run.add_argument("--motion", choices=("sim", "gmr"), default="sim", help="motion source")
     run.add_argument("--motion-file", help="GVHMR+GMR output (pickle or CSV) for --motion gmr; pickles are read with "
@@ -472,6 +481,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--elevation", type=_finite_float, default=20.0, help="camera elevation (deg)")
     demo.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
     demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--task", choices=TASKS, default="lift",
+                      help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)")
     demo.add_argument("--prompt", default=None, help="override the object's default prompt")
     demo.add_argument("--out", required=True, help="output folder")
     demo.set_defaults(handler=_demo)

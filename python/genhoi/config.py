@@ -93,6 +93,13 @@ class ControllerName(str, enum.Enum):
     ASSISTED = "assisted"  #: evaluation aid: a pelvis spring carries the robot (not physically honest)
 
 
+class TaskName(str, enum.Enum):
+    """The manipulation task (issue 14): where the object starts and what the demonstrator does."""
+
+    LIFT = "lift"  #: the paper's: the object on its support (a stand for the box), grasp, lift, hold
+    FLOOR_PICKUP = "floor-pickup"  #: the object on the ground (no stand): squat, grasp, lift, hold
+
+
 @dataclass(frozen=True)
 class SceneConfig:
     """The digital twin (paper Sec. III-A).
@@ -104,6 +111,7 @@ class SceneConfig:
         distance: object distance along +x (m); overrides the default placement's.
         azimuth_deg: camera azimuth (deg; see :class:`genhoi.camera.CameraSpec`).
         width, height: image size (px) of the first frame and the video.
+        task: :class:`TaskName` — ``floor-pickup`` puts the object on the ground.
     """
 
     object_name: str = "box"
@@ -113,8 +121,10 @@ class SceneConfig:
     azimuth_deg: float = 30.0
     width: int = 640
     height: int = 480
+    task: TaskName = TaskName.LIFT
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "task", as_member(TaskName, self.task, "task"))
         if self.object_position is not None:
             position = tuple(float(v) for v in self.object_position)
             if len(position) != 3:
@@ -353,6 +363,7 @@ __all__ = [
     "CONFIG_FORMAT_VERSION",
     "as_member",
     "Method",
+    "TaskName",
     "VideoBackend",
     "MotionBackend",
     "KeyframeBackend",

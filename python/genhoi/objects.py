@@ -268,6 +268,15 @@ class ObjectModel:
         support = support or self.support
         return support.height + self.bottom_offset
 
+    def on_the_ground(self) -> ObjectModel:
+        """The same object resting on the ground (no stand): the ``floor-pickup`` task. The default centroid
+        height becomes the mesh's height above its lowest point."""
+        import dataclasses
+
+        position = np.array(self.default_position, dtype=float)
+        position[2] = float(-self.mesh.bounds[0, 2])
+        return dataclasses.replace(self, support=Support.ground(), default_position=position)
+
     def default_pose(self, distance: float | None = None) -> np.ndarray:
         """4×4 ``world_from_object`` of the paper placement; ``distance`` (m) moves the centroid
         along +x to that distance from the robot, keeping its height."""

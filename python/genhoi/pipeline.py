@@ -30,7 +30,7 @@ from typing import cast
 
 import numpy as np
 
-from .config import ControllerName, Method, MotionBackend, RunConfig, VideoBackend
+from .config import ControllerName, Method, MotionBackend, RunConfig, TaskName, VideoBackend
 from .errors import InvalidInputError
 from .optimize import RootPath, TerminalParams
 from .robot import Robot
@@ -80,6 +80,8 @@ def build_scene(config: RunConfig):
     section = config.scene
     camera = CameraSpec(azimuth_deg=section.azimuth_deg, width=section.width, height=section.height)
     model = object_model(section)
+    if section.task is TaskName.FLOOR_PICKUP:
+        model = model.on_the_ground()
     pose = model.default_pose(section.distance)
     if section.object_position is not None:
         pose = pose.copy()
