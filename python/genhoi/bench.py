@@ -275,8 +275,8 @@ def run_job(job: Job) -> list[dict]:
             method_failure = None if Method(method) is Method.RAW else failure  # raw needs no constraints
             if method_failure is None:
                 try:
-                    assert constraints is not None  # no extraction failure
                     if job.table == "table4" and method == "full":
+                        assert constraints is not None  # full needs them: no extraction failure here
                         terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
                                                                   constraints.key_frame)  # fmt: skip
                         trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot,
