@@ -438,6 +438,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     from .errors import GenhoiError, Interrupted
+    from .secrets import redact
 
     try:
         return args.handler(args)
@@ -445,10 +446,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"genhoi: {error}; finished work is kept", file=sys.stderr)
         return 128 + error.signal_number
     except GenhoiError as error:
-        print(f"genhoi: error: {error}", file=sys.stderr)
+        print(redact(f"genhoi: error: {error}"), file=sys.stderr)
         return 2
     except OSError as error:  # a file system failure after the up-front checks (disk full, a vanished folder)
-        print(f"genhoi: error: {type(error).__name__}: {error}", file=sys.stderr)
+        print(redact(f"genhoi: error: {type(error).__name__}: {error}"), file=sys.stderr)
         return 2
 
 

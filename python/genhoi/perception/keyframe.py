@@ -33,6 +33,7 @@ import numpy as np
 
 from ..backends import build_backend
 from ..errors import InvalidInputError, KeyframeSelectionError, ShapeError
+from ..secrets import redact
 
 if TYPE_CHECKING:  # pragma: no cover
     pass
@@ -386,8 +387,11 @@ class VlmKeyframeSelector(KeyframeSelector):
                 response = client.chat.completions.create(model=self.model, messages=messages,
                                                           temperature=self.temperature)
             except openai.OpenAIError as error:
-                raise KeyframeSelectionError(f"vlm: request to {self.base_url or 'the OpenAI API'} failed: "
-                                             f"{error}") from error
+                message = f"vlm: request to {self.base_url or 'the OpenAI API'} failed: {error}"
+                masked = redact(message, [self._api_key])  # a service may echo the Authorization header
+                if masked != message:  # the SDK error holds the key too: not chained
+                    raise KeyframeSelectionError(masked) from None
+                raise KeyframeSelectionError(message) from error
             try:
                 answer = response.choices[0].message.content or ""
             except (AttributeError, IndexError, TypeError):

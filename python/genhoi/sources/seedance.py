@@ -37,6 +37,7 @@ from typing import Callable, TypeVar
 import numpy as np
 
 from ..errors import GenhoiError, InvalidInputError
+from ..secrets import redact
 from ..video import Video, read_video
 from .video_source import VideoSource, register_video_source
 
@@ -218,6 +219,7 @@ class SeedanceVideoSource(VideoSource):
             max_retries=0,  # retries are ours: bounded, with our backoff, visible in logs
         )
         self._sleep, self._clock = sleep, clock
+        self._secret = key  # only to mask it in messages (see genhoi.secrets)
 
     # -- retries -------------------------------------------------------------------------
     def _transient(self, error: Exception) -> bool:
@@ -235,6 +237,17 @@ class SeedanceVideoSource(VideoSource):
         return False
 
     def _with_retries(self, what: str, call: Callable[[], T]) -> T:
+        try:
+            return self._retrying(what, call)
+        except SeedanceError as error:  # a service may echo the Authorization header: never pass the key on
+            masked = redact(str(error), [self._secret])
+            if masked != str(error):  # the SDK error it wraps holds the key too: drop it
+                error.args = (masked, *error.args[1:])
+                error.__cause__, error.__suppress_context__ = None, True
+                raise error from None
+            raise
+
+    def _retrying(self, what: str, call: Callable[[], T]) -> T:
         attempt = 0
         while True:
             try:
@@ -257,7 +270,8 @@ class SeedanceVideoSource(VideoSource):
                     ) from error
                 delay = min(self.config.backoff_s * 2.0**attempt, self.config.max_backoff_s)
                 retries = self.config.max_retries
-                log.warning("%s failed (%s); retry %d/%d in %.2f s", what, error, attempt + 1, retries, delay)
+                log.warning("%s failed (%s); retry %d/%d in %.2f s", what, redact(str(error), [self._secret]),
+                            attempt + 1, retries, delay)  # fmt: skip
                 self._sleep(delay)
                 attempt += 1
 
