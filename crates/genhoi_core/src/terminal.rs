@@ -667,13 +667,12 @@ mod tests {
             solve_terminal(&robot, &qpos_ref, &nan, &params),
             Err(Error::NonFinite { .. })
         ));
-        let far = [
-            Isometry3::from_parts(Translation3::new(5.0, 0.3, 1.0), UnitQuaternion::identity()),
-            Isometry3::from_parts(
-                Translation3::new(5.0, -0.3, 1.0),
-                UnitQuaternion::identity(),
-            ),
-        ];
+        // Root x and y are unbounded (a target 5 m ahead is reachable by walking); z is bounded,
+        // so targets 3 m above the reference hands are out of reach.
+        let mut far = targets;
+        for target in &mut far {
+            target.translation.vector.z += 3.0;
+        }
         let result = solve_terminal(&robot, &qpos_ref, &far, &params).unwrap();
         assert_eq!(result.reach, Reach::OutOfReach);
     }
