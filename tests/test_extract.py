@@ -195,7 +195,8 @@ def test_extraction_meets_the_acceptance_tolerances(scenarios, name, azimuth):
         error = np.linalg.norm(hand.target - scenario.contact_points[index])
         if scenario.hand_pixels[index] >= 60 or scenario.hand_pixels[index] <= 5:  # clear cases only
             assert hand.visible == true_visible, (index, hand.visibility_confidence, scenario.hand_pixels)
-        assert error < (0.03 if hand.visible else 0.05), (index, hand.rule, error)
+        # the tolerance follows the ground truth: a visible hand wrongly judged hidden keeps the 3 cm bound
+        assert error < (0.03 if true_visible else 0.05), (index, hand.rule, error)
         np.testing.assert_allclose(hand.target_in_object,
                                    np.linalg.inv(constraints.object_pose)[:3] @ np.append(hand.target, 1))
         rotation = Robot.g1().hand_poses(trajectory.qpos[constraints.key_frame])[index, :3, :3]
@@ -215,7 +216,8 @@ def test_the_papers_rules_stay_available(scenarios):
     rules = [hand.rule for hand in paper.constraints.hands]
     assert rules == ["nearest_surface", "first_exit"]
     for index, hand in enumerate(paper.constraints.hands):
-        assert np.linalg.norm(hand.target - scenario.contact_points[index]) < (0.03 if hand.visible else 0.05)
+        tolerance = 0.03 if scenario.hand_visible[index] else 0.05  # from the ground truth, not the verdict
+        assert np.linalg.norm(hand.target - scenario.contact_points[index]) < tolerance
 
 
 def test_without_contact_detection_the_coarse_points_are_the_targets(scenarios, tmp_path):
@@ -480,4 +482,4 @@ def test_extraction_on_the_offline_demonstrator(tmp_path, name, azimuth):
         if pixels >= 60 or pixels <= 5:  # clear cases (the table's hands show as ~30 px slivers)
             assert hand.visible == ground_truth.hand_visible[index], (index, pixels, hand.visibility_confidence)
         error = np.linalg.norm(hand.target - ground_truth.contact_points_world[index])
-        assert error < (0.03 if hand.visible else 0.05), (index, hand.rule, error)
+        assert error < (0.03 if ground_truth.hand_visible[index] else 0.05), (index, hand.rule, error)  # truth

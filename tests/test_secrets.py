@@ -85,7 +85,6 @@ def keys(monkeypatch):
 
 @pytest.mark.parametrize("status", [401, 503])  # refused at once / retried, logged, then refused
 def test_seedance_errors_and_logs_hold_no_key(keys, caplog, status):
-    pytest.importorskip("volcenginesdkarkruntime")  # a test extra: required in CI (see test_package)
     from genhoi.sources.seedance import SeedanceVideoSource
 
     with _EchoingServer(status) as server, caplog.at_level(logging.DEBUG):
@@ -100,7 +99,6 @@ def test_seedance_errors_and_logs_hold_no_key(keys, caplog, status):
 
 
 def test_vlm_errors_hold_no_key(keys, caplog):
-    pytest.importorskip("openai")
     from genhoi.perception.keyframe import VlmKeyframeSelector
     from genhoi.video import Video
 

@@ -14,7 +14,8 @@ import cv2
 import numpy as np
 import pytest
 
-pytest.importorskip("volcenginesdkarkruntime")
+# The Ark SDK is a test extra (pip install '.[test]'): a missing SDK fails the run instead of skipping 17 tests.
+import volcenginesdkarkruntime  # noqa: E402, F401
 
 from genhoi.errors import GenhoiError, InvalidInputError  # noqa: E402
 from genhoi.sources import get_video_source  # noqa: E402

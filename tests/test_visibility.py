@@ -115,19 +115,24 @@ SCENE = """
 """
 
 
+def _renderer(mujoco, model, height: int, width: int):
+    """A MuJoCo renderer; only its creation (a GL context) may skip the test, nothing after it."""
+    try:
+        return mujoco.Renderer(model, height, width)
+    except Exception as error:  # no GL context on this machine
+        pytest.skip(f"MuJoCo rendering unavailable: {error}")
+
+
 def render_hand(x: float) -> tuple[np.ndarray, tuple[float, float], float]:
     """Renders the scene with the hand sphere at depth `x`; returns (frame, keypoint, radius px)."""
-    mujoco = pytest.importorskip("mujoco")
+    import mujoco  # a dependency of genhoi: never a skip
     model = mujoco.MjModel.from_xml_string(SCENE.format(x=x))
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     height, width = 120, 160
-    try:
-        with mujoco.Renderer(model, height, width) as renderer:
-            renderer.update_scene(data, camera="front")
-            frame = renderer.render()
-    except Exception as error:  # no GL context on this machine
-        pytest.skip(f"MuJoCo rendering unavailable: {error}")
+    with _renderer(mujoco, model, height, width) as renderer:
+        renderer.update_scene(data, camera="front")
+        frame = renderer.render()
     camera = model.camera("front").id
     rotation = data.cam_xmat[camera].reshape(3, 3)  # columns: camera x, y, z (looking along -z)
     local = rotation.T @ (data.body("hand").xpos - data.cam_xpos[camera])
@@ -149,7 +154,7 @@ def test_mujoco_render_in_front_and_behind():
 def render_g1(box_positions) -> list[tuple[np.ndarray, tuple[float, float], float]]:
     """The G1 in its default pose, seen from the front, with a cardboard box at each of
     `box_positions` in turn; per position (frame, left palm keypoint px, 2.5 cm radius in px)."""
-    mujoco = pytest.importorskip("mujoco")
+    import mujoco  # a dependency of genhoi: never a skip
     from genhoi import Robot
 
     robot = Robot.g1()
@@ -166,19 +171,16 @@ def render_g1(box_positions) -> list[tuple[np.ndarray, tuple[float, float], floa
     camera = model.camera("front").id
     focal = 0.5 * height / np.tan(np.radians(model.cam_fovy[camera]) / 2)
     renders = []
-    try:
-        with mujoco.Renderer(model, height, width) as renderer:
-            for position in box_positions:
-                data.mocap_pos[0] = position
-                mujoco.mj_forward(model, data)
-                renderer.update_scene(data, camera="front")
-                frame = renderer.render()
-                rotation = data.cam_xmat[camera].reshape(3, 3)
-                local = rotation.T @ (data.site("left_palm").xpos - data.cam_xpos[camera])
-                keypoint = (width / 2 + focal * local[0] / -local[2], height / 2 - focal * local[1] / -local[2])
-                renders.append((frame, keypoint, focal * 0.025 / -local[2]))
-    except Exception as error:  # no GL context on this machine
-        pytest.skip(f"MuJoCo rendering unavailable: {error}")
+    with _renderer(mujoco, model, height, width) as renderer:
+        for position in box_positions:
+            data.mocap_pos[0] = position
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera="front")
+            frame = renderer.render()
+            rotation = data.cam_xmat[camera].reshape(3, 3)
+            local = rotation.T @ (data.site("left_palm").xpos - data.cam_xpos[camera])
+            keypoint = (width / 2 + focal * local[0] / -local[2], height / 2 - focal * local[1] / -local[2])
+            renders.append((frame, keypoint, focal * 0.025 / -local[2]))
     return renders
 
 
