@@ -31,6 +31,7 @@ def test_run_writes_the_run_folder(two_runs):
     assert set(report["timings_s"]) >= {"scene", "video", "motion", "constraints", "optimization", "tracking"}
     assert report["config"]["seed"] == 3 and report["config"]["method"] == "full"
     assert isinstance(report["success"], bool) and report["hand_contact_error_m"] >= 0.0
+    _assert_lifted_with_both_hands_on_the_object(result.out_dir)
     # the default execution is the torque-only whole_body controller, and the report says so
     assert report["controller"] == "whole_body" == report["config"]["controller"] == report["execution"]["controller"]
     execution = report["execution"]
@@ -51,6 +52,34 @@ def test_run_writes_the_run_folder(two_runs):
     expected = plane(raw.qpos[0]) + ratio * (plane(raw.qpos[early]) - plane(raw.qpos[0]))
     np.testing.assert_allclose(plane(optimized.qpos[early]), expected, atol=1e-9)
     assert report["config"]["root_path"] == "similarity"
+
+
+def _assert_lifted_with_both_hands_on_the_object(run_folder) -> None:
+    """The seeded default run lifts the box, judged from the rollout itself rather than from the
+    report: the object's lowest point ≥ 1 cm above its support for ≥ 1 s, and meanwhile both palms
+    touch it (MuJoCo's contacts) within 3 cm of its surface (genhoi.Mesh on the posed box)."""
+    from genhoi.objects import get_object
+
+    rollout = np.load(run_folder / "rollout.npz", allow_pickle=False)
+    times, lowest = rollout["times"], rollout["object_lowest_height"]
+    lifted = lowest - float(rollout["object_support_height"]) >= 0.01
+    assert np.sum(np.diff(times, append=times[-1])[lifted]) >= 1.0, "no 1 s lift"
+    assert not bool(rollout["fell"])
+    assert np.all(rollout["hand_object_contact"][lifted]), "a palm left the object during the lift"
+    mesh = genhoi.Mesh.from_trimesh(get_object("box").mesh)
+    for pose, hands in zip(rollout["object_pose"][lifted], rollout["hand_positions"][lifted]):
+        world_from_object = np.eye(4)
+        world_from_object[:3, :3] = _quaternion_matrix(pose[3:7])
+        world_from_object[:3, 3] = pose[:3]
+        assert np.all(mesh.closest(hands, world_from_object).distances < 0.03)
+
+
+def _quaternion_matrix(wxyz: np.ndarray) -> np.ndarray:
+    import mujoco
+
+    matrix = np.zeros(9)
+    mujoco.mju_quat2Mat(matrix, np.asarray(wxyz, dtype=float) / np.linalg.norm(wxyz))
+    return matrix.reshape(3, 3)
 
 
 def test_same_seed_gives_the_same_report(two_runs):
@@ -90,7 +119,17 @@ def test_methods_differ_as_the_paper_defines_them(two_runs):
     hands = lambda q: robot.hand_poses(q)[:, :3, 3]  # noqa: E731
     gap_full = np.linalg.norm(np.subtract(*hands(full.qpos[key])))
     gap_unbiased = np.linalg.norm(np.subtract(*hands(unbiased.qpos[key])))
-    assert gap_full < gap_unbiased
+    # Independent expectation: the full method's targets are the unbiased ones moved δ = 0.06 m toward each
+    # other (computed here from constraints.json), so the solved gaps differ by 2δ = 0.12 m up to the two
+    # solves' residuals, measured by forward kinematics against those targets.
+    targets = constraints.target_poses()[:, :3, 3]
+    inward = (targets[1] - targets[0]) / np.linalg.norm(targets[1] - targets[0])
+    biased = np.array([targets[0] + 0.06 * inward, targets[1] - 0.06 * inward])
+    residual_full = np.linalg.norm(hands(full.qpos[key]) - biased, axis=1)
+    residual_unbiased = np.linalg.norm(hands(unbiased.qpos[key]) - targets, axis=1)
+    assert residual_full.max() < 0.03 and residual_unbiased.max() < 0.03, (residual_full, residual_unbiased)
+    assert abs((gap_unbiased - gap_full) - 0.12) <= residual_full.sum() + residual_unbiased.sum() + 1e-9
+    assert gap_unbiased - gap_full > 0.12 - 0.06  # and at least half of it shows
     coarse = coarse_poses(constraints)
     np.testing.assert_array_equal(coarse[:, :3, 3], [constraints.left.coarse, constraints.right.coarse])
 
@@ -122,6 +161,10 @@ def test_bench_on_a_tiny_grid_writes_well_formed_tables(tmp_path, monkeypatch):
     assert rows[0].startswith("method,cylinder_success") and len(rows) == 3
     assert [row["method"] for row in tables["table4"]] == ["raw", "retarget"]
     assert (tmp_path / "table2_success.png").stat().st_size > 0
+    # the paper's claim on the grid: the full method does at least as well as raw tracking, per table
+    for table in ("table2", "table4"):
+        wins = {m: sum(r["success"] for r in records if r["table"] == table and r["method"] == m) for m in ("raw", "full")}
+        assert wins["full"] >= wins["raw"], (table, wins)
     # resumable: a second run reads every job from the cache
     monkeypatch.setattr(bench, "run_job", lambda job: pytest.fail("a cached job ran again"))
     again = bench.run_bench(config, tmp_path)

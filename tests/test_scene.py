@@ -15,6 +15,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import trimesh  # noqa: E402
 
+from genhoi.errors import InvalidInputError, ShapeError  # noqa: E402
 from genhoi.camera import Camera, CameraSpec  # noqa: E402
 from genhoi.cli import main  # noqa: E402
 from genhoi.objects import OBJECT_NAMES, ObjectModel, SupportKind, get_object  # noqa: E402
@@ -165,7 +166,7 @@ def test_camera_from_model_at_other_sizes(box_render):
     scene, model, renderer, frame = box_render
     small = camera_from_model(model, scene.camera.name, 160, 120)
     np.testing.assert_allclose(small.K[1, 1] * 2, CameraSpec(width=320, height=240).intrinsics()[1, 1])
-    with pytest.raises(Exception):
+    with pytest.raises(InvalidInputError, match="render size 4000x3000 exceeds the model's offscreen buffer"):
         SceneRenderer(model, 4000, 3000)
 
 
@@ -248,15 +249,15 @@ def test_support_follows_the_object_height():
     pose[2, 3] = box.bottom_offset  # the box put down on the floor
     assert Scene(box, pose).support.kind is SupportKind.GROUND
     pose[2, 3] = 0.1
-    with pytest.raises(Exception, match="below the floor"):
+    with pytest.raises(InvalidInputError, match="below the floor"):
         Scene(box, pose)
 
 
 def test_scene_validation():
     box = get_object("box")
-    with pytest.raises(Exception, match="object_pose"):
+    with pytest.raises(ShapeError, match="object_pose"):
         Scene(box, np.eye(3))
-    with pytest.raises(Exception, match="robot_qpos"):
+    with pytest.raises(ShapeError, match="robot_qpos"):
         Scene(box, box.default_pose(), robot_qpos=np.zeros(5))
 
 

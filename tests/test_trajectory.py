@@ -86,6 +86,24 @@ def test_quaternion_helpers_are_inverse():
     np.testing.assert_array_equal(wxyz_to_xyzw(xyzw_to_wxyz(q)), q)
 
 
+def test_quaternion_helpers_on_known_values():
+    """Independent of each other: a 90° turn about z is xyzw (0, 0, s, s) = wxyz (s, 0, 0, s), s = √½,
+    as scipy (xyzw) writes it; and the GMR pickle stores it in xyzw."""
+    from scipy.spatial.transform import Rotation
+
+    s = np.sqrt(0.5)
+    xyzw = Rotation.from_euler("z", 90, degrees=True).as_quat()
+    np.testing.assert_allclose(xyzw, [0.0, 0.0, s, s], atol=1e-15)
+    np.testing.assert_allclose(xyzw_to_wxyz(xyzw), [s, 0.0, 0.0, s], atol=1e-15)
+    np.testing.assert_array_equal(wxyz_to_xyzw([1.0, 2.0, 3.0, 4.0]), [2.0, 3.0, 4.0, 1.0])
+    np.testing.assert_array_equal(xyzw_to_wxyz([[1.0, 2.0, 3.0, 4.0]]), [[4.0, 1.0, 2.0, 3.0]])
+    import mujoco  # MuJoCo's own wxyz: the same turn maps x to y
+
+    rotated = np.zeros(3)
+    mujoco.mju_rotVecQuat(rotated, np.array([1.0, 0.0, 0.0]), xyzw_to_wxyz(xyzw))
+    np.testing.assert_allclose(rotated, [0.0, 1.0, 0.0], atol=1e-15)
+
+
 def test_validation_errors(tmp_path):
     with pytest.raises(genhoi.ShapeError, match="qpos"):
         genhoi.Trajectory(np.zeros((10, 35)))

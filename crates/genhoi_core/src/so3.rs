@@ -86,6 +86,43 @@ mod tests {
     }
 
     #[test]
+    fn exp_and_log_match_known_rotations() {
+        use std::f64::consts::{FRAC_1_SQRT_2, FRAC_PI_2, PI};
+        // Exp(π/2 · z) = (w, x, y, z) = (cos π/4, 0, 0, sin π/4): maps x to y.
+        let quarter = exp(&Vector3::new(0.0, 0.0, FRAC_PI_2));
+        let q = quarter.quaternion();
+        assert!((q.w - FRAC_1_SQRT_2).abs() < 1e-15 && (q.k - FRAC_1_SQRT_2).abs() < 1e-15);
+        assert!(q.i.abs() < 1e-15 && q.j.abs() < 1e-15);
+        assert!((quarter * Vector3::x() - Vector3::y()).norm() < 1e-15);
+        // Exp(π · x) = (0, 1, 0, 0): y → −y, z → −z.
+        let half = exp(&Vector3::new(PI, 0.0, 0.0));
+        assert!((half * Vector3::y() + Vector3::y()).norm() < 1e-15);
+        assert!((half.quaternion().i.abs() - 1.0).abs() < 1e-15);
+        // Log of the quaternions written out by hand (not produced by exp).
+        let cases = [
+            (
+                (FRAC_1_SQRT_2, 0.0, 0.0, FRAC_1_SQRT_2),
+                Vector3::new(0.0, 0.0, FRAC_PI_2),
+            ),
+            (
+                (0.5, 0.5, 0.5, 0.5),
+                Vector3::new(1.0, 1.0, 1.0) * (2.0 * PI / 3.0) / 3f64.sqrt(),
+            ),
+            (
+                (-FRAC_1_SQRT_2, FRAC_1_SQRT_2, 0.0, 0.0),
+                Vector3::new(-FRAC_PI_2, 0.0, 0.0),
+            ),
+            ((0.0, 0.0, 1.0, 0.0), Vector3::new(0.0, PI, 0.0)),
+            ((1.0, 0.0, 0.0, 0.0), Vector3::zeros()),
+        ];
+        for ((w, x, y, z), expected) in cases {
+            let rotation = UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w, x, y, z));
+            let phi = log(&rotation);
+            assert!((phi - expected).norm() < 1e-14, "{phi} vs {expected}");
+        }
+    }
+
+    #[test]
     fn log_inverts_exp_at_all_angles() {
         let mut seed = 7;
         for k in 0..500 {
