@@ -10,7 +10,6 @@ import json
 from dataclasses import asdict
 
 import pytest
-
 from genhoi import bench, bench_cache
 
 

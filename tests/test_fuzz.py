@@ -15,17 +15,16 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+import genhoi
 import numpy as np
 import pytest
 import trimesh
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
-
-import genhoi
 from genhoi import _core
 from genhoi.errors import GenhoiError
 from genhoi.trajectory import Trajectory
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 EXAMPLES = 150
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
@@ -64,7 +63,7 @@ def _typed_or_ok(call) -> None:
         call()
     except GenhoiError:
         pass
-    except BaseException as error:  # noqa: BLE001 - the point: nothing else may escape
+    except BaseException as error:
         if isinstance(error, KeyboardInterrupt):
             raise
         pytest.fail(f"{type(error).__module__}.{type(error).__name__}: {error}"[:500])

@@ -9,6 +9,7 @@ import pytest
 
 import genhoi
 from genhoi import bench
+from genhoi.config import MotionConfig, SceneConfig, VideoConfig
 from genhoi.pipeline import Method, RunConfig, coarse_poses, optimize_motion, run
 
 SMALL = dict(render_rollout=False)  # default 640×480: the emulators add 4 px noise, the selector needs the pixels
@@ -25,7 +26,8 @@ def test_run_writes_the_run_folder(two_runs):
     result, _ = two_runs
     names = {p.name for p in result.out_dir.iterdir()}
     for name in ("scene", "video.mp4", "ground_truth.json", "motion_raw.npz", "keyframe_composite.png",
-                 "constraints.json", "contacts.png", "motion_optimized.npz", "trajectory.png", "report.json"):  # fmt: skip
+                 "constraints.json", "contacts.png", "motion_optimized.npz", "trajectory.png",
+                 "report.json"):  # fmt: skip
         assert name in names, name
     report = json.loads((result.out_dir / "report.json").read_text())
     assert set(report["timings_s"]) >= {"scene", "video", "motion", "constraints", "optimization", "tracking"}
@@ -82,6 +84,11 @@ def _quaternion_matrix(wxyz: np.ndarray) -> np.ndarray:
     return matrix.reshape(3, 3)
 
 
+def test_the_report_holds_the_whole_config(two_runs):
+    result, _ = two_runs
+    assert RunConfig.load(result.out_dir / "report.json") == RunConfig(seed=3, **SMALL)
+
+
 def test_same_seed_gives_the_same_report(two_runs):
     """Bit-identical up to the stance phase. The stance QP's torques vary at ~1e-14 N·m between
     identical calls (memory-alignment-dependent SIMD reductions in its numeric libraries), which the
@@ -136,13 +143,13 @@ def test_methods_differ_as_the_paper_defines_them(two_runs):
 
 def test_bad_configs_are_rejected():
     with pytest.raises(genhoi.InvalidInputError, match="depth"):
-        RunConfig(video="seedance")
+        RunConfig(video=VideoConfig(backend="seedance"))
     with pytest.raises(genhoi.InvalidInputError, match="motion_file"):
-        RunConfig(motion="gmr")
+        MotionConfig(backend="gmr")
     with pytest.raises(ValueError):
         RunConfig(method="nonsense")
     with pytest.raises(genhoi.InvalidInputError, match="object_position"):
-        RunConfig(object_position=(1.0, 2.0))
+        SceneConfig(object_position=(1.0, 2.0))
 
 
 def test_bench_on_a_tiny_grid_writes_well_formed_tables(tmp_path, monkeypatch):

@@ -13,10 +13,9 @@ import types
 from pathlib import Path
 from unittest import mock
 
+import genhoi
 import numpy as np
 import pytest
-
-import genhoi
 from genhoi.errors import FileFormatError, GenhoiError, InvalidInputError, UnsafePickleError
 from genhoi.trajectory import Trajectory
 

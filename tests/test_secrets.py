@@ -14,7 +14,6 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import numpy as np
 import pytest
-
 from genhoi.errors import GenhoiError
 from genhoi.secrets import MASK, redact
 
@@ -43,7 +42,7 @@ class _EchoingServer:
                 self.end_headers()
                 self.wfile.write(body)
 
-            do_POST = do_GET = _answer  # noqa: N815
+            do_POST = do_GET = _answer
 
             def log_message(self, *args):
                 pass

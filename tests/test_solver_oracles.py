@@ -6,12 +6,11 @@ that rebuilt cost, with the box written out from the paper's bounds and the join
 
 from __future__ import annotations
 
+import genhoi
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
-
-import genhoi
 from genhoi import IKTarget, solve_ik
+from scipy.spatial.transform import Rotation
 
 DELTA = 0.06  # paper: inward bias δ (m)
 WEIGHTS = {"position": 20.0, "rotation": 5.0, "regularization": 0.25}  # paper eq. 10 defaults

@@ -128,7 +128,7 @@ def test_whole_body_rollout_round_trips(walk_rollout, tmp_path):
 def test_default_box_is_lifted_by_torques_alone(robot, monkeypatch):
     """The pipeline's default scene (box at 1.8 m) tracking the demonstrator's true trajectory."""
     from genhoi.scene import Scene, build_model
-    from genhoi.sources.sim_demonstrator import demonstrate
+    from genhoi.sim.demonstration import demonstrate
 
     scene = Scene.default("box")
     demo = demonstrate(scene, 5.0, 30.0, seed=0)

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import os
 import time
 from collections.abc import Callable
@@ -36,19 +35,22 @@ import numpy as np
 
 from . import bench_cache
 from .errors import InvalidInputError
-from .pipeline import Method, RunConfig
-from .trajectory import atomic_write
+from .config import ControllerName, Method, RunConfig, SceneConfig, TrackingConfig, as_member
+from .tracking.task import ResolvePolicy
+from .optimize import RootPath
+from .trajectory import MOTION_FPS
+from .io import atomic_write, write_json
+from .objects import OBJECT_NAMES
 from .worker_pool import run_in_pool, signals_raise
 
 TABLE2_DISTANCES = (1.0, 1.25, 1.5, 1.75, 2.0)
 TABLE4_REFERENCE_DISTANCE = 1.5
 TABLE4_DISTANCES = (0.5, 1.0, 2.0, 2.5, 3.0)
-OBJECTS = ("box", "chair", "table", "cylinder")
+OBJECTS = OBJECT_NAMES
 METHODS = tuple(m.value for m in Method)
 #: σ of the root-tracking noise of the assisted controller in the bench trials (m); whole_body
 #: and policy walk for real and get none.
 ROOT_NOISE_M = 0.02
-ROOT_NOISE_YAW = 0.02
 
 PAPER_TABLE2 = {
     "raw": ((2, 0, 1, 4), (0.54, 0.79, 1.12, 0.53)),
@@ -78,21 +80,20 @@ class BenchConfig:
     executor: str = "local"
     width: int = 640
     height: int = 480
-    root_path: str = "similarity"
-    controller: str = "whole_body"
-    resolve: str = "on"
+    root_path: RootPath = RootPath.SIMILARITY
+    controller: ControllerName = ControllerName.WHOLE_BODY
+    resolve: ResolvePolicy = ResolvePolicy.ON
 
     def __post_init__(self) -> None:
-        from .optimize import RootPath
         from .tracking import controller_names
 
-        if self.controller not in controller_names():
-            raise InvalidInputError(f"controller: one of {controller_names()}, got '{self.controller}'")
-        if self.resolve not in ("on", "off"):
-            raise InvalidInputError(f"resolve: 'on' or 'off', got '{self.resolve}'")
-
+        object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "controller"))
+        if self.controller.value not in controller_names():
+            raise InvalidInputError(f"controller: one of {controller_names()}, got '{self.controller.value}'")
+        object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "resolve"))
         if self.root_path not in {path.value for path in RootPath}:
             raise InvalidInputError(f"root_path: one of {[p.value for p in RootPath]}, got '{self.root_path}'")
+        object.__setattr__(self, "root_path", RootPath(self.root_path))
         unknown = [m for m in self.methods if m not in METHODS]
         if unknown or not self.methods:
             raise InvalidInputError(f"methods: one or more of {list(METHODS)}, got {list(self.methods)}")
@@ -129,16 +130,34 @@ class Job:
     eval_distances: tuple[float, ...] = ()
     width: int = 640
     height: int = 480
-    root_path: str = "similarity"
-    controller: str = "whole_body"
-    resolve: str = "on"
+    root_path: RootPath = RootPath.SIMILARITY
+    controller: ControllerName = ControllerName.WHOLE_BODY
+    resolve: ResolvePolicy = ResolvePolicy.ON
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "root_path", as_member(RootPath, self.root_path, "root_path"))
+        object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "controller"))
+        object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "resolve"))
 
     @property
     def key(self) -> str:
         extra = f"_az{self.azimuth:g}" if self.table == "azimuth" else ""
-        unresolved = self.controller == "whole_body" and self.resolve == "off"
-        execution = self.controller + ("_noresolve" if unresolved else "")
-        return f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{self.root_path}_{execution}"
+        unresolved = self.controller is ControllerName.WHOLE_BODY and self.resolve is ResolvePolicy.OFF
+        execution = self.controller.value + ("_noresolve" if unresolved else "")
+        return (f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{self.root_path.value}"
+                f"_{execution}")
+
+    def run_config(self, distance: float | None = None, seed: int | None = None) -> RunConfig:
+        """The run configuration of this job's video (or of an evaluation placement at ``distance``, a trial's
+        ``seed``): the offline backends, no rollout video, the job's controller (the ``assisted`` evaluation aid
+        with the bench's root noise: ``whole_body`` and ``policy`` walk for real)."""
+        noise = ROOT_NOISE_M if self.controller is ControllerName.ASSISTED else 0.0
+        return RunConfig(
+            scene=SceneConfig(object_name=self.object_name, distance=self.distance if distance is None else distance,
+                              azimuth_deg=self.azimuth, width=self.width, height=self.height),
+            tracking=TrackingConfig(controller=self.controller, resolve=self.resolve, root_noise_m=noise),
+            root_path=self.root_path, seed=self.seed if seed is None else seed, render_rollout=False,
+        )
 
 
 def plan(config: BenchConfig) -> list[Job]:
@@ -156,7 +175,8 @@ def plan(config: BenchConfig) -> list[Job]:
                             config.width, config.height, config.root_path, config.controller,
                             config.resolve))  # fmt: skip
         for azimuth in config.azimuths:
-            jobs.append(Job("azimuth", name, TABLE4_REFERENCE_DISTANCE, azimuth, config.seed + 1000 * object_index + 700,
+            seed = config.seed + 1000 * object_index + 700
+            jobs.append(Job("azimuth", name, TABLE4_REFERENCE_DISTANCE, azimuth, seed,
                             ("full",), config.trials, width=config.width, height=config.height,
                             root_path=config.root_path, controller=config.controller,
                             resolve=config.resolve))  # fmt: skip
@@ -197,7 +217,7 @@ def run_job(job: Job) -> list[dict]:
     """Runs one job (picklable: what the local and Ray executors call)."""
     from .errors import ExtractionError, GenhoiError
     from .metrics import evaluate
-    from .optimize import RootPath, TerminalConstraints, retarget
+    from .optimize import TerminalConstraints, retarget
     from .pipeline import (
         build_scene,
         execution_record,
@@ -215,11 +235,10 @@ def run_job(job: Job) -> list[dict]:
     timings: dict[str, float] = {}
     clock = time.perf_counter()
     robot = Robot.g1()
-    base = RunConfig(object_name=job.object_name, distance=job.distance, azimuth_deg=job.azimuth, seed=job.seed,
-                     width=job.width, height=job.height, render_rollout=False)  # fmt: skip
+    base = job.run_config()
     scene = build_scene(base)
     model = build_model(scene)
-    demonstration = demonstrate(scene, base.duration_s, 30.0, job.seed, robot, model=model)
+    demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model)
     truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
     video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
     timings["video"] = time.perf_counter() - clock
@@ -245,8 +264,7 @@ def run_job(job: Job) -> list[dict]:
     else:
         poses = []
         for distance in job.eval_distances:
-            moved = build_scene(RunConfig(object_name=job.object_name, distance=distance, azimuth_deg=job.azimuth,
-                                          render_rollout=False))  # fmt: skip
+            moved = build_scene(job.run_config(distance=distance))
             poses.append((distance, moved, build_model(moved)))
     for distance, eval_scene, eval_model in poses:
         pose = eval_scene.object_pose
@@ -257,14 +275,15 @@ def run_job(job: Job) -> list[dict]:
             method_failure = None if Method(method) is Method.RAW else failure  # raw needs no constraints
             if method_failure is None:
                 try:
+                    assert constraints is not None  # no extraction failure
                     if job.table == "table4" and method == "full":
                         terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
                                                                   constraints.key_frame)  # fmt: skip
                         trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot,
-                                              root_path=RootPath(job.root_path))  # fmt: skip
+                                              root_path=job.root_path)  # fmt: skip
                     else:
                         trajectory, _ = optimize_motion(robot, motion, constraints, Method(method),
-                                                        RootPath(job.root_path))  # fmt: skip
+                                                        job.root_path)  # fmt: skip
                 except GenhoiError as error:
                     method_failure = f"{type(error).__name__}: {error}"
             solve_time = time.perf_counter() - clock
@@ -275,11 +294,10 @@ def run_job(job: Job) -> list[dict]:
                 if method_failure is not None:
                     records.append(asdict(TrialRecord(*common, False, 0.0, None, False, None, job.azimuth,
                                                       job.distance, {k: round(v, 4) for k, v in timings.items()},
-                                                      method_failure, job.controller)))  # fmt: skip
+                                                      method_failure, job.controller.value)))  # fmt: skip
                     continue
-                noise = ROOT_NOISE_M if job.controller == "assisted" else 0.0  # whole_body's walk is the real noise
-                config = RunConfig(object_name=job.object_name, seed=trial_seed, render_rollout=False,
-                                   root_noise_m=noise, controller=job.controller, resolve=job.resolve)  # fmt: skip
+                assert trajectory is not None  # no failure
+                config = job.run_config(seed=trial_seed)
                 task = None
                 if constraints is not None:
                     moved = eval_scene.object_pose if job.table == "table4" else None  # re-targeted contacts
@@ -293,7 +311,7 @@ def run_job(job: Job) -> list[dict]:
                     float(evaluation.lift_duration_s), evaluation.hand_contact_error_m, bool(evaluation.fell),
                     float(evaluation.root.horizontal_mean_m), job.azimuth, job.distance,
                     {**{k: round(v, 4) for k, v in timings.items()}, "solve": round(solve_time, 5),
-                     "tracking": round(time.perf_counter() - clock, 3)}, None, job.controller,
+                     "tracking": round(time.perf_counter() - clock, 3)}, None, job.controller.value,
                     execution["fall_time_s"], execution["resolve_ran"], execution["root_correction"],
                     execution["arrival_root_error_m"], execution["handover_time_s"], execution["torque_saturation"],
                     float(rollout.real_time_factor),
@@ -303,7 +321,7 @@ def run_job(job: Job) -> list[dict]:
 
 def _job_settings() -> dict:
     """The bench's fixed settings that shape every job's records (part of the cache key)."""
-    return {"root_noise_m": ROOT_NOISE_M, "duration_s": RunConfig().duration_s, "motion_fps": 30.0}
+    return {"root_noise_m": ROOT_NOISE_M, "duration_s": RunConfig().video.duration_s, "motion_fps": MOTION_FPS}
 
 
 class _LazyVideo:
@@ -359,7 +377,7 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
             os.environ.setdefault("MUJOCO_GL", "egl")
             run_in_pool(run_job, pending, config.workers, finished)  # workers end with the bench (SIGTERM/SIGINT)
     records = [record for job in jobs for record in results[job.key]]
-    atomic_write(out / "results.json", lambda tmp: tmp.write_text(json.dumps(records, indent=1)))
+    write_json(out / "results.json", records, indent=1)
     tables = write_tables(records, config, out)
     tables["wall_time_s"] = time.perf_counter() - start
     return tables
@@ -447,16 +465,19 @@ def _csv(rows: list[dict]) -> str:
 
 def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
     """Writes ``table2.md/.csv``, ``table4.md/.csv`` and plots; returns the rows."""
-    from .plots import bar_chart, write_png
+    from .io import write_png
+    from .plots import bar_chart
 
-    executed_by = f"controller {config.controller}" + (", no re-solve" if config.resolve == "off" else "")
+    executed_by = (f"controller {config.controller.value}"
+                   + (", no re-solve" if config.resolve is ResolvePolicy.OFF else ""))
     rows2 = table2(records, config.objects, config.methods)
     for row in rows2:
         row_error = {k: v for k, v in row.items() if k.endswith("_error_m")}
         for key, value in row_error.items():
             row[key] = round(value, 3) if np.isfinite(value) else value
     paper = ["", "Paper (Table II, real G1 in MuJoCo, 15 trials per object):", "",
-             "| method | box | chair | table | cylinder | avg success | avg error [m] |", "|---|---|---|---|---|---|---|"]
+             "| method | box | chair | table | cylinder | avg success | avg error [m] |",
+             "|---|---|---|---|---|---|---|"]
     for method, (wins, errors) in PAPER_TABLE2.items():
         paper.append(f"| {method} | " + " | ".join(f"{w}/15, {e:.2f}" for w, e in zip(wins, errors))
                      + f" | {100 * sum(wins) / 60:.1f}% | {np.mean(errors):.2f} |")  # fmt: skip
@@ -466,16 +487,17 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
     atomic_write(out / "table2.md", lambda tmp: tmp.write_text(text2))
     atomic_write(out / "table2.csv", lambda tmp: tmp.write_text(_csv(rows2)))
     if rows2:
-        series = {r["method"]: [int(r[f"{o}_success"].split("/")[0]) / max(int(r[f"{o}_success"].split("/")[1]), 1)
+        rates = {r["method"]: [int(r[f"{o}_success"].split("/")[0]) / max(int(r[f"{o}_success"].split("/")[1]), 1)
                                 for o in config.objects] + [r["average_success"]] for r in rows2}  # fmt: skip
-        write_png(out / "table2_success.png", bar_chart([*config.objects, "average"], series,
+        write_png(out / "table2_success.png", bar_chart([*config.objects, "average"], rates,
                                                         f"Table II: success rate ({executed_by})", "rate",
                                                         ymax=1.0))  # fmt: skip
-        errors = {r["method"]: [r[f"{o}_error_m"] for o in config.objects] + [r["average_error_m"]] for r in rows2}
-        write_png(out / "table2_error.png", bar_chart([*config.objects, "average"], errors,
+        error_means = {r["method"]: [r[f"{o}_error_m"] for o in config.objects] + [r["average_error_m"]]
+                       for r in rows2}
+        write_png(out / "table2_error.png", bar_chart([*config.objects, "average"], error_means,
                                                       f"Table II: hand-contact point error ({executed_by})",
                                                       "m"))  # fmt: skip
-    result = {"table2": rows2, "controller": config.controller, "resolve": config.resolve}
+    result = {"table2": rows2, "controller": config.controller.value, "resolve": config.resolve.value}
     if config.table4:
         rows4 = table4(records, config.objects, config.table4_distances)
         note = (f"\nPaper (Table IV, box, reference at 1.5 m): ours {'/10, '.join(map(str, PAPER_TABLE4_FULL))}/10 at "
@@ -490,7 +512,8 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
         for name in config.objects:
             row = {"object": name}
             for azimuth in config.azimuths:
-                trials = [r for r in records if r["table"] == "azimuth" and r["object"] == name and r["azimuth"] == azimuth]
+                trials = [r for r in records
+                          if r["table"] == "azimuth" and r["object"] == name and r["azimuth"] == azimuth]
                 row[f"{azimuth:g}°"] = f"{sum(r['success'] for r in trials)}/{len(trials)}"
             rows.append(row)
         title = f"Camera azimuth sweep (full; {executed_by})"

@@ -228,7 +228,8 @@ class Mesh:
         """Closest surface points with their faces and inside flags (see :class:`ClosestPoints`)."""
         return ClosestPoints(*self._core.closest(points, pose))
 
-    def closest_points(self, points: np.ndarray, pose: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | float]:
+    def closest_points(self, points: np.ndarray,
+                       pose: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | float]:
         """Closest surface points and their distances: ``(3,)`` → ``((3,), float)``, ``(N, 3)`` →
         ``((N, 3), (N,))`` (m)."""
         found = self._core.closest(points, pose)

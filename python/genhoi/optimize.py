@@ -215,7 +215,8 @@ _REACH = {reach.value: reach for reach in Reach}
 
 
 def _terminal_result(robot: Robot, output) -> TerminalResult:
-    (qpos, state), (initial, cost, status, iterations, evaluations, gradient), errors, active, reach, targets, com = output
+    (qpos, state), summary, errors, active, reach, targets, com = output
+    initial, cost, status, iterations, evaluations, gradient = summary
     if active:
         names = robot.spec.reduced_state_names
         active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)

@@ -12,9 +12,7 @@ store xyzw quaternions are converted here, at the file boundary, and nowhere els
 
 from __future__ import annotations
 
-import os
 import pickle
-import tempfile
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FileFormatError, InvalidInputError, NonFiniteError, ShapeError, UnsafePickleError
+from .io import atomic_write
 from .robot import G1_JOINT_NAMES
 from .safe_pickle import load_restricted
 
@@ -30,34 +29,11 @@ QUATERNION_TOLERANCE = 1e-3
 GMR_PICKLE_SUFFIXES = (".pkl", ".pickle")
 
 
-def atomic_write(path: str | Path, write) -> Path:
-    """Writes through a temporary file in the same folder, then renames it into place, so
-    a crash never leaves a half-written ``path``. ``write(tmp_path)`` does the writing."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600: give the mode any new file gets
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def _umask() -> int:
-    """The process umask (read from /proc on Linux; elsewhere set and restored)."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("Umask:"):
-                return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
+#: Frame rate of every recovered motion and trajectory (GVHMR/GMR output; the paper's 30 fps).
+MOTION_FPS = 30.0
+#: Frames over which the terminal correction is blended into the motion before the key frame (paper
+#: Sec. III-C: ``K`` = 90, 3 s at :data:`MOTION_FPS`).
+TAIL_WINDOW_FRAMES = 90
 
 
 @dataclass
@@ -71,7 +47,7 @@ class Trajectory:
     """
 
     qpos: np.ndarray
-    fps: float = 30.0
+    fps: float = MOTION_FPS
     joint_names: tuple[str, ...] = G1_JOINT_NAMES
 
     def __post_init__(self) -> None:
@@ -80,7 +56,8 @@ class Trajectory:
         try:
             self.qpos = np.array(self.qpos, dtype=np.float64, copy=True)
         except (TypeError, ValueError) as error:
-            raise InvalidInputError(f"qpos: expected a numeric (T, {7 + len(self.joint_names)}) array ({error})") from None
+            raise InvalidInputError(f"qpos: expected a numeric (T, {7 + len(self.joint_names)}) array "
+                                    f"({error})") from None
         self.validate()
 
     # -- checks --------------------------------------------------------------------------
@@ -254,7 +231,8 @@ class Trajectory:
 
     # -- LAFAN1 / GMR CSV ----------------------------------------------------------------
     @classmethod
-    def from_csv(cls, path: str | Path, fps: float = 30.0, joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
+    def from_csv(cls, path: str | Path, fps: float = MOTION_FPS,
+                 joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
         """Reads a headerless CSV, rows ``x, y, z, qx, qy, qz, qw, joints…`` (xyzw)."""
         path = Path(path)
         try:
@@ -265,7 +243,8 @@ class Trajectory:
             raise FileFormatError(f"path: cannot read {path} as a numeric CSV: {error}") from error
         width = 7 + len(joint_names)
         if data.shape[1] != width:
-            raise ShapeError(f"path: {path} has {data.shape[1]} columns, expected {width} (7 root + {len(joint_names)} joints)")
+            raise ShapeError(f"path: {path} has {data.shape[1]} columns, expected {width} "
+                             f"(7 root + {len(joint_names)} joints)")
         qpos = data.copy()
         qpos[:, 3:7] = xyzw_to_wxyz(data[:, 3:7])
         return cls(qpos, fps, joint_names)
@@ -292,7 +271,8 @@ class Trajectory:
         body_pos = _numeric(data["body_pos_w"], "body_pos_w")
         body_quat = _numeric(data["body_quat_w"], "body_quat_w")
         if body_pos.ndim != 3 or body_quat.ndim != 3 or body_pos.shape[0] != len(joint_pos):
-            raise ShapeError(f"body_pos_w/body_quat_w: expected (T, B, 3)/(T, B, 4), got {body_pos.shape}/{body_quat.shape}")
+            raise ShapeError(f"body_pos_w/body_quat_w: expected (T, B, 3)/(T, B, 4), "
+                             f"got {body_pos.shape}/{body_quat.shape}")
         fps = _fps_value(data["fps"], f"fps (in {path})") if "fps" in data else 50.0
         qpos = np.concatenate([body_pos[:, 0], body_quat[:, 0], joint_pos], axis=1)
         return cls(qpos, fps, joint_names)
@@ -363,7 +343,8 @@ def _fps_value(value, name: str = "fps") -> float:
             value = value.item()
         else:
             shown = repr(value)[:80]
-            raise InvalidInputError(f"{name}: must be a real number of frames per second, got {type(value).__name__} {shown}")
+            raise InvalidInputError(f"{name}: must be a real number of frames per second, got "
+                                    f"{type(value).__name__} {shown}")
     fps = float(value)
     if not np.isfinite(fps) or fps <= 0:
         raise InvalidInputError(f"{name}: must be positive and finite, got {fps}")
@@ -380,4 +361,4 @@ def _array(value, name: str, width: int) -> np.ndarray:
     return array
 
 
-__all__ = ["Trajectory", "xyzw_to_wxyz", "wxyz_to_xyzw", "atomic_write"]
+__all__ = ["Trajectory", "MOTION_FPS", "TAIL_WINDOW_FRAMES", "xyzw_to_wxyz", "wxyz_to_xyzw", "atomic_write"]

@@ -18,14 +18,13 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING
 
-from ..backends import build_backend
+from ..registry import Registry
+from ..trajectory import MOTION_FPS
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..trajectory import Trajectory
     from ..video import Video
 
-#: Frame rate of every recovered motion (GVHMR works at 30 fps).
-MOTION_FPS = 30.0
 
 
 class MotionSource(ABC):
@@ -37,17 +36,12 @@ class MotionSource(ABC):
         (root position m, root quaternion wxyz, joints rad) in the digital twin's world frame."""
 
 
-#: name → "module:class" of the backends (imported on first use).
-MOTION_SOURCES: dict[str, str] = {
+#: the motion sources by name; ``get_motion_source(name, **config)`` builds one
+MOTION_SOURCES: Registry[MotionSource] = Registry("motion source", {
     "gmr": "genhoi.sources.motion_gmr:GmrMotionSource",
     "sim": "genhoi.sim.motion:SimMotionSource",
-}
-
-
-def get_motion_source(name: str, **config) -> MotionSource:
-    """The motion source backend called ``name`` (one of :data:`MOTION_SOURCES`), constructed
-    with ``config`` as keyword arguments."""
-    return build_backend(MOTION_SOURCES, name, "motion source", **config)
+})
+get_motion_source = MOTION_SOURCES.create
 
 
 __all__ = ["MotionSource", "MOTION_SOURCES", "MOTION_FPS", "get_motion_source"]
