@@ -54,6 +54,8 @@ class Trajectory:
         self.joint_names = tuple(self.joint_names)
         self.fps = _fps_value(self.fps)
         try:
+            if np.asarray(self.qpos).dtype.kind not in "biuf":  # strings, objects, complex: refused, never cast
+                raise TypeError(f"dtype {np.asarray(self.qpos).dtype}")
             self.qpos = np.array(self.qpos, dtype=np.float64, copy=True)
         except (TypeError, ValueError) as error:
             raise InvalidInputError(f"qpos: expected a numeric (T, {7 + len(self.joint_names)}) array "
