@@ -66,8 +66,17 @@ def test_a_job_with_other_settings_is_recomputed(tmp_path, ran):
 
 @pytest.mark.parametrize(
     "changes",
-    [dict(seed=1), dict(width=200), dict(height=100), dict(root_path="offset"), dict(azimuth=45.0),
-     dict(distances=(1.25,)), dict(objects=("box",)), dict(controller="assisted"), dict(resolve="off")],
+    [
+        dict(seed=1),
+        dict(width=200),
+        dict(height=100),
+        dict(root_path="offset"),
+        dict(azimuth=45.0),
+        dict(distances=(1.25,)),
+        dict(objects=("box",)),
+        dict(controller="assisted"),
+        dict(resolve="off"),
+    ],
     ids=["seed", "width", "height", "root_path", "azimuth", "distance", "object", "controller", "resolve"],
 )
 def test_every_setting_is_part_of_the_key(tmp_path, ran, changes):

@@ -79,10 +79,12 @@ def meshes(draw):
         return draw(arrays()), draw(arrays())
     if kind == "nan":
         vertices[draw(st.integers(0, len(vertices) - 1)), draw(st.integers(0, 2))] = draw(
-            st.sampled_from([np.nan, np.inf, -np.inf]))
+            st.sampled_from([np.nan, np.inf, -np.inf])
+        )
     elif kind == "index":
         faces[draw(st.integers(0, len(faces) - 1)), draw(st.integers(0, 2))] = draw(
-            st.sampled_from([-1, len(vertices), 2**31, -(2**40)]))
+            st.sampled_from([-1, len(vertices), 2**31, -(2**40)])
+        )
     elif kind == "degenerate":
         vertices = np.zeros_like(vertices) + draw(st.floats(-1, 1))
         vertices[:, 0] = np.linspace(0, 1, len(vertices)) * draw(st.sampled_from([0.0, 1.0]))

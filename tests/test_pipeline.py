@@ -181,7 +181,8 @@ def test_bench_on_a_tiny_grid_writes_well_formed_tables(tmp_path, monkeypatch):
     assert (tmp_path / "table2_success.png").stat().st_size > 0
     # the paper's claim on the grid: the full method does at least as well as raw tracking, per table
     for table in ("table2", "table4"):
-        wins = {m: sum(r["success"] for r in records if r["table"] == table and r["method"] == m) for m in ("raw", "full")}
+        rows = [r for r in records if r["table"] == table]
+        wins = {m: sum(r["success"] for r in rows if r["method"] == m) for m in ("raw", "full")}
         assert wins["full"] >= wins["raw"], (table, wins)
     # resumable: a second run reads every job from the cache
     monkeypatch.setattr(bench, "run_job", lambda job: pytest.fail("a cached job ran again"))

@@ -130,8 +130,8 @@ def test_a_run_folder_holds_no_key(tmp_path, keys):
     run folder, and nothing it prints, contains them."""
     env = {**os.environ, "MUJOCO_GL": "egl"}
     out = tmp_path / "run"
-    result = subprocess.run([sys.executable, "-m", "genhoi.cli", "run", "--controller", "assisted",
-                             "--no-rollout-video", "--out", str(out)], env=env, capture_output=True, timeout=1200)  # fmt: skip
+    command = [sys.executable, "-m", "genhoi.cli", "run", "--controller", "assisted", "--no-rollout-video"]
+    result = subprocess.run([*command, "--out", str(out)], env=env, capture_output=True, timeout=1200)
     assert result.returncode == 0, result.stderr[-2000:]
     assert (out / "report.json").is_file()
     for key in (ARK_KEY, OPENAI_KEY):

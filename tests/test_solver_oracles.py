@@ -22,10 +22,10 @@ def _reference_and_targets(robot, rng):
     qpos = robot.default_qpos()
     limits = robot.joint_limits
     middle, half = limits.mean(axis=1), 0.5 * (limits[:, 1] - limits[:, 0])
-    qpos[7 + 15:] = middle[15:] + 0.3 * half[15:] * rng.uniform(-1, 1, size=14)
+    qpos[7 + 15 :] = middle[15:] + 0.3 * half[15:] * rng.uniform(-1, 1, size=14)
     qpos[7 + 14] = rng.uniform(0.0, 0.4)
     goal = qpos.copy()
-    goal[7 + 15:] = np.clip(goal[7 + 15:] + rng.uniform(-0.3, 0.3, size=14), limits[15:, 0], limits[15:, 1])
+    goal[7 + 15 :] = np.clip(goal[7 + 15 :] + rng.uniform(-0.3, 0.3, size=14), limits[15:, 0], limits[15:, 1])
     goal[0] += rng.uniform(-0.1, 0.1)
     targets = robot.hand_poses(goal)
     if np.linalg.norm(targets[0, :3, 3] - targets[1, :3, 3]) < 0.2:
@@ -80,7 +80,7 @@ def test_terminal_solution_is_feasible_and_first_order_optimal_by_finite_differe
     # the state is the solved configuration's (FK of the reduced coordinates), the rest held at the reference
     np.testing.assert_allclose(result.qpos[[0, 1, 2]], h[:3], atol=1e-12)
     np.testing.assert_allclose(result.qpos[7 + np.array(JOINTS)], h[4:], atol=1e-12)
-    np.testing.assert_array_equal(result.qpos[7:7 + 14], qpos_ref[7:7 + 14])  # legs, waist yaw/roll held
+    np.testing.assert_array_equal(result.qpos[7 : 7 + 14], qpos_ref[7 : 7 + 14])  # legs, waist yaw/roll held
     # errors and cost from FK, not from the solver
     position, rotation = _errors(g1, result.qpos, biased)
     np.testing.assert_allclose(result.position_errors, position, atol=1e-9)

@@ -228,8 +228,9 @@ class Mesh:
         """Closest surface points with their faces and inside flags (see :class:`ClosestPoints`)."""
         return ClosestPoints(*self._core.closest(points, pose))
 
-    def closest_points(self, points: np.ndarray,
-                       pose: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | float]:
+    def closest_points(
+        self, points: np.ndarray, pose: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray | float]:
         """Closest surface points and their distances: ``(3,)`` → ``((3,), float)``, ``(N, 3)`` →
         ``((N, 3), (N,))`` (m)."""
         found = self._core.closest(points, pose)
@@ -292,6 +293,7 @@ def _selection(selection: RaySelection | str) -> str:
 
 
 def _distance(max_distance: float) -> float:
-    if isinstance(max_distance, (bool, np.bool_)) or not isinstance(max_distance, (int, float, np.integer, np.floating)):
+    real = isinstance(max_distance, (int, float, np.integer, np.floating))
+    if isinstance(max_distance, (bool, np.bool_)) or not real:
         raise InvalidInputError(f"max_distance: expected a number (m), got {type(max_distance).__name__}")
     return float(max_distance)

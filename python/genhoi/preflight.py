@@ -7,7 +7,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from .errors import InvalidInputError
 
@@ -122,11 +122,16 @@ def check_run(config: RunConfig, out: str | os.PathLike[str] | None) -> None:
             existing_file(getattr(perception, f"{stage}_model"), f"{stage}_model")
     motion = config.motion
     if getattr(motion.backend, "value", motion.backend) == "gmr":
-        from .sources import get_motion_source
+        from .sources.motion_gmr import GmrMotionSource
 
-        existing_file(motion.motion_file, "motion_file")
-        get_motion_source("gmr", path=motion.motion_file).load()
+        GmrMotionSource(existing_file(motion.motion_file, "motion_file")).load()
 
 
-__all__ = ["MIN_VIDEO_DURATION_S", "check_run", "check_video_and_motion",
-           "check_video_matches_truth", "existing_file", "writable_folder"]
+__all__ = [
+    "MIN_VIDEO_DURATION_S",
+    "check_run",
+    "check_video_and_motion",
+    "check_video_matches_truth",
+    "existing_file",
+    "writable_folder",
+]

@@ -47,8 +47,8 @@ class RestrictedUnpickler(pickle.Unpickler):
 
     def find_class(self, module: str, name: str) -> Any:
         for prefix in _CORE_PREFIXES:
-            if module.startswith(prefix) and (module[len(prefix):], name) in _NUMPY_CORE_NAMES:
-                return _numpy_core_attribute(module[len(prefix):], name)
+            if module.startswith(prefix) and (module[len(prefix) :], name) in _NUMPY_CORE_NAMES:
+                return _numpy_core_attribute(module[len(prefix) :], name)
         if module == "numpy" and name in _NUMPY_NAMES:
             import numpy
 
