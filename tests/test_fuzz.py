@@ -15,17 +15,16 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+import genhoi
 import numpy as np
 import pytest
 import trimesh
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
-
-import genhoi
 from genhoi import _core
 from genhoi.errors import GenhoiError
 from genhoi.trajectory import Trajectory
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 EXAMPLES = 150
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
@@ -64,7 +63,7 @@ def _typed_or_ok(call) -> None:
         call()
     except GenhoiError:
         pass
-    except BaseException as error:  # noqa: BLE001 - the point: nothing else may escape
+    except BaseException as error:
         if isinstance(error, KeyboardInterrupt):
             raise
         pytest.fail(f"{type(error).__module__}.{type(error).__name__}: {error}"[:500])
@@ -80,10 +79,12 @@ def meshes(draw):
         return draw(arrays()), draw(arrays())
     if kind == "nan":
         vertices[draw(st.integers(0, len(vertices) - 1)), draw(st.integers(0, 2))] = draw(
-            st.sampled_from([np.nan, np.inf, -np.inf]))
+            st.sampled_from([np.nan, np.inf, -np.inf])
+        )
     elif kind == "index":
         faces[draw(st.integers(0, len(faces) - 1)), draw(st.integers(0, 2))] = draw(
-            st.sampled_from([-1, len(vertices), 2**31, -(2**40)]))
+            st.sampled_from([-1, len(vertices), 2**31, -(2**40)])
+        )
     elif kind == "degenerate":
         vertices = np.zeros_like(vertices) + draw(st.floats(-1, 1))
         vertices[:, 0] = np.linspace(0, 1, len(vertices)) * draw(st.sampled_from([0.0, 1.0]))

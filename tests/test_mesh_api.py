@@ -4,11 +4,10 @@ non-integral face indices instead of silently changing them."""
 
 from __future__ import annotations
 
+import genhoi
 import numpy as np
 import pytest
 import trimesh
-
-import genhoi
 from genhoi import _core
 from genhoi.errors import InvalidInputError
 

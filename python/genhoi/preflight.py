@@ -7,7 +7,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from .errors import InvalidInputError
 
@@ -116,16 +116,22 @@ def check_run(config: RunConfig, out: str | os.PathLike[str] | None) -> None:
         writable_folder(out, "out")
     if config.scene.object_mesh:
         existing_file(config.scene.object_mesh, "object_mesh")
+    perception = config.perception
     for stage in ("depth", "hands"):
-        if getattr(config.perception, stage).value == "onnx":
-            existing_file(getattr(config.perception, f"{stage}_model"), f"{stage}_model")
-    if config.motion.backend.value == "gmr":
-        from .sources import get_motion_source
+        if getattr(getattr(perception, stage), "value", getattr(perception, stage)) == "onnx":
+            existing_file(getattr(perception, f"{stage}_model"), f"{stage}_model")
+    motion = config.motion
+    if getattr(motion.backend, "value", motion.backend) == "gmr":
+        from .sources.motion_gmr import GmrMotionSource
 
-        existing_file(config.motion.motion_file, "motion_file")
-        source: Any = get_motion_source("gmr", path=config.motion.motion_file)  # a GmrMotionSource
-        source.load()
+        GmrMotionSource(existing_file(motion.motion_file, "motion_file")).load()
 
 
-__all__ = ["MIN_VIDEO_DURATION_S", "check_run", "check_video_and_motion",
-           "check_video_matches_truth", "existing_file", "writable_folder"]
+__all__ = [
+    "MIN_VIDEO_DURATION_S",
+    "check_run",
+    "check_video_and_motion",
+    "check_video_matches_truth",
+    "existing_file",
+    "writable_folder",
+]
