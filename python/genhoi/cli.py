@@ -293,10 +293,9 @@ def _extract(args: argparse.Namespace) -> int:
     from .extraction import DigitalTwin, ExtractionConfig, write_outputs
     from .factory import build_extractor
     from .robot import Robot
+    from .preflight import existing_file, writable_folder
     from .trajectory import MOTION_FPS, Trajectory
     from .video import read_video
-
-    from .preflight import existing_file, writable_folder
 
     trajectory = Trajectory.from_file(args.motion)  # first: cheap, and a hostile file is refused before any work
     writable_folder(args.out, "--out")
@@ -519,6 +518,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     from .errors import GenhoiError, Interrupted
+    from .secrets import redact
 
     try:
         return args.handler(args)
@@ -526,10 +526,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"genhoi: {error}; finished work is kept", file=sys.stderr)
         return 128 + error.signal_number
     except GenhoiError as error:
-        print(f"genhoi: error: {error}", file=sys.stderr)
+        print(redact(f"genhoi: error: {error}"), file=sys.stderr)
         return 2
     except OSError as error:  # a file system failure after the up-front checks (disk full, a vanished folder)
-        print(f"genhoi: error: {type(error).__name__}: {error}", file=sys.stderr)
+        print(redact(f"genhoi: error: {type(error).__name__}: {error}"), file=sys.stderr)
         return 2
 
 
