@@ -1,0 +1,44 @@
+"""floor-pickup (issue 14 item 1), first measurement: the demonstrator's TRUE trajectory of the box on the ground
+at 1 m, executed with the default ``whole_body`` controller, per seed (lifted ≥ 1 s, falls, drops).
+
+Usage: ``MUJOCO_GL=egl python benches/eval_floor_pickup.py [SEEDS…]`` (default seeds 0–9).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+import genhoi
+from genhoi.config import Method, RunConfig, SceneConfig, TaskName
+from genhoi.metrics import evaluate
+from genhoi.pipeline import build_scene, task_for_targets, track
+from genhoi.scene import build_model
+from genhoi.sim.demonstration import demonstrate
+
+
+def main(seeds: list[int]) -> None:
+    robot = genhoi.Robot.g1()
+    lifted = 0
+    for seed in seeds:
+        config = RunConfig(scene=SceneConfig(distance=1.0, task=TaskName.FLOOR_PICKUP), seed=seed)
+        scene = build_scene(config)
+        model = build_model(scene)
+        demo = demonstrate(scene, 5.0, 30.0, seed, robot, model=model)
+        targets = np.array(robot.hand_poses(demo.trajectory.qpos[demo.contact_frame]))
+        targets[:, :3, 3] = demo.contact_points  # the true contacts, palm orientations of the demonstration
+        task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, robot)
+        start = time.perf_counter()
+        rollout, _ = track(scene, demo.trajectory, config, model, task)
+        evaluation = evaluate(rollout, demo.contact_points, rollout.time_at_reference(demo.contact_time))
+        lifted += bool(evaluation.success)
+        print(f"seed {seed}: lift {evaluation.lift_duration_s:.2f} s, fell {evaluation.fell}, drops "
+              f"{evaluation.object_drops}, pelvis at contact {demo.trajectory.qpos[demo.contact_frame, 2]:.3f} m, "
+              f"{time.perf_counter() - start:.1f} s wall")  # fmt: skip
+    print(f"lifted ≥ 1 s: {lifted}/{len(seeds)}")
+
+
+if __name__ == "__main__":
+    main([int(a) for a in sys.argv[1:]] or list(range(10)))
