@@ -116,6 +116,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _retarget(args: argparse.Namespace) -> int:
     from .motion_retarget import Execution, PlanarPose, RetargetConfig, retarget_motion, retarget_summary
+    from .tracking.task import ResolvePolicy
 
     key_frame = None if args.key_frame == "auto" else int(args.key_frame)
     config = RetargetConfig(
@@ -123,7 +124,8 @@ def _retarget(args: argparse.Namespace) -> int:
         object_pose=PlanarPose(*args.object_pose) if args.object_pose is not None else None,
         object_name=args.object or "box", object_mesh=args.object_mesh, mass_kg=args.mass, mesh_scale=args.mesh_scale,
         key_frame=key_frame, method=args.method, execution=Execution.TRACK if args.track else Execution.NONE,
-        controller=args.controller, resolve="off" if args.no_resolve else "on", csv_fps=args.csv_fps,
+        controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
+        csv_fps=args.csv_fps,
         seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
     )  # fmt: skip
 
