@@ -12,6 +12,9 @@ import numpy as np
 
 from .objects import OBJECT_NAMES
 
+#: the tasks of ``genhoi run`` / ``genhoi demo`` (:class:`genhoi.config.TaskName`)
+TASKS = ("lift", "floor-pickup")
+
 
 def _fk(args: argparse.Namespace) -> int:
     from .robot import Robot
@@ -84,7 +87,8 @@ def _run_config(args: argparse.Namespace):
     base = get_preset(args.preset)
     return base.replace(
         scene=SceneConfig(object_name=args.object, object_mesh=args.object_mesh, object_position=args.object_position,
-                          distance=args.distance, azimuth_deg=args.azimuth, width=args.width, height=args.height),
+                          distance=args.distance, azimuth_deg=args.azimuth, width=args.width, height=args.height,
+                          task=args.task),
         video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
         motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
         perception=PerceptionConfig(keyframe=args.keyframe, depth=args.depth, hands=args.hands,
@@ -112,6 +116,42 @@ def _run(args: argparse.Namespace) -> int:
     print(summary(result.report))
     print(f"  run folder         {result.out_dir}")
     return 0 if result.report["success"] or not args.fail_on_miss else 1
+
+
+def _retarget(args: argparse.Namespace) -> int:
+    from .motion_retarget import Execution, PlanarPose, RetargetConfig, retarget_motion, retarget_summary
+    from .tracking.task import ResolvePolicy
+
+    key_frame = None if args.key_frame == "auto" else int(args.key_frame)
+    config = RetargetConfig(
+        motion_file=args.motion, to_pose=PlanarPose(*args.to_pose),
+        object_pose=PlanarPose(*args.object_pose) if args.object_pose is not None else None,
+        object_name=args.object or "box", object_mesh=args.object_mesh, mass_kg=args.mass, mesh_scale=args.mesh_scale,
+        key_frame=key_frame, method=args.method, execution=Execution.TRACK if args.track else Execution.NONE,
+        controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
+        csv_fps=args.csv_fps,
+        seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
+    )  # fmt: skip
+
+    def progress(message: str) -> None:
+        print(f"[genhoi] {message}", file=sys.stderr, flush=True)
+
+    result = retarget_motion(config, args.out, progress=progress)
+    print(retarget_summary(result.report))
+    return 0 if result.report.get("lifted", True) or not args.fail_on_miss else 1
+
+
+def _key_frame(text: str) -> str:
+    """``auto`` or a frame index ≥ 0."""
+    if text == "auto":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a frame index or 'auto', got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a frame index ≥ 0, got {value}")
+    return str(value)
 
 
 # -- argparse types: every flag is parsed and validated before any work --------------------
@@ -214,6 +254,7 @@ def _demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .camera import CameraSpec
+    from .config import TaskName
     from .objects import ObjectModel, get_object
     from .io import write_png
     from .preflight import writable_folder
@@ -227,6 +268,8 @@ def _demo(args: argparse.Namespace) -> int:
         model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
     else:
         model = get_object(args.object)
+    if args.task == TaskName.FLOOR_PICKUP.value:
+        model = model.on_the_ground()
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
@@ -252,10 +295,9 @@ def _extract(args: argparse.Namespace) -> int:
     from .extraction import DigitalTwin, ExtractionConfig, write_outputs
     from .factory import build_extractor
     from .robot import Robot
+    from .preflight import existing_file, writable_folder
     from .trajectory import MOTION_FPS, Trajectory
     from .video import read_video
-
-    from .preflight import existing_file, writable_folder
 
     trajectory = Trajectory.from_file(args.motion)  # first: cheap, and a hostile file is refused before any work
     writable_folder(args.out, "--out")
@@ -340,6 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="named values the options below start from (default: offline)")
     _add_scene_arguments(run)
     run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--task", choices=TASKS, default="lift",
+                     help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)")
     run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
     run.add_argument("--motion", choices=("sim", "gmr"), default="sim", help="motion source")
     run.add_argument("--motion-file", help="GVHMR+GMR output (pickle or CSV) for --motion gmr; pickles are read with "
@@ -400,6 +444,37 @@ def build_parser() -> argparse.ArgumentParser:
                        help="root correction of the tail smoothing (offset = the paper's blend)")
     bench.add_argument("--out", default="runs/bench", help="output folder (finished jobs are cached there)")
     bench.set_defaults(handler=_bench)
+    retarget = sub.add_parser("retarget", help="re-target your own motion file to a moved object (no video)")
+    retarget.add_argument("--motion", required=True,
+                          help="motion file: genhoi or whole-body-tracking .npz, GMR .pkl/.pickle (restricted "
+                          "unpickler: no code runs) or LAFAN1/GMR .csv; detected by content")
+    which = retarget.add_mutually_exclusive_group(required=True)
+    which.add_argument("--object", choices=OBJECT_NAMES, help="a library object")
+    which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
+    retarget.add_argument("--mass", type=_positive_float, default=None, help="mass of a --object-mesh object (kg; "
+                          "default 2)")
+    retarget.add_argument("--mesh-scale", type=_positive_float, default=1.0, help="scale of --object-mesh to metres")
+    retarget.add_argument("--object-pose", type=_finite_float, nargs=4, metavar=("X", "Y", "Z", "YAW"), default=None,
+                          help="the object's pose in the recorded motion: centroid (m) and heading (deg); default: "
+                          "the file's object trajectory at its first frame")
+    retarget.add_argument("--to-pose", type=_finite_float, nargs=4, metavar=("X", "Y", "Z", "YAW"), required=True,
+                          help="the new object pose: centroid (m) and heading (deg)")
+    retarget.add_argument("--key-frame", type=_key_frame, default="auto",
+                          help="key frame (first contact; a frame of the file) or auto (default)")
+    retarget.add_argument("--method", choices=("full", "raw"), default="full",
+                          help="full: re-target (default); raw: the input motion unchanged (baseline)")
+    retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
+    retarget.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
+                          help="controller of --track")
+    retarget.add_argument("--no-resolve", action="store_true", help="whole_body: no re-solve at the handover")
+    retarget.add_argument("--csv-fps", type=_positive_float, default=30.0, help="frame rate of a CSV motion")
+    retarget.add_argument("--seed", type=int, default=0)
+    retarget.add_argument("--width", type=_image_size, default=640)
+    retarget.add_argument("--height", type=_image_size, default=480)
+    retarget.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
+    retarget.add_argument("--fail-on-miss", action="store_true", help="exit 1 when --track does not lift")
+    retarget.add_argument("--out", required=True, help="output folder")
+    retarget.set_defaults(handler=_retarget)
     demo = sub.add_parser("demo", help="offline demonstrator video: video.mp4 + ground_truth.json + first_frame.png")
     _add_object_arguments(demo, None)
     demo.add_argument("--mass", type=_positive_float, default=2.0, help="mass of a --object-mesh object (kg)")
@@ -407,6 +482,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--elevation", type=_finite_float, default=20.0, help="camera elevation (deg)")
     demo.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
     demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--task", choices=TASKS, default="lift",
+                      help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)")
     demo.add_argument("--prompt", default=None, help="override the object's default prompt")
     demo.add_argument("--out", required=True, help="output folder")
     demo.set_defaults(handler=_demo)
@@ -443,6 +520,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     from .errors import GenhoiError, Interrupted
+    from .secrets import redact
 
     try:
         return args.handler(args)
@@ -450,10 +528,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"genhoi: {error}; finished work is kept", file=sys.stderr)
         return 128 + error.signal_number
     except GenhoiError as error:
-        print(f"genhoi: error: {error}", file=sys.stderr)
+        print(redact(f"genhoi: error: {error}"), file=sys.stderr)
         return 2
     except OSError as error:  # a file system failure after the up-front checks (disk full, a vanished folder)
-        print(f"genhoi: error: {type(error).__name__}: {error}", file=sys.stderr)
+        print(redact(f"genhoi: error: {type(error).__name__}: {error}"), file=sys.stderr)
         return 2
 
 
