@@ -153,7 +153,7 @@ class ExtractionConfig:
     bare_surface_weight: float = 8.0
     robot_margin_px: int | None = 3
     floor_ring_px: int | None = 40
-    hidden_anchor_sigma_m: float | None = 0.04
+    hidden_anchor_sigma_m: float | None = 0.15
     surface_spacing_m: float | None = 0.005
 
     def __post_init__(self) -> None:
