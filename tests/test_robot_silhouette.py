@@ -141,3 +141,25 @@ def test_a_face_seen_edge_on_is_settled_by_depth_not_by_the_keypoint(keypoint_er
     assert abs(ours[0] - contact[0]) < 0.01 and np.linalg.norm(ours - contact) < 0.02, ours
     rays_only = chosen(ExtractionConfig(surface_spacing_m=None))
     assert abs(rays_only[0] - contact[0]) > 0.02, rays_only  # the crossings are where the rays put them
+
+
+def test_hidden_hands_anchor_corrects_the_recovered_robots_depth(behind):
+    """A recovered pose 0.2 m too far along the optical axis (a monocular recovery's scale error): the anchors
+    are the recovered palms moved back by the depth the image shows the robot at (MuJoCo's render of the
+    true pose)."""
+    scene, rendered, camera = behind
+    twin = DigitalTwin.from_scene(scene, camera=camera)
+    axis = camera.world_from_camera[:3, 2]
+    recovered = scene.robot_qpos.copy()
+    recovered[:3] += 0.2 * axis
+    hands = np.array([[1.0, 0.2, 0.8], [1.0, -0.2, 0.8]])
+    extractor = ConstraintExtractor(twin, Robot.g1(), None, None, None, ExtractionConfig())
+    notes: list[str] = []
+    anchors = extractor._hidden_hand_anchors(recovered, hands, rendered.depth.astype(float), notes)
+    assert anchors is not None and "both hands hidden" in notes[0]
+    shift = (anchors - hands) @ axis
+    np.testing.assert_allclose(shift, -0.2, atol=0.03)
+    np.testing.assert_allclose(anchors - hands - shift[:, None] * axis, 0.0, atol=1e-12)  # along the axis only
+    assert ConstraintExtractor(twin, Robot.g1(), None, None, None, ExtractionConfig(hidden_anchor_sigma_m=None)
+                               )._hidden_hand_anchors(recovered, hands, rendered.depth, []) is None
+    twin.robot_silhouette.close()
