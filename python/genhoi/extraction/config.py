@@ -151,7 +151,7 @@ class ExtractionConfig:
     occluder_tolerance_m: float = 0.02
     span_sigma_m: float | None = 0.05
     bare_surface_weight: float = 8.0
-    robot_margin_px: int | None = 3
+    robot_margin_px: int | None = 1
     floor_ring_px: int | None = 40
     hidden_anchor_sigma_m: float | None = 0.15
     surface_spacing_m: float | None = 0.005
