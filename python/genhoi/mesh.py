@@ -253,15 +253,21 @@ class Mesh:
         pose: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
         """Nearest hit of each ray: ``(points, hit)``; misses give NaN points."""
-        found = self._core.cast(origins, directions, _distance(max_distance), pose, RaySelection.FIRST.value)
-        return found[0], found[3]
+        return self._hit_points(origins, directions, max_distance, pose, RaySelection.FIRST)
 
     def ray_last_hits(
         self, origins: np.ndarray, directions: np.ndarray, max_distance: float = math.inf,
         pose: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
         """Farthest hit of each ray within ``max_distance``: ``(points, hit)``; misses give NaN points."""
-        found = self._core.cast(origins, directions, _distance(max_distance), pose, RaySelection.LAST.value)
+        return self._hit_points(origins, directions, max_distance, pose, RaySelection.LAST)
+
+    def _hit_points(
+        self, origins: np.ndarray, directions: np.ndarray, max_distance: float, pose: np.ndarray | None,
+        selection: RaySelection,
+    ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
+        """The ``(points, hit)`` part of :meth:`cast`."""
+        found = self._core.cast(origins, directions, _distance(max_distance), pose, selection.value)
         return found[0], found[3]
 
     def ray_all_hits(

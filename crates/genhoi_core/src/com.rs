@@ -543,7 +543,7 @@ pub fn check_support(kinematics: &Kinematics, corners: &[Frame]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{g1, random_qpos, Lcg};
+    use crate::test_support::{all_dofs, g1, random_qpos, Lcg};
     use nalgebra::UnitQuaternion;
 
     fn random_pose(rng: &mut Lcg) -> Vec<f64> {
@@ -572,17 +572,7 @@ mod tests {
     fn com_jacobian_matches_central_differences() {
         let robot = g1();
         let mut rng = Lcg(41);
-        let dofs: Vec<Dof> = [
-            Dof::RootX,
-            Dof::RootY,
-            Dof::RootZ,
-            Dof::RootRoll,
-            Dof::RootPitch,
-            Dof::RootYaw,
-        ]
-        .into_iter()
-        .chain((0..29).map(Dof::Joint))
-        .collect();
+        let dofs = all_dofs(29);
         for _ in 0..5 {
             let qpos = random_pose(&mut rng);
             let (com, jacobian) = com_jacobian(&robot.kinematics, &qpos, &dofs).unwrap();

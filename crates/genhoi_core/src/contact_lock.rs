@@ -93,23 +93,12 @@ pub fn contact_locked_reference(
     settings: &ContactLockSettings,
 ) -> Result<ContactLocked> {
     let width = humanoid.kinematics.qpos_len();
-    if qpos_traj.is_empty() || qpos_traj.len() % width != 0 {
-        return Err(Error::shape(
-            "qpos",
-            format!("(T, {width}) with T >= 1"),
-            format!("{} values", qpos_traj.len()),
-        ));
-    }
-    let frames = qpos_traj.len() / width;
-    if key_frame >= frames {
-        return Err(Error::invalid(
-            "key_frame",
-            format!("{key_frame} is not a frame of a {frames}-frame trajectory"),
-        ));
-    }
-    for (t, row) in qpos_traj.chunks_exact(width).enumerate() {
-        humanoid.kinematics.check_qpos(&format!("qpos[{t}]"), row)?;
-    }
+    let frames = humanoid
+        .kinematics
+        .trajectory_frames("qpos", qpos_traj, key_frame)?;
+    humanoid
+        .kinematics
+        .check_trajectory_rows("qpos", qpos_traj)?;
     for (name, value) in [
         ("position_weight", settings.position_weight),
         ("rotation_weight", settings.rotation_weight),

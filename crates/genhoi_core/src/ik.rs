@@ -467,19 +467,29 @@ pub fn active_bounds(x: &[f64], lower: &[f64], upper: &[f64]) -> Vec<ActiveBound
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{g1, random_qpos, Lcg};
+    use crate::test_support::{all_dofs, assert_errors_below, g1, random_qpos, Lcg};
 
-    fn all_dofs(kinematics: &Kinematics) -> Vec<Dof> {
-        let mut dofs = vec![
-            Dof::RootX,
-            Dof::RootY,
-            Dof::RootZ,
-            Dof::RootRoll,
-            Dof::RootPitch,
-            Dof::RootYaw,
-        ];
-        dofs.extend((0..kinematics.joint_count()).map(Dof::Joint));
-        dofs
+    /// Targets for both hands at their poses in `goal`, with the given weights.
+    fn hand_targets(
+        robot: &crate::Humanoid,
+        goal: &[f64],
+        position_weight: f64,
+        rotation_weight: f64,
+    ) -> Vec<IkTarget> {
+        robot
+            .hands
+            .iter()
+            .map(|frame| {
+                let pose = robot.kinematics.frame_pose_unchecked(goal, frame);
+                IkTarget {
+                    frame: *frame,
+                    position: Some(pose.translation.vector),
+                    rotation: Some(pose.rotation),
+                    position_weight,
+                    rotation_weight,
+                }
+            })
+            .collect()
     }
 
     #[test]
@@ -487,7 +497,7 @@ mod tests {
         let robot = g1();
         let kinematics = &robot.kinematics;
         let mut rng = Lcg(5);
-        let dofs = all_dofs(kinematics);
+        let dofs = all_dofs(kinematics.joint_count());
         for trial in 0..20 {
             let mut qpos = random_qpos(&robot, &mut rng, 0.8);
             let rotation = UnitQuaternion::from_euler_angles(
@@ -500,20 +510,7 @@ mod tests {
             qpos[5] = rotation.j;
             qpos[6] = rotation.k;
             let goal = random_qpos(&robot, &mut rng, 0.8);
-            let targets: Vec<IkTarget> = robot
-                .hands
-                .iter()
-                .map(|frame| {
-                    let pose = kinematics.frame_pose_unchecked(&goal, frame);
-                    IkTarget {
-                        frame: *frame,
-                        position: Some(pose.translation.vector),
-                        rotation: Some(pose.rotation),
-                        position_weight: 20.0,
-                        rotation_weight: 5.0,
-                    }
-                })
-                .collect();
+            let targets = hand_targets(&robot, &goal, 20.0, 5.0);
             let mut reference = vec![0.0; dofs.len()];
             state_from_qpos(&goal, &dofs, &mut reference);
             let mut problem = IkProblem::new(kinematics, &qpos, &targets, &dofs, 0.25, reference);
@@ -563,20 +560,7 @@ mod tests {
                         (goal[7 + j] + rng.range(-0.3, 0.3)).clamp(bounds[k].0, bounds[k].1);
                 }
             }
-            let targets: Vec<IkTarget> = robot
-                .hands
-                .iter()
-                .map(|frame| {
-                    let pose = kinematics.frame_pose_unchecked(&goal, frame);
-                    IkTarget {
-                        frame: *frame,
-                        position: Some(pose.translation.vector),
-                        rotation: Some(pose.rotation),
-                        position_weight: 1.0,
-                        rotation_weight: 1.0,
-                    }
-                })
-                .collect();
+            let targets = hand_targets(&robot, &goal, 1.0, 1.0);
             let solution = solve_ik(
                 kinematics,
                 &start,
@@ -595,16 +579,7 @@ mod tests {
             for (value, (lower, upper)) in solution.state.iter().zip(&bounds) {
                 assert!(value >= lower && value <= upper);
             }
-            assert!(
-                solution.position_errors.iter().all(|e| *e < 1e-6),
-                "{:?}",
-                solution.position_errors
-            );
-            assert!(
-                solution.rotation_errors.iter().all(|e| *e < 1e-6),
-                "{:?}",
-                solution.rotation_errors
-            );
+            assert_errors_below(&solution.position_errors, &solution.rotation_errors, 1e-6);
         }
     }
 

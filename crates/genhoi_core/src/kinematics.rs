@@ -418,6 +418,41 @@ impl Kinematics {
         })
     }
 
+    /// Checks that the flat trajectory `input` holds `T × qpos_len` values with `T ≥ 1` and that
+    /// `key_frame` is one of its frames; returns `T`. The rows themselves are checked by
+    /// [`Self::check_trajectory_rows`].
+    pub fn trajectory_frames(
+        &self,
+        input: &str,
+        qpos_traj: &[f64],
+        key_frame: usize,
+    ) -> Result<usize> {
+        let width = self.qpos_len();
+        if qpos_traj.is_empty() || qpos_traj.len() % width != 0 {
+            return Err(Error::shape(
+                input,
+                format!("(T, {width}) with T >= 1"),
+                format!("{} values", qpos_traj.len()),
+            ));
+        }
+        let frames = qpos_traj.len() / width;
+        if key_frame >= frames {
+            return Err(Error::invalid(
+                "key_frame",
+                format!("{key_frame} is not a frame of a {frames}-frame trajectory"),
+            ));
+        }
+        Ok(frames)
+    }
+
+    /// [`Self::check_qpos`] for every frame `t` of the flat trajectory `input`, naming `input[t]`.
+    pub fn check_trajectory_rows(&self, input: &str, qpos_traj: &[f64]) -> Result<()> {
+        for (t, row) in qpos_traj.chunks_exact(self.qpos_len()).enumerate() {
+            self.check_qpos(&format!("{input}[{t}]"), row)?;
+        }
+        Ok(())
+    }
+
     /// World pose of the root from `qpos` (quaternion renormalised).
     pub fn root_pose(qpos: &[f64]) -> Isometry3<f64> {
         let rotation = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
@@ -709,17 +744,7 @@ mod tests {
             link: model.link_index("c").unwrap(),
             link_from_frame: Isometry3::translation(0.05, -0.02, 0.1),
         };
-        let dofs = [
-            Dof::RootX,
-            Dof::RootY,
-            Dof::RootZ,
-            Dof::RootRoll,
-            Dof::RootPitch,
-            Dof::RootYaw,
-            Dof::Joint(0),
-            Dof::Joint(1),
-            Dof::Joint(2),
-        ];
+        let dofs = crate::test_support::all_dofs(3);
         let coordinates = [0.1, -0.2, 0.3, 0.2, -0.3, 0.4, 0.5, 0.1, -0.7];
         let make = |c: &[f64]| qpos_from_euler([c[0], c[1], c[2]], c[3], c[4], c[5], &c[6..]);
         let (_, jacobian) = model

@@ -535,6 +535,23 @@ pub fn solve<P: LeastSquares + ?Sized>(
 mod tests {
     use super::*;
 
+    /// `solve` with the default options and a fresh workspace.
+    fn solve_default<P: LeastSquares>(
+        problem: &mut P,
+        x: &mut [f64],
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Summary {
+        solve(
+            problem,
+            x,
+            lower,
+            upper,
+            &LmOptions::default(),
+            &mut Workspace::default(),
+        )
+    }
+
     /// Rosenbrock as least squares: r = [10 (x1 − x0²), 1 − x0].
     struct Rosenbrock;
 
@@ -561,14 +578,7 @@ mod tests {
     fn unbounded_rosenbrock_reaches_the_minimum() {
         let mut x = [-1.2, 1.0];
         let inf = f64::INFINITY;
-        let summary = solve(
-            &mut Rosenbrock,
-            &mut x,
-            &[-inf, -inf],
-            &[inf, inf],
-            &LmOptions::default(),
-            &mut Workspace::default(),
-        );
+        let summary = solve_default(&mut Rosenbrock, &mut x, &[-inf, -inf], &[inf, inf]);
         assert!(summary.status.is_converged(), "{summary:?}");
         assert!(
             (x[0] - 1.0).abs() < 1e-8 && (x[1] - 1.0).abs() < 1e-8,
@@ -584,14 +594,7 @@ mod tests {
         let inf = f64::INFINITY;
         let lower = [-inf, -inf];
         let upper = [0.5, inf];
-        let summary = solve(
-            &mut Rosenbrock,
-            &mut x,
-            &lower,
-            &upper,
-            &LmOptions::default(),
-            &mut Workspace::default(),
-        );
+        let summary = solve_default(&mut Rosenbrock, &mut x, &lower, &upper);
         assert!(summary.status.is_converged(), "{summary:?}");
         assert!(
             (x[0] - 0.5).abs() < 1e-12 && (x[1] - 0.25).abs() < 1e-8,
@@ -628,14 +631,7 @@ mod tests {
     #[test]
     fn linear_box_problem_matches_clipping() {
         let mut x = [0.0, 0.0, 0.0];
-        let summary = solve(
-            &mut Diagonal,
-            &mut x,
-            &[-1.0, -1.0, -1.0],
-            &[1.0, 1.0, 1.0],
-            &LmOptions::default(),
-            &mut Workspace::default(),
-        );
+        let summary = solve_default(&mut Diagonal, &mut x, &[-1.0, -1.0, -1.0], &[1.0, 1.0, 1.0]);
         assert!(summary.status.is_converged(), "{summary:?}");
         assert_eq!(x[0], 1.0, "{summary:?} {x:?}");
         assert_eq!(x[1], -1.0);
@@ -699,14 +695,7 @@ mod tests {
                 reference: [-0.5, 0.3],
             };
             let mut x = [-1.2, 1.0];
-            let summary = solve(
-                &mut problem,
-                &mut x,
-                &lower,
-                &upper,
-                &LmOptions::default(),
-                &mut Workspace::default(),
-            );
+            let summary = solve_default(&mut problem, &mut x, &lower, &upper);
             assert!(summary.status.is_converged(), "{summary:?}");
             results.push((x, summary.cost, summary.initial_cost));
         }

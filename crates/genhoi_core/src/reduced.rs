@@ -210,24 +210,17 @@ impl Humanoid {
         jacobians: [&mut [f64]; 2],
     ) -> [Isometry3<f64>; 2] {
         let [left, right] = jacobians;
-        [
+        let mut hand = |k: usize, out: &mut [f64]| {
             self.kinematics.frame_jacobian_unchecked(
                 qpos,
-                &self.hands[0],
-                &self.chains[0],
+                &self.hands[k],
+                &self.chains[k],
                 scratch,
                 &self.dofs,
-                left,
-            ),
-            self.kinematics.frame_jacobian_unchecked(
-                qpos,
-                &self.hands[1],
-                &self.chains[1],
-                scratch,
-                &self.dofs,
-                right,
-            ),
-        ]
+                out,
+            )
+        };
+        [hand(0, left), hand(1, right)]
     }
 
     /// Longest hand chain length (scratch size for [`Self::hand_jacobians_into`]).

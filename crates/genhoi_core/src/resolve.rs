@@ -69,20 +69,9 @@ pub fn resolve_from_state(
     post_contact: PostContact,
 ) -> Result<Resolved> {
     let width = humanoid.kinematics.qpos_len();
-    if reference.is_empty() || reference.len() % width != 0 {
-        return Err(Error::shape(
-            "reference_qpos",
-            format!("(T, {width}) with T >= 1"),
-            format!("{} values", reference.len()),
-        ));
-    }
-    let frames = reference.len() / width;
-    if key_frame >= frames {
-        return Err(Error::invalid(
-            "key_frame",
-            format!("{key_frame} is not a frame of a {frames}-frame trajectory"),
-        ));
-    }
+    humanoid
+        .kinematics
+        .trajectory_frames("reference_qpos", reference, key_frame)?;
     humanoid.kinematics.check_qpos("measured_qpos", measured)?;
     let key_qpos = &reference[key_frame * width..(key_frame + 1) * width];
     let pin = RootPin::of_qpos(measured);

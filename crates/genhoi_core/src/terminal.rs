@@ -460,7 +460,7 @@ impl LeastSquares for BalancedProblem<'_> {
         self.ik.regularization()
     }
 
-    fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>) {
+    fn evaluate(&mut self, x: &[f64], residual: &mut [f64], mut jacobian: Option<&mut [f64]>) {
         let (n, hand, m) = (x.len(), self.hand_rows, self.residual_count());
         let wants = jacobian.is_some();
         self.ik.evaluate(
@@ -470,36 +470,23 @@ impl LeastSquares for BalancedProblem<'_> {
         );
         residual[..hand].copy_from_slice(&self.hand_residual);
         self.ik.qpos_into(x, &mut self.qpos);
-        match jacobian {
-            Some(jacobian) => {
-                for column in 0..n {
-                    jacobian[column * m..column * m + hand]
-                        .copy_from_slice(&self.hand_jacobian[column * hand..(column + 1) * hand]);
-                }
-                com::balance_rows(
-                    self.humanoid,
-                    &self.qpos,
-                    &self.term,
-                    &mut self.workspace,
-                    &mut self.com_jacobian,
-                    residual,
-                    Some(jacobian),
-                    m,
-                    hand,
-                );
+        if let Some(jacobian) = jacobian.as_deref_mut() {
+            for column in 0..n {
+                jacobian[column * m..column * m + hand]
+                    .copy_from_slice(&self.hand_jacobian[column * hand..(column + 1) * hand]);
             }
-            None => com::balance_rows(
-                self.humanoid,
-                &self.qpos,
-                &self.term,
-                &mut self.workspace,
-                &mut self.com_jacobian,
-                residual,
-                None,
-                m,
-                hand,
-            ),
         }
+        com::balance_rows(
+            self.humanoid,
+            &self.qpos,
+            &self.term,
+            &mut self.workspace,
+            &mut self.com_jacobian,
+            residual,
+            jacobian,
+            m,
+            hand,
+        );
     }
 }
 
@@ -563,7 +550,7 @@ fn solve_balanced(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{g1, random_qpos, Lcg};
+    use crate::test_support::{assert_errors_below, g1, random_qpos, Lcg};
     use nalgebra::UnitQuaternion;
 
     fn reference_and_targets(rng: &mut Lcg) -> (Vec<f64>, [Isometry3<f64>; 2]) {
@@ -632,16 +619,7 @@ mod tests {
             let (qpos_ref, targets) = reference_and_targets(&mut rng);
             let result = solve_terminal(&robot, &qpos_ref, &targets, &params).unwrap();
             assert_eq!(result.reach, Reach::Reached);
-            assert!(
-                result.position_errors.iter().all(|e| *e < 1e-3),
-                "{:?}",
-                result.position_errors
-            );
-            assert!(
-                result.rotation_errors.iter().all(|e| *e < 1e-3),
-                "{:?}",
-                result.rotation_errors
-            );
+            assert_errors_below(&result.position_errors, &result.rotation_errors, 1e-3);
         }
     }
 

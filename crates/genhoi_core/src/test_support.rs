@@ -1,6 +1,35 @@
 //! Shared fixtures of the unit tests: the vendored G1 and a seeded generator.
 
+use crate::kinematics::Dof;
 use crate::Humanoid;
+
+/// Every degree of freedom: the six root coordinates, then joints `0..joint_count`.
+pub fn all_dofs(joint_count: usize) -> Vec<Dof> {
+    [
+        Dof::RootX,
+        Dof::RootY,
+        Dof::RootZ,
+        Dof::RootRoll,
+        Dof::RootPitch,
+        Dof::RootYaw,
+    ]
+    .into_iter()
+    .chain((0..joint_count).map(Dof::Joint))
+    .collect()
+}
+
+/// Asserts that every position error (m) and every rotation error (rad) is below `tolerance`.
+#[track_caller]
+pub fn assert_errors_below(position_errors: &[f64], rotation_errors: &[f64], tolerance: f64) {
+    assert!(
+        position_errors.iter().all(|e| *e < tolerance),
+        "{position_errors:?}"
+    );
+    assert!(
+        rotation_errors.iter().all(|e| *e < tolerance),
+        "{rotation_errors:?}"
+    );
+}
 
 /// The G1 of [`crate::g1::humanoid`].
 pub fn g1() -> Humanoid {

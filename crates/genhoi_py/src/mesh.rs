@@ -155,6 +155,28 @@ fn read_pose(pose: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Isometry3<f64>>
     Ok(Some(read_rigid_matrix("pose", view)?))
 }
 
+/// A query answering one value a point, run with the GIL released on the flat points: `(3,)` →
+/// the scalar, `(N, 3)` → an `(N,)` array. `points` and `pose` are read (and checked) here.
+fn per_point<'py, T, F>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    pose: Option<&Bound<'py, PyAny>>,
+    query: F,
+) -> PyResult<Bound<'py, PyAny>>
+where
+    T: numpy::Element + Copy + Send + IntoPyObject<'py>,
+    F: FnOnce(&[f64], Option<&Isometry3<f64>>) -> genhoi_core::Result<Vec<T>> + Send,
+{
+    let points = Points::read("points", points)?;
+    let pose = read_pose(pose)?;
+    let flat = points.flat();
+    let values = py.detach(|| query(flat, pose.as_ref())).py()?;
+    match points {
+        Points::Single(_) => values[0].into_bound_py_any(py),
+        Points::Batch(_) => Ok(Array1::from(values).into_pyarray(py).into_any()),
+    }
+}
+
 fn nan_point() -> Point3<f64> {
     Point3::new(f64::NAN, f64::NAN, f64::NAN)
 }
@@ -456,17 +478,10 @@ impl Mesh {
         points: &Bound<'py, PyAny>,
         pose: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let points = Points::read("points", points)?;
-        let pose = read_pose(pose)?;
         let inner = &self.inner;
-        let flat = points.flat();
-        let inside = py
-            .detach(|| inner.contains_points(flat, pose.as_ref()))
-            .py()?;
-        match points {
-            Points::Single(_) => inside[0].into_bound_py_any(py),
-            Points::Batch(_) => Ok(Array1::from(inside).into_pyarray(py).into_any()),
-        }
+        per_point(py, points, pose, |flat, pose| {
+            inner.contains_points(flat, pose)
+        })
     }
 
     /// Signed distance to a closed mesh, negative inside (m): `(3,)` → float, `(N, 3)` → `(N,)`.
@@ -477,17 +492,10 @@ impl Mesh {
         points: &Bound<'py, PyAny>,
         pose: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let points = Points::read("points", points)?;
-        let pose = read_pose(pose)?;
         let inner = &self.inner;
-        let flat = points.flat();
-        let distances = py
-            .detach(|| inner.signed_distances(flat, pose.as_ref()))
-            .py()?;
-        match points {
-            Points::Single(_) => distances[0].into_bound_py_any(py),
-            Points::Batch(_) => Ok(Array1::from(distances).into_pyarray(py).into_any()),
-        }
+        per_point(py, points, pose, |flat, pose| {
+            inner.signed_distances(flat, pose)
+        })
     }
 
     fn __repr__(&self) -> String {

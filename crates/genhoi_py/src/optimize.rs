@@ -422,6 +422,37 @@ fn trajectory_data(
     })
 }
 
+/// A flat row-major trajectory `width` wide as a `(len / width, width)` array.
+fn trajectory_array(
+    py: Python<'_>,
+    qpos: Vec<f64>,
+    width: usize,
+) -> PyResult<Bound<'_, PyArray2<f64>>> {
+    let frames = qpos.len() / width;
+    Ok(Array2::from_shape_vec((frames, width), qpos)
+        .map_err(|e| ShapeError::new_err(e.to_string()))?
+        .into_pyarray(py))
+}
+
+/// A stack of rigid 4×4 poses `(count, 4, 4)`, as isometries; `name` labels the errors and
+/// `count` the leading axis in the shape message.
+fn read_pose_stack(
+    name: &str,
+    count: &str,
+    poses: &PyReadonlyArray3<'_, f64>,
+) -> PyResult<Vec<Isometry3<f64>>> {
+    let array = poses.as_array();
+    if array.ndim() != 3 || array.shape()[1..] != [4, 4] {
+        return Err(ShapeError::new_err(format!(
+            "{name}: expected ({count}, 4, 4), got {:?}",
+            array.shape()
+        )));
+    }
+    (0..array.shape()[0])
+        .map(|k| read_pose(&format!("{name}[{k}]"), array.index_axis(Axis(0), k)))
+        .collect()
+}
+
 /// Tail smoothing of `qpos_traj (T, 36)` toward `qpos_opt (36,)` at `key_frame`.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
@@ -445,7 +476,6 @@ pub fn smooth_tail<'py>(
         .state_from_qpos(&opt)
         .map_err(|e| to_py(rename(e, "qpos_opt")))?;
     let bounds = terminal::terminal_bounds(humanoid, params).py()?;
-    let frames = data.len() / width;
     let out = py
         .detach(|| {
             smoothing::smooth_tail(
@@ -453,9 +483,7 @@ pub fn smooth_tail<'py>(
             )
         })
         .py()?;
-    Ok(Array2::from_shape_vec((frames, width), out)
-        .map_err(|e| ShapeError::new_err(e.to_string()))?
-        .into_pyarray(py))
+    trajectory_array(py, out, width)
 }
 
 fn rename(error: genhoi_core::Error, input: &str) -> genhoi_core::Error {
@@ -504,21 +532,7 @@ pub fn retarget<'py>(
         object_from_hands: read_pair("object_from_hands", &object_from_hands)?,
         key_frame,
     };
-    let poses_array = world_from_objects.as_array();
-    if poses_array.ndim() != 3 || poses_array.shape()[1..] != [4, 4] {
-        return Err(ShapeError::new_err(format!(
-            "object_poses: expected (P, 4, 4), got {:?}",
-            poses_array.shape()
-        )));
-    }
-    let poses: Vec<Isometry3<f64>> = (0..poses_array.shape()[0])
-        .map(|k| {
-            read_pose(
-                &format!("object_poses[{k}]"),
-                poses_array.index_axis(Axis(0), k),
-            )
-        })
-        .collect::<PyResult<_>>()?;
+    let poses = read_pose_stack("object_poses", "P", &world_from_objects)?;
     let results = if poses.len() == 1 {
         vec![retargeting::retarget(
             humanoid,
@@ -606,10 +620,7 @@ pub fn resolve_from_state<'py>(
             )
         })
         .py()?;
-    let frames = resolved.blend.qpos.len() / width;
-    let qpos = Array2::from_shape_vec((frames, width), resolved.blend.qpos)
-        .map_err(|e| ShapeError::new_err(e.to_string()))?
-        .into_pyarray(py);
+    let qpos = trajectory_array(py, resolved.blend.qpos, width)?;
     Ok((
         qpos,
         resolved.blend.key_frame,
@@ -650,23 +661,9 @@ pub fn contact_locked_reference<'py>(
     let width = humanoid.kinematics.qpos_len();
     let data = trajectory_data("qpos", &qpos, width)?;
     let targets = read_pair("targets", &targets)?;
-    let path: Option<Vec<Isometry3<f64>>> = match object_path {
-        None => None,
-        Some(array) => {
-            let array = array.as_array();
-            if array.ndim() != 3 || array.shape()[1..] != [4, 4] {
-                return Err(ShapeError::new_err(format!(
-                    "object_path: expected (T, 4, 4), got {:?}",
-                    array.shape()
-                )));
-            }
-            Some(
-                (0..array.shape()[0])
-                    .map(|k| read_pose(&format!("object_path[{k}]"), array.index_axis(Axis(0), k)))
-                    .collect::<PyResult<_>>()?,
-            )
-        }
-    };
+    let path = object_path
+        .map(|array| read_pose_stack("object_path", "T", &array))
+        .transpose()?;
     let settings = ContactLockSettings {
         position_weight,
         rotation_weight,
@@ -690,7 +687,6 @@ pub fn contact_locked_reference<'py>(
             )
         })
         .py()?;
-    let frames = data.len() / width;
     let count = locked.targets.len();
     let mut poses = Array4::<f64>::zeros((count, 2, 4, 4));
     let mut position_errors = Array2::<f64>::zeros((count, 2));
@@ -708,9 +704,7 @@ pub fn contact_locked_reference<'py>(
         }
     }
     Ok((
-        Array2::from_shape_vec((frames, width), locked.qpos)
-            .map_err(|e| ShapeError::new_err(e.to_string()))?
-            .into_pyarray(py),
+        trajectory_array(py, locked.qpos, width)?,
         poses.into_pyarray(py),
         position_errors.into_pyarray(py),
         rotation_errors.into_pyarray(py),
