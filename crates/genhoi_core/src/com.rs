@@ -543,7 +543,7 @@ pub fn check_support(kinematics: &Kinematics, corners: &[Frame]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{all_dofs, g1, random_qpos, Lcg};
+    use crate::test_support::{all_dofs, g1, random_qpos, random_root_rotation, Lcg};
     use nalgebra::UnitQuaternion;
 
     fn random_pose(rng: &mut Lcg) -> Vec<f64> {
@@ -554,11 +554,7 @@ mod tests {
             qpos[7 + j] = 0.5 * (limits[j].0 + limits[j].1)
                 + 0.3 * (limits[j].1 - limits[j].0) * rng.range(-1.0, 1.0);
         }
-        let q = UnitQuaternion::from_euler_angles(
-            rng.range(-0.3, 0.3),
-            rng.range(-0.3, 0.3),
-            rng.range(-3.0, 3.0),
-        );
+        let q = random_root_rotation(rng, 0.3);
         qpos[..3].copy_from_slice(&[
             rng.range(-1.0, 1.0),
             rng.range(-1.0, 1.0),
@@ -648,11 +644,7 @@ mod tests {
         let mut checked = [0usize; 2];
         for trial in 0..24 {
             let mut qpos_ref = random_qpos(&robot, &mut rng, 0.5);
-            let q = UnitQuaternion::from_euler_angles(
-                rng.range(-0.05, 0.05),
-                rng.range(-0.05, 0.05),
-                rng.range(-3.0, 3.0),
-            );
+            let q = random_root_rotation(&mut rng, 0.05);
             qpos_ref[3..7].copy_from_slice(&[q.w, q.i, q.j, q.k]);
             qpos_ref[7 + 14] = rng.range(0.0, 0.5);
             let mode = if trial % 2 == 0 {

@@ -467,7 +467,9 @@ pub fn active_bounds(x: &[f64], lower: &[f64], upper: &[f64]) -> Vec<ActiveBound
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{all_dofs, assert_errors_below, g1, random_qpos, Lcg};
+    use crate::test_support::{
+        all_dofs, assert_errors_below, g1, random_qpos, random_root_rotation, Lcg,
+    };
 
     /// Targets for both hands at their poses in `goal`, with the given weights.
     fn hand_targets(
@@ -500,11 +502,7 @@ mod tests {
         let dofs = all_dofs(kinematics.joint_count());
         for trial in 0..20 {
             let mut qpos = random_qpos(&robot, &mut rng, 0.8);
-            let rotation = UnitQuaternion::from_euler_angles(
-                rng.range(-0.3, 0.3),
-                rng.range(-0.3, 0.3),
-                rng.range(-3.0, 3.0),
-            );
+            let rotation = random_root_rotation(&mut rng, 0.3);
             qpos[3] = rotation.w;
             qpos[4] = rotation.i;
             qpos[5] = rotation.j;

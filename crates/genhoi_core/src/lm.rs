@@ -217,6 +217,23 @@ fn regularization_cost(regularization: Option<(f64, &[f64])>, x: &[f64]) -> f64 
 }
 
 /// Adds the Tikhonov term to `JᵀJ` (`+ w I`) and `Jᵀr` (`+ w (x − x_ref)`).
+/// The running scaling diagonal: each entry the largest `JᵀJ` diagonal seen so far, clamped.
+fn update_diagonal(diagonal: &mut [f64], normal: &[f64], n: usize) {
+    for i in 0..n {
+        diagonal[i] = diagonal[i]
+            .max(normal[i * n + i])
+            .clamp(MIN_DIAGONAL, MAX_DIAGONAL);
+    }
+}
+
+/// Raises the damping after a rejected step (multiplied by `growth`, which doubles each time);
+/// whether it has passed `max_damping`, i.e. the solve has stalled.
+fn raise_damping(damping: &mut f64, growth: &mut f64, max_damping: f64) -> bool {
+    *damping *= *growth;
+    *growth *= 2.0;
+    *damping > max_damping
+}
+
 fn add_regularization(
     regularization: Option<(f64, &[f64])>,
     x: &[f64],
@@ -333,11 +350,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
     let initial_cost = cost;
     normal_equations(jacobian, residual, m, n, normal, gradient);
     add_regularization(regularization, x, n, normal, gradient);
-    for i in 0..n {
-        diagonal[i] = diagonal[i]
-            .max(normal[i * n + i])
-            .clamp(MIN_DIAGONAL, MAX_DIAGONAL);
-    }
+    update_diagonal(diagonal, normal, n);
     let mut damping = options.initial_damping;
     let mut growth = 2.0;
     let mut iterations = 0;
@@ -412,9 +425,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
             solved = solve_free(normal, gradient, diagonal, damping, free, n, factor, delta);
         }
         if !solved {
-            damping *= growth;
-            growth *= 2.0;
-            if damping > options.max_damping {
+            if raise_damping(&mut damping, &mut growth, options.max_damping) {
                 status = Status::Stalled;
                 break;
             }
@@ -457,9 +468,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
                 status = Status::Converged(ConvergenceReason::Step);
                 break;
             }
-            damping *= growth;
-            growth *= 2.0;
-            if damping > options.max_damping {
+            if raise_damping(&mut damping, &mut growth, options.max_damping) {
                 status = Status::Stalled;
                 break;
             }
@@ -496,11 +505,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
             cost = trial_cost;
             normal_equations(jacobian, residual, m, n, normal, gradient);
             add_regularization(regularization, x, n, normal, gradient);
-            for i in 0..n {
-                diagonal[i] = diagonal[i]
-                    .max(normal[i * n + i])
-                    .clamp(MIN_DIAGONAL, MAX_DIAGONAL);
-            }
+            update_diagonal(diagonal, normal, n);
             let t = 2.0 * ratio - 1.0;
             damping *= (1.0 - t * t * t).max(1.0 / 3.0);
             growth = 2.0;
@@ -512,13 +517,9 @@ pub fn solve<P: LeastSquares + ?Sized>(
                 status = Status::Converged(ConvergenceReason::CostChange);
                 break;
             }
-        } else {
-            damping *= growth;
-            growth *= 2.0;
-            if damping > options.max_damping {
-                status = Status::Stalled;
-                break;
-            }
+        } else if raise_damping(&mut damping, &mut growth, options.max_damping) {
+            status = Status::Stalled;
+            break;
         }
     }
     Summary {

@@ -31,6 +31,16 @@ pub fn assert_errors_below(position_errors: &[f64], rotation_errors: &[f64], tol
     );
 }
 
+/// A random root rotation from ZYX Euler angles: roll and pitch uniform in `±tilt`, yaw in ±3 rad
+/// (drawn in that order).
+pub fn random_root_rotation(rng: &mut Lcg, tilt: f64) -> nalgebra::UnitQuaternion<f64> {
+    nalgebra::UnitQuaternion::from_euler_angles(
+        rng.range(-tilt, tilt),
+        rng.range(-tilt, tilt),
+        rng.range(-3.0, 3.0),
+    )
+}
+
 /// The G1 of [`crate::g1::humanoid`].
 pub fn g1() -> Humanoid {
     crate::g1::humanoid().expect("vendored G1")
