@@ -217,6 +217,27 @@ fn regularization_cost(regularization: Option<(f64, &[f64])>, x: &[f64]) -> f64 
 }
 
 /// Adds the Tikhonov term to `JᵀJ` (`+ w I`) and `Jᵀr` (`+ w (x − x_ref)`).
+/// Sets `free` to the coordinates `0..n` not ε-active: not at a bound (within `epsilon`) that the
+/// gradient pushes outward.
+fn epsilon_free(
+    x: &[f64],
+    gradient: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    epsilon: f64,
+    n: usize,
+    free: &mut Vec<usize>,
+) {
+    free.clear();
+    for i in 0..n {
+        let at_lower = x[i] <= lower[i] + epsilon && gradient[i] > 0.0;
+        let at_upper = x[i] >= upper[i] - epsilon && gradient[i] < 0.0;
+        if !(at_lower || at_upper) {
+            free.push(i);
+        }
+    }
+}
+
 /// The running scaling diagonal: each entry the largest `JᵀJ` diagonal seen so far, clamped.
 fn update_diagonal(diagonal: &mut [f64], normal: &[f64], n: usize) {
     for i in 0..n {
@@ -370,14 +391,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
 
         // ε-active set: coordinates at a bound that the gradient pushes outward stay put.
         let epsilon = ACTIVE_EPSILON.min(projected);
-        free.clear();
-        for i in 0..n {
-            let at_lower = x[i] <= lower[i] + epsilon && gradient[i] > 0.0;
-            let at_upper = x[i] >= upper[i] - epsilon && gradient[i] < 0.0;
-            if !(at_lower || at_upper) {
-                free.push(i);
-            }
-        }
+        epsilon_free(x, gradient, lower, upper, epsilon, n, free);
         // Solve on the free set; then pin free coordinates that sit on a bound and whose
         // step points outward (coupling can push them out even when their own gradient
         // points in) and re-solve, so that the projection does not spoil the step.
@@ -414,14 +428,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
         }
         if pinned_any && free.is_empty() {
             // Every free coordinate was pinned: fall back to the plain ε-active step.
-            free.clear();
-            for i in 0..n {
-                let at_lower = x[i] <= lower[i] + epsilon && gradient[i] > 0.0;
-                let at_upper = x[i] >= upper[i] - epsilon && gradient[i] < 0.0;
-                if !(at_lower || at_upper) {
-                    free.push(i);
-                }
-            }
+            epsilon_free(x, gradient, lower, upper, epsilon, n, free);
             solved = solve_free(normal, gradient, diagonal, damping, free, n, factor, delta);
         }
         if !solved {

@@ -913,25 +913,31 @@ impl Mesh {
         })
     }
 
+    /// `value` of the closest point of each of the flat `points`, for the closed-mesh `query`.
+    fn closed_query_framed<T: Send>(
+        &self,
+        query: &str,
+        frame: Option<&Isometry3<f64>>,
+        points: &[f64],
+        value: impl Fn(ClosestPoint) -> T + Sync + Send,
+    ) -> Result<Vec<T>> {
+        self.require_closed(query)?;
+        let count = check_points("points", points)?;
+        Ok(map_indices(count, |k| {
+            value(self.closest_framed(frame, &point_at(points, k)))
+        }))
+    }
+
     fn signed_distances_framed(
         &self,
         frame: Option<&Isometry3<f64>>,
         points: &[f64],
     ) -> Result<Vec<f64>> {
-        self.require_closed("signed_distance")?;
-        let count = check_points("points", points)?;
-        Ok(map_indices(count, |k| {
-            self.closest_framed(frame, &point_at(points, k))
-                .signed_distance()
-        }))
+        self.closed_query_framed("signed_distance", frame, points, |c| c.signed_distance())
     }
 
     fn contains_framed(&self, frame: Option<&Isometry3<f64>>, points: &[f64]) -> Result<Vec<bool>> {
-        self.require_closed("contains")?;
-        let count = check_points("points", points)?;
-        Ok(map_indices(count, |k| {
-            self.closest_framed(frame, &point_at(points, k)).inside
-        }))
+        self.closed_query_framed("contains", frame, points, |c| c.inside)
     }
 
     // ---- public API: one form per query, `pose` = `Some(world_from_mesh)` for world-frame -------
