@@ -253,16 +253,18 @@ class Mesh:
         pose: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
         """Nearest hit of each ray: ``(points, hit)``; misses give NaN points."""
-        found = self._core.cast(origins, directions, _distance(max_distance), pose, RaySelection.FIRST.value)
-        return found[0], found[3]
+        return self._points_and_hit(origins, directions, max_distance, pose, RaySelection.FIRST)
 
     def ray_last_hits(
         self, origins: np.ndarray, directions: np.ndarray, max_distance: float = math.inf,
         pose: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
         """Farthest hit of each ray within ``max_distance``: ``(points, hit)``; misses give NaN points."""
-        found = self._core.cast(origins, directions, _distance(max_distance), pose, RaySelection.LAST.value)
-        return found[0], found[3]
+        return self._points_and_hit(origins, directions, max_distance, pose, RaySelection.LAST)
+
+    def _points_and_hit(self, origins, directions, max_distance, pose, selection: RaySelection):
+        hits = self.cast(origins, directions, max_distance, pose, selection)
+        return hits.points, hits.hit
 
     def ray_all_hits(
         self,

@@ -211,6 +211,33 @@ fn hit_fields(hit: Option<RayHit>) -> (Point3<f64>, f64, i64, bool) {
     }
 }
 
+impl Mesh {
+    /// One value per point from `query` (run with the GIL released): a scalar for `(3,)`, an
+    /// array for `(N, 3)`.
+    fn per_point<'py, T>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        pose: Option<&Bound<'py, PyAny>>,
+        query: impl Fn(&genhoi_core::Mesh, &[f64], Option<&Isometry3<f64>>) -> genhoi_core::Result<Vec<T>>
+            + Send
+            + Sync,
+    ) -> PyResult<Bound<'py, PyAny>>
+    where
+        T: Copy + Send + numpy::Element + for<'a> IntoPyObject<'a>,
+    {
+        let points = Points::read("points", points)?;
+        let pose = read_pose(pose)?;
+        let inner = &self.inner;
+        let flat = points.flat();
+        let values = py.detach(|| query(inner, flat, pose.as_ref())).py()?;
+        match points {
+            Points::Single(_) => values[0].into_bound_py_any(py),
+            Points::Batch(_) => Ok(Array1::from(values).into_pyarray(py).into_any()),
+        }
+    }
+}
+
 #[pymethods]
 impl Mesh {
     /// Builds and validates a mesh: `vertices (n, 3)` float (m), `faces (m, 3)` int indices.
@@ -456,17 +483,9 @@ impl Mesh {
         points: &Bound<'py, PyAny>,
         pose: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let points = Points::read("points", points)?;
-        let pose = read_pose(pose)?;
-        let inner = &self.inner;
-        let flat = points.flat();
-        let inside = py
-            .detach(|| inner.contains_points(flat, pose.as_ref()))
-            .py()?;
-        match points {
-            Points::Single(_) => inside[0].into_bound_py_any(py),
-            Points::Batch(_) => Ok(Array1::from(inside).into_pyarray(py).into_any()),
-        }
+        self.per_point(py, points, pose, |mesh, flat, pose| {
+            mesh.contains_points(flat, pose)
+        })
     }
 
     /// Signed distance to a closed mesh, negative inside (m): `(3,)` → float, `(N, 3)` → `(N,)`.
@@ -477,17 +496,9 @@ impl Mesh {
         points: &Bound<'py, PyAny>,
         pose: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let points = Points::read("points", points)?;
-        let pose = read_pose(pose)?;
-        let inner = &self.inner;
-        let flat = points.flat();
-        let distances = py
-            .detach(|| inner.signed_distances(flat, pose.as_ref()))
-            .py()?;
-        match points {
-            Points::Single(_) => distances[0].into_bound_py_any(py),
-            Points::Batch(_) => Ok(Array1::from(distances).into_pyarray(py).into_any()),
-        }
+        self.per_point(py, points, pose, |mesh, flat, pose| {
+            mesh.signed_distances(flat, pose)
+        })
     }
 
     fn __repr__(&self) -> String {
