@@ -121,3 +121,12 @@ def test_centroid_measure_counts_an_object_tipped_up_on_one_side():
     assert metrics.is_success(rollout, measure=metrics.LiftMeasure.CENTROID)
     evaluation = metrics.evaluate(rollout, measure=metrics.LiftMeasure.CENTROID)
     assert evaluation.lift_duration_s == pytest.approx(1.5) and evaluation.max_lift_height_m == pytest.approx(0.05)
+
+
+def test_a_fall_is_a_failure_even_after_a_lift():
+    lift = np.concatenate([np.zeros(50), np.full(200, 0.1)])  # 2 s lifted 10 cm
+    rollout = synthetic(lift)
+    assert metrics.evaluate(rollout).success
+    rollout.fell, rollout.fall_time = True, 2.4
+    evaluation = metrics.evaluate(rollout)
+    assert evaluation.lift_duration_s >= 1.0 and evaluation.fell and not evaluation.success

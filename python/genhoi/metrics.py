@@ -10,7 +10,8 @@
   frame to its true contact point at the contact time (m).
 - **root tracking error**: distance between the simulated and the reference root position,
   horizontal (x, y) and 3D, mean and maximum over the rollout (m).
-- **falls**: the controller's fall rule fired.
+- **falls**: the controller's fall rule fired; a rollout that falls is not a success (issue 11:
+  "counted as a failure"), even if the object was lifted for 1 s before the fall.
 - **object drops**: lifted intervals that end with neither hand touching the object (an object
   set down while still held is not a drop).
 """
@@ -192,7 +193,7 @@ class Evaluation:
     """Every metric of one rollout.
 
     Attributes:
-        success: the paper's success criterion.
+        success: the paper's success criterion, and no fall.
         lift_duration_s: longest continuous lift (s).
         max_lift_height_m: highest lift of the object (by the measure used) (m).
         hand_contact_error_m: hand–contact point error (m), or ``None`` without true contacts.
@@ -235,7 +236,7 @@ def evaluate(
         error = hand_contact_error(rollout, contact_points, contact_time_s, frame)
     duration = lift_duration(rollout, lift_threshold_m, measure)
     return Evaluation(
-        success=duration >= min_lift_duration_s - 1e-9,
+        success=duration >= min_lift_duration_s - 1e-9 and not rollout.fell,
         lift_duration_s=duration,
         max_lift_height_m=float(lift_heights(rollout, measure).max()),
         hand_contact_error_m=error,
