@@ -16,9 +16,9 @@ import argparse
 import statistics
 import time
 
-import mujoco
-
 import genhoi
+import mujoco
+from genhoi import metrics
 from genhoi.scene import Scene, build_model
 from genhoi.sim.demonstrator import demonstrate
 from genhoi.tracking import get_controller, prepare_model
@@ -45,7 +45,7 @@ def main() -> None:
                                      task=task)  # fmt: skip
             walls.append(time.perf_counter() - start)
             sims.append(rollout.duration)
-            lifted.append(genhoi.metrics.is_success(rollout))
+            lifted.append(metrics.is_success(rollout) and not rollout.fell)
         rows[name] = (statistics.median(walls), statistics.median(sims), sum(lifted))
     sim = prepare_model(model, robot.spec, 0.005)
     data = mujoco.MjData(sim)

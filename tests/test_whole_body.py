@@ -50,7 +50,8 @@ class HonestyHook:
         assert not data.qfrc_applied.any() and not data.xfrc_applied.any()
         limited = model.actuator_ctrllimited.astype(bool)
         low, high = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-        assert np.all(data.ctrl[limited] >= low[limited] - 1e-12) and np.all(data.ctrl[limited] <= high[limited] + 1e-12)
+        ctrl = data.ctrl[limited]
+        assert np.all(ctrl >= low[limited] - 1e-12) and np.all(ctrl <= high[limited] + 1e-12)
         if self.last is not None:
             np.testing.assert_array_equal(data.qpos, self.last[0])
             np.testing.assert_array_equal(data.qvel, self.last[1])
