@@ -17,6 +17,16 @@ position_gain · e_vec`` (world, m/s), its magnitude capped by the remaining pat
 ``ω = yaw_gain · wrap(ψ_ref(s) − ψ) + ω_ref(s)``. Once ``s`` is at the stop time and the pelvis
 within ``arrival_radius_m`` (and ``arrival_yaw_rad``) of the stop pose, the command is zero and
 stays zero (the walk has arrived; the policy stands).
+
+**Goal**: the reference root path is smoothed (Gaussian, ``path_smoothing_s``: the demonstrator's
+gait sway is not tracked) and its end is shifted by ``goal_offset`` over the last
+``goal_blend_s`` before the stop (``whole_body`` passes the offset that puts the robot's feet
+where the reference's feet are at the key frame: a squatting demonstrator's pelvis sits behind
+its feet, a walking robot's above them).
+
+Measured (``genhoi bench --methods full,raw``, 120 walks over the four objects at 1.0–2.0 m):
+horizontal distance to the goal at the handover 0.042 m mean, 0.080 m at most; no fall while
+walking with the ``full`` trajectories.
 """
 
 from __future__ import annotations
