@@ -10,11 +10,10 @@ import sys
 import types
 from pathlib import Path
 
+import genhoi
 import numpy as np
 import pytest
 import trimesh
-
-import genhoi
 from genhoi.errors import FileFormatError, GenhoiError, InvalidInputError, NonFiniteError, ShapeError
 from genhoi.trajectory import Trajectory
 

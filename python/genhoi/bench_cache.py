@@ -142,7 +142,7 @@ def _is_finite(value: Any) -> bool:
 
 def _plain(value: Any) -> Any:
     """JSON-shaped copy (tuples → lists) so that an identity compares equal to its parsed JSON."""
-    return json.loads(json.dumps(value))
+    return json.loads(json.dumps(value, default=lambda member: member.value))  # enums by value
 
 
 __all__ = [

@@ -4,13 +4,16 @@ only parses arguments and dispatches."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 import sys
 
 import numpy as np
 
-#: the tracking controllers ``genhoi run`` / ``genhoi bench`` offer (``whole_body`` is the default)
-CONTROLLERS = ("whole_body", "policy", "assisted")
+from .objects import OBJECT_NAMES
+
+#: the tasks of ``genhoi run`` / ``genhoi demo`` (:class:`genhoi.config.TaskName`)
+TASKS = ("lift", "floor-pickup")
 
 
 def _fk(args: argparse.Namespace) -> int:
@@ -53,30 +56,58 @@ def _scene(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
-    which = parser.add_mutually_exclusive_group()
-    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), default="box",
-                       help="a library object (default: box)")
+def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str | None) -> None:
+    """``--object`` | ``--object-mesh`` (one required when ``default_object`` is None), ``--object-position``,
+    ``--distance``."""
+    which = parser.add_mutually_exclusive_group(required=default_object is None)
+    which.add_argument("--object", choices=OBJECT_NAMES, default=default_object,
+                       help="a library object" + (f" (default: {default_object})" if default_object else ""))
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
     parser.add_argument("--object-position", type=_finite_float, nargs=3, metavar=("X", "Y", "Z"), default=None,
                         help="world position of the object centroid (m); default: the paper placement")
     parser.add_argument("--distance", type=_positive_float, default=None,
                         help="object distance in front of the robot (m)")
+
+
+def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
+    _add_object_arguments(parser, "box")
     parser.add_argument("--azimuth", type=_finite_float, default=30.0, help="camera azimuth (deg)")
 
 
-def _run(args: argparse.Namespace) -> int:
-    from .pipeline import RunConfig, run, summary
+def _run_config(args: argparse.Namespace):
+    """The :class:`~genhoi.config.RunConfig` of ``genhoi run``'s arguments: ``--config`` (a config or a run's
+    ``report.json``) as it is, else ``--preset`` with the stage options applied."""
+    from .config import MotionConfig, PerceptionConfig, RunConfig, SceneConfig, TrackingConfig, VideoConfig
+    from .extraction.config import RefinementMode
+    from .presets import get_preset
+    from .tracking.task import ResolvePolicy
 
-    config = RunConfig(
-        object_name=args.object, object_mesh=args.object_mesh, object_position=args.object_position,
-        distance=args.distance, azimuth_deg=args.azimuth, seed=args.seed, video=args.video, motion=args.motion,
-        keyframe=args.keyframe, depth=args.depth, hands=args.hands, motion_file=args.motion_file,
-        depth_model=args.depth_model, hands_model=args.hands_model, controller=args.controller,
-        method=args.method, duration_s=args.duration, width=args.width, height=args.height,
-        root_noise_m=args.root_noise, render_rollout=not args.no_rollout_video, prompt=args.prompt,
-        root_path=args.root_path, resolve="off" if args.no_resolve else "on",
-    )  # fmt: skip
+    if args.config:
+        return RunConfig.load(args.config)
+    base = get_preset(args.preset)
+    return base.replace(
+        scene=SceneConfig(object_name=args.object, object_mesh=args.object_mesh, object_position=args.object_position,
+                          distance=args.distance, azimuth_deg=args.azimuth, width=args.width, height=args.height,
+                          task=args.task),
+        video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
+        motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
+        perception=PerceptionConfig(keyframe=args.keyframe, depth=args.depth, hands=args.hands,
+                                    depth_model=args.depth_model, hands_model=args.hands_model,
+                                    hand_noise_px=base.perception.hand_noise_px,
+                                    truth_quality=base.perception.truth_quality),
+        extraction=(base.extraction if args.refinement is None
+                    else dataclasses.replace(base.extraction, refinement=RefinementMode(args.refinement))),
+        tracking=TrackingConfig(controller=args.controller,
+                                resolve=ResolvePolicy.OFF if args.no_resolve else base.tracking.resolve,
+                                root_noise_m=args.root_noise),
+        method=args.method, root_path=args.root_path, seed=args.seed, render_rollout=not args.no_rollout_video,
+    )
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .pipeline import run, summary
+
+    config = _run_config(args)
 
     def progress(message: str) -> None:
         print(f"[genhoi] {message}", file=sys.stderr, flush=True)
@@ -85,6 +116,42 @@ def _run(args: argparse.Namespace) -> int:
     print(summary(result.report))
     print(f"  run folder         {result.out_dir}")
     return 0 if result.report["success"] or not args.fail_on_miss else 1
+
+
+def _retarget(args: argparse.Namespace) -> int:
+    from .motion_retarget import Execution, PlanarPose, RetargetConfig, retarget_motion, retarget_summary
+    from .tracking.task import ResolvePolicy
+
+    key_frame = None if args.key_frame == "auto" else int(args.key_frame)
+    config = RetargetConfig(
+        motion_file=args.motion, to_pose=PlanarPose(*args.to_pose),
+        object_pose=PlanarPose(*args.object_pose) if args.object_pose is not None else None,
+        object_name=args.object or "box", object_mesh=args.object_mesh, mass_kg=args.mass, mesh_scale=args.mesh_scale,
+        key_frame=key_frame, method=args.method, execution=Execution.TRACK if args.track else Execution.NONE,
+        controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
+        csv_fps=args.csv_fps,
+        seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
+    )  # fmt: skip
+
+    def progress(message: str) -> None:
+        print(f"[genhoi] {message}", file=sys.stderr, flush=True)
+
+    result = retarget_motion(config, args.out, progress=progress)
+    print(retarget_summary(result.report))
+    return 0 if result.report.get("lifted", True) or not args.fail_on_miss else 1
+
+
+def _key_frame(text: str) -> str:
+    """``auto`` or a frame index ≥ 0."""
+    if text == "auto":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a frame index or 'auto', got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a frame index ≥ 0, got {value}")
+    return str(value)
 
 
 # -- argparse types: every flag is parsed and validated before any work --------------------
@@ -164,6 +231,7 @@ def _name_list(choices: tuple[str, ...]):
 def _bench(args: argparse.Namespace) -> int:
     from .bench import BenchConfig, run_bench
     from .preflight import writable_folder
+    from .tracking.task import ResolvePolicy
 
     config = BenchConfig(
         objects=args.objects, distances=args.distances, trials=args.trials,
@@ -171,7 +239,7 @@ def _bench(args: argparse.Namespace) -> int:
         table4_distances=args.table4_distances, table4_trials=args.table4_trials,
         azimuths=args.azimuths, seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
-        controller=args.controller, resolve="off" if args.no_resolve else "on",
+        controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
     )  # fmt: skip
     writable_folder(args.out, "--out")
     tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
@@ -186,9 +254,11 @@ def _demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .camera import CameraSpec
+    from .config import TaskName
     from .objects import ObjectModel, get_object
+    from .io import write_png
     from .preflight import writable_folder
-    from .scene import Scene, render_scene, write_png
+    from .scene import Scene, render_scene
     from .sources.prompts import task_prompt
     from .sim.demonstrator import SimDemonstratorSource
 
@@ -198,6 +268,8 @@ def _demo(args: argparse.Namespace) -> int:
         model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
     else:
         model = get_object(args.object)
+    if args.task == TaskName.FLOOR_PICKUP.value:
+        model = model.on_the_ground()
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
@@ -208,6 +280,7 @@ def _demo(args: argparse.Namespace) -> int:
     source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out)
     source.generate(first.rgb, task_prompt(model, args.prompt), args.duration)
     truth = source.last_ground_truth
+    assert truth is not None  # generate() sets it
     print(out / "video.mp4")
     print(out / "ground_truth.json")
     print(f"contact at frame {truth.contact_frame} ({truth.contact_time:.2f} s); hands visible {truth.hand_visible}")
@@ -217,13 +290,14 @@ def _demo(args: argparse.Namespace) -> int:
 def _extract(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from .config import PerceptionConfig
     from .errors import InvalidInputError
-    from .extraction import ConstraintExtractor, DigitalTwin, ExtractionConfig, write_outputs
+    from .extraction import DigitalTwin, ExtractionConfig, write_outputs
+    from .factory import build_extractor
     from .robot import Robot
-    from .trajectory import Trajectory
-    from .video import read_video
-
     from .preflight import existing_file, writable_folder
+    from .trajectory import MOTION_FPS, Trajectory
+    from .video import read_video
 
     trajectory = Trajectory.from_file(args.motion)  # first: cheap, and a hostile file is refused before any work
     writable_folder(args.out, "--out")
@@ -234,13 +308,17 @@ def _extract(args: argparse.Namespace) -> int:
             existing_file(path, flag)
     twin = DigitalTwin.from_scene_dir(args.scene)
     video = read_video(args.video)
-    if abs(trajectory.fps - 30.0) > 1e-6:
-        trajectory = trajectory.resample(30.0)
+    if abs(trajectory.fps - MOTION_FPS) > 1e-6:
+        trajectory = trajectory.resample(MOTION_FPS)
+    perception = PerceptionConfig(keyframe=args.keyframe, depth=args.depth, hands=args.hands,
+                                  depth_model=args.depth_model, hands_model=args.hands_model,
+                                  vlm_model=args.vlm_model, vlm_base_url=args.vlm_base_url,
+                                  hand_noise_px=args.hand_noise_px, truth_quality=args.truth_quality)
     truth = None
-    if "sim" in (args.depth, args.hands):
+    if perception.emulated:
         import mujoco
 
-        from .sim.truth import RenderedTruth, RenderQuality
+        from .sim.truth import RenderedTruth
         from .sim.ground_truth import GroundTruth
 
         truth_path = Path(args.ground_truth) if args.ground_truth else Path(args.video).parent / "ground_truth.json"
@@ -251,40 +329,12 @@ def _extract(args: argparse.Namespace) -> int:
         model = mujoco.MjModel.from_xml_path(str(Path(args.scene) / "scene.xml"))
         truth = RenderedTruth.from_model(model, twin.camera.name, twin.camera.width, twin.camera.height,
                                          ground_truth.trajectory.qpos, ground_truth.object_poses,
-                                         quality=RenderQuality(args.truth_quality))
+                                         quality=perception.truth_quality)
         from .preflight import check_video_matches_truth
 
         check_video_matches_truth(video.frames, truth)
-    if args.hands == "sim":
-        from .sim.hands import SimHandDetector
-
-        hands = SimHandDetector(truth, twin.camera, pixel_noise_px=args.hand_noise_px, seed=args.seed)
-    else:
-        from .perception.hands import OnnxHandDetector
-
-        if not args.hands_model:
-            raise InvalidInputError("--hands-model: the onnx hand detector needs a ViTPose COCO-WholeBody ONNX file")
-        hands = OnnxHandDetector(args.hands_model)
-    if args.depth == "sim":
-        from .sim.depth import SimDepthEstimator
-
-        depth = SimDepthEstimator(truth, seed=args.seed + 1)
-    else:
-        from .perception.depth import OnnxDepthEstimator
-
-        if not args.depth_model:
-            raise InvalidInputError("--depth-model: the onnx depth backend needs a Depth Anything ONNX file")
-        depth = OnnxDepthEstimator(args.depth_model)
-    if args.keyframe == "vlm":
-        from .perception.keyframe import VlmKeyframeSelector
-
-        selector = VlmKeyframeSelector(model=args.vlm_model, base_url=args.vlm_base_url)
-    else:
-        from .perception.keyframe_offline import OfflineKeyframeSelector
-
-        selector = OfflineKeyframeSelector.from_twin(twin, hands)
-    config = ExtractionConfig(refinement=getattr(args, "refinement", "surface_search"))
-    extractor = ConstraintExtractor(twin, Robot.g1(), selector, depth, hands, config)
+    config = ExtractionConfig(refinement=args.refinement)
+    extractor = build_extractor(twin, Robot.g1(), perception, config, args.seed, truth)
     extraction = extractor.extract(video, trajectory, contact_detection=not args.no_contact_detection)
     paths = write_outputs(extraction, twin.camera, args.out)
     constraints = extraction.constraints
@@ -307,16 +357,10 @@ def build_parser() -> argparse.ArgumentParser:
     fk.add_argument("--seed", type=int, default=0)
     fk.set_defaults(handler=_fk)
     scene = sub.add_parser("scene", help="build the real-to-sim scene: first_frame.png, camera.json, scene.xml")
-    which = scene.add_mutually_exclusive_group(required=True)
-    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), help="a library object")
-    which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
-    scene.add_argument("--object-position", type=_finite_float, nargs=3, metavar=("X", "Y", "Z"), default=None,
-                       help="world position of the object centroid (m); default: the paper placement")
+    _add_object_arguments(scene, None)
     scene.add_argument("--mass", type=_positive_float, default=2.0, help="mass of a --object-mesh object (kg)")
     scene.add_argument("--mesh-scale", type=_positive_float, default=1.0,
                        help="scale of --object-mesh to metres (mm: 0.001); the scaled object must measure 2 cm to 3 m")
-    scene.add_argument("--distance", type=_positive_float, default=None,
-                       help="object distance in front of the robot (m)")
     scene.add_argument("--azimuth", type=_finite_float, default=30.0,
                        help="camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, "
                        "180 = behind it")
@@ -328,11 +372,18 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--out", required=True, help="output folder")
     scene.set_defaults(handler=_scene)
 
-    from .pipeline import Method
+    from .config import ControllerName, Method
+    from .presets import PRESETS
 
     run = sub.add_parser("run", help="the whole pipeline on one scene (default: box at 1.8 m, offline backends)")
+    run.add_argument("--config", metavar="JSON", help="run exactly this config (a config file or a run's "
+                     "report.json; every other run option but --out and --fail-on-miss is ignored)")
+    run.add_argument("--preset", choices=PRESETS.names(), default="offline",
+                     help="named values the options below start from (default: offline)")
     _add_scene_arguments(run)
     run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--task", choices=TASKS, default="lift",
+                     help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)")
     run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
     run.add_argument("--motion", choices=("sim", "gmr"), default="sim", help="motion source")
     run.add_argument("--motion-file", help="GVHMR+GMR output (pickle or CSV) for --motion gmr; pickles are read with "
@@ -342,7 +393,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
     run.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand keypoint detector")
     run.add_argument("--hands-model", help="ViTPose whole-body ONNX file for --hands onnx")
-    run.add_argument("--controller", choices=CONTROLLERS, default="whole_body",
+    run.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
                      help="whole_body (torque-only walk + stance, default), policy (walk only), assisted (evaluation "
                      "aid: a pelvis spring carries the robot)")  # fmt: skip
     run.add_argument("--no-resolve", action="store_true",
@@ -351,11 +402,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
     run.add_argument("--width", type=_image_size, default=640)
     run.add_argument("--height", type=_image_size, default=480)
-    run.add_argument("--root-noise", type=_non_negative_float, default=0.0, help="root-tracking noise σ of the assisted controller (m)")
+    run.add_argument("--root-noise", type=_non_negative_float, default=0.0,
+                     help="root-tracking noise σ of the assisted controller (m)")
     run.add_argument("--prompt", help="override the object's default video prompt")
     run.add_argument("--root-path", choices=("similarity", "offset"), default="similarity",
                      help="root correction of the tail smoothing: re-scale the walk (default) or the paper's "
                           "offset blend")
+    run.add_argument("--refinement", choices=("surface_search", "paper"), default=None,
+                     help="contact refinement: the surface search (the preset's) or the paper's rules")
     run.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
     run.add_argument("--fail-on-miss", action="store_true", help="exit 1 when the lift fails")
     run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
@@ -378,7 +432,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--table4-trials", type=_positive_int, default=10)
     bench.add_argument("--azimuths", type=_angle_list, default=(),
                        help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)")
-    bench.add_argument("--controller", choices=CONTROLLERS, default="whole_body",
+    bench.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
                        help="controller of every execution (default whole_body; assisted adds root noise)")
     bench.add_argument("--no-resolve", action="store_true", help="whole_body: no terminal re-solve at the handover")
     bench.add_argument("--seed", type=int, default=0)
@@ -390,19 +444,46 @@ def build_parser() -> argparse.ArgumentParser:
                        help="root correction of the tail smoothing (offset = the paper's blend)")
     bench.add_argument("--out", default="runs/bench", help="output folder (finished jobs are cached there)")
     bench.set_defaults(handler=_bench)
-    demo = sub.add_parser("demo", help="offline demonstrator video: video.mp4 + ground_truth.json + first_frame.png")
-    which = demo.add_mutually_exclusive_group(required=True)
-    which.add_argument("--object", choices=("box", "chair", "table", "cylinder"), help="a library object")
+    retarget = sub.add_parser("retarget", help="re-target your own motion file to a moved object (no video)")
+    retarget.add_argument("--motion", required=True,
+                          help="motion file: genhoi or whole-body-tracking .npz, GMR .pkl/.pickle (restricted "
+                          "unpickler: no code runs) or LAFAN1/GMR .csv; detected by content")
+    which = retarget.add_mutually_exclusive_group(required=True)
+    which.add_argument("--object", choices=OBJECT_NAMES, help="a library object")
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
-    demo.add_argument("--object-position", type=_finite_float, nargs=3, metavar=("X", "Y", "Z"), default=None,
-                      help="world position of the object centroid (m); default: the paper placement")
+    retarget.add_argument("--mass", type=_positive_float, default=None, help="mass of a --object-mesh object (kg; "
+                          "default 2)")
+    retarget.add_argument("--mesh-scale", type=_positive_float, default=1.0, help="scale of --object-mesh to metres")
+    retarget.add_argument("--object-pose", type=_finite_float, nargs=4, metavar=("X", "Y", "Z", "YAW"), default=None,
+                          help="the object's pose in the recorded motion: centroid (m) and heading (deg); default: "
+                          "the file's object trajectory at its first frame")
+    retarget.add_argument("--to-pose", type=_finite_float, nargs=4, metavar=("X", "Y", "Z", "YAW"), required=True,
+                          help="the new object pose: centroid (m) and heading (deg)")
+    retarget.add_argument("--key-frame", type=_key_frame, default="auto",
+                          help="key frame (first contact; a frame of the file) or auto (default)")
+    retarget.add_argument("--method", choices=("full", "raw"), default="full",
+                          help="full: re-target (default); raw: the input motion unchanged (baseline)")
+    retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
+    retarget.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
+                          help="controller of --track")
+    retarget.add_argument("--no-resolve", action="store_true", help="whole_body: no re-solve at the handover")
+    retarget.add_argument("--csv-fps", type=_positive_float, default=30.0, help="frame rate of a CSV motion")
+    retarget.add_argument("--seed", type=int, default=0)
+    retarget.add_argument("--width", type=_image_size, default=640)
+    retarget.add_argument("--height", type=_image_size, default=480)
+    retarget.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
+    retarget.add_argument("--fail-on-miss", action="store_true", help="exit 1 when --track does not lift")
+    retarget.add_argument("--out", required=True, help="output folder")
+    retarget.set_defaults(handler=_retarget)
+    demo = sub.add_parser("demo", help="offline demonstrator video: video.mp4 + ground_truth.json + first_frame.png")
+    _add_object_arguments(demo, None)
     demo.add_argument("--mass", type=_positive_float, default=2.0, help="mass of a --object-mesh object (kg)")
-    demo.add_argument("--distance", type=_positive_float, default=None,
-                      help="object distance in front of the robot (m)")
     demo.add_argument("--azimuth", type=_finite_float, default=30.0, help="camera azimuth (deg; 0 = facing the robot)")
     demo.add_argument("--elevation", type=_finite_float, default=20.0, help="camera elevation (deg)")
     demo.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
     demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--task", choices=TASKS, default="lift",
+                      help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)")
     demo.add_argument("--prompt", default=None, help="override the object's default prompt")
     demo.add_argument("--out", required=True, help="output folder")
     demo.set_defaults(handler=_demo)
@@ -422,7 +503,8 @@ def build_parser() -> argparse.ArgumentParser:
     extract.add_argument("--vlm-base-url", default=None, help="chat-completions base URL (env GENHOI_VLM_BASE_URL)")
     extract.add_argument("--ground-truth", default=None,
                          help="demonstrator ground_truth.json for the sim emulators (default: beside the video)")
-    extract.add_argument("--hand-noise-px", type=_non_negative_float, default=4.0, help="sim hand-keypoint noise σ (px)")
+    extract.add_argument("--hand-noise-px", type=_non_negative_float, default=4.0,
+                         help="sim hand-keypoint noise σ (px)")
     extract.add_argument("--truth-quality", choices=("full", "fast"), default="full",
                          help="how the sim emulators re-render the truth (fast: no shadows/multisampling)")
     extract.add_argument("--no-contact-detection", action="store_true",
@@ -438,6 +520,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     from .errors import GenhoiError, Interrupted
+    from .secrets import redact
 
     try:
         return args.handler(args)
@@ -445,10 +528,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"genhoi: {error}; finished work is kept", file=sys.stderr)
         return 128 + error.signal_number
     except GenhoiError as error:
-        print(f"genhoi: error: {error}", file=sys.stderr)
+        print(redact(f"genhoi: error: {error}"), file=sys.stderr)
         return 2
     except OSError as error:  # a file system failure after the up-front checks (disk full, a vanished folder)
-        print(f"genhoi: error: {type(error).__name__}: {error}", file=sys.stderr)
+        print(redact(f"genhoi: error: {type(error).__name__}: {error}"), file=sys.stderr)
         return 2
 
 

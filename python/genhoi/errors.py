@@ -29,7 +29,7 @@ class UrdfError(GenhoiError, ValueError):
     """A robot description could not be read or is not a usable kinematic tree."""
 
 
-class UnknownNameError(GenhoiError, KeyError):
+class UnknownNameError(InvalidInputError, KeyError):
     """A link, joint or frame name that the model does not have."""
 
     def __str__(self) -> str:  # KeyError quotes its message; keep it readable
@@ -38,6 +38,10 @@ class UnknownNameError(GenhoiError, KeyError):
 
 class FileFormatError(InvalidInputError):
     """A file could not be parsed in the expected format."""
+
+
+class UnknownJointNameError(FileFormatError, UnknownNameError):
+    """A motion file names a joint the robot does not have (its columns cannot be put in the robot's order)."""
 
 
 class UnsafePickleError(FileFormatError):
@@ -86,6 +90,7 @@ __all__ = [
     "UnknownNameError",
     "FileFormatError",
     "UnsafePickleError",
+    "UnknownJointNameError",
     "MeshError",
     "ExtractionError",
     "KeyframeSelectionError",

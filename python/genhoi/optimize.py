@@ -215,7 +215,8 @@ _REACH = {reach.value: reach for reach in Reach}
 
 
 def _terminal_result(robot: Robot, output) -> TerminalResult:
-    (qpos, state), (initial, cost, status, iterations, evaluations, gradient), errors, active, reach, targets, com = output
+    (qpos, state), summary, errors, active, reach, targets, com = output
+    initial, cost, status, iterations, evaluations, gradient = summary
     if active:
         names = robot.spec.reduced_state_names
         active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
@@ -262,8 +263,8 @@ def solve_terminal(
     """
     output = _core.solve_terminal(
         robot._core,
-        np.ascontiguousarray(qpos_ref, dtype=np.float64),
-        np.ascontiguousarray(targets, dtype=np.float64),
+        _float_array(qpos_ref, "qpos_ref", 1),
+        _float_array(targets, "targets", 3),
         _params_core(params),
     )
     return _terminal_result(robot, output)
@@ -286,13 +287,17 @@ def _integer(value, name: str) -> int:
     raise InvalidInputError(f"{name}: must be an integer, got {type(value).__name__} {value!r}")
 
 
-def _float_array(value, name: str, ndim: int) -> np.ndarray:
-    """A C-contiguous float64 copy of ``value`` with ``ndim`` dimensions, else a typed error naming ``name``."""
+def _float_array(value, name: str, ndim: int | None = None) -> np.ndarray:
+    """A C-contiguous float64 copy of ``value`` (with ``ndim`` dimensions when given), else a typed
+    error naming ``name``; strings, objects and complex numbers are refused."""
     try:
-        array = np.ascontiguousarray(value, dtype=np.float64)
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "biuf":
+            raise TypeError
+        array = np.ascontiguousarray(raw, dtype=np.float64)
     except (TypeError, ValueError):
-        raise InvalidInputError(f"{name}: expected a numeric array, got {type(value).__name__}") from None
-    if array.ndim != ndim:
+        raise InvalidInputError(f"{name}: expected a real numeric array, got {type(value).__name__}") from None
+    if ndim is not None and array.ndim != ndim:
         raise ShapeError(f"{name}: expected {ndim} dimension(s), got shape {array.shape}")
     return array
 
@@ -434,7 +439,13 @@ def retarget(
     :func:`solve_terminal` at the key frame (``None`` = ``constraints.key_frame``) and
     :func:`smooth_tail` (with ``root_path``). See :func:`retarget_with_result` for the solver report."""
     return retarget_with_result(
-        trajectory, key_frame, constraints, object_pose, robot=robot, params=params, window=window,
+        trajectory,
+        key_frame,
+        constraints,
+        object_pose,
+        robot=robot,
+        params=params,
+        window=window,
         root_path=root_path,
     ).trajectory
 
@@ -452,8 +463,7 @@ def retarget_with_result(
 ) -> Retargeted:
     """:func:`retarget`, also returning the :class:`TerminalResult`."""
     pose = _vector(object_pose, "object_pose", (4, 4))[None]
-    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, pose, params, window,
-                     root_path)[0]
+    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, pose, params, window, root_path)[0]
 
 
 def retarget_batch(

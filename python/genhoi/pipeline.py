@@ -1,8 +1,8 @@
 """The end-to-end GenHOI pipeline (``genhoi run``): scene → video → motion → constraints →
 optimization → tracking → report, one typed record handed from stage to stage.
 
-Every stage is chosen by name (``RunConfig``); the defaults are the offline backends, which
-emulate the real ones inside MuJoCo (each documents its error model):
+Every stage is chosen by an enum of :class:`~genhoi.config.RunConfig`; the defaults are the offline
+backends, which emulate the real ones inside MuJoCo (each documents its error model):
 
 =============  =====================  =====================================
 stage          offline (default)      real
@@ -22,123 +22,22 @@ controller     ``whole_body``         (torque-only walk + stance; ``policy``: wa
 
 from __future__ import annotations
 
-import enum
-import json
 import time
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
+from .config import ControllerName, Method, MotionBackend, RunConfig, TaskName, VideoBackend
 from .errors import InvalidInputError
-from .optimize import RootPath
+from .optimize import RootPath, TerminalParams
 from .robot import Robot
-from .tracking.task import ResolvePolicy, ResolveRequest, TrackingTask
-from .trajectory import Trajectory, atomic_write
+from .io import to_jsonable, write_json, write_png
+from .tracking.task import ResolveRequest, TrackingTask
+from .trajectory import MOTION_FPS, TAIL_WINDOW_FRAMES, Trajectory
 
-#: The recovered motion's frame rate (GVHMR/GMR output, 30 fps).
-MOTION_FPS = 30.0
-
-
-class Method(str, enum.Enum):
-    """What is tracked (paper Table II rows)."""
-
-    RAW = "raw"  #: the recovered trajectory itself (ExoActor-style baseline)
-    NO_SMOOTHING = "no-smoothing"  #: terminal correction applied as a step at the key frame
-    NO_CONTACT_DETECTION = "no-contact-detection"  #: coarse lifted hand points as targets
-    NO_INWARD_BIAS = "no-inward-bias"  #: δ = 0
-    FULL = "full"  #: GenHOI
-
-
-@dataclass
-class RunConfig:
-    """Everything that defines one run (stored in ``report.json``).
-
-    Attributes:
-        object_name: library object (``box``, ``chair``, ``table``, ``cylinder``).
-        object_mesh: a user mesh file instead (OBJ/STL/PLY); then ``object_position`` is its centroid.
-        object_position: world position of the object centroid (m); default the paper placement.
-        distance: object distance along +x (m); overrides the default placement's.
-        azimuth_deg: camera azimuth (deg; see :class:`genhoi.camera.CameraSpec`).
-        seed: seed of every random draw of the run.
-        video, motion, keyframe, depth, hands: backend names per stage.
-        motion_file: the GVHMR+GMR output for ``motion="gmr"``.
-        depth_model, hands_model: ONNX files for the ``onnx`` backends.
-        controller: ``whole_body`` (default: torque-only walk, handover, stance QP), ``policy``
-            (the locomotion policy alone) or ``assisted`` (evaluation aid: a pelvis spring carries
-            the robot; never physically honest).
-        resolve: :class:`genhoi.tracking.task.ResolvePolicy` — ``whole_body`` re-solves the terminal
-            state at the handover with the measured pelvis pinned (``on``, default) or not.
-        method: :class:`Method`.
-        root_path: :class:`genhoi.optimize.RootPath` of the tail smoothing — ``similarity``
-            (default: the raw walk re-scaled to end at the optimum) or ``offset`` (the paper's blend).
-        duration_s: video length (s).
-        width, height: video size (px).
-        root_noise_m: σ of the assisted controller's root-tracking noise (m), 0 = exact.
-        render_rollout: also write ``rollout.mp4``.
-        prompt: override of the object's default video prompt.
-    """
-
-    object_name: str = "box"
-    object_mesh: str | None = None
-    object_position: tuple[float, float, float] | None = None
-    distance: float | None = None
-    azimuth_deg: float = 30.0
-    seed: int = 0
-    video: str = "sim"
-    motion: str = "sim"
-    keyframe: str = "offline"
-    depth: str = "sim"
-    hands: str = "sim"
-    motion_file: str | None = None
-    depth_model: str | None = None
-    hands_model: str | None = None
-    controller: str = "whole_body"
-    resolve: ResolvePolicy = ResolvePolicy.ON
-    method: Method = Method.FULL
-    root_path: RootPath = RootPath.SIMILARITY
-    duration_s: float = 5.0
-    width: int = 640
-    height: int = 480
-    root_noise_m: float = 0.0
-    render_rollout: bool = True
-    prompt: str | None = None
-
-    def __post_init__(self) -> None:
-        self.method = Method(self.method)
-        try:
-            self.resolve = ResolvePolicy(self.resolve)
-        except ValueError:
-            raise InvalidInputError(f"resolve: 'on' or 'off', got '{self.resolve}'") from None
-        try:
-            self.root_path = RootPath(self.root_path)
-        except ValueError:
-            raise InvalidInputError(f"root_path: 'offset' or 'similarity', got '{self.root_path}'") from None
-        if self.object_position is not None:
-            self.object_position = tuple(float(v) for v in self.object_position)
-            if len(self.object_position) != 3:
-                raise InvalidInputError(f"object_position: expected X Y Z, got {self.object_position}")
-        simulated = self.video == "sim"
-        for stage in ("depth", "hands"):
-            if getattr(self, stage) == "sim" and not simulated:
-                raise InvalidInputError(
-                    f"{stage}: the 'sim' emulator reads the simulated demonstrator's frames; with video="
-                    f"'{self.video}' use '{stage}=onnx' and give --{stage}-model"
-                )
-        if self.motion == "sim" and not simulated:
-            raise InvalidInputError("motion: the 'sim' emulator needs the 'sim' video source; use 'gmr' with --motion-file")
-        if self.motion == "gmr" and not self.motion_file:
-            raise InvalidInputError("motion_file: required for motion='gmr'")
-        if self.duration_s <= 0 or self.width < 16 or self.height < 16:
-            raise InvalidInputError("duration_s/width/height: must be positive (width, height ≥ 16)")
-
-    def to_dict(self) -> dict:
-        record = asdict(self)
-        record["method"] = self.method.value
-        record["root_path"] = self.root_path.value
-        record["resolve"] = self.resolve.value
-        return record
 
 
 @dataclass
@@ -161,21 +60,32 @@ class StageTimer:
 # -- stages -----------------------------------------------------------------------------------
 
 
+def object_model(section, mass: float | None = None, mesh_scale: float = 1.0):
+    """The :class:`~genhoi.objects.ObjectModel` a :class:`~genhoi.config.SceneConfig` names: its
+    ``object_mesh`` (centroid at ``object_position``; ``mass`` kg, default 2 kg; ``mesh_scale`` to metres) or the
+    library object ``object_name``."""
+    from .objects import ObjectModel, get_object
+
+    if section.object_mesh:
+        return ObjectModel.from_mesh_file(section.object_mesh, position=section.object_position, scale=mesh_scale,
+                                          mass=2.0 if mass is None else mass)  # fmt: skip
+    return get_object(section.object_name)
+
+
 def build_scene(config: RunConfig):
     """Stage 1 (real-to-sim): the digital twin of the robot and the object."""
     from .camera import CameraSpec
-    from .objects import ObjectModel, get_object
     from .scene import Scene
 
-    camera = CameraSpec(azimuth_deg=config.azimuth_deg, width=config.width, height=config.height)
-    if config.object_mesh:
-        model = ObjectModel.from_mesh_file(config.object_mesh, position=config.object_position)
-    else:
-        model = get_object(config.object_name)
-    pose = model.default_pose(config.distance)
-    if config.object_position is not None:
+    section = config.scene
+    camera = CameraSpec(azimuth_deg=section.azimuth_deg, width=section.width, height=section.height)
+    model = object_model(section)
+    if section.task is TaskName.FLOOR_PICKUP:
+        model = model.on_the_ground()
+    pose = model.default_pose(section.distance)
+    if section.object_position is not None:
         pose = pose.copy()
-        pose[:3, 3] = config.object_position
+        pose[:3, 3] = section.object_position
     return Scene(model, pose, camera)
 
 
@@ -183,13 +93,16 @@ def generate_video(scene, config: RunConfig, out_dir: Path | None, first_frame: 
     """Stage 2: the video (and, for the ``sim`` demonstrator, its ground truth)."""
     from .sources import get_video_source
 
-    prompt = config.prompt or scene.object.prompt
-    if config.video == "sim":
-        source = get_video_source("sim", scene=scene, seed=config.seed, out_dir=out_dir)
-        video = source.generate(first_frame, prompt, config.duration_s)
-        return video, source.last_ground_truth
-    source = get_video_source(config.video)
-    video = source.generate(first_frame, prompt, config.duration_s)
+    prompt = config.video.prompt or scene.object.prompt
+    if config.video.backend is VideoBackend.SIM:
+        from .sim.demonstrator import SimDemonstratorSource
+
+        demonstrator = cast(SimDemonstratorSource, get_video_source("sim", scene=scene, seed=config.seed,
+                                                                    out_dir=out_dir))
+        video = demonstrator.generate(first_frame, prompt, config.video.duration_s)
+        return video, demonstrator.last_ground_truth
+    source = get_video_source(config.video.backend.value)
+    video = source.generate(first_frame, prompt, config.video.duration_s)
     if out_dir is not None:
         from .video import write_video
 
@@ -202,64 +115,50 @@ def recover_motion(config: RunConfig, video, true_trajectory: Trajectory | None)
     demonstrator's ``true_trajectory``; the real backends only read their file)."""
     from .sources import get_motion_source
 
-    if config.motion == "sim":
+    if config.motion.backend is MotionBackend.SIM:
         source = get_motion_source("sim", trajectory=true_trajectory, seed=config.seed)
     else:
-        source = get_motion_source(config.motion, path=config.motion_file)
+        source = get_motion_source(config.motion.backend.value, path=config.motion.motion_file)
     return source.recover(video)
 
 
 def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video, truth=None):
-    """The stage-4 extractor with the configured backends (offline emulators read the
-    demonstrator's rendered truth — ``truth``, or rendered from ``ground_truth`` — the real
+    """The stage-4 extractor with the configured backends (:func:`genhoi.factory.build_extractor`; the offline
+    emulators read the demonstrator's rendered truth — ``truth``, or rendered from ``ground_truth`` — the real
     ones only the video). Returns ``(extractor, the truth source it opened or None)``."""
-    from .perception.depth import get_depth_estimator
-    from .extraction import ConstraintExtractor, DigitalTwin
-    from .perception.hands import get_hand_detector
-    from .perception.keyframe import get_keyframe_selector
+    from .extraction import DigitalTwin
+    from .factory import build_extractor
 
     twin = DigitalTwin.from_scene(scene)
     opened = None
-    if truth is None and "sim" in (config.depth, config.hands):
+    if truth is None and config.perception.emulated:
         from .sim.truth import RenderedTruth
 
-        truth = opened = RenderedTruth.from_ground_truth(scene, ground_truth, robot)
-    if config.hands == "sim":
-        hands = get_hand_detector("sim", truth=truth, camera=twin.camera, seed=config.seed)
-    else:
-        hands = get_hand_detector(config.hands, model_path=config.hands_model)
-    if config.depth == "sim":
-        depth = get_depth_estimator("sim", truth=truth, seed=config.seed)
-    else:
-        depth = get_depth_estimator(config.depth, model_path=config.depth_model)
-    if config.keyframe == "offline":
-        from .perception.keyframe_offline import OfflineKeyframeSelector
-
-        selector = OfflineKeyframeSelector.from_twin(twin, hands)
-    else:
-        selector = get_keyframe_selector(config.keyframe)
-    return ConstraintExtractor(twin, robot, selector, depth, hands), opened
+        truth = opened = RenderedTruth.from_ground_truth(scene, ground_truth, robot,
+                                                         quality=config.perception.truth_quality)
+    return build_extractor(twin, robot, config.perception, config.extraction, config.seed, truth), opened
 
 
 def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Method,
-                    root_path: RootPath = RootPath.SIMILARITY, post_contact=None):
-    """Stage 5: the terminal solve + tail smoothing, per method, with ``root_path`` for the root's
-    horizontal correction (``no-smoothing`` always uses the paper's step at the key frame) and
-    ``post_contact`` (:class:`genhoi.resolve.PostContact`; ``None`` = ``OFFSET``) for the frames
+                    root_path: RootPath = RootPath.SIMILARITY, post_contact=None,
+                    params: TerminalParams | None = None):
+    """Stage 5: the terminal solve (``params``, default the paper's) + tail smoothing, per method, with
+    ``root_path`` for the root's horizontal correction (``no-smoothing`` always uses the paper's step at the key
+    frame) and ``post_contact`` (:class:`genhoi.resolve.PostContact`; ``None`` = ``OFFSET``) for the frames
     after the key frame. Returns the trajectory and the solver result (``None`` for ``raw``)."""
-    from .optimize import TerminalParams, smooth_tail, solve_terminal
+    from .optimize import smooth_tail, solve_terminal
 
     if method is Method.RAW:
         return motion.copy(), None
     key = int(constraints.key_frame)
     if not 0 <= key < len(motion):
         raise InvalidInputError(f"constraints.key_frame: {key} outside the motion's {len(motion)} frames")
-    params = TerminalParams()
+    params = params if params is not None else TerminalParams()
     if method is Method.NO_INWARD_BIAS:
         params = params.replace(inward_bias=0.0)
     targets = coarse_poses(constraints) if method is Method.NO_CONTACT_DETECTION else constraints.target_poses()
     result = solve_terminal(robot, motion.qpos[key], targets, params)
-    window = 90
+    window = TAIL_WINDOW_FRAMES
     if method is Method.NO_SMOOTHING:  # the paper's ablation: the whole correction steps in at the key frame
         window, root_path = 1, RootPath.OFFSET
     qpos = smooth_tail(motion.qpos, key, result.qpos, window=window, robot=robot, params=params, root_path=root_path)
@@ -283,16 +182,17 @@ def coarse_poses(constraints) -> np.ndarray:
     return poses
 
 
-def tracking_task(scene, constraints, method: Method, robot: Robot, object_pose: np.ndarray | None = None):
+def tracking_task(scene, constraints, method: Method, robot: Robot, object_pose: np.ndarray | None = None,
+                  params: TerminalParams | None = None):
     """What the controller may know of the task (``whole_body`` uses it; the others ignore it):
     the key frame, the palm-contact targets of the terminal solve (the coarse lifted points for
     ``no-contact-detection``; with ``object_pose (4, 4)`` — re-targeting to a moved object — the
     object-frame contacts carried to that pose), the object's mass and friction from its digital
     twin, and — for every method with a terminal solve — the re-solve request with that method's
-    parameters. Returns a :class:`TrackingTask`, or ``None`` without constraints."""
+    parameters (``params``, default the paper's). Returns a :class:`TrackingTask`, or ``None`` without
+    constraints."""
     if constraints is None:
         return None
-    from .optimize import TerminalParams
 
     if method is Method.NO_CONTACT_DETECTION:
         targets = coarse_poses(constraints)
@@ -300,25 +200,34 @@ def tracking_task(scene, constraints, method: Method, robot: Robot, object_pose:
         targets = constraints.target_poses_for(object_pose)
     else:
         targets = constraints.target_poses()
+    return task_for_targets(scene, int(constraints.key_frame), targets, method, robot, params)
+
+
+def task_for_targets(scene, key_frame: int, targets: np.ndarray, method: Method, robot: Robot,
+                     params: TerminalParams | None = None) -> TrackingTask:
+    """The :class:`TrackingTask` of palm-contact ``targets (2, 4, 4)`` (world) at ``key_frame``: the object's
+    mass and friction from ``scene``'s twin and, for every method but ``raw``, the re-solve request with that
+    method's parameters (``params``, default the paper's)."""
     resolve = None
     if method is not Method.RAW:
-        params = TerminalParams()
+        params = params if params is not None else TerminalParams()
         if method is Method.NO_INWARD_BIAS:
             params = params.replace(inward_bias=0.0)
         resolve = ResolveRequest(robot, targets, params)
-    return TrackingTask(int(constraints.key_frame), targets, float(scene.object.mass), float(scene.object.friction),
+    return TrackingTask(int(key_frame), targets, float(scene.object.mass), float(scene.object.friction),
                         resolve)  # fmt: skip
 
 
 def controller_options(config: RunConfig) -> dict:
     """Constructor options of the configured controller."""
     options: dict = {}
-    if config.controller == "assisted" and config.root_noise_m > 0:
+    section = config.tracking
+    if section.controller is ControllerName.ASSISTED and section.root_noise_m > 0:
         from .tracking.reference import RootNoise
 
-        options["root_noise"] = RootNoise(position_std_m=config.root_noise_m)
-    if config.controller == "whole_body":
-        options["resolve"] = config.resolve
+        options["root_noise"] = RootNoise(position_std_m=section.root_noise_m)
+    if section.controller is ControllerName.WHOLE_BODY:
+        options["resolve"] = section.resolve
     return options
 
 
@@ -328,7 +237,7 @@ def track(scene, trajectory: Trajectory, config: RunConfig, model=None, task: Tr
     from .tracking import get_controller
 
     model = model if model is not None else build_model(scene)
-    controller = get_controller(config.controller, **controller_options(config))
+    controller = get_controller(config.tracking.controller.value, **controller_options(config))
     rollout = controller.run(model, trajectory, scene.object.support.height, seed=config.seed, spec=scene.robot,
                              task=task)  # fmt: skip
     return rollout, model
@@ -362,7 +271,7 @@ class RunResult:
 def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResult:
     """Runs the whole pipeline; with ``out_dir`` writes the run folder (see the README)."""
     from .metrics import evaluate
-    from .plots import trajectory_comparison, write_png
+    from .plots import trajectory_comparison
     from .scene import SceneRenderer, build_model, export_scene
 
     from .preflight import check_run
@@ -377,7 +286,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         model = build_model(scene)
         if out is not None:
             export_scene(scene, out / "scene")
-        with SceneRenderer(model, config.width, config.height, scene.camera.name, scene.robot) as renderer:
+        with SceneRenderer(model, scene.camera.width, scene.camera.height, scene.camera.name, scene.robot) as renderer:
             first_frame = renderer.render_rgb()
     with timer.stage("video", progress):
         video, truth = generate_video(scene, config, out, first_frame)
@@ -387,7 +296,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
             motion.save(out / "motion_raw.npz")
     with timer.stage("constraints", progress):
         extractor, rendered_truth = extractor_for(scene, config, robot, truth, video)
-        extraction = extractor.extract(video, motion, contact_detection=config.method is not Method.NO_CONTACT_DETECTION)
+        contact_detection = config.method is not Method.NO_CONTACT_DETECTION
+        extraction = extractor.extract(video, motion, contact_detection=contact_detection)
         constraints = extraction.constraints
         if out is not None:
             from .extraction import write_outputs
@@ -396,7 +306,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         if rendered_truth is not None:
             rendered_truth.close()
     with timer.stage("optimization", progress):
-        optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path)
+        optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path,
+                                            params=config.optimization)
         if out is not None:
             optimized.save(out / "motion_optimized.npz")
             raw_hands = robot.hand_poses(motion.qpos)[:, :, :3, 3]
@@ -404,11 +315,12 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
             vertices = scene.object.mesh.vertices @ scene.object_pose[:3, :3].T + scene.object_pose[:3, 3]
             image = trajectory_comparison(
                 motion.root_pos, raw_hands, optimized.root_pos, opt_hands, vertices,
-                contacts=constraints.target_poses()[:, :3, 3], title=f"{scene.object.name}: raw vs {config.method.value}",
+                contacts=constraints.target_poses()[:, :3, 3],
+                title=f"{scene.object.name}: raw vs {config.method.value}",
             )  # fmt: skip
             write_png(out / "trajectory.png", image)
     with timer.stage("tracking", progress):
-        task = tracking_task(scene, constraints, config.method, robot)
+        task = tracking_task(scene, constraints, config.method, robot, params=config.optimization)
         rollout, model = track(scene, optimized, config, model, task)
         if out is not None:
             rollout.save(out / "rollout.npz")
@@ -420,15 +332,15 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         with timer.stage("render rollout", progress):
             from .tracking.render import render_rollout
 
-            render_rollout(model, rollout, scene.camera.name, out / "rollout.mp4", width=config.width,
-                           height=config.height, spec=scene.robot)  # fmt: skip
+            render_rollout(model, rollout, scene.camera.name, out / "rollout.mp4", width=scene.camera.width,
+                           height=scene.camera.height, spec=scene.robot)  # fmt: skip
     report = {
         "success": bool(evaluation.success),
         "lift_duration_s": float(evaluation.lift_duration_s),
         "hand_contact_error_m": evaluation.hand_contact_error_m,
-        "controller": config.controller,
-        "execution": _jsonable(execution_record(rollout)),
-        "evaluation": _jsonable(evaluation.to_dict()),
+        "controller": config.tracking.controller.value,
+        "execution": to_jsonable(execution_record(rollout)),
+        "evaluation": to_jsonable(evaluation.to_dict()),
         "key_frame": int(constraints.key_frame),
         "true_contact_frame": int(truth.contact_frame) if truth is not None else None,
         "solver": None if result is None else {
@@ -443,16 +355,17 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         "seed": config.seed,
     }  # fmt: skip
     if out is not None:
-        atomic_write(out / "report.json", lambda tmp: tmp.write_text(json.dumps(report, indent=2)))
+        write_json(out / "report.json", report)
     return RunResult(report, out)
 
 
 def summary(report: dict) -> str:
     """A one-screen summary of a run report."""
     config = report["config"]
+    scene = config["scene"]
     lines = [
-        f"genhoi run — {config['object_mesh'] or config['object_name']}, method {config['method']}, "
-        f"controller {config['controller']}, seed {config['seed']}",
+        f"genhoi run — {scene['object_mesh'] or scene['object_name']}, method {config['method']}, "
+        f"controller {config['tracking']['controller']}, seed {config['seed']}",
         f"  success            {'YES' if report['success'] else 'no'} (object lifted {report['lift_duration_s']:.2f} s;"
         f" needs ≥ 1 s)",
     ]
@@ -468,27 +381,15 @@ def summary(report: dict) -> str:
     if report["hand_contact_error_m"] is not None:
         lines.append(f"  hand-contact error {report['hand_contact_error_m']:.3f} m (sum over both hands)")
     frame = report.get("true_contact_frame")
-    lines.append(f"  key frame          {report['key_frame']}" + (f" (true contact frame {frame})" if frame is not None else ""))
+    truth = f" (true contact frame {frame})" if frame is not None else ""
+    lines.append(f"  key frame          {report['key_frame']}" + truth)
     if report["solver"]:
         s = report["solver"]
-        lines.append(f"  terminal solve     {s['status']}, {s['iterations']} iterations, cost {s['initial_cost']:.4g} → "
+        lines.append(f"  terminal solve     {s['status']}, {s['iterations']} iterations, "
+                     f"cost {s['initial_cost']:.4g} → "
                      f"{s['final_cost']:.4g}")  # fmt: skip
     lines.append("  timings            " + ", ".join(f"{k} {v:.2f} s" for k, v in report["timings_s"].items()))
     return "\n".join(lines)
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, enum.Enum):
-        return value.value
-    return value
 
 
 __all__ = [
@@ -500,6 +401,8 @@ __all__ = [
     "build_scene",
     "optimize_motion",
     "tracking_task",
+    "task_for_targets",
+    "object_model",
     "track",
     "execution_record",
     "MOTION_FPS",

@@ -7,8 +7,12 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import InvalidInputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .config import RunConfig
 
 
 def writable_folder(path: str | os.PathLike[str], name: str = "out") -> Path:
@@ -104,23 +108,30 @@ def check_video_matches_truth(frames, truth) -> None:
             )
 
 
-def check_run(config, out: str | os.PathLike[str] | None) -> None:
+def check_run(config: RunConfig, out: str | os.PathLike[str] | None) -> None:
     """What :func:`genhoi.pipeline.run` checks before its scene stage: the run folder is
     writable, the object mesh and ONNX model files exist, and a ``gmr`` motion file exists and
     parses (read with the restricted unpickler: a hostile pickle is refused here, before any work)."""
     if out is not None:
         writable_folder(out, "out")
-    if config.object_mesh:
-        existing_file(config.object_mesh, "object_mesh")
+    if config.scene.object_mesh:
+        existing_file(config.scene.object_mesh, "object_mesh")
+    perception = config.perception
     for stage in ("depth", "hands"):
-        if getattr(config, stage) == "onnx":
-            existing_file(getattr(config, f"{stage}_model"), f"{stage}_model")
-    if config.motion == "gmr":
-        from .sources import get_motion_source
+        if getattr(getattr(perception, stage), "value", getattr(perception, stage)) == "onnx":
+            existing_file(getattr(perception, f"{stage}_model"), f"{stage}_model")
+    motion = config.motion
+    if getattr(motion.backend, "value", motion.backend) == "gmr":
+        from .sources.motion_gmr import GmrMotionSource
 
-        existing_file(config.motion_file, "motion_file")
-        get_motion_source("gmr", path=config.motion_file).load()
+        GmrMotionSource(existing_file(motion.motion_file, "motion_file")).load()
 
 
-__all__ = ["MIN_VIDEO_DURATION_S", "check_run", "check_video_and_motion",
-           "check_video_matches_truth", "existing_file", "writable_folder"]
+__all__ = [
+    "MIN_VIDEO_DURATION_S",
+    "check_run",
+    "check_video_and_motion",
+    "check_video_matches_truth",
+    "existing_file",
+    "writable_folder",
+]

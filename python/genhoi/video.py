@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FileFormatError, InvalidInputError, ShapeError
-from .trajectory import atomic_write
+from .io import atomic_write
 
 
 @dataclass
@@ -97,7 +97,7 @@ def write_video(path: str | Path, video: Video) -> Path:
         raise InvalidInputError(f"video: expected a Video, got {type(video).__name__}")
 
     def write(tmp: Path) -> None:
-        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), video.fps, (video.width, video.height))
+        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter.fourcc(*"mp4v"), video.fps, (video.width, video.height))
         if not writer.isOpened():
             raise OSError(f"cannot open a video writer for {tmp}")
         try:

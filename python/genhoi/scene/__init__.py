@@ -29,14 +29,13 @@ with the software renderer: videos) and FINE (shadows, 4× multisampling, ~1 s: 
 """
 
 from .export import ExportedScene, export_scene, write_png
-from .render import RenderedFrame, RenderQuality, SceneRenderer, Visibility, render_scene, segmentation_lut
+from .render import RenderedFrame, RenderQuality, RenderLayers, SceneRenderer, render_scene, segmentation_lut
 from .spec import (
     FLOOR_GEOM,
     GROUP_COLLISION,
     GROUP_ENVIRONMENT,
     GROUP_OBJECT,
     GROUP_ROBOT,
-    HAND_BODIES,
     INITIAL_KEYFRAME,
     OBJECT_BODY,
     OBJECT_JOINT,
@@ -63,7 +62,7 @@ from .spec import (
 __all__ = [
     "Scene",
     "SegmentLabel",
-    "Visibility",
+    "RenderLayers",
     "MeshAssets",
     "RenderQuality",
     "VisualDetail",
@@ -92,7 +91,6 @@ __all__ = [
     "OBJECT_MESH",
     "OBJECT_VISUAL_GEOM",
     "SUPPORT_TOLERANCE",
-    "HAND_BODIES",
     "GROUP_ENVIRONMENT",
     "GROUP_ROBOT",
     "GROUP_OBJECT",

@@ -14,7 +14,6 @@ from ..errors import InvalidInputError
 from ..robot import RobotSpec, g1_spec
 from .spec import (
     GROUP_OBJECT,
-    HAND_BODIES,
     INITIAL_KEYFRAME,
     OBJECT_BODY,
     SUPPORT_BODY,
@@ -29,7 +28,7 @@ from .spec import (
     set_robot_qpos,
 )
 
-class Visibility(enum.Enum):
+class RenderLayers(enum.Enum):
     """What a render shows."""
 
     ALL = "all"
@@ -61,8 +60,8 @@ def segmentation_lut(model: mujoco.MjModel, robot: RobotSpec | None = None) -> n
     object_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
     support_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, SUPPORT_BODY)
     hands = {
-        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, HAND_BODIES[0]): SegmentLabel.LEFT_HAND,
-        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, HAND_BODIES[1]): SegmentLabel.RIGHT_HAND,
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot.hand_links[0]): SegmentLabel.LEFT_HAND,
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot.hand_links[1]): SegmentLabel.RIGHT_HAND,
     }
     for geom in range(model.ngeom):
         body = int(model.geom_bodyid[geom])
@@ -138,8 +137,8 @@ class SceneRenderer:
         self._colour_scene = scene if colour_model is None and colour_detail is VisualDetail.REDUCED else None
         self._renderers: dict[str, mujoco.Renderer] = {}
         self._labels = segmentation_lut(model, self.robot)
-        self._options = {Visibility.ALL: mujoco.MjvOption(), Visibility.OBJECT_ONLY: mujoco.MjvOption()}
-        only = self._options[Visibility.OBJECT_ONLY]
+        self._options = {RenderLayers.ALL: mujoco.MjvOption(), RenderLayers.OBJECT_ONLY: mujoco.MjvOption()}
+        only = self._options[RenderLayers.OBJECT_ONLY]
         only.geomgroup[:] = 0
         only.geomgroup[GROUP_OBJECT] = 1
 
@@ -204,10 +203,11 @@ class SceneRenderer:
         return camera_from_model(self.model, self.camera_name, self.width, self.height, data or self.data)
 
     # -- renders ----------------------------------------------------------------------
-    def _update(self, data, visibility: Visibility, kind: str) -> mujoco.Renderer:
+    def _update(self, data, visibility: RenderLayers, kind: str) -> mujoco.Renderer:
         renderer = self._renderer(kind)
         data = data or self.data
         if kind == "colour_flat":  # same state, the colour model's own kinematics
+            assert self._colour_data is not None  # a colour model was given
             self._colour_data.qpos[:] = data.qpos
             mujoco.mj_kinematics(self._colour_model, self._colour_data)
             mujoco.mj_camlight(self._colour_model, self._colour_data)
@@ -218,7 +218,7 @@ class SceneRenderer:
     def render_rgb(
         self,
         data: mujoco.MjData | None = None,
-        visibility: Visibility = Visibility.ALL,
+        visibility: RenderLayers = RenderLayers.ALL,
         quality: RenderQuality | None = None,
     ) -> np.ndarray:
         """``(H, W, 3) uint8`` colour image (``quality`` default: the renderer's)."""
@@ -229,7 +229,7 @@ class SceneRenderer:
             kind = "colour_flat" if self._ensure_colour_model() else "exact_flat"
         return self._update(data, visibility, kind).render().copy()
 
-    def _raw_depth(self, data, visibility: Visibility) -> np.ndarray:
+    def _raw_depth(self, data, visibility: RenderLayers) -> np.ndarray:
         renderer = self._update(data, visibility, "exact_flat")
         renderer.enable_depth_rendering()
         try:
@@ -237,7 +237,7 @@ class SceneRenderer:
         finally:
             renderer.disable_depth_rendering()
 
-    def _raw_segmentation(self, data, visibility: Visibility) -> np.ndarray:
+    def _raw_segmentation(self, data, visibility: RenderLayers) -> np.ndarray:
         renderer = self._update(data, visibility, "exact_flat")
         renderer.enable_segmentation_rendering()
         try:
@@ -254,14 +254,15 @@ class SceneRenderer:
         labels[hit] = self._labels[ids[hit]]
         return labels
 
-    def render_depth(self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL) -> np.ndarray:
+    def render_depth(self, data: mujoco.MjData | None = None,
+                     visibility: RenderLayers = RenderLayers.ALL) -> np.ndarray:
         """``(H, W) float32`` metric depth along the optical axis, ``np.inf`` where nothing is hit."""
         depth = self._raw_depth(data, visibility)
         depth[self._raw_segmentation(data, visibility) < 0] = np.inf
         return depth
 
     def render_segmentation(
-        self, data: mujoco.MjData | None = None, visibility: Visibility = Visibility.ALL
+        self, data: mujoco.MjData | None = None, visibility: RenderLayers = RenderLayers.ALL
     ) -> np.ndarray:
         """``(H, W) uint8`` :class:`SegmentLabel` image."""
         return self._labels_of(self._raw_segmentation(data, visibility))
@@ -269,7 +270,7 @@ class SceneRenderer:
     def render(
         self,
         data: mujoco.MjData | None = None,
-        visibility: Visibility = Visibility.ALL,
+        visibility: RenderLayers = RenderLayers.ALL,
         quality: RenderQuality | None = None,
     ) -> RenderedFrame:
         """RGB, depth and segmentation of one state."""
@@ -281,7 +282,7 @@ class SceneRenderer:
 
     def render_object_only(self, data: mujoco.MjData | None = None) -> RenderedFrame:
         """The object alone (no robot, floor or stand) through the same camera."""
-        return self.render(data, Visibility.OBJECT_ONLY)
+        return self.render(data, RenderLayers.OBJECT_ONLY)
 
     def close(self) -> None:
         for renderer in self._renderers.values():
@@ -296,7 +297,7 @@ class SceneRenderer:
 
 
 def render_scene(
-    scene: Scene, visibility: Visibility = Visibility.ALL, quality: RenderQuality = RenderQuality.FINE
+    scene: Scene, visibility: RenderLayers = RenderLayers.ALL, quality: RenderQuality = RenderQuality.FINE
 ) -> tuple[RenderedFrame, Camera]:
     """Builds the scene and renders its first frame; returns it with the calibrated camera."""
     model = build_model(scene)

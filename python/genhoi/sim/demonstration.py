@@ -1,5 +1,6 @@
-"""``sim`` video source: an offline **demonstrator** that synthesizes what a good generated
-video shows, and renders it from the scene camera.
+"""The offline **demonstrator**: synthesizes the motion a good generated video shows (:func:`demonstrate`);
+the ``sim`` video source (:class:`genhoi.sim.demonstrator.SimDemonstratorSource`) renders it from the scene
+camera.
 
 What it emulates: an image-to-video model (Seedance) asked, with the object's prompt, to show the
 robot of the first frame walking to the object and lifting it. Instead of generating pixels, it
@@ -32,7 +33,8 @@ Grasps (from :attr:`ObjectModel.contact_regions`, :mod:`genhoi.sim.grasp_plan`):
 of the box, the asymmetric chair grasp (backrest face + a hook under the seat edge, with torso roll),
 palms up under the table top past its centroid (forearms horizontal under it, reached from below the
 edge), arms enveloping the cylinder; a user mesh without regions gets the generic side grasp. Objects on
-legs keep the stance back (:attr:`ObjectModel.min_stance_clearance`). The palm site is on the contact point, so the G1's curled rubber fingers
+legs keep the stance back (:attr:`ObjectModel.min_stance_clearance`). The palm site is on the contact point, so the
+G1's curled rubber fingers
 (up to ≈ 5 cm on the palm side) visibly dip into the surface. The synthesis without rendering is :func:`demonstrate`;
 :class:`SimDemonstratorSource` renders it at 30 fps to an MP4 and writes ``ground_truth.json``
 (:class:`~genhoi.sim.ground_truth.GroundTruth`) beside it: that file is for emulators and
@@ -51,7 +53,7 @@ from ..errors import InvalidInputError
 from ..optimize import solve_ik
 from ..robot import Robot
 from ..trajectory import Trajectory
-from .._planar import wrap_angle, yaw_of_quat
+from ..rotations import euler_zyx_of_quat, quat_from_euler_zyx, wrap_angle, yaw_of_quat
 from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
 from ..objects import Approach
 from .grasp_plan import GraspPlan, HandTarget, plan_grasp
@@ -78,8 +80,6 @@ from .posture import (
     palm_target,
     pregrasp_point,
     reach_point,
-    root_euler,
-    root_quat,
     sole_target,
     stance_for,
     walking_arms,
@@ -258,7 +258,7 @@ def demonstrate(
     timing = DemonstrationTiming(**{**timing.__dict__, "contact_time": contact_frame / fps})
     walk_height = 0.70
     grasp_height = grasp_qpos[2]
-    grasp_yaw, grasp_pitch, grasp_roll = root_euler(grasp_qpos[3:7])
+    grasp_yaw, grasp_pitch, grasp_roll = euler_zyx_of_quat(grasp_qpos[3:7])
     grasp_waist = grasp_qpos[7 + np.array([robot.joint_names.index(j) for j in WAIST_JOINTS])]
     stand_height = robot.spec.standing_height
     lift_bounds = np.array(
@@ -294,7 +294,7 @@ def demonstrate(
         qpos = previous.copy()
         qpos[:3] = [xy[0], xy[1], height]
         yaw = planar[2] + squat * float(wrap_angle(grasp_yaw - planar[2]))
-        qpos[3:7] = root_quat(yaw, pitch, squat * grasp_roll)
+        qpos[3:7] = quat_from_euler_zyx(yaw, pitch, squat * grasp_roll)
         qpos[waist_columns] = squat * grasp_waist
         _unlock_knees(qpos, knee_columns)
         targets = []

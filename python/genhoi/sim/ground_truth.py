@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FileFormatError
-from ..trajectory import Trajectory, atomic_write
+from ..io import atomic_write, write_json
+from ..trajectory import Trajectory
 
 GROUND_TRUTH_FILE = "ground_truth.json"
 MOTION_FILE = "ground_truth_motion.npz"
@@ -107,8 +108,7 @@ class GroundTruth:
             "prompt": self.prompt,
             "lift_height": self.lift_height,
         }
-        text = json.dumps(record, indent=2)
-        return atomic_write(folder / GROUND_TRUTH_FILE, lambda tmp: tmp.write_text(text))
+        return write_json(folder / GROUND_TRUTH_FILE, record)
 
     @classmethod
     def load(cls, path: str | Path) -> GroundTruth:
@@ -131,8 +131,8 @@ class GroundTruth:
                 contact_points_world=np.array(record["contact_points_world"], dtype=float),
                 contact_points_object=np.array(record["contact_points_object"], dtype=float),
                 contact_normals_object=np.array(record["contact_normals_object"], dtype=float),
-                hand_visible=tuple(bool(v) for v in record["hand_visible"]),
-                hand_pixels=tuple(int(v) for v in record["hand_pixels"]),
+                hand_visible=(bool(record["hand_visible"][0]), bool(record["hand_visible"][1])),
+                hand_pixels=(int(record["hand_pixels"][0]), int(record["hand_pixels"][1])),
                 object_name=str(record.get("object_name", "")),
                 prompt=str(record.get("prompt", "")),
                 lift_height=float(record.get("lift_height", 0.0)),
