@@ -27,7 +27,7 @@ class ContactRefiner:
         self.config = config
 
     def surface_candidates(self, keypoint: np.ndarray, palm: np.ndarray, visible: bool, measured_depth: float,
-                           metric_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                           metric_depth: np.ndarray, anchor: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Candidate contacts of one hand on the object surface and their costs
         (:attr:`~genhoi.extraction.config.RefinementMode.SURFACE_SEARCH`; the pair is chosen by :meth:`search_pair`).
 
@@ -44,7 +44,9 @@ class ContactRefiner:
           the image shows at the ray's pixel (``metric_depth``, 3×3 median): the hidden hand lies behind what
           hides it; and ``bare_surface_weight`` if ``p`` is the first crossing of its ray and ``d`` shows nothing
           in front of it (within ``occluder_tolerance_m``): a hand pressed there would be seen.
-          ``measured_depth`` is not used for a hidden hand.
+          ``measured_depth`` is not used for a hidden hand;
+        - ``anchor`` (both hands hidden, ``(3,)`` world): ``((z(p) − z(anchor)) / hidden_anchor_sigma_m)²``, the
+          depth the recovered motion (its robot depth corrected) gives the palm.
 
         Returns ``(points (n, 3) world, costs (n,))``, empty when no ray hits the object.
         """
@@ -66,7 +68,7 @@ class ContactRefiner:
             crop[r0 - row0:r1 - row0, c0 - column0:c1 - column0] = metric_depth[r0:r1, c0:c1]
         crop[~np.isfinite(crop)] = 1e3
         crop = cv2.medianBlur(crop, 3)
-        per_ray: tuple[list[np.ndarray], ...] = ([], [], [], [], [])
+        per_ray: tuple[list[np.ndarray], ...] = ([], [], [], [], [])  # ray crossings, then surface samples
         points, triangles, offset_sq, first, seen = per_ray
         for direction, offset in zip(directions, offsets):
             hits = twin.object_mesh.ray_all_hits(center, direction, np.inf, twin.object_pose)
@@ -82,12 +84,35 @@ class ContactRefiner:
             column, row = int(round(keypoint[0] + offset[0])), int(round(keypoint[1] + offset[1]))
             inside = 0 <= row < height and 0 <= column < width
             seen.append(np.full(count, float(crop[row - row0, column - column0]) if inside else np.nan))
+        normal_list = [twin.face_normals[t] for t in triangles]
+        if config.surface_spacing_m is not None:  # surface seen edge-on: the pixel grid samples it too sparsely
+            samples, sample_normals = twin.surface_samples(config.surface_spacing_m)
+            pixels = camera.project(samples)
+            offset = pixels - keypoint
+            with np.errstate(invalid="ignore"):
+                near = np.einsum("ij,ij->i", offset, offset) <= config.search_radius_px**2
+            if near.any():
+                near_points, near_offset = samples[near], offset[near]
+                rays = near_points - center
+                distance = np.linalg.norm(rays, axis=1)
+                hits = twin.object_mesh.cast(center, rays / distance[:, None], np.inf, twin.object_pose,
+                                             RaySelection.FIRST)
+                first_distance = np.nan_to_num(np.asarray(hits.distances, dtype=float), nan=np.inf)
+                points.append(near_points)
+                normal_list.append(sample_normals[near])
+                offset_sq.append(np.einsum("ij,ij->i", near_offset, near_offset))
+                first.append(first_distance >= distance - 2e-3)
+                columns = np.round(keypoint[0] + near_offset[:, 0]).astype(int)
+                rows = np.round(keypoint[1] + near_offset[:, 1]).astype(int)
+                inside = (rows >= 0) & (rows < height) & (columns >= 0) & (columns < width)
+                values = np.full(len(near_points), np.nan)
+                values[inside] = crop[rows[inside] - row0, columns[inside] - column0]
+                seen.append(values)
         if not points:
             return np.zeros((0, 3)), np.zeros(0)
-        hit_points, hit_triangles, hit_offset_sq = (np.concatenate(points), np.concatenate(triangles),
-                                                    np.concatenate(offset_sq))
+        hit_points, hit_offset_sq = np.concatenate(points), np.concatenate(offset_sq)
         is_first, seen_depth = np.concatenate(first), np.concatenate(seen)
-        normals = twin.face_normals[hit_triangles]
+        normals = np.concatenate(normal_list)
         palm = np.asarray(palm, dtype=float)
         palm = palm / max(np.linalg.norm(palm), 1e-12)
         cost = hit_offset_sq / config.keypoint_sigma_px**2 + config.palm_weight * (1.0 + normals @ palm) / 2.0
@@ -102,20 +127,24 @@ class ContactRefiner:
             with np.errstate(invalid="ignore"):
                 bare = is_first & (seen_depth >= camera.depth(hit_points) - config.occluder_tolerance_m)
             cost += config.bare_surface_weight * bare
+        if anchor is not None and config.hidden_anchor_sigma_m is not None:
+            anchor_depth = float(camera.depth(np.asarray(anchor, dtype=float)[None])[0])
+            cost += ((camera.depth(hit_points) - anchor_depth) / config.hidden_anchor_sigma_m) ** 2
         return hit_points, cost
 
     def search_pair(self, lifts: list[HandLift], palms: list[np.ndarray], span: np.ndarray,
-                     metric_depth: np.ndarray) -> list[tuple[np.ndarray, str]]:
+                    metric_depth: np.ndarray, anchors: np.ndarray | None = None) -> list[tuple[np.ndarray, str]]:
         """Both hands' contacts from their :meth:`surface_candidates`, chosen jointly: the pair minimising the
         sum of their costs plus ``(|p_right − p_left − span| / span_sigma_m)²``, ``span`` the right palm's offset
         from the left in the recovered trajectory at the key frame (world). The body-relative pose of a
         monocular recovery is reliable even when its root path is not (scale, drift), so this settles a hidden
-        hand whose ray crosses two parts alike (a chair's leg and its seat) from the other hand."""
+        hand whose ray crosses two parts alike (a chair's leg and its seat) from the other hand. ``anchors``
+        (``(2, 3)``, both hands hidden): the palms' expected positions (see :meth:`surface_candidates`)."""
         config = self.config
         candidates = [self.surface_candidates(lift.keypoint, palm, lift.visibility.visible,
                                               lift.hand_depth if lift.visibility.visible else lift.seen_depth,
-                                              metric_depth)
-                      for lift, palm in zip(lifts, palms)]
+                                              metric_depth, None if anchors is None else anchors[index])
+                      for index, (lift, palm) in enumerate(zip(lifts, palms))]
         result: list[tuple[np.ndarray, str] | None] = [None, None]
         for index, (points, _) in enumerate(candidates):
             if len(points) == 0:  # no ray hits the object: the object point closest to the keypoint's ray
