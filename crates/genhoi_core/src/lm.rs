@@ -217,6 +217,23 @@ fn regularization_cost(regularization: Option<(f64, &[f64])>, x: &[f64]) -> f64 
 }
 
 /// Adds the Tikhonov term to `JᵀJ` (`+ w I`) and `Jᵀr` (`+ w (x − x_ref)`).
+/// The running scaling diagonal: each entry the largest `JᵀJ` diagonal seen so far, clamped.
+fn update_diagonal(diagonal: &mut [f64], normal: &[f64], n: usize) {
+    for i in 0..n {
+        diagonal[i] = diagonal[i]
+            .max(normal[i * n + i])
+            .clamp(MIN_DIAGONAL, MAX_DIAGONAL);
+    }
+}
+
+/// Raises the damping after a rejected step (multiplied by `growth`, which doubles each time);
+/// whether it has passed `max_damping`, i.e. the solve has stalled.
+fn raise_damping(damping: &mut f64, growth: &mut f64, max_damping: f64) -> bool {
+    *damping *= *growth;
+    *growth *= 2.0;
+    *damping > max_damping
+}
+
 fn add_regularization(
     regularization: Option<(f64, &[f64])>,
     x: &[f64],
@@ -333,11 +350,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
     let initial_cost = cost;
     normal_equations(jacobian, residual, m, n, normal, gradient);
     add_regularization(regularization, x, n, normal, gradient);
-    for i in 0..n {
-        diagonal[i] = diagonal[i]
-            .max(normal[i * n + i])
-            .clamp(MIN_DIAGONAL, MAX_DIAGONAL);
-    }
+    update_diagonal(diagonal, normal, n);
     let mut damping = options.initial_damping;
     let mut growth = 2.0;
     let mut iterations = 0;
@@ -412,9 +425,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
             solved = solve_free(normal, gradient, diagonal, damping, free, n, factor, delta);
         }
         if !solved {
-            damping *= growth;
-            growth *= 2.0;
-            if damping > options.max_damping {
+            if raise_damping(&mut damping, &mut growth, options.max_damping) {
                 status = Status::Stalled;
                 break;
             }
@@ -457,9 +468,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
                 status = Status::Converged(ConvergenceReason::Step);
                 break;
             }
-            damping *= growth;
-            growth *= 2.0;
-            if damping > options.max_damping {
+            if raise_damping(&mut damping, &mut growth, options.max_damping) {
                 status = Status::Stalled;
                 break;
             }
@@ -496,11 +505,7 @@ pub fn solve<P: LeastSquares + ?Sized>(
             cost = trial_cost;
             normal_equations(jacobian, residual, m, n, normal, gradient);
             add_regularization(regularization, x, n, normal, gradient);
-            for i in 0..n {
-                diagonal[i] = diagonal[i]
-                    .max(normal[i * n + i])
-                    .clamp(MIN_DIAGONAL, MAX_DIAGONAL);
-            }
+            update_diagonal(diagonal, normal, n);
             let t = 2.0 * ratio - 1.0;
             damping *= (1.0 - t * t * t).max(1.0 / 3.0);
             growth = 2.0;
@@ -512,13 +517,9 @@ pub fn solve<P: LeastSquares + ?Sized>(
                 status = Status::Converged(ConvergenceReason::CostChange);
                 break;
             }
-        } else {
-            damping *= growth;
-            growth *= 2.0;
-            if damping > options.max_damping {
-                status = Status::Stalled;
-                break;
-            }
+        } else if raise_damping(&mut damping, &mut growth, options.max_damping) {
+            status = Status::Stalled;
+            break;
         }
     }
     Summary {
@@ -534,6 +535,23 @@ pub fn solve<P: LeastSquares + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `solve` with the default options and a fresh workspace.
+    fn solve_default<P: LeastSquares>(
+        problem: &mut P,
+        x: &mut [f64],
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Summary {
+        solve(
+            problem,
+            x,
+            lower,
+            upper,
+            &LmOptions::default(),
+            &mut Workspace::default(),
+        )
+    }
 
     /// Rosenbrock as least squares: r = [10 (x1 − x0²), 1 − x0].
     struct Rosenbrock;
@@ -561,14 +579,7 @@ mod tests {
     fn unbounded_rosenbrock_reaches_the_minimum() {
         let mut x = [-1.2, 1.0];
         let inf = f64::INFINITY;
-        let summary = solve(
-            &mut Rosenbrock,
-            &mut x,
-            &[-inf, -inf],
-            &[inf, inf],
-            &LmOptions::default(),
-            &mut Workspace::default(),
-        );
+        let summary = solve_default(&mut Rosenbrock, &mut x, &[-inf, -inf], &[inf, inf]);
         assert!(summary.status.is_converged(), "{summary:?}");
         assert!(
             (x[0] - 1.0).abs() < 1e-8 && (x[1] - 1.0).abs() < 1e-8,
@@ -584,14 +595,7 @@ mod tests {
         let inf = f64::INFINITY;
         let lower = [-inf, -inf];
         let upper = [0.5, inf];
-        let summary = solve(
-            &mut Rosenbrock,
-            &mut x,
-            &lower,
-            &upper,
-            &LmOptions::default(),
-            &mut Workspace::default(),
-        );
+        let summary = solve_default(&mut Rosenbrock, &mut x, &lower, &upper);
         assert!(summary.status.is_converged(), "{summary:?}");
         assert!(
             (x[0] - 0.5).abs() < 1e-12 && (x[1] - 0.25).abs() < 1e-8,
@@ -628,14 +632,7 @@ mod tests {
     #[test]
     fn linear_box_problem_matches_clipping() {
         let mut x = [0.0, 0.0, 0.0];
-        let summary = solve(
-            &mut Diagonal,
-            &mut x,
-            &[-1.0, -1.0, -1.0],
-            &[1.0, 1.0, 1.0],
-            &LmOptions::default(),
-            &mut Workspace::default(),
-        );
+        let summary = solve_default(&mut Diagonal, &mut x, &[-1.0, -1.0, -1.0], &[1.0, 1.0, 1.0]);
         assert!(summary.status.is_converged(), "{summary:?}");
         assert_eq!(x[0], 1.0, "{summary:?} {x:?}");
         assert_eq!(x[1], -1.0);
@@ -699,14 +696,7 @@ mod tests {
                 reference: [-0.5, 0.3],
             };
             let mut x = [-1.2, 1.0];
-            let summary = solve(
-                &mut problem,
-                &mut x,
-                &lower,
-                &upper,
-                &LmOptions::default(),
-                &mut Workspace::default(),
-            );
+            let summary = solve_default(&mut problem, &mut x, &lower, &upper);
             assert!(summary.status.is_converged(), "{summary:?}");
             results.push((x, summary.cost, summary.initial_cost));
         }
