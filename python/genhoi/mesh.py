@@ -253,22 +253,18 @@ class Mesh:
         pose: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
         """Nearest hit of each ray: ``(points, hit)``; misses give NaN points."""
-        return self._hit_points(origins, directions, max_distance, pose, RaySelection.FIRST)
+        return self._points_and_hit(origins, directions, max_distance, pose, RaySelection.FIRST)
 
     def ray_last_hits(
         self, origins: np.ndarray, directions: np.ndarray, max_distance: float = math.inf,
         pose: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
         """Farthest hit of each ray within ``max_distance``: ``(points, hit)``; misses give NaN points."""
-        return self._hit_points(origins, directions, max_distance, pose, RaySelection.LAST)
+        return self._points_and_hit(origins, directions, max_distance, pose, RaySelection.LAST)
 
-    def _hit_points(
-        self, origins: np.ndarray, directions: np.ndarray, max_distance: float, pose: np.ndarray | None,
-        selection: RaySelection,
-    ) -> tuple[np.ndarray, np.ndarray | bool]:  # fmt: skip
-        """The ``(points, hit)`` part of :meth:`cast`."""
-        found = self._core.cast(origins, directions, _distance(max_distance), pose, selection.value)
-        return found[0], found[3]
+    def _points_and_hit(self, origins, directions, max_distance, pose, selection: RaySelection):
+        hits = self.cast(origins, directions, max_distance, pose, selection)
+        return hits.points, hits.hit
 
     def ray_all_hits(
         self,

@@ -155,28 +155,6 @@ fn read_pose(pose: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Isometry3<f64>>
     Ok(Some(read_rigid_matrix("pose", view)?))
 }
 
-/// A query answering one value a point, run with the GIL released on the flat points: `(3,)` →
-/// the scalar, `(N, 3)` → an `(N,)` array. `points` and `pose` are read (and checked) here.
-fn per_point<'py, T, F>(
-    py: Python<'py>,
-    points: &Bound<'py, PyAny>,
-    pose: Option<&Bound<'py, PyAny>>,
-    query: F,
-) -> PyResult<Bound<'py, PyAny>>
-where
-    T: numpy::Element + Copy + Send + IntoPyObject<'py>,
-    F: FnOnce(&[f64], Option<&Isometry3<f64>>) -> genhoi_core::Result<Vec<T>> + Send,
-{
-    let points = Points::read("points", points)?;
-    let pose = read_pose(pose)?;
-    let flat = points.flat();
-    let values = py.detach(|| query(flat, pose.as_ref())).py()?;
-    match points {
-        Points::Single(_) => values[0].into_bound_py_any(py),
-        Points::Batch(_) => Ok(Array1::from(values).into_pyarray(py).into_any()),
-    }
-}
-
 fn nan_point() -> Point3<f64> {
     Point3::new(f64::NAN, f64::NAN, f64::NAN)
 }
@@ -230,6 +208,33 @@ fn hit_fields(hit: Option<RayHit>) -> (Point3<f64>, f64, i64, bool) {
     match hit {
         Some(h) => (h.point, h.distance, i64::from(h.triangle), true),
         None => (nan_point(), f64::NAN, -1, false),
+    }
+}
+
+impl Mesh {
+    /// One value per point from `query` (run with the GIL released): a scalar for `(3,)`, an
+    /// array for `(N, 3)`.
+    fn per_point<'py, T>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        pose: Option<&Bound<'py, PyAny>>,
+        query: impl Fn(&genhoi_core::Mesh, &[f64], Option<&Isometry3<f64>>) -> genhoi_core::Result<Vec<T>>
+            + Send
+            + Sync,
+    ) -> PyResult<Bound<'py, PyAny>>
+    where
+        T: Copy + Send + numpy::Element + for<'a> IntoPyObject<'a>,
+    {
+        let points = Points::read("points", points)?;
+        let pose = read_pose(pose)?;
+        let inner = &self.inner;
+        let flat = points.flat();
+        let values = py.detach(|| query(inner, flat, pose.as_ref())).py()?;
+        match points {
+            Points::Single(_) => values[0].into_bound_py_any(py),
+            Points::Batch(_) => Ok(Array1::from(values).into_pyarray(py).into_any()),
+        }
     }
 }
 
@@ -478,9 +483,8 @@ impl Mesh {
         points: &Bound<'py, PyAny>,
         pose: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let inner = &self.inner;
-        per_point(py, points, pose, |flat, pose| {
-            inner.contains_points(flat, pose)
+        self.per_point(py, points, pose, |mesh, flat, pose| {
+            mesh.contains_points(flat, pose)
         })
     }
 
@@ -492,9 +496,8 @@ impl Mesh {
         points: &Bound<'py, PyAny>,
         pose: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let inner = &self.inner;
-        per_point(py, points, pose, |flat, pose| {
-            inner.signed_distances(flat, pose)
+        self.per_point(py, points, pose, |mesh, flat, pose| {
+            mesh.signed_distances(flat, pose)
         })
     }
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from ..errors import HandDetectionError, ShapeError
+from ..errors import DepthFitError, HandDetectionError, ShapeError
 from ..perception.depth import DepthEstimator, fit_depth_scale
 from ..perception.hands import HandDetections, HandDetector, HandKeypoint, disc_mask
 from ..perception.keyframe import Composite, KeyframeChoice, KeyframeSelector
@@ -95,7 +95,7 @@ class ConstraintExtractor:
         neural = _NeuralClock(timings)
 
         start = time.perf_counter()
-        object_depth = twin.object_depth
+        _ = twin.object_depth  # rendered once here (timed)
         timings["twin_render"] = time.perf_counter() - start
 
         start = time.perf_counter()
@@ -113,8 +113,8 @@ class ConstraintExtractor:
         with neural:
             prediction = self.depth_estimator.predict(key_image, frame_index=key)
         fit_start = time.perf_counter()
-        depth_fit = fit_depth_scale(prediction, object_depth, np.isfinite(object_depth), method=config.fit_method,
-                                    min_pixels=config.min_object_pixels)
+        notes: list[str] = []
+        depth_fit = self._fit_depth(prediction, trajectory.qpos[trajectory_frame], notes)
         metric_depth = depth_fit.metric_depth(prediction)
         timings["depth_fit"] = time.perf_counter() - fit_start
         timings["depth"] = time.perf_counter() - start
@@ -147,7 +147,11 @@ class ConstraintExtractor:
         else:
             palms = [hand_rotations[index] @ np.asarray(config.palm_axes[index], dtype=float) for index in range(2)]
             span = hand_poses[1, :3, 3] - hand_poses[0, :3, 3]
-            refinements = self.refiner.search_pair(lifts, palms, span, metric_depth)
+            anchors = None
+            if not any(lift.visibility.visible for lift in lifts):
+                anchors = self._hidden_hand_anchors(trajectory.qpos[trajectory_frame], hand_poses[:, :3, 3],
+                                                    metric_depth, notes)
+            refinements = self.refiner.search_pair(lifts, palms, span, metric_depth, anchors)
         hands, refined_points = [], np.zeros((2, 3))
         for hand_index, (lift, (refined, refined_rule)) in enumerate(zip(lifts, refinements)):
             target = refined if contact_detection else lift.coarse
@@ -163,12 +167,81 @@ class ConstraintExtractor:
         constraints = Constraints(
             key_frame=trajectory_frame, key_time_s=choice.time_s, video_frame=key, left=hands[0], right=hands[1],
             object_pose=twin.object_pose, depth_fit=depth_fit, contact_detection=contact_detection,
+            notes=tuple(notes),
         )
         timings["total"] = sum(v for k, v in timings.items() if k in ("twin_render", "keyframe", "depth", "hands",
                                                                       "lift_refine"))
         timings["total_excluding_neural"] = timings["total"] - timings["neural"]
         return Extraction(constraints, choice, composite, key_image, detections, keypoints, metric_depth,
                           refined_points, timings)
+
+    def _fit_depth(self, prediction: np.ndarray, robot_qpos: np.ndarray, notes: list[str]):
+        """Step 2's scale fit on the object pixels the robot does not hide (:meth:`_depth_fit_mask`). When the
+        fit is refused (too few pixels left, or a non-positive scale: a thin object over a short depth range),
+        the floor plane (``z = 0``, known to the twin) seen in a ring of
+        ``floor_ring_px`` around the object, minus the robot, is fitted with it (noted in ``notes``)."""
+        config, twin = self.config, self.twin
+        object_depth = twin.object_depth
+        fit_mask, robot = self._depth_fit_mask(robot_qpos, notes)
+        try:
+            return fit_depth_scale(prediction, object_depth, fit_mask, method=config.fit_method,
+                                   min_pixels=config.min_object_pixels)
+        except DepthFitError as error:
+            if config.floor_ring_px is None:
+                raise
+            reason = f"the object-only fit was refused ({error})"
+        size = 2 * int(config.floor_ring_px) + 1
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+        object_mask = np.isfinite(object_depth)
+        ring = cv2.dilate(object_mask.astype(np.uint8), kernel).astype(bool)
+        border = cv2.dilate(object_mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)  # blurred edges
+        floor = ring & ~border & np.isfinite(twin.floor_depth)
+        if robot is not None:
+            floor &= ~robot
+        combined = np.where(fit_mask, object_depth, np.where(floor, twin.floor_depth, np.inf))
+        notes.append(f"depth fit: {reason}; fitted on the {int(np.count_nonzero(fit_mask))} object and "
+                     f"{int(np.count_nonzero(floor))} floor pixels within {config.floor_ring_px} px of the object")
+        return fit_depth_scale(prediction, combined, fit_mask | floor, method=config.fit_method,
+                               min_pixels=config.min_object_pixels)
+
+    def _hidden_hand_anchors(self, robot_qpos: np.ndarray, hands: np.ndarray, metric_depth: np.ndarray,
+                             notes: list[str]) -> np.ndarray | None:
+        """Both hands hidden: ``(2, 3)`` where the recovered motion puts the palms (``hands``, world), moved along
+        the optical axis by the recovered robot's depth error — the median of the key frame's metric depth minus
+        the robot's rendered depth (recovered pose) over the robot's silhouette — so the surface search can
+        settle the contacts' depth along faces seen edge-on (None without a robot silhouette or a sigma)."""
+        config, twin = self.config, self.twin
+        if config.hidden_anchor_sigma_m is None or twin.robot_silhouette is None:
+            return None
+        rendered = twin.robot_silhouette.depth(robot_qpos)
+        core = cv2.erode(np.isfinite(rendered).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+        core &= np.isfinite(metric_depth)
+        if np.count_nonzero(core) < config.min_object_pixels:
+            return None
+        offsets = metric_depth[core] - rendered[core]
+        # the robot hides the hands: only its pixels that the image shows at the robot's depth (± 0.3 m)
+        offsets = offsets[np.abs(offsets - np.median(offsets)) < 0.3]
+        shift = float(np.median(offsets))
+        axis = twin.camera.world_from_camera[:3, 2]
+        notes.append(f"both hands hidden: surface search with the palms' facing and the recovered hands' positions, "
+                     f"moved {shift:+.3f} m along the optical axis (the recovered robot's depth error)")
+        return np.asarray(hands, dtype=float) + shift * axis
+
+    def _depth_fit_mask(self, robot_qpos: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray | None]:
+        """The object pixels the depth scale is fitted on: ``(H, W)`` bool, the twin's object silhouette minus the
+        robot's (rendered at the recovered key-frame pose ``robot_qpos``, dilated by ``robot_margin_px``), and
+        that robot mask (None when it is not rendered)."""
+        config, twin = self.config, self.twin
+        object_mask = np.isfinite(twin.object_depth)
+        if config.robot_margin_px is None or twin.robot_silhouette is None:
+            return object_mask, None
+        robot = twin.robot_silhouette.mask(robot_qpos, config.robot_margin_px)
+        kept = object_mask & ~robot
+        excluded = int(np.count_nonzero(object_mask & robot))
+        if excluded:
+            notes.append(f"depth fit: {excluded} object pixels under the robot's silhouette (+{config.robot_margin_px} "
+                         "px, recovered pose) left out")
+        return kept, robot
 
     def _lift(self, name: str, hand: HandKeypoint, keypoint: np.ndarray, image: np.ndarray,
               metric_depth: np.ndarray) -> HandLift:
