@@ -31,35 +31,28 @@ pub struct Retargeted {
     pub terminal: TerminalResult,
 }
 
+/// Checks the trajectory (shape, key frame, every row) and then `window`.
 fn check_inputs(
     humanoid: &Humanoid,
     qpos_traj: &[f64],
     constraints: &TerminalConstraints,
-) -> Result<usize> {
-    let width = humanoid.kinematics.qpos_len();
-    if qpos_traj.is_empty() || qpos_traj.len() % width != 0 {
-        return Err(Error::shape(
-            "qpos_traj",
-            format!("(T, {width}) with T >= 1"),
-            format!("{} values", qpos_traj.len()),
-        ));
+    window: usize,
+) -> Result<()> {
+    let kinematics = &humanoid.kinematics;
+    kinematics.trajectory_frames("qpos_traj", qpos_traj, constraints.key_frame)?;
+    kinematics.check_trajectory_rows("qpos_traj", qpos_traj)?;
+    if window == 0 {
+        return Err(Error::invalid("window", "must be at least 1"));
     }
-    let frames = qpos_traj.len() / width;
-    if constraints.key_frame >= frames {
-        return Err(Error::invalid(
-            "key_frame",
-            format!(
-                "{} is not a frame of a {frames}-frame trajectory",
-                constraints.key_frame
-            ),
-        ));
+    Ok(())
+}
+
+/// Checks the object-frame hand contacts.
+fn check_object_from_hands(constraints: &TerminalConstraints) -> Result<()> {
+    for (k, pose) in constraints.object_from_hands.iter().enumerate() {
+        check_pose(&format!("object_from_hands[{k}]"), pose)?;
     }
-    for (t, row) in qpos_traj.chunks_exact(width).enumerate() {
-        humanoid
-            .kinematics
-            .check_qpos(&format!("qpos_traj[{t}]"), row)?;
-    }
-    Ok(frames)
+    Ok(())
 }
 
 fn check_pose(name: &str, pose: &Isometry3<f64>) -> Result<()> {
@@ -109,14 +102,9 @@ pub fn retarget(
     window: usize,
     root_path: RootPath,
 ) -> Result<Retargeted> {
-    check_inputs(humanoid, qpos_traj, constraints)?;
-    if window == 0 {
-        return Err(Error::invalid("window", "must be at least 1"));
-    }
+    check_inputs(humanoid, qpos_traj, constraints, window)?;
     check_pose("world_from_object", world_from_object)?;
-    for (k, pose) in constraints.object_from_hands.iter().enumerate() {
-        check_pose(&format!("object_from_hands[{k}]"), pose)?;
-    }
+    check_object_from_hands(constraints)?;
     let bounds = terminal_bounds(humanoid, params)?;
     retarget_one(
         humanoid,
@@ -141,16 +129,11 @@ pub fn retarget_batch(
     window: usize,
     root_path: RootPath,
 ) -> Result<Vec<Retargeted>> {
-    check_inputs(humanoid, qpos_traj, constraints)?;
-    if window == 0 {
-        return Err(Error::invalid("window", "must be at least 1"));
-    }
+    check_inputs(humanoid, qpos_traj, constraints, window)?;
     for (k, pose) in world_from_objects.iter().enumerate() {
         check_pose(&format!("world_from_objects[{k}]"), pose)?;
     }
-    for (k, pose) in constraints.object_from_hands.iter().enumerate() {
-        check_pose(&format!("object_from_hands[{k}]"), pose)?;
-    }
+    check_object_from_hands(constraints)?;
     let bounds = terminal_bounds(humanoid, params)?;
     world_from_objects
         .par_iter()

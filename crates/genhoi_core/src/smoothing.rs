@@ -151,20 +151,9 @@ pub fn smooth_tail(
 ) -> Result<Vec<f64>> {
     let width = humanoid.kinematics.qpos_len();
     let n = humanoid.state_len();
-    if qpos_traj.is_empty() || qpos_traj.len() % width != 0 {
-        return Err(Error::shape(
-            "qpos_traj",
-            format!("(T, {width}) with T >= 1"),
-            format!("{} values", qpos_traj.len()),
-        ));
-    }
-    let frames = qpos_traj.len() / width;
-    if key_frame >= frames {
-        return Err(Error::invalid(
-            "key_frame",
-            format!("{key_frame} is not a frame of a {frames}-frame trajectory"),
-        ));
-    }
+    let frames = humanoid
+        .kinematics
+        .trajectory_frames("qpos_traj", qpos_traj, key_frame)?;
     if window == 0 {
         return Err(Error::invalid("window", "must be at least 1"));
     }
@@ -390,20 +379,9 @@ pub fn resolve_blend(
     blend_s: f64,
 ) -> Result<ResolveBlend> {
     let width = humanoid.kinematics.qpos_len();
-    if qpos_traj.is_empty() || qpos_traj.len() % width != 0 {
-        return Err(Error::shape(
-            "reference_qpos",
-            format!("(T, {width}) with T >= 1"),
-            format!("{} values", qpos_traj.len()),
-        ));
-    }
-    let frames = qpos_traj.len() / width;
-    if key_frame >= frames {
-        return Err(Error::invalid(
-            "key_frame",
-            format!("{key_frame} is not a frame of a {frames}-frame trajectory"),
-        ));
-    }
+    let frames = humanoid
+        .kinematics
+        .trajectory_frames("reference_qpos", qpos_traj, key_frame)?;
     if !(now_frame.is_finite() && now_frame >= 0.0 && now_frame <= (frames - 1) as f64) {
         return Err(Error::invalid(
             "now_frame",
@@ -419,11 +397,9 @@ pub fn resolve_blend(
             format!("must be > 0, got {blend_s}"),
         ));
     }
-    for (t, row) in qpos_traj.chunks_exact(width).enumerate() {
-        humanoid
-            .kinematics
-            .check_qpos(&format!("reference_qpos[{t}]"), row)?;
-    }
+    humanoid
+        .kinematics
+        .check_trajectory_rows("reference_qpos", qpos_traj)?;
     humanoid.kinematics.check_qpos("measured_qpos", measured)?;
     humanoid.kinematics.check_qpos("optimum", optimum)?;
     // The blend ends on a frame at least blend_s after now (1e-9: a product that should be an
