@@ -195,7 +195,7 @@ pub fn contact_locked_reference(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{g1, random_qpos, Lcg};
+    use crate::test_support::{arms_forward, g1, random_qpos, trajectory, Lcg};
 
     /// A lift: the robot stands still while its recovered arms open and close; the palms
     /// must stay on the contacts carried 0.15 m up (the hands' midpoint path).
@@ -207,23 +207,16 @@ mod tests {
         let frames: usize = 40;
         let key: usize = 10;
         let mut base = random_qpos(&robot, &mut rng, 0.0);
-        base[7 + 14] = 0.3;
-        for (shoulder, elbow) in [(15, 18), (22, 25)] {
-            base[7 + shoulder] = -0.6;
-            base[7 + elbow] = 0.5;
-        }
-        base[7 + 16] = 0.3;
-        base[7 + 23] = -0.3;
-        let mut traj = Vec::new();
-        for t in 0..frames {
+        arms_forward(&mut base, 0.3, -0.6, 0.5);
+        let traj = trajectory(frames, |t| {
             let mut q = base.clone();
             let lift: f64 = (t.saturating_sub(key) as f64) / (frames - key) as f64;
             q[7 + 15] -= 0.5 * lift; // shoulders raise the hands
             q[7 + 22] -= 0.5 * lift;
             q[7 + 16] += 0.2 * (6.0 * lift).sin(); // the recovered arms open and close
             q[7 + 23] -= 0.2 * (6.0 * lift).sin();
-            traj.extend(q);
-        }
+            q
+        });
         let targets = robot.hand_poses_unchecked(&traj[key * width..(key + 1) * width]);
         let params = TerminalParams::default();
         let locked = contact_locked_reference(

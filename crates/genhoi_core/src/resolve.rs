@@ -114,7 +114,7 @@ pub fn resolve_from_state(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{g1, random_qpos, Lcg};
+    use crate::test_support::{arms_forward, g1, random_qpos, trajectory, Lcg};
 
     #[test]
     fn resolve_pins_the_measured_root_and_reaches_the_contacts() {
@@ -124,19 +124,12 @@ mod tests {
         let frames = 90;
         let key = 60;
         let mut base = random_qpos(&robot, &mut rng, 0.0);
-        base[7 + 14] = 0.2;
-        for (shoulder, elbow) in [(15, 18), (22, 25)] {
-            base[7 + shoulder] = -0.5;
-            base[7 + elbow] = 0.6;
-        }
-        base[7 + 16] = 0.3;
-        base[7 + 23] = -0.3;
-        let mut traj = Vec::new();
-        for t in 0..frames {
+        arms_forward(&mut base, 0.2, -0.5, 0.6);
+        let traj = trajectory(frames, |t| {
             let mut q = base.clone();
             q[0] = 0.01 * (t.min(40) as f64);
-            traj.extend(q);
-        }
+            q
+        });
         let targets = robot.hand_poses_unchecked(&traj[key * width..(key + 1) * width]);
         let mut measured = traj[45 * width..46 * width].to_vec();
         measured[0] -= 0.06;

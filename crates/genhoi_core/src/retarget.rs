@@ -156,7 +156,7 @@ pub fn retarget_batch(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{g1, random_qpos, Lcg};
+    use crate::test_support::{g1, random_qpos, trajectory, Lcg};
     use nalgebra::{Translation3, UnitQuaternion, Vector3};
 
     #[test]
@@ -165,15 +165,14 @@ mod tests {
         let mut rng = Lcg(8);
         let width = 36;
         let base = random_qpos(&robot, &mut rng, 0.0);
-        let mut traj = Vec::new();
-        for t in 0..150 {
+        let traj = trajectory(150, |t| {
             let mut q = base.clone();
             q[0] = 0.002 * t as f64;
             q[7 + 14] = 0.2;
             q[7 + 15] = -0.3; // shoulders forward a little
             q[7 + 22] = -0.3;
-            traj.extend(q);
-        }
+            q
+        });
         let key = 120;
         let hands = robot.hand_poses_unchecked(&traj[key * width..(key + 1) * width]);
         let world_from_object =

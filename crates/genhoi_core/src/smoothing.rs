@@ -464,7 +464,7 @@ pub fn resolve_blend(
 mod tests {
     use super::*;
     use crate::terminal::{terminal_bounds, TerminalParams};
-    use crate::test_support::{g1, random_qpos, Lcg};
+    use crate::test_support::{g1, random_qpos, trajectory, Lcg};
 
     #[test]
     fn smoothstep_is_c2_at_both_ends() {
@@ -501,12 +501,11 @@ mod tests {
         let mut rng = Lcg(4);
         let width = 36;
         let frames = 150;
-        let mut traj = Vec::new();
-        for _ in 0..frames {
+        let traj = trajectory(frames, |_| {
             let mut q = random_qpos(&robot, &mut rng, 0.2);
             q[7 + 14] = 0.2;
-            traj.extend(q);
-        }
+            q
+        });
         let bounds = terminal_bounds(&robot, &TerminalParams::default()).unwrap();
         let key = 120;
         let mut opt = robot
@@ -539,15 +538,14 @@ mod tests {
         let u = [1.9, 0.3];
         let v = [1.45, 0.05];
         let progress = |t: usize| -> f64 { (t as f64 / 80.0).min(1.0).powi(2) };
-        let mut traj = Vec::new();
-        for t in 0..frames {
+        let traj = trajectory(frames, |t| {
             let mut q = random_qpos(&robot, &mut rng, 0.2);
             q[0] = p0[0] + progress(t) * u[0];
             q[1] = p0[1] + progress(t) * u[1];
             q[2] = 0.7;
             q[7 + 14] = 0.2;
-            traj.extend(q);
-        }
+            q
+        });
         let bounds = terminal_bounds(&robot, &TerminalParams::default()).unwrap();
         let mut opt = robot
             .state_from_qpos(&traj[key * width..(key + 1) * width])
@@ -581,13 +579,12 @@ mod tests {
         let width = 36;
         let frames = 120;
         let key = 80;
-        let mut traj = Vec::new();
-        for t in 0..frames {
+        let traj = trajectory(frames, |t| {
             let mut q = random_qpos(&robot, &mut rng, 0.0);
             q[0] = 0.01 * (t.min(60) as f64);
             q[7 + 15] = -0.3 - 0.005 * t as f64;
-            traj.extend(q);
-        }
+            q
+        });
         let mut measured = traj[40 * width..41 * width].to_vec();
         measured[0] += 0.07;
         measured[7 + 3] += 0.1;

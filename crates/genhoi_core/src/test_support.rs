@@ -41,6 +41,23 @@ pub fn random_root_rotation(rng: &mut Lcg, tilt: f64) -> nalgebra::UnitQuaternio
     )
 }
 
+/// A flat `frames × qpos_len` trajectory whose frame `t` is `frame(t)`.
+pub fn trajectory(frames: usize, frame: impl FnMut(usize) -> Vec<f64>) -> Vec<f64> {
+    (0..frames).flat_map(frame).collect()
+}
+
+/// Puts the G1's waist pitch and both arms forward (shoulder pitch, elbow) and apart (shoulder
+/// roll ±0.3 rad), rad.
+pub fn arms_forward(qpos: &mut [f64], waist_pitch: f64, shoulder_pitch: f64, elbow: f64) {
+    qpos[7 + 14] = waist_pitch;
+    for (shoulder_joint, elbow_joint) in [(15, 18), (22, 25)] {
+        qpos[7 + shoulder_joint] = shoulder_pitch;
+        qpos[7 + elbow_joint] = elbow;
+    }
+    qpos[7 + 16] = 0.3;
+    qpos[7 + 23] = -0.3;
+}
+
 /// The G1 of [`crate::g1::humanoid`].
 pub fn g1() -> Humanoid {
     crate::g1::humanoid().expect("vendored G1")
