@@ -95,9 +95,9 @@ class ContactRefiner:
                 near_points, near_offset = samples[near], offset[near]
                 rays = near_points - center
                 distance = np.linalg.norm(rays, axis=1)
-                hits = twin.object_mesh.cast(center, rays / distance[:, None], np.inf, twin.object_pose,
-                                             RaySelection.FIRST)
-                first_distance = np.nan_to_num(np.asarray(hits.distances, dtype=float), nan=np.inf)
+                sample_hits = twin.object_mesh.cast(center, rays / distance[:, None], np.inf, twin.object_pose,
+                                                    RaySelection.FIRST)
+                first_distance = np.nan_to_num(np.asarray(sample_hits.distances, dtype=float), nan=np.inf)
                 points.append(near_points)
                 normal_list.append(sample_normals[near])
                 offset_sq.append(np.einsum("ij,ij->i", near_offset, near_offset))
