@@ -91,12 +91,16 @@ def main() -> int:
     print(f"  synthesis (demonstrate)      {median['synthesis']:7.2f} s")
     per_frame = 1000 * median["render"] / frames
     print(f"  rendering (genhoi)           {median['render']:7.2f} s  ({per_frame:.0f} ms/frame)")
-    print(f"  rendering (bare MuJoCo ref.) {median['reference_render']:7.2f} s  "
-          f"({1000 * median['reference_render'] / frames:.0f} ms/frame)")
+    print(
+        f"  rendering (bare MuJoCo ref.) {median['reference_render']:7.2f} s  "
+        f"({1000 * median['reference_render'] / frames:.0f} ms/frame)"
+    )
     print(f"  ratio genhoi / reference     {median['render'] / median['reference_render']:7.2f}")
     print(f"  MP4 encoding                 {median['encode']:7.2f} s")
-    print(f"  generate() end to end        {median['total']:7.2f} s  (budget 20 s: "
-          f"{'OK' if median['total'] <= 20.0 else 'OVER'})")
+    print(
+        f"  generate() end to end        {median['total']:7.2f} s  (budget 20 s: "
+        f"{'OK' if median['total'] <= 20.0 else 'OVER'})"
+    )
     return 0
 
 

@@ -31,11 +31,26 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 def ensure_demo(folder: Path) -> Path:
     if not (folder / "video.mp4").exists():
-        subprocess.run([sys.executable, "-m", "genhoi.cli", "demo", "--object", "box", "--azimuth", "30",
-                        "--out", str(folder)], check=True)
+        subprocess.run(
+            [sys.executable, "-m", "genhoi.cli", "demo", "--object", "box", "--azimuth", "30", "--out", str(folder)],
+            check=True,
+        )
     if not (folder / "scene" / "scene.xml").exists():
-        subprocess.run([sys.executable, "-m", "genhoi.cli", "scene", "--object", "box", "--azimuth", "30",
-                        "--out", str(folder / "scene")], check=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "genhoi.cli",
+                "scene",
+                "--object",
+                "box",
+                "--azimuth",
+                "30",
+                "--out",
+                str(folder / "scene"),
+            ],
+            check=True,
+        )
     return folder
 
 
@@ -73,16 +88,25 @@ def main() -> int:
     ground_truth = GroundTruth.load(folder)
     twin = DigitalTwin.from_scene_dir(folder / "scene")
     model = mujoco.MjModel.from_xml_path(str(folder / "scene" / "scene.xml"))
-    truth = RenderedTruth.from_model(model, twin.camera.name, twin.camera.width, twin.camera.height,
-                                     ground_truth.trajectory.qpos, ground_truth.object_poses)
+    truth = RenderedTruth.from_model(
+        model,
+        twin.camera.name,
+        twin.camera.width,
+        twin.camera.height,
+        ground_truth.trajectory.qpos,
+        ground_truth.object_poses,
+    )
     trajectory = Trajectory(ground_truth.trajectory.qpos, 30.0)
     hands = SimHandDetector(truth, twin.camera)
-    extractor = ConstraintExtractor(twin, Robot.g1(), OfflineKeyframeSelector.from_twin(twin, hands),
-                                    SimDepthEstimator(truth, seed=1), hands)
+    extractor = ConstraintExtractor(
+        twin, Robot.g1(), OfflineKeyframeSelector.from_twin(twin, hands), SimDepthEstimator(truth, seed=1), hands
+    )
     print(f"video: {len(video.frames)} frames at {video.fps:g} fps, {video.width}×{video.height}")
     first = extractor.extract(video, trajectory)
-    print(f"first run (renders the emulators' truth): {first.timings_s['total']:.2f} s, of which backends "
-          f"{first.timings_s['neural']:.2f} s")
+    print(
+        f"first run (renders the emulators' truth): {first.timings_s['total']:.2f} s, of which backends "
+        f"{first.timings_s['neural']:.2f} s"
+    )
     runs = []
     for _ in range(args.repeats):
         twin._object_depth = None  # re-render the twin's object depth every run (it is part of extraction)
@@ -91,8 +115,10 @@ def main() -> int:
     for key in keys:
         print(f"  {key:24s} median {statistics.median(r[key] for r in runs) * 1e3:8.2f} ms")
     excluding = statistics.median(r["total_excluding_neural"] for r in runs)
-    print(f"extraction excluding backends: {excluding * 1e3:.1f} ms (target ≤ 200 ms: "
-          f"{'met' if excluding <= 0.2 else 'NOT met'})")
+    print(
+        f"extraction excluding backends: {excluding * 1e3:.1f} ms (target ≤ 200 ms: "
+        f"{'met' if excluding <= 0.2 else 'NOT met'})"
+    )
 
     # the twin's object depth against the references
     camera, mesh, pose = twin.camera, twin.object_mesh, twin.object_pose

@@ -77,14 +77,24 @@ def main() -> None:
     rows: list[tuple[str, float, str, float | None, float | None]] = []
 
     def add(name: str, ours: float, per: int, trimesh_time: float | None, open3d_time: float | None) -> None:
-        rows.append((name, ours / per, "", None if trimesh_time is None else trimesh_time / per,
-                     None if open3d_time is None else open3d_time / per))
+        rows.append(
+            (
+                name,
+                ours / per,
+                "",
+                None if trimesh_time is None else trimesh_time / per,
+                None if open3d_time is None else open3d_time / per,
+            )
+        )
 
     # Single closest point (one Python call per query).
-    add("closest point, single",
-        median_seconds(lambda: mesh.closest_points(point), args.repeats, 2000), 1,
+    add(
+        "closest point, single",
+        median_seconds(lambda: mesh.closest_points(point), args.repeats, 2000),
+        1,
         median_seconds(lambda: trimesh.proximity.closest_point(tm, point[None]), args.repeats, 20),
-        median_seconds(lambda: scene.compute_closest_points(point32), args.repeats, 2000) if scene else None)
+        median_seconds(lambda: scene.compute_closest_points(point32), args.repeats, 2000) if scene else None,
+    )
     # Batched closest points (per query).
     small = points[:200]
     t_ours = median_seconds(lambda: mesh.closest_points(points), args.repeats)
@@ -97,11 +107,15 @@ def main() -> None:
     t_o3d = median_seconds(lambda: scene.compute_signed_distance(points32), args.repeats) if scene else None
     add(f"signed distance, batched x{n}", t_ours, n, t_tm, t_o3d)
     # First ray hit.
-    add("first ray hit, single",
-        median_seconds(lambda: mesh.ray_first_hits(origin, direction), args.repeats, 2000), 1,
-        median_seconds(lambda: tm.ray.intersects_location(origin[None], direction[None], multiple_hits=False),
-                       args.repeats, 20),
-        median_seconds(lambda: scene.cast_rays(ray32), args.repeats, 2000) if scene else None)
+    add(
+        "first ray hit, single",
+        median_seconds(lambda: mesh.ray_first_hits(origin, direction), args.repeats, 2000),
+        1,
+        median_seconds(
+            lambda: tm.ray.intersects_location(origin[None], direction[None], multiple_hits=False), args.repeats, 20
+        ),
+        median_seconds(lambda: scene.cast_rays(ray32), args.repeats, 2000) if scene else None,
+    )
     t_ours = median_seconds(lambda: mesh.ray_first_hits(origins, directions), args.repeats)
     t_tm = median_seconds(lambda: tm.ray.intersects_location(origins, directions, multiple_hits=False), 3)
     t_o3d = median_seconds(lambda: scene.cast_rays(rays32), args.repeats) if scene else None
@@ -118,10 +132,13 @@ def main() -> None:
         t = hits["t_hit"].numpy()
         return np.array([t[a:b].max(initial=-np.inf) for a, b in zip(splits[:-1], splits[1:])])
 
-    add("last ray hit, single",
-        median_seconds(lambda: mesh.ray_last_hits(origin, direction), args.repeats, 2000), 1,
+    add(
+        "last ray hit, single",
+        median_seconds(lambda: mesh.ray_last_hits(origin, direction), args.repeats, 2000),
+        1,
         median_seconds(lambda: trimesh_last(origin[None], direction[None]), args.repeats, 20),
-        median_seconds(lambda: open3d_last(ray32), args.repeats, 500) if scene else None)
+        median_seconds(lambda: open3d_last(ray32), args.repeats, 500) if scene else None,
+    )
     t_ours = median_seconds(lambda: mesh.ray_last_hits(origins, directions), args.repeats)
     t_tm = median_seconds(lambda: trimesh_last(origins, directions), 3)
     t_o3d = median_seconds(lambda: open3d_last(rays32), 3) if scene else None

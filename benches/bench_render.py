@@ -83,6 +83,7 @@ def main() -> None:
         genhoi_times.append(timed(lambda: images.append(renderer.render_rgb(data))))
         if index in reference_at:  # interleaved: the same machine load for both
             for label, bare in references.items():
+
                 def render(bare=bare):
                     bare.update_scene(data, camera=scene.camera.name)
                     bare.render()
@@ -98,13 +99,17 @@ def main() -> None:
     genhoi_median = float(np.median(genhoi_times))
     load = os.getloadavg()[0]
     print(f"video: {frames} frames, 640x480, {args.fps:g} fps; load average {load:.1f} on {os.cpu_count()} cores")
-    print(f"genhoi SceneRenderer.for_scene (FAST, REDUCED meshes): setup {setup:.2f} s, "
-          f"median {genhoi_median * 1e3:.1f} ms/frame, render total {total:.2f} s "
-          f"+ mp4 encode {encode:.2f} s = {total + encode:.2f} s (target <= 20 s)")
+    print(
+        f"genhoi SceneRenderer.for_scene (FAST, REDUCED meshes): setup {setup:.2f} s, "
+        f"median {genhoi_median * 1e3:.1f} ms/frame, render total {total:.2f} s "
+        f"+ mp4 encode {encode:.2f} s = {total + encode:.2f} s (target <= 20 s)"
+    )
     for label, times in reference_times.items():
         median = float(np.median(times))
-        print(f"reference {label}: median {median * 1e3:.1f} ms/frame ({len(times)} frames); "
-              f"ratio genhoi/reference = {genhoi_median / median:.2f}")
+        print(
+            f"reference {label}: median {median * 1e3:.1f} ms/frame ({len(times)} frames); "
+            f"ratio genhoi/reference = {genhoi_median / median:.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -36,16 +36,25 @@ def main(folders: list[str]) -> int:
         ground_truth = GroundTruth.load(folder)
         twin = DigitalTwin.from_scene_dir(folder / "scene")
         model = mujoco.MjModel.from_xml_path(str(folder / "scene" / "scene.xml"))
-        truth = RenderedTruth.from_model(model, twin.camera.name, twin.camera.width, twin.camera.height,
-                                         ground_truth.trajectory.qpos, ground_truth.object_poses)
+        truth = RenderedTruth.from_model(
+            model,
+            twin.camera.name,
+            twin.camera.width,
+            twin.camera.height,
+            ground_truth.trajectory.qpos,
+            ground_truth.object_poses,
+        )
         hands = SimHandDetector(truth, twin.camera, seed=1)
-        extractor = ConstraintExtractor(twin, robot, OfflineKeyframeSelector.from_twin(twin, hands),
-                                        SimDepthEstimator(truth, seed=2), hands)
+        extractor = ConstraintExtractor(
+            twin, robot, OfflineKeyframeSelector.from_twin(twin, hands), SimDepthEstimator(truth, seed=2), hands
+        )
         video = read_video(folder / "video.mp4")
         constraints = extractor.extract(video, ground_truth.trajectory).constraints
         key_ok = abs(constraints.video_frame - ground_truth.contact_frame) <= round(0.5 * video.fps)
-        line = [f"{folder.name:14s} key {constraints.video_frame:3d} (true {ground_truth.contact_frame:3d}) "
-                f"{'ok' if key_ok else 'MISS'}"]
+        line = [
+            f"{folder.name:14s} key {constraints.video_frame:3d} (true {ground_truth.contact_frame:3d}) "
+            f"{'ok' if key_ok else 'MISS'}"
+        ]
         case_ok = key_ok
         for index, hand in enumerate(constraints.hands):
             error = float(np.linalg.norm(hand.target - ground_truth.contact_points_world[index]))
@@ -53,9 +62,11 @@ def main(folders: list[str]) -> int:
             flag_ok = hand.visible == ground_truth.hand_visible[index]
             ok = error < tolerance and flag_ok
             case_ok &= ok
-            line.append(f"{('left', 'right')[index]} {'vis' if hand.visible else 'occ'}"
-                        f"{'' if flag_ok else '(truth ' + ('vis' if ground_truth.hand_visible[index] else 'occ') + ')'}"
-                        f" {error * 100:5.1f} cm {hand.rule:16s} {'ok' if ok else 'FAIL'}")
+            line.append(
+                f"{('left', 'right')[index]} {'vis' if hand.visible else 'occ'}"
+                f"{'' if flag_ok else '(truth ' + ('vis' if ground_truth.hand_visible[index] else 'occ') + ')'}"
+                f" {error * 100:5.1f} cm {hand.rule:16s} {'ok' if ok else 'FAIL'}"
+            )
         print(" | ".join(line), flush=True)
         passed += case_ok
         total += 1

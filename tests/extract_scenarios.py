@@ -56,8 +56,9 @@ PALM_AXES = (np.array([0.0, -1.0, 0.0]), np.array([0.0, 1.0, 0.0]))
 PALM_WEIGHT = 0.1  # m per unit of palm-direction error: palms pressed onto the contact surfaces
 
 
-def _ik(robot: Robot, qpos_ref: np.ndarray, state0: np.ndarray, targets: np.ndarray,
-        facing: np.ndarray | None = None) -> np.ndarray:
+def _ik(
+    robot: Robot, qpos_ref: np.ndarray, state0: np.ndarray, targets: np.ndarray, facing: np.ndarray | None = None
+) -> np.ndarray:
     """Reduced state placing the palms at ``targets (2, 3)`` (and, given ``facing (2, 3)``, the palms facing
     those directions, weighted by :data:`PALM_WEIGHT`)."""
     limits = robot.joint_limits
@@ -86,19 +87,26 @@ def _ik(robot: Robot, qpos_ref: np.ndarray, state0: np.ndarray, targets: np.ndar
             poses = robot.hand_poses(qpos)
             for h in range(2):
                 direction = poses[h, :3, :3] @ PALM_AXES[h]
-                skew = np.array([[0, -direction[2], direction[1]], [direction[2], 0, -direction[0]],
-                                 [-direction[1], direction[0], 0]])
+                skew = np.array(
+                    [
+                        [0, -direction[2], direction[1]],
+                        [direction[2], 0, -direction[0]],
+                        [-direction[1], direction[0], 0],
+                    ]
+                )
                 rows.append(PALM_WEIGHT * (-skew @ full[h, 3:6, :]))  # d(R a)/dq = ω × (R a)
         return np.vstack([*rows, regularisation * np.eye(19)])
 
     start = np.clip(state0, lower + 1e-9, upper - 1e-9)
-    result = least_squares(residual, start, jac=jacobian, bounds=(lower, upper), xtol=1e-12, ftol=1e-12,
-                           gtol=1e-12, max_nfev=400)
+    result = least_squares(
+        residual, start, jac=jacobian, bounds=(lower, upper), xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400
+    )
     return result.x
 
 
-def build_scenario(object_name: str, azimuth_deg: float, *, width: int = 640, height: int = 480,
-                   distance: float | None = None) -> Scenario:
+def build_scenario(
+    object_name: str, azimuth_deg: float, *, width: int = 640, height: int = 480, distance: float | None = None
+) -> Scenario:
     robot = Robot.g1()
     scene = Scene.default(object_name, distance=distance, azimuth_deg=azimuth_deg, width=width, height=height)
     model = scene.object
@@ -138,6 +146,8 @@ def build_scenario(object_name: str, azimuth_deg: float, *, width: int = 640, he
     qpos = np.array(states)
     truth = RenderedTruth(scene, qpos, np.array(object_poses), robot, TruthQuality.FAST)
     segmentation = truth.frame(CONTACT_FRAME).segmentation
-    pixels = (int(np.count_nonzero(segmentation == SegmentLabel.LEFT_HAND)),
-              int(np.count_nonzero(segmentation == SegmentLabel.RIGHT_HAND)))
+    pixels = (
+        int(np.count_nonzero(segmentation == SegmentLabel.LEFT_HAND)),
+        int(np.count_nonzero(segmentation == SegmentLabel.RIGHT_HAND)),
+    )
     return Scenario(scene, truth, FakeVideo(RenderedFrames(truth), FPS), qpos, contact_points, CONTACT_FRAME, pixels)

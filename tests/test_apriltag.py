@@ -55,8 +55,13 @@ CASES = [
     # object, pose, faces, tag size (m), camera
     ("box", yaw_pose((1.8, 0.0, 0.3), 0.0), ["+x"], 0.15, CameraSpec(azimuth_deg=20.0, distance=2.0)),
     ("box", yaw_pose((1.5, 0.3, 0.3), 25.0), ["+x", "+y"], 0.15, CameraSpec(azimuth_deg=60.0, distance=2.2)),
-    ("table", yaw_pose((1.4, -0.2, 0.496), -15.0), ["+z"], 0.24,
-     CameraSpec(azimuth_deg=10.0, elevation_deg=50.0, distance=1.8)),  # fmt: skip
+    (
+        "table",
+        yaw_pose((1.4, -0.2, 0.496), -15.0),
+        ["+z"],
+        0.24,
+        CameraSpec(azimuth_deg=10.0, elevation_deg=50.0, distance=1.8),
+    ),  # fmt: skip
     ("box", yaw_pose((1.8, 0.0, 0.3), 10.0), ["+x"], 0.15, CameraSpec(azimuth_deg=30.0)),  # the default 3.5 m view
 ]
 

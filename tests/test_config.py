@@ -29,14 +29,19 @@ from genhoi.tracking.task import ResolvePolicy
 
 def test_every_field_survives_the_json_round_trip():
     config = RunConfig(
-        scene=SceneConfig(object_name="chair", object_position=(1.5, 0.1, 0.3), azimuth_deg=60.0, width=320,
-                          height=240),
+        scene=SceneConfig(
+            object_name="chair", object_position=(1.5, 0.1, 0.3), azimuth_deg=60.0, width=320, height=240
+        ),
         perception=PerceptionConfig(hand_noise_px=2.5, truth_quality="fast"),
-        extraction=ExtractionConfig(refinement=RefinementMode.PAPER, span_sigma_m=None, palm_axes=((0, 0, 1.0),
-                                                                                                 (0, 0, -1.0))),
+        extraction=ExtractionConfig(
+            refinement=RefinementMode.PAPER, span_sigma_m=None, palm_axes=((0, 0, 1.0), (0, 0, -1.0))
+        ),
         optimization=TerminalParams(inward_bias=0.03, max_iterations=7),
         tracking=TrackingConfig(controller=ControllerName.POLICY, resolve=ResolvePolicy.OFF, root_noise_m=0.01),
-        method="no-smoothing", root_path="offset", seed=11, render_rollout=False,
+        method="no-smoothing",
+        root_path="offset",
+        seed=11,
+        render_rollout=False,
     )
     record = json.loads(json.dumps(config.to_dict()))  # what report.json holds
     assert record["extraction"]["refinement"] == "paper" and record["optimization"]["inward_bias"] == 0.03
@@ -91,8 +96,15 @@ def test_every_registry_answers_an_unknown_name_with_the_same_error():
     from genhoi.sources import get_motion_source, get_video_source
     from genhoi.tracking import get_controller
 
-    for build in (get_depth_estimator, get_hand_detector, get_keyframe_selector, get_motion_source, get_video_source,
-                  get_controller, get_preset):
+    for build in (
+        get_depth_estimator,
+        get_hand_detector,
+        get_keyframe_selector,
+        get_motion_source,
+        get_video_source,
+        get_controller,
+        get_preset,
+    ):
         with pytest.raises(UnknownNameError, match="unknown name 'nope'") as caught:
             build("nope")
         assert isinstance(caught.value, KeyError) and isinstance(caught.value, ValueError)
@@ -124,8 +136,9 @@ def test_the_factory_seeds_both_emulators_with_the_run_seed():
     pose[2, 3] = 1.5
     twin = DigitalTwin(camera, box, pose, np.array([0.8, 0.2, 0.2]))
     truth = StaticTruth({0: FrameTruth(np.full((48, 64), 2.0), np.zeros((48, 64), np.uint8), np.zeros((2, 3)) + 1.5)})
-    extractor = build_extractor(twin, genhoi.Robot.g1(), PerceptionConfig(hand_noise_px=1.5), ExtractionConfig(), 7,
-                                truth)
+    extractor = build_extractor(
+        twin, genhoi.Robot.g1(), PerceptionConfig(hand_noise_px=1.5), ExtractionConfig(), 7, truth
+    )
     assert extractor.depth_estimator.seed == 7 and extractor.hand_detector.seed == 7
     assert extractor.hand_detector.pixel_noise_px == 1.5
     assert isinstance(extractor.keyframe_selector, OfflineKeyframeSelector)

@@ -36,7 +36,8 @@ def tiny_depth_model(path, fixed=None, four_d_output=False):
         nodes.append(helper.make_node("Squeeze", ["conv", "axes"], ["depth"]))
         output_shape = [1, height, width]
     graph = helper.make_graph(
-        nodes, "tiny_depth_anything",
+        nodes,
+        "tiny_depth_anything",
         [helper.make_tensor_value_info("image", TensorProto.FLOAT, [1, 3, height, width])],
         [helper.make_tensor_value_info("depth", TensorProto.FLOAT, output_shape)],
         initializer=[weight, bias, axes],
@@ -71,8 +72,9 @@ def test_onnx_depth_estimator_runs_a_depth_anything_signature(tmp_path, fixed, f
     tensor = estimator.preprocess(image)
     assert tensor.dtype == np.float32 and tensor.shape[:2] == (1, 3)
     assert tensor.shape[2:] == (fixed or network_input_size(60, 80))
-    np.testing.assert_allclose(tensor[0, :, 5, 5], (np.array([200, 30, 90]) / 255 - [0.485, 0.456, 0.406])
-                               / [0.229, 0.224, 0.225], atol=1e-5)
+    np.testing.assert_allclose(
+        tensor[0, :, 5, 5], (np.array([200, 30, 90]) / 255 - [0.485, 0.456, 0.406]) / [0.229, 0.224, 0.225], atol=1e-5
+    )
     prediction = estimator.predict(image)
     assert prediction.shape == (60, 80) and prediction.dtype == np.float32
     np.testing.assert_allclose(prediction[:, :30], expected_value((200, 30, 90)), atol=1e-4)
@@ -116,8 +118,12 @@ def test_scale_recovery_is_exact_on_noise_free_emulated_depth():
 
 def test_emulator_is_seeded_and_noisy():
     depth = plane_depth()
-    truth = StaticTruth({0: FrameTruth(depth, np.zeros(depth.shape, np.uint8), np.zeros((2, 3))),
-                         1: FrameTruth(depth, np.zeros(depth.shape, np.uint8), np.zeros((2, 3)))})
+    truth = StaticTruth(
+        {
+            0: FrameTruth(depth, np.zeros(depth.shape, np.uint8), np.zeros((2, 3))),
+            1: FrameTruth(depth, np.zeros(depth.shape, np.uint8), np.zeros((2, 3))),
+        }
+    )
     image = np.zeros(depth.shape + (3,), np.uint8)
     first = SimDepthEstimator(truth, noise=0.02, seed=3).predict(image, frame_index=0)
     again = SimDepthEstimator(truth, noise=0.02, seed=3).predict(image, frame_index=0)
@@ -142,8 +148,11 @@ def test_fit_is_robust_to_occluders_and_noise(method):
     image = np.zeros(depth.shape + (3,), np.uint8)
     seen = depth.copy()
     seen[40:80, 30:70] = 1.2  # the robot's arm in front of the object in the video
-    estimator = SimDepthEstimator(StaticTruth({0: FrameTruth(seen, truth.frame(0).segmentation,
-                                                             np.zeros((2, 3)))}), noise=0.01, seed=int(rng.integers(9)))
+    estimator = SimDepthEstimator(
+        StaticTruth({0: FrameTruth(seen, truth.frame(0).segmentation, np.zeros((2, 3)))}),
+        noise=0.01,
+        seed=int(rng.integers(9)),
+    )
     prediction = estimator.predict(image, frame_index=0)
     fit = fit_depth_scale(prediction, depth, np.isfinite(depth), method=method)
     metric = fit.metric_depth(prediction)

@@ -104,8 +104,18 @@ def _constraints() -> Constraints:
     for _ in range(2):
         rotation, _ = np.linalg.qr(rng.normal(size=(3, 3)))
         rotation *= np.sign(np.linalg.det(rotation))
-        hands.append(HandConstraint(rng.normal(size=3), True, 0.8, rng.normal(size=3), rng.normal(size=3), rotation,
-                                    rng.normal(size=2), "nearest_surface"))
+        hands.append(
+            HandConstraint(
+                rng.normal(size=3),
+                True,
+                0.8,
+                rng.normal(size=3),
+                rng.normal(size=3),
+                rotation,
+                rng.normal(size=2),
+                "nearest_surface",
+            )
+        )
     pose = np.eye(4)
     pose[:3, 3] = [1.8, 0.1, 0.3]
     fit = DepthFit(0.5, 0.1, 1e-3, 2e-2, 0.9, 1234, FitMethod.RANSAC)
@@ -132,8 +142,9 @@ def test_constraints_round_trip_and_object_frame(tmp_path):
     targets = constraints.target_poses_for(moved)
     original = constraints.target_poses()
     # re-targeting keeps the hands' pose relative to the object
-    np.testing.assert_allclose(np.linalg.inv(moved) @ targets, np.linalg.inv(constraints.object_pose) @ original,
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        np.linalg.inv(moved) @ targets, np.linalg.inv(constraints.object_pose) @ original, atol=1e-12
+    )
     terminal = constraints.to_terminal_constraints()
     assert terminal.key_frame == 42
     np.testing.assert_allclose(terminal.world_targets(constraints.object_pose), original, atol=1e-12)
@@ -165,8 +176,17 @@ def scenarios():
 
 
 ACCEPTANCE = [
-    ("box", 30.0), ("cylinder", 30.0), ("cylinder", 90.0), ("box", 90.0), ("table", 150.0), ("table", 30.0),
-    ("chair", 30.0), ("chair", 90.0), ("chair", 150.0), ("cylinder", 150.0), ("table", 90.0),
+    ("box", 30.0),
+    ("cylinder", 30.0),
+    ("cylinder", 90.0),
+    ("box", 90.0),
+    ("table", 150.0),
+    ("table", 30.0),
+    ("chair", 30.0),
+    ("chair", 90.0),
+    ("chair", 150.0),
+    ("cylinder", 150.0),
+    ("table", 90.0),
     ("box", 150.0),  # the visible left hand on a side face seen at a grazing angle (issue 15 item 3)
 ]
 
@@ -195,8 +215,9 @@ def test_extraction_meets_the_acceptance_tolerances(scenarios, name, azimuth):
             assert hand.visible == true_visible, (index, hand.visibility_confidence, scenario.hand_pixels)
         # the tolerance follows the ground truth: a visible hand wrongly judged hidden keeps the 3 cm bound
         assert error < (0.03 if true_visible else 0.05), (index, hand.rule, error)
-        np.testing.assert_allclose(hand.target_in_object,
-                                   np.linalg.inv(constraints.object_pose)[:3] @ np.append(hand.target, 1))
+        np.testing.assert_allclose(
+            hand.target_in_object, np.linalg.inv(constraints.object_pose)[:3] @ np.append(hand.target, 1)
+        )
         rotation = Robot.g1().hand_poses(trajectory.qpos[constraints.key_frame])[index, :3, :3]
         np.testing.assert_allclose(hand.rotation, rotation)
     assert extraction.timings_s["total_excluding_neural"] < extraction.timings_s["total"]
@@ -209,8 +230,7 @@ def test_the_papers_rules_stay_available(scenarios):
 
     scenario = scenarios("box", 30.0)
     trajectory = _recovered(scenario.qpos)
-    paper = _extractor(scenario, ExtractionConfig(refinement=RefinementMode.PAPER)).extract(scenario.video,
-                                                                                          trajectory)
+    paper = _extractor(scenario, ExtractionConfig(refinement=RefinementMode.PAPER)).extract(scenario.video, trajectory)
     rules = [hand.rule for hand in paper.constraints.hands]
     assert rules == ["nearest_surface", "first_exit"]
     for index, hand in enumerate(paper.constraints.hands):
@@ -282,8 +302,11 @@ def test_digital_twin_from_an_exported_scene_folder(tmp_path):
     np.testing.assert_allclose(twin.object_rgb, direct.object_rgb, atol=1e-6)
     np.testing.assert_allclose(twin.camera.K, direct.camera.K, atol=1e-9)
     points = np.random.default_rng(0).normal(0, 0.5, (50, 3)) + scene.object_pose[:3, 3]
-    np.testing.assert_allclose(twin.object_mesh.signed_distance(points, twin.object_pose),
-                               direct.object_mesh.signed_distance(points, direct.object_pose), atol=1e-6)
+    np.testing.assert_allclose(
+        twin.object_mesh.signed_distance(points, twin.object_pose),
+        direct.object_mesh.signed_distance(points, direct.object_pose),
+        atol=1e-6,
+    )
     with pytest.raises(FileFormatError):
         DigitalTwin.from_scene_dir(tmp_path / "missing")
 
@@ -349,8 +372,9 @@ def test_surface_search_takes_the_palm_facing_crossing_and_the_hand_span():
     # the right hand's ray leaves the near cube at z = 0.1 and the far cube at z = 0.7, both facing +z: the
     # span of the palms in the recovered motion settles which
     for span, expected_z in (([0.1, 0.0, 0.2], 0.1), ([0.1, 0.0, 0.8], 0.7)):
-        (left_point, left_rule), (right_point, _) = extractor.refiner.search_pair([left, right], palms, np.array(span),
-                                                                           metric_depth)
+        (left_point, left_rule), (right_point, _) = extractor.refiner.search_pair(
+            [left, right], palms, np.array(span), metric_depth
+        )
         np.testing.assert_allclose(left_point, left_contact, atol=0.005)
         assert left_rule == "surface_search"
         assert right_point[2] == pytest.approx(expected_z, abs=1e-6)
@@ -366,8 +390,12 @@ def test_surface_search_takes_the_palm_facing_crossing_and_the_hand_span():
     _, far_costs = extractor.surface_candidates(right_pixel, palms[1], False, 1.9, background)
     assert far_costs.min() > ((50.0 - 2.7 - 0.02) / extractor.config.depth_sigma_m) ** 2
     # the ray misses: the object point closest to it
-    (_, rule), _ = extractor.refiner.search_pair([_HandLift(np.array([10.0, 10.0]), left_contact, left.visibility, 1.9,
-                                                     1.9), right], palms, np.array([0.1, 0.0, 0.2]), metric_depth)
+    (_, rule), _ = extractor.refiner.search_pair(
+        [_HandLift(np.array([10.0, 10.0]), left_contact, left.visibility, 1.9, 1.9), right],
+        palms,
+        np.array([0.1, 0.0, 0.2]),
+        metric_depth,
+    )
     assert rule == "nearest_to_ray"
 
 
@@ -381,10 +409,10 @@ def test_visibility_uses_the_mask_the_depth_and_the_palm_fraction():
     hand_colour = np.array(G1_HAND_RGB) * 255
     keypoint = camera.project(np.array([[0.0, 0.0, -0.1]]))[0]
     column, row = (int(round(c)) for c in keypoint)
-    image[row - 10:row + 11, column - 10:column + 11] = hand_colour  # a hand-coloured patch on the front face
+    image[row - 10 : row + 11, column - 10 : column + 11] = hand_colour  # a hand-coloured patch on the front face
     depth = np.where(np.isfinite(twin.object_depth), twin.object_depth, 50.0)
     patch = np.zeros((480, 640), bool)
-    patch[row - 10:row + 11, column - 10:column + 11] = True
+    patch[row - 10 : row + 11, column - 10 : column + 11] = True
     extractor = ConstraintExtractor(twin, Robot.g1(), None, None, None, ExtractionConfig())
     touching = depth.copy()
     touching[patch] = 1.9 - 0.05  # the back of a hand pressed on the face
@@ -397,17 +425,19 @@ def test_visibility_uses_the_mask_the_depth_and_the_palm_fraction():
     assert not lift.visibility.visible
     # a 3×4 px sliver of the hand: far below a quarter of the palm's expected area (0.008 m² at 1.9 m)
     sliver = np.zeros((480, 640), bool)
-    sliver[row:row + 3, column:column + 4] = True
+    sliver[row : row + 3, column : column + 4] = True
     config = ExtractionConfig(min_mask_pixels=5, min_mask_window_pixels=5)
     lift = ConstraintExtractor(twin, Robot.g1(), None, None, None, config)._lift(
-        "left", HandKeypoint(keypoint, 1.0, sliver), keypoint, image, touching)
+        "left", HandKeypoint(keypoint, 1.0, sliver), keypoint, image, touching
+    )
     assert lift.visibility.pixel_count == 12 and not lift.visibility.visible
     # an empty mask: hidden by default; judged on the keypoint disc on request
     empty = np.zeros((480, 640), bool)
     lift = extractor._lift("left", HandKeypoint(keypoint, 0.3, empty), keypoint, image, touching)
     assert not lift.visibility.visible and lift.visibility.confidence == 0.0
-    disc = ConstraintExtractor(twin, Robot.g1(), None, None, None,
-                               ExtractionConfig(empty_mask=EmptyMaskPolicy.KEYPOINT_DISC))
+    disc = ConstraintExtractor(
+        twin, Robot.g1(), None, None, None, ExtractionConfig(empty_mask=EmptyMaskPolicy.KEYPOINT_DISC)
+    )
     assert disc._lift("left", HandKeypoint(keypoint, 0.3, empty), keypoint, image, touching).visibility.visible
 
 
@@ -428,14 +458,36 @@ def test_cli_extract_on_a_small_demonstration(tmp_path):
     trajectory.save(tmp_path / "motion.npz")
     pose = scenario.scene.object_pose
     in_object = (np.linalg.inv(pose)[:3, :3] @ scenario.contact_points.T).T + np.linalg.inv(pose)[:3, 3]
-    GroundTruth(trajectory=trajectory, object_poses=scenario.truth.object_poses, fps=30.0, seed=0,
-                contact_frame=CONTACT_FRAME, contact_time=CONTACT_FRAME / 30.0,
-                contact_points_world=scenario.contact_points, contact_points_object=in_object,
-                contact_normals_object=np.zeros((2, 3)), video_file="video.mp4").save(tmp_path)
+    GroundTruth(
+        trajectory=trajectory,
+        object_poses=scenario.truth.object_poses,
+        fps=30.0,
+        seed=0,
+        contact_frame=CONTACT_FRAME,
+        contact_time=CONTACT_FRAME / 30.0,
+        contact_points_world=scenario.contact_points,
+        contact_points_object=in_object,
+        contact_normals_object=np.zeros((2, 3)),
+        video_file="video.mp4",
+    ).save(tmp_path)
     scenario.truth.close()
-    code = main(["extract", "--scene", str(tmp_path / "scene"), "--video", str(tmp_path / "video.mp4"),
-                 "--motion", str(tmp_path / "motion.npz"), "--out", str(tmp_path / "out"), "--truth-quality", "fast",
-                 "--hand-noise-px", "2"])
+    code = main(
+        [
+            "extract",
+            "--scene",
+            str(tmp_path / "scene"),
+            "--video",
+            str(tmp_path / "video.mp4"),
+            "--motion",
+            str(tmp_path / "motion.npz"),
+            "--out",
+            str(tmp_path / "out"),
+            "--truth-quality",
+            "fast",
+            "--hand-noise-px",
+            "2",
+        ]
+    )
     assert code == 0
     for name in ("constraints.json", "keyframe_composite.png", "contacts.png"):
         assert (tmp_path / "out" / name).is_file()
@@ -445,13 +497,40 @@ def test_cli_extract_on_a_small_demonstration(tmp_path):
     targets = np.stack([hand.target for hand in constraints.hands])
     np.testing.assert_allclose(twin.object_mesh.closest(targets, twin.object_pose).distances, 0.0, atol=1e-6)
     assert np.linalg.norm(targets[1] - scenario.contact_points[1]) < 0.08  # 320×240: 2 cm per pixel
-    assert main(["extract", "--scene", str(tmp_path / "scene"), "--video", str(tmp_path / "video.mp4"),
-                 "--motion", str(tmp_path / "motion.npz"), "--out", str(tmp_path / "out2"), "--hands", "onnx"]) == 2
+    assert (
+        main(
+            [
+                "extract",
+                "--scene",
+                str(tmp_path / "scene"),
+                "--video",
+                str(tmp_path / "video.mp4"),
+                "--motion",
+                str(tmp_path / "motion.npz"),
+                "--out",
+                str(tmp_path / "out2"),
+                "--hands",
+                "onnx",
+            ]
+        )
+        == 2
+    )
 
 
 @pytest.mark.parametrize(
-    "name, azimuth", [("box", 30.0), ("box", 90.0), ("box", 150.0), ("chair", 30.0), ("chair", 90.0), ("chair", 150.0),
-                      ("cylinder", 30.0), ("cylinder", 150.0), ("table", 30.0), ("table", 150.0)]
+    "name, azimuth",
+    [
+        ("box", 30.0),
+        ("box", 90.0),
+        ("box", 150.0),
+        ("chair", 30.0),
+        ("chair", 90.0),
+        ("chair", 150.0),
+        ("cylinder", 30.0),
+        ("cylinder", 150.0),
+        ("table", 30.0),
+        ("table", 150.0),
+    ],
 )
 def test_extraction_on_the_offline_demonstrator(tmp_path, name, azimuth):
     """The whole stage on the ``sim`` video source's 5 s demonstration (the robot walks up, grasps, lifts), with
@@ -469,8 +548,9 @@ def test_extraction_on_the_offline_demonstrator(tmp_path, name, azimuth):
     truth = RenderedTruth.from_ground_truth(scene, ground_truth, quality=TruthQuality.FAST)
     twin = DigitalTwin.from_scene(scene)
     hands = SimHandDetector(truth, twin.camera, seed=1)
-    extractor = ConstraintExtractor(twin, Robot.g1(), OfflineKeyframeSelector.from_twin(twin, hands),
-                                    SimDepthEstimator(truth, seed=2), hands)
+    extractor = ConstraintExtractor(
+        twin, Robot.g1(), OfflineKeyframeSelector.from_twin(twin, hands), SimDepthEstimator(truth, seed=2), hands
+    )
     motion = SimMotionSource(ground_truth, seed=0).recover()
     constraints = extractor.extract(video, motion).constraints
     truth.close()

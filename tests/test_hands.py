@@ -37,11 +37,14 @@ def tiny_vitpose(path):
         helper.make_node("Conv", ["pooled", "w", "b"], ["heatmaps"]),
     ]
     graph = helper.make_graph(
-        nodes, "tiny_vitpose_wholebody",
+        nodes,
+        "tiny_vitpose_wholebody",
         [helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, 3, 256, 192])],
         [helper.make_tensor_value_info("heatmaps", TensorProto.FLOAT, [1, 133, 64, 48])],
-        initializer=[helper.make_tensor("w", TensorProto.FLOAT, weight.shape, weight.ravel().tolist()),
-                     helper.make_tensor("b", TensorProto.FLOAT, bias.shape, bias.tolist())],
+        initializer=[
+            helper.make_tensor("w", TensorProto.FLOAT, weight.shape, weight.ravel().tolist()),
+            helper.make_tensor("b", TensorProto.FLOAT, bias.shape, bias.tolist()),
+        ],
     )
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
     model.ir_version = 8

@@ -11,7 +11,6 @@ import genhoi
 from genhoi import IKTarget, SolveStatus, solve_ik
 
 
-
 @pytest.fixture(scope="module")
 def robot():
     return genhoi.Robot.g1()
@@ -101,8 +100,10 @@ def test_position_only_targets_with_floating_root(robot):
     feet = ["left_ankle_roll_link", "right_ankle_roll_link"]
     poses = robot.forward_kinematics(start, feet)
     shift = np.array([0.15, -0.05, 0.0])
-    targets = [IKTarget(link, position=pose[:3, 3] + shift, rotation=pose[:3, :3], position_weight=100.0)
-               for link, pose in zip(feet, poses)]
+    targets = [
+        IKTarget(link, position=pose[:3, 3] + shift, rotation=pose[:3, :3], position_weight=100.0)
+        for link, pose in zip(feet, poses)
+    ]
     result = solve_ik(robot, start, targets, "all", regularization=1e-6)
     assert result.status.converged
     assert np.all(result.position_errors < 1e-5)

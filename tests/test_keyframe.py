@@ -91,8 +91,9 @@ def test_choice_maps_tile_to_video_and_trajectory_frames():
     assert choice.video_frame == indices[2] == 72
     assert choice.time_s == pytest.approx(3.0)
     assert choice.trajectory_frame == 90  # 3.0 s at 30 fps
-    assert KeyframeChoice.from_tile(5, composite, trajectory_length=100).trajectory_frame == min(99, round(
-        indices[5] / 24 * 30))
+    assert KeyframeChoice.from_tile(5, composite, trajectory_length=100).trajectory_frame == min(
+        99, round(indices[5] / 24 * 30)
+    )
     with pytest.raises(InvalidInputError, match="tile_index"):
         KeyframeChoice.from_tile(6, composite)
 
@@ -100,10 +101,21 @@ def test_choice_maps_tile_to_video_and_trajectory_frames():
 @pytest.mark.parametrize(
     "answer, expected",
     [
-        ("3", 3), (" 3\n", 3), ("Frame 3.", 3), ("The answer is **2**", 2), ("index: 4 (0-based)", 4),
-        ("<think>maybe 1 or 5</think>5", 5), ("three", 3), ("Frame three", 3),
-        ("7", None), ("-1", None), ("I cannot tell.", None), ("", None), ("between 2 and 4", None),
-        ("2.5", None), ("frame 9", None),
+        ("3", 3),
+        (" 3\n", 3),
+        ("Frame 3.", 3),
+        ("The answer is **2**", 2),
+        ("index: 4 (0-based)", 4),
+        ("<think>maybe 1 or 5</think>5", 5),
+        ("three", 3),
+        ("Frame three", 3),
+        ("7", None),
+        ("-1", None),
+        ("I cannot tell.", None),
+        ("", None),
+        ("between 2 and 4", None),
+        ("2.5", None),
+        ("frame 9", None),
     ],
 )
 def test_parse_tile_index(answer, expected):
@@ -121,18 +133,30 @@ class _ChatServer:
         class Handler(BaseHTTPRequestHandler):
             def do_POST(self):  # noqa: N802 - http.server API
                 body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
-                outer.requests.append({"path": self.path, "body": body,
-                                       "authorization": self.headers.get("Authorization")})
+                outer.requests.append(
+                    {"path": self.path, "body": body, "authorization": self.headers.get("Authorization")}
+                )
                 answer = outer.answers.pop(0) if outer.answers else "no idea"
                 if answer is None:
                     payload, status = {"error": {"message": "boom", "type": "server_error"}}, 400
                 else:
-                    payload, status = {
-                        "id": "chatcmpl-test", "object": "chat.completion", "created": 0, "model": body["model"],
-                        "choices": [{"index": 0, "finish_reason": "stop",
-                                     "message": {"role": "assistant", "content": answer}}],
-                        "usage": {"prompt_tokens": 1, "completion_tokens": 1, "total_tokens": 2},
-                    }, 200
+                    payload, status = (
+                        {
+                            "id": "chatcmpl-test",
+                            "object": "chat.completion",
+                            "created": 0,
+                            "model": body["model"],
+                            "choices": [
+                                {
+                                    "index": 0,
+                                    "finish_reason": "stop",
+                                    "message": {"role": "assistant", "content": answer},
+                                }
+                            ],
+                            "usage": {"prompt_tokens": 1, "completion_tokens": 1, "total_tokens": 2},
+                        },
+                        200,
+                    )
                 data = json.dumps(payload).encode()
                 self.send_response(status)
                 self.send_header("Content-Type", "application/json")
@@ -162,8 +186,9 @@ class _ChatServer:
 def test_vlm_selector_against_loopback_server():
     video = numbered_video()
     with _ChatServer(["Frame 2."]) as server:
-        selector = VlmKeyframeSelector(model="doubao-seed-test", base_url=server.url, api_key="secret-key",
-                                       tile_width=64)
+        selector = VlmKeyframeSelector(
+            model="doubao-seed-test", base_url=server.url, api_key="secret-key", tile_width=64
+        )
         choice = selector.select(video)
     assert choice.tile_index == 2 and choice.video_frame == 90 and choice.trajectory_frame == 90
     assert choice.time_s == pytest.approx(3.0)
@@ -263,7 +288,7 @@ def test_offline_selector_uses_the_object_starting_to_move():
     mask[50:90, 70:100] = True
     for frame in range(150):
         lift = 0 if frame < 110 else min(15, (frame - 110) // 2)  # the object rises from frame 110
-        frames[frame, 50 - lift:90 - lift, 70:100] = colour
+        frames[frame, 50 - lift : 90 - lift, 70:100] = colour
     video = FakeVideo(frames, 30.0)
 
     def tracks(frame):  # both hands at the object from frame 70 on (the 2D test alone would stop at 75)
@@ -288,7 +313,7 @@ def test_offline_selector_finds_the_motion_onset_between_tiles():
     mask[50:90, 70:100] = True
     for frame in range(150):
         lift = 0 if frame < 100 else min(15, frame - 100)  # 1 px per frame from frame 100
-        frames[frame, 50 - lift:90 - lift, 70:100] = colour
+        frames[frame, 50 - lift : 90 - lift, 70:100] = colour
     video = FakeVideo(frames, 30.0)
 
     def tracks(frame):

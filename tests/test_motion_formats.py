@@ -209,8 +209,12 @@ def test_csv_hand_built_xyzw_and_round_trip(tmp_path):
 def test_an_old_text_protocol_pickle_is_read_by_its_suffix(tmp_path):
     motion = _motion(frames=4, fps=30.0)
     xyzw = motion.root_quat_wxyz[:, [1, 2, 3, 0]]
-    data = {"fps": 30.0, "root_pos": motion.root_pos.tolist(), "root_rot": xyzw.tolist(),
-            "dof_pos": motion.joints.tolist()}
+    data = {
+        "fps": 30.0,
+        "root_pos": motion.root_pos.tolist(),
+        "root_rot": xyzw.tolist(),
+        "dof_pos": motion.joints.tolist(),
+    }
     path = tmp_path / "old.pkl"
     path.write_bytes(pickle.dumps(data, protocol=0))
     np.testing.assert_allclose(genhoi.Trajectory.load(path).qpos, motion.qpos, atol=1e-12)

@@ -174,8 +174,9 @@ def test_joint_noise_and_jitter_statistics():
     truth = straight_walk(frames=301)
     biases, jitters = [], []
     for seed in range(100):
-        recovered, errors = emulate_recovery(truth, only(joint_bias_std=0.03, joint_jitter_std=0.01), seed,
-                                             ROBOT.joint_limits)
+        recovered, errors = emulate_recovery(
+            truth, only(joint_bias_std=0.03, joint_jitter_std=0.01), seed, ROBOT.joint_limits
+        )
         error = recovered.qpos[:, 7:] - truth.qpos[:, 7:]
         np.testing.assert_allclose(error.mean(axis=0), errors.joint_bias, atol=0.004)
         biases.append(errors.joint_bias)

@@ -174,5 +174,16 @@ def test_min_stance_clearance_must_be_non_negative():
     box = get_object("box")
     assert box.min_stance_clearance == 0.0
     with pytest.raises(InvalidInputError, match="min_stance_clearance"):
-        ObjectModel(box.name, box.mesh, box.mass, box.friction, box.rgba, box.support, box.default_position,
-                    box.prompt, box.contact_regions, box.collision, min_stance_clearance=-0.1)
+        ObjectModel(
+            box.name,
+            box.mesh,
+            box.mass,
+            box.friction,
+            box.rgba,
+            box.support,
+            box.default_position,
+            box.prompt,
+            box.contact_regions,
+            box.collision,
+            min_stance_clearance=-0.1,
+        )

@@ -93,8 +93,20 @@ def test_no_two_public_names_clash():
 
 
 def test_the_package_exports_what_a_user_calls():
-    for name in ("Robot", "Mesh", "Trajectory", "solve_terminal", "smooth_tail", "retarget", "run", "RunConfig",
-                 "Constraints", "GenhoiError", "ExtractionError", "DepthFitError"):
+    for name in (
+        "Robot",
+        "Mesh",
+        "Trajectory",
+        "solve_terminal",
+        "smooth_tail",
+        "retarget",
+        "run",
+        "RunConfig",
+        "Constraints",
+        "GenhoiError",
+        "ExtractionError",
+        "DepthFitError",
+    ):
         assert name in genhoi.__all__, name
     for internal in ("Visibility", "hand_visibility", "refine_contact", "G1_HAND_RGB"):
         assert internal not in genhoi.__all__, internal

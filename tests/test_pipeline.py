@@ -34,8 +34,12 @@ def test_run_writes_the_run_folder(two_runs):
     assert report["config"]["seed"] == 3 and report["config"]["method"] == "full"
     assert isinstance(report["success"], bool) and report["hand_contact_error_m"] >= 0.0
     # the default execution is the torque-only whole_body controller, and the report says so
-    assert (report["controller"] == "whole_body" == report["config"]["tracking"]["controller"]
-            == report["execution"]["controller"])
+    assert (
+        report["controller"]
+        == "whole_body"
+        == report["config"]["tracking"]["controller"]
+        == report["execution"]["controller"]
+    )
     execution = report["execution"]
     assert isinstance(execution["fell"], bool) and (execution["fall_time_s"] is None) == (not execution["fell"])
     assert execution["resolve_ran"] is (execution["handover_time_s"] is not None)

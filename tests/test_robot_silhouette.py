@@ -40,7 +40,7 @@ def test_silhouette_is_mujocos_robot_segmentation(behind):
     # the pelvis projects inside; a margin grows the mask by about the perimeter times the margin
     model = build_model(scene)
     data = mujoco.MjData(model)
-    data.qpos[:len(scene.robot_qpos)] = scene.robot_qpos
+    data.qpos[: len(scene.robot_qpos)] = scene.robot_qpos
     mujoco.mj_kinematics(model, data)
     pelvis = data.xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, scene.robot.root_link)]
     column, row = np.round(camera.project(pelvis[None])[0]).astype(int)
@@ -52,8 +52,9 @@ def test_silhouette_is_mujocos_robot_segmentation(behind):
 
 def test_floor_depth_is_mujocos_floor_depth(behind):
     scene, rendered, camera = behind
-    twin = DigitalTwin(camera, DigitalTwin.from_scene(scene, camera=camera).object_mesh, scene.object_pose,
-                       np.array([1.0, 0.0, 0.0]))
+    twin = DigitalTwin(
+        camera, DigitalTwin.from_scene(scene, camera=camera).object_mesh, scene.object_pose, np.array([1.0, 0.0, 0.0])
+    )
     floor = (rendered.segmentation == SegmentLabel.BACKGROUND) & np.isfinite(rendered.depth)
     assert floor.sum() > 1000
     np.testing.assert_allclose(twin.floor_depth[floor], rendered.depth[floor], rtol=2e-3, atol=2e-3)
@@ -133,8 +134,9 @@ def test_a_face_seen_edge_on_is_settled_by_depth_not_by_the_keypoint(keypoint_er
     def chosen(configuration: ExtractionConfig) -> np.ndarray:
         from genhoi.extraction import ContactRefiner
 
-        points, cost = ContactRefiner(twin, configuration).surface_candidates(keypoint, palm, True, measured,
-                                                                              metric_depth)
+        points, cost = ContactRefiner(twin, configuration).surface_candidates(
+            keypoint, palm, True, measured, metric_depth
+        )
         return points[int(np.argmin(cost))]
 
     ours = chosen(config)
@@ -160,6 +162,10 @@ def test_hidden_hands_anchor_corrects_the_recovered_robots_depth(behind):
     shift = (anchors - hands) @ axis
     np.testing.assert_allclose(shift, -0.2, atol=0.03)
     np.testing.assert_allclose(anchors - hands - shift[:, None] * axis, 0.0, atol=1e-12)  # along the axis only
-    assert ConstraintExtractor(twin, Robot.g1(), None, None, None, ExtractionConfig(hidden_anchor_sigma_m=None)
-                               )._hidden_hand_anchors(recovered, hands, rendered.depth, []) is None
+    assert (
+        ConstraintExtractor(
+            twin, Robot.g1(), None, None, None, ExtractionConfig(hidden_anchor_sigma_m=None)
+        )._hidden_hand_anchors(recovered, hands, rendered.depth, [])
+        is None
+    )
     twin.robot_silhouette.close()

@@ -152,9 +152,7 @@ def first_frame() -> np.ndarray:
 def client(server, fake: FakeTime, **settings) -> SeedanceVideoSource:
     settings.setdefault("poll_interval_s", 2.0)
     settings.setdefault("backoff_s", 0.5)
-    return SeedanceVideoSource(
-        api_key=KEY, base_url=server.base_url, sleep=fake.sleep, clock=fake.clock, **settings
-    )
+    return SeedanceVideoSource(api_key=KEY, base_url=server.base_url, sleep=fake.sleep, clock=fake.clock, **settings)
 
 
 def test_success_flow_sends_the_documented_request_and_returns_the_video(server):
@@ -277,4 +275,3 @@ def test_configuration_errors(monkeypatch):
         source.generate(np.zeros((4, 4), dtype=np.uint8), "prompt")
     with pytest.raises(InvalidInputError):
         source.generate(first_frame(), "   ")
-

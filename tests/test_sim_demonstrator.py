@@ -239,8 +239,11 @@ def test_body_stays_out_of_the_object_at_contact(demonstrations, name):
     body_name = lambda geom: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[geom])  # noqa: E731
     allowed = {"left_wrist_yaw_link", "right_wrist_yaw_link", "left_elbow_link", "right_elbow_link"}
     pelvis = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
-    robot_geoms = [g for g in range(model.ngeom) if model.body_rootid[model.geom_bodyid[g]] == pelvis
-                   and model.geom_contype[g] and body_name(g) not in allowed]
+    robot_geoms = [
+        g
+        for g in range(model.ngeom)
+        if model.body_rootid[model.geom_bodyid[g]] == pelvis and model.geom_contype[g] and body_name(g) not in allowed
+    ]
     object_geoms = [g for g in range(model.ngeom) if body_name(g) in ("object", "support") and model.geom_contype[g]]
     assert robot_geoms and object_geoms
     distances = [mujoco.mj_geomDistance(model, data, a, b, 0.1, None) for a in robot_geoms for b in object_geoms]

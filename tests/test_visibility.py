@@ -126,6 +126,7 @@ def _renderer(mujoco, model, height: int, width: int):
 def render_hand(x: float) -> tuple[np.ndarray, tuple[float, float], float]:
     """Renders the scene with the hand sphere at depth `x`; returns (frame, keypoint, radius px)."""
     import mujoco  # a dependency of genhoi: never a skip
+
     model = mujoco.MjModel.from_xml_string(SCENE.format(x=x))
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)

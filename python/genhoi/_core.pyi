@@ -86,6 +86,7 @@ class Mesh:
     def signed_distance(
         self, points: NDArray[np.float64], pose: NDArray[np.float64] | None = None
     ) -> NDArray[np.float64] | float: ...
+
 # -- optimize (bounded LM, IK, terminal problem, smoothing, re-targeting) -------------------
 
 def solve_ik(
@@ -107,8 +108,17 @@ def solve_ik(
     step_tolerance: float,
     cost_tolerance: float,
 ) -> tuple[
-    NDArray[np.float64], NDArray[np.float64], float, float, str, int, int, float,
-    NDArray[np.float64], NDArray[np.float64], list[tuple[int, str]],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    float,
+    float,
+    str,
+    int,
+    int,
+    float,
+    NDArray[np.float64],
+    NDArray[np.float64],
+    list[tuple[int, str]],
 ]: ...
 
 _TerminalOutput = tuple[

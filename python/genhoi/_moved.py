@@ -58,8 +58,12 @@ class _MovedModuleFinder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         return module
 
     def exec_module(self, module: types.ModuleType) -> None:
-        warnings.warn(f"{module.__name__} is deprecated: use {' / '.join(MOVED_MODULES[module.__name__])} "
-                      "(the old path goes in the next release)", DeprecationWarning, stacklevel=2)
+        warnings.warn(
+            f"{module.__name__} is deprecated: use {' / '.join(MOVED_MODULES[module.__name__])} "
+            "(the old path goes in the next release)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
 
 
 def install() -> None:

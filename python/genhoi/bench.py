@@ -144,8 +144,9 @@ class Job:
         extra = f"_az{self.azimuth:g}" if self.table == "azimuth" else ""
         unresolved = self.controller is ControllerName.WHOLE_BODY and self.resolve is ResolvePolicy.OFF
         execution = self.controller.value + ("_noresolve" if unresolved else "")
-        return (f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{self.root_path.value}"
-                f"_{execution}")
+        return (
+            f"{self.table}_{self.object_name}_{self.distance:g}{extra}_s{self.seed}_{self.root_path.value}_{execution}"
+        )
 
     def run_config(self, distance: float | None = None, seed: int | None = None) -> RunConfig:
         """The run configuration of this job's video (or of an evaluation placement at ``distance``, a trial's
@@ -153,10 +154,17 @@ class Job:
         with the bench's root noise: ``whole_body`` and ``policy`` walk for real)."""
         noise = ROOT_NOISE_M if self.controller is ControllerName.ASSISTED else 0.0
         return RunConfig(
-            scene=SceneConfig(object_name=self.object_name, distance=self.distance if distance is None else distance,
-                              azimuth_deg=self.azimuth, width=self.width, height=self.height),
+            scene=SceneConfig(
+                object_name=self.object_name,
+                distance=self.distance if distance is None else distance,
+                azimuth_deg=self.azimuth,
+                width=self.width,
+                height=self.height,
+            ),
             tracking=TrackingConfig(controller=self.controller, resolve=self.resolve, root_noise_m=noise),
-            root_path=self.root_path, seed=self.seed if seed is None else seed, render_rollout=False,
+            root_path=self.root_path,
+            seed=self.seed if seed is None else seed,
+            render_rollout=False,
         )
 
 
@@ -363,8 +371,10 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
         successes = sum(r["success"] for r in records)
         errors = sorted({r["error"] for r in records if r.get("error")})
         note = f"; not run: {'; '.join(errors)}" if errors else ""
-        say(f"[{done}/{len(jobs)}] {job.key}: {successes}/{len(records)} lifted ({time.perf_counter() - start:.0f} s)"
-            f"{note}")
+        say(
+            f"[{done}/{len(jobs)}] {job.key}: {successes}/{len(records)} lifted ({time.perf_counter() - start:.0f} s)"
+            f"{note}"
+        )
 
     if pending:
         if config.executor == "ray":
@@ -468,16 +478,21 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
     from .io import write_png
     from .plots import bar_chart
 
-    executed_by = (f"controller {config.controller.value}"
-                   + (", no re-solve" if config.resolve is ResolvePolicy.OFF else ""))
+    executed_by = f"controller {config.controller.value}" + (
+        ", no re-solve" if config.resolve is ResolvePolicy.OFF else ""
+    )
     rows2 = table2(records, config.objects, config.methods)
     for row in rows2:
         row_error = {k: v for k, v in row.items() if k.endswith("_error_m")}
         for key, value in row_error.items():
             row[key] = round(value, 3) if np.isfinite(value) else value
-    paper = ["", "Paper (Table II, real G1 in MuJoCo, 15 trials per object):", "",
-             "| method | box | chair | table | cylinder | avg success | avg error [m] |",
-             "|---|---|---|---|---|---|---|"]
+    paper = [
+        "",
+        "Paper (Table II, real G1 in MuJoCo, 15 trials per object):",
+        "",
+        "| method | box | chair | table | cylinder | avg success | avg error [m] |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for method, (wins, errors) in PAPER_TABLE2.items():
         paper.append(f"| {method} | " + " | ".join(f"{w}/15, {e:.2f}" for w, e in zip(wins, errors))
                      + f" | {100 * sum(wins) / 60:.1f}% | {np.mean(errors):.2f} |")  # fmt: skip
@@ -492,8 +507,7 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
         write_png(out / "table2_success.png", bar_chart([*config.objects, "average"], rates,
                                                         f"Table II: success rate ({executed_by})", "rate",
                                                         ymax=1.0))  # fmt: skip
-        error_means = {r["method"]: [r[f"{o}_error_m"] for o in config.objects] + [r["average_error_m"]]
-                       for r in rows2}
+        error_means = {r["method"]: [r[f"{o}_error_m"] for o in config.objects] + [r["average_error_m"]] for r in rows2}
         write_png(out / "table2_error.png", bar_chart([*config.objects, "average"], error_means,
                                                       f"Table II: hand-contact point error ({executed_by})",
                                                       "m"))  # fmt: skip
@@ -512,8 +526,9 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
         for name in config.objects:
             row = {"object": name}
             for azimuth in config.azimuths:
-                trials = [r for r in records
-                          if r["table"] == "azimuth" and r["object"] == name and r["azimuth"] == azimuth]
+                trials = [
+                    r for r in records if r["table"] == "azimuth" and r["object"] == name and r["azimuth"] == azimuth
+                ]
                 row[f"{azimuth:g}°"] = f"{sum(r['success'] for r in trials)}/{len(trials)}"
             rows.append(row)
         title = f"Camera azimuth sweep (full; {executed_by})"

@@ -60,13 +60,24 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str |
     """``--object`` | ``--object-mesh`` (one required when ``default_object`` is None), ``--object-position``,
     ``--distance``."""
     which = parser.add_mutually_exclusive_group(required=default_object is None)
-    which.add_argument("--object", choices=OBJECT_NAMES, default=default_object,
-                       help="a library object" + (f" (default: {default_object})" if default_object else ""))
+    which.add_argument(
+        "--object",
+        choices=OBJECT_NAMES,
+        default=default_object,
+        help="a library object" + (f" (default: {default_object})" if default_object else ""),
+    )
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
-    parser.add_argument("--object-position", type=_finite_float, nargs=3, metavar=("X", "Y", "Z"), default=None,
-                        help="world position of the object centroid (m); default: the paper placement")
-    parser.add_argument("--distance", type=_positive_float, default=None,
-                        help="object distance in front of the robot (m)")
+    parser.add_argument(
+        "--object-position",
+        type=_finite_float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        default=None,
+        help="world position of the object centroid (m); default: the paper placement",
+    )
+    parser.add_argument(
+        "--distance", type=_positive_float, default=None, help="object distance in front of the robot (m)"
+    )
 
 
 def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
@@ -86,21 +97,41 @@ def _run_config(args: argparse.Namespace):
         return RunConfig.load(args.config)
     base = get_preset(args.preset)
     return base.replace(
-        scene=SceneConfig(object_name=args.object, object_mesh=args.object_mesh, object_position=args.object_position,
-                          distance=args.distance, azimuth_deg=args.azimuth, width=args.width, height=args.height,
-                          task=args.task),
+        scene=SceneConfig(
+            object_name=args.object,
+            object_mesh=args.object_mesh,
+            object_position=args.object_position,
+            distance=args.distance,
+            azimuth_deg=args.azimuth,
+            width=args.width,
+            height=args.height,
+            task=args.task,
+        ),
         video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
         motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
-        perception=PerceptionConfig(keyframe=args.keyframe, depth=args.depth, hands=args.hands,
-                                    depth_model=args.depth_model, hands_model=args.hands_model,
-                                    hand_noise_px=base.perception.hand_noise_px,
-                                    truth_quality=base.perception.truth_quality),
-        extraction=(base.extraction if args.refinement is None
-                    else dataclasses.replace(base.extraction, refinement=RefinementMode(args.refinement))),
-        tracking=TrackingConfig(controller=args.controller,
-                                resolve=ResolvePolicy.OFF if args.no_resolve else base.tracking.resolve,
-                                root_noise_m=args.root_noise),
-        method=args.method, root_path=args.root_path, seed=args.seed, render_rollout=not args.no_rollout_video,
+        perception=PerceptionConfig(
+            keyframe=args.keyframe,
+            depth=args.depth,
+            hands=args.hands,
+            depth_model=args.depth_model,
+            hands_model=args.hands_model,
+            hand_noise_px=base.perception.hand_noise_px,
+            truth_quality=base.perception.truth_quality,
+        ),
+        extraction=(
+            base.extraction
+            if args.refinement is None
+            else dataclasses.replace(base.extraction, refinement=RefinementMode(args.refinement))
+        ),
+        tracking=TrackingConfig(
+            controller=args.controller,
+            resolve=ResolvePolicy.OFF if args.no_resolve else base.tracking.resolve,
+            root_noise_m=args.root_noise,
+        ),
+        method=args.method,
+        root_path=args.root_path,
+        seed=args.seed,
+        render_rollout=not args.no_rollout_video,
     )
 
 
@@ -310,10 +341,17 @@ def _extract(args: argparse.Namespace) -> int:
     video = read_video(args.video)
     if abs(trajectory.fps - MOTION_FPS) > 1e-6:
         trajectory = trajectory.resample(MOTION_FPS)
-    perception = PerceptionConfig(keyframe=args.keyframe, depth=args.depth, hands=args.hands,
-                                  depth_model=args.depth_model, hands_model=args.hands_model,
-                                  vlm_model=args.vlm_model, vlm_base_url=args.vlm_base_url,
-                                  hand_noise_px=args.hand_noise_px, truth_quality=args.truth_quality)
+    perception = PerceptionConfig(
+        keyframe=args.keyframe,
+        depth=args.depth,
+        hands=args.hands,
+        depth_model=args.depth_model,
+        hands_model=args.hands_model,
+        vlm_model=args.vlm_model,
+        vlm_base_url=args.vlm_base_url,
+        hand_noise_px=args.hand_noise_px,
+        truth_quality=args.truth_quality,
+    )
     truth = None
     if perception.emulated:
         import mujoco
@@ -323,13 +361,20 @@ def _extract(args: argparse.Namespace) -> int:
 
         truth_path = Path(args.ground_truth) if args.ground_truth else Path(args.video).parent / "ground_truth.json"
         if not truth_path.exists():
-            raise InvalidInputError(f"--ground-truth: the sim emulators need the demonstrator's ground truth "
-                                    f"({truth_path} not found)")
+            raise InvalidInputError(
+                f"--ground-truth: the sim emulators need the demonstrator's ground truth ({truth_path} not found)"
+            )
         ground_truth = GroundTruth.load(truth_path)
         model = mujoco.MjModel.from_xml_path(str(Path(args.scene) / "scene.xml"))
-        truth = RenderedTruth.from_model(model, twin.camera.name, twin.camera.width, twin.camera.height,
-                                         ground_truth.trajectory.qpos, ground_truth.object_poses,
-                                         quality=perception.truth_quality)
+        truth = RenderedTruth.from_model(
+            model,
+            twin.camera.name,
+            twin.camera.width,
+            twin.camera.height,
+            ground_truth.trajectory.qpos,
+            ground_truth.object_poses,
+            quality=perception.truth_quality,
+        )
         from .preflight import check_video_matches_truth
 
         check_video_matches_truth(video.frames, truth)
@@ -340,11 +385,15 @@ def _extract(args: argparse.Namespace) -> int:
     constraints = extraction.constraints
     for path in paths.values():
         print(path)
-    print(f"key frame {constraints.key_frame} ({constraints.key_time_s:.2f} s), depth fit median error "
-          f"{constraints.depth_fit.residual_depth_median_m * 100:.1f} cm")
+    print(
+        f"key frame {constraints.key_frame} ({constraints.key_time_s:.2f} s), depth fit median error "
+        f"{constraints.depth_fit.residual_depth_median_m * 100:.1f} cm"
+    )
     for name, hand in zip(("left", "right"), constraints.hands):
-        print(f"{name}: {'visible' if hand.visible else 'occluded'} ({hand.visibility_confidence:.2f}) "
-              f"target {np.array2string(hand.target, precision=3)} m ({hand.rule})")
+        print(
+            f"{name}: {'visible' if hand.visible else 'occluded'} ({hand.visibility_confidence:.2f}) "
+            f"target {np.array2string(hand.target, precision=3)} m ({hand.rule})"
+        )
     if truth is not None:
         truth.close()
     return 0
@@ -359,16 +408,28 @@ def build_parser() -> argparse.ArgumentParser:
     scene = sub.add_parser("scene", help="build the real-to-sim scene: first_frame.png, camera.json, scene.xml")
     _add_object_arguments(scene, None)
     scene.add_argument("--mass", type=_positive_float, default=2.0, help="mass of a --object-mesh object (kg)")
-    scene.add_argument("--mesh-scale", type=_positive_float, default=1.0,
-                       help="scale of --object-mesh to metres (mm: 0.001); the scaled object must measure 2 cm to 3 m")
-    scene.add_argument("--azimuth", type=_finite_float, default=30.0,
-                       help="camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, "
-                       "180 = behind it")
+    scene.add_argument(
+        "--mesh-scale",
+        type=_positive_float,
+        default=1.0,
+        help="scale of --object-mesh to metres (mm: 0.001); the scaled object must measure 2 cm to 3 m",
+    )
+    scene.add_argument(
+        "--azimuth",
+        type=_finite_float,
+        default=30.0,
+        help="camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, 180 = behind it",
+    )
     scene.add_argument("--elevation", type=_finite_float, default=20.0, help="camera elevation (deg)")
-    scene.add_argument("--camera-distance", type=_positive_float, default=3.5,
-                       help="camera distance to the look-at point (m)")
-    scene.add_argument("--mesh-assets", choices=("reference", "copy"), default="reference",
-                       help="scene.xml finds the robot meshes in the installed package, or in a copy in --out")
+    scene.add_argument(
+        "--camera-distance", type=_positive_float, default=3.5, help="camera distance to the look-at point (m)"
+    )
+    scene.add_argument(
+        "--mesh-assets",
+        choices=("reference", "copy"),
+        default="reference",
+        help="scene.xml finds the robot meshes in the installed package, or in a copy in --out",
+    )
     scene.add_argument("--out", required=True, help="output folder")
     scene.set_defaults(handler=_scene)
 
@@ -376,18 +437,33 @@ def build_parser() -> argparse.ArgumentParser:
     from .presets import PRESETS
 
     run = sub.add_parser("run", help="the whole pipeline on one scene (default: box at 1.8 m, offline backends)")
-    run.add_argument("--config", metavar="JSON", help="run exactly this config (a config file or a run's "
-                     "report.json; every other run option but --out and --fail-on-miss is ignored)")
-    run.add_argument("--preset", choices=PRESETS.names(), default="offline",
-                     help="named values the options below start from (default: offline)")
+    run.add_argument(
+        "--config",
+        metavar="JSON",
+        help="run exactly this config (a config file or a run's "
+        "report.json; every other run option but --out and --fail-on-miss is ignored)",
+    )
+    run.add_argument(
+        "--preset",
+        choices=PRESETS.names(),
+        default="offline",
+        help="named values the options below start from (default: offline)",
+    )
     _add_scene_arguments(run)
     run.add_argument("--seed", type=int, default=0)
-    run.add_argument("--task", choices=TASKS, default="lift",
-                     help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)")
+    run.add_argument(
+        "--task",
+        choices=TASKS,
+        default="lift",
+        help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)",
+    )
     run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
     run.add_argument("--motion", choices=("sim", "gmr"), default="sim", help="motion source")
-    run.add_argument("--motion-file", help="GVHMR+GMR output (pickle or CSV) for --motion gmr; pickles are read with "
-                     "a restricted unpickler (numpy arrays and plain values only: no code runs)")
+    run.add_argument(
+        "--motion-file",
+        help="GVHMR+GMR output (pickle or CSV) for --motion gmr; pickles are read with "
+        "a restricted unpickler (numpy arrays and plain values only: no code runs)",
+    )
     run.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame selector")
     run.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth estimator")
     run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
@@ -402,14 +478,25 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
     run.add_argument("--width", type=_image_size, default=640)
     run.add_argument("--height", type=_image_size, default=480)
-    run.add_argument("--root-noise", type=_non_negative_float, default=0.0,
-                     help="root-tracking noise σ of the assisted controller (m)")
+    run.add_argument(
+        "--root-noise",
+        type=_non_negative_float,
+        default=0.0,
+        help="root-tracking noise σ of the assisted controller (m)",
+    )
     run.add_argument("--prompt", help="override the object's default video prompt")
-    run.add_argument("--root-path", choices=("similarity", "offset"), default="similarity",
-                     help="root correction of the tail smoothing: re-scale the walk (default) or the paper's "
-                          "offset blend")
-    run.add_argument("--refinement", choices=("surface_search", "paper"), default=None,
-                     help="contact refinement: the surface search (the preset's) or the paper's rules")
+    run.add_argument(
+        "--root-path",
+        choices=("similarity", "offset"),
+        default="similarity",
+        help="root correction of the tail smoothing: re-scale the walk (default) or the paper's offset blend",
+    )
+    run.add_argument(
+        "--refinement",
+        choices=("surface_search", "paper"),
+        default=None,
+        help="contact refinement: the surface search (the preset's) or the paper's rules",
+    )
     run.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
     run.add_argument("--fail-on-miss", action="store_true", help="exit 1 when the lift fails")
     run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
@@ -418,54 +505,97 @@ def build_parser() -> argparse.ArgumentParser:
     from .bench import METHODS, OBJECTS, TABLE2_DISTANCES, TABLE4_DISTANCES
 
     bench = sub.add_parser("bench", help="the paper's evaluation: Table II (+ Table IV, azimuth sweep)")
-    bench.add_argument("--objects", type=_name_list(OBJECTS), default=OBJECTS,
-                       help=f"comma-separated objects (of {','.join(OBJECTS)})")
-    bench.add_argument("--distances", type=_distance_list, default=TABLE2_DISTANCES,
-                       help="Table II distances (m), comma-separated (default: " + ",".join(f"{d:g}" for d in
-                                                                                       TABLE2_DISTANCES) + ")")
+    bench.add_argument(
+        "--objects", type=_name_list(OBJECTS), default=OBJECTS, help=f"comma-separated objects (of {','.join(OBJECTS)})"
+    )
+    bench.add_argument(
+        "--distances",
+        type=_distance_list,
+        default=TABLE2_DISTANCES,
+        help="Table II distances (m), comma-separated (default: " + ",".join(f"{d:g}" for d in TABLE2_DISTANCES) + ")",
+    )
     bench.add_argument("--trials", type=_positive_int, default=3, help="executions per video and method")
-    bench.add_argument("--methods", type=_name_list(METHODS), default=METHODS,
-                       help=f"comma-separated methods (of {','.join(METHODS)})")
+    bench.add_argument(
+        "--methods", type=_name_list(METHODS), default=METHODS, help=f"comma-separated methods (of {','.join(METHODS)})"
+    )
     bench.add_argument("--no-table4", action="store_true", help="skip Table IV (steerable re-targeting)")
-    bench.add_argument("--table4-distances", type=_distance_list, default=TABLE4_DISTANCES,
-                       help="Table IV evaluation distances (m), comma-separated")
+    bench.add_argument(
+        "--table4-distances",
+        type=_distance_list,
+        default=TABLE4_DISTANCES,
+        help="Table IV evaluation distances (m), comma-separated",
+    )
     bench.add_argument("--table4-trials", type=_positive_int, default=10)
-    bench.add_argument("--azimuths", type=_angle_list, default=(),
-                       help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)")
-    bench.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
-                       help="controller of every execution (default whole_body; assisted adds root noise)")
+    bench.add_argument(
+        "--azimuths", type=_angle_list, default=(), help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)"
+    )
+    bench.add_argument(
+        "--controller",
+        choices=[c.value for c in ControllerName],
+        default="whole_body",
+        help="controller of every execution (default whole_body; assisted adds root noise)",
+    )
     bench.add_argument("--no-resolve", action="store_true", help="whole_body: no terminal re-solve at the handover")
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--workers", type=_positive_int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")
     bench.add_argument("--width", type=_image_size, default=640)
     bench.add_argument("--height", type=_image_size, default=480)
-    bench.add_argument("--root-path", choices=("similarity", "offset"), default="similarity",
-                       help="root correction of the tail smoothing (offset = the paper's blend)")
+    bench.add_argument(
+        "--root-path",
+        choices=("similarity", "offset"),
+        default="similarity",
+        help="root correction of the tail smoothing (offset = the paper's blend)",
+    )
     bench.add_argument("--out", default="runs/bench", help="output folder (finished jobs are cached there)")
     bench.set_defaults(handler=_bench)
     retarget = sub.add_parser("retarget", help="re-target your own motion file to a moved object (no video)")
-    retarget.add_argument("--motion", required=True,
-                          help="motion file: genhoi or whole-body-tracking .npz, GMR .pkl/.pickle (restricted "
-                          "unpickler: no code runs) or LAFAN1/GMR .csv; detected by content")
+    retarget.add_argument(
+        "--motion",
+        required=True,
+        help="motion file: genhoi or whole-body-tracking .npz, GMR .pkl/.pickle (restricted "
+        "unpickler: no code runs) or LAFAN1/GMR .csv; detected by content",
+    )
     which = retarget.add_mutually_exclusive_group(required=True)
     which.add_argument("--object", choices=OBJECT_NAMES, help="a library object")
     which.add_argument("--object-mesh", metavar="PATH", help="a watertight mesh file (m) of your object")
-    retarget.add_argument("--mass", type=_positive_float, default=None, help="mass of a --object-mesh object (kg; "
-                          "default 2)")
+    retarget.add_argument(
+        "--mass", type=_positive_float, default=None, help="mass of a --object-mesh object (kg; default 2)"
+    )
     retarget.add_argument("--mesh-scale", type=_positive_float, default=1.0, help="scale of --object-mesh to metres")
-    retarget.add_argument("--object-pose", type=_finite_float, nargs=4, metavar=("X", "Y", "Z", "YAW"), default=None,
-                          help="the object's pose in the recorded motion: centroid (m) and heading (deg); default: "
-                          "the file's object trajectory at its first frame")
-    retarget.add_argument("--to-pose", type=_finite_float, nargs=4, metavar=("X", "Y", "Z", "YAW"), required=True,
-                          help="the new object pose: centroid (m) and heading (deg)")
-    retarget.add_argument("--key-frame", type=_key_frame, default="auto",
-                          help="key frame (first contact; a frame of the file) or auto (default)")
-    retarget.add_argument("--method", choices=("full", "raw"), default="full",
-                          help="full: re-target (default); raw: the input motion unchanged (baseline)")
+    retarget.add_argument(
+        "--object-pose",
+        type=_finite_float,
+        nargs=4,
+        metavar=("X", "Y", "Z", "YAW"),
+        default=None,
+        help="the object's pose in the recorded motion: centroid (m) and heading (deg); default: "
+        "the file's object trajectory at its first frame",
+    )
+    retarget.add_argument(
+        "--to-pose",
+        type=_finite_float,
+        nargs=4,
+        metavar=("X", "Y", "Z", "YAW"),
+        required=True,
+        help="the new object pose: centroid (m) and heading (deg)",
+    )
+    retarget.add_argument(
+        "--key-frame",
+        type=_key_frame,
+        default="auto",
+        help="key frame (first contact; a frame of the file) or auto (default)",
+    )
+    retarget.add_argument(
+        "--method",
+        choices=("full", "raw"),
+        default="full",
+        help="full: re-target (default); raw: the input motion unchanged (baseline)",
+    )
     retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
-    retarget.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
-                          help="controller of --track")
+    retarget.add_argument(
+        "--controller", choices=[c.value for c in ControllerName], default="whole_body", help="controller of --track"
+    )
     retarget.add_argument("--no-resolve", action="store_true", help="whole_body: no re-solve at the handover")
     retarget.add_argument("--csv-fps", type=_positive_float, default=30.0, help="frame rate of a CSV motion")
     retarget.add_argument("--seed", type=int, default=0)
@@ -482,17 +612,25 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--elevation", type=_finite_float, default=20.0, help="camera elevation (deg)")
     demo.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
     demo.add_argument("--seed", type=int, default=0)
-    demo.add_argument("--task", choices=TASKS, default="lift",
-                      help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)")
+    demo.add_argument(
+        "--task",
+        choices=TASKS,
+        default="lift",
+        help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)",
+    )
     demo.add_argument("--prompt", default=None, help="override the object's default prompt")
     demo.add_argument("--out", required=True, help="output folder")
     demo.set_defaults(handler=_demo)
     extract = sub.add_parser("extract", help="contact-aware constraints from a video: constraints.json + diagnostics")
     extract.add_argument("--scene", required=True, help="scene folder (camera.json + scene.xml of `genhoi scene`)")
     extract.add_argument("--video", required=True, help="the generated video")
-    extract.add_argument("--motion", required=True, help="motion recovered from it (genhoi .npz, GMR .pkl/.pickle or "
-                         ".csv); pickles are read with a restricted unpickler (numpy arrays and plain values only: "
-                         "no code runs)")
+    extract.add_argument(
+        "--motion",
+        required=True,
+        help="motion recovered from it (genhoi .npz, GMR .pkl/.pickle or "
+        ".csv); pickles are read with a restricted unpickler (numpy arrays and plain values only: "
+        "no code runs)",
+    )
     extract.add_argument("--out", required=True, help="output folder")
     extract.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame backend")
     extract.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth backend")
@@ -501,17 +639,32 @@ def build_parser() -> argparse.ArgumentParser:
     extract.add_argument("--hands-model", default=None, help="ViTPose COCO-WholeBody ONNX file (--hands onnx)")
     extract.add_argument("--vlm-model", default=None, help="VLM model id (default env GENHOI_VLM_MODEL)")
     extract.add_argument("--vlm-base-url", default=None, help="chat-completions base URL (env GENHOI_VLM_BASE_URL)")
-    extract.add_argument("--ground-truth", default=None,
-                         help="demonstrator ground_truth.json for the sim emulators (default: beside the video)")
-    extract.add_argument("--hand-noise-px", type=_non_negative_float, default=4.0,
-                         help="sim hand-keypoint noise σ (px)")
-    extract.add_argument("--truth-quality", choices=("full", "fast"), default="full",
-                         help="how the sim emulators re-render the truth (fast: no shadows/multisampling)")
-    extract.add_argument("--no-contact-detection", action="store_true",
-                         help="use the coarse points as targets (the paper's W/o Cont. Det. ablation)")
+    extract.add_argument(
+        "--ground-truth",
+        default=None,
+        help="demonstrator ground_truth.json for the sim emulators (default: beside the video)",
+    )
+    extract.add_argument(
+        "--hand-noise-px", type=_non_negative_float, default=4.0, help="sim hand-keypoint noise σ (px)"
+    )
+    extract.add_argument(
+        "--truth-quality",
+        choices=("full", "fast"),
+        default="full",
+        help="how the sim emulators re-render the truth (fast: no shadows/multisampling)",
+    )
+    extract.add_argument(
+        "--no-contact-detection",
+        action="store_true",
+        help="use the coarse points as targets (the paper's W/o Cont. Det. ablation)",
+    )
     extract.add_argument("--seed", type=int, default=0)
-    extract.add_argument("--refinement", choices=("surface_search", "paper"), default="surface_search",
-                         help="contact refinement: the surface search (default) or the paper's rules")
+    extract.add_argument(
+        "--refinement",
+        choices=("surface_search", "paper"),
+        default="surface_search",
+        help="contact refinement: the surface search (default) or the paper's rules",
+    )
     extract.set_defaults(handler=_extract)
     return parser
 

@@ -196,8 +196,12 @@ class PerceptionConfig:
     truth_quality: TruthQuality = TruthQuality.FULL
 
     def __post_init__(self) -> None:
-        for name, kind in (("keyframe", KeyframeBackend), ("depth", DepthBackend), ("hands", HandsBackend),
-                           ("truth_quality", TruthQuality)):
+        for name, kind in (
+            ("keyframe", KeyframeBackend),
+            ("depth", DepthBackend),
+            ("hands", HandsBackend),
+            ("truth_quality", TruthQuality),
+        ):
             object.__setattr__(self, name, as_member(kind, getattr(self, name), f"perception.{name}"))
         if self.depth is DepthBackend.ONNX and not self.depth_model:
             raise InvalidInputError("depth_model: the onnx depth backend needs a Depth Anything ONNX file")
@@ -272,8 +276,9 @@ class RunConfig:
                     f"'{self.video.backend.value}' use '{stage}=onnx' and give --{stage}-model"
                 )
         if self.motion.backend is MotionBackend.SIM and not simulated:
-            raise InvalidInputError("motion: the 'sim' emulator needs the 'sim' video source; use 'gmr' with "
-                                    "--motion-file")
+            raise InvalidInputError(
+                "motion: the 'sim' emulator needs the 'sim' video source; use 'gmr' with --motion-file"
+            )
 
     def replace(self, **changes: Any) -> RunConfig:
         """A copy with some fields (whole sections) changed."""
@@ -292,8 +297,10 @@ class RunConfig:
         record = dict(record)
         version = record.pop("format_version", None)
         if version != CONFIG_FORMAT_VERSION:
-            raise FileFormatError(f"config: format_version {version!r} is not {CONFIG_FORMAT_VERSION} (a config "
-                                  "written by another genhoi version)")
+            raise FileFormatError(
+                f"config: format_version {version!r} is not {CONFIG_FORMAT_VERSION} (a config "
+                "written by another genhoi version)"
+            )
         try:
             return _from_plain(cls, record)
         except (TypeError, KeyError) as error:

@@ -19,12 +19,14 @@ from .robot import Robot
 from .sim.truth import FrameTruthSource
 
 
-def hand_detector(perception: PerceptionConfig, twin: DigitalTwin, seed: int,
-                  truth: FrameTruthSource | None = None) -> HandDetector:
+def hand_detector(
+    perception: PerceptionConfig, twin: DigitalTwin, seed: int, truth: FrameTruthSource | None = None
+) -> HandDetector:
     """The configured hand detector (``sim``: from ``truth``, noise ``perception.hand_noise_px``)."""
     if perception.hands is HandsBackend.SIM:
-        return HAND_DETECTORS.create("sim", truth=truth, camera=twin.camera, seed=seed,
-                                     pixel_noise_px=perception.hand_noise_px)
+        return HAND_DETECTORS.create(
+            "sim", truth=truth, camera=twin.camera, seed=seed, pixel_noise_px=perception.hand_noise_px
+        )
     return HAND_DETECTORS.create(perception.hands.value, model_path=perception.hands_model)
 
 
@@ -39,12 +41,19 @@ def keyframe_selector(perception: PerceptionConfig, twin: DigitalTwin, hands: Ha
     """The configured key-frame selector (``offline``: on ``hands`` and the twin's silhouette)."""
     if perception.keyframe is KeyframeBackend.OFFLINE:
         return KEYFRAME_SELECTORS.create("offline", twin=twin, hand_detector=hands)
-    return KEYFRAME_SELECTORS.create(perception.keyframe.value, model=perception.vlm_model,
-                                     base_url=perception.vlm_base_url)
+    return KEYFRAME_SELECTORS.create(
+        perception.keyframe.value, model=perception.vlm_model, base_url=perception.vlm_base_url
+    )
 
 
-def build_extractor(twin: DigitalTwin, robot: Robot, perception: PerceptionConfig, extraction: ExtractionConfig,
-                    seed: int, truth: FrameTruthSource | None = None) -> ConstraintExtractor:
+def build_extractor(
+    twin: DigitalTwin,
+    robot: Robot,
+    perception: PerceptionConfig,
+    extraction: ExtractionConfig,
+    seed: int,
+    truth: FrameTruthSource | None = None,
+) -> ConstraintExtractor:
     """The stage-III-B extractor with the configured backends. ``truth`` is required when an emulator is
     configured (:attr:`PerceptionConfig.emulated`)."""
     from .errors import InvalidInputError

@@ -220,8 +220,9 @@ def tail_window(fps: float) -> int:
     return max(1, int(round(TAIL_WINDOW_FRAMES * fps / MOTION_FPS)))
 
 
-def moved_object_trajectory(recorded: ObjectTrajectory, recorded_pose: np.ndarray,
-                            new_pose: np.ndarray) -> ObjectTrajectory:
+def moved_object_trajectory(
+    recorded: ObjectTrajectory, recorded_pose: np.ndarray, new_pose: np.ndarray
+) -> ObjectTrajectory:
     """The recorded object trajectory carried rigidly so that ``recorded_pose`` lands on ``new_pose``."""
     from scipy.spatial.transform import Rotation
 
@@ -362,8 +363,10 @@ def retarget_summary(report: dict) -> str:
         lines.append(f"  terminal solve     {report['solver']['status']}, reach {report['solver']['reach']}")
     if "lifted" in report:
         fell = ", FELL" if report["fell"] else ""
-        lines.append(f"  execution          {report['controller']}: lifted {'YES' if report['lifted'] else 'no'} "
-                     f"({report['lift_duration_s']:.2f} s; needs ≥ 1 s), drops {report['object_drops']}{fell}")
+        lines.append(
+            f"  execution          {report['controller']}: lifted {'YES' if report['lifted'] else 'no'} "
+            f"({report['lift_duration_s']:.2f} s; needs ≥ 1 s), drops {report['object_drops']}{fell}"
+        )
     for name, path in report["files"].items():
         lines.append(f"  {name:<18} {path}")
     return "\n".join(lines)
@@ -380,8 +383,16 @@ def _pose_record(pose: np.ndarray) -> dict:
     return {"x": planar.x, "y": planar.y, "z": planar.z, "yaw_deg": planar.yaw_deg}
 
 
-def _plot(robot: Robot, motion: Trajectory, trajectory: Trajectory, model, pose: np.ndarray, targets: np.ndarray,
-          config: RetargetConfig, path: Path) -> None:
+def _plot(
+    robot: Robot,
+    motion: Trajectory,
+    trajectory: Trajectory,
+    model,
+    pose: np.ndarray,
+    targets: np.ndarray,
+    config: RetargetConfig,
+    path: Path,
+) -> None:
     from .plots import trajectory_comparison
 
     vertices = model.mesh.vertices @ pose[:3, :3].T + pose[:3, 3]

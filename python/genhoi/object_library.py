@@ -27,7 +27,6 @@ def _union(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
     return mesh
 
 
-
 def _from_parts(
     name: str,
     parts: list[CollisionShape],

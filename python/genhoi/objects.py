@@ -379,8 +379,8 @@ class ObjectModel:
             rgba=rgba,
             support=support,
             default_position=position,
-            prompt=prompt or default_prompt(f"the {name.replace('_', ' ')}",
-                                            "grasps it firmly with both hands on its sides"),
+            prompt=prompt
+            or default_prompt(f"the {name.replace('_', ' ')}", "grasps it firmly with both hands on its sides"),
             contact_regions=side_grasp_regions(mesh),
             collision=[CollisionShape(ShapeKind.CONVEX_HULL, np.zeros(3))],
         )
@@ -412,7 +412,6 @@ def default_prompt(subject: str, grasp: str) -> str:
         f"and then lifts it up and holds it stably in front of its chest. The object keeps its shape and size; "
         "realistic physics, smooth natural motion, no other people or objects appear."
     )
-
 
 
 def __getattr__(name: str):

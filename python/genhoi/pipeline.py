@@ -39,7 +39,6 @@ from .tracking.task import ResolveRequest, TrackingTask
 from .trajectory import MOTION_FPS, TAIL_WINDOW_FRAMES, Trajectory
 
 
-
 @dataclass
 class StageTimer:
     """Wall-clock seconds per stage."""
@@ -97,8 +96,9 @@ def generate_video(scene, config: RunConfig, out_dir: Path | None, first_frame: 
     if config.video.backend is VideoBackend.SIM:
         from .sim.demonstrator import SimDemonstratorSource
 
-        demonstrator = cast(SimDemonstratorSource, get_video_source("sim", scene=scene, seed=config.seed,
-                                                                    out_dir=out_dir))
+        demonstrator = cast(
+            SimDemonstratorSource, get_video_source("sim", scene=scene, seed=config.seed, out_dir=out_dir)
+        )
         video = demonstrator.generate(first_frame, prompt, config.video.duration_s)
         return video, demonstrator.last_ground_truth
     source = get_video_source(config.video.backend.value)
@@ -134,14 +134,21 @@ def extractor_for(scene, config: RunConfig, robot: Robot, ground_truth, video, t
     if truth is None and config.perception.emulated:
         from .sim.truth import RenderedTruth
 
-        truth = opened = RenderedTruth.from_ground_truth(scene, ground_truth, robot,
-                                                         quality=config.perception.truth_quality)
+        truth = opened = RenderedTruth.from_ground_truth(
+            scene, ground_truth, robot, quality=config.perception.truth_quality
+        )
     return build_extractor(twin, robot, config.perception, config.extraction, config.seed, truth), opened
 
 
-def optimize_motion(robot: Robot, motion: Trajectory, constraints, method: Method,
-                    root_path: RootPath = RootPath.SIMILARITY, post_contact=None,
-                    params: TerminalParams | None = None):
+def optimize_motion(
+    robot: Robot,
+    motion: Trajectory,
+    constraints,
+    method: Method,
+    root_path: RootPath = RootPath.SIMILARITY,
+    post_contact=None,
+    params: TerminalParams | None = None,
+):
     """Stage 5: the terminal solve (``params``, default the paper's) + tail smoothing, per method, with
     ``root_path`` for the root's horizontal correction (``no-smoothing`` always uses the paper's step at the key
     frame) and ``post_contact`` (:class:`genhoi.resolve.PostContact`; ``None`` = ``OFFSET``) for the frames
@@ -182,8 +189,14 @@ def coarse_poses(constraints) -> np.ndarray:
     return poses
 
 
-def tracking_task(scene, constraints, method: Method, robot: Robot, object_pose: np.ndarray | None = None,
-                  params: TerminalParams | None = None):
+def tracking_task(
+    scene,
+    constraints,
+    method: Method,
+    robot: Robot,
+    object_pose: np.ndarray | None = None,
+    params: TerminalParams | None = None,
+):
     """What the controller may know of the task (``whole_body`` uses it; the others ignore it):
     the key frame, the palm-contact targets of the terminal solve (the coarse lifted points for
     ``no-contact-detection``; with ``object_pose (4, 4)`` — re-targeting to a moved object — the
@@ -203,8 +216,9 @@ def tracking_task(scene, constraints, method: Method, robot: Robot, object_pose:
     return task_for_targets(scene, int(constraints.key_frame), targets, method, robot, params)
 
 
-def task_for_targets(scene, key_frame: int, targets: np.ndarray, method: Method, robot: Robot,
-                     params: TerminalParams | None = None) -> TrackingTask:
+def task_for_targets(
+    scene, key_frame: int, targets: np.ndarray, method: Method, robot: Robot, params: TerminalParams | None = None
+) -> TrackingTask:
     """The :class:`TrackingTask` of palm-contact ``targets (2, 4, 4)`` (world) at ``key_frame``: the object's
     mass and friction from ``scene``'s twin and, for every method but ``raw``, the re-solve request with that
     method's parameters (``params``, default the paper's)."""
@@ -306,8 +320,9 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         if rendered_truth is not None:
             rendered_truth.close()
     with timer.stage("optimization", progress):
-        optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path,
-                                            params=config.optimization)
+        optimized, result = optimize_motion(
+            robot, motion, constraints, config.method, config.root_path, params=config.optimization
+        )
         if out is not None:
             optimized.save(out / "motion_optimized.npz")
             raw_hands = robot.hand_poses(motion.qpos)[:, :, :3, 3]

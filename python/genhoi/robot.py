@@ -79,8 +79,12 @@ class ContactFrame:
     palm_axis: tuple[float, float, float] | None = None
 
     @staticmethod
-    def at(link: str, offset: tuple[float, float, float], mjcf_site: str | None = None,
-           palm_axis: tuple[float, float, float] | None = None) -> ContactFrame:
+    def at(
+        link: str,
+        offset: tuple[float, float, float],
+        mjcf_site: str | None = None,
+        palm_axis: tuple[float, float, float] | None = None,
+    ) -> ContactFrame:
         """A frame translated by ``offset`` (m, link frame) with the link's orientation."""
         matrix = np.eye(4)
         matrix[:3, 3] = offset
@@ -166,10 +170,12 @@ def g1_spec() -> RobotSpec:
         urdf_path=root / "g1_29dof.urdf",
         mjcf_path=root / "g1_29dof.xml",
         joint_names=G1_JOINT_NAMES,
-        left_hand=ContactFrame.at(G1_HAND_LINKS[0], (0.08, -PALM_HALF_THICKNESS, 0.0), "left_palm_contact",
-                                  G1_PALM_AXES[0]),
-        right_hand=ContactFrame.at(G1_HAND_LINKS[1], (0.08, PALM_HALF_THICKNESS, 0.0), "right_palm_contact",
-                                   G1_PALM_AXES[1]),
+        left_hand=ContactFrame.at(
+            G1_HAND_LINKS[0], (0.08, -PALM_HALF_THICKNESS, 0.0), "left_palm_contact", G1_PALM_AXES[0]
+        ),
+        right_hand=ContactFrame.at(
+            G1_HAND_LINKS[1], (0.08, PALM_HALF_THICKNESS, 0.0), "right_palm_contact", G1_PALM_AXES[1]
+        ),
         waist_pitch_joint="waist_pitch_joint",
         left_arm_joints=tuple(f"left_{j}_joint" for j in arm),
         right_arm_joints=tuple(f"right_{j}_joint" for j in arm),

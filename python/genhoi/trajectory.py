@@ -52,8 +52,9 @@ class Trajectory:
                 raise TypeError(f"dtype {np.asarray(self.qpos).dtype}")
             self.qpos = np.array(self.qpos, dtype=np.float64, copy=True)
         except (TypeError, ValueError) as error:
-            raise InvalidInputError(f"qpos: expected a numeric (T, {7 + len(self.joint_names)}) array "
-                                    f"({error})") from None
+            raise InvalidInputError(
+                f"qpos: expected a numeric (T, {7 + len(self.joint_names)}) array ({error})"
+            ) from None
         self.validate()
 
     # -- checks --------------------------------------------------------------------------
@@ -178,8 +179,9 @@ class Trajectory:
 
     # -- LAFAN1 / GMR CSV ----------------------------------------------------------------
     @classmethod
-    def from_csv(cls, path: str | Path, fps: float = MOTION_FPS,
-                 joint_names: tuple[str, ...] = G1_JOINT_NAMES) -> Trajectory:
+    def from_csv(
+        cls, path: str | Path, fps: float = MOTION_FPS, joint_names: tuple[str, ...] = G1_JOINT_NAMES
+    ) -> Trajectory:
         """Reads a headerless CSV, rows ``x, y, z, qx, qy, qz, qw, joints…`` (xyzw)."""
         from .sources.formats import read_gmr_csv
 
@@ -245,8 +247,9 @@ def _fps_value(value, name: str = "fps") -> float:
             value = value.item()
         else:
             shown = repr(value)[:80]
-            raise InvalidInputError(f"{name}: must be a real number of frames per second, got "
-                                    f"{type(value).__name__} {shown}")
+            raise InvalidInputError(
+                f"{name}: must be a real number of frames per second, got {type(value).__name__} {shown}"
+            )
     fps = float(value)
     if not np.isfinite(fps) or fps <= 0:
         raise InvalidInputError(f"{name}: must be positive and finite, got {fps}")

@@ -9,6 +9,7 @@ from ..errors import InvalidInputError
 from ..robot import G1_PALM_AXES
 from ..perception.depth import FitMethod
 
+
 class EmptyMaskPolicy(enum.Enum):
     """What to do when a detected hand mask has too few pixels (the hand is hidden)."""
 
@@ -42,8 +43,6 @@ class RefinementMode(enum.Enum):
     #: against the hand's measured depth (visible) or the occluder's (the hand lies behind what hides it); the
     #: two hands are chosen together, their offset matching the palms' in the recovered trajectory
     SURFACE_SEARCH = "surface_search"
-
-
 
 
 @dataclass(frozen=True)

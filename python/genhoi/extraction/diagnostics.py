@@ -34,12 +34,15 @@ def contacts_image(extraction: Extraction, camera: Camera) -> np.ndarray:
             cv2.circle(image, tuple(int(round(c)) for c in coarse), size, colour, 2, cv2.LINE_AA)
         if np.all(np.isfinite(refined)):
             cv2.circle(image, tuple(int(round(c)) for c in refined), max(3, size // 2), colour, -1, cv2.LINE_AA)
-            cv2.circle(image, tuple(int(round(c)) for c in refined), max(3, size // 2), (255, 255, 255), 1,
-                       cv2.LINE_AA)
-    lines = [f"key frame {constraints.video_frame} (t = {constraints.key_time_s:.2f} s)",
-             "x keypoint  o coarse  * refined",
-             *(f"{name}: {'visible' if hand.visible else 'occluded'} ({hand.visibility_confidence:.2f}), {hand.rule}"
-               for name, hand in zip(HANDS, constraints.hands))]
+            cv2.circle(image, tuple(int(round(c)) for c in refined), max(3, size // 2), (255, 255, 255), 1, cv2.LINE_AA)
+    lines = [
+        f"key frame {constraints.video_frame} (t = {constraints.key_time_s:.2f} s)",
+        "x keypoint  o coarse  * refined",
+        *(
+            f"{name}: {'visible' if hand.visible else 'occluded'} ({hand.visibility_confidence:.2f}), {hand.rule}"
+            for name, hand in zip(HANDS, constraints.hands)
+        ),
+    ]
     scale = max(0.4, image.shape[1] / 1400)
     for row, text in enumerate(lines):
         position = (8, int(22 * scale / 0.45) * (row + 1))
@@ -55,8 +58,9 @@ def write_outputs(extraction: Extraction, camera: Camera, out_dir: str | Path) -
     out_dir.mkdir(parents=True, exist_ok=True)
     return {
         "constraints": extraction.constraints.save(out_dir / CONSTRAINTS_FILE),
-        "keyframe_composite": write_png(out_dir / "keyframe_composite.png",
-                                        extraction.composite.marked(extraction.choice.tile_index)),
+        "keyframe_composite": write_png(
+            out_dir / "keyframe_composite.png", extraction.composite.marked(extraction.choice.tile_index)
+        ),
         "contacts": write_png(out_dir / "contacts.png", contacts_image(extraction, camera)),
     }
 

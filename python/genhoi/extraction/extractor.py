@@ -61,9 +61,16 @@ class ConstraintExtractor:
         person_box: ``[x0, y0, x1, y1]`` box around the robot for a top-down hand detector (None: whole frame).
     """
 
-    def __init__(self, twin: DigitalTwin, robot, keyframe_selector: KeyframeSelector,
-                 depth_estimator: DepthEstimator, hand_detector: HandDetector,
-                 config: ExtractionConfig | None = None, person_box: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        twin: DigitalTwin,
+        robot,
+        keyframe_selector: KeyframeSelector,
+        depth_estimator: DepthEstimator,
+        hand_detector: HandDetector,
+        config: ExtractionConfig | None = None,
+        person_box: np.ndarray | None = None,
+    ) -> None:
         self.twin = twin
         self.robot = robot
         self.keyframe_selector = keyframe_selector
@@ -78,8 +85,9 @@ class ConstraintExtractor:
         extractor's twin and config."""
         return ContactRefiner(self.twin, self.config)
 
-    def surface_candidates(self, keypoint: np.ndarray, palm: np.ndarray, visible: bool, measured_depth: float,
-                           metric_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def surface_candidates(
+        self, keypoint: np.ndarray, palm: np.ndarray, visible: bool, measured_depth: float, metric_depth: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One hand's candidate contacts and costs: :meth:`ContactRefiner.surface_candidates`."""
         return self.refiner.surface_candidates(keypoint, palm, visible, measured_depth, metric_depth)
 
@@ -120,19 +128,22 @@ class ConstraintExtractor:
         timings["depth"] = time.perf_counter() - start
 
         start = time.perf_counter()
-        neighbours = [f for f in range(key - config.keypoint_frames, key + config.keypoint_frames + 1)
-                      if 0 <= f < len(frames)]
+        neighbours = [
+            f for f in range(key - config.keypoint_frames, key + config.keypoint_frames + 1) if 0 <= f < len(frames)
+        ]
         tracks: dict[int, HandDetections] = {}
         for frame_index in neighbours:
             with neural:
-                tracks[frame_index] = self.hand_detector.detect(frames[frame_index], frame_index=frame_index,
-                                                                person_box=self.person_box)
+                tracks[frame_index] = self.hand_detector.detect(
+                    frames[frame_index], frame_index=frame_index, person_box=self.person_box
+                )
         detections = tracks[key]
         keypoints = np.zeros((2, 2))
         for hand_index in range(2):
             points = np.array([tracks[f].left.point if hand_index == 0 else tracks[f].right.point for f in neighbours])
-            confidences = np.array([(tracks[f].left if hand_index == 0 else tracks[f].right).confidence
-                                    for f in neighbours])
+            confidences = np.array(
+                [(tracks[f].left if hand_index == 0 else tracks[f].right).confidence for f in neighbours]
+            )
             keypoints[hand_index] = fit_keypoint_track(np.array(neighbours), points, confidences, key)
         timings["hands"] = time.perf_counter() - start
 
@@ -140,8 +151,10 @@ class ConstraintExtractor:
         hand_poses = np.asarray(self.robot.hand_poses(trajectory.qpos[trajectory_frame]))
         hand_rotations = hand_poses[:, :3, :3]
         object_from_world = np.linalg.inv(twin.object_pose)
-        lifts = [self._lift(HANDS[hand_index], hand, keypoints[hand_index], key_image, metric_depth)
-                 for hand_index, hand in enumerate(detections)]
+        lifts = [
+            self._lift(HANDS[hand_index], hand, keypoints[hand_index], key_image, metric_depth)
+            for hand_index, hand in enumerate(detections)
+        ]
         if config.refinement is RefinementMode.PAPER:
             refinements = [self.refiner.paper(lift.keypoint, lift.coarse, lift.visibility.visible) for lift in lifts]
         else:
@@ -149,31 +162,47 @@ class ConstraintExtractor:
             span = hand_poses[1, :3, 3] - hand_poses[0, :3, 3]
             anchors = None
             if not any(lift.visibility.visible for lift in lifts):
-                anchors = self._hidden_hand_anchors(trajectory.qpos[trajectory_frame], hand_poses[:, :3, 3],
-                                                    metric_depth, notes)
+                anchors = self._hidden_hand_anchors(
+                    trajectory.qpos[trajectory_frame], hand_poses[:, :3, 3], metric_depth, notes
+                )
             refinements = self.refiner.search_pair(lifts, palms, span, metric_depth, anchors)
         hands, refined_points = [], np.zeros((2, 3))
         for hand_index, (lift, (refined, refined_rule)) in enumerate(zip(lifts, refinements)):
             target = refined if contact_detection else lift.coarse
             target_in_object = object_from_world[:3, :3] @ target + object_from_world[:3, 3]
-            hands.append(HandConstraint(
-                coarse=lift.coarse, visible=lift.visibility.visible,
-                visibility_confidence=lift.visibility.confidence, target=target, target_in_object=target_in_object,
-                rotation=hand_rotations[hand_index], keypoint=lift.keypoint,
-                rule=refined_rule if contact_detection else "coarse"))
+            hands.append(
+                HandConstraint(
+                    coarse=lift.coarse,
+                    visible=lift.visibility.visible,
+                    visibility_confidence=lift.visibility.confidence,
+                    target=target,
+                    target_in_object=target_in_object,
+                    rotation=hand_rotations[hand_index],
+                    keypoint=lift.keypoint,
+                    rule=refined_rule if contact_detection else "coarse",
+                )
+            )
             refined_points[hand_index] = refined
         timings["lift_refine"] = time.perf_counter() - start
 
         constraints = Constraints(
-            key_frame=trajectory_frame, key_time_s=choice.time_s, video_frame=key, left=hands[0], right=hands[1],
-            object_pose=twin.object_pose, depth_fit=depth_fit, contact_detection=contact_detection,
+            key_frame=trajectory_frame,
+            key_time_s=choice.time_s,
+            video_frame=key,
+            left=hands[0],
+            right=hands[1],
+            object_pose=twin.object_pose,
+            depth_fit=depth_fit,
+            contact_detection=contact_detection,
             notes=tuple(notes),
         )
-        timings["total"] = sum(v for k, v in timings.items() if k in ("twin_render", "keyframe", "depth", "hands",
-                                                                      "lift_refine"))
+        timings["total"] = sum(
+            v for k, v in timings.items() if k in ("twin_render", "keyframe", "depth", "hands", "lift_refine")
+        )
         timings["total_excluding_neural"] = timings["total"] - timings["neural"]
-        return Extraction(constraints, choice, composite, key_image, detections, keypoints, metric_depth,
-                          refined_points, timings)
+        return Extraction(
+            constraints, choice, composite, key_image, detections, keypoints, metric_depth, refined_points, timings
+        )
 
     def _fit_depth(self, prediction: np.ndarray, robot_qpos: np.ndarray, notes: list[str]):
         """Step 2's scale fit on the object pixels the robot does not hide (:meth:`_depth_fit_mask`). When the
@@ -184,8 +213,9 @@ class ConstraintExtractor:
         object_depth = twin.object_depth
         fit_mask, robot = self._depth_fit_mask(robot_qpos, notes)
         try:
-            return fit_depth_scale(prediction, object_depth, fit_mask, method=config.fit_method,
-                                   min_pixels=config.min_object_pixels)
+            return fit_depth_scale(
+                prediction, object_depth, fit_mask, method=config.fit_method, min_pixels=config.min_object_pixels
+            )
         except DepthFitError as error:
             if config.floor_ring_px is None:
                 raise
@@ -199,13 +229,17 @@ class ConstraintExtractor:
         if robot is not None:
             floor &= ~robot
         combined = np.where(fit_mask, object_depth, np.where(floor, twin.floor_depth, np.inf))
-        notes.append(f"depth fit: {reason}; fitted on the {int(np.count_nonzero(fit_mask))} object and "
-                     f"{int(np.count_nonzero(floor))} floor pixels within {config.floor_ring_px} px of the object")
-        return fit_depth_scale(prediction, combined, fit_mask | floor, method=config.fit_method,
-                               min_pixels=config.min_object_pixels)
+        notes.append(
+            f"depth fit: {reason}; fitted on the {int(np.count_nonzero(fit_mask))} object and "
+            f"{int(np.count_nonzero(floor))} floor pixels within {config.floor_ring_px} px of the object"
+        )
+        return fit_depth_scale(
+            prediction, combined, fit_mask | floor, method=config.fit_method, min_pixels=config.min_object_pixels
+        )
 
-    def _hidden_hand_anchors(self, robot_qpos: np.ndarray, hands: np.ndarray, metric_depth: np.ndarray,
-                             notes: list[str]) -> np.ndarray | None:
+    def _hidden_hand_anchors(
+        self, robot_qpos: np.ndarray, hands: np.ndarray, metric_depth: np.ndarray, notes: list[str]
+    ) -> np.ndarray | None:
         """Both hands hidden: ``(2, 3)`` where the recovered motion puts the palms (``hands``, world), moved along
         the optical axis by the recovered robot's depth error — the median of the key frame's metric depth minus
         the robot's rendered depth (recovered pose) over the robot's silhouette — so the surface search can
@@ -223,8 +257,10 @@ class ConstraintExtractor:
         offsets = offsets[np.abs(offsets - np.median(offsets)) < 0.3]
         shift = float(np.median(offsets))
         axis = twin.camera.world_from_camera[:3, 2]
-        notes.append(f"both hands hidden: surface search with the palms' facing and the recovered hands' positions, "
-                     f"moved {shift:+.3f} m along the optical axis (the recovered robot's depth error)")
+        notes.append(
+            f"both hands hidden: surface search with the palms' facing and the recovered hands' positions, "
+            f"moved {shift:+.3f} m along the optical axis (the recovered robot's depth error)"
+        )
         return np.asarray(hands, dtype=float) + shift * axis
 
     def _depth_fit_mask(self, robot_qpos: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray | None]:
@@ -239,12 +275,15 @@ class ConstraintExtractor:
         kept = object_mask & ~robot
         excluded = int(np.count_nonzero(object_mask & robot))
         if excluded:
-            notes.append(f"depth fit: {excluded} object pixels under the robot's silhouette (+{config.robot_margin_px} "
-                         "px, recovered pose) left out")
+            notes.append(
+                f"depth fit: {excluded} object pixels under the robot's silhouette (+{config.robot_margin_px} "
+                "px, recovered pose) left out"
+            )
         return kept, robot
 
-    def _lift(self, name: str, hand: HandKeypoint, keypoint: np.ndarray, image: np.ndarray,
-              metric_depth: np.ndarray) -> HandLift:
+    def _lift(
+        self, name: str, hand: HandKeypoint, keypoint: np.ndarray, image: np.ndarray, metric_depth: np.ndarray
+    ) -> HandLift:
         """Steps 4–5 for one hand: visibility, coarse point, the depths the refinement uses."""
         config, twin, camera = self.config, self.twin, self.twin.camera
         if hand.mask.shape != image.shape[:2]:
@@ -263,8 +302,9 @@ class ConstraintExtractor:
             hand_colours = twin.hand_rgb[:1]  # a guessed region: only the hand's own colour, not the robot's
             guessed = True
             if not region.any():
-                raise HandDetectionError(f"{name} hand: keypoint {keypoint.round(1).tolist()} is off the image and "
-                                         "its mask is empty")
+                raise HandDetectionError(
+                    f"{name} hand: keypoint {keypoint.round(1).tolist()} is off the image and its mask is empty"
+                )
         object_depth = self._object_depth_near(keypoint)
         depth_ok = None
         if config.contact_band_m is not None and object_depth is not None:
@@ -272,21 +312,28 @@ class ConstraintExtractor:
                 depth_ok = metric_depth >= object_depth - config.contact_band_m
         visibility = hand_colour_visibility(image, region, hand_colours, twin.object_rgb, depth_ok=depth_ok)
         if not has_mask and config.empty_mask is EmptyMaskPolicy.OCCLUDED:
-            visibility = Visibility(visible=False, confidence=0.0, object_fraction=visibility.object_fraction,
-                                    pixel_count=hand.mask_pixels)
+            visibility = Visibility(
+                visible=False, confidence=0.0, object_fraction=visibility.object_fraction, pixel_count=hand.mask_pixels
+            )
         if visibility.visible and not guessed and config.min_visible_fraction > 0 and object_depth is not None:
             expected = config.hand_area_m2 * camera.K[0, 0] * camera.K[1, 1] / object_depth**2
             if hand.mask_pixels < config.min_visible_fraction * expected:  # a sliver of a hidden hand
                 visibility = replace(visibility, visible=False)
-        coarse, depth = lift_keypoint(camera, metric_depth, keypoint, window_px=config.depth_window_px,
-                                      mask=hand.mask if has_mask else None,
-                                      min_mask_pixels=config.min_mask_window_pixels,
-                                      mask_percentile=config.mask_depth_percentile)
+        coarse, depth = lift_keypoint(
+            camera,
+            metric_depth,
+            keypoint,
+            window_px=config.depth_window_px,
+            mask=hand.mask if has_mask else None,
+            min_mask_pixels=config.min_mask_window_pixels,
+            mask_percentile=config.mask_depth_percentile,
+        )
         if visibility.visible:
             coarse = camera.unproject(keypoint[None], np.array([depth + config.hand_depth_offset_m]))[0]
         _, seen_depth = lift_keypoint(camera, metric_depth, keypoint, window_px=config.depth_window_px)
-        return HandLift(keypoint=keypoint, coarse=coarse, visibility=visibility, hand_depth=depth,
-                         seen_depth=seen_depth)
+        return HandLift(
+            keypoint=keypoint, coarse=coarse, visibility=visibility, hand_depth=depth, seen_depth=seen_depth
+        )
 
     def _object_depth_near(self, keypoint: np.ndarray) -> float | None:
         """The nearest twin object depth within ``object_radius_px`` of ``keypoint`` (m), None if none."""

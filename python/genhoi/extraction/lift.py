@@ -13,10 +13,14 @@ from ..robot import G1_WRIST_RGB
 from ..perception.visibility import Visibility, VisibilityThresholds, colour_matches
 
 
-
-def hand_colour_visibility(image: np.ndarray, region: np.ndarray, hand_rgb: np.ndarray, object_rgb: np.ndarray,
-                           thresholds: VisibilityThresholds = VisibilityThresholds(),
-                           depth_ok: np.ndarray | None = None) -> Visibility:
+def hand_colour_visibility(
+    image: np.ndarray,
+    region: np.ndarray,
+    hand_rgb: np.ndarray,
+    object_rgb: np.ndarray,
+    thresholds: VisibilityThresholds = VisibilityThresholds(),
+    depth_ok: np.ndarray | None = None,
+) -> Visibility:
     """:func:`genhoi.perception.visibility.hand_visibility` for a hand of several colours: the hand fraction counts the
     region's pixels matching any of ``hand_rgb (k, 3)`` (and, given ``depth_ok (H, W)`` bool, whose depth is
     consistent with a hand touching the object); visible iff that fraction ≥ ``thresholds.min_hand_fraction``
@@ -32,13 +36,21 @@ def hand_colour_visibility(image: np.ndarray, region: np.ndarray, hand_rgb: np.n
     hand_fraction = float(matches.mean())
     object_fraction = float(colour_matches(pixels, object_rgb, thresholds.colour).mean())
     visible = hand_fraction >= thresholds.min_hand_fraction and hand_fraction >= object_fraction
-    return Visibility(visible=visible, confidence=hand_fraction, object_fraction=object_fraction,
-                      pixel_count=len(pixels))
+    return Visibility(
+        visible=visible, confidence=hand_fraction, object_fraction=object_fraction, pixel_count=len(pixels)
+    )
 
 
-def lift_keypoint(camera: Camera, metric_depth: np.ndarray, point: np.ndarray, *, window_px: int = 3,
-                  mask: np.ndarray | None = None, min_mask_pixels: int = 8,
-                  mask_percentile: float = 50.0) -> tuple[np.ndarray, float]:
+def lift_keypoint(
+    camera: Camera,
+    metric_depth: np.ndarray,
+    point: np.ndarray,
+    *,
+    window_px: int = 3,
+    mask: np.ndarray | None = None,
+    min_mask_pixels: int = 8,
+    mask_percentile: float = 50.0,
+) -> tuple[np.ndarray, float]:
     """Back-projects a pixel with a robust depth: the median of the finite metric depths in a
     ``(2·window_px+1)²`` window around ``point``. With a ``mask`` (eroded by 2 px when enough survives), the
     ``mask_percentile`` percentile (default the median) is over mask pixels only, the window doubling up to 3

@@ -45,8 +45,13 @@ class HandConstraint:
     rule: str
 
     def __post_init__(self) -> None:
-        for name, shape in (("coarse", (3,)), ("target", (3,)), ("target_in_object", (3,)), ("rotation", (3, 3)),
-                            ("keypoint", (2,))):
+        for name, shape in (
+            ("coarse", (3,)),
+            ("target", (3,)),
+            ("target_in_object", (3,)),
+            ("rotation", (3, 3)),
+            ("keypoint", (2,)),
+        ):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != shape:
                 raise ShapeError(f"{name}: expected {shape}, got {value.shape}")
@@ -63,18 +68,27 @@ class HandConstraint:
 
     def to_json(self) -> dict:
         return {
-            "coarse": self.coarse.tolist(), "visible": self.visible,
-            "visibility_confidence": self.visibility_confidence, "target": self.target.tolist(),
-            "target_in_object": self.target_in_object.tolist(), "rotation": self.rotation.tolist(),
-            "keypoint": self.keypoint.tolist(), "rule": self.rule,
+            "coarse": self.coarse.tolist(),
+            "visible": self.visible,
+            "visibility_confidence": self.visibility_confidence,
+            "target": self.target.tolist(),
+            "target_in_object": self.target_in_object.tolist(),
+            "rotation": self.rotation.tolist(),
+            "keypoint": self.keypoint.tolist(),
+            "rule": self.rule,
         }
 
     @classmethod
     def from_json(cls, record: dict) -> HandConstraint:
         return cls(
-            coarse=record["coarse"], visible=record["visible"], visibility_confidence=record["visibility_confidence"],
-            target=record["target"], target_in_object=record["target_in_object"], rotation=record["rotation"],
-            keypoint=record.get("keypoint", [np.nan, np.nan]), rule=str(record.get("rule", "")),
+            coarse=record["coarse"],
+            visible=record["visible"],
+            visibility_confidence=record["visibility_confidence"],
+            target=record["target"],
+            target_in_object=record["target_in_object"],
+            rotation=record["rotation"],
+            keypoint=record.get("keypoint", [np.nan, np.nan]),
+            rule=str(record.get("rule", "")),
         )
 
 
@@ -140,8 +154,10 @@ class Constraints:
             "video_frame": int(self.video_frame),
             "hands": {name: hand.to_json() for name, hand in zip(HANDS, self.hands)},
             "object_pose": self.object_pose.tolist(),
-            "depth_fit_residual": {"inverse_rms": self.depth_fit.residual_inverse_rms,
-                                   "depth_median_m": self.depth_fit.residual_depth_median_m},
+            "depth_fit_residual": {
+                "inverse_rms": self.depth_fit.residual_inverse_rms,
+                "depth_median_m": self.depth_fit.residual_depth_median_m,
+            },
             "depth_fit": self.depth_fit.to_json(),
             "contact_detection": bool(self.contact_detection),
             "notes": list(self.notes),
@@ -151,7 +167,8 @@ class Constraints:
     def from_json(cls, record: dict) -> Constraints:
         try:
             return cls(
-                key_frame=int(record["key_frame"]), key_time_s=float(record["key_time_s"]),
+                key_frame=int(record["key_frame"]),
+                key_time_s=float(record["key_time_s"]),
                 video_frame=int(record.get("video_frame", -1)),
                 left=HandConstraint.from_json(record["hands"]["left"]),
                 right=HandConstraint.from_json(record["hands"]["right"]),

@@ -26,8 +26,15 @@ class ContactRefiner:
         self.twin = twin
         self.config = config
 
-    def surface_candidates(self, keypoint: np.ndarray, palm: np.ndarray, visible: bool, measured_depth: float,
-                           metric_depth: np.ndarray, anchor: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def surface_candidates(
+        self,
+        keypoint: np.ndarray,
+        palm: np.ndarray,
+        visible: bool,
+        measured_depth: float,
+        metric_depth: np.ndarray,
+        anchor: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Candidate contacts of one hand on the object surface and their costs
         (:attr:`~genhoi.extraction.config.RefinementMode.SURFACE_SEARCH`; the pair is chosen by :meth:`search_pair`).
 
@@ -65,7 +72,7 @@ class ContactRefiner:
         r0, r1 = max(row0, 0), min(row0 + 2 * margin + 1, height)
         c0, c1 = max(column0, 0), min(column0 + 2 * margin + 1, width)
         if r0 < r1 and c0 < c1:
-            crop[r0 - row0:r1 - row0, c0 - column0:c1 - column0] = metric_depth[r0:r1, c0:c1]
+            crop[r0 - row0 : r1 - row0, c0 - column0 : c1 - column0] = metric_depth[r0:r1, c0:c1]
         crop[~np.isfinite(crop)] = 1e3
         crop = cv2.medianBlur(crop, 3)
         per_ray: tuple[list[np.ndarray], ...] = ([], [], [], [], [])  # ray crossings, then surface samples
@@ -95,8 +102,9 @@ class ContactRefiner:
                 near_points, near_offset = samples[near], offset[near]
                 rays = near_points - center
                 distance = np.linalg.norm(rays, axis=1)
-                sample_hits = twin.object_mesh.cast(center, rays / distance[:, None], np.inf, twin.object_pose,
-                                                    RaySelection.FIRST)
+                sample_hits = twin.object_mesh.cast(
+                    center, rays / distance[:, None], np.inf, twin.object_pose, RaySelection.FIRST
+                )
                 first_distance = np.nan_to_num(np.asarray(sample_hits.distances, dtype=float), nan=np.inf)
                 points.append(near_points)
                 normal_list.append(sample_normals[near])
@@ -132,8 +140,14 @@ class ContactRefiner:
             cost += ((camera.depth(hit_points) - anchor_depth) / config.hidden_anchor_sigma_m) ** 2
         return hit_points, cost
 
-    def search_pair(self, lifts: list[HandLift], palms: list[np.ndarray], span: np.ndarray,
-                    metric_depth: np.ndarray, anchors: np.ndarray | None = None) -> list[tuple[np.ndarray, str]]:
+    def search_pair(
+        self,
+        lifts: list[HandLift],
+        palms: list[np.ndarray],
+        span: np.ndarray,
+        metric_depth: np.ndarray,
+        anchors: np.ndarray | None = None,
+    ) -> list[tuple[np.ndarray, str]]:
         """Both hands' contacts from their :meth:`surface_candidates`, chosen jointly: the pair minimising the
         sum of their costs plus ``(|p_right − p_left − span| / span_sigma_m)²``, ``span`` the right palm's offset
         from the left in the recovered trajectory at the key frame (world). The body-relative pose of a
@@ -141,10 +155,17 @@ class ContactRefiner:
         hand whose ray crosses two parts alike (a chair's leg and its seat) from the other hand. ``anchors``
         (``(2, 3)``, both hands hidden): the palms' expected positions (see :meth:`surface_candidates`)."""
         config = self.config
-        candidates = [self.surface_candidates(lift.keypoint, palm, lift.visibility.visible,
-                                              lift.hand_depth if lift.visibility.visible else lift.seen_depth,
-                                              metric_depth, None if anchors is None else anchors[index])
-                      for index, (lift, palm) in enumerate(zip(lifts, palms))]
+        candidates = [
+            self.surface_candidates(
+                lift.keypoint,
+                palm,
+                lift.visibility.visible,
+                lift.hand_depth if lift.visibility.visible else lift.seen_depth,
+                metric_depth,
+                None if anchors is None else anchors[index],
+            )
+            for index, (lift, palm) in enumerate(zip(lifts, palms))
+        ]
         result: list[tuple[np.ndarray, str] | None] = [None, None]
         for index, (points, _) in enumerate(candidates):
             if len(points) == 0:  # no ray hits the object: the object point closest to the keypoint's ray
@@ -168,7 +189,6 @@ class ContactRefiner:
                     cost = cost + np.sum((points - expected) ** 2, axis=1) / config.span_sigma_m**2
                 result[index] = (points[int(np.argmin(cost))], "surface_search")
         return result  # type: ignore[return-value]
-
 
     def paper(self, keypoint: np.ndarray, coarse: np.ndarray, visible: bool) -> tuple[np.ndarray, str]:
         """The paper's refinement (nearest surface point if visible, last ray hit if occluded) with the

@@ -65,8 +65,9 @@ class RobotSilhouette:
             from ..scene import build_model
             from ..scene.render import SceneRenderer
 
-            self._renderer = SceneRenderer(build_model(self.scene), self.width, self.height, self.scene.camera.name,
-                                           self.scene.robot)
+            self._renderer = SceneRenderer(
+                build_model(self.scene), self.width, self.height, self.scene.camera.name, self.scene.robot
+            )
         return self._renderer
 
     def close(self) -> None:

@@ -84,8 +84,8 @@ class DigitalTwin:
         mesh_id = int(model.geom_dataid[geom])
         start, count = int(model.mesh_vertadr[mesh_id]), int(model.mesh_vertnum[mesh_id])
         face_start, face_count = int(model.mesh_faceadr[mesh_id]), int(model.mesh_facenum[mesh_id])
-        vertices = np.asarray(model.mesh_vert[start:start + count], dtype=float)
-        faces = np.asarray(model.mesh_face[face_start:face_start + face_count], dtype=np.int64)
+        vertices = np.asarray(model.mesh_vert[start : start + count], dtype=float)
+        faces = np.asarray(model.mesh_face[face_start : face_start + face_count], dtype=np.int64)
         rotation = np.zeros(9)
         mujoco.mju_quat2Mat(rotation, model.geom_quat[geom])
         vertices = vertices @ rotation.reshape(3, 3).T + model.geom_pos[geom]  # mesh → body (= object) frame
@@ -94,7 +94,7 @@ class DigitalTwin:
         if key >= 0:
             mujoco.mj_resetDataKeyframe(model, data, key)
         address = object_qpos_address(model)
-        pose = free_joint_to_pose(data.qpos[address:address + 7])
+        pose = free_joint_to_pose(data.qpos[address : address + 7])
         material = int(model.geom_matid[geom])
         rgba = model.mat_rgba[material] if material >= 0 else model.geom_rgba[geom]
         return cls(camera=camera, object_mesh=Mesh(vertices, faces), object_pose=pose, object_rgb=rgba[:3])

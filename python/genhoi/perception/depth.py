@@ -57,7 +57,6 @@ class DepthEstimator(ABC):
         by emulators."""
 
 
-
 # -------------------------------------------------------------------------------------------- onnx
 
 
@@ -100,8 +99,9 @@ class OnnxDepthEstimator(DepthEstimator):
         image = check_rgb_image(image)
         height, width = image.shape[:2]
         size = self.fixed_size or network_input_size(height, width, self.input_size)
-        resized = cv2.resize(image.astype(np.float32) / 255.0, (int(size[1]), int(size[0])),
-                             interpolation=cv2.INTER_CUBIC)
+        resized = cv2.resize(
+            image.astype(np.float32) / 255.0, (int(size[1]), int(size[0])), interpolation=cv2.INTER_CUBIC
+        )
         normalised = (resized - IMAGENET_MEAN) / IMAGENET_STD
         return np.ascontiguousarray(normalised.transpose(2, 0, 1)[None], dtype=np.float32)
 
@@ -161,16 +161,26 @@ class DepthFit:
 
     def to_json(self) -> dict:
         return {
-            "scale": self.scale, "shift": self.shift, "residual_inverse_rms": self.residual_inverse_rms,
-            "residual_depth_median_m": self.residual_depth_median_m, "inlier_fraction": self.inlier_fraction,
-            "pixel_count": self.pixel_count, "method": self.method.value,
+            "scale": self.scale,
+            "shift": self.shift,
+            "residual_inverse_rms": self.residual_inverse_rms,
+            "residual_depth_median_m": self.residual_depth_median_m,
+            "inlier_fraction": self.inlier_fraction,
+            "pixel_count": self.pixel_count,
+            "method": self.method.value,
         }
 
     @classmethod
     def from_json(cls, record: dict) -> DepthFit:
-        return cls(float(record["scale"]), float(record["shift"]), float(record["residual_inverse_rms"]),
-                   float(record["residual_depth_median_m"]), float(record["inlier_fraction"]),
-                   int(record["pixel_count"]), FitMethod(record["method"]))
+        return cls(
+            float(record["scale"]),
+            float(record["shift"]),
+            float(record["residual_inverse_rms"]),
+            float(record["residual_depth_median_m"]),
+            float(record["inlier_fraction"]),
+            int(record["pixel_count"]),
+            FitMethod(record["method"]),
+        )
 
 
 def _least_squares(x: np.ndarray, y: np.ndarray, weights: np.ndarray | None = None) -> tuple[float, float]:
@@ -215,13 +225,17 @@ def fit_depth_scale(
     true_depth = np.asarray(true_depth, dtype=np.float64)
     mask = np.asarray(mask, dtype=bool)
     if prediction.shape != true_depth.shape or mask.shape != prediction.shape or prediction.ndim != 2:
-        raise ShapeError(f"prediction/true_depth/mask: expected one (H, W) shape, got {prediction.shape}, "
-                         f"{true_depth.shape}, {mask.shape}")
+        raise ShapeError(
+            f"prediction/true_depth/mask: expected one (H, W) shape, got {prediction.shape}, "
+            f"{true_depth.shape}, {mask.shape}"
+        )
     usable = mask & np.isfinite(prediction) & np.isfinite(true_depth) & (true_depth > 0)
     count = int(np.count_nonzero(usable))
     if count < min_pixels:
-        raise DepthFitError(f"mask: only {count} object pixels with a true depth are visible (need ≥ {min_pixels}); "
-                            "is the object in view of the camera?")
+        raise DepthFitError(
+            f"mask: only {count} object pixels with a true depth are visible (need ≥ {min_pixels}); "
+            "is the object in view of the camera?"
+        )
     x = prediction[usable]
     y = 1.0 / true_depth[usable]
     if method is FitMethod.RANSAC:
@@ -234,8 +248,10 @@ def fit_depth_scale(
     else:  # pragma: no cover - exhaustive over the enum
         raise InvalidInputError(f"method: unknown fit method {method}")
     if not scale > 0:
-        raise DepthFitError(f"prediction: fitted scale {scale:.3g} is not positive (the prediction does not grow "
-                            "with inverse depth on the object)")
+        raise DepthFitError(
+            f"prediction: fitted scale {scale:.3g} is not positive (the prediction does not grow "
+            "with inverse depth on the object)"
+        )
     residual = y[inliers] - (scale * x[inliers] + shift)
     fitted = scale * x[inliers] + shift
     with np.errstate(divide="ignore"):
@@ -291,8 +307,9 @@ def _huber(x: np.ndarray, y: np.ndarray, start: tuple[float, float], k: float = 
         magnitude = np.abs(residual) / (k * sigma)
         weights = np.where(magnitude <= 1.0, 1.0, 1.0 / np.maximum(magnitude, 1e-300))
         new_scale, new_shift = _least_squares(x, y, weights)
-        converged = (abs(new_scale - scale) <= 1e-12 * abs(scale)
-                     and abs(new_shift - shift) <= 1e-12 * max(1, abs(shift)))
+        converged = abs(new_scale - scale) <= 1e-12 * abs(scale) and abs(new_shift - shift) <= 1e-12 * max(
+            1, abs(shift)
+        )
         scale, shift = new_scale, new_shift
         if converged:
             break
@@ -300,8 +317,11 @@ def _huber(x: np.ndarray, y: np.ndarray, start: tuple[float, float], k: float = 
 
 
 #: the depth estimators by name; ``get_depth_estimator(name, **config)`` builds one
-DEPTH_ESTIMATORS: Registry[DepthEstimator] = Registry("depth estimator", {
-    "onnx": "genhoi.perception.depth:OnnxDepthEstimator",
-    "sim": "genhoi.sim.depth:SimDepthEstimator",
-})
+DEPTH_ESTIMATORS: Registry[DepthEstimator] = Registry(
+    "depth estimator",
+    {
+        "onnx": "genhoi.perception.depth:OnnxDepthEstimator",
+        "sim": "genhoi.sim.depth:SimDepthEstimator",
+    },
+)
 get_depth_estimator = DEPTH_ESTIMATORS.create

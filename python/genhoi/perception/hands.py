@@ -98,8 +98,9 @@ class HandDetector(ABC):
     """Detects the robot's two hands in an RGB frame."""
 
     @abstractmethod
-    def detect(self, image: np.ndarray, *, frame_index: int | None = None,
-               person_box: np.ndarray | None = None) -> HandDetections:
+    def detect(
+        self, image: np.ndarray, *, frame_index: int | None = None, person_box: np.ndarray | None = None
+    ) -> HandDetections:
         """The hands in ``image`` (``(H, W, 3)`` uint8 RGB).
 
         Args:
@@ -108,7 +109,6 @@ class HandDetector(ABC):
                 coordinates with pixel centres at integers (default: the whole frame,
                 ``[-0.5, -0.5, W - 0.5, H - 0.5]``); emulators ignore it.
         """
-
 
 
 # -------------------------------------------------------------------------------------------- onnx
@@ -132,8 +132,9 @@ def dark_refine(heatmap: np.ndarray, kernel: int = 11) -> tuple[np.ndarray, floa
     dy = 0.5 * (log[row + 1, column] - log[row - 1, column])
     dxx = log[row, column + 1] - 2 * log[row, column] + log[row, column - 1]
     dyy = log[row + 1, column] - 2 * log[row, column] + log[row - 1, column]
-    dxy = 0.25 * (log[row + 1, column + 1] - log[row + 1, column - 1] - log[row - 1, column + 1]
-                  + log[row - 1, column - 1])
+    dxy = 0.25 * (
+        log[row + 1, column + 1] - log[row + 1, column - 1] - log[row - 1, column + 1] + log[row - 1, column - 1]
+    )
     hessian = np.array([[dxx, dxy], [dxy, dyy]])
     if abs(np.linalg.det(hessian)) > 1e-12:
         offset = -np.linalg.solve(hessian, np.array([dx, dy]))
@@ -157,8 +158,15 @@ class OnnxHandDetector(HandDetector):
     keypoint, at least ``min_mask_radius_px``.
     """
 
-    def __init__(self, model_path: str | Path, *, padding: float = 1.25, keypoint_threshold: float = 0.3,
-                 min_mask_radius_px: float = 6.0, providers: list[str] | None = None) -> None:
+    def __init__(
+        self,
+        model_path: str | Path,
+        *,
+        padding: float = 1.25,
+        keypoint_threshold: float = 0.3,
+        min_mask_radius_px: float = 6.0,
+        providers: list[str] | None = None,
+    ) -> None:
         self.session, self.input_name, shape = open_image_network(model_path, "ViTPose", providers)
         self.input_height = int(shape[2]) if isinstance(shape[2], int) else 256
         self.input_width = int(shape[3]) if isinstance(shape[3], int) else 192
@@ -179,10 +187,12 @@ class OnnxHandDetector(HandDetector):
         scale = self.input_width / width
         # pixel centres at integers, so the region's left edge cx - w/2 maps to the input's left edge -0.5:
         # x_in = scale (x_img - (cx - w/2)) - 0.5
-        affine = np.array([
-            [scale, 0.0, scale * (width / 2 - center[0]) - 0.5],
-            [0.0, scale, scale * (height / 2 - center[1]) - 0.5],
-        ])
+        affine = np.array(
+            [
+                [scale, 0.0, scale * (width / 2 - center[0]) - 0.5],
+                [0.0, scale, scale * (height / 2 - center[1]) - 0.5],
+            ]
+        )
         return affine
 
     def keypoints(self, image: np.ndarray, person_box: np.ndarray | None = None) -> np.ndarray:
@@ -194,16 +204,23 @@ class OnnxHandDetector(HandDetector):
         if box.shape != (4,) or not np.all(np.isfinite(box)) or box[2] <= box[0] or box[3] <= box[1]:
             raise InvalidInputError(f"person_box: expected [x0, y0, x1, y1] with x1 > x0, y1 > y0, got {box}")
         affine = self._crop_affine(box)
-        crop = cv2.warpAffine(np.ascontiguousarray(image, dtype=np.uint8), affine,
-                              (self.input_width, self.input_height), flags=cv2.INTER_LINEAR,
-                              borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0))
-        tensor = (crop.astype(np.float32) / 255.0 - np.array([0.485, 0.456, 0.406], np.float32)) \
-            / np.array([0.229, 0.224, 0.225], np.float32)
+        crop = cv2.warpAffine(
+            np.ascontiguousarray(image, dtype=np.uint8),
+            affine,
+            (self.input_width, self.input_height),
+            flags=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=(0, 0, 0),
+        )
+        tensor = (crop.astype(np.float32) / 255.0 - np.array([0.485, 0.456, 0.406], np.float32)) / np.array(
+            [0.229, 0.224, 0.225], np.float32
+        )
         tensor = np.ascontiguousarray(tensor.transpose(2, 0, 1)[None])
         heatmaps = np.asarray(self.session.run(None, {self.input_name: tensor})[0])
         if heatmaps.ndim != 4 or heatmaps.shape[1] != WHOLEBODY_KEYPOINT_COUNT:
-            raise HandDetectionError(f"model: expected heatmaps (1, {WHOLEBODY_KEYPOINT_COUNT}, h, w), got "
-                                     f"{heatmaps.shape}")
+            raise HandDetectionError(
+                f"model: expected heatmaps (1, {WHOLEBODY_KEYPOINT_COUNT}, h, w), got {heatmaps.shape}"
+            )
         heatmap_height, heatmap_width = heatmaps.shape[2:]
         stride = np.array([self.input_width / heatmap_width, self.input_height / heatmap_height])
         inverse = cv2.invertAffineTransform(affine)
@@ -215,8 +232,9 @@ class OnnxHandDetector(HandDetector):
             result[index, 2] = score
         return result
 
-    def detect(self, image: np.ndarray, *, frame_index: int | None = None,
-               person_box: np.ndarray | None = None) -> HandDetections:
+    def detect(
+        self, image: np.ndarray, *, frame_index: int | None = None, person_box: np.ndarray | None = None
+    ) -> HandDetections:
         image = check_rgb_image(image)
         keypoints = self.keypoints(image, person_box)
         hands = []
@@ -228,22 +246,27 @@ class OnnxHandDetector(HandDetector):
                 weights = scores[good]
                 point = (keypoints[indices][good, :2] * weights[:, None]).sum(0) / weights.sum()
                 confidence = float(np.clip(weights.mean(), 0.0, 1.0))
-                hand_all = keypoints[HAND_OFFSET[side]:HAND_OFFSET[side] + 21]
+                hand_all = keypoints[HAND_OFFSET[side] : HAND_OFFSET[side] + 21]
                 confident = hand_all[hand_all[:, 2] >= self.keypoint_threshold, :2]
                 radius = max(self.min_mask_radius_px, float(np.linalg.norm(confident - point, axis=1).max()))
             else:
                 wrist = keypoints[BODY_WRIST[side]]
                 if wrist[2] < self.keypoint_threshold:
-                    raise HandDetectionError(f"image: no {side} hand or wrist keypoint above score "
-                                             f"{self.keypoint_threshold} (best {max(scores.max(), wrist[2]):.2f})")
+                    raise HandDetectionError(
+                        f"image: no {side} hand or wrist keypoint above score "
+                        f"{self.keypoint_threshold} (best {max(scores.max(), wrist[2]):.2f})"
+                    )
                 point, confidence, radius = wrist[:2], float(np.clip(wrist[2], 0, 1)), self.min_mask_radius_px
             hands.append(HandKeypoint(point, confidence, disc_mask(image.shape[:2], point, radius)))
         return HandDetections(*hands)
 
 
 #: the hand detectors by name; ``get_hand_detector(name, **config)`` builds one
-HAND_DETECTORS: Registry[HandDetector] = Registry("hand detector", {
-    "onnx": "genhoi.perception.hands:OnnxHandDetector",
-    "sim": "genhoi.sim.hands:SimHandDetector",
-})
+HAND_DETECTORS: Registry[HandDetector] = Registry(
+    "hand detector",
+    {
+        "onnx": "genhoi.perception.hands:OnnxHandDetector",
+        "sim": "genhoi.sim.hands:SimHandDetector",
+    },
+)
 get_hand_detector = HAND_DETECTORS.create

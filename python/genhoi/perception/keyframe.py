@@ -168,8 +168,16 @@ class Composite:
         thickness = max(3, (x1 - x0) // 60)
         tile = image[y0:y1, x0:x1]  # a view: the frame stays inside the tile
         tile[:thickness], tile[-thickness:], tile[:, :thickness], tile[:, -thickness:] = color, color, color, color
-        cv2.putText(tile, "key", (thickness * 2, tile.shape[0] - thickness * 3), cv2.FONT_HERSHEY_SIMPLEX,
-                    max(0.4, (x1 - x0) / 400), color, max(1, thickness // 2), cv2.LINE_AA)
+        cv2.putText(
+            tile,
+            "key",
+            (thickness * 2, tile.shape[0] - thickness * 3),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            max(0.4, (x1 - x0) / 400),
+            color,
+            max(1, thickness // 2),
+            cv2.LINE_AA,
+        )
         return image
 
 
@@ -225,11 +233,12 @@ def make_composite(
         (text_w, text_h), baseline = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, scale, thickness)
         pad = max(3, text_h // 3)
         cv2.rectangle(frame, (0, 0), (text_w + 2 * pad, text_h + baseline + 2 * pad), (0, 0, 0), -1)
-        cv2.putText(frame, label, (pad, text_h + pad), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255),
-                    thickness, cv2.LINE_AA)
+        cv2.putText(
+            frame, label, (pad, text_h + pad), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), thickness, cv2.LINE_AA
+        )
         row, column = divmod(tile, columns)
         x0, y0 = column * tile_w, row * tile_height
-        image[y0:y0 + tile_height, x0:x0 + tile_w] = frame
+        image[y0 : y0 + tile_height, x0 : x0 + tile_w] = frame
         boxes[tile] = (x0, y0, x0 + tile_w, y0 + tile_height)
     return Composite(image=image, video_frames=video_frames, tile_boxes=boxes, fps=float(fps))
 
@@ -285,8 +294,12 @@ class KeyframeSelector(ABC):
     Subclasses implement :meth:`choose_tile`; :meth:`select` builds the composite and maps the tile back.
     """
 
-    def __init__(self, sampling: KeyframeSampling | None = None, tile_width: int | None = 480,
-                 trajectory_fps: float = TRAJECTORY_FPS) -> None:
+    def __init__(
+        self,
+        sampling: KeyframeSampling | None = None,
+        tile_width: int | None = 480,
+        trajectory_fps: float = TRAJECTORY_FPS,
+    ) -> None:
         self.sampling = sampling or KeyframeSampling()
         self.tile_width = tile_width
         self.trajectory_fps = float(trajectory_fps)
@@ -324,8 +337,22 @@ class KeyframeSelector(ABC):
 # --------------------------------------------------------------------------------------------- vlm
 
 _NUMBER_WORDS = {
-    "zero": 0, "one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7, "eight": 8,
-    "nine": 9, "ten": 10, "eleven": 11, "twelve": 12, "thirteen": 13, "fourteen": 14, "fifteen": 15,
+    "zero": 0,
+    "one": 1,
+    "two": 2,
+    "three": 3,
+    "four": 4,
+    "five": 5,
+    "six": 6,
+    "seven": 7,
+    "eight": 8,
+    "nine": 9,
+    "ten": 10,
+    "eleven": 11,
+    "twelve": 12,
+    "thirteen": 13,
+    "fourteen": 14,
+    "fifteen": 15,
 }
 
 
@@ -411,21 +438,25 @@ class VlmKeyframeSelector(KeyframeSelector):
                 openai = import_module("openai")
             except ImportError as error:  # pragma: no cover - depends on the install
                 raise KeyframeSelectionError(
-                    "the vlm key-frame backend needs the openai SDK: pip install 'genhoi[vlm]'") from error
-            self._client = openai.OpenAI(api_key=self._api_key, base_url=self.base_url, timeout=self.timeout_s,
-                                         max_retries=self.sdk_retries)
+                    "the vlm key-frame backend needs the openai SDK: pip install 'genhoi[vlm]'"
+                ) from error
+            self._client = openai.OpenAI(
+                api_key=self._api_key, base_url=self.base_url, timeout=self.timeout_s, max_retries=self.sdk_retries
+            )
         return self._client
 
     def messages(self, composite: Composite) -> list[dict]:
         """The chat messages sent for ``composite`` (one user turn: instruction + base64 PNG)."""
         text = self.instruction.format(count=composite.tile_count, last=composite.tile_count - 1)
-        return [{
-            "role": "user",
-            "content": [
-                {"type": "text", "text": text},
-                {"type": "image_url", "image_url": {"url": f"data:image/png;base64,{composite.png_base64()}"}},
-            ],
-        }]
+        return [
+            {
+                "role": "user",
+                "content": [
+                    {"type": "text", "text": text},
+                    {"type": "image_url", "image_url": {"url": f"data:image/png;base64,{composite.png_base64()}"}},
+                ],
+            }
+        ]
 
     def choose_tile(self, composite: Composite, video: VideoLike) -> int:
         openai = import_module("openai")
@@ -434,8 +465,9 @@ class VlmKeyframeSelector(KeyframeSelector):
         self.answers = []
         for _ in range(self.attempts):
             try:
-                response = client.chat.completions.create(model=self.model, messages=messages,
-                                                          temperature=self.temperature)
+                response = client.chat.completions.create(
+                    model=self.model, messages=messages, temperature=self.temperature
+                )
             except openai.OpenAIError as error:
                 message = f"vlm: request to {self.base_url or 'the OpenAI API'} failed: {error}"
                 masked = redact(message, [self._api_key])  # a service may echo the Authorization header
@@ -457,10 +489,13 @@ class VlmKeyframeSelector(KeyframeSelector):
 
 
 #: the key-frame selectors by name; ``get_keyframe_selector(name, **config)`` builds one
-KEYFRAME_SELECTORS: Registry[KeyframeSelector] = Registry("key-frame selector", {
-    "vlm": "genhoi.perception.keyframe:VlmKeyframeSelector",
-    "offline": "genhoi.perception.keyframe_offline:OfflineKeyframeSelector.from_twin",
-})
+KEYFRAME_SELECTORS: Registry[KeyframeSelector] = Registry(
+    "key-frame selector",
+    {
+        "vlm": "genhoi.perception.keyframe:VlmKeyframeSelector",
+        "offline": "genhoi.perception.keyframe_offline:OfflineKeyframeSelector.from_twin",
+    },
+)
 get_keyframe_selector = KEYFRAME_SELECTORS.create
 
 

@@ -93,8 +93,9 @@ class OfflineKeyframeSelector(KeyframeSelector):
         near = cv2.dilate(mask.astype(np.uint8), np.ones((band, band), np.uint8)).astype(bool)
         self._outside = near & ~cv2.dilate(mask.astype(np.uint8), np.ones((margin, margin), np.uint8)).astype(bool)
         self.motion_pixels = max(20, int(0.01 * mask.sum())) if motion_pixels is None else int(motion_pixels)
-        self.motion_floor_pixels = (max(3, int(0.001 * mask.sum())) if motion_floor_pixels is None
-                                    else int(motion_floor_pixels))
+        self.motion_floor_pixels = (
+            max(3, int(0.001 * mask.sum())) if motion_floor_pixels is None else int(motion_floor_pixels)
+        )
         self.moved: np.ndarray | None = None  # (n,) whether each tile shows the object moved
         self.motion_onset: int | None = None  # video frame where the detected motion began
         # distance (px) from every pixel to the silhouette (0 inside it)
@@ -121,15 +122,19 @@ class OfflineKeyframeSelector(KeyframeSelector):
     def choose_tile(self, composite: Composite, video: VideoLike) -> int:
         frames = video.frames
         if tuple(frames.shape[1:3]) != self.object_mask.shape:
-            raise ShapeError(f"object_mask: shape {self.object_mask.shape} does not match the video frames "
-                             f"{frames.shape[1:3]}")
+            raise ShapeError(
+                f"object_mask: shape {self.object_mask.shape} does not match the video frames {frames.shape[1:3]}"
+            )
         count = composite.tile_count
         self.detector_time_s = 0.0
         points = np.zeros((count, 2, 2))
         distances = np.zeros((count, 2))
         for tile, frame_index in enumerate(composite.video_frames):
-            around = [f for f in range(frame_index - self.tile_neighbours, frame_index + self.tile_neighbours + 1)
-                      if 0 <= f < len(frames)]
+            around = [
+                f
+                for f in range(frame_index - self.tile_neighbours, frame_index + self.tile_neighbours + 1)
+                if 0 <= f < len(frames)
+            ]
             for neighbour in around:
                 start = time.perf_counter()
                 detections = self.hand_detector.detect(frames[neighbour], frame_index=int(neighbour))
@@ -155,13 +160,15 @@ class OfflineKeyframeSelector(KeyframeSelector):
         if self.object_rgb is None:
             return candidate
         baseline = self._outside_object_pixels(frames[0])
-        self.moved = np.array([self._outside_object_pixels(frames[f]) - baseline > self.motion_pixels
-                               for f in composite.video_frames])
+        self.moved = np.array(
+            [self._outside_object_pixels(frames[f]) - baseline > self.motion_pixels for f in composite.video_frames]
+        )
         if not self.moved.any():
             return candidate
         first_moved = int(np.argmax(self.moved))
-        self.motion_onset = self._motion_onset(frames, int(composite.video_frames[first_moved]), baseline,
-                                               int(composite.video_frames[0]))
+        self.motion_onset = self._motion_onset(
+            frames, int(composite.video_frames[first_moved]), baseline, int(composite.video_frames[0])
+        )
         before = np.flatnonzero(reached[:first_moved] & (composite.video_frames[:first_moved] < self.motion_onset))
         return int(before[-1]) if len(before) else candidate
 

@@ -9,8 +9,9 @@ from typing import Any
 from ..errors import InvalidInputError
 
 
-def open_image_network(model_path: str | Path, what: str,
-                       providers: list[str] | None = None) -> tuple[Any, str, list[Any]]:
+def open_image_network(
+    model_path: str | Path, what: str, providers: list[str] | None = None
+) -> tuple[Any, str, list[Any]]:
     """An onnxruntime session of the ONNX file ``model_path`` (``what`` names the network in errors), checked to
     take one ``(1, 3, H, W)`` image input. Returns ``(session, input name, input shape)`` (symbolic dimensions
     are strings)."""
@@ -21,8 +22,9 @@ def open_image_network(model_path: str | Path, what: str,
     session = onnxruntime.InferenceSession(str(path), providers=providers or ["CPUExecutionProvider"])
     inputs = session.get_inputs()
     if len(inputs) != 1 or len(inputs[0].shape) != 4:
-        raise InvalidInputError(f"model_path: expected one (1, 3, H, W) input, got "
-                                f"{[(i.name, i.shape) for i in inputs]}")
+        raise InvalidInputError(
+            f"model_path: expected one (1, 3, H, W) input, got {[(i.name, i.shape) for i in inputs]}"
+        )
     return session, inputs[0].name, list(inputs[0].shape)
 
 

@@ -48,7 +48,6 @@ __all__ = [
 ]
 
 
-
 @dataclass(frozen=True)
 class ColourThresholds:
     """When a pixel "has" a reference colour (see the module docstring).
@@ -187,6 +186,7 @@ def hand_visibility(
         object_fraction = float(colour_matches(pixels, object_rgb, thresholds.colour).mean())
     visible = hand_fraction >= thresholds.min_hand_fraction and hand_fraction >= object_fraction
     return Visibility(visible=visible, confidence=hand_fraction, object_fraction=object_fraction, pixel_count=count)
+
 
 #: Former name of :func:`genhoi.perception.image.disc_mask`.
 disk_mask = disc_mask

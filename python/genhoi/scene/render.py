@@ -28,13 +28,12 @@ from .spec import (
     set_robot_qpos,
 )
 
+
 class RenderLayers(enum.Enum):
     """What a render shows."""
 
     ALL = "all"
     OBJECT_ONLY = "object_only"  #: only the object's visual geoms (no robot, floor, stand)
-
-
 
 
 @dataclass
@@ -254,8 +253,9 @@ class SceneRenderer:
         labels[hit] = self._labels[ids[hit]]
         return labels
 
-    def render_depth(self, data: mujoco.MjData | None = None,
-                     visibility: RenderLayers = RenderLayers.ALL) -> np.ndarray:
+    def render_depth(
+        self, data: mujoco.MjData | None = None, visibility: RenderLayers = RenderLayers.ALL
+    ) -> np.ndarray:
         """``(H, W) float32`` metric depth along the optical axis, ``np.inf`` where nothing is hit."""
         depth = self._raw_depth(data, visibility)
         depth[self._raw_segmentation(data, visibility) < 0] = np.inf

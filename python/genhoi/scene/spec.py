@@ -33,7 +33,6 @@ SUPPORT_TOLERANCE = 0.01
 GROUP_ENVIRONMENT, GROUP_ROBOT, GROUP_OBJECT, GROUP_COLLISION = 0, 1, 2, 3
 
 
-
 class SegmentLabel(enum.IntEnum):
     """Segmentation labels (uint8). The floor and the sky are BACKGROUND."""
 
@@ -109,8 +108,9 @@ class Scene:
         centre = self.object_pose[:3, 3][None]
         depth = float(camera.depth(centre)[0])
         if not depth > 0:
-            raise InvalidInputError(f"object_pose: the object's centroid {self.object_pose[:3, 3]} is behind the "
-                                    "camera")
+            raise InvalidInputError(
+                f"object_pose: the object's centroid {self.object_pose[:3, 3]} is behind the camera"
+            )
         u, v = camera.project(centre)[0]
         if not (0 <= u < camera.width and 0 <= v < camera.height):
             raise InvalidInputError(

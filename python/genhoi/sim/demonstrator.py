@@ -46,8 +46,9 @@ class SimDemonstratorSource(VideoSource):
 
     name = "sim"
 
-    def __init__(self, scene, seed: int = 0, out_dir: str | Path | None = None, fps: float = 30.0,
-                 robot: Robot | None = None):
+    def __init__(
+        self, scene, seed: int = 0, out_dir: str | Path | None = None, fps: float = 30.0, robot: Robot | None = None
+    ):
         from ..scene import VisualDetail, build_model
 
         self.scene = scene

@@ -28,9 +28,16 @@ class SimDepthEstimator(DepthEstimator):
     ``edge_blur_px = 0`` the output is exactly affine in true inverse depth.
     """
 
-    def __init__(self, truth: FrameTruthSource, *, noise: float = 0.01, edge_blur_px: float = 1.0,
-                 scale_range: tuple[float, float] = (0.5, 20.0), shift_range: tuple[float, float] = (-0.2, 0.5),
-                 seed: int = 0) -> None:
+    def __init__(
+        self,
+        truth: FrameTruthSource,
+        *,
+        noise: float = 0.01,
+        edge_blur_px: float = 1.0,
+        scale_range: tuple[float, float] = (0.5, 20.0),
+        shift_range: tuple[float, float] = (-0.2, 0.5),
+        seed: int = 0,
+    ) -> None:
         if noise < 0 or edge_blur_px < 0:
             raise InvalidInputError(f"noise/edge_blur_px: must be ≥ 0, got {noise}, {edge_blur_px}")
         if not 0 < scale_range[0] <= scale_range[1]:

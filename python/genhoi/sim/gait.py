@@ -212,9 +212,7 @@ def plan_gait(
     travel = float(np.arctan2(offset[1], offset[0])) if distance > 0.3 and not ahead else None
     if travel is not None:
         turn = abs(float(wrap_angle(travel - start[2]))) + abs(float(wrap_angle(goal[2] - travel)))
-    plan = GaitPlan(
-        start, goal, walk_start, walk_end, (), feet0, feet0, parameters, distance if ahead else 0.0, travel
-    )
+    plan = GaitPlan(start, goal, walk_start, walk_end, (), feet0, feet0, parameters, distance if ahead else 0.0, travel)
     # footholds follow the root path shifted progressively onto the final feet's centre (the root
     # may end behind its feet, e.g. stooping)
     centre_offset = np.zeros(2) if final_feet is None else np.asarray(final_feet)[:, :2].mean(axis=0) - goal[:2]

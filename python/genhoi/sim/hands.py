@@ -26,8 +26,9 @@ class SimHandDetector(HandDetector):
         camera: ``K (3, 3)`` and ``world_from_camera (4, 4)`` (OpenCV convention) of the video.
     """
 
-    def __init__(self, truth: FrameTruthSource, camera, *, pixel_noise_px: float = 4.0, seed: int = 0,
-                 visible_pixels: int = 20) -> None:
+    def __init__(
+        self, truth: FrameTruthSource, camera, *, pixel_noise_px: float = 4.0, seed: int = 0, visible_pixels: int = 20
+    ) -> None:
         if not (np.isfinite(pixel_noise_px) and pixel_noise_px >= 0):
             raise InvalidInputError(f"pixel_noise_px: must be ≥ 0, got {pixel_noise_px}")
         self.truth = truth
@@ -36,8 +37,9 @@ class SimHandDetector(HandDetector):
         self.seed = int(seed)
         self.visible_pixels = int(visible_pixels)
 
-    def detect(self, image: np.ndarray, *, frame_index: int | None = None,
-               person_box: np.ndarray | None = None) -> HandDetections:
+    def detect(
+        self, image: np.ndarray, *, frame_index: int | None = None, person_box: np.ndarray | None = None
+    ) -> HandDetections:
         image = check_rgb_image(image)
         index = require_frame_index(frame_index, "sim hand-detector")
         truth = self.truth.frame(index)

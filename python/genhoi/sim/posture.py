@@ -211,11 +211,23 @@ def grasp_posture(
     centre = 0.5 * (feet[0, :2] + feet[1, :2])
     qpos = start_qpos.copy()
     if style is PostureStyle.SQUAT:
-        root_height, root_pitch, hip, knee, ankle, waist = 0.70 - 0.22 * low, 0.35 * low, -0.5 - 0.8 * low, \
-            0.8 + 0.9 * low, -0.3 - 0.3 * low, 0.25 * low
+        root_height, root_pitch, hip, knee, ankle, waist = (
+            0.70 - 0.22 * low,
+            0.35 * low,
+            -0.5 - 0.8 * low,
+            0.8 + 0.9 * low,
+            -0.3 - 0.3 * low,
+            0.25 * low,
+        )
     else:
-        root_height, root_pitch, hip, knee, ankle, waist = 0.72 - 0.08 * low, 0.8 * low, -0.35 - 0.9 * low, \
-            0.35 + 0.3 * low, -0.1 - 0.2 * low, 0.4 * low
+        root_height, root_pitch, hip, knee, ankle, waist = (
+            0.72 - 0.08 * low,
+            0.8 * low,
+            -0.35 - 0.9 * low,
+            0.35 + 0.3 * low,
+            -0.1 - 0.2 * low,
+            0.4 * low,
+        )
     qpos[:2] = centre - 0.04 * low * grasp.forward[:2]
     qpos[2] = root_height
     qpos[3:7] = quat_from_euler_zyx(grasp.heading, root_pitch)

@@ -40,8 +40,10 @@ class FrameTruth:
         self.segmentation = np.asarray(self.segmentation, dtype=np.uint8)
         self.palm_points_world = np.asarray(self.palm_points_world, dtype=float)
         if self.depth.ndim != 2 or self.segmentation.shape != self.depth.shape:
-            raise ShapeError(f"depth/segmentation: expected two (H, W) arrays of one shape, got {self.depth.shape} "
-                             f"and {self.segmentation.shape}")
+            raise ShapeError(
+                f"depth/segmentation: expected two (H, W) arrays of one shape, got {self.depth.shape} "
+                f"and {self.segmentation.shape}"
+            )
         if self.palm_points_world.shape != (2, 3):
             raise ShapeError(f"palm_points_world: expected (2, 3), got {self.palm_points_world.shape}")
 
@@ -64,8 +66,9 @@ class StaticTruth(FrameTruthSource):
         try:
             return self.frames[int(frame_index)]
         except KeyError:
-            raise InvalidInputError(f"frame_index: no truth for frame {frame_index} "
-                                    f"(have {sorted(self.frames)})") from None
+            raise InvalidInputError(
+                f"frame_index: no truth for frame {frame_index} (have {sorted(self.frames)})"
+            ) from None
 
 
 class TruthQuality(str, enum.Enum):
@@ -89,18 +92,41 @@ class RenderedTruth(FrameTruthSource):
     which equals the demonstrator's frame before video compression.
     """
 
-    def __init__(self, scene, qpos: np.ndarray, object_poses: np.ndarray | None = None, robot=None,
-                 quality: TruthQuality = TruthQuality.FULL) -> None:
+    def __init__(
+        self,
+        scene,
+        qpos: np.ndarray,
+        object_poses: np.ndarray | None = None,
+        robot=None,
+        quality: TruthQuality = TruthQuality.FULL,
+    ) -> None:
         from ..scene import build_model
 
         if object_poses is None:
             object_poses = np.repeat(np.asarray(scene.object_pose, dtype=float)[None], len(np.atleast_2d(qpos)), axis=0)
-        self._setup(build_model(scene), scene.camera.name, scene.camera.width, scene.camera.height, qpos,
-                    object_poses, robot, quality)
+        self._setup(
+            build_model(scene),
+            scene.camera.name,
+            scene.camera.width,
+            scene.camera.height,
+            qpos,
+            object_poses,
+            robot,
+            quality,
+        )
 
     @classmethod
-    def from_model(cls, model, camera_name: str, width: int, height: int, qpos: np.ndarray,
-                   object_poses: np.ndarray, robot=None, quality: TruthQuality = TruthQuality.FULL) -> RenderedTruth:
+    def from_model(
+        cls,
+        model,
+        camera_name: str,
+        width: int,
+        height: int,
+        qpos: np.ndarray,
+        object_poses: np.ndarray,
+        robot=None,
+        quality: TruthQuality = TruthQuality.FULL,
+    ) -> RenderedTruth:
         """From a compiled scene model (e.g. an exported ``scene.xml``) and its camera name and image size."""
         truth = cls.__new__(cls)
         truth._setup(model, camera_name, width, height, qpos, object_poses, robot, quality)
@@ -126,8 +152,9 @@ class RenderedTruth(FrameTruthSource):
         self._frames: dict[int, tuple[np.ndarray, FrameTruth]] = {}
 
     @classmethod
-    def from_ground_truth(cls, scene, ground_truth, robot=None,
-                          quality: TruthQuality = TruthQuality.FULL) -> RenderedTruth:
+    def from_ground_truth(
+        cls, scene, ground_truth, robot=None, quality: TruthQuality = TruthQuality.FULL
+    ) -> RenderedTruth:
         """From a :class:`genhoi.sim.ground_truth.GroundTruth` (trajectory at the video's fps)."""
         return cls(scene, ground_truth.trajectory.qpos, ground_truth.object_poses, robot, quality)
 
@@ -179,12 +206,19 @@ class RenderedFrames:
 def require_frame_index(frame_index: int | None, backend: str) -> int:
     """Emulators need to know which frame an image is; real backends ignore the index."""
     if frame_index is None:
-        raise InvalidInputError(f"frame_index: the {backend} emulator reads the simulation truth of the frame "
-                                "and needs its video frame index (pass frame_index=...)")
+        raise InvalidInputError(
+            f"frame_index: the {backend} emulator reads the simulation truth of the frame "
+            "and needs its video frame index (pass frame_index=...)"
+        )
     return int(frame_index)
 
 
 __all__ = [
-    "FrameTruth", "FrameTruthSource", "StaticTruth", "TruthQuality", "RenderedTruth", "RenderedFrames",
+    "FrameTruth",
+    "FrameTruthSource",
+    "StaticTruth",
+    "TruthQuality",
+    "RenderedTruth",
+    "RenderedFrames",
     "require_frame_index",
 ]

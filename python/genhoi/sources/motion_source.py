@@ -26,7 +26,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..video import Video
 
 
-
 class MotionSource(ABC):
     """Recovers the demonstrated robot motion from a video."""
 
@@ -37,10 +36,13 @@ class MotionSource(ABC):
 
 
 #: the motion sources by name; ``get_motion_source(name, **config)`` builds one
-MOTION_SOURCES: Registry[MotionSource] = Registry("motion source", {
-    "gmr": "genhoi.sources.motion_gmr:GmrMotionSource",
-    "sim": "genhoi.sim.motion:SimMotionSource",
-})
+MOTION_SOURCES: Registry[MotionSource] = Registry(
+    "motion source",
+    {
+        "gmr": "genhoi.sources.motion_gmr:GmrMotionSource",
+        "sim": "genhoi.sim.motion:SimMotionSource",
+    },
+)
 get_motion_source = MOTION_SOURCES.create
 
 

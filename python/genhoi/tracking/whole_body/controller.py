@@ -83,7 +83,9 @@ class ReachPacing:
 
     def __post_init__(self) -> None:
         if not (0 <= self.full_rate_error_m < self.stop_error_m and 0 < self.min_rate <= 1):
-            raise InvalidInputError("full_rate_error_m, stop_error_m, min_rate: need 0 <= full < stop, 0 < min_rate <= 1")
+            raise InvalidInputError(
+                "full_rate_error_m, stop_error_m, min_rate: need 0 <= full < stop, 0 < min_rate <= 1"
+            )
 
     def rate(self, error_m: float) -> float:
         span = self.stop_error_m - self.full_rate_error_m

@@ -54,7 +54,8 @@ def foot_loads(model: mujoco.MjModel, data: mujoco.MjData, foot_bodies: np.ndarr
     bodies = model.geom_bodyid[geoms]
     for side, foot in enumerate(foot_bodies):
         hits = np.flatnonzero(
-            ((bodies[:, 0] == foot) & (geoms[:, 1] == floor_geom)) | ((bodies[:, 1] == foot) & (geoms[:, 0] == floor_geom))
+            ((bodies[:, 0] == foot) & (geoms[:, 1] == floor_geom))
+            | ((bodies[:, 1] == foot) & (geoms[:, 0] == floor_geom))
         )
         for contact in hits:
             mujoco.mj_contactForce(model, data, int(contact), force)
