@@ -145,3 +145,15 @@ def test_save_is_atomic_on_failure(tmp_path, monkeypatch):
         _trajectory(seed=3).save(target)
     assert target.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["motion.npz"]
+
+
+def test_resampling_an_absurd_frame_rate_is_refused():
+    """A subnormal fps makes the duration infinite: resampling names the fps instead of overflowing
+    (found by tests/test_fuzz.py)."""
+    from genhoi.errors import InvalidInputError
+
+    qpos = np.zeros((3, 36))
+    qpos[:, 3] = 1.0
+    trajectory = genhoi.Trajectory(qpos, 2.225073858507e-311)
+    with pytest.raises(InvalidInputError, match="fps"):
+        trajectory.resample(30.0)

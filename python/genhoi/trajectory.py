@@ -19,6 +19,8 @@ from .io import atomic_write
 from .robot import G1_JOINT_NAMES
 
 QUATERNION_TOLERANCE = 1e-3
+#: Upper bound on the frames :meth:`Trajectory.resample` makes (a day at 100 fps): beyond it an fps is absurd.
+MAX_RESAMPLED_FRAMES = 1e7
 #: File suffixes read as GMR motion pickles (by :meth:`Trajectory.from_file` and the ``gmr`` source).
 GMR_PICKLE_SUFFIXES = (".pkl", ".pickle")
 
@@ -119,7 +121,13 @@ class Trajectory:
             raise InvalidInputError(f"fps: must be positive and finite, got {fps}")
         if len(self) == 1:
             return Trajectory(self.qpos.copy(), fps, self.joint_names)
-        count = int(np.floor(self.duration * fps + 1e-9)) + 1
+        frames = self.duration * fps
+        if not np.isfinite(frames) or frames > MAX_RESAMPLED_FRAMES:
+            raise InvalidInputError(
+                f"fps: resampling {self.duration:g} s at {fps:g} fps gives {frames:g} frames "
+                f"(at most {MAX_RESAMPLED_FRAMES:g}); check the trajectory's fps ({self.fps:g})"
+            )
+        count = int(np.floor(frames + 1e-9)) + 1
         new_times = np.arange(count) / fps
         source = new_times * self.fps
         i0 = np.clip(np.floor(source).astype(int), 0, len(self) - 2)
