@@ -19,7 +19,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def main(folders: list[str]) -> int:
-    import mujoco
 
     from genhoi.sim.depth import SimDepthEstimator
     from genhoi.extraction import ConstraintExtractor, DigitalTwin
@@ -35,15 +34,7 @@ def main(folders: list[str]) -> int:
     for folder in map(Path, folders):
         ground_truth = GroundTruth.load(folder)
         twin = DigitalTwin.from_scene_dir(folder / "scene")
-        model = mujoco.MjModel.from_xml_path(str(folder / "scene" / "scene.xml"))
-        truth = RenderedTruth.from_model(
-            model,
-            twin.camera.name,
-            twin.camera.width,
-            twin.camera.height,
-            ground_truth.trajectory.qpos,
-            ground_truth.object_poses,
-        )
+        truth = RenderedTruth.from_scene_dir(folder / "scene", twin.camera, ground_truth)
         hands = SimHandDetector(truth, twin.camera, seed=1)
         extractor = ConstraintExtractor(
             twin, robot, OfflineKeyframeSelector.from_twin(twin, hands), SimDepthEstimator(truth, seed=2), hands

@@ -354,8 +354,6 @@ def _extract(args: argparse.Namespace) -> int:
     )
     truth = None
     if perception.emulated:
-        import mujoco
-
         from .sim.truth import RenderedTruth
         from .sim.ground_truth import GroundTruth
 
@@ -365,16 +363,7 @@ def _extract(args: argparse.Namespace) -> int:
                 f"--ground-truth: the sim emulators need the demonstrator's ground truth ({truth_path} not found)"
             )
         ground_truth = GroundTruth.load(truth_path)
-        model = mujoco.MjModel.from_xml_path(str(Path(args.scene) / "scene.xml"))
-        truth = RenderedTruth.from_model(
-            model,
-            twin.camera.name,
-            twin.camera.width,
-            twin.camera.height,
-            ground_truth.trajectory.qpos,
-            ground_truth.object_poses,
-            quality=perception.truth_quality,
-        )
+        truth = RenderedTruth.from_scene_dir(args.scene, twin.camera, ground_truth, perception.truth_quality)
         from .preflight import check_video_matches_truth
 
         check_video_matches_truth(video.frames, truth)

@@ -132,6 +132,27 @@ class RenderedTruth(FrameTruthSource):
         truth._setup(model, camera_name, width, height, qpos, object_poses, robot, quality)
         return truth
 
+    @classmethod
+    def from_scene_dir(
+        cls, scene_dir, camera, ground_truth, quality: TruthQuality = TruthQuality.FULL
+    ) -> RenderedTruth:
+        """From an exported scene folder (``scene.xml``, written by ``genhoi scene``), the twin's
+        ``camera`` (name, width, height) and the demonstrator's ``ground_truth`` (true trajectory and
+        object poses)."""
+        import mujoco
+        from pathlib import Path
+
+        model = mujoco.MjModel.from_xml_path(str(Path(scene_dir) / "scene.xml"))
+        return cls.from_model(
+            model,
+            camera.name,
+            camera.width,
+            camera.height,
+            ground_truth.trajectory.qpos,
+            ground_truth.object_poses,
+            quality=quality,
+        )
+
     def _setup(self, model, camera_name, width, height, qpos, object_poses, robot, quality) -> None:
         from ..robot import Robot
         from ..scene import SceneRenderer
