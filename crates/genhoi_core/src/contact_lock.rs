@@ -195,18 +195,16 @@ pub fn contact_locked_reference(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{arms_forward, g1, random_qpos, trajectory, Lcg};
+    use crate::test_support::{arms_forward, standing_g1, trajectory};
 
     /// A lift: the robot stands still while its recovered arms open and close; the palms
     /// must stay on the contacts carried 0.15 m up (the hands' midpoint path).
     #[test]
     fn palms_follow_the_carried_contacts() {
-        let robot = g1();
-        let mut rng = Lcg(3);
+        let (robot, mut base) = standing_g1(3);
         let width = 36;
         let frames: usize = 40;
         let key: usize = 10;
-        let mut base = random_qpos(&robot, &mut rng, 0.0);
         arms_forward(&mut base, 0.3, -0.6, 0.5);
         let traj = trajectory(frames, |t| {
             let mut q = base.clone();

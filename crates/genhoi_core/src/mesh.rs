@@ -54,16 +54,20 @@
 //! Batched forms take flat `[x0, y0, z0, x1, …]` slices and run in parallel with rayon once
 //! there are at least [`PARALLEL_MIN_QUERIES`] queries.
 
+mod ray;
+#[cfg(test)]
+mod tests;
+
 use std::collections::HashMap;
 
-use nalgebra::{Isometry3, Point3, Vector3};
-use parry3d_f64::bounding_volume::BoundingVolume;
+use nalgebra::{Isometry3, Point3};
 use parry3d_f64::partitioning::BvhNode;
-use parry3d_f64::query::Ray;
 use parry3d_f64::shape::{TriMesh, TriMeshFlags};
 use rayon::prelude::*;
 
 use crate::error::{check_finite, Error, Result};
+
+pub use ray::{RayEnd, RayHit};
 
 /// Batches smaller than this run on the calling thread (rayon's fork/join costs more).
 pub const PARALLEL_MIN_QUERIES: usize = 64;
@@ -112,17 +116,6 @@ impl ClosestPoint {
     }
 }
 
-/// An intersection of a ray with the mesh surface.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RayHit {
-    /// The intersection point (same frame as the ray).
-    pub point: Point3<f64>,
-    /// Metric distance from the ray origin along the (normalised) direction (m).
-    pub distance: f64,
-    /// Index of the face (into [`Mesh::faces`]) that was hit.
-    pub triangle: u32,
-}
-
 /// A validated triangle mesh with its BVH (see the module docs).
 #[derive(Clone)]
 pub struct Mesh {
@@ -167,35 +160,6 @@ fn position_key(p: &Point3<f64>) -> [u64; 3] {
     ]
 }
 
-fn check_ray_inputs(
-    origin: &Point3<f64>,
-    direction: &Vector3<f64>,
-    max_distance: f64,
-) -> Result<Vector3<f64>> {
-    check_finite("origin", origin.coords.as_slice())?;
-    check_finite("direction", direction.as_slice())?;
-    check_max_distance(max_distance)?;
-    unit_direction("direction", direction)
-}
-
-fn check_max_distance(max_distance: f64) -> Result<()> {
-    if max_distance.is_nan() || max_distance < 0.0 {
-        return Err(Error::invalid(
-            "max_distance",
-            format!("must be ≥ 0 (may be inf), got {max_distance}"),
-        ));
-    }
-    Ok(())
-}
-
-fn unit_direction(input: &str, direction: &Vector3<f64>) -> Result<Vector3<f64>> {
-    let norm = direction.norm();
-    if norm <= f64::MIN_POSITIVE || !norm.is_finite() {
-        return Err(Error::invalid(input, "a ray direction has zero length"));
-    }
-    Ok(direction / norm)
-}
-
 fn point_at(values: &[f64], index: usize) -> Point3<f64> {
     Point3::new(
         values[3 * index],
@@ -223,15 +187,6 @@ fn map_indices<T: Send>(count: usize, f: impl Fn(usize) -> T + Sync + Send) -> V
     } else {
         (0..count).map(f).collect()
     }
-}
-
-/// Which intersection of a ray [`Mesh::cast_ray`] / [`Mesh::cast_rays`] keep.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum RayEnd {
-    /// The nearest intersection.
-    First,
-    /// The farthest intersection within `max_distance` (where the ray leaves the object).
-    Last,
 }
 
 /// Which feature of a triangle holds a closest point: a corner (0–2), an edge (0 = ab,
@@ -289,74 +244,6 @@ fn closest_on_triangle(
     let v = vb * denominator;
     let w = vc * denominator;
     (a + ab * v + ac * w, Feature::Face)
-}
-
-/// A ray with its precomputed inverse direction, for the slab and triangle tests.
-struct RayData {
-    origin: Point3<f64>,
-    direction: Vector3<f64>,
-    inverse: Vector3<f64>,
-}
-
-impl RayData {
-    fn new(origin: &Point3<f64>, direction: &Vector3<f64>) -> Self {
-        Self {
-            origin: *origin,
-            direction: *direction,
-            inverse: direction.map(|d| 1.0 / d),
-        }
-    }
-
-    /// Entry parameter (clamped at 0) of the ray into the box `[mins, maxs]` if it enters it
-    /// before `limit`, else `f64::MAX`. An axis the ray is parallel to restricts nothing if
-    /// the origin lies within that slab (boundary included) and rejects the box otherwise.
-    #[inline]
-    fn box_entry(&self, mins: &Point3<f64>, maxs: &Point3<f64>, limit: f64) -> f64 {
-        let mut enter = 0.0f64;
-        let mut exit = limit;
-        for axis in 0..3 {
-            if self.direction[axis] == 0.0 {
-                if self.origin[axis] < mins[axis] || self.origin[axis] > maxs[axis] {
-                    return f64::MAX;
-                }
-                continue;
-            }
-            let t1 = (mins[axis] - self.origin[axis]) * self.inverse[axis];
-            let t2 = (maxs[axis] - self.origin[axis]) * self.inverse[axis];
-            enter = enter.max(t1.min(t2));
-            exit = exit.min(t1.max(t2));
-        }
-        if enter <= exit {
-            enter
-        } else {
-            f64::MAX
-        }
-    }
-
-    /// Möller–Trumbore, both faces: the parameter `t ≥ 0` where the ray crosses triangle `abc`.
-    #[inline]
-    fn triangle_hit(&self, a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>) -> Option<f64> {
-        let edge1 = b - a;
-        let edge2 = c - a;
-        let p = self.direction.cross(&edge2);
-        let determinant = edge1.dot(&p);
-        if determinant == 0.0 || !determinant.is_finite() {
-            return None;
-        }
-        let inverse = 1.0 / determinant;
-        let offset = self.origin - a;
-        let u = offset.dot(&p) * inverse;
-        if !(0.0..=1.0).contains(&u) {
-            return None;
-        }
-        let q = offset.cross(&edge1);
-        let v = self.direction.dot(&q) * inverse;
-        if v < 0.0 || u + v > 1.0 {
-            return None;
-        }
-        let t = edge2.dot(&q) * inverse;
-        (t >= 0.0).then_some(t)
-    }
 }
 
 /// Squared distance from `p` to the box `[mins, maxs]` (0 inside).
@@ -656,110 +543,11 @@ impl Mesh {
 
     /// parry's own closest-point query, kept as the oracle of the unit tests.
     #[cfg(test)]
-    fn closest_local_parry(&self, point: &Point3<f64>) -> Option<(Point3<f64>, bool)> {
+    pub(super) fn closest_local_parry(&self, point: &Point3<f64>) -> Option<(Point3<f64>, bool)> {
         use parry3d_f64::query::PointQueryWithLocation;
         self.trimesh
             .project_local_point_and_get_location_with_max_dist(point, false, f64::MAX)
             .map(|(projection, _)| (projection.point, self.is_closed() && projection.is_inside))
-    }
-
-    fn hit(&self, ray: &Ray, distance: f64, triangle: u32) -> RayHit {
-        RayHit {
-            point: ray.point_at(distance),
-            distance,
-            triangle: self.face_of_triangle[triangle as usize],
-        }
-    }
-
-    /// Nearest triangle hit `(triangle, t)` with `0 ≤ t ≤ limit`: best-first search of parry's
-    /// BVH with a precomputed-inverse slab test and Möller–Trumbore (both faces) on the leaves.
-    fn cast_first(&self, ray: &RayData, limit: f64) -> Option<(u32, f64)> {
-        self.trimesh.bvh().find_best(
-            limit,
-            |node: &BvhNode, best| ray.box_entry(&node.mins(), &node.maxs(), best),
-            |triangle, best| {
-                let [a, b, c] = &self.corners[triangle as usize];
-                ray.triangle_hit(a, b, c).filter(|&t| t <= best)
-            },
-        )
-    }
-
-    /// `direction` unit length.
-    fn first_hit_local(
-        &self,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
-        let ray = RayData::new(origin, direction);
-        let limit = max_distance.min(f64::MAX);
-        self.cast_first(&ray, limit)
-            .filter(|&(_, t)| t <= max_distance)
-            .map(|(triangle, t)| self.hit(&Ray::new(*origin, *direction), t, triangle))
-    }
-
-    /// parry's own ray cast, kept as the oracle of the unit tests.
-    #[cfg(test)]
-    fn first_hit_parry(&self, origin: &Point3<f64>, direction: &Vector3<f64>) -> Option<f64> {
-        use parry3d_f64::shape::CompositeShapeRef;
-        CompositeShapeRef(&self.trimesh)
-            .cast_local_ray(&Ray::new(*origin, *direction), f64::MAX, false)
-            .map(|(_, t)| t)
-    }
-
-    /// The farthest hit within `max_distance`: the first hit of the reversed ray cast from the
-    /// far end of the ray's span inside the (slightly loosened) bounding box.
-    fn last_hit_local(
-        &self,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
-        let ray = Ray::new(*origin, *direction);
-        let aabb = self.trimesh.local_aabb();
-        let margin = 1e-9 * (aabb.maxs - aabb.mins).norm() + 1e-12;
-        let (_, exit) = aabb.loosened(margin).clip_ray_parameters(&ray)?;
-        let far = exit.min(max_distance);
-        if far < 0.0 {
-            return None;
-        }
-        let reversed = Ray::new(ray.point_at(far), -direction);
-        let (triangle, back) =
-            self.cast_first(&RayData::new(&reversed.origin, &reversed.dir), far)?;
-        let t = far - back;
-        (t >= 0.0).then(|| RayHit {
-            point: reversed.point_at(back),
-            distance: t,
-            triangle: self.face_of_triangle[triangle as usize],
-        })
-    }
-
-    fn all_hits_local(
-        &self,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Vec<RayHit> {
-        let ray = Ray::new(*origin, *direction);
-        let data = RayData::new(origin, direction);
-        let limit = max_distance.min(f64::MAX);
-        let mut hits: Vec<RayHit> = self
-            .trimesh
-            .bvh()
-            .leaves(|node: &BvhNode| data.box_entry(&node.mins(), &node.maxs(), limit) < f64::MAX)
-            .filter_map(|triangle| {
-                let [a, b, c] = &self.corners[triangle as usize];
-                data.triangle_hit(a, b, c)
-                    .filter(|&t| t <= max_distance)
-                    .map(|t| self.hit(&ray, t, triangle))
-            })
-            .collect();
-        hits.sort_by(|a, b| {
-            a.distance
-                .total_cmp(&b.distance)
-                .then(a.triangle.cmp(&b.triangle))
-        });
-        hits
     }
 
     fn require_closed(&self, query: &str) -> Result<()> {
@@ -785,166 +573,26 @@ impl Mesh {
         }
     }
 
-    fn ray_framed(
-        &self,
-        frame: Option<&Isometry3<f64>>,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        kernel: impl Fn(&Self, &Point3<f64>, &Vector3<f64>) -> Option<RayHit>,
-    ) -> Option<RayHit> {
-        match frame {
-            None => kernel(self, origin, direction),
-            Some(pose) => kernel(
-                self,
-                &pose.inverse_transform_point(origin),
-                &pose.inverse_transform_vector(direction),
-            )
-            .map(|mut hit| {
-                hit.point = pose.transform_point(&hit.point);
-                hit
-            }),
-        }
-    }
-
-    fn closest_point_framed(
-        &self,
-        frame: Option<&Isometry3<f64>>,
-        point: &Point3<f64>,
-    ) -> Result<ClosestPoint> {
-        check_finite("point", point.coords.as_slice())?;
-        Ok(self.closest_framed(frame, point))
-    }
-
-    fn closest_points_framed(
-        &self,
-        frame: Option<&Isometry3<f64>>,
-        points: &[f64],
-    ) -> Result<Vec<ClosestPoint>> {
-        let count = check_points("points", points)?;
-        Ok(map_indices(count, |k| {
-            self.closest_framed(frame, &point_at(points, k))
-        }))
-    }
-
-    /// The first or last hit of a ray in the mesh frame.
-    fn end_hit_local(
-        &self,
-        end: RayEnd,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
-        match end {
-            RayEnd::First => self.first_hit_local(origin, direction, max_distance),
-            RayEnd::Last => self.last_hit_local(origin, direction, max_distance),
-        }
-    }
-
-    fn single_ray_framed(
-        &self,
-        frame: Option<&Isometry3<f64>>,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-        end: RayEnd,
-    ) -> Result<Option<RayHit>> {
-        let unit = check_ray_inputs(origin, direction, max_distance)?;
-        Ok(self.ray_framed(frame, origin, &unit, |mesh, o, d| {
-            mesh.end_hit_local(end, o, d, max_distance)
-        }))
-    }
-
-    fn batch_rays_framed(
-        &self,
-        frame: Option<&Isometry3<f64>>,
-        origins: &[f64],
-        directions: &[f64],
-        max_distance: f64,
-        end: RayEnd,
-    ) -> Result<Vec<Option<RayHit>>> {
-        let count = check_points("origins", origins)?;
-        let directions_count = check_points("directions", directions)?;
-        if directions_count != count {
-            return Err(Error::shape(
-                "directions",
-                format!("({count}, 3) like origins"),
-                format!("({directions_count}, 3)"),
-            ));
-        }
-        check_max_distance(max_distance)?;
-        let units: Vec<Vector3<f64>> = (0..count)
-            .map(|k| {
-                unit_direction("directions", &point_at(directions, k).coords).map_err(|_| {
-                    Error::invalid(
-                        &format!("directions[{k}]"),
-                        "a ray direction has zero length",
-                    )
-                })
-            })
-            .collect::<Result<_>>()?;
-        Ok(map_indices(count, |k| {
-            self.ray_framed(frame, &point_at(origins, k), &units[k], |mesh, o, d| {
-                mesh.end_hit_local(end, o, d, max_distance)
-            })
-        }))
-    }
-
-    fn all_hits_framed(
-        &self,
-        frame: Option<&Isometry3<f64>>,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Result<Vec<RayHit>> {
-        let unit = check_ray_inputs(origin, direction, max_distance)?;
-        Ok(match frame {
-            None => self.all_hits_local(origin, &unit, max_distance),
-            Some(pose) => {
-                let mut hits = self.all_hits_local(
-                    &pose.inverse_transform_point(origin),
-                    &pose.inverse_transform_vector(&unit),
-                    max_distance,
-                );
-                for hit in &mut hits {
-                    hit.point = pose.transform_point(&hit.point);
-                }
-                hits
-            }
-        })
-    }
-
     /// `value` of the closest point of each of the flat `points`, for the closed-mesh `query`.
-    fn closed_query_framed<T: Send>(
+    fn closed_query<T: Send>(
         &self,
         query: &str,
-        frame: Option<&Isometry3<f64>>,
+        pose: Option<&Isometry3<f64>>,
         points: &[f64],
         value: impl Fn(ClosestPoint) -> T + Sync + Send,
     ) -> Result<Vec<T>> {
         self.require_closed(query)?;
         let count = check_points("points", points)?;
         Ok(map_indices(count, |k| {
-            value(self.closest_framed(frame, &point_at(points, k)))
+            value(self.closest_framed(pose, &point_at(points, k)))
         }))
-    }
-
-    fn signed_distances_framed(
-        &self,
-        frame: Option<&Isometry3<f64>>,
-        points: &[f64],
-    ) -> Result<Vec<f64>> {
-        self.closed_query_framed("signed_distance", frame, points, |c| c.signed_distance())
-    }
-
-    fn contains_framed(&self, frame: Option<&Isometry3<f64>>, points: &[f64]) -> Result<Vec<bool>> {
-        self.closed_query_framed("contains", frame, points, |c| c.inside)
     }
 
     // ---- public API: one form per query, `pose` = `Some(world_from_mesh)` for world-frame -------
     //
     // As parry's `*_local_*` / world-frame pairs, but one method: with `pose = None` inputs and
     // outputs are in the mesh frame; with `Some(world_from_mesh)` (the object pose) they are in the
-    // world frame. Distances are frame-free.
+    // world frame. Distances are frame-free. The ray queries are in `mesh/ray.rs`.
 
     /// Closest surface point to `point`.
     pub fn closest_point(
@@ -952,7 +600,8 @@ impl Mesh {
         point: &Point3<f64>,
         pose: Option<&Isometry3<f64>>,
     ) -> Result<ClosestPoint> {
-        self.closest_point_framed(pose, point)
+        check_finite("point", point.coords.as_slice())?;
+        Ok(self.closest_framed(pose, point))
     }
 
     /// [`Mesh::closest_point`] for flat `(N, 3)` points, in parallel.
@@ -961,49 +610,15 @@ impl Mesh {
         points: &[f64],
         pose: Option<&Isometry3<f64>>,
     ) -> Result<Vec<ClosestPoint>> {
-        self.closest_points_framed(pose, points)
-    }
-
-    /// The `end` intersection (first or last) of the ray `origin + t · direction / |direction|`,
-    /// `0 ≤ t ≤ max_distance`.
-    pub fn cast_ray(
-        &self,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-        end: RayEnd,
-        pose: Option<&Isometry3<f64>>,
-    ) -> Result<Option<RayHit>> {
-        self.single_ray_framed(pose, origin, direction, max_distance, end)
-    }
-
-    /// [`Mesh::cast_ray`] for flat `(N, 3)` origins and directions, in parallel.
-    pub fn cast_rays(
-        &self,
-        origins: &[f64],
-        directions: &[f64],
-        max_distance: f64,
-        end: RayEnd,
-        pose: Option<&Isometry3<f64>>,
-    ) -> Result<Vec<Option<RayHit>>> {
-        self.batch_rays_framed(pose, origins, directions, max_distance, end)
-    }
-
-    /// Every intersection of the ray within `max_distance`, nearest first. A ray through an
-    /// edge or vertex reports one hit per face it touches there.
-    pub fn ray_hits(
-        &self,
-        origin: &Point3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-        pose: Option<&Isometry3<f64>>,
-    ) -> Result<Vec<RayHit>> {
-        self.all_hits_framed(pose, origin, direction, max_distance)
+        let count = check_points("points", points)?;
+        Ok(map_indices(count, |k| {
+            self.closest_framed(pose, &point_at(points, k))
+        }))
     }
 
     /// Whether `point` is inside the closed mesh (surface points count as inside).
     pub fn contains(&self, point: &Point3<f64>, pose: Option<&Isometry3<f64>>) -> Result<bool> {
-        Ok(self.contains_framed(pose, point.coords.as_slice())?[0])
+        Ok(self.contains_points(point.coords.as_slice(), pose)?[0])
     }
 
     /// [`Mesh::contains`] for flat `(N, 3)` points, in parallel.
@@ -1012,7 +627,7 @@ impl Mesh {
         points: &[f64],
         pose: Option<&Isometry3<f64>>,
     ) -> Result<Vec<bool>> {
-        self.contains_framed(pose, points)
+        self.closed_query("contains", pose, points, |c| c.inside)
     }
 
     /// Distance to the surface of the closed mesh, negative inside (m).
@@ -1021,7 +636,7 @@ impl Mesh {
         point: &Point3<f64>,
         pose: Option<&Isometry3<f64>>,
     ) -> Result<f64> {
-        Ok(self.signed_distances_framed(pose, point.coords.as_slice())?[0])
+        Ok(self.signed_distances(point.coords.as_slice(), pose)?[0])
     }
 
     /// [`Mesh::signed_distance`] for flat `(N, 3)` points, in parallel.
@@ -1030,474 +645,6 @@ impl Mesh {
         points: &[f64],
         pose: Option<&Isometry3<f64>>,
     ) -> Result<Vec<f64>> {
-        self.signed_distances_framed(pose, points)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use nalgebra::{Translation3, UnitQuaternion};
-
-    /// Axis-aligned box `[-h, h]`, 12 outward-wound triangles.
-    fn cuboid(h: [f64; 3]) -> Mesh {
-        let mut vertices = Vec::new();
-        for i in 0..8 {
-            vertices.push(Point3::new(
-                if i & 1 == 0 { -h[0] } else { h[0] },
-                if i & 2 == 0 { -h[1] } else { h[1] },
-                if i & 4 == 0 { -h[2] } else { h[2] },
-            ));
-        }
-        let faces = [
-            [0, 2, 1],
-            [1, 2, 3], // z−
-            [4, 5, 6],
-            [5, 7, 6], // z+
-            [0, 1, 4],
-            [1, 5, 4], // y−
-            [2, 6, 3],
-            [3, 6, 7], // y+
-            [0, 4, 2],
-            [2, 4, 6], // x−
-            [1, 3, 5],
-            [3, 7, 5], // x+
-        ];
-        Mesh::new(&vertices, &faces).unwrap()
-    }
-
-    /// Closed-form distance from `p` to the surface of the box `[-h, h]`, signed negative inside.
-    fn box_signed_distance(h: [f64; 3], p: &Point3<f64>) -> f64 {
-        let q = Vector3::new(p.x.abs() - h[0], p.y.abs() - h[1], p.z.abs() - h[2]);
-        let outside = Vector3::new(q.x.max(0.0), q.y.max(0.0), q.z.max(0.0)).norm();
-        outside + q.x.max(q.y).max(q.z).min(0.0)
-    }
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64) / ((1u64 << 53) as f64)
-    }
-
-    #[test]
-    fn closest_point_kernel_agrees_with_parry() {
-        // A closed, non-convex mesh: two boxes of different sizes, one rotated, side by side.
-        let small = cuboid([0.1, 0.05, 0.2]);
-        let large = cuboid([0.15, 0.2, 0.1]);
-        let pose = Isometry3::from_parts(
-            Translation3::new(0.4, 0.05, 0.0),
-            UnitQuaternion::from_euler_angles(0.4, 0.2, -0.7),
-        );
-        let mut vertices = small.vertices().to_vec();
-        vertices.extend(large.vertices().iter().map(|v| pose.transform_point(v)));
-        let mut faces = small.faces().to_vec();
-        faces.extend(large.faces().iter().map(|f| f.map(|i| i + 8)));
-        let mesh = Mesh::new(&vertices, &faces).unwrap();
-        let mut state = 13u64;
-        for _ in 0..2000 {
-            let p = Point3::new(
-                lcg(&mut state) - 0.4,
-                lcg(&mut state) - 0.5,
-                lcg(&mut state) - 0.5,
-            );
-            let ours = mesh.closest_point(&p, None).unwrap();
-            let (point, inside) = mesh.closest_local_parry(&p).unwrap();
-            assert!(
-                (ours.distance - nalgebra::distance(&point, &p)).abs() < 1e-12,
-                "{p:?}"
-            );
-            if ours.distance > 1e-9 {
-                assert_eq!(ours.inside, inside, "{p:?}");
-            }
-        }
-    }
-
-    #[test]
-    fn axis_aligned_rays_through_vertices_and_edges_hit() {
-        let mesh = cuboid([0.1, 0.2, 0.3]);
-        for (origin, direction, distance) in [
-            (Point3::new(0.1, 0.2, 1.0), -Vector3::z(), 0.7), // through a corner
-            (Point3::new(0.0, 0.0, 1.0), -Vector3::z(), 0.7), // through the diagonal edge of a face
-            (Point3::new(0.1, 0.0, 1.0), -Vector3::z(), 0.7), // along a side face's plane
-            (Point3::new(-1.0, 0.2, 0.0), Vector3::x(), 0.9), // along an edge's line
-        ] {
-            let first = mesh
-                .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::First, None)
-                .unwrap();
-            assert!(
-                (first.unwrap().distance - distance).abs() < 1e-12,
-                "{origin:?} {direction:?}"
-            );
-            let last = mesh
-                .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::Last, None)
-                .unwrap();
-            assert!(
-                last.unwrap().distance > distance,
-                "{origin:?} {direction:?}"
-            );
-        }
-    }
-
-    #[test]
-    fn ray_kernel_agrees_with_parry() {
-        let mesh = cuboid([0.1, 0.2, 0.3]);
-        let mut state = 17u64;
-        for _ in 0..2000 {
-            let origin = Point3::new(
-                2.0 * lcg(&mut state) - 1.0,
-                2.0 * lcg(&mut state) - 1.0,
-                2.0 * lcg(&mut state) - 1.0,
-            );
-            let target = Point3::new(
-                0.3 * lcg(&mut state) - 0.15,
-                0.5 * lcg(&mut state) - 0.25,
-                0.7 * lcg(&mut state) - 0.35,
-            );
-            let direction = (target - origin).normalize();
-            let ours = mesh
-                .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::First, None)
-                .unwrap()
-                .map(|h| h.distance);
-            match (ours, mesh.first_hit_parry(&origin, &direction)) {
-                (Some(a), Some(b)) => assert!((a - b).abs() < 1e-12, "{origin:?} {direction:?}"),
-                (None, None) => {}
-                other => panic!("{origin:?} {direction:?}: {other:?}"),
-            }
-        }
-    }
-
-    #[test]
-    fn box_is_closed_and_outward() {
-        let mesh = cuboid([0.1, 0.2, 0.3]);
-        assert_eq!(mesh.topology(), Topology::Closed);
-        assert_eq!(mesh.winding(), Winding::Outward);
-        assert!(mesh.degenerate_faces().is_empty());
-    }
-
-    #[test]
-    fn closest_point_and_signed_distance_match_closed_form() {
-        let h = [0.1, 0.2, 0.3];
-        let mesh = cuboid(h);
-        let mut state = 7u64;
-        for _ in 0..500 {
-            let p = Point3::new(
-                lcg(&mut state) - 0.5,
-                lcg(&mut state) - 0.5,
-                lcg(&mut state) - 0.5,
-            );
-            let expected = box_signed_distance(h, &p);
-            let found = mesh.closest_point(&p, None).unwrap();
-            assert!(
-                (found.signed_distance() - expected).abs() < 1e-12,
-                "{p:?}: {found:?} vs {expected}"
-            );
-            assert!((nalgebra::distance(&found.point, &p) - found.distance).abs() < 1e-12);
-            assert_eq!(mesh.contains(&p, None).unwrap(), expected <= 0.0);
-        }
-    }
-
-    #[test]
-    fn inward_winding_is_detected_and_corrected() {
-        let reference = cuboid([0.1, 0.2, 0.3]);
-        let flipped: Vec<[u32; 3]> = reference
-            .faces()
-            .iter()
-            .map(|f| [f[0], f[2], f[1]])
-            .collect();
-        let mesh = Mesh::new(reference.vertices(), &flipped).unwrap();
-        assert_eq!(mesh.winding(), Winding::Inward);
-        assert!(mesh.contains(&Point3::origin(), None).unwrap());
-        assert!(!mesh.contains(&Point3::new(0.0, 0.0, 0.5), None).unwrap());
-    }
-
-    #[test]
-    fn first_last_and_all_ray_hits_on_a_box() {
-        let mesh = cuboid([0.1, 0.2, 0.3]);
-        let origin = Point3::new(-1.0, 0.05, 0.02);
-        let direction = Vector3::new(2.0, 0.0, 0.0); // not unit: distances are still metric
-        let first = mesh
-            .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::First, None)
-            .unwrap()
-            .unwrap();
-        let last = mesh
-            .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::Last, None)
-            .unwrap()
-            .unwrap();
-        assert!((first.distance - 0.9).abs() < 1e-12 && (first.point.x + 0.1).abs() < 1e-12);
-        assert!((last.distance - 1.1).abs() < 1e-12 && (last.point.x - 0.1).abs() < 1e-12);
-        let all = mesh
-            .ray_hits(&origin, &direction, f64::INFINITY, None)
-            .unwrap();
-        assert_eq!(all.len(), 2);
-        assert!((all[0].distance - 0.9).abs() < 1e-12 && (all[1].distance - 1.1).abs() < 1e-12);
-        // Within max_distance only the entry is reached.
-        let short = mesh
-            .cast_ray(&origin, &direction, 1.0, RayEnd::Last, None)
-            .unwrap()
-            .unwrap();
-        assert!((short.distance - 0.9).abs() < 1e-12);
-        assert!(mesh
-            .cast_ray(&origin, &direction, 0.5, RayEnd::First, None)
-            .unwrap()
-            .is_none());
-        // Pointing away: no hit.
-        assert!(mesh
-            .cast_ray(&origin, &(-direction), f64::INFINITY, RayEnd::Last, None)
-            .unwrap()
-            .is_none());
-        // From inside: first and last hit coincide at the exit.
-        let inside = mesh
-            .cast_ray(
-                &Point3::origin(),
-                &Vector3::z(),
-                f64::INFINITY,
-                RayEnd::First,
-                None,
-            )
-            .unwrap()
-            .unwrap();
-        assert!((inside.distance - 0.3).abs() < 1e-12);
-    }
-
-    #[test]
-    fn world_frame_queries_apply_the_pose() {
-        let h = [0.1, 0.2, 0.3];
-        let mesh = cuboid(h);
-        let pose = Isometry3::from_parts(
-            Translation3::new(1.5, -0.2, 0.9),
-            UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1),
-        );
-        let mut state = 11u64;
-        for _ in 0..100 {
-            let p = Point3::new(
-                lcg(&mut state),
-                lcg(&mut state) - 0.7,
-                lcg(&mut state) + 0.4,
-            );
-            let local = pose.inverse_transform_point(&p);
-            let found = mesh.closest_point(&p, Some(&pose)).unwrap();
-            assert!((found.signed_distance() - box_signed_distance(h, &local)).abs() < 1e-12);
-            let expected_point =
-                pose.transform_point(&mesh.closest_point(&local, None).unwrap().point);
-            assert!((found.point - expected_point).norm() < 1e-12);
-        }
-        let origin = pose.transform_point(&Point3::new(0.0, 0.0, -2.0));
-        let direction = pose.transform_vector(&Vector3::z());
-        let last = mesh
-            .cast_ray(
-                &origin,
-                &direction,
-                f64::INFINITY,
-                RayEnd::Last,
-                Some(&pose),
-            )
-            .unwrap()
-            .unwrap();
-        assert!((last.distance - 2.3).abs() < 1e-12);
-        assert!(
-            (pose.inverse_transform_point(&last.point) - Point3::new(0.0, 0.0, 0.3)).norm() < 1e-12
-        );
-    }
-
-    #[test]
-    fn batched_equals_single() {
-        let mesh = cuboid([0.1, 0.2, 0.3]);
-        let mut state = 3u64;
-        let points: Vec<f64> = (0..3 * 300).map(|_| lcg(&mut state) - 0.5).collect();
-        let directions: Vec<f64> = (0..3 * 300).map(|_| lcg(&mut state) - 0.5).collect();
-        let closest = mesh.closest_points(&points, None).unwrap();
-        let last = mesh
-            .cast_rays(&points, &directions, f64::INFINITY, RayEnd::Last, None)
-            .unwrap();
-        for k in 0..300 {
-            let p = point_at(&points, k);
-            let d = point_at(&directions, k).coords;
-            assert_eq!(closest[k], mesh.closest_point(&p, None).unwrap());
-            assert_eq!(
-                last[k],
-                mesh.cast_ray(&p, &d, f64::INFINITY, RayEnd::Last, None)
-                    .unwrap()
-            );
-        }
-    }
-
-    #[test]
-    fn last_hit_is_the_farthest_of_all_hits() {
-        // Two disjoint boxes along x: the last hit is on the far box.
-        let near = cuboid([0.1, 0.1, 0.1]);
-        let mut vertices = near.vertices().to_vec();
-        let mut faces = near.faces().to_vec();
-        vertices.extend(
-            near.vertices()
-                .iter()
-                .map(|v| v + Vector3::new(0.5, 0.0, 0.0)),
-        );
-        faces.extend(near.faces().iter().map(|f| f.map(|i| i + 8)));
-        let mesh = Mesh::new(&vertices, &faces).unwrap();
-        assert!(mesh.is_closed());
-        let mut state = 5u64;
-        for _ in 0..200 {
-            let origin = Point3::new(
-                -1.0,
-                0.2 * lcg(&mut state) - 0.1,
-                0.2 * lcg(&mut state) - 0.1,
-            );
-            let target = Point3::new(
-                0.5,
-                0.2 * lcg(&mut state) - 0.1,
-                0.2 * lcg(&mut state) - 0.1,
-            );
-            let direction = target - origin;
-            let all = mesh
-                .ray_hits(&origin, &direction, f64::INFINITY, None)
-                .unwrap();
-            let last = mesh
-                .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::Last, None)
-                .unwrap();
-            let first = mesh
-                .cast_ray(&origin, &direction, f64::INFINITY, RayEnd::First, None)
-                .unwrap();
-            match (all.first(), all.last(), first, last) {
-                (Some(a), Some(z), Some(f), Some(l)) => {
-                    assert!((a.distance - f.distance).abs() < 1e-12);
-                    assert!((z.distance - l.distance).abs() < 1e-12);
-                }
-                (None, None, None, None) => {}
-                other => panic!("inconsistent: {other:?}"),
-            }
-            // Closed form: |y|, |z| ≤ 0.1 at both ends, so the ray enters the near box through
-            // its face x = −0.1 and leaves the far box [0.4, 0.6] × [−0.1, 0.1]² where the
-            // first of its three slabs ends (slab method on the unit-speed ray).
-            let length = direction.norm();
-            let unit = direction / length;
-            let entry = (-0.1 - origin.x) / unit.x;
-            let slab_exit = |o: f64, d: f64, low: f64, high: f64| {
-                if d > 0.0 {
-                    (high - o) / d
-                } else if d < 0.0 {
-                    (low - o) / d
-                } else {
-                    f64::INFINITY
-                }
-            };
-            let exit = slab_exit(origin.x, unit.x, 0.4, 0.6)
-                .min(slab_exit(origin.y, unit.y, -0.1, 0.1))
-                .min(slab_exit(origin.z, unit.z, -0.1, 0.1));
-            let (first, last) = (
-                first.expect("hits the near box"),
-                last.expect("hits the far box"),
-            );
-            assert!(
-                (first.distance - entry).abs() < 1e-12,
-                "{} vs {entry}",
-                first.distance
-            );
-            assert!(
-                (last.distance - exit).abs() < 1e-12,
-                "{} vs {exit}",
-                last.distance
-            );
-            assert!((last.point - (origin + exit * unit)).norm() < 1e-12);
-        }
-    }
-
-    #[test]
-    fn bad_meshes_are_typed_errors() {
-        let good = cuboid([0.1, 0.1, 0.1]);
-        assert!(matches!(
-            Mesh::new(&[], &[[0, 1, 2]]),
-            Err(Error::Mesh { .. })
-        ));
-        assert!(matches!(
-            Mesh::new(good.vertices(), &[]),
-            Err(Error::Mesh { .. })
-        ));
-        let mut nan = good.vertices().to_vec();
-        nan[3].y = f64::NAN;
-        assert!(matches!(
-            Mesh::new(&nan, good.faces()),
-            Err(Error::NonFinite { index: 10, .. })
-        ));
-        assert!(matches!(
-            Mesh::new(good.vertices(), &[[0, 1, 8]]),
-            Err(Error::Mesh { .. })
-        ));
-        assert!(matches!(
-            Mesh::from_flat(&[0.0; 9], &[0, 1, -1]),
-            Err(Error::Mesh { .. })
-        ));
-        assert!(matches!(
-            Mesh::from_flat(&[0.0; 8], &[0, 1, 2]),
-            Err(Error::Shape { .. })
-        ));
-        // Only degenerate faces.
-        let line = [
-            Point3::origin(),
-            Point3::new(1.0, 0.0, 0.0),
-            Point3::new(2.0, 0.0, 0.0),
-        ];
-        assert!(matches!(
-            Mesh::new(&line, &[[0, 1, 2]]),
-            Err(Error::Mesh { .. })
-        ));
-        // Bad query inputs.
-        assert!(matches!(
-            good.closest_point(&Point3::new(f64::NAN, 0.0, 0.0), None),
-            Err(Error::NonFinite { .. })
-        ));
-        assert!(matches!(
-            good.cast_ray(
-                &Point3::origin(),
-                &Vector3::zeros(),
-                1.0,
-                RayEnd::First,
-                None
-            ),
-            Err(Error::InvalidValue { .. })
-        ));
-        assert!(matches!(
-            good.closest_points(&[0.0; 4], None),
-            Err(Error::Shape { .. })
-        ));
-    }
-
-    #[test]
-    fn degenerate_faces_are_reported_and_skipped() {
-        let good = cuboid([0.1, 0.1, 0.1]);
-        let mut faces = good.faces().to_vec();
-        faces.push([0, 0, 3]);
-        faces.push([0, 7, 0]);
-        let mesh = Mesh::new(good.vertices(), &faces).unwrap();
-        assert_eq!(mesh.degenerate_faces(), &[12, 13]);
-        assert!(mesh.is_closed());
-        let found = mesh
-            .closest_point(&Point3::new(0.5, 0.5, 0.5), None)
-            .unwrap();
-        assert!(found.triangle < 12);
-    }
-
-    #[test]
-    fn open_meshes_refuse_containment() {
-        let good = cuboid([0.1, 0.1, 0.1]);
-        let mesh = Mesh::new(good.vertices(), &good.faces()[..10]).unwrap();
-        assert_eq!(mesh.topology(), Topology::Open);
-        assert!(matches!(
-            mesh.contains(&Point3::origin(), None),
-            Err(Error::Mesh { .. })
-        ));
-        assert!(matches!(
-            mesh.signed_distance(&Point3::origin(), None),
-            Err(Error::Mesh { .. })
-        ));
-        assert!(!mesh.closest_point(&Point3::origin(), None).unwrap().inside);
-        // Duplicated vertices (as in STL) are merged: still closed.
-        let soup: Vec<Point3<f64>> = good
-            .faces()
-            .iter()
-            .flat_map(|f| f.map(|i| good.vertices()[i as usize]))
-            .collect();
-        let faces: Vec<[u32; 3]> = (0..12).map(|k| [3 * k, 3 * k + 1, 3 * k + 2]).collect();
-        assert!(Mesh::new(&soup, &faces).unwrap().is_closed());
+        self.closed_query("signed_distance", pose, points, |c| c.signed_distance())
     }
 }

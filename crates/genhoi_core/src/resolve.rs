@@ -114,16 +114,14 @@ pub fn resolve_from_state(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{arms_forward, g1, random_qpos, trajectory, Lcg};
+    use crate::test_support::{arms_forward, standing_g1, trajectory};
 
     #[test]
     fn resolve_pins_the_measured_root_and_reaches_the_contacts() {
-        let robot = g1();
-        let mut rng = Lcg(8);
+        let (robot, mut base) = standing_g1(8);
         let width = 36;
         let frames = 90;
         let key = 60;
-        let mut base = random_qpos(&robot, &mut rng, 0.0);
         arms_forward(&mut base, 0.2, -0.5, 0.6);
         let traj = trajectory(frames, |t| {
             let mut q = base.clone();

@@ -156,15 +156,13 @@ pub fn retarget_batch(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{g1, random_qpos, trajectory, Lcg};
+    use crate::test_support::{standing_g1, trajectory};
     use nalgebra::{Translation3, UnitQuaternion, Vector3};
 
     #[test]
     fn moved_object_moves_the_hands_with_it() {
-        let robot = g1();
-        let mut rng = Lcg(8);
+        let (robot, base) = standing_g1(8);
         let width = 36;
-        let base = random_qpos(&robot, &mut rng, 0.0);
         let traj = trajectory(150, |t| {
             let mut q = base.clone();
             q[0] = 0.002 * t as f64;

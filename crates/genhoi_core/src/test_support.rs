@@ -63,6 +63,14 @@ pub fn g1() -> Humanoid {
     crate::g1::humanoid().expect("vendored G1")
 }
 
+/// The vendored G1 and a standing configuration ([`random_qpos`] with scale 0) drawn from
+/// `Lcg(seed)`: the opening of the trajectory tests.
+pub fn standing_g1(seed: u64) -> (Humanoid, Vec<f64>) {
+    let robot = g1();
+    let base = random_qpos(&robot, &mut Lcg(seed), 0.0);
+    (robot, base)
+}
+
 /// A small deterministic generator (LCG) for seeded tests.
 pub struct Lcg(pub u64);
 
