@@ -35,6 +35,7 @@ from .extraction.config import ExtractionConfig
 from .optimize import RootPath, TerminalParams
 from .sim.truth import TruthQuality
 from .tracking.task import ResolvePolicy
+from .validation import require_non_negative, require_positive
 
 #: ``report.json``'s config layout (1: the nested sections of this module)
 CONFIG_FORMAT_VERSION = 1
@@ -150,8 +151,7 @@ class VideoConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "backend", as_member(VideoBackend, self.backend, "video.backend"))
-        if not self.duration_s > 0:
-            raise InvalidInputError(f"duration_s: must be positive, got {self.duration_s}")
+        require_positive("duration_s", self.duration_s)
 
 
 @dataclass(frozen=True)
@@ -207,8 +207,7 @@ class PerceptionConfig:
             raise InvalidInputError("depth_model: the onnx depth backend needs a Depth Anything ONNX file")
         if self.hands is HandsBackend.ONNX and not self.hands_model:
             raise InvalidInputError("hands_model: the onnx hand detector needs a ViTPose COCO-WholeBody ONNX file")
-        if not self.hand_noise_px >= 0:
-            raise InvalidInputError(f"hand_noise_px: must be ≥ 0, got {self.hand_noise_px}")
+        require_non_negative("hand_noise_px", self.hand_noise_px)
 
     @property
     def emulated(self) -> bool:
@@ -236,8 +235,7 @@ class TrackingConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "tracking.controller"))
         object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "tracking.resolve"))
-        if not self.root_noise_m >= 0:
-            raise InvalidInputError(f"root_noise_m: must be ≥ 0, got {self.root_noise_m}")
+        require_non_negative("root_noise_m", self.root_noise_m)
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,7 @@ import numpy as np
 import trimesh
 
 from .errors import FileFormatError, InvalidInputError, NonFiniteError, UnknownNameError
+from .validation import require_non_negative, require_positive
 
 
 class SupportKind(enum.Enum):
@@ -241,13 +242,10 @@ class ObjectModel:
     min_stance_clearance: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.min_stance_clearance) and self.min_stance_clearance >= 0):
-            raise InvalidInputError(f"min_stance_clearance: must be ≥ 0, got {self.min_stance_clearance}")
+        require_non_negative("min_stance_clearance", self.min_stance_clearance)
         self.default_position = np.asarray(self.default_position, dtype=float).reshape(3)
-        if not (np.isfinite(self.mass) and self.mass > 0):
-            raise InvalidInputError(f"mass: must be positive, got {self.mass}")
-        if not (np.isfinite(self.friction) and self.friction > 0):
-            raise InvalidInputError(f"friction: must be positive, got {self.friction}")
+        require_positive("mass", self.mass)
+        require_positive("friction", self.friction)
         if not self.mesh.is_watertight:
             raise InvalidInputError(f"mesh of '{self.name}': must be watertight")
         check_object_size(np.asarray(self.mesh.extents, dtype=float), f"mesh of '{self.name}'")
@@ -283,8 +281,7 @@ class ObjectModel:
         pose = np.eye(4)
         pose[:3, 3] = self.default_position
         if distance is not None:
-            if not (np.isfinite(distance) and distance > 0):
-                raise InvalidInputError(f"distance: must be positive, got {distance}")
+            require_positive("distance", distance)
             pose[0, 3] = distance
             pose[1, 3] = 0.0
         return pose

@@ -5,9 +5,9 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-from ..errors import InvalidInputError
 from ..robot import G1_PALM_AXES
 from ..perception.depth import FitMethod
+from ..validation import require_non_negative_fields, require_optional_non_negative, require_positive
 
 
 class EmptyMaskPolicy(enum.Enum):
@@ -156,12 +156,10 @@ class ExtractionConfig:
     surface_spacing_m: float | None = 0.005
 
     def __post_init__(self) -> None:
-        if self.depth_window_px < 0 or self.keypoint_frames < 0 or self.disc_radius_px <= 0:
-            raise InvalidInputError("depth_window_px / keypoint_frames: must be ≥ 0; disc_radius_px: > 0")
-        if self.keypoint_sigma_px <= 0 or self.search_radius_px < 0 or self.depth_sigma_m <= 0:
-            raise InvalidInputError("keypoint_sigma_px, depth_sigma_m: must be > 0; search_radius_px: ≥ 0")
-        if self.robot_margin_px is not None and self.robot_margin_px < 0:
-            raise InvalidInputError(f"robot_margin_px: must be ≥ 0 or None, got {self.robot_margin_px}")
+        require_non_negative_fields(self, ("depth_window_px", "keypoint_frames", "search_radius_px"))
+        for name in ("disc_radius_px", "keypoint_sigma_px", "depth_sigma_m"):
+            require_positive(name, getattr(self, name))
+        require_optional_non_negative("robot_margin_px", self.robot_margin_px)
         object.__setattr__(self, "refinement", RefinementMode(self.refinement))
 
 

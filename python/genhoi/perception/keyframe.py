@@ -43,6 +43,7 @@ from ..errors import InvalidInputError, KeyframeSelectionError, ShapeError
 from ..registry import Registry
 from ..secrets import redact
 from ..trajectory import MOTION_FPS
+from ..validation import require_positive
 
 if TYPE_CHECKING:  # pragma: no cover
     pass
@@ -107,8 +108,7 @@ class KeyframeSampling:
         """
         if frame_count < 1:
             raise InvalidInputError(f"video: has no frames (frame_count = {frame_count})")
-        if not (np.isfinite(fps) and fps > 0):
-            raise InvalidInputError(f"fps: must be positive, got {fps}")
+        require_positive("fps", fps)
         duration = frame_count / fps
         start = max(0.0, duration - self.window_s)
         count = int(np.floor((duration - start) / self.interval_s - 1e-9)) + 1

@@ -84,6 +84,7 @@ from .posture import (
     stance_for,
     walking_arms,
 )
+from ..validation import require_positive
 
 VIDEO_FILE = "video.mp4"
 
@@ -197,8 +198,7 @@ def demonstrate(
             elbows out of the way when a forearm would touch.
         model: the compiled scene model (``build_model(scene)``), to avoid compiling it again.
     """
-    if not (np.isfinite(fps) and fps > 0):
-        raise InvalidInputError(f"fps: must be positive, got {fps}")
+    require_positive("fps", fps)
     rng = np.random.default_rng(seed)
     robot = robot or Robot(scene.robot)
     timing = DemonstrationTiming.for_duration(float(duration_s), rng)

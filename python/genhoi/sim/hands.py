@@ -9,6 +9,7 @@ from ..errors import InvalidInputError, ShapeError
 from ..perception.hands import LEFT_HAND_LABEL, RIGHT_HAND_LABEL, HandDetections, HandDetector, HandKeypoint
 from ..perception.image import check_rgb_image
 from .truth import FrameTruthSource, require_frame_index
+from ..validation import require_non_negative
 
 
 class SimHandDetector(HandDetector):
@@ -29,8 +30,7 @@ class SimHandDetector(HandDetector):
     def __init__(
         self, truth: FrameTruthSource, camera, *, pixel_noise_px: float = 4.0, seed: int = 0, visible_pixels: int = 20
     ) -> None:
-        if not (np.isfinite(pixel_noise_px) and pixel_noise_px >= 0):
-            raise InvalidInputError(f"pixel_noise_px: must be ≥ 0, got {pixel_noise_px}")
+        require_non_negative("pixel_noise_px", pixel_noise_px)
         self.truth = truth
         self.camera = camera
         self.pixel_noise_px = float(pixel_noise_px)

@@ -45,6 +45,7 @@ from ..rotations import path_length, quat_from_rotvec, quat_from_yaw, quat_multi
 from .ground_truth import GroundTruth
 from ..sources.motion_source import MotionSource
 from ..trajectory import MOTION_FPS
+from ..validation import require_non_negative_fields
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..video import Video
@@ -78,13 +79,18 @@ class MonocularErrorModel:
         low, high = self.scale_range
         if not (0 < low <= high) or not np.isfinite(high):
             raise InvalidInputError(f"scale_range: need 0 < low <= high, got {self.scale_range}")
-        for name in (
-            "yaw_drift_std", "lateral_drift_std", "root_height_bias_std", "root_jitter_std",
-            "root_rotation_jitter_std", "joint_bias_std", "joint_jitter_std",
-        ):  # fmt: skip
-            value = getattr(self, name)
-            if not np.isfinite(value) or value < 0:
-                raise InvalidInputError(f"{name}: must be finite and >= 0, got {value}")
+        require_non_negative_fields(
+            self,
+            (
+                "yaw_drift_std",
+                "lateral_drift_std",
+                "root_height_bias_std",
+                "root_jitter_std",
+                "root_rotation_jitter_std",
+                "joint_bias_std",
+                "joint_jitter_std",
+            ),
+        )
 
     @classmethod
     def exact(cls) -> MonocularErrorModel:

@@ -14,6 +14,7 @@ import numpy as np
 from ..errors import InvalidInputError, ShapeError
 from ..registry import Registry
 from ..video import Video
+from ..validation import require_positive
 
 #: built-in backend name → ``"module:class"`` (imported on first use)
 BUILTIN_VIDEO_SOURCES: dict[str, str] = {
@@ -41,8 +42,7 @@ class VideoSource(ABC):
             raise ShapeError(f"first_frame: expected (H, W, 3) uint8, got {frame.shape} {frame.dtype}")
         if not isinstance(prompt, str) or not prompt.strip():
             raise InvalidInputError("prompt: must be a non-empty string")
-        if not (np.isfinite(duration_s) and duration_s > 0):
-            raise InvalidInputError(f"duration_s: must be positive, got {duration_s}")
+        require_positive("duration_s", duration_s)
         return frame
 
 

@@ -19,6 +19,7 @@ from ..errors import InvalidInputError
 from .controller import register_controller
 from .reference import RootNoise, quat_multiply, yaw_quat
 from .simulation import LoopContext, SimulatedController
+from ..validation import require_non_negative_array, require_non_negative_fields
 
 GRAVITY = 9.81
 
@@ -61,10 +62,7 @@ class RootSpringGains:
     weight_support: float = 1.0
 
     def __post_init__(self) -> None:
-        values = asdict(self)
-        bad = {k: v for k, v in values.items() if not (np.isfinite(v) and v >= 0)}
-        if bad:
-            raise InvalidInputError(f"RootSpringGains: gains must be finite and non-negative, got {bad}")
+        require_non_negative_fields(self, asdict(self))
 
 
 @dataclass
@@ -105,12 +103,8 @@ class AssistedController(SimulatedController):
         if isinstance(self.root_noise, dict):
             self.root_noise = RootNoise(**self.root_noise)
         default_kp, default_kd = _g1_joint_gains()
-        self.joint_kp = default_kp if self.joint_kp is None else np.asarray(self.joint_kp, dtype=float)
-        self.joint_kd = default_kd if self.joint_kd is None else np.asarray(self.joint_kd, dtype=float)
-        for name in ("joint_kp", "joint_kd"):
-            value = getattr(self, name)
-            if not np.all(np.isfinite(value)) or np.any(value < 0):
-                raise InvalidInputError(f"{name}: gains must be finite and non-negative")
+        self.joint_kp = default_kp if self.joint_kp is None else require_non_negative_array("joint_kp", self.joint_kp)
+        self.joint_kd = default_kd if self.joint_kd is None else require_non_negative_array("joint_kd", self.joint_kd)
 
     def config(self) -> dict:
         return {

@@ -40,6 +40,7 @@ from .bindings import SceneBindings, lowest_point_height
 from .controller import register_controller
 from .reference import RootNoise, quat_to_matrix, wrap_angle, yaw_of
 from .simulation import LoopContext, SimulatedController
+from ..validation import require_non_negative, require_positive
 
 POLICY_ASSETS = "assets/policies/g1_29dof_loco"
 POLICY_FILE = "fastsac_g1_29dof.onnx"
@@ -242,8 +243,8 @@ class PolicyController(SimulatedController):
             self.tracking = RootTrackingLaw(**self.tracking)
         if isinstance(self.root_noise, dict):
             self.root_noise = RootNoise(**self.root_noise)
-        if not (self.initial_joint_noise_rad >= 0 and self.upper_body_gain_scale > 0):
-            raise InvalidInputError("initial_joint_noise_rad, upper_body_gain_scale: must be >= 0 and > 0")
+        require_non_negative("initial_joint_noise_rad", self.initial_joint_noise_rad)
+        require_positive("upper_body_gain_scale", self.upper_body_gain_scale)
         self.policy = PolicyModel.load(self.policy_path)
 
     def config(self) -> dict:

@@ -20,6 +20,7 @@ from .controller import Controller
 from .reference import SampledReference, quat_to_matrix
 from .rollout import Rollout
 from .task import TrackingTask
+from ..validation import require_positive
 
 #: Hand–object contact tuning applied to the hand geoms of the simulated copy: elliptic
 #: friction cones with torsional friction (``condim`` 4) and at least these friction
@@ -61,9 +62,7 @@ def prepare_model(model: mujoco.MjModel, spec: RobotSpec, timestep: float | None
     :data:`HAND_FRICTION`) on the colliding geoms of the hand bodies."""
     sim = copy.copy(model)
     if timestep is not None:
-        if not timestep > 0:
-            raise InvalidInputError(f"timestep: must be positive, got {timestep}")
-        sim.opt.timestep = timestep
+        sim.opt.timestep = require_positive("timestep", timestep)
     sim.opt.cone = FRICTION_CONE
     sim.opt.impratio = max(float(sim.opt.impratio), IMPEDANCE_RATIO)
     bindings = SceneBindings.of(sim, spec)
@@ -159,8 +158,7 @@ class SimulatedController(Controller):
         data = mujoco.MjData(sim)
         dt = float(sim.opt.timestep)
         duration = self.default_duration(trajectory) if duration_s is None else float(duration_s)
-        if not duration > 0:
-            raise InvalidInputError(f"duration_s: must be positive, got {duration}")
+        require_positive("duration_s", duration)
         steps = int(round(duration / dt))
         record_every = max(1, int(round(1.0 / (self.record_hz * dt))))
         reference = SampledReference.of(trajectory, dt, steps + 1)

@@ -1,0 +1,91 @@
+"""Argument checks shared by the config types' ``__post_init__`` and the public functions.
+
+Each check raises a typed error from :mod:`genhoi.errors` (an :class:`~genhoi.errors.InvalidInputError`
+unless ``error`` names a subclass) whose message starts with the argument's name, and returns the
+checked value (arrays as float ``numpy`` arrays) so a caller can check and convert in one step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+from .errors import InvalidInputError, NonFiniteError, ShapeError
+
+
+def _is_number(value: Any) -> bool:
+    """A real scalar (Python or numpy number, 0-d array), not a bool or a string."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        return False
+    return np.ndim(value) == 0 and np.isrealobj(value) and np.issubdtype(np.asarray(value).dtype, np.number)
+
+
+def _shown(value: Any) -> str:
+    return repr(value) if isinstance(value, (str, bytes)) else str(value)
+
+
+def require_positive(name: str, value: Any, *, error: type[InvalidInputError] = InvalidInputError) -> float:
+    """``value`` as a float if it is a finite number > 0, else ``error`` naming ``name``."""
+    if not (_is_number(value) and np.isfinite(value) and value > 0):
+        raise error(f"{name}: must be positive, got {_shown(value)}")
+    return float(value)
+
+
+def require_non_negative(name: str, value: Any, *, error: type[InvalidInputError] = InvalidInputError) -> float:
+    """``value`` as a float if it is a finite number ≥ 0, else ``error`` naming ``name``."""
+    if not (_is_number(value) and np.isfinite(value) and value >= 0):
+        raise error(f"{name}: must be ≥ 0, got {_shown(value)}")
+    return float(value)
+
+
+def require_optional_non_negative(name: str, value: Any) -> float | None:
+    """``None`` or a finite number ≥ 0 (:func:`require_non_negative`)."""
+    return None if value is None else require_non_negative(name, value)
+
+
+def require_non_negative_fields(owner: object, names: Iterable[str]) -> None:
+    """:func:`require_non_negative` on each attribute ``names`` of ``owner`` (a config dataclass)."""
+    for name in names:
+        require_non_negative(name, getattr(owner, name))
+
+
+def require_in_range(name: str, value: Any, low: float, high: float) -> float:
+    """``value`` as a float if it is a finite number with ``low ≤ value ≤ high``."""
+    if not (_is_number(value) and np.isfinite(value) and low <= value <= high):
+        raise InvalidInputError(f"{name}: must be in [{low}, {high}], got {_shown(value)}")
+    return float(value)
+
+
+def require_finite_array(name: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (``None``: any) with only finite entries:
+    :class:`~genhoi.errors.ShapeError` / :class:`~genhoi.errors.NonFiniteError` otherwise."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name}: expected numbers, got {type(value).__name__}") from exc
+    if shape is not None and array.shape != tuple(shape):
+        raise ShapeError(f"{name}: expected shape {tuple(shape)}, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise NonFiniteError(f"{name}: has non-finite entries")
+    return array
+
+
+def require_non_negative_array(name: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    """:func:`require_finite_array` with every entry ≥ 0."""
+    array = require_finite_array(name, value, shape)
+    if np.any(array < 0):
+        raise InvalidInputError(f"{name}: must be finite and ≥ 0 everywhere")
+    return array
+
+
+__all__ = [
+    "require_positive",
+    "require_non_negative",
+    "require_optional_non_negative",
+    "require_non_negative_fields",
+    "require_in_range",
+    "require_finite_array",
+    "require_non_negative_array",
+]

@@ -1,0 +1,72 @@
+"""genhoi.validation: each check accepts what it names and raises the typed error naming the argument."""
+
+import math
+
+import numpy as np
+import pytest
+
+from genhoi.errors import InvalidInputError, NonFiniteError, ShapeError
+from genhoi.extraction.config import ExtractionConfig
+from genhoi.sim.motion import MonocularErrorModel
+from genhoi.tracking.assisted import RootSpringGains
+from genhoi.validation import (
+    require_finite_array,
+    require_in_range,
+    require_non_negative,
+    require_non_negative_array,
+    require_non_negative_fields,
+    require_optional_non_negative,
+    require_positive,
+)
+
+
+@pytest.mark.parametrize("value", [1e-300, 2, np.float32(0.5), np.array(3.0)])
+def test_positive_accepts_positive_numbers(value):
+    assert require_positive("x", value) == float(value)
+
+
+@pytest.mark.parametrize("value", [0, -1.0, math.nan, math.inf, True, "3", None, np.array([1.0])])
+def test_positive_refuses_the_rest_naming_the_argument(value):
+    with pytest.raises(InvalidInputError, match=r"^speed: must be positive"):
+        require_positive("speed", value)
+
+
+def test_non_negative_and_range_bounds_are_inclusive():
+    assert require_non_negative("x", 0.0) == 0.0
+    assert require_optional_non_negative("x", None) is None
+    assert require_in_range("x", 1.0, 0.0, 1.0) == 1.0
+    for check, value in ((require_non_negative, -1e-12), (require_non_negative, math.nan)):
+        with pytest.raises(InvalidInputError, match="^x:"):
+            check("x", value)
+    with pytest.raises(InvalidInputError, match=r"^x: must be in \[0.0, 1.0\]"):
+        require_in_range("x", 1.5, 0.0, 1.0)
+
+
+def test_arrays_are_checked_for_shape_and_finiteness():
+    np.testing.assert_array_equal(require_finite_array("a", [[1, 2, 3]], (1, 3)), [[1.0, 2.0, 3.0]])
+    with pytest.raises(ShapeError, match="^a: expected shape"):
+        require_finite_array("a", [1.0, 2.0], (3,))
+    with pytest.raises(NonFiniteError, match="^a:"):
+        require_finite_array("a", [1.0, math.inf])
+    with pytest.raises(InvalidInputError, match="^gains:"):
+        require_non_negative_array("gains", [1.0, -0.1])
+
+
+def test_fields_name_the_first_bad_field():
+    class Owner:
+        a = 1.0
+        b = -2.0
+
+    with pytest.raises(InvalidInputError, match="^b: must be ≥ 0, got -2.0"):
+        require_non_negative_fields(Owner(), ("a", "b"))
+
+
+def test_config_types_use_the_checks():
+    with pytest.raises(InvalidInputError, match="^joint_jitter_std:"):
+        MonocularErrorModel(joint_jitter_std=-0.1)
+    with pytest.raises(InvalidInputError, match="^orientation_damping:"):
+        RootSpringGains(orientation_damping=math.nan)
+    with pytest.raises(InvalidInputError, match="^depth_sigma_m:"):
+        ExtractionConfig(depth_sigma_m=0.0)
+    with pytest.raises(InvalidInputError, match="^robot_margin_px:"):
+        ExtractionConfig(robot_margin_px=-1)
