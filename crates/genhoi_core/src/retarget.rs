@@ -60,36 +60,75 @@ fn check_pose(name: &str, pose: &Isometry3<f64>) -> Result<()> {
     check_finite(name, pose.rotation.coords.as_slice())
 }
 
-#[allow(clippy::too_many_arguments)]
-fn retarget_one(
-    humanoid: &Humanoid,
-    qpos_traj: &[f64],
-    constraints: &TerminalConstraints,
-    world_from_object: &Isometry3<f64>,
-    params: &TerminalParams,
+/// One checked trajectory with its constraints and terminal bounds, re-targeted per object pose.
+struct Retargeting<'a> {
+    humanoid: &'a Humanoid,
+    qpos_traj: &'a [f64],
+    constraints: &'a TerminalConstraints,
+    params: &'a TerminalParams,
     window: usize,
     root_path: RootPath,
-    bounds: &[(f64, f64)],
-    workspace: &mut Workspace,
-) -> Result<Retargeted> {
-    let width = humanoid.kinematics.qpos_len();
-    let targets = constraints
-        .object_from_hands
-        .map(|object_from_hand| world_from_object * object_from_hand);
-    let biased = biased_targets(&targets, params.inward_bias)?;
-    let key = constraints.key_frame;
-    let qpos_ref = &qpos_traj[key * width..(key + 1) * width];
-    let terminal = solve_terminal_unchecked(humanoid, qpos_ref, &biased, bounds, params, workspace);
-    let qpos = smooth_tail_unchecked(
-        humanoid,
-        qpos_traj,
-        key,
-        &terminal.state,
-        window,
-        bounds,
-        root_path,
-    );
-    Ok(Retargeted { qpos, terminal })
+    bounds: Vec<(f64, f64)>,
+}
+
+impl<'a> Retargeting<'a> {
+    /// Checks the trajectory, `window` and the object-frame contacts.
+    fn new(
+        humanoid: &'a Humanoid,
+        qpos_traj: &'a [f64],
+        constraints: &'a TerminalConstraints,
+        params: &'a TerminalParams,
+        window: usize,
+        root_path: RootPath,
+    ) -> Result<Self> {
+        check_inputs(humanoid, qpos_traj, constraints, window)?;
+        check_object_from_hands(constraints)?;
+        let bounds = terminal_bounds(humanoid, params)?;
+        Ok(Self {
+            humanoid,
+            qpos_traj,
+            constraints,
+            params,
+            window,
+            root_path,
+            bounds,
+        })
+    }
+
+    /// Terminal solve for the object at `world_from_object`, then tail smoothing toward it.
+    fn run(
+        &self,
+        world_from_object: &Isometry3<f64>,
+        workspace: &mut Workspace,
+    ) -> Result<Retargeted> {
+        let humanoid = self.humanoid;
+        let width = humanoid.kinematics.qpos_len();
+        let targets = self
+            .constraints
+            .object_from_hands
+            .map(|object_from_hand| world_from_object * object_from_hand);
+        let biased = biased_targets(&targets, self.params.inward_bias)?;
+        let key = self.constraints.key_frame;
+        let qpos_ref = &self.qpos_traj[key * width..(key + 1) * width];
+        let terminal = solve_terminal_unchecked(
+            humanoid,
+            qpos_ref,
+            &biased,
+            &self.bounds,
+            self.params,
+            workspace,
+        );
+        let qpos = smooth_tail_unchecked(
+            humanoid,
+            self.qpos_traj,
+            key,
+            &terminal.state,
+            self.window,
+            &self.bounds,
+            self.root_path,
+        );
+        Ok(Retargeted { qpos, terminal })
+    }
 }
 
 /// Re-targets `qpos_traj` (`T × qpos_len`) to an object at `world_from_object`.
@@ -102,21 +141,9 @@ pub fn retarget(
     window: usize,
     root_path: RootPath,
 ) -> Result<Retargeted> {
-    check_inputs(humanoid, qpos_traj, constraints, window)?;
     check_pose("world_from_object", world_from_object)?;
-    check_object_from_hands(constraints)?;
-    let bounds = terminal_bounds(humanoid, params)?;
-    retarget_one(
-        humanoid,
-        qpos_traj,
-        constraints,
-        world_from_object,
-        params,
-        window,
-        root_path,
-        &bounds,
-        &mut Workspace::default(),
-    )
+    let job = Retargeting::new(humanoid, qpos_traj, constraints, params, window, root_path)?;
+    job.run(world_from_object, &mut Workspace::default())
 }
 
 /// [`retarget`] for many object poses, in parallel; results in the order of `world_from_objects`.
@@ -129,26 +156,15 @@ pub fn retarget_batch(
     window: usize,
     root_path: RootPath,
 ) -> Result<Vec<Retargeted>> {
-    check_inputs(humanoid, qpos_traj, constraints, window)?;
     for (k, pose) in world_from_objects.iter().enumerate() {
         check_pose(&format!("world_from_objects[{k}]"), pose)?;
     }
-    check_object_from_hands(constraints)?;
-    let bounds = terminal_bounds(humanoid, params)?;
+    let job = Retargeting::new(humanoid, qpos_traj, constraints, params, window, root_path)?;
+
     world_from_objects
         .par_iter()
         .map_init(Workspace::default, |workspace, pose| {
-            retarget_one(
-                humanoid,
-                qpos_traj,
-                constraints,
-                pose,
-                params,
-                window,
-                root_path,
-                &bounds,
-                workspace,
-            )
+            job.run(pose, workspace)
         })
         .collect()
 }
