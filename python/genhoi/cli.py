@@ -80,6 +80,28 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str |
     )
 
 
+def _add_perception_arguments(parser: argparse.ArgumentParser) -> None:
+    """The extraction backends of ``genhoi run`` and ``genhoi extract``: ``--keyframe``, ``--depth`` /
+    ``--depth-model``, ``--hands`` / ``--hands-model`` (choices from the config enums)."""
+    from .config import DepthBackend, HandsBackend, KeyframeBackend
+
+    parser.add_argument(
+        "--keyframe", choices=[b.value for b in KeyframeBackend], default="offline", help="key-frame selector"
+    )
+    parser.add_argument("--depth", choices=[b.value for b in DepthBackend], default="sim", help="depth estimator")
+    parser.add_argument("--depth-model", default=None, help="Depth Anything V2 ONNX file for --depth onnx")
+    parser.add_argument(
+        "--hands", choices=[b.value for b in HandsBackend], default="sim", help="hand keypoint detector"
+    )
+    parser.add_argument("--hands-model", default=None, help="ViTPose COCO-WholeBody ONNX file for --hands onnx")
+
+
+def _add_image_size_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--width`` / ``--height`` of the rendered images (px)."""
+    parser.add_argument("--width", type=_image_size, default=640, help="image width (px)")
+    parser.add_argument("--height", type=_image_size, default=480, help="image height (px)")
+
+
 def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     _add_object_arguments(parser, "box")
     parser.add_argument("--azimuth", type=_finite_float, default=30.0, help="camera azimuth (deg)")
@@ -453,11 +475,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="GVHMR+GMR output (pickle or CSV) for --motion gmr; pickles are read with "
         "a restricted unpickler (numpy arrays and plain values only: no code runs)",
     )
-    run.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame selector")
-    run.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth estimator")
-    run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
-    run.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand keypoint detector")
-    run.add_argument("--hands-model", help="ViTPose whole-body ONNX file for --hands onnx")
+    _add_perception_arguments(run)
     run.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
                      help="whole_body (torque-only walk + stance, default), policy (walk only), assisted (evaluation "
                      "aid: a pelvis spring carries the robot)")  # fmt: skip
@@ -465,8 +483,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="whole_body: no terminal re-solve at the walk → stance handover")  # fmt: skip
     run.add_argument("--method", choices=[m.value for m in Method], default="full")
     run.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
-    run.add_argument("--width", type=_image_size, default=640)
-    run.add_argument("--height", type=_image_size, default=480)
+    _add_image_size_arguments(run)
     run.add_argument(
         "--root-noise",
         type=_non_negative_float,
@@ -528,8 +545,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--workers", type=_positive_int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")
-    bench.add_argument("--width", type=_image_size, default=640)
-    bench.add_argument("--height", type=_image_size, default=480)
+    _add_image_size_arguments(bench)
     bench.add_argument(
         "--root-path",
         choices=("similarity", "offset"),
@@ -588,8 +604,7 @@ def build_parser() -> argparse.ArgumentParser:
     retarget.add_argument("--no-resolve", action="store_true", help="whole_body: no re-solve at the handover")
     retarget.add_argument("--csv-fps", type=_positive_float, default=30.0, help="frame rate of a CSV motion")
     retarget.add_argument("--seed", type=int, default=0)
-    retarget.add_argument("--width", type=_image_size, default=640)
-    retarget.add_argument("--height", type=_image_size, default=480)
+    _add_image_size_arguments(retarget)
     retarget.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
     retarget.add_argument("--fail-on-miss", action="store_true", help="exit 1 when --track does not lift")
     retarget.add_argument("--out", required=True, help="output folder")
@@ -621,11 +636,7 @@ def build_parser() -> argparse.ArgumentParser:
         "no code runs)",
     )
     extract.add_argument("--out", required=True, help="output folder")
-    extract.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame backend")
-    extract.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth backend")
-    extract.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand-keypoint backend")
-    extract.add_argument("--depth-model", default=None, help="Depth Anything (V2) ONNX file (--depth onnx)")
-    extract.add_argument("--hands-model", default=None, help="ViTPose COCO-WholeBody ONNX file (--hands onnx)")
+    _add_perception_arguments(extract)
     extract.add_argument("--vlm-model", default=None, help="VLM model id (default env GENHOI_VLM_MODEL)")
     extract.add_argument("--vlm-base-url", default=None, help="chat-completions base URL (env GENHOI_VLM_BASE_URL)")
     extract.add_argument(

@@ -325,9 +325,7 @@ class ObjectModel:
                 of that height under it.
         """
         path = Path(path)
-        if not (isinstance(scale, (int, float, np.integer, np.floating)) and not isinstance(scale, bool)
-                and np.isfinite(scale) and scale > 0):  # fmt: skip
-            raise InvalidInputError(f"scale: must be a positive number, got {scale!r}")
+        require_positive("scale", scale)
         if not path.is_file():
             raise FileFormatError(f"object mesh {path}: not found")
         try:  # unprocessed: trimesh's processing would silently drop non-finite vertices
