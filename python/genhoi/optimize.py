@@ -39,6 +39,17 @@ from .ik import (
     resolve_dofs,
     solve_ik,
 )
+# The online re-solve and the contact-locked reference (issue 11) live in genhoi.resolve (which
+# reads this module's records when called); re-exported here (Contract 3 of the whole-body interface).
+from .resolve import (
+    ContactLocked,
+    ContactLockSettings,
+    PostContact,
+    ResolveResult,
+    contact_locked_reference,
+    contact_locked_reference_with_result,
+    resolve_from_state,
+)
 from .robot import Robot
 from .trajectory import Trajectory
 
@@ -484,18 +495,6 @@ def retarget_batch(
         raise ShapeError(f"object_poses: expected (P, 4, 4), got {poses.shape}")
     return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, poses, params, window, root_path)
 
-
-# The online re-solve and the contact-locked reference (issue 11) live in genhoi.resolve, which
-# needs the records above; re-exported here (Contract 3 of the whole-body interface).
-from .resolve import (
-    ContactLocked,
-    ContactLockSettings,
-    PostContact,
-    ResolveResult,
-    contact_locked_reference,
-    contact_locked_reference_with_result,
-    resolve_from_state,
-)
 
 __all__ = [
     "ROOT_DOF_NAMES",

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _core
 from .errors import InvalidInputError, ShapeError
-from .optimize import TerminalParams, TerminalResult, _params_core, _terminal_result
+if TYPE_CHECKING:  # genhoi.optimize imports this module to re-export it: its records are read when called
+    from .optimize import TerminalParams, TerminalResult
 from .robot import Robot
 
 _LOCK_DEFAULTS: dict = _core.contact_lock_defaults()
@@ -106,6 +108,8 @@ def contact_locked_reference_with_result(
     settings: ContactLockSettings = ContactLockSettings(),
 ) -> ContactLocked:
     """:func:`contact_locked_reference`, also returning the per-frame targets and IK errors."""
+    from .optimize import _params_core
+
     _check_fps(fps)
     qpos = _trajectory(qpos, "qpos", robot.qpos_len)
     key_frame = _check_key_frame(key_frame, len(qpos))
@@ -251,6 +255,8 @@ def resolve_from_state(
         ShapeError, NonFiniteError, InvalidInputError on bad input (also when the measured yaw
         lies outside ``params``' yaw bounds).
     """
+    from .optimize import _params_core, _terminal_result
+
     fps = _check_fps(fps)
     reference = _trajectory(reference_qpos, "reference_qpos", robot.qpos_len)
     key_frame = _check_key_frame(key_frame, len(reference))

@@ -106,11 +106,18 @@ class AssistedController(SimulatedController):
         self.joint_kp = default_kp if self.joint_kp is None else require_non_negative_array("joint_kp", self.joint_kp)
         self.joint_kd = default_kd if self.joint_kd is None else require_non_negative_array("joint_kd", self.joint_kd)
 
+    def joint_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(joint_kp, joint_kd)``, each ``(29,)``: set by ``__post_init__`` (defaults filled in)."""
+        if self.joint_kp is None or self.joint_kd is None:
+            raise InvalidInputError("joint_kp, joint_kd: unset (the dataclass was not initialised)")
+        return self.joint_kp, self.joint_kd
+
     def config(self) -> dict:
+        joint_kp, joint_kd = self.joint_gains()
         return {
             **super().config(),
-            "joint_kp": self.joint_kp.tolist(),
-            "joint_kd": self.joint_kd.tolist(),
+            "joint_kp": joint_kp.tolist(),
+            "joint_kd": joint_kd.tolist(),
             "root_gains": asdict(self.root_gains),
             "root_noise": asdict(self.root_noise),
         }
@@ -118,7 +125,8 @@ class AssistedController(SimulatedController):
     # -- hooks -----------------------------------------------------------------------------
     def start(self, context: LoopContext) -> None:
         b, data, reference = context.bindings, context.data, context.reference
-        if len(self.joint_kp) != len(b.joint_dof) or len(self.joint_kd) != len(b.joint_dof):
+        joint_kp, joint_kd = self.joint_gains()
+        if len(joint_kp) != len(b.joint_dof) or len(joint_kd) != len(b.joint_dof):
             raise InvalidInputError(f"joint_kp, joint_kd: expected {len(b.joint_dof)} gains each")
         data.qpos[b.robot_qpos] = reference.qpos[0]
         data.qvel[b.root_dof[:3]] = reference.root_velocity[0]

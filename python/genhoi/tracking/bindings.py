@@ -111,10 +111,10 @@ class SceneBindings:
             object_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, object_body)
             if object_id < 0 and object_body != OBJECT_BODY:
                 raise UnknownNameError(f"model: no object body named '{object_body}'")
-        if object_id >= 0:
-            object_joint = _free_joint(model, object_id, object_body)
-            object_qpos = model.jnt_qposadr[object_joint] + np.arange(7)
-            object_geoms = np.flatnonzero(model.geom_bodyid == object_id)
+            if object_id >= 0:
+                object_joint = _free_joint(model, object_id, object_body)
+                object_qpos = model.jnt_qposadr[object_joint] + np.arange(7)
+                object_geoms = np.flatnonzero(model.geom_bodyid == object_id)
         return SceneBindings(
             root_body=root_body,
             root_qpos=root_qpos,

@@ -68,7 +68,7 @@ STIFFENED_JOINTS = np.array([14, 15, 16, 17, 18, 22, 23, 24, 25])
 
 def default_policy_path() -> Path:
     """The vendored ONNX file."""
-    return Path(str(resources.files("genhoi").joinpath(POLICY_ASSETS, POLICY_FILE)))
+    return Path(str(resources.files("genhoi").joinpath(POLICY_ASSETS).joinpath(POLICY_FILE)))
 
 
 @dataclass(frozen=True)

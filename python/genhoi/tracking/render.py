@@ -54,7 +54,7 @@ def render_rollout(
     indices = np.searchsorted(rollout.times, frame_times).clip(0, len(rollout.times) - 1)
 
     def write(tmp: Path) -> None:
-        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width, height))
+        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter.fourcc(*"mp4v"), fps, (width, height))
         if not writer.isOpened():
             raise InvalidInputError(f"path: OpenCV cannot write an MP4 to {path}")
         with mujoco.Renderer(model, height, width) as renderer:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -145,7 +146,7 @@ class Rollout:
     # -- files ---------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
         """Writes an ``.npz`` (atomically)."""
-        scalars = {
+        scalars: dict[str, Any] = {
             "object_support_height": self.object_support_height,
             "fell": self.fell,
             "fall_time": np.nan if self.fall_time is None else self.fall_time,
@@ -175,7 +176,7 @@ class Rollout:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {name: data[name] for name in _ARRAY_FIELDS if name in data}
                 fall_time = float(data["fall_time"])
-                extras = {}
+                extras: dict[str, Any] = {}
                 if "handover_time" in data:
                     handover, arrival = float(data["handover_time"]), float(data["arrival_root_error_m"])
                     correction = np.asarray(data["root_correction"], dtype=float)
