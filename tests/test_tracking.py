@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -54,6 +55,24 @@ def test_scene_hands_collide_with_object(robot, scene):
     assert sim.opt.timestep == 0.005 and scene.opt.timestep == 0.002  # the input is not modified
     hand_geoms = np.flatnonzero(np.isin(sim.geom_bodyid, bindings.hand_bodies) & (sim.geom_contype > 0))
     assert len(hand_geoms) == 2 and np.all(sim.geom_condim[hand_geoms] >= 4)
+
+
+def test_contact_model_is_built_in_and_simulation_copy_changes_only_the_timestep(robot, scene):
+    """The hand contact model comes with the robot's MJCF (read back from MuJoCo's compiled model);
+    ``prepare_model`` leaves every contact parameter as it is."""
+    bindings = SceneBindings.of(scene, robot.spec)
+    hand_geoms = np.flatnonzero(np.isin(scene.geom_bodyid, bindings.hand_bodies) & (scene.geom_contype > 0))
+    assert scene.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and scene.opt.impratio == 10.0
+    np.testing.assert_array_equal(scene.geom_condim[hand_geoms], [4, 4])
+    np.testing.assert_array_equal(scene.geom_friction[hand_geoms], [[1.0, 0.05, 0.0001]] * 2)
+    sim = prepare_model(scene, robot.spec, 0.005)
+    assert (sim.opt.cone, sim.opt.impratio, sim.opt.noslip_iterations) == (
+        scene.opt.cone,
+        scene.opt.impratio,
+        scene.opt.noslip_iterations,
+    )
+    for field in ("geom_condim", "geom_friction", "geom_solref", "geom_solimp", "geom_priority", "geom_margin"):
+        np.testing.assert_array_equal(getattr(sim, field), getattr(scene, field), err_msg=field)
 
 
 def test_sampled_reference_velocities_match_closed_form():

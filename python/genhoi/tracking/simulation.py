@@ -22,17 +22,6 @@ from .rollout import Rollout
 from .task import TrackingTask
 from ..validation import require_positive
 
-#: Hand–object contact tuning applied to the hand geoms of the simulated copy: elliptic
-#: friction cones with torsional friction (``condim`` 4) and at least these friction
-#: coefficients [sliding, torsional (m), rolling (m)]; MuJoCo combines a pair by taking the
-#: larger condim and the larger friction of the two geoms.
-HAND_CONDIM = 4
-HAND_FRICTION = np.array([1.0, 0.05, 0.0001])
-#: Solver settings of the simulated copy: elliptic friction cones and a high frictional-to-normal
-#: impedance ratio, MuJoCo's recommended setting against slip in sustained friction grasps.
-FRICTION_CONE = mujoco.mjtCone.mjCONE_ELLIPTIC
-IMPEDANCE_RATIO = 10.0
-
 #: Fall rule: the robot fell when its pelvis z-axis is tilted more than this from the
 #: reference pelvis z-axis (rad) ...
 FALL_TILT_RAD = 1.0
@@ -57,20 +46,13 @@ def hand_object_collision_enabled(model: mujoco.MjModel, bindings: SceneBindings
 
 
 def prepare_model(model: mujoco.MjModel, spec: RobotSpec, timestep: float | None = None) -> mujoco.MjModel:
-    """A copy of ``model`` for simulation: ``timestep`` (s) if given, elliptic cones with
-    :data:`IMPEDANCE_RATIO`, and the hand–object contact tuning (:data:`HAND_CONDIM`,
-    :data:`HAND_FRICTION`) on the colliding geoms of the hand bodies."""
+    """A copy of ``model`` for simulation with ``timestep`` (s) if given. Nothing else changes: the
+    contact model (elliptic cones, impedance ratio, the hands' condim and friction) is part of the
+    robot's MJCF (``assets/unitree_g1/g1_29dof.xml``), so every model is built with it; ``spec`` is
+    no longer read (kept so that existing calls stay valid)."""
     sim = copy.copy(model)
     if timestep is not None:
         sim.opt.timestep = require_positive("timestep", timestep)
-    sim.opt.cone = FRICTION_CONE
-    sim.opt.impratio = max(float(sim.opt.impratio), IMPEDANCE_RATIO)
-    bindings = SceneBindings.of(sim, spec)
-    for body in bindings.hand_bodies:
-        for geom in np.flatnonzero(sim.geom_bodyid == body):
-            if sim.geom_contype[geom] or sim.geom_conaffinity[geom]:
-                sim.geom_condim[geom] = max(int(sim.geom_condim[geom]), HAND_CONDIM)
-                sim.geom_friction[geom] = np.maximum(sim.geom_friction[geom], HAND_FRICTION)
     return sim
 
 
@@ -264,8 +246,6 @@ __all__ = [
     "LoopContext",
     "prepare_model",
     "hand_object_collision_enabled",
-    "HAND_CONDIM",
-    "HAND_FRICTION",
     "FALL_TILT_RAD",
     "FALL_DROP_M",
 ]

@@ -9,8 +9,16 @@ Juyue Chen added <actuator> on top of the source file -->
 Changed group of some visual geoms to support ray-tracing that passes through robots
 -->
 
+<!-- genhoi: hand-object contact model, part of the robot so that every model built from this file
+(genhoi.scene.build_spec, the tests' and benches' scenes) simulates with it and no controller changes
+contact parameters: elliptic friction cones with a frictional-to-normal impedance ratio of 10 (MuJoCo's
+recommended setting against slip in sustained friction grasps), and on the two hand collision capsules
+torsional friction (condim 4) with friction "1 0.05 0.0001" [sliding, torsional (m), rolling (m)].
+MuJoCo combines a pair by the larger condim and the larger friction of the two geoms. -->
+
 <mujoco model="g1_29dof">
     <compiler angle="radian" meshdir="./meshes/"/>
+    <option cone="elliptic" impratio="10"/>
 
     <default>
         <default class="g1_29dof">
@@ -322,7 +330,7 @@ Changed group of some visual geoms to support ray-tracing that passes through ro
                                                     <geom pos="0.0415 0.003 0" quat="1 0 0 0" class="visual" material="rubber_hand" mesh="left_rubber_hand"/>
                                                     <site name="left_palm" pos="0.08 0 0" size="0.01"/>
                                                     <site name="left_palm_contact" pos="0.08 -0.05 0" size="0.01"/>
-                                                    <geom name="left_hand_collision" class="collision" type="capsule" size="0.05" fromto="0.05 0 0 0.1 0 0"/>
+                                                    <geom name="left_hand_collision" class="collision" type="capsule" size="0.05" fromto="0.05 0 0 0.1 0 0" condim="4" friction="1 0.05 0.0001"/>
                                                 </body>
                                             </body>
                                         </body>
@@ -372,7 +380,7 @@ Changed group of some visual geoms to support ray-tracing that passes through ro
                                                     <geom pos="0.0415 -0.003 0" quat="1 0 0 0" class="visual" material="rubber_hand" mesh="right_rubber_hand"/>
                                                     <site name="right_palm" pos="0.08 0 0" size="0.01"/>
                                                     <site name="right_palm_contact" pos="0.08 0.05 0" size="0.01"/>
-                                                    <geom name="right_hand_collision" class="collision" type="capsule" size="0.05" fromto="0.05 0 0 0.1 0 0"/>
+                                                    <geom name="right_hand_collision" class="collision" type="capsule" size="0.05" fromto="0.05 0 0 0.1 0 0" condim="4" friction="1 0.05 0.0001"/>
                                                 </body>
                                             </body>
                                         </body>
