@@ -1,7 +1,8 @@
-"""floor-pickup (issue 14 item 1), first measurement: the demonstrator's TRUE trajectory of the box on the ground
-at 1 m, executed with the default ``whole_body`` controller, per seed (lifted ≥ 1 s, falls, drops).
+"""floor-pickup (issue 14 item 1): the demonstrator's TRUE trajectory of the box on the ground at 1 m, executed
+with the default ``whole_body`` controller, per seed (lifted ≥ 1 s, falls, drops); ``--yaw DEG`` turns the box
+about z.
 
-Usage: ``MUJOCO_GL=egl python benches/eval_floor_pickup.py [SEEDS…]`` (default seeds 0–9).
+Usage: ``MUJOCO_GL=egl python benches/eval_floor_pickup.py [--yaw DEG] [SEEDS…]`` (default seeds 0–9).
 """
 
 from __future__ import annotations
@@ -19,11 +20,13 @@ from genhoi.scene import build_model
 from genhoi.sim.demonstration import demonstrate
 
 
-def main(seeds: list[int]) -> None:
+def main(seeds: list[int], yaw_deg: float = 0.0) -> None:
     robot = genhoi.Robot.g1()
     lifted = 0
     for seed in seeds:
-        config = RunConfig(scene=SceneConfig(distance=1.0, task=TaskName.FLOOR_PICKUP), seed=seed)
+        config = RunConfig(
+            scene=SceneConfig(distance=1.0, task=TaskName.FLOOR_PICKUP, object_yaw_deg=yaw_deg), seed=seed
+        )
         scene = build_scene(config)
         model = build_model(scene)
         demo = demonstrate(scene, 5.0, 30.0, seed, robot, model=model)
@@ -37,8 +40,12 @@ def main(seeds: list[int]) -> None:
         print(f"seed {seed}: lift {evaluation.lift_duration_s:.2f} s, fell {evaluation.fell}, drops "
               f"{evaluation.object_drops}, pelvis at contact {demo.trajectory.qpos[demo.contact_frame, 2]:.3f} m, "
               f"{time.perf_counter() - start:.1f} s wall")  # fmt: skip
-    print(f"lifted ≥ 1 s: {lifted}/{len(seeds)}")
+    print(f"box turned {yaw_deg:g}°: lifted ≥ 1 s: {lifted}/{len(seeds)}")
 
 
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or list(range(10)))
+    arguments = sys.argv[1:]
+    yaw = 0.0
+    if arguments[:1] == ["--yaw"]:
+        yaw, arguments = float(arguments[1]), arguments[2:]
+    main([int(a) for a in arguments] or list(range(10)), yaw)

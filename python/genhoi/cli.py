@@ -33,6 +33,7 @@ def _fk(args: argparse.Namespace) -> int:
 
 def _scene(args: argparse.Namespace) -> int:
     from .objects import ObjectModel, get_object
+    from .pipeline import turned_pose
     from .preflight import writable_folder
     from .scene import MeshAssets, Scene, export_scene
 
@@ -47,6 +48,7 @@ def _scene(args: argparse.Namespace) -> int:
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
+    pose = turned_pose(pose, args.object_yaw)
     from .camera import CameraSpec
 
     camera = CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation, distance=args.camera_distance)
@@ -78,6 +80,13 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str |
     parser.add_argument(
         "--distance", type=_positive_float, default=None, help="object distance in front of the robot (m)"
     )
+    parser.add_argument(
+        "--object-yaw",
+        type=_finite_float,
+        default=0.0,
+        metavar="DEG",
+        help="turn the object about the vertical through its centroid (deg, counter-clockwise from above)",
+    )
 
 
 def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
@@ -106,6 +115,7 @@ def _run_config(args: argparse.Namespace):
             width=args.width,
             height=args.height,
             task=args.task,
+            object_yaw_deg=args.object_yaw,
         ),
         video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
         motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
@@ -288,6 +298,7 @@ def _demo(args: argparse.Namespace) -> int:
     from .config import TaskName
     from .objects import ObjectModel, get_object
     from .io import write_png
+    from .pipeline import turned_pose
     from .preflight import writable_folder
     from .scene import Scene, render_scene
     from .sources.prompts import task_prompt
@@ -304,6 +315,7 @@ def _demo(args: argparse.Namespace) -> int:
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
+    pose = turned_pose(pose, args.object_yaw)
     scene = Scene(model, pose, CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation))
     first, _ = render_scene(scene)
     out = Path(args.out)

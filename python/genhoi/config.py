@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import json
+import math
 import types
 import typing
 from dataclasses import dataclass, field
@@ -112,6 +113,8 @@ class SceneConfig:
         azimuth_deg: camera azimuth (deg; see :class:`genhoi.camera.CameraSpec`).
         width, height: image size (px) of the first frame and the video.
         task: :class:`TaskName` — ``floor-pickup`` puts the object on the ground.
+        object_yaw_deg: the object turned about the world +z axis through its centroid (deg, counter-clockwise
+            seen from above; 0 = the library pose).
     """
 
     object_name: str = "box"
@@ -122,9 +125,13 @@ class SceneConfig:
     width: int = 640
     height: int = 480
     task: TaskName = TaskName.LIFT
+    object_yaw_deg: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "task", as_member(TaskName, self.task, "task"))
+        if not math.isfinite(float(self.object_yaw_deg)):
+            raise InvalidInputError(f"object_yaw_deg: must be finite, got {self.object_yaw_deg}")
+        object.__setattr__(self, "object_yaw_deg", float(self.object_yaw_deg))
         if self.object_position is not None:
             position = tuple(float(v) for v in self.object_position)
             if len(position) != 3:

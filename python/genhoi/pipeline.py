@@ -85,7 +85,17 @@ def build_scene(config: RunConfig):
     if section.object_position is not None:
         pose = pose.copy()
         pose[:3, 3] = section.object_position
-    return Scene(model, pose, camera)
+    return Scene(model, turned_pose(pose, section.object_yaw_deg), camera)
+
+
+def turned_pose(pose: np.ndarray, yaw_deg: float) -> np.ndarray:
+    """The object pose ``(4, 4)`` (world from object) turned by ``yaw_deg`` (deg) about the world +z axis through
+    its origin (the centroid): the object keeps its place and its upright orientation."""
+    angle = np.deg2rad(float(yaw_deg))
+    c, s = np.cos(angle), np.sin(angle)
+    turned = np.array(pose, dtype=float, copy=True)
+    turned[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ turned[:3, :3]
+    return turned
 
 
 def generate_video(scene, config: RunConfig, out_dir: Path | None, first_frame: np.ndarray):

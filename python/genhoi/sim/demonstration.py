@@ -54,8 +54,9 @@ from ..optimize import solve_ik
 from ..robot import Robot
 from ..trajectory import Trajectory
 from ..rotations import euler_zyx_of_quat, quat_from_euler_zyx, wrap_angle, yaw_of_quat
+from .balance import BALANCE_MARGIN, SupportBalance
 from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
-from ..objects import Approach
+from ..objects import Approach, SupportKind
 from .grasp_plan import GraspPlan, HandTarget, plan_grasp
 from .posture import (
     ARM_JOINTS,
@@ -86,6 +87,9 @@ from .posture import (
 )
 
 VIDEO_FILE = "video.mp4"
+#: An object picked up from the ground is raised this many times the seeded lift height (0.15–0.20 m): to the
+#: robot's waist as it stands up out of the squat or stoop, instead of a few centimetres off the floor.
+FLOOR_LIFT_SCALE = 2.0
 
 
 @dataclass(frozen=True)
@@ -203,6 +207,8 @@ def demonstrate(
     robot = robot or Robot(scene.robot)
     timing = DemonstrationTiming.for_duration(float(duration_s), rng)
     lift_height = float(rng.uniform(0.15, 0.20))
+    if scene.object.support.kind is SupportKind.GROUND:  # from the floor up to the waist (the robot stands up)
+        lift_height *= FLOOR_LIFT_SCALE
     count = int(round(duration_s * fps))
     times = np.arange(count) / fps
     start_qpos = np.asarray(scene.robot_qpos, dtype=float).copy()
@@ -226,8 +232,15 @@ def demonstrate(
     start_planar = np.array([start_qpos[0], start_qpos[1], start_yaw])
     drop = grasp.hands[0].point[2] - grasp.hands[1].point[2]  # > 0: the right contact is lower
     shifts = (0.0, -0.06 * np.sign(drop)) if abs(drop) > 0.1 else (0.0,)
-    # preference order: squat before stoop, then the nearest stance, then the walking width
-    candidates = []  # (violation, error, order, goal, feet, qpos)
+    # preference order: clear of the object, then, for an object on the ground, balanced (the centre of mass over
+    # the feet, before and after the object's weight comes onto the hands: a posture the robot can hold; objects on
+    # a support keep the paper scenes' postures as measured), then squat before stoop, the nearest stance, the
+    # walking width
+    balance = None
+    if scene.object.support.kind is SupportKind.GROUND:
+        balance = SupportBalance(checker.model if checker is not None else (model or _build_model(scene)), robot)
+    carried_at = grasp.midpoint
+    candidates = []  # (violation, unbalanced, error, order, goal, feet, qpos)
     clearances = [c for c in STANCE_CLEARANCES if c >= scene.object.min_stance_clearance - 1e-9]
     for order, (style, clearance, width, shift) in enumerate(
         itertools.product(PostureStyle, clearances, STANCE_HALF_WIDTHS, shifts)
@@ -238,12 +251,16 @@ def demonstrate(
         if near_start and abs(goal[2] - start_planar[2]) < gait_parameters.still_turn and width is None:
             goal, feet = start_planar.copy(), initial_feet.copy()
         qpos, error, violation = grasp_posture(robot, grasp, feet, floor, start_qpos, checker, object_pose, style)
-        candidates.append((violation, error, order, goal, feet, qpos))
-        if error < POSITION_TOLERANCE and violation == 0.0:
+        unbalanced = False
+        if balance is not None:
+            offsets = (balance.offset(qpos), balance.offset(qpos, scene.object.mass, carried_at))
+            unbalanced = max(float(np.linalg.norm(o)) for o in offsets) > BALANCE_MARGIN
+        candidates.append((violation, unbalanced, error, order, goal, feet, qpos))
+        if error < POSITION_TOLERANCE and violation == 0.0 and not unbalanced:
             break
-    reaching = [c for c in candidates if c[1] < POSITION_TOLERANCE] or [min(candidates, key=lambda c: c[1])]
-    best = min(reaching, key=lambda c: (c[0], c[2]))
-    goal, feet, grasp_qpos = best[3], best[4], best[5]
+    reaching = [c for c in candidates if c[2] < POSITION_TOLERANCE] or [min(candidates, key=lambda c: c[2])]
+    best = min(reaching, key=lambda c: (c[0], c[1], c[3]))
+    goal, feet, grasp_qpos = best[4], best[5], best[6]
     # the walk ends with the pelvis part of the way from over the feet to where the grasp posture
     # has it (behind the feet when stooping), so the thighs do not sweep through the object
     if not np.array_equal(goal, start_planar):
@@ -362,6 +379,12 @@ def demonstrate(
         seed=int(seed),
         hand_errors=hand_errors,
     )
+
+
+def _build_model(scene) -> mujoco.MjModel:
+    from ..scene import build_model
+
+    return build_model(scene)
 
 
 def _press_depth(hand: HandTarget, t: float, contact_time: float) -> float:
