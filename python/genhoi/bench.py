@@ -10,6 +10,11 @@
 - **Table IV**: one reference video per object at 1.5 m, evaluated at new distances (0.5, 1.0,
   2.0, 2.5, 3.0 m) by steerable re-targeting (the constraints are object-frame, so the same
   recovered motion is re-optimized for the moved object) versus raw tracking.
+- **Tasks** (``--tasks lift,floor-pickup``, issue 14; instead of Tables II and IV): the box per task
+  (:class:`~genhoi.config.TaskName`) at ``task_distance``, one video per seed (``task_seeds`` seeds
+  ``seed … seed + task_seeds − 1``, the demonstrator's seeds of ``genhoi run --task T --seed S``), the
+  ``full`` method through the whole pipeline, one execution each: ``tasks.md`` counts successes, falls and
+  drops per task.
 
 Everything runs on the offline backends. To keep the protocol fast the demonstrator's video is
 rendered lazily: the offline key-frame selector, depth emulator and hand emulator read only the
@@ -35,7 +40,7 @@ import numpy as np
 
 from . import bench_cache
 from .errors import InvalidInputError
-from .config import ControllerName, Method, RunConfig, SceneConfig, TrackingConfig, as_member
+from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig, as_member
 from .tracking.task import ResolvePolicy
 from .optimize import RootPath
 from .trajectory import MOTION_FPS
@@ -83,9 +88,21 @@ class BenchConfig:
     root_path: RootPath = RootPath.SIMILARITY
     controller: ControllerName = ControllerName.WHOLE_BODY
     resolve: ResolvePolicy = ResolvePolicy.ON
+    #: the task table (issue 14) instead of Tables II and IV: these tasks, ``task_seeds`` videos each, the box at
+    #: ``task_distance`` (m) turned ``task_object_yaw_deg`` (deg) about z
+    tasks: tuple[TaskName, ...] = ()
+    task_seeds: int = 10
+    task_distance: float = 1.8
+    task_object_yaw_deg: float = 0.0
 
     def __post_init__(self) -> None:
         from .tracking import controller_names
+
+        object.__setattr__(self, "tasks", tuple(as_member(TaskName, task, "tasks") for task in self.tasks))
+        if not (np.isfinite(self.task_distance) and self.task_distance > 0):
+            raise InvalidInputError(f"task_distance: must be a positive distance (m), got {self.task_distance}")
+        if not np.isfinite(self.task_object_yaw_deg):
+            raise InvalidInputError(f"task_object_yaw_deg: must be finite, got {self.task_object_yaw_deg}")
 
         object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "controller"))
         if self.controller.value not in controller_names():
@@ -106,7 +123,7 @@ class BenchConfig:
                 raise InvalidInputError(f"{name}: one or more positive finite distances (m), got {list(values)}")
         if not all(isinstance(v, (int, float)) and np.isfinite(v) for v in (*self.azimuths, self.azimuth)):
             raise InvalidInputError(f"azimuths: finite angles (deg), got {list(self.azimuths)}")
-        for name in ("trials", "table4_trials", "workers", "width", "height"):
+        for name in ("trials", "table4_trials", "workers", "width", "height", "task_seeds"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InvalidInputError(f"{name}: must be an integer ≥ 1, got {value!r}")
@@ -120,7 +137,7 @@ class BenchConfig:
 class Job:
     """One video and every trial evaluated on it."""
 
-    table: str  # "table2", "table4" or "azimuth"
+    table: str  # "table2", "table4", "azimuth" or "tasks"
     object_name: str
     distance: float
     azimuth: float
@@ -133,8 +150,11 @@ class Job:
     root_path: RootPath = RootPath.SIMILARITY
     controller: ControllerName = ControllerName.WHOLE_BODY
     resolve: ResolvePolicy = ResolvePolicy.ON
+    task: TaskName = TaskName.LIFT
+    object_yaw_deg: float = 0.0
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "task", as_member(TaskName, self.task, "task"))
         object.__setattr__(self, "root_path", as_member(RootPath, self.root_path, "root_path"))
         object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "controller"))
         object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "resolve"))
@@ -142,6 +162,8 @@ class Job:
     @property
     def key(self) -> str:
         extra = f"_az{self.azimuth:g}" if self.table == "azimuth" else ""
+        if self.table == "tasks":
+            extra = f"_{self.task.value}_yaw{self.object_yaw_deg:g}"
         unresolved = self.controller is ControllerName.WHOLE_BODY and self.resolve is ResolvePolicy.OFF
         execution = self.controller.value + ("_noresolve" if unresolved else "")
         return (
@@ -160,6 +182,8 @@ class Job:
                 azimuth_deg=self.azimuth,
                 width=self.width,
                 height=self.height,
+                task=self.task,
+                object_yaw_deg=self.object_yaw_deg,
             ),
             tracking=TrackingConfig(controller=self.controller, resolve=self.resolve, root_noise_m=noise),
             root_path=self.root_path,
@@ -170,6 +194,12 @@ class Job:
 
 def plan(config: BenchConfig) -> list[Job]:
     """The jobs of the protocol, in a deterministic order."""
+    if config.tasks:
+        return [Job("tasks", "box", config.task_distance, config.azimuth, config.seed + index, ("full",), 1,
+                    width=config.width, height=config.height, root_path=config.root_path,
+                    controller=config.controller, resolve=config.resolve, task=task,
+                    object_yaw_deg=config.task_object_yaw_deg)
+                for task in config.tasks for index in range(config.task_seeds)]  # fmt: skip
     jobs = []
     for object_index, name in enumerate(config.objects):
         for distance_index, distance in enumerate(config.distances):
@@ -219,6 +249,9 @@ class TrialRecord:
     handover_time_s: float | None = None
     torque_saturation: float = 0.0
     real_time_factor: float | None = None
+    #: times the object fell back below the lift threshold after being lifted
+    object_drops: int = 0
+    task: str = TaskName.LIFT.value
 
 
 def run_job(job: Job) -> list[dict]:
@@ -267,7 +300,7 @@ def run_job(job: Job) -> list[dict]:
 
     records = []
     contact_object = demonstration.contact_points_object
-    if job.table in ("table2", "azimuth"):
+    if job.table in ("table2", "azimuth", "tasks"):
         poses = [(job.distance, scene, model)]
     else:
         poses = []
@@ -302,7 +335,8 @@ def run_job(job: Job) -> list[dict]:
                 if method_failure is not None:
                     records.append(asdict(TrialRecord(*common, False, 0.0, None, False, None, job.azimuth,
                                                       job.distance, {k: round(v, 4) for k, v in timings.items()},
-                                                      method_failure, job.controller.value)))  # fmt: skip
+                                                      method_failure, job.controller.value,
+                                                      task=job.task.value)))  # fmt: skip
                     continue
                 assert trajectory is not None  # no failure
                 config = job.run_config(seed=trial_seed)
@@ -322,7 +356,7 @@ def run_job(job: Job) -> list[dict]:
                      "tracking": round(time.perf_counter() - clock, 3)}, None, job.controller.value,
                     execution["fall_time_s"], execution["resolve_ran"], execution["root_correction"],
                     execution["arrival_root_error_m"], execution["handover_time_s"], execution["torque_saturation"],
-                    float(rollout.real_time_factor),
+                    float(rollout.real_time_factor), int(evaluation.object_drops), job.task.value,
                 )))  # fmt: skip
     return records
 
@@ -473,14 +507,41 @@ def _csv(rows: list[dict]) -> str:
     return buffer.getvalue()
 
 
+def task_table(records: list[dict], tasks) -> list[dict]:
+    """Per task (issue 14): successes (lifted ≥ 1 s, no fall), falls, drops and the mean lift duration over the
+    ``tasks`` table's records; a run that stopped before tracking counts as a miss (``not run``)."""
+    rows = []
+    for task in tasks:
+        name = TaskName(task).value
+        trials = [r for r in records if r["table"] == "tasks" and r.get("task", TaskName.LIFT.value) == name]
+        executed = [r for r in trials if not r.get("error")]
+        rows.append({
+            "task": name,
+            "success": f"{sum(r['success'] for r in trials)}/{len(trials)}",
+            "falls": sum(bool(r["fell"]) for r in executed),
+            "drops": sum(int(r.get("object_drops", 0)) for r in executed),
+            "not_run": len(trials) - len(executed),
+            "mean_lift_s": round(float(np.mean([r["lift_duration_s"] for r in trials])), 2) if trials else float("nan"),
+        })  # fmt: skip
+    return rows
+
+
 def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
-    """Writes ``table2.md/.csv``, ``table4.md/.csv`` and plots; returns the rows."""
+    """Writes ``table2.md/.csv``, ``table4.md/.csv`` and plots — or, with ``config.tasks``, ``tasks.md/.csv`` —
+    and returns the rows."""
     from .io import write_png
     from .plots import bar_chart
 
     executed_by = f"controller {config.controller.value}" + (
         ", no re-solve" if config.resolve is ResolvePolicy.OFF else ""
     )
+    if config.tasks:
+        rows = task_table(records, config.tasks)
+        title = (f"Tasks — box at {config.task_distance:g} m turned {config.task_object_yaw_deg:g}°, full method, "
+                 f"{config.task_seeds} seeds (success = lifted ≥ 1 s without a fall; {executed_by})")  # fmt: skip
+        atomic_write(out / "tasks.md", lambda tmp: tmp.write_text(_markdown(rows, title)))
+        atomic_write(out / "tasks.csv", lambda tmp: tmp.write_text(_csv(rows)))
+        return {"tasks": rows, "controller": config.controller.value, "resolve": config.resolve.value}
     rows2 = table2(records, config.objects, config.methods)
     for row in rows2:
         row_error = {k: v for k, v in row.items() if k.endswith("_error_m")}
@@ -537,4 +598,4 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
     return result
 
 
-__all__ = ["BenchConfig", "Job", "plan", "run_job", "run_bench", "table2", "table4", "write_tables"]
+__all__ = ["BenchConfig", "Job", "plan", "run_job", "run_bench", "table2", "table4", "task_table", "write_tables"]

@@ -281,9 +281,15 @@ def _bench(args: argparse.Namespace) -> int:
         azimuths=args.azimuths, seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
+        tasks=args.tasks, task_seeds=args.task_seeds, task_distance=args.task_distance,
+        task_object_yaw_deg=args.task_object_yaw,
     )  # fmt: skip
     writable_folder(args.out, "--out")
     tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
+    if config.tasks:
+        print((Path(args.out) / "tasks.md").read_text())
+        print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
+        return 0
     print((Path(args.out) / "table2.md").read_text())
     if config.table4:
         print((Path(args.out) / "table4.md").read_text())
@@ -537,6 +543,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="controller of every execution (default whole_body; assisted adds root noise)",
     )
     bench.add_argument("--no-resolve", action="store_true", help="whole_body: no terminal re-solve at the handover")
+    bench.add_argument(
+        "--tasks",
+        type=_name_list(TASKS),
+        default=(),
+        help=f"the task table instead of Tables II/IV: comma-separated tasks (of {','.join(TASKS)}), the box, "
+        "full method, --task-seeds videos each",
+    )
+    bench.add_argument("--task-seeds", type=_positive_int, default=10, help="videos (seeds) per task of --tasks")
+    bench.add_argument("--task-distance", type=_positive_float, default=1.8, help="box distance of --tasks (m)")
+    bench.add_argument(
+        "--task-object-yaw", type=_finite_float, default=0.0, metavar="DEG", help="box turned about z for --tasks"
+    )
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--workers", type=_positive_int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")
