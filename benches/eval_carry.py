@@ -1,0 +1,51 @@
+"""carry (issue 14 item 1), first measurement: the demonstrator's TRUE carry trajectory (box picked up from the
+floor at 1.8 m, carried to the default target 1.5 m to the left and turned 90°, put down, step back) executed with
+the default ``whole_body`` controller, per seed: the carry metrics (:func:`genhoi.carry_metrics.evaluate_carry`).
+
+Usage: ``MUJOCO_GL=egl python benches/eval_carry.py [SEEDS…]`` (default seeds 0–9).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+import genhoi
+from genhoi.carry_metrics import evaluate_carry
+from genhoi.config import Method, RunConfig, SceneConfig, TaskName
+from genhoi.pipeline import build_scene, task_for_targets, track
+from genhoi.scene import build_model
+from genhoi.sim.carry import demonstrate_carry
+
+
+def main(seeds: list[int]) -> None:
+    robot = genhoi.Robot.g1()
+    successes = 0
+    for seed in seeds:
+        config = RunConfig(scene=SceneConfig(task=TaskName.FLOOR_PICKUP), seed=seed)
+        scene = build_scene(config)
+        model = build_model(scene)
+        carry = demonstrate_carry(scene, seed=seed, robot=robot, model=model)
+        demo = carry.demonstration
+        targets = np.array(robot.hand_poses(demo.trajectory.qpos[demo.contact_frame]))
+        targets[:, :3, 3] = demo.contact_points
+        task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, robot)
+        start = time.perf_counter()
+        rollout, _ = track(scene, demo.trajectory, config, model, task)
+        put_down = rollout.time_at_reference(carry.put_contact_frame / carry.fps)
+        result = evaluate_carry(rollout, scene.object.mesh.vertices, carry.target_pose, put_down)
+        successes += result.success
+        final = rollout.object_pose[-1, :3]
+        print(f"seed {seed}: success {result.success}, lift {result.lift_duration_s:.2f} s, fell {result.fell}, "
+              f"drops during carry {result.drops_during_carry}, object {result.position_error_m:.2f} m from the "
+              f"target (ends at {final.round(2).tolist()}), yaw error {result.yaw_error_deg:.0f}°, upright on the "
+              f"ground {result.upright_on_ground}, pelvis ends at {rollout.qpos[-1, :2].round(2).tolist()} "
+              f"(reference {demo.trajectory.qpos[-1, :2].round(2).tolist()}), "
+              f"{time.perf_counter() - start:.1f} s")  # fmt: skip
+    print(f"carry success: {successes}/{len(seeds)}")
+
+
+if __name__ == "__main__":
+    main([int(a) for a in sys.argv[1:]] or list(range(10)))

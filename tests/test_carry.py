@@ -1,0 +1,104 @@
+"""The ``carry`` task (issue 14 item 1): the demonstrator's carry motion and the carry metrics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial.transform import Rotation
+
+import genhoi
+from genhoi.carry_metrics import evaluate_carry
+from genhoi.config import RunConfig, SceneConfig, TaskName
+from genhoi.errors import InvalidInputError, ShapeError
+from genhoi.pipeline import build_scene
+from genhoi.scene import build_model
+from genhoi.sim.carry import CarryTarget, demonstrate_carry
+from genhoi.tracking.rollout import Rollout
+
+
+@pytest.fixture(scope="module")
+def carried():
+    robot = genhoi.Robot.g1()
+    scene = build_scene(RunConfig(scene=SceneConfig(task=TaskName.FLOOR_PICKUP)))
+    return robot, scene, demonstrate_carry(scene, seed=0, robot=robot, model=build_model(scene))
+
+
+def test_default_target_is_1_5_m_to_the_left_turned_90_degrees(carried):
+    _, scene, carry = carried
+    start = scene.object_pose
+    np.testing.assert_allclose(carry.target_pose[:3, 3], start[:3, 3] + [0.0, 1.5, 0.0], atol=1e-12)
+    expected = Rotation.from_euler("z", 90.0, degrees=True).as_matrix() @ start[:3, :3]
+    np.testing.assert_allclose(carry.target_pose[:3, :3], expected, atol=1e-12)
+    with pytest.raises(InvalidInputError, match="carry_to"):
+        CarryTarget(1.0, float("nan"), 0.0)
+
+
+def test_the_object_travels_in_the_hands_and_ends_upright_on_the_floor_at_the_target(carried):
+    robot, scene, carry = carried
+    demo = carry.demonstration
+    mesh = scene.object.mesh
+    final = demo.object_poses[-1]
+    np.testing.assert_allclose(final, carry.target_pose, atol=1e-6)
+    assert abs((mesh.vertices @ final[:3, :3].T + final[:3, 3])[:, 2].min()) < 1e-6  # resting on z = 0
+    # while carried (from the walk's start to the touch-down) both palms stay on the box's surface
+    for frame in range(carry.carry_start_frame, carry.put_contact_frame, 10):
+        placed = mesh.copy()
+        placed.apply_transform(demo.object_poses[frame])
+        palms = robot.hand_poses(demo.trajectory.qpos[frame])[:, :3, 3]
+        _, distance, _ = trimesh.proximity.closest_point(placed, palms)
+        assert distance.max() < 0.02, frame
+        lowest = placed.vertices[:, 2].min()
+        assert lowest > 0.1 or frame > carry.put_contact_frame - 30  # up in the air until it is lowered
+    # after the release the palms are off the box and the robot ends behind it, feet planted
+    placed = mesh.copy()
+    placed.apply_transform(carry.target_pose)
+    palms = robot.hand_poses(demo.trajectory.qpos[-1])[:, :3, 3]
+    _, distance, _ = trimesh.proximity.closest_point(placed, palms)
+    assert distance.min() > 0.1
+    assert demo.planted[-1].all()
+    soles = robot.forward_kinematics(demo.trajectory.qpos[-1], ["left_foot_contact_point", "right_foot_contact_point"])
+    assert np.abs(soles[:, 2, 3]).max() < 0.01
+
+
+def _rollout(object_positions: np.ndarray, final_quaternion: np.ndarray, fell: bool = False) -> Rollout:
+    count = len(object_positions)
+    poses = np.zeros((count, 7))
+    poses[:, :3] = object_positions
+    poses[:, 3] = 1.0
+    poses[-1, 3:] = final_quaternion
+    half_height = 0.21
+    return Rollout(
+        times=np.arange(count) * 0.1, qpos=np.zeros((count, 36)), reference_qpos=np.zeros((count, 36)),
+        object_pose=poses, object_lowest_height=object_positions[:, 2] - half_height,
+        hand_positions=np.zeros((count, 2, 3)), hand_object_contact=np.zeros((count, 2), dtype=bool),
+        hand_object_force=np.zeros((count, 2)), object_support_height=0.0, fell=fell,
+    )  # fmt: skip
+
+
+def test_carry_metrics_against_hand_built_rollouts():
+    box = trimesh.creation.box((0.23, 0.26, 0.42))
+    target = np.eye(4)
+    target[:3, 3] = (1.0, 2.0, 0.21)
+    target[:3, :3] = Rotation.from_euler("z", 90.0, degrees=True).as_matrix()
+    # lifted for 2 s while carried, put down 0.1 m short in x, turned 80° about z (10° short), upright
+    heights = np.r_[np.full(5, 0.21), np.full(21, 0.6), np.full(10, 0.21)]
+    positions = np.column_stack([np.linspace(0.0, 0.9, 36), np.linspace(0.0, 2.0, 36), heights])
+    quaternion = Rotation.from_euler("z", 80.0, degrees=True).as_quat()[[3, 0, 1, 2]]  # scipy xyzw → wxyz
+    result = evaluate_carry(_rollout(positions, quaternion), box.vertices, target, put_down_time_s=2.6)
+    assert result.position_error_m == pytest.approx(0.1, abs=1e-9)
+    assert result.yaw_error_deg == pytest.approx(10.0, abs=1e-6)
+    assert result.tilt_deg == pytest.approx(0.0, abs=1e-6) and result.upright_on_ground
+    assert result.drops_during_carry == 0 and result.lift_duration_s == pytest.approx(2.0)
+    assert result.success
+    # the same, but it slipped out of the hands halfway (a drop before the put-down) and ends on its side
+    heights[15:18] = 0.21
+    on_side = Rotation.from_euler("x", 90.0, degrees=True).as_quat()[[3, 0, 1, 2]]
+    positions[-1, 2] = 0.13  # lying on a 0.26 m face
+    result = evaluate_carry(_rollout(np.column_stack([positions[:, :2], heights]), on_side), box.vertices, target,
+                            put_down_time_s=2.6)  # fmt: skip
+    assert result.drops_during_carry == 1
+    assert result.tilt_deg == pytest.approx(90.0, abs=1e-6) and not result.upright_on_ground
+    assert not result.success
+    with pytest.raises(ShapeError, match="target_pose"):
+        evaluate_carry(_rollout(positions, quaternion), box.vertices, np.eye(3), 2.6)
