@@ -33,6 +33,7 @@ def _fk(args: argparse.Namespace) -> int:
 
 def _scene(args: argparse.Namespace) -> int:
     from .objects import ObjectModel, get_object
+    from .pipeline import turned_pose
     from .preflight import writable_folder
     from .scene import MeshAssets, Scene, export_scene
 
@@ -47,6 +48,7 @@ def _scene(args: argparse.Namespace) -> int:
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
+    pose = turned_pose(pose, args.object_yaw)
     from .camera import CameraSpec
 
     camera = CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation, distance=args.camera_distance)
@@ -77,6 +79,13 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str |
     )
     parser.add_argument(
         "--distance", type=_positive_float, default=None, help="object distance in front of the robot (m)"
+    )
+    parser.add_argument(
+        "--object-yaw",
+        type=_finite_float,
+        default=0.0,
+        metavar="DEG",
+        help="turn the object about the vertical through its centroid (deg, counter-clockwise from above)",
     )
 
 
@@ -128,6 +137,7 @@ def _run_config(args: argparse.Namespace):
             width=args.width,
             height=args.height,
             task=args.task,
+            object_yaw_deg=args.object_yaw,
         ),
         video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
         motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
@@ -293,9 +303,15 @@ def _bench(args: argparse.Namespace) -> int:
         azimuths=args.azimuths, seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
+        tasks=args.tasks, task_seeds=args.task_seeds, task_distance=args.task_distance,
+        task_object_yaw_deg=args.task_object_yaw,
     )  # fmt: skip
     writable_folder(args.out, "--out")
     tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
+    if config.tasks:
+        print((Path(args.out) / "tasks.md").read_text())
+        print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
+        return 0
     print((Path(args.out) / "table2.md").read_text())
     if config.table4:
         print((Path(args.out) / "table4.md").read_text())
@@ -310,6 +326,7 @@ def _demo(args: argparse.Namespace) -> int:
     from .config import TaskName
     from .objects import ObjectModel, get_object
     from .io import write_png
+    from .pipeline import turned_pose
     from .preflight import writable_folder
     from .scene import Scene, render_scene
     from .sources.prompts import task_prompt
@@ -326,6 +343,7 @@ def _demo(args: argparse.Namespace) -> int:
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
+    pose = turned_pose(pose, args.object_yaw)
     scene = Scene(model, pose, CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation))
     first, _ = render_scene(scene)
     out = Path(args.out)
@@ -542,6 +560,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="controller of every execution (default whole_body; assisted adds root noise)",
     )
     bench.add_argument("--no-resolve", action="store_true", help="whole_body: no terminal re-solve at the handover")
+    bench.add_argument(
+        "--tasks",
+        type=_name_list(TASKS),
+        default=(),
+        help=f"the task table instead of Tables II/IV: comma-separated tasks (of {','.join(TASKS)}), the box, "
+        "full method, --task-seeds videos each",
+    )
+    bench.add_argument("--task-seeds", type=_positive_int, default=10, help="videos (seeds) per task of --tasks")
+    bench.add_argument("--task-distance", type=_positive_float, default=1.8, help="box distance of --tasks (m)")
+    bench.add_argument(
+        "--task-object-yaw", type=_finite_float, default=0.0, metavar="DEG", help="box turned about z for --tasks"
+    )
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--workers", type=_positive_int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")
