@@ -224,7 +224,7 @@ class TrialRecord:
 def run_job(job: Job) -> list[dict]:
     """Runs one job (picklable: what the local and Ray executors call)."""
     from .errors import ExtractionError, GenhoiError
-    from .metrics import evaluate
+    from .metrics import evaluate, key_frame_contact_time
     from .optimize import TerminalConstraints, retarget
     from .pipeline import (
         build_scene,
@@ -311,8 +311,8 @@ def run_job(job: Job) -> list[dict]:
                     moved = eval_scene.object_pose if job.table == "table4" else None  # re-targeted contacts
                     task = tracking_task(eval_scene, constraints, Method(method), robot, object_pose=moved)
                 rollout, _ = track(eval_scene, trajectory, config, eval_model, task)
-                # the demonstration's contact time, mapped through the controller's reference clock
-                evaluation = evaluate(rollout, contacts, rollout.time_at_reference(demonstration.contact_time))
+                # where the controller is at the key frame (else the demonstration's contact on its reference clock)
+                evaluation = evaluate(rollout, contacts, key_frame_contact_time(rollout, demonstration.contact_time))
                 execution = execution_record(rollout)
                 records.append(asdict(TrialRecord(
                     *common, bool(evaluation.success),

@@ -133,6 +133,24 @@ def first_contact_time(rollout: Rollout) -> float | None:
     return float(rollout.times[both[0]]) if len(both) else None
 
 
+def key_frame_contact_time(rollout: Rollout, reference_contact_time_s: float | None = None) -> float | None:
+    """The rollout time (s) at which to measure the hand–contact error: the time the controller's
+    reference clock reached the key frame (:attr:`Rollout.key_frame_time`, recorded by
+    ``whole_body``), else ``reference_contact_time_s`` (s of reference time, e.g. the
+    demonstration's contact) mapped through the recorded reference clock
+    (:meth:`Rollout.time_at_reference`), else ``None``.
+
+    The key-frame time is the one at which the reference's palms sit on the contacts: a
+    demonstration contact time read on the reference clock can fall before the walk has stopped
+    (the clock of a time-scaled reference waits for the robot, and the extracted key frame
+    differs from the true contact), where the palms are still at the walking pose."""
+    if rollout.key_frame_time is not None:
+        return float(rollout.key_frame_time)
+    if reference_contact_time_s is None:
+        return None
+    return rollout.time_at_reference(reference_contact_time_s)
+
+
 def hand_contact_error(
     rollout: Rollout,
     contact_points: np.ndarray,
@@ -259,6 +277,7 @@ __all__ = [
     "is_success",
     "object_drops",
     "first_contact_time",
+    "key_frame_contact_time",
     "hand_contact_error",
     "RootTrackingError",
     "root_tracking_error",

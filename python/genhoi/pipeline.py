@@ -284,7 +284,7 @@ class RunResult:
 
 def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResult:
     """Runs the whole pipeline; with ``out_dir`` writes the run folder (see the README)."""
-    from .metrics import evaluate
+    from .metrics import evaluate, key_frame_contact_time
     from .plots import trajectory_comparison
     from .scene import SceneRenderer, build_model, export_scene
 
@@ -340,8 +340,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         if out is not None:
             rollout.save(out / "rollout.npz")
     contact_points = truth.contact_points_world if truth is not None else None
-    # the contact time of the demonstration, mapped through the controller's reference clock
-    contact_time = rollout.time_at_reference(truth.contact_time) if truth is not None else None
+    # where the controller is at the key frame (else the demonstration's contact on its reference clock)
+    contact_time = key_frame_contact_time(rollout, truth.contact_time) if truth is not None else None
     evaluation = evaluate(rollout, contact_points, contact_time)
     if out is not None and config.render_rollout:
         with timer.stage("render rollout", progress):

@@ -58,6 +58,10 @@ class Rollout:
             or ``None``.
         torque_saturation: fraction of control steps in which at least one motor's commanded
             torque was clipped to its ``ctrlrange`` (-).
+        key_frame_time: the time (s) at which the controller's reference clock reached the task's
+            key frame (``whole_body``: the key frame of the re-solved reference), or ``None``
+            (no task, never reached, or a controller that does not report it). The hand–contact
+            error is measured there (:func:`genhoi.metrics.key_frame_contact_time`).
     """
 
     times: np.ndarray
@@ -83,6 +87,7 @@ class Rollout:
     resolve_ran: bool = False
     root_correction: list[float] | None = None
     torque_saturation: float = 0.0
+    key_frame_time: float | None = None
 
     def __post_init__(self) -> None:
         count = len(self.times)
@@ -160,6 +165,7 @@ class Rollout:
             "resolve_ran": self.resolve_ran,
             "root_correction": np.full(3, np.nan) if self.root_correction is None else np.asarray(self.root_correction),
             "torque_saturation": self.torque_saturation,
+            "key_frame_time": np.nan if self.key_frame_time is None else self.key_frame_time,
         }
 
         def write(tmp: Path) -> None:
@@ -186,6 +192,9 @@ class Rollout:
                         "root_correction": None if np.isnan(correction).any() else correction.tolist(),
                         "torque_saturation": float(data["torque_saturation"]),
                     }
+                if "key_frame_time" in data:
+                    key_time = float(data["key_frame_time"])
+                    extras["key_frame_time"] = None if np.isnan(key_time) else key_time
                 return cls(
                     **arrays,
                     object_support_height=float(data["object_support_height"]),

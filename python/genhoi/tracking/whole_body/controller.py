@@ -195,8 +195,9 @@ class WholeBodyController(SimulatedController):
         joints = G1_POLICY_DEFAULT_ANGLES + context.rng.uniform(-1.0, 1.0, 29) * self.initial_joint_noise_rad
         place_standing(model, data, b, trajectory.qpos[0], joints)
         self.feet = foot_geometry(model, context.spec).bodies
-        offset = self._goal_offset(model, b, trajectory, joints)
         key_frame = None if self._task is None else self._task.key_frame
+        unshifted = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, None, key_frame)
+        offset = self._goal_offset(model, b, trajectory, joints, unshifted)
         self.clock = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, offset, key_frame)
         self.walker = WalkPhase(self.policy, self.clock, self.walk, float(model.opt.timestep))
         self.walker.reset(joints)
@@ -216,19 +217,26 @@ class WholeBodyController(SimulatedController):
         self.resolve_ran = False
         self.root_correction: list[float] | None = None
         self.handover_timed_out = False
+        #: the key frame's time on the reference clock (s): the task's, or the re-solved reference's
+        self.key_frame_s = None if self._task is None else self._task.key_frame / trajectory.fps
+        self.key_frame_time: float | None = None
 
     def _goal_offset(
-        self, model: mujoco.MjModel, b: SceneBindings, trajectory: Trajectory, joints: np.ndarray
+        self, model: mujoco.MjModel, b: SceneBindings, trajectory: Trajectory, joints: np.ndarray, clock: ReferenceClock
     ) -> np.ndarray:
         """The walk's goal shift (m, world xy): the reference's feet midpoint at the key frame (or
-        the last frame without a task), minus the feet midpoint of the robot standing there at the
-        policy's pose — so that the robot stops with its feet where the reference squats."""
+        the last frame without a task), minus the feet midpoint of the robot standing at the
+        unshifted ``clock``'s goal (its path at the stop time, the key frame's yaw) at the
+        policy's pose — so that the robot stops with its feet where the reference squats (the
+        pelvis's own shift between the stop and the key frame, e.g. back during a squat, is the
+        stance's)."""
         scratch = mujoco.MjData(model)
         frame = len(trajectory) - 1 if self._task is None else min(self._task.key_frame, len(trajectory) - 1)
         scratch.qpos[b.robot_qpos] = trajectory.qpos[frame]
         mujoco.mj_kinematics(model, scratch)
         reference_feet = scratch.xpos[self.feet].mean(axis=0)
         standing = trajectory.qpos[frame].copy()
+        standing[:2] = clock.root(clock.stop_time)[0][:2]
         yaw = float(yaw_of(standing[3:7]))
         standing[3:7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
         standing[7:] = joints
@@ -252,6 +260,8 @@ class WholeBodyController(SimulatedController):
             rate = self._reach_rate(data, b, index)
             stance_torque = self.stance_controller.torques(data, self._stance_target(context, index, rate))
             self._progress += rate * float(context.model.opt.timestep)
+            if self.key_frame_time is None and self.key_frame_s is not None and self.clock.s >= self.key_frame_s - 1e-9:
+                self.key_frame_time = float(data.time)
             if self.phase is Phase.RAMP:
                 walk_torque = self.walker.torques(data, b, step)
                 torque = self.ramp.blend(float(data.time), walk_torque, stance_torque)
@@ -282,6 +292,7 @@ class WholeBodyController(SimulatedController):
             "resolve_ran": self.resolve_ran,
             "root_correction": self.root_correction,
             "torque_saturation": self._saturated_steps / max(1, self._control_steps),
+            "key_frame_time": self.key_frame_time,
         }
 
     # -- handover and stance -------------------------------------------------------------------
@@ -312,9 +323,11 @@ class WholeBodyController(SimulatedController):
                 # before the key frame the palms keep the original reference's world path (its
                 # approach clears the object; the pinned root would shift it), from the key frame
                 # on they follow the re-solved, contact-locked reference
-                approach = self._stance_s < self._task.key_frame / self.clock.fps
+                approach = self._stance_s < self.key_frame_s
                 if approach.any():
-                    original = np.array([_sample(self.clock.qpos, self.clock.fps, t) for t in self._stance_s[approach]])
+                    times = _original_times(self._stance_s[approach], s_now, self._task.key_frame / self.clock.fps,
+                                            self.key_frame_s)  # fmt: skip
+                    original = np.array([_sample(self.clock.qpos, self.clock.fps, t) for t in times])
                     original = _fade_offset(original, measured, elapsed[approach], self.blend_s)
                     self._stance_hands[approach] = _hand_poses(context.spec, original)
         self._progress = 0.0
@@ -350,6 +363,8 @@ class WholeBodyController(SimulatedController):
         self.resolve_ran = bool(result.ran)
         self.root_correction = [float(v) for v in np.ravel(result.root_correction)]
         qpos = np.asarray(result.qpos, dtype=float)
+        # the optimum sits at the re-solved reference's key frame (later by the inserted frames)
+        self.key_frame_s = int(result.key_frame) / self.clock.fps
         # frames the re-solve inserted (to give its blend blend_s) lengthen the reference
         self.end_s = (len(qpos) - 1) / self.clock.fps + self.hold_s
         return qpos
@@ -364,7 +379,7 @@ class WholeBodyController(SimulatedController):
         key frame and without hand targets."""
         if self._stance_hands is None or self._task is None or self._progress < self.blend_s:
             return 1.0
-        if self._stance_s[index] >= self._task.key_frame / self.clock.fps:
+        if self.key_frame_s is None or self._stance_s[index] >= self.key_frame_s:
             return 1.0
         error = np.linalg.norm(data.site_xpos[b.hand_sites] - self._stance_hands[index, :, :3, 3], axis=1).max()
         return self.reach.rate(float(error))
@@ -411,6 +426,16 @@ def _sample(qpos: np.ndarray, fps: float, s: float) -> np.ndarray:
     quat = q0 * (1 - f) + q1 * f
     out[3:7] = quat / np.linalg.norm(quat)
     return out
+
+
+def _original_times(stance_s: np.ndarray, now_s: float, key_s: float, resolved_key_s: float) -> np.ndarray:
+    """The original reference's times ``(N,)`` (s) of re-solved reference times ``stance_s (N,)``
+    (s, ≤ ``resolved_key_s``): the identity unless the re-solve inserted frames (its key frame
+    ``resolved_key_s`` later than the original ``key_s``), then the interval from ``now_s`` to
+    the key frame is mapped linearly onto the original's, as the re-solve's blend does."""
+    start = min(now_s, key_s)
+    scale = (key_s - start) / max(resolved_key_s - now_s, 1e-9)
+    return start + (np.asarray(stance_s, dtype=float) - now_s) * scale
 
 
 def _rotvec_to_quat(vector: np.ndarray) -> np.ndarray:

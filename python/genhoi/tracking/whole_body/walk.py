@@ -70,6 +70,9 @@ class WalkGains:
             walk follows (removes the demonstrator's gait sway).
         goal_blend_s: the walk's goal offset (:class:`ReferenceClock`) fades in over this time
             before the stop (s).
+        squat_drop_m: root drop below the walking height that starts the squat
+            (:func:`reference_squat_onset`; the walk stops there at the latest) (m).
+        min_squat_m: a key frame less than this below the walking height has no squat onset (m).
     """
 
     full_rate_error_m: float = 0.06
@@ -87,6 +90,8 @@ class WalkGains:
     upper_body_gain_scale: float = 2.0
     path_smoothing_s: float = 0.25
     goal_blend_s: float = 1.0
+    squat_drop_m: float = 0.03
+    min_squat_m: float = 0.06
 
     def __post_init__(self) -> None:
         if not 0 <= self.full_rate_error_m < self.stop_error_m:
@@ -116,6 +121,31 @@ def reference_stop_time(
     return stop / fps
 
 
+def reference_squat_onset(
+    root_heights: np.ndarray, fps: float, key_frame: int, drop_m: float, min_squat_m: float
+) -> float | None:
+    """The time (s) at which the reference root starts its descent into the key frame's squat:
+    one frame after the last frame before ``key_frame`` whose root height ``root_heights (T,)``
+    (m) is within ``drop_m`` of the walking height (the median height of frames ``0 … key_frame``);
+    ``None`` when the key frame is less than ``min_squat_m`` below the walking height (no squat).
+
+    The horizontal stop (:func:`reference_stop_time`) alone can fall after the squat: a squatting
+    pelvis moves back a few cm, and re-targeting with a similarity root path (``RootPath``)
+    scales that shift with the path (5 cm at 3 m from a 1.5 m video), so the handover would come
+    with the reference already squatted and the stance would drop into the squat in ``blend_s``."""
+    heights = np.asarray(root_heights, dtype=float)
+    if fps <= 0 or not 0 <= int(key_frame) < len(heights):
+        raise InvalidInputError("root_heights, fps, key_frame: need fps > 0 and key_frame inside the heights")
+    key_frame = int(key_frame)
+    walking = float(np.median(heights[: key_frame + 1]))
+    if walking - heights[key_frame] < min_squat_m:
+        return None
+    upright = np.flatnonzero(heights[:key_frame] >= walking - drop_m)
+    if len(upright) == 0:
+        return 0.0
+    return float(min(upright[-1] + 1, key_frame)) / fps
+
+
 def _smooth(signal: np.ndarray, sigma_frames: float) -> np.ndarray:
     """Gaussian smoothing along axis 0 (edges padded with the end values), ``sigma_frames`` frames."""
     signal = np.asarray(signal, dtype=float)
@@ -141,7 +171,8 @@ class ReferenceClock:
             root at the stop time (``whole_body`` uses it to stand with its feet where the
             reference's feet are during the stance part); ``None`` = no shift.
         key_frame: the frame of the first hand–object contact, if known: the stop time is sought
-            before it (:func:`reference_stop_time`).
+            before it (:func:`reference_stop_time`) and is at the latest the onset of the squat
+            into it (:func:`reference_squat_onset`).
     """
 
     def __init__(
@@ -157,6 +188,10 @@ class ReferenceClock:
         self.gains = gains
         self.duration = (len(self.qpos) - 1) / self.fps
         self.stop_time = reference_stop_time(self.qpos[:, :3], self.fps, gains.stop_radius_m, key_frame)
+        if key_frame is not None and 0 <= key_frame < len(self.qpos):
+            onset = reference_squat_onset(self.qpos[:, 2], self.fps, key_frame, gains.squat_drop_m, gains.min_squat_m)
+            if onset is not None:
+                self.stop_time = min(self.stop_time, onset)
         sigma = gains.path_smoothing_s * self.fps
         #: ``(T, 2)`` the root path the walk follows: the reference's, smoothed (m, world)
         self.path = _smooth(self.qpos[:, :2], sigma)
@@ -292,4 +327,4 @@ class WalkPhase:
         return self.core.torques(data, bindings, upper_body_gravity=True)
 
 
-__all__ = ["ReferenceClock", "WalkGains", "WalkPhase", "reference_stop_time"]
+__all__ = ["ReferenceClock", "WalkGains", "WalkPhase", "reference_squat_onset", "reference_stop_time"]
