@@ -15,7 +15,14 @@ from genhoi.errors import InvalidInputError, ShapeError
 from genhoi.tracking import Rollout, get_controller
 from genhoi.tracking.policy import G1_POLICY_DEFAULT_ANGLES
 from genhoi.tracking.task import TrackingTask
-from genhoi.tracking.whole_body import HandoverDetector, HandoverGains, ReferenceClock, WalkGains, reference_stop_time
+from genhoi.tracking.whole_body import (
+    HandoverDetector,
+    HandoverGains,
+    ReferenceClock,
+    WalkGains,
+    reference_squat_onset,
+    reference_stop_time,
+)
 
 from tracking_scene import build_scene
 
@@ -190,3 +197,122 @@ def test_tracking_task_validates_its_input():
     with pytest.raises(InvalidInputError, match="task"):
         get_controller("whole_body").run(build_scene(with_object=False), walk_and_squat(genhoi.Robot.g1()), 0.0,
                                          task="box")  # fmt: skip
+
+
+def test_squat_onset_bounds_the_walks_stop_time():
+    """A re-targeted reference whose squatting pelvis moves back 6 cm (more than the stop radius)
+    while it descends: the horizontal stop alone comes after the squat; the walk must stop where
+    the descent starts (closed form: the last frame within squat_drop_m of the walking height)."""
+    fps = 10.0
+    frames = 41
+    t = np.arange(frames) / fps
+    x = np.clip(t / 2.0, 0.0, 1.0) * 2.0  # walks 2 m in 2 s, then stands
+    descent = np.clip((t - 2.0) / 1.0, 0.0, 1.0)  # squats 0.3 m over 2 → 3 s
+    x = x - 0.06 * descent  # ... with the pelvis moving back 6 cm
+    qpos = np.zeros((frames, 36))
+    qpos[:, 0], qpos[:, 2], qpos[:, 3] = x, 0.75 - 0.3 * descent, 1.0
+    key_frame = 35
+    # horizontally within 2.5 cm of the key frame's 1.94 m from 2.6 s on (0.06 m · (3 − t) ≤ 0.025): inside the squat
+    assert reference_stop_time(qpos[:, :3], fps, 0.025, key_frame) == pytest.approx(2.6)
+    # the walking height is the median 0.75 m; 0.75 − 0.3 · d ≥ 0.72 while d ≤ 0.1, i.e. up to t = 2.1 s
+    assert reference_squat_onset(qpos[:, 2], fps, key_frame, 0.03, 0.06) == pytest.approx(2.2)
+    assert reference_squat_onset(qpos[:, 2], fps, key_frame, 0.03, 0.5) is None  # a 0.3 m squat is "none" at 0.5 m
+    gains = WalkGains(path_smoothing_s=0.0, stop_radius_m=0.025, squat_drop_m=0.03, min_squat_m=0.06)
+    assert ReferenceClock(qpos, fps, gains, key_frame=key_frame).stop_time == pytest.approx(2.2)
+    assert ReferenceClock(qpos, fps, gains).stop_time == pytest.approx(2.6)  # no key frame: the horizontal rule
+    with pytest.raises(InvalidInputError, match="key_frame"):
+        reference_squat_onset(qpos[:, 2], fps, frames, 0.03, 0.06)
+
+
+@pytest.fixture(scope="module")
+def retargeted_rollout(robot):
+    """A 1.5 m demonstration's recovered motion re-targeted to a box at 3 m (similarity root path, as
+    Table IV), tracked by ``whole_body`` (task and re-solve as in the bench) for the key frame's time + 9 s
+    (the walk takes ~8 s, then the squat and reach; the lift itself is not needed here)."""
+    from genhoi.optimize import RootPath, TerminalConstraints, TerminalParams, retarget
+    from genhoi.scene import Scene, build_model
+    from genhoi.sim.demonstration import demonstrate
+    from genhoi.sources import get_motion_source
+    from genhoi.tracking.task import ResolveRequest
+
+    near = Scene.default("box")
+    near = Scene(near.object, near.object.default_pose(1.5), near.camera)
+    seed = 502  # a set-up whose recovered squat shifts the pelvis back (2× at 3 m) past the stop radius
+    demo = demonstrate(near, 5.0, 30.0, seed=seed)
+    key = demo.contact_frame
+    targets = robot.hand_poses(demo.trajectory.qpos[key][None])[0]
+    constraints = TerminalConstraints.from_world(targets, near.object_pose, key)
+    # the motion as recovered from the video (the sim emulator's scale error, jitter and lag)
+    motion = get_motion_source("sim", trajectory=demo.trajectory, seed=seed).recover(None)
+    far = Scene(near.object, near.object.default_pose(3.0), near.camera)
+    trajectory = retarget(motion, key, constraints, far.object_pose, robot=robot,
+                          root_path=RootPath.SIMILARITY)  # fmt: skip
+    moved = far.object_pose @ np.linalg.inv(near.object_pose) @ targets
+    task = TrackingTask(key, moved, far.object.mass, far.object.friction,
+                        ResolveRequest(robot, moved, TerminalParams()))  # fmt: skip
+    patch = pytest.MonkeyPatch()
+    try:
+        hook = HonestyHook(patch)
+        model = build_model(far)
+        rollout = get_controller("whole_body").run(
+            model, trajectory, far.object.support.height, seed=0, spec=far.robot, task=task,
+            duration_s=key / trajectory.fps + 9.0,
+        )  # fmt: skip
+    finally:
+        patch.undo()
+    contacts = demo.contact_points_object @ far.object_pose[:3, :3].T + far.object_pose[:3, 3]
+    return rollout, trajectory, key, contacts, model, far, hook
+
+
+def test_retargeted_far_reference_reaches_the_contacts(retargeted_rollout, robot):
+    """Oracle: forward kinematics of the re-targeted reference at its key frame (its palms are the
+    contacts carried to the far box); the palms reach them by the key frame, without pushing the
+    box before it, by torques alone."""
+    rollout, trajectory, key, contacts, _, _, hook = retargeted_rollout
+    reference_palms = robot.hand_poses(trajectory.qpos[key][None])[0, :, :3, 3]
+    assert hook.steps > 0 and not rollout.fell and rollout.handover_time is not None
+    assert rollout.key_frame_time is not None and rollout.key_frame_time > rollout.handover_time
+    at_key = int(np.argmin(np.abs(rollout.times - rollout.key_frame_time)))
+    assert rollout.reference_times[at_key] == pytest.approx(key / trajectory.fps, abs=0.02)
+    # the walk stopped before the reference squats: the handover is upright, the squat is the stance's
+    at_handover = int(np.searchsorted(rollout.times, rollout.handover_time))
+    assert rollout.qpos[at_handover, 2] - trajectory.qpos[key, 2] > 0.1
+    # the oracle: the re-targeted reference's palms sit on the contacts carried to the far box (+ 6 cm inward)
+    assert np.all(np.linalg.norm(reference_palms - contacts, axis=1) < 0.07)
+    errors = np.linalg.norm(rollout.hand_positions[at_key] - contacts, axis=1)
+    assert np.all(errors < 0.09), errors  # touching the surface, short of the 6 cm inward target
+    soon = (rollout.times >= rollout.key_frame_time) & (rollout.times <= rollout.key_frame_time + 0.2)
+    assert rollout.hand_object_contact[soon].all(axis=1).any()  # both palms on the box
+    # no push before the palms arrive (a handover inside the squat swung the hands into the box by 5 cm)
+    before = rollout.times < rollout.key_frame_time - 0.3
+    moved = np.linalg.norm(rollout.object_pose[before, :3] - rollout.object_pose[0, :3], axis=1).max()
+    assert moved < 0.015, moved
+
+
+def test_hand_contact_error_is_measured_at_the_controllers_key_frame(retargeted_rollout):
+    """The metric against an independent forward kinematics: MuJoCo's own ``mj_kinematics`` on the
+    recorded ``qpos`` at the record where the controller reached the key frame, palm sites vs the
+    true contacts."""
+    rollout, _, _, contacts, model, far, _ = retargeted_rollout
+    time = metrics.key_frame_contact_time(rollout, 0.0)
+    assert time == rollout.key_frame_time  # the controller's key frame wins over a reference contact time
+    index = int(np.argmin(np.abs(rollout.times - time)))
+    spec, data = far.robot, mujoco.MjData(model)
+    root = model.body_jntadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, spec.root_link)]
+    data.qpos[model.jnt_qposadr[root] + np.arange(7)] = rollout.qpos[index, :7]
+    for column, name in enumerate(spec.joint_names):
+        data.qpos[model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]] = rollout.qpos[
+            index, 7 + column
+        ]
+    mujoco.mj_kinematics(model, data)
+    sites = [
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, hand.mjcf_site) for hand in (spec.left_hand, spec.right_hand)
+    ]
+    expected = np.linalg.norm(data.site_xpos[sites] - contacts, axis=1).sum()
+    error = metrics.evaluate(rollout, contacts, time).hand_contact_error_m
+    assert error == pytest.approx(expected, abs=1e-6)
+    assert error < 0.2  # both palms within ~10 cm of the true contacts (their 6 cm inward bias included)
+    # without a recorded key frame the reference contact time is mapped through the clock
+    unreported = Rollout(**{**rollout.__dict__, "key_frame_time": None})
+    assert metrics.key_frame_contact_time(unreported, 1.0) == unreported.time_at_reference(1.0)
+    assert metrics.key_frame_contact_time(unreported) is None

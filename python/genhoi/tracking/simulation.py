@@ -212,19 +212,25 @@ class _Recorder:
         self.model, self.bindings, self.support_height = model, bindings, float(support_height)
         self.rows: dict[str, list] = {k: [] for k in ("t", "q", "r", "s", "o", "low", "hand", "touch", "force")}
         self._force = np.zeros(6)
+        #: positions (palm sites, the object's lowest point) are forward kinematics of the recorded
+        #: ``qpos``: after ``mj_step`` the data's own ``site_xpos``/``geom_xpos`` are one step old
+        self._kinematics = mujoco.MjData(model)
 
     def add(self, data: mujoco.MjData, reference_qpos: np.ndarray, reference_time: float) -> None:
         b, rows = self.bindings, self.rows
+        scratch = self._kinematics
+        scratch.qpos[:] = data.qpos
+        mujoco.mj_kinematics(self.model, scratch)
         rows["t"].append(data.time)
         rows["s"].append(reference_time)
         rows["q"].append(data.qpos[b.robot_qpos].copy())
         rows["r"].append(reference_qpos.copy())
-        rows["hand"].append(data.site_xpos[b.hand_sites].copy())
+        rows["hand"].append(scratch.site_xpos[b.hand_sites].copy())
         touch = np.zeros(2, dtype=bool)
         force = np.zeros(2)
         if b.has_object:
             rows["o"].append(data.qpos[b.object_qpos].copy())
-            rows["low"].append(lowest_point_height(self.model, data, b.object_geoms))
+            rows["low"].append(lowest_point_height(self.model, scratch, b.object_geoms))
             if data.ncon:
                 geoms = data.contact.geom[: data.ncon]
                 bodies = self.model.geom_bodyid[geoms]

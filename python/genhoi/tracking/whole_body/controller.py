@@ -113,8 +113,8 @@ class WholeBodyController(SimulatedController):
         resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
         blend_s: fade-out of the offset between the measured state and the reference at the
             handover (s); the reference clock waits meanwhile.
-        max_walk_s: longest the walk may take beyond the reference's own stop time (s); the
-            default duration of a rollout is the trajectory + ``hold_s`` + this.
+        max_walk_s: longest the walk may take beyond the reference's own stop time and its
+            path at ``walk.max_speed`` (s); see :meth:`default_duration`.
         initial_joint_noise_rad: seeded uniform perturbation of the initial joints (rad).
         hold_s: hold time after the reference's end (s).
     """
@@ -184,7 +184,11 @@ class WholeBodyController(SimulatedController):
             self._task = None
 
     def default_duration(self, trajectory: Trajectory) -> float:
-        return trajectory.duration + self.hold_s + self.max_walk_s
+        """The trajectory + ``hold_s`` + ``max_walk_s`` + the reference root's horizontal path
+        length over ``walk.max_speed`` (s): a walk re-targeted far from the video's distance keeps
+        the time to finish its stance part (the reference waits for the robot while it walks)."""
+        path = float(np.linalg.norm(np.diff(trajectory.qpos[:, :2], axis=0), axis=1).sum())
+        return trajectory.duration + self.hold_s + self.max_walk_s + path / self.walk.max_speed
 
     def start(self, context: LoopContext) -> None:
         model, data, b = context.model, context.data, context.bindings
