@@ -7,7 +7,8 @@ Phases:
 
 1. **walk** (:mod:`.walk`): the holosoma locomotion policy follows the reference root path on a
    progress clock ``s(t)`` (the reference waits for the robot), arms and waist at the policy's
-   training pose; the clock stops at the reference's stop time until the handover.
+   training pose; the clock stops at the reference's stop time (at the latest where the
+   reference starts squatting into the key frame) until the handover.
 2. **handover** (:mod:`.handover`): once the walk has arrived, zero velocity command until both
    feet carry load and the pelvis is still; then :meth:`StanceController.reset` freezes the feet,
    the online terminal re-solve runs (:func:`genhoi.optimize.resolve_from_state`, if the task has

@@ -7,8 +7,9 @@ progress clock, with the arms and waist held at the policy's training pose.
 the pelvis and the reference root at ``s``; ``r = 1`` for ``e ≤ full_rate_error_m``, falling
 linearly to 0 at ``stop_error_m``. The clock never passes the reference's **stop time** (the
 first time after which the reference root stays within ``stop_radius_m`` of where it is, see
-:func:`reference_stop_time`) during the walk: the stance part of the reference (bend, reach)
-starts only at the handover, once the root has arrived.
+:func:`reference_stop_time`, and at the latest the onset of the squat into the key frame, see
+:func:`reference_squat_onset`) during the walk: the stance part of the reference (squat, bend,
+reach) starts only at the handover, once the root has arrived.
 
 **Root law** (velocity commands, pelvis yaw frame): ``v = feedforward · r · v_ref(s) +
 position_gain · e_vec`` (world, m/s), its magnitude capped by the remaining path
