@@ -9,6 +9,7 @@
 //!   quintic tail smoothing (Appendix C) and object-frame re-targeting.
 //! - [`resolve`], [`contact_lock`]: the online terminal re-solve at the walk → stance handover
 //!   and the contact-locked reference after the key frame (issue 11).
+//! - [`qp_assembly`]: the dense matrices of the stance controller's inverse-dynamics QP.
 //! - [`com`]: centre of mass (+ a held point mass), its Jacobian and the static-balance residual.
 //! - [`mesh`]: triangle-mesh queries on parry (closest point, first/last/all ray hits,
 //!   containment, signed distance), single and batched, mesh or world frame.
@@ -24,6 +25,7 @@ pub mod ik;
 pub mod kinematics;
 pub mod lm;
 pub mod mesh;
+pub mod qp_assembly;
 pub mod reduced;
 pub mod resolve;
 pub mod retarget;

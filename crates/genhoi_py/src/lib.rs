@@ -8,6 +8,7 @@ mod convert;
 mod errors;
 mod mesh;
 mod optimize;
+mod qp;
 mod robot;
 mod terminal_params;
 
@@ -18,5 +19,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mesh::Mesh>()?;
     optimize::register(m)?;
     balance::register(m)?;
+    qp::register(m)?;
     Ok(())
 }

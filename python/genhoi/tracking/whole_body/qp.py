@@ -35,7 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import InvalidInputError, ShapeError
+from ... import _core
+from ...errors import InvalidInputError, NonFiniteError, ShapeError
 
 #: the floating base's dofs in front of the actuated ones
 FLOATING_DOFS = 6
@@ -293,93 +294,95 @@ class InverseDynamicsQp:
         n, nv, nf, na, nc = self.n, self.nv, self.nf, self.na, self.nc
         self._force = slice(nv, nv + nf)
         self._slack = slice(nv + nf, n)
-        # constant parts
+        #: the Rust assembly (``genhoi._core.InverseDynamicsQpLayout``): sizes and constants
+        self._layout = _core.InverseDynamicsQpLayout(
+            nv, nc, self.ne, self.nd, self.friction, self.min_normal_force, weights.force_regularization, weights.slack
+        )
+        rows_in = 5 * nc + self.nd + na
+        # output buffers, every entry rewritten by each assembly
         self._H = np.zeros((n, n))
         self._g = np.zeros(n)
         self._A = np.zeros((FLOATING_DOFS + self.ne, n))
         self._b = np.zeros(FLOATING_DOFS + self.ne)
-        friction_rows = 5 * nc
-        self._directed_rows = slice(friction_rows, friction_rows + self.nd)
-        head = friction_rows + self.nd
-        self._C = np.zeros((head + na, n))
-        self._l = np.full(head + na, -INFINITY)
-        self._u = np.zeros(head + na)
-        self._directed = slice(nv + 3 * nc, nv + nf)
-        self._C[self._directed_rows, self._directed] = np.eye(self.nd)
-        mu = self.friction
-        for point in range(nc):
-            fx, fy, fz = nv + 3 * point + np.arange(3)
-            rows = 5 * point + np.arange(5)
-            self._C[rows[0], [fx, fz]] = (1.0, -mu)
-            self._C[rows[1], [fx, fz]] = (-1.0, -mu)
-            self._C[rows[2], [fy, fz]] = (1.0, -mu)
-            self._C[rows[3], [fy, fz]] = (-1.0, -mu)
-            self._C[rows[4], fz] = 1.0
-            self._l[rows[4]] = self.min_normal_force
-            self._u[rows[4]] = INFINITY
-        self._torque_rows = slice(head, head + na)
-        # constant diagonal weights of the contact forces and the slack
-        force_diagonal = np.arange(self._force.start, self._force.stop)
-        self._H[force_diagonal, force_diagonal] = self.weights.force_regularization
-        slack_diagonal = np.arange(self._slack.start, self._slack.stop)
-        self._H[slack_diagonal, slack_diagonal] = self.weights.slack
-        self._directed_index = np.arange(self._directed.start, self._directed.stop)
-        self._C[self._torque_rows, self._slack] = -np.eye(na)
+        self._C = np.zeros((rows_in, n))
+        self._l = np.zeros(rows_in)
+        self._u = np.zeros(rows_in)
+        self._no_directed = (np.zeros((0, nv)), np.zeros(0))
+        self._problem: QpProblem | None = None
 
     def matrices(self, problem: QpProblem) -> QpMatrices:
         """The dense QP matrices of ``problem`` (views of internal buffers, overwritten by the
-        next call)."""
+        next call), assembled in the Rust core (``genhoi_core::qp_assembly``).
+
+        Raises:
+            ShapeError: an input's shape does not match the sizes (the message names it).
+            NonFiniteError: an input holds NaN or ±∞ (bounds may be ±∞).
+        """
         self._check(problem)
-        nv, u_rows = self.nv, FLOATING_DOFS
-        H, g = self._H, self._g
-        weighted = problem.task_matrix * problem.task_weight[:, None]
-        block = problem.task_matrix.T @ weighted
-        block.flat[:: nv + 1] += problem.diagonal_weight
-        H[:nv, :nv] = block
-        g[:nv] = -(weighted.T @ problem.task_target) - problem.diagonal_weight * problem.diagonal_target
         if self.nd:
-            directed = self._directed_index
-            H[directed, directed] = problem.directed_weight
-            g[directed] = -np.asarray(problem.directed_weight) * np.asarray(problem.directed_target)
-            self._l[self._directed_rows] = problem.directed_low
-            self._u[self._directed_rows] = problem.directed_high
-        self._jacobian = self._force_jacobian(problem)
-        jacobian_t = self._jacobian.T  # (nv, 3 n_c + n_d)
-        A, b = self._A, self._b
-        A[:u_rows, :nv] = problem.mass[:u_rows]
-        A[:u_rows, self._force] = -jacobian_t[:u_rows]
-        b[:u_rows] = -problem.bias[:u_rows]
-        A[u_rows:, :nv] = problem.constraint_matrix
-        b[u_rows:] = problem.constraint_target
-        C = self._C
-        rows = self._torque_rows
-        C[rows, :nv] = problem.mass[u_rows:]
-        C[rows, self._force] = -jacobian_t[u_rows:]
-        self._l[rows] = problem.torque_low - problem.bias[u_rows:]
-        self._u[rows] = problem.torque_high - problem.bias[u_rows:]
-        return QpMatrices(H, g, A, b, C, self._l, self._u)
+            directed = (
+                problem.directed_jacobian,
+                problem.directed_target,
+                problem.directed_weight,
+                problem.directed_low,
+                problem.directed_high,
+            )
+        else:
+            empty_matrix, empty = self._no_directed
+            directed = (empty_matrix, empty, empty, empty, empty)
+        inputs = (
+            problem.mass,
+            problem.bias,
+            problem.contact_jacobian,
+            problem.constraint_matrix,
+            problem.constraint_target,
+            problem.task_matrix,
+            problem.task_target,
+            problem.task_weight,
+            problem.diagonal_weight,
+            problem.diagonal_target,
+            problem.torque_low,
+            problem.torque_high,
+            *directed,
+        )
+        outputs = (self._H, self._g, self._A, self._b, self._C, self._l, self._u)
+        try:
+            self._layout.assemble(*inputs, *outputs)
+        except TypeError:  # not float64 (ints, lists): convert once and retry
+            self._layout.assemble(*(np.asarray(value, dtype=float) for value in inputs), *outputs)
+        self._problem = problem
+        return QpMatrices(*outputs)
 
     def solve(self, problem: QpProblem) -> QpSolution:
-        """Builds and solves; on failure returns the zero-acceleration, zero-force answer with
-        :attr:`QpStatus.FAILED` (its torque is the bias compensation only)."""
+        """Builds and solves; on failure (also a non-finite input) returns the zero-acceleration,
+        zero-force answer with :attr:`QpStatus.FAILED` (its torque is the bias compensation only)."""
         start = time.perf_counter()
-        matrices = self.matrices(problem)
+        try:
+            matrices: QpMatrices | None = self.matrices(problem)
+        except NonFiniteError:
+            matrices = None
         built = time.perf_counter()
-        x, status, iterations = self.backend.solve(matrices)
+        if matrices is None:
+            x, status, iterations = None, QpStatus.FAILED, 0
+        else:
+            x, status, iterations = self.backend.solve(matrices)
         solved = time.perf_counter()
         if x is None:
             x = np.zeros(self.n)
         acceleration = x[: self.nv].copy()
         forces = x[self._force].copy()
+        contact = 3 * self.nc
         torque = (
             problem.mass[FLOATING_DOFS:] @ acceleration
             + problem.bias[FLOATING_DOFS:]
-            - self._jacobian[:, FLOATING_DOFS:].T @ forces
+            - forces[:contact] @ problem.contact_jacobian[:, FLOATING_DOFS:]
         )
+        if self.nd:
+            torque -= forces[contact:] @ np.asarray(problem.directed_jacobian)[:, FLOATING_DOFS:]
         return QpSolution(
             acceleration=acceleration,
-            contact_forces=forces[: 3 * self.nc].reshape(self.nc, 3),
-            directed_forces=forces[3 * self.nc :],
+            contact_forces=forces[:contact].reshape(self.nc, 3),
+            directed_forces=forces[contact:],
             torque=torque,
             slack=x[self._slack].copy(),
             status=status,
@@ -388,36 +391,12 @@ class InverseDynamicsQp:
             solve_time_s=solved - built,
         )
 
-    def _force_jacobian(self, problem: QpProblem) -> np.ndarray:
-        if not self.nd:
-            return problem.contact_jacobian
-        return np.vstack([problem.contact_jacobian, np.asarray(problem.directed_jacobian)])
-
     def _check(self, p: QpProblem) -> None:
-        nv, k = self.nv, len(p.task_target)
+        """A missing directed-force input (the core checks every shape and value)."""
         if self.nd:
-            for name in ("directed_target", "directed_weight", "directed_low", "directed_high"):
-                value = getattr(p, name)
-                if value is None or np.shape(value) != (self.nd,):
-                    raise ShapeError(f"{name}: expected shape ({self.nd},), got {np.shape(value)}")
-            if p.directed_jacobian is None or p.directed_jacobian.shape != (self.nd, nv):
-                raise ShapeError(f"directed_jacobian: expected shape ({self.nd}, {nv})")
-        shapes = {
-            "mass": (p.mass.shape, (nv, nv)),
-            "bias": (p.bias.shape, (nv,)),
-            "contact_jacobian": (p.contact_jacobian.shape, (3 * self.nc, nv)),
-            "constraint_matrix": (p.constraint_matrix.shape, (self.ne, nv)),
-            "constraint_target": (p.constraint_target.shape, (self.ne,)),
-            "task_matrix": (p.task_matrix.shape, (k, nv)),
-            "task_weight": (p.task_weight.shape, (k,)),
-            "diagonal_weight": (p.diagonal_weight.shape, (nv,)),
-            "diagonal_target": (p.diagonal_target.shape, (nv,)),
-            "torque_low": (p.torque_low.shape, (self.na,)),
-            "torque_high": (p.torque_high.shape, (self.na,)),
-        }
-        for name, (got, want) in shapes.items():
-            if got != want:
-                raise ShapeError(f"{name}: expected shape {want}, got {got}")
+            for name in ("directed_jacobian", "directed_target", "directed_weight", "directed_low", "directed_high"):
+                if getattr(p, name) is None:
+                    raise ShapeError(f"{name}: expected an array for {self.nd} directed forces, got None")
 
 
 __all__ = [

@@ -1,0 +1,196 @@
+//! Binding of the core's inverse-dynamics QP assembly (`genhoi_core::qp_assembly`): reads the
+//! numpy inputs as row-major slices (a copy only for a non-C-contiguous input), writes into the
+//! caller's preallocated C-contiguous output arrays. The GIL is kept: one call takes ~10 µs,
+//! less than releasing and re-acquiring it would cost a caller that has nothing else to run.
+
+use std::borrow::Cow;
+
+use genhoi_core::qp_assembly::{self, QpInputs, QpLayout, QpMatricesMut, RowMajor};
+use numpy::{
+    PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
+};
+use pyo3::prelude::*;
+
+use crate::errors::{IntoPyResult, InvalidInputError};
+
+fn slice1<'a>(array: &'a PyReadonlyArray1<'_, f64>) -> Cow<'a, [f64]> {
+    match array.as_slice() {
+        Ok(slice) => Cow::Borrowed(slice),
+        Err(_) => Cow::Owned(array.as_array().iter().copied().collect()),
+    }
+}
+
+fn matrix<'a>(
+    name: &str,
+    (data, rows, cols): &'a (Cow<'_, [f64]>, usize, usize),
+) -> PyResult<RowMajor<'a>> {
+    RowMajor::new(name, data, *rows, *cols).py()
+}
+
+/// `(data, rows, cols)` of a 2-D array in row-major order.
+fn slice2<'a>(array: &'a PyReadonlyArray2<'_, f64>) -> (Cow<'a, [f64]>, usize, usize) {
+    let shape = array.shape();
+    let data = match array.as_slice() {
+        Ok(slice) if array.is_c_contiguous() => Cow::Borrowed(slice),
+        _ => Cow::Owned(array.as_array().iter().copied().collect()),
+    };
+    (data, shape[0], shape[1])
+}
+
+fn output1<'a>(name: &str, array: &'a mut PyReadwriteArray1<'_, f64>) -> PyResult<&'a mut [f64]> {
+    array.as_slice_mut().map_err(|_| {
+        InvalidInputError::new_err(format!("{name}: must be a contiguous float64 array"))
+    })
+}
+
+fn output2<'a>(name: &str, array: &'a mut PyReadwriteArray2<'_, f64>) -> PyResult<&'a mut [f64]> {
+    if !array.is_c_contiguous() {
+        return Err(InvalidInputError::new_err(format!(
+            "{name}: must be a C-contiguous float64 array"
+        )));
+    }
+    array.as_slice_mut().map_err(|_| {
+        InvalidInputError::new_err(format!("{name}: must be a contiguous float64 array"))
+    })
+}
+
+/// Sizes and constants of the stance inverse-dynamics QP; :meth:`assemble` writes one step's
+/// dense matrices (see `genhoi.tracking.whole_body.qp` for the formulation and the units).
+#[pyclass(module = "genhoi._core", name = "InverseDynamicsQpLayout", frozen)]
+pub struct Layout {
+    inner: QpLayout,
+}
+
+#[pymethods]
+impl Layout {
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (nv, contact_points, constraint_rows, directed_forces, friction, min_normal_force, force_regularization, slack_weight))]
+    fn new(
+        nv: usize,
+        contact_points: usize,
+        constraint_rows: usize,
+        directed_forces: usize,
+        friction: f64,
+        min_normal_force: f64,
+        force_regularization: f64,
+        slack_weight: f64,
+    ) -> PyResult<Self> {
+        let inner = QpLayout {
+            nv,
+            contact_points,
+            constraint_rows,
+            directed_forces,
+            friction,
+            min_normal_force,
+            force_regularization,
+            slack_weight,
+        };
+        inner.validate().py()?;
+        Ok(Self { inner })
+    }
+
+    /// Number of QP variables `nv + 3 n_c + n_d + n_a`.
+    #[getter]
+    fn variables(&self) -> usize {
+        self.inner.variables()
+    }
+
+    /// Rows of `A` (`6 + n_e`).
+    #[getter]
+    fn equality_rows(&self) -> usize {
+        self.inner.equality_rows()
+    }
+
+    /// Rows of `C` (`5 n_c + n_d + n_a`).
+    #[getter]
+    fn inequality_rows(&self) -> usize {
+        self.inner.inequality_rows()
+    }
+
+    /// Writes `H, g, A, b, C, l, u` (preallocated, C-contiguous float64) from one step's inputs;
+    /// a wrong shape is a `ShapeError`, a NaN/∞ input a `NonFiniteError`, both naming the argument.
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (mass, bias, contact_jacobian, constraint_matrix, constraint_target, task_matrix, task_target, task_weight, diagonal_weight, diagonal_target, torque_low, torque_high, directed_jacobian, directed_target, directed_weight, directed_low, directed_high, h, g, a, b, c, l, u))]
+    fn assemble(
+        &self,
+        mass: PyReadonlyArray2<'_, f64>,
+        bias: PyReadonlyArray1<'_, f64>,
+        contact_jacobian: PyReadonlyArray2<'_, f64>,
+        constraint_matrix: PyReadonlyArray2<'_, f64>,
+        constraint_target: PyReadonlyArray1<'_, f64>,
+        task_matrix: PyReadonlyArray2<'_, f64>,
+        task_target: PyReadonlyArray1<'_, f64>,
+        task_weight: PyReadonlyArray1<'_, f64>,
+        diagonal_weight: PyReadonlyArray1<'_, f64>,
+        diagonal_target: PyReadonlyArray1<'_, f64>,
+        torque_low: PyReadonlyArray1<'_, f64>,
+        torque_high: PyReadonlyArray1<'_, f64>,
+        directed_jacobian: PyReadonlyArray2<'_, f64>,
+        directed_target: PyReadonlyArray1<'_, f64>,
+        directed_weight: PyReadonlyArray1<'_, f64>,
+        directed_low: PyReadonlyArray1<'_, f64>,
+        directed_high: PyReadonlyArray1<'_, f64>,
+        mut h: PyReadwriteArray2<'_, f64>,
+        mut g: PyReadwriteArray1<'_, f64>,
+        mut a: PyReadwriteArray2<'_, f64>,
+        mut b: PyReadwriteArray1<'_, f64>,
+        mut c: PyReadwriteArray2<'_, f64>,
+        mut l: PyReadwriteArray1<'_, f64>,
+        mut u: PyReadwriteArray1<'_, f64>,
+    ) -> PyResult<()> {
+        let mass = slice2(&mass);
+        let contact_jacobian = slice2(&contact_jacobian);
+        let constraint_matrix = slice2(&constraint_matrix);
+        let task_matrix = slice2(&task_matrix);
+        let directed_jacobian = slice2(&directed_jacobian);
+        let vectors = [
+            &bias,
+            &constraint_target,
+            &task_target,
+            &task_weight,
+            &diagonal_weight,
+            &diagonal_target,
+            &torque_low,
+            &torque_high,
+            &directed_target,
+            &directed_weight,
+            &directed_low,
+            &directed_high,
+        ]
+        .map(slice1);
+        let inputs = QpInputs {
+            mass: matrix("mass", &mass)?,
+            bias: &vectors[0],
+            contact_jacobian: matrix("contact_jacobian", &contact_jacobian)?,
+            constraint_matrix: matrix("constraint_matrix", &constraint_matrix)?,
+            constraint_target: &vectors[1],
+            task_matrix: matrix("task_matrix", &task_matrix)?,
+            task_target: &vectors[2],
+            task_weight: &vectors[3],
+            diagonal_weight: &vectors[4],
+            diagonal_target: &vectors[5],
+            torque_low: &vectors[6],
+            torque_high: &vectors[7],
+            directed_jacobian: matrix("directed_jacobian", &directed_jacobian)?,
+            directed_target: &vectors[8],
+            directed_weight: &vectors[9],
+            directed_low: &vectors[10],
+            directed_high: &vectors[11],
+        };
+        let mut out = QpMatricesMut {
+            h: output2("H", &mut h)?,
+            g: output1("g", &mut g)?,
+            a: output2("A", &mut a)?,
+            b: output1("b", &mut b)?,
+            c: output2("C", &mut c)?,
+            l: output1("l", &mut l)?,
+            u: output1("u", &mut u)?,
+        };
+        qp_assembly::assemble(&self.inner, &inputs, &mut out).py()
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Layout>()
+}
