@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from genhoi.errors import InvalidInputError, ShapeError
+from genhoi.errors import InvalidInputError, NonFiniteError, ShapeError
 from genhoi.tracking.whole_body.qp import (
     InverseDynamicsQp,
     ProxsuiteBackend,
     QpProblem,
     QpsolversBackend,
     QpStatus,
+    QpWeights,
 )
 
 NV, POINTS, MU = 10, 4, 0.5
@@ -131,3 +132,113 @@ def test_bad_sizes_are_rejected():
     problem.bias = np.zeros(NV + 1)
     with pytest.raises(ShapeError, match="bias"):
         _qp(QpsolversBackend("daqp")).solve(problem)
+
+
+def _numpy_matrices(problem: QpProblem, nc: int, nd: int, mu: float, f_min: float, w_f: float, w_s: float):
+    """An independent numpy construction of the documented QP (block form, module docstring of
+    ``qp``): cost ``Σ w (T q̈ − t)² + Σ d (q̈ − t_d)² + w_f ‖f‖² + Σ w_λ (λ − λ*)² + w_s ‖s‖²``
+    (Gauss–Newton H = TᵀWT + …, g = −TᵀWt − …), the floating-base and constraint equalities, and
+    the pyramid, directed-bound and torque-with-slack inequalities."""
+    from scipy.linalg import block_diag
+
+    nv = problem.mass.shape[0]
+    na = nv - 6
+    jacobian = problem.contact_jacobian
+    if nd:
+        jacobian = np.vstack([jacobian, problem.directed_jacobian])
+    nf = 3 * nc + nd
+    t, w = problem.task_matrix, problem.task_weight
+    directed_weight = np.asarray(problem.directed_weight) if nd else np.zeros(0)
+    directed_target = np.asarray(problem.directed_target) if nd else np.zeros(0)
+    H = block_diag(
+        t.T @ np.diag(w) @ t + np.diag(problem.diagonal_weight),
+        w_f * np.eye(3 * nc),
+        np.diag(directed_weight),
+        w_s * np.eye(na),
+    )
+    g = np.concatenate(
+        [
+            -t.T @ (w * problem.task_target) - problem.diagonal_weight * problem.diagonal_target,
+            np.zeros(3 * nc),
+            -directed_weight * directed_target,
+            np.zeros(na),
+        ]
+    )
+    ne = problem.constraint_matrix.shape[0]
+    A = np.block(
+        [
+            [problem.mass[:6], -jacobian[:, :6].T, np.zeros((6, na))],
+            [problem.constraint_matrix, np.zeros((ne, nf)), np.zeros((ne, na))],
+        ]
+    )
+    b = np.concatenate([-problem.bias[:6], problem.constraint_target])
+    face = np.array([[1, 0, -mu], [-1, 0, -mu], [0, 1, -mu], [0, -1, -mu], [0, 0, 1.0]])
+    pyramid = np.hstack([np.zeros((5 * nc, nv)), np.kron(np.eye(nc), face), np.zeros((5 * nc, nd + na))])
+    bounds = np.hstack([np.zeros((nd, nv + 3 * nc)), np.eye(nd), np.zeros((nd, na))])
+    torque = np.hstack([problem.mass[6:], -jacobian[:, 6:].T, -np.eye(na)])
+    C = np.vstack([pyramid, bounds, torque])
+    big = 1e20
+    lower = np.concatenate(
+        [
+            np.tile([-big, -big, -big, -big, f_min], nc),
+            np.asarray(problem.directed_low) if nd else np.zeros(0),
+            problem.torque_low - problem.bias[6:],
+        ]
+    )
+    upper = np.concatenate(
+        [
+            np.tile([0.0, 0.0, 0.0, 0.0, big], nc),
+            np.asarray(problem.directed_high) if nd else np.zeros(0),
+            problem.torque_high - problem.bias[6:],
+        ]
+    )
+    return H, g, A, b, C, lower, upper
+
+
+def _g1_sized_problem(rng, nd: int) -> QpProblem:
+    """Random data at the stance QP's sizes: 35 dofs, 8 foot corners, 12 foot rows, 17 task rows."""
+    nv, nc, ne, k = 35, 8, 12, 17
+    root = rng.normal(size=(nv, nv))
+    problem = QpProblem(
+        mass=root @ root.T + np.eye(nv),
+        bias=rng.normal(0, 50, nv),
+        # a non-contiguous view, as the controller passes its Jacobian buffers
+        contact_jacobian=rng.normal(size=(3 * nc, nv + 6))[:, 3 : 3 + nv],
+        constraint_matrix=rng.normal(size=(ne, nv)),
+        constraint_target=rng.normal(size=ne),
+        task_matrix=rng.normal(size=(k, nv)),
+        task_target=rng.normal(size=k),
+        task_weight=rng.uniform(0.1, 100, k),
+        diagonal_weight=rng.uniform(1e-4, 3, nv),
+        diagonal_target=rng.normal(size=nv),
+        torque_low=-rng.uniform(5, 100, nv - 6),
+        torque_high=rng.uniform(5, 100, nv - 6),
+    )
+    if nd:
+        problem.directed_jacobian = rng.normal(size=(nd, nv))
+        problem.directed_target = rng.uniform(10, 40, nd)
+        problem.directed_weight = rng.uniform(1, 10, nd)
+        problem.directed_low = rng.uniform(0, 10, nd)
+        problem.directed_high = rng.uniform(40, 80, nd)
+    return problem
+
+
+@pytest.mark.parametrize("seed, nd", [(0, 1), (1, 1), (2, 0), (3, 2)])
+def test_core_assembly_matches_an_independent_numpy_construction(seed, nd):
+    problem = _g1_sized_problem(np.random.default_rng(seed), nd)
+    mu, f_min, w_f, w_s = 0.55, 1.0, 1e-5, 1e3
+    qp = InverseDynamicsQp(35, 8, mu, f_min, 12, QpWeights(w_f, w_s), QpsolversBackend("daqp"), directed_forces=nd)
+    ours = qp.matrices(problem)
+    expected = _numpy_matrices(problem, 8, nd, mu, f_min, w_f, w_s)
+    for name, got, want in zip("HgAbClu", (ours.H, ours.g, ours.A, ours.b, ours.C, ours.l, ours.u), expected):
+        assert got.shape == want.shape, name
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * max(1.0, np.abs(want[np.abs(want) < 1e19]).max()))
+
+
+def test_non_finite_input_is_named_and_makes_the_solve_fail():
+    problem = _problem(np.random.default_rng(0))
+    problem.mass[3, 4] = np.nan
+    qp = _qp(QpsolversBackend("daqp"))
+    with pytest.raises(NonFiniteError, match="mass"):
+        qp.matrices(problem)
+    assert qp.solve(problem).status is QpStatus.FAILED
