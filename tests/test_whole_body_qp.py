@@ -15,6 +15,7 @@ from genhoi.tracking.whole_body.qp import (
     QpsolversBackend,
     QpStatus,
     QpWeights,
+    TorqueLimitRows,
 )
 
 NV, POINTS, MU = 10, 4, 0.5
@@ -242,3 +243,31 @@ def test_non_finite_input_is_named_and_makes_the_solve_fail():
     with pytest.raises(NonFiniteError, match="mass"):
         qp.matrices(problem)
     assert qp.solve(problem).status is QpStatus.FAILED
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("limit_fraction", [None, 0.5])
+def test_solving_without_the_torque_rows_first_gives_the_full_qps_optimum(seed, limit_fraction):
+    """``WHEN_EXCEEDED`` against ``ALWAYS`` (both daqp, an exact active-set solver): the same
+    q̈, forces, squeeze, slack and torque; with loose limits (10⁴ N·m) the torque rows are never
+    needed, with limits at half the free torque the full QP is solved and a limit binds."""
+    problem = _problem(np.random.default_rng(seed), torque_limit=1e4, squeeze=30.0)
+    if limit_fraction is not None:
+        free = _qp(QpsolversBackend("daqp"), directed=1).solve(problem)
+        limit = limit_fraction * np.abs(free.torque).max()
+        problem.torque_low[:], problem.torque_high[:] = -limit, limit
+    results = {}
+    for mode in TorqueLimitRows:
+        qp = InverseDynamicsQp(
+            NV, POINTS, MU, 1.0, 2, backend=QpsolversBackend("daqp"), directed_forces=1, torque_limit_rows=mode
+        )
+        results[mode] = qp.solve(problem)
+    full, first = results[TorqueLimitRows.ALWAYS], results[TorqueLimitRows.WHEN_EXCEEDED]
+    assert full.status is QpStatus.SOLVED and first.status is QpStatus.SOLVED
+    assert full.torque_rows and first.torque_rows == (limit_fraction is not None)
+    for name in ("acceleration", "contact_forces", "directed_forces", "slack", "torque"):
+        np.testing.assert_allclose(getattr(first, name), getattr(full, name), atol=1e-6, err_msg=name)
+    if limit_fraction is None:
+        np.testing.assert_array_equal(first.slack, 0.0)
+    else:
+        assert np.isclose(np.abs(full.torque - full.slack), limit, atol=1e-6).any()

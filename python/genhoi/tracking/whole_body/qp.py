@@ -20,9 +20,16 @@ external generalized force):
 The torque of the solution is computed from these same equations (so it is exact for the QP's
 ``q̈`` and ``f``, whatever the slack); the caller clips it to the actuator range.
 
-Backends (:class:`QpBackend`): :class:`ProxsuiteBackend` (dense proxsuite, the QP object reused
-and warm-started across steps: the structure never changes) and :class:`QpsolversBackend`
+The dense matrices are assembled in the Rust core (``genhoi_core::qp_assembly`` through
+``genhoi._core.InverseDynamicsQpLayout``) into preallocated buffers. By default a step first
+solves the QP without the torque-limit rows and the slack (:class:`TorqueLimitRows`; the same
+optimum whenever that solution's torque is inside the limits, else the full QP is solved).
+
+Backends (:class:`QpBackend`): :class:`ProxsuiteBackend` (dense proxsuite, one QP object per
+problem shape, reused and warm-started across steps) and :class:`QpsolversBackend`
 (any qpsolvers solver, for comparison).
+
+Measured (``benches/bench_whole_body_qp.py``, stance box hold, G1): see that script's docstring.
 """
 
 from __future__ import annotations
@@ -52,6 +59,23 @@ class QpStatus(enum.Enum):
     INACCURATE = "inaccurate"
     #: no usable solution; the caller falls back
     FAILED = "failed"
+
+
+class TorqueLimitRows(enum.Enum):
+    """How the torque-limit rows (and their slack variables) enter a solve.
+
+    ``WHEN_EXCEEDED`` gives the same optimum as ``ALWAYS``: if the QP without those rows and
+    without the slack has a solution ``x*`` whose torque is inside ``[lo, hi]``, then ``(x*, s = 0)``
+    is feasible for the full QP and no feasible point of the full QP has a lower cost (its ``q̈, f``
+    part is feasible for the reduced QP, whose optimum is ``x*``, and the slack cost is ≥ 0).
+    The reduced QP (the stance QP: 60 instead of 89 variables, 41 instead of 70 inequality rows)
+    solves in about half the time; the full QP is solved only on the steps where a limit binds.
+    """
+
+    #: every solve carries the torque rows and the slack
+    ALWAYS = "always"
+    #: first solved without them; the full QP only when that solution's torque leaves the limits
+    WHEN_EXCEEDED = "when_exceeded"
 
 
 @dataclass(frozen=True)
@@ -120,7 +144,9 @@ class QpSolution:
         directed_forces: ``(n_d,)`` magnitudes of the directed forces (N).
         status: the solver's outcome.
         iterations: solver iterations (0 if the backend does not say).
-        build_time_s, solve_time_s: wall time of the matrix build and of the solver (s).
+        build_time_s, solve_time_s: wall time of the matrix build and of the solver(s) (s).
+        torque_rows: the solution comes from the QP with the torque-limit rows (always with
+            :attr:`TorqueLimitRows.ALWAYS`; with ``WHEN_EXCEEDED`` only where a limit binds).
     """
 
     acceleration: np.ndarray
@@ -132,6 +158,7 @@ class QpSolution:
     iterations: int
     build_time_s: float
     solve_time_s: float
+    torque_rows: bool = True
 
 
 @dataclass
@@ -173,8 +200,10 @@ class ProxsuiteBackend(QpBackend):
         self.eps_abs = float(eps_abs)
         self.max_iter = int(max_iter)
         self.infeasibility_tolerance = float(infeasibility_tolerance)
+        #: one warm-started QP object per problem shape ``(n, n_eq, n_in)`` (the stance QP solves
+        #: two: without and with the torque-limit rows, :class:`TorqueLimitRows`)
+        self._qps: dict[tuple[int, int, int], Any] = {}
         self._qp: Any = None
-        self._shape: tuple[int, int, int] | None = None
         #: how often a warm solve failed and the QP was built afresh
         self.reinitialisations = 0
 
@@ -182,7 +211,8 @@ class ProxsuiteBackend(QpBackend):
 
         shape = (matrices.H.shape[0], matrices.A.shape[0], matrices.C.shape[0])
         m = matrices
-        if self._qp is None or self._shape != shape:
+        self._qp = self._qps.get(shape)
+        if self._qp is None:
             self._initialise(m, shape)
         else:
             self._qp.update(m.H, m.g, m.A, m.b, m.C, m.l, m.u, update_preconditioner=False)
@@ -215,7 +245,7 @@ class ProxsuiteBackend(QpBackend):
         qp.settings.eps_dual_inf = self.infeasibility_tolerance
         qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         qp.init(m.H, m.g, m.A, m.b, m.C, m.l, m.u)
-        self._qp, self._shape = qp, shape
+        self._qp = self._qps[shape] = qp
 
     def _outcome(self) -> tuple[QpStatus, int]:
         from proxsuite import proxqp
@@ -238,7 +268,8 @@ class QpsolversBackend(QpBackend):
     def solve(self, matrices: QpMatrices) -> tuple[np.ndarray | None, QpStatus, int]:
         import qpsolvers
 
-        m = matrices
+        # contiguous copies: qpsolvers' wrappers (daqp) misread strided views such as :meth:`InverseDynamicsQp.reduced`'s
+        m = QpMatrices(*(np.ascontiguousarray(value) for value in vars(matrices).values()))
         upper = m.u < INFINITY / 2
         lower = m.l > -INFINITY / 2
         G = np.vstack([m.C[upper], -m.C[lower]])
@@ -261,6 +292,8 @@ class InverseDynamicsQp:
         directed_forces: number of directed force magnitudes ``n_d``.
         weights: the QP's own weights.
         backend: the solver (default :class:`ProxsuiteBackend`).
+        torque_limit_rows: whether every solve carries the torque-limit rows
+            (:class:`TorqueLimitRows`; the same optimum either way).
     """
 
     def __init__(
@@ -273,6 +306,7 @@ class InverseDynamicsQp:
         weights: QpWeights = QpWeights(),
         backend: QpBackend | None = None,
         directed_forces: int = 0,
+        torque_limit_rows: TorqueLimitRows = TorqueLimitRows.WHEN_EXCEEDED,
     ):
         if nv <= FLOATING_DOFS or contact_points < 0 or constraint_rows < 0:
             raise InvalidInputError(
@@ -308,6 +342,10 @@ class InverseDynamicsQp:
         self._l = np.zeros(rows_in)
         self._u = np.zeros(rows_in)
         self._no_directed = (np.zeros((0, nv)), np.zeros(0))
+        self.torque_limit_rows = TorqueLimitRows(torque_limit_rows)
+        #: leading variables and inequality rows of the QP without the torque rows and the slack
+        self._reduced_variables = nv + nf
+        self._reduced_rows = 5 * nc + self.nd
         self._problem: QpProblem | None = None
 
     def matrices(self, problem: QpProblem) -> QpMatrices:
@@ -353,25 +391,59 @@ class InverseDynamicsQp:
         self._problem = problem
         return QpMatrices(*outputs)
 
+    def reduced(self, matrices: QpMatrices) -> QpMatrices:
+        """The QP without the torque-limit rows and the slack variables (views of ``matrices``:
+        the leading variables and inequality rows)."""
+        m, rows = self._reduced_variables, self._reduced_rows
+        M = matrices
+        return QpMatrices(M.H[:m, :m], M.g[:m], M.A[:, :m], M.b, M.C[:rows, :m], M.l[:rows], M.u[:rows])
+
     def solve(self, problem: QpProblem) -> QpSolution:
-        """Builds and solves; on failure (also a non-finite input) returns the zero-acceleration,
-        zero-force answer with :attr:`QpStatus.FAILED` (its torque is the bias compensation only)."""
+        """Builds and solves (:class:`TorqueLimitRows`); on failure (also a non-finite input)
+        returns the zero-acceleration, zero-force answer with :attr:`QpStatus.FAILED` (its torque
+        is the bias compensation only)."""
         start = time.perf_counter()
         try:
             matrices: QpMatrices | None = self.matrices(problem)
         except NonFiniteError:
             matrices = None
         built = time.perf_counter()
-        if matrices is None:
-            x, status, iterations = None, QpStatus.FAILED, 0
-        else:
-            x, status, iterations = self.backend.solve(matrices)
+        x, status, iterations, torque, torque_rows = None, QpStatus.FAILED, 0, None, True
+        if matrices is not None and self.torque_limit_rows is TorqueLimitRows.WHEN_EXCEEDED:
+            reduced, status, iterations = self.backend.solve(self.reduced(matrices))
+            if reduced is not None and status is QpStatus.SOLVED:
+                torque = self._torque(problem, reduced)
+                if not ((torque < problem.torque_low) | (torque > problem.torque_high)).any():
+                    x, torque_rows = np.concatenate([reduced, np.zeros(self.na)]), False
+        if matrices is not None and x is None:
+            x, status, more = self.backend.solve(matrices)
+            iterations += more
+            torque = None
         solved = time.perf_counter()
         if x is None:
             x = np.zeros(self.n)
-        acceleration = x[: self.nv].copy()
-        forces = x[self._force].copy()
+        if torque is None:
+            torque = self._torque(problem, x)
         contact = 3 * self.nc
+        forces = x[self._force]
+        return QpSolution(
+            acceleration=x[: self.nv],
+            contact_forces=forces[:contact].reshape(self.nc, 3),
+            directed_forces=forces[contact:],
+            torque=torque,
+            slack=x[self._slack],
+            status=status,
+            iterations=iterations,
+            build_time_s=built - start,
+            solve_time_s=solved - built,
+            torque_rows=torque_rows,
+        )
+
+    def _torque(self, problem: QpProblem, x: np.ndarray) -> np.ndarray:
+        """``τ = M_a q̈ + b_a − J_{c,a}ᵀ f − D_aᵀ λ`` of the variables ``x`` (full or reduced)."""
+        contact = 3 * self.nc
+        acceleration = x[: self.nv]
+        forces = x[self.nv : self.nv + self.nf]
         torque = (
             problem.mass[FLOATING_DOFS:] @ acceleration
             + problem.bias[FLOATING_DOFS:]
@@ -379,17 +451,7 @@ class InverseDynamicsQp:
         )
         if self.nd:
             torque -= forces[contact:] @ np.asarray(problem.directed_jacobian)[:, FLOATING_DOFS:]
-        return QpSolution(
-            acceleration=acceleration,
-            contact_forces=forces[:contact].reshape(self.nc, 3),
-            directed_forces=forces[contact:],
-            torque=torque,
-            slack=x[self._slack].copy(),
-            status=status,
-            iterations=iterations,
-            build_time_s=built - start,
-            solve_time_s=solved - built,
-        )
+        return torque
 
     def _check(self, p: QpProblem) -> None:
         """A missing directed-force input (the core checks every shape and value)."""
@@ -410,4 +472,5 @@ __all__ = [
     "QpStatus",
     "QpWeights",
     "QpsolversBackend",
+    "TorqueLimitRows",
 ]
