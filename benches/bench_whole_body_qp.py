@@ -1,17 +1,22 @@
-"""The stance whole-body QP: per-step build and solve time, the same QPs solved by other solvers
-through qpsolvers (the reference, timed in the same run), and the stance rollout's real-time
-factor.
+"""The stance whole-body QP: per-step build and solve time, the assembly of the Rust core against
+the numpy builder it replaced (kept here as the reference, timed in the same run on the same
+problems), the solve with and without the torque rows first, other solvers through qpsolvers,
+and the stance rollout's real-time factor.
 
 Scenario: the vendored G1 at the walking policy's standing pose, arms raised forward, a free
 5 kg box squeezed between the palms (as in ``tests/test_whole_body_stance.py``), 0.005 s physics
-step (the walking policy's), QP every step. Timed per step:
+step (the walking policy's), QP every step. Timed per step, in wall time and in this thread's CPU
+time (``time.thread_time``: on a shared machine the wall time also counts other processes' turns):
 
-- *build*: everything :meth:`StanceController.torques` does except the solver call (``mj_forward``,
-  ``mj_fullM``, the Jacobians, the task rows, the dense QP matrices);
-- *solve*: proxsuite dense, warm-started, the QP object reused across steps;
-- the QPs of every ``--sample``-th step are stored and re-solved afterwards by proxsuite (a fresh
-  warm-started sequence) and by qpsolvers' ``daqp`` and ``quadprog`` (cold, as qpsolvers calls them);
-- real-time factor: simulated time / wall time of the whole rollout loop (controller + ``mj_step``).
+- *build*: everything :meth:`StanceController.torques` does except the solver calls (MuJoCo terms,
+  the Jacobians, the task rows, the grasp regulator, the dense QP matrices);
+- *solve*: proxsuite dense, warm-started, one QP object per shape (default
+  :attr:`TorqueLimitRows.WHEN_EXCEEDED`: the QP without the torque rows first);
+- every ``--sample``-th step's QP inputs are stored and afterwards (a) assembled by the core and by
+  the numpy reference builder (median time, ratio, max difference), (b) solved as a warm sequence
+  by proxsuite with ``ALWAYS`` and with ``WHEN_EXCEEDED`` (median, ratio, max |Δq̈|), (c) solved
+  by qpsolvers' ``daqp`` and ``quadprog`` (cold, as qpsolvers calls them);
+- real-time factor: simulated time / time of the whole rollout loop (controller + ``mj_step``).
 
 Run: ``python benches/bench_whole_body_qp.py [--seconds 5] [--sample 10]``.
 """
@@ -19,6 +24,7 @@ Run: ``python benches/bench_whole_body_qp.py [--seconds 5] [--sample 10]``.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -37,7 +43,14 @@ from genhoi.tracking.whole_body import (
     StanceTarget,
     read_hand_contacts,
 )
-from genhoi.tracking.whole_body.qp import QpMatrices
+from genhoi.tracking.whole_body.qp import (
+    FLOATING_DOFS,
+    INFINITY,
+    InverseDynamicsQp,
+    QpMatrices,
+    QpProblem,
+    TorqueLimitRows,
+)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from tracking_scene import solve_hands
@@ -80,24 +93,113 @@ def box_hold_scene(robot):
     return model, bindings, data
 
 
-class Recorder(ProxsuiteBackend):
-    """proxsuite that keeps a copy of every ``sample``-th QP."""
+class CpuTimedProxsuite(ProxsuiteBackend):
+    """proxsuite that adds each solve's thread CPU time to :attr:`cpu_s`."""
 
-    def __init__(self, sample: int):
+    def __init__(self):
         super().__init__()
-        self.sample, self.count, self.stored = sample, 0, []
+        self.cpu_s = 0.0
 
     def solve(self, matrices):
-        if self.count % self.sample == 0:
-            self.stored.append(
-                QpMatrices(*(np.array(getattr(matrices, k)) for k in ["H", "g", "A", "b", "C", "l", "u"]))
-            )
-        self.count += 1
-        return super().solve(matrices)
+        start = time.thread_time()
+        result = super().solve(matrices)
+        self.cpu_s += time.thread_time() - start
+        return result
+
+
+def copy_problem(problem: QpProblem) -> QpProblem:
+    """A deep copy (the controller reuses its buffers)."""
+    return QpProblem(**{k: None if v is None else np.array(v) for k, v in vars(problem).items()})
+
+
+class NumpyReferenceBuilder:
+    """The numpy assembly of ``InverseDynamicsQp.matrices`` before the Rust core took it over
+    (verbatim but for the names): the reference of the build timing."""
+
+    def __init__(self, qp: InverseDynamicsQp):
+        n, nv, nf, na, nc, nd = qp.n, qp.nv, qp.nf, qp.na, qp.nc, qp.nd
+        self.nv, self.nd, self.nc = nv, nd, nc
+        self._force = slice(nv, nv + nf)
+        self._slack = slice(nv + nf, n)
+        self._H = np.zeros((n, n))
+        self._g = np.zeros(n)
+        self._A = np.zeros((FLOATING_DOFS + qp.ne, n))
+        self._b = np.zeros(FLOATING_DOFS + qp.ne)
+        friction_rows = 5 * nc
+        self._directed_rows = slice(friction_rows, friction_rows + nd)
+        head = friction_rows + nd
+        self._C = np.zeros((head + na, n))
+        self._l = np.full(head + na, -INFINITY)
+        self._u = np.zeros(head + na)
+        self._directed = slice(nv + 3 * nc, nv + nf)
+        self._C[self._directed_rows, self._directed] = np.eye(nd)
+        mu = qp.friction
+        for point in range(nc):
+            fx, fy, fz = nv + 3 * point + np.arange(3)
+            rows = 5 * point + np.arange(5)
+            self._C[rows[0], [fx, fz]] = (1.0, -mu)
+            self._C[rows[1], [fx, fz]] = (-1.0, -mu)
+            self._C[rows[2], [fy, fz]] = (1.0, -mu)
+            self._C[rows[3], [fy, fz]] = (-1.0, -mu)
+            self._C[rows[4], fz] = 1.0
+            self._l[rows[4]] = qp.min_normal_force
+            self._u[rows[4]] = INFINITY
+        self._torque_rows = slice(head, head + na)
+        force_diagonal = np.arange(self._force.start, self._force.stop)
+        self._H[force_diagonal, force_diagonal] = qp.weights.force_regularization
+        slack_diagonal = np.arange(self._slack.start, self._slack.stop)
+        self._H[slack_diagonal, slack_diagonal] = qp.weights.slack
+        self._directed_index = np.arange(self._directed.start, self._directed.stop)
+        self._C[self._torque_rows, self._slack] = -np.eye(na)
+
+    def matrices(self, problem: QpProblem) -> QpMatrices:
+        nv, u_rows = self.nv, FLOATING_DOFS
+        H, g = self._H, self._g
+        weighted = problem.task_matrix * problem.task_weight[:, None]
+        block = problem.task_matrix.T @ weighted
+        block.flat[:: nv + 1] += problem.diagonal_weight
+        H[:nv, :nv] = block
+        g[:nv] = -(weighted.T @ problem.task_target) - problem.diagonal_weight * problem.diagonal_target
+        if self.nd:
+            directed = self._directed_index
+            H[directed, directed] = problem.directed_weight
+            g[directed] = -np.asarray(problem.directed_weight) * np.asarray(problem.directed_target)
+            self._l[self._directed_rows] = problem.directed_low
+            self._u[self._directed_rows] = problem.directed_high
+        jacobian = problem.contact_jacobian
+        if self.nd:
+            jacobian = np.vstack([problem.contact_jacobian, np.asarray(problem.directed_jacobian)])
+        jacobian_t = jacobian.T
+        A, b = self._A, self._b
+        A[:u_rows, :nv] = problem.mass[:u_rows]
+        A[:u_rows, self._force] = -jacobian_t[:u_rows]
+        b[:u_rows] = -problem.bias[:u_rows]
+        A[u_rows:, :nv] = problem.constraint_matrix
+        b[u_rows:] = problem.constraint_target
+        C = self._C
+        rows = self._torque_rows
+        C[rows, :nv] = problem.mass[u_rows:]
+        C[rows, self._force] = -jacobian_t[u_rows:]
+        self._l[rows] = problem.torque_low - problem.bias[u_rows:]
+        self._u[rows] = problem.torque_high - problem.bias[u_rows:]
+        return QpMatrices(H, g, A, b, C, self._l, self._u)
+
+
+def median_time(function, values, repeats: int = 5) -> float:
+    """Median over ``values`` of the best of ``repeats`` calls (s, thread CPU time)."""
+    times = []
+    for value in values:
+        best = np.inf
+        for _ in range(repeats):
+            start = time.thread_time()
+            function(value)
+            best = min(best, time.thread_time() - start)
+        times.append(best)
+    return float(np.median(times))
 
 
 def time_backend(backend, problems) -> tuple[float, np.ndarray]:
-    """Median solve time (s) and the solutions."""
+    """Median solve time (s, wall) and the solutions."""
     times, solutions = [], []
     for matrices in problems:
         start = time.perf_counter()
@@ -114,9 +216,20 @@ def main() -> None:
     args = parser.parse_args()
     robot = genhoi.Robot.g1()
     model, bindings, data = box_hold_scene(robot)
-    recorder = Recorder(args.sample)
-    controller = StanceController(model, bindings, robot.spec, backend=recorder)
+    backend = CpuTimedProxsuite()
+    controller = StanceController(model, bindings, robot.spec, backend=backend)
     controller.reset(data)
+    stored: list[QpProblem] = []
+    solve = controller.qp.solve
+
+    def storing_solve(problem):
+        if len(stored) * args.sample <= backend_calls[0]:
+            stored.append(copy_problem(problem))
+        backend_calls[0] += 1
+        return solve(problem)
+
+    backend_calls = [0]
+    controller.qp.solve = storing_solve
     hands = np.tile(np.eye(4), (2, 1, 1))
     hands[:, :3, :3] = data.site_xmat[bindings.hand_sites].reshape(2, 3, 3)
     hands[:, :3, 3] = data.site_xpos[bindings.hand_sites]
@@ -124,40 +237,90 @@ def main() -> None:
     inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
     box_start = data.qpos[bindings.object_qpos[2]]
     steps = round(args.seconds / TIMESTEP)
-    build, solve, step_time, saturated, iterations = [], [], [], 0, []
+    wall_step, cpu_step, wall_solve, cpu_solve, iterations = [], [], [], [], []
+    saturated = full_rows = 0
     wall = time.perf_counter()
-    cpu = time.process_time()
+    cpu = time.thread_time()
     for _ in range(steps):
         reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
         grasp = GraspState(bindings.object_body, BOX_MASS, BOX_FRICTION, inward, reading.touching, weight_share=1.0)
-        data.ctrl[bindings.actuator] = controller.torques(data, StanceTarget(reference, np.zeros(35), hands, grasp))
+        target = StanceTarget(reference, np.zeros(35), hands, grasp)
+        solve_cpu = backend.cpu_s
+        start = time.thread_time()
+        data.ctrl[bindings.actuator] = controller.torques(data, target)
+        cpu_step.append(time.thread_time() - start)
+        cpu_solve.append(backend.cpu_s - solve_cpu)
         mujoco.mj_step(model, data)
         info = controller.last_solve
-        build.append(info.step_time_s - info.solve_time_s)
-        solve.append(info.solve_time_s)
-        step_time.append(info.step_time_s)
+        wall_step.append(info.step_time_s)
+        wall_solve.append(info.solve_time_s)
         iterations.append(info.iterations)
         saturated += bool(info.saturated.any())
     wall = time.perf_counter() - wall
-    cpu = time.process_time() - cpu
+    cpu = time.thread_time() - cpu
+    full_rows = backend_calls[0] - 0  # replaced below by the per-shape count
     ms = 1e3
 
     def stats(values) -> str:
         values = np.asarray(values) * ms
         return f"median {np.median(values):.3f} ms (10th percentile {np.percentile(values, 10):.3f} ms)"
 
+    wall_build = np.subtract(wall_step, wall_solve)
+    cpu_build = np.subtract(cpu_step, cpu_solve)
     print(f"stance QP, box hold {BOX_MASS:.0f} kg, {args.seconds:.1f} s at {TIMESTEP} s ({steps} steps)")
-    print(f"  build (MuJoCo terms + tasks + matrices) {stats(build)}")
-    print(f"  solve (proxsuite dense, warm)            {stats(solve)}, {np.median(iterations):.0f} it")
-    print(f"  QP step (build + solve)                   {stats(step_time)}")
+    print(f"  load average (1 min) {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"  build (MuJoCo terms + tasks + matrices)  wall {stats(wall_build)}; CPU {stats(cpu_build)}")
+    print(f"  solve (proxsuite dense, warm)            wall {stats(wall_solve)}; CPU {stats(cpu_solve)}")
+    print(f"  QP step (build + solve)                  wall {stats(wall_step)}; CPU {stats(cpu_step)}")
+    print(f"  solver iterations median {np.median(iterations):.0f}")
     print(
-        f"  rollout real-time factor {args.seconds / wall:.2f}x wall, {args.seconds / cpu:.2f}x CPU time (controller + mj_step, one core)"
+        f"  rollout real-time factor {args.seconds / wall:.2f}x wall, {args.seconds / cpu:.2f}x CPU time"
+        " (controller + mj_step, one core)"
     )
-    print(f"  warm solves that failed and were rebuilt: {recorder.reinitialisations}/{steps}")
+    print(f"  warm solves that failed and were rebuilt: {backend.reinitialisations}/{steps}")
     print(f"  saturated steps {saturated}/{steps}, box moved {data.qpos[bindings.object_qpos[2]] - box_start:+.3f} m")
-    problems = recorder.stored
+    del full_rows
+
+    # (a) assembly: the core against the numpy reference, same problems
+    qp = controller.qp
+    reference_builder = NumpyReferenceBuilder(qp)
+    gap = 0.0
+    for problem in stored:
+        ours = [np.array(v) for v in vars(qp.matrices(problem)).values()]
+        theirs = vars(reference_builder.matrices(problem)).values()
+        gap = max(gap, max(float(np.abs(a - b).max()) for a, b in zip(ours, theirs)))
+    core_time = median_time(qp.matrices, stored)
+    numpy_time = median_time(reference_builder.matrices, stored)
+    print(f"assembly of {len(stored)} stored QPs ({qp.n} variables), CPU, best of 5 each:")
+    print(f"  Rust core (genhoi._core)  median {core_time * 1e6:.1f} µs")
+    print(f"  numpy reference builder   median {numpy_time * 1e6:.1f} µs  ratio {numpy_time / core_time:.2f}x the core")
+    print(f"  max |difference| of H, g, A, b, C, l, u: {gap:.1e}")
+
+    # (b) the solve with and without the torque rows first (fresh warm sequences)
+    outcomes = {}
+    for mode in TorqueLimitRows:
+        sequence = InverseDynamicsQp(
+            qp.nv, qp.nc, qp.friction, qp.min_normal_force, qp.ne, qp.weights, ProxsuiteBackend(),
+            qp.nd, torque_limit_rows=mode,
+        )  # fmt: skip
+        solutions = [sequence.solve(problem) for problem in stored]
+        outcomes[mode] = (
+            float(np.median([s.solve_time_s for s in solutions])),
+            np.array([s.acceleration for s in solutions]),
+            sum(s.torque_rows for s in solutions),
+        )
+    always, first = outcomes[TorqueLimitRows.ALWAYS], outcomes[TorqueLimitRows.WHEN_EXCEEDED]
+    print("solve of the stored QPs as warm proxsuite sequences, wall:")
+    print(f"  torque rows always        median {always[0] * ms:.3f} ms")
+    print(
+        f"  torque rows when exceeded median {first[0] * ms:.3f} ms  ratio {always[0] / first[0]:.2f}x faster"
+        f"  (full QP on {first[2]}/{len(stored)}; max |Δq̈| {np.abs(always[1] - first[1]).max():.1e})"
+    )
+
+    # (c) other solvers on the full matrices
+    problems = [QpMatrices(*(np.array(v) for v in vars(qp.matrices(problem)).values())) for problem in stored]
     reference_time, reference_x = time_backend(ProxsuiteBackend(), problems)
-    print(f"re-solve of {len(problems)} stored QPs ({problems[0].H.shape[0]} variables):")
+    print(f"full QPs re-solved ({problems[0].H.shape[0]} variables), wall:")
     print(f"  proxsuite dense (warm sequence)   median {reference_time * ms:.3f} ms")
     for solver in ("daqp", "quadprog"):
         other_time, other_x = time_backend(QpsolversBackend(solver), problems)

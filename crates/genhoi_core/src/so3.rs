@@ -5,7 +5,9 @@
 //! `Exp(φ)` is the rotation by `θ` about `a`. The right Jacobian `J_r(φ)` is defined by
 //! `Exp(φ + δ) ≈ Exp(φ) Exp(J_r(φ) δ)`, so `Log(Exp(φ) Exp(ε)) ≈ φ + J_r⁻¹(φ) ε`.
 
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+use crate::error::{Error, Result};
 
 /// Below this `‖v‖` (half-angle sine) the logarithm uses its Taylor expansion.
 const SMALL_SINE: f64 = 1e-8;
@@ -33,6 +35,41 @@ pub fn log(rotation: &UnitQuaternion<f64>) -> Vector3<f64> {
         return v * (2.0 / w * (1.0 - sine * sine / (3.0 * w * w)));
     }
     v * (2.0 * sine.atan2(w) / sine)
+}
+
+/// `Log(target · currentᵀ)` (rad): the world-frame rotation vector that turns `current` into
+/// `target` (both rotation matrices; the product is converted through a unit quaternion).
+pub fn rotation_error(target: &Matrix3<f64>, current: &Matrix3<f64>) -> Vector3<f64> {
+    let delta = Rotation3::from_matrix_unchecked(target * current.transpose());
+    log(&UnitQuaternion::from_rotation_matrix(&delta))
+}
+
+/// [`rotation_error`] of `k` pairs of row-major 3×3 matrices (`targets`, `currents`: `9 k`
+/// values each) into `out` (`3 k`). A length mismatch or a non-finite entry is an error naming
+/// the input.
+pub fn rotation_errors_into(targets: &[f64], currents: &[f64], out: &mut [f64]) -> Result<()> {
+    let k = out.len() / 3;
+    for (name, values) in [("targets", targets), ("currents", currents)] {
+        if values.len() != 9 * k || out.len() != 3 * k {
+            return Err(Error::shape(
+                name,
+                format!("{} values ({k} 3×3 matrices)", 9 * k),
+                values.len().to_string(),
+            ));
+        }
+        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                input: name.to_owned(),
+                index,
+            });
+        }
+    }
+    for (i, error) in out.chunks_exact_mut(3).enumerate() {
+        let target = Matrix3::from_row_slice(&targets[9 * i..9 * i + 9]);
+        let current = Matrix3::from_row_slice(&currents[9 * i..9 * i + 9]);
+        error.copy_from_slice(rotation_error(&target, &current).as_slice());
+    }
+    Ok(())
 }
 
 /// `Exp`: the unit quaternion of a rotation vector (rad).
@@ -182,5 +219,35 @@ mod tests {
         let phi = Vector3::new(0.0, 0.0, std::f64::consts::PI);
         let inverse = right_jacobian_inverse(&phi);
         assert!(inverse.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn rotation_error_turns_current_into_target() {
+        let current = UnitQuaternion::from_euler_angles(0.3, -0.7, 1.9);
+        for phi in [
+            Vector3::new(0.2, -0.1, 0.4),
+            Vector3::new(1e-9, 0.0, -2e-9),
+            Vector3::new(0.0, 3.0, 0.1),
+        ] {
+            let target = exp(&phi) * current; // world-frame: target = Exp(φ) · current
+            let error = rotation_error(
+                target.to_rotation_matrix().matrix(),
+                current.to_rotation_matrix().matrix(),
+            );
+            assert!((error - phi).norm() < 1e-12, "{error} vs {phi}");
+        }
+        let mut out = [0.0; 3];
+        let bad = [f64::NAN; 9];
+        let good: Vec<f64> = Matrix3::<f64>::identity().iter().copied().collect();
+        match rotation_errors_into(&good, &bad, &mut out) {
+            Err(Error::NonFinite { input, index }) => {
+                assert_eq!((input.as_str(), index), ("currents", 0))
+            }
+            other => panic!("expected a non-finite error, got {other:?}"),
+        }
+        assert!(matches!(
+            rotation_errors_into(&good[..8], &good, &mut out),
+            Err(Error::Shape { .. })
+        ));
     }
 }

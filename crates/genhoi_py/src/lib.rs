@@ -10,6 +10,7 @@ mod mesh;
 mod optimize;
 mod qp;
 mod robot;
+mod so3;
 mod terminal_params;
 
 #[pymodule]
@@ -20,5 +21,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     optimize::register(m)?;
     balance::register(m)?;
     qp::register(m)?;
+    so3::register(m)?;
     Ok(())
 }
