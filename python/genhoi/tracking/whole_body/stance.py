@@ -67,6 +67,7 @@ from ...errors import InvalidInputError, ShapeError
 from ...robot import RobotSpec
 from ..bindings import SceneBindings
 from .grasp import GRAVITY, GraspForceGains, GraspForceRegulator, GraspState, HandContactReading, read_hand_contacts
+from .frames import PointJacobians, rotation_errors
 from .qp import FLOATING_DOFS, InverseDynamicsQp, QpBackend, QpProblem, QpStatus, QpWeights
 
 #: foot rows of the acceleration constraint: 6 per foot
@@ -339,8 +340,7 @@ class StanceController:
         self._hand_jac = np.zeros((2, 6, nt))
         self._hand_dot = np.zeros((2, 6, nt))
         # views of those buffers for the per-step MuJoCo calls, made once
-        self._corners_t = np.ascontiguousarray(self.feet.corners.transpose(0, 2, 1))
-        self._corner_points = np.zeros((2, CORNERS_PER_FOOT, 3))
+        self._corner_jacobians = PointJacobians(self.feet.corners)
         self._foot_views = [
             (
                 int(body),
@@ -348,8 +348,6 @@ class StanceController:
                 self._foot_jac[side, 3:],
                 self._foot_dot[side, :3],
                 self._foot_dot[side, 3:],
-                [self._corner_jac[side, k] for k in range(CORNERS_PER_FOOT)],
-                [self._corner_points[side, k] for k in range(CORNERS_PER_FOOT)],
             )
             for side, body in enumerate(self.feet.bodies)
         ]
@@ -376,6 +374,8 @@ class StanceController:
         # palm rows per hand: [position (3); orientation (3)]
         self._hand_kp = np.repeat([gains.hand_kp, gains.hand_orientation_kp], 3)
         self._hand_kd = np.repeat([gains.hand_kd, gains.hand_orientation_kd], 3)
+        #: caps of the palm targets' feed-forward velocity, [linear (m/s), angular (rad/s)]
+        self._velocity_caps = np.array([gains.hand_velocity_limit, 4.0 * gains.hand_velocity_limit])
         hand_weight = np.tile(np.repeat([gains.hand_weight, gains.hand_orientation_weight], 3), 2)
         self._task_weight = np.concatenate([np.full(2, gains.com_weight), np.full(3, gains.pelvis_weight), hand_weight])
         self._task_rows = np.zeros((len(self._task_weight), self.nv))
@@ -424,20 +424,17 @@ class StanceController:
         feet = self.feet.bodies
         foot_jac, foot_dot, corner_jac = self._foot_jac, self._foot_dot, self._corner_jac
         rotations = data.xmat[feet].reshape(2, 3, 3)
-        # world corner points into a buffer whose rows the Jacobian calls read (views made once)
-        np.add((rotations @ self._corners_t).transpose(0, 2, 1), data.xpos[feet][:, None], out=self._corner_points)
-        for body, jac_p, jac_r, dot_p, dot_r, corner_jacs, corner_points in self._foot_views:
+        for body, jac_p, jac_r, dot_p, dot_r in self._foot_views:
             mujoco.mj_jacBody(model, data, jac_p, jac_r, body)
             mujoco.mj_jacDot(model, data, dot_p, dot_r, data.xpos[body], body)
-            for jacobian, point in zip(corner_jacs, corner_points):
-                mujoco.mj_jac(model, data, jacobian, None, point, body)
+        # the corners' point Jacobians from the feet's (what mj_jac gives per corner, in one go)
+        self._corner_jacobians.compute(foot_jac[:, :3], foot_jac[:, 3:], rotations, out=corner_jac)
         contact_jacobian = corner_jac[..., cols].reshape(-1, nv)
         constraint = foot_jac[..., cols].reshape(-1, nv)
         foot_velocity = constraint @ qvel
         foot_error = np.empty((2, FOOT_ROWS))
         foot_error[:, :3] = self._foot_position - data.xpos[feet]
-        for side in range(2):
-            foot_error[side, 3:] = _rotation_error(self._foot_rotation[side], rotations[side])
+        foot_error[:, 3:] = rotation_errors(self._foot_rotation, rotations)
         constraint_target = (
             gains.foot_kp * foot_error.reshape(-1)
             - gains.foot_kd * foot_velocity
@@ -498,7 +495,7 @@ class StanceController:
         mujoco.mju_quat2Mat(reference_rotation, target.qpos[3:7])
         reference = reference_rotation.reshape(3, 3)
         desired = _yaw_rotation(_yaw_of_matrix(pelvis_rotation) - _yaw_of_matrix(reference)) @ reference
-        pelvis_error = _rotation_error(desired, pelvis_rotation)
+        pelvis_error = rotation_errors(desired[None], pelvis_rotation[None])[0]
         row_target[2:5] = gains.pelvis_kp * pelvis_error - gains.pelvis_kd * (pelvis_jac @ qvel)
         task_rows = 5
 
@@ -509,8 +506,8 @@ class StanceController:
             hand_error = np.empty((2, 6))
             hand_error[:, :3] = poses[:, :3, 3] - data.site_xpos[b.hand_sites]
             site_rotations = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
+            hand_error[:, 3:] = rotation_errors(poses[:, :3, :3], site_rotations)
             for side in range(2):
-                hand_error[side, 3:] = _rotation_error(poses[side, :3, :3], site_rotations[side])
                 if squeezing:
                     normal = normals[side]  # the squeeze, not a position, sets this axis
                     hand_error[side, :3] -= (hand_error[side, :3] @ normal) * normal
@@ -559,7 +556,7 @@ class StanceController:
             torque = solution.torque
         if target.hand_poses is None:
             self._previous_hands = None
-        clipped = np.clip(torque, b.ctrl_low, b.ctrl_high)
+        clipped = np.minimum(np.maximum(torque, b.ctrl_low), b.ctrl_high)  # np.clip, without its overhead
         self._last_torque = clipped
         self.last_solve = StanceSolveInfo(
             status=solution.status,
@@ -587,13 +584,14 @@ class StanceController:
         if previous is None:
             return result
         dt = float(self.model.opt.timestep)
-        limit = self.gains.hand_velocity_limit
-        for side in range(2):
-            linear = (poses[side, :3, 3] - previous[side, :3, 3]) / dt
-            angular = _rotation_error(poses[side, :3, :3], previous[side, :3, :3]) / dt
-            for part, cap, out in ((linear, limit, slice(0, 3)), (angular, 4.0 * limit, slice(3, 6))):
-                speed = float(np.sqrt(part @ part))
-                result[side, out] = part if speed <= cap else part * (cap / speed)
+        result[:, :3] = poses[:, :3, 3] - previous[:, :3, 3]
+        result[:, 3:] = rotation_errors(poses[:, :3, :3], previous[:, :3, :3])
+        result /= dt
+        # per hand and part ([linear, angular]): scaled down to its cap where faster
+        parts = result.reshape(2, 2, 3)
+        speed = np.sqrt(np.einsum("hpi,hpi->hp", parts, parts))
+        cap = self._velocity_caps
+        parts *= np.divide(cap, speed, out=np.ones_like(speed), where=speed > cap)[..., None]
         return result
 
     def _update_dynamics(self, data: mujoco.MjData) -> None:
