@@ -20,9 +20,16 @@ external generalized force):
 The torque of the solution is computed from these same equations (so it is exact for the QP's
 ``q̈`` and ``f``, whatever the slack); the caller clips it to the actuator range.
 
-Backends (:class:`QpBackend`): :class:`ProxsuiteBackend` (dense proxsuite, the QP object reused
-and warm-started across steps: the structure never changes) and :class:`QpsolversBackend`
+The dense matrices are assembled in the Rust core (``genhoi_core::qp_assembly`` through
+``genhoi._core.InverseDynamicsQpLayout``) into preallocated buffers. By default a step first
+solves the QP without the torque-limit rows and the slack (:class:`TorqueLimitRows`; the same
+optimum whenever that solution's torque is inside the limits, else the full QP is solved).
+
+Backends (:class:`QpBackend`): :class:`ProxsuiteBackend` (dense proxsuite, one QP object per
+problem shape, reused and warm-started across steps) and :class:`QpsolversBackend`
 (any qpsolvers solver, for comparison).
+
+Measured (``benches/bench_whole_body_qp.py``, stance box hold, G1): see that script's docstring.
 """
 
 from __future__ import annotations
@@ -35,7 +42,8 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import InvalidInputError, ShapeError
+from ... import _core
+from ...errors import InvalidInputError, NonFiniteError, ShapeError
 
 #: the floating base's dofs in front of the actuated ones
 FLOATING_DOFS = 6
@@ -51,6 +59,23 @@ class QpStatus(enum.Enum):
     INACCURATE = "inaccurate"
     #: no usable solution; the caller falls back
     FAILED = "failed"
+
+
+class TorqueLimitRows(enum.Enum):
+    """How the torque-limit rows (and their slack variables) enter a solve.
+
+    ``WHEN_EXCEEDED`` gives the same optimum as ``ALWAYS``: if the QP without those rows and
+    without the slack has a solution ``x*`` whose torque is inside ``[lo, hi]``, then ``(x*, s = 0)``
+    is feasible for the full QP and no feasible point of the full QP has a lower cost (its ``q̈, f``
+    part is feasible for the reduced QP, whose optimum is ``x*``, and the slack cost is ≥ 0).
+    The reduced QP (the stance QP: 60 instead of 89 variables, 41 instead of 70 inequality rows)
+    solves in about half the time; the full QP is solved only on the steps where a limit binds.
+    """
+
+    #: every solve carries the torque rows and the slack
+    ALWAYS = "always"
+    #: first solved without them; the full QP only when that solution's torque leaves the limits
+    WHEN_EXCEEDED = "when_exceeded"
 
 
 @dataclass(frozen=True)
@@ -119,7 +144,9 @@ class QpSolution:
         directed_forces: ``(n_d,)`` magnitudes of the directed forces (N).
         status: the solver's outcome.
         iterations: solver iterations (0 if the backend does not say).
-        build_time_s, solve_time_s: wall time of the matrix build and of the solver (s).
+        build_time_s, solve_time_s: wall time of the matrix build and of the solver(s) (s).
+        torque_rows: the solution comes from the QP with the torque-limit rows (always with
+            :attr:`TorqueLimitRows.ALWAYS`; with ``WHEN_EXCEEDED`` only where a limit binds).
     """
 
     acceleration: np.ndarray
@@ -131,6 +158,7 @@ class QpSolution:
     iterations: int
     build_time_s: float
     solve_time_s: float
+    torque_rows: bool = True
 
 
 @dataclass
@@ -172,8 +200,10 @@ class ProxsuiteBackend(QpBackend):
         self.eps_abs = float(eps_abs)
         self.max_iter = int(max_iter)
         self.infeasibility_tolerance = float(infeasibility_tolerance)
+        #: one warm-started QP object per problem shape ``(n, n_eq, n_in)`` (the stance QP solves
+        #: two: without and with the torque-limit rows, :class:`TorqueLimitRows`)
+        self._qps: dict[tuple[int, int, int], Any] = {}
         self._qp: Any = None
-        self._shape: tuple[int, int, int] | None = None
         #: how often a warm solve failed and the QP was built afresh
         self.reinitialisations = 0
 
@@ -181,7 +211,8 @@ class ProxsuiteBackend(QpBackend):
 
         shape = (matrices.H.shape[0], matrices.A.shape[0], matrices.C.shape[0])
         m = matrices
-        if self._qp is None or self._shape != shape:
+        self._qp = self._qps.get(shape)
+        if self._qp is None:
             self._initialise(m, shape)
         else:
             self._qp.update(m.H, m.g, m.A, m.b, m.C, m.l, m.u, update_preconditioner=False)
@@ -214,7 +245,7 @@ class ProxsuiteBackend(QpBackend):
         qp.settings.eps_dual_inf = self.infeasibility_tolerance
         qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         qp.init(m.H, m.g, m.A, m.b, m.C, m.l, m.u)
-        self._qp, self._shape = qp, shape
+        self._qp = self._qps[shape] = qp
 
     def _outcome(self) -> tuple[QpStatus, int]:
         from proxsuite import proxqp
@@ -237,7 +268,8 @@ class QpsolversBackend(QpBackend):
     def solve(self, matrices: QpMatrices) -> tuple[np.ndarray | None, QpStatus, int]:
         import qpsolvers
 
-        m = matrices
+        # contiguous copies: qpsolvers' wrappers (daqp) misread strided views such as :meth:`InverseDynamicsQp.reduced`'s
+        m = QpMatrices(*(np.ascontiguousarray(value) for value in vars(matrices).values()))
         upper = m.u < INFINITY / 2
         lower = m.l > -INFINITY / 2
         G = np.vstack([m.C[upper], -m.C[lower]])
@@ -260,6 +292,8 @@ class InverseDynamicsQp:
         directed_forces: number of directed force magnitudes ``n_d``.
         weights: the QP's own weights.
         backend: the solver (default :class:`ProxsuiteBackend`).
+        torque_limit_rows: whether every solve carries the torque-limit rows
+            (:class:`TorqueLimitRows`; the same optimum either way).
     """
 
     def __init__(
@@ -272,6 +306,7 @@ class InverseDynamicsQp:
         weights: QpWeights = QpWeights(),
         backend: QpBackend | None = None,
         directed_forces: int = 0,
+        torque_limit_rows: TorqueLimitRows = TorqueLimitRows.WHEN_EXCEEDED,
     ):
         if nv <= FLOATING_DOFS or contact_points < 0 or constraint_rows < 0:
             raise InvalidInputError(
@@ -293,131 +328,137 @@ class InverseDynamicsQp:
         n, nv, nf, na, nc = self.n, self.nv, self.nf, self.na, self.nc
         self._force = slice(nv, nv + nf)
         self._slack = slice(nv + nf, n)
-        # constant parts
+        #: the Rust assembly (``genhoi._core.InverseDynamicsQpLayout``): sizes and constants
+        self._layout = _core.InverseDynamicsQpLayout(
+            nv, nc, self.ne, self.nd, self.friction, self.min_normal_force, weights.force_regularization, weights.slack
+        )
+        rows_in = 5 * nc + self.nd + na
+        # output buffers, every entry rewritten by each assembly
         self._H = np.zeros((n, n))
         self._g = np.zeros(n)
         self._A = np.zeros((FLOATING_DOFS + self.ne, n))
         self._b = np.zeros(FLOATING_DOFS + self.ne)
-        friction_rows = 5 * nc
-        self._directed_rows = slice(friction_rows, friction_rows + self.nd)
-        head = friction_rows + self.nd
-        self._C = np.zeros((head + na, n))
-        self._l = np.full(head + na, -INFINITY)
-        self._u = np.zeros(head + na)
-        self._directed = slice(nv + 3 * nc, nv + nf)
-        self._C[self._directed_rows, self._directed] = np.eye(self.nd)
-        mu = self.friction
-        for point in range(nc):
-            fx, fy, fz = nv + 3 * point + np.arange(3)
-            rows = 5 * point + np.arange(5)
-            self._C[rows[0], [fx, fz]] = (1.0, -mu)
-            self._C[rows[1], [fx, fz]] = (-1.0, -mu)
-            self._C[rows[2], [fy, fz]] = (1.0, -mu)
-            self._C[rows[3], [fy, fz]] = (-1.0, -mu)
-            self._C[rows[4], fz] = 1.0
-            self._l[rows[4]] = self.min_normal_force
-            self._u[rows[4]] = INFINITY
-        self._torque_rows = slice(head, head + na)
-        # constant diagonal weights of the contact forces and the slack
-        force_diagonal = np.arange(self._force.start, self._force.stop)
-        self._H[force_diagonal, force_diagonal] = self.weights.force_regularization
-        slack_diagonal = np.arange(self._slack.start, self._slack.stop)
-        self._H[slack_diagonal, slack_diagonal] = self.weights.slack
-        self._directed_index = np.arange(self._directed.start, self._directed.stop)
-        self._C[self._torque_rows, self._slack] = -np.eye(na)
+        self._C = np.zeros((rows_in, n))
+        self._l = np.zeros(rows_in)
+        self._u = np.zeros(rows_in)
+        self._no_directed = (np.zeros((0, nv)), np.zeros(0))
+        self.torque_limit_rows = TorqueLimitRows(torque_limit_rows)
+        #: leading variables and inequality rows of the QP without the torque rows and the slack
+        self._reduced_variables = nv + nf
+        self._reduced_rows = 5 * nc + self.nd
+        self._problem: QpProblem | None = None
 
     def matrices(self, problem: QpProblem) -> QpMatrices:
         """The dense QP matrices of ``problem`` (views of internal buffers, overwritten by the
-        next call)."""
+        next call), assembled in the Rust core (``genhoi_core::qp_assembly``).
+
+        Raises:
+            ShapeError: an input's shape does not match the sizes (the message names it).
+            NonFiniteError: an input holds NaN or ±∞ (bounds may be ±∞).
+        """
         self._check(problem)
-        nv, u_rows = self.nv, FLOATING_DOFS
-        H, g = self._H, self._g
-        weighted = problem.task_matrix * problem.task_weight[:, None]
-        block = problem.task_matrix.T @ weighted
-        block.flat[:: nv + 1] += problem.diagonal_weight
-        H[:nv, :nv] = block
-        g[:nv] = -(weighted.T @ problem.task_target) - problem.diagonal_weight * problem.diagonal_target
         if self.nd:
-            directed = self._directed_index
-            H[directed, directed] = problem.directed_weight
-            g[directed] = -np.asarray(problem.directed_weight) * np.asarray(problem.directed_target)
-            self._l[self._directed_rows] = problem.directed_low
-            self._u[self._directed_rows] = problem.directed_high
-        self._jacobian = self._force_jacobian(problem)
-        jacobian_t = self._jacobian.T  # (nv, 3 n_c + n_d)
-        A, b = self._A, self._b
-        A[:u_rows, :nv] = problem.mass[:u_rows]
-        A[:u_rows, self._force] = -jacobian_t[:u_rows]
-        b[:u_rows] = -problem.bias[:u_rows]
-        A[u_rows:, :nv] = problem.constraint_matrix
-        b[u_rows:] = problem.constraint_target
-        C = self._C
-        rows = self._torque_rows
-        C[rows, :nv] = problem.mass[u_rows:]
-        C[rows, self._force] = -jacobian_t[u_rows:]
-        self._l[rows] = problem.torque_low - problem.bias[u_rows:]
-        self._u[rows] = problem.torque_high - problem.bias[u_rows:]
-        return QpMatrices(H, g, A, b, C, self._l, self._u)
+            directed = (
+                problem.directed_jacobian,
+                problem.directed_target,
+                problem.directed_weight,
+                problem.directed_low,
+                problem.directed_high,
+            )
+        else:
+            empty_matrix, empty = self._no_directed
+            directed = (empty_matrix, empty, empty, empty, empty)
+        inputs = (
+            problem.mass,
+            problem.bias,
+            problem.contact_jacobian,
+            problem.constraint_matrix,
+            problem.constraint_target,
+            problem.task_matrix,
+            problem.task_target,
+            problem.task_weight,
+            problem.diagonal_weight,
+            problem.diagonal_target,
+            problem.torque_low,
+            problem.torque_high,
+            *directed,
+        )
+        outputs = (self._H, self._g, self._A, self._b, self._C, self._l, self._u)
+        try:
+            self._layout.assemble(*inputs, *outputs)
+        except TypeError:  # not float64 (ints, lists): convert once and retry
+            self._layout.assemble(*(np.asarray(value, dtype=float) for value in inputs), *outputs)
+        self._problem = problem
+        return QpMatrices(*outputs)
+
+    def reduced(self, matrices: QpMatrices) -> QpMatrices:
+        """The QP without the torque-limit rows and the slack variables (views of ``matrices``:
+        the leading variables and inequality rows)."""
+        m, rows = self._reduced_variables, self._reduced_rows
+        M = matrices
+        return QpMatrices(M.H[:m, :m], M.g[:m], M.A[:, :m], M.b, M.C[:rows, :m], M.l[:rows], M.u[:rows])
 
     def solve(self, problem: QpProblem) -> QpSolution:
-        """Builds and solves; on failure returns the zero-acceleration, zero-force answer with
-        :attr:`QpStatus.FAILED` (its torque is the bias compensation only)."""
+        """Builds and solves (:class:`TorqueLimitRows`); on failure (also a non-finite input)
+        returns the zero-acceleration, zero-force answer with :attr:`QpStatus.FAILED` (its torque
+        is the bias compensation only)."""
         start = time.perf_counter()
-        matrices = self.matrices(problem)
+        try:
+            matrices: QpMatrices | None = self.matrices(problem)
+        except NonFiniteError:
+            matrices = None
         built = time.perf_counter()
-        x, status, iterations = self.backend.solve(matrices)
+        x, status, iterations, torque, torque_rows = None, QpStatus.FAILED, 0, None, True
+        if matrices is not None and self.torque_limit_rows is TorqueLimitRows.WHEN_EXCEEDED:
+            reduced, status, iterations = self.backend.solve(self.reduced(matrices))
+            if reduced is not None and status is QpStatus.SOLVED:
+                torque = self._torque(problem, reduced)
+                if not ((torque < problem.torque_low) | (torque > problem.torque_high)).any():
+                    x, torque_rows = np.concatenate([reduced, np.zeros(self.na)]), False
+        if matrices is not None and x is None:
+            x, status, more = self.backend.solve(matrices)
+            iterations += more
+            torque = None
         solved = time.perf_counter()
         if x is None:
             x = np.zeros(self.n)
-        acceleration = x[: self.nv].copy()
-        forces = x[self._force].copy()
-        torque = (
-            problem.mass[FLOATING_DOFS:] @ acceleration
-            + problem.bias[FLOATING_DOFS:]
-            - self._jacobian[:, FLOATING_DOFS:].T @ forces
-        )
+        if torque is None:
+            torque = self._torque(problem, x)
+        contact = 3 * self.nc
+        forces = x[self._force]
         return QpSolution(
-            acceleration=acceleration,
-            contact_forces=forces[: 3 * self.nc].reshape(self.nc, 3),
-            directed_forces=forces[3 * self.nc :],
+            acceleration=x[: self.nv],
+            contact_forces=forces[:contact].reshape(self.nc, 3),
+            directed_forces=forces[contact:],
             torque=torque,
-            slack=x[self._slack].copy(),
+            slack=x[self._slack],
             status=status,
             iterations=iterations,
             build_time_s=built - start,
             solve_time_s=solved - built,
+            torque_rows=torque_rows,
         )
 
-    def _force_jacobian(self, problem: QpProblem) -> np.ndarray:
-        if not self.nd:
-            return problem.contact_jacobian
-        return np.vstack([problem.contact_jacobian, np.asarray(problem.directed_jacobian)])
+    def _torque(self, problem: QpProblem, x: np.ndarray) -> np.ndarray:
+        """``τ = M_a q̈ + b_a − J_{c,a}ᵀ f − D_aᵀ λ`` of the variables ``x`` (full or reduced)."""
+        contact = 3 * self.nc
+        acceleration = x[: self.nv]
+        forces = x[self.nv : self.nv + self.nf]
+        torque = (
+            problem.mass[FLOATING_DOFS:] @ acceleration
+            + problem.bias[FLOATING_DOFS:]
+            - forces[:contact] @ problem.contact_jacobian[:, FLOATING_DOFS:]
+        )
+        if self.nd:
+            torque -= forces[contact:] @ np.asarray(problem.directed_jacobian)[:, FLOATING_DOFS:]
+        return torque
 
     def _check(self, p: QpProblem) -> None:
-        nv, k = self.nv, len(p.task_target)
+        """A missing directed-force input (the core checks every shape and value)."""
         if self.nd:
-            for name in ("directed_target", "directed_weight", "directed_low", "directed_high"):
-                value = getattr(p, name)
-                if value is None or np.shape(value) != (self.nd,):
-                    raise ShapeError(f"{name}: expected shape ({self.nd},), got {np.shape(value)}")
-            if p.directed_jacobian is None or p.directed_jacobian.shape != (self.nd, nv):
-                raise ShapeError(f"directed_jacobian: expected shape ({self.nd}, {nv})")
-        shapes = {
-            "mass": (p.mass.shape, (nv, nv)),
-            "bias": (p.bias.shape, (nv,)),
-            "contact_jacobian": (p.contact_jacobian.shape, (3 * self.nc, nv)),
-            "constraint_matrix": (p.constraint_matrix.shape, (self.ne, nv)),
-            "constraint_target": (p.constraint_target.shape, (self.ne,)),
-            "task_matrix": (p.task_matrix.shape, (k, nv)),
-            "task_weight": (p.task_weight.shape, (k,)),
-            "diagonal_weight": (p.diagonal_weight.shape, (nv,)),
-            "diagonal_target": (p.diagonal_target.shape, (nv,)),
-            "torque_low": (p.torque_low.shape, (self.na,)),
-            "torque_high": (p.torque_high.shape, (self.na,)),
-        }
-        for name, (got, want) in shapes.items():
-            if got != want:
-                raise ShapeError(f"{name}: expected shape {want}, got {got}")
+            for name in ("directed_jacobian", "directed_target", "directed_weight", "directed_low", "directed_high"):
+                if getattr(p, name) is None:
+                    raise ShapeError(f"{name}: expected an array for {self.nd} directed forces, got None")
 
 
 __all__ = [
@@ -431,4 +472,5 @@ __all__ = [
     "QpStatus",
     "QpWeights",
     "QpsolversBackend",
+    "TorqueLimitRows",
 ]
