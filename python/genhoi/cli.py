@@ -10,6 +10,18 @@ import sys
 
 import numpy as np
 
+# argparse value types (every flag is parsed and validated before any work), under this module's private names
+from .cli_types import (
+    angle_list as _angle_list,
+    distance_list as _distance_list,
+    finite_float as _finite_float,
+    frame_index_or_auto as _key_frame,
+    image_size as _image_size,
+    name_list as _name_list,
+    non_negative_float as _non_negative_float,
+    positive_float as _positive_float,
+    positive_int as _positive_int,
+)
 from .objects import OBJECT_NAMES
 
 #: the tasks of ``genhoi run`` / ``genhoi demo`` (:class:`genhoi.config.TaskName`)
@@ -194,93 +206,6 @@ def _retarget(args: argparse.Namespace) -> int:
     return 0 if result.report.get("lifted", True) or not args.fail_on_miss else 1
 
 
-def _key_frame(text: str) -> str:
-    """``auto`` or a frame index ≥ 0."""
-    if text == "auto":
-        return text
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a frame index or 'auto', got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a frame index ≥ 0, got {value}")
-    return str(value)
-
-
-# -- argparse types: every flag is parsed and validated before any work --------------------
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
-
-
-def _image_size(text: str) -> int:
-    value = _positive_int(text)
-    if not 16 <= value <= 8192:
-        raise argparse.ArgumentTypeError(f"expected an image size of 16 to 8192 px, got {value}")
-    return value
-
-
-def _finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not np.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = _finite_float(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
-def _non_negative_float(text: str) -> float:
-    value = _finite_float(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a number ≥ 0, got {text!r}")
-    return value
-
-
-def _distance_list(text: str) -> tuple[float, ...]:
-    """Comma-separated positive distances (m), at least one."""
-    values = tuple(_positive_float(part.strip()) for part in text.split(",") if part.strip())
-    if not values:
-        raise argparse.ArgumentTypeError("expected at least one distance, e.g. 1.0,1.5")
-    return values
-
-
-def _angle_list(text: str) -> tuple[float, ...]:
-    """Comma-separated finite angles (deg); may be empty."""
-    return tuple(_finite_float(part.strip()) for part in text.split(",") if part.strip())
-
-
-def _name_list(choices: tuple[str, ...]):
-    """An argparse type: comma-separated names, each one of ``choices``, at least one, no repeats."""
-
-    def parse(text: str) -> tuple[str, ...]:
-        names = tuple(part.strip() for part in text.split(",") if part.strip())
-        unknown = [name for name in names if name not in choices]
-        if unknown:
-            raise argparse.ArgumentTypeError(f"unknown {unknown}; choose from {', '.join(choices)}")
-        if not names:
-            raise argparse.ArgumentTypeError(f"expected at least one of {', '.join(choices)}")
-        if len(set(names)) != len(names):
-            raise argparse.ArgumentTypeError(f"repeated names in {text!r}")
-        return names
-
-    return parse
-
-
 def _bench(args: argparse.Namespace) -> int:
     from .bench import BenchConfig, run_bench
     from .preflight import writable_folder
@@ -341,73 +266,9 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _extract(args: argparse.Namespace) -> int:
-    from pathlib import Path
+    from .extraction.command import extract_command
 
-    from .config import PerceptionConfig
-    from .errors import InvalidInputError
-    from .extraction import DigitalTwin, ExtractionConfig, write_outputs
-    from .factory import build_extractor
-    from .robot import Robot
-    from .preflight import existing_file, writable_folder
-    from .trajectory import MOTION_FPS, Trajectory
-    from .video import read_video
-
-    trajectory = Trajectory.from_file(args.motion)  # first: cheap, and a hostile file is refused before any work
-    writable_folder(args.out, "--out")
-    existing_file(args.video, "--video")
-    for flag, path in (("--depth-model", args.depth_model if args.depth == "onnx" else None),
-                       ("--hands-model", args.hands_model if args.hands == "onnx" else None)):  # fmt: skip
-        if path is not None:
-            existing_file(path, flag)
-    twin = DigitalTwin.from_scene_dir(args.scene)
-    video = read_video(args.video)
-    if abs(trajectory.fps - MOTION_FPS) > 1e-6:
-        trajectory = trajectory.resample(MOTION_FPS)
-    perception = PerceptionConfig(
-        keyframe=args.keyframe,
-        depth=args.depth,
-        hands=args.hands,
-        depth_model=args.depth_model,
-        hands_model=args.hands_model,
-        vlm_model=args.vlm_model,
-        vlm_base_url=args.vlm_base_url,
-        hand_noise_px=args.hand_noise_px,
-        truth_quality=args.truth_quality,
-    )
-    truth = None
-    if perception.emulated:
-        from .sim.truth import RenderedTruth
-        from .sim.ground_truth import GroundTruth
-
-        truth_path = Path(args.ground_truth) if args.ground_truth else Path(args.video).parent / "ground_truth.json"
-        if not truth_path.exists():
-            raise InvalidInputError(
-                f"--ground-truth: the sim emulators need the demonstrator's ground truth ({truth_path} not found)"
-            )
-        ground_truth = GroundTruth.load(truth_path)
-        truth = RenderedTruth.from_scene_dir(args.scene, twin.camera, ground_truth, perception.truth_quality)
-        from .preflight import check_video_matches_truth
-
-        check_video_matches_truth(video.frames, truth)
-    config = ExtractionConfig(refinement=args.refinement)
-    extractor = build_extractor(twin, Robot.g1(), perception, config, args.seed, truth)
-    extraction = extractor.extract(video, trajectory, contact_detection=not args.no_contact_detection)
-    paths = write_outputs(extraction, twin.camera, args.out)
-    constraints = extraction.constraints
-    for path in paths.values():
-        print(path)
-    print(
-        f"key frame {constraints.key_frame} ({constraints.key_time_s:.2f} s), depth fit median error "
-        f"{constraints.depth_fit.residual_depth_median_m * 100:.1f} cm"
-    )
-    for name, hand in zip(("left", "right"), constraints.hands):
-        print(
-            f"{name}: {'visible' if hand.visible else 'occluded'} ({hand.visibility_confidence:.2f}) "
-            f"target {np.array2string(hand.target, precision=3)} m ({hand.rule})"
-        )
-    if truth is not None:
-        truth.close()
-    return 0
+    return extract_command(args)
 
 
 def build_parser() -> argparse.ArgumentParser:

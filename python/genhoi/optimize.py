@@ -39,6 +39,7 @@ from .ik import (
     resolve_dofs,
     solve_ik,
 )
+
 # The online re-solve and the contact-locked reference (issue 11) live in genhoi.resolve (which
 # reads this module's records when called); re-exported here (Contract 3 of the whole-body interface).
 from .resolve import (

@@ -22,9 +22,10 @@ import numpy as np
 
 from . import _core
 from .errors import InvalidInputError, ShapeError
+from .robot import Robot
+
 if TYPE_CHECKING:  # genhoi.optimize imports this module to re-export it: its records are read when called
     from .optimize import TerminalParams, TerminalResult
-from .robot import Robot
 
 _LOCK_DEFAULTS: dict = _core.contact_lock_defaults()
 
