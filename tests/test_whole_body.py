@@ -20,6 +20,7 @@ from genhoi.tracking.whole_body import (
     HandoverGains,
     ReferenceClock,
     WalkGains,
+    reference_reach_onset,
     reference_squat_onset,
     reference_stop_time,
 )
@@ -222,6 +223,32 @@ def test_squat_onset_bounds_the_walks_stop_time():
     assert ReferenceClock(qpos, fps, gains).stop_time == pytest.approx(2.6)  # no key frame: the horizontal rule
     with pytest.raises(InvalidInputError, match="key_frame"):
         reference_squat_onset(qpos[:, 2], fps, frames, 0.03, 0.06)
+
+
+def test_reach_onset_bounds_the_walks_stop_time():
+    """A reference that creeps 8 cm toward the object while its arms reach (pelvis frame): the walk
+    must stop where the reach starts (closed form: the last frame within reach_drop_m of the walking
+    arms' distance to their key-frame place)."""
+    fps = 10.0
+    frames = 41
+    t = np.arange(frames) / fps
+    reach = np.clip((t - 2.0) / 1.0, 0.0, 1.0)  # the palms move 0.5 m forward over 2 → 3 s
+    palms = np.zeros((frames, 2, 3))
+    palms[:, :, 0] = 0.5 * reach[:, None]
+    palms[:, 0, 1], palms[:, 1, 1] = 0.2, -0.2
+    qpos = np.zeros((frames, 36))
+    qpos[:, 0] = np.clip(t / 2.0, 0.0, 1.0) * 2.0 + 0.08 * reach  # walks 2 m, then creeps 8 cm while reaching
+    qpos[:, 2], qpos[:, 3] = 0.75, 1.0
+    key_frame = 35
+    # walking distance 0.5 m (the median); within 0.12 m of it while 0.5 · (1 − r) ≥ 0.38, i.e. up to t = 2.24 s
+    assert reference_reach_onset(palms, fps, key_frame, 0.12, 0.2) == pytest.approx(2.3)
+    assert reference_reach_onset(palms, fps, key_frame, 0.12, 0.6) is None  # a 0.5 m reach is "none" at 0.6 m
+    gains = WalkGains(path_smoothing_s=0.0, stop_radius_m=0.03, reach_drop_m=0.12, min_reach_m=0.2)
+    # the creep: within 3 cm of 2.08 m once 0.08 · (1 − r) ≤ 0.03, from t = 2.625 s
+    assert ReferenceClock(qpos, fps, gains, key_frame=key_frame).stop_time == pytest.approx(2.7)
+    assert ReferenceClock(qpos, fps, gains, key_frame=key_frame, palm_positions=palms).stop_time == pytest.approx(2.3)
+    with pytest.raises(ShapeError, match="palm_positions"):
+        reference_reach_onset(palms[:, 0], fps, key_frame, 0.12, 0.2)
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,14 @@ from .grasp import GraspForceGains, GraspForceRegulator, GraspState, HandContact
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
 from .qp import InverseDynamicsQp, ProxsuiteBackend, QpProblem, QpSolution, QpsolversBackend, QpStatus, QpWeights
 from .stance import FootGeometry, StanceController, StanceGains, StanceSolveInfo, StanceTarget, foot_geometry
-from .walk import ReferenceClock, WalkGains, WalkPhase, reference_squat_onset, reference_stop_time
+from .walk import (
+    ReferenceClock,
+    WalkGains,
+    WalkPhase,
+    reference_reach_onset,
+    reference_squat_onset,
+    reference_stop_time,
+)
 
 __all__ = [
     "FootGeometry",
@@ -40,6 +47,7 @@ __all__ = [
     "foot_geometry",
     "foot_loads",
     "read_hand_contacts",
+    "reference_reach_onset",
     "reference_squat_onset",
     "reference_stop_time",
 ]

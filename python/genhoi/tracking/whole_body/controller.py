@@ -8,7 +8,7 @@ Phases:
 1. **walk** (:mod:`.walk`): the holosoma locomotion policy follows the reference root path on a
    progress clock ``s(t)`` (the reference waits for the robot), arms and waist at the policy's
    training pose; the clock stops at the reference's stop time (at the latest where the
-   reference starts squatting into the key frame) until the handover.
+   reference starts squatting or reaching into the key frame) until the handover.
 2. **handover** (:mod:`.handover`): once the walk has arrived, zero velocity command until both
    feet carry load and the pelvis is still; then :meth:`StanceController.reset` freezes the feet,
    the online terminal re-solve runs (:func:`genhoi.optimize.resolve_from_state`, if the task has
@@ -201,9 +201,10 @@ class WholeBodyController(SimulatedController):
         place_standing(model, data, b, trajectory.qpos[0], joints)
         self.feet = foot_geometry(model, context.spec).bodies
         key_frame = None if self._task is None else self._task.key_frame
-        unshifted = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, None, key_frame)
+        palms = None if key_frame is None else _pelvis_frame_palms(context.spec, trajectory.qpos)
+        unshifted = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, None, key_frame, palms)
         offset = self._goal_offset(model, b, trajectory, joints, unshifted)
-        self.clock = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, offset, key_frame)
+        self.clock = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, offset, key_frame, palms)
         self.walker = WalkPhase(self.policy, self.clock, self.walk, float(model.opt.timestep))
         self.walker.reset(joints)
         self.stance_controller = StanceController(model, b, context.spec, self.stance)
@@ -477,6 +478,15 @@ def _velocities(qpos: np.ndarray, dt: float) -> np.ndarray:
     omega = quat_to_rotvec(delta) / dt
     velocity[:, 3:6] = np.vstack([omega, omega[-1:]])
     return velocity
+
+
+def _pelvis_frame_palms(spec: RobotSpec, qpos: np.ndarray) -> np.ndarray:
+    """``(N, 2, 3)`` positions (m) of the palm contact frames of ``qpos (N, 36)`` in the pelvis
+    frame (forward kinematics with the root at the origin, unrotated)."""
+    local = np.array(qpos, dtype=float)
+    local[:, :3] = 0.0
+    local[:, 3:7] = [1.0, 0.0, 0.0, 0.0]
+    return _hand_poses(spec, local)[:, :, :3, 3]
 
 
 def _hand_poses(spec: RobotSpec, qpos: np.ndarray) -> np.ndarray:

@@ -7,8 +7,8 @@ progress clock, with the arms and waist held at the policy's training pose.
 the pelvis and the reference root at ``s``; ``r = 1`` for ``e ≤ full_rate_error_m``, falling
 linearly to 0 at ``stop_error_m``. The clock never passes the reference's **stop time** (the
 first time after which the reference root stays within ``stop_radius_m`` of where it is, see
-:func:`reference_stop_time`, and at the latest the onset of the squat into the key frame, see
-:func:`reference_squat_onset`) during the walk: the stance part of the reference (squat, bend,
+:func:`reference_stop_time`, and at the latest the onset of the squat or of the reach into the
+key frame, see :func:`reference_squat_onset` and :func:`reference_reach_onset`) during the walk: the stance part of the reference (squat, bend,
 reach) starts only at the handover, once the root has arrived.
 
 **Root law** (velocity commands, pelvis yaw frame): ``v = feedforward · r · v_ref(s) +
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ...errors import InvalidInputError
+from ...errors import InvalidInputError, ShapeError
 from ..bindings import SceneBindings
 from ..policy import (
     G1_POLICY_DEFAULT_ANGLES,
@@ -74,6 +74,11 @@ class WalkGains:
         squat_drop_m: root drop below the walking height that starts the squat
             (:func:`reference_squat_onset`; the walk stops there at the latest) (m).
         min_squat_m: a key frame less than this below the walking height has no squat onset (m).
+        reach_drop_m: palm approach (pelvis frame) from the walking arms' distance to the key
+            frame's that starts the reach (:func:`reference_reach_onset`; the walk stops there
+            at the latest) (m).
+        min_reach_m: arms closer than this to their key-frame place while walking have no reach
+            onset (m).
     """
 
     full_rate_error_m: float = 0.06
@@ -93,6 +98,8 @@ class WalkGains:
     goal_blend_s: float = 1.0
     squat_drop_m: float = 0.03
     min_squat_m: float = 0.06
+    reach_drop_m: float = 0.10
+    min_reach_m: float = 0.20
 
     def __post_init__(self) -> None:
         if not 0 <= self.full_rate_error_m < self.stop_error_m:
@@ -147,6 +154,36 @@ def reference_squat_onset(
     return float(min(upright[-1] + 1, key_frame)) / fps
 
 
+def reference_reach_onset(
+    palm_positions: np.ndarray, fps: float, key_frame: int, drop_m: float, min_reach_m: float
+) -> float | None:
+    """The time (s) at which the reference's arms start their reach into the key frame: with
+    ``d(t)`` the larger distance of the two palms ``palm_positions (T, 2, 3)`` (m, **pelvis
+    frame**, so that walking does not move them) from where they are at ``key_frame``, one frame
+    after the last frame before ``key_frame`` at which ``d`` is within ``drop_m`` of its walking
+    value (the median of ``d`` over frames ``0 … key_frame``); ``None`` when that walking value
+    is under ``min_reach_m`` (the arms barely move).
+
+    The horizontal stop (:func:`reference_stop_time`) alone can fall inside the reach: a reference
+    that creeps toward the object while reaching (re-targeting scales the creep with the path, 8 cm
+    at 3 m from a 1.5 m video) would hand over with the arms already at the object, and the stance
+    would swing them there in ``blend_s``."""
+    palms = np.asarray(palm_positions, dtype=float)
+    if palms.ndim != 3 or palms.shape[1:] != (2, 3):
+        raise ShapeError(f"palm_positions: expected (T, 2, 3), got {palms.shape}")
+    if fps <= 0 or not 0 <= int(key_frame) < len(palms):
+        raise InvalidInputError("palm_positions, fps, key_frame: need fps > 0 and key_frame inside the frames")
+    key_frame = int(key_frame)
+    distance = np.linalg.norm(palms[: key_frame + 1] - palms[key_frame], axis=2).max(axis=1)
+    walking = float(np.median(distance))
+    if walking < min_reach_m:
+        return None
+    apart = np.flatnonzero(distance[:key_frame] >= walking - drop_m)
+    if len(apart) == 0:
+        return 0.0
+    return float(min(apart[-1] + 1, key_frame)) / fps
+
+
 def _smooth(signal: np.ndarray, sigma_frames: float) -> np.ndarray:
     """Gaussian smoothing along axis 0 (edges padded with the end values), ``sigma_frames`` frames."""
     signal = np.asarray(signal, dtype=float)
@@ -174,6 +211,9 @@ class ReferenceClock:
         key_frame: the frame of the first hand–object contact, if known: the stop time is sought
             before it (:func:`reference_stop_time`) and is at the latest the onset of the squat
             into it (:func:`reference_squat_onset`).
+        palm_positions: ``(T, 2, 3)`` the reference's palms in its pelvis frame (m), if known
+            (with ``key_frame``): the stop time is at the latest the onset of the reach
+            (:func:`reference_reach_onset`).
     """
 
     def __init__(
@@ -183,6 +223,7 @@ class ReferenceClock:
         gains: WalkGains,
         goal_offset: np.ndarray | None = None,
         key_frame: int | None = None,
+        palm_positions: np.ndarray | None = None,
     ):
         self.qpos = np.asarray(qpos, dtype=float)
         self.fps = float(fps)
@@ -193,6 +234,12 @@ class ReferenceClock:
             onset = reference_squat_onset(self.qpos[:, 2], self.fps, key_frame, gains.squat_drop_m, gains.min_squat_m)
             if onset is not None:
                 self.stop_time = min(self.stop_time, onset)
+            if palm_positions is not None:
+                onset = reference_reach_onset(
+                    palm_positions, self.fps, key_frame, gains.reach_drop_m, gains.min_reach_m
+                )
+                if onset is not None:
+                    self.stop_time = min(self.stop_time, onset)
         sigma = gains.path_smoothing_s * self.fps
         #: ``(T, 2)`` the root path the walk follows: the reference's, smoothed (m, world)
         self.path = _smooth(self.qpos[:, :2], sigma)
@@ -328,4 +375,11 @@ class WalkPhase:
         return self.core.torques(data, bindings, upper_body_gravity=True)
 
 
-__all__ = ["ReferenceClock", "WalkGains", "WalkPhase", "reference_squat_onset", "reference_stop_time"]
+__all__ = [
+    "ReferenceClock",
+    "WalkGains",
+    "WalkPhase",
+    "reference_reach_onset",
+    "reference_squat_onset",
+    "reference_stop_time",
+]
