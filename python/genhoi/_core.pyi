@@ -192,3 +192,55 @@ def center_of_mass(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 def support_polygon(robot: Humanoid, qpos: NDArray[np.float64]) -> NDArray[np.float64]: ...
 def support_distance(robot: Humanoid, qpos: NDArray[np.float64], object_mass: float) -> float: ...
+
+# -- stance QP assembly and batched rotation errors -------------------------------------------
+
+class InverseDynamicsQpLayout:
+    """Sizes and constants of the stance inverse-dynamics QP (see genhoi.tracking.whole_body.qp)."""
+
+    def __init__(
+        self,
+        nv: int,
+        contact_points: int,
+        constraint_rows: int,
+        directed_forces: int,
+        friction: float,
+        min_normal_force: float,
+        force_regularization: float,
+        slack_weight: float,
+    ) -> None: ...
+    @property
+    def variables(self) -> int: ...
+    @property
+    def equality_rows(self) -> int: ...
+    @property
+    def inequality_rows(self) -> int: ...
+    def assemble(
+        self,
+        mass: NDArray[np.float64],
+        bias: NDArray[np.float64],
+        contact_jacobian: NDArray[np.float64],
+        constraint_matrix: NDArray[np.float64],
+        constraint_target: NDArray[np.float64],
+        task_matrix: NDArray[np.float64],
+        task_target: NDArray[np.float64],
+        task_weight: NDArray[np.float64],
+        diagonal_weight: NDArray[np.float64],
+        diagonal_target: NDArray[np.float64],
+        torque_low: NDArray[np.float64],
+        torque_high: NDArray[np.float64],
+        directed_jacobian: NDArray[np.float64],
+        directed_target: NDArray[np.float64],
+        directed_weight: NDArray[np.float64],
+        directed_low: NDArray[np.float64],
+        directed_high: NDArray[np.float64],
+        h: NDArray[np.float64],
+        g: NDArray[np.float64],
+        a: NDArray[np.float64],
+        b: NDArray[np.float64],
+        c: NDArray[np.float64],
+        l: NDArray[np.float64],
+        u: NDArray[np.float64],
+    ) -> None: ...
+
+def rotation_errors(targets: NDArray[np.float64], currents: NDArray[np.float64]) -> NDArray[np.float64]: ...
