@@ -33,6 +33,7 @@ def _fk(args: argparse.Namespace) -> int:
 
 def _scene(args: argparse.Namespace) -> int:
     from .objects import ObjectModel, get_object
+    from .pipeline import turned_pose
     from .preflight import writable_folder
     from .scene import MeshAssets, Scene, export_scene
 
@@ -47,6 +48,7 @@ def _scene(args: argparse.Namespace) -> int:
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
+    pose = turned_pose(pose, args.object_yaw)
     from .camera import CameraSpec
 
     camera = CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation, distance=args.camera_distance)
@@ -78,6 +80,35 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str |
     parser.add_argument(
         "--distance", type=_positive_float, default=None, help="object distance in front of the robot (m)"
     )
+    parser.add_argument(
+        "--object-yaw",
+        type=_finite_float,
+        default=0.0,
+        metavar="DEG",
+        help="turn the object about the vertical through its centroid (deg, counter-clockwise from above)",
+    )
+
+
+def _add_perception_arguments(parser: argparse.ArgumentParser) -> None:
+    """The extraction backends of ``genhoi run`` and ``genhoi extract``: ``--keyframe``, ``--depth`` /
+    ``--depth-model``, ``--hands`` / ``--hands-model`` (choices from the config enums)."""
+    from .config import DepthBackend, HandsBackend, KeyframeBackend
+
+    parser.add_argument(
+        "--keyframe", choices=[b.value for b in KeyframeBackend], default="offline", help="key-frame selector"
+    )
+    parser.add_argument("--depth", choices=[b.value for b in DepthBackend], default="sim", help="depth estimator")
+    parser.add_argument("--depth-model", default=None, help="Depth Anything V2 ONNX file for --depth onnx")
+    parser.add_argument(
+        "--hands", choices=[b.value for b in HandsBackend], default="sim", help="hand keypoint detector"
+    )
+    parser.add_argument("--hands-model", default=None, help="ViTPose COCO-WholeBody ONNX file for --hands onnx")
+
+
+def _add_image_size_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--width`` / ``--height`` of the rendered images (px)."""
+    parser.add_argument("--width", type=_image_size, default=640, help="image width (px)")
+    parser.add_argument("--height", type=_image_size, default=480, help="image height (px)")
 
 
 def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
@@ -106,6 +137,7 @@ def _run_config(args: argparse.Namespace):
             width=args.width,
             height=args.height,
             task=args.task,
+            object_yaw_deg=args.object_yaw,
         ),
         video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
         motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
@@ -271,9 +303,15 @@ def _bench(args: argparse.Namespace) -> int:
         azimuths=args.azimuths, seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
+        tasks=args.tasks, task_seeds=args.task_seeds, task_distance=args.task_distance,
+        task_object_yaw_deg=args.task_object_yaw,
     )  # fmt: skip
     writable_folder(args.out, "--out")
     tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
+    if config.tasks:
+        print((Path(args.out) / "tasks.md").read_text())
+        print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
+        return 0
     print((Path(args.out) / "table2.md").read_text())
     if config.table4:
         print((Path(args.out) / "table4.md").read_text())
@@ -288,6 +326,7 @@ def _demo(args: argparse.Namespace) -> int:
     from .config import TaskName
     from .objects import ObjectModel, get_object
     from .io import write_png
+    from .pipeline import turned_pose
     from .preflight import writable_folder
     from .scene import Scene, render_scene
     from .sources.prompts import task_prompt
@@ -304,6 +343,7 @@ def _demo(args: argparse.Namespace) -> int:
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
+    pose = turned_pose(pose, args.object_yaw)
     scene = Scene(model, pose, CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation))
     first, _ = render_scene(scene)
     out = Path(args.out)
@@ -453,11 +493,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="GVHMR+GMR output (pickle or CSV) for --motion gmr; pickles are read with "
         "a restricted unpickler (numpy arrays and plain values only: no code runs)",
     )
-    run.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame selector")
-    run.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth estimator")
-    run.add_argument("--depth-model", help="Depth Anything V2 ONNX file for --depth onnx")
-    run.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand keypoint detector")
-    run.add_argument("--hands-model", help="ViTPose whole-body ONNX file for --hands onnx")
+    _add_perception_arguments(run)
     run.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
                      help="whole_body (torque-only walk + stance, default), policy (walk only), assisted (evaluation "
                      "aid: a pelvis spring carries the robot)")  # fmt: skip
@@ -465,8 +501,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="whole_body: no terminal re-solve at the walk → stance handover")  # fmt: skip
     run.add_argument("--method", choices=[m.value for m in Method], default="full")
     run.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
-    run.add_argument("--width", type=_image_size, default=640)
-    run.add_argument("--height", type=_image_size, default=480)
+    _add_image_size_arguments(run)
     run.add_argument(
         "--root-noise",
         type=_non_negative_float,
@@ -525,11 +560,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="controller of every execution (default whole_body; assisted adds root noise)",
     )
     bench.add_argument("--no-resolve", action="store_true", help="whole_body: no terminal re-solve at the handover")
+    bench.add_argument(
+        "--tasks",
+        type=_name_list(TASKS),
+        default=(),
+        help=f"the task table instead of Tables II/IV: comma-separated tasks (of {','.join(TASKS)}), the box, "
+        "full method, --task-seeds videos each",
+    )
+    bench.add_argument("--task-seeds", type=_positive_int, default=10, help="videos (seeds) per task of --tasks")
+    bench.add_argument("--task-distance", type=_positive_float, default=1.8, help="box distance of --tasks (m)")
+    bench.add_argument(
+        "--task-object-yaw", type=_finite_float, default=0.0, metavar="DEG", help="box turned about z for --tasks"
+    )
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--workers", type=_positive_int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")
-    bench.add_argument("--width", type=_image_size, default=640)
-    bench.add_argument("--height", type=_image_size, default=480)
+    _add_image_size_arguments(bench)
     bench.add_argument(
         "--root-path",
         choices=("similarity", "offset"),
@@ -588,8 +634,7 @@ def build_parser() -> argparse.ArgumentParser:
     retarget.add_argument("--no-resolve", action="store_true", help="whole_body: no re-solve at the handover")
     retarget.add_argument("--csv-fps", type=_positive_float, default=30.0, help="frame rate of a CSV motion")
     retarget.add_argument("--seed", type=int, default=0)
-    retarget.add_argument("--width", type=_image_size, default=640)
-    retarget.add_argument("--height", type=_image_size, default=480)
+    _add_image_size_arguments(retarget)
     retarget.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
     retarget.add_argument("--fail-on-miss", action="store_true", help="exit 1 when --track does not lift")
     retarget.add_argument("--out", required=True, help="output folder")
@@ -621,11 +666,7 @@ def build_parser() -> argparse.ArgumentParser:
         "no code runs)",
     )
     extract.add_argument("--out", required=True, help="output folder")
-    extract.add_argument("--keyframe", choices=("offline", "vlm"), default="offline", help="key-frame backend")
-    extract.add_argument("--depth", choices=("sim", "onnx"), default="sim", help="depth backend")
-    extract.add_argument("--hands", choices=("sim", "onnx"), default="sim", help="hand-keypoint backend")
-    extract.add_argument("--depth-model", default=None, help="Depth Anything (V2) ONNX file (--depth onnx)")
-    extract.add_argument("--hands-model", default=None, help="ViTPose COCO-WholeBody ONNX file (--hands onnx)")
+    _add_perception_arguments(extract)
     extract.add_argument("--vlm-model", default=None, help="VLM model id (default env GENHOI_VLM_MODEL)")
     extract.add_argument("--vlm-base-url", default=None, help="chat-completions base URL (env GENHOI_VLM_BASE_URL)")
     extract.add_argument(

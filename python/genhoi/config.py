@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import json
+import math
 import types
 import typing
 from dataclasses import dataclass, field
@@ -35,6 +36,7 @@ from .extraction.config import ExtractionConfig
 from .optimize import RootPath, TerminalParams
 from .sim.truth import TruthQuality
 from .tracking.task import ResolvePolicy
+from .validation import require_non_negative, require_positive
 
 #: ``report.json``'s config layout (1: the nested sections of this module)
 CONFIG_FORMAT_VERSION = 1
@@ -112,6 +114,8 @@ class SceneConfig:
         azimuth_deg: camera azimuth (deg; see :class:`genhoi.camera.CameraSpec`).
         width, height: image size (px) of the first frame and the video.
         task: :class:`TaskName` — ``floor-pickup`` puts the object on the ground.
+        object_yaw_deg: the object turned about the world +z axis through its centroid (deg, counter-clockwise
+            seen from above; 0 = the library pose).
     """
 
     object_name: str = "box"
@@ -122,9 +126,13 @@ class SceneConfig:
     width: int = 640
     height: int = 480
     task: TaskName = TaskName.LIFT
+    object_yaw_deg: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "task", as_member(TaskName, self.task, "task"))
+        if not math.isfinite(float(self.object_yaw_deg)):
+            raise InvalidInputError(f"object_yaw_deg: must be finite, got {self.object_yaw_deg}")
+        object.__setattr__(self, "object_yaw_deg", float(self.object_yaw_deg))
         if self.object_position is not None:
             position = tuple(float(v) for v in self.object_position)
             if len(position) != 3:
@@ -150,8 +158,7 @@ class VideoConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "backend", as_member(VideoBackend, self.backend, "video.backend"))
-        if not self.duration_s > 0:
-            raise InvalidInputError(f"duration_s: must be positive, got {self.duration_s}")
+        require_positive("duration_s", self.duration_s)
 
 
 @dataclass(frozen=True)
@@ -207,8 +214,7 @@ class PerceptionConfig:
             raise InvalidInputError("depth_model: the onnx depth backend needs a Depth Anything ONNX file")
         if self.hands is HandsBackend.ONNX and not self.hands_model:
             raise InvalidInputError("hands_model: the onnx hand detector needs a ViTPose COCO-WholeBody ONNX file")
-        if not self.hand_noise_px >= 0:
-            raise InvalidInputError(f"hand_noise_px: must be ≥ 0, got {self.hand_noise_px}")
+        require_non_negative("hand_noise_px", self.hand_noise_px)
 
     @property
     def emulated(self) -> bool:
@@ -236,8 +242,7 @@ class TrackingConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "tracking.controller"))
         object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "tracking.resolve"))
-        if not self.root_noise_m >= 0:
-            raise InvalidInputError(f"root_noise_m: must be ≥ 0, got {self.root_noise_m}")
+        require_non_negative("root_noise_m", self.root_noise_m)
 
 
 @dataclass(frozen=True)

@@ -85,7 +85,17 @@ def build_scene(config: RunConfig):
     if section.object_position is not None:
         pose = pose.copy()
         pose[:3, 3] = section.object_position
-    return Scene(model, pose, camera)
+    return Scene(model, turned_pose(pose, section.object_yaw_deg), camera)
+
+
+def turned_pose(pose: np.ndarray, yaw_deg: float) -> np.ndarray:
+    """The object pose ``(4, 4)`` (world from object) turned by ``yaw_deg`` (deg) about the world +z axis through
+    its origin (the centroid): the object keeps its place and its upright orientation."""
+    angle = np.deg2rad(float(yaw_deg))
+    c, s = np.cos(angle), np.sin(angle)
+    turned = np.array(pose, dtype=float, copy=True)
+    turned[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ turned[:3, :3]
+    return turned
 
 
 def generate_video(scene, config: RunConfig, out_dir: Path | None, first_frame: np.ndarray):
@@ -284,7 +294,7 @@ class RunResult:
 
 def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResult:
     """Runs the whole pipeline; with ``out_dir`` writes the run folder (see the README)."""
-    from .metrics import evaluate
+    from .metrics import evaluate, key_frame_contact_time
     from .plots import trajectory_comparison
     from .scene import SceneRenderer, build_model, export_scene
 
@@ -340,8 +350,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         if out is not None:
             rollout.save(out / "rollout.npz")
     contact_points = truth.contact_points_world if truth is not None else None
-    # the contact time of the demonstration, mapped through the controller's reference clock
-    contact_time = rollout.time_at_reference(truth.contact_time) if truth is not None else None
+    # where the controller is at the key frame (else the demonstration's contact on its reference clock)
+    contact_time = key_frame_contact_time(rollout, truth.contact_time) if truth is not None else None
     evaluation = evaluate(rollout, contact_points, contact_time)
     if out is not None and config.render_rollout:
         with timer.stage("render rollout", progress):
