@@ -204,6 +204,7 @@ class ProxsuiteBackend(QpBackend):
         #: two: without and with the torque-limit rows, :class:`TorqueLimitRows`)
         self._qps: dict[tuple[int, int, int], Any] = {}
         self._qp: Any = None
+        self._proxqp: Any = None
         #: how often a warm solve failed and the QP was built afresh
         self.reinitialisations = 0
 
@@ -236,6 +237,7 @@ class ProxsuiteBackend(QpBackend):
     def _initialise(self, m: QpMatrices, shape: tuple[int, int, int]) -> None:
         from proxsuite import proxqp
 
+        self._proxqp = proxqp  # for :meth:`_outcome`, every step (no import statement there)
         qp = proxqp.dense.QP(*shape)
         qp.settings.eps_abs = self.eps_abs
         qp.settings.eps_rel = 0.0
@@ -248,8 +250,7 @@ class ProxsuiteBackend(QpBackend):
         self._qp = self._qps[shape] = qp
 
     def _outcome(self) -> tuple[QpStatus, int]:
-        from proxsuite import proxqp
-
+        proxqp = self._proxqp
         info = self._qp.results.info
         if info.status == proxqp.PROXQP_SOLVED:
             return QpStatus.SOLVED, int(info.iter)
