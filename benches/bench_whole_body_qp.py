@@ -5,8 +5,10 @@ and the stance rollout's real-time factor.
 
 Scenario: the vendored G1 at the walking policy's standing pose, arms raised forward, a free
 5 kg box squeezed between the palms (as in ``tests/test_whole_body_stance.py``), 0.005 s physics
-step (the walking policy's), QP every step. Timed per step, in wall time and in this thread's CPU
-time (``time.thread_time``: on a shared machine the wall time also counts other processes' turns):
+step (the walking policy's), QP every step. Timed per step in wall time (build and solve) and the
+whole step also in this thread's CPU time (``time.thread_time`` around the call: on a shared machine
+the wall time also counts other processes' turns; no CPU-time probe inside the step, whose system
+calls made the wall time of the solve jump to ~3 ms under a load of 12):
 
 - *build*: everything :meth:`StanceController.torques` does except the solver calls (MuJoCo terms,
   the Jacobians, the task rows, the grasp regulator, the dense QP matrices);
@@ -91,20 +93,6 @@ def box_hold_scene(robot):
     data.qpos[bindings.object_qpos[3]] = 1.0
     mujoco.mj_forward(model, data)
     return model, bindings, data
-
-
-class CpuTimedProxsuite(ProxsuiteBackend):
-    """proxsuite that adds each solve's thread CPU time to :attr:`cpu_s`."""
-
-    def __init__(self):
-        super().__init__()
-        self.cpu_s = 0.0
-
-    def solve(self, matrices):
-        start = time.thread_time()
-        result = super().solve(matrices)
-        self.cpu_s += time.thread_time() - start
-        return result
 
 
 def copy_problem(problem: QpProblem) -> QpProblem:
@@ -216,7 +204,7 @@ def main() -> None:
     args = parser.parse_args()
     robot = genhoi.Robot.g1()
     model, bindings, data = box_hold_scene(robot)
-    backend = CpuTimedProxsuite()
+    backend = ProxsuiteBackend()
     controller = StanceController(model, bindings, robot.spec, backend=backend)
     controller.reset(data)
     stored: list[QpProblem] = []
@@ -237,7 +225,7 @@ def main() -> None:
     inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
     box_start = data.qpos[bindings.object_qpos[2]]
     steps = round(args.seconds / TIMESTEP)
-    wall_step, cpu_step, wall_solve, cpu_solve, iterations = [], [], [], [], []
+    wall_step, cpu_step, wall_solve, iterations = [], [], [], []
     saturated = full_rows = 0
     wall = time.perf_counter()
     cpu = time.thread_time()
@@ -245,11 +233,9 @@ def main() -> None:
         reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
         grasp = GraspState(bindings.object_body, BOX_MASS, BOX_FRICTION, inward, reading.touching, weight_share=1.0)
         target = StanceTarget(reference, np.zeros(35), hands, grasp)
-        solve_cpu = backend.cpu_s
         start = time.thread_time()
         data.ctrl[bindings.actuator] = controller.torques(data, target)
         cpu_step.append(time.thread_time() - start)
-        cpu_solve.append(backend.cpu_s - solve_cpu)
         mujoco.mj_step(model, data)
         info = controller.last_solve
         wall_step.append(info.step_time_s)
@@ -266,11 +252,10 @@ def main() -> None:
         return f"median {np.median(values):.3f} ms (10th percentile {np.percentile(values, 10):.3f} ms)"
 
     wall_build = np.subtract(wall_step, wall_solve)
-    cpu_build = np.subtract(cpu_step, cpu_solve)
     print(f"stance QP, box hold {BOX_MASS:.0f} kg, {args.seconds:.1f} s at {TIMESTEP} s ({steps} steps)")
     print(f"  load average (1 min) {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    print(f"  build (MuJoCo terms + tasks + matrices)  wall {stats(wall_build)}; CPU {stats(cpu_build)}")
-    print(f"  solve (proxsuite dense, warm)            wall {stats(wall_solve)}; CPU {stats(cpu_solve)}")
+    print(f"  build (MuJoCo terms + tasks + matrices)  wall {stats(wall_build)}")
+    print(f"  solve (proxsuite dense, warm)            wall {stats(wall_solve)}")
     print(f"  QP step (build + solve)                  wall {stats(wall_step)}; CPU {stats(cpu_step)}")
     print(f"  solver iterations median {np.median(iterations):.0f}")
     print(

@@ -7,7 +7,8 @@ state is untouched, the last step's contacts and their forces are kept for the r
 MuJoCo's own dynamics —
 ``mj_fullM`` (MuJoCo 4 signature ``mj_fullM(m, d, dst)``), ``qfrc_bias − qfrc_passive``, body,
 site and subtree-CoM Jacobians and their time derivatives (``mj_jacBody``, ``mj_jacSite``,
-``mj_jacSubtreeCom``, ``mj_jacDot``) — and solves the task-space inverse-dynamics QP of
+``mj_jacSubtreeCom``, ``mj_jacDot``; the foot corners' point Jacobians from the feet's,
+:class:`~.frames.PointJacobians`) — and solves the task-space inverse-dynamics QP of
 :mod:`.qp` on the robot block (floating base + 29 joints = 35 dofs; a free object's dofs are
 left out):
 
@@ -35,10 +36,11 @@ The output ``τ`` (29, actuator order = :attr:`RobotSpec.joint_names` order) is 
 
 Physics timestep: 0.005 s, the walking policy's (the whole-body rollout hands over from the walk
 to the stance without changing the model). Measured with ``benches/bench_whole_body_qp.py`` on
-the shared 2-core machine (load average ~6): QP step (build + solve) median 0.72–0.81 ms, 10th
-percentile 0.56–0.60 ms (solve alone: proxsuite median 0.27–0.29 ms); the stance rollout runs
-4.5–5.2× faster than real time in CPU time (1.5–3× in wall time under that load). It also runs
-at 0.002 s (5 kg box held the same way), but at 2.5× the steps per simulated second.
+the shared 2-core machine at a load average of 13.6–14.3, alternated with the code before the
+Rust assembly / reduced-first solve / batched frames on the same model: QP step (build + solve)
+median 0.79–0.82 ms (before: 0.87–1.10 ms), 10th percentile 0.54–0.55 ms (0.65–0.71 ms); solve
+median 0.24–0.25 ms (0.33–0.40 ms); before, at a load of 0.2: 0.67 ms (build 0.40, solve 0.24).
+It also runs at 0.002 s (5 kg box held the same way), but at 2.5× the steps per simulated second.
 
 Measured (``tests/test_whole_body_stance.py``, vendored G1, 0.005 s): standing 10 s with the arms
 forward holding a free 5 kg box squeezed between the palms (no weld): no torque saturation, the
