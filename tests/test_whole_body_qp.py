@@ -271,3 +271,42 @@ def test_solving_without_the_torque_rows_first_gives_the_full_qps_optimum(seed, 
         np.testing.assert_array_equal(first.slack, 0.0)
     else:
         assert np.isclose(np.abs(full.torque - full.slack), limit, atol=1e-6).any()
+
+
+class _CountingBackend(QpsolversBackend):
+    """daqp that records the variable count of every QP it solves."""
+
+    def __init__(self):
+        super().__init__("daqp")
+        self.sizes: list[int] = []
+
+    def solve(self, matrices):
+        self.sizes.append(matrices.H.shape[0])
+        return super().solve(matrices)
+
+
+def test_a_binding_limit_sends_the_next_solve_to_the_full_qp_directly():
+    """Tight limits: the first solve tries the reduced QP, then the full one; the next solve
+    (limits still binding) goes to the full QP only. Loose limits again: one more full solve
+    (it finds the limits clear), then the reduced QP alone. Every answer equals ALWAYS's."""
+    loose = _problem(np.random.default_rng(7), torque_limit=1e4, squeeze=30.0)
+    free = _qp(QpsolversBackend("daqp"), directed=1).solve(loose)
+    tight = _problem(np.random.default_rng(7), torque_limit=0.5 * np.abs(free.torque).max(), squeeze=30.0)
+    backend = _CountingBackend()
+    qp = InverseDynamicsQp(NV, POINTS, MU, 1.0, 2, backend=backend, directed_forces=1)
+    full_size, reduced_size = qp.n, qp.n - qp.na
+    expected = []
+    for problem, calls in (
+        (tight, [reduced_size, full_size]),
+        (tight, [full_size]),
+        (loose, [full_size]),
+        (loose, [reduced_size]),
+    ):
+        backend.sizes.clear()
+        solution = qp.solve(problem)
+        assert backend.sizes == calls
+        expected.append((problem, solution))
+    for problem, solution in expected:
+        reference = _qp(QpsolversBackend("daqp"), directed=1)
+        reference.torque_limit_rows = TorqueLimitRows.ALWAYS
+        np.testing.assert_allclose(solution.acceleration, reference.solve(problem).acceleration, atol=1e-6)

@@ -284,6 +284,12 @@ class QpsolversBackend(QpBackend):
 class InverseDynamicsQp:
     """Builds and solves the QP of the module docstring for fixed sizes.
 
+    With :attr:`TorqueLimitRows.WHEN_EXCEEDED`, after a full solve whose torque (minus its slack)
+    is within :attr:`LIMIT_MARGIN` of a limit the next solve goes to the full QP directly (a
+    binding limit usually binds for many steps: trying the reduced QP first would only add its
+    cost); once a full solve leaves every limit clear, the reduced QP is tried first again.
+    Either path returns the full QP's optimum.
+
     Args:
         nv: robot dofs (floating base first).
         contact_points: number of point contacts ``n_c``.
@@ -296,6 +302,9 @@ class InverseDynamicsQp:
         torque_limit_rows: whether every solve carries the torque-limit rows
             (:class:`TorqueLimitRows`; the same optimum either way).
     """
+
+    #: torque distance from a limit (N·m) under which a limit counts as binding for the next step
+    LIMIT_MARGIN = 1e-3
 
     def __init__(
         self,
@@ -347,6 +356,8 @@ class InverseDynamicsQp:
         #: leading variables and inequality rows of the QP without the torque rows and the slack
         self._reduced_variables = nv + nf
         self._reduced_rows = 5 * nc + self.nd
+        #: the last full solve had a torque at (within :attr:`LIMIT_MARGIN` of) a limit
+        self._limits_bound = False
         self._problem: QpProblem | None = None
 
     def matrices(self, problem: QpProblem) -> QpMatrices:
@@ -410,7 +421,8 @@ class InverseDynamicsQp:
             matrices = None
         built = time.perf_counter()
         x, status, iterations, torque, torque_rows = None, QpStatus.FAILED, 0, None, True
-        if matrices is not None and self.torque_limit_rows is TorqueLimitRows.WHEN_EXCEEDED:
+        reduced_first = self.torque_limit_rows is TorqueLimitRows.WHEN_EXCEEDED and not self._limits_bound
+        if matrices is not None and reduced_first:
             reduced, status, iterations = self.backend.solve(self.reduced(matrices))
             if reduced is not None and status is QpStatus.SOLVED:
                 torque = self._torque(problem, reduced)
@@ -420,6 +432,14 @@ class InverseDynamicsQp:
             x, status, more = self.backend.solve(matrices)
             iterations += more
             torque = None
+            if x is not None:
+                # a limit binds (slack, or the torque at a bound): the next step, a few ms later,
+                # most likely too — go to the full QP directly until the limits are clear again
+                applied = self._torque(problem, x) - x[self._slack]
+                margin = self.LIMIT_MARGIN
+                self._limits_bound = bool(
+                    ((applied <= problem.torque_low + margin) | (applied >= problem.torque_high - margin)).any()
+                )
         solved = time.perf_counter()
         if x is None:
             x = np.zeros(self.n)
