@@ -39,7 +39,9 @@ to the stance without changing the model). Measured with ``benches/bench_whole_b
 the shared 2-core machine at a load average of 13.6–14.3, alternated with the code before the
 Rust assembly / reduced-first solve / batched frames on the same model: QP step (build + solve)
 median 0.79–0.82 ms (before: 0.87–1.10 ms), 10th percentile 0.54–0.55 ms (0.65–0.71 ms); solve
-median 0.24–0.25 ms (0.33–0.40 ms); before, at a load of 0.2: 0.67 ms (build 0.40, solve 0.24).
+median 0.24–0.25 ms (0.33–0.40 ms); at a load of 6.3–6.6: step median 0.54–0.72 ms (before:
+0.73–1.22 ms), solve 0.17–0.23 ms. Before this change, at a load of 0.2: 0.67 ms (build 0.40,
+solve 0.24).
 It also runs at 0.002 s (5 kg box held the same way), but at 2.5× the steps per simulated second.
 
 Measured (``tests/test_whole_body_stance.py``, vendored G1, 0.005 s): standing 10 s with the arms
