@@ -269,7 +269,7 @@ class QpsolversBackend(QpBackend):
     def solve(self, matrices: QpMatrices) -> tuple[np.ndarray | None, QpStatus, int]:
         import qpsolvers
 
-        # contiguous copies: qpsolvers' wrappers (daqp) misread strided views such as :meth:`InverseDynamicsQp.reduced`'s
+        # contiguous copies: qpsolvers' wrappers (daqp) misread strided views (InverseDynamicsQp.reduced's)
         m = QpMatrices(*(np.ascontiguousarray(value) for value in vars(matrices).values()))
         upper = m.u < INFINITY / 2
         lower = m.l > -INFINITY / 2
