@@ -2,7 +2,11 @@
 floor at 1.8 m, carried to the default target 1.5 m to the left and turned 90°, put down, step back) executed with
 the default ``whole_body`` controller, per seed: the carry metrics (:func:`genhoi.carry_metrics.evaluate_carry`).
 
-Usage: ``MUJOCO_GL=egl python benches/eval_carry.py [SEEDS…]`` (default seeds 0–9).
+Controllers: ``whole_body_carry`` (default: :class:`~genhoi.tracking.whole_body.carry.CarryingWholeBodyController`,
+the locomotion policy walks while the arms hold) or ``whole_body`` (no carry phase).
+
+Usage: ``MUJOCO_GL=egl python benches/eval_carry.py [--controller whole_body|whole_body_carry] [SEEDS…]``
+(default seeds 0–9).
 """
 
 from __future__ import annotations
@@ -18,9 +22,10 @@ from genhoi.config import Method, RunConfig, SceneConfig, TaskName
 from genhoi.pipeline import build_scene, task_for_targets, track
 from genhoi.scene import build_model
 from genhoi.sim.carry import demonstrate_carry
+from genhoi.tracking.whole_body.carry import CarryingWholeBodyController, CarrySchedule
 
 
-def main(seeds: list[int]) -> None:
+def main(seeds: list[int], controller: str) -> None:
     robot = genhoi.Robot.g1()
     successes = 0
     for seed in seeds:
@@ -33,7 +38,14 @@ def main(seeds: list[int]) -> None:
         targets[:, :3, 3] = demo.contact_points
         task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, robot)
         start = time.perf_counter()
-        rollout, _ = track(scene, demo.trajectory, config, model, task)
+        if controller == "whole_body":
+            rollout, _ = track(scene, demo.trajectory, config, model, task)
+        else:
+            schedule = CarrySchedule(carry.carry_start_frame / carry.fps, carry.put_contact_frame / carry.fps,
+                                     carry.release_frame / carry.fps)  # fmt: skip
+            runner = CarryingWholeBodyController(schedule=schedule)
+            rollout = runner.run(model, demo.trajectory, scene.object.support.height, seed=seed, spec=scene.robot,
+                                 task=task)  # fmt: skip
         put_down = rollout.time_at_reference(carry.put_contact_frame / carry.fps)
         result = evaluate_carry(rollout, scene.object.mesh.vertices, carry.target_pose, put_down)
         successes += result.success
@@ -48,4 +60,8 @@ def main(seeds: list[int]) -> None:
 
 
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or list(range(10)))
+    arguments = sys.argv[1:]
+    controller = "whole_body_carry"
+    if arguments[:1] == ["--controller"]:
+        controller, arguments = arguments[1], arguments[2:]
+    main([int(a) for a in arguments] or list(range(10)), controller)

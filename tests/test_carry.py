@@ -102,3 +102,32 @@ def test_carry_metrics_against_hand_built_rollouts():
     assert not result.success
     with pytest.raises(ShapeError, match="target_pose"):
         evaluate_carry(_rollout(positions, quaternion), box.vertices, np.eye(3), 2.6)
+
+
+def test_the_carry_controller_walks_off_with_the_policy_after_the_lift(carried):
+    """A short rollout of :class:`CarryingWholeBodyController` on the true carry trajectory (torques only): after
+    the lift it switches to the locomotion policy at the schedule's reference time and walks toward the put-down
+    stance without falling (pelvis positions from MuJoCo). Holding the box while walking is not achieved yet (the
+    bench's numbers), so the object is not checked here."""
+    from genhoi.config import Method
+    from genhoi.pipeline import task_for_targets
+    from genhoi.tracking.whole_body.carry import CarryingWholeBodyController, CarrySchedule
+
+    robot, scene, carry = carried
+    demo = carry.demonstration
+    targets = np.array(robot.hand_poses(demo.trajectory.qpos[demo.contact_frame]))
+    targets[:, :3, 3] = demo.contact_points
+    task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, robot)
+    schedule = CarrySchedule(carry.carry_start_frame / carry.fps, carry.put_contact_frame / carry.fps,
+                             carry.release_frame / carry.fps)  # fmt: skip
+    controller = CarryingWholeBodyController(schedule=schedule)
+    with pytest.raises(InvalidInputError, match="carry_start_s"):
+        CarrySchedule(3.0, 2.0, 4.0)
+    rollout = controller.run(build_model(scene), demo.trajectory, 0.0, seed=0, spec=scene.robot, task=task,
+                             duration_s=11.5)  # fmt: skip
+    assert controller.carrying and not rollout.fell
+    switch = int(np.searchsorted(rollout.times, controller.carry_start_time))
+    goal = demo.trajectory.qpos[carry.put_contact_frame, :2]
+    before = np.linalg.norm(rollout.qpos[switch, :2] - goal)
+    after = np.linalg.norm(rollout.qpos[-1, :2] - goal)
+    assert before - after > 0.15  # it walked toward the put-down stance

@@ -131,8 +131,13 @@ def demonstrate_carry(
     pick_end = min(frame_of(pick.timing.lift_end + HOLD_S), len(pick.trajectory) - 1)
     put_lifted = min(frame_of(put.timing.lift_end), len(put.trajectory) - 1)
     put_reach = frame_of(put.timing.walk_end)  # both feet planted at the put-down stance
-    qpos_a, qpos_b = pick.trajectory.qpos[pick_end], put.trajectory.qpos[put_lifted]
-    object_a, object_b = pick.object_poses[pick_end], put.object_poses[put_lifted]
+    lifted_a, lifted_b = pick.trajectory.qpos[pick_end], put.trajectory.qpos[put_lifted]
+    lifted_object_a, lifted_object_b = pick.object_poses[pick_end], put.object_poses[put_lifted]
+    # stand up straight with the object before the walk (and bend down again at the put-down stance)
+    qpos_a, object_a = _upright_hold(robot, lifted_a, lifted_object_a)
+    qpos_b, object_b = _upright_hold(robot, lifted_b, lifted_object_b)
+    stand_up, stand_up_objects = _posture_blend(robot, lifted_a, lifted_object_a, qpos_a, object_a, fps)
+    sit_down, sit_down_objects = _posture_blend(robot, qpos_b, object_b, lifted_b, lifted_object_b, fps)
 
     # -- carry walk ---------------------------------------------------------------------------------------------
     planar = lambda q: np.array([q[0], q[1], euler_zyx_of_quat(q[3:7])[0]])  # noqa: E731
@@ -190,14 +195,18 @@ def demonstrate_carry(
     pause = np.repeat(stand[None], int(round(RELEASE_PAUSE_S * fps)), axis=0)
     walking = pick.trajectory.qpos[max(0, frame_of(pick.timing.reach_start) - 1)]  # arms of the walk
     back_qpos, back_planted = _step_back(robot, stand, walking, gait_parameters, fps, soles_height)
-    qpos_all = np.concatenate([pick.trajectory.qpos[: pick_end + 1], walk_qpos[1:], put_qpos[1:], pause, back_qpos])
+    qpos_all = np.concatenate([pick.trajectory.qpos[: pick_end + 1], stand_up[1:], walk_qpos[1:], sit_down[1:],
+                               put_qpos[1:], pause, back_qpos])  # fmt: skip
     tail = len(pause) + len(back_qpos)
-    objects_all = np.concatenate([pick.object_poses[: pick_end + 1], walk_objects[1:], put_objects[1:],
-                                  np.repeat(target_pose[None], tail, axis=0)])  # fmt: skip
-    planted_all = np.concatenate([pick.planted[: pick_end + 1], walk_planted[1:], put_planted[1:],
-                                  np.ones((len(pause), 2), dtype=bool), back_planted])  # fmt: skip
-    carry_start = pick_end
-    put_start = pick_end + frames - 1
+    resting = np.repeat(target_pose[None], tail, axis=0)
+    objects_all = np.concatenate([pick.object_poses[: pick_end + 1], stand_up_objects[1:], walk_objects[1:],
+                                  sit_down_objects[1:], put_objects[1:], resting])  # fmt: skip
+    still = lambda n: np.ones((n, 2), dtype=bool)  # noqa: E731
+    planted_all = np.concatenate([pick.planted[: pick_end + 1], still(len(stand_up) - 1), walk_planted[1:],
+                                  still(len(sit_down) - 1), put_planted[1:], still(len(pause)),
+                                  back_planted])  # fmt: skip
+    carry_start = pick_end + len(stand_up) - 1
+    put_start = carry_start + frames - 1 + len(sit_down) - 1
     # reversed, the put-down run's lift start is the touch-down and its contact frame the release
     put_contact = put_start + (put_lifted - frame_of(put.timing.lift_start))
     release = put_start + (put_lifted - put.contact_frame) + 1
@@ -215,6 +224,79 @@ def demonstrate_carry(
         hand_errors=pick.hand_errors,
     )
     return CarryDemonstration(demonstration, target_pose, carry_start, put_contact, release)
+
+
+#: the upright carrying posture: pelvis height (m) and pitch (rad); the object's centroid this far ahead of the
+#: pelvis and this high above it (m)
+CARRY_PELVIS_HEIGHT = 0.72
+CARRY_PELVIS_PITCH = 0.05
+CARRY_OBJECT_AHEAD = 0.34
+CARRY_OBJECT_RISE = 0.05
+#: the stand-up with the object before the walk (and the bend down after it) takes this long (s)
+STAND_UP_S = 1.2
+
+
+def _upright_hold(robot: Robot, lifted: np.ndarray, lifted_object: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The upright posture holding the object in front of the torso, feet where they are in ``lifted (36,)``:
+    the pelvis at ``CARRY_PELVIS_HEIGHT``, pitched ``CARRY_PELVIS_PITCH``, the waist straight, the object (its
+    ``lifted_object (4, 4)`` pose turned with the pelvis' heading) ``CARRY_OBJECT_AHEAD`` ahead of the pelvis and
+    ``CARRY_OBJECT_RISE`` above it, the palms where they held it (core IK: arms and legs); returns the posture and
+    the object pose."""
+    from .posture import ARM_JOINTS, palm_target
+
+    yaw = float(euler_zyx_of_quat(lifted[3:7])[0])
+    forward = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    qpos = lifted.copy()
+    qpos[3:7] = quat_from_euler_zyx(yaw, CARRY_PELVIS_PITCH, 0.0)
+    qpos[2] = CARRY_PELVIS_HEIGHT
+    waist = [7 + robot.joint_names.index(j) for j in WAIST_JOINTS]
+    qpos[waist] = 0.0
+    feet = robot.forward_kinematics(lifted, list(SOLE_LINKS))
+    centre = feet[:, :2, 3].mean(axis=0)
+    qpos[:2] = centre - 0.02 * forward[:2]
+    held = np.array(lifted_object, dtype=float, copy=True)
+    held[:3, 3] = [*(qpos[:2] + CARRY_OBJECT_AHEAD * forward[:2]), qpos[2] + CARRY_OBJECT_RISE]
+    palms = robot.hand_poses(lifted)
+    moved = held @ np.linalg.inv(lifted_object)
+    targets = [
+        palm_target(robot, hand, (moved @ palms[hand])[:3, 3], (moved @ palms[hand])[:3, :3]) for hand in range(2)
+    ]
+    for foot in range(2):
+        planar = [feet[foot, 0, 3], feet[foot, 1, 3], np.arctan2(feet[foot, 1, 0], feet[foot, 0, 0])]
+        targets.append(sole_target(SOLE_LINKS[foot], np.array(planar), 0.0, float(feet[foot, 2, 3])))
+    arms = [7 + robot.joint_names.index(j) for j in ARM_JOINTS]
+    qpos[arms] = 0.0
+    qpos[[7 + robot.joint_names.index(f"{side}_elbow_joint") for side in ("left", "right")]] = 1.0
+    solved = solve_ik(robot, qpos, targets, (*ARM_JOINTS, *LEG_JOINTS), regularization=1e-4, reference=qpos,
+                      max_iterations=80).qpos  # fmt: skip
+    return np.asarray(solved), held
+
+
+def _posture_blend(
+    robot: Robot,
+    qpos_from: np.ndarray,
+    object_from: np.ndarray,
+    qpos_to: np.ndarray,
+    object_to: np.ndarray,
+    fps: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``STAND_UP_S`` of frames from ``qpos_from`` to ``qpos_to`` (minimum jerk in the generalised coordinates,
+    the feet planted: the same in both), the object rigid with the left palm (blended between the two grasps)."""
+    count = int(round(STAND_UP_S * fps)) + 1
+    euler_from, euler_to = euler_zyx_of_quat(qpos_from[3:7]), euler_zyx_of_quat(qpos_to[3:7])
+    left_from, left_to = robot.hand_poses(qpos_from)[0], robot.hand_poses(qpos_to)[0]
+    grip_from, grip_to = np.linalg.inv(left_from) @ object_from, np.linalg.inv(left_to) @ object_to
+    qpos_all = np.zeros((count, len(qpos_from)))
+    objects = np.zeros((count, 4, 4))
+    for index in range(count):
+        w = float(blend(index / fps, 0.0, STAND_UP_S))
+        qpos = (1 - w) * qpos_from + w * qpos_to
+        euler = (1 - w) * np.asarray(euler_from) + w * np.asarray(euler_to)
+        qpos[3:7] = quat_from_euler_zyx(*euler)
+        left = robot.hand_poses(qpos)[0]
+        objects[index] = _blend_poses(left @ grip_from, left @ grip_to, w)
+        qpos_all[index] = qpos
+    return qpos_all, objects
 
 
 def _planar_soles(robot: Robot, qpos: np.ndarray) -> np.ndarray:
