@@ -131,3 +131,17 @@ def test_the_carry_controller_walks_off_with_the_policy_after_the_lift(carried):
     before = np.linalg.norm(rollout.qpos[switch, :2] - goal)
     after = np.linalg.norm(rollout.qpos[-1, :2] - goal)
     assert before - after > 0.15  # it walked toward the put-down stance
+
+
+def test_the_carry_schedule_is_read_off_the_motion(carried):
+    """:meth:`CarrySchedule.from_reference` (root speed only) against the demonstrator's own carry frames."""
+    from genhoi.tracking.whole_body.carry import CarrySchedule
+
+    _, _, carry = carried
+    demo = carry.demonstration
+    schedule = CarrySchedule.from_reference(demo.trajectory.qpos, demo.fps, demo.contact_frame)
+    assert schedule.carry_start_s == pytest.approx(carry.carry_start_frame / carry.fps, abs=0.3)
+    assert schedule.put_down_s == pytest.approx(carry.put_contact_frame / carry.fps, abs=0.3)
+    assert carry.release_frame / carry.fps <= schedule.release_s <= carry.release_frame / carry.fps + 1.2
+    with pytest.raises(InvalidInputError, match="no walk"):
+        CarrySchedule.from_reference(np.repeat(demo.trajectory.qpos[:1], 60, axis=0), demo.fps, 10)

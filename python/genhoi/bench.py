@@ -99,6 +99,10 @@ class BenchConfig:
         from .tracking import controller_names
 
         object.__setattr__(self, "tasks", tuple(as_member(TaskName, task, "tasks") for task in self.tasks))
+        if TaskName.CARRY in self.tasks:
+            raise InvalidInputError(
+                "tasks: carry is not in the bench yet (genhoi run --task carry, benches/eval_carry.py)"
+            )
         if not (np.isfinite(self.task_distance) and self.task_distance > 0):
             raise InvalidInputError(f"task_distance: must be a positive distance (m), got {self.task_distance}")
         if not np.isfinite(self.task_object_yaw_deg):

@@ -13,7 +13,7 @@ import numpy as np
 from .objects import OBJECT_NAMES
 
 #: the tasks of ``genhoi run`` / ``genhoi demo`` (:class:`genhoi.config.TaskName`)
-TASKS = ("lift", "floor-pickup")
+TASKS = ("lift", "floor-pickup", "carry")
 
 
 def _fk(args: argparse.Namespace) -> int:
@@ -81,6 +81,15 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str |
         "--distance", type=_positive_float, default=None, help="object distance in front of the robot (m)"
     )
     parser.add_argument(
+        "--carry-to",
+        type=_finite_float,
+        nargs="+",
+        metavar="X Y [YAW]",
+        default=None,
+        help="--task carry: where the object is put down (m, world; YAW deg, its heading; default 1.5 m to the "
+        "left of its start, turned 90°)",
+    )
+    parser.add_argument(
         "--object-yaw",
         type=_finite_float,
         default=0.0,
@@ -116,6 +125,7 @@ def _run_config(args: argparse.Namespace):
             height=args.height,
             task=args.task,
             object_yaw_deg=args.object_yaw,
+            carry_to=args.carry_to,
         ),
         video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
         motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
@@ -316,7 +326,7 @@ def _demo(args: argparse.Namespace) -> int:
         model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
     else:
         model = get_object(args.object)
-    if args.task == TaskName.FLOOR_PICKUP.value:
+    if args.task in (TaskName.FLOOR_PICKUP.value, TaskName.CARRY.value):
         model = model.on_the_ground()
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
@@ -326,7 +336,13 @@ def _demo(args: argparse.Namespace) -> int:
     first, _ = render_scene(scene)
     out = Path(args.out)
     print(write_png(out / "first_frame.png", first.rgb))
-    source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out)
+    carry_to = None
+    if args.task == TaskName.CARRY.value:
+        from .config import RunConfig, SceneConfig
+        from .pipeline import carry_target
+
+        carry_to = carry_target(scene, RunConfig(scene=SceneConfig(task=args.task, carry_to=args.carry_to)))
+    source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out, carry_to=carry_to)
     source.generate(first.rgb, task_prompt(model, args.prompt), args.duration)
     truth = source.last_ground_truth
     assert truth is not None  # generate() sets it
@@ -462,7 +478,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--task",
         choices=TASKS,
         default="lift",
-        help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)",
+        help="lift (the paper's: object on its support), floor-pickup (object on the ground: squat) or carry "
+        "(floor-pickup, walk with it to --carry-to, put it down, step back)",
     )
     run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
     run.add_argument("--motion", choices=("sim", "gmr"), default="sim", help="motion source")
@@ -635,7 +652,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--task",
         choices=TASKS,
         default="lift",
-        help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)",
+        help="lift (the paper's: object on its support), floor-pickup (object on the ground: squat) or carry "
+        "(floor-pickup, walk with it to --carry-to, put it down, step back)",
     )
     demo.add_argument("--prompt", default=None, help="override the object's default prompt")
     demo.add_argument("--out", required=True, help="output folder")

@@ -99,6 +99,7 @@ class TaskName(str, enum.Enum):
 
     LIFT = "lift"  #: the paper's: the object on its support (a stand for the box), grasp, lift, hold
     FLOOR_PICKUP = "floor-pickup"  #: the object on the ground (no stand): squat, grasp, lift, hold
+    CARRY = "carry"  #: floor-pickup, then walk with the object to ``carry_to``, put it down, step back
 
 
 @dataclass(frozen=True)
@@ -115,6 +116,9 @@ class SceneConfig:
         task: :class:`TaskName` — ``floor-pickup`` puts the object on the ground.
         object_yaw_deg: the object turned about the world +z axis through its centroid (deg, counter-clockwise
             seen from above; 0 = the library pose).
+        carry_to: ``carry``: where the object is put down — ``(X, Y)`` (m, world centroid) or ``(X, Y, YAW)``
+            (YAW deg, the object's heading); ``None`` = 1.5 m to the left of its start, turned 90°
+            (:class:`genhoi.sim.carry.CarryTarget`).
     """
 
     object_name: str = "box"
@@ -126,8 +130,14 @@ class SceneConfig:
     height: int = 480
     task: TaskName = TaskName.LIFT
     object_yaw_deg: float = 0.0
+    carry_to: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.carry_to is not None:
+            values = tuple(float(v) for v in self.carry_to)
+            if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
+                raise InvalidInputError(f"carry_to: expected X Y [YAW] (finite), got {self.carry_to}")
+            object.__setattr__(self, "carry_to", values)
         object.__setattr__(self, "task", as_member(TaskName, self.task, "task"))
         if not math.isfinite(float(self.object_yaw_deg)):
             raise InvalidInputError(f"object_yaw_deg: must be finite, got {self.object_yaw_deg}")

@@ -62,6 +62,10 @@ class KeyframeSelectionError(ExtractionError):
     """No key frame could be chosen (e.g. a VLM kept answering with no usable frame index)."""
 
 
+class NoContactInWindowError(KeyframeSelectionError):
+    """No sampled frame of a key-frame window shows the hands at the object (the contact may precede the window)."""
+
+
 class DepthFitError(ExtractionError):
     """The metric scale of a relative depth map could not be recovered (e.g. too few object pixels)."""
 
@@ -82,6 +86,7 @@ class Interrupted(GenhoiError):
 
 
 __all__ = [
+    "NoContactInWindowError",
     "GenhoiError",
     "InvalidInputError",
     "ShapeError",

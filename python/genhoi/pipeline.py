@@ -22,6 +22,7 @@ controller     ``whole_body``         (torque-only walk + stance; ``policy``: wa
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -79,13 +80,26 @@ def build_scene(config: RunConfig):
     section = config.scene
     camera = CameraSpec(azimuth_deg=section.azimuth_deg, width=section.width, height=section.height)
     model = object_model(section)
-    if section.task is TaskName.FLOOR_PICKUP:
+    if section.task in (TaskName.FLOOR_PICKUP, TaskName.CARRY):
         model = model.on_the_ground()
     pose = model.default_pose(section.distance)
     if section.object_position is not None:
         pose = pose.copy()
         pose[:3, 3] = section.object_position
     return Scene(model, turned_pose(pose, section.object_yaw_deg), camera)
+
+
+def carry_target(scene, config: RunConfig):
+    """The :class:`~genhoi.sim.carry.CarryTarget` of a ``carry`` run: ``config.scene.carry_to`` (YAW defaulting to
+    the object's start heading + 90°), or the default for the scene's object pose."""
+    from .sim.carry import DEFAULT_CARRY_TURN_DEG, CarryTarget
+
+    values = config.scene.carry_to
+    if values is None:
+        return CarryTarget.default_for(scene.object_pose)
+    start_yaw = float(np.degrees(np.arctan2(scene.object_pose[1, 0], scene.object_pose[0, 0])))
+    yaw = values[2] if len(values) == 3 else start_yaw + DEFAULT_CARRY_TURN_DEG
+    return CarryTarget(values[0], values[1], yaw)
 
 
 def turned_pose(pose: np.ndarray, yaw_deg: float) -> np.ndarray:
@@ -106,8 +120,11 @@ def generate_video(scene, config: RunConfig, out_dir: Path | None, first_frame: 
     if config.video.backend is VideoBackend.SIM:
         from .sim.demonstrator import SimDemonstratorSource
 
+        options = {}
+        if config.scene.task is TaskName.CARRY:
+            options["carry_to"] = carry_target(scene, config)
         demonstrator = cast(
-            SimDemonstratorSource, get_video_source("sim", scene=scene, seed=config.seed, out_dir=out_dir)
+            SimDemonstratorSource, get_video_source("sim", scene=scene, seed=config.seed, out_dir=out_dir, **options)
         )
         video = demonstrator.generate(first_frame, prompt, config.video.duration_s)
         return video, demonstrator.last_ground_truth
@@ -261,7 +278,15 @@ def track(scene, trajectory: Trajectory, config: RunConfig, model=None, task: Tr
     from .tracking import get_controller
 
     model = model if model is not None else build_model(scene)
-    controller = get_controller(config.tracking.controller.value, **controller_options(config))
+    name, options = config.tracking.controller.value, controller_options(config)
+    if config.scene.task is TaskName.CARRY and config.tracking.controller is ControllerName.WHOLE_BODY:
+        from .tracking.whole_body.carry import CarrySchedule
+
+        # whole_body with the carry phase, its schedule read off the tracked motion (not the demonstrator's truth)
+        key_frame = task.key_frame if task is not None else 0
+        name, options = "whole_body_carry", {**options, "schedule": CarrySchedule.from_reference(
+            trajectory.qpos, trajectory.fps, key_frame)}  # fmt: skip
+    controller = get_controller(name, **options)
     rollout = controller.run(model, trajectory, scene.object.support.height, seed=config.seed, spec=scene.robot,
                              task=task)  # fmt: skip
     return rollout, model
@@ -353,6 +378,15 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
     # the contact time of the demonstration, mapped through the controller's reference clock
     contact_time = rollout.time_at_reference(truth.contact_time) if truth is not None else None
     evaluation = evaluate(rollout, contact_points, contact_time)
+    carry = None
+    if config.scene.task is TaskName.CARRY:
+        from .carry_metrics import evaluate_carry
+        from .tracking.whole_body.carry import CarrySchedule
+
+        schedule = CarrySchedule.from_reference(optimized.qpos, optimized.fps, int(constraints.key_frame))
+        target_pose = carry_target(scene, config).pose(scene.object_pose)
+        carry = evaluate_carry(rollout, scene.object.mesh.vertices, target_pose,
+                               rollout.time_at_reference(schedule.put_down_s))  # fmt: skip
     if out is not None and config.render_rollout:
         with timer.stage("render rollout", progress):
             from .tracking.render import render_rollout
@@ -360,12 +394,13 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
             render_rollout(model, rollout, scene.camera.name, out / "rollout.mp4", width=scene.camera.width,
                            height=scene.camera.height, spec=scene.robot)  # fmt: skip
     report = {
-        "success": bool(evaluation.success),
+        "success": bool(evaluation.success if carry is None else carry.success),
         "lift_duration_s": float(evaluation.lift_duration_s),
         "hand_contact_error_m": evaluation.hand_contact_error_m,
         "controller": config.tracking.controller.value,
         "execution": to_jsonable(execution_record(rollout)),
         "evaluation": to_jsonable(evaluation.to_dict()),
+        "carry": None if carry is None else to_jsonable(dataclasses.asdict(carry)),
         "key_frame": int(constraints.key_frame),
         "true_contact_frame": int(truth.contact_frame) if truth is not None else None,
         "solver": None if result is None else {
@@ -394,6 +429,12 @@ def summary(report: dict) -> str:
         f"  success            {'YES' if report['success'] else 'no'} (object lifted {report['lift_duration_s']:.2f} s;"
         f" needs ≥ 1 s)",
     ]
+    carry = report.get("carry")
+    if carry:
+        lines.append(f"  carry              object {carry['position_error_m']:.2f} m from the target (needs ≤ 0.25 m), "
+                     f"yaw error {carry['yaw_error_deg']:.0f}°, upright on the ground "
+                     f"{'yes' if carry['upright_on_ground'] else 'no'}, drops during the carry "
+                     f"{carry['drops_during_carry']}")  # fmt: skip
     execution = report.get("execution") or {}
     if execution:
         fell = f"FELL at {execution['fall_time_s']:.2f} s" if execution["fell"] else "no fall"

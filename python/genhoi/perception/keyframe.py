@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING, Protocol
 import cv2
 import numpy as np
 
-from ..errors import InvalidInputError, KeyframeSelectionError, ShapeError
+from ..errors import InvalidInputError, KeyframeSelectionError, NoContactInWindowError, ShapeError
 from ..registry import Registry
 from ..secrets import redact
 from ..trajectory import MOTION_FPS
@@ -317,7 +317,7 @@ class KeyframeSelector(ABC):
         The composite of the final choice stays in :attr:`last_composite` for diagnostics."""
         composite = self.composite(video)
         self.last_composite = composite
-        tile = self.choose_tile(composite, video)
+        tile = self._choose_in_window(composite, video)
         if self.sampling.early_contact is EarlyContact.SEARCH_EARLIER:
             frame_count, fps = len(video.frames), float(video.fps)
             while tile == 0 and int(composite.video_frames[0]) > 0:  # the contact may precede this window
@@ -326,8 +326,19 @@ class KeyframeSelector(ABC):
                     break
                 composite = make_composite(video.frames, indices, fps, tile_width=self.tile_width)
                 self.last_composite = composite
-                tile = self.choose_tile(composite, video)
+                tile = self._choose_in_window(composite, video)
         return KeyframeChoice.from_tile(tile, composite, self.trajectory_fps)
+
+    def _choose_in_window(self, composite: Composite, video: VideoLike) -> int:
+        """:meth:`choose_tile`; with :attr:`EarlyContact.SEARCH_EARLIER`, a window that shows no contact at all
+        (:class:`NoContactInWindowError`, e.g. the last seconds of a ``carry`` video, the object put down
+        elsewhere) counts as "the contact precedes it" (tile 0) unless it starts the video."""
+        try:
+            return self.choose_tile(composite, video)
+        except NoContactInWindowError:
+            if self.sampling.early_contact is not EarlyContact.SEARCH_EARLIER or int(composite.video_frames[0]) == 0:
+                raise
+            return 0
 
     @abstractmethod
     def choose_tile(self, composite: Composite, video: VideoLike) -> int:

@@ -8,7 +8,7 @@ import time
 import cv2
 import numpy as np
 
-from ..errors import InvalidInputError, KeyframeSelectionError, ShapeError
+from ..errors import InvalidInputError, KeyframeSelectionError, NoContactInWindowError, ShapeError
 from .hands import HandDetector
 from .keyframe import TRAJECTORY_FPS, Composite, KeyframeSampling, KeyframeSelector, VideoLike
 from .visibility import colour_matches
@@ -146,7 +146,7 @@ class OfflineKeyframeSelector(KeyframeSelector):
         self.hand_points, self.hand_distances = points, distances
         reached = np.all(distances <= self.reach_px, axis=1)
         if not reached.any():
-            raise KeyframeSelectionError(
+            raise NoContactInWindowError(
                 f"offline: no sampled frame shows both hands within {self.reach_px:.1f} px of the object "
                 f"(closest per tile: {np.round(distances.max(axis=1), 1).tolist()} px)"
             )

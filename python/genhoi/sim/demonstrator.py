@@ -47,7 +47,13 @@ class SimDemonstratorSource(VideoSource):
     name = "sim"
 
     def __init__(
-        self, scene, seed: int = 0, out_dir: str | Path | None = None, fps: float = 30.0, robot: Robot | None = None
+        self,
+        scene,
+        seed: int = 0,
+        out_dir: str | Path | None = None,
+        fps: float = 30.0,
+        robot: Robot | None = None,
+        carry_to=None,
     ):
         from ..scene import VisualDetail, build_model
 
@@ -56,6 +62,8 @@ class SimDemonstratorSource(VideoSource):
         self.out_dir = Path(out_dir) if out_dir is not None else None
         self.fps = float(fps)
         self.robot = robot or Robot(scene.robot)
+        #: a :class:`~genhoi.sim.carry.CarryTarget`: demonstrate the ``carry`` task (pick up, carry there, put down)
+        self.carry_to = carry_to
         self.model = build_model(scene)
         #: the same scene with decimated robot meshes, for the colour frames (about 2× faster)
         self.colour_model = build_model(scene, VisualDetail.REDUCED)
@@ -67,7 +75,14 @@ class SimDemonstratorSource(VideoSource):
         """Synthesizes and renders the demonstration (30 fps, ``first_frame``'s size)."""
         frame = self.check_inputs(first_frame, prompt, duration_s)
         height, width = frame.shape[:2]
-        demonstration = demonstrate(self.scene, duration_s, self.fps, self.seed, self.robot, model=self.model)
+        if self.carry_to is not None:
+            from .carry import demonstrate_carry
+
+            carry = demonstrate_carry(self.scene, self.carry_to, duration_s, self.fps, self.seed, self.robot,
+                                      model=self.model)  # fmt: skip
+            demonstration = carry.demonstration
+        else:
+            demonstration = demonstrate(self.scene, duration_s, self.fps, self.seed, self.robot, model=self.model)
         video, pixels = render_demonstration(self.model, self.scene, demonstration, width, height, self.colour_model)
         threshold = visibility_threshold(width, height)
         truth = GroundTruth(
