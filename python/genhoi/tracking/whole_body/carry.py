@@ -16,6 +16,11 @@ phase between two stance phases, given the reference times of the carry (:class:
    ``release_s`` (the stance cannot step, so the reference's step back is not executed).
 
 Torques only, inside ``ctrlrange``; nothing applied to the object.
+
+Measured (``benches/eval_carry.py 0 1 2 3 4``, the demonstrator's true carry of the floor box at 1.8 m to the
+default target): 0/5 — no fall, the robot walks to the put-down stance, but the box slips out of the palms within
+0.3–1 s of walking (the palms spread apart and ride up the box: a joint-space PD hold does not keep the squeeze
+under the gait's accelerations). Next: keep the stance's grasp-force regulation on the arms while walking.
 """
 
 from __future__ import annotations
