@@ -8,7 +8,9 @@ mod convert;
 mod errors;
 mod mesh;
 mod optimize;
+mod qp;
 mod robot;
+mod so3;
 mod terminal_params;
 
 #[pymodule]
@@ -18,5 +20,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mesh::Mesh>()?;
     optimize::register(m)?;
     balance::register(m)?;
+    qp::register(m)?;
+    so3::register(m)?;
     Ok(())
 }

@@ -19,6 +19,7 @@ from ..errors import InvalidInputError
 from .controller import register_controller
 from .reference import RootNoise, quat_multiply, yaw_quat
 from .simulation import LoopContext, SimulatedController
+from ..validation import require_non_negative_array, require_non_negative_fields
 
 GRAVITY = 9.81
 
@@ -61,10 +62,7 @@ class RootSpringGains:
     weight_support: float = 1.0
 
     def __post_init__(self) -> None:
-        values = asdict(self)
-        bad = {k: v for k, v in values.items() if not (np.isfinite(v) and v >= 0)}
-        if bad:
-            raise InvalidInputError(f"RootSpringGains: gains must be finite and non-negative, got {bad}")
+        require_non_negative_fields(self, asdict(self))
 
 
 @dataclass
@@ -105,18 +103,21 @@ class AssistedController(SimulatedController):
         if isinstance(self.root_noise, dict):
             self.root_noise = RootNoise(**self.root_noise)
         default_kp, default_kd = _g1_joint_gains()
-        self.joint_kp = default_kp if self.joint_kp is None else np.asarray(self.joint_kp, dtype=float)
-        self.joint_kd = default_kd if self.joint_kd is None else np.asarray(self.joint_kd, dtype=float)
-        for name in ("joint_kp", "joint_kd"):
-            value = getattr(self, name)
-            if not np.all(np.isfinite(value)) or np.any(value < 0):
-                raise InvalidInputError(f"{name}: gains must be finite and non-negative")
+        self.joint_kp = default_kp if self.joint_kp is None else require_non_negative_array("joint_kp", self.joint_kp)
+        self.joint_kd = default_kd if self.joint_kd is None else require_non_negative_array("joint_kd", self.joint_kd)
+
+    def joint_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(joint_kp, joint_kd)``, each ``(29,)``: set by ``__post_init__`` (defaults filled in)."""
+        if self.joint_kp is None or self.joint_kd is None:
+            raise InvalidInputError("joint_kp, joint_kd: unset (the dataclass was not initialised)")
+        return self.joint_kp, self.joint_kd
 
     def config(self) -> dict:
+        joint_kp, joint_kd = self.joint_gains()
         return {
             **super().config(),
-            "joint_kp": self.joint_kp.tolist(),
-            "joint_kd": self.joint_kd.tolist(),
+            "joint_kp": joint_kp.tolist(),
+            "joint_kd": joint_kd.tolist(),
             "root_gains": asdict(self.root_gains),
             "root_noise": asdict(self.root_noise),
         }
@@ -124,7 +125,8 @@ class AssistedController(SimulatedController):
     # -- hooks -----------------------------------------------------------------------------
     def start(self, context: LoopContext) -> None:
         b, data, reference = context.bindings, context.data, context.reference
-        if len(self.joint_kp) != len(b.joint_dof) or len(self.joint_kd) != len(b.joint_dof):
+        joint_kp, joint_kd = self.joint_gains()
+        if len(joint_kp) != len(b.joint_dof) or len(joint_kd) != len(b.joint_dof):
             raise InvalidInputError(f"joint_kp, joint_kd: expected {len(b.joint_dof)} gains each")
         data.qpos[b.robot_qpos] = reference.qpos[0]
         data.qvel[b.root_dof[:3]] = reference.root_velocity[0]

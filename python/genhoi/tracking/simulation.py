@@ -20,17 +20,7 @@ from .controller import Controller
 from .reference import SampledReference, quat_to_matrix
 from .rollout import Rollout
 from .task import TrackingTask
-
-#: Hand–object contact tuning applied to the hand geoms of the simulated copy: elliptic
-#: friction cones with torsional friction (``condim`` 4) and at least these friction
-#: coefficients [sliding, torsional (m), rolling (m)]; MuJoCo combines a pair by taking the
-#: larger condim and the larger friction of the two geoms.
-HAND_CONDIM = 4
-HAND_FRICTION = np.array([1.0, 0.05, 0.0001])
-#: Solver settings of the simulated copy: elliptic friction cones and a high frictional-to-normal
-#: impedance ratio, MuJoCo's recommended setting against slip in sustained friction grasps.
-FRICTION_CONE = mujoco.mjtCone.mjCONE_ELLIPTIC
-IMPEDANCE_RATIO = 10.0
+from ..validation import require_positive
 
 #: Fall rule: the robot fell when its pelvis z-axis is tilted more than this from the
 #: reference pelvis z-axis (rad) ...
@@ -56,22 +46,13 @@ def hand_object_collision_enabled(model: mujoco.MjModel, bindings: SceneBindings
 
 
 def prepare_model(model: mujoco.MjModel, spec: RobotSpec, timestep: float | None = None) -> mujoco.MjModel:
-    """A copy of ``model`` for simulation: ``timestep`` (s) if given, elliptic cones with
-    :data:`IMPEDANCE_RATIO`, and the hand–object contact tuning (:data:`HAND_CONDIM`,
-    :data:`HAND_FRICTION`) on the colliding geoms of the hand bodies."""
+    """A copy of ``model`` for simulation with ``timestep`` (s) if given. Nothing else changes: the
+    contact model (elliptic cones, impedance ratio, the hands' condim and friction) is part of the
+    robot's MJCF (``assets/unitree_g1/g1_29dof.xml``), so every model is built with it; ``spec`` is
+    no longer read (kept so that existing calls stay valid)."""
     sim = copy.copy(model)
     if timestep is not None:
-        if not timestep > 0:
-            raise InvalidInputError(f"timestep: must be positive, got {timestep}")
-        sim.opt.timestep = timestep
-    sim.opt.cone = FRICTION_CONE
-    sim.opt.impratio = max(float(sim.opt.impratio), IMPEDANCE_RATIO)
-    bindings = SceneBindings.of(sim, spec)
-    for body in bindings.hand_bodies:
-        for geom in np.flatnonzero(sim.geom_bodyid == body):
-            if sim.geom_contype[geom] or sim.geom_conaffinity[geom]:
-                sim.geom_condim[geom] = max(int(sim.geom_condim[geom]), HAND_CONDIM)
-                sim.geom_friction[geom] = np.maximum(sim.geom_friction[geom], HAND_FRICTION)
+        sim.opt.timestep = require_positive("timestep", timestep)
     return sim
 
 
@@ -159,8 +140,7 @@ class SimulatedController(Controller):
         data = mujoco.MjData(sim)
         dt = float(sim.opt.timestep)
         duration = self.default_duration(trajectory) if duration_s is None else float(duration_s)
-        if not duration > 0:
-            raise InvalidInputError(f"duration_s: must be positive, got {duration}")
+        require_positive("duration_s", duration)
         steps = int(round(duration / dt))
         record_every = max(1, int(round(1.0 / (self.record_hz * dt))))
         reference = SampledReference.of(trajectory, dt, steps + 1)
@@ -212,19 +192,25 @@ class _Recorder:
         self.model, self.bindings, self.support_height = model, bindings, float(support_height)
         self.rows: dict[str, list] = {k: [] for k in ("t", "q", "r", "s", "o", "low", "hand", "touch", "force")}
         self._force = np.zeros(6)
+        #: positions (palm sites, the object's lowest point) are forward kinematics of the recorded
+        #: ``qpos``: after ``mj_step`` the data's own ``site_xpos``/``geom_xpos`` are one step old
+        self._kinematics = mujoco.MjData(model)
 
     def add(self, data: mujoco.MjData, reference_qpos: np.ndarray, reference_time: float) -> None:
         b, rows = self.bindings, self.rows
+        scratch = self._kinematics
+        scratch.qpos[:] = data.qpos
+        mujoco.mj_kinematics(self.model, scratch)
         rows["t"].append(data.time)
         rows["s"].append(reference_time)
         rows["q"].append(data.qpos[b.robot_qpos].copy())
         rows["r"].append(reference_qpos.copy())
-        rows["hand"].append(data.site_xpos[b.hand_sites].copy())
+        rows["hand"].append(scratch.site_xpos[b.hand_sites].copy())
         touch = np.zeros(2, dtype=bool)
         force = np.zeros(2)
         if b.has_object:
             rows["o"].append(data.qpos[b.object_qpos].copy())
-            rows["low"].append(lowest_point_height(self.model, data, b.object_geoms))
+            rows["low"].append(lowest_point_height(self.model, scratch, b.object_geoms))
             if data.ncon:
                 geoms = data.contact.geom[: data.ncon]
                 bodies = self.model.geom_bodyid[geoms]
@@ -266,8 +252,6 @@ __all__ = [
     "LoopContext",
     "prepare_model",
     "hand_object_collision_enabled",
-    "HAND_CONDIM",
-    "HAND_FRICTION",
     "FALL_TILT_RAD",
     "FALL_DROP_M",
 ]
