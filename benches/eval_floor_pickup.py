@@ -21,7 +21,7 @@ from genhoi.config import Method, RunConfig, SceneConfig, TaskName
 from genhoi.metrics import evaluate
 from genhoi.pipeline import build_scene, task_for_targets, track
 from genhoi.scene import build_model
-from genhoi.sim.demonstration import demonstrate
+from genhoi.sim.demonstration import Pickup, demonstrate
 
 
 def main(seeds: list[int], yaw_deg: float = 0.0) -> None:
@@ -33,7 +33,7 @@ def main(seeds: list[int], yaw_deg: float = 0.0) -> None:
         )
         scene = build_scene(config)
         model = build_model(scene)
-        demo = demonstrate(scene, 5.0, 30.0, seed, robot, model=model)
+        demo = demonstrate(scene, 5.0, 30.0, seed, robot, model=model, pickup=Pickup.FROM_FLOOR)
         targets = np.array(robot.hand_poses(demo.trajectory.qpos[demo.contact_frame]))
         targets[:, :3, 3] = demo.contact_points  # the true contacts, palm orientations of the demonstration
         task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, robot)

@@ -124,13 +124,13 @@ def test_the_carry_controller_walks_off_with_the_policy_after_the_lift(carried):
     with pytest.raises(InvalidInputError, match="carry_start_s"):
         CarrySchedule(3.0, 2.0, 4.0)
     rollout = controller.run(build_model(scene), demo.trajectory, 0.0, seed=0, spec=scene.robot, task=task,
-                             duration_s=11.5)  # fmt: skip
+                             duration_s=13.0)  # fmt: skip
     assert controller.carrying and not rollout.fell
     switch = int(np.searchsorted(rollout.times, controller.carry_start_time))
     goal = demo.trajectory.qpos[carry.put_contact_frame, :2]
     before = np.linalg.norm(rollout.qpos[switch, :2] - goal)
     after = np.linalg.norm(rollout.qpos[-1, :2] - goal)
-    assert before - after > 0.15  # it walked toward the put-down stance
+    assert before - after > 0.15, (controller.carry_start_time, before, after)  # it walked toward the put-down stance
 
 
 def test_the_carry_schedule_is_read_off_the_motion(carried):

@@ -268,6 +268,7 @@ def run_job(job: Job) -> list[dict]:
         execution_record,
         extractor_for,
         optimize_motion,
+        pickup_for,
         recover_motion,
         track,
         tracking_task,
@@ -283,7 +284,8 @@ def run_job(job: Job) -> list[dict]:
     base = job.run_config()
     scene = build_scene(base)
     model = build_model(scene)
-    demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model)
+    demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model,
+                                pickup=pickup_for(job.task))  # fmt: skip
     truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
     video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
     timings["video"] = time.perf_counter() - clock

@@ -336,7 +336,7 @@ def _demo(args: argparse.Namespace) -> int:
     from .config import TaskName
     from .objects import ObjectModel, get_object
     from .io import write_png
-    from .pipeline import turned_pose
+    from .pipeline import pickup_for, turned_pose
     from .preflight import writable_folder
     from .scene import Scene, render_scene
     from .sources.prompts import task_prompt
@@ -364,7 +364,8 @@ def _demo(args: argparse.Namespace) -> int:
         from .pipeline import carry_target
 
         carry_to = carry_target(scene, RunConfig(scene=SceneConfig(task=args.task, carry_to=args.carry_to)))
-    source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out, carry_to=carry_to)
+    source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out, carry_to=carry_to,
+                                   pickup=pickup_for(TaskName(args.task)))  # fmt: skip
     source.generate(first.rgb, task_prompt(model, args.prompt), args.duration)
     truth = source.last_ground_truth
     assert truth is not None  # generate() sets it

@@ -89,6 +89,14 @@ def build_scene(config: RunConfig):
     return Scene(model, turned_pose(pose, section.object_yaw_deg), camera)
 
 
+def pickup_for(task: TaskName):
+    """The demonstrator's :class:`~genhoi.sim.demonstration.Pickup` of a task: from the floor for ``floor-pickup``
+    and ``carry``, the paper's lift from the support otherwise."""
+    from .sim.demonstration import Pickup
+
+    return Pickup.FROM_FLOOR if TaskName(task) in (TaskName.FLOOR_PICKUP, TaskName.CARRY) else Pickup.FROM_SUPPORT
+
+
 def carry_target(scene, config: RunConfig):
     """The :class:`~genhoi.sim.carry.CarryTarget` of a ``carry`` run: ``config.scene.carry_to`` (YAW defaulting to
     the object's start heading + 90°), or the default for the scene's object pose."""
@@ -120,7 +128,7 @@ def generate_video(scene, config: RunConfig, out_dir: Path | None, first_frame: 
     if config.video.backend is VideoBackend.SIM:
         from .sim.demonstrator import SimDemonstratorSource
 
-        options = {}
+        options: dict = {"pickup": pickup_for(config.scene.task)}
         if config.scene.task is TaskName.CARRY:
             options["carry_to"] = carry_target(scene, config)
         demonstrator = cast(

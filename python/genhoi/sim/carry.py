@@ -30,7 +30,7 @@ from ..optimize import solve_ik
 from ..robot import Robot
 from ..rotations import euler_zyx_of_quat, quat_from_euler_zyx, wrap_angle
 from ..trajectory import Trajectory
-from .demonstration import Demonstration, _unlock_knees, demonstrate
+from .demonstration import Demonstration, Pickup, _unlock_knees, demonstrate
 from .gait import GaitParameters, blend, plan_gait
 from .posture import ARM_JOINTS, LEG_JOINTS, SOLE_LINKS, WAIST_JOINTS, sole_target
 
@@ -120,9 +120,9 @@ def demonstrate_carry(
     robot = robot or Robot(scene.robot)
     target = target or CarryTarget.default_for(scene.object_pose)
     target_pose = target.pose(scene.object_pose)
-    pick = demonstrate(scene, duration_s, fps, seed, robot, model=model)
+    pick = demonstrate(scene, duration_s, fps, seed, robot, model=model, pickup=Pickup.FROM_FLOOR)
     put_scene = Scene(scene.object, target_pose, scene.camera, scene.robot, scene.robot_qpos)
-    put = demonstrate(put_scene, duration_s, fps, seed, robot)
+    put = demonstrate(put_scene, duration_s, fps, seed, robot, pickup=Pickup.FROM_FLOOR)
     if put.hand_errors.max() > 0.02:
         raise InvalidInputError(f"carry_to: the robot cannot reach the object at {target} (palms "
                                 f"{put.hand_errors.max():.3f} m off)")  # fmt: skip

@@ -43,6 +43,7 @@ evaluation only.
 
 from __future__ import annotations
 
+import enum
 import itertools
 from dataclasses import dataclass, field
 
@@ -56,7 +57,7 @@ from ..trajectory import Trajectory
 from ..rotations import euler_zyx_of_quat, quat_from_euler_zyx, wrap_angle, yaw_of_quat
 from .balance import BALANCE_MARGIN, SupportBalance
 from .gait import LEFT, GaitParameters, GaitPlan, blend, plan_gait
-from ..objects import Approach, SupportKind
+from ..objects import Approach
 from .grasp_plan import GraspPlan, HandTarget, plan_grasp
 from .posture import (
     ARM_JOINTS,
@@ -88,9 +89,19 @@ from .posture import (
 from ..validation import require_positive
 
 VIDEO_FILE = "video.mp4"
-#: An object picked up from the ground is raised this many times the seeded lift height (0.15–0.20 m): to the
+#: An object picked up from the floor is raised this many times the seeded lift height (0.15–0.20 m): to the
 #: robot's waist as it stands up out of the squat or stoop, instead of a few centimetres off the floor.
 FLOOR_LIFT_SCALE = 2.0
+
+
+class Pickup(enum.Enum):
+    """How the demonstrator picks the object up (the task: :class:`genhoi.config.TaskName`)."""
+
+    #: the paper's ``lift``: the first collision-free grasp posture (squat before stoop), lifted 0.15–0.20 m
+    FROM_SUPPORT = "from_support"
+    #: ``floor-pickup`` / ``carry``: the nearest collision-free grasp posture whose centre of mass stays over the
+    #: feet (:mod:`genhoi.sim.balance`), lifted ``FLOOR_LIFT_SCALE`` times as high (to the waist)
+    FROM_FLOOR = "from_floor"
 
 
 @dataclass(frozen=True)
@@ -185,6 +196,7 @@ def demonstrate(
     gait_parameters: GaitParameters = GaitParameters(),
     collisions: CollisionCheck = CollisionCheck.AVOID,
     model: mujoco.MjModel | None = None,
+    pickup: Pickup = Pickup.FROM_SUPPORT,
 ) -> Demonstration:
     """Synthesizes the demonstration for ``scene`` (a :class:`genhoi.scene.Scene`) without
     rendering: see the module docstring.
@@ -201,13 +213,15 @@ def demonstrate(
             object and its stand (MuJoCo's ``mj_geomDistance`` on the scene model), pulling the
             elbows out of the way when a forearm would touch.
         model: the compiled scene model (``build_model(scene)``), to avoid compiling it again.
+        pickup: :class:`Pickup` — the paper's lift from a support, or a balanced floor pick-up lifted to the waist.
     """
     require_positive("fps", fps)
     rng = np.random.default_rng(seed)
     robot = robot or Robot(scene.robot)
     timing = DemonstrationTiming.for_duration(float(duration_s), rng)
     lift_height = float(rng.uniform(0.15, 0.20))
-    if scene.object.support.kind is SupportKind.GROUND:  # from the floor up to the waist (the robot stands up)
+    pickup = Pickup(pickup)
+    if pickup is Pickup.FROM_FLOOR:  # from the floor up to the waist (the robot stands up)
         lift_height *= FLOOR_LIFT_SCALE
     count = int(round(duration_s * fps))
     times = np.arange(count) / fps
@@ -232,12 +246,11 @@ def demonstrate(
     start_planar = np.array([start_qpos[0], start_qpos[1], start_yaw])
     drop = grasp.hands[0].point[2] - grasp.hands[1].point[2]  # > 0: the right contact is lower
     shifts = (0.0, -0.06 * np.sign(drop)) if abs(drop) > 0.1 else (0.0,)
-    # preference order: clear of the object, then, for an object on the ground, balanced (the centre of mass over
-    # the feet, before and after the object's weight comes onto the hands: a posture the robot can hold; objects on
-    # a support keep the paper scenes' postures as measured), then squat before stoop, the nearest stance, the
-    # walking width
+    # preference order: clear of the object, then, for a floor pick-up, balanced (the centre of mass over the feet,
+    # before and after the object's weight comes onto the hands: a posture the robot can hold; the paper's lift
+    # keeps its postures as measured), then squat before stoop, the nearest stance, the walking width
     balance = None
-    if scene.object.support.kind is SupportKind.GROUND:
+    if pickup is Pickup.FROM_FLOOR:
         balance = SupportBalance(checker.model if checker is not None else (model or _build_model(scene)), robot)
     carried_at = grasp.midpoint
     candidates = []  # (violation, unbalanced, error, order, goal, feet, qpos)
@@ -421,6 +434,7 @@ __all__ = [
     "PostureStyle",
     "Demonstration",
     "DemonstrationTiming",
+    "Pickup",
     "demonstrate",
     "VIDEO_FILE",
 ]

@@ -12,7 +12,7 @@ import numpy as np
 from ..robot import Robot
 from ..sources.video_source import VideoSource, register_video_source
 from ..video import Video, write_video
-from .demonstration import VIDEO_FILE, Demonstration, demonstrate
+from .demonstration import VIDEO_FILE, Demonstration, Pickup, demonstrate
 from .ground_truth import GroundTruth
 
 
@@ -54,6 +54,7 @@ class SimDemonstratorSource(VideoSource):
         fps: float = 30.0,
         robot: Robot | None = None,
         carry_to=None,
+        pickup: Pickup = Pickup.FROM_SUPPORT,
     ):
         from ..scene import VisualDetail, build_model
 
@@ -64,6 +65,8 @@ class SimDemonstratorSource(VideoSource):
         self.robot = robot or Robot(scene.robot)
         #: a :class:`~genhoi.sim.carry.CarryTarget`: demonstrate the ``carry`` task (pick up, carry there, put down)
         self.carry_to = carry_to
+        #: the :class:`~genhoi.sim.demonstration.Pickup` of the lift (a carry always picks up from the floor)
+        self.pickup = Pickup(pickup)
         self.model = build_model(scene)
         #: the same scene with decimated robot meshes, for the colour frames (about 2× faster)
         self.colour_model = build_model(scene, VisualDetail.REDUCED)
@@ -82,7 +85,8 @@ class SimDemonstratorSource(VideoSource):
                                       model=self.model)  # fmt: skip
             demonstration = carry.demonstration
         else:
-            demonstration = demonstrate(self.scene, duration_s, self.fps, self.seed, self.robot, model=self.model)
+            demonstration = demonstrate(self.scene, duration_s, self.fps, self.seed, self.robot, model=self.model,
+                                        pickup=self.pickup)  # fmt: skip
         video, pixels = render_demonstration(self.model, self.scene, demonstration, width, height, self.colour_model)
         threshold = visibility_threshold(width, height)
         truth = GroundTruth(
