@@ -108,6 +108,21 @@ def _add_perception_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hands-model", default=None, help="ViTPose COCO-WholeBody ONNX file for --hands onnx")
 
 
+def _perception_config(args: argparse.Namespace, **fields):
+    """The :class:`~genhoi.config.PerceptionConfig` of the options of :func:`_add_perception_arguments`, with
+    ``fields`` (the command's other perception settings)."""
+    from .config import PerceptionConfig
+
+    return PerceptionConfig(
+        keyframe=args.keyframe,
+        depth=args.depth,
+        hands=args.hands,
+        depth_model=args.depth_model,
+        hands_model=args.hands_model,
+        **fields,
+    )
+
+
 def _add_image_size_arguments(parser: argparse.ArgumentParser) -> None:
     """``--width`` / ``--height`` of the rendered images (px)."""
     parser.add_argument("--width", type=_image_size, default=640, help="image width (px)")
@@ -122,7 +137,7 @@ def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
 def _run_config(args: argparse.Namespace):
     """The :class:`~genhoi.config.RunConfig` of ``genhoi run``'s arguments: ``--config`` (a config or a run's
     ``report.json``) as it is, else ``--preset`` with the stage options applied."""
-    from .config import MotionConfig, PerceptionConfig, RunConfig, SceneConfig, TrackingConfig, VideoConfig
+    from .config import MotionConfig, RunConfig, SceneConfig, TrackingConfig, VideoConfig
     from .extraction.config import RefinementMode
     from .presets import get_preset
     from .tracking.task import ResolvePolicy
@@ -143,14 +158,8 @@ def _run_config(args: argparse.Namespace):
         ),
         video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
         motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
-        perception=PerceptionConfig(
-            keyframe=args.keyframe,
-            depth=args.depth,
-            hands=args.hands,
-            depth_model=args.depth_model,
-            hands_model=args.hands_model,
-            hand_noise_px=base.perception.hand_noise_px,
-            truth_quality=base.perception.truth_quality,
+        perception=_perception_config(
+            args, hand_noise_px=base.perception.hand_noise_px, truth_quality=base.perception.truth_quality
         ),
         extraction=(
             base.extraction
@@ -268,7 +277,14 @@ def _demo(args: argparse.Namespace) -> int:
 def _extract(args: argparse.Namespace) -> int:
     from .extraction.command import extract_command
 
-    return extract_command(args)
+    perception = _perception_config(
+        args,
+        vlm_model=args.vlm_model,
+        vlm_base_url=args.vlm_base_url,
+        hand_noise_px=args.hand_noise_px,
+        truth_quality=args.truth_quality,
+    )
+    return extract_command(args, perception)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -8,24 +8,26 @@ import argparse
 import numpy as np
 
 
+def _integer(text: str, expected: str) -> int:
+    """``int(text)``, or argparse's error saying what was ``expected``."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+
+
 def frame_index_or_auto(text: str) -> str:
     """``auto`` or a frame index ≥ 0."""
     if text == "auto":
         return text
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a frame index or 'auto', got {text!r}") from None
+    value = _integer(text, "a frame index or 'auto'")
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected a frame index ≥ 0, got {value}")
     return str(value)
 
 
 def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    value = _integer(text, "a positive integer")
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
     return value

@@ -18,9 +18,10 @@ from ..video import read_video
 from . import DigitalTwin, ExtractionConfig, write_outputs
 
 
-def extract_command(args: argparse.Namespace) -> int:
+def extract_command(args: argparse.Namespace, perception: PerceptionConfig) -> int:
     """``genhoi extract``: the constraints of ``args.video`` + ``args.motion`` in the scene ``args.scene``,
-    written to ``args.out`` (constraints.json and the diagnostics); prints their paths and a summary."""
+    written to ``args.out`` (constraints.json and the diagnostics) with the ``perception`` backends; prints their
+    paths and a summary."""
     trajectory = Trajectory.from_file(args.motion)  # first: cheap, and a hostile file is refused before any work
     writable_folder(args.out, "--out")
     existing_file(args.video, "--video")
@@ -32,17 +33,6 @@ def extract_command(args: argparse.Namespace) -> int:
     video = read_video(args.video)
     if abs(trajectory.fps - MOTION_FPS) > 1e-6:
         trajectory = trajectory.resample(MOTION_FPS)
-    perception = PerceptionConfig(
-        keyframe=args.keyframe,
-        depth=args.depth,
-        hands=args.hands,
-        depth_model=args.depth_model,
-        hands_model=args.hands_model,
-        vlm_model=args.vlm_model,
-        vlm_base_url=args.vlm_base_url,
-        hand_noise_px=args.hand_noise_px,
-        truth_quality=args.truth_quality,
-    )
     truth = None
     if perception.emulated:
         from ..sim.truth import RenderedTruth
