@@ -25,7 +25,7 @@ from .cli_types import (
 from .objects import OBJECT_NAMES
 
 #: the tasks of ``genhoi run`` / ``genhoi demo`` (:class:`genhoi.config.TaskName`)
-TASKS = ("lift", "floor-pickup")
+TASKS = ("lift", "floor-pickup", "carry")
 
 
 def _fk(args: argparse.Namespace) -> int:
@@ -45,6 +45,7 @@ def _fk(args: argparse.Namespace) -> int:
 
 def _scene(args: argparse.Namespace) -> int:
     from .objects import ObjectModel, get_object
+    from .pipeline import turned_pose
     from .preflight import writable_folder
     from .scene import MeshAssets, Scene, export_scene
 
@@ -59,6 +60,7 @@ def _scene(args: argparse.Namespace) -> int:
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
+    pose = turned_pose(pose, args.object_yaw)
     from .camera import CameraSpec
 
     camera = CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation, distance=args.camera_distance)
@@ -89,6 +91,22 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str |
     )
     parser.add_argument(
         "--distance", type=_positive_float, default=None, help="object distance in front of the robot (m)"
+    )
+    parser.add_argument(
+        "--carry-to",
+        type=_finite_float,
+        nargs="+",
+        metavar="X Y [YAW]",
+        default=None,
+        help="--task carry: where the object is put down (m, world; YAW deg, its heading; default 1.5 m to the "
+        "left of its start, turned 90°)",
+    )
+    parser.add_argument(
+        "--object-yaw",
+        type=_finite_float,
+        default=0.0,
+        metavar="DEG",
+        help="turn the object about the vertical through its centroid (deg, counter-clockwise from above)",
     )
 
 
@@ -155,6 +173,8 @@ def _run_config(args: argparse.Namespace):
             width=args.width,
             height=args.height,
             task=args.task,
+            object_yaw_deg=args.object_yaw,
+            carry_to=args.carry_to,
         ),
         video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
         motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
@@ -227,9 +247,15 @@ def _bench(args: argparse.Namespace) -> int:
         azimuths=args.azimuths, seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
+        tasks=args.tasks, task_seeds=args.task_seeds, task_distance=args.task_distance,
+        task_object_yaw_deg=args.task_object_yaw,
     )  # fmt: skip
     writable_folder(args.out, "--out")
     tables = run_bench(config, args.out, progress=lambda m: print(f"[genhoi bench] {m}", file=sys.stderr, flush=True))
+    if config.tasks:
+        print((Path(args.out) / "tasks.md").read_text())
+        print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
+        return 0
     print((Path(args.out) / "table2.md").read_text())
     if config.table4:
         print((Path(args.out) / "table4.md").read_text())
@@ -244,6 +270,7 @@ def _demo(args: argparse.Namespace) -> int:
     from .config import TaskName
     from .objects import ObjectModel, get_object
     from .io import write_png
+    from .pipeline import turned_pose
     from .preflight import writable_folder
     from .scene import Scene, render_scene
     from .sources.prompts import task_prompt
@@ -255,16 +282,23 @@ def _demo(args: argparse.Namespace) -> int:
         model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
     else:
         model = get_object(args.object)
-    if args.task == TaskName.FLOOR_PICKUP.value:
+    if args.task in (TaskName.FLOOR_PICKUP.value, TaskName.CARRY.value):
         model = model.on_the_ground()
     pose = model.default_pose(args.distance)
     if args.object_position is not None:
         pose[:3, 3] = args.object_position
+    pose = turned_pose(pose, args.object_yaw)
     scene = Scene(model, pose, CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation))
     first, _ = render_scene(scene)
     out = Path(args.out)
     print(write_png(out / "first_frame.png", first.rgb))
-    source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out)
+    carry_to = None
+    if args.task == TaskName.CARRY.value:
+        from .config import RunConfig, SceneConfig
+        from .pipeline import carry_target
+
+        carry_to = carry_target(scene, RunConfig(scene=SceneConfig(task=args.task, carry_to=args.carry_to)))
+    source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out, carry_to=carry_to)
     source.generate(first.rgb, task_prompt(model, args.prompt), args.duration)
     truth = source.last_ground_truth
     assert truth is not None  # generate() sets it
@@ -343,7 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--task",
         choices=TASKS,
         default="lift",
-        help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)",
+        help="lift (the paper's: object on its support), floor-pickup (object on the ground: squat) or carry "
+        "(floor-pickup, walk with it to --carry-to, put it down, step back)",
     )
     run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
     run.add_argument("--motion", choices=("sim", "gmr"), default="sim", help="motion source")
@@ -419,6 +454,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="controller of every execution (default whole_body; assisted adds root noise)",
     )
     bench.add_argument("--no-resolve", action="store_true", help="whole_body: no terminal re-solve at the handover")
+    bench.add_argument(
+        "--tasks",
+        type=_name_list(TASKS),
+        default=(),
+        help=f"the task table instead of Tables II/IV: comma-separated tasks (of {','.join(TASKS)}), the box, "
+        "full method, --task-seeds videos each",
+    )
+    bench.add_argument("--task-seeds", type=_positive_int, default=10, help="videos (seeds) per task of --tasks")
+    bench.add_argument("--task-distance", type=_positive_float, default=1.8, help="box distance of --tasks (m)")
+    bench.add_argument(
+        "--task-object-yaw", type=_finite_float, default=0.0, metavar="DEG", help="box turned about z for --tasks"
+    )
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--workers", type=_positive_int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")
@@ -497,7 +544,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--task",
         choices=TASKS,
         default="lift",
-        help="lift (the paper's: object on its support) or floor-pickup (object on the ground: squat)",
+        help="lift (the paper's: object on its support), floor-pickup (object on the ground: squat) or carry "
+        "(floor-pickup, walk with it to --carry-to, put it down, step back)",
     )
     demo.add_argument("--prompt", default=None, help="override the object's default prompt")
     demo.add_argument("--out", required=True, help="output folder")
