@@ -43,25 +43,33 @@ def _fk(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scene(args: argparse.Namespace) -> int:
+def _object_and_pose(args: argparse.Namespace, *, on_the_ground: bool = False):
+    """``(ObjectModel, (4, 4) world pose)`` of the :func:`_add_object_arguments` options: the mesh file (scaled by
+    ``--mesh-scale`` where the command has it) or the library object, moved to the ground if ``on_the_ground``."""
     from .objects import ObjectModel, get_object
     from .pipeline import turned_pose
+
+    if args.object_mesh:
+        model = ObjectModel.from_mesh_file(
+            args.object_mesh, position=args.object_position, mass=args.mass, scale=getattr(args, "mesh_scale", 1.0)
+        )
+    else:
+        model = get_object(args.object)
+    if on_the_ground:
+        model = model.on_the_ground()
+    pose = model.default_pose(args.distance)
+    if args.object_position is not None:
+        pose[:3, 3] = args.object_position
+    return model, turned_pose(pose, args.object_yaw)
+
+
+def _scene(args: argparse.Namespace) -> int:
+    from .camera import CameraSpec
     from .preflight import writable_folder
     from .scene import MeshAssets, Scene, export_scene
 
     writable_folder(args.out, "--out")
-
-    if args.object_mesh:
-        model = ObjectModel.from_mesh_file(
-            args.object_mesh, position=args.object_position, mass=args.mass, scale=args.mesh_scale
-        )
-    else:
-        model = get_object(args.object)
-    pose = model.default_pose(args.distance)
-    if args.object_position is not None:
-        pose[:3, 3] = args.object_position
-    pose = turned_pose(pose, args.object_yaw)
-    from .camera import CameraSpec
+    model, pose = _object_and_pose(args)
 
     camera = CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation, distance=args.camera_distance)
     exported = export_scene(Scene(model, pose, camera), args.out, MeshAssets(args.mesh_assets))
@@ -264,48 +272,13 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from .camera import CameraSpec
     from .config import TaskName
-    from .objects import ObjectModel, get_object
-    from .io import write_png
-    from .pipeline import turned_pose
     from .preflight import writable_folder
-    from .scene import Scene, render_scene
-    from .sources.prompts import task_prompt
-    from .sim.demonstrator import SimDemonstratorSource
+    from .sim.command import demo_command
 
     writable_folder(args.out, "--out")
-
-    if args.object_mesh:
-        model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
-    else:
-        model = get_object(args.object)
-    if args.task in (TaskName.FLOOR_PICKUP.value, TaskName.CARRY.value):
-        model = model.on_the_ground()
-    pose = model.default_pose(args.distance)
-    if args.object_position is not None:
-        pose[:3, 3] = args.object_position
-    pose = turned_pose(pose, args.object_yaw)
-    scene = Scene(model, pose, CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation))
-    first, _ = render_scene(scene)
-    out = Path(args.out)
-    print(write_png(out / "first_frame.png", first.rgb))
-    carry_to = None
-    if args.task == TaskName.CARRY.value:
-        from .config import RunConfig, SceneConfig
-        from .pipeline import carry_target
-
-        carry_to = carry_target(scene, RunConfig(scene=SceneConfig(task=args.task, carry_to=args.carry_to)))
-    source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out, carry_to=carry_to)
-    source.generate(first.rgb, task_prompt(model, args.prompt), args.duration)
-    truth = source.last_ground_truth
-    assert truth is not None  # generate() sets it
-    print(out / "video.mp4")
-    print(out / "ground_truth.json")
-    print(f"contact at frame {truth.contact_frame} ({truth.contact_time:.2f} s); hands visible {truth.hand_visible}")
-    return 0
+    model, pose = _object_and_pose(args, on_the_ground=args.task in (TaskName.FLOOR_PICKUP.value, TaskName.CARRY.value))
+    return demo_command(args, model, pose)
 
 
 def _extract(args: argparse.Namespace) -> int:
