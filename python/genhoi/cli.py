@@ -43,25 +43,33 @@ def _fk(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scene(args: argparse.Namespace) -> int:
+def _object_and_pose(args: argparse.Namespace, *, on_the_ground: bool = False):
+    """``(ObjectModel, (4, 4) world pose)`` of the :func:`_add_object_arguments` options: the mesh file (scaled by
+    ``--mesh-scale`` where the command has it) or the library object, moved to the ground if ``on_the_ground``."""
     from .objects import ObjectModel, get_object
     from .pipeline import turned_pose
+
+    if args.object_mesh:
+        model = ObjectModel.from_mesh_file(
+            args.object_mesh, position=args.object_position, mass=args.mass, scale=getattr(args, "mesh_scale", 1.0)
+        )
+    else:
+        model = get_object(args.object)
+    if on_the_ground:
+        model = model.on_the_ground()
+    pose = model.default_pose(args.distance)
+    if args.object_position is not None:
+        pose[:3, 3] = args.object_position
+    return model, turned_pose(pose, args.object_yaw)
+
+
+def _scene(args: argparse.Namespace) -> int:
+    from .camera import CameraSpec
     from .preflight import writable_folder
     from .scene import MeshAssets, Scene, export_scene
 
     writable_folder(args.out, "--out")
-
-    if args.object_mesh:
-        model = ObjectModel.from_mesh_file(
-            args.object_mesh, position=args.object_position, mass=args.mass, scale=args.mesh_scale
-        )
-    else:
-        model = get_object(args.object)
-    pose = model.default_pose(args.distance)
-    if args.object_position is not None:
-        pose[:3, 3] = args.object_position
-    pose = turned_pose(pose, args.object_yaw)
-    from .camera import CameraSpec
+    model, pose = _object_and_pose(args)
 
     camera = CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation, distance=args.camera_distance)
     exported = export_scene(Scene(model, pose, camera), args.out, MeshAssets(args.mesh_assets))
@@ -126,6 +134,21 @@ def _add_perception_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hands-model", default=None, help="ViTPose COCO-WholeBody ONNX file for --hands onnx")
 
 
+def _perception_config(args: argparse.Namespace, **fields):
+    """The :class:`~genhoi.config.PerceptionConfig` of the options of :func:`_add_perception_arguments`, with
+    ``fields`` (the command's other perception settings)."""
+    from .config import PerceptionConfig
+
+    return PerceptionConfig(
+        keyframe=args.keyframe,
+        depth=args.depth,
+        hands=args.hands,
+        depth_model=args.depth_model,
+        hands_model=args.hands_model,
+        **fields,
+    )
+
+
 def _add_image_size_arguments(parser: argparse.ArgumentParser) -> None:
     """``--width`` / ``--height`` of the rendered images (px)."""
     parser.add_argument("--width", type=_image_size, default=640, help="image width (px)")
@@ -140,7 +163,7 @@ def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
 def _run_config(args: argparse.Namespace):
     """The :class:`~genhoi.config.RunConfig` of ``genhoi run``'s arguments: ``--config`` (a config or a run's
     ``report.json``) as it is, else ``--preset`` with the stage options applied."""
-    from .config import MotionConfig, PerceptionConfig, RunConfig, SceneConfig, TrackingConfig, VideoConfig
+    from .config import MotionConfig, RunConfig, SceneConfig, TrackingConfig, VideoConfig
     from .extraction.config import RefinementMode
     from .presets import get_preset
     from .tracking.task import ResolvePolicy
@@ -163,14 +186,8 @@ def _run_config(args: argparse.Namespace):
         ),
         video=VideoConfig(backend=args.video, duration_s=args.duration, prompt=args.prompt),
         motion=MotionConfig(backend=args.motion, motion_file=args.motion_file),
-        perception=PerceptionConfig(
-            keyframe=args.keyframe,
-            depth=args.depth,
-            hands=args.hands,
-            depth_model=args.depth_model,
-            hands_model=args.hands_model,
-            hand_noise_px=base.perception.hand_noise_px,
-            truth_quality=base.perception.truth_quality,
+        perception=_perception_config(
+            args, hand_noise_px=base.perception.hand_noise_px, truth_quality=base.perception.truth_quality
         ),
         extraction=(
             base.extraction
@@ -255,55 +272,26 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from .camera import CameraSpec
     from .config import TaskName
-    from .objects import ObjectModel, get_object
-    from .io import write_png
-    from .pipeline import pickup_for, turned_pose
     from .preflight import writable_folder
-    from .scene import Scene, render_scene
-    from .sources.prompts import task_prompt
-    from .sim.demonstrator import SimDemonstratorSource
+    from .sim.command import demo_command
 
     writable_folder(args.out, "--out")
-
-    if args.object_mesh:
-        model = ObjectModel.from_mesh_file(args.object_mesh, position=args.object_position, mass=args.mass)
-    else:
-        model = get_object(args.object)
-    if args.task in (TaskName.FLOOR_PICKUP.value, TaskName.CARRY.value):
-        model = model.on_the_ground()
-    pose = model.default_pose(args.distance)
-    if args.object_position is not None:
-        pose[:3, 3] = args.object_position
-    pose = turned_pose(pose, args.object_yaw)
-    scene = Scene(model, pose, CameraSpec(azimuth_deg=args.azimuth, elevation_deg=args.elevation))
-    first, _ = render_scene(scene)
-    out = Path(args.out)
-    print(write_png(out / "first_frame.png", first.rgb))
-    carry_to = None
-    if args.task == TaskName.CARRY.value:
-        from .config import RunConfig, SceneConfig
-        from .pipeline import carry_target
-
-        carry_to = carry_target(scene, RunConfig(scene=SceneConfig(task=args.task, carry_to=args.carry_to)))
-    source = SimDemonstratorSource(scene, seed=args.seed, out_dir=out, carry_to=carry_to,
-                                   pickup=pickup_for(TaskName(args.task)))  # fmt: skip
-    source.generate(first.rgb, task_prompt(model, args.prompt), args.duration)
-    truth = source.last_ground_truth
-    assert truth is not None  # generate() sets it
-    print(out / "video.mp4")
-    print(out / "ground_truth.json")
-    print(f"contact at frame {truth.contact_frame} ({truth.contact_time:.2f} s); hands visible {truth.hand_visible}")
-    return 0
+    model, pose = _object_and_pose(args, on_the_ground=args.task in (TaskName.FLOOR_PICKUP.value, TaskName.CARRY.value))
+    return demo_command(args, model, pose)
 
 
 def _extract(args: argparse.Namespace) -> int:
     from .extraction.command import extract_command
 
-    return extract_command(args)
+    perception = _perception_config(
+        args,
+        vlm_model=args.vlm_model,
+        vlm_base_url=args.vlm_base_url,
+        hand_noise_px=args.hand_noise_px,
+        truth_quality=args.truth_quality,
+    )
+    return extract_command(args, perception)
 
 
 def build_parser() -> argparse.ArgumentParser:
