@@ -18,9 +18,9 @@ Phases:
    the reference), and, once a hand touches the object, a :class:`GraspState` with the object's
    mass and friction from the :class:`~genhoi.tracking.task.TrackingTask` and each hand's inward
    normal from its contact target's palm frame (−y of the left, +y of the right palm contact
-   frame, as the G1's ``*_palm_contact`` sites are placed on the palm surfaces) — only for
-   opposing palms (a squeeze); palms that do not oppose (both under a table top) carry the
-   object by their position servo alone.
+   frame, as the G1's ``*_palm_contact`` sites are placed on the palm surfaces) and the grasp
+   mode those normals give (:func:`~.grasp.classify_grasp`: squeeze between opposing palms,
+   support from below, hook); palms that neither oppose nor lift get no grasp force.
 
    The stance reference starts where the robot is: the offset between the measured state at the
    handover and the reference there is faded out by a quintic over ``blend_s`` while the clock
@@ -54,14 +54,10 @@ from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_of
 from ..rollout import Rollout
 from ..simulation import LoopContext, SimulatedController
 from ..task import ResolvePolicy, TrackingTask
-from .grasp import GraspState, read_hand_contacts
+from .grasp import GraspState, classify_grasp, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
 from .stance import StanceController, StanceGains, StanceTarget, foot_geometry
 from .walk import ReferenceClock, WalkGains, WalkPhase
-
-#: the palms squeeze (a :class:`GraspState` is given) only when their inward normals oppose:
-#: cos(angle between n_left and −n_right) above this
-OPPOSING_NORMALS_COS = 0.5
 
 
 @dataclass(frozen=True)
@@ -387,14 +383,16 @@ class WholeBodyController(SimulatedController):
             return None
         # the palm contact frames face the object along -y (left) / +y (right) of the frame
         normals = np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
-        if normals[0] @ normals[1] > -OPPOSING_NORMALS_COS:
-            return None  # not a squeeze (e.g. both palms under a table top): the palms' position servo carries it
+        mode = classify_grasp(normals)
+        if mode is None:
+            return None  # neither opposing nor lifting: the palms' position servo alone
         return GraspState(
             object_body=b.object_body,
             mass_kg=task.object_mass_kg,
             friction=task.object_friction,
             inward_normals=normals,
             touching=reading.touching,
+            mode=mode,
         )
 
 

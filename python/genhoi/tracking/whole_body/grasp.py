@@ -25,10 +25,23 @@ pulled to its target and bounded below by what friction needs to carry the tange
 that where the 5 N·m wrists or 25 N·m shoulders cannot give the full squeeze the QP lowers it
 (down to the no-slip bound) instead of exceeding a torque limit. A contact that flickers open
 keeps its squeeze for :attr:`GraspForceGains.contact_hold_s` (:meth:`GraspForceRegulator.hold`).
+
+That is the :attr:`GraspMode.SQUEEZE` of palms on opposing side faces. Palms *under* a surface
+(:attr:`GraspMode.SUPPORT`, e.g. both palms up under a table top) or a palm hooked under an edge
+against another on a side face (:attr:`GraspMode.HOOK`, the chair) carry the weight through their
+normal forces, which a shared squeeze cannot size: there each hand's force on the object comes
+from the static equilibrium of the object (force *and* moment about its centre of mass, the
+measured palm contact points, :func:`~.load_share.share_load`), each inside its friction cone with
+the safety factor; its normal part is that hand's own QP variable along its own inward normal
+(target + the integral of its own measured-force error), its tangential part a known force. The
+carried share ramps from 0 to 1 over :attr:`GraspForceGains.support_onset_s` once both palms
+touch. :func:`classify_grasp` picks the mode from the contacts' inward normals (not from object
+names).
 """
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, field
 
@@ -36,8 +49,44 @@ import mujoco
 import numpy as np
 
 from ...errors import InvalidInputError, ShapeError
+from .load_share import residual_moment, share_load
 
 GRAVITY = 9.81
+#: an inward normal whose upward component is at least this carries weight from below (sin 17°)
+LIFTING_NORMAL_Z = 0.3
+#: both inward normals at least this upward (cos 30°): palms under a surface
+SUPPORT_NORMAL_Z = 0.866
+#: side palms squeeze when cos(angle between n_left and −n_right) is above this
+OPPOSING_NORMALS_COS = 0.5
+
+
+class GraspMode(enum.Enum):
+    """How the two palms hold the object (module docstring)."""
+
+    SQUEEZE = "squeeze"  #: palms on opposing side faces: one shared squeeze, weight by friction
+    SUPPORT = "support"  #: both palms under a downward-facing surface, lifting from below
+    HOOK = "hook"  #: at least one palm under an edge or surface, the other anywhere: mixed
+
+
+def classify_grasp(inward_normals: np.ndarray) -> GraspMode | None:
+    """The :class:`GraspMode` of ``inward_normals (2, 3)`` (world or object frame with z up; unit
+    vectors from each palm into the object, [left, right]); ``None`` when the palms neither
+    oppose nor lift (nothing to regulate: the position servo alone)."""
+    normals = np.asarray(inward_normals, dtype=float)
+    if normals.shape != (2, 3):
+        raise ShapeError(f"inward_normals: expected shape (2, 3), got {normals.shape}")
+    norms = np.linalg.norm(normals, axis=1)
+    if not np.all(np.isfinite(norms)) or np.any(norms < 1e-9):
+        raise InvalidInputError("inward_normals: must be finite non-zero vectors")
+    normals = normals / norms[:, None]
+    upward = normals[:, 2]
+    if np.all(upward >= SUPPORT_NORMAL_Z):
+        return GraspMode.SUPPORT
+    if np.any(upward >= LIFTING_NORMAL_Z):
+        return GraspMode.HOOK
+    if normals[0] @ normals[1] <= -OPPOSING_NORMALS_COS:
+        return GraspMode.SQUEEZE
+    return None
 
 
 @dataclass
@@ -51,8 +100,10 @@ class GraspState:
         inward_normals: ``(2, 3)`` world unit vectors, [left, right], from each palm into the object.
         touching: ``(2,)`` bool, whether each hand touches the object (e.g. from
             :func:`read_hand_contacts`).
-        weight_share: fraction in [0, 1] of the object's weight the hands carry (split equally),
-            or ``None`` to estimate it from the measured contact forces.
+        weight_share: fraction in [0, 1] of the object's weight the hands carry (split equally
+            when squeezing), or ``None`` to estimate it from the measured contact forces (squeeze)
+            or ramp it in over :attr:`GraspForceGains.support_onset_s` (support, hook).
+        mode: how the palms hold the object (:func:`classify_grasp`).
     """
 
     object_body: int
@@ -61,8 +112,10 @@ class GraspState:
     inward_normals: np.ndarray
     touching: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
     weight_share: float | None = None
+    mode: GraspMode = GraspMode.SQUEEZE
 
     def __post_init__(self) -> None:
+        self.mode = GraspMode(self.mode)
         if self.weight_share is not None and not 0.0 <= self.weight_share <= 1.0:
             raise InvalidInputError(f"weight_share: must be in [0, 1] or None, got {self.weight_share}")
         if not (np.isfinite(self.mass_kg) and self.mass_kg >= 0):
@@ -101,6 +154,8 @@ class GraspForceGains:
         contact_hold_s: a hand that stops touching (or a grasp that disappears) keeps squeezing
             for this long (s): a contact flickering open for a step or two during a lift does not
             drop the squeeze and restart its onset ramp.
+        support_onset_s: support and hook modes: the carried share of the weight ramps from 0 to 1
+            over this time once both palms touch (s).
     """
 
     safety_factor: float = 1.5
@@ -113,6 +168,7 @@ class GraspForceGains:
     normal_weight: float = 10.0
     contact_hold_s: float = 0.1
     slip_margin: float = 1.5
+    support_onset_s: float = 0.3
 
     def __post_init__(self) -> None:
         values = (self.safety_factor, self.min_normal_n, self.max_normal_n, self.integral_gain)
@@ -120,6 +176,8 @@ class GraspForceGains:
             raise InvalidInputError("GraspForceGains: gains must be finite, >= 0 and max_normal_n >= min_normal_n")
         if not (self.onset_s >= 0 and self.tangential_filter_s >= 0 and self.integral_limit_n >= 0):
             raise InvalidInputError("GraspForceGains: onset_s, tangential_filter_s, integral_limit_n must be >= 0")
+        if not self.support_onset_s >= 0:
+            raise InvalidInputError("GraspForceGains: support_onset_s must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -130,11 +188,15 @@ class HandContactReading:
         touching: ``(2,)`` bool, [left, right] hand has at least one contact with the object.
         force_on_hand: ``(2, 3)`` total force the object exerts on each hand (N, world).
         count: ``(2,)`` number of contacts per hand.
+        inward_normal: ``(2, 3)`` unit contact normal from each palm into the object, averaged
+            over that hand's contacts weighted by their normal forces (world; zeros without
+            contact): which face the palm actually presses, as a tactile sensor would report.
     """
 
     touching: np.ndarray
     force_on_hand: np.ndarray
     count: np.ndarray
+    inward_normal: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
 
 
 def read_hand_contacts(
@@ -158,15 +220,20 @@ def read_hand_contacts(
         return HandContactReading(touching, force, count)
     frames = contacts.frame[hits].reshape(-1, 3, 3)  # rows: normal (geom1 → geom2), tangents
     local = np.zeros(6)
+    normal = np.zeros((2, 3))
     for row, contact in enumerate(hits):
         mujoco.mj_contactForce(model, data, int(contact), local)
         on_second = local[:3] @ frames[row]  # force of geom1 on geom2, world
         side = 0 if other[contact] == hand_bodies[0] else 1
         # the hand is geom2 when the object is geom1
         force[side] += on_second if object_first[contact] else -on_second
+        # the frame's normal points from geom1 to geom2: into the object when the hand is geom1
+        normal[side] += max(float(local[0]), 1e-6) * (-frames[row, 0] if object_first[contact] else frames[row, 0])
         count[side] += 1
     touching = count > 0
-    return HandContactReading(touching, force, count)
+    lengths = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.where(lengths > 0, normal / np.maximum(lengths, 1e-12), 0.0)
+    return HandContactReading(touching, force, count, normal)
 
 
 @dataclass(frozen=True)
@@ -179,12 +246,15 @@ class HandForcePlan:
         normal_low, normal_high: ``(2,)`` the squeeze's bounds: the QP may lower it toward
             ``normal_low`` (what friction needs to carry ``tangential``, no margin) only where the
             torque limits require; both 0 for a hand that does not touch.
+        moment: ``(2, 3)`` fixed moment of the object on each palm (N·m, world; support and hook
+            modes: the share of the moment about the contacts' line that point forces cannot make).
     """
 
     tangential: np.ndarray
     normal_target: np.ndarray
     normal_low: np.ndarray
     normal_high: np.ndarray
+    moment: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
 
     @staticmethod
     def none() -> HandForcePlan:
@@ -208,6 +278,11 @@ class GraspForceRegulator:
         self._tangential = np.zeros((2, 3))
         self._touch_time = np.zeros(2)
         self._applied = np.zeros(2)
+        self._carried_time = 0.0
+        self._normals = np.zeros((2, 3))
+        self._measured_filtered = np.zeros(2)
+        #: support and hook modes: the inward normals (world) the hand forces act along this step
+        self.normals = np.zeros((2, 3))
         #: last squeeze target per hand (N)
         self.normal_command = np.zeros(2)
         #: last measured normal force per hand along the inward normal (N)
@@ -239,21 +314,35 @@ class GraspForceRegulator:
         if np.array_equal(touching, base.touching):
             return base
         return GraspState(
-            base.object_body, base.mass_kg, base.friction, base.inward_normals, touching, base.weight_share
+            base.object_body, base.mass_kg, base.friction, base.inward_normals, touching, base.weight_share, base.mode
         )
 
     def applied(self, normal: np.ndarray) -> None:
         """Reports the squeeze ``(2,)`` (N) the QP chose this step."""
         self._applied = np.asarray(normal, dtype=float).copy()
 
-    def update(self, grasp: GraspState | None, reading: HandContactReading, dt: float) -> HandForcePlan:
-        """The hand forces of this step: nothing for a hand that does not touch (or without a grasp)."""
+    def update(
+        self,
+        grasp: GraspState | None,
+        reading: HandContactReading,
+        dt: float,
+        points: np.ndarray | None = None,
+        center: np.ndarray | None = None,
+    ) -> HandForcePlan:
+        """The hand forces of this step: nothing for a hand that does not touch (or without a grasp).
+
+        ``points (2, 3)`` (the palms' contact points) and ``center (3,)`` (the object's centre of
+        mass), m, world, are needed by the support and hook modes."""
         gains = self.gains
         if grasp is None:
             held, since = self._held, self._since_touch
             self.reset()
             self._held, self._since_touch = held, since
             return HandForcePlan.none()
+        if grasp.mode is not GraspMode.SQUEEZE:
+            if points is None or center is None:
+                raise InvalidInputError("points, center: needed by the support and hook grasp modes")
+            return self._update_carried(grasp, reading, dt, np.asarray(points, float), np.asarray(center, float))
         desired = self.desired_normal(grasp)
         blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)
         weight = grasp.mass_kg * GRAVITY
@@ -297,11 +386,84 @@ class GraspForceRegulator:
             low[side] = min(command, max(gains.min_normal_n * onset, gains.slip_margin * magnitude / grasp.friction))
         return HandForcePlan(tangential_out, target, low, high)
 
+    def _update_carried(
+        self, grasp: GraspState, reading: HandContactReading, dt: float, points: np.ndarray, center: np.ndarray
+    ) -> HandForcePlan:
+        """Support and hook modes: each hand's force from the object's equilibrium (module docstring)."""
+        gains = self.gains
+        touching = grasp.touching
+        both = bool(touching.all())
+        # each palm's force acts along the normal of the face it actually presses (the task's
+        # nominal normal until it is measured): a palm meant to hook under an edge that lands on
+        # the edge's side face must not push along the hook's diagonal, which slides it over
+        blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)
+        for side in range(2):
+            measured = reading.inward_normal[side]
+            if not touching[side] or not self._normals[side].any():
+                self._normals[side] = grasp.inward_normals[side]
+            if not touching[side] or not measured.any():
+                continue
+            value = self._normals[side] + blend * (measured - self._normals[side])
+            self._normals[side] = value / max(float(np.linalg.norm(value)), 1e-9)
+        normals = self._normals.copy()
+        self.normals = normals
+        self._carried_time = self._carried_time + dt if both else 0.0
+        if grasp.weight_share is not None:
+            share = grasp.weight_share
+        elif gains.support_onset_s <= 0:
+            share = 1.0
+        else:
+            share = min(1.0, self._carried_time / gains.support_onset_s)
+        onset = np.zeros(2)
+        forces = np.zeros((2, 3))
+        moment = np.zeros((2, 3))
+        for side in range(2):
+            self.normal_measured[side] = max(0.0, -float(reading.force_on_hand[side] @ normals[side]))
+            if touching[side]:
+                self._touch_time[side] += dt
+                onset[side] = 1.0 if gains.onset_s <= 0 else min(1.0, self._touch_time[side] / gains.onset_s)
+            else:
+                self._touch_time[side] = 0.0
+                self._measured_filtered[side] = 0.0
+        if both:
+            usable = grasp.friction / max(gains.safety_factor, 1.0)
+            load = np.array([0.0, 0.0, share * grasp.mass_kg * GRAVITY])
+            forces = share_load(points, normals, center, load, usable, gains.min_normal_n)
+            moment[:] = -0.5 * residual_moment(points, forces, center)  # on each palm, by the object
+        target, low, high = np.zeros(2), np.zeros(2), np.zeros(2)
+        tangential_out = np.zeros((2, 3))
+        for side in range(2):
+            if not touching[side]:
+                self.normal_command[side] = 0.0
+                continue
+            normal = normals[side]
+            desired = max(float(forces[side] @ normal), gains.min_normal_n)
+            # the object's weight, not the robot, sets a carrying palm's normal force: where the
+            # wrist reads more than the model's share (the lift's acceleration, a heavier or
+            # off-centre object) the command follows the low-passed reading, so the palm does not
+            # sag under an uncompensated load; less (still resting on its support) keeps the share
+            self._measured_filtered[side] += blend * (self.normal_measured[side] - self._measured_filtered[side])
+            if self._touch_time[side] > gains.onset_s and both:
+                desired = max(desired, min(self._measured_filtered[side], desired + gains.integral_limit_n))
+            command = min(max(desired, gains.min_normal_n), gains.max_normal_n) * onset[side]
+            tangential = forces[side] - (forces[side] @ normal) * normal
+            tangential_out[side] = -tangential  # the object's reaction on the hand
+            magnitude = math.sqrt(float(tangential @ tangential))
+            self.normal_command[side] = command
+            target[side] = command
+            high[side] = max(command, gains.max_normal_n * onset[side])
+            low[side] = min(
+                command, max(gains.min_normal_n * onset[side], gains.slip_margin * magnitude / grasp.friction)
+            )
+        return HandForcePlan(tangential_out, target, low, high, moment)
+
 
 __all__ = [
     "GRAVITY",
+    "classify_grasp",
     "GraspForceGains",
     "GraspForceRegulator",
+    "GraspMode",
     "GraspState",
     "HandContactReading",
     "HandForcePlan",

@@ -66,12 +66,21 @@ import numpy as np
 from ...errors import InvalidInputError, ShapeError
 from ...robot import RobotSpec
 from ..bindings import SceneBindings
-from .grasp import GRAVITY, GraspForceGains, GraspForceRegulator, GraspState, HandContactReading, read_hand_contacts
+from .feet import CORNERS_PER_FOOT, FootGeometry, foot_geometry
+from .contact_lock import ContactLock
+from .grasp import (
+    GRAVITY,
+    GraspForceGains,
+    GraspForceRegulator,
+    GraspMode,
+    GraspState,
+    HandContactReading,
+    read_hand_contacts,
+)
 from .qp import FLOATING_DOFS, InverseDynamicsQp, QpBackend, QpProblem, QpStatus, QpWeights
 
 #: foot rows of the acceleration constraint: 6 per foot
 FOOT_ROWS = 6
-CORNERS_PER_FOOT = 4
 
 
 @dataclass(frozen=True)
@@ -85,6 +94,8 @@ class StanceGains:
         pelvis_kp, pelvis_kd, pelvis_weight: pelvis orientation (3 rows).
         hand_kp, hand_kd, hand_weight: palm contact-frame position (3 rows per hand).
         hand_orientation_kp, hand_orientation_kd, hand_orientation_weight: palm orientation.
+        carried_orientation_weight: palm orientation weight while the palms carry the object from
+            below or hook it (support, hook modes): the palms must not tip under the load.
         hand_velocity_limit: cap of the palm targets' finite-difference velocity fed forward to
             the damping term (m/s; 4× this in rad/s): a jump of the targets is not a velocity.
         posture_kp, posture_kd: joint posture toward the target.
@@ -114,6 +125,7 @@ class StanceGains:
     hand_orientation_kd: float = 15.0
     hand_orientation_weight: float = 3.0
     hand_velocity_limit: float = 0.5
+    carried_orientation_weight: float = 30.0
     posture_kp: float = 100.0
     posture_kd: float = 20.0
     leg_posture_weight: float = 0.1
@@ -194,81 +206,6 @@ class StanceSolveInfo:
     normal_command: np.ndarray
 
 
-@dataclass(frozen=True)
-class FootGeometry:
-    """The support feet.
-
-    Attributes:
-        bodies: ``(2,)`` body ids of the [left, right] feet (their geoms touch the floor).
-        corners: ``(2, 4, 3)`` contact points in each foot body's frame (m).
-        friction: the smallest feet–floor sliding friction of the model's contact pairs.
-    """
-
-    bodies: np.ndarray
-    corners: np.ndarray
-    friction: float
-
-
-def foot_geometry(model: mujoco.MjModel, spec: RobotSpec) -> FootGeometry:
-    """Finds the feet (bodies whose geoms have explicit contact pairs with ``spec.floor_geom``,
-    or, without pairs, the bodies named ``left/right_ankle_roll_link``) and their corner points:
-    per foot the extreme capsule end points in the four diagonal directions ``(±x, ±y)`` of the
-    foot frame, at the capsules' bottom."""
-    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, spec.floor_geom)
-    bodies: list[int] = []
-    frictions: list[float] = []
-    if floor >= 0 and model.npair:
-        for pair in range(model.npair):
-            g1, g2 = int(model.pair_geom1[pair]), int(model.pair_geom2[pair])
-            if floor not in (g1, g2):
-                continue
-            other = g2 if g1 == floor else g1
-            body = int(model.geom_bodyid[other])
-            if body not in bodies:
-                bodies.append(body)
-            frictions.append(float(model.pair_friction[pair, 0]))
-    if not bodies:
-        for name in ("left_ankle_roll_link", "right_ankle_roll_link"):
-            body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-            if body >= 0:
-                bodies.append(body)
-        frictions = [float(model.geom_friction[floor, 0])] if floor >= 0 else [1.0]
-    if len(bodies) != 2:
-        raise InvalidInputError(f"model: expected 2 feet in contact with '{spec.floor_geom}', found {len(bodies)}")
-    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in bodies]
-    if "right" in names[0] and "left" in names[1]:
-        bodies.reverse()
-    corners = np.zeros((2, CORNERS_PER_FOOT, 3))
-    directions = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]])
-    for side, body in enumerate(bodies):
-        points: list[np.ndarray] = []
-        bottoms: list[float] = []
-        for geom in np.flatnonzero(model.geom_bodyid == body):
-            if not (model.geom_contype[geom] or model.geom_conaffinity[geom]):
-                continue
-            rotation = np.zeros(9)
-            mujoco.mju_quat2Mat(rotation, model.geom_quat[geom])
-            axis = rotation.reshape(3, 3)[:, 2]
-            center = model.geom_pos[geom]
-            kind = model.geom_type[geom]
-            if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-                half = model.geom_size[geom, 1]
-                ends = [center + half * axis, center - half * axis]
-                radius = model.geom_size[geom, 0]
-            else:  # any other geom: its centre and bounding radius
-                ends, radius = [center], model.geom_rbound[geom]
-            points.extend(ends)
-            bottoms.extend(e[2] - radius for e in ends)
-        if not points:
-            raise InvalidInputError(f"model: foot body {body} has no colliding geoms")
-        ends_all = np.array(points)
-        bottom = min(bottoms)
-        for k, direction in enumerate(directions):
-            best = ends_all[np.argmax(ends_all[:, :2] @ (direction * (1.0, 1.0 + 1e-6)))]  # ties: the wider point
-            corners[side, k] = (best[0], best[1], bottom)
-    return FootGeometry(np.array(bodies), corners, min(frictions))
-
-
 def _rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
     """World-frame rotation vector ``log(target · currentᵀ)`` (rad)."""
     delta = target @ current.T
@@ -325,9 +262,9 @@ class StanceController:
             2 * FOOT_ROWS,
             QpWeights(force_regularization=gains.force_regularization, slack=gains.torque_slack_weight),
             backend,
-            directed_forces=1,
+            directed_forces=2,
         )
-        self._squeeze_weight = np.full(1, gains.grasp.normal_weight)
+        self._squeeze_weight = np.full(2, gains.grasp.normal_weight)
         self.regulator = GraspForceRegulator(gains.grasp)
         nt = model.nv
         self._full_mass = np.zeros((nt, nt))
@@ -378,6 +315,8 @@ class StanceController:
         self._hand_kd = np.repeat([gains.hand_kd, gains.hand_orientation_kd], 3)
         hand_weight = np.tile(np.repeat([gains.hand_weight, gains.hand_orientation_weight], 3), 2)
         self._task_weight = np.concatenate([np.full(2, gains.com_weight), np.full(3, gains.pelvis_weight), hand_weight])
+        carried_weight = np.tile(np.repeat([gains.hand_weight, gains.carried_orientation_weight], 3), 2)
+        self._task_weight_carried = np.concatenate([self._task_weight[:5], carried_weight])
         self._task_rows = np.zeros((len(self._task_weight), self.nv))
         self._task_target = np.zeros(len(self._task_weight))
         self._reference_rotation = np.zeros(9)
@@ -385,6 +324,7 @@ class StanceController:
         self._foot_position: np.ndarray | None = None
         self._foot_rotation: np.ndarray = np.tile(np.eye(3), (2, 1, 1))
         self._previous_hands: np.ndarray | None = None
+        self.contact_lock = ContactLock()
         self.last_solve: StanceSolveInfo | None = None
 
     # -- public ------------------------------------------------------------------------------
@@ -399,6 +339,7 @@ class StanceController:
         self.regulator.reset()
         self._last_torque = np.zeros(len(self.bindings.joint_dof))
         self._previous_hands = None
+        self.contact_lock = ContactLock()
 
     def torques(self, data: mujoco.MjData, target: StanceTarget) -> np.ndarray:
         """``(29,)`` joint torques in actuator/G1 joint order, inside ctrlrange, for this physics
@@ -446,7 +387,14 @@ class StanceController:
 
         # hands and the grasp
         grasp = self.regulator.hold(target.grasp, float(model.opt.timestep))
-        plan = self.regulator.update(grasp, reading, float(model.opt.timestep))
+        carried = grasp is not None and grasp.mode is not GraspMode.SQUEEZE
+        plan = self.regulator.update(
+            grasp,
+            reading,
+            float(model.opt.timestep),
+            data.site_xpos[b.hand_sites] if carried else None,
+            data.xipos[grasp.object_body] if carried else None,
+        )
         hand_jac, hand_dot = self._hand_jac, self._hand_dot
         for site, body, jac_p, jac_r, dot_p, dot_r in self._hand_views:
             mujoco.mj_jacSite(model, data, jac_p, jac_r, site)
@@ -456,20 +404,29 @@ class StanceController:
         hand_dot_qvel = hand_dot[..., cols] @ qvel
         if plan.tangential.any():
             bias -= plan.tangential[0] @ hand_jacobians[0, :3] + plan.tangential[1] @ hand_jacobians[1, :3]
+        if plan.moment.any():
+            bias -= plan.moment[0] @ hand_jacobians[0, 3:] + plan.moment[1] @ hand_jacobians[1, 3:]
         # the squeeze, one magnitude for both palms once both touch (the object's internal force:
         # opposing palms press equally; one palm alone would only push the object away): per
         # newton the object pushes each hand back along −n
-        normals = grasp.inward_normals if grasp is not None else np.zeros((2, 3))
-        squeezing = bool(np.all(plan.normal_high > 0))
-        squeeze_jacobian = np.zeros((1, nv))
-        squeeze_bounds = (np.zeros(1), np.zeros(1))
-        squeeze_target = np.zeros(1)
+        # (squeeze mode; support and hook: each touching hand presses along its own normal, one
+        # QP variable per hand, and keeps its position servo along the normal: the lift)
+        normals = np.zeros((2, 3)) if grasp is None else (self.regulator.normals if carried else grasp.inward_normals)
+        squeezing = not carried and bool(np.all(plan.normal_high > 0))
+        squeeze_jacobian = np.zeros((2, nv))
+        squeeze_bounds = (np.zeros(2), np.zeros(2))
+        squeeze_target = np.zeros(2)
         if squeezing:
             squeeze_jacobian[0] = -(normals[0] @ hand_jacobians[0, :3] + normals[1] @ hand_jacobians[1, :3])
             low = float(plan.normal_low.max())
             high = max(low, float(plan.normal_high.min()))
-            squeeze_bounds = (np.array([low]), np.array([high]))
+            squeeze_bounds = (np.array([low, 0.0]), np.array([high, 0.0]))
             squeeze_target[0] = min(max(float(plan.normal_target.mean()), low), high)
+        elif carried:
+            for side in range(2):
+                squeeze_jacobian[side] = -(normals[side] @ hand_jacobians[side, :3])
+            squeeze_bounds = (plan.normal_low.copy(), np.maximum(plan.normal_low, plan.normal_high))
+            squeeze_target = np.clip(plan.normal_target, *squeeze_bounds)
 
         # task rows (preallocated): CoM (2), pelvis orientation (3), palms (2 × 6)
         rows, row_target = self._task_rows, self._task_target
@@ -480,11 +437,12 @@ class StanceController:
         com = data.subtree_com[b.root_body, :2]
         com_target = self.support_center[:2]
         if grasp is not None and grasp.mass_kg > 0:
-            carried = min(max(-float(plan.tangential[:, 2].sum()) / GRAVITY, 0.0), grasp.mass_kg)
-            if carried > 0:
+            expected = plan.tangential - plan.normal_target[:, None] * normals  # the object's force on the hands
+            carried_kg = min(max(-float(expected[:, 2].sum()) / GRAVITY, 0.0), grasp.mass_kg)
+            if carried_kg > 0:
                 object_xy = data.site_xpos[b.hand_sites, :2].mean(axis=0)
                 robot_mass = b.robot_mass
-                com_target = ((robot_mass + carried) * com_target - carried * object_xy) / robot_mass
+                com_target = ((robot_mass + carried_kg) * com_target - carried_kg * object_xy) / robot_mass
         com_error = com_target - com
         row_target[:2] = gains.com_kp * com_error - gains.com_kd * (com_jac @ qvel)
 
@@ -505,6 +463,10 @@ class StanceController:
         # palms
         if target.hand_poses is not None:
             poses = np.asarray(target.hand_poses)
+            if carried:  # support / hook: the palms hold their contacts in the object frame
+                poses = self.contact_lock.targets(data, grasp, b.hand_sites, poses)
+            else:
+                self.contact_lock.release()
             velocity = hand_jacobians @ qvel - self._hand_target_velocity(poses)  # (2, 6), relative
             hand_error = np.empty((2, 6))
             hand_error[:, :3] = poses[:, :3, 3] - data.site_xpos[b.hand_sites]
@@ -534,7 +496,7 @@ class StanceController:
             constraint_target,
             rows[:task_rows],
             row_target[:task_rows],
-            self._task_weight[:task_rows],
+            (self._task_weight_carried if carried else self._task_weight)[:task_rows],
             diagonal_weight,
             diagonal_target,
             b.ctrl_low,
@@ -545,12 +507,8 @@ class StanceController:
             *squeeze_bounds,
         )
         solution = self.qp.solve(problem)
-        squeeze = np.full(
-            2,
-            min(max(float(solution.directed_forces[0]), squeeze_bounds[0][0]), squeeze_bounds[1][0])
-            if squeezing
-            else 0.0,
-        )
+        directed = np.clip(solution.directed_forces, *squeeze_bounds)
+        squeeze = np.full(2, directed[0]) if squeezing else (directed if carried else np.zeros(2))
         self.regulator.applied(squeeze)
         hand_forces = plan.tangential - squeeze[:, None] * normals
         if solution.status is QpStatus.FAILED:
