@@ -15,7 +15,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from .grasp import GraspState
+from .grasp import LIFTING_NORMAL_Z, SUPPORT_NORMAL_Z, GraspState
+
+#: hooking palms' target offsets (m): down, and under the edge (:func:`hook_tuck`)
+TUCK_DOWN_M = 0.015
+TUCK_UNDER_M = 0.02
 
 
 class ContactLock:
@@ -28,6 +32,7 @@ class ContactLock:
         self._object: np.ndarray | None = None  # (4, 4) object pose at the grasp, world
         self._palms: np.ndarray | None = None  # (2, 4, 4) palm poses in that object frame
         self._midpoint: np.ndarray | None = None  # (3,) reference palms' midpoint at the grasp
+        self._tuck = np.zeros((2, 3))  # (2, 3) world offsets of hooking palms (m)
 
     @property
     def locked(self) -> bool:
@@ -42,11 +47,14 @@ class ContactLock:
                 return reference
             self.lock(_pose(data.xpos[grasp.object_body], data.xmat[grasp.object_body]),
                       np.stack([_pose(data.site_xpos[s], data.site_xmat[s]) for s in sites]), reference)  # fmt: skip
+            self._tuck = hook_tuck(grasp.inward_normals)
         assert self._object is not None and self._palms is not None and self._midpoint is not None
         shift = reference[:, :3, 3].mean(axis=0) - self._midpoint
         carried = self._object.copy()
         carried[:3, 3] += shift
-        return carried[None] @ self._palms
+        targets = carried[None] @ self._palms
+        targets[:, :3, 3] += self._tuck
+        return targets
 
     def lock(self, object_pose: np.ndarray, palm_poses: np.ndarray, reference: np.ndarray) -> None:
         """Records the grasp: the object's world pose ``(4, 4)``, the palms' measured world poses
@@ -57,6 +65,23 @@ class ContactLock:
         self._midpoint = np.asarray(reference, dtype=float)[:, :3, 3].mean(axis=0)
 
 
+def hook_tuck(inward_normals: np.ndarray, down_m: float = TUCK_DOWN_M, under_m: float = TUCK_UNDER_M) -> np.ndarray:
+    """``(2, 3)`` target offsets (m, world) of palms that hook under an edge (an inward normal
+    between :data:`~.grasp.LIFTING_NORMAL_Z` and :data:`~.grasp.SUPPORT_NORMAL_Z` upward): ``down_m``
+    down and ``under_m`` along the normal's horizontal part, so that a palm that lands on the
+    edge's corner or side face goes under the edge instead of being pushed up over it; zero for
+    the other palms."""
+    normals = np.asarray(inward_normals, dtype=float)
+    offsets = np.zeros((2, 3))
+    for side in range(2):
+        normal = normals[side] / np.linalg.norm(normals[side])
+        if LIFTING_NORMAL_Z <= normal[2] < SUPPORT_NORMAL_Z:
+            horizontal = np.array([normal[0], normal[1], 0.0])
+            offsets[side] = under_m * horizontal / max(float(np.linalg.norm(horizontal)), 1e-9)
+            offsets[side, 2] -= down_m
+    return offsets
+
+
 def _pose(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
     pose = np.eye(4)
     pose[:3, :3] = np.asarray(rotation).reshape(3, 3)
@@ -64,4 +89,4 @@ def _pose(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
     return pose
 
 
-__all__ = ["ContactLock"]
+__all__ = ["ContactLock", "hook_tuck"]

@@ -56,6 +56,12 @@ GRAVITY = 9.81
 LIFTING_NORMAL_Z = 0.3
 #: both inward normals at least this upward (cos 30°): palms under a surface
 SUPPORT_NORMAL_Z = 0.866
+#: a measured contact normal further than this (cos 60°) from the task's nominal normal is not
+#: the face the palm is meant to press (an edge or a corner touched on the way): ignored
+MEASURED_NORMAL_COS = 0.5
+#: support and hook modes: the internal force between the palms is searched up to this multiple
+#: of the carried load (plus the least normal forces): no squeeze far beyond what the weight needs
+MAX_INTERNAL_PER_LOAD = 1.5
 #: side palms squeeze when cos(angle between n_left and −n_right) is above this
 OPPOSING_NORMALS_COS = 0.5
 
@@ -280,7 +286,7 @@ class GraspForceRegulator:
         self._applied = np.zeros(2)
         self._carried_time = 0.0
         self._normals = np.zeros((2, 3))
-        self._measured_filtered = np.zeros(2)
+        self._load_filtered = 0.0
         #: support and hook modes: the inward normals (world) the hand forces act along this step
         self.normals = np.zeros((2, 3))
         #: last squeeze target per hand (N)
@@ -403,6 +409,8 @@ class GraspForceRegulator:
                 self._normals[side] = grasp.inward_normals[side]
             if not touching[side] or not measured.any():
                 continue
+            if float(measured @ grasp.inward_normals[side]) < MEASURED_NORMAL_COS:
+                continue  # a glancing touch of another face (an edge, a corner): keep the estimate
             value = self._normals[side] + blend * (measured - self._normals[side])
             self._normals[side] = value / max(float(np.linalg.norm(value)), 1e-9)
         normals = self._normals.copy()
@@ -424,11 +432,21 @@ class GraspForceRegulator:
                 onset[side] = 1.0 if gains.onset_s <= 0 else min(1.0, self._touch_time[side] / gains.onset_s)
             else:
                 self._touch_time[side] = 0.0
-                self._measured_filtered[side] = 0.0
+        # the object's weight, not the robot, sets what the palms carry: where the wrists read
+        # more upward force on the object than the model's share (the lift's acceleration, a
+        # heavier or off-centre object) the load follows the low-passed reading (by at most
+        # integral_limit_n more), so the palms do not sag under an uncompensated load; less (the
+        # object still partly on its support) keeps the share. Only the vertical total is fed
+        # back: the internal force between the palms is the robot's own and must not run away.
+        carried_measured = -float(reading.force_on_hand[:, 2].sum()) if both else 0.0
+        self._load_filtered += blend * (carried_measured - self._load_filtered)
         if both:
             usable = grasp.friction / max(gains.safety_factor, 1.0)
-            load = np.array([0.0, 0.0, share * grasp.mass_kg * GRAVITY])
-            forces = share_load(points, normals, center, load, usable, gains.min_normal_n)
+            model_load = share * grasp.mass_kg * GRAVITY
+            load_z = max(model_load, min(self._load_filtered, model_load + gains.integral_limit_n))
+            load = np.array([0.0, 0.0, load_z])
+            limit = MAX_INTERNAL_PER_LOAD * load_z + 2.0 * gains.min_normal_n
+            forces = share_load(points, normals, center, load, usable, gains.min_normal_n, limit)
             moment[:] = -0.5 * residual_moment(points, forces, center)  # on each palm, by the object
         target, low, high = np.zeros(2), np.zeros(2), np.zeros(2)
         tangential_out = np.zeros((2, 3))
@@ -438,13 +456,6 @@ class GraspForceRegulator:
                 continue
             normal = normals[side]
             desired = max(float(forces[side] @ normal), gains.min_normal_n)
-            # the object's weight, not the robot, sets a carrying palm's normal force: where the
-            # wrist reads more than the model's share (the lift's acceleration, a heavier or
-            # off-centre object) the command follows the low-passed reading, so the palm does not
-            # sag under an uncompensated load; less (still resting on its support) keeps the share
-            self._measured_filtered[side] += blend * (self.normal_measured[side] - self._measured_filtered[side])
-            if self._touch_time[side] > gains.onset_s and both:
-                desired = max(desired, min(self._measured_filtered[side], desired + gains.integral_limit_n))
             command = min(max(desired, gains.min_normal_n), gains.max_normal_n) * onset[side]
             tangential = forces[side] - (forces[side] @ normal) * normal
             tangential_out[side] = -tangential  # the object's reaction on the hand

@@ -96,6 +96,12 @@ class StanceGains:
         hand_orientation_kp, hand_orientation_kd, hand_orientation_weight: palm orientation.
         carried_orientation_weight: palm orientation weight while the palms carry the object from
             below or hook it (support, hook modes): the palms must not tip under the load.
+        balance_margin_m, balance_span_m, balance_min_hand_scale: balance first: once the
+            horizontal CoM error exceeds ``balance_margin_m`` (m) the palms' task weights scale
+            down linearly, to ``balance_min_hand_scale`` at ``balance_margin_m + balance_span_m``:
+            a reach or a load that drags the CoM toward the support polygon's edge yields to the
+            CoM task instead of tipping the robot (measured: the table at 1.5–2 m reached with the
+            CoM 9 cm ahead of its target, then the feet slid as the robot tipped).
         hand_velocity_limit: cap of the palm targets' finite-difference velocity fed forward to
             the damping term (m/s; 4× this in rad/s): a jump of the targets is not a velocity.
         posture_kp, posture_kd: joint posture toward the target.
@@ -126,6 +132,9 @@ class StanceGains:
     hand_orientation_weight: float = 3.0
     hand_velocity_limit: float = 0.5
     carried_orientation_weight: float = 30.0
+    balance_margin_m: float = 0.04
+    balance_span_m: float = 0.04
+    balance_min_hand_scale: float = 0.05
     posture_kp: float = 100.0
     posture_kd: float = 20.0
     leg_posture_weight: float = 0.1
@@ -488,6 +497,12 @@ class StanceController:
             target.qvel[6:] - qvel[FLOATING_DOFS:]
         )
 
+        weights = (self._task_weight_carried if carried else self._task_weight)[:task_rows]
+        excess = float(np.sqrt(com_error @ com_error)) - gains.balance_margin_m
+        if task_rows > 5 and excess > 0:
+            scale = max(gains.balance_min_hand_scale, 1.0 - excess / max(gains.balance_span_m, 1e-9))
+            weights = weights.copy()
+            weights[5:] *= scale
         problem = QpProblem(
             mass,
             bias,
@@ -496,7 +511,7 @@ class StanceController:
             constraint_target,
             rows[:task_rows],
             row_target[:task_rows],
-            (self._task_weight_carried if carried else self._task_weight)[:task_rows],
+            weights,
             diagonal_weight,
             diagonal_target,
             b.ctrl_low,
