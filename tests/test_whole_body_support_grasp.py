@@ -197,3 +197,99 @@ def test_lifts_a_slab_resting_on_the_upturned_palms(robot):
     # the regulated normal force per palm follows what MuJoCo measures along that palm's normal
     command = np.array(record["command"][-100:]).mean(axis=0)
     np.testing.assert_allclose(command, -last[:, :, 2].mean(axis=0), rtol=0.25)
+
+
+def _reading(force_on_hand: np.ndarray, normals: np.ndarray | None = None):
+    from genhoi.tracking.whole_body import HandContactReading
+
+    normals = np.zeros((2, 3)) if normals is None else normals
+    return HandContactReading(np.ones(2, bool), np.asarray(force_on_hand, float), np.ones(2, int), normals)
+
+
+def test_support_regulator_ramps_the_weight_in_and_splits_it_by_statics():
+    """Two palms up under a symmetric 4 kg top: after the support onset each palm's normal force
+    is m g / 2 (closed form), half of it halfway through the ramp (above the least force), and the
+    object's reaction on each hand points down along −n."""
+    from genhoi.tracking.whole_body import GraspForceGains, GraspForceRegulator
+
+    gains = GraspForceGains(onset_s=0.0, support_onset_s=0.2, min_normal_n=2.0)
+    regulator = GraspForceRegulator(gains)
+    up = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    grasp = GraspState(5, 4.0, 1.0, up, np.ones(2, bool), mode=GraspMode.SUPPORT)
+    points = np.array([[0.3, 0.15, 0.8], [0.3, -0.15, 0.8]])
+    center = np.array([0.3, 0.0, 0.85])
+    weight = 4.0 * GRAVITY
+    resting = _reading(np.zeros((2, 3)))  # still on its support: the wrists read nothing
+    for _ in range(20):  # 0.1 s of 0.2 s
+        plan = regulator.update(grasp, resting, 0.005, points, center)
+    np.testing.assert_allclose(plan.normal_target, weight / 4, rtol=0.03)
+    for _ in range(40):
+        plan = regulator.update(grasp, resting, 0.005, points, center)
+    np.testing.assert_allclose(plan.normal_target, weight / 2, rtol=1e-6)
+    np.testing.assert_allclose(plan.tangential, 0.0, atol=1e-6)
+    assert np.all(plan.normal_low <= plan.normal_target) and np.all(plan.normal_target <= plan.normal_high)
+    with pytest.raises(InvalidInputError, match="points"):
+        regulator.update(grasp, resting, 0.005)
+
+
+def test_hook_regulator_feeds_back_the_carried_weight_not_the_squeeze():
+    """The wrists read a load the model did not expect: more weight (the lift accelerating the
+    object) raises the palms' forces; a large squeeze between the palms (internal, the robot's own
+    doing) with the model's weight does not — no runaway of the internal force."""
+    from genhoi.tracking.whole_body import GraspForceGains, GraspForceRegulator
+
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 1.0]]) / np.array([[1.0], [np.sqrt(2)]])
+    points = np.array([[0.4, 0.11, 0.75], [0.4, -0.26, 0.42]])
+    center = np.array([0.4, 0.0, 0.48])
+    mass = 3.0
+
+    def settle(reading):
+        regulator = GraspForceRegulator(GraspForceGains(onset_s=0.0, support_onset_s=0.0))
+        grasp = GraspState(5, mass, 1.0, inward, np.ones(2, bool), mode=GraspMode.HOOK)
+        for _ in range(200):
+            plan = regulator.update(grasp, reading, 0.005, points, center)
+        return plan
+
+    weight = mass * GRAVITY
+    nominal = settle(_reading([[0.0, 0.0, -weight / 2], [0.0, 0.0, -weight / 2]]))
+    squeezed = settle(_reading([[0.0, 80.0, -weight / 2], [0.0, -80.0, -weight / 2]]))
+    np.testing.assert_allclose(squeezed.normal_target, nominal.normal_target, rtol=1e-6)
+    heavier = settle(_reading([[0.0, 0.0, -0.65 * weight], [0.0, 0.0, -0.65 * weight]]))
+    assert np.all(heavier.normal_target > nominal.normal_target * 1.1)
+    # the forces on the object (the reactions' negatives) hold 1.3 m g up
+    on_object = -(heavier.tangential - heavier.normal_target[:, None] * inward)
+    np.testing.assert_allclose(on_object.sum(axis=0), [0.0, 0.0, 1.3 * weight], atol=1e-6)
+
+
+def test_hook_tuck_moves_only_hooking_palms_down_and_under():
+    from genhoi.tracking.whole_body.contact_lock import hook_tuck
+
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 1.0]]) / np.array([[1.0], [np.sqrt(2)]])
+    offsets = hook_tuck(inward, down_m=0.01, under_m=0.02)
+    np.testing.assert_allclose(offsets, [[0.0, 0.0, 0.0], [0.0, 0.02, -0.01]])
+    np.testing.assert_allclose(hook_tuck(np.array([[0, 0, 1.0], [0, 0, 1.0]])), 0.0)
+
+
+@pytest.mark.parametrize("cone", ["pyramidal", "elliptic"])
+def test_foot_friction_pyramid_lies_inside_mujocos_cone_for_any_tangent_frame(robot, cone):
+    """The QP's square pyramid (half-width k μ) must lie inside the cone MuJoCo enforces for every
+    orientation of MuJoCo's contact tangent frame: the diamond |f₁| + |f₂| ≤ μ (pyramidal) or the
+    circle |f_t| ≤ μ (elliptic). The factor 1/√2 used before for both fails the pyramidal check."""
+    from genhoi.tracking.whole_body.feet import inscribed_pyramid_factor
+
+    model = _slab_scene(robot.spec)
+    model.opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL if cone == "pyramidal" else mujoco.mjtCone.mjCONE_ELLIPTIC
+    k = inscribed_pyramid_factor(model)
+    angles = np.linspace(0.0, np.pi / 2, 91)
+    corner = np.array([k, k])  # the square's corner (μ = 1, f_z = 1)
+
+    def worst(factor):
+        rotated = np.stack([np.cos(angles) * factor * corner[0] - np.sin(angles) * factor * corner[1],
+                            np.sin(angles) * factor * corner[0] + np.cos(angles) * factor * corner[1]])  # fmt: skip
+        if cone == "pyramidal":
+            return float(np.max(np.abs(rotated).sum(axis=0)))
+        return float(np.max(np.linalg.norm(rotated, axis=0)))
+
+    assert worst(1.0) <= 1.0 + 1e-12
+    if cone == "pyramidal":
+        assert worst(np.sqrt(2.0) / 2 / k) > 1.0  # the former 1/√2 would leave MuJoCo's diamond

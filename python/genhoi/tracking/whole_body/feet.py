@@ -14,6 +14,19 @@ from ...robot import RobotSpec
 CORNERS_PER_FOOT = 4
 
 
+def inscribed_pyramid_factor(model: mujoco.MjModel) -> float:
+    """The QP's friction pyramid ``|f_x|, |f_y| ≤ k μ f_z`` (world axes) that lies inside the
+    friction cone MuJoCo actually enforces, whatever the orientation of MuJoCo's contact tangent
+    frame: with an elliptic cone (``opt.cone = elliptic``) the circle ``|f_t| ≤ μ f_z``, k = 1/√2;
+    with MuJoCo's default pyramidal cone the diamond ``|f_1| + |f_2| ≤ μ f_z`` in its own tangent
+    axes, whose inscribed circle has radius μ/√2, k = 1/2. (With k = 1/√2 and a pyramidal cone
+    the square's corner, aligned with MuJoCo's tangent axes, has ``|f_1| + |f_2| = 2 k μ f_z = √2 μ f_z``
+    > μ f_z at full use: the QP could plan corner forces MuJoCo cannot transmit.)"""
+    if int(model.opt.cone) == int(mujoco.mjtCone.mjCONE_ELLIPTIC):
+        return float(1.0 / np.sqrt(2.0))
+    return 0.5
+
+
 @dataclass(frozen=True)
 class FootGeometry:
     """The support feet.
@@ -89,4 +102,4 @@ def foot_geometry(model: mujoco.MjModel, spec: RobotSpec) -> FootGeometry:
     return FootGeometry(np.array(bodies), corners, min(frictions))
 
 
-__all__ = ["CORNERS_PER_FOOT", "FootGeometry", "foot_geometry"]
+__all__ = ["CORNERS_PER_FOOT", "FootGeometry", "foot_geometry", "inscribed_pyramid_factor"]

@@ -66,7 +66,7 @@ import numpy as np
 from ...errors import InvalidInputError, ShapeError
 from ...robot import RobotSpec
 from ..bindings import SceneBindings
-from .feet import CORNERS_PER_FOOT, FootGeometry, foot_geometry
+from .feet import CORNERS_PER_FOOT, FootGeometry, foot_geometry, inscribed_pyramid_factor
 from .contact_lock import ContactLock
 from .grasp import (
     GRAVITY,
@@ -111,7 +111,7 @@ class StanceGains:
         base_regularization: weight on the floating-base accelerations.
         foot_kp, foot_kd: Baumgarte correction of the frozen feet (1/s², 1/s).
         friction_margin: fraction of the model's feet–floor friction used (before the
-            inscribed-pyramid factor 1/√2).
+            inscribed-pyramid factor of :func:`~.feet.inscribed_pyramid_factor`).
         min_normal_force: lower bound of every corner's normal force (N).
         force_regularization: QP weight on contact forces (1/N²).
         torque_slack_weight: QP weight on torque-limit slack (1/(N·m)²).
@@ -262,7 +262,7 @@ class StanceController:
         #: the robot block's columns: a slice when contiguous (views, no copies), else the indices
         self._cols = slice(first, first + self.nv) if contiguous else self.dofs
         self.feet = foot_geometry(model, spec)
-        pyramid = gains.friction_margin * self.feet.friction / np.sqrt(2.0)
+        pyramid = gains.friction_margin * self.feet.friction * inscribed_pyramid_factor(model)
         self.qp = InverseDynamicsQp(
             self.nv,
             2 * CORNERS_PER_FOOT,
