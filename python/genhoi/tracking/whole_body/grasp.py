@@ -397,7 +397,12 @@ class GraspForceRegulator:
     ) -> HandForcePlan:
         """Support and hook modes: each hand's force from the object's equilibrium (module docstring)."""
         gains = self.gains
-        touching = grasp.touching
+        # a palm carries only where it presses the face it is meant to (its measured contact
+        # normal near the nominal one): a palm on the wrong face (the top of a table it should be
+        # under, the side of an edge) gets no load feed-forward, which would only throw the arm
+        agreeing = np.einsum("ij,ij->i", reading.inward_normal, grasp.inward_normals) >= MEASURED_NORMAL_COS
+        measured_any = reading.inward_normal.any(axis=1)
+        touching = grasp.touching & (agreeing | ~measured_any)
         both = bool(touching.all())
         # each palm's force acts along the normal of the face it actually presses (the task's
         # nominal normal until it is measured): a palm meant to hook under an edge that lands on
