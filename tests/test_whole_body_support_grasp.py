@@ -293,3 +293,36 @@ def test_foot_friction_pyramid_lies_inside_mujocos_cone_for_any_tangent_frame(ro
     assert worst(1.0) <= 1.0 + 1e-12
     if cone == "pyramidal":
         assert worst(np.sqrt(2.0) / 2 / k) > 1.0  # the former 1/√2 would leave MuJoCo's diamond
+
+
+def test_contact_lock_carries_the_object_frame_contacts_along_the_reference_lift():
+    """Locked at the first step both palms touch: later targets are the palms' poses at the lock,
+    translated by the reference palms' midpoint displacement (the object kept level); before
+    both touch the reference passes through."""
+    from genhoi.tracking.whole_body.contact_lock import ContactLock
+
+    model_spec = mujoco.MjSpec()
+    body = model_spec.worldbody.add_body(name="object", pos=[0.5, 0.1, 0.8], quat=[np.cos(0.2), 0, 0, np.sin(0.2)])
+    body.add_freejoint()
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.2, 0.02])
+    for name, y in (("left", 0.15), ("right", -0.15)):
+        model_spec.worldbody.add_site(name=name, pos=[0.45, y, 0.77])
+    model = model_spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    sites = np.array([0, 1])
+    up = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    lock = ContactLock()
+    reference = np.tile(np.eye(4), (2, 1, 1))
+    reference[:, :3, 3] = [[0.44, 0.16, 0.76], [0.44, -0.14, 0.76]]
+    one = GraspState(1, 2.0, 1.0, up, np.array([True, False]), mode=GraspMode.SUPPORT)
+    np.testing.assert_array_equal(lock.targets(data, one, sites, reference), reference)
+    both = GraspState(1, 2.0, 1.0, up, np.array([True, True]), mode=GraspMode.SUPPORT)
+    at_lock = lock.targets(data, both, sites, reference)
+    np.testing.assert_allclose(at_lock[:, :3, 3], data.site_xpos[sites], atol=1e-12)
+    lifted = reference.copy()
+    lifted[:, 2, 3] += 0.1
+    lifted[0, 1, 3] += 0.05  # the reference's arms open: the midpoint moves 2.5 cm, the contacts stay put
+    moved = lock.targets(data, both, sites, lifted)
+    np.testing.assert_allclose(moved[:, :3, 3] - at_lock[:, :3, 3], [[0, 0.025, 0.1], [0, 0.025, 0.1]], atol=1e-12)
+    np.testing.assert_allclose(moved[:, :3, :3], at_lock[:, :3, :3], atol=1e-12)

@@ -24,11 +24,13 @@ left out):
   contact frames (sites ``left/right_palm_contact``) toward ``target.hand_poses``; joint
   posture toward ``target.qpos``; small regularisation;
 - hand forces: with a :class:`~.grasp.GraspState`, each touching hand's expected reaction enters
-  the dynamics as a known external force (the tangential weight share, :mod:`.grasp`) plus one
-  QP variable, the squeeze along the palms' inward normals (shared by the touching palms: the
-  object's internal force), pulled to the regulator's target and bounded below by the no-slip
-  force; that palm's position servo along the normal is dropped. A hand that stops touching keeps
-  squeezing for :attr:`~.grasp.GraspForceGains.contact_hold_s`.
+  the dynamics as a known external force (tangential part, :mod:`.grasp`) plus QP variables along
+  the inward normals pulled to the regulator's targets, bounded below by the no-slip force. By
+  :class:`~.grasp.GraspMode`: SQUEEZE — one squeeze shared by both palms, that palm's position
+  servo along the normal dropped; SUPPORT/HOOK — one normal force per palm from the object's
+  equilibrium, the palm moment about the contacts' line fed forward, the palm targets locked to
+  their object-frame contacts (:mod:`.contact_lock`), a stiffer palm orientation. A hand that
+  stops touching keeps its force for :attr:`~.grasp.GraspForceGains.contact_hold_s`.
 
 The output ``τ`` (29, actuator order = :attr:`RobotSpec.joint_names` order) is clipped to
 ``ctrlrange``; the caller writes it to ``data.ctrl``.
