@@ -326,3 +326,14 @@ def test_contact_lock_carries_the_object_frame_contacts_along_the_reference_lift
     moved = lock.targets(data, both, sites, lifted)
     np.testing.assert_allclose(moved[:, :3, 3] - at_lock[:, :3, 3], [[0, 0.025, 0.1], [0, 0.025, 0.1]], atol=1e-12)
     np.testing.assert_allclose(moved[:, :3, :3], at_lock[:, :3, :3], atol=1e-12)
+
+
+def test_grasp_mode_selection_is_configurable_as_a_plain_value():
+    from genhoi.tracking.whole_body.controller import GraspModeSelection, WholeBodyController
+
+    controller = WholeBodyController(grasp_modes="squeeze-only")
+    assert controller.grasp_modes is GraspModeSelection.SQUEEZE_ONLY
+    assert controller.config()["grasp_modes"] == "squeeze-only"
+    assert WholeBodyController().grasp_modes is GraspModeSelection.BY_NORMALS
+    with pytest.raises(ValueError):
+        WholeBodyController(grasp_modes="grip")

@@ -55,7 +55,7 @@ from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_of
 from ..rollout import Rollout
 from ..simulation import LoopContext, SimulatedController
 from ..task import ResolvePolicy, TrackingTask
-from .grasp import GraspState, classify_grasp, read_hand_contacts
+from .grasp import OPPOSING_NORMALS_COS, GraspMode, GraspState, classify_grasp, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
 from .stance import StanceController, StanceGains, StanceTarget, foot_geometry
 from .walk import ReferenceClock, WalkGains, WalkPhase
@@ -89,6 +89,13 @@ class ReachPacing:
         return float(np.clip((self.stop_error_m - error_m) / span, self.min_rate, 1.0))
 
 
+class GraspModeSelection(enum.Enum):
+    """Which grasp modes the stance may use (:func:`~.grasp.classify_grasp`)."""
+
+    BY_NORMALS = "by-normals"  #: squeeze, support or hook, from the contacts' inward normals
+    SQUEEZE_ONLY = "squeeze-only"  #: the earlier rule: a squeeze between opposing palms, else no grasp force
+
+
 class Phase(enum.Enum):
     """The controller's phase."""
 
@@ -108,6 +115,7 @@ class WholeBodyController(SimulatedController):
         stance: the stance controller's gains.
         reach: the reference clock's pacing by the palms' error during the reach.
         resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
+        grasp_modes: which grasp modes the stance may use.
         blend_s: fade-out of the offset between the measured state and the reference at the
             handover (s); the reference clock waits meanwhile.
         max_walk_s: longest the walk may take beyond the reference's own stop time and its
@@ -122,6 +130,7 @@ class WholeBodyController(SimulatedController):
     stance: StanceGains = field(default_factory=StanceGains)
     reach: ReachPacing = field(default_factory=ReachPacing)
     resolve: ResolvePolicy = ResolvePolicy.ON
+    grasp_modes: GraspModeSelection = GraspModeSelection.BY_NORMALS
     blend_s: float = 0.5
     max_walk_s: float = 6.0
     initial_joint_noise_rad: float = 0.02
@@ -140,6 +149,7 @@ class WholeBodyController(SimulatedController):
             if isinstance(getattr(self, name), dict):
                 setattr(self, name, kind(**getattr(self, name)))
         self.resolve = ResolvePolicy(self.resolve)
+        self.grasp_modes = GraspModeSelection(self.grasp_modes)
         if not (self.blend_s > 0 and self.max_walk_s >= 0 and self.initial_joint_noise_rad >= 0):
             raise InvalidInputError("blend_s, max_walk_s, initial_joint_noise_rad: need > 0, >= 0, >= 0")
         self.policy = PolicyModel.load(self.policy_path)
@@ -154,6 +164,7 @@ class WholeBodyController(SimulatedController):
             "handover": asdict(self.handover),
             "reach": asdict(self.reach),
             "resolve": self.resolve.value,
+            "grasp_modes": self.grasp_modes.value,
             "blend_s": self.blend_s,
             "max_walk_s": self.max_walk_s,
             "initial_joint_noise_rad": self.initial_joint_noise_rad,
@@ -404,6 +415,8 @@ class WholeBodyController(SimulatedController):
         # the palm contact frames face the object along -y (left) / +y (right) of the frame
         normals = np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
         mode = classify_grasp(normals)
+        if self.grasp_modes is GraspModeSelection.SQUEEZE_ONLY:
+            mode = GraspMode.SQUEEZE if normals[0] @ normals[1] <= -OPPOSING_NORMALS_COS else None
         if mode is None:
             return None  # neither opposing nor lifting: the palms' position servo alone
         return GraspState(
@@ -486,4 +499,4 @@ def _hand_poses(spec: RobotSpec, qpos: np.ndarray) -> np.ndarray:
 
 register_controller("whole_body", WholeBodyController)
 
-__all__ = ["Phase", "WholeBodyController"]
+__all__ = ["GraspModeSelection", "Phase", "WholeBodyController"]
