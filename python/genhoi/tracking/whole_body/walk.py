@@ -8,8 +8,9 @@ the pelvis and the reference root at ``s``; ``r = 1`` for ``e ≤ full_rate_erro
 linearly to 0 at ``stop_error_m``. The clock never passes the reference's **stop time** (the
 first time after which the reference root stays within ``stop_radius_m`` of where it is, see
 :func:`reference_stop_time`, and at the latest the onset of the squat or of the reach into the
-key frame, see :func:`reference_squat_onset` and :func:`reference_reach_onset`) during the walk: the stance part of the reference (squat, bend,
-reach) starts only at the handover, once the root has arrived.
+key frame, see :func:`reference_squat_onset` and :func:`reference_reach_onset`) during the walk:
+the stance part of the reference (squat, bend, reach) starts only at the handover, once the root
+has arrived.
 
 **Root law** (velocity commands, pelvis yaw frame): ``v = feedforward · r · v_ref(s) +
 position_gain · e_vec`` (world, m/s), its magnitude capped by the remaining path
