@@ -72,7 +72,8 @@ class CarrySchedule:
         """The schedule read off a carry motion ``qpos (T, 36)`` at ``fps`` (Hz) with its first contact at
         ``key_frame``: the carry walk is the longest run after the key frame with the root's horizontal speed above
         ``WALKING_SPEED`` (m/s, 0.15 s smoothing); it starts ``WALK_LEAD_S`` before that run; the put-down ends at
-        the next such run travelling more than ``STEP_TRAVEL_M`` (the step back) or at the end; the touch-down is ``RELEASE_BEFORE_S`` before that."""
+        the next such run travelling more than ``STEP_TRAVEL_M`` (the step back) or at the end; the touch-down is
+        ``RELEASE_BEFORE_S`` before that."""
         qpos = np.asarray(qpos, dtype=float)
         if qpos.ndim != 2 or len(qpos) < 3 or not fps > 0:
             raise InvalidInputError("qpos, fps: need a (T, 36) motion with T >= 3 and fps > 0")
