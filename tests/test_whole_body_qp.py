@@ -231,7 +231,7 @@ def test_core_assembly_matches_an_independent_numpy_construction(seed, nd):
     qp = InverseDynamicsQp(35, 8, mu, f_min, 12, QpWeights(w_f, w_s), QpsolversBackend("daqp"), directed_forces=nd)
     ours = qp.matrices(problem)
     expected = _numpy_matrices(problem, 8, nd, mu, f_min, w_f, w_s)
-    for name, got, want in zip("HgAbClu", (ours.H, ours.g, ours.A, ours.b, ours.C, ours.l, ours.u), expected):
+    for name, got, want in zip("HgAbClu", (ours.H, ours.g, ours.A, ours.b, ours.C, ours.lower, ours.upper), expected):
         assert got.shape == want.shape, name
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * max(1.0, np.abs(want[np.abs(want) < 1e19]).max()))
 

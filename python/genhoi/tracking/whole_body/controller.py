@@ -276,6 +276,7 @@ class WholeBodyController(SimulatedController):
             if self.key_frame_time is None and self.key_frame_s is not None and self.clock.s >= self.key_frame_s - 1e-9:
                 self.key_frame_time = float(data.time)
             if self.phase is Phase.RAMP:
+                assert self.ramp is not None  # _hand_over sets it with Phase.RAMP
                 walk_torque = self.walker.torques(data, b, step)
                 torque = self.ramp.blend(float(data.time), walk_torque, stance_torque)
                 if self.ramp.weight(float(data.time)) >= 1.0:
@@ -333,6 +334,7 @@ class WholeBodyController(SimulatedController):
         if self._task is not None:
             self._stance_hands = _hand_poses(context.spec, qpos)
             if self.resolve_ran:
+                assert self.key_frame_s is not None  # the task's key frame, or the re-solved one
                 # before the key frame the palms keep the original reference's world path (its
                 # approach clears the object; the pinned root would shift it), from the key frame
                 # on they follow the re-solved, contact-locked reference
@@ -399,6 +401,7 @@ class WholeBodyController(SimulatedController):
 
     def _stance_target(self, context: LoopContext, index: int, rate: float) -> StanceTarget:
         hands = None if self._stance_hands is None else self._stance_hands[index]
+        assert self._stance_qpos is not None  # set by _hand_over, before any stance step
         return StanceTarget(
             qpos=self._stance_qpos[index],
             qvel=self._stance_qvel[index] * rate,

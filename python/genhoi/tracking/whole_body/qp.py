@@ -38,7 +38,7 @@ import enum
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -163,15 +163,15 @@ class QpSolution:
 
 @dataclass
 class QpMatrices:
-    """``min ½ xᵀHx + gᵀx  s.t.  A x = b,  l ≤ C x ≤ u`` (dense)."""
+    """``min ½ xᵀHx + gᵀx  s.t.  A x = b,  lower ≤ C x ≤ upper`` (dense)."""
 
     H: np.ndarray
     g: np.ndarray
     A: np.ndarray
     b: np.ndarray
     C: np.ndarray
-    l: np.ndarray
-    u: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
 
 
 class QpBackend(ABC):
@@ -216,7 +216,7 @@ class ProxsuiteBackend(QpBackend):
         if self._qp is None:
             self._initialise(m, shape)
         else:
-            self._qp.update(m.H, m.g, m.A, m.b, m.C, m.l, m.u, update_preconditioner=False)
+            self._qp.update(m.H, m.g, m.A, m.b, m.C, m.lower, m.upper, update_preconditioner=False)
         self._qp.solve()
         outcome, iterations = self._outcome()
         if outcome is QpStatus.FAILED:
@@ -246,7 +246,7 @@ class ProxsuiteBackend(QpBackend):
         qp.settings.eps_primal_inf = self.infeasibility_tolerance
         qp.settings.eps_dual_inf = self.infeasibility_tolerance
         qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        qp.init(m.H, m.g, m.A, m.b, m.C, m.l, m.u)
+        qp.init(m.H, m.g, m.A, m.b, m.C, m.lower, m.upper)
         self._qp = self._qps[shape] = qp
 
     def _outcome(self) -> tuple[QpStatus, int]:
@@ -271,10 +271,10 @@ class QpsolversBackend(QpBackend):
 
         # contiguous copies: qpsolvers' wrappers (daqp) misread strided views (InverseDynamicsQp.reduced's)
         m = QpMatrices(*(np.ascontiguousarray(value) for value in vars(matrices).values()))
-        upper = m.u < INFINITY / 2
-        lower = m.l > -INFINITY / 2
-        G = np.vstack([m.C[upper], -m.C[lower]])
-        h = np.concatenate([m.u[upper], -m.l[lower]])
+        bounded_above = m.upper < INFINITY / 2
+        bounded_below = m.lower > -INFINITY / 2
+        G = np.vstack([m.C[bounded_above], -m.C[bounded_below]])
+        h = np.concatenate([m.upper[bounded_above], -m.lower[bounded_below]])
         x = qpsolvers.solve_qp(m.H, m.g, G, h, m.A, m.b, solver=self.solver)
         if x is None or not np.all(np.isfinite(x)):
             return None, QpStatus.FAILED, 0
@@ -349,8 +349,8 @@ class InverseDynamicsQp:
         self._A = np.zeros((FLOATING_DOFS + self.ne, n))
         self._b = np.zeros(FLOATING_DOFS + self.ne)
         self._C = np.zeros((rows_in, n))
-        self._l = np.zeros(rows_in)
-        self._u = np.zeros(rows_in)
+        self._lower = np.zeros(rows_in)
+        self._upper = np.zeros(rows_in)
         self._no_directed = (np.zeros((0, nv)), np.zeros(0))
         self.torque_limit_rows = TorqueLimitRows(torque_limit_rows)
         #: leading variables and inequality rows of the QP without the torque rows and the slack
@@ -369,13 +369,17 @@ class InverseDynamicsQp:
             NonFiniteError: an input holds NaN or ±∞ (bounds may be ±∞).
         """
         self._check(problem)
-        if self.nd:
-            directed = (
-                problem.directed_jacobian,
-                problem.directed_target,
-                problem.directed_weight,
-                problem.directed_low,
-                problem.directed_high,
+        directed: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+        if self.nd:  # _check: all five are arrays when there are directed forces
+            directed = cast(
+                "tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]",
+                (
+                    problem.directed_jacobian,
+                    problem.directed_target,
+                    problem.directed_weight,
+                    problem.directed_low,
+                    problem.directed_high,
+                ),
             )
         else:
             empty_matrix, empty = self._no_directed
@@ -395,11 +399,12 @@ class InverseDynamicsQp:
             problem.torque_high,
             *directed,
         )
-        outputs = (self._H, self._g, self._A, self._b, self._C, self._l, self._u)
+        outputs = (self._H, self._g, self._A, self._b, self._C, self._lower, self._upper)
         try:
-            self._layout.assemble(*inputs, *outputs)
+            self._layout.assemble(*(inputs + outputs))
         except TypeError:  # not float64 (ints, lists): convert once and retry
-            self._layout.assemble(*(np.asarray(value, dtype=float) for value in inputs), *outputs)
+            converted = tuple(np.asarray(value, dtype=float) for value in inputs)
+            self._layout.assemble(*(converted + outputs))
         self._problem = problem
         return QpMatrices(*outputs)
 
@@ -408,7 +413,7 @@ class InverseDynamicsQp:
         the leading variables and inequality rows)."""
         m, rows = self._reduced_variables, self._reduced_rows
         M = matrices
-        return QpMatrices(M.H[:m, :m], M.g[:m], M.A[:, :m], M.b, M.C[:rows, :m], M.l[:rows], M.u[:rows])
+        return QpMatrices(M.H[:m, :m], M.g[:m], M.A[:, :m], M.b, M.C[:rows, :m], M.lower[:rows], M.upper[:rows])
 
     def solve(self, problem: QpProblem) -> QpSolution:
         """Builds and solves (:class:`TorqueLimitRows`); on failure (also a non-finite input)
