@@ -9,9 +9,16 @@ from genhoi.errors import InvalidInputError, NonFiniteError, ShapeError
 from genhoi.extraction.config import ExtractionConfig
 from genhoi.sim.motion import MonocularErrorModel
 from genhoi.tracking.assisted import RootSpringGains
+from genhoi.tracking.task import TrackingTask
+from genhoi.tracking.whole_body.carry import CarrySchedule, CarryingWholeBodyController
+from genhoi.tracking.whole_body.controller import ReachPacing
+from genhoi.tracking.whole_body.handover import HandoverGains
+from genhoi.tracking.whole_body.walk import WalkGains
 from genhoi.validation import (
     require_finite_array,
+    require_at_most,
     require_in_range,
+    require_less,
     require_non_negative,
     require_non_negative_array,
     require_non_negative_fields,
@@ -42,6 +49,17 @@ def test_non_negative_and_range_bounds_are_inclusive():
         require_in_range("x", 1.5, 0.0, 1.0)
 
 
+def test_order_checks_name_both_arguments():
+    require_less("low", 1.0, "high", 1.5)
+    require_at_most("low", 1.0, "high", 1.0)
+    with pytest.raises(InvalidInputError, match="^low, high: need low < high, got 1.0, 1.0"):
+        require_less("low", 1.0, "high", 1.0)
+    with pytest.raises(InvalidInputError, match="^low, high: need low <= high"):
+        require_at_most("low", 2.0, "high", 1.0)
+    with pytest.raises(InvalidInputError, match="^low, high:"):
+        require_less("low", math.nan, "high", 1.0)
+
+
 def test_arrays_are_checked_for_shape_and_finiteness():
     np.testing.assert_array_equal(require_finite_array("a", [[1, 2, 3]], (1, 3)), [[1.0, 2.0, 3.0]])
     with pytest.raises(ShapeError, match="^a: expected shape"):
@@ -70,3 +88,26 @@ def test_config_types_use_the_checks():
         ExtractionConfig(depth_sigma_m=0.0)
     with pytest.raises(InvalidInputError, match="^robot_margin_px:"):
         ExtractionConfig(robot_margin_px=-1)
+
+
+@pytest.mark.parametrize(
+    ("make", "argument"),
+    [
+        (lambda: WalkGains(full_rate_error_m=-0.01), "full_rate_error_m"),
+        (lambda: WalkGains(full_rate_error_m=0.3, stop_error_m=0.2), "full_rate_error_m, stop_error_m"),
+        (lambda: WalkGains(braking_m_s2=0.0), "braking_m_s2"),
+        (lambda: ReachPacing(min_rate=0.0), "min_rate"),
+        (lambda: ReachPacing(min_rate=1.01), "min_rate"),
+        (lambda: HandoverGains(min_foot_load_fraction=0.5), "min_foot_load_fraction"),
+        (lambda: HandoverGains(settle_s=-0.1), "settle_s"),
+        (lambda: HandoverGains(timeout_s=math.nan), "timeout_s"),
+        (lambda: CarrySchedule(-1.0, 2.0, 3.0), "carry_start_s"),
+        (lambda: CarrySchedule(1.0, 3.0, 2.0), "put_down_s, release_s"),
+        (lambda: CarryingWholeBodyController(squeeze_m=-0.01), "squeeze_m"),
+        (lambda: TrackingTask(0, np.full((2, 4, 4), math.nan), 1.0, 0.5), "contact_targets"),
+        (lambda: TrackingTask(0, np.zeros((2, 4, 4)), -1.0, 0.5), "object_mass_kg"),
+    ],
+)
+def test_whole_body_configs_name_the_bad_argument(make, argument):
+    with pytest.raises(InvalidInputError, match=f"^{argument}:"):
+        make()

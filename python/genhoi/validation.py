@@ -58,6 +58,20 @@ def require_in_range(name: str, value: Any, low: float, high: float) -> float:
     return float(value)
 
 
+def require_less(low_name: str, low: float, high_name: str, high: float) -> None:
+    """``low < high`` (two numbers checked on their own), else an
+    :class:`~genhoi.errors.InvalidInputError` naming both arguments."""
+    if not low < high:
+        raise InvalidInputError(f"{low_name}, {high_name}: need {low_name} < {high_name}, got {low}, {high}")
+
+
+def require_at_most(low_name: str, low: float, high_name: str, high: float) -> None:
+    """``low ≤ high`` (two numbers checked on their own), else an
+    :class:`~genhoi.errors.InvalidInputError` naming both arguments."""
+    if not low <= high:
+        raise InvalidInputError(f"{low_name}, {high_name}: need {low_name} <= {high_name}, got {low}, {high}")
+
+
 def require_finite_array(name: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
     """``value`` as a float array of ``shape`` (``None``: any) with only finite entries:
     :class:`~genhoi.errors.ShapeError` / :class:`~genhoi.errors.NonFiniteError` otherwise."""
@@ -86,6 +100,8 @@ __all__ = [
     "require_optional_non_negative",
     "require_non_negative_fields",
     "require_in_range",
+    "require_less",
+    "require_at_most",
     "require_finite_array",
     "require_non_negative_array",
 ]

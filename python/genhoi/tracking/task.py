@@ -10,7 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInputError, ShapeError
+from ..errors import InvalidInputError
+from ..validation import require_finite_array, require_non_negative, require_positive
 
 
 class ResolvePolicy(enum.Enum):
@@ -38,11 +39,8 @@ class ResolveRequest:
     blend_s: float = 0.5
 
     def __post_init__(self) -> None:
-        targets = np.asarray(self.targets, dtype=float)
-        if targets.shape != (2, 4, 4):
-            raise ShapeError(f"targets: expected shape (2, 4, 4), got {targets.shape}")
-        if not self.blend_s > 0:
-            raise InvalidInputError(f"blend_s: must be positive, got {self.blend_s}")
+        targets = require_finite_array("targets", self.targets, (2, 4, 4))
+        require_positive("blend_s", self.blend_s)
         object.__setattr__(self, "targets", targets)
 
 
@@ -68,13 +66,9 @@ class TrackingTask:
     def __post_init__(self) -> None:
         if int(self.key_frame) < 0:
             raise InvalidInputError(f"key_frame: must be >= 0, got {self.key_frame}")
-        targets = np.asarray(self.contact_targets, dtype=float)
-        if targets.shape != (2, 4, 4):
-            raise ShapeError(f"contact_targets: expected shape (2, 4, 4), got {targets.shape}")
-        if not (np.isfinite(self.object_mass_kg) and self.object_mass_kg >= 0):
-            raise InvalidInputError(f"object_mass_kg: must be finite and >= 0, got {self.object_mass_kg}")
-        if not (np.isfinite(self.object_friction) and self.object_friction > 0):
-            raise InvalidInputError(f"object_friction: must be finite and > 0, got {self.object_friction}")
+        targets = require_finite_array("contact_targets", self.contact_targets, (2, 4, 4))
+        require_non_negative("object_mass_kg", self.object_mass_kg)
+        require_positive("object_friction", self.object_friction)
         object.__setattr__(self, "key_frame", int(self.key_frame))
         object.__setattr__(self, "contact_targets", targets)
 

@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 
 from ...errors import InvalidInputError
+from ...validation import require_at_most, require_less, require_non_negative, require_positive
 from ..controller import register_controller
 from ..policy import REFERENCE_JOINTS
 from ..simulation import LoopContext
@@ -61,11 +62,9 @@ class CarrySchedule:
     release_s: float
 
     def __post_init__(self) -> None:
-        if not (0 <= self.carry_start_s < self.put_down_s <= self.release_s):
-            raise InvalidInputError(
-                "carry_start_s, put_down_s, release_s: need 0 <= carry_start_s < put_down_s <= release_s, got "
-                f"{self.carry_start_s}, {self.put_down_s}, {self.release_s}"
-            )
+        require_non_negative("carry_start_s", self.carry_start_s)
+        require_less("carry_start_s", self.carry_start_s, "put_down_s", self.put_down_s)
+        require_at_most("put_down_s", self.put_down_s, "release_s", self.release_s)
 
     @staticmethod
     def from_reference(qpos: np.ndarray, fps: float, key_frame: int) -> CarrySchedule:
@@ -131,8 +130,9 @@ class CarryingWholeBodyController(WholeBodyController):
         super().__post_init__()
         if isinstance(self.schedule, dict):
             self.schedule = CarrySchedule(**self.schedule)
-        if not (self.squeeze_m >= 0 and self.ramp_s > 0 and self.release_hold_s >= 0):
-            raise InvalidInputError("squeeze_m, ramp_s, release_hold_s: need >= 0, > 0, >= 0")
+        require_non_negative("squeeze_m", self.squeeze_m)
+        require_positive("ramp_s", self.ramp_s)
+        require_non_negative("release_hold_s", self.release_hold_s)
 
     def config(self) -> dict:
         schedule = None if self.schedule is None else dataclasses.asdict(self.schedule)

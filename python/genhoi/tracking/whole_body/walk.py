@@ -39,6 +39,7 @@ import mujoco
 import numpy as np
 
 from ...errors import InvalidInputError, ShapeError
+from ...validation import require_less, require_non_negative, require_positive
 from ..bindings import SceneBindings
 from ..policy import (
     G1_POLICY_DEFAULT_ANGLES,
@@ -103,11 +104,10 @@ class WalkGains:
     min_reach_m: float = 0.20
 
     def __post_init__(self) -> None:
-        if not 0 <= self.full_rate_error_m < self.stop_error_m:
-            raise InvalidInputError("full_rate_error_m, stop_error_m: need 0 <= full_rate_error_m < stop_error_m")
+        require_non_negative("full_rate_error_m", self.full_rate_error_m)
+        require_less("full_rate_error_m", self.full_rate_error_m, "stop_error_m", self.stop_error_m)
         for name in ("position_gain", "max_speed", "braking_m_s2", "max_yaw_rate", "arrival_radius_m", "stop_radius_m"):
-            if not getattr(self, name) > 0:
-                raise InvalidInputError(f"{name}: must be positive, got {getattr(self, name)}")
+            require_positive(name, getattr(self, name))
 
 
 def reference_stop_time(
