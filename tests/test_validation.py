@@ -17,6 +17,7 @@ from genhoi.tracking.whole_body.walk import WalkGains
 from genhoi.validation import (
     require_finite_array,
     require_at_most,
+    require_band,
     require_in_range,
     require_less,
     require_non_negative,
@@ -24,6 +25,7 @@ from genhoi.validation import (
     require_non_negative_fields,
     require_optional_non_negative,
     require_positive,
+    require_positive_fields,
 )
 
 
@@ -58,6 +60,11 @@ def test_order_checks_name_both_arguments():
         require_at_most("low", 2.0, "high", 1.0)
     with pytest.raises(InvalidInputError, match="^low, high:"):
         require_less("low", math.nan, "high", 1.0)
+    require_band("low", 0.0, "high", 1e-9)
+    with pytest.raises(InvalidInputError, match="^low: must be ≥ 0"):
+        require_band("low", -1.0, "high", 1.0)
+    with pytest.raises(InvalidInputError, match="^low, high:"):
+        require_band("low", 1.0, "high", 0.5)
 
 
 def test_arrays_are_checked_for_shape_and_finiteness():
@@ -77,6 +84,8 @@ def test_fields_name_the_first_bad_field():
 
     with pytest.raises(InvalidInputError, match="^b: must be ≥ 0, got -2.0"):
         require_non_negative_fields(Owner(), ("a", "b"))
+    with pytest.raises(InvalidInputError, match="^b: must be positive, got -2.0"):
+        require_positive_fields(Owner(), ("a", "b"))
 
 
 def test_config_types_use_the_checks():

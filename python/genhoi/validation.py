@@ -51,6 +51,12 @@ def require_non_negative_fields(owner: object, names: Iterable[str]) -> None:
         require_non_negative(name, getattr(owner, name))
 
 
+def require_positive_fields(owner: object, names: Iterable[str]) -> None:
+    """:func:`require_positive` on each attribute ``names`` of ``owner`` (a config dataclass)."""
+    for name in names:
+        require_positive(name, getattr(owner, name))
+
+
 def require_in_range(name: str, value: Any, low: float, high: float) -> float:
     """``value`` as a float if it is a finite number with ``low ≤ value ≤ high``."""
     if not (_is_number(value) and np.isfinite(value) and low <= value <= high):
@@ -70,6 +76,13 @@ def require_at_most(low_name: str, low: float, high_name: str, high: float) -> N
     :class:`~genhoi.errors.InvalidInputError` naming both arguments."""
     if not low <= high:
         raise InvalidInputError(f"{low_name}, {high_name}: need {low_name} <= {high_name}, got {low}, {high}")
+
+
+def require_band(low_name: str, low: float, high_name: str, high: float) -> None:
+    """``0 ≤ low < high`` (e.g. the errors over which a rate falls from 1): :func:`require_non_negative` on
+    ``low``, then :func:`require_less`."""
+    require_non_negative(low_name, low)
+    require_less(low_name, low, high_name, high)
 
 
 def require_finite_array(name: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
@@ -99,9 +112,11 @@ __all__ = [
     "require_non_negative",
     "require_optional_non_negative",
     "require_non_negative_fields",
+    "require_positive_fields",
     "require_in_range",
     "require_less",
     "require_at_most",
+    "require_band",
     "require_finite_array",
     "require_non_negative_array",
 ]

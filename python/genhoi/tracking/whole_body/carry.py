@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 
 from ...errors import InvalidInputError
-from ...validation import require_at_most, require_less, require_non_negative, require_positive
+from ...validation import require_at_most, require_band, require_non_negative_fields, require_positive
 from ..controller import register_controller
 from ..policy import REFERENCE_JOINTS
 from ..simulation import LoopContext
@@ -62,8 +62,7 @@ class CarrySchedule:
     release_s: float
 
     def __post_init__(self) -> None:
-        require_non_negative("carry_start_s", self.carry_start_s)
-        require_less("carry_start_s", self.carry_start_s, "put_down_s", self.put_down_s)
+        require_band("carry_start_s", self.carry_start_s, "put_down_s", self.put_down_s)
         require_at_most("put_down_s", self.put_down_s, "release_s", self.release_s)
 
     @staticmethod
@@ -130,9 +129,8 @@ class CarryingWholeBodyController(WholeBodyController):
         super().__post_init__()
         if isinstance(self.schedule, dict):
             self.schedule = CarrySchedule(**self.schedule)
-        require_non_negative("squeeze_m", self.squeeze_m)
+        require_non_negative_fields(self, ("squeeze_m", "release_hold_s"))
         require_positive("ramp_s", self.ramp_s)
-        require_non_negative("release_hold_s", self.release_hold_s)
 
     def config(self) -> dict:
         schedule = None if self.schedule is None else dataclasses.asdict(self.schedule)

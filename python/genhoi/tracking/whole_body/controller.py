@@ -48,7 +48,7 @@ import numpy as np
 from ...errors import InvalidInputError
 from ...robot import RobotSpec
 from ...trajectory import Trajectory
-from ...validation import require_in_range, require_less, require_non_negative, require_positive
+from ...validation import require_band, require_in_range, require_non_negative_fields, require_positive
 from ..bindings import SceneBindings
 from ..controller import register_controller
 from ..policy import G1_POLICY_DEFAULT_ANGLES, PHYSICS_TIMESTEP, PolicyModel, place_standing
@@ -80,8 +80,7 @@ class ReachPacing:
     min_rate: float = 0.2
 
     def __post_init__(self) -> None:
-        require_non_negative("full_rate_error_m", self.full_rate_error_m)
-        require_less("full_rate_error_m", self.full_rate_error_m, "stop_error_m", self.stop_error_m)
+        require_band("full_rate_error_m", self.full_rate_error_m, "stop_error_m", self.stop_error_m)
         require_positive("min_rate", self.min_rate)
         require_in_range("min_rate", self.min_rate, 0.0, 1.0)
 
@@ -152,8 +151,7 @@ class WholeBodyController(SimulatedController):
         self.resolve = ResolvePolicy(self.resolve)
         self.grasp_modes = GraspModeSelection(self.grasp_modes)
         require_positive("blend_s", self.blend_s)
-        require_non_negative("max_walk_s", self.max_walk_s)
-        require_non_negative("initial_joint_noise_rad", self.initial_joint_noise_rad)
+        require_non_negative_fields(self, ("max_walk_s", "initial_joint_noise_rad"))
         self.policy = PolicyModel.load(self.policy_path)
         self._task: TrackingTask | None = None
         self._trajectory: Trajectory | None = None

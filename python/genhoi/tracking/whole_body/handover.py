@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from ...errors import InvalidInputError
-from ...validation import require_non_negative, require_positive
+from ...validation import require_non_negative, require_positive_fields
 
 GRAVITY = 9.81
 
@@ -41,10 +41,8 @@ class HandoverGains:
         require_non_negative("min_foot_load_fraction", self.min_foot_load_fraction)
         if not self.min_foot_load_fraction < 0.5:  # both feet could not carry that much at once
             raise InvalidInputError(f"min_foot_load_fraction: must be < 0.5, got {self.min_foot_load_fraction}")
-        require_positive("max_pelvis_speed_m_s", self.max_pelvis_speed_m_s)
         require_non_negative("settle_s", self.settle_s)
-        require_positive("timeout_s", self.timeout_s)
-        require_positive("ramp_s", self.ramp_s)
+        require_positive_fields(self, ("max_pelvis_speed_m_s", "timeout_s", "ramp_s"))
 
 
 def foot_loads(model: mujoco.MjModel, data: mujoco.MjData, foot_bodies: np.ndarray, floor_geom: int) -> np.ndarray:

@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 
 from ...errors import InvalidInputError, ShapeError
-from ...validation import require_less, require_non_negative, require_positive
+from ...validation import require_band, require_positive_fields
 from ..bindings import SceneBindings
 from ..policy import (
     G1_POLICY_DEFAULT_ANGLES,
@@ -104,10 +104,10 @@ class WalkGains:
     min_reach_m: float = 0.20
 
     def __post_init__(self) -> None:
-        require_non_negative("full_rate_error_m", self.full_rate_error_m)
-        require_less("full_rate_error_m", self.full_rate_error_m, "stop_error_m", self.stop_error_m)
-        for name in ("position_gain", "max_speed", "braking_m_s2", "max_yaw_rate", "arrival_radius_m", "stop_radius_m"):
-            require_positive(name, getattr(self, name))
+        require_band("full_rate_error_m", self.full_rate_error_m, "stop_error_m", self.stop_error_m)
+        require_positive_fields(
+            self, ("position_gain", "max_speed", "braking_m_s2", "max_yaw_rate", "arrival_radius_m", "stop_radius_m")
+        )
 
 
 def reference_stop_time(
