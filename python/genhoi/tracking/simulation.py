@@ -58,7 +58,8 @@ def prepare_model(model: mujoco.MjModel, spec: RobotSpec, timestep: float | None
 
 @dataclass
 class LoopContext:
-    """What a controller sees of the running simulation."""
+    """What a controller sees of the running simulation: ``reference`` is ``trajectory`` sampled at the
+    physics steps; ``task`` the run's :class:`TrackingTask` (``None``: the trajectory alone)."""
 
     model: mujoco.MjModel
     data: mujoco.MjData
@@ -66,6 +67,8 @@ class LoopContext:
     reference: SampledReference
     rng: np.random.Generator
     spec: RobotSpec
+    trajectory: Trajectory
+    task: TrackingTask | None = None
 
 
 class SimulatedController(Controller):
@@ -130,6 +133,8 @@ class SimulatedController(Controller):
         spec: RobotSpec | None = None,
         task: TrackingTask | None = None,
     ) -> Rollout:
+        if task is not None and not isinstance(task, TrackingTask):
+            raise InvalidInputError(f"task: expected a TrackingTask, got {type(task).__name__}")
         spec = spec or g1_spec()
         if tuple(trajectory.joint_names) != tuple(spec.joint_names):
             raise InvalidInputError("trajectory: joint_names differ from the robot's joint order")
@@ -144,7 +149,7 @@ class SimulatedController(Controller):
         steps = int(round(duration / dt))
         record_every = max(1, int(round(1.0 / (self.record_hz * dt))))
         reference = SampledReference.of(trajectory, dt, steps + 1)
-        context = LoopContext(sim, data, bindings, reference, np.random.default_rng(seed), spec)
+        context = LoopContext(sim, data, bindings, reference, np.random.default_rng(seed), spec, trajectory, task)
         mujoco.mj_resetData(sim, data)
         self.start(context)
         mujoco.mj_forward(sim, data)

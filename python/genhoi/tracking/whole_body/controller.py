@@ -53,7 +53,6 @@ from ..bindings import SceneBindings
 from ..controller import register_controller
 from ..policy import G1_POLICY_DEFAULT_ANGLES, PHYSICS_TIMESTEP, PolicyModel, place_standing
 from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_of
-from ..rollout import Rollout
 from ..simulation import LoopContext, SimulatedController
 from ..task import ResolvePolicy, TrackingTask
 from .grasp import OPPOSING_NORMALS_COS, GraspMode, GraspState, classify_grasp, read_hand_contacts
@@ -171,26 +170,6 @@ class WholeBodyController(SimulatedController):
         }
 
     # -- the loop ------------------------------------------------------------------------------
-    def run(
-        self,
-        model: mujoco.MjModel,
-        trajectory: Trajectory,
-        object_support_height: float,
-        *,
-        seed: int = 0,
-        duration_s: float | None = None,
-        spec: RobotSpec | None = None,
-        task: TrackingTask | None = None,
-    ) -> Rollout:
-        """As :meth:`Controller.run`; ``task`` gives the grasp facts and the re-solve request."""
-        if task is not None and not isinstance(task, TrackingTask):
-            raise InvalidInputError(f"task: expected a TrackingTask, got {type(task).__name__}")
-        self._task, self._trajectory = task, trajectory
-        try:
-            return super().run(model, trajectory, object_support_height, seed=seed, duration_s=duration_s, spec=spec)
-        finally:
-            self._task = None
-
     def default_duration(self, trajectory: Trajectory) -> float:
         """The trajectory + ``hold_s`` + ``max_walk_s`` + the reference root's horizontal path
         length over ``walk.max_speed`` (s): a walk re-targeted far from the video's distance keeps
@@ -199,7 +178,9 @@ class WholeBodyController(SimulatedController):
         return trajectory.duration + self.hold_s + self.max_walk_s + path / self.walk.max_speed
 
     def start(self, context: LoopContext) -> None:
+        """``context.task`` gives the grasp facts and the re-solve request."""
         model, data, b = context.model, context.data, context.bindings
+        self._task, self._trajectory = context.task, context.trajectory
         if tuple(context.spec.joint_names) != self.policy.joint_names:
             raise InvalidInputError("spec: the robot's joints differ from the policy's dof_names")
         trajectory = self._trajectory
