@@ -36,7 +36,6 @@ from ...validation import require_at_most, require_band, require_non_negative_fi
 from ..controller import register_controller
 from ..policy import REFERENCE_JOINTS
 from ..simulation import LoopContext
-from ..task import TrackingTask
 from .controller import Phase, WholeBodyController
 from .grasp import GRAVITY
 from .handover import TorqueRamp
@@ -246,12 +245,6 @@ class CarryingWholeBodyController(WholeBodyController):
         if self.schedule is not None and self.carrying and not self.put_down:
             return False
         return super().finished(context, step)
-
-    def run(self, model, trajectory, object_support_height, *, seed=0, duration_s=None, spec=None,
-            task: TrackingTask | None = None):  # fmt: skip
-        """As :meth:`WholeBodyController.run`."""
-        return super().run(model, trajectory, object_support_height, seed=seed, duration_s=duration_s, spec=spec,
-                           task=task)  # fmt: skip
 
 
 register_controller("whole_body_carry", CarryingWholeBodyController)
