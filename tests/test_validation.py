@@ -13,6 +13,7 @@ from genhoi.tracking.task import TrackingTask
 from genhoi.tracking.whole_body.carry import CarrySchedule, CarryingWholeBodyController
 from genhoi.tracking.whole_body.controller import ReachPacing
 from genhoi.tracking.whole_body.handover import HandoverGains
+from genhoi.tracking.whole_body.stance_gains import StanceGains
 from genhoi.tracking.whole_body.walk import WalkGains
 from genhoi.validation import (
     require_finite_array,
@@ -110,6 +111,9 @@ def test_config_types_use_the_checks():
         (lambda: HandoverGains(min_foot_load_fraction=0.5), "min_foot_load_fraction"),
         (lambda: HandoverGains(settle_s=-0.1), "settle_s"),
         (lambda: HandoverGains(timeout_s=math.nan), "timeout_s"),
+        (lambda: StanceGains(hand_kp=-1.0), "hand_kp"),
+        (lambda: StanceGains(friction_margin=0.0), "friction_margin"),
+        (lambda: StanceGains(friction_margin=1.2), "friction_margin"),
         (lambda: CarrySchedule(-1.0, 2.0, 3.0), "carry_start_s"),
         (lambda: CarrySchedule(1.0, 3.0, 2.0), "put_down_s, release_s"),
         (lambda: CarryingWholeBodyController(squeeze_m=-0.01), "squeeze_m"),

@@ -9,7 +9,8 @@ from .controller import Phase, WholeBodyController
 from .grasp import GraspForceGains, GraspForceRegulator, GraspState, HandContactReading, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
 from .qp import InverseDynamicsQp, ProxsuiteBackend, QpProblem, QpSolution, QpsolversBackend, QpStatus, QpWeights
-from .stance import FootGeometry, StanceController, StanceGains, StanceSolveInfo, StanceTarget, foot_geometry
+from .stance import FootGeometry, StanceController, StanceSolveInfo, StanceTarget, foot_geometry
+from .stance_gains import StanceGains
 from .walk import (
     ReferenceClock,
     WalkGains,

@@ -57,7 +57,8 @@ from ..simulation import LoopContext, SimulatedController
 from ..task import ResolvePolicy, TrackingTask
 from .grasp import OPPOSING_NORMALS_COS, GraspMode, GraspState, classify_grasp, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
-from .stance import StanceController, StanceGains, StanceTarget, foot_geometry
+from .stance import StanceController, StanceTarget, foot_geometry
+from .stance_gains import StanceGains
 from .walk import ReferenceClock, WalkGains, WalkPhase
 
 

@@ -64,12 +64,12 @@ and tips the robot.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from ...errors import InvalidInputError, ShapeError
+from ...errors import ShapeError
 from ...robot import RobotSpec
 from ..bindings import SceneBindings
 from .feet import CORNERS_PER_FOOT, FootGeometry, foot_geometry, inscribed_pyramid_factor
@@ -77,7 +77,6 @@ from .contact_lock import ContactLock
 from .frames import PointJacobians, rotation_errors
 from .grasp import (
     GRAVITY,
-    GraspForceGains,
     GraspForceRegulator,
     GraspMode,
     GraspState,
@@ -85,88 +84,10 @@ from .grasp import (
     read_hand_contacts,
 )
 from .qp import FLOATING_DOFS, InverseDynamicsQp, QpBackend, QpProblem, QpStatus, QpWeights
+from .stance_gains import StanceGains
 
 #: foot rows of the acceleration constraint: 6 per foot
 FOOT_ROWS = 6
-
-
-@dataclass(frozen=True)
-class StanceGains:
-    """Gains and weights of the stance QP. Task PD gains act on accelerations:
-    ``a_des = kp · error + kd · (v_ref − v)`` (kp 1/s², kd 1/s; errors m or rad). Weights
-    multiply squared acceleration residuals ((m/s²)⁻² or (rad/s²)⁻²).
-
-    Attributes:
-        com_kp, com_kd, com_weight: horizontal CoM over the support centre.
-        pelvis_kp, pelvis_kd, pelvis_weight: pelvis orientation (3 rows).
-        hand_kp, hand_kd, hand_weight: palm contact-frame position (3 rows per hand).
-        hand_orientation_kp, hand_orientation_kd, hand_orientation_weight: palm orientation.
-        carried_orientation_weight: palm orientation weight while the palms carry the object from
-            below or hook it (support, hook modes): the palms must not tip under the load.
-        balance_margin_m, balance_span_m, balance_min_hand_scale: balance first: once the
-            horizontal CoM error exceeds ``balance_margin_m`` (m) the palms' task weights scale
-            down linearly, to ``balance_min_hand_scale`` at ``balance_margin_m + balance_span_m``:
-            a reach or a load that drags the CoM toward the support polygon's edge yields to the
-            CoM task instead of tipping the robot (measured: the table at 1.5–2 m reached with the
-            CoM 9 cm ahead of its target, then the feet slid as the robot tipped).
-        hand_velocity_limit: cap of the palm targets' finite-difference velocity fed forward to
-            the damping term (m/s; 4× this in rad/s): a jump of the targets is not a velocity.
-        posture_kp, posture_kd: joint posture toward the target.
-        leg_posture_weight, waist_posture_weight, arm_posture_weight: posture weights by group
-            (arm weight used without hand targets).
-        arm_posture_weight_with_hands: arm posture weight while hand targets are given.
-        base_regularization: weight on the floating-base accelerations.
-        foot_kp, foot_kd: Baumgarte correction of the frozen feet (1/s², 1/s).
-        friction_margin: fraction of the model's feet–floor friction used (before the
-            inscribed-pyramid factor of :func:`~.feet.inscribed_pyramid_factor`).
-        min_normal_force: lower bound of every corner's normal force (N).
-        force_regularization: QP weight on contact forces (1/N²).
-        torque_slack_weight: QP weight on torque-limit slack (1/(N·m)²).
-        grasp: the grasp normal-force regulation.
-    """
-
-    com_kp: float = 40.0
-    com_kd: float = 12.0
-    com_weight: float = 100.0
-    pelvis_kp: float = 100.0
-    pelvis_kd: float = 20.0
-    pelvis_weight: float = 20.0
-    hand_kp: float = 100.0
-    hand_kd: float = 20.0
-    hand_weight: float = 30.0
-    hand_orientation_kp: float = 60.0
-    hand_orientation_kd: float = 15.0
-    hand_orientation_weight: float = 3.0
-    hand_velocity_limit: float = 0.5
-    carried_orientation_weight: float = 30.0
-    balance_margin_m: float = 0.04
-    balance_span_m: float = 0.04
-    balance_min_hand_scale: float = 0.05
-    posture_kp: float = 100.0
-    posture_kd: float = 20.0
-    leg_posture_weight: float = 0.1
-    waist_posture_weight: float = 3.0
-    arm_posture_weight: float = 3.0
-    arm_posture_weight_with_hands: float = 0.02
-    base_regularization: float = 1e-4
-    foot_kp: float = 100.0
-    foot_kd: float = 20.0
-    friction_margin: float = 0.8
-    min_normal_force: float = 1.0
-    force_regularization: float = 1e-5
-    torque_slack_weight: float = 1e3
-    grasp: GraspForceGains = field(default_factory=GraspForceGains)
-
-    def __post_init__(self) -> None:
-        if isinstance(self.grasp, dict):  # from a plain-value configuration (dataclasses.asdict)
-            object.__setattr__(self, "grasp", GraspForceGains(**self.grasp))
-        for name, value in self.__dict__.items():
-            if name == "grasp":
-                continue
-            if not (np.isfinite(value) and value >= 0):
-                raise InvalidInputError(f"StanceGains.{name}: must be finite and >= 0, got {value}")
-        if not 0 < self.friction_margin <= 1:
-            raise InvalidInputError(f"StanceGains.friction_margin: must be in (0, 1], got {self.friction_margin}")
 
 
 @dataclass
@@ -220,16 +141,6 @@ class StanceSolveInfo:
     hand_forces: np.ndarray
     hand_reading: HandContactReading
     normal_command: np.ndarray
-
-
-def _rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """World-frame rotation vector ``log(target · currentᵀ)`` (rad)."""
-    delta = target @ current.T
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, delta.reshape(-1))
-    error = np.zeros(3)
-    mujoco.mju_quat2Vel(error, quat, 1.0)
-    return error
 
 
 def _yaw_rotation(yaw: float) -> np.ndarray:
@@ -400,12 +311,13 @@ class StanceController:
         # hands and the grasp
         grasp = self.regulator.hold(target.grasp, float(model.opt.timestep))
         carried = grasp is not None and grasp.mode is not GraspMode.SQUEEZE
+        carried_grasp = grasp if carried else None  # the support / hook grasp
         plan = self.regulator.update(
             grasp,
             reading,
             float(model.opt.timestep),
             data.site_xpos[b.hand_sites] if carried else None,
-            data.xipos[grasp.object_body] if carried else None,
+            data.xipos[carried_grasp.object_body] if carried_grasp is not None else None,
         )
         hand_jac, hand_dot = self._hand_jac, self._hand_dot
         for site, body, jac_p, jac_r, dot_p, dot_r in self._hand_views:
@@ -475,8 +387,8 @@ class StanceController:
         # palms
         if target.hand_poses is not None:
             poses = np.asarray(target.hand_poses)
-            if carried:  # support / hook: the palms hold their contacts in the object frame
-                poses = self.contact_lock.targets(data, grasp, b.hand_sites, poses)
+            if carried_grasp is not None:  # support / hook: the palms hold their contacts in the object frame
+                poses = self.contact_lock.targets(data, carried_grasp, b.hand_sites, poses)
             else:
                 self.contact_lock.release()
             velocity = hand_jacobians @ qvel - self._hand_target_velocity(poses)  # (2, 6), relative
