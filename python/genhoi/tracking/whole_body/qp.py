@@ -44,6 +44,7 @@ import numpy as np
 
 from ... import _core
 from ...errors import InvalidInputError, NonFiniteError, ShapeError
+from ...validation import require_non_negative, require_positive, require_positive_fields
 
 #: the floating base's dofs in front of the actuated ones
 FLOATING_DOFS = 6
@@ -91,8 +92,7 @@ class QpWeights:
     slack: float = 1e3
 
     def __post_init__(self) -> None:
-        if not (self.force_regularization > 0 and self.slack > 0):
-            raise InvalidInputError("QpWeights: force_regularization and slack must be > 0")
+        require_positive_fields(self, ("force_regularization", "slack"))
 
 
 @dataclass
@@ -322,10 +322,8 @@ class InverseDynamicsQp:
             raise InvalidInputError(
                 f"nv, contact_points, constraint_rows: got {nv}, {contact_points}, {constraint_rows}"
             )
-        if not (friction > 0 and min_normal_force >= 0):
-            raise InvalidInputError(
-                f"friction, min_normal_force: need > 0 and >= 0, got {friction}, {min_normal_force}"
-            )
+        require_positive("friction", friction)
+        require_non_negative("min_normal_force", min_normal_force)
         self.nv, self.nc, self.ne = int(nv), int(contact_points), int(constraint_rows)
         self.na = self.nv - FLOATING_DOFS
         self.nd = int(directed_forces)
