@@ -7,6 +7,7 @@ checked value (arrays as float ``numpy`` arrays) so a caller can check and conve
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from typing import Any
 
@@ -15,8 +16,14 @@ import numpy as np
 from .errors import InvalidInputError, NonFiniteError, ShapeError
 
 
+#: scalar types accepted without the general test below (config values; per-step value types)
+_PLAIN_NUMBERS = (float, int, np.float64, np.int64)
+
+
 def _is_number(value: Any) -> bool:
     """A real scalar (Python or numpy number, 0-d array), not a bool or a string."""
+    if type(value) in _PLAIN_NUMBERS:  # exact types: bool (an int subclass) takes the general test
+        return True
     if isinstance(value, (bool, np.bool_, str, bytes)):
         return False
     return np.ndim(value) == 0 and np.isrealobj(value) and np.issubdtype(np.asarray(value).dtype, np.number)
@@ -28,14 +35,14 @@ def _shown(value: Any) -> str:
 
 def require_positive(name: str, value: Any, *, error: type[InvalidInputError] = InvalidInputError) -> float:
     """``value`` as a float if it is a finite number > 0, else ``error`` naming ``name``."""
-    if not (_is_number(value) and np.isfinite(value) and value > 0):
+    if not (_is_number(value) and math.isfinite(value) and value > 0):
         raise error(f"{name}: must be positive, got {_shown(value)}")
     return float(value)
 
 
 def require_non_negative(name: str, value: Any, *, error: type[InvalidInputError] = InvalidInputError) -> float:
     """``value`` as a float if it is a finite number ≥ 0, else ``error`` naming ``name``."""
-    if not (_is_number(value) and np.isfinite(value) and value >= 0):
+    if not (_is_number(value) and math.isfinite(value) and value >= 0):
         raise error(f"{name}: must be ≥ 0, got {_shown(value)}")
     return float(value)
 
@@ -59,7 +66,7 @@ def require_positive_fields(owner: object, names: Iterable[str]) -> None:
 
 def require_in_range(name: str, value: Any, low: float, high: float) -> float:
     """``value`` as a float if it is a finite number with ``low ≤ value ≤ high``."""
-    if not (_is_number(value) and np.isfinite(value) and low <= value <= high):
+    if not (_is_number(value) and math.isfinite(value) and low <= value <= high):
         raise InvalidInputError(f"{name}: must be in [{low}, {high}], got {_shown(value)}")
     return float(value)
 

@@ -43,12 +43,19 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import mujoco
 import numpy as np
 
 from ...errors import InvalidInputError, ShapeError
+from ...validation import (
+    require_at_most,
+    require_in_range,
+    require_non_negative,
+    require_non_negative_fields,
+    require_positive,
+)
 from .load_share import residual_moment, share_load
 
 GRAVITY = 9.81
@@ -74,17 +81,23 @@ class GraspMode(enum.Enum):
     HOOK = "hook"  #: at least one palm under an edge or surface, the other anywhere: mixed
 
 
-def classify_grasp(inward_normals: np.ndarray) -> GraspMode | None:
-    """The :class:`GraspMode` of ``inward_normals (2, 3)`` (world or object frame with z up; unit
-    vectors from each palm into the object, [left, right]); ``None`` when the palms neither
-    oppose nor lift (nothing to regulate: the position servo alone)."""
+def _unit_normals(inward_normals: np.ndarray) -> np.ndarray:
+    """``inward_normals (2, 3)`` scaled to unit length: :class:`ShapeError` for another shape,
+    :class:`InvalidInputError` for a non-finite or zero vector."""
     normals = np.asarray(inward_normals, dtype=float)
     if normals.shape != (2, 3):
         raise ShapeError(f"inward_normals: expected shape (2, 3), got {normals.shape}")
     norms = np.linalg.norm(normals, axis=1)
     if not np.all(np.isfinite(norms)) or np.any(norms < 1e-9):
         raise InvalidInputError("inward_normals: must be finite non-zero vectors")
-    normals = normals / norms[:, None]
+    return normals / norms[:, None]
+
+
+def classify_grasp(inward_normals: np.ndarray) -> GraspMode | None:
+    """The :class:`GraspMode` of ``inward_normals (2, 3)`` (world or object frame with z up; unit
+    vectors from each palm into the object, [left, right]); ``None`` when the palms neither
+    oppose nor lift (nothing to regulate: the position servo alone)."""
+    normals = _unit_normals(inward_normals)
     upward = normals[:, 2]
     if np.all(upward >= SUPPORT_NORMAL_Z):
         return GraspMode.SUPPORT
@@ -122,19 +135,11 @@ class GraspState:
 
     def __post_init__(self) -> None:
         self.mode = GraspMode(self.mode)
-        if self.weight_share is not None and not 0.0 <= self.weight_share <= 1.0:
-            raise InvalidInputError(f"weight_share: must be in [0, 1] or None, got {self.weight_share}")
-        if not (np.isfinite(self.mass_kg) and self.mass_kg >= 0):
-            raise InvalidInputError(f"mass_kg: must be finite and >= 0, got {self.mass_kg}")
-        if not (np.isfinite(self.friction) and self.friction > 0):
-            raise InvalidInputError(f"friction: must be finite and > 0, got {self.friction}")
-        normals = np.asarray(self.inward_normals, dtype=float)
-        if normals.shape != (2, 3):
-            raise ShapeError(f"inward_normals: expected shape (2, 3), got {normals.shape}")
-        norms = np.linalg.norm(normals, axis=1)
-        if not np.all(np.isfinite(norms)) or np.any(norms < 1e-9):
-            raise InvalidInputError("inward_normals: must be finite non-zero vectors")
-        self.inward_normals = normals / norms[:, None]
+        if self.weight_share is not None:
+            require_in_range("weight_share", self.weight_share, 0.0, 1.0)
+        require_non_negative("mass_kg", self.mass_kg)
+        require_positive("friction", self.friction)
+        self.inward_normals = _unit_normals(self.inward_normals)
         touching = np.asarray(self.touching, dtype=bool)
         if touching.shape != (2,):
             raise ShapeError(f"touching: expected shape (2,), got {touching.shape}")
@@ -177,13 +182,8 @@ class GraspForceGains:
     support_onset_s: float = 0.3
 
     def __post_init__(self) -> None:
-        values = (self.safety_factor, self.min_normal_n, self.max_normal_n, self.integral_gain)
-        if not all(np.isfinite(v) and v >= 0 for v in values) or self.max_normal_n < self.min_normal_n:
-            raise InvalidInputError("GraspForceGains: gains must be finite, >= 0 and max_normal_n >= min_normal_n")
-        if not (self.onset_s >= 0 and self.tangential_filter_s >= 0 and self.integral_limit_n >= 0):
-            raise InvalidInputError("GraspForceGains: onset_s, tangential_filter_s, integral_limit_n must be >= 0")
-        if not self.support_onset_s >= 0:
-            raise InvalidInputError("GraspForceGains: support_onset_s must be >= 0")
+        require_non_negative_fields(self, (item.name for item in fields(self)))
+        require_at_most("min_normal_n", self.min_normal_n, "max_normal_n", self.max_normal_n)
 
 
 @dataclass(frozen=True)
