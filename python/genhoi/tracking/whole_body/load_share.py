@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import InvalidInputError, ShapeError
+from ...validation import require_positive
 
 #: weight of the friction and minimum-normal violations against the force norm (dimensionless
 #: once the norm is scaled by the load)
@@ -78,8 +79,7 @@ def share_load(
     center, load = np.asarray(center, dtype=float), np.asarray(load, dtype=float)
     if center.shape != (3,) or load.shape != (3,):
         raise ShapeError(f"center, load: expected shapes (3,), got {center.shape}, {load.shape}")
-    if not (np.isfinite(friction) and friction > 0):
-        raise InvalidInputError(f"friction: must be finite and > 0, got {friction}")
+    require_positive("friction", friction)
     normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     d = points[0] - points[1]
     length2 = float(d @ d)
