@@ -334,6 +334,6 @@ def test_grasp_mode_selection_is_configurable_as_a_plain_value():
     controller = WholeBodyController(grasp_modes="squeeze-only")
     assert controller.grasp_modes is GraspModeSelection.SQUEEZE_ONLY
     assert controller.config()["grasp_modes"] == "squeeze-only"
-    assert WholeBodyController().grasp_modes is GraspModeSelection.SQUEEZE_ONLY  # default: measured better on main
+    assert WholeBodyController().grasp_modes is GraspModeSelection.BY_NORMALS  # default: measured better on Table II
     with pytest.raises(ValueError):
         WholeBodyController(grasp_modes="grip")

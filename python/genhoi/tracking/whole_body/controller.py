@@ -115,12 +115,12 @@ class WholeBodyController(SimulatedController):
         stance: the stance controller's gains.
         reach: the reference clock's pacing by the palms' error during the reach.
         resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
-        grasp_modes: which grasp modes the stance may use. Default ``SQUEEZE_ONLY``: measured after
-            main eec38e3 (``genhoi bench --objects chair,table --methods full --no-table4 --trials 3
-            --width 320 --height 240``) the support/hook modes (``BY_NORMALS``) gave chair 4/15,
-            table 3/15 against 3/15, 6/15 for main's squeeze-only rule (0 falls either way): they win
-            where the palms reach under (table 1.5 m, chair 1.25–1.5 m) and lose where the
-            extracted contacts leave a palm beside the seat edge or off the table's centre.
+        grasp_modes: which grasp modes the stance may use. Default ``BY_NORMALS`` (squeeze, support or
+            hook from the contacts' inward normals). Measured on the Table II grid at the bench's default
+            image size (``genhoi bench --objects chair,table --methods full --no-table4``, 15 runs per
+            object, same code): ``BY_NORMALS`` chair 9/15, table 10/15; ``SQUEEZE_ONLY`` chair 0/15,
+            table 0/15; 0 falls either way. (At ``--width 320 --height 240`` the two were within a few
+            runs of each other: chair 4 vs 3, table 3 vs 6 of 15.)
         blend_s: fade-out of the offset between the measured state and the reference at the
             handover (s); the reference clock waits meanwhile.
         max_walk_s: longest the walk may take beyond the reference's own stop time and its
@@ -135,7 +135,7 @@ class WholeBodyController(SimulatedController):
     stance: StanceGains = field(default_factory=StanceGains)
     reach: ReachPacing = field(default_factory=ReachPacing)
     resolve: ResolvePolicy = ResolvePolicy.ON
-    grasp_modes: GraspModeSelection = GraspModeSelection.SQUEEZE_ONLY
+    grasp_modes: GraspModeSelection = GraspModeSelection.BY_NORMALS
     blend_s: float = 0.5
     max_walk_s: float = 6.0
     initial_joint_noise_rad: float = 0.02
