@@ -5,6 +5,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
+from ..errors import InvalidInputError
 from ..robot import G1_PALM_AXES
 from ..perception.depth import FitMethod
 from ..validation import require_non_negative_fields, require_optional_non_negative, require_positive
@@ -118,6 +119,16 @@ class ExtractionConfig:
         hidden_anchor_sigma_m: both hands hidden: each candidate's depth along the optical axis is expected at
             the recovered palm's, corrected by the recovered robot's measured depth error, within this standard
             deviation (m; None: no such term).
+        hidden_anchor_band_m: that depth error is the densest ``2 × hidden_anchor_band_m`` wide cluster of the
+            differences "metric depth − recovered robot's rendered depth" over the recovered robot's silhouette
+            (the pixels that show the robot itself agree on one value; those where a drifted recovery's
+            silhouette falls on the floor or the object behind it scatter over metres), searched within
+            ±``hidden_anchor_max_shift_m`` (m; a monocular recovery's depth error: the offline emulator's is
+            ≤ 0.35 m).
+        hidden_anchor_max_shift_m: see ``hidden_anchor_band_m``.
+        hidden_anchor_min_fraction: least fraction of the silhouette's pixels in that cluster for the depth error
+            to count as measured; below it (the recovered silhouette mostly misses the robot in the image) the
+            hidden hands get no anchor, and ``constraints.json`` notes why.
     """
 
     depth_window_px: int = 3
@@ -153,13 +164,26 @@ class ExtractionConfig:
     robot_margin_px: int | None = 1
     floor_ring_px: int | None = 40
     hidden_anchor_sigma_m: float | None = 0.15
+    hidden_anchor_band_m: float = 0.1
+    hidden_anchor_max_shift_m: float = 0.5
+    hidden_anchor_min_fraction: float = 0.4
     surface_spacing_m: float | None = 0.005
 
     def __post_init__(self) -> None:
         require_non_negative_fields(self, ("depth_window_px", "keypoint_frames", "search_radius_px"))
-        for name in ("disc_radius_px", "keypoint_sigma_px", "depth_sigma_m"):
+        for name in (
+            "disc_radius_px",
+            "keypoint_sigma_px",
+            "depth_sigma_m",
+            "hidden_anchor_band_m",
+            "hidden_anchor_max_shift_m",
+        ):
             require_positive(name, getattr(self, name))
         require_optional_non_negative("robot_margin_px", self.robot_margin_px)
+        if not 0.0 <= self.hidden_anchor_min_fraction <= 1.0:
+            raise InvalidInputError(
+                f"hidden_anchor_min_fraction: must be in [0, 1], got {self.hidden_anchor_min_fraction}"
+            )
         object.__setattr__(self, "refinement", RefinementMode(self.refinement))
 
 

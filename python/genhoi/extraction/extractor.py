@@ -50,6 +50,24 @@ class Extraction:
     timings_s: dict[str, float]
 
 
+def robot_depth_error(offsets: np.ndarray, band_m: float, max_shift_m: float) -> tuple[float | None, float]:
+    """The recovered robot's depth error from ``offsets (n,)`` = metric depth − its rendered depth over its
+    silhouette (m): the median of the densest ``2·band_m`` wide cluster of the offsets within ±``max_shift_m``,
+    and the fraction of all ``n`` offsets in it (``(None, 0.0)`` when none lies within the bound). Pixels that
+    show the robot agree on one value; those where the silhouette falls on the floor or the object behind it do
+    not, so neither the median of all offsets nor one around it measures the error when they are many."""
+    values = np.asarray(offsets, dtype=float).reshape(-1)
+    values = values[np.isfinite(values)]
+    plausible = np.sort(values[np.abs(values) <= max_shift_m])
+    if len(plausible) == 0:
+        return None, 0.0
+    ends = np.searchsorted(plausible, plausible + 2.0 * band_m, side="right")
+    counts = ends - np.arange(len(plausible))
+    best = int(np.argmax(counts))
+    cluster = plausible[best : ends[best]]
+    return float(np.median(cluster)), float(counts[best]) / len(values)
+
+
 class ConstraintExtractor:
     """Runs the extraction for one video (see the module docstring).
 
@@ -253,13 +271,19 @@ class ConstraintExtractor:
         if np.count_nonzero(core) < config.min_object_pixels:
             return None
         offsets = metric_depth[core] - rendered[core]
-        # the robot hides the hands: only its pixels that the image shows at the robot's depth (± 0.3 m)
-        offsets = offsets[np.abs(offsets - np.median(offsets)) < 0.3]
-        shift = float(np.median(offsets))
+        shift, fraction = robot_depth_error(offsets, config.hidden_anchor_band_m, config.hidden_anchor_max_shift_m)
+        if shift is None or fraction < config.hidden_anchor_min_fraction:
+            notes.append(
+                f"both hands hidden: no depth anchor (only {100 * fraction:.0f} % of the recovered robot's "
+                f"silhouette agrees on one depth error within ±{config.hidden_anchor_max_shift_m:g} m: the recovered "
+                "pose does not cover the robot in the image)"
+            )
+            return None
         axis = twin.camera.world_from_camera[:3, 2]
         notes.append(
             f"both hands hidden: surface search with the palms' facing and the recovered hands' positions, "
-            f"moved {shift:+.3f} m along the optical axis (the recovered robot's depth error)"
+            f"moved {shift:+.3f} m along the optical axis (the recovered robot's depth error, agreed by "
+            f"{100 * fraction:.0f} % of its silhouette)"
         )
         return np.asarray(hands, dtype=float) + shift * axis
 
