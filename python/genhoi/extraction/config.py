@@ -128,7 +128,9 @@ class ExtractionConfig:
         hidden_anchor_max_shift_m: see ``hidden_anchor_band_m``.
         hidden_anchor_min_fraction: least fraction of the silhouette's pixels in that cluster for the depth error
             to count as measured; below it (the recovered silhouette mostly misses the robot in the image) the
-            hidden hands get no anchor, and ``constraints.json`` notes why.
+            hidden hands get no anchor, and ``constraints.json`` notes why. Measured on the demonstrator's table
+            (320×240, both hands hidden): 49–80 % where the recovered root is within ~0.15 m, 31 % and 6 % where
+            it drifted (6 %: the old median said +1.44 m and put the contacts 17 and 33 cm off).
     """
 
     depth_window_px: int = 3
