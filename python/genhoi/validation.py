@@ -7,6 +7,7 @@ checked value (arrays as float ``numpy`` arrays) so a caller can check and conve
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from typing import Any
 
@@ -15,8 +16,14 @@ import numpy as np
 from .errors import InvalidInputError, NonFiniteError, ShapeError
 
 
+#: scalar types accepted without the general test below (config values; per-step value types)
+_PLAIN_NUMBERS = (float, int, np.float64, np.int64)
+
+
 def _is_number(value: Any) -> bool:
     """A real scalar (Python or numpy number, 0-d array), not a bool or a string."""
+    if type(value) in _PLAIN_NUMBERS:  # exact types: bool (an int subclass) takes the general test
+        return True
     if isinstance(value, (bool, np.bool_, str, bytes)):
         return False
     return np.ndim(value) == 0 and np.isrealobj(value) and np.issubdtype(np.asarray(value).dtype, np.number)
@@ -28,14 +35,14 @@ def _shown(value: Any) -> str:
 
 def require_positive(name: str, value: Any, *, error: type[InvalidInputError] = InvalidInputError) -> float:
     """``value`` as a float if it is a finite number > 0, else ``error`` naming ``name``."""
-    if not (_is_number(value) and np.isfinite(value) and value > 0):
+    if not (_is_number(value) and math.isfinite(value) and value > 0):
         raise error(f"{name}: must be positive, got {_shown(value)}")
     return float(value)
 
 
 def require_non_negative(name: str, value: Any, *, error: type[InvalidInputError] = InvalidInputError) -> float:
     """``value`` as a float if it is a finite number ≥ 0, else ``error`` naming ``name``."""
-    if not (_is_number(value) and np.isfinite(value) and value >= 0):
+    if not (_is_number(value) and math.isfinite(value) and value >= 0):
         raise error(f"{name}: must be ≥ 0, got {_shown(value)}")
     return float(value)
 
@@ -51,11 +58,38 @@ def require_non_negative_fields(owner: object, names: Iterable[str]) -> None:
         require_non_negative(name, getattr(owner, name))
 
 
+def require_positive_fields(owner: object, names: Iterable[str]) -> None:
+    """:func:`require_positive` on each attribute ``names`` of ``owner`` (a config dataclass)."""
+    for name in names:
+        require_positive(name, getattr(owner, name))
+
+
 def require_in_range(name: str, value: Any, low: float, high: float) -> float:
     """``value`` as a float if it is a finite number with ``low ≤ value ≤ high``."""
-    if not (_is_number(value) and np.isfinite(value) and low <= value <= high):
+    if not (_is_number(value) and math.isfinite(value) and low <= value <= high):
         raise InvalidInputError(f"{name}: must be in [{low}, {high}], got {_shown(value)}")
     return float(value)
+
+
+def require_less(low_name: str, low: float, high_name: str, high: float) -> None:
+    """``low < high`` (two numbers checked on their own), else an
+    :class:`~genhoi.errors.InvalidInputError` naming both arguments."""
+    if not low < high:
+        raise InvalidInputError(f"{low_name}, {high_name}: need {low_name} < {high_name}, got {low}, {high}")
+
+
+def require_at_most(low_name: str, low: float, high_name: str, high: float) -> None:
+    """``low ≤ high`` (two numbers checked on their own), else an
+    :class:`~genhoi.errors.InvalidInputError` naming both arguments."""
+    if not low <= high:
+        raise InvalidInputError(f"{low_name}, {high_name}: need {low_name} <= {high_name}, got {low}, {high}")
+
+
+def require_band(low_name: str, low: float, high_name: str, high: float) -> None:
+    """``0 ≤ low < high`` (e.g. the errors over which a rate falls from 1): :func:`require_non_negative` on
+    ``low``, then :func:`require_less`."""
+    require_non_negative(low_name, low)
+    require_less(low_name, low, high_name, high)
 
 
 def require_finite_array(name: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
@@ -85,7 +119,11 @@ __all__ = [
     "require_non_negative",
     "require_optional_non_negative",
     "require_non_negative_fields",
+    "require_positive_fields",
     "require_in_range",
+    "require_less",
+    "require_at_most",
+    "require_band",
     "require_finite_array",
     "require_non_negative_array",
 ]

@@ -32,10 +32,10 @@ import mujoco
 import numpy as np
 
 from ...errors import InvalidInputError
+from ...validation import require_at_most, require_band, require_non_negative_fields, require_positive
 from ..controller import register_controller
 from ..policy import REFERENCE_JOINTS
 from ..simulation import LoopContext
-from ..task import TrackingTask
 from .controller import Phase, WholeBodyController
 from .grasp import GRAVITY
 from .handover import TorqueRamp
@@ -61,11 +61,8 @@ class CarrySchedule:
     release_s: float
 
     def __post_init__(self) -> None:
-        if not (0 <= self.carry_start_s < self.put_down_s <= self.release_s):
-            raise InvalidInputError(
-                "carry_start_s, put_down_s, release_s: need 0 <= carry_start_s < put_down_s <= release_s, got "
-                f"{self.carry_start_s}, {self.put_down_s}, {self.release_s}"
-            )
+        require_band("carry_start_s", self.carry_start_s, "put_down_s", self.put_down_s)
+        require_at_most("put_down_s", self.put_down_s, "release_s", self.release_s)
 
     @staticmethod
     def from_reference(qpos: np.ndarray, fps: float, key_frame: int) -> CarrySchedule:
@@ -131,8 +128,8 @@ class CarryingWholeBodyController(WholeBodyController):
         super().__post_init__()
         if isinstance(self.schedule, dict):
             self.schedule = CarrySchedule(**self.schedule)
-        if not (self.squeeze_m >= 0 and self.ramp_s > 0 and self.release_hold_s >= 0):
-            raise InvalidInputError("squeeze_m, ramp_s, release_hold_s: need >= 0, > 0, >= 0")
+        require_non_negative_fields(self, ("squeeze_m", "release_hold_s"))
+        require_positive("ramp_s", self.ramp_s)
 
     def config(self) -> dict:
         schedule = None if self.schedule is None else dataclasses.asdict(self.schedule)
@@ -248,12 +245,6 @@ class CarryingWholeBodyController(WholeBodyController):
         if self.schedule is not None and self.carrying and not self.put_down:
             return False
         return super().finished(context, step)
-
-    def run(self, model, trajectory, object_support_height, *, seed=0, duration_s=None, spec=None,
-            task: TrackingTask | None = None):  # fmt: skip
-        """As :meth:`WholeBodyController.run`."""
-        return super().run(model, trajectory, object_support_height, seed=seed, duration_s=duration_s, spec=spec,
-                           task=task)  # fmt: skip
 
 
 register_controller("whole_body_carry", CarryingWholeBodyController)

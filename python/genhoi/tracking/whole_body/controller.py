@@ -48,16 +48,17 @@ import numpy as np
 from ...errors import InvalidInputError
 from ...robot import RobotSpec
 from ...trajectory import Trajectory
+from ...validation import require_band, require_in_range, require_non_negative_fields, require_positive
 from ..bindings import SceneBindings
 from ..controller import register_controller
 from ..policy import G1_POLICY_DEFAULT_ANGLES, PHYSICS_TIMESTEP, PolicyModel, place_standing
 from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_of
-from ..rollout import Rollout
 from ..simulation import LoopContext, SimulatedController
 from ..task import ResolvePolicy, TrackingTask
 from .grasp import OPPOSING_NORMALS_COS, GraspMode, GraspState, classify_grasp, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
-from .stance import StanceController, StanceGains, StanceTarget, foot_geometry
+from .stance import StanceController, StanceTarget, foot_geometry
+from .stance_gains import StanceGains
 from .walk import ReferenceClock, WalkGains, WalkPhase
 
 
@@ -79,10 +80,9 @@ class ReachPacing:
     min_rate: float = 0.2
 
     def __post_init__(self) -> None:
-        if not (0 <= self.full_rate_error_m < self.stop_error_m and 0 < self.min_rate <= 1):
-            raise InvalidInputError(
-                "full_rate_error_m, stop_error_m, min_rate: need 0 <= full < stop, 0 < min_rate <= 1"
-            )
+        require_band("full_rate_error_m", self.full_rate_error_m, "stop_error_m", self.stop_error_m)
+        require_positive("min_rate", self.min_rate)
+        require_in_range("min_rate", self.min_rate, 0.0, 1.0)
 
     def rate(self, error_m: float) -> float:
         span = self.stop_error_m - self.full_rate_error_m
@@ -155,8 +155,8 @@ class WholeBodyController(SimulatedController):
                 setattr(self, name, kind(**getattr(self, name)))
         self.resolve = ResolvePolicy(self.resolve)
         self.grasp_modes = GraspModeSelection(self.grasp_modes)
-        if not (self.blend_s > 0 and self.max_walk_s >= 0 and self.initial_joint_noise_rad >= 0):
-            raise InvalidInputError("blend_s, max_walk_s, initial_joint_noise_rad: need > 0, >= 0, >= 0")
+        require_positive("blend_s", self.blend_s)
+        require_non_negative_fields(self, ("max_walk_s", "initial_joint_noise_rad"))
         self.policy = PolicyModel.load(self.policy_path)
         self._task: TrackingTask | None = None
         self._trajectory: Trajectory | None = None
@@ -176,26 +176,6 @@ class WholeBodyController(SimulatedController):
         }
 
     # -- the loop ------------------------------------------------------------------------------
-    def run(
-        self,
-        model: mujoco.MjModel,
-        trajectory: Trajectory,
-        object_support_height: float,
-        *,
-        seed: int = 0,
-        duration_s: float | None = None,
-        spec: RobotSpec | None = None,
-        task: TrackingTask | None = None,
-    ) -> Rollout:
-        """As :meth:`Controller.run`; ``task`` gives the grasp facts and the re-solve request."""
-        if task is not None and not isinstance(task, TrackingTask):
-            raise InvalidInputError(f"task: expected a TrackingTask, got {type(task).__name__}")
-        self._task, self._trajectory = task, trajectory
-        try:
-            return super().run(model, trajectory, object_support_height, seed=seed, duration_s=duration_s, spec=spec)
-        finally:
-            self._task = None
-
     def default_duration(self, trajectory: Trajectory) -> float:
         """The trajectory + ``hold_s`` + ``max_walk_s`` + the reference root's horizontal path
         length over ``walk.max_speed`` (s): a walk re-targeted far from the video's distance keeps
@@ -204,7 +184,9 @@ class WholeBodyController(SimulatedController):
         return trajectory.duration + self.hold_s + self.max_walk_s + path / self.walk.max_speed
 
     def start(self, context: LoopContext) -> None:
+        """``context.task`` gives the grasp facts and the re-solve request."""
         model, data, b = context.model, context.data, context.bindings
+        self._task, self._trajectory = context.task, context.trajectory
         if tuple(context.spec.joint_names) != self.policy.joint_names:
             raise InvalidInputError("spec: the robot's joints differ from the policy's dof_names")
         trajectory = self._trajectory
@@ -281,6 +263,7 @@ class WholeBodyController(SimulatedController):
             if self.key_frame_time is None and self.key_frame_s is not None and self.clock.s >= self.key_frame_s - 1e-9:
                 self.key_frame_time = float(data.time)
             if self.phase is Phase.RAMP:
+                assert self.ramp is not None  # _hand_over sets it with Phase.RAMP
                 walk_torque = self.walker.torques(data, b, step)
                 torque = self.ramp.blend(float(data.time), walk_torque, stance_torque)
                 if self.ramp.weight(float(data.time)) >= 1.0:
@@ -338,6 +321,7 @@ class WholeBodyController(SimulatedController):
         if self._task is not None:
             self._stance_hands = _hand_poses(context.spec, qpos)
             if self.resolve_ran:
+                assert self.key_frame_s is not None  # the task's key frame, or the re-solved one
                 # before the key frame the palms keep the original reference's world path (its
                 # approach clears the object; the pinned root would shift it), from the key frame
                 # on they follow the re-solved, contact-locked reference
@@ -404,6 +388,7 @@ class WholeBodyController(SimulatedController):
 
     def _stance_target(self, context: LoopContext, index: int, rate: float) -> StanceTarget:
         hands = None if self._stance_hands is None else self._stance_hands[index]
+        assert self._stance_qpos is not None  # set by _hand_over, before any stance step
         return StanceTarget(
             qpos=self._stance_qpos[index],
             qvel=self._stance_qvel[index] * rate,
