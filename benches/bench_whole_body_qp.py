@@ -307,7 +307,12 @@ def main() -> None:
     reference_time, reference_x = time_backend(ProxsuiteBackend(), problems)
     print(f"full QPs re-solved ({problems[0].H.shape[0]} variables), wall:")
     print(f"  proxsuite dense (warm sequence)   median {reference_time * ms:.3f} ms")
+    import qpsolvers
+
     for solver in ("daqp", "quadprog"):
+        if solver not in qpsolvers.available_solvers:
+            print(f"  qpsolvers:{solver:<9} not installed (pip install {solver}): skipped")
+            continue
         other_time, other_x = time_backend(QpsolversBackend(solver), problems)
         gap = np.nanmax(np.abs(other_x[:, : controller.nv] - reference_x[:, : controller.nv]))
         print(
