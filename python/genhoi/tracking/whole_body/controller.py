@@ -417,6 +417,7 @@ class WholeBodyController(SimulatedController):
             inward_normals=normals,
             touching=reading.touching,
             mode=mode,
+            reading=reading,
         )
 
 

@@ -123,6 +123,9 @@ class GraspState:
             when squeezing), or ``None`` to estimate it from the measured contact forces (squeeze)
             or ramp it in over :attr:`GraspForceGains.support_onset_s` (support, hook).
         mode: how the palms hold the object (:func:`classify_grasp`).
+        reading: this physics step's :func:`read_hand_contacts` for ``object_body`` when the caller
+            already took it (the stance controller then does not read the contacts again), else
+            ``None``.
     """
 
     object_body: int
@@ -132,6 +135,7 @@ class GraspState:
     touching: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
     weight_share: float | None = None
     mode: GraspMode = GraspMode.SQUEEZE
+    reading: HandContactReading | None = None
 
     def __post_init__(self) -> None:
         self.mode = GraspMode(self.mode)

@@ -277,7 +277,10 @@ class StanceController:
         model, b, gains = self.model, self.bindings, self.gains
         # the hand-object contact forces of the last physics step (what a wrist sensor reports),
         # read before anything below touches data's derived quantities
-        reading = read_hand_contacts(model, data, b.hand_bodies, target.grasp.object_body if target.grasp else -1)
+        if target.grasp is not None and target.grasp.reading is not None:
+            reading = target.grasp.reading  # taken by the caller on this same state
+        else:
+            reading = read_hand_contacts(model, data, b.hand_bodies, target.grasp.object_body if target.grasp else -1)
         self._update_dynamics(data)
         cols, nv = self._cols, self.nv
         qvel = data.qvel[cols]
