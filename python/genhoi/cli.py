@@ -160,6 +160,49 @@ def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--azimuth", type=_finite_float, default=30.0, help="camera azimuth (deg)")
 
 
+def _add_camera_arguments(parser: argparse.ArgumentParser, azimuth_help: str) -> None:
+    """``--azimuth`` (deg, described by ``azimuth_help``) and ``--elevation`` (deg) of the camera."""
+    parser.add_argument("--azimuth", type=_finite_float, default=30.0, help=azimuth_help)
+    parser.add_argument("--elevation", type=_finite_float, default=20.0, help="camera elevation (deg)")
+
+
+def _add_task_argument(parser: argparse.ArgumentParser) -> None:
+    """``--task`` (:data:`TASKS`) of ``genhoi run`` and ``genhoi demo``."""
+    parser.add_argument(
+        "--task",
+        choices=TASKS,
+        default="lift",
+        help="lift (the paper's: object on its support), floor-pickup (object on the ground: squat) or carry "
+        "(floor-pickup, walk with it to --carry-to, put it down, step back)",
+    )
+
+
+def _add_controller_arguments(parser: argparse.ArgumentParser, controller_help: str, resolve_help: str) -> None:
+    """``--controller`` (:class:`~genhoi.config.ControllerName`, default ``whole_body``) and ``--no-resolve``."""
+    from .config import ControllerName
+
+    parser.add_argument(
+        "--controller", choices=[c.value for c in ControllerName], default="whole_body", help=controller_help
+    )
+    parser.add_argument("--no-resolve", action="store_true", help=resolve_help)
+
+
+def _add_root_path_argument(parser: argparse.ArgumentParser, help_text: str) -> None:
+    """``--root-path`` (:class:`~genhoi.optimize.RootPath`, default ``similarity``) of the tail smoothing."""
+    parser.add_argument("--root-path", choices=("similarity", "offset"), default="similarity", help=help_text)
+
+
+def _add_refinement_argument(parser: argparse.ArgumentParser, default: str | None, help_text: str) -> None:
+    """``--refinement`` (:class:`~genhoi.extraction.config.RefinementMode`) of the contact refinement."""
+    parser.add_argument("--refinement", choices=("surface_search", "paper"), default=default, help=help_text)
+
+
+def _add_rollout_arguments(parser: argparse.ArgumentParser, miss_help: str) -> None:
+    """``--no-rollout-video`` and ``--fail-on-miss`` (exit 1 when the lift fails, ``miss_help``)."""
+    parser.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
+    parser.add_argument("--fail-on-miss", action="store_true", help=miss_help)
+
+
 def _run_config(args: argparse.Namespace):
     """The :class:`~genhoi.config.RunConfig` of ``genhoi run``'s arguments: ``--config`` (a config or a run's
     ``report.json``) as it is, else ``--preset`` with the stage options applied."""
@@ -309,13 +352,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=1.0,
         help="scale of --object-mesh to metres (mm: 0.001); the scaled object must measure 2 cm to 3 m",
     )
-    scene.add_argument(
-        "--azimuth",
-        type=_finite_float,
-        default=30.0,
-        help="camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, 180 = behind it",
+    _add_camera_arguments(
+        scene, "camera azimuth (deg): 0 = facing the robot from beyond the object, 90 = its left, 180 = behind it"
     )
-    scene.add_argument("--elevation", type=_finite_float, default=20.0, help="camera elevation (deg)")
     scene.add_argument(
         "--camera-distance", type=_positive_float, default=3.5, help="camera distance to the look-at point (m)"
     )
@@ -328,7 +367,7 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--out", required=True, help="output folder")
     scene.set_defaults(handler=_scene)
 
-    from .config import ControllerName, Method
+    from .config import Method
     from .presets import PRESETS
 
     run = sub.add_parser("run", help="the whole pipeline on one scene (default: box at 1.8 m, offline backends)")
@@ -346,13 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_scene_arguments(run)
     run.add_argument("--seed", type=int, default=0)
-    run.add_argument(
-        "--task",
-        choices=TASKS,
-        default="lift",
-        help="lift (the paper's: object on its support), floor-pickup (object on the ground: squat) or carry "
-        "(floor-pickup, walk with it to --carry-to, put it down, step back)",
-    )
+    _add_task_argument(run)
     run.add_argument("--video", choices=("sim", "seedance"), default="sim", help="video source")
     run.add_argument("--motion", choices=("sim", "gmr"), default="sim", help="motion source")
     run.add_argument(
@@ -361,11 +394,12 @@ def build_parser() -> argparse.ArgumentParser:
         "a restricted unpickler (numpy arrays and plain values only: no code runs)",
     )
     _add_perception_arguments(run)
-    run.add_argument("--controller", choices=[c.value for c in ControllerName], default="whole_body",
-                     help="whole_body (torque-only walk + stance, default), policy (walk only), assisted (evaluation "
-                     "aid: a pelvis spring carries the robot)")  # fmt: skip
-    run.add_argument("--no-resolve", action="store_true",
-                     help="whole_body: no terminal re-solve at the walk → stance handover")  # fmt: skip
+    _add_controller_arguments(
+        run,
+        "whole_body (torque-only walk + stance, default), policy (walk only), assisted (evaluation aid: a pelvis "
+        "spring carries the robot)",
+        "whole_body: no terminal re-solve at the walk → stance handover",
+    )
     run.add_argument("--method", choices=[m.value for m in Method], default="full")
     run.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
     _add_image_size_arguments(run)
@@ -376,20 +410,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="root-tracking noise σ of the assisted controller (m)",
     )
     run.add_argument("--prompt", help="override the object's default video prompt")
-    run.add_argument(
-        "--root-path",
-        choices=("similarity", "offset"),
-        default="similarity",
-        help="root correction of the tail smoothing: re-scale the walk (default) or the paper's offset blend",
+    _add_root_path_argument(
+        run, "root correction of the tail smoothing: re-scale the walk (default) or the paper's offset blend"
     )
-    run.add_argument(
-        "--refinement",
-        choices=("surface_search", "paper"),
-        default=None,
-        help="contact refinement: the surface search (the preset's) or the paper's rules",
-    )
-    run.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
-    run.add_argument("--fail-on-miss", action="store_true", help="exit 1 when the lift fails")
+    _add_refinement_argument(run, None, "contact refinement: the surface search (the preset's) or the paper's rules")
+    _add_rollout_arguments(run, "exit 1 when the lift fails")
     run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
     run.set_defaults(handler=_run)
 
@@ -420,13 +445,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--azimuths", type=_angle_list, default=(), help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)"
     )
-    bench.add_argument(
-        "--controller",
-        choices=[c.value for c in ControllerName],
-        default="whole_body",
-        help="controller of every execution (default whole_body; assisted adds root noise)",
+    _add_controller_arguments(
+        bench,
+        "controller of every execution (default whole_body; assisted adds root noise)",
+        "whole_body: no terminal re-solve at the handover",
     )
-    bench.add_argument("--no-resolve", action="store_true", help="whole_body: no terminal re-solve at the handover")
     bench.add_argument(
         "--tasks",
         type=_name_list(TASKS),
@@ -443,12 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--workers", type=_positive_int, default=2, help="local worker processes")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")
     _add_image_size_arguments(bench)
-    bench.add_argument(
-        "--root-path",
-        choices=("similarity", "offset"),
-        default="similarity",
-        help="root correction of the tail smoothing (offset = the paper's blend)",
-    )
+    _add_root_path_argument(bench, "root correction of the tail smoothing (offset = the paper's blend)")
     bench.add_argument("--out", default="runs/bench", help="output folder (finished jobs are cached there)")
     bench.set_defaults(handler=_bench)
     retarget = sub.add_parser("retarget", help="re-target your own motion file to a moved object (no video)")
@@ -495,31 +513,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="full: re-target (default); raw: the input motion unchanged (baseline)",
     )
     retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
-    retarget.add_argument(
-        "--controller", choices=[c.value for c in ControllerName], default="whole_body", help="controller of --track"
-    )
-    retarget.add_argument("--no-resolve", action="store_true", help="whole_body: no re-solve at the handover")
+    _add_controller_arguments(retarget, "controller of --track", "whole_body: no re-solve at the handover")
     retarget.add_argument("--csv-fps", type=_positive_float, default=30.0, help="frame rate of a CSV motion")
     retarget.add_argument("--seed", type=int, default=0)
     _add_image_size_arguments(retarget)
-    retarget.add_argument("--no-rollout-video", action="store_true", help="skip rendering rollout.mp4")
-    retarget.add_argument("--fail-on-miss", action="store_true", help="exit 1 when --track does not lift")
+    _add_rollout_arguments(retarget, "exit 1 when --track does not lift")
     retarget.add_argument("--out", required=True, help="output folder")
     retarget.set_defaults(handler=_retarget)
     demo = sub.add_parser("demo", help="offline demonstrator video: video.mp4 + ground_truth.json + first_frame.png")
     _add_object_arguments(demo, None)
     demo.add_argument("--mass", type=_positive_float, default=2.0, help="mass of a --object-mesh object (kg)")
-    demo.add_argument("--azimuth", type=_finite_float, default=30.0, help="camera azimuth (deg; 0 = facing the robot)")
-    demo.add_argument("--elevation", type=_finite_float, default=20.0, help="camera elevation (deg)")
+    _add_camera_arguments(demo, "camera azimuth (deg; 0 = facing the robot)")
     demo.add_argument("--duration", type=_positive_float, default=5.0, help="video length (s)")
     demo.add_argument("--seed", type=int, default=0)
-    demo.add_argument(
-        "--task",
-        choices=TASKS,
-        default="lift",
-        help="lift (the paper's: object on its support), floor-pickup (object on the ground: squat) or carry "
-        "(floor-pickup, walk with it to --carry-to, put it down, step back)",
-    )
+    _add_task_argument(demo)
     demo.add_argument("--prompt", default=None, help="override the object's default prompt")
     demo.add_argument("--out", required=True, help="output folder")
     demo.set_defaults(handler=_demo)
@@ -557,11 +564,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="use the coarse points as targets (the paper's W/o Cont. Det. ablation)",
     )
     extract.add_argument("--seed", type=int, default=0)
-    extract.add_argument(
-        "--refinement",
-        choices=("surface_search", "paper"),
-        default="surface_search",
-        help="contact refinement: the surface search (default) or the paper's rules",
+    _add_refinement_argument(
+        extract, "surface_search", "contact refinement: the surface search (default) or the paper's rules"
     )
     extract.set_defaults(handler=_extract)
     return parser
