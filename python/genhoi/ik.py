@@ -13,6 +13,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -83,13 +84,12 @@ class IKTarget:
 
 
 @dataclass
-class IKResult:
-    """Solution of :func:`solve_ik`.
+class SolveReport:
+    """What every bounded-LM solve reports (:class:`IKResult`, :class:`~genhoi.optimize.TerminalResult`).
 
     Attributes:
         qpos: ``(36,)`` solved configuration.
-        state: ``(n,)`` solved DoF values in :attr:`dofs` order (root rotations ZYX Euler, rad).
-        dofs: DoF names solved for.
+        state: ``(n,)`` solved coordinates (root rotations ZYX Euler, rad).
         initial_cost, cost: ``½‖r‖²`` at the (projected) start and at the solution.
         status: how the solve ended.
         iterations, evaluations: LM iterations and residual+Jacobian evaluations.
@@ -101,7 +101,6 @@ class IKResult:
 
     qpos: np.ndarray
     state: np.ndarray
-    dofs: tuple[str, ...]
     initial_cost: float
     cost: float
     status: SolveStatus
@@ -111,6 +110,43 @@ class IKResult:
     position_errors: np.ndarray
     rotation_errors: np.ndarray
     active_bounds: tuple[ActiveBound, ...]
+
+
+def solve_report_fields(
+    qpos: np.ndarray,
+    state: np.ndarray,
+    summary: Sequence,
+    position_errors: np.ndarray,
+    rotation_errors: np.ndarray,
+    active_bounds: tuple[ActiveBound, ...],
+) -> dict[str, Any]:
+    """The :class:`SolveReport` fields, by name, of a core solve: ``summary`` is the core's
+    ``(initial_cost, cost, status name, iterations, evaluations, projected_gradient)``."""
+    initial_cost, cost, status, iterations, evaluations, projected_gradient = summary
+    return {
+        "qpos": qpos,
+        "state": state,
+        "initial_cost": initial_cost,
+        "cost": cost,
+        "status": _STATUS[status],
+        "iterations": iterations,
+        "evaluations": evaluations,
+        "projected_gradient": projected_gradient,
+        "position_errors": position_errors,
+        "rotation_errors": rotation_errors,
+        "active_bounds": active_bounds,
+    }
+
+
+@dataclass
+class IKResult(SolveReport):
+    """Solution of :func:`solve_ik` (the fields of :class:`SolveReport`; ``state`` in :attr:`dofs` order).
+
+    Attributes:
+        dofs: DoF names solved for.
+    """
+
+    dofs: tuple[str, ...]
 
 
 def resolve_dofs(robot: Robot, dofs: Sequence[str | int] | str) -> tuple[str, ...]:
@@ -224,22 +260,11 @@ def solve_ik(
         float(options.step_tolerance),
         float(options.cost_tolerance),
     )
-    (qpos, state, initial_cost, cost, status, iterations, evaluations, gradient) = output[:8]
+    qpos, state = output[:2]
     position_errors, rotation_errors, active = output[8:]
-    return IKResult(
-        qpos=qpos,
-        state=state,
-        dofs=names,
-        initial_cost=initial_cost,
-        cost=cost,
-        status=_STATUS[status],
-        iterations=iterations,
-        evaluations=evaluations,
-        projected_gradient=gradient,
-        position_errors=position_errors,
-        rotation_errors=rotation_errors,
-        active_bounds=tuple(ActiveBound(names[index], side) for index, side in active),
-    )
+    active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
+    report = solve_report_fields(qpos, state, output[2:8], position_errors, rotation_errors, active_bounds)
+    return IKResult(**report, dofs=names)
 
 
 _STATUS = {status.value: status for status in SolveStatus}
@@ -249,6 +274,7 @@ __all__ = [
     "ActiveBound",
     "IKResult",
     "IKTarget",
+    "SolveReport",
     "SolveStatus",
     "SolverOptions",
     "resolve_dofs",

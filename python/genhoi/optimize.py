@@ -28,14 +28,15 @@ import numpy as np
 from . import _core
 from .errors import InvalidInputError, ShapeError
 from .ik import (
-    _STATUS,
     ROOT_DOF_NAMES,
     ActiveBound,
     IKResult,
     IKTarget,
+    SolveReport,
     SolverOptions,
     SolveStatus,
     _vector,
+    solve_report_fields,
     resolve_dofs,
     solve_ik,
 )
@@ -181,14 +182,13 @@ class Reach(str, enum.Enum):
 
 
 @dataclass
-class TerminalResult:
-    """Solution of :func:`solve_terminal`.
+class TerminalResult(SolveReport):
+    """Solution of :func:`solve_terminal`: the :class:`~genhoi.ik.SolveReport` fields, with
 
     Attributes:
         qpos: ``(36,)`` optimised terminal configuration.
         state: ``(19,)`` ``h_opt = [x, y, z, yaw, waist_pitch, q_L (7), q_R (7)]``.
         initial_cost, cost: ``½‖r‖²`` at ``h_ref`` (projected on the box) and at ``h_opt``.
-        status, iterations, evaluations, projected_gradient: solver report.
         position_errors: ``(2,)`` [left, right] ``‖p − p̄*‖`` (m) to the biased targets.
         rotation_errors: ``(2,)`` rotation error angles (rad).
         active_bounds: reduced-state coordinates on a bound (names as in
@@ -202,17 +202,6 @@ class TerminalResult:
             feet's support polygon; ``None`` for a robot without sole points.
     """
 
-    qpos: np.ndarray
-    state: np.ndarray
-    initial_cost: float
-    cost: float
-    status: SolveStatus
-    iterations: int
-    evaluations: int
-    projected_gradient: float
-    position_errors: np.ndarray
-    rotation_errors: np.ndarray
-    active_bounds: tuple[ActiveBound, ...]
     reach: Reach
     targets: np.ndarray
     center_of_mass: np.ndarray
@@ -228,24 +217,14 @@ _REACH = {reach.value: reach for reach in Reach}
 
 def _terminal_result(robot: Robot, output) -> TerminalResult:
     (qpos, state), summary, errors, active, reach, targets, com = output
-    initial, cost, status, iterations, evaluations, gradient = summary
     if active:
         names = robot.spec.reduced_state_names
         active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
     else:
         active_bounds = ()
+    report = solve_report_fields(qpos, state, summary, np.array(errors[0]), np.array(errors[1]), active_bounds)
     return TerminalResult(
-        qpos=qpos,
-        state=state,
-        initial_cost=initial,
-        cost=cost,
-        status=_STATUS[status],
-        iterations=iterations,
-        evaluations=evaluations,
-        projected_gradient=gradient,
-        position_errors=np.array(errors[0]),
-        rotation_errors=np.array(errors[1]),
-        active_bounds=active_bounds,
+        **report,
         reach=_REACH[reach],
         targets=targets,
         center_of_mass=np.array(com[0]),
