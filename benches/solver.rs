@@ -222,16 +222,14 @@ fn bench(c: &mut Criterion) {
     };
     c.bench_function("solve_ik_4_frames_35_dofs", |b| {
         b.iter(|| {
-            ik::solve_ik(
-                kinematics,
-                black_box(&qpos_ref),
-                &ik_targets,
-                &dofs,
-                &ik_bounds,
-                None,
-                &settings,
-            )
-            .expect("ik")
+            let request = ik::IkRequest {
+                qpos_init: black_box(&qpos_ref),
+                targets: &ik_targets,
+                dofs: &dofs,
+                bounds: &ik_bounds,
+                reference: None,
+            };
+            ik::solve_ik(kinematics, &request, &settings).expect("ik")
         })
     });
 }

@@ -20,7 +20,7 @@
 use nalgebra::{Isometry3, Translation3};
 
 use crate::error::{check_finite, Error, Result};
-use crate::ik::{self, IkSettings, IkTarget};
+use crate::ik::{self, IkRequest, IkSettings, IkTarget};
 use crate::kinematics::Dof;
 use crate::lm::{LmOptions, Workspace};
 use crate::reduced::{Humanoid, WAIST_PITCH};
@@ -168,16 +168,15 @@ pub fn contact_locked_reference(
                 init[7 + joint] = previous[7 + joint];
             }
         }
-        let solution = ik::solve_ik_unchecked(
-            &humanoid.kinematics,
-            &init,
-            &ik_targets,
-            &dofs,
-            &bounds,
-            None,
-            &ik_settings,
-            &mut workspace,
-        );
+        let request = IkRequest {
+            qpos_init: &init,
+            targets: &ik_targets,
+            dofs: &dofs,
+            bounds: &bounds,
+            reference: None,
+        };
+        let solution =
+            ik::solve_ik_unchecked(&humanoid.kinematics, &request, &ik_settings, &mut workspace);
         out[t * width..(t + 1) * width].copy_from_slice(&solution.qpos);
         locked.targets.push(frame_targets);
         locked

@@ -67,6 +67,21 @@ impl Default for IkSettings {
     }
 }
 
+/// What an IK solve starts from, places and moves: the problem besides the model and the
+/// [`IkSettings`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkRequest<'a> {
+    /// Start configuration (MuJoCo layout); the coordinates not in `dofs` keep its values.
+    pub qpos_init: &'a [f64],
+    pub targets: &'a [IkTarget],
+    /// The coordinates solved for (no repeats).
+    pub dofs: &'a [Dof],
+    /// One `(lower, upper)` per DoF (see [`default_bounds`]); the start is projected onto them.
+    pub bounds: &'a [(f64, f64)],
+    /// Configuration the regularisation pulls toward; `None` = `qpos_init`.
+    pub reference: Option<&'a [f64]>,
+}
+
 /// Result of [`solve_ik`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct IkSolution {
@@ -292,16 +307,16 @@ impl LeastSquares for IkProblem<'_> {
     }
 }
 
-/// Validates an IK problem: qpos, frames, DoFs (no repeats), bounds, weights, targets.
+/// Validates an IK problem: qpos, frames, DoFs (no repeats), bounds, weights, targets, settings,
+/// reference.
 pub fn check_problem(
     kinematics: &Kinematics,
-    qpos_init: &[f64],
-    targets: &[IkTarget],
-    dofs: &[Dof],
-    bounds: &[(f64, f64)],
+    request: &IkRequest<'_>,
     settings: &IkSettings,
 ) -> Result<()> {
-    kinematics.check_qpos("qpos_init", qpos_init)?;
+    let dofs = request.dofs;
+    let bounds = request.bounds;
+    kinematics.check_qpos("qpos_init", request.qpos_init)?;
     kinematics.check_dofs(dofs)?;
     for (k, dof) in dofs.iter().enumerate() {
         if dofs[..k].contains(dof) {
@@ -326,7 +341,7 @@ pub fn check_problem(
             ));
         }
     }
-    for (k, target) in targets.iter().enumerate() {
+    for (k, target) in request.targets.iter().enumerate() {
         kinematics.check_frame(&target.frame)?;
         let name = format!("targets[{k}]");
         check_finite(
@@ -365,50 +380,42 @@ pub fn check_problem(
     if settings.options.max_iterations == 0 {
         return Err(Error::invalid("max_iterations", "must be at least 1"));
     }
+    if let Some(reference) = request.reference {
+        kinematics.check_qpos("reference", reference)?;
+    }
     Ok(())
 }
 
-/// Solves a multi-frame IK problem from `qpos_init`, regularised toward `reference`
-/// (a configuration; `None` = `qpos_init`). `bounds` has one `(lower, upper)` per DoF
-/// (see [`default_bounds`]); the start is projected onto them.
+/// Solves a multi-frame IK problem from `request.qpos_init`, regularised toward
+/// `request.reference`, after [`check_problem`].
 pub fn solve_ik(
     kinematics: &Kinematics,
-    qpos_init: &[f64],
-    targets: &[IkTarget],
-    dofs: &[Dof],
-    bounds: &[(f64, f64)],
-    reference: Option<&[f64]>,
+    request: &IkRequest<'_>,
     settings: &IkSettings,
 ) -> Result<IkSolution> {
-    check_problem(kinematics, qpos_init, targets, dofs, bounds, settings)?;
-    if let Some(reference) = reference {
-        kinematics.check_qpos("reference", reference)?;
-    }
-    let mut workspace = Workspace::default();
+    check_problem(kinematics, request, settings)?;
     Ok(solve_ik_unchecked(
         kinematics,
+        request,
+        settings,
+        &mut Workspace::default(),
+    ))
+}
+
+/// [`solve_ik`] without validation, reusing a solver workspace.
+pub fn solve_ik_unchecked(
+    kinematics: &Kinematics,
+    request: &IkRequest<'_>,
+    settings: &IkSettings,
+    workspace: &mut Workspace,
+) -> IkSolution {
+    let IkRequest {
         qpos_init,
         targets,
         dofs,
         bounds,
         reference,
-        settings,
-        &mut workspace,
-    ))
-}
-
-/// [`solve_ik`] without validation, reusing a solver workspace.
-#[allow(clippy::too_many_arguments)]
-pub fn solve_ik_unchecked(
-    kinematics: &Kinematics,
-    qpos_init: &[f64],
-    targets: &[IkTarget],
-    dofs: &[Dof],
-    bounds: &[(f64, f64)],
-    reference: Option<&[f64]>,
-    settings: &IkSettings,
-    workspace: &mut Workspace,
-) -> IkSolution {
+    } = *request;
     let n = dofs.len();
     let mut x = vec![0.0; n];
     state_from_qpos(qpos_init, dofs, &mut x);
@@ -559,16 +566,14 @@ mod tests {
                 }
             }
             let targets = hand_targets(&robot, &goal, 1.0, 1.0);
-            let solution = solve_ik(
-                kinematics,
-                &start,
-                &targets,
-                &dofs,
-                &bounds,
-                None,
-                &IkSettings::default(),
-            )
-            .unwrap();
+            let request = IkRequest {
+                qpos_init: &start,
+                targets: &targets,
+                dofs: &dofs,
+                bounds: &bounds,
+                reference: None,
+            };
+            let solution = solve_ik(kinematics, &request, &IkSettings::default()).unwrap();
             assert!(
                 solution.summary.status.is_converged(),
                 "{:?}",
@@ -587,15 +592,14 @@ mod tests {
         let qpos = random_qpos(&robot, &mut Lcg(1), 0.0);
         let dofs = [Dof::RootX, Dof::RootX];
         let bounds = default_bounds(&robot.kinematics, &dofs);
-        let error = solve_ik(
-            &robot.kinematics,
-            &qpos,
-            &[],
-            &dofs,
-            &bounds,
-            None,
-            &IkSettings::default(),
-        );
+        let request = IkRequest {
+            qpos_init: &qpos,
+            targets: &[],
+            dofs: &dofs,
+            bounds: &bounds,
+            reference: None,
+        };
+        let error = solve_ik(&robot.kinematics, &request, &IkSettings::default());
         assert!(matches!(error, Err(Error::InvalidValue { .. })));
     }
 }

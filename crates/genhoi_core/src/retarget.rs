@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use crate::error::{check_finite, Error, Result};
 use crate::lm::Workspace;
 use crate::reduced::Humanoid;
-use crate::smoothing::{smooth_tail_unchecked, RootPath};
+use crate::smoothing::{smooth_tail, RootPath};
 use crate::terminal::{
     biased_targets, solve_terminal_unchecked, terminal_bounds, TerminalParams, TerminalResult,
 };
@@ -118,7 +118,7 @@ impl<'a> Retargeting<'a> {
             self.params,
             workspace,
         );
-        let qpos = smooth_tail_unchecked(
+        let qpos = smooth_tail(
             humanoid,
             self.qpos_traj,
             key,
@@ -126,7 +126,7 @@ impl<'a> Retargeting<'a> {
             self.window,
             &self.bounds,
             self.root_path,
-        );
+        )?;
         Ok(Retargeted { qpos, terminal })
     }
 }

@@ -172,34 +172,17 @@ pub fn smooth_tail(
             format!("{}", bounds.len()),
         ));
     }
-    let start = match root_path {
+    // The similarity moves every frame's root, the offset blend only the window's.
+    let changed_from = match root_path {
         RootPath::Offset => (key_frame + 1).saturating_sub(window),
         RootPath::Similarity => 0,
     };
-    for t in start..frames {
+    for t in changed_from..frames {
         humanoid.kinematics.check_qpos(
             &format!("qpos_traj[{t}]"),
             &qpos_traj[t * width..(t + 1) * width],
         )?;
     }
-    Ok(smooth_tail_unchecked(
-        humanoid, qpos_traj, key_frame, state_opt, window, bounds, root_path,
-    ))
-}
-
-/// [`smooth_tail`] without validation.
-pub fn smooth_tail_unchecked(
-    humanoid: &Humanoid,
-    qpos_traj: &[f64],
-    key_frame: usize,
-    state_opt: &[f64],
-    window: usize,
-    bounds: &[(f64, f64)],
-    root_path: RootPath,
-) -> Vec<f64> {
-    let width = humanoid.kinematics.qpos_len();
-    let n = humanoid.state_len();
-    let frames = qpos_traj.len() / width;
     let mut out = qpos_traj.to_vec();
     let mut state = vec![0.0; n];
     humanoid.reduced.from_qpos(
@@ -255,7 +238,7 @@ pub fn smooth_tail_unchecked(
             target[7 + joint] = *value;
         }
     }
-    out
+    Ok(out)
 }
 
 /// Length of the generalised coordinates of a configuration: `[x, y, z, roll, pitch, yaw,

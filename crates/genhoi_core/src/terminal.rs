@@ -32,7 +32,7 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 
 use crate::com::{self, Balance, BalanceTerm, ComWorkspace};
 use crate::error::{check_finite, Error, Result};
-use crate::ik::{self, ActiveBound, IkProblem, IkSettings, IkSolution, IkTarget};
+use crate::ik::{self, ActiveBound, IkProblem, IkRequest, IkSettings, IkSolution, IkTarget};
 use crate::kinematics::Dof;
 use crate::lm::{self, LeastSquares, LmOptions, Status, Workspace};
 use crate::reduced::{Humanoid, WAIST_PITCH, YAW};
@@ -371,16 +371,14 @@ pub fn solve_terminal_unchecked(
         options: params.options,
     };
     let solution = if params.balance.mode == Balance::Off {
-        ik::solve_ik_unchecked(
-            &humanoid.kinematics,
-            qpos_ref,
-            &ik_targets,
-            &dofs,
+        let request = IkRequest {
+            qpos_init: qpos_ref,
+            targets: &ik_targets,
+            dofs: &dofs,
             bounds,
-            None,
-            &settings,
-            workspace,
-        )
+            reference: None,
+        };
+        ik::solve_ik_unchecked(&humanoid.kinematics, &request, &settings, workspace)
     } else {
         solve_balanced(
             humanoid,

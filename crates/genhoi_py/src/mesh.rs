@@ -211,6 +211,40 @@ fn hit_fields(hit: Option<RayHit>) -> (Point3<f64>, f64, i64, bool) {
     }
 }
 
+/// The answer of a per-point query from its rows `(point, distance, triangle, flag)`:
+/// `((3,), float, int, bool)` for one query point (`single`), else
+/// `((N, 3), (N,), (N,) int64, (N,) bool)`.
+fn query_rows(
+    py: Python<'_>,
+    rows: Vec<(Point3<f64>, f64, i64, bool)>,
+    single: bool,
+) -> PyResult<Bound<'_, PyTuple>> {
+    if single {
+        let (point, distance, triangle, flag) = rows[0];
+        return PyTuple::new(
+            py,
+            [
+                point_array(py, &point).into_any(),
+                distance.into_bound_py_any(py)?,
+                triangle.into_bound_py_any(py)?,
+                flag.into_bound_py_any(py)?,
+            ],
+        );
+    }
+    let distances: Vec<f64> = rows.iter().map(|row| row.1).collect();
+    let triangles: Vec<i64> = rows.iter().map(|row| row.2).collect();
+    let flags: Vec<bool> = rows.iter().map(|row| row.3).collect();
+    PyTuple::new(
+        py,
+        [
+            points_array(py, rows.iter().map(|row| row.0)).into_any(),
+            Array1::from(distances).into_pyarray(py).into_any(),
+            Array1::from(triangles).into_pyarray(py).into_any(),
+            Array1::from(flags).into_pyarray(py).into_any(),
+        ],
+    )
+}
+
 impl Mesh {
     /// One value per point from `query` (run with the GIL released): a scalar for `(3,)`, an
     /// array for `(N, 3)`.
@@ -340,30 +374,10 @@ impl Mesh {
                 .detach(|| inner.closest_points(flat, pose.as_ref()))
                 .py()?,
         };
-        if let Points::Single(_) = points {
-            let c = found[0];
-            return PyTuple::new(
-                py,
-                [
-                    point_array(py, &c.point).into_any(),
-                    c.distance.into_bound_py_any(py)?,
-                    i64::from(c.triangle).into_bound_py_any(py)?,
-                    c.inside.into_bound_py_any(py)?,
-                ],
-            );
-        }
-        let distances: Vec<f64> = found.iter().map(|c| c.distance).collect();
-        let triangles: Vec<i64> = found.iter().map(|c| i64::from(c.triangle)).collect();
-        let inside: Vec<bool> = found.iter().map(|c| c.inside).collect();
-        PyTuple::new(
-            py,
-            [
-                points_array(py, found.iter().map(|c| c.point)).into_any(),
-                Array1::from(distances).into_pyarray(py).into_any(),
-                Array1::from(triangles).into_pyarray(py).into_any(),
-                Array1::from(inside).into_pyarray(py).into_any(),
-            ],
-        )
+        let rows = found
+            .iter()
+            .map(|c| (c.point, c.distance, i64::from(c.triangle), c.inside));
+        query_rows(py, rows.collect(), matches!(points, Points::Single(_)))
     }
 
     /// Ray casts keeping the `selection` ("first" or "last") hit of each ray:
@@ -384,28 +398,20 @@ impl Mesh {
         let directions = Points::read("directions", directions)?;
         let pose = read_pose(pose)?;
         let inner = &self.inner;
+        let single = matches!(
+            (&origins, &directions),
+            (Points::Single(_), Points::Single(_))
+        );
         let hits: Vec<Option<RayHit>> = match (origins, directions) {
-            (Points::Single(o), Points::Single(d)) => {
-                let hit = inner
-                    .cast_ray(
-                        &o,
-                        &Vector3::from(d.coords),
-                        max_distance,
-                        end,
-                        pose.as_ref(),
-                    )
-                    .py()?;
-                let (point, distance, triangle, hit) = hit_fields(hit);
-                return PyTuple::new(
-                    py,
-                    [
-                        point_array(py, &point).into_any(),
-                        distance.into_bound_py_any(py)?,
-                        triangle.into_bound_py_any(py)?,
-                        hit.into_bound_py_any(py)?,
-                    ],
-                );
-            }
+            (Points::Single(o), Points::Single(d)) => vec![inner
+                .cast_ray(
+                    &o,
+                    &Vector3::from(d.coords),
+                    max_distance,
+                    end,
+                    pose.as_ref(),
+                )
+                .py()?],
             (o, d) => {
                 let (o, d) = match (o, d) {
                     (Points::Single(o), Points::Batch(d)) => {
@@ -424,19 +430,7 @@ impl Mesh {
                     .py()?
             }
         };
-        let fields: Vec<_> = hits.into_iter().map(hit_fields).collect();
-        let distances: Vec<f64> = fields.iter().map(|f| f.1).collect();
-        let triangles: Vec<i64> = fields.iter().map(|f| f.2).collect();
-        let hit: Vec<bool> = fields.iter().map(|f| f.3).collect();
-        PyTuple::new(
-            py,
-            [
-                points_array(py, fields.iter().map(|f| f.0)).into_any(),
-                Array1::from(distances).into_pyarray(py).into_any(),
-                Array1::from(triangles).into_pyarray(py).into_any(),
-                Array1::from(hit).into_pyarray(py).into_any(),
-            ],
-        )
+        query_rows(py, hits.into_iter().map(hit_fields).collect(), single)
     }
 
     /// Every hit along one ray, nearest first: `(points (K, 3), distances (K,), triangles (K,))`.

@@ -3,7 +3,7 @@
 //! wrappers in `genhoi/optimize.py` build the typed records.
 
 use genhoi_core::contact_lock::{self, ContactLockSettings};
-use genhoi_core::ik::{self, ActiveBound, BoundSide, IkSettings, IkTarget};
+use genhoi_core::ik::{self, ActiveBound, BoundSide, IkRequest, IkSettings, IkTarget};
 use genhoi_core::kinematics::{Dof, Frame, Kinematics};
 use genhoi_core::lm::{ConvergenceReason, LmOptions, Status};
 use genhoi_core::resolve::{self as resolving, PostContact};
@@ -260,18 +260,15 @@ pub fn solve_ik<'py>(
             cost_tolerance,
         )?,
     };
+    let request = IkRequest {
+        qpos_init: &qpos_init,
+        targets: &targets,
+        dofs: &dofs,
+        bounds: &bounds,
+        reference: reference.as_deref(),
+    };
     let solution = py
-        .detach(|| {
-            ik::solve_ik(
-                kinematics,
-                &qpos_init,
-                &targets,
-                &dofs,
-                &bounds,
-                reference.as_deref(),
-                &settings,
-            )
-        })
+        .detach(|| ik::solve_ik(kinematics, &request, &settings))
         .py()?;
     let summary = solution.summary;
     Ok((
