@@ -38,7 +38,7 @@ import numpy as np
 
 from . import bench_cache
 from .errors import InvalidInputError
-from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig, as_member
+from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig, as_member, set_members
 from .tracking.task import ResolvePolicy
 from .optimize import RootPath
 from .trajectory import MOTION_FPS
@@ -103,10 +103,10 @@ class BenchConfig:
         if not np.isfinite(self.task_object_yaw_deg):
             raise InvalidInputError(f"task_object_yaw_deg: must be finite, got {self.task_object_yaw_deg}")
 
-        object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "controller"))
+        set_members(self, "", controller=ControllerName)
         if self.controller.value not in controller_names():
             raise InvalidInputError(f"controller: one of {controller_names()}, got '{self.controller.value}'")
-        object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "resolve"))
+        set_members(self, "", resolve=ResolvePolicy)
         if self.root_path not in {path.value for path in RootPath}:
             raise InvalidInputError(f"root_path: one of {[p.value for p in RootPath]}, got '{self.root_path}'")
         object.__setattr__(self, "root_path", RootPath(self.root_path))
@@ -153,10 +153,7 @@ class Job:
     object_yaw_deg: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "task", as_member(TaskName, self.task, "task"))
-        object.__setattr__(self, "root_path", as_member(RootPath, self.root_path, "root_path"))
-        object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "controller"))
-        object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "resolve"))
+        set_members(self, "", task=TaskName, root_path=RootPath, controller=ControllerName, resolve=ResolvePolicy)
 
     @property
     def key(self) -> str:

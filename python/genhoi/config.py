@@ -139,7 +139,7 @@ class SceneConfig:
             if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
                 raise InvalidInputError(f"carry_to: expected X Y [YAW] (finite), got {self.carry_to}")
             object.__setattr__(self, "carry_to", values)
-        object.__setattr__(self, "task", as_member(TaskName, self.task, "task"))
+        set_members(self, "", task=TaskName)
         if not math.isfinite(float(self.object_yaw_deg)):
             raise InvalidInputError(f"object_yaw_deg: must be finite, got {self.object_yaw_deg}")
         object.__setattr__(self, "object_yaw_deg", float(self.object_yaw_deg))
@@ -167,7 +167,7 @@ class VideoConfig:
     prompt: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "backend", as_member(VideoBackend, self.backend, "video.backend"))
+        set_members(self, "video.", backend=VideoBackend)
         require_positive("duration_s", self.duration_s)
 
 
@@ -184,7 +184,7 @@ class MotionConfig:
     motion_file: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "backend", as_member(MotionBackend, self.backend, "motion.backend"))
+        set_members(self, "motion.", backend=MotionBackend)
         if self.backend is MotionBackend.GMR and not self.motion_file:
             raise InvalidInputError("motion_file: required for motion='gmr'")
 
@@ -213,13 +213,14 @@ class PerceptionConfig:
     truth_quality: TruthQuality = TruthQuality.FULL
 
     def __post_init__(self) -> None:
-        for name, kind in (
-            ("keyframe", KeyframeBackend),
-            ("depth", DepthBackend),
-            ("hands", HandsBackend),
-            ("truth_quality", TruthQuality),
-        ):
-            object.__setattr__(self, name, as_member(kind, getattr(self, name), f"perception.{name}"))
+        set_members(
+            self,
+            "perception.",
+            keyframe=KeyframeBackend,
+            depth=DepthBackend,
+            hands=HandsBackend,
+            truth_quality=TruthQuality,
+        )
         if self.depth is DepthBackend.ONNX and not self.depth_model:
             raise InvalidInputError("depth_model: the onnx depth backend needs a Depth Anything ONNX file")
         if self.hands is HandsBackend.ONNX and not self.hands_model:
@@ -250,8 +251,7 @@ class TrackingConfig:
     root_noise_m: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "tracking.controller"))
-        object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "tracking.resolve"))
+        set_members(self, "tracking.", controller=ControllerName, resolve=ResolvePolicy)
         require_non_negative("root_noise_m", self.root_noise_m)
 
 
@@ -282,7 +282,7 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", Method(self.method))
-        object.__setattr__(self, "root_path", as_member(RootPath, self.root_path, "root_path"))
+        set_members(self, "", root_path=RootPath)
         simulated = self.video.backend is VideoBackend.SIM
         for stage in ("depth", "hands"):
             if getattr(self.perception, stage).value == "sim" and not simulated:
@@ -342,6 +342,13 @@ def as_member(kind: type[enum.Enum], value: Any, name: str) -> Any:
         raise InvalidInputError(f"{name}: one of {[m.value for m in kind]}, got {value!r}") from None
 
 
+def set_members(owner: object, prefix: str, **kinds: type[enum.Enum]) -> None:
+    """Sets each field ``name=kind`` of the frozen dataclass ``owner`` (in ``__post_init__``) to
+    :func:`as_member` of its value, an error naming ``prefix + name``."""
+    for name, kind in kinds.items():
+        object.__setattr__(owner, name, as_member(kind, getattr(owner, name), prefix + name))
+
+
 def _to_plain(value: Any) -> Any:
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: _to_plain(getattr(value, f.name)) for f in dataclasses.fields(value) if f.init}
@@ -384,6 +391,7 @@ def _coerce(hint: Any, value: Any) -> Any:
 __all__ = [
     "CONFIG_FORMAT_VERSION",
     "as_member",
+    "set_members",
     "Method",
     "TaskName",
     "VideoBackend",
