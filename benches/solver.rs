@@ -5,7 +5,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use genhoi_core::ik::{self, IkSettings, IkTarget};
 use genhoi_core::kinematics::{Dof, Frame};
 use genhoi_core::lm::{LeastSquares, Workspace};
-use genhoi_core::retarget::{retarget, retarget_batch, TerminalConstraints};
+use genhoi_core::retarget::{retarget, retarget_batch, RetargetRequest, TerminalConstraints};
 use genhoi_core::smoothing::{smooth_tail, RootPath};
 use genhoi_core::terminal::{
     biased_targets, solve_terminal, solve_terminal_unchecked, terminal_bounds, TerminalParams,
@@ -140,19 +140,15 @@ fn bench(c: &mut Criterion) {
         Translation3::new(0.5, 0.05, 0.82),
         UnitQuaternion::from_euler_angles(0.0, 0.0, 0.2),
     );
+    let request = |trajectory| RetargetRequest {
+        qpos_traj: trajectory,
+        constraints: &constraints,
+        params: &params,
+        window: 90,
+        root_path: RootPath::Similarity,
+    };
     c.bench_function("retarget_150_frames", |b| {
-        b.iter(|| {
-            retarget(
-                &robot,
-                black_box(&trajectory),
-                &constraints,
-                &moved,
-                &params,
-                90,
-                RootPath::Similarity,
-            )
-            .expect("retargets")
-        })
+        b.iter(|| retarget(&robot, &request(black_box(&trajectory)), &moved).expect("retargets"))
     });
     let poses: Vec<Isometry3<f64>> = (0..64)
         .map(|k| {
@@ -164,18 +160,7 @@ fn bench(c: &mut Criterion) {
         })
         .collect();
     c.bench_function("retarget_batch_64_poses_150_frames", |b| {
-        b.iter(|| {
-            retarget_batch(
-                &robot,
-                black_box(&trajectory),
-                &constraints,
-                &poses,
-                &params,
-                90,
-                RootPath::Similarity,
-            )
-            .expect("batch")
-        })
+        b.iter(|| retarget_batch(&robot, &request(black_box(&trajectory)), &poses).expect("batch"))
     });
 
     // Whole-body IK: both hands (pose) and both feet (pose), all 35 DoFs, light regularisation.

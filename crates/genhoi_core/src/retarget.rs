@@ -60,37 +60,41 @@ fn check_pose(name: &str, pose: &Isometry3<f64>) -> Result<()> {
     check_finite(name, pose.rotation.coords.as_slice())
 }
 
-/// One checked trajectory with its constraints and terminal bounds, re-targeted per object pose.
+/// What re-targeting re-optimises for each object pose: one recovered trajectory with its
+/// object-frame contacts, the terminal problem's parameters, and the tail smoothing's window and
+/// root path.
+#[derive(Debug, Clone, Copy)]
+pub struct RetargetRequest<'a> {
+    /// `T × qpos_len`, row-major.
+    pub qpos_traj: &'a [f64],
+    pub constraints: &'a TerminalConstraints,
+    pub params: &'a TerminalParams,
+    /// Tail-smoothing window `K` (frames, ≥ 1).
+    pub window: usize,
+    pub root_path: RootPath,
+}
+
+/// A checked request with its terminal bounds, re-targeted per object pose.
 struct Retargeting<'a> {
     humanoid: &'a Humanoid,
-    qpos_traj: &'a [f64],
-    constraints: &'a TerminalConstraints,
-    params: &'a TerminalParams,
-    window: usize,
-    root_path: RootPath,
+    request: RetargetRequest<'a>,
     bounds: Vec<(f64, f64)>,
 }
 
 impl<'a> Retargeting<'a> {
     /// Checks the trajectory, `window` and the object-frame contacts.
-    fn new(
-        humanoid: &'a Humanoid,
-        qpos_traj: &'a [f64],
-        constraints: &'a TerminalConstraints,
-        params: &'a TerminalParams,
-        window: usize,
-        root_path: RootPath,
-    ) -> Result<Self> {
-        check_inputs(humanoid, qpos_traj, constraints, window)?;
-        check_object_from_hands(constraints)?;
-        let bounds = terminal_bounds(humanoid, params)?;
+    fn new(humanoid: &'a Humanoid, request: &RetargetRequest<'a>) -> Result<Self> {
+        check_inputs(
+            humanoid,
+            request.qpos_traj,
+            request.constraints,
+            request.window,
+        )?;
+        check_object_from_hands(request.constraints)?;
+        let bounds = terminal_bounds(humanoid, request.params)?;
         Ok(Self {
             humanoid,
-            qpos_traj,
-            constraints,
-            params,
-            window,
-            root_path,
+            request: *request,
             bounds,
         })
     }
@@ -102,65 +106,56 @@ impl<'a> Retargeting<'a> {
         workspace: &mut Workspace,
     ) -> Result<Retargeted> {
         let humanoid = self.humanoid;
+        let request = &self.request;
         let width = humanoid.kinematics.qpos_len();
-        let targets = self
+        let targets = request
             .constraints
             .object_from_hands
             .map(|object_from_hand| world_from_object * object_from_hand);
-        let biased = biased_targets(&targets, self.params.inward_bias)?;
-        let key = self.constraints.key_frame;
-        let qpos_ref = &self.qpos_traj[key * width..(key + 1) * width];
+        let biased = biased_targets(&targets, request.params.inward_bias)?;
+        let key = request.constraints.key_frame;
+        let qpos_ref = &request.qpos_traj[key * width..(key + 1) * width];
         let terminal = solve_terminal_unchecked(
             humanoid,
             qpos_ref,
             &biased,
             &self.bounds,
-            self.params,
+            request.params,
             workspace,
         );
         let qpos = smooth_tail(
             humanoid,
-            self.qpos_traj,
+            request.qpos_traj,
             key,
             &terminal.state,
-            self.window,
+            request.window,
             &self.bounds,
-            self.root_path,
+            request.root_path,
         )?;
         Ok(Retargeted { qpos, terminal })
     }
 }
 
-/// Re-targets `qpos_traj` (`T × qpos_len`) to an object at `world_from_object`.
+/// Re-targets `request` to an object at `world_from_object`.
 pub fn retarget(
     humanoid: &Humanoid,
-    qpos_traj: &[f64],
-    constraints: &TerminalConstraints,
+    request: &RetargetRequest<'_>,
     world_from_object: &Isometry3<f64>,
-    params: &TerminalParams,
-    window: usize,
-    root_path: RootPath,
 ) -> Result<Retargeted> {
     check_pose("world_from_object", world_from_object)?;
-    let job = Retargeting::new(humanoid, qpos_traj, constraints, params, window, root_path)?;
-    job.run(world_from_object, &mut Workspace::default())
+    Retargeting::new(humanoid, request)?.run(world_from_object, &mut Workspace::default())
 }
 
 /// [`retarget`] for many object poses, in parallel; results in the order of `world_from_objects`.
 pub fn retarget_batch(
     humanoid: &Humanoid,
-    qpos_traj: &[f64],
-    constraints: &TerminalConstraints,
+    request: &RetargetRequest<'_>,
     world_from_objects: &[Isometry3<f64>],
-    params: &TerminalParams,
-    window: usize,
-    root_path: RootPath,
 ) -> Result<Vec<Retargeted>> {
     for (k, pose) in world_from_objects.iter().enumerate() {
         check_pose(&format!("world_from_objects[{k}]"), pose)?;
     }
-    let job = Retargeting::new(humanoid, qpos_traj, constraints, params, window, root_path)?;
-
+    let job = Retargeting::new(humanoid, request)?;
     world_from_objects
         .par_iter()
         .map_init(Workspace::default, |workspace, pose| {
@@ -204,31 +199,20 @@ mod tests {
             Translation3::from(world_from_object.translation.vector + shift),
             UnitQuaternion::identity(),
         );
-        let result = retarget(
-            &robot,
-            &traj,
-            &constraints,
-            &moved,
-            &params,
-            90,
-            RootPath::Offset,
-        )
-        .unwrap();
+        let request = RetargetRequest {
+            qpos_traj: &traj,
+            constraints: &constraints,
+            params: &params,
+            window: 90,
+            root_path: RootPath::Offset,
+        };
+        let result = retarget(&robot, &request, &moved).unwrap();
         let new_hands = robot.hand_poses_unchecked(&result.qpos[key * width..(key + 1) * width]);
         for (new, old) in new_hands.iter().zip(&hands) {
             let moved_by = new.translation.vector - old.translation.vector;
             assert!((moved_by - shift).norm() < 0.01, "{moved_by} vs {shift}");
         }
-        let batch = retarget_batch(
-            &robot,
-            &traj,
-            &constraints,
-            &[world_from_object, moved],
-            &params,
-            90,
-            RootPath::Offset,
-        )
-        .unwrap();
+        let batch = retarget_batch(&robot, &request, &[world_from_object, moved]).unwrap();
         assert_eq!(batch[1], result);
         // The original pose keeps the key frame (up to the regulariser's zero pull).
         let same = robot.hand_poses_unchecked(&batch[0].qpos[key * width..(key + 1) * width]);

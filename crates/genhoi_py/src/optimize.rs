@@ -7,7 +7,7 @@ use genhoi_core::ik::{self, ActiveBound, BoundSide, IkRequest, IkSettings, IkTar
 use genhoi_core::kinematics::{Dof, Frame, Kinematics};
 use genhoi_core::lm::{ConvergenceReason, LmOptions, Status};
 use genhoi_core::resolve::{self as resolving, PostContact};
-use genhoi_core::retarget::{self as retargeting, TerminalConstraints};
+use genhoi_core::retarget::{self as retargeting, RetargetRequest, TerminalConstraints};
 use genhoi_core::smoothing::{self, RootPath};
 use genhoi_core::terminal::{self, Reach, TerminalResult};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
@@ -530,30 +530,18 @@ pub fn retarget<'py>(
         key_frame,
     };
     let poses = read_pose_stack("object_poses", "P", &world_from_objects)?;
+    let request = RetargetRequest {
+        qpos_traj: &data,
+        constraints: &constraints,
+        params,
+        window,
+        root_path,
+    };
     let results = if poses.len() == 1 {
-        vec![retargeting::retarget(
-            humanoid,
-            &data,
-            &constraints,
-            &poses[0],
-            params,
-            window,
-            root_path,
-        )
-        .py()?]
+        vec![retargeting::retarget(humanoid, &request, &poses[0]).py()?]
     } else {
-        py.detach(|| {
-            retargeting::retarget_batch(
-                humanoid,
-                &data,
-                &constraints,
-                &poses,
-                params,
-                window,
-                root_path,
-            )
-        })
-        .py()?
+        py.detach(|| retargeting::retarget_batch(humanoid, &request, &poses))
+            .py()?
     };
     let frames = data.len() / width;
     let mut qpos = Array3::<f64>::zeros((results.len(), frames, width));
