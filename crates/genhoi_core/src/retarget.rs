@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use crate::error::{check_finite, Error, Result};
 use crate::lm::Workspace;
 use crate::reduced::Humanoid;
-use crate::smoothing::{smooth_tail, RootPath};
+use crate::smoothing::{blend_tail, RootPath, TailBlend};
 use crate::terminal::{
     biased_targets, solve_terminal_unchecked, terminal_bounds, TerminalParams, TerminalResult,
 };
@@ -123,15 +123,14 @@ impl<'a> Retargeting<'a> {
             request.params,
             workspace,
         );
-        let qpos = smooth_tail(
-            humanoid,
-            request.qpos_traj,
-            key,
-            &terminal.state,
-            request.window,
-            &self.bounds,
-            request.root_path,
-        )?;
+        let tail = TailBlend {
+            key_frame: key,
+            state_opt: &terminal.state,
+            window: request.window,
+            bounds: &self.bounds,
+            root_path: request.root_path,
+        };
+        let qpos = blend_tail(humanoid, request.qpos_traj, &tail);
         Ok(Retargeted { qpos, terminal })
     }
 }

@@ -183,8 +183,41 @@ pub fn smooth_tail(
             &qpos_traj[t * width..(t + 1) * width],
         )?;
     }
+    let tail = TailBlend {
+        key_frame,
+        state_opt,
+        window,
+        bounds,
+        root_path,
+    };
+    Ok(blend_tail(humanoid, qpos_traj, &tail))
+}
+
+/// What a tail is smoothed toward and within: the inputs of [`smooth_tail`] besides the model and
+/// the trajectory.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TailBlend<'a> {
+    pub key_frame: usize,
+    pub state_opt: &'a [f64],
+    pub window: usize,
+    pub bounds: &'a [(f64, f64)],
+    pub root_path: RootPath,
+}
+
+/// The body of [`smooth_tail`] for inputs already checked (re-targeting checks its trajectory
+/// once for all object poses).
+pub(crate) fn blend_tail(humanoid: &Humanoid, qpos_traj: &[f64], tail: &TailBlend<'_>) -> Vec<f64> {
+    let TailBlend {
+        key_frame,
+        state_opt,
+        window,
+        bounds,
+        root_path,
+    } = *tail;
+    let width = humanoid.kinematics.qpos_len();
+    let frames = qpos_traj.len() / width;
     let mut out = qpos_traj.to_vec();
-    let mut state = vec![0.0; n];
+    let mut state = vec![0.0; humanoid.state_len()];
     humanoid.reduced.from_qpos(
         &qpos_traj[key_frame * width..(key_frame + 1) * width],
         &mut state,
@@ -238,7 +271,7 @@ pub fn smooth_tail(
             target[7 + joint] = *value;
         }
     }
-    Ok(out)
+    out
 }
 
 /// Length of the generalised coordinates of a configuration: `[x, y, z, roll, pitch, yaw,
