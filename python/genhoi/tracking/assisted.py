@@ -97,11 +97,7 @@ class AssistedController(SimulatedController):
     name = "assisted"
 
     def __post_init__(self) -> None:
-        SimulatedController.__init__(self, hold_s=self.hold_s, record_hz=self.record_hz, stop_on_fall=self.stop_on_fall)
-        if isinstance(self.root_gains, dict):
-            self.root_gains = RootSpringGains(**self.root_gains)
-        if isinstance(self.root_noise, dict):
-            self.root_noise = RootNoise(**self.root_noise)
+        self._dataclass_post_init(root_gains=RootSpringGains, root_noise=RootNoise)
         default_kp, default_kd = _g1_joint_gains()
         self.joint_kp = default_kp if self.joint_kp is None else require_non_negative_array("joint_kp", self.joint_kp)
         self.joint_kd = default_kd if self.joint_kd is None else require_non_negative_array("joint_kd", self.joint_kd)

@@ -238,11 +238,7 @@ class PolicyController(SimulatedController):
     control_hz = POLICY_HZ
 
     def __post_init__(self) -> None:
-        SimulatedController.__init__(self, hold_s=self.hold_s, record_hz=self.record_hz, stop_on_fall=self.stop_on_fall)
-        if isinstance(self.tracking, dict):
-            self.tracking = RootTrackingLaw(**self.tracking)
-        if isinstance(self.root_noise, dict):
-            self.root_noise = RootNoise(**self.root_noise)
+        self._dataclass_post_init(tracking=RootTrackingLaw, root_noise=RootNoise)
         require_non_negative("initial_joint_noise_rad", self.initial_joint_noise_rad)
         require_positive("upper_body_gain_scale", self.upper_body_gain_scale)
         self.policy = PolicyModel.load(self.policy_path)

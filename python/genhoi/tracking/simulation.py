@@ -87,6 +87,16 @@ class SimulatedController(Controller):
         self.record_hz = float(record_hz)
         self.stop_on_fall = bool(stop_on_fall)
 
+    def _dataclass_post_init(self, **nested: type) -> None:
+        """The ``__post_init__`` steps every dataclass controller shares: the checks of ``__init__`` on its
+        ``hold_s``, ``record_hz`` and ``stop_on_fall`` fields, then each field ``name=kind`` given as a plain
+        ``dict`` (a configuration read back from a report) made a ``kind``."""
+        SimulatedController.__init__(self, hold_s=self.hold_s, record_hz=self.record_hz, stop_on_fall=self.stop_on_fall)
+        for name, kind in nested.items():
+            value = getattr(self, name)
+            if isinstance(value, dict):
+                setattr(self, name, kind(**value))
+
     # -- hooks -----------------------------------------------------------------------------
     @abstractmethod
     def start(self, context: LoopContext) -> None:
