@@ -337,3 +337,29 @@ def test_grasp_mode_selection_is_configurable_as_a_plain_value():
     assert WholeBodyController().grasp_modes is GraspModeSelection.BY_NORMALS  # default: measured better on Table II
     with pytest.raises(ValueError):
         WholeBodyController(grasp_modes="grip")
+
+
+def test_support_palms_engage_only_near_their_planned_contacts():
+    """A palm counts as carrying only within ``engage_distance_m`` of its planned contact across the
+    contact normal, in the object's current frame: closed-form geometry of an object turned 90° about z."""
+    from types import SimpleNamespace
+
+    from genhoi.tracking.whole_body.controller import WholeBodyController
+
+    controller = WholeBodyController(engage_distance_m=0.10)
+    assert controller.config()["engage_distance_m"] == 0.10
+    points = np.array([[0.065, 0.16, 0.07], [0.065, -0.16, 0.07]])  # object frame
+    normals = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])  # palms up under a top
+    controller._contacts_object = (points, normals)
+    rotation = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # object yawed +90°
+    position = np.array([1.0, 2.0, 0.5])
+    world = points @ rotation.T + position
+    # left: 0.2 m below its contact (along the normal: still near); right: 0.11 m short along the object's x
+    palms = world + np.array([[0.0, 0.0, -0.2], rotation @ np.array([-0.11, 0.0, 0.0])])
+    data = SimpleNamespace(xmat=np.tile(rotation.reshape(9), (2, 1)), xpos=np.tile(position, (2, 1)), site_xpos=palms)
+    bindings = SimpleNamespace(object_body=1, hand_sites=np.array([0, 1]))
+    assert controller._near_contacts(data, bindings).tolist() == [True, False]
+    palms[1] = world[1] + rotation @ np.array([-0.09, 0.0, 0.0])
+    assert controller._near_contacts(data, bindings).tolist() == [True, True]
+    with pytest.raises(ValueError):
+        WholeBodyController(engage_distance_m=0.0)

@@ -127,6 +127,12 @@ class WholeBodyController(SimulatedController):
             path at ``walk.max_speed`` (s); see :meth:`default_duration`.
         initial_joint_noise_rad: seeded uniform perturbation of the initial joints (rad).
         hold_s: hold time after the reference's end (s).
+        engage_distance_m: support and hook grasps: a touching palm carries (pushes along its inward
+            normal, locks its contact) only within this distance of its planned contact, measured in the
+            object's frame across the normal (m). Farther, the touch is the approach brushing the object
+            (fingers on a table top's near edge or underside on the way in) and the palm stays on its
+            position servo: pushing there dragged the table 9 cm along and lifted only its near edge
+            (``genhoi bench --objects table --distances 1.75 --seed 2003``: palms stopped 0.13 m short).
     """
 
     policy_path: str | Path | None = None
@@ -140,6 +146,7 @@ class WholeBodyController(SimulatedController):
     max_walk_s: float = 6.0
     initial_joint_noise_rad: float = 0.02
     hold_s: float = 2.0
+    engage_distance_m: float = 0.10
     record_hz: float = 100.0
     stop_on_fall: bool = True
 
@@ -157,6 +164,7 @@ class WholeBodyController(SimulatedController):
         self.grasp_modes = GraspModeSelection(self.grasp_modes)
         require_positive("blend_s", self.blend_s)
         require_non_negative_fields(self, ("max_walk_s", "initial_joint_noise_rad"))
+        require_positive("engage_distance_m", self.engage_distance_m)
         self.policy = PolicyModel.load(self.policy_path)
         self._task: TrackingTask | None = None
         self._trajectory: Trajectory | None = None
@@ -173,6 +181,7 @@ class WholeBodyController(SimulatedController):
             "blend_s": self.blend_s,
             "max_walk_s": self.max_walk_s,
             "initial_joint_noise_rad": self.initial_joint_noise_rad,
+            "engage_distance_m": self.engage_distance_m,
         }
 
     # -- the loop ------------------------------------------------------------------------------
@@ -220,6 +229,15 @@ class WholeBodyController(SimulatedController):
         #: the key frame's time on the reference clock (s): the task's, or the re-solved reference's
         self.key_frame_s = None if self._task is None else self._task.key_frame / trajectory.fps
         self.key_frame_time: float | None = None
+        #: ``(2, 3)`` planned palm contacts and ``(2, 3)`` their inward normals in the object's frame at rest
+        self._contacts_object: tuple[np.ndarray, np.ndarray] | None = None
+        if self._task is not None and b.has_object:
+            mujoco.mj_kinematics(model, data)
+            rotation = data.xmat[b.object_body].reshape(3, 3)
+            targets = np.asarray(self._task.contact_targets)
+            points = (targets[:, :3, 3] - data.xpos[b.object_body]) @ rotation
+            normals = np.stack([-targets[0, :3, 1], targets[1, :3, 1]]) @ rotation
+            self._contacts_object = (points, normals)
 
     def _goal_offset(
         self, model: mujoco.MjModel, b: SceneBindings, trajectory: Trajectory, joints: np.ndarray, clock: ReferenceClock
@@ -410,14 +428,31 @@ class WholeBodyController(SimulatedController):
             mode = GraspMode.SQUEEZE if normals[0] @ normals[1] <= -OPPOSING_NORMALS_COS else None
         if mode is None:
             return None  # neither opposing nor lifting: the palms' position servo alone
+        touching = reading.touching
+        if mode in (GraspMode.SUPPORT, GraspMode.HOOK):
+            touching = touching & self._near_contacts(context.data, b)
+            if not touching.any():
+                return None  # the approach brushing the object: the palms' position servo alone
         return GraspState(
             object_body=b.object_body,
             mass_kg=task.object_mass_kg,
             friction=task.object_friction,
             inward_normals=normals,
-            touching=reading.touching,
+            touching=touching,
             mode=mode,
         )
+
+    def _near_contacts(self, data: mujoco.MjData, b: SceneBindings) -> np.ndarray:
+        """``(2,)`` bool: each palm is within :attr:`engage_distance_m` of its planned contact across
+        the contact's normal, in the object's current frame."""
+        if self._contacts_object is None:
+            return np.ones(2, dtype=bool)
+        points, normals = self._contacts_object
+        rotation = data.xmat[b.object_body].reshape(3, 3)
+        palms = (data.site_xpos[b.hand_sites] - data.xpos[b.object_body]) @ rotation
+        offset = palms - points
+        across = offset - np.einsum("ij,ij->i", offset, normals)[:, None] * normals
+        return np.linalg.norm(across, axis=1) <= self.engage_distance_m
 
 
 def _sample(qpos: np.ndarray, fps: float, s: float) -> np.ndarray:
