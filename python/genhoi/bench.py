@@ -265,6 +265,7 @@ def run_job(job: Job) -> list[dict]:
         optimize_motion,
         pickup_for,
         recover_motion,
+        terminal_params,
         track,
         tracking_task,
     )
@@ -308,6 +309,8 @@ def run_job(job: Job) -> list[dict]:
         for distance in job.eval_distances:
             moved = build_scene(job.run_config(distance=distance))
             poses.append((distance, moved, build_model(moved)))
+    # the run's terminal problem (the twin's mass in the balance term); Table IV's re-targeting keeps the paper's
+    params = terminal_params(scene, base.optimization)
     for distance, eval_scene, eval_model in poses:
         pose = eval_scene.object_pose
         contacts = contact_object @ pose[:3, :3].T + pose[:3, 3]
@@ -325,7 +328,7 @@ def run_job(job: Job) -> list[dict]:
                                               root_path=job.root_path)  # fmt: skip
                     else:
                         trajectory, _ = optimize_motion(robot, motion, constraints, Method(method),
-                                                        job.root_path)  # fmt: skip
+                                                        job.root_path, params=params)  # fmt: skip
                 except GenhoiError as error:
                     method_failure = f"{type(error).__name__}: {error}"
             solve_time = time.perf_counter() - clock
@@ -344,7 +347,8 @@ def run_job(job: Job) -> list[dict]:
                 task = None
                 if constraints is not None:
                     moved = eval_scene.object_pose if job.table == "table4" else None  # re-targeted contacts
-                    task = tracking_task(eval_scene, constraints, Method(method), robot, object_pose=moved)
+                    task = tracking_task(eval_scene, constraints, Method(method), robot, object_pose=moved,
+                                         params=None if job.table == "table4" else params)  # fmt: skip
                 rollout, _ = track(eval_scene, trajectory, config, eval_model, task)
                 # where the controller is at the key frame (else the demonstration's contact on its reference clock)
                 evaluation = evaluate(rollout, contacts, key_frame_contact_time(rollout, demonstration.contact_time))

@@ -33,7 +33,7 @@ from typing import Any
 
 from .errors import FileFormatError, InvalidInputError
 from .extraction.config import ExtractionConfig
-from .optimize import RootPath, TerminalParams
+from .optimize import PIPELINE_TERMINAL_PARAMS, RootPath, TerminalParams
 from .sim.truth import TruthQuality
 from .tracking.task import ResolvePolicy
 from .validation import require_non_negative, require_positive
@@ -273,7 +273,7 @@ class RunConfig:
     motion: MotionConfig = field(default_factory=MotionConfig)
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     extraction: ExtractionConfig = field(default_factory=ExtractionConfig)
-    optimization: TerminalParams = field(default_factory=TerminalParams)
+    optimization: TerminalParams = PIPELINE_TERMINAL_PARAMS
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     method: Method = Method.FULL
     root_path: RootPath = RootPath.SIMILARITY

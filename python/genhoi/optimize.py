@@ -152,6 +152,19 @@ def _core_params(params: TerminalParams) -> _core.TerminalParams:
 
 _DEFAULT_PARAMS = TerminalParams()
 
+#: The terminal problem of a genhoi pipeline run (``RunConfig.optimization``'s default, ``genhoi run`` and
+#: Table II of ``genhoi bench``): the paper's (:class:`TerminalParams`' defaults) plus the static-balance hinge
+#: :attr:`Balance.INSIDE` (issue 11 item 6) at ``balance_weight`` 100 per m² (``balance_margin`` 0.02 m), with the
+#: held object's mass from the digital twin (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``). The
+#: paper's grasp postures bend the waist to its 0.52 rad limit with the palms ~0.6 m ahead of the pelvis; carrying
+#: the 4 kg table from there needs more than the waist-pitch motor's 50 N·m, the motor saturates and the table
+#: tips (lift 0.5–0.6 s). A weak hinge (100, against the hands' 20) brings the stance ~6 cm nearer the object and
+#: trades the waist bend for a squat; at the paper's 1e4 the stance comes so near that the walk knocks the table
+#: over or the squat goes deep enough to fall. Measured per run of the Table II cells (``--methods full``, default
+#: image size, trials 0–2 of each cell; see the README for the grid): table 1.25 m (seed 2001) 0/3 → 3/3,
+#: 1.75 m (2003) 0/3 → 3/3, 2.0 m (2004) 3/3 (with the support/hook engage gate).
+PIPELINE_TERMINAL_PARAMS = TerminalParams(balance=Balance.INSIDE, balance_weight=100.0)
+
 
 class RootPath(str, enum.Enum):
     """How the root's horizontal position takes the terminal correction in :func:`smooth_tail`.
@@ -498,6 +511,7 @@ def retarget_batch(
 
 
 __all__ = [
+    "PIPELINE_TERMINAL_PARAMS",
     "ROOT_DOF_NAMES",
     "ActiveBound",
     "Balance",

@@ -33,7 +33,7 @@ import numpy as np
 
 from .config import ControllerName, Method, MotionBackend, RunConfig, TaskName, VideoBackend
 from .errors import InvalidInputError
-from .optimize import RootPath, TerminalParams
+from .optimize import PIPELINE_TERMINAL_PARAMS, Balance, RootPath, TerminalParams
 from .robot import Robot
 from .io import to_jsonable, write_json, write_png
 from .tracking.task import ResolveRequest, TrackingTask
@@ -224,6 +224,17 @@ def coarse_poses(constraints) -> np.ndarray:
     return poses
 
 
+def terminal_params(scene, params: TerminalParams | None = None) -> TerminalParams:
+    """The terminal problem's params of a run on ``scene``: ``params`` (default
+    :data:`~genhoi.optimize.PIPELINE_TERMINAL_PARAMS`) with, when its balance term is on and it gives no
+    ``object_mass`` (0), the held object's mass (kg) from ``scene``'s digital twin (the twin the controller's
+    grasp forces use too)."""
+    params = params if params is not None else PIPELINE_TERMINAL_PARAMS
+    if params.balance is not Balance.OFF and params.object_mass == 0.0:
+        params = params.replace(object_mass=float(scene.object.mass))
+    return params
+
+
 def tracking_task(
     scene,
     constraints,
@@ -363,9 +374,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         if rendered_truth is not None:
             rendered_truth.close()
     with timer.stage("optimization", progress):
-        optimized, result = optimize_motion(
-            robot, motion, constraints, config.method, config.root_path, params=config.optimization
-        )
+        params = terminal_params(scene, config.optimization)
+        optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path, params=params)
         if out is not None:
             optimized.save(out / "motion_optimized.npz")
             raw_hands = robot.hand_poses(motion.qpos)[:, :, :3, 3]
@@ -378,7 +388,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
             )  # fmt: skip
             write_png(out / "trajectory.png", image)
     with timer.stage("tracking", progress):
-        task = tracking_task(scene, constraints, config.method, robot, params=config.optimization)
+        task = tracking_task(scene, constraints, config.method, robot, params=params)
         rollout, model = track(scene, optimized, config, model, task)
         if out is not None:
             rollout.save(out / "rollout.npz")
