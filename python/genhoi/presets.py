@@ -4,8 +4,9 @@ run presets, ``genhoi run --preset NAME``.
 - ``offline`` (default): the offline backends (demonstrator, recovery emulator, ``offline`` key frame, ``sim``
   depth and hands) with :data:`EMULATOR_TUNED_EXTRACTION`.
 - ``paper``: the paper's rules where genhoi extends them — contacts refined by the paper's rules (nearest
-  surface point / the camera ray's last hit, :data:`PAPER_EXTRACTION`) and the paper's offset blend of the root
-  in the tail smoothing.
+  surface point / the camera ray's last hit, :data:`PAPER_EXTRACTION`), the paper's offset blend of the root
+  in the tail smoothing and the paper's terminal problem (no static-balance term, :class:`TerminalParams`'
+  defaults; the default run adds it, :data:`~genhoi.optimize.PIPELINE_TERMINAL_PARAMS`).
 
 Values tuned on the emulators are named here rather than left as bare numbers in the real stages' code.
 """
@@ -14,7 +15,7 @@ from __future__ import annotations
 
 from .config import RunConfig
 from .extraction.config import ExtractionConfig, OccludedHit, RefinementMode
-from .optimize import RootPath
+from .optimize import RootPath, TerminalParams
 from .registry import Registry
 
 #: Extraction parameters tuned on the offline emulators (``sim`` depth and hands, on the demonstrator's videos):
@@ -34,8 +35,8 @@ def offline() -> RunConfig:
 
 
 def paper() -> RunConfig:
-    """The paper's rules: :data:`PAPER_EXTRACTION` and the offset blend of the root."""
-    return RunConfig(extraction=PAPER_EXTRACTION, root_path=RootPath.OFFSET)
+    """The paper's rules: :data:`PAPER_EXTRACTION`, the offset blend of the root, the paper's terminal problem."""
+    return RunConfig(extraction=PAPER_EXTRACTION, root_path=RootPath.OFFSET, optimization=TerminalParams())
 
 
 #: the run presets by name
