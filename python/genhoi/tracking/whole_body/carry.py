@@ -34,12 +34,14 @@ import numpy as np
 from ...errors import InvalidInputError
 from ...validation import require_at_most, require_band, require_non_negative_fields, require_positive
 from ..controller import register_controller
-from ..policy import REFERENCE_JOINTS
+from ..bindings import SceneBindings
+from ..policy import REFERENCE_JOINTS, PolicyModel, UpperBodyObservation
 from ..simulation import LoopContext
+from .carry_arms import CarryArmController, CarryArmGains
 from .controller import Phase, WholeBodyController
-from .grasp import GRAVITY
-from .handover import TorqueRamp
-from .walk import ReferenceClock, WalkPhase
+from .grasp import read_hand_contacts
+from .handover import HandoverDetector, TorqueRamp, foot_loads
+from .walk import ReferenceClock, WalkGains, WalkPhase
 
 
 #: :meth:`CarrySchedule.from_reference`: the root's horizontal speed (m/s) above which the reference walks, how
@@ -102,6 +104,31 @@ class CarrySchedule:
         return CarrySchedule(carry_start, put_down, release)
 
 
+class CarryingWalk(WalkPhase):
+    """The walk with the object held: the locomotion policy's torques on the legs and the waist yaw/roll, the
+    :class:`~.carry_arms.CarryArmController`'s on the waist pitch and the arms (it reads the hand–object contacts
+    of ``model`` every physics step)."""
+
+    def __init__(
+        self,
+        policy: PolicyModel,
+        clock: ReferenceClock,
+        gains: WalkGains,
+        timestep: float,
+        model: mujoco.MjModel,
+        arms: CarryArmController,
+    ):
+        super().__init__(policy, clock, gains, timestep)
+        self.model, self.arms = model, arms
+
+    def torques(self, data: mujoco.MjData, bindings: SceneBindings, step: int) -> np.ndarray:
+        torque = super().torques(data, bindings, step)
+        self.upper_body_targets = data.qpos[bindings.joint_qpos[REFERENCE_JOINTS]].copy()  # the policy's own PD: off
+        reading = read_hand_contacts(self.model, data, bindings.hand_bodies, bindings.object_body)
+        torque[REFERENCE_JOINTS] = self.arms.torques(data, reading, self.timestep)
+        return torque
+
+
 @dataclass
 class CarryingWholeBodyController(WholeBodyController):
     """``whole_body`` plus the carry phase (module docstring).
@@ -116,8 +143,12 @@ class CarryingWholeBodyController(WholeBodyController):
     """
 
     schedule: CarrySchedule | None = None
-    squeeze_m: float = 0.03
+    arms: CarryArmGains = field(default_factory=CarryArmGains)
+    carry_max_speed: float = 0.3
+    carry_max_yaw_rate: float = 0.4
+    arm_observation: UpperBodyObservation = UpperBodyObservation.DEFAULT
     hold_gain_scale: float = 2.0
+    put_down_blend_s: float = 1.0
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
     carry_log: list = field(default_factory=list)
@@ -128,12 +159,18 @@ class CarryingWholeBodyController(WholeBodyController):
         super().__post_init__()
         if isinstance(self.schedule, dict):
             self.schedule = CarrySchedule(**self.schedule)
-        require_non_negative_fields(self, ("squeeze_m", "release_hold_s"))
-        require_positive("ramp_s", self.ramp_s)
+        if isinstance(self.arms, dict):
+            self.arms = CarryArmGains(**self.arms)
+        self.arm_observation = UpperBodyObservation(self.arm_observation)
+        require_non_negative_fields(self, ("release_hold_s",))
+        for name in ("ramp_s", "put_down_blend_s", "carry_max_speed", "carry_max_yaw_rate"):
+            require_positive(name, getattr(self, name))
 
     def config(self) -> dict:
         schedule = None if self.schedule is None else dataclasses.asdict(self.schedule)
-        return {**super().config(), "schedule": schedule, "squeeze_m": self.squeeze_m, "ramp_s": self.ramp_s}
+        return {**super().config(), "schedule": schedule, "arms": dataclasses.asdict(self.arms),
+                "carry_max_speed": self.carry_max_speed, "carry_max_yaw_rate": self.carry_max_yaw_rate,
+                "arm_observation": self.arm_observation.value, "ramp_s": self.ramp_s}  # fmt: skip
 
     def start(self, context: LoopContext) -> None:
         super().start(context)
@@ -156,7 +193,7 @@ class CarryingWholeBodyController(WholeBodyController):
         data, b = context.data, context.bindings
         assert self.carry_walker is not None and self.carry_ramp is not None
         walker = self.carry_walker
-        torque = walker.torques(data, b, step) + self._weight_feedforward(context)
+        torque = walker.torques(data, b, step)
         self.clock.s = walker.clock.s
         weight = self.carry_ramp.weight(float(data.time))
         if weight < 1.0:
@@ -164,7 +201,8 @@ class CarryingWholeBodyController(WholeBodyController):
             torque = (1.0 - weight) * stance + weight * torque
         data.ctrl[b.actuator] = np.clip(torque, b.ctrl_low, b.ctrl_high)
         self.carry_log.append((float(data.time), float(walker.clock.s), bool(walker.arrived)))
-        if walker.arrived:
+        loads = foot_loads(context.model, data, self.feet, self.floor_geom)
+        if self.carry_detector.update(float(data.time), walker.arrived, loads, data.qvel[b.root_dof[:3]]):
             self._start_put_down(context, step)
 
     def _start_carry(self, context: LoopContext) -> None:
@@ -176,58 +214,44 @@ class CarryingWholeBodyController(WholeBodyController):
         clock = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, None, key)
         clock.s = schedule.carry_start_s
         reference_root, _ = clock.root(clock.s)
-        clock.path = clock.path + (data.qpos[b.root_qpos[:2]] - reference_root[:2])  # start from where it stands
-        gains = dataclasses.replace(self.walk, upper_body_gain_scale=self.hold_gain_scale)
-        walker = WalkPhase(self.policy, clock, gains, float(model.opt.timestep))
+        # start from where it stands and end where the reference puts the object down: the offset between the
+        # pelvis and the reference at the switch fades out along the walk's path
+        offset = data.qpos[b.root_qpos[:2]] - reference_root[:2]
+        start, stop = int(round(clock.s * clock.fps)), int(round(clock.stop_time * clock.fps))
+        length = max(float(clock.arc[stop] - clock.arc[start]), 1e-9)
+        x = np.clip((clock.arc - clock.arc[start]) / length, 0.0, 1.0)
+        clock.path = clock.path + (1.0 - x * x * (3.0 - 2.0 * x))[:, None] * offset
+        clock.arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(clock.path, axis=0), axis=1))])
+        gains = dataclasses.replace(self.walk, upper_body_gain_scale=self.hold_gain_scale,
+                                    max_speed=self.carry_max_speed, max_yaw_rate=self.carry_max_yaw_rate)  # fmt: skip
+        task = self._task
+        mass, friction = (task.object_mass_kg, task.object_friction) if task is not None else (0.0, 1.0)
+        arms = CarryArmController(model, b, mass, friction, self.arms)
+        arms.reset(data, self._inward_normals(context))
+        walker = CarryingWalk(self.policy, clock, gains, float(model.opt.timestep), model, arms)
+        walker.core.upper_body_observation = self.arm_observation
         joints = data.qpos[b.joint_qpos].copy()
         walker.reset(joints)
-        walker.upper_body_targets = self._squeeze_posture(context)[REFERENCE_JOINTS]
         self.carry_walker = walker
+        self.carry_arms = arms
+        self.carry_detector = HandoverDetector(self.handover, b.robot_mass)
         self.carry_ramp = TorqueRamp(float(data.time), self.ramp_s)
         self.carrying = True
         self.carry_start_time = float(data.time)
 
-    def _squeeze_posture(self, context: LoopContext) -> np.ndarray:
-        """``(29,)`` the measured joints with the arms re-solved (core IK) so that each palm sits ``squeeze_m``
-        deeper along its inward contact normal (the task's palm frames: −y left, +y right)."""
-        from ...optimize import solve_ik
-        from ...robot import Robot
-        from ...sim.posture import ARM_JOINTS, palm_target
-
+    def _inward_normals(self, context: LoopContext) -> np.ndarray:
+        """``(2, 3)`` world unit vectors from each palm into the object at the switch: the contact normal MuJoCo
+        reports for a touching palm (the face it presses), else the palm contact frame's own (−y left, +y right)."""
         data, b = context.data, context.bindings
-        robot = Robot(context.spec)
-        qpos = data.qpos[b.robot_qpos].copy()
-        task = self._task
-        if task is None or self.squeeze_m == 0:
-            return qpos[7:]
-        palms = robot.hand_poses(qpos)
-        normals = np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
-        targets = [palm_target(robot, hand, palms[hand, :3, 3] + self.squeeze_m * normals[hand], palms[hand, :3, :3])
-                   for hand in range(2)]  # fmt: skip
-        solved = np.asarray(solve_ik(robot, qpos, targets, ARM_JOINTS, max_iterations=30).qpos)
-        reached = robot.hand_poses(solved)[:, :3, 3]
-        #: the palms' distance (m) at the switch and in the squeezed hold posture
-        self.squeeze_gaps = (float(np.linalg.norm(palms[0, :3, 3] - palms[1, :3, 3])),
-                             float(np.linalg.norm(reached[0] - reached[1])))  # fmt: skip
-        return solved[7:]
-
-    def _weight_feedforward(self, context: LoopContext) -> np.ndarray:
-        """``(29,)`` joint torques (N·m) that carry each hand's half of the object's weight: ``Jᵀ (m g / 2) ẑ``
-        over the arm joints (the palm contact sites' translational Jacobians)."""
-        model, data, b = context.model, context.data, context.bindings
-        torque = np.zeros(len(b.joint_dof))
-        task = self._task
-        if task is None or not b.has_object:
-            return torque
-        jacobian = np.zeros((3, model.nv))
-        force = np.array([0.0, 0.0, task.object_mass_kg * GRAVITY / 2])
-        for site in b.hand_sites:
-            mujoco.mj_jacSite(model, data, jacobian, None, int(site))
-            torque += jacobian[:, b.joint_dof].T @ force
-        upper = np.zeros(len(b.joint_dof), dtype=bool)
-        upper[REFERENCE_JOINTS] = True
-        upper[REFERENCE_JOINTS[0]] = False  # the waist pitch stays with the posture PD
-        return np.where(upper, torque, 0.0)
+        frames = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
+        normals = np.stack([-frames[0][:, 1], frames[1][:, 1]])
+        if b.has_object:
+            reading = read_hand_contacts(context.model, data, b.hand_bodies, b.object_body)
+            for side in range(2):
+                measured = reading.inward_normal[side]
+                if reading.touching[side] and float(measured @ normals[side]) > 0.5:
+                    normals[side] = measured
+        return normals
 
     def _start_put_down(self, context: LoopContext, step: int) -> None:
         """Back to the stance (no re-solve) on the carry clock: the put-down part of the reference."""
@@ -236,15 +260,93 @@ class CarryingWholeBodyController(WholeBodyController):
         self.walker = self.carry_walker
         self.clock = self.carry_walker.clock
         put_key = self.schedule.put_down_s * self.clock.fps if self.schedule is not None else self._task.key_frame
-        self._task = dataclasses.replace(self._task, key_frame=int(round(put_key)), resolve=None)
-        self._hand_over(context, step)
+        # the squeeze directions of the put-down stance: the palm frames as they are now (the robot has turned)
+        data, b = context.data, context.bindings
+        palms = np.tile(np.eye(4), (2, 1, 1))
+        palms[:, :3, :3] = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
+        palms[:, :3, 3] = data.site_xpos[b.hand_sites]
+        self._task = dataclasses.replace(self._task, key_frame=int(round(put_key)), resolve=None,
+                                         contact_targets=palms)  # fmt: skip
+        self.clock.qpos = _placed_at(self.clock.qpos, self.clock.fps, self.clock.s, data.qpos[b.root_qpos])
+        blend_s, self.blend_s = self.blend_s, self.put_down_blend_s
+        try:
+            self._hand_over(context, step)
+        finally:
+            self.blend_s = blend_s
+        self._palms_from_measured(context)
         if self.schedule is not None:
             self.end_s = self.schedule.release_s + self.release_hold_s
+
+    def _palms_from_measured(self, context: LoopContext) -> None:
+        """The put-down's palm targets: the reference's palm motion (forward kinematics of the placed reference,
+        not faded) applied to where the palms are at the handover: the offset between the two fades out by a
+        quintic, its horizontal part over ``put_down_blend_s`` (while the reference waits: the object goes back out
+        in front of the robot before it bends, a leaned-back carry holds it close to the thighs), its height and
+        the palms' rotation from the handover to the reference's touch-down (the object is lowered with the grasp
+        it has and reaches the reference's palms only as it lands)."""
+        from ..reference import quat_to_rotvec
+        from .controller import _hand_poses, _sample
+
+        assert self._stance_qpos is not None and self.schedule is not None
+        data, b = context.data, context.bindings
+        times = self._stance_s
+        reference = np.array([_sample(self.clock.qpos, self.clock.fps, t) for t in times])
+        elapsed = self._stance_dt * np.arange(len(times))
+        fade = max(float(self.schedule.put_down_s - times[0]), 0.0) + self.put_down_blend_s
+        hands = _hand_poses(context.spec, reference)
+        measured = np.tile(np.eye(4), (2, 1, 1))
+        measured[:, :3, :3] = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
+        measured[:, :3, 3] = data.site_xpos[b.hand_sites]
+        quintic = lambda x: 1.0 - x**3 * (10 - 15 * x + 6 * x * x)  # noqa: E731
+        keep = quintic(np.clip(elapsed / fade, 0.0, 1.0))
+        keep_horizontal = quintic(np.clip(elapsed / self.put_down_blend_s, 0.0, 1.0))
+        for side in range(2):
+            shift = measured[side, :3, 3] - hands[0, side, :3, 3]
+            hands[:, side, :2, 3] += keep_horizontal[:, None] * shift[:2]
+            hands[:, side, 2, 3] += keep * shift[2]
+            turn = measured[side, :3, :3] @ hands[0, side, :3, :3].T
+            vector = quat_to_rotvec(_quat_of_matrix(turn))
+            for i in np.flatnonzero(keep > 0):
+                hands[i, side, :3, :3] = _matrix_of_rotvec(keep[i] * vector) @ hands[i, side, :3, :3]
+        self._stance_hands = hands
 
     def finished(self, context: LoopContext, step: int) -> bool:
         if self.schedule is not None and self.carrying and not self.put_down:
             return False
         return super().finished(context, step)
+
+
+def _quat_of_matrix(rotation: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(9))
+    return quat
+
+
+def _matrix_of_rotvec(vector: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(vector))
+    if angle < 1e-12:
+        return np.eye(3)
+    axis = np.asarray(vector, dtype=float) / angle
+    skew = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * skew + (1.0 - np.cos(angle)) * skew @ skew
+
+
+def _placed_at(qpos: np.ndarray, fps: float, s: float, root: np.ndarray) -> np.ndarray:
+    """``qpos (T, 36)`` (at ``fps``) moved rigidly in the ground plane (a turn about z and a horizontal shift) so that
+    its root at time ``s`` (s) stands at the horizontal position and heading of ``root (7,)`` (position m,
+    quaternion wxyz): the put-down is made where the robot has stopped, not where the reference stopped."""
+    from ..reference import quat_multiply, yaw_of
+
+    frame = int(np.clip(round(s * fps), 0, len(qpos) - 1))
+    turn = float(yaw_of(root[3:7]) - yaw_of(qpos[frame, 3:7]))
+    turn = float(np.arctan2(np.sin(turn), np.cos(turn)))
+    c, s_ = np.cos(turn), np.sin(turn)
+    rotation = np.array([[c, -s_], [s_, c]])
+    out = np.array(qpos, dtype=float, copy=True)
+    out[:, :2] = (out[:, :2] - qpos[frame, :2]) @ rotation.T + root[:2]
+    spin = np.array([np.cos(turn / 2), 0.0, 0.0, np.sin(turn / 2)])
+    out[:, 3:7] = np.array([quat_multiply(spin, q) for q in qpos[:, 3:7]])
+    return out
 
 
 register_controller("whole_body_carry", CarryingWholeBodyController)
