@@ -104,11 +104,15 @@ def test_carry_metrics_against_hand_built_rollouts():
         evaluate_carry(_rollout(positions, quaternion), box.vertices, np.eye(3), 2.6)
 
 
-def test_the_carry_controller_walks_off_with_the_policy_after_the_lift(carried):
+def test_the_carry_controller_walks_off_with_the_box_held_between_the_palms(carried):
     """A short rollout of :class:`CarryingWholeBodyController` on the true carry trajectory (torques only): after
     the lift it switches to the locomotion policy at the schedule's reference time and walks toward the put-down
-    stance without falling (pelvis positions from MuJoCo). Holding the box while walking is not achieved yet (the
-    bench's numbers), so the object is not checked here."""
+    stance without falling, the arm controller holding the box. Checked on MuJoCo's own state, not the controller's
+    bookkeeping: 2.5 s into the walk the pelvis has moved 0.3 m toward the put-down stance, the box's centre is off
+    the ground (its lowest point ≥ 0.25 m up), within 5 cm of the line between the palm contact sites and between
+    them along it, and both hands' collision geoms touch the box (MuJoCo contacts)."""
+    import mujoco
+
     from genhoi.config import Method
     from genhoi.pipeline import task_for_targets
     from genhoi.tracking.whole_body.carry import CarryingWholeBodyController, CarrySchedule
@@ -120,17 +124,51 @@ def test_the_carry_controller_walks_off_with_the_policy_after_the_lift(carried):
     task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, robot)
     schedule = CarrySchedule(carry.carry_start_frame / carry.fps, carry.put_contact_frame / carry.fps,
                              carry.release_frame / carry.fps)  # fmt: skip
-    controller = CarryingWholeBodyController(schedule=schedule)
     with pytest.raises(InvalidInputError, match="carry_start_s"):
         CarrySchedule(3.0, 2.0, 4.0)
-    rollout = controller.run(build_model(scene), demo.trajectory, 0.0, seed=0, spec=scene.robot, task=task,
-                             duration_s=13.0)  # fmt: skip
-    assert controller.carrying and not rollout.fell
+    walked_s = 2.5
+    states: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, set]] = []
+
+    class Probe(CarryingWholeBodyController):
+        def control(self, context, step):
+            super().control(context, step)
+            data, b = context.data, context.bindings
+            if self.carrying and not states and data.time >= self.carry_start_time + walked_s:
+                model = context.model
+                touching = set()
+                for contact in data.contact[: data.ncon]:
+                    bodies = {int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])}
+                    if b.object_body in bodies:
+                        touching |= bodies - {b.object_body}
+                box = np.eye(4)
+                box[:3, :3], box[:3, 3] = data.xmat[b.object_body].reshape(3, 3), data.xpos[b.object_body]
+                states.append((float(data.time), data.qpos[b.root_qpos[:2]].copy(), box,
+                               data.site_xpos[b.hand_sites].copy(), touching))  # fmt: skip
+
+    controller = Probe(schedule=schedule)
+    model = build_model(scene)
+    switch_root: list[np.ndarray] = []
+    rollout = controller.run(model, demo.trajectory, 0.0, seed=0, spec=scene.robot, task=task, duration_s=15.0)
+    assert controller.carrying and not rollout.fell and states
+    _, pelvis, box, palms, touching = states[0]
     switch = int(np.searchsorted(rollout.times, controller.carry_start_time))
+    switch_root.append(rollout.qpos[switch, :2])
     goal = demo.trajectory.qpos[carry.put_contact_frame, :2]
-    before = np.linalg.norm(rollout.qpos[switch, :2] - goal)
-    after = np.linalg.norm(rollout.qpos[-1, :2] - goal)
-    assert before - after > 0.15, (controller.carry_start_time, before, after)  # it walked toward the put-down stance
+    assert np.linalg.norm(switch_root[0] - goal) - np.linalg.norm(pelvis - goal) > 0.3
+    vertices = scene.object.mesh.vertices
+    assert (vertices @ box[:3, :3].T + box[:3, 3])[:, 2].min() >= 0.25  # carried: its lowest point well off the floor
+    # between the palms: in the box's frame the palm sites sit on two opposite faces (within 3 cm of them, outside
+    # or in), inside the box's extent (+2 cm) along the other two axes
+    half = (vertices.max(axis=0) - vertices.min(axis=0)) / 2
+    local = (palms - box[:3, 3]) @ box[:3, :3]
+    squeeze_axis = int(np.argmax(np.abs(local[0] - local[1]) / half))
+    assert local[0, squeeze_axis] * local[1, squeeze_axis] < 0
+    assert np.all(np.abs(np.abs(local[:, squeeze_axis]) - half[squeeze_axis]) < 0.03), local
+    others = [axis for axis in range(3) if axis != squeeze_axis]
+    assert np.all(np.abs(local[:, others]) <= half[others] + 0.02), local
+    hand_bodies = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{side}_wrist_yaw_link")
+                   for side in ("left", "right")}  # fmt: skip
+    assert hand_bodies <= touching
 
 
 def test_the_carry_schedule_is_read_off_the_motion(carried):
