@@ -34,12 +34,13 @@ import numpy as np
 from ...errors import InvalidInputError
 from ...validation import require_at_most, require_band, require_non_negative_fields, require_positive
 from ..controller import register_controller
-from ..bindings import SceneBindings
+from ..bindings import SceneBindings, lowest_point_height
 from ..policy import REFERENCE_JOINTS, PolicyModel, UpperBodyObservation
 from ..simulation import LoopContext
 from .carry_arms import CarryArmController, CarryArmGains
 from .controller import Phase, WholeBodyController
 from .grasp import read_hand_contacts
+from .stance import StanceController
 from .handover import HandoverDetector, TorqueRamp, foot_loads
 from .walk import ReferenceClock, WalkGains, WalkPhase
 
@@ -149,6 +150,8 @@ class CarryingWholeBodyController(WholeBodyController):
     arm_observation: UpperBodyObservation = UpperBodyObservation.DEFAULT
     hold_gain_scale: float = 2.0
     put_down_blend_s: float = 1.0
+    touch_down_depth_m: float = 0.01
+    put_down_orientation_weight: float = 30.0
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
     carry_log: list = field(default_factory=list)
@@ -268,6 +271,9 @@ class CarryingWholeBodyController(WholeBodyController):
         self._task = dataclasses.replace(self._task, key_frame=int(round(put_key)), resolve=None,
                                          contact_targets=palms)  # fmt: skip
         self.clock.qpos = _placed_at(self.clock.qpos, self.clock.fps, self.clock.s, data.qpos[b.root_qpos])
+        # the palms' orientation matters more than in the reach: it keeps the object upright while the robot bends
+        gains = dataclasses.replace(self.stance, hand_orientation_weight=self.put_down_orientation_weight)
+        self.stance_controller = StanceController(context.model, b, context.spec, gains)
         blend_s, self.blend_s = self.blend_s, self.put_down_blend_s
         try:
             self._hand_over(context, step)
@@ -278,37 +284,74 @@ class CarryingWholeBodyController(WholeBodyController):
             self.end_s = self.schedule.release_s + self.release_hold_s
 
     def _palms_from_measured(self, context: LoopContext) -> None:
-        """The put-down's palm targets: the reference's palm motion (forward kinematics of the placed reference,
-        not faded) applied to where the palms are at the handover: the offset between the two fades out by a
-        quintic, its horizontal part over ``put_down_blend_s`` (while the reference waits: the object goes back out
-        in front of the robot before it bends, a leaned-back carry holds it close to the thighs), its height and
-        the palms' rotation from the handover to the reference's touch-down (the object is lowered with the grasp
-        it has and reaches the reference's palms only as it lands)."""
+        """The put-down's palm targets, from the grasp the robot has at the handover (the palm contact sites and the
+        object's pose, MuJoCo state) and the reference's palm motion (forward kinematics of the placed reference):
+
+        - **upright**: over ``put_down_blend_s`` (while the reference waits) both palms turn, about the object's
+          centre, by the rotation that brings the object's most vertical axis to the world's: a box that pivoted
+          between the palms during the pick-up and the carry is set down flat, not on an edge;
+        - **rotation**: from then on the palms turn as the reference's palms turn;
+        - **horizontal**: the offset to the reference's palms fades out over ``put_down_blend_s`` (the object goes
+          back out in front of the robot before it bends: a leaned-back carry holds it close to the thighs);
+        - **height**: the palms move down with the reference's, their offset blended (quintic, from the handover to
+          the reference's touch-down) to the one that puts the upright object's lowest point ``touch_down_depth_m``
+          below the floor at the touch-down: the object lands when the reference's does, whatever its height in
+          the hands.
+        """
         from ..reference import quat_to_rotvec
         from .controller import _hand_poses, _sample
 
         assert self._stance_qpos is not None and self.schedule is not None
-        data, b = context.data, context.bindings
+        data, b, model = context.data, context.bindings, context.model
         times = self._stance_s
         reference = np.array([_sample(self.clock.qpos, self.clock.fps, t) for t in times])
         elapsed = self._stance_dt * np.arange(len(times))
-        fade = max(float(self.schedule.put_down_s - times[0]), 0.0) + self.put_down_blend_s
         hands = _hand_poses(context.spec, reference)
         measured = np.tile(np.eye(4), (2, 1, 1))
         measured[:, :3, :3] = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
         measured[:, :3, 3] = data.site_xpos[b.hand_sites]
+        upright, centre, bottom = np.eye(3), measured[:, :3, 3].mean(axis=0), None
+        if b.has_object:
+            box = data.xmat[b.object_body].reshape(3, 3)
+            centre = data.xpos[b.object_body].copy()
+            axis = int(np.argmax(np.abs(box[2])))
+            up = box[:, axis] * np.sign(box[2, axis])
+            upright = _rotation_between(up, np.array([0.0, 0.0, 1.0]))
+            # the upright object's lowest point below its centre: the geoms' extent along its up axis
+            scratch = mujoco.MjData(model)
+            scratch.qpos[b.object_qpos[:3]] = 0.0
+            scratch.qpos[b.object_qpos[3:]] = _quat_of_matrix(upright @ box)
+            mujoco.mj_kinematics(model, scratch)
+            bottom = -lowest_point_height(model, scratch, b.object_geoms)
+        corrected = measured.copy()
+        corrected[:, :3, 3] = centre + (measured[:, :3, 3] - centre) @ upright.T
+        corrected[:, :3, :3] = np.einsum("ij,hjk->hik", upright, measured[:, :3, :3])
         quintic = lambda x: 1.0 - x**3 * (10 - 15 * x + 6 * x * x)  # noqa: E731
-        keep = quintic(np.clip(elapsed / fade, 0.0, 1.0))
-        keep_horizontal = quintic(np.clip(elapsed / self.put_down_blend_s, 0.0, 1.0))
+        keep_fast = quintic(np.clip(elapsed / self.put_down_blend_s, 0.0, 1.0))
+        touch = int(min(np.searchsorted(times, self.schedule.put_down_s), len(times) - 1))
+        keep_height = quintic(np.clip(elapsed / max(elapsed[touch], self.put_down_blend_s), 0.0, 1.0))
+        start = hands[0].copy()
         for side in range(2):
-            shift = measured[side, :3, 3] - hands[0, side, :3, 3]
-            hands[:, side, :2, 3] += keep_horizontal[:, None] * shift[:2]
-            hands[:, side, 2, 3] += keep * shift[2]
-            turn = measured[side, :3, :3] @ hands[0, side, :3, :3].T
-            vector = quat_to_rotvec(_quat_of_matrix(turn))
-            for i in np.flatnonzero(keep > 0):
-                hands[i, side, :3, :3] = _matrix_of_rotvec(keep[i] * vector) @ hands[i, side, :3, :3]
+            shift = corrected[side, :3, 3] - start[side, :3, 3]
+            hands[:, side, :2, 3] += keep_fast[:, None] * shift[:2]
+            landing = shift[2]
+            if bottom is not None:  # the palms' height above the upright object's centre, the centre at `bottom`
+                above = corrected[side, 2, 3] - centre[2]
+                landing = above + bottom - self.touch_down_depth_m - hands[touch, side, 2, 3]
+            hands[:, side, 2, 3] += keep_height * shift[2] + (1.0 - keep_height) * landing
+            hands[:, side, :3, 3] += keep_fast[:, None] * (measured[side, :3, 3] - corrected[side, :3, 3])
+            untilt = quat_to_rotvec(_quat_of_matrix(measured[side, :3, :3] @ corrected[side, :3, :3].T))
+            for i in range(len(times)):
+                turn = hands[i, side, :3, :3] @ start[side, :3, :3].T  # the reference palm's turn since the handover
+                hands[i, side, :3, :3] = _matrix_of_rotvec(keep_fast[i] * untilt) @ turn @ corrected[side, :3, :3]
         self._stance_hands = hands
+
+    def _grasp(self, context: LoopContext, hands: np.ndarray | None):
+        """The stance's grasp, but none from the reference's touch-down on during the put-down: the squeeze lets
+        go and the palms' position servo opens them as the reference releases the object."""
+        if self.put_down and self.schedule is not None and self.clock.s >= self.schedule.put_down_s:
+            return None
+        return super()._grasp(context, hands)
 
     def finished(self, context: LoopContext, step: int) -> bool:
         if self.schedule is not None and self.carrying and not self.put_down:
@@ -320,6 +363,15 @@ def _quat_of_matrix(rotation: np.ndarray) -> np.ndarray:
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(9))
     return quat
+
+
+def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation ``(3, 3)`` taking unit vector ``a`` to unit vector ``b``."""
+    axis = np.cross(a, b)
+    sine, cosine = float(np.linalg.norm(axis)), float(np.clip(a @ b, -1.0, 1.0))
+    if sine < 1e-12:
+        return np.eye(3)
+    return _matrix_of_rotvec(axis / sine * np.arctan2(sine, cosine))
 
 
 def _matrix_of_rotvec(vector: np.ndarray) -> np.ndarray:
