@@ -26,6 +26,7 @@ under the gait's accelerations). Next: keep the stance's grasp-force regulation 
 from __future__ import annotations
 
 import dataclasses
+import enum
 from dataclasses import dataclass, field
 
 import mujoco
@@ -37,10 +38,11 @@ from ..controller import register_controller
 from ..bindings import SceneBindings, lowest_point_height
 from ..policy import REFERENCE_JOINTS, PolicyModel, UpperBodyObservation
 from ..simulation import LoopContext
-from .carry_arms import CarryArmController, CarryArmGains
+from .carry_arms import CarryArmController, CarryArmGains, Squeeze
 from .controller import Phase, WholeBodyController
 from .grasp import read_hand_contacts
-from .stance import StanceController
+from .frames import rotation_errors
+from .stance import StanceController, StanceTarget
 from .handover import HandoverDetector, TorqueRamp, foot_loads
 from .walk import ReferenceClock, WalkGains, WalkPhase
 
@@ -130,6 +132,13 @@ class CarryingWalk(WalkPhase):
         return torque
 
 
+class ArmControl(enum.Enum):
+    """Who drives the arms during the put-down."""
+
+    STANCE = "stance"  #: the stance QP (palm tasks in its inverse dynamics)
+    CARRY_ARMS = "carry-arms"  #: the carry's torque-level arm controller, toward the stance's palm targets
+
+
 @dataclass
 class CarryingWholeBodyController(WholeBodyController):
     """``whole_body`` plus the carry phase (module docstring).
@@ -152,6 +161,10 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_blend_s: float = 1.0
     touch_down_depth_m: float = 0.01
     put_down_orientation_weight: float = 30.0
+    put_down_squeeze_safety: float = 1.5
+    put_down_orientation_integral_gain: float = 0.0
+    put_down_arms: ArmControl = ArmControl.CARRY_ARMS
+    put_down_orientation_integral_limit_rad: float = 0.8
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
     carry_log: list = field(default_factory=list)
@@ -165,6 +178,7 @@ class CarryingWholeBodyController(WholeBodyController):
         if isinstance(self.arms, dict):
             self.arms = CarryArmGains(**self.arms)
         self.arm_observation = UpperBodyObservation(self.arm_observation)
+        self.put_down_arms = ArmControl(self.put_down_arms)
         require_non_negative_fields(self, ("release_hold_s",))
         for name in ("ramp_s", "put_down_blend_s", "carry_max_speed", "carry_max_yaw_rate"):
             require_positive(name, getattr(self, name))
@@ -186,7 +200,12 @@ class CarryingWholeBodyController(WholeBodyController):
 
     def control(self, context: LoopContext, step: int) -> None:
         schedule = self.schedule
-        if schedule is None or self.put_down:
+        if schedule is not None and self.put_down:
+            super().control(context, step)
+            if self.put_down_arms is ArmControl.CARRY_ARMS:
+                self._put_down_arm_torques(context, step)
+            return None
+        if schedule is None:
             return super().control(context, step)
         if not self.carrying:
             if self.phase is Phase.STANCE and self.clock.s >= schedule.carry_start_s:
@@ -272,7 +291,8 @@ class CarryingWholeBodyController(WholeBodyController):
                                          contact_targets=palms)  # fmt: skip
         self.clock.qpos = _placed_at(self.clock.qpos, self.clock.fps, self.clock.s, data.qpos[b.root_qpos])
         # the palms' orientation matters more than in the reach: it keeps the object upright while the robot bends
-        gains = dataclasses.replace(self.stance, hand_orientation_weight=self.put_down_orientation_weight)
+        grasp = dataclasses.replace(self.stance.grasp, safety_factor=self.put_down_squeeze_safety)
+        gains = dataclasses.replace(self.stance, hand_orientation_weight=self.put_down_orientation_weight, grasp=grasp)
         self.stance_controller = StanceController(context.model, b, context.spec, gains)
         blend_s, self.blend_s = self.blend_s, self.put_down_blend_s
         try:
@@ -280,6 +300,7 @@ class CarryingWholeBodyController(WholeBodyController):
         finally:
             self.blend_s = blend_s
         self._palms_from_measured(context)
+        self._orientation_integral = np.zeros((2, 3))
         if self.schedule is not None:
             self.end_s = self.schedule.release_s + self.release_hold_s
 
@@ -345,6 +366,40 @@ class CarryingWholeBodyController(WholeBodyController):
                 turn = hands[i, side, :3, :3] @ start[side, :3, :3].T  # the reference palm's turn since the handover
                 hands[i, side, :3, :3] = _matrix_of_rotvec(keep_fast[i] * untilt) @ turn @ corrected[side, :3, :3]
         self._stance_hands = hands
+
+    def _put_down_arm_torques(self, context: LoopContext, step: int) -> None:
+        """The arms' torques of the put-down from the carry's arm controller (torque-level palm impedance toward the
+        stance's palm targets, the squeeze until the reference's touch-down), over the stance's: the stance's
+        inverse dynamics do not know the held object's moment on the palms, which tips them as the robot bends."""
+        assert self.schedule is not None and self._stance_hands is not None
+        data, b = context.data, context.bindings
+        targets = self._stance_hands[self._stance_index(step)]
+        reading = read_hand_contacts(context.model, data, b.hand_bodies, b.object_body)
+        squeeze = Squeeze.RELEASE if self.clock.s >= self.schedule.put_down_s else Squeeze.HOLD
+        torque = self.carry_arms.torques(data, reading, float(context.model.opt.timestep), targets, squeeze)
+        arms = REFERENCE_JOINTS[1:]  # during the ramp too: the walk's arms are this controller's as well
+        data.ctrl[b.actuator[arms]] = np.clip(torque[1:], b.ctrl_low[arms], b.ctrl_high[arms])
+
+    def _stance_target(self, context: LoopContext, index: int, rate: float) -> StanceTarget:
+        """The stance's target; during the put-down the palms' orientation targets are turned further by the
+        integral of their orientation error (``put_down_orientation_integral_gain``, 1/s, each hand's integral
+        bounded to ``put_down_orientation_integral_limit_rad``): the stance's dynamics do not know the held
+        object's moment on the palms (its weight hanging off the contact line), which otherwise tips the palms and
+        the object with them as the robot bends."""
+        target = super()._stance_target(context, index, rate)
+        gain = self.put_down_orientation_integral_gain
+        if not self.put_down or target.hand_poses is None or gain == 0 or self.put_down_arms is ArmControl.CARRY_ARMS:
+            return target
+        data, b = context.data, context.bindings
+        poses = np.array(target.hand_poses, dtype=float, copy=True)
+        error = rotation_errors(poses[:, :3, :3], data.site_xmat[b.hand_sites].reshape(2, 3, 3))
+        integral = self._orientation_integral + error * self._stance_dt
+        length = np.linalg.norm(integral, axis=1, keepdims=True)
+        limit = self.put_down_orientation_integral_limit_rad / max(gain, 1e-12)
+        self._orientation_integral = integral * np.minimum(1.0, limit / np.maximum(length, 1e-12))
+        for side in range(2):
+            poses[side, :3, :3] = _matrix_of_rotvec(gain * self._orientation_integral[side]) @ poses[side, :3, :3]
+        return dataclasses.replace(target, hand_poses=poses)
 
     def _grasp(self, context: LoopContext, hands: np.ndarray | None):
         """The stance's grasp, but none from the reference's touch-down on during the put-down: the squeeze lets

@@ -46,6 +46,13 @@ WAIST_PITCH = int(REFERENCE_JOINTS[0])
 ARM_JOINTS = (np.arange(15, 22), np.arange(22, 29))
 
 
+class Squeeze(enum.Enum):
+    """Whether the palms hold the object (:meth:`CarryArmController.torques`)."""
+
+    HOLD = "hold"  #: squeeze along the inward normals, carry the weight
+    RELEASE = "release"  #: no squeeze, no weight: the palms follow their targets on every axis
+
+
 class WaistLean(enum.Enum):
     """The waist pitch the carry holds."""
 
@@ -92,8 +99,9 @@ class CarryArmGains:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lean", WaistLean(self.lean))
-        require_non_negative_fields(self, ("max_lean_rad", "position_kd", "orientation_kp", "orientation_kd",
-                                           "joint_damping", "waist_kd", "integral_gain", "integral_limit_n"))  # fmt: skip
+        names = ("max_lean_rad", "position_kd", "orientation_kp", "orientation_kd", "joint_damping", "waist_kd",
+                 "integral_gain", "integral_limit_n")  # fmt: skip
+        require_non_negative_fields(self, names)
         for name in ("position_kp", "waist_kp", "safety_factor", "min_squeeze_n"):
             require_positive(name, getattr(self, name))
         require_at_most("min_squeeze_n", self.min_squeeze_n, "max_squeeze_n", self.max_squeeze_n)
@@ -220,10 +228,22 @@ class CarryArmController:
         rotation, _ = self._torso_frame(data)
         return self.normals_torso @ rotation.T
 
-    def torques(self, data: mujoco.MjData, reading: HandContactReading, dt: float) -> np.ndarray:
+    def torques(
+        self,
+        data: mujoco.MjData,
+        reading: HandContactReading,
+        dt: float,
+        palm_targets: np.ndarray | None = None,
+        squeeze: Squeeze = None,
+    ) -> np.ndarray:
         """``(15,)`` torques (N·m, unclipped) of :data:`REFERENCE_JOINTS` for this physics step, given this step's
         hand–object contact ``reading`` and the physics timestep ``dt`` (s). Needs :meth:`reset` first; reads
-        ``data``'s kinematics and ``qfrc_bias`` as the last ``mj_step`` left them."""
+        ``data``'s kinematics and ``qfrc_bias`` as the last ``mj_step`` left them.
+
+        ``palm_targets (2, 4, 4)``: world poses of the palm contact frames to hold instead of the reset's (the
+        put-down's moving targets). ``squeeze``: :attr:`Squeeze.HOLD` (default) or :attr:`Squeeze.RELEASE` (no
+        squeeze and no weight feed-forward, the palms' separation servoed too: they open as the targets do)."""
+        squeeze = Squeeze.HOLD if squeeze is None else Squeeze(squeeze)
         if not self._started:
             raise InvalidInputError("reset: call CarryArmController.reset before torques")
         model, b, g = self.model, self.bindings, self.gains
@@ -237,31 +257,39 @@ class CarryArmController:
             error = target - float(self.squeeze_measured[reading.touching].mean())
             limit = g.integral_limit_n
             self._integral = float(np.clip(self._integral + g.integral_gain * error * dt, -limit, limit))
-        squeeze = float(np.clip(target + self._integral, g.min_squeeze_n, g.max_squeeze_n))
-        self.squeeze_command = squeeze
-        # palm impedance relative to the torso, the squeeze axis of the palms' separation left free
+        holding = squeeze is Squeeze.HOLD
+        force_n = float(np.clip(target + self._integral, g.min_squeeze_n, g.max_squeeze_n)) if holding else 0.0
+        self.squeeze_command = force_n
+        # palm impedance relative to the torso, the squeeze axis of the palms' separation left free while holding
         position = data.site_xpos[b.hand_sites]
-        target_position = self.palm_position_torso @ rotation.T + origin
+        if palm_targets is None:
+            target_position = self.palm_position_torso @ rotation.T + origin
+            target_rotation = np.einsum("ij,hjk->hik", rotation, self.palm_rotation_torso)
+        else:
+            palm_targets = np.asarray(palm_targets, dtype=float)
+            if palm_targets.shape != (2, 4, 4):
+                raise ShapeError(f"palm_targets: expected (2, 4, 4), got {palm_targets.shape}")
+            target_position, target_rotation = palm_targets[:, :3, 3], palm_targets[:, :3, :3]
         error = target_position - position
-        common = 0.5 * (error[0] + error[1])
-        difference = error[0] - error[1]
-        axis = normals[0] - normals[1]
-        axis /= max(float(np.linalg.norm(axis)), 1e-9)
-        difference -= (difference @ axis) * axis
-        error = np.stack([common + 0.5 * difference, common - 0.5 * difference])
-        target_rotation = np.einsum("ij,hjk->hik", rotation, self.palm_rotation_torso)
+        if holding:
+            common = 0.5 * (error[0] + error[1])
+            difference = error[0] - error[1]
+            axis = normals[0] - normals[1]
+            axis /= max(float(np.linalg.norm(axis)), 1e-9)
+            difference -= (difference @ axis) * axis
+            error = np.stack([common + 0.5 * difference, common - 0.5 * difference])
         rotation_error = rotation_errors(target_rotation, data.site_xmat[b.hand_sites].reshape(2, 3, 3))
         qvel = data.qvel
         torque = np.zeros(len(REFERENCE_JOINTS))
         waist_column = 0
-        weight = np.array([0.0, 0.0, 0.5 * self.mass_kg * GRAVITY])
+        weight = np.array([0.0, 0.0, 0.5 * self.mass_kg * GRAVITY if holding else 0.0])
         for side, site in enumerate(b.hand_sites):
             mujoco.mj_jacSite(model, data, self._jac_p, self._jac_r, int(site))
             arm = self._arm_dofs[side]
             jac_p, jac_r = self._jac_p[:, arm], self._jac_r[:, arm]
             velocity = jac_p @ qvel[arm]
             spin = jac_r @ qvel[arm]
-            force = g.position_kp * error[side] - g.position_kd * velocity + squeeze * normals[side] + weight
+            force = g.position_kp * error[side] - g.position_kd * velocity + force_n * normals[side] + weight
             moment = g.orientation_kp * rotation_error[side] - g.orientation_kd * spin
             columns = slice(1 + 7 * side, 8 + 7 * side)
             torque[columns] += jac_p.T @ force + jac_r.T @ moment
@@ -274,4 +302,4 @@ class CarryArmController:
         return torque
 
 
-__all__ = ["CarryArmController", "CarryArmGains", "WaistLean"]
+__all__ = ["CarryArmController", "CarryArmGains", "Squeeze", "WaistLean"]
