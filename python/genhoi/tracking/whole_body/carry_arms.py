@@ -74,7 +74,10 @@ class CarryArmGains:
         orientation_kp, orientation_kd: palm orientation stiffness (N·m/rad) and damping (N·m·s/rad).
         joint_damping: arm joint damping (N·m·s/rad).
         waist_kp, waist_kd: waist pitch PD (N·m/rad, N·m·s/rad).
-        safety_factor: the squeeze target is this multiple of the no-slip force ``m g / (2 μ)`` (-).
+        safety_factor: the squeeze target is this multiple of the no-slip force ``m g / (2 μ)`` (-). The squeeze
+            also sets how much moment about the squeeze axis the palms' contacts can hold (the object's weight
+            hangs off the contact line): measured on the true carry trajectory (10 seeds), 7/10 at 2.0, 9/10 at
+            3.5, 0/3 of the 2.0-misses at 5.0.
         min_squeeze_n, max_squeeze_n: bounds of the commanded squeeze per palm (N).
         integral_gain: integral gain on the squeeze error (1/s).
         integral_limit_n: bound of the integral correction (N).
@@ -89,7 +92,7 @@ class CarryArmGains:
     joint_damping: float = 0.5
     waist_kp: float = 200.0
     waist_kd: float = 10.0
-    safety_factor: float = 2.0
+    safety_factor: float = 3.5
     min_squeeze_n: float = 15.0
     max_squeeze_n: float = 60.0
     integral_gain: float = 2.0
