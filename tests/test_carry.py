@@ -171,6 +171,36 @@ def test_the_carry_controller_walks_off_with_the_box_held_between_the_palms(carr
     assert hand_bodies <= touching
 
 
+def test_the_carry_puts_the_box_down_upright_near_the_target(carried):
+    """The whole carry on the true trajectory (pick up, walk 1.5 m with a 90° turn, put down, let go), torques
+    only: by the recorded MuJoCo object poses the box was up ≥ 1 s, ends within 0.25 m of the target, its up
+    axis within 15° of the world's and its lowest point on the floor, clear of the palms (let go), no fall."""
+    from genhoi.config import Method
+    from genhoi.pipeline import task_for_targets
+    from genhoi.tracking.whole_body.carry import CarryingWholeBodyController, CarrySchedule
+
+    robot, scene, carry = carried
+    demo = carry.demonstration
+    targets = np.array(robot.hand_poses(demo.trajectory.qpos[demo.contact_frame]))
+    targets[:, :3, 3] = demo.contact_points
+    task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, robot)
+    schedule = CarrySchedule(carry.carry_start_frame / carry.fps, carry.put_contact_frame / carry.fps,
+                             carry.release_frame / carry.fps)  # fmt: skip
+    rollout = CarryingWholeBodyController(schedule=schedule).run(build_model(scene), demo.trajectory, 0.0, seed=0,
+                                                                 spec=scene.robot, task=task)  # fmt: skip
+    assert not rollout.fell
+    final = rollout.object_pose[-1]
+    rotation = Rotation.from_quat(final[[4, 5, 6, 3]]).as_matrix()  # wxyz → scipy's xyzw
+    assert np.linalg.norm(final[:2] - carry.target_pose[:2, 3]) <= 0.25
+    assert np.degrees(np.arccos(np.clip(rotation[2, 2], -1.0, 1.0))) <= 15.0
+    vertices = scene.object.mesh.vertices @ rotation.T + final[:3]
+    assert abs(vertices[:, 2].min()) < 0.02
+    assert np.max(rollout.object_pose[:, 2] - rollout.object_pose[0, 2]) > 0.3  # it was carried up
+    placed = trimesh.Trimesh(vertices, scene.object.mesh.faces)
+    _, distance, _ = trimesh.proximity.closest_point(placed, rollout.hand_positions[-1])
+    assert distance.min() > 0.03  # the palms let go
+
+
 def test_the_carry_schedule_is_read_off_the_motion(carried):
     """:meth:`CarrySchedule.from_reference` (root speed only) against the demonstrator's own carry frames."""
     from genhoi.tracking.whole_body.carry import CarrySchedule

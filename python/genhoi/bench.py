@@ -94,10 +94,6 @@ class BenchConfig:
         from .tracking import controller_names
 
         object.__setattr__(self, "tasks", tuple(as_member(TaskName, task, "tasks") for task in self.tasks))
-        if TaskName.CARRY in self.tasks:
-            raise InvalidInputError(
-                "tasks: carry is not in the bench yet (genhoi run --task carry, benches/eval_carry.py)"
-            )
         if not (np.isfinite(self.task_distance) and self.task_distance > 0):
             raise InvalidInputError(f"task_distance: must be a positive distance (m), got {self.task_distance}")
         if not np.isfinite(self.task_object_yaw_deg):
@@ -251,6 +247,9 @@ class TrialRecord:
     #: times the object fell back below the lift threshold after being lifted
     object_drops: int = 0
     task: str = TaskName.LIFT.value
+    #: ``carry``: the object's final horizontal distance from the target (m; ``object_drops`` are then the drops
+    #: during the carry and ``success`` the carry's: :func:`genhoi.carry_metrics.evaluate_carry`)
+    carry_position_error_m: float | None = None
 
 
 def run_job(job: Job) -> list[dict]:
@@ -279,8 +278,17 @@ def run_job(job: Job) -> list[dict]:
     base = job.run_config()
     scene = build_scene(base)
     model = build_model(scene)
-    demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model,
-                                pickup=pickup_for(job.task))  # fmt: skip
+    carry_to = None
+    if job.task is TaskName.CARRY:  # pick up from the floor, carry to the default target, put down (issue 14)
+        from .pipeline import carry_target
+        from .sim.carry import demonstrate_carry
+
+        carry_to = carry_target(scene, base)
+        demonstration = demonstrate_carry(scene, carry_to, base.video.duration_s, MOTION_FPS, job.seed, robot,
+                                          model=model).demonstration  # fmt: skip
+    else:
+        demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model,
+                                    pickup=pickup_for(job.task))  # fmt: skip
     truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
     video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
     timings["video"] = time.perf_counter() - clock
@@ -349,15 +357,26 @@ def run_job(job: Job) -> list[dict]:
                 # where the controller is at the key frame (else the demonstration's contact on its reference clock)
                 evaluation = evaluate(rollout, contacts, key_frame_contact_time(rollout, demonstration.contact_time))
                 execution = execution_record(rollout)
+                success, drops, carry_error = bool(evaluation.success), int(evaluation.object_drops), None
+                if carry_to is not None and constraints is not None:
+                    from .carry_metrics import evaluate_carry
+                    from .tracking.whole_body.carry import CarrySchedule
+
+                    # as genhoi run: the put-down time read off the tracked motion, the target the demonstrator's
+                    schedule = CarrySchedule.from_reference(trajectory.qpos, trajectory.fps, int(constraints.key_frame))
+                    carried = evaluate_carry(rollout, eval_scene.object.mesh.vertices, carry_to.pose(pose),
+                                             rollout.time_at_reference(schedule.put_down_s))  # fmt: skip
+                    success, drops = bool(carried.success), int(carried.drops_during_carry)
+                    carry_error = float(carried.position_error_m)
                 records.append(asdict(TrialRecord(
-                    *common, bool(evaluation.success),
+                    *common, success,
                     float(evaluation.lift_duration_s), evaluation.hand_contact_error_m, bool(evaluation.fell),
                     float(evaluation.root.horizontal_mean_m), job.azimuth, job.distance,
                     {**{k: round(v, 4) for k, v in timings.items()}, "solve": round(solve_time, 5),
                      "tracking": round(time.perf_counter() - clock, 3)}, None, job.controller.value,
                     execution["fall_time_s"], execution["resolve_ran"], execution["root_correction"],
                     execution["arrival_root_error_m"], execution["handover_time_s"], execution["torque_saturation"],
-                    float(rollout.real_time_factor), int(evaluation.object_drops), job.task.value,
+                    float(rollout.real_time_factor), drops, job.task.value, carry_error,
                 )))  # fmt: skip
     return records
 

@@ -126,7 +126,8 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
     if config.tasks:
         rows = task_table(records, config.tasks)
         title = (f"Tasks — box at {config.task_distance:g} m turned {config.task_object_yaw_deg:g}°, full method, "
-                 f"{config.task_seeds} seeds (success = lifted ≥ 1 s without a fall; {executed_by})")  # fmt: skip
+                 f"{config.task_seeds} seeds (success = lifted ≥ 1 s without a fall; carry: also put down upright "
+                 f"within 0.25 m of the target without a drop on the way; {executed_by})")  # fmt: skip
         atomic_write(out / "tasks.md", lambda tmp: tmp.write_text(_markdown(rows, title)))
         atomic_write(out / "tasks.csv", lambda tmp: tmp.write_text(_csv(rows)))
         return {"tasks": rows, "controller": config.controller.value, "resolve": config.resolve.value}

@@ -4,23 +4,33 @@
 phase between two stance phases, given the reference times of the carry (:class:`CarrySchedule`):
 
 1. walk, handover, stance: as ``whole_body`` — reach, squeeze, lift (the reference up to ``carry_start_s``);
-2. **carry** (from the reference time ``carry_start_s``): the holosoma locomotion policy drives the legs and the
-   waist yaw/roll along the reference root path (a :class:`~.walk.ReferenceClock` whose stop is sought before
-   ``put_down_s``, the path shifted by the pelvis offset at the switch), the torques ramped from the stance's over
-   ``ramp_s``; the waist pitch and the arms hold the posture measured at the switch with the palms pressed
-   ``squeeze_m`` further into the object along their contact normals (joint targets from one IK solve; the
-   policy's upper-body PD with gravity/bias feed-forward, :class:`~genhoi.tracking.policy.LocomotionCore`), plus
-   each hand's share of the object's weight fed forward through the palm Jacobians (``τ = Jᵀ (m g / 2) ẑ``);
-3. once the walk has arrived, the **stance** again (:meth:`WholeBodyController._hand_over` from the carry clock,
-   no re-solve): the put-down part of the reference (lowering, release); the rollout ends ``release_hold_s`` after
-   ``release_s`` (the stance cannot step, so the reference's step back is not executed).
+2. **carry** (from the reference time ``carry_start_s``, :class:`CarryingWalk`): the holosoma locomotion policy
+   drives the legs and the waist yaw/roll along the reference root path (a :class:`~.walk.ReferenceClock` whose
+   stop is sought before ``put_down_s``; the pelvis offset to the reference at the switch fades out along the
+   path), slowly (``carry_max_speed``, ``carry_max_yaw_rate``), the torques ramped from the stance's over
+   ``ramp_s``. The policy observes the waist pitch and the arms at its default pose (``arm_observation``: it was
+   trained with them there; observing the real arms it fell within 5 s of walking with the box). The waist pitch
+   and the arms get the torques of :class:`~.carry_arms.CarryArmController`: the palms held in the torso frame by
+   a torque-level impedance, the squeeze regulated on the contact forces read back from MuJoCo, gravity and the
+   object's weight fed forward, the waist leaned back so that robot + object have the unloaded robot's centre of
+   mass (without the lean the policy walked after the load: 0.25 m/s forward under a zero command);
+3. once the walk has arrived and the feet are loaded and still (a :class:`~.handover.HandoverDetector`), the
+   **stance** again (:meth:`WholeBodyController._hand_over` on the carry clock, no re-solve) with the reference
+   moved rigidly to where the robot stands (:func:`_placed_at`): the put-down part of the reference. The stance
+   drives legs, waist and base; the arms stay with the carry's arm controller, now toward the stance's palm
+   targets (:meth:`CarryingWholeBodyController._palms_from_measured`: from the grasp the robot has, the object
+   set upright, landing at the reference's touch-down), squeezing until the reference's touch-down and then
+   letting go (the stance's own palm tasks do not know the object's moment on the palms: with them the box tipped
+   over as the robot bent down, 2/10). The rollout ends ``release_hold_s`` after ``release_s`` (the stance cannot
+   step: the reference's step back is not executed).
 
 Torques only, inside ``ctrlrange``; nothing applied to the object.
 
-Measured (``benches/eval_carry.py 0 1 2 3 4``, the demonstrator's true carry of the floor box at 1.8 m to the
-default target): 0/5 — no fall, the robot walks to the put-down stance, but the box slips out of the palms within
-0.3–1 s of walking (the palms spread apart and ride up the box: a joint-space PD hold does not keep the squeeze
-under the gait's accelerations). Next: keep the stance's grasp-force regulation on the arms while walking.
+Measured (``benches/eval_carry.py``, seeds 0–9: the demonstrator's true carry of the floor box at 1.8 m to the
+default target 1.5 m to the left, turned 90°): **9/10** — no fall, no drop during the carry, every box upright on
+the floor, 0.01–0.19 m from the target (seed 4: 0.27 m, the one miss: the stance does not servo the palms along the
+squeeze axis, and the boxes land 5–19 cm to the robot's right of the reference's place). Before the arm controller
+(the policy's joint PD holding a squeezed arm posture): 0/5, the box slipped out 0.3–1 s into the walk.
 """
 
 from __future__ import annotations
@@ -145,8 +155,21 @@ class CarryingWholeBodyController(WholeBodyController):
 
     Attributes:
         schedule: the :class:`CarrySchedule` (required to carry; without it this is ``whole_body``).
-        squeeze_m: how far (m) the arms' hold targets press each palm into the object along its contact normal.
-        hold_gain_scale: multiplies the policy's PD gains of the waist pitch, shoulders and elbows while carrying
+        arms: the gains of the arm controller while carrying and putting down (:class:`~.carry_arms.CarryArmGains`).
+        carry_max_speed, carry_max_yaw_rate: the walk's speed limits while carrying (m/s, rad/s).
+        arm_observation: what the locomotion policy observes of the waist pitch and the arms while carrying.
+        put_down_blend_s: the put-down's fade from the measured state (s; the reference waits meanwhile): posture,
+            the palms' horizontal offset and the object's uprighting.
+        touch_down_depth_m: the put-down's palms aim to press the object's lowest point this far (m) below the
+            floor at the reference's touch-down (it lands).
+        put_down_orientation_weight: the stance's palm orientation weight during the put-down.
+        put_down_squeeze_safety: the stance's squeeze safety factor during the put-down.
+        put_down_orientation_integral_gain, put_down_orientation_integral_limit_rad: with ``put_down_arms`` =
+            ``STANCE``, an integral (1/s, bounded, rad) on the palms' orientation error turning their targets
+            (0: off; measured 3/s: no better).
+        put_down_arms: who drives the arms during the put-down (:class:`ArmControl`).
+        hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
+            that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
         ramp_s: torque ramp from the stance to the carry walk (s).
         release_hold_s: the rollout ends this long after the reference's release (s).
