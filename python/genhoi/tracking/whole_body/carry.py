@@ -208,9 +208,11 @@ class CarryingWholeBodyController(WholeBodyController):
 
     def config(self) -> dict:
         schedule = None if self.schedule is None else dataclasses.asdict(self.schedule)
-        return {**super().config(), "schedule": schedule, "arms": dataclasses.asdict(self.arms),
+        arms = {**dataclasses.asdict(self.arms), "lean": self.arms.lean.value}
+        return {**super().config(), "schedule": schedule, "arms": arms,
                 "carry_max_speed": self.carry_max_speed, "carry_max_yaw_rate": self.carry_max_yaw_rate,
-                "arm_observation": self.arm_observation.value, "ramp_s": self.ramp_s}  # fmt: skip
+                "arm_observation": self.arm_observation.value, "put_down_arms": self.put_down_arms.value,
+                "ramp_s": self.ramp_s}  # fmt: skip
 
     def start(self, context: LoopContext) -> None:
         super().start(context)
