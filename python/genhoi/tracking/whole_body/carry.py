@@ -50,7 +50,7 @@ from ..policy import REFERENCE_JOINTS, PolicyModel, UpperBodyObservation
 from ..simulation import LoopContext
 from .carry_arms import CarryArmController, CarryArmGains, Squeeze
 from .controller import Phase, WholeBodyController
-from .grasp import read_hand_contacts
+from .grasp import GraspState, read_hand_contacts
 from .frames import rotation_errors
 from .stance import StanceController, StanceTarget
 from .handover import HandoverDetector, TorqueRamp, foot_loads
@@ -374,7 +374,7 @@ class CarryingWholeBodyController(WholeBodyController):
         corrected[:, :3, :3] = np.einsum("ij,hjk->hik", upright, measured[:, :3, :3])
         quintic = lambda x: 1.0 - x**3 * (10 - 15 * x + 6 * x * x)  # noqa: E731
         keep_fast = quintic(np.clip(elapsed / self.put_down_blend_s, 0.0, 1.0))
-        touch = int(min(np.searchsorted(times, self.schedule.put_down_s), len(times) - 1))
+        touch = min(int(np.searchsorted(times, self.schedule.put_down_s)), len(times) - 1)
         keep_height = quintic(np.clip(elapsed / max(elapsed[touch], self.put_down_blend_s), 0.0, 1.0))
         start = hands[0].copy()
         for side in range(2):
@@ -426,7 +426,7 @@ class CarryingWholeBodyController(WholeBodyController):
             poses[side, :3, :3] = _matrix_of_rotvec(gain * self._orientation_integral[side]) @ poses[side, :3, :3]
         return dataclasses.replace(target, hand_poses=poses)
 
-    def _grasp(self, context: LoopContext, hands: np.ndarray | None):
+    def _grasp(self, context: LoopContext, hands: np.ndarray | None) -> GraspState | None:
         """The stance's grasp, but none from the reference's touch-down on during the put-down: the squeeze lets
         go and the palms' position servo opens them as the reference releases the object."""
         if self.put_down and self.schedule is not None and self.clock.s >= self.schedule.put_down_s:

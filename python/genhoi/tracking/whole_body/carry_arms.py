@@ -237,7 +237,7 @@ class CarryArmController:
         reading: HandContactReading,
         dt: float,
         palm_targets: np.ndarray | None = None,
-        squeeze: Squeeze = None,
+        squeeze: Squeeze = Squeeze.HOLD,
     ) -> np.ndarray:
         """``(15,)`` torques (N·m, unclipped) of :data:`REFERENCE_JOINTS` for this physics step, given this step's
         hand–object contact ``reading`` and the physics timestep ``dt`` (s). Needs :meth:`reset` first; reads
@@ -246,7 +246,7 @@ class CarryArmController:
         ``palm_targets (2, 4, 4)``: world poses of the palm contact frames to hold instead of the reset's (the
         put-down's moving targets). ``squeeze``: :attr:`Squeeze.HOLD` (default) or :attr:`Squeeze.RELEASE` (no
         squeeze and no weight feed-forward, the palms' separation servoed too: they open as the targets do)."""
-        squeeze = Squeeze.HOLD if squeeze is None else Squeeze(squeeze)
+        squeeze = Squeeze(squeeze)
         if not self._started:
             raise InvalidInputError("reset: call CarryArmController.reset before torques")
         model, b, g = self.model, self.bindings, self.gains
@@ -257,9 +257,9 @@ class CarryArmController:
             self.squeeze_measured[side] = max(0.0, -float(reading.force_on_hand[side] @ normals[side]))
         target = self.squeeze_target
         if reading.touching.any():
-            error = target - float(self.squeeze_measured[reading.touching].mean())
+            force_error = target - float(self.squeeze_measured[reading.touching].mean())
             limit = g.integral_limit_n
-            self._integral = float(np.clip(self._integral + g.integral_gain * error * dt, -limit, limit))
+            self._integral = float(np.clip(self._integral + g.integral_gain * force_error * dt, -limit, limit))
         holding = squeeze is Squeeze.HOLD
         force_n = float(np.clip(target + self._integral, g.min_squeeze_n, g.max_squeeze_n)) if holding else 0.0
         self.squeeze_command = force_n
