@@ -244,3 +244,72 @@ class InverseDynamicsQpLayout:
     ) -> None: ...
 
 def rotation_errors(targets: NDArray[np.float64], currents: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+class StanceRows:
+    """The stance controller's fixed indices, foot corners and gains; compute writes one step's
+    QP rows (genhoi_core::stance_rows; see genhoi.tracking.whole_body.stance)."""
+
+    def __init__(
+        self,
+        columns: list[int],
+        total_dofs: int,
+        joint_qpos: list[int],
+        foot_bodies: list[int],
+        hand_sites: list[int],
+        root_body: int,
+        corners: list[list[float]],
+        robot_mass: float,
+        foot_kp: float,
+        foot_kd: float,
+        com_kp: float,
+        com_kd: float,
+        pelvis_kp: float,
+        pelvis_kd: float,
+        hand_kp: float,
+        hand_orientation_kp: float,
+        hand_kd: float,
+        hand_orientation_kd: float,
+        hand_velocity_cap: float,
+        hand_angular_velocity_cap: float,
+        posture_kp: float,
+        posture_kd: float,
+        timestep: float,
+    ) -> None: ...
+    @staticmethod
+    def jacobian_rows() -> int: ...
+    def compute(
+        self,
+        mass: NDArray[np.float64],
+        bias: NDArray[np.float64],
+        passive: NDArray[np.float64],
+        qpos: NDArray[np.float64],
+        qvel: NDArray[np.float64],
+        body_position: NDArray[np.float64],
+        body_rotation: NDArray[np.float64],
+        site_position: NDArray[np.float64],
+        site_rotation: NDArray[np.float64],
+        subtree_com: NDArray[np.float64],
+        jacobians: NDArray[np.float64],
+        foot_position: NDArray[np.float64],
+        foot_rotation: NDArray[np.float64],
+        support_center: NDArray[np.float64],
+        target_qpos: NDArray[np.float64],
+        target_qvel: NDArray[np.float64],
+        hand_targets: NDArray[np.float64] | None,
+        previous_hand_targets: NDArray[np.float64] | None,
+        hand_force: NDArray[np.float64],
+        hand_moment: NDArray[np.float64],
+        normals: NDArray[np.float64],
+        directed: str,
+        carried_kg: float,
+        out_mass: NDArray[np.float64],
+        out_bias: NDArray[np.float64],
+        contact_jacobian: NDArray[np.float64],
+        constraint: NDArray[np.float64],
+        constraint_target: NDArray[np.float64],
+        task_matrix: NDArray[np.float64],
+        task_target: NDArray[np.float64],
+        diagonal_target: NDArray[np.float64],
+        directed_jacobian: NDArray[np.float64],
+        com_error: NDArray[np.float64],
+    ) -> int: ...

@@ -10,6 +10,7 @@
 //! - [`resolve`], [`contact_lock`]: the online terminal re-solve at the walk → stance handover
 //!   and the contact-locked reference after the key frame (issue 11).
 //! - [`qp_assembly`]: the dense matrices of the stance controller's inverse-dynamics QP.
+//! - [`stance_rows`]: the per-step task rows of that QP from MuJoCo's quantities.
 //! - [`com`]: centre of mass (+ a held point mass), its Jacobian and the static-balance residual.
 //! - [`mesh`]: triangle-mesh queries on parry (closest point, first/last/all ray hits,
 //!   containment, signed distance), single and batched, mesh or world frame.
@@ -31,6 +32,7 @@ pub mod resolve;
 pub mod retarget;
 pub mod smoothing;
 pub mod so3;
+pub mod stance_rows;
 pub mod terminal;
 #[cfg(test)]
 mod test_support;

@@ -11,6 +11,7 @@ mod optimize;
 mod qp;
 mod robot;
 mod so3;
+mod stance_rows;
 mod terminal_params;
 
 #[pymodule]
@@ -22,5 +23,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     balance::register(m)?;
     qp::register(m)?;
     so3::register(m)?;
+    stance_rows::register(m)?;
     Ok(())
 }

@@ -7,8 +7,11 @@ state is untouched, the last step's contacts and their forces are kept for the r
 MuJoCo's own dynamics —
 ``mj_fullM`` (MuJoCo 4 signature ``mj_fullM(m, d, dst)``), ``qfrc_bias − qfrc_passive``, body,
 site and subtree-CoM Jacobians and their time derivatives (``mj_jacBody``, ``mj_jacSite``,
-``mj_jacSubtreeCom``, ``mj_jacDot``; the foot corners' point Jacobians from the feet's,
-:class:`~.frames.PointJacobians`) — and solves the task-space inverse-dynamics QP of
+``mj_jacSubtreeCom``, ``mj_jacDot``, into one stacked buffer) — builds the rows of each step in
+one call of the Rust core (``genhoi_core::stance_rows`` through ``genhoi._core.StanceRows``: the
+robot block's inertia and bias, the foot corners' point Jacobians from the feet's, the foot
+constraint, the task rows and their PD targets, the posture targets, the hand-force rows; the
+grasp decisions stay here) — and solves the task-space inverse-dynamics QP of
 :mod:`.qp` on the robot block (floating base + 29 joints = 35 dofs; a free object's dofs are
 left out):
 
@@ -63,18 +66,19 @@ and tips the robot.
 
 from __future__ import annotations
 
+import enum
 import time
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from ... import _core
 from ...errors import ShapeError
 from ...robot import RobotSpec
 from ..bindings import SceneBindings
 from .feet import CORNERS_PER_FOOT, FootGeometry, foot_geometry, inscribed_pyramid_factor
 from .contact_lock import ContactLock
-from .frames import PointJacobians, rotation_errors
 from .grasp import (
     GRAVITY,
     GraspForceRegulator,
@@ -88,6 +92,17 @@ from .stance_gains import StanceGains
 
 #: foot rows of the acceleration constraint: 6 per foot
 FOOT_ROWS = 6
+
+
+class DirectedRows(enum.Enum):
+    """The hand-force variables of a step (``genhoi_core::stance_rows::DirectedRows``)."""
+
+    #: none: both hand-force rows zero
+    NONE = "none"
+    #: one squeeze shared by both palms (the first row); the palms' servo along the normals dropped
+    SHARED_SQUEEZE = "shared_squeeze"
+    #: one normal force per hand (support and hook grasps)
+    PER_HAND = "per_hand"
 
 
 @dataclass
@@ -143,15 +158,6 @@ class StanceSolveInfo:
     normal_command: np.ndarray
 
 
-def _yaw_rotation(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _yaw_of_matrix(rotation: np.ndarray) -> float:
-    return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
-
-
 class StanceController:
     """Torque-only whole-body control on two fixed feet (see the module docstring).
 
@@ -195,37 +201,31 @@ class StanceController:
         self.regulator = GraspForceRegulator(gains.grasp)
         nt = model.nv
         self._full_mass = np.zeros((nt, nt))
-        self._jac = np.zeros((6, nt))
         self._bias = np.zeros(nt)
-        self._foot_jac = np.zeros((2, 6, nt))
-        self._foot_dot = np.zeros((2, 6, nt))
-        self._corner_jac = np.zeros((2, CORNERS_PER_FOOT, 3, nt))
-        self._hand_jac = np.zeros((2, 6, nt))
-        self._hand_dot = np.zeros((2, 6, nt))
-        # views of those buffers for the per-step MuJoCo calls, made once
-        self._corner_jacobians = PointJacobians(self.feet.corners)
+        # MuJoCo writes this state's Jacobians into one stacked buffer (the rows of
+        # genhoi_core::stance_rows::jacobian_rows: feet, their derivatives, palms, their
+        # derivatives, CoM, pelvis angular), read by the core in one call; views made once
+        self._jacobians = np.zeros((_core.StanceRows.jacobian_rows(), nt))
+        foot, foot_dot, hand, hand_dot = (
+            self._jacobians[start : start + 12].reshape(2, 6, nt) for start in (0, 12, 24, 36)
+        )
         self._foot_views = [
-            (
-                int(body),
-                self._foot_jac[side, :3],
-                self._foot_jac[side, 3:],
-                self._foot_dot[side, :3],
-                self._foot_dot[side, 3:],
-            )
+            (int(body), foot[side, :3], foot[side, 3:], foot_dot[side, :3], foot_dot[side, 3:])
             for side, body in enumerate(self.feet.bodies)
         ]
         self._hand_views = [
             (
                 int(site),
                 int(model.site_bodyid[site]),
-                self._hand_jac[side, :3],
-                self._hand_jac[side, 3:],
-                self._hand_dot[side, :3],
-                self._hand_dot[side, 3:],
+                hand[side, :3],
+                hand[side, 3:],
+                hand_dot[side, :3],
+                hand_dot[side, 3:],
             )
             for side, site in enumerate(b.hand_sites)
         ]
-        self._com_jac = np.zeros((3, nt))
+        self._com_jac = self._jacobians[48:51]
+        self._pelvis_jac = self._jacobians[51:54]
         # posture weights per joint group (G1 order: 12 legs, 3 waist, 14 arms) and regularisation
         joints = len(b.joint_dof)
         posture = np.full(joints, gains.arm_posture_weight)
@@ -234,18 +234,54 @@ class StanceController:
         self._diagonal_weight = np.concatenate([np.full(FLOATING_DOFS, gains.base_regularization), posture])
         self._diagonal_weight_hands = self._diagonal_weight.copy()
         self._diagonal_weight_hands[FLOATING_DOFS + 15 :] = gains.arm_posture_weight_with_hands
-        # palm rows per hand: [position (3); orientation (3)]
-        self._hand_kp = np.repeat([gains.hand_kp, gains.hand_orientation_kp], 3)
-        self._hand_kd = np.repeat([gains.hand_kd, gains.hand_orientation_kd], 3)
-        #: caps of the palm targets' feed-forward velocity, [linear (m/s), angular (rad/s)]
-        self._velocity_caps = np.array([gains.hand_velocity_limit, 4.0 * gains.hand_velocity_limit])
         hand_weight = np.tile(np.repeat([gains.hand_weight, gains.hand_orientation_weight], 3), 2)
         self._task_weight = np.concatenate([np.full(2, gains.com_weight), np.full(3, gains.pelvis_weight), hand_weight])
         carried_weight = np.tile(np.repeat([gains.hand_weight, gains.carried_orientation_weight], 3), 2)
         self._task_weight_carried = np.concatenate([self._task_weight[:5], carried_weight])
-        self._task_rows = np.zeros((len(self._task_weight), self.nv))
-        self._task_target = np.zeros(len(self._task_weight))
-        self._reference_rotation = np.zeros(9)
+        #: the core's rows of each step (genhoi._core.StanceRows: the foot corners' Jacobians, the
+        #: frozen-feet constraint, the CoM / pelvis / palm task rows and PD targets, the posture
+        #: targets, the hand-force rows); the palm targets' feed-forward velocity is capped at
+        #: [hand_velocity_limit m/s, 4 × that rad/s]
+        self._rows = _core.StanceRows(
+            [int(dof) for dof in self.dofs],
+            nt,
+            [int(address) for address in b.joint_qpos],
+            [int(body) for body in self.feet.bodies],
+            [int(site) for site in b.hand_sites],
+            int(b.root_body),
+            np.asarray(self.feet.corners, dtype=float).reshape(-1, 3).tolist(),
+            float(b.robot_mass),
+            gains.foot_kp,
+            gains.foot_kd,
+            gains.com_kp,
+            gains.com_kd,
+            gains.pelvis_kp,
+            gains.pelvis_kd,
+            gains.hand_kp,
+            gains.hand_orientation_kp,
+            gains.hand_kd,
+            gains.hand_orientation_kd,
+            gains.hand_velocity_limit,
+            4.0 * gains.hand_velocity_limit,
+            gains.posture_kp,
+            gains.posture_kd,
+            float(model.opt.timestep),
+        )
+        nv, rows = self.nv, len(self._task_weight)
+        contact_rows = 3 * 2 * CORNERS_PER_FOOT
+        # the core's outputs (every entry rewritten each step): the QpProblem's arrays are views
+        self._row_buffers = (
+            np.zeros((nv, nv)),  # mass
+            np.zeros(nv),  # bias minus the hands' known wrenches
+            np.zeros((contact_rows, nv)),  # foot corners' point Jacobians
+            np.zeros((2 * FOOT_ROWS, nv)),  # frozen-feet constraint
+            np.zeros(2 * FOOT_ROWS),  # its target
+            np.zeros((rows, nv)),  # task rows
+            np.zeros(rows),  # their targets
+            np.zeros(nv),  # posture targets
+            np.zeros((2, nv)),  # hand-force rows
+            np.zeros(2),  # CoM error
+        )
         self.support_center: np.ndarray = np.zeros(3)
         self._foot_position: np.ndarray | None = None
         self._foot_rotation: np.ndarray = np.tile(np.eye(3), (2, 1, 1))
@@ -282,34 +318,18 @@ class StanceController:
         else:
             reading = read_hand_contacts(model, data, b.hand_bodies, target.grasp.object_body if target.grasp else -1)
         self._update_dynamics(data)
-        cols, nv = self._cols, self.nv
-        qvel = data.qvel[cols]
 
-        # dynamics
+        # MuJoCo's dynamics and Jacobians of this state (read by the core's rows below)
         mujoco.mj_fullM(model, data, self._full_mass)
-        mass = self._full_mass[cols][:, cols]
-        bias = self._bias[cols] - data.qfrc_passive[cols]
-
-        # feet: corner-point Jacobians and the acceleration constraint (frozen feet, Baumgarte)
-        feet = self.feet.bodies
-        foot_jac, foot_dot, corner_jac = self._foot_jac, self._foot_dot, self._corner_jac
-        rotations = data.xmat[feet].reshape(2, 3, 3)
         for body, jac_p, jac_r, dot_p, dot_r in self._foot_views:
             mujoco.mj_jacBody(model, data, jac_p, jac_r, body)
             mujoco.mj_jacDot(model, data, dot_p, dot_r, data.xpos[body], body)
-        # the corners' point Jacobians from the feet's (what mj_jac gives per corner, in one go)
-        self._corner_jacobians.compute(foot_jac[:, :3], foot_jac[:, 3:], rotations, out=corner_jac)
-        contact_jacobian = corner_jac[..., cols].reshape(-1, nv)
-        constraint = foot_jac[..., cols].reshape(-1, nv)
-        foot_velocity = constraint @ qvel
-        foot_error = np.empty((2, FOOT_ROWS))
-        foot_error[:, :3] = self._foot_position - data.xpos[feet]
-        foot_error[:, 3:] = rotation_errors(self._foot_rotation, rotations)
-        constraint_target = (
-            gains.foot_kp * foot_error.reshape(-1)
-            - gains.foot_kd * foot_velocity
-            - foot_dot[..., cols].reshape(-1, nv) @ qvel
-        )
+        for site, body, jac_p, jac_r, dot_p, dot_r in self._hand_views:
+            mujoco.mj_jacSite(model, data, jac_p, jac_r, site)
+            if target.hand_poses is not None:
+                mujoco.mj_jacDot(model, data, dot_p, dot_r, data.site_xpos[site], body)
+        mujoco.mj_jacSubtreeCom(model, data, self._com_jac, b.root_body)
+        mujoco.mj_jacBody(model, data, None, self._pelvis_jac, b.root_body)
 
         # hands and the grasp
         grasp = self.regulator.hold(target.grasp, float(model.opt.timestep))
@@ -322,99 +342,64 @@ class StanceController:
             data.site_xpos[b.hand_sites] if carried else None,
             data.xipos[carried_grasp.object_body] if carried_grasp is not None else None,
         )
-        hand_jac, hand_dot = self._hand_jac, self._hand_dot
-        for site, body, jac_p, jac_r, dot_p, dot_r in self._hand_views:
-            mujoco.mj_jacSite(model, data, jac_p, jac_r, site)
-            if target.hand_poses is not None:
-                mujoco.mj_jacDot(model, data, dot_p, dot_r, data.site_xpos[site], body)
-        hand_jacobians = hand_jac[..., cols]
-        hand_dot_qvel = hand_dot[..., cols] @ qvel
-        if plan.tangential.any():
-            bias -= plan.tangential[0] @ hand_jacobians[0, :3] + plan.tangential[1] @ hand_jacobians[1, :3]
-        if plan.moment.any():
-            bias -= plan.moment[0] @ hand_jacobians[0, 3:] + plan.moment[1] @ hand_jacobians[1, 3:]
+        # the object's expected force and moment on each hand enter the dynamics as known
+        # external forces (tangential part, moment), the normal forces as QP variables:
         # the squeeze, one magnitude for both palms once both touch (the object's internal force:
         # opposing palms press equally; one palm alone would only push the object away): per
-        # newton the object pushes each hand back along −n
+        # newton the object pushes each hand back along −n, and the squeeze, not a position, sets
+        # the palms' normal axis
         # (squeeze mode; support and hook: each touching hand presses along its own normal, one
         # QP variable per hand, and keeps its position servo along the normal: the lift)
         normals = np.zeros((2, 3)) if grasp is None else (self.regulator.normals if carried else grasp.inward_normals)
         squeezing = not carried and bool(np.all(plan.normal_high > 0))
-        squeeze_jacobian = np.zeros((2, nv))
         squeeze_bounds = (np.zeros(2), np.zeros(2))
         squeeze_target = np.zeros(2)
+        directed = DirectedRows.NONE
         if squeezing:
-            squeeze_jacobian[0] = -(normals[0] @ hand_jacobians[0, :3] + normals[1] @ hand_jacobians[1, :3])
+            directed = DirectedRows.SHARED_SQUEEZE
             low = float(plan.normal_low.max())
             high = max(low, float(plan.normal_high.min()))
             squeeze_bounds = (np.array([low, 0.0]), np.array([high, 0.0]))
             squeeze_target[0] = min(max(float(plan.normal_target.mean()), low), high)
         elif carried:
-            for side in range(2):
-                squeeze_jacobian[side] = -(normals[side] @ hand_jacobians[side, :3])
+            directed = DirectedRows.PER_HAND
             squeeze_bounds = (plan.normal_low.copy(), np.maximum(plan.normal_low, plan.normal_high))
             squeeze_target = np.clip(plan.normal_target, *squeeze_bounds)
 
-        # task rows (preallocated): CoM (2), pelvis orientation (3), palms (2 × 6)
-        rows, row_target = self._task_rows, self._task_target
-        # CoM of robot (+ supported object weight) over the support centre
-        mujoco.mj_jacSubtreeCom(model, data, self._com_jac, b.root_body)
-        com_jac = self._com_jac[:2, cols]
-        rows[:2] = com_jac
-        com = data.subtree_com[b.root_body, :2]
-        com_target = self.support_center[:2]
+        # CoM of robot (+ supported object weight) over the support centre: the carried mass
+        carried_kg = 0.0
         if grasp is not None and grasp.mass_kg > 0:
             expected = plan.tangential - plan.normal_target[:, None] * normals  # the object's force on the hands
             carried_kg = min(max(-float(expected[:, 2].sum()) / GRAVITY, 0.0), grasp.mass_kg)
-            if carried_kg > 0:
-                object_xy = data.site_xpos[b.hand_sites, :2].mean(axis=0)
-                robot_mass = b.robot_mass
-                com_target = ((robot_mass + carried_kg) * com_target - carried_kg * object_xy) / robot_mass
-        com_error = com_target - com
-        row_target[:2] = gains.com_kp * com_error - gains.com_kd * (com_jac @ qvel)
-
-        # pelvis orientation: the target's roll/pitch at the current yaw
-        jac = self._jac
-        mujoco.mj_jacBody(model, data, None, jac[3:], b.root_body)
-        pelvis_jac = jac[3:, cols]
-        rows[2:5] = pelvis_jac
-        pelvis_rotation = data.xmat[b.root_body].reshape(3, 3)
-        reference_rotation = self._reference_rotation
-        mujoco.mju_quat2Mat(reference_rotation, target.qpos[3:7])
-        reference = reference_rotation.reshape(3, 3)
-        desired = _yaw_rotation(_yaw_of_matrix(pelvis_rotation) - _yaw_of_matrix(reference)) @ reference
-        pelvis_error = rotation_errors(desired[None], pelvis_rotation[None])[0]
-        row_target[2:5] = gains.pelvis_kp * pelvis_error - gains.pelvis_kd * (pelvis_jac @ qvel)
-        task_rows = 5
 
         # palms
+        poses = None
         if target.hand_poses is not None:
-            poses = np.asarray(target.hand_poses)
+            poses = np.asarray(target.hand_poses, dtype=float)
             if carried_grasp is not None:  # support / hook: the palms hold their contacts in the object frame
                 poses = self.contact_lock.targets(data, carried_grasp, b.hand_sites, poses)
             else:
                 self.contact_lock.release()
-            velocity = hand_jacobians @ qvel - self._hand_target_velocity(poses)  # (2, 6), relative
-            hand_error = np.empty((2, 6))
-            hand_error[:, :3] = poses[:, :3, 3] - data.site_xpos[b.hand_sites]
-            site_rotations = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
-            hand_error[:, 3:] = rotation_errors(poses[:, :3, :3], site_rotations)
-            for side in range(2):
-                if squeezing:
-                    normal = normals[side]  # the squeeze, not a position, sets this axis
-                    hand_error[side, :3] -= (hand_error[side, :3] @ normal) * normal
-            rows[5:17] = hand_jacobians.reshape(-1, nv)
-            row_target[5:17] = (self._hand_kp * hand_error - self._hand_kd * velocity - hand_dot_qvel).reshape(-1)
-            task_rows = 17
+        # the palm targets' feed-forward velocity: their finite difference over one step
+        previous, self._previous_hands = self._previous_hands, None if poses is None else poses.copy()
+
+        # the rows (genhoi_core::stance_rows): dynamics block, foot corners and constraint, CoM,
+        # pelvis (the target's roll/pitch at the current yaw), palms, posture, hand-force rows
+        assert self._foot_position is not None  # frozen by reset (above)
+        buffers = self._row_buffers
+        mass, bias, contact_jacobian, constraint, constraint_target = buffers[:5]
+        rows, row_target, diagonal_target, squeeze_jacobian, com_error = buffers[5:]
+        task_rows = self._rows.compute(
+            self._full_mass, self._bias, data.qfrc_passive, data.qpos, data.qvel, data.xpos, data.xmat,
+            data.site_xpos, data.site_xmat, data.subtree_com, self._jacobians, self._foot_position,
+            self._foot_rotation, self.support_center, np.asarray(target.qpos, dtype=float),
+            np.asarray(target.qvel, dtype=float), poses, previous, plan.tangential, plan.moment, normals,
+            directed.value, carried_kg, *buffers,
+        )  # fmt: skip
+        com_error = com_error.copy()
 
         # posture and regularisation (diagonal rows)
         diagonal_weight = self._diagonal_weight_hands if target.hand_poses is not None else self._diagonal_weight
-        diagonal_target = np.zeros(nv)
-        q = data.qpos[b.joint_qpos]
-        diagonal_target[FLOATING_DOFS:] = gains.posture_kp * (target.qpos[7:] - q) + gains.posture_kd * (
-            target.qvel[6:] - qvel[FLOATING_DOFS:]
-        )
-
         weights = (self._task_weight_carried if carried else self._task_weight)[:task_rows]
         excess = float(np.sqrt(com_error @ com_error)) - gains.balance_margin_m
         if task_rows > 5 and excess > 0:
@@ -440,16 +425,14 @@ class StanceController:
             *squeeze_bounds,
         )
         solution = self.qp.solve(problem)
-        directed = np.clip(solution.directed_forces, *squeeze_bounds)
-        squeeze = np.full(2, directed[0]) if squeezing else (directed if carried else np.zeros(2))
+        directed_forces = np.clip(solution.directed_forces, *squeeze_bounds)
+        squeeze = np.full(2, directed_forces[0]) if squeezing else (directed_forces if carried else np.zeros(2))
         self.regulator.applied(squeeze)
         hand_forces = plan.tangential - squeeze[:, None] * normals
         if solution.status is QpStatus.FAILED:
             torque = self._last_torque.copy()
         else:
             torque = solution.torque
-        if target.hand_poses is None:
-            self._previous_hands = None
         clipped = np.minimum(np.maximum(torque, b.ctrl_low), b.ctrl_high)  # np.clip, without its overhead
         self._last_torque = clipped
         self.last_solve = StanceSolveInfo(
@@ -468,25 +451,6 @@ class StanceController:
             normal_command=squeeze,
         )
         return clipped
-
-    def _hand_target_velocity(self, poses: np.ndarray) -> np.ndarray:
-        """``(2, 6)`` feed-forward velocity of the palm targets: their finite difference over one
-        physics step (linear, then angular, world), each part capped at
-        :attr:`StanceGains.hand_velocity_limit` / ``… × 4`` rad/s; zero on the first step."""
-        result = np.zeros((2, 6))
-        previous, self._previous_hands = self._previous_hands, poses.copy()
-        if previous is None:
-            return result
-        dt = float(self.model.opt.timestep)
-        result[:, :3] = poses[:, :3, 3] - previous[:, :3, 3]
-        result[:, 3:] = rotation_errors(poses[:, :3, :3], previous[:, :3, :3])
-        result /= dt
-        # per hand and part ([linear, angular]): scaled down to its cap where faster
-        parts = result.reshape(2, 2, 3)
-        speed = np.sqrt(np.einsum("hpi,hpi->hp", parts, parts))
-        cap = self._velocity_caps
-        parts *= np.divide(cap, speed, out=np.ones_like(speed), where=speed > cap)[..., None]
-        return result
 
     def _update_dynamics(self, data: mujoco.MjData) -> None:
         """The position- and velocity-dependent quantities of the current state that the QP reads

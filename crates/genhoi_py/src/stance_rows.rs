@@ -1,0 +1,225 @@
+//! Binding of the core's per-step stance QP rows (`genhoi_core::stance_rows`): reads the numpy
+//! and MuJoCo arrays as flat row-major slices (a copy only for a non-C-contiguous input) and
+//! writes into the caller's preallocated C-contiguous outputs. The GIL is kept: one call takes a
+//! few µs, less than releasing and re-acquiring it would cost.
+
+use std::borrow::Cow;
+
+use genhoi_core::stance_rows::{
+    self, DirectedRows, StanceRowGains, StanceRowsInputs, StanceRowsLayout, StanceRowsOutputs,
+};
+use numpy::{PyReadonlyArrayDyn, PyReadwriteArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::errors::{IntoPyResult, InvalidInputError};
+
+fn flat<'a>(array: &'a PyReadonlyArrayDyn<'_, f64>) -> Cow<'a, [f64]> {
+    match array.as_slice() {
+        Ok(slice) if array.is_c_contiguous() => Cow::Borrowed(slice),
+        _ => Cow::Owned(array.as_array().iter().copied().collect()),
+    }
+}
+
+fn output<'a>(name: &str, array: &'a mut PyReadwriteArrayDyn<'_, f64>) -> PyResult<&'a mut [f64]> {
+    if !array.is_c_contiguous() {
+        return Err(InvalidInputError::new_err(format!(
+            "{name}: must be a C-contiguous float64 array"
+        )));
+    }
+    array.as_slice_mut().map_err(|_| {
+        InvalidInputError::new_err(format!("{name}: must be a contiguous float64 array"))
+    })
+}
+
+fn directed_rows(name: &str) -> PyResult<DirectedRows> {
+    match name {
+        "none" => Ok(DirectedRows::None),
+        "shared_squeeze" => Ok(DirectedRows::SharedSqueeze),
+        "per_hand" => Ok(DirectedRows::PerHand),
+        other => Err(InvalidInputError::new_err(format!(
+            "directed: expected 'none', 'shared_squeeze' or 'per_hand', got {other:?}"
+        ))),
+    }
+}
+
+/// The stance controller's fixed indices, foot corners and gains; :meth:`compute` writes one
+/// step's QP rows (see `genhoi.tracking.whole_body.stance` and the core module for the maths).
+#[pyclass(module = "genhoi._core", name = "StanceRows", frozen)]
+pub struct StanceRows {
+    inner: StanceRowsLayout,
+}
+
+#[pymethods]
+impl StanceRows {
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (columns, total_dofs, joint_qpos, foot_bodies, hand_sites, root_body, corners, robot_mass, foot_kp, foot_kd, com_kp, com_kd, pelvis_kp, pelvis_kd, hand_kp, hand_orientation_kp, hand_kd, hand_orientation_kd, hand_velocity_cap, hand_angular_velocity_cap, posture_kp, posture_kd, timestep))]
+    fn new(
+        columns: Vec<usize>,
+        total_dofs: usize,
+        joint_qpos: Vec<usize>,
+        foot_bodies: [usize; 2],
+        hand_sites: [usize; 2],
+        root_body: usize,
+        corners: Vec<[f64; 3]>,
+        robot_mass: f64,
+        foot_kp: f64,
+        foot_kd: f64,
+        com_kp: f64,
+        com_kd: f64,
+        pelvis_kp: f64,
+        pelvis_kd: f64,
+        hand_kp: f64,
+        hand_orientation_kp: f64,
+        hand_kd: f64,
+        hand_orientation_kd: f64,
+        hand_velocity_cap: f64,
+        hand_angular_velocity_cap: f64,
+        posture_kp: f64,
+        posture_kd: f64,
+        timestep: f64,
+    ) -> PyResult<Self> {
+        let inner = StanceRowsLayout {
+            columns,
+            total_dofs,
+            joint_qpos,
+            foot_bodies,
+            hand_sites,
+            root_body,
+            corners,
+            robot_mass,
+            gains: StanceRowGains {
+                foot_kp,
+                foot_kd,
+                com_kp,
+                com_kd,
+                pelvis_kp,
+                pelvis_kd,
+                hand_kp: [hand_kp, hand_orientation_kp],
+                hand_kd: [hand_kd, hand_orientation_kd],
+                hand_velocity_caps: [hand_velocity_cap, hand_angular_velocity_cap],
+                posture_kp,
+                posture_kd,
+                timestep,
+            },
+        };
+        inner.validate().py()?;
+        Ok(Self { inner })
+    }
+
+    /// Rows of the stacked Jacobian buffer the caller fills (`(rows, nt)`).
+    #[staticmethod]
+    fn jacobian_rows() -> usize {
+        stance_rows::jacobian_rows::TOTAL
+    }
+
+    /// Writes one step's rows into the outputs and returns the number of meaningful task rows
+    /// (5 without palm targets, 17 with); a wrong shape is a `ShapeError`, a NaN/∞ rotation a
+    /// `NonFiniteError`, a bad value an `InvalidInputError`, each naming the argument.
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (mass, bias, passive, qpos, qvel, body_position, body_rotation, site_position, site_rotation, subtree_com, jacobians, foot_position, foot_rotation, support_center, target_qpos, target_qvel, hand_targets, previous_hand_targets, hand_force, hand_moment, normals, directed, carried_kg, out_mass, out_bias, contact_jacobian, constraint, constraint_target, task_matrix, task_target, diagonal_target, directed_jacobian, com_error))]
+    fn compute(
+        &self,
+        mass: PyReadonlyArrayDyn<'_, f64>,
+        bias: PyReadonlyArrayDyn<'_, f64>,
+        passive: PyReadonlyArrayDyn<'_, f64>,
+        qpos: PyReadonlyArrayDyn<'_, f64>,
+        qvel: PyReadonlyArrayDyn<'_, f64>,
+        body_position: PyReadonlyArrayDyn<'_, f64>,
+        body_rotation: PyReadonlyArrayDyn<'_, f64>,
+        site_position: PyReadonlyArrayDyn<'_, f64>,
+        site_rotation: PyReadonlyArrayDyn<'_, f64>,
+        subtree_com: PyReadonlyArrayDyn<'_, f64>,
+        jacobians: PyReadonlyArrayDyn<'_, f64>,
+        foot_position: PyReadonlyArrayDyn<'_, f64>,
+        foot_rotation: PyReadonlyArrayDyn<'_, f64>,
+        support_center: PyReadonlyArrayDyn<'_, f64>,
+        target_qpos: PyReadonlyArrayDyn<'_, f64>,
+        target_qvel: PyReadonlyArrayDyn<'_, f64>,
+        hand_targets: Option<PyReadonlyArrayDyn<'_, f64>>,
+        previous_hand_targets: Option<PyReadonlyArrayDyn<'_, f64>>,
+        hand_force: PyReadonlyArrayDyn<'_, f64>,
+        hand_moment: PyReadonlyArrayDyn<'_, f64>,
+        normals: PyReadonlyArrayDyn<'_, f64>,
+        directed: &str,
+        carried_kg: f64,
+        mut out_mass: PyReadwriteArrayDyn<'_, f64>,
+        mut out_bias: PyReadwriteArrayDyn<'_, f64>,
+        mut contact_jacobian: PyReadwriteArrayDyn<'_, f64>,
+        mut constraint: PyReadwriteArrayDyn<'_, f64>,
+        mut constraint_target: PyReadwriteArrayDyn<'_, f64>,
+        mut task_matrix: PyReadwriteArrayDyn<'_, f64>,
+        mut task_target: PyReadwriteArrayDyn<'_, f64>,
+        mut diagonal_target: PyReadwriteArrayDyn<'_, f64>,
+        mut directed_jacobian: PyReadwriteArrayDyn<'_, f64>,
+        mut com_error: PyReadwriteArrayDyn<'_, f64>,
+    ) -> PyResult<usize> {
+        let directed = directed_rows(directed)?;
+        let arrays = [
+            &mass,
+            &bias,
+            &passive,
+            &qpos,
+            &qvel,
+            &body_position,
+            &body_rotation,
+            &site_position,
+            &site_rotation,
+            &subtree_com,
+            &jacobians,
+            &foot_position,
+            &foot_rotation,
+            &support_center,
+            &target_qpos,
+            &target_qvel,
+            &hand_force,
+            &hand_moment,
+            &normals,
+        ]
+        .map(flat);
+        let hand_targets = hand_targets.as_ref().map(flat);
+        let previous_hand_targets = previous_hand_targets.as_ref().map(flat);
+        let inputs = StanceRowsInputs {
+            mass: &arrays[0],
+            bias: &arrays[1],
+            passive: &arrays[2],
+            qpos: &arrays[3],
+            qvel: &arrays[4],
+            body_position: &arrays[5],
+            body_rotation: &arrays[6],
+            site_position: &arrays[7],
+            site_rotation: &arrays[8],
+            subtree_com: &arrays[9],
+            jacobians: &arrays[10],
+            foot_position: &arrays[11],
+            foot_rotation: &arrays[12],
+            support_center: &arrays[13],
+            target_qpos: &arrays[14],
+            target_qvel: &arrays[15],
+            hand_targets: hand_targets.as_deref(),
+            previous_hand_targets: previous_hand_targets.as_deref(),
+            hand_force: &arrays[16],
+            hand_moment: &arrays[17],
+            normals: &arrays[18],
+            directed,
+            carried_kg,
+        };
+        let mut out = StanceRowsOutputs {
+            mass: output("out_mass", &mut out_mass)?,
+            bias: output("out_bias", &mut out_bias)?,
+            contact_jacobian: output("contact_jacobian", &mut contact_jacobian)?,
+            constraint: output("constraint", &mut constraint)?,
+            constraint_target: output("constraint_target", &mut constraint_target)?,
+            task_matrix: output("task_matrix", &mut task_matrix)?,
+            task_target: output("task_target", &mut task_target)?,
+            diagonal_target: output("diagonal_target", &mut diagonal_target)?,
+            directed_jacobian: output("directed_jacobian", &mut directed_jacobian)?,
+            com_error: output("com_error", &mut com_error)?,
+        };
+        stance_rows::compute(&self.inner, &inputs, &mut out).py()
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<StanceRows>()
+}
