@@ -1,7 +1,9 @@
-"""The stance whole-body QP: per-step build and solve time, the assembly of the Rust core against
-the numpy builder it replaced (kept here as the reference, timed in the same run on the same
-problems), the solve with and without the torque rows first, other solvers through qpsolvers,
-and the stance rollout's real-time factor.
+"""The stance whole-body QP: per-step build and solve time of the controller against the
+controller with main e50cf3b's numpy rows (``tests/legacy_stance.py``: the step's rows before
+``genhoi_core::stance_rows``), stepped in lockstep in the same run; the assembly of the Rust core
+against the numpy builder it replaced (kept here as the reference, timed in the same run on the
+same problems), the solve with and without the torque rows first, other solvers through
+qpsolvers, and the stance rollout's real-time factor.
 
 Scenario: the vendored G1 at the walking policy's standing pose, arms raised forward, a free
 5 kg box squeezed between the palms (as in ``tests/test_whole_body_stance.py``), 0.005 s physics
@@ -10,8 +12,10 @@ whole step also in this thread's CPU time (``time.thread_time`` around the call:
 the wall time also counts other processes' turns; no CPU-time probe inside the step, whose system
 calls made the wall time of the solve jump to ~3 ms under a load of 12):
 
-- *build*: everything :meth:`StanceController.torques` does except the solver calls (MuJoCo terms,
-  the Jacobians, the task rows, the grasp regulator, the dense QP matrices);
+- *build*: everything :meth:`StanceController.torques` does except the solver calls (the
+  hand-contact read-back: the bench's grasp carries no reading, so the controller takes it,
+  which ``WholeBodyController`` does before the call; MuJoCo terms, the Jacobians, the rows, the
+  grasp regulator, the dense QP matrices);
 - *solve*: proxsuite dense, warm-started, one QP object per shape (default
   :attr:`TorqueLimitRows.WHEN_EXCEEDED`: the QP without the torque rows first);
 - every ``--sample``-th step's QP inputs are stored and afterwards (a) assembled by the core and by
@@ -55,6 +59,7 @@ from genhoi.tracking.whole_body.qp import (
 )
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from legacy_stance import LegacyStanceController
 from tracking_scene import solve_hands
 
 TIMESTEP = 0.005
@@ -197,74 +202,111 @@ def time_backend(backend, problems) -> tuple[float, np.ndarray]:
     return float(np.median(times)), np.array(solutions)
 
 
+class Rollout:
+    """One controller holding the box in its own scene, stepped on demand; records per step the
+    controller's wall times (build, solve, whole step) and the thread CPU time of the step."""
+
+    def __init__(self, robot, controller_type, sample: int = 0):
+        self.model, self.bindings, self.data = box_hold_scene(robot)
+        self.backend = ProxsuiteBackend()
+        self.controller = controller_type(self.model, self.bindings, robot.spec, backend=self.backend)
+        self.controller.reset(self.data)
+        b, data = self.bindings, self.data
+        self.hands = np.tile(np.eye(4), (2, 1, 1))
+        self.hands[:, :3, :3] = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
+        self.hands[:, :3, 3] = data.site_xpos[b.hand_sites]
+        self.reference = data.qpos[b.robot_qpos].copy()
+        self.box_start = float(data.qpos[b.object_qpos[2]])
+        self.wall_step: list[float] = []
+        self.cpu_step: list[float] = []
+        self.wall_solve: list[float] = []
+        self.iterations: list[int] = []
+        self.saturated = 0
+        self.loop_wall = self.loop_cpu = 0.0
+        #: every ``sample``-th step's QP inputs (deep copies), when ``sample`` > 0
+        self.stored: list[QpProblem] = []
+        if sample > 0:
+            solve, calls = self.controller.qp.solve, [0]
+
+            def storing_solve(problem):
+                if len(self.stored) * sample <= calls[0]:
+                    self.stored.append(copy_problem(problem))
+                calls[0] += 1
+                return solve(problem)
+
+            self.controller.qp.solve = storing_solve
+
+    def step(self) -> None:
+        """One physics step: the hand contacts read as a wrist sensor would (inside the timed
+        step: the grasp carries no reading, so the controller reads them itself), the
+        controller, ``mj_step``."""
+        model, b, data = self.model, self.bindings, self.data
+        wall, cpu = time.perf_counter(), time.thread_time()
+        reading = read_hand_contacts(model, data, b.hand_bodies, b.object_body)
+        inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+        grasp = GraspState(b.object_body, BOX_MASS, BOX_FRICTION, inward, reading.touching, weight_share=1.0)
+        target = StanceTarget(self.reference, np.zeros(35), self.hands, grasp)
+        start = time.thread_time()
+        data.ctrl[b.actuator] = self.controller.torques(data, target)
+        self.cpu_step.append(time.thread_time() - start)
+        mujoco.mj_step(model, data)
+        self.loop_wall += time.perf_counter() - wall
+        self.loop_cpu += time.thread_time() - cpu
+        info = self.controller.last_solve
+        self.wall_step.append(info.step_time_s)
+        self.wall_solve.append(info.solve_time_s)
+        self.iterations.append(info.iterations)
+        self.saturated += bool(info.saturated.any())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--sample", type=int, default=10)
     args = parser.parse_args()
     robot = genhoi.Robot.g1()
-    model, bindings, data = box_hold_scene(robot)
-    backend = ProxsuiteBackend()
-    controller = StanceController(model, bindings, robot.spec, backend=backend)
-    controller.reset(data)
-    stored: list[QpProblem] = []
-    solve = controller.qp.solve
-
-    def storing_solve(problem):
-        if len(stored) * args.sample <= backend_calls[0]:
-            stored.append(copy_problem(problem))
-        backend_calls[0] += 1
-        return solve(problem)
-
-    backend_calls = [0]
-    controller.qp.solve = storing_solve
-    hands = np.tile(np.eye(4), (2, 1, 1))
-    hands[:, :3, :3] = data.site_xmat[bindings.hand_sites].reshape(2, 3, 3)
-    hands[:, :3, 3] = data.site_xpos[bindings.hand_sites]
-    reference = data.qpos[bindings.robot_qpos].copy()
-    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
-    box_start = data.qpos[bindings.object_qpos[2]]
+    # the controller and main e50cf3b's numpy build of the same step, in lockstep (one step of
+    # each in turn: both see the same load), each in its own scene
+    ours = Rollout(robot, StanceController, args.sample)
+    previous = Rollout(robot, LegacyStanceController)
     steps = round(args.seconds / TIMESTEP)
-    wall_step, cpu_step, wall_solve, iterations = [], [], [], []
-    saturated = full_rows = 0
-    wall = time.perf_counter()
-    cpu = time.thread_time()
     for _ in range(steps):
-        reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
-        grasp = GraspState(bindings.object_body, BOX_MASS, BOX_FRICTION, inward, reading.touching, weight_share=1.0)
-        target = StanceTarget(reference, np.zeros(35), hands, grasp)
-        start = time.thread_time()
-        data.ctrl[bindings.actuator] = controller.torques(data, target)
-        cpu_step.append(time.thread_time() - start)
-        mujoco.mj_step(model, data)
-        info = controller.last_solve
-        wall_step.append(info.step_time_s)
-        wall_solve.append(info.solve_time_s)
-        iterations.append(info.iterations)
-        saturated += bool(info.saturated.any())
-    wall = time.perf_counter() - wall
-    cpu = time.thread_time() - cpu
-    full_rows = backend_calls[0] - 0  # replaced below by the per-shape count
+        ours.step()
+        previous.step()
+    controller = ours.controller
+    stored = ours.stored
     ms = 1e3
 
     def stats(values) -> str:
         values = np.asarray(values) * ms
         return f"median {np.median(values):.3f} ms (10th percentile {np.percentile(values, 10):.3f} ms)"
 
-    wall_build = np.subtract(wall_step, wall_solve)
     print(f"stance QP, box hold {BOX_MASS:.0f} kg, {args.seconds:.1f} s at {TIMESTEP} s ({steps} steps)")
     print(f"  load average (1 min) {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    print(f"  build (MuJoCo terms + tasks + matrices)  wall {stats(wall_build)}")
-    print(f"  solve (proxsuite dense, warm)            wall {stats(wall_solve)}")
-    print(f"  QP step (build + solve)                  wall {stats(wall_step)}; CPU {stats(cpu_step)}")
-    print(f"  solver iterations median {np.median(iterations):.0f}")
+    medians = {}
+    for name, run in (("rows in the Rust core (StanceRows)", ours), ("previous numpy rows (main e50cf3b)", previous)):
+        wall_build = np.subtract(run.wall_step, run.wall_solve)
+        medians[name] = [float(np.median(v)) for v in (wall_build, run.wall_solve, run.wall_step, run.cpu_step)]
+        print(f"  {name}:")
+        print(f"    build (contact read + MuJoCo terms + rows + matrices)  wall {stats(wall_build)}")
+        print(f"    solve (proxsuite dense, warm)                          wall {stats(run.wall_solve)}")
+        print(f"    QP step (build + solve)                                wall {stats(run.wall_step)}")
+        print(f"                                                           CPU  {stats(run.cpu_step)}")
+        print(
+            f"    rollout real-time factor {args.seconds / run.loop_wall:.2f}x wall,"
+            f" {args.seconds / run.loop_cpu:.2f}x CPU time (controller + mj_step, one core)"
+        )
+        box = run.data.qpos[run.bindings.object_qpos[2]] - run.box_start
+        print(
+            f"    solver iterations median {np.median(run.iterations):.0f}; warm solves that failed and were"
+            f" rebuilt {run.backend.reinitialisations}/{steps}; saturated steps {run.saturated}/{steps};"
+            f" box moved {box:+.3f} m"
+        )
+    (build, solve, step, cpu), (build_0, solve_0, step_0, cpu_0) = medians.values()
     print(
-        f"  rollout real-time factor {args.seconds / wall:.2f}x wall, {args.seconds / cpu:.2f}x CPU time"
-        " (controller + mj_step, one core)"
+        f"  ratio previous / core: build {build_0 / build:.2f}x, solve {solve_0 / solve:.2f}x,"
+        f" step {step_0 / step:.2f}x wall, {cpu_0 / cpu:.2f}x CPU"
     )
-    print(f"  warm solves that failed and were rebuilt: {backend.reinitialisations}/{steps}")
-    print(f"  saturated steps {saturated}/{steps}, box moved {data.qpos[bindings.object_qpos[2]] - box_start:+.3f} m")
-    del full_rows
 
     # (a) assembly: the core against the numpy reference, same problems
     qp = controller.qp
