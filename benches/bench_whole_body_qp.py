@@ -12,10 +12,10 @@ whole step also in this thread's CPU time (``time.thread_time`` around the call:
 the wall time also counts other processes' turns; no CPU-time probe inside the step, whose system
 calls made the wall time of the solve jump to ~3 ms under a load of 12):
 
-- *build*: everything :meth:`StanceController.torques` does except the solver calls (the
-  hand-contact read-back: the bench's grasp carries no reading, so the controller takes it,
-  which ``WholeBodyController`` does before the call; MuJoCo terms, the Jacobians, the rows, the
-  grasp regulator, the dense QP matrices);
+- *build*: everything :meth:`StanceController.torques` does except the solver calls (MuJoCo
+  terms, the Jacobians, the grasp regulator, the rows, the dense QP matrices); the hand-contact
+  read-back is the caller's (``WholeBodyController`` reads it once per step and hands it over on
+  the grasp, as here) and is timed apart, and the step with it;
 - *solve*: proxsuite dense, warm-started, one QP object per shape (default
   :attr:`TorqueLimitRows.WHEN_EXCEEDED`: the QP without the torque rows first);
 - every ``--sample``-th step's QP inputs are stored and afterwards (a) assembled by the core and by
@@ -220,6 +220,7 @@ class Rollout:
         self.wall_step: list[float] = []
         self.cpu_step: list[float] = []
         self.wall_solve: list[float] = []
+        self.wall_read: list[float] = []
         self.iterations: list[int] = []
         self.saturated = 0
         self.loop_wall = self.loop_cpu = 0.0
@@ -237,14 +238,17 @@ class Rollout:
             self.controller.qp.solve = storing_solve
 
     def step(self) -> None:
-        """One physics step: the hand contacts read as a wrist sensor would (inside the timed
-        step: the grasp carries no reading, so the controller reads them itself), the
-        controller, ``mj_step``."""
+        """One physics step as ``WholeBodyController`` makes it: the hand contacts read as a wrist
+        sensor would (timed apart: the reading rides on the grasp, the controller does not read
+        them again), the controller, ``mj_step``."""
         model, b, data = self.model, self.bindings, self.data
         wall, cpu = time.perf_counter(), time.thread_time()
         reading = read_hand_contacts(model, data, b.hand_bodies, b.object_body)
+        self.wall_read.append(time.perf_counter() - wall)
         inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
-        grasp = GraspState(b.object_body, BOX_MASS, BOX_FRICTION, inward, reading.touching, weight_share=1.0)
+        grasp = GraspState(
+            b.object_body, BOX_MASS, BOX_FRICTION, inward, reading.touching, weight_share=1.0, reading=reading
+        )
         target = StanceTarget(self.reference, np.zeros(35), self.hands, grasp)
         start = time.thread_time()
         data.ctrl[b.actuator] = self.controller.torques(data, target)
@@ -288,10 +292,12 @@ def main() -> None:
         wall_build = np.subtract(run.wall_step, run.wall_solve)
         medians[name] = [float(np.median(v)) for v in (wall_build, run.wall_solve, run.wall_step, run.cpu_step)]
         print(f"  {name}:")
-        print(f"    build (contact read + MuJoCo terms + rows + matrices)  wall {stats(wall_build)}")
-        print(f"    solve (proxsuite dense, warm)                          wall {stats(run.wall_solve)}")
-        print(f"    QP step (build + solve)                                wall {stats(run.wall_step)}")
-        print(f"                                                           CPU  {stats(run.cpu_step)}")
+        print(f"    build (MuJoCo terms + grasp + rows + matrices)  wall {stats(wall_build)}")
+        print(f"    solve (proxsuite dense, warm)                   wall {stats(run.wall_solve)}")
+        print(f"    QP step (build + solve)                         wall {stats(run.wall_step)}")
+        print(f"                                                    CPU  {stats(run.cpu_step)}")
+        print(f"    hand-contact read (the caller's, apart)         wall {stats(run.wall_read)}")
+        print(f"    QP step + contact read                          wall {stats(np.add(run.wall_step, run.wall_read))}")
         print(
             f"    rollout real-time factor {args.seconds / run.loop_wall:.2f}x wall,"
             f" {args.seconds / run.loop_cpu:.2f}x CPU time (controller + mj_step, one core)"
