@@ -230,7 +230,7 @@ class ProxsuiteBackend(QpBackend):
         if outcome is QpStatus.FAILED:
             return None, outcome, iterations
         x = np.array(self._qp.results.x)
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             return None, QpStatus.FAILED, iterations
         return x, outcome, iterations
 
@@ -354,13 +354,20 @@ class InverseDynamicsQp:
         #: leading variables and inequality rows of the QP without the torque rows and the slack
         self._reduced_variables = nv + nf
         self._reduced_rows = 5 * nc + self.nd
+        #: the assembled torque rows' ``[M_a, −J_aᵀ]`` (a view of ``C``, rewritten by each
+        #: assembly): ``τ = [M_a, −J_aᵀ] [q̈; f; λ] + b_a`` in one product
+        self._torque_block = self._C[self._reduced_rows :, : self._reduced_variables]
+        #: the full and the reduced QP as views of the buffers, made once
+        self._full = QpMatrices(self._H, self._g, self._A, self._b, self._C, self._lower, self._upper)
+        self._reduced = self.reduced(self._full)
         #: the last full solve had a torque at (within :attr:`LIMIT_MARGIN` of) a limit
         self._limits_bound = False
         self._problem: QpProblem | None = None
 
     def matrices(self, problem: QpProblem) -> QpMatrices:
         """The dense QP matrices of ``problem`` (views of internal buffers, overwritten by the
-        next call), assembled in the Rust core (``genhoi_core::qp_assembly``).
+        next call; the same object on every call), assembled in the Rust core
+        (``genhoi_core::qp_assembly``).
 
         Raises:
             ShapeError: an input's shape does not match the sizes (the message names it).
@@ -404,7 +411,7 @@ class InverseDynamicsQp:
             converted = tuple(np.asarray(value, dtype=float) for value in inputs)
             self._layout.assemble(*(converted + outputs))
         self._problem = problem
-        return QpMatrices(*outputs)
+        return self._full
 
     def reduced(self, matrices: QpMatrices) -> QpMatrices:
         """The QP without the torque-limit rows and the slack variables (views of ``matrices``:
@@ -426,9 +433,9 @@ class InverseDynamicsQp:
         x, status, iterations, torque, torque_rows = None, QpStatus.FAILED, 0, None, True
         reduced_first = self.torque_limit_rows is TorqueLimitRows.WHEN_EXCEEDED and not self._limits_bound
         if matrices is not None and reduced_first:
-            reduced, status, iterations = self.backend.solve(self.reduced(matrices))
+            reduced, status, iterations = self.backend.solve(self._reduced)  # views of ``matrices``
             if reduced is not None and status is QpStatus.SOLVED:
-                torque = self._torque(problem, reduced)
+                torque = self._torque_block @ reduced + problem.bias[FLOATING_DOFS:]
                 if not ((torque < problem.torque_low) | (torque > problem.torque_high)).any():
                     x, torque_rows = np.concatenate([reduced, np.zeros(self.na)]), False
         if matrices is not None and x is None:
@@ -436,9 +443,10 @@ class InverseDynamicsQp:
             iterations += more
             torque = None
             if x is not None:
+                torque = self._torque_block @ x[: self._reduced_variables] + problem.bias[FLOATING_DOFS:]
                 # a limit binds (slack, or the torque at a bound): the next step, a few ms later,
                 # most likely too — go to the full QP directly until the limits are clear again
-                applied = self._torque(problem, x) - x[self._slack]
+                applied = torque - x[self._slack]
                 margin = self.LIMIT_MARGIN
                 self._limits_bound = bool(
                     ((applied <= problem.torque_low + margin) | (applied >= problem.torque_high - margin)).any()

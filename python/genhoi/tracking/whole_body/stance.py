@@ -425,7 +425,7 @@ class StanceController:
             *squeeze_bounds,
         )
         solution = self.qp.solve(problem)
-        directed_forces = np.clip(solution.directed_forces, *squeeze_bounds)
+        directed_forces = np.minimum(np.maximum(solution.directed_forces, squeeze_bounds[0]), squeeze_bounds[1])
         squeeze = np.full(2, directed_forces[0]) if squeezing else (directed_forces if carried else np.zeros(2))
         self.regulator.applied(squeeze)
         hand_forces = plan.tangential - squeeze[:, None] * normals
