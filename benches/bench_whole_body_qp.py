@@ -1,9 +1,9 @@
-"""The stance whole-body QP: per-step build and solve time of the controller against the
-controller with main e50cf3b's numpy rows (``tests/legacy_stance.py``: the step's rows before
-``genhoi_core::stance_rows``), stepped in lockstep in the same run; the assembly of the Rust core
-against the numpy builder it replaced (kept here as the reference, timed in the same run on the
-same problems), the solve with and without the torque rows first, other solvers through
-qpsolvers, and the stance rollout's real-time factor.
+"""The stance whole-body QP: per-step build and solve time of the controller against the same
+controller with main e50cf3b's numpy rows (``tests/stance_rows_numpy.py``: the step's rows before
+``genhoi_core::stance_rows``, everything else shared), stepped in lockstep in the same run; the
+assembly of the Rust core against the numpy builder it replaced (kept here as the reference,
+timed in the same run on the same problems), the solve with and without the torque rows first,
+other solvers through qpsolvers, and the stance rollout's real-time factor.
 
 Scenario: the vendored G1 at the walking policy's standing pose, arms raised forward, a free
 5 kg box squeezed between the palms (as in ``tests/test_whole_body_stance.py``), 0.005 s physics
@@ -59,7 +59,7 @@ from genhoi.tracking.whole_body.qp import (
 )
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from legacy_stance import LegacyStanceController
+from stance_rows_numpy import NumpyRowsStanceController
 from tracking_scene import solve_hands
 
 TIMESTEP = 0.005
@@ -269,10 +269,10 @@ def main() -> None:
     parser.add_argument("--sample", type=int, default=10)
     args = parser.parse_args()
     robot = genhoi.Robot.g1()
-    # the controller and main e50cf3b's numpy build of the same step, in lockstep (one step of
+    # the controller and the controller with main e50cf3b's numpy rows, in lockstep (one step of
     # each in turn: both see the same load), each in its own scene
     ours = Rollout(robot, StanceController, args.sample)
-    previous = Rollout(robot, LegacyStanceController)
+    previous = Rollout(robot, NumpyRowsStanceController)
     steps = round(args.seconds / TIMESTEP)
     for _ in range(steps):
         ours.step()

@@ -1,8 +1,8 @@
 """The stance step's rows from the Rust core (``genhoi._core.StanceRows``) against the numpy
-build they replaced (``tests/legacy_stance.py``, main e50cf3b verbatim): on seeded random
-states of the vendored G1 holding a free box, every QP input of every step agrees to 1e-10,
-without a grasp, with palm targets only, squeezing (both palms, one palm), supporting and
-hooking; and the controller's outputs agree."""
+build they replaced (``tests/stance_rows_numpy.py``: main e50cf3b's maths behind the same
+``_compute_rows`` seam): on seeded random states of the vendored G1 holding a free box, every QP
+input of every step agrees to 1e-10 — without a grasp, with palm targets only, squeezing (both
+palms, one palm, measured load), supporting and hooking — and so do the controller's outputs."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from genhoi.tracking.policy import G1_POLICY_DEFAULT_ANGLES, _robot_collision_ge
 from genhoi.tracking.whole_body import GraspState, QpsolversBackend, StanceController, StanceTarget
 from genhoi.tracking.whole_body.grasp import GraspMode, HandContactReading
 from genhoi.tracking.whole_body.qp import QpProblem
-from legacy_stance import LegacyStanceController
+from stance_rows_numpy import NumpyRowsStanceController
 from tracking_scene import solve_hands
 
 TIMESTEP = 0.005
@@ -120,7 +120,7 @@ def test_core_rows_match_the_numpy_build_on_random_states(robot, scene, case):
     model, bindings, start = scene
     rng = np.random.default_rng(sum(map(ord, case)))
     new = StanceController(model, bindings, robot.spec, backend=QpsolversBackend("daqp"))
-    old = LegacyStanceController(model, bindings, robot.spec, backend=QpsolversBackend("daqp"))
+    old = NumpyRowsStanceController(model, bindings, robot.spec, backend=QpsolversBackend("daqp"))
     new_problems, old_problems = _capturing(new), _capturing(old)
     data = _random_state(model, bindings, start, rng)
     new.reset(data)

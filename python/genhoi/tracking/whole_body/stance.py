@@ -85,6 +85,7 @@ from .grasp import (
     GraspMode,
     GraspState,
     HandContactReading,
+    HandForcePlan,
     read_hand_contacts,
 )
 from .qp import FLOATING_DOFS, InverseDynamicsQp, QpBackend, QpProblem, QpStatus, QpWeights
@@ -181,10 +182,6 @@ class StanceController:
         b = bindings
         self.dofs = np.concatenate([b.root_dof, b.joint_dof]).astype(int)
         self.nv = len(self.dofs)
-        first = int(self.dofs[0])
-        contiguous = np.array_equal(self.dofs, first + np.arange(self.nv))
-        #: the robot block's columns: a slice when contiguous (views, no copies), else the indices
-        self._cols = slice(first, first + self.nv) if contiguous else self.dofs
         self.feet = foot_geometry(model, spec)
         pyramid = gains.friction_margin * self.feet.friction * inscribed_pyramid_factor(model)
         self.qp = InverseDynamicsQp(
@@ -375,7 +372,7 @@ class StanceController:
         # palms
         poses = None
         if target.hand_poses is not None:
-            poses = np.asarray(target.hand_poses, dtype=float)
+            poses = np.asarray(target.hand_poses)
             if carried_grasp is not None:  # support / hook: the palms hold their contacts in the object frame
                 poses = self.contact_lock.targets(data, carried_grasp, b.hand_sites, poses)
             else:
@@ -383,19 +380,11 @@ class StanceController:
         # the palm targets' feed-forward velocity: their finite difference over one step
         previous, self._previous_hands = self._previous_hands, None if poses is None else poses.copy()
 
-        # the rows (genhoi_core::stance_rows): dynamics block, foot corners and constraint, CoM,
-        # pelvis (the target's roll/pitch at the current yaw), palms, posture, hand-force rows
-        assert self._foot_position is not None  # frozen by reset (above)
-        buffers = self._row_buffers
-        mass, bias, contact_jacobian, constraint, constraint_target = buffers[:5]
-        rows, row_target, diagonal_target, squeeze_jacobian, com_error = buffers[5:]
-        task_rows = self._rows.compute(
-            self._full_mass, self._bias, data.qfrc_passive, data.qpos, data.qvel, data.xpos, data.xmat,
-            data.site_xpos, data.site_xmat, data.subtree_com, self._jacobians, self._foot_position,
-            self._foot_rotation, self.support_center, np.asarray(target.qpos, dtype=float),
-            np.asarray(target.qvel, dtype=float), poses, previous, plan.tangential, plan.moment, normals,
-            directed.value, carried_kg, *buffers,
-        )  # fmt: skip
+        # the rows: dynamics block, foot corners and constraint, CoM, pelvis, palms, posture,
+        # hand-force rows
+        task_rows = self._compute_rows(data, target, poses, previous, plan, normals, directed, carried_kg)
+        mass, bias, contact_jacobian, constraint, constraint_target = self._row_buffers[:5]
+        rows, row_target, diagonal_target, squeeze_jacobian, com_error = self._row_buffers[5:]
         com_error = com_error.copy()
 
         # posture and regularisation (diagonal rows)
@@ -451,6 +440,36 @@ class StanceController:
             normal_command=squeeze,
         )
         return clipped
+
+    def _compute_rows(
+        self,
+        data: mujoco.MjData,
+        target: StanceTarget,
+        poses: np.ndarray | None,
+        previous: np.ndarray | None,
+        plan: HandForcePlan,
+        normals: np.ndarray,
+        directed: DirectedRows,
+        carried_kg: float,
+    ) -> int:
+        """Writes this step's rows into :attr:`_row_buffers` in one call of the Rust core
+        (``genhoi_core::stance_rows``) and returns the number of task rows (5, or 17 with palm
+        targets): the robot block's inertia and bias (minus the object's known force and moment
+        on the hands, ``plan``), the foot corners' point Jacobians, the frozen-feet constraint
+        (Baumgarte), the CoM row (the support centre shifted for ``carried_kg``), the pelvis row
+        (the target's roll/pitch at the current yaw), the palm rows toward ``poses (2, 4, 4)``
+        (feed-forward: the finite difference from ``previous``, capped; with a shared squeeze the
+        position error along ``normals`` dropped), the posture targets and the hand-force rows
+        (``directed``). Reads MuJoCo's quantities of this state (:meth:`_update_dynamics`, the
+        Jacobians in :attr:`_jacobians`)."""
+        assert self._foot_position is not None  # frozen by reset
+        return self._rows.compute(
+            self._full_mass, self._bias, data.qfrc_passive, data.qpos, data.qvel, data.xpos, data.xmat,
+            data.site_xpos, data.site_xmat, data.subtree_com, self._jacobians, self._foot_position,
+            self._foot_rotation, self.support_center, np.asarray(target.qpos, dtype=float),
+            np.asarray(target.qvel, dtype=float), poses, previous, plan.tangential, plan.moment, normals,
+            directed.value, carried_kg, *self._row_buffers,
+        )  # fmt: skip
 
     def _update_dynamics(self, data: mujoco.MjData) -> None:
         """The position- and velocity-dependent quantities of the current state that the QP reads
