@@ -41,12 +41,13 @@ The output ``τ`` (29, actuator order = :attr:`RobotSpec.joint_names` order) is 
 
 Physics timestep: 0.005 s, the walking policy's (the whole-body rollout hands over from the walk
 to the stance without changing the model). Measured with ``benches/bench_whole_body_qp.py`` on
-the shared 2-core machine at a load average of 13.6–14.3, alternated with the code before the
-Rust assembly / reduced-first solve / batched frames on the same model: QP step (build + solve)
-median 0.79–0.82 ms (before: 0.87–1.10 ms), 10th percentile 0.54–0.55 ms (0.65–0.71 ms); solve
-median 0.24–0.25 ms (0.33–0.40 ms); at a load of 6.3–6.6: step median 0.54–0.72 ms (before:
-0.73–1.22 ms), solve 0.17–0.23 ms. Before this change, at a load of 0.2: 0.67 ms (build 0.40,
-solve 0.24).
+the shared 2-core machine at a load average of 6.8 (box hold, the contact reading handed over by
+the caller as :class:`~.controller.WholeBodyController` does): QP step (build + solve) median
+0.37–0.40 ms, build 0.20–0.21 ms, solve 0.17–0.18 ms; with the caller's contact read-back (0.10 ms)
+0.48–0.51 ms. Main e50cf3b's bench in the same minutes (its step read the contacts itself):
+0.58–0.60 ms (build 0.39–0.41, solve 0.18); the same controller with e50cf3b's numpy rows
+(``tests/stance_rows_numpy.py``) stepped in lockstep: step 0.55–0.56 ms, build 0.36–0.37 ms
+(1.4× and 1.8× ours).
 It also runs at 0.002 s (5 kg box held the same way), but at 2.5× the steps per simulated second.
 
 Measured (``tests/test_whole_body_stance.py``, vendored G1, 0.005 s): standing 10 s with the arms
