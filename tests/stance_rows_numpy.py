@@ -1,20 +1,31 @@
-"""The stance step's rows as main built them with numpy before the Rust core took them over
-(``genhoi_core::stance_rows`` through ``genhoi._core.StanceRows``): about 150 numpy operations
-per step for the robot block's inertia and bias, the foot corners' point Jacobians, the
-frozen-feet constraint, the CoM / pelvis / palm task rows and their PD targets, the posture
-targets and the hand-force rows. The maths are main e50cf3b's ``StanceController.torques`` and
-``_hand_target_velocity`` line for line, regrouped as the :meth:`StanceController._compute_rows`
-seam takes them (the grasp decisions — regulator, contact lock, which hand-force rows — are the
-controller's own, shared by both). Not in the package: the reference of
-``tests/test_whole_body_stance_rows.py`` (the core's rows against these on random states) and of
-``benches/bench_whole_body_qp.py`` (the build time against these, same run)."""
+"""The stance step's rows and squeeze regulator as main built them with numpy, before the Rust
+core took the rows over (``genhoi_core::stance_rows`` through ``genhoi._core.StanceRows``: about
+150 numpy operations per step for the robot block's inertia and bias, the foot corners' point
+Jacobians, the frozen-feet constraint, the CoM / pelvis / palm task rows and their PD targets,
+the posture targets and the hand-force rows) and the squeeze regulator moved to Python floats.
+The maths are main e50cf3b's ``StanceController.torques`` and ``_hand_target_velocity`` line for
+line, regrouped as the :meth:`StanceController._compute_rows` seam takes them, and its
+``GraspForceRegulator.update`` squeeze branch verbatim (the other grasp decisions — hold, the
+support / hook regulator, the contact lock, which hand-force rows — are the controller's own,
+shared). Not in the package: the reference of ``tests/test_whole_body_stance_rows.py`` (ours
+against these on random states) and of ``benches/bench_whole_body_qp.py`` (the build time
+against these, same run)."""
 
 from __future__ import annotations
+
+import math
 
 import mujoco
 import numpy as np
 from genhoi.tracking.whole_body.frames import PointJacobians, rotation_errors
-from genhoi.tracking.whole_body.grasp import HandForcePlan
+from genhoi.tracking.whole_body.grasp import (
+    GRAVITY,
+    GraspForceRegulator,
+    GraspMode,
+    GraspState,
+    HandContactReading,
+    HandForcePlan,
+)
 from genhoi.tracking.whole_body.qp import FLOATING_DOFS
 from genhoi.tracking.whole_body.stance import DirectedRows, StanceController, StanceTarget
 
@@ -31,12 +42,73 @@ def _yaw_of_matrix(rotation: np.ndarray) -> float:
     return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
 
 
+class NumpySqueezeRegulator(GraspForceRegulator):
+    """:class:`GraspForceRegulator` whose squeeze mode is main e50cf3b's numpy ``update`` (verbatim
+    but for the support / hook branch, the parent's)."""
+
+    def update(
+        self,
+        grasp: GraspState | None,
+        reading: HandContactReading,
+        dt: float,
+        points: np.ndarray | None = None,
+        center: np.ndarray | None = None,
+    ) -> HandForcePlan:
+        if grasp is None or grasp.mode is not GraspMode.SQUEEZE:
+            return super().update(grasp, reading, dt, points, center)
+        gains = self.gains
+        desired = self.desired_normal(grasp)
+        blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)
+        weight = grasp.mass_kg * GRAVITY
+        target, low, high = np.zeros(2), np.zeros(2), np.zeros(2)
+        tangential_out = np.zeros((2, 3))
+        for side in range(2):
+            normal = grasp.inward_normals[side]
+            measured = reading.force_on_hand[side]
+            # the object pushes the hand back along −n: the squeeze is −f·n
+            self.normal_measured[side] = max(0.0, -float(measured @ normal))
+            if not grasp.touching[side]:
+                self._integral[side] = 0.0
+                self._tangential[side] = 0.0
+                self._touch_time[side] = 0.0
+                self._applied[side] = 0.0
+                self.normal_command[side] = 0.0
+                continue
+            self._touch_time[side] += dt
+            onset = 1.0 if gains.onset_s <= 0 else min(1.0, self._touch_time[side] / gains.onset_s)
+            if self._touch_time[side] > gains.onset_s:
+                error = desired - self.normal_measured[side]
+                bound = gains.integral_limit_n
+                value = self._integral[side] + gains.integral_gain * error * dt
+                self._integral[side] = min(max(value, -bound), bound)
+            command = min(max(desired + self._integral[side], gains.min_normal_n), gains.max_normal_n) * onset
+            self.normal_command[side] = command
+            if grasp.weight_share is not None:
+                self._tangential[side] = (0.0, 0.0, -0.5 * grasp.weight_share * weight)
+            else:
+                tangential = measured - (measured @ normal) * normal
+                self._tangential[side] += blend * (tangential - self._tangential[side])
+            # never more tangential load than friction can carry at the commanded squeeze
+            cap = min(weight, grasp.friction * command / max(gains.safety_factor, 1.0))
+            magnitude = math.sqrt(float(self._tangential[side] @ self._tangential[side]))
+            if magnitude > cap:
+                self._tangential[side] *= cap / magnitude
+                magnitude = cap
+            tangential_out[side] = self._tangential[side]
+            target[side] = command
+            high[side] = max(command, gains.max_normal_n * onset)
+            low[side] = min(command, max(gains.min_normal_n * onset, gains.slip_margin * magnitude / grasp.friction))
+        return HandForcePlan(tangential_out, target, low, high)
+
+
 class NumpyRowsStanceController(StanceController):
-    """:class:`StanceController` whose rows are main e50cf3b's numpy build (same arguments)."""
+    """:class:`StanceController` whose rows are main e50cf3b's numpy build and whose squeeze
+    regulator is its numpy one (:class:`NumpySqueezeRegulator`; same arguments)."""
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         gains = self.gains
+        self.regulator = NumpySqueezeRegulator(gains.grasp)
         first = int(self.dofs[0])
         contiguous = np.array_equal(self.dofs, first + np.arange(self.nv))
         #: the robot block's columns: a slice when contiguous (views, no copies), else the indices

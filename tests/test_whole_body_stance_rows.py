@@ -1,8 +1,10 @@
-"""The stance step's rows from the Rust core (``genhoi._core.StanceRows``) against the numpy
-build they replaced (``tests/stance_rows_numpy.py``: main e50cf3b's maths behind the same
-``_compute_rows`` seam): on seeded random states of the vendored G1 holding a free box, every QP
-input of every step agrees to 1e-10 — without a grasp, with palm targets only, squeezing (both
-palms, one palm, measured load), supporting and hooking — and so do the controller's outputs."""
+"""The stance step's rows from the Rust core (``genhoi._core.StanceRows``) and the squeeze
+regulator in Python floats against the numpy builds they replaced (``tests/stance_rows_numpy.py``:
+main e50cf3b's maths behind the same ``_compute_rows`` seam, its regulator verbatim): on seeded
+random states of the vendored G1 holding a free box, every QP input of every step agrees to
+1e-10 — without a grasp, with palm targets only, squeezing (both palms, one palm, measured load),
+supporting and hooking — and so do the controller's outputs; over long random squeeze sequences
+(onset, integral, filter, friction cap, flickering contacts) the regulators agree step by step."""
 
 from __future__ import annotations
 
@@ -17,7 +19,8 @@ from genhoi.tracking.policy import G1_POLICY_DEFAULT_ANGLES, _robot_collision_ge
 from genhoi.tracking.whole_body import GraspState, QpsolversBackend, StanceController, StanceTarget
 from genhoi.tracking.whole_body.grasp import GraspMode, HandContactReading
 from genhoi.tracking.whole_body.qp import QpProblem
-from stance_rows_numpy import NumpyRowsStanceController
+from genhoi.tracking.whole_body.grasp import GraspForceGains, GraspForceRegulator
+from stance_rows_numpy import NumpyRowsStanceController, NumpySqueezeRegulator
 from tracking_scene import solve_hands
 
 TIMESTEP = 0.005
@@ -152,6 +155,31 @@ def test_core_rows_match_the_numpy_build_on_random_states(robot, scene, case):
     if case in ("support", "hook"):
         assert np.abs(new_problems[-1].directed_jacobian).max(axis=1).min() > 0.01
         assert new.contact_lock.locked
+
+
+@pytest.mark.parametrize("share", [None, 0.7])
+def test_squeeze_regulator_matches_the_numpy_one_over_long_random_sequences(share):
+    rng = np.random.default_rng(11 if share is None else 12)
+    gains = GraspForceGains(integral_gain=5.0)  # the integral moves visibly within the sequence
+    ours, theirs = GraspForceRegulator(gains), NumpySqueezeRegulator(gains)
+    normals = np.array([[0.1, -1.0, 0.05], [-0.05, 1.0, 0.1]])
+    touching = np.array([True, True])
+    capped = integrated = 0
+    for _ in range(400):
+        flip = rng.random(2) < 0.04  # contacts open and close now and then
+        touching = np.where(flip, ~touching, touching)
+        force = rng.normal(0.0, 40.0, (2, 3)) - rng.uniform(5.0, 60.0, (2, 1)) * normals  # tangential + squeeze
+        reading = HandContactReading(touching.copy(), force, touching.astype(int))
+        grasp = GraspState(3, rng.uniform(1.0, 12.0), rng.uniform(0.3, 1.2), normals, touching.copy(), share)
+        plans = [regulator.update(regulator.hold(grasp, 0.005), reading, 0.005) for regulator in (ours, theirs)]
+        for name in ("tangential", "normal_target", "normal_low", "normal_high", "moment"):
+            np.testing.assert_allclose(getattr(plans[0], name), getattr(plans[1], name), rtol=1e-12, atol=1e-12)
+        for name in ("_integral", "_tangential", "_touch_time", "normal_measured", "normal_command"):
+            np.testing.assert_allclose(getattr(ours, name), getattr(theirs, name), rtol=1e-12, atol=1e-12)
+        magnitude = np.linalg.norm(plans[1].tangential, axis=1)
+        capped += int(np.any(np.isclose(magnitude, grasp.friction * plans[1].normal_target / 1.5) & (magnitude > 0)))
+        integrated += int(np.any(np.abs(theirs._integral) > 0.5))
+    assert capped > 5 and integrated > 100  # the friction cap and the integral were exercised
 
 
 def test_bad_row_inputs_are_named(robot, scene):

@@ -356,45 +356,54 @@ class GraspForceRegulator:
         desired = self.desired_normal(grasp)
         blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)
         weight = grasp.mass_kg * GRAVITY
-        target, low, high = np.zeros(2), np.zeros(2), np.zeros(2)
+        target, low, high = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
         tangential_out = np.zeros((2, 3))
-        for side in range(2):
-            normal = grasp.inward_normals[side]
-            measured = reading.force_on_hand[side]
+        # per hand in Python floats (two 3-vectors: numpy's per-call cost would dominate)
+        normals, forces = grasp.inward_normals.tolist(), reading.force_on_hand.tolist()
+        for side, touching in enumerate(grasp.touching.tolist()):
+            normal, measured = normals[side], forces[side]
+            along = measured[0] * normal[0] + measured[1] * normal[1] + measured[2] * normal[2]
             # the object pushes the hand back along −n: the squeeze is −f·n
-            self.normal_measured[side] = max(0.0, -float(measured @ normal))
-            if not grasp.touching[side]:
+            squeeze = max(0.0, -along)
+            self.normal_measured[side] = squeeze
+            if not touching:
                 self._integral[side] = 0.0
                 self._tangential[side] = 0.0
                 self._touch_time[side] = 0.0
                 self._applied[side] = 0.0
                 self.normal_command[side] = 0.0
                 continue
-            self._touch_time[side] += dt
-            onset = 1.0 if gains.onset_s <= 0 else min(1.0, self._touch_time[side] / gains.onset_s)
-            if self._touch_time[side] > gains.onset_s:
-                error = desired - self.normal_measured[side]
+            touch_time = float(self._touch_time[side]) + dt
+            self._touch_time[side] = touch_time
+            onset = 1.0 if gains.onset_s <= 0 else min(1.0, touch_time / gains.onset_s)
+            integral = float(self._integral[side])
+            if touch_time > gains.onset_s:
+                error = desired - squeeze
                 bound = gains.integral_limit_n
-                value = self._integral[side] + gains.integral_gain * error * dt
-                self._integral[side] = min(max(value, -bound), bound)
-            command = min(max(desired + self._integral[side], gains.min_normal_n), gains.max_normal_n) * onset
+                value = integral + gains.integral_gain * error * dt
+                integral = min(max(value, -bound), bound)
+                self._integral[side] = integral
+            command = min(max(desired + integral, gains.min_normal_n), gains.max_normal_n) * onset
             self.normal_command[side] = command
             if grasp.weight_share is not None:
-                self._tangential[side] = (0.0, 0.0, -0.5 * grasp.weight_share * weight)
+                tangential = [0.0, 0.0, -0.5 * grasp.weight_share * weight]
             else:
-                tangential = measured - (measured @ normal) * normal
-                self._tangential[side] += blend * (tangential - self._tangential[side])
+                last = self._tangential[side].tolist()
+                tangential = [value + blend * ((f - along * n) - value) for value, f, n in zip(last, measured, normal)]
             # never more tangential load than friction can carry at the commanded squeeze
             cap = min(weight, grasp.friction * command / max(gains.safety_factor, 1.0))
-            magnitude = math.sqrt(float(self._tangential[side] @ self._tangential[side]))
+            x, y, z = tangential
+            magnitude = math.sqrt(x * x + y * y + z * z)
             if magnitude > cap:
-                self._tangential[side] *= cap / magnitude
+                scale = cap / magnitude
+                tangential = [value * scale for value in tangential]
                 magnitude = cap
-            tangential_out[side] = self._tangential[side]
+            self._tangential[side] = tangential
+            tangential_out[side] = tangential
             target[side] = command
             high[side] = max(command, gains.max_normal_n * onset)
             low[side] = min(command, max(gains.min_normal_n * onset, gains.slip_margin * magnitude / grasp.friction))
-        return HandForcePlan(tangential_out, target, low, high)
+        return HandForcePlan(tangential_out, np.array(target), np.array(low), np.array(high))
 
     def _update_carried(
         self, grasp: GraspState, reading: HandContactReading, dt: float, points: np.ndarray, center: np.ndarray
