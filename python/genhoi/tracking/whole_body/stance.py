@@ -41,13 +41,14 @@ The output ``τ`` (29, actuator order = :attr:`RobotSpec.joint_names` order) is 
 
 Physics timestep: 0.005 s, the walking policy's (the whole-body rollout hands over from the walk
 to the stance without changing the model). Measured with ``benches/bench_whole_body_qp.py`` on
-the shared 2-core machine at a load average of 6.8 (box hold, the contact reading handed over by
-the caller as :class:`~.controller.WholeBodyController` does): QP step (build + solve) median
-0.37–0.40 ms, build 0.20–0.21 ms, solve 0.17–0.18 ms; with the caller's contact read-back (0.10 ms)
-0.48–0.51 ms. Main e50cf3b's bench in the same minutes (its step read the contacts itself):
-0.58–0.60 ms (build 0.39–0.41, solve 0.18); the same controller with e50cf3b's numpy rows
-(``tests/stance_rows_numpy.py``) stepped in lockstep: step 0.55–0.56 ms, build 0.36–0.37 ms
-(1.4× and 1.8× ours).
+the shared 2-core machine at load averages of 6.7–6.9 (box hold, the contact reading handed over
+by the caller as :class:`~.controller.WholeBodyController` does), four runs: QP step (build +
+solve) median 0.37–0.40 ms, build 0.20–0.21 ms, solve 0.17–0.18 ms; with the caller's contact
+read-back (0.10–0.11 ms) 0.48–0.52 ms. Main e50cf3b's bench in the same minutes (its step read
+the contacts itself): 0.58–0.72 ms (build 0.39–0.48, solve 0.18–0.22); the same controller with
+e50cf3b's numpy rows and squeeze regulator (``tests/stance_rows_numpy.py``) stepped in lockstep:
+1.40–1.44× our step, 1.77–1.86× our build. (A fifth run during a load spike: ours 0.55 ms, main's
+bench 0.96 ms.)
 It also runs at 0.002 s (5 kg box held the same way), but at 2.5× the steps per simulated second.
 
 Measured (``tests/test_whole_body_stance.py``, vendored G1, 0.005 s): standing 10 s with the arms
