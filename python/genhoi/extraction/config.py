@@ -101,6 +101,13 @@ class ExtractionConfig:
             thick). Measured on 20 visible hands of the demonstrator videos with the ``sim`` depth emulator:
             mean 5.0 cm, standard deviation 2.1 cm, no clear dependence on the viewing direction.
         depth_sigma_m: standard deviation of the depth term (that scatter, plus the depth fit's).
+        smeared_depth_sigma_m: the depth term's standard deviation for a visible hand whose mask keeps fewer than
+            ``min_mask_window_pixels`` pixels after a 2 px erosion (:func:`~genhoi.extraction.lift.mask_interior`):
+            a sliver of a hand beside its occluder or past the object's edge, every pixel of which a monocular
+            network smears with its neighbours' depth (m; None: ``depth_sigma_m`` for every hand). Measured with
+            the ``sim`` depth emulator (1 px edge blur) at camera azimuths 150–180°: 22–33 px slivers of a hand on
+            the cylinder's side, next to the robot's nearer arm, read 6–10 cm in front of the hand, which put the
+            contact 7–14 cm off along a surface seen edge-on; the palm facing and the keypoint then place it.
         occluder_tolerance_m: an occluded hand's surface may lie this much in front of its occluder's depth.
         bare_surface_weight: cost of a hidden hand's candidate on object surface the image shows bare.
         span_sigma_m: the two contacts are chosen together, their offset expected to match the palms' offset in
@@ -160,6 +167,7 @@ class ExtractionConfig:
     palm_axes: tuple[tuple[float, float, float], tuple[float, float, float]] = G1_PALM_AXES
     visible_depth_offset_m: float = 0.05
     depth_sigma_m: float = 0.025
+    smeared_depth_sigma_m: float | None = 0.2
     occluder_tolerance_m: float = 0.02
     span_sigma_m: float | None = 0.05
     bare_surface_weight: float = 8.0
@@ -182,6 +190,8 @@ class ExtractionConfig:
         ):
             require_positive(name, getattr(self, name))
         require_optional_non_negative("robot_margin_px", self.robot_margin_px)
+        if self.smeared_depth_sigma_m is not None:
+            require_positive("smeared_depth_sigma_m", self.smeared_depth_sigma_m)
         if not 0.0 <= self.hidden_anchor_min_fraction <= 1.0:
             raise InvalidInputError(
                 f"hidden_anchor_min_fraction: must be in [0, 1], got {self.hidden_anchor_min_fraction}"

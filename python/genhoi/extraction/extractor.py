@@ -17,7 +17,7 @@ from ..perception.visibility import Visibility
 from ..preflight import check_video_and_motion
 from ..trajectory import Trajectory
 from .config import EmptyMaskPolicy, ExtractionConfig, RefinementMode
-from .lift import HandLift, hand_colour_visibility, lift_keypoint, fit_keypoint_track
+from .lift import HandLift, hand_colour_visibility, lift_keypoint, fit_keypoint_track, mask_interior
 from .records import HANDS, Constraints, HandConstraint
 from .refine import ContactRefiner
 from .twin import DigitalTwin
@@ -355,8 +355,17 @@ class ConstraintExtractor:
         if visibility.visible:
             coarse = camera.unproject(keypoint[None], np.array([depth + config.hand_depth_offset_m]))[0]
         _, seen_depth = lift_keypoint(camera, metric_depth, keypoint, window_px=config.depth_window_px)
+        depth_sigma = None
+        if config.smeared_depth_sigma_m is not None and visibility.visible and has_mask:
+            if np.count_nonzero(mask_interior(hand.mask)) < config.min_mask_window_pixels:  # a sliver
+                depth_sigma = max(config.depth_sigma_m, config.smeared_depth_sigma_m)
         return HandLift(
-            keypoint=keypoint, coarse=coarse, visibility=visibility, hand_depth=depth, seen_depth=seen_depth
+            keypoint=keypoint,
+            coarse=coarse,
+            visibility=visibility,
+            hand_depth=depth,
+            seen_depth=seen_depth,
+            depth_sigma_m=depth_sigma,
         )
 
     def _object_depth_near(self, keypoint: np.ndarray) -> float | None:

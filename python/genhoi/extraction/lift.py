@@ -41,6 +41,12 @@ def hand_colour_visibility(
     )
 
 
+def mask_interior(mask: np.ndarray) -> np.ndarray:
+    """``(H, W)`` bool: the pixels of ``mask`` at least 2 px from its border (a 5×5 erosion), whose depth a
+    monocular network does not smear with what lies beside the hand."""
+    return cv2.erode(np.asarray(mask, dtype=np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+
+
 def lift_keypoint(
     camera: Camera,
     metric_depth: np.ndarray,
@@ -61,7 +67,7 @@ def lift_keypoint(
     """
     height, width = metric_depth.shape
     if mask is not None:  # drop the mask's border: depth there is smeared with what lies beside the hand
-        eroded = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+        eroded = mask_interior(mask)
         mask = eroded if np.count_nonzero(eroded) >= min_mask_pixels else mask
     u, v = float(point[0]), float(point[1])
     if not (np.isfinite(u) and np.isfinite(v)) or not (-0.5 <= u < width - 0.5 and -0.5 <= v < height - 0.5):
@@ -108,13 +114,15 @@ def fit_keypoint_track(frames: np.ndarray, points: np.ndarray, confidences: np.n
 @dataclass
 class HandLift:
     """One hand after lifting: its keypoint (px), coarse point (world), visibility, the depth of its mask (m;
-    the window's when it has none) and the depth seen at the keypoint (m)."""
+    the window's when it has none), the depth seen at the keypoint (m) and the standard deviation of the
+    surface search's depth term for this hand (m; None: the config's ``depth_sigma_m``)."""
 
     keypoint: np.ndarray
     coarse: np.ndarray
     visibility: Visibility
     hand_depth: float
     seen_depth: float
+    depth_sigma_m: float | None = None
 
 
-__all__ = ["HandLift", "G1_WRIST_RGB", "hand_colour_visibility", "lift_keypoint", "fit_keypoint_track"]
+__all__ = ["HandLift", "G1_WRIST_RGB", "hand_colour_visibility", "lift_keypoint", "mask_interior", "fit_keypoint_track"]

@@ -34,6 +34,7 @@ class ContactRefiner:
         measured_depth: float,
         metric_depth: np.ndarray,
         anchor: np.ndarray | None = None,
+        depth_sigma_m: float | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Candidate contacts of one hand on the object surface and their costs
         (:attr:`~genhoi.extraction.config.RefinementMode.SURFACE_SEARCH`; the pair is chosen by :meth:`search_pair`).
@@ -47,6 +48,8 @@ class ContactRefiner:
           pressed on a surface faces along −n, so this picks the right side of a part the ray crosses;
         - visible hand: ``((z(p) − o − measured_depth) / depth_sigma_m)²``, ``measured_depth`` the hand mask's
           depth and ``o`` = ``visible_depth_offset_m`` how far in front of the contact the seen hand surface lies;
+          ``depth_sigma_m`` (default the config's) is this hand's (:attr:`HandLift.depth_sigma_m`: wider for a
+          sliver, whose depth is smeared);
         - occluded hand: ``(max(0, d − occluder_tolerance_m − (z(p) − o)) / depth_sigma_m)²``, ``d`` the depth
           the image shows at the ray's pixel (``metric_depth``, 3×3 median): the hidden hand lies behind what
           hides it; and ``bare_surface_weight`` if ``p`` is the first crossing of its ray and ``d`` shows nothing
@@ -58,6 +61,7 @@ class ContactRefiner:
         Returns ``(points (n, 3) world, costs (n,))``, empty when no ray hits the object.
         """
         config, twin, camera = self.config, self.twin, self.twin.camera
+        depth_sigma = float(config.depth_sigma_m if depth_sigma_m is None else depth_sigma_m)
         radius = int(np.floor(config.search_radius_px))
         grid = np.arange(-radius, radius + 1, dtype=float)
         offsets = np.stack(np.meshgrid(grid, grid), axis=-1).reshape(-1, 2)
@@ -126,7 +130,7 @@ class ContactRefiner:
         cost = hit_offset_sq / config.keypoint_sigma_px**2 + config.palm_weight * (1.0 + normals @ palm) / 2.0
         surface_depth = camera.depth(hit_points) - config.visible_depth_offset_m  # where the hand's surface would be
         if visible:
-            cost += ((surface_depth - measured_depth) / config.depth_sigma_m) ** 2
+            cost += ((surface_depth - measured_depth) / depth_sigma) ** 2
         else:  # a hidden hand's pixel shows something in front of it (NaN: off the image, no constraint)
             with np.errstate(invalid="ignore"):
                 behind = np.nan_to_num(np.maximum(0.0, seen_depth - config.occluder_tolerance_m - surface_depth))
@@ -163,6 +167,7 @@ class ContactRefiner:
                 lift.hand_depth if lift.visibility.visible else lift.seen_depth,
                 metric_depth,
                 None if anchors is None else anchors[index],
+                depth_sigma_m=lift.depth_sigma_m,
             )
             for index, (lift, palm) in enumerate(zip(lifts, palms))
         ]
