@@ -9,7 +9,12 @@
   the seed draws an artificial root-tracking noise (``ROOT_NOISE_M``) instead.
 - **Table IV**: one reference video per object at 1.5 m, evaluated at new distances (0.5, 1.0,
   2.0, 2.5, 3.0 m) by steerable re-targeting (the constraints are object-frame, so the same
-  recovered motion is re-optimized for the moved object) versus raw tracking.
+  recovered motion is re-optimized for the moved object) versus raw tracking. Each trial places the
+  object at the evaluation distance moved by a seeded offset (:func:`table4_placement`: uniform within
+  ±``TABLE4_OFFSET_M`` along and across the approach, ±``TABLE4_YAW_DEG`` about +z, drawn from the
+  trial's seed, the same for every method and distance of that trial); the re-targeting is given the
+  moved pose (the twin knows where the object is), so the trials differ in the terminal solve and the
+  walk as well as in the controller's seed, and a cell's count measures more than one placement.
 - **Tasks** (``--tasks lift,floor-pickup``, issue 14; instead of Tables II and IV): the box per task
   (:class:`~genhoi.config.TaskName`) at ``task_distance``, one video per seed (``task_seeds`` seeds
   ``seed … seed + task_seeds − 1``, the demonstrator's seeds of ``genhoi run --task T --seed S``), the
@@ -31,7 +36,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +65,25 @@ METHODS = tuple(m.value for m in Method)
 #: σ of the root-tracking noise of the assisted controller in the bench trials (m); whole_body
 #: and policy walk for real and get none.
 ROOT_NOISE_M = 0.02
+#: bound of a Table IV trial's object offset along world x and y (m) and of its yaw (deg):
+#: :func:`table4_placement`
+TABLE4_OFFSET_M = 0.03
+TABLE4_YAW_DEG = 5.0
+
+
+def table4_placement(object_pose: np.ndarray, trial_seed: int) -> tuple[np.ndarray, tuple[float, float, float]]:
+    """A Table IV trial's object pose: ``object_pose`` (4×4 world from object, the evaluation distance's)
+    moved by ``(dx, dy)`` uniform in ±``TABLE4_OFFSET_M`` (m, world x and y) and turned by a yaw uniform in
+    ±``TABLE4_YAW_DEG`` (deg, about world +z through the centroid), drawn from ``trial_seed``. Returns
+    ``(pose (4, 4), (dx m, dy m, yaw deg))``; its support stand follows the pose (:class:`genhoi.scene.Scene`)."""
+    from .pipeline import turned_pose
+
+    rng = np.random.default_rng([int(trial_seed), 4])  # stream 4: the placement, apart from the controller's
+    dx, dy = rng.uniform(-TABLE4_OFFSET_M, TABLE4_OFFSET_M, size=2)
+    yaw = float(rng.uniform(-TABLE4_YAW_DEG, TABLE4_YAW_DEG))
+    pose = turned_pose(np.asarray(object_pose, dtype=float), yaw)
+    pose[:2, 3] += (dx, dy)
+    return pose, (float(dx), float(dy), yaw)
 
 
 @dataclass(frozen=True)
@@ -251,18 +275,19 @@ class TrialRecord:
     #: times the object fell back below the lift threshold after being lifted
     object_drops: int = 0
     task: str = TaskName.LIFT.value
+    #: Table IV: the trial's object offset from the evaluation placement ``[dx m, dy m, yaw deg]``
+    #: (:func:`table4_placement`; None elsewhere)
+    placement_offset: list[float] | None = None
 
 
 def run_job(job: Job) -> list[dict]:
     """Runs one job (picklable: what the local and Ray executors call)."""
-    from .errors import ExtractionError, GenhoiError
+    from .errors import ExtractionError
     from .metrics import evaluate, key_frame_contact_time
-    from .optimize import TerminalConstraints, retarget
     from .pipeline import (
         build_scene,
         execution_record,
         extractor_for,
-        optimize_motion,
         pickup_for,
         recover_motion,
         track,
@@ -309,27 +334,24 @@ def run_job(job: Job) -> list[dict]:
             moved = build_scene(job.run_config(distance=distance))
             poses.append((distance, moved, build_model(moved)))
     for distance, eval_scene, eval_model in poses:
-        pose = eval_scene.object_pose
-        contacts = contact_object @ pose[:3, :3].T + pose[:3, 3]
+        placements = []  # per trial: (scene, model, offset); Table IV moves the object per trial
+        for trial in range(job.trials):
+            if job.table == "table4":
+                placed, offset = table4_placement(eval_scene.object_pose, job.seed * 100 + trial)
+                placed_scene = replace(eval_scene, object_pose=placed)
+                placements.append((placed_scene, build_model(placed_scene), list(offset)))
+            else:
+                placements.append((eval_scene, eval_model, None))
         for method in job.methods:
-            clock = time.perf_counter()
-            trajectory = None
-            method_failure = None if Method(method) is Method.RAW else failure  # raw needs no constraints
-            if method_failure is None:
-                try:
-                    if job.table == "table4" and method == "full":
-                        assert constraints is not None  # full needs them: no extraction failure here
-                        terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
-                                                                  constraints.key_frame)  # fmt: skip
-                        trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot,
-                                              root_path=job.root_path)  # fmt: skip
-                    else:
-                        trajectory, _ = optimize_motion(robot, motion, constraints, Method(method),
-                                                        job.root_path)  # fmt: skip
-                except GenhoiError as error:
-                    method_failure = f"{type(error).__name__}: {error}"
-            solve_time = time.perf_counter() - clock
+            solved: dict[int, tuple] = {}  # trajectory, failure and solve time per placement
             for trial in range(job.trials):
+                trial_scene, trial_model, offset = placements[trial]
+                pose = trial_scene.object_pose
+                contacts = contact_object @ pose[:3, :3].T + pose[:3, 3]
+                placement = trial if job.table == "table4" else 0
+                if placement not in solved:
+                    solved[placement] = _solve(job, method, failure, motion, constraints, pose, robot)
+                trajectory, method_failure, solve_time = solved[placement]
                 clock = time.perf_counter()
                 trial_seed = job.seed * 100 + trial
                 common = (job.table, job.object_name, float(distance), method, trial, trial_seed)
@@ -337,15 +359,15 @@ def run_job(job: Job) -> list[dict]:
                     records.append(asdict(TrialRecord(*common, False, 0.0, None, False, None, job.azimuth,
                                                       job.distance, {k: round(v, 4) for k, v in timings.items()},
                                                       method_failure, job.controller.value,
-                                                      task=job.task.value)))  # fmt: skip
+                                                      task=job.task.value, placement_offset=offset)))  # fmt: skip
                     continue
                 assert trajectory is not None  # no failure
                 config = job.run_config(seed=trial_seed)
                 task = None
                 if constraints is not None:
-                    moved = eval_scene.object_pose if job.table == "table4" else None  # re-targeted contacts
-                    task = tracking_task(eval_scene, constraints, Method(method), robot, object_pose=moved)
-                rollout, _ = track(eval_scene, trajectory, config, eval_model, task)
+                    moved = pose if job.table == "table4" else None  # re-targeted contacts
+                    task = tracking_task(trial_scene, constraints, Method(method), robot, object_pose=moved)
+                rollout, _ = track(trial_scene, trajectory, config, trial_model, task)
                 # where the controller is at the key frame (else the demonstration's contact on its reference clock)
                 evaluation = evaluate(rollout, contacts, key_frame_contact_time(rollout, demonstration.contact_time))
                 execution = execution_record(rollout)
@@ -357,14 +379,40 @@ def run_job(job: Job) -> list[dict]:
                      "tracking": round(time.perf_counter() - clock, 3)}, None, job.controller.value,
                     execution["fall_time_s"], execution["resolve_ran"], execution["root_correction"],
                     execution["arrival_root_error_m"], execution["handover_time_s"], execution["torque_saturation"],
-                    float(rollout.real_time_factor), int(evaluation.object_drops), job.task.value,
+                    float(rollout.real_time_factor), int(evaluation.object_drops), job.task.value, offset,
                 )))  # fmt: skip
     return records
 
 
+def _solve(job: Job, method: str, failure: str | None, motion, constraints, pose: np.ndarray, robot) -> tuple:
+    """One method's trajectory for an object at ``pose`` (4×4): ``(trajectory or None, failure or None, solve
+    time s)``; Table IV's ``full`` re-targets the constraints to ``pose``."""
+    from .errors import GenhoiError
+    from .optimize import TerminalConstraints, retarget
+    from .pipeline import optimize_motion
+
+    clock = time.perf_counter()
+    trajectory = None
+    method_failure = None if Method(method) is Method.RAW else failure  # raw needs no constraints
+    if method_failure is None:
+        try:
+            if job.table == "table4" and method == "full":
+                assert constraints is not None  # full needs them: no extraction failure here
+                terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
+                                                          constraints.key_frame)  # fmt: skip
+                trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot,
+                                      root_path=job.root_path)  # fmt: skip
+            else:
+                trajectory, _ = optimize_motion(robot, motion, constraints, Method(method), job.root_path)
+        except GenhoiError as error:
+            method_failure = f"{type(error).__name__}: {error}"
+    return trajectory, method_failure, time.perf_counter() - clock
+
+
 def _job_settings() -> dict:
     """The bench's fixed settings that shape every job's records (part of the cache key)."""
-    return {"root_noise_m": ROOT_NOISE_M, "duration_s": RunConfig().video.duration_s, "motion_fps": MOTION_FPS}
+    return {"root_noise_m": ROOT_NOISE_M, "duration_s": RunConfig().video.duration_s, "motion_fps": MOTION_FPS,
+            "table4_offset_m": TABLE4_OFFSET_M, "table4_yaw_deg": TABLE4_YAW_DEG}  # fmt: skip
 
 
 class _LazyVideo:
@@ -445,4 +493,15 @@ def _run_ray(jobs: list[Job], finished) -> None:
 # -- tables -----------------------------------------------------------------------------------
 
 
-__all__ = ["BenchConfig", "Job", "plan", "run_job", "run_bench", "table2", "table4", "task_table", "write_tables"]
+__all__ = [
+    "BenchConfig",
+    "Job",
+    "plan",
+    "run_job",
+    "run_bench",
+    "table2",
+    "table4",
+    "table4_placement",
+    "task_table",
+    "write_tables",
+]
