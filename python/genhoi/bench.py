@@ -334,12 +334,12 @@ def run_job(job: Job) -> list[dict]:
             moved = build_scene(job.run_config(distance=distance))
             poses.append((distance, moved, build_model(moved)))
     for distance, eval_scene, eval_model in poses:
-        placements = []  # per trial: (scene, model, offset); Table IV moves the object per trial
+        placements: list[tuple] = []  # per trial: (scene, model, offset or None); Table IV moves the object
         for trial in range(job.trials):
             if job.table == "table4":
-                placed, offset = table4_placement(eval_scene.object_pose, job.seed * 100 + trial)
+                placed, drawn = table4_placement(eval_scene.object_pose, job.seed * 100 + trial)
                 placed_scene = replace(eval_scene, object_pose=placed)
-                placements.append((placed_scene, build_model(placed_scene), list(offset)))
+                placements.append((placed_scene, build_model(placed_scene), list(drawn)))
             else:
                 placements.append((eval_scene, eval_model, None))
         for method in job.methods:
