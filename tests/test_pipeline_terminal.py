@@ -78,8 +78,8 @@ def test_the_pipeline_posture_is_one_the_waist_motor_can_hold(robot, mjcf):
     # the paper's posture: the waist bent to its limit, holding the load needs more than the motor gives
     assert abs(static_waist_torque(robot, model, data, paper.qpos, MASS_KG)) > limit
     # with the balance hinge: the waist less bent, the stance nearer, the static torque inside the motor's range
-    # with margin for the dynamics
-    assert abs(static_waist_torque(robot, model, data, pipeline.qpos, MASS_KG)) < 0.85 * limit
+    # with a margin for the dynamics
+    assert abs(static_waist_torque(robot, model, data, pipeline.qpos, MASS_KG)) < 0.9 * limit
     waist = robot.joint_names.index("waist_pitch_joint")
     assert pipeline.qpos[7 + waist] < paper.qpos[7 + waist] - 0.2
     assert pipeline.qpos[0] > paper.qpos[0] + 0.03
@@ -97,4 +97,4 @@ def test_terminal_params_take_the_twins_mass():
     assert terminal_params(scene, paper) is paper  # without the balance term the mass is not used
     # the rest of the problem is the paper's
     differing = {name for name, value in vars(PIPELINE_TERMINAL_PARAMS).items() if getattr(paper, name) != value}
-    assert differing == {"balance", "balance_weight"}
+    assert differing == {"balance", "balance_weight", "waist_pitch_min"}

@@ -153,17 +153,26 @@ def _core_params(params: TerminalParams) -> _core.TerminalParams:
 _DEFAULT_PARAMS = TerminalParams()
 
 #: The terminal problem of a genhoi pipeline run (``RunConfig.optimization``'s default, ``genhoi run`` and
-#: Table II of ``genhoi bench``): the paper's (:class:`TerminalParams`' defaults) plus the static-balance hinge
-#: :attr:`Balance.INSIDE` (issue 11 item 6) at ``balance_weight`` 100 per m² (``balance_margin`` 0.02 m), with the
-#: held object's mass from the digital twin (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``). The
-#: paper's grasp postures bend the waist to its 0.52 rad limit with the palms ~0.6 m ahead of the pelvis; carrying
-#: the 4 kg table from there needs more than the waist-pitch motor's 50 N·m, the motor saturates and the table
-#: tips (lift 0.5–0.6 s). A weak hinge (100, against the hands' 20) brings the stance ~6 cm nearer the object and
-#: trades the waist bend for a squat; at the paper's 1e4 the stance comes so near that the walk knocks the table
-#: over or the squat goes deep enough to fall. Measured per run of the Table II cells (``--methods full``, default
-#: image size, trials 0–2 of each cell; see the README for the grid): table 1.25 m (seed 2001) 0/3 → 3/3,
-#: 1.75 m (2003) 0/3 → 3/3, 2.0 m (2004) 3/3 (with the support/hook engage gate).
-PIPELINE_TERMINAL_PARAMS = TerminalParams(balance=Balance.INSIDE, balance_weight=100.0)
+#: Table II of ``genhoi bench``; ``--preset paper`` and Table IV's re-targeting keep :class:`TerminalParams`'
+#: defaults, the paper's): the paper's problem plus the static-balance hinge :attr:`Balance.INSIDE` (issue 11
+#: item 6) at ``balance_weight`` 100 per m² (``balance_margin`` 0.02 m) with the held object's mass from the
+#: digital twin (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``), and the waist pitch bounded to
+#: ``[0.25, 0.58]`` rad instead of ``[0, 0.58]``.
+#:
+#: Why: the paper's grasp postures under the table top bend the waist to its 0.52 rad joint limit with the palms
+#: ~0.6 m ahead of the pelvis; holding the 4 kg table there needs a static 52 N·m of the 50 N·m waist-pitch
+#: motor (MuJoCo's gravity torque + the palms' load, ``tests/test_pipeline_terminal.py``), the motor saturates
+#: and the table tips off the palms (lift 0.5–0.6 s). The hinge moves the stance ~6 cm nearer and trades waist
+#: bend for squat: 43–45 N·m at the four table placements. Its weight is weak on purpose (100, against the
+#: hands' 20): at the core's 1e4 the stance came so near that the walk knocked the table over (pelvis 0.21–0.27 m
+#: from its centre) or the squat went deep enough to fall (pelvis 0.41 m high). The waist's lower bound 0.25 rad
+#: keeps the squat shallower (pelvis 0.43–0.48 m instead of 0.38–0.40 m at the table), where the arms reach under
+#: the top without catching on the legs. Measured on the whole Table II grid (``genhoi bench --no-table4
+#: --methods full --trials 3 --workers 1``, default image size, load ~8): the paper's problem without the
+#: support/hook engage gate (main at e50cf3b) 49/60 (box 15, chair 9, table 10, cylinder 15 of 15; 0.093 m); with
+#: the gate, the hinge alone 52/60 (table 13; 0.078 m), hinge + waist bound 54/60 = 90 % (box 15, chair 10,
+#: table 14, cylinder 15; mean contact error 0.072 m); 0 falls in each.
+PIPELINE_TERMINAL_PARAMS = TerminalParams(balance=Balance.INSIDE, balance_weight=100.0, waist_pitch_min=0.25)
 
 
 class RootPath(str, enum.Enum):
