@@ -3,11 +3,11 @@
 //! wrappers in `genhoi/optimize.py` build the typed records.
 
 use genhoi_core::contact_lock::{self, ContactLockSettings};
-use genhoi_core::ik::{self, ActiveBound, BoundSide, IkSettings, IkTarget};
+use genhoi_core::ik::{self, ActiveBound, BoundSide, IkRequest, IkSettings, IkTarget};
 use genhoi_core::kinematics::{Dof, Frame, Kinematics};
 use genhoi_core::lm::{ConvergenceReason, LmOptions, Status};
 use genhoi_core::resolve::{self as resolving, PostContact};
-use genhoi_core::retarget::{self as retargeting, TerminalConstraints};
+use genhoi_core::retarget::{self as retargeting, RetargetRequest, TerminalConstraints};
 use genhoi_core::smoothing::{self, RootPath};
 use genhoi_core::terminal::{self, Reach, TerminalResult};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
@@ -260,18 +260,15 @@ pub fn solve_ik<'py>(
             cost_tolerance,
         )?,
     };
+    let request = IkRequest {
+        qpos_init: &qpos_init,
+        targets: &targets,
+        dofs: &dofs,
+        bounds: &bounds,
+        reference: reference.as_deref(),
+    };
     let solution = py
-        .detach(|| {
-            ik::solve_ik(
-                kinematics,
-                &qpos_init,
-                &targets,
-                &dofs,
-                &bounds,
-                reference.as_deref(),
-                &settings,
-            )
-        })
+        .detach(|| ik::solve_ik(kinematics, &request, &settings))
         .py()?;
     let summary = solution.summary;
     Ok((
@@ -533,30 +530,18 @@ pub fn retarget<'py>(
         key_frame,
     };
     let poses = read_pose_stack("object_poses", "P", &world_from_objects)?;
+    let request = RetargetRequest {
+        qpos_traj: &data,
+        constraints: &constraints,
+        params,
+        window,
+        root_path,
+    };
     let results = if poses.len() == 1 {
-        vec![retargeting::retarget(
-            humanoid,
-            &data,
-            &constraints,
-            &poses[0],
-            params,
-            window,
-            root_path,
-        )
-        .py()?]
+        vec![retargeting::retarget(humanoid, &request, &poses[0]).py()?]
     } else {
-        py.detach(|| {
-            retargeting::retarget_batch(
-                humanoid,
-                &data,
-                &constraints,
-                &poses,
-                params,
-                window,
-                root_path,
-            )
-        })
-        .py()?
+        py.detach(|| retargeting::retarget_batch(humanoid, &request, &poses))
+            .py()?
     };
     let frames = data.len() / width;
     let mut qpos = Array3::<f64>::zeros((results.len(), frames, width));
