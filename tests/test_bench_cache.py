@@ -165,3 +165,22 @@ def test_record_validation_against_the_trial_record_fields():
     assert "trial" in bench_cache.record_problem({**record, "trial": 5}, job)
     assert "method" in bench_cache.record_problem({**record, "method": "raw"}, job)
     assert "lift_duration_s" in bench_cache.record_problem({**record, "lift_duration_s": float("nan")}, job)
+
+
+def test_a_changed_run_configuration_default_is_part_of_the_key(tmp_path, ran, monkeypatch):
+    """A default that shapes the records but is no bench option (here the terminal problem's waist bound) must not
+    be answered from an entry computed with the old default."""
+    from dataclasses import replace
+
+    bench.run_bench(_config(), tmp_path)
+    original = bench.Job.run_config
+
+    def changed(self, distance=None, seed=None):
+        config = original(self, distance, seed)
+        return replace(config, optimization=replace(config.optimization, waist_pitch_min=0.1))
+
+    monkeypatch.setattr(bench.Job, "run_config", changed)
+    bench.run_bench(_config(), tmp_path)
+    assert len(ran) == 2
+    bench.run_bench(_config(), tmp_path)
+    assert len(ran) == 2  # the new default's entry is reused

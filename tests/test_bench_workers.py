@@ -101,7 +101,7 @@ def test_a_signalled_bench_ends_its_workers_and_keeps_finished_jobs(tmp_path, si
                                    table4=False, workers=2, width=160, height=120, controller="assisted")  # fmt: skip
         reusable = []
         for job in bench.plan(config):
-            identity = bench_cache.job_identity(job, bench._job_settings())
+            identity = bench_cache.job_identity(job, bench._job_settings(job))
             cached = bench_cache.read_entry(bench_cache.cache_path(tmp_path / "cache", job, identity), job, identity)
             assert cached is None or isinstance(cached, list), cached
             reusable += [] if cached is None else [job]

@@ -432,10 +432,13 @@ def _solve(
     return trajectory, method_failure, time.perf_counter() - clock
 
 
-def _job_settings() -> dict:
-    """The bench's fixed settings that shape every job's records (part of the cache key)."""
+def _job_settings(job: Job) -> dict:
+    """The settings that shape ``job``'s records (part of its cache key): the bench's fixed ones and the job's whole
+    run configuration (every stage's parameters, e.g. the terminal problem), so that a changed default is not
+    answered from the cache."""
     return {"root_noise_m": ROOT_NOISE_M, "duration_s": RunConfig().video.duration_s, "motion_fps": MOTION_FPS,
-            "table4_offset_m": TABLE4_OFFSET_M, "table4_yaw_deg": TABLE4_YAW_DEG}  # fmt: skip
+            "table4_offset_m": TABLE4_OFFSET_M, "table4_yaw_deg": TABLE4_YAW_DEG,
+            "run_config": job.run_config().to_dict()}  # fmt: skip
 
 
 class _LazyVideo:
@@ -457,7 +460,7 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
     results: dict[str, list[dict]] = {}
     pending = []
     say = progress or (lambda message: None)
-    identities = {job.key: bench_cache.job_identity(job, _job_settings()) for job in jobs}
+    identities = {job.key: bench_cache.job_identity(job, _job_settings(job)) for job in jobs}
     for job in jobs:
         cached = bench_cache.read_entry(bench_cache.cache_path(cache, job, identities[job.key]), job,
                                         identities[job.key])  # fmt: skip

@@ -277,6 +277,8 @@ class WholeBodyController(SimulatedController):
             self.clock.s = float(self._stance_s[index])
             rate = self._reach_rate(data, b, index)
             stance_torque = self.stance_controller.torques(data, self._stance_target(context, index, rate))
+            solve = self.stance_controller.last_solve
+            stance_demand = solve.torque if solve is not None else stance_torque  # the QP's torque before the clip
             self._progress += rate * float(context.model.opt.timestep)
             if self.key_frame_time is None and self.key_frame_s is not None and self.clock.s >= self.key_frame_s - 1e-9:
                 self.key_frame_time = float(data.time)
@@ -284,13 +286,18 @@ class WholeBodyController(SimulatedController):
                 assert self.ramp is not None  # _hand_over sets it with Phase.RAMP
                 walk_torque = self.walker.torques(data, b, step)
                 torque = self.ramp.blend(float(data.time), walk_torque, stance_torque)
+                demand = self.ramp.blend(float(data.time), walk_torque, stance_demand)
                 if self.ramp.weight(float(data.time)) >= 1.0:
                     self.phase = Phase.STANCE
             else:
                 torque = stance_torque
+                demand = stance_demand
+        else:
+            demand = torque
         clipped = np.clip(torque, b.ctrl_low, b.ctrl_high)
         self._control_steps += 1
-        self._saturated_steps += int(np.any(clipped != torque))
+        # saturated: a motor asked for its ctrlrange's bound or more (the stance clips its QP torque itself)
+        self._saturated_steps += int(np.any((demand >= b.ctrl_high - 1e-9) | (demand <= b.ctrl_low + 1e-9)))
         data.ctrl[b.actuator] = clipped
 
     def finished(self, context: LoopContext, step: int) -> bool:
