@@ -20,6 +20,8 @@ from .grasp import LIFTING_NORMAL_Z, SUPPORT_NORMAL_Z, GraspState
 #: hooking palms' target offsets (m): down, and under the edge (:func:`hook_tuck`)
 TUCK_DOWN_M = 0.015
 TUCK_UNDER_M = 0.02
+#: fastest rise (m/s) of the palm targets toward the reference's lift once the palms carry
+LIFT_RATE_M_S = 0.2
 
 
 class ContactLock:
@@ -33,15 +35,27 @@ class ContactLock:
         self._palms: np.ndarray | None = None  # (2, 4, 4) palm poses in that object frame
         self._midpoint: np.ndarray | None = None  # (3,) reference palms' midpoint at the grasp
         self._tuck = np.zeros((2, 3))  # (2, 3) world offsets of hooking palms (m)
+        self._lift = 0.0  # (m) vertical part of the reference's lift applied to the targets so far
 
     @property
     def locked(self) -> bool:
         return self._object is not None
 
-    def targets(self, data: mujoco.MjData, grasp: GraspState, sites: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    def targets(
+        self,
+        data: mujoco.MjData,
+        grasp: GraspState,
+        sites: np.ndarray,
+        reference: np.ndarray,
+        carrying: bool = True,
+        dt: float = 0.0,
+    ) -> np.ndarray:
         """``(2, 4, 4)`` world palm targets: ``reference (2, 4, 4)`` until both palms touch, then
         the contacts locked at that step (palm contact ``sites (2,)``, the object body of
-        ``grasp``) carried along the reference palms' midpoint displacement."""
+        ``grasp``) carried along the reference palms' midpoint displacement. While ``carrying`` is
+        false (a palm not yet on the face it must carry by) the displacement's upward part is
+        withheld; once carrying it is caught up at no more than :data:`LIFT_RATE_M_S` (``dt`` s per
+        call; ``dt = 0`` applies it at once)."""
         if self._object is None:
             if not bool(np.all(grasp.touching)):
                 return reference
@@ -50,6 +64,14 @@ class ContactLock:
             self._tuck = hook_tuck(grasp.inward_normals)
         assert self._object is not None and self._palms is not None and self._midpoint is not None
         shift = reference[:, :3, 3].mean(axis=0) - self._midpoint
+        if not carrying:
+            self._lift = min(self._lift, float(shift[2]))
+        elif dt <= 0:
+            self._lift = float(shift[2])
+        else:
+            step = LIFT_RATE_M_S * dt
+            self._lift = min(max(float(shift[2]), self._lift - step), self._lift + step)
+        shift[2] = self._lift
         carried = self._object.copy()
         carried[:3, 3] += shift
         targets = carried[None] @ self._palms
@@ -63,6 +85,7 @@ class ContactLock:
         self._object = np.array(object_pose, dtype=float)
         self._palms = inverse[None] @ np.asarray(palm_poses, dtype=float)
         self._midpoint = np.asarray(reference, dtype=float)[:, :3, 3].mean(axis=0)
+        self._lift = 0.0
 
 
 def hook_tuck(inward_normals: np.ndarray, down_m: float = TUCK_DOWN_M, under_m: float = TUCK_UNDER_M) -> np.ndarray:

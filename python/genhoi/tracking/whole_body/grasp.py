@@ -66,6 +66,10 @@ SUPPORT_NORMAL_Z = 0.866
 #: a measured contact normal further than this (cos 60°) from the task's nominal normal is not
 #: the face the palm is meant to press (an edge or a corner touched on the way): ignored
 MEASURED_NORMAL_COS = 0.5
+#: a hooking palm is under its edge (carries) once its measured contact normal is at least this
+#: upward (cos 60°): a touch of the edge's side face or its lower corner (measured 0.0–0.42 upward)
+#: carries nothing by its normal force
+HOOK_UNDER_NORMAL_Z = 0.5
 #: support and hook modes: the internal force between the palms is searched up to this multiple
 #: of the carried load (plus the least normal forces): no squeeze far beyond what the weight needs
 MAX_INTERNAL_PER_LOAD = 1.5
@@ -289,6 +293,9 @@ class GraspForceRegulator:
         self._load_filtered = 0.0
         #: support and hook modes: the inward normals (world) the hand forces act along this step
         self.normals = np.zeros((2, 3))
+        #: support and hook modes: both palms carry this step (touch the faces they are meant to)
+        self.carrying = False
+        self._under = np.zeros(2, dtype=bool)  # hooking palms last measured under their edge
         #: last squeeze target per hand (N)
         self.normal_command = np.zeros(2)
         #: last measured normal force per hand along the inward normal (N)
@@ -401,9 +408,19 @@ class GraspForceRegulator:
         # normal near the nominal one): a palm on the wrong face (the top of a table it should be
         # under, the side of an edge) gets no load feed-forward, which would only throw the arm
         agreeing = np.einsum("ij,ij->i", reading.inward_normal, grasp.inward_normals) >= MEASURED_NORMAL_COS
+        # a palm meant to hook under an edge carries only once it is under it (its measured normal
+        # lifts): on the edge's side face its normal force is horizontal and friction alone would
+        # drag it up over the edge as the lift starts
+        hooking = (grasp.inward_normals[:, 2] >= LIFTING_NORMAL_Z) & (grasp.inward_normals[:, 2] < SUPPORT_NORMAL_Z)
         measured_any = reading.inward_normal.any(axis=1)
-        touching = grasp.touching & (agreeing | ~measured_any)
+        # (between readings, e.g. a contact flickering open, the last reading holds)
+        self._under = np.where(measured_any, reading.inward_normal[:, 2] >= HOOK_UNDER_NORMAL_Z, self._under)
+        under = self._under
+        agreeing &= ~hooking | under
+        hooking_not_under = hooking & ~under
+        touching = grasp.touching & (agreeing | (~measured_any & ~hooking_not_under))
         both = bool(touching.all())
+        self.carrying = both
         # each palm's force acts along the normal of the face it actually presses (the task's
         # nominal normal until it is measured): a palm meant to hook under an edge that lands on
         # the edge's side face must not push along the hook's diagonal, which slides it over

@@ -388,7 +388,9 @@ class StanceController:
         if target.hand_poses is not None:
             poses = np.asarray(target.hand_poses)
             if carried_grasp is not None:  # support / hook: the palms hold their contacts in the object frame
-                poses = self.contact_lock.targets(data, carried_grasp, b.hand_sites, poses)
+                poses = self.contact_lock.targets(
+                    data, carried_grasp, b.hand_sites, poses, self.regulator.carrying, float(model.opt.timestep)
+                )
             else:
                 self.contact_lock.release()
             velocity = hand_jacobians @ qvel - self._hand_target_velocity(poses)  # (2, 6), relative
