@@ -295,7 +295,8 @@ class GraspForceRegulator:
         self.normals = np.zeros((2, 3))
         #: support and hook modes: both palms carry this step (touch the faces they are meant to)
         self.carrying = False
-        self._under = np.zeros(2, dtype=bool)  # hooking palms last measured under their edge
+        #: hooking palms last measured under their edge (the nominal normal, i.e. under, until measured)
+        self._under = np.ones(2, dtype=bool)
         #: last squeeze target per hand (N)
         self.normal_command = np.zeros(2)
         #: last measured normal force per hand along the inward normal (N)
