@@ -261,6 +261,32 @@ def test_hook_regulator_feeds_back_the_carried_weight_not_the_squeeze():
     np.testing.assert_allclose(on_object.sum(axis=0), [0.0, 0.0, 1.3 * weight], atol=1e-6)
 
 
+def test_hooking_palm_on_the_edges_side_face_carries_nothing_until_it_is_under_the_edge():
+    """A palm meant to hook under an edge (inward normal 45° up) that presses the edge's side face
+    (measured normal horizontal) or its lower corner (30° up) cannot carry by its normal force: no
+    load, no weight share ramp, ``carrying`` false; a step without a measured normal (a contact
+    flickering open) keeps that verdict; measured under the edge, the object's weight is carried."""
+    from genhoi.tracking.whole_body import GraspForceGains, GraspForceRegulator
+
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 1.0]]) / np.array([[1.0], [np.sqrt(2)]])
+    points = np.array([[0.4, 0.11, 0.75], [0.4, -0.26, 0.42]])
+    center = np.array([0.4, 0.0, 0.48])
+    mass = 3.0
+    regulator = GraspForceRegulator(GraspForceGains(onset_s=0.0, support_onset_s=0.0))
+    grasp = GraspState(5, mass, 1.0, inward, np.ones(2, bool), mode=GraspMode.HOOK)
+    side_face = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    corner = np.array([[0.0, -1.0, 0.0], [0.0, np.cos(np.pi / 6), np.sin(np.pi / 6)]])
+    for measured in (side_face, corner, np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 0.0]])):
+        plan = regulator.update(grasp, _reading(np.zeros((2, 3)), measured), 0.005, points, center)
+        assert not regulator.carrying
+        assert plan.normal_target[1] == 0.0 and not plan.tangential.any()
+    under = np.array([[0.0, -1.0, 0.0], [0.0, 0.6, 0.8]])
+    plan = regulator.update(grasp, _reading(np.zeros((2, 3)), under), 0.005, points, center)
+    assert regulator.carrying
+    on_object = -(plan.tangential - plan.normal_target[:, None] * regulator.normals)
+    np.testing.assert_allclose(on_object.sum(axis=0), [0.0, 0.0, mass * GRAVITY], atol=1e-6)
+
+
 def test_hook_tuck_moves_only_hooking_palms_down_and_under():
     from genhoi.tracking.whole_body.contact_lock import hook_tuck
 
@@ -326,6 +352,34 @@ def test_contact_lock_carries_the_object_frame_contacts_along_the_reference_lift
     moved = lock.targets(data, both, sites, lifted)
     np.testing.assert_allclose(moved[:, :3, 3] - at_lock[:, :3, 3], [[0, 0.025, 0.1], [0, 0.025, 0.1]], atol=1e-12)
     np.testing.assert_allclose(moved[:, :3, :3], at_lock[:, :3, :3], atol=1e-12)
+
+
+def test_contact_lock_withholds_the_lift_until_the_palms_carry_then_rises_at_the_lift_rate():
+    """While the palms do not carry, the reference's upward displacement is withheld (the
+    horizontal follows); once they carry the targets rise toward it by LIFT_RATE_M_S · dt per step."""
+    from genhoi.tracking.whole_body.contact_lock import LIFT_RATE_M_S, ContactLock
+
+    lock = ContactLock()
+    palms = np.tile(np.eye(4), (2, 1, 1))
+    palms[:, :3, 3] = [[0.4, 0.15, 0.8], [0.4, -0.15, 0.8]]
+    reference = palms.copy()
+    lock.lock(np.eye(4), palms, reference)
+    model_spec = mujoco.MjSpec()
+    model_spec.worldbody.add_body(name="object").add_geom(size=[0.1, 0.1, 0.1])
+    model = model_spec.compile()
+    data = mujoco.MjData(model)
+    grasp = GraspState(1, 2.0, 1.0, np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]]), np.ones(2, bool))
+    lifted = reference.copy()
+    lifted[:, :3, 3] += [0.02, 0.0, 0.1]
+    held = lock.targets(data, grasp, np.array([0, 0]), lifted, carrying=False, dt=0.01)
+    np.testing.assert_allclose(held[:, :3, 3] - palms[:, :3, 3], [[0.02, 0, 0], [0.02, 0, 0]], atol=1e-12)
+    dt = 0.01
+    for step in range(1, 4):
+        rising = lock.targets(data, grasp, np.array([0, 0]), lifted, carrying=True, dt=dt)
+        np.testing.assert_allclose(rising[:, 2, 3] - palms[:, 2, 3], step * LIFT_RATE_M_S * dt, atol=1e-12)
+    for _ in range(100):
+        rising = lock.targets(data, grasp, np.array([0, 0]), lifted, carrying=True, dt=dt)
+    np.testing.assert_allclose(rising[:, :3, 3] - palms[:, :3, 3], [[0.02, 0, 0.1], [0.02, 0, 0.1]], atol=1e-12)
 
 
 def test_grasp_mode_selection_is_configurable_as_a_plain_value():
