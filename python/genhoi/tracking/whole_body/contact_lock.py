@@ -8,6 +8,9 @@ pose is its pose at the grasp translated by the reference palms' midpoint displa
 then (the reference's lift, the object kept level as it was taken), and each palm's target is
 its recorded object-frame pose carried by that intended pose: the palms neither slide along the
 surfaces as the reference's arms open and close during the lift, nor follow a tilting object.
+The lift (the displacement's upward part) waits until the palms carry (a hooking palm under its
+edge, :attr:`~.grasp.GraspForceRegulator.carrying`), then catches up at :data:`LIFT_RATE_M_S`:
+palms that rose with the reference while a hook only pressed the edge's side face slid over it.
 """
 
 from __future__ import annotations

@@ -35,8 +35,12 @@ measured palm contact points, :func:`~.load_share.share_load`), each inside its 
 the safety factor; its normal part is that hand's own QP variable along its own inward normal
 (target + the integral of its own measured-force error), its tangential part a known force. The
 carried share ramps from 0 to 1 over :attr:`GraspForceGains.support_onset_s` once both palms
-touch. :func:`classify_grasp` picks the mode from the contacts' inward normals (not from object
-names).
+touch. A palm meant to hook (inward normal between :data:`LIFTING_NORMAL_Z` and
+:data:`SUPPORT_NORMAL_Z` upward) carries only once its measured contact normal is at least
+:data:`HOOK_UNDER_NORMAL_Z` upward, i.e. it is under its edge: pressing the edge's side face or its
+lower corner it carries nothing (:attr:`GraspForceRegulator.carrying` false; the contact lock then
+withholds the lift). :func:`classify_grasp` picks the mode from the contacts' inward normals (not
+from object names).
 """
 
 from __future__ import annotations
