@@ -356,7 +356,8 @@ def test_contact_lock_carries_the_object_frame_contacts_along_the_reference_lift
 
 def test_contact_lock_withholds_the_lift_until_the_palms_carry_then_rises_at_the_lift_rate():
     """While the palms do not carry, the reference's upward displacement is withheld (the
-    horizontal follows); once they carry the targets rise toward it by LIFT_RATE_M_S · dt per step."""
+    horizontal follows); once they carry the targets rise toward it by LIFT_RATE_M_S · dt per step,
+    and sink back toward the grasp height at that rate when they stop carrying."""
     from genhoi.tracking.whole_body.contact_lock import LIFT_RATE_M_S, ContactLock
 
     lock = ContactLock()
@@ -380,6 +381,10 @@ def test_contact_lock_withholds_the_lift_until_the_palms_carry_then_rises_at_the
     for _ in range(100):
         rising = lock.targets(data, grasp, np.array([0, 0]), lifted, carrying=True, dt=dt)
     np.testing.assert_allclose(rising[:, :3, 3] - palms[:, :3, 3], [[0.02, 0, 0.1], [0.02, 0, 0.1]], atol=1e-12)
+    # a palm that stops carrying (slid back onto the edge's side face): the targets go back down
+    # toward the grasp height at the same rate, to tuck under again
+    lowered = lock.targets(data, grasp, np.array([0, 0]), lifted, carrying=False, dt=dt)
+    np.testing.assert_allclose(lowered[:, 2, 3] - palms[:, 2, 3], 0.1 - LIFT_RATE_M_S * dt, atol=1e-12)
 
 
 def test_grasp_mode_selection_is_configurable_as_a_plain_value():

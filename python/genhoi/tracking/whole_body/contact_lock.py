@@ -9,8 +9,9 @@ then (the reference's lift, the object kept level as it was taken), and each pal
 its recorded object-frame pose carried by that intended pose: the palms neither slide along the
 surfaces as the reference's arms open and close during the lift, nor follow a tilting object.
 The lift (the displacement's upward part) waits until the palms carry (a hooking palm under its
-edge, :attr:`~.grasp.GraspForceRegulator.carrying`), then catches up at :data:`LIFT_RATE_M_S`:
-palms that rose with the reference while a hook only pressed the edge's side face slid over it.
+edge, :attr:`~.grasp.GraspForceRegulator.carrying`), then catches up at :data:`LIFT_RATE_M_S`
+(and sinks back at that rate when they stop carrying, to tuck under again): palms that rose with
+the reference while a hook only pressed the edge's side face slid over it.
 """
 
 from __future__ import annotations
@@ -56,9 +57,10 @@ class ContactLock:
         """``(2, 4, 4)`` world palm targets: ``reference (2, 4, 4)`` until both palms touch, then
         the contacts locked at that step (palm contact ``sites (2,)``, the object body of
         ``grasp``) carried along the reference palms' midpoint displacement. While ``carrying`` is
-        false (a palm not yet on the face it must carry by) the displacement's upward part is
-        withheld; once carrying it is caught up at no more than :data:`LIFT_RATE_M_S` (``dt`` s per
-        call; ``dt = 0`` applies it at once)."""
+        false (a palm not yet on the face it must carry by, or slid off it) the displacement's
+        upward part is withheld, and one already applied sinks back toward the grasp height; once
+        carrying it is caught up; both at no more than :data:`LIFT_RATE_M_S` (``dt`` s per call;
+        ``dt = 0`` applies the rise at once)."""
         if self._object is None:
             if not bool(np.all(grasp.touching)):
                 return reference
@@ -67,13 +69,12 @@ class ContactLock:
             self._tuck = hook_tuck(grasp.inward_normals)
         assert self._object is not None and self._palms is not None and self._midpoint is not None
         shift = reference[:, :3, 3].mean(axis=0) - self._midpoint
-        if not carrying:
-            self._lift = min(self._lift, float(shift[2]))
-        elif dt <= 0:
-            self._lift = float(shift[2])
+        goal = float(shift[2]) if carrying else min(float(shift[2]), 0.0)
+        if dt <= 0:
+            self._lift = goal if carrying else min(self._lift, goal)
         else:
             step = LIFT_RATE_M_S * dt
-            self._lift = min(max(float(shift[2]), self._lift - step), self._lift + step)
+            self._lift = min(max(goal, self._lift - step), self._lift + step)
         shift[2] = self._lift
         carried = self._object.copy()
         carried[:3, 3] += shift
