@@ -55,6 +55,7 @@ from ..policy import G1_POLICY_DEFAULT_ANGLES, PHYSICS_TIMESTEP, PolicyModel, pl
 from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_of
 from ..simulation import LoopContext, SimulatedController
 from ..task import ResolvePolicy, TrackingTask
+from .approach import ApproachClearance
 from .grasp import OPPOSING_NORMALS_COS, GraspMode, GraspState, classify_grasp, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
 from .stance import StanceController, StanceTarget, foot_geometry
@@ -114,6 +115,10 @@ class WholeBodyController(SimulatedController):
         handover: the handover gains.
         stance: the stance controller's gains.
         reach: the reference clock's pacing by the palms' error during the reach.
+        approach: side-face palms approach their contacts along the contact normal
+            (:class:`~.approach.ApproachClearance`). Measured on the Table II chair cells
+            (1.5 m seed 1002, 1.75 m seed 1003, 3 trials each, with the hook carry gate): 6/6 lifted
+            with the default standoff, 3/6 without (the backrest caught on its front edge at 1.75 m).
         resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
         grasp_modes: which grasp modes the stance may use. Default ``BY_NORMALS`` (squeeze, support or
             hook from the contacts' inward normals). Measured on the Table II grid at the bench's default
@@ -134,6 +139,7 @@ class WholeBodyController(SimulatedController):
     handover: HandoverGains = field(default_factory=HandoverGains)
     stance: StanceGains = field(default_factory=StanceGains)
     reach: ReachPacing = field(default_factory=ReachPacing)
+    approach: ApproachClearance = field(default_factory=ApproachClearance)
     resolve: ResolvePolicy = ResolvePolicy.ON
     grasp_modes: GraspModeSelection = GraspModeSelection.BY_NORMALS
     blend_s: float = 0.5
@@ -150,7 +156,7 @@ class WholeBodyController(SimulatedController):
     def __post_init__(self) -> None:
         SimulatedController.__init__(self, hold_s=self.hold_s, record_hz=self.record_hz, stop_on_fall=self.stop_on_fall)
         for name, kind in (("walk", WalkGains), ("handover", HandoverGains), ("stance", StanceGains),
-                           ("reach", ReachPacing)):  # fmt: skip
+                           ("reach", ReachPacing), ("approach", ApproachClearance)):  # fmt: skip
             if isinstance(getattr(self, name), dict):
                 setattr(self, name, kind(**getattr(self, name)))
         self.resolve = ResolvePolicy(self.resolve)
@@ -168,6 +174,7 @@ class WholeBodyController(SimulatedController):
             "walk": asdict(self.walk),
             "handover": asdict(self.handover),
             "reach": asdict(self.reach),
+            "approach": asdict(self.approach),
             "resolve": self.resolve.value,
             "grasp_modes": self.grasp_modes.value,
             "blend_s": self.blend_s,
@@ -332,6 +339,10 @@ class WholeBodyController(SimulatedController):
                     original = np.array([_sample(self.clock.qpos, self.clock.fps, t) for t in times])
                     original = _fade_offset(original, measured, elapsed[approach], self.blend_s)
                     self._stance_hands[approach] = _hand_poses(context.spec, original)
+            if self.key_frame_s is not None:  # side-face palms close onto their faces along the normals
+                self._stance_hands[:, :, :3, 3] += self.approach.offsets(
+                    self._stance_s, elapsed, self.key_frame_s, _inward_normals(self._task), self.blend_s
+                )
         self._progress = 0.0
         self._stance_dt = dt
         self.ramp = TorqueRamp(float(data.time), self.handover.ramp_s)
@@ -403,8 +414,7 @@ class WholeBodyController(SimulatedController):
         reading = read_hand_contacts(context.model, context.data, b.hand_bodies, b.object_body)
         if not reading.touching.any():
             return None
-        # the palm contact frames face the object along -y (left) / +y (right) of the frame
-        normals = np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
+        normals = _inward_normals(task)
         mode = classify_grasp(normals)
         if self.grasp_modes is GraspModeSelection.SQUEEZE_ONLY:
             mode = GraspMode.SQUEEZE if normals[0] @ normals[1] <= -OPPOSING_NORMALS_COS else None
@@ -419,6 +429,12 @@ class WholeBodyController(SimulatedController):
             mode=mode,
             reading=reading,
         )
+
+
+def _inward_normals(task: TrackingTask) -> np.ndarray:
+    """``(2, 3)`` world inward normals [left, right] of the task's contacts: the palm contact frames
+    face the object along −y (left) / +y (right) of the frame."""
+    return np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
 
 
 def _sample(qpos: np.ndarray, fps: float, s: float) -> np.ndarray:
