@@ -26,6 +26,10 @@ TUCK_DOWN_M = 0.015
 TUCK_UNDER_M = 0.02
 #: fastest rise (m/s) of the palm targets toward the reference's lift once the palms carry
 LIFT_RATE_M_S = 0.2
+#: a hooking palm pressing its edge's side face slides its target down at this rate (m/s) ...
+SLIDE_RATE_M_S = 0.05
+#: ... by at most this much below its tuck (m); once under the edge the slide is taken back at the same rate
+MAX_SLIDE_M = 0.04
 
 
 class ContactLock:
@@ -40,6 +44,7 @@ class ContactLock:
         self._midpoint: np.ndarray | None = None  # (3,) reference palms' midpoint at the grasp
         self._tuck = np.zeros((2, 3))  # (2, 3) world offsets of hooking palms (m)
         self._lift = 0.0  # (m) vertical part of the reference's lift applied to the targets so far
+        self._slide = np.zeros(2)  # (m) how far each hooking palm's target slid down beside its edge
 
     @property
     def locked(self) -> bool:
@@ -53,6 +58,7 @@ class ContactLock:
         reference: np.ndarray,
         carrying: bool = True,
         dt: float = 0.0,
+        beside_edge: np.ndarray | None = None,
     ) -> np.ndarray:
         """``(2, 4, 4)`` world palm targets: ``reference (2, 4, 4)`` until both palms touch, then
         the contacts locked at that step (palm contact ``sites (2,)``, the object body of
@@ -60,7 +66,11 @@ class ContactLock:
         false (a palm not yet on the face it must carry by, or slid off it) the displacement's
         upward part is withheld, and one already applied sinks back toward the grasp height; once
         carrying it is caught up; both at no more than :data:`LIFT_RATE_M_S` (``dt`` s per call;
-        ``dt = 0`` applies the rise at once)."""
+        ``dt = 0`` applies the rise at once). A hooking palm flagged in ``beside_edge (2,)`` (it presses
+        its edge's side face or lower corner, not the underside) slides its target down at
+        :data:`SLIDE_RATE_M_S`, at most :data:`MAX_SLIDE_M`, until it passes under the edge (its tuck
+        then takes it in under the edge), and the slide is taken back at that rate once it is not
+        beside the edge any more (under it, the palm rises against the underside)."""
         if self._object is None:
             if not bool(np.all(grasp.touching)):
                 return reference
@@ -79,7 +89,13 @@ class ContactLock:
         carried = self._object.copy()
         carried[:3, 3] += shift
         targets = carried[None] @ self._palms
+        if beside_edge is not None and dt > 0:
+            step = SLIDE_RATE_M_S * dt
+            beside = np.asarray(beside_edge, dtype=bool)
+            slid, back = np.minimum(self._slide + step, MAX_SLIDE_M), np.maximum(self._slide - step, 0.0)
+            self._slide = np.where(beside, slid, back)
         targets[:, :3, 3] += self._tuck
+        targets[:, 2, 3] -= self._slide
         return targets
 
     def lock(self, object_pose: np.ndarray, palm_poses: np.ndarray, reference: np.ndarray) -> None:
@@ -90,6 +106,7 @@ class ContactLock:
         self._palms = inverse[None] @ np.asarray(palm_poses, dtype=float)
         self._midpoint = np.asarray(reference, dtype=float)[:, :3, 3].mean(axis=0)
         self._lift = 0.0
+        self._slide = np.zeros(2)
 
 
 def hook_tuck(inward_normals: np.ndarray, down_m: float = TUCK_DOWN_M, under_m: float = TUCK_UNDER_M) -> np.ndarray:

@@ -392,7 +392,8 @@ class StanceController:
             poses = np.asarray(target.hand_poses)
             if carried_grasp is not None:  # support / hook: the palms hold their contacts in the object frame
                 poses = self.contact_lock.targets(
-                    data, carried_grasp, b.hand_sites, poses, self.regulator.carrying, float(model.opt.timestep)
+                    data, carried_grasp, b.hand_sites, poses, self.regulator.carrying, float(model.opt.timestep),
+                    self.regulator.beside_edge,
                 )
             else:
                 self.contact_lock.release()
