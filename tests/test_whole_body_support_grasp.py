@@ -280,9 +280,13 @@ def test_hooking_palm_on_the_edges_side_face_carries_nothing_until_it_is_under_t
         plan = regulator.update(grasp, _reading(np.zeros((2, 3)), measured), 0.005, points, center)
         assert not regulator.carrying
         assert plan.normal_target[1] == 0.0 and not plan.tangential.any()
+        # the hooking palm (right) is beside its edge, held through the step without a reading; the
+        # side-face palm (left) never is
+        np.testing.assert_array_equal(regulator.beside_edge, [False, True])
     under = np.array([[0.0, -1.0, 0.0], [0.0, 0.6, 0.8]])
     plan = regulator.update(grasp, _reading(np.zeros((2, 3)), under), 0.005, points, center)
     assert regulator.carrying
+    np.testing.assert_array_equal(regulator.beside_edge, [False, False])
     on_object = -(plan.tangential - plan.normal_target[:, None] * regulator.normals)
     np.testing.assert_allclose(on_object.sum(axis=0), [0.0, 0.0, mass * GRAVITY], atol=1e-6)
 
@@ -385,6 +389,36 @@ def test_contact_lock_withholds_the_lift_until_the_palms_carry_then_rises_at_the
     # toward the grasp height at the same rate, to tuck under again
     lowered = lock.targets(data, grasp, np.array([0, 0]), lifted, carrying=False, dt=dt)
     np.testing.assert_allclose(lowered[:, 2, 3] - palms[:, 2, 3], 0.1 - LIFT_RATE_M_S * dt, atol=1e-12)
+
+
+def test_contact_lock_slides_a_palm_beside_its_edge_down_then_takes_the_slide_back_under_it():
+    """A palm flagged beside its edge has its target lowered by SLIDE_RATE_M_S · dt per step, to at
+    most MAX_SLIDE_M below the locked contact (+ tuck); the other palm's target does not move; once
+    not beside the edge the slide is taken back at the same rate, to the locked contact."""
+    from genhoi.tracking.whole_body.contact_lock import MAX_SLIDE_M, SLIDE_RATE_M_S, ContactLock
+
+    lock = ContactLock()
+    palms = np.tile(np.eye(4), (2, 1, 1))
+    palms[:, :3, 3] = [[0.4, 0.11, 0.75], [0.4, -0.26, 0.43]]
+    lock.lock(np.eye(4), palms, palms.copy())
+    model_spec = mujoco.MjSpec()
+    model_spec.worldbody.add_body(name="object").add_geom(size=[0.1, 0.1, 0.1])
+    model = model_spec.compile()
+    data = mujoco.MjData(model)
+    grasp = GraspState(1, 3.0, 1.0, np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]]), np.ones(2, bool))
+    dt, beside, neither = 0.01, np.array([False, True]), np.zeros(2, dtype=bool)
+    for step in range(1, 6):
+        targets = lock.targets(data, grasp, np.array([0, 0]), palms, carrying=False, dt=dt, beside_edge=beside)
+        expected = [[0, 0, 0], [0, 0, -step * SLIDE_RATE_M_S * dt]]
+        np.testing.assert_allclose(targets[:, :3, 3] - palms[:, :3, 3], expected, atol=1e-12)
+    for _ in range(int(2 * MAX_SLIDE_M / (SLIDE_RATE_M_S * dt))):
+        targets = lock.targets(data, grasp, np.array([0, 0]), palms, carrying=False, dt=dt, beside_edge=beside)
+    np.testing.assert_allclose(targets[1, 2, 3], palms[1, 2, 3] - MAX_SLIDE_M, atol=1e-12)
+    targets = lock.targets(data, grasp, np.array([0, 0]), palms, carrying=True, dt=dt, beside_edge=neither)
+    np.testing.assert_allclose(targets[1, 2, 3], palms[1, 2, 3] - MAX_SLIDE_M + SLIDE_RATE_M_S * dt, atol=1e-12)
+    for _ in range(int(2 * MAX_SLIDE_M / (SLIDE_RATE_M_S * dt))):
+        targets = lock.targets(data, grasp, np.array([0, 0]), palms, carrying=True, dt=dt, beside_edge=neither)
+    np.testing.assert_allclose(targets[:, :3, 3], palms[:, :3, 3], atol=1e-12)
 
 
 def test_grasp_mode_selection_is_configurable_as_a_plain_value():

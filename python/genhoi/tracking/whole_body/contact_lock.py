@@ -11,7 +11,12 @@ surfaces as the reference's arms open and close during the lift, nor follow a ti
 The lift (the displacement's upward part) waits until the palms carry (a hooking palm under its
 edge, :attr:`~.grasp.GraspForceRegulator.carrying`), then catches up at :data:`LIFT_RATE_M_S`
 (and sinks back at that rate when they stop carrying, to tuck under again): palms that rose with
-the reference while a hook only pressed the edge's side face slid over it.
+the reference while a hook only pressed the edge's side face slid over it. A hooking palm that
+presses its edge's side face or lower corner (:attr:`~.grasp.GraspForceRegulator.beside_edge`)
+slides its target down (:data:`SLIDE_RATE_M_S`, at most :data:`MAX_SLIDE_M`) until it passes under
+the edge, then takes the slide back: measured on the Table IV chair (one 1.5 m video re-targeted to
+2–3 m), the locked hook palm stayed 1 cm up the seat's 3 cm side face, never under, and the lift
+never came. The withheld lift and the slide act in the hook mode only (the stance controller).
 """
 
 from __future__ import annotations

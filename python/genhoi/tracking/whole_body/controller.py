@@ -117,8 +117,9 @@ class WholeBodyController(SimulatedController):
         reach: the reference clock's pacing by the palms' error during the reach.
         approach: side-face palms approach their contacts along the contact normal
             (:class:`~.approach.ApproachClearance`). Measured on the Table II chair cells
-            (1.5 m seed 1002, 1.75 m seed 1003, 3 trials each, with the hook carry gate): 6/6 lifted
-            with the default standoff, 3/6 without (the backrest caught on its front edge at 1.75 m).
+            (``genhoi bench --objects chair --seed 1000 --trials 3 --methods full --no-table4``, with the
+            hook carry gate): 15/15 lifted with the default standoff; main without either 9/15 (1.5 m and
+            1.75 m 0/3: the left palm caught the backrest's front edge, pushed the chair and tipped it).
         resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
         grasp_modes: which grasp modes the stance may use. Default ``BY_NORMALS`` (squeeze, support or
             hook from the contacts' inward normals). Measured on the Table II grid at the bench's default

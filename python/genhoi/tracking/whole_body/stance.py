@@ -391,9 +391,13 @@ class StanceController:
         if target.hand_poses is not None:
             poses = np.asarray(target.hand_poses)
             if carried_grasp is not None:  # support / hook: the palms hold their contacts in the object frame
+                # the lift waits for the palms to carry, and rises at most at the lift rate, only in a hook
+                # (palms under a surface rise with the reference at once: withheld and rate-limited there
+                # too, the table at 2.0 m, seed 2004, lifted 0.39 s instead of 2.35 s)
+                hook = carried_grasp.mode is GraspMode.HOOK
                 poses = self.contact_lock.targets(
-                    data, carried_grasp, b.hand_sites, poses, self.regulator.carrying, float(model.opt.timestep),
-                    self.regulator.beside_edge,
+                    data, carried_grasp, b.hand_sites, poses, self.regulator.carrying or not hook,
+                    float(model.opt.timestep) if hook else 0.0, self.regulator.beside_edge,
                 )
             else:
                 self.contact_lock.release()
