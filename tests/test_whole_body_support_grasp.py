@@ -392,33 +392,48 @@ def test_contact_lock_withholds_the_lift_until_the_palms_carry_then_rises_at_the
 
 
 def test_contact_lock_slides_a_palm_beside_its_edge_down_then_takes_the_slide_back_under_it():
-    """A palm flagged beside its edge has its target lowered by SLIDE_RATE_M_S · dt per step, to at
-    most MAX_SLIDE_M below the locked contact (+ tuck); the other palm's target does not move; once
-    not beside the edge the slide is taken back at the same rate, to the locked contact."""
-    from genhoi.tracking.whole_body.contact_lock import MAX_SLIDE_M, SLIDE_RATE_M_S, ContactLock
+    """A hooking palm flagged beside its edge has its target moved by SLIDE_RATE_M_S · dt per step
+    down and SLIDE_IN_PER_DOWN of that in under the edge (the hook normal's horizontal direction,
+    +y here), to at most MAX_SLIDE_M down, on top of the tuck; the side-face palm's target does not
+    move; once not beside the edge the slide is taken back at SLIDE_RETURN_RATE_M_S · dt per step,
+    to the locked contact + tuck."""
+    from genhoi.tracking.whole_body.contact_lock import (
+        MAX_SLIDE_M,
+        SLIDE_IN_PER_DOWN,
+        SLIDE_RATE_M_S,
+        SLIDE_RETURN_RATE_M_S,
+        TUCK_DOWN_M,
+        TUCK_UNDER_M,
+        ContactLock,
+    )
 
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 1.0]]) / np.array([[1.0], [np.sqrt(2)]])
     lock = ContactLock()
     palms = np.tile(np.eye(4), (2, 1, 1))
     palms[:, :3, 3] = [[0.4, 0.11, 0.75], [0.4, -0.26, 0.43]]
-    lock.lock(np.eye(4), palms, palms.copy())
+    lock.lock(np.eye(4), palms, palms.copy(), inward)
     model_spec = mujoco.MjSpec()
     model_spec.worldbody.add_body(name="object").add_geom(size=[0.1, 0.1, 0.1])
     model = model_spec.compile()
     data = mujoco.MjData(model)
-    grasp = GraspState(1, 3.0, 1.0, np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]]), np.ones(2, bool))
+    grasp = GraspState(1, 3.0, 1.0, inward, np.ones(2, bool), mode=GraspMode.HOOK)
+    tucked = palms[:, :3, 3] + [[0.0, 0.0, 0.0], [0.0, TUCK_UNDER_M, -TUCK_DOWN_M]]
     dt, beside, neither = 0.01, np.array([False, True]), np.zeros(2, dtype=bool)
+
+    def moved(slide: float) -> np.ndarray:
+        return tucked + [[0.0, 0.0, 0.0], [0.0, SLIDE_IN_PER_DOWN * slide, -slide]]
+
     for step in range(1, 6):
         targets = lock.targets(data, grasp, np.array([0, 0]), palms, carrying=False, dt=dt, beside_edge=beside)
-        expected = [[0, 0, 0], [0, 0, -step * SLIDE_RATE_M_S * dt]]
-        np.testing.assert_allclose(targets[:, :3, 3] - palms[:, :3, 3], expected, atol=1e-12)
+        np.testing.assert_allclose(targets[:, :3, 3], moved(step * SLIDE_RATE_M_S * dt), atol=1e-12)
     for _ in range(int(2 * MAX_SLIDE_M / (SLIDE_RATE_M_S * dt))):
         targets = lock.targets(data, grasp, np.array([0, 0]), palms, carrying=False, dt=dt, beside_edge=beside)
-    np.testing.assert_allclose(targets[1, 2, 3], palms[1, 2, 3] - MAX_SLIDE_M, atol=1e-12)
+    np.testing.assert_allclose(targets[:, :3, 3], moved(MAX_SLIDE_M), atol=1e-12)
     targets = lock.targets(data, grasp, np.array([0, 0]), palms, carrying=True, dt=dt, beside_edge=neither)
-    np.testing.assert_allclose(targets[1, 2, 3], palms[1, 2, 3] - MAX_SLIDE_M + SLIDE_RATE_M_S * dt, atol=1e-12)
-    for _ in range(int(2 * MAX_SLIDE_M / (SLIDE_RATE_M_S * dt))):
+    np.testing.assert_allclose(targets[:, :3, 3], moved(MAX_SLIDE_M - SLIDE_RETURN_RATE_M_S * dt), atol=1e-12)
+    for _ in range(int(2 * MAX_SLIDE_M / (SLIDE_RETURN_RATE_M_S * dt))):
         targets = lock.targets(data, grasp, np.array([0, 0]), palms, carrying=True, dt=dt, beside_edge=neither)
-    np.testing.assert_allclose(targets[:, :3, 3], palms[:, :3, 3], atol=1e-12)
+    np.testing.assert_allclose(targets[:, :3, 3], tucked, atol=1e-12)
 
 
 def test_grasp_mode_selection_is_configurable_as_a_plain_value():

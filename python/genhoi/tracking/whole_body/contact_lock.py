@@ -14,9 +14,10 @@ edge, :attr:`~.grasp.GraspForceRegulator.carrying`), then catches up at :data:`L
 the reference while a hook only pressed the edge's side face slid over it. A hooking palm that
 presses its edge's side face or lower corner (:attr:`~.grasp.GraspForceRegulator.beside_edge`)
 slides its target down (:data:`SLIDE_RATE_M_S`, at most :data:`MAX_SLIDE_M`) until it passes under
-the edge, then takes the slide back: measured on the Table IV chair (one 1.5 m video re-targeted to
-2–3 m), the locked hook palm stayed 1 cm up the seat's 3 cm side face, never under, and the lift
-never came. The withheld lift and the slide act in the hook mode only (the stance controller).
+the edge, then takes the slide back (:data:`SLIDE_RETURN_RATE_M_S`): measured on the Table IV chair
+(one 1.5 m video re-targeted to 2–3 m), the locked hook palm stayed 1 cm up the seat's 3 cm side
+face, never under, and the lift never came. The withheld lift and the slide act in the hook mode
+only (the stance controller).
 """
 
 from __future__ import annotations
@@ -33,8 +34,14 @@ TUCK_UNDER_M = 0.02
 LIFT_RATE_M_S = 0.2
 #: a hooking palm pressing its edge's side face slides its target down at this rate (m/s) ...
 SLIDE_RATE_M_S = 0.05
-#: ... by at most this much below its tuck (m); once under the edge the slide is taken back at the same rate
+#: ... by at most this much below its tuck (m) ...
 MAX_SLIDE_M = 0.04
+#: ... and in under the edge (along the tuck's horizontal direction) by this much per metre down (-) ...
+SLIDE_IN_PER_DOWN = 0.5
+#: ... and takes the slide back at this rate (m/s) while not beside the edge (under it, or not touching:
+#: the palm rises against the underside); slower than the slide, so that a contact flickering open
+#: beside the edge still slides down
+SLIDE_RETURN_RATE_M_S = 0.02
 
 
 class ContactLock:
@@ -74,14 +81,14 @@ class ContactLock:
         ``dt = 0`` applies the rise at once). A hooking palm flagged in ``beside_edge (2,)`` (it presses
         its edge's side face or lower corner, not the underside) slides its target down at
         :data:`SLIDE_RATE_M_S`, at most :data:`MAX_SLIDE_M`, until it passes under the edge (its tuck
-        then takes it in under the edge), and the slide is taken back at that rate once it is not
-        beside the edge any more (under it, the palm rises against the underside)."""
+        then takes it in under the edge), and the slide is taken back at :data:`SLIDE_RETURN_RATE_M_S`
+        while it is not beside the edge (under it, or off it: the palm rises against the underside)."""
         if self._object is None:
             if not bool(np.all(grasp.touching)):
                 return reference
             self.lock(_pose(data.xpos[grasp.object_body], data.xmat[grasp.object_body]),
-                      np.stack([_pose(data.site_xpos[s], data.site_xmat[s]) for s in sites]), reference)  # fmt: skip
-            self._tuck = hook_tuck(grasp.inward_normals)
+                      np.stack([_pose(data.site_xpos[s], data.site_xmat[s]) for s in sites]), reference,
+                      grasp.inward_normals)  # fmt: skip
         assert self._object is not None and self._palms is not None and self._midpoint is not None
         shift = reference[:, :3, 3].mean(axis=0) - self._midpoint
         goal = float(shift[2]) if carrying else min(float(shift[2]), 0.0)
@@ -95,17 +102,29 @@ class ContactLock:
         carried[:3, 3] += shift
         targets = carried[None] @ self._palms
         if beside_edge is not None and dt > 0:
-            step = SLIDE_RATE_M_S * dt
             beside = np.asarray(beside_edge, dtype=bool)
-            slid, back = np.minimum(self._slide + step, MAX_SLIDE_M), np.maximum(self._slide - step, 0.0)
+            slid = np.minimum(self._slide + SLIDE_RATE_M_S * dt, MAX_SLIDE_M)
+            back = np.maximum(self._slide - SLIDE_RETURN_RATE_M_S * dt, 0.0)
             self._slide = np.where(beside, slid, back)
         targets[:, :3, 3] += self._tuck
-        targets[:, 2, 3] -= self._slide
+        # down, and in under the edge by SLIDE_IN_PER_DOWN of that: the palm keeps pressing the side face
+        # as it slides and goes in under the edge once past it
+        inward = self._tuck * np.array([1.0, 1.0, 0.0])
+        inward /= np.maximum(np.linalg.norm(inward, axis=1, keepdims=True), 1e-12)
+        targets[:, :3, 3] += self._slide[:, None] * (SLIDE_IN_PER_DOWN * inward - np.array([0.0, 0.0, 1.0]))
         return targets
 
-    def lock(self, object_pose: np.ndarray, palm_poses: np.ndarray, reference: np.ndarray) -> None:
+    def lock(
+        self,
+        object_pose: np.ndarray,
+        palm_poses: np.ndarray,
+        reference: np.ndarray,
+        inward_normals: np.ndarray | None = None,
+    ) -> None:
         """Records the grasp: the object's world pose ``(4, 4)``, the palms' measured world poses
-        ``(2, 4, 4)`` and the reference palm targets ``(2, 4, 4)`` of this step."""
+        ``(2, 4, 4)`` and the reference palm targets ``(2, 4, 4)`` of this step; with the contacts'
+        ``inward_normals (2, 3)`` (world) the hooking palms' tuck (:func:`hook_tuck`), else none."""
+        self._tuck = np.zeros((2, 3)) if inward_normals is None else hook_tuck(inward_normals)
         inverse = np.linalg.inv(object_pose)
         self._object = np.array(object_pose, dtype=float)
         self._palms = inverse[None] @ np.asarray(palm_poses, dtype=float)

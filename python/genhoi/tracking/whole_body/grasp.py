@@ -303,8 +303,8 @@ class GraspForceRegulator:
         self.normals = np.zeros((2, 3))
         #: support and hook modes: both palms carry this step (touch the faces they are meant to)
         self.carrying = False
-        #: support and hook modes: hooking palms whose last measured contact normal is not under their
-        #: edge (they touched its side face or lower corner); the contact lock slides them down
+        #: support and hook modes: hooking palms that touch with their last measured contact normal not
+        #: under their edge (its side face or lower corner); the contact lock slides them down
         self.beside_edge = np.zeros(2, dtype=bool)
         #: hooking palms last measured under their edge (the nominal normal, i.e. under, until measured)
         self._under = np.ones(2, dtype=bool)
@@ -430,7 +430,7 @@ class GraspForceRegulator:
         under = self._under
         agreeing &= ~hooking | under
         hooking_not_under = hooking & ~under
-        self.beside_edge = hooking_not_under.copy()  # (held between readings: contacts flicker open)
+        self.beside_edge = hooking_not_under & grasp.touching
         touching = grasp.touching & (agreeing | (~measured_any & ~hooking_not_under))
         both = bool(touching.all())
         self.carrying = both
