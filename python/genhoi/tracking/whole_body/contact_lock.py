@@ -16,8 +16,10 @@ presses its edge's side face or lower corner (:attr:`~.grasp.GraspForceRegulator
 slides its target down (:data:`SLIDE_RATE_M_S`, at most :data:`MAX_SLIDE_M`) until it passes under
 the edge, then takes the slide back (:data:`SLIDE_RETURN_RATE_M_S`): measured on the Table IV chair
 (one 1.5 m video re-targeted to 2–3 m), the locked hook palm stayed 1 cm up the seat's 3 cm side
-face, never under, and the lift never came. The withheld lift and the slide act in the hook mode
-only (the stance controller).
+face, never under, and the lift never came; with the slide (``genhoi bench --objects chair
+--distances 1.5 --trials 1 --methods full --table4-distances 0.5,1,2,2.5,3 --table4-trials 5``)
+4/5, 5/5, 5/5, 5/5, 3/5 at 0.5, 1, 2, 2.5, 3 m (before: 5/5, 5/5, 0/5, 0/5, 0/5). The withheld lift
+and the slide act in the hook mode only (the stance controller).
 """
 
 from __future__ import annotations
