@@ -28,14 +28,15 @@ import numpy as np
 from . import _core
 from .errors import InvalidInputError, ShapeError
 from .ik import (
-    _STATUS,
     ROOT_DOF_NAMES,
     ActiveBound,
     IKResult,
     IKTarget,
+    SolveReport,
     SolverOptions,
     SolveStatus,
     _vector,
+    solve_report_fields,
     resolve_dofs,
     solve_ik,
 )
@@ -152,6 +153,19 @@ def _core_params(params: TerminalParams) -> _core.TerminalParams:
 
 _DEFAULT_PARAMS = TerminalParams()
 
+#: The terminal problem of a genhoi pipeline run (``RunConfig.optimization``'s default, ``genhoi run`` and
+#: Table II of ``genhoi bench``): the paper's (:class:`TerminalParams`' defaults) plus the static-balance hinge
+#: :attr:`Balance.INSIDE` (issue 11 item 6) at ``balance_weight`` 100 per m² (``balance_margin`` 0.02 m), with the
+#: held object's mass from the digital twin (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``). The
+#: paper's grasp postures bend the waist to its 0.52 rad limit with the palms ~0.6 m ahead of the pelvis; carrying
+#: the 4 kg table from there needs more than the waist-pitch motor's 50 N·m, the motor saturates and the table
+#: tips (lift 0.5–0.6 s). A weak hinge (100, against the hands' 20) brings the stance ~6 cm nearer the object and
+#: trades the waist bend for a squat; at the paper's 1e4 the stance comes so near that the walk knocks the table
+#: over or the squat goes deep enough to fall. Measured per run of the Table II cells (``--methods full``, default
+#: image size, trials 0–2 of each cell; see the README for the grid): table 1.25 m (seed 2001) 0/3 → 3/3,
+#: 1.75 m (2003) 0/3 → 3/3, 2.0 m (2004) 3/3 (with the support/hook engage gate).
+PIPELINE_TERMINAL_PARAMS = TerminalParams(balance=Balance.INSIDE, balance_weight=100.0)
+
 
 class RootPath(str, enum.Enum):
     """How the root's horizontal position takes the terminal correction in :func:`smooth_tail`.
@@ -181,14 +195,13 @@ class Reach(str, enum.Enum):
 
 
 @dataclass
-class TerminalResult:
-    """Solution of :func:`solve_terminal`.
+class TerminalResult(SolveReport):
+    """Solution of :func:`solve_terminal`: the :class:`~genhoi.ik.SolveReport` fields, with
 
     Attributes:
         qpos: ``(36,)`` optimised terminal configuration.
         state: ``(19,)`` ``h_opt = [x, y, z, yaw, waist_pitch, q_L (7), q_R (7)]``.
         initial_cost, cost: ``½‖r‖²`` at ``h_ref`` (projected on the box) and at ``h_opt``.
-        status, iterations, evaluations, projected_gradient: solver report.
         position_errors: ``(2,)`` [left, right] ``‖p − p̄*‖`` (m) to the biased targets.
         rotation_errors: ``(2,)`` rotation error angles (rad).
         active_bounds: reduced-state coordinates on a bound (names as in
@@ -202,17 +215,6 @@ class TerminalResult:
             feet's support polygon; ``None`` for a robot without sole points.
     """
 
-    qpos: np.ndarray
-    state: np.ndarray
-    initial_cost: float
-    cost: float
-    status: SolveStatus
-    iterations: int
-    evaluations: int
-    projected_gradient: float
-    position_errors: np.ndarray
-    rotation_errors: np.ndarray
-    active_bounds: tuple[ActiveBound, ...]
     reach: Reach
     targets: np.ndarray
     center_of_mass: np.ndarray
@@ -228,24 +230,14 @@ _REACH = {reach.value: reach for reach in Reach}
 
 def _terminal_result(robot: Robot, output) -> TerminalResult:
     (qpos, state), summary, errors, active, reach, targets, com = output
-    initial, cost, status, iterations, evaluations, gradient = summary
     if active:
         names = robot.spec.reduced_state_names
         active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
     else:
         active_bounds = ()
+    report = solve_report_fields(qpos, state, summary, np.array(errors[0]), np.array(errors[1]), active_bounds)
     return TerminalResult(
-        qpos=qpos,
-        state=state,
-        initial_cost=initial,
-        cost=cost,
-        status=_STATUS[status],
-        iterations=iterations,
-        evaluations=evaluations,
-        projected_gradient=gradient,
-        position_errors=np.array(errors[0]),
-        rotation_errors=np.array(errors[1]),
-        active_bounds=active_bounds,
+        **report,
         reach=_REACH[reach],
         targets=targets,
         center_of_mass=np.array(com[0]),
@@ -498,6 +490,7 @@ def retarget_batch(
 
 
 __all__ = [
+    "PIPELINE_TERMINAL_PARAMS",
     "ROOT_DOF_NAMES",
     "ActiveBound",
     "Balance",
