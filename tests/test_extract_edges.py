@@ -9,6 +9,7 @@ import trimesh
 from extract_scenarios import build_scenario
 
 from genhoi.camera import Camera, look_at
+from genhoi.errors import InvalidInputError
 from genhoi.extraction import ConstraintExtractor, ContactRefiner, DigitalTwin, ExtractionConfig
 from genhoi.extraction.lift import mask_interior
 from genhoi.mesh import Mesh
@@ -90,6 +91,8 @@ def test_the_lift_gives_a_slivers_depth_the_wide_sigma():
     assert sliver.visibility.visible and whole.visibility.visible
     assert sliver.depth_sigma_m == pytest.approx(ExtractionConfig().smeared_depth_sigma_m)
     assert whole.depth_sigma_m is None
+    with pytest.raises(InvalidInputError, match="smeared_depth_sigma_m"):
+        ExtractionConfig(smeared_depth_sigma_m=0.0)
     off = ConstraintExtractor(twin, Robot.g1(), None, None, None, ExtractionConfig(smeared_depth_sigma_m=None))
     assert off._lift("left", HandKeypoint(keypoint, 0.9, strip), keypoint, image, metric_depth).depth_sigma_m is None
 

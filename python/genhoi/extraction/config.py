@@ -105,9 +105,10 @@ class ExtractionConfig:
             ``min_mask_window_pixels`` pixels after a 2 px erosion (:func:`~genhoi.extraction.lift.mask_interior`):
             a sliver of a hand beside its occluder or past the object's edge, every pixel of which a monocular
             network smears with its neighbours' depth (m; None: ``depth_sigma_m`` for every hand). Measured with
-            the ``sim`` depth emulator (1 px edge blur) at camera azimuths 150–180°: 22–33 px slivers of a hand on
-            the cylinder's side, next to the robot's nearer arm, read 6–10 cm in front of the hand, which put the
-            contact 7–14 cm off along a surface seen edge-on; the palm facing and the keypoint then place it.
+            the ``sim`` depth emulator (1 px edge blur): 22–33 px slivers of a hand on the cylinder's side next to
+            the robot's nearer arm (camera azimuth 180°: the sliver read 6–7 cm in front of the hand; 150° at
+            2 m) put the contact 7–14 cm off along the surface, which the camera rays cross at a grazing angle;
+            with this σ the palm's facing and the keypoint place it (1–4 cm). Used by the surface search only.
         occluder_tolerance_m: an occluded hand's surface may lie this much in front of its occluder's depth.
         bare_surface_weight: cost of a hidden hand's candidate on object surface the image shows bare.
         span_sigma_m: the two contacts are chosen together, their offset expected to match the palms' offset in
