@@ -43,9 +43,9 @@ import numpy as np
 
 from . import bench_cache
 from .errors import InvalidInputError
-from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig, as_member
+from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig, as_member, set_members
 from .tracking.task import ResolvePolicy
-from .optimize import RootPath
+from .optimize import RootPath, TerminalParams
 from .trajectory import MOTION_FPS
 from .io import write_json
 from .objects import OBJECT_NAMES
@@ -118,19 +118,15 @@ class BenchConfig:
         from .tracking import controller_names
 
         object.__setattr__(self, "tasks", tuple(as_member(TaskName, task, "tasks") for task in self.tasks))
-        if TaskName.CARRY in self.tasks:
-            raise InvalidInputError(
-                "tasks: carry is not in the bench yet (genhoi run --task carry, benches/eval_carry.py)"
-            )
         if not (np.isfinite(self.task_distance) and self.task_distance > 0):
             raise InvalidInputError(f"task_distance: must be a positive distance (m), got {self.task_distance}")
         if not np.isfinite(self.task_object_yaw_deg):
             raise InvalidInputError(f"task_object_yaw_deg: must be finite, got {self.task_object_yaw_deg}")
 
-        object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "controller"))
+        set_members(self, "", controller=ControllerName)
         if self.controller.value not in controller_names():
             raise InvalidInputError(f"controller: one of {controller_names()}, got '{self.controller.value}'")
-        object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "resolve"))
+        set_members(self, "", resolve=ResolvePolicy)
         if self.root_path not in {path.value for path in RootPath}:
             raise InvalidInputError(f"root_path: one of {[p.value for p in RootPath]}, got '{self.root_path}'")
         object.__setattr__(self, "root_path", RootPath(self.root_path))
@@ -177,10 +173,7 @@ class Job:
     object_yaw_deg: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "task", as_member(TaskName, self.task, "task"))
-        object.__setattr__(self, "root_path", as_member(RootPath, self.root_path, "root_path"))
-        object.__setattr__(self, "controller", as_member(ControllerName, self.controller, "controller"))
-        object.__setattr__(self, "resolve", as_member(ResolvePolicy, self.resolve, "resolve"))
+        set_members(self, "", task=TaskName, root_path=RootPath, controller=ControllerName, resolve=ResolvePolicy)
 
     @property
     def key(self) -> str:
@@ -275,6 +268,9 @@ class TrialRecord:
     #: times the object fell back below the lift threshold after being lifted
     object_drops: int = 0
     task: str = TaskName.LIFT.value
+    #: ``carry``: the object's final horizontal distance from the target (m; ``object_drops`` are then the drops
+    #: during the carry and ``success`` the carry's: :func:`genhoi.carry_metrics.evaluate_carry`)
+    carry_position_error_m: float | None = None
     #: Table IV: the trial's object offset from the evaluation placement ``[dx m, dy m, yaw deg]``
     #: (:func:`table4_placement`; None elsewhere)
     placement_offset: list[float] | None = None
@@ -290,6 +286,7 @@ def run_job(job: Job) -> list[dict]:
         extractor_for,
         pickup_for,
         recover_motion,
+        terminal_params,
         track,
         tracking_task,
     )
@@ -304,8 +301,17 @@ def run_job(job: Job) -> list[dict]:
     base = job.run_config()
     scene = build_scene(base)
     model = build_model(scene)
-    demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model,
-                                pickup=pickup_for(job.task))  # fmt: skip
+    carry_to = None
+    if job.task is TaskName.CARRY:  # pick up from the floor, carry to the default target, put down (issue 14)
+        from .pipeline import carry_target
+        from .sim.carry import demonstrate_carry
+
+        carry_to = carry_target(scene, base)
+        demonstration = demonstrate_carry(scene, carry_to, base.video.duration_s, MOTION_FPS, job.seed, robot,
+                                          model=model).demonstration  # fmt: skip
+    else:
+        demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model,
+                                    pickup=pickup_for(job.task))  # fmt: skip
     truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
     video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
     timings["video"] = time.perf_counter() - clock
@@ -333,6 +339,8 @@ def run_job(job: Job) -> list[dict]:
         for distance in job.eval_distances:
             moved = build_scene(job.run_config(distance=distance))
             poses.append((distance, moved, build_model(moved)))
+    # the run's terminal problem (the twin's mass in the balance term); Table IV's re-targeting keeps the paper's
+    params = terminal_params(scene, base.optimization)
     for distance, eval_scene, eval_model in poses:
         placements: list[tuple] = []  # per trial: (scene, model, offset or None); Table IV moves the object
         for trial in range(job.trials):
@@ -350,7 +358,7 @@ def run_job(job: Job) -> list[dict]:
                 contacts = contact_object @ pose[:3, :3].T + pose[:3, 3]
                 placement = trial if job.table == "table4" else 0
                 if placement not in solved:
-                    solved[placement] = _solve(job, method, failure, motion, constraints, pose, robot)
+                    solved[placement] = _solve(job, method, failure, motion, constraints, pose, robot, params)
                 trajectory, method_failure, solve_time = solved[placement]
                 clock = time.perf_counter()
                 trial_seed = job.seed * 100 + trial
@@ -366,25 +374,39 @@ def run_job(job: Job) -> list[dict]:
                 task = None
                 if constraints is not None:
                     moved = pose if job.table == "table4" else None  # re-targeted contacts
-                    task = tracking_task(trial_scene, constraints, Method(method), robot, object_pose=moved)
+                    task = tracking_task(trial_scene, constraints, Method(method), robot, object_pose=moved,
+                                         params=None if job.table == "table4" else params)  # fmt: skip
                 rollout, _ = track(trial_scene, trajectory, config, trial_model, task)
                 # where the controller is at the key frame (else the demonstration's contact on its reference clock)
                 evaluation = evaluate(rollout, contacts, key_frame_contact_time(rollout, demonstration.contact_time))
                 execution = execution_record(rollout)
+                success, drops, carry_error = bool(evaluation.success), int(evaluation.object_drops), None
+                if carry_to is not None and constraints is not None:
+                    from .carry_metrics import evaluate_carry
+                    from .tracking.whole_body.carry import CarrySchedule
+
+                    # as genhoi run: the put-down time read off the tracked motion, the target the demonstrator's
+                    schedule = CarrySchedule.from_reference(trajectory.qpos, trajectory.fps, int(constraints.key_frame))
+                    carried = evaluate_carry(rollout, eval_scene.object.mesh.vertices, carry_to.pose(pose),
+                                             rollout.time_at_reference(schedule.put_down_s))  # fmt: skip
+                    success, drops = bool(carried.success), int(carried.drops_during_carry)
+                    carry_error = float(carried.position_error_m)
                 records.append(asdict(TrialRecord(
-                    *common, bool(evaluation.success),
+                    *common, success,
                     float(evaluation.lift_duration_s), evaluation.hand_contact_error_m, bool(evaluation.fell),
                     float(evaluation.root.horizontal_mean_m), job.azimuth, job.distance,
                     {**{k: round(v, 4) for k, v in timings.items()}, "solve": round(solve_time, 5),
                      "tracking": round(time.perf_counter() - clock, 3)}, None, job.controller.value,
                     execution["fall_time_s"], execution["resolve_ran"], execution["root_correction"],
                     execution["arrival_root_error_m"], execution["handover_time_s"], execution["torque_saturation"],
-                    float(rollout.real_time_factor), int(evaluation.object_drops), job.task.value, offset,
+                    float(rollout.real_time_factor), drops, job.task.value, carry_error, offset,
                 )))  # fmt: skip
     return records
 
 
-def _solve(job: Job, method: str, failure: str | None, motion, constraints, pose: np.ndarray, robot) -> tuple:
+def _solve(
+    job: Job, method: str, failure: str | None, motion, constraints, pose: np.ndarray, robot, params: TerminalParams
+) -> tuple:
     """One method's trajectory for an object at ``pose`` (4×4): ``(trajectory or None, failure or None, solve
     time s)``; Table IV's ``full`` re-targets the constraints to ``pose``."""
     from .errors import GenhoiError
@@ -403,16 +425,20 @@ def _solve(job: Job, method: str, failure: str | None, motion, constraints, pose
                 trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot,
                                       root_path=job.root_path)  # fmt: skip
             else:
-                trajectory, _ = optimize_motion(robot, motion, constraints, Method(method), job.root_path)
+                trajectory, _ = optimize_motion(robot, motion, constraints, Method(method), job.root_path,
+                                                params=params)  # fmt: skip
         except GenhoiError as error:
             method_failure = f"{type(error).__name__}: {error}"
     return trajectory, method_failure, time.perf_counter() - clock
 
 
-def _job_settings() -> dict:
-    """The bench's fixed settings that shape every job's records (part of the cache key)."""
+def _job_settings(job: Job) -> dict:
+    """The settings that shape ``job``'s records (part of its cache key): the bench's fixed ones and the job's whole
+    run configuration (every stage's parameters, e.g. the terminal problem), so that a changed default is not
+    answered from the cache."""
     return {"root_noise_m": ROOT_NOISE_M, "duration_s": RunConfig().video.duration_s, "motion_fps": MOTION_FPS,
-            "table4_offset_m": TABLE4_OFFSET_M, "table4_yaw_deg": TABLE4_YAW_DEG}  # fmt: skip
+            "table4_offset_m": TABLE4_OFFSET_M, "table4_yaw_deg": TABLE4_YAW_DEG,
+            "run_config": job.run_config().to_dict()}  # fmt: skip
 
 
 class _LazyVideo:
@@ -434,7 +460,7 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
     results: dict[str, list[dict]] = {}
     pending = []
     say = progress or (lambda message: None)
-    identities = {job.key: bench_cache.job_identity(job, _job_settings()) for job in jobs}
+    identities = {job.key: bench_cache.job_identity(job, _job_settings(job)) for job in jobs}
     for job in jobs:
         cached = bench_cache.read_entry(bench_cache.cache_path(cache, job, identities[job.key]), job,
                                         identities[job.key])  # fmt: skip

@@ -28,14 +28,15 @@ import numpy as np
 from . import _core
 from .errors import InvalidInputError, ShapeError
 from .ik import (
-    _STATUS,
     ROOT_DOF_NAMES,
     ActiveBound,
     IKResult,
     IKTarget,
+    SolveReport,
     SolverOptions,
     SolveStatus,
     _vector,
+    solve_report_fields,
     resolve_dofs,
     solve_ik,
 )
@@ -152,6 +153,28 @@ def _core_params(params: TerminalParams) -> _core.TerminalParams:
 
 _DEFAULT_PARAMS = TerminalParams()
 
+#: The terminal problem of a genhoi pipeline run (``RunConfig.optimization``'s default, ``genhoi run`` and
+#: Table II of ``genhoi bench``; ``--preset paper`` and Table IV's re-targeting keep :class:`TerminalParams`'
+#: defaults, the paper's): the paper's problem plus the static-balance hinge :attr:`Balance.INSIDE` (issue 11
+#: item 6) at ``balance_weight`` 100 per m² (``balance_margin`` 0.02 m) with the held object's mass from the
+#: digital twin (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``), and the waist pitch bounded to
+#: ``[0.25, 0.58]`` rad instead of ``[0, 0.58]``.
+#:
+#: Why: the paper's grasp postures under the table top bend the waist to its 0.52 rad joint limit with the palms
+#: ~0.6 m ahead of the pelvis; holding the 4 kg table there needs a static 52 N·m of the 50 N·m waist-pitch
+#: motor (MuJoCo's gravity torque + the palms' load, ``tests/test_pipeline_terminal.py``), the motor saturates
+#: and the table tips off the palms (lift 0.5–0.6 s). The hinge moves the stance ~6 cm nearer and trades waist
+#: bend for squat: 43–45 N·m at the four table placements. Its weight is weak on purpose (100, against the
+#: hands' 20): at the core's 1e4 the stance came so near that the walk knocked the table over (pelvis 0.21–0.27 m
+#: from its centre) or the squat went deep enough to fall (pelvis 0.41 m high). The waist's lower bound 0.25 rad
+#: keeps the squat shallower (pelvis 0.43–0.48 m instead of 0.38–0.40 m at the table), where the arms reach under
+#: the top without catching on the legs. Measured on the whole Table II grid (``genhoi bench --no-table4
+#: --methods full --trials 3 --workers 1``, default image size, load ~8): the paper's problem without the
+#: support/hook engage gate (main at e50cf3b) 49/60 (box 15, chair 9, table 10, cylinder 15 of 15; 0.093 m); with
+#: the gate, the hinge alone 52/60 (table 13; 0.078 m), hinge + waist bound 54/60 = 90 % (box 15, chair 10,
+#: table 14, cylinder 15; mean contact error 0.072 m); 0 falls in each.
+PIPELINE_TERMINAL_PARAMS = TerminalParams(balance=Balance.INSIDE, balance_weight=100.0, waist_pitch_min=0.25)
+
 
 class RootPath(str, enum.Enum):
     """How the root's horizontal position takes the terminal correction in :func:`smooth_tail`.
@@ -181,14 +204,13 @@ class Reach(str, enum.Enum):
 
 
 @dataclass
-class TerminalResult:
-    """Solution of :func:`solve_terminal`.
+class TerminalResult(SolveReport):
+    """Solution of :func:`solve_terminal`: the :class:`~genhoi.ik.SolveReport` fields, with
 
     Attributes:
         qpos: ``(36,)`` optimised terminal configuration.
         state: ``(19,)`` ``h_opt = [x, y, z, yaw, waist_pitch, q_L (7), q_R (7)]``.
         initial_cost, cost: ``½‖r‖²`` at ``h_ref`` (projected on the box) and at ``h_opt``.
-        status, iterations, evaluations, projected_gradient: solver report.
         position_errors: ``(2,)`` [left, right] ``‖p − p̄*‖`` (m) to the biased targets.
         rotation_errors: ``(2,)`` rotation error angles (rad).
         active_bounds: reduced-state coordinates on a bound (names as in
@@ -202,17 +224,6 @@ class TerminalResult:
             feet's support polygon; ``None`` for a robot without sole points.
     """
 
-    qpos: np.ndarray
-    state: np.ndarray
-    initial_cost: float
-    cost: float
-    status: SolveStatus
-    iterations: int
-    evaluations: int
-    projected_gradient: float
-    position_errors: np.ndarray
-    rotation_errors: np.ndarray
-    active_bounds: tuple[ActiveBound, ...]
     reach: Reach
     targets: np.ndarray
     center_of_mass: np.ndarray
@@ -228,24 +239,14 @@ _REACH = {reach.value: reach for reach in Reach}
 
 def _terminal_result(robot: Robot, output) -> TerminalResult:
     (qpos, state), summary, errors, active, reach, targets, com = output
-    initial, cost, status, iterations, evaluations, gradient = summary
     if active:
         names = robot.spec.reduced_state_names
         active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
     else:
         active_bounds = ()
+    report = solve_report_fields(qpos, state, summary, np.array(errors[0]), np.array(errors[1]), active_bounds)
     return TerminalResult(
-        qpos=qpos,
-        state=state,
-        initial_cost=initial,
-        cost=cost,
-        status=_STATUS[status],
-        iterations=iterations,
-        evaluations=evaluations,
-        projected_gradient=gradient,
-        position_errors=np.array(errors[0]),
-        rotation_errors=np.array(errors[1]),
-        active_bounds=active_bounds,
+        **report,
         reach=_REACH[reach],
         targets=targets,
         center_of_mass=np.array(com[0]),
@@ -498,6 +499,7 @@ def retarget_batch(
 
 
 __all__ = [
+    "PIPELINE_TERMINAL_PARAMS",
     "ROOT_DOF_NAMES",
     "ActiveBound",
     "Balance",

@@ -172,36 +172,52 @@ pub fn smooth_tail(
             format!("{}", bounds.len()),
         ));
     }
-    let start = match root_path {
+    // The similarity moves every frame's root, the offset blend only the window's.
+    let changed_from = match root_path {
         RootPath::Offset => (key_frame + 1).saturating_sub(window),
         RootPath::Similarity => 0,
     };
-    for t in start..frames {
+    for t in changed_from..frames {
         humanoid.kinematics.check_qpos(
             &format!("qpos_traj[{t}]"),
             &qpos_traj[t * width..(t + 1) * width],
         )?;
     }
-    Ok(smooth_tail_unchecked(
-        humanoid, qpos_traj, key_frame, state_opt, window, bounds, root_path,
-    ))
+    let tail = TailBlend {
+        key_frame,
+        state_opt,
+        window,
+        bounds,
+        root_path,
+    };
+    Ok(blend_tail(humanoid, qpos_traj, &tail))
 }
 
-/// [`smooth_tail`] without validation.
-pub fn smooth_tail_unchecked(
-    humanoid: &Humanoid,
-    qpos_traj: &[f64],
-    key_frame: usize,
-    state_opt: &[f64],
-    window: usize,
-    bounds: &[(f64, f64)],
-    root_path: RootPath,
-) -> Vec<f64> {
+/// What a tail is smoothed toward and within: the inputs of [`smooth_tail`] besides the model and
+/// the trajectory.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TailBlend<'a> {
+    pub key_frame: usize,
+    pub state_opt: &'a [f64],
+    pub window: usize,
+    pub bounds: &'a [(f64, f64)],
+    pub root_path: RootPath,
+}
+
+/// The body of [`smooth_tail`] for inputs already checked (re-targeting checks its trajectory
+/// once for all object poses).
+pub(crate) fn blend_tail(humanoid: &Humanoid, qpos_traj: &[f64], tail: &TailBlend<'_>) -> Vec<f64> {
+    let TailBlend {
+        key_frame,
+        state_opt,
+        window,
+        bounds,
+        root_path,
+    } = *tail;
     let width = humanoid.kinematics.qpos_len();
-    let n = humanoid.state_len();
     let frames = qpos_traj.len() / width;
     let mut out = qpos_traj.to_vec();
-    let mut state = vec![0.0; n];
+    let mut state = vec![0.0; humanoid.state_len()];
     humanoid.reduced.from_qpos(
         &qpos_traj[key_frame * width..(key_frame + 1) * width],
         &mut state,

@@ -4,28 +4,39 @@
 phase between two stance phases, given the reference times of the carry (:class:`CarrySchedule`):
 
 1. walk, handover, stance: as ``whole_body`` — reach, squeeze, lift (the reference up to ``carry_start_s``);
-2. **carry** (from the reference time ``carry_start_s``): the holosoma locomotion policy drives the legs and the
-   waist yaw/roll along the reference root path (a :class:`~.walk.ReferenceClock` whose stop is sought before
-   ``put_down_s``, the path shifted by the pelvis offset at the switch), the torques ramped from the stance's over
-   ``ramp_s``; the waist pitch and the arms hold the posture measured at the switch with the palms pressed
-   ``squeeze_m`` further into the object along their contact normals (joint targets from one IK solve; the
-   policy's upper-body PD with gravity/bias feed-forward, :class:`~genhoi.tracking.policy.LocomotionCore`), plus
-   each hand's share of the object's weight fed forward through the palm Jacobians (``τ = Jᵀ (m g / 2) ẑ``);
-3. once the walk has arrived, the **stance** again (:meth:`WholeBodyController._hand_over` from the carry clock,
-   no re-solve): the put-down part of the reference (lowering, release); the rollout ends ``release_hold_s`` after
-   ``release_s`` (the stance cannot step, so the reference's step back is not executed).
+2. **carry** (from the reference time ``carry_start_s``, :class:`CarryingWalk`): the holosoma locomotion policy
+   drives the legs and the waist yaw/roll along the reference root path (a :class:`~.walk.ReferenceClock` whose
+   stop is sought before ``put_down_s``; the pelvis offset to the reference at the switch fades out along the
+   path), slowly (``carry_max_speed``, ``carry_max_yaw_rate``), the torques ramped from the stance's over
+   ``ramp_s``. The policy observes the waist pitch and the arms at its default pose (``arm_observation``: it was
+   trained with them there; observing the real arms it fell within 5 s of walking with the box). The waist pitch
+   and the arms get the torques of :class:`~.carry_arms.CarryArmController`: the palms held in the torso frame by
+   a torque-level impedance, the squeeze regulated on the contact forces read back from MuJoCo, gravity and the
+   object's weight fed forward, the waist leaned back so that robot + object have the unloaded robot's centre of
+   mass (without the lean the policy walked after the load: 0.25 m/s forward under a zero command);
+3. once the walk has arrived and the feet are loaded and still (a :class:`~.handover.HandoverDetector`), the
+   **stance** again (:meth:`WholeBodyController._hand_over` on the carry clock, no re-solve) with the reference
+   moved rigidly to where the robot stands (:func:`_placed_at`): the put-down part of the reference. The stance
+   drives legs, waist and base; the arms stay with the carry's arm controller, now toward the stance's palm
+   targets (:meth:`CarryingWholeBodyController._palms_from_measured`: from the grasp the robot has, the object
+   set upright, landing at the reference's touch-down), squeezing until the reference's touch-down and then
+   letting go (the stance's own palm tasks do not know the object's moment on the palms: with them the box tipped
+   over as the robot bent down, 2/10). The rollout ends ``release_hold_s`` after ``release_s`` (the stance cannot
+   step: the reference's step back is not executed).
 
 Torques only, inside ``ctrlrange``; nothing applied to the object.
 
-Measured (``benches/eval_carry.py 0 1 2 3 4``, the demonstrator's true carry of the floor box at 1.8 m to the
-default target): 0/5 — no fall, the robot walks to the put-down stance, but the box slips out of the palms within
-0.3–1 s of walking (the palms spread apart and ride up the box: a joint-space PD hold does not keep the squeeze
-under the gait's accelerations). Next: keep the stance's grasp-force regulation on the arms while walking.
+Measured (``benches/eval_carry.py``, seeds 0–9: the demonstrator's true carry of the floor box at 1.8 m to the
+default target 1.5 m to the left, turned 90°): **9/10** — no fall, no drop during the carry, every box upright on
+the floor, 0.01–0.19 m from the target (seed 4: 0.27 m, the one miss: the stance does not servo the palms along the
+squeeze axis, and the boxes land 5–19 cm to the robot's right of the reference's place). Before the arm controller
+(the policy's joint PD holding a squeezed arm posture): 0/5, the box slipped out 0.3–1 s into the walk.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import enum
 from dataclasses import dataclass, field
 
 import mujoco
@@ -34,12 +45,16 @@ import numpy as np
 from ...errors import InvalidInputError
 from ...validation import require_at_most, require_band, require_non_negative_fields, require_positive
 from ..controller import register_controller
-from ..policy import REFERENCE_JOINTS
+from ..bindings import SceneBindings, lowest_point_height
+from ..policy import REFERENCE_JOINTS, PolicyModel, UpperBodyObservation
 from ..simulation import LoopContext
+from .carry_arms import CarryArmController, CarryArmGains, Squeeze
 from .controller import Phase, WholeBodyController
-from .grasp import GRAVITY
-from .handover import TorqueRamp
-from .walk import ReferenceClock, WalkPhase
+from .grasp import GraspState, read_hand_contacts
+from .frames import rotation_errors
+from .stance import StanceController, StanceTarget
+from .handover import HandoverDetector, TorqueRamp, foot_loads
+from .walk import ReferenceClock, WalkGains, WalkPhase
 
 
 #: :meth:`CarrySchedule.from_reference`: the root's horizontal speed (m/s) above which the reference walks, how
@@ -102,22 +117,77 @@ class CarrySchedule:
         return CarrySchedule(carry_start, put_down, release)
 
 
+class CarryingWalk(WalkPhase):
+    """The walk with the object held: the locomotion policy's torques on the legs and the waist yaw/roll, the
+    :class:`~.carry_arms.CarryArmController`'s on the waist pitch and the arms (it reads the hand–object contacts
+    of ``model`` every physics step)."""
+
+    def __init__(
+        self,
+        policy: PolicyModel,
+        clock: ReferenceClock,
+        gains: WalkGains,
+        timestep: float,
+        model: mujoco.MjModel,
+        arms: CarryArmController,
+    ):
+        super().__init__(policy, clock, gains, timestep)
+        self.model, self.arms = model, arms
+
+    def torques(self, data: mujoco.MjData, bindings: SceneBindings, step: int) -> np.ndarray:
+        torque = super().torques(data, bindings, step)
+        self.upper_body_targets = data.qpos[bindings.joint_qpos[REFERENCE_JOINTS]].copy()  # the policy's own PD: off
+        reading = read_hand_contacts(self.model, data, bindings.hand_bodies, bindings.object_body)
+        torque[REFERENCE_JOINTS] = self.arms.torques(data, reading, self.timestep)
+        return torque
+
+
+class ArmControl(enum.Enum):
+    """Who drives the arms during the put-down."""
+
+    STANCE = "stance"  #: the stance QP (palm tasks in its inverse dynamics)
+    CARRY_ARMS = "carry-arms"  #: the carry's torque-level arm controller, toward the stance's palm targets
+
+
 @dataclass
 class CarryingWholeBodyController(WholeBodyController):
     """``whole_body`` plus the carry phase (module docstring).
 
     Attributes:
         schedule: the :class:`CarrySchedule` (required to carry; without it this is ``whole_body``).
-        squeeze_m: how far (m) the arms' hold targets press each palm into the object along its contact normal.
-        hold_gain_scale: multiplies the policy's PD gains of the waist pitch, shoulders and elbows while carrying
+        arms: the gains of the arm controller while carrying and putting down (:class:`~.carry_arms.CarryArmGains`).
+        carry_max_speed, carry_max_yaw_rate: the walk's speed limits while carrying (m/s, rad/s).
+        arm_observation: what the locomotion policy observes of the waist pitch and the arms while carrying.
+        put_down_blend_s: the put-down's fade from the measured state (s; the reference waits meanwhile): posture,
+            the palms' horizontal offset and the object's uprighting.
+        touch_down_depth_m: the put-down's palms aim to press the object's lowest point this far (m) below the
+            floor at the reference's touch-down (it lands).
+        put_down_orientation_weight: the stance's palm orientation weight during the put-down.
+        put_down_squeeze_safety: the stance's squeeze safety factor during the put-down.
+        put_down_orientation_integral_gain, put_down_orientation_integral_limit_rad: with ``put_down_arms`` =
+            ``STANCE``, an integral (1/s, bounded, rad) on the palms' orientation error turning their targets
+            (0: off; measured 3/s: no better).
+        put_down_arms: who drives the arms during the put-down (:class:`ArmControl`).
+        hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
+            that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
         ramp_s: torque ramp from the stance to the carry walk (s).
         release_hold_s: the rollout ends this long after the reference's release (s).
     """
 
     schedule: CarrySchedule | None = None
-    squeeze_m: float = 0.03
+    arms: CarryArmGains = field(default_factory=CarryArmGains)
+    carry_max_speed: float = 0.3
+    carry_max_yaw_rate: float = 0.4
+    arm_observation: UpperBodyObservation = UpperBodyObservation.DEFAULT
     hold_gain_scale: float = 2.0
+    put_down_blend_s: float = 1.0
+    touch_down_depth_m: float = 0.01
+    put_down_orientation_weight: float = 30.0
+    put_down_squeeze_safety: float = 1.5
+    put_down_orientation_integral_gain: float = 0.0
+    put_down_arms: ArmControl = ArmControl.CARRY_ARMS
+    put_down_orientation_integral_limit_rad: float = 0.8
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
     carry_log: list = field(default_factory=list)
@@ -128,12 +198,21 @@ class CarryingWholeBodyController(WholeBodyController):
         super().__post_init__()
         if isinstance(self.schedule, dict):
             self.schedule = CarrySchedule(**self.schedule)
-        require_non_negative_fields(self, ("squeeze_m", "release_hold_s"))
-        require_positive("ramp_s", self.ramp_s)
+        if isinstance(self.arms, dict):
+            self.arms = CarryArmGains(**self.arms)
+        self.arm_observation = UpperBodyObservation(self.arm_observation)
+        self.put_down_arms = ArmControl(self.put_down_arms)
+        require_non_negative_fields(self, ("release_hold_s",))
+        for name in ("ramp_s", "put_down_blend_s", "carry_max_speed", "carry_max_yaw_rate"):
+            require_positive(name, getattr(self, name))
 
     def config(self) -> dict:
         schedule = None if self.schedule is None else dataclasses.asdict(self.schedule)
-        return {**super().config(), "schedule": schedule, "squeeze_m": self.squeeze_m, "ramp_s": self.ramp_s}
+        arms = {**dataclasses.asdict(self.arms), "lean": self.arms.lean.value}
+        return {**super().config(), "schedule": schedule, "arms": arms,
+                "carry_max_speed": self.carry_max_speed, "carry_max_yaw_rate": self.carry_max_yaw_rate,
+                "arm_observation": self.arm_observation.value, "put_down_arms": self.put_down_arms.value,
+                "ramp_s": self.ramp_s}  # fmt: skip
 
     def start(self, context: LoopContext) -> None:
         super().start(context)
@@ -146,7 +225,12 @@ class CarryingWholeBodyController(WholeBodyController):
 
     def control(self, context: LoopContext, step: int) -> None:
         schedule = self.schedule
-        if schedule is None or self.put_down:
+        if schedule is not None and self.put_down:
+            super().control(context, step)
+            if self.put_down_arms is ArmControl.CARRY_ARMS:
+                self._put_down_arm_torques(context, step)
+            return None
+        if schedule is None:
             return super().control(context, step)
         if not self.carrying:
             if self.phase is Phase.STANCE and self.clock.s >= schedule.carry_start_s:
@@ -156,7 +240,7 @@ class CarryingWholeBodyController(WholeBodyController):
         data, b = context.data, context.bindings
         assert self.carry_walker is not None and self.carry_ramp is not None
         walker = self.carry_walker
-        torque = walker.torques(data, b, step) + self._weight_feedforward(context)
+        torque = walker.torques(data, b, step)
         self.clock.s = walker.clock.s
         weight = self.carry_ramp.weight(float(data.time))
         if weight < 1.0:
@@ -164,7 +248,8 @@ class CarryingWholeBodyController(WholeBodyController):
             torque = (1.0 - weight) * stance + weight * torque
         data.ctrl[b.actuator] = np.clip(torque, b.ctrl_low, b.ctrl_high)
         self.carry_log.append((float(data.time), float(walker.clock.s), bool(walker.arrived)))
-        if walker.arrived:
+        loads = foot_loads(context.model, data, self.feet, self.floor_geom)
+        if self.carry_detector.update(float(data.time), walker.arrived, loads, data.qvel[b.root_dof[:3]]):
             self._start_put_down(context, step)
 
     def _start_carry(self, context: LoopContext) -> None:
@@ -176,58 +261,44 @@ class CarryingWholeBodyController(WholeBodyController):
         clock = ReferenceClock(trajectory.qpos, trajectory.fps, self.walk, None, key)
         clock.s = schedule.carry_start_s
         reference_root, _ = clock.root(clock.s)
-        clock.path = clock.path + (data.qpos[b.root_qpos[:2]] - reference_root[:2])  # start from where it stands
-        gains = dataclasses.replace(self.walk, upper_body_gain_scale=self.hold_gain_scale)
-        walker = WalkPhase(self.policy, clock, gains, float(model.opt.timestep))
+        # start from where it stands and end where the reference puts the object down: the offset between the
+        # pelvis and the reference at the switch fades out along the walk's path
+        offset = data.qpos[b.root_qpos[:2]] - reference_root[:2]
+        start, stop = int(round(clock.s * clock.fps)), int(round(clock.stop_time * clock.fps))
+        length = max(float(clock.arc[stop] - clock.arc[start]), 1e-9)
+        x = np.clip((clock.arc - clock.arc[start]) / length, 0.0, 1.0)
+        clock.path = clock.path + (1.0 - x * x * (3.0 - 2.0 * x))[:, None] * offset
+        clock.arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(clock.path, axis=0), axis=1))])
+        gains = dataclasses.replace(self.walk, upper_body_gain_scale=self.hold_gain_scale,
+                                    max_speed=self.carry_max_speed, max_yaw_rate=self.carry_max_yaw_rate)  # fmt: skip
+        task = self._task
+        mass, friction = (task.object_mass_kg, task.object_friction) if task is not None else (0.0, 1.0)
+        arms = CarryArmController(model, b, mass, friction, self.arms)
+        arms.reset(data, self._inward_normals(context))
+        walker = CarryingWalk(self.policy, clock, gains, float(model.opt.timestep), model, arms)
+        walker.core.upper_body_observation = self.arm_observation
         joints = data.qpos[b.joint_qpos].copy()
         walker.reset(joints)
-        walker.upper_body_targets = self._squeeze_posture(context)[REFERENCE_JOINTS]
         self.carry_walker = walker
+        self.carry_arms = arms
+        self.carry_detector = HandoverDetector(self.handover, b.robot_mass)
         self.carry_ramp = TorqueRamp(float(data.time), self.ramp_s)
         self.carrying = True
         self.carry_start_time = float(data.time)
 
-    def _squeeze_posture(self, context: LoopContext) -> np.ndarray:
-        """``(29,)`` the measured joints with the arms re-solved (core IK) so that each palm sits ``squeeze_m``
-        deeper along its inward contact normal (the task's palm frames: −y left, +y right)."""
-        from ...optimize import solve_ik
-        from ...robot import Robot
-        from ...sim.posture import ARM_JOINTS, palm_target
-
+    def _inward_normals(self, context: LoopContext) -> np.ndarray:
+        """``(2, 3)`` world unit vectors from each palm into the object at the switch: the contact normal MuJoCo
+        reports for a touching palm (the face it presses), else the palm contact frame's own (−y left, +y right)."""
         data, b = context.data, context.bindings
-        robot = Robot(context.spec)
-        qpos = data.qpos[b.robot_qpos].copy()
-        task = self._task
-        if task is None or self.squeeze_m == 0:
-            return qpos[7:]
-        palms = robot.hand_poses(qpos)
-        normals = np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
-        targets = [palm_target(robot, hand, palms[hand, :3, 3] + self.squeeze_m * normals[hand], palms[hand, :3, :3])
-                   for hand in range(2)]  # fmt: skip
-        solved = np.asarray(solve_ik(robot, qpos, targets, ARM_JOINTS, max_iterations=30).qpos)
-        reached = robot.hand_poses(solved)[:, :3, 3]
-        #: the palms' distance (m) at the switch and in the squeezed hold posture
-        self.squeeze_gaps = (float(np.linalg.norm(palms[0, :3, 3] - palms[1, :3, 3])),
-                             float(np.linalg.norm(reached[0] - reached[1])))  # fmt: skip
-        return solved[7:]
-
-    def _weight_feedforward(self, context: LoopContext) -> np.ndarray:
-        """``(29,)`` joint torques (N·m) that carry each hand's half of the object's weight: ``Jᵀ (m g / 2) ẑ``
-        over the arm joints (the palm contact sites' translational Jacobians)."""
-        model, data, b = context.model, context.data, context.bindings
-        torque = np.zeros(len(b.joint_dof))
-        task = self._task
-        if task is None or not b.has_object:
-            return torque
-        jacobian = np.zeros((3, model.nv))
-        force = np.array([0.0, 0.0, task.object_mass_kg * GRAVITY / 2])
-        for site in b.hand_sites:
-            mujoco.mj_jacSite(model, data, jacobian, None, int(site))
-            torque += jacobian[:, b.joint_dof].T @ force
-        upper = np.zeros(len(b.joint_dof), dtype=bool)
-        upper[REFERENCE_JOINTS] = True
-        upper[REFERENCE_JOINTS[0]] = False  # the waist pitch stays with the posture PD
-        return np.where(upper, torque, 0.0)
+        frames = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
+        normals = np.stack([-frames[0][:, 1], frames[1][:, 1]])
+        if b.has_object:
+            reading = read_hand_contacts(context.model, data, b.hand_bodies, b.object_body)
+            for side in range(2):
+                measured = reading.inward_normal[side]
+                if reading.touching[side] and float(measured @ normals[side]) > 0.5:
+                    normals[side] = measured
+        return normals
 
     def _start_put_down(self, context: LoopContext, step: int) -> None:
         """Back to the stance (no re-solve) on the carry clock: the put-down part of the reference."""
@@ -236,15 +307,178 @@ class CarryingWholeBodyController(WholeBodyController):
         self.walker = self.carry_walker
         self.clock = self.carry_walker.clock
         put_key = self.schedule.put_down_s * self.clock.fps if self.schedule is not None else self._task.key_frame
-        self._task = dataclasses.replace(self._task, key_frame=int(round(put_key)), resolve=None)
-        self._hand_over(context, step)
+        # the squeeze directions of the put-down stance: the palm frames as they are now (the robot has turned)
+        data, b = context.data, context.bindings
+        palms = np.tile(np.eye(4), (2, 1, 1))
+        palms[:, :3, :3] = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
+        palms[:, :3, 3] = data.site_xpos[b.hand_sites]
+        self._task = dataclasses.replace(self._task, key_frame=int(round(put_key)), resolve=None,
+                                         contact_targets=palms)  # fmt: skip
+        self.clock.qpos = _placed_at(self.clock.qpos, self.clock.fps, self.clock.s, data.qpos[b.root_qpos])
+        # the palms' orientation matters more than in the reach: it keeps the object upright while the robot bends
+        grasp = dataclasses.replace(self.stance.grasp, safety_factor=self.put_down_squeeze_safety)
+        gains = dataclasses.replace(self.stance, hand_orientation_weight=self.put_down_orientation_weight, grasp=grasp)
+        self.stance_controller = StanceController(context.model, b, context.spec, gains)
+        blend_s, self.blend_s = self.blend_s, self.put_down_blend_s
+        try:
+            self._hand_over(context, step)
+        finally:
+            self.blend_s = blend_s
+        self._palms_from_measured(context)
+        self._orientation_integral = np.zeros((2, 3))
         if self.schedule is not None:
             self.end_s = self.schedule.release_s + self.release_hold_s
+
+    def _palms_from_measured(self, context: LoopContext) -> None:
+        """The put-down's palm targets, from the grasp the robot has at the handover (the palm contact sites and the
+        object's pose, MuJoCo state) and the reference's palm motion (forward kinematics of the placed reference):
+
+        - **upright**: over ``put_down_blend_s`` (while the reference waits) both palms turn, about the object's
+          centre, by the rotation that brings the object's most vertical axis to the world's: a box that pivoted
+          between the palms during the pick-up and the carry is set down flat, not on an edge;
+        - **rotation**: from then on the palms turn as the reference's palms turn;
+        - **horizontal**: the offset to the reference's palms fades out over ``put_down_blend_s`` (the object goes
+          back out in front of the robot before it bends: a leaned-back carry holds it close to the thighs);
+        - **height**: the palms move down with the reference's, their offset blended (quintic, from the handover to
+          the reference's touch-down) to the one that puts the upright object's lowest point ``touch_down_depth_m``
+          below the floor at the touch-down: the object lands when the reference's does, whatever its height in
+          the hands.
+        """
+        from ..reference import quat_to_rotvec
+        from .controller import _hand_poses, _sample
+
+        assert self._stance_qpos is not None and self.schedule is not None
+        data, b, model = context.data, context.bindings, context.model
+        times = self._stance_s
+        reference = np.array([_sample(self.clock.qpos, self.clock.fps, t) for t in times])
+        elapsed = self._stance_dt * np.arange(len(times))
+        hands = _hand_poses(context.spec, reference)
+        measured = np.tile(np.eye(4), (2, 1, 1))
+        measured[:, :3, :3] = data.site_xmat[b.hand_sites].reshape(2, 3, 3)
+        measured[:, :3, 3] = data.site_xpos[b.hand_sites]
+        upright, centre, bottom = np.eye(3), measured[:, :3, 3].mean(axis=0), None
+        if b.has_object:
+            box = data.xmat[b.object_body].reshape(3, 3)
+            centre = data.xpos[b.object_body].copy()
+            axis = int(np.argmax(np.abs(box[2])))
+            up = box[:, axis] * np.sign(box[2, axis])
+            upright = _rotation_between(up, np.array([0.0, 0.0, 1.0]))
+            # the upright object's lowest point below its centre: the geoms' extent along its up axis
+            scratch = mujoco.MjData(model)
+            scratch.qpos[b.object_qpos[:3]] = 0.0
+            scratch.qpos[b.object_qpos[3:]] = _quat_of_matrix(upright @ box)
+            mujoco.mj_kinematics(model, scratch)
+            bottom = -lowest_point_height(model, scratch, b.object_geoms)
+        corrected = measured.copy()
+        corrected[:, :3, 3] = centre + (measured[:, :3, 3] - centre) @ upright.T
+        corrected[:, :3, :3] = np.einsum("ij,hjk->hik", upright, measured[:, :3, :3])
+        quintic = lambda x: 1.0 - x**3 * (10 - 15 * x + 6 * x * x)  # noqa: E731
+        keep_fast = quintic(np.clip(elapsed / self.put_down_blend_s, 0.0, 1.0))
+        touch = min(int(np.searchsorted(times, self.schedule.put_down_s)), len(times) - 1)
+        keep_height = quintic(np.clip(elapsed / max(elapsed[touch], self.put_down_blend_s), 0.0, 1.0))
+        start = hands[0].copy()
+        for side in range(2):
+            shift = corrected[side, :3, 3] - start[side, :3, 3]
+            hands[:, side, :2, 3] += keep_fast[:, None] * shift[:2]
+            landing = shift[2]
+            if bottom is not None:  # the palms' height above the upright object's centre, the centre at `bottom`
+                above = corrected[side, 2, 3] - centre[2]
+                landing = above + bottom - self.touch_down_depth_m - hands[touch, side, 2, 3]
+            hands[:, side, 2, 3] += keep_height * shift[2] + (1.0 - keep_height) * landing
+            hands[:, side, :3, 3] += keep_fast[:, None] * (measured[side, :3, 3] - corrected[side, :3, 3])
+            untilt = quat_to_rotvec(_quat_of_matrix(measured[side, :3, :3] @ corrected[side, :3, :3].T))
+            for i in range(len(times)):
+                turn = hands[i, side, :3, :3] @ start[side, :3, :3].T  # the reference palm's turn since the handover
+                hands[i, side, :3, :3] = _matrix_of_rotvec(keep_fast[i] * untilt) @ turn @ corrected[side, :3, :3]
+        self._stance_hands = hands
+
+    def _put_down_arm_torques(self, context: LoopContext, step: int) -> None:
+        """The arms' torques of the put-down from the carry's arm controller (torque-level palm impedance toward the
+        stance's palm targets, the squeeze until the reference's touch-down), over the stance's: the stance's
+        inverse dynamics do not know the held object's moment on the palms, which tips them as the robot bends."""
+        assert self.schedule is not None and self._stance_hands is not None
+        data, b = context.data, context.bindings
+        targets = self._stance_hands[self._stance_index(step)]
+        reading = read_hand_contacts(context.model, data, b.hand_bodies, b.object_body)
+        squeeze = Squeeze.RELEASE if self.clock.s >= self.schedule.put_down_s else Squeeze.HOLD
+        torque = self.carry_arms.torques(data, reading, float(context.model.opt.timestep), targets, squeeze)
+        arms = REFERENCE_JOINTS[1:]  # during the ramp too: the walk's arms are this controller's as well
+        data.ctrl[b.actuator[arms]] = np.clip(torque[1:], b.ctrl_low[arms], b.ctrl_high[arms])
+
+    def _stance_target(self, context: LoopContext, index: int, rate: float) -> StanceTarget:
+        """The stance's target; during the put-down the palms' orientation targets are turned further by the
+        integral of their orientation error (``put_down_orientation_integral_gain``, 1/s, each hand's integral
+        bounded to ``put_down_orientation_integral_limit_rad``): the stance's dynamics do not know the held
+        object's moment on the palms (its weight hanging off the contact line), which otherwise tips the palms and
+        the object with them as the robot bends."""
+        target = super()._stance_target(context, index, rate)
+        gain = self.put_down_orientation_integral_gain
+        if not self.put_down or target.hand_poses is None or gain == 0 or self.put_down_arms is ArmControl.CARRY_ARMS:
+            return target
+        data, b = context.data, context.bindings
+        poses = np.array(target.hand_poses, dtype=float, copy=True)
+        error = rotation_errors(poses[:, :3, :3], data.site_xmat[b.hand_sites].reshape(2, 3, 3))
+        integral = self._orientation_integral + error * self._stance_dt
+        length = np.linalg.norm(integral, axis=1, keepdims=True)
+        limit = self.put_down_orientation_integral_limit_rad / max(gain, 1e-12)
+        self._orientation_integral = integral * np.minimum(1.0, limit / np.maximum(length, 1e-12))
+        for side in range(2):
+            poses[side, :3, :3] = _matrix_of_rotvec(gain * self._orientation_integral[side]) @ poses[side, :3, :3]
+        return dataclasses.replace(target, hand_poses=poses)
+
+    def _grasp(self, context: LoopContext, hands: np.ndarray | None) -> GraspState | None:
+        """The stance's grasp, but none from the reference's touch-down on during the put-down: the squeeze lets
+        go and the palms' position servo opens them as the reference releases the object."""
+        if self.put_down and self.schedule is not None and self.clock.s >= self.schedule.put_down_s:
+            return None
+        return super()._grasp(context, hands)
 
     def finished(self, context: LoopContext, step: int) -> bool:
         if self.schedule is not None and self.carrying and not self.put_down:
             return False
         return super().finished(context, step)
+
+
+def _quat_of_matrix(rotation: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(9))
+    return quat
+
+
+def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation ``(3, 3)`` taking unit vector ``a`` to unit vector ``b``."""
+    axis = np.cross(a, b)
+    sine, cosine = float(np.linalg.norm(axis)), float(np.clip(a @ b, -1.0, 1.0))
+    if sine < 1e-12:
+        return np.eye(3)
+    return _matrix_of_rotvec(axis / sine * np.arctan2(sine, cosine))
+
+
+def _matrix_of_rotvec(vector: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(vector))
+    if angle < 1e-12:
+        return np.eye(3)
+    axis = np.asarray(vector, dtype=float) / angle
+    skew = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * skew + (1.0 - np.cos(angle)) * skew @ skew
+
+
+def _placed_at(qpos: np.ndarray, fps: float, s: float, root: np.ndarray) -> np.ndarray:
+    """``qpos (T, 36)`` (at ``fps``) moved rigidly in the ground plane (a turn about z and a horizontal shift) so that
+    its root at time ``s`` (s) stands at the horizontal position and heading of ``root (7,)`` (position m,
+    quaternion wxyz): the put-down is made where the robot has stopped, not where the reference stopped."""
+    from ..reference import quat_multiply, yaw_of
+
+    frame = int(np.clip(round(s * fps), 0, len(qpos) - 1))
+    turn = float(yaw_of(root[3:7]) - yaw_of(qpos[frame, 3:7]))
+    turn = float(np.arctan2(np.sin(turn), np.cos(turn)))
+    c, s_ = np.cos(turn), np.sin(turn)
+    rotation = np.array([[c, -s_], [s_, c]])
+    out = np.array(qpos, dtype=float, copy=True)
+    out[:, :2] = (out[:, :2] - qpos[frame, :2]) @ rotation.T + root[:2]
+    spin = np.array([np.cos(turn / 2), 0.0, 0.0, np.sin(turn / 2)])
+    out[:, 3:7] = np.array([quat_multiply(spin, q) for q in qpos[:, 3:7]])
+    return out
 
 
 register_controller("whole_body_carry", CarryingWholeBodyController)
