@@ -219,6 +219,40 @@ def test_balance_term_keeps_the_com_over_the_feet(robot, mjcf):
     np.testing.assert_array_equal(without.qpos, solve_terminal(robot, qpos_ref, targets).qpos)
 
 
+def test_retarget_with_the_balance_term_keeps_the_moved_key_frame_over_the_feet(robot, mjcf):
+    """Table IV's re-targeting with the pipeline's terminal problem (``genhoi bench`` passes it since the paper's
+    problem left the table's re-targeted postures unholdable): the key frame of the re-targeted trajectory for an
+    object moved 8 cm further and turned 0.1 rad, checked in MuJoCo (CoM of the simulated robot + the held mass
+    at the palm sites against the hull of the simulated foot capsules): past the toes with the paper's problem,
+    inside with the balance term."""
+    from scipy.spatial.transform import Rotation
+
+    from genhoi.optimize import PIPELINE_TERMINAL_PARAMS, TerminalConstraints, retarget
+    from genhoi.trajectory import Trajectory
+
+    qpos_ref, targets = low_reach(x=0.4)
+    key = 60
+    trajectory = Trajectory(np.tile(qpos_ref, (key + 31, 1)), fps=30.0)
+    world_from_object = np.eye(4)
+    world_from_object[:3, 3] = targets[:, :3, 3].mean(axis=0)
+    constraints = TerminalConstraints.from_world(targets, world_from_object, key)
+    moved = world_from_object.copy()
+    moved[:3, :3] = Rotation.from_euler("z", 0.1).as_matrix()
+    moved[:3, 3] += [0.08, 0.0, 0.0]
+    mass = 15.0
+    paper = TerminalParams(object_mass=mass)
+    balanced = PIPELINE_TERMINAL_PARAMS.replace(object_mass=mass)
+    assert balanced.balance is Balance.INSIDE
+    distances = []
+    for params in (paper, balanced):
+        qpos = retarget(trajectory, None, constraints, moved, params=params).qpos[key]
+        com = mujoco_com(robot, *mjcf, qpos, object_mass=mass)
+        distances.append(hull_signed_distance(mujoco_feet_hull(robot, *mjcf, qpos), com[:2]))
+    assert distances[0] > 0.005  # the paper's problem: past the toes
+    # the balance term (a soft hinge, weight 100): inside the hull, short of its 2 cm margin
+    assert distances[1] < -0.005
+
+
 def test_balance_needs_sole_points_and_valid_mass(robot):
     bare = genhoi.Robot(robot.spec.replace(sole_points=()))
     qpos_ref, targets = low_reach()

@@ -339,7 +339,9 @@ def run_job(job: Job) -> list[dict]:
         for distance in job.eval_distances:
             moved = build_scene(job.run_config(distance=distance))
             poses.append((distance, moved, build_model(moved)))
-    # the run's terminal problem (the twin's mass in the balance term); Table IV's re-targeting keeps the paper's
+    # the run's terminal problem (the twin's mass in the balance term), for Table II's optimization, Table IV's
+    # re-targeting and the handover's re-solve alike (with the paper's problem Table IV's table at 1 m held its
+    # lift 0.8-1.4 s, the pelvis ~0.24 m below the reference)
     params = terminal_params(scene, base.optimization)
     for distance, eval_scene, eval_model in poses:
         placements: list[tuple] = []  # per trial: (scene, model, offset or None); Table IV moves the object
@@ -375,7 +377,7 @@ def run_job(job: Job) -> list[dict]:
                 if constraints is not None:
                     moved = pose if job.table == "table4" else None  # re-targeted contacts
                     task = tracking_task(trial_scene, constraints, Method(method), robot, object_pose=moved,
-                                         params=None if job.table == "table4" else params)  # fmt: skip
+                                         params=params)  # fmt: skip
                 rollout, _ = track(trial_scene, trajectory, config, trial_model, task)
                 # where the controller is at the key frame (else the demonstration's contact on its reference clock)
                 evaluation = evaluate(rollout, contacts, key_frame_contact_time(rollout, demonstration.contact_time))
@@ -422,7 +424,7 @@ def _solve(
                 assert constraints is not None  # full needs them: no extraction failure here
                 terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
                                                           constraints.key_frame)  # fmt: skip
-                trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot,
+                trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot, params=params,
                                       root_path=job.root_path)  # fmt: skip
             else:
                 trajectory, _ = optimize_motion(robot, motion, constraints, Method(method), job.root_path,
