@@ -49,17 +49,31 @@ def test_the_stand_follows_the_placed_object_in_the_model():
 
 def test_a_table4_job_evaluates_each_trial_at_its_own_placement(monkeypatch):
     """The job's records carry each trial's offset (the same for raw and full), and the scene tracked is the
-    moved one (the ``assisted`` aid at 160×120 keeps the four rollouts short)."""
+    moved one (the ``assisted`` aid at 160×120 keeps the four rollouts short). ``full``'s re-targeting and its
+    handover re-solve get the pipeline's terminal problem, as Table II's optimization: the static-balance hinge
+    with the twin's mass."""
+    import genhoi.optimize as optimize
     import genhoi.pipeline as pipeline
+    from genhoi.optimize import Balance
 
-    tracked = []
-    real_track = pipeline.track
+    tracked, retarget_params, task_params = [], [], []
+    real_track, real_retarget, real_task = pipeline.track, optimize.retarget, pipeline.tracking_task
 
     def recording_track(scene, trajectory, config, model, task):
         tracked.append(np.array(scene.object_pose))
         return real_track(scene, trajectory, config, model, task)
 
+    def recording_retarget(*args, **kwargs):
+        retarget_params.append(kwargs.get("params"))
+        return real_retarget(*args, **kwargs)
+
+    def recording_task(*args, **kwargs):
+        task_params.append(kwargs.get("params"))
+        return real_task(*args, **kwargs)
+
     monkeypatch.setattr(pipeline, "track", recording_track)
+    monkeypatch.setattr(optimize, "retarget", recording_retarget)
+    monkeypatch.setattr(pipeline, "tracking_task", recording_task)
     job = bench.Job("table4", "box", 1.5, 30.0, 500, ("raw", "full"), 2, (2.0,), 160, 120, controller="assisted")
     records = bench.run_job(job)
     assert len(records) == 4
@@ -70,3 +84,8 @@ def test_a_table4_job_evaluates_each_trial_at_its_own_placement(monkeypatch):
     for trial, pose in zip((0, 1, 0, 1), tracked):
         expected, _ = bench.table4_placement(base, job.seed * 100 + trial)
         np.testing.assert_allclose(pose, expected, atol=1e-12)
+    mass = float(build_scene(job.run_config()).object.mass)
+    assert len(retarget_params) == 2 and len(task_params) == 4  # one re-targeting per placement; every rollout
+    for params in retarget_params + task_params:
+        assert params is not None and params.balance is Balance.INSIDE
+        assert params.object_mass == pytest.approx(mass) and mass > 0
