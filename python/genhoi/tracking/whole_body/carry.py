@@ -158,6 +158,8 @@ class CarryingWholeBodyController(WholeBodyController):
         arms: the gains of the arm controller while carrying and putting down (:class:`~.carry_arms.CarryArmGains`).
         carry_max_speed, carry_max_yaw_rate: the walk's speed limits while carrying (m/s, rad/s).
         arm_observation: what the locomotion policy observes of the waist pitch and the arms while carrying.
+        carry_arrival_timeout_s: once the carry clock is at its stop, the walk counts as arrived after this long
+            (s) even outside the arrival radius.
         put_down_blend_s: the put-down's fade from the measured state (s; the reference waits meanwhile): posture,
             the palms' horizontal offset and the object's uprighting.
         touch_down_depth_m: the put-down's palms aim to press the object's lowest point this far (m) below the
@@ -181,6 +183,7 @@ class CarryingWholeBodyController(WholeBodyController):
     carry_max_yaw_rate: float = 0.4
     arm_observation: UpperBodyObservation = UpperBodyObservation.DEFAULT
     hold_gain_scale: float = 2.0
+    carry_arrival_timeout_s: float = 2.0
     put_down_blend_s: float = 1.0
     touch_down_depth_m: float = 0.01
     put_down_orientation_weight: float = 30.0
@@ -203,7 +206,7 @@ class CarryingWholeBodyController(WholeBodyController):
         self.arm_observation = UpperBodyObservation(self.arm_observation)
         self.put_down_arms = ArmControl(self.put_down_arms)
         require_non_negative_fields(self, ("release_hold_s",))
-        for name in ("ramp_s", "put_down_blend_s", "carry_max_speed", "carry_max_yaw_rate"):
+        for name in ("ramp_s", "put_down_blend_s", "carry_arrival_timeout_s", "carry_max_speed", "carry_max_yaw_rate"):
             require_positive(name, getattr(self, name))
 
     def config(self) -> dict:
@@ -249,6 +252,14 @@ class CarryingWholeBodyController(WholeBodyController):
         data.ctrl[b.actuator] = np.clip(torque, b.ctrl_low, b.ctrl_high)
         self.carry_log.append((float(data.time), float(walker.clock.s), bool(walker.arrived)))
         loads = foot_loads(context.model, data, self.feet, self.floor_geom)
+        # a walk that reached the end of its path but not the arrival radius (the policy barely side-steps with the
+        # load: measured stuck 7–8 cm off for 15 s) stops there after carry_arrival_timeout_s
+        if walker.clock.s >= walker.clock.stop_time - 1e-9 and not walker.arrived:
+            if self._at_stop_since is None:
+                self._at_stop_since = float(data.time)
+            elif float(data.time) - self._at_stop_since >= self.carry_arrival_timeout_s:
+                walker.hold()
+                walker.arrived = True
         if self.carry_detector.update(float(data.time), walker.arrived, loads, data.qvel[b.root_dof[:3]]):
             self._start_put_down(context, step)
 
@@ -282,6 +293,7 @@ class CarryingWholeBodyController(WholeBodyController):
         self.carry_walker = walker
         self.carry_arms = arms
         self.carry_detector = HandoverDetector(self.handover, b.robot_mass)
+        self._at_stop_since: float | None = None
         self.carry_ramp = TorqueRamp(float(data.time), self.ramp_s)
         self.carrying = True
         self.carry_start_time = float(data.time)
