@@ -8,8 +8,8 @@ the locomotion policy walks while the arms hold) or ``whole_body`` (no carry pha
 Usage: ``MUJOCO_GL=egl python benches/eval_carry.py [--controller whole_body|whole_body_carry] [SEEDS…]``
 (default seeds 0–9).
 
-Measured (``whole_body_carry``, seeds 0–9): carry success 9/10 — no fall, no drop during the carry, the box put
-down upright 0.01–0.19 m from the target (the miss, seed 4: upright, 0.27 m); before the carry arm controller 0/5.
+Measured (``whole_body_carry``, seeds 0–9): carry success 10/10 — no fall, no drop during the carry, the box put
+down upright 0.11–0.18 m from the target; before the carry arm controller 0/5.
 """
 
 from __future__ import annotations

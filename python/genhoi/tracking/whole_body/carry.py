@@ -16,7 +16,8 @@ phase between two stance phases, given the reference times of the carry (:class:
    mass (without the lean the policy walked after the load: 0.25 m/s forward under a zero command);
 3. once the walk has arrived and the feet are loaded and still (a :class:`~.handover.HandoverDetector`), the
    **stance** again (:meth:`WholeBodyController._hand_over` on the carry clock, no re-solve) with the reference
-   moved rigidly to where the robot stands (:func:`_placed_at`): the put-down part of the reference. The stance
+   moved rigidly to where the robot stands (:func:`_placed_at`, its feet midpoint onto the robot's, its heading
+   the robot's): the put-down part of the reference. The stance
    drives legs, waist and base; the arms stay with the carry's arm controller, now toward the stance's palm
    targets (:meth:`CarryingWholeBodyController._palms_from_measured`: from the grasp the robot has, the object
    set upright, landing at the reference's touch-down), squeezing until the reference's touch-down and then
@@ -27,10 +28,11 @@ phase between two stance phases, given the reference times of the carry (:class:
 Torques only, inside ``ctrlrange``; nothing applied to the object.
 
 Measured (``benches/eval_carry.py``, seeds 0–9: the demonstrator's true carry of the floor box at 1.8 m to the
-default target 1.5 m to the left, turned 90°): **9/10** — no fall, no drop during the carry, every box upright on
-the floor, 0.01–0.19 m from the target (seed 4: 0.27 m, the one miss: the stance does not servo the palms along the
-squeeze axis, and the boxes land 5–19 cm to the robot's right of the reference's place). Before the arm controller
-(the policy's joint PD holding a squeezed arm posture): 0/5, the box slipped out 0.3–1 s into the walk.
+default target 1.5 m to the left, turned 90°): **10/10** — no fall, no drop during the carry, every box upright on
+the floor (tilt ≤ 7°), 0.11–0.18 m from the target (the put-down lands 5–19 cm to the robot's right of the
+reference's place with the reference placed by its pelvis: 9/10; the stance does not servo the palms along the
+squeeze axis). Before the arm controller (the policy's joint PD holding a squeezed arm posture): 0/5, the box
+slipped out 0.3–1 s into the walk.
 """
 
 from __future__ import annotations
@@ -142,6 +144,13 @@ class CarryingWalk(WalkPhase):
         return torque
 
 
+class PutDownAnchor(enum.Enum):
+    """Which point of the reference is moved onto the robot's for the put-down (:func:`_placed_at`)."""
+
+    PELVIS = "pelvis"  #: the root (the robot's pelvis sways over its feet as it stops)
+    FEET = "feet"  #: the midpoint of the two feet bodies (where the stance's support is)
+
+
 class ArmControl(enum.Enum):
     """Who drives the arms during the put-down."""
 
@@ -170,6 +179,9 @@ class CarryingWholeBodyController(WholeBodyController):
             ``STANCE``, an integral (1/s, bounded, rad) on the palms' orientation error turning their targets
             (0: off; measured 3/s: no better).
         put_down_arms: who drives the arms during the put-down (:class:`ArmControl`).
+        put_down_anchor: which point of the reference is placed onto the robot's for the put-down
+            (:class:`PutDownAnchor`). Measured on the true carry trajectory (``benches/eval_carry.py``, 10 seeds):
+            ``FEET`` 10/10, the box 0.11–0.18 m from the target; ``PELVIS`` 9/10, 0.01–0.27 m.
         hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
             that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
@@ -190,6 +202,7 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_squeeze_safety: float = 1.5
     put_down_orientation_integral_gain: float = 0.0
     put_down_arms: ArmControl = ArmControl.CARRY_ARMS
+    put_down_anchor: PutDownAnchor = PutDownAnchor.FEET
     put_down_orientation_integral_limit_rad: float = 0.8
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
@@ -205,6 +218,7 @@ class CarryingWholeBodyController(WholeBodyController):
             self.arms = CarryArmGains(**self.arms)
         self.arm_observation = UpperBodyObservation(self.arm_observation)
         self.put_down_arms = ArmControl(self.put_down_arms)
+        self.put_down_anchor = PutDownAnchor(self.put_down_anchor)
         require_non_negative_fields(self, ("release_hold_s",))
         for name in ("ramp_s", "put_down_blend_s", "carry_arrival_timeout_s", "carry_max_speed", "carry_max_yaw_rate"):
             require_positive(name, getattr(self, name))
@@ -215,6 +229,7 @@ class CarryingWholeBodyController(WholeBodyController):
         return {**super().config(), "schedule": schedule, "arms": arms,
                 "carry_max_speed": self.carry_max_speed, "carry_max_yaw_rate": self.carry_max_yaw_rate,
                 "arm_observation": self.arm_observation.value, "put_down_arms": self.put_down_arms.value,
+                "put_down_anchor": self.put_down_anchor.value,
                 "ramp_s": self.ramp_s}  # fmt: skip
 
     def start(self, context: LoopContext) -> None:
@@ -223,6 +238,7 @@ class CarryingWholeBodyController(WholeBodyController):
         self.put_down = False
         self.carry_walker: WalkPhase | None = None
         self.carry_ramp: TorqueRamp | None = None
+        self._at_stop_since: float | None = None
         if self.schedule is not None:
             self.end_s = min(self.end_s, self.schedule.release_s + self.release_hold_s)
 
@@ -293,7 +309,7 @@ class CarryingWholeBodyController(WholeBodyController):
         self.carry_walker = walker
         self.carry_arms = arms
         self.carry_detector = HandoverDetector(self.handover, b.robot_mass)
-        self._at_stop_since: float | None = None
+        self._at_stop_since = None
         self.carry_ramp = TorqueRamp(float(data.time), self.ramp_s)
         self.carrying = True
         self.carry_start_time = float(data.time)
@@ -326,7 +342,15 @@ class CarryingWholeBodyController(WholeBodyController):
         palms[:, :3, 3] = data.site_xpos[b.hand_sites]
         self._task = dataclasses.replace(self._task, key_frame=int(round(put_key)), resolve=None,
                                          contact_targets=palms)  # fmt: skip
-        self.clock.qpos = _placed_at(self.clock.qpos, self.clock.fps, self.clock.s, data.qpos[b.root_qpos])
+        anchors: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
+        if self.put_down_anchor is PutDownAnchor.FEET:  # the reference's feet midpoint onto the robot's
+            from .controller import _sample
+
+            scratch = mujoco.MjData(context.model)
+            scratch.qpos[b.robot_qpos] = _sample(self.clock.qpos, self.clock.fps, self.clock.s)
+            mujoco.mj_kinematics(context.model, scratch)
+            anchors = (scratch.xpos[self.feet, :2].mean(axis=0), data.xpos[self.feet, :2].mean(axis=0))
+        self.clock.qpos = _placed_at(self.clock.qpos, self.clock.fps, self.clock.s, data.qpos[b.root_qpos], *anchors)
         # the palms' orientation matters more than in the reach: it keeps the object upright while the robot bends
         grasp = dataclasses.replace(self.stance.grasp, safety_factor=self.put_down_squeeze_safety)
         gains = dataclasses.replace(self.stance, hand_orientation_weight=self.put_down_orientation_weight, grasp=grasp)
@@ -475,10 +499,18 @@ def _matrix_of_rotvec(vector: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.sin(angle) * skew + (1.0 - np.cos(angle)) * skew @ skew
 
 
-def _placed_at(qpos: np.ndarray, fps: float, s: float, root: np.ndarray) -> np.ndarray:
+def _placed_at(
+    qpos: np.ndarray,
+    fps: float,
+    s: float,
+    root: np.ndarray,
+    reference_anchor: np.ndarray | None = None,
+    measured_anchor: np.ndarray | None = None,
+) -> np.ndarray:
     """``qpos (T, 36)`` (at ``fps``) moved rigidly in the ground plane (a turn about z and a horizontal shift) so that
-    its root at time ``s`` (s) stands at the horizontal position and heading of ``root (7,)`` (position m,
-    quaternion wxyz): the put-down is made where the robot has stopped, not where the reference stopped."""
+    at time ``s`` (s) its root has the heading of ``root (7,)`` (position m, quaternion wxyz) and its point
+    ``reference_anchor (2,)`` (m, world; default its root) lies at ``measured_anchor (2,)`` (default ``root``'s
+    position): the put-down is made where the robot has stopped, not where the reference stopped."""
     from ..reference import quat_multiply, yaw_of
 
     frame = int(np.clip(round(s * fps), 0, len(qpos) - 1))
@@ -486,8 +518,10 @@ def _placed_at(qpos: np.ndarray, fps: float, s: float, root: np.ndarray) -> np.n
     turn = float(np.arctan2(np.sin(turn), np.cos(turn)))
     c, s_ = np.cos(turn), np.sin(turn)
     rotation = np.array([[c, -s_], [s_, c]])
+    source = qpos[frame, :2] if reference_anchor is None else np.asarray(reference_anchor, dtype=float)[:2]
+    target = root[:2] if measured_anchor is None else np.asarray(measured_anchor, dtype=float)[:2]
     out = np.array(qpos, dtype=float, copy=True)
-    out[:, :2] = (out[:, :2] - qpos[frame, :2]) @ rotation.T + root[:2]
+    out[:, :2] = (out[:, :2] - source) @ rotation.T + target
     spin = np.array([np.cos(turn / 2), 0.0, 0.0, np.sin(turn / 2)])
     out[:, 3:7] = np.array([quat_multiply(spin, q) for q in qpos[:, 3:7]])
     return out
