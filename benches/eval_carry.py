@@ -9,7 +9,7 @@ Usage: ``MUJOCO_GL=egl python benches/eval_carry.py [--controller whole_body|who
 (default seeds 0–9).
 
 Measured (``whole_body_carry``, seeds 0–9): carry success 10/10 — no fall, no drop during the carry, the box put
-down upright 0.11–0.18 m from the target; before the carry arm controller 0/5.
+down upright 0.09–0.11 m from the target; before the carry arm controller 0/5.
 """
 
 from __future__ import annotations

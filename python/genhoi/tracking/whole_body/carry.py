@@ -29,7 +29,7 @@ Torques only, inside ``ctrlrange``; nothing applied to the object.
 
 Measured (``benches/eval_carry.py``, seeds 0–9: the demonstrator's true carry of the floor box at 1.8 m to the
 default target 1.5 m to the left, turned 90°): **10/10** — no fall, no drop during the carry, every box upright on
-the floor (tilt ≤ 7°), 0.11–0.18 m from the target (the put-down lands 5–19 cm to the robot's right of the
+the floor (tilt ≤ 5°), 0.09–0.11 m from the target (the put-down lands 5–19 cm to the robot's right of the
 reference's place with the reference placed by its pelvis: 9/10; the stance does not servo the palms along the
 squeeze axis). Before the arm controller (the policy's joint PD holding a squeezed arm posture): 0/5, the box
 slipped out 0.3–1 s into the walk.

@@ -71,7 +71,10 @@ class CarryArmGains:
 
     Attributes:
         position_kp, position_kd: palm position stiffness (N/m) and damping (N·s/m), relative to the torso.
-        orientation_kp, orientation_kd: palm orientation stiffness (N·m/rad) and damping (N·m·s/rad).
+        orientation_kp, orientation_kd: palm orientation stiffness (N·m/rad) and damping (N·m·s/rad). Measured on
+            the true carry trajectory (10 seeds): (16, 0.8) 10/10, the box 0.09–0.11 m from the target, tilt ≤ 5°;
+            (8, 0.4) 10/10, 0.11–0.18 m, tilt ≤ 7° (through the pipeline a box tipped from 15° to 30° in the palms
+            as the robot bent down with (8, 0.4)).
         joint_damping: arm joint damping (N·m·s/rad).
         waist_kp, waist_kd: waist pitch PD (N·m/rad, N·m·s/rad).
         safety_factor: the squeeze target is this multiple of the no-slip force ``m g / (2 μ)`` (-). The squeeze
@@ -87,8 +90,8 @@ class CarryArmGains:
 
     position_kp: float = 400.0
     position_kd: float = 25.0
-    orientation_kp: float = 8.0
-    orientation_kd: float = 0.4
+    orientation_kp: float = 16.0
+    orientation_kd: float = 0.8
     joint_damping: float = 0.5
     waist_kp: float = 200.0
     waist_kd: float = 10.0
