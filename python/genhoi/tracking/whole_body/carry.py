@@ -135,12 +135,15 @@ class CarryingWalk(WalkPhase):
     ):
         super().__init__(policy, clock, gains, timestep)
         self.model, self.arms = model, arms
+        #: :attr:`Squeeze.RELEASE` when the palms did not both hold the object at the switch (a failed pick-up:
+        #: the arms keep their pose on every axis instead of squeezing air)
+        self.squeeze = Squeeze.HOLD
 
     def torques(self, data: mujoco.MjData, bindings: SceneBindings, step: int) -> np.ndarray:
         torque = super().torques(data, bindings, step)
         self.upper_body_targets = data.qpos[bindings.joint_qpos[REFERENCE_JOINTS]].copy()  # the policy's own PD: off
         reading = read_hand_contacts(self.model, data, bindings.hand_bodies, bindings.object_body)
-        torque[REFERENCE_JOINTS] = self.arms.torques(data, reading, self.timestep)
+        torque[REFERENCE_JOINTS] = self.arms.torques(data, reading, self.timestep, squeeze=self.squeeze)
         return torque
 
 
@@ -236,7 +239,7 @@ class CarryingWholeBodyController(WholeBodyController):
         super().start(context)
         self.carrying = False
         self.put_down = False
-        self.carry_walker: WalkPhase | None = None
+        self.carry_walker: CarryingWalk | None = None
         self.carry_ramp: TorqueRamp | None = None
         self._at_stop_since: float | None = None
         if self.schedule is not None:
@@ -303,6 +306,8 @@ class CarryingWholeBodyController(WholeBodyController):
         arms = CarryArmController(model, b, mass, friction, self.arms)
         arms.reset(data, self._inward_normals(context))
         walker = CarryingWalk(self.policy, clock, gains, float(model.opt.timestep), model, arms)
+        held = b.has_object and read_hand_contacts(model, data, b.hand_bodies, b.object_body).touching.all()
+        walker.squeeze = Squeeze.HOLD if held else Squeeze.RELEASE
         walker.core.upper_body_observation = self.arm_observation
         joints = data.qpos[b.joint_qpos].copy()
         walker.reset(joints)
@@ -436,7 +441,9 @@ class CarryingWholeBodyController(WholeBodyController):
         data, b = context.data, context.bindings
         targets = self._stance_hands[self._stance_index(step)]
         reading = read_hand_contacts(context.model, data, b.hand_bodies, b.object_body)
-        squeeze = Squeeze.RELEASE if self.clock.s >= self.schedule.put_down_s else Squeeze.HOLD
+        assert self.carry_walker is not None
+        released = self.clock.s >= self.schedule.put_down_s or self.carry_walker.squeeze is Squeeze.RELEASE
+        squeeze = Squeeze.RELEASE if released else Squeeze.HOLD
         torque = self.carry_arms.torques(data, reading, float(context.model.opt.timestep), targets, squeeze)
         arms = REFERENCE_JOINTS[1:]  # during the ramp too: the walk's arms are this controller's as well
         data.ctrl[b.actuator[arms]] = np.clip(torque[1:], b.ctrl_low[arms], b.ctrl_high[arms])
