@@ -381,8 +381,13 @@ class StanceController:
                 # too, the table at 2.0 m, seed 2004, lifted 0.39 s instead of 2.35 s)
                 hook = carried_grasp.mode is GraspMode.HOOK
                 poses = self.contact_lock.targets(
-                    data, carried_grasp, b.hand_sites, poses, self.regulator.carrying or not hook,
-                    float(model.opt.timestep) if hook else 0.0, self.regulator.beside_edge,
+                    data,
+                    carried_grasp,
+                    b.hand_sites,
+                    poses,
+                    self.regulator.carrying or not hook,
+                    float(model.opt.timestep) if hook else 0.0,
+                    self.regulator.beside_edge,
                 )
             else:
                 self.contact_lock.release()
