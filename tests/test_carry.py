@@ -24,6 +24,22 @@ def carried():
     return robot, scene, demonstrate_carry(scene, seed=0, robot=robot, model=build_model(scene))
 
 
+def _true_carry_task(carried):
+    """(task, schedule) of the demonstrator's true carry: the contacts at its contact frame, its carry times."""
+    from genhoi.config import Method
+    from genhoi.pipeline import task_for_targets
+    from genhoi.tracking.whole_body.carry import CarrySchedule
+
+    robot, scene, carry = carried
+    demo = carry.demonstration
+    targets = np.array(robot.hand_poses(demo.trajectory.qpos[demo.contact_frame]))
+    targets[:, :3, 3] = demo.contact_points
+    task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, robot)
+    schedule = CarrySchedule(carry.carry_start_frame / carry.fps, carry.put_contact_frame / carry.fps,
+                             carry.release_frame / carry.fps)  # fmt: skip
+    return task, schedule
+
+
 def test_default_target_is_1_5_m_to_the_left_turned_90_degrees(carried):
     _, scene, carry = carried
     start = scene.object_pose
@@ -113,17 +129,11 @@ def test_the_carry_controller_walks_off_with_the_box_held_between_the_palms(carr
     them along it, and both hands' collision geoms touch the box (MuJoCo contacts)."""
     import mujoco
 
-    from genhoi.config import Method
-    from genhoi.pipeline import task_for_targets
     from genhoi.tracking.whole_body.carry import CarryingWholeBodyController, CarrySchedule
 
     robot, scene, carry = carried
     demo = carry.demonstration
-    targets = np.array(robot.hand_poses(demo.trajectory.qpos[demo.contact_frame]))
-    targets[:, :3, 3] = demo.contact_points
-    task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, robot)
-    schedule = CarrySchedule(carry.carry_start_frame / carry.fps, carry.put_contact_frame / carry.fps,
-                             carry.release_frame / carry.fps)  # fmt: skip
+    task, schedule = _true_carry_task(carried)
     with pytest.raises(InvalidInputError, match="carry_start_s"):
         CarrySchedule(3.0, 2.0, 4.0)
     walked_s = 2.5
@@ -175,17 +185,11 @@ def test_the_carry_puts_the_box_down_upright_near_the_target(carried):
     """The whole carry on the true trajectory (pick up, walk 1.5 m with a 90° turn, put down, let go), torques
     only: by the recorded MuJoCo object poses the box was up ≥ 1 s, ends within 0.25 m of the target, its up
     axis within 15° of the world's and its lowest point on the floor, clear of the palms (let go), no fall."""
-    from genhoi.config import Method
-    from genhoi.pipeline import task_for_targets
-    from genhoi.tracking.whole_body.carry import CarryingWholeBodyController, CarrySchedule
+    from genhoi.tracking.whole_body.carry import CarryingWholeBodyController
 
     robot, scene, carry = carried
     demo = carry.demonstration
-    targets = np.array(robot.hand_poses(demo.trajectory.qpos[demo.contact_frame]))
-    targets[:, :3, 3] = demo.contact_points
-    task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, robot)
-    schedule = CarrySchedule(carry.carry_start_frame / carry.fps, carry.put_contact_frame / carry.fps,
-                             carry.release_frame / carry.fps)  # fmt: skip
+    task, schedule = _true_carry_task(carried)
     rollout = CarryingWholeBodyController(schedule=schedule).run(build_model(scene), demo.trajectory, 0.0, seed=0,
                                                                  spec=scene.robot, task=task)  # fmt: skip
     assert not rollout.fell

@@ -11,7 +11,6 @@ import mujoco
 import numpy as np
 import pytest
 
-import genhoi
 from genhoi.config import RunConfig
 from genhoi.optimize import PIPELINE_TERMINAL_PARAMS, Balance, TerminalParams, solve_terminal
 from genhoi.pipeline import terminal_params
@@ -24,17 +23,13 @@ MASS_KG = 4.0
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return genhoi.Robot.g1()
+def robot(g1):
+    return g1
 
 
 @pytest.fixture(scope="module")
-def mjcf(robot):
-    spec = mujoco.MjSpec.from_file(str(robot.mjcf_path))
-    if spec.geom("floor") is None:
-        spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1])
-    model = spec.compile()
-    return model, mujoco.MjData(model)
+def mjcf(g1_mujoco):
+    return g1_mujoco, mujoco.MjData(g1_mujoco)
 
 
 def static_waist_torque(robot, model, data, qpos, mass_kg):
