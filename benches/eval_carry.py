@@ -8,8 +8,11 @@ the locomotion policy walks while the arms hold) or ``whole_body`` (no carry pha
 Usage: ``MUJOCO_GL=egl python benches/eval_carry.py [--controller whole_body|whole_body_carry] [SEEDS…]``
 (default seeds 0–9).
 
-Measured (``whole_body_carry``, seeds 0–9): carry success 10/10 — no fall, no drop during the carry, the box put
-down upright 0.09–0.11 m from the target; before the carry arm controller 0/5.
+Measured (``whole_body_carry``, seeds 0–9): carry success 10/10 on carry2 at 152ced4 — no fall, no drop during
+the carry, the box put down upright 0.09–0.11 m from the target; 9/10 after main's merges up to 9200b48 (the
+stance's pick-up changed; seed 3: the box upright 0.15 m from the target, but counted as dropped, its lifted span
+ending earlier than 0.5 s before the planned touch-down), the others 0.09–0.14 m; before the carry arm controller
+0/5.
 """
 
 from __future__ import annotations

@@ -28,11 +28,11 @@ phase between two stance phases, given the reference times of the carry (:class:
 Torques only, inside ``ctrlrange``; nothing applied to the object.
 
 Measured (``benches/eval_carry.py``, seeds 0–9: the demonstrator's true carry of the floor box at 1.8 m to the
-default target 1.5 m to the left, turned 90°): **10/10** — no fall, no drop during the carry, every box upright on
-the floor (tilt ≤ 5°), 0.09–0.11 m from the target (the put-down lands 5–19 cm to the robot's right of the
-reference's place with the reference placed by its pelvis: 9/10; the stance does not servo the palms along the
-squeeze axis). Before the arm controller (the policy's joint PD holding a squeezed arm posture): 0/5, the box
-slipped out 0.3–1 s into the walk.
+default target 1.5 m to the left, turned 90°): **10/10** (9/10 after main's merges up to 9200b48, see the bench)
+— no fall, no drop during the carry, every box upright on the floor (tilt ≤ 5°), 0.09–0.11 m from the target
+(with the reference placed by its pelvis instead of its feet: 9/10, the boxes 5–19 cm to the robot's right of the
+reference's place; the stance does not servo the palms along the squeeze axis). Before the arm controller (the
+policy's joint PD holding a squeezed arm posture): 0/5, the box slipped out 0.3–1 s into the walk.
 """
 
 from __future__ import annotations
