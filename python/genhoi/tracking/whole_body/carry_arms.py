@@ -86,6 +86,8 @@ class CarryArmGains:
         integral_limit_n: bound of the integral correction (N).
         lean: how the waist pitch target is chosen at the switch (:class:`WaistLean`).
         max_lean_rad: the largest backward lean :attr:`WaistLean.BALANCE` may add to the measured waist pitch (rad).
+        lean_ramp_s: the waist pitch target moves from the measured angle to the lean's by a smoothstep over this
+            time (s; 0: at once).
     """
 
     position_kp: float = 400.0
@@ -102,11 +104,12 @@ class CarryArmGains:
     integral_limit_n: float = 15.0
     lean: WaistLean = WaistLean.BALANCE
     max_lean_rad: float = 0.4
+    lean_ramp_s: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lean", WaistLean(self.lean))
-        names = ("max_lean_rad", "position_kd", "orientation_kp", "orientation_kd", "joint_damping", "waist_kd",
-                 "integral_gain", "integral_limit_n")  # fmt: skip
+        names = ("max_lean_rad", "lean_ramp_s", "position_kd", "orientation_kp", "orientation_kd", "joint_damping",
+                 "waist_kd", "integral_gain", "integral_limit_n")  # fmt: skip
         require_non_negative_fields(self, names)
         for name in ("position_kp", "waist_kp", "safety_factor", "min_squeeze_n"):
             require_positive(name, getattr(self, name))
@@ -174,9 +177,11 @@ class CarryArmController:
         self.palm_position_torso = (data.site_xpos[b.hand_sites] - origin) @ rotation
         self.palm_rotation_torso = np.einsum("ji,hjk->hik", rotation, data.site_xmat[b.hand_sites].reshape(2, 3, 3))
         self.normals_torso = normals @ rotation
-        self.waist_target = float(data.qpos[b.joint_qpos[WAIST_PITCH]])
+        self.waist_start = float(data.qpos[b.joint_qpos[WAIST_PITCH]])
+        self.waist_target = self.waist_start
         if self.gains.lean is WaistLean.BALANCE:
             self.waist_target = self._balanced_waist(data)
+        self._elapsed = 0.0
         self._integral = 0.0
         self._started = True
 
@@ -304,7 +309,10 @@ class CarryArmController:
         torque += data.qfrc_bias[dofs]
         torque[1:] -= g.joint_damping * qvel[dofs[1:]]
         waist = float(data.qpos[b.joint_qpos[WAIST_PITCH]])
-        torque[waist_column] += g.waist_kp * (self.waist_target - waist) - g.waist_kd * float(qvel[self._waist_dof])
+        self._elapsed += dt
+        x = 1.0 if g.lean_ramp_s <= 0 else min(1.0, self._elapsed / g.lean_ramp_s)
+        waist_target = self.waist_start + x * x * (3.0 - 2.0 * x) * (self.waist_target - self.waist_start)
+        torque[waist_column] += g.waist_kp * (waist_target - waist) - g.waist_kd * float(qvel[self._waist_dof])
         return torque
 
 
