@@ -425,7 +425,8 @@ def _solve(
                 terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
                                                           constraints.key_frame)  # fmt: skip
                 trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot, params=params,
-                                      root_path=job.root_path)  # fmt: skip
+                                      root_path=job.root_path,
+                                      recorded_object_pose=constraints.object_pose)  # fmt: skip
             else:
                 trajectory, _ = optimize_motion(robot, motion, constraints, Method(method), job.root_path,
                                                 params=params)  # fmt: skip

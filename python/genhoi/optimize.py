@@ -437,11 +437,18 @@ def retarget(
     params: TerminalParams | None = None,
     window: int = 90,
     root_path: RootPath = RootPath.OFFSET,
+    recorded_object_pose: np.ndarray | None = None,
 ) -> Trajectory:
     """Re-optimises ``trajectory`` for an object at ``object_pose`` (``world_from_object``,
     4×4): world targets = ``object_pose @ constraints.object_from_hands``, then
     :func:`solve_terminal` at the key frame (``None`` = ``constraints.key_frame``) and
-    :func:`smooth_tail` (with ``root_path``). See :func:`retarget_with_result` for the solver report."""
+    :func:`smooth_tail` (with ``root_path``). See :func:`retarget_with_result` for the solver report.
+
+    ``recorded_object_pose`` (4×4, the object's pose in the recorded motion; default ``None``, the paper's): the
+    terminal problem's reference ``h_N`` (its regularisation target and start) is the key frame moved with the
+    object (:func:`object_aligned_reference`) instead of the recorded key frame, so the re-targeted terminal
+    posture relative to the object does not depend on how far the object moved; the tail smoothing still blends
+    from the recorded motion."""
     return retarget_with_result(
         trajectory,
         key_frame,
@@ -451,6 +458,7 @@ def retarget(
         params=params,
         window=window,
         root_path=root_path,
+        recorded_object_pose=recorded_object_pose,
     ).trajectory
 
 
@@ -464,10 +472,43 @@ def retarget_with_result(
     params: TerminalParams | None = None,
     window: int = 90,
     root_path: RootPath = RootPath.OFFSET,
+    recorded_object_pose: np.ndarray | None = None,
 ) -> Retargeted:
     """:func:`retarget`, also returning the :class:`TerminalResult`."""
-    pose = _vector(object_pose, "object_pose", (4, 4))[None]
-    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, pose, params, window, root_path)[0]
+    pose = _vector(object_pose, "object_pose", (4, 4))
+    robot = robot or _default_robot()
+    if recorded_object_pose is None:
+        return _retarget(robot, trajectory, key_frame, constraints, pose[None], params, window, root_path)[0]
+    key = constraints.key_frame if key_frame is None else _integer(key_frame, "key_frame")
+    if not 0 <= key < len(trajectory.qpos):
+        raise InvalidInputError(f"key_frame: {key} outside the trajectory's {len(trajectory.qpos)} frames")
+    reference = object_aligned_reference(trajectory.qpos[key], recorded_object_pose, pose)
+    terminal = solve_terminal(robot, reference, constraints.world_targets(pose), params)
+    qpos = smooth_tail(trajectory.qpos, key, terminal.qpos, window, robot=robot, params=params, root_path=root_path)
+    return Retargeted(Trajectory(qpos, trajectory.fps, trajectory.joint_names), terminal)
+
+
+def object_aligned_reference(qpos: np.ndarray, recorded_object_pose: np.ndarray, object_pose: np.ndarray) -> np.ndarray:
+    """``qpos`` (36,: root position m, root quaternion **wxyz**, 29 joints) moved by the planar rigid motion that
+    takes the object from ``recorded_object_pose`` to ``object_pose`` (both ``world_from_object`` 4×4): the
+    rotation about world +z by the change of the object's heading (the yaw of
+    ``object_pose · recorded_object_pose⁻¹``) and that motion's horizontal translation. Root height, roll, pitch
+    and the joints are kept. Returns ``(36,)``."""
+    reference = _float_array(qpos, "qpos", 1).copy()
+    if reference.shape != (36,):
+        raise ShapeError(f"qpos: expected (36,), got {reference.shape}")
+    recorded = _vector(recorded_object_pose, "recorded_object_pose", (4, 4))
+    moved = _vector(object_pose, "object_pose", (4, 4))
+    motion = moved @ np.linalg.inv(recorded)
+    turn = float(np.arctan2(motion[1, 0], motion[0, 0]))
+    cos, sin = np.cos(turn), np.sin(turn)
+    rotation = np.array([[cos, -sin], [sin, cos]])
+    reference[:2] = rotation @ reference[:2] + motion[:2, 3]
+    w, x, y, z = reference[3:7]
+    half_cos, half_sin = np.cos(turn / 2), np.sin(turn / 2)  # q_turn = (cos, 0, 0, sin) ⊗ q
+    reference[3:7] = [half_cos * w - half_sin * z, half_cos * x - half_sin * y, half_cos * y + half_sin * x,
+                      half_cos * z + half_sin * w]  # fmt: skip
+    return reference
 
 
 def retarget_batch(
@@ -510,6 +551,7 @@ __all__ = [
     "TerminalResult",
     "contact_locked_reference",
     "contact_locked_reference_with_result",
+    "object_aligned_reference",
     "resolve_dofs",
     "resolve_from_state",
     "retarget",
