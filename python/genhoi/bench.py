@@ -46,6 +46,7 @@ from .errors import InvalidInputError
 from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig, as_member, set_members
 from .tracking.task import ResolvePolicy
 from .optimize import RootPath, TerminalParams
+from .retime import RetargetTiming
 from .trajectory import MOTION_FPS
 from .io import write_json
 from .objects import OBJECT_NAMES
@@ -65,6 +66,8 @@ METHODS = tuple(m.value for m in Method)
 #: σ of the root-tracking noise of the assisted controller in the bench trials (m); whole_body
 #: and policy walk for real and get none.
 ROOT_NOISE_M = 0.02
+#: the methods of Table IV (raw tracking against the re-targeted ``full``)
+TABLE4_METHODS = ("raw", "full")
 #: bound of a Table IV trial's object offset along world x and y (m) and of its yaw (deg):
 #: :func:`table4_placement`
 TABLE4_OFFSET_M = 0.03
@@ -94,9 +97,15 @@ class BenchConfig:
     distances: tuple[float, ...] = TABLE2_DISTANCES
     trials: int = 3
     methods: tuple[str, ...] = METHODS
+    #: run Table II (``--no-table2``: only Table IV and the azimuth sweep)
+    table2: bool = True
     table4: bool = True
     table4_distances: tuple[float, ...] = TABLE4_DISTANCES
     table4_trials: int = 10
+    #: Table IV's methods: ``raw`` (track the recorded motion) and/or ``full`` (re-targeted)
+    table4_methods: tuple[str, ...] = TABLE4_METHODS
+    #: how Table IV's re-targeting covers the changed walking distance (:class:`~genhoi.retime.RetargetTiming`)
+    table4_timing: RetargetTiming = RetargetTiming.RETIMED
     azimuths: tuple[float, ...] = ()
     azimuth: float = 30.0
     seed: int = 0
@@ -126,13 +135,17 @@ class BenchConfig:
         set_members(self, "", controller=ControllerName)
         if self.controller.value not in controller_names():
             raise InvalidInputError(f"controller: one of {controller_names()}, got '{self.controller.value}'")
-        set_members(self, "", resolve=ResolvePolicy)
+        set_members(self, "", resolve=ResolvePolicy, table4_timing=RetargetTiming)
         if self.root_path not in {path.value for path in RootPath}:
             raise InvalidInputError(f"root_path: one of {[p.value for p in RootPath]}, got '{self.root_path}'")
         object.__setattr__(self, "root_path", RootPath(self.root_path))
         unknown = [m for m in self.methods if m not in METHODS]
         if unknown or not self.methods:
             raise InvalidInputError(f"methods: one or more of {list(METHODS)}, got {list(self.methods)}")
+        if not self.table4_methods or any(m not in TABLE4_METHODS for m in self.table4_methods):
+            raise InvalidInputError(
+                f"table4_methods: one or more of {list(TABLE4_METHODS)}, got {list(self.table4_methods)}"
+            )
         unknown = [o for o in self.objects if o not in OBJECTS]
         if unknown or not self.objects:
             raise InvalidInputError(f"objects: one or more of {list(OBJECTS)}, got {list(self.objects)}")
@@ -171,9 +184,12 @@ class Job:
     resolve: ResolvePolicy = ResolvePolicy.ON
     task: TaskName = TaskName.LIFT
     object_yaw_deg: float = 0.0
+    #: Table IV's re-targeting timing (:class:`~genhoi.retime.RetargetTiming`; unused by the other tables)
+    timing: RetargetTiming = RetargetTiming.RETIMED
 
     def __post_init__(self) -> None:
-        set_members(self, "", task=TaskName, root_path=RootPath, controller=ControllerName, resolve=ResolvePolicy)
+        set_members(self, "", task=TaskName, root_path=RootPath, controller=ControllerName, resolve=ResolvePolicy,
+                    timing=RetargetTiming)  # fmt: skip
 
     @property
     def key(self) -> str:
@@ -218,16 +234,16 @@ def plan(config: BenchConfig) -> list[Job]:
                 for task in config.tasks for index in range(config.task_seeds)]  # fmt: skip
     jobs = []
     for object_index, name in enumerate(config.objects):
-        for distance_index, distance in enumerate(config.distances):
+        for distance_index, distance in enumerate(config.distances if config.table2 else ()):
             seed = config.seed + 1000 * object_index + distance_index
             jobs.append(Job("table2", name, distance, config.azimuth, seed, config.methods, config.trials,
                             width=config.width, height=config.height, root_path=config.root_path,
                             controller=config.controller, resolve=config.resolve))  # fmt: skip
         if config.table4:
             jobs.append(Job("table4", name, TABLE4_REFERENCE_DISTANCE, config.azimuth, config.seed + 1000 * object_index
-                            + 500, ("raw", "full"), config.table4_trials, tuple(config.table4_distances),
+                            + 500, tuple(config.table4_methods), config.table4_trials, tuple(config.table4_distances),
                             config.width, config.height, config.root_path, config.controller,
-                            config.resolve))  # fmt: skip
+                            config.resolve, timing=config.table4_timing))  # fmt: skip
         for azimuth in config.azimuths:
             seed = config.seed + 1000 * object_index + 700
             jobs.append(Job("azimuth", name, TABLE4_REFERENCE_DISTANCE, azimuth, seed,
@@ -361,7 +377,7 @@ def run_job(job: Job) -> list[dict]:
                 placement = trial if job.table == "table4" else 0
                 if placement not in solved:
                     solved[placement] = _solve(job, method, failure, motion, constraints, pose, robot, params)
-                trajectory, method_failure, solve_time = solved[placement]
+                trajectory, key_frame, method_failure, solve_time = solved[placement]
                 clock = time.perf_counter()
                 trial_seed = job.seed * 100 + trial
                 common = (job.table, job.object_name, float(distance), method, trial, trial_seed)
@@ -377,7 +393,7 @@ def run_job(job: Job) -> list[dict]:
                 if constraints is not None:
                     moved = pose if job.table == "table4" else None  # re-targeted contacts
                     task = tracking_task(trial_scene, constraints, Method(method), robot, object_pose=moved,
-                                         params=params)  # fmt: skip
+                                         params=params, key_frame=key_frame)  # fmt: skip
                 rollout, _ = track(trial_scene, trajectory, config, trial_model, task)
                 # where the controller is at the key frame (else the demonstration's contact on its reference clock)
                 evaluation = evaluate(rollout, contacts, key_frame_contact_time(rollout, demonstration.contact_time))
@@ -388,7 +404,7 @@ def run_job(job: Job) -> list[dict]:
                     from .tracking.whole_body.carry import CarrySchedule
 
                     # as genhoi run: the put-down time read off the tracked motion, the target the demonstrator's
-                    schedule = CarrySchedule.from_reference(trajectory.qpos, trajectory.fps, int(constraints.key_frame))
+                    schedule = CarrySchedule.from_reference(trajectory.qpos, trajectory.fps, int(key_frame))
                     carried = evaluate_carry(rollout, eval_scene.object.mesh.vertices, carry_to.pose(pose),
                                              rollout.time_at_reference(schedule.put_down_s))  # fmt: skip
                     success, drops = bool(carried.success), int(carried.drops_during_carry)
@@ -409,14 +425,16 @@ def run_job(job: Job) -> list[dict]:
 def _solve(
     job: Job, method: str, failure: str | None, motion, constraints, pose: np.ndarray, robot, params: TerminalParams
 ) -> tuple:
-    """One method's trajectory for an object at ``pose`` (4×4): ``(trajectory or None, failure or None, solve
-    time s)``; Table IV's ``full`` re-targets the constraints to ``pose``."""
+    """One method's trajectory for an object at ``pose`` (4×4): ``(trajectory or None, its key frame or None,
+    failure or None, solve time s)``; Table IV's ``full`` re-targets the constraints to ``pose`` with the job's
+    :class:`~genhoi.retime.RetargetTiming` (a re-timed walk moves the key frame)."""
     from .errors import GenhoiError
-    from .optimize import TerminalConstraints, retarget
+    from .optimize import TerminalConstraints, retarget_with_result
     from .pipeline import optimize_motion
 
     clock = time.perf_counter()
     trajectory = None
+    key_frame = None if constraints is None else int(constraints.key_frame)
     method_failure = None if Method(method) is Method.RAW else failure  # raw needs no constraints
     if method_failure is None:
         try:
@@ -424,15 +442,17 @@ def _solve(
                 assert constraints is not None  # full needs them: no extraction failure here
                 terminal = TerminalConstraints.from_world(constraints.target_poses(), constraints.object_pose,
                                                           constraints.key_frame)  # fmt: skip
-                trajectory = retarget(motion, constraints.key_frame, terminal, pose, robot=robot, params=params,
-                                      root_path=job.root_path,
-                                      recorded_object_pose=constraints.object_pose)  # fmt: skip
+                result = retarget_with_result(motion, constraints.key_frame, terminal, pose, robot=robot,
+                                              params=params, root_path=job.root_path,
+                                              recorded_object_pose=constraints.object_pose,
+                                              timing=job.timing)  # fmt: skip
+                trajectory, key_frame = result.trajectory, result.key_frame
             else:
                 trajectory, _ = optimize_motion(robot, motion, constraints, Method(method), job.root_path,
                                                 params=params)  # fmt: skip
         except GenhoiError as error:
             method_failure = f"{type(error).__name__}: {error}"
-    return trajectory, method_failure, time.perf_counter() - clock
+    return trajectory, key_frame, method_failure, time.perf_counter() - clock
 
 
 def _job_settings(job: Job) -> dict:

@@ -131,7 +131,7 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
         atomic_write(out / "tasks.md", lambda tmp: tmp.write_text(_markdown(rows, title)))
         atomic_write(out / "tasks.csv", lambda tmp: tmp.write_text(_csv(rows)))
         return {"tasks": rows, "controller": config.controller.value, "resolve": config.resolve.value}
-    rows2 = table2(records, config.objects, config.methods)
+    rows2 = table2(records, config.objects, config.methods) if config.table2 else []
     for row in rows2:
         row_error = {k: v for k, v in row.items() if k.endswith("_error_m")}
         for key, value in row_error.items():
@@ -149,8 +149,9 @@ def write_tables(records: list[dict], config: BenchConfig, out: Path) -> dict:
     shown = [{**row, "average_success": f"{100 * row['average_success']:.1f}%"} for row in rows2]
     title2 = f"Table II — success rate and hand–contact point error (error in m; {executed_by})"
     text2 = _markdown(shown, title2) + "\n".join(paper) + "\n"
-    atomic_write(out / "table2.md", lambda tmp: tmp.write_text(text2))
-    atomic_write(out / "table2.csv", lambda tmp: tmp.write_text(_csv(rows2)))
+    if config.table2:
+        atomic_write(out / "table2.md", lambda tmp: tmp.write_text(text2))
+        atomic_write(out / "table2.csv", lambda tmp: tmp.write_text(_csv(rows2)))
     if rows2:
         rates = {r["method"]: [int(r[f"{o}_success"].split("/")[0]) / max(int(r[f"{o}_success"].split("/")[1]), 1)
                                 for o in config.objects] + [r["average_success"]] for r in rows2}  # fmt: skip

@@ -293,8 +293,9 @@ def _bench(args: argparse.Namespace) -> int:
 
     config = BenchConfig(
         objects=args.objects, distances=args.distances, trials=args.trials,
-        methods=args.methods, table4=not args.no_table4,
+        methods=args.methods, table2=not args.no_table2, table4=not args.no_table4,
         table4_distances=args.table4_distances, table4_trials=args.table4_trials,
+        table4_methods=args.table4_methods, table4_timing=args.table4_timing,
         azimuths=args.azimuths, seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
@@ -307,7 +308,8 @@ def _bench(args: argparse.Namespace) -> int:
         print((Path(args.out) / "tasks.md").read_text())
         print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
         return 0
-    print((Path(args.out) / "table2.md").read_text())
+    if config.table2:
+        print((Path(args.out) / "table2.md").read_text())
     if config.table4:
         print((Path(args.out) / "table4.md").read_text())
     print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
@@ -418,7 +420,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
     run.set_defaults(handler=_run)
 
-    from .bench import METHODS, OBJECTS, TABLE2_DISTANCES, TABLE4_DISTANCES
+    from .bench import METHODS, OBJECTS, TABLE2_DISTANCES, TABLE4_DISTANCES, TABLE4_METHODS
+    from .retime import RetargetTiming
 
     bench = sub.add_parser("bench", help="the paper's evaluation: Table II (+ Table IV, azimuth sweep)")
     bench.add_argument(
@@ -434,6 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--methods", type=_name_list(METHODS), default=METHODS, help=f"comma-separated methods (of {','.join(METHODS)})"
     )
+    bench.add_argument("--no-table2", action="store_true", help="skip Table II (e.g. to measure Table IV alone)")
     bench.add_argument("--no-table4", action="store_true", help="skip Table IV (steerable re-targeting)")
     bench.add_argument(
         "--table4-distances",
@@ -442,6 +446,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="Table IV evaluation distances (m), comma-separated",
     )
     bench.add_argument("--table4-trials", type=_positive_int, default=10)
+    bench.add_argument(
+        "--table4-methods",
+        type=_name_list(TABLE4_METHODS),
+        default=TABLE4_METHODS,
+        help=f"Table IV's methods, comma-separated (of {','.join(TABLE4_METHODS)})",
+    )
+    bench.add_argument(
+        "--table4-timing",
+        choices=[timing.value for timing in RetargetTiming],
+        default=RetargetTiming.RETIMED.value,
+        help="Table IV's re-targeting: retimed = whole gait cycles added/removed so the walk keeps the video's "
+        "speed and cadence, then the tail blend (default); blend = the terminal correction alone (the paper)",
+    )
     bench.add_argument(
         "--azimuths", type=_angle_list, default=(), help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)"
     )

@@ -52,6 +52,7 @@ from .resolve import (
     contact_locked_reference_with_result,
     resolve_from_state,
 )
+from .retime import RetargetTiming, RetimeSettings, retime_walk
 from .robot import Robot
 from .trajectory import Trajectory
 
@@ -407,10 +408,19 @@ class TerminalConstraints:
 
 @dataclass
 class Retargeted:
-    """A re-targeted trajectory and the terminal solve behind it."""
+    """A re-targeted trajectory and the terminal solve behind it.
+
+    Attributes:
+        trajectory: the re-targeted trajectory (more or fewer frames than the recorded one when re-timed).
+        terminal: the terminal solve.
+        key_frame: the key frame's index in :attr:`trajectory` (the recorded one unless re-timed).
+        cycles: gait cycles the re-timing inserted (> 0) or removed (< 0) (:func:`genhoi.retime.retime_walk`).
+    """
 
     trajectory: Trajectory
     terminal: TerminalResult
+    key_frame: int
+    cycles: int = 0
 
 
 def _retarget(robot, trajectory, key_frame, constraints, object_poses, params, window, root_path):
@@ -431,7 +441,9 @@ def _retarget(robot, trajectory, key_frame, constraints, object_poses, params, w
         RootPath(root_path).value,
     )
     return [
-        Retargeted(Trajectory(q, trajectory.fps, trajectory.joint_names), _terminal_result(robot, output))
+        Retargeted(
+            Trajectory(q, trajectory.fps, trajectory.joint_names), _terminal_result(robot, output), int(key_frame)
+        )
         for q, output in zip(qpos, outputs)
     ]
 
@@ -447,6 +459,7 @@ def retarget(
     window: int = 90,
     root_path: RootPath = RootPath.OFFSET,
     recorded_object_pose: np.ndarray | None = None,
+    timing: RetargetTiming = RetargetTiming.BLEND,
 ) -> Trajectory:
     """Re-optimises ``trajectory`` for an object at ``object_pose`` (``world_from_object``,
     4×4): world targets = ``object_pose @ constraints.object_from_hands``, then
@@ -457,7 +470,13 @@ def retarget(
     terminal problem's reference ``h_N`` (its regularisation target and start) is the key frame moved with the
     object (:func:`object_aligned_reference`) instead of the recorded key frame, so the re-targeted terminal
     posture relative to the object does not depend on how far the object moved; the tail smoothing still blends
-    from the recorded motion."""
+    from the recorded motion.
+
+    ``timing`` (:class:`~genhoi.retime.RetargetTiming`; default ``BLEND``, the paper's): with ``RETIMED`` the walk
+    first gains or loses whole gait cycles (:func:`~genhoi.retime.retime_walk`) so that it reaches the solved
+    terminal root at the video's speed and cadence, then the tail smoothing blends the remaining correction over
+    the ``window`` before the shifted key frame; the returned trajectory then has more (fewer) frames and its key
+    frame is :attr:`Retargeted.key_frame` of :func:`retarget_with_result`."""
     return retarget_with_result(
         trajectory,
         key_frame,
@@ -468,6 +487,7 @@ def retarget(
         window=window,
         root_path=root_path,
         recorded_object_pose=recorded_object_pose,
+        timing=timing,
     ).trajectory
 
 
@@ -482,19 +502,30 @@ def retarget_with_result(
     window: int = 90,
     root_path: RootPath = RootPath.OFFSET,
     recorded_object_pose: np.ndarray | None = None,
+    timing: RetargetTiming = RetargetTiming.BLEND,
+    retime_settings: RetimeSettings | None = None,
 ) -> Retargeted:
-    """:func:`retarget`, also returning the :class:`TerminalResult`."""
+    """:func:`retarget`, also returning the :class:`TerminalResult`, the key frame and the re-timing's cycles
+    (``retime_settings``: :class:`~genhoi.retime.RetimeSettings` of ``RETIMED``, default its defaults)."""
     pose = _vector(object_pose, "object_pose", (4, 4))
     robot = robot or _default_robot()
-    if recorded_object_pose is None:
+    timing = RetargetTiming(timing)
+    if recorded_object_pose is None and timing is RetargetTiming.BLEND:
         return _retarget(robot, trajectory, key_frame, constraints, pose[None], params, window, root_path)[0]
     key = constraints.key_frame if key_frame is None else _integer(key_frame, "key_frame")
     if not 0 <= key < len(trajectory.qpos):
         raise InvalidInputError(f"key_frame: {key} outside the trajectory's {len(trajectory.qpos)} frames")
-    reference = object_aligned_reference(trajectory.qpos[key], recorded_object_pose, pose)
+    if recorded_object_pose is None:
+        reference = trajectory.qpos[key]
+    else:
+        reference = object_aligned_reference(trajectory.qpos[key], recorded_object_pose, pose)
     terminal = solve_terminal(robot, reference, constraints.world_targets(pose), params)
-    qpos = smooth_tail(trajectory.qpos, key, terminal.qpos, window, robot=robot, params=params, root_path=root_path)
-    return Retargeted(Trajectory(qpos, trajectory.fps, trajectory.joint_names), terminal)
+    qpos, cycles = trajectory.qpos, 0
+    if timing is RetargetTiming.RETIMED:
+        retimed = retime_walk(qpos, trajectory.fps, key, terminal.qpos[:2], retime_settings)
+        qpos, key, cycles = retimed.qpos, retimed.key_frame, retimed.cycles
+    qpos = smooth_tail(qpos, key, terminal.qpos, window, robot=robot, params=params, root_path=root_path)
+    return Retargeted(Trajectory(qpos, trajectory.fps, trajectory.joint_names), terminal, key, cycles)
 
 
 def object_aligned_reference(qpos: np.ndarray, recorded_object_pose: np.ndarray, object_pose: np.ndarray) -> np.ndarray:
@@ -551,6 +582,7 @@ __all__ = [
     "PostContact",
     "Reach",
     "ResolveResult",
+    "RetargetTiming",
     "Retargeted",
     "RootPath",
     "SolveStatus",

@@ -242,9 +242,11 @@ def tracking_task(
     robot: Robot,
     object_pose: np.ndarray | None = None,
     params: TerminalParams | None = None,
+    key_frame: int | None = None,
 ):
     """What the controller may know of the task (``whole_body`` uses it; the others ignore it):
-    the key frame, the palm-contact targets of the terminal solve (the coarse lifted points for
+    the key frame (``key_frame``, default ``constraints.key_frame``: a re-timed trajectory's own),
+    the palm-contact targets of the terminal solve (the coarse lifted points for
     ``no-contact-detection``; with ``object_pose (4, 4)`` — re-targeting to a moved object — the
     object-frame contacts carried to that pose), the object's mass and friction from its digital
     twin, and — for every method with a terminal solve — the re-solve request with that method's
@@ -259,7 +261,8 @@ def tracking_task(
         targets = constraints.target_poses_for(object_pose)
     else:
         targets = constraints.target_poses()
-    return task_for_targets(scene, int(constraints.key_frame), targets, method, robot, params)
+    key = int(constraints.key_frame) if key_frame is None else int(key_frame)
+    return task_for_targets(scene, key, targets, method, robot, params)
 
 
 def task_for_targets(
