@@ -54,10 +54,11 @@ def test_a_table4_job_evaluates_each_trial_at_its_own_placement(monkeypatch):
     with the twin's mass."""
     import genhoi.optimize as optimize
     import genhoi.pipeline as pipeline
+    from genhoi.retime import RetargetTiming
     from genhoi.optimize import Balance
 
-    tracked, retarget_params, task_params = [], [], []
-    real_track, real_retarget, real_task = pipeline.track, optimize.retarget, pipeline.tracking_task
+    tracked, retarget_params, task_params, timings = [], [], [], []
+    real_track, real_retarget, real_task = pipeline.track, optimize.retarget_with_result, pipeline.tracking_task
 
     def recording_track(scene, trajectory, config, model, task):
         tracked.append(np.array(scene.object_pose))
@@ -65,6 +66,7 @@ def test_a_table4_job_evaluates_each_trial_at_its_own_placement(monkeypatch):
 
     def recording_retarget(*args, **kwargs):
         retarget_params.append(kwargs.get("params"))
+        timings.append(kwargs.get("timing"))
         return real_retarget(*args, **kwargs)
 
     def recording_task(*args, **kwargs):
@@ -72,7 +74,7 @@ def test_a_table4_job_evaluates_each_trial_at_its_own_placement(monkeypatch):
         return real_task(*args, **kwargs)
 
     monkeypatch.setattr(pipeline, "track", recording_track)
-    monkeypatch.setattr(optimize, "retarget", recording_retarget)
+    monkeypatch.setattr(optimize, "retarget_with_result", recording_retarget)
     monkeypatch.setattr(pipeline, "tracking_task", recording_task)
     job = bench.Job("table4", "box", 1.5, 30.0, 500, ("raw", "full"), 2, (2.0,), 160, 120, controller="assisted")
     records = bench.run_job(job)
@@ -86,6 +88,7 @@ def test_a_table4_job_evaluates_each_trial_at_its_own_placement(monkeypatch):
         np.testing.assert_allclose(pose, expected, atol=1e-12)
     mass = float(build_scene(job.run_config()).object.mass)
     assert len(retarget_params) == 2 and len(task_params) == 4  # one re-targeting per placement; every rollout
+    assert timings == [RetargetTiming.RETIMED] * 2  # Table IV's default: the walk re-timed (issue 15 item 1)
     for params in retarget_params + task_params:
         assert params is not None and params.balance is Balance.INSIDE
         assert params.object_mass == pytest.approx(mass) and mass > 0

@@ -85,7 +85,7 @@ def test_a_longer_path_gets_more_cycles_at_the_same_speed_and_cadence(cycles):
 def test_a_shorter_path_loses_cycles_at_the_same_speed():
     qpos = straight_walk()
     step = SPEED * PERIOD / FPS
-    result = retime_walk(qpos, FPS, KEY, goal_at(qpos, -1.1 * step))  # nearest whole number: one cycle
+    result = retime_walk(qpos, FPS, KEY, goal_at(qpos, -1.1 * step))  # one cycle: the rest is shortened
     assert result.cycles == -1 and result.key_frame == KEY - PERIOD and len(result.qpos) == len(qpos) - PERIOD
     np.testing.assert_allclose(result.qpos[result.key_frame, :2], goal_at(qpos, -step), atol=1e-12)
     np.testing.assert_allclose(walk_speeds(result.qpos, WALK_START, WALK_STOP - PERIOD), SPEED, rtol=1e-9)
@@ -96,8 +96,13 @@ def test_a_shorter_path_loses_cycles_at_the_same_speed():
 
 def test_the_right_length_or_no_walk_leaves_the_trajectory_unchanged():
     qpos = straight_walk()
-    same = retime_walk(qpos, FPS, KEY, goal_at(qpos, 0.1))  # less than half a cycle (0.4 m)
+    same = retime_walk(qpos, FPS, KEY, goal_at(qpos, 0.1))  # 1.3 m of a 1.2 m walk: within max_stretch 1.1
     assert same.cycles == 0 and same.period_frames == PERIOD and same.key_frame == KEY
+    longer = retime_walk(qpos, FPS, KEY, goal_at(qpos, 0.2))  # 1.4 m: more than 1.1 × 1.2 m, so a cycle more
+    assert longer.cycles == 1
+    shorter = retime_walk(qpos, FPS, KEY, goal_at(qpos, -0.3))  # 0.9 m: a cycle less would stretch 0.8 m by 1.125
+    assert shorter.cycles == 0
+    assert retime_walk(qpos, FPS, KEY, goal_at(qpos, 0.2), RetimeSettings(max_stretch=1.2)).cycles == 0
     np.testing.assert_array_equal(same.qpos, qpos)
     gliding = qpos.copy()
     gliding[:, LEG_COLUMNS] = 0.0  # the root moves, the legs do not: no gait to repeat
@@ -118,6 +123,8 @@ def test_bad_input_is_refused():
         retime_walk(qpos, 0.0, KEY, np.zeros(2))
     with pytest.raises(InvalidInputError, match="qpos, goal_xy"):
         retime_walk(qpos, FPS, KEY, np.array([np.nan, 0.0]))
+    with pytest.raises(InvalidInputError, match="max_stretch"):
+        RetimeSettings(max_stretch=0.9)
     with pytest.raises(InvalidInputError, match="min_period_s"):
         RetimeSettings(min_period_s=2.0, max_period_s=1.0)
 

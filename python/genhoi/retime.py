@@ -49,12 +49,18 @@ class RetimeSettings:
         periodic (else nothing is re-timed).
     moving_radius_m: the walk starts when the root first leaves this radius (m) around its first position and has
         stopped when it stays within it of its position at the key frame.
+    max_stretch: the most the terminal correction may lengthen the re-timed walk (ratio of path lengths): the
+        fewest cycles are inserted (the most removed) that leave the walk at least ``1 / max_stretch`` of the
+        wanted length, so the remainder rather shortens the steps than lengthens them (measured, Table IV's chair
+        at 1 m: a cycle removed and the rest stretched 1.28× walked faster than the video and arrived 14 cm aside,
+        6/10; kept and shrunk 0.63×, 9/10).
     """
 
     min_period_s: float = 0.5
     max_period_s: float = 1.6
     min_correlation: float = 0.5
     moving_radius_m: float = 0.05
+    max_stretch: float = 1.1
 
     def __post_init__(self) -> None:
         if not (0 < self.min_period_s < self.max_period_s and np.isfinite(self.max_period_s)):
@@ -65,6 +71,8 @@ class RetimeSettings:
             raise InvalidInputError(f"min_correlation: must be in [-1, 1], got {self.min_correlation}")
         if not (np.isfinite(self.moving_radius_m) and self.moving_radius_m > 0):
             raise InvalidInputError(f"moving_radius_m: must be positive, got {self.moving_radius_m}")
+        if not (np.isfinite(self.max_stretch) and self.max_stretch >= 1.0):
+            raise InvalidInputError(f"max_stretch: must be ≥ 1, got {self.max_stretch}")
 
 
 @dataclass(frozen=True)
@@ -124,7 +132,8 @@ def retime_walk(
 ) -> Retimed:
     """Inserts or removes whole gait cycles in the walk of ``qpos (T, 36)`` (at ``fps`` Hz) so that the root's
     path from frame 0 to the key frame is as long as the distance from frame 0's root to ``goal_xy (2,)`` (m,
-    world: where the re-targeted key frame puts the root), to the nearest whole cycle.
+    world: where the re-targeted key frame puts the root), in whole cycles: the fewest inserted (the most removed)
+    that leave the walk at least ``1 / settings.max_stretch`` of that length.
 
     The cycles are the ``period`` frames (:func:`gait_period` of the leg joints over the walk,
     :func:`walk_frames`) ending at the middle of the walk, repeated with the root moved on by that cycle's
@@ -134,7 +143,7 @@ def retime_walk(
     unchanged; the root's speed and the legs' cadence stay the recorded ones.
 
     Returns the trajectory unchanged (``cycles = 0``) when the walk is shorter than a period, not periodic (no
-    correlation ≥ ``settings.min_correlation``) or already of the right length.
+    correlation ≥ ``settings.min_correlation``) or already long enough without being a cycle too long.
 
     Raises:
         ShapeError: ``qpos`` not ``(T, 36)`` or ``goal_xy`` not ``(2,)``.
@@ -172,9 +181,8 @@ def retime_walk(
     step = float(np.linalg.norm(displacement))
     if step < 1e-6:
         return unchanged
-    cycles = int(np.round((wanted_length - recorded_length) / step))
-    if cycles < 0:
-        cycles = -min(-cycles, (stop - start) // period)
+    cycles = int(np.ceil((wanted_length / settings.max_stretch - recorded_length) / step - 1e-9))
+    cycles = max(cycles, -((stop - start) // period))
     found = Retimed(frames.copy(), key_frame, 0, period, displacement, (start, stop))
     if cycles == 0:
         return found
