@@ -24,12 +24,12 @@ from genhoi.scene import build_model
 from genhoi.sim.demonstration import Pickup, demonstrate
 
 
-def main(seeds: list[int], yaw_deg: float = 0.0) -> None:
+def main(seeds: list[int], yaw_deg: float = 0.0, distance: float = 1.0) -> None:
     robot = genhoi.Robot.g1()
     lifted = 0
     for seed in seeds:
         config = RunConfig(
-            scene=SceneConfig(distance=1.0, task=TaskName.FLOOR_PICKUP, object_yaw_deg=yaw_deg), seed=seed
+            scene=SceneConfig(distance=distance, task=TaskName.FLOOR_PICKUP, object_yaw_deg=yaw_deg), seed=seed
         )
         scene = build_scene(config)
         model = build_model(scene)
@@ -44,12 +44,12 @@ def main(seeds: list[int], yaw_deg: float = 0.0) -> None:
         print(f"seed {seed}: lift {evaluation.lift_duration_s:.2f} s, fell {evaluation.fell}, drops "
               f"{evaluation.object_drops}, pelvis at contact {demo.trajectory.qpos[demo.contact_frame, 2]:.3f} m, "
               f"{time.perf_counter() - start:.1f} s wall")  # fmt: skip
-    print(f"box turned {yaw_deg:g}°: lifted ≥ 1 s: {lifted}/{len(seeds)}")
+    print(f"box at {distance:g} m turned {yaw_deg:g}°: lifted ≥ 1 s: {lifted}/{len(seeds)}")
 
 
 if __name__ == "__main__":
     arguments = sys.argv[1:]
-    yaw = 0.0
-    if arguments[:1] == ["--yaw"]:
-        yaw, arguments = float(arguments[1]), arguments[2:]
-    main([int(a) for a in arguments] or list(range(10)), yaw)
+    options = {"--yaw": 0.0, "--distance": 1.0}
+    while arguments[:1] and arguments[0] in options:
+        options[arguments[0]], arguments = float(arguments[1]), arguments[2:]
+    main([int(a) for a in arguments] or list(range(10)), options["--yaw"], options["--distance"])

@@ -58,6 +58,7 @@ from ..task import ResolvePolicy, TrackingTask
 from .approach import ApproachClearance
 from .grasp import OPPOSING_NORMALS_COS, GraspMode, GraspState, classify_grasp, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
+from .resolve_pin import ResolvePin, carried_root, feet_frame
 from .stance import StanceController, StanceTarget, foot_geometry
 from .stance_gains import StanceGains
 from .walk import ReferenceClock, WalkGains, WalkPhase
@@ -148,6 +149,7 @@ class WholeBodyController(SimulatedController):
     reach: ReachPacing = field(default_factory=ReachPacing)
     approach: ApproachClearance = field(default_factory=ApproachClearance)
     resolve: ResolvePolicy = ResolvePolicy.ON
+    resolve_pin: ResolvePin = ResolvePin.FEET
     grasp_modes: GraspModeSelection = GraspModeSelection.BY_NORMALS
     blend_s: float = 0.5
     max_walk_s: float = 6.0
@@ -168,6 +170,7 @@ class WholeBodyController(SimulatedController):
             if isinstance(getattr(self, name), dict):
                 setattr(self, name, kind(**getattr(self, name)))
         self.resolve = ResolvePolicy(self.resolve)
+        self.resolve_pin = ResolvePin(self.resolve_pin)
         self.grasp_modes = GraspModeSelection(self.grasp_modes)
         require_positive("blend_s", self.blend_s)
         require_non_negative_fields(self, ("max_walk_s", "initial_joint_noise_rad"))
@@ -185,6 +188,7 @@ class WholeBodyController(SimulatedController):
             "reach": asdict(self.reach),
             "approach": asdict(self.approach),
             "resolve": self.resolve.value,
+            "resolve_pin": self.resolve_pin.value,
             "grasp_modes": self.grasp_modes.value,
             "blend_s": self.blend_s,
             "max_walk_s": self.max_walk_s,
@@ -385,8 +389,11 @@ class WholeBodyController(SimulatedController):
         # posture at the handover placed there (the joints' own offset is faded by the caller, so
         # that the reach keeps the reference's approach instead of a straight joint-space path)
         start = _sample(reference, self.clock.fps, s_now)
-        start[:2] = measured[:2]
-        turn = float(yaw_of(measured[3:7]) - yaw_of(start[3:7]))
+        pin_xy, pin_yaw = measured[:2], float(yaw_of(measured[3:7]))
+        if self.resolve_pin is ResolvePin.FEET:
+            pin_xy, pin_yaw = self._feet_pin(context, reference[task.key_frame])
+        start[:2] = pin_xy
+        turn = float(pin_yaw - yaw_of(start[3:7]))
         start[3:7] = quat_multiply(np.array([np.cos(turn / 2), 0.0, 0.0, np.sin(turn / 2)]), start[3:7])
         result = optimize.resolve_from_state(
             request.robot,
@@ -407,6 +414,18 @@ class WholeBodyController(SimulatedController):
         # frames the re-solve inserted (to give its blend blend_s) lengthen the reference
         self.end_s = (len(qpos) - 1) / self.clock.fps + self.hold_s
         return qpos
+
+    def _feet_pin(self, context: LoopContext, key_qpos: np.ndarray) -> tuple[np.ndarray, float]:
+        """:attr:`ResolvePin.FEET`: the reference key frame's pelvis ``(xy m, yaw rad)`` carried from the
+        reference's feet at the key frame (MuJoCo's forward kinematics of ``key_qpos (36,)``) onto the measured
+        feet (:mod:`.resolve_pin`)."""
+        model, data, b = context.model, context.data, context.bindings
+        scratch = mujoco.MjData(model)
+        scratch.qpos[b.robot_qpos] = key_qpos
+        mujoco.mj_kinematics(model, scratch)
+        reference_feet = feet_frame(scratch.xpos[self.feet], scratch.xmat[self.feet].reshape(2, 3, 3))
+        measured_feet = feet_frame(data.xpos[self.feet], data.xmat[self.feet].reshape(2, 3, 3))
+        return carried_root(key_qpos[:2], float(yaw_of(key_qpos[3:7])), reference_feet, measured_feet)
 
     def _stance_index(self, step: int) -> int:
         """Index into the stance reference (sampled every physics step of progress)."""
