@@ -60,3 +60,37 @@ def test_feet_frame_checks_shapes_and_the_pin_enum():
     midpoint, heading = feet_frame(np.array([[1.0, 0.1, 0.0], [1.0, -0.1, 0.0]]), np.tile(np.eye(3), (2, 1, 1)))
     np.testing.assert_allclose(midpoint, [1.0, 0.0])
     assert heading == 0.0
+
+
+def test_the_floor_squat_is_re_solved_over_the_feet_in_a_rollout(g1):
+    """The demonstrator's floor pick-up at 1 m tracked by ``whole_body`` (torques only): with the feet pin the
+    re-solve moves the key frame's pelvis by no more than the walk's arrival error plus 3 cm (the standing pelvis
+    pin moved it ~0.14 m toward the box), and the reference posture tracked at the key frame has its centre of mass
+    — MuJoCo's, of the robot in that posture — within 4.5 cm (the demonstrator's balance margin) of the frozen
+    feet's corner centre."""
+    from genhoi.config import Method, RunConfig, SceneConfig, TaskName
+    from genhoi.pipeline import build_scene, task_for_targets
+    from genhoi.scene import build_model
+    from genhoi.sim.demonstration import Pickup, demonstrate
+    from genhoi.tracking.whole_body.controller import WholeBodyController
+
+    config = RunConfig(scene=SceneConfig(distance=1.0, task=TaskName.FLOOR_PICKUP), seed=1)
+    scene = build_scene(config)
+    model = build_model(scene)
+    demo = demonstrate(scene, 5.0, 30.0, 1, g1, model=model, pickup=Pickup.FROM_FLOOR)
+    targets = np.array(g1.hand_poses(demo.trajectory.qpos[demo.contact_frame]))
+    targets[:, :3, 3] = demo.contact_points
+    task = task_for_targets(scene, demo.contact_frame, targets, Method.FULL, g1)
+    controller = WholeBodyController()
+    assert controller.resolve_pin is ResolvePin.FEET
+    rollout = controller.run(model, demo.trajectory, 0.0, seed=1, spec=scene.robot, task=task, duration_s=9.0)
+    assert rollout.resolve_ran and not rollout.fell
+    assert np.linalg.norm(rollout.root_correction[:2]) <= rollout.arrival_root_error_m + 0.03
+    key = controller._stance_qpos[np.searchsorted(controller._stance_s, controller.key_frame_s)]
+    data = mujoco.MjData(model)
+    data.qpos[:36] = key
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, scene.robot.root_link)
+    offset = data.subtree_com[root, :2] - controller.stance_controller.support_center[:2]
+    assert np.linalg.norm(offset) < 0.045, offset
