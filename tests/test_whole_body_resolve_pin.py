@@ -94,3 +94,13 @@ def test_the_floor_squat_is_re_solved_over_the_feet_in_a_rollout(g1):
     root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, scene.robot.root_link)
     offset = data.subtree_com[root, :2] - controller.stance_controller.support_center[:2]
     assert np.linalg.norm(offset) < 0.045, offset
+
+
+def test_an_unknown_pin_is_a_typed_error_naming_the_argument():
+    from genhoi.errors import GenhoiError
+    from genhoi.tracking.whole_body.controller import WholeBodyController
+
+    with pytest.raises(GenhoiError, match="resolve_pin") as raised:
+        WholeBodyController(resolve_pin="pelvis")
+    assert isinstance(raised.value, ValueError)
+    assert WholeBodyController(resolve_pin="measured-pelvis").config()["resolve_pin"] == "measured-pelvis"

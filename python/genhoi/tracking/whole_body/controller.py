@@ -122,6 +122,13 @@ class WholeBodyController(SimulatedController):
             hook carry gate): 15/15 lifted with the default standoff; main without either 9/15 (1.5 m and
             1.75 m 0/3: the left palm caught the backrest's front edge, pushed the chair and tipped it).
         resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
+        resolve_pin: where that re-solve pins the key frame's pelvis x, y, yaw (:mod:`.resolve_pin`). Default
+            ``FEET``: the reference key frame's pelvis relative to its feet, carried onto the measured frozen feet.
+            Measured (``genhoi bench --tasks floor-pickup --task-seeds 10 --workers 1``, box at 1.8 m, default
+            image size): floor-pickup 10/10 (turned 30°: 10/10), 0 falls; ``MEASURED_PELVIS`` (the standing pelvis
+            at the handover, the earlier rule) 7/10 (2 drops; turned 30°: 10/10): it moved the squat ~0.14 m toward
+            the box, its centre of mass ~0.11 m ahead of the feet. Table II cells box 1.0 m, chair 1.75 m, table
+            1.75 m (3 trials each, ``--seed 0 / 1003 / 2003``): 3/3, 3/3, 2/3, main's counts with the earlier rule.
         grasp_modes: which grasp modes the stance may use. Default ``BY_NORMALS`` (squeeze, support or
             hook from the contacts' inward normals). Measured on the Table II grid at the bench's default
             image size (``genhoi bench --objects chair,table --methods full --no-table4``, 15 runs per
@@ -170,7 +177,12 @@ class WholeBodyController(SimulatedController):
             if isinstance(getattr(self, name), dict):
                 setattr(self, name, kind(**getattr(self, name)))
         self.resolve = ResolvePolicy(self.resolve)
-        self.resolve_pin = ResolvePin(self.resolve_pin)
+        try:
+            self.resolve_pin = ResolvePin(self.resolve_pin)
+        except ValueError:
+            raise InvalidInputError(
+                f"resolve_pin: one of {[pin.value for pin in ResolvePin]}, got {self.resolve_pin!r}"
+            ) from None
         self.grasp_modes = GraspModeSelection(self.grasp_modes)
         require_positive("blend_s", self.blend_s)
         require_non_negative_fields(self, ("max_walk_s", "initial_joint_noise_rad"))
