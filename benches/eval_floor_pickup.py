@@ -2,11 +2,13 @@
 with the default ``whole_body`` controller, per seed (lifted ≥ 1 s, falls, drops); ``--yaw DEG`` turns the box
 about z.
 
-Usage: ``MUJOCO_GL=egl python benches/eval_floor_pickup.py [--yaw DEG] [SEEDS…]`` (default seeds 0–9).
+Usage: ``MUJOCO_GL=egl python benches/eval_floor_pickup.py [--yaw DEG] [--distance M] [SEEDS…]`` (default seeds
+0–9, the box at 1 m; the bench's task table puts it at 1.8 m).
 
 Measured: 10/10 lifted ≥ 1 s (box turned 30°: 10/10), 0 falls, 0 drops — with the balanced grasp posture and the
 lift to the waist (was 6/10: the box, grasped ~6 cm behind its centroid, pivoted ~30° in the palms and its lowest
-point rose < 3 cm).
+point rose < 3 cm). With the re-solve pinned over the feet (``whole_body``'s ``resolve_pin = FEET``, floor6): at 1 m
+and at ``--distance 1.8``, straight and ``--yaw 30``: 10/10 each, 0 falls, 0 drops, lifts 2.61–3.06 s.
 """
 
 from __future__ import annotations
