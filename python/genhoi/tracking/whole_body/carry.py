@@ -56,6 +56,7 @@ from .grasp import GraspState, read_hand_contacts
 from .frames import rotation_errors
 from .stance import StanceController, StanceTarget
 from .handover import HandoverDetector, TorqueRamp, foot_loads
+from .resolve_pin import ResolvePin
 from .walk import ReferenceClock, WalkGains, WalkPhase
 
 
@@ -167,6 +168,9 @@ class CarryingWholeBodyController(WholeBodyController):
 
     Attributes:
         schedule: the :class:`CarrySchedule` (required to carry; without it this is ``whole_body``).
+        resolve_pin: the handover re-solve's pelvis pin (:class:`~.resolve_pin.ResolvePin`); the carry keeps the
+            standing pelvis (``MEASURED_PELVIS``, the rule its pick-up and walk were tuned with) until measured with
+            ``whole_body``'s ``FEET``.
         arms: the gains of the arm controller while carrying and putting down (:class:`~.carry_arms.CarryArmGains`).
         carry_max_speed, carry_max_yaw_rate: the walk's speed limits while carrying (m/s, rad/s).
         arm_observation: what the locomotion policy observes of the waist pitch and the arms while carrying.
@@ -193,6 +197,7 @@ class CarryingWholeBodyController(WholeBodyController):
     """
 
     schedule: CarrySchedule | None = None
+    resolve_pin: ResolvePin = ResolvePin.MEASURED_PELVIS
     arms: CarryArmGains = field(default_factory=CarryArmGains)
     carry_max_speed: float = 0.3
     carry_max_yaw_rate: float = 0.4
