@@ -8,12 +8,17 @@ recorded pose. This module
 2. takes the **contacts** at the key frame: each palm's contact frame (:class:`genhoi.RobotSpec` ``left_hand`` /
    ``right_hand``) with its position projected onto the object's surface at the recorded pose (closest point,
    :meth:`genhoi.Mesh.closest`), its orientation kept (:func:`contacts_at_key_frame`);
-3. **re-targets** the motion to the new object pose (:func:`genhoi.retarget`: terminal solve at the key frame,
-   quintic tail smoothing over the 3 s before it, the correction carried through the frames after it);
-4. writes the re-targeted motion in the input's format (and layout, with the object's trajectory moved rigidly
-   with the object) and as genhoi ``.npz``, ``trajectory.png``, and — when asked to track — executes it with the
-   configured controller (default ``whole_body``) on the object at the new pose: ``rollout.npz``,
-   ``rollout.mp4`` and ``report.json`` (lifted, lift duration, drops, falls).
+3. **re-targets** the motion to the new object pose (:func:`genhoi.retarget` with the terminal problem's
+   reference key frame moved with the object, :func:`genhoi.optimize.object_aligned_reference`: terminal solve at
+   the key frame, quintic tail smoothing over the 3 s before it, the correction carried through the frames after
+   it — for a carry, the walk with the object, the put-down and the step back);
+4. writes the re-targeted motion in the input's format (and layout, with the object's trajectory carried along:
+   :func:`carried_object_trajectory`) and as genhoi ``.npz``, ``trajectory.png``, and — when asked to track —
+   executes it with the task's controller (:func:`motion_task`; ``whole_body``, for a carry ``whole_body_carry``:
+   the whole carry — pick-up, walk, put-down — not only the lift) on the object at the new pose (on its stand,
+   or on the ground when its lowest point is there): ``rollout.npz``, ``rollout.mp4`` and ``report.json``
+   (lifted, lift duration, drops, falls; for a carry also the object's final pose against where the re-targeted
+   motion puts it down, :func:`genhoi.carry_metrics.evaluate_carry`).
 
 Poses are ``X Y Z YAW``: the object frame's origin (its centroid, m, world) and its heading (deg about +z); the
 object is upright. The motion keeps its file's frame rate throughout; the smoothing window is the paper's 3 s at
@@ -28,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ControllerName, Method, RunConfig, SceneConfig, TrackingConfig
+from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig
 from .errors import InvalidInputError
 from .io import write_json, write_png
 from .optimize import RootPath, TerminalConstraints, TerminalParams, retarget_with_result
@@ -39,6 +44,11 @@ from .trajectory import MOTION_FPS, TAIL_WINDOW_FRAMES, Trajectory
 
 #: a hand counts as still at the object while its distance to the surface is within this of the closest (m)
 CONTACT_TOLERANCE_M = 0.01
+#: :func:`motion_task`: a motion is a carry when its object (or, without the object's trajectory, its root after
+#: the key frame) travels this far horizontally (m)
+CARRY_TRAVEL_M = 0.5
+#: :func:`carried_object_trajectory`: an object that ends still for this long (s) was put down
+REST_S = 0.3
 
 
 class KeyFrameRule(str, enum.Enum):
@@ -98,6 +108,8 @@ class RetargetConfig:
             in kg and scale to metres).
         key_frame: the key frame (frames of the file), ``None`` = automatic (:func:`choose_key_frame`).
         method: ``full`` re-targets; ``raw`` executes the input motion unchanged on the moved object (baseline).
+        task: the :class:`~genhoi.config.TaskName` the motion shows (its tracking controller: ``whole_body_carry``
+            for ``carry``); ``None`` = read off the motion (:func:`motion_task`).
         execution: :class:`Execution`.
         controller, resolve: the tracking controller (default ``whole_body``) and its handover re-solve.
         root_path: :class:`genhoi.optimize.RootPath` of the tail smoothing.
@@ -114,6 +126,7 @@ class RetargetConfig:
     mesh_scale: float = 1.0
     key_frame: int | None = None
     method: Method = Method.FULL
+    task: TaskName | None = None
     execution: Execution = Execution.NONE
     controller: ControllerName = ControllerName.WHOLE_BODY
     resolve: ResolvePolicy = ResolvePolicy.ON
@@ -128,6 +141,8 @@ class RetargetConfig:
         object.__setattr__(self, "method", Method(self.method))
         if self.method not in (Method.FULL, Method.RAW):
             raise InvalidInputError(f"method: 'full' (re-target) or 'raw' (the input as is), got '{self.method.value}'")
+        if self.task is not None:
+            object.__setattr__(self, "task", TaskName(self.task))
         object.__setattr__(self, "execution", Execution(self.execution))
         object.__setattr__(self, "controller", ControllerName(self.controller))
         object.__setattr__(self, "resolve", ResolvePolicy(self.resolve))
@@ -224,11 +239,86 @@ def moved_object_trajectory(
     recorded: ObjectTrajectory, recorded_pose: np.ndarray, new_pose: np.ndarray
 ) -> ObjectTrajectory:
     """The recorded object trajectory carried rigidly so that ``recorded_pose`` lands on ``new_pose``."""
+    return _object_trajectory(np.asarray(new_pose) @ np.linalg.inv(recorded_pose) @ recorded.poses(), recorded.fps)
+
+
+def hands_frames(robot: Robot, qpos: np.ndarray) -> np.ndarray:
+    """``(T, 4, 4)`` planar frames of the two palms at ``qpos (T, 36)``: origin the midpoint of the [left, right]
+    palm contact frames (m, world), +x the horizontal direction from the right palm to the left, +z world up.
+    The palms' common inward bias and their tilt cancel out of it."""
+    palms = robot.hand_poses(np.asarray(qpos, dtype=float))[:, :, :3, 3]
+    across = palms[:, 0] - palms[:, 1]
+    heading = np.arctan2(across[:, 1], across[:, 0])
+    frames = np.tile(np.eye(4), (len(palms), 1, 1))
+    frames[:, 0, 0], frames[:, 0, 1] = np.cos(heading), -np.sin(heading)
+    frames[:, 1, 0], frames[:, 1, 1] = np.sin(heading), np.cos(heading)
+    frames[:, :3, 3] = palms.mean(axis=1)
+    return frames
+
+
+def carried_object_trajectory(
+    robot: Robot,
+    recorded: ObjectTrajectory,
+    motion: Trajectory,
+    retargeted: Trajectory,
+    recorded_pose: np.ndarray,
+    new_pose: np.ndarray,
+) -> ObjectTrajectory:
+    """The object's trajectory under the re-targeted motion (same frames and rate as ``recorded``).
+
+    Until the recorded object first moves (:meth:`ObjectTrajectory.first_motion_frame`) it rests at ``new_pose``
+    (the recorded trajectory carried rigidly from ``recorded_pose``); while it moves it is carried by the hands:
+    ``H'(t) H(t)⁻¹ · recorded(t)`` with ``H``, ``H'`` the palms' :func:`hands_frames` of ``motion`` and of
+    ``retargeted``; once it has come to rest again (a put-down: the frames from which it stays within 1 cm and
+    0.05 rad of its final pose, for at least ``REST_S``) it rests where the hands left it — the recorded final pose
+    moved by the planar part (heading and horizontal translation) of the hands' motion at that frame, its height
+    and tilt as recorded.
+    A motion shorter than the object trajectory leaves the object where the last frame leaves it."""
+    poses = recorded.poses()
+    rigid = np.asarray(new_pose) @ np.linalg.inv(recorded_pose) @ poses
+    first = recorded.first_motion_frame()
+    if first is None:
+        return _object_trajectory(rigid, recorded.fps)
+    frames = min(len(poses), len(motion), len(retargeted))
+    carry = hands_frames(robot, retargeted.qpos[:frames]) @ np.linalg.inv(hands_frames(robot, motion.qpos[:frames]))
+    out = rigid.copy()
+    moving = np.arange(first + 1, frames)
+    out[moving] = carry[moving] @ poses[moving]
+    final = ObjectTrajectory(recorded.positions[::-1], recorded.quaternions_wxyz[::-1], recorded.fps)
+    still = final.first_motion_frame()  # the frames from the end at the final pose, minus one
+    resting = still is not None and still >= int(round(REST_S * recorded.fps))
+    settle = len(poses) - 1 - still if resting else len(poses)
+    if settle > first + 1:
+        index = min(settle, frames - 1)
+        planar = PlanarPose.from_matrix(carry[index])
+        motion_at_release = PlanarPose(planar.x, planar.y, 0.0, planar.yaw_deg).matrix()
+        out[settle:] = motion_at_release @ poses[settle:]
+    out[frames:settle] = out[frames - 1]
+    return _object_trajectory(out, recorded.fps)
+
+
+def _object_trajectory(poses: np.ndarray, fps: float) -> ObjectTrajectory:
     from scipy.spatial.transform import Rotation
 
-    poses = np.asarray(new_pose) @ np.linalg.inv(recorded_pose) @ recorded.poses()
     quaternions = Rotation.from_matrix(poses[:, :3, :3]).as_quat(scalar_first=True)
-    return ObjectTrajectory(poses[:, :3, 3], quaternions, recorded.fps)
+    return ObjectTrajectory(poses[:, :3, 3], quaternions, fps)
+
+
+def motion_task(
+    robot: Robot, trajectory: Trajectory, key_frame: int, object_trajectory: ObjectTrajectory | None,
+    on_the_ground: bool,
+) -> TaskName:  # fmt: skip
+    """The task a motion shows: ``carry`` when its object travels ``CARRY_TRAVEL_M`` (m) horizontally from where
+    it starts (its trajectory in the file), or — without one — when the root travels that far after the
+    ``key_frame``; else ``floor-pickup`` for an object ``on_the_ground`` and ``lift`` for one on a stand."""
+    if object_trajectory is not None:
+        travel = np.linalg.norm(object_trajectory.positions[:, :2] - object_trajectory.positions[0, :2], axis=1)
+    else:
+        roots = trajectory.qpos[int(key_frame) :, :2]
+        travel = np.linalg.norm(roots - roots[0], axis=1)
+    if float(travel.max(initial=0.0)) >= CARRY_TRAVEL_M:
+        return TaskName.CARRY
+    return TaskName.FLOOR_PICKUP if on_the_ground else TaskName.LIFT
 
 
 # -- the run --------------------------------------------------------------------------------------------------
@@ -262,6 +352,9 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
         raise InvalidInputError("object_pose: required (--object-pose X Y Z YAW): the motion file records no "
                                 "object trajectory")  # fmt: skip
     new_pose = config.to_pose.matrix()
+    on_the_ground = rests_on_the_ground(model, new_pose)
+    if on_the_ground:
+        model = model.on_the_ground()  # no stand (the scene's support; the controller's support height 0)
 
     say("key frame and contacts …")
     if config.key_frame is not None:
@@ -271,6 +364,7 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
     else:
         choice = choose_key_frame(robot, motion, mesh, recorded_pose, record.object_trajectory)
     key = choice.frame
+    task = config.task or motion_task(robot, motion, key, record.object_trajectory, on_the_ground)
     contacts = contacts_at_key_frame(robot, motion.qpos[key], mesh, recorded_pose)
     constraints = TerminalConstraints.from_world(contacts, recorded_pose, key)
     targets = constraints.world_targets(new_pose)
@@ -280,22 +374,25 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
     terminal = None
     if config.method is Method.FULL:
         result = retarget_with_result(motion, key, constraints, new_pose, robot=robot, params=params,
-                                      window=tail_window(motion.fps), root_path=config.root_path)  # fmt: skip
+                                      window=tail_window(motion.fps), root_path=config.root_path,
+                                      recorded_object_pose=recorded_pose)  # fmt: skip
         trajectory, terminal = result.trajectory, result.terminal
     else:
         trajectory = motion.copy()
+    if record.object_trajectory is not None:
+        carried = carried_object_trajectory(robot, record.object_trajectory, motion, trajectory, recorded_pose,
+                                            new_pose)  # fmt: skip
+    else:
+        carried = None
     written: dict[str, str] = {}
     if out is not None:
         written["genhoi_npz"] = str(trajectory.save(out / "motion_retargeted.npz"))
         if record.format is not MotionFormat.GENHOI_NPZ:
-            moved = None
-            if record.object_trajectory is not None:
-                moved = moved_object_trajectory(record.object_trajectory, recorded_pose, new_pose)
             tag = "_whole_body" if record.format is MotionFormat.WHOLE_BODY_NPZ else ""
             name = f"motion_retargeted{tag}{record.format.suffix}"
             written[record.format.value] = str(write_motion(
                 trajectory, out / name, record.format, layout=record.layout or _default_layout(),
-                object_trajectory=moved, robot=robot))  # fmt: skip
+                object_trajectory=carried, robot=robot))  # fmt: skip
         _plot(robot, motion, trajectory, model, new_pose, targets, config, out / "trajectory.png")
         written["trajectory_png"] = str(out / "trajectory.png")
 
@@ -304,6 +401,7 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
         "input": {"format": record.format.value, "layout": None if record.layout is None else record.layout.value,
                   "fps": motion.fps, "frames": len(motion)},
         "key_frame": {"frame": key, "time_s": key / motion.fps, "rule": choice.rule.value, "detail": choice.detail},
+        "task": task.value,
         "object_pose": _pose_record(recorded_pose),
         "to_pose": _pose_record(new_pose),
         "contacts_world": targets[:, :3, 3].tolist(),
@@ -322,20 +420,23 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
         scene = Scene(model, new_pose, CameraSpec(width=config.width, height=config.height),
                       robot_qpos=trajectory.qpos[0])  # fmt: skip
         mj_model = build_model(scene)
-        run_config = RunConfig(tracking=TrackingConfig(controller=config.controller, resolve=config.resolve),
+        run_config = RunConfig(scene=SceneConfig(task=task),
+                               tracking=TrackingConfig(controller=config.controller, resolve=config.resolve),
                                seed=config.seed)  # fmt: skip
-        task = task_for_targets(scene, key, targets, config.method, robot, params)
-        rollout, mj_model = track(scene, trajectory, run_config, mj_model, task)
+        task_facts = task_for_targets(scene, key, targets, config.method, robot, params)
+        rollout, mj_model = track(scene, trajectory, run_config, mj_model, task_facts)
         evaluation = evaluate(rollout, targets[:, :3, 3], rollout.time_at_reference(key / trajectory.fps))
         report.update({
             "lifted": bool(evaluation.success),
             "lift_duration_s": float(evaluation.lift_duration_s),
             "object_drops": int(evaluation.object_drops),
             "fell": bool(evaluation.fell),
-            "controller": config.controller.value,
+            "controller": rollout.controller,
             "execution": execution_record(rollout),
             "evaluation": evaluation.to_dict(),
         })  # fmt: skip
+        if task is TaskName.CARRY:
+            report["carry"] = _carry_record(robot, rollout, trajectory, key, model, new_pose, carried)
         if out is not None:
             rollout.save(out / "rollout.npz")
             if config.render_rollout:
@@ -349,6 +450,44 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
 
         write_json(out / "report.json", to_jsonable(report))
     return RetargetResult(report, trajectory, out)
+
+
+def rests_on_the_ground(model, pose: np.ndarray) -> bool:
+    """Whether the object ``model`` at ``pose (4, 4)`` has its lowest point at the floor (within the scene's
+    support tolerance, m) — it then rests on the ground, else on a stand (:attr:`genhoi.scene.Scene.support`)."""
+    from .scene.spec import SUPPORT_TOLERANCE
+
+    vertices = np.asarray(model.mesh.vertices) @ pose[:3, :3].T + pose[:3, 3]
+    return bool(float(vertices[:, 2].min()) <= SUPPORT_TOLERANCE)
+
+
+def put_down_pose(
+    robot: Robot, trajectory: Trajectory, key_frame: int, release_frame: int, object_pose: np.ndarray
+) -> np.ndarray:
+    """``(4, 4)`` where the motion ``trajectory`` puts the object down when the file records no object trajectory:
+    ``object_pose`` (its pose at the ``key_frame``) moved by the planar motion (heading, horizontal translation) of
+    the palms' :func:`hands_frames` from the key frame to ``release_frame``."""
+    frames = hands_frames(robot, trajectory.qpos[[key_frame, min(release_frame, len(trajectory) - 1)]])
+    planar = PlanarPose.from_matrix(frames[1] @ np.linalg.inv(frames[0]))
+    return PlanarPose(planar.x, planar.y, 0.0, planar.yaw_deg).matrix() @ object_pose
+
+
+def _carry_record(robot, rollout, trajectory, key, model, new_pose, carried) -> dict:
+    """The carry metrics of a tracked carry against where the re-targeted motion puts the object down (the carried
+    object trajectory's last pose, else :func:`put_down_pose`)."""
+    import dataclasses
+
+    from .carry_metrics import evaluate_carry
+    from .io import to_jsonable
+    from .tracking.whole_body.carry import CarrySchedule
+
+    schedule = CarrySchedule.from_reference(trajectory.qpos, trajectory.fps, key)
+    if carried is not None:
+        target = carried.pose(len(carried) - 1)
+    else:
+        target = put_down_pose(robot, trajectory, key, int(round(schedule.release_s * trajectory.fps)), new_pose)
+    result = evaluate_carry(rollout, model.mesh.vertices, target, rollout.time_at_reference(schedule.put_down_s))
+    return {**to_jsonable(dataclasses.asdict(result)), "target_pose": _pose_record(target)}
 
 
 def retarget_summary(report: dict) -> str:
@@ -367,6 +506,12 @@ def retarget_summary(report: dict) -> str:
             f"  execution          {report['controller']}: lifted {'YES' if report['lifted'] else 'no'} "
             f"({report['lift_duration_s']:.2f} s; needs ≥ 1 s), drops {report['object_drops']}{fell}"
         )
+    carry = report.get("carry")
+    if carry:
+        lines.append(f"  carry              object {carry['position_error_m']:.2f} m from the put-down pose (needs ≤ "
+                     f"0.25 m), yaw error {carry['yaw_error_deg']:.0f}°, upright on the ground "
+                     f"{'yes' if carry['upright_on_ground'] else 'no'}, drops during the carry "
+                     f"{carry['drops_during_carry']}: {'SUCCESS' if carry['success'] else 'failed'}")  # fmt: skip
     for name, path in report["files"].items():
         lines.append(f"  {name:<18} {path}")
     return "\n".join(lines)
@@ -407,15 +552,21 @@ def _plot(
 __all__ = [
     "CONTACT_TOLERANCE_M",
     "Execution",
+    "CARRY_TRAVEL_M",
     "KeyFrameChoice",
     "KeyFrameRule",
     "PlanarPose",
     "RetargetConfig",
     "RetargetResult",
+    "carried_object_trajectory",
     "choose_key_frame",
     "contacts_at_key_frame",
     "hand_surface_distances",
+    "hands_frames",
+    "motion_task",
     "moved_object_trajectory",
+    "put_down_pose",
+    "rests_on_the_ground",
     "retarget_motion",
     "retarget_summary",
     "tail_window",
