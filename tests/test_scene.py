@@ -220,6 +220,27 @@ def test_cli_scene(tmp_path, user_mesh):
     assert main(["scene", "--object-mesh", str(tmp_path / "missing.stl"), "--out", str(tmp_path / "x")]) == 2
 
 
+def test_cli_scene_turns_the_object_and_has_no_carry_target(tmp_path, capsys):
+    """``--object-yaw`` turns the box about the vertical through its centroid (the stand turns with it);
+    ``--carry-to`` belongs to ``genhoi run|demo --task carry`` (the start scene has no carry target): refused."""
+    args = ["scene", "--object", "box", "--object-yaw", "30", "--out", str(tmp_path / "turned")]
+    assert main(args) == 0
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "turned" / "scene.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    pose = get_object_pose(model, data)
+    box = get_object("box")
+    np.testing.assert_allclose(pose[:3, 3], box.default_position, atol=1e-9)
+    turn = np.deg2rad(30.0)
+    np.testing.assert_allclose(pose[:3, :3], [[np.cos(turn), -np.sin(turn), 0], [np.sin(turn), np.cos(turn), 0],
+                                              [0, 0, 1]], atol=1e-9)  # fmt: skip
+    support = data.xmat[model.body("support").id].reshape(3, 3)
+    np.testing.assert_allclose(support, pose[:3, :3], atol=1e-9)
+    with pytest.raises(SystemExit):
+        main(["scene", "--object", "box", "--carry-to", "1", "1", "--out", str(tmp_path / "carry")])
+    assert "--carry-to" in capsys.readouterr().err
+
+
 def test_feet_touch_the_floor_through_the_mjcf_pairs_once():
     scene = Scene.default("box")
     model = build_model(scene)

@@ -80,7 +80,7 @@ def _scene(args: argparse.Namespace) -> int:
 
 def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str | None) -> None:
     """``--object`` | ``--object-mesh`` (one required when ``default_object`` is None), ``--object-position``,
-    ``--distance``."""
+    ``--distance``, ``--object-yaw``."""
     which = parser.add_mutually_exclusive_group(required=default_object is None)
     which.add_argument(
         "--object",
@@ -99,15 +99,6 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str |
     )
     parser.add_argument(
         "--distance", type=_positive_float, default=None, help="object distance in front of the robot (m)"
-    )
-    parser.add_argument(
-        "--carry-to",
-        type=_finite_float,
-        nargs="+",
-        metavar="X Y [YAW]",
-        default=None,
-        help="--task carry: where the object is put down (m, world; YAW deg, its heading; default 1.5 m to the "
-        "left of its start, turned 90°)",
     )
     parser.add_argument(
         "--object-yaw",
@@ -167,13 +158,23 @@ def _add_camera_arguments(parser: argparse.ArgumentParser, azimuth_help: str) ->
 
 
 def _add_task_argument(parser: argparse.ArgumentParser) -> None:
-    """``--task`` (:data:`TASKS`) of ``genhoi run`` and ``genhoi demo``."""
+    """``--task`` (:data:`TASKS`) of ``genhoi run`` and ``genhoi demo``, and ``--carry-to`` (only these commands
+    carry: ``genhoi scene`` builds the start scene, which has no carry target)."""
     parser.add_argument(
         "--task",
         choices=TASKS,
         default="lift",
         help="lift (the paper's: object on its support), floor-pickup (object on the ground: squat) or carry "
         "(floor-pickup, walk with it to --carry-to, put it down, step back)",
+    )
+    parser.add_argument(
+        "--carry-to",
+        type=_finite_float,
+        nargs="+",
+        metavar="X Y [YAW]",
+        default=None,
+        help="--task carry: where the object is put down (m, world; YAW deg, its heading; default 1.5 m to the "
+        "left of its start, turned 90°)",
     )
 
 
