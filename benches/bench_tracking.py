@@ -90,7 +90,7 @@ def main() -> int:
         f"{statistics.median(e.horizontal_max_m for *_, e in rows):.3f} m, final "
         f"{statistics.median(e.final_horizontal_m for *_, e in rows):.3f} m"
     )
-    policy_reference = bare_mujoco_rtf(prepare_model(empty, robot.spec, 0.005))
+    policy_reference = bare_mujoco_rtf(prepare_model(empty, 0.005))
     policy_rate = statistics.median(rates)
     print(
         f"  speed: median real-time factor {policy_rate:.1f}x (200 Hz physics + 50 Hz ONNX policy) vs bare "
@@ -111,7 +111,7 @@ def main() -> int:
             f"{evaluation.max_lift_height_m * 100:.1f} cm, drops {evaluation.object_drops}, root error max "
             f"{evaluation.root.max_m * 1000:.1f} mm"
         )
-    assisted_reference = bare_mujoco_rtf(prepare_model(scene, robot.spec))
+    assisted_reference = bare_mujoco_rtf(prepare_model(scene))
     assisted_rate = statistics.median(lift_rates)
     print(
         f"  speed: median real-time factor {assisted_rate:.1f}x (500 Hz physics and control) vs bare mj_step "

@@ -47,7 +47,7 @@ def main() -> None:
             sims.append(rollout.duration)
             lifted.append(metrics.is_success(rollout) and not rollout.fell)
         rows[name] = (statistics.median(walls), statistics.median(sims), sum(lifted))
-    sim = prepare_model(model, robot.spec, 0.005)
+    sim = prepare_model(model, 0.005)
     data = mujoco.MjData(sim)
     data.qpos[:36] = demo.trajectory.qpos[0]
     steps = int(5.0 / sim.opt.timestep)

@@ -87,7 +87,7 @@ def box_hold_scene(robot):
         mass=BOX_MASS,
         friction=[BOX_FRICTION, 0.02, 0.0001],
     )
-    model = prepare_model(model_spec.compile(), spec, TIMESTEP)
+    model = prepare_model(model_spec.compile(), TIMESTEP)
     bindings = SceneBindings.of(model, spec)
     data = mujoco.MjData(model)
     data.qpos[bindings.robot_qpos] = qpos

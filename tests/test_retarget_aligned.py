@@ -16,6 +16,7 @@ from genhoi.optimize import (
     PIPELINE_TERMINAL_PARAMS,
     TerminalConstraints,
     object_aligned_reference,
+    retarget_batch,
     retarget_with_result,
 )
 from genhoi.trajectory import Trajectory
@@ -102,6 +103,30 @@ def test_the_terminal_posture_relative_to_the_object_does_not_depend_on_where_it
                                params=params)  # fmt: skip
     offset = np.linalg.inv(planar_pose(1.5, 0.03, 0, 0) @ recorded) @ root_matrix(far.terminal.qpos)
     assert np.linalg.norm(offset[:2, 3] - relative[0][0][:2, 3]) > 5e-3
+
+
+def test_the_batch_with_a_recorded_pose_aligns_each_pose(robot):
+    """``retarget_batch(…, recorded_object_pose=…)``: per pose the terminal posture relative to the object is the
+    same (the equivariance above), each result the single re-targeting's; without it, the paper's batch."""
+    trajectory, key, constraints, recorded = reaching_motion(robot)
+    params = PIPELINE_TERMINAL_PARAMS.replace(object_mass=4.0)
+    motions = [planar_pose(-1.0, 0.0, 0.0, 0.0), planar_pose(1.5, 0.03, 0.0, 0.0), planar_pose(0.7, -0.2, 0, 0.4)]
+    poses = np.array([motion @ recorded for motion in motions])
+    batch = retarget_batch(trajectory, None, constraints, poses, robot=robot, params=params,
+                           recorded_object_pose=recorded)  # fmt: skip
+    assert len(batch) == len(poses)
+    relative = [np.linalg.inv(pose) @ root_matrix(result.terminal.qpos) for pose, result in zip(poses, batch)]
+    for offset in relative[1:]:
+        np.testing.assert_allclose(offset, relative[0], atol=2e-4)
+    for pose, result in zip(poses, batch):
+        single = retarget_with_result(trajectory, None, constraints, pose, robot=robot, params=params,
+                                      recorded_object_pose=recorded)  # fmt: skip
+        np.testing.assert_allclose(result.trajectory.qpos, single.trajectory.qpos, atol=1e-12)
+    paper = retarget_batch(trajectory, None, constraints, poses, robot=robot, params=params)
+    np.testing.assert_allclose(paper[1].trajectory.qpos, retarget_with_result(
+        trajectory, None, constraints, poses[1], robot=robot, params=params).trajectory.qpos, atol=1e-9)  # fmt: skip
+    with pytest.raises(genhoi.ShapeError):
+        retarget_batch(trajectory, None, constraints, poses, recorded_object_pose=np.eye(3))
 
 
 def test_an_unmoved_object_gives_the_papers_retargeting(robot):

@@ -51,7 +51,7 @@ def test_scene_hands_collide_with_object(robot, scene):
     bindings = SceneBindings.of(scene, robot.spec)
     assert bindings.has_object and len(bindings.object_geoms) == 1
     assert hand_object_collision_enabled(scene, bindings)
-    sim = prepare_model(scene, robot.spec, 0.005)
+    sim = prepare_model(scene, 0.005)
     assert sim.opt.timestep == 0.005 and scene.opt.timestep == 0.002  # the input is not modified
     hand_geoms = np.flatnonzero(np.isin(sim.geom_bodyid, bindings.hand_bodies) & (sim.geom_contype > 0))
     assert len(hand_geoms) == 2 and np.all(sim.geom_condim[hand_geoms] >= 4)
@@ -65,7 +65,7 @@ def test_contact_model_is_built_in_and_simulation_copy_changes_only_the_timestep
     assert scene.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and scene.opt.impratio == 10.0
     np.testing.assert_array_equal(scene.geom_condim[hand_geoms], [4, 4])
     np.testing.assert_array_equal(scene.geom_friction[hand_geoms], [[1.0, 0.05, 0.0001]] * 2)
-    sim = prepare_model(scene, robot.spec, 0.005)
+    sim = prepare_model(scene, 0.005)
     assert (sim.opt.cone, sim.opt.impratio, sim.opt.noslip_iterations) == (
         scene.opt.cone,
         scene.opt.impratio,

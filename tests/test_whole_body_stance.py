@@ -49,7 +49,7 @@ def _scene(spec, box_mass: float | None, box_center=(0.0, 0.0, 0.0)) -> mujoco.M
             mass=box_mass,
             friction=[BOX_FRICTION, 0.02, 0.0001],
         )
-    return prepare_model(model_spec.compile(), spec, TIMESTEP)
+    return prepare_model(model_spec.compile(), TIMESTEP)
 
 
 def _standing_qpos(robot, hand_targets=None) -> np.ndarray:
@@ -339,7 +339,7 @@ def test_squeezes_lifts_and_holds_a_box_from_its_support(robot):
     scale = LIFT_MASS / scene.body_mass[box]
     scene.body_mass[box] *= scale
     scene.body_inertia[box] *= scale
-    model = prepare_model(scene, spec, TIMESTEP)
+    model = prepare_model(scene, TIMESTEP)
     bindings = SceneBindings.of(model, spec)
     trajectory, _ = tracking_scene.grasp_trajectory(robot)
     seconds = trajectory.duration + 1.0

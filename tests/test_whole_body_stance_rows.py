@@ -48,7 +48,7 @@ def scene(robot):
     body = model_spec.worldbody.add_body(name="object", pos=HOLD.tolist())
     body.add_freejoint(name="object_free")
     body.add_geom(name="object_geom", type=mujoco.mjtGeom.mjGEOM_BOX, size=BOX_HALF.tolist(), mass=BOX_MASS)
-    model = prepare_model(model_spec.compile(), spec, TIMESTEP)
+    model = prepare_model(model_spec.compile(), TIMESTEP)
     bindings = SceneBindings.of(model, spec)
     data = mujoco.MjData(model)
     data.qpos[bindings.robot_qpos] = qpos

@@ -135,7 +135,7 @@ def _slab_scene(spec) -> mujoco.MjModel:
     body.add_freejoint(name="object_free")
     body.add_geom(name="object_geom", type=mujoco.mjtGeom.mjGEOM_BOX, size=SLAB_HALF.tolist(), mass=SLAB_MASS,
                   friction=[SLAB_FRICTION, 0.02, 0.0001])  # fmt: skip
-    return prepare_model(model_spec.compile(), spec, TIMESTEP)
+    return prepare_model(model_spec.compile(), TIMESTEP)
 
 
 def test_lifts_a_slab_resting_on_the_upturned_palms(robot):

@@ -530,13 +530,27 @@ def retarget_batch(
     params: TerminalParams | None = None,
     window: int = 90,
     root_path: RootPath = RootPath.OFFSET,
+    recorded_object_pose: np.ndarray | None = None,
 ) -> list[Retargeted]:
-    """:func:`retarget_with_result` for ``(P, 4, 4)`` object poses, solved in parallel in the
-    core (GIL released); results in input order."""
+    """:func:`retarget_with_result` for ``(P, 4, 4)`` object poses; results in input order.
+
+    Without ``recorded_object_pose`` (the paper's re-targeting) the poses are solved in parallel in the core (GIL
+    released). With it (4×4, the object's pose in the recorded motion) each pose's terminal reference is the key
+    frame moved with the object (:func:`object_aligned_reference`, as in :func:`retarget`): a different reference
+    per pose, solved one after the other."""
     poses = np.ascontiguousarray(object_poses, dtype=np.float64)
     if poses.ndim != 3 or poses.shape[1:] != (4, 4):
         raise ShapeError(f"object_poses: expected (P, 4, 4), got {poses.shape}")
-    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, poses, params, window, root_path)
+    robot = robot or _default_robot()
+    if recorded_object_pose is None:
+        return _retarget(robot, trajectory, key_frame, constraints, poses, params, window, root_path)
+    recorded = _vector(recorded_object_pose, "recorded_object_pose", (4, 4))
+    results = []
+    for pose in poses:
+        results.append(retarget_with_result(trajectory, key_frame, constraints, pose, robot=robot, params=params,
+                                            window=window, root_path=root_path,
+                                            recorded_object_pose=recorded))  # fmt: skip
+    return results
 
 
 __all__ = [

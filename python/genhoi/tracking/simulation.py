@@ -45,11 +45,10 @@ def hand_object_collision_enabled(model: mujoco.MjModel, bindings: SceneBindings
     return True
 
 
-def prepare_model(model: mujoco.MjModel, spec: RobotSpec, timestep: float | None = None) -> mujoco.MjModel:
+def prepare_model(model: mujoco.MjModel, timestep: float | None = None) -> mujoco.MjModel:
     """A copy of ``model`` for simulation with ``timestep`` (s) if given. Nothing else changes: the
     contact model (elliptic cones, impedance ratio, the hands' condim and friction) is part of the
-    robot's MJCF (``assets/unitree_g1/g1_29dof.xml``), so every model is built with it; ``spec`` is
-    no longer read (kept so that existing calls stay valid)."""
+    robot's MJCF (``assets/unitree_g1/g1_29dof.xml``), so every model is built with it."""
     sim = copy.copy(model)
     if timestep is not None:
         sim.opt.timestep = require_positive("timestep", timestep)
@@ -150,7 +149,7 @@ class SimulatedController(Controller):
             raise InvalidInputError("trajectory: joint_names differ from the robot's joint order")
         if not np.isfinite(object_support_height):
             raise InvalidInputError(f"object_support_height: must be finite, got {object_support_height}")
-        sim = prepare_model(model, spec, self.timestep)
+        sim = prepare_model(model, self.timestep)
         bindings = SceneBindings.of(sim, spec)
         data = mujoco.MjData(sim)
         dt = float(sim.opt.timestep)
