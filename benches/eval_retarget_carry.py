@@ -5,7 +5,9 @@ controller (``whole_body_carry``: the whole carry); the un-re-targeted motion (`
 as the baseline. Per placement: lifted (≥ 1 s), lift duration, fall, and the carry metrics against where the
 re-targeted motion puts the box down (success: lifted, no drop, ≤ 0.25 m, upright on the ground, no fall).
 
-Usage: ``MUJOCO_GL=egl python benches/eval_retarget_carry.py [SEED]`` (the demonstrator's seed, default 0).
+Usage: ``MUJOCO_GL=egl python benches/eval_retarget_carry.py [--reference recorded|object_aligned] [SEED]`` (the
+terminal problem's reference key frame, :class:`genhoi.motion_retarget.TerminalReference`, default ``recorded``;
+the demonstrator's seed, default 0).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from scipy.spatial.transform import Rotation
 
 import genhoi
 from genhoi.config import RunConfig, SceneConfig, TaskName
-from genhoi.motion_retarget import Execution, PlanarPose, RetargetConfig, retarget_motion
+from genhoi.motion_retarget import Execution, PlanarPose, RetargetConfig, TerminalReference, retarget_motion
 from genhoi.pipeline import build_scene
 from genhoi.scene import build_model
 from genhoi.sim.carry import demonstrate_carry
@@ -41,7 +43,7 @@ def carry_file(folder: Path, seed: int) -> tuple[Path, PlanarPose]:
     return path, PlanarPose.from_matrix(scene.object_pose)
 
 
-def main(seed: int) -> None:
+def main(seed: int, reference: TerminalReference) -> None:
     with tempfile.TemporaryDirectory() as folder:
         path, recorded = carry_file(Path(folder), seed)
         counts = {"full": 0, "raw": 0}
@@ -50,11 +52,11 @@ def main(seed: int) -> None:
             for method in ("full", "raw"):
                 start = time.perf_counter()
                 config = RetargetConfig(str(path), to_pose, method=method, execution=Execution.TRACK,
-                                        render_rollout=False, seed=seed)  # fmt: skip
+                                        render_rollout=False, seed=seed, terminal_reference=reference)  # fmt: skip
                 report = retarget_motion(config, None).report
                 carry = report["carry"]
                 counts[method] += bool(report["lifted"])
-                print(f"box +{forward:.2f} m forward, {left:+.2f} m left, turned {turn:+.0f}°, {method}: lifted "
+                print(f"box {forward:+.2f} m forward, {left:+.2f} m left, turned {turn:+.0f}°, {method}: lifted "
                       f"{report['lifted']} ({report['lift_duration_s']:.2f} s), fell {report['fell']}, carry "
                       f"success {carry['success']} (box {carry['position_error_m']:.2f} m from the put-down, yaw "
                       f"error {carry['yaw_error_deg']:.0f}°, upright on the ground {carry['upright_on_ground']}, "
@@ -63,4 +65,8 @@ def main(seed: int) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 0)
+    arguments = sys.argv[1:]
+    reference = TerminalReference.RECORDED
+    if arguments[:1] == ["--reference"]:
+        reference, arguments = TerminalReference(arguments[1]), arguments[2:]
+    main(int(arguments[0]) if arguments else 0, reference)

@@ -59,6 +59,13 @@ class KeyFrameRule(str, enum.Enum):
     CLOSEST_APPROACH = "closest_approach"  #: the hands' closest approach to the object before they stop
 
 
+class TerminalReference(str, enum.Enum):
+    """The terminal problem's reference key frame ``h_N`` (its regularisation target and start)."""
+
+    RECORDED = "recorded"  #: the paper's: the recorded key frame
+    OBJECT_ALIGNED = "object_aligned"  #: the key frame moved with the object (:func:`object_aligned_reference`)
+
+
 class Execution(str, enum.Enum):
     """Whether the re-targeted motion is executed in simulation."""
 
@@ -113,6 +120,7 @@ class RetargetConfig:
         execution: :class:`Execution`.
         controller, resolve: the tracking controller (default ``whole_body``) and its handover re-solve.
         root_path: :class:`genhoi.optimize.RootPath` of the tail smoothing.
+        terminal_reference: :class:`TerminalReference` of the terminal solve.
         csv_fps: frame rate of a CSV input (the file has none).
         seed, width, height, render_rollout: simulation seed, video size (px), whether to write ``rollout.mp4``.
     """
@@ -131,6 +139,7 @@ class RetargetConfig:
     controller: ControllerName = ControllerName.WHOLE_BODY
     resolve: ResolvePolicy = ResolvePolicy.ON
     root_path: RootPath = RootPath.SIMILARITY
+    terminal_reference: TerminalReference = TerminalReference.RECORDED
     csv_fps: float = MOTION_FPS
     seed: int = 0
     width: int = 640
@@ -147,6 +156,7 @@ class RetargetConfig:
         object.__setattr__(self, "controller", ControllerName(self.controller))
         object.__setattr__(self, "resolve", ResolvePolicy(self.resolve))
         object.__setattr__(self, "root_path", RootPath(self.root_path))
+        object.__setattr__(self, "terminal_reference", TerminalReference(self.terminal_reference))
         if self.key_frame is not None and (isinstance(self.key_frame, bool) or int(self.key_frame) != self.key_frame
                                            or self.key_frame < 0):  # fmt: skip
             raise InvalidInputError(f"key_frame: a frame index ≥ 0 or None (auto), got {self.key_frame!r}")
@@ -286,8 +296,9 @@ def carried_object_trajectory(
     out[moving] = carry[moving] @ poses[moving]
     final = ObjectTrajectory(recorded.positions[::-1], recorded.quaternions_wxyz[::-1], recorded.fps)
     still = final.first_motion_frame()  # the frames from the end at the final pose, minus one
-    resting = still is not None and still >= int(round(REST_S * recorded.fps))
-    settle = len(poses) - 1 - still if resting else len(poses)
+    settle = len(poses)
+    if still is not None and still >= int(round(REST_S * recorded.fps)):
+        settle = len(poses) - 1 - still
     if settle > first + 1:
         index = min(settle, frames - 1)
         planar = PlanarPose.from_matrix(carry[index])
@@ -373,9 +384,10 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
     params = TerminalParams()
     terminal = None
     if config.method is Method.FULL:
+        aligned_to = recorded_pose if config.terminal_reference is TerminalReference.OBJECT_ALIGNED else None
         result = retarget_with_result(motion, key, constraints, new_pose, robot=robot, params=params,
                                       window=tail_window(motion.fps), root_path=config.root_path,
-                                      recorded_object_pose=recorded_pose)  # fmt: skip
+                                      recorded_object_pose=aligned_to)  # fmt: skip
         trajectory, terminal = result.trajectory, result.terminal
     else:
         trajectory = motion.copy()
@@ -558,6 +570,7 @@ __all__ = [
     "PlanarPose",
     "RetargetConfig",
     "RetargetResult",
+    "TerminalReference",
     "carried_object_trajectory",
     "choose_key_frame",
     "contacts_at_key_frame",
