@@ -77,6 +77,7 @@ def test_retargeted_motion_lifts_the_moved_box_and_the_recorded_one_does_not(lif
     assert code == 0
     report = json.loads((out / "report.json").read_text())
     assert report["key_frame"]["rule"] == "object_motion" and report["controller"] == "whole_body"
+    assert report["task"] == "lift"  # the box on its stand, lifted in place
     assert report["lifted"] and report["lift_duration_s"] >= 1.0 and report["object_drops"] == 0
     assert not report["fell"]
     # written in the input's format (same layout, object moved with the box) and as genhoi npz
@@ -102,6 +103,10 @@ def test_bad_retarget_inputs_give_typed_errors(lift, tmp_path, capsys):
         retarget_motion(RetargetConfig(str(lift["path"]), lift["to_pose"], key_frame=10_000), None)
     with pytest.raises(InvalidInputError, match="method"):
         RetargetConfig(str(lift["path"]), lift["to_pose"], method="no-smoothing")
+    with pytest.raises(InvalidInputError, match="task"):
+        RetargetConfig(str(lift["path"]), lift["to_pose"], task="dance")
+    with pytest.raises(InvalidInputError, match="terminal_reference"):
+        RetargetConfig(str(lift["path"]), lift["to_pose"], terminal_reference="nearest")
     with pytest.raises(InvalidInputError, match="pose"):
         PlanarPose(0.0, float("nan"), 0.0, 0.0)
     assert main(["retarget", "--motion", str(bare), "--object", "box", "--to-pose", "1", "0", "0.3", "0",

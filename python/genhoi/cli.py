@@ -273,7 +273,8 @@ def _retarget(args: argparse.Namespace) -> int:
         motion_file=args.motion, to_pose=PlanarPose(*args.to_pose),
         object_pose=PlanarPose(*args.object_pose) if args.object_pose is not None else None,
         object_name=args.object or "box", object_mesh=args.object_mesh, mass_kg=args.mass, mesh_scale=args.mesh_scale,
-        key_frame=key_frame, method=args.method, execution=Execution.TRACK if args.track else Execution.NONE,
+        key_frame=key_frame, method=args.method, task=None if args.task == "auto" else args.task,
+        terminal_reference=args.terminal_reference, execution=Execution.TRACK if args.track else Execution.NONE,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
         csv_fps=args.csv_fps,
         seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
@@ -512,6 +513,20 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("full", "raw"),
         default="full",
         help="full: re-target (default); raw: the input motion unchanged (baseline)",
+    )
+    retarget.add_argument(
+        "--task",
+        choices=("auto", *TASKS),
+        default="auto",
+        help="what the motion shows (its --track controller; carry: whole_body_carry, the whole carry); auto "
+        "(default): carry when the object (or the root after the key frame) travels 0.5 m, else floor-pickup or "
+        "lift by the object's support",
+    )
+    retarget.add_argument(
+        "--terminal-reference",
+        choices=("recorded", "object_aligned"),
+        default="recorded",
+        help="the terminal solve's reference key frame: recorded (the paper's, default) or moved with the object",
     )
     retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
     _add_controller_arguments(retarget, "controller of --track", "whole_body: no re-solve at the handover")

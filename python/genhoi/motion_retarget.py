@@ -151,12 +151,13 @@ class RetargetConfig:
         if self.method not in (Method.FULL, Method.RAW):
             raise InvalidInputError(f"method: 'full' (re-target) or 'raw' (the input as is), got '{self.method.value}'")
         if self.task is not None:
-            object.__setattr__(self, "task", TaskName(self.task))
+            object.__setattr__(self, "task", _member(TaskName, self.task, "task"))
         object.__setattr__(self, "execution", Execution(self.execution))
         object.__setattr__(self, "controller", ControllerName(self.controller))
         object.__setattr__(self, "resolve", ResolvePolicy(self.resolve))
         object.__setattr__(self, "root_path", RootPath(self.root_path))
-        object.__setattr__(self, "terminal_reference", TerminalReference(self.terminal_reference))
+        object.__setattr__(self, "terminal_reference", _member(TerminalReference, self.terminal_reference,
+                                                               "terminal_reference"))  # fmt: skip
         if self.key_frame is not None and (isinstance(self.key_frame, bool) or int(self.key_frame) != self.key_frame
                                            or self.key_frame < 0):  # fmt: skip
             raise InvalidInputError(f"key_frame: a frame index ≥ 0 or None (auto), got {self.key_frame!r}")
@@ -527,6 +528,15 @@ def retarget_summary(report: dict) -> str:
     for name, path in report["files"].items():
         lines.append(f"  {name:<18} {path}")
     return "\n".join(lines)
+
+
+def _member(kind: type[enum.Enum], value, name: str):
+    """``kind(value)``, else an :class:`InvalidInputError` naming ``name`` and the choices."""
+    try:
+        return kind(value)
+    except ValueError:
+        choices = ", ".join(member.value for member in kind)
+        raise InvalidInputError(f"{name}: one of {choices}, got {value!r}") from None
 
 
 def _default_layout():
