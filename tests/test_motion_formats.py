@@ -180,6 +180,40 @@ def test_genhoi_npz_round_trip(tmp_path):
     assert loaded.fps == 24.0
 
 
+def test_genhoi_npz_with_the_objects_poses(tmp_path):
+    """``object_poses (T, 4, 4)`` (the sim demonstrator's ``ground_truth_motion.npz`` layout): hand-built, read as
+    the object trajectory (quaternions wxyz against scipy's); written and read back within 1e-9; malformed poses
+    refused with typed errors."""
+    motion = _motion(fps=24.0)
+    rotations = Rotation.from_rotvec(np.outer(np.arange(len(motion)), [0.01, -0.02, 0.05]))
+    poses = np.tile(np.eye(4), (len(motion), 1, 1))
+    poses[:, :3, :3] = rotations.as_matrix()
+    poses[:, :3, 3] = np.array([1.5, 0.2, 0.3]) + 0.01 * np.arange(len(motion))[:, None]
+    path = tmp_path / "ground_truth_motion.npz"
+    np.savez(path, qpos=motion.qpos, fps=np.float64(24.0), joint_names=np.array(G1_JOINT_NAMES), object_poses=poses)
+    record = read_motion_record(path)
+    assert record.format is MotionFormat.GENHOI_NPZ and record.object_trajectory is not None
+    np.testing.assert_allclose(record.object_trajectory.positions, poses[:, :3, 3], atol=1e-12)
+    expected = rotations.as_quat(scalar_first=True)
+    dots = np.abs(np.sum(record.object_trajectory.quaternions_wxyz * expected, axis=1))
+    np.testing.assert_allclose(dots, 1.0, atol=1e-12)  # the same rotation (q and −q alike)
+    assert record.object_trajectory.fps == 24.0
+    written = read_motion_record(write_motion(motion, tmp_path / "again.npz", MotionFormat.GENHOI_NPZ,
+                                              object_trajectory=record.object_trajectory))  # fmt: skip
+    np.testing.assert_allclose(written.object_trajectory.poses(), poses, atol=1e-9)
+    np.testing.assert_array_equal(written.trajectory.qpos, motion.qpos)
+    bare = write_motion(motion, tmp_path / "bare.npz", MotionFormat.GENHOI_NPZ)
+    assert read_motion_record(bare).object_trajectory is None
+    sheared = poses.copy()
+    sheared[3, 0, 1] += 0.1
+    short = poses[:-1]
+    for bad, error, match in ((sheared, FileFormatError, "frame 3 is not a rigid"), (short, ShapeError, "4, 4"),
+                              (np.full_like(poses, np.nan), FileFormatError, "non-finite")):  # fmt: skip
+        np.savez(tmp_path / "bad.npz", qpos=motion.qpos, object_poses=bad)
+        with pytest.raises(error, match=match):
+            read_motion_record(tmp_path / "bad.npz")
+
+
 def test_gmr_pickle_hand_built_xyzw_and_round_trip(tmp_path):
     motion = _motion(fps=30.0)
     xyzw = Rotation.from_quat(motion.root_quat_wxyz, scalar_first=True).as_quat()  # scipy's default: xyzw

@@ -89,6 +89,9 @@ def test_the_retargeted_carry_lifts_the_moved_box_and_the_recorded_one_does_not(
     written = read_motion_record(out / "motion_retargeted_whole_body.npz")
     recorded = read_motion_record(carry["path"])
     np.testing.assert_allclose(written.object_trajectory.pose(0), to_pose.matrix(), atol=1e-9)
+    genhoi_copy = read_motion_record(out / "motion_retargeted.npz")  # genhoi npz: the same, as object_poses
+    np.testing.assert_allclose(genhoi_copy.object_trajectory.poses(), written.object_trajectory.poses(), atol=1e-9)
+    np.testing.assert_allclose(genhoi_copy.trajectory.qpos, written.trajectory.qpos, atol=1e-9)
     # (the frames of the walk, up to 0.5 s before the touch-down: the last centimetre of the lowering counts as
     # at rest, the object then moved planar)
     held = np.arange(carry["demo"].carry_start_frame, carry["demo"].put_contact_frame - 15)

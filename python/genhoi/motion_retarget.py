@@ -8,17 +8,19 @@ recorded pose. This module
 2. takes the **contacts** at the key frame: each palm's contact frame (:class:`genhoi.RobotSpec` ``left_hand`` /
    ``right_hand``) with its position projected onto the object's surface at the recorded pose (closest point,
    :meth:`genhoi.Mesh.closest`), its orientation kept (:func:`contacts_at_key_frame`);
-3. **re-targets** the motion to the new object pose (:func:`genhoi.retarget` with the terminal problem's
-   reference key frame moved with the object, :func:`genhoi.optimize.object_aligned_reference`: terminal solve at
-   the key frame, quintic tail smoothing over the 3 s before it, the correction carried through the frames after
-   it — for a carry, the walk with the object, the put-down and the step back);
-4. writes the re-targeted motion in the input's format (and layout, with the object's trajectory carried along:
-   :func:`carried_object_trajectory`) and as genhoi ``.npz``, ``trajectory.png``, and — when asked to track —
-   executes it with the task's controller (:func:`motion_task`; ``whole_body``, for a carry ``whole_body_carry``:
-   the whole carry — pick-up, walk, put-down — not only the lift) on the object at the new pose (on its stand,
-   or on the ground when its lowest point is there): ``rollout.npz``, ``rollout.mp4`` and ``report.json``
-   (lifted, lift duration, drops, falls; for a carry also the object's final pose against where the re-targeted
-   motion puts it down, :func:`genhoi.carry_metrics.evaluate_carry`).
+3. **re-targets** the motion to the new object pose (:func:`genhoi.retarget`: terminal solve at the key frame —
+   from the recorded key frame, the paper's, or with :attr:`TerminalReference.OBJECT_ALIGNED` from the key frame
+   moved with the object, :func:`genhoi.optimize.object_aligned_reference` —, quintic tail smoothing over the 3 s
+   before it, the correction carried through the frames after it: for a carry, the walk with the object, the
+   put-down and the step back);
+4. writes the re-targeted motion in the input's format (and layout) and as genhoi ``.npz``, both with the
+   object's trajectory carried along when the input has one (:func:`carried_object_trajectory`),
+   ``trajectory.png``, and — when asked to track — executes it with the task's controller (:func:`motion_task`:
+   ``whole_body``; for a carry ``whole_body_carry``, the whole carry — pick-up, walk, put-down — not only the lift)
+   on the object at the new pose (on its stand, or on the ground when its lowest point is there):
+   ``rollout.npz``, ``rollout.mp4`` and ``report.json`` (lifted, lift duration, drops, falls; for a carry also
+   the object's final pose against where the re-targeted motion puts it down,
+   :func:`genhoi.carry_metrics.evaluate_carry`).
 
 Poses are ``X Y Z YAW``: the object frame's origin (its centroid, m, world) and its heading (deg about +z); the
 object is upright. The motion keeps its file's frame rate throughout; the smoothing window is the paper's 3 s at
@@ -399,7 +401,8 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
         carried = None
     written: dict[str, str] = {}
     if out is not None:
-        written["genhoi_npz"] = str(trajectory.save(out / "motion_retargeted.npz"))
+        written["genhoi_npz"] = str(write_motion(trajectory, out / "motion_retargeted.npz", MotionFormat.GENHOI_NPZ,
+                                                 object_trajectory=carried))  # fmt: skip
         if record.format is not MotionFormat.GENHOI_NPZ:
             tag = "_whole_body" if record.format is MotionFormat.WHOLE_BODY_NPZ else ""
             name = f"motion_retargeted{tag}{record.format.suffix}"

@@ -66,10 +66,11 @@ def write_motion(
     robot: Robot | None = None,
 ) -> Path:
     """Writes ``trajectory`` to ``path`` in ``motion_format`` (whole-body tracking: in ``layout``, with the object's
-    trajectory when given and the bodies of ``robot``; the other formats hold no object)."""
+    trajectory when given and the bodies of ``robot``; genhoi ``.npz``: with the object's poses when given; the
+    other formats hold no object)."""
     motion_format = MotionFormat(motion_format)
     if motion_format is MotionFormat.GENHOI_NPZ:
-        return write_genhoi_npz(trajectory, path)
+        return write_genhoi_npz(trajectory, path, object_trajectory)
     if motion_format is MotionFormat.WHOLE_BODY_NPZ:
         return write_whole_body_npz(trajectory, path, layout=layout, object_trajectory=object_trajectory,
                                     robot=robot)  # fmt: skip
