@@ -513,6 +513,7 @@ def retarget_summary(report: dict) -> str:
         f"genhoi retarget — {report['motion_file']} ({report['input']['format']}, {report['input']['frames']} frames "
         f"at {report['input']['fps']:g} fps)",
         f"  key frame          {key['frame']} ({key['time_s']:.2f} s; {key['rule']}: {key['detail']})",
+        f"  task               {report['task']}",
     ]
     if report["solver"]:
         lines.append(f"  terminal solve     {report['solver']['status']}, reach {report['solver']['reach']}")
