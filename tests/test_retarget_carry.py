@@ -56,14 +56,14 @@ def test_the_task_and_the_put_down_are_read_off_the_motion(carry):
     mesh = genhoi.Mesh.from_trimesh(scene.object.mesh)
     key = choose_key_frame(robot, motion, mesh, scene.object_pose, record.object_trajectory).frame
     assert abs(key - demo.demonstration.contact_frame) <= 6
-    assert motion_task(robot, motion, key, record.object_trajectory, True) is TaskName.CARRY
-    assert motion_task(robot, motion, key, None, True) is TaskName.CARRY  # the root walks away after the grasp
+    assert motion_task(motion, key, record.object_trajectory, True) is TaskName.CARRY
+    assert motion_task(motion, key, None, True) is TaskName.CARRY  # the root walks away after the grasp
     start = record.object_trajectory
     still = ObjectTrajectory(np.repeat(start.positions[:1], len(motion), axis=0),
                              np.repeat(start.quaternions_wxyz[:1], len(motion), axis=0), 30.0)  # fmt: skip
     lift_only = genhoi.Trajectory(motion.qpos[: demo.carry_start_frame], motion.fps, motion.joint_names)
-    assert motion_task(robot, lift_only, key, None, True) is TaskName.FLOOR_PICKUP
-    assert motion_task(robot, lift_only, key, still, False) is TaskName.LIFT
+    assert motion_task(lift_only, key, None, True) is TaskName.FLOOR_PICKUP
+    assert motion_task(lift_only, key, still, False) is TaskName.LIFT
     # without the object's trajectory the put-down is where the palms take the box from the key frame to the
     # release: the demonstrator put it at its target pose
     target = put_down_pose(robot, motion, key, demo.release_frame, scene.object_pose)

@@ -319,9 +319,8 @@ def _object_trajectory(poses: np.ndarray, fps: float) -> ObjectTrajectory:
 
 
 def motion_task(
-    robot: Robot, trajectory: Trajectory, key_frame: int, object_trajectory: ObjectTrajectory | None,
-    on_the_ground: bool,
-) -> TaskName:  # fmt: skip
+    trajectory: Trajectory, key_frame: int, object_trajectory: ObjectTrajectory | None, on_the_ground: bool
+) -> TaskName:
     """The task a motion shows: ``carry`` when its object travels ``CARRY_TRAVEL_M`` (m) horizontally from where
     it starts (its trajectory in the file), or — without one — when the root travels that far after the
     ``key_frame``; else ``floor-pickup`` for an object ``on_the_ground`` and ``lift`` for one on a stand."""
@@ -378,7 +377,7 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
     else:
         choice = choose_key_frame(robot, motion, mesh, recorded_pose, record.object_trajectory)
     key = choice.frame
-    task = config.task or motion_task(robot, motion, key, record.object_trajectory, on_the_ground)
+    task = config.task or motion_task(motion, key, record.object_trajectory, on_the_ground)
     contacts = contacts_at_key_frame(robot, motion.qpos[key], mesh, recorded_pose)
     constraints = TerminalConstraints.from_world(contacts, recorded_pose, key)
     targets = constraints.world_targets(new_pose)
