@@ -73,6 +73,18 @@ def test_the_task_and_the_put_down_are_read_off_the_motion(carry):
     np.testing.assert_allclose(target[:3, 2], [0.0, 0.0, 1.0], atol=1e-12)
 
 
+def test_the_cli_task_option_overrides_the_detected_task(carry, tmp_path):
+    to_pose = carry["to_pose"]
+    base = ["retarget", "--motion", str(carry["path"]), "--object", "box", "--to-pose", str(to_pose.x), str(to_pose.y),
+            str(to_pose.z), str(to_pose.yaw_deg)]  # fmt: skip
+    for option, expected in (([], "carry"), (["--task", "floor-pickup"], "floor-pickup")):
+        out = tmp_path / expected
+        assert main([*base, *option, "--out", str(out)]) == 0
+        assert json.loads((out / "report.json").read_text())["task"] == expected
+    with pytest.raises(SystemExit):
+        main([*base, "--task", "dance", "--out", str(tmp_path / "x")])
+
+
 def test_the_retargeted_carry_lifts_the_moved_box_and_the_recorded_one_does_not(carry, tmp_path):
     robot, to_pose = carry["robot"], carry["to_pose"]
     out = tmp_path / "retarget"
