@@ -239,6 +239,12 @@ def test_cli_scene_turns_the_object_and_has_no_carry_target(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["scene", "--object", "box", "--carry-to", "1", "1", "--out", str(tmp_path / "carry")])
     assert "--carry-to" in capsys.readouterr().err
+    from genhoi.cli import build_parser  # the commands that carry keep it
+
+    parser = build_parser()
+    assert parser.parse_args(["run", "--task", "carry", "--carry-to", "1.8", "1.5", "90"]).carry_to == [1.8, 1.5, 90]
+    demo = parser.parse_args(["demo", "--object", "box", "--task", "carry", "--carry-to", "1.8", "1.5", "--out", "d"])
+    assert demo.carry_to == [1.8, 1.5]
 
 
 def test_feet_touch_the_floor_through_the_mjcf_pairs_once():
