@@ -172,12 +172,14 @@ def test_a_changed_run_configuration_default_is_part_of_the_key(tmp_path, ran, m
     be answered from an entry computed with the old default."""
     from dataclasses import replace
 
+    from genhoi.optimize import PIPELINE_TERMINAL_PARAMS
+
     bench.run_bench(_config(), tmp_path)
     original = bench.Job.run_config
 
     def changed(self, distance=None, seed=None):
         config = original(self, distance, seed)
-        return replace(config, optimization=replace(config.optimization, waist_pitch_min=0.1))
+        return replace(config, optimization=PIPELINE_TERMINAL_PARAMS.replace(waist_pitch_min=0.1))
 
     monkeypatch.setattr(bench.Job, "run_config", changed)
     bench.run_bench(_config(), tmp_path)

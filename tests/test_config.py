@@ -21,7 +21,7 @@ from genhoi.config import (
 )
 from genhoi.errors import FileFormatError, InvalidInputError, UnknownNameError
 from genhoi.extraction.config import ExtractionConfig, RefinementMode
-from genhoi.optimize import PIPELINE_TERMINAL_PARAMS, RootPath, TerminalParams
+from genhoi.optimize import RootPath, TerminalParams
 from genhoi.presets import PAPER_EXTRACTION, PRESETS, get_preset
 from genhoi.registry import Registry
 from genhoi.tracking.task import ResolvePolicy
@@ -57,7 +57,7 @@ def test_defaults_and_the_offline_preset_agree():
     assert config.video.backend is VideoBackend.SIM and config.perception.keyframe is KeyframeBackend.OFFLINE
     assert config.perception.depth is DepthBackend.SIM and config.perception.hands is HandsBackend.SIM
     assert config.tracking.controller is ControllerName.WHOLE_BODY and config.tracking.resolve is ResolvePolicy.ON
-    assert config.optimization == PIPELINE_TERMINAL_PARAMS and config.extraction == ExtractionConfig()
+    assert config.optimization is None and config.extraction == ExtractionConfig()  # None: the task's problem
     assert {c.value for c in ControllerName} == {"whole_body", "policy", "assisted"}
     paper = get_preset("paper")
     assert paper.extraction == PAPER_EXTRACTION and paper.root_path is RootPath.OFFSET

@@ -5,15 +5,18 @@ motor's ``ctrlrange``."""
 
 from __future__ import annotations
 
+import json
 from types import SimpleNamespace
 
 import mujoco
 import numpy as np
 import pytest
 
-from genhoi.config import RunConfig
+from genhoi.config import RunConfig, SceneConfig, TaskName
+from genhoi.errors import InvalidInputError
 from genhoi.optimize import PIPELINE_TERMINAL_PARAMS, Balance, TerminalParams, solve_terminal
 from genhoi.pipeline import terminal_params
+from genhoi.presets import TASK_TERMINAL_PARAMS
 
 GRAVITY = 9.81
 #: a demonstrator-like grasp posture under a table top: hips and knees flexed, waist pitched, arms forward
@@ -83,7 +86,7 @@ def test_the_pipeline_posture_is_one_the_waist_motor_can_hold(robot, mjcf):
 
 def test_terminal_params_take_the_twins_mass():
     scene = SimpleNamespace(object=SimpleNamespace(mass=MASS_KG))
-    assert RunConfig().optimization == PIPELINE_TERMINAL_PARAMS
+    assert RunConfig().optimization is None  # the task's problem
     assert PIPELINE_TERMINAL_PARAMS.balance is Balance.INSIDE and PIPELINE_TERMINAL_PARAMS.object_mass == 0.0
     assert terminal_params(scene) == PIPELINE_TERMINAL_PARAMS.replace(object_mass=MASS_KG)
     given = PIPELINE_TERMINAL_PARAMS.replace(object_mass=1.5)
@@ -93,3 +96,43 @@ def test_terminal_params_take_the_twins_mass():
     # the rest of the problem is the paper's
     differing = {name for name, value in vars(PIPELINE_TERMINAL_PARAMS).items() if getattr(paper, name) != value}
     assert differing == {"balance", "balance_weight", "waist_pitch_min"}
+
+
+def test_each_task_resolves_its_own_terminal_problem():
+    """``RunConfig.optimization`` None: ``lift`` gets the balanced problem (with the twin's mass), ``floor-pickup``
+    and ``carry`` the paper's; an explicit ``optimization`` wins for every task; an unknown task is refused."""
+    scene = SimpleNamespace(object=SimpleNamespace(mass=MASS_KG))
+    balanced = TerminalParams(balance=Balance.INSIDE, balance_weight=100.0, waist_pitch_min=0.25, object_mass=MASS_KG)
+    assert terminal_params(scene, None, TaskName.LIFT) == balanced
+    assert terminal_params(scene, None, "lift") == balanced
+    for task in (TaskName.FLOOR_PICKUP, TaskName.CARRY):
+        resolved = terminal_params(scene, None, task)
+        assert resolved == TerminalParams() and resolved.balance is Balance.OFF and resolved.waist_pitch_min == 0.0
+    explicit = TerminalParams(inward_bias=0.02, waist_pitch_min=0.1)
+    for task in TaskName:
+        assert terminal_params(scene, explicit, task) is explicit
+    explicit_balanced = explicit.replace(balance=Balance.CENTRE)
+    assert terminal_params(scene, explicit_balanced, TaskName.CARRY) == explicit_balanced.replace(object_mass=MASS_KG)
+    with pytest.raises(InvalidInputError, match="task"):
+        terminal_params(scene, None, "juggle")
+    assert set(TASK_TERMINAL_PARAMS) == set(TaskName)  # every task has an entry
+
+
+def test_the_report_records_the_resolved_problem_and_reproduces_it(tmp_path):
+    """The config ``report.json`` holds names the params the run resolved (the twin's mass in the balance term):
+    read back (``genhoi run --config report.json``), it resolves to the same problem, for a carry run too, whatever
+    the per-task table says by then."""
+    from genhoi.objects import get_object
+    from genhoi.pipeline import build_scene, report_config
+
+    for task, expected in ((TaskName.LIFT, PIPELINE_TERMINAL_PARAMS.replace(object_mass=get_object("box").mass)),
+                           (TaskName.CARRY, TerminalParams())):  # fmt: skip
+        config = RunConfig(scene=SceneConfig(task=task), seed=4)
+        scene = build_scene(config)
+        record = report_config(config, terminal_params(scene, config.optimization, task))
+        path = tmp_path / f"{task.value}.json"
+        path.write_text(json.dumps({"config": record}))
+        loaded = RunConfig.load(path)
+        assert loaded.optimization == expected
+        assert loaded.replace(optimization=None) == config  # the rest of the config as given
+        assert terminal_params(build_scene(loaded), loaded.optimization, loaded.scene.task) == expected

@@ -342,7 +342,7 @@ def run_job(job: Job) -> list[dict]:
     # the run's terminal problem (the twin's mass in the balance term), for Table II's optimization, Table IV's
     # re-targeting and the handover's re-solve alike (with the paper's problem Table IV's table at 1 m held its
     # lift 0.8-1.4 s, the pelvis ~0.24 m below the reference)
-    params = terminal_params(scene, base.optimization)
+    params = terminal_params(scene, base.optimization, job.task)
     for distance, eval_scene, eval_model in poses:
         placements: list[tuple] = []  # per trial: (scene, model, offset or None); Table IV moves the object
         for trial in range(job.trials):
@@ -439,9 +439,14 @@ def _job_settings(job: Job) -> dict:
     """The settings that shape ``job``'s records (part of its cache key): the bench's fixed ones and the job's whole
     run configuration (every stage's parameters, e.g. the terminal problem), so that a changed default is not
     answered from the cache."""
+    from .presets import task_terminal_params
+
+    config = job.run_config()
+    # the terminal problem the job resolves (its task's default when the config gives none; the twin's mass aside)
+    terminal = config.optimization if config.optimization is not None else task_terminal_params(job.task)
     return {"root_noise_m": ROOT_NOISE_M, "duration_s": RunConfig().video.duration_s, "motion_fps": MOTION_FPS,
             "table4_offset_m": TABLE4_OFFSET_M, "table4_yaw_deg": TABLE4_YAW_DEG,
-            "run_config": job.run_config().to_dict()}  # fmt: skip
+            "run_config": config.replace(optimization=terminal).to_dict()}  # fmt: skip
 
 
 class _LazyVideo:

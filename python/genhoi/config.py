@@ -11,7 +11,8 @@ Sections (each a frozen dataclass; config *types* here, named config *values* in
 ``perception``     :class:`PerceptionConfig` — key-frame, depth and hand backends, their model files and
                    the offline emulators' settings
 ``extraction``     :class:`~genhoi.extraction.config.ExtractionConfig` — lift and refinement
-``optimization``   :class:`~genhoi.optimize.TerminalParams` — the terminal problem
+``optimization``   :class:`~genhoi.optimize.TerminalParams` — the terminal problem; ``None`` = the task's
+                   (:data:`genhoi.presets.TASK_TERMINAL_PARAMS`, :func:`genhoi.pipeline.terminal_params`)
 ``tracking``       :class:`TrackingConfig` — controller, online re-solve, root noise
 =================  ==================================================================================
 
@@ -33,7 +34,7 @@ from typing import Any
 
 from .errors import FileFormatError, InvalidInputError
 from .extraction.config import ExtractionConfig
-from .optimize import PIPELINE_TERMINAL_PARAMS, RootPath, TerminalParams
+from .optimize import RootPath, TerminalParams
 from .sim.truth import TruthQuality
 from .tracking.task import ResolvePolicy
 from .validation import require_non_negative, require_positive
@@ -260,7 +261,9 @@ class RunConfig:
     """Everything that defines one run (stored in ``report.json``; see the module docstring).
 
     Attributes:
-        scene, video, motion, perception, extraction, optimization, tracking: the stages' sections.
+        scene, video, motion, perception, extraction, optimization, tracking: the stages' sections;
+            ``optimization`` ``None`` (default) = the terminal problem of ``scene.task``
+            (:data:`genhoi.presets.TASK_TERMINAL_PARAMS`; ``report.json`` records the params the run resolved).
         method: :class:`Method`.
         root_path: :class:`~genhoi.optimize.RootPath` of the tail smoothing — ``similarity`` (default: the raw
             walk re-scaled to end at the optimum) or ``offset`` (the paper's blend).
@@ -273,7 +276,7 @@ class RunConfig:
     motion: MotionConfig = field(default_factory=MotionConfig)
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     extraction: ExtractionConfig = field(default_factory=ExtractionConfig)
-    optimization: TerminalParams = PIPELINE_TERMINAL_PARAMS
+    optimization: TerminalParams | None = None
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     method: Method = Method.FULL
     root_path: RootPath = RootPath.SIMILARITY

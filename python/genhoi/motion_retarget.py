@@ -23,12 +23,12 @@ that rate.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from .config import ControllerName, Method, RunConfig, SceneConfig, TrackingConfig
+from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig, as_member
 from .errors import InvalidInputError
 from .io import write_json, write_png
 from .optimize import RootPath, TerminalConstraints, TerminalParams, retarget_with_result
@@ -101,6 +101,9 @@ class RetargetConfig:
         execution: :class:`Execution`.
         controller, resolve: the tracking controller (default ``whole_body``) and its handover re-solve.
         root_path: :class:`genhoi.optimize.RootPath` of the tail smoothing.
+        task: :class:`~genhoi.config.TaskName` the motion performs: picks the terminal problem when
+            ``optimization`` is ``None`` (:func:`genhoi.pipeline.resolve_terminal_params`, as ``genhoi run``).
+        optimization: the terminal problem; ``None`` = ``task``'s (the report records the resolved params).
         csv_fps: frame rate of a CSV input (the file has none).
         seed, width, height, render_rollout: simulation seed, video size (px), whether to write ``rollout.mp4``.
     """
@@ -118,6 +121,8 @@ class RetargetConfig:
     controller: ControllerName = ControllerName.WHOLE_BODY
     resolve: ResolvePolicy = ResolvePolicy.ON
     root_path: RootPath = RootPath.SIMILARITY
+    task: TaskName = TaskName.LIFT
+    optimization: TerminalParams | None = None
     csv_fps: float = MOTION_FPS
     seed: int = 0
     width: int = 640
@@ -132,6 +137,7 @@ class RetargetConfig:
         object.__setattr__(self, "controller", ControllerName(self.controller))
         object.__setattr__(self, "resolve", ResolvePolicy(self.resolve))
         object.__setattr__(self, "root_path", RootPath(self.root_path))
+        object.__setattr__(self, "task", as_member(TaskName, self.task, "task"))
         if self.key_frame is not None and (isinstance(self.key_frame, bool) or int(self.key_frame) != self.key_frame
                                            or self.key_frame < 0):  # fmt: skip
             raise InvalidInputError(f"key_frame: a frame index ≥ 0 or None (auto), got {self.key_frame!r}")
@@ -237,7 +243,7 @@ def moved_object_trajectory(
 def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress=None) -> RetargetResult:
     """Runs ``genhoi retarget`` (module docstring); with ``out_dir`` writes its files there."""
     from .mesh import Mesh
-    from .pipeline import execution_record, object_model, task_for_targets, track
+    from .pipeline import execution_record, object_model, resolve_terminal_params, task_for_targets, track
     from .scene import Scene, build_model
 
     say = progress or (lambda message: None)
@@ -276,7 +282,7 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
     targets = constraints.world_targets(new_pose)
 
     say("re-targeting …")
-    params = TerminalParams()
+    params = resolve_terminal_params(config.optimization, config.task, float(model.mass))
     terminal = None
     if config.method is Method.FULL:
         result = retarget_with_result(motion, key, constraints, new_pose, robot=robot, params=params,
@@ -312,7 +318,7 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
             "reach": terminal.reach.value,
         },
         "files": written,
-        "config": config.to_dict(),
+        "config": replace(config, optimization=params).to_dict(),  # the terminal problem as resolved
     }  # fmt: skip
     if config.execution is Execution.TRACK:
         say(f"tracking with {config.controller.value} …")

@@ -153,11 +153,12 @@ def _core_params(params: TerminalParams) -> _core.TerminalParams:
 
 _DEFAULT_PARAMS = TerminalParams()
 
-#: The terminal problem of a genhoi pipeline run (``RunConfig.optimization``'s default, ``genhoi run`` and
-#: Table II of ``genhoi bench``; ``--preset paper`` and Table IV's re-targeting keep :class:`TerminalParams`'
-#: defaults, the paper's): the paper's problem plus the static-balance hinge :attr:`Balance.INSIDE` (issue 11
-#: item 6) at ``balance_weight`` 100 per m² (``balance_margin`` 0.02 m) with the held object's mass from the
-#: digital twin (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``), and the waist pitch bounded to
+#: The terminal problem of a genhoi ``lift`` run (the default task: ``RunConfig.optimization`` ``None`` resolves to
+#: it, :data:`genhoi.presets.TASK_TERMINAL_PARAMS`; ``genhoi run``, Tables II and IV of ``genhoi bench``;
+#: ``--preset paper`` keeps :class:`TerminalParams`' defaults, the paper's): the paper's problem plus the
+#: static-balance hinge :attr:`Balance.INSIDE` (issue 11 item 6) at ``balance_weight`` 100 per m²
+#: (``balance_margin`` 0.02 m) with the held object's mass from the digital twin
+#: (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``), and the waist pitch bounded to
 #: ``[0.25, 0.58]`` rad instead of ``[0, 0.58]``.
 #:
 #: Why: the paper's grasp postures under the table top bend the waist to its 0.52 rad joint limit with the palms

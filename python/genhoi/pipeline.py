@@ -33,7 +33,7 @@ import numpy as np
 
 from .config import ControllerName, Method, MotionBackend, RunConfig, TaskName, VideoBackend
 from .errors import InvalidInputError
-from .optimize import PIPELINE_TERMINAL_PARAMS, Balance, RootPath, TerminalParams
+from .optimize import Balance, RootPath, TerminalParams
 from .robot import Robot
 from .io import to_jsonable, write_json, write_png
 from .tracking.task import ResolveRequest, TrackingTask
@@ -224,15 +224,35 @@ def coarse_poses(constraints) -> np.ndarray:
     return poses
 
 
-def terminal_params(scene, params: TerminalParams | None = None) -> TerminalParams:
-    """The terminal problem's params of a run on ``scene``: ``params`` (default
-    :data:`~genhoi.optimize.PIPELINE_TERMINAL_PARAMS`) with, when its balance term is on and it gives no
-    ``object_mass`` (0), the held object's mass (kg) from ``scene``'s digital twin (the twin the controller's
-    grasp forces use too)."""
-    params = params if params is not None else PIPELINE_TERMINAL_PARAMS
+def terminal_params(
+    scene, params: TerminalParams | None = None, task: TaskName | str = TaskName.LIFT
+) -> TerminalParams:
+    """The terminal problem's params of a run on ``scene``: :func:`resolve_terminal_params` with the held object's
+    mass from ``scene``'s digital twin (the twin the controller's grasp forces use too)."""
+    return resolve_terminal_params(params, task, float(scene.object.mass))
+
+
+def resolve_terminal_params(
+    params: TerminalParams | None, task: TaskName | str, object_mass_kg: float
+) -> TerminalParams:
+    """The one resolver of the terminal problem (``genhoi run``, ``genhoi bench``'s tables and tasks,
+    ``genhoi retarget``): ``params`` when given (``RunConfig.optimization``), else ``task``'s default
+    (:func:`genhoi.presets.task_terminal_params`: the balanced :data:`~genhoi.optimize.PIPELINE_TERMINAL_PARAMS`
+    for ``lift``, the paper's problem for ``floor-pickup`` and ``carry``); then, when its balance term is on and it
+    gives no ``object_mass`` (0), ``object_mass_kg`` (kg, the held object's)."""
+    from .presets import task_terminal_params
+
+    params = params if params is not None else task_terminal_params(task)
     if params.balance is not Balance.OFF and params.object_mass == 0.0:
-        params = params.replace(object_mass=float(scene.object.mass))
+        params = params.replace(object_mass=float(object_mass_kg))
     return params
+
+
+def report_config(config: RunConfig, params: TerminalParams) -> dict:
+    """``config``'s record for ``report.json`` (:meth:`RunConfig.to_dict`) with the terminal problem the run resolved
+    (``params``: the task's default, the twin's mass): ``genhoi run --config report.json`` solves the same problem
+    even when the defaults have changed since."""
+    return config.replace(optimization=params).to_dict()
 
 
 def tracking_task(
@@ -374,7 +394,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         if rendered_truth is not None:
             rendered_truth.close()
     with timer.stage("optimization", progress):
-        params = terminal_params(scene, config.optimization)
+        params = terminal_params(scene, config.optimization, config.scene.task)
         optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path, params=params)
         if out is not None:
             optimized.save(out / "motion_optimized.npz")
@@ -429,7 +449,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
             "reach": str(result.reach.value),
         },
         "timings_s": {k: round(v, 4) for k, v in timer.seconds.items()},
-        "config": config.to_dict(),
+        "config": report_config(config, params),
         "seed": config.seed,
     }  # fmt: skip
     if out is not None:
@@ -489,5 +509,8 @@ __all__ = [
     "object_model",
     "track",
     "execution_record",
+    "terminal_params",
+    "resolve_terminal_params",
+    "report_config",
     "MOTION_FPS",
 ]

@@ -8,14 +8,17 @@ run presets, ``genhoi run --preset NAME``.
   in the tail smoothing and the paper's terminal problem (no static-balance term, :class:`TerminalParams`'
   defaults; the default run adds it, :data:`~genhoi.optimize.PIPELINE_TERMINAL_PARAMS`).
 
+The terminal problem of a run that gives none (``RunConfig.optimization`` ``None``, the default) is its task's
+(:data:`TASK_TERMINAL_PARAMS`, resolved by :func:`genhoi.pipeline.terminal_params`).
+
 Values tuned on the emulators are named here rather than left as bare numbers in the real stages' code.
 """
 
 from __future__ import annotations
 
-from .config import RunConfig
+from .config import RunConfig, TaskName, as_member
 from .extraction.config import ExtractionConfig, OccludedHit, RefinementMode
-from .optimize import RootPath, TerminalParams
+from .optimize import PIPELINE_TERMINAL_PARAMS, RootPath, TerminalParams
 from .registry import Registry
 
 #: Extraction parameters tuned on the offline emulators (``sim`` depth and hands, on the demonstrator's videos):
@@ -27,6 +30,31 @@ EMULATOR_TUNED_EXTRACTION = ExtractionConfig()
 
 #: The paper's refinement rules (Sec. III-B): nearest surface point if visible, last ray hit if occluded.
 PAPER_EXTRACTION = ExtractionConfig(refinement=RefinementMode.PAPER, occluded_hit=OccludedHit.LAST_HIT)
+
+
+#: The terminal problem of each task (issue 14) when the run gives none (``RunConfig.optimization`` ``None``), before
+#: :func:`genhoi.pipeline.terminal_params` fills the twin's mass into a balance term:
+#:
+#: - ``lift``: :data:`~genhoi.optimize.PIPELINE_TERMINAL_PARAMS` (the static-balance hinge and the waist pitch
+#:   ≥ 0.25 rad, made for the grasp under a table top; Table II's problem);
+#: - ``floor-pickup`` and ``carry``: the paper's problem (:class:`TerminalParams`' defaults). The pipeline carries
+#:   the key-frame correction through the rest of the motion — for ``carry`` the stand-up, the walk with the box
+#:   and the put-down — and the balanced problem's waist bound and forward stance left the box low (0.57 m) and
+#:   held by one palm at the switch to the walk. Measured (``genhoi bench --tasks carry --task-seeds 10
+#:   --workers 1``, default image size): carry 2/10 (5 falls) with the balanced problem, 6/10 (2 falls) with the
+#:   paper's; floor-pickup 7/10 with either.
+TASK_TERMINAL_PARAMS: dict[TaskName, TerminalParams] = {
+    TaskName.LIFT: PIPELINE_TERMINAL_PARAMS,
+    TaskName.FLOOR_PICKUP: TerminalParams(),
+    TaskName.CARRY: TerminalParams(),
+}
+
+
+def task_terminal_params(task: TaskName | str) -> TerminalParams:
+    """The default terminal problem of ``task`` (:class:`~genhoi.config.TaskName` or its value):
+    :data:`TASK_TERMINAL_PARAMS`' entry, its ``object_mass`` 0 (the run's resolver fills the twin's);
+    :class:`~genhoi.errors.InvalidInputError` for an unknown task."""
+    return TASK_TERMINAL_PARAMS[as_member(TaskName, task, "task")]
 
 
 def offline() -> RunConfig:
@@ -50,4 +78,11 @@ def get_preset(name: str) -> RunConfig:
     return PRESETS.create(name)
 
 
-__all__ = ["EMULATOR_TUNED_EXTRACTION", "PAPER_EXTRACTION", "PRESETS", "get_preset"]
+__all__ = [
+    "EMULATOR_TUNED_EXTRACTION",
+    "PAPER_EXTRACTION",
+    "PRESETS",
+    "TASK_TERMINAL_PARAMS",
+    "get_preset",
+    "task_terminal_params",
+]
