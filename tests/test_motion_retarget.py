@@ -78,6 +78,12 @@ def test_retargeted_motion_lifts_the_moved_box_and_the_recorded_one_does_not(lif
     report = json.loads((out / "report.json").read_text())
     assert report["key_frame"]["rule"] == "object_motion" and report["controller"] == "whole_body"
     assert report["task"] == "lift"  # the box on its stand, lifted in place
+    from genhoi.presets import task_terminal_params  # the lift's terminal problem, resolved with the box's mass
+
+    expected = task_terminal_params("lift")
+    assert report["config"]["optimization"]["balance"] == expected.balance.value
+    if expected.balance.value != "off":
+        assert report["config"]["optimization"]["object_mass"] == pytest.approx(genhoi.objects.get_object("box").mass)
     assert report["lifted"] and report["lift_duration_s"] >= 1.0 and report["object_drops"] == 0
     assert not report["fell"]
     # written in the input's format (same layout, object moved with the box) and as genhoi npz

@@ -94,6 +94,11 @@ def test_the_retargeted_carry_lifts_the_moved_box_and_the_recorded_one_does_not(
     assert code == 0
     report = json.loads((out / "report.json").read_text())
     assert report["task"] == "carry" and report["controller"] == "whole_body_carry"
+    # the report records the task and the terminal problem it resolved to (the task's: genhoi.presets)
+    from genhoi.presets import task_terminal_params
+
+    assert report["config"]["task"] == "carry"
+    assert report["config"]["optimization"]["balance"] == task_terminal_params("carry").balance.value
     assert report["lifted"] and report["lift_duration_s"] >= 1.0 and not report["fell"]
     # the object trajectory written with the motion: at the new pose until the grasp, then held by the palms as in
     # the recording (the box centroid in the palms' frame), put down where the report

@@ -30,12 +30,12 @@ that rate.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig
+from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig, as_member
 from .errors import InvalidInputError
 from .io import write_json, write_png
 from .optimize import RootPath, TerminalConstraints, TerminalParams, retarget_with_result
@@ -117,12 +117,16 @@ class RetargetConfig:
             in kg and scale to metres).
         key_frame: the key frame (frames of the file), ``None`` = automatic (:func:`choose_key_frame`).
         method: ``full`` re-targets; ``raw`` executes the input motion unchanged on the moved object (baseline).
-        task: the :class:`~genhoi.config.TaskName` the motion shows (its tracking controller: ``whole_body_carry``
-            for ``carry``); ``None`` = read off the motion (:func:`motion_task`).
+        task: the :class:`~genhoi.config.TaskName` the motion shows — its tracking controller
+            (``whole_body_carry`` for ``carry``) and, when ``optimization`` is ``None``, its terminal problem
+            (:func:`genhoi.pipeline.resolve_terminal_params`, as ``genhoi run``); ``None`` = read off the motion
+            (:func:`motion_task`).
         execution: :class:`Execution`.
         controller, resolve: the tracking controller (default ``whole_body``) and its handover re-solve.
         root_path: :class:`genhoi.optimize.RootPath` of the tail smoothing.
         terminal_reference: :class:`TerminalReference` of the terminal solve.
+        optimization: the terminal problem; ``None`` = ``task``'s (the report records the resolved params and
+            task).
         csv_fps: frame rate of a CSV input (the file has none).
         seed, width, height, render_rollout: simulation seed, video size (px), whether to write ``rollout.mp4``.
     """
@@ -142,6 +146,7 @@ class RetargetConfig:
     resolve: ResolvePolicy = ResolvePolicy.ON
     root_path: RootPath = RootPath.SIMILARITY
     terminal_reference: TerminalReference = TerminalReference.RECORDED
+    optimization: TerminalParams | None = None
     csv_fps: float = MOTION_FPS
     seed: int = 0
     width: int = 640
@@ -153,13 +158,13 @@ class RetargetConfig:
         if self.method not in (Method.FULL, Method.RAW):
             raise InvalidInputError(f"method: 'full' (re-target) or 'raw' (the input as is), got '{self.method.value}'")
         if self.task is not None:
-            object.__setattr__(self, "task", _member(TaskName, self.task, "task"))
+            object.__setattr__(self, "task", as_member(TaskName, self.task, "task"))
         object.__setattr__(self, "execution", Execution(self.execution))
         object.__setattr__(self, "controller", ControllerName(self.controller))
         object.__setattr__(self, "resolve", ResolvePolicy(self.resolve))
         object.__setattr__(self, "root_path", RootPath(self.root_path))
-        object.__setattr__(self, "terminal_reference", _member(TerminalReference, self.terminal_reference,
-                                                               "terminal_reference"))  # fmt: skip
+        object.__setattr__(self, "terminal_reference", as_member(TerminalReference, self.terminal_reference,
+                                                                 "terminal_reference"))  # fmt: skip
         if self.key_frame is not None and (isinstance(self.key_frame, bool) or int(self.key_frame) != self.key_frame
                                            or self.key_frame < 0):  # fmt: skip
             raise InvalidInputError(f"key_frame: a frame index ≥ 0 or None (auto), got {self.key_frame!r}")
@@ -340,7 +345,7 @@ def motion_task(
 def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress=None) -> RetargetResult:
     """Runs ``genhoi retarget`` (module docstring); with ``out_dir`` writes its files there."""
     from .mesh import Mesh
-    from .pipeline import execution_record, object_model, task_for_targets, track
+    from .pipeline import execution_record, object_model, resolve_terminal_params, task_for_targets, track
     from .scene import Scene, build_model
 
     say = progress or (lambda message: None)
@@ -383,7 +388,7 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
     targets = constraints.world_targets(new_pose)
 
     say("re-targeting …")
-    params = TerminalParams()
+    params = resolve_terminal_params(config.optimization, task, float(model.mass))
     terminal = None
     if config.method is Method.FULL:
         aligned_to = recorded_pose if config.terminal_reference is TerminalReference.OBJECT_ALIGNED else None
@@ -425,7 +430,7 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
             "reach": terminal.reach.value,
         },
         "files": written,
-        "config": config.to_dict(),
+        "config": replace(config, optimization=params, task=task).to_dict(),  # the task and terminal problem resolved
     }  # fmt: skip
     if config.execution is Execution.TRACK:
         say(f"tracking with {config.controller.value} …")
@@ -531,15 +536,6 @@ def retarget_summary(report: dict) -> str:
     for name, path in report["files"].items():
         lines.append(f"  {name:<18} {path}")
     return "\n".join(lines)
-
-
-def _member(kind: type[enum.Enum], value, name: str):
-    """``kind(value)``, else an :class:`InvalidInputError` naming ``name`` and the choices."""
-    try:
-        return kind(value)
-    except ValueError:
-        choices = ", ".join(member.value for member in kind)
-        raise InvalidInputError(f"{name}: one of {choices}, got {value!r}") from None
 
 
 def _default_layout():
