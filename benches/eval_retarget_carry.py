@@ -8,6 +8,11 @@ re-targeted motion puts the box down (success: lifted, no drop, ≤ 0.25 m, upri
 Usage: ``MUJOCO_GL=egl python benches/eval_retarget_carry.py [--reference recorded|object_aligned] [SEED]`` (the
 terminal problem's reference key frame, :class:`genhoi.motion_retarget.TerminalReference`, default ``recorded``;
 the demonstrator's seed, default 0).
+
+Measured (main at 0449aa7 + retarget6, recorded reference): seeds 0, 1, 2 — re-targeted 5/5, 5/5, 4/5 lifted ≥ 1 s
+and carried (upright 0.07–0.24 m from the re-targeted put-down), the raw motion 0/5 each (5 falls in all); the miss
+is seed 2's +30° turn with the box to the right (no grasp). ``--reference object_aligned``, seed 0: 3/5 lifted,
+2/5 carried.
 """
 
 from __future__ import annotations
