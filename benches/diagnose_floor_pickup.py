@@ -49,7 +49,7 @@ def prepared(seed: int, yaw: float, distance: float, true_trajectory: bool):
     scene = build_scene(base)
     model = build_model(scene)
     demo = demonstrate(scene, base.video.duration_s, 30.0, seed, robot, model=model, pickup=pickup_for(job.task))
-    params = terminal_params(scene, base.optimization)
+    params = terminal_params(scene, base.optimization, job.task)
     if true_trajectory:
         targets = np.array(robot.hand_poses(demo.trajectory.qpos[demo.contact_frame]))
         targets[:, :3, 3] = demo.contact_points
