@@ -125,9 +125,11 @@ class WholeBodyController(SimulatedController):
         resolve_pin: where that re-solve pins the key frame's pelvis x, y, yaw (:mod:`.resolve_pin`). Default
             ``FEET``: the reference key frame's pelvis relative to its feet, carried onto the measured frozen feet.
             Measured (``genhoi bench --tasks floor-pickup --task-seeds 10 --workers 1``, box at 1.8 m, default
-            image size): floor-pickup 10/10 (turned 30°: 10/10), 0 falls; ``MEASURED_PELVIS`` (the standing pelvis
-            at the handover, the earlier rule) 7/10 (2 drops; turned 30°: 10/10): it moved the squat ~0.14 m toward
-            the box, its centre of mass ~0.11 m ahead of the feet. Table II cells box 1.0 m, chair 1.75 m, table
+            image size, the balanced terminal problem of d5a4d66): floor-pickup 10/10 (turned 30°: 10/10), 0 falls;
+            ``MEASURED_PELVIS`` (the standing pelvis at the handover, the earlier rule) 7/10 (2 drops; turned 30°:
+            10/10): it moved the squat ~0.14 m toward the box, its centre of mass ~0.11 m ahead of the feet. With
+            the task's terminal problem of main 62ac4cf (the paper's for floor-pickup) ``FEET`` gives 9/10 (2 drops;
+            turned 30°: 10/10), 0 falls. Table II cells box 1.0 m, chair 1.75 m, table
             1.75 m (3 trials each, ``--seed 0 / 1003 / 2003``): 3/3, 3/3, 2/3, main's counts with the earlier rule.
         grasp_modes: which grasp modes the stance may use. Default ``BY_NORMALS`` (squeeze, support or
             hook from the contacts' inward normals). Measured on the Table II grid at the bench's default
