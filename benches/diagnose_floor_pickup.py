@@ -65,7 +65,7 @@ def prepared(seed: int, yaw: float, distance: float, true_trajectory: bool):
         extractor, _ = extractor_for(scene, base, robot, None, video, truth=truth)
         constraints = extractor.extract(video, motion).constraints
         truth.close()
-        trajectory, failure, _ = _solve(job, "full", None, motion, constraints, scene.object_pose, robot, params)
+        trajectory, _, failure, _ = _solve(job, "full", None, motion, constraints, scene.object_pose, robot, params)
         if failure is not None:
             raise SystemExit(failure)
         CACHE.mkdir(exist_ok=True)
