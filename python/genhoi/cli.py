@@ -80,7 +80,7 @@ def _scene(args: argparse.Namespace) -> int:
 
 def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str | None) -> None:
     """``--object`` | ``--object-mesh`` (one required when ``default_object`` is None), ``--object-position``,
-    ``--distance``."""
+    ``--distance``, ``--object-yaw``."""
     which = parser.add_mutually_exclusive_group(required=default_object is None)
     which.add_argument(
         "--object",
@@ -99,15 +99,6 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str |
     )
     parser.add_argument(
         "--distance", type=_positive_float, default=None, help="object distance in front of the robot (m)"
-    )
-    parser.add_argument(
-        "--carry-to",
-        type=_finite_float,
-        nargs="+",
-        metavar="X Y [YAW]",
-        default=None,
-        help="--task carry: where the object is put down (m, world; YAW deg, its heading; default 1.5 m to the "
-        "left of its start, turned 90°)",
     )
     parser.add_argument(
         "--object-yaw",
@@ -167,13 +158,23 @@ def _add_camera_arguments(parser: argparse.ArgumentParser, azimuth_help: str) ->
 
 
 def _add_task_argument(parser: argparse.ArgumentParser) -> None:
-    """``--task`` (:data:`TASKS`) of ``genhoi run`` and ``genhoi demo``."""
+    """``--task`` (:data:`TASKS`) of ``genhoi run`` and ``genhoi demo``, and ``--carry-to`` (only these commands
+    carry: ``genhoi scene`` builds the start scene, which has no carry target)."""
     parser.add_argument(
         "--task",
         choices=TASKS,
         default="lift",
         help="lift (the paper's: object on its support), floor-pickup (object on the ground: squat) or carry "
         "(floor-pickup, walk with it to --carry-to, put it down, step back)",
+    )
+    parser.add_argument(
+        "--carry-to",
+        type=_finite_float,
+        nargs="+",
+        metavar="X Y [YAW]",
+        default=None,
+        help="--task carry: where the object is put down (m, world; YAW deg, its heading; default 1.5 m to the "
+        "left of its start, turned 90°)",
     )
 
 
@@ -272,7 +273,8 @@ def _retarget(args: argparse.Namespace) -> int:
         motion_file=args.motion, to_pose=PlanarPose(*args.to_pose),
         object_pose=PlanarPose(*args.object_pose) if args.object_pose is not None else None,
         object_name=args.object or "box", object_mesh=args.object_mesh, mass_kg=args.mass, mesh_scale=args.mesh_scale,
-        key_frame=key_frame, method=args.method, execution=Execution.TRACK if args.track else Execution.NONE,
+        key_frame=key_frame, method=args.method, task=None if args.task == "auto" else args.task,
+        terminal_reference=args.terminal_reference, execution=Execution.TRACK if args.track else Execution.NONE,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
         csv_fps=args.csv_fps,
         seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
@@ -528,6 +530,20 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("full", "raw"),
         default="full",
         help="full: re-target (default); raw: the input motion unchanged (baseline)",
+    )
+    retarget.add_argument(
+        "--task",
+        choices=("auto", *TASKS),
+        default="auto",
+        help="what the motion shows (its --track controller; carry: whole_body_carry, the whole carry); auto "
+        "(default): carry when the object (or the root after the key frame) travels 0.5 m, else floor-pickup or "
+        "lift by the object's support",
+    )
+    retarget.add_argument(
+        "--terminal-reference",
+        choices=("recorded", "object_aligned"),
+        default="recorded",
+        help="the terminal solve's reference key frame: recorded (the paper's, default) or moved with the object",
     )
     retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
     _add_controller_arguments(retarget, "controller of --track", "whole_body: no re-solve at the handover")

@@ -154,11 +154,12 @@ def _core_params(params: TerminalParams) -> _core.TerminalParams:
 
 _DEFAULT_PARAMS = TerminalParams()
 
-#: The terminal problem of a genhoi pipeline run (``RunConfig.optimization``'s default, ``genhoi run`` and
-#: Table II of ``genhoi bench``; ``--preset paper`` and Table IV's re-targeting keep :class:`TerminalParams`'
-#: defaults, the paper's): the paper's problem plus the static-balance hinge :attr:`Balance.INSIDE` (issue 11
-#: item 6) at ``balance_weight`` 100 per m² (``balance_margin`` 0.02 m) with the held object's mass from the
-#: digital twin (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``), and the waist pitch bounded to
+#: The terminal problem of a genhoi ``lift`` run (the default task: ``RunConfig.optimization`` ``None`` resolves to
+#: it, :data:`genhoi.presets.TASK_TERMINAL_PARAMS`; ``genhoi run``, Tables II and IV of ``genhoi bench``;
+#: ``--preset paper`` keeps :class:`TerminalParams`' defaults, the paper's): the paper's problem plus the
+#: static-balance hinge :attr:`Balance.INSIDE` (issue 11 item 6) at ``balance_weight`` 100 per m²
+#: (``balance_margin`` 0.02 m) with the held object's mass from the digital twin
+#: (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``), and the waist pitch bounded to
 #: ``[0.25, 0.58]`` rad instead of ``[0, 0.58]``.
 #:
 #: Why: the paper's grasp postures under the table top bend the waist to its 0.52 rad joint limit with the palms
@@ -561,13 +562,27 @@ def retarget_batch(
     params: TerminalParams | None = None,
     window: int = 90,
     root_path: RootPath = RootPath.OFFSET,
+    recorded_object_pose: np.ndarray | None = None,
 ) -> list[Retargeted]:
-    """:func:`retarget_with_result` for ``(P, 4, 4)`` object poses, solved in parallel in the
-    core (GIL released); results in input order."""
+    """:func:`retarget_with_result` for ``(P, 4, 4)`` object poses; results in input order.
+
+    Without ``recorded_object_pose`` (the paper's re-targeting) the poses are solved in parallel in the core (GIL
+    released). With it (4×4, the object's pose in the recorded motion) each pose's terminal reference is the key
+    frame moved with the object (:func:`object_aligned_reference`, as in :func:`retarget`): a different reference
+    per pose, solved one after the other."""
     poses = np.ascontiguousarray(object_poses, dtype=np.float64)
     if poses.ndim != 3 or poses.shape[1:] != (4, 4):
         raise ShapeError(f"object_poses: expected (P, 4, 4), got {poses.shape}")
-    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, poses, params, window, root_path)
+    robot = robot or _default_robot()
+    if recorded_object_pose is None:
+        return _retarget(robot, trajectory, key_frame, constraints, poses, params, window, root_path)
+    recorded = _vector(recorded_object_pose, "recorded_object_pose", (4, 4))
+    results = []
+    for pose in poses:
+        results.append(retarget_with_result(trajectory, key_frame, constraints, pose, robot=robot, params=params,
+                                            window=window, root_path=root_path,
+                                            recorded_object_pose=recorded))  # fmt: skip
+    return results
 
 
 __all__ = [
