@@ -52,6 +52,7 @@ from .resolve import (
     contact_locked_reference_with_result,
     resolve_from_state,
 )
+from .result_part import returning_part
 from .robot import Robot
 from .trajectory import Trajectory
 
@@ -436,41 +437,6 @@ def _retarget(robot, trajectory, key_frame, constraints, object_poses, params, w
     ]
 
 
-def retarget(
-    trajectory: Trajectory,
-    key_frame: int | None,
-    constraints: TerminalConstraints,
-    object_pose: np.ndarray,
-    *,
-    robot: Robot | None = None,
-    params: TerminalParams | None = None,
-    window: int = 90,
-    root_path: RootPath = RootPath.OFFSET,
-    recorded_object_pose: np.ndarray | None = None,
-) -> Trajectory:
-    """Re-optimises ``trajectory`` for an object at ``object_pose`` (``world_from_object``,
-    4×4): world targets = ``object_pose @ constraints.object_from_hands``, then
-    :func:`solve_terminal` at the key frame (``None`` = ``constraints.key_frame``) and
-    :func:`smooth_tail` (with ``root_path``). See :func:`retarget_with_result` for the solver report.
-
-    ``recorded_object_pose`` (4×4, the object's pose in the recorded motion; default ``None``, the paper's): the
-    terminal problem's reference ``h_N`` (its regularisation target and start) is the key frame moved with the
-    object (:func:`object_aligned_reference`) instead of the recorded key frame, so the re-targeted terminal
-    posture relative to the object does not depend on how far the object moved; the tail smoothing still blends
-    from the recorded motion."""
-    return retarget_with_result(
-        trajectory,
-        key_frame,
-        constraints,
-        object_pose,
-        robot=robot,
-        params=params,
-        window=window,
-        root_path=root_path,
-        recorded_object_pose=recorded_object_pose,
-    ).trajectory
-
-
 def retarget_with_result(
     trajectory: Trajectory,
     key_frame: int | None,
@@ -495,6 +461,24 @@ def retarget_with_result(
     terminal = solve_terminal(robot, reference, constraints.world_targets(pose), params)
     qpos = smooth_tail(trajectory.qpos, key, terminal.qpos, window, robot=robot, params=params, root_path=root_path)
     return Retargeted(Trajectory(qpos, trajectory.fps, trajectory.joint_names), terminal)
+
+
+retarget = returning_part(
+    retarget_with_result,
+    lambda result: result.trajectory,
+    name="retarget",
+    returns="Trajectory",
+    doc="""Re-optimises ``trajectory`` for an object at ``object_pose`` (``world_from_object``,
+    4×4): world targets = ``object_pose @ constraints.object_from_hands``, then
+    :func:`solve_terminal` at the key frame (``None`` = ``constraints.key_frame``) and
+    :func:`smooth_tail` (with ``root_path``). See :func:`retarget_with_result` for the solver report.
+
+    ``recorded_object_pose`` (4×4, the object's pose in the recorded motion; default ``None``, the paper's): the
+    terminal problem's reference ``h_N`` (its regularisation target and start) is the key frame moved with the
+    object (:func:`object_aligned_reference`) instead of the recorded key frame, so the re-targeted terminal
+    posture relative to the object does not depend on how far the object moved; the tail smoothing still blends
+    from the recorded motion.""",
+)
 
 
 def object_aligned_reference(qpos: np.ndarray, recorded_object_pose: np.ndarray, object_pose: np.ndarray) -> np.ndarray:

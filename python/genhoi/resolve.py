@@ -22,6 +22,7 @@ import numpy as np
 
 from . import _core
 from .errors import InvalidInputError, ShapeError
+from .result_part import returning_part
 from .robot import Robot
 
 if TYPE_CHECKING:  # genhoi.optimize imports this module to re-export it: its records are read when called
@@ -136,18 +137,12 @@ def contact_locked_reference_with_result(
     return ContactLocked(out, poses, position_errors, rotation_errors)
 
 
-def contact_locked_reference(
-    robot: Robot,
-    qpos: np.ndarray,
-    fps: float,
-    key_frame: int,
-    targets: np.ndarray,
-    object_path: np.ndarray | None = None,
-    *,
-    params: TerminalParams | None = None,
-    settings: ContactLockSettings = ContactLockSettings(),
-) -> np.ndarray:
-    """Contact-locked reference after the key frame (issue 11 item 4b).
+contact_locked_reference = returning_part(
+    contact_locked_reference_with_result,
+    lambda result: result.qpos,
+    name="contact_locked_reference",
+    returns="np.ndarray",
+    doc="""Contact-locked reference after the key frame (issue 11 item 4b).
 
     From ``key_frame`` ``N`` on, the palm-contact targets are
     ``T̄*_e(t) = W(t) W(N)⁻¹ T̄*_e`` with ``T̄*_e`` the contacts moved inward by
@@ -176,10 +171,8 @@ def contact_locked_reference(
     Raises:
         ShapeError, NonFiniteError, InvalidInputError on bad input (e.g. hand targets closer than
         ``2δ``).
-    """
-    return contact_locked_reference_with_result(
-        robot, qpos, fps, key_frame, targets, object_path, params=params, settings=settings
-    ).qpos
+    """,
+)
 
 
 @dataclass
