@@ -32,7 +32,7 @@ from ..rotations import euler_zyx_of_quat, quat_from_euler_zyx, wrap_angle
 from ..trajectory import Trajectory
 from .demonstration import Demonstration, Pickup, _unlock_knees, demonstrate
 from .gait import GaitParameters, blend, plan_gait
-from .posture import ARM_JOINTS, LEG_JOINTS, SOLE_LINKS, WAIST_JOINTS, sole_target
+from .posture import ARM_JOINTS, LEG_JOINTS, SOLE_LINKS, WAIST_JOINTS, sole_target, sole_targets
 
 #: hold after the pick-up's lift and before the walk (s)
 HOLD_S = 0.4
@@ -175,11 +175,7 @@ def demonstrate_carry(
         qpos[3:7] = quat_from_euler_zyx(root[2], pitch, roll)
         qpos[upper] = (1 - w) * qpos_a[upper] + w * qpos_b[upper]
         _unlock_knees(qpos, knee_columns)
-        targets = []
-        for foot in range(2):
-            pose, lift, down = gait.foot_pose(foot, t)
-            walk_planted[index, foot] = down
-            targets.append(sole_target(SOLE_LINKS[foot], pose, lift, soles_height))
+        targets, walk_planted[index] = sole_targets(gait, t, soles_height)
         qpos = solve_ik(robot, qpos, targets, LEG_JOINTS, max_iterations=20).qpos
         left = robot.hand_poses(qpos)[0]
         walk_objects[index] = _blend_poses(left @ palm_object_a, left @ palm_object_b, w)

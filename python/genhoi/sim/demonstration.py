@@ -82,7 +82,7 @@ from .posture import (
     palm_target,
     pregrasp_point,
     reach_point,
-    sole_target,
+    sole_targets,
     stance_for,
     walking_arms,
 )
@@ -327,11 +327,7 @@ def demonstrate(
         qpos[3:7] = quat_from_euler_zyx(yaw, pitch, squat * grasp_roll)
         qpos[waist_columns] = squat * grasp_waist
         _unlock_knees(qpos, knee_columns)
-        targets = []
-        for foot in range(2):
-            pose, lift_foot, down = gait.foot_pose(foot, t)
-            planted[frame, foot] = down
-            targets.append(sole_target(SOLE_LINKS[foot], pose, lift_foot, floor))
+        targets, planted[frame] = sole_targets(gait, t, floor)
         if t < timing.reach_start:
             swing = _arm_swing(gait, t)
             qpos[arm_columns] = settle * walking_arms(robot, swing)[np.array(arm_columns) - 7]

@@ -13,6 +13,7 @@ from ..objects import Approach
 from ..optimize import IKTarget, solve_ik
 from ..robot import G1_HAND_LINKS, Robot
 from ..rotations import quat_from_euler_zyx
+from .gait import GaitPlan
 from .grasp_plan import GraspPlan, HandTarget
 
 SOLE_LINKS = ("left_foot_contact_point", "right_foot_contact_point")
@@ -122,6 +123,18 @@ def sole_target(link: str, planar: np.ndarray, height: float, floor: float) -> I
     c, s = np.cos(planar[2]), np.sin(planar[2])
     rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return IKTarget(link, np.eye(4), np.array([planar[0], planar[1], floor + height]), rotation, 1.0, 0.25)
+
+
+def sole_targets(gait: GaitPlan, t: float, floor: float) -> tuple[list[IKTarget], np.ndarray]:
+    """Both soles' targets [left, right] (:func:`sole_target`) on ``gait`` at time ``t`` (s) above the ``floor``
+    level (m), and ``(2,)`` bool: whether each foot is planted then."""
+    targets = []
+    planted = np.zeros(2, dtype=bool)
+    for foot in range(2):
+        pose, lift, down = gait.foot_pose(foot, t)
+        planted[foot] = down
+        targets.append(sole_target(SOLE_LINKS[foot], pose, lift, floor))
+    return targets, planted
 
 
 def palm_target(robot: Robot, hand: int, position: np.ndarray, rotation: np.ndarray) -> IKTarget:
