@@ -37,7 +37,7 @@ from ...validation import require_at_most, require_non_negative_fields, require_
 from ..bindings import SceneBindings
 from ..policy import G1_POLICY_DEFAULT_ANGLES, REFERENCE_JOINTS
 from .frames import rotation_errors
-from .grasp import GRAVITY, HandContactReading
+from .grasp import GRAVITY, HandContactReading, unit_inward_normals
 
 #: the torso body the arms hang from (the G1's), whose frame holds the palm targets
 TORSO_BODY = "torso_link"
@@ -165,13 +165,7 @@ class CarryArmController:
         """Takes the palms' current poses and ``inward_normals (2, 3)`` (world unit vectors from each palm into the
         object, [left, right]) into the torso frame: the targets of the hold; the waist pitch target is its
         current angle."""
-        normals = np.asarray(inward_normals, dtype=float)
-        if normals.shape != (2, 3):
-            raise ShapeError(f"inward_normals: expected (2, 3), got {normals.shape}")
-        lengths = np.linalg.norm(normals, axis=1)
-        if not np.all(np.isfinite(lengths)) or np.any(lengths < 1e-9):
-            raise InvalidInputError("inward_normals: must be finite non-zero vectors")
-        normals = normals / lengths[:, None]
+        normals = unit_inward_normals(inward_normals)
         b = self.bindings
         rotation, origin = self._torso_frame(data)
         self.palm_position_torso = (data.site_xpos[b.hand_sites] - origin) @ rotation

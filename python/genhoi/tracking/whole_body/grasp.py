@@ -89,7 +89,7 @@ class GraspMode(enum.Enum):
     HOOK = "hook"  #: at least one palm under an edge or surface, the other anywhere: mixed
 
 
-def _unit_normals(inward_normals: np.ndarray) -> np.ndarray:
+def unit_inward_normals(inward_normals: np.ndarray) -> np.ndarray:
     """``inward_normals (2, 3)`` scaled to unit length: :class:`ShapeError` for another shape,
     :class:`InvalidInputError` for a non-finite or zero vector."""
     normals = np.asarray(inward_normals, dtype=float)
@@ -105,7 +105,7 @@ def classify_grasp(inward_normals: np.ndarray) -> GraspMode | None:
     """The :class:`GraspMode` of ``inward_normals (2, 3)`` (world or object frame with z up; unit
     vectors from each palm into the object, [left, right]); ``None`` when the palms neither
     oppose nor lift (nothing to regulate: the position servo alone)."""
-    normals = _unit_normals(inward_normals)
+    normals = unit_inward_normals(inward_normals)
     upward = normals[:, 2]
     if np.all(upward >= SUPPORT_NORMAL_Z):
         return GraspMode.SUPPORT
@@ -151,7 +151,7 @@ class GraspState:
             require_in_range("weight_share", self.weight_share, 0.0, 1.0)
         require_non_negative("mass_kg", self.mass_kg)
         require_positive("friction", self.friction)
-        self.inward_normals = _unit_normals(self.inward_normals)
+        self.inward_normals = unit_inward_normals(self.inward_normals)
         touching = np.asarray(self.touching, dtype=bool)
         if touching.shape != (2,):
             raise ShapeError(f"touching: expected shape (2,), got {touching.shape}")
