@@ -302,6 +302,25 @@ def test_smoothing_equals_the_appendix_formula(robot, key):
     assert np.allclose(robot.state_from_qpos(out[key]), optimum.state, atol=1e-12)
 
 
+def test_core_smoothing_reads_fortran_ordered_and_strided_trajectories(robot):
+    """The binding reads any memory order row-major (a Fortran-ordered array used to reach the core in
+    column-major order): the same result as the C-ordered trajectory, bit for bit."""
+    rng = np.random.default_rng(11)
+    qpos = raw_trajectory(robot, rng)
+    targets = robot.hand_poses(qpos[120])
+    targets[:, 0, 3] += 0.04
+    optimum = solve_terminal(robot, qpos[120], targets).qpos
+    params = TerminalParams().as_core()
+    expected = genhoi._core.smooth_tail(robot._core, qpos, 120, optimum, 90, params, "offset")
+    wide = np.zeros((len(qpos), 2 * qpos.shape[1]))
+    wide[:, ::2] = qpos
+    for layout in (np.asfortranarray(qpos), wide[:, ::2]):
+        np.testing.assert_array_equal(
+            genhoi._core.smooth_tail(robot._core, layout, 120, optimum, 90, params, "offset"), expected
+        )
+    np.testing.assert_array_equal(smooth_tail(qpos, 120, optimum, 90), expected)
+
+
 def test_smoothing_is_c2_at_the_window_start(robot):
     rng = np.random.default_rng(12)
     qpos = raw_trajectory(robot, rng)

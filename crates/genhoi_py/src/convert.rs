@@ -1,8 +1,12 @@
 //! Conversions between numpy arrays and core types; the only place that knows both.
 
+use std::borrow::Cow;
+
 use nalgebra::{Isometry3, Matrix4};
-use numpy::ndarray::{ArrayView2, ArrayViewMut2};
-use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::ndarray::{ArrayView2, ArrayViewMut2, Dimension};
+use numpy::{
+    Element, PyReadonlyArray, PyReadonlyArrayDyn, PyReadwriteArray, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 
 use crate::errors::{InvalidInputError, ShapeError};
@@ -73,26 +77,42 @@ pub fn read_rigid_matrix(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometr
     read_matrix(name, m)
 }
 
+/// The elements of an array of any shape in row-major order: borrowed when it is C-contiguous
+/// (no allocation), else copied.
+pub fn row_major<'a, T: Element + Copy, D: Dimension>(
+    array: &'a PyReadonlyArray<'_, T, D>,
+) -> Cow<'a, [T]> {
+    // `as_slice` also accepts Fortran-ordered arrays: only a C-ordered one is row-major.
+    match array.as_slice() {
+        Ok(slice) if array.is_c_contiguous() => Cow::Borrowed(slice),
+        _ => Cow::Owned(array.as_array().iter().copied().collect()),
+    }
+}
+
+/// A caller's preallocated output array as its row-major elements, written in place; an array
+/// that is not C-contiguous is an `InvalidInputError` naming `name`.
+pub fn row_major_mut<'a, D: Dimension>(
+    name: &str,
+    array: &'a mut PyReadwriteArray<'_, f64, D>,
+) -> PyResult<&'a mut [f64]> {
+    if !array.is_c_contiguous() {
+        return Err(InvalidInputError::new_err(format!(
+            "{name}: must be a C-contiguous float64 array"
+        )));
+    }
+    array.as_slice_mut().map_err(|_| {
+        InvalidInputError::new_err(format!("{name}: must be a contiguous float64 array"))
+    })
+}
+
 /// A contiguous f64 copy of an array of any shape, with its shape.
 pub fn to_vec(array: &PyReadonlyArrayDyn<'_, f64>) -> (Vec<f64>, Vec<usize>) {
-    let shape = array.shape().to_vec();
-    // `as_slice` also accepts Fortran-ordered arrays: only a C-ordered one is row-major.
-    let data = match array.as_slice() {
-        Ok(slice) if array.is_c_contiguous() => slice.to_vec(),
-        _ => array.as_array().iter().copied().collect(),
-    };
-    (data, shape)
+    (row_major(array).into_owned(), array.shape().to_vec())
 }
 
 /// Borrow-or-copy helper that keeps the fast path allocation-free for contiguous arrays.
 pub fn with_slice<R>(array: &PyReadonlyArrayDyn<'_, f64>, f: impl FnOnce(&[f64]) -> R) -> R {
-    match array.as_slice() {
-        Ok(slice) if array.is_c_contiguous() => f(slice),
-        _ => {
-            let data: Vec<f64> = array.as_array().iter().copied().collect();
-            f(&data)
-        }
-    }
+    f(&row_major(array))
 }
 
 /// Shape check with a typed error naming the input.

@@ -17,7 +17,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use pyo3::IntoPyObjectExt;
 
-use crate::convert::read_rigid_matrix;
+use crate::convert::{read_rigid_matrix, row_major};
 use crate::errors::{IntoPyResult, InvalidInputError, NonFiniteError, ShapeError};
 
 /// A validated triangle mesh with its BVH, queried through parry (see `genhoi.Mesh`).
@@ -85,23 +85,6 @@ fn index_array<'py>(name: &str, obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyA
     Ok(converted.cast_into::<PyArrayDyn<i64>>()?.readonly())
 }
 
-/// The elements in row-major (C) order. (`as_slice` alone would also accept Fortran-ordered
-/// arrays and hand their memory over in column-major order.)
-fn contiguous<T: Copy + numpy::Element>(array: &PyReadonlyArrayDyn<'_, T>) -> Vec<T> {
-    match c_slice(array) {
-        Some(slice) => slice.to_vec(),
-        None => array.as_array().iter().copied().collect(),
-    }
-}
-
-fn c_slice<'a, T: numpy::Element>(array: &'a PyReadonlyArrayDyn<'_, T>) -> Option<&'a [T]> {
-    if array.is_c_contiguous() {
-        array.as_slice().ok()
-    } else {
-        None
-    }
-}
-
 /// One `(3,)` point, or a batch `(N, 3)` as a flat vector.
 enum Points {
     Single(Point3<f64>),
@@ -114,16 +97,10 @@ impl Points {
         let shape = array.shape();
         match shape {
             [3] => {
-                let point = match c_slice(&array) {
-                    Some(s) => Point3::new(s[0], s[1], s[2]),
-                    None => {
-                        let v = array.as_array();
-                        Point3::new(v[0], v[1], v[2])
-                    }
-                };
-                Ok(Points::Single(point))
+                let s = row_major(&array);
+                Ok(Points::Single(Point3::new(s[0], s[1], s[2])))
             }
-            [_, 3] => Ok(Points::Batch(contiguous(&array))),
+            [_, 3] => Ok(Points::Batch(row_major(&array).into_owned())),
             _ => Err(ShapeError::new_err(format!(
                 "{name}: expected (3,) or (N, 3), got {shape:?}"
             ))),
@@ -295,8 +272,8 @@ impl Mesh {
                 face_array.shape()
             )));
         }
-        let vertex_data = contiguous(&vertex_array);
-        let face_data = contiguous(&face_array);
+        let vertex_data = row_major(&vertex_array).into_owned();
+        let face_data = row_major(&face_array).into_owned();
         let inner = py
             .detach(|| genhoi_core::Mesh::from_flat(&vertex_data, &face_data))
             .py()?;

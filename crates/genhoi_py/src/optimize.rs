@@ -18,7 +18,7 @@ use numpy::{
 };
 use pyo3::prelude::*;
 
-use crate::convert::{read_matrix, write_matrix};
+use crate::convert::{read_matrix, row_major, write_matrix};
 use crate::errors::{to_py, IntoPyResult, InvalidInputError, ShapeError};
 use crate::robot::Humanoid;
 use crate::terminal_params::PyTerminalParams;
@@ -390,14 +390,8 @@ pub fn solve_terminal<'py>(
     let params = &params.inner;
     let targets = read_pair("targets", &targets)?;
     let humanoid = &robot.inner;
-    let result = match qpos_ref.as_slice() {
-        Ok(slice) => terminal::solve_terminal(humanoid, slice, &targets, params),
-        Err(_) => {
-            let data: Vec<f64> = qpos_ref.as_array().iter().copied().collect();
-            terminal::solve_terminal(humanoid, &data, &targets, params)
-        }
-    }
-    .py()?;
+    let result =
+        terminal::solve_terminal(humanoid, &row_major(&qpos_ref), &targets, params).py()?;
     Ok(terminal_output(py, result))
 }
 
@@ -413,10 +407,7 @@ fn trajectory_data(
             array.shape()
         )));
     }
-    Ok(match qpos.as_slice() {
-        Ok(slice) => slice.to_vec(),
-        Err(_) => array.iter().copied().collect(),
-    })
+    Ok(row_major(qpos).into_owned())
 }
 
 /// A flat row-major trajectory `width` wide as a `(len / width, width)` array.

@@ -11,14 +11,8 @@ use numpy::{
 };
 use pyo3::prelude::*;
 
-use crate::errors::{IntoPyResult, InvalidInputError};
-
-fn slice1<'a>(array: &'a PyReadonlyArray1<'_, f64>) -> Cow<'a, [f64]> {
-    match array.as_slice() {
-        Ok(slice) => Cow::Borrowed(slice),
-        Err(_) => Cow::Owned(array.as_array().iter().copied().collect()),
-    }
-}
+use crate::convert::{row_major, row_major_mut};
+use crate::errors::IntoPyResult;
 
 fn matrix<'a>(
     name: &str,
@@ -30,28 +24,7 @@ fn matrix<'a>(
 /// `(data, rows, cols)` of a 2-D array in row-major order.
 fn slice2<'a>(array: &'a PyReadonlyArray2<'_, f64>) -> (Cow<'a, [f64]>, usize, usize) {
     let shape = array.shape();
-    let data = match array.as_slice() {
-        Ok(slice) if array.is_c_contiguous() => Cow::Borrowed(slice),
-        _ => Cow::Owned(array.as_array().iter().copied().collect()),
-    };
-    (data, shape[0], shape[1])
-}
-
-fn output1<'a>(name: &str, array: &'a mut PyReadwriteArray1<'_, f64>) -> PyResult<&'a mut [f64]> {
-    array.as_slice_mut().map_err(|_| {
-        InvalidInputError::new_err(format!("{name}: must be a contiguous float64 array"))
-    })
-}
-
-fn output2<'a>(name: &str, array: &'a mut PyReadwriteArray2<'_, f64>) -> PyResult<&'a mut [f64]> {
-    if !array.is_c_contiguous() {
-        return Err(InvalidInputError::new_err(format!(
-            "{name}: must be a C-contiguous float64 array"
-        )));
-    }
-    array.as_slice_mut().map_err(|_| {
-        InvalidInputError::new_err(format!("{name}: must be a contiguous float64 array"))
-    })
+    (row_major(array), shape[0], shape[1])
 }
 
 /// Sizes and constants of the stance inverse-dynamics QP; :meth:`assemble` writes one step's
@@ -158,7 +131,7 @@ impl Layout {
             &directed_low,
             &directed_high,
         ]
-        .map(slice1);
+        .map(row_major);
         let inputs = QpInputs {
             mass: matrix("mass", &mass)?,
             bias: &vectors[0],
@@ -179,13 +152,13 @@ impl Layout {
             directed_high: &vectors[11],
         };
         let mut out = QpMatricesMut {
-            h: output2("H", &mut h)?,
-            g: output1("g", &mut g)?,
-            a: output2("A", &mut a)?,
-            b: output1("b", &mut b)?,
-            c: output2("C", &mut c)?,
-            l: output1("l", &mut l)?,
-            u: output1("u", &mut u)?,
+            h: row_major_mut("H", &mut h)?,
+            g: row_major_mut("g", &mut g)?,
+            a: row_major_mut("A", &mut a)?,
+            b: row_major_mut("b", &mut b)?,
+            c: row_major_mut("C", &mut c)?,
+            l: row_major_mut("l", &mut l)?,
+            u: row_major_mut("u", &mut u)?,
         };
         qp_assembly::assemble(&self.inner, &inputs, &mut out).py()
     }

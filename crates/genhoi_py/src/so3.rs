@@ -5,14 +5,8 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
+use crate::convert::row_major;
 use crate::errors::{IntoPyResult, ShapeError};
-
-fn row_major(array: &PyReadonlyArray3<'_, f64>) -> Vec<f64> {
-    match array.as_slice() {
-        Ok(slice) if array.is_c_contiguous() => slice.to_vec(),
-        _ => array.as_array().iter().copied().collect(),
-    }
-}
 
 /// `(k, 3)` world-frame rotation vectors `Log(targets[i] · currents[i]ᵀ)` (rad) of `(k, 3, 3)`
 /// rotation matrices.

@@ -3,33 +3,14 @@
 //! writes into the caller's preallocated C-contiguous outputs. The GIL is kept: one call takes a
 //! few µs, less than releasing and re-acquiring it would cost.
 
-use std::borrow::Cow;
-
 use genhoi_core::stance_rows::{
     self, DirectedRows, StanceRowGains, StanceRowsInputs, StanceRowsLayout, StanceRowsOutputs,
 };
-use numpy::{PyReadonlyArrayDyn, PyReadwriteArrayDyn, PyUntypedArrayMethods};
+use numpy::{PyReadonlyArrayDyn, PyReadwriteArrayDyn};
 use pyo3::prelude::*;
 
+use crate::convert::{row_major, row_major_mut};
 use crate::errors::{IntoPyResult, InvalidInputError};
-
-fn flat<'a>(array: &'a PyReadonlyArrayDyn<'_, f64>) -> Cow<'a, [f64]> {
-    match array.as_slice() {
-        Ok(slice) if array.is_c_contiguous() => Cow::Borrowed(slice),
-        _ => Cow::Owned(array.as_array().iter().copied().collect()),
-    }
-}
-
-fn output<'a>(name: &str, array: &'a mut PyReadwriteArrayDyn<'_, f64>) -> PyResult<&'a mut [f64]> {
-    if !array.is_c_contiguous() {
-        return Err(InvalidInputError::new_err(format!(
-            "{name}: must be a C-contiguous float64 array"
-        )));
-    }
-    array.as_slice_mut().map_err(|_| {
-        InvalidInputError::new_err(format!("{name}: must be a contiguous float64 array"))
-    })
-}
 
 fn directed_rows(name: &str) -> PyResult<DirectedRows> {
     match name {
@@ -176,9 +157,9 @@ impl StanceRows {
             &hand_moment,
             &normals,
         ]
-        .map(flat);
-        let hand_targets = hand_targets.as_ref().map(flat);
-        let previous_hand_targets = previous_hand_targets.as_ref().map(flat);
+        .map(row_major);
+        let hand_targets = hand_targets.as_ref().map(row_major);
+        let previous_hand_targets = previous_hand_targets.as_ref().map(row_major);
         let inputs = StanceRowsInputs {
             mass: &arrays[0],
             bias: &arrays[1],
@@ -205,16 +186,16 @@ impl StanceRows {
             carried_kg,
         };
         let mut out = StanceRowsOutputs {
-            mass: output("out_mass", &mut out_mass)?,
-            bias: output("out_bias", &mut out_bias)?,
-            contact_jacobian: output("contact_jacobian", &mut contact_jacobian)?,
-            constraint: output("constraint", &mut constraint)?,
-            constraint_target: output("constraint_target", &mut constraint_target)?,
-            task_matrix: output("task_matrix", &mut task_matrix)?,
-            task_target: output("task_target", &mut task_target)?,
-            diagonal_target: output("diagonal_target", &mut diagonal_target)?,
-            directed_jacobian: output("directed_jacobian", &mut directed_jacobian)?,
-            com_error: output("com_error", &mut com_error)?,
+            mass: row_major_mut("out_mass", &mut out_mass)?,
+            bias: row_major_mut("out_bias", &mut out_bias)?,
+            contact_jacobian: row_major_mut("contact_jacobian", &mut contact_jacobian)?,
+            constraint: row_major_mut("constraint", &mut constraint)?,
+            constraint_target: row_major_mut("constraint_target", &mut constraint_target)?,
+            task_matrix: row_major_mut("task_matrix", &mut task_matrix)?,
+            task_target: row_major_mut("task_target", &mut task_target)?,
+            diagonal_target: row_major_mut("diagonal_target", &mut diagonal_target)?,
+            directed_jacobian: row_major_mut("directed_jacobian", &mut directed_jacobian)?,
+            com_error: row_major_mut("com_error", &mut com_error)?,
         };
         stance_rows::compute(&self.inner, &inputs, &mut out).py()
     }
