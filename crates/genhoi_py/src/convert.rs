@@ -89,6 +89,15 @@ pub fn row_major<'a, T: Element + Copy, D: Dimension>(
     }
 }
 
+/// Rebinds each named numpy input as its row-major elements ([`row_major`]), so that a binding
+/// passes `&name` on by name rather than by its position in an array of inputs.
+macro_rules! rebind_row_major {
+    ($($name:ident),+ $(,)?) => {
+        $(let $name = $crate::convert::row_major(&$name);)+
+    };
+}
+pub(crate) use rebind_row_major;
+
 /// A caller's preallocated output array as its row-major elements, written in place; an array
 /// that is not C-contiguous is an `InvalidInputError` naming `name`.
 pub fn row_major_mut<'a, D: Dimension>(

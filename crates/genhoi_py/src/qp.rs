@@ -11,7 +11,7 @@ use numpy::{
 };
 use pyo3::prelude::*;
 
-use crate::convert::{row_major, row_major_mut};
+use crate::convert::{rebind_row_major, row_major, row_major_mut};
 use crate::errors::IntoPyResult;
 
 fn matrix<'a>(
@@ -117,39 +117,38 @@ impl Layout {
         let constraint_matrix = slice2(&constraint_matrix);
         let task_matrix = slice2(&task_matrix);
         let directed_jacobian = slice2(&directed_jacobian);
-        let vectors = [
-            &bias,
-            &constraint_target,
-            &task_target,
-            &task_weight,
-            &diagonal_weight,
-            &diagonal_target,
-            &torque_low,
-            &torque_high,
-            &directed_target,
-            &directed_weight,
-            &directed_low,
-            &directed_high,
-        ]
-        .map(row_major);
+        rebind_row_major!(
+            bias,
+            constraint_target,
+            task_target,
+            task_weight,
+            diagonal_weight,
+            diagonal_target,
+            torque_low,
+            torque_high,
+            directed_target,
+            directed_weight,
+            directed_low,
+            directed_high
+        );
         let inputs = QpInputs {
             mass: matrix("mass", &mass)?,
-            bias: &vectors[0],
+            bias: &bias,
             contact_jacobian: matrix("contact_jacobian", &contact_jacobian)?,
             constraint_matrix: matrix("constraint_matrix", &constraint_matrix)?,
-            constraint_target: &vectors[1],
+            constraint_target: &constraint_target,
             task_matrix: matrix("task_matrix", &task_matrix)?,
-            task_target: &vectors[2],
-            task_weight: &vectors[3],
-            diagonal_weight: &vectors[4],
-            diagonal_target: &vectors[5],
-            torque_low: &vectors[6],
-            torque_high: &vectors[7],
+            task_target: &task_target,
+            task_weight: &task_weight,
+            diagonal_weight: &diagonal_weight,
+            diagonal_target: &diagonal_target,
+            torque_low: &torque_low,
+            torque_high: &torque_high,
             directed_jacobian: matrix("directed_jacobian", &directed_jacobian)?,
-            directed_target: &vectors[8],
-            directed_weight: &vectors[9],
-            directed_low: &vectors[10],
-            directed_high: &vectors[11],
+            directed_target: &directed_target,
+            directed_weight: &directed_weight,
+            directed_low: &directed_low,
+            directed_high: &directed_high,
         };
         let mut out = QpMatricesMut {
             h: row_major_mut("H", &mut h)?,

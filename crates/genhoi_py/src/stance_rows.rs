@@ -9,7 +9,7 @@ use genhoi_core::stance_rows::{
 use numpy::{PyReadonlyArrayDyn, PyReadwriteArrayDyn};
 use pyo3::prelude::*;
 
-use crate::convert::{row_major, row_major_mut};
+use crate::convert::{rebind_row_major, row_major, row_major_mut};
 use crate::errors::{IntoPyResult, InvalidInputError};
 
 fn directed_rows(name: &str) -> PyResult<DirectedRows> {
@@ -136,52 +136,51 @@ impl StanceRows {
         mut com_error: PyReadwriteArrayDyn<'_, f64>,
     ) -> PyResult<usize> {
         let directed = directed_rows(directed)?;
-        let arrays = [
-            &mass,
-            &bias,
-            &passive,
-            &qpos,
-            &qvel,
-            &body_position,
-            &body_rotation,
-            &site_position,
-            &site_rotation,
-            &subtree_com,
-            &jacobians,
-            &foot_position,
-            &foot_rotation,
-            &support_center,
-            &target_qpos,
-            &target_qvel,
-            &hand_force,
-            &hand_moment,
-            &normals,
-        ]
-        .map(row_major);
+        rebind_row_major!(
+            mass,
+            bias,
+            passive,
+            qpos,
+            qvel,
+            body_position,
+            body_rotation,
+            site_position,
+            site_rotation,
+            subtree_com,
+            jacobians,
+            foot_position,
+            foot_rotation,
+            support_center,
+            target_qpos,
+            target_qvel,
+            hand_force,
+            hand_moment,
+            normals
+        );
         let hand_targets = hand_targets.as_ref().map(row_major);
         let previous_hand_targets = previous_hand_targets.as_ref().map(row_major);
         let inputs = StanceRowsInputs {
-            mass: &arrays[0],
-            bias: &arrays[1],
-            passive: &arrays[2],
-            qpos: &arrays[3],
-            qvel: &arrays[4],
-            body_position: &arrays[5],
-            body_rotation: &arrays[6],
-            site_position: &arrays[7],
-            site_rotation: &arrays[8],
-            subtree_com: &arrays[9],
-            jacobians: &arrays[10],
-            foot_position: &arrays[11],
-            foot_rotation: &arrays[12],
-            support_center: &arrays[13],
-            target_qpos: &arrays[14],
-            target_qvel: &arrays[15],
+            mass: &mass,
+            bias: &bias,
+            passive: &passive,
+            qpos: &qpos,
+            qvel: &qvel,
+            body_position: &body_position,
+            body_rotation: &body_rotation,
+            site_position: &site_position,
+            site_rotation: &site_rotation,
+            subtree_com: &subtree_com,
+            jacobians: &jacobians,
+            foot_position: &foot_position,
+            foot_rotation: &foot_rotation,
+            support_center: &support_center,
+            target_qpos: &target_qpos,
+            target_qvel: &target_qvel,
             hand_targets: hand_targets.as_deref(),
             previous_hand_targets: previous_hand_targets.as_deref(),
-            hand_force: &arrays[16],
-            hand_moment: &arrays[17],
-            normals: &arrays[18],
+            hand_force: &hand_force,
+            hand_moment: &hand_moment,
+            normals: &normals,
             directed,
             carried_kg,
         };
