@@ -80,7 +80,7 @@ def _scene(args: argparse.Namespace) -> int:
 
 def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str | None) -> None:
     """``--object`` | ``--object-mesh`` (one required when ``default_object`` is None), ``--object-position``,
-    ``--distance``."""
+    ``--distance``, ``--object-yaw``."""
     which = parser.add_mutually_exclusive_group(required=default_object is None)
     which.add_argument(
         "--object",
@@ -99,15 +99,6 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default_object: str |
     )
     parser.add_argument(
         "--distance", type=_positive_float, default=None, help="object distance in front of the robot (m)"
-    )
-    parser.add_argument(
-        "--carry-to",
-        type=_finite_float,
-        nargs="+",
-        metavar="X Y [YAW]",
-        default=None,
-        help="--task carry: where the object is put down (m, world; YAW deg, its heading; default 1.5 m to the "
-        "left of its start, turned 90°)",
     )
     parser.add_argument(
         "--object-yaw",
@@ -167,13 +158,23 @@ def _add_camera_arguments(parser: argparse.ArgumentParser, azimuth_help: str) ->
 
 
 def _add_task_argument(parser: argparse.ArgumentParser) -> None:
-    """``--task`` (:data:`TASKS`) of ``genhoi run`` and ``genhoi demo``."""
+    """``--task`` (:data:`TASKS`) of ``genhoi run`` and ``genhoi demo``, and ``--carry-to`` (only these commands
+    carry: ``genhoi scene`` builds the start scene, which has no carry target)."""
     parser.add_argument(
         "--task",
         choices=TASKS,
         default="lift",
         help="lift (the paper's: object on its support), floor-pickup (object on the ground: squat) or carry "
         "(floor-pickup, walk with it to --carry-to, put it down, step back)",
+    )
+    parser.add_argument(
+        "--carry-to",
+        type=_finite_float,
+        nargs="+",
+        metavar="X Y [YAW]",
+        default=None,
+        help="--task carry: where the object is put down (m, world; YAW deg, its heading; default 1.5 m to the "
+        "left of its start, turned 90°)",
     )
 
 
@@ -272,7 +273,8 @@ def _retarget(args: argparse.Namespace) -> int:
         motion_file=args.motion, to_pose=PlanarPose(*args.to_pose),
         object_pose=PlanarPose(*args.object_pose) if args.object_pose is not None else None,
         object_name=args.object or "box", object_mesh=args.object_mesh, mass_kg=args.mass, mesh_scale=args.mesh_scale,
-        key_frame=key_frame, method=args.method, execution=Execution.TRACK if args.track else Execution.NONE,
+        key_frame=key_frame, method=args.method, task=None if args.task == "auto" else args.task,
+        terminal_reference=args.terminal_reference, execution=Execution.TRACK if args.track else Execution.NONE,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
         csv_fps=args.csv_fps,
         seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
@@ -293,8 +295,9 @@ def _bench(args: argparse.Namespace) -> int:
 
     config = BenchConfig(
         objects=args.objects, distances=args.distances, trials=args.trials,
-        methods=args.methods, table4=not args.no_table4,
+        methods=args.methods, table2=not args.no_table2, table4=not args.no_table4,
         table4_distances=args.table4_distances, table4_trials=args.table4_trials,
+        table4_methods=args.table4_methods, table4_timing=args.table4_timing,
         azimuths=args.azimuths, seed=args.seed, workers=args.workers,
         executor=args.executor, width=args.width, height=args.height, root_path=args.root_path,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
@@ -307,7 +310,8 @@ def _bench(args: argparse.Namespace) -> int:
         print((Path(args.out) / "tasks.md").read_text())
         print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
         return 0
-    print((Path(args.out) / "table2.md").read_text())
+    if config.table2:
+        print((Path(args.out) / "table2.md").read_text())
     if config.table4:
         print((Path(args.out) / "table4.md").read_text())
     print(f"wall time {tables['wall_time_s']:.0f} s; results in {args.out}")
@@ -418,7 +422,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="runs/default", help="run folder (default: runs/default)")
     run.set_defaults(handler=_run)
 
-    from .bench import METHODS, OBJECTS, TABLE2_DISTANCES, TABLE4_DISTANCES
+    from .bench import METHODS, OBJECTS, TABLE2_DISTANCES, TABLE4_DISTANCES, TABLE4_METHODS
+    from .retime import RetargetTiming
 
     bench = sub.add_parser("bench", help="the paper's evaluation: Table II (+ Table IV, azimuth sweep)")
     bench.add_argument(
@@ -434,6 +439,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--methods", type=_name_list(METHODS), default=METHODS, help=f"comma-separated methods (of {','.join(METHODS)})"
     )
+    bench.add_argument("--no-table2", action="store_true", help="skip Table II (e.g. to measure Table IV alone)")
     bench.add_argument("--no-table4", action="store_true", help="skip Table IV (steerable re-targeting)")
     bench.add_argument(
         "--table4-distances",
@@ -442,6 +448,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="Table IV evaluation distances (m), comma-separated",
     )
     bench.add_argument("--table4-trials", type=_positive_int, default=10)
+    bench.add_argument(
+        "--table4-methods",
+        type=_name_list(TABLE4_METHODS),
+        default=TABLE4_METHODS,
+        help=f"Table IV's methods, comma-separated (of {','.join(TABLE4_METHODS)})",
+    )
+    bench.add_argument(
+        "--table4-timing",
+        choices=[timing.value for timing in RetargetTiming],
+        default=RetargetTiming.RETIMED.value,
+        help="Table IV's re-targeting: retimed = whole gait cycles added/removed so the walk keeps the video's "
+        "speed and cadence, then the tail blend (default); blend = the terminal correction alone (the paper)",
+    )
     bench.add_argument(
         "--azimuths", type=_angle_list, default=(), help="camera-azimuth sweep, e.g. 0,30,60,90,120,150,180 (deg)"
     )
@@ -511,6 +530,20 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("full", "raw"),
         default="full",
         help="full: re-target (default); raw: the input motion unchanged (baseline)",
+    )
+    retarget.add_argument(
+        "--task",
+        choices=("auto", *TASKS),
+        default="auto",
+        help="what the motion shows (its --track controller; carry: whole_body_carry, the whole carry); auto "
+        "(default): carry when the object (or the root after the key frame) travels 0.5 m, else floor-pickup or "
+        "lift by the object's support",
+    )
+    retarget.add_argument(
+        "--terminal-reference",
+        choices=("recorded", "object_aligned"),
+        default="recorded",
+        help="the terminal solve's reference key frame: recorded (the paper's, default) or moved with the object",
     )
     retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
     _add_controller_arguments(retarget, "controller of --track", "whole_body: no re-solve at the handover")

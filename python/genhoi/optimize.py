@@ -53,6 +53,7 @@ from .resolve import (
     resolve_from_state,
 )
 from .result_part import returning_part
+from .retime import RetargetTiming, RetimeSettings, retime_walk
 from .robot import Robot
 from .trajectory import Trajectory
 
@@ -154,11 +155,12 @@ def _core_params(params: TerminalParams) -> _core.TerminalParams:
 
 _DEFAULT_PARAMS = TerminalParams()
 
-#: The terminal problem of a genhoi pipeline run (``RunConfig.optimization``'s default, ``genhoi run`` and
-#: Table II of ``genhoi bench``; ``--preset paper`` and Table IV's re-targeting keep :class:`TerminalParams`'
-#: defaults, the paper's): the paper's problem plus the static-balance hinge :attr:`Balance.INSIDE` (issue 11
-#: item 6) at ``balance_weight`` 100 per m² (``balance_margin`` 0.02 m) with the held object's mass from the
-#: digital twin (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``), and the waist pitch bounded to
+#: The terminal problem of a genhoi ``lift`` run (the default task: ``RunConfig.optimization`` ``None`` resolves to
+#: it, :data:`genhoi.presets.TASK_TERMINAL_PARAMS`; ``genhoi run``, Tables II and IV of ``genhoi bench``;
+#: ``--preset paper`` keeps :class:`TerminalParams`' defaults, the paper's): the paper's problem plus the
+#: static-balance hinge :attr:`Balance.INSIDE` (issue 11 item 6) at ``balance_weight`` 100 per m²
+#: (``balance_margin`` 0.02 m) with the held object's mass from the digital twin
+#: (:func:`genhoi.pipeline.terminal_params` fills ``object_mass``), and the waist pitch bounded to
 #: ``[0.25, 0.58]`` rad instead of ``[0, 0.58]``.
 #:
 #: Why: the paper's grasp postures under the table top bend the waist to its 0.52 rad joint limit with the palms
@@ -408,10 +410,19 @@ class TerminalConstraints:
 
 @dataclass
 class Retargeted:
-    """A re-targeted trajectory and the terminal solve behind it."""
+    """A re-targeted trajectory and the terminal solve behind it.
+
+    Attributes:
+        trajectory: the re-targeted trajectory (more or fewer frames than the recorded one when re-timed).
+        terminal: the terminal solve.
+        key_frame: the key frame's index in :attr:`trajectory` (the recorded one unless re-timed).
+        cycles: gait cycles the re-timing inserted (> 0) or removed (< 0) (:func:`genhoi.retime.retime_walk`).
+    """
 
     trajectory: Trajectory
     terminal: TerminalResult
+    key_frame: int
+    cycles: int = 0
 
 
 def _retarget(robot, trajectory, key_frame, constraints, object_poses, params, window, root_path):
@@ -432,7 +443,9 @@ def _retarget(robot, trajectory, key_frame, constraints, object_poses, params, w
         RootPath(root_path).value,
     )
     return [
-        Retargeted(Trajectory(q, trajectory.fps, trajectory.joint_names), _terminal_result(robot, output))
+        Retargeted(
+            Trajectory(q, trajectory.fps, trajectory.joint_names), _terminal_result(robot, output), int(key_frame)
+        )
         for q, output in zip(qpos, outputs)
     ]
 
@@ -448,19 +461,30 @@ def retarget_with_result(
     window: int = 90,
     root_path: RootPath = RootPath.OFFSET,
     recorded_object_pose: np.ndarray | None = None,
+    timing: RetargetTiming = RetargetTiming.BLEND,
+    retime_settings: RetimeSettings | None = None,
 ) -> Retargeted:
-    """:func:`retarget`, also returning the :class:`TerminalResult`."""
+    """:func:`retarget`, also returning the :class:`TerminalResult`, the key frame and the re-timing's cycles
+    (``retime_settings``: :class:`~genhoi.retime.RetimeSettings` of ``RETIMED``, default its defaults)."""
     pose = _vector(object_pose, "object_pose", (4, 4))
     robot = robot or _default_robot()
-    if recorded_object_pose is None:
+    timing = RetargetTiming(timing)
+    if recorded_object_pose is None and timing is RetargetTiming.BLEND:
         return _retarget(robot, trajectory, key_frame, constraints, pose[None], params, window, root_path)[0]
     key = constraints.key_frame if key_frame is None else _integer(key_frame, "key_frame")
     if not 0 <= key < len(trajectory.qpos):
         raise InvalidInputError(f"key_frame: {key} outside the trajectory's {len(trajectory.qpos)} frames")
-    reference = object_aligned_reference(trajectory.qpos[key], recorded_object_pose, pose)
+    if recorded_object_pose is None:
+        reference = trajectory.qpos[key]
+    else:
+        reference = object_aligned_reference(trajectory.qpos[key], recorded_object_pose, pose)
     terminal = solve_terminal(robot, reference, constraints.world_targets(pose), params)
-    qpos = smooth_tail(trajectory.qpos, key, terminal.qpos, window, robot=robot, params=params, root_path=root_path)
-    return Retargeted(Trajectory(qpos, trajectory.fps, trajectory.joint_names), terminal)
+    qpos, cycles = trajectory.qpos, 0
+    if timing is RetargetTiming.RETIMED:
+        retimed = retime_walk(qpos, trajectory.fps, key, terminal.qpos[:2], retime_settings)
+        qpos, key, cycles = retimed.qpos, retimed.key_frame, retimed.cycles
+    qpos = smooth_tail(qpos, key, terminal.qpos, window, robot=robot, params=params, root_path=root_path)
+    return Retargeted(Trajectory(qpos, trajectory.fps, trajectory.joint_names), terminal, key, cycles)
 
 
 retarget = returning_part(
@@ -477,7 +501,13 @@ retarget = returning_part(
     terminal problem's reference ``h_N`` (its regularisation target and start) is the key frame moved with the
     object (:func:`object_aligned_reference`) instead of the recorded key frame, so the re-targeted terminal
     posture relative to the object does not depend on how far the object moved; the tail smoothing still blends
-    from the recorded motion.""",
+    from the recorded motion.
+
+    ``timing`` (:class:`~genhoi.retime.RetargetTiming`; default ``BLEND``, the paper's): with ``RETIMED`` the walk
+    first gains or loses whole gait cycles (:func:`~genhoi.retime.retime_walk`) so that it reaches the solved
+    terminal root at the video's speed and cadence, then the tail smoothing blends the remaining correction over
+    the ``window`` before the shifted key frame; the returned trajectory then has more (fewer) frames and its key
+    frame is :attr:`Retargeted.key_frame` of :func:`retarget_with_result`.""",
 )
 
 
@@ -514,13 +544,27 @@ def retarget_batch(
     params: TerminalParams | None = None,
     window: int = 90,
     root_path: RootPath = RootPath.OFFSET,
+    recorded_object_pose: np.ndarray | None = None,
 ) -> list[Retargeted]:
-    """:func:`retarget_with_result` for ``(P, 4, 4)`` object poses, solved in parallel in the
-    core (GIL released); results in input order."""
+    """:func:`retarget_with_result` for ``(P, 4, 4)`` object poses; results in input order.
+
+    Without ``recorded_object_pose`` (the paper's re-targeting) the poses are solved in parallel in the core (GIL
+    released). With it (4×4, the object's pose in the recorded motion) each pose's terminal reference is the key
+    frame moved with the object (:func:`object_aligned_reference`, as in :func:`retarget`): a different reference
+    per pose, solved one after the other."""
     poses = np.ascontiguousarray(object_poses, dtype=np.float64)
     if poses.ndim != 3 or poses.shape[1:] != (4, 4):
         raise ShapeError(f"object_poses: expected (P, 4, 4), got {poses.shape}")
-    return _retarget(robot or _default_robot(), trajectory, key_frame, constraints, poses, params, window, root_path)
+    robot = robot or _default_robot()
+    if recorded_object_pose is None:
+        return _retarget(robot, trajectory, key_frame, constraints, poses, params, window, root_path)
+    recorded = _vector(recorded_object_pose, "recorded_object_pose", (4, 4))
+    results = []
+    for pose in poses:
+        results.append(retarget_with_result(trajectory, key_frame, constraints, pose, robot=robot, params=params,
+                                            window=window, root_path=root_path,
+                                            recorded_object_pose=recorded))  # fmt: skip
+    return results
 
 
 __all__ = [
@@ -535,6 +579,7 @@ __all__ = [
     "PostContact",
     "Reach",
     "ResolveResult",
+    "RetargetTiming",
     "Retargeted",
     "RootPath",
     "SolveStatus",
