@@ -3,33 +3,14 @@
 //! writes into the caller's preallocated C-contiguous outputs. The GIL is kept: one call takes a
 //! few µs, less than releasing and re-acquiring it would cost.
 
-use std::borrow::Cow;
-
 use genhoi_core::stance_rows::{
     self, DirectedRows, StanceRowGains, StanceRowsInputs, StanceRowsLayout, StanceRowsOutputs,
 };
-use numpy::{PyReadonlyArrayDyn, PyReadwriteArrayDyn, PyUntypedArrayMethods};
+use numpy::{PyReadonlyArrayDyn, PyReadwriteArrayDyn};
 use pyo3::prelude::*;
 
+use crate::convert::{rebind_row_major, row_major, row_major_mut};
 use crate::errors::{IntoPyResult, InvalidInputError};
-
-fn flat<'a>(array: &'a PyReadonlyArrayDyn<'_, f64>) -> Cow<'a, [f64]> {
-    match array.as_slice() {
-        Ok(slice) if array.is_c_contiguous() => Cow::Borrowed(slice),
-        _ => Cow::Owned(array.as_array().iter().copied().collect()),
-    }
-}
-
-fn output<'a>(name: &str, array: &'a mut PyReadwriteArrayDyn<'_, f64>) -> PyResult<&'a mut [f64]> {
-    if !array.is_c_contiguous() {
-        return Err(InvalidInputError::new_err(format!(
-            "{name}: must be a C-contiguous float64 array"
-        )));
-    }
-    array.as_slice_mut().map_err(|_| {
-        InvalidInputError::new_err(format!("{name}: must be a contiguous float64 array"))
-    })
-}
 
 fn directed_rows(name: &str) -> PyResult<DirectedRows> {
     match name {
@@ -155,66 +136,65 @@ impl StanceRows {
         mut com_error: PyReadwriteArrayDyn<'_, f64>,
     ) -> PyResult<usize> {
         let directed = directed_rows(directed)?;
-        let arrays = [
-            &mass,
-            &bias,
-            &passive,
-            &qpos,
-            &qvel,
-            &body_position,
-            &body_rotation,
-            &site_position,
-            &site_rotation,
-            &subtree_com,
-            &jacobians,
-            &foot_position,
-            &foot_rotation,
-            &support_center,
-            &target_qpos,
-            &target_qvel,
-            &hand_force,
-            &hand_moment,
-            &normals,
-        ]
-        .map(flat);
-        let hand_targets = hand_targets.as_ref().map(flat);
-        let previous_hand_targets = previous_hand_targets.as_ref().map(flat);
+        rebind_row_major!(
+            mass,
+            bias,
+            passive,
+            qpos,
+            qvel,
+            body_position,
+            body_rotation,
+            site_position,
+            site_rotation,
+            subtree_com,
+            jacobians,
+            foot_position,
+            foot_rotation,
+            support_center,
+            target_qpos,
+            target_qvel,
+            hand_force,
+            hand_moment,
+            normals
+        );
+        let hand_targets = hand_targets.as_ref().map(row_major);
+        let previous_hand_targets = previous_hand_targets.as_ref().map(row_major);
         let inputs = StanceRowsInputs {
-            mass: &arrays[0],
-            bias: &arrays[1],
-            passive: &arrays[2],
-            qpos: &arrays[3],
-            qvel: &arrays[4],
-            body_position: &arrays[5],
-            body_rotation: &arrays[6],
-            site_position: &arrays[7],
-            site_rotation: &arrays[8],
-            subtree_com: &arrays[9],
-            jacobians: &arrays[10],
-            foot_position: &arrays[11],
-            foot_rotation: &arrays[12],
-            support_center: &arrays[13],
-            target_qpos: &arrays[14],
-            target_qvel: &arrays[15],
+            mass: &mass,
+            bias: &bias,
+            passive: &passive,
+            qpos: &qpos,
+            qvel: &qvel,
+            body_position: &body_position,
+            body_rotation: &body_rotation,
+            site_position: &site_position,
+            site_rotation: &site_rotation,
+            subtree_com: &subtree_com,
+            jacobians: &jacobians,
+            foot_position: &foot_position,
+            foot_rotation: &foot_rotation,
+            support_center: &support_center,
+            target_qpos: &target_qpos,
+            target_qvel: &target_qvel,
             hand_targets: hand_targets.as_deref(),
             previous_hand_targets: previous_hand_targets.as_deref(),
-            hand_force: &arrays[16],
-            hand_moment: &arrays[17],
-            normals: &arrays[18],
+            hand_force: &hand_force,
+            hand_moment: &hand_moment,
+            normals: &normals,
             directed,
             carried_kg,
         };
         let mut out = StanceRowsOutputs {
-            mass: output("out_mass", &mut out_mass)?,
-            bias: output("out_bias", &mut out_bias)?,
-            contact_jacobian: output("contact_jacobian", &mut contact_jacobian)?,
-            constraint: output("constraint", &mut constraint)?,
-            constraint_target: output("constraint_target", &mut constraint_target)?,
-            task_matrix: output("task_matrix", &mut task_matrix)?,
-            task_target: output("task_target", &mut task_target)?,
-            diagonal_target: output("diagonal_target", &mut diagonal_target)?,
-            directed_jacobian: output("directed_jacobian", &mut directed_jacobian)?,
-            com_error: output("com_error", &mut com_error)?,
+            mass: row_major_mut("out_mass", &mut out_mass)?,
+            bias: row_major_mut("out_bias", &mut out_bias)?,
+            contact_jacobian: row_major_mut("contact_jacobian", &mut contact_jacobian)?,
+            constraint: row_major_mut("constraint", &mut constraint)?,
+            constraint_target: row_major_mut("constraint_target", &mut constraint_target)?,
+            task_matrix: row_major_mut("task_matrix", &mut task_matrix)?,
+            task_target: row_major_mut("task_target", &mut task_target)?,
+            diagonal_target: row_major_mut("diagonal_target", &mut diagonal_target)?,
+            directed_jacobian: row_major_mut("directed_jacobian", &mut directed_jacobian)?,
+            com_error: row_major_mut("com_error", &mut com_error)?,
         };
         stance_rows::compute(&self.inner, &inputs, &mut out).py()
     }
