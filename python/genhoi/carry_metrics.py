@@ -55,6 +55,17 @@ class CarryEvaluation:
     success: bool
 
 
+def carry_summary_line(carry: dict, target: str) -> str:
+    """The carry line of a run's text summary, from a report's ``carry`` entry (:class:`CarryEvaluation` as plain
+    values): the object's distance to ``target`` (e.g. ``"the target"``; m) against
+    :data:`CARRY_POSITION_TOLERANCE_M`, its yaw error (°), whether it stands upright on the ground, the drops."""
+    return (
+        f"  carry              object {carry['position_error_m']:.2f} m from {target} (needs ≤ "
+        f"{CARRY_POSITION_TOLERANCE_M:.2f} m), yaw error {carry['yaw_error_deg']:.0f}°, upright on the ground "
+        f"{'yes' if carry['upright_on_ground'] else 'no'}, drops during the carry {carry['drops_during_carry']}"
+    )
+
+
 def evaluate_carry(
     rollout: Rollout, vertices: np.ndarray, target_pose: np.ndarray, put_down_time_s: float
 ) -> CarryEvaluation:

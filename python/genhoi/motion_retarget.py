@@ -529,10 +529,9 @@ def retarget_summary(report: dict) -> str:
         )
     carry = report.get("carry")
     if carry:
-        lines.append(f"  carry              object {carry['position_error_m']:.2f} m from the put-down pose (needs ≤ "
-                     f"0.25 m), yaw error {carry['yaw_error_deg']:.0f}°, upright on the ground "
-                     f"{'yes' if carry['upright_on_ground'] else 'no'}, drops during the carry "
-                     f"{carry['drops_during_carry']}: {'SUCCESS' if carry['success'] else 'failed'}")  # fmt: skip
+        from .carry_metrics import carry_summary_line
+
+        lines.append(f"{carry_summary_line(carry, 'the put-down pose')}: {'SUCCESS' if carry['success'] else 'failed'}")
     for name, path in report["files"].items():
         lines.append(f"  {name:<18} {path}")
     return "\n".join(lines)

@@ -472,10 +472,9 @@ def summary(report: dict) -> str:
     ]
     carry = report.get("carry")
     if carry:
-        lines.append(f"  carry              object {carry['position_error_m']:.2f} m from the target (needs ≤ 0.25 m), "
-                     f"yaw error {carry['yaw_error_deg']:.0f}°, upright on the ground "
-                     f"{'yes' if carry['upright_on_ground'] else 'no'}, drops during the carry "
-                     f"{carry['drops_during_carry']}")  # fmt: skip
+        from .carry_metrics import carry_summary_line
+
+        lines.append(carry_summary_line(carry, "the target"))
     execution = report.get("execution") or {}
     if execution:
         fell = f"FELL at {execution['fall_time_s']:.2f} s" if execution["fell"] else "no fall"
