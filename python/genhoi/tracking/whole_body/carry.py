@@ -190,6 +190,12 @@ class CarryingWholeBodyController(WholeBodyController):
             (the walk's ``upper_body_gain_scale`` during the carry).
         ramp_s: torque ramp from the stance to the carry walk (s).
         release_hold_s: the rollout ends this long after the reference's release (s).
+        pick_up_reach_gain, pick_up_reach_limit_m: the pick-up's palm targets are moved by the integral (gain 1/s,
+            each palm's offset bounded to the limit, m) of the palms' position error across their contact normals
+            (along the face: the squeeze sets the normal part), from ``pick_up_reach_lead_s`` before the key frame
+            until ``pick_up_reach_until_s`` after it (reference time, s), then held until the carry: the stance
+            alone closed the palms 5–12 cm short of the contacts along the approach (through the pipeline) and the
+            box pivoted 20–45° between them as it was lifted. 0: off.
     """
 
     schedule: CarrySchedule | None = None
@@ -209,6 +215,10 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_orientation_integral_limit_rad: float = 0.8
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
+    pick_up_reach_gain: float = 2.0
+    pick_up_reach_limit_m: float = 0.12
+    pick_up_reach_lead_s: float = 0.6
+    pick_up_reach_until_s: float = 0.3
     carry_log: list = field(default_factory=list)
 
     name = "whole_body_carry"
@@ -222,7 +232,8 @@ class CarryingWholeBodyController(WholeBodyController):
         self.arm_observation = UpperBodyObservation(self.arm_observation)
         self.put_down_arms = ArmControl(self.put_down_arms)
         self.put_down_anchor = PutDownAnchor(self.put_down_anchor)
-        require_non_negative_fields(self, ("release_hold_s",))
+        require_non_negative_fields(self, ("release_hold_s", "pick_up_reach_gain", "pick_up_reach_limit_m",
+                                           "pick_up_reach_lead_s", "pick_up_reach_until_s"))  # fmt: skip
         for name in ("ramp_s", "put_down_blend_s", "carry_arrival_timeout_s", "carry_max_speed", "carry_max_yaw_rate"):
             require_positive(name, getattr(self, name))
 
@@ -242,6 +253,8 @@ class CarryingWholeBodyController(WholeBodyController):
         self.carry_walker: CarryingWalk | None = None
         self.carry_ramp: TorqueRamp | None = None
         self._at_stop_since: float | None = None
+        #: the pick-up's palm-target offsets (2, 3) (m, world): :attr:`pick_up_reach_gain`
+        self.pick_up_offset = np.zeros((2, 3))
         if self.schedule is not None:
             self.end_s = min(self.end_s, self.schedule.release_s + self.release_hold_s)
 
@@ -455,6 +468,8 @@ class CarryingWholeBodyController(WholeBodyController):
         object's moment on the palms (its weight hanging off the contact line), which otherwise tips the palms and
         the object with them as the robot bends."""
         target = super()._stance_target(context, index, rate)
+        if not self.put_down:
+            return self._pick_up_reach(context, index, target)
         gain = self.put_down_orientation_integral_gain
         if not self.put_down or target.hand_poses is None or gain == 0 or self.put_down_arms is ArmControl.CARRY_ARMS:
             return target
@@ -467,6 +482,31 @@ class CarryingWholeBodyController(WholeBodyController):
         self._orientation_integral = integral * np.minimum(1.0, limit / np.maximum(length, 1e-12))
         for side in range(2):
             poses[side, :3, :3] = _matrix_of_rotvec(gain * self._orientation_integral[side]) @ poses[side, :3, :3]
+        return dataclasses.replace(target, hand_poses=poses)
+
+    def _pick_up_reach(self, context: LoopContext, index: int, target: StanceTarget) -> StanceTarget:
+        """The pick-up's palm targets moved by :attr:`pick_up_offset`: the integral of each palm's position error
+        (target − measured contact site, MuJoCo state) with its component along the task's inward normal removed,
+        integrated from ``pick_up_reach_lead_s`` before to ``pick_up_reach_until_s`` after the key frame
+        (reference time), bounded to ``pick_up_reach_limit_m`` per palm, then held."""
+        if target.hand_poses is None or self._task is None or self.key_frame_s is None or self.carrying:
+            return target
+        gain = self.pick_up_reach_gain
+        if gain <= 0.0:
+            return target
+        from .controller import _inward_normals
+
+        reference_s = float(self._stance_s[index])
+        poses = np.array(target.hand_poses, dtype=float, copy=True)
+        if self.key_frame_s - self.pick_up_reach_lead_s <= reference_s <= self.key_frame_s + self.pick_up_reach_until_s:
+            data, b = context.data, context.bindings
+            normals = _inward_normals(self._task)
+            error = poses[:, :3, 3] - data.site_xpos[b.hand_sites]
+            error -= np.sum(error * normals, axis=1, keepdims=True) * normals
+            offset = self.pick_up_offset + gain * error * self._stance_dt
+            length = np.linalg.norm(offset, axis=1, keepdims=True)
+            self.pick_up_offset = offset * np.minimum(1.0, self.pick_up_reach_limit_m / np.maximum(length, 1e-12))
+        poses[:, :3, 3] += self.pick_up_offset
         return dataclasses.replace(target, hand_poses=poses)
 
     def _grasp(self, context: LoopContext, hands: np.ndarray | None) -> GraspState | None:
