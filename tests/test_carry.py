@@ -222,8 +222,11 @@ def test_the_carry_schedule_is_read_off_the_motion(carried):
 def test_the_pick_up_palm_targets_integrate_the_error_along_the_faces_only(carried):
     """:meth:`CarryingWholeBodyController._pick_up_reach` on MuJoCo's state (the demonstrator's key-frame posture,
     ``mj_forward``): palm targets off the measured palm contact sites by a step along the face and one along the
-    inward normal move by ``gain · dt`` times the along-face part each step (the normal part is the squeeze's), the
-    offset bounded to the limit per palm, integrated only inside the window around the key frame and held after."""
+    inward normal and one up move by ``gain · dt`` times the horizontal along-face part each step (the normal part is
+    the squeeze's, the vertical the lift's), the
+    offset bounded to the limit per palm, integrated only inside the window around the key frame and held after; an
+    error within the deadband is left alone."""
+    import dataclasses
     from types import SimpleNamespace
 
     import mujoco
@@ -244,12 +247,13 @@ def test_the_pick_up_palm_targets_integrate_the_error_along_the_faces_only(carri
     normals = np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
     along = np.cross(normals, [0.0, 0.0, 1.0])
     along /= np.linalg.norm(along, axis=1, keepdims=True)
-    shift = 0.05 * along + 0.03 * normals  # 5 cm along the face, 3 cm into the object
+    shift = 0.05 * along + 0.03 * normals + [0.0, 0.0, 0.02]  # 5 cm along the face, 3 cm into the object, 2 cm up
     poses = np.tile(np.eye(4), (2, 1, 1))
     poses[:, :3, 3] = sites + shift
     target = StanceTarget(qpos=demo.trajectory.qpos[demo.contact_frame], qvel=np.zeros(35), hand_poses=poses)
 
-    controller = CarryingWholeBodyController(schedule=schedule, pick_up_reach_gain=2.0, pick_up_reach_limit_m=0.08)
+    controller = CarryingWholeBodyController(schedule=schedule, pick_up_reach_gain=2.0, pick_up_reach_limit_m=0.08,
+                                             pick_up_reach_deadband_m=0.02)  # fmt: skip
     dt, key_s = 0.002, demo.contact_frame / demo.fps
     controller._task, controller.key_frame_s, controller.carrying = task, key_s, False
     controller._stance_dt, controller.pick_up_offset = dt, np.zeros((2, 3))
@@ -261,10 +265,11 @@ def test_the_pick_up_palm_targets_integrate_the_error_along_the_faces_only(carri
     steps = 100
     for _ in range(steps):
         moved = controller._pick_up_reach(context, 1, target)
-    # the measured sites do not move (no physics step): each step adds gain · dt · (along-face error)
-    np.testing.assert_allclose(controller.pick_up_offset, steps * 2.0 * dt * 0.05 * along, atol=1e-9)
+    # the measured sites do not move (no physics step): each step adds gain · dt · (along-face error − deadband)
+    np.testing.assert_allclose(controller.pick_up_offset, steps * 2.0 * dt * (0.05 - 0.02) * along, atol=1e-9)
     np.testing.assert_allclose(moved.hand_poses[:, :3, 3], poses[:, :3, 3] + controller.pick_up_offset, atol=1e-12)
     np.testing.assert_allclose(np.sum(controller.pick_up_offset * normals, axis=1), 0.0, atol=1e-12)
+    np.testing.assert_allclose(controller.pick_up_offset[:, 2], 0.0, atol=1e-12)
     np.testing.assert_allclose(moved.hand_poses[:, :3, :3], poses[:, :3, :3])
     for _ in range(2000):  # 4 s: the integral saturates at the limit
         controller._pick_up_reach(context, 1, target)
@@ -274,6 +279,12 @@ def test_the_pick_up_palm_targets_integrate_the_error_along_the_faces_only(carri
     after = controller._pick_up_reach(context, 0, target)
     np.testing.assert_allclose(controller.pick_up_offset, held)
     np.testing.assert_allclose(after.hand_poses[:, :3, 3], poses[:, :3, 3] + held, atol=1e-12)
+    near = dataclasses.replace(target, hand_poses=poses.copy())
+    near.hand_poses[:, :3, 3] = sites + 0.015 * along + 0.03 * normals  # inside the deadband along the face
+    controller._stance_s, controller.pick_up_offset = np.array([key_s]), np.zeros((2, 3))
+    for _ in range(100):
+        controller._pick_up_reach(context, 0, near)
+    np.testing.assert_allclose(controller.pick_up_offset, 0.0)
     controller.carrying = True  # the carry's arms take over: the stance target is left as it is
     np.testing.assert_allclose(controller._pick_up_reach(context, 0, target).hand_poses, poses)
     with pytest.raises(InvalidInputError, match="pick_up_reach_gain"):

@@ -191,11 +191,15 @@ class CarryingWholeBodyController(WholeBodyController):
         ramp_s: torque ramp from the stance to the carry walk (s).
         release_hold_s: the rollout ends this long after the reference's release (s).
         pick_up_reach_gain, pick_up_reach_limit_m: the pick-up's palm targets are moved by the integral (gain 1/s,
-            each palm's offset bounded to the limit, m) of the palms' position error across their contact normals
-            (along the face: the squeeze sets the normal part), from ``pick_up_reach_lead_s`` before the key frame
-            until ``pick_up_reach_until_s`` after it (reference time, s), then held until the carry: the stance
-            alone closed the palms 5–12 cm short of the contacts along the approach (through the pipeline) and the
-            box pivoted 20–45° between them as it was lifted. 0: off.
+            each palm's offset bounded to the limit, m) of the palms' horizontal position error along their faces
+            (perpendicular to the contact normals: the squeeze sets the normal part, the lift the vertical), from
+            ``pick_up_reach_lead_s`` before the key frame until ``pick_up_reach_until_s`` after it (reference time,
+            s), then held until the carry: the stance alone closed the palms 5–12 cm short of the contacts along the
+            approach (through the pipeline) and the box pivoted 20–45° between them as it was lifted. 0: off.
+        pick_up_reach_deadband_m: only the part of that error beyond this (m) is integrated: the reach corrects the
+            gross misses and leaves a pick-up within a few cm as the stance makes it (integrating every error, the
+            palms reached the contacts but 3 of the first 6 seeds fell after the put-down, with the box held higher
+            and farther out).
     """
 
     schedule: CarrySchedule | None = None
@@ -217,6 +221,7 @@ class CarryingWholeBodyController(WholeBodyController):
     release_hold_s: float = 1.5
     pick_up_reach_gain: float = 2.0
     pick_up_reach_limit_m: float = 0.12
+    pick_up_reach_deadband_m: float = 0.04
     pick_up_reach_lead_s: float = 0.6
     pick_up_reach_until_s: float = 0.3
     carry_log: list = field(default_factory=list)
@@ -233,7 +238,8 @@ class CarryingWholeBodyController(WholeBodyController):
         self.put_down_arms = ArmControl(self.put_down_arms)
         self.put_down_anchor = PutDownAnchor(self.put_down_anchor)
         require_non_negative_fields(self, ("release_hold_s", "pick_up_reach_gain", "pick_up_reach_limit_m",
-                                           "pick_up_reach_lead_s", "pick_up_reach_until_s"))  # fmt: skip
+                                           "pick_up_reach_deadband_m", "pick_up_reach_lead_s",
+                                           "pick_up_reach_until_s"))  # fmt: skip
         for name in ("ramp_s", "put_down_blend_s", "carry_arrival_timeout_s", "carry_max_speed", "carry_max_yaw_rate"):
             require_positive(name, getattr(self, name))
 
@@ -486,9 +492,10 @@ class CarryingWholeBodyController(WholeBodyController):
 
     def _pick_up_reach(self, context: LoopContext, index: int, target: StanceTarget) -> StanceTarget:
         """The pick-up's palm targets moved by :attr:`pick_up_offset`: the integral of each palm's position error
-        (target − measured contact site, MuJoCo state) with its component along the task's inward normal removed,
-        integrated from ``pick_up_reach_lead_s`` before to ``pick_up_reach_until_s`` after the key frame
-        (reference time), bounded to ``pick_up_reach_limit_m`` per palm, then held."""
+        (target − measured contact site, MuJoCo state) along the face's horizontal direction (perpendicular to the
+        task's inward normal and to gravity: the squeeze sets the normal part, the lift the vertical) beyond
+        ``pick_up_reach_deadband_m``, integrated from ``pick_up_reach_lead_s`` before to ``pick_up_reach_until_s``
+        after the key frame (reference time), bounded to ``pick_up_reach_limit_m`` per palm, then held."""
         if target.hand_poses is None or self._task is None or self.key_frame_s is None or self.carrying:
             return target
         gain = self.pick_up_reach_gain
@@ -501,8 +508,11 @@ class CarryingWholeBodyController(WholeBodyController):
         if self.key_frame_s - self.pick_up_reach_lead_s <= reference_s <= self.key_frame_s + self.pick_up_reach_until_s:
             data, b = context.data, context.bindings
             normals = _inward_normals(self._task)
+            along = np.cross(normals, [0.0, 0.0, 1.0])  # horizontal, along each face
+            along /= np.maximum(np.linalg.norm(along, axis=1, keepdims=True), 1e-12)
             error = poses[:, :3, 3] - data.site_xpos[b.hand_sites]
-            error -= np.sum(error * normals, axis=1, keepdims=True) * normals
+            error = np.sum(error * along, axis=1, keepdims=True)
+            error = np.sign(error) * np.maximum(np.abs(error) - self.pick_up_reach_deadband_m, 0.0) * along
             offset = self.pick_up_offset + gain * error * self._stance_dt
             length = np.linalg.norm(offset, axis=1, keepdims=True)
             self.pick_up_offset = offset * np.minimum(1.0, self.pick_up_reach_limit_m / np.maximum(length, 1e-12))
