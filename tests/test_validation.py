@@ -118,6 +118,7 @@ def test_config_types_use_the_checks():
         (lambda: CarrySchedule(1.0, 3.0, 2.0), "put_down_s, release_s"),
         (lambda: CarryingWholeBodyController(ramp_s=0.0), "ramp_s"),
         (lambda: CarryingWholeBodyController(release_hold_s=-0.1), "release_hold_s"),
+        (lambda: CarryingWholeBodyController(pick_up_reach_deadband_m=-0.01), "pick_up_reach_deadband_m"),
         (lambda: TrackingTask(0, np.full((2, 4, 4), math.nan), 1.0, 0.5), "contact_targets"),
         (lambda: TrackingTask(0, np.zeros((2, 4, 4)), -1.0, 0.5), "object_mass_kg"),
     ],

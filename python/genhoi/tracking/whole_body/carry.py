@@ -3,7 +3,10 @@
 :class:`CarryingWholeBodyController` is the ``whole_body`` controller (:mod:`.controller`, unchanged) with one more
 phase between two stance phases, given the reference times of the carry (:class:`CarrySchedule`):
 
-1. walk, handover, stance: as ``whole_body`` — reach, squeeze, lift (the reference up to ``carry_start_s``);
+1. walk, handover, stance: as ``whole_body`` — reach, squeeze, lift (the reference up to ``carry_start_s``) — with
+   the pick-up's palm targets corrected along the faces (:meth:`CarryingWholeBodyController._pick_up_reach`: the
+   integral of the palms' horizontal error beyond a deadband around the key frame; through the pipeline the stance
+   alone closed a palm 5–12 cm short of its contact along the approach and the box pivoted 20–45° in the palms);
 2. **carry** (from the reference time ``carry_start_s``, :class:`CarryingWalk`): the holosoma locomotion policy
    drives the legs and the waist yaw/roll along the reference root path (a :class:`~.walk.ReferenceClock` whose
    stop is sought before ``put_down_s``; the pelvis offset to the reference at the switch fades out along the
