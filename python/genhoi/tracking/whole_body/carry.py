@@ -3,10 +3,10 @@
 :class:`CarryingWholeBodyController` is the ``whole_body`` controller (:mod:`.controller`, unchanged) with one more
 phase between two stance phases, given the reference times of the carry (:class:`CarrySchedule`):
 
-1. walk, handover, stance: as ``whole_body`` — reach, squeeze, lift (the reference up to ``carry_start_s``) — with
-   the pick-up's palm targets corrected along the faces (:meth:`CarryingWholeBodyController._pick_up_reach`: the
-   integral of the palms' horizontal error beyond a deadband around the key frame; through the pipeline the stance
-   alone closed a palm 5–12 cm short of its contact along the approach and the box pivoted 20–45° in the palms);
+1. walk, handover, stance: as ``whole_body`` — reach, squeeze, lift (the reference up to ``carry_start_s``);
+   optionally (``pick_up_reach_gain`` > 0, off by default) with the pick-up's palm targets corrected along the faces
+   (:meth:`CarryingWholeBodyController._pick_up_reach`: through the pipeline the stance alone closed a palm 5–12 cm
+   short of its contact along the approach and the box pivoted 20–45° in the palms);
 2. **carry** (from the reference time ``carry_start_s``, :class:`CarryingWalk`): the holosoma locomotion policy
    drives the legs and the waist yaw/roll along the reference root path (a :class:`~.walk.ReferenceClock` whose
    stop is sought before ``put_down_s``; the pelvis offset to the reference at the switch fades out along the
@@ -198,7 +198,13 @@ class CarryingWholeBodyController(WholeBodyController):
             (perpendicular to the contact normals: the squeeze sets the normal part, the lift the vertical), from
             ``pick_up_reach_lead_s`` before the key frame until ``pick_up_reach_until_s`` after it (reference time,
             s), then held until the carry: the stance alone closed the palms 5–12 cm short of the contacts along the
-            approach (through the pipeline) and the box pivoted 20–45° between them as it was lifted. 0: off.
+            approach (through the pipeline) and the box pivoted 20–45° between them as it was lifted. 0 (default):
+            off. Measured (``genhoi bench --tasks carry --task-seeds 10 --workers 1``, default image size, load
+            ~10–20): off 6/10 (2 falls, 2 drops; mean hand–contact error 0.124 m); gain 2/s, limit 0.12 m, deadband
+            0.04 m 6/10 (3 falls, 2 drops; 0.091 m) — seed 5's pick-up saved, seed 0's lost (the box pivoted 27°
+            with the palms centred, and the put-down fell); gain 2/s without deadband 3 of the first 6 seeds (the
+            palms on their contacts, the box carried higher and farther out, 3 falls after the put-down). Not on by
+            default on those numbers.
         pick_up_reach_deadband_m: only the part of that error beyond this (m) is integrated: the reach corrects the
             gross misses and leaves a pick-up within a few cm as the stance makes it (integrating every error, the
             palms reached the contacts but 3 of the first 6 seeds fell after the put-down, with the box held higher
@@ -222,7 +228,7 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_orientation_integral_limit_rad: float = 0.8
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
-    pick_up_reach_gain: float = 2.0
+    pick_up_reach_gain: float = 0.0
     pick_up_reach_limit_m: float = 0.12
     pick_up_reach_deadband_m: float = 0.04
     pick_up_reach_lead_s: float = 0.6
