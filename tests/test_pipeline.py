@@ -101,8 +101,15 @@ def _quaternion_matrix(wxyz: np.ndarray) -> np.ndarray:
 
 
 def test_the_report_holds_the_whole_config(two_runs):
+    """The config as given, with the terminal problem the run resolved (the lift's balanced problem with the box's
+    mass): ``genhoi run --config report.json`` solves the same problem."""
+    from genhoi.objects import get_object
+    from genhoi.optimize import PIPELINE_TERMINAL_PARAMS
+
     result, _ = two_runs
-    assert RunConfig.load(result.out_dir / "report.json") == RunConfig(seed=3, **SMALL)
+    loaded = RunConfig.load(result.out_dir / "report.json")
+    assert loaded.optimization == PIPELINE_TERMINAL_PARAMS.replace(object_mass=get_object("box").mass)
+    assert loaded.replace(optimization=None) == RunConfig(seed=3, **SMALL)
 
 
 def test_same_seed_gives_the_same_report(two_runs):
