@@ -205,6 +205,8 @@ class CarryingWholeBodyController(WholeBodyController):
             with the palms centred, and the put-down fell); gain 2/s without deadband 3 of the first 6 seeds (the
             palms on their contacts, the box carried higher and farther out, 3 falls after the put-down). Not on by
             default on those numbers.
+        pick_up_squeeze_safety: the stance's squeeze safety factor during the pick-up (``None``: the stance's own,
+            :class:`~.grasp.GraspForceGains`' 1.5).
         pick_up_reach_deadband_m: only the part of that error beyond this (m) is integrated: the reach corrects the
             gross misses and leaves a pick-up within a few cm as the stance makes it (integrating every error, the
             palms reached the contacts but 3 of the first 6 seeds fell after the put-down, with the box held higher
@@ -233,6 +235,7 @@ class CarryingWholeBodyController(WholeBodyController):
     pick_up_reach_deadband_m: float = 0.04
     pick_up_reach_lead_s: float = 0.6
     pick_up_reach_until_s: float = 0.3
+    pick_up_squeeze_safety: float | None = None
     carry_log: list = field(default_factory=list)
 
     name = "whole_body_carry"
@@ -246,6 +249,10 @@ class CarryingWholeBodyController(WholeBodyController):
         self.arm_observation = UpperBodyObservation(self.arm_observation)
         self.put_down_arms = ArmControl(self.put_down_arms)
         self.put_down_anchor = PutDownAnchor(self.put_down_anchor)
+        if self.pick_up_squeeze_safety is not None:
+            require_positive("pick_up_squeeze_safety", self.pick_up_squeeze_safety)
+            grasp = dataclasses.replace(self.stance.grasp, safety_factor=float(self.pick_up_squeeze_safety))
+            self.stance = dataclasses.replace(self.stance, grasp=grasp)
         require_non_negative_fields(self, ("release_hold_s", "pick_up_reach_gain", "pick_up_reach_limit_m",
                                            "pick_up_reach_deadband_m", "pick_up_reach_lead_s",
                                            "pick_up_reach_until_s"))  # fmt: skip
