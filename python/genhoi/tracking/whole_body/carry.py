@@ -203,8 +203,9 @@ class CarryingWholeBodyController(WholeBodyController):
             ~10–20): off 6/10 (2 falls, 2 drops; mean hand–contact error 0.124 m); gain 2/s, limit 0.12 m, deadband
             0.04 m 6/10 (3 falls, 2 drops; 0.091 m) — seed 5's pick-up saved, seed 0's lost (the box pivoted 27°
             with the palms centred, and the put-down fell); gain 2/s without deadband 3 of the first 6 seeds (the
-            palms on their contacts, the box carried higher and farther out, 3 falls after the put-down). Not on by
-            default on those numbers.
+            palms on their contacts, the box carried higher and farther out, 3 falls after the put-down); with the
+            deadband and ``pick_up_squeeze_safety`` 3.5: 5/10 (1 fall, 1 drop; the other misses put down 0.21–0.41 m
+            off or not upright). Not on by default on those numbers.
         pick_up_squeeze_safety: the stance's squeeze safety factor during the pick-up (``None``: the stance's own,
             :class:`~.grasp.GraspForceGains`' 1.5).
         pick_up_reach_deadband_m: only the part of that error beyond this (m) is integrated: the reach corrects the
