@@ -4,6 +4,9 @@
 phase between two stance phases, given the reference times of the carry (:class:`CarrySchedule`):
 
 1. walk, handover, stance: as ``whole_body`` — reach, squeeze, lift (the reference up to ``carry_start_s``);
+   optionally (``pick_up_reach_gain`` > 0, off by default) with the pick-up's palm targets corrected along the faces
+   (:meth:`CarryingWholeBodyController._pick_up_reach`: through the pipeline the stance alone closed a palm 5–12 cm
+   short of its contact along the approach and the box pivoted 20–45° in the palms);
 2. **carry** (from the reference time ``carry_start_s``, :class:`CarryingWalk`): the holosoma locomotion policy
    drives the legs and the waist yaw/roll along the reference root path (a :class:`~.walk.ReferenceClock` whose
    stop is sought before ``put_down_s``; the pelvis offset to the reference at the switch fades out along the
@@ -194,6 +197,25 @@ class CarryingWholeBodyController(WholeBodyController):
             (the walk's ``upper_body_gain_scale`` during the carry).
         ramp_s: torque ramp from the stance to the carry walk (s).
         release_hold_s: the rollout ends this long after the reference's release (s).
+        pick_up_reach_gain, pick_up_reach_limit_m: the pick-up's palm targets are moved by the integral (gain 1/s,
+            each palm's offset bounded to the limit, m) of the palms' horizontal position error along their faces
+            (perpendicular to the contact normals: the squeeze sets the normal part, the lift the vertical), from
+            ``pick_up_reach_lead_s`` before the key frame until ``pick_up_reach_until_s`` after it (reference time,
+            s), then held until the carry: the stance alone closed the palms 5–12 cm short of the contacts along the
+            approach (through the pipeline) and the box pivoted 20–45° between them as it was lifted. 0 (default):
+            off. Measured (``genhoi bench --tasks carry --task-seeds 10 --workers 1``, default image size, load
+            ~10–20): off 6/10 (2 falls, 2 drops; mean hand–contact error 0.124 m); gain 2/s, limit 0.12 m, deadband
+            0.04 m 6/10 (3 falls, 2 drops; 0.091 m) — seed 5's pick-up saved, seed 0's lost (the box pivoted 27°
+            with the palms centred, and the put-down fell); gain 2/s without deadband 3 of the first 6 seeds (the
+            palms on their contacts, the box carried higher and farther out, 3 falls after the put-down); with the
+            deadband and ``pick_up_squeeze_safety`` 3.5: 5/10 (1 fall, 1 drop; the other misses put down 0.21–0.41 m
+            off or not upright). Not on by default on those numbers.
+        pick_up_squeeze_safety: the stance's squeeze safety factor during the pick-up (``None``: the stance's own,
+            :class:`~.grasp.GraspForceGains`' 1.5).
+        pick_up_reach_deadband_m: only the part of that error beyond this (m) is integrated: the reach corrects the
+            gross misses and leaves a pick-up within a few cm as the stance makes it (integrating every error, the
+            palms reached the contacts but 3 of the first 6 seeds fell after the put-down, with the box held higher
+            and farther out).
     """
 
     schedule: CarrySchedule | None = None
@@ -214,6 +236,12 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_orientation_integral_limit_rad: float = 0.8
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
+    pick_up_reach_gain: float = 0.0
+    pick_up_reach_limit_m: float = 0.12
+    pick_up_reach_deadband_m: float = 0.04
+    pick_up_reach_lead_s: float = 0.6
+    pick_up_reach_until_s: float = 0.3
+    pick_up_squeeze_safety: float | None = None
     carry_log: list = field(default_factory=list)
 
     name = "whole_body_carry"
@@ -227,7 +255,13 @@ class CarryingWholeBodyController(WholeBodyController):
         self.arm_observation = UpperBodyObservation(self.arm_observation)
         self.put_down_arms = ArmControl(self.put_down_arms)
         self.put_down_anchor = PutDownAnchor(self.put_down_anchor)
-        require_non_negative_fields(self, ("release_hold_s",))
+        if self.pick_up_squeeze_safety is not None:
+            require_positive("pick_up_squeeze_safety", self.pick_up_squeeze_safety)
+            grasp = dataclasses.replace(self.stance.grasp, safety_factor=float(self.pick_up_squeeze_safety))
+            self.stance = dataclasses.replace(self.stance, grasp=grasp)
+        require_non_negative_fields(self, ("release_hold_s", "pick_up_reach_gain", "pick_up_reach_limit_m",
+                                           "pick_up_reach_deadband_m", "pick_up_reach_lead_s",
+                                           "pick_up_reach_until_s"))  # fmt: skip
         for name in ("ramp_s", "put_down_blend_s", "carry_arrival_timeout_s", "carry_max_speed", "carry_max_yaw_rate"):
             require_positive(name, getattr(self, name))
 
@@ -247,6 +281,8 @@ class CarryingWholeBodyController(WholeBodyController):
         self.carry_walker: CarryingWalk | None = None
         self.carry_ramp: TorqueRamp | None = None
         self._at_stop_since: float | None = None
+        #: the pick-up's palm-target offsets (2, 3) (m, world): :attr:`pick_up_reach_gain`
+        self.pick_up_offset = np.zeros((2, 3))
         if self.schedule is not None:
             self.end_s = min(self.end_s, self.schedule.release_s + self.release_hold_s)
 
@@ -460,6 +496,8 @@ class CarryingWholeBodyController(WholeBodyController):
         object's moment on the palms (its weight hanging off the contact line), which otherwise tips the palms and
         the object with them as the robot bends."""
         target = super()._stance_target(context, index, rate)
+        if not self.put_down:
+            return self._pick_up_reach(context, index, target)
         gain = self.put_down_orientation_integral_gain
         if not self.put_down or target.hand_poses is None or gain == 0 or self.put_down_arms is ArmControl.CARRY_ARMS:
             return target
@@ -472,6 +510,35 @@ class CarryingWholeBodyController(WholeBodyController):
         self._orientation_integral = integral * np.minimum(1.0, limit / np.maximum(length, 1e-12))
         for side in range(2):
             poses[side, :3, :3] = _matrix_of_rotvec(gain * self._orientation_integral[side]) @ poses[side, :3, :3]
+        return dataclasses.replace(target, hand_poses=poses)
+
+    def _pick_up_reach(self, context: LoopContext, index: int, target: StanceTarget) -> StanceTarget:
+        """The pick-up's palm targets moved by :attr:`pick_up_offset`: the integral of each palm's position error
+        (target − measured contact site, MuJoCo state) along the face's horizontal direction (perpendicular to the
+        task's inward normal and to gravity: the squeeze sets the normal part, the lift the vertical) beyond
+        ``pick_up_reach_deadband_m``, integrated from ``pick_up_reach_lead_s`` before to ``pick_up_reach_until_s``
+        after the key frame (reference time), bounded to ``pick_up_reach_limit_m`` per palm, then held."""
+        if target.hand_poses is None or self._task is None or self.key_frame_s is None or self.carrying:
+            return target
+        gain = self.pick_up_reach_gain
+        if gain <= 0.0:
+            return target
+        from .controller import _inward_normals
+
+        reference_s = float(self._stance_s[index])
+        poses = np.array(target.hand_poses, dtype=float, copy=True)
+        if self.key_frame_s - self.pick_up_reach_lead_s <= reference_s <= self.key_frame_s + self.pick_up_reach_until_s:
+            data, b = context.data, context.bindings
+            normals = _inward_normals(self._task)
+            along = np.cross(normals, [0.0, 0.0, 1.0])  # horizontal, along each face
+            along /= np.maximum(np.linalg.norm(along, axis=1, keepdims=True), 1e-12)
+            error = poses[:, :3, 3] - data.site_xpos[b.hand_sites]
+            error = np.sum(error * along, axis=1, keepdims=True)
+            error = np.sign(error) * np.maximum(np.abs(error) - self.pick_up_reach_deadband_m, 0.0) * along
+            offset = self.pick_up_offset + gain * error * self._stance_dt
+            length = np.linalg.norm(offset, axis=1, keepdims=True)
+            self.pick_up_offset = offset * np.minimum(1.0, self.pick_up_reach_limit_m / np.maximum(length, 1e-12))
+        poses[:, :3, 3] += self.pick_up_offset
         return dataclasses.replace(target, hand_poses=poses)
 
     def _grasp(self, context: LoopContext, hands: np.ndarray | None) -> GraspState | None:
