@@ -24,7 +24,9 @@ left out):
 - torque limits from the actuators' ``ctrlrange`` with heavily penalised slack;
 - cost rows (PD in task space, targets from the :class:`StanceTarget`):
   horizontal CoM of robot (+ the held object's supported weight) over the centre of the
-  frozen feet; pelvis orientation (the target's roll/pitch at the current yaw); both palms'
+  frozen feet (or, :attr:`StanceGains.com_target` ``REFERENCE``, over the reference's CoM kept a margin
+  inside the feet's support polygon, :mod:`.support`); pelvis orientation (the target's
+  roll/pitch at the current yaw); both palms'
   contact frames (sites ``left/right_palm_contact``) toward ``target.hand_poses``; joint
   posture toward ``target.qpos``; small regularisation;
 - hand forces: with a :class:`~.grasp.GraspState`, each touching hand's expected reaction enters
@@ -91,7 +93,8 @@ from .grasp import (
     read_hand_contacts,
 )
 from .qp import FLOATING_DOFS, InverseDynamicsQp, QpBackend, QpProblem, QpStatus, QpWeights
-from .stance_gains import StanceGains
+from .stance_gains import ComTarget, StanceGains
+from .support import SupportPolygon
 
 #: foot rows of the acceleration constraint: 6 per foot
 FOOT_ROWS = 6
@@ -282,6 +285,11 @@ class StanceController:
             np.zeros(2),  # CoM error
         )
         self.support_center: np.ndarray = np.zeros(3)
+        #: the frozen feet's support polygon (set by :meth:`reset`)
+        self.support_polygon: SupportPolygon | None = None
+        #: ``(3,)`` this step's CoM target (world; z unused): the support centre or the clamped reference CoM
+        self.com_target: np.ndarray = np.zeros(3)
+        self._reference_data = mujoco.MjData(model) if gains.com_target is ComTarget.REFERENCE else None
         self._foot_position: np.ndarray | None = None
         self._foot_rotation: np.ndarray = np.tile(np.eye(3), (2, 1, 1))
         self._previous_hands: np.ndarray | None = None
@@ -297,6 +305,8 @@ class StanceController:
         self._foot_rotation = data.xmat[bodies].reshape(2, 3, 3).copy()
         corners = np.einsum("fij,fkj->fki", self._foot_rotation, self.feet.corners) + self._foot_position[:, None]
         self.support_center = corners.reshape(-1, 3).mean(axis=0)
+        self.support_polygon = SupportPolygon.from_points(corners.reshape(-1, 3))
+        self.com_target = self.support_center.copy()
         self.regulator.reset()
         self._last_torque = np.zeros(len(self.bindings.joint_dof))
         self._previous_hands = None
@@ -477,13 +487,30 @@ class StanceController:
         (``directed``). Reads MuJoCo's quantities of this state (:meth:`_update_dynamics`, the
         Jacobians in :attr:`_jacobians`)."""
         assert self._foot_position is not None  # frozen by reset
+        self.com_target = self._com_target(target)
         return self._rows.compute(
             self._full_mass, self._bias, data.qfrc_passive, data.qpos, data.qvel, data.xpos, data.xmat,
             data.site_xpos, data.site_xmat, data.subtree_com, self._jacobians, self._foot_position,
-            self._foot_rotation, self.support_center, np.asarray(target.qpos, dtype=float),
+            self._foot_rotation, self.com_target, np.asarray(target.qpos, dtype=float),
             np.asarray(target.qvel, dtype=float), poses, previous, plan.tangential, plan.moment, normals,
             directed.value, carried_kg, *self._row_buffers,
         )  # fmt: skip
+
+    def _com_target(self, target: StanceTarget) -> np.ndarray:
+        """``(3,)`` the CoM row's target (world, m; :attr:`StanceGains.com_target`): the support centre, or the
+        horizontal CoM of the robot at ``target.qpos`` (MuJoCo's forward kinematics on a scratch ``MjData``)
+        pulled toward the support centre until it lies ``com_reference_margin_m`` inside the support polygon.
+        The core shifts it for a carried mass (the robot's own CoM then goes back by the object's moment)."""
+        if self._reference_data is None or self.support_polygon is None:
+            return self.support_center
+        scratch, b = self._reference_data, self.bindings
+        scratch.qpos[b.robot_qpos] = target.qpos
+        mujoco.mj_kinematics(self.model, scratch)
+        mujoco.mj_comPos(self.model, scratch)
+        reference = scratch.subtree_com[b.root_body]
+        out = self.support_center.copy()
+        out[:2] = self.support_polygon.clamp_toward(self.support_center, reference, self.gains.com_reference_margin_m)
+        return out
 
     def _update_dynamics(self, data: mujoco.MjData) -> None:
         """The position- and velocity-dependent quantities of the current state that the QP reads

@@ -3,10 +3,21 @@
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass, field, fields
 
 from ...validation import require_in_range, require_non_negative_fields, require_positive
 from .grasp import GraspForceGains
+
+
+class ComTarget(enum.Enum):
+    """Where the stance servos the horizontal CoM of robot (+ the carried part of the object) to."""
+
+    #: the centre of the frozen feet's contact corners
+    SUPPORT_CENTRE = "support-centre"
+    #: the reference's own CoM (robot; at its root placement), pulled toward the support centre until it lies
+    #: :attr:`StanceGains.com_reference_margin_m` inside the feet's support polygon (:mod:`.support`)
+    REFERENCE = "reference"
 
 
 @dataclass(frozen=True)
@@ -42,6 +53,10 @@ class StanceGains:
         force_regularization: QP weight on contact forces (1/N²).
         torque_slack_weight: QP weight on torque-limit slack (1/(N·m)²).
         grasp: the grasp normal-force regulation.
+        com_target: where the CoM row servos the CoM (:class:`ComTarget`). Default ``SUPPORT_CENTRE``.
+            ``REFERENCE`` measured on the azimuth sweep (issue 15; ``genhoi bench --objects box,chair,table,cylinder
+            --distances 1.5 --trials 3 --methods full --no-table4 --azimuths 0,30,…,180``): see the README.
+        com_reference_margin_m: ``REFERENCE``: how far inside the support polygon's edges the target stays (m).
     """
 
     com_kp: float = 40.0
@@ -75,13 +90,18 @@ class StanceGains:
     force_regularization: float = 1e-5
     torque_slack_weight: float = 1e3
     grasp: GraspForceGains = field(default_factory=GraspForceGains)
+    com_target: ComTarget = ComTarget.SUPPORT_CENTRE
+    com_reference_margin_m: float = 0.06
 
     def __post_init__(self) -> None:
         if isinstance(self.grasp, dict):  # from a plain-value configuration (dataclasses.asdict)
             object.__setattr__(self, "grasp", GraspForceGains(**self.grasp))
-        require_non_negative_fields(self, (item.name for item in fields(self) if item.name != "grasp"))
+        object.__setattr__(self, "com_target", ComTarget(self.com_target))
+        require_non_negative_fields(
+            self, (item.name for item in fields(self) if item.name not in ("grasp", "com_target"))
+        )
         require_positive("friction_margin", self.friction_margin)
         require_in_range("friction_margin", self.friction_margin, 0.0, 1.0)
 
 
-__all__ = ["StanceGains"]
+__all__ = ["ComTarget", "StanceGains"]
