@@ -25,7 +25,7 @@ left out):
 - cost rows (PD in task space, targets from the :class:`StanceTarget`):
   horizontal CoM of robot (+ the held object's supported weight) over the centre of the
   frozen feet (or, :attr:`StanceGains.com_target` ``REFERENCE``, over the reference's CoM kept a margin
-  inside the feet's support polygon, :mod:`.support`); pelvis orientation (the target's
+  inside the feet's support polygon, :mod:`.support_polygon`); pelvis orientation (the target's
   roll/pitch at the current yaw); both palms'
   contact frames (sites ``left/right_palm_contact``) toward ``target.hand_poses``; joint
   posture toward ``target.qpos``; small regularisation;
@@ -94,7 +94,7 @@ from .grasp import (
 )
 from .qp import FLOATING_DOFS, InverseDynamicsQp, QpBackend, QpProblem, QpStatus, QpWeights
 from .stance_gains import ComTarget, StanceGains
-from .support import SupportPolygon
+from .support_polygon import SupportPolygon
 
 #: foot rows of the acceleration constraint: 6 per foot
 FOOT_ROWS = 6
@@ -289,6 +289,7 @@ class StanceController:
         self.support_polygon: SupportPolygon | None = None
         #: ``(3,)`` this step's CoM target (world; z unused): the support centre or the clamped reference CoM
         self.com_target: np.ndarray = np.zeros(3)
+        self._carried_fraction = 0.0
         self._reference_data = mujoco.MjData(model) if gains.com_target is ComTarget.REFERENCE else None
         self._foot_position: np.ndarray | None = None
         self._foot_rotation: np.ndarray = np.tile(np.eye(3), (2, 1, 1))
@@ -380,6 +381,8 @@ class StanceController:
         if grasp is not None and grasp.mass_kg > 0:
             expected = plan.tangential - plan.normal_target[:, None] * normals  # the object's force on the hands
             carried_kg = min(max(-float(expected[:, 2].sum()) / GRAVITY, 0.0), grasp.mass_kg)
+        #: the fraction of the object's weight on the hands (the REFERENCE CoM target's lean goes with it)
+        self._carried_fraction = carried_kg / grasp.mass_kg if grasp is not None and grasp.mass_kg > 0 else 0.0
 
         # palms
         poses = None
@@ -487,7 +490,7 @@ class StanceController:
         (``directed``). Reads MuJoCo's quantities of this state (:meth:`_update_dynamics`, the
         Jacobians in :attr:`_jacobians`)."""
         assert self._foot_position is not None  # frozen by reset
-        self.com_target = self._com_target(target)
+        self.com_target = self._com_target(target, self._carried_fraction)
         return self._rows.compute(
             self._full_mass, self._bias, data.qfrc_passive, data.qpos, data.qvel, data.xpos, data.xmat,
             data.site_xpos, data.site_xmat, data.subtree_com, self._jacobians, self._foot_position,
@@ -496,11 +499,14 @@ class StanceController:
             directed.value, carried_kg, *self._row_buffers,
         )  # fmt: skip
 
-    def _com_target(self, target: StanceTarget) -> np.ndarray:
+    def _com_target(self, target: StanceTarget, carried_fraction: float = 0.0) -> np.ndarray:
         """``(3,)`` the CoM row's target (world, m; :attr:`StanceGains.com_target`): the support centre, or the
         horizontal CoM of the robot at ``target.qpos`` (MuJoCo's forward kinematics on a scratch ``MjData``)
-        pulled toward the support centre until it lies ``com_reference_margin_m`` inside the support polygon.
-        The core shifts it for a carried mass (the robot's own CoM then goes back by the object's moment)."""
+        pulled toward the support centre until it lies ``com_reference_margin_m`` inside the support polygon,
+        moved back toward the support centre as the hands take the object's weight (by ``carried_fraction``,
+        the carried share of its mass: the lean is the reach's; holding the load the combined CoM returns over
+        the centre). The core shifts it for a carried mass (the robot's own CoM then goes back by the
+        object's moment)."""
         if self._reference_data is None or self.support_polygon is None:
             return self.support_center
         scratch, b = self._reference_data, self.bindings
@@ -508,8 +514,10 @@ class StanceController:
         mujoco.mj_kinematics(self.model, scratch)
         mujoco.mj_comPos(self.model, scratch)
         reference = scratch.subtree_com[b.root_body]
+        clamped = self.support_polygon.clamp_toward(self.support_center, reference, self.gains.com_reference_margin_m)
+        lean = 1.0 - min(max(float(carried_fraction), 0.0), 1.0)
         out = self.support_center.copy()
-        out[:2] = self.support_polygon.clamp_toward(self.support_center, reference, self.gains.com_reference_margin_m)
+        out[:2] += lean * (clamped - self.support_center[:2])
         return out
 
     def _update_dynamics(self, data: mujoco.MjData) -> None:

@@ -16,7 +16,7 @@ class ComTarget(enum.Enum):
     #: the centre of the frozen feet's contact corners
     SUPPORT_CENTRE = "support-centre"
     #: the reference's own CoM (robot; at its root placement), pulled toward the support centre until it lies
-    #: :attr:`StanceGains.com_reference_margin_m` inside the feet's support polygon (:mod:`.support`)
+    #: :attr:`StanceGains.com_reference_margin_m` inside the feet's support polygon (:mod:`.support_polygon`)
     REFERENCE = "reference"
 
 

@@ -1,4 +1,4 @@
-"""The feet's support polygon (:mod:`genhoi.tracking.whole_body.support`) against scipy's convex hull and closed
+"""The feet's support polygon (:mod:`genhoi.tracking.whole_body.support_polygon`) against scipy's convex hull and closed
 forms, and the stance controller's ``REFERENCE`` CoM target against MuJoCo's own CoM of the reference posture."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from genhoi.tracking.bindings import lowest_point_height
 from genhoi.tracking.policy import G1_POLICY_DEFAULT_ANGLES, _robot_collision_geoms
 from genhoi.tracking.whole_body import StanceController, StanceGains, StanceTarget
 from genhoi.tracking.whole_body.stance_gains import ComTarget
-from genhoi.tracking.whole_body.support import SupportPolygon
+from genhoi.tracking.whole_body.support_polygon import SupportPolygon
 from scipy.spatial import ConvexHull
 
 
@@ -91,7 +91,8 @@ def test_reference_com_target_is_the_reference_com_kept_inside_the_feet(lean):
     target_qpos[7 + names.index("waist_pitch_joint")] = 0.4 * lean
     for side in ("left", "right"):
         target_qpos[7 + names.index(f"{side}_shoulder_pitch_joint")] = -1.2 * lean
-    controller.torques(data, StanceTarget(target_qpos, np.zeros(35)))
+    target = StanceTarget(target_qpos, np.zeros(35))
+    controller.torques(data, target)
 
     oracle = mujoco.MjData(model)
     oracle.qpos[bindings.robot_qpos] = target_qpos
@@ -118,6 +119,10 @@ def test_reference_com_target_is_the_reference_com_kept_inside_the_feet(lean):
     np.testing.assert_allclose(
         controller.last_solve.com_error_m, got - data.subtree_com[bindings.root_body][:2], atol=1e-9
     )
+    # the hands carrying the object's weight: the lean goes back toward the support centre with the carried share
+    support = controller.support_center[:2]
+    np.testing.assert_allclose(controller._com_target(target, 1.0)[:2], support, atol=1e-12)
+    np.testing.assert_allclose(controller._com_target(target, 0.25)[:2], support + 0.75 * (got - support), atol=1e-9)
     if lean == 0.0:
         assert inside  # standing: the reference's CoM is over the feet
     if lean == 1.2:
