@@ -55,7 +55,6 @@ from .controller import Phase, WholeBodyController
 from .grasp import GraspState, read_hand_contacts
 from .frames import rotation_errors
 from .stance import StanceController, StanceTarget
-from .stance_gains import StanceGains
 from .handover import HandoverDetector, TorqueRamp, foot_loads
 from .walk import ReferenceClock, WalkGains, WalkPhase
 
@@ -194,9 +193,6 @@ class CarryingWholeBodyController(WholeBodyController):
     """
 
     schedule: CarrySchedule | None = None
-    #: the carry keeps the stance's CoM over the support centre (the reference-CoM target of the lift is measured
-    #: on the lift only)
-    stance: StanceGains = field(default_factory=StanceGains)
     arms: CarryArmGains = field(default_factory=CarryArmGains)
     carry_max_speed: float = 0.3
     carry_max_yaw_rate: float = 0.4

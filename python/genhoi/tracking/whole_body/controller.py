@@ -59,7 +59,7 @@ from .approach import ApproachClearance
 from .grasp import OPPOSING_NORMALS_COS, GraspMode, GraspState, classify_grasp, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
 from .stance import StanceController, StanceTarget, foot_geometry
-from .stance_gains import ComTarget, StanceGains
+from .stance_gains import StanceGains
 from .walk import ReferenceClock, WalkGains, WalkPhase
 
 
@@ -144,7 +144,7 @@ class WholeBodyController(SimulatedController):
     policy_path: str | Path | None = None
     walk: WalkGains = field(default_factory=WalkGains)
     handover: HandoverGains = field(default_factory=HandoverGains)
-    stance: StanceGains = field(default_factory=lambda: StanceGains(com_target=ComTarget.REFERENCE))
+    stance: StanceGains = field(default_factory=StanceGains)
     reach: ReachPacing = field(default_factory=ReachPacing)
     approach: ApproachClearance = field(default_factory=ApproachClearance)
     resolve: ResolvePolicy = ResolvePolicy.ON

@@ -53,9 +53,15 @@ class StanceGains:
         force_regularization: QP weight on contact forces (1/N²).
         torque_slack_weight: QP weight on torque-limit slack (1/(N·m)²).
         grasp: the grasp normal-force regulation.
-        com_target: where the CoM row servos the CoM (:class:`ComTarget`). Default ``SUPPORT_CENTRE``.
-            ``REFERENCE`` measured on the azimuth sweep (issue 15; ``genhoi bench --objects box,chair,table,cylinder
-            --distances 1.5 --trials 3 --methods full --no-table4 --azimuths 0,30,…,180``): see the README.
+        com_target: where the CoM row servos the CoM (:class:`ComTarget`). Default ``SUPPORT_CENTRE``: the
+            reference's CoM sits 7–10 cm ahead of it in the reach (its terminal problem only keeps the CoM inside
+            the polygon), so the pelvis backs off 9–14 cm from the reference and the palms stop short (the table's
+            palms under its near half, the box squeezed 5–7 cm behind its centre). ``REFERENCE`` (leaning back to
+            the centre with the carried share of the weight) measured with ``genhoi bench --objects
+            box,chair,table,cylinder --distances 1,1.25,1.5,1.75,2 --trials 3 --methods full --no-table4 --azimuths
+            0,30,60,90,120,150,180``: Table II 54/60 with 3 falls (support centre: 59/60, 0 falls), the azimuth sweep
+            59/84 with 4 falls (support centre 59/84, 0 falls; the box's and table's misses become lifts, the chair at
+            150–180° and the cylinder at 2 m and 150–180° lose theirs): not the default.
         com_reference_margin_m: ``REFERENCE``: how far inside the support polygon's edges the target stays (m).
     """
 
