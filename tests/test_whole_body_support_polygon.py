@@ -79,7 +79,7 @@ def test_reference_com_target_is_the_reference_com_kept_inside_the_feet(lean):
     spec = robot.spec
     model_spec = mujoco.MjSpec.from_file(str(spec.mjcf_path))
     model_spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1])
-    model = prepare_model(model_spec.compile(), spec, 0.005)
+    model = prepare_model(model_spec.compile(), 0.005)
     bindings = SceneBindings.of(model, spec)
     data = _standing(robot, model, bindings)
     margin = 0.03
