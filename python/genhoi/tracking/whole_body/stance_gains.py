@@ -3,10 +3,21 @@
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass, field, fields
 
 from ...validation import require_in_range, require_non_negative_fields, require_positive
 from .grasp import GraspForceGains
+
+
+class ComTarget(enum.Enum):
+    """Where the stance servos the horizontal CoM of robot (+ the carried part of the object) to."""
+
+    #: the centre of the frozen feet's contact corners
+    SUPPORT_CENTRE = "support-centre"
+    #: the reference's own CoM (robot; at its root placement), pulled toward the support centre until it lies
+    #: :attr:`StanceGains.com_reference_margin_m` inside the feet's support polygon (:mod:`.support_polygon`)
+    REFERENCE = "reference"
 
 
 @dataclass(frozen=True)
@@ -42,6 +53,16 @@ class StanceGains:
         force_regularization: QP weight on contact forces (1/N²).
         torque_slack_weight: QP weight on torque-limit slack (1/(N·m)²).
         grasp: the grasp normal-force regulation.
+        com_target: where the CoM row servos the CoM (:class:`ComTarget`). Default ``SUPPORT_CENTRE``: the
+            reference's CoM sits 7–10 cm ahead of it in the reach (its terminal problem only keeps the CoM inside
+            the polygon), so the pelvis backs off 9–14 cm from the reference and the palms stop short (the table's
+            palms under its near half, the box squeezed 5–7 cm behind its centre). ``REFERENCE`` (leaning back to
+            the centre with the carried share of the weight) measured with ``genhoi bench --objects
+            box,chair,table,cylinder --distances 1,1.25,1.5,1.75,2 --trials 3 --methods full --no-table4 --azimuths
+            0,30,60,90,120,150,180``: Table II 54/60 with 3 falls (support centre: 59/60, 0 falls), the azimuth sweep
+            59/84 with 4 falls (support centre 59/84, 0 falls; the box's and table's misses become lifts, the chair at
+            150–180° and the cylinder at 2 m and 150–180° lose theirs): not the default.
+        com_reference_margin_m: ``REFERENCE``: how far inside the support polygon's edges the target stays (m).
     """
 
     com_kp: float = 40.0
@@ -75,13 +96,18 @@ class StanceGains:
     force_regularization: float = 1e-5
     torque_slack_weight: float = 1e3
     grasp: GraspForceGains = field(default_factory=GraspForceGains)
+    com_target: ComTarget = ComTarget.SUPPORT_CENTRE
+    com_reference_margin_m: float = 0.06
 
     def __post_init__(self) -> None:
         if isinstance(self.grasp, dict):  # from a plain-value configuration (dataclasses.asdict)
             object.__setattr__(self, "grasp", GraspForceGains(**self.grasp))
-        require_non_negative_fields(self, (item.name for item in fields(self) if item.name != "grasp"))
+        object.__setattr__(self, "com_target", ComTarget(self.com_target))
+        require_non_negative_fields(
+            self, (item.name for item in fields(self) if item.name not in ("grasp", "com_target"))
+        )
         require_positive("friction_margin", self.friction_margin)
         require_in_range("friction_margin", self.friction_margin, 0.0, 1.0)
 
 
-__all__ = ["StanceGains"]
+__all__ = ["ComTarget", "StanceGains"]
