@@ -56,6 +56,7 @@ from .result_part import returning_part
 from .retime import RetargetTiming, RetimeSettings, retime_walk
 from .robot import Robot
 from .trajectory import Trajectory
+from .validation import require_integer, require_real_array
 
 # -- the terminal problem ------------------------------------------------------------------
 
@@ -279,8 +280,8 @@ def solve_terminal(
     """
     output = _core.solve_terminal(
         robot._core,
-        _float_array(qpos_ref, "qpos_ref", 1),
-        _float_array(targets, "targets", 3),
+        require_real_array("qpos_ref", qpos_ref, 1),
+        require_real_array("targets", targets, 3),
         _params_core(params),
     )
     return _terminal_result(robot, output)
@@ -289,33 +290,6 @@ def solve_terminal(
 @functools.lru_cache(maxsize=1)
 def _default_robot() -> Robot:
     return Robot.g1()
-
-
-def _integer(value, name: str) -> int:
-    """``value`` as an int: an integer, or a float with an integral value; anything else (2.9, NaN,
-    a bool, a string) is an :class:`InvalidInputError` naming ``name``."""
-    if isinstance(value, (bool, np.bool_)):
-        raise InvalidInputError(f"{name}: must be an integer, got {value!r}")
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)) and np.isfinite(value) and float(value).is_integer():
-        return int(value)
-    raise InvalidInputError(f"{name}: must be an integer, got {type(value).__name__} {value!r}")
-
-
-def _float_array(value, name: str, ndim: int | None = None) -> np.ndarray:
-    """A C-contiguous float64 copy of ``value`` (with ``ndim`` dimensions when given), else a typed
-    error naming ``name``; strings, objects and complex numbers are refused."""
-    try:
-        raw = np.asarray(value)
-        if raw.dtype.kind not in "biuf":
-            raise TypeError
-        array = np.ascontiguousarray(raw, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"{name}: expected a real numeric array, got {type(value).__name__}") from None
-    if ndim is not None and array.ndim != ndim:
-        raise ShapeError(f"{name}: expected {ndim} dimension(s), got shape {array.shape}")
-    return array
 
 
 def smooth_tail(
@@ -351,13 +325,13 @@ def smooth_tail(
         ``(T, 36)`` smoothed trajectory.
     """
     robot = robot or _default_robot()
-    window, key_frame = _integer(window, "window"), _integer(key_frame, "key_frame")
+    window, key_frame = require_integer("window", window), require_integer("key_frame", key_frame)
     if window < 1:
         raise InvalidInputError(f"window: must be at least 1, got {window}")
     if key_frame < 0:
         raise InvalidInputError(f"key_frame: must be >= 0, got {key_frame}")
-    trajectory = _float_array(qpos_traj, "qpos_traj", 2)
-    optimum = _float_array(qpos_opt, "qpos_opt", 1)
+    trajectory = require_real_array("qpos_traj", qpos_traj, 2)
+    optimum = require_real_array("qpos_opt", qpos_opt, 1)
     return _core.smooth_tail(
         robot._core,
         trajectory,
@@ -471,7 +445,7 @@ def retarget_with_result(
     timing = RetargetTiming(timing)
     if recorded_object_pose is None and timing is RetargetTiming.BLEND:
         return _retarget(robot, trajectory, key_frame, constraints, pose[None], params, window, root_path)[0]
-    key = constraints.key_frame if key_frame is None else _integer(key_frame, "key_frame")
+    key = constraints.key_frame if key_frame is None else require_integer("key_frame", key_frame)
     if not 0 <= key < len(trajectory.qpos):
         raise InvalidInputError(f"key_frame: {key} outside the trajectory's {len(trajectory.qpos)} frames")
     if recorded_object_pose is None:
@@ -517,7 +491,7 @@ def object_aligned_reference(qpos: np.ndarray, recorded_object_pose: np.ndarray,
     rotation about world +z by the change of the object's heading (the yaw of
     ``object_pose · recorded_object_pose⁻¹``) and that motion's horizontal translation. Root height, roll, pitch
     and the joints are kept. Returns ``(36,)``."""
-    reference = _float_array(qpos, "qpos", 1).copy()
+    reference = require_real_array("qpos", qpos, 1).copy()
     if reference.shape != (36,):
         raise ShapeError(f"qpos: expected (36,), got {reference.shape}")
     recorded = _vector(recorded_object_pose, "recorded_object_pose", (4, 4))

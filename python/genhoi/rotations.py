@@ -111,6 +111,35 @@ def euler_zyx_of_quat(quat: np.ndarray) -> tuple[float, float, float]:
     return float(yaw), float(pitch), float(roll)
 
 
+def quat_from_matrix(rotation: np.ndarray) -> np.ndarray:
+    """The unit quaternion ``(4,)`` wxyz of rotation matrix ``rotation (3, 3)`` (MuJoCo's ``mju_mat2Quat``)."""
+    import mujoco
+
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(9))
+    return quat
+
+
+def matrix_from_rotvec(vector: np.ndarray) -> np.ndarray:
+    """The rotation matrix ``(3, 3)`` of rotation vector ``vector (3,)`` (axis × angle, rad; Rodrigues' formula)."""
+    angle = float(np.linalg.norm(vector))
+    if angle < 1e-12:
+        return np.eye(3)
+    axis = np.asarray(vector, dtype=float) / angle
+    skew = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * skew + (1.0 - np.cos(angle)) * skew @ skew
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation ``(3, 3)`` taking unit vector ``a (3,)`` to unit vector ``b (3,)`` (identity when they
+    are parallel; for opposite vectors the cross product vanishes and the identity is returned too)."""
+    axis = np.cross(a, b)
+    sine, cosine = float(np.linalg.norm(axis)), float(np.clip(a @ b, -1.0, 1.0))
+    if sine < 1e-12:
+        return np.eye(3)
+    return matrix_from_rotvec(axis / sine * np.arctan2(sine, cosine))
+
+
 __all__ = [
     "yaw_of_quat",
     "quat_from_yaw",
@@ -124,4 +153,7 @@ __all__ = [
     "rotate_xy",
     "wrap_angle",
     "path_length",
+    "quat_from_matrix",
+    "matrix_from_rotvec",
+    "rotation_between",
 ]

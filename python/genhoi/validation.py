@@ -114,6 +114,33 @@ def require_non_negative_array(name: str, value: Any, shape: tuple[int, ...] | N
     return array
 
 
+def require_integer(name: str, value: Any) -> int:
+    """``value`` as an int: an integer, or a float with an integral value; anything else (2.9, NaN,
+    a bool, a string) is an :class:`InvalidInputError` naming ``name``."""
+    if isinstance(value, (bool, np.bool_)):
+        raise InvalidInputError(f"{name}: must be an integer, got {value!r}")
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)) and np.isfinite(value) and float(value).is_integer():
+        return int(value)
+    raise InvalidInputError(f"{name}: must be an integer, got {type(value).__name__} {value!r}")
+
+
+def require_real_array(name: str, value: Any, ndim: int | None = None) -> np.ndarray:
+    """A C-contiguous float64 copy of ``value`` (with ``ndim`` dimensions when given), else a typed
+    error naming ``name``; strings, objects and complex numbers are refused."""
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "biuf":
+            raise TypeError
+        array = np.ascontiguousarray(raw, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name}: expected a real numeric array, got {type(value).__name__}") from None
+    if ndim is not None and array.ndim != ndim:
+        raise ShapeError(f"{name}: expected {ndim} dimension(s), got shape {array.shape}")
+    return array
+
+
 __all__ = [
     "require_positive",
     "require_non_negative",
@@ -126,4 +153,6 @@ __all__ = [
     "require_band",
     "require_finite_array",
     "require_non_negative_array",
+    "require_integer",
+    "require_real_array",
 ]

@@ -48,6 +48,7 @@ import mujoco
 import numpy as np
 
 from ...errors import InvalidInputError
+from ...rotations import matrix_from_rotvec, quat_from_matrix, rotation_between
 from ...validation import require_at_most, require_band, require_non_negative_fields, require_positive
 from ..controller import register_controller
 from ..bindings import SceneBindings, lowest_point_height
@@ -444,11 +445,11 @@ class CarryingWholeBodyController(WholeBodyController):
             centre = data.xpos[b.object_body].copy()
             axis = int(np.argmax(np.abs(box[2])))
             up = box[:, axis] * np.sign(box[2, axis])
-            upright = _rotation_between(up, np.array([0.0, 0.0, 1.0]))
+            upright = rotation_between(up, np.array([0.0, 0.0, 1.0]))
             # the upright object's lowest point below its centre: the geoms' extent along its up axis
             scratch = mujoco.MjData(model)
             scratch.qpos[b.object_qpos[:3]] = 0.0
-            scratch.qpos[b.object_qpos[3:]] = _quat_of_matrix(upright @ box)
+            scratch.qpos[b.object_qpos[3:]] = quat_from_matrix(upright @ box)
             mujoco.mj_kinematics(model, scratch)
             bottom = -lowest_point_height(model, scratch, b.object_geoms)
         corrected = measured.copy()
@@ -468,10 +469,10 @@ class CarryingWholeBodyController(WholeBodyController):
                 landing = above + bottom - self.touch_down_depth_m - hands[touch, side, 2, 3]
             hands[:, side, 2, 3] += keep_height * shift[2] + (1.0 - keep_height) * landing
             hands[:, side, :3, 3] += keep_fast[:, None] * (measured[side, :3, 3] - corrected[side, :3, 3])
-            untilt = quat_to_rotvec(_quat_of_matrix(measured[side, :3, :3] @ corrected[side, :3, :3].T))
+            untilt = quat_to_rotvec(quat_from_matrix(measured[side, :3, :3] @ corrected[side, :3, :3].T))
             for i in range(len(times)):
                 turn = hands[i, side, :3, :3] @ start[side, :3, :3].T  # the reference palm's turn since the handover
-                hands[i, side, :3, :3] = _matrix_of_rotvec(keep_fast[i] * untilt) @ turn @ corrected[side, :3, :3]
+                hands[i, side, :3, :3] = matrix_from_rotvec(keep_fast[i] * untilt) @ turn @ corrected[side, :3, :3]
         self._stance_hands = hands
 
     def _put_down_arm_torques(self, context: LoopContext, step: int) -> None:
@@ -509,7 +510,7 @@ class CarryingWholeBodyController(WholeBodyController):
         limit = self.put_down_orientation_integral_limit_rad / max(gain, 1e-12)
         self._orientation_integral = integral * np.minimum(1.0, limit / np.maximum(length, 1e-12))
         for side in range(2):
-            poses[side, :3, :3] = _matrix_of_rotvec(gain * self._orientation_integral[side]) @ poses[side, :3, :3]
+            poses[side, :3, :3] = matrix_from_rotvec(gain * self._orientation_integral[side]) @ poses[side, :3, :3]
         return dataclasses.replace(target, hand_poses=poses)
 
     def _pick_up_reach(self, context: LoopContext, index: int, target: StanceTarget) -> StanceTarget:
@@ -552,30 +553,6 @@ class CarryingWholeBodyController(WholeBodyController):
         if self.schedule is not None and self.carrying and not self.put_down:
             return False
         return super().finished(context, step)
-
-
-def _quat_of_matrix(rotation: np.ndarray) -> np.ndarray:
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(9))
-    return quat
-
-
-def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The smallest rotation ``(3, 3)`` taking unit vector ``a`` to unit vector ``b``."""
-    axis = np.cross(a, b)
-    sine, cosine = float(np.linalg.norm(axis)), float(np.clip(a @ b, -1.0, 1.0))
-    if sine < 1e-12:
-        return np.eye(3)
-    return _matrix_of_rotvec(axis / sine * np.arctan2(sine, cosine))
-
-
-def _matrix_of_rotvec(vector: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(vector))
-    if angle < 1e-12:
-        return np.eye(3)
-    axis = np.asarray(vector, dtype=float) / angle
-    skew = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + np.sin(angle) * skew + (1.0 - np.cos(angle)) * skew @ skew
 
 
 def _placed_at(
