@@ -5,7 +5,8 @@ the default ``whole_body`` controller, per seed: the carry metrics (:func:`genho
 Controllers: ``whole_body_carry`` (default: :class:`~genhoi.tracking.whole_body.carry.CarryingWholeBodyController`,
 the locomotion policy walks while the arms hold) or ``whole_body`` (no carry phase).
 
-Usage: ``MUJOCO_GL=egl python benches/eval_carry.py [--controller whole_body|whole_body_carry] [SEEDS…]``
+Usage: ``MUJOCO_GL=egl python benches/eval_carry.py [--controller whole_body|whole_body_carry] [--yaw DEG]
+[SEEDS…]`` (``--yaw``: the box turned about z)
 (default seeds 0–9).
 
 Measured (``whole_body_carry``, seeds 0–9): carry success 10/10 on carry2 at 152ced4 — no fall, no drop during
@@ -26,16 +27,17 @@ import genhoi
 from genhoi.carry_metrics import evaluate_carry
 from genhoi.config import Method, RunConfig, SceneConfig, TaskName
 from genhoi.pipeline import build_scene, task_for_targets, track
+from genhoi.presets import task_resolve_pin
 from genhoi.scene import build_model
 from genhoi.sim.carry import demonstrate_carry
 from genhoi.tracking.whole_body.carry import CarryingWholeBodyController, CarrySchedule
 
 
-def main(seeds: list[int], controller: str) -> None:
+def main(seeds: list[int], controller: str, yaw_deg: float = 0.0) -> None:
     robot = genhoi.Robot.g1()
     successes = 0
     for seed in seeds:
-        config = RunConfig(scene=SceneConfig(task=TaskName.FLOOR_PICKUP), seed=seed)
+        config = RunConfig(scene=SceneConfig(task=TaskName.FLOOR_PICKUP, object_yaw_deg=yaw_deg), seed=seed)
         scene = build_scene(config)
         model = build_model(scene)
         carry = demonstrate_carry(scene, seed=seed, robot=robot, model=model)
@@ -49,7 +51,8 @@ def main(seeds: list[int], controller: str) -> None:
         else:
             schedule = CarrySchedule(carry.carry_start_frame / carry.fps, carry.put_contact_frame / carry.fps,
                                      carry.release_frame / carry.fps)  # fmt: skip
-            runner = CarryingWholeBodyController(schedule=schedule)
+            # the pipeline's pin for the task (genhoi.presets.TASK_RESOLVE_PIN)
+            runner = CarryingWholeBodyController(schedule=schedule, resolve_pin=task_resolve_pin(TaskName.CARRY))
             rollout = runner.run(model, demo.trajectory, scene.object.support.height, seed=seed, spec=scene.robot,
                                  task=task)  # fmt: skip
         put_down = rollout.time_at_reference(carry.put_contact_frame / carry.fps)
@@ -68,6 +71,11 @@ def main(seeds: list[int], controller: str) -> None:
 if __name__ == "__main__":
     arguments = sys.argv[1:]
     controller = "whole_body_carry"
-    if arguments[:1] == ["--controller"]:
-        controller, arguments = arguments[1], arguments[2:]
-    main([int(a) for a in arguments] or list(range(10)), controller)
+    yaw_deg = 0.0
+    while arguments[:1] in (["--controller"], ["--yaw"]):
+        if arguments[0] == "--controller":
+            controller = arguments[1]
+        else:
+            yaw_deg = float(arguments[1])
+        arguments = arguments[2:]
+    main([int(a) for a in arguments] or list(range(10)), controller, yaw_deg)

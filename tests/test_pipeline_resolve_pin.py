@@ -1,6 +1,6 @@
 """The handover re-solve's pelvis pin per task (:func:`genhoi.pipeline.controller_options`): the floor pick-up
-pins the key frame's pelvis over the measured feet, the lift (Tables II and IV) and the carry keep the standing
-pelvis."""
+and the carry (which starts with one) pin the key frame's pelvis over the measured feet, the lift (Tables II and IV)
+keeps the standing pelvis."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from genhoi.tracking.whole_body.resolve_pin import ResolvePin
 @pytest.mark.parametrize(
     ("task", "pin"),
     [(TaskName.LIFT, ResolvePin.MEASURED_PELVIS), (TaskName.FLOOR_PICKUP, ResolvePin.FEET),
-     (TaskName.CARRY, ResolvePin.MEASURED_PELVIS)],
+     (TaskName.CARRY, ResolvePin.FEET)],
 )  # fmt: skip
 def test_each_task_gets_its_pin(task, pin):
     options = controller_options(RunConfig(scene=SceneConfig(task=task)))

@@ -310,15 +310,10 @@ def controller_options(config: RunConfig) -> dict:
 
         options["root_noise"] = RootNoise(position_std_m=section.root_noise_m)
     if section.controller is ControllerName.WHOLE_BODY:
-        from .tracking.whole_body.resolve_pin import ResolvePin
+        from .presets import task_resolve_pin
 
         options["resolve"] = section.resolve
-        # the handover re-solve's pelvis pin per task: the floor pick-up's deep squat needs the feet pin; the lift
-        # keeps the standing pelvis (with the feet pin Table IV's chair, `genhoi bench --objects chair --seed 1000
-        # --no-table2 --table4-methods full`, fell from 10,9,10,10,9 to 10,7,8,4,8 of 10 at 0.5,1,2,2.5,3 m: same
-        # walks, shorter or no lifts after the handover); the carry's controller keeps the standing pelvis too
-        floor = config.scene.task is TaskName.FLOOR_PICKUP
-        options["resolve_pin"] = ResolvePin.FEET if floor else ResolvePin.MEASURED_PELVIS
+        options["resolve_pin"] = task_resolve_pin(config.scene.task)
     return options
 
 

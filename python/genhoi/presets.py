@@ -16,10 +16,15 @@ Values tuned on the emulators are named here rather than left as bare numbers in
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from .config import RunConfig, TaskName, as_member
 from .extraction.config import ExtractionConfig, OccludedHit, RefinementMode
 from .optimize import PIPELINE_TERMINAL_PARAMS, RootPath, TerminalParams
 from .registry import Registry
+
+if TYPE_CHECKING:
+    from .tracking.whole_body.resolve_pin import ResolvePin
 
 #: Extraction parameters tuned on the offline emulators (``sim`` depth and hands, on the demonstrator's videos):
 #: ``keypoint_sigma_px`` (the hand emulator's 4 px σ over the fitted frames), ``visible_depth_offset_m`` and
@@ -57,6 +62,33 @@ def task_terminal_params(task: TaskName | str) -> TerminalParams:
     return TASK_TERMINAL_PARAMS[as_member(TaskName, task, "task")]
 
 
+#: The handover re-solve's pelvis pin of each task (:class:`~genhoi.tracking.whole_body.resolve_pin.ResolvePin`
+#: values; :func:`genhoi.pipeline.controller_options` passes it to ``whole_body`` / ``whole_body_carry``):
+#:
+#: - ``lift``: ``measured-pelvis`` (the standing pelvis): with the feet pin Table IV's chair (``genhoi bench --objects
+#:   chair --seed 1000 --no-table2 --table4-methods full --table4-trials 10``) fell from 10,9,10,10,9 to 10,7,8,4,8
+#:   of 10 at 0.5,1,2,2.5,3 m (same walks, shorter or no lifts after the handover); Table II was 59/60 with either;
+#: - ``floor-pickup`` and ``carry`` (which starts with a floor pick-up): ``feet`` (the reference key frame's pelvis
+#:   relative to its feet, carried onto the measured frozen feet): the standing-pelvis pin moved the deep squat
+#:   ~0.14 m toward the box, its centre of mass ~0.11 m ahead of the feet, and the palms closed 5–12 cm short.
+#:   Measured (``genhoi bench --tasks … --task-seeds 10``, box at 1.8 m): floor-pickup 7/10 → 9/10 (turned 30°
+#:   10/10); carry 6/10 (2 falls, 2 drops) → 8/10 (0 falls, 1 drop).
+TASK_RESOLVE_PIN: dict[TaskName, str] = {
+    TaskName.LIFT: "measured-pelvis",
+    TaskName.FLOOR_PICKUP: "feet",
+    TaskName.CARRY: "feet",
+}
+
+
+def task_resolve_pin(task: TaskName | str) -> ResolvePin:
+    """The handover re-solve's pelvis pin of ``task`` (a
+    :class:`~genhoi.tracking.whole_body.resolve_pin.ResolvePin`, :data:`TASK_RESOLVE_PIN`);
+    :class:`~genhoi.errors.InvalidInputError` for an unknown task."""
+    from .tracking.whole_body.resolve_pin import ResolvePin
+
+    return ResolvePin(TASK_RESOLVE_PIN[as_member(TaskName, task, "task")])
+
+
 def offline() -> RunConfig:
     """The default run: offline backends, emulator-tuned extraction."""
     return RunConfig(extraction=EMULATOR_TUNED_EXTRACTION)
@@ -82,7 +114,9 @@ __all__ = [
     "EMULATOR_TUNED_EXTRACTION",
     "PAPER_EXTRACTION",
     "PRESETS",
+    "TASK_RESOLVE_PIN",
     "TASK_TERMINAL_PARAMS",
     "get_preset",
+    "task_resolve_pin",
     "task_terminal_params",
 ]
