@@ -159,6 +159,19 @@ class PutDownAnchor(enum.Enum):
     FEET = "feet"  #: the midpoint of the two feet bodies (where the stance's support is)
 
 
+class StancePalms(enum.Enum):
+    """Whether the put-down's stance QP keeps its palm tasks when the carry's arm controller drives the arms
+    (``put_down_arms`` = :attr:`ArmControl.CARRY_ARMS`)."""
+
+    #: the palm tasks stay in the QP: the arms' torques it plans are replaced by the arm controller's, so the
+    #: palm errors it sees persist and it moves the palms through the waist and the legs (measured with a box
+    #: turned 30°: the waist yaw ran to −40° and the roll to −30° as the robot bent down, the box turned 40° in the
+    #: palms and fell on its side)
+    TRACK = "track"
+    #: none: the QP tracks the posture, the balance and the grasp forces; the palms are the arm controller's
+    OFF = "off"
+
+
 class ArmControl(enum.Enum):
     """Who drives the arms during the put-down."""
 
@@ -234,6 +247,7 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_orientation_integral_gain: float = 0.0
     put_down_arms: ArmControl = ArmControl.CARRY_ARMS
     put_down_anchor: PutDownAnchor = PutDownAnchor.FEET
+    put_down_stance_palms: StancePalms = StancePalms.OFF
     put_down_orientation_integral_limit_rad: float = 0.8
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
@@ -256,6 +270,7 @@ class CarryingWholeBodyController(WholeBodyController):
         self.arm_observation = UpperBodyObservation(self.arm_observation)
         self.put_down_arms = ArmControl(self.put_down_arms)
         self.put_down_anchor = PutDownAnchor(self.put_down_anchor)
+        self.put_down_stance_palms = StancePalms(self.put_down_stance_palms)
         if self.pick_up_squeeze_safety is not None:
             require_positive("pick_up_squeeze_safety", self.pick_up_squeeze_safety)
             grasp = dataclasses.replace(self.stance.grasp, safety_factor=float(self.pick_up_squeeze_safety))
@@ -273,6 +288,7 @@ class CarryingWholeBodyController(WholeBodyController):
                 "carry_max_speed": self.carry_max_speed, "carry_max_yaw_rate": self.carry_max_yaw_rate,
                 "arm_observation": self.arm_observation.value, "put_down_arms": self.put_down_arms.value,
                 "put_down_anchor": self.put_down_anchor.value,
+                "put_down_stance_palms": self.put_down_stance_palms.value,
                 "ramp_s": self.ramp_s}  # fmt: skip
 
     def start(self, context: LoopContext) -> None:
@@ -499,6 +515,8 @@ class CarryingWholeBodyController(WholeBodyController):
         target = super()._stance_target(context, index, rate)
         if not self.put_down:
             return self._pick_up_reach(context, index, target)
+        if self.put_down_arms is ArmControl.CARRY_ARMS and self.put_down_stance_palms is StancePalms.OFF:
+            return dataclasses.replace(target, hand_poses=None)
         gain = self.put_down_orientation_integral_gain
         if not self.put_down or target.hand_poses is None or gain == 0 or self.put_down_arms is ArmControl.CARRY_ARMS:
             return target
@@ -585,4 +603,4 @@ def _placed_at(
 
 register_controller("whole_body_carry", CarryingWholeBodyController)
 
-__all__ = ["CarrySchedule", "CarryingWholeBodyController"]
+__all__ = ["CarrySchedule", "CarryingWholeBodyController", "StancePalms"]
