@@ -289,3 +289,47 @@ def test_the_pick_up_palm_targets_integrate_the_error_along_the_faces_only(carri
     np.testing.assert_allclose(controller._pick_up_reach(context, 0, target).hand_poses, poses)
     with pytest.raises(InvalidInputError, match="pick_up_reach_gain"):
         CarryingWholeBodyController(schedule=schedule, pick_up_reach_gain=-1.0)
+
+
+def test_the_put_down_stance_leaves_the_palms_to_the_carry_arms(carried):
+    """:class:`StancePalms`: during the put-down with the carry's arm controller on the arms, ``OFF`` gives the
+    stance QP no palm task — its torques (MuJoCo state: the demonstrator's posture at the touch-down,
+    ``mj_forward``) are the same whatever the palm targets — while ``TRACK`` keeps them in the QP (palm targets
+    moved 8 cm sideways change its waist torques)."""
+    from types import SimpleNamespace
+
+    import mujoco
+
+    from genhoi.tracking.bindings import SceneBindings
+    from genhoi.tracking.whole_body.carry import ArmControl, CarryingWholeBodyController, StancePalms
+    from genhoi.tracking.whole_body.stance import StanceController
+
+    robot, scene, carry = carried
+    demo = carry.demonstration
+    task, schedule = _true_carry_task(carried)
+    model = build_model(scene)
+    data = mujoco.MjData(model)
+    bindings = SceneBindings.of(model, scene.robot)
+    qpos = demo.trajectory.qpos[carry.put_contact_frame]
+    data.qpos[bindings.robot_qpos] = qpos
+    mujoco.mj_forward(model, data)
+    hands = np.array(robot.hand_poses(qpos))
+    moved = hands.copy()
+    moved[:, :3, 3] += 0.08 * hands[0, :3, 1]  # both palm targets 8 cm along the left palm's y axis
+    context = SimpleNamespace(model=model, data=data, bindings=bindings, spec=scene.robot)
+    waist = slice(12, 15)  # waist yaw, roll, pitch (G1 joint order)
+    torques = {}
+    for palms in StancePalms:
+        controller = CarryingWholeBodyController(schedule=schedule, put_down_arms=ArmControl.CARRY_ARMS,
+                                                 put_down_stance_palms=palms)  # fmt: skip
+        controller._task, controller.put_down, controller.carrying = task, True, True
+        controller.clock = SimpleNamespace(s=schedule.put_down_s + 0.1)  # past the touch-down: no grasp
+        controller._stance_qpos, controller._stance_qvel = qpos[None], np.zeros((1, 35))
+        stance = StanceController(model, bindings, scene.robot, controller.stance)
+        for name, palm_targets in (("planned", hands), ("moved", moved)):
+            controller._stance_hands = palm_targets[None]
+            target = controller._stance_target(context, 0, 1.0)
+            assert (target.hand_poses is None) == (palms is StancePalms.OFF)
+            torques[palms, name] = stance.torques(data, target)[waist]
+    np.testing.assert_allclose(torques[StancePalms.OFF, "planned"], torques[StancePalms.OFF, "moved"], atol=1e-9)
+    assert np.abs(torques[StancePalms.TRACK, "planned"] - torques[StancePalms.TRACK, "moved"]).max() > 0.1

@@ -169,7 +169,11 @@ class StancePalms(enum.Enum):
     #: palms and fell on its side)
     TRACK = "track"
     #: none: the QP tracks the posture, the balance and the grasp forces; the palms are the arm controller's
+    #: (measured: the straight carry's robot fell in 2 of 10 seeds standing up after the release)
     OFF = "off"
+    #: none until the reference's touch-down (the palms hold the object: the arm controller's), the palm tasks back
+    #: from then on (the palms let go and the robot stands up)
+    AFTER_TOUCH_DOWN = "after-touch-down"
 
 
 class ArmControl(enum.Enum):
@@ -206,6 +210,10 @@ class CarryingWholeBodyController(WholeBodyController):
         put_down_anchor: which point of the reference is placed onto the robot's for the put-down
             (:class:`PutDownAnchor`). Measured on the true carry trajectory (``benches/eval_carry.py``, 10 seeds):
             ``FEET`` 10/10, the box 0.11–0.18 m from the target; ``PELVIS`` 9/10, 0.01–0.27 m.
+        put_down_stance_palms: whether the put-down's stance QP keeps its palm tasks while the carry's arm
+            controller drives the arms (:class:`StancePalms`). Measured on the true carry trajectory
+            (``benches/eval_carry.py``, 10 seeds, box turned 30°): ``TRACK`` 5/10 (three boxes on their side at the
+            target, the waist yaw and roll at their limits as the robot bent down), ``OFF`` see the bench.
         hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
             that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
@@ -247,7 +255,7 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_orientation_integral_gain: float = 0.0
     put_down_arms: ArmControl = ArmControl.CARRY_ARMS
     put_down_anchor: PutDownAnchor = PutDownAnchor.FEET
-    put_down_stance_palms: StancePalms = StancePalms.OFF
+    put_down_stance_palms: StancePalms = StancePalms.AFTER_TOUCH_DOWN
     put_down_orientation_integral_limit_rad: float = 0.8
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
@@ -515,7 +523,7 @@ class CarryingWholeBodyController(WholeBodyController):
         target = super()._stance_target(context, index, rate)
         if not self.put_down:
             return self._pick_up_reach(context, index, target)
-        if self.put_down_arms is ArmControl.CARRY_ARMS and self.put_down_stance_palms is StancePalms.OFF:
+        if self.put_down_arms is ArmControl.CARRY_ARMS and self._stance_palms_off():
             return dataclasses.replace(target, hand_poses=None)
         gain = self.put_down_orientation_integral_gain
         if not self.put_down or target.hand_poses is None or gain == 0 or self.put_down_arms is ArmControl.CARRY_ARMS:
@@ -530,6 +538,13 @@ class CarryingWholeBodyController(WholeBodyController):
         for side in range(2):
             poses[side, :3, :3] = matrix_from_rotvec(gain * self._orientation_integral[side]) @ poses[side, :3, :3]
         return dataclasses.replace(target, hand_poses=poses)
+
+    def _stance_palms_off(self) -> bool:
+        """Whether the put-down's stance QP goes without its palm tasks now (:attr:`put_down_stance_palms`)."""
+        palms = self.put_down_stance_palms
+        if palms is StancePalms.AFTER_TOUCH_DOWN:
+            return self.schedule is not None and self.clock.s < self.schedule.put_down_s
+        return palms is StancePalms.OFF
 
     def _pick_up_reach(self, context: LoopContext, index: int, target: StanceTarget) -> StanceTarget:
         """The pick-up's palm targets moved by :attr:`pick_up_offset`: the integral of each palm's position error
