@@ -13,7 +13,10 @@ Measured (``whole_body_carry``, seeds 0–9): carry success 10/10 on carry2 at 1
 the carry, the box put down upright 0.09–0.11 m from the target; 9/10 after main's merges up to 9200b48 (the
 stance's pick-up changed; seed 3: the box upright 0.15 m from the target, but counted as dropped, its lifted span
 ending earlier than 0.5 s before the planned touch-down), the others 0.09–0.14 m; before the carry arm controller
-0/5.
+0/5. Box turned 30° (``--yaw 30``): 5/10 at 46607b7 (seeds 1, 5, 8 tipped on their side at the put-down: the stance
+QP's palm tasks drove the waist yaw/roll to their limits; seed 3 0.26 m off; seed 7 fell), 10/10 with the stance
+without palm tasks until the touch-down (``StancePalms.AFTER_TOUCH_DOWN``), 0.11–0.20 m; straight then 10/10,
+0.09–0.12 m.
 """
 
 from __future__ import annotations

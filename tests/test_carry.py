@@ -292,10 +292,11 @@ def test_the_pick_up_palm_targets_integrate_the_error_along_the_faces_only(carri
 
 
 def test_the_put_down_stance_leaves_the_palms_to_the_carry_arms(carried):
-    """:class:`StancePalms`: during the put-down with the carry's arm controller on the arms, ``OFF`` gives the
-    stance QP no palm task — its torques (MuJoCo state: the demonstrator's posture at the touch-down,
-    ``mj_forward``) are the same whatever the palm targets — while ``TRACK`` keeps them in the QP (palm targets
-    moved 8 cm sideways change its waist torques)."""
+    """:class:`StancePalms`: during the put-down with the carry's arm controller on the arms, a stance QP without
+    palm tasks (``OFF``; ``AFTER_TOUCH_DOWN`` before the reference's touch-down) gives the same torques (MuJoCo
+    state: the demonstrator's posture at the touch-down, ``mj_forward``) whatever the palm targets, while with them
+    (``TRACK``; ``AFTER_TOUCH_DOWN`` from the touch-down on) palm targets moved 8 cm sideways change its waist
+    torques."""
     from types import SimpleNamespace
 
     import mujoco
@@ -318,18 +319,23 @@ def test_the_put_down_stance_leaves_the_palms_to_the_carry_arms(carried):
     moved[:, :3, 3] += 0.08 * hands[0, :3, 1]  # both palm targets 8 cm along the left palm's y axis
     context = SimpleNamespace(model=model, data=data, bindings=bindings, spec=scene.robot)
     waist = slice(12, 15)  # waist yaw, roll, pitch (G1 joint order)
-    torques = {}
+    with_palms = {(StancePalms.TRACK, -0.1), (StancePalms.TRACK, 0.1), (StancePalms.AFTER_TOUCH_DOWN, 0.1)}
     for palms in StancePalms:
-        controller = CarryingWholeBodyController(schedule=schedule, put_down_arms=ArmControl.CARRY_ARMS,
-                                                 put_down_stance_palms=palms)  # fmt: skip
-        controller._task, controller.put_down, controller.carrying = task, True, True
-        controller.clock = SimpleNamespace(s=schedule.put_down_s + 0.1)  # past the touch-down: no grasp
-        controller._stance_qpos, controller._stance_qvel = qpos[None], np.zeros((1, 35))
-        stance = StanceController(model, bindings, scene.robot, controller.stance)
-        for name, palm_targets in (("planned", hands), ("moved", moved)):
-            controller._stance_hands = palm_targets[None]
-            target = controller._stance_target(context, 0, 1.0)
-            assert (target.hand_poses is None) == (palms is StancePalms.OFF)
-            torques[palms, name] = stance.torques(data, target)[waist]
-    np.testing.assert_allclose(torques[StancePalms.OFF, "planned"], torques[StancePalms.OFF, "moved"], atol=1e-9)
-    assert np.abs(torques[StancePalms.TRACK, "planned"] - torques[StancePalms.TRACK, "moved"]).max() > 0.1
+        for since_touch_down in (-0.1, 0.1):
+            controller = CarryingWholeBodyController(schedule=schedule, put_down_arms=ArmControl.CARRY_ARMS,
+                                                     put_down_stance_palms=palms)  # fmt: skip
+            controller._task, controller.put_down, controller.carrying = task, True, True
+            controller.clock = SimpleNamespace(s=schedule.put_down_s + since_touch_down)
+            controller._stance_qpos, controller._stance_qvel = qpos[None], np.zeros((1, 35))
+            torques = []
+            for palm_targets in (hands, moved):
+                controller._stance_hands = palm_targets[None]
+                target = controller._stance_target(context, 0, 1.0)
+                tracked = (palms, since_touch_down) in with_palms
+                assert (target.hand_poses is not None) == tracked, (palms, since_touch_down)
+                stance = StanceController(model, bindings, scene.robot, controller.stance)
+                torques.append(stance.torques(data, target)[waist])
+            if tracked:
+                assert np.abs(torques[0] - torques[1]).max() > 0.1, (palms, since_touch_down)
+            else:
+                np.testing.assert_allclose(torques[0], torques[1], atol=1e-9)

@@ -25,7 +25,9 @@ phase between two stance phases, given the reference times of the carry (:class:
    targets (:meth:`CarryingWholeBodyController._palms_from_measured`: from the grasp the robot has, the object
    set upright, landing at the reference's touch-down), squeezing until the reference's touch-down and then
    letting go (the stance's own palm tasks do not know the object's moment on the palms: with them the box tipped
-   over as the robot bent down, 2/10). The rollout ends ``release_hold_s`` after ``release_s`` (the stance cannot
+   over as the robot bent down, 2/10); until that touch-down the stance QP goes without its palm tasks
+   (:class:`StancePalms`: with them it sought the palm targets through the waist, whose yaw and roll ran to their
+   limits with a box turned 30°, tipping it). The rollout ends ``release_hold_s`` after ``release_s`` (the stance cannot
    step: the reference's step back is not executed).
 
 Torques only, inside ``ctrlrange``; nothing applied to the object.
@@ -35,7 +37,9 @@ default target 1.5 m to the left, turned 90°): **10/10** (9/10 after main's mer
 — no fall, no drop during the carry, every box upright on the floor (tilt ≤ 5°), 0.09–0.11 m from the target
 (with the reference placed by its pelvis instead of its feet: 9/10, the boxes 5–19 cm to the robot's right of the
 reference's place; the stance does not servo the palms along the squeeze axis). Before the arm controller (the
-policy's joint PD holding a squeezed arm posture): 0/5, the box slipped out 0.3–1 s into the walk.
+policy's joint PD holding a squeezed arm posture): 0/5, the box slipped out 0.3–1 s into the walk. With the box
+turned 30° (``--yaw 30``): 10/10, 0.11–0.20 m from the target (5/10 with the stance's palm tasks kept through the
+put-down, :class:`StancePalms`); straight at the same commit 10/10, 0.09–0.12 m.
 """
 
 from __future__ import annotations
@@ -213,7 +217,9 @@ class CarryingWholeBodyController(WholeBodyController):
         put_down_stance_palms: whether the put-down's stance QP keeps its palm tasks while the carry's arm
             controller drives the arms (:class:`StancePalms`). Measured on the true carry trajectory
             (``benches/eval_carry.py``, 10 seeds, box turned 30°): ``TRACK`` 5/10 (three boxes on their side at the
-            target, the waist yaw and roll at their limits as the robot bent down), ``OFF`` see the bench.
+            target, the waist yaw and roll at their limits as the robot bent down); ``OFF`` 10/10 turned, 8/10
+            straight (2 falls standing up after the release); ``AFTER_TOUCH_DOWN`` 10/10 both, the box 0.11–0.20 m
+            from the target turned, 0.09–0.12 m straight.
         hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
             that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
