@@ -219,7 +219,11 @@ class CarryingWholeBodyController(WholeBodyController):
             (``benches/eval_carry.py``, 10 seeds, box turned 30°): ``TRACK`` 5/10 (three boxes on their side at the
             target, the waist yaw and roll at their limits as the robot bent down); ``OFF`` 10/10 turned, 8/10
             straight (2 falls standing up after the release); ``AFTER_TOUCH_DOWN`` 10/10 both, the box 0.11–0.20 m
-            from the target turned, 0.09–0.12 m straight.
+            from the target turned, 0.09–0.12 m straight. Through the pipeline (``genhoi bench --tasks carry
+            --task-seeds 10 --workers 1``, default image size, same commit): straight ``TRACK`` 8/10 (1 fall, seed
+            800 dropped; seed 300 0.40 m off), ``AFTER_TOUCH_DOWN`` 7/10 (0 falls; seed 800 dropped, 300 0.27 m and
+            500 0.35 m off); turned 30° (``--task-object-yaw 30``) 7/10 each, 0 falls (``TRACK`` misses 300, 600,
+            800; ``AFTER_TOUCH_DOWN`` 300, 600, 700).
         hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
             that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
