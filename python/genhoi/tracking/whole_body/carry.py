@@ -25,7 +25,9 @@ phase between two stance phases, given the reference times of the carry (:class:
    targets (:meth:`CarryingWholeBodyController._palms_from_measured`: from the grasp the robot has, the object
    set upright, landing at the reference's touch-down), squeezing until the reference's touch-down and then
    letting go (the stance's own palm tasks do not know the object's moment on the palms: with them the box tipped
-   over as the robot bent down, 2/10). The rollout ends ``release_hold_s`` after ``release_s`` (the stance cannot
+   over as the robot bent down, 2/10); until that touch-down the stance QP goes without its palm tasks
+   (:class:`StancePalms`: with them it sought the palm targets through the waist, whose yaw and roll ran to their
+   limits with a box turned 30°, tipping it). The rollout ends ``release_hold_s`` after ``release_s`` (the stance cannot
    step: the reference's step back is not executed).
 
 Torques only, inside ``ctrlrange``; nothing applied to the object.
@@ -35,7 +37,9 @@ default target 1.5 m to the left, turned 90°): **10/10** (9/10 after main's mer
 — no fall, no drop during the carry, every box upright on the floor (tilt ≤ 5°), 0.09–0.11 m from the target
 (with the reference placed by its pelvis instead of its feet: 9/10, the boxes 5–19 cm to the robot's right of the
 reference's place; the stance does not servo the palms along the squeeze axis). Before the arm controller (the
-policy's joint PD holding a squeezed arm posture): 0/5, the box slipped out 0.3–1 s into the walk.
+policy's joint PD holding a squeezed arm posture): 0/5, the box slipped out 0.3–1 s into the walk. With the box
+turned 30° (``--yaw 30``): 10/10, 0.11–0.20 m from the target (5/10 with the stance's palm tasks kept through the
+put-down, :class:`StancePalms`); straight at the same commit 10/10, 0.09–0.12 m.
 """
 
 from __future__ import annotations
@@ -159,6 +163,23 @@ class PutDownAnchor(enum.Enum):
     FEET = "feet"  #: the midpoint of the two feet bodies (where the stance's support is)
 
 
+class StancePalms(enum.Enum):
+    """Whether the put-down's stance QP keeps its palm tasks when the carry's arm controller drives the arms
+    (``put_down_arms`` = :attr:`ArmControl.CARRY_ARMS`)."""
+
+    #: the palm tasks stay in the QP: the arms' torques it plans are replaced by the arm controller's, so the
+    #: palm errors it sees persist and it moves the palms through the waist and the legs (measured with a box
+    #: turned 30°: the waist yaw ran to −40° and the roll to −30° as the robot bent down, the box turned 40° in the
+    #: palms and fell on its side)
+    TRACK = "track"
+    #: none: the QP tracks the posture, the balance and the grasp forces; the palms are the arm controller's
+    #: (measured: the straight carry's robot fell in 2 of 10 seeds standing up after the release)
+    OFF = "off"
+    #: none until the reference's touch-down (the palms hold the object: the arm controller's), the palm tasks back
+    #: from then on (the palms let go and the robot stands up)
+    AFTER_TOUCH_DOWN = "after-touch-down"
+
+
 class ArmControl(enum.Enum):
     """Who drives the arms during the put-down."""
 
@@ -193,6 +214,16 @@ class CarryingWholeBodyController(WholeBodyController):
         put_down_anchor: which point of the reference is placed onto the robot's for the put-down
             (:class:`PutDownAnchor`). Measured on the true carry trajectory (``benches/eval_carry.py``, 10 seeds):
             ``FEET`` 10/10, the box 0.11–0.18 m from the target; ``PELVIS`` 9/10, 0.01–0.27 m.
+        put_down_stance_palms: whether the put-down's stance QP keeps its palm tasks while the carry's arm
+            controller drives the arms (:class:`StancePalms`). Measured on the true carry trajectory
+            (``benches/eval_carry.py``, 10 seeds, box turned 30°): ``TRACK`` 5/10 (three boxes on their side at the
+            target, the waist yaw and roll at their limits as the robot bent down); ``OFF`` 10/10 turned, 8/10
+            straight (2 falls standing up after the release); ``AFTER_TOUCH_DOWN`` 10/10 both, the box 0.11–0.20 m
+            from the target turned, 0.09–0.12 m straight. Through the pipeline (``genhoi bench --tasks carry
+            --task-seeds 10 --workers 1``, default image size, same commit): straight ``TRACK`` 8/10 (1 fall, seed
+            800 dropped; seed 300 0.40 m off), ``AFTER_TOUCH_DOWN`` 7/10 (0 falls; seed 800 dropped, 300 0.27 m and
+            500 0.35 m off); turned 30° (``--task-object-yaw 30``) 7/10 each, 0 falls (``TRACK`` misses 300, 600,
+            800; ``AFTER_TOUCH_DOWN`` 300, 600, 700).
         hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
             that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
@@ -234,6 +265,7 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_orientation_integral_gain: float = 0.0
     put_down_arms: ArmControl = ArmControl.CARRY_ARMS
     put_down_anchor: PutDownAnchor = PutDownAnchor.FEET
+    put_down_stance_palms: StancePalms = StancePalms.AFTER_TOUCH_DOWN
     put_down_orientation_integral_limit_rad: float = 0.8
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
@@ -256,6 +288,7 @@ class CarryingWholeBodyController(WholeBodyController):
         self.arm_observation = UpperBodyObservation(self.arm_observation)
         self.put_down_arms = ArmControl(self.put_down_arms)
         self.put_down_anchor = PutDownAnchor(self.put_down_anchor)
+        self.put_down_stance_palms = StancePalms(self.put_down_stance_palms)
         if self.pick_up_squeeze_safety is not None:
             require_positive("pick_up_squeeze_safety", self.pick_up_squeeze_safety)
             grasp = dataclasses.replace(self.stance.grasp, safety_factor=float(self.pick_up_squeeze_safety))
@@ -273,6 +306,7 @@ class CarryingWholeBodyController(WholeBodyController):
                 "carry_max_speed": self.carry_max_speed, "carry_max_yaw_rate": self.carry_max_yaw_rate,
                 "arm_observation": self.arm_observation.value, "put_down_arms": self.put_down_arms.value,
                 "put_down_anchor": self.put_down_anchor.value,
+                "put_down_stance_palms": self.put_down_stance_palms.value,
                 "ramp_s": self.ramp_s}  # fmt: skip
 
     def start(self, context: LoopContext) -> None:
@@ -499,6 +533,8 @@ class CarryingWholeBodyController(WholeBodyController):
         target = super()._stance_target(context, index, rate)
         if not self.put_down:
             return self._pick_up_reach(context, index, target)
+        if self.put_down_arms is ArmControl.CARRY_ARMS and self._stance_palms_off():
+            return dataclasses.replace(target, hand_poses=None)
         gain = self.put_down_orientation_integral_gain
         if not self.put_down or target.hand_poses is None or gain == 0 or self.put_down_arms is ArmControl.CARRY_ARMS:
             return target
@@ -512,6 +548,13 @@ class CarryingWholeBodyController(WholeBodyController):
         for side in range(2):
             poses[side, :3, :3] = matrix_from_rotvec(gain * self._orientation_integral[side]) @ poses[side, :3, :3]
         return dataclasses.replace(target, hand_poses=poses)
+
+    def _stance_palms_off(self) -> bool:
+        """Whether the put-down's stance QP goes without its palm tasks now (:attr:`put_down_stance_palms`)."""
+        palms = self.put_down_stance_palms
+        if palms is StancePalms.AFTER_TOUCH_DOWN:
+            return self.schedule is not None and self.clock.s < self.schedule.put_down_s
+        return palms is StancePalms.OFF
 
     def _pick_up_reach(self, context: LoopContext, index: int, target: StanceTarget) -> StanceTarget:
         """The pick-up's palm targets moved by :attr:`pick_up_offset`: the integral of each palm's position error
@@ -585,4 +628,4 @@ def _placed_at(
 
 register_controller("whole_body_carry", CarryingWholeBodyController)
 
-__all__ = ["CarrySchedule", "CarryingWholeBodyController"]
+__all__ = ["CarrySchedule", "CarryingWholeBodyController", "StancePalms"]
