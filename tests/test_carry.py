@@ -24,6 +24,21 @@ def carried():
     return robot, scene, demonstrate_carry(scene, seed=0, robot=robot, model=build_model(scene))
 
 
+def _forward_at(scene, qpos):
+    """The scene's MuJoCo model and data with the robot at ``qpos (36,)``, kinematics and forces computed
+    (``mj_forward``), and its bindings."""
+    import mujoco
+
+    from genhoi.tracking.bindings import SceneBindings
+
+    model = build_model(scene)
+    data = mujoco.MjData(model)
+    bindings = SceneBindings.of(model, scene.robot)
+    data.qpos[bindings.robot_qpos] = qpos
+    mujoco.mj_forward(model, data)
+    return model, data, bindings
+
+
 def _true_carry_task(carried):
     """(task, schedule) of the demonstrator's true carry: the contacts at its contact frame, its carry times."""
     from genhoi.config import Method
@@ -229,20 +244,13 @@ def test_the_pick_up_palm_targets_integrate_the_error_along_the_faces_only(carri
     import dataclasses
     from types import SimpleNamespace
 
-    import mujoco
-
-    from genhoi.tracking.bindings import SceneBindings
     from genhoi.tracking.whole_body.carry import CarryingWholeBodyController
     from genhoi.tracking.whole_body.stance import StanceTarget
 
     robot, scene, carry = carried
     demo = carry.demonstration
     task, schedule = _true_carry_task(carried)
-    model = build_model(scene)
-    data = mujoco.MjData(model)
-    bindings = SceneBindings.of(model, scene.robot)
-    data.qpos[bindings.robot_qpos] = demo.trajectory.qpos[demo.contact_frame]
-    mujoco.mj_forward(model, data)
+    model, data, bindings = _forward_at(scene, demo.trajectory.qpos[demo.contact_frame])
     sites = data.site_xpos[bindings.hand_sites].copy()
     normals = np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
     along = np.cross(normals, [0.0, 0.0, 1.0])
@@ -299,21 +307,14 @@ def test_the_put_down_stance_leaves_the_palms_to_the_carry_arms(carried):
     torques."""
     from types import SimpleNamespace
 
-    import mujoco
-
-    from genhoi.tracking.bindings import SceneBindings
     from genhoi.tracking.whole_body.carry import ArmControl, CarryingWholeBodyController, StancePalms
     from genhoi.tracking.whole_body.stance import StanceController
 
     robot, scene, carry = carried
     demo = carry.demonstration
     task, schedule = _true_carry_task(carried)
-    model = build_model(scene)
-    data = mujoco.MjData(model)
-    bindings = SceneBindings.of(model, scene.robot)
     qpos = demo.trajectory.qpos[carry.put_contact_frame]
-    data.qpos[bindings.robot_qpos] = qpos
-    mujoco.mj_forward(model, data)
+    model, data, bindings = _forward_at(scene, qpos)
     hands = np.array(robot.hand_poses(qpos))
     moved = hands.copy()
     moved[:, :3, 3] += 0.08 * hands[0, :3, 1]  # both palm targets 8 cm along the left palm's y axis

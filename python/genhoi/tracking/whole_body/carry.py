@@ -193,9 +193,9 @@ class CarryingWholeBodyController(WholeBodyController):
 
     Attributes:
         schedule: the :class:`CarrySchedule` (required to carry; without it this is ``whole_body``).
-        resolve_pin: the handover re-solve's pelvis pin (:class:`~.resolve_pin.ResolvePin`); the carry keeps the
-            standing pelvis (``MEASURED_PELVIS``, the rule its pick-up and walk were tuned with) until measured with
-            ``whole_body``'s ``FEET``.
+        resolve_pin: the handover re-solve's pelvis pin (:class:`~.resolve_pin.ResolvePin`). The class default is
+            the standing pelvis (``MEASURED_PELVIS``); the pipeline and ``benches/eval_carry.py`` give the carry
+            ``FEET`` (:data:`genhoi.presets.TASK_RESOLVE_PIN`, where it is measured).
         arms: the gains of the arm controller while carrying and putting down (:class:`~.carry_arms.CarryArmGains`).
         carry_max_speed, carry_max_yaw_rate: the walk's speed limits while carrying (m/s, rad/s).
         arm_observation: what the locomotion policy observes of the waist pitch and the arms while carrying.
