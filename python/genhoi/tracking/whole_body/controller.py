@@ -56,6 +56,7 @@ from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_of
 from ..simulation import LoopContext, SimulatedController
 from ..task import ResolvePolicy, TrackingTask
 from .approach import ApproachClearance
+from .body_clearance import BodyClearance
 from .grasp import OPPOSING_NORMALS_COS, GraspMode, GraspState, classify_grasp, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
 from .resolve_pin import ResolvePin, carried_root, feet_frame
@@ -121,6 +122,9 @@ class WholeBodyController(SimulatedController):
             (``genhoi bench --objects chair --seed 1000 --trials 3 --methods full --no-table4``, with the
             hook carry gate): 15/15 lifted with the default standoff; main without either 9/15 (1.5 m and
             1.75 m 0/3: the left palm caught the backrest's front edge, pushed the chair and tipped it).
+        body_clearance: before the key frame the palm targets stay out of a box around the robot's own hips and
+            thighs, in the measured pelvis's heading frame (:class:`~.body_clearance.BodyClearance`; the
+            reference's reach is not collision-checked against the robot's body).
         resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
         resolve_pin: where that re-solve pins the key frame's pelvis x, y, yaw (:mod:`.resolve_pin`). Default
             ``FEET``: the reference key frame's pelvis relative to its feet, carried onto the measured frozen feet.
@@ -157,6 +161,7 @@ class WholeBodyController(SimulatedController):
     stance: StanceGains = field(default_factory=StanceGains)
     reach: ReachPacing = field(default_factory=ReachPacing)
     approach: ApproachClearance = field(default_factory=ApproachClearance)
+    body_clearance: BodyClearance = field(default_factory=BodyClearance)
     resolve: ResolvePolicy = ResolvePolicy.ON
     resolve_pin: ResolvePin = ResolvePin.FEET
     grasp_modes: GraspModeSelection = GraspModeSelection.BY_NORMALS
@@ -175,7 +180,8 @@ class WholeBodyController(SimulatedController):
     def __post_init__(self) -> None:
         SimulatedController.__init__(self, hold_s=self.hold_s, record_hz=self.record_hz, stop_on_fall=self.stop_on_fall)
         for name, kind in (("walk", WalkGains), ("handover", HandoverGains), ("stance", StanceGains),
-                           ("reach", ReachPacing), ("approach", ApproachClearance)):  # fmt: skip
+                           ("reach", ReachPacing), ("approach", ApproachClearance),
+                           ("body_clearance", BodyClearance)):  # fmt: skip
             if isinstance(getattr(self, name), dict):
                 setattr(self, name, kind(**getattr(self, name)))
         self.resolve = ResolvePolicy(self.resolve)
@@ -201,6 +207,7 @@ class WholeBodyController(SimulatedController):
             "handover": asdict(self.handover),
             "reach": asdict(self.reach),
             "approach": asdict(self.approach),
+            "body_clearance": asdict(self.body_clearance),
             "resolve": self.resolve.value,
             "resolve_pin": self.resolve_pin.value,
             "grasp_modes": self.grasp_modes.value,
@@ -453,11 +460,29 @@ class WholeBodyController(SimulatedController):
             return 1.0
         if self.key_frame_s is None or self._stance_s[index] >= self.key_frame_s:
             return 1.0
-        error = np.linalg.norm(data.site_xpos[b.hand_sites] - self._stance_hands[index, :, :3, 3], axis=1).max()
+        targets = self._hand_targets(data, b, index)
+        assert targets is not None  # hand targets exist (checked above)
+        error = np.linalg.norm(data.site_xpos[b.hand_sites] - targets[:, :3, 3], axis=1).max()
         return self.reach.rate(float(error))
 
+    def _hand_targets(self, data: mujoco.MjData, b: SceneBindings, index: int) -> np.ndarray | None:
+        """``(2, 4, 4)`` this step's palm targets (world), ``None`` without: the stance's, before the key frame
+        moved out of the robot's hips and thighs (:attr:`body_clearance`, at the measured pelvis)."""
+        if self._stance_hands is None:
+            return None
+        hands = self._stance_hands[index]
+        if self.key_frame_s is None or self._stance_s[index] >= self.key_frame_s:
+            return hands
+        pelvis = data.qpos[b.root_qpos[:3]]
+        cleared = self.body_clearance.apply(hands[:, :3, 3], pelvis, float(yaw_of(data.qpos[b.root_qpos[3:7]])))
+        if np.array_equal(cleared, hands[:, :3, 3]):
+            return hands
+        hands = hands.copy()
+        hands[:, :3, 3] = cleared
+        return hands
+
     def _stance_target(self, context: LoopContext, index: int, rate: float) -> StanceTarget:
-        hands = None if self._stance_hands is None else self._stance_hands[index]
+        hands = self._hand_targets(context.data, context.bindings, index)
         assert self._stance_qpos is not None  # set by _hand_over, before any stance step
         return StanceTarget(
             qpos=self._stance_qpos[index],

@@ -1,0 +1,76 @@
+"""Palm targets kept out of the robot's own hips and thighs during the reach (issue 15, the azimuth sweep's table).
+
+The reach's palm targets follow the reference's world path up to the key frame, and that path is not
+collision-checked against the robot's own body: in the azimuth sweep's table video (``genhoi bench --objects
+table --seed 2000 --no-table2 --no-table4 --azimuths 30``) the recovered left palm swings to 0.18 m behind the
+pelvis and 0.03 m from its midline, 0.1 m below it — inside the left hip. The robot's left wrist then caught on
+its own ``left_hip_roll_link`` and pelvis for 2 s (5.7–7.7 s), the palm reached the table top 7–11 cm low
+and the table tipped on its far legs (0/21 over the seven azimuths). :class:`BodyClearance` moves such a target
+sideways, out of a box around the hips and thighs in the measured pelvis's heading frame: a target less than
+``half_width_m`` from the pelvis's sagittal plane, less than ``front_m`` ahead of the pelvis and less than
+``top_m`` above it goes to ``half_width_m`` on its own side (left palm +y, right palm −y), the arm's hanging
+side; over ``ramp_m`` beyond ``front_m`` and ``top_m`` the bound falls linearly to zero (no jump of the
+targets where the box ends). Targets outside the box are unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import ShapeError
+from ...validation import require_non_negative_fields, require_positive
+
+#: the side of each palm in the pelvis frame: [left +y, right −y]
+PALM_SIDES = np.array([1.0, -1.0])
+
+
+@dataclass(frozen=True)
+class BodyClearance:
+    """The box around the hips and thighs that the reach's palm targets stay out of (pelvis heading frame:
+    x forward, y left, z up, origin at the pelvis; m). ``half_width_m`` 0 turns it off.
+
+    Attributes:
+        half_width_m: the least lateral distance of a palm target from the pelvis's sagittal plane inside the box.
+        front_m: the box's front, ahead of the pelvis (the squat's knees come ~0.25 m forward).
+        top_m: the box's top, above the pelvis.
+        ramp_m: over this distance beyond ``front_m`` and ``top_m`` the lateral bound falls to zero.
+    """
+
+    half_width_m: float = 0.17
+    front_m: float = 0.25
+    top_m: float = 0.05
+    ramp_m: float = 0.10
+
+    def __post_init__(self) -> None:
+        require_non_negative_fields(self, ("half_width_m", "front_m", "top_m"))
+        require_positive("ramp_m", self.ramp_m)
+
+    def apply(self, positions: np.ndarray, pelvis: np.ndarray, yaw: float) -> np.ndarray:
+        """``(2, 3)`` the [left, right] palm target positions ``positions (2, 3)`` (world, m) moved out of the box
+        of the pelvis at ``pelvis (3,)`` (world, m) heading ``yaw`` (rad, about world +z)."""
+        points = np.asarray(positions, dtype=float)
+        origin = np.asarray(pelvis, dtype=float)
+        if points.shape != (2, 3):
+            raise ShapeError(f"positions: expected shape (2, 3), got {points.shape}")
+        if origin.shape != (3,):
+            raise ShapeError(f"pelvis: expected shape (3,), got {origin.shape}")
+        if self.half_width_m == 0.0:
+            return points.copy()
+        cos, sin = np.cos(yaw), np.sin(yaw)
+        offset = points - origin
+        forward = cos * offset[:, 0] + sin * offset[:, 1]
+        lateral = -sin * offset[:, 0] + cos * offset[:, 1]
+        inside = np.clip((self.front_m + self.ramp_m - forward) / self.ramp_m, 0.0, 1.0)
+        inside *= np.clip((self.top_m + self.ramp_m - offset[:, 2]) / self.ramp_m, 0.0, 1.0)
+        bound = self.half_width_m * inside
+        cleared = PALM_SIDES * np.maximum(PALM_SIDES * lateral, bound)
+        shift = cleared - lateral
+        out = points.copy()
+        out[:, 0] -= sin * shift
+        out[:, 1] += cos * shift
+        return out
+
+
+__all__ = ["BodyClearance", "PALM_SIDES"]
