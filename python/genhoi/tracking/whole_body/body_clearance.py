@@ -9,8 +9,15 @@ and the table tipped on its far legs (0/21 over the seven azimuths). :class:`Bod
 sideways, out of a box around the hips and thighs in the measured pelvis's heading frame: a target less than
 ``half_width_m`` from the pelvis's sagittal plane, less than ``front_m`` ahead of the pelvis and less than
 ``top_m`` above it goes to ``half_width_m`` on its own side (left palm +y, right palm −y), the arm's hanging
-side; over ``ramp_m`` beyond ``front_m`` and ``top_m`` the bound falls linearly to zero (no jump of the
-targets where the box ends). Targets outside the box are unchanged.
+side; over ``ramp_m`` beyond ``front_m`` and ``top_m`` that sideways shift is scaled down linearly to zero (no
+jump of the targets where the box ends). Targets outside the box and its ramps are unchanged.
+
+The default half width, 0.15 m, is about the G1's hip links' lateral reach at the standing pose (a 2 cm sphere
+0.05 m ahead of the pelvis, 0.1 m below it, clears them from 0.175 m out, 0.05 m behind from 0.075 m; MuJoCo's
+``mj_geomDistance``) and just inside the arms' hanging width (palms ~0.17 m out): 0.17 m also moved the Table II
+chair's 1.0 m right palm 1 cm outward on its way and lost that cell's hook (3/3 → 0/3,
+``genhoi bench --objects chair --distances 1 --seed 1000 --trials 3 --methods full --no-table4``); 0.15 m leaves it
+untouched (3/3) and lifts the sweep's table as 0.17 m does (21/21).
 """
 
 from __future__ import annotations
@@ -35,10 +42,10 @@ class BodyClearance:
         half_width_m: the least lateral distance of a palm target from the pelvis's sagittal plane inside the box.
         front_m: the box's front, ahead of the pelvis (the squat's knees come ~0.25 m forward).
         top_m: the box's top, above the pelvis.
-        ramp_m: over this distance beyond ``front_m`` and ``top_m`` the lateral bound falls to zero.
+        ramp_m: over this distance beyond ``front_m`` and ``top_m`` the sideways shift is scaled down to zero.
     """
 
-    half_width_m: float = 0.17
+    half_width_m: float = 0.15
     front_m: float = 0.25
     top_m: float = 0.05
     ramp_m: float = 0.10
@@ -49,7 +56,9 @@ class BodyClearance:
 
     def apply(self, positions: np.ndarray, pelvis: np.ndarray, yaw: float) -> np.ndarray:
         """``(2, 3)`` the [left, right] palm target positions ``positions (2, 3)`` (world, m) moved out of the box
-        of the pelvis at ``pelvis (3,)`` (world, m) heading ``yaw`` (rad, about world +z)."""
+        of the pelvis at ``pelvis (3,)`` (world, m) heading ``yaw`` (rad, about world +z): each moves sideways by
+        ``w · max(0, half_width_m − side · y)`` (``y`` its lateral offset, ``side`` +1 left / −1 right), ``w`` the
+        product of the two ramps (1 inside the box, 0 beyond ``front_m + ramp_m`` or ``top_m + ramp_m``)."""
         points = np.asarray(positions, dtype=float)
         origin = np.asarray(pelvis, dtype=float)
         if points.shape != (2, 3):
@@ -64,9 +73,7 @@ class BodyClearance:
         lateral = -sin * offset[:, 0] + cos * offset[:, 1]
         inside = np.clip((self.front_m + self.ramp_m - forward) / self.ramp_m, 0.0, 1.0)
         inside *= np.clip((self.top_m + self.ramp_m - offset[:, 2]) / self.ramp_m, 0.0, 1.0)
-        bound = self.half_width_m * inside
-        cleared = PALM_SIDES * np.maximum(PALM_SIDES * lateral, bound)
-        shift = cleared - lateral
+        shift = PALM_SIDES * inside * np.maximum(0.0, self.half_width_m - PALM_SIDES * lateral)
         out = points.copy()
         out[:, 0] -= sin * shift
         out[:, 1] += cos * shift
