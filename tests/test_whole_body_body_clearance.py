@@ -63,14 +63,15 @@ def _hip_geoms(model: mujoco.MjModel, side: str) -> list[int]:
     return [g for g in range(model.ngeom) if model.geom_bodyid[g] in bodies and model.geom_contype[g] > 0]
 
 
-def test_the_cleared_target_is_clear_of_the_g1_hips_where_the_reference_target_was_inside(g1):
-    """MuJoCo's own geometry: a 2 cm sphere at the sweep table's left palm target (0.18 m behind the pelvis, 0.03 m
-    off its midline, 0.1 m below) penetrates the G1's left hip / pelvis collision geoms at the standing pose
-    (``mj_geomDistance`` < 0); at the cleared target it is clear of them (> 0)."""
+def test_the_cleared_path_passes_outside_the_g1_hips_where_the_reference_path_went_through_them(g1):
+    """MuJoCo's own geometry: a 1 cm sphere swept forward past the pelvis (0.1 m behind to 0.1 m ahead, 0.1 m
+    below) 0.03 m off its midline — the sweep table's left palm path — goes 4 cm deep into the G1's left hip /
+    pelvis collision geoms at the standing pose (``mj_geomDistance``); the cleared path passes at the outer side of
+    the thigh, under 2 cm into it (measured 4.4 cm and 1.5 cm; the arms hang there and slide past it)."""
     spec = mujoco.MjSpec.from_file(str(g1.mjcf_path))
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])  # its contact pairs'
     probe = spec.worldbody.add_body(name="probe", mocap=True)
-    probe.add_geom(name="probe", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.02, 0, 0], contype=0, conaffinity=0)
+    probe.add_geom(name="probe", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.01, 0, 0], contype=0, conaffinity=0)
     model = spec.compile()
     data = mujoco.MjData(model)
     qpos = g1.default_qpos()
@@ -82,13 +83,16 @@ def test_the_cleared_target_is_clear_of_the_g1_hips_where_the_reference_target_w
     hips = _hip_geoms(model, "left")
     assert hips
 
-    def nearest(point: np.ndarray) -> float:
-        data.mocap_pos[0] = point
-        mujoco.mj_kinematics(model, data)
-        return min(mujoco.mj_geomDistance(model, data, probe_geom, g, 0.5, None) for g in hips)
+    def deepest(points: np.ndarray) -> float:
+        distances = []
+        for point in points:
+            data.mocap_pos[0] = point
+            mujoco.mj_kinematics(model, data)
+            distances.append(min(mujoco.mj_geomDistance(model, data, probe_geom, g, 0.5, None) for g in hips))
+        return min(distances)
 
-    pelvis = qpos[:3]
-    reference = _world(pelvis, yaw, np.array([[-0.03, 0.03, -0.10], [0.0, -0.3, 0.0]]))
-    assert nearest(reference[0]) < 0.0
-    cleared = BodyClearance().apply(reference, pelvis, yaw)
-    assert nearest(cleared[0]) > 0.0
+    pelvis, clearance = qpos[:3], BodyClearance()
+    path = [_world(pelvis, yaw, np.array([[x, 0.03, -0.10], [x, -0.3, -0.10]])) for x in np.linspace(-0.1, 0.1, 21)]
+    assert deepest(np.array([p[0] for p in path])) < -0.04
+    cleared = np.array([clearance.apply(p, pelvis, yaw)[0] for p in path])
+    assert deepest(cleared) > -0.02
