@@ -18,6 +18,11 @@ The default half width, 0.15 m, is about the G1's hip links' lateral reach at th
 chair's 1.0 m right palm 1 cm outward on its way and lost that cell's hook (3/3 → 0/3,
 ``genhoi bench --objects chair --distances 1 --seed 1000 --trials 3 --methods full --no-table4``); 0.15 m leaves it
 untouched (3/3) and lifts the sweep's table as 0.17 m does (21/21).
+
+Measured (``genhoi bench --objects box,chair,table,cylinder --distances 1,1.25,1.5,1.75,2 --trials 3 --methods full
+--no-table4 --azimuths 0,30,60,90,120,150,180 --workers 1``, default image size): the azimuth sweep 59/84 → 79/84
+(table 1/21 → 21/21; box 17/21, chair 20/21, cylinder 21/21 as before), Table II 59/60 as before, 0 falls in
+either.
 """
 
 from __future__ import annotations
