@@ -44,6 +44,16 @@ def test_targets_outside_the_box_are_unchanged_and_the_bound_falls_linearly_over
     np.testing.assert_allclose(cleared, _world(pelvis, yaw, expected), atol=1e-12)
 
 
+def test_the_shift_fades_out_by_a_quintic_before_the_key_frame():
+    clearance = BodyClearance(half_width_m=0.15, closing_s=0.5)
+    pelvis, local = np.zeros(3), np.array([[0.0, 0.05, -0.1], [0.0, 0.0, -0.1]])
+    for to_key, x in ((10.0, 1.0), (0.5, 1.0), (0.25, 0.5), (0.1, 0.2), (0.0, 0.0), (-1.0, 0.0)):
+        weight = x**3 * (10 - 15 * x + 6 * x * x)
+        expected = local.copy()
+        expected[:, 1] += weight * np.array([0.10, -0.15])
+        np.testing.assert_allclose(clearance.apply(local, pelvis, 0.0, to_key), expected, atol=1e-12)
+
+
 def test_a_zero_half_width_turns_it_off_and_bad_input_is_typed():
     points = np.array([[0.0, 0.0, 0.5], [0.05, 0.0, 0.5]])
     np.testing.assert_array_equal(BodyClearance(half_width_m=0.0).apply(points, np.zeros(3) + 0.5, 0.0), points)
@@ -55,6 +65,8 @@ def test_a_zero_half_width_turns_it_off_and_bad_input_is_typed():
         BodyClearance(half_width_m=-0.1)
     with pytest.raises(ValueError, match="ramp_m"):
         BodyClearance(ramp_m=0.0)
+    with pytest.raises(InvalidInputError, match="closing_s"):
+        BodyClearance(closing_s=0.0)
 
 
 def _hip_geoms(model: mujoco.MjModel, side: str) -> list[int]:

@@ -48,36 +48,46 @@ class BodyClearance:
         front_m: the box's front, ahead of the pelvis (the squat's knees come ~0.25 m forward).
         top_m: the box's top, above the pelvis.
         ramp_m: over this distance beyond ``front_m`` and ``top_m`` the sideways shift is scaled down to zero.
+        closing_s: the shift fades out (a quintic) over this reference time before the key frame (s), so that the
+            targets reach the key frame's contacts without a jump.
     """
 
     half_width_m: float = 0.15
     front_m: float = 0.25
     top_m: float = 0.05
     ramp_m: float = 0.10
+    closing_s: float = 0.5
 
     def __post_init__(self) -> None:
         require_non_negative_fields(self, ("half_width_m", "front_m", "top_m"))
         require_positive("ramp_m", self.ramp_m)
+        require_positive("closing_s", self.closing_s)
 
-    def apply(self, positions: np.ndarray, pelvis: np.ndarray, yaw: float) -> np.ndarray:
+    def apply(
+        self, positions: np.ndarray, pelvis: np.ndarray, yaw: float, to_key_frame_s: float = np.inf
+    ) -> np.ndarray:
         """``(2, 3)`` the [left, right] palm target positions ``positions (2, 3)`` (world, m) moved out of the box
         of the pelvis at ``pelvis (3,)`` (world, m) heading ``yaw`` (rad, about world +z): each moves sideways by
         ``w · max(0, half_width_m − side · y)`` (``y`` its lateral offset, ``side`` +1 left / −1 right), ``w`` the
-        product of the two ramps (1 inside the box, 0 beyond ``front_m + ramp_m`` or ``top_m + ramp_m``)."""
+        product of the two ramps (1 inside the box, 0 beyond ``front_m + ramp_m`` or ``top_m + ramp_m``) and of the
+        closing quintic of ``to_key_frame_s`` (s to the key frame on the reference clock; 0 at and after it, 1 from
+        ``closing_s`` before it)."""
         points = np.asarray(positions, dtype=float)
         origin = np.asarray(pelvis, dtype=float)
         if points.shape != (2, 3):
             raise ShapeError(f"positions: expected shape (2, 3), got {points.shape}")
         if origin.shape != (3,):
             raise ShapeError(f"pelvis: expected shape (3,), got {origin.shape}")
-        if self.half_width_m == 0.0:
+        closing = min(max(float(to_key_frame_s) / self.closing_s, 0.0), 1.0)
+        fade = closing**3 * (10.0 - 15.0 * closing + 6.0 * closing * closing)
+        if self.half_width_m == 0.0 or fade == 0.0:
             return points.copy()
         cos, sin = np.cos(yaw), np.sin(yaw)
         offset = points - origin
         forward = cos * offset[:, 0] + sin * offset[:, 1]
         lateral = -sin * offset[:, 0] + cos * offset[:, 1]
         inside = np.clip((self.front_m + self.ramp_m - forward) / self.ramp_m, 0.0, 1.0)
-        inside *= np.clip((self.top_m + self.ramp_m - offset[:, 2]) / self.ramp_m, 0.0, 1.0)
+        inside *= np.clip((self.top_m + self.ramp_m - offset[:, 2]) / self.ramp_m, 0.0, 1.0) * fade
         shift = PALM_SIDES * inside * np.maximum(0.0, self.half_width_m - PALM_SIDES * lateral)
         out = points.copy()
         out[:, 0] -= sin * shift

@@ -474,7 +474,8 @@ class WholeBodyController(SimulatedController):
         if self.key_frame_s is None or self._stance_s[index] >= self.key_frame_s:
             return hands
         pelvis = data.qpos[b.root_qpos[:3]]
-        cleared = self.body_clearance.apply(hands[:, :3, 3], pelvis, float(yaw_of(data.qpos[b.root_qpos[3:7]])))
+        yaw, to_key_frame = float(yaw_of(data.qpos[b.root_qpos[3:7]])), self.key_frame_s - float(self._stance_s[index])
+        cleared = self.body_clearance.apply(hands[:, :3, 3], pelvis, yaw, to_key_frame)
         if np.array_equal(cleared, hands[:, :3, 3]):
             return hands
         hands = hands.copy()
