@@ -12,6 +12,7 @@ from genhoi.tracking import SceneBindings, prepare_model
 from genhoi.tracking.bindings import lowest_point_height
 from genhoi.tracking.policy import G1_POLICY_DEFAULT_ANGLES, _robot_collision_geoms
 from genhoi.tracking.whole_body import StanceController, StanceGains, StanceTarget
+from genhoi.tracking.whole_body.grasp import GraspMode
 from genhoi.tracking.whole_body.stance_gains import ComTarget
 from genhoi.tracking.whole_body.support_polygon import SupportPolygon
 from scipy.spatial import ConvexHull
@@ -127,3 +128,42 @@ def test_reference_com_target_is_the_reference_com_kept_inside_the_feet(lean):
         assert inside  # standing: the reference's CoM is over the feet
     if lean == 1.2:
         assert not inside  # the arms far forward: clamped
+
+
+@pytest.mark.parametrize("planned", [GraspMode.SQUEEZE, GraspMode.HOOK, GraspMode.SUPPORT, None])
+def test_reference_for_squeeze_leans_only_for_a_planned_squeeze(planned):
+    """``REFERENCE_FOR_SQUEEZE``: the CoM row's target is MuJoCo's CoM of the target posture (a fresh ``MjData``,
+    ``mj_forward``; the posture bends forward with the arms raised, inside the feet) when the planned grasp is a squeeze, and the
+    centre of the feet's corners (MuJoCo's foot poses) for a hook, a support or no planned grasp."""
+    robot = genhoi.Robot.g1()
+    spec = robot.spec
+    model_spec = mujoco.MjSpec.from_file(str(spec.mjcf_path))
+    model_spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1])
+    model = prepare_model(model_spec.compile(), 0.005)
+    bindings = SceneBindings.of(model, spec)
+    data = _standing(robot, model, bindings)
+    gains = StanceGains(com_target="reference-for-squeeze", com_reference_margin_m=0.0)
+    controller = StanceController(model, bindings, spec, gains)
+    controller.planned_grasp = planned
+    controller.reset(data)
+    target_qpos = data.qpos[bindings.robot_qpos].copy()
+    names = list(spec.joint_names)
+    target_qpos[7 + names.index("waist_pitch_joint")] = 0.25
+    for side in ("left", "right"):
+        target_qpos[7 + names.index(f"{side}_shoulder_pitch_joint")] = -0.8
+    controller.torques(data, StanceTarget(target_qpos, np.zeros(35)))
+
+    feet = controller.feet
+    corners = np.concatenate([
+        data.xmat[body].reshape(3, 3) @ feet.corners[index].T + data.xpos[body][:, None]
+        for index, body in enumerate(feet.bodies)
+    ], axis=1).T[:, :2]  # fmt: skip
+    centre = corners.mean(axis=0)
+    oracle = mujoco.MjData(model)
+    oracle.qpos[bindings.robot_qpos] = target_qpos
+    mujoco.mj_forward(model, oracle)
+    reference = oracle.subtree_com[bindings.root_body][:2]
+    assert np.max(ConvexHull(corners).equations[:, :2] @ reference + ConvexHull(corners).equations[:, 2]) < 0
+    assert np.linalg.norm(reference - centre) > 0.005  # the lean is measurable
+    expected = reference if planned is GraspMode.SQUEEZE else centre
+    np.testing.assert_allclose(controller.com_target[:2], expected, atol=1e-9)

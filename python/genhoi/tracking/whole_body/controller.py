@@ -244,6 +244,8 @@ class WholeBodyController(SimulatedController):
         self.walker = WalkPhase(self.policy, self.clock, self.walk, float(model.opt.timestep))
         self.walker.reset(joints)
         self.stance_controller = StanceController(model, b, context.spec, self.stance)
+        if self._task is not None:  # the grasp the contacts' normals plan (the CoM target's lean is a squeeze's)
+            self.stance_controller.planned_grasp = classify_grasp(_inward_normals(self._task))
         self.floor_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, context.spec.floor_geom)
         self.detector = HandoverDetector(self.handover, b.robot_mass)
         self.phase = Phase.WALK

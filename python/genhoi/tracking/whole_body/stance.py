@@ -24,8 +24,9 @@ left out):
 - torque limits from the actuators' ``ctrlrange`` with heavily penalised slack;
 - cost rows (PD in task space, targets from the :class:`StanceTarget`):
   horizontal CoM of robot (+ the held object's supported weight) over the centre of the
-  frozen feet (or, :attr:`StanceGains.com_target` ``REFERENCE``, over the reference's CoM kept a margin
-  inside the feet's support polygon, :mod:`.support_polygon`); pelvis orientation (the target's
+  frozen feet (or, :attr:`StanceGains.com_target` ``REFERENCE`` — by default for a squeeze only — over the
+  reference's CoM kept a margin inside the feet's support polygon, :mod:`.support_polygon`); pelvis
+  orientation (the target's
   roll/pitch at the current yaw); both palms'
   contact frames (sites ``left/right_palm_contact``) toward ``target.hand_poses``; joint
   posture toward ``target.qpos``; small regularisation;
@@ -290,7 +291,11 @@ class StanceController:
         #: ``(3,)`` this step's CoM target (world; z unused): the support centre or the clamped reference CoM
         self.com_target: np.ndarray = np.zeros(3)
         self._carried_fraction = 0.0
-        self._reference_data = mujoco.MjData(model) if gains.com_target is ComTarget.REFERENCE else None
+        #: the task's planned grasp (the caller's, from the contacts' normals; ``None`` without): with
+        #: :attr:`ComTarget.REFERENCE_FOR_SQUEEZE` the CoM target leans with the reference only for a squeeze
+        self.planned_grasp: GraspMode | None = None
+        leans = gains.com_target in (ComTarget.REFERENCE, ComTarget.REFERENCE_FOR_SQUEEZE)
+        self._reference_data = mujoco.MjData(model) if leans else None
         self._foot_position: np.ndarray | None = None
         self._foot_rotation: np.ndarray = np.tile(np.eye(3), (2, 1, 1))
         self._previous_hands: np.ndarray | None = None
@@ -500,7 +505,8 @@ class StanceController:
         )  # fmt: skip
 
     def _com_target(self, target: StanceTarget, carried_fraction: float = 0.0) -> np.ndarray:
-        """``(3,)`` the CoM row's target (world, m; :attr:`StanceGains.com_target`): the support centre, or the
+        """``(3,)`` the CoM row's target (world, m; :attr:`StanceGains.com_target`, ``REFERENCE_FOR_SQUEEZE`` as
+        ``REFERENCE`` when :attr:`planned_grasp` is a squeeze, else as ``SUPPORT_CENTRE``): the support centre, or the
         horizontal CoM of the robot at ``target.qpos`` (MuJoCo's forward kinematics on a scratch ``MjData``)
         pulled toward the support centre until it lies ``com_reference_margin_m`` inside the support polygon,
         moved back toward the support centre as the hands take the object's weight (by ``carried_fraction``,
@@ -508,6 +514,8 @@ class StanceController:
         the centre). The core shifts it for a carried mass (the robot's own CoM then goes back by the
         object's moment)."""
         if self._reference_data is None or self.support_polygon is None:
+            return self.support_center
+        if self.gains.com_target is ComTarget.REFERENCE_FOR_SQUEEZE and self.planned_grasp is not GraspMode.SQUEEZE:
             return self.support_center
         scratch, b = self._reference_data, self.bindings
         scratch.qpos[b.robot_qpos] = target.qpos

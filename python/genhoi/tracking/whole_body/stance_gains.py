@@ -18,6 +18,9 @@ class ComTarget(enum.Enum):
     #: the reference's own CoM (robot; at its root placement), pulled toward the support centre until it lies
     #: :attr:`StanceGains.com_reference_margin_m` inside the feet's support polygon (:mod:`.support_polygon`)
     REFERENCE = "reference"
+    #: ``REFERENCE`` when the task's planned grasp (:attr:`~.stance.StanceController.planned_grasp`, set by the
+    #: caller from the contacts' normals) is a squeeze between the palms, else ``SUPPORT_CENTRE``
+    REFERENCE_FOR_SQUEEZE = "reference-for-squeeze"
 
 
 @dataclass(frozen=True)
@@ -61,7 +64,12 @@ class StanceGains:
             box,chair,table,cylinder --distances 1,1.25,1.5,1.75,2 --trials 3 --methods full --no-table4 --azimuths
             0,30,60,90,120,150,180``: Table II 54/60 with 3 falls (support centre: 59/60, 0 falls), the azimuth sweep
             59/84 with 4 falls (support centre 59/84, 0 falls; the box's and table's misses become lifts, the chair at
-            150–180° and the cylinder at 2 m and 150–180° lose theirs): not the default.
+            150–180° and the cylinder at 2 m and 150–180° lose theirs). Default ``REFERENCE_FOR_SQUEEZE`` (with the
+            reach's :class:`~.body_clearance.BodyClearance` and ``com_reference_margin_m`` 0.075): a squeeze must
+            close at the object's centre or the object tips between the palms, so those palms get the lean; hook and
+            support grasps keep the support centre. Measured (same commands, BodyClearance on): ``REFERENCE`` at
+            0.075 m the sweep 82/84 (support centre 79/84), Table II 58/60 (support centre 59/60; chair 1.0 m and
+            1.75 m 2/3 each), 0 falls in each; at 0.06 m the sweep 76/84 with 2 falls.
         com_reference_margin_m: ``REFERENCE``: how far inside the support polygon's edges the target stays (m).
     """
 
@@ -96,8 +104,8 @@ class StanceGains:
     force_regularization: float = 1e-5
     torque_slack_weight: float = 1e3
     grasp: GraspForceGains = field(default_factory=GraspForceGains)
-    com_target: ComTarget = ComTarget.SUPPORT_CENTRE
-    com_reference_margin_m: float = 0.06
+    com_target: ComTarget = ComTarget.REFERENCE_FOR_SQUEEZE
+    com_reference_margin_m: float = 0.075
 
     def __post_init__(self) -> None:
         if isinstance(self.grasp, dict):  # from a plain-value configuration (dataclasses.asdict)
