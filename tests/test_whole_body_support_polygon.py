@@ -133,8 +133,8 @@ def test_reference_com_target_is_the_reference_com_kept_inside_the_feet(lean):
 @pytest.mark.parametrize("planned", [GraspMode.SQUEEZE, GraspMode.HOOK, GraspMode.SUPPORT, None])
 def test_reference_for_squeeze_leans_only_for_a_planned_squeeze(planned):
     """``REFERENCE_FOR_SQUEEZE``: the CoM row's target is MuJoCo's CoM of the target posture (a fresh ``MjData``,
-    ``mj_forward``; the posture bends forward with the arms raised, inside the feet) when the planned grasp is a squeeze, and the
-    centre of the feet's corners (MuJoCo's foot poses) for a hook, a support or no planned grasp."""
+    ``mj_forward``; the posture bends forward with the arms raised, inside the feet) when the planned grasp is a
+    squeeze, and the centre of the feet's corners (MuJoCo's foot poses) for a hook, a support or no planned grasp."""
     robot = genhoi.Robot.g1()
     spec = robot.spec
     model_spec = mujoco.MjSpec.from_file(str(spec.mjcf_path))
