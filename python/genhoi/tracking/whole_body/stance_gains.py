@@ -69,7 +69,9 @@ class StanceGains:
             close at the object's centre or the object tips between the palms, so those palms get the lean; hook and
             support grasps keep the support centre. Measured (same commands, BodyClearance on): ``REFERENCE`` at
             0.075 m the sweep 82/84 (support centre 79/84), Table II 58/60 (support centre 59/60; chair 1.0 m and
-            1.75 m 2/3 each), 0 falls in each; at 0.06 m the sweep 76/84 with 2 falls.
+            1.75 m 2/3 each), 0 falls in each; at 0.06 m the sweep 76/84 with 2 falls; ``REFERENCE_FOR_SQUEEZE`` at
+            0.075 m the sweep 82/84 (box 20/21: 150° 2/3; chair 20/21: 0° 2/3; table and cylinder 21/21), Table II
+            59/60 (table 1.75 m 2/3), 0 falls.
         com_reference_margin_m: ``REFERENCE``: how far inside the support polygon's edges the target stays (m).
     """
 
