@@ -198,6 +198,8 @@ class WholeBodyController(SimulatedController):
         self.policy = PolicyModel.load(self.policy_path)
         self._task: TrackingTask | None = None
         self._trajectory: Trajectory | None = None
+        #: the key frame's time on the reference clock (s; set by :meth:`start` and the handover's re-solve)
+        self.key_frame_s: float | None = None
 
     def config(self) -> dict:
         return {
