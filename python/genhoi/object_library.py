@@ -76,6 +76,18 @@ def _from_parts(
     )
 
 
+def _top_on_legs(depth: float, width: float, top: float, thickness: float, leg: float) -> list[CollisionShape]:
+    """A ``depth`` (x) × ``width`` (y) × ``thickness`` slab whose upper face is ``top`` above the ground, on four
+    square legs ``leg`` wide at its corners (the chair's seat, the table's top), in the bottom frame (m)."""
+    parts = [CollisionShape.box((0.0, 0.0, top - thickness / 2), (depth, width, thickness))]
+    leg_height = top - thickness
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            center = (sx * (depth / 2 - leg / 2), sy * (width / 2 - leg / 2), leg_height / 2)
+            parts.append(CollisionShape.box(center, (leg, leg, leg_height)))
+    return parts
+
+
 def _box() -> ObjectModel:
     depth, width, height = 0.23, 0.26, 0.42
     return _from_parts(
@@ -103,12 +115,7 @@ def _chair() -> ObjectModel:
     seat_top, seat_thickness, leg = 0.45, 0.03, 0.035
     back_thickness = 0.03
     half = size / 2
-    parts = [CollisionShape.box((0.0, 0.0, seat_top - seat_thickness / 2), (size, size, seat_thickness))]
-    leg_height = seat_top - seat_thickness
-    for sx in (-1, 1):
-        for sy in (-1, 1):
-            center = (sx * (half - leg / 2), sy * (half - leg / 2), leg_height / 2)
-            parts.append(CollisionShape.box(center, (leg, leg, leg_height)))
+    parts = _top_on_legs(size, size, seat_top, seat_thickness, leg)
     back_height = height - seat_top
     # backrest along the +y edge (robot's left), overlapping the seat so the union is one solid
     parts.append(
@@ -139,12 +146,7 @@ def _chair() -> ObjectModel:
 def _table() -> ObjectModel:
     depth, width, height = 0.36, 0.80, 0.60
     top_thickness, leg = 0.03, 0.04
-    parts = [CollisionShape.box((0.0, 0.0, height - top_thickness / 2), (depth, width, top_thickness))]
-    leg_height = height - top_thickness
-    for sx in (-1, 1):
-        for sy in (-1, 1):
-            center = (sx * (depth / 2 - leg / 2), sy * (width / 2 - leg / 2), leg_height / 2)
-            parts.append(CollisionShape.box(center, (leg, leg, leg_height)))
+    parts = _top_on_legs(depth, width, height, top_thickness, leg)
     under = height - top_thickness
     # palms 0.245 m in from the near edge, i.e. 0.065 m *past* the centroid (the top is 0.36 deep): the table
     # then rests on the palms and, nearer the robot, on the forearms under it, so it does not tip either
