@@ -38,6 +38,11 @@ from .cli_options import (
 from .objects import OBJECT_NAMES
 
 
+def _progress(message: str) -> None:
+    """Prints a stage's progress line of ``genhoi run`` / ``genhoi retarget`` to stderr."""
+    print(f"[genhoi] {message}", file=sys.stderr, flush=True)
+
+
 def _fk(args: argparse.Namespace) -> int:
     from .robot import Robot
 
@@ -139,10 +144,7 @@ def _run(args: argparse.Namespace) -> int:
 
     config = _run_config(args)
 
-    def progress(message: str) -> None:
-        print(f"[genhoi] {message}", file=sys.stderr, flush=True)
-
-    result = run(config, args.out, progress=progress)
+    result = run(config, args.out, progress=_progress)
     print(summary(result.report))
     print(f"  run folder         {result.out_dir}")
     return 0 if result.report["success"] or not args.fail_on_miss else 1
@@ -164,10 +166,7 @@ def _retarget(args: argparse.Namespace) -> int:
         seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
     )  # fmt: skip
 
-    def progress(message: str) -> None:
-        print(f"[genhoi] {message}", file=sys.stderr, flush=True)
-
-    result = retarget_motion(config, args.out, progress=progress)
+    result = retarget_motion(config, args.out, progress=_progress)
     print(retarget_summary(result.report))
     return 0 if result.report.get("lifted", True) or not args.fail_on_miss else 1
 
