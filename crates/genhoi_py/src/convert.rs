@@ -3,7 +3,7 @@
 use std::borrow::Cow;
 
 use nalgebra::{Isometry3, Matrix4};
-use numpy::ndarray::{ArrayView2, ArrayViewMut2, Dimension};
+use numpy::ndarray::{Array3, Array4, ArrayView2, ArrayViewMut2, Axis, Dimension};
 use numpy::{
     Element, PyReadonlyArray, PyReadonlyArrayDyn, PyReadwriteArray, PyUntypedArrayMethods,
 };
@@ -19,6 +19,29 @@ pub fn write_matrix(pose: &Isometry3<f64>, mut out: ArrayViewMut2<'_, f64>) {
             out[[r, c]] = m[(r, c)];
         }
     }
+}
+
+/// Both hands' poses as a `(2, 4, 4)` stack of homogeneous matrices ([`write_matrix`]).
+pub fn pose_pair_array(pair: &[Isometry3<f64>; 2]) -> Array3<f64> {
+    let mut out = Array3::<f64>::zeros((2, 4, 4));
+    for (hand, pose) in pair.iter().enumerate() {
+        write_matrix(pose, out.index_axis_mut(Axis(0), hand));
+    }
+    out
+}
+
+/// `T` pairs of hand poses as a `(T, 2, 4, 4)` stack of homogeneous matrices ([`write_matrix`]).
+pub fn pose_pairs_array(pairs: &[[Isometry3<f64>; 2]]) -> Array4<f64> {
+    let mut out = Array4::<f64>::zeros((pairs.len(), 2, 4, 4));
+    for (t, pair) in pairs.iter().enumerate() {
+        for (hand, pose) in pair.iter().enumerate() {
+            write_matrix(
+                pose,
+                out.index_axis_mut(Axis(0), t).index_axis_mut(Axis(0), hand),
+            );
+        }
+    }
+    out
 }
 
 /// Reads a 4×4 homogeneous matrix (rotation re-orthonormalised through a quaternion).

@@ -26,18 +26,28 @@ pub struct Mesh {
     pub inner: genhoi_core::Mesh,
 }
 
+/// `(numpy, numpy.asarray(obj), its dtype kind)`; `refused()` is the error when numpy cannot
+/// read `obj` as an array.
+fn numpy_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    refused: impl FnOnce() -> PyErr,
+) -> PyResult<(Bound<'py, PyModule>, Bound<'py, PyAny>, String)> {
+    let numpy = obj.py().import("numpy")?;
+    let as_array = numpy
+        .call_method1("asarray", (obj,))
+        .map_err(|_| refused())?;
+    let kind: String = as_array.getattr("dtype")?.getattr("kind")?.extract()?;
+    Ok((numpy, as_array, kind))
+}
+
 /// Borrows `obj` as a float64 array, converting anything numpy reads as a real (bool, integer
 /// or float) array; strings, objects and complex numbers are an `InvalidInputError` naming `name`.
 fn float_array<'py>(name: &str, obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
     if let Ok(array) = obj.cast::<PyArrayDyn<f64>>() {
         return Ok(array.readonly());
     }
-    let numpy = obj.py().import("numpy")?;
     let refused = || InvalidInputError::new_err(format!("{name}: expected a real numeric array"));
-    let as_array = numpy
-        .call_method1("asarray", (obj,))
-        .map_err(|_| refused())?;
-    let kind: String = as_array.getattr("dtype")?.getattr("kind")?.extract()?;
+    let (numpy, as_array, kind) = numpy_array(obj, refused)?;
     if !matches!(kind.as_str(), "b" | "i" | "u" | "f") {
         return Err(InvalidInputError::new_err(format!(
             "{name}: expected a real numeric array, got dtype kind '{kind}'"
@@ -55,11 +65,9 @@ fn index_array<'py>(name: &str, obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyA
     if let Ok(array) = obj.cast::<PyArrayDyn<i64>>() {
         return Ok(array.readonly());
     }
-    let numpy = obj.py().import("numpy")?;
-    let as_array = numpy
-        .call_method1("asarray", (obj,))
-        .map_err(|_| InvalidInputError::new_err(format!("{name}: expected an integer array")))?;
-    let kind: String = as_array.getattr("dtype")?.getattr("kind")?.extract()?;
+    let (numpy, as_array, kind) = numpy_array(obj, || {
+        InvalidInputError::new_err(format!("{name}: expected an integer array"))
+    })?;
     let integral = match kind.as_str() {
         "i" | "u" | "b" => true,
         "f" => {
@@ -132,6 +140,16 @@ fn read_pose(pose: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Isometry3<f64>>
     Ok(Some(read_rigid_matrix("pose", view)?))
 }
 
+/// A `ShapeError` naming `name` unless `shape` is `(rows, 3)`.
+fn expect_rows_of_three(name: &str, rows: &str, shape: &[usize]) -> PyResult<()> {
+    if shape.len() != 2 || shape[1] != 3 {
+        return Err(ShapeError::new_err(format!(
+            "{name}: expected ({rows}, 3), got {shape:?}"
+        )));
+    }
+    Ok(())
+}
+
 fn nan_point() -> Point3<f64> {
     Point3::new(f64::NAN, f64::NAN, f64::NAN)
 }
@@ -140,18 +158,27 @@ fn point_array<'py>(py: Python<'py>, point: &Point3<f64>) -> Bound<'py, PyArray1
     PyArray1::from_slice(py, point.coords.as_slice())
 }
 
+/// `(N, 3)` array of `N` rows of three values given flat (row-major); zeros (`T::default()`)
+/// in the unreachable case of a length that is not a multiple of three.
+fn rows_of_three<T: numpy::Element + Clone + Default>(
+    py: Python<'_>,
+    flat: Vec<T>,
+) -> Bound<'_, PyArray2<T>> {
+    let count = flat.len() / 3;
+    Array2::from_shape_vec((count, 3), flat)
+        .unwrap_or_else(|_| Array2::from_elem((count, 3), T::default()))
+        .into_pyarray(py)
+}
+
 fn points_array<'py>(
     py: Python<'py>,
     points: impl ExactSizeIterator<Item = Point3<f64>>,
 ) -> Bound<'py, PyArray2<f64>> {
-    let count = points.len();
-    let mut flat = Vec::with_capacity(3 * count);
+    let mut flat = Vec::with_capacity(3 * points.len());
     for p in points {
         flat.extend_from_slice(p.coords.as_slice());
     }
-    Array2::from_shape_vec((count, 3), flat)
-        .unwrap_or_else(|_| Array2::zeros((count, 3)))
-        .into_pyarray(py)
+    rows_of_three(py, flat)
 }
 
 fn topology_name(topology: Topology) -> &'static str {
@@ -260,18 +287,8 @@ impl Mesh {
     ) -> PyResult<Self> {
         let vertex_array = float_array("vertices", vertices)?;
         let face_array = index_array("faces", faces)?;
-        if vertex_array.ndim() != 2 || vertex_array.shape()[1] != 3 {
-            return Err(ShapeError::new_err(format!(
-                "vertices: expected (n, 3), got {:?}",
-                vertex_array.shape()
-            )));
-        }
-        if face_array.ndim() != 2 || face_array.shape()[1] != 3 {
-            return Err(ShapeError::new_err(format!(
-                "faces: expected (m, 3), got {:?}",
-                face_array.shape()
-            )));
-        }
+        expect_rows_of_three("vertices", "n", vertex_array.shape())?;
+        expect_rows_of_three("faces", "m", face_array.shape())?;
         let vertex_data = row_major(&vertex_array).into_owned();
         let face_data = row_major(&face_array).into_owned();
         let inner = py
@@ -291,9 +308,7 @@ impl Mesh {
     fn faces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
         let faces = self.inner.faces();
         let flat: Vec<i64> = faces.iter().flat_map(|f| f.map(i64::from)).collect();
-        Array2::from_shape_vec((faces.len(), 3), flat)
-            .unwrap_or_else(|_| Array2::zeros((faces.len(), 3)))
-            .into_pyarray(py)
+        rows_of_three(py, flat)
     }
 
     /// Indices of the zero-area faces, left out of the queries.

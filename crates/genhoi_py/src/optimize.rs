@@ -11,14 +11,14 @@ use genhoi_core::retarget::{self as retargeting, RetargetRequest, TerminalConstr
 use genhoi_core::smoothing::{self, RootPath};
 use genhoi_core::terminal::{self, Reach, TerminalResult};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use numpy::ndarray::{Array1, Array2, Array3, Array4, ArrayView2, Axis};
+use numpy::ndarray::{Array1, Array2, Array3, ArrayView2, Axis};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyReadonlyArray1, PyReadonlyArray2,
     PyReadonlyArray3,
 };
 use pyo3::prelude::*;
 
-use crate::convert::{read_matrix, row_major, write_matrix};
+use crate::convert::{pose_pair_array, pose_pairs_array, read_matrix, row_major};
 use crate::errors::{to_py, IntoPyResult, InvalidInputError, ShapeError};
 use crate::robot::Humanoid;
 use crate::terminal_params::PyTerminalParams;
@@ -325,14 +325,6 @@ fn read_pose(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
     ))
 }
 
-fn write_pair<'py>(py: Python<'py>, poses: &[Isometry3<f64>; 2]) -> Bound<'py, PyArray3<f64>> {
-    let mut out = Array3::<f64>::zeros((2, 4, 4));
-    for (k, pose) in poses.iter().enumerate() {
-        write_matrix(pose, out.index_axis_mut(Axis(0), k));
-    }
-    out.into_pyarray(py)
-}
-
 type TerminalOutput<'py> = (
     (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>),
     (f64, f64, &'static str, usize, usize, f64),
@@ -363,7 +355,7 @@ fn terminal_output<'py>(py: Python<'py>, result: TerminalResult) -> TerminalOutp
             Reach::Reached => "reached",
             Reach::OutOfReach => "out_of_reach",
         },
-        write_pair(py, &result.targets),
+        pose_pair_array(&result.targets).into_pyarray(py),
         (
             [
                 result.center_of_mass.x,
@@ -395,11 +387,15 @@ pub fn solve_terminal<'py>(
     Ok(terminal_output(py, result))
 }
 
-fn trajectory_data(
+/// The core robot of `robot`, its `qpos` width and the trajectory `qpos` (`(T, width)` with
+/// `T >= 1`, a `ShapeError` naming `name` otherwise) as flat row-major data.
+fn robot_trajectory<'a>(
+    robot: &'a Humanoid,
     name: &str,
     qpos: &PyReadonlyArray2<'_, f64>,
-    width: usize,
-) -> PyResult<Vec<f64>> {
+) -> PyResult<(&'a genhoi_core::Humanoid, usize, Vec<f64>)> {
+    let humanoid = &robot.inner;
+    let width = humanoid.kinematics.qpos_len();
     let array = qpos.as_array();
     if array.ndim() != 2 || array.shape()[1] != width || array.shape()[0] == 0 {
         return Err(ShapeError::new_err(format!(
@@ -407,7 +403,7 @@ fn trajectory_data(
             array.shape()
         )));
     }
-    Ok(row_major(qpos).into_owned())
+    Ok((humanoid, width, row_major(qpos).into_owned()))
 }
 
 /// A flat row-major trajectory `width` wide as a `(len / width, width)` array.
@@ -454,11 +450,9 @@ pub fn smooth_tail<'py>(
     params: &PyTerminalParams,
     root_path: &str,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let humanoid = &robot.inner;
     let root_path = RootPath::from_name(root_path).py()?;
-    let width = humanoid.kinematics.qpos_len();
     let params = &params.inner;
-    let data = trajectory_data("qpos_traj", &qpos_traj, width)?;
+    let (humanoid, width, data) = robot_trajectory(robot, "qpos_traj", &qpos_traj)?;
     let opt: Vec<f64> = qpos_opt.as_array().iter().copied().collect();
     let state_opt = humanoid
         .state_from_qpos(&opt)
@@ -511,11 +505,9 @@ pub fn retarget<'py>(
     window: usize,
     root_path: &str,
 ) -> PyResult<(Bound<'py, PyArray3<f64>>, Vec<TerminalOutput<'py>>)> {
-    let humanoid = &robot.inner;
     let root_path = RootPath::from_name(root_path).py()?;
-    let width = humanoid.kinematics.qpos_len();
     let params = &params.inner;
-    let data = trajectory_data("qpos_traj", &qpos_traj, width)?;
+    let (humanoid, width, data) = robot_trajectory(robot, "qpos_traj", &qpos_traj)?;
     let constraints = TerminalConstraints {
         object_from_hands: read_pair("object_from_hands", &object_from_hands)?,
         key_frame,
@@ -573,10 +565,8 @@ pub fn resolve_from_state<'py>(
     blend_s: f64,
     post_contact: &str,
 ) -> PyResult<ResolveOutput<'py>> {
-    let humanoid = &robot.inner;
-    let width = humanoid.kinematics.qpos_len();
     let post_contact = PostContact::from_name(post_contact).py()?;
-    let data = trajectory_data("reference_qpos", &reference_qpos, width)?;
+    let (humanoid, width, data) = robot_trajectory(robot, "reference_qpos", &reference_qpos)?;
     let measured: Vec<f64> = measured_qpos.as_array().iter().copied().collect();
     let targets = read_pair("targets", &targets)?;
     let params = &params.inner;
@@ -633,9 +623,7 @@ pub fn contact_locked_reference<'py>(
     regularization: f64,
     max_iterations: usize,
 ) -> PyResult<LockOutput<'py>> {
-    let humanoid = &robot.inner;
-    let width = humanoid.kinematics.qpos_len();
-    let data = trajectory_data("qpos", &qpos, width)?;
+    let (humanoid, width, data) = robot_trajectory(robot, "qpos", &qpos)?;
     let targets = read_pair("targets", &targets)?;
     let path = object_path
         .map(|array| read_pose_stack("object_path", "T", &array))
@@ -664,17 +652,11 @@ pub fn contact_locked_reference<'py>(
         })
         .py()?;
     let count = locked.targets.len();
-    let mut poses = Array4::<f64>::zeros((count, 2, 4, 4));
+    let poses = pose_pairs_array(&locked.targets);
     let mut position_errors = Array2::<f64>::zeros((count, 2));
     let mut rotation_errors = Array2::<f64>::zeros((count, 2));
-    for (k, pair) in locked.targets.iter().enumerate() {
-        for (hand, pose) in pair.iter().enumerate() {
-            write_matrix(
-                pose,
-                poses
-                    .index_axis_mut(Axis(0), k)
-                    .index_axis_mut(Axis(0), hand),
-            );
+    for k in 0..count {
+        for hand in 0..2 {
             position_errors[[k, hand]] = locked.position_errors[k][hand];
             rotation_errors[[k, hand]] = locked.rotation_errors[k][hand];
         }

@@ -10,7 +10,10 @@ use numpy::{
 };
 use pyo3::prelude::*;
 
-use crate::convert::{expect_last_dim, read_matrix, to_vec, with_slice, write_matrix};
+use crate::convert::{
+    expect_last_dim, pose_pair_array, pose_pairs_array, read_matrix, to_vec, with_slice,
+    write_matrix,
+};
 use crate::errors::{IntoPyResult, ShapeError};
 
 /// Floating-base humanoid kinematics with two hand contact frames (see `genhoi.Robot`).
@@ -204,14 +207,9 @@ impl Humanoid {
         expect_last_dim("qpos", &shape, width)?;
         if shape.len() == 1 {
             let poses = with_slice(&qpos, |q| self.inner.hand_poses(q)).py()?;
-            let mut out = Array3::<f64>::zeros((2, 4, 4));
-            for (k, pose) in poses.iter().enumerate() {
-                write_matrix(pose, out.index_axis_mut(Axis(0), k));
-            }
-            return Ok(out.into_dyn().into_pyarray(py));
+            return Ok(pose_pair_array(&poses).into_dyn().into_pyarray(py));
         }
         let (data, _) = to_vec(&qpos);
-        let frames = shape[0];
         let inner = &self.inner;
         let poses: Vec<[Isometry3<f64>; 2]> = py
             .detach(|| -> genhoi_core::Result<Vec<[Isometry3<f64>; 2]>> {
@@ -224,16 +222,7 @@ impl Humanoid {
                     .collect()
             })
             .py()?;
-        let mut out = Array4::<f64>::zeros((frames, 2, 4, 4));
-        for (t, pair) in poses.iter().enumerate() {
-            for (k, pose) in pair.iter().enumerate() {
-                write_matrix(
-                    pose,
-                    out.index_axis_mut(Axis(0), t).index_axis_mut(Axis(0), k),
-                );
-            }
-        }
-        Ok(out.into_dyn().into_pyarray(py))
+        Ok(pose_pairs_array(&poses).into_dyn().into_pyarray(py))
     }
 
     /// Jacobians of both hand frames w.r.t. the reduced state: `(2, 6, n)`, rows `[v; ω]`
