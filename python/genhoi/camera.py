@@ -30,6 +30,7 @@ import numpy as np
 
 from .errors import FileFormatError, InvalidInputError, ShapeError
 from .io import read_json, write_json
+from .validation import require_shape
 
 #: MuJoCo cameras look along their local -z with +y up; OpenCV cameras along +z with +y down.
 MUJOCO_FROM_OPENCV = np.diag([1.0, -1.0, -1.0])
@@ -137,12 +138,8 @@ class Camera:
     world_from_camera: np.ndarray
 
     def __post_init__(self) -> None:
-        self.K = np.asarray(self.K, dtype=float)
-        self.world_from_camera = np.asarray(self.world_from_camera, dtype=float)
-        if self.K.shape != (3, 3):
-            raise ShapeError(f"K: expected (3, 3), got {self.K.shape}")
-        if self.world_from_camera.shape != (4, 4):
-            raise ShapeError(f"world_from_camera: expected (4, 4), got {self.world_from_camera.shape}")
+        self.K = require_shape("K", self.K, (3, 3))
+        self.world_from_camera = require_shape("world_from_camera", self.world_from_camera, (4, 4))
         if not (np.all(np.isfinite(self.K)) and np.all(np.isfinite(self.world_from_camera))):
             raise InvalidInputError("camera: K and world_from_camera must be finite")
         rotation = self.world_from_camera[:3, :3]

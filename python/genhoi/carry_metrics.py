@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidInputError, ShapeError
+from .validation import require_shape
 from .metrics import LIFT_THRESHOLD_M, MIN_LIFT_DURATION_S, lift_duration, lifted_intervals
 from .tracking.rollout import Rollout
 
@@ -75,9 +76,7 @@ def evaluate_carry(
     vertices = np.asarray(vertices, dtype=float)
     if vertices.ndim != 2 or vertices.shape[1] != 3 or len(vertices) == 0:
         raise ShapeError(f"vertices: expected (V, 3), got {vertices.shape}")
-    target = np.asarray(target_pose, dtype=float)
-    if target.shape != (4, 4):
-        raise ShapeError(f"target_pose: expected (4, 4), got {target.shape}")
+    target = require_shape("target_pose", target_pose, (4, 4))
     if not np.isfinite(put_down_time_s):
         raise InvalidInputError(f"put_down_time_s: must be finite, got {put_down_time_s}")
     final = rollout.object_pose[-1]

@@ -106,6 +106,15 @@ def require_finite_array(name: str, value: Any, shape: tuple[int, ...] | None = 
     return array
 
 
+def require_shape(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (e.g. ``(4, 4)`` for a pose), else a
+    :class:`~genhoi.errors.ShapeError` naming ``name`` (values are not checked)."""
+    array = np.asarray(value, dtype=float)
+    if array.shape != tuple(shape):
+        raise ShapeError(f"{name}: expected {tuple(shape)}, got {array.shape}")
+    return array
+
+
 def require_non_negative_array(name: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
     """:func:`require_finite_array` with every entry ≥ 0."""
     array = require_finite_array(name, value, shape)

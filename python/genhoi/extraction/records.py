@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FileFormatError, ShapeError
+from ..validation import require_shape
 from ..perception.depth import DepthFit
 from ..io import read_json, write_json
 
@@ -119,9 +120,7 @@ class Constraints:
     notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        self.object_pose = np.asarray(self.object_pose, dtype=float)
-        if self.object_pose.shape != (4, 4):
-            raise ShapeError(f"object_pose: expected (4, 4), got {self.object_pose.shape}")
+        self.object_pose = require_shape("object_pose", self.object_pose, (4, 4))
 
     @property
     def hands(self) -> tuple[HandConstraint, HandConstraint]:

@@ -10,9 +10,10 @@ import cv2
 import numpy as np
 
 from ..camera import Camera
-from ..errors import FileFormatError, ShapeError
+from ..errors import FileFormatError
 from ..mesh import Mesh, RaySelection
 from ..robot import G1_HAND_RGB, G1_WRIST_RGB
+from ..validation import require_shape
 from .silhouette import RobotSilhouette
 
 
@@ -45,9 +46,7 @@ class DigitalTwin:
     _surface_samples: tuple | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        self.object_pose = np.asarray(self.object_pose, dtype=float)
-        if self.object_pose.shape != (4, 4):
-            raise ShapeError(f"object_pose: expected (4, 4), got {self.object_pose.shape}")
+        self.object_pose = require_shape("object_pose", self.object_pose, (4, 4))
         self.object_rgb = np.asarray(self.object_rgb, dtype=float).reshape(-1)[:3]
         self.hand_rgb = np.atleast_2d(np.asarray(self.hand_rgb, dtype=float))[:, :3]
 

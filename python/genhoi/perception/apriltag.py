@@ -26,7 +26,7 @@ import numpy as np
 
 from ..camera import Camera
 from ..errors import FileFormatError, InvalidInputError, ShapeError
-from ..validation import require_positive
+from ..validation import require_positive, require_shape
 
 #: OpenCV's AprilTag corner refinement reports corners in the pixel-*corner* convention (a black
 #: square covering pixels 60..139 comes out at 60 and 140, its edges being at 59.5 and 139.5 in the
@@ -54,9 +54,7 @@ class TagPlacement:
     object_from_tag: np.ndarray
 
     def __post_init__(self) -> None:
-        pose = np.asarray(self.object_from_tag, dtype=float)
-        if pose.shape != (4, 4):
-            raise ShapeError(f"object_from_tag: expected (4, 4), got {pose.shape}")
+        pose = require_shape("object_from_tag", self.object_from_tag, (4, 4))
         require_positive("tag size", self.size)
         if not 0 <= int(self.tag_id) < 587:
             raise InvalidInputError(f"tag_id: AprilTag 36h11 ids are 0..586, got {self.tag_id}")

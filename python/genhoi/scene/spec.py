@@ -16,6 +16,7 @@ import numpy as np
 
 from ..camera import MUJOCO_FROM_OPENCV, Camera, CameraSpec, intrinsics_from_fovy
 from ..errors import InvalidInputError, ShapeError, UnknownNameError
+from ..validation import require_shape
 from ..objects import ObjectModel, ShapeKind, Support, SupportKind, get_object
 from ..robot import RobotSpec, g1_spec
 
@@ -74,9 +75,7 @@ class Scene:
     robot_qpos: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        pose = np.asarray(self.object_pose, dtype=float)
-        if pose.shape != (4, 4):
-            raise ShapeError(f"object_pose: expected (4, 4), got {pose.shape}")
+        pose = require_shape("object_pose", self.object_pose, (4, 4))
         if not np.all(np.isfinite(pose)):
             raise InvalidInputError("object_pose: must be finite")
         rotation = pose[:3, :3]
