@@ -36,11 +36,7 @@ class RobotSilhouette:
     def mask(self, robot_qpos: np.ndarray, margin_px: int = 0) -> np.ndarray:
         """``(H, W)`` bool: the pixels the robot covers at ``robot_qpos`` (``(36,)``, MuJoCo layout, root
         quaternion wxyz), dilated by ``margin_px`` (a disc)."""
-        robot_qpos = np.asarray(robot_qpos, dtype=float).reshape(-1)
-        if robot_qpos.shape != (self.scene.robot.qpos_len,):
-            raise ShapeError(f"robot_qpos: expected ({self.scene.robot.qpos_len},), got {robot_qpos.shape}")
-        renderer = self._ensure_renderer()
-        data = renderer.set_state(robot_qpos=robot_qpos)
+        renderer, data = self._posed(robot_qpos)
         labels = renderer.render_segmentation(data)
         covered = np.isin(labels, _ROBOT_LABELS)
         if margin_px > 0:
@@ -51,14 +47,18 @@ class RobotSilhouette:
 
     def depth(self, robot_qpos: np.ndarray) -> np.ndarray:
         """``(H, W)`` metric depth (m, optical axis) of the robot alone at ``robot_qpos``, ``inf`` off it."""
+        renderer, data = self._posed(robot_qpos)
+        depth = np.asarray(renderer.render_depth(data), dtype=float)
+        depth[~np.isin(renderer.render_segmentation(data), _ROBOT_LABELS)] = np.inf
+        return depth
+
+    def _posed(self, robot_qpos: np.ndarray):
+        """``(renderer, MjData)`` with the robot at ``robot_qpos`` (``(36,)``; a ShapeError otherwise)."""
         robot_qpos = np.asarray(robot_qpos, dtype=float).reshape(-1)
         if robot_qpos.shape != (self.scene.robot.qpos_len,):
             raise ShapeError(f"robot_qpos: expected ({self.scene.robot.qpos_len},), got {robot_qpos.shape}")
         renderer = self._ensure_renderer()
-        data = renderer.set_state(robot_qpos=robot_qpos)
-        depth = np.asarray(renderer.render_depth(data), dtype=float)
-        depth[~np.isin(renderer.render_segmentation(data), _ROBOT_LABELS)] = np.inf
-        return depth
+        return renderer, renderer.set_state(robot_qpos=robot_qpos)
 
     def _ensure_renderer(self):
         if self._renderer is None:
