@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import DepthFitError, HandDetectionError, ShapeError
 from ..perception.depth import DepthEstimator, fit_depth_scale
 from ..perception.hands import HandDetections, HandDetector, HandKeypoint, disc_mask
+from ..perception.image import pixel_window
 from ..perception.keyframe import Composite, KeyframeChoice, KeyframeSelector
 from ..perception.visibility import Visibility
 from ..preflight import check_video_and_motion
@@ -373,8 +374,7 @@ class ConstraintExtractor:
         depth = self.twin.object_depth
         radius = int(np.ceil(self.config.object_radius_px))
         column, row = int(round(keypoint[0])), int(round(keypoint[1]))
-        r0, r1 = max(row - radius, 0), min(row + radius + 1, depth.shape[0])
-        c0, c1 = max(column - radius, 0), min(column + radius + 1, depth.shape[1])
+        r0, r1, c0, c1 = pixel_window(column, row, radius, depth.shape)
         if r0 >= r1 or c0 >= c1:
             return None
         window = depth[r0:r1, c0:c1]

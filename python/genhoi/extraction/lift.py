@@ -10,6 +10,7 @@ import numpy as np
 from ..camera import Camera
 from ..errors import HandDetectionError
 from ..robot import G1_WRIST_RGB
+from ..perception.image import pixel_window
 from ..perception.visibility import Visibility, VisibilityThresholds, colour_matches
 
 
@@ -75,8 +76,7 @@ def lift_keypoint(
     column, row = int(round(u)), int(round(v))
 
     def window(radius: int, within: np.ndarray | None) -> np.ndarray:
-        r0, r1 = max(row - radius, 0), min(row + radius + 1, height)
-        c0, c1 = max(column - radius, 0), min(column + radius + 1, width)
+        r0, r1, c0, c1 = pixel_window(column, row, radius, metric_depth.shape)
         values = metric_depth[r0:r1, c0:c1]
         keep = np.isfinite(values) & (values > 0)
         if within is not None:

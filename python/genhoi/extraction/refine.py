@@ -9,6 +9,7 @@ import numpy as np
 
 from ..mesh import RaySelection
 from ..perception.contacts import RefinementRule, refine_contact
+from ..perception.image import pixel_window
 from .config import ExtractionConfig, OccludedHit
 from .lift import HandLift
 from .twin import DigitalTwin
@@ -236,8 +237,7 @@ class ContactRefiner:
         mask = self.twin.object_mask
         radius = int(np.ceil(self.config.snap_radius_px))
         column, row = int(round(keypoint[0])), int(round(keypoint[1]))
-        r0, r1 = max(row - radius, 0), min(row + radius + 1, mask.shape[0])
-        c0, c1 = max(column - radius, 0), min(column + radius + 1, mask.shape[1])
+        r0, r1, c0, c1 = pixel_window(column, row, radius, mask.shape)
         rows, columns = np.nonzero(mask[r0:r1, c0:c1])
         if len(rows) == 0:
             return None

@@ -25,4 +25,12 @@ def disc_mask(shape: tuple[int, int], center, radius: float) -> np.ndarray:
     return (columns - u) ** 2 + (rows - v) ** 2 <= radius**2
 
 
-__all__ = ["check_rgb_image", "disc_mask"]
+def pixel_window(column: int, row: int, radius: int, shape: tuple[int, ...]) -> tuple[int, int, int, int]:
+    """``(r0, r1, c0, c1)``: rows ``r0:r1`` and columns ``c0:c1`` of the ``(2·radius + 1)²`` px square around the
+    pixel ``(column, row)``, clipped to an image of ``shape`` ``(H, W, ...)`` (an empty range where it is off it)."""
+    r0, r1 = max(row - radius, 0), min(row + radius + 1, shape[0])
+    c0, c1 = max(column - radius, 0), min(column + radius + 1, shape[1])
+    return r0, r1, c0, c1
+
+
+__all__ = ["check_rgb_image", "disc_mask", "pixel_window"]
