@@ -62,6 +62,19 @@ impl Error {
     }
 }
 
+/// Fails with [`Error::Shape`] (`"{input}: expected {expected} values, got {actual}"`) unless a
+/// slice of `actual` values has the `expected` length.
+pub(crate) fn expect_len(input: &str, actual: usize, expected: usize) -> Result<()> {
+    if actual != expected {
+        return Err(Error::shape(
+            input,
+            format!("{expected} values"),
+            actual.to_string(),
+        ));
+    }
+    Ok(())
+}
+
 /// Fails with [`Error::NonFinite`] on the first NaN or infinity of `values`.
 pub fn check_finite(input: &str, values: &[f64]) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {

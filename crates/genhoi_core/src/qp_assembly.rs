@@ -19,7 +19,7 @@
 //! Every matrix is dense and row-major (`m[i · cols + j]`), the layout numpy hands over; every
 //! entry of the outputs is written on each call (no state between calls).
 
-use crate::error::{Error, Result};
+use crate::error::{expect_len, Error, Result};
 
 /// The floating base's dofs in front of the actuated ones.
 pub const FLOATING_DOFS: usize = 6;
@@ -174,17 +174,6 @@ pub struct QpMatricesMut<'a> {
     pub c: &'a mut [f64],
     pub l: &'a mut [f64],
     pub u: &'a mut [f64],
-}
-
-fn expect_len(input: &str, actual: usize, expected: usize) -> Result<()> {
-    if actual != expected {
-        return Err(Error::shape(
-            input,
-            format!("{expected} values"),
-            format!("{actual}"),
-        ));
-    }
-    Ok(())
 }
 
 fn expect_matrix(input: &str, m: &RowMajor<'_>, rows: usize, cols: usize) -> Result<()> {

@@ -6,7 +6,7 @@
 
 use nalgebra::{Isometry3, UnitQuaternion};
 
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, expect_len, Error, Result};
 use crate::kinematics::{Dof, Frame, Kinematics};
 
 /// Which joints make up the reduced state (indices into the joint order).
@@ -252,13 +252,7 @@ impl Humanoid {
     /// Full `qpos` from a reference and a reduced state, validated.
     pub fn qpos_from_state(&self, qpos_ref: &[f64], state: &[f64]) -> Result<Vec<f64>> {
         self.kinematics.check_qpos("qpos_ref", qpos_ref)?;
-        if state.len() != self.state_len() {
-            return Err(Error::shape(
-                "state",
-                format!("{} values", self.state_len()),
-                format!("{}", state.len()),
-            ));
-        }
+        expect_len("state", state.len(), self.state_len())?;
         check_finite("state", state)?;
         let mut out = vec![0.0; qpos_ref.len()];
         self.reduced.to_qpos(qpos_ref, state, &mut out);

@@ -157,13 +157,7 @@ pub fn smooth_tail(
     if window == 0 {
         return Err(Error::invalid("window", "must be at least 1"));
     }
-    if state_opt.len() != n {
-        return Err(Error::shape(
-            "state_opt",
-            format!("{n} values"),
-            format!("{}", state_opt.len()),
-        ));
-    }
+    crate::error::expect_len("state_opt", state_opt.len(), n)?;
     crate::error::check_finite("state_opt", state_opt)?;
     if bounds.len() != n {
         return Err(Error::shape(

@@ -23,7 +23,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, expect_len, Error, Result};
 use crate::so3;
 
 /// The floating base's dofs in front of the actuated ones.
@@ -257,17 +257,6 @@ pub struct StanceRowsOutputs<'a> {
     pub directed_jacobian: &'a mut [f64],
     /// `(2,)` CoM target − CoM, horizontal (m).
     pub com_error: &'a mut [f64],
-}
-
-fn expect_len(input: &str, actual: usize, expected: usize) -> Result<()> {
-    if actual != expected {
-        return Err(Error::shape(
-            input,
-            format!("{expected} values"),
-            actual.to_string(),
-        ));
-    }
-    Ok(())
 }
 
 fn expect_at_least(input: &str, actual: usize, needed: usize) -> Result<()> {
