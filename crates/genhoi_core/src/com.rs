@@ -560,7 +560,7 @@ mod tests {
             rng.range(-1.0, 1.0),
             rng.range(0.5, 0.9),
         ]);
-        qpos[3..7].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        Kinematics::set_root_rotation(&mut qpos, &q);
         qpos
     }
 
@@ -645,7 +645,7 @@ mod tests {
         for trial in 0..24 {
             let mut qpos_ref = random_qpos(&robot, &mut rng, 0.5);
             let q = random_root_rotation(&mut rng, 0.05);
-            qpos_ref[3..7].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+            Kinematics::set_root_rotation(&mut qpos_ref, &q);
             qpos_ref[7 + 14] = rng.range(0.0, 0.5);
             let mode = if trial % 2 == 0 {
                 Balance::Centre

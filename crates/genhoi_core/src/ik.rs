@@ -201,10 +201,7 @@ impl<'a> IkProblem<'a> {
         }
         if self.rotates_root {
             let q = UnitQuaternion::from_euler_angles(euler[0], euler[1], euler[2]);
-            out[3] = q.w;
-            out[4] = q.i;
-            out[5] = q.j;
-            out[6] = q.k;
+            Kinematics::set_root_rotation(out, &q);
         }
     }
 
@@ -510,10 +507,7 @@ mod tests {
         for trial in 0..20 {
             let mut qpos = random_qpos(&robot, &mut rng, 0.8);
             let rotation = random_root_rotation(&mut rng, 0.3);
-            qpos[3] = rotation.w;
-            qpos[4] = rotation.i;
-            qpos[5] = rotation.j;
-            qpos[6] = rotation.k;
+            Kinematics::set_root_rotation(&mut qpos, &rotation);
             let goal = random_qpos(&robot, &mut rng, 0.8);
             let targets = hand_targets(&robot, &goal, 20.0, 5.0);
             let mut reference = vec![0.0; dofs.len()];

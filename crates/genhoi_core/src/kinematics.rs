@@ -461,6 +461,15 @@ impl Kinematics {
         Isometry3::from_parts(Translation3::new(qpos[0], qpos[1], qpos[2]), rotation)
     }
 
+    /// Writes the root orientation `rotation` into `qpos[3..7]` (wxyz, the order
+    /// [`Kinematics::root_pose`] reads).
+    pub fn set_root_rotation(qpos: &mut [f64], rotation: &UnitQuaternion<f64>) {
+        qpos[3] = rotation.w;
+        qpos[4] = rotation.i;
+        qpos[5] = rotation.j;
+        qpos[6] = rotation.k;
+    }
+
     #[inline]
     fn local(&self, link: &Link, joints: &[f64]) -> Isometry3<f64> {
         match link.motion {

@@ -95,10 +95,7 @@ impl ReducedState {
         out[..3].copy_from_slice(&state[..3]);
         let (roll, pitch, _) = Kinematics::root_pose(qpos_ref).rotation.euler_angles();
         let q = UnitQuaternion::from_euler_angles(roll, pitch, state[YAW]);
-        out[3] = q.w;
-        out[4] = q.i;
-        out[5] = q.j;
-        out[6] = q.k;
+        Kinematics::set_root_rotation(out, &q);
         for (value, joint) in state[WAIST_PITCH..].iter().zip(self.joints()) {
             out[7 + joint] = *value;
         }

@@ -257,10 +257,7 @@ pub(crate) fn blend_tail(humanoid: &Humanoid, qpos_traj: &[f64], tail: &TailBlen
         let target = &mut out[t * width..(t + 1) * width];
         target[..3].copy_from_slice(&state[..3]);
         let q = UnitQuaternion::from_euler_angles(roll, pitch, state[YAW]);
-        target[3] = q.w;
-        target[4] = q.i;
-        target[5] = q.j;
-        target[6] = q.k;
+        Kinematics::set_root_rotation(target, &q);
         for (value, joint) in state[YAW + 1..].iter().zip(reduced.joints()) {
             target[7 + joint] = *value;
         }
@@ -332,10 +329,7 @@ fn qpos_from_coordinates(humanoid: &Humanoid, coordinates: &[f64], out: &mut [f6
         coordinates[4],
         wrap_angle(coordinates[5]),
     );
-    out[3] = q.w;
-    out[4] = q.i;
-    out[5] = q.j;
-    out[6] = q.k;
+    Kinematics::set_root_rotation(out, &q);
     for ((slot, value), (lower, upper)) in out[7..]
         .iter_mut()
         .zip(&coordinates[6..])

@@ -44,14 +44,20 @@ pub fn pose_pairs_array(pairs: &[[Isometry3<f64>; 2]]) -> Array4<f64> {
     out
 }
 
-/// Reads a 4×4 homogeneous matrix (rotation re-orthonormalised through a quaternion).
-pub fn read_matrix(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
-    if m.shape() != [4, 4] {
+/// A `ShapeError` naming `name` unless `m` is `size × size`.
+pub fn expect_square(name: &str, m: ArrayView2<'_, f64>, size: usize) -> PyResult<()> {
+    if m.shape() != [size, size] {
         return Err(ShapeError::new_err(format!(
-            "{name}: expected (4, 4), got {:?}",
+            "{name}: expected ({size}, {size}), got {:?}",
             m.shape()
         )));
     }
+    Ok(())
+}
+
+/// Reads a 4×4 homogeneous matrix (rotation re-orthonormalised through a quaternion).
+pub fn read_matrix(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
+    expect_square(name, m, 4)?;
     let mut matrix = Matrix4::<f64>::zeros();
     for r in 0..4 {
         for c in 0..4 {
@@ -74,12 +80,7 @@ pub const RIGID_TOLERANCE: f64 = 1e-6;
 /// shear, a reflection or a projective last row is an `InvalidInputError` naming `name` (never
 /// silently re-orthonormalised).
 pub fn read_rigid_matrix(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
-    if m.shape() != [4, 4] {
-        return Err(ShapeError::new_err(format!(
-            "{name}: expected (4, 4), got {:?}",
-            m.shape()
-        )));
-    }
+    expect_square(name, m, 4)?;
     let last_row = [m[[3, 0]], m[[3, 1]], m[[3, 2]], m[[3, 3]]];
     if last_row != [0.0, 0.0, 0.0, 1.0] {
         return Err(InvalidInputError::new_err(format!(

@@ -18,7 +18,7 @@ use numpy::{
 };
 use pyo3::prelude::*;
 
-use crate::convert::{pose_pair_array, pose_pairs_array, read_matrix, row_major};
+use crate::convert::{expect_square, pose_pair_array, pose_pairs_array, read_matrix, row_major};
 use crate::errors::{to_py, IntoPyResult, InvalidInputError, ShapeError};
 use crate::robot::Humanoid;
 use crate::terminal_params::PyTerminalParams;
@@ -52,12 +52,7 @@ pub fn bound_pairs(bounds: &[ActiveBound]) -> Vec<(usize, &'static str)> {
 
 /// Reads a 3×3 rotation matrix, rejecting ones that are not orthonormal with det +1 (to 1e-6).
 pub fn read_rotation(name: &str, m: ArrayView2<'_, f64>) -> PyResult<UnitQuaternion<f64>> {
-    if m.shape() != [3, 3] {
-        return Err(ShapeError::new_err(format!(
-            "{name}: expected (3, 3), got {:?}",
-            m.shape()
-        )));
-    }
+    expect_square(name, m, 3)?;
     let matrix = Matrix3::from_fn(|r, c| m[[r, c]]);
     if matrix.iter().any(|v| !v.is_finite()) {
         return Err(crate::errors::NonFiniteError::new_err(format!(
@@ -304,12 +299,7 @@ fn read_pair(name: &str, poses: &PyReadonlyArray3<'_, f64>) -> PyResult<[Isometr
 
 /// Reads a 4×4 pose, rejecting non-finite values and non-rotation blocks.
 fn read_pose(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
-    if m.shape() != [4, 4] {
-        return Err(ShapeError::new_err(format!(
-            "{name}: expected (4, 4), got {:?}",
-            m.shape()
-        )));
-    }
+    expect_square(name, m, 4)?;
     if m.iter().any(|v| !v.is_finite()) {
         return Err(crate::errors::NonFiniteError::new_err(format!(
             "{name}: contains a non-finite value"
