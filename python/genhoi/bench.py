@@ -50,7 +50,7 @@ from .retime import RetargetTiming
 from .trajectory import MOTION_FPS
 from .io import write_json
 from .objects import OBJECT_NAMES
-from .worker_pool import run_in_pool, signals_raise
+from .worker_pool import run_in_pool, signals_deferred, signals_raise
 from .bench_tables import (
     TABLE2_DISTANCES,
     TABLE4_DISTANCES,
@@ -519,7 +519,9 @@ def run_bench(config: BenchConfig, out_dir: str | Path, progress: Callable[[str]
         elif config.workers == 1:
             with signals_raise():
                 for job in pending:
-                    finished(job, run_job(job))
+                    records = run_job(job)
+                    with signals_deferred():  # a finished job is cached whole before a signal stops the bench
+                        finished(job, records)
         else:
             os.environ.setdefault("MUJOCO_GL", "egl")
             run_in_pool(run_job, pending, config.workers, finished)  # workers end with the bench (SIGTERM/SIGINT)
