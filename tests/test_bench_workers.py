@@ -77,8 +77,13 @@ def _workers(process: subprocess.Popen) -> set[int]:
     return _wait(two_or_more, "two worker processes")
 
 
+def _cache_files(out: Path) -> list[Path]:
+    return sorted((out / "cache").iterdir()) if (out / "cache").is_dir() else []
+
+
 def _cache_entries(out: Path) -> list[Path]:
-    return sorted((out / "cache").glob("*.json")) if (out / "cache").is_dir() else []
+    """The finished entries (not the ``.<name>.<random>.json`` temporary file of one being written)."""
+    return [path for path in _cache_files(out) if path.suffix == ".json" and not path.name.startswith(".")]
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
@@ -94,6 +99,7 @@ def test_a_signalled_bench_ends_its_workers_and_keeps_finished_jobs(tmp_path, si
         _wait(lambda: not any(_alive(pid) for pid in workers), "the workers to exit", timeout=60.0)
         finished = _cache_entries(tmp_path)
         assert 1 <= len(finished) < 3, "the queued job must be cancelled, the finished ones kept"
+        assert _cache_files(tmp_path) == finished, "no temporary file is left behind"
         # each kept entry is one a rerun uses (valid, of this job and settings)
         from genhoi import bench, bench_cache
 
@@ -124,3 +130,66 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path):
             process.kill()
         for pid in _descendants(process.pid):
             os.kill(pid, signal.SIGKILL)
+
+
+def _signal_self(signum: int) -> None:
+    """Sends ``signum`` to this process and waits until its Python handler has run (or been deferred)."""
+    os.kill(os.getpid(), signum)
+    for _ in range(100):  # the handler runs between bytecodes of the main thread; give it a few
+        time.sleep(0.001)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_while_a_finished_job_is_handed_over_waits_for_it(tmp_path, signum):
+    """The race behind the flaky subprocess test: a signal landing in ``finished`` (the bench writing a job's cache
+    entry) used to abort that write, losing the finished job (and, between ``mkstemp`` and its ``try``, leaving the
+    temporary file). Now ``finished`` completes, the entry is whole, and the signal stops the pool right after."""
+    from genhoi.errors import Interrupted
+    from genhoi.io import atomic_write
+    from genhoi.worker_pool import run_in_pool
+
+    handed: list[int] = []
+
+    def finished(item: int, result: int) -> None:
+        _signal_self(signum)  # mid-way: before the entry is written
+        atomic_write(tmp_path / f"{item}.json", lambda tmp: tmp.write_text(str(result)))
+        _signal_self(signum)  # a repeated signal (a second Ctrl-C) changes nothing
+        handed.append(item)
+
+    before = {number: signal.getsignal(number) for number in (signal.SIGTERM, signal.SIGINT)}
+    with pytest.raises(Interrupted) as caught:
+        run_in_pool(abs, [-1, -2, -3, -4], 1, finished)
+    assert caught.value.signal_number == signum
+    assert len(handed) == 1, "the first finished item is handed over whole, then the pool stops"
+    assert [path.name for path in tmp_path.iterdir()] == [f"{handed[0]}.json"]  # no temporary file left
+    assert (tmp_path / f"{handed[0]}.json").read_text() == str(abs(handed[0]))
+    assert {number: signal.getsignal(number) for number in before} == before
+
+
+def test_signals_deferred_raises_the_first_held_signal_once_at_its_end():
+    from genhoi.errors import Interrupted
+    from genhoi.worker_pool import signals_deferred, signals_raise
+
+    steps = []
+    with signals_raise():
+        with pytest.raises(Interrupted) as caught:
+            with signals_deferred():
+                with signals_deferred():  # nested: held until the outermost block ends
+                    _signal_self(signal.SIGINT)
+                    steps.append("inner")
+                _signal_self(signal.SIGTERM)
+                steps.append("outer")
+        assert caught.value.signal_number == signal.SIGINT and steps == ["inner", "outer"]
+        _signal_self(signal.SIGTERM)  # one stop per block: a later signal is ignored
+    with signals_raise():  # a new block raises again
+        with pytest.raises(Interrupted):
+            _signal_self(signal.SIGTERM)
+    with signals_raise():
+        with pytest.raises(ValueError):  # the block's own error wins; the held signal is dropped with it
+            with signals_deferred():
+                _signal_self(signal.SIGTERM)
+                raise ValueError("own error")
+        steps.append("after")  # not raised later ...
+        with pytest.raises(Interrupted):  # ... but a new signal stops the block
+            _signal_self(signal.SIGINT)
+    assert steps[-1] == "after"

@@ -128,8 +128,9 @@ def signals_deferred() -> Iterator[None]:
         _Signals.depth -= 1
         signum = _Signals.pending if _Signals.depth == 0 else None
         if signum is not None:
-            _Signals.pending, _Signals.stopping = None, True
+            _Signals.pending = None
     if signum is not None:
+        _Signals.stopping = True
         raise Interrupted(signum)
 
 
