@@ -80,6 +80,9 @@ def test_a_longer_path_gets_more_cycles_at_the_same_speed_and_cadence(cycles):
     # the frames after the walk are the recorded ones, moved by the inserted displacement
     np.testing.assert_array_equal(result.qpos[result.key_frame :, 2:], qpos[KEY:, 2:])
     np.testing.assert_array_equal(result.qpos[: WALK_START + 1], qpos[: WALK_START + 1])
+    # the time map: each frame's joints and height are those of the recorded frame it names
+    assert len(result.source_frames) == len(result.qpos) and result.source_frames[result.key_frame] == KEY
+    np.testing.assert_array_equal(result.qpos[:, 2:], qpos[result.source_frames, 2:])
 
 
 def test_a_shorter_path_loses_cycles_at_the_same_speed():
@@ -89,6 +92,8 @@ def test_a_shorter_path_loses_cycles_at_the_same_speed():
     assert result.cycles == -1 and result.key_frame == KEY - PERIOD and len(result.qpos) == len(qpos) - PERIOD
     np.testing.assert_allclose(result.qpos[result.key_frame, :2], goal_at(qpos, -step), atol=1e-12)
     np.testing.assert_allclose(walk_speeds(result.qpos, WALK_START, WALK_STOP - PERIOD), SPEED, rtol=1e-9)
+    assert len(result.source_frames) == len(result.qpos) and result.source_frames[result.key_frame] == KEY
+    np.testing.assert_array_equal(result.qpos[:, 2:], qpos[result.source_frames, 2:])
     # far nearer than the walk: at most the walk's own cycles go (three here, the walk is 3 periods)
     nearest = retime_walk(qpos, FPS, KEY, qpos[0, :2])
     assert nearest.cycles == -2  # the walk between start and stop holds two whole periods

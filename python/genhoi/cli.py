@@ -160,7 +160,8 @@ def _retarget(args: argparse.Namespace) -> int:
         object_pose=PlanarPose(*args.object_pose) if args.object_pose is not None else None,
         object_name=args.object or "box", object_mesh=args.object_mesh, mass_kg=args.mass, mesh_scale=args.mesh_scale,
         key_frame=key_frame, method=args.method, task=None if args.task == "auto" else args.task,
-        terminal_reference=args.terminal_reference, execution=Execution.TRACK if args.track else Execution.NONE,
+        terminal_reference=args.terminal_reference, timing=args.timing,
+        execution=Execution.TRACK if args.track else Execution.NONE,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
         csv_fps=args.csv_fps,
         seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
@@ -427,6 +428,14 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("recorded", "object_aligned"),
         default="recorded",
         help="the terminal solve's reference key frame: recorded (the paper's, default) or moved with the object",
+    )
+    retarget.add_argument(
+        "--timing",
+        choices=[timing.value for timing in RetargetTiming],
+        default=RetargetTiming.RETIMED.value,
+        help="how the walk covers a changed distance: retimed = whole gait cycles added/removed so it keeps the "
+        "motion's speed and cadence (default; the key frame and all after it shift); blend = the recorded frames, "
+        "steps stretched or shrunk (the paper)",
     )
     retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
     _add_controller_arguments(retarget, "controller of --track", "whole_body: no re-solve at the handover")

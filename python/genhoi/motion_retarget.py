@@ -12,7 +12,8 @@ recorded pose. This module
    from the recorded key frame, the paper's, or with :attr:`TerminalReference.OBJECT_ALIGNED` from the key frame
    moved with the object, :func:`genhoi.optimize.object_aligned_reference` —, quintic tail smoothing over the 3 s
    before it, the correction carried through the frames after it: for a carry, the walk with the object, the
-   put-down and the step back);
+   put-down and the step back); with ``--timing retimed`` (the default) the walk first gains or loses whole gait
+   cycles to cover the changed distance at the recorded speed (:func:`genhoi.retime.retime_walk`);
 4. writes the re-targeted motion in the input's format (and layout) and as genhoi ``.npz``, both with the
    object's trajectory carried along when the input has one (:func:`carried_object_trajectory`),
    ``trajectory.png``, and — when asked to track — executes it with the task's controller (:func:`motion_task`:
@@ -39,6 +40,7 @@ from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, Tr
 from .errors import InvalidInputError
 from .io import write_json, write_png
 from .optimize import RootPath, TerminalConstraints, TerminalParams, retarget_with_result
+from .retime import RetargetTiming
 from .robot import Robot
 from .sources.formats import MotionFormat, ObjectTrajectory, read_motion_record, write_motion
 from .tracking.task import ResolvePolicy
@@ -125,6 +127,10 @@ class RetargetConfig:
         controller, resolve: the tracking controller (default ``whole_body``) and its handover re-solve.
         root_path: :class:`genhoi.optimize.RootPath` of the tail smoothing.
         terminal_reference: :class:`TerminalReference` of the terminal solve.
+        timing: :class:`~genhoi.retime.RetargetTiming` — how the re-targeted walk covers a changed distance:
+            ``retimed`` (default) adds or removes whole gait cycles so the walk keeps the recorded speed and cadence
+            (the key frame and everything after it then shift; report ``timing``), ``blend`` (the paper's) keeps
+            the recorded frames and stretches or shrinks the steps.
         optimization: the terminal problem; ``None`` = ``task``'s (the report records the resolved params and
             task).
         csv_fps: frame rate of a CSV input (the file has none).
@@ -146,6 +152,7 @@ class RetargetConfig:
     resolve: ResolvePolicy = ResolvePolicy.ON
     root_path: RootPath = RootPath.SIMILARITY
     terminal_reference: TerminalReference = TerminalReference.RECORDED
+    timing: RetargetTiming = RetargetTiming.RETIMED
     optimization: TerminalParams | None = None
     csv_fps: float = MOTION_FPS
     seed: int = 0
@@ -165,6 +172,7 @@ class RetargetConfig:
         object.__setattr__(self, "root_path", RootPath(self.root_path))
         object.__setattr__(self, "terminal_reference", as_member(TerminalReference, self.terminal_reference,
                                                                  "terminal_reference"))  # fmt: skip
+        object.__setattr__(self, "timing", as_member(RetargetTiming, self.timing, "timing"))
         if self.key_frame is not None and (isinstance(self.key_frame, bool) or int(self.key_frame) != self.key_frame
                                            or self.key_frame < 0):  # fmt: skip
             raise InvalidInputError(f"key_frame: a frame index ≥ 0 or None (auto), got {self.key_frame!r}")
@@ -389,17 +397,23 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
 
     say("re-targeting …")
     params = resolve_terminal_params(config.optimization, task, float(model.mass))
-    terminal = None
+    terminal, retimed, source_frames = None, None, None
     if config.method is Method.FULL:
         aligned_to = recorded_pose if config.terminal_reference is TerminalReference.OBJECT_ALIGNED else None
         result = retarget_with_result(motion, key, constraints, new_pose, robot=robot, params=params,
                                       window=tail_window(motion.fps), root_path=config.root_path,
-                                      recorded_object_pose=aligned_to)  # fmt: skip
+                                      recorded_object_pose=aligned_to, timing=config.timing)  # fmt: skip
         trajectory, terminal = result.trajectory, result.terminal
+        if result.source_frames is not None:  # re-timed: the key frame (and all after it) moved
+            key, retimed, source_frames = result.key_frame, result, result.source_frames
     else:
         trajectory = motion.copy()
     if record.object_trajectory is not None:
-        carried = carried_object_trajectory(robot, record.object_trajectory, motion, trajectory, recorded_pose,
+        recorded_motion, recorded_object = motion, record.object_trajectory
+        if source_frames is not None:  # compare the re-targeted frames with the recorded frames they come from
+            recorded_motion, recorded_object = retimed_recording(motion, record.object_trajectory,
+                                                                 source_frames)  # fmt: skip
+        carried = carried_object_trajectory(robot, recorded_object, recorded_motion, trajectory, recorded_pose,
                                             new_pose)  # fmt: skip
     else:
         carried = None
@@ -420,7 +434,9 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
         "motion_file": str(config.motion_file),
         "input": {"format": record.format.value, "layout": None if record.layout is None else record.layout.value,
                   "fps": motion.fps, "frames": len(motion)},
-        "key_frame": {"frame": key, "time_s": key / motion.fps, "rule": choice.rule.value, "detail": choice.detail},
+        "key_frame": {"frame": choice.frame, "time_s": choice.frame / motion.fps, "rule": choice.rule.value,
+                      "detail": choice.detail},
+        "timing": _timing_record(config, retimed, choice.frame, key, len(motion), len(trajectory)),
         "task": task.value,
         "object_pose": _pose_record(recorded_pose),
         "to_pose": _pose_record(new_pose),
@@ -521,6 +537,10 @@ def retarget_summary(report: dict) -> str:
     ]
     if report["solver"]:
         lines.append(f"  terminal solve     {report['solver']['status']}, reach {report['solver']['reach']}")
+    timing = report.get("timing")
+    if timing and timing["cycles"]:
+        lines.append(f"  timing             {timing['timing']}: {timing['cycles']:+d} gait cycles, key frame "
+                     f"{timing['recorded_key_frame']} → {timing['key_frame']}, {timing['frames']} frames")  # fmt: skip
     if "lifted" in report:
         fell = ", FELL" if report["fell"] else ""
         lines.append(
@@ -535,6 +555,28 @@ def retarget_summary(report: dict) -> str:
     for name, path in report["files"].items():
         lines.append(f"  {name:<18} {path}")
     return "\n".join(lines)
+
+
+def retimed_recording(
+    motion: Trajectory, object_trajectory: ObjectTrajectory, source_frames: np.ndarray
+) -> tuple[Trajectory, ObjectTrajectory]:
+    """The recorded ``motion`` and ``object_trajectory`` on the frames of a re-timed re-targeting: frame ``t`` is
+    recorded frame ``source_frames[t]`` (:attr:`genhoi.optimize.Retargeted.source_frames`); object frames past the
+    motion's end follow as recorded."""
+    source = np.asarray(source_frames, dtype=int)
+    frames = np.concatenate([source, np.arange(len(motion), len(object_trajectory))])
+    frames = frames[frames < len(object_trajectory)]
+    warped = ObjectTrajectory(object_trajectory.positions[frames], object_trajectory.quaternions_wxyz[frames],
+                              object_trajectory.fps)  # fmt: skip
+    return Trajectory(motion.qpos[source], motion.fps, motion.joint_names), warped
+
+
+def _timing_record(config: RetargetConfig, retimed, recorded_key: int, key: int, frames: int, out_frames: int) -> dict:
+    """``report.json``'s ``timing``: the :class:`~genhoi.retime.RetargetTiming` used, the gait cycles it inserted
+    (> 0) or removed (< 0), and the key frame and length of the written motion (frames of the input's rate)."""
+    return {"timing": config.timing.value, "cycles": 0 if retimed is None else int(retimed.cycles),
+            "recorded_key_frame": int(recorded_key), "key_frame": int(key), "recorded_frames": int(frames),
+            "frames": int(out_frames)}  # fmt: skip
 
 
 def _default_layout():
@@ -590,5 +632,6 @@ __all__ = [
     "rests_on_the_ground",
     "retarget_motion",
     "retarget_summary",
+    "retimed_recording",
     "tail_window",
 ]

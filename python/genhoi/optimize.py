@@ -391,12 +391,15 @@ class Retargeted:
         terminal: the terminal solve.
         key_frame: the key frame's index in :attr:`trajectory` (the recorded one unless re-timed).
         cycles: gait cycles the re-timing inserted (> 0) or removed (< 0) (:func:`genhoi.retime.retime_walk`).
+        source_frames: ``(len(trajectory),)`` the recorded frame each frame comes from when re-timed
+            (:attr:`genhoi.retime.Retimed.source_frames`); ``None``: frame for frame.
     """
 
     trajectory: Trajectory
     terminal: TerminalResult
     key_frame: int
     cycles: int = 0
+    source_frames: np.ndarray | None = None
 
 
 def _retarget(robot, trajectory, key_frame, constraints, object_poses, params, window, root_path):
@@ -453,12 +456,12 @@ def retarget_with_result(
     else:
         reference = object_aligned_reference(trajectory.qpos[key], recorded_object_pose, pose)
     terminal = solve_terminal(robot, reference, constraints.world_targets(pose), params)
-    qpos, cycles = trajectory.qpos, 0
+    qpos, cycles, source = trajectory.qpos, 0, None
     if timing is RetargetTiming.RETIMED:
         retimed = retime_walk(qpos, trajectory.fps, key, terminal.qpos[:2], retime_settings)
-        qpos, key, cycles = retimed.qpos, retimed.key_frame, retimed.cycles
+        qpos, key, cycles, source = retimed.qpos, retimed.key_frame, retimed.cycles, retimed.source_frames
     qpos = smooth_tail(qpos, key, terminal.qpos, window, robot=robot, params=params, root_path=root_path)
-    return Retargeted(Trajectory(qpos, trajectory.fps, trajectory.joint_names), terminal, key, cycles)
+    return Retargeted(Trajectory(qpos, trajectory.fps, trajectory.joint_names), terminal, key, cycles, source)
 
 
 retarget = returning_part(

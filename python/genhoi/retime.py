@@ -86,6 +86,8 @@ class Retimed:
         period_frames: the gait period found (frames; 0 when the walk has none).
         cycle_displacement: ``(2,)`` the root's horizontal displacement over one cycle (m, world).
         walk_frames: ``(start, stop)`` frames of the recorded walk.
+        source_frames: ``(T + cycles·period,)`` the recorded frame each re-timed frame repeats (its joints, moved
+            on horizontally): the time map that carries anything recorded alongside (an object's trajectory) over.
     """
 
     qpos: np.ndarray
@@ -94,6 +96,7 @@ class Retimed:
     period_frames: int
     cycle_displacement: np.ndarray
     walk_frames: tuple[int, int]
+    source_frames: np.ndarray
 
 
 def walk_frames(qpos: np.ndarray, key_frame: int, radius_m: float) -> tuple[int, int]:
@@ -164,7 +167,8 @@ def retime_walk(
         raise InvalidInputError(f"key_frame: {key_frame} outside the trajectory's {len(frames)} frames")
     key_frame = int(key_frame)
     start, stop = walk_frames(frames, key_frame, settings.moving_radius_m)
-    unchanged = Retimed(frames.copy(), key_frame, 0, 0, np.zeros(2), (start, stop))
+    identity = np.arange(len(frames))
+    unchanged = Retimed(frames.copy(), key_frame, 0, 0, np.zeros(2), (start, stop), identity)
     min_lag = int(np.ceil(settings.min_period_s * fps))
     max_lag = int(np.floor(settings.max_period_s * fps))
     if stop - start < min_lag + 2:
@@ -183,7 +187,7 @@ def retime_walk(
         return unchanged
     cycles = int(np.ceil((wanted_length / settings.max_stretch - recorded_length) / step - 1e-9))
     cycles = max(cycles, -((stop - start) // period))
-    found = Retimed(frames.copy(), key_frame, 0, period, displacement, (start, stop))
+    found = Retimed(frames.copy(), key_frame, 0, period, displacement, (start, stop), identity)
     if cycles == 0:
         return found
     if cycles > 0:
@@ -196,6 +200,8 @@ def retime_walk(
         after = frames[end + 1 :].copy()
         after[:, :2] += cycles * displacement
         retimed = np.concatenate([*parts, after])
+        source = np.concatenate([identity[: end + 1], np.tile(identity[end - period + 1 : end + 1], cycles),
+                                 identity[end + 1 :]])  # fmt: skip
     else:
         removed = -cycles * period
         first = max(start, (start + stop - removed) // 2)  # the cut is frames first+1 … first+removed
@@ -203,8 +209,9 @@ def retime_walk(
         after = frames[last + 1 :].copy()
         after[:, :2] -= frames[last, :2] - frames[first, :2]
         retimed = np.concatenate([frames[: first + 1], after])
+        source = np.concatenate([identity[: first + 1], identity[last + 1 :]])
         displacement = (frames[last, :2] - frames[first, :2]) / -cycles
-    return Retimed(retimed, key_frame + cycles * period, cycles, period, displacement, (start, stop))
+    return Retimed(retimed, key_frame + cycles * period, cycles, period, displacement, (start, stop), source)
 
 
 __all__ = ["LEG_COLUMNS", "RetargetTiming", "RetimeSettings", "Retimed", "gait_period", "retime_walk", "walk_frames"]
