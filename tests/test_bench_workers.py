@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -164,6 +165,11 @@ def test_a_signal_while_a_finished_job_is_handed_over_waits_for_it(tmp_path, sig
     assert [path.name for path in tmp_path.iterdir()] == [f"{handed[0]}.json"]  # no temporary file left
     assert (tmp_path / f"{handed[0]}.json").read_text() == str(abs(handed[0]))
     assert {number: signal.getsignal(number) for number in before} == before
+    # the pool is wound down before the error propagates: its manager thread, still closing the pool's pipes at
+    # interpreter exit, raced concurrent.futures' exit hook ("Exception ignored ... Bad file descriptor")
+    from concurrent.futures.process import _ExecutorManagerThread
+
+    assert not [thread for thread in threading.enumerate() if isinstance(thread, _ExecutorManagerThread)]
 
 
 def test_signals_deferred_raises_the_first_held_signal_once_at_its_end():
