@@ -290,6 +290,9 @@ class TrialRecord:
     #: Table IV: the trial's object offset from the evaluation placement ``[dx m, dy m, yaw deg]``
     #: (:func:`table4_placement`; None elsewhere)
     placement_offset: list[float] | None = None
+    #: ``carry``: the put-down correction of stage 5 (:meth:`genhoi.put_down.PutDownCorrection.to_dict`: what it
+    #: moved; None elsewhere)
+    put_down_correction: dict | None = None
 
 
 def run_job(job: Job) -> list[dict]:
@@ -376,8 +379,10 @@ def run_job(job: Job) -> list[dict]:
                 contacts = contact_object @ pose[:3, :3].T + pose[:3, 3]
                 placement = trial if job.table == "table4" else 0
                 if placement not in solved:
-                    solved[placement] = _solve(job, method, failure, motion, constraints, pose, robot, params)
-                trajectory, key_frame, method_failure, solve_time = solved[placement]
+                    carry_pose = carry_to.pose(pose) if carry_to is not None else None
+                    solved[placement] = _solve(job, method, failure, motion, constraints, pose, robot, params,
+                                               carry_pose)  # fmt: skip
+                trajectory, key_frame, method_failure, solve_time, put_down = solved[placement]
                 clock = time.perf_counter()
                 trial_seed = job.seed * 100 + trial
                 common = (job.table, job.object_name, float(distance), method, trial, trial_seed)
@@ -418,22 +423,32 @@ def run_job(job: Job) -> list[dict]:
                     execution["fall_time_s"], execution["resolve_ran"], execution["root_correction"],
                     execution["arrival_root_error_m"], execution["handover_time_s"], execution["torque_saturation"],
                     float(rollout.real_time_factor), drops, job.task.value, carry_error, offset,
+                    None if put_down is None else put_down.to_dict(),
                 )))  # fmt: skip
     return records
 
 
 def _solve(
-    job: Job, method: str, failure: str | None, motion, constraints, pose: np.ndarray, robot, params: TerminalParams
+    job: Job,
+    method: str,
+    failure: str | None,
+    motion,
+    constraints,
+    pose: np.ndarray,
+    robot,
+    params: TerminalParams,
+    carry_pose: np.ndarray | None = None,
 ) -> tuple:
     """One method's trajectory for an object at ``pose`` (4×4): ``(trajectory or None, its key frame or None,
-    failure or None, solve time s)``; Table IV's ``full`` re-targets the constraints to ``pose`` with the job's
-    :class:`~genhoi.retime.RetargetTiming` (a re-timed walk moves the key frame)."""
+    failure or None, solve time s, put-down correction or None)``; Table IV's ``full`` re-targets the constraints to
+    ``pose`` with the job's :class:`~genhoi.retime.RetargetTiming` (a re-timed walk moves the key frame); a carry
+    (``carry_pose (4, 4)``: its target) gets the put-down correction (:func:`genhoi.pipeline.carry_put_down`)."""
     from .errors import GenhoiError
     from .optimize import TerminalConstraints, retarget_with_result
-    from .pipeline import optimize_motion
+    from .pipeline import carry_put_down, optimize_motion
 
     clock = time.perf_counter()
-    trajectory = None
+    trajectory, put_down = None, None
     key_frame = None if constraints is None else int(constraints.key_frame)
     method_failure = None if Method(method) is Method.RAW else failure  # raw needs no constraints
     if method_failure is None:
@@ -450,9 +465,10 @@ def _solve(
             else:
                 trajectory, _ = optimize_motion(robot, motion, constraints, Method(method), job.root_path,
                                                 params=params)  # fmt: skip
+                trajectory, put_down = carry_put_down(robot, trajectory, constraints, carry_pose, Method(method))
         except GenhoiError as error:
             method_failure = f"{type(error).__name__}: {error}"
-    return trajectory, key_frame, method_failure, time.perf_counter() - clock
+    return trajectory, key_frame, method_failure, time.perf_counter() - clock, put_down
 
 
 def _job_settings(job: Job) -> dict:

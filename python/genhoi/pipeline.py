@@ -215,6 +215,19 @@ def optimize_motion(
     return Trajectory(qpos, motion.fps, motion.joint_names), result
 
 
+def carry_put_down(robot: Robot, trajectory: Trajectory, constraints, target_pose: np.ndarray | None, method: Method):
+    """Stage 5's second correction, for a ``carry``: the motion's carry walk moved so that its put-down lands on
+    ``target_pose (4, 4)`` (world; :func:`carry_target`, the user's ``--carry-to``) —
+    :func:`genhoi.put_down.correct_put_down` from the key frame of ``constraints`` and the object's twin pose there.
+    Returns ``(trajectory, genhoi.put_down.PutDownCorrection or None)``: unchanged (``None``) for ``raw``, without
+    constraints or without a target."""
+    if target_pose is None or constraints is None or Method(method) is Method.RAW:
+        return trajectory, None
+    from .put_down import correct_put_down
+
+    return correct_put_down(robot, trajectory, int(constraints.key_frame), constraints.object_pose, target_pose)
+
+
 def coarse_poses(constraints) -> np.ndarray:
     """``(2, 4, 4)`` hand targets at the coarse (unrefined) lifted points, orientations ``R*``:
     the paper's "W/o Cont. Det." targets."""
@@ -402,6 +415,10 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
     with timer.stage("optimization", progress):
         params = terminal_params(scene, config.optimization, config.scene.task)
         optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path, params=params)
+        put_down = None
+        if config.scene.task is TaskName.CARRY:  # the second correction: the put-down onto the user's target
+            target_pose = carry_target(scene, config).pose(scene.object_pose)
+            optimized, put_down = carry_put_down(robot, optimized, constraints, target_pose, config.method)
         if out is not None:
             optimized.save(out / "motion_optimized.npz")
             raw_hands = robot.hand_poses(motion.qpos)[:, :, :3, 3]
@@ -445,6 +462,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         "execution": to_jsonable(execution_record(rollout)),
         "evaluation": to_jsonable(evaluation.to_dict()),
         "carry": None if carry is None else to_jsonable(dataclasses.asdict(carry)),
+        "put_down_correction": None if put_down is None else put_down.to_dict(),
         "key_frame": int(constraints.key_frame),
         "true_contact_frame": int(truth.contact_frame) if truth is not None else None,
         "solver": None if result is None else {
@@ -509,6 +527,7 @@ __all__ = [
     "summary",
     "build_scene",
     "optimize_motion",
+    "carry_put_down",
     "tracking_task",
     "task_for_targets",
     "object_model",

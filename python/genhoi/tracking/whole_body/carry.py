@@ -97,35 +97,43 @@ class CarrySchedule:
         ``WALKING_SPEED`` (m/s, 0.15 s smoothing); it starts ``WALK_LEAD_S`` before that run; the put-down ends at
         the next such run travelling more than ``STEP_TRAVEL_M`` (the step back) or at the end; the touch-down is
         ``RELEASE_BEFORE_S`` before that."""
-        qpos = np.asarray(qpos, dtype=float)
-        if qpos.ndim != 2 or len(qpos) < 3 or not fps > 0:
-            raise InvalidInputError("qpos, fps: need a (T, 36) motion with T >= 3 and fps > 0")
-        from .walk import _smooth
-
-        path = _smooth(qpos[:, :2], 0.15 * fps)
-        speed = np.linalg.norm(np.gradient(path, axis=0), axis=1) * fps
-        moving = speed > WALKING_SPEED
-        moving[: int(key_frame) + 1] = False
-        runs, start = [], None
-        for frame, flag in enumerate(np.append(moving, False)):
-            if flag and start is None:
-                start = frame
-            elif not flag and start is not None:
-                runs.append((start, frame - 1))
-                start = None
-        if not runs:
-            raise InvalidInputError("qpos: no walk after the key frame (not a carry motion)")
-        walk = max(runs, key=lambda run: run[1] - run[0])
-        # the step back: the next run that travels STEP_TRAVEL_M (the bend down to the put-down moves the pelvis a
-        # little too)
-        after = [
-            run for run in runs if run[0] > walk[1] and np.linalg.norm(path[run[1]] - path[run[0]]) > STEP_TRAVEL_M
-        ]
-        end = after[0][0] if after else len(qpos) - 1
+        walk, end = carry_walk_frames(qpos, fps, key_frame)
         carry_start = max(walk[0] / fps - WALK_LEAD_S, (int(key_frame) + 1) / fps)
         release = end / fps
         put_down = max(release - RELEASE_BEFORE_S, walk[1] / fps)
         return CarrySchedule(carry_start, put_down, release)
+
+
+def carry_walk_frames(qpos: np.ndarray, fps: float, key_frame: int) -> tuple[tuple[int, int], int]:
+    """The carry walk of a carry motion ``qpos (T, 36)`` at ``fps`` (Hz) with its first contact at ``key_frame``
+    (:meth:`CarrySchedule.from_reference`): ``((first, last) frame of the walk, the put-down's end frame)`` — the
+    walk the longest run after the key frame with the root's horizontal speed above ``WALKING_SPEED`` (m/s, 0.15 s
+    smoothing), the put-down ending at the next such run travelling more than ``STEP_TRAVEL_M`` (the step back) or
+    at the last frame."""
+    qpos = np.asarray(qpos, dtype=float)
+    if qpos.ndim != 2 or len(qpos) < 3 or not fps > 0:
+        raise InvalidInputError("qpos, fps: need a (T, 36) motion with T >= 3 and fps > 0")
+    from .walk import _smooth
+
+    path = _smooth(qpos[:, :2], 0.15 * fps)
+    speed = np.linalg.norm(np.gradient(path, axis=0), axis=1) * fps
+    moving = speed > WALKING_SPEED
+    moving[: int(key_frame) + 1] = False
+    runs, start = [], None
+    for frame, flag in enumerate(np.append(moving, False)):
+        if flag and start is None:
+            start = frame
+        elif not flag and start is not None:
+            runs.append((start, frame - 1))
+            start = None
+    if not runs:
+        raise InvalidInputError("qpos: no walk after the key frame (not a carry motion)")
+    walk = max(runs, key=lambda run: run[1] - run[0])
+    # the step back: the next run that travels STEP_TRAVEL_M (the bend down to the put-down moves the pelvis a
+    # little too)
+    after = [run for run in runs if run[0] > walk[1] and np.linalg.norm(path[run[1]] - path[run[0]]) > STEP_TRAVEL_M]
+    end = after[0][0] if after else len(qpos) - 1
+    return (int(walk[0]), int(walk[1])), int(end)
 
 
 class CarryingWalk(WalkPhase):
@@ -628,4 +636,4 @@ def _placed_at(
 
 register_controller("whole_body_carry", CarryingWholeBodyController)
 
-__all__ = ["CarrySchedule", "CarryingWholeBodyController", "StancePalms"]
+__all__ = ["CarrySchedule", "CarryingWholeBodyController", "StancePalms", "carry_walk_frames"]
