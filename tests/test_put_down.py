@@ -178,12 +178,9 @@ def test_on_the_demonstrators_carry_the_recovered_motion_lands_on_the_target_onc
     assert truth.distance_m < 0.01 and abs(truth.turn_deg) < 1.0
     recovered = SimMotionSource(trajectory=demo.trajectory, seed=3).recover(None)
 
-    class _Constraints:  # the two facts the correction reads of stage 4's record
-        key_frame, object_pose = key, held
-
-    corrected, record = carry_put_down(robot, recovered, _Constraints, carry.target_pose, Method.FULL)
+    corrected, record = carry_put_down(robot, recovered, key, held, carry.target_pose, Method.FULL)
     assert record is not None and record.distance_m > 0.05  # the recovery error moved the put-down
     landed = predicted_put_down(robot, corrected.qpos, key, record.touch_down_frame, held)
     np.testing.assert_allclose(landed[:2, 3], carry.target_pose[:2, 3], atol=1e-6)
-    unchanged, none = carry_put_down(robot, recovered, _Constraints, carry.target_pose, Method.RAW)
+    unchanged, none = carry_put_down(robot, recovered, key, held, carry.target_pose, Method.RAW)
     assert none is None and unchanged is recovered

@@ -465,7 +465,9 @@ def _solve(
             else:
                 trajectory, _ = optimize_motion(robot, motion, constraints, Method(method), job.root_path,
                                                 params=params)  # fmt: skip
-                trajectory, put_down = carry_put_down(robot, trajectory, constraints, carry_pose, Method(method))
+                if constraints is not None:
+                    key, held = int(constraints.key_frame), constraints.object_pose
+                    trajectory, put_down = carry_put_down(robot, trajectory, key, held, carry_pose, Method(method))
         except GenhoiError as error:
             method_failure = f"{type(error).__name__}: {error}"
     return trajectory, key_frame, method_failure, time.perf_counter() - clock, put_down

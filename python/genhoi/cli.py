@@ -162,6 +162,7 @@ def _retarget(args: argparse.Namespace) -> int:
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
         csv_fps=args.csv_fps,
         seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
+        put_down_to=None if args.put_down_to is None else tuple(args.put_down_to),
     )  # fmt: skip
 
     def progress(message: str) -> None:
@@ -402,6 +403,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar=("X", "Y", "Z", "YAW"),
         required=True,
         help="the new object pose: centroid (m) and heading (deg)",
+    )
+    retarget.add_argument(
+        "--put-down-to",
+        type=_finite_float,
+        nargs=3,
+        metavar=("X", "Y", "YAW"),
+        default=None,
+        help="a carry: where to put the object down, centroid x y (m) on the floor it starts on and heading (deg); "
+        "the carry walk is corrected so that the put-down lands there (default: where the re-targeted motion puts it)",
     )
     retarget.add_argument(
         "--key-frame",

@@ -40,6 +40,7 @@ from .errors import InvalidInputError
 from .io import write_json, write_png
 from .optimize import RootPath, TerminalConstraints, TerminalParams, retarget_with_result
 from .robot import Robot
+from .sim.carry import CarryTarget
 from .sources.formats import MotionFormat, ObjectTrajectory, read_motion_record, write_motion
 from .tracking.task import ResolvePolicy
 from .trajectory import MOTION_FPS, TAIL_WINDOW_FRAMES, Trajectory
@@ -129,6 +130,10 @@ class RetargetConfig:
             task).
         csv_fps: frame rate of a CSV input (the file has none).
         seed, width, height, render_rollout: simulation seed, video size (px), whether to write ``rollout.mp4``.
+        put_down_to: for a carry, where the object is to be put down (:class:`~genhoi.sim.carry.CarryTarget`:
+            centroid x, y in m on the floor it starts on, heading in deg; ``--put-down-to X Y YAW``): the re-targeted
+            motion's carry walk is moved so that its put-down lands there (:func:`genhoi.put_down.correct_put_down`)
+            and the carry is evaluated against it; ``None``: the put-down where the re-targeted motion makes it.
     """
 
     motion_file: str
@@ -152,8 +157,11 @@ class RetargetConfig:
     width: int = 640
     height: int = 480
     render_rollout: bool = True
+    put_down_to: CarryTarget | None = None
 
     def __post_init__(self) -> None:
+        if isinstance(self.put_down_to, (tuple, list)):
+            object.__setattr__(self, "put_down_to", CarryTarget(*self.put_down_to))
         object.__setattr__(self, "method", Method(self.method))
         if self.method not in (Method.FULL, Method.RAW):
             raise InvalidInputError(f"method: 'full' (re-target) or 'raw' (the input as is), got '{self.method.value}'")
@@ -398,6 +406,12 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
         trajectory, terminal = result.trajectory, result.terminal
     else:
         trajectory = motion.copy()
+    put_down, put_down_target = None, None
+    if config.put_down_to is not None and task is TaskName.CARRY:  # the second correction: the user's put-down
+        from .pipeline import carry_put_down
+
+        put_down_target = config.put_down_to.pose(new_pose)
+        trajectory, put_down = carry_put_down(robot, trajectory, key, new_pose, put_down_target, config.method)
     if record.object_trajectory is not None:
         carried = carried_object_trajectory(robot, record.object_trajectory, motion, trajectory, recorded_pose,
                                             new_pose)  # fmt: skip
@@ -429,6 +443,7 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
             "status": terminal.status.value, "iterations": int(terminal.iterations), "cost": float(terminal.cost),
             "reach": terminal.reach.value,
         },
+        "put_down_correction": None if put_down is None else put_down.to_dict(),
         "files": written,
         "config": replace(config, optimization=params, task=task).to_dict(),  # the task and terminal problem resolved
     }  # fmt: skip
@@ -456,7 +471,8 @@ def retarget_motion(config: RetargetConfig, out_dir: str | Path | None, progress
             "evaluation": evaluation.to_dict(),
         })  # fmt: skip
         if task is TaskName.CARRY:
-            report["carry"] = _carry_record(robot, rollout, trajectory, key, model, new_pose, carried)
+            report["carry"] = _carry_record(robot, rollout, trajectory, key, model, new_pose, carried,
+                                            put_down_target)  # fmt: skip
         if out is not None:
             rollout.save(out / "rollout.npz")
             if config.render_rollout:
@@ -492,9 +508,10 @@ def put_down_pose(
     return PlanarPose(planar.x, planar.y, 0.0, planar.yaw_deg).matrix() @ object_pose
 
 
-def _carry_record(robot, rollout, trajectory, key, model, new_pose, carried) -> dict:
-    """The carry metrics of a tracked carry against where the re-targeted motion puts the object down (the carried
-    object trajectory's last pose, else :func:`put_down_pose`)."""
+def _carry_record(robot, rollout, trajectory, key, model, new_pose, carried, target=None) -> dict:
+    """The carry metrics of a tracked carry against ``target (4, 4)`` (the user's ``put_down_to``), else where the
+    re-targeted motion puts the object down (the carried object trajectory's last pose, else
+    :func:`put_down_pose`)."""
     import dataclasses
 
     from .carry_metrics import evaluate_carry
@@ -502,7 +519,9 @@ def _carry_record(robot, rollout, trajectory, key, model, new_pose, carried) -> 
     from .tracking.whole_body.carry import CarrySchedule
 
     schedule = CarrySchedule.from_reference(trajectory.qpos, trajectory.fps, key)
-    if carried is not None:
+    if target is not None:
+        pass
+    elif carried is not None:
         target = carried.pose(len(carried) - 1)
     else:
         target = put_down_pose(robot, trajectory, key, int(round(schedule.release_s * trajectory.fps)), new_pose)

@@ -215,17 +215,24 @@ def optimize_motion(
     return Trajectory(qpos, motion.fps, motion.joint_names), result
 
 
-def carry_put_down(robot: Robot, trajectory: Trajectory, constraints, target_pose: np.ndarray | None, method: Method):
+def carry_put_down(
+    robot: Robot,
+    trajectory: Trajectory,
+    key_frame: int,
+    object_pose: np.ndarray,
+    target_pose: np.ndarray | None,
+    method: Method,
+):
     """Stage 5's second correction, for a ``carry``: the motion's carry walk moved so that its put-down lands on
     ``target_pose (4, 4)`` (world; :func:`carry_target`, the user's ``--carry-to``) —
-    :func:`genhoi.put_down.correct_put_down` from the key frame of ``constraints`` and the object's twin pose there.
-    Returns ``(trajectory, genhoi.put_down.PutDownCorrection or None)``: unchanged (``None``) for ``raw``, without
-    constraints or without a target."""
-    if target_pose is None or constraints is None or Method(method) is Method.RAW:
+    :func:`genhoi.put_down.correct_put_down` from ``key_frame`` (the first contact) and ``object_pose (4, 4)`` (the
+    object's twin pose there, world). Returns ``(trajectory, genhoi.put_down.PutDownCorrection or None)``: unchanged
+    (``None``) for ``raw`` or without a target."""
+    if target_pose is None or Method(method) is Method.RAW:
         return trajectory, None
     from .put_down import correct_put_down
 
-    return correct_put_down(robot, trajectory, int(constraints.key_frame), constraints.object_pose, target_pose)
+    return correct_put_down(robot, trajectory, int(key_frame), object_pose, target_pose)
 
 
 def coarse_poses(constraints) -> np.ndarray:
@@ -418,7 +425,8 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         put_down = None
         if config.scene.task is TaskName.CARRY:  # the second correction: the put-down onto the user's target
             target_pose = carry_target(scene, config).pose(scene.object_pose)
-            optimized, put_down = carry_put_down(robot, optimized, constraints, target_pose, config.method)
+            optimized, put_down = carry_put_down(robot, optimized, int(constraints.key_frame), constraints.object_pose,
+                                                 target_pose, config.method)  # fmt: skip
         if out is not None:
             optimized.save(out / "motion_optimized.npz")
             raw_hands = robot.hand_poses(motion.qpos)[:, :, :3, 3]
