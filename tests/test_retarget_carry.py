@@ -128,3 +128,22 @@ def test_the_retargeted_carry_lifts_the_moved_box_and_the_recorded_one_does_not(
     baseline = retarget_motion(raw, None).report
     assert baseline["task"] == "carry"
     assert not baseline["lifted"] and baseline["lift_duration_s"] < 1.0
+
+
+def test_put_down_to_moves_the_carry_walk_so_that_the_box_is_put_down_there(carry, tmp_path):
+    to_pose, demo = carry["to_pose"], carry["demo"]
+    # the user's put-down: 0.3 m ahead and 0.2 m to the right of where the recording put it, heading 100°
+    x, y, yaw = float(demo.target_pose[0, 3]) + 0.3, float(demo.target_pose[1, 3]) - 0.2, 100.0
+    config = RetargetConfig(str(carry["path"]), to_pose, put_down_to=(x, y, yaw), render_rollout=False)
+    report = retarget_motion(config, tmp_path).report
+    correction = report["put_down_correction"]
+    assert correction["target_xy_yaw"] == pytest.approx([x, y, yaw])
+    assert correction["distance_m"] > 0.1  # the re-targeted motion put it elsewhere
+    # the object trajectory written with the motion (carried by the palms, resting where they leave it) ends there
+    written = read_motion_record(tmp_path / "motion_retargeted.npz").object_trajectory
+    final = written.pose(len(written) - 1)
+    np.testing.assert_allclose(final[:2, 3], [x, y], atol=0.03)
+    # (the heading within the few degrees by which the terminal solve's palms miss the moved box's 20° turn: the
+    # written trajectory carries the recorded box by the palms, the correction the box at its new pose)
+    assert PlanarPose.from_matrix(final).yaw_deg == pytest.approx(yaw, abs=5.0)
+    assert retarget_motion(RetargetConfig(str(carry["path"]), to_pose), None).report["put_down_correction"] is None
