@@ -150,6 +150,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _retarget(args: argparse.Namespace) -> int:
     from .motion_retarget import Execution, PlanarPose, RetargetConfig, retarget_motion, retarget_summary
+    from .sim.carry import CarryTarget
     from .tracking.task import ResolvePolicy
 
     key_frame = None if args.key_frame == "auto" else int(args.key_frame)
@@ -162,7 +163,7 @@ def _retarget(args: argparse.Namespace) -> int:
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
         csv_fps=args.csv_fps,
         seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
-        put_down_to=None if args.put_down_to is None else tuple(args.put_down_to),
+        put_down_to=None if args.put_down_to is None else CarryTarget(*args.put_down_to),
     )  # fmt: skip
 
     def progress(message: str) -> None:

@@ -160,8 +160,10 @@ class RetargetConfig:
     put_down_to: CarryTarget | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.put_down_to, (tuple, list)):
+        if isinstance(self.put_down_to, (tuple, list)):  # X Y YAW
             object.__setattr__(self, "put_down_to", CarryTarget(*self.put_down_to))
+        elif isinstance(self.put_down_to, dict):  # as to_dict writes it
+            object.__setattr__(self, "put_down_to", CarryTarget(**self.put_down_to))
         object.__setattr__(self, "method", Method(self.method))
         if self.method not in (Method.FULL, Method.RAW):
             raise InvalidInputError(f"method: 'full' (re-target) or 'raw' (the input as is), got '{self.method.value}'")
