@@ -184,3 +184,31 @@ def test_on_the_demonstrators_carry_the_recovered_motion_lands_on_the_target_onc
     np.testing.assert_allclose(landed[:2, 3], carry.target_pose[:2, 3], atol=1e-6)
     unchanged, none = carry_put_down(robot, recovered, key, held, carry.target_pose, Method.RAW)
     assert none is None and unchanged is recovered
+
+
+def test_genhoi_run_carry_tracks_the_motion_corrected_onto_the_users_target(robot, monkeypatch):
+    """``genhoi run --task carry --carry-to X Y YAW``: the motion handed to the controller puts the object down at
+    the user's target (the tracking itself is stopped: test_carry covers the controller)."""
+    from genhoi import pipeline
+    from genhoi.put_down import predicted_put_down as predicted
+
+    class _Tracked(Exception):
+        pass
+
+    seen = {}
+
+    def _track(scene, trajectory, config, model=None, task=None):
+        seen["trajectory"], seen["key"], seen["scene"] = trajectory, task.key_frame, scene
+        raise _Tracked
+
+    monkeypatch.setattr(pipeline, "track", _track)
+    config = RunConfig(scene=SceneConfig(task=TaskName.CARRY, distance=1.8, carry_to=(1.6, 1.7, 80.0)), seed=2,
+                       render_rollout=False)  # fmt: skip
+    with pytest.raises(_Tracked):
+        pipeline.run(config, None)
+    scene, trajectory, key = seen["scene"], seen["trajectory"], seen["key"]
+    schedule = CarrySchedule.from_reference(trajectory.qpos, trajectory.fps, key)
+    landed = predicted(robot, trajectory.qpos, key, int(round(schedule.put_down_s * trajectory.fps)),
+                       scene.object_pose)  # fmt: skip
+    np.testing.assert_allclose(landed[:2, 3], [1.6, 1.7], atol=1e-6)
+    assert np.degrees(np.arctan2(landed[1, 0], landed[0, 0])) == pytest.approx(80.0, abs=1e-6)

@@ -232,6 +232,11 @@ class CarryingWholeBodyController(WholeBodyController):
             800 dropped; seed 300 0.40 m off), ``AFTER_TOUCH_DOWN`` 7/10 (0 falls; seed 800 dropped, 300 0.27 m and
             500 0.35 m off); turned 30° (``--task-object-yaw 30``) 7/10 each, 0 falls (``TRACK`` misses 300, 600,
             800; ``AFTER_TOUCH_DOWN`` 300, 600, 700).
+        put_down_reach_limit_m: the put-down's palms reach toward where the reference (before it is placed at the
+            robot, :func:`_placed_at`) puts the object down by the horizontal offset between the two references'
+            palms at the touch-down, bounded to this (m; blended in from the handover to the touch-down): the carry
+            walk stops 5–13 cm short of its goal (measured through the pipeline) and the put-down, made where the
+            robot stands, carries that shortfall to the object. 0: off.
         hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
             that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
@@ -275,6 +280,7 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_anchor: PutDownAnchor = PutDownAnchor.FEET
     put_down_stance_palms: StancePalms = StancePalms.AFTER_TOUCH_DOWN
     put_down_orientation_integral_limit_rad: float = 0.8
+    put_down_reach_limit_m: float = 0.1
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
     pick_up_reach_gain: float = 0.0
@@ -302,6 +308,7 @@ class CarryingWholeBodyController(WholeBodyController):
             grasp = dataclasses.replace(self.stance.grasp, safety_factor=float(self.pick_up_squeeze_safety))
             self.stance = dataclasses.replace(self.stance, grasp=grasp)
         require_non_negative_fields(self, ("release_hold_s", "pick_up_reach_gain", "pick_up_reach_limit_m",
+                                           "put_down_reach_limit_m",
                                            "pick_up_reach_deadband_m", "pick_up_reach_lead_s",
                                            "pick_up_reach_until_s"))  # fmt: skip
         for name in ("ramp_s", "put_down_blend_s", "carry_arrival_timeout_s", "carry_max_speed", "carry_max_yaw_rate"):
@@ -315,7 +322,7 @@ class CarryingWholeBodyController(WholeBodyController):
                 "arm_observation": self.arm_observation.value, "put_down_arms": self.put_down_arms.value,
                 "put_down_anchor": self.put_down_anchor.value,
                 "put_down_stance_palms": self.put_down_stance_palms.value,
-                "ramp_s": self.ramp_s}  # fmt: skip
+                "put_down_reach_limit_m": self.put_down_reach_limit_m, "ramp_s": self.ramp_s}  # fmt: skip
 
     def start(self, context: LoopContext) -> None:
         super().start(context)
@@ -324,6 +331,8 @@ class CarryingWholeBodyController(WholeBodyController):
         self.carry_walker: CarryingWalk | None = None
         self.carry_ramp: TorqueRamp | None = None
         self._at_stop_since: float | None = None
+        #: the put-down's horizontal palm reach (2,) (m, world): :attr:`put_down_reach_limit_m`
+        self.put_down_reach = np.zeros(2)
         #: the pick-up's palm-target offsets (2, 3) (m, world): :attr:`pick_up_reach_gain`
         self.pick_up_offset = np.zeros((2, 3))
         if self.schedule is not None:
@@ -439,6 +448,7 @@ class CarryingWholeBodyController(WholeBodyController):
             scratch.qpos[b.robot_qpos] = _sample(self.clock.qpos, self.clock.fps, self.clock.s)
             mujoco.mj_kinematics(context.model, scratch)
             anchors = (scratch.xpos[self.feet, :2].mean(axis=0), data.xpos[self.feet, :2].mean(axis=0))
+        self._unplaced_qpos = self.clock.qpos
         self.clock.qpos = _placed_at(self.clock.qpos, self.clock.fps, self.clock.s, data.qpos[b.root_qpos], *anchors)
         # the palms' orientation matters more than in the reach: it keeps the object upright while the robot bends
         grasp = dataclasses.replace(self.stance.grasp, safety_factor=self.put_down_squeeze_safety)
@@ -502,6 +512,12 @@ class CarryingWholeBodyController(WholeBodyController):
         touch = min(int(np.searchsorted(times, self.schedule.put_down_s)), len(times) - 1)
         keep_height = quintic(np.clip(elapsed / max(elapsed[touch], self.put_down_blend_s), 0.0, 1.0))
         start = hands[0].copy()
+        if self.put_down_reach_limit_m > 0:  # toward the unplaced reference's put-down (put_down_reach_limit_m)
+            planned = _hand_poses(context.spec, _sample(self._unplaced_qpos, self.clock.fps, times[touch])[None])[0]
+            reach = (planned[:, :2, 3] - hands[touch, :, :2, 3]).mean(axis=0)
+            reach *= min(1.0, self.put_down_reach_limit_m / max(float(np.linalg.norm(reach)), 1e-12))
+            hands[:, :, :2, 3] += (1.0 - keep_height)[:, None, None] * reach
+            self.put_down_reach = reach
         for side in range(2):
             shift = corrected[side, :3, 3] - start[side, :3, 3]
             hands[:, side, :2, 3] += keep_fast[:, None] * shift[:2]
