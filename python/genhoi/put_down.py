@@ -22,6 +22,19 @@ its put-down lands there:
 
 Only the twin (the object's pose at the key frame) and the user's target are used, never a demonstrator's ground
 truth. Units: m, rad (``_deg``: degrees); quaternions wxyz; ``qpos`` ``(T, 36)`` in MuJoCo layout.
+
+Used by ``genhoi run --task carry`` and ``genhoi bench --tasks carry`` (:func:`genhoi.pipeline.carry_put_down`, the
+target :func:`genhoi.pipeline.carry_target`) and by ``genhoi retarget --put-down-to X Y YAW``; ``report.json``
+(``put_down_correction``) and the bench's ``results.json`` record what it moved (:class:`PutDownCorrection`).
+
+Measured (``genhoi bench --tasks carry --task-seeds 10 --workers 1``, default image size, the box at 1.8 m to the
+default target): on the demonstrator's own motion the predicted put-down is its target to < 1 mm; on the pipeline's
+corrected motion the prediction is 0.07–0.36 m and 0–14° off the target. Straight: 7/10 → 8/10 (the box put down
+0.12–0.35 m → 0.02–0.20 m from the target; misses: one box carried tilted and put down on its side, one drop at the
+pick-up), turned 30° (``--task-object-yaw 30``): 7/10 → 7/10 (0.00–0.31 m; misses a fall after the release, a box on
+its side and one 0.31 m off: the walk stopped 13 cm short and the release dragged the box 13 cm). With the put-down's
+palm reach toward the corrected place (``CarryingWholeBodyController.put_down_reach_limit_m`` 0.1 m): straight 9/10
+(0.01–0.12 m), turned 8/10 (0.05–0.16 m).
 """
 
 from __future__ import annotations

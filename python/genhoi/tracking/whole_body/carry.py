@@ -23,9 +23,10 @@ phase between two stance phases, given the reference times of the carry (:class:
    the robot's): the put-down part of the reference. The stance
    drives legs, waist and base; the arms stay with the carry's arm controller, now toward the stance's palm
    targets (:meth:`CarryingWholeBodyController._palms_from_measured`: from the grasp the robot has, the object
-   set upright, landing at the reference's touch-down), squeezing until the reference's touch-down and then
-   letting go (the stance's own palm tasks do not know the object's moment on the palms: with them the box tipped
-   over as the robot bent down, 2/10); until that touch-down the stance QP goes without its palm tasks
+   set upright, landing at the reference's touch-down, reaching up to ``put_down_reach_limit_m`` toward where the
+   reference meant to put it down: the walk stops short of its goal), squeezing until the reference's touch-down
+   and then letting go (the stance's own palm tasks do not know the object's moment on the palms: with them the
+   box tipped over as the robot bent down, 2/10); until that touch-down the stance QP goes without its palm tasks
    (:class:`StancePalms`: with them it sought the palm targets through the waist, whose yaw and roll ran to their
    limits with a box turned 30°, tipping it). The rollout ends ``release_hold_s`` after ``release_s`` (the stance cannot
    step: the reference's step back is not executed).
@@ -236,7 +237,14 @@ class CarryingWholeBodyController(WholeBodyController):
             robot, :func:`_placed_at`) puts the object down by the horizontal offset between the two references'
             palms at the touch-down, bounded to this (m; blended in from the handover to the touch-down): the carry
             walk stops 5–13 cm short of its goal (measured through the pipeline) and the put-down, made where the
-            robot stands, carries that shortfall to the object. 0: off.
+            robot stands, carries that shortfall to the object. 0: off. Measured with the pipeline's put-down
+            correction (:mod:`genhoi.put_down`; ``genhoi bench --tasks carry --task-seeds 10 --workers 1``, default
+            image size): off → 0.1 m straight 8/10 → 9/10 (the box 0.02–0.20 → 0.01–0.12 m from the target; the
+            miss a drop at the pick-up), turned 30° 7/10 → 8/10 (0.00–0.31 → 0.05–0.16 m; the misses a fall
+            standing up after the release and a box carried tilted 20° put down on its side); the true trajectory
+            (``benches/eval_carry.py``) 10/10 both, 0.01–0.06 m straight (off: 0.09–0.12) and 0.05–0.15 m turned
+            (off: 0.11–0.20). Backing the reach out between the touch-down and the release: the same 8/10 turned
+            (the fall stayed).
         hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
             that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
