@@ -23,9 +23,10 @@ phase between two stance phases, given the reference times of the carry (:class:
    the robot's): the put-down part of the reference. The stance
    drives legs, waist and base; the arms stay with the carry's arm controller, now toward the stance's palm
    targets (:meth:`CarryingWholeBodyController._palms_from_measured`: from the grasp the robot has, the object
-   set upright, landing at the reference's touch-down), squeezing until the reference's touch-down and then
-   letting go (the stance's own palm tasks do not know the object's moment on the palms: with them the box tipped
-   over as the robot bent down, 2/10); until that touch-down the stance QP goes without its palm tasks
+   set upright, landing at the reference's touch-down, reaching up to ``put_down_reach_limit_m`` toward where the
+   reference meant to put it down: the walk stops short of its goal), squeezing until the reference's touch-down
+   and then letting go (the stance's own palm tasks do not know the object's moment on the palms: with them the
+   box tipped over as the robot bent down, 2/10); until that touch-down the stance QP goes without its palm tasks
    (:class:`StancePalms`: with them it sought the palm targets through the waist, whose yaw and roll ran to their
    limits with a box turned 30°, tipping it). The rollout ends ``release_hold_s`` after ``release_s`` (the stance cannot
    step: the reference's step back is not executed).
@@ -97,35 +98,43 @@ class CarrySchedule:
         ``WALKING_SPEED`` (m/s, 0.15 s smoothing); it starts ``WALK_LEAD_S`` before that run; the put-down ends at
         the next such run travelling more than ``STEP_TRAVEL_M`` (the step back) or at the end; the touch-down is
         ``RELEASE_BEFORE_S`` before that."""
-        qpos = np.asarray(qpos, dtype=float)
-        if qpos.ndim != 2 or len(qpos) < 3 or not fps > 0:
-            raise InvalidInputError("qpos, fps: need a (T, 36) motion with T >= 3 and fps > 0")
-        from .walk import _smooth
-
-        path = _smooth(qpos[:, :2], 0.15 * fps)
-        speed = np.linalg.norm(np.gradient(path, axis=0), axis=1) * fps
-        moving = speed > WALKING_SPEED
-        moving[: int(key_frame) + 1] = False
-        runs, start = [], None
-        for frame, flag in enumerate(np.append(moving, False)):
-            if flag and start is None:
-                start = frame
-            elif not flag and start is not None:
-                runs.append((start, frame - 1))
-                start = None
-        if not runs:
-            raise InvalidInputError("qpos: no walk after the key frame (not a carry motion)")
-        walk = max(runs, key=lambda run: run[1] - run[0])
-        # the step back: the next run that travels STEP_TRAVEL_M (the bend down to the put-down moves the pelvis a
-        # little too)
-        after = [
-            run for run in runs if run[0] > walk[1] and np.linalg.norm(path[run[1]] - path[run[0]]) > STEP_TRAVEL_M
-        ]
-        end = after[0][0] if after else len(qpos) - 1
+        walk, end = carry_walk_frames(qpos, fps, key_frame)
         carry_start = max(walk[0] / fps - WALK_LEAD_S, (int(key_frame) + 1) / fps)
         release = end / fps
         put_down = max(release - RELEASE_BEFORE_S, walk[1] / fps)
         return CarrySchedule(carry_start, put_down, release)
+
+
+def carry_walk_frames(qpos: np.ndarray, fps: float, key_frame: int) -> tuple[tuple[int, int], int]:
+    """The carry walk of a carry motion ``qpos (T, 36)`` at ``fps`` (Hz) with its first contact at ``key_frame``
+    (:meth:`CarrySchedule.from_reference`): ``((first, last) frame of the walk, the put-down's end frame)`` — the
+    walk the longest run after the key frame with the root's horizontal speed above ``WALKING_SPEED`` (m/s, 0.15 s
+    smoothing), the put-down ending at the next such run travelling more than ``STEP_TRAVEL_M`` (the step back) or
+    at the last frame."""
+    qpos = np.asarray(qpos, dtype=float)
+    if qpos.ndim != 2 or len(qpos) < 3 or not fps > 0:
+        raise InvalidInputError("qpos, fps: need a (T, 36) motion with T >= 3 and fps > 0")
+    from .walk import _smooth
+
+    path = _smooth(qpos[:, :2], 0.15 * fps)
+    speed = np.linalg.norm(np.gradient(path, axis=0), axis=1) * fps
+    moving = speed > WALKING_SPEED
+    moving[: int(key_frame) + 1] = False
+    runs, start = [], None
+    for frame, flag in enumerate(np.append(moving, False)):
+        if flag and start is None:
+            start = frame
+        elif not flag and start is not None:
+            runs.append((start, frame - 1))
+            start = None
+    if not runs:
+        raise InvalidInputError("qpos: no walk after the key frame (not a carry motion)")
+    walk = max(runs, key=lambda run: run[1] - run[0])
+    # the step back: the next run that travels STEP_TRAVEL_M (the bend down to the put-down moves the pelvis a
+    # little too)
+    after = [run for run in runs if run[0] > walk[1] and np.linalg.norm(path[run[1]] - path[run[0]]) > STEP_TRAVEL_M]
+    end = after[0][0] if after else len(qpos) - 1
+    return (int(walk[0]), int(walk[1])), int(end)
 
 
 class CarryingWalk(WalkPhase):
@@ -224,6 +233,18 @@ class CarryingWholeBodyController(WholeBodyController):
             800 dropped; seed 300 0.40 m off), ``AFTER_TOUCH_DOWN`` 7/10 (0 falls; seed 800 dropped, 300 0.27 m and
             500 0.35 m off); turned 30° (``--task-object-yaw 30``) 7/10 each, 0 falls (``TRACK`` misses 300, 600,
             800; ``AFTER_TOUCH_DOWN`` 300, 600, 700).
+        put_down_reach_limit_m: the put-down's palms reach toward where the reference (before it is placed at the
+            robot, :func:`_placed_at`) puts the object down by the horizontal offset between the two references'
+            palms at the touch-down, bounded to this (m; blended in from the handover to the touch-down): the carry
+            walk stops 5–13 cm short of its goal (measured through the pipeline) and the put-down, made where the
+            robot stands, carries that shortfall to the object. 0: off. Measured with the pipeline's put-down
+            correction (:mod:`genhoi.put_down`; ``genhoi bench --tasks carry --task-seeds 10 --workers 1``, default
+            image size): off → 0.1 m straight 8/10 → 9/10 (the box 0.02–0.20 → 0.01–0.12 m from the target; the
+            miss a drop at the pick-up), turned 30° 7/10 → 8/10 (0.00–0.31 → 0.05–0.16 m; the misses a fall
+            standing up after the release and a box carried tilted 20° put down on its side); the true trajectory
+            (``benches/eval_carry.py``) 10/10 both, 0.01–0.06 m straight (off: 0.09–0.12) and 0.05–0.15 m turned
+            (off: 0.11–0.20). Backing the reach out between the touch-down and the release: the same 8/10 turned
+            (the fall stayed).
         hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
             that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
@@ -267,6 +288,7 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_anchor: PutDownAnchor = PutDownAnchor.FEET
     put_down_stance_palms: StancePalms = StancePalms.AFTER_TOUCH_DOWN
     put_down_orientation_integral_limit_rad: float = 0.8
+    put_down_reach_limit_m: float = 0.1
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
     pick_up_reach_gain: float = 0.0
@@ -294,6 +316,7 @@ class CarryingWholeBodyController(WholeBodyController):
             grasp = dataclasses.replace(self.stance.grasp, safety_factor=float(self.pick_up_squeeze_safety))
             self.stance = dataclasses.replace(self.stance, grasp=grasp)
         require_non_negative_fields(self, ("release_hold_s", "pick_up_reach_gain", "pick_up_reach_limit_m",
+                                           "put_down_reach_limit_m",
                                            "pick_up_reach_deadband_m", "pick_up_reach_lead_s",
                                            "pick_up_reach_until_s"))  # fmt: skip
         for name in ("ramp_s", "put_down_blend_s", "carry_arrival_timeout_s", "carry_max_speed", "carry_max_yaw_rate"):
@@ -307,7 +330,7 @@ class CarryingWholeBodyController(WholeBodyController):
                 "arm_observation": self.arm_observation.value, "put_down_arms": self.put_down_arms.value,
                 "put_down_anchor": self.put_down_anchor.value,
                 "put_down_stance_palms": self.put_down_stance_palms.value,
-                "ramp_s": self.ramp_s}  # fmt: skip
+                "put_down_reach_limit_m": self.put_down_reach_limit_m, "ramp_s": self.ramp_s}  # fmt: skip
 
     def start(self, context: LoopContext) -> None:
         super().start(context)
@@ -316,6 +339,8 @@ class CarryingWholeBodyController(WholeBodyController):
         self.carry_walker: CarryingWalk | None = None
         self.carry_ramp: TorqueRamp | None = None
         self._at_stop_since: float | None = None
+        #: the put-down's horizontal palm reach (2,) (m, world): :attr:`put_down_reach_limit_m`
+        self.put_down_reach = np.zeros(2)
         #: the pick-up's palm-target offsets (2, 3) (m, world): :attr:`pick_up_reach_gain`
         self.pick_up_offset = np.zeros((2, 3))
         if self.schedule is not None:
@@ -431,6 +456,7 @@ class CarryingWholeBodyController(WholeBodyController):
             scratch.qpos[b.robot_qpos] = _sample(self.clock.qpos, self.clock.fps, self.clock.s)
             mujoco.mj_kinematics(context.model, scratch)
             anchors = (scratch.xpos[self.feet, :2].mean(axis=0), data.xpos[self.feet, :2].mean(axis=0))
+        self._unplaced_qpos = self.clock.qpos
         self.clock.qpos = _placed_at(self.clock.qpos, self.clock.fps, self.clock.s, data.qpos[b.root_qpos], *anchors)
         # the palms' orientation matters more than in the reach: it keeps the object upright while the robot bends
         grasp = dataclasses.replace(self.stance.grasp, safety_factor=self.put_down_squeeze_safety)
@@ -494,6 +520,12 @@ class CarryingWholeBodyController(WholeBodyController):
         touch = min(int(np.searchsorted(times, self.schedule.put_down_s)), len(times) - 1)
         keep_height = quintic(np.clip(elapsed / max(elapsed[touch], self.put_down_blend_s), 0.0, 1.0))
         start = hands[0].copy()
+        if self.put_down_reach_limit_m > 0:  # toward the unplaced reference's put-down (put_down_reach_limit_m)
+            planned = _hand_poses(context.spec, _sample(self._unplaced_qpos, self.clock.fps, times[touch])[None])[0]
+            reach = (planned[:, :2, 3] - hands[touch, :, :2, 3]).mean(axis=0)
+            reach *= min(1.0, self.put_down_reach_limit_m / max(float(np.linalg.norm(reach)), 1e-12))
+            hands[:, :, :2, 3] += (1.0 - keep_height)[:, None, None] * reach
+            self.put_down_reach = reach
         for side in range(2):
             shift = corrected[side, :3, 3] - start[side, :3, 3]
             hands[:, side, :2, 3] += keep_fast[:, None] * shift[:2]
@@ -628,4 +660,4 @@ def _placed_at(
 
 register_controller("whole_body_carry", CarryingWholeBodyController)
 
-__all__ = ["CarrySchedule", "CarryingWholeBodyController", "StancePalms"]
+__all__ = ["CarrySchedule", "CarryingWholeBodyController", "StancePalms", "carry_walk_frames"]
