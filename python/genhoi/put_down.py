@@ -29,7 +29,7 @@ target :func:`genhoi.pipeline.carry_target`) and by ``genhoi retarget --put-down
 
 Measured (``genhoi bench --tasks carry --task-seeds 10 --workers 1``, default image size, the box at 1.8 m to the
 default target): on the demonstrator's own motion the predicted put-down is its target to < 1 mm; on the pipeline's
-corrected motion the prediction is 0.07–0.36 m and 0–14° off the target. Straight: 7/10 → 8/10 (the box put down
+optimized motion (before this step) it is 0.07–0.36 m and 0–14° off the target. Straight: 7/10 → 8/10 (the box put down
 0.12–0.35 m → 0.02–0.20 m from the target; misses: one box carried tilted and put down on its side, one drop at the
 pick-up), turned 30° (``--task-object-yaw 30``): 7/10 → 7/10 (0.00–0.31 m; misses a fall after the release, a box on
 its side and one 0.31 m off: the walk stopped 13 cm short and the release dragged the box 13 cm). With the put-down's
