@@ -6,7 +6,7 @@
 
 use nalgebra::{Isometry3, UnitQuaternion};
 
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, expect_len, Error, Result};
 use crate::kinematics::{Dof, Frame, Kinematics};
 
 /// Which joints make up the reduced state (indices into the joint order).
@@ -95,10 +95,7 @@ impl ReducedState {
         out[..3].copy_from_slice(&state[..3]);
         let (roll, pitch, _) = Kinematics::root_pose(qpos_ref).rotation.euler_angles();
         let q = UnitQuaternion::from_euler_angles(roll, pitch, state[YAW]);
-        out[3] = q.w;
-        out[4] = q.i;
-        out[5] = q.j;
-        out[6] = q.k;
+        Kinematics::set_root_rotation(out, &q);
         for (value, joint) in state[WAIST_PITCH..].iter().zip(self.joints()) {
             out[7 + joint] = *value;
         }
@@ -252,13 +249,7 @@ impl Humanoid {
     /// Full `qpos` from a reference and a reduced state, validated.
     pub fn qpos_from_state(&self, qpos_ref: &[f64], state: &[f64]) -> Result<Vec<f64>> {
         self.kinematics.check_qpos("qpos_ref", qpos_ref)?;
-        if state.len() != self.state_len() {
-            return Err(Error::shape(
-                "state",
-                format!("{} values", self.state_len()),
-                format!("{}", state.len()),
-            ));
-        }
+        expect_len("state", state.len(), self.state_len())?;
         check_finite("state", state)?;
         let mut out = vec![0.0; qpos_ref.len()];
         self.reduced.to_qpos(qpos_ref, state, &mut out);
