@@ -59,6 +59,7 @@ from ..controller import register_controller
 from ..bindings import SceneBindings, lowest_point_height
 from ..policy import REFERENCE_JOINTS, PolicyModel, UpperBodyObservation
 from ..simulation import LoopContext
+from .body_clearance import BodyClearance
 from .carry_arms import CarryArmController, CarryArmGains, Squeeze
 from .controller import Phase, WholeBodyController
 from .grasp import GraspState, read_hand_contacts
@@ -269,6 +270,11 @@ class CarryingWholeBodyController(WholeBodyController):
             gross misses and leaves a pick-up within a few cm as the stance makes it (integrating every error, the
             palms reached the contacts but 3 of the first 6 seeds fell after the put-down, with the box held higher
             and farther out).
+        body_clearance: ``whole_body``'s palm-target clearance of the hips during the reach
+            (:class:`~.body_clearance.BodyClearance`), off for the carry's floor pick-up (half width 0): measured
+            through the pipeline (``genhoi bench --tasks carry --task-seeds 10 --workers 1 --task-object-yaw 30``)
+            with ``whole_body``'s default 0.15 m 6/10 (seed 1 fell, seed 4 dropped the box during the walk), off
+            8/10, as before that clearance; straight 9/10 either way.
     """
 
     schedule: CarrySchedule | None = None
@@ -298,6 +304,7 @@ class CarryingWholeBodyController(WholeBodyController):
     pick_up_reach_until_s: float = 0.3
     pick_up_squeeze_safety: float | None = None
     carry_log: list = field(default_factory=list)
+    body_clearance: BodyClearance = field(default_factory=lambda: BodyClearance(half_width_m=0.0))
 
     name = "whole_body_carry"
 
