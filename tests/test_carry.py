@@ -328,6 +328,9 @@ def test_the_put_down_stance_leaves_the_palms_to_the_carry_arms(carried):
             controller._task, controller.put_down, controller.carrying = task, True, True
             controller.clock = SimpleNamespace(s=schedule.put_down_s + since_touch_down)
             controller._stance_qpos, controller._stance_qvel = qpos[None], np.zeros((1, 35))
+            # the state _hand_over leaves: the pick-up's key frame, this step's reference time (after it)
+            controller.key_frame_s = demo.contact_frame / demo.fps
+            controller._stance_s = np.array([schedule.put_down_s + since_touch_down])
             torques = []
             for palm_targets in (hands, moved):
                 controller._stance_hands = palm_targets[None]
