@@ -16,7 +16,8 @@ ending earlier than 0.5 s before the planned touch-down), the others 0.09–0.14
 0/5. Box turned 30° (``--yaw 30``): 5/10 at 46607b7 (seeds 1, 5, 8 tipped on their side at the put-down: the stance
 QP's palm tasks drove the waist yaw/roll to their limits; seed 3 0.26 m off; seed 7 fell), 10/10 with the stance
 without palm tasks until the touch-down (``StancePalms.AFTER_TOUCH_DOWN``), 0.11–0.20 m; straight then 10/10,
-0.09–0.12 m.
+0.09–0.12 m. With the put-down's palm reach toward the reference's place (``put_down_reach_limit_m`` 0.1 m, carry7
+merged with main 0891946): straight 10/10, 0.01–0.06 m; ``--yaw 30`` 10/10, 0.05–0.15 m.
 """
 
 from __future__ import annotations
