@@ -38,6 +38,11 @@ from .cli_options import (
 from .objects import OBJECT_NAMES
 
 
+def _progress(message: str) -> None:
+    """Prints a stage's progress line of ``genhoi run`` / ``genhoi retarget`` to stderr."""
+    print(f"[genhoi] {message}", file=sys.stderr, flush=True)
+
+
 def _fk(args: argparse.Namespace) -> int:
     from .robot import Robot
 
@@ -139,10 +144,7 @@ def _run(args: argparse.Namespace) -> int:
 
     config = _run_config(args)
 
-    def progress(message: str) -> None:
-        print(f"[genhoi] {message}", file=sys.stderr, flush=True)
-
-    result = run(config, args.out, progress=progress)
+    result = run(config, args.out, progress=_progress)
     print(summary(result.report))
     print(f"  run folder         {result.out_dir}")
     return 0 if result.report["success"] or not args.fail_on_miss else 1
@@ -150,6 +152,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _retarget(args: argparse.Namespace) -> int:
     from .motion_retarget import Execution, PlanarPose, RetargetConfig, retarget_motion, retarget_summary
+    from .sim.carry import CarryTarget
     from .tracking.task import ResolvePolicy
 
     key_frame = None if args.key_frame == "auto" else int(args.key_frame)
@@ -158,16 +161,15 @@ def _retarget(args: argparse.Namespace) -> int:
         object_pose=PlanarPose(*args.object_pose) if args.object_pose is not None else None,
         object_name=args.object or "box", object_mesh=args.object_mesh, mass_kg=args.mass, mesh_scale=args.mesh_scale,
         key_frame=key_frame, method=args.method, task=None if args.task == "auto" else args.task,
-        terminal_reference=args.terminal_reference, execution=Execution.TRACK if args.track else Execution.NONE,
+        terminal_reference=args.terminal_reference, timing=args.timing,
+        execution=Execution.TRACK if args.track else Execution.NONE,
         controller=args.controller, resolve=ResolvePolicy.OFF if args.no_resolve else ResolvePolicy.ON,
         csv_fps=args.csv_fps,
         seed=args.seed, width=args.width, height=args.height, render_rollout=not args.no_rollout_video,
+        put_down_to=None if args.put_down_to is None else CarryTarget(*args.put_down_to),
     )  # fmt: skip
 
-    def progress(message: str) -> None:
-        print(f"[genhoi] {message}", file=sys.stderr, flush=True)
-
-    result = retarget_motion(config, args.out, progress=progress)
+    result = retarget_motion(config, args.out, progress=_progress)
     print(retarget_summary(result.report))
     return 0 if result.report.get("lifted", True) or not args.fail_on_miss else 1
 
@@ -404,6 +406,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="the new object pose: centroid (m) and heading (deg)",
     )
     retarget.add_argument(
+        "--put-down-to",
+        type=_finite_float,
+        nargs=3,
+        metavar=("X", "Y", "YAW"),
+        default=None,
+        help="a carry: where to put the object down, centroid x y (m) on the floor it starts on and heading (deg); "
+        "the carry walk is corrected so that the put-down lands there (default: where the re-targeted motion puts it)",
+    )
+    retarget.add_argument(
         "--key-frame",
         type=_key_frame,
         default="auto",
@@ -428,6 +439,14 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("recorded", "object_aligned"),
         default="recorded",
         help="the terminal solve's reference key frame: recorded (the paper's, default) or moved with the object",
+    )
+    retarget.add_argument(
+        "--timing",
+        choices=[timing.value for timing in RetargetTiming],
+        default=RetargetTiming.RETIMED.value,
+        help="how the walk covers a changed distance: retimed = whole gait cycles added/removed so it keeps the "
+        "motion's speed and cadence (default; the key frame and all after it shift); blend = the recorded frames, "
+        "steps stretched or shrunk (the paper)",
     )
     retarget.add_argument("--track", action="store_true", help="execute in simulation: rollout.mp4 + report.json")
     _add_controller_arguments(retarget, "controller of --track", "whole_body: no re-solve at the handover")

@@ -215,6 +215,26 @@ def optimize_motion(
     return Trajectory(qpos, motion.fps, motion.joint_names), result
 
 
+def carry_put_down(
+    robot: Robot,
+    trajectory: Trajectory,
+    key_frame: int,
+    object_pose: np.ndarray,
+    target_pose: np.ndarray | None,
+    method: Method,
+):
+    """Stage 5's second correction, for a ``carry``: the motion's carry walk moved so that its put-down lands on
+    ``target_pose (4, 4)`` (world; :func:`carry_target`, the user's ``--carry-to``) —
+    :func:`genhoi.put_down.correct_put_down` from ``key_frame`` (the first contact) and ``object_pose (4, 4)`` (the
+    object's twin pose there, world). Returns ``(trajectory, genhoi.put_down.PutDownCorrection or None)``: unchanged
+    (``None``) for ``raw`` or without a target."""
+    if target_pose is None or Method(method) is Method.RAW:
+        return trajectory, None
+    from .put_down import correct_put_down
+
+    return correct_put_down(robot, trajectory, int(key_frame), object_pose, target_pose)
+
+
 def coarse_poses(constraints) -> np.ndarray:
     """``(2, 4, 4)`` hand targets at the coarse (unrefined) lifted points, orientations ``R*``:
     the paper's "W/o Cont. Det." targets."""
@@ -402,6 +422,11 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
     with timer.stage("optimization", progress):
         params = terminal_params(scene, config.optimization, config.scene.task)
         optimized, result = optimize_motion(robot, motion, constraints, config.method, config.root_path, params=params)
+        put_down = None
+        if config.scene.task is TaskName.CARRY:  # the second correction: the put-down onto the user's target
+            target_pose = carry_target(scene, config).pose(scene.object_pose)
+            optimized, put_down = carry_put_down(robot, optimized, int(constraints.key_frame), constraints.object_pose,
+                                                 target_pose, config.method)  # fmt: skip
         if out is not None:
             optimized.save(out / "motion_optimized.npz")
             raw_hands = robot.hand_poses(motion.qpos)[:, :, :3, 3]
@@ -445,6 +470,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
         "execution": to_jsonable(execution_record(rollout)),
         "evaluation": to_jsonable(evaluation.to_dict()),
         "carry": None if carry is None else to_jsonable(dataclasses.asdict(carry)),
+        "put_down_correction": None if put_down is None else put_down.to_dict(),
         "key_frame": int(constraints.key_frame),
         "true_contact_frame": int(truth.contact_frame) if truth is not None else None,
         "solver": None if result is None else {
@@ -509,6 +535,7 @@ __all__ = [
     "summary",
     "build_scene",
     "optimize_motion",
+    "carry_put_down",
     "tracking_task",
     "task_for_targets",
     "object_model",
