@@ -341,6 +341,9 @@ class CarryingWholeBodyController(WholeBodyController):
 
     def start(self, context: LoopContext) -> None:
         super().start(context)
+        # the pick-up's CoM target stays over the support centre: the squeeze lean of whole_body's
+        # StanceGains.com_target REFERENCE_FOR_SQUEEZE was measured for lift and floor-pickup, not the carry's pick-up
+        self.stance_controller.planned_grasp = None
         self.carrying = False
         self.put_down = False
         self.carry_walker: CarryingWalk | None = None
