@@ -34,7 +34,8 @@ from genhoi.pipeline import build_scene, task_for_targets, track
 from genhoi.presets import task_resolve_pin
 from genhoi.scene import build_model
 from genhoi.sim.carry import demonstrate_carry
-from genhoi.tracking.whole_body.carry import CarryingWholeBodyController, CarrySchedule
+from genhoi.tracking.whole_body.carry import CarryingWholeBodyController
+from genhoi.tracking.whole_body.carry_schedule import CarrySchedule
 
 
 def main(seeds: list[int], controller: str, yaw_deg: float = 0.0) -> None:

@@ -43,7 +43,7 @@ def _true_carry_task(carried):
     """(task, schedule) of the demonstrator's true carry: the contacts at its contact frame, its carry times."""
     from genhoi.config import Method
     from genhoi.pipeline import task_for_targets
-    from genhoi.tracking.whole_body.carry import CarrySchedule
+    from genhoi.tracking.whole_body.carry_schedule import CarrySchedule
 
     robot, scene, carry = carried
     demo = carry.demonstration
@@ -144,7 +144,8 @@ def test_the_carry_controller_walks_off_with_the_box_held_between_the_palms(carr
     them along it, and both hands' collision geoms touch the box (MuJoCo contacts)."""
     import mujoco
 
-    from genhoi.tracking.whole_body.carry import CarryingWholeBodyController, CarrySchedule
+    from genhoi.tracking.whole_body.carry import CarryingWholeBodyController
+    from genhoi.tracking.whole_body.carry_schedule import CarrySchedule
 
     robot, scene, carry = carried
     demo = carry.demonstration
@@ -222,7 +223,7 @@ def test_the_carry_puts_the_box_down_upright_near_the_target(carried):
 
 def test_the_carry_schedule_is_read_off_the_motion(carried):
     """:meth:`CarrySchedule.from_reference` (root speed only) against the demonstrator's own carry frames."""
-    from genhoi.tracking.whole_body.carry import CarrySchedule
+    from genhoi.tracking.whole_body.carry_schedule import CarrySchedule
 
     _, _, carry = carried
     demo = carry.demonstration
@@ -307,7 +308,8 @@ def test_the_put_down_stance_leaves_the_palms_to_the_carry_arms(carried):
     torques."""
     from types import SimpleNamespace
 
-    from genhoi.tracking.whole_body.carry import ArmControl, CarryingWholeBodyController, StancePalms
+    from genhoi.tracking.whole_body.carry import CarryingWholeBodyController
+    from genhoi.tracking.whole_body.put_down_options import ArmControl, StancePalms
     from genhoi.tracking.whole_body.stance import StanceController
 
     robot, scene, carry = carried

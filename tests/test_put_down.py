@@ -22,7 +22,7 @@ from genhoi.put_down import (
     walk_weights,
 )
 from genhoi.rotations import quat_from_yaw, yaw_of_quat
-from genhoi.tracking.whole_body.carry import CarrySchedule
+from genhoi.tracking.whole_body.carry_schedule import CarrySchedule
 from genhoi.trajectory import Trajectory
 
 FPS = 30.0

@@ -10,8 +10,9 @@ from genhoi.extraction.config import ExtractionConfig
 from genhoi.sim.motion import MonocularErrorModel
 from genhoi.tracking.assisted import RootSpringGains
 from genhoi.tracking.task import TrackingTask
-from genhoi.tracking.whole_body.carry import CarrySchedule, CarryingWholeBodyController
-from genhoi.tracking.whole_body.controller import ReachPacing
+from genhoi.tracking.whole_body.carry import CarryingWholeBodyController
+from genhoi.tracking.whole_body.carry_schedule import CarrySchedule
+from genhoi.tracking.whole_body.reach_pacing import ReachPacing
 from genhoi.tracking.whole_body.handover import HandoverGains
 from genhoi.tracking.whole_body.stance_gains import StanceGains
 from genhoi.tracking.whole_body.walk import WalkGains

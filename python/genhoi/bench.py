@@ -406,7 +406,7 @@ def run_job(job: Job) -> list[dict]:
                 success, drops, carry_error = bool(evaluation.success), int(evaluation.object_drops), None
                 if carry_to is not None and constraints is not None:
                     from .carry_metrics import evaluate_carry
-                    from .tracking.whole_body.carry import CarrySchedule
+                    from .tracking.whole_body.carry_schedule import CarrySchedule
 
                     # as genhoi run: the put-down time read off the tracked motion, the target the demonstrator's
                     schedule = CarrySchedule.from_reference(trajectory.qpos, trajectory.fps, int(key_frame))

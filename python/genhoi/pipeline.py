@@ -345,7 +345,7 @@ def track(scene, trajectory: Trajectory, config: RunConfig, model=None, task: Tr
     model = model if model is not None else build_model(scene)
     name, options = config.tracking.controller.value, controller_options(config)
     if config.scene.task is TaskName.CARRY and config.tracking.controller is ControllerName.WHOLE_BODY:
-        from .tracking.whole_body.carry import CarrySchedule
+        from .tracking.whole_body.carry_schedule import CarrySchedule
 
         # whole_body with the carry phase, its schedule read off the tracked motion (not the demonstrator's truth)
         key_frame = task.key_frame if task is not None else 0
@@ -450,7 +450,7 @@ def run(config: RunConfig, out_dir: str | Path | None, progress=None) -> RunResu
     carry = None
     if config.scene.task is TaskName.CARRY:
         from .carry_metrics import evaluate_carry
-        from .tracking.whole_body.carry import CarrySchedule
+        from .tracking.whole_body.carry_schedule import CarrySchedule
 
         schedule = CarrySchedule.from_reference(optimized.qpos, optimized.fps, int(constraints.key_frame))
         target_pose = carry_target(scene, config).pose(scene.object_pose)

@@ -204,11 +204,11 @@ def correct_put_down(
     config: PutDownConfig = PutDownConfig(),
 ) -> tuple[Trajectory, PutDownCorrection]:
     """The put-down correction of a carry ``trajectory`` (module docstring): the carry walk and the touch-down read
-    off it (:func:`~genhoi.tracking.whole_body.carry.carry_walk_frames`, the touch-down
-    :class:`~genhoi.tracking.whole_body.carry.CarrySchedule`'s), ``object_pose (4, 4)`` the object's world pose at
-    ``key_frame`` (the twin's), ``target_pose (4, 4)`` where it is to be put down. Returns the corrected trajectory
-    and what moved."""
-    from .tracking.whole_body.carry import WALK_LEAD_S, CarrySchedule, carry_walk_frames
+    off it (:func:`~genhoi.tracking.whole_body.carry_schedule.carry_walk_frames`, the touch-down
+    :class:`~genhoi.tracking.whole_body.carry_schedule.CarrySchedule`'s), ``object_pose (4, 4)`` the object's world
+    pose at ``key_frame`` (the twin's), ``target_pose (4, 4)`` where it is to be put down. Returns the corrected
+    trajectory and what moved."""
+    from .tracking.whole_body.carry_schedule import WALK_LEAD_S, CarrySchedule, carry_walk_frames
 
     qpos, fps = np.asarray(trajectory.qpos, dtype=float), float(trajectory.fps)
     target = _pose("target_pose", target_pose)

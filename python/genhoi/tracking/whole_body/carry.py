@@ -46,155 +46,29 @@ put-down, :class:`StancePalms`); straight at the same commit 10/10, 0.09–0.12 
 from __future__ import annotations
 
 import dataclasses
-import enum
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
-from ...errors import InvalidInputError
 from ...rotations import matrix_from_rotvec, quat_from_matrix, rotation_between
-from ...validation import require_at_most, require_band, require_non_negative_fields, require_positive
+from ...validation import require_non_negative_fields, require_positive
 from ..controller import register_controller
-from ..bindings import SceneBindings, lowest_point_height
-from ..policy import REFERENCE_JOINTS, PolicyModel, UpperBodyObservation
+from ..bindings import lowest_point_height
+from ..policy import REFERENCE_JOINTS, UpperBodyObservation
 from ..simulation import LoopContext
 from .body_clearance import BodyClearance
 from .carry_arms import CarryArmController, CarryArmGains, Squeeze
+from .carry_schedule import CarrySchedule, carry_walk_frames
+from .carrying_walk import CarryingWalk
 from .controller import Phase, WholeBodyController
 from .grasp import GraspState, read_hand_contacts
 from .frames import rotation_errors
 from .stance import StanceController, StanceTarget
 from .handover import HandoverDetector, TorqueRamp, foot_loads
+from .put_down_options import ArmControl, PutDownAnchor, StancePalms
 from .resolve_pin import ResolvePin
-from .walk import ReferenceClock, WalkGains, WalkPhase
-
-
-#: :meth:`CarrySchedule.from_reference`: the root's horizontal speed (m/s) above which the reference walks, how
-#: long before the walking run the carry phase starts (s), how long before the end of the put-down the object is
-#: taken to touch down (s)
-WALKING_SPEED = 0.08
-STEP_TRAVEL_M = 0.2
-WALK_LEAD_S = 0.2
-RELEASE_BEFORE_S = 1.4
-
-
-@dataclass(frozen=True)
-class CarrySchedule:
-    """Reference times (s) of the carry: the walk with the object starts at ``carry_start_s``, the object touches
-    down at ``put_down_s``, the palms have let go at ``release_s``."""
-
-    carry_start_s: float
-    put_down_s: float
-    release_s: float
-
-    def __post_init__(self) -> None:
-        require_band("carry_start_s", self.carry_start_s, "put_down_s", self.put_down_s)
-        require_at_most("put_down_s", self.put_down_s, "release_s", self.release_s)
-
-    @staticmethod
-    def from_reference(qpos: np.ndarray, fps: float, key_frame: int) -> CarrySchedule:
-        """The schedule read off a carry motion ``qpos (T, 36)`` at ``fps`` (Hz) with its first contact at
-        ``key_frame``: the carry walk is the longest run after the key frame with the root's horizontal speed above
-        ``WALKING_SPEED`` (m/s, 0.15 s smoothing); it starts ``WALK_LEAD_S`` before that run; the put-down ends at
-        the next such run travelling more than ``STEP_TRAVEL_M`` (the step back) or at the end; the touch-down is
-        ``RELEASE_BEFORE_S`` before that."""
-        walk, end = carry_walk_frames(qpos, fps, key_frame)
-        carry_start = max(walk[0] / fps - WALK_LEAD_S, (int(key_frame) + 1) / fps)
-        release = end / fps
-        put_down = max(release - RELEASE_BEFORE_S, walk[1] / fps)
-        return CarrySchedule(carry_start, put_down, release)
-
-
-def carry_walk_frames(qpos: np.ndarray, fps: float, key_frame: int) -> tuple[tuple[int, int], int]:
-    """The carry walk of a carry motion ``qpos (T, 36)`` at ``fps`` (Hz) with its first contact at ``key_frame``
-    (:meth:`CarrySchedule.from_reference`): ``((first, last) frame of the walk, the put-down's end frame)`` — the
-    walk the longest run after the key frame with the root's horizontal speed above ``WALKING_SPEED`` (m/s, 0.15 s
-    smoothing), the put-down ending at the next such run travelling more than ``STEP_TRAVEL_M`` (the step back) or
-    at the last frame."""
-    qpos = np.asarray(qpos, dtype=float)
-    if qpos.ndim != 2 or len(qpos) < 3 or not fps > 0:
-        raise InvalidInputError("qpos, fps: need a (T, 36) motion with T >= 3 and fps > 0")
-    from .walk import _smooth
-
-    path = _smooth(qpos[:, :2], 0.15 * fps)
-    speed = np.linalg.norm(np.gradient(path, axis=0), axis=1) * fps
-    moving = speed > WALKING_SPEED
-    moving[: int(key_frame) + 1] = False
-    runs, start = [], None
-    for frame, flag in enumerate(np.append(moving, False)):
-        if flag and start is None:
-            start = frame
-        elif not flag and start is not None:
-            runs.append((start, frame - 1))
-            start = None
-    if not runs:
-        raise InvalidInputError("qpos: no walk after the key frame (not a carry motion)")
-    walk = max(runs, key=lambda run: run[1] - run[0])
-    # the step back: the next run that travels STEP_TRAVEL_M (the bend down to the put-down moves the pelvis a
-    # little too)
-    after = [run for run in runs if run[0] > walk[1] and np.linalg.norm(path[run[1]] - path[run[0]]) > STEP_TRAVEL_M]
-    end = after[0][0] if after else len(qpos) - 1
-    return (int(walk[0]), int(walk[1])), int(end)
-
-
-class CarryingWalk(WalkPhase):
-    """The walk with the object held: the locomotion policy's torques on the legs and the waist yaw/roll, the
-    :class:`~.carry_arms.CarryArmController`'s on the waist pitch and the arms (it reads the hand–object contacts
-    of ``model`` every physics step)."""
-
-    def __init__(
-        self,
-        policy: PolicyModel,
-        clock: ReferenceClock,
-        gains: WalkGains,
-        timestep: float,
-        model: mujoco.MjModel,
-        arms: CarryArmController,
-    ):
-        super().__init__(policy, clock, gains, timestep)
-        self.model, self.arms = model, arms
-        #: :attr:`Squeeze.RELEASE` when the palms did not both hold the object at the switch (a failed pick-up:
-        #: the arms keep their pose on every axis instead of squeezing air)
-        self.squeeze = Squeeze.HOLD
-
-    def torques(self, data: mujoco.MjData, bindings: SceneBindings, step: int) -> np.ndarray:
-        torque = super().torques(data, bindings, step)
-        self.upper_body_targets = data.qpos[bindings.joint_qpos[REFERENCE_JOINTS]].copy()  # the policy's own PD: off
-        reading = read_hand_contacts(self.model, data, bindings.hand_bodies, bindings.object_body)
-        torque[REFERENCE_JOINTS] = self.arms.torques(data, reading, self.timestep, squeeze=self.squeeze)
-        return torque
-
-
-class PutDownAnchor(enum.Enum):
-    """Which point of the reference is moved onto the robot's for the put-down (:func:`_placed_at`)."""
-
-    PELVIS = "pelvis"  #: the root (the robot's pelvis sways over its feet as it stops)
-    FEET = "feet"  #: the midpoint of the two feet bodies (where the stance's support is)
-
-
-class StancePalms(enum.Enum):
-    """Whether the put-down's stance QP keeps its palm tasks when the carry's arm controller drives the arms
-    (``put_down_arms`` = :attr:`ArmControl.CARRY_ARMS`)."""
-
-    #: the palm tasks stay in the QP: the arms' torques it plans are replaced by the arm controller's, so the
-    #: palm errors it sees persist and it moves the palms through the waist and the legs (measured with a box
-    #: turned 30°: the waist yaw ran to −40° and the roll to −30° as the robot bent down, the box turned 40° in the
-    #: palms and fell on its side)
-    TRACK = "track"
-    #: none: the QP tracks the posture, the balance and the grasp forces; the palms are the arm controller's
-    #: (measured: the straight carry's robot fell in 2 of 10 seeds standing up after the release)
-    OFF = "off"
-    #: none until the reference's touch-down (the palms hold the object: the arm controller's), the palm tasks back
-    #: from then on (the palms let go and the robot stands up)
-    AFTER_TOUCH_DOWN = "after-touch-down"
-
-
-class ArmControl(enum.Enum):
-    """Who drives the arms during the put-down."""
-
-    STANCE = "stance"  #: the stance QP (palm tasks in its inverse dynamics)
-    CARRY_ARMS = "carry-arms"  #: the carry's torque-level arm controller, toward the stance's palm targets
+from .walk import ReferenceClock
 
 
 @dataclass
@@ -460,7 +334,7 @@ class CarryingWholeBodyController(WholeBodyController):
                                          contact_targets=palms)  # fmt: skip
         anchors: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
         if self.put_down_anchor is PutDownAnchor.FEET:  # the reference's feet midpoint onto the robot's
-            from .controller import _sample
+            from .reference_sampling import _sample
 
             scratch = mujoco.MjData(context.model)
             scratch.qpos[b.robot_qpos] = _sample(self.clock.qpos, self.clock.fps, self.clock.s)
@@ -498,7 +372,8 @@ class CarryingWholeBodyController(WholeBodyController):
           the hands.
         """
         from ..reference import quat_to_rotvec
-        from .controller import _hand_poses, _sample
+        from .controller import _hand_poses
+        from .reference_sampling import _sample
 
         assert self._stance_qpos is not None and self.schedule is not None
         data, b, model = context.data, context.bindings, context.model

@@ -31,7 +31,7 @@ Phases:
    optimum; until the key frame the palms' targets keep the original reference's world path (the
    approach that clears the object — the pinned root would shift it by the root correction),
    from the key frame on they follow the re-solved, contact-locked reference. Until the key frame
-   the clock is also paced by the palms' error (:class:`ReachPacing`): reach, then squeeze and lift.
+   the clock is also paced by the palms' error (:class:`~.reach_pacing.ReachPacing`): reach, then squeeze and lift.
 
 Without a task, the stance tracks the posture only (no hand poses, no grasp force).
 """
@@ -48,48 +48,23 @@ import numpy as np
 from ...errors import InvalidInputError
 from ...robot import RobotSpec
 from ...trajectory import Trajectory
-from ...validation import require_band, require_in_range, require_non_negative_fields, require_positive
+from ...validation import require_non_negative_fields, require_positive
 from ..bindings import SceneBindings
 from ..controller import register_controller
 from ..policy import G1_POLICY_DEFAULT_ANGLES, PHYSICS_TIMESTEP, PolicyModel, place_standing
-from ..reference import quat_conjugate, quat_multiply, quat_to_rotvec, yaw_of
+from ..reference import quat_multiply, yaw_of
 from ..simulation import LoopContext, SimulatedController
 from ..task import ResolvePolicy, TrackingTask
 from .approach import ApproachClearance
 from .body_clearance import BodyClearance
 from .grasp import OPPOSING_NORMALS_COS, GraspMode, GraspState, classify_grasp, read_hand_contacts
 from .handover import HandoverDetector, HandoverGains, TorqueRamp, foot_loads
+from .reach_pacing import ReachPacing
+from .reference_sampling import _fade_offset, _original_times, _sample, _velocities
 from .resolve_pin import ResolvePin, carried_root, feet_frame
 from .stance import StanceController, StanceTarget, foot_geometry
 from .stance_gains import StanceGains
 from .walk import ReferenceClock, WalkGains, WalkPhase
-
-
-@dataclass(frozen=True)
-class ReachPacing:
-    """The reference clock during the stance part before the key frame (the reach): it advances
-    at ``rate = clip((stop_error_m − e) / (stop_error_m − full_rate_error_m), min_rate, 1)``, ``e``
-    the larger palm position error (m) from its target — so that the squeeze and lift start only
-    once the palms are at the contacts (reach, then lift). After the key frame the rate is 1.
-
-    Attributes:
-        full_rate_error_m: palm error up to which the clock runs at rate 1 (m).
-        stop_error_m: palm error at which the rate reaches ``min_rate`` (m).
-        min_rate: the least rate (-), > 0 so that an unreachable target does not stop the clock.
-    """
-
-    full_rate_error_m: float = 0.04
-    stop_error_m: float = 0.15
-    min_rate: float = 0.2
-
-    def __post_init__(self) -> None:
-        require_band("full_rate_error_m", self.full_rate_error_m, "stop_error_m", self.stop_error_m)
-        require_positive("min_rate", self.min_rate)
-        require_in_range("min_rate", self.min_rate, 0.0, 1.0)
-
-    def rate(self, error_m: float) -> float:
-        span = self.stop_error_m - self.full_rate_error_m
-        return float(np.clip((self.stop_error_m - error_m) / span, self.min_rate, 1.0))
 
 
 class GraspModeSelection(enum.Enum):
@@ -541,67 +516,6 @@ def _inward_normals(task: TrackingTask) -> np.ndarray:
     """``(2, 3)`` world inward normals [left, right] of the task's contacts: the palm contact frames
     face the object along −y (left) / +y (right) of the frame."""
     return np.stack([-task.contact_targets[0, :3, 1], task.contact_targets[1, :3, 1]])
-
-
-def _sample(qpos: np.ndarray, fps: float, s: float) -> np.ndarray:
-    """The reference ``(T, 36)`` at time ``s`` (s): linear in position/joints, slerp on the root."""
-    source = float(np.clip(s * fps, 0.0, len(qpos) - 1))
-    low = int(np.floor(source))
-    high = min(low + 1, len(qpos) - 1)
-    f = source - low
-    out = qpos[low] * (1 - f) + qpos[high] * f
-    q0, q1 = qpos[low, 3:7], qpos[high, 3:7]
-    if q0 @ q1 < 0:
-        q1 = -q1
-    quat = q0 * (1 - f) + q1 * f
-    out[3:7] = quat / np.linalg.norm(quat)
-    return out
-
-
-def _original_times(stance_s: np.ndarray, now_s: float, key_s: float, resolved_key_s: float) -> np.ndarray:
-    """The original reference's times ``(N,)`` (s) of re-solved reference times ``stance_s (N,)``
-    (s, ≤ ``resolved_key_s``): the identity unless the re-solve inserted frames (its key frame
-    ``resolved_key_s`` later than the original ``key_s``), then the interval from ``now_s`` to
-    the key frame is mapped linearly onto the original's, as the re-solve's blend does."""
-    start = min(now_s, key_s)
-    scale = (key_s - start) / max(resolved_key_s - now_s, 1e-9)
-    return start + (np.asarray(stance_s, dtype=float) - now_s) * scale
-
-
-def _rotvec_to_quat(vector: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(vector))
-    if angle < 1e-12:
-        return np.array([1.0, *(0.5 * vector)])
-    axis = vector / angle
-    return np.array([np.cos(angle / 2), *(np.sin(angle / 2) * axis)])
-
-
-def _fade_offset(qpos: np.ndarray, measured: np.ndarray, elapsed: np.ndarray, blend_s: float) -> np.ndarray:
-    """``qpos (N, 36)`` plus the offset ``measured − qpos[0]`` faded out by a quintic over
-    ``blend_s``: starts at ``measured``, equals ``qpos`` from ``blend_s`` on."""
-    x = np.clip(elapsed / blend_s, 0.0, 1.0)
-    keep = 1.0 - x**3 * (10 - 15 * x + 6 * x * x)
-    out = qpos.copy()
-    out[:, :3] += keep[:, None] * (measured[:3] - qpos[0, :3])
-    out[:, 7:] += keep[:, None] * (measured[7:] - qpos[0, 7:])
-    delta = quat_to_rotvec(quat_multiply(measured[3:7], quat_conjugate(qpos[0, 3:7])))
-    for i in np.flatnonzero(keep > 0):
-        out[i, 3:7] = quat_multiply(_rotvec_to_quat(keep[i] * delta), qpos[i, 3:7])
-    return out
-
-
-def _velocities(qpos: np.ndarray, dt: float) -> np.ndarray:
-    """``(N, 35)`` generalized velocities of a sampled ``(N, 36)`` reference (world linear root
-    velocity, body-frame angular velocity as MuJoCo's free joint, joint rates)."""
-    velocity = np.zeros((len(qpos), qpos.shape[1] - 1))
-    if len(qpos) < 2:
-        return velocity
-    velocity[:, :3] = np.gradient(qpos[:, :3], dt, axis=0)
-    velocity[:, 6:] = np.gradient(qpos[:, 7:], dt, axis=0)
-    delta = quat_multiply(quat_conjugate(qpos[:-1, 3:7]), qpos[1:, 3:7])
-    omega = quat_to_rotvec(delta) / dt
-    velocity[:, 3:6] = np.vstack([omega, omega[-1:]])
-    return velocity
 
 
 def _pelvis_frame_palms(spec: RobotSpec, qpos: np.ndarray) -> np.ndarray:
