@@ -26,7 +26,8 @@ from scipy.spatial.transform import Rotation
 
 import genhoi
 from genhoi.config import RunConfig, SceneConfig, TaskName
-from genhoi.motion_retarget import Execution, PlanarPose, RetargetConfig, TerminalReference, retarget_motion
+from genhoi.motion_retarget import Execution, RetargetConfig, TerminalReference, retarget_motion
+from genhoi.planar_pose import PlanarPose
 from genhoi.pipeline import build_scene
 from genhoi.scene import build_model
 from genhoi.sim.carry import demonstrate_carry

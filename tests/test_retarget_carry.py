@@ -14,16 +14,15 @@ from scipy.spatial.transform import Rotation
 import genhoi
 from genhoi.cli import main
 from genhoi.config import RunConfig, SceneConfig, TaskName
+from genhoi.carried_object import hands_frames, put_down_pose
 from genhoi.motion_retarget import (
     Execution,
-    PlanarPose,
     RetargetConfig,
     choose_key_frame,
-    hands_frames,
     motion_task,
-    put_down_pose,
     retarget_motion,
 )
+from genhoi.planar_pose import PlanarPose
 from genhoi.sources.formats import ObjectTrajectory, read_motion_record
 
 SHIFT_M, TURN_DEG = 0.25, 20.0

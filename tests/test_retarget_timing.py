@@ -15,7 +15,8 @@ import genhoi
 from genhoi.cli import main
 from genhoi.config import RunConfig, SceneConfig
 from genhoi.errors import InvalidInputError
-from genhoi.motion_retarget import PlanarPose, RetargetConfig, retarget_motion
+from genhoi.motion_retarget import RetargetConfig, retarget_motion
+from genhoi.planar_pose import PlanarPose
 from genhoi.sources.formats import ObjectTrajectory, read_motion_record
 
 FARTHER_M = 1.0

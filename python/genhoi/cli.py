@@ -151,7 +151,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _retarget(args: argparse.Namespace) -> int:
-    from .motion_retarget import Execution, PlanarPose, RetargetConfig, retarget_motion, retarget_summary
+    from .motion_retarget import Execution, RetargetConfig, retarget_motion, retarget_summary
+    from .planar_pose import PlanarPose
     from .sim.carry import CarryTarget
     from .tracking.task import ResolvePolicy
 

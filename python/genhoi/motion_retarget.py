@@ -15,7 +15,7 @@ recorded pose. This module
    put-down and the step back); with ``--timing retimed`` (the default) the walk first gains or loses whole gait
    cycles to cover the changed distance at the recorded speed (:func:`genhoi.retime.retime_walk`);
 4. writes the re-targeted motion in the input's format (and layout) and as genhoi ``.npz``, both with the
-   object's trajectory carried along when the input has one (:func:`carried_object_trajectory`),
+   object's trajectory carried along when the input has one (:func:`genhoi.carried_object.carried_object_trajectory`),
    ``trajectory.png``, and — when asked to track — executes it with the task's controller (:func:`motion_task`:
    ``whole_body``; for a carry ``whole_body_carry``, the whole carry — pick-up, walk, put-down — not only the lift)
    on the object at the new pose (on its stand, or on the ground when its lowest point is there):
@@ -36,10 +36,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .carried_object import carried_object_trajectory, put_down_pose, retimed_recording
 from .config import ControllerName, Method, RunConfig, SceneConfig, TaskName, TrackingConfig, as_member
 from .errors import InvalidInputError
 from .io import write_json, write_png
 from .optimize import RootPath, TerminalConstraints, TerminalParams, retarget_with_result
+from .planar_pose import PlanarPose
 from .retime import RetargetTiming
 from .robot import Robot
 from .sim.carry import CarryTarget
@@ -52,8 +54,6 @@ CONTACT_TOLERANCE_M = 0.01
 #: :func:`motion_task`: a motion is a carry when its object (or, without the object's trajectory, its root after
 #: the key frame) travels this far horizontally (m)
 CARRY_TRAVEL_M = 0.5
-#: :func:`carried_object_trajectory`: an object that ends still for this long (s) was put down
-REST_S = 0.3
 
 
 class KeyFrameRule(str, enum.Enum):
@@ -76,36 +76,6 @@ class Execution(str, enum.Enum):
 
     NONE = "none"
     TRACK = "track"
-
-
-@dataclass(frozen=True)
-class PlanarPose:
-    """An upright object pose: origin ``x, y, z`` (m, world) and heading ``yaw_deg`` (deg about +z)."""
-
-    x: float
-    y: float
-    z: float
-    yaw_deg: float
-
-    def __post_init__(self) -> None:
-        values = (self.x, self.y, self.z, self.yaw_deg)
-        if not all(isinstance(v, (int, float, np.integer, np.floating)) and np.isfinite(v) for v in values):
-            raise InvalidInputError(f"pose: X Y Z YAW must be finite numbers, got {values}")
-
-    def matrix(self) -> np.ndarray:
-        """``(4, 4)`` world-from-object transform."""
-        yaw = np.deg2rad(self.yaw_deg)
-        pose = np.eye(4)
-        pose[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
-        pose[:3, 3] = (self.x, self.y, self.z)
-        return pose
-
-    @classmethod
-    def from_matrix(cls, pose: np.ndarray) -> PlanarPose:
-        """The position and heading of a ``(4, 4)`` pose (its roll and pitch are dropped)."""
-        pose = np.asarray(pose, dtype=float)
-        x, y, z = (float(value) for value in pose[:3, 3])
-        return cls(x, y, z, float(np.rad2deg(np.arctan2(pose[1, 0], pose[0, 0]))))
 
 
 @dataclass(frozen=True)
@@ -269,76 +239,6 @@ def contacts_at_key_frame(robot: Robot, qpos: np.ndarray, mesh, object_pose: np.
 def tail_window(fps: float) -> int:
     """The paper's 3 s smoothing window in frames at ``fps`` (90 at 30 fps)."""
     return max(1, int(round(TAIL_WINDOW_FRAMES * fps / MOTION_FPS)))
-
-
-def moved_object_trajectory(
-    recorded: ObjectTrajectory, recorded_pose: np.ndarray, new_pose: np.ndarray
-) -> ObjectTrajectory:
-    """The recorded object trajectory carried rigidly so that ``recorded_pose`` lands on ``new_pose``."""
-    return _object_trajectory(np.asarray(new_pose) @ np.linalg.inv(recorded_pose) @ recorded.poses(), recorded.fps)
-
-
-def hands_frames(robot: Robot, qpos: np.ndarray) -> np.ndarray:
-    """``(T, 4, 4)`` planar frames of the two palms at ``qpos (T, 36)``: origin the midpoint of the [left, right]
-    palm contact frames (m, world), +x the horizontal direction from the right palm to the left, +z world up.
-    The palms' common inward bias and their tilt cancel out of it."""
-    palms = robot.hand_poses(np.asarray(qpos, dtype=float))[:, :, :3, 3]
-    across = palms[:, 0] - palms[:, 1]
-    heading = np.arctan2(across[:, 1], across[:, 0])
-    frames = np.tile(np.eye(4), (len(palms), 1, 1))
-    frames[:, 0, 0], frames[:, 0, 1] = np.cos(heading), -np.sin(heading)
-    frames[:, 1, 0], frames[:, 1, 1] = np.sin(heading), np.cos(heading)
-    frames[:, :3, 3] = palms.mean(axis=1)
-    return frames
-
-
-def carried_object_trajectory(
-    robot: Robot,
-    recorded: ObjectTrajectory,
-    motion: Trajectory,
-    retargeted: Trajectory,
-    recorded_pose: np.ndarray,
-    new_pose: np.ndarray,
-) -> ObjectTrajectory:
-    """The object's trajectory under the re-targeted motion (same frames and rate as ``recorded``).
-
-    Until the recorded object first moves (:meth:`ObjectTrajectory.first_motion_frame`) it rests at ``new_pose``
-    (the recorded trajectory carried rigidly from ``recorded_pose``); while it moves it is carried by the hands:
-    ``H'(t) H(t)⁻¹ · recorded(t)`` with ``H``, ``H'`` the palms' :func:`hands_frames` of ``motion`` and of
-    ``retargeted``; once it has come to rest again (a put-down: the frames from which it stays within 1 cm and
-    0.05 rad of its final pose, for at least ``REST_S``) it rests where the hands left it — the recorded final pose
-    moved by the planar part (heading and horizontal translation) of the hands' motion at that frame, its height
-    and tilt as recorded.
-    A motion shorter than the object trajectory leaves the object where the last frame leaves it."""
-    poses = recorded.poses()
-    rigid = np.asarray(new_pose) @ np.linalg.inv(recorded_pose) @ poses
-    first = recorded.first_motion_frame()
-    if first is None:
-        return _object_trajectory(rigid, recorded.fps)
-    frames = min(len(poses), len(motion), len(retargeted))
-    carry = hands_frames(robot, retargeted.qpos[:frames]) @ np.linalg.inv(hands_frames(robot, motion.qpos[:frames]))
-    out = rigid.copy()
-    moving = np.arange(first + 1, frames)
-    out[moving] = carry[moving] @ poses[moving]
-    final = ObjectTrajectory(recorded.positions[::-1], recorded.quaternions_wxyz[::-1], recorded.fps)
-    still = final.first_motion_frame()  # the frames from the end at the final pose, minus one
-    settle = len(poses)
-    if still is not None and still >= int(round(REST_S * recorded.fps)):
-        settle = len(poses) - 1 - still
-    if settle > first + 1:
-        index = min(settle, frames - 1)
-        planar = PlanarPose.from_matrix(carry[index])
-        motion_at_release = PlanarPose(planar.x, planar.y, 0.0, planar.yaw_deg).matrix()
-        out[settle:] = motion_at_release @ poses[settle:]
-    out[frames:settle] = out[frames - 1]
-    return _object_trajectory(out, recorded.fps)
-
-
-def _object_trajectory(poses: np.ndarray, fps: float) -> ObjectTrajectory:
-    from scipy.spatial.transform import Rotation
-
-    quaternions = Rotation.from_matrix(poses[:, :3, :3]).as_quat(scalar_first=True)
-    return ObjectTrajectory(poses[:, :3, 3], quaternions, fps)
 
 
 def motion_task(
@@ -515,21 +415,10 @@ def rests_on_the_ground(model, pose: np.ndarray) -> bool:
     return bool(float(vertices[:, 2].min()) <= SUPPORT_TOLERANCE)
 
 
-def put_down_pose(
-    robot: Robot, trajectory: Trajectory, key_frame: int, release_frame: int, object_pose: np.ndarray
-) -> np.ndarray:
-    """``(4, 4)`` where the motion ``trajectory`` puts the object down when the file records no object trajectory:
-    ``object_pose`` (its pose at the ``key_frame``) moved by the planar motion (heading, horizontal translation) of
-    the palms' :func:`hands_frames` from the key frame to ``release_frame``."""
-    frames = hands_frames(robot, trajectory.qpos[[key_frame, min(release_frame, len(trajectory) - 1)]])
-    planar = PlanarPose.from_matrix(frames[1] @ np.linalg.inv(frames[0]))
-    return PlanarPose(planar.x, planar.y, 0.0, planar.yaw_deg).matrix() @ object_pose
-
-
 def _carry_record(robot, rollout, trajectory, key, model, new_pose, carried, target=None) -> dict:
     """The carry metrics of a tracked carry against ``target (4, 4)`` (the user's ``put_down_to``), else where the
     re-targeted motion puts the object down (the carried object trajectory's last pose, else
-    :func:`put_down_pose`)."""
+    :func:`~genhoi.carried_object.put_down_pose`)."""
     import dataclasses
 
     from .carry_metrics import evaluate_carry
@@ -578,20 +467,6 @@ def retarget_summary(report: dict) -> str:
     return "\n".join(lines)
 
 
-def retimed_recording(
-    motion: Trajectory, object_trajectory: ObjectTrajectory, source_frames: np.ndarray
-) -> tuple[Trajectory, ObjectTrajectory]:
-    """The recorded ``motion`` and ``object_trajectory`` on the frames of a re-timed re-targeting: frame ``t`` is
-    recorded frame ``source_frames[t]`` (:attr:`genhoi.optimize.Retargeted.source_frames`); object frames past the
-    motion's end follow as recorded."""
-    source = np.asarray(source_frames, dtype=int)
-    frames = np.concatenate([source, np.arange(len(motion), len(object_trajectory))])
-    frames = frames[frames < len(object_trajectory)]
-    warped = ObjectTrajectory(object_trajectory.positions[frames], object_trajectory.quaternions_wxyz[frames],
-                              object_trajectory.fps)  # fmt: skip
-    return Trajectory(motion.qpos[source], motion.fps, motion.joint_names), warped
-
-
 def _timing_record(config: RetargetConfig, retimed, recorded_key: int, key: int, frames: int, out_frames: int) -> dict:
     """``report.json``'s ``timing``: the :class:`~genhoi.retime.RetargetTiming` used, the gait cycles it inserted
     (> 0) or removed (< 0), and the key frame and length of the written motion (frames of the input's rate)."""
@@ -638,21 +513,15 @@ __all__ = [
     "CARRY_TRAVEL_M",
     "KeyFrameChoice",
     "KeyFrameRule",
-    "PlanarPose",
     "RetargetConfig",
     "RetargetResult",
     "TerminalReference",
-    "carried_object_trajectory",
     "choose_key_frame",
     "contacts_at_key_frame",
     "hand_surface_distances",
-    "hands_frames",
     "motion_task",
-    "moved_object_trajectory",
-    "put_down_pose",
     "rests_on_the_ground",
     "retarget_motion",
     "retarget_summary",
-    "retimed_recording",
     "tail_window",
 ]

@@ -8,7 +8,7 @@ place the motion puts the object down carries that error. The user knows where t
 its put-down lands there:
 
 1. **predict** where the motion puts the object down (:func:`predicted_put_down`): the palms' planar frame
-   (:func:`genhoi.motion_retarget.hands_frames`: their midpoint, the heading of the right-to-left palm axis) at the
+   (:func:`genhoi.carried_object.hands_frames`: their midpoint, the heading of the right-to-left palm axis) at the
    touch-down frame, composed with the object in that frame at the key frame (the object's twin pose there, the
    palms on their contacts after the terminal solve): the object is carried rigidly by the palms;
 2. **correct** the root's planar path (x, y, yaw) by the SE(2) map ``C`` that takes the predicted put-down onto the
@@ -132,9 +132,9 @@ def predicted_put_down(
     robot: Robot, qpos: np.ndarray, key_frame: int, touch_down_frame: int, object_pose: np.ndarray
 ) -> np.ndarray:
     """``(4, 4)`` where ``qpos (T, 36)`` puts the object down: ``object_pose (4, 4)`` (world, at ``key_frame``)
-    carried by the planar motion of the palms' :func:`~genhoi.motion_retarget.hands_frames` from ``key_frame`` to
+    carried by the planar motion of the palms' :func:`~genhoi.carried_object.hands_frames` from ``key_frame`` to
     ``touch_down_frame`` (heading and horizontal translation; the height and tilt as at the key frame)."""
-    from .motion_retarget import hands_frames
+    from .carried_object import hands_frames
 
     qpos = np.asarray(qpos, dtype=float)
     for name, frame in (("key_frame", key_frame), ("touch_down_frame", touch_down_frame)):
