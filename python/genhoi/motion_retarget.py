@@ -423,7 +423,7 @@ def _carry_record(robot, rollout, trajectory, key, model, new_pose, carried, tar
 
     from .carry_metrics import evaluate_carry
     from .io import to_jsonable
-    from .tracking.whole_body.carry import CarrySchedule
+    from .tracking.whole_body.carry_schedule import CarrySchedule
 
     schedule = CarrySchedule.from_reference(trajectory.qpos, trajectory.fps, key)
     if target is not None:
