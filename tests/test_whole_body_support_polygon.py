@@ -71,18 +71,24 @@ def _standing(robot, model, bindings) -> mujoco.MjData:
     return data
 
 
-@pytest.mark.parametrize("lean", [0.0, 0.5, 1.2])
-def test_reference_com_target_is_the_reference_com_kept_inside_the_feet(lean):
-    """The CoM row's target with ``REFERENCE``: MuJoCo's CoM of the target posture (a fresh ``MjData``,
-    ``mj_forward``), or — leaning far forward — the point on the way back to the support centre that lies the
-    margin inside the feet's corners' hull (scipy's); the core's CoM error is that target minus the robot's CoM."""
+def _standing_on_a_floor():
+    """The G1 on a floor plane at the policy's default posture, feet on the floor: ``(robot, spec, model,
+    bindings, data)``."""
     robot = genhoi.Robot.g1()
     spec = robot.spec
     model_spec = mujoco.MjSpec.from_file(str(spec.mjcf_path))
     model_spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1])
     model = prepare_model(model_spec.compile(), 0.005)
     bindings = SceneBindings.of(model, spec)
-    data = _standing(robot, model, bindings)
+    return robot, spec, model, bindings, _standing(robot, model, bindings)
+
+
+@pytest.mark.parametrize("lean", [0.0, 0.5, 1.2])
+def test_reference_com_target_is_the_reference_com_kept_inside_the_feet(lean):
+    """The CoM row's target with ``REFERENCE``: MuJoCo's CoM of the target posture (a fresh ``MjData``,
+    ``mj_forward``), or — leaning far forward — the point on the way back to the support centre that lies the
+    margin inside the feet's corners' hull (scipy's); the core's CoM error is that target minus the robot's CoM."""
+    robot, spec, model, bindings, data = _standing_on_a_floor()
     margin = 0.03
     controller = StanceController(model, bindings, spec, StanceGains(com_target=ComTarget.REFERENCE,
                                                                      com_reference_margin_m=margin))  # fmt: skip
@@ -135,13 +141,7 @@ def test_reference_for_squeeze_leans_only_for_a_planned_squeeze(planned):
     """``REFERENCE_FOR_SQUEEZE``: the CoM row's target is MuJoCo's CoM of the target posture (a fresh ``MjData``,
     ``mj_forward``; the posture bends forward with the arms raised, inside the feet) when the planned grasp is a
     squeeze, and the centre of the feet's corners (MuJoCo's foot poses) for a hook, a support or no planned grasp."""
-    robot = genhoi.Robot.g1()
-    spec = robot.spec
-    model_spec = mujoco.MjSpec.from_file(str(spec.mjcf_path))
-    model_spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1])
-    model = prepare_model(model_spec.compile(), 0.005)
-    bindings = SceneBindings.of(model, spec)
-    data = _standing(robot, model, bindings)
+    robot, spec, model, bindings, data = _standing_on_a_floor()
     gains = StanceGains(com_target="reference-for-squeeze", com_reference_margin_m=0.0)
     controller = StanceController(model, bindings, spec, gains)
     controller.planned_grasp = planned
