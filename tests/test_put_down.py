@@ -11,6 +11,7 @@ import pytest
 from genhoi import Robot
 from genhoi.config import Method, RunConfig, SceneConfig, TaskName
 from genhoi.errors import InvalidInputError, ShapeError
+from genhoi.blend import quintic_smoothstep
 from genhoi.put_down import (
     PutDownConfig,
     PutDownHeading,
@@ -18,7 +19,6 @@ from genhoi.put_down import (
     correct_put_down,
     predicted_put_down,
     put_down_map,
-    quintic_smoothstep,
     walk_weights,
 )
 from genhoi.rotations import quat_from_yaw, yaw_of_quat

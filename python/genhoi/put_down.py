@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .blend import quintic_smoothstep
 from .errors import InvalidInputError, ShapeError
 from .robot import Robot
 from .rotations import quat_from_yaw, quat_multiply, wrap_angle
@@ -161,13 +162,6 @@ def put_down_map(
     return np.array([px, py]), np.array([tx - px, ty - py]), turn
 
 
-def quintic_smoothstep(u: np.ndarray) -> np.ndarray:
-    """The paper's blend ``α(u) = 10u³ − 15u⁴ + 6u⁵`` on ``u`` clipped to [0, 1] (α and its first two
-    derivatives 0 at u = 0; α = 1 and the derivatives 0 at u = 1)."""
-    u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
-    return u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
-
-
 def blend_planar_map(
     qpos: np.ndarray, pivot: np.ndarray, shift: np.ndarray, turn: float, weights: np.ndarray
 ) -> np.ndarray:
@@ -188,8 +182,8 @@ def blend_planar_map(
 
 
 def walk_weights(frames: int, walk_start: int, walk_end: int) -> np.ndarray:
-    """``(frames,)`` blend weights: 0 up to ``walk_start``, :func:`quintic_smoothstep` over the walk, 1 from
-    ``walk_end`` on."""
+    """``(frames,)`` blend weights: 0 up to ``walk_start``, :func:`~genhoi.blend.quintic_smoothstep` over the
+    walk, 1 from ``walk_end`` on."""
     if not 0 <= walk_start < walk_end:
         raise InvalidInputError(f"walk_start, walk_end: need 0 <= start < end, got {walk_start}, {walk_end}")
     return quintic_smoothstep((np.arange(frames) - walk_start) / float(walk_end - walk_start))
@@ -238,6 +232,5 @@ __all__ = [
     "correct_put_down",
     "predicted_put_down",
     "put_down_map",
-    "quintic_smoothstep",
     "walk_weights",
 ]

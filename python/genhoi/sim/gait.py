@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..blend import quintic_smoothstep
 from ..rotations import rotate_xy, wrap_angle
 
 LEFT, RIGHT = 0, 1
@@ -19,8 +20,7 @@ LEFT, RIGHT = 0, 1
 
 def minimum_jerk(u: np.ndarray | float) -> np.ndarray:
     """The minimum-jerk blend ``10u³ − 15u⁴ + 6u⁵`` of ``u`` clipped to [0, 1]."""
-    clipped = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
-    return clipped**3 * (10.0 - 15.0 * clipped + 6.0 * clipped * clipped)
+    return quintic_smoothstep(u)
 
 
 def blend(t, start: float, end: float) -> np.ndarray:

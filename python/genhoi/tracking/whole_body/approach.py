@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...blend import quintic_smoothstep
 from ...errors import ShapeError
 from ...validation import require_non_negative, require_positive
 from .grasp import LIFTING_NORMAL_Z
@@ -61,14 +62,8 @@ class ApproachClearance:
         unit = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
         side = np.abs(unit[:, 2]) < LIFTING_NORMAL_Z
         outward = -unit * side[:, None]
-        weight = _quintic((key_frame_s - times) / self.closing_s) * _quintic(elapsed / ramp_s)
+        weight = quintic_smoothstep((key_frame_s - times) / self.closing_s) * quintic_smoothstep(elapsed / ramp_s)
         return self.standoff_m * weight[:, None, None] * outward[None]
-
-
-def _quintic(x: np.ndarray) -> np.ndarray:
-    """The quintic smoothstep of ``x`` clipped to [0, 1]: 0 at 0, 1 at 1, zero slope and curvature at both."""
-    x = np.clip(x, 0.0, 1.0)
-    return x**3 * (10.0 - 15.0 * x + 6.0 * x * x)
 
 
 __all__ = ["ApproachClearance"]

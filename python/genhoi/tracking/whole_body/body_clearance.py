@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...blend import quintic_smoothstep
 from ...errors import ShapeError
 from ...validation import require_non_negative_fields, require_positive
 
@@ -78,8 +79,7 @@ class BodyClearance:
             raise ShapeError(f"positions: expected shape (2, 3), got {points.shape}")
         if origin.shape != (3,):
             raise ShapeError(f"pelvis: expected shape (3,), got {origin.shape}")
-        closing = min(max(float(to_key_frame_s) / self.closing_s, 0.0), 1.0)
-        fade = closing**3 * (10.0 - 15.0 * closing + 6.0 * closing * closing)
+        fade = float(quintic_smoothstep(float(to_key_frame_s) / self.closing_s))
         if self.half_width_m == 0.0 or fade == 0.0:
             return points.copy()
         cos, sin = np.cos(yaw), np.sin(yaw)
