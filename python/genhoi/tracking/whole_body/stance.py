@@ -26,10 +26,9 @@ left out):
   horizontal CoM of robot (+ the held object's supported weight) over the centre of the
   frozen feet (or, :attr:`StanceGains.com_target` ``REFERENCE`` — by default for a squeeze only — over the
   reference's CoM kept a margin inside the feet's support polygon, :mod:`.support_polygon`); pelvis
-  orientation (the target's
-  roll/pitch at the current yaw); both palms'
-  contact frames (sites ``left/right_palm_contact``) toward ``target.hand_poses``; joint
-  posture toward ``target.qpos``; small regularisation;
+  orientation (the target's roll/pitch at the current yaw); both palms' contact frames (sites
+  ``left/right_palm_contact``) toward ``target.hand_poses``; joint posture toward ``target.qpos``;
+  small regularisation;
 - hand forces: with a :class:`~.grasp.GraspState`, each touching hand's expected reaction enters
   the dynamics as a known external force (tangential part, :mod:`.grasp`) plus QP variables along
   the inward normals pulled to the regulator's targets, bounded below by the no-slip force. By
