@@ -74,6 +74,12 @@ MEASURED_NORMAL_COS = 0.5
 #: upward (cos 60°): a touch of the edge's side face or its lower corner (measured 0.0–0.42 upward)
 #: carries nothing by its normal force
 HOOK_UNDER_NORMAL_Z = 0.5
+#: ... and, once it has carried the object's full share under its edge (the weight taken over
+#: :attr:`GraspForceGains.support_onset_s`), stays under while its measured normal still lifts (at least
+#: this upward, :data:`LIFTING_NORMAL_Z`): the held object rolling a few degrees tilts the contact
+#: normal (the chair at azimuth 0°: the hook's normal went from 0.55 to 0.48 upward 1.4 s into the lift; the
+#: single threshold then withdrew the hook's load and the chair dropped after 0.91 s lifted)
+HOOK_RELEASE_NORMAL_Z = LIFTING_NORMAL_Z
 #: support and hook modes: the internal force between the palms is searched up to this multiple
 #: of the carried load (plus the least normal forces): no squeeze far beyond what the weight needs
 MAX_INTERNAL_PER_LOAD = 1.5
@@ -308,6 +314,9 @@ class GraspForceRegulator:
         self.beside_edge = np.zeros(2, dtype=bool)
         #: hooking palms last measured under their edge (the nominal normal, i.e. under, until measured)
         self._under = np.ones(2, dtype=bool)
+        #: hooking palms measured under their edge while the palms carried the object's full share: they
+        #: stay under down to :data:`HOOK_RELEASE_NORMAL_Z`
+        self._under_carried = np.zeros(2, dtype=bool)
         #: last squeeze target per hand (N)
         self.normal_command = np.zeros(2)
         #: last measured normal force per hand along the inward normal (N)
@@ -434,9 +443,13 @@ class GraspForceRegulator:
         # drag it up over the edge as the lift starts
         hooking = (grasp.inward_normals[:, 2] >= LIFTING_NORMAL_Z) & (grasp.inward_normals[:, 2] < SUPPORT_NORMAL_Z)
         measured_any = reading.inward_normal.any(axis=1)
-        # (between readings, e.g. a contact flickering open, the last reading holds)
-        self._under = np.where(measured_any, reading.inward_normal[:, 2] >= HOOK_UNDER_NORMAL_Z, self._under)
+        # (between readings, e.g. a contact flickering open, the last reading holds); a palm that has
+        # carried the full share under its edge keeps it down to the release threshold (hysteresis)
+        threshold = np.where(self._under_carried, HOOK_RELEASE_NORMAL_Z, HOOK_UNDER_NORMAL_Z)
+        self._under = np.where(measured_any, reading.inward_normal[:, 2] >= threshold, self._under)
         under = self._under
+        full_share = gains.support_onset_s <= 0 or self._carried_time >= gains.support_onset_s
+        self._under_carried = under & (self._under_carried | (measured_any & full_share))
         agreeing &= ~hooking | under
         hooking_not_under = hooking & ~under
         self.beside_edge = hooking_not_under & grasp.touching
