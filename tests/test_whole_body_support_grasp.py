@@ -291,6 +291,58 @@ def test_hooking_palm_on_the_edges_side_face_carries_nothing_until_it_is_under_t
     np.testing.assert_allclose(on_object.sum(axis=0), [0.0, 0.0, mass * GRAVITY], atol=1e-6)
 
 
+def test_hooking_palm_that_carried_under_its_edge_keeps_carrying_as_the_object_rolls():
+    """Hysteresis of the hook's verdict: a palm that has carried the full share under its edge keeps
+    carrying while the object's roll tilts its measured normal below ``HOOK_UNDER_NORMAL_Z`` (0.48 up, as
+    the chair at azimuth 0° did) and stops once the normal no longer lifts (below ``LIFTING_NORMAL_Z``); a
+    palm that first touches at 0.48 up (not yet under) carries nothing; a normal at 0.48 before the full
+    share is carried (still in the support onset) releases as before."""
+    from genhoi.tracking.whole_body import GraspForceGains, GraspForceRegulator
+    from genhoi.tracking.whole_body.grasp import HOOK_UNDER_NORMAL_Z, LIFTING_NORMAL_Z
+
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 1.0]]) / np.array([[1.0], [np.sqrt(2)]])
+    points = np.array([[0.4, 0.11, 0.75], [0.4, -0.26, 0.42]])
+    center = np.array([0.4, 0.0, 0.48])
+    mass, dt = 3.0, 0.005
+
+    def measured(upward):
+        return np.array([[0.0, -1.0, 0.0], [0.0, np.sqrt(1.0 - upward**2), upward]])
+
+    tilted = 0.48
+    assert LIFTING_NORMAL_Z < tilted < HOOK_UNDER_NORMAL_Z
+    grasp = GraspState(5, mass, 1.0, inward, np.ones(2, bool), mode=GraspMode.HOOK)
+    gains = GraspForceGains(onset_s=0.0, support_onset_s=0.1)
+
+    def step(regulator, upward, steps=1):
+        for _ in range(steps):
+            plan = regulator.update(grasp, _reading(np.zeros((2, 3)), measured(upward)), dt, points, center)
+        return plan
+
+    carried = GraspForceRegulator(gains)
+    step(carried, 0.6, steps=30)  # 0.15 s under the edge: past the 0.1 s onset, the full share carried
+    plan = step(carried, tilted, steps=40)
+    assert carried.carrying and not carried.beside_edge.any()
+    on_object = -(plan.tangential - plan.normal_target[:, None] * carried.normals)
+    np.testing.assert_allclose(on_object.sum(axis=0), [0.0, 0.0, mass * GRAVITY], atol=1e-6)
+    plan = step(carried, LIFTING_NORMAL_Z - 0.05)
+    assert not carried.carrying and plan.normal_target[1] == 0.0
+    np.testing.assert_array_equal(carried.beside_edge, [False, True])
+    # released: the lower threshold is gone until it carries the full share under the edge again
+    step(carried, tilted)
+    assert not carried.carrying
+
+    first_touch = GraspForceRegulator(gains)
+    step(first_touch, tilted)
+    assert not first_touch.carrying
+    np.testing.assert_array_equal(first_touch.beside_edge, [False, True])
+
+    in_onset = GraspForceRegulator(gains)
+    step(in_onset, 0.6, steps=10)  # 0.05 s: half the share
+    assert in_onset.carrying
+    step(in_onset, tilted)
+    assert not in_onset.carrying
+
+
 def test_hook_tuck_moves_only_hooking_palms_down_and_under():
     from genhoi.tracking.whole_body.contact_lock import hook_tuck
 
