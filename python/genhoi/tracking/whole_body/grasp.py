@@ -260,6 +260,22 @@ def read_hand_contacts(
     return HandContactReading(touching, force, count, normal)
 
 
+def squeeze_torsion(points: np.ndarray, center: np.ndarray, weight_n: float) -> np.ndarray:
+    """``(3,)`` the moment (N·m, world) the object exerts on *each* palm of a squeeze carrying its whole
+    weight ``weight_n`` (N) by friction: half the weight's moment about the line through the palm contact
+    points ``points (2, 3)`` (m, world), the object's centre of mass at ``center (3,)`` (m, world). Point
+    forces at the contacts cannot balance it (their moment about that line is zero); the palms' contact
+    patches must, by torsional friction about their normals (the line's direction). Zero with the centre
+    on the line; a centre ``d`` beside it horizontally gives ``weight_n · d / 2``, along the line."""
+    axis = np.asarray(points[1], float) - np.asarray(points[0], float)
+    length = float(np.linalg.norm(axis))
+    if length < 1e-9:
+        return np.zeros(3)
+    unit = axis / length
+    weight_moment = np.cross(np.asarray(center, float) - np.asarray(points[0], float), [0.0, 0.0, -weight_n])
+    return 0.5 * float(weight_moment @ unit) * unit
+
+
 @dataclass(frozen=True)
 class HandForcePlan:
     """This step's hand forces for the QP (N, world; index 0 = left hand).
@@ -271,7 +287,9 @@ class HandForcePlan:
             ``normal_low`` (what friction needs to carry ``tangential``, no margin) only where the
             torque limits require; both 0 for a hand that does not touch.
         moment: ``(2, 3)`` fixed moment of the object on each palm (N·m, world; support and hook
-            modes: the share of the moment about the contacts' line that point forces cannot make).
+            modes: the share of the moment about the contacts' line that point forces cannot make; a squeeze
+            with :attr:`GraspForceRegulator.torsional_friction_m`: the weight's moment about that line,
+            :func:`squeeze_torsion`, times the palm's measured share of the weight).
     """
 
     tangential: np.ndarray
@@ -291,8 +309,16 @@ class GraspForceRegulator:
     normal-force error (desired − measured squeeze), the filtered tangential force, the time since
     touch and the squeeze the QP applied last (:meth:`applied`, for diagnostics)."""
 
-    def __init__(self, gains: GraspForceGains = GraspForceGains()):
+    def __init__(self, gains: GraspForceGains = GraspForceGains(), torsional_friction_m: float | None = None):
+        """``torsional_friction_m``: the palms' torsional friction coefficient (m; MuJoCo's condim-4
+        ``friction[1]`` of the hand collision geoms, the G1's 0.05): with it (and the contact points and
+        the object's centre given to :meth:`update`) a squeeze is also sized for the weight's moment about
+        the line through the palm contacts and that moment is fed forward on the palms
+        (:func:`squeeze_torsion`); ``None``: the weight by friction alone."""
+        if torsional_friction_m is not None:
+            require_positive("torsional_friction_m", torsional_friction_m)
         self.gains = gains
+        self.torsional_friction_m = torsional_friction_m
         self.reset()
 
     def reset(self) -> None:
@@ -322,10 +348,15 @@ class GraspForceRegulator:
         #: last measured normal force per hand along the inward normal (N)
         self.normal_measured = np.zeros(2)
 
-    def desired_normal(self, grasp: GraspState) -> float:
-        """``max(min_normal_n, safety · m g / (2 μ))`` clipped to ``max_normal_n`` (N)."""
+    def desired_normal(self, grasp: GraspState, torsion_nm: float = 0.0) -> float:
+        """``max(min_normal_n, safety · √((m g / (2 μ))² + (τ / μ_t)²))`` clipped to ``max_normal_n`` (N):
+        each palm's share of the weight and, with :attr:`torsional_friction_m` ``μ_t``, its share ``τ``
+        (``torsion_nm``, N·m) of the weight's moment about the line through the contacts inside MuJoCo's
+        elliptic condim-4 friction cone ``(f_t / μ)² + (τ / μ_t)² ≤ N²``."""
         gains = self.gains
-        needed = gains.safety_factor * grasp.mass_kg * GRAVITY / (2.0 * grasp.friction)
+        sliding = grasp.mass_kg * GRAVITY / (2.0 * grasp.friction)
+        twisting = 0.0 if self.torsional_friction_m is None else torsion_nm / self.torsional_friction_m
+        needed = gains.safety_factor * math.hypot(sliding, twisting)
         return min(max(needed, gains.min_normal_n), gains.max_normal_n)
 
     def hold(self, grasp: GraspState | None, dt: float) -> GraspState | None:
@@ -377,11 +408,15 @@ class GraspForceRegulator:
             if points is None or center is None:
                 raise InvalidInputError("points, center: needed by the support and hook grasp modes")
             return self._update_carried(grasp, reading, dt, np.asarray(points, float), np.asarray(center, float))
-        desired = self.desired_normal(grasp)
-        blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)
         weight = grasp.mass_kg * GRAVITY
+        torque = np.zeros(3)  # the weight's moment about the contacts' line, per palm (N·m, world)
+        if self.torsional_friction_m is not None and points is not None and center is not None:
+            torque = squeeze_torsion(np.asarray(points, float), np.asarray(center, float), weight)
+        torsion = math.sqrt(float(torque @ torque))
+        desired = self.desired_normal(grasp, torsion)
+        blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)
         target, low, high = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
-        tangential_out = np.zeros((2, 3))
+        tangential_out, moment = np.zeros((2, 3)), np.zeros((2, 3))
         # per hand in Python floats (two 3-vectors: numpy's per-call cost would dominate)
         normals, forces = grasp.inward_normals.tolist(), reading.force_on_hand.tolist()
         for side, touching in enumerate(grasp.touching.tolist()):
@@ -424,10 +459,18 @@ class GraspForceRegulator:
                 magnitude = cap
             self._tangential[side] = tangential
             tangential_out[side] = tangential
+            # the palm's torsion grows with the weight it carries (the measured share: nothing while the
+            # object rests on its support)
+            share = min(1.0, magnitude / (0.5 * weight)) if weight > 0 else 0.0
+            twist = share * torsion
+            moment[side] = share * torque
+            no_slip = magnitude / grasp.friction
+            if self.torsional_friction_m is not None:
+                no_slip = math.hypot(no_slip, twist / self.torsional_friction_m)
             target[side] = command
             high[side] = max(command, gains.max_normal_n * onset)
-            low[side] = min(command, max(gains.min_normal_n * onset, gains.slip_margin * magnitude / grasp.friction))
-        return HandForcePlan(tangential_out, np.array(target), np.array(low), np.array(high))
+            low[side] = min(command, max(gains.min_normal_n * onset, gains.slip_margin * no_slip))
+        return HandForcePlan(tangential_out, np.array(target), np.array(low), np.array(high), moment)
 
     def _update_carried(
         self, grasp: GraspState, reading: HandContactReading, dt: float, points: np.ndarray, center: np.ndarray
@@ -536,4 +579,5 @@ __all__ = [
     "HandContactReading",
     "HandForcePlan",
     "read_hand_contacts",
+    "squeeze_torsion",
 ]

@@ -111,6 +111,18 @@ class DirectedRows(enum.Enum):
     PER_HAND = "per_hand"
 
 
+def palm_torsional_friction(model: mujoco.MjModel, hand_bodies: np.ndarray) -> float | None:
+    """The palms' torsional friction coefficient (m): the least ``geom_friction[1]`` of the colliding
+    geoms of ``hand_bodies (2,)`` when all have ``condim`` ≥ 4 (MuJoCo combines a pair by the larger
+    condim and friction: a lower bound for any object), else ``None`` (no torsional friction)."""
+    colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    geoms = np.flatnonzero(np.isin(model.geom_bodyid, np.asarray(hand_bodies)) & colliding)
+    if len(geoms) == 0 or np.any(model.geom_condim[geoms] < 4):
+        return None
+    value = float(model.geom_friction[geoms, 1].min())
+    return value if value > 0 else None
+
+
 @dataclass
 class StanceTarget:
     """What the stance controller tracks this step.
@@ -200,7 +212,7 @@ class StanceController:
             directed_forces=2,
         )
         self._squeeze_weight = np.full(2, gains.grasp.normal_weight)
-        self.regulator = GraspForceRegulator(gains.grasp)
+        self.regulator = GraspForceRegulator(gains.grasp, palm_torsional_friction(model, b.hand_bodies))
         nt = model.nv
         self._full_mass = np.zeros((nt, nt))
         self._bias = np.zeros(nt)
@@ -349,12 +361,13 @@ class StanceController:
         grasp = self.regulator.hold(target.grasp, float(model.opt.timestep))
         carried = grasp is not None and grasp.mode is not GraspMode.SQUEEZE
         carried_grasp = grasp if carried else None  # the support / hook grasp
+        # the palms' contact points and the object's centre: the support / hook statics, a squeeze's torsion
         plan = self.regulator.update(
             grasp,
             reading,
             float(model.opt.timestep),
-            data.site_xpos[b.hand_sites] if carried else None,
-            data.xipos[carried_grasp.object_body] if carried_grasp is not None else None,
+            data.site_xpos[b.hand_sites] if grasp is not None else None,
+            data.xipos[grasp.object_body] if grasp is not None else None,
         )
         # the object's expected force and moment on each hand enter the dynamics as known
         # external forces (tangential part, moment), the normal forces as QP variables:
