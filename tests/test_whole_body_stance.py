@@ -408,3 +408,129 @@ def test_grasp_regulator_sizes_the_squeeze_and_holds_through_a_contact_flicker()
     assert held is None
     with pytest.raises(ShapeError, match="inward_normals"):
         GraspState(3, 1.0, 1.0, np.zeros(3), np.ones(2, bool))
+
+
+def _off_centre_lift(robot, torsional_friction_m):
+    """The scripted squeeze-and-lift of ``tracking_scene``'s 2 kg box gripped at its centre's height
+    :data:`OFF_CENTRE_M` behind its centre (toward the robot), the stance's regulator with the palms'
+    torsional friction ``torsional_friction_m`` (``None``: the squeeze sized for the weight by friction
+    alone, no moment fed forward); returns the box's largest tilt (deg) while lifted and its rise (m)."""
+    import tracking_scene
+    from genhoi.tracking.reference import SampledReference
+
+    spec = robot.spec
+    model = prepare_model(tracking_scene.build_scene(), TIMESTEP)
+    bindings = SceneBindings.of(model, spec)
+    centre = tracking_scene.BOX_CENTER
+    half = tracking_scene.BOX_HALF_SIZE
+    points = np.array([[centre[0] - OFF_CENTRE_M, half[1], centre[2]], [centre[0] - OFF_CENTRE_M, -half[1], centre[2]]])
+    trajectory, _ = tracking_scene.squeeze_lift_trajectory(robot, points, np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]))
+    seconds = trajectory.duration + 1.0
+    reference = SampledReference.of(trajectory, TIMESTEP, round(seconds / TIMESTEP) + 2)
+    qpos = _standing_qpos(robot)
+    qpos[7 + 12 :] = reference.qpos[0, 7 + 12 :]
+    data = _place(model, bindings, qpos, np.r_[centre, 1.0, 0.0, 0.0, 0.0])
+    controller = StanceController(model, bindings, spec)
+    controller.regulator.torsional_friction_m = torsional_friction_m
+    controller.reset(data)
+    legs = data.qpos[bindings.joint_qpos[:12]].copy()
+    hand_poses = robot.hand_poses(reference.qpos)
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    start = data.qpos[bindings.object_qpos[2]]
+    mass = float(model.body_mass[bindings.object_body])
+
+    def target_at(time, data):
+        step = round(time / TIMESTEP)
+        target = reference.qpos[step].copy()
+        target[7:19] = legs
+        reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
+        grasp = GraspState(bindings.object_body, mass, 1.0, inward, reading.touching)
+        return StanceTarget(target, np.zeros(35), hand_poses[step], grasp)
+
+    tilt = {"deg": 0.0}
+
+    def on_step(data, info):
+        if data.qpos[bindings.object_qpos[2]] - start > 0.01:  # lifted off its support
+            up = data.xmat[bindings.object_body].reshape(3, 3)[2, 2]  # box z-axis · world z
+            tilt["deg"] = max(tilt["deg"], float(np.degrees(np.arccos(np.clip(up, -1.0, 1.0)))))
+
+    _, failed = _rollout(model, bindings, data, controller, target_at, seconds, HonestyHook(model), on_step)
+    assert failed == 0
+    return tilt["deg"], float(data.qpos[bindings.object_qpos[2]] - start)
+
+
+OFF_CENTRE_M = 0.045  # the box at azimuth 150°: palms 4-5 cm behind its centre
+
+
+def test_squeeze_off_the_centre_lifts_the_box_level_with_the_torsion(robot):
+    """Palms 4.5 cm behind the box's centre at its height: the weight's moment about the squeeze axis
+    (2 kg · g · 0.045 m = 0.88 N·m) is the palms' to hold by torsion. With the palms' torsional friction
+    (read from the model: the G1's 0.05 m) the squeeze is sized for it and the moment fed forward: the box
+    comes up within a few degrees of level; without, the same lift pivots it about the squeeze axis."""
+    from genhoi.tracking.whole_body.stance import palm_torsional_friction
+
+    model = _scene(robot.spec, None)
+    torsion = palm_torsional_friction(model, SceneBindings.of(model, robot.spec).hand_bodies)
+    assert torsion == pytest.approx(0.05)
+    level, rise = _off_centre_lift(robot, torsion)
+    tilted, _ = _off_centre_lift(robot, None)
+    print(f"off-centre squeeze: tilt {level:.1f} deg (rise {rise:.3f} m) with the torsion, {tilted:.1f} deg without")
+    assert rise > 0.06
+    # measured: 8.3° with the torsion, 31.6° without (0.005 s, proxsuite)
+    assert level < 12.0
+    assert tilted > level + 15.0
+
+
+def test_squeeze_torsion_balances_the_weights_moment_about_the_contacts_line():
+    """:func:`squeeze_torsion` against statics: with the palms' pure moments (minus it, each) and their
+    point forces carrying half the weight each, the object's moments about its centre have no part along
+    the contacts' line (what point contacts cannot make); the closed form ``W d / 2`` for a centre ``d``
+    beside the line horizontally; zero with the centre on the line."""
+    from genhoi.tracking.whole_body.grasp import squeeze_torsion
+
+    rng = np.random.default_rng(7)
+    weight = 2.0 * 9.81
+    for _ in range(20):
+        points = rng.uniform(-0.3, 0.3, (2, 3)) + [0.5, 0.0, 0.4]
+        center = rng.uniform(-0.1, 0.1, 3) + points.mean(axis=0)
+        torque = squeeze_torsion(points, center, weight)
+        lift = np.array([0.0, 0.0, weight / 2])
+        on_object = sum(np.cross(point - center, lift) for point in points) - 2.0 * torque
+        axis = (points[1] - points[0]) / np.linalg.norm(points[1] - points[0])
+        assert abs(on_object @ axis) < 1e-9
+        np.testing.assert_allclose(np.cross(torque, axis), 0.0, atol=1e-12)  # along the line
+    points = np.array([[0.40, 0.13, 0.3], [0.40, -0.13, 0.3]])
+    np.testing.assert_allclose(squeeze_torsion(points, [0.445, 0.0, 0.3], weight), [0.0, weight * 0.045 / 2, 0.0])
+    np.testing.assert_allclose(squeeze_torsion(points, [0.40, 0.05, 0.1], weight), 0.0, atol=1e-12)
+
+
+def test_squeeze_is_sized_for_the_torsion_in_the_elliptic_cone_and_feeds_its_carried_share_forward():
+    """With the palms' torsional friction ``μ_t`` the squeeze target is ``safety · √((m g / 2 μ)² +
+    (τ / μ_t)²)`` from the first touch (the object still on its support), the moment fed forward on each
+    palm is ``τ`` times the palm's measured share of the weight (none while resting, all when it carries
+    m g / 2), and the squeeze's lower bound covers the torsion too."""
+    from genhoi.tracking.whole_body import GraspForceGains, GraspForceRegulator, HandContactReading
+    from genhoi.tracking.whole_body.grasp import squeeze_torsion
+
+    gains = GraspForceGains(onset_s=0.0, integral_gain=0.0, tangential_filter_s=0.0)
+    regulator = GraspForceRegulator(gains, torsional_friction_m=0.05)
+    mass, friction = 2.0, 1.0
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    grasp = GraspState(3, mass, friction, inward, np.ones(2, bool))
+    points = np.array([[0.40, 0.13, 0.3], [0.40, -0.13, 0.3]])
+    center = np.array([0.445, 0.0, 0.3])
+    weight = mass * 9.81
+    tau = weight * 0.045 / 2
+    expected = 1.5 * np.hypot(weight / (2 * friction), tau / 0.05)
+    resting = HandContactReading(np.ones(2, bool), -expected * inward, np.ones(2, int))
+    plan = regulator.update(grasp, resting, 0.005, points, center)
+    np.testing.assert_allclose(plan.normal_target, expected)
+    np.testing.assert_allclose(plan.moment, 0.0)
+    carrying = HandContactReading(np.ones(2, bool), -expected * inward + [0.0, 0.0, -weight / 2], np.ones(2, int))
+    plan = regulator.update(grasp, carrying, 0.005, points, center)
+    np.testing.assert_allclose(plan.moment, [squeeze_torsion(points, center, weight)] * 2)
+    np.testing.assert_allclose(plan.normal_low, 1.5 * np.hypot(weight / 2, tau / 0.05))
+    # without the torsional friction: the weight by friction alone, no moment
+    plain = GraspForceRegulator(gains).update(grasp, carrying, 0.005, points, center)
+    np.testing.assert_allclose(plain.normal_target, 1.5 * weight / 2)
+    np.testing.assert_allclose(plain.moment, 0.0)
