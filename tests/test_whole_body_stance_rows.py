@@ -123,6 +123,7 @@ def test_core_rows_match_the_numpy_build_on_random_states(robot, scene, case):
     model, bindings, start = scene
     rng = np.random.default_rng(sum(map(ord, case)))
     new = StanceController(model, bindings, robot.spec, backend=QpsolversBackend("daqp"))
+    new.regulator.torsional_friction_m = None  # e50cf3b's squeeze predates its torsion (tested on its own)
     old = NumpyRowsStanceController(model, bindings, robot.spec, backend=QpsolversBackend("daqp"))
     new_problems, old_problems = _capturing(new), _capturing(old)
     data = _random_state(model, bindings, start, rng)
