@@ -282,6 +282,7 @@ def test_unknown_joint_names_are_refused(tmp_path):
         ({"joint_pos": np.zeros((4, 30))}, ShapeError, "joint_pos"),
         ({"joint_pos": np.zeros((4, 29))}, FileFormatError, "body_pos_w"),
         ({"joint_pos": "text"}, FileFormatError, "joint_pos"),
+        ({"joint_pos": np.zeros((4, 36), dtype=np.complex128)}, FileFormatError, "joint_pos .*complex values"),
         ({"joint_pos": "Q36", "joint_vel": np.zeros((4, 29))}, ShapeError, "joint_vel"),
         ({"joint_pos": "Q36", "fps": np.array(["fifty"])}, InvalidInputError, "fps"),
         ({"joint_pos": "Q36", "fps": np.array([30.0, 50.0])}, InvalidInputError, "fps"),

@@ -34,7 +34,10 @@ def read_npz(path: Path) -> dict[str, np.ndarray]:
 
 
 def numeric(value, name: str) -> np.ndarray:
-    """``value`` as a float64 array, or :class:`FileFormatError` naming ``name``."""
+    """``value`` as a float64 array, or :class:`FileFormatError` naming ``name`` (complex values are refused,
+    not silently cut to their real part)."""
+    if np.iscomplexobj(value):
+        raise FileFormatError(f"{name}: expected a real numeric array, got complex values")
     try:
         return np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
