@@ -24,7 +24,7 @@ calls made the wall time of the solve jump to ~3 ms under a load of 12):
   by qpsolvers' ``daqp`` and ``quadprog`` (cold, as qpsolvers calls them);
 - real-time factor: simulated time / time of the whole rollout loop (controller + ``mj_step``).
 
-Run: ``python benches/bench_whole_body_qp.py [--seconds 5] [--sample 10]``.
+Run: ``python benches/bench_whole_body_qp.py [--seconds 5] [--sample 10] [--proxsuite-build portable|widest]``.
 """
 
 from __future__ import annotations
@@ -49,6 +49,7 @@ from genhoi.tracking.whole_body import (
     StanceTarget,
     read_hand_contacts,
 )
+from genhoi.tracking.whole_body.proxsuite_build import ProxsuiteBuild, loaded_build, proxqp_module
 from genhoi.tracking.whole_body.qp import (
     FLOATING_DOFS,
     INFINITY,
@@ -267,7 +268,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--sample", type=int, default=10)
+    parser.add_argument(
+        "--proxsuite-build",
+        choices=[b.value for b in ProxsuiteBuild],
+        default="portable",
+        help="proxsuite build for the whole run (one per process: compare by running twice)",
+    )
     args = parser.parse_args()
+    proxqp_module(ProxsuiteBuild(args.proxsuite_build))
     robot = genhoi.Robot.g1()
     # the controller and the controller with main e50cf3b's numpy rows, in lockstep (one step of
     # each in turn: both see the same load), each in its own scene
@@ -286,7 +294,9 @@ def main() -> None:
         return f"median {np.median(values):.3f} ms (10th percentile {np.percentile(values, 10):.3f} ms)"
 
     print(f"stance QP, box hold {BOX_MASS:.0f} kg, {args.seconds:.1f} s at {TIMESTEP} s ({steps} steps)")
-    print(f"  load average (1 min) {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(
+        f"  load average (1 min) {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; proxsuite build {loaded_build()}"
+    )
     medians = {}
     for name, run in (("rows in the Rust core (StanceRows)", ours), ("previous numpy rows (main e50cf3b)", previous)):
         wall_build = np.subtract(run.wall_step, run.wall_solve)

@@ -45,6 +45,7 @@ import numpy as np
 from ... import _core
 from ...errors import InvalidInputError, NonFiniteError, ShapeError
 from ...validation import require_non_negative, require_positive, require_positive_fields
+from .proxsuite_build import ProxsuiteBuild, proxqp_module
 
 #: the floating base's dofs in front of the actuated ones
 FLOATING_DOFS = 6
@@ -192,11 +193,21 @@ class ProxsuiteBackend(QpBackend):
     are made nearly inert (``infeasibility_tolerance``): this QP is always feasible (the torque
     limits have slack), and with the kept preconditioner the default 1e-4 checks reported false
     primal infeasibility on ~1 step in 7 of a box hold. ``max_iter`` is small: a normal step takes
-    1–3 iterations, while a robot that is already falling made 200-iteration solves cost ~0.1 s."""
+    1–3 iterations, while a robot that is already falling made 200-iteration solves cost ~0.1 s.
+    ``build``: which of proxsuite's compiled builds to load if the process has not imported
+    proxsuite yet (:mod:`.proxsuite_build`: the portable one, the default, is bit-reproducible run
+    to run; the AVX builds are not)."""
 
     name = "proxsuite"
 
-    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 30, infeasibility_tolerance: float = 1e-12):
+    def __init__(
+        self,
+        eps_abs: float = 1e-6,
+        max_iter: int = 30,
+        infeasibility_tolerance: float = 1e-12,
+        build: ProxsuiteBuild = ProxsuiteBuild.PORTABLE,
+    ):
+        self.build = ProxsuiteBuild(build)
         self.eps_abs = float(eps_abs)
         self.max_iter = int(max_iter)
         self.infeasibility_tolerance = float(infeasibility_tolerance)
@@ -235,8 +246,7 @@ class ProxsuiteBackend(QpBackend):
         return x, outcome, iterations
 
     def _initialise(self, m: QpMatrices, shape: tuple[int, int, int]) -> None:
-        from proxsuite import proxqp
-
+        proxqp = proxqp_module(self.build)
         self._proxqp = proxqp  # for :meth:`_outcome`, every step (no import statement there)
         qp = proxqp.dense.QP(*shape)
         qp.settings.eps_abs = self.eps_abs
