@@ -17,6 +17,12 @@ object's expected reaction on each hand enters the QP's dynamics as an external 
   while the object rests on its support this is ~0, once lifted it converges to the hand's
   share of ``m g``. The model-based share acts at once (no sag while the measured load builds up).
   Either is capped at what friction can carry at the commanded squeeze, ``μ N / safety``.
+- **torsion** (with the palms' torsional friction ``μ_t``, :class:`GraspForceRegulator`): palms that
+  grip beside the centre of mass (the box at azimuth 150°: 4–5 cm behind it) must also hold the
+  weight's moment about the line through the contacts, by torsional friction about their normals:
+  ``N_des = safety · √((m g / (2 μ))² + (τ / μ_t)²)`` (MuJoCo's elliptic condim-4 cone), ``τ`` each
+  palm's half of that moment (:func:`squeeze_torsion`), which is also fed forward on the palms (times
+  the palm's measured share of the weight) so that the wrists hold it instead of yielding with it.
 
 Forces are newtons, world frame; the force *on the hand* (by the object) is what enters the
 dynamics: ``f_hand = −N n + f_tangential``. The tangential part is fixed; the squeeze ``N`` is a
@@ -39,8 +45,9 @@ touch. A palm meant to hook (inward normal between :data:`LIFTING_NORMAL_Z` and
 :data:`SUPPORT_NORMAL_Z` upward) carries only once its measured contact normal is at least
 :data:`HOOK_UNDER_NORMAL_Z` upward, i.e. it is under its edge: pressing the edge's side face or its
 lower corner it carries nothing (:attr:`GraspForceRegulator.carrying` false; the contact lock then
-withholds the lift). :func:`classify_grasp` picks the mode from the contacts' inward normals (not
-from object names).
+withholds the lift); once it has carried the full share under its edge it keeps carrying down to
+:data:`HOOK_RELEASE_NORMAL_Z` (the held object rolling tilts the measured normal).
+:func:`classify_grasp` picks the mode from the contacts' inward normals (not from object names).
 """
 
 from __future__ import annotations

@@ -33,10 +33,12 @@ left out):
   the dynamics as a known external force (tangential part, :mod:`.grasp`) plus QP variables along
   the inward normals pulled to the regulator's targets, bounded below by the no-slip force. By
   :class:`~.grasp.GraspMode`: SQUEEZE — one squeeze shared by both palms, that palm's position
-  servo along the normal dropped; SUPPORT/HOOK — one normal force per palm from the object's
-  equilibrium, the palm moment about the contacts' line fed forward, the palm targets locked to
-  their object-frame contacts (:mod:`.contact_lock`), a stiffer palm orientation. A hand that
-  stops touching keeps its force for :attr:`~.grasp.GraspForceGains.contact_hold_s`.
+  servo along the normal dropped, the weight's moment about the contacts' line fed forward on the
+  palms and in the squeeze's size (the palms' torsional friction, :func:`palm_torsional_friction`);
+  SUPPORT/HOOK — one normal force per palm from the object's equilibrium, the palm moment about
+  the contacts' line fed forward, the palm targets locked to their object-frame contacts
+  (:mod:`.contact_lock`), a stiffer palm orientation. A hand that stops touching keeps its force
+  for :attr:`~.grasp.GraspForceGains.contact_hold_s`.
 
 The output ``τ`` (29, actuator order = :attr:`RobotSpec.joint_names` order) is clipped to
 ``ctrlrange``; the caller writes it to ``data.ctrl``.
