@@ -122,6 +122,40 @@ macro_rules! rebind_row_major {
 }
 pub(crate) use rebind_row_major;
 
+/// Rebinds each named 2-D numpy input as a core `RowMajor` matrix of its shape, a length
+/// mismatch being an error naming the argument (the data as in [`rebind_row_major`]).
+macro_rules! rebind_row_major_matrix {
+    ($($name:ident),+ $(,)?) => {
+        $(
+            let data = $crate::convert::row_major(&$name);
+            let shape = numpy::PyUntypedArrayMethods::shape(&*$name);
+            let $name = $crate::errors::IntoPyResult::py(
+                genhoi_core::qp_assembly::RowMajor::new(stringify!($name), &data, shape[0], shape[1]),
+            )?;
+        )+
+    };
+}
+pub(crate) use rebind_row_major_matrix;
+
+/// `let mut $binding = $Struct { field: <output>, … };` where each output is the caller's
+/// preallocated array of that name (or of the name after the colon) as its row-major elements,
+/// written in place ([`row_major_mut`]: an array that is not C-contiguous is an
+/// `InvalidInputError` naming the argument). Each output is named once, as it is passed on.
+macro_rules! row_major_outputs {
+    (let mut $binding:ident = $Struct:ident { $($field:ident $(: $argument:ident)?),+ $(,)? }) => {
+        let mut $binding = $Struct {
+            $($field: $crate::convert::row_major_outputs!(@output $field $($argument)?),)+
+        };
+    };
+    (@output $field:ident) => {
+        $crate::convert::row_major_mut(stringify!($field), &mut $field)?
+    };
+    (@output $field:ident $argument:ident) => {
+        $crate::convert::row_major_mut(stringify!($argument), &mut $argument)?
+    };
+}
+pub(crate) use row_major_outputs;
+
 /// A caller's preallocated output array as its row-major elements, written in place; an array
 /// that is not C-contiguous is an `InvalidInputError` naming `name`.
 pub fn row_major_mut<'a, D: Dimension>(

@@ -3,29 +3,12 @@
 //! caller's preallocated C-contiguous output arrays. The GIL is kept: one call takes ~10 µs,
 //! less than releasing and re-acquiring it would cost a caller that has nothing else to run.
 
-use std::borrow::Cow;
-
-use genhoi_core::qp_assembly::{self, QpInputs, QpLayout, QpMatricesMut, RowMajor};
-use numpy::{
-    PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
-};
+use genhoi_core::qp_assembly::{self, QpInputs, QpLayout, QpMatricesMut};
+use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2};
 use pyo3::prelude::*;
 
-use crate::convert::{rebind_row_major, row_major, row_major_mut};
+use crate::convert::{rebind_row_major, rebind_row_major_matrix, row_major_outputs};
 use crate::errors::IntoPyResult;
-
-fn matrix<'a>(
-    name: &str,
-    (data, rows, cols): &'a (Cow<'_, [f64]>, usize, usize),
-) -> PyResult<RowMajor<'a>> {
-    RowMajor::new(name, data, *rows, *cols).py()
-}
-
-/// `(data, rows, cols)` of a 2-D array in row-major order.
-fn slice2<'a>(array: &'a PyReadonlyArray2<'_, f64>) -> (Cow<'a, [f64]>, usize, usize) {
-    let shape = array.shape();
-    (row_major(array), shape[0], shape[1])
-}
 
 /// Sizes and constants of the stance inverse-dynamics QP; :meth:`assemble` writes one step's
 /// dense matrices (see `genhoi.tracking.whole_body.qp` for the formulation and the units).
@@ -112,11 +95,13 @@ impl Layout {
         mut l: PyReadwriteArray1<'_, f64>,
         mut u: PyReadwriteArray1<'_, f64>,
     ) -> PyResult<()> {
-        let mass = slice2(&mass);
-        let contact_jacobian = slice2(&contact_jacobian);
-        let constraint_matrix = slice2(&constraint_matrix);
-        let task_matrix = slice2(&task_matrix);
-        let directed_jacobian = slice2(&directed_jacobian);
+        rebind_row_major_matrix!(
+            mass,
+            contact_jacobian,
+            constraint_matrix,
+            task_matrix,
+            directed_jacobian
+        );
         rebind_row_major!(
             bias,
             constraint_target,
@@ -132,33 +117,25 @@ impl Layout {
             directed_high
         );
         let inputs = QpInputs {
-            mass: matrix("mass", &mass)?,
+            mass,
             bias: &bias,
-            contact_jacobian: matrix("contact_jacobian", &contact_jacobian)?,
-            constraint_matrix: matrix("constraint_matrix", &constraint_matrix)?,
+            contact_jacobian,
+            constraint_matrix,
             constraint_target: &constraint_target,
-            task_matrix: matrix("task_matrix", &task_matrix)?,
+            task_matrix,
             task_target: &task_target,
             task_weight: &task_weight,
             diagonal_weight: &diagonal_weight,
             diagonal_target: &diagonal_target,
             torque_low: &torque_low,
             torque_high: &torque_high,
-            directed_jacobian: matrix("directed_jacobian", &directed_jacobian)?,
+            directed_jacobian,
             directed_target: &directed_target,
             directed_weight: &directed_weight,
             directed_low: &directed_low,
             directed_high: &directed_high,
         };
-        let mut out = QpMatricesMut {
-            h: row_major_mut("H", &mut h)?,
-            g: row_major_mut("g", &mut g)?,
-            a: row_major_mut("A", &mut a)?,
-            b: row_major_mut("b", &mut b)?,
-            c: row_major_mut("C", &mut c)?,
-            l: row_major_mut("l", &mut l)?,
-            u: row_major_mut("u", &mut u)?,
-        };
+        row_major_outputs!(let mut out = QpMatricesMut { h, g, a, b, c, l, u });
         qp_assembly::assemble(&self.inner, &inputs, &mut out).py()
     }
 }

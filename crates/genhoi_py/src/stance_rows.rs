@@ -9,7 +9,7 @@ use genhoi_core::stance_rows::{
 use numpy::{PyReadonlyArrayDyn, PyReadwriteArrayDyn};
 use pyo3::prelude::*;
 
-use crate::convert::{rebind_row_major, row_major, row_major_mut};
+use crate::convert::{rebind_row_major, row_major, row_major_outputs};
 use crate::errors::{IntoPyResult, InvalidInputError};
 
 fn directed_rows(name: &str) -> PyResult<DirectedRows> {
@@ -184,18 +184,18 @@ impl StanceRows {
             directed,
             carried_kg,
         };
-        let mut out = StanceRowsOutputs {
-            mass: row_major_mut("out_mass", &mut out_mass)?,
-            bias: row_major_mut("out_bias", &mut out_bias)?,
-            contact_jacobian: row_major_mut("contact_jacobian", &mut contact_jacobian)?,
-            constraint: row_major_mut("constraint", &mut constraint)?,
-            constraint_target: row_major_mut("constraint_target", &mut constraint_target)?,
-            task_matrix: row_major_mut("task_matrix", &mut task_matrix)?,
-            task_target: row_major_mut("task_target", &mut task_target)?,
-            diagonal_target: row_major_mut("diagonal_target", &mut diagonal_target)?,
-            directed_jacobian: row_major_mut("directed_jacobian", &mut directed_jacobian)?,
-            com_error: row_major_mut("com_error", &mut com_error)?,
-        };
+        row_major_outputs!(let mut out = StanceRowsOutputs {
+            mass: out_mass,
+            bias: out_bias,
+            contact_jacobian,
+            constraint,
+            constraint_target,
+            task_matrix,
+            task_target,
+            diagonal_target,
+            directed_jacobian,
+            com_error,
+        });
         stance_rows::compute(&self.inner, &inputs, &mut out).py()
     }
 }
