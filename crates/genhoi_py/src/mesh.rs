@@ -17,8 +17,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use pyo3::IntoPyObjectExt;
 
-use crate::convert::{read_rigid_matrix, row_major};
-use crate::errors::{IntoPyResult, InvalidInputError, NonFiniteError, ShapeError};
+use crate::convert::{expect_finite, read_rigid_matrix, row_major};
+use crate::errors::{IntoPyResult, InvalidInputError, ShapeError};
 
 /// A validated triangle mesh with its BVH, queried through parry (see `genhoi.Mesh`).
 #[pyclass(module = "genhoi._core", name = "Mesh", frozen)]
@@ -132,11 +132,7 @@ fn read_pose(pose: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Isometry3<f64>>
     let view = array.as_array().into_dimensionality::<Ix2>().map_err(|_| {
         ShapeError::new_err(format!("pose: expected (4, 4), got {:?}", array.shape()))
     })?;
-    if let Some(index) = view.iter().position(|v| !v.is_finite()) {
-        return Err(NonFiniteError::new_err(format!(
-            "pose: contains a non-finite value at index {index}"
-        )));
-    }
+    expect_finite("pose", view.iter())?;
     Ok(Some(read_rigid_matrix("pose", view)?))
 }
 

@@ -18,7 +18,9 @@ use numpy::{
 };
 use pyo3::prelude::*;
 
-use crate::convert::{expect_square, pose_pair_array, pose_pairs_array, read_matrix, row_major};
+use crate::convert::{
+    expect_finite, expect_square, pose_pair_array, pose_pairs_array, read_matrix, row_major,
+};
 use crate::errors::{to_py, IntoPyResult, InvalidInputError, ShapeError};
 use crate::robot::Humanoid;
 use crate::terminal_params::PyTerminalParams;
@@ -54,11 +56,7 @@ pub fn bound_pairs(bounds: &[ActiveBound]) -> Vec<(usize, &'static str)> {
 pub fn read_rotation(name: &str, m: ArrayView2<'_, f64>) -> PyResult<UnitQuaternion<f64>> {
     expect_square(name, m, 3)?;
     let matrix = Matrix3::from_fn(|r, c| m[[r, c]]);
-    if matrix.iter().any(|v| !v.is_finite()) {
-        return Err(crate::errors::NonFiniteError::new_err(format!(
-            "{name}: contains a non-finite value"
-        )));
-    }
+    expect_finite(name, m.iter())?;
     let orthogonality = (matrix.transpose() * matrix - Matrix3::identity()).amax();
     if orthogonality > 1e-6 || matrix.determinant() < 0.0 {
         return Err(InvalidInputError::new_err(format!(
@@ -190,11 +188,7 @@ pub fn solve_ik<'py>(
             )));
         }
         let offset = offsets.index_axis(numpy::ndarray::Axis(0), t);
-        if offset.iter().any(|v| !v.is_finite()) {
-            return Err(crate::errors::NonFiniteError::new_err(format!(
-                "targets[{t}].link_from_frame: non-finite"
-            )));
-        }
+        expect_finite(&format!("targets[{t}].link_from_frame"), offset.iter())?;
         read_rotation(
             &format!("targets[{t}].link_from_frame[:3, :3]"),
             offset.slice(numpy::ndarray::s![..3, ..3]),
@@ -244,8 +238,8 @@ pub fn solve_ik<'py>(
                 .collect()
         }
     };
-    let qpos_init: Vec<f64> = qpos_init.as_array().iter().copied().collect();
-    let reference: Option<Vec<f64>> = reference.map(|r| r.as_array().iter().copied().collect());
+    let qpos_init = row_major(&qpos_init);
+    let reference = reference.as_ref().map(row_major);
     let settings = IkSettings {
         regularization,
         options: lm_options(
@@ -300,11 +294,7 @@ fn read_pair(name: &str, poses: &PyReadonlyArray3<'_, f64>) -> PyResult<[Isometr
 /// Reads a 4×4 pose, rejecting non-finite values and non-rotation blocks.
 fn read_pose(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
     expect_square(name, m, 4)?;
-    if m.iter().any(|v| !v.is_finite()) {
-        return Err(crate::errors::NonFiniteError::new_err(format!(
-            "{name}: contains a non-finite value"
-        )));
-    }
+    expect_finite(name, m.iter())?;
     let rotation = read_rotation(
         &format!("{name}[:3, :3]"),
         m.slice(numpy::ndarray::s![..3, ..3]),
@@ -443,7 +433,7 @@ pub fn smooth_tail<'py>(
     let root_path = RootPath::from_name(root_path).py()?;
     let params = &params.inner;
     let (humanoid, width, data) = robot_trajectory(robot, "qpos_traj", &qpos_traj)?;
-    let opt: Vec<f64> = qpos_opt.as_array().iter().copied().collect();
+    let opt = row_major(&qpos_opt);
     let state_opt = humanoid
         .state_from_qpos(&opt)
         .map_err(|e| to_py(rename(e, "qpos_opt")))?;
@@ -557,7 +547,7 @@ pub fn resolve_from_state<'py>(
 ) -> PyResult<ResolveOutput<'py>> {
     let post_contact = PostContact::from_name(post_contact).py()?;
     let (humanoid, width, data) = robot_trajectory(robot, "reference_qpos", &reference_qpos)?;
-    let measured: Vec<f64> = measured_qpos.as_array().iter().copied().collect();
+    let measured = row_major(&measured_qpos);
     let targets = read_pair("targets", &targets)?;
     let params = &params.inner;
     let resolved = py
