@@ -135,6 +135,47 @@ def test_bad_sizes_are_rejected():
         _qp(QpsolversBackend("daqp")).solve(problem)
 
 
+@pytest.mark.parametrize("output", list("hgabclu"))
+def test_a_non_contiguous_output_buffer_is_named_by_its_argument(output):
+    from genhoi import _core
+
+    nv, contacts = 8, 1
+    layout = _core.InverseDynamicsQpLayout(nv, contacts, 0, 0, MU, 1.0, 1e-5, 1e3)
+    n, eq, ineq = layout.variables, layout.equality_rows, layout.inequality_rows
+    inputs = (
+        np.eye(nv),
+        np.zeros(nv),
+        np.zeros((3 * contacts, nv)),
+        np.zeros((0, nv)),
+        np.zeros(0),
+        np.zeros((1, nv)),
+        np.zeros(1),
+        np.ones(1),
+        np.ones(nv),
+        np.zeros(nv),
+        -np.ones(nv - 6),
+        np.ones(nv - 6),
+        np.zeros((0, nv)),
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros(0),
+    )
+    outputs = {
+        "h": np.zeros((n, n)),
+        "g": np.zeros(n),
+        "a": np.zeros((eq, n)),
+        "b": np.zeros(eq),
+        "c": np.zeros((ineq, n)),
+        "l": np.zeros(ineq),
+        "u": np.zeros(ineq),
+    }
+    layout.assemble(*inputs, *outputs.values())  # every buffer C-contiguous: accepted
+    outputs[output] = np.zeros((2 * len(outputs[output]),) + outputs[output].shape[1:])[::2]
+    with pytest.raises(InvalidInputError, match=f"^{output}: must be a C-contiguous"):
+        layout.assemble(*inputs, *outputs.values())
+
+
 def _numpy_matrices(problem: QpProblem, nc: int, nd: int, mu: float, f_min: float, w_f: float, w_s: float):
     """An independent numpy construction of the documented QP (block form, module docstring of
     ``qp``): cost ``Σ w (T q̈ − t)² + Σ d (q̈ − t_d)² + w_f ‖f‖² + Σ w_λ (λ − λ*)² + w_s ‖s‖²``
