@@ -89,6 +89,9 @@ class Mesh:
 
 # -- optimize (bounded LM, IK, terminal problem, smoothing, re-targeting) -------------------
 
+#: ``(initial_cost, cost, status name, iterations, evaluations, projected_gradient)`` of a solve
+_SolveSummary = tuple[float, float, str, int, int, float]
+
 def solve_ik(
     robot: Humanoid,
     qpos_init: NDArray[np.float64],
@@ -110,12 +113,7 @@ def solve_ik(
 ) -> tuple[
     NDArray[np.float64],
     NDArray[np.float64],
-    float,
-    float,
-    str,
-    int,
-    int,
-    float,
+    _SolveSummary,
     NDArray[np.float64],
     NDArray[np.float64],
     list[tuple[int, str]],
@@ -123,7 +121,7 @@ def solve_ik(
 
 _TerminalOutput = tuple[
     tuple[NDArray[np.float64], NDArray[np.float64]],
-    tuple[float, float, str, int, int, float],
+    _SolveSummary,
     tuple[list[float], list[float]],
     list[tuple[int, str]],
     str,

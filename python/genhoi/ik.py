@@ -260,10 +260,9 @@ def solve_ik(
         float(options.step_tolerance),
         float(options.cost_tolerance),
     )
-    qpos, state = output[:2]
-    position_errors, rotation_errors, active = output[8:]
+    qpos, state, summary, position_errors, rotation_errors, active = output
     active_bounds = tuple(ActiveBound(names[index], side) for index, side in active)
-    report = solve_report_fields(qpos, state, output[2:8], position_errors, rotation_errors, active_bounds)
+    report = solve_report_fields(qpos, state, summary, position_errors, rotation_errors, active_bounds)
     return IKResult(**report, dofs=names)
 
 

@@ -34,7 +34,7 @@ use crate::com::{self, Balance, BalanceTerm, ComWorkspace};
 use crate::error::{check_finite, Error, Result};
 use crate::ik::{self, ActiveBound, IkProblem, IkRequest, IkSettings, IkSolution, IkTarget};
 use crate::kinematics::Dof;
-use crate::lm::{self, LeastSquares, LmOptions, Status, Workspace};
+use crate::lm::{self, LeastSquares, LmOptions, Workspace};
 use crate::reduced::{Humanoid, WAIST_PITCH, YAW};
 
 /// Parameters of the terminal problem; [`Default`] = the paper's values.
@@ -106,15 +106,9 @@ pub struct TerminalResult {
     pub qpos: Vec<f64>,
     /// `h_opt` (19 for the G1).
     pub state: Vec<f64>,
-    /// `½‖r‖²` at `h_ref` projected on the box.
-    pub initial_cost: f64,
-    /// `½‖r‖²` at `h_opt`.
-    pub cost: f64,
-    pub status: Status,
-    pub iterations: usize,
-    pub evaluations: usize,
-    /// `‖h − P(h − ∇F)‖∞` at the solution.
-    pub projected_gradient: f64,
+    /// The solve's status and costs (`initial_cost` at `h_ref` projected on the box, `cost` at
+    /// `h_opt`).
+    pub summary: lm::Summary,
     /// `‖p − p̄*‖` per hand [left, right] (m), to the biased targets.
     pub position_errors: [f64; 2],
     /// `‖Log(R*ᵀ R)‖` per hand (rad).
@@ -416,12 +410,7 @@ pub fn solve_terminal_unchecked(
     TerminalResult {
         qpos: solution.qpos,
         state: solution.state,
-        initial_cost: solution.summary.initial_cost,
-        cost: solution.summary.cost,
-        status: solution.summary.status,
-        iterations: solution.summary.iterations,
-        evaluations: solution.summary.evaluations,
-        projected_gradient: solution.summary.projected_gradient,
+        summary: solution.summary,
         position_errors,
         rotation_errors,
         active_bounds: solution.active_bounds,
@@ -590,9 +579,13 @@ mod tests {
         for _ in 0..20 {
             let (qpos_ref, targets) = reference_and_targets(&mut rng);
             let result = solve_terminal(&robot, &qpos_ref, &targets, &params).unwrap();
-            assert!(result.status.is_converged(), "{:?}", result.status);
-            assert!(result.projected_gradient < 1e-6);
-            assert!(result.cost <= result.initial_cost);
+            assert!(
+                result.summary.status.is_converged(),
+                "{:?}",
+                result.summary.status
+            );
+            assert!(result.summary.projected_gradient < 1e-6);
+            assert!(result.summary.cost <= result.summary.initial_cost);
             for (value, (lower, upper)) in result.state.iter().zip(&bounds) {
                 assert!(value >= lower && value <= upper);
             }
@@ -667,7 +660,11 @@ mod tests {
             let solved = RootPin::of_qpos(&result.qpos);
             assert_eq!((solved.x, solved.y), (pin.x, pin.y));
             assert!((solved.yaw - pin.yaw).abs() < 1e-12);
-            assert!(result.status.is_converged(), "{:?}", result.status);
+            assert!(
+                result.summary.status.is_converged(),
+                "{:?}",
+                result.summary.status
+            );
         }
         let (qpos_ref, targets) = reference_and_targets(&mut rng);
         let narrow = TerminalParams {
@@ -726,7 +723,11 @@ mod tests {
                     ..off
                 };
                 let with = solve(&on);
-                assert!(with.status.is_converged(), "{:?}", with.status);
+                assert!(
+                    with.summary.status.is_converged(),
+                    "{:?}",
+                    with.summary.status
+                );
                 let distance = with.support_distance.unwrap();
                 match mode {
                     Balance::Inside => assert!(distance < -on.balance.margin + 2e-3, "{distance}"),

@@ -5,7 +5,7 @@
 use genhoi_core::contact_lock::{self, ContactLockSettings};
 use genhoi_core::ik::{self, ActiveBound, BoundSide, IkRequest, IkSettings, IkTarget};
 use genhoi_core::kinematics::{Dof, Frame, Kinematics};
-use genhoi_core::lm::{ConvergenceReason, LmOptions, Status};
+use genhoi_core::lm::{ConvergenceReason, LmOptions, Status, Summary};
 use genhoi_core::resolve::{self as resolving, PostContact};
 use genhoi_core::retarget::{self as retargeting, RetargetRequest, TerminalConstraints};
 use genhoi_core::smoothing::{self, RootPath};
@@ -34,6 +34,22 @@ pub fn status_name(status: Status) -> &'static str {
         Status::MaxIterations => "max_iterations",
         Status::Stalled => "stalled",
     }
+}
+
+/// The Python side's solve summary: `(initial_cost, cost, status, iterations, evaluations,
+/// projected_gradient)`, the status named by [`status_name`].
+type SummaryFields = (f64, f64, &'static str, usize, usize, f64);
+
+/// A core [`Summary`] as [`SummaryFields`].
+fn summary_fields(summary: &Summary) -> SummaryFields {
+    (
+        summary.initial_cost,
+        summary.cost,
+        status_name(summary.status),
+        summary.iterations,
+        summary.evaluations,
+        summary.projected_gradient,
+    )
 }
 
 /// `(index, "lower" | "upper")` pairs.
@@ -118,12 +134,7 @@ pub fn lm_options(
 type IkOutput<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
-    f64,
-    f64,
-    &'static str,
-    usize,
-    usize,
-    f64,
+    SummaryFields,
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     Vec<(usize, &'static str)>,
@@ -132,8 +143,8 @@ type IkOutput<'py> = (
 /// Multi-frame IK. Targets are given column-wise: `links` (k,), `link_from_frames (k, 4, 4)`,
 /// `positions (k, 3)` with `has_position` (k,), `rotations (k, 3, 3)` with `has_rotation`,
 /// `weights (k, 2)` = (position, rotation). `bounds (n, 2)` or None (URDF limits for joints,
-/// free root). Returns `(qpos, state, initial_cost, cost, status, iterations, evaluations,
-/// projected_gradient, position_errors, rotation_errors, active_bounds)`.
+/// free root). Returns `(qpos, state, (initial_cost, cost, status, iterations, evaluations,
+/// projected_gradient), position_errors, rotation_errors, active_bounds)`.
 #[pyfunction]
 #[pyo3(signature = (robot, qpos_init, links, link_from_frames, positions, has_position, rotations, has_rotation, weights, dofs, bounds, regularization, reference, max_iterations, gradient_tolerance, step_tolerance, cost_tolerance))]
 #[allow(clippy::too_many_arguments)]
@@ -259,16 +270,10 @@ pub fn solve_ik<'py>(
     let solution = py
         .detach(|| ik::solve_ik(kinematics, &request, &settings))
         .py()?;
-    let summary = solution.summary;
     Ok((
         Array1::from(solution.qpos).into_pyarray(py),
         Array1::from(solution.state).into_pyarray(py),
-        summary.initial_cost,
-        summary.cost,
-        status_name(summary.status),
-        summary.iterations,
-        summary.evaluations,
-        summary.projected_gradient,
+        summary_fields(&solution.summary),
         Array1::from(solution.position_errors).into_pyarray(py),
         Array1::from(solution.rotation_errors).into_pyarray(py),
         bound_pairs(&solution.active_bounds),
@@ -307,7 +312,7 @@ fn read_pose(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
 
 type TerminalOutput<'py> = (
     (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>),
-    (f64, f64, &'static str, usize, usize, f64),
+    SummaryFields,
     ([f64; 2], [f64; 2]),
     Vec<(usize, &'static str)>,
     &'static str,
@@ -321,14 +326,7 @@ fn terminal_output<'py>(py: Python<'py>, result: TerminalResult) -> TerminalOutp
             Array1::from(result.qpos).into_pyarray(py),
             Array1::from(result.state).into_pyarray(py),
         ),
-        (
-            result.initial_cost,
-            result.cost,
-            status_name(result.status),
-            result.iterations,
-            result.evaluations,
-            result.projected_gradient,
-        ),
+        summary_fields(&result.summary),
         (result.position_errors, result.rotation_errors),
         bound_pairs(&result.active_bounds),
         match result.reach {
