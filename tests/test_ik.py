@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.optimize import least_squares
@@ -160,6 +162,15 @@ def test_cost_not_above_scipy_trf(robot, seed):
     )
     assert result.cost <= reference.cost * (1 + 1e-9) + 1e-15, (result.cost, reference.cost)
     assert np.all(result.state >= limits[:, 0]) and np.all(result.state <= limits[:, 1])
+
+
+@pytest.mark.parametrize("field", ["gradient_tolerance", "step_tolerance", "cost_tolerance"])
+@pytest.mark.parametrize("value", [-1e-9, np.nan, np.inf])
+def test_a_bad_stopping_tolerance_is_an_invalid_input_naming_it(robot, field, value):
+    start = robot.default_qpos()
+    options = dataclasses.replace(genhoi.ik.SolverOptions(), **{field: value})
+    with pytest.raises(genhoi.InvalidInputError, match=f"^{field}: must be finite and >= 0"):
+        solve_ik(robot, start, [IKTarget("pelvis", position=np.zeros(3))], "all", options=options)
 
 
 def test_invalid_inputs_raise(robot):

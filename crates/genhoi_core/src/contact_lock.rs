@@ -19,7 +19,7 @@
 
 use nalgebra::{Isometry3, Translation3};
 
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, check_non_negative, Error, Result};
 use crate::ik::{self, IkRequest, IkSettings, IkTarget};
 use crate::kinematics::Dof;
 use crate::lm::{LmOptions, Workspace};
@@ -104,12 +104,7 @@ pub fn contact_locked_reference(
         ("rotation_weight", settings.rotation_weight),
         ("regularization", settings.regularization),
     ] {
-        if !(value.is_finite() && value >= 0.0) {
-            return Err(Error::invalid(
-                name,
-                format!("must be finite and >= 0, got {value}"),
-            ));
-        }
+        check_non_negative(name, value)?;
     }
     if settings.options.max_iterations == 0 {
         return Err(Error::invalid("max_iterations", "must be at least 1"));

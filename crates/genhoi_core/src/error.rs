@@ -75,13 +75,75 @@ pub(crate) fn expect_len(input: &str, actual: usize, expected: usize) -> Result<
     Ok(())
 }
 
-/// Fails with [`Error::NonFinite`] on the first NaN or infinity of `values`.
-pub fn check_finite(input: &str, values: &[f64]) -> Result<()> {
-    match values.iter().position(|v| !v.is_finite()) {
+/// Fails with [`Error::NonFinite`] on the first NaN or infinity of `values` (its index in
+/// iteration order).
+pub fn check_finite<'a>(input: &str, values: impl IntoIterator<Item = &'a f64>) -> Result<()> {
+    match values.into_iter().position(|v| !v.is_finite()) {
         Some(index) => Err(Error::NonFinite {
             input: input.to_owned(),
             index,
         }),
         None => Ok(()),
+    }
+}
+
+/// Fails with [`Error::InvalidValue`] (`"{input}: must be finite and >= 0, got {value}"`)
+/// unless `value` is finite and non-negative.
+pub fn check_non_negative(input: &str, value: f64) -> Result<()> {
+    if !(value.is_finite() && value >= 0.0) {
+        return Err(Error::invalid(
+            input,
+            format!("must be finite and >= 0, got {value}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Fails with [`Error::InvalidValue`] (`"{input}: must be finite and > 0, got {value}"`)
+/// unless `value` is finite and positive.
+pub(crate) fn check_positive(input: &str, value: f64) -> Result<()> {
+    if !(value.is_finite() && value > 0.0) {
+        return Err(Error::invalid(
+            input,
+            format!("must be finite and > 0, got {value}"),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scalar_checks_name_the_input_and_reject_nan_and_infinity() {
+        assert_eq!(check_non_negative("w", 0.0), Ok(()));
+        assert_eq!(check_positive("dt", 1e-300), Ok(()));
+        let error = check_non_negative("w", -0.5).unwrap_err();
+        assert_eq!(error.to_string(), "w: must be finite and >= 0, got -0.5");
+        assert_eq!(
+            check_positive("dt", 0.0).unwrap_err().to_string(),
+            "dt: must be finite and > 0, got 0"
+        );
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert!(matches!(
+                check_non_negative("w", bad),
+                Err(Error::InvalidValue { .. })
+            ));
+            assert!(check_positive("dt", bad).is_err());
+        }
+    }
+
+    #[test]
+    fn check_finite_reports_the_first_bad_index_of_any_iterable() {
+        assert_eq!(check_finite("x", &[1.0, 2.0]), Ok(()));
+        let values = [0.0, 1.0, f64::NAN, f64::INFINITY];
+        assert_eq!(
+            check_finite("x", values.iter()),
+            Err(Error::NonFinite {
+                input: "x".to_owned(),
+                index: 2
+            })
+        );
     }
 }

@@ -17,7 +17,7 @@
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, check_non_negative, Error, Result};
 use crate::kinematics::{Dof, Frame, Kinematics};
 use crate::lm::{self, LeastSquares, LmOptions, Summary, Workspace};
 use crate::so3;
@@ -359,24 +359,14 @@ pub fn check_problem(
             (target.position_weight, "position_weight"),
             (target.rotation_weight, "rotation_weight"),
         ] {
-            if !(weight.is_finite() && weight >= 0.0) {
-                return Err(Error::invalid(
-                    &format!("targets[{k}].{label}"),
-                    format!("must be finite and >= 0, got {weight}"),
-                ));
-            }
+            check_non_negative(&format!("targets[{k}].{label}"), weight)?;
         }
     }
-    let r = settings.regularization;
-    if !(r.is_finite() && r >= 0.0) {
-        return Err(Error::invalid(
-            "regularization",
-            format!("must be finite and >= 0, got {r}"),
-        ));
-    }
+    check_non_negative("regularization", settings.regularization)?;
     if settings.options.max_iterations == 0 {
         return Err(Error::invalid("max_iterations", "must be at least 1"));
     }
+    settings.options.check_tolerances()?;
     if let Some(reference) = request.reference {
         kinematics.check_qpos("reference", reference)?;
     }

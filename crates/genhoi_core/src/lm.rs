@@ -19,6 +19,8 @@
 //! reported in [`Status`]), the iteration cap, or when the damping runs away
 //! (no descent possible: [`Status::Stalled`]). The iterates never leave the box.
 
+use crate::error::{check_non_negative, Result};
+
 /// A least-squares problem: residual and Jacobian written into caller buffers.
 pub trait LeastSquares {
     /// Number of parameters `n`.
@@ -75,6 +77,16 @@ pub struct LmOptions {
     pub initial_damping: f64,
     /// `μ` above this ends the solve as [`Status::Stalled`].
     pub max_damping: f64,
+}
+
+impl LmOptions {
+    /// Fails with [`crate::Error::InvalidValue`] naming the first tolerance that is not finite and
+    /// non-negative.
+    pub fn check_tolerances(&self) -> Result<()> {
+        check_non_negative("gradient_tolerance", self.gradient_tolerance)?;
+        check_non_negative("step_tolerance", self.step_tolerance)?;
+        check_non_negative("cost_tolerance", self.cost_tolerance)
+    }
 }
 
 impl Default for LmOptions {

@@ -19,7 +19,7 @@
 //! Every matrix is dense and row-major (`m[i · cols + j]`), the layout numpy hands over; every
 //! entry of the outputs is written on each call (no state between calls).
 
-use crate::error::{expect_len, Error, Result};
+use crate::error::{check_finite, check_non_negative, check_positive, expect_len, Error, Result};
 
 /// The floating base's dofs in front of the actuated ones.
 pub const FLOATING_DOFS: usize = 6;
@@ -90,20 +90,9 @@ impl QpLayout {
             ("slack_weight", self.slack_weight),
         ];
         for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(Error::invalid(
-                    name,
-                    format!("must be finite and > 0, got {value}"),
-                ));
-            }
+            check_positive(name, value)?;
         }
-        if !(self.min_normal_force.is_finite() && self.min_normal_force >= 0.0) {
-            return Err(Error::invalid(
-                "min_normal_force",
-                format!("must be finite and >= 0, got {}", self.min_normal_force),
-            ));
-        }
-        Ok(())
+        check_non_negative("min_normal_force", self.min_normal_force)
     }
 
     /// Actuated joints `n_a = nv − 6`.
@@ -185,16 +174,6 @@ fn expect_matrix(input: &str, m: &RowMajor<'_>, rows: usize, cols: usize) -> Res
         ));
     }
     Ok(())
-}
-
-fn check_finite(input: &str, values: &[f64]) -> Result<()> {
-    match values.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(Error::NonFinite {
-            input: input.to_owned(),
-            index,
-        }),
-        None => Ok(()),
-    }
 }
 
 /// Checks every input's shape against `layout` (task rows `k` from `task_target`) and that every

@@ -7,7 +7,7 @@
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
-use crate::error::{Error, Result};
+use crate::error::{check_finite, Error, Result};
 
 /// Below this `‖v‖` (half-angle sine) the logarithm uses its Taylor expansion.
 const SMALL_SINE: f64 = 1e-8;
@@ -57,12 +57,7 @@ pub fn rotation_errors_into(targets: &[f64], currents: &[f64], out: &mut [f64]) 
                 values.len().to_string(),
             ));
         }
-        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
-            return Err(Error::NonFinite {
-                input: name.to_owned(),
-                index,
-            });
-        }
+        check_finite(name, values)?;
     }
     for (i, error) in out.chunks_exact_mut(3).enumerate() {
         let target = Matrix3::from_row_slice(&targets[9 * i..9 * i + 9]);

@@ -23,7 +23,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::error::{check_finite, expect_len, Error, Result};
+use crate::error::{check_finite, check_non_negative, check_positive, expect_len, Error, Result};
 use crate::so3;
 
 /// The floating base's dofs in front of the actuated ones.
@@ -145,12 +145,7 @@ impl StanceRowsLayout {
         if !self.corners.iter().flatten().all(|v| v.is_finite()) {
             return Err(Error::invalid("corners", "must be finite"));
         }
-        if !(self.robot_mass.is_finite() && self.robot_mass > 0.0) {
-            return Err(Error::invalid(
-                "robot_mass",
-                format!("must be finite and > 0, got {}", self.robot_mass),
-            ));
-        }
+        check_positive("robot_mass", self.robot_mass)?;
         let g = &self.gains;
         let scalars = [
             ("foot_kp", g.foot_kp),
@@ -173,13 +168,7 @@ impl StanceRowsLayout {
                 return Err(Error::invalid(name, format!("must be finite, got {value}")));
             }
         }
-        if !(g.timestep.is_finite() && g.timestep > 0.0) {
-            return Err(Error::invalid(
-                "timestep",
-                format!("must be finite and > 0, got {}", g.timestep),
-            ));
-        }
-        Ok(())
+        check_positive("timestep", g.timestep)
     }
 
     /// Robot-block dofs `nv`.
@@ -315,12 +304,7 @@ pub fn check(
     expect_len("hand_force", p.hand_force.len(), 3 * SIDES)?;
     expect_len("hand_moment", p.hand_moment.len(), 3 * SIDES)?;
     expect_len("normals", p.normals.len(), 3 * SIDES)?;
-    if !p.carried_kg.is_finite() || p.carried_kg < 0.0 {
-        return Err(Error::invalid(
-            "carried_kg",
-            format!("must be finite and >= 0, got {}", p.carried_kg),
-        ));
-    }
+    check_non_negative("carried_kg", p.carried_kg)?;
     check_finite("foot_rotation", p.foot_rotation)?;
     for &body in layout.foot_bodies.iter().chain([&layout.root_body]) {
         check_finite("body_rotation", &p.body_rotation[9 * body..9 * body + 9])?;

@@ -31,7 +31,7 @@
 use nalgebra::{Isometry3, Translation3, Vector3};
 
 use crate::com::{self, Balance, BalanceTerm, ComWorkspace};
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, check_non_negative, Error, Result};
 use crate::ik::{self, ActiveBound, IkProblem, IkRequest, IkSettings, IkSolution, IkTarget};
 use crate::kinematics::Dof;
 use crate::lm::{self, LeastSquares, LmOptions, Workspace};
@@ -125,8 +125,9 @@ pub struct TerminalResult {
     pub support_distance: Option<f64>,
 }
 
-/// Validates the params (finite, non-negative weights, ordered bounds).
+/// Validates the params (finite, non-negative tolerances and weights, ordered bounds).
 pub fn check_params(params: &TerminalParams) -> Result<()> {
+    params.options.check_tolerances()?;
     let weights = [
         ("position_weights[0]", params.position_weights[0]),
         ("position_weights[1]", params.position_weights[1]),
@@ -141,12 +142,7 @@ pub fn check_params(params: &TerminalParams) -> Result<()> {
         ("object_mass", params.balance.object_mass),
     ];
     for (name, value) in weights {
-        if !(value.is_finite() && value >= 0.0) {
-            return Err(Error::invalid(
-                name,
-                format!("must be finite and >= 0, got {value}"),
-            ));
-        }
+        check_non_negative(name, value)?;
     }
     for (name, (lower, upper)) in [
         ("z_bounds", params.z_bounds),

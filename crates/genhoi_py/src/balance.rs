@@ -1,6 +1,7 @@
 //! Binding of the core's centre of mass and support polygon (`genhoi_core::com`).
 
 use genhoi_core::com;
+use genhoi_core::error::check_non_negative;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::prelude::*;
@@ -16,12 +17,7 @@ fn read_qpos(robot: &Humanoid, qpos: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec
 }
 
 fn check_mass(object_mass: f64) -> PyResult<()> {
-    if !(object_mass.is_finite() && object_mass >= 0.0) {
-        return Err(InvalidInputError::new_err(format!(
-            "object_mass: must be finite and >= 0, got {object_mass}"
-        )));
-    }
-    Ok(())
+    check_non_negative("object_mass", object_mass).py()
 }
 
 type ComOutput<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);

@@ -9,7 +9,7 @@ use numpy::{
 };
 use pyo3::prelude::*;
 
-use crate::errors::{InvalidInputError, NonFiniteError, ShapeError};
+use crate::errors::{InvalidInputError, ShapeError};
 
 /// Writes an isometry as a row-major 4×4 homogeneous matrix.
 pub fn write_matrix(pose: &Isometry3<f64>, mut out: ArrayViewMut2<'_, f64>) {
@@ -53,16 +53,6 @@ pub fn expect_square(name: &str, m: ArrayView2<'_, f64>, size: usize) -> PyResul
         )));
     }
     Ok(())
-}
-
-/// A `NonFiniteError` naming `name` and the (row-major) index of the first NaN/∞ in `values`.
-pub fn expect_finite<'a>(name: &str, values: impl IntoIterator<Item = &'a f64>) -> PyResult<()> {
-    match values.into_iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(NonFiniteError::new_err(format!(
-            "{name}: contains a non-finite value at index {index}"
-        ))),
-        None => Ok(()),
-    }
 }
 
 /// Reads a 4×4 homogeneous matrix (rotation re-orthonormalised through a quaternion).

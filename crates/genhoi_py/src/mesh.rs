@@ -6,6 +6,7 @@
 //! the calling thread, for low overhead) or a batch `(N, 3)` (answering with arrays; the GIL is
 //! released and the core runs the batch in parallel).
 
+use genhoi_core::error::check_finite;
 use genhoi_core::mesh::{ClosestPoint, RayEnd, RayHit, Topology, Winding};
 use nalgebra::{Isometry3, Point3, Vector3};
 use numpy::ndarray::{Array1, Array2, Ix2};
@@ -17,7 +18,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use pyo3::IntoPyObjectExt;
 
-use crate::convert::{expect_finite, read_rigid_matrix, row_major};
+use crate::convert::{read_rigid_matrix, row_major};
 use crate::errors::{IntoPyResult, InvalidInputError, ShapeError};
 
 /// A validated triangle mesh with its BVH, queried through parry (see `genhoi.Mesh`).
@@ -132,7 +133,7 @@ fn read_pose(pose: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Isometry3<f64>>
     let view = array.as_array().into_dimensionality::<Ix2>().map_err(|_| {
         ShapeError::new_err(format!("pose: expected (4, 4), got {:?}", array.shape()))
     })?;
-    expect_finite("pose", view.iter())?;
+    check_finite("pose", view.iter()).py()?;
     Ok(Some(read_rigid_matrix("pose", view)?))
 }
 

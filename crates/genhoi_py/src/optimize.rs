@@ -3,6 +3,7 @@
 //! wrappers in `genhoi/optimize.py` build the typed records.
 
 use genhoi_core::contact_lock::{self, ContactLockSettings};
+use genhoi_core::error::check_finite;
 use genhoi_core::ik::{self, ActiveBound, BoundSide, IkRequest, IkSettings, IkTarget};
 use genhoi_core::kinematics::{Dof, Frame, Kinematics};
 use genhoi_core::lm::{ConvergenceReason, LmOptions, Status, Summary};
@@ -18,9 +19,7 @@ use numpy::{
 };
 use pyo3::prelude::*;
 
-use crate::convert::{
-    expect_finite, expect_square, pose_pair_array, pose_pairs_array, read_matrix, row_major,
-};
+use crate::convert::{expect_square, pose_pair_array, pose_pairs_array, read_matrix, row_major};
 use crate::errors::{to_py, IntoPyResult, InvalidInputError, ShapeError};
 use crate::robot::Humanoid;
 use crate::terminal_params::PyTerminalParams;
@@ -72,7 +71,7 @@ pub fn bound_pairs(bounds: &[ActiveBound]) -> Vec<(usize, &'static str)> {
 pub fn read_rotation(name: &str, m: ArrayView2<'_, f64>) -> PyResult<UnitQuaternion<f64>> {
     expect_square(name, m, 3)?;
     let matrix = Matrix3::from_fn(|r, c| m[[r, c]]);
-    expect_finite(name, m.iter())?;
+    check_finite(name, m.iter()).py()?;
     let orthogonality = (matrix.transpose() * matrix - Matrix3::identity()).amax();
     if orthogonality > 1e-6 || matrix.determinant() < 0.0 {
         return Err(InvalidInputError::new_err(format!(
@@ -102,33 +101,6 @@ pub fn parse_dofs(kinematics: &Kinematics, names: &[String]) -> PyResult<Vec<Dof
             })
         })
         .collect()
-}
-
-/// LM options from the Python keyword values.
-pub fn lm_options(
-    max_iterations: usize,
-    gradient_tolerance: f64,
-    step_tolerance: f64,
-    cost_tolerance: f64,
-) -> PyResult<LmOptions> {
-    for (value, name) in [
-        (gradient_tolerance, "gradient_tolerance"),
-        (step_tolerance, "step_tolerance"),
-        (cost_tolerance, "cost_tolerance"),
-    ] {
-        if !(value.is_finite() && value >= 0.0) {
-            return Err(InvalidInputError::new_err(format!(
-                "{name}: must be finite and >= 0, got {value}"
-            )));
-        }
-    }
-    Ok(LmOptions {
-        max_iterations,
-        gradient_tolerance,
-        step_tolerance,
-        cost_tolerance,
-        ..LmOptions::default()
-    })
 }
 
 type IkOutput<'py> = (
@@ -199,7 +171,7 @@ pub fn solve_ik<'py>(
             )));
         }
         let offset = offsets.index_axis(numpy::ndarray::Axis(0), t);
-        expect_finite(&format!("targets[{t}].link_from_frame"), offset.iter())?;
+        check_finite(&format!("targets[{t}].link_from_frame"), offset.iter()).py()?;
         read_rotation(
             &format!("targets[{t}].link_from_frame[:3, :3]"),
             offset.slice(numpy::ndarray::s![..3, ..3]),
@@ -253,12 +225,13 @@ pub fn solve_ik<'py>(
     let reference = reference.as_ref().map(row_major);
     let settings = IkSettings {
         regularization,
-        options: lm_options(
+        options: LmOptions {
             max_iterations,
             gradient_tolerance,
             step_tolerance,
             cost_tolerance,
-        )?,
+            ..LmOptions::default()
+        },
     };
     let request = IkRequest {
         qpos_init: &qpos_init,
@@ -299,7 +272,7 @@ fn read_pair(name: &str, poses: &PyReadonlyArray3<'_, f64>) -> PyResult<[Isometr
 /// Reads a 4×4 pose, rejecting non-finite values and non-rotation blocks.
 fn read_pose(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
     expect_square(name, m, 4)?;
-    expect_finite(name, m.iter())?;
+    check_finite(name, m.iter()).py()?;
     let rotation = read_rotation(
         &format!("{name}[:3, :3]"),
         m.slice(numpy::ndarray::s![..3, ..3]),

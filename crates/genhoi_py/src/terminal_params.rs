@@ -135,21 +135,6 @@ fn set(params: &mut TerminalParams, name: &str, value: &Bound<'_, PyAny>) -> PyR
     Ok(())
 }
 
-fn check_tolerances(params: &TerminalParams) -> PyResult<()> {
-    for (value, name) in [
-        (params.options.gradient_tolerance, "gradient_tolerance"),
-        (params.options.step_tolerance, "step_tolerance"),
-        (params.options.cost_tolerance, "cost_tolerance"),
-    ] {
-        if !(value.is_finite() && value >= 0.0) {
-            return Err(InvalidInputError::new_err(format!(
-                "{name}: must be finite and >= 0, got {value}"
-            )));
-        }
-    }
-    Ok(())
-}
-
 #[pymethods]
 impl PyTerminalParams {
     /// The core's defaults with the given fields (by name) changed; validated.
@@ -163,7 +148,6 @@ impl PyTerminalParams {
                 set(&mut params, &name, &value)?;
             }
         }
-        check_tolerances(&params)?;
         check_params(&params).py()?;
         Ok(Self { inner: params })
     }
