@@ -234,6 +234,7 @@ class WholeBodyController(SimulatedController):
         self._saturated_steps = 0
         self._control_steps = 0
         self.handover_time: float | None = None
+        self._clearance_engaged = np.zeros(2)  # each palm's latched BodyClearance.engagement (reset at the handover)
         self.arrival_root_error: float | None = None
         self.resolve_ran = False
         self.root_correction: list[float] | None = None
@@ -355,6 +356,7 @@ class WholeBodyController(SimulatedController):
         self._stance_qpos = qpos
         self._stance_qvel = _velocities(qpos, dt)
         self._stance_hands = None
+        self._clearance_engaged = np.zeros(2)
         if self._task is not None:
             self._stance_hands = _hand_poses(context.spec, qpos)
             if self.resolve_ran:
@@ -446,7 +448,8 @@ class WholeBodyController(SimulatedController):
 
     def _hand_targets(self, data: mujoco.MjData, b: SceneBindings, index: int) -> np.ndarray | None:
         """``(2, 4, 4)`` this step's palm targets (world), ``None`` without: the stance's, before the key frame
-        moved out of the robot's hips and thighs (:attr:`body_clearance`, at the measured pelvis)."""
+        moved out of the robot's hips and thighs (:attr:`body_clearance`, at the measured pelvis, for a palm whose
+        target path has crossed the pelvis's frontal plane: :meth:`~.body_clearance.BodyClearance.engagement`)."""
         if self._stance_hands is None:
             return None
         hands = self._stance_hands[index]
@@ -454,7 +457,10 @@ class WholeBodyController(SimulatedController):
             return hands
         pelvis = data.qpos[b.root_qpos[:3]]
         yaw, to_key_frame = float(yaw_of(data.qpos[b.root_qpos[3:7]])), self.key_frame_s - float(self._stance_s[index])
-        cleared = self.body_clearance.apply(hands[:, :3, 3], pelvis, yaw, to_key_frame)
+        # each palm's clearance latches once its target path has crossed the pelvis's frontal plane in the box
+        engagement = self.body_clearance.engagement(hands[:, :3, 3], pelvis, yaw)
+        self._clearance_engaged = np.maximum(self._clearance_engaged, engagement)
+        cleared = self.body_clearance.apply(hands[:, :3, 3], pelvis, yaw, to_key_frame, self._clearance_engaged)
         if np.array_equal(cleared, hands[:, :3, 3]):
             return hands
         hands = hands.copy()
