@@ -26,6 +26,10 @@ def test_targets_inside_the_box_go_to_the_half_width_on_their_own_side_in_the_he
     expected = local.copy()
     expected[:, 1] = [0.17, -0.17]
     np.testing.assert_allclose(cleared, _world(pelvis, yaw, expected), atol=1e-12)
+    # a half-engaged left palm moves half way, a disengaged right palm not at all
+    cleared = clearance.apply(_world(pelvis, yaw, local), pelvis, yaw, engaged=np.array([0.5, 0.0]))
+    expected[:, 1] = [-0.03 + 0.5 * 0.20, 0.02]
+    np.testing.assert_allclose(cleared, _world(pelvis, yaw, expected), atol=1e-12)
 
 
 def test_targets_outside_the_box_are_unchanged_and_the_bound_falls_linearly_over_the_ramp():
@@ -67,6 +71,12 @@ def test_a_zero_half_width_turns_it_off_and_bad_input_is_typed():
         BodyClearance(ramp_m=0.0)
     with pytest.raises(InvalidInputError, match="closing_s"):
         BodyClearance(closing_s=0.0)
+    with pytest.raises(InvalidInputError, match="engage_m"):
+        BodyClearance(engage_m=0.0)
+    with pytest.raises(ShapeError, match="engaged"):
+        BodyClearance().apply(np.zeros((2, 3)), np.zeros(3), 0.0, engaged=np.ones(3))
+    with pytest.raises(ShapeError, match="positions"):
+        BodyClearance().engagement(np.zeros(3), np.zeros(3), 0.0)
 
 
 def _hip_geoms(model: mujoco.MjModel, side: str) -> list[int]:
@@ -108,3 +118,59 @@ def test_the_cleared_path_passes_outside_the_g1_hips_where_the_reference_path_we
     assert deepest(np.array([p[0] for p in path])) < -0.04
     cleared = np.array([clearance.apply(p, pelvis, yaw)[0] for p in path])
     assert deepest(cleared) > -0.02
+    # as the controller runs it: each palm's engagement latched along the path (it starts behind the pelvis)
+    engaged, latched = np.zeros(2), []
+    for points in path:
+        engaged = np.maximum(engaged, clearance.engagement(points, pelvis, yaw))
+        latched.append(clearance.apply(points, pelvis, yaw, engaged=engaged)[0])
+    np.testing.assert_array_equal(np.array(latched), cleared)
+
+
+def test_engagement_rises_linearly_to_the_frontal_plane_inside_the_box_only():
+    clearance = BodyClearance(half_width_m=0.15, top_m=0.05, ramp_m=0.10, engage_m=0.05)
+    pelvis, yaw = np.array([0.4, 0.3, 0.7]), -0.6
+    # [left, right] at 0.05 m and 0.025 m ahead, at the plane and behind it, on their own sides inside the width
+    for (x_left, x_right), expected in (((0.08, 0.05), [0.0, 0.0]), ((0.025, 0.0125), [0.5, 0.75]),
+                                        ((0.0, -0.2), [1.0, 1.0])):  # fmt: skip
+        local = np.array([[x_left, 0.10, -0.1], [x_right, -0.14, -0.1]])
+        np.testing.assert_allclose(clearance.engagement(_world(pelvis, yaw, local), pelvis, yaw), expected, atol=1e-12)
+    # behind the pelvis but out beside the body, or across on the other palm's side, or above the top's ramp
+    local = np.array([[-0.1, 0.16, -0.1], [-0.1, -0.15, -0.1]])
+    np.testing.assert_array_equal(clearance.engagement(_world(pelvis, yaw, local), pelvis, yaw), [0.0, 0.0])
+    local = np.array([[-0.1, -0.05, -0.1], [-0.1, 0.0, 0.10]])  # the left palm across the midline counts
+    np.testing.assert_allclose(clearance.engagement(_world(pelvis, yaw, local), pelvis, yaw), [1.0, 0.5], atol=1e-12)
+    local[1, 2] = 0.15
+    assert clearance.engagement(_world(pelvis, yaw, local), pelvis, yaw)[1] == 0.0
+
+
+def test_a_palm_reaching_forward_beside_the_thigh_is_left_alone_and_one_that_went_behind_is_cleared_ahead_too():
+    """The latch as the controller runs it: Table IV's chair at 1 m (the right palm's target 0.10-0.14 m ahead of
+    the pelvis, 0.12 m out, then forward to the seat) is never moved; the sweep's table (the left palm behind the
+    pelvis near the midline, then forward along the thigh's inner side) is moved to the half width ahead of the
+    pelvis as well, with the engagement rising inside its ramp so that the cleared path has no jump."""
+    clearance = BodyClearance(half_width_m=0.15, front_m=0.25, top_m=0.05, ramp_m=0.10, engage_m=0.05)
+    pelvis, yaw = np.array([-0.2, 0.5, 0.68]), 2.1
+    steps = np.linspace(0.0, 1.0, 401)
+    chair = np.stack([np.stack([0.12 + 0.4 * u, 0.25, -0.1], 0) for u in steps])  # the left palm well out
+    chair = np.stack([chair, np.stack([[0.13 + 0.4 * u, -0.12 - 0.02 * u, -0.14] for u in steps])], axis=1)
+    table = np.stack([[0.05 - 0.2 * u if u < 0.5 else -0.15 + 0.5 * (u - 0.5), 0.06, -0.12] for u in steps])
+    table = np.stack([table, np.tile([0.5, -0.3, 0.0], (len(steps), 1))], axis=1)  # the right palm far ahead
+    for local, moved in ((chair, False), (table, True)):
+        engaged, out = np.zeros(2), []
+        for points in (_world(pelvis, yaw, p) for p in local):
+            engaged = np.maximum(engaged, clearance.engagement(points, pelvis, yaw))
+            out.append(clearance.apply(points, pelvis, yaw, engaged=engaged))
+        out = np.array(out)
+        raw = np.array([_world(pelvis, yaw, p) for p in local])
+        if not moved:
+            np.testing.assert_array_equal(out, raw)
+            continue
+        np.testing.assert_array_equal(out[:, 1], raw[:, 1])
+        back = (out[:, 0] - pelvis) @ np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)], [0, 0]])
+        ahead = (local[:, 0, 0] > 0.0) & (steps > 0.5) & (local[:, 0, 0] < 0.25)  # coming forward, inside the box
+        np.testing.assert_allclose(back[ahead, 1], 0.15, atol=1e-12)
+        assert np.all(back[steps < 0.1, 1] < 0.15)  # not engaged yet: still ahead of the plane's ramp
+        # no jump: each step of the cleared path is no longer than the raw step plus the lateral ramp's share
+        step = np.linalg.norm(np.diff(out[:, 0], axis=0), axis=1).max()
+        raw_step = np.linalg.norm(np.diff(raw[:, 0], axis=0), axis=1).max()
+        assert step < raw_step * (1.0 + 0.09 / clearance.engage_m + 0.09 / clearance.ramp_m) + 1e-12
