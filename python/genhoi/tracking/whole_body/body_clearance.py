@@ -14,14 +14,14 @@ jump of the targets where the box ends). Targets outside the box and its ramps a
 
 The box acts on a palm only once that palm's target path has crossed the pelvis's frontal plane inside it
 (:meth:`BodyClearance.engagement`, latched by the caller over the reach): a path that goes behind the pelvis has to
-come forward past the hip and thigh (the sweep's and Table II's table: every palm of every trial goes 0.04–0.2 m
-behind the pelvis, 0.03–0.09 m from its midline), while a palm reaching forward from its hanging pose beside the
-thigh has nothing to pass. Table IV's chair at 1 m (one 1.5 m video re-targeted, ``genhoi bench --no-table2 --objects
-chair --seed 1000 --distances 1.5 --table4-distances 1 --table4-methods full --table4-trials 10``): the right palm's
-target stays 0.10–0.14 m ahead of the pelvis, 0.12–0.15 m out, and the box moved it 2–4 cm outward during the
-handover's fade in 7 of 10 trials; trials 6 and 7 then lost their hook in the lift (7/10; 9/10 with the box off,
-trial 5 failing either way with no shift at all). Engaged only behind the frontal plane the chair's trials are
-untouched.
+come forward past the hip and thigh (the sweep's table at 30° and Table II's table at 1.75 m: every palm of every
+trial goes 0.04–0.2 m behind the pelvis and comes within 0.03–0.08 m of its midline), while a palm reaching forward
+from its hanging pose beside the thigh has nothing to pass. Table IV's chair at 1 m (one 1.5 m video re-targeted,
+``genhoi bench --no-table2 --objects chair --seed 1000 --distances 1.5 --table4-distances 1 --table4-methods full
+--table4-trials 10``): the right palm's target stays 0.10–0.14 m ahead of the pelvis, 0.12–0.15 m out, and the box
+moved it 2–4 cm outward during the handover's fade in 7 of 10 trials; trials 6 and 7 then lost their hook in the
+lift (7/10; 9/10 with the box off, trial 5 failing either way with no shift at all). Engaged only behind the frontal
+plane the chair's trials are untouched.
 
 The default half width, 0.15 m, is about the G1's hip links' lateral reach at the standing pose (a 2 cm sphere
 0.05 m ahead of the pelvis, 0.1 m below it, clears them from 0.175 m out, 0.05 m behind from 0.075 m; MuJoCo's

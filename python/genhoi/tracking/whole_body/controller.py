@@ -98,8 +98,9 @@ class WholeBodyController(SimulatedController):
             hook carry gate): 15/15 lifted with the default standoff; main without either 9/15 (1.5 m and
             1.75 m 0/3: the left palm caught the backrest's front edge, pushed the chair and tipped it).
         body_clearance: before the key frame the palm targets stay out of a box around the robot's own hips and
-            thighs, in the measured pelvis's heading frame (:class:`~.body_clearance.BodyClearance`; the
-            reference's reach is not collision-checked against the robot's body).
+            thighs, in the measured pelvis's heading frame, for each palm once its target path has crossed the
+            pelvis's frontal plane (:class:`~.body_clearance.BodyClearance`; the reference's reach is not
+            collision-checked against the robot's body).
         resolve: re-solve the terminal state at the handover (needs ``task.resolve``).
         resolve_pin: where that re-solve pins the key frame's pelvis x, y, yaw (:mod:`.resolve_pin`). Default
             ``FEET``: the reference key frame's pelvis relative to its feet, carried onto the measured frozen feet.
