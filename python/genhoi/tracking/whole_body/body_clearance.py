@@ -33,7 +33,10 @@ untouched (3/3) and lifts the sweep's table as 0.17 m does (21/21).
 Measured (``genhoi bench --objects box,chair,table,cylinder --distances 1,1.25,1.5,1.75,2 --trials 3 --methods full
 --no-table4 --azimuths 0,30,60,90,120,150,180 --workers 1``, default image size): the azimuth sweep 59/84 → 79/84
 (table 1/21 → 21/21; box 17/21, chair 20/21, cylinder 21/21 as before), Table II 59/60 as before, 0 falls in
-either.
+either. With the engagement (main 0833793 + it, same commands; Table IV ``--no-table2 --objects chair --seed 1000
+--distances 1.5 --table4-methods full --table4-trials 10``): Table IV's chair 10, 7, 10, 10, 9 → 10, 9, 10, 10, 9 at
+0.5, 1, 2, 2.5, 3 m; Table II 59/60 (table 1.75 m 2/3 as before); the sweep (``--distances 1.5 --seed 0``) 82/84 →
+83/84 (table 21/21, chair 0° 2/3), 0 falls.
 """
 
 from __future__ import annotations
