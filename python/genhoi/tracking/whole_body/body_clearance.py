@@ -36,7 +36,8 @@ Measured (``genhoi bench --objects box,chair,table,cylinder --distances 1,1.25,1
 either. With the engagement (main 0833793 + it, same commands; Table IV ``--no-table2 --objects chair --seed 1000
 --distances 1.5 --table4-methods full --table4-trials 10``): Table IV's chair 10, 7, 10, 10, 9 → 10, 9, 10, 10, 9 at
 0.5, 1, 2, 2.5, 3 m; Table II 59/60 (table 1.75 m 2/3 as before); the sweep (``--distances 1.5 --seed 0``) 82/84 →
-83/84 (table 21/21, chair 0° 2/3), 0 falls.
+83/84 (table 21/21, chair 0° 2/3), 0 falls. Again with main 8d812d6's portable proxsuite build: chair 1 m 7/10 →
+9/10, the row, Table II and the sweep's table as above.
 """
 
 from __future__ import annotations
