@@ -3,9 +3,10 @@
 //! wrappers in `genhoi/optimize.py` build the typed records.
 
 use genhoi_core::contact_lock::{self, ContactLockSettings};
+use genhoi_core::error::check_finite;
 use genhoi_core::ik::{self, ActiveBound, BoundSide, IkRequest, IkSettings, IkTarget};
 use genhoi_core::kinematics::{Dof, Frame, Kinematics};
-use genhoi_core::lm::{ConvergenceReason, LmOptions, Status};
+use genhoi_core::lm::{ConvergenceReason, LmOptions, Status, Summary};
 use genhoi_core::resolve::{self as resolving, PostContact};
 use genhoi_core::retarget::{self as retargeting, RetargetRequest, TerminalConstraints};
 use genhoi_core::smoothing::{self, RootPath};
@@ -34,6 +35,22 @@ pub fn status_name(status: Status) -> &'static str {
     }
 }
 
+/// The Python side's solve summary: `(initial_cost, cost, status, iterations, evaluations,
+/// projected_gradient)`, the status named by [`status_name`].
+type SummaryFields = (f64, f64, &'static str, usize, usize, f64);
+
+/// A core [`Summary`] as [`SummaryFields`].
+fn summary_fields(summary: &Summary) -> SummaryFields {
+    (
+        summary.initial_cost,
+        summary.cost,
+        status_name(summary.status),
+        summary.iterations,
+        summary.evaluations,
+        summary.projected_gradient,
+    )
+}
+
 /// `(index, "lower" | "upper")` pairs.
 pub fn bound_pairs(bounds: &[ActiveBound]) -> Vec<(usize, &'static str)> {
     bounds
@@ -54,11 +71,7 @@ pub fn bound_pairs(bounds: &[ActiveBound]) -> Vec<(usize, &'static str)> {
 pub fn read_rotation(name: &str, m: ArrayView2<'_, f64>) -> PyResult<UnitQuaternion<f64>> {
     expect_square(name, m, 3)?;
     let matrix = Matrix3::from_fn(|r, c| m[[r, c]]);
-    if matrix.iter().any(|v| !v.is_finite()) {
-        return Err(crate::errors::NonFiniteError::new_err(format!(
-            "{name}: contains a non-finite value"
-        )));
-    }
+    check_finite(name, m.iter()).py()?;
     let orthogonality = (matrix.transpose() * matrix - Matrix3::identity()).amax();
     if orthogonality > 1e-6 || matrix.determinant() < 0.0 {
         return Err(InvalidInputError::new_err(format!(
@@ -90,42 +103,10 @@ pub fn parse_dofs(kinematics: &Kinematics, names: &[String]) -> PyResult<Vec<Dof
         .collect()
 }
 
-/// LM options from the Python keyword values.
-pub fn lm_options(
-    max_iterations: usize,
-    gradient_tolerance: f64,
-    step_tolerance: f64,
-    cost_tolerance: f64,
-) -> PyResult<LmOptions> {
-    for (value, name) in [
-        (gradient_tolerance, "gradient_tolerance"),
-        (step_tolerance, "step_tolerance"),
-        (cost_tolerance, "cost_tolerance"),
-    ] {
-        if !(value.is_finite() && value >= 0.0) {
-            return Err(InvalidInputError::new_err(format!(
-                "{name}: must be finite and >= 0, got {value}"
-            )));
-        }
-    }
-    Ok(LmOptions {
-        max_iterations,
-        gradient_tolerance,
-        step_tolerance,
-        cost_tolerance,
-        ..LmOptions::default()
-    })
-}
-
 type IkOutput<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
-    f64,
-    f64,
-    &'static str,
-    usize,
-    usize,
-    f64,
+    SummaryFields,
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     Vec<(usize, &'static str)>,
@@ -134,8 +115,8 @@ type IkOutput<'py> = (
 /// Multi-frame IK. Targets are given column-wise: `links` (k,), `link_from_frames (k, 4, 4)`,
 /// `positions (k, 3)` with `has_position` (k,), `rotations (k, 3, 3)` with `has_rotation`,
 /// `weights (k, 2)` = (position, rotation). `bounds (n, 2)` or None (URDF limits for joints,
-/// free root). Returns `(qpos, state, initial_cost, cost, status, iterations, evaluations,
-/// projected_gradient, position_errors, rotation_errors, active_bounds)`.
+/// free root). Returns `(qpos, state, (initial_cost, cost, status, iterations, evaluations,
+/// projected_gradient), position_errors, rotation_errors, active_bounds)`.
 #[pyfunction]
 #[pyo3(signature = (robot, qpos_init, links, link_from_frames, positions, has_position, rotations, has_rotation, weights, dofs, bounds, regularization, reference, max_iterations, gradient_tolerance, step_tolerance, cost_tolerance))]
 #[allow(clippy::too_many_arguments)]
@@ -190,11 +171,7 @@ pub fn solve_ik<'py>(
             )));
         }
         let offset = offsets.index_axis(numpy::ndarray::Axis(0), t);
-        if offset.iter().any(|v| !v.is_finite()) {
-            return Err(crate::errors::NonFiniteError::new_err(format!(
-                "targets[{t}].link_from_frame: non-finite"
-            )));
-        }
+        check_finite(&format!("targets[{t}].link_from_frame"), offset.iter()).py()?;
         read_rotation(
             &format!("targets[{t}].link_from_frame[:3, :3]"),
             offset.slice(numpy::ndarray::s![..3, ..3]),
@@ -244,16 +221,17 @@ pub fn solve_ik<'py>(
                 .collect()
         }
     };
-    let qpos_init: Vec<f64> = qpos_init.as_array().iter().copied().collect();
-    let reference: Option<Vec<f64>> = reference.map(|r| r.as_array().iter().copied().collect());
+    let qpos_init = row_major(&qpos_init);
+    let reference = reference.as_ref().map(row_major);
     let settings = IkSettings {
         regularization,
-        options: lm_options(
+        options: LmOptions {
             max_iterations,
             gradient_tolerance,
             step_tolerance,
             cost_tolerance,
-        )?,
+            ..LmOptions::default()
+        },
     };
     let request = IkRequest {
         qpos_init: &qpos_init,
@@ -265,16 +243,10 @@ pub fn solve_ik<'py>(
     let solution = py
         .detach(|| ik::solve_ik(kinematics, &request, &settings))
         .py()?;
-    let summary = solution.summary;
     Ok((
         Array1::from(solution.qpos).into_pyarray(py),
         Array1::from(solution.state).into_pyarray(py),
-        summary.initial_cost,
-        summary.cost,
-        status_name(summary.status),
-        summary.iterations,
-        summary.evaluations,
-        summary.projected_gradient,
+        summary_fields(&solution.summary),
         Array1::from(solution.position_errors).into_pyarray(py),
         Array1::from(solution.rotation_errors).into_pyarray(py),
         bound_pairs(&solution.active_bounds),
@@ -300,11 +272,7 @@ fn read_pair(name: &str, poses: &PyReadonlyArray3<'_, f64>) -> PyResult<[Isometr
 /// Reads a 4×4 pose, rejecting non-finite values and non-rotation blocks.
 fn read_pose(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
     expect_square(name, m, 4)?;
-    if m.iter().any(|v| !v.is_finite()) {
-        return Err(crate::errors::NonFiniteError::new_err(format!(
-            "{name}: contains a non-finite value"
-        )));
-    }
+    check_finite(name, m.iter()).py()?;
     let rotation = read_rotation(
         &format!("{name}[:3, :3]"),
         m.slice(numpy::ndarray::s![..3, ..3]),
@@ -317,7 +285,7 @@ fn read_pose(name: &str, m: ArrayView2<'_, f64>) -> PyResult<Isometry3<f64>> {
 
 type TerminalOutput<'py> = (
     (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>),
-    (f64, f64, &'static str, usize, usize, f64),
+    SummaryFields,
     ([f64; 2], [f64; 2]),
     Vec<(usize, &'static str)>,
     &'static str,
@@ -331,14 +299,7 @@ fn terminal_output<'py>(py: Python<'py>, result: TerminalResult) -> TerminalOutp
             Array1::from(result.qpos).into_pyarray(py),
             Array1::from(result.state).into_pyarray(py),
         ),
-        (
-            result.initial_cost,
-            result.cost,
-            status_name(result.status),
-            result.iterations,
-            result.evaluations,
-            result.projected_gradient,
-        ),
+        summary_fields(&result.summary),
         (result.position_errors, result.rotation_errors),
         bound_pairs(&result.active_bounds),
         match result.reach {
@@ -443,7 +404,7 @@ pub fn smooth_tail<'py>(
     let root_path = RootPath::from_name(root_path).py()?;
     let params = &params.inner;
     let (humanoid, width, data) = robot_trajectory(robot, "qpos_traj", &qpos_traj)?;
-    let opt: Vec<f64> = qpos_opt.as_array().iter().copied().collect();
+    let opt = row_major(&qpos_opt);
     let state_opt = humanoid
         .state_from_qpos(&opt)
         .map_err(|e| to_py(rename(e, "qpos_opt")))?;
@@ -557,7 +518,7 @@ pub fn resolve_from_state<'py>(
 ) -> PyResult<ResolveOutput<'py>> {
     let post_contact = PostContact::from_name(post_contact).py()?;
     let (humanoid, width, data) = robot_trajectory(robot, "reference_qpos", &reference_qpos)?;
-    let measured: Vec<f64> = measured_qpos.as_array().iter().copied().collect();
+    let measured = row_major(&measured_qpos);
     let targets = read_pair("targets", &targets)?;
     let params = &params.inner;
     let resolved = py
