@@ -280,3 +280,14 @@ def test_assisted_lifts_the_scene_cylinder_at_its_contact_regions(robot):
     assert evaluation.success and not evaluation.fell and evaluation.object_drops == 0
     # the palm-surface contact frames sit on the surface points, less the 3 cm squeeze per hand
     assert evaluation.hand_contact_error_m < 0.08
+
+
+def test_every_builtin_controller_is_registered_in_a_fresh_interpreter():
+    """``get_controller`` knows ``whole_body_carry`` without the caller importing its module first (a fresh
+    interpreter: in this one the tests may have imported it already)."""
+    import subprocess
+    import sys
+
+    script = "from genhoi.tracking.controller import controller_names; print(','.join(controller_names()))"
+    names = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
+    assert set(names.strip().split(",")) >= {"assisted", "policy", "whole_body", "whole_body_carry"}

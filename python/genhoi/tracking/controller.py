@@ -69,18 +69,25 @@ def register_controller(name: str, factory: Callable[..., Controller]) -> None:
 
 
 def get_controller(name: str, **config) -> Controller:
-    """The controller registered as ``name`` (``whole_body``, ``policy`` or ``assisted``), built
-    with ``config`` (keyword arguments of its constructor)."""
-    from . import assisted, policy, whole_body  # noqa: F401  (registration side effects)
+    """The controller registered as ``name`` (``whole_body``, ``whole_body_carry``, ``policy`` or ``assisted``),
+    built with ``config`` (keyword arguments of its constructor)."""
+    _register_builtin()
 
     return CONTROLLERS.create(name, **config)
 
 
 def controller_names() -> list[str]:
     """Registered controller names."""
-    from . import assisted, policy, whole_body  # noqa: F401
-
+    _register_builtin()
     return list(CONTROLLERS.names())
+
+
+def _register_builtin() -> None:
+    """Imports the built-in controllers' modules (registration side effects): ``whole_body_carry`` lives in
+    :mod:`.whole_body.carry`, which nothing else on a bench's or a run's path imports since the carry schedule
+    moved to :mod:`.whole_body.carry_schedule` (``genhoi bench --tasks carry``: unknown name)."""
+    from . import assisted, policy, whole_body  # noqa: F401
+    from .whole_body import carry  # noqa: F401
 
 
 __all__ = ["Controller", "get_controller", "register_controller", "controller_names"]
