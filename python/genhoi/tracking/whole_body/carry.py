@@ -218,6 +218,10 @@ class CarryingWholeBodyController(WholeBodyController):
         # the pick-up's CoM target stays over the support centre: the squeeze lean of whole_body's
         # StanceGains.com_target REFERENCE_FOR_SQUEEZE was measured for lift and floor-pickup, not the carry's pick-up
         self.stance_controller.planned_grasp = None
+        # the carry's squeeze without the lift's torsion (the weight's moment about the palms' line): measured with
+        # it (``genhoi bench --tasks carry --task-seeds 10``, main 1cf27ce) 5/10 with 3-4 falls 2.5-3.5 s into the
+        # put-down, also with the put-down's stance alone without it; without it 9/10, 0 falls
+        self.stance_controller.regulator.torsional_friction_m = None
         self.carrying = False
         self.put_down = False
         self.carry_walker: CarryingWalk | None = None
@@ -346,6 +350,7 @@ class CarryingWholeBodyController(WholeBodyController):
         grasp = dataclasses.replace(self.stance.grasp, safety_factor=self.put_down_squeeze_safety)
         gains = dataclasses.replace(self.stance, hand_orientation_weight=self.put_down_orientation_weight, grasp=grasp)
         self.stance_controller = StanceController(context.model, b, context.spec, gains)
+        self.stance_controller.regulator.torsional_friction_m = None  # as the pick-up's (start)
         blend_s, self.blend_s = self.blend_s, self.put_down_blend_s
         try:
             self._hand_over(context, step)
