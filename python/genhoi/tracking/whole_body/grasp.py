@@ -17,6 +17,12 @@ object's expected reaction on each hand enters the QP's dynamics as an external 
   while the object rests on its support this is ~0, once lifted it converges to the hand's
   share of ``m g``. The model-based share acts at once (no sag while the measured load builds up).
   Either is capped at what friction can carry at the commanded squeeze, ``μ N / safety``.
+- **torsion** (with the palms' torsional friction ``μ_t``, :class:`GraspForceRegulator`): palms that
+  grip beside the centre of mass (the box at azimuth 150°: 4–5 cm behind it) must also hold the
+  weight's moment about the line through the contacts, by torsional friction about their normals:
+  ``N_des = safety · √((m g / (2 μ))² + (τ / μ_t)²)`` (MuJoCo's elliptic condim-4 cone), ``τ`` each
+  palm's half of that moment (:func:`squeeze_torsion`), which is also fed forward on the palms (times
+  the palm's measured share of the weight) so that the wrists hold it instead of yielding with it.
 
 Forces are newtons, world frame; the force *on the hand* (by the object) is what enters the
 dynamics: ``f_hand = −N n + f_tangential``. The tangential part is fixed; the squeeze ``N`` is a
@@ -39,8 +45,9 @@ touch. A palm meant to hook (inward normal between :data:`LIFTING_NORMAL_Z` and
 :data:`SUPPORT_NORMAL_Z` upward) carries only once its measured contact normal is at least
 :data:`HOOK_UNDER_NORMAL_Z` upward, i.e. it is under its edge: pressing the edge's side face or its
 lower corner it carries nothing (:attr:`GraspForceRegulator.carrying` false; the contact lock then
-withholds the lift). :func:`classify_grasp` picks the mode from the contacts' inward normals (not
-from object names).
+withholds the lift); once it has carried the full share under its edge it keeps carrying down to
+:data:`HOOK_RELEASE_NORMAL_Z` (the held object rolling tilts the measured normal).
+:func:`classify_grasp` picks the mode from the contacts' inward normals (not from object names).
 """
 
 from __future__ import annotations
@@ -74,6 +81,12 @@ MEASURED_NORMAL_COS = 0.5
 #: upward (cos 60°): a touch of the edge's side face or its lower corner (measured 0.0–0.42 upward)
 #: carries nothing by its normal force
 HOOK_UNDER_NORMAL_Z = 0.5
+#: ... and, once it has carried the object's full share under its edge (the weight taken over
+#: :attr:`GraspForceGains.support_onset_s`), stays under while its measured normal still lifts (at least
+#: this upward, :data:`LIFTING_NORMAL_Z`): the held object rolling a few degrees tilts the contact
+#: normal (the chair at azimuth 0°: the hook's normal went from 0.55 to 0.48 upward 1.4 s into the lift; the
+#: single threshold then withdrew the hook's load and the chair dropped after 0.91 s lifted)
+HOOK_RELEASE_NORMAL_Z = LIFTING_NORMAL_Z
 #: support and hook modes: the internal force between the palms is searched up to this multiple
 #: of the carried load (plus the least normal forces): no squeeze far beyond what the weight needs
 MAX_INTERNAL_PER_LOAD = 1.5
@@ -254,6 +267,22 @@ def read_hand_contacts(
     return HandContactReading(touching, force, count, normal)
 
 
+def squeeze_torsion(points: np.ndarray, center: np.ndarray, weight_n: float) -> np.ndarray:
+    """``(3,)`` the moment (N·m, world) the object exerts on *each* palm of a squeeze carrying its whole
+    weight ``weight_n`` (N) by friction: half the weight's moment about the line through the palm contact
+    points ``points (2, 3)`` (m, world), the object's centre of mass at ``center (3,)`` (m, world). Point
+    forces at the contacts cannot balance it (their moment about that line is zero); the palms' contact
+    patches must, by torsional friction about their normals (the line's direction). Zero with the centre
+    on the line; a centre ``d`` beside it horizontally gives ``weight_n · d / 2``, along the line."""
+    axis = np.asarray(points[1], float) - np.asarray(points[0], float)
+    length = float(np.linalg.norm(axis))
+    if length < 1e-9:
+        return np.zeros(3)
+    unit = axis / length
+    weight_moment = np.cross(np.asarray(center, float) - np.asarray(points[0], float), [0.0, 0.0, -weight_n])
+    return 0.5 * float(weight_moment @ unit) * unit
+
+
 @dataclass(frozen=True)
 class HandForcePlan:
     """This step's hand forces for the QP (N, world; index 0 = left hand).
@@ -265,7 +294,9 @@ class HandForcePlan:
             ``normal_low`` (what friction needs to carry ``tangential``, no margin) only where the
             torque limits require; both 0 for a hand that does not touch.
         moment: ``(2, 3)`` fixed moment of the object on each palm (N·m, world; support and hook
-            modes: the share of the moment about the contacts' line that point forces cannot make).
+            modes: the share of the moment about the contacts' line that point forces cannot make; a squeeze
+            with :attr:`GraspForceRegulator.torsional_friction_m`: the weight's moment about that line,
+            :func:`squeeze_torsion`, times the palm's measured share of the weight).
     """
 
     tangential: np.ndarray
@@ -285,8 +316,16 @@ class GraspForceRegulator:
     normal-force error (desired − measured squeeze), the filtered tangential force, the time since
     touch and the squeeze the QP applied last (:meth:`applied`, for diagnostics)."""
 
-    def __init__(self, gains: GraspForceGains = GraspForceGains()):
+    def __init__(self, gains: GraspForceGains = GraspForceGains(), torsional_friction_m: float | None = None):
+        """``torsional_friction_m``: the palms' torsional friction coefficient (m; MuJoCo's condim-4
+        ``friction[1]`` of the hand collision geoms, the G1's 0.05): with it (and the contact points and
+        the object's centre given to :meth:`update`) a squeeze is also sized for the weight's moment about
+        the line through the palm contacts and that moment is fed forward on the palms
+        (:func:`squeeze_torsion`); ``None``: the weight by friction alone."""
+        if torsional_friction_m is not None:
+            require_positive("torsional_friction_m", torsional_friction_m)
         self.gains = gains
+        self.torsional_friction_m = torsional_friction_m
         self.reset()
 
     def reset(self) -> None:
@@ -308,15 +347,23 @@ class GraspForceRegulator:
         self.beside_edge = np.zeros(2, dtype=bool)
         #: hooking palms last measured under their edge (the nominal normal, i.e. under, until measured)
         self._under = np.ones(2, dtype=bool)
+        #: hooking palms measured under their edge while the palms carried the object's full share: they
+        #: stay under down to :data:`HOOK_RELEASE_NORMAL_Z`
+        self._under_carried = np.zeros(2, dtype=bool)
         #: last squeeze target per hand (N)
         self.normal_command = np.zeros(2)
         #: last measured normal force per hand along the inward normal (N)
         self.normal_measured = np.zeros(2)
 
-    def desired_normal(self, grasp: GraspState) -> float:
-        """``max(min_normal_n, safety · m g / (2 μ))`` clipped to ``max_normal_n`` (N)."""
+    def desired_normal(self, grasp: GraspState, torsion_nm: float = 0.0) -> float:
+        """``max(min_normal_n, safety · √((m g / (2 μ))² + (τ / μ_t)²))`` clipped to ``max_normal_n`` (N):
+        each palm's share of the weight and, with :attr:`torsional_friction_m` ``μ_t``, its share ``τ``
+        (``torsion_nm``, N·m) of the weight's moment about the line through the contacts inside MuJoCo's
+        elliptic condim-4 friction cone ``(f_t / μ)² + (τ / μ_t)² ≤ N²``."""
         gains = self.gains
-        needed = gains.safety_factor * grasp.mass_kg * GRAVITY / (2.0 * grasp.friction)
+        sliding = grasp.mass_kg * GRAVITY / (2.0 * grasp.friction)
+        twisting = 0.0 if self.torsional_friction_m is None else torsion_nm / self.torsional_friction_m
+        needed = gains.safety_factor * math.hypot(sliding, twisting)
         return min(max(needed, gains.min_normal_n), gains.max_normal_n)
 
     def hold(self, grasp: GraspState | None, dt: float) -> GraspState | None:
@@ -368,11 +415,15 @@ class GraspForceRegulator:
             if points is None or center is None:
                 raise InvalidInputError("points, center: needed by the support and hook grasp modes")
             return self._update_carried(grasp, reading, dt, np.asarray(points, float), np.asarray(center, float))
-        desired = self.desired_normal(grasp)
-        blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)
         weight = grasp.mass_kg * GRAVITY
+        torque = np.zeros(3)  # the weight's moment about the contacts' line, per palm (N·m, world)
+        if self.torsional_friction_m is not None and points is not None and center is not None:
+            torque = squeeze_torsion(np.asarray(points, float), np.asarray(center, float), weight)
+        torsion = math.sqrt(float(torque @ torque))
+        desired = self.desired_normal(grasp, torsion)
+        blend = 1.0 if gains.tangential_filter_s <= 0 else min(1.0, dt / gains.tangential_filter_s)
         target, low, high = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
-        tangential_out = np.zeros((2, 3))
+        tangential_out, moment = np.zeros((2, 3)), np.zeros((2, 3))
         # per hand in Python floats (two 3-vectors: numpy's per-call cost would dominate)
         normals, forces = grasp.inward_normals.tolist(), reading.force_on_hand.tolist()
         for side, touching in enumerate(grasp.touching.tolist()):
@@ -415,10 +466,18 @@ class GraspForceRegulator:
                 magnitude = cap
             self._tangential[side] = tangential
             tangential_out[side] = tangential
+            # the palm's torsion grows with the weight it carries (the measured share: nothing while the
+            # object rests on its support)
+            share = min(1.0, magnitude / (0.5 * weight)) if weight > 0 else 0.0
+            twist = share * torsion
+            moment[side] = share * torque
+            no_slip = magnitude / grasp.friction
+            if self.torsional_friction_m is not None:
+                no_slip = math.hypot(no_slip, twist / self.torsional_friction_m)
             target[side] = command
             high[side] = max(command, gains.max_normal_n * onset)
-            low[side] = min(command, max(gains.min_normal_n * onset, gains.slip_margin * magnitude / grasp.friction))
-        return HandForcePlan(tangential_out, np.array(target), np.array(low), np.array(high))
+            low[side] = min(command, max(gains.min_normal_n * onset, gains.slip_margin * no_slip))
+        return HandForcePlan(tangential_out, np.array(target), np.array(low), np.array(high), moment)
 
     def _update_carried(
         self, grasp: GraspState, reading: HandContactReading, dt: float, points: np.ndarray, center: np.ndarray
@@ -434,9 +493,13 @@ class GraspForceRegulator:
         # drag it up over the edge as the lift starts
         hooking = (grasp.inward_normals[:, 2] >= LIFTING_NORMAL_Z) & (grasp.inward_normals[:, 2] < SUPPORT_NORMAL_Z)
         measured_any = reading.inward_normal.any(axis=1)
-        # (between readings, e.g. a contact flickering open, the last reading holds)
-        self._under = np.where(measured_any, reading.inward_normal[:, 2] >= HOOK_UNDER_NORMAL_Z, self._under)
+        # (between readings, e.g. a contact flickering open, the last reading holds); a palm that has
+        # carried the full share under its edge keeps it down to the release threshold (hysteresis)
+        threshold = np.where(self._under_carried, HOOK_RELEASE_NORMAL_Z, HOOK_UNDER_NORMAL_Z)
+        self._under = np.where(measured_any, reading.inward_normal[:, 2] >= threshold, self._under)
         under = self._under
+        full_share = gains.support_onset_s <= 0 or self._carried_time >= gains.support_onset_s
+        self._under_carried = under & (self._under_carried | (measured_any & full_share))
         agreeing &= ~hooking | under
         hooking_not_under = hooking & ~under
         self.beside_edge = hooking_not_under & grasp.touching
@@ -523,4 +586,5 @@ __all__ = [
     "HandContactReading",
     "HandForcePlan",
     "read_hand_contacts",
+    "squeeze_torsion",
 ]
