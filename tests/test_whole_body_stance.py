@@ -325,6 +325,25 @@ def test_squat_and_reach_without_a_fall(robot):
 LIFT_MASS = 5.0  # kg
 
 
+def _squeeze_targets(model, bindings, robot, reference, data, mass):
+    """``target_at(time, data)``: the reference's step at ``time`` with the legs held where ``data`` has them, the
+    palms on the reference's hand poses, squeezing the object of ``mass`` (kg) along ±y (the contacts read from
+    MuJoCo)."""
+    legs = data.qpos[bindings.joint_qpos[:12]].copy()
+    hand_poses = robot.hand_poses(reference.qpos)
+    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+
+    def target_at(time, data):
+        step = round(time / TIMESTEP)
+        target = reference.qpos[step].copy()
+        target[7:19] = legs
+        reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
+        grasp = GraspState(bindings.object_body, mass, 1.0, inward, reading.touching)
+        return StanceTarget(target, np.zeros(35), hand_poses[step], grasp)
+
+    return target_at
+
+
 def test_squeezes_lifts_and_holds_a_box_from_its_support(robot):
     """The scripted squeeze-and-lift of ``tracking_scene`` (box 0.26 × 0.23 × 0.42 m on a support
     0.4 m ahead, made 5 kg; palms approach 0–1.5 s, lift 0.10 m 1.5–2.5 s, hold to 4 s) on the
@@ -349,18 +368,8 @@ def test_squeezes_lifts_and_holds_a_box_from_its_support(robot):
     data = _place(model, bindings, qpos, np.r_[tracking_scene.BOX_CENTER, 1.0, 0.0, 0.0, 0.0])
     controller = StanceController(model, bindings, spec)
     controller.reset(data)
-    legs = data.qpos[bindings.joint_qpos[:12]].copy()
-    hand_poses = robot.hand_poses(reference.qpos)
-    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    target_at = _squeeze_targets(model, bindings, robot, reference, data, LIFT_MASS)
     box_start = data.qpos[bindings.object_qpos[2]]
-
-    def target_at(time, data):
-        step = round(time / TIMESTEP)
-        target = reference.qpos[step].copy()
-        target[7:19] = legs
-        reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
-        grasp = GraspState(bindings.object_body, LIFT_MASS, 1.0, inward, reading.touching)
-        return StanceTarget(target, np.zeros(35), hand_poses[step], grasp)
 
     hook = HonestyHook(model)
     worst = {"upright": 1.0}
@@ -433,19 +442,8 @@ def _off_centre_lift(robot, torsional_friction_m):
     controller = StanceController(model, bindings, spec)
     controller.regulator.torsional_friction_m = torsional_friction_m
     controller.reset(data)
-    legs = data.qpos[bindings.joint_qpos[:12]].copy()
-    hand_poses = robot.hand_poses(reference.qpos)
-    inward = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    target_at = _squeeze_targets(model, bindings, robot, reference, data, float(model.body_mass[bindings.object_body]))
     start = data.qpos[bindings.object_qpos[2]]
-    mass = float(model.body_mass[bindings.object_body])
-
-    def target_at(time, data):
-        step = round(time / TIMESTEP)
-        target = reference.qpos[step].copy()
-        target[7:19] = legs
-        reading = read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body)
-        grasp = GraspState(bindings.object_body, mass, 1.0, inward, reading.touching)
-        return StanceTarget(target, np.zeros(35), hand_poses[step], grasp)
 
     tilt = {"deg": 0.0}
 
