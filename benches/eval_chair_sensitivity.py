@@ -24,7 +24,13 @@ right palm hooks under the seat's right edge (inward normal 0.69 y, 0.71 z), the
 face; in the lift the chair tilts ~5° either way, but in the drops the hooking palm rolls about the edge (a line
 contact: no moment about it) away from its locked object-frame orientation, 2-3° in the lift that holds vs 8-12°
 over 0.4 s and then 20-35° with both right wrist motors at their bound, its measured contact normal going from
-0.55 to 0.25 upward, and the chair slides out.
+0.55 to 0.25 upward, and the chair slides out. The chair rolls +4-6° about the world x axis (its right, hooked side
+down) in both; the palm rolls the other way, out from under the edge. 2 m trial 0 z-3 mm (lift 0.00 s) is the same:
+hook normal 0.55 to 0.36 upward within 0.2 s of the lift's start, the right contact lost, the chair left 2.2 cm up,
+rolled 5.6°. Not the cause (each tried on 1 m trial 0, x shifts, 5 rollouts, 1/5 as main): the hook's release
+threshold (``HOOK_RELEASE_NORMAL_Z`` 0.1 or -1: the drop comes 0.1 s later), the carried palm orientation weight
+(100 instead of 30), the palm orientation kp (150 instead of 60), a carrying hook's force kept along its
+pre-roll normal.
 """
 
 from __future__ import annotations
