@@ -30,7 +30,13 @@ hook normal 0.55 to 0.36 upward within 0.2 s of the lift's start, the right cont
 rolled 5.6°. Not the cause (each tried on 1 m trial 0, x shifts, 5 rollouts, 1/5 as main): the hook's release
 threshold (``HOOK_RELEASE_NORMAL_Z`` 0.1 or -1: the drop comes 0.1 s later), the carried palm orientation weight
 (100 instead of 30), the palm orientation kp (150 instead of 60), a carrying hook's force kept along its
-pre-roll normal.
+pre-roll normal. On 1 m and 2 m trial 0 (26 rollouts, main 20): a hook's force along its nominal normal 20, the lift
+rate 0.1 m/s instead of 0.2 20 (the same rollouts fail: decided before the lift), the hook tuck 3.5 cm under instead
+of 2 cm 18, 3 cm down instead of 1.5 cm 12; hooking palms locked at the reference's orientation instead of the
+measured one 108/117 on the full grid (but 2 m trial 0 unshifted then fails). Neither the hooking palm's height on
+the seat edge nor its measured normal in the first 0.4 s after the lock predicts the outcome (26 rollouts: palm
+0.051-0.068 m below the object origin, the seat's lower edge at 0.061 m; normal 0.39-0.76 upward; both among lifts
+and drops).
 """
 
 from __future__ import annotations
