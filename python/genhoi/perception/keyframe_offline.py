@@ -35,10 +35,34 @@ class OfflineKeyframeSelector(KeyframeSelector):
     object; the robot occluding it only
     removes object pixels inside the silhouette. The hands hold the object just before it moves, so when a
     tile shows it moved, the chosen tile is the last one where both hands reach before the motion began
-    (the 2D reach-and-stop test alone is fooled when the robot approaches along the camera axis). The motion's
-    onset is found frame by frame back from the first tile that shows it: the frame after the last one with at
-    most ``motion_floor_pixels`` such pixels (a tile sampled just after the lift began, before the motion
-    shows ``motion_pixels``, is not the key frame).
+    (the 2D reach-and-stop test alone is fooled when the robot approaches along the camera axis).
+
+    The motion's onset is found frame by frame back from the first tile that shows it, with a finer measure
+    than the tile test: the *appeared* pixels, object-coloured in the frame but not in the first video frame
+    and changed from it by at least ``appeared_change`` colour levels, anywhere outside the silhouette (no
+    margin) within ``motion_band_px`` of it. The onset is the frame after the last one with at most
+    ``motion_floor_pixels`` appeared pixels; the chosen tile precedes it (a tile sampled just after the lift
+    began, before the motion shows ``motion_pixels``, is not the key frame).
+
+    Error model of the onset. A lift starts from rest (the hands accelerate the object), so its first frames
+    move the object's edge by a fraction of a pixel. A count that ignores the ring of ``motion_margin_px``
+    around the silhouette sees the motion only once the edge has left that ring (≈ 3.5 px for the 3 px square
+    dilation): on the demonstrator's minimum-jerk lift (0.15–0.20 m over 1 s) ≈ 10 frames (0.33 s, the
+    object ≈ 3–4 cm up at 1.5–2 m) after the lift began, so a tile up to 10 frames into the lift passed for
+    "before the motion" (box at 120° and 150°, 1.5 m, seed 3: key 4.0 s for a lift from 3.7 s, the refined
+    contact 4.1–4.4 cm off; Table IV's chair video: key 4.0 s, contact at 3.33 s). The appeared pixels need no
+    margin: the first frame's own object-coloured pixels outside the silhouette (antialiasing, a silhouette
+    off by a pixel) are excluded pixel by pixel, pixels whose colour only drifts across the colour test's
+    boundary (video compression, the robot's shading: changes of ≈ 10 levels) by ``appeared_change``, and the
+    robot entering the band adds no object-coloured pixels. The measure rises once the edge has moved
+    ≈ 0.5–1 px along more than ``motion_floor_pixels`` of its length, so the onset found lags the true one by
+    the time the edge takes to move that far: 2–6 frames on the demonstrator's videos (the object 0.1–1.3 cm
+    up), and the chosen tile shows the object moved by less than ≈ 1 px. The criterion is the object's
+    displacement at the tile, not the time since the lift began: a tile a few frames into a slow start (the
+    object moved less than a pixel) is a valid key frame, and extrapolating the onset back in time would
+    instead drop it for a tile before the contact. Assumed: a static camera and background near the object
+    (the first frame is the reference) and nothing else of the object's colour entering the band while the
+    hands hold (on the demonstrator's videos: at most 1 appeared pixel during the hold).
 
     Args:
         object_mask: ``(H, W)`` bool silhouette of the object at the video's resolution.
@@ -50,8 +74,11 @@ class OfflineKeyframeSelector(KeyframeSelector):
         object_rgb: the object's colour (RGB in [0, 1]) to detect when it moves; None: hands only.
         motion_pixels: default 1 % of the silhouette's area, at least 20 pixels (on the demonstrator's videos:
             0–1 such pixels before the lift, 40–450 once the object is 8 cm up).
-        motion_floor_pixels: default 0.1 % of the silhouette's area, at least 3 pixels (on the demonstrator's
-            videos: at most 6 such pixels before the lift, 0.1 % of that silhouette being 6.5).
+        motion_floor_pixels: appeared pixels (see above) still counted as no motion; default 0.1 % of the
+            silhouette's area, at least 3 pixels.
+        appeared_change: the colour change (0–255 levels, largest channel) from the first frame a pixel needs to
+            count as appeared (above video-compression noise: pixels near the colour test's boundary flip with
+            changes of ≈ 10 levels; an edge pixel the object covers changes by its contrast with the background).
     """
 
     def __init__(
@@ -68,6 +95,7 @@ class OfflineKeyframeSelector(KeyframeSelector):
         motion_band_px: int = 40,
         motion_pixels: int | None = None,
         motion_floor_pixels: int | None = None,
+        appeared_change: int = 16,
         sampling: KeyframeSampling | None = None,
         tile_width: int | None = 480,
         trajectory_fps: float = TRAJECTORY_FPS,
@@ -92,6 +120,10 @@ class OfflineKeyframeSelector(KeyframeSelector):
         band = 2 * int(motion_band_px) + 1
         near = cv2.dilate(mask.astype(np.uint8), np.ones((band, band), np.uint8)).astype(bool)
         self._outside = near & ~cv2.dilate(mask.astype(np.uint8), np.ones((margin, margin), np.uint8)).astype(bool)
+        self._band = near & ~mask  # where the onset's appeared pixels are counted
+        if not 0 < appeared_change <= 255:
+            raise InvalidInputError(f"appeared_change: must lie in [1, 255] colour levels, got {appeared_change}")
+        self.appeared_change = int(appeared_change)
         self.motion_pixels = max(20, int(0.01 * mask.sum())) if motion_pixels is None else int(motion_pixels)
         self.motion_floor_pixels = (
             max(3, int(0.001 * mask.sum())) if motion_floor_pixels is None else int(motion_floor_pixels)
@@ -167,21 +199,35 @@ class OfflineKeyframeSelector(KeyframeSelector):
             return candidate
         first_moved = int(np.argmax(self.moved))
         self.motion_onset = self._motion_onset(
-            frames, int(composite.video_frames[first_moved]), baseline, int(composite.video_frames[0])
+            frames, int(composite.video_frames[first_moved]), int(composite.video_frames[0])
         )
         before = np.flatnonzero(reached[:first_moved] & (composite.video_frames[:first_moved] < self.motion_onset))
         return int(before[-1]) if len(before) else candidate
 
-    def _motion_onset(self, frames, moved_frame: int, baseline: int, earliest: int) -> int:
-        """The first frame of the object's motion that shows at ``moved_frame``: scanning back frame by frame,
-        the frame after the last one with at most ``motion_floor_pixels`` object pixels outside the silhouette
-        (a tile can fall after the lift began but before the motion shows ``motion_pixels``)."""
+    def _motion_onset(self, frames, moved_frame: int, earliest: int) -> int:
+        """The first frame of the object's motion that shows at ``moved_frame``: scanning back frame by frame
+        (not before ``earliest``), the frame after the last one with at most ``motion_floor_pixels`` appeared
+        pixels (:meth:`_appeared_pixels`; a tile can fall after the lift began but before the motion shows
+        ``motion_pixels``)."""
+        first = np.asarray(frames[0])[self._band]
+        reference = (first.astype(np.int16), colour_matches(first, self.object_rgb))
         onset = moved_frame
         for frame in range(moved_frame - 1, max(earliest, 0) - 1, -1):
-            if self._outside_object_pixels(frames[frame]) - baseline <= self.motion_floor_pixels:
+            if self._appeared_pixels(frames[frame], reference) <= self.motion_floor_pixels:
                 break
             onset = frame
         return onset
+
+    def _appeared_pixels(self, frame: np.ndarray, reference: tuple[np.ndarray, np.ndarray]) -> int:
+        """How many pixels of the band outside the silhouette (``motion_band_px``, no margin) have the object's
+        colour in ``frame`` but not in the first frame and differ from it by at least ``appeared_change``
+        levels (0–255, largest channel): the object's edge moving out of its silhouette, by as little as
+        ≈ half a pixel. ``reference``: the first frame's band pixels ``(K, 3)`` int16 and which of them have
+        the object's colour ``(K,)``."""
+        pixels = np.asarray(frame)[self._band]
+        first, first_coloured = reference
+        changed = np.abs(pixels.astype(np.int16) - first).max(axis=1) >= self.appeared_change
+        return int(np.count_nonzero(changed & ~first_coloured & colour_matches(pixels, self.object_rgb)))
 
     def _outside_object_pixels(self, frame: np.ndarray) -> int:
         pixels = np.asarray(frame)[self._outside]
