@@ -321,12 +321,84 @@ def test_offline_selector_finds_the_motion_onset_between_tiles():
         return np.array([20 + 48 * t / 70, 70.0]), np.array([150 - 49 * t / 70, 70.0])
 
     hands = ScriptedHands(tracks, (height, width))
-    # a 3 px margin: the rise shows outside it from 4 px up, one 30 px row per pixel of rise
+    # the tile test's 3 px margin: the rise shows outside it from 4 px up, one 30 px row per pixel of rise
     selector = OfflineKeyframeSelector(mask, hands, object_rgb=colour / 255.0, tile_width=64, motion_pixels=100)
     choice = selector.select(video)
     np.testing.assert_array_equal(selector.moved, [False, False, False, False, True, True])  # 105: 60 px only
-    assert selector.motion_onset == 104  # frame 103 (3 px up) shows nothing outside the margin
+    assert selector.motion_onset == 101  # the first frame with the object out of its silhouette (1 px up)
     assert choice.video_frame == 90
+
+
+def minimum_jerk_lift_video(lift_start: int, rise_px: float, *, mask_offset_px: int = 0):
+    """A 5 s, 30 fps video of an orange box (rows 50..89, columns 70..99 at rest, antialiased edges) on a grey
+    floor, lifted from frame ``lift_start`` by ``rise_px`` over 30 frames along a minimum-jerk profile (from
+    rest, as hands lift it), and its silhouette mask shifted right by ``mask_offset_px`` (a twin off by some
+    pixels). Returns ``(video, mask, colour, rise per frame (px))``."""
+    height, width = 120, 160
+    colour, floor = np.array([200.0, 120.0, 40.0]), np.array([110.0, 110.0, 110.0])
+    progress = np.clip((np.arange(150) - lift_start) / 30.0, 0.0, 1.0)
+    rise = rise_px * (10 * progress**3 - 15 * progress**4 + 6 * progress**5)
+    rows = np.arange(height)[:, None] + 0.5
+    frames = np.empty((150, height, width, 3), np.uint8)
+    for frame in range(150):
+        top, bottom = 50.0 - rise[frame], 90.0 - rise[frame]
+        cover = np.clip(np.minimum(rows - top, bottom - rows) + 0.5, 0.0, 1.0)  # row coverage of the box
+        image = np.broadcast_to(floor, (height, width, 3)).copy()
+        image[:, 70:100] = cover[:, :, None] * colour + (1 - cover[:, :, None]) * floor
+        frames[frame] = np.rint(image).astype(np.uint8)
+    mask = np.zeros((height, width), bool)
+    mask[50:90, 70 + mask_offset_px : 100 + mask_offset_px] = True
+    return FakeVideo(frames, 30.0), mask, colour, rise
+
+
+@pytest.mark.parametrize("mask_offset_px", [0, 1])
+def test_offline_selector_key_frame_precedes_a_slow_lift_start(mask_offset_px):
+    """Issue 15 item 3 (box at 120°/150°, seed 3): hands on the box from frame 95, the lift from frame 111
+    starting from rest. Tile 120 shows the box 3.3 px up — inside the tile test's 3 px margin — so a
+    margin-based onset (≈ frame 122) let tile 120 pass for "before the motion". The key frame is the last tile
+    before the lift: 105."""
+    video, mask, colour, rise = minimum_jerk_lift_video(111, 20.0, mask_offset_px=mask_offset_px)
+    assert 3.0 < rise[120] < 3.5 and rise[110] == 0.0  # the independent truth: tile 120 is 9 frames into the lift
+    height, width = mask.shape
+
+    def tracks(frame):  # at the box's sides from frame 95 on, moving up with it after the lift
+        t = min(frame, 95)
+        up = [0.0, rise[frame]]
+        return np.array([20 + 48 * t / 95, 70.0]) - up, np.array([150 - 49 * t / 95, 70.0]) - up
+
+    selector = OfflineKeyframeSelector(mask, ScriptedHands(tracks, (height, width)), object_rgb=colour / 255.0,
+                                       tile_width=64)  # fmt: skip
+    choice = selector.select(video)
+    np.testing.assert_array_equal(selector.moved, [False, False, False, False, False, True])
+    first_out = int(np.argmax(rise > 0.5))  # the first frame with the edge half a pixel out of the silhouette
+    assert 111 < selector.motion_onset <= first_out + 1
+    assert choice.video_frame == 105
+
+
+def test_offline_selector_onset_ignores_colour_drift_across_the_colour_test():
+    """Pixels beside the object whose colour drifts by a few levels across the colour test's boundary while
+    the hands hold (video compression, the robot's shading: seen on the cylinder at 150°, 2 m) are not the
+    object moving: with them counted the onset would run back into the hold and the key frame before the
+    contact (tile 90)."""
+    video, mask, colour, rise = minimum_jerk_lift_video(111, 20.0)
+    frames = video.frames.copy()
+    frames[:, 60:66, 102] = (200, 178, 40)  # hue 51°: 21° from the box's 30°, not the box's colour
+    frames[92:, 60:66, 102] = (200, 166, 40)  # 12 levels greener from frame 92: hue 47°, the box's colour
+    drifting = FakeVideo(frames, 30.0)
+    height, width = mask.shape
+
+    def tracks(frame):  # at the box's sides from frame 85 on
+        t = min(frame, 85)
+        up = [0.0, rise[frame]]
+        return np.array([20 + 48 * t / 85, 70.0]) - up, np.array([150 - 49 * t / 85, 70.0]) - up
+
+    hands = ScriptedHands(tracks, (height, width))
+    selector = OfflineKeyframeSelector(mask, hands, object_rgb=colour / 255.0, tile_width=64)
+    assert selector.select(drifting).video_frame == 105 and 111 < selector.motion_onset < 120
+    sensitive = OfflineKeyframeSelector(mask, hands, object_rgb=colour / 255.0, tile_width=64, appeared_change=1)
+    assert sensitive.select(drifting).video_frame == 90  # the drift counted: the onset runs back to frame 92
+    with pytest.raises(InvalidInputError, match="appeared_change"):
+        OfflineKeyframeSelector(mask, hands, object_rgb=colour / 255.0, appeared_change=0)
 
 
 # -- contact early in the video (issue 14 item 2) ------------------------------------------------------------
