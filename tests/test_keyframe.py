@@ -325,7 +325,7 @@ def test_offline_selector_finds_the_motion_onset_between_tiles():
     selector = OfflineKeyframeSelector(mask, hands, object_rgb=colour / 255.0, tile_width=64, motion_pixels=100)
     choice = selector.select(video)
     np.testing.assert_array_equal(selector.moved, [False, False, False, False, True, True])  # 105: 60 px only
-    assert selector.motion_onset == 101  # the first frame with the object out of its silhouette (1 px up)
+    assert selector.motion_onset == 102  # the first frame with the object more than 1 px out of its silhouette
     assert choice.video_frame == 90
 
 
@@ -370,8 +370,8 @@ def test_offline_selector_key_frame_precedes_a_slow_lift_start(mask_offset_px):
                                        tile_width=64)  # fmt: skip
     choice = selector.select(video)
     np.testing.assert_array_equal(selector.moved, [False, False, False, False, False, True])
-    first_out = int(np.argmax(rise > 0.5))  # the first frame with the edge half a pixel out of the silhouette
-    assert 111 < selector.motion_onset <= first_out + 1
+    beyond_ring = int(np.argmax(rise > 2.0))  # the first frame with the edge wholly past the 1 px onset ring
+    assert 111 < selector.motion_onset <= beyond_ring
     assert choice.video_frame == 105
 
 

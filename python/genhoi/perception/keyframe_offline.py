@@ -39,8 +39,8 @@ class OfflineKeyframeSelector(KeyframeSelector):
 
     The motion's onset is found frame by frame back from the first tile that shows it, with a finer measure
     than the tile test: the *appeared* pixels, object-coloured in the frame but not in the first video frame
-    and changed from it by at least ``appeared_change`` colour levels, anywhere outside the silhouette (no
-    margin) within ``motion_band_px`` of it. The onset is the frame after the last one with at most
+    and changed from it by at least ``appeared_change`` colour levels, farther than ``onset_margin_px`` (1 px)
+    from the silhouette and within ``motion_band_px`` of it. The onset is the frame after the last one with at most
     ``motion_floor_pixels`` appeared pixels; the chosen tile precedes it (a tile sampled just after the lift
     began, before the motion shows ``motion_pixels``, is not the key frame).
 
@@ -50,19 +50,21 @@ class OfflineKeyframeSelector(KeyframeSelector):
     dilation): on the demonstrator's minimum-jerk lift (0.15–0.20 m over 1 s) ≈ 10 frames (0.33 s, the
     object ≈ 3–4 cm up at 1.5–2 m) after the lift began, so a tile up to 10 frames into the lift passed for
     "before the motion" (box at 120° and 150°, 1.5 m, seed 3: key 4.0 s for a lift from 3.7 s, the refined
-    contact 4.1–4.4 cm off; Table IV's chair video: key 4.0 s, contact at 3.33 s). The appeared pixels need no
-    margin: the first frame's own object-coloured pixels outside the silhouette (antialiasing, a silhouette
-    off by a pixel) are excluded pixel by pixel, pixels whose colour only drifts across the colour test's
-    boundary (video compression, the robot's shading: changes of ≈ 10 levels) by ``appeared_change``, and the
-    robot entering the band adds no object-coloured pixels. The measure rises once the edge has moved
-    ≈ 0.5–1 px along more than ``motion_floor_pixels`` of its length, so the onset found lags the true one by
-    the time the edge takes to move that far: 2–6 frames on the demonstrator's videos (the object 0.1–1.3 cm
-    up), and the chosen tile shows the object moved by less than ≈ 1 px. The criterion is the object's
-    displacement at the tile, not the time since the lift began: a tile a few frames into a slow start (the
-    object moved less than a pixel) is a valid key frame, and extrapolating the onset back in time would
-    instead drop it for a tile before the contact. Assumed: a static camera and background near the object
-    (the first frame is the reference) and nothing else of the object's colour entering the band while the
-    hands hold (on the demonstrator's videos: at most 1 appeared pixel during the hold).
+    contact 4.1–4.4 cm off; Table IV's chair video: key 4.0 s, contact at 3.33 s). The appeared pixels need
+    no such ring: the first frame's own object-coloured pixels outside the silhouette (antialiasing, a
+    silhouette off by a pixel) are excluded pixel by pixel, pixels whose colour only drifts across the colour
+    test's boundary (video compression, the robot's shading: changes of ≈ 10 levels) by ``appeared_change``,
+    and the robot entering the band adds no object-coloured pixels. Only the ring of ``onset_margin_px``
+    (1 px) is left out, where the antialiased edge flickers with any sub-pixel shift. The measure rises once
+    the edge has moved ≈ 1–2 px along more than ``motion_floor_pixels`` of its length, so the onset found lags
+    the true one by the time the edge takes to move that far: ≈ 5–6 frames on the demonstrator's lifts (the
+    object ≈ 1 cm up), and the chosen tile shows the object moved by at most ≈ 1–2 px. The criterion is the
+    object's displacement at the tile, not the time since the lift began: a tile a few frames into a slow
+    start (the object moved a few millimetres) is a valid key frame, while a more sensitive onset — the 1 px
+    ring included, or the onset extrapolated back in time — would drop it for a tile before the contact (the
+    hold before a lift lasting ≈ 0.35 s, less than a tile's interval). Assumed: a static camera and background
+    near the object (the first frame is the reference) and nothing else of the object's colour entering the
+    band while the hands hold.
 
     Args:
         object_mask: ``(H, W)`` bool silhouette of the object at the video's resolution.
@@ -76,6 +78,7 @@ class OfflineKeyframeSelector(KeyframeSelector):
             0–1 such pixels before the lift, 40–450 once the object is 8 cm up).
         motion_floor_pixels: appeared pixels (see above) still counted as no motion; default 0.1 % of the
             silhouette's area, at least 3 pixels.
+        onset_margin_px: appeared pixels are counted farther than this from the silhouette (px, Euclidean).
         appeared_change: the colour change (0–255 levels, largest channel) from the first frame a pixel needs to
             count as appeared (above video-compression noise: pixels near the colour test's boundary flip with
             changes of ≈ 10 levels; an edge pixel the object covers changes by its contrast with the background).
@@ -95,6 +98,7 @@ class OfflineKeyframeSelector(KeyframeSelector):
         motion_band_px: int = 40,
         motion_pixels: int | None = None,
         motion_floor_pixels: int | None = None,
+        onset_margin_px: float = 1.0,
         appeared_change: int = 16,
         sampling: KeyframeSampling | None = None,
         tile_width: int | None = 480,
@@ -120,7 +124,11 @@ class OfflineKeyframeSelector(KeyframeSelector):
         band = 2 * int(motion_band_px) + 1
         near = cv2.dilate(mask.astype(np.uint8), np.ones((band, band), np.uint8)).astype(bool)
         self._outside = near & ~cv2.dilate(mask.astype(np.uint8), np.ones((margin, margin), np.uint8)).astype(bool)
-        self._band = near & ~mask  # where the onset's appeared pixels are counted
+        if not (np.isfinite(onset_margin_px) and 0 <= onset_margin_px < motion_band_px):
+            raise InvalidInputError(
+                f"onset_margin_px: must lie in [0, motion_band_px = {motion_band_px}) px, got {onset_margin_px}"
+            )
+        self.onset_margin_px = float(onset_margin_px)
         if not 0 < appeared_change <= 255:
             raise InvalidInputError(f"appeared_change: must lie in [1, 255] colour levels, got {appeared_change}")
         self.appeared_change = int(appeared_change)
@@ -132,6 +140,8 @@ class OfflineKeyframeSelector(KeyframeSelector):
         self.motion_onset: int | None = None  # video frame where the detected motion began
         # distance (px) from every pixel to the silhouette (0 inside it)
         self._distance = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 5)
+        # where the onset's appeared pixels are counted: farther than onset_margin_px from the silhouette
+        self._band = near & (self._distance > self.onset_margin_px)
         self.detector_time_s = 0.0  # seconds spent in hand_detector.detect during the last selection
         self.hand_points: np.ndarray | None = None  # (n, 2, 2) detected [left, right] points per tile
         self.hand_distances: np.ndarray | None = None  # (n, 2) px
@@ -219,10 +229,10 @@ class OfflineKeyframeSelector(KeyframeSelector):
         return onset
 
     def _appeared_pixels(self, frame: np.ndarray, reference: tuple[np.ndarray, np.ndarray]) -> int:
-        """How many pixels of the band outside the silhouette (``motion_band_px``, no margin) have the object's
-        colour in ``frame`` but not in the first frame and differ from it by at least ``appeared_change``
-        levels (0–255, largest channel): the object's edge moving out of its silhouette, by as little as
-        ≈ half a pixel. ``reference``: the first frame's band pixels ``(K, 3)`` int16 and which of them have
+        """How many pixels farther than ``onset_margin_px`` from the silhouette (and within ``motion_band_px``)
+        have the object's colour in ``frame`` but not in the first frame and differ from it by at least
+        ``appeared_change`` levels (0–255, largest channel): the object's edge moving out of its silhouette.
+        ``reference``: the first frame's band pixels ``(K, 3)`` int16 and which of them have
         the object's colour ``(K,)``."""
         pixels = np.asarray(frame)[self._band]
         first, first_coloured = reference
