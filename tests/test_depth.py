@@ -181,3 +181,46 @@ def test_fit_refuses_too_few_or_degenerate_pixels():
         fit_depth_scale(np.ones(depth.shape), depth, np.isfinite(depth))
     with pytest.raises(DepthFitError, match="not positive"):
         fit_depth_scale(-prediction, depth, np.isfinite(depth), method=FitMethod.HUBER)
+
+
+def test_fit_keeps_the_scale_of_an_object_spanning_a_short_depth_range():
+    """An object 3.70–3.95 m away (the box seen from the bench's 120° camera) spans ±3 % of inverse depth
+    against the network's 1 % per pixel: regressing the twin's inverse depth on the noisy prediction shrinks the
+    scale by var(signal) / (var(signal) + var(noise)) ≈ 0.78 and reads a hand 6 cm in front of the object 4 cm
+    too far. The fit undoes the dilution: the emulator's own scale comes back."""
+    rows, columns = np.mgrid[:60, :80]
+    depth = 3.70 + 0.25 * columns / 79.0 + 0.0 * rows
+    truth = StaticTruth({0: FrameTruth(depth, np.zeros(depth.shape, np.uint8), np.zeros((2, 3)))})
+    estimator = SimDepthEstimator(truth, noise=0.01, edge_blur_px=0.0, seed=5)
+    prediction = estimator.predict(np.zeros(depth.shape + (3,), np.uint8), frame_index=0)
+    scale, shift = estimator.last_scale_shift  # prediction = scale · (1 / depth) · exp(ε) + shift
+    mask = np.ones(depth.shape, bool)
+    forward = np.polyfit(prediction[mask], 1.0 / depth[mask], 1)[0]  # the attenuated direction (oracle: numpy)
+    assert forward * scale < 0.9
+    fit = fit_depth_scale(prediction, depth, mask)
+    assert fit.scale * scale == pytest.approx(1.0, abs=0.03)
+    hand = np.full((1, 1), scale / 3.64 + shift, np.float32)  # a noise-free pixel 6 cm in front of the object
+    assert fit.metric_depth(hand)[0, 0] == pytest.approx(3.64, abs=0.01)
+
+
+def test_fit_caps_the_deattenuation_where_the_prediction_carries_little_depth_information():
+    """Closed form: with x = y + noise (σ_noise = 3 σ_signal, r² = 0.1) the forward slope is r² ≈ 0.1 and the
+    reverse one 1 / r²-amplified noise; the fit de-attenuates by at most 2x, so its scale is twice numpy's forward
+    slope and its line still passes through the pixels' means. With r² ≈ 0.9 (σ_noise = σ_signal / 3) the full
+    correction applies and the scale is 1 within sampling error."""
+    rng = np.random.default_rng(3)
+    inverse = 0.25 + 0.001 * rng.standard_normal((100, 100))
+    depth = 1.0 / inverse
+    mask = np.ones(depth.shape, bool)
+    for noise, expected in ((0.003, None), (0.001 / 3.0, 1.0)):
+        prediction = inverse + noise * rng.standard_normal(inverse.shape)
+        fit = fit_depth_scale(prediction, depth, mask, inlier_threshold=1.0)  # every pixel an inlier
+        forward, _ = np.polyfit(prediction.ravel(), inverse.ravel(), 1)
+        r2 = np.corrcoef(prediction.ravel(), inverse.ravel())[0, 1] ** 2
+        if expected is None:
+            assert r2 < 0.2
+            assert fit.scale == pytest.approx(2.0 * forward, rel=1e-9)
+        else:
+            assert r2 > 0.85
+            assert fit.scale == pytest.approx(expected, abs=0.02)
+        assert fit.scale * prediction.mean() + fit.shift == pytest.approx(inverse.mean(), rel=1e-9)

@@ -45,6 +45,7 @@ IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
 IMAGENET_STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
 #: Depth Anything's ViT patch size: network input sides are multiples of it.
 PATCH_SIZE = 14
+_MIN_DEATTENUATION_R2 = 0.5  # below it the fit's residual is not the prediction's noise: de-attenuate by at most 2x
 
 
 class DepthEstimator(ABC):
@@ -195,6 +196,28 @@ def _least_squares(x: np.ndarray, y: np.ndarray, weights: np.ndarray | None = No
     return scale, float(my - scale * mx)
 
 
+def _deattenuate(x: np.ndarray, y: np.ndarray, scale: float, shift: float) -> tuple[float, float]:
+    """Undoes the regression dilution of the least-squares line ``y ≈ scale · x + shift`` (twin's inverse depth
+    ``y`` on the prediction ``x``), bounded by the line's information.
+
+    The twin's depth is exact and the prediction carries the noise, so the forward regression's scale is the true
+    one times ``r² = var(signal) / (var(signal) + var(noise))``: an object spanning a short depth range (22 cm at
+    3.8 m: ±1.5 % of inverse depth against the network's ~1 % per pixel, r² ≈ 0.78) gets a metric depth flattened
+    toward its mean, a hand 6 cm in front of it read 7 cm too far. Dividing by ``r²`` (the regression of ``x`` on
+    ``y``, inverted) is unbiased when the residual is the prediction's noise; when ``r²`` is small the residual
+    is not that noise (edge blur, occluders, a sliver of the object) and ``1 / r²`` would multiply noise into the
+    scale, so the correction is capped at ``1 / _MIN_DEATTENUATION_R2`` (the line through the means either way).
+    """
+    dx = x - float(x.mean())
+    dy = y - float(y.mean())
+    sxx, syy = float(dx @ dx), float(dy @ dy)
+    if not (scale > 0 and sxx > 0 and syy > 0):
+        return scale, shift
+    r2 = float(dx @ dy) ** 2 / (sxx * syy)
+    corrected = scale / max(r2, _MIN_DEATTENUATION_R2)
+    return corrected, float(y.mean()) - corrected * float(x.mean())
+
+
 def fit_depth_scale(
     prediction: np.ndarray,
     true_depth: np.ndarray,
@@ -219,7 +242,10 @@ def fit_depth_scale(
         iterations: RANSAC hypotheses (2-point samples, seeded by ``seed``).
 
     Pixels where the robot occludes the object are outliers (nearer than the object); RANSAC tolerates
-    them as long as most object pixels are unoccluded. Exact on noise-free affine predictions.
+    them as long as most object pixels are unoccluded. Exact on noise-free affine predictions. The inliers'
+    least-squares line is de-attenuated (:func:`_deattenuate`): the prediction's noise would otherwise shrink the
+    scale on an object spanning a short depth range; the correction is capped where the line carries little
+    information (r² < 0.5).
     """
     prediction = np.asarray(prediction, dtype=np.float64)
     true_depth = np.asarray(true_depth, dtype=np.float64)
@@ -247,6 +273,7 @@ def fit_depth_scale(
         inliers = np.abs(y - (scale * x + shift)) <= threshold
     else:  # pragma: no cover - exhaustive over the enum
         raise InvalidInputError(f"method: unknown fit method {method}")
+    scale, shift = _deattenuate(x[inliers], y[inliers], scale, shift)
     if not scale > 0:
         raise DepthFitError(
             f"prediction: fitted scale {scale:.3g} is not positive (the prediction does not grow "
