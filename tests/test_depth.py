@@ -203,24 +203,24 @@ def test_fit_keeps_the_scale_of_an_object_spanning_a_short_depth_range():
     assert fit.metric_depth(hand)[0, 0] == pytest.approx(3.64, abs=0.01)
 
 
-def test_fit_caps_the_deattenuation_where_the_prediction_carries_little_depth_information():
-    """Closed form: with x = y + noise (σ_noise = 3 σ_signal, r² = 0.1) the forward slope is r² ≈ 0.1 and the
-    reverse one 1 / r²-amplified noise; the fit de-attenuates by at most 2x, so its scale is twice numpy's forward
-    slope and its line still passes through the pixels' means. With r² ≈ 0.9 (σ_noise = σ_signal / 3) the full
-    correction applies and the scale is 1 within sampling error."""
+def test_fit_deattenuates_only_where_the_pixels_determine_the_slope():
+    """Closed form: with x = y + noise the forward slope is r² and the unbiased one 1. Over 10000 pixels with
+    σ_noise = 2.5 σ_signal (r² ≈ 0.14, the box seen from 120°) the reverse slope is known to ±2.5 %: the fit's
+    scale is 1. Over 256 pixels with σ_noise = 8 σ_signal (r² ≈ 0.015, t ≈ 2: like the chair seen from behind) the
+    slope is undetermined and the fit keeps numpy's forward line. Either line passes through the pixels' means."""
     rng = np.random.default_rng(3)
-    inverse = 0.25 + 0.001 * rng.standard_normal((100, 100))
-    depth = 1.0 / inverse
-    mask = np.ones(depth.shape, bool)
-    for noise, expected in ((0.003, None), (0.001 / 3.0, 1.0)):
+    for side, noise, full in ((100, 0.0025, True), (16, 0.008, False)):
+        inverse = 0.25 + 0.001 * rng.standard_normal((side, side))
         prediction = inverse + noise * rng.standard_normal(inverse.shape)
-        fit = fit_depth_scale(prediction, depth, mask, inlier_threshold=1.0)  # every pixel an inlier
+        fit = fit_depth_scale(
+            prediction, 1.0 / inverse, np.ones(inverse.shape, bool), inlier_threshold=1.0, min_pixels=200
+        )  # every pixel an inlier
         forward, _ = np.polyfit(prediction.ravel(), inverse.ravel(), 1)
         r2 = np.corrcoef(prediction.ravel(), inverse.ravel())[0, 1] ** 2
-        if expected is None:
-            assert r2 < 0.2
-            assert fit.scale == pytest.approx(2.0 * forward, rel=1e-9)
+        if full:
+            assert 0.1 < r2 < 0.2
+            assert fit.scale == pytest.approx(1.0, abs=0.08)
         else:
-            assert r2 > 0.85
-            assert fit.scale == pytest.approx(expected, abs=0.02)
+            assert r2 * (side * side - 2) / (1 - r2) < 16.0
+            assert fit.scale == pytest.approx(forward, rel=1e-9)
         assert fit.scale * prediction.mean() + fit.shift == pytest.approx(inverse.mean(), rel=1e-9)

@@ -45,7 +45,7 @@ IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
 IMAGENET_STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
 #: Depth Anything's ViT patch size: network input sides are multiples of it.
 PATCH_SIZE = 14
-_MIN_DEATTENUATION_R2 = 0.5  # below it the fit's residual is not the prediction's noise: de-attenuate by at most 2x
+_MIN_SLOPE_T = 4.0  # the fit is de-attenuated only where its reverse slope's t-statistic reaches this (±25 %)
 
 
 class DepthEstimator(ABC):
@@ -198,23 +198,27 @@ def _least_squares(x: np.ndarray, y: np.ndarray, weights: np.ndarray | None = No
 
 def _deattenuate(x: np.ndarray, y: np.ndarray, scale: float, shift: float) -> tuple[float, float]:
     """Undoes the regression dilution of the least-squares line ``y ≈ scale · x + shift`` (twin's inverse depth
-    ``y`` on the prediction ``x``), bounded by the line's information.
+    ``y`` on the prediction ``x``) when the data determine the reverse slope.
 
     The twin's depth is exact and the prediction carries the noise, so the forward regression's scale is the true
-    one times ``r² = var(signal) / (var(signal) + var(noise))``: an object spanning a short depth range (22 cm at
-    3.8 m: ±1.5 % of inverse depth against the network's ~1 % per pixel, r² ≈ 0.78) gets a metric depth flattened
-    toward its mean, a hand 6 cm in front of it read 7 cm too far. Dividing by ``r²`` (the regression of ``x`` on
-    ``y``, inverted) is unbiased when the residual is the prediction's noise; when ``r²`` is small the residual
-    is not that noise (edge blur, occluders, a sliver of the object) and ``1 / r²`` would multiply noise into the
-    scale, so the correction is capped at ``1 / _MIN_DEATTENUATION_R2`` (the line through the means either way).
+    one times ``r² = var(signal) / (var(signal) + var(noise))``: on an object spanning a short depth range (the box
+    seen from 120°: ±1.5 % of inverse depth, r² 0.14 over 1631 pixels) the metric depth flattens toward its mean
+    and a hand in front of the object reads too far. Dividing by ``r²`` (the least-squares line of ``x`` on ``y``,
+    inverted, through the same means) is unbiased. Its relative standard error is ``sqrt((1 - r²) / (r² (n - 2)))``:
+    where that exceeds ``1 / _MIN_SLOPE_T`` (t-statistic below 4: the chair seen from behind, r² 0.008 over 258
+    pixels) the prediction does not resolve the object's depth variation, ``1 / r²`` would be noise, and the
+    forward line (near-flat: every pixel at about the object's mean depth, its minimum-variance reading) is kept.
     """
+    count = len(x)
     dx = x - float(x.mean())
     dy = y - float(y.mean())
     sxx, syy = float(dx @ dx), float(dy @ dy)
-    if not (scale > 0 and sxx > 0 and syy > 0):
+    if not (scale > 0 and sxx > 0 and syy > 0 and count > 2):
         return scale, shift
-    r2 = float(dx @ dy) ** 2 / (sxx * syy)
-    corrected = scale / max(r2, _MIN_DEATTENUATION_R2)
+    r2 = min(float(dx @ dy) ** 2 / (sxx * syy), 1.0)
+    if r2 >= 1.0 or r2 * (count - 2) < _MIN_SLOPE_T**2 * (1.0 - r2):
+        return scale, shift
+    corrected = scale / r2
     return corrected, float(y.mean()) - corrected * float(x.mean())
 
 
@@ -244,8 +248,8 @@ def fit_depth_scale(
     Pixels where the robot occludes the object are outliers (nearer than the object); RANSAC tolerates
     them as long as most object pixels are unoccluded. Exact on noise-free affine predictions. The inliers'
     least-squares line is de-attenuated (:func:`_deattenuate`): the prediction's noise would otherwise shrink the
-    scale on an object spanning a short depth range; the correction is capped where the line carries little
-    information (r² < 0.5).
+    scale on an object spanning a short depth range; where the pixels do not determine the slope (t < 4) the
+    forward line is kept.
     """
     prediction = np.asarray(prediction, dtype=np.float64)
     true_depth = np.asarray(true_depth, dtype=np.float64)
