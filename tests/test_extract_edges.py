@@ -11,7 +11,7 @@ from extract_scenarios import build_scenario
 from genhoi.camera import Camera, look_at
 from genhoi.errors import InvalidInputError
 from genhoi.extraction import ConstraintExtractor, ContactRefiner, DigitalTwin, ExtractionConfig
-from genhoi.extraction.lift import mask_interior
+from genhoi.extraction.lift import mask_interior, sliver_depth
 from genhoi.mesh import Mesh
 from genhoi.perception.hands import HandKeypoint
 from genhoi.perception.keyframe_offline import OfflineKeyframeSelector
@@ -123,3 +123,83 @@ def test_cylinder_at_150_degrees_and_2_m_within_the_hidden_tolerance(cylinder_15
         error = np.linalg.norm(hand.target - scenario.contact_points[index])
         assert error < (0.03 if scenario.hand_visible[index] else 0.05), (index, hand.rule, error)
     twin.robot_silhouette.close()
+
+
+BOX_EXTENTS = np.array([0.4, 0.26, 0.3])
+BOX_CENTER = np.array([2.85, 0.0, 0.5])
+
+
+def _oblique_box_twin(yaw_deg: float) -> DigitalTwin:
+    """A 40 × 26 × 30 cm box ``yaw_deg`` about +z, 2.85 m in front of a 640×480 camera (fx 416 px, the bench's)
+    looking along +x: its −y face is seen obliquely."""
+    mesh = Mesh.from_trimesh(trimesh.creation.box(extents=BOX_EXTENTS))
+    yaw = np.deg2rad(yaw_deg)
+    pose = np.eye(4)
+    pose[:3, :3] = [[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]]
+    pose[:3, 3] = BOX_CENTER
+    K = np.array([[416.0, 0, 319.5], [0, 416.0, 239.5], [0, 0, 1]])
+    camera = Camera("front", 640, 480, K, look_at([0.0, 0.0, 0.5], BOX_CENTER))
+    return DigitalTwin(camera, mesh, pose, np.array([0.8, 0.2, 0.1]))
+
+
+def test_a_narrow_hands_clean_core_keeps_it_on_a_face_seen_obliquely():
+    """The carried box turned 30° (bench task carry, seed 8): the right hand on the box's side, seen at 79°
+    incidence, shows as a narrow 80 px strip whose core (pixels 2 px clear of its border) has 6 pixels; its border
+    reads 7 cm nearer (smeared with the arm). Taken as a sliver (the whole mask's depth, σ 20 cm) the keypoint
+    alone places the contact along the face — 1 px is 3.6 cm there, and the keypoint is 1.5 px off — and the
+    contact slides more than 3 cm; the core's depth with its widened calibrated σ keeps it within 1.5 cm."""
+    twin = _oblique_box_twin(-11.0)
+    camera, config = twin.camera, ExtractionConfig()
+    normal = twin.object_pose[:3, :3] @ np.array([0.0, -1.0, 0.0])
+    contact = twin.object_pose[:3, :3] @ np.array([0.0, -BOX_EXTENTS[1] / 2, 0.0]) + BOX_CENTER
+    ray = (contact - camera.center) / np.linalg.norm(contact - camera.center)
+    assert 76.0 < np.degrees(np.arccos(-ray @ normal)) < 82.0  # seen obliquely, from outside the face
+    column, row = np.round(camera.project(contact[None])[0]).astype(int)
+    mask = np.zeros((480, 640), bool)
+    mask[row - 5 : row + 5, column - 2 : column + 3] = True  # 5 × 10 px: a core of 1 × 6 px
+    mask[row + 5 : row + 15, column - 1 : column + 2] = True  # 3 px wide fingers below it: border only
+    core = mask_interior(mask)
+    assert np.count_nonzero(core) == 6 and np.count_nonzero(mask) == 80
+    hand_depth = float(camera.depth(contact[None])[0]) - config.visible_depth_offset_m  # the hand's back
+    metric_depth = np.where(mask, np.where(core, hand_depth, hand_depth - 0.07), np.inf)
+    image = np.zeros((480, 640, 3), np.uint8)
+    image[mask] = np.round(255 * np.asarray(G1_HAND_RGB)).astype(np.uint8)
+    keypoint = camera.project(contact[None])[0] + np.array([1.5, 0.0])
+    extractor = ConstraintExtractor(twin, Robot.g1(), None, None, None, config)
+    lift = extractor._lift("right", HandKeypoint(keypoint, 0.9, mask), keypoint, image, metric_depth)
+    assert lift.visibility.visible
+    assert lift.hand_depth == pytest.approx(hand_depth)  # the core's, not the smeared border's
+    assert lift.depth_sigma_m == pytest.approx(config.depth_sigma_m * np.sqrt(8 / 6))
+    refiner = ContactRefiner(twin, config)
+
+    def chosen(measured: float, depth_sigma_m: float | None) -> np.ndarray:
+        points, cost = refiner.surface_candidates(
+            keypoint, -normal, True, measured, metric_depth, depth_sigma_m=depth_sigma_m
+        )
+        return points[int(np.argmin(cost))]
+
+    whole_mask = float(np.percentile(metric_depth[mask], config.mask_depth_percentile))  # the old sliver rule's
+    assert np.linalg.norm(chosen(whole_mask, config.smeared_depth_sigma_m) - contact) > 0.03
+    assert np.linalg.norm(chosen(lift.hand_depth, lift.depth_sigma_m) - contact) < 0.015
+
+
+def test_sliver_depth_by_the_size_of_the_masks_core():
+    """No core: the mask's depth with the smeared σ; a core of n < 8 pixels: its 25th percentile with the
+    calibrated σ times √(8 / n), capped at the smeared σ; 8 or more: not a sliver (the mask's depth, no σ)."""
+    rng = np.random.default_rng(3)
+    metric_depth = 2.8 + 0.02 * rng.standard_normal((40, 40))
+    kwargs = dict(min_pixels=8, percentile=25.0, depth_sigma_m=0.025, smeared_depth_sigma_m=0.2)
+    strip = np.zeros((40, 40), bool)
+    strip[10:30, 10:14] = True  # 4 px wide: no pixel 2 px from the border
+    assert sliver_depth(strip, metric_depth, 2.5, **kwargs) == (2.5, 0.2)
+    narrow = np.zeros((40, 40), bool)
+    narrow[10:17, 10:15] = True  # 5 × 7: a core of 1 × 3 px, rows 12–14 of column 12
+    depth, sigma = sliver_depth(narrow, metric_depth, 2.5, **kwargs)
+    assert depth == pytest.approx(np.percentile(metric_depth[12:15, 12], 25.0))
+    assert sigma == pytest.approx(0.025 * np.sqrt(8 / 3))
+    one = np.zeros((40, 40), bool)
+    one[10:15, 10:15] = True  # a core of one pixel: σ √8 × 2.5 cm = 7.1 cm
+    assert sliver_depth(one, metric_depth, 2.5, **{**kwargs, "smeared_depth_sigma_m": 0.05})[1] == 0.05
+    block = np.zeros((40, 40), bool)
+    block[10:20, 10:20] = True
+    assert sliver_depth(block, metric_depth, 2.5, **kwargs) == (2.5, None)

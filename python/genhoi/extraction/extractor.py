@@ -18,7 +18,7 @@ from ..perception.visibility import Visibility
 from ..preflight import check_video_and_motion
 from ..trajectory import Trajectory
 from .config import EmptyMaskPolicy, ExtractionConfig, RefinementMode
-from .lift import HandLift, hand_colour_visibility, lift_keypoint, fit_keypoint_track, mask_interior
+from .lift import HandLift, hand_colour_visibility, lift_keypoint, fit_keypoint_track, sliver_depth
 from .records import HANDS, Constraints, HandConstraint
 from .refine import ContactRefiner
 from .twin import DigitalTwin
@@ -358,8 +358,15 @@ class ConstraintExtractor:
         _, seen_depth = lift_keypoint(camera, metric_depth, keypoint, window_px=config.depth_window_px)
         depth_sigma = None
         if config.smeared_depth_sigma_m is not None and visibility.visible and has_mask:
-            if np.count_nonzero(mask_interior(hand.mask)) < config.min_mask_window_pixels:  # a sliver
-                depth_sigma = max(config.depth_sigma_m, config.smeared_depth_sigma_m)
+            depth, depth_sigma = sliver_depth(
+                hand.mask,
+                metric_depth,
+                depth,
+                min_pixels=config.min_mask_window_pixels,
+                percentile=config.mask_depth_percentile,
+                depth_sigma_m=config.depth_sigma_m,
+                smeared_depth_sigma_m=config.smeared_depth_sigma_m,
+            )
         return HandLift(
             keypoint=keypoint,
             coarse=coarse,

@@ -48,6 +48,44 @@ def mask_interior(mask: np.ndarray) -> np.ndarray:
     return cv2.erode(np.asarray(mask, dtype=np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
 
 
+def sliver_depth(
+    mask: np.ndarray,
+    metric_depth: np.ndarray,
+    mask_depth: float,
+    *,
+    min_pixels: int,
+    percentile: float,
+    depth_sigma_m: float,
+    smeared_depth_sigma_m: float,
+) -> tuple[float, float | None]:
+    """The surface search's depth and its standard deviation (m) for a visible hand of ``mask (H, W)`` bool whose
+    depth :func:`lift_keypoint` measured as ``mask_depth`` (m) on ``metric_depth (H, W)`` (m).
+
+    - At least ``min_pixels`` pixels in :func:`mask_interior`: not a sliver, ``(mask_depth, None)`` (the
+      calibrated ``depth_sigma_m``).
+    - None: a sliver every pixel of which lies within 2 px of the mask's border, where a monocular network
+      smears the hand's depth with its neighbours' (the robot's nearer arm beside a hidden hand's edge):
+      ``(mask_depth, max(depth_sigma_m, smeared_depth_sigma_m))``.
+    - ``0 < n < min_pixels`` (a narrow hand, e.g. one seen edge-on on a face seen obliquely): its core is clear
+      of the border, so the ``percentile`` of the core's ``n`` depths is the hand's depth, with
+      ``depth_sigma_m · √(min_pixels / n)`` (the calibrated σ, measured with ``min_pixels`` pixels or more,
+      widened as a standard error of fewer pixels; at most the smeared σ). Without it a 107 px hand on the
+      carried box's side (turned 30°, incidence 79°: 1 px there is 3.6 cm along the face) with a 6 px core lost
+      its depth term and slid 5 cm along the face after its keypoint.
+    """
+    smeared = max(depth_sigma_m, smeared_depth_sigma_m)
+    core = mask_interior(mask)
+    values = np.asarray(metric_depth)[core]
+    values = values[np.isfinite(values) & (values > 0)]
+    if len(values) >= min_pixels:
+        return mask_depth, None
+    if len(values) == 0:
+        return mask_depth, smeared
+    return float(np.percentile(values, percentile)), min(
+        smeared, depth_sigma_m * float(np.sqrt(min_pixels / len(values)))
+    )
+
+
 def lift_keypoint(
     camera: Camera,
     metric_depth: np.ndarray,
@@ -125,4 +163,12 @@ class HandLift:
     depth_sigma_m: float | None = None
 
 
-__all__ = ["HandLift", "G1_WRIST_RGB", "hand_colour_visibility", "lift_keypoint", "mask_interior", "fit_keypoint_track"]
+__all__ = [
+    "HandLift",
+    "G1_WRIST_RGB",
+    "hand_colour_visibility",
+    "lift_keypoint",
+    "mask_interior",
+    "sliver_depth",
+    "fit_keypoint_track",
+]
