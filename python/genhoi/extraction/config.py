@@ -108,7 +108,10 @@ class ExtractionConfig:
             the ``sim`` depth emulator (1 px edge blur): 22–33 px slivers of a hand on the cylinder's side next to
             the robot's nearer arm (camera azimuth 180°: the sliver read 6–7 cm in front of the hand; 150° at
             2 m) put the contact 7–14 cm off along the surface, which the camera rays cross at a grazing angle;
-            with this σ the palm's facing and the keypoint place it (1–4 cm). Used by the surface search only.
+            with this σ the palm's facing and the keypoint place it (1–4 cm). A mask with 1 to
+            ``min_mask_window_pixels − 1`` such inner pixels (a narrow hand, e.g. seen edge-on on a face seen
+            obliquely) takes its depth from them instead, with ``depth_sigma_m`` widened by their count
+            (:func:`~genhoi.extraction.lift.sliver_depth`). Used by the surface search only.
         occluder_tolerance_m: an occluded hand's surface may lie this much in front of its occluder's depth.
         bare_surface_weight: cost of a hidden hand's candidate on object surface the image shows bare.
         span_sigma_m: the two contacts are chosen together, their offset expected to match the palms' offset in

@@ -152,8 +152,9 @@ def fit_keypoint_track(frames: np.ndarray, points: np.ndarray, confidences: np.n
 @dataclass
 class HandLift:
     """One hand after lifting: its keypoint (px), coarse point (world), visibility, the depth of its mask (m;
-    the window's when it has none), the depth seen at the keypoint (m) and the standard deviation of the
-    surface search's depth term for this hand (m; None: the config's ``depth_sigma_m``)."""
+    the window's when it has none; a narrow visible hand's core's, :func:`sliver_depth`), the depth seen at the
+    keypoint (m) and the standard deviation of the surface search's depth term for this hand (m; None: the
+    config's ``depth_sigma_m``)."""
 
     keypoint: np.ndarray
     coarse: np.ndarray

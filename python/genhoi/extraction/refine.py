@@ -50,7 +50,8 @@ class ContactRefiner:
         - visible hand: ``((z(p) − o − measured_depth) / depth_sigma_m)²``, ``measured_depth`` the hand mask's
           depth and ``o`` = ``visible_depth_offset_m`` how far in front of the contact the seen hand surface lies;
           ``depth_sigma_m`` (default the config's) is this hand's (:attr:`HandLift.depth_sigma_m`: wider for a
-          sliver, whose depth is smeared);
+          sliver, whose depth is smeared, and for a narrow hand's few inner pixels,
+          :func:`~genhoi.extraction.lift.sliver_depth`);
         - occluded hand: ``(max(0, d − occluder_tolerance_m − (z(p) − o)) / depth_sigma_m)²``, ``d`` the depth
           the image shows at the ray's pixel (``metric_depth``, 3×3 median): the hidden hand lies behind what
           hides it; and ``bare_surface_weight`` if ``p`` is the first crossing of its ray and ``d`` shows nothing
