@@ -345,3 +345,50 @@ def test_the_put_down_stance_leaves_the_palms_to_the_carry_arms(carried):
                 assert np.abs(torques[0] - torques[1]).max() > 0.1, (palms, since_touch_down)
             else:
                 np.testing.assert_allclose(torques[0], torques[1], atol=1e-9)
+
+
+def test_the_palm_contact_memory_holds_each_palm_for_its_window():
+    """:class:`PalmContactMemory`: both palms count as holding while each touched within the window (closed form:
+    the last touch times), a single step's flicker does not let go, a palm gone longer does; bad input raises."""
+    from genhoi.errors import ShapeError as Shape
+    from genhoi.tracking.whole_body.palm_contact_memory import PalmContactMemory
+
+    memory = PalmContactMemory(0.1)
+    assert not memory.holding(0.0)  # never touched
+    for step in range(50):
+        memory.update(0.002 * step, np.array([True, True]))
+    memory.update(0.1, np.array([True, False]))  # the right palm's contact flickers off for one step
+    assert memory.holding(0.1)
+    np.testing.assert_allclose(memory.last_touch_s, [0.1, 0.098])
+    assert memory.holding(0.198) and not memory.holding(0.199)  # the right palm's last touch at 0.098 s
+    with pytest.raises(Shape, match="touching"):
+        memory.update(0.2, np.array([True]))
+    with pytest.raises(InvalidInputError, match="memory_s"):
+        PalmContactMemory(-0.1)
+
+
+def test_the_carry_arms_squeeze_after_a_one_step_contact_flicker_at_the_switch(carried):
+    """:meth:`CarryingWholeBodyController._holding_at_switch` on MuJoCo's state: with the robot at its start pose
+    (no palm touches the box, as a flickering contact reads for one step) the arms still squeeze when both palms
+    touched within ``grasp_memory_s`` before, and let go when they did not (the switch's contacts alone: release)."""
+    from types import SimpleNamespace
+
+    from genhoi.tracking.whole_body.carry import CarryingWholeBodyController
+    from genhoi.tracking.whole_body.grasp import read_hand_contacts
+
+    robot, scene, carry = carried
+    task, schedule = _true_carry_task(carried)
+    model, data, bindings = _forward_at(scene, carry.demonstration.trajectory.qpos[0])
+    assert not read_hand_contacts(model, data, bindings.hand_bodies, bindings.object_body).touching.any()
+    context = SimpleNamespace(model=model, data=data, bindings=bindings)
+    controller = CarryingWholeBodyController(schedule=schedule, grasp_memory_s=0.1)
+    data.time = 5.0
+    controller.contact_memory.update(4.95, np.array([True, True]))
+    assert controller._holding_at_switch(context)
+    controller.contact_memory.update(4.85, np.array([True, True]))  # older contacts do not move the last touch back
+    assert controller._holding_at_switch(context)
+    late = CarryingWholeBodyController(schedule=schedule, grasp_memory_s=0.1)
+    late.contact_memory.update(4.85, np.array([True, True]))
+    assert not late._holding_at_switch(context)
+    with pytest.raises(InvalidInputError, match="grasp_memory_s"):
+        CarryingWholeBodyController(schedule=schedule, grasp_memory_s=-1.0)

@@ -66,6 +66,7 @@ from .grasp import GraspState, read_hand_contacts
 from .frames import rotation_errors
 from .stance import StanceController, StanceTarget
 from .handover import HandoverDetector, TorqueRamp, foot_loads
+from .palm_contact_memory import PalmContactMemory
 from .put_down_options import ArmControl, PutDownAnchor, StancePalms
 from .resolve_pin import ResolvePin
 from .walk import ReferenceClock
@@ -140,6 +141,10 @@ class CarryingWholeBodyController(WholeBodyController):
             off or not upright). Not on by default on those numbers.
         pick_up_squeeze_safety: the stance's squeeze safety factor during the pick-up (``None``: the stance's own,
             :class:`~.grasp.GraspForceGains`' 1.5).
+        grasp_memory_s: the carry's arms squeeze (:class:`~.carry_arms.Squeeze`) when both palms touched the object
+            within this long (s) before the switch to the walk (:class:`~.palm_contact_memory.PalmContactMemory`);
+            deciding on the switch step's contacts alone, one palm's contact flickered off for that step through the
+            pipeline (straight carry seed 5) and the arms let the box fall.
         pick_up_reach_deadband_m: only the part of that error beyond this (m) is integrated: the reach corrects the
             gross misses and leaves a pick-up within a few cm as the stance makes it (integrating every error, the
             palms reached the contacts but 3 of the first 6 seeds fell after the put-down, with the box held higher
@@ -177,6 +182,7 @@ class CarryingWholeBodyController(WholeBodyController):
     pick_up_reach_lead_s: float = 0.6
     pick_up_reach_until_s: float = 0.3
     pick_up_squeeze_safety: float | None = None
+    grasp_memory_s: float = 0.1
     carry_log: list = field(default_factory=list)
     body_clearance: BodyClearance = field(default_factory=lambda: BodyClearance(half_width_m=0.0))
 
@@ -199,9 +205,10 @@ class CarryingWholeBodyController(WholeBodyController):
         require_non_negative_fields(self, ("release_hold_s", "pick_up_reach_gain", "pick_up_reach_limit_m",
                                            "put_down_reach_limit_m",
                                            "pick_up_reach_deadband_m", "pick_up_reach_lead_s",
-                                           "pick_up_reach_until_s"))  # fmt: skip
+                                           "pick_up_reach_until_s", "grasp_memory_s"))  # fmt: skip
         for name in ("ramp_s", "put_down_blend_s", "carry_arrival_timeout_s", "carry_max_speed", "carry_max_yaw_rate"):
             require_positive(name, getattr(self, name))
+        self.contact_memory = PalmContactMemory(self.grasp_memory_s)  # anew at each run's start
 
     def config(self) -> dict:
         schedule = None if self.schedule is None else dataclasses.asdict(self.schedule)
@@ -211,7 +218,8 @@ class CarryingWholeBodyController(WholeBodyController):
                 "arm_observation": self.arm_observation.value, "put_down_arms": self.put_down_arms.value,
                 "put_down_anchor": self.put_down_anchor.value,
                 "put_down_stance_palms": self.put_down_stance_palms.value,
-                "put_down_reach_limit_m": self.put_down_reach_limit_m, "ramp_s": self.ramp_s}  # fmt: skip
+                "put_down_reach_limit_m": self.put_down_reach_limit_m, "ramp_s": self.ramp_s,
+                "grasp_memory_s": self.grasp_memory_s}  # fmt: skip
 
     def start(self, context: LoopContext) -> None:
         super().start(context)
@@ -231,6 +239,8 @@ class CarryingWholeBodyController(WholeBodyController):
         self.put_down_reach = np.zeros(2)
         #: the pick-up's palm-target offsets (2, 3) (m, world): :attr:`pick_up_reach_gain`
         self.pick_up_offset = np.zeros((2, 3))
+        #: each palm's last contact with the object during the stance (:attr:`grasp_memory_s`)
+        self.contact_memory = PalmContactMemory(self.grasp_memory_s)
         if self.schedule is not None:
             self.end_s = min(self.end_s, self.schedule.release_s + self.release_hold_s)
 
@@ -247,6 +257,8 @@ class CarryingWholeBodyController(WholeBodyController):
             if self.phase is Phase.STANCE and self.clock.s >= schedule.carry_start_s:
                 self._start_carry(context)
             else:
+                if self.phase is Phase.STANCE:
+                    self._remember_contacts(context)
                 return super().control(context, step)
         data, b = context.data, context.bindings
         assert self.carry_walker is not None and self.carry_ramp is not None
@@ -295,7 +307,7 @@ class CarryingWholeBodyController(WholeBodyController):
         arms = CarryArmController(model, b, mass, friction, self.arms)
         arms.reset(data, self._inward_normals(context))
         walker = CarryingWalk(self.policy, clock, gains, float(model.opt.timestep), model, arms)
-        held = b.has_object and read_hand_contacts(model, data, b.hand_bodies, b.object_body).touching.all()
+        held = self._holding_at_switch(context)
         walker.squeeze = Squeeze.HOLD if held else Squeeze.RELEASE
         walker.core.upper_body_observation = self.arm_observation
         joints = data.qpos[b.joint_qpos].copy()
@@ -307,6 +319,22 @@ class CarryingWholeBodyController(WholeBodyController):
         self.carry_ramp = TorqueRamp(float(data.time), self.ramp_s)
         self.carrying = True
         self.carry_start_time = float(data.time)
+
+    def _remember_contacts(self, context: LoopContext) -> None:
+        """Records which palms touch the object now (:attr:`contact_memory`)."""
+        b = context.bindings
+        if b.has_object:
+            reading = read_hand_contacts(context.model, context.data, b.hand_bodies, b.object_body)
+            self.contact_memory.update(float(context.data.time), reading.touching)
+
+    def _holding_at_switch(self, context: LoopContext) -> bool:
+        """Whether the carry's arms squeeze (:class:`~.carry_arms.Squeeze`): both palms touched the object within
+        :attr:`grasp_memory_s` before the switch (a single step's contacts flicker: through the pipeline one palm's
+        was absent at the switch while both pressed 11-19 N around it, and the arms let the box fall)."""
+        if not context.bindings.has_object:
+            return False
+        self._remember_contacts(context)
+        return self.contact_memory.holding(float(context.data.time))
 
     def _inward_normals(self, context: LoopContext) -> np.ndarray:
         """``(2, 3)`` world unit vectors from each palm into the object at the switch: the contact normal MuJoCo
