@@ -144,7 +144,10 @@ class CarryingWholeBodyController(WholeBodyController):
         grasp_memory_s: the carry's arms squeeze (:class:`~.carry_arms.Squeeze`) when both palms touched the object
             within this long (s) before the switch to the walk (:class:`~.palm_contact_memory.PalmContactMemory`);
             deciding on the switch step's contacts alone, one palm's contact flickered off for that step through the
-            pipeline (straight carry seed 5) and the arms let the box fall.
+            pipeline (straight carry seed 5) and the arms let the box fall. Measured (``genhoi bench --tasks
+            lift,floor-pickup,carry --task-seeds 10 --workers 1``, main 395adec + this): carry 7/10 → 8/10 (seed 5
+            no longer drops; every other trial's results identical), lift and floor-pickup 10/10; turned 30° the
+            same 7/10 as without it (its switch never flickered).
         pick_up_reach_deadband_m: only the part of that error beyond this (m) is integrated: the reach corrects the
             gross misses and leaves a pick-up within a few cm as the stance makes it (integrating every error, the
             palms reached the contacts but 3 of the first 6 seeds fell after the put-down, with the box held higher
