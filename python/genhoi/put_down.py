@@ -34,7 +34,7 @@ optimized motion (before this step) it is 0.07–0.36 m and 0–14° off the tar
 pick-up), turned 30° (``--task-object-yaw 30``): 7/10 → 7/10 (0.00–0.31 m; misses a fall after the release, a box on
 its side and one 0.31 m off: the walk stopped 13 cm short and the release dragged the box 13 cm). With the put-down's
 palm reach toward the corrected place (``CarryingWholeBodyController.put_down_reach_limit_m`` 0.1 m): straight 9/10
-(0.01–0.12 m), turned 8/10 (0.05–0.16 m).
+(0.01–0.12 m), turned 8/10 (0.05–0.16 m); later code and 0.05 m: see that attribute.
 """
 
 from __future__ import annotations

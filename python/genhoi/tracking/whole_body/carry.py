@@ -120,7 +120,13 @@ class CarryingWholeBodyController(WholeBodyController):
             standing up after the release and a box carried tilted 20° put down on its side); the true trajectory
             (``benches/eval_carry.py``) 10/10 both, 0.01–0.06 m straight (off: 0.09–0.12) and 0.05–0.15 m turned
             (off: 0.11–0.20). Backing the reach out between the touch-down and the release: the same 8/10 turned
-            (the fall stayed).
+            (the fall stayed). 0.1 → 0.05 (main 395adec with :attr:`grasp_memory_s`, same bench, fresh runs):
+            straight 8/10 → 9/10 (seed 3: reaching 0.1 m forward with the waist pitch and roll and the right
+            shoulder roll at their limits, the right palm stayed 10 cm above its target, the box was put down
+            tilted 30° and tipped over 0.26 m off; at 0.05 upright 0.10 m off; the others 0.01–0.12 m; seed 8,
+            which drops the box at the pick-up either way, then falls at the put-down), turned 30° 7/10 → 7/10
+            (0.01–0.12 m; misses seed 1 0.20 m off not upright, seed 6 0.27 m off — without the fall it had at 0.1 —
+            seed 7 on its side).
         hold_gain_scale: the walk's ``upper_body_gain_scale`` while carrying (the arm controller's torques replace
             that PD on the waist pitch and the arms; kept for the walk's configuration)
             (the walk's ``upper_body_gain_scale`` during the carry).
@@ -176,7 +182,7 @@ class CarryingWholeBodyController(WholeBodyController):
     put_down_anchor: PutDownAnchor = PutDownAnchor.FEET
     put_down_stance_palms: StancePalms = StancePalms.AFTER_TOUCH_DOWN
     put_down_orientation_integral_limit_rad: float = 0.8
-    put_down_reach_limit_m: float = 0.1
+    put_down_reach_limit_m: float = 0.05
     ramp_s: float = 0.3
     release_hold_s: float = 1.5
     pick_up_reach_gain: float = 0.0
