@@ -82,6 +82,10 @@ def test_colour_rules():
     assert colour_matches(np.array([[158, 115, 71]], dtype=np.uint8), (158, 115, 71, 255))[0]
     tight = ColourThresholds(value_ratio=(0.9, 1.1))
     assert not colour_matches(np.array([[15, 15, 15]], dtype=np.uint8), G1_HAND_RGB, tight)[0]
+    # No pixels: an empty answer for grey and chromatic references alike (OpenCV refuses an empty image).
+    for reference in (G1_HAND_RGB, (0.6, 0.4, 0.2)):
+        empty = colour_matches(np.zeros((0, 3), dtype=np.uint8), reference)
+        assert empty.shape == (0,) and empty.dtype == bool
 
 
 def test_bad_inputs_and_empty_masks():

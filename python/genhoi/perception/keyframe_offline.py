@@ -237,7 +237,8 @@ class OfflineKeyframeSelector(KeyframeSelector):
         pixels = np.asarray(frame)[self._band]
         first, first_coloured = reference
         changed = np.abs(pixels.astype(np.int16) - first).max(axis=1) >= self.appeared_change
-        return int(np.count_nonzero(changed & ~first_coloured & colour_matches(pixels, self.object_rgb)))
+        candidates = np.flatnonzero(changed & ~first_coloured)  # the colour test (HSV) only where it can count
+        return int(np.count_nonzero(colour_matches(pixels[candidates], self.object_rgb)))
 
     def _outside_object_pixels(self, frame: np.ndarray) -> int:
         pixels = np.asarray(frame)[self._outside]

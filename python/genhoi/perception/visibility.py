@@ -114,6 +114,8 @@ def _rgb_unit(colour, name: str) -> np.ndarray:
 def _hsv(rgb_unit: np.ndarray) -> np.ndarray:
     """HSV of `(K, 3)` RGB in [0, 1]: H in degrees [0, 360), S and V in [0, 1]."""
     pixels = np.ascontiguousarray(rgb_unit, dtype=np.float32).reshape(-1, 1, 3)
+    if len(pixels) == 0:  # OpenCV refuses an empty image
+        return np.zeros((0, 3))
     return cv2.cvtColor(pixels, cv2.COLOR_RGB2HSV).reshape(-1, 3).astype(np.float64)
 
 
