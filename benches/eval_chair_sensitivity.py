@@ -50,13 +50,12 @@ from pathlib import Path
 
 import numpy as np
 
-from genhoi.bench import MOTION_FPS, TABLE4_REFERENCE_DISTANCE, Job, _LazyVideo, _solve, table4_placement
+from genhoi.bench import TABLE4_REFERENCE_DISTANCE, Job, _solve, job_video, table4_placement
 from genhoi.config import Method
 from genhoi.metrics import evaluate, key_frame_contact_time
 from genhoi.pipeline import (
     build_scene,
     extractor_for,
-    pickup_for,
     recover_motion,
     terminal_params,
     track,
@@ -64,8 +63,6 @@ from genhoi.pipeline import (
 )
 from genhoi.robot import Robot
 from genhoi.scene import build_model
-from genhoi.sim.demonstrator import demonstrate
-from genhoi.sim.truth import RenderedFrames, RenderedTruth
 
 AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -75,13 +72,8 @@ def extract(job: Job, robot: Robot, cache: Path | None) -> tuple:
     if cache is not None and cache.exists():
         with cache.open("rb") as handle:
             return pickle.load(handle)
-    base = job.run_config()
-    scene = build_scene(base)
-    model = build_model(scene)
-    demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model,
-                                pickup=pickup_for(job.task))  # fmt: skip
-    truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
-    video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
+    made = job_video(job, robot)
+    base, scene, demonstration, truth, video = made.base, made.scene, made.demonstration, made.truth, made.video
     motion = recover_motion(base, video, demonstration.trajectory)
     try:
         extractor, _ = extractor_for(scene, base, robot, None, video, truth=truth)

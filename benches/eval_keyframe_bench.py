@@ -36,14 +36,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 
-    from genhoi.bench import MOTION_FPS, BenchConfig, _LazyVideo, plan
-    from genhoi.config import TaskName
-    from genhoi.pipeline import build_scene, carry_target, extractor_for, pickup_for
+    from genhoi.bench import BenchConfig, job_video, plan
+    from genhoi.pipeline import extractor_for
     from genhoi.robot import Robot
-    from genhoi.scene import build_model
-    from genhoi.sim.carry import demonstrate_carry
-    from genhoi.sim.demonstrator import demonstrate
-    from genhoi.sim.truth import RenderedFrames, RenderedTruth
 
     config = BenchConfig(
         objects=tuple(args.objects.split(",")),
@@ -59,19 +54,8 @@ def main(argv: list[str]) -> int:
     late = early = total = 0
     for job in plan(config):
         start = time.perf_counter()
-        base = job.run_config()
-        scene = build_scene(base)
-        model = build_model(scene)
-        if job.task is TaskName.CARRY:
-            demonstration = demonstrate_carry(
-                scene, carry_target(scene, base), base.video.duration_s, MOTION_FPS, job.seed, robot, model=model
-            ).demonstration
-        else:
-            demonstration = demonstrate(
-                scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model, pickup=pickup_for(job.task)
-            )
-        truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
-        video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
+        made = job_video(job, robot)
+        base, scene, demonstration, truth, video = made.base, made.scene, made.demonstration, made.truth, made.video
         extractor, _ = extractor_for(scene, base, robot, None, video, truth=truth)
         selector = extractor.keyframe_selector
         choice = selector.select(video)

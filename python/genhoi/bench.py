@@ -38,6 +38,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -60,6 +61,15 @@ from .bench_tables import (
     task_table,
     write_tables,
 )
+
+if TYPE_CHECKING:
+    import mujoco
+
+    from .scene.spec import Scene
+    from .sim.carry import CarryTarget
+    from .sim.demonstration import Demonstration
+    from .sim.truth import RenderedTruth
+    from .robot import Robot
 
 OBJECTS = OBJECT_NAMES
 METHODS = tuple(m.value for m in Method)
@@ -295,28 +305,26 @@ class TrialRecord:
     put_down_correction: dict | None = None
 
 
-def run_job(job: Job) -> list[dict]:
-    """Runs one job (picklable: what the local and Ray executors call)."""
-    from .errors import ExtractionError
-    from .metrics import evaluate, key_frame_contact_time
-    from .pipeline import (
-        build_scene,
-        execution_record,
-        extractor_for,
-        pickup_for,
-        recover_motion,
-        terminal_params,
-        track,
-        tracking_task,
-    )
-    from .robot import Robot
-    from .scene import build_model
-    from .sim.truth import RenderedFrames, RenderedTruth
-    from .sim.demonstrator import demonstrate
+@dataclass(frozen=True)
+class JobVideo:
+    """One job's scene and demonstrator video, as :func:`run_job` builds them (the caller closes ``truth``)."""
 
-    timings: dict[str, float] = {}
-    clock = time.perf_counter()
-    robot = Robot.g1()
+    base: RunConfig  #: the job's run configuration (:meth:`Job.run_config`)
+    scene: Scene  #: at the job's distance
+    model: mujoco.MjModel  #: the scene's model
+    demonstration: Demonstration  #: the demonstrator's (the carry's for ``carry``)
+    truth: RenderedTruth  #: of the demonstration (renders on demand)
+    video: _LazyVideo  #: its frames and fps, what the offline backends read
+    carry_to: CarryTarget | None  #: ``carry``: the target (:func:`genhoi.pipeline.carry_target`), else None
+
+
+def job_video(job: Job, robot: Robot) -> JobVideo:
+    """Builds ``job``'s scene and renders its demonstrator video lazily (``robot``: :class:`genhoi.robot.Robot`)."""
+    from .pipeline import build_scene, pickup_for
+    from .scene import build_model
+    from .sim.demonstrator import demonstrate
+    from .sim.truth import RenderedFrames, RenderedTruth
+
     base = job.run_config()
     scene = build_scene(base)
     model = build_model(scene)
@@ -332,7 +340,32 @@ def run_job(job: Job) -> list[dict]:
         demonstration = demonstrate(scene, base.video.duration_s, MOTION_FPS, job.seed, robot, model=model,
                                     pickup=pickup_for(job.task))  # fmt: skip
     truth = RenderedTruth(scene, demonstration.trajectory.qpos, demonstration.object_poses, robot)
-    video = _LazyVideo(RenderedFrames(truth), demonstration.fps)
+    return JobVideo(base, scene, model, demonstration, truth, _LazyVideo(RenderedFrames(truth), demonstration.fps),
+                    carry_to)  # fmt: skip
+
+
+def run_job(job: Job) -> list[dict]:
+    """Runs one job (picklable: what the local and Ray executors call)."""
+    from .errors import ExtractionError
+    from .metrics import evaluate, key_frame_contact_time
+    from .pipeline import (
+        build_scene,
+        execution_record,
+        extractor_for,
+        recover_motion,
+        terminal_params,
+        track,
+        tracking_task,
+    )
+    from .robot import Robot
+    from .scene import build_model
+
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+    robot = Robot.g1()
+    made = job_video(job, robot)
+    base, scene, model, demonstration = made.base, made.scene, made.model, made.demonstration
+    truth, video, carry_to = made.truth, made.video, made.carry_to
     timings["video"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
